@@ -1,0 +1,11 @@
+//! vamflex section analysis: a pure library (mesh -> sectional properties -> constitutive law) with the
+//! `section-service` binary (CLI and HTTP service) as a thin layer over it.
+//!
+//! Data flow: `Mesh` (shared) -> validated mesh -> element matrices -> sparse assembly -> one
+//! factorization -> Giavotto 6x6 / classical 4x4 / centres / mass / warping (`Section`) -> laws.
+
+pub mod analysis;
+pub mod error;
+
+pub use analysis::{analyze, Section};
+pub use error::SectionError;

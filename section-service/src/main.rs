@@ -1,0 +1,45 @@
+//! `section-service`: the CLI and HTTP front end of the vamflex section library.
+//! Bad input exits with code 2 and one line on stderr.
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+#[derive(Parser)]
+#[command(
+    name = "section-service",
+    version,
+    about = "vamflex cross-section analysis: CLI and HTTP service"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Analyse a mesh (JSON or Gmsh .msh) and print its properties JSON.
+    Analyze(cli::analyze::Args),
+    /// Write a generated mesh (rectangle, box, tube) as JSON.
+    Mesh(cli::mesh::Args),
+    /// Evaluate a sectional law (forces, tangent, secant) at strain states.
+    Stiffness(cli::stiffness::Args),
+    /// Time against error of the linear analysis.
+    Bench(cli::bench::Args),
+    /// Run the HTTP service.
+    Serve(cli::serve::Args),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Analyze(a) => cli::analyze::run(a),
+        Command::Mesh(a) => cli::mesh::run(a),
+        Command::Stiffness(a) => cli::stiffness::run(a),
+        Command::Bench(a) => cli::bench::run(a),
+        Command::Serve(a) => cli::serve::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("section-service: {e}");
+        std::process::exit(2);
+    }
+}

@@ -1,0 +1,56 @@
+//! Request and response bodies of the section service (architecture.md §3).
+use crate::law::{LawModel, LawOutput};
+use crate::matrix::{Mat6, Vec6};
+use crate::mesh::Mesh;
+use crate::properties::SectionProperties;
+use serde::{Deserialize, Serialize};
+
+/// Options of a section analysis. Part of the content hash.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SectionOptions {}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SectionRequest {
+    pub mesh: Mesh,
+    #[serde(default)]
+    pub options: SectionOptions,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SectionResponse {
+    pub section_id: String,
+    pub properties: SectionProperties,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StiffnessRequest {
+    #[serde(default)]
+    pub model: LawModel,
+    /// Strain states `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`.
+    pub strains: Vec<Vec6>,
+    #[serde(default = "default_outputs")]
+    pub outputs: Vec<LawOutput>,
+}
+
+fn default_outputs() -> Vec<LawOutput> {
+    vec![LawOutput::Forces, LawOutput::Tangent, LawOutput::Secant]
+}
+
+/// One state's answer; only the requested outputs are present.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct StiffnessResult {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub forces: Option<Vec6>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tangent: Option<Mat6>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub secant: Option<Mat6>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StiffnessResponse {
+    pub results: Vec<StiffnessResult>,
+}

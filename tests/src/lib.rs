@@ -1,0 +1,1 @@
+//! End-to-end tests across both programs live in `tests/tests/`; this crate only hosts them.
