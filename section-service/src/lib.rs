@@ -6,6 +6,7 @@
 
 pub mod analysis;
 pub mod error;
+pub mod law;
 
 pub use analysis::{analyze, Section};
 pub use error::SectionError;
