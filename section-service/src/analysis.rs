@@ -1,20 +1,145 @@
-//! Entry point of the linear cross-section analysis.
+//! Entry point of the linear cross-section analysis (`section-analysis.md` §2; architecture.md §1, §3).
+//!
+//! Pipeline: validate the mesh → integration-point model → six FE matrices → ONE sparse LU of the
+//! Giavotto saddle system → Timoshenko 6x6 (§2.5), classical 4x4 (§2.4), centres (§2.9), mass (§2.10),
+//! warping fields (§2.11). All results are about the mesh origin.
+use crate::assembly::{assemble, SectionMatrices, NPSI};
+use crate::centres::{classical_at, principal_bending_angle_deg, shear_center, tension_center};
+use crate::classical::{classical_stiffness, zeroth_order_warping};
 use crate::error::SectionError;
+use crate::giavotto::{giavotto, SaddleSystem};
+use crate::mass::{mass_matrix, mass_moments};
+use crate::model::SectionModel;
+use crate::warping::WarpingFields;
+use faer::Mat;
 use shared::api::SectionOptions;
-use shared::{Mesh, SectionProperties};
+use shared::matrix::{mat4_from_na, mat6_from_na};
+use shared::{Mesh, MeshStats, SectionProperties};
+use std::collections::BTreeMap;
+use std::sync::Arc;
 
-/// The result of a linear section analysis: the wire properties plus everything later steps need
-/// (warping fields for recovery, the factorization's load columns for the nonlinear law).
+/// The result of a linear section analysis: the wire properties plus everything later steps need.
+/// Cheap to clone (the model, matrices, factorization and warping are shared behind `Arc`).
+///
+/// Orders: see `SectionProperties` (VABS `[F1, F2, F3, M1, M2, M3]` x `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`),
+/// dof layout `3a + c` (see `model`), rigid-section strains ψ in VABS strain order.
 #[derive(Debug, Clone)]
 pub struct Section {
     pub properties: SectionProperties,
+    /// Integration-point data: positions, weights, beam-frame `D`, shape functions per element.
+    pub model: Arc<SectionModel>,
+    /// The six FE matrices `E, R, A, C, L, M` plus rigid modes and constraint columns (`assembly`).
+    pub matrices: Arc<SectionMatrices>,
+    /// The single factorization, reusable for any number of extra right-hand sides.
+    pub system: Arc<SaddleSystem>,
+    /// Giavotto warping per unit force and the classical zeroth-order warping `V̂0` (`warping`).
+    pub warping: Arc<WarpingFields>,
+}
+
+impl Section {
+    /// Load vector `b = ∫ (Γ_h N)ᵀ D Γ_g dA` (n×k) of 3-D strain modes `Γ_g(x2, x3)` (Voigt
+    /// `[11, 22, 33, 23, 13, 12]`, engineering shear, per unit amplitude), integrated with the model's
+    /// Gauss rules. Example: the axial mode `½ r²` is `|x2, x3| [0.5 * (x2*x2 + x3*x3), 0., 0., 0., 0., 0.]`.
+    pub fn mode_load(&self, modes: &[&dyn Fn(f64, f64) -> [f64; 6]]) -> Mat<f64> {
+        let mut b = Mat::<f64>::zeros(self.model.ndof, modes.len());
+        for el in &self.model.elements {
+            for p in &el.points {
+                for (k, f) in modes.iter().enumerate() {
+                    let g = f(p.x2, p.x3);
+                    let dg = el.d * nalgebra::Vector6::from_column_slice(&g);
+                    for (ln, &node) in el.nodes.iter().enumerate() {
+                        for c in 0..3 {
+                            let [(r0, v0), (r1, v1)] = crate::assembly::gamma_h_col(p, ln, c);
+                            b[(3 * node + c, k)] += p.weight * (v0 * dg[r0] + v1 * dg[r1]);
+                        }
+                    }
+                }
+            }
+        }
+        b
+    }
+
+    /// Classical warping responses with the stored factorization: solves `E v + D4 μ = rhs` column by
+    /// column under the 4 area-weighted null-mode constraints `∫w dA = 0`, `∫(x2 w3 − x3 w2) dA = 0`.
+    /// The warping minimizing the energy of a strain mode with load `b` (see [`Section::mode_load`]) is
+    /// `solve_classical(&(-b))`.
+    pub fn solve_classical(&self, rhs: &Mat<f64>) -> Mat<f64> {
+        self.system.solve_classical(rhs)
+    }
 }
 
 /// Analyse a cross-section: validate the mesh, assemble, factor once, solve the Giavotto system.
 pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, SectionError> {
-    let _ = (mesh, options);
-    Err(SectionError::numerical(
-        "not_implemented",
-        "the linear section analysis is not implemented yet",
-    ))
+    let _ = options;
+    let model = SectionModel::build(mesh)?;
+    let mats = assemble(&model);
+    let sys = SaddleSystem::factor(&mats)?;
+    let sol = giavotto(&mats, &sys);
+    let k6 = sol.compliance.try_inverse().ok_or_else(|| {
+        SectionError::numerical("singular_compliance", "the 6x6 compliance is singular")
+    })?;
+    let k6 = (k6 + k6.transpose()) * 0.5;
+    let v0 = zeroth_order_warping(&mats, &sys);
+    let a4 = classical_stiffness(&mats, &v0);
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !finite(k6.as_slice()) || !finite(a4.as_slice()) {
+        return Err(SectionError::numerical(
+            "non_finite_result",
+            "the analysis produced non-finite stiffness values",
+        ));
+    }
+    let tc = tension_center(&a4).ok_or_else(|| {
+        SectionError::numerical("singular_stiffness", "the classical stiffness is singular")
+    })?;
+    let sc = shear_center(&sol.compliance);
+    let mm = mass_moments(&model);
+    let area = model.area();
+    let mass_center = if mm[0] > 0.0 {
+        [mm[1] / mm[0], mm[2] / mm[0]]
+    } else {
+        // massless section: report the area centroid
+        let (s2, s3) = model
+            .elements
+            .iter()
+            .flat_map(|e| e.points.iter())
+            .fold((0.0, 0.0), |acc, p| {
+                (acc.0 + p.weight * p.x2, acc.1 + p.weight * p.x3)
+            });
+        [s2 / area, s3 / area]
+    };
+    let angle = principal_bending_angle_deg(&classical_at(&a4, tc));
+    let mut element_types = BTreeMap::new();
+    for el in &model.elements {
+        *element_types.entry(el.kind.name().to_string()).or_insert(0) += 1;
+    }
+    let properties = SectionProperties {
+        timoshenko_stiffness: mat6_from_na(&k6),
+        classical_stiffness: mat4_from_na(&a4),
+        mass_matrix: mat6_from_na(&mass_matrix(&mm)),
+        mass_per_length: mm[0],
+        area,
+        mass_center,
+        tension_center: tc,
+        shear_center: sc,
+        principal_bending_angle_deg: angle,
+        mesh_stats: MeshStats {
+            nodes: model.nodes.len(),
+            elements: model.elements.len(),
+            dofs: model.ndof,
+            element_types,
+        },
+    };
+    debug_assert_eq!(sol.y.ncols(), NPSI);
+    Ok(Section {
+        properties,
+        model: Arc::new(model),
+        matrices: Arc::new(mats),
+        system: Arc::new(sys),
+        warping: Arc::new(WarpingFields {
+            x: sol.x,
+            dx: sol.dx,
+            y: sol.y,
+            v0,
+        }),
+    })
 }

@@ -5,8 +5,19 @@
 //! factorization -> Giavotto 6x6 / classical 4x4 / centres / mass / warping (`Section`) -> laws.
 
 pub mod analysis;
+pub mod assembly;
+pub mod centres;
+pub mod classical;
+pub mod element;
 pub mod error;
+pub mod giavotto;
 pub mod law;
+pub mod mass;
+pub mod material;
+pub mod model;
+pub mod vabs;
+pub mod validate;
+pub mod warping;
 
 pub use analysis::{analyze, Section};
 pub use error::SectionError;

@@ -1,0 +1,27 @@
+//! Classical (Euler–Bernoulli) 4x4 stiffness (`section-analysis.md` §2.4): zeroth-order warping
+//! `E V̂0 = −D_hε` (4 null-mode constraints) and `A = D_εε + V̂0ᵀ D_hε`.
+//! Order `[γ11, κ1, κ2, κ3]` x `[F1, M1, M2, M3]`.
+use crate::assembly::{SectionMatrices, CLASSICAL};
+use crate::giavotto::SaddleSystem;
+use faer::Mat;
+use nalgebra::Matrix4;
+
+/// Zeroth-order warping per unit classical strain, columns `[γ11, κ1, κ2, κ3]` (n×4).
+pub fn zeroth_order_warping(m: &SectionMatrices, sys: &SaddleSystem) -> Mat<f64> {
+    let n = sys.n;
+    let b = Mat::<f64>::from_fn(n, 4, |i, j| -m.r[(i, CLASSICAL[j])]);
+    sys.solve_classical(&b)
+}
+
+/// `A = D_εε + V̂0ᵀ D_hε`, symmetrized (the asymmetry is round-off only).
+pub fn classical_stiffness(m: &SectionMatrices, v0: &Mat<f64>) -> Matrix4<f64> {
+    let n = v0.nrows();
+    let a = Matrix4::from_fn(|i, j| {
+        let mut s = m.a[(CLASSICAL[i], CLASSICAL[j])];
+        for r in 0..n {
+            s += v0[(r, i)] * m.r[(r, CLASSICAL[j])];
+        }
+        s
+    });
+    (a + a.transpose()) * 0.5
+}

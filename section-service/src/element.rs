@@ -1,0 +1,389 @@
+//! Isoparametric cross-section elements: shape functions and Gauss rules for 3/6-node triangles and
+//! 4/8/9-node quadrilaterals (`section-analysis.md` §2.2).
+//!
+//! Node order (architecture.md §3, `shared::mesh`): corners counter-clockwise, then mid-side nodes
+//! (mid-side node `k` sits on the edge from corner `k` to corner `k+1`), then (Q9) the centre node.
+//! Reference domains: triangles use area coordinates on the unit right triangle (0,0), (1,0), (0,1);
+//! quadrilaterals use the square [-1, 1]².
+
+/// Largest number of nodes of any supported element (Q9).
+pub const MAX_NODES: usize = 9;
+
+/// Element family and order, chosen from the node count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ElementKind {
+    Tri3,
+    Tri6,
+    Quad4,
+    Quad8,
+    Quad9,
+}
+
+/// Shape-function values and reference-coordinate derivatives at one reference point; only the first
+/// `ElementKind::nodes()` entries are meaningful.
+#[derive(Debug, Clone, Copy)]
+pub struct ShapeValues {
+    pub n: [f64; MAX_NODES],
+    /// `[∂N/∂ξ, ∂N/∂η]` per node.
+    pub dn: [[f64; 2]; MAX_NODES],
+}
+
+impl ElementKind {
+    /// The kind with `count` nodes, if supported.
+    pub fn from_node_count(count: usize) -> Option<Self> {
+        match count {
+            3 => Some(Self::Tri3),
+            6 => Some(Self::Tri6),
+            4 => Some(Self::Quad4),
+            8 => Some(Self::Quad8),
+            9 => Some(Self::Quad9),
+            _ => None,
+        }
+    }
+
+    pub fn nodes(self) -> usize {
+        match self {
+            Self::Tri3 => 3,
+            Self::Tri6 => 6,
+            Self::Quad4 => 4,
+            Self::Quad8 => 8,
+            Self::Quad9 => 9,
+        }
+    }
+
+    /// Number of corner nodes (the geometric polygon).
+    pub fn corners(self) -> usize {
+        match self {
+            Self::Tri3 | Self::Tri6 => 3,
+            _ => 4,
+        }
+    }
+
+    /// Name used in `MeshStats::element_types`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Tri3 => "tri3",
+            Self::Tri6 => "tri6",
+            Self::Quad4 => "quad4",
+            Self::Quad8 => "quad8",
+            Self::Quad9 => "quad9",
+        }
+    }
+
+    /// Reference coordinates of every node (used to check the Jacobian at the nodes).
+    pub fn node_coords(self) -> &'static [[f64; 2]] {
+        const T3: [[f64; 2]; 3] = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+        const T6: [[f64; 2]; 6] = [
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [0.0, 1.0],
+            [0.5, 0.0],
+            [0.5, 0.5],
+            [0.0, 0.5],
+        ];
+        const Q9: [[f64; 2]; 9] = [
+            [-1.0, -1.0],
+            [1.0, -1.0],
+            [1.0, 1.0],
+            [-1.0, 1.0],
+            [0.0, -1.0],
+            [1.0, 0.0],
+            [0.0, 1.0],
+            [-1.0, 0.0],
+            [0.0, 0.0],
+        ];
+        match self {
+            Self::Tri3 => &T3,
+            Self::Tri6 => &T6,
+            Self::Quad4 => &Q9[..4],
+            Self::Quad8 => &Q9[..8],
+            Self::Quad9 => &Q9,
+        }
+    }
+
+    /// Gauss rule `(ξ, η, weight)` on the reference domain.
+    ///
+    /// Degrees are chosen so that, on affine (straight-sided parallelogram / triangle) elements, every
+    /// integrand of §2.2 and of the mass matrix (§2.10) is integrated exactly: Tri3 3-point (degree 2),
+    /// Tri6 6-point Dunavant (degree 4, as FEniCS/ANBA4 would use for P2), Quad4 2x2 (as GXBeam/BECAS),
+    /// Quad8 and Quad9 3x3.
+    pub fn gauss_rule(self) -> &'static [[f64; 3]] {
+        match self {
+            Self::Tri3 => &TRI3_RULE,
+            Self::Tri6 => &TRI6_RULE,
+            Self::Quad4 => &QUAD_2X2,
+            Self::Quad8 | Self::Quad9 => &QUAD_3X3,
+        }
+    }
+
+    /// Shape functions and their reference derivatives at `(xi, eta)`.
+    pub fn shape(self, xi: f64, eta: f64) -> ShapeValues {
+        let mut s = ShapeValues {
+            n: [0.0; MAX_NODES],
+            dn: [[0.0; 2]; MAX_NODES],
+        };
+        match self {
+            Self::Tri3 => {
+                s.n[0] = 1.0 - xi - eta;
+                s.n[1] = xi;
+                s.n[2] = eta;
+                s.dn[0] = [-1.0, -1.0];
+                s.dn[1] = [1.0, 0.0];
+                s.dn[2] = [0.0, 1.0];
+            }
+            Self::Tri6 => {
+                let l = [1.0 - xi - eta, xi, eta];
+                let dl = [[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]];
+                for i in 0..3 {
+                    s.n[i] = l[i] * (2.0 * l[i] - 1.0);
+                    for d in 0..2 {
+                        s.dn[i][d] = (4.0 * l[i] - 1.0) * dl[i][d];
+                    }
+                }
+                for k in 0..3 {
+                    let (i, j) = (k, (k + 1) % 3);
+                    s.n[3 + k] = 4.0 * l[i] * l[j];
+                    for d in 0..2 {
+                        s.dn[3 + k][d] = 4.0 * (dl[i][d] * l[j] + l[i] * dl[j][d]);
+                    }
+                }
+            }
+            Self::Quad4 => {
+                for (a, c) in Self::Quad4.node_coords().iter().enumerate() {
+                    let (fx, fy) = (1.0 + xi * c[0], 1.0 + eta * c[1]);
+                    s.n[a] = 0.25 * fx * fy;
+                    s.dn[a] = [0.25 * c[0] * fy, 0.25 * fx * c[1]];
+                }
+            }
+            Self::Quad8 => {
+                for (a, c) in Self::Quad8.node_coords().iter().enumerate() {
+                    if a < 4 {
+                        let (fx, fy) = (1.0 + xi * c[0], 1.0 + eta * c[1]);
+                        let g = xi * c[0] + eta * c[1] - 1.0;
+                        s.n[a] = 0.25 * fx * fy * g;
+                        s.dn[a] = [0.25 * c[0] * fy * (g + fx), 0.25 * c[1] * fx * (g + fy)];
+                    } else if c[0] == 0.0 {
+                        // mid-side on η = ±1
+                        let fy = 1.0 + eta * c[1];
+                        s.n[a] = 0.5 * (1.0 - xi * xi) * fy;
+                        s.dn[a] = [-xi * fy, 0.5 * (1.0 - xi * xi) * c[1]];
+                    } else {
+                        let fx = 1.0 + xi * c[0];
+                        s.n[a] = 0.5 * fx * (1.0 - eta * eta);
+                        s.dn[a] = [0.5 * c[0] * (1.0 - eta * eta), -eta * fx];
+                    }
+                }
+            }
+            Self::Quad9 => {
+                // Tensor product of the 1-D quadratic Lagrange polynomials on nodes -1, 0, 1.
+                let lag = |s: f64, node: f64| -> (f64, f64) {
+                    if node < -0.5 {
+                        (0.5 * s * (s - 1.0), s - 0.5)
+                    } else if node > 0.5 {
+                        (0.5 * s * (s + 1.0), s + 0.5)
+                    } else {
+                        (1.0 - s * s, -2.0 * s)
+                    }
+                };
+                for (a, c) in Self::Quad9.node_coords().iter().enumerate() {
+                    let (lx, dlx) = lag(xi, c[0]);
+                    let (ly, dly) = lag(eta, c[1]);
+                    s.n[a] = lx * ly;
+                    s.dn[a] = [dlx * ly, lx * dly];
+                }
+            }
+        }
+        s
+    }
+}
+
+const G2: f64 = 0.577_350_269_189_625_8; // 1/√3
+const QUAD_2X2: [[f64; 3]; 4] = [
+    [-G2, -G2, 1.0],
+    [G2, -G2, 1.0],
+    [G2, G2, 1.0],
+    [-G2, G2, 1.0],
+];
+const G3: f64 = 0.774_596_669_241_483_4; // √(3/5)
+const W3A: f64 = 5.0 / 9.0;
+const W3B: f64 = 8.0 / 9.0;
+const QUAD_3X3: [[f64; 3]; 9] = [
+    [-G3, -G3, W3A * W3A],
+    [0.0, -G3, W3B * W3A],
+    [G3, -G3, W3A * W3A],
+    [-G3, 0.0, W3A * W3B],
+    [0.0, 0.0, W3B * W3B],
+    [G3, 0.0, W3A * W3B],
+    [-G3, G3, W3A * W3A],
+    [0.0, G3, W3B * W3A],
+    [G3, G3, W3A * W3A],
+];
+const TRI3_RULE: [[f64; 3]; 3] = [
+    [1.0 / 6.0, 1.0 / 6.0, 1.0 / 6.0],
+    [2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0],
+    [1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
+];
+// Dunavant's degree-4 rule (weights for the reference triangle of area 1/2).
+const TA: f64 = 0.445_948_490_915_965;
+const TWA: f64 = 0.223_381_589_678_011 * 0.5;
+const TB: f64 = 0.091_576_213_509_771;
+const TWB: f64 = 0.109_951_743_655_322 * 0.5;
+const TRI6_RULE: [[f64; 3]; 6] = [
+    [TA, TA, TWA],
+    [1.0 - 2.0 * TA, TA, TWA],
+    [TA, 1.0 - 2.0 * TA, TWA],
+    [TB, TB, TWB],
+    [1.0 - 2.0 * TB, TB, TWB],
+    [TB, 1.0 - 2.0 * TB, TWB],
+];
+
+/// Physical quantities at one point of one element: position, Jacobian determinant and the shape
+/// functions' derivatives with respect to `(x2, x3)`.
+#[derive(Debug, Clone, Copy)]
+pub struct MappedPoint {
+    pub x2: f64,
+    pub x3: f64,
+    pub det_j: f64,
+    pub n: [f64; MAX_NODES],
+    /// `[∂N/∂x2, ∂N/∂x3]` per node.
+    pub dn: [[f64; 2]; MAX_NODES],
+}
+
+/// Map a reference point of an element with nodal coordinates `xy` (length `kind.nodes()`).
+/// Returns the derivatives as NaN-free zeros when the Jacobian is singular (the caller checks `det_j`).
+pub fn map_point(kind: ElementKind, xy: &[[f64; 2]], xi: f64, eta: f64) -> MappedPoint {
+    let s = kind.shape(xi, eta);
+    let nn = kind.nodes();
+    let (mut x2, mut x3) = (0.0, 0.0);
+    let mut j = [[0.0; 2]; 2]; // j[r][c] = ∂x_r/∂ξ_c
+    for a in 0..nn {
+        x2 += s.n[a] * xy[a][0];
+        x3 += s.n[a] * xy[a][1];
+        for c in 0..2 {
+            j[0][c] += s.dn[a][c] * xy[a][0];
+            j[1][c] += s.dn[a][c] * xy[a][1];
+        }
+    }
+    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    let mut dn = [[0.0; 2]; MAX_NODES];
+    if det != 0.0 && det.is_finite() {
+        // ∂N/∂x = J⁻ᵀ ∂N/∂ξ
+        let inv = [
+            [j[1][1] / det, -j[0][1] / det],
+            [-j[1][0] / det, j[0][0] / det],
+        ];
+        for a in 0..nn {
+            let (a0, a1) = (s.dn[a][0], s.dn[a][1]);
+            dn[a] = [
+                a0 * inv[0][0] + a1 * inv[1][0],
+                a0 * inv[0][1] + a1 * inv[1][1],
+            ];
+        }
+    }
+    MappedPoint {
+        x2,
+        x3,
+        det_j: det,
+        n: s.n,
+        dn,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const KINDS: [ElementKind; 5] = [
+        ElementKind::Tri3,
+        ElementKind::Tri6,
+        ElementKind::Quad4,
+        ElementKind::Quad8,
+        ElementKind::Quad9,
+    ];
+
+    #[test]
+    fn shape_functions_interpolate_nodes_and_reproduce_linear_fields() {
+        // Kronecker property at the nodes, partition of unity and linear completeness: the defining
+        // properties of isoparametric Lagrange/serendipity bases.
+        for kind in KINDS {
+            let nc = kind.node_coords();
+            for (a, c) in nc.iter().enumerate() {
+                let s = kind.shape(c[0], c[1]);
+                for b in 0..kind.nodes() {
+                    let expect = if a == b { 1.0 } else { 0.0 };
+                    assert!((s.n[b] - expect).abs() < 1e-14, "{kind:?} node {a} fn {b}");
+                }
+            }
+            for &(xi, eta) in &[(0.1, 0.2), (0.3, 0.05), (-0.4, 0.7)] {
+                let s = kind.shape(xi, eta);
+                let (mut sum, mut sx, mut sy, mut dsum) = (0.0, 0.0, 0.0, [0.0; 2]);
+                let mut dx = [0.0; 2];
+                for b in 0..kind.nodes() {
+                    sum += s.n[b];
+                    sx += s.n[b] * nc[b][0];
+                    sy += s.n[b] * nc[b][1];
+                    dsum[0] += s.dn[b][0];
+                    dsum[1] += s.dn[b][1];
+                    dx[0] += s.dn[b][0] * nc[b][0];
+                    dx[1] += s.dn[b][1] * nc[b][0];
+                }
+                assert!((sum - 1.0).abs() < 1e-14);
+                assert!((sx - xi).abs() < 1e-14 && (sy - eta).abs() < 1e-14);
+                assert!(dsum[0].abs() < 1e-14 && dsum[1].abs() < 1e-14);
+                assert!((dx[0] - 1.0).abs() < 1e-14 && dx[1].abs() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences() {
+        for kind in KINDS {
+            let (xi, eta, h) = (0.21, 0.17, 1e-6);
+            let s = kind.shape(xi, eta);
+            let sx = (kind.shape(xi + h, eta), kind.shape(xi - h, eta));
+            let sy = (kind.shape(xi, eta + h), kind.shape(xi, eta - h));
+            for b in 0..kind.nodes() {
+                let fx = (sx.0.n[b] - sx.1.n[b]) / (2.0 * h);
+                let fy = (sy.0.n[b] - sy.1.n[b]) / (2.0 * h);
+                assert!((fx - s.dn[b][0]).abs() < 1e-8, "{kind:?} {b}");
+                assert!((fy - s.dn[b][1]).abs() < 1e-8, "{kind:?} {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn gauss_rules_integrate_their_degree_exactly() {
+        // Exact monomial integrals: ∫ξ^p η^q over the unit triangle = p! q! / (p+q+2)!, over [-1,1]²
+        // = (2/(p+1) if p even) x (2/(q+1) if q even).
+        let fact = |n: u32| (1..=n).map(f64::from).product::<f64>();
+        for (kind, deg) in [
+            (ElementKind::Tri3, 2),
+            (ElementKind::Tri6, 4),
+            (ElementKind::Quad4, 3),
+            (ElementKind::Quad8, 5),
+        ] {
+            for p in 0..=deg {
+                for q in 0..=(deg - p) {
+                    let num: f64 = kind
+                        .gauss_rule()
+                        .iter()
+                        .map(|g| g[0].powi(p as i32) * g[1].powi(q as i32) * g[2])
+                        .sum();
+                    let exact = if kind.corners() == 3 {
+                        fact(p) * fact(q) / fact(p + q + 2)
+                    } else {
+                        let m = |k: u32| {
+                            if k % 2 == 0 {
+                                2.0 / (k as f64 + 1.0)
+                            } else {
+                                0.0
+                            }
+                        };
+                        m(p) * m(q)
+                    };
+                    assert!((num - exact).abs() < 1e-13, "{kind:?} p={p} q={q}");
+                }
+            }
+        }
+    }
+}

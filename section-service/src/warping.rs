@@ -1,0 +1,19 @@
+//! Warping fields kept in a `Section` for 3-D recovery (`section-analysis.md` §2.11).
+//!
+//! Dof layout of every n-row block: `3a + c`, node `a`, component `c` (0: w1 axial, 1: w2, 2: w3).
+//! Giavotto (per unit generalized force `[F1, F2, F3, M1, M2, M3]`, one column each): for forces `θ`,
+//! `u = x θ`, `u' = dx θ`, `ψ = y θ` and the 3-D strain is `Γ = Γ_ε ψ + Γ_h N u + Γ_l N u'`.
+//! Classical (per unit classical strain `[γ11, κ1, κ2, κ3]`): `V = v0 ε`, with `E v0 = −D_hε`
+//! normalized by the 4 area-weighted null-mode constraints. Note that the Giavotto `y`/`x` carry an
+//! arbitrary split between the shear strains of ψ and out-of-plane rotation modes of `u` (a gauge fixed by
+//! the two extra constraints, see `giavotto`): their combined strain `Γ` is unique.
+use faer::Mat;
+use nalgebra::Matrix6;
+
+#[derive(Debug, Clone)]
+pub struct WarpingFields {
+    pub x: Mat<f64>,
+    pub dx: Mat<f64>,
+    pub y: Matrix6<f64>,
+    pub v0: Mat<f64>,
+}

@@ -1,0 +1,229 @@
+//! Test-only mesh builders (the product's generators live in sec-mesh's `mesh_gen`; these tiny ones keep
+//! the linear-analysis tests self-contained and let them choose node orderings and split directions).
+#![allow(dead_code)]
+use section_service::Section;
+use shared::{Element, Material, Mesh};
+use std::collections::BTreeMap;
+
+/// Element types of the structured rectangle builder.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kind {
+    Q4,
+    Q8,
+    Q9,
+    /// 3-node triangles, each quad split along the diagonal from its lower-left to upper-right corner.
+    T3,
+    /// 6-node triangles, same split.
+    T6,
+    /// 6-node triangles split along the other diagonal (lower-right to upper-left).
+    T6Alt,
+}
+
+pub fn iso(e: f64, nu: f64, rho: f64) -> Material {
+    Material::Isotropic { E: e, nu, rho }
+}
+
+/// `w × h` rectangle centred at the origin, `nx × ny` cells, one material `"m"`, with a material chooser
+/// per cell centre.
+pub fn rect_with(
+    w: f64,
+    h: f64,
+    nx: usize,
+    ny: usize,
+    kind: Kind,
+    materials: BTreeMap<String, Material>,
+    pick: &dyn Fn(f64, f64) -> (String, f64, f64),
+) -> Mesh {
+    let quadratic = !matches!(kind, Kind::Q4 | Kind::T3);
+    let (mx, my) = if quadratic {
+        (2 * nx, 2 * ny)
+    } else {
+        (nx, ny)
+    };
+    let id = |i: usize, j: usize| j * (mx + 1) + i;
+    let mut nodes = Vec::new();
+    for j in 0..=my {
+        for i in 0..=mx {
+            nodes.push([
+                -w / 2.0 + w * i as f64 / mx as f64,
+                -h / 2.0 + h * j as f64 / my as f64,
+            ]);
+        }
+    }
+    let mut elements = Vec::new();
+    let mut push = |ns: Vec<usize>, cx: f64, cy: f64| {
+        let (material, t1, t3) = pick(cx, cy);
+        elements.push(Element {
+            nodes: ns,
+            material,
+            theta1_deg: t1,
+            theta3_deg: t3,
+        });
+    };
+    for cj in 0..ny {
+        for ci in 0..nx {
+            let cx = -w / 2.0 + w * (ci as f64 + 0.5) / nx as f64;
+            let cy = -h / 2.0 + h * (cj as f64 + 0.5) / ny as f64;
+            let s = if quadratic { 2 } else { 1 };
+            let (i0, j0) = (s * ci, s * cj);
+            let (i1, j1) = (i0 + s, j0 + s);
+            match kind {
+                Kind::Q4 => push(vec![id(i0, j0), id(i1, j0), id(i1, j1), id(i0, j1)], cx, cy),
+                Kind::Q8 | Kind::Q9 => {
+                    let mut v = vec![
+                        id(i0, j0),
+                        id(i1, j0),
+                        id(i1, j1),
+                        id(i0, j1),
+                        id(i0 + 1, j0),
+                        id(i1, j0 + 1),
+                        id(i0 + 1, j1),
+                        id(i0, j0 + 1),
+                    ];
+                    if kind == Kind::Q9 {
+                        v.push(id(i0 + 1, j0 + 1));
+                    }
+                    push(v, cx, cy)
+                }
+                Kind::T3 => {
+                    push(vec![id(i0, j0), id(i1, j0), id(i1, j1)], cx, cy);
+                    push(vec![id(i0, j0), id(i1, j1), id(i0, j1)], cx, cy);
+                }
+                Kind::T6 => {
+                    let m = (i0 + 1, j0 + 1);
+                    push(
+                        vec![
+                            id(i0, j0),
+                            id(i1, j0),
+                            id(i1, j1),
+                            id(i0 + 1, j0),
+                            id(i1, j0 + 1),
+                            id(m.0, m.1),
+                        ],
+                        cx,
+                        cy,
+                    );
+                    push(
+                        vec![
+                            id(i0, j0),
+                            id(i1, j1),
+                            id(i0, j1),
+                            id(m.0, m.1),
+                            id(i0 + 1, j1),
+                            id(i0, j0 + 1),
+                        ],
+                        cx,
+                        cy,
+                    );
+                }
+                Kind::T6Alt => {
+                    let m = (i0 + 1, j0 + 1);
+                    push(
+                        vec![
+                            id(i0, j0),
+                            id(i1, j0),
+                            id(i0, j1),
+                            id(i0 + 1, j0),
+                            id(m.0, m.1),
+                            id(i0, j0 + 1),
+                        ],
+                        cx,
+                        cy,
+                    );
+                    push(
+                        vec![
+                            id(i1, j0),
+                            id(i1, j1),
+                            id(i0, j1),
+                            id(i1, j0 + 1),
+                            id(i0 + 1, j1),
+                            id(m.0, m.1),
+                        ],
+                        cx,
+                        cy,
+                    );
+                }
+            }
+        }
+    }
+    let mut mesh = Mesh {
+        nodes,
+        elements,
+        materials,
+    };
+    drop_unused(&mut mesh);
+    mesh
+}
+
+/// Rectangle of one isotropic material.
+pub fn rect(w: f64, h: f64, nx: usize, ny: usize, kind: Kind, mat: Material) -> Mesh {
+    let mut mats = BTreeMap::new();
+    mats.insert("m".to_string(), mat);
+    rect_with(w, h, nx, ny, kind, mats, &|_, _| {
+        ("m".to_string(), 0.0, 0.0)
+    })
+}
+
+/// Remove nodes no element uses (Q8 cell centres), renumbering.
+pub fn drop_unused(mesh: &mut Mesh) {
+    let mut used = vec![false; mesh.nodes.len()];
+    for e in &mesh.elements {
+        for &a in &e.nodes {
+            used[a] = true;
+        }
+    }
+    let mut map = vec![usize::MAX; mesh.nodes.len()];
+    let mut nodes = Vec::new();
+    for (i, p) in mesh.nodes.iter().enumerate() {
+        if used[i] {
+            map[i] = nodes.len();
+            nodes.push(*p);
+        }
+    }
+    for e in &mut mesh.elements {
+        for a in &mut e.nodes {
+            *a = map[*a];
+        }
+    }
+    mesh.nodes = nodes;
+}
+
+pub fn k6(s: &Section) -> nalgebra::Matrix6<f64> {
+    shared::matrix::mat6_to_na(&s.properties.timoshenko_stiffness)
+}
+
+pub fn a4(s: &Section) -> nalgebra::Matrix4<f64> {
+    shared::matrix::mat4_to_na(&s.properties.classical_stiffness)
+}
+
+/// VABS index of a BECAS/ANBA/GXBeam-internal index `[Fx, Fy, Fz, Mx, My, Mz]` (z = beam axis,
+/// x = x2, y = x3): Fx→F2, Fy→F3, Fz→F1, Mx→M2, My→M3, Mz→M1.
+pub const FROM_BECAS: [usize; 6] = [1, 2, 0, 4, 5, 3];
+
+/// Entry (i, j) of our VABS-ordered 6x6 at BECAS indices (1-based as printed in the docs).
+pub fn becas(k: &nalgebra::Matrix6<f64>, i: usize, j: usize) -> f64 {
+    k[(FROM_BECAS[i - 1], FROM_BECAS[j - 1])]
+}
+
+/// Relative difference rounded to the reference's significant digits check.
+pub fn assert_sig(got: f64, want: f64, digits: i32, what: &str) {
+    let tol = 0.5 * 10f64.powi(1 - digits) * want.abs();
+    assert!(
+        (got - want).abs() <= tol,
+        "{what}: got {got:.6e}, want {want:.6e} ({digits} significant digits)"
+    );
+}
+
+/// Saint-Venant torsion constant of an a × b rectangle (a ≥ b), seed eq. (18) / §4.1 series
+/// `J = β a b³`, `β = ⅓[1 − (192/π⁵)(b/a) Σ_{n odd} tanh(nπa/2b)/n⁵]`.
+pub fn saint_venant_j(a: f64, b: f64) -> f64 {
+    let (a, b) = if a >= b { (a, b) } else { (b, a) };
+    let pi = std::f64::consts::PI;
+    let mut s = 0.0;
+    let mut n = 1.0;
+    while n < 2001.0 {
+        s += (n * pi * a / (2.0 * b)).tanh() / n.powi(5);
+        n += 2.0;
+    }
+    (1.0 - 192.0 / pi.powi(5) * (b / a) * s) / 3.0 * a * b.powi(3)
+}
