@@ -22,3 +22,188 @@ fn becas_s1_square_q4() {
         assert_sig(becas(&k, i, i), want, 5, &format!("K{i}{i}"));
     }
 }
+
+fn becas_mesh_two(w: f64, left: shared::Material, right: shared::Material) -> shared::Mesh {
+    let mut mats = std::collections::BTreeMap::new();
+    mats.insert("left".to_string(), left);
+    mats.insert("right".to_string(), right);
+    rect_with(w, w, 10, 10, Kind::Q4, mats, &|x, _| {
+        (if x < 0.0 { "left" } else { "right" }.to_string(), 0.0, 0.0)
+    })
+}
+
+fn s3_material() -> shared::Material {
+    // BECAS S3 orthotropic (section-analysis.md §4.2)
+    shared::Material::Orthotropic {
+        E1: 480.0,
+        E2: 120.0,
+        E3: 120.0,
+        G12: 60.0,
+        G13: 50.0,
+        G23: 60.0,
+        nu12: 0.19,
+        nu13: 0.26,
+        nu23: 0.19,
+        rho: 1.0,
+    }
+}
+
+fn s3(theta: f64) -> nalgebra::Matrix6<f64> {
+    let mut mats = std::collections::BTreeMap::new();
+    mats.insert("ply".to_string(), s3_material());
+    // BECAS/GXBeam fibre angle θ: e1 = cosθ x1 + sinθ x_local, x_local = x2 here: VABS θ1 = 0, θ3 = θ.
+    let mesh = rect_with(0.1, 0.1, 10, 10, Kind::Q4, mats, &|_, _| {
+        ("ply".to_string(), 0.0, theta)
+    });
+    k6(&analyze(&mesh, &SectionOptions::default()).unwrap())
+}
+
+#[test]
+fn becas_s1_centres_and_zero_couplings() {
+    // S1: sc = tc = (0, 0); a doubly symmetric isotropic square has a diagonal 6x6.
+    let mesh = rect(0.1, 0.1, 10, 10, Kind::Q4, iso(100.0, 0.2, 1.0));
+    let s = analyze(&mesh, &SectionOptions::default()).unwrap();
+    let k = k6(&s);
+    for i in 0..6 {
+        for j in 0..6 {
+            if i != j {
+                assert!(k[(i, j)].abs() < 1e-12 * k[(i, i)].abs().max(k[(j, j)].abs()));
+            }
+        }
+    }
+    for c in [
+        s.properties.shear_center,
+        s.properties.tension_center,
+        s.properties.mass_center,
+    ] {
+        assert!(c[0].abs() < 1e-14 && c[1].abs() < 1e-14);
+    }
+}
+
+#[test]
+fn becas_s2_two_materials() {
+    // S2 (GXBeam test/section.jl): left half iso1 (E = 100, ν = 0.2), right half E = 10 (iso1/10, same ν;
+    // GXBeam notes the guide's ν of iso2 is a misprint). References have 3 significant digits.
+    let k6m = k6(&analyze(
+        &becas_mesh_two(0.1, iso(100.0, 0.2, 1.0), iso(10.0, 0.2, 1.0)),
+        &SectionOptions::default(),
+    )
+    .unwrap());
+    println!("{k6m:.4e}");
+    for (i, j, want) in [
+        (1, 1, 1.28e-1),
+        (2, 2, 1.92e-1),
+        (3, 3, 5.50e-1),
+        (4, 4, 4.59e-4),
+        (5, 5, 4.59e-4),
+        (6, 6, 2.77e-4),
+        (2, 6, -3.93e-3),
+        (3, 5, 1.13e-2),
+    ] {
+        assert_sig(becas(&k6m, i, j), want, 3, &format!("S2 K{i}{j}"));
+    }
+}
+
+#[test]
+fn becas_s3_orthotropic_0_deg() {
+    // S3 θ = 0°, references with 4 significant digits.
+    let k = s3(0.0);
+    for (i, want) in [
+        (1, 5.039e-1),
+        (2, 4.201e-1),
+        (3, 4.800),
+        (4, 4.001e-3),
+        (5, 4.001e-3),
+        (6, 7.737e-4),
+    ] {
+        assert_sig(becas(&k, i, i), want, 4, &format!("S3(0) K{i}{i}"));
+    }
+}
+
+#[test]
+fn becas_s3_orthotropic_22_5_deg() {
+    // S3 θ = 22.5°, 4 significant digits, including the couplings K13 (Fx–Fz: shear–extension) and
+    // K46 (Mx–Mz: bending–twist) whose signs pin down the ply-angle convention.
+    let k = s3(22.5);
+    println!("{k:.4e}");
+    for (i, j, want) in [
+        (1, 1, 7.598e-1),
+        (2, 2, 4.129e-1),
+        (3, 3, 3.435),
+        (4, 4, 2.489e-3),
+        (5, 5, 2.274e-3),
+        (6, 6, 9.499e-4),
+        (1, 3, 7.387e-1),
+        (4, 6, -4.613e-4),
+    ] {
+        assert_sig(becas(&k, i, j), want, 4, &format!("S3(22.5) K{i}{j}"));
+    }
+}
+
+#[test]
+fn becas_s3_orthotropic_90_deg() {
+    // S3 θ = 90°, 5 significant digits as published.
+    let k = s3(90.0);
+    for (i, want) in [
+        (1, 5.0202e-1),
+        (2, 5.0406e-1),
+        (3, 1.2),
+        (4, 1.0004e-3),
+        (5, 1.0002e-3),
+        (6, 8.5081e-4),
+    ] {
+        assert_sig(becas(&k, i, i), want, 5, &format!("S3(90) K{i}{i}"));
+    }
+}
+
+#[test]
+fn anba4_unit_square_p2() {
+    // ANBA4 examples/test/test_anbax_isotropic.py: E = 1, ν = 0.33, dolfin UnitSquareMesh(10, 10) (default
+    // "right" diagonal: each cell split from its lower-left to its upper-right corner), P2 = tri6, centred.
+    // Published diag (Fx, Fy, Fz, Mx, My, Mz) = (0.311064401, 0.311064401, 1.0, 0.0833333, 0.0833333,
+    // 0.0528559454); mass (ρ = 1) diag (1, 1, 1, 1/12, 1/12, 1/6).
+    let s = analyze(
+        &rect(1.0, 1.0, 10, 10, Kind::T6, iso(1.0, 0.33, 1.0)),
+        &SectionOptions::default(),
+    )
+    .unwrap();
+    let k = k6(&s);
+    let other = k6(&analyze(
+        &rect(1.0, 1.0, 10, 10, Kind::T6Alt, iso(1.0, 0.33, 1.0)),
+        &SectionOptions::default(),
+    )
+    .unwrap());
+    println!(
+        "right diagonal: {:.9} {:.9} {:.10}",
+        becas(&k, 1, 1),
+        becas(&k, 2, 2),
+        becas(&k, 6, 6)
+    );
+    println!(
+        "left diagonal:  {:.9} {:.9} {:.10}",
+        becas(&other, 1, 1),
+        becas(&other, 2, 2),
+        becas(&other, 6, 6)
+    );
+    for (i, want) in [
+        (1, 0.311064401),
+        (2, 0.311064401),
+        (3, 1.0),
+        (4, 0.0833333),
+        (5, 0.0833333),
+        (6, 0.0528559454),
+    ] {
+        assert_sig(becas(&k, i, i), want, 6, &format!("ANBA K{i}{i}"));
+    }
+    let m = &s.properties.mass_matrix;
+    for (i, want) in [
+        (0, 1.0),
+        (1, 1.0),
+        (2, 1.0),
+        (3, 1.0 / 6.0),
+        (4, 1.0 / 12.0),
+        (5, 1.0 / 12.0),
+    ] {
+        assert!((m[i][i] - want).abs() < 1e-12, "M{i}{i}");
+    }
+}

@@ -1,0 +1,194 @@
+//! Converged-mesh references: torsion constants (§4.1 aspect-ratio table, Saint-Venant series), the
+//! energy-consistent shear factors of §4.1, thin and thick tube closed forms (§4.3).
+mod common;
+use common::*;
+use section_service::analyze;
+use shared::api::SectionOptions;
+
+fn run(mesh: &shared::Mesh) -> nalgebra::Matrix6<f64> {
+    k6(&analyze(mesh, &SectionOptions::default()).unwrap())
+}
+
+#[test]
+fn torsion_constants_of_the_aspect_ratio_table() {
+    // §4.1: β with J = β a b³; the series is computed here (saint_venant_j) and must reproduce the table,
+    // then the FE (Q8, Richardson extrapolation of h and h/2 with the measured Q8 order 4) within 1e-4.
+    let table = [
+        (1.0, 0.140577),
+        (1.5, 0.195761),
+        (2.0, 0.228682),
+        (3.0, 0.263317),
+        (4.0, 0.280813),
+    ];
+    let (e, nu) = (1.0, 0.3);
+    let g = e / (2.0 * (1.0 + nu));
+    for (ratio, beta) in table {
+        let (a, b) = (ratio, 1.0);
+        let j = saint_venant_j(a, b);
+        assert!(
+            (j / (a * b * b * b) - beta).abs() < 1e-6,
+            "series β({ratio})"
+        );
+        let ny = 6usize;
+        let nx = (ny as f64 * ratio).round() as usize;
+        let j1 = run(&rect(a, b, nx, ny, Kind::Q8, iso(e, nu, 1.0)))[(3, 3)] / g;
+        let j2 = run(&rect(a, b, 2 * nx, 2 * ny, Kind::Q8, iso(e, nu, 1.0)))[(3, 3)] / g;
+        let jr = j2 + (j2 - j1) / 15.0;
+        println!("a/b = {ratio}: J fine {j2:.8}, Richardson {jr:.8}, series {j:.8}");
+        assert!(((jr - j) / j).abs() < 1e-4, "J({ratio}) {jr} vs {j}");
+    }
+}
+
+#[test]
+fn energy_consistent_shear_factors() {
+    // §4.1 table (converged Q4 + Richardson in the research notes, matching Pilkey/sectionproperties):
+    // k = K22/(GA) (shear along x2), K33/(GA) (shear along x3). Here: Q8, meshes h and h/2, Richardson with
+    // order 4; tolerance 1e-4 absolute on k (the table's 5-6 digits).
+    let table = [
+        (1.0, 1.0, 0.0, 0.833333, 0.833333),
+        (1.0, 1.0, 0.2, 0.830656, 0.830656),
+        (1.0, 1.0, 0.3, 0.828216, 0.828216),
+        (1.0, 1.0, 0.33, 0.827423, 0.827423),
+        (2.0, 1.0, 0.25, 0.83304, 0.79607),
+        (2.0, 1.0, 0.3, 0.832942, 0.784443),
+        (4.0, 1.0, 0.3, 0.83331, 0.58370),
+    ];
+    for (w, h, nu, k2, k3) in table {
+        let e = 1.0;
+        let ga = e / (2.0 * (1.0 + nu)) * w * h;
+        let ny = 6usize;
+        let nx = (ny as f64 * w / h).round() as usize;
+        let c = run(&rect(w, h, nx, ny, Kind::Q8, iso(e, nu, 1.0)));
+        let f = run(&rect(w, h, 2 * nx, 2 * ny, Kind::Q8, iso(e, nu, 1.0)));
+        let rich = |i: usize| (f[(i, i)] + (f[(i, i)] - c[(i, i)]) / 15.0) / ga;
+        println!(
+            "{w}x{h} ν={nu}: k2 = {:.6} ({k2}), k3 = {:.6} ({k3})",
+            rich(1),
+            rich(2)
+        );
+        assert!(
+            (rich(1) - k2).abs() < 1e-4,
+            "k2 {w}x{h} ν={nu}: {}",
+            rich(1)
+        );
+        assert!(
+            (rich(2) - k3).abs() < 1e-4,
+            "k3 {w}x{h} ν={nu}: {}",
+            rich(2)
+        );
+    }
+}
+
+/// Ring `ri..ro` of `nr × nt` Q8 elements built from polar coordinates (nodes exactly on the circles).
+fn tube(ri: f64, ro: f64, nr: usize, nt: usize, mat: shared::Material) -> shared::Mesh {
+    let (mr, mt) = (2 * nr, 2 * nt);
+    let id = |i: usize, j: usize| (j % mt) * (mr + 1) + i;
+    let mut nodes = Vec::new();
+    for j in 0..mt {
+        let t = 2.0 * std::f64::consts::PI * j as f64 / mt as f64;
+        for i in 0..=mr {
+            let r = ri + (ro - ri) * i as f64 / mr as f64;
+            nodes.push([r * t.cos(), r * t.sin()]);
+        }
+    }
+    let mut elements = Vec::new();
+    for cj in 0..nt {
+        for ci in 0..nr {
+            let (i0, j0) = (2 * ci, 2 * cj);
+            // counter-clockwise in (x2, x3): radial outward then angular
+            elements.push(shared::Element {
+                nodes: vec![
+                    id(i0, j0),
+                    id(i0 + 2, j0),
+                    id(i0 + 2, j0 + 2),
+                    id(i0, j0 + 2),
+                    id(i0 + 1, j0),
+                    id(i0 + 2, j0 + 1),
+                    id(i0 + 1, j0 + 2),
+                    id(i0, j0 + 1),
+                ],
+                material: "m".into(),
+                theta1_deg: 0.0,
+                theta3_deg: 0.0,
+            });
+        }
+    }
+    let mut materials = std::collections::BTreeMap::new();
+    materials.insert("m".to_string(), mat);
+    let mut m = shared::Mesh {
+        nodes,
+        elements,
+        materials,
+    };
+    drop_unused(&mut m);
+    m
+}
+
+#[test]
+fn thick_tube_closed_forms() {
+    // §4.3 thick aluminium tube (Chen, Yu & Capellaro 2010): Ro = 0.3, Ri = 0.1, E = 73 GPa, ν = 0.33,
+    // ρ = 2800. Exact: EA = Eπ(Ro²−Ri²), EI = Eπ(Ro⁴−Ri⁴)/4, GJ = Gπ(Ro⁴−Ri⁴)/2 (no torsion warping in a
+    // circular tube), m = ρπ(Ro²−Ri²). Quadratic elements approximate the circles: 1e-6 relative on
+    // 4 x 64 Q8. The published K44 = 3.519e8 is 2 % off the exact GJ (§4.3), so it is not used.
+    let (ri, ro, e, nu, rho) = (0.1, 0.3, 73e9, 0.33, 2800.0);
+    let s = analyze(
+        &tube(ri, ro, 4, 64, iso(e, nu, rho)),
+        &SectionOptions::default(),
+    )
+    .unwrap();
+    let k = k6(&s);
+    let pi = std::f64::consts::PI;
+    let g = e / (2.0 * (1.0 + nu));
+    let (a, ip) = (
+        pi * (ro * ro - ri * ri),
+        pi * (ro.powi(4) - ri.powi(4)) / 2.0,
+    );
+    let rel = |x: f64, y: f64| ((x - y) / y).abs();
+    assert!(rel(k[(0, 0)], e * a) < 1e-6, "EA {}", k[(0, 0)]);
+    assert!(rel(k[(4, 4)], e * ip / 2.0) < 1e-6, "EI {}", k[(4, 4)]);
+    assert!(
+        rel(k[(3, 3)], g * ip) < 1e-6,
+        "GJ {} vs {}",
+        k[(3, 3)],
+        g * ip
+    );
+    assert!(rel(s.properties.mass_per_length, rho * a) < 1e-6);
+    // Published shear stiffness K22 = K33 = 4.682e9 (GXBeam order), 4 digits.
+    println!(
+        "thick tube: K22 = {:.6e}, k = {:.6}",
+        k[(1, 1)],
+        k[(1, 1)] / (g * a)
+    );
+    assert_sig(k[(1, 1)], 4.682e9, 4, "thick tube K22");
+    assert_sig(k[(2, 2)], 4.682e9, 4, "thick tube K33");
+    // Mass matrix: M55 = M66 = ρ I = 17.59 (published, 4 digits).
+    assert_sig(s.properties.mass_matrix[4][4], 17.59, 4, "M55");
+}
+
+#[test]
+fn thin_tube_closed_forms() {
+    // §4.3 thin tube: EA = 2πRtE, EI = πR³tE, GJ = 2πR³tG with R the mean radius, relative
+    // error O((t/R)²) = 2.5e-5 for t/R = 0.01... checked against the exact annulus forms, and the
+    // energy-consistent shear factor k → 1/2 as t/R → 0 (shear flow V sinθ/(πR)).
+    let (r, t, e, nu) = (1.0, 0.01, 1.0, 0.3);
+    let s = analyze(
+        &tube(r - t / 2.0, r + t / 2.0, 1, 128, iso(e, nu, 1.0)),
+        &SectionOptions::default(),
+    )
+    .unwrap();
+    let k = k6(&s);
+    let pi = std::f64::consts::PI;
+    let g = e / (2.0 * (1.0 + nu));
+    let rel = |x: f64, y: f64| ((x - y) / y).abs();
+    // thin-wall forms, O((t/R)²) = 1e-4 model error
+    assert!(rel(k[(0, 0)], 2.0 * pi * r * t * e) < 1e-4);
+    assert!(rel(k[(4, 4)], pi * r.powi(3) * t * e) < 1e-4);
+    assert!(
+        rel(k[(3, 3)], 2.0 * pi * r.powi(3) * t * g) < 1e-4,
+        "GJ {}",
+        k[(3, 3)]
+    );
+    let kf = k[(1, 1)] / (g * 2.0 * pi * r * t);
+    println!("thin tube t/R = {t}: k = {kf:.6}");
+    assert!((kf - 0.5).abs() < 5e-3, "k = {kf}");
+}
