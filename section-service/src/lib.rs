@@ -7,6 +7,7 @@
 pub mod analysis;
 pub mod error;
 pub mod law;
+pub mod mesh_gen;
 
 pub use analysis::{analyze, Section};
 pub use error::SectionError;

@@ -1,0 +1,350 @@
+//! Mesh generators for the cross-sections that users need and the tests use (issue 2, item 3):
+//! solid rectangle ([`rectangle`]), thin-walled rectangular box with a layup per wall ([`thin_walled_box`]),
+//! circular tube with a layup ([`tube`]). Gmsh files are read by [`crate::gmsh`].
+//!
+//! Every generated element follows the wire convention of `architecture.md` §3 (and `shared::mesh`):
+//! 0-based node indices, counter-clockwise, corner nodes first, then mid-side nodes with edge i joining
+//! corner i and corner i+1 (mod n), then (Q9) the centre node. Only nodes used by some element are
+//! emitted (no dangling nodes), numbered row by row of the underlying structured lattice.
+//!
+//! All three generators share one structured "lattice" builder ([`lattice`]): a tensor grid of cells in
+//! parametric coordinates `(u, v)`, a map `(u, v) -> (x2, x3)`, and a per-cell assignment of material and
+//! angles (or a hole). Quadratic elements take their mid-side nodes at the parametric midpoints, so curved
+//! maps (the tube) get isoparametric curved edges.
+use crate::error::SectionError;
+
+mod lattice;
+mod rectangle;
+
+pub use rectangle::{rectangle, rectangle_with_diagonal};
+
+use serde::{Deserialize, Serialize};
+
+/// Element type of a generated mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ElementKind {
+    /// 3-node linear triangle.
+    Tri3,
+    /// 6-node quadratic triangle.
+    Tri6,
+    /// 4-node bilinear quadrilateral.
+    Quad4,
+    /// 8-node serendipity quadrilateral.
+    Quad8,
+    /// 9-node Lagrange quadrilateral.
+    Quad9,
+}
+
+impl ElementKind {
+    pub const ALL: [ElementKind; 5] = [
+        ElementKind::Tri3,
+        ElementKind::Tri6,
+        ElementKind::Quad4,
+        ElementKind::Quad8,
+        ElementKind::Quad9,
+    ];
+
+    /// Wire/type name, as in `MeshStats::element_types`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ElementKind::Tri3 => "tri3",
+            ElementKind::Tri6 => "tri6",
+            ElementKind::Quad4 => "quad4",
+            ElementKind::Quad8 => "quad8",
+            ElementKind::Quad9 => "quad9",
+        }
+    }
+
+    /// Nodes per element.
+    pub fn node_count(self) -> usize {
+        match self {
+            ElementKind::Tri3 => 3,
+            ElementKind::Tri6 => 6,
+            ElementKind::Quad4 => 4,
+            ElementKind::Quad8 => 8,
+            ElementKind::Quad9 => 9,
+        }
+    }
+
+    /// Corner nodes per element (3 or 4).
+    pub fn corner_count(self) -> usize {
+        match self {
+            ElementKind::Tri3 | ElementKind::Tri6 => 3,
+            _ => 4,
+        }
+    }
+
+    /// True for the quadratic kinds (mid-side nodes present).
+    pub fn is_quadratic(self) -> bool {
+        matches!(
+            self,
+            ElementKind::Tri6 | ElementKind::Quad8 | ElementKind::Quad9
+        )
+    }
+
+    pub fn is_triangle(self) -> bool {
+        self.corner_count() == 3
+    }
+
+    /// The kind with `n` nodes (3, 4, 6, 8, 9), if any.
+    pub fn from_node_count(n: usize) -> Option<ElementKind> {
+        match n {
+            3 => Some(ElementKind::Tri3),
+            6 => Some(ElementKind::Tri6),
+            4 => Some(ElementKind::Quad4),
+            8 => Some(ElementKind::Quad8),
+            9 => Some(ElementKind::Quad9),
+            _ => None,
+        }
+    }
+}
+
+impl std::fmt::Display for ElementKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for ElementKind {
+    type Err = String;
+    /// Accepts `tri3 tri6 quad4 quad8 quad9` and the short forms `t3 t6 q4 q8 q9` (any case).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "tri3" | "t3" => Ok(ElementKind::Tri3),
+            "tri6" | "t6" => Ok(ElementKind::Tri6),
+            "quad4" | "q4" => Ok(ElementKind::Quad4),
+            "quad8" | "q8" => Ok(ElementKind::Quad8),
+            "quad9" | "q9" => Ok(ElementKind::Quad9),
+            other => Err(format!(
+                "unknown element kind '{other}' (expected tri3, tri6, quad4, quad8 or quad9)"
+            )),
+        }
+    }
+}
+
+/// How each structured cell is split into two triangles (Tri3/Tri6 only).
+///
+/// Names follow FEniCS/dolfin's `RectangleMesh` `diagonal` argument, so that [`Diagonal::Right`] with
+/// `nx = ny = 10` gives the same triangles as `UnitSquareMesh(10, 10)` (the ANBA4 reference of
+/// `section-analysis.md` §4.1), shifted to be centred and with each triangle's vertices listed
+/// counter-clockwise (dolfin lists them by increasing global index instead; the element set is the same).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Diagonal {
+    /// Diagonal from the lower-left to the upper-right corner of each cell ("/"), dolfin's default.
+    #[default]
+    Right,
+    /// Diagonal from the lower-right to the upper-left corner of each cell ("\").
+    Left,
+}
+
+impl std::str::FromStr for Diagonal {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "right" => Ok(Diagonal::Right),
+            "left" => Ok(Diagonal::Left),
+            other => Err(format!(
+                "unknown diagonal '{other}' (expected right or left)"
+            )),
+        }
+    }
+}
+
+/// Signed area of one element from its boundary, by Green's theorem `A = ∮ x2 dx3`.
+///
+/// Each edge is the straight segment (linear elements) or the parabola through its two corners and its
+/// mid-side node (quadratic elements): `x2·dx3/ds` is then a cubic in the edge parameter and Simpson's
+/// rule integrates it exactly, so the value is the exact area of the isoparametric element (the Q9 centre
+/// node does not move the boundary). Positive means counter-clockwise. Node indices must be in range.
+pub fn signed_area(nodes: &[[f64; 2]], element: &[usize]) -> f64 {
+    let corners = match element.len() {
+        3 | 6 => 3,
+        _ => 4,
+    };
+    let quadratic = element.len() > corners;
+    let mut area = 0.0;
+    for i in 0..corners {
+        let a = nodes[element[i]];
+        let b = nodes[element[(i + 1) % corners]];
+        if quadratic {
+            let m = nodes[element[corners + i]];
+            // Edge x(s) = quadratic through a (s=0), m (s=1/2), b (s=1); derivative at s = 0, 1/2, 1.
+            let d0 = -3.0 * a[1] + 4.0 * m[1] - b[1];
+            let dm = b[1] - a[1];
+            let d1 = a[1] - 4.0 * m[1] + 3.0 * b[1];
+            area += (a[0] * d0 + 4.0 * m[0] * dm + b[0] * d1) / 6.0;
+        } else {
+            area += 0.5 * (a[0] + b[0]) * (b[1] - a[1]);
+        }
+    }
+    area
+}
+
+/// Reverse the orientation of an element's node list in place, keeping the wire convention:
+/// corners `c0, c_{n-1}, ..., c1`; edge k of the result joins the old corners `-k` and `-k-1`, which is the
+/// old edge `n-1-k`, so the mid-side nodes are reversed likewise; the Q9 centre stays last.
+pub fn reverse_orientation(element: &mut [usize]) {
+    let corners = match element.len() {
+        3 | 6 => 3,
+        _ => 4,
+    };
+    element[1..corners].reverse();
+    if element.len() >= 2 * corners {
+        element[corners..2 * corners].reverse();
+    }
+}
+
+pub(crate) fn check_positive(value: f64, field: &str) -> Result<(), SectionError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(SectionError::input(
+            "invalid_parameter",
+            field,
+            format!("must be a finite positive number, got {value}"),
+        ))
+    }
+}
+
+pub(crate) fn check_count(value: usize, field: &str) -> Result<(), SectionError> {
+    // 10^7 cells is far beyond any section the analysis can factor on one machine; refusing early keeps
+    // a typo from allocating gigabytes.
+    if (1..=10_000_000).contains(&value) {
+        Ok(())
+    } else {
+        Err(SectionError::input(
+            "invalid_parameter",
+            field,
+            format!("must be between 1 and 10000000, got {value}"),
+        ))
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod test_support {
+    //! Independent checks of generated meshes used by every generator's tests.
+    use super::signed_area;
+    use shared::Mesh;
+    use std::collections::HashMap;
+
+    /// Every node is used by some element, every index is in range.
+    pub fn assert_no_dangling(mesh: &Mesh) {
+        let mut used = vec![false; mesh.nodes.len()];
+        for (e, el) in mesh.elements.iter().enumerate() {
+            for &n in &el.nodes {
+                assert!(n < mesh.nodes.len(), "element {e} node {n} out of range");
+                used[n] = true;
+            }
+        }
+        let dangling: Vec<usize> = (0..used.len()).filter(|&i| !used[i]).collect();
+        assert!(dangling.is_empty(), "dangling nodes {dangling:?}");
+    }
+
+    /// Every element counter-clockwise with a non-negligible area; returns the total area.
+    pub fn assert_ccw_and_area(mesh: &Mesh) -> f64 {
+        let mut total = 0.0;
+        for (e, el) in mesh.elements.iter().enumerate() {
+            let a = signed_area(&mesh.nodes, &el.nodes);
+            assert!(a > 0.0, "element {e} has signed area {a}");
+            total += a;
+        }
+        total
+    }
+
+    /// Mid-side node k lies on the parabola's midpoint between corners k and k+1: for straight edges,
+    /// exactly the midpoint; `tol` allows for curved (tube) edges.
+    pub fn assert_midside_between(mesh: &Mesh, tol: f64) {
+        for (e, el) in mesh.elements.iter().enumerate() {
+            let n = el.nodes.len();
+            let c = if n == 3 || n == 6 { 3 } else { 4 };
+            if n == c {
+                continue;
+            }
+            for k in 0..c {
+                let a = mesh.nodes[el.nodes[k]];
+                let b = mesh.nodes[el.nodes[(k + 1) % c]];
+                let m = mesh.nodes[el.nodes[c + k]];
+                let d = ((m[0] - 0.5 * (a[0] + b[0])).powi(2)
+                    + (m[1] - 0.5 * (a[1] + b[1])).powi(2))
+                .sqrt();
+                let len = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+                assert!(d <= tol * len, "element {e} mid-side {k} off by {d}");
+            }
+        }
+    }
+
+    /// Conformity: every edge (by corner pair) is shared by at most two elements, traversed in opposite
+    /// directions, with the same mid-side node. Returns the total length of the boundary edges
+    /// (chord lengths), which the tests compare with the perimeter.
+    pub fn boundary_length(mesh: &Mesh) -> f64 {
+        let mut edges: HashMap<(usize, usize), Vec<(usize, bool, Option<usize>)>> = HashMap::new();
+        for (e, el) in mesh.elements.iter().enumerate() {
+            let n = el.nodes.len();
+            let c = if n == 3 || n == 6 { 3 } else { 4 };
+            for k in 0..c {
+                let a = el.nodes[k];
+                let b = el.nodes[(k + 1) % c];
+                let mid = (n > c).then(|| el.nodes[c + k]);
+                let key = (a.min(b), a.max(b));
+                edges.entry(key).or_default().push((e, a < b, mid));
+            }
+        }
+        let mut len = 0.0;
+        for (key, users) in &edges {
+            assert!(users.len() <= 2, "edge {key:?} used by {users:?}");
+            if users.len() == 2 {
+                assert_ne!(users[0].1, users[1].1, "edge {key:?} same direction twice");
+                assert_eq!(users[0].2, users[1].2, "edge {key:?} mid-side nodes differ");
+            } else {
+                let a = mesh.nodes[key.0];
+                let b = mesh.nodes[key.1];
+                len += ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+            }
+        }
+        len
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn signed_area_of_unit_squares_and_reversal() {
+        // Unit square, reference value 1 (closed form), for Q4 / Q8 / Q9 node lists.
+        let nodes = vec![
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [1.0, 1.0],
+            [0.0, 1.0],
+            [0.5, 0.0],
+            [1.0, 0.5],
+            [0.5, 1.0],
+            [0.0, 0.5],
+            [0.5, 0.5],
+        ];
+        let q9: Vec<usize> = (0..9).collect();
+        for n in [4, 8, 9] {
+            let mut el = q9[..n].to_vec();
+            assert!((signed_area(&nodes, &el) - 1.0).abs() < 1e-15);
+            reverse_orientation(&mut el);
+            assert!((signed_area(&nodes, &el) + 1.0).abs() < 1e-15);
+            // Reversed mid-side k must sit between reversed corners k and k+1.
+            if n >= 8 {
+                for k in 0..4 {
+                    let a = nodes[el[k]];
+                    let b = nodes[el[(k + 1) % 4]];
+                    let m = nodes[el[4 + k]];
+                    assert_eq!(m, [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])]);
+                }
+            }
+        }
+        // A bulged edge: parabola through (0,0), (0.5,-0.25), (1,0) below the unit square adds
+        // 2/3 · 1 · 0.25 = 1/6 (area of a parabolic segment = 2/3 chord x height).
+        let mut bulged = nodes.clone();
+        bulged[4] = [0.5, -0.25];
+        assert!((signed_area(&bulged, &q9[..8]) - (1.0 + 1.0 / 6.0)).abs() < 1e-15);
+    }
+}

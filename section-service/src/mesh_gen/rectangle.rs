@@ -1,0 +1,187 @@
+//! Solid rectangle of one material.
+use super::lattice::{linspace, CellFill, Lattice};
+use super::{check_count, check_positive, Diagonal, ElementKind};
+use crate::error::SectionError;
+use shared::{Material, Mesh};
+use std::collections::BTreeMap;
+
+/// Solid `width` (along x2) x `height` (along x3) rectangle centred at the origin, `nx` x `ny` cells of
+/// `kind`, one isotropic/orthotropic/anisotropic `material` named `material_name`, all angles zero.
+///
+/// Quadrilaterals: one element per cell. Triangles: two per cell split along the lower-left to
+/// upper-right diagonal ([`Diagonal::Right`], dolfin's default, as in ANBA4's `UnitSquareMesh`); use
+/// [`rectangle_with_diagonal`] for the other split. Node order: row by row from the lower-left corner
+/// (x2 fastest) over the lattice of corner (and, for quadratic kinds, mid-side/centre) points; Q8 meshes
+/// omit the cell centres. Elements: cell by cell in the same order.
+///
+/// Node counts: Q4/T3 `(nx+1)(ny+1)`; Q9/T6 `(2nx+1)(2ny+1)`; Q8 `(2nx+1)(2ny+1) − nx·ny`.
+pub fn rectangle(
+    width: f64,
+    height: f64,
+    nx: usize,
+    ny: usize,
+    kind: ElementKind,
+    material_name: &str,
+    material: Material,
+) -> Result<Mesh, SectionError> {
+    rectangle_with_diagonal(
+        width,
+        height,
+        nx,
+        ny,
+        kind,
+        Diagonal::Right,
+        material_name,
+        material,
+    )
+}
+
+/// [`rectangle`] with a chosen triangle split (ignored for quadrilaterals).
+#[allow(clippy::too_many_arguments)]
+pub fn rectangle_with_diagonal(
+    width: f64,
+    height: f64,
+    nx: usize,
+    ny: usize,
+    kind: ElementKind,
+    diagonal: Diagonal,
+    material_name: &str,
+    material: Material,
+) -> Result<Mesh, SectionError> {
+    check_positive(width, "width")?;
+    check_positive(height, "height")?;
+    check_count(nx, "nx")?;
+    check_count(ny, "ny")?;
+    check_count(nx.saturating_mul(ny), "nx*ny")?;
+    if material_name.is_empty() {
+        return Err(SectionError::input(
+            "invalid_parameter",
+            "material_name",
+            "must not be empty",
+        ));
+    }
+    let fill = CellFill {
+        material: material_name.to_string(),
+        theta1_deg: 0.0,
+        theta3_deg: 0.0,
+    };
+    let lattice = Lattice {
+        u: linspace(-0.5 * width, 0.5 * width, nx),
+        v: linspace(-0.5 * height, 0.5 * height, ny),
+        periodic_u: false,
+        kind,
+        diagonal,
+        map: &|u, v| [u, v],
+        fill: &|_, _| Some(fill.clone()),
+    };
+    let mut materials = BTreeMap::new();
+    materials.insert(material_name.to_string(), material);
+    Ok(lattice.build(materials))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_support::*;
+    use super::*;
+
+    fn steel() -> Material {
+        Material::Isotropic {
+            E: 2.0e11,
+            nu: 0.3,
+            rho: 7800.0,
+        }
+    }
+
+    #[test]
+    fn counts_area_orientation_and_conformity_for_every_kind() {
+        let (w, h, nx, ny) = (0.3, 0.2, 5, 3);
+        for kind in ElementKind::ALL {
+            for diagonal in [Diagonal::Right, Diagonal::Left] {
+                let m = rectangle_with_diagonal(w, h, nx, ny, kind, diagonal, "steel", steel())
+                    .unwrap();
+                let expected_nodes = match kind {
+                    ElementKind::Tri3 | ElementKind::Quad4 => (nx + 1) * (ny + 1),
+                    ElementKind::Tri6 | ElementKind::Quad9 => (2 * nx + 1) * (2 * ny + 1),
+                    ElementKind::Quad8 => (2 * nx + 1) * (2 * ny + 1) - nx * ny,
+                };
+                assert_eq!(m.nodes.len(), expected_nodes, "{kind}");
+                let per_cell = if kind.is_triangle() { 2 } else { 1 };
+                assert_eq!(m.elements.len(), per_cell * nx * ny, "{kind}");
+                assert!(m
+                    .elements
+                    .iter()
+                    .all(|e| e.nodes.len() == kind.node_count() && e.material == "steel"));
+                assert_no_dangling(&m);
+                // Closed form: area w·h (round-off only).
+                let area = assert_ccw_and_area(&m);
+                assert!((area - w * h).abs() < 1e-14, "{kind}: area {area}");
+                assert_midside_between(&m, 1e-12);
+                // Boundary edges must add up to the perimeter 2(w + h) (conforming mesh).
+                let perimeter = boundary_length(&m);
+                assert!((perimeter - 2.0 * (w + h)).abs() < 1e-12, "{kind}");
+                // Centred at the origin: the node bounding box is symmetric.
+                let max_x = m.nodes.iter().map(|p| p[0]).fold(f64::MIN, f64::max);
+                let min_x = m.nodes.iter().map(|p| p[0]).fold(f64::MAX, f64::min);
+                assert!((max_x - 0.5 * w).abs() < 1e-15 && (min_x + 0.5 * w).abs() < 1e-15);
+                if kind == ElementKind::Quad9 {
+                    // Centre node at the cell centre (the average of the four corners).
+                    for e in &m.elements {
+                        let c = m.nodes[e.nodes[8]];
+                        let avg = (0..4).fold([0.0, 0.0], |s, k| {
+                            [
+                                s[0] + 0.25 * m.nodes[e.nodes[k]][0],
+                                s[1] + 0.25 * m.nodes[e.nodes[k]][1],
+                            ]
+                        });
+                        assert!((c[0] - avg[0]).abs() < 1e-15 && (c[1] - avg[1]).abs() < 1e-15);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn right_diagonal_matches_dolfin_unit_square_split() {
+        // dolfin RectangleMesh 'right': cell vertices v0 = (ix, iy), v1 = v0 + x, v2 = v0 + y,
+        // v3 = v0 + x + y; triangles {v0, v1, v3} and {v0, v2, v3} (diagonal v0–v3).
+        let m = rectangle(1.0, 1.0, 2, 2, ElementKind::Tri3, "a", steel()).unwrap();
+        let v = |ix: usize, iy: usize| iy * 3 + ix;
+        let mut expected = Vec::new();
+        for iy in 0..2 {
+            for ix in 0..2 {
+                let (v0, v1, v2, v3) = (v(ix, iy), v(ix + 1, iy), v(ix, iy + 1), v(ix + 1, iy + 1));
+                let mut t1 = vec![v0, v1, v3];
+                let mut t2 = vec![v0, v2, v3];
+                t1.sort();
+                t2.sort();
+                expected.push(t1);
+                expected.push(t2);
+            }
+        }
+        let got: Vec<Vec<usize>> = m
+            .elements
+            .iter()
+            .map(|e| {
+                let mut s = e.nodes.clone();
+                s.sort();
+                s
+            })
+            .collect();
+        assert_eq!(got, expected);
+        // Node numbering is dolfin's (row by row) shifted by −(0.5, 0.5).
+        assert_eq!(m.nodes[v(1, 0)], [0.0, -0.5]);
+        assert_eq!(m.nodes[v(2, 2)], [0.5, 0.5]);
+    }
+
+    #[test]
+    fn bad_parameters_name_the_field() {
+        let e = rectangle(0.0, 1.0, 1, 1, ElementKind::Quad4, "a", steel()).unwrap_err();
+        assert_eq!(e.info().field.as_deref(), Some("width"));
+        let e = rectangle(1.0, f64::NAN, 1, 1, ElementKind::Quad4, "a", steel()).unwrap_err();
+        assert_eq!(e.info().field.as_deref(), Some("height"));
+        let e = rectangle(1.0, 1.0, 0, 1, ElementKind::Quad4, "a", steel()).unwrap_err();
+        assert_eq!(e.info().field.as_deref(), Some("nx"));
+        let e = rectangle(1.0, 1.0, 1, 1, ElementKind::Quad4, "", steel()).unwrap_err();
+        assert_eq!(e.info().field.as_deref(), Some("material_name"));
+    }
+}
