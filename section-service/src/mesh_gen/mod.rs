@@ -13,10 +13,16 @@
 //! maps (the tube) get isoparametric curved edges.
 use crate::error::SectionError;
 
+mod box_section;
 mod lattice;
 mod rectangle;
+mod tube;
 
+pub use box_section::{
+    thin_walled_box, BoxSpec, Ply, THETA1_BOTTOM, THETA1_LEFT, THETA1_RIGHT, THETA1_TOP,
+};
 pub use rectangle::{rectangle, rectangle_with_diagonal};
+pub use tube::{tube, TubeSpec};
 
 use serde::{Deserialize, Serialize};
 

@@ -1,0 +1,345 @@
+//! Thin-walled rectangular box with a layup per wall.
+use super::lattice::{linspace, CellFill, Lattice};
+use super::{check_count, check_positive, Diagonal, ElementKind};
+use crate::error::SectionError;
+use serde::{Deserialize, Serialize};
+use shared::{Material, Mesh};
+use std::collections::BTreeMap;
+
+/// One ply of a layup.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ply {
+    /// m, through the wall.
+    pub thickness: f64,
+    /// Name of an entry of the spec's `materials`.
+    pub material: String,
+    /// VABS ply (layup) angle θ3, degrees: rotation about the ply normal y3 taking x1 toward the wall
+    /// tangent y2 (`section-analysis.md` §2.8).
+    #[serde(default)]
+    pub angle_deg: f64,
+}
+
+/// A thin-walled rectangular box: outer `width` (x2) x `height` (x3), centred at the origin, one layup per
+/// wall. Each layup lists its plies **from the outer surface inward**.
+///
+/// Layer-plane angle θ1 per wall (VABS convention, `section-analysis.md` §2.8, vabs-doc `convention.md`):
+/// top 0°, left 90°, bottom 180°, right 270°, so that the ply normal y3 points out of the box and the
+/// tangent y2 = y3 rotated by −90° about x1 (top: +x2, left: +x3, bottom: −x2, right: −x3).
+///
+/// Corners: the top and bottom walls span the full width; the left and right walls fit between them. The
+/// corner blocks therefore carry the top/bottom plies (with θ1 = 0° / 180°); they are meshed on the
+/// tensor grid of the side-wall and flange ply boundaries, so the mesh is conforming.
+///
+/// Mesh: `elements_per_ply` elements through each ply, `n_width` elements across the free span between
+/// the side walls, `n_height` along the free span between the flanges.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    pub width: f64,
+    pub height: f64,
+    pub top: Vec<Ply>,
+    pub left: Vec<Ply>,
+    pub bottom: Vec<Ply>,
+    pub right: Vec<Ply>,
+    #[serde(default = "one")]
+    pub elements_per_ply: usize,
+    pub n_width: usize,
+    pub n_height: usize,
+    #[serde(default = "quad4")]
+    pub kind: ElementKind,
+    /// Triangle split of each cell (Tri3/Tri6 only).
+    #[serde(default)]
+    pub diagonal: Diagonal,
+    pub materials: BTreeMap<String, Material>,
+}
+
+fn one() -> usize {
+    1
+}
+fn quad4() -> ElementKind {
+    ElementKind::Quad4
+}
+
+/// θ1 of each wall, degrees.
+pub const THETA1_TOP: f64 = 0.0;
+pub const THETA1_LEFT: f64 = 90.0;
+pub const THETA1_BOTTOM: f64 = 180.0;
+pub const THETA1_RIGHT: f64 = 270.0;
+
+pub(crate) fn check_layup(
+    plies: &[Ply],
+    field: &str,
+    materials: &BTreeMap<String, Material>,
+) -> Result<f64, SectionError> {
+    if plies.is_empty() {
+        return Err(SectionError::input(
+            "invalid_parameter",
+            field,
+            "a layup needs at least one ply",
+        ));
+    }
+    let mut total = 0.0;
+    for (k, p) in plies.iter().enumerate() {
+        check_positive(p.thickness, &format!("{field}[{k}].thickness"))?;
+        if !p.angle_deg.is_finite() {
+            return Err(SectionError::input(
+                "invalid_parameter",
+                format!("{field}[{k}].angle_deg"),
+                "must be finite",
+            ));
+        }
+        if !materials.contains_key(&p.material) {
+            return Err(SectionError::input(
+                "unknown_material",
+                format!("{field}[{k}].material"),
+                format!("material '{}' is not in materials", p.material),
+            ));
+        }
+        total += p.thickness;
+    }
+    Ok(total)
+}
+
+/// Breakpoints through a layup starting at `start` and moving by `sign` (±1), outer ply first;
+/// returns the breakpoints and, per interval, the ply index.
+pub(crate) fn ply_breaks(
+    plies: &[Ply],
+    start: f64,
+    sign: f64,
+    per_ply: usize,
+) -> (Vec<f64>, Vec<usize>) {
+    let mut breaks = vec![start];
+    let mut owner = Vec::new();
+    let mut at = start;
+    for (k, p) in plies.iter().enumerate() {
+        for s in 1..=per_ply {
+            breaks.push(at + sign * p.thickness * s as f64 / per_ply as f64);
+            owner.push(k);
+        }
+        at += sign * p.thickness;
+    }
+    (breaks, owner)
+}
+
+#[derive(Clone, Copy)]
+enum Band {
+    Top(usize),
+    Bottom(usize),
+    Left(usize),
+    Right(usize),
+    Free,
+}
+
+/// Mesh of a thin-walled box (see [`BoxSpec`] for conventions).
+pub fn thin_walled_box(spec: &BoxSpec) -> Result<Mesh, SectionError> {
+    check_positive(spec.width, "width")?;
+    check_positive(spec.height, "height")?;
+    check_count(spec.elements_per_ply, "elements_per_ply")?;
+    check_count(spec.n_width, "n_width")?;
+    check_count(spec.n_height, "n_height")?;
+    let t_top = check_layup(&spec.top, "top", &spec.materials)?;
+    let t_left = check_layup(&spec.left, "left", &spec.materials)?;
+    let t_bottom = check_layup(&spec.bottom, "bottom", &spec.materials)?;
+    let t_right = check_layup(&spec.right, "right", &spec.materials)?;
+    if t_left + t_right >= spec.width {
+        return Err(SectionError::input(
+            "invalid_parameter",
+            "width",
+            format!(
+                "the side walls ({t_left} + {t_right} m) leave no hollow inside width {}",
+                spec.width
+            ),
+        ));
+    }
+    if t_top + t_bottom >= spec.height {
+        return Err(SectionError::input(
+            "invalid_parameter",
+            "height",
+            format!(
+                "the flanges ({t_top} + {t_bottom} m) leave no hollow inside height {}",
+                spec.height
+            ),
+        ));
+    }
+    let (w2, h2) = (0.5 * spec.width, 0.5 * spec.height);
+    let n = spec.elements_per_ply;
+
+    // x2 breakpoints: left wall outer→inner, free span, right wall inner→outer.
+    let (left_b, left_o) = ply_breaks(&spec.left, -w2, 1.0, n);
+    let (mut right_b, mut right_o) = ply_breaks(&spec.right, w2, -1.0, n);
+    right_b.reverse();
+    right_o.reverse();
+    let free_u = linspace(-w2 + t_left, w2 - t_right, spec.n_width);
+    let mut u = left_b.clone();
+    u.extend_from_slice(&free_u[1..free_u.len() - 1]);
+    u.extend_from_slice(&right_b);
+    let mut u_band: Vec<Band> = left_o.iter().map(|&k| Band::Left(k)).collect();
+    u_band.extend(std::iter::repeat_n(Band::Free, spec.n_width));
+    u_band.extend(right_o.iter().map(|&k| Band::Right(k)));
+
+    // x3 breakpoints: bottom wall outer→inner, free span, top wall inner→outer.
+    let (bot_b, bot_o) = ply_breaks(&spec.bottom, -h2, 1.0, n);
+    let (mut top_b, mut top_o) = ply_breaks(&spec.top, h2, -1.0, n);
+    top_b.reverse();
+    top_o.reverse();
+    let free_v = linspace(-h2 + t_bottom, h2 - t_top, spec.n_height);
+    let mut v = bot_b.clone();
+    v.extend_from_slice(&free_v[1..free_v.len() - 1]);
+    v.extend_from_slice(&top_b);
+    let mut v_band: Vec<Band> = bot_o.iter().map(|&k| Band::Bottom(k)).collect();
+    v_band.extend(std::iter::repeat_n(Band::Free, spec.n_height));
+    v_band.extend(top_o.iter().map(|&k| Band::Top(k)));
+
+    let fill_of = |ply: &Ply, theta1: f64| CellFill {
+        material: ply.material.clone(),
+        theta1_deg: theta1,
+        theta3_deg: ply.angle_deg,
+    };
+    let fill = |i: usize, j: usize| -> Option<CellFill> {
+        match (v_band[j], u_band[i]) {
+            (Band::Top(k), _) => Some(fill_of(&spec.top[k], THETA1_TOP)),
+            (Band::Bottom(k), _) => Some(fill_of(&spec.bottom[k], THETA1_BOTTOM)),
+            (_, Band::Left(k)) => Some(fill_of(&spec.left[k], THETA1_LEFT)),
+            (_, Band::Right(k)) => Some(fill_of(&spec.right[k], THETA1_RIGHT)),
+            _ => None,
+        }
+    };
+    let lattice = Lattice {
+        u,
+        v,
+        periodic_u: false,
+        kind: spec.kind,
+        diagonal: spec.diagonal,
+        map: &|a, b| [a, b],
+        fill: &fill,
+    };
+    Ok(lattice.build(spec.materials.clone()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_support::*;
+    use super::*;
+
+    fn materials() -> BTreeMap<String, Material> {
+        let mut m = BTreeMap::new();
+        m.insert(
+            "alu".into(),
+            Material::Isotropic {
+                E: 70e9,
+                nu: 0.33,
+                rho: 2700.0,
+            },
+        );
+        m.insert(
+            "cfrp".into(),
+            Material::Orthotropic {
+                E1: 140e9,
+                E2: 10e9,
+                E3: 10e9,
+                G12: 5e9,
+                G13: 5e9,
+                G23: 3.5e9,
+                nu12: 0.3,
+                nu13: 0.3,
+                nu23: 0.4,
+                rho: 1600.0,
+            },
+        );
+        m
+    }
+
+    fn ply(t: f64, mat: &str, angle: f64) -> Ply {
+        Ply {
+            thickness: t,
+            material: mat.into(),
+            angle_deg: angle,
+        }
+    }
+
+    fn spec(kind: ElementKind) -> BoxSpec {
+        BoxSpec {
+            width: 0.2,
+            height: 0.1,
+            top: vec![ply(0.002, "cfrp", 15.0), ply(0.001, "alu", 0.0)],
+            left: vec![ply(0.004, "alu", 0.0)],
+            bottom: vec![ply(0.001, "cfrp", -15.0)],
+            right: vec![ply(0.002, "cfrp", 30.0), ply(0.002, "cfrp", -30.0)],
+            elements_per_ply: 2,
+            n_width: 8,
+            n_height: 5,
+            kind,
+            diagonal: Diagonal::Right,
+            materials: materials(),
+        }
+    }
+
+    #[test]
+    fn area_orientation_conformity_and_ply_areas() {
+        for kind in ElementKind::ALL {
+            let s = spec(kind);
+            let m = thin_walled_box(&s).unwrap();
+            assert_no_dangling(&m);
+            let (tt, tl, tb, tr) = (0.003, 0.004, 0.001, 0.004);
+            // Closed form: outer rectangle minus the hollow.
+            let exact = 0.2 * 0.1 - (0.2 - tl - tr) * (0.1 - tt - tb);
+            let area = assert_ccw_and_area(&m);
+            assert!((area - exact).abs() < 1e-15, "{kind}: {area} vs {exact}");
+            assert_midside_between(&m, 1e-12);
+            // Conforming: boundary = outer perimeter + hollow perimeter.
+            let perim = 2.0 * (0.2 + 0.1) + 2.0 * ((0.2 - tl - tr) + (0.1 - tt - tb));
+            assert!((boundary_length(&m) - perim).abs() < 1e-12, "{kind}");
+            // Area per (θ1, θ3, material): top outer ply (15°) spans the full width, its thickness 2 mm.
+            let area_of = |th1: f64, th3: f64, mat: &str| -> f64 {
+                m.elements
+                    .iter()
+                    .filter(|e| e.theta1_deg == th1 && e.theta3_deg == th3 && e.material == mat)
+                    .map(|e| super::super::signed_area(&m.nodes, &e.nodes))
+                    .sum()
+            };
+            assert!((area_of(0.0, 15.0, "cfrp") - 0.2 * 0.002).abs() < 1e-15);
+            assert!((area_of(180.0, -15.0, "cfrp") - 0.2 * 0.001).abs() < 1e-15);
+            let web = 0.1 - tt - tb;
+            assert!((area_of(90.0, 0.0, "alu") - web * 0.004).abs() < 1e-15);
+            assert!((area_of(270.0, 30.0, "cfrp") - web * 0.002).abs() < 1e-15);
+            assert!((area_of(270.0, -30.0, "cfrp") - web * 0.002).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn outer_ply_is_outermost_and_counts_match() {
+        let s = spec(ElementKind::Quad4);
+        let m = thin_walled_box(&s).unwrap();
+        // Top wall: 2 plies x 2 elements; outer (15°) ply's elements all above x3 = 0.05 - 0.002.
+        for e in m.elements.iter().filter(|e| e.theta3_deg == 15.0) {
+            assert!(e.nodes.iter().all(|&n| m.nodes[n][1] >= 0.048 - 1e-15));
+        }
+        // Right wall: outer ply +30° lies at x2 >= 0.1 - 0.002.
+        for e in m.elements.iter().filter(|e| e.theta3_deg == 30.0) {
+            assert!(e.nodes.iter().all(|&n| m.nodes[n][0] >= 0.098 - 1e-15));
+        }
+        // Lattice: nu = 2 + 8 + 4 cells, nv = 2 + 5 + 4 cells, minus the hollow 8 x 5.
+        assert_eq!(m.elements.len(), 14 * 11 - 8 * 5);
+    }
+
+    #[test]
+    fn bad_specs_name_the_field() {
+        let mut s = spec(ElementKind::Quad4);
+        s.left[0].material = "steel".into();
+        let e = thin_walled_box(&s).unwrap_err();
+        assert_eq!(e.info().field.as_deref(), Some("left[0].material"));
+        let mut s = spec(ElementKind::Quad4);
+        s.top[1].thickness = -1.0;
+        let e = thin_walled_box(&s).unwrap_err();
+        assert_eq!(e.info().field.as_deref(), Some("top[1].thickness"));
+        let mut s = spec(ElementKind::Quad4);
+        s.width = 0.005;
+        let e = thin_walled_box(&s).unwrap_err();
+        assert_eq!(e.info().field.as_deref(), Some("width"));
+        let mut s = spec(ElementKind::Quad4);
+        s.bottom.clear();
+        let e = thin_walled_box(&s).unwrap_err();
+        assert_eq!(e.info().field.as_deref(), Some("bottom"));
+    }
+}
