@@ -6,6 +6,7 @@
 
 pub mod analysis;
 pub mod error;
+pub mod gmsh;
 pub mod law;
 pub mod mesh_gen;
 
