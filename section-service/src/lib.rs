@@ -9,6 +9,7 @@ pub mod error;
 pub mod gmsh;
 pub mod law;
 pub mod mesh_gen;
+pub mod saint_venant;
 
 pub use analysis::{analyze, Section};
 pub use error::SectionError;

@@ -1,9 +1,131 @@
-//! `section-service analyze`.
+//! `section-service analyze MESH.json|MESH.msh`: analyse a cross-section and print its properties.
+//!
+//! Output (stdout, pretty JSON): the same body as the HTTP API's `POST /v1/sections` answer
+//! (`architecture.md` §3), `{ "section_id": "<hex>", "properties": { ... } }`, so that a script can feed
+//! either source to the same reader. `section_id` is the content hash of the canonical mesh (with its
+//! materials), the options and the solver version ([`section_id`]).
+//!
+//! Input: a Mesh JSON file (`architecture.md` §3), or a Gmsh `.msh` v4 ASCII file (chosen by the `.msh`
+//! extension) together with `--materials FILE.json` (an object of materials by name, as in the mesh
+//! JSON's `materials`) and optional `--material-map GROUP=MATERIAL[,theta1=DEG][,theta3=DEG]` entries
+//! (see [`section_service::gmsh`] for how physical groups find their material).
 use super::CliError;
+use section_service::gmsh::{self, GroupAssignment};
+use shared::api::{SectionOptions, SectionResponse};
+use shared::{Material, Mesh};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Solver version that enters the section id. Kept equal to the HTTP cache's `SOLVER_VERSION`, so that the
+/// CLI and the service print the same id for the same request.
+pub const SOLVER_VERSION: &str =
+    concat!("vamflex-section-", env!("CARGO_PKG_VERSION"), "+solver.1");
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Mesh file: Mesh JSON, or Gmsh `.msh` (v4 ASCII).
+    pub mesh: PathBuf,
+    /// Materials by name (JSON object, as the mesh JSON's `materials`); required for `.msh` input.
+    #[arg(long)]
+    pub materials: Option<PathBuf>,
+    /// Physical group (name or number) to material, `GROUP=MATERIAL[,theta1=DEG][,theta3=DEG]`
+    /// (`.msh` input; repeatable).
+    #[arg(long = "material-map", value_name = "GROUP=MATERIAL")]
+    pub material_map: Vec<String>,
+    /// Print the JSON on one line instead of indented.
+    #[arg(long)]
+    pub compact: bool,
+}
 
-pub fn run(_args: Args) -> Result<(), CliError> {
-    Err("'analyze' is not implemented yet".into())
+/// The section id printed by the CLI: `shared::hash::content_hash` of canonical mesh, options, version.
+pub fn section_id(mesh: &Mesh, options: &SectionOptions) -> Result<String, CliError> {
+    let mesh = serde_json::to_value(mesh)?;
+    let options = serde_json::to_value(options)?;
+    let version = serde_json::Value::String(SOLVER_VERSION.to_string());
+    Ok(shared::hash::content_hash(&[&mesh, &options, &version]))
+}
+
+fn read_text(path: &Path) -> Result<String, CliError> {
+    std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()).into())
+}
+
+/// Parse `GROUP=ASSIGNMENT` entries of `--material-map`.
+pub fn parse_material_map(
+    entries: &[String],
+) -> Result<BTreeMap<String, GroupAssignment>, CliError> {
+    let mut map = BTreeMap::new();
+    for e in entries {
+        let (group, value) = e.split_once('=').ok_or_else(|| {
+            format!("--material-map '{e}': expected GROUP=MATERIAL[,theta1=DEG][,theta3=DEG]")
+        })?;
+        let a: GroupAssignment = value
+            .parse()
+            .map_err(|m| format!("--material-map '{e}': {m}"))?;
+        if map.insert(group.trim().to_string(), a).is_some() {
+            return Err(format!("--material-map: group '{group}' given twice").into());
+        }
+    }
+    Ok(map)
+}
+
+/// Load a mesh from JSON or `.msh` (see the module doc). Errors are one line naming the file and,
+/// for JSON syntax/shape errors, the line and column.
+pub fn load_mesh(
+    path: &Path,
+    materials: Option<&Path>,
+    material_map: &[String],
+) -> Result<Mesh, CliError> {
+    let is_msh = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("msh"));
+    if is_msh {
+        let Some(mat_path) = materials else {
+            return Err(format!(
+                "{}: a .msh mesh needs --materials FILE.json (materials by name)",
+                path.display()
+            )
+            .into());
+        };
+        let text = read_text(mat_path)?;
+        let mats: BTreeMap<String, Material> = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: invalid materials JSON: {e}", mat_path.display()))?;
+        let map = parse_material_map(material_map)?;
+        Ok(gmsh::read_msh(path, mats, &map)?)
+    } else {
+        if !material_map.is_empty() {
+            return Err("--material-map applies to .msh meshes only".into());
+        }
+        let text = read_text(path)?;
+        let mut mesh: Mesh = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: invalid mesh JSON: {e}", path.display()))?;
+        if let Some(mat_path) = materials {
+            // Extra materials (e.g. a shared library file) join the mesh's own; the mesh's win.
+            let text = read_text(mat_path)?;
+            let mats: BTreeMap<String, Material> = serde_json::from_str(&text)
+                .map_err(|e| format!("{}: invalid materials JSON: {e}", mat_path.display()))?;
+            for (k, v) in mats {
+                mesh.materials.entry(k).or_insert(v);
+            }
+        }
+        Ok(mesh)
+    }
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let mesh = load_mesh(&args.mesh, args.materials.as_deref(), &args.material_map)?;
+    let options = SectionOptions::default();
+    let section =
+        section_service::analyze(&mesh, &options).map_err(|e| format!("{}: {e}", args.mesh.display()))?;
+    let response = SectionResponse {
+        section_id: section_id(&mesh, &options)?,
+        properties: section.properties,
+    };
+    let text = if args.compact {
+        serde_json::to_string(&response)?
+    } else {
+        serde_json::to_string_pretty(&response)?
+    };
+    println!("{text}");
+    Ok(())
 }

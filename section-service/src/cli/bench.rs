@@ -1,9 +1,309 @@
-//! `section-service bench`.
+//! `section-service bench`: time against error of the full linear analysis (issue 2, "Speed").
+//!
+//! Section: the seed's bar-1 square (`a = 0.26833 m`, `E = 555.55556e6 Pa`, `ν = −0.28`,
+//! `ρ = 44.44444 kg/m³`; seed Tables 1–2) on `n x n` elements, from the seed's 10 x 10 (100 elements) up to
+//! `--max-elements` (n doubling from 10, plus the largest n that fits). For each mesh: the median wall
+//! time of `--runs` complete `section_service::analyze` calls (validation, assembly, factorization,
+//! solves, centres, mass; mesh generation excluded), and the errors of
+//! - GJ = K6[M1][κ1] against `G·J`, J from the Saint-Venant series of the seed's eq. (18)
+//!   ([`section_service::saint_venant::rectangle_torsion_constant`]);
+//! - the shear factor k2 = K6[F2][2γ12] / (G·A) against the converged value of `section-analysis.md` §4.1
+//!   when ν is one of that table's (0, 0.2, 0.25, 0.3, 0.33), and otherwise (the seed's ν = −0.28 is not
+//!   tabulated) against a Richardson extrapolation of the three finest meshes of the doubling ladder,
+//!   printed with its observed order (that reference comes from this solver, so the finest errors it
+//!   yields are estimates, not independent measurements).
+//!
+//! Then the cost exponent: the least-squares slope of log(time) against log(elements) over the meshes with
+//! at least 1000 elements (smaller ones are dominated by fixed overheads).
+//!
+//! Release build, once: `cargo run --release -p section-service -- bench` (CPU-heavy at 10^5 elements).
 use super::CliError;
+use section_service::mesh_gen::{self, ElementKind};
+use section_service::saint_venant::rectangle_torsion_constant;
+use shared::api::SectionOptions;
+use shared::Material;
+use std::time::Instant;
+
+/// Seed bar 1 (Table 1–2 of the seed paper).
+pub const SEED_SIDE: f64 = 0.26833;
+pub const SEED_E: f64 = 555.55556e6;
+pub const SEED_NU: f64 = -0.28;
+pub const SEED_RHO: f64 = 44.44444;
+
+/// Converged energy-consistent shear factors of a square, `section-analysis.md` §4.1 (ν, k).
+const SQUARE_K_TABLE: [(f64, f64); 5] = [
+    (0.0, 0.833333),
+    (0.2, 0.830656),
+    (0.25, 0.82948),
+    (0.3, 0.828216),
+    (0.33, 0.827423),
+];
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Largest mesh, in elements.
+    #[arg(long = "max-elements", default_value_t = 100_000)]
+    pub max_elements: usize,
+    /// Runs per mesh (median reported); meshes above 20 000 elements use at most 3.
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+    /// Element type.
+    #[arg(long, default_value = "quad8")]
+    pub kind: ElementKind,
+    /// Poisson's ratio (default: the seed's −0.28).
+    #[arg(long, default_value_t = SEED_NU, allow_negative_numbers = true)]
+    pub nu: f64,
+}
 
-pub fn run(_args: Args) -> Result<(), CliError> {
-    Err("'bench' is not implemented yet".into())
+/// One row of the time-against-error table.
+#[derive(Debug, Clone)]
+pub struct Row {
+    pub n: usize,
+    pub elements: usize,
+    pub nodes: usize,
+    pub dofs: usize,
+    pub runs: usize,
+    pub median_s: f64,
+    pub gj: f64,
+    pub k2: f64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
+}
+
+/// The doubling ladder 10, 20, 40, ... plus the largest n whose mesh fits in `max_elements`.
+pub fn ladder(max_elements: usize, per_cell: usize) -> Vec<usize> {
+    let fits = |n: usize| n * n * per_cell <= max_elements;
+    let mut ns = Vec::new();
+    let mut n = 10;
+    while fits(n) {
+        ns.push(n);
+        n *= 2;
+    }
+    let mut largest = ((max_elements / per_cell) as f64).sqrt() as usize;
+    while largest > 0 && !fits(largest) {
+        largest -= 1;
+    }
+    if largest > 10 && ns.last() != Some(&largest) {
+        ns.push(largest);
+    }
+    ns
+}
+
+/// Analyse the seed square on an n x n mesh `runs` times.
+pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row, CliError> {
+    let material = Material::Isotropic {
+        E: SEED_E,
+        nu,
+        rho: SEED_RHO,
+    };
+    let mesh = mesh_gen::rectangle(SEED_SIDE, SEED_SIDE, n, n, kind, "bar", material)?;
+    let options = SectionOptions::default();
+    let mut times = Vec::with_capacity(runs);
+    let mut last = None;
+    for _ in 0..runs.max(1) {
+        let t0 = Instant::now();
+        let section = section_service::analyze(&mesh, &options)?;
+        times.push(t0.elapsed().as_secs_f64());
+        last = Some(section);
+    }
+    let p = last.expect("at least one run").properties;
+    let g = SEED_E / (2.0 * (1.0 + nu));
+    Ok(Row {
+        n,
+        elements: mesh.elements.len(),
+        nodes: mesh.nodes.len(),
+        dofs: 3 * mesh.nodes.len(),
+        runs: times.len(),
+        median_s: median(times),
+        gj: p.timoshenko_stiffness[3][3],
+        k2: p.timoshenko_stiffness[1][1] / (g * p.area),
+    })
+}
+
+/// Richardson extrapolation of three values on meshes refined by 2: (limit, observed order).
+pub fn richardson(coarse: f64, mid: f64, fine: f64) -> Option<(f64, f64)> {
+    let ratio = (coarse - mid) / (mid - fine);
+    if !(ratio.is_finite() && ratio > 1.0) {
+        return None;
+    }
+    let p = ratio.log2();
+    Some((fine + (fine - mid) / (2f64.powf(p) - 1.0), p))
+}
+
+/// Least-squares slope of log(y) against log(x).
+pub fn log_slope(points: &[(f64, f64)]) -> Option<f64> {
+    if points.len() < 2 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let (lx, ly): (Vec<f64>, Vec<f64>) = points.iter().map(|&(x, y)| (x.ln(), y.ln())).unzip();
+    let mx = lx.iter().sum::<f64>() / n;
+    let my = ly.iter().sum::<f64>() / n;
+    let sxx: f64 = lx.iter().map(|x| (x - mx).powi(2)).sum();
+    let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    if !(args.nu > -1.0 && args.nu < 0.5) {
+        return Err(format!("--nu {} outside (-1, 0.5)", args.nu).into());
+    }
+    if args.runs == 0 {
+        return Err("--runs must be at least 1".into());
+    }
+    let per_cell = if args.kind.is_triangle() { 2 } else { 1 };
+    let ns = ladder(args.max_elements, per_cell);
+    if ns.is_empty() {
+        return Err(format!(
+            "--max-elements {} is below the seed mesh (100 cells)",
+            args.max_elements
+        )
+        .into());
+    }
+    let g = SEED_E / (2.0 * (1.0 + args.nu));
+    let gj_ref = g * rectangle_torsion_constant(SEED_SIDE, SEED_SIDE);
+    let mut rows = Vec::new();
+    for &n in &ns {
+        let runs = if n * n * per_cell > 20_000 {
+            args.runs.min(3)
+        } else {
+            args.runs
+        };
+        let row = measure(n, args.kind, args.nu, runs)?;
+        eprintln!(
+            "  {} x {} {}: {:.3} ms (median of {})",
+            n,
+            n,
+            args.kind,
+            row.median_s * 1e3,
+            row.runs
+        );
+        rows.push(row);
+    }
+
+    let table_k = SQUARE_K_TABLE
+        .iter()
+        .find(|(nu, _)| (nu - args.nu).abs() < 1e-12)
+        .map(|&(_, k)| k);
+    // Richardson on the last three meshes of the doubling ladder (n, 2n, 4n).
+    let doubling: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.n % 10 == 0 && (r.n / 10).is_power_of_two())
+        .collect();
+    let richardson_k = (doubling.len() >= 3)
+        .then(|| {
+            let l = doubling.len();
+            richardson(doubling[l - 3].k2, doubling[l - 2].k2, doubling[l - 1].k2)
+        })
+        .flatten();
+    let (k_ref, k_source) = match (table_k, richardson_k) {
+        (Some(k), _) => (
+            Some(k),
+            format!(
+                "converged value {k} of section-analysis.md §4.1 (square, ν = {})",
+                args.nu
+            ),
+        ),
+        (None, Some((k, p))) => {
+            let l = doubling.len();
+            (
+                Some(k),
+                format!(
+                    "Richardson extrapolation {k:.7} of the {0}x{0}, {1}x{1}, {2}x{2} meshes \
+                     (observed order {p:.2}; from this solver, not independent)",
+                    doubling[l - 3].n,
+                    doubling[l - 2].n,
+                    doubling[l - 1].n
+                ),
+            )
+        }
+        (None, None) => (
+            None,
+            "no reference (needs three doubling meshes)".to_string(),
+        ),
+    };
+
+    println!(
+        "Linear section analysis, seed square a = {SEED_SIDE} m, E = {SEED_E:e} Pa, nu = {}, {} elements",
+        args.nu, args.kind
+    );
+    println!(
+        "GJ reference: G*J = {gj_ref:.6e} N m^2 (Saint-Venant series, seed eq. (18)); k2 reference: {k_source}"
+    );
+    println!();
+    println!("| mesh | elements | nodes | dofs | runs | median time (ms) | GJ (N m²) | GJ rel. error | k2 | k2 rel. error |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in &rows {
+        let gj_err = (r.gj - gj_ref) / gj_ref;
+        let k_err = k_ref.map_or("n/a".to_string(), |k| format!("{:+.2e}", (r.k2 - k) / k));
+        println!(
+            "| {0}x{0} | {1} | {2} | {3} | {4} | {5:.3} | {6:.6e} | {7:+.2e} | {8:.7} | {9} |",
+            r.n,
+            r.elements,
+            r.nodes,
+            r.dofs,
+            r.runs,
+            r.median_s * 1e3,
+            r.gj,
+            gj_err,
+            r.k2,
+            k_err
+        );
+    }
+    let big: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.elements >= 1000)
+        .map(|r| (r.elements as f64, r.median_s))
+        .collect();
+    let all: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (r.elements as f64, r.median_s))
+        .collect();
+    println!();
+    match log_slope(&big) {
+        Some(s) => println!(
+            "cost exponent (slope of log time vs log elements, meshes >= 1000 elements): {s:.3}"
+        ),
+        None => println!("cost exponent: needs two meshes with >= 1000 elements"),
+    }
+    if let Some(s) = log_slope(&all) {
+        println!("cost exponent over all meshes: {s:.3}");
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ladder_and_fits() {
+        assert_eq!(
+            ladder(100_000, 1),
+            vec![10, 20, 40, 80, 160, 316],
+            "316² = 99856 ≤ 1e5 < 317²"
+        );
+        assert_eq!(ladder(100, 1), vec![10]);
+        assert_eq!(ladder(99, 1), Vec::<usize>::new());
+        assert_eq!(ladder(800, 2), vec![10, 20]);
+        // Exact power law y = 3 x^1.2: slope 1.2 (closed form).
+        let pts: Vec<(f64, f64)> = [10.0f64, 100.0, 1e4]
+            .iter()
+            .map(|&x| (x, 3.0 * x.powf(1.2)))
+            .collect();
+        assert!((log_slope(&pts).unwrap() - 1.2).abs() < 1e-12);
+        // Richardson of y = 1 + h²: h = 1, 1/2, 1/4 -> limit 1, order 2 (closed form).
+        let (lim, p) = richardson(2.0, 1.25, 1.0625).unwrap();
+        assert!((lim - 1.0).abs() < 1e-14 && (p - 2.0).abs() < 1e-12);
+        assert!(richardson(1.0, 1.0, 1.0).is_none());
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
+    }
 }
