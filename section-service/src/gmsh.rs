@@ -70,6 +70,11 @@ fn err_at(line: usize, msg: impl Into<String>) -> SectionError {
     SectionError::input("malformed_msh", format!("line {line}"), msg)
 }
 
+/// A well-formed file whose element cannot be given a material.
+fn err_material(line: usize, msg: impl Into<String>) -> SectionError {
+    SectionError::input("unknown_material", format!("line {line}"), msg)
+}
+
 /// The file as numbered lines (1-based), blank lines skipped.
 struct Lines<'a> {
     lines: Vec<(usize, &'a str)>,
@@ -351,7 +356,7 @@ pub fn parse_msh(
             match &only_material {
                 Some(m) => GroupAssignment::material(m.clone()),
                 None => {
-                    return Err(err_at(
+                    return Err(err_material(
                         e.line,
                         format!(
                             "element {} lies in surface {}, which is in no physical group, and \
@@ -369,7 +374,7 @@ pub fn parse_msh(
                     let label = physical_names
                         .get(&(2, g))
                         .map_or(format!("{g}"), |nm| format!("'{nm}' ({g})"));
-                    return Err(err_at(
+                    return Err(err_material(
                         e.line,
                         format!(
                             "element {}: physical group {label} has no material (map it with \
@@ -381,7 +386,7 @@ pub fn parse_msh(
             }
         };
         if !materials.contains_key(&assignment.material) {
-            return Err(err_at(
+            return Err(err_material(
                 e.line,
                 format!(
                     "element {}: material '{}' is not among the given materials",

@@ -115,8 +115,8 @@ pub fn load_mesh(
 pub fn run(args: Args) -> Result<(), CliError> {
     let mesh = load_mesh(&args.mesh, args.materials.as_deref(), &args.material_map)?;
     let options = SectionOptions::default();
-    let section =
-        section_service::analyze(&mesh, &options).map_err(|e| format!("{}: {e}", args.mesh.display()))?;
+    let section = section_service::analyze(&mesh, &options)
+        .map_err(|e| format!("{}: {e}", args.mesh.display()))?;
     let response = SectionResponse {
         section_id: section_id(&mesh, &options)?,
         properties: section.properties,

@@ -285,7 +285,9 @@ pub(crate) mod test_support {
     /// directions, with the same mid-side node. Returns the total length of the boundary edges
     /// (chord lengths), which the tests compare with the perimeter.
     pub fn boundary_length(mesh: &Mesh) -> f64 {
-        let mut edges: HashMap<(usize, usize), Vec<(usize, bool, Option<usize>)>> = HashMap::new();
+        // Edge (sorted corner pair) -> users (element, traversed low-to-high, mid-side node).
+        type Users = Vec<(usize, bool, Option<usize>)>;
+        let mut edges: HashMap<(usize, usize), Users> = HashMap::new();
         for (e, el) in mesh.elements.iter().enumerate() {
             let n = el.nodes.len();
             let c = if n == 3 || n == 6 { 3 } else { 4 };

@@ -1,0 +1,59 @@
+//! Criterion bench of the full linear section analysis (issue 2, "Speed"): the seed's bar-1 square
+//! (a = 0.26833 m, E = 555.55556e6 Pa, ν = −0.28, ρ = 44.44444 kg/m³) on n x n eight-node elements, from
+//! the seed's 10 x 10 mesh upward. Besides criterion's timing, each mesh's GJ error against the
+//! Saint-Venant series (seed eq. (18)) is printed once, so the time sits beside the error it buys.
+//! The full time-against-error table up to 10^5 elements (with the shear factor and the cost exponent) is
+//! `section-service bench`; this bench stays below 10^4 elements to keep `cargo bench` short.
+//!
+//! Run: `cargo bench -p section-service --bench section_linear`.
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use section_service::mesh_gen::{self, ElementKind};
+use section_service::saint_venant::rectangle_torsion_constant;
+use shared::api::SectionOptions;
+use shared::Material;
+use std::hint::black_box;
+
+const A: f64 = 0.26833;
+const E: f64 = 555.55556e6;
+const NU: f64 = -0.28;
+const RHO: f64 = 44.44444;
+
+fn linear_analysis(c: &mut Criterion) {
+    let g = E / (2.0 * (1.0 + NU));
+    let gj_ref = g * rectangle_torsion_constant(A, A);
+    let options = SectionOptions::default();
+    let mut group = c.benchmark_group("linear_analysis_seed_square_q8");
+    group.sample_size(20);
+    for n in [10usize, 20, 40, 80] {
+        let material = Material::Isotropic {
+            E,
+            nu: NU,
+            rho: RHO,
+        };
+        let mesh = mesh_gen::rectangle(A, A, n, n, ElementKind::Quad8, "bar", material)
+            .expect("valid rectangle");
+        match section_service::analyze(&mesh, &options) {
+            Ok(s) => {
+                let gj = s.properties.timoshenko_stiffness[3][3];
+                eprintln!(
+                    "{n}x{n} Q8 ({} elements): GJ = {gj:.6e}, rel. error vs Saint-Venant {:+.2e}",
+                    mesh.elements.len(),
+                    (gj - gj_ref) / gj_ref
+                );
+            }
+            Err(e) => {
+                eprintln!("{n}x{n} Q8: analysis failed: {e}; nothing to time");
+                continue;
+            }
+        }
+        group.bench_with_input(
+            BenchmarkId::from_parameter(mesh.elements.len()),
+            &mesh,
+            |b, m| b.iter(|| section_service::analyze(black_box(m), &options).expect("analysis")),
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, linear_analysis);
+criterion_main!(benches);

@@ -1,0 +1,256 @@
+//! `section-service analyze ...` end to end on the built binary.
+use section_service::mesh_gen::{self, ElementKind};
+use shared::api::SectionResponse;
+use shared::Material;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_section-service"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("cli_analyze_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Exit code 2 and exactly one line on stderr starting with the program name; returns the line.
+fn one_line_failure(out: &Output) -> String {
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "stdout: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let err = String::from_utf8(out.stderr.clone()).unwrap();
+    assert_eq!(err.lines().count(), 1, "stderr: {err}");
+    assert!(err.starts_with("section-service: "), "{err}");
+    err
+}
+
+const MATERIALS: &str =
+    r#"{ "steel": { "kind": "isotropic", "E": 2.0e11, "nu": 0.3, "rho": 7800 } }"#;
+
+/// 2 x 1 m rectangle as two unit quad4 in a Gmsh 4.1 file, physical surface "plate".
+const PLATE_MSH: &str = "$MeshFormat
+4.1 0 8
+$EndMeshFormat
+$PhysicalNames
+1
+2 1 \"plate\"
+$EndPhysicalNames
+$Entities
+0 0 1 0
+1 -1 -0.5 0 1 0.5 0 1 1 0
+$EndEntities
+$Nodes
+1 6 1 6
+2 1 0 6
+1
+2
+3
+4
+5
+6
+-1 -0.5 0
+0 -0.5 0
+1 -0.5 0
+-1 0.5 0
+0 0.5 0
+1 0.5 0
+$EndNodes
+$Elements
+1 2 1 2
+2 1 3 2
+1 1 2 5 4
+2 2 3 6 5
+$EndElements
+";
+
+#[test]
+fn unreadable_and_malformed_inputs_exit_2_with_one_line() {
+    let err = one_line_failure(
+        &bin()
+            .args(["analyze", "/nonexistent/mesh.json"])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        err.contains("/nonexistent/mesh.json") && err.contains("cannot read"),
+        "{err}"
+    );
+
+    let bad = tmp("bad.json");
+    std::fs::write(
+        &bad,
+        "{\n  \"nodes\": [[0, 0], [1, 0]],\n  \"elements\": [ {\"nodes\": [0, 1,, 2]} ]\n}",
+    )
+    .unwrap();
+    let err = one_line_failure(&bin().arg("analyze").arg(&bad).output().unwrap());
+    assert!(err.contains("line 3 column"), "{err}");
+
+    // Wrong shape: unknown field (the wire types deny unknown fields).
+    std::fs::write(
+        &bad,
+        r#"{"nodes": [], "elements": [], "materials": {}, "extra": 1}"#,
+    )
+    .unwrap();
+    let err = one_line_failure(&bin().arg("analyze").arg(&bad).output().unwrap());
+    assert!(err.contains("extra"), "{err}");
+
+    // .msh needs --materials.
+    let msh = tmp("plate.msh");
+    std::fs::write(&msh, PLATE_MSH).unwrap();
+    let err = one_line_failure(&bin().arg("analyze").arg(&msh).output().unwrap());
+    assert!(err.contains("--materials"), "{err}");
+
+    // The physical group has no material: the error names file and line of the first element.
+    let mats = tmp("materials.json");
+    std::fs::write(&mats, MATERIALS).unwrap();
+    let err = one_line_failure(
+        &bin()
+            .arg("analyze")
+            .arg(&msh)
+            .arg("--materials")
+            .arg(&mats)
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("plate.msh:31"), "{err}");
+    assert!(err.contains("'plate'"), "{err}");
+
+    // Truncated .msh: the line of the end of file is named.
+    let truncated = tmp("truncated.msh");
+    std::fs::write(
+        &truncated,
+        &PLATE_MSH[..PLATE_MSH.find("$EndNodes").unwrap()],
+    )
+    .unwrap();
+    let err = one_line_failure(
+        &bin()
+            .arg("analyze")
+            .arg(&truncated)
+            .arg("--materials")
+            .arg(&mats)
+            .args(["--material-map", "plate=steel"])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        err.contains("truncated.msh:26") && err.contains("$EndNodes"),
+        "{err}"
+    );
+
+    let err = one_line_failure(
+        &bin()
+            .arg("analyze")
+            .arg(&msh)
+            .arg("--materials")
+            .arg(&mats)
+            .args(["--material-map", "plate"])
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("GROUP=MATERIAL"), "{err}");
+}
+
+fn analyze_ok(args: &[&std::ffi::OsStr]) -> SectionResponse {
+    let out = bin().arg("analyze").args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+#[ignore = "needs the linear analysis of branch sec-linear"]
+fn seed_square_properties_and_section_id() {
+    // Seed bar 1: a = 0.26833 m, E = 555.55556e6 Pa, nu = -0.28, rho = 44.44444 kg/m³, 10 x 10 Q8.
+    let (a, e, rho) = (0.26833, 555.55556e6, 44.44444);
+    let mesh = mesh_gen::rectangle(
+        a,
+        a,
+        10,
+        10,
+        ElementKind::Quad8,
+        "bar",
+        Material::Isotropic {
+            E: e,
+            nu: -0.28,
+            rho,
+        },
+    )
+    .unwrap();
+    let path = tmp("seed.json");
+    std::fs::write(&path, serde_json::to_string(&mesh).unwrap()).unwrap();
+    let r = analyze_ok(&[path.as_os_str()]);
+    let p = &r.properties;
+    let rel = |x: f64, y: f64| ((x - y) / y).abs();
+    // Closed forms E·A, E·a⁴/12, ρ·A (issue 2: 1e-9 relative).
+    assert!(rel(p.area, a * a) < 1e-9);
+    assert!(rel(p.timoshenko_stiffness[0][0], e * a * a) < 1e-9);
+    assert!(rel(p.classical_stiffness[2][2], e * a.powi(4) / 12.0) < 1e-9);
+    assert!(rel(p.classical_stiffness[3][3], e * a.powi(4) / 12.0) < 1e-9);
+    assert!(rel(p.mass_per_length, rho * a * a) < 1e-9);
+    assert_eq!(p.mesh_stats.elements, 100);
+    // section_id: SHA-256 hex of canonical mesh, options and solver version (64 hex digits), stable.
+    assert_eq!(r.section_id.len(), 64);
+    assert!(r.section_id.chars().all(|c| c.is_ascii_hexdigit()));
+    let again = analyze_ok(&[path.as_os_str(), "--compact".as_ref()]);
+    assert_eq!(again.section_id, r.section_id);
+}
+
+#[test]
+#[ignore = "needs the linear analysis of branch sec-linear"]
+fn msh_input_equals_the_generated_json_mesh() {
+    // The same 2 x 1 plate of two quad4 from the generator (JSON) and from the .msh file.
+    let mesh = mesh_gen::rectangle(
+        2.0,
+        1.0,
+        2,
+        1,
+        ElementKind::Quad4,
+        "steel",
+        Material::Isotropic {
+            E: 2.0e11,
+            nu: 0.3,
+            rho: 7800.0,
+        },
+    )
+    .unwrap();
+    let json = tmp("plate.json");
+    std::fs::write(&json, serde_json::to_string(&mesh).unwrap()).unwrap();
+    let msh = tmp("plate2.msh");
+    std::fs::write(&msh, PLATE_MSH).unwrap();
+    let mats = tmp("materials2.json");
+    std::fs::write(&mats, MATERIALS).unwrap();
+    let a = analyze_ok(&[json.as_os_str()]);
+    let b = analyze_ok(&[
+        msh.as_os_str(),
+        "--materials".as_ref(),
+        mats.as_os_str(),
+        "--material-map".as_ref(),
+        "plate=steel".as_ref(),
+    ]);
+    // Same nodes in the same order (tags 1..6 = the generator's row-by-row order): identical meshes,
+    // hence the same id and the same numbers.
+    assert_eq!(a.section_id, b.section_id);
+    assert_eq!(a.properties, b.properties);
+}
+
+#[test]
+#[ignore = "needs the mesh validation of branch sec-linear"]
+fn invalid_mesh_names_the_field() {
+    let bad = tmp("unknown_material.json");
+    std::fs::write(
+        &bad,
+        r#"{"nodes": [[0,0],[1,0],[0,1]], "elements": [{"nodes": [0,1,2], "material": "wood"}],
+            "materials": {"steel": {"kind": "isotropic", "E": 2e11, "nu": 0.3, "rho": 7800}}}"#,
+    )
+    .unwrap();
+    let err = one_line_failure(&bin().arg("analyze").arg(&bad).output().unwrap());
+    assert!(err.contains("elements[0].material"), "{err}");
+}

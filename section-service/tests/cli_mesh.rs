@@ -1,0 +1,249 @@
+//! `section-service mesh ...` end to end on the built binary.
+use section_service::mesh_gen::signed_area;
+use shared::Mesh;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_section-service"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("cli_mesh_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Exit code 2 and exactly one line on stderr starting with the program name; returns the line.
+fn one_line_failure(out: &Output) -> String {
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "stdout: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let err = String::from_utf8(out.stderr.clone()).unwrap();
+    assert_eq!(err.lines().count(), 1, "stderr: {err}");
+    assert!(err.starts_with("section-service: "), "{err}");
+    err
+}
+
+fn area(mesh: &Mesh) -> f64 {
+    mesh.elements
+        .iter()
+        .map(|e| signed_area(&mesh.nodes, &e.nodes))
+        .sum()
+}
+
+#[test]
+fn rectangle_to_file_and_stdout() {
+    let out_path = tmp("rect.json");
+    let out = bin()
+        .args([
+            "mesh",
+            "rectangle",
+            "--width",
+            "0.3",
+            "--height",
+            "0.2",
+            "--nx",
+            "6",
+            "--ny",
+            "4",
+        ])
+        .args([
+            "--kind",
+            "quad9",
+            "--E",
+            "2e11",
+            "--nu",
+            "0.3",
+            "--rho",
+            "7800",
+            "--material",
+            "steel",
+        ])
+        .arg("--out")
+        .arg(&out_path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mesh: Mesh = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
+    // Q9 lattice: (2·6+1)(2·4+1) nodes, 24 elements; area 0.3·0.2 (closed form).
+    assert_eq!(mesh.nodes.len(), 13 * 9);
+    assert_eq!(mesh.elements.len(), 24);
+    assert!((area(&mesh) - 0.06).abs() < 1e-15);
+    assert!(mesh.materials.contains_key("steel"));
+
+    let out = bin()
+        .args([
+            "mesh",
+            "rectangle",
+            "--width",
+            "1",
+            "--height",
+            "1",
+            "--nx",
+            "2",
+            "--ny",
+            "2",
+        ])
+        .args([
+            "--kind",
+            "tri3",
+            "--diagonal",
+            "left",
+            "--E",
+            "1",
+            "--nu",
+            "0",
+            "--rho",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let mesh: Mesh = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(mesh.elements.len(), 8);
+    assert!((area(&mesh) - 1.0).abs() < 1e-15);
+}
+
+#[test]
+fn box_and_tube_from_flags_and_specs() {
+    // Uniform isotropic box from flags: area = outer − hollow (closed form).
+    let out = bin()
+        .args([
+            "mesh",
+            "box",
+            "--width",
+            "0.2",
+            "--height",
+            "0.1",
+            "--thickness",
+            "0.005",
+        ])
+        .args([
+            "--E", "70e9", "--nu", "0.33", "--rho", "2700", "--kind", "quad4",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mesh: Mesh = serde_json::from_slice(&out.stdout).unwrap();
+    let exact = 0.2 * 0.1 - 0.19 * 0.09;
+    assert!((area(&mesh) - exact).abs() < 1e-15);
+
+    // Layered tube from a spec file: quad8 arcs, relative area error −α⁴/30 (α = π/n_theta) within 1 %.
+    let spec = r#"{ "outer_radius": 0.1, "n_theta": 48, "elements_per_ply": 1, "kind": "quad8",
+        "plies": [ { "thickness": 0.002, "material": "cfrp", "angle_deg": 30 },
+                   { "thickness": 0.002, "material": "cfrp", "angle_deg": -30 } ],
+        "materials": { "cfrp": { "kind": "orthotropic", "E1": 140e9, "E2": 10e9, "E3": 10e9,
+            "G12": 5e9, "G13": 5e9, "G23": 3.5e9, "nu12": 0.3, "nu13": 0.3, "nu23": 0.4, "rho": 1600 } } }"#;
+    let spec_path = tmp("tube.json");
+    std::fs::write(&spec_path, spec).unwrap();
+    let out_path = tmp("tube_mesh.json");
+    let out = bin()
+        .args(["mesh", "tube", "--spec"])
+        .arg(&spec_path)
+        .arg("--out")
+        .arg(&out_path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mesh: Mesh = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
+    let pi = std::f64::consts::PI;
+    let exact = pi * (0.1f64.powi(2) - 0.096f64.powi(2));
+    let alpha = pi / 48.0;
+    let rel = (area(&mesh) - exact) / exact;
+    assert!(
+        (rel + alpha.powi(4) / 30.0).abs() < 0.01 * alpha.powi(4) / 30.0,
+        "{rel:e}"
+    );
+    assert_eq!(
+        mesh.elements
+            .iter()
+            .filter(|e| e.theta3_deg == 30.0)
+            .count(),
+        48
+    );
+}
+
+#[test]
+fn bad_input_exits_2_with_one_line() {
+    let err = one_line_failure(
+        &bin()
+            .args([
+                "mesh",
+                "rectangle",
+                "--width=-1",
+                "--height",
+                "1",
+                "--nx",
+                "2",
+                "--ny",
+                "2",
+            ])
+            .args(["--E", "1", "--nu", "0.3", "--rho", "1"])
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("width"), "{err}");
+    let err = one_line_failure(
+        &bin()
+            .args([
+                "mesh",
+                "rectangle",
+                "--width",
+                "1",
+                "--height",
+                "1",
+                "--nx",
+                "2",
+                "--ny",
+                "2",
+            ])
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("--E"), "{err}");
+    let spec_path = tmp("bad_box.json");
+    std::fs::write(&spec_path, "{\n  \"width\": 0.2,\n  \"height\": oops\n}").unwrap();
+    let err = one_line_failure(
+        &bin()
+            .args(["mesh", "box", "--spec"])
+            .arg(&spec_path)
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("line 3 column"), "{err}");
+    let err = one_line_failure(
+        &bin()
+            .args(["mesh", "tube", "--spec", "/nonexistent/tube.json"])
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("/nonexistent/tube.json"), "{err}");
+    // A layup naming an unknown material names the field.
+    let spec = r#"{ "outer_radius": 0.1, "n_theta": 8, "plies": [ { "thickness": 0.01, "material": "wood" } ],
+        "materials": { "steel": { "kind": "isotropic", "E": 2e11, "nu": 0.3, "rho": 7800 } } }"#;
+    std::fs::write(&spec_path, spec).unwrap();
+    let err = one_line_failure(
+        &bin()
+            .args(["mesh", "tube", "--spec"])
+            .arg(&spec_path)
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("plies[0].material"), "{err}");
+}
