@@ -5,7 +5,9 @@
 //! factorization -> Giavotto 6x6 / classical 4x4 / centres / mass / warping (`Section`) -> laws.
 
 pub mod analysis;
+pub mod cache;
 pub mod error;
+pub mod http;
 pub mod law;
 
 pub use analysis::{analyze, Section};

@@ -10,6 +10,7 @@
 //! - 3-D strain/stress Voigt order `[11, 22, 33, 23, 13, 12]`, engineering shear strains.
 
 pub mod api;
+pub mod api_extra;
 pub mod error;
 pub mod hash;
 pub mod law;

@@ -1,9 +1,109 @@
-//! `section-service serve`.
+//! `section-service serve --addr 127.0.0.1:8720 --cache-dir DIR [--token-file F]`: run the HTTP service
+//! (architecture.md §3) until SIGINT or SIGTERM, then flush the cache and exit 0.
 use super::CliError;
+use section_service::http::{self, auth, Config};
+use std::path::PathBuf;
+use std::time::Duration;
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Address to listen on. Without a token file, keep it on loopback.
+    #[arg(long, default_value = "127.0.0.1:8720")]
+    addr: String,
+    /// Directory of the persistent cache (sled database; created if absent).
+    #[arg(long, default_value = ".vamflex-cache")]
+    cache_dir: PathBuf,
+    /// File of accepted bearer tokens, one per line; without it the service is open.
+    #[arg(long)]
+    token_file: Option<PathBuf>,
+    /// Largest request body, MiB.
+    #[arg(long, default_value_t = 256)]
+    max_body_mib: usize,
+    /// Largest number of strain states per /stiffness request.
+    #[arg(long, default_value_t = 1_000_000)]
+    max_batch: usize,
+    /// Largest mesh (nodes, and elements).
+    #[arg(long, default_value_t = 1_000_000)]
+    max_mesh: usize,
+    /// Time limit of one request, seconds.
+    #[arg(long, default_value_t = 600)]
+    timeout_s: u64,
+    /// Bound of the strain-state cache, MiB (least recently used states are evicted).
+    #[arg(long, default_value_t = 1024)]
+    strain_cache_mib: u64,
+    /// Models whose strain states are cached (comma separated: linear, trapeze, exact).
+    #[arg(long, default_value = "exact", value_delimiter = ',')]
+    strain_cache_models: Vec<String>,
+    /// Analysed sections kept in memory for the law routes.
+    #[arg(long, default_value_t = 32)]
+    memory_sections: usize,
+    /// Worker threads of the async runtime (default: the number of cores).
+    #[arg(long)]
+    workers: Option<usize>,
+}
 
-pub fn run(_args: Args) -> Result<(), CliError> {
-    Err("'serve' is not implemented yet".into())
+pub fn run(args: Args) -> Result<(), CliError> {
+    let mut config = Config::new(&args.cache_dir);
+    if let Some(f) = &args.token_file {
+        config.tokens = Some(auth::load_tokens(f)?);
+    }
+    config.limits.max_body_bytes = args.max_body_mib << 20;
+    config.limits.max_batch = args.max_batch;
+    config.limits.max_mesh_nodes = args.max_mesh;
+    config.limits.max_mesh_elements = args.max_mesh;
+    config.limits.request_timeout = Duration::from_secs(args.timeout_s);
+    config.cache.max_strain_bytes = args.strain_cache_mib << 20;
+    config.memory_sections = args.memory_sections;
+    config.strain_cache_models = args
+        .strain_cache_models
+        .iter()
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            serde_json::from_value(serde_json::Value::String(s.clone())).map_err(|_| {
+                format!("--strain-cache-models: unknown model '{s}' (linear, trapeze, exact)")
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut rt = tokio::runtime::Builder::new_multi_thread();
+    rt.enable_all();
+    if let Some(w) = args.workers {
+        rt.worker_threads(w.max(1));
+    }
+    let rt = rt.build()?;
+    rt.block_on(async move {
+        let listener = tokio::net::TcpListener::bind(&args.addr)
+            .await
+            .map_err(|e| format!("cannot listen on {}: {e}", args.addr))?;
+        let local = listener.local_addr()?;
+        eprintln!(
+            "section-service: listening on http://{local} (cache {}, {})",
+            args.cache_dir.display(),
+            if config.tokens.is_some() {
+                "bearer tokens required"
+            } else {
+                "open"
+            }
+        );
+        http::serve(listener, config, shutdown_signal()).await?;
+        eprintln!("section-service: stopped, cache flushed");
+        Ok::<(), CliError>(())
+    })
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! { _ = ctrl_c => {}, _ = term => {} }
 }

@@ -1,0 +1,584 @@
+//! The persistent, content-addressed result cache of the section service (issue 4, architecture.md §3, §5).
+//!
+//! One sled database holds
+//! - `requests`: section id → the canonical `SectionRequest` (mesh + options), so that a section can be
+//!   re-analysed from the cache alone (the in-memory `Section` objects are not serialized);
+//! - `sections`: section id → the JSON answer `{ "section_id", "properties" }` served by the API;
+//! - `strains`: strain-state key → one `StiffnessResult` in binary form, with the LRU bookkeeping trees
+//!   `strain_atime` (key → last-access tick) and `strain_lru` (tick ‖ key → ()).
+//!
+//! Keys. A section id is the lower-case hex SHA-256 of the canonical JSON of the mesh (which carries its
+//! materials), of the options and of [`SOLVER_VERSION`] (`shared::hash::content_hash`), so a new solver never
+//! serves an old entry. A strain-state key is `section id ‖ model ‖ output mask ‖ the 6 strains' IEEE-754 bits`
+//! (big-endian): `0.0` and `-0.0` are different keys, and no rounding ever maps two states to one answer.
+//!
+//! Integrity. Every value is stored as `MAGIC ‖ crc32(payload) ‖ payload`. A value whose magic or checksum
+//! does not match is counted in [`Cache::corrupt_entries`], removed, and reported as a miss, so the caller
+//! recomputes it: a corrupt entry is never served. Crash safety comes from sled (log-structured, checksummed
+//! segments); writes that an answer depends on (a new section) are flushed before the answer is sent.
+//!
+//! Size. Section entries are few and small and are kept for ever; strain-state entries are bounded by
+//! [`CacheConfig::max_strain_bytes`] (keys + values) and the least recently used ones are evicted first.
+use shared::api::{SectionOptions, SectionRequest, StiffnessResult};
+use shared::{LawModel, LawOutput, Vec6};
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+
+/// Version of the numerics behind every cached value. Part of every section id: bump it whenever a change of
+/// the solver can change any served number, and old entries become unreachable (and are never served).
+pub const SOLVER_VERSION: &str =
+    concat!("vamflex-section-", env!("CARGO_PKG_VERSION"), "+solver.1");
+
+const MAGIC: &[u8; 4] = b"VFC1";
+const HEADER: usize = 8;
+const TREE_REQUESTS: &str = "requests";
+const TREE_SECTIONS: &str = "sections";
+const TREE_STRAINS: &str = "strains";
+const TREE_STRAIN_ATIME: &str = "strain_atime";
+const TREE_STRAIN_LRU: &str = "strain_lru";
+
+/// Names of the sled trees, for tools and tests that inspect the database directly.
+pub mod trees {
+    pub const REQUESTS: &str = super::TREE_REQUESTS;
+    pub const SECTIONS: &str = super::TREE_SECTIONS;
+    pub const STRAINS: &str = super::TREE_STRAINS;
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum CacheError {
+    #[error("cache database: {0}")]
+    Sled(#[from] sled::Error),
+    #[error("cache encoding: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+#[derive(Debug, Clone)]
+pub struct CacheConfig {
+    /// Upper bound of the strain-state entries (keys + values, bytes); beyond it the least recently used are
+    /// evicted down to 90 % of the bound.
+    pub max_strain_bytes: u64,
+}
+
+impl Default for CacheConfig {
+    fn default() -> Self {
+        Self {
+            max_strain_bytes: 1 << 30,
+        }
+    }
+}
+
+/// The section id of a request: content hash of canonical mesh (with materials), options and solver version.
+pub fn section_id(mesh: &shared::Mesh, options: &SectionOptions) -> Result<String, CacheError> {
+    let mesh = serde_json::to_value(mesh)?;
+    let options = serde_json::to_value(options)?;
+    let version = serde_json::Value::String(SOLVER_VERSION.to_string());
+    Ok(shared::hash::content_hash(&[&mesh, &options, &version]))
+}
+
+/// Bit mask of requested outputs (forces 1, tangent 2, secant 4): part of a strain-state key.
+pub fn output_mask(outputs: &[LawOutput]) -> u8 {
+    outputs.iter().fold(0u8, |m, o| {
+        m | match o {
+            LawOutput::Forces => 1,
+            LawOutput::Tangent => 2,
+            LawOutput::Secant => 4,
+        }
+    })
+}
+
+fn model_byte(model: LawModel) -> u8 {
+    match model {
+        LawModel::Linear => 0,
+        LawModel::Trapeze => 1,
+        LawModel::Exact => 2,
+    }
+}
+
+/// `section id ‖ model ‖ output mask ‖ bits of e[0..6]` (big-endian).
+pub fn strain_key(section_id: &str, model: LawModel, mask: u8, e: &Vec6) -> Vec<u8> {
+    let mut k = Vec::with_capacity(section_id.len() + 2 + 48);
+    k.extend_from_slice(section_id.as_bytes());
+    k.push(model_byte(model));
+    k.push(mask);
+    for v in e {
+        k.extend_from_slice(&v.to_bits().to_be_bytes());
+    }
+    k
+}
+
+fn seal(payload: &[u8]) -> Vec<u8> {
+    let mut v = Vec::with_capacity(HEADER + payload.len());
+    v.extend_from_slice(MAGIC);
+    v.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+    v.extend_from_slice(payload);
+    v
+}
+
+/// The payload of a sealed value, or `None` if magic or checksum do not match.
+fn unseal(value: &[u8]) -> Option<&[u8]> {
+    if value.len() < HEADER || &value[..4] != MAGIC {
+        return None;
+    }
+    let crc = u32::from_le_bytes(value[4..8].try_into().ok()?);
+    let payload = &value[HEADER..];
+    (crc32fast::hash(payload) == crc).then_some(payload)
+}
+
+/// Binary form of a result: only the outputs of `mask`, in the order forces, tangent (row-major), secant.
+fn encode_result(r: &StiffnessResult, mask: u8) -> Option<Vec<u8>> {
+    let mut out = Vec::with_capacity(78 * 8);
+    let mut push = |vals: &[f64]| {
+        for v in vals {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    };
+    if mask & 1 != 0 {
+        push(r.forces.as_ref()?);
+    }
+    if mask & 2 != 0 {
+        push(r.tangent.as_ref()?.as_flattened());
+    }
+    if mask & 4 != 0 {
+        push(r.secant.as_ref()?.as_flattened());
+    }
+    Some(out)
+}
+
+fn decode_result(bytes: &[u8], mask: u8) -> Option<StiffnessResult> {
+    let n =
+        6 * (mask & 1) as usize + 36 * ((mask >> 1) & 1) as usize + 36 * ((mask >> 2) & 1) as usize;
+    if bytes.len() != 8 * n {
+        return None;
+    }
+    let mut vals = bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("chunks of 8")));
+    let mat = |vals: &mut dyn Iterator<Item = f64>| {
+        let mut m = [[0.0; 6]; 6];
+        for row in m.iter_mut() {
+            for v in row.iter_mut() {
+                *v = vals.next().expect("length checked");
+            }
+        }
+        m
+    };
+    let mut r = StiffnessResult::default();
+    if mask & 1 != 0 {
+        let mut f = [0.0; 6];
+        for v in f.iter_mut() {
+            *v = vals.next().expect("length checked");
+        }
+        r.forces = Some(f);
+    }
+    if mask & 2 != 0 {
+        r.tangent = Some(mat(&mut vals));
+    }
+    if mask & 4 != 0 {
+        r.secant = Some(mat(&mut vals));
+    }
+    Some(r)
+}
+
+/// The persistent cache. Cheap to share behind an `Arc`; all methods take `&self`.
+pub struct Cache {
+    db: sled::Db,
+    requests: sled::Tree,
+    sections: sled::Tree,
+    strains: sled::Tree,
+    strain_atime: sled::Tree,
+    strain_lru: sled::Tree,
+    config: CacheConfig,
+    /// Bytes (keys + values) of the strain-state entries.
+    strain_bytes: AtomicU64,
+    tick: AtomicU64,
+    corrupt: AtomicU64,
+    evictions: AtomicU64,
+    /// Serializes the LRU bookkeeping (bump, insert, evict) so that the size account stays exact.
+    lru_lock: Mutex<()>,
+}
+
+impl Cache {
+    /// Open (or create) the cache in `dir`. A database left by a killed process is recovered by sled.
+    pub fn open(dir: &Path, config: CacheConfig) -> Result<Cache, CacheError> {
+        let db = sled::Config::new()
+            .path(dir)
+            .flush_every_ms(Some(200))
+            .open()?;
+        let strains = db.open_tree(TREE_STRAINS)?;
+        let strain_lru = db.open_tree(TREE_STRAIN_LRU)?;
+        let mut bytes = 0u64;
+        for kv in strains.iter() {
+            let (k, v) = kv?;
+            bytes += (k.len() + v.len()) as u64;
+        }
+        let tick = match strain_lru.last()? {
+            Some((k, _)) if k.len() >= 8 => u64::from_be_bytes(k[..8].try_into().expect("8")) + 1,
+            _ => 0,
+        };
+        let cache = Cache {
+            requests: db.open_tree(TREE_REQUESTS)?,
+            sections: db.open_tree(TREE_SECTIONS)?,
+            strain_atime: db.open_tree(TREE_STRAIN_ATIME)?,
+            strains,
+            strain_lru,
+            db,
+            config,
+            strain_bytes: AtomicU64::new(bytes),
+            tick: AtomicU64::new(tick),
+            corrupt: AtomicU64::new(0),
+            evictions: AtomicU64::new(0),
+            lru_lock: Mutex::new(()),
+        };
+        Ok(cache)
+    }
+
+    /// Corrupt entries detected (and dropped) since this process opened the cache.
+    pub fn corrupt_entries(&self) -> u64 {
+        self.corrupt.load(Ordering::Relaxed)
+    }
+
+    /// Strain-state entries evicted since this process opened the cache.
+    pub fn evictions(&self) -> u64 {
+        self.evictions.load(Ordering::Relaxed)
+    }
+
+    /// Current bytes (keys + values) of the strain-state entries.
+    pub fn strain_bytes(&self) -> u64 {
+        self.strain_bytes.load(Ordering::Relaxed)
+    }
+
+    /// Number of strain-state entries (a full scan: for tests and diagnostics).
+    pub fn strain_entries(&self) -> usize {
+        self.strains.len()
+    }
+
+    /// Read a sealed value; a corrupt one is counted, removed and reported as a miss.
+    fn get_sealed(&self, tree: &sled::Tree, key: &[u8]) -> Result<Option<sled::IVec>, CacheError> {
+        let Some(v) = tree.get(key)? else {
+            return Ok(None);
+        };
+        if unseal(&v).is_some() {
+            return Ok(Some(v));
+        }
+        self.corrupt.fetch_add(1, Ordering::Relaxed);
+        tree.remove(key)?;
+        Ok(None)
+    }
+
+    /// The stored API answer `{ "section_id", "properties" }` of a section (JSON bytes).
+    pub fn get_section(&self, id: &str) -> Result<Option<Vec<u8>>, CacheError> {
+        Ok(self
+            .get_sealed(&self.sections, id.as_bytes())?
+            .map(|v| v[HEADER..].to_vec()))
+    }
+
+    /// The canonical request a section was analysed from. A stored value that no longer parses (written by
+    /// an incompatible build) is treated like a corrupt one.
+    pub fn get_request(&self, id: &str) -> Result<Option<SectionRequest>, CacheError> {
+        let Some(v) = self.get_sealed(&self.requests, id.as_bytes())? else {
+            return Ok(None);
+        };
+        match serde_json::from_slice(&v[HEADER..]) {
+            Ok(r) => Ok(Some(r)),
+            Err(_) => {
+                self.corrupt.fetch_add(1, Ordering::Relaxed);
+                self.requests.remove(id.as_bytes())?;
+                Ok(None)
+            }
+        }
+    }
+
+    /// Store a new section (request and answer) and flush it to disk before returning, so that an answer
+    /// given after this call survives a crash.
+    pub fn put_section(
+        &self,
+        id: &str,
+        request: &SectionRequest,
+        answer_json: &[u8],
+    ) -> Result<(), CacheError> {
+        let req = serde_json::to_vec(request)?;
+        self.requests.insert(id.as_bytes(), seal(&req))?;
+        self.sections.insert(id.as_bytes(), seal(answer_json))?;
+        self.db.flush()?;
+        Ok(())
+    }
+
+    /// Look up strain states; `None` where the state is not cached (or was corrupt and has been dropped).
+    /// Hits move to the recent end of the LRU order.
+    pub fn get_strains(
+        &self,
+        id: &str,
+        model: LawModel,
+        outputs: &[LawOutput],
+        strains: &[Vec6],
+    ) -> Result<Vec<Option<StiffnessResult>>, CacheError> {
+        let mask = output_mask(outputs);
+        let mut out = Vec::with_capacity(strains.len());
+        let mut hits = Vec::new();
+        for e in strains {
+            let key = strain_key(id, model, mask, e);
+            let found = match self.strains.get(&key)? {
+                None => None,
+                Some(v) => match unseal(&v).and_then(|p| decode_result(p, mask)) {
+                    Some(r) => Some(r),
+                    None => {
+                        self.corrupt.fetch_add(1, Ordering::Relaxed);
+                        self.remove_strain(&key)?;
+                        None
+                    }
+                },
+            };
+            if found.is_some() {
+                hits.push(key);
+            }
+            out.push(found);
+        }
+        if !hits.is_empty() {
+            let _g = self.lru_lock.lock().unwrap_or_else(|p| p.into_inner());
+            for key in hits {
+                self.touch(&key)?;
+            }
+        }
+        Ok(out)
+    }
+
+    /// Move `key` to the recent end of the LRU order (caller holds `lru_lock`).
+    fn touch(&self, key: &[u8]) -> Result<(), CacheError> {
+        let t = self.tick.fetch_add(1, Ordering::Relaxed);
+        if let Some(old) = self.strain_atime.insert(key, &t.to_be_bytes())? {
+            self.strain_lru.remove(lru_key(&old, key))?;
+        }
+        self.strain_lru
+            .insert(lru_key(&t.to_be_bytes(), key), &[])?;
+        Ok(())
+    }
+
+    fn remove_strain(&self, key: &[u8]) -> Result<(), CacheError> {
+        let _g = self.lru_lock.lock().unwrap_or_else(|p| p.into_inner());
+        self.remove_strain_locked(key)
+    }
+
+    fn remove_strain_locked(&self, key: &[u8]) -> Result<(), CacheError> {
+        if let Some(v) = self.strains.remove(key)? {
+            self.strain_bytes
+                .fetch_sub((key.len() + v.len()) as u64, Ordering::Relaxed);
+        }
+        if let Some(old) = self.strain_atime.remove(key)? {
+            self.strain_lru.remove(lru_key(&old, key))?;
+        }
+        Ok(())
+    }
+
+    /// Store computed strain states (results in the order of `strains`), then evict the least recently used
+    /// entries beyond the size bound. Not flushed: a lost strain entry is only recomputed.
+    pub fn put_strains(
+        &self,
+        id: &str,
+        model: LawModel,
+        outputs: &[LawOutput],
+        strains: &[Vec6],
+        results: &[StiffnessResult],
+    ) -> Result<(), CacheError> {
+        let mask = output_mask(outputs);
+        let _g = self.lru_lock.lock().unwrap_or_else(|p| p.into_inner());
+        for (e, r) in strains.iter().zip(results) {
+            let Some(payload) = encode_result(r, mask) else {
+                continue;
+            };
+            let key = strain_key(id, model, mask, e);
+            let value = seal(&payload);
+            let added = (key.len() + value.len()) as u64;
+            if let Some(old) = self.strains.insert(&key, value)? {
+                self.strain_bytes
+                    .fetch_sub((key.len() + old.len()) as u64, Ordering::Relaxed);
+            }
+            self.strain_bytes.fetch_add(added, Ordering::Relaxed);
+            self.touch(&key)?;
+        }
+        self.evict_locked()
+    }
+
+    fn evict_locked(&self) -> Result<(), CacheError> {
+        let max = self.config.max_strain_bytes;
+        if self.strain_bytes.load(Ordering::Relaxed) <= max {
+            return Ok(());
+        }
+        let target = max - max / 10;
+        while self.strain_bytes.load(Ordering::Relaxed) > target {
+            let Some((lk, _)) = self.strain_lru.pop_min()? else {
+                break;
+            };
+            let key = &lk[8..];
+            if let Some(v) = self.strains.remove(key)? {
+                self.strain_bytes
+                    .fetch_sub((key.len() + v.len()) as u64, Ordering::Relaxed);
+                self.evictions.fetch_add(1, Ordering::Relaxed);
+            }
+            self.strain_atime.remove(key)?;
+        }
+        Ok(())
+    }
+
+    /// Flush everything to disk (on shutdown).
+    pub fn flush(&self) -> Result<(), CacheError> {
+        self.db.flush()?;
+        Ok(())
+    }
+}
+
+fn lru_key(tick: &[u8], key: &[u8]) -> Vec<u8> {
+    let mut k = Vec::with_capacity(tick.len() + key.len());
+    k.extend_from_slice(tick);
+    k.extend_from_slice(key);
+    k
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("vamflex-cache-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    fn result(e: &Vec6) -> StiffnessResult {
+        // Any injective function of e will do: the cache must hand back exactly what was stored.
+        let mut t = [[0.0; 6]; 6];
+        t[0][0] = e[0] * 3.0;
+        t[5][5] = e[5];
+        StiffnessResult {
+            forces: Some(*e),
+            tangent: Some(t),
+            secant: None,
+        }
+    }
+
+    const OUT: [LawOutput; 2] = [LawOutput::Forces, LawOutput::Tangent];
+
+    #[test]
+    fn seal_detects_any_single_flipped_byte() {
+        let sealed = seal(b"{\"area\":1.0e-4}");
+        assert!(unseal(&sealed).is_some());
+        for i in 0..sealed.len() {
+            let mut bad = sealed.clone();
+            bad[i] ^= 0x10;
+            assert!(unseal(&bad).is_none(), "flip at byte {i} not detected");
+        }
+    }
+
+    #[test]
+    fn strain_keys_use_exact_bits() {
+        let id = "ab";
+        let a = strain_key(id, LawModel::Trapeze, 1, &[0.0; 6]);
+        let b = strain_key(id, LawModel::Trapeze, 1, &[-0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let c = strain_key(id, LawModel::Exact, 1, &[0.0; 6]);
+        let x = 1e-3f64;
+        let d = strain_key(id, LawModel::Trapeze, 1, &[x, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let e = strain_key(
+            id,
+            LawModel::Trapeze,
+            1,
+            &[f64::from_bits(x.to_bits() + 1), 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+        assert_ne!(a, b);
+        assert_ne!(a, c);
+        assert_ne!(d, e);
+    }
+
+    #[test]
+    fn strain_round_trip_corruption_and_persistence() {
+        let dir = tmp("strains");
+        let states: Vec<Vec6> = (0..10)
+            .map(|i| [i as f64 * 1e-4, 0.0, 0.0, 0.0, 0.0, -1e-3])
+            .collect();
+        {
+            let c = Cache::open(&dir, CacheConfig::default()).unwrap();
+            let results: Vec<_> = states.iter().map(result).collect();
+            c.put_strains("s1", LawModel::Exact, &OUT, &states, &results)
+                .unwrap();
+            let got = c.get_strains("s1", LawModel::Exact, &OUT, &states).unwrap();
+            for (g, e) in got.iter().zip(&states) {
+                assert_eq!(g.as_ref(), Some(&result(e)));
+            }
+            // Another model or another set of outputs is another entry.
+            let other = c
+                .get_strains("s1", LawModel::Trapeze, &OUT, &states)
+                .unwrap();
+            assert!(other.iter().all(Option::is_none));
+            let forces_only = c
+                .get_strains("s1", LawModel::Exact, &[LawOutput::Forces], &states)
+                .unwrap();
+            assert!(forces_only.iter().all(Option::is_none));
+            // Flip one byte of one stored value: detected, dropped, reported as a miss, never served.
+            let key = strain_key("s1", LawModel::Exact, output_mask(&OUT), &states[3]);
+            let tree = c.db.open_tree(TREE_STRAINS).unwrap();
+            let mut v = tree.get(&key).unwrap().unwrap().to_vec();
+            v[HEADER + 5] ^= 0x01;
+            tree.insert(&key, v).unwrap();
+            let got = c.get_strains("s1", LawModel::Exact, &OUT, &states).unwrap();
+            assert!(got[3].is_none());
+            assert_eq!(got.iter().filter(|g| g.is_some()).count(), 9);
+            assert_eq!(c.corrupt_entries(), 1);
+            assert!(tree.get(&key).unwrap().is_none());
+        }
+        // Reopen: the 9 good entries are still there, and the size account is rebuilt from disk.
+        let c = Cache::open(&dir, CacheConfig::default()).unwrap();
+        let got = c.get_strains("s1", LawModel::Exact, &OUT, &states).unwrap();
+        assert_eq!(got.iter().filter(|g| g.is_some()).count(), 9);
+        assert!(c.strain_bytes() > 0);
+        drop(c);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn lru_eviction_keeps_recently_used_states() {
+        let dir = tmp("lru");
+        let one = (strain_key(&"x".repeat(64), LawModel::Exact, 3, &[0.0; 6]).len()
+            + HEADER
+            + 42 * 8) as u64;
+        // Room for 100 entries; evict down to 90.
+        let c = Cache::open(
+            &dir,
+            CacheConfig {
+                max_strain_bytes: 100 * one,
+            },
+        )
+        .unwrap();
+        let id = "x".repeat(64);
+        let state = |i: usize| -> Vec6 { [i as f64, 0.0, 0.0, 0.0, 0.0, 0.0] };
+        let first: Vec<Vec6> = (0..50).map(state).collect();
+        let res: Vec<_> = first.iter().map(result).collect();
+        c.put_strains(&id, LawModel::Exact, &OUT, &first, &res)
+            .unwrap();
+        let second: Vec<Vec6> = (50..100).map(state).collect();
+        let res: Vec<_> = second.iter().map(result).collect();
+        c.put_strains(&id, LawModel::Exact, &OUT, &second, &res)
+            .unwrap();
+        assert_eq!(c.evictions(), 0);
+        // Use states 0..10 again: they become the most recent.
+        let recent: Vec<Vec6> = (0..10).map(state).collect();
+        assert!(c
+            .get_strains(&id, LawModel::Exact, &OUT, &recent)
+            .unwrap()
+            .iter()
+            .all(Option::is_some));
+        // One more entry crosses the bound: evict to 90 % = 90 entries, i.e. 11 of the oldest.
+        let extra = [state(100)];
+        c.put_strains(&id, LawModel::Exact, &OUT, &extra, &[result(&extra[0])])
+            .unwrap();
+        assert_eq!(c.evictions(), 11);
+        assert_eq!(c.strain_entries(), 90);
+        assert!(c.strain_bytes() <= 90 * one);
+        let all: Vec<Vec6> = (0..101).map(state).collect();
+        let got = c.get_strains(&id, LawModel::Exact, &OUT, &all).unwrap();
+        // The touched 0..10 and the newest survive; the oldest untouched (10..21) are gone.
+        assert!(got[..10].iter().all(Option::is_some));
+        assert!(got[10..21].iter().all(Option::is_none));
+        assert!(got[21..].iter().all(Option::is_some));
+        drop(c);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

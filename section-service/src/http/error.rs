@@ -1,0 +1,127 @@
+//! API errors: every non-2xx answer is `{ "error": { "code", "message", "field" } }` (architecture.md §3),
+//! never a bare status or a panic.
+//!
+//! Status policy: 400 = the body is not the JSON the route expects (syntax, types, missing or unknown fields;
+//! `field` is the path where parsing failed), 401 = missing or wrong bearer token, 404 = unknown route or
+//! section id, 413 = a size limit (body, mesh, batch), 422 = well-formed but invalid input (the section
+//! library's validation), 501 = a feature this build does not implement, 503 = a time limit was hit (the work
+//! continues and its result is cached), 500 = a failure of the service itself (cache I/O).
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use shared::{ErrorBody, ErrorInfo};
+
+#[derive(Debug, Clone)]
+pub struct ApiError {
+    pub status: StatusCode,
+    pub info: ErrorInfo,
+}
+
+impl ApiError {
+    pub fn new(
+        status: StatusCode,
+        code: &str,
+        message: impl Into<String>,
+        field: Option<&str>,
+    ) -> Self {
+        ApiError {
+            status,
+            info: ErrorInfo::new(code, message, field.map(str::to_string)),
+        }
+    }
+
+    pub fn not_found_section(id: &str) -> Self {
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            "unknown_section",
+            format!("no section with id '{id}' in this service's cache; POST its mesh to /v1/sections first"),
+            Some("section_id"),
+        )
+    }
+
+    pub fn internal(message: impl Into<String>) -> Self {
+        ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", message, None)
+    }
+
+    /// A section-library error. Its `field` is relative to the object the library was given (the mesh for an
+    /// analysis, the stiffness request for a law evaluation); `prefix` makes it a path in the request body.
+    pub fn from_section(e: &crate::SectionError, prefix: &str) -> Self {
+        let mut info = e.info().clone();
+        if let Some(f) = &info.field {
+            if !prefix.is_empty() && !f.starts_with(prefix) {
+                info.field = Some(if f.starts_with('[') {
+                    format!("{prefix}{f}")
+                } else {
+                    format!("{prefix}.{f}")
+                });
+            }
+        }
+        let status = if info.code == "not_implemented" {
+            StatusCode::NOT_IMPLEMENTED
+        } else {
+            StatusCode::UNPROCESSABLE_ENTITY
+        };
+        ApiError { status, info }
+    }
+
+    /// A JSON body that does not parse into the route's request type: 400 with the path where it failed.
+    pub fn from_json(e: serde_path_to_error::Error<serde_json::Error>) -> Self {
+        let mut path = e.path().to_string();
+        let inner = e.into_inner();
+        let msg = inner.to_string();
+        // serde reports a missing or unknown field at the enclosing object: name the field itself.
+        for marker in ["missing field `", "unknown field `"] {
+            if let Some(rest) = msg.strip_prefix(marker) {
+                if let Some(name) = rest.split('`').next() {
+                    path = if path == "." {
+                        name.to_string()
+                    } else {
+                        format!("{path}.{name}")
+                    };
+                }
+            }
+        }
+        let code = match inner.classify() {
+            serde_json::error::Category::Syntax | serde_json::error::Category::Eof => {
+                "malformed_json"
+            }
+            _ => "invalid_request",
+        };
+        let field = (path != ".").then_some(path.as_str());
+        ApiError::new(StatusCode::BAD_REQUEST, code, msg.clone(), field)
+    }
+}
+
+impl From<crate::cache::CacheError> for ApiError {
+    fn from(e: crate::cache::CacheError) -> Self {
+        ApiError::internal(e.to_string())
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let body = serde_json::to_vec(&ErrorBody { error: self.info }).unwrap_or_else(|_| {
+            br#"{"error":{"code":"internal","message":"error encoding"}}"#.to_vec()
+        });
+        (
+            self.status,
+            [(header::CONTENT_TYPE, "application/json")],
+            body,
+        )
+            .into_response()
+    }
+}
+
+/// Parse a JSON body into `T`, naming the failing field.
+pub fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    let value = serde_path_to_error::deserialize(&mut de).map_err(ApiError::from_json)?;
+    de.end().map_err(|e| {
+        ApiError::new(
+            StatusCode::BAD_REQUEST,
+            "malformed_json",
+            format!("trailing characters after the JSON value: {e}"),
+            None,
+        )
+    })?;
+    Ok(value)
+}

@@ -1,0 +1,375 @@
+//! Route handlers of architecture.md §3. Request bodies are read as bytes and parsed here (on the blocking
+//! pool when large) so that every parse error becomes a 400 naming the field.
+use super::error::{parse_json, ApiError};
+use super::AppState;
+use crate::cache::{self, SOLVER_VERSION};
+use crate::law;
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{Path, State};
+use axum::http::{header, HeaderValue, StatusCode};
+use axum::response::{IntoResponse, Response};
+use rayon::prelude::*;
+use shared::api::{SectionRequest, StiffnessRequest, StiffnessResponse, StiffnessResult};
+use shared::api_extra::{LawResponse, RecoverRequest};
+use shared::{LawModel, LawOutput, Vec6};
+use std::sync::atomic::Ordering;
+use std::sync::OnceLock;
+use std::time::Instant;
+
+/// Bodies above this size are parsed on the blocking pool.
+const INLINE_PARSE_BYTES: usize = 64 * 1024;
+
+fn json_response(status: StatusCode, body: impl Into<axum::body::Body>) -> Response {
+    (
+        status,
+        [(header::CONTENT_TYPE, "application/json")],
+        body.into(),
+    )
+        .into_response()
+}
+
+fn body_bytes(body: Result<Bytes, BytesRejection>, state: &AppState) -> Result<Bytes, ApiError> {
+    body.map_err(|r| {
+        if r.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "body_too_large",
+                format!(
+                    "request body larger than the limit of {} bytes",
+                    state.config.limits.max_body_bytes
+                ),
+                Some("body"),
+            )
+        } else {
+            ApiError::new(
+                StatusCode::BAD_REQUEST,
+                "unreadable_body",
+                r.body_text(),
+                Some("body"),
+            )
+        }
+    })
+}
+
+/// Run `f` inline for small inputs, on the blocking pool for large ones.
+async fn maybe_blocking<T: Send + 'static>(
+    size: usize,
+    f: impl FnOnce() -> Result<T, ApiError> + Send + 'static,
+) -> Result<T, ApiError> {
+    if size <= INLINE_PARSE_BYTES {
+        f()
+    } else {
+        tokio::task::spawn_blocking(f)
+            .await
+            .map_err(|e| ApiError::internal(e.to_string()))?
+    }
+}
+
+/// Section ids are 64 lower-case hex digits; anything else cannot be in the cache.
+fn check_id(id: &str) -> Result<(), ApiError> {
+    if id.len() == 64
+        && id
+            .bytes()
+            .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+    {
+        Ok(())
+    } else {
+        Err(ApiError::not_found_section(id))
+    }
+}
+
+pub async fn post_section(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    let body = body_bytes(body, &state)?;
+    let limits = state.config.limits.clone();
+    let (id, request) = maybe_blocking(body.len(), move || {
+        let request: SectionRequest = parse_json(&body)?;
+        let mesh = &request.mesh;
+        if mesh.nodes.len() > limits.max_mesh_nodes {
+            return Err(ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "mesh_too_large",
+                format!(
+                    "{} nodes; this service accepts at most {}",
+                    mesh.nodes.len(),
+                    limits.max_mesh_nodes
+                ),
+                Some("mesh.nodes"),
+            ));
+        }
+        if mesh.elements.len() > limits.max_mesh_elements {
+            return Err(ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "mesh_too_large",
+                format!(
+                    "{} elements; this service accepts at most {}",
+                    mesh.elements.len(),
+                    limits.max_mesh_elements
+                ),
+                Some("mesh.elements"),
+            ));
+        }
+        let id = cache::section_id(&request.mesh, &request.options)
+            .map_err(|e| ApiError::internal(e.to_string()))?;
+        Ok((id, request))
+    })
+    .await?;
+    let (answer, created) = state.store.get_or_create(&id, request).await?;
+    let status = if created {
+        StatusCode::CREATED
+    } else {
+        StatusCode::OK
+    };
+    let mut resp = json_response(status, answer);
+    if let Ok(v) = HeaderValue::from_str(&format!("/v1/sections/{id}")) {
+        resp.headers_mut().insert(header::LOCATION, v);
+    }
+    Ok(resp)
+}
+
+pub async fn get_section(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    check_id(&id)?;
+    match state.store.get_answer(&id).await? {
+        Some(a) => Ok(json_response(StatusCode::OK, a)),
+        None => Err(ApiError::not_found_section(&id)),
+    }
+}
+
+/// Evaluate the law over a batch, in parallel chunks (the law is per state, so chunks are independent).
+fn evaluate_parallel(
+    section: &crate::Section,
+    model: LawModel,
+    strains: &[Vec6],
+    outputs: &[LawOutput],
+) -> Result<Vec<StiffnessResult>, ApiError> {
+    // Exact states cost Newton solves: small chunks balance the cores; closed forms: large chunks.
+    let chunk = if model == LawModel::Exact { 4 } else { 4096 };
+    let err = |e: crate::SectionError| ApiError::from_section(&e, "");
+    if strains.len() <= chunk {
+        return law::evaluate(section, model, strains, outputs).map_err(err);
+    }
+    let parts: Vec<Vec<StiffnessResult>> = strains
+        .par_chunks(chunk)
+        .map(|c| law::evaluate(section, model, c, outputs))
+        .collect::<Result<_, _>>()
+        .map_err(err)?;
+    Ok(parts.into_iter().flatten().collect())
+}
+
+pub async fn stiffness(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    check_id(&id)?;
+    let body = body_bytes(body, &state)?;
+    let t_parse = Instant::now();
+    let request: StiffnessRequest = maybe_blocking(body.len(), move || parse_json(&body)).await?;
+    let parse_s = t_parse.elapsed().as_secs_f64();
+    if request.outputs.is_empty() {
+        return Err(ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "no_outputs",
+            "'outputs' must name at least one of \"forces\", \"tangent\", \"secant\"",
+            Some("outputs"),
+        ));
+    }
+    let max_batch = state.config.limits.max_batch;
+    if request.strains.len() > max_batch {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "batch_too_large",
+            format!(
+                "{} strain states; this service accepts at most {max_batch} per request",
+                request.strains.len()
+            ),
+            Some("strains"),
+        ));
+    }
+    let Some(section) = state.store.section(&id).await? else {
+        return Err(ApiError::not_found_section(&id));
+    };
+    let cached_model = state.config.strain_cache_models.contains(&request.model);
+    let st = state.clone();
+    let work = tokio::task::spawn_blocking(move || -> Result<(Vec<u8>, f64, f64), ApiError> {
+        let t_compute = Instant::now();
+        let StiffnessRequest {
+            model,
+            strains,
+            outputs,
+        } = request;
+        let m = &st.metrics;
+        let results = if cached_model {
+            let cache = &st.store.cache;
+            let found = cache.get_strains(&id, model, &outputs, &strains)?;
+            let miss: Vec<usize> = (0..strains.len()).filter(|i| found[*i].is_none()).collect();
+            m.strain_cache_hits
+                .fetch_add((strains.len() - miss.len()) as u64, Ordering::Relaxed);
+            m.strain_cache_misses
+                .fetch_add(miss.len() as u64, Ordering::Relaxed);
+            let miss_states: Vec<Vec6> = miss.iter().map(|i| strains[*i]).collect();
+            let computed = evaluate_parallel(&section, model, &miss_states, &outputs)?;
+            m.law_states.fetch_add(miss.len() as u64, Ordering::Relaxed);
+            cache.put_strains(&id, model, &outputs, &miss_states, &computed)?;
+            let mut results: Vec<StiffnessResult> =
+                found.into_iter().map(Option::unwrap_or_default).collect();
+            for (i, r) in miss.into_iter().zip(computed) {
+                results[i] = r;
+            }
+            results
+        } else {
+            m.law_states
+                .fetch_add(strains.len() as u64, Ordering::Relaxed);
+            evaluate_parallel(&section, model, &strains, &outputs)?
+        };
+        let compute_s = t_compute.elapsed().as_secs_f64();
+        let t_ser = Instant::now();
+        let bytes = serde_json::to_vec(&StiffnessResponse { results })
+            .map_err(|e| ApiError::internal(e.to_string()))?;
+        Ok((bytes, compute_s, t_ser.elapsed().as_secs_f64()))
+    });
+    let timeout = state.config.limits.request_timeout;
+    let (bytes, compute_s, ser_s) = match tokio::time::timeout(timeout, work).await {
+        Err(_) => {
+            return Err(ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "timeout",
+                format!(
+                    "the evaluation did not finish within {:.0} s",
+                    timeout.as_secs_f64()
+                ),
+                None,
+            ))
+        }
+        Ok(joined) => joined.map_err(|e| ApiError::internal(e.to_string()))??,
+    };
+    let mut resp = json_response(StatusCode::OK, bytes);
+    // The split of the request's server time, for clients and the benchmark (W3C Server-Timing, ms).
+    let timing = format!(
+        "parse;dur={:.3}, compute;dur={:.3}, serialize;dur={:.3}",
+        parse_s * 1e3,
+        compute_s * 1e3,
+        ser_s * 1e3
+    );
+    if let Ok(v) = HeaderValue::from_str(&timing) {
+        resp.headers_mut().insert("server-timing", v);
+    }
+    Ok(resp)
+}
+
+pub async fn law(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    check_id(&id)?;
+    let Some(section) = state.store.section(&id).await? else {
+        return Err(ApiError::not_found_section(&id));
+    };
+    let p = &section.properties;
+    let answer = LawResponse {
+        section_id: id,
+        solver_version: SOLVER_VERSION.to_string(),
+        local_models: vec![LawModel::Linear],
+        timoshenko_stiffness: p.timoshenko_stiffness,
+        classical_stiffness: p.classical_stiffness,
+        trapeze: None,
+    };
+    let bytes = serde_json::to_vec(&answer).map_err(|e| ApiError::internal(e.to_string()))?;
+    Ok(json_response(StatusCode::OK, bytes))
+}
+
+pub async fn recover(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    check_id(&id)?;
+    let body = body_bytes(body, &state)?;
+    if state.store.cached_answer(&id).await?.is_none() {
+        return Err(ApiError::not_found_section(&id));
+    }
+    let request: RecoverRequest = parse_json(&body)?;
+    if request.strains.is_some() == request.forces.is_some() {
+        return Err(ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "strains_or_forces",
+            "give exactly one of 'strains' and 'forces'",
+            Some("strains"),
+        ));
+    }
+    Err(ApiError::new(
+        StatusCode::NOT_IMPLEMENTED,
+        "not_implemented",
+        "3-D strain and stress recovery (issue 6) is not implemented in this build",
+        None,
+    ))
+}
+
+pub async fn healthz(State(state): State<AppState>) -> Response {
+    let body = serde_json::json!({
+        "status": "ok",
+        "solver_version": SOLVER_VERSION,
+        "analyses_in_flight": state.metrics.analyses_in_flight.load(Ordering::Relaxed),
+    });
+    json_response(StatusCode::OK, body.to_string())
+}
+
+pub async fn metrics(State(state): State<AppState>) -> Response {
+    let c = &state.store.cache;
+    let text = state.metrics.render(&[
+        (
+            "vamflex_cache_corrupt_entries_total",
+            "Cache values whose checksum failed: dropped and recomputed, never served.",
+            "counter",
+            c.corrupt_entries() as f64,
+        ),
+        (
+            "vamflex_strain_cache_evictions_total",
+            "Strain-state entries evicted (least recently used first).",
+            "counter",
+            c.evictions() as f64,
+        ),
+        (
+            "vamflex_strain_cache_bytes",
+            "Bytes (keys + values) of the cached strain states.",
+            "gauge",
+            c.strain_bytes() as f64,
+        ),
+    ]);
+    (
+        StatusCode::OK,
+        [(header::CONTENT_TYPE, "text/plain; version=0.0.4")],
+        text,
+    )
+        .into_response()
+}
+
+pub async fn openapi() -> Response {
+    static DOC: OnceLock<Bytes> = OnceLock::new();
+    let doc = DOC.get_or_init(|| Bytes::from(super::openapi::document().to_string()));
+    json_response(StatusCode::OK, doc.clone())
+}
+
+pub async fn not_found() -> ApiError {
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        "no_route",
+        "no such route; see /openapi.json",
+        None,
+    )
+}
+
+pub async fn method_not_allowed() -> ApiError {
+    ApiError::new(
+        StatusCode::METHOD_NOT_ALLOWED,
+        "method_not_allowed",
+        "method not allowed on this route; see /openapi.json",
+        None,
+    )
+}

@@ -1,0 +1,188 @@
+//! The HTTP service of architecture.md §3 (issue 4): axum on tokio, one process, one sled cache, many clients.
+//!
+//! Layers, outermost first: metrics (every request is counted and timed by route template, errors
+//! included) → bearer-token auth (when tokens are configured) → body-size limit → router. The handlers do
+//! the CPU-heavy work (JSON of large batches, analyses, law evaluation) on the blocking pool, so the async
+//! workers keep answering `/healthz` and cache hits while a large mesh is being analysed.
+//!
+//! Entry points: [`serve`] (used by `section-service serve` and by the integration tests, which bind
+//! `127.0.0.1:0`) and [`router`].
+pub mod auth;
+pub mod error;
+mod handlers;
+pub mod metrics;
+pub mod openapi;
+pub mod store;
+
+use crate::cache::{Cache, CacheConfig};
+use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
+use axum::middleware::Next;
+use axum::response::Response;
+use axum::routing::{get, post};
+use axum::Router;
+use shared::LawModel;
+use std::future::Future;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+pub use error::ApiError;
+pub use store::Analyzer;
+
+/// Size and time limits. Beyond a size limit the answer is 413 naming the field; beyond the time limit 503
+/// (the work goes on and is cached).
+#[derive(Debug, Clone)]
+pub struct Limits {
+    /// Largest request body, bytes. A 100 000-state batch is about 13 MB of JSON.
+    pub max_body_bytes: usize,
+    pub max_mesh_nodes: usize,
+    pub max_mesh_elements: usize,
+    /// Largest number of strain states in one `/stiffness` request.
+    pub max_batch: usize,
+    /// Longest a request waits for an analysis or a law evaluation.
+    pub request_timeout: Duration,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_body_bytes: 256 << 20,
+            max_mesh_nodes: 1_000_000,
+            max_mesh_elements: 1_000_000,
+            max_batch: 1_000_000,
+            request_timeout: Duration::from_secs(600),
+        }
+    }
+}
+
+/// Everything `serve` needs.
+#[derive(Clone)]
+pub struct Config {
+    pub cache_dir: PathBuf,
+    /// Accepted bearer tokens; `None` = open service (meant for loopback).
+    pub tokens: Option<Vec<String>>,
+    pub limits: Limits,
+    pub cache: CacheConfig,
+    /// Models whose strain-state results are cached per state. A lookup costs about as much as evaluating
+    /// the closed-form `linear` and `trapeze` laws, so by default only `exact` (Newton solves) is cached.
+    pub strain_cache_models: Vec<LawModel>,
+    /// JSON answers kept in memory (a few kB each).
+    pub memory_answers: usize,
+    /// Analysed `Section` objects kept in memory (they hold the warping fields; the law routes need them).
+    pub memory_sections: usize,
+    pub max_concurrent_analyses: usize,
+    /// The analysis served; `crate::analyze` unless replaced (e.g. to benchmark the HTTP layer alone).
+    pub analyzer: Analyzer,
+}
+
+impl Config {
+    pub fn new(cache_dir: impl Into<PathBuf>) -> Self {
+        Config {
+            cache_dir: cache_dir.into(),
+            tokens: None,
+            limits: Limits::default(),
+            cache: CacheConfig::default(),
+            strain_cache_models: vec![LawModel::Exact],
+            memory_answers: 16_384,
+            memory_sections: 32,
+            max_concurrent_analyses: std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(2),
+            analyzer: Arc::new(crate::analyze),
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    #[error(transparent)]
+    Cache(#[from] crate::cache::CacheError),
+    #[error("server: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// Shared state of the handlers.
+#[derive(Clone)]
+pub struct AppState {
+    pub store: Arc<store::Store>,
+    pub metrics: Arc<metrics::Metrics>,
+    pub config: Arc<Config>,
+}
+
+impl AppState {
+    pub fn new(config: Config) -> Result<AppState, ServeError> {
+        let cache = Arc::new(Cache::open(&config.cache_dir, config.cache.clone())?);
+        let metrics = Arc::new(metrics::Metrics::default());
+        let store = Arc::new(store::Store::new(
+            cache,
+            metrics.clone(),
+            config.analyzer.clone(),
+            config.memory_answers,
+            config.memory_sections,
+            config.max_concurrent_analyses,
+            config.limits.request_timeout,
+        ));
+        Ok(AppState {
+            store,
+            metrics,
+            config: Arc::new(config),
+        })
+    }
+}
+
+/// The router with all routes and layers.
+pub fn router(state: AppState) -> Router {
+    let body_limit = state.config.limits.max_body_bytes;
+    Router::new()
+        .route("/v1/sections", post(handlers::post_section))
+        .route("/v1/sections/{id}", get(handlers::get_section))
+        .route("/v1/sections/{id}/stiffness", post(handlers::stiffness))
+        .route("/v1/sections/{id}/law", get(handlers::law))
+        .route("/v1/sections/{id}/recover", post(handlers::recover))
+        .route("/healthz", get(handlers::healthz))
+        .route("/metrics", get(handlers::metrics))
+        .route("/openapi.json", get(handlers::openapi))
+        .fallback(handlers::not_found)
+        .method_not_allowed_fallback(handlers::method_not_allowed)
+        .layer(DefaultBodyLimit::max(body_limit))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            auth::require_token,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            record_metrics,
+        ))
+        .with_state(state)
+}
+
+async fn record_metrics(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    let route = req
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|m| metrics::Metrics::route_index(m.as_str()))
+        .unwrap_or(metrics::ROUTES.len() - 1);
+    let t0 = Instant::now();
+    let resp = next.run(req).await;
+    state
+        .metrics
+        .record(route, resp.status().as_u16(), t0.elapsed());
+    resp
+}
+
+/// Serve on `listener` until `shutdown` resolves, then flush the cache.
+pub async fn serve(
+    listener: tokio::net::TcpListener,
+    config: Config,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> Result<(), ServeError> {
+    let state = tokio::task::spawn_blocking(move || AppState::new(config))
+        .await
+        .map_err(|e| std::io::Error::other(e.to_string()))??;
+    let app = router(state.clone());
+    axum::serve(listener, app)
+        .with_graceful_shutdown(shutdown)
+        .await?;
+    state.store.cache.flush()?;
+    Ok(())
+}

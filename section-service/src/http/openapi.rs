@@ -1,0 +1,146 @@
+//! The OpenAPI 3.1 description served at `/openapi.json` (architecture.md §3).
+use serde_json::{json, Value};
+
+fn error_response(description: &str) -> Value {
+    json!({ "description": description,
+            "content": { "application/json": { "schema": { "$ref": "#/components/schemas/Error" } } } })
+}
+
+fn json_body(schema: &str) -> Value {
+    json!({ "required": true,
+            "content": { "application/json": { "schema": { "$ref": format!("#/components/schemas/{schema}") } } } })
+}
+
+fn ok(description: &str, schema: &str) -> Value {
+    json!({ "description": description,
+            "content": { "application/json": { "schema": { "$ref": format!("#/components/schemas/{schema}") } } } })
+}
+
+pub fn document() -> Value {
+    let id_param = json!([{ "name": "id", "in": "path", "required": true,
+        "description": "Section id: lower-case hex SHA-256 of canonical mesh + options + solver version.",
+        "schema": { "type": "string", "pattern": "^[0-9a-f]{64}$" } }]);
+    let vec6 =
+        json!({ "type": "array", "items": { "type": "number" }, "minItems": 6, "maxItems": 6 });
+    let mat6 = json!({ "type": "array", "items": vec6.clone(), "minItems": 6, "maxItems": 6,
+        "description": "Row-major 6x6." });
+    let common_errors = |extra: &[(&str, &str)]| {
+        let mut m = serde_json::Map::new();
+        m.insert(
+            "400".into(),
+            error_response("Body is not valid JSON for this route; `field` is the failing path."),
+        );
+        m.insert(
+            "401".into(),
+            error_response("Missing or wrong bearer token (when the service has tokens)."),
+        );
+        for (code, d) in extra {
+            m.insert((*code).into(), error_response(d));
+        }
+        m
+    };
+    let mut post_sections_resp = common_errors(&[
+        ("413", "Body or mesh over the size limits."),
+        (
+            "422",
+            "Invalid mesh (unknown material, inverted element, ...); `field` names it.",
+        ),
+        (
+            "503",
+            "The analysis exceeded the time limit; it continues and will be cached.",
+        ),
+    ]);
+    post_sections_resp.insert("201".into(), ok("Analysed now.", "SectionResponse"));
+    post_sections_resp.insert(
+        "200".into(),
+        ok("Already in the cache (idempotent).", "SectionResponse"),
+    );
+    let mut get_section_resp = common_errors(&[("404", "Unknown section id.")]);
+    get_section_resp.insert(
+        "200".into(),
+        ok("The section's properties.", "SectionResponse"),
+    );
+    let mut stiffness_resp = common_errors(&[
+        ("404", "Unknown section id."),
+        ("413", "Body or batch over the size limits."),
+        ("422", "Invalid request (e.g. empty outputs)."),
+        ("501", "Model not implemented in this build."),
+    ]);
+    stiffness_resp.insert(
+        "200".into(),
+        ok("Results in the order of `strains`.", "StiffnessResponse"),
+    );
+    let mut law_resp = common_errors(&[("404", "Unknown section id.")]);
+    law_resp.insert(
+        "200".into(),
+        ok("The law's constant coefficients.", "LawResponse"),
+    );
+    let mut recover_resp = common_errors(&[
+        ("404", "Unknown section id."),
+        ("422", "Give exactly one of strains and forces."),
+        ("501", "3-D recovery is not implemented in this build."),
+    ]);
+    recover_resp.insert(
+        "200".into(),
+        json!({ "description": "3-D strain and stress at Gauss points and nodes." }),
+    );
+
+    json!({
+      "openapi": "3.1.0",
+      "info": { "title": "vamflex section service", "version": crate::cache::SOLVER_VERSION,
+                "description": "Cross-section analysis and sectional constitutive laws (architecture.md §3). SI units; strains [γ11, 2γ12, 2γ13, κ1, κ2, κ3], forces [F1, F2, F3, M1, M2, M3]." },
+      "components": {
+        "securitySchemes": { "bearer": { "type": "http", "scheme": "bearer" } },
+        "schemas": {
+          "Error": { "type": "object", "required": ["error"], "properties": { "error": {
+              "type": "object", "required": ["code", "message"],
+              "properties": { "code": { "type": "string" }, "message": { "type": "string" },
+                              "field": { "type": "string", "description": "Path of the offending input, e.g. mesh.elements[3].nodes" } } } } },
+          "Mesh": { "type": "object", "required": ["nodes", "elements", "materials"], "properties": {
+              "nodes": { "type": "array", "items": { "type": "array", "items": { "type": "number" }, "minItems": 2, "maxItems": 2 } },
+              "elements": { "type": "array", "items": { "type": "object", "required": ["nodes", "material"], "properties": {
+                  "nodes": { "type": "array", "items": { "type": "integer", "minimum": 0 } },
+                  "material": { "type": "string" }, "theta1_deg": { "type": "number" }, "theta3_deg": { "type": "number" } } } },
+              "materials": { "type": "object", "additionalProperties": { "type": "object", "required": ["kind", "rho"],
+                  "properties": { "kind": { "enum": ["isotropic", "orthotropic", "anisotropic"] } } } } } },
+          "SectionRequest": { "type": "object", "required": ["mesh"], "properties": {
+              "mesh": { "$ref": "#/components/schemas/Mesh" }, "options": { "type": "object" } } },
+          "SectionResponse": { "type": "object", "required": ["section_id", "properties"], "properties": {
+              "section_id": { "type": "string" },
+              "properties": { "type": "object", "required": ["timoshenko_stiffness", "classical_stiffness", "mass_matrix",
+                  "mass_per_length", "area", "mass_center", "tension_center", "shear_center", "principal_bending_angle_deg", "mesh_stats"],
+                  "properties": { "timoshenko_stiffness": mat6.clone(), "mass_matrix": mat6.clone() } } } },
+          "StiffnessRequest": { "type": "object", "required": ["strains"], "properties": {
+              "model": { "enum": ["linear", "trapeze", "exact"], "default": "trapeze" },
+              "strains": { "type": "array", "items": vec6.clone() },
+              "outputs": { "type": "array", "items": { "enum": ["forces", "tangent", "secant"] },
+                           "default": ["forces", "tangent", "secant"] } } },
+          "StiffnessResponse": { "type": "object", "required": ["results"], "properties": {
+              "results": { "type": "array", "items": { "type": "object", "properties": {
+                  "forces": vec6.clone(), "tangent": mat6.clone(), "secant": mat6.clone() } } } } },
+          "LawResponse": { "type": "object", "required": ["section_id", "solver_version", "local_models", "timoshenko_stiffness", "classical_stiffness"],
+              "properties": { "section_id": { "type": "string" }, "solver_version": { "type": "string" },
+                  "local_models": { "type": "array", "items": { "enum": ["linear", "trapeze", "exact"] } },
+                  "timoshenko_stiffness": mat6.clone(), "trapeze": { "type": "object" } } },
+          "RecoverRequest": { "type": "object", "properties": {
+              "strains": vec6.clone(), "forces": vec6.clone(), "strain_derivatives": vec6.clone() } }
+        }
+      },
+      "security": [ {}, { "bearer": [] } ],
+      "paths": {
+        "/v1/sections": { "post": { "summary": "Analyse a mesh (idempotent; content-addressed cache).",
+            "requestBody": json_body("SectionRequest"), "responses": post_sections_resp } },
+        "/v1/sections/{id}": { "get": { "summary": "Properties of a cached section.", "parameters": id_param.clone(),
+            "responses": get_section_resp } },
+        "/v1/sections/{id}/stiffness": { "post": { "summary": "Evaluate the law at a batch of strain states.",
+            "parameters": id_param.clone(), "requestBody": json_body("StiffnessRequest"), "responses": stiffness_resp } },
+        "/v1/sections/{id}/law": { "get": { "summary": "Constant coefficients to evaluate the law client-side.",
+            "parameters": id_param.clone(), "responses": law_resp } },
+        "/v1/sections/{id}/recover": { "post": { "summary": "3-D strain and stress recovery.",
+            "parameters": id_param, "requestBody": json_body("RecoverRequest"), "responses": recover_resp } },
+        "/healthz": { "get": { "summary": "Liveness.", "responses": { "200": { "description": "ok" } } } },
+        "/metrics": { "get": { "summary": "Prometheus text metrics.", "responses": { "200": { "description": "text/plain; version=0.0.4" } } } },
+        "/openapi.json": { "get": { "summary": "This document.", "responses": { "200": { "description": "OpenAPI 3.1" } } } }
+      }
+    })
+}

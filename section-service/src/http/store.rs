@@ -1,0 +1,333 @@
+//! Sections as the service holds them: the on-disk cache (`crate::cache`), two in-memory LRUs (the JSON
+//! answers, small and many; the analysed `Section` objects, large and few) and single flight, so that
+//! concurrent requests for the same uncached section run one analysis.
+//!
+//! Lookup order for a section id: answer LRU → disk answer → (for the law routes) `Section` LRU → re-analysis
+//! from the canonical request stored on disk. Analyses run on the blocking pool, at most
+//! `max_concurrent_analyses` at a time, so that the async workers keep answering health checks and hits.
+use super::error::ApiError;
+use super::metrics::Metrics;
+use crate::analysis::Section;
+use crate::cache::Cache;
+use axum::body::Bytes;
+use shared::api::{SectionRequest, SectionResponse};
+use std::collections::HashMap;
+use std::sync::atomic::Ordering;
+use std::sync::{Arc, Mutex};
+use tokio::sync::{watch, Semaphore};
+
+/// The analysis function served (the real one is `crate::analyze`; see `Config::analyzer`).
+pub type Analyzer = Arc<
+    dyn Fn(&shared::Mesh, &shared::api::SectionOptions) -> Result<Section, crate::SectionError>
+        + Send
+        + Sync,
+>;
+
+/// A small LRU: a hash map with an access tick; eviction scans for the oldest (inserts of new keys only).
+pub struct Lru<V> {
+    cap: usize,
+    tick: u64,
+    map: HashMap<String, (V, u64)>,
+}
+
+impl<V: Clone> Lru<V> {
+    pub fn new(cap: usize) -> Self {
+        Lru {
+            cap: cap.max(1),
+            tick: 0,
+            map: HashMap::new(),
+        }
+    }
+    pub fn get(&mut self, k: &str) -> Option<V> {
+        self.tick += 1;
+        let t = self.tick;
+        self.map.get_mut(k).map(|(v, at)| {
+            *at = t;
+            v.clone()
+        })
+    }
+    pub fn insert(&mut self, k: String, v: V) {
+        self.tick += 1;
+        if !self.map.contains_key(&k) && self.map.len() >= self.cap {
+            if let Some(old) = self
+                .map
+                .iter()
+                .min_by_key(|(_, (_, t))| *t)
+                .map(|(k, _)| k.clone())
+            {
+                self.map.remove(&old);
+            }
+        }
+        self.map.insert(k, (v, self.tick));
+    }
+    pub fn remove(&mut self, k: &str) {
+        self.map.remove(k);
+    }
+}
+
+/// What an analysis produces: the JSON answer and the in-memory section.
+#[derive(Clone)]
+pub struct Analysed {
+    pub answer: Bytes,
+    /// Always present in a flight's result; `None` when a caller that needs only the answer found it in
+    /// memory on the re-check (see `analyse`).
+    pub section: Option<Arc<Section>>,
+}
+
+type FlightResult = Option<Result<Analysed, ApiError>>;
+
+pub struct Store {
+    pub cache: Arc<Cache>,
+    pub metrics: Arc<Metrics>,
+    analyzer: Analyzer,
+    answers: Mutex<Lru<Bytes>>,
+    sections: Mutex<Lru<Arc<Section>>>,
+    inflight: Mutex<HashMap<String, watch::Receiver<FlightResult>>>,
+    permits: Arc<Semaphore>,
+    timeout: std::time::Duration,
+}
+
+/// Removes the in-flight entry when the analysis task ends, whether it succeeded, failed or panicked.
+struct FlightGuard {
+    store: Arc<Store>,
+    id: String,
+}
+
+impl Drop for FlightGuard {
+    fn drop(&mut self) {
+        lock(&self.store.inflight).remove(&self.id);
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+impl Store {
+    pub fn new(
+        cache: Arc<Cache>,
+        metrics: Arc<Metrics>,
+        analyzer: Analyzer,
+        memory_answers: usize,
+        memory_sections: usize,
+        max_concurrent_analyses: usize,
+        timeout: std::time::Duration,
+    ) -> Self {
+        Store {
+            cache,
+            metrics,
+            analyzer,
+            answers: Mutex::new(Lru::new(memory_answers)),
+            sections: Mutex::new(Lru::new(memory_sections)),
+            inflight: Mutex::new(HashMap::new()),
+            permits: Arc::new(Semaphore::new(max_concurrent_analyses.max(1))),
+            timeout,
+        }
+    }
+
+    /// The cached answer of `id`, from memory or disk (a corrupt disk entry counts as absent).
+    pub async fn cached_answer(self: &Arc<Self>, id: &str) -> Result<Option<Bytes>, ApiError> {
+        if let Some(a) = lock(&self.answers).get(id) {
+            return Ok(Some(a));
+        }
+        let me = self.clone();
+        let key = id.to_string();
+        let disk = tokio::task::spawn_blocking(move || me.cache.get_section(&key))
+            .await
+            .map_err(|e| ApiError::internal(e.to_string()))??;
+        Ok(disk.map(|v| {
+            let b = Bytes::from(v);
+            lock(&self.answers).insert(id.to_string(), b.clone());
+            b
+        }))
+    }
+
+    /// `POST /v1/sections`: the answer for `request` with id `id`, and whether this request created it.
+    pub async fn get_or_create(
+        self: &Arc<Self>,
+        id: &str,
+        request: SectionRequest,
+    ) -> Result<(Bytes, bool), ApiError> {
+        if let Some(a) = self.cached_answer(id).await? {
+            self.metrics
+                .section_cache_hits
+                .fetch_add(1, Ordering::Relaxed);
+            return Ok((a, false));
+        }
+        self.metrics
+            .section_cache_misses
+            .fetch_add(1, Ordering::Relaxed);
+        let (a, leader) = self.analyse(id, request, false).await?;
+        Ok((a.answer, leader))
+    }
+
+    /// `GET /v1/sections/{id}`: the cached answer; if only the canonical request survived (the answer was
+    /// corrupt), it is re-analysed. `None` if the id is unknown.
+    pub async fn get_answer(self: &Arc<Self>, id: &str) -> Result<Option<Bytes>, ApiError> {
+        if let Some(a) = self.cached_answer(id).await? {
+            self.metrics
+                .section_cache_hits
+                .fetch_add(1, Ordering::Relaxed);
+            return Ok(Some(a));
+        }
+        self.metrics
+            .section_cache_misses
+            .fetch_add(1, Ordering::Relaxed);
+        match self.stored_request(id).await? {
+            Some(req) => Ok(Some(self.analyse(id, req, false).await?.0.answer)),
+            None => Ok(None),
+        }
+    }
+
+    /// The analysed section of `id` (for the law routes): from memory, else re-analysed from the stored
+    /// request. `None` if the id is unknown.
+    pub async fn section(self: &Arc<Self>, id: &str) -> Result<Option<Arc<Section>>, ApiError> {
+        if let Some(s) = lock(&self.sections).get(id) {
+            return Ok(Some(s));
+        }
+        match self.stored_request(id).await? {
+            Some(req) => Ok(self.analyse(id, req, true).await?.0.section),
+            None => Ok(None),
+        }
+    }
+
+    async fn stored_request(
+        self: &Arc<Self>,
+        id: &str,
+    ) -> Result<Option<SectionRequest>, ApiError> {
+        let me = self.clone();
+        let key = id.to_string();
+        Ok(
+            tokio::task::spawn_blocking(move || me.cache.get_request(&key))
+                .await
+                .map_err(|e| ApiError::internal(e.to_string()))??,
+        )
+    }
+
+    /// Run (or join) the analysis of `id`. Returns the result and whether this call started it.
+    ///
+    /// The analysis runs in its own task, so a client that disconnects does not cancel it (the others
+    /// waiting, and the cache, still get the result). Failed analyses are not cached.
+    async fn analyse(
+        self: &Arc<Self>,
+        id: &str,
+        request: SectionRequest,
+        need_section: bool,
+    ) -> Result<(Analysed, bool), ApiError> {
+        let (mut rx, leader) = {
+            let mut map = lock(&self.inflight);
+            match map.get(id) {
+                Some(rx) => (rx.clone(), false),
+                None => {
+                    // A flight that ended between the caller's cache check and here has already published its
+                    // result to memory (before leaving `inflight`): use it rather than analyse again.
+                    if need_section {
+                        if let Some(s) = lock(&self.sections).get(id) {
+                            let answer = lock(&self.answers).get(id).unwrap_or_default();
+                            return Ok((
+                                Analysed {
+                                    answer,
+                                    section: Some(s),
+                                },
+                                false,
+                            ));
+                        }
+                    } else if let Some(answer) = lock(&self.answers).get(id) {
+                        return Ok((
+                            Analysed {
+                                answer,
+                                section: None,
+                            },
+                            false,
+                        ));
+                    }
+                    let (tx, rx) = watch::channel(None);
+                    map.insert(id.to_string(), rx.clone());
+                    let guard = FlightGuard {
+                        store: self.clone(),
+                        id: id.to_string(),
+                    };
+                    let me = self.clone();
+                    let id = id.to_string();
+                    tokio::spawn(async move {
+                        let r = me.run_analysis(&id, request).await;
+                        let _ = tx.send(Some(r));
+                        drop(guard);
+                    });
+                    (rx, true)
+                }
+            }
+        };
+        if !leader {
+            self.metrics.analyses_joined.fetch_add(1, Ordering::Relaxed);
+        }
+        let waited = tokio::time::timeout(self.timeout, rx.wait_for(Option::is_some)).await;
+        match waited {
+            Err(_) => Err(ApiError::new(
+                axum::http::StatusCode::SERVICE_UNAVAILABLE,
+                "timeout",
+                format!(
+                    "the analysis did not finish within {:.0} s; it continues, and its result will be cached: retry later",
+                    self.timeout.as_secs_f64()
+                ),
+                None,
+            )),
+            Ok(Err(_)) => Err(ApiError::internal("the analysis task ended without a result")),
+            Ok(Ok(v)) => match v.as_ref().expect("waited for Some") {
+                Ok(a) => Ok((a.clone(), leader)),
+                Err(e) => Err(e.clone()),
+            },
+        }
+    }
+
+    async fn run_analysis(
+        self: &Arc<Self>,
+        id: &str,
+        request: SectionRequest,
+    ) -> Result<Analysed, ApiError> {
+        let _permit = self
+            .permits
+            .clone()
+            .acquire_owned()
+            .await
+            .map_err(|e| ApiError::internal(e.to_string()))?;
+        self.metrics.analyses.fetch_add(1, Ordering::Relaxed);
+        self.metrics
+            .analyses_in_flight
+            .fetch_add(1, Ordering::Relaxed);
+        let me = self.clone();
+        let key = id.to_string();
+        let r = tokio::task::spawn_blocking(move || -> Result<Analysed, ApiError> {
+            let section = (me.analyzer)(&request.mesh, &request.options)
+                .map_err(|e| ApiError::from_section(&e, "mesh"))?;
+            let answer = serde_json::to_vec(&SectionResponse {
+                section_id: key.clone(),
+                properties: section.properties.clone(),
+            })
+            .map_err(|e| ApiError::internal(e.to_string()))?;
+            me.cache.put_section(&key, &request, &answer)?;
+            Ok(Analysed {
+                answer: Bytes::from(answer),
+                section: Some(Arc::new(section)),
+            })
+        })
+        .await
+        .map_err(|e| ApiError::internal(format!("analysis task failed: {e}")))
+        .and_then(|r| r);
+        self.metrics
+            .analyses_in_flight
+            .fetch_sub(1, Ordering::Relaxed);
+        match &r {
+            Ok(a) => {
+                lock(&self.answers).insert(id.to_string(), a.answer.clone());
+                if let Some(s) = &a.section {
+                    lock(&self.sections).insert(id.to_string(), s.clone());
+                }
+            }
+            Err(_) => {
+                self.metrics.analysis_errors.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        r
+    }
+}
