@@ -192,41 +192,73 @@ pub async fn stiffness(
             Some("strains"),
         ));
     }
-    let Some(section) = state.store.section(&id).await? else {
+    if !state.store.known(&id).await? {
         return Err(ApiError::not_found_section(&id));
+    }
+    let t_compute = Instant::now();
+    let StiffnessRequest {
+        model,
+        strains,
+        outputs,
+    } = request;
+    // Cached states are looked up first: a batch that hits entirely needs no `Section` (and so no
+    // re-analysis after a restart).
+    let cached_model = state.config.strain_cache_models.contains(&model);
+    let (strains, outputs, found) = if cached_model {
+        let st = state.clone();
+        let id = id.clone();
+        tokio::task::spawn_blocking(move || {
+            let found = st.store.cache.get_strains(&id, model, &outputs, &strains)?;
+            Ok::<_, ApiError>((strains, outputs, Some(found)))
+        })
+        .await
+        .map_err(|e| ApiError::internal(e.to_string()))??
+    } else {
+        (strains, outputs, None)
     };
-    let cached_model = state.config.strain_cache_models.contains(&request.model);
+    let misses = match &found {
+        Some(f) => f.iter().filter(|r| r.is_none()).count(),
+        None => strains.len(),
+    };
+    let section = if misses > 0 {
+        match state.store.section(&id).await? {
+            Some(s) => Some(s),
+            None => return Err(ApiError::not_found_section(&id)),
+        }
+    } else {
+        None
+    };
     let st = state.clone();
     let work = tokio::task::spawn_blocking(move || -> Result<(Vec<u8>, f64, f64), ApiError> {
-        let t_compute = Instant::now();
-        let StiffnessRequest {
-            model,
-            strains,
-            outputs,
-        } = request;
         let m = &st.metrics;
-        let results = if cached_model {
-            let cache = &st.store.cache;
-            let found = cache.get_strains(&id, model, &outputs, &strains)?;
-            let miss: Vec<usize> = (0..strains.len()).filter(|i| found[*i].is_none()).collect();
-            m.strain_cache_hits
-                .fetch_add((strains.len() - miss.len()) as u64, Ordering::Relaxed);
-            m.strain_cache_misses
-                .fetch_add(miss.len() as u64, Ordering::Relaxed);
-            let miss_states: Vec<Vec6> = miss.iter().map(|i| strains[*i]).collect();
-            let computed = evaluate_parallel(&section, model, &miss_states, &outputs)?;
-            m.law_states.fetch_add(miss.len() as u64, Ordering::Relaxed);
-            cache.put_strains(&id, model, &outputs, &miss_states, &computed)?;
-            let mut results: Vec<StiffnessResult> =
-                found.into_iter().map(Option::unwrap_or_default).collect();
-            for (i, r) in miss.into_iter().zip(computed) {
-                results[i] = r;
+        let results = match (found, section) {
+            (Some(found), section) => {
+                let miss: Vec<usize> = (0..strains.len()).filter(|i| found[*i].is_none()).collect();
+                m.strain_cache_hits
+                    .fetch_add((strains.len() - miss.len()) as u64, Ordering::Relaxed);
+                m.strain_cache_misses
+                    .fetch_add(miss.len() as u64, Ordering::Relaxed);
+                let mut results: Vec<StiffnessResult> =
+                    found.into_iter().map(Option::unwrap_or_default).collect();
+                if let Some(section) = section {
+                    let miss_states: Vec<Vec6> = miss.iter().map(|i| strains[*i]).collect();
+                    let computed = evaluate_parallel(&section, model, &miss_states, &outputs)?;
+                    m.law_states.fetch_add(miss.len() as u64, Ordering::Relaxed);
+                    st.store
+                        .cache
+                        .put_strains(&id, model, &outputs, &miss_states, &computed)?;
+                    for (i, r) in miss.into_iter().zip(computed) {
+                        results[i] = r;
+                    }
+                }
+                results
             }
-            results
-        } else {
-            m.law_states
-                .fetch_add(strains.len() as u64, Ordering::Relaxed);
-            evaluate_parallel(&section, model, &strains, &outputs)?
+            (None, Some(section)) => {
+                m.law_states
+                    .fetch_add(strains.len() as u64, Ordering::Relaxed);
+                evaluate_parallel(&section, model, &strains, &outputs)?
+            }
+            (None, None) => Vec::new(),
         };
         let compute_s = t_compute.elapsed().as_secs_f64();
         let t_ser = Instant::now();
@@ -291,7 +323,7 @@ pub async fn recover(
 ) -> Result<Response, ApiError> {
     check_id(&id)?;
     let body = body_bytes(body, &state)?;
-    if state.store.cached_answer(&id).await?.is_none() {
+    if !state.store.known(&id).await? {
         return Err(ApiError::not_found_section(&id));
     }
     let request: RecoverRequest = parse_json(&body)?;

@@ -142,6 +142,14 @@ impl Store {
         }))
     }
 
+    /// Whether `id` is a section this service can answer for (its answer or its request is cached).
+    pub async fn known(self: &Arc<Self>, id: &str) -> Result<bool, ApiError> {
+        if self.cached_answer(id).await?.is_some() || lock(&self.sections).get(id).is_some() {
+            return Ok(true);
+        }
+        Ok(self.stored_request(id).await?.is_some())
+    }
+
     /// `POST /v1/sections`: the answer for `request` with id `id`, and whether this request created it.
     pub async fn get_or_create(
         self: &Arc<Self>,
