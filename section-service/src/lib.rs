@@ -6,12 +6,14 @@
 
 pub mod analysis;
 pub mod assembly;
+pub mod cache;
 pub mod centres;
 pub mod classical;
 pub mod element;
 pub mod error;
 pub mod giavotto;
 pub mod gmsh;
+pub mod http;
 pub mod law;
 pub mod mass;
 pub mod material;
