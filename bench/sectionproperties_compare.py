@@ -1,0 +1,137 @@
+"""Time `sectionproperties` (Python, Tri6 warping FE) on the seed's bar-1 square and compare with vamflex.
+
+Section: a = 0.26833 m square, E = 555.55556e6 Pa, nu = -0.28 (seed Tables 1-2), as in
+`section-service bench`. For a ladder of meshes (max triangle area a^2/n) it times
+`calculate_geometric_properties() + calculate_warping_properties()` (the counterpart of vamflex's full
+linear analysis; meshing is timed separately) and reports the errors of
+  GJ  vs G*J, J from the Saint-Venant series (seed eq. (18), the same reference as the Rust bench), and
+  k2 = A_s2/A (energy-consistent shear factor, sectionproperties computes it with nu) vs the reference
+     given by --k-ref, or read from the vamflex bench output (--ours), or the section-analysis.md table.
+With --ours (the markdown output of `section-service bench`), it also prints, for each vamflex mesh, the
+fastest sectionproperties run whose |GJ error| (and |k2 error|) is at most vamflex's, and the time ratio.
+"""
+import argparse
+import math
+import re
+import statistics
+import sys
+import time
+
+A = 0.26833
+E = 555.55556e6
+RHO = 44.44444
+K_TABLE = {0.0: 0.833333, 0.2: 0.830656, 0.25: 0.82948, 0.3: 0.828216, 0.33: 0.827423}
+
+
+def saint_venant_j(a, b):
+    """Seed eq. (18): J = b a^3/3 - (64 a^4/pi^5) sum tanh((2n+1) pi b/(2a))/(2n+1)^5, a <= b."""
+    a, b = min(a, b), max(a, b)
+    s = 0.0
+    for n in range(100000):
+        m = 2 * n + 1
+        t = math.tanh(m * math.pi * b / (2 * a)) / m**5
+        s += t
+        if t < 1e-18 * s:
+            break
+    return b * a**3 / 3 - 64 * a**4 / math.pi**5 * s
+
+
+def parse_ours(path):
+    """Rows (elements, median_ms, gj_err, k_err) and the k2 reference from `section-service bench` output."""
+    rows, k_ref = [], None
+    with open(path) as f:
+        for line in f:
+            m = re.search(r"Richardson extrapolation ([0-9.eE+-]+)", line) or re.search(
+                r"converged value ([0-9.eE+-]+)", line
+            )
+            if m and k_ref is None:
+                k_ref = float(m.group(1))
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if len(cells) == 10 and re.match(r"^\d+x\d+$", cells[0]):
+                k_err = None if cells[9] == "n/a" else float(cells[9])
+                rows.append((int(cells[1]), float(cells[5]), float(cells[7]), k_err))
+    return rows, k_ref
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--nu", type=float, default=-0.28)
+    ap.add_argument("--k-ref", type=float, default=None)
+    ap.add_argument("--ours", default=None)
+    ap.add_argument("--max-elements", type=int, default=40000)
+    ap.add_argument("--runs", type=int, default=3)
+    args = ap.parse_args()
+
+    from sectionproperties.analysis.section import Section
+    from sectionproperties.pre.library import rectangular_section
+    from sectionproperties.pre.pre import Material
+
+    ours, k_from_ours = parse_ours(args.ours) if args.ours else ([], None)
+    k_ref = args.k_ref or k_from_ours or K_TABLE.get(args.nu)
+    g = E / (2 * (1 + args.nu))
+    gj_ref = g * saint_venant_j(A, A)
+    area = A * A
+    mat = Material(
+        name="bar", elastic_modulus=E, poissons_ratio=args.nu, yield_strength=1.0, density=RHO, color="grey"
+    )
+    print(f"sectionproperties on the seed square, nu = {args.nu}; GJ ref {gj_ref:.6e} (Saint-Venant series), k2 ref {k_ref}")
+    print()
+    print("| max area | elements (tri6) | mesh time (ms) | analysis time, median (ms) | runs | GJ rel. error | k2 | k2 rel. error |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    results = []
+    n = 25
+    while True:
+        max_area = area / n
+        geom = rectangular_section(d=A, b=A, material=mat)
+        t0 = time.perf_counter()
+        geom = geom.create_mesh(mesh_sizes=[max_area])
+        t_mesh = time.perf_counter() - t0
+        sec = Section(geom)
+        n_el = len(sec.elements)
+        if n_el > args.max_elements:
+            break
+        runs = args.runs if n_el <= 10000 else 1
+        times = []
+        for _ in range(runs):
+            sec = Section(geom)
+            t0 = time.perf_counter()
+            sec.calculate_geometric_properties()
+            sec.calculate_warping_properties()
+            times.append(time.perf_counter() - t0)
+        ej = sec.get_ej()
+        gj = ej / (2 * (1 + args.nu))
+        eas2, eas3 = sec.get_eas()
+        k2 = eas2 / (E * area)
+        gj_err = (gj - gj_ref) / gj_ref
+        k_err = (k2 - k_ref) / k_ref if k_ref else float("nan")
+        t = statistics.median(times)
+        results.append((n_el, t, gj_err, k_err))
+        print(
+            f"| a²/{n} | {n_el} | {t_mesh * 1e3:.1f} | {t * 1e3:.1f} | {runs} | {gj_err:+.2e} | {k2:.7f} | {k_err:+.2e} |",
+            flush=True,
+        )
+        n *= 2
+
+    if ours:
+        print()
+        print("Time at matched error (fastest sectionproperties run at least as accurate as vamflex's mesh):")
+        print()
+        print("| vamflex elements | vamflex time (ms) | vamflex GJ err | SP elements | SP time (ms) | SP GJ err | SP k2 err | speed-up |")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+        for el, ms, gj_err, k_err in ours:
+            ok = [
+                r
+                for r in results
+                if abs(r[2]) <= abs(gj_err) and (k_err is None or math.isnan(r[3]) or abs(r[3]) <= abs(k_err))
+            ]
+            if not ok:
+                print(f"| {el} | {ms:.3f} | {gj_err:+.2e} | none within {args.max_elements} elements | | | | |")
+                continue
+            best = min(ok, key=lambda r: r[1])
+            print(
+                f"| {el} | {ms:.3f} | {gj_err:+.2e} | {best[0]} | {best[1] * 1e3:.1f} | {best[2]:+.2e} | {best[3]:+.2e} | {best[1] * 1e3 / ms:.0f}x |"
+            )
+
+
+if __name__ == "__main__":
+    sys.exit(main())
