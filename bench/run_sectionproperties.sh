@@ -13,5 +13,5 @@ if [ ! -x "$venv/bin/python" ]; then
     "$venv/bin/python" -m pip install --quiet --upgrade pip
     "$venv/bin/python" -m pip install --quiet "sectionproperties>=3.3,<4"
 fi
-"$venv/bin/python" -c "import sectionproperties, sys; print('sectionproperties', sectionproperties.__version__, 'python', sys.version.split()[0])"
+"$venv/bin/python" -c "import importlib.metadata as m, sys; print('sectionproperties', m.version('sectionproperties'), 'python', sys.version.split()[0])"
 exec "$venv/bin/python" "$here/sectionproperties_compare.py" "$@"

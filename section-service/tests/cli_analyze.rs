@@ -166,7 +166,6 @@ fn analyze_ok(args: &[&std::ffi::OsStr]) -> SectionResponse {
 }
 
 #[test]
-#[ignore = "needs the linear analysis of branch sec-linear"]
 fn seed_square_properties_and_section_id() {
     // Seed bar 1: a = 0.26833 m, E = 555.55556e6 Pa, nu = -0.28, rho = 44.44444 kg/m³, 10 x 10 Q8.
     let (a, e, rho) = (0.26833, 555.55556e6, 44.44444);
@@ -204,7 +203,6 @@ fn seed_square_properties_and_section_id() {
 }
 
 #[test]
-#[ignore = "needs the linear analysis of branch sec-linear"]
 fn msh_input_equals_the_generated_json_mesh() {
     // The same 2 x 1 plate of two quad4 from the generator (JSON) and from the .msh file.
     let mesh = mesh_gen::rectangle(
@@ -242,7 +240,6 @@ fn msh_input_equals_the_generated_json_mesh() {
 }
 
 #[test]
-#[ignore = "needs the mesh validation of branch sec-linear"]
 fn invalid_mesh_names_the_field() {
     let bad = tmp("unknown_material.json");
     std::fs::write(
