@@ -1,0 +1,28 @@
+# Generates the Gmsh fixtures of section-service/tests/cli_gmsh.rs with the gmsh Python package (run once
+# from this folder, e.g. with bench/.venv after `pip install gmsh`; the .msh files are committed).
+import gmsh, sys
+def square(path, order, quads):
+    gmsh.initialize()
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("sq")
+    # Two materials: left half "soft" and right half "hard", 0.2 x 0.1 m total, centred.
+    s1 = gmsh.model.occ.addRectangle(-0.1, -0.05, 0, 0.1, 0.1)
+    s2 = gmsh.model.occ.addRectangle(0.0, -0.05, 0, 0.1, 0.1)
+    gmsh.model.occ.fragment([(2, s1)], [(2, s2)])
+    gmsh.model.occ.synchronize()
+    gmsh.model.addPhysicalGroup(2, [s1], 11, name="soft")
+    gmsh.model.addPhysicalGroup(2, [s2], 12, name="hard")
+    gmsh.model.addPhysicalGroup(1, [1], 13, name="edge")
+    gmsh.option.setNumber("Mesh.MeshSizeMax", 0.02)
+    if quads:
+        gmsh.option.setNumber("Mesh.RecombineAll", 1)
+        gmsh.option.setNumber("Mesh.SecondOrderIncomplete", 1 if quads == 8 else 0)
+    gmsh.model.mesh.generate(2)
+    if order > 1:
+        gmsh.model.mesh.setOrder(order)
+    gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+    gmsh.write(path)
+    gmsh.finalize()
+square("two_halves_tri6.msh", 2, 0)
+square("two_halves_quad8.msh", 2, 8)
+square("two_halves_quad4.msh", 1, 4)
