@@ -60,6 +60,8 @@ def main():
     ap.add_argument("--ours", default=None)
     ap.add_argument("--max-elements", type=int, default=40000)
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--save", default=None, help="write the sectionproperties rows as JSON")
+    ap.add_argument("--load", default=None, help="reuse rows saved by --save instead of re-running")
     args = ap.parse_args()
 
     from sectionproperties.analysis.section import Section
@@ -78,9 +80,22 @@ def main():
     print()
     print("| max area | elements (tri6) | mesh time (ms) | analysis time, median (ms) | runs | GJ rel. error | k2 | k2 rel. error |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
+
+    def errors(gj, k2):
+        return (gj - gj_ref) / gj_ref, ((k2 - k_ref) / k_ref if k_ref else float("nan"))
+
+    # Rows: (elements, median analysis time s, GJ, k2); errors are formed against the references above.
     results = []
+    if args.load:
+        import json
+
+        with open(args.load) as f:
+            results = [tuple(r) for r in json.load(f)]
+        for n_el, t, gj, k2 in results:
+            gj_err, k_err = errors(gj, k2)
+            print(f"| (saved) | {n_el} | | {t * 1e3:.1f} | | {gj_err:+.2e} | {k2:.7f} | {k_err:+.2e} |")
     n = 25
-    while True:
+    while not args.load:
         max_area = area / n
         geom = rectangular_section(d=A, b=A, material=mat)
         t0 = time.perf_counter()
@@ -98,38 +113,42 @@ def main():
             sec.calculate_geometric_properties()
             sec.calculate_warping_properties()
             times.append(time.perf_counter() - t0)
-        ej = sec.get_ej()
-        gj = ej / (2 * (1 + args.nu))
-        eas2, eas3 = sec.get_eas()
+        gj = sec.get_ej() / (2 * (1 + args.nu))
+        eas2, _eas3 = sec.get_eas()
         k2 = eas2 / (E * area)
-        gj_err = (gj - gj_ref) / gj_ref
-        k_err = (k2 - k_ref) / k_ref if k_ref else float("nan")
         t = statistics.median(times)
-        results.append((n_el, t, gj_err, k_err))
+        results.append((n_el, t, gj, k2))
+        gj_err, k_err = errors(gj, k2)
         print(
             f"| a²/{n} | {n_el} | {t_mesh * 1e3:.1f} | {t * 1e3:.1f} | {runs} | {gj_err:+.2e} | {k2:.7f} | {k_err:+.2e} |",
             flush=True,
         )
         n *= 2
+    if args.save:
+        import json
+
+        with open(args.save, "w") as f:
+            json.dump(results, f)
 
     if ours:
         print()
         print("Time at matched error (fastest sectionproperties run at least as accurate as vamflex's mesh):")
         print()
-        print("| vamflex elements | vamflex time (ms) | vamflex GJ err | SP elements | SP time (ms) | SP GJ err | SP k2 err | speed-up |")
-        print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+        print("| vamflex elements | vamflex time (ms) | vamflex GJ err | vamflex k2 err | SP elements | SP time (ms) | SP GJ err | SP k2 err | speed-up |")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         for el, ms, gj_err, k_err in ours:
-            ok = [
-                r
-                for r in results
-                if abs(r[2]) <= abs(gj_err) and (k_err is None or math.isnan(r[3]) or abs(r[3]) <= abs(k_err))
-            ]
+            ok = []
+            for r in results:
+                e_gj, e_k = errors(r[2], r[3])
+                if abs(e_gj) <= abs(gj_err) and (k_err is None or math.isnan(e_k) or abs(e_k) <= abs(k_err)):
+                    ok.append((r, e_gj, e_k))
+            k_txt = "n/a" if k_err is None else f"{k_err:+.2e}"
             if not ok:
-                print(f"| {el} | {ms:.3f} | {gj_err:+.2e} | none within {args.max_elements} elements | | | | |")
+                print(f"| {el} | {ms:.3f} | {gj_err:+.2e} | {k_txt} | none up to {results[-1][0] if results else 0} elements | | | | |")
                 continue
-            best = min(ok, key=lambda r: r[1])
+            (r, e_gj, e_k) = min(ok, key=lambda x: x[0][1])
             print(
-                f"| {el} | {ms:.3f} | {gj_err:+.2e} | {best[0]} | {best[1] * 1e3:.1f} | {best[2]:+.2e} | {best[3]:+.2e} | {best[1] * 1e3 / ms:.0f}x |"
+                f"| {el} | {ms:.3f} | {gj_err:+.2e} | {k_txt} | {r[0]} | {r[1] * 1e3:.1f} | {e_gj:+.2e} | {e_k:+.2e} | {r[1] * 1e3 / ms:.0f}x |"
             )
 
 
