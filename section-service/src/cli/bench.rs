@@ -8,10 +8,11 @@
 //! - GJ = K6[M1][κ1] against `G·J`, J from the Saint-Venant series of the seed's eq. (18)
 //!   ([`section_service::saint_venant::rectangle_torsion_constant`]);
 //! - the shear factor k2 = K6[F2][2γ12] / (G·A) against the converged value of `section-analysis.md` §4.1
-//!   when ν is one of that table's (0, 0.2, 0.25, 0.3, 0.33), and otherwise (the seed's ν = −0.28 is not
-//!   tabulated) against a Richardson extrapolation of the three finest meshes of the doubling ladder,
-//!   printed with its observed order (that reference comes from this solver, so the finest errors it
-//!   yields are estimates, not independent measurements).
+//!   when ν is one of that table's (0, 0.2, 0.25, 0.3, 0.33); for the seed's ν = −0.28 (not tabulated)
+//!   against the converged value of the Python `sectionproperties` package (an independent code, see
+//!   `bench/`); otherwise against a Richardson extrapolation of the three finest meshes of the doubling
+//!   ladder, printed with its observed order (from this solver: an estimate, not an independent
+//!   measurement). With a tabulated reference the Richardson value is printed as a cross-check.
 //!
 //! Then the cost exponent: the least-squares slope of log(time) against log(elements) over the meshes with
 //! at least 1000 elements (smaller ones are dominated by fixed overheads).
@@ -30,13 +31,20 @@ pub const SEED_E: f64 = 555.55556e6;
 pub const SEED_NU: f64 = -0.28;
 pub const SEED_RHO: f64 = 44.44444;
 
-/// Converged energy-consistent shear factors of a square, `section-analysis.md` §4.1 (ν, k).
-const SQUARE_K_TABLE: [(f64, f64); 5] = [
-    (0.0, 0.833333),
-    (0.2, 0.830656),
-    (0.25, 0.82948),
-    (0.3, 0.828216),
-    (0.33, 0.827423),
+/// Converged energy-consistent shear factors of a square (ν, k, source).
+const SQUARE_K_TABLE: [(f64, f64, &str); 6] = [
+    (0.0, 0.833333, "section-analysis.md §4.1"),
+    (0.2, 0.830656, "section-analysis.md §4.1"),
+    (0.25, 0.82948, "section-analysis.md §4.1"),
+    (0.3, 0.828216, "section-analysis.md §4.1"),
+    (0.33, 0.827423, "section-analysis.md §4.1"),
+    // Seed ν: not in the §4.1 table. Python sectionproperties 3.10.2 (Tri6, A_s2/A with ν), converged:
+    // 0.8189633 / 0.8189632 / 0.8189633 on 2520 / 5110 / 10115 elements (bench/run_sectionproperties.sh).
+    (
+        -0.28,
+        0.8189632,
+        "sectionproperties 3.10.2 converged (10115 tri6)",
+    ),
 ];
 
 #[derive(clap::Args)]
@@ -191,8 +199,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
 
     let table_k = SQUARE_K_TABLE
         .iter()
-        .find(|(nu, _)| (nu - args.nu).abs() < 1e-12)
-        .map(|&(_, k)| k);
+        .find(|(nu, _, _)| (nu - args.nu).abs() < 1e-12)
+        .map(|&(_, k, src)| (k, src));
     // Richardson on the last three meshes of the doubling ladder (n, 2n, 4n).
     let doubling: Vec<&Row> = rows
         .iter()
@@ -204,13 +212,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
             richardson(doubling[l - 3].k2, doubling[l - 2].k2, doubling[l - 1].k2)
         })
         .flatten();
-    let (k_ref, k_source) = match (table_k, richardson_k) {
-        (Some(k), _) => (
+    let (k_ref, mut k_source) = match (table_k, richardson_k) {
+        (Some((k, src)), _) => (
             Some(k),
-            format!(
-                "converged value {k} of section-analysis.md §4.1 (square, ν = {})",
-                args.nu
-            ),
+            format!("converged value {k} ({src}; square, ν = {})", args.nu),
         ),
         (None, Some((k, p))) => {
             let l = doubling.len();
@@ -230,6 +235,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
             "no reference (needs three doubling meshes)".to_string(),
         ),
     };
+    if let (Some(_), Some((k, p))) = (table_k, richardson_k) {
+        k_source += &format!(
+            "; cross-check: Richardson of the three finest doubling meshes {k:.7} (order {p:.2})"
+        );
+    }
 
     println!(
         "Linear section analysis, seed square a = {SEED_SIDE} m, E = {SEED_E:e} Pa, nu = {}, {} elements",
