@@ -1,0 +1,308 @@
+//! Invariances and symmetries of the linear analysis, and the VABS route (§2.6) against the Giavotto
+//! route (§2.5) on the same meshes.
+mod common;
+use common::*;
+use nalgebra::Matrix6;
+use section_service::centres::transfer_matrix;
+use section_service::{analyze, vabs::vabs_timoshenko, Section};
+use shared::api::SectionOptions;
+use shared::Mesh;
+use std::collections::BTreeMap;
+
+fn run(mesh: &Mesh) -> Section {
+    analyze(mesh, &SectionOptions::default()).unwrap()
+}
+
+fn ortho() -> shared::Material {
+    shared::Material::Orthotropic {
+        E1: 480.0,
+        E2: 120.0,
+        E3: 120.0,
+        G12: 60.0,
+        G13: 50.0,
+        G23: 60.0,
+        nu12: 0.19,
+        nu13: 0.26,
+        nu23: 0.19,
+        rho: 1.5,
+    }
+}
+
+/// An asymmetric two-material section with an off-axis ply: every coupling is nonzero, centres are
+/// off the origin.
+fn asymmetric(kind: Kind) -> Mesh {
+    let mut mats = BTreeMap::new();
+    mats.insert("iso".to_string(), iso(100.0, 0.3, 2.0));
+    mats.insert("ply".to_string(), ortho());
+    rect_with(0.2, 0.1, 8, 4, kind, mats, &|x, y| {
+        if x < 0.0 && y > 0.0 {
+            ("iso".to_string(), 0.0, 0.0)
+        } else {
+            ("ply".to_string(), 15.0, 30.0)
+        }
+    })
+}
+
+fn max_rel_diff(a: &Matrix6<f64>, b: &Matrix6<f64>) -> f64 {
+    // relative to the diagonal scale of each entry, so that tiny couplings are compared fairly
+    let mut m: f64 = 0.0;
+    for i in 0..6 {
+        for j in 0..6 {
+            let s = (a[(i, i)] * a[(j, j)]).abs().sqrt();
+            m = m.max((a[(i, j)] - b[(i, j)]).abs() / s);
+        }
+    }
+    m
+}
+
+#[test]
+fn translating_moves_centres_and_keeps_stiffness_at_the_tension_centre() {
+    // Rigid translation of the mesh by d: every centre moves by d (exact kinematics); the 6x6 moved to the
+    // tension centre with the §2.9 transfer is unchanged (round-off: 1e-9).
+    let base = asymmetric(Kind::Q8);
+    let d = [0.37, -0.21];
+    let mut moved = base.clone();
+    for p in &mut moved.nodes {
+        p[0] += d[0];
+        p[1] += d[1];
+    }
+    let (s0, s1) = (run(&base), run(&moved));
+    let (p0, p1) = (&s0.properties, &s1.properties);
+    for (c0, c1) in [
+        (p0.tension_center, p1.tension_center),
+        (p0.shear_center, p1.shear_center),
+        (p0.mass_center, p1.mass_center),
+    ] {
+        assert!((c1[0] - c0[0] - d[0]).abs() < 1e-10 && (c1[1] - c0[1] - d[1]).abs() < 1e-10);
+    }
+    let at_tc = |s: &Section| {
+        let t = transfer_matrix(s.properties.tension_center);
+        t * k6(s) * t.transpose()
+    };
+    let diff = max_rel_diff(&at_tc(&s0), &at_tc(&s1));
+    assert!(diff < 1e-9, "stiffness at tension centre changed: {diff:e}");
+    // Mass matrix about the origin changes; about the mass centre it does not (same transfer).
+    let mc = |s: &Section| {
+        let t = transfer_matrix(s.properties.mass_center);
+        let m = shared::matrix::mat6_to_na(&s.properties.mass_matrix);
+        // momenta transform like forces: [p; h]_P = T [p; h]_O, velocities like strains
+        t * m * t.transpose()
+    };
+    assert!(max_rel_diff(&mc(&s0), &mc(&s1)) < 1e-9);
+    assert!((p0.principal_bending_angle_deg - p1.principal_bending_angle_deg).abs() < 1e-8);
+}
+
+#[test]
+fn rotating_the_mesh_rotates_the_6x6() {
+    // Rotating nodes by φ about x1 (and the layer plane with them, θ1 += φ) gives K' = Q K Qᵀ,
+    // Q = diag(R, R), R the rotation of (x1, x2, x3) vectors; forces and moments are vectors. 1e-9.
+    let phi: f64 = 35.0;
+    let base = asymmetric(Kind::Q4);
+    let (s, c) = phi.to_radians().sin_cos();
+    let mut rot = base.clone();
+    for p in &mut rot.nodes {
+        *p = [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+    }
+    for e in &mut rot.elements {
+        e.theta1_deg += phi;
+    }
+    let (k0, k1) = (k6(&run(&base)), k6(&run(&rot)));
+    let mut q = Matrix6::zeros();
+    for b in [0, 3] {
+        q[(b, b)] = 1.0;
+        q[(b + 1, b + 1)] = c;
+        q[(b + 1, b + 2)] = -s;
+        q[(b + 2, b + 1)] = s;
+        q[(b + 2, b + 2)] = c;
+    }
+    let diff = max_rel_diff(&(q * k0 * q.transpose()), &k1);
+    assert!(diff < 1e-9, "rotation: {diff:e}");
+}
+
+#[test]
+fn renumbering_nodes_and_elements_changes_nothing() {
+    // Same geometry, permuted node and element lists and cyclically shifted local numbering (corner k
+    // first, mid-side nodes shifted alike): identical properties to round-off (1e-10).
+    let base = asymmetric(Kind::Q8);
+    let nn = base.nodes.len();
+    let perm: Vec<usize> = (0..nn).map(|i| (i * 7 + 3) % nn).collect(); // nn = 153 is coprime to 7
+    assert_eq!(
+        perm.iter().collect::<std::collections::BTreeSet<_>>().len(),
+        nn
+    );
+    let mut nodes = vec![[0.0; 2]; nn];
+    for (old, &new) in perm.iter().enumerate() {
+        nodes[new] = base.nodes[old];
+    }
+    let mut elements: Vec<_> = base
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(k, e)| {
+            let mut e = e.clone();
+            let shift = k % 4;
+            let corners: Vec<usize> = (0..4).map(|i| e.nodes[(i + shift) % 4]).collect();
+            let mids: Vec<usize> = (0..4).map(|i| e.nodes[4 + (i + shift) % 4]).collect();
+            e.nodes = corners.into_iter().chain(mids).map(|a| perm[a]).collect();
+            e
+        })
+        .collect();
+    elements.reverse();
+    let renum = Mesh {
+        nodes,
+        elements,
+        materials: base.materials.clone(),
+    };
+    let (p0, p1) = (run(&base).properties, run(&renum).properties);
+    let diff = max_rel_diff(
+        &shared::matrix::mat6_to_na(&p0.timoshenko_stiffness),
+        &shared::matrix::mat6_to_na(&p1.timoshenko_stiffness),
+    );
+    assert!(diff < 1e-10, "{diff:e}");
+    for (a, b) in [
+        (p0.shear_center, p1.shear_center),
+        (p0.tension_center, p1.tension_center),
+    ] {
+        assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
+    }
+    assert!((p0.mass_per_length - p1.mass_per_length).abs() < 1e-14);
+}
+
+#[test]
+fn mirror_symmetric_section_has_zero_couplings() {
+    // Section symmetric under x3 → −x3 (two isotropic materials left/right, off-centre): F1, F2, M3 are
+    // even and F3, M1, M2 odd under the mirror, so every even–odd coupling vanishes (round-off 1e-12).
+    let mut mats = BTreeMap::new();
+    mats.insert("a".to_string(), iso(100.0, 0.3, 1.0));
+    mats.insert("b".to_string(), iso(7.0, 0.1, 1.0));
+    let mesh = rect_with(0.3, 0.1, 12, 4, Kind::Q8, mats, &|x, _| {
+        (if x < 0.05 { "a" } else { "b" }.to_string(), 0.0, 0.0)
+    });
+    let s = run(&mesh);
+    let k = k6(&s);
+    let even = [0, 1, 5];
+    let odd = [2, 3, 4];
+    for &i in &even {
+        for &j in &odd {
+            let scale = (k[(i, i)] * k[(j, j)]).sqrt();
+            assert!(
+                k[(i, j)].abs() < 1e-12 * scale,
+                "K[{i}][{j}] = {:e}",
+                k[(i, j)]
+            );
+        }
+    }
+    // the even–even couplings are genuinely present (the test can fail): extension–bending F1–M3
+    assert!(k[(0, 5)].abs() > 1e-3 * (k[(0, 0)] * k[(5, 5)]).sqrt());
+    assert!(
+        s.properties.shear_center[1].abs() < 1e-12 && s.properties.tension_center[1].abs() < 1e-12
+    );
+}
+
+#[test]
+fn flipping_every_ply_angle_flips_the_couplings() {
+    // θ3 → −θ3 with θ1 = 0 on a section symmetric under x2 → −x2 is that mirror applied to the material;
+    // parities [F1, F2, F3, M1, M2, M3] = [+, −, +, −, +, −], so K(−θ) = P K(θ) P (round-off 1e-12).
+    let build = |t: f64| {
+        let mut mats = BTreeMap::new();
+        mats.insert("ply".to_string(), ortho());
+        rect_with(0.1, 0.06, 8, 6, Kind::Q4, mats, &|_, _| {
+            ("ply".to_string(), 0.0, t)
+        })
+    };
+    let (kp, km) = (k6(&run(&build(22.5))), k6(&run(&build(-22.5))));
+    let p = Matrix6::from_diagonal(&nalgebra::Vector6::new(1.0, -1.0, 1.0, -1.0, 1.0, -1.0));
+    let diff = max_rel_diff(&(p * kp * p), &km);
+    assert!(diff < 1e-12, "{diff:e}");
+    // extension–shear (F1–F2) and twist–bending (M1–M2) couplings exist and flip
+    assert!(kp[(0, 1)].abs() > 1e-2 * (kp[(0, 0)] * kp[(1, 1)]).sqrt());
+    assert!((kp[(0, 1)] + km[(0, 1)]).abs() < 1e-12 * kp[(0, 1)].abs());
+    assert!((kp[(3, 4)] + km[(3, 4)]).abs() < 1e-12 * kp[(3, 4)].abs());
+}
+
+fn vabs_vs_giavotto(mesh: &Mesh, what: &str) {
+    // §2.6: the VABS route equals the Giavotto route on the same mesh (research: 1e-12; asserted 1e-9
+    // relative to the diagonal scale).
+    let s = run(mesh);
+    let kv = vabs_timoshenko(&s.matrices, &s.system).unwrap();
+    let diff = max_rel_diff(&k6(&s), &kv);
+    println!("{what}: VABS vs Giavotto max rel diff {diff:.2e}");
+    assert!(diff < 1e-9, "{what}: {diff:e}");
+}
+
+#[test]
+fn vabs_route_equals_giavotto_route() {
+    vabs_vs_giavotto(&asymmetric(Kind::Q4), "asymmetric Q4");
+    vabs_vs_giavotto(&asymmetric(Kind::Q9), "asymmetric Q9");
+    vabs_vs_giavotto(&asymmetric(Kind::T6), "asymmetric T6");
+    vabs_vs_giavotto(&asymmetric(Kind::T3), "asymmetric T3");
+    let mut off = rect(0.1, 0.1, 6, 6, Kind::Q8, iso(100.0, 0.2, 1.0));
+    for p in &mut off.nodes {
+        p[0] += 0.5;
+        p[1] -= 0.2;
+    }
+    vabs_vs_giavotto(&off, "offset isotropic Q8");
+}
+
+/// Q9 cells for x < 0, pairs of T6 for x > 0, on the same node grid: a conforming mixed mesh.
+fn mixed(left: Kind, right: Kind, mat: shared::Material) -> Mesh {
+    let a = rect(0.2, 0.1, 8, 4, left, mat.clone());
+    let b = rect(0.2, 0.1, 8, 4, right, mat);
+    assert_eq!(a.nodes, b.nodes);
+    let cx = |m: &Mesh, e: &shared::Element| {
+        e.nodes.iter().map(|&i| m.nodes[i][0]).sum::<f64>() / e.nodes.len() as f64
+    };
+    let mut elements: Vec<_> = a
+        .elements
+        .iter()
+        .filter(|e| cx(&a, e) < 0.0)
+        .cloned()
+        .collect();
+    elements.extend(b.elements.iter().filter(|e| cx(&b, e) > 0.0).cloned());
+    Mesh {
+        nodes: a.nodes,
+        elements,
+        materials: a.materials,
+    }
+}
+
+#[test]
+fn mixed_meshes_integrate_exactly_and_agree() {
+    // EA, EI exact (1e-9): the exact warping of extension and bending is quadratic in-plane (Poisson
+    // anticlastic terms), so quadratic elements reproduce it for any ν, linear ones only at ν = 0 (at
+    // ν ≠ 0 Q4/T3 are stiffer, e.g. +0.06 % for BECAS S1). GJ and shear within the discretization
+    // error of the worse of the two pure meshes; VABS = Giavotto.
+    let e = 10.0;
+    for (left, right, nu) in [(Kind::Q9, Kind::T6, 0.25), (Kind::Q4, Kind::T3, 0.0)] {
+        let m = mixed(left, right, iso(e, nu, 1.0));
+        let s = run(&m);
+        let k = k6(&s);
+        let types = &s.properties.mesh_stats.element_types;
+        assert_eq!(types.len(), 2, "{types:?}");
+        let (w, h) = (0.2, 0.1);
+        assert!((k[(0, 0)] / (e * w * h) - 1.0).abs() < 1e-9);
+        assert!((k[(4, 4)] / (e * w * h.powi(3) / 12.0) - 1.0).abs() < 1e-9);
+        assert!((k[(5, 5)] / (e * h * w.powi(3) / 12.0) - 1.0).abs() < 1e-9);
+        // References: shear factors of the §4.1 table (2 x 1: ν = 0.25 → 0.83304 / 0.79607; ν = 0 → 5/6
+        // exactly) and the Saint-Venant series for GJ. A conforming mixed mesh must be no worse than the
+        // worse of its two pure constituents on the same grid.
+        let g = e / (2.0 * (1.0 + nu));
+        let (k2, k3) = if nu == 0.0 {
+            (5.0 / 6.0, 5.0 / 6.0)
+        } else {
+            (0.83304, 0.79607)
+        };
+        let refs = [k2 * g * w * h, k3 * g * w * h, g * saint_venant_j(w, h)];
+        let kl = k6(&run(&rect(w, h, 8, 4, left, iso(e, nu, 1.0))));
+        let kr = k6(&run(&rect(w, h, 8, 4, right, iso(e, nu, 1.0))));
+        for (r, i) in refs.iter().zip([1, 2, 3]) {
+            let err = |k: &Matrix6<f64>| (k[(i, i)] / r - 1.0).abs();
+            println!("{left:?}+{right:?} K{i}{i}: errors mixed {:.2e}, {left:?} {:.2e}, {right:?} {:.2e}", err(&k), err(&kl), err(&kr));
+            assert!(
+                err(&k) <= err(&kl).max(err(&kr)) * 1.0001,
+                "{left:?}/{right:?} K{i}{i}"
+            );
+        }
+        vabs_vs_giavotto(&m, &format!("mixed {left:?}+{right:?}"));
+    }
+}
