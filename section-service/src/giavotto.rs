@@ -1,43 +1,52 @@
 //! The Giavotto/BECAS equilibrium route to the 6x6 compliance (`section-analysis.md` §2.5, as in GXBeam
-//! `compliance_matrix`), on ONE sparse LU factorization of the saddle system
+//! `compliance_matrix`), and every classical solve (§2.4, §2.6, extra strain modes), on ONE sparse
+//! Cholesky factorization.
 //!
-//! ```text
-//!     K = [[E,  R, D],
-//!          [Rᵀ, A, 0],
-//!          [Dᵀ, 0, 0]]     unknowns (u: n warping dofs, ψ: 6 rigid-section strains, λ: 6 multipliers)
-//! ```
+//! The saddle system of §2.5 is `[[E, R, D],[Rᵀ, A, 0],[Dᵀ, 0, 0]]` in (u: warping, ψ: 6 rigid-section
+//! strains, λ). Its zero-energy modes are the 4 null modes of `E` (3 translations, in-plane rotation) and,
+//! because ψ is an unknown, the 2 out-of-plane rotations of the warping (`w1 = x2`, `w1 = x3`) paired with
+//! opposite shear strains `2γ12`, `2γ13`. The §2.5 right-hand sides are orthogonal to all six modes (a
+//! consequence of `M' = −e1 × F`: checked by hand for each mode and by the BECAS tests), so any gauge
+//! gives the same compliance. We choose the gauge that keeps the factorization sparse and SPD:
+//! - the 4 null modes of `E` are removed by pinning 4 dofs (w1, w2, w3 of one node and one in-plane
+//!   component of the node farthest from it), leaving `Ē` symmetric positive definite → sparse Cholesky
+//!   with a fill-reducing (AMD) ordering;
+//! - the 2 shear strains of ψ are set to zero (their effect lives in the out-of-plane rotation modes of u),
+//!   so only the 4 classical ψ remain, eliminated through their 4x4 Schur complement
+//!   `Ā = A_cc − R_clᵀ Ē⁻¹ R_cl`, which is exactly the classical stiffness of §2.4.
 //!
-//! Why six constraints and not four: with ψ among the unknowns the out-of-plane rotations of the warping
-//! (`w1 = x2`, `w1 = x3`) combined with opposite shear strains `2γ12`, `2γ13` are zero-energy modes too, so
-//! the 4 null-mode constraints of `E` alone (§2.3) leave `K` singular. The two extra rows fix that gauge;
-//! they do not change the compliance (§2.3: "4 or 6 constraints give identical 6x6" is about this gauge).
-//! All six constraints are area-weighted (`∫ Nᵀ m_k dA`, §2.3 `HΨ`), each column scaled to the magnitude of
-//! `E`'s diagonal for pivoting.
-//!
-//! The same factorization also solves every classical (Euler–Bernoulli) problem `E v + D4 μ = b`,
-//! `D4ᵀ v = 0` (4 area-weighted null-mode constraints, as VABS and §2.4), see [`SaddleSystem::solve_classical`]:
-//! the shear strains of ψ are folded back into the out-of-plane rotation modes of `v`.
+//! Bordering with dense rows inside a sparse LU would make the fill (and memory) explode; the Schur
+//! complement keeps the dense part 4x4. Warping fields are finally normalized, where a caller needs a
+//! definite gauge, to the area-weighted constraints `∫w dA = 0`, `∫(x2 w3 − x3 w2) dA = 0` (§2.3, VABS
+//! `VᵀHΨ = 0`, architecture.md §2 `exact`).
 use crate::assembly::{spmm_add, spmm_t_add, SectionMatrices, CLASSICAL, NPSI};
 use crate::error::SectionError;
 use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::Lu;
+use faer::sparse::linalg::solvers::Llt;
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
-use faer::Mat;
-use nalgebra::{Matrix4, Matrix6, SMatrix};
+use faer::{Mat, Side};
+use nalgebra::{Matrix4, Matrix6};
 
-/// The factored saddle system plus the small matrices the classical solves need.
+/// The factored, pinned warping operator `Ē` and the small matrices of the classical Schur complement.
 #[derive(Debug, Clone)]
 pub struct SaddleSystem {
-    /// Warping dofs `n`; the system size is `n + 12`.
+    /// Warping dofs `n` (3 per node).
     pub n: usize,
-    lu: Lu<usize, f64>,
-    /// Solutions for a unit ψ-row load on each classical strain (`(n+12)×4`).
-    z: Mat<f64>,
-    psi_cc_inv: Matrix4<f64>,
+    /// The 4 pinned dofs (their warping is zero in the pinned gauge).
+    pub pinned: [usize; 4],
+    /// Free-dof index of each dof (`usize::MAX` for pinned ones).
+    pub free_index: Vec<usize>,
+    /// Sparse Cholesky of `Ē` (free dofs only); its symbolic part can be reused for matrices with the
+    /// same pattern.
+    pub llt: Llt<usize, f64>,
+    /// `Ē⁻¹ R_cl` (n×4, zero at pinned dofs).
+    zr: Mat<f64>,
+    r_cl: Mat<f64>,
+    /// Classical stiffness `Ā = A_cc − R_clᵀ Ē⁻¹ R_cl` (order `[γ11, κ1, κ2, κ3]`) and its inverse.
+    pub a_cl: Matrix4<f64>,
+    a_cl_inv: Matrix4<f64>,
     rt_d4_inv: Matrix4<f64>,
-    rho_t_d4: SMatrix<f64, 2, 4>,
     d4t_r_inv: Matrix4<f64>,
-    /// Nodal rigid modes (`SectionMatrices::modes`) and unscaled constraint columns.
     modes: Mat<f64>,
     constraints: Mat<f64>,
 }
@@ -50,113 +59,106 @@ fn dot_cols(a: &Mat<f64>, i: usize, b: &Mat<f64>, j: usize) -> f64 {
     s
 }
 
+/// Pins that remove the null modes of `E`: all components of node `a0` (node 0) and the in-plane
+/// component, at the node farthest from `a0`, that the in-plane rotation moves most.
+fn choose_pins(m: &SectionMatrices) -> [usize; 4] {
+    let nn = m.e.nrows() / 3;
+    let x = |a: usize| [m.modes[(3 * a + 2, 3)], -m.modes[(3 * a + 1, 3)]];
+    let p0 = x(0);
+    let (mut a1, mut d1) = (0, -1.0);
+    for a in 1..nn {
+        let p = x(a);
+        let d = (p[0] - p0[0]).powi(2) + (p[1] - p0[1]).powi(2);
+        if d > d1 {
+            a1 = a;
+            d1 = d;
+        }
+    }
+    let p1 = x(a1);
+    // rotation θ moves a1 relative to a0 by θ(−dy, dx): pin the larger component
+    let comp = if (p1[0] - p0[0]).abs() >= (p1[1] - p0[1]).abs() {
+        2
+    } else {
+        1
+    };
+    [0, 1, 2, 3 * a1 + comp]
+}
+
 impl SaddleSystem {
-    /// Build and factor `K` (sparse LU with partial pivoting and a fill-reducing column ordering).
+    /// Pin, factor `Ē` (sparse Cholesky) and form the classical Schur complement.
     pub fn factor(m: &SectionMatrices) -> Result<Self, SectionError> {
         let n = m.e.nrows();
-        let nt = n + 2 * NPSI;
+        let pinned = choose_pins(m);
+        let mut free_index = vec![0usize; n];
+        let mut nf = 0;
+        for (i, f) in free_index.iter_mut().enumerate() {
+            if pinned.contains(&i) {
+                *f = usize::MAX;
+            } else {
+                *f = nf;
+                nf += 1;
+            }
+        }
         let ecp = m.e.symbolic().col_ptr();
         let eri = m.e.symbolic().row_idx();
         let ev = m.e.val();
-        let mut emax: f64 = 0.0;
-        for j in 0..n {
-            for p in ecp[j]..ecp[j + 1] {
-                if eri[p] == j {
-                    emax = emax.max(ev[p].abs());
-                }
-            }
-        }
-        let mut scale = [1.0; NPSI];
-        for (k, s) in scale.iter_mut().enumerate() {
-            let cmax = (0..n).fold(0.0f64, |acc, i| acc.max(m.constraints[(i, k)].abs()));
-            if cmax > 0.0 && emax > 0.0 {
-                *s = emax / cmax;
-            }
-        }
-        let mut col_ptr = Vec::with_capacity(nt + 1);
-        let mut row_idx = Vec::with_capacity(ev.len() + 24 * n);
-        let mut val = Vec::with_capacity(ev.len() + 24 * n);
+        let mut col_ptr = Vec::with_capacity(nf + 1);
+        let mut row_idx = Vec::with_capacity(ev.len() / 2 + n);
+        let mut val = Vec::with_capacity(ev.len() / 2 + n);
         col_ptr.push(0);
         for j in 0..n {
+            let fj = free_index[j];
+            if fj == usize::MAX {
+                continue;
+            }
             for p in ecp[j]..ecp[j + 1] {
-                row_idx.push(eri[p]);
-                val.push(ev[p]);
-            }
-            for q in 0..NPSI {
-                let v = m.r[(j, q)];
-                if v != 0.0 {
-                    row_idx.push(n + q);
-                    val.push(v);
-                }
-            }
-            for k in 0..NPSI {
-                let v = m.constraints[(j, k)];
-                if v != 0.0 {
-                    row_idx.push(n + NPSI + k);
-                    val.push(scale[k] * v);
+                let fi = free_index[eri[p]];
+                if fi != usize::MAX && fi >= fj {
+                    row_idx.push(fi);
+                    val.push(ev[p]);
                 }
             }
             col_ptr.push(row_idx.len());
         }
-        for q in 0..NPSI {
-            for i in 0..n {
-                let v = m.r[(i, q)];
-                if v != 0.0 {
-                    row_idx.push(i);
-                    val.push(v);
-                }
-            }
-            for i in 0..NPSI {
-                row_idx.push(n + i);
-                val.push(m.a[(i, q)]);
-            }
-            col_ptr.push(row_idx.len());
-        }
-        for (k, &sk) in scale.iter().enumerate() {
-            for i in 0..n {
-                let v = m.constraints[(i, k)];
-                if v != 0.0 {
-                    row_idx.push(i);
-                    val.push(sk * v);
-                }
-            }
-            col_ptr.push(row_idx.len());
-        }
-        let sym = SymbolicSparseColMat::new_checked(nt, nt, col_ptr, None, row_idx);
-        let k = SparseColMat::new(sym, val);
-        let lu = k.sp_lu().map_err(|e| {
+        let sym = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
+        let ebar = SparseColMat::new(sym, val);
+        let llt = ebar.sp_cholesky(Side::Lower).map_err(|e| {
             SectionError::numerical(
                 "singular_system",
-                format!("the section's saddle system could not be factored: {e:?}"),
+                format!(
+                    "the warping operator is not positive definite after removing rigid modes \
+                     (mechanism in the mesh?): {e:?}"
+                ),
             )
         })?;
-        let mut z = Mat::<f64>::zeros(nt, 4);
-        for (j, &c) in CLASSICAL.iter().enumerate() {
-            z[(n + c, j)] = 1.0;
-        }
-        lu.solve_in_place(&mut z);
-        let psi_cc = Matrix4::from_fn(|i, j| z[(n + CLASSICAL[i], j)]);
-        let psi_cc_inv = psi_cc.try_inverse().ok_or_else(|| {
-            SectionError::numerical("singular_system", "classical compliance is singular")
-        })?;
+        let r_cl = Mat::<f64>::from_fn(n, 4, |i, j| m.r[(i, CLASSICAL[j])]);
         let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(&m.modes, i, &m.constraints, j));
         let rt_d4_inv = rt_d4.try_inverse().ok_or_else(|| {
             SectionError::numerical("singular_system", "rigid-mode constraints are singular")
         })?;
-        let rho_t_d4 =
-            SMatrix::<f64, 2, 4>::from_fn(|i, j| dot_cols(&m.modes, 4 + i, &m.constraints, j));
-        let sys = SaddleSystem {
+        let mut sys = SaddleSystem {
             n,
-            lu,
-            z,
-            psi_cc_inv,
+            pinned,
+            free_index,
+            llt,
+            zr: Mat::zeros(n, 4),
+            r_cl,
+            a_cl: Matrix4::zeros(),
+            a_cl_inv: Matrix4::zeros(),
             rt_d4_inv,
-            rho_t_d4,
             d4t_r_inv: rt_d4_inv.transpose(),
             modes: m.modes.clone(),
             constraints: m.constraints.clone(),
         };
-        if !sys.psi_cc_inv.iter().all(|v| v.is_finite()) {
+        sys.zr = sys.solve_pinned(&sys.r_cl);
+        let a_cl = Matrix4::from_fn(|i, j| {
+            m.a[(CLASSICAL[i], CLASSICAL[j])] - dot_cols(&sys.r_cl, i, &sys.zr, j)
+        });
+        sys.a_cl = (a_cl + a_cl.transpose()) * 0.5;
+        sys.a_cl_inv = sys.a_cl.try_inverse().ok_or_else(|| {
+            SectionError::numerical("singular_system", "classical stiffness is singular")
+        })?;
+        if !sys.a_cl_inv.iter().all(|v| v.is_finite()) {
             return Err(SectionError::numerical(
                 "singular_system",
                 "the factorization produced non-finite values",
@@ -165,70 +167,85 @@ impl SaddleSystem {
         Ok(sys)
     }
 
-    /// Solve `K x = rhs` in place (`rhs` is `(n+12)×k`; rows `n..n+6` are ψ loads, the last 6 rows the
-    /// (scaled) constraint right-hand sides).
-    pub fn solve_in_place(&self, rhs: &mut Mat<f64>) {
-        self.lu.solve_in_place(rhs);
+    /// `Ē⁻¹ f` in the pinned gauge: rows of `f` at pinned dofs are ignored, the result is zero there.
+    pub fn solve_pinned(&self, f: &Mat<f64>) -> Mat<f64> {
+        let nf = self.n - 4;
+        let mut rhs = Mat::<f64>::zeros(nf, f.ncols());
+        for k in 0..f.ncols() {
+            for i in 0..self.n {
+                let fi = self.free_index[i];
+                if fi != usize::MAX {
+                    rhs[(fi, k)] = f[(i, k)];
+                }
+            }
+        }
+        self.llt.solve_in_place(&mut rhs);
+        let mut out = Mat::<f64>::zeros(self.n, f.ncols());
+        for k in 0..f.ncols() {
+            for i in 0..self.n {
+                let fi = self.free_index[i];
+                if fi != usize::MAX {
+                    out[(i, k)] = rhs[(fi, k)];
+                }
+            }
+        }
+        out
+    }
+
+    /// Solve the (gauge-fixed) Giavotto system `E u + R ψ = f`, `Rᵀ u + A ψ = g` for loads orthogonal
+    /// to its six zero-energy modes (module doc), in the gauge `ψ_shear = 0`, pinned null modes.
+    /// `f` is n×k, `g` 6×k (rows `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`); returns `(u, ψ)`.
+    pub fn solve_giavotto(&self, f: &Mat<f64>, g: &Mat<f64>) -> (Mat<f64>, Mat<f64>) {
+        let k = f.ncols();
+        let mut u = self.solve_pinned(f);
+        let mut psi = Mat::<f64>::zeros(NPSI, k);
+        for col in 0..k {
+            let rhs = nalgebra::Vector4::from_fn(|i, _| {
+                g[(CLASSICAL[i], col)]
+                    - (0..self.n)
+                        .map(|r| self.r_cl[(r, i)] * u[(r, col)])
+                        .sum::<f64>()
+            });
+            let pc = self.a_cl_inv * rhs;
+            for i in 0..4 {
+                psi[(CLASSICAL[i], col)] = pc[i];
+            }
+            for r in 0..self.n {
+                let mut s = 0.0;
+                for i in 0..4 {
+                    s += self.zr[(r, i)] * pc[i];
+                }
+                u[(r, col)] -= s;
+            }
+        }
+        (u, psi)
     }
 
     /// Classical warping: solve `E v + D4 μ = b` with `D4ᵀ v = 0` (the 4 area-weighted null-mode
-    /// constraints of §2.3/VABS `VᵀHΨ = 0`) for each column of `b` (`n×k`), with the factorization of `K`.
+    /// constraints of §2.3/VABS `VᵀHΨ = 0`) for each column of `b` (`n×k`), with the one factorization.
     ///
     /// For a strain mode `Γ_g` (3-D strain field per unit amplitude) the warping that minimizes the energy
     /// is `solve_classical(−∫(Γ_h N)ᵀ D Γ_g dA)`; `b` need not be orthogonal to the null modes (VABS's
-    /// first-order right-hand side is not), `μ` then absorbs its null-mode part.
-    ///
-    /// Derivation (why this is exact): with the ψ-row load chosen as `ρᵀ(b − D4 μ)` on the shear rows and
-    /// the classical ψ components driven to zero with the 4 stored unit solutions, the multipliers of the
-    /// two extra (out-of-plane rotation) constraints vanish, and `v = u + ρ ψ_shear` satisfies the classical
-    /// equations; the null-mode part is then fixed by `D4ᵀ v = 0`.
+    /// first-order right-hand side is not): `μ = (rᵀD4)⁻¹ rᵀ b` absorbs its null-mode part, the rest is
+    /// solved in the pinned gauge and the null-mode part of `v` is then fixed by `D4ᵀ v = 0`.
     pub fn solve_classical(&self, b: &Mat<f64>) -> Mat<f64> {
         let n = self.n;
         let k = b.ncols();
-        let mut rhs = Mat::<f64>::zeros(n + 2 * NPSI, k);
+        let mut bb = b.clone();
         for col in 0..k {
-            let mut rb = nalgebra::Vector4::zeros();
-            let mut rhob = nalgebra::Vector2::zeros();
-            for i in 0..n {
-                let v = b[(i, col)];
-                rhs[(i, col)] = v;
-                if v != 0.0 {
-                    for q in 0..4 {
-                        rb[q] += self.modes[(i, q)] * v;
-                    }
-                    rhob[0] += self.modes[(i, 4)] * v;
-                    rhob[1] += self.modes[(i, 5)] * v;
-                }
-            }
+            let rb = nalgebra::Vector4::from_fn(|q, _| dot_cols(&self.modes, q, b, col));
             let mu = self.rt_d4_inv * rb;
-            let fs = rhob - self.rho_t_d4 * mu;
-            rhs[(n + 1, col)] = fs[0];
-            rhs[(n + 2, col)] = fs[1];
-        }
-        self.lu.solve_in_place(&mut rhs);
-        let mut v = Mat::<f64>::zeros(n, k);
-        for col in 0..k {
-            let psi_cl = nalgebra::Vector4::from_fn(|i, _| rhs[(n + CLASSICAL[i], col)]);
-            let c = -(self.psi_cc_inv * psi_cl);
-            let mut s2 = rhs[(n + 1, col)];
-            let mut s3 = rhs[(n + 2, col)];
-            for j in 0..4 {
-                s2 += self.z[(n + 1, j)] * c[j];
-                s3 += self.z[(n + 2, j)] * c[j];
-            }
             for i in 0..n {
-                let mut u = rhs[(i, col)];
-                for j in 0..4 {
-                    u += self.z[(i, j)] * c[j];
+                let mut s = 0.0;
+                for q in 0..4 {
+                    s += self.constraints[(i, q)] * mu[q];
                 }
-                v[(i, col)] = u + self.modes[(i, 4)] * s2 + self.modes[(i, 5)] * s3;
+                bb[(i, col)] -= s;
             }
-            // fix the null-mode part: D4ᵀ (v − r α) = 0
-            let d4v = nalgebra::Vector4::from_fn(|q, _| {
-                (0..n)
-                    .map(|i| self.constraints[(i, q)] * v[(i, col)])
-                    .sum::<f64>()
-            });
+        }
+        let mut v = self.solve_pinned(&bb);
+        for col in 0..k {
+            let d4v = nalgebra::Vector4::from_fn(|q, _| dot_cols(&self.constraints, q, &v, col));
             let alpha = self.d4t_r_inv * d4v;
             for i in 0..n {
                 let mut s = 0.0;
@@ -266,39 +283,32 @@ fn t_r() -> Matrix6<f64> {
 /// The §2.5 steps: two multi-RHS solves with the factored `K`, then the compliance as a quadratic form.
 pub fn giavotto(m: &SectionMatrices, sys: &SaddleSystem) -> GiavottoSolution {
     let n = sys.n;
-    let nt = n + 2 * NPSI;
     let tr = t_r();
-    let mut s1 = Mat::<f64>::zeros(nt, NPSI);
-    for i in 0..NPSI {
-        for j in 0..NPSI {
-            s1[(n + i, j)] = tr[(i, j)];
-        }
-    }
-    sys.solve_in_place(&mut s1);
-    let dx = Mat::<f64>::from_fn(n, NPSI, |i, j| s1[(i, j)]);
-    let dy = Matrix6::from_fn(|i, j| s1[(n + i, j)]);
+    let g1 = Mat::<f64>::from_fn(NPSI, NPSI, |i, j| tr[(i, j)]);
+    let (dx, dyv) = sys.solve_giavotto(&Mat::<f64>::zeros(n, NPSI), &g1);
+    let dy = Matrix6::from_fn(|i, j| dyv[(i, j)]);
     // rows u: (Cᵀ − C) dX + L dY;   rows ψ: I − Lᵀ dX
-    let mut u_rhs = Mat::<f64>::zeros(n, NPSI);
-    spmm_t_add(&m.c, &dx, &mut u_rhs);
+    let mut f2 = Mat::<f64>::zeros(n, NPSI);
+    spmm_t_add(&m.c, &dx, &mut f2);
     let mut cdx = Mat::<f64>::zeros(n, NPSI);
     spmm_add(&m.c, &dx, &mut cdx);
     let ldx = small_tr_mul(&m.l, &dx);
-    let mut s2 = Mat::<f64>::zeros(nt, NPSI);
     for j in 0..NPSI {
         for i in 0..n {
             let mut ldy = 0.0;
             for q in 0..NPSI {
                 ldy += m.l[(i, q)] * dy[(q, j)];
             }
-            s2[(i, j)] = u_rhs[(i, j)] - cdx[(i, j)] + ldy;
-        }
-        for i in 0..NPSI {
-            s2[(n + i, j)] = if i == j { 1.0 } else { 0.0 } - ldx[(i, j)];
+            f2[(i, j)] += ldy - cdx[(i, j)];
         }
     }
-    sys.solve_in_place(&mut s2);
-    let x = Mat::<f64>::from_fn(n, NPSI, |i, j| s2[(i, j)]);
-    let y = Matrix6::from_fn(|i, j| s2[(n + i, j)]);
+    let g2 = Mat::<f64>::from_fn(
+        NPSI,
+        NPSI,
+        |i, j| if i == j { 1.0 } else { 0.0 } - ldx[(i, j)],
+    );
+    let (x, yv) = sys.solve_giavotto(&f2, &g2);
+    let y = Matrix6::from_fn(|i, j| yv[(i, j)]);
 
     // F = [X; dX; Y]ᵀ [[E, C, R], [Cᵀ, M, L], [Rᵀ, Lᵀ, A]] [X; dX; Y]
     let mut top = Mat::<f64>::zeros(n, NPSI); // E X + C dX + R Y
