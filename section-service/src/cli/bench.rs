@@ -245,6 +245,17 @@ pub fn run(args: Args) -> Result<(), CliError> {
         "Linear section analysis, seed square a = {SEED_SIDE} m, E = {SEED_E:e} Pa, nu = {}, {} elements",
         args.nu, args.kind
     );
+    // The machine is often shared: the load average says how far the times are from an idle machine's.
+    if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
+        let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+        println!(
+            "machine: {cores} cores, load average (1/5/15 min) at the end: {}",
+            load.split_whitespace()
+                .take(3)
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+    }
     println!(
         "GJ reference: G*J = {gj_ref:.6e} N m^2 (Saint-Venant series, seed eq. (18)); k2 reference: {k_source}"
     );
