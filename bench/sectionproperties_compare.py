@@ -134,8 +134,17 @@ def main():
         print()
         print("Time at matched error (fastest sectionproperties run at least as accurate as vamflex's mesh):")
         print()
-        print("| vamflex elements | vamflex time (ms) | vamflex GJ err | vamflex k2 err | SP elements | SP time (ms) | SP GJ err | SP k2 err | speed-up |")
-        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        print("| vamflex elements | vamflex time (ms) | vamflex GJ err | vamflex k2 err | SP elements | SP time (ms) | SP GJ err | SP k2 err | speed-up | SP time interpolated at vamflex's GJ err (ms) | speed-up (interpolated) |")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+
+        def interpolated_time(target):
+            """SP time at |GJ err| = target: log-log interpolation between the bracketing SP runs."""
+            pts = sorted((abs(errors(r[2], r[3])[0]), r[1]) for r in results)
+            for (e_lo, t_lo), (e_hi, t_hi) in zip(pts, pts[1:]):
+                if e_lo <= target <= e_hi and e_lo > 0:
+                    w = math.log(target / e_lo) / math.log(e_hi / e_lo)
+                    return math.exp(math.log(t_lo) + w * (math.log(t_hi) - math.log(t_lo)))
+            return None
         for el, ms, gj_err, k_err in ours:
             ok = []
             for r in results:
@@ -144,11 +153,13 @@ def main():
                     ok.append((r, e_gj, e_k))
             k_txt = "n/a" if k_err is None else f"{k_err:+.2e}"
             if not ok:
-                print(f"| {el} | {ms:.3f} | {gj_err:+.2e} | {k_txt} | none up to {results[-1][0] if results else 0} elements | | | | |")
+                print(f"| {el} | {ms:.3f} | {gj_err:+.2e} | {k_txt} | none up to {results[-1][0] if results else 0} elements | | | | | | |")
                 continue
             (r, e_gj, e_k) = min(ok, key=lambda x: x[0][1])
+            ti = interpolated_time(abs(gj_err))
+            ti_txt = ("", "") if ti is None else (f"{ti * 1e3:.1f}", f"{ti * 1e3 / ms:.0f}x")
             print(
-                f"| {el} | {ms:.3f} | {gj_err:+.2e} | {k_txt} | {r[0]} | {r[1] * 1e3:.1f} | {e_gj:+.2e} | {e_k:+.2e} | {r[1] * 1e3 / ms:.0f}x |"
+                f"| {el} | {ms:.3f} | {gj_err:+.2e} | {k_txt} | {r[0]} | {r[1] * 1e3:.1f} | {e_gj:+.2e} | {e_k:+.2e} | {r[1] * 1e3 / ms:.0f}x | {ti_txt[0]} | {ti_txt[1]} |"
             )
 
 
