@@ -3,7 +3,7 @@
 //! the seed's 10 x 10 mesh upward. Besides criterion's timing, each mesh's GJ error against the
 //! Saint-Venant series (seed eq. (18)) is printed once, so the time sits beside the error it buys.
 //! The full time-against-error table up to 10^5 elements (with the shear factor and the cost exponent) is
-//! `section-service bench`; this bench stays below 10^4 elements to keep `cargo bench` short.
+//! `section-service bench`; this bench stays at 10 x 10 to 40 x 40 to keep `cargo bench` short.
 //!
 //! Run: `cargo bench -p section-service --bench section_linear`.
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
@@ -24,7 +24,7 @@ fn linear_analysis(c: &mut Criterion) {
     let options = SectionOptions::default();
     let mut group = c.benchmark_group("linear_analysis_seed_square_q8");
     group.sample_size(20);
-    for n in [10usize, 20, 40, 80] {
+    for n in [10usize, 20, 40] {
         let material = Material::Isotropic {
             E,
             nu: NU,

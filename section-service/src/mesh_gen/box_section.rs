@@ -46,7 +46,8 @@ pub struct BoxSpec {
     pub elements_per_ply: usize,
     pub n_width: usize,
     pub n_height: usize,
-    #[serde(default = "quad4")]
+    /// Element type (default quad8, as the CLI).
+    #[serde(default = "quad8")]
     pub kind: ElementKind,
     /// Triangle split of each cell (Tri3/Tri6 only).
     #[serde(default)]
@@ -57,8 +58,8 @@ pub struct BoxSpec {
 fn one() -> usize {
     1
 }
-fn quad4() -> ElementKind {
-    ElementKind::Quad4
+fn quad8() -> ElementKind {
+    ElementKind::Quad8
 }
 
 /// θ1 of each wall, degrees.

@@ -26,7 +26,8 @@ pub struct TubeSpec {
     pub n_theta: usize,
     #[serde(default = "one")]
     pub elements_per_ply: usize,
-    #[serde(default = "quad4")]
+    /// Element type (default quad8, as the CLI).
+    #[serde(default = "quad8")]
     pub kind: ElementKind,
     #[serde(default)]
     pub diagonal: Diagonal,
@@ -36,8 +37,8 @@ pub struct TubeSpec {
 fn one() -> usize {
     1
 }
-fn quad4() -> ElementKind {
-    ElementKind::Quad4
+fn quad8() -> ElementKind {
+    ElementKind::Quad8
 }
 
 /// Mesh of a circular tube (see [`TubeSpec`] for conventions).
