@@ -16,9 +16,11 @@ pub mod law;
 pub mod matrix;
 pub mod mesh;
 pub mod properties;
+pub mod trapeze_law;
 
 pub use error::{ErrorBody, ErrorInfo};
 pub use law::{ConstitutiveLaw, LawModel, LawOutput};
 pub use matrix::{Mat4, Mat6, Vec6};
 pub use mesh::{Element, Material, Mesh};
 pub use properties::{MeshStats, SectionProperties};
+pub use trapeze_law::TrapezeLaw;

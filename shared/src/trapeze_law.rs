@@ -1,0 +1,683 @@
+//! The `trapeze` sectional law in closed form (`../shared/docs/architecture.md` §2): what
+//! `GET /v1/sections/{id}/law` serves and what the dynamics engine evaluates inside its Newton iterations.
+//!
+//! Orderings (fixed):
+//! - strains `e = [γ11, 2γ12, 2γ13, κ1, κ2, κ3]` (indices 0..5), forces `[F1, F2, F3, M1, M2, M3]`;
+//! - classical strains `c = (γ11, κ1, κ2, κ3) = (e0, e3, e4, e5)`;
+//! - pseudo-strains (seed eq. (6), shear-completed), with the axial strain mode `Γ11` of each:
+//!
+//!   | k | `ε_NL[k]`              | axial mode |
+//!   |---|------------------------|------------|
+//!   | 0 | `γ11² + g2² + g3²`     | `½`        |
+//!   | 1 | `κ1²`                  | `½ r²`     |
+//!   | 2 | `κ2²`                  | `½ x3²`    |
+//!   | 3 | `κ3²`                  | `½ x2²`    |
+//!   | 4 | `γ11 κ2 − g2 κ1`       | `x3`       |
+//!   | 5 | `γ11 κ3 − g3 κ1`       | `−x2`      |
+//!   | 6 | `κ2 κ3`                | `−x2 x3`   |
+//!
+//!   (`g2 = 2γ12`, `g3 = 2γ13`, `r² = x2² + x3²`), so that `Σ_k mode_k ε_NL[k] = ½|h1|²` with
+//!   `h1 = (γ11 + x3κ2 − x2κ3, g2 − x3κ1, g3 + x2κ1)` the first column of the rigid-section displacement gradient;
+//! - `ε̂ = (c, ε_NL)` (11), over which `s_hat` is the constant augmented stiffness (`s_hat[:4,:4] = A`, the
+//!   classical 4x4 of the linear analysis).
+//!
+//! Energy per unit length (J/m), all coordinates about the mesh origin:
+//!
+//! ```text
+//! u(e) = ½ eᵀ K6 e + u_NL(e) − ½ eᵀ H_NL e,   u_NL = ½ ε̂ᵀ Ŝ ε̂ + Σ_ijk dT_ijk c_i c_j c_k,
+//! H_NL = ∇²u_NL(0) = A placed at the classical rows/columns (ε_NL is quadratic, dT cubic),
+//! ```
+//!
+//! so that with `B = Ŝ[c, NL]` (4x7) and `C = Ŝ[NL, NL]` (7x7) the energy is the quartic polynomial
+//! `u = ½eᵀK6e + cᵀB ε_NL + ½ ε_NLᵀ C ε_NL + dT(c,c,c)`. Writing `ε_NL[k] = ½ eᵀ H_k e` (constant `H_k`),
+//! `J = ∂ε_NL/∂e` (rows `H_k e`) and `n = Bᵀc + C ε_NL` (the Wagner-type pseudo-resultants):
+//!
+//! ```text
+//! f = K6 e + P_cᵀ (B ε_NL + 3 dT(c,c,·)) + Jᵀ n
+//! K = K6 + P_cᵀ B J + Jᵀ Bᵀ P_c + Σ_k (Bᵀc)_k H_k + 6 P_cᵀ dT(c,·,·) P_c     (degree-1 part K₃)
+//!        + Jᵀ C J + Σ_k (C ε_NL)_k H_k                                      (degree-2 part K₄)
+//! S_NL(e) = ∫₀¹ K(t e) dt = K6 + ½ K₃(e) + ⅓ K₄(e)                          (exact, closed form)
+//! ```
+//!
+//! Nothing allocates per state: all work is on fixed-size nalgebra arrays on the stack.
+use crate::law::ConstitutiveLaw;
+use nalgebra::{Matrix4, Matrix6, SMatrix, SVector, Vector4, Vector6};
+use serde::{Deserialize, Serialize};
+
+/// Number of pseudo-strains `ε_NL`.
+pub const N_NL: usize = 7;
+/// Size of `ε̂ = (c, ε_NL)`.
+pub const N_HAT: usize = 4 + N_NL;
+/// Positions of the classical strains `(γ11, κ1, κ2, κ3)` inside `e`.
+pub const CLASSICAL: [usize; 4] = [0, 3, 4, 5];
+/// Format version of the wire form (bump on any change of meaning).
+pub const TRAPEZE_LAW_FORMAT: u32 = 1;
+
+/// Largest accepted dimensionless strain `max(|γ11|, |2γ12|, |2γ13|, ρ|κ1|, ρ|κ2|, ρ|κ3|)`, with `ρ` the largest
+/// distance of the section's material from the origin. 0.5 means 50 % fibre strain: far beyond the moderate-strain
+/// theory the model comes from (St Venant–Kirchhoff material, Taylor-expanded section response); a larger input is
+/// almost certainly a unit or ordering mistake and is rejected rather than answered.
+pub const MAX_DIMENSIONLESS_STRAIN: f64 = 0.5;
+
+type Mat7x6 = SMatrix<f64, 7, 6>;
+type Mat7 = SMatrix<f64, 7, 7>;
+type Mat4x7 = SMatrix<f64, 4, 7>;
+type Vec7 = SVector<f64, 7>;
+
+/// The wire form of a [`TrapezeLaw`] (JSON): row-major nested arrays.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrapezeLawData {
+    /// [`TRAPEZE_LAW_FORMAT`].
+    pub format: u32,
+    /// Linear Timoshenko stiffness `K6`, `[F1..M3] x [γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, about the mesh origin.
+    pub k6: [[f64; 6]; 6],
+    /// Augmented constant stiffness `Ŝ` over `ε̂ = (γ11, κ1, κ2, κ3, ε_NL[0..7])` (module doc for `ε_NL`).
+    pub s_hat: [[f64; N_HAT]; N_HAT],
+    /// Symmetric cubic correction `dT[i][j][k]` over classical indices; its energy is `Σ dT_ijk c_i c_j c_k`.
+    pub d_t: [[[f64; 4]; 4]; 4],
+    /// `H_NL = ∇²u_NL(0)` (6x6, `A` at the classical slots). Redundant with `s_hat`; checked on load.
+    pub h_nl: [[f64; 6]; 6],
+    /// Largest distance of material from the origin, m (`ρ` of [`MAX_DIMENSIONLESS_STRAIN`]).
+    pub radius: f64,
+}
+
+/// Errors of building or loading a law, or of a strain input. `field` names the offending input.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct LawError {
+    pub code: &'static str,
+    pub field: String,
+    pub message: String,
+}
+
+impl LawError {
+    fn new(code: &'static str, field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            code,
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// The closed-form `trapeze` law (module doc for the equations and orderings).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "TrapezeLawData", into = "TrapezeLawData")]
+pub struct TrapezeLaw {
+    k6: Matrix6<f64>,
+    s_hat: SMatrix<f64, N_HAT, N_HAT>,
+    /// `B = Ŝ[c, NL]`.
+    b: Mat4x7,
+    /// `C = Ŝ[NL, NL]`.
+    c: Mat7,
+    d_t: [[[f64; 4]; 4]; 4],
+    radius: f64,
+}
+
+/// Forces, tangent and secant of one state (shared work, one call).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawState {
+    pub energy: f64,
+    pub forces: Vector6<f64>,
+    pub tangent: Matrix6<f64>,
+    pub secant: Matrix6<f64>,
+}
+
+/// `ε_NL(e)` (module-doc order).
+#[inline]
+pub fn pseudo_strains(e: &Vector6<f64>) -> Vec7 {
+    let (g, g2, g3, k1, k2, k3) = (e[0], e[1], e[2], e[3], e[4], e[5]);
+    Vec7::from([
+        g * g + g2 * g2 + g3 * g3,
+        k1 * k1,
+        k2 * k2,
+        k3 * k3,
+        g * k2 - g2 * k1,
+        g * k3 - g3 * k1,
+        k2 * k3,
+    ])
+}
+
+/// `J = ∂ε_NL/∂e` (7x6), linear in `e`.
+#[inline]
+fn pseudo_jacobian(e: &Vector6<f64>) -> Mat7x6 {
+    let (g, g2, g3, k1, k2, k3) = (e[0], e[1], e[2], e[3], e[4], e[5]);
+    let mut j = Mat7x6::zeros();
+    j[(0, 0)] = 2.0 * g;
+    j[(0, 1)] = 2.0 * g2;
+    j[(0, 2)] = 2.0 * g3;
+    j[(1, 3)] = 2.0 * k1;
+    j[(2, 4)] = 2.0 * k2;
+    j[(3, 5)] = 2.0 * k3;
+    j[(4, 0)] = k2;
+    j[(4, 4)] = g;
+    j[(4, 1)] = -k1;
+    j[(4, 3)] = -g2;
+    j[(5, 0)] = k3;
+    j[(5, 5)] = g;
+    j[(5, 2)] = -k1;
+    j[(5, 3)] = -g3;
+    j[(6, 4)] = k3;
+    j[(6, 5)] = k2;
+    j
+}
+
+/// `Σ_k w_k H_k` with `ε_NL[k] = ½ eᵀ H_k e`.
+#[inline]
+fn add_weighted_hessians(m: &mut Matrix6<f64>, w: &Vec7) {
+    m[(0, 0)] += 2.0 * w[0];
+    m[(1, 1)] += 2.0 * w[0];
+    m[(2, 2)] += 2.0 * w[0];
+    m[(3, 3)] += 2.0 * w[1];
+    m[(4, 4)] += 2.0 * w[2];
+    m[(5, 5)] += 2.0 * w[3];
+    m[(0, 4)] += w[4];
+    m[(4, 0)] += w[4];
+    m[(1, 3)] -= w[4];
+    m[(3, 1)] -= w[4];
+    m[(0, 5)] += w[5];
+    m[(5, 0)] += w[5];
+    m[(2, 3)] -= w[5];
+    m[(3, 2)] -= w[5];
+    m[(4, 5)] += w[6];
+    m[(5, 4)] += w[6];
+}
+
+#[inline]
+fn classical(e: &Vector6<f64>) -> Vector4<f64> {
+    Vector4::new(e[0], e[3], e[4], e[5])
+}
+
+/// Validate one strain state: 6 finite numbers within [`MAX_DIMENSIONLESS_STRAIN`]. `field` is the name the
+/// error reports (e.g. `strains[12]`).
+pub fn check_strain(e: &[f64], radius: f64, field: &str) -> Result<Vector6<f64>, LawError> {
+    if e.len() != 6 {
+        return Err(LawError::new(
+            "wrong_length",
+            field,
+            format!(
+                "a strain state has 6 components [γ11, 2γ12, 2γ13, κ1, κ2, κ3], got {}",
+                e.len()
+            ),
+        ));
+    }
+    for (i, v) in e.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(LawError::new(
+                "not_finite",
+                format!("{field}[{i}]"),
+                format!("strain component is not a finite number ({v})"),
+            ));
+        }
+        let scale = if i >= 3 { radius } else { 1.0 };
+        if (v * scale).abs() > MAX_DIMENSIONLESS_STRAIN {
+            return Err(LawError::new(
+                "strain_out_of_range",
+                format!("{field}[{i}]"),
+                format!(
+                    "strain component {v} gives a fibre strain of {:.3} (limit {MAX_DIMENSIONLESS_STRAIN}; \
+                     curvatures are scaled by the section radius {radius:.4} m): beyond the moderate-strain theory",
+                    (v * scale).abs()
+                ),
+            ));
+        }
+    }
+    Ok(Vector6::from_column_slice(e))
+}
+
+fn symmetric_defect<const N: usize>(m: &SMatrix<f64, N, N>) -> f64 {
+    let scale = m.amax().max(f64::MIN_POSITIVE);
+    (m - m.transpose()).amax() / scale
+}
+
+impl TrapezeLaw {
+    /// Build from its constants. `k6` and `s_hat` must be finite and symmetric (to 1e-9 relative, then
+    /// symmetrized), `d_t` finite (it is symmetrized over its index permutations), `radius > 0`.
+    pub fn new(
+        k6: Matrix6<f64>,
+        s_hat: SMatrix<f64, N_HAT, N_HAT>,
+        d_t: [[[f64; 4]; 4]; 4],
+        radius: f64,
+    ) -> Result<Self, LawError> {
+        if k6.iter().any(|v| !v.is_finite()) {
+            return Err(LawError::new(
+                "not_finite",
+                "k6",
+                "K6 has non-finite entries",
+            ));
+        }
+        if s_hat.iter().any(|v| !v.is_finite()) {
+            return Err(LawError::new(
+                "not_finite",
+                "s_hat",
+                "Ŝ has non-finite entries",
+            ));
+        }
+        if d_t.iter().flatten().flatten().any(|v| !v.is_finite()) {
+            return Err(LawError::new(
+                "not_finite",
+                "d_t",
+                "dT has non-finite entries",
+            ));
+        }
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(LawError::new(
+                "invalid",
+                "radius",
+                format!("radius must be > 0, got {radius}"),
+            ));
+        }
+        if symmetric_defect(&k6) > 1e-9 {
+            return Err(LawError::new("not_symmetric", "k6", "K6 is not symmetric"));
+        }
+        if symmetric_defect(&s_hat) > 1e-9 {
+            return Err(LawError::new(
+                "not_symmetric",
+                "s_hat",
+                "Ŝ is not symmetric",
+            ));
+        }
+        let k6 = (k6 + k6.transpose()) * 0.5;
+        let s_hat = (s_hat + s_hat.transpose()) * 0.5;
+        let mut sym = [[[0.0; 4]; 4]; 4];
+        for i in 0..4 {
+            for j in 0..4 {
+                for k in 0..4 {
+                    sym[i][j][k] = (d_t[i][j][k]
+                        + d_t[i][k][j]
+                        + d_t[j][i][k]
+                        + d_t[j][k][i]
+                        + d_t[k][i][j]
+                        + d_t[k][j][i])
+                        / 6.0;
+                }
+            }
+        }
+        let b = s_hat.fixed_view::<4, 7>(0, 4).into_owned();
+        let c = s_hat.fixed_view::<7, 7>(4, 4).into_owned();
+        Ok(Self {
+            k6,
+            s_hat,
+            b,
+            c,
+            d_t: sym,
+            radius,
+        })
+    }
+
+    pub fn k6(&self) -> &Matrix6<f64> {
+        &self.k6
+    }
+    pub fn s_hat(&self) -> &SMatrix<f64, N_HAT, N_HAT> {
+        &self.s_hat
+    }
+    pub fn d_t(&self) -> &[[[f64; 4]; 4]; 4] {
+        &self.d_t
+    }
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+
+    /// The classical 4x4 `A = Ŝ[:4,:4]`.
+    pub fn classical_stiffness(&self) -> Matrix4<f64> {
+        self.s_hat.fixed_view::<4, 4>(0, 0).into_owned()
+    }
+
+    /// `H_NL = ∇²u_NL(0)`: `A` at rows/columns `(0, 3, 4, 5)` of a 6x6.
+    pub fn h_nl(&self) -> Matrix6<f64> {
+        let mut h = Matrix6::zeros();
+        for (a, &i) in CLASSICAL.iter().enumerate() {
+            for (b, &j) in CLASSICAL.iter().enumerate() {
+                h[(i, j)] = self.s_hat[(a, b)];
+            }
+        }
+        h
+    }
+
+    /// Validate a strain state for this section (see [`check_strain`]).
+    pub fn check_strain(&self, e: &[f64], field: &str) -> Result<Vector6<f64>, LawError> {
+        check_strain(e, self.radius, field)
+    }
+
+    /// The cubic part of `u` restricted to the classical strains, in the shape of the seed's eq. (5):
+    /// `u₃(c) = cᵀ(γ11·M[0] + κ1·M[1] + κ2·M[2] + κ3·M[3])c`, with `M[i][j][k]` the fully symmetric cubic
+    /// tensor (so the coefficient of the monomial `γ11 κ2²` is `3·M[0][2][2]`, of `κ1³` it is `M[1][1][1]`).
+    /// `M[0..4]` are the seed's `A_γ11, B_κ1, C_κ2, D_κ3`.
+    pub fn cubic_matrices(&self) -> [Matrix4<f64>; 4] {
+        // ε_NL[k](c) = ½ cᵀ Hc_k c on classical indices (γ11, κ1, κ2, κ3) = (0, 1, 2, 3).
+        let mut t = self.d_t;
+        let mut add = |i: usize, j: usize, k: usize, v: f64| {
+            // symmetrise the monomial v c_i c_j c_k over the 6 permutations
+            for (a, b, c) in [
+                (i, j, k),
+                (i, k, j),
+                (j, i, k),
+                (j, k, i),
+                (k, i, j),
+                (k, j, i),
+            ] {
+                t[a][b][c] += v / 6.0;
+            }
+        };
+        for i in 0..4 {
+            let bi = |k: usize| self.b[(i, k)];
+            // c_i B_ik ε_NL[k](c) with g2 = g3 = 0
+            add(i, 0, 0, bi(0)); // γ11²
+            add(i, 1, 1, bi(1)); // κ1²
+            add(i, 2, 2, bi(2)); // κ2²
+            add(i, 3, 3, bi(3)); // κ3²
+            add(i, 0, 2, bi(4)); // γ11 κ2
+            add(i, 0, 3, bi(5)); // γ11 κ3
+            add(i, 2, 3, bi(6)); // κ2 κ3
+        }
+        [0, 1, 2, 3].map(|i| Matrix4::from_fn(|j, k| t[i][j][k]))
+    }
+
+    #[inline]
+    fn dt_vector(&self, c: &Vector4<f64>) -> (Vector4<f64>, Matrix4<f64>) {
+        // t1[i][j] = Σ_k dT_ijk c_k ; t2[i] = Σ_j t1[i][j] c_j
+        let mut t1 = Matrix4::zeros();
+        for i in 0..4 {
+            for j in 0..4 {
+                let mut s = 0.0;
+                for k in 0..4 {
+                    s += self.d_t[i][j][k] * c[k];
+                }
+                t1[(i, j)] = s;
+            }
+        }
+        (t1 * c, t1)
+    }
+
+    /// Energy, forces, tangent and secant in one pass (module doc).
+    pub fn state(&self, e: &Vector6<f64>) -> LawState {
+        let c = classical(e);
+        let q = pseudo_strains(e);
+        let j = pseudo_jacobian(e);
+        let p = self.b.transpose() * c; // Bᵀc
+        let cq = self.c * q; // C ε_NL
+        let n = p + cq;
+        let (t2, t1) = self.dt_vector(&c);
+        let bq = self.b * q;
+        let k6e = self.k6 * e;
+        let energy = 0.5 * e.dot(&k6e) + c.dot(&bq) + 0.5 * q.dot(&cq) + c.dot(&t2);
+        let mut forces = k6e + j.transpose() * n;
+        let fc = bq + 3.0 * t2;
+        for (a, &i) in CLASSICAL.iter().enumerate() {
+            forces[i] += fc[a];
+        }
+        // degree-1 part K3 = P_cᵀBJ + JᵀBᵀP_c + Σ p_k H_k + 6 P_cᵀ t1 P_c
+        let bj = self.b * j; // 4x6
+        let mut k3 = Matrix6::zeros();
+        for (a, &i) in CLASSICAL.iter().enumerate() {
+            for col in 0..6 {
+                k3[(i, col)] += bj[(a, col)];
+                k3[(col, i)] += bj[(a, col)];
+            }
+            for (b2, &jj) in CLASSICAL.iter().enumerate() {
+                k3[(i, jj)] += 6.0 * t1[(a, b2)];
+            }
+        }
+        add_weighted_hessians(&mut k3, &p);
+        // degree-2 part K4 = JᵀCJ + Σ (Cq)_k H_k
+        let mut k4 = j.transpose() * (self.c * j);
+        add_weighted_hessians(&mut k4, &cq);
+        LawState {
+            energy,
+            forces,
+            tangent: self.k6 + k3 + k4,
+            secant: self.k6 + k3 * 0.5 + k4 * (1.0 / 3.0),
+        }
+    }
+
+    /// `S_NL(e) = ∫₀¹ K(t e) dt` (closed form; `S_NL(e)·e = f(e)`).
+    pub fn secant(&self, e: &Vector6<f64>) -> Matrix6<f64> {
+        self.state(e).secant
+    }
+
+    /// The part of the forces beyond the linear law, `f(e) − K6 e` (the nonlinear correction).
+    pub fn nonlinear_forces(&self, e: &Vector6<f64>) -> Vector6<f64> {
+        self.state(e).forces - self.k6 * e
+    }
+}
+
+impl ConstitutiveLaw for TrapezeLaw {
+    fn energy(&self, e: &Vector6<f64>) -> f64 {
+        let c = classical(e);
+        let q = pseudo_strains(e);
+        let (t2, _) = self.dt_vector(&c);
+        0.5 * e.dot(&(self.k6 * e)) + c.dot(&(self.b * q)) + 0.5 * q.dot(&(self.c * q)) + c.dot(&t2)
+    }
+    fn forces(&self, e: &Vector6<f64>) -> Vector6<f64> {
+        self.state(e).forces
+    }
+    fn tangent(&self, e: &Vector6<f64>) -> Matrix6<f64> {
+        self.state(e).tangent
+    }
+}
+
+impl TryFrom<TrapezeLawData> for TrapezeLaw {
+    type Error = LawError;
+    fn try_from(d: TrapezeLawData) -> Result<Self, LawError> {
+        if d.format != TRAPEZE_LAW_FORMAT {
+            return Err(LawError::new(
+                "unsupported_format",
+                "format",
+                format!(
+                    "trapeze law format {} (this build reads {TRAPEZE_LAW_FORMAT})",
+                    d.format
+                ),
+            ));
+        }
+        let k6 = Matrix6::from_fn(|i, j| d.k6[i][j]);
+        let s_hat = SMatrix::<f64, N_HAT, N_HAT>::from_fn(|i, j| d.s_hat[i][j]);
+        let law = TrapezeLaw::new(k6, s_hat, d.d_t, d.radius)?;
+        let h = Matrix6::from_fn(|i, j| d.h_nl[i][j]);
+        if (h - law.h_nl()).amax() > 1e-9 * law.s_hat.amax().max(f64::MIN_POSITIVE) {
+            return Err(LawError::new(
+                "inconsistent",
+                "h_nl",
+                "h_nl differs from the classical block of s_hat",
+            ));
+        }
+        Ok(law)
+    }
+}
+
+impl From<TrapezeLaw> for TrapezeLawData {
+    fn from(l: TrapezeLaw) -> Self {
+        let h = l.h_nl();
+        TrapezeLawData {
+            format: TRAPEZE_LAW_FORMAT,
+            k6: std::array::from_fn(|i| std::array::from_fn(|j| l.k6[(i, j)])),
+            s_hat: std::array::from_fn(|i| std::array::from_fn(|j| l.s_hat[(i, j)])),
+            d_t: l.d_t,
+            h_nl: std::array::from_fn(|i| std::array::from_fn(|j| h[(i, j)])),
+            radius: l.radius,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Deterministic pseudo-random numbers in [-1, 1) (no rand dependency in `shared`).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        }
+    }
+
+    /// A random law with a symmetric positive K6 and Ŝ of unit order, all couplings present.
+    fn random_law(seed: u64) -> TrapezeLaw {
+        let mut r = Lcg(seed);
+        let m6 = Matrix6::from_fn(|_, _| r.next());
+        let k6 = m6 * m6.transpose() + Matrix6::identity() * 3.0;
+        let m11 = SMatrix::<f64, N_HAT, N_HAT>::from_fn(|_, _| r.next());
+        let s_hat = m11 * m11.transpose() + SMatrix::<f64, N_HAT, N_HAT>::identity();
+        let d_t =
+            std::array::from_fn(|_| std::array::from_fn(|_| std::array::from_fn(|_| r.next())));
+        TrapezeLaw::new(k6, s_hat, d_t, 1.0).unwrap()
+    }
+
+    fn random_strain(r: &mut Lcg, amp: f64) -> Vector6<f64> {
+        Vector6::from_fn(|_, _| amp * r.next())
+    }
+
+    #[test]
+    fn forces_and_tangent_are_derivatives_of_the_energy() {
+        // Reference: central finite differences of the energy (error O(h²) ≈ 1e-10 relative here).
+        for seed in 1..6 {
+            let law = random_law(seed);
+            let mut r = Lcg(seed + 100);
+            let e = random_strain(&mut r, 0.3);
+            let s = law.state(&e);
+            assert!((s.energy - law.energy(&e)).abs() < 1e-14 * s.energy.abs().max(1.0));
+            let h = 1e-5;
+            for i in 0..6 {
+                let mut ep = e;
+                let mut em = e;
+                ep[i] += h;
+                em[i] -= h;
+                let fd = (law.energy(&ep) - law.energy(&em)) / (2.0 * h);
+                assert!((fd - s.forces[i]).abs() < 1e-8 * s.forces.amax(), "f[{i}]");
+                let dfd = (law.forces(&ep) - law.forces(&em)) / (2.0 * h);
+                for j in 0..6 {
+                    assert!(
+                        (dfd[j] - s.tangent[(j, i)]).abs() < 1e-8 * s.tangent.amax(),
+                        "K[{j},{i}]"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn secant_is_the_integral_of_the_tangent() {
+        // References: S·e = f(e) (fundamental theorem along the ray), symmetry, S(0) = K6, and the
+        // integral ∫₀¹ K(te) dt by 3-point Gauss–Legendre (exact for the quadratic-in-t K).
+        let law = random_law(7);
+        assert_eq!(law.secant(&Vector6::zeros()), *law.k6());
+        let mut r = Lcg(9);
+        for _ in 0..20 {
+            let e = random_strain(&mut r, 0.5);
+            let s = law.state(&e);
+            let scale = s.tangent.amax();
+            assert!((s.secant * e - s.forces).amax() < 1e-13 * scale);
+            assert!((s.secant - s.secant.transpose()).amax() < 1e-14 * scale);
+            assert!((s.tangent - s.tangent.transpose()).amax() < 1e-14 * scale);
+            let (x, w) = ((0.6f64).sqrt(), [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0]);
+            let integral: Matrix6<f64> = [0.5 - 0.5 * x, 0.5, 0.5 + 0.5 * x]
+                .iter()
+                .zip(w)
+                .map(|(t, w)| law.tangent(&(e * *t)) * w)
+                .sum();
+            assert!((integral - s.secant).amax() < 1e-13 * scale);
+        }
+    }
+
+    #[test]
+    fn tangent_at_zero_is_k6_and_nonlinear_part_is_cubic() {
+        // The embedding removes ∇²u_NL(0): K(0) = K6 and f(e) − K6e = O(|e|²) exactly (ratio at halving = 4).
+        let law = random_law(3);
+        assert!((law.tangent(&Vector6::zeros()) - law.k6()).amax() < 1e-15);
+        let mut r = Lcg(4);
+        let d = random_strain(&mut r, 1.0);
+        let n1 = law.nonlinear_forces(&(d * 1e-3)).norm();
+        let n2 = law.nonlinear_forces(&(d * 5e-4)).norm();
+        assert!((n1 / n2 - 4.0).abs() < 1e-2, "ratio {}", n1 / n2);
+    }
+
+    #[test]
+    fn pseudo_strain_modes_complete_the_square() {
+        // Σ_k mode_k(x) ε_NL[k] = ½|h1(x)|² pointwise (the definition of the shear-completed form).
+        let mut r = Lcg(5);
+        for _ in 0..10 {
+            let e = random_strain(&mut r, 1.0);
+            let (x2, x3) = (r.next(), r.next());
+            let q = pseudo_strains(&e);
+            let modes = [
+                0.5,
+                0.5 * (x2 * x2 + x3 * x3),
+                0.5 * x3 * x3,
+                0.5 * x2 * x2,
+                x3,
+                -x2,
+                -x2 * x3,
+            ];
+            let lhs: f64 = (0..7).map(|k| modes[k] * q[k]).sum();
+            let h1 = [
+                e[0] + x3 * e[4] - x2 * e[5],
+                e[1] - x3 * e[3],
+                e[2] + x2 * e[3],
+            ];
+            let rhs = 0.5 * (h1[0] * h1[0] + h1[1] * h1[1] + h1[2] * h1[2]);
+            assert!((lhs - rhs).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn cubic_matrices_reproduce_the_cubic_energy() {
+        // u(c) − ½cᵀAc − quartic = Σ_i c_i cᵀM_i c: check by the odd part u(c) − u(−c) = 2 u3(c).
+        let law = random_law(11);
+        let m = law.cubic_matrices();
+        let mut r = Lcg(12);
+        for _ in 0..5 {
+            let mut e = random_strain(&mut r, 0.2);
+            e[1] = 0.0;
+            e[2] = 0.0;
+            let c = classical(&e);
+            let u3: f64 = (0..4).map(|i| c[i] * c.dot(&(m[i] * c))).sum();
+            let odd = 0.5 * (law.energy(&e) - law.energy(&(-e)));
+            assert!((u3 - odd).abs() < 1e-13 * odd.abs().max(1e-3));
+        }
+    }
+
+    #[test]
+    fn json_round_trip_and_validation() {
+        let law = random_law(2);
+        let json = serde_json::to_string(&law).unwrap();
+        let back: TrapezeLaw = serde_json::from_str(&json).unwrap();
+        let e = Vector6::from([1e-3, 2e-3, -1e-3, 0.1, -0.2, 0.05]);
+        assert!((back.forces(&e) - law.forces(&e)).amax() < 1e-12 * law.forces(&e).amax());
+        let mut data: TrapezeLawData = law.clone().into();
+        data.h_nl[0][0] += 1.0;
+        assert_eq!(TrapezeLaw::try_from(data).unwrap_err().field, "h_nl");
+        let mut data: TrapezeLawData = law.clone().into();
+        data.s_hat[0][5] += 1.0;
+        assert_eq!(TrapezeLaw::try_from(data).unwrap_err().field, "s_hat");
+    }
+
+    #[test]
+    fn bad_strains_name_the_component() {
+        let law = random_law(1);
+        assert_eq!(
+            law.check_strain(&[0.0; 5], "strains[3]").unwrap_err().code,
+            "wrong_length"
+        );
+        let err = law
+            .check_strain(&[0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0], "strains[3]")
+            .unwrap_err();
+        assert_eq!(
+            (err.code, err.field.as_str()),
+            ("not_finite", "strains[3][2]")
+        );
+        let err = law
+            .check_strain(&[0.0, 0.0, 0.0, 0.0, 0.9, 0.0], "strains[0]")
+            .unwrap_err();
+        assert_eq!(
+            (err.code, err.field.as_str()),
+            ("strain_out_of_range", "strains[0][4]")
+        );
+        assert!(law
+            .check_strain(&[1e-3, 0.0, 0.0, 0.1, 0.2, 0.0], "s")
+            .is_ok());
+    }
+}
