@@ -6,6 +6,7 @@
 
 pub mod analysis;
 pub mod error;
+pub mod helical_strain;
 pub mod law;
 
 pub use analysis::{analyze, Section};
