@@ -6,8 +6,10 @@
 
 pub mod analysis;
 pub mod error;
+pub mod gmsh;
 pub mod helical_strain;
 pub mod law;
+pub mod mesh_gen;
 
 pub use analysis::{analyze, Section};
 pub use error::SectionError;
