@@ -1,10 +1,92 @@
 //! Evaluation of a section's constitutive law at strain states (architecture.md §2): the entry the
 //! CLI `stiffness` command and the HTTP `/stiffness` route share.
+//!
+//! Models: `linear` (`u = ½eᵀK6e`), `trapeze` (closed form, [`shared::trapeze_law`], built once per section by
+//! [`crate::trapeze`]), `exact` (Newton on the warping per state, [`crate::exact`]). The per-section objects
+//! (trapeze constants, exact solver with its symbolic factorization) are built on first use and cached for as
+//! long as the section's discretization is alive, so calling [`evaluate`] on many small chunks costs nothing
+//! extra.
+//!
+//! Every state is validated first (6 finite components, dimensionless strain within
+//! [`shared::trapeze_law::MAX_DIMENSIONLESS_STRAIN`]); the error names `strains[i]` (or `strains[i][k]`), with
+//! `i` the index in the slice given to the call.
 use crate::analysis::Section;
 use crate::error::SectionError;
+use crate::exact::ExactSolver;
+use crate::model::SectionModel;
+use crate::trapeze::{build_trapeze, error_estimate};
+use nalgebra::Vector6;
+use rayon::prelude::*;
 use shared::api::StiffnessResult;
-use shared::matrix::{mat6_from_na, mat6_to_na, vec6_from_na, vec6_to_na};
-use shared::{LawModel, LawOutput, Vec6};
+use shared::matrix::{mat6_from_na, mat6_to_na, vec6_from_na};
+use shared::trapeze_law::{check_strain, LawError};
+use shared::{ConstitutiveLaw, LawModel, LawOutput, TrapezeLaw, Vec6};
+use std::sync::{Arc, Mutex, OnceLock, Weak};
+
+/// Per-section nonlinear objects, built lazily.
+#[derive(Default)]
+struct SectionLaws {
+    trapeze: OnceLock<Result<Arc<TrapezeLaw>, SectionError>>,
+    exact: OnceLock<Result<Arc<ExactSolver>, SectionError>>,
+}
+
+type CacheEntry = (Weak<SectionModel>, Arc<SectionLaws>);
+
+/// Cache keyed by the identity of the section's discretization (a `Weak` guards against address reuse).
+fn laws_of(section: &Section) -> Arc<SectionLaws> {
+    static CACHE: OnceLock<Mutex<Vec<CacheEntry>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+    let mut c = cache.lock().unwrap_or_else(|p| p.into_inner());
+    c.retain(|(w, _)| w.strong_count() > 0);
+    if let Some((_, l)) = c
+        .iter()
+        .find(|(w, _)| w.upgrade().is_some_and(|m| Arc::ptr_eq(&m, &section.model)))
+    {
+        return l.clone();
+    }
+    let l = Arc::new(SectionLaws::default());
+    c.push((Arc::downgrade(&section.model), l.clone()));
+    l
+}
+
+/// The section's `trapeze` law (what `GET /v1/sections/{id}/law` serves), built once per section.
+pub fn trapeze_law(section: &Section) -> Result<Arc<TrapezeLaw>, SectionError> {
+    laws_of(section)
+        .trapeze
+        .get_or_init(|| build_trapeze(section).map(|b| Arc::new(b.law)))
+        .clone()
+}
+
+/// The section's exact solver, built once per section.
+pub fn exact_solver(section: &Section) -> Result<Arc<ExactSolver>, SectionError> {
+    laws_of(section)
+        .exact
+        .get_or_init(|| ExactSolver::new(section).map(Arc::new))
+        .clone()
+}
+
+fn strain_error(e: LawError) -> SectionError {
+    SectionError::input(e.code, e.field, e.message)
+}
+
+fn section_radius(section: &Section) -> f64 {
+    section
+        .model
+        .nodes
+        .iter()
+        .map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt())
+        .fold(0.0, f64::max)
+}
+
+/// Validate all states (errors name `strains[i]`).
+pub fn check_strains(section: &Section, strains: &[Vec6]) -> Result<Vec<Vector6<f64>>, SectionError> {
+    let radius = section_radius(section);
+    strains
+        .iter()
+        .enumerate()
+        .map(|(i, e)| check_strain(e, radius, &format!("strains[{i}]")).map_err(strain_error))
+        .collect()
+}
 
 /// Evaluate `model` at every state of `strains` (order `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`), returning only
 /// the requested `outputs`, in the order of `strains`.
@@ -14,31 +96,115 @@ pub fn evaluate(
     strains: &[Vec6],
     outputs: &[LawOutput],
 ) -> Result<Vec<StiffnessResult>, SectionError> {
+    let states = check_strains(section, strains)?;
+    let want = |o: LawOutput| outputs.contains(&o);
     match model {
         LawModel::Linear => {
             // u = ½ eᵀ K6 e: tangent and secant are K6 itself.
             let k6 = mat6_to_na(&section.properties.timoshenko_stiffness);
-            Ok(strains
+            Ok(states
                 .iter()
-                .map(|e| {
-                    let mut r = StiffnessResult::default();
-                    for o in outputs {
-                        match o {
-                            LawOutput::Forces => {
-                                r.forces = Some(vec6_from_na(&(k6 * vec6_to_na(e))))
-                            }
-                            LawOutput::Tangent => r.tangent = Some(mat6_from_na(&k6)),
-                            LawOutput::Secant => r.secant = Some(mat6_from_na(&k6)),
-                        }
-                    }
-                    r
+                .map(|e| StiffnessResult {
+                    forces: want(LawOutput::Forces).then(|| vec6_from_na(&(k6 * e))),
+                    tangent: want(LawOutput::Tangent).then(|| mat6_from_na(&k6)),
+                    secant: want(LawOutput::Secant).then(|| mat6_from_na(&k6)),
                 })
                 .collect())
         }
-        LawModel::Trapeze | LawModel::Exact => Err(SectionError::input(
-            "not_implemented",
-            "model",
-            format!("model {model:?} is not implemented yet"),
-        )),
+        LawModel::Trapeze => {
+            let law = trapeze_law(section)?;
+            let one = |e: &Vector6<f64>| {
+                let s = law.state(e);
+                StiffnessResult {
+                    forces: want(LawOutput::Forces).then(|| vec6_from_na(&s.forces)),
+                    tangent: want(LawOutput::Tangent).then(|| mat6_from_na(&s.tangent)),
+                    secant: want(LawOutput::Secant).then(|| mat6_from_na(&s.secant)),
+                }
+            };
+            Ok(if states.len() > 8192 {
+                states.par_iter().map(one).collect()
+            } else {
+                states.iter().map(one).collect()
+            })
+        }
+        LawModel::Exact => Ok(evaluate_exact(section, &states, outputs)?
+            .into_iter()
+            .map(|r| r.result)
+            .collect()),
+    }
+}
+
+/// One exact state with its solver statistics.
+#[derive(Debug, Clone)]
+pub struct ExactReport {
+    pub result: StiffnessResult,
+    /// Newton iterations (summed over the quadrature points in `t` when the secant was asked for).
+    pub newton_iterations: usize,
+    /// Final relative residual of the solve at `e`.
+    pub residual: f64,
+}
+
+/// `exact` at validated states, with iteration counts (states in parallel).
+pub fn evaluate_exact(
+    section: &Section,
+    states: &[Vector6<f64>],
+    outputs: &[LawOutput],
+) -> Result<Vec<ExactReport>, SectionError> {
+    let solver = exact_solver(section)?;
+    let want = |o: LawOutput| outputs.contains(&o);
+    let one = |(i, e): (usize, &Vector6<f64>)| -> Result<ExactReport, SectionError> {
+        let named = |err: SectionError| {
+            let mut info = err.0;
+            info.field = Some(format!("strains[{i}]"));
+            SectionError(info)
+        };
+        if want(LawOutput::Secant) {
+            let (s, st, it) = solver.secant(e).map_err(named)?;
+            Ok(ExactReport {
+                result: StiffnessResult {
+                    forces: want(LawOutput::Forces).then(|| vec6_from_na(&st.forces)),
+                    tangent: want(LawOutput::Tangent)
+                        .then(|| mat6_from_na(&st.tangent.expect("asked for"))),
+                    secant: Some(mat6_from_na(&s)),
+                },
+                newton_iterations: it,
+                residual: st.residual,
+            })
+        } else {
+            let st = solver
+                .solve(e, None, want(LawOutput::Tangent))
+                .map_err(named)?;
+            Ok(ExactReport {
+                result: StiffnessResult {
+                    forces: want(LawOutput::Forces).then(|| vec6_from_na(&st.forces)),
+                    tangent: st.tangent.map(|t| mat6_from_na(&t)),
+                    secant: None,
+                },
+                newton_iterations: st.iterations,
+                residual: st.residual,
+            })
+        }
+    };
+    states.par_iter().enumerate().map(one).collect()
+}
+
+/// Error estimates of the `trapeze` forces at validated states ([`crate::trapeze::error_estimate`]), N / N·m.
+pub fn trapeze_error_estimates(
+    section: &Section,
+    states: &[Vector6<f64>],
+) -> Result<Vec<f64>, SectionError> {
+    let law = trapeze_law(section)?;
+    Ok(states.iter().map(|e| error_estimate(&law, e)).collect())
+}
+
+/// Energy of a model at a validated state (tests, invariance checks).
+pub fn energy(section: &Section, model: LawModel, e: &Vector6<f64>) -> Result<f64, SectionError> {
+    match model {
+        LawModel::Linear => {
+            let k6 = mat6_to_na(&section.properties.timoshenko_stiffness);
+            Ok(0.5 * e.dot(&(k6 * e)))
+        }
+        LawModel::Trapeze => Ok(trapeze_law(section)?.energy(e)),
+        LawModel::Exact => Ok(exact_solver(section)?.solve(e, None, false)?.energy),
     }
 }

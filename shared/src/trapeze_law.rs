@@ -24,20 +24,26 @@
 //! Energy per unit length (J/m), all coordinates about the mesh origin:
 //!
 //! ```text
-//! u(e) = ½ eᵀ K6 e + u_NL(e) − ½ eᵀ H_NL e,   u_NL = ½ ε̂ᵀ Ŝ ε̂ + Σ_ijk dT_ijk c_i c_j c_k,
+//! u(e) = ½ eᵀ K6 e + u_NL(e) − ½ eᵀ H_NL e,   u_NL = ½ ε̂ᵀ Ŝ ε̂ + Σ_ijk dT_ijk e_i e_j e_k,
 //! H_NL = ∇²u_NL(0) = A placed at the classical rows/columns (ε_NL is quadratic, dT cubic),
 //! ```
 //!
 //! so that with `B = Ŝ[c, NL]` (4x7) and `C = Ŝ[NL, NL]` (7x7) the energy is the quartic polynomial
-//! `u = ½eᵀK6e + cᵀB ε_NL + ½ ε_NLᵀ C ε_NL + dT(c,c,c)`. Writing `ε_NL[k] = ½ eᵀ H_k e` (constant `H_k`),
+//! `u = ½eᵀK6e + cᵀB ε_NL + ½ ε_NLᵀ C ε_NL + dT(e,e,e)`. Writing `ε_NL[k] = ½ eᵀ H_k e` (constant `H_k`),
 //! `J = ∂ε_NL/∂e` (rows `H_k e`) and `n = Bᵀc + C ε_NL` (the Wagner-type pseudo-resultants):
 //!
 //! ```text
-//! f = K6 e + P_cᵀ (B ε_NL + 3 dT(c,c,·)) + Jᵀ n
-//! K = K6 + P_cᵀ B J + Jᵀ Bᵀ P_c + Σ_k (Bᵀc)_k H_k + 6 P_cᵀ dT(c,·,·) P_c     (degree-1 part K₃)
+//! f = K6 e + P_cᵀ B ε_NL + 3 dT(e,e,·) + Jᵀ n
+//! K = K6 + P_cᵀ B J + Jᵀ Bᵀ P_c + Σ_k (Bᵀc)_k H_k + 6 dT(e,·,·)             (degree-1 part K₃)
 //!        + Jᵀ C J + Σ_k (C ε_NL)_k H_k                                      (degree-2 part K₄)
 //! S_NL(e) = ∫₀¹ K(t e) dt = K6 + ½ K₃(e) + ⅓ K₄(e)                          (exact, closed form)
 //! ```
+//!
+//! `dT` is the consistent cubic correction of architecture.md §2 (exact cubic term minus that of ½ε̂ᵀŜε̂),
+//! taken over all six strains rather than the classical four: the exact cubic energy has terms in the shear
+//! strains too (e.g. the twist about the deformed tangent, `κ1 + g2κ2 + g3κ3`), and a classical-only `dT` makes
+//! the law depend on the mesh origin (moving the origin mixes `κ × s` into `(γ11, g2, g3)`). With the full
+//! tensor the cubic energy equals the exact one for every `e`, and the law is origin-independent.
 //!
 //! Nothing allocates per state: all work is on fixed-size nalgebra arrays on the stack.
 use crate::law::ConstitutiveLaw;
@@ -59,6 +65,8 @@ pub const TRAPEZE_LAW_FORMAT: u32 = 1;
 /// almost certainly a unit or ordering mistake and is rejected rather than answered.
 pub const MAX_DIMENSIONLESS_STRAIN: f64 = 0.5;
 
+/// A symmetric 6x6x6 cubic tensor over `e`: `T(e,e,e) = Σ_ijk T[i][j][k] e_i e_j e_k`.
+pub type Cubic6 = [[[f64; 6]; 6]; 6];
 type Mat7x6 = SMatrix<f64, 7, 6>;
 type Mat7 = SMatrix<f64, 7, 7>;
 type Mat4x7 = SMatrix<f64, 4, 7>;
@@ -74,8 +82,8 @@ pub struct TrapezeLawData {
     pub k6: [[f64; 6]; 6],
     /// Augmented constant stiffness `Ŝ` over `ε̂ = (γ11, κ1, κ2, κ3, ε_NL[0..7])` (module doc for `ε_NL`).
     pub s_hat: [[f64; N_HAT]; N_HAT],
-    /// Symmetric cubic correction `dT[i][j][k]` over classical indices; its energy is `Σ dT_ijk c_i c_j c_k`.
-    pub d_t: [[[f64; 4]; 4]; 4],
+    /// Symmetric cubic correction `dT[i][j][k]` over the six strains `e`; its energy is `Σ dT_ijk e_i e_j e_k`.
+    pub d_t: Cubic6,
     /// `H_NL = ∇²u_NL(0)` (6x6, `A` at the classical slots). Redundant with `s_hat`; checked on load.
     pub h_nl: [[f64; 6]; 6],
     /// Largest distance of material from the origin, m (`ρ` of [`MAX_DIMENSIONLESS_STRAIN`]).
@@ -111,7 +119,7 @@ pub struct TrapezeLaw {
     b: Mat4x7,
     /// `C = Ŝ[NL, NL]`.
     c: Mat7,
-    d_t: [[[f64; 4]; 4]; 4],
+    d_t: Cubic6,
     radius: f64,
 }
 
@@ -237,7 +245,7 @@ impl TrapezeLaw {
     pub fn new(
         k6: Matrix6<f64>,
         s_hat: SMatrix<f64, N_HAT, N_HAT>,
-        d_t: [[[f64; 4]; 4]; 4],
+        d_t: Cubic6,
         radius: f64,
     ) -> Result<Self, LawError> {
         if k6.iter().any(|v| !v.is_finite()) {
@@ -280,10 +288,10 @@ impl TrapezeLaw {
         }
         let k6 = (k6 + k6.transpose()) * 0.5;
         let s_hat = (s_hat + s_hat.transpose()) * 0.5;
-        let mut sym = [[[0.0; 4]; 4]; 4];
-        for i in 0..4 {
-            for j in 0..4 {
-                for k in 0..4 {
+        let mut sym = [[[0.0; 6]; 6]; 6];
+        for i in 0..6 {
+            for j in 0..6 {
+                for k in 0..6 {
                     sym[i][j][k] = (d_t[i][j][k]
                         + d_t[i][k][j]
                         + d_t[j][i][k]
@@ -312,7 +320,7 @@ impl TrapezeLaw {
     pub fn s_hat(&self) -> &SMatrix<f64, N_HAT, N_HAT> {
         &self.s_hat
     }
-    pub fn d_t(&self) -> &[[[f64; 4]; 4]; 4] {
+    pub fn d_t(&self) -> &Cubic6 {
         &self.d_t
     }
     pub fn radius(&self) -> f64 {
@@ -340,54 +348,60 @@ impl TrapezeLaw {
         check_strain(e, self.radius, field)
     }
 
-    /// The cubic part of `u` restricted to the classical strains, in the shape of the seed's eq. (5):
-    /// `u₃(c) = cᵀ(γ11·M[0] + κ1·M[1] + κ2·M[2] + κ3·M[3])c`, with `M[i][j][k]` the fully symmetric cubic
-    /// tensor (so the coefficient of the monomial `γ11 κ2²` is `3·M[0][2][2]`, of `κ1³` it is `M[1][1][1]`).
-    /// `M[0..4]` are the seed's `A_γ11, B_κ1, C_κ2, D_κ3`.
-    pub fn cubic_matrices(&self) -> [Matrix4<f64>; 4] {
-        // ε_NL[k](c) = ½ cᵀ Hc_k c on classical indices (γ11, κ1, κ2, κ3) = (0, 1, 2, 3).
+    /// The full cubic part of `u` as a symmetric tensor over `e`: `u₃(e) = Σ T_ijk e_i e_j e_k`
+    /// (`cᵀB ε_NL(e)` symmetrized, plus `dT`).
+    pub fn cubic_tensor(&self) -> Cubic6 {
         let mut t = self.d_t;
         let mut add = |i: usize, j: usize, k: usize, v: f64| {
-            // symmetrise the monomial v c_i c_j c_k over the 6 permutations
-            for (a, b, c) in [
-                (i, j, k),
-                (i, k, j),
-                (j, i, k),
-                (j, k, i),
-                (k, i, j),
-                (k, j, i),
-            ] {
+            // symmetrise the monomial v e_i e_j e_k over the 6 permutations
+            for (a, b, c) in [(i, j, k), (i, k, j), (j, i, k), (j, k, i), (k, i, j), (k, j, i)] {
                 t[a][b][c] += v / 6.0;
             }
         };
-        for i in 0..4 {
-            let bi = |k: usize| self.b[(i, k)];
-            // c_i B_ik ε_NL[k](c) with g2 = g3 = 0
-            add(i, 0, 0, bi(0)); // γ11²
-            add(i, 1, 1, bi(1)); // κ1²
-            add(i, 2, 2, bi(2)); // κ2²
-            add(i, 3, 3, bi(3)); // κ3²
-            add(i, 0, 2, bi(4)); // γ11 κ2
-            add(i, 0, 3, bi(5)); // γ11 κ3
-            add(i, 2, 3, bi(6)); // κ2 κ3
+        for (a, &i) in CLASSICAL.iter().enumerate() {
+            let bi = |k: usize| self.b[(a, k)];
+            // c_a B_ak ε_NL[k](e), e indices: γ11 0, g2 1, g3 2, κ1 3, κ2 4, κ3 5
+            add(i, 0, 0, bi(0));
+            add(i, 1, 1, bi(0));
+            add(i, 2, 2, bi(0));
+            add(i, 3, 3, bi(1));
+            add(i, 4, 4, bi(2));
+            add(i, 5, 5, bi(3));
+            add(i, 0, 4, bi(4));
+            add(i, 1, 3, -bi(4));
+            add(i, 0, 5, bi(5));
+            add(i, 2, 3, -bi(5));
+            add(i, 4, 5, bi(6));
         }
-        [0, 1, 2, 3].map(|i| Matrix4::from_fn(|j, k| t[i][j][k]))
+        t
+    }
+
+    /// The cubic part of `u` restricted to the classical strains, in the shape of the seed's eq. (5):
+    /// `u₃(c) = cᵀ(γ11·M[0] + κ1·M[1] + κ2·M[2] + κ3·M[3])c`, with `M[i][j][k]` the fully symmetric cubic
+    /// tensor on classical indices `(γ11, κ1, κ2, κ3)` (so the coefficient of the monomial `γ11 κ2²` is
+    /// `3·M[0][2][2]`, of `κ1³` it is `M[1][1][1]`). `M[0..4]` are the seed's `A_γ11, B_κ1, C_κ2, D_κ3`.
+    pub fn cubic_matrices(&self) -> [Matrix4<f64>; 4] {
+        let t = self.cubic_tensor();
+        [0, 1, 2, 3].map(|a| {
+            Matrix4::from_fn(|b, c| t[CLASSICAL[a]][CLASSICAL[b]][CLASSICAL[c]])
+        })
     }
 
     #[inline]
-    fn dt_vector(&self, c: &Vector4<f64>) -> (Vector4<f64>, Matrix4<f64>) {
-        // t1[i][j] = Σ_k dT_ijk c_k ; t2[i] = Σ_j t1[i][j] c_j
-        let mut t1 = Matrix4::zeros();
-        for i in 0..4 {
-            for j in 0..4 {
+    fn dt_vector(&self, e: &Vector6<f64>) -> (Vector6<f64>, Matrix6<f64>) {
+        // t1[i][j] = Σ_k dT_ijk e_k ; t2[i] = Σ_j t1[i][j] e_j
+        let mut t1 = Matrix6::zeros();
+        for i in 0..6 {
+            for j in i..6 {
                 let mut s = 0.0;
-                for k in 0..4 {
-                    s += self.d_t[i][j][k] * c[k];
+                for k in 0..6 {
+                    s += self.d_t[i][j][k] * e[k];
                 }
                 t1[(i, j)] = s;
+                t1[(j, i)] = s;
             }
         }
-        (t1 * c, t1)
+        (t1 * e, t1)
     }
 
     /// Energy, forces, tangent and secant in one pass (module doc).
@@ -398,25 +412,21 @@ impl TrapezeLaw {
         let p = self.b.transpose() * c; // Bᵀc
         let cq = self.c * q; // C ε_NL
         let n = p + cq;
-        let (t2, t1) = self.dt_vector(&c);
+        let (t2, t1) = self.dt_vector(e);
         let bq = self.b * q;
         let k6e = self.k6 * e;
-        let energy = 0.5 * e.dot(&k6e) + c.dot(&bq) + 0.5 * q.dot(&cq) + c.dot(&t2);
-        let mut forces = k6e + j.transpose() * n;
-        let fc = bq + 3.0 * t2;
+        let energy = 0.5 * e.dot(&k6e) + c.dot(&bq) + 0.5 * q.dot(&cq) + e.dot(&t2);
+        let mut forces = k6e + j.transpose() * n + t2 * 3.0;
         for (a, &i) in CLASSICAL.iter().enumerate() {
-            forces[i] += fc[a];
+            forces[i] += bq[a];
         }
-        // degree-1 part K3 = P_cᵀBJ + JᵀBᵀP_c + Σ p_k H_k + 6 P_cᵀ t1 P_c
+        // degree-1 part K3 = P_cᵀBJ + JᵀBᵀP_c + Σ p_k H_k + 6 dT(e,·,·)
         let bj = self.b * j; // 4x6
-        let mut k3 = Matrix6::zeros();
+        let mut k3 = t1 * 6.0;
         for (a, &i) in CLASSICAL.iter().enumerate() {
             for col in 0..6 {
                 k3[(i, col)] += bj[(a, col)];
                 k3[(col, i)] += bj[(a, col)];
-            }
-            for (b2, &jj) in CLASSICAL.iter().enumerate() {
-                k3[(i, jj)] += 6.0 * t1[(a, b2)];
             }
         }
         add_weighted_hessians(&mut k3, &p);
@@ -446,8 +456,8 @@ impl ConstitutiveLaw for TrapezeLaw {
     fn energy(&self, e: &Vector6<f64>) -> f64 {
         let c = classical(e);
         let q = pseudo_strains(e);
-        let (t2, _) = self.dt_vector(&c);
-        0.5 * e.dot(&(self.k6 * e)) + c.dot(&(self.b * q)) + 0.5 * q.dot(&(self.c * q)) + c.dot(&t2)
+        let (t2, _) = self.dt_vector(e);
+        0.5 * e.dot(&(self.k6 * e)) + c.dot(&(self.b * q)) + 0.5 * q.dot(&(self.c * q)) + e.dot(&t2)
     }
     fn forces(&self, e: &Vector6<f64>) -> Vector6<f64> {
         self.state(e).forces
@@ -635,6 +645,27 @@ mod tests {
             e[2] = 0.0;
             let c = classical(&e);
             let u3: f64 = (0..4).map(|i| c[i] * c.dot(&(m[i] * c))).sum();
+            let odd = 0.5 * (law.energy(&e) - law.energy(&(-e)));
+            assert!((u3 - odd).abs() < 1e-13 * odd.abs().max(1e-3));
+        }
+    }
+
+    #[test]
+    fn cubic_tensor_reproduces_the_cubic_energy_with_shear() {
+        // odd part u(e) − u(−e) = 2 u3(e) for any e (shear strains included)
+        let law = random_law(13);
+        let t = law.cubic_tensor();
+        let mut r = Lcg(14);
+        for _ in 0..5 {
+            let e = random_strain(&mut r, 0.2);
+            let mut u3 = 0.0;
+            for i in 0..6 {
+                for j in 0..6 {
+                    for k in 0..6 {
+                        u3 += t[i][j][k] * e[i] * e[j] * e[k];
+                    }
+                }
+            }
             let odd = 0.5 * (law.energy(&e) - law.energy(&(-e)));
             assert!((u3 - odd).abs() < 1e-13 * odd.abs().max(1e-3));
         }

@@ -1,9 +1,141 @@
-//! `section-service stiffness`.
+//! `section-service stiffness MESH.json --model trapeze --strains STRAINS.json`: evaluate a sectional law
+//! (architecture.md §2) at strain states and print, per state, the forces, tangent and secant.
+//!
+//! `STRAINS.json` is either an array of states `[[γ11, 2γ12, 2γ13, κ1, κ2, κ3], ...]` or an object
+//! `{ "strains": [...] }` (the HTTP request body shape). Output (stdout, JSON):
+//! `{ "model", "results": [ { "forces": [6], "tangent": [[6]x6], "secant": [[6]x6],
+//!    "error_estimate"?: f (trapeze: estimated force error vs exact, N / N·m),
+//!    "newton_iterations"?: n (exact) } ] }`, matrices row-major, about the mesh origin.
 use super::CliError;
+use section_service::law::{check_strains, evaluate, evaluate_exact, trapeze_error_estimates};
+use section_service::analyze;
+use serde::Serialize;
+use shared::api::{SectionOptions, StiffnessResult};
+use shared::{LawModel, LawOutput, Mesh, Vec6};
+use std::path::PathBuf;
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Mesh JSON file (architecture.md §3).
+    pub mesh: PathBuf,
+    /// Law: linear, trapeze or exact.
+    #[arg(long, default_value = "trapeze")]
+    pub model: String,
+    /// Strain states JSON (see the module doc).
+    #[arg(long)]
+    pub strains: PathBuf,
+    /// Comma-separated outputs among forces, tangent, secant.
+    #[arg(long, default_value = "forces,tangent,secant")]
+    pub outputs: String,
+    /// One-line JSON.
+    #[arg(long)]
+    pub compact: bool,
+}
 
-pub fn run(_args: Args) -> Result<(), CliError> {
-    Err("'stiffness' is not implemented yet".into())
+#[derive(Serialize)]
+struct Row {
+    #[serde(flatten)]
+    result: StiffnessResult,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error_estimate: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    newton_iterations: Option<usize>,
+}
+
+#[derive(Serialize)]
+struct Answer {
+    model: LawModel,
+    results: Vec<Row>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(untagged)]
+enum StrainFile {
+    List(Vec<Vec6>),
+    Body { strains: Vec<Vec6> },
+}
+
+fn parse_model(s: &str) -> Result<LawModel, CliError> {
+    serde_json::from_value(serde_json::Value::String(s.to_string())).map_err(|_| {
+        format!("--model: unknown model '{s}' (expected linear, trapeze or exact)").into()
+    })
+}
+
+fn parse_outputs(s: &str) -> Result<Vec<LawOutput>, CliError> {
+    s.split(',')
+        .filter(|p| !p.trim().is_empty())
+        .map(|p| {
+            serde_json::from_value(serde_json::Value::String(p.trim().to_string())).map_err(|_| {
+                format!("--outputs: unknown output '{p}' (expected forces, tangent, secant)").into()
+            })
+        })
+        .collect()
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let model = parse_model(&args.model)?;
+    let outputs = parse_outputs(&args.outputs)?;
+    if outputs.is_empty() {
+        return Err("--outputs: name at least one of forces, tangent, secant".into());
+    }
+    let text = std::fs::read_to_string(&args.mesh)
+        .map_err(|e| format!("{}: cannot read: {e}", args.mesh.display()))?;
+    let mesh: Mesh = serde_json::from_str(&text)
+        .map_err(|e| format!("{}: not a mesh JSON: {e}", args.mesh.display()))?;
+    let text = std::fs::read_to_string(&args.strains)
+        .map_err(|e| format!("{}: cannot read: {e}", args.strains.display()))?;
+    let strains = match serde_json::from_str::<StrainFile>(&text) {
+        Ok(StrainFile::List(s)) | Ok(StrainFile::Body { strains: s }) => s,
+        Err(_) => {
+            return Err(format!(
+                "{}: expected an array of 6-component strain states [γ11, 2γ12, 2γ13, κ1, κ2, κ3] \
+                 or {{\"strains\": [...]}}",
+                args.strains.display()
+            )
+            .into())
+        }
+    };
+    let section = analyze(&mesh, &SectionOptions::default())?;
+    let results: Vec<Row> = match model {
+        LawModel::Exact => {
+            let states = check_strains(&section, &strains)?;
+            evaluate_exact(&section, &states, &outputs)?
+                .into_iter()
+                .map(|r| Row {
+                    result: r.result,
+                    error_estimate: None,
+                    newton_iterations: Some(r.newton_iterations),
+                })
+                .collect()
+        }
+        LawModel::Trapeze => {
+            let res = evaluate(&section, model, &strains, &outputs)?;
+            let states = check_strains(&section, &strains)?;
+            let est = trapeze_error_estimates(&section, &states)?;
+            res.into_iter()
+                .zip(est)
+                .map(|(result, e)| Row {
+                    result,
+                    error_estimate: Some(e),
+                    newton_iterations: None,
+                })
+                .collect()
+        }
+        LawModel::Linear => evaluate(&section, model, &strains, &outputs)?
+            .into_iter()
+            .map(|result| Row {
+                result,
+                error_estimate: None,
+                newton_iterations: None,
+            })
+            .collect(),
+    };
+    let answer = Answer { model, results };
+    let out = if args.compact {
+        serde_json::to_string(&answer)?
+    } else {
+        serde_json::to_string_pretty(&answer)?
+    };
+    println!("{out}");
+    Ok(())
 }

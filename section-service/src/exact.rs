@@ -1,0 +1,556 @@
+//! The `exact` sectional law: the fully nonlinear uniform-strain (helical, Saint-Venant) cross-section
+//! problem of `../shared/docs/architecture.md` §2, solved by Newton on the warping.
+//!
+//! For a strain state `e = [γ11, 2γ12, 2γ13, κ1, κ2, κ3]` the section energy is
+//! `u_NL(e) = min_w Π(e, w)`, `Π = ∫ ½ EᵀDE dA` with the Green–Lagrange strain `E` of
+//! [`crate::helical_strain`] and the beam-frame `D` of every element (St Venant–Kirchhoff), under the
+//! area-weighted constraints `∫w1 = ∫w2 = ∫w3 = 0`, `∫(x2 w3 − x3 w2) dA = 0` (part of the definition: the rigid
+//! modes of `w` are not null modes of the nonlinear energy). It is embedded as
+//! `u(e) = ½eᵀK6e + u_NL(e) − ½eᵀH_NL e` with `H_NL = ∇²u_NL(0)`, so that `K(0) = K6`.
+//!
+//! Newton: the saddle matrix `[[Π_ww, Cᵀ], [C, 0]]` has the same sparsity at every iterate, so its
+//! symbolic LU (fill-reducing ordering, elimination structure) is computed once per section and only the
+//! numeric factorization is redone. The start is the linear warping `W_lin·e`. Convergence: the projected
+//! residual `‖Π_w + Cᵀλ‖` (λ the least-squares multipliers) under [`ExactOptions::rtol`] times the
+//! reference `Σ|σ| dA / ρ` of the state (ρ the section radius); when round-off stalls the residual (it stops
+//! halving while already under [`ExactOptions::stall_rtol`]) the iterate is accepted as converged.
+//! Otherwise a clear error, never a number.
+//!
+//! Tangent: by the envelope theorem `∂u_NL/∂e = Π_e(e, w*)` and `∇²u_NL = Π_ee − Π_ew Π_ww⁻¹ Π_we` (Schur
+//! complement with the constraints, six extra solves with the last factorization).
+//! Secant: `∫₀¹ K(te) dt` by 4-point Gauss–Legendre in `t` (continuation from one point to the next), then a
+//! symmetric rank-2 correction of the size of the quadrature error so that `S_NL(e)·e = f(e)` holds exactly.
+use crate::analysis::Section;
+use crate::error::SectionError;
+use crate::helical_strain::{energy_density, ZVec, NZ, Z_W, Z_W2, Z_W3};
+use crate::model::SectionModel;
+use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::Mat;
+use nalgebra::{Matrix4, Matrix6, Vector4, Vector6};
+use std::sync::Arc;
+
+/// Newton controls of the exact solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExactOptions {
+    /// Relative residual tolerance (see the module doc for the reference).
+    pub rtol: f64,
+    /// Accept a stalled iterate whose relative residual is under this.
+    pub stall_rtol: f64,
+    pub max_iterations: usize,
+}
+
+impl Default for ExactOptions {
+    fn default() -> Self {
+        Self {
+            rtol: 1e-10,
+            stall_rtol: 1e-7,
+            max_iterations: 30,
+        }
+    }
+}
+
+/// The converged state of one exact solve.
+#[derive(Debug, Clone)]
+pub struct ExactState {
+    /// `u(e)` (embedded, J/m).
+    pub energy: f64,
+    /// `f(e) = ∂u/∂e`.
+    pub forces: Vector6<f64>,
+    /// `K(e)` when asked for.
+    pub tangent: Option<Matrix6<f64>>,
+    /// Newton iterations used.
+    pub iterations: usize,
+    /// Final relative residual.
+    pub residual: f64,
+    /// Converged nodal warping (`3a + c`).
+    pub warping: Vec<f64>,
+}
+
+/// Per-section data of the exact solver (built once, then any number of states).
+pub struct ExactSolver {
+    model: Arc<SectionModel>,
+    k6: Matrix6<f64>,
+    /// `∇²u_NL(0)`.
+    h_nl: Matrix6<f64>,
+    n: usize,
+    /// Sparsity of the saddle matrix (size `n + 4`).
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    symbolic: SymbolicLu<usize>,
+    /// Per element: value positions of its `(3·nn)²` dof pairs, row-major over local dofs.
+    elem_pos: Vec<Vec<usize>>,
+    /// Constraint rows `C` (4 × n), dense, and the positions of `C` and `Cᵀ` entries in the values.
+    cons: Vec<[f64; 4]>,
+    cons_pos: Vec<[(usize, usize); 4]>,
+    /// `(C Cᵀ)⁻¹`.
+    cct_inv: Matrix4<f64>,
+    /// Scale applied to the constraint rows in the matrix (conditioning only).
+    cons_scale: f64,
+    /// Linear warping per unit strain (n × 6).
+    w_lin: Vec<[f64; 6]>,
+    radius: f64,
+    pub options: ExactOptions,
+}
+
+/// Everything one assembly pass produces.
+struct Assembled {
+    energy: f64,
+    g_e: Vector6<f64>,
+    g_w: Vec<f64>,
+    h_ee: Matrix6<f64>,
+    /// `Π_we` (n × 6).
+    h_we: Vec<[f64; 6]>,
+    values: Vec<f64>,
+    /// `Σ |σ| dA`, for the residual reference.
+    stress_scale: f64,
+}
+
+impl ExactSolver {
+    /// Prepare the exact solver of an analysed section.
+    pub fn new(section: &Section) -> Result<Self, SectionError> {
+        let k6 = shared::matrix::mat6_to_na(&section.properties.timoshenko_stiffness);
+        Self::from_model(section.model.clone(), k6)
+    }
+
+    /// Prepare from a discretized section and its linear Timoshenko stiffness.
+    pub fn from_model(model: Arc<SectionModel>, k6: Matrix6<f64>) -> Result<Self, SectionError> {
+        let n = model.ndof;
+        let nt = n + 4;
+        // sparsity: element dof pairs, constraints, and the (structurally zero) multiplier diagonal
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); nt];
+        for el in &model.elements {
+            for &a in &el.nodes {
+                for &b in &el.nodes {
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            cols[3 * b + j].push(3 * a + i);
+                        }
+                    }
+                }
+            }
+        }
+        let mut cons = vec![[0.0; 4]; n];
+        for el in &model.elements {
+            for p in &el.points {
+                for (ln, &a) in el.nodes.iter().enumerate() {
+                    let wn = p.weight * p.n[ln];
+                    cons[3 * a][0] += wn;
+                    cons[3 * a + 1][1] += wn;
+                    cons[3 * a + 2][2] += wn;
+                    cons[3 * a + 2][3] += wn * p.x2;
+                    cons[3 * a + 1][3] -= wn * p.x3;
+                }
+            }
+        }
+        for (i, c) in cons.iter().enumerate() {
+            for (k, v) in c.iter().enumerate() {
+                if *v != 0.0 {
+                    cols[i].push(n + k);
+                    cols[n + k].push(i);
+                }
+            }
+        }
+        for k in 0..4 {
+            cols[n + k].push(n + k);
+        }
+        let mut col_ptr = Vec::with_capacity(nt + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for c in cols.iter_mut() {
+            c.sort_unstable();
+            c.dedup();
+            row_idx.extend_from_slice(c);
+            col_ptr.push(row_idx.len());
+        }
+        let pos = |r: usize, c: usize| -> usize {
+            let s = &row_idx[col_ptr[c]..col_ptr[c + 1]];
+            col_ptr[c] + s.binary_search(&r).expect("entry in the pattern")
+        };
+        let elem_pos = model
+            .elements
+            .iter()
+            .map(|el| {
+                let dofs: Vec<usize> = el
+                    .nodes
+                    .iter()
+                    .flat_map(|&a| [3 * a, 3 * a + 1, 3 * a + 2])
+                    .collect();
+                let mut v = Vec::with_capacity(dofs.len() * dofs.len());
+                for &r in &dofs {
+                    for &c in &dofs {
+                        v.push(pos(r, c));
+                    }
+                }
+                v
+            })
+            .collect();
+        let cons_pos = (0..n)
+            .map(|i| {
+                std::array::from_fn(|k| {
+                    if cons[i][k] != 0.0 {
+                        (pos(n + k, i), pos(i, n + k))
+                    } else {
+                        (usize::MAX, usize::MAX)
+                    }
+                })
+            })
+            .collect();
+        let mut cct = Matrix4::zeros();
+        for c in &cons {
+            let v = Vector4::from_column_slice(c);
+            cct += v * v.transpose();
+        }
+        let cct_inv = cct.try_inverse().ok_or_else(|| {
+            SectionError::numerical("singular_constraints", "the warping constraints are degenerate")
+        })?;
+        let sym = SymbolicSparseColMat::<usize>::new_checked(nt, nt, col_ptr.clone(), None, row_idx.clone());
+        let symbolic = SymbolicLu::try_new(sym.as_ref()).map_err(|e| {
+            SectionError::numerical("factorization_failed", format!("symbolic LU: {e:?}"))
+        })?;
+        let radius = model
+            .nodes
+            .iter()
+            .map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt())
+            .fold(0.0, f64::max);
+        let mut solver = Self {
+            model,
+            k6,
+            h_nl: Matrix6::zeros(),
+            n,
+            col_ptr,
+            row_idx,
+            symbolic,
+            elem_pos,
+            cons,
+            cons_pos,
+            cct_inv,
+            cons_scale: 1.0,
+            w_lin: vec![[0.0; 6]; n],
+            radius,
+            options: ExactOptions::default(),
+        };
+        // linear problem at e = 0: constraint scaling, linear warping per unit strain, H_NL
+        let zero = vec![0.0; n];
+        let a0 = solver.assemble(&Vector6::zeros(), &zero, true);
+        let diag_scale = (0..n)
+            .map(|i| a0.values[pos_diag(&solver.col_ptr, &solver.row_idx, i)].abs())
+            .fold(0.0, f64::max);
+        let cons_max = solver
+            .cons
+            .iter()
+            .flat_map(|c| c.iter())
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        solver.cons_scale = if cons_max > 0.0 { diag_scale / cons_max } else { 1.0 };
+        let a0 = solver.assemble(&Vector6::zeros(), &zero, true);
+        let lu = solver.factor(&a0.values)?;
+        let x = solver.solve_we(&lu, &a0.h_we);
+        let mut h_nl = a0.h_ee;
+        for (i, row) in a0.h_we.iter().enumerate() {
+            for a in 0..6 {
+                for b in 0..6 {
+                    h_nl[(a, b)] += row[a] * x[(i, b)];
+                }
+            }
+        }
+        solver.h_nl = (h_nl + h_nl.transpose()) * 0.5;
+        for i in 0..n {
+            for a in 0..6 {
+                solver.w_lin[i][a] = x[(i, a)];
+            }
+        }
+        Ok(solver)
+    }
+
+    /// `∇²u_NL(0)` (6x6): the uniform-strain linear stiffness (its shear block is ~0: a uniform shear strain
+    /// is absorbed by an out-of-plane rotation of the warping).
+    pub fn h_nl(&self) -> &Matrix6<f64> {
+        &self.h_nl
+    }
+
+    /// Largest distance of a node from the origin, m.
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+
+    /// Linear warping of a strain state, `W_lin·e` (satisfies the constraints).
+    pub fn linear_warping(&self, e: &Vector6<f64>) -> Vec<f64> {
+        self.w_lin
+            .iter()
+            .map(|r| (0..6).map(|a| r[a] * e[a]).sum())
+            .collect()
+    }
+
+    fn assemble(&self, e: &Vector6<f64>, w: &[f64], with_matrix: bool) -> Assembled {
+        let n = self.n;
+        let mut out = Assembled {
+            energy: 0.0,
+            g_e: Vector6::zeros(),
+            g_w: vec![0.0; n],
+            h_ee: Matrix6::zeros(),
+            h_we: vec![[0.0; 6]; n],
+            values: if with_matrix {
+                vec![0.0; self.row_idx.len()]
+            } else {
+                Vec::new()
+            },
+            stress_scale: 0.0,
+        };
+        let mut col = [[0.0f64; NZ]; 27];
+        for (ie, el) in self.model.elements.iter().enumerate() {
+            let nn = el.nodes.len();
+            let nd = 3 * nn;
+            let pos = &self.elem_pos[ie];
+            for p in &el.points {
+                let mut z = ZVec::zeros();
+                for a in 0..6 {
+                    z[a] = e[a];
+                }
+                for (ln, &node) in el.nodes.iter().enumerate() {
+                    for c in 0..3 {
+                        let wv = w[3 * node + c];
+                        z[Z_W + c] += p.n[ln] * wv;
+                        z[Z_W2 + c] += p.dn[ln][0] * wv;
+                        z[Z_W3 + c] += p.dn[ln][1] * wv;
+                    }
+                }
+                let (psi, grad, hess) = energy_density(p.x2, p.x3, &z, &el.d);
+                let wt = p.weight;
+                out.energy += wt * psi;
+                // stress magnitude for the residual reference: |σ| ≈ sqrt(2ψ·max D)
+                out.stress_scale += wt * (2.0 * psi * el.d.amax()).sqrt();
+                for a in 0..6 {
+                    out.g_e[a] += wt * grad[a];
+                    for b in 0..6 {
+                        out.h_ee[(a, b)] += wt * hess[(a, b)];
+                    }
+                }
+                for (ln, &node) in el.nodes.iter().enumerate() {
+                    let (nv, d2, d3) = (p.n[ln], p.dn[ln][0], p.dn[ln][1]);
+                    for c in 0..3 {
+                        let r = 3 * node + c;
+                        out.g_w[r] +=
+                            wt * (nv * grad[Z_W + c] + d2 * grad[Z_W2 + c] + d3 * grad[Z_W3 + c]);
+                        if with_matrix {
+                            let k = 3 * ln + c;
+                            let cv = &mut col[k];
+                            for (q, v) in cv.iter_mut().enumerate() {
+                                *v = nv * hess[(q, Z_W + c)]
+                                    + d2 * hess[(q, Z_W2 + c)]
+                                    + d3 * hess[(q, Z_W3 + c)];
+                            }
+                            for a in 0..6 {
+                                out.h_we[r][a] += wt * cv[a];
+                            }
+                        }
+                    }
+                }
+                if with_matrix {
+                    for (lm, _) in el.nodes.iter().enumerate() {
+                        let (nv, d2, d3) = (p.n[lm], p.dn[lm][0], p.dn[lm][1]);
+                        for ci in 0..3 {
+                            let rl = 3 * lm + ci;
+                            let base = rl * nd;
+                            for (k, cv) in col.iter().enumerate().take(nd) {
+                                let v = nv * cv[Z_W + ci] + d2 * cv[Z_W2 + ci] + d3 * cv[Z_W3 + ci];
+                                out.values[pos[base + k]] += wt * v;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if with_matrix {
+            for (i, c) in self.cons.iter().enumerate() {
+                for k in 0..4 {
+                    if c[k] != 0.0 {
+                        let (p1, p2) = self.cons_pos[i][k];
+                        out.values[p1] = self.cons_scale * c[k];
+                        out.values[p2] = self.cons_scale * c[k];
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn factor(&self, values: &[f64]) -> Result<Lu<usize, f64>, SectionError> {
+        let nt = self.n + 4;
+        let sym = faer::sparse::SymbolicSparseColMatRef::new_checked(
+            nt,
+            nt,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        );
+        let mat = SparseColMatRef::new(sym, values);
+        Lu::try_new_with_symbolic(self.symbolic.clone(), mat).map_err(|e| {
+            SectionError::numerical(
+                "factorization_failed",
+                format!("the nonlinear section tangent could not be factored: {e:?}"),
+            )
+        })
+    }
+
+    /// Solve `[[Π_ww, Cᵀ],[C, 0]] [X; μ] = [−Π_we; 0]` (X: n × 6).
+    fn solve_we(&self, lu: &Lu<usize, f64>, h_we: &[[f64; 6]]) -> Mat<f64> {
+        use faer::linalg::solvers::Solve;
+        let mut rhs = Mat::<f64>::zeros(self.n + 4, 6);
+        for (i, r) in h_we.iter().enumerate() {
+            for a in 0..6 {
+                rhs[(i, a)] = -r[a];
+            }
+        }
+        lu.solve_in_place(&mut rhs);
+        rhs
+    }
+
+    /// Projected residual `‖g + Cᵀλ‖` with least-squares λ.
+    fn projected_residual(&self, g: &[f64]) -> f64 {
+        let mut cg = Vector4::zeros();
+        for (c, gi) in self.cons.iter().zip(g) {
+            cg += Vector4::from_column_slice(c) * *gi;
+        }
+        let lam = -(self.cct_inv * cg);
+        g.iter()
+            .zip(&self.cons)
+            .map(|(gi, c)| {
+                let r = gi + Vector4::from_column_slice(c).dot(&lam);
+                r * r
+            })
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// Solve the exact section problem at `e`, optionally from a warping guess (it must satisfy the
+    /// constraints, e.g. a previous solution); the tangent is computed when `with_tangent`.
+    pub fn solve(
+        &self,
+        e: &Vector6<f64>,
+        guess: Option<&[f64]>,
+        with_tangent: bool,
+    ) -> Result<ExactState, SectionError> {
+        use faer::linalg::solvers::Solve;
+        let n = self.n;
+        let mut w = match guess {
+            Some(g) if g.len() == n => g.to_vec(),
+            _ => self.linear_warping(e),
+        };
+        let opts = self.options;
+        let mut prev_res = f64::INFINITY;
+        let mut iterations = 0;
+        loop {
+            let a = self.assemble(e, &w, true);
+            let reference = (a.stress_scale / self.radius.max(f64::MIN_POSITIVE)).max(f64::MIN_POSITIVE);
+            let res = self.projected_residual(&a.g_w) / reference;
+            if !res.is_finite() {
+                return Err(SectionError::numerical(
+                    "exact_not_converged",
+                    format!("exact section solve diverged (non-finite residual) after {iterations} Newton iterations"),
+                ));
+            }
+            let stalled = iterations >= 1 && res > 0.5 * prev_res && res < opts.stall_rtol;
+            let zero_state = a.stress_scale == 0.0;
+            if res < opts.rtol || stalled || zero_state {
+                let mut forces_nl = a.g_e;
+                let mut tangent = None;
+                if with_tangent {
+                    let lu = self.factor(&a.values)?;
+                    let x = self.solve_we(&lu, &a.h_we);
+                    let mut t = a.h_ee;
+                    for (i, row) in a.h_we.iter().enumerate() {
+                        for p in 0..6 {
+                            for q in 0..6 {
+                                t[(p, q)] += row[p] * x[(i, q)];
+                            }
+                        }
+                    }
+                    let t = (t + t.transpose()) * 0.5;
+                    tangent = Some(self.k6 + t - self.h_nl);
+                }
+                forces_nl += self.k6 * e - self.h_nl * e;
+                let energy = 0.5 * e.dot(&(self.k6 * e)) + a.energy - 0.5 * e.dot(&(self.h_nl * e));
+                return Ok(ExactState {
+                    energy,
+                    forces: forces_nl,
+                    tangent,
+                    iterations,
+                    residual: res,
+                    warping: w,
+                });
+            }
+            if iterations >= opts.max_iterations {
+                return Err(SectionError::numerical(
+                    "exact_not_converged",
+                    format!(
+                        "exact section solve did not converge in {} Newton iterations (relative residual {res:.3e}, \
+                         tolerance {:.1e}); the strain state is probably beyond the range where the section stays stable",
+                        opts.max_iterations, opts.rtol
+                    ),
+                ));
+            }
+            let lu = self.factor(&a.values)?;
+            let mut rhs = Mat::<f64>::zeros(n + 4, 1);
+            for i in 0..n {
+                rhs[(i, 0)] = -a.g_w[i];
+            }
+            lu.solve_in_place(&mut rhs);
+            for i in 0..n {
+                w[i] += rhs[(i, 0)];
+            }
+            prev_res = res;
+            iterations += 1;
+        }
+    }
+
+    /// `S_NL(e) = ∫₀¹ K(te) dt` (module doc), with the forces at `e` and the total Newton iterations.
+    pub fn secant(&self, e: &Vector6<f64>) -> Result<(Matrix6<f64>, ExactState, usize), SectionError> {
+        // 4-point Gauss–Legendre on [0, 1]
+        let x = [
+            0.069_431_844_202_973_71,
+            0.330_009_478_207_571_87,
+            0.669_990_521_792_428_1,
+            0.930_568_155_797_026_3,
+        ];
+        let wts = [
+            0.173_927_422_568_726_93,
+            0.326_072_577_431_273_07,
+            0.326_072_577_431_273_07,
+            0.173_927_422_568_726_93,
+        ];
+        let mut s = Matrix6::zeros();
+        let mut total = 0;
+        let mut guess: Option<(f64, Vec<f64>)> = None;
+        for (t, wt) in x.iter().zip(wts) {
+            let g = guess
+                .as_ref()
+                .map(|(t0, w0)| w0.iter().map(|v| v * t / t0).collect::<Vec<f64>>());
+            let st = self.solve(&(e * *t), g.as_deref(), true)?;
+            total += st.iterations;
+            s += st.tangent.expect("asked for") * wt;
+            guess = Some((*t, st.warping));
+        }
+        let g = guess.map(|(t0, w0)| w0.iter().map(|v| v / t0).collect::<Vec<f64>>());
+        let at_e = self.solve(e, g.as_deref(), true)?;
+        total += at_e.iterations;
+        let s = exact_secant_correction(s, e, &at_e.forces);
+        Ok((s, at_e, total))
+    }
+}
+
+fn pos_diag(col_ptr: &[usize], row_idx: &[usize], i: usize) -> usize {
+    let s = &row_idx[col_ptr[i]..col_ptr[i + 1]];
+    col_ptr[i] + s.binary_search(&i).expect("diagonal in the pattern")
+}
+
+/// Symmetric rank-2 update of a quadrature secant so that `S·e = f` exactly:
+/// `S + (r eᵀ + e rᵀ)/(eᵀe) − (rᵀe) e eᵀ/(eᵀe)²` with `r = f − S e` (r is the quadrature error, tiny).
+pub fn exact_secant_correction(s: Matrix6<f64>, e: &Vector6<f64>, f: &Vector6<f64>) -> Matrix6<f64> {
+    let ee = e.dot(e);
+    if ee == 0.0 {
+        return (s + s.transpose()) * 0.5;
+    }
+    let s = (s + s.transpose()) * 0.5;
+    let r = f - s * e;
+    s + (r * e.transpose() + e * r.transpose()) / ee - e * e.transpose() * (r.dot(e) / (ee * ee))
+}

@@ -1,0 +1,120 @@
+//! `exact` against `trapeze` and the closed forms (architecture.md §2): at small strain the forces differ by
+//! O(|e|³) (the nonlinear correction itself is O(|e|²)), the cubic energy of `trapeze` is that of `exact`,
+//! and `exact` reproduces the thin-strip closed forms up to the O((t/b)²) the architecture states.
+mod nonlinear_common;
+use nalgebra::Vector6;
+use nonlinear_common::*;
+use section_service::law::{exact_solver, trapeze_law};
+use section_service::trapeze::error_estimate;
+use section_service::Section;
+use shared::ConstitutiveLaw;
+
+fn forces_exact(section: &Section, e: &Vector6<f64>) -> Vector6<f64> {
+    exact_solver(section).unwrap().solve(e, None, false).unwrap().forces
+}
+
+/// Work-weighted norm of a force difference: |Δf·ê| with ê the unit dimensionless direction is too lenient;
+/// use each row divided by the linear stiffness row scale so that forces and moments are comparable.
+fn scaled_norm(section: &Section, f: &Vector6<f64>) -> f64 {
+    let k6 = shared::matrix::mat6_to_na(&section.properties.timoshenko_stiffness);
+    let r = section.model.nodes.iter().map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt()).fold(0.0, f64::max);
+    (0..6)
+        .map(|i| {
+            let s = if i >= 3 { k6[(i, i)] / r } else { k6[(i, i)] };
+            (f[i] / s).powi(2)
+        })
+        .sum::<f64>()
+        .sqrt()
+}
+
+fn measured_orders(section: &Section, dir: &Vector6<f64>, label: &str) -> (f64, f64) {
+    let law = trapeze_law(section).unwrap();
+    let k6 = law.k6();
+    let amps = [4e-3, 2e-3, 1e-3];
+    let mut errs = Vec::new();
+    let mut nls = Vec::new();
+    for a in amps {
+        let e = dir * a;
+        let fe = forces_exact(section, &e);
+        let ft = law.forces(&e);
+        let err = scaled_norm(section, &(ft - fe));
+        let nl = scaled_norm(section, &(fe - k6 * e));
+        let est = scaled_norm(section, &Vector6::repeat(error_estimate(&law, &e) / 6f64.sqrt()));
+        println!("{label}: amplitude {a:.0e}: |f_trap − f_exact| {err:.3e}, |f_exact − K6e| {nl:.3e}, estimate(raw) {:.3e} ({est:.3e})", error_estimate(&law, &e));
+        errs.push(err);
+        nls.push(nl);
+    }
+    let order = |v: &[f64]| ((v[0] / v[1]).log2() + (v[1] / v[2]).log2()) / 2.0;
+    let (p_err, p_nl) = (order(&errs), order(&nls));
+    println!("{label}: measured order of trapeze error {p_err:.3} (theory 3), of the nonlinear correction {p_nl:.3} (theory 2)");
+    (p_err, p_nl)
+}
+
+#[test]
+fn trapeze_approaches_exact_at_third_order() {
+    // ν = 0.3 square (warping from Poisson and torsion, so dT ≠ 0), classical directions (2γ12 = 2γ13 = 0).
+    let a = 0.2;
+    let section = rect_section(a, a, 6, 6, iso(2.0e11, 0.3));
+    let r = a / 2f64.sqrt();
+    for (seed, label) in [(1u64, "mixed classical 1"), (2, "mixed classical 2")] {
+        let mut d = mixed_direction(r, seed);
+        d[1] = 0.0;
+        d[2] = 0.0;
+        let (p_err, p_nl) = measured_orders(&section, &d, label);
+        assert!((p_err - 3.0).abs() < 0.15, "{label}: order {p_err}");
+        assert!((p_nl - 2.0).abs() < 0.1, "{label}: order {p_nl}");
+    }
+    // pure twist + extension, the trapeze mechanism
+    let d = Vector6::new(1.0, 0.0, 0.0, 1.0 / r, 0.0, 0.0);
+    let (p_err, _) = measured_orders(&section, &d, "extension-twist");
+    assert!((p_err - 3.0).abs() < 0.15);
+}
+
+#[test]
+fn trapeze_cubic_energy_is_the_exact_one() {
+    // Odd part of the energy along ±s·d: (u(s d) − u(−s d))/2 = u3 s³ + O(s⁵). Both models at s and s/2,
+    // Richardson-eliminated; the cubic coefficients must agree (dT is built for that), anisotropic section.
+    let section = anisotropic_section();
+    let law = trapeze_law(&section).unwrap();
+    let solver = exact_solver(&section).unwrap();
+    let mut d = mixed_direction(0.15, 3);
+    d[1] = 0.0;
+    d[2] = 0.0;
+    let odd_exact = |s: f64| {
+        (solver.solve(&(d * s), None, false).unwrap().energy - solver.solve(&(-d * s), None, false).unwrap().energy)
+            / (2.0 * s * s * s)
+    };
+    let odd_trap = |s: f64| (law.energy(&(d * s)) - law.energy(&(-d * s))) / (2.0 * s * s * s);
+    let s = 4e-3;
+    let ce = (4.0 * odd_exact(s / 2.0) - odd_exact(s)) / 3.0;
+    let ct = (4.0 * odd_trap(s / 2.0) - odd_trap(s)) / 3.0;
+    println!("cubic coefficient along d: exact {ce:.8e}, trapeze {ct:.8e}");
+    assert!(rel(ct, ce) < 1e-4);
+}
+
+#[test]
+fn exact_reproduces_the_thin_strip_closed_forms() {
+    // section-analysis.md §3.4 / architecture.md §2: exact differs from the thin-strip closed forms by
+    // O((t/b)²): ~1 % in the twist stiffening (held γ11 = 0: ½E·I_rr) at t/b = 0.05. Tolerance 3 %.
+    // And exact gives GJ + T·Ip/A (the cubic γ11κ1² term, exact in both models at ν = 0): tolerance 1e-4.
+    let (b, t, e_mod) = (1.0, 0.05, 1.0e9);
+    let section = rect_section(b, t, 40, 2, iso(e_mod, 0.0));
+    let solver = exact_solver(&section).unwrap();
+    let gj = solver.solve(&Vector6::zeros(), None, true).unwrap().tangent.unwrap()[(3, 3)];
+    let irr = (b.powi(5) * t + b * t.powi(5)) / 80.0 + b.powi(3) * t.powi(3) / 72.0;
+    let m1 = |k: f64| solver.solve(&Vector6::new(0.0, 0.0, 0.0, k, 0.0, 0.0), None, false).unwrap().forces[3];
+    let c = |k: f64| (m1(k) - gj * k) / k.powi(3);
+    let k = 4e-2;
+    let held = (4.0 * c(k / 2.0) - c(k)) / 3.0;
+    println!("exact strip: held c3 {held:.6e} vs ½E·I_rr {:.6e} (rel {:.3e})", 0.5 * e_mod * irr, rel(held, 0.5 * e_mod * irr));
+    assert!(rel(held, 0.5 * e_mod * irr) < 3e-2);
+    let g = 1e-4;
+    let k44 = |g: f64| {
+        solver.solve(&Vector6::new(g, 0.0, 0.0, 0.0, 0.0, 0.0), None, true).unwrap().tangent.unwrap()[(3, 3)]
+    };
+    let slope = (k44(g) - k44(-g)) / 2.0;
+    let (a, ip) = (b * t, b * t * (b * b + t * t) / 12.0);
+    let tension = e_mod * a * g;
+    println!("exact strip: K44(T) − GJ {slope:.6e} vs T·Ip/A {:.6e}", tension * ip / a);
+    assert!(rel(slope, tension * ip / a) < 1e-4);
+}
