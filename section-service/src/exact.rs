@@ -202,9 +202,18 @@ impl ExactSolver {
             cct += v * v.transpose();
         }
         let cct_inv = cct.try_inverse().ok_or_else(|| {
-            SectionError::numerical("singular_constraints", "the warping constraints are degenerate")
+            SectionError::numerical(
+                "singular_constraints",
+                "the warping constraints are degenerate",
+            )
         })?;
-        let sym = SymbolicSparseColMat::<usize>::new_checked(nt, nt, col_ptr.clone(), None, row_idx.clone());
+        let sym = SymbolicSparseColMat::<usize>::new_checked(
+            nt,
+            nt,
+            col_ptr.clone(),
+            None,
+            row_idx.clone(),
+        );
         let symbolic = SymbolicLu::try_new(sym.as_ref()).map_err(|e| {
             SectionError::numerical("factorization_failed", format!("symbolic LU: {e:?}"))
         })?;
@@ -241,7 +250,11 @@ impl ExactSolver {
             .iter()
             .flat_map(|c| c.iter())
             .fold(0.0f64, |m, v| m.max(v.abs()));
-        solver.cons_scale = if cons_max > 0.0 { diag_scale / cons_max } else { 1.0 };
+        solver.cons_scale = if cons_max > 0.0 {
+            diag_scale / cons_max
+        } else {
+            1.0
+        };
         let a0 = solver.assemble(&Vector6::zeros(), &zero, true);
         let lu = solver.factor(&a0.values)?;
         let x = solver.solve_we(&lu, &a0.h_we);
@@ -441,7 +454,8 @@ impl ExactSolver {
         let mut iterations = 0;
         loop {
             let a = self.assemble(e, &w, true);
-            let reference = (a.stress_scale / self.radius.max(f64::MIN_POSITIVE)).max(f64::MIN_POSITIVE);
+            let reference =
+                (a.stress_scale / self.radius.max(f64::MIN_POSITIVE)).max(f64::MIN_POSITIVE);
             let res = self.projected_residual(&a.g_w) / reference;
             if !res.is_finite() {
                 return Err(SectionError::numerical(
@@ -504,7 +518,10 @@ impl ExactSolver {
     }
 
     /// `S_NL(e) = ∫₀¹ K(te) dt` (module doc), with the forces at `e` and the total Newton iterations.
-    pub fn secant(&self, e: &Vector6<f64>) -> Result<(Matrix6<f64>, ExactState, usize), SectionError> {
+    pub fn secant(
+        &self,
+        e: &Vector6<f64>,
+    ) -> Result<(Matrix6<f64>, ExactState, usize), SectionError> {
         // 4-point Gauss–Legendre on [0, 1]
         let x = [
             0.069_431_844_202_973_71,
@@ -545,7 +562,11 @@ fn pos_diag(col_ptr: &[usize], row_idx: &[usize], i: usize) -> usize {
 
 /// Symmetric rank-2 update of a quadrature secant so that `S·e = f` exactly:
 /// `S + (r eᵀ + e rᵀ)/(eᵀe) − (rᵀe) e eᵀ/(eᵀe)²` with `r = f − S e` (r is the quadrature error, tiny).
-pub fn exact_secant_correction(s: Matrix6<f64>, e: &Vector6<f64>, f: &Vector6<f64>) -> Matrix6<f64> {
+pub fn exact_secant_correction(
+    s: Matrix6<f64>,
+    e: &Vector6<f64>,
+    f: &Vector6<f64>,
+) -> Matrix6<f64> {
     let ee = e.dot(e);
     if ee == 0.0 {
         return (s + s.transpose()) * 0.5;

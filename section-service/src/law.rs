@@ -79,7 +79,10 @@ fn section_radius(section: &Section) -> f64 {
 }
 
 /// Validate all states (errors name `strains[i]`).
-pub fn check_strains(section: &Section, strains: &[Vec6]) -> Result<Vec<Vector6<f64>>, SectionError> {
+pub fn check_strains(
+    section: &Section,
+    strains: &[Vec6],
+) -> Result<Vec<Vector6<f64>>, SectionError> {
     let radius = section_radius(section);
     strains
         .iter()

@@ -56,8 +56,10 @@ pub struct TrapezeBuild {
 /// Build the trapeze law of an analysed section (module doc).
 pub fn build_trapeze(section: &Section) -> Result<TrapezeBuild, SectionError> {
     let model = &section.model;
-    let modes: Vec<&dyn Fn(f64, f64) -> [f64; 6]> =
-        MODES.iter().map(|m| m as &dyn Fn(f64, f64) -> [f64; 6]).collect();
+    let modes: Vec<&dyn Fn(f64, f64) -> [f64; 6]> = MODES
+        .iter()
+        .map(|m| m as &dyn Fn(f64, f64) -> [f64; 6])
+        .collect();
     let b = section.mode_load(&modes);
     let mut neg = Mat::<f64>::zeros(b.nrows(), b.ncols());
     for j in 0..b.ncols() {
@@ -136,7 +138,10 @@ pub fn build_trapeze(section: &Section) -> Result<TrapezeBuild, SectionError> {
         .map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt())
         .fold(0.0, f64::max);
     let law_err = |e: shared::trapeze_law::LawError| {
-        SectionError::numerical("trapeze_build_failed", format!("{}: {}", e.field, e.message))
+        SectionError::numerical(
+            "trapeze_build_failed",
+            format!("{}: {}", e.field, e.message),
+        )
     };
     let plain = TrapezeLaw::new(k6, s_hat, [[[0.0; 6]; 6]; 6], radius).map_err(law_err)?;
     let m = plain.cubic_tensor();

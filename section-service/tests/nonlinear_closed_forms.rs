@@ -44,7 +44,10 @@ fn torsion_under_axial_force_is_gj_plus_t_ip_over_a() {
     let tension = E * a * g;
     let k44 = |g: f64| law.tangent(&Vector6::new(g, 0.0, 0.0, 0.0, 0.0, 0.0))[(3, 3)];
     let slope = (k44(g) - k44(-g)) / 2.0;
-    println!("K44(T) − GJ = {slope:.6e}, T·Ip/A = {:.6e}", tension * ip / a);
+    println!(
+        "K44(T) − GJ = {slope:.6e}, T·Ip/A = {:.6e}",
+        tension * ip / a
+    );
     assert!(rel(slope, tension * ip / a) < 1e-9);
     // and at zero strain K44 is the linear GJ (embedding)
     assert_eq!(k44(0.0), law.k6()[(3, 3)]);
@@ -91,7 +94,10 @@ fn rectangle_cubic_twist() {
     let a: f64 = 0.2;
     let law = trapeze_law(&rect_section(a, a, 6, 6, iso(E, 0.0))).unwrap();
     let c3 = cubic_twist(&law, 1e-3, true);
-    println!("square: c3 {c3:.8e} vs E a⁶/180 = {:.8e}", E * a.powi(6) / 180.0);
+    println!(
+        "square: c3 {c3:.8e} vs E a⁶/180 = {:.8e}",
+        E * a.powi(6) / 180.0
+    );
     assert!(rel(c3, E * a.powi(6) / 180.0) < 1e-6);
 }
 
@@ -110,14 +116,20 @@ fn solid_circle_and_thin_tube_cubic_twist() {
     let law = trapeze_law(&tube_section(r, r / 50.0, 48, 8, iso(E, 0.0))).unwrap();
     let c3 = cubic_twist(&law, 1e-3, true);
     let solid = std::f64::consts::PI * E * r.powi(6) / 24.0;
-    println!("circle: c3 {c3:.8e}, annulus form {:.8e}, πER⁶/24 = {solid:.8e}", annulus(r, r / 50.0));
+    println!(
+        "circle: c3 {c3:.8e}, annulus form {:.8e}, πER⁶/24 = {solid:.8e}",
+        annulus(r, r / 50.0)
+    );
     assert!(rel(c3, annulus(r, r / 50.0)) < 1e-4);
     assert!(rel(c3, solid) < 3.0 * (1.0f64 / 50.0).powi(2) + 1e-4);
     // thin tube t/R = 0.02: c3 is O((t/R)²) of ½E·I_rr (zero in the thin limit)
     let law = trapeze_law(&tube_section(r, 0.98 * r, 64, 2, iso(E, 0.0))).unwrap();
     let c3 = cubic_twist(&law, 1e-3, true);
     let held = cubic_twist(&law, 1e-3, false);
-    println!("thin tube: c3 {c3:.6e} (annulus form {:.6e}), ½E·I_rr ≈ {held:.6e}", annulus(r, 0.98 * r));
+    println!(
+        "thin tube: c3 {c3:.6e} (annulus form {:.6e}), ½E·I_rr ≈ {held:.6e}",
+        annulus(r, 0.98 * r)
+    );
     assert!(c3.abs() < 1e-3 * held);
     assert!((c3 - annulus(r, 0.98 * r)).abs() < 1e-3 * annulus(r, 0.98 * r).abs() + 1e-6 * held);
 }

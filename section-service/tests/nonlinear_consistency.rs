@@ -12,8 +12,14 @@ use shared::{LawModel, LawOutput};
 
 const ALL: [LawOutput; 3] = [LawOutput::Forces, LawOutput::Tangent, LawOutput::Secant];
 
-fn eval(section: &Section, model: LawModel, e: &Vector6<f64>) -> (Vector6<f64>, Matrix6<f64>, Matrix6<f64>) {
-    let r = evaluate(section, model, &[vec6_from_na(e)], &ALL).unwrap().remove(0);
+fn eval(
+    section: &Section,
+    model: LawModel,
+    e: &Vector6<f64>,
+) -> (Vector6<f64>, Matrix6<f64>, Matrix6<f64>) {
+    let r = evaluate(section, model, &[vec6_from_na(e)], &ALL)
+        .unwrap()
+        .remove(0);
     (
         vec6_to_na(&r.forces.unwrap()),
         mat6_to_na(&r.tangent.unwrap()),
@@ -34,13 +40,18 @@ fn check_model(section: &Section, model: LawModel, e: &Vector6<f64>, fd_tol: f64
         let mut em = *e;
         ep[i] += h;
         em[i] -= h;
-        let du = (energy(section, model, &ep).unwrap() - energy(section, model, &em).unwrap()) / (2.0 * h);
+        let du = (energy(section, model, &ep).unwrap() - energy(section, model, &em).unwrap())
+            / (2.0 * h);
         let (fp, _, _) = eval(section, model, &ep);
         let (fm, _, _) = eval(section, model, &em);
         // forces: compare with the size of the force vector in the same units (rows mix N and N·m: use
         // the work-conjugate scale |f_i| + |K e|_i)
         let fs = (k6 * e).abs()[i] + f.abs()[i] + 1e-12 * f.amax();
-        assert!((du - f[i]).abs() < fd_tol * fs, "{model:?} f[{i}]: fd {du:e} vs {:e}", f[i]);
+        assert!(
+            (du - f[i]).abs() < fd_tol * fs,
+            "{model:?} f[{i}]: fd {du:e} vs {:e}",
+            f[i]
+        );
         let dk = (fp - fm) / (2.0 * h);
         for j in 0..6 {
             let natural = (k6[(i, i)] * k6[(j, j)]).sqrt();
@@ -55,7 +66,10 @@ fn check_model(section: &Section, model: LawModel, e: &Vector6<f64>, fd_tol: f64
     }
     let se = s * e;
     for i in 0..6 {
-        assert!((se[i] - f[i]).abs() < 1e-9 * ((k6 * e).abs()[i] + f.abs()[i]), "{model:?} S·e = f row {i}");
+        assert!(
+            (se[i] - f[i]).abs() < 1e-9 * ((k6 * e).abs()[i] + f.abs()[i]),
+            "{model:?} S·e = f row {i}"
+        );
     }
     assert!(sym_defect(&k) < 1e-10, "{model:?} K symmetric");
     assert!(sym_defect(&s) < 1e-10, "{model:?} S symmetric");
@@ -102,14 +116,28 @@ fn exact_reports_iterations_and_fails_clearly() {
     let st = solver
         .solve(&Vector6::new(1e-3, 0.0, 0.0, 0.05, 0.02, 0.0), None, true)
         .unwrap();
-    println!("exact: {} Newton iterations, residual {:.2e}", st.iterations, st.residual);
+    println!(
+        "exact: {} Newton iterations, residual {:.2e}",
+        st.iterations, st.residual
+    );
     assert!(st.iterations >= 1 && st.iterations < 10);
     assert!(st.residual < 1e-7);
     // out-of-range input is refused before any solve, naming the state
-    let err = evaluate(&section, LawModel::Exact, &[[0.0, 0.0, 0.0, 1e3, 0.0, 0.0]], &ALL).unwrap_err();
+    let err = evaluate(
+        &section,
+        LawModel::Exact,
+        &[[0.0, 0.0, 0.0, 1e3, 0.0, 0.0]],
+        &ALL,
+    )
+    .unwrap_err();
     assert_eq!(err.info().field.as_deref(), Some("strains[0][3]"));
-    let err = evaluate(&section, LawModel::Trapeze, &[[0.0; 6], [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]], &ALL)
-        .unwrap_err();
+    let err = evaluate(
+        &section,
+        LawModel::Trapeze,
+        &[[0.0; 6], [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]],
+        &ALL,
+    )
+    .unwrap_err();
     assert_eq!(err.info().field.as_deref(), Some("strains[1][0]"));
     assert_eq!(err.info().code, "not_finite");
 }
@@ -125,16 +153,27 @@ fn energy_is_independent_of_the_mesh_origin() {
     let b = analyze(&shifted(&mesh, s2, s3), &SectionOptions::default()).unwrap();
     let e = mixed_direction(0.15, 9) * 2e-3;
     let eb = strains_after_shift(&e, s2, s3);
-    for (model, tol) in [(LawModel::Linear, 1e-9), (LawModel::Trapeze, 1e-9), (LawModel::Exact, 1e-8)] {
+    for (model, tol) in [
+        (LawModel::Linear, 1e-9),
+        (LawModel::Trapeze, 1e-9),
+        (LawModel::Exact, 1e-8),
+    ] {
         let ua = energy(&a, model, &e).unwrap();
         let ub = energy(&b, model, &eb).unwrap();
         // compare the nonlinear parts separately too (they are ~1e-3 of the total)
         let la = energy(&a, LawModel::Linear, &e).unwrap();
         let lb = energy(&b, LawModel::Linear, &eb).unwrap();
-        println!("{model:?}: u {ua:.12e} vs {ub:.12e}; nonlinear part {:.6e} vs {:.6e}", ua - la, ub - lb);
+        println!(
+            "{model:?}: u {ua:.12e} vs {ub:.12e}; nonlinear part {:.6e} vs {:.6e}",
+            ua - la,
+            ub - lb
+        );
         assert!(rel(ub, ua) < tol, "{model:?}");
         if model != LawModel::Linear {
-            assert!(((ub - lb) - (ua - la)).abs() < 1e-6 * (ua - la).abs(), "{model:?} nonlinear part");
+            assert!(
+                ((ub - lb) - (ua - la)).abs() < 1e-6 * (ua - la).abs(),
+                "{model:?} nonlinear part"
+            );
         }
     }
 }

@@ -10,14 +10,23 @@ use section_service::Section;
 use shared::ConstitutiveLaw;
 
 fn forces_exact(section: &Section, e: &Vector6<f64>) -> Vector6<f64> {
-    exact_solver(section).unwrap().solve(e, None, false).unwrap().forces
+    exact_solver(section)
+        .unwrap()
+        .solve(e, None, false)
+        .unwrap()
+        .forces
 }
 
 /// Work-weighted norm of a force difference: |Δf·ê| with ê the unit dimensionless direction is too lenient;
 /// use each row divided by the linear stiffness row scale so that forces and moments are comparable.
 fn scaled_norm(section: &Section, f: &Vector6<f64>) -> f64 {
     let k6 = shared::matrix::mat6_to_na(&section.properties.timoshenko_stiffness);
-    let r = section.model.nodes.iter().map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt()).fold(0.0, f64::max);
+    let r = section
+        .model
+        .nodes
+        .iter()
+        .map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt())
+        .fold(0.0, f64::max);
     (0..6)
         .map(|i| {
             let s = if i >= 3 { k6[(i, i)] / r } else { k6[(i, i)] };
@@ -39,7 +48,10 @@ fn measured_orders(section: &Section, dir: &Vector6<f64>, label: &str) -> (f64, 
         let ft = law.forces(&e);
         let err = scaled_norm(section, &(ft - fe));
         let nl = scaled_norm(section, &(fe - k6 * e));
-        let est = scaled_norm(section, &Vector6::repeat(error_estimate(&law, &e) / 6f64.sqrt()));
+        let est = scaled_norm(
+            section,
+            &Vector6::repeat(error_estimate(&law, &e) / 6f64.sqrt()),
+        );
         println!("{label}: amplitude {a:.0e}: |f_trap − f_exact| {err:.3e}, |f_exact − K6e| {nl:.3e}, estimate(raw) {:.3e} ({est:.3e})", error_estimate(&law, &e));
         errs.push(err);
         nls.push(nl);
@@ -81,7 +93,8 @@ fn trapeze_cubic_energy_is_the_exact_one() {
     d[1] = 0.0;
     d[2] = 0.0;
     let odd_exact = |s: f64| {
-        (solver.solve(&(d * s), None, false).unwrap().energy - solver.solve(&(-d * s), None, false).unwrap().energy)
+        (solver.solve(&(d * s), None, false).unwrap().energy
+            - solver.solve(&(-d * s), None, false).unwrap().energy)
             / (2.0 * s * s * s)
     };
     let odd_trap = |s: f64| (law.energy(&(d * s)) - law.energy(&(-d * s))) / (2.0 * s * s * s);
@@ -100,21 +113,41 @@ fn exact_reproduces_the_thin_strip_closed_forms() {
     let (b, t, e_mod) = (1.0, 0.05, 1.0e9);
     let section = rect_section(b, t, 40, 2, iso(e_mod, 0.0));
     let solver = exact_solver(&section).unwrap();
-    let gj = solver.solve(&Vector6::zeros(), None, true).unwrap().tangent.unwrap()[(3, 3)];
+    let gj = solver
+        .solve(&Vector6::zeros(), None, true)
+        .unwrap()
+        .tangent
+        .unwrap()[(3, 3)];
     let irr = (b.powi(5) * t + b * t.powi(5)) / 80.0 + b.powi(3) * t.powi(3) / 72.0;
-    let m1 = |k: f64| solver.solve(&Vector6::new(0.0, 0.0, 0.0, k, 0.0, 0.0), None, false).unwrap().forces[3];
+    let m1 = |k: f64| {
+        solver
+            .solve(&Vector6::new(0.0, 0.0, 0.0, k, 0.0, 0.0), None, false)
+            .unwrap()
+            .forces[3]
+    };
     let c = |k: f64| (m1(k) - gj * k) / k.powi(3);
     let k = 4e-2;
     let held = (4.0 * c(k / 2.0) - c(k)) / 3.0;
-    println!("exact strip: held c3 {held:.6e} vs ½E·I_rr {:.6e} (rel {:.3e})", 0.5 * e_mod * irr, rel(held, 0.5 * e_mod * irr));
+    println!(
+        "exact strip: held c3 {held:.6e} vs ½E·I_rr {:.6e} (rel {:.3e})",
+        0.5 * e_mod * irr,
+        rel(held, 0.5 * e_mod * irr)
+    );
     assert!(rel(held, 0.5 * e_mod * irr) < 3e-2);
     let g = 1e-4;
     let k44 = |g: f64| {
-        solver.solve(&Vector6::new(g, 0.0, 0.0, 0.0, 0.0, 0.0), None, true).unwrap().tangent.unwrap()[(3, 3)]
+        solver
+            .solve(&Vector6::new(g, 0.0, 0.0, 0.0, 0.0, 0.0), None, true)
+            .unwrap()
+            .tangent
+            .unwrap()[(3, 3)]
     };
     let slope = (k44(g) - k44(-g)) / 2.0;
     let (a, ip) = (b * t, b * t * (b * b + t * t) / 12.0);
     let tension = e_mod * a * g;
-    println!("exact strip: K44(T) − GJ {slope:.6e} vs T·Ip/A {:.6e}", tension * ip / a);
+    println!(
+        "exact strip: K44(T) − GJ {slope:.6e} vs T·Ip/A {:.6e}",
+        tension * ip / a
+    );
     assert!(rel(slope, tension * ip / a) < 1e-4);
 }

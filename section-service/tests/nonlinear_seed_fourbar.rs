@@ -29,7 +29,9 @@ fn seed_bar1_extension_couplings() {
     let (sec_exact, st_exact, iters) = solver.secant(&e).unwrap();
     let k_exact = st_exact.tangent.unwrap();
     println!("bar 1: GJ = {gj:.6e} N·m², a = {a:.6e}, b = {b:.6e}; exact secant used {iters} Newton iterations");
-    println!("entry | trapeze K | exact K | hand 2aκ1/2bκ2/2bκ3 | trapeze S | exact S | hand/2 | seed");
+    println!(
+        "entry | trapeze K | exact K | hand 2aκ1/2bκ2/2bκ3 | trapeze S | exact S | hand/2 | seed"
+    );
     let seed = ["~2.5e4", "~6e4", "~4e3"];
     for (n, j) in [3usize, 4, 5].iter().enumerate() {
         println!(
@@ -45,8 +47,16 @@ fn seed_bar1_extension_couplings() {
         );
         // trapeze vs hand closed form: quartic terms change these by O(γ11/κ·…) ≲ 1 % here
         assert!(rel(st.tangent[(0, *j)], hand[n]) < 2e-2, "K(1,{})", j + 1);
-        assert!(rel(st.secant[(0, *j)], hand[n] / 2.0) < 2e-2, "S(1,{})", j + 1);
+        assert!(
+            rel(st.secant[(0, *j)], hand[n] / 2.0) < 2e-2,
+            "S(1,{})",
+            j + 1
+        );
         // exact vs trapeze: O(|e|) relative at this strain level (ρ|κ2| ≈ 0.013)
-        assert!(rel(k_exact[(0, *j)], st.tangent[(0, *j)]) < 5e-2, "exact K(1,{})", j + 1);
+        assert!(
+            rel(k_exact[(0, *j)], st.tangent[(0, *j)]) < 5e-2,
+            "exact K(1,{})",
+            j + 1
+        );
     }
 }

@@ -354,7 +354,14 @@ impl TrapezeLaw {
         let mut t = self.d_t;
         let mut add = |i: usize, j: usize, k: usize, v: f64| {
             // symmetrise the monomial v e_i e_j e_k over the 6 permutations
-            for (a, b, c) in [(i, j, k), (i, k, j), (j, i, k), (j, k, i), (k, i, j), (k, j, i)] {
+            for (a, b, c) in [
+                (i, j, k),
+                (i, k, j),
+                (j, i, k),
+                (j, k, i),
+                (k, i, j),
+                (k, j, i),
+            ] {
                 t[a][b][c] += v / 6.0;
             }
         };
@@ -382,9 +389,7 @@ impl TrapezeLaw {
     /// `3·M[0][2][2]`, of `κ1³` it is `M[1][1][1]`). `M[0..4]` are the seed's `A_γ11, B_κ1, C_κ2, D_κ3`.
     pub fn cubic_matrices(&self) -> [Matrix4<f64>; 4] {
         let t = self.cubic_tensor();
-        [0, 1, 2, 3].map(|a| {
-            Matrix4::from_fn(|b, c| t[CLASSICAL[a]][CLASSICAL[b]][CLASSICAL[c]])
-        })
+        [0, 1, 2, 3].map(|a| Matrix4::from_fn(|b, c| t[CLASSICAL[a]][CLASSICAL[b]][CLASSICAL[c]]))
     }
 
     #[inline]

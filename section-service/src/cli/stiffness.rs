@@ -7,8 +7,8 @@
 //!    "error_estimate"?: f (trapeze: estimated force error vs exact, N / N·m),
 //!    "newton_iterations"?: n (exact) } ] }`, matrices row-major, about the mesh origin.
 use super::CliError;
-use section_service::law::{check_strains, evaluate, evaluate_exact, trapeze_error_estimates};
 use section_service::analyze;
+use section_service::law::{check_strains, evaluate, evaluate_exact, trapeze_error_estimates};
 use serde::Serialize;
 use shared::api::{SectionOptions, StiffnessResult};
 use shared::{LawModel, LawOutput, Mesh, Vec6};

@@ -37,7 +37,11 @@ pub fn tube_section(ro: f64, ri: f64, n_theta: usize, layers: usize, m: Material
         diagonal: Default::default(),
         materials,
     };
-    analyze(&tube(&spec).expect("valid tube"), &SectionOptions::default()).expect("analysis")
+    analyze(
+        &tube(&spec).expect("valid tube"),
+        &SectionOptions::default(),
+    )
+    .expect("analysis")
 }
 
 /// A fully anisotropic (all 21 constants non-zero, positive definite) material.
@@ -102,10 +106,14 @@ pub fn sym_defect(m: &Matrix6<f64>) -> f64 {
 
 /// A direction with all six strains, scaled so that its dimensionless size (curvatures times `radius`) is 1.
 pub fn mixed_direction(radius: f64, seed: u64) -> Vector6<f64> {
-    let mut s = seed.wrapping_mul(2862933555777941757).wrapping_add(3037000493);
+    let mut s = seed
+        .wrapping_mul(2862933555777941757)
+        .wrapping_add(3037000493);
     let mut v = Vector6::zeros();
     for i in 0..6 {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         let r = ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
         v[i] = if i >= 3 { r / radius } else { r };
     }
