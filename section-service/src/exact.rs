@@ -498,7 +498,7 @@ impl ExactSolver {
                     "exact_not_converged",
                     format!(
                         "exact section solve did not converge in {} Newton iterations (relative residual {res:.3e}, \
-                         tolerance {:.1e}); the strain state is probably beyond the range where the section stays stable",
+                         tolerance {:.1e}); reduce the strain (the section may have lost stability) or raise the iteration limit",
                         opts.max_iterations, opts.rtol
                     ),
                 ));

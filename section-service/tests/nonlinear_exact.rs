@@ -48,11 +48,18 @@ fn measured_orders(section: &Section, dir: &Vector6<f64>, label: &str) -> (f64, 
         let ft = law.forces(&e);
         let err = scaled_norm(section, &(ft - fe));
         let nl = scaled_norm(section, &(fe - k6 * e));
-        let est = scaled_norm(
-            section,
-            &Vector6::repeat(error_estimate(&law, &e) / 6f64.sqrt()),
+        let raw_err = (ft - fe).norm();
+        let est = error_estimate(&law, &e);
+        println!(
+            "{label}: amplitude {a:.0e}: |f_trap − f_exact| {err:.3e} (scaled), |f_exact − K6e| {nl:.3e} (scaled); \
+             raw |Δf| {raw_err:.3e} vs error estimate {est:.3e} (ratio {:.2})",
+            est / raw_err
         );
-        println!("{label}: amplitude {a:.0e}: |f_trap − f_exact| {err:.3e}, |f_exact − K6e| {nl:.3e}, estimate(raw) {:.3e} ({est:.3e})", error_estimate(&law, &e));
+        // the estimate must not under-estimate, nor be uselessly pessimistic (calibration stated in trapeze.rs)
+        assert!(
+            est >= raw_err && est < 100.0 * raw_err,
+            "{label}: estimate {est:e} vs error {raw_err:e}"
+        );
         errs.push(err);
         nls.push(nl);
     }
@@ -80,6 +87,26 @@ fn trapeze_approaches_exact_at_third_order() {
     let d = Vector6::new(1.0, 0.0, 0.0, 1.0 / r, 0.0, 0.0);
     let (p_err, _) = measured_orders(&section, &d, "extension-twist");
     assert!((p_err - 3.0).abs() < 0.15);
+    // all six strains (transverse shears included) on the anisotropic, off-origin section
+    let section = anisotropic_section();
+    let d = mixed_direction(0.15, 8);
+    let (p_err, p_nl) = measured_orders(&section, &d, "anisotropic, all six strains");
+    assert!((p_err - 3.0).abs() < 0.15);
+    assert!((p_nl - 2.0).abs() < 0.1);
+}
+
+#[test]
+fn exact_fails_with_a_clear_error_when_newton_does_not_converge() {
+    // One Newton iteration cannot reach 1e-10 at a moderately large strain: the solver must say so.
+    let section = rect_section(0.2, 0.1, 4, 2, iso(2.0e11, 0.3));
+    let mut solver = section_service::exact::ExactSolver::new(&section).unwrap();
+    solver.options.max_iterations = 1;
+    let err = solver
+        .solve(&Vector6::new(0.01, 0.0, 0.0, 1.0, 0.5, 0.0), None, false)
+        .unwrap_err();
+    println!("{err}");
+    assert_eq!(err.info().code, "exact_not_converged");
+    assert!(err.info().message.contains("did not converge"));
 }
 
 #[test]
