@@ -9,15 +9,19 @@
 //! `u(e) = ½eᵀK6e + u_NL(e) − ½eᵀH_NL e` with `H_NL = ∇²u_NL(0)`, so that `K(0) = K6`.
 //!
 //! Newton: the saddle matrix `[[Π_ww, Cᵀ], [C, 0]]` has the same sparsity at every iterate, so its
-//! symbolic LU (fill-reducing ordering, elimination structure) is computed once per section and only the
-//! numeric factorization is redone. The start is the linear warping `W_lin·e`. Convergence: the projected
+//! symbolic LU (fill-reducing ordering, elimination structure) is computed once per section, and so is the
+//! numeric factorization at `e = 0`. Steps start as quasi-Newton steps with that zero-strain factorization
+//! (contraction O(|e|) per step, no factorization per state); when a step contracts the residual by less than
+//! 4x, the solver switches to full Newton (numeric LU of the current tangent on the stored symbolic
+//! structure). The start is the linear warping `W_lin·e`; the reported iteration count includes both kinds. Convergence: the projected
 //! residual `‖Π_w + Cᵀλ‖` (λ the least-squares multipliers) under [`ExactOptions::rtol`] times the
 //! reference `Σ|σ| dA / ρ` of the state (ρ the section radius); when round-off stalls the residual (it stops
 //! halving while already under [`ExactOptions::stall_rtol`]) the iterate is accepted as converged.
 //! Otherwise a clear error, never a number.
 //!
 //! Tangent: by the envelope theorem `∂u_NL/∂e = Π_e(e, w*)` and `∇²u_NL = Π_ee − Π_ew Π_ww⁻¹ Π_we` (Schur
-//! complement with the constraints, six extra solves with the last factorization).
+//! complement with the constraints; the six solves by iterative refinement preconditioned with the zero-strain
+//! factorization, to 1e-13, or with a fresh LU when refinement contracts poorly).
 //! Secant: `∫₀¹ K(te) dt` by 4-point Gauss–Legendre in `t` (continuation from one point to the next), then a
 //! symmetric rank-2 correction of the size of the quadrature error so that `S_NL(e)·e = f(e)` holds exactly.
 use crate::analysis::Section;
@@ -78,6 +82,9 @@ pub struct ExactSolver {
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     symbolic: SymbolicLu<usize>,
+    /// Numeric factorization of the saddle matrix at `e = 0` (the linear problem), reused as the iteration
+    /// matrix of the quasi-Newton steps and as the preconditioner of the tangent solves.
+    lu0: Option<Lu<usize, f64>>,
     /// Per element: value positions of its `(3·nn)²` dof pairs, row-major over local dofs.
     elem_pos: Vec<Vec<usize>>,
     /// Constraint rows `C` (4 × n), dense, and the positions of `C` and `Cᵀ` entries in the values.
@@ -230,6 +237,7 @@ impl ExactSolver {
             col_ptr,
             row_idx,
             symbolic,
+            lu0: None,
             elem_pos,
             cons,
             cons_pos,
@@ -272,6 +280,7 @@ impl ExactSolver {
                 solver.w_lin[i][a] = x[(i, a)];
             }
         }
+        solver.lu0 = Some(lu);
         Ok(solver)
     }
 
@@ -435,8 +444,80 @@ impl ExactSolver {
             .sqrt()
     }
 
+    /// `y = A x` with the assembled saddle matrix (values `values`), `x`, `y` of length `n + 4`, k columns.
+    fn matvec(&self, values: &[f64], x: &Mat<f64>) -> Mat<f64> {
+        let mut y = Mat::<f64>::zeros(x.nrows(), x.ncols());
+        for c in 0..x.ncols() {
+            for j in 0..self.n + 4 {
+                let xj = x[(j, c)];
+                if xj != 0.0 {
+                    for p in self.col_ptr[j]..self.col_ptr[j + 1] {
+                        y[(self.row_idx[p], c)] += values[p] * xj;
+                    }
+                }
+            }
+        }
+        y
+    }
+
+    /// Solve `A x = b` for the assembled saddle matrix `A` by iterative refinement preconditioned with the
+    /// zero-strain factorization (`x ← x + A0⁻¹(b − A x)`, contraction O(|e|)), falling back to a fresh LU
+    /// when the contraction is poor. Converged to `1e-13 ‖b‖`.
+    fn solve_saddle(&self, values: &[f64], b: &Mat<f64>) -> Result<Mat<f64>, SectionError> {
+        use faer::linalg::solvers::Solve;
+        let norm = |m: &Mat<f64>| {
+            let mut s = 0.0;
+            for c in 0..m.ncols() {
+                for r in 0..m.nrows() {
+                    s += m[(r, c)] * m[(r, c)];
+                }
+            }
+            s.sqrt()
+        };
+        let bn = norm(b);
+        if bn == 0.0 {
+            return Ok(Mat::zeros(b.nrows(), b.ncols()));
+        }
+        if let Some(lu0) = &self.lu0 {
+            let mut x = b.clone();
+            lu0.solve_in_place(&mut x);
+            let mut prev = f64::INFINITY;
+            for _ in 0..40 {
+                let ax = self.matvec(values, &x);
+                let mut r = b.clone();
+                for c in 0..r.ncols() {
+                    for i in 0..r.nrows() {
+                        r[(i, c)] -= ax[(i, c)];
+                    }
+                }
+                let rn = norm(&r);
+                if rn <= 1e-13 * bn {
+                    return Ok(x);
+                }
+                if rn > 0.5 * prev {
+                    break;
+                }
+                prev = rn;
+                lu0.solve_in_place(&mut r);
+                for c in 0..x.ncols() {
+                    for i in 0..x.nrows() {
+                        x[(i, c)] += r[(i, c)];
+                    }
+                }
+            }
+        }
+        let lu = self.factor(values)?;
+        let mut x = b.clone();
+        lu.solve_in_place(&mut x);
+        Ok(x)
+    }
+
     /// Solve the exact section problem at `e`, optionally from a warping guess (it must satisfy the
     /// constraints, e.g. a previous solution); the tangent is computed when `with_tangent`.
+    ///
+    /// Iteration: quasi-Newton steps with the zero-strain factorization (each step contracts the error by
+    /// O(|e|)); as soon as a step contracts the residual by less than 4x, full Newton (assemble the tangent,
+    /// numeric LU with the stored symbolic structure) for the remaining steps.
     pub fn solve(
         &self,
         e: &Vector6<f64>,
@@ -452,8 +533,9 @@ impl ExactSolver {
         let opts = self.options;
         let mut prev_res = f64::INFINITY;
         let mut iterations = 0;
+        let mut full_newton = self.lu0.is_none();
         loop {
-            let a = self.assemble(e, &w, true);
+            let a = self.assemble(e, &w, full_newton);
             let reference =
                 (a.stress_scale / self.radius.max(f64::MIN_POSITIVE)).max(f64::MIN_POSITIVE);
             let res = self.projected_residual(&a.g_w) / reference;
@@ -466,11 +548,17 @@ impl ExactSolver {
             let stalled = iterations >= 1 && res > 0.5 * prev_res && res < opts.stall_rtol;
             let zero_state = a.stress_scale == 0.0;
             if res < opts.rtol || stalled || zero_state {
-                let mut forces_nl = a.g_e;
                 let mut tangent = None;
                 if with_tangent {
-                    let lu = self.factor(&a.values)?;
-                    let x = self.solve_we(&lu, &a.h_we);
+                    let with_matrix = (!full_newton).then(|| self.assemble(e, &w, true));
+                    let a = with_matrix.as_ref().unwrap_or(&a);
+                    let mut rhs = Mat::<f64>::zeros(n + 4, 6);
+                    for (i, r) in a.h_we.iter().enumerate() {
+                        for k in 0..6 {
+                            rhs[(i, k)] = -r[k];
+                        }
+                    }
+                    let x = self.solve_saddle(&a.values, &rhs)?;
                     let mut t = a.h_ee;
                     for (i, row) in a.h_we.iter().enumerate() {
                         for p in 0..6 {
@@ -482,11 +570,11 @@ impl ExactSolver {
                     let t = (t + t.transpose()) * 0.5;
                     tangent = Some(self.k6 + t - self.h_nl);
                 }
-                forces_nl += self.k6 * e - self.h_nl * e;
+                let forces = a.g_e + self.k6 * e - self.h_nl * e;
                 let energy = 0.5 * e.dot(&(self.k6 * e)) + a.energy - 0.5 * e.dot(&(self.h_nl * e));
                 return Ok(ExactState {
                     energy,
-                    forces: forces_nl,
+                    forces,
                     tangent,
                     iterations,
                     residual: res,
@@ -503,12 +591,22 @@ impl ExactSolver {
                     ),
                 ));
             }
-            let lu = self.factor(&a.values)?;
+            if !full_newton && iterations >= 1 && res > 0.25 * prev_res {
+                // slow contraction: switch to full Newton from this iterate
+                full_newton = true;
+                prev_res = res;
+                continue;
+            }
             let mut rhs = Mat::<f64>::zeros(n + 4, 1);
             for i in 0..n {
                 rhs[(i, 0)] = -a.g_w[i];
             }
-            lu.solve_in_place(&mut rhs);
+            if full_newton {
+                let lu = self.factor(&a.values)?;
+                lu.solve_in_place(&mut rhs);
+            } else if let Some(lu0) = &self.lu0 {
+                lu0.solve_in_place(&mut rhs);
+            }
             for i in 0..n {
                 w[i] += rhs[(i, 0)];
             }

@@ -37,7 +37,12 @@ fn laws_of(section: &Section) -> Arc<SectionLaws> {
     static CACHE: OnceLock<Mutex<Vec<CacheEntry>>> = OnceLock::new();
     let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
     let mut c = cache.lock().unwrap_or_else(|p| p.into_inner());
-    c.retain(|(w, _)| w.strong_count() > 0);
+    // An entry is dead when nobody but its own exact solver (which holds one strong reference to the
+    // model) keeps the discretization alive.
+    c.retain(|(w, l)| {
+        let own = usize::from(matches!(l.exact.get(), Some(Ok(_))));
+        w.strong_count() > own
+    });
     if let Some((_, l)) = c
         .iter()
         .find(|(w, _)| w.upgrade().is_some_and(|m| Arc::ptr_eq(&m, &section.model)))

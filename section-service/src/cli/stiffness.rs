@@ -5,10 +5,13 @@
 //! `{ "strains": [...] }` (the HTTP request body shape). Output (stdout, JSON):
 //! `{ "model", "results": [ { "forces": [6], "tangent": [[6]x6], "secant": [[6]x6],
 //!    "error_estimate"?: f (trapeze: estimated force error vs exact, N / N·m),
-//!    "newton_iterations"?: n (exact) } ] }`, matrices row-major, about the mesh origin.
+//!    "newton_iterations"?: n (exact) } ], "non_classical"?: { "A_gamma11", "B_kappa1", "C_kappa2", "D_kappa3" } }`
+//! (4x4 each, with `--summary`), matrices row-major, about the mesh origin.
 use super::CliError;
 use section_service::analyze;
-use section_service::law::{check_strains, evaluate, evaluate_exact, trapeze_error_estimates};
+use section_service::law::{
+    check_strains, evaluate, evaluate_exact, trapeze_error_estimates, trapeze_law,
+};
 use serde::Serialize;
 use shared::api::{SectionOptions, StiffnessResult};
 use shared::{LawModel, LawOutput, Mesh, Vec6};
@@ -30,6 +33,22 @@ pub struct Args {
     /// One-line JSON.
     #[arg(long)]
     pub compact: bool,
+    /// Also print the 4x4 "non-classical" matrices of the seed's eq. (5) (trapeze cubic energy
+    /// `u₃ = cᵀ(γ11·A + κ1·B + κ2·C + κ3·D)c`, `c = (γ11, κ1, κ2, κ3)`, fully symmetric split).
+    #[arg(long)]
+    pub summary: bool,
+}
+
+#[derive(Serialize)]
+struct NonClassical {
+    #[serde(rename = "A_gamma11")]
+    a: [[f64; 4]; 4],
+    #[serde(rename = "B_kappa1")]
+    b: [[f64; 4]; 4],
+    #[serde(rename = "C_kappa2")]
+    c: [[f64; 4]; 4],
+    #[serde(rename = "D_kappa3")]
+    d: [[f64; 4]; 4],
 }
 
 #[derive(Serialize)]
@@ -46,6 +65,8 @@ struct Row {
 struct Answer {
     model: LawModel,
     results: Vec<Row>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    non_classical: Option<NonClassical>,
 }
 
 #[derive(serde::Deserialize)]
@@ -130,7 +151,23 @@ pub fn run(args: Args) -> Result<(), CliError> {
             })
             .collect(),
     };
-    let answer = Answer { model, results };
+    let non_classical = if args.summary {
+        let m = trapeze_law(&section)?.cubic_matrices();
+        let arr = |i: usize| shared::matrix::mat4_from_na(&m[i]);
+        Some(NonClassical {
+            a: arr(0),
+            b: arr(1),
+            c: arr(2),
+            d: arr(3),
+        })
+    } else {
+        None
+    };
+    let answer = Answer {
+        model,
+        results,
+        non_classical,
+    };
     let out = if args.compact {
         serde_json::to_string(&answer)?
     } else {
