@@ -24,6 +24,8 @@
 //! factorization, to 1e-13, or with a fresh LU when refinement contracts poorly).
 //! Secant: `∫₀¹ K(te) dt` by 4-point Gauss–Legendre in `t` (continuation from one point to the next), then a
 //! symmetric rank-2 correction of the size of the quadrature error so that `S_NL(e)·e = f(e)` holds exactly.
+// Index loops over parallel small arrays (dof, strain and constraint indices) read as the equations do.
+#![allow(clippy::needless_range_loop)]
 use crate::analysis::Section;
 use crate::error::SectionError;
 use crate::helical_strain::{energy_density, ZVec, NZ, Z_W, Z_W2, Z_W3};

@@ -1,5 +1,6 @@
 //! `section-service stiffness MESH.json --model trapeze --strains STRAINS.json` end to end: the printed
 //! forces/tangent/secant equal the library's, and bad strain input exits 2 naming `strains[i]`.
+#![allow(clippy::needless_range_loop)]
 mod nonlinear_common;
 use nonlinear_common::*;
 use section_service::law::trapeze_law;

@@ -1,5 +1,5 @@
 //! Helpers shared by the `nonlinear_*` tests: meshes, sections and small numerics.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 use nalgebra::{Matrix6, Vector6};
 use section_service::mesh_gen::{rectangle, tube, ElementKind, Ply, TubeSpec};
 use section_service::{analyze, Section};
