@@ -21,7 +21,7 @@
 //!
 //! Tangent: by the envelope theorem `∂u_NL/∂e = Π_e(e, w*)` and `∇²u_NL = Π_ee − Π_ew Π_ww⁻¹ Π_we` (Schur
 //! complement with the constraints; the six solves by iterative refinement preconditioned with the zero-strain
-//! factorization, to 1e-13, or with a fresh LU when refinement contracts poorly).
+//! factorization, to 1e-11 relative, or with a fresh LU when refinement contracts poorly).
 //! Secant: `∫₀¹ K(te) dt` by 4-point Gauss–Legendre in `t` (continuation from one point to the next), then a
 //! symmetric rank-2 correction of the size of the quadrature error so that `S_NL(e)·e = f(e)` holds exactly.
 // Index loops over parallel small arrays (dof, strain and constraint indices) read as the equations do.
@@ -464,7 +464,7 @@ impl ExactSolver {
 
     /// Solve `A x = b` for the assembled saddle matrix `A` by iterative refinement preconditioned with the
     /// zero-strain factorization (`x ← x + A0⁻¹(b − A x)`, contraction O(|e|)), falling back to a fresh LU
-    /// when the contraction is poor. Converged to `1e-13 ‖b‖`.
+    /// when the contraction is poor. Converged to `1e-11 ‖b‖` (or a round-off stall under `1e-8 ‖b‖`).
     fn solve_saddle(&self, values: &[f64], b: &Mat<f64>) -> Result<Mat<f64>, SectionError> {
         use faer::linalg::solvers::Solve;
         let norm = |m: &Mat<f64>| {
@@ -493,10 +493,14 @@ impl ExactSolver {
                     }
                 }
                 let rn = norm(&r);
-                if rn <= 1e-13 * bn {
+                if rn <= 1e-11 * bn {
                     return Ok(x);
                 }
                 if rn > 0.5 * prev {
+                    // stalled: at round-off (accept) or contracting too slowly (fresh LU below)
+                    if rn <= 1e-8 * bn {
+                        return Ok(x);
+                    }
                     break;
                 }
                 prev = rn;

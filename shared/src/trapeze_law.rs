@@ -465,7 +465,17 @@ impl ConstitutiveLaw for TrapezeLaw {
         0.5 * e.dot(&(self.k6 * e)) + c.dot(&(self.b * q)) + 0.5 * q.dot(&(self.c * q)) + e.dot(&t2)
     }
     fn forces(&self, e: &Vector6<f64>) -> Vector6<f64> {
-        self.state(e).forces
+        // the force part of `state` alone (no tangent or secant work)
+        let c = classical(e);
+        let q = pseudo_strains(e);
+        let n = self.b.transpose() * c + self.c * q;
+        let (t2, _) = self.dt_vector(e);
+        let bq = self.b * q;
+        let mut f = self.k6 * e + pseudo_jacobian(e).transpose() * n + t2 * 3.0;
+        for (a, &i) in CLASSICAL.iter().enumerate() {
+            f[i] += bq[a];
+        }
+        f
     }
     fn tangent(&self, e: &Vector6<f64>) -> Matrix6<f64> {
         self.state(e).tangent

@@ -72,8 +72,8 @@ struct Answer {
 #[derive(serde::Deserialize)]
 #[serde(untagged)]
 enum StrainFile {
-    List(Vec<Vec6>),
-    Body { strains: Vec<Vec6> },
+    List(Vec<Vec<f64>>),
+    Body { strains: Vec<Vec<f64>> },
 }
 
 fn parse_model(s: &str) -> Result<LawModel, CliError> {
@@ -105,7 +105,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map_err(|e| format!("{}: not a mesh JSON: {e}", args.mesh.display()))?;
     let text = std::fs::read_to_string(&args.strains)
         .map_err(|e| format!("{}: cannot read: {e}", args.strains.display()))?;
-    let strains = match serde_json::from_str::<StrainFile>(&text) {
+    let raw = match serde_json::from_str::<StrainFile>(&text) {
         Ok(StrainFile::List(s)) | Ok(StrainFile::Body { strains: s }) => s,
         Err(_) => {
             return Err(format!(
@@ -116,6 +116,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .into())
         }
     };
+    let mut strains: Vec<Vec6> = Vec::with_capacity(raw.len());
+    for (i, e) in raw.iter().enumerate() {
+        let v: Vec6 = e.as_slice().try_into().map_err(|_| {
+            format!(
+                "strains[{i}]: a strain state has 6 components [γ11, 2γ12, 2γ13, κ1, κ2, κ3], got {} (wrong_length)",
+                e.len()
+            )
+        })?;
+        strains.push(v);
+    }
     let section = analyze(&mesh, &SectionOptions::default())?;
     let results: Vec<Row> = match model {
         LawModel::Exact => {
