@@ -1,0 +1,677 @@
+//! Assembly of the global residual and its exact Jacobian (sparse, faer) for one configuration
+//! increment, shared by the statics, the EPS and the EDS.
+//!
+//! Unknown vector: per node `mode.node_dofs()` entries (Static/EPS `[Δx, r]`; EDS
+//! `[Δx^ij, r^ij, Δx^jf, r^jf]`, r spatial Cayley increments), then per joint `levels × rows` scaled
+//! multipliers (EDS: μ of level j, then λ of level f). Residual rows in the same order.
+//!
+//! Elements and joints produce spatial generalized forces `G` (pairing with the increments); the node
+//! routine (inertia.rs) turns the nodal sum into the node rows, `R_k = Inertia_k(u_k) + A_k(u_k) G_k`.
+//! The Jacobian is therefore `∂R_k/∂u_k` (node block, includes ∂A_k/∂u_k·G_k) plus `A_k · ∂G/∂u` for
+//! every element/joint block. Local derivatives come from forward-mode AD (autodiff.rs). The sparsity
+//! pattern is fixed per model and mode: the triplet → CSC position map and the symbolic LU are
+//! computed once and reused for every Newton iteration and step.
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::lu::partial_pivoting::factor::PartialPivLuParams;
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, NumericLu, SymbolicLu};
+use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
+use faer::Spec;
+use faer::{Conj, MatMut, Par};
+
+use crate::autodiff::{Dual, Real};
+use crate::inertia::{node_residual, NodeLoad};
+use crate::model::{DynError, Model, V3};
+
+/// Which problem the increment belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Mode {
+    Static,
+    Eps,
+    Eds,
+}
+
+impl Mode {
+    pub(crate) fn node_dofs(self) -> usize {
+        match self {
+            Mode::Eds => 12,
+            _ => 6,
+        }
+    }
+    pub(crate) fn levels(self) -> usize {
+        match self {
+            Mode::Eds => 2,
+            _ => 1,
+        }
+    }
+}
+
+/// Data of one increment.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Ctx {
+    pub mode: Mode,
+    pub t_i: f64,
+    pub t_f: f64,
+    /// Time step (1 in statics, where it only scales nothing).
+    pub dt: f64,
+    /// Multiplier/constraint-row scale σ.
+    pub sigma: f64,
+    /// Physical multiplier per scaled unknown: σ/Δt (dynamics) or σ (statics).
+    pub lam_scale: f64,
+    /// Load factor (statics); loads use their time scale in dynamics.
+    pub load_factor: f64,
+}
+
+/// Reusable sparse system for one model and mode.
+pub(crate) struct System {
+    pub mode: Mode,
+    pub n: usize,
+    pub n_node: usize,
+    joint_off: Vec<usize>,
+    symbolic: SymbolicSparseColMat<usize>,
+    lu_sym: SymbolicLu<usize>,
+    lu_num: NumericLu<usize, f64>,
+    mem: MemBuffer,
+    vals: Vec<f64>,
+    pos_elem: Vec<Vec<usize>>,
+    pos_node: Vec<Vec<usize>>,
+    pos_joint: Vec<Vec<usize>>,
+    /// Local dof lists.
+    dofs_elem: Vec<Vec<usize>>,
+    dofs_joint: Vec<Vec<usize>>,
+    jac_elem: Vec<Vec<f64>>,
+    jac_joint: Vec<Vec<f64>>,
+    pub res: Vec<f64>,
+    gtot: Vec<f64>,
+    /// Node transfer matrices A_k (nd x nd, row-major).
+    a_node: Vec<Vec<f64>>,
+    pub et: Vec<f64>,
+}
+
+fn node_dof_list(node: usize, nd: usize) -> impl Iterator<Item = usize> {
+    (0..nd).map(move |i| node * nd + i)
+}
+
+impl System {
+    pub(crate) fn new(model: &Model, mode: Mode) -> Result<Self, DynError> {
+        let nd = mode.node_dofs();
+        let lv = mode.levels();
+        let n_node = model.nodes.len() * nd;
+        let mut joint_off = Vec::with_capacity(model.joints.len());
+        let mut off = n_node;
+        for j in &model.joints {
+            joint_off.push(off);
+            off += lv * j.n_rows();
+        }
+        let n = off;
+        let mut pairs: Vec<Pair<usize, usize>> = Vec::new();
+        let mut blocks_elem = Vec::new();
+        let mut dofs_elem = Vec::new();
+        for e in &model.elements {
+            let dofs: Vec<usize> = e.nodes.iter().flat_map(|&k| node_dof_list(k, nd)).collect();
+            let start = pairs.len();
+            for &r in &dofs {
+                for &c in &dofs {
+                    pairs.push(Pair { row: r, col: c });
+                }
+            }
+            blocks_elem.push(start..pairs.len());
+            dofs_elem.push(dofs);
+        }
+        let mut blocks_node = Vec::new();
+        for k in 0..model.nodes.len() {
+            let start = pairs.len();
+            for r in node_dof_list(k, nd) {
+                for c in node_dof_list(k, nd) {
+                    pairs.push(Pair { row: r, col: c });
+                }
+            }
+            blocks_node.push(start..pairs.len());
+        }
+        let mut blocks_joint = Vec::new();
+        let mut dofs_joint = Vec::new();
+        for (ji, j) in model.joints.iter().enumerate() {
+            let mut dofs: Vec<usize> = Vec::new();
+            if let Some(a) = j.a {
+                dofs.extend(node_dof_list(a, nd));
+            }
+            dofs.extend(node_dof_list(j.b, nd));
+            dofs.extend(joint_off[ji]..joint_off[ji] + lv * j.n_rows());
+            let start = pairs.len();
+            for &r in &dofs {
+                for &c in &dofs {
+                    pairs.push(Pair { row: r, col: c });
+                }
+            }
+            blocks_joint.push(start..pairs.len());
+            dofs_joint.push(dofs);
+        }
+        let (symbolic, _) = SymbolicSparseColMat::<usize>::try_new_from_indices(n, n, &pairs)
+            .map_err(|e| DynError::input("model", format!("sparsity pattern: {e:?}")))?;
+        let col_ptr = symbolic.col_ptr().to_vec();
+        let row_idx = symbolic.row_idx().to_vec();
+        let find = |p: &Pair<usize, usize>| -> usize {
+            let s = &row_idx[col_ptr[p.col]..col_ptr[p.col + 1]];
+            col_ptr[p.col] + s.binary_search(&p.row).expect("pattern entry")
+        };
+        let pos_of = |r: &std::ops::Range<usize>| -> Vec<usize> {
+            pairs[r.clone()].iter().map(find).collect()
+        };
+        let pos_elem: Vec<Vec<usize>> = blocks_elem.iter().map(pos_of).collect();
+        let pos_node: Vec<Vec<usize>> = blocks_node.iter().map(pos_of).collect();
+        let pos_joint: Vec<Vec<usize>> = blocks_joint.iter().map(pos_of).collect();
+        let lu_sym = factorize_symbolic_lu(symbolic.as_ref(), Default::default())
+            .map_err(|e| DynError::input("model", format!("symbolic LU: {e:?}")))?;
+        let req = lu_sym
+            .factorize_numeric_lu_scratch::<f64>(
+                Par::Seq,
+                Spec::<PartialPivLuParams, f64>::default(),
+            )
+            .or(lu_sym.solve_in_place_scratch::<f64>(1, Par::Seq));
+        let nnz = row_idx.len();
+        let jac_elem = dofs_elem
+            .iter()
+            .map(|d| vec![0.0; d.len() * d.len()])
+            .collect();
+        let jac_joint = dofs_joint
+            .iter()
+            .map(|d| vec![0.0; d.len() * d.len()])
+            .collect();
+        let n_et: usize = model.joints.iter().map(|j| lv * j.n_rows()).sum();
+        Ok(System {
+            mode,
+            n,
+            n_node,
+            joint_off,
+            symbolic,
+            lu_sym,
+            lu_num: NumericLu::new(),
+            mem: MemBuffer::new(req),
+            vals: vec![0.0; nnz],
+            pos_elem,
+            pos_node,
+            pos_joint,
+            dofs_elem,
+            dofs_joint,
+            jac_elem,
+            jac_joint,
+            res: vec![0.0; n],
+            gtot: vec![0.0; n_node],
+            a_node: vec![vec![0.0; nd * nd]; model.nodes.len()],
+            et: vec![0.0; n_et],
+        })
+    }
+
+    pub(crate) fn joint_offset(&self, j: usize) -> usize {
+        self.joint_off[j]
+    }
+
+    /// Loads per node at time t (dynamics) or load factor (statics).
+    fn node_loads(model: &Model, t: f64, factor: Option<f64>) -> Vec<NodeLoad> {
+        let mut out = vec![NodeLoad::default(); model.nodes.len()];
+        for l in &model.loads {
+            let s = match factor {
+                Some(f) => f,
+                None => l.scale.as_ref().map(|f| f(t)).unwrap_or(1.0),
+            };
+            let nl = &mut out[l.node.0];
+            nl.force += l.force * s;
+            nl.moment += l.moment * s;
+            nl.follower += l.follower_moment * s;
+        }
+        out
+    }
+
+    /// Evaluates the residual (into `self.res`) and, if `jac`, the Jacobian values; E_t per joint row
+    /// goes to `self.et`.
+    pub(crate) fn evaluate(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool) {
+        let nd = self.mode.node_dofs();
+        let lv = self.mode.levels();
+        self.res.iter_mut().for_each(|x| *x = 0.0);
+        self.gtot.iter_mut().for_each(|x| *x = 0.0);
+        let grav = model.gravity;
+        let (loads_ij, loads_jf) = match ctx.mode {
+            Mode::Static => {
+                let l = Self::node_loads(model, ctx.t_f, Some(ctx.load_factor));
+                (l.clone(), l)
+            }
+            Mode::Eps => {
+                let l = Self::node_loads(model, 0.5 * (ctx.t_i + ctx.t_f), None);
+                (l.clone(), l)
+            }
+            Mode::Eds => (
+                Self::node_loads(model, ctx.t_i, None),
+                Self::node_loads(model, 0.5 * (ctx.t_i + ctx.t_f), None),
+            ),
+        };
+        let grav = if ctx.mode == Mode::Static {
+            grav * ctx.load_factor
+        } else {
+            grav
+        };
+
+        // Elements.
+        let mut x0: Vec<V3> = Vec::with_capacity(4);
+        let mut ul: Vec<f64> = Vec::with_capacity(48);
+        let mut ol: Vec<f64> = Vec::with_capacity(48);
+        let mut ud: Vec<Dual> = Vec::with_capacity(48);
+        let mut od: Vec<Dual> = Vec::with_capacity(48);
+        for (ei, el) in model.elements.iter().enumerate() {
+            let law = model.beams[el.beam].law.as_ref();
+            let dofs = &self.dofs_elem[ei];
+            let m = dofs.len();
+            x0.clear();
+            x0.extend(el.nodes.iter().map(|&k| model.nodes[k].x));
+            ul.clear();
+            ul.extend(dofs.iter().map(|&d| u[d]));
+            ol.clear();
+            ol.resize(m, 0.0);
+            el.forces(law, &x0, &ul, ctx.mode, &mut ol);
+            for (i, &d) in dofs.iter().enumerate() {
+                self.gtot[d] += ol[i];
+            }
+            if jac {
+                let je = &mut self.jac_elem[ei];
+                for c in 0..m {
+                    ud.clear();
+                    ud.extend(ul.iter().map(|&v| Dual::c(v)));
+                    ud[c].d = 1.0;
+                    od.clear();
+                    od.resize(m, Dual::default());
+                    el.forces(law, &x0, &ud, ctx.mode, &mut od);
+                    for r in 0..m {
+                        je[r * m + c] = od[r].d;
+                    }
+                }
+            }
+        }
+
+        // Joints.
+        for (ji, j) in model.joints.iter().enumerate() {
+            let dofs = &self.dofs_joint[ji];
+            let m = dofs.len();
+            let na = j.a.map(|a| &model.nodes[a]);
+            let nb = &model.nodes[j.b];
+            let has_a = j.a.is_some();
+            let nrow = lv * j.n_rows();
+            let eto: usize = model.joints[..ji].iter().map(|jj| lv * jj.n_rows()).sum();
+            ul.clear();
+            ul.extend(dofs.iter().map(|&d| u[d]));
+            ol.clear();
+            ol.resize(m, 0.0);
+            {
+                let (ga, rest) = ol.split_at_mut(if has_a { nd } else { 0 });
+                let (gb, c) = rest.split_at_mut(nd);
+                let (ua, rest_u) = ul.split_at(if has_a { nd } else { 0 });
+                let (ub, lam) = rest_u.split_at(nd);
+                j.residual(
+                    na,
+                    nb,
+                    ua,
+                    ub,
+                    lam,
+                    ctx.mode,
+                    ctx.lam_scale,
+                    ctx.sigma,
+                    ctx.t_i,
+                    ctx.t_f,
+                    ga,
+                    gb,
+                    c,
+                    &mut self.et[eto..eto + nrow],
+                );
+            }
+            for (i, &d) in dofs.iter().enumerate() {
+                if d < self.n_node {
+                    self.gtot[d] += ol[i];
+                } else {
+                    self.res[d] += ol[i];
+                }
+            }
+            if jac {
+                let mut etd = vec![0.0; nrow];
+                let jj = &mut self.jac_joint[ji];
+                for c in 0..m {
+                    ud.clear();
+                    ud.extend(ul.iter().map(|&v| Dual::c(v)));
+                    ud[c].d = 1.0;
+                    od.clear();
+                    od.resize(m, Dual::default());
+                    let (ga, rest) = od.split_at_mut(if has_a { nd } else { 0 });
+                    let (gb, cc) = rest.split_at_mut(nd);
+                    let (ua, rest_u) = ud.split_at(if has_a { nd } else { 0 });
+                    let (ub, lam) = rest_u.split_at(nd);
+                    j.residual(
+                        na,
+                        nb,
+                        ua,
+                        ub,
+                        lam,
+                        ctx.mode,
+                        ctx.lam_scale,
+                        ctx.sigma,
+                        ctx.t_i,
+                        ctx.t_f,
+                        ga,
+                        gb,
+                        cc,
+                        &mut etd,
+                    );
+                    for r in 0..m {
+                        jj[r * m + c] = od[r].d;
+                    }
+                }
+            }
+        }
+
+        // Nodes: residual rows, node block, transfer matrices.
+        if jac {
+            self.vals.iter_mut().for_each(|x| *x = 0.0);
+        }
+        let mut nu_d = vec![Dual::default(); nd];
+        let mut g_d = vec![Dual::default(); nd];
+        let mut o_d = vec![Dual::default(); nd];
+        for (k, node) in model.nodes.iter().enumerate() {
+            let b = k * nd;
+            let uk = &u[b..b + nd];
+            let gk = &self.gtot[b..b + nd];
+            let mut out = [0.0f64; 12];
+            node_residual(
+                node,
+                uk,
+                gk,
+                ctx.mode,
+                ctx.dt,
+                &grav,
+                &loads_ij[k],
+                &loads_jf[k],
+                &mut out[..nd],
+            );
+            self.res[b..b + nd].copy_from_slice(&out[..nd]);
+            if jac {
+                let pos = &self.pos_node[k];
+                let ak = &mut self.a_node[k];
+                for c in 0..nd {
+                    for i in 0..nd {
+                        nu_d[i] = Dual::c(uk[i]);
+                        g_d[i] = Dual::c(gk[i]);
+                    }
+                    nu_d[c].d = 1.0;
+                    node_residual(
+                        node,
+                        &nu_d,
+                        &g_d,
+                        ctx.mode,
+                        ctx.dt,
+                        &grav,
+                        &loads_ij[k],
+                        &loads_jf[k],
+                        &mut o_d,
+                    );
+                    for r in 0..nd {
+                        self.vals[pos[r * nd + c]] += o_d[r].d;
+                    }
+                    nu_d[c].d = 0.0;
+                    g_d[c].d = 1.0;
+                    node_residual(
+                        node,
+                        &nu_d,
+                        &g_d,
+                        ctx.mode,
+                        ctx.dt,
+                        &grav,
+                        &loads_ij[k],
+                        &loads_jf[k],
+                        &mut o_d,
+                    );
+                    for r in 0..nd {
+                        ak[r * nd + c] = o_d[r].d;
+                    }
+                }
+            }
+        }
+        if !jac {
+            return;
+        }
+        // Element and joint blocks premultiplied by A_k on their node rows.
+        for (ei, dofs) in self.dofs_elem.iter().enumerate() {
+            let m = dofs.len();
+            let je = &self.jac_elem[ei];
+            let pos = &self.pos_elem[ei];
+            for (blk, chunk) in dofs.chunks(nd).enumerate() {
+                let ak = &self.a_node[chunk[0] / nd];
+                for r in 0..nd {
+                    for c in 0..m {
+                        let mut s = 0.0;
+                        for q in 0..nd {
+                            s += ak[r * nd + q] * je[(blk * nd + q) * m + c];
+                        }
+                        self.vals[pos[(blk * nd + r) * m + c]] += s;
+                    }
+                }
+            }
+        }
+        for (ji, dofs) in self.dofs_joint.iter().enumerate() {
+            let m = dofs.len();
+            let jj = &self.jac_joint[ji];
+            let pos = &self.pos_joint[ji];
+            let n_node_rows = dofs.iter().filter(|&&d| d < self.n_node).count();
+            for blk in 0..n_node_rows / nd {
+                let ak = &self.a_node[dofs[blk * nd] / nd];
+                for r in 0..nd {
+                    for c in 0..m {
+                        let mut s = 0.0;
+                        for q in 0..nd {
+                            s += ak[r * nd + q] * jj[(blk * nd + q) * m + c];
+                        }
+                        self.vals[pos[(blk * nd + r) * m + c]] += s;
+                    }
+                }
+            }
+            for r in n_node_rows..m {
+                for c in 0..m {
+                    self.vals[pos[r * m + c]] += jj[r * m + c];
+                }
+            }
+        }
+    }
+
+    /// Factorizes the current Jacobian values and solves `J x = rhs` in place.
+    pub(crate) fn factor_solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
+        let a = SparseColMatRef::new(self.symbolic.as_ref(), &self.vals);
+        let mut stack = MemStack::new(&mut self.mem);
+        let lu = self
+            .lu_sym
+            .factorize_numeric_lu(
+                &mut self.lu_num,
+                a,
+                Par::Seq,
+                &mut stack,
+                Spec::<PartialPivLuParams, f64>::default(),
+            )
+            .map_err(|e| format!("singular iteration matrix ({e:?})"))?;
+        let n = rhs.len();
+        let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        lu.solve_in_place_with_conj(Conj::No, mat, Par::Seq, &mut stack);
+        Ok(())
+    }
+
+    /// Dense copy of the Jacobian (tests only).
+    #[cfg(test)]
+    pub(crate) fn dense_jacobian(&self) -> Vec<Vec<f64>> {
+        let mut d = vec![vec![0.0; self.n]; self.n];
+        let cp = self.symbolic.col_ptr();
+        let ri = self.symbolic.row_idx();
+        for c in 0..self.n {
+            for p in cp[c]..cp[c + 1] {
+                d[ri[p]][c] += self.vals[p];
+            }
+        }
+        d
+    }
+}
+
+/// Model length scale (for the Newton and step-error norms): largest node distance from the
+/// centroid, at least 1e-3 m.
+pub(crate) fn length_scale(model: &Model) -> f64 {
+    let n = model.nodes.len().max(1) as f64;
+    let c: V3 = model.nodes.iter().map(|n| n.x).sum::<V3>() / n;
+    model
+        .nodes
+        .iter()
+        .map(|nd| (nd.x - c).norm())
+        .fold(1e-3, f64::max)
+}
+
+/// Multiplier scale σ (schemes §7): `2 m_ref/Δt + Δt k_ref` in dynamics, `k_ref` in statics, with
+/// m_ref the largest nodal mass and k_ref the largest axial stiffness per element length.
+pub(crate) fn multiplier_scale(model: &Model, mode: Mode, dt: f64) -> f64 {
+    let m_ref = model
+        .nodes
+        .iter()
+        .map(|n| n.mass[(0, 0)])
+        .fold(0.0f64, f64::max);
+    let mut k_ref = 0.0f64;
+    for e in &model.elements {
+        let k = model.beams[e.beam].law.tangent(&crate::model::V6::zeros());
+        let le: f64 = e.gauss.iter().map(|g| g.w).sum();
+        k_ref = k_ref.max(k[(0, 0)] / le.max(1e-12));
+    }
+    if k_ref == 0.0 {
+        k_ref = 1.0;
+    }
+    match mode {
+        Mode::Static => k_ref,
+        _ => (2.0 * m_ref / dt + dt * k_ref).max(1e-12),
+    }
+}
+
+/// Builds the increment context.
+pub(crate) fn make_ctx(model: &Model, mode: Mode, t_i: f64, dt: f64, load_factor: f64) -> Ctx {
+    let sigma = multiplier_scale(model, mode, dt);
+    let (t_f, dtt, lam_scale) = match mode {
+        Mode::Static => (t_i, 1.0, sigma),
+        _ => (t_i + dt, dt, sigma / dt),
+    };
+    Ctx {
+        mode,
+        t_i,
+        t_f,
+        dt: dtt,
+        sigma,
+        lam_scale,
+        load_factor,
+    }
+}
+
+/// Initial guess of the unknowns: predictor for nodes, previous multipliers.
+pub(crate) fn initial_guess(model: &Model, sys: &System, ctx: &Ctx, u: &mut Vec<f64>) {
+    u.clear();
+    u.resize(sys.n, 0.0);
+    let nd = ctx.mode.node_dofs();
+    for (k, node) in model.nodes.iter().enumerate() {
+        let s = &mut u[k * nd..(k + 1) * nd];
+        match ctx.mode {
+            Mode::Static => {}
+            Mode::Eps => crate::eps::predict(node, ctx.dt, s),
+            Mode::Eds => crate::eds::predict(node, ctx.dt, s),
+        }
+    }
+    for (ji, j) in model.joints.iter().enumerate() {
+        let off = sys.joint_offset(ji);
+        for lv in 0..ctx.mode.levels() {
+            for (r, l) in j.lambda.iter().enumerate() {
+                u[off + lv * j.n_rows() + r] = l / ctx.lam_scale;
+            }
+        }
+    }
+}
+
+/// End states of all nodes for a converged increment (without changing the model).
+pub(crate) fn end_states(
+    model: &Model,
+    ctx: &Ctx,
+    u: &[f64],
+) -> Vec<(V3, crate::model::M3, crate::model::V6)> {
+    let nd = ctx.mode.node_dofs();
+    model
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(k, node)| {
+            let s = &u[k * nd..(k + 1) * nd];
+            match ctx.mode {
+                Mode::Static => {
+                    let dx = V3::new(s[0], s[1], s[2]);
+                    let r = V3::new(s[3], s[4], s[5]);
+                    (node.x + dx, crate::rotation::cay(&r) * node.q, node.nu)
+                }
+                Mode::Eps => crate::eps::end_state(node, s, ctx.dt),
+                Mode::Eds => crate::eds::end_state(node, s, ctx.dt),
+            }
+        })
+        .collect()
+}
+
+/// Moves the model to the end of the converged increment: Gauss points, nodes, multipliers, joint
+/// angles, driver work, time.
+pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
+    let nd = ctx.mode.node_dofs();
+    let lv = ctx.mode.levels();
+    let ends = end_states(model, ctx, u);
+    let mut x0: Vec<V3> = Vec::with_capacity(4);
+    let mut ul: Vec<f64> = Vec::with_capacity(48);
+    for ei in 0..model.elements.len() {
+        let law = model.beams[model.elements[ei].beam].law.clone();
+        x0.clear();
+        ul.clear();
+        for &k in &model.elements[ei].nodes {
+            x0.push(model.nodes[k].x);
+            ul.extend_from_slice(&u[k * nd..(k + 1) * nd]);
+        }
+        model.elements[ei].commit(law.as_ref(), &x0, &ul, ctx.mode);
+    }
+    // External work of the dead loads, midpoint rule.
+    if ctx.mode != Mode::Static {
+        let tm = 0.5 * (ctx.t_i + ctx.t_f);
+        let mut w = 0.0;
+        for l in &model.loads {
+            let s = l.scale.as_ref().map(|f| f(tm)).unwrap_or(1.0);
+            let k = l.node.0;
+            let (xf, _, _) = ends[k];
+            w += s * l.force.dot(&(xf - model.nodes[k].x));
+        }
+        model.external_work += w;
+    }
+    for (k, (x, q, nu)) in ends.into_iter().enumerate() {
+        let n = &mut model.nodes[k];
+        n.x = x;
+        n.q = crate::rotation::orthonormalize(&q);
+        n.nu = nu;
+    }
+    let mut eto = 0;
+    let mut work = 0.0;
+    for ji in 0..model.joints.len() {
+        let off = sys.joint_offset(ji);
+        let nr = model.joints[ji].n_rows();
+        let last = off + (lv - 1) * nr;
+        for r in 0..nr {
+            let lam = u[last + r] * ctx.lam_scale;
+            model.joints[ji].lambda[r] = lam;
+            if ctx.mode != Mode::Static {
+                work += lam * sys.et[eto + (lv - 1) * nr + r];
+            }
+        }
+        eto += lv * nr;
+        if let Some(prev) = model.joints[ji].phi {
+            let j = &model.joints[ji];
+            let (g11, g12) = j.g11_g12(j.a.map(|a| &model.nodes[a]), &model.nodes[j.b]);
+            let raw = (-g12).atan2(g11);
+            let mut d = raw - prev.rem_euclid(2.0 * std::f64::consts::PI);
+            d = (d + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+                - std::f64::consts::PI;
+            model.joints[ji].phi = Some(prev + d);
+        }
+    }
+    model.driver_work += work;
+    model.t = ctx.t_f;
+}

@@ -1,0 +1,35 @@
+//! EPS (energy-preserving scheme, dynamics-schemes.md §5): predictor and the update of the node
+//! states from a converged increment. The residual rows live in inertia.rs (EPS-S for nodes with
+//! `diag(m I, J)` mass, EPS-M otherwise), beam_element.rs (AVF discrete-gradient forces) and joint/.
+use crate::autodiff::{G3, G33};
+use crate::inertia::is_simple_mass;
+use crate::model::{Node, M3, V3, V6};
+use crate::rotation::cay;
+
+/// Predictor `[Δx, r] = Δt [Q_i v*, Q_i w*]` (constant velocity).
+pub(crate) fn predict(node: &Node, dt: f64, u: &mut [f64]) {
+    let v = node.q * node.nu.fixed_rows::<3>(0);
+    let w = node.q * node.nu.fixed_rows::<3>(3);
+    u[0..3].copy_from_slice((v * dt).as_slice());
+    u[3..6].copy_from_slice((w * dt).as_slice());
+}
+
+/// End state `(x_f, Q_f, nu_f)` of a node from its converged increment (schemes §5.1/§5.2).
+pub(crate) fn end_state(node: &Node, u: &[f64], dt: f64) -> (V3, M3, V6) {
+    let dx = V3::new(u[0], u[1], u[2]);
+    let r = V3::new(u[3], u[4], u[5]);
+    let qf = cay(&r) * node.q;
+    let wi = node.nu.fixed_rows::<3>(3).into_owned();
+    let wf = node.q.transpose() * r * (2.0 / dt) - wi;
+    let vf_mat = if is_simple_mass(&node.mass) {
+        let vi = node.q * node.nu.fixed_rows::<3>(0);
+        qf.transpose() * (dx * (2.0 / dt) - vi)
+    } else {
+        let p = (node.q + qf) * 0.5;
+        let pinv = G33::<f64>::from_f(&p).inverse();
+        let c = pinv.mv(&G3::from_f(&dx)).re();
+        c * (2.0 / dt) - node.nu.fixed_rows::<3>(0)
+    };
+    let nu = V6::new(vf_mat.x, vf_mat.y, vf_mat.z, wf.x, wf.y, wf.z);
+    (node.x + dx, qf, nu)
+}

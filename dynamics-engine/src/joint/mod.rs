@@ -1,0 +1,449 @@
+//! Joints as discrete-gradient constraints (dynamics-schemes.md §4; the seed's eqs. (15)–(17)).
+//!
+//! Every joint is a list of scalar constraint rows built from three primitives, each supplying for a
+//! configuration change 0 → 1 the value C(q1, t1), the exact discrete gradient B with
+//! `C1 − C0 = B·[Δx; r] + E_t`, and the explicit-time part E_t:
+//! - position component i of `x_a + Q_a d − x_b` (d frozen in a's body frame; ground: fixed point),
+//!   `B = [I, −(Q_am d)~; −I, 0]`;
+//! - dot product `p·q` of body vectors `p = Q_a p̄`, `q = Q_b q̄`: `Δc = r_a·(p_m × q_m) + r_b·(q_m × p_m)`;
+//! - drive `g11 sin φ(t) + g12 cos φ(t)`, `g11 = e_a1·e_b1`, `g12 = e_a1·e_b2`:
+//!   `B = s_m DG(g11) + c_m DG(g12)`, `E_t = g11_m Δsin φ + g12_m Δcos φ`.
+//!
+//! In the statics the rows use the gradient at state 1 instead (means → state-1 values).
+//! Forces enter the node rows as `B^T λ` inside the spatial generalized force (which the schemes
+//! multiply by Δt). Multipliers are unknowns scaled as `λ = σ λ̂ / Δt` (dynamics) or `λ = σ λ̂`
+//! (statics) and the constraint rows are multiplied by σ, with σ ≈ 2 m_ref/Δt + Δt k_ref, so that both
+//! off-diagonal blocks have the size of the momentum block as Δt shrinks (schemes §7).
+//! Reported multipliers are physical: forces (N) for position rows, moments (N·m) for the others.
+pub mod clamp;
+pub mod driven;
+pub mod flexible_joint;
+pub mod revolute_joint;
+pub mod rigid;
+pub mod spherical;
+
+use std::sync::Arc;
+
+use crate::assembly::Mode;
+use crate::autodiff::{Real, G3, G33};
+use crate::model::{DynError, JointId, JointKind, JointSpec, Model, Node, M3, V3};
+use crate::rotation::cay_g;
+
+/// A scalar constraint row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Row {
+    /// Component i (global) of the position constraint.
+    Pos(usize),
+    /// Dot product of joint-frame column `ca` of side a and column `cb` of b.
+    Dot(usize, usize),
+    /// The driving row of a driven revolute.
+    Drive,
+}
+
+#[derive(Clone)]
+pub(crate) struct Joint {
+    pub name: String,
+    pub a: Option<usize>,
+    pub b: usize,
+    pub rows: Vec<Row>,
+    /// Joint frame columns in a's body frame (or global for the ground).
+    pub ea: M3,
+    /// Joint frame columns in b's body frame.
+    pub eb: M3,
+    /// Offset of the joint point in a's body frame (global fixed point when a is the ground).
+    pub d: V3,
+    pub drive: Option<Arc<dyn Fn(f64) -> f64 + Send + Sync>>,
+    /// Last converged physical multipliers (level f).
+    pub lambda: Vec<f64>,
+    /// Relative rotation about e3, unwrapped (revolute-type joints).
+    pub phi: Option<f64>,
+}
+
+/// State (position, triad) of one side at the start of an increment.
+#[derive(Clone, Copy)]
+pub(crate) struct Side<T> {
+    pub x: G3<T>,
+    pub q: G33<T>,
+}
+
+fn frame_from_axis(axis: &V3) -> M3 {
+    let e3 = axis.normalize();
+    let trial = if e3.x.abs() < 0.9 { V3::x() } else { V3::y() };
+    let e1 = (trial - e3 * e3.dot(&trial)).normalize();
+    let e2 = e3.cross(&e1);
+    M3::from_columns(&[e1, e2, e3])
+}
+
+/// Builds a joint (see `Model::add_joint`).
+pub(crate) fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, DynError> {
+    let item = format!("joint '{}'", spec.name);
+    let nb = model
+        .nodes
+        .get(spec.b.0)
+        .ok_or_else(|| DynError::input(format!("{item}.b"), "unknown node"))?
+        .clone();
+    let na = match spec.a {
+        Some(a) => Some(
+            model
+                .nodes
+                .get(a.0)
+                .ok_or_else(|| DynError::input(format!("{item}.a"), "unknown node"))?
+                .clone(),
+        ),
+        None => None,
+    };
+    if spec.a == Some(spec.b) {
+        return Err(DynError::input(item, "a and b are the same node"));
+    }
+    let scale = model
+        .nodes
+        .iter()
+        .map(|n| n.x.norm())
+        .fold(0.0f64, f64::max)
+        .max(1.0);
+    let sep = na.as_ref().map(|n| (n.x - nb.x).norm()).unwrap_or(0.0);
+    let needs_coincide = !matches!(spec.kind, JointKind::Rigid);
+    if needs_coincide && sep > 1e-9 * scale {
+        return Err(DynError::input(
+            item,
+            format!("the two joint points do not coincide (distance {sep:e} m)"),
+        ));
+    }
+    let axis = match &spec.kind {
+        JointKind::Revolute { axis } | JointKind::DrivenRevolute { axis, .. } => {
+            if !axis.iter().all(|x| x.is_finite()) || axis.norm() < 1e-12 {
+                return Err(DynError::input(
+                    format!("{item}.axis"),
+                    "zero or not finite",
+                ));
+            }
+            *axis
+        }
+        _ => V3::z(),
+    };
+    let e = frame_from_axis(&axis);
+    let (ea, d) = match &na {
+        Some(n) => (n.q.transpose() * e, n.q.transpose() * (nb.x - n.x)),
+        None => (e, nb.x),
+    };
+    let eb = nb.q.transpose() * e;
+    let (rows, drive, phi) = match &spec.kind {
+        JointKind::Clamp => (clamp::rows(), None, None),
+        JointKind::Rigid => (rigid::rows(), None, None),
+        JointKind::Spherical => (spherical::rows(), None, None),
+        JointKind::Revolute { .. } => (revolute_joint::rows(), None, Some(0.0)),
+        JointKind::DrivenRevolute { phi, .. } => {
+            let p0 = phi(0.0);
+            if !p0.is_finite() {
+                return Err(DynError::input(format!("{item}.phi"), "phi(0) not finite"));
+            }
+            (driven::rows(), Some(phi.clone()), Some(0.0))
+        }
+        JointKind::Flexible { k6 } => return flexible_joint::unsupported(&item, k6),
+    };
+    let n = rows.len();
+    model.joints.push(Joint {
+        name: spec.name,
+        a: spec.a.map(|a| a.0),
+        b: spec.b.0,
+        rows,
+        ea,
+        eb,
+        d,
+        drive,
+        lambda: vec![0.0; n],
+        phi,
+    });
+    Ok(JointId(model.joints.len() - 1))
+}
+
+impl Joint {
+    pub(crate) fn n_rows(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Rows of one increment 0 → 1. `ua`, `ub`: `[Δx, r]` of each side (ua ignored for the ground);
+    /// `lam`: scaled multipliers; adds `B^T λ` to `ga`, `gb` and writes `σ C(q1, t1)` to `c`.
+    /// Returns the state at 1 of both sides and `E_t` per row (f64 part only meaningful for f64).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn increment<T: Real>(
+        &self,
+        sa: &Side<T>,
+        sb: &Side<T>,
+        ua: &[T],
+        ub: &[T],
+        lam: &[T],
+        lam_scale: f64,
+        sigma: f64,
+        t0: f64,
+        t1: f64,
+        statics: bool,
+        ga: &mut [T],
+        gb: &mut [T],
+        c: &mut [T],
+        et: &mut [f64],
+    ) -> (Side<T>, Side<T>) {
+        let ground = self.a.is_none();
+        let (ra, dxa) = if ground {
+            (G3::zero(), G3::zero())
+        } else {
+            (G3::from_slice(&ua[3..6]), G3::from_slice(&ua[0..3]))
+        };
+        let rb = G3::from_slice(&ub[3..6]);
+        let dxb = G3::from_slice(&ub[0..3]);
+        let qa1 = if ground { sa.q } else { cay_g(&ra).mm(&sa.q) };
+        let qb1 = cay_g(&rb).mm(&sb.q);
+        let sa1 = Side {
+            x: sa.x + dxa,
+            q: qa1,
+        };
+        let sb1 = Side {
+            x: sb.x + dxb,
+            q: qb1,
+        };
+        let mean = |a0: G3<T>, a1: G3<T>| if statics { a1 } else { (a0 + a1).scalef(0.5) };
+        let dvec = G3::<T>::from_f(&self.d);
+        let (armd0, armd1) = if ground {
+            (G3::zero(), G3::zero())
+        } else {
+            (sa.q.mv(&dvec), qa1.mv(&dvec))
+        };
+        let ea = G33::<T>::from_f(&self.ea);
+        let eb = G33::<T>::from_f(&self.eb);
+        let pa = |q: &G33<T>, k: usize| q.mv(&ea.col(k));
+        let pb = |q: &G33<T>, k: usize| q.mv(&eb.col(k));
+        let point_a1 = if ground { dvec } else { sa1.x + armd1 };
+        let arm_m = mean(armd0, armd1);
+        for (i, row) in self.rows.iter().enumerate() {
+            let l = lam[i] * lam_scale;
+            et[i] = 0.0;
+            match *row {
+                Row::Pos(k) => {
+                    c[i] = (point_a1.0[k] - sb1.x.0[k]) * sigma;
+                    let mut ek = G3::<T>::zero();
+                    ek.0[k] = l;
+                    if !ground {
+                        ga[k] += l;
+                        let m = arm_m.cross(&ek);
+                        for j in 0..3 {
+                            ga[3 + j] += m.0[j];
+                        }
+                    }
+                    gb[k] -= l;
+                }
+                Row::Dot(ka, kb) => {
+                    let p0 = pa(&sa.q, ka);
+                    let p1 = pa(&qa1, ka);
+                    let q0 = pb(&sb.q, kb);
+                    let q1 = pb(&qb1, kb);
+                    c[i] = p1.dot(&q1) * sigma;
+                    let pq = mean(p0, p1).cross(&mean(q0, q1)).scale(l);
+                    for j in 0..3 {
+                        if !ground {
+                            ga[3 + j] += pq.0[j];
+                        }
+                        gb[3 + j] -= pq.0[j];
+                    }
+                }
+                Row::Drive => {
+                    let f = self.drive.as_ref().expect("drive row without a drive");
+                    let (ph0, ph1) = (f(t0), f(t1));
+                    let (s0, s1, c0, c1) = (ph0.sin(), ph1.sin(), ph0.cos(), ph1.cos());
+                    let (sm, cm) = if statics {
+                        (s1, c1)
+                    } else {
+                        ((s0 + s1) / 2.0, (c0 + c1) / 2.0)
+                    };
+                    let a10 = pa(&sa.q, 0);
+                    let a11 = pa(&qa1, 0);
+                    let b10 = pb(&sb.q, 0);
+                    let b11 = pb(&qb1, 0);
+                    let b20 = pb(&sb.q, 1);
+                    let b21 = pb(&qb1, 1);
+                    let g11_1 = a11.dot(&b11);
+                    let g12_1 = a11.dot(&b21);
+                    c[i] = (g11_1 * s1 + g12_1 * c1) * sigma;
+                    let am = mean(a10, a11);
+                    let d11 = am.cross(&mean(b10, b11)).scalef(sm);
+                    let d12 = am.cross(&mean(b20, b21)).scalef(cm);
+                    let v = (d11 + d12).scale(l);
+                    for j in 0..3 {
+                        if !ground {
+                            ga[3 + j] += v.0[j];
+                        }
+                        gb[3 + j] -= v.0[j];
+                    }
+                    let g11_m = (a10.dot(&b10) + g11_1).re() / 2.0;
+                    let g12_m = (a10.dot(&b20) + g12_1).re() / 2.0;
+                    et[i] = g11_m * (s1 - s0) + g12_m * (c1 - c0);
+                }
+            }
+        }
+        (sa1, sb1)
+    }
+
+    /// Residual of the joint for one scheme: `ua`, `ub` have `mode.node_dofs()` entries; `lam` has
+    /// `mode.levels() * n_rows` scaled multipliers (EDS: μ then λ); `ga`, `gb` get B^T λ in the node
+    /// layout, `c` the constraint rows. Returns E_t of the last increment (driver work per unit λ).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn residual<T: Real>(
+        &self,
+        na: Option<&Node>,
+        nb: &Node,
+        ua: &[T],
+        ub: &[T],
+        lam: &[T],
+        mode: Mode,
+        lam_scale: f64,
+        sigma: f64,
+        t_i: f64,
+        t_f: f64,
+        ga: &mut [T],
+        gb: &mut [T],
+        c: &mut [T],
+        et: &mut [f64],
+    ) {
+        let sa = match na {
+            Some(n) => Side {
+                x: G3::from_f(&n.x),
+                q: G33::from_f(&n.q),
+            },
+            None => Side {
+                x: G3::zero(),
+                q: G33::identity(),
+            },
+        };
+        let sb = Side {
+            x: G3::from_f(&nb.x),
+            q: G33::from_f(&nb.q),
+        };
+        let n = self.n_rows();
+        let zero6 = [T::c(0.0); 6];
+        let ua0: &[T] = if na.is_some() { &ua[0..6] } else { &zero6 };
+        match mode {
+            Mode::Static | Mode::Eps => {
+                self.increment(
+                    &sa,
+                    &sb,
+                    ua0,
+                    &ub[0..6],
+                    &lam[0..n],
+                    lam_scale,
+                    sigma,
+                    t_i,
+                    t_f,
+                    mode == Mode::Static,
+                    &mut ga[0..6],
+                    &mut gb[0..6],
+                    &mut c[0..n],
+                    &mut et[0..n],
+                );
+            }
+            Mode::Eds => {
+                let (sa_j, sb_j) = self.increment(
+                    &sa,
+                    &sb,
+                    ua0,
+                    &ub[0..6],
+                    &lam[0..n],
+                    lam_scale,
+                    sigma,
+                    t_i,
+                    t_i,
+                    false,
+                    &mut ga[0..6],
+                    &mut gb[0..6],
+                    &mut c[0..n],
+                    &mut et[0..n],
+                );
+                let ua1: &[T] = if na.is_some() { &ua[6..12] } else { &zero6 };
+                self.increment(
+                    &sa_j,
+                    &sb_j,
+                    ua1,
+                    &ub[6..12],
+                    &lam[n..2 * n],
+                    lam_scale,
+                    sigma,
+                    t_i,
+                    t_f,
+                    false,
+                    &mut ga[6..12],
+                    &mut gb[6..12],
+                    &mut c[n..2 * n],
+                    &mut et[n..2 * n],
+                );
+            }
+        }
+    }
+
+    /// g11 = e_a1·e_b1, g12 = e_a1·e_b2 at the current state.
+    pub(crate) fn g11_g12(&self, na: Option<&Node>, nb: &Node) -> (f64, f64) {
+        let qa = na.map(|n| n.q).unwrap_or_else(M3::identity);
+        let a1 = qa * self.ea.column(0);
+        let b1 = nb.q * self.eb.column(0);
+        let b2 = nb.q * self.eb.column(1);
+        (a1.dot(&b1), a1.dot(&b2))
+    }
+
+    /// Largest constraint violation of the current state: position rows in m, others dimensionless.
+    pub(crate) fn violation(&self, na: Option<&Node>, nb: &Node, t: f64) -> (f64, f64) {
+        let (qa, xa) = na
+            .map(|n| (n.q, n.x))
+            .unwrap_or((M3::identity(), V3::zeros()));
+        let point = if na.is_some() {
+            xa + qa * self.d
+        } else {
+            self.d
+        };
+        let mut pos = 0.0f64;
+        let mut ang = 0.0f64;
+        for row in &self.rows {
+            match *row {
+                Row::Pos(k) => pos = pos.max((point[k] - nb.x[k]).abs()),
+                Row::Dot(ka, kb) => {
+                    let p = qa * self.ea.column(ka);
+                    let q = nb.q * self.eb.column(kb);
+                    ang = ang.max(p.dot(&q).abs());
+                }
+                Row::Drive => {
+                    let ph = self.drive.as_ref().map(|f| f(t)).unwrap_or(0.0);
+                    let (g11, g12) = self.g11_g12(na, nb);
+                    ang = ang.max((g11 * ph.sin() + g12 * ph.cos()).abs());
+                }
+            }
+        }
+        (pos, ang)
+    }
+}
+
+impl Model {
+    /// Relative rotation φ of a revolute-type joint (rad, unwrapped over the run, b relative to a about
+    /// the axis); None for other joints.
+    pub fn joint_rotation(&self, j: JointId) -> Option<f64> {
+        self.joints.get(j.0).and_then(|j| j.phi)
+    }
+    /// Physical multipliers of a joint in row order (position rows: global force on b... as
+    /// `B^T λ`; see module docs), last converged step.
+    pub fn joint_multipliers(&self, j: JointId) -> &[f64] {
+        self.joints
+            .get(j.0)
+            .map(|j| j.lambda.as_slice())
+            .unwrap_or(&[])
+    }
+    /// Name of a joint.
+    pub fn joint_name(&self, j: JointId) -> &str {
+        self.joints.get(j.0).map(|j| j.name.as_str()).unwrap_or("")
+    }
+    /// Largest constraint violation over all joints: (position in m, orientation rows dimensionless).
+    pub fn constraint_violation(&self) -> (f64, f64) {
+        let mut out = (0.0f64, 0.0f64);
+        for j in &self.joints {
+            let na = j.a.map(|a| &self.nodes[a]);
+            let (p, a) = j.violation(na, &self.nodes[j.b], self.t);
+            out.0 = out.0.max(p);
+            out.1 = out.1.max(a);
+        }
+        out
+    }
+}

@@ -1,0 +1,297 @@
+//! Time integration driver: fixed steps or automatic step-size control from a local error estimate
+//! with accept/reject (dynamics-schemes.md §8.2).
+//!
+//! Error estimate (schemes §8.1, "cheap version", no extra solve): per node
+//! `e = Δt²/12 (ā_n − ā_{n−1}) · Δt_n/((Δt_n + Δt_{n−1})/2)` with the mean accelerations
+//! `ā_n = (v_{n+1} − v_n)/Δt_n`, applied to the position and to the three directors `d_c = Q e_c`
+//! (ḋ_c = ω × d_c); the rotation error is `½ Σ_c d_c × e_{d_c}`. For the EDS this is the conservative
+//! Zienkiewicz–Xie bound (the schemes note it over-estimates by 1.3–3.7x). The norm
+//! `η = sqrt(mean_k[|e_x|²/(atol_x + rtol|Δx_k|)² + |e_rot|²/(atol_r + rtol|r_k|)²]/2)` uses
+//! `rtol = atol_r = tolerance`, `atol_x = tolerance · L` (L: model length scale); multipliers are
+//! excluded. Accept if η ≤ 1; new Δt = Δt·clamp(0.9 η^{−1/3}, 0.2, 2) (p = 2 for both schemes), no
+//! increase right after a rejection, and Δt/2 after a Newton failure. The very first step has no
+//! ā_{n−1} and is accepted with the given initial Δt (choose it small).
+use crate::assembly::{commit, end_states, initial_guess, length_scale, make_ctx, Mode, System};
+use crate::model::{DynError, Energies, Model, V3};
+use crate::newton::{solve, NewtonOpts};
+
+/// Time scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scheme {
+    /// Energy-preserving (schemes §5).
+    Eps,
+    /// Energy-decaying (schemes §6).
+    Eds,
+}
+
+/// Integrator settings.
+#[derive(Debug, Clone, Copy)]
+pub struct Integrator {
+    pub scheme: Scheme,
+    /// End time (s); the run starts at the model's current time.
+    pub t_end: f64,
+    /// Initial (or fixed) time step (s).
+    pub dt0: f64,
+    /// Step-control target; None = fixed steps of `dt0`.
+    pub tolerance: Option<f64>,
+    /// Newton tolerance on the largest correction (translations relative to the model size).
+    pub newton_tol: f64,
+    pub max_newton: usize,
+    /// Smallest step before the run stops with `StepCollapse`.
+    pub dt_min: f64,
+    /// Largest step under step control.
+    pub dt_max: f64,
+}
+
+impl Integrator {
+    /// Fixed-step EPS.
+    pub fn eps(t_end: f64, dt: f64) -> Self {
+        Self::new(Scheme::Eps, t_end, dt)
+    }
+    /// Fixed-step EDS.
+    pub fn eds(t_end: f64, dt: f64) -> Self {
+        Self::new(Scheme::Eds, t_end, dt)
+    }
+    pub fn new(scheme: Scheme, t_end: f64, dt0: f64) -> Self {
+        Integrator {
+            scheme,
+            t_end,
+            dt0,
+            tolerance: None,
+            newton_tol: 1e-10,
+            max_newton: 12,
+            dt_min: 1e-12,
+            dt_max: f64::INFINITY,
+        }
+    }
+    /// Enables step control with the given target.
+    pub fn with_tolerance(mut self, tol: f64) -> Self {
+        self.tolerance = Some(tol);
+        self
+    }
+    fn validate(&self, t0: f64) -> Result<(), DynError> {
+        let bad = |f: &str, w: &str| Err(DynError::input(format!("integrator.{f}"), w));
+        if !self.t_end.is_finite() || self.t_end < t0 {
+            return bad("t_end", "must be finite and not before the current time");
+        }
+        if !(self.dt0.is_finite() && self.dt0 > 0.0) {
+            return bad("dt", "must be positive");
+        }
+        if let Some(t) = self.tolerance {
+            if !(t.is_finite() && t > 0.0) {
+                return bad("tolerance", "must be positive");
+            }
+        }
+        if !(self.newton_tol.is_finite() && self.newton_tol > 0.0) {
+            return bad("newton_tol", "must be positive");
+        }
+        if self.max_newton == 0 {
+            return bad("max_newton", "must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// What the observer sees after every accepted step (and once at the start with `step == 0`).
+pub struct StepView<'a> {
+    pub t: f64,
+    /// Step just taken (0 at the start).
+    pub dt: f64,
+    pub step: usize,
+    /// Newton iterations of this step.
+    pub newton_iterations: usize,
+    /// Rejected attempts before this step was accepted.
+    pub rejected: usize,
+    /// The model at time t (positions, triads, velocities, sections, joints: see `Model` accessors).
+    pub model: &'a Model,
+    pub energies: Energies,
+}
+
+/// Statistics of a run.
+#[derive(Debug, Clone, Default)]
+pub struct SimStats {
+    pub steps: usize,
+    pub rejected: usize,
+    pub newton_iterations: usize,
+    pub newton_failures: usize,
+    pub dt_min: f64,
+    pub dt_max: f64,
+    /// Largest constraint violation at the end of any step: (position, m; orientation rows).
+    pub max_violation: (f64, f64),
+}
+
+/// Per-node mean accelerations of an increment: position and the three directors.
+fn mean_acc(
+    model: &Model,
+    ends: &[(V3, crate::model::M3, crate::model::V6)],
+    dt: f64,
+) -> Vec<[V3; 4]> {
+    model
+        .nodes
+        .iter()
+        .zip(ends)
+        .map(|(n, (_, qf, nuf))| {
+            let vi = n.q * n.nu.fixed_rows::<3>(0);
+            let wi = n.q * n.nu.fixed_rows::<3>(3);
+            let vf = qf * nuf.fixed_rows::<3>(0);
+            let wf = qf * nuf.fixed_rows::<3>(3);
+            let mut a = [(vf - vi) / dt, V3::zeros(), V3::zeros(), V3::zeros()];
+            for c in 0..3 {
+                let di = n.q.column(c).into_owned();
+                let df = qf.column(c).into_owned();
+                a[c + 1] = (wf.cross(&df) - wi.cross(&di)) / dt;
+            }
+            a
+        })
+        .collect()
+}
+
+/// Runs the model from its current time to `integ.t_end`, calling `observer` at the start and after
+/// every accepted step. The observer may stop the run by returning an error.
+pub fn simulate(
+    model: &mut Model,
+    integ: &Integrator,
+    observer: &mut dyn FnMut(&StepView) -> Result<(), String>,
+) -> Result<SimStats, DynError> {
+    integ.validate(model.t)?;
+    let mode = match integ.scheme {
+        Scheme::Eps => Mode::Eps,
+        Scheme::Eds => Mode::Eds,
+    };
+    let mut sys = System::new(model, mode)?;
+    let len = length_scale(model);
+    let nopts = NewtonOpts {
+        tol: integ.newton_tol,
+        max_iter: integ.max_newton,
+        len_ref: len,
+    };
+    let mut stats = SimStats {
+        dt_min: f64::INFINITY,
+        ..Default::default()
+    };
+    observer(&StepView {
+        t: model.t,
+        dt: 0.0,
+        step: 0,
+        newton_iterations: 0,
+        rejected: 0,
+        model,
+        energies: model.energies(),
+    })
+    .map_err(DynError::Observer)?;
+    let mut u = Vec::new();
+    let mut rhs = Vec::new();
+    let mut dt = integ.dt0;
+    let mut prev_acc: Option<(Vec<[V3; 4]>, f64)> = None;
+    let mut rejected_now = 0;
+    let mut no_increase = false;
+    let t_eps = 1e-12 * integ.t_end.abs().max(1.0);
+    while model.t < integ.t_end - t_eps {
+        let mut h = dt.min(integ.dt_max);
+        if model.t + h > integ.t_end - t_eps {
+            h = integ.t_end - model.t;
+        }
+        if h < integ.dt_min {
+            return Err(DynError::StepCollapse { t: model.t, dt: h });
+        }
+        let ctx = make_ctx(model, mode, model.t, h, 1.0);
+        initial_guess(model, &sys, &ctx, &mut u);
+        let it = match solve(&mut sys, model, &ctx, &mut u, &nopts, &mut rhs) {
+            Ok(it) => it,
+            Err(why) => {
+                stats.newton_failures += 1;
+                stats.newton_iterations += integ.max_newton;
+                if integ.tolerance.is_none() && h <= integ.dt_min * 2.0 {
+                    return Err(DynError::NewtonFailed { t: model.t, why });
+                }
+                if h * 0.5 < integ.dt_min {
+                    return Err(DynError::NewtonFailed { t: model.t, why });
+                }
+                dt = h * 0.5;
+                rejected_now += 1;
+                no_increase = true;
+                continue;
+            }
+        };
+        stats.newton_iterations += it;
+        let mut factor = 1.0;
+        let mut acc_now = None;
+        if let Some(tol) = integ.tolerance {
+            let ends = end_states(model, &ctx, &u);
+            let acc = mean_acc(model, &ends, h);
+            if let Some((pa, hp)) = &prev_acc {
+                let scale = h / ((h + hp) * 0.5) * h * h / 12.0;
+                let nd = mode.node_dofs();
+                let mut sum = 0.0;
+                for (k, (an, ap)) in acc.iter().zip(pa).enumerate() {
+                    let ex = (an[0] - ap[0]) * scale;
+                    let mut er = V3::zeros();
+                    let q = &model.nodes[k].q;
+                    for c in 0..3 {
+                        let ed = (an[c + 1] - ap[c + 1]) * scale;
+                        er += q.column(c).cross(&ed) * 0.5;
+                    }
+                    let s = &u[k * nd..(k + 1) * nd];
+                    let (dxn, rn) = if mode == Mode::Eds {
+                        (
+                            (V3::new(s[0], s[1], s[2]) + V3::new(s[6], s[7], s[8])).norm(),
+                            (V3::new(s[3], s[4], s[5]) + V3::new(s[9], s[10], s[11])).norm(),
+                        )
+                    } else {
+                        (
+                            V3::new(s[0], s[1], s[2]).norm(),
+                            V3::new(s[3], s[4], s[5]).norm(),
+                        )
+                    };
+                    let sx = tol * len + tol * dxn;
+                    let sr = tol + tol * rn;
+                    sum += ex.norm_squared() / (sx * sx) + er.norm_squared() / (sr * sr);
+                }
+                let eta = (sum / (2.0 * model.nodes.len().max(1) as f64)).sqrt();
+                if eta > 1.0 {
+                    dt = h * (0.9 * eta.powf(-1.0 / 3.0)).max(0.2);
+                    rejected_now += 1;
+                    no_increase = true;
+                    continue;
+                }
+                factor = (0.9 * eta.max(1e-12).powf(-1.0 / 3.0)).clamp(0.2, 2.0);
+            } else {
+                factor = 1.0;
+            }
+            acc_now = Some(acc);
+        }
+        commit(model, &sys, &ctx, &u);
+        stats.steps += 1;
+        stats.rejected += rejected_now;
+        stats.dt_min = stats.dt_min.min(h);
+        stats.dt_max = stats.dt_max.max(h);
+        let v = model.constraint_violation();
+        stats.max_violation.0 = stats.max_violation.0.max(v.0);
+        stats.max_violation.1 = stats.max_violation.1.max(v.1);
+        observer(&StepView {
+            t: model.t,
+            dt: h,
+            step: stats.steps,
+            newton_iterations: it,
+            rejected: rejected_now,
+            model,
+            energies: model.energies(),
+        })
+        .map_err(DynError::Observer)?;
+        rejected_now = 0;
+        if let Some(acc) = acc_now {
+            prev_acc = Some((acc, h));
+            if no_increase {
+                factor = factor.min(1.0);
+            }
+            dt = h * factor;
+        } else if h == dt {
+            dt = integ.dt0.max(h);
+        }
+        no_increase = false;
+    }
+    if stats.dt_min == f64::INFINITY {
+        stats.dt_min = 0.0;
+    }
+    Ok(stats)
+}
