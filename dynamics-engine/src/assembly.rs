@@ -675,3 +675,151 @@ pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
     model.driver_work += work;
     model.t = ctx.t_f;
 }
+
+#[cfg(test)]
+mod tests {
+    //! The AD Jacobian against central finite differences of the residual (schemes §7 requires the
+    //! consistent tangent; FD with h = 1e-6 is accurate to ~1e-8 relative here).
+    use super::*;
+    use crate::model::*;
+    use nalgebra::{Matrix6, Vector6};
+    use std::sync::Arc;
+
+    fn test_model() -> Model {
+        let mut m = Model::new();
+        let k6 = {
+            let mut k = Matrix6::from_diagonal(&Vector6::new(60.0, 40.0, 35.0, 1.0, 1.5, 1.2));
+            k[(0, 4)] = 0.3;
+            k[(4, 0)] = 0.3;
+            k
+        };
+        let mut mass = Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05));
+        // mass-centre offset η = (0, 0.02, −0.01): M_vw = −m η~
+        let eta = V3::new(0.0, 0.02, -0.01);
+        let s = crate::rotation::skew(&eta);
+        for r in 0..3 {
+            for c in 0..3 {
+                mass[(r, 3 + c)] = -s[(r, c)];
+                mass[(3 + c, r)] = -s[(r, c)];
+            }
+        }
+        let b1 = m
+            .add_beam(BeamSpec {
+                name: "b1".into(),
+                geometry: BeamGeometry::Straight {
+                    start: V3::zeros(),
+                    end: V3::new(1.0, 0.2, 0.1),
+                    e2: V3::y(),
+                },
+                n_elements: 2,
+                order: ElementOrder::Quadratic,
+                law: Arc::new(shared::law::LinearLaw { k6 }),
+                mass,
+            })
+            .unwrap();
+        let b2 = m
+            .add_beam(BeamSpec {
+                name: "b2".into(),
+                geometry: BeamGeometry::Straight {
+                    start: V3::new(1.0, 0.2, 0.1),
+                    end: V3::new(1.3, 1.0, 0.0),
+                    e2: V3::z(),
+                },
+                n_elements: 1,
+                order: ElementOrder::Cubic,
+                law: Arc::new(shared::law::LinearLaw { k6 }),
+                mass: Matrix6::identity(),
+            })
+            .unwrap();
+        m.add_joint(JointSpec {
+            name: "A".into(),
+            kind: JointKind::DrivenRevolute {
+                axis: V3::new(0.1, 0.2, 1.0),
+                phi: Arc::new(|t| 3.0 * t),
+            },
+            a: None,
+            b: b1.start,
+        })
+        .unwrap();
+        m.add_joint(JointSpec {
+            name: "B".into(),
+            kind: JointKind::Revolute {
+                axis: V3::new(0.3, 0.0, 1.0),
+            },
+            a: Some(b1.end),
+            b: b2.start,
+        })
+        .unwrap();
+        m.add_joint(JointSpec {
+            name: "C".into(),
+            kind: JointKind::Clamp,
+            a: None,
+            b: b2.end,
+        })
+        .unwrap();
+        m.set_gravity(V3::new(0.0, -9.81, 0.0)).unwrap();
+        m.add_load(LoadSpec {
+            node: b2.nodes[1],
+            force: V3::new(0.1, 0.2, 0.3),
+            moment: V3::new(0.0, 0.1, 0.0),
+            follower_moment: V3::new(0.05, 0.0, 0.02),
+            scale: None,
+        })
+        .unwrap();
+        m.set_rigid_velocity(
+            &[],
+            V3::zeros(),
+            V3::new(0.1, 0.2, 0.0),
+            V3::new(0.5, -1.0, 2.0),
+        )
+        .unwrap();
+        m
+    }
+
+    fn check(mode: Mode) {
+        let m = test_model();
+        let mut sys = System::new(&m, mode).unwrap();
+        let ctx = make_ctx(&m, mode, 0.1, 0.01, 0.7);
+        let mut u = Vec::new();
+        initial_guess(&m, &sys, &ctx, &mut u);
+        // perturb away from the predictor so that every term is active
+        for (i, x) in u.iter_mut().enumerate() {
+            *x += 1e-2 * ((i as f64 * 0.7).sin());
+        }
+        sys.evaluate(&m, &ctx, &u, true);
+        let jac = sys.dense_jacobian();
+        let n = sys.n;
+        let h = 1e-6;
+        let mut maxerr = 0.0f64;
+        let mut maxval = 0.0f64;
+        for c in 0..n {
+            let mut up = u.clone();
+            up[c] += h;
+            sys.evaluate(&m, &ctx, &up, false);
+            let rp = sys.res.clone();
+            let mut um = u.clone();
+            um[c] -= h;
+            sys.evaluate(&m, &ctx, &um, false);
+            for r in 0..n {
+                let fd = (rp[r] - sys.res[r]) / (2.0 * h);
+                maxerr = maxerr.max((fd - jac[r][c]).abs());
+                maxval = maxval.max(fd.abs());
+            }
+        }
+        println!("{mode:?}: max |J_AD - J_FD| = {maxerr:e}, max |J| = {maxval:e}");
+        assert!(maxerr < 1e-6 * maxval, "{mode:?}: {maxerr:e} vs {maxval:e}");
+    }
+
+    #[test]
+    fn tangent_matches_finite_differences_static() {
+        check(Mode::Static);
+    }
+    #[test]
+    fn tangent_matches_finite_differences_eps() {
+        check(Mode::Eps);
+    }
+    #[test]
+    fn tangent_matches_finite_differences_eds() {
+        check(Mode::Eds);
+    }
+}

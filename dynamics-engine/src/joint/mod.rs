@@ -319,6 +319,8 @@ impl Joint {
         };
         let n = self.n_rows();
         let zero6 = [T::c(0.0); 6];
+        let mut dummy = [T::c(0.0); 12];
+        let ga: &mut [T] = if na.is_some() { ga } else { &mut dummy };
         let ua0: &[T] = if na.is_some() { &ua[0..6] } else { &zero6 };
         match mode {
             Mode::Static | Mode::Eps => {
