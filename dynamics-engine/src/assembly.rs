@@ -13,7 +13,7 @@
 //! computed once and reused for every Newton iteration and step.
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::factor::PartialPivLuParams;
-use faer::sparse::linalg::lu::{factorize_symbolic_lu, NumericLu, SymbolicLu};
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
 use faer::Spec;
 use faer::{Conj, MatMut, Par};
@@ -85,6 +85,9 @@ pub(crate) struct System {
     /// Node transfer matrices A_k (nd x nd, row-major).
     a_node: Vec<Vec<f64>>,
     pub et: Vec<f64>,
+    /// A factorization is available, computed at step size `factored_dt`.
+    pub factored: bool,
+    pub factored_dt: f64,
 }
 
 fn node_dof_list(node: usize, nd: usize) -> impl Iterator<Item = usize> {
@@ -198,6 +201,8 @@ impl System {
             gtot: vec![0.0; n_node],
             a_node: vec![vec![0.0; nd * nd]; model.nodes.len()],
             et: vec![0.0; n_et],
+            factored: false,
+            factored_dt: 0.0,
         })
     }
 
@@ -475,12 +480,11 @@ impl System {
         }
     }
 
-    /// Factorizes the current Jacobian values and solves `J x = rhs` in place.
-    pub(crate) fn factor_solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
+    /// Numeric LU of the current Jacobian values (symbolic analysis reused).
+    pub(crate) fn factor(&mut self) -> Result<(), String> {
         let a = SparseColMatRef::new(self.symbolic.as_ref(), &self.vals);
         let mut stack = MemStack::new(&mut self.mem);
-        let lu = self
-            .lu_sym
+        self.lu_sym
             .factorize_numeric_lu(
                 &mut self.lu_num,
                 a,
@@ -489,10 +493,17 @@ impl System {
                 Spec::<PartialPivLuParams, f64>::default(),
             )
             .map_err(|e| format!("singular iteration matrix ({e:?})"))?;
+        self.factored = true;
+        Ok(())
+    }
+
+    /// Solves `J x = rhs` in place with the last factorization.
+    pub(crate) fn solve(&mut self, rhs: &mut [f64]) {
+        let lu = LuRef::new_unchecked(&self.lu_sym, &self.lu_num);
+        let mut stack = MemStack::new(&mut self.mem);
         let n = rhs.len();
         let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
         lu.solve_in_place_with_conj(Conj::No, mat, Par::Seq, &mut stack);
-        Ok(())
     }
 
     /// Dense copy of the Jacobian (tests only).

@@ -154,7 +154,7 @@ fn eps_conserves_energy_and_momenta_over_1e4_steps() {
     let mut max_dp = 0.0f64;
     let mut max_dh = 0.0f64;
     let mut integ = Integrator::eps(50.0, 0.005);
-    integ.newton_tol = 1e-11;
+    integ.newton_tol = 1e-12;
     let st = simulate(&mut m, &integ, &mut |v| {
         max_de = max_de.max((v.energies.total() - e0).abs() / e0);
         max_dp = max_dp.max((v.model.linear_momentum() - p0).norm() / p0.norm());
