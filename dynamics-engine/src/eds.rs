@@ -30,3 +30,107 @@ pub(crate) fn end_state(node: &Node, u: &[f64], dt: f64) -> (V3, M3, V6) {
     let cjf = c_of(&qj, &qf, &dx2, &r2);
     (node.x + dx1 + dx2, qf, (cjf - cij * 2.0) / dt)
 }
+
+#[cfg(test)]
+mod tests {
+    //! EDS high-frequency dissipation on the linearized free beam: excite exactly one eigenmode
+    //! (K φ = ω² M φ from the static tangent at the reference state) and compare with the TDG-P1
+    //! spectral radius of schemes §9 (ρ(EDS) = 0.2043978 at ωΔt = 10, 0.9999986 at ωΔt = 0.1).
+    use crate::assembly::{make_ctx, Mode, System};
+    use crate::model::*;
+    use crate::step_control::{simulate, Integrator, Scheme};
+    use nalgebra::{DMatrix, Matrix6, Vector6};
+    use std::sync::Arc;
+
+    fn beam() -> Model {
+        let mut m = Model::new();
+        m.add_beam(BeamSpec {
+            name: "b".into(),
+            geometry: BeamGeometry::Straight {
+                start: V3::zeros(),
+                end: V3::x(),
+                e2: V3::y(),
+            },
+            n_elements: 2,
+            order: ElementOrder::Quadratic,
+            law: Arc::new(shared::law::LinearLaw {
+                k6: Matrix6::from_diagonal(&Vector6::new(60.0, 40.0, 40.0, 1.0, 1.5, 1.0)),
+            }),
+            mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05)),
+        })
+        .unwrap();
+        m
+    }
+
+    /// Returns (ω, φ) of the mode with index `which` (sorted by frequency), mass-normalized.
+    fn mode(m: &Model, which: usize) -> (f64, Vec<f64>) {
+        let mut sys = System::new(m, Mode::Static).unwrap();
+        let ctx = make_ctx(m, Mode::Static, 0.0, 1.0, 0.0);
+        let u = vec![0.0; sys.n];
+        sys.evaluate(m, &ctx, &u, true);
+        let j = sys.dense_jacobian();
+        let n = sys.n;
+        let k = DMatrix::from_fn(n, n, |r, c| 0.5 * (j[r][c] + j[c][r]));
+        let md: Vec<f64> = (0..n)
+            .map(|i| m.nodes[i / 6].mass[(i % 6, i % 6)])
+            .collect();
+        let a = DMatrix::from_fn(n, n, |r, c| k[(r, c)] / (md[r] * md[c]).sqrt());
+        let eig = a.symmetric_eigen();
+        let mut idx: Vec<usize> = (0..n).collect();
+        idx.sort_by(|&x, &y| eig.eigenvalues[x].partial_cmp(&eig.eigenvalues[y]).unwrap());
+        let i = idx[which];
+        let phi: Vec<f64> = (0..n)
+            .map(|r| eig.eigenvectors[(r, i)] / md[r].sqrt())
+            .collect();
+        (eig.eigenvalues[i].max(0.0).sqrt(), phi)
+    }
+
+    fn energy_history(scheme: Scheme, which: usize, w_dt: f64, steps: usize) -> (f64, Vec<f64>) {
+        let mut m = beam();
+        let (w, phi) = mode(&m, which);
+        let amp = 1e-7;
+        for k in 0..m.n_nodes() {
+            let v = V3::new(phi[6 * k], phi[6 * k + 1], phi[6 * k + 2]) * (amp * w);
+            let om = V3::new(phi[6 * k + 3], phi[6 * k + 4], phi[6 * k + 5]) * (amp * w);
+            m.set_velocity(NodeId(k), v, om).unwrap();
+        }
+        let dt = w_dt / w;
+        let mut e = Vec::new();
+        let mut integ = Integrator::new(scheme, dt * steps as f64, dt);
+        integ.newton_tol = 1e-14;
+        simulate(&mut m, &integ, &mut |v| {
+            e.push(v.energies.total());
+            Ok(())
+        })
+        .unwrap();
+        (w, e)
+    }
+
+    #[test]
+    fn eds_removes_highest_mode_in_a_few_steps_eps_keeps_it() {
+        let n = 30; // 5 nodes x 6 dofs: the highest mode is index 29
+        let (w, e) = energy_history(Scheme::Eds, n - 1, 10.0, 4);
+        let rho: f64 = 0.2043978;
+        let ratios: Vec<f64> = e.iter().map(|x| x / e[0]).collect();
+        println!("highest mode ω = {w:.1} rad/s, EDS energy ratios at ωΔt = 10: {ratios:?}, ρ^(2n) = {:.3e}", rho.powi(8));
+        // after n steps the energy is ρ^(2n) of the initial (linear TDG-P1 theory; the mode is an
+        // eigenvector of the discrete system, so the amplitude ratio per step is exactly ρ): within 1 %
+        for (s, r) in ratios.iter().enumerate().skip(1) {
+            assert!(
+                (r / rho.powi(2 * s as i32) - 1.0).abs() < 0.01,
+                "step {s}: {r:e}"
+            );
+        }
+        assert!(ratios[4] < 1e-5);
+        let (_, ep) = energy_history(Scheme::Eps, n - 1, 10.0, 4);
+        let drift = (ep[4] / ep[0] - 1.0).abs();
+        println!("EPS energy ratio after 4 steps: 1 {drift:+.1e}");
+        assert!(drift < 1e-8);
+        // the lowest elastic mode (index 6, after 6 rigid-body modes) at ωΔt = 0.1 keeps its energy:
+        // ρ^(2·10) = 0.99997 (linear theory)
+        let (wl, el) = energy_history(Scheme::Eds, 6, 0.1, 10);
+        let r = el[10] / el[0];
+        println!("lowest elastic mode ω = {wl:.2} rad/s, EDS energy ratio after 10 steps {r:.7}");
+        assert!((r - 0.9999986f64.powi(20)).abs() < 2e-6);
+    }
+}

@@ -1,0 +1,99 @@
+//! Step-size control (dynamics-schemes.md §8.2) on the free-flying beam of schemes §9: the global
+//! error must fall as the target falls, the step count must follow the controller's design
+//! (local error ∝ Δt³ ⇒ steps ∝ tol^(−1/3)), and energy stays conserved (EPS) / decaying (EDS) with
+//! variable steps.
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+use dynamics_engine::*;
+use nalgebra::{Matrix6, Vector3, Vector6};
+use shared::law::LinearLaw;
+
+fn free_beam() -> (Model, Vec<NodeId>) {
+    let mut m = Model::new();
+    let b = m
+        .add_beam(BeamSpec {
+            name: "free".into(),
+            geometry: BeamGeometry::Straight {
+                start: Vector3::zeros(),
+                end: Vector3::x(),
+                e2: Vector3::y(),
+            },
+            n_elements: 3,
+            order: ElementOrder::Linear,
+            law: Arc::new(LinearLaw {
+                k6: Matrix6::from_diagonal(&Vector6::new(60.0, 40.0, 40.0, 1.0, 1.5, 1.0)),
+            }),
+            mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05)),
+        })
+        .unwrap();
+    for (k, &n) in b.nodes.iter().enumerate() {
+        let s = b.node_s[k];
+        let w = Vector3::new(0.5, 1.0, 6.0 + 2.0 * (PI * s).sin());
+        let v = Vector3::new(0.5, 1.0, 6.0).cross(&Vector3::new(s, 0.0, 0.0))
+            + Vector3::new(0.0, 0.3, s - 0.5);
+        m.set_velocity(n, v, w).unwrap();
+    }
+    (m, b.nodes)
+}
+
+fn run(integ: &Integrator) -> (Vec<Vector3<f64>>, SimStats, f64, bool) {
+    let (mut m, nodes) = free_beam();
+    let e0 = m.energies().total();
+    let mut max_de = 0.0f64;
+    let mut prev = e0;
+    let mut monotone = true;
+    let st = simulate(&mut m, integ, &mut |v| {
+        let e = v.energies.total();
+        max_de = max_de.max((e - e0).abs() / e0);
+        monotone &= e <= prev * (1.0 + 1e-13);
+        prev = e;
+        Ok(())
+    })
+    .unwrap();
+    (
+        nodes.iter().map(|&n| m.position(n)).collect(),
+        st,
+        max_de,
+        monotone,
+    )
+}
+
+#[test]
+fn step_control_error_and_step_count_follow_the_target() {
+    for scheme in [Scheme::Eps, Scheme::Eds] {
+        let mut fine = Integrator::new(scheme, 0.5, 1.0 / 4096.0);
+        fine.newton_tol = 1e-12;
+        let (xr, _, _, _) = run(&fine);
+        let mut rows = Vec::new();
+        for tol in [1e-3, 1e-4, 1e-5] {
+            let mut integ = Integrator::new(scheme, 0.5, 1e-3).with_tolerance(tol);
+            integ.newton_tol = 1e-12;
+            let (x, st, de, mono) = run(&integ);
+            let err = x
+                .iter()
+                .zip(&xr)
+                .map(|(a, b)| (a - b).norm())
+                .fold(0.0, f64::max);
+            println!(
+                "{scheme:?} tol {tol:e}: {} steps, {} rejected, dt [{:.2e}, {:.2e}], max nodal error {err:.2e}, max |E-E0|/E0 {de:.1e}",
+                st.steps, st.rejected, st.dt_min, st.dt_max
+            );
+            match scheme {
+                Scheme::Eps => assert!(de < 1e-9),
+                Scheme::Eds => assert!(mono),
+            }
+            rows.push((st.steps as f64, err));
+        }
+        for w in rows.windows(2) {
+            let (s0, e0) = w[0];
+            let (s1, e1) = w[1];
+            // 10x smaller target: steps x 10^(1/3) = 2.15 by design; error x 10^(-2/3) = 0.22 for a
+            // second-order scheme with steps ∝ tol^(-1/3)
+            let sr = s1 / s0;
+            println!("   steps ratio {sr:.2}, error ratio {:.3}", e1 / e0);
+            assert!((1.6..3.0).contains(&sr), "steps ratio {sr}");
+            assert!(e1 / e0 < 0.5, "error ratio {}", e1 / e0);
+        }
+    }
+}
