@@ -13,7 +13,9 @@
 //! computed once and reused for every Newton iteration and step.
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::factor::PartialPivLuParams;
-use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
+use faer::sparse::linalg::lu::{
+    factorize_symbolic_lu, LuRef, LuSymbolicParams, NumericLu, SymbolicLu,
+};
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
 use faer::Spec;
 use faer::{Conj, MatMut, Par};
@@ -162,7 +164,18 @@ impl System {
         let pos_elem: Vec<Vec<usize>> = blocks_elem.iter().map(pos_of).collect();
         let pos_node: Vec<Vec<usize>> = blocks_node.iter().map(pos_of).collect();
         let pos_joint: Vec<Vec<usize>> = blocks_joint.iter().map(pos_of).collect();
-        let lu_sym = factorize_symbolic_lu(symbolic.as_ref(), Default::default())
+        // COLAMD's default treats rows/columns with more than 0.5·sqrt(n) entries as dense and orders
+        // them last; every row of a beam model has 36–72 entries, so that default destroys the banded
+        // structure (measured: triangular solves dominated the run). Never classify as dense.
+        let params = LuSymbolicParams {
+            colamd_params: faer::sparse::linalg::colamd::Control {
+                dense_row: 1e6,
+                dense_col: 1e6,
+                aggressive: true,
+            },
+            ..Default::default()
+        };
+        let lu_sym = factorize_symbolic_lu(symbolic.as_ref(), params)
             .map_err(|e| DynError::input("model", format!("symbolic LU: {e:?}")))?;
         let req = lu_sym
             .factorize_numeric_lu_scratch::<f64>(

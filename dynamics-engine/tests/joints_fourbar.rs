@@ -135,7 +135,8 @@ fn run(scheme: Scheme, tol: Option<f64>, dt0: f64, t_end: f64) -> (SimStats, f64
 
 #[test]
 fn four_bar_short_run_mechanism_facts() {
-    // 0.1 s (past the first flat configuration at t = 0.0785 s, dynamics.md §1.3), EDS, step control 1e-6.
+    // First 10 ms from rest (the violent start), EDS, step control 1e-6; the full 0.5 s run is the
+    // ignored test below.
     let (st, zc, pmin, pmax, crank) = run(Scheme::Eds, Some(1e-6), 1e-5, T_SHORT);
     assert!(crank < 1e-9, "crank follows φ = 20 t");
     assert!(st.max_violation.0 < 1e-10 * 0.12 && st.max_violation.1 < 1e-10);
