@@ -57,6 +57,8 @@ pub(crate) struct Joint {
     pub lambda: Vec<f64>,
     /// Relative rotation about e3, unwrapped (revolute-type joints).
     pub phi: Option<f64>,
+    /// Energy element of a flexible joint.
+    pub flex_element: Option<usize>,
 }
 
 /// State (position, triad) of one side at the start of an increment.
@@ -102,7 +104,7 @@ pub(crate) fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, D
         .fold(0.0f64, f64::max)
         .max(1.0);
     let sep = na.as_ref().map(|n| (n.x - nb.x).norm()).unwrap_or(0.0);
-    let needs_coincide = !matches!(spec.kind, JointKind::Rigid);
+    let needs_coincide = !matches!(spec.kind, JointKind::Rigid | JointKind::Flexible { .. });
     if needs_coincide && sep > 1e-9 * scale {
         return Err(DynError::input(
             item,
@@ -139,7 +141,39 @@ pub(crate) fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, D
             }
             (driven::rows(), Some(phi.clone()), Some(0.0))
         }
-        JointKind::Flexible { k6 } => return flexible_joint::unsupported(&item, k6),
+        JointKind::Flexible { k6 } => {
+            let a = match spec.a {
+                Some(a) => a.0,
+                None => {
+                    let g = flexible_joint::hidden_ground_node(model, &spec.name, nb.x, nb.q);
+                    add_joint(
+                        model,
+                        JointSpec {
+                            name: format!("{}#ground", spec.name),
+                            kind: JointKind::Clamp,
+                            a: None,
+                            b: crate::model::NodeId(g),
+                        },
+                    )?;
+                    g
+                }
+            };
+            let el = flexible_joint::add(model, &spec.name, a, spec.b.0, k6)?;
+            model.joints.push(Joint {
+                name: spec.name,
+                a: Some(a),
+                b: spec.b.0,
+                rows: Vec::new(),
+                ea,
+                eb,
+                d,
+                drive: None,
+                lambda: Vec::new(),
+                phi: None,
+                flex_element: Some(el),
+            });
+            return Ok(JointId(model.joints.len() - 1));
+        }
     };
     let n = rows.len();
     model.joints.push(Joint {
@@ -153,6 +187,7 @@ pub(crate) fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, D
         drive,
         lambda: vec![0.0; n],
         phi,
+        flex_element: None,
     });
     Ok(JointId(model.joints.len() - 1))
 }
@@ -432,6 +467,12 @@ impl Model {
             .get(j.0)
             .map(|j| j.lambda.as_slice())
             .unwrap_or(&[])
+    }
+    /// Joint load of a flexible joint: `C s` in a's reference body frame, ordered
+    /// `[F1, F2, F3, M1, M2, M3]` (force and moment on b), last converged state; None otherwise.
+    pub fn flexible_joint_force(&self, j: JointId) -> Option<crate::model::V6> {
+        let e = self.joints.get(j.0)?.flex_element?;
+        Some(self.elements[e].gauss[0].force)
     }
     /// Name of a joint.
     pub fn joint_name(&self, j: JointId) -> &str {
