@@ -496,13 +496,13 @@ impl System {
     /// Numeric LU of the current Jacobian values (symbolic analysis reused).
     pub(crate) fn factor(&mut self) -> Result<(), String> {
         let a = SparseColMatRef::new(self.symbolic.as_ref(), &self.vals);
-        let mut stack = MemStack::new(&mut self.mem);
+        let stack = MemStack::new(&mut self.mem);
         self.lu_sym
             .factorize_numeric_lu(
                 &mut self.lu_num,
                 a,
                 Par::Seq,
-                &mut stack,
+                stack,
                 Spec::<PartialPivLuParams, f64>::default(),
             )
             .map_err(|e| format!("singular iteration matrix ({e:?})"))?;
@@ -513,10 +513,10 @@ impl System {
     /// Solves `J x = rhs` in place with the last factorization.
     pub(crate) fn solve(&mut self, rhs: &mut [f64]) {
         let lu = LuRef::new_unchecked(&self.lu_sym, &self.lu_num);
-        let mut stack = MemStack::new(&mut self.mem);
+        let stack = MemStack::new(&mut self.mem);
         let n = rhs.len();
         let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
-        lu.solve_in_place_with_conj(Conj::No, mat, Par::Seq, &mut stack);
+        lu.solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack);
     }
 
     /// Dense copy of the Jacobian (tests only).

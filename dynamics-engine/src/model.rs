@@ -171,6 +171,8 @@ pub struct BeamHandle {
 }
 
 /// Joint types (dynamics-schemes.md §4; seed eqs. (13)–(17)).
+// The 6x6 of `Flexible` makes the enum large; it is built once per joint, so boxing buys nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone)]
 pub enum JointKind {
     /// `b` fixed rigidly to the ground (a must be None) or to node `a` (coincident points): 3 position
