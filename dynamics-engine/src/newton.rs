@@ -1,9 +1,9 @@
 //! Newton iteration with the exact (AD) tangent and the reused sparse LU (assembly.rs).
 //!
-//! The iteration matrix is kept (chord/modified Newton) across iterations and steps while the
+//! Dynamics: the iteration matrix is kept (chord/modified Newton) across iterations and steps while the
 //! contraction ratio of the corrections stays below 0.25 and the step size is within 25 % of the one it
 //! was built for; otherwise it is rebuilt (schemes §7: the prototype refreshed at ratio 0.1). A stale
-//! matrix that fails is rebuilt once before the step is declared failed.
+//! matrix that fails is rebuilt once before the step is declared failed. Statics: full Newton.
 //!
 //! Convergence: the estimated error of the iterate, `inc·ρ/(1 − ρ)` with `inc` the largest nodal
 //! correction (translations divided by the model length scale, Cayley increments as they are) and ρ
@@ -18,6 +18,9 @@ pub(crate) struct NewtonOpts {
     pub tol: f64,
     pub max_iter: usize,
     pub len_ref: f64,
+    /// Keep the iteration matrix while it contracts well (dynamics); false = full Newton (statics, where
+    /// load steps change the tangent a lot and quadratic convergence matters more).
+    pub chord: bool,
 }
 
 /// Solves `R(u) = 0` starting from `u`. Returns the number of iterations, or a reason on failure.
@@ -31,7 +34,7 @@ pub(crate) fn solve(
     rhs: &mut Vec<f64>,
 ) -> Result<usize, String> {
     let u0: Vec<f64> = u.to_vec();
-    let stale_ok = sys.factored && (ctx.dt / sys.factored_dt - 1.0).abs() <= 0.25;
+    let stale_ok = opts.chord && sys.factored && (ctx.dt / sys.factored_dt - 1.0).abs() <= 0.25;
     match iterate(sys, model, ctx, u, opts, rhs, !stale_ok) {
         Ok(it) => Ok(it),
         Err(_) if stale_ok => {
@@ -98,7 +101,7 @@ fn iterate(
         if ratio > 1.0 && !refresh && it > 1 {
             return Err("diverging with a stale iteration matrix".into());
         }
-        refresh = ratio > 0.25;
+        refresh = !opts.chord || ratio > 0.25;
         prev_inc = inc;
     }
     Err(format!("no convergence in {} iterations", opts.max_iter))

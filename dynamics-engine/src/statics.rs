@@ -43,6 +43,7 @@ pub fn solve_static(model: &mut Model, opts: &StaticOptions) -> Result<StaticRep
         tol: opts.newton_tol,
         max_iter: opts.max_newton,
         len_ref: length_scale(model),
+        chord: false,
     };
     let mut u = Vec::new();
     let mut rhs = Vec::new();

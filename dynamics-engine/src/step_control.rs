@@ -164,6 +164,7 @@ pub fn simulate(
         tol: integ.newton_tol,
         max_iter: integ.max_newton,
         len_ref: len,
+        chord: true,
     };
     let mut stats = SimStats {
         dt_min: f64::INFINITY,
