@@ -668,6 +668,15 @@ pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
     }
     for (k, (x, q, nu)) in ends.into_iter().enumerate() {
         let n = &mut model.nodes[k];
+        if ctx.mode != Mode::Static {
+            let v0 = n.q * n.nu.fixed_rows::<3>(0);
+            let w0 = n.q * n.nu.fixed_rows::<3>(3);
+            let v1 = q * nu.fixed_rows::<3>(0);
+            let w1 = q * nu.fixed_rows::<3>(3);
+            let a = (v1 - v0) / ctx.dt;
+            let al = (w1 - w0) / ctx.dt;
+            n.acc = crate::model::V6::new(a.x, a.y, a.z, al.x, al.y, al.z);
+        }
         n.x = x;
         n.q = crate::rotation::orthonormalize(&q);
         n.nu = nu;

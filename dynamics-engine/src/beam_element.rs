@@ -184,6 +184,7 @@ pub(crate) fn add_beam(model: &mut Model, spec: BeamSpec) -> Result<BeamHandle, 
             x,
             q,
             nu: V6::zeros(),
+            acc: V6::zeros(),
             mass: M6::zeros(),
         });
         node_ids.push(NodeId(first + k));

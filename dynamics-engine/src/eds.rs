@@ -5,10 +5,15 @@ use crate::autodiff::{G3, G33};
 use crate::model::{Node, M3, V3, V6};
 use crate::rotation::cay;
 
-/// Predictor (schemes §6.5): `c^ij = 0`, `[Δx^jf, r^jf] = Δt [Q_i v*_i, Q_i w*_i]`.
+/// Predictor from the TDG relations with a linear-in-time velocity `ν_i + τ a`:
+/// `c^ij = Δt(ν_j − ν_f)/6 ≈ −Δt² a/6`, `c^jf = Δt(ν_j + 2ν_f)/3 ≈ Δt ν_i + ⅔ Δt² a` (spatial form;
+/// with a = 0 this is the schemes §6.5 predictor). Only the Newton start depends on it.
 pub(crate) fn predict(node: &Node, dt: f64, u: &mut [f64]) {
-    u[0..6].iter_mut().for_each(|x| *x = 0.0);
-    crate::eps::predict(node, dt, &mut u[6..12]);
+    let a = node.acc.fixed_rows::<3>(0) * (-dt * dt / 6.0);
+    let al = node.acc.fixed_rows::<3>(3) * (-dt * dt / 6.0);
+    u[0..3].copy_from_slice(a.as_slice());
+    u[3..6].copy_from_slice(al.as_slice());
+    crate::eps::predict_with(node, dt, 2.0 / 3.0, &mut u[6..12]);
 }
 
 fn c_of(q0: &M3, q1: &M3, dx: &V3, r: &V3) -> V6 {

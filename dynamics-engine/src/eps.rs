@@ -6,12 +6,20 @@ use crate::inertia::is_simple_mass;
 use crate::model::{Node, M3, V3, V6};
 use crate::rotation::cay;
 
-/// Predictor `[Δx, r] = Δt [Q_i v*, Q_i w*]` (constant velocity).
-pub(crate) fn predict(node: &Node, dt: f64, u: &mut [f64]) {
+/// Predictor `[Δx, r] = Δt [v, w] + c Δt² [a, α]` with the spatial velocities and the mean
+/// accelerations of the previous step (c = ½ for the EPS); only the Newton start depends on it.
+pub(crate) fn predict_with(node: &Node, dt: f64, c: f64, u: &mut [f64]) {
     let v = node.q * node.nu.fixed_rows::<3>(0);
     let w = node.q * node.nu.fixed_rows::<3>(3);
-    u[0..3].copy_from_slice((v * dt).as_slice());
-    u[3..6].copy_from_slice((w * dt).as_slice());
+    let a = node.acc.fixed_rows::<3>(0);
+    let al = node.acc.fixed_rows::<3>(3);
+    u[0..3].copy_from_slice((v * dt + a * (c * dt * dt)).as_slice());
+    u[3..6].copy_from_slice((w * dt + al * (c * dt * dt)).as_slice());
+}
+
+/// EPS predictor (see [`predict_with`]).
+pub(crate) fn predict(node: &Node, dt: f64, u: &mut [f64]) {
+    predict_with(node, dt, 0.5, u);
 }
 
 /// End state `(x_f, Q_f, nu_f)` of a node from its converged increment (schemes §5.1/§5.2).

@@ -282,6 +282,8 @@ pub(crate) struct Node {
     pub q: M3,
     /// Material velocities `[v*; w*]`.
     pub nu: V6,
+    /// Mean spatial acceleration `[a; α]` of the last step (predictor only).
+    pub acc: V6,
     pub mass: M6,
 }
 
@@ -344,6 +346,7 @@ impl Model {
             x: spec.position,
             q: spec.triad,
             nu: V6::zeros(),
+            acc: V6::zeros(),
             mass: spec.mass,
         });
         Ok(NodeId(self.nodes.len() - 1))

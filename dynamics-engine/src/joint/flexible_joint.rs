@@ -75,6 +75,7 @@ pub(crate) fn hidden_ground_node(model: &mut Model, name: &str, x: V3, q: M3) ->
         x,
         q,
         nu: V6::zeros(),
+        acc: V6::zeros(),
         mass: M6::zeros(),
     });
     model.nodes.len() - 1
