@@ -217,7 +217,8 @@ fn eps_m_with_mass_offset_conserves_energy_and_eds_decays() {
         let mut max_de = 0.0f64;
         let mut monotone = true;
         let mut integ = Integrator::new(scheme, 0.5, 0.01);
-        integ.newton_tol = 1e-12;
+        // energy is exact to the Newton tolerance; the velocity error is 2δ/Δt for an increment error δ
+        integ.newton_tol = 1e-14;
         simulate(&mut m, &integ, &mut |v| {
             let e = v.energies.total();
             max_de = max_de.max((e - e0).abs() / e0);
