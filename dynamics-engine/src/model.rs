@@ -16,6 +16,20 @@
 //! - Joint relative rotation φ: rotation of node `b` relative to side `a` (or ground) about the joint
 //!   axis, right-handed, zero in the reference configuration.
 //!
+//! What the observer can read after every accepted step (`StepView::model`): `position`, `triad`,
+//! `velocity`, `angular_velocity` of any node; `beam_sections` (Gauss points) and `section_at`
+//! (strains/forces interpolated from the element's Gauss points, e.g. `s = 0` for a root force);
+//! `joint_rotation` (unwrapped φ of revolute-type joints), `joint_multipliers` (physical multipliers
+//! in row order: 3 position rows = force in N, then orientation/drive rows in N·m), and
+//! `flexible_joint_force`; `energies()` (kinetic, strain, gravity, driver work), `linear_momentum`,
+//! `angular_momentum`, `constraint_violation`. `StepView` also carries t, Δt, Newton iterations and
+//! the rejected attempts before the step.
+//!
+//! Solver settings that matter: `Integrator::newton_tol` bounds the estimated error of the Newton
+//! iterate on the increments (translations relative to the model size, rotations in rad); energy and
+//! momentum statements hold to that level (velocity errors scale as 2·tol/Δt). The first step under
+//! step control is accepted with `dt0` (no error history yet), so choose `dt0` small.
+//!
 //! Typical use:
 //! ```ignore
 //! let mut m = Model::new();
