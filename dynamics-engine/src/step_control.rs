@@ -34,7 +34,10 @@ pub struct Integrator {
     pub dt0: f64,
     /// Step-control target; None = fixed steps of `dt0`.
     pub tolerance: Option<f64>,
-    /// Newton tolerance on the largest correction (translations relative to the model size).
+    /// Newton tolerance on the estimated error of the iterate (translations relative to the model
+    /// size, rotations in rad). Too small a value (below round-off of the increments) makes Newton
+    /// fail; a failed step is retried at Δt/2, also with fixed steps, and counted in
+    /// `SimStats::newton_failures`.
     pub newton_tol: f64,
     pub max_newton: usize,
     /// Smallest step before the run stops with `StepCollapse`.
