@@ -103,11 +103,12 @@ mod tests {
         let mut e = Vec::new();
         let mut integ = Integrator::new(scheme, dt * steps as f64, dt);
         integ.newton_tol = 1e-14;
-        simulate(&mut m, &integ, &mut |v| {
+        let st = simulate(&mut m, &integ, &mut |v| {
             e.push(v.energies.total());
             Ok(())
         })
         .unwrap();
+        assert_eq!(st.newton_failures, 0);
         (w, e)
     }
 

@@ -52,7 +52,9 @@ fn run_to(
     let e0 = m.energies().total();
     let mut integ = Integrator::new(scheme, t_end, dt);
     integ.newton_tol = 1e-12;
-    simulate(&mut m, &integ, &mut |_| Ok(())).unwrap();
+    let st = simulate(&mut m, &integ, &mut |_| Ok(())).unwrap();
+    // a Newton failure would silently halve the step and change the compared numbers
+    assert_eq!(st.newton_failures, 0);
     let xs = nodes.iter().map(|&n| m.position(n)).collect();
     let qs = nodes.iter().map(|&n| m.triad(n)).collect();
     (xs, qs, e0, m.energies().total())

@@ -50,11 +50,12 @@ fn eds_is_tdg_p1_on_the_linear_oscillator() {
         let mut e = Vec::new();
         let mut integ = Integrator::eds(80.0 * wdt, wdt);
         integ.newton_tol = 1e-12;
-        simulate(&mut m, &integ, &mut |v| {
+        let st = simulate(&mut m, &integ, &mut |v| {
             e.push(v.energies.total());
             Ok(())
         })
         .unwrap();
+        assert_eq!(st.newton_failures, 0);
         // average over the last 20 steps (the amplification matrix is not normal); stop before
         // round-off for the strongly damped cases
         let n_end = if wdt >= 5.0 { 12 } else { e.len() - 1 };

@@ -60,7 +60,7 @@ fn run(scheme: Scheme, dt: f64, qr: &Matrix3<f64>, wr: &Vector3<f64>) -> Run {
     let mut monotone = true;
     let mut integ = Integrator::new(scheme, 2.0, dt);
     integ.newton_tol = 1e-15;
-    simulate(&mut m, &integ, &mut |v: &StepView| {
+    let st = simulate(&mut m, &integ, &mut |v: &StepView| {
         let e = v.energies.total();
         max_de = max_de.max((e - e0).abs() / e0);
         max_dh = max_dh.max((v.model.angular_momentum() - h0).norm());
@@ -71,6 +71,7 @@ fn run(scheme: Scheme, dt: f64, qr: &Matrix3<f64>, wr: &Vector3<f64>) -> Run {
         Ok(())
     })
     .unwrap();
+    assert_eq!(st.newton_failures, 0, "no silent step halving");
     let q = m.triad(n);
     let rot_err = nalgebra::Rotation3::from_matrix_unchecked(qr.transpose() * q).angle();
     let w = q.transpose() * m.angular_velocity(n);
