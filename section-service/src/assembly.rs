@@ -259,13 +259,14 @@ pub fn spmm_add(a: &SparseColMat<usize, f64>, x: &Mat<f64>, y: &mut Mat<f64>) {
     let ri = a.symbolic().row_idx();
     let v = a.val();
     for k in 0..x.ncols() {
-        for j in 0..a.ncols() {
-            let xj = x[(j, k)];
+        let xs = x.col_as_slice(k);
+        let ys = y.col_as_slice_mut(k);
+        for (j, &xj) in xs.iter().enumerate().take(a.ncols()) {
             if xj == 0.0 {
                 continue;
             }
             for p in cp[j]..cp[j + 1] {
-                y[(ri[p], k)] += v[p] * xj;
+                ys[ri[p]] += v[p] * xj;
             }
         }
     }
@@ -277,27 +278,14 @@ pub fn spmm_t_add(a: &SparseColMat<usize, f64>, x: &Mat<f64>, y: &mut Mat<f64>) 
     let ri = a.symbolic().row_idx();
     let v = a.val();
     for k in 0..x.ncols() {
-        for j in 0..a.ncols() {
+        let xs = x.col_as_slice(k);
+        let ys = y.col_as_slice_mut(k);
+        for (j, yj) in ys.iter_mut().enumerate().take(a.ncols()) {
             let mut s = 0.0;
             for p in cp[j]..cp[j + 1] {
-                s += v[p] * x[(ri[p], k)];
+                s += v[p] * xs[ri[p]];
             }
-            y[(j, k)] += s;
+            *yj += s;
         }
     }
-}
-
-/// `Aᵀ B` of two dense column blocks (n×p, n×q) as a small p×q nalgebra matrix.
-pub fn tr_mul(a: &Mat<f64>, b: &Mat<f64>) -> nalgebra::DMatrix<f64> {
-    let mut out = nalgebra::DMatrix::zeros(a.ncols(), b.ncols());
-    for i in 0..a.ncols() {
-        for j in 0..b.ncols() {
-            let mut s = 0.0;
-            for r in 0..a.nrows() {
-                s += a[(r, i)] * b[(r, j)];
-            }
-            out[(i, j)] = s;
-        }
-    }
-    out
 }

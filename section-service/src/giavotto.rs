@@ -52,11 +52,25 @@ pub struct SaddleSystem {
 }
 
 fn dot_cols(a: &Mat<f64>, i: usize, b: &Mat<f64>, j: usize) -> f64 {
-    let mut s = 0.0;
-    for r in 0..a.nrows() {
-        s += a[(r, i)] * b[(r, j)];
+    a.col_as_slice(i)
+        .iter()
+        .zip(b.col_as_slice(j))
+        .map(|(x, y)| x * y)
+        .sum()
+}
+
+/// `y[:, col] −= Σ_q a[:, q] c[q]` over the first 4 columns of `a`.
+fn sub_comb4(y: &mut Mat<f64>, col: usize, a: &Mat<f64>, c: &nalgebra::Vector4<f64>) {
+    for q in 0..4 {
+        let cq = c[q];
+        if cq == 0.0 {
+            continue;
+        }
+        let aq = a.col_as_slice(q);
+        for (yi, ai) in y.col_as_slice_mut(col).iter_mut().zip(aq) {
+            *yi -= ai * cq;
+        }
     }
-    s
 }
 
 /// Pins that remove the null modes of `E`: all components of node `a0` (node 0) and the in-plane
@@ -172,20 +186,22 @@ impl SaddleSystem {
         let nf = self.n - 4;
         let mut rhs = Mat::<f64>::zeros(nf, f.ncols());
         for k in 0..f.ncols() {
-            for i in 0..self.n {
-                let fi = self.free_index[i];
+            let src = f.col_as_slice(k);
+            let dst = rhs.col_as_slice_mut(k);
+            for (&fi, &v) in self.free_index.iter().zip(src) {
                 if fi != usize::MAX {
-                    rhs[(fi, k)] = f[(i, k)];
+                    dst[fi] = v;
                 }
             }
         }
         self.llt.solve_in_place(&mut rhs);
         let mut out = Mat::<f64>::zeros(self.n, f.ncols());
         for k in 0..f.ncols() {
-            for i in 0..self.n {
-                let fi = self.free_index[i];
+            let src = rhs.col_as_slice(k);
+            let dst = out.col_as_slice_mut(k);
+            for (&fi, d) in self.free_index.iter().zip(dst.iter_mut()) {
                 if fi != usize::MAX {
-                    out[(i, k)] = rhs[(fi, k)];
+                    *d = src[fi];
                 }
             }
         }
@@ -229,31 +245,18 @@ impl SaddleSystem {
     /// first-order right-hand side is not): `μ = (rᵀD4)⁻¹ rᵀ b` absorbs its null-mode part, the rest is
     /// solved in the pinned gauge and the null-mode part of `v` is then fixed by `D4ᵀ v = 0`.
     pub fn solve_classical(&self, b: &Mat<f64>) -> Mat<f64> {
-        let n = self.n;
         let k = b.ncols();
         let mut bb = b.clone();
         for col in 0..k {
             let rb = nalgebra::Vector4::from_fn(|q, _| dot_cols(&self.modes, q, b, col));
             let mu = self.rt_d4_inv * rb;
-            for i in 0..n {
-                let mut s = 0.0;
-                for q in 0..4 {
-                    s += self.constraints[(i, q)] * mu[q];
-                }
-                bb[(i, col)] -= s;
-            }
+            sub_comb4(&mut bb, col, &self.constraints, &mu);
         }
         let mut v = self.solve_pinned(&bb);
         for col in 0..k {
             let d4v = nalgebra::Vector4::from_fn(|q, _| dot_cols(&self.constraints, q, &v, col));
             let alpha = self.d4t_r_inv * d4v;
-            for i in 0..n {
-                let mut s = 0.0;
-                for q in 0..4 {
-                    s += self.modes[(i, q)] * alpha[q];
-                }
-                v[(i, col)] -= s;
-            }
+            sub_comb4(&mut v, col, &self.modes, &alpha);
         }
         v
     }
@@ -294,12 +297,9 @@ pub fn giavotto(m: &SectionMatrices, sys: &SaddleSystem) -> GiavottoSolution {
     spmm_add(&m.c, &dx, &mut cdx);
     let ldx = small_tr_mul(&m.l, &dx);
     for j in 0..NPSI {
-        for i in 0..n {
-            let mut ldy = 0.0;
-            for q in 0..NPSI {
-                ldy += m.l[(i, q)] * dy[(q, j)];
-            }
-            f2[(i, j)] += ldy - cdx[(i, j)];
+        add_block_times(&mut f2, j, &m.l, &dy, 1.0);
+        for (fi, ci) in f2.col_as_slice_mut(j).iter_mut().zip(cdx.col_as_slice(j)) {
+            *fi -= ci;
         }
     }
     let g2 = Mat::<f64>::from_fn(
@@ -318,15 +318,8 @@ pub fn giavotto(m: &SectionMatrices, sys: &SaddleSystem) -> GiavottoSolution {
     spmm_t_add(&m.c, &x, &mut mid);
     spmm_add(&m.m, &dx, &mut mid);
     for j in 0..NPSI {
-        for i in 0..n {
-            let (mut ry, mut ly) = (0.0, 0.0);
-            for q in 0..NPSI {
-                ry += m.r[(i, q)] * y[(q, j)];
-                ly += m.l[(i, q)] * y[(q, j)];
-            }
-            top[(i, j)] += ry;
-            mid[(i, j)] += ly;
-        }
+        add_block_times(&mut top, j, &m.r, &y, 1.0);
+        add_block_times(&mut mid, j, &m.l, &y, 1.0);
     }
     let rx = small_tr_mul(&m.r, &x);
     let f = small_tr_mul(&x, &top) + small_tr_mul(&dx, &mid) + y.transpose() * (rx + ldx + m.a * y);
@@ -336,6 +329,19 @@ pub fn giavotto(m: &SectionMatrices, sys: &SaddleSystem) -> GiavottoSolution {
         dx,
         y,
         compliance,
+    }
+}
+
+/// `out[:, j] += s · a · b[:, j]` for an n×6 block `a` and a 6x6 `b`.
+fn add_block_times(out: &mut Mat<f64>, j: usize, a: &Mat<f64>, b: &Matrix6<f64>, s: f64) {
+    for q in 0..NPSI {
+        let c = s * b[(q, j)];
+        if c == 0.0 {
+            continue;
+        }
+        for (o, v) in out.col_as_slice_mut(j).iter_mut().zip(a.col_as_slice(q)) {
+            *o += v * c;
+        }
     }
 }
 
