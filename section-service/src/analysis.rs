@@ -1,7 +1,7 @@
 //! Entry point of the linear cross-section analysis (`section-analysis.md` §2; architecture.md §1, §3).
 //!
-//! Pipeline: validate the mesh → integration-point model → six FE matrices → ONE sparse LU of the
-//! Giavotto saddle system → Timoshenko 6x6 (§2.5), classical 4x4 (§2.4), centres (§2.9), mass (§2.10),
+//! Pipeline: validate the mesh → integration-point model → six FE matrices → ONE sparse Cholesky of the
+//! pinned warping operator (see `giavotto`) → Timoshenko 6x6 (§2.5), classical 4x4 (§2.4), centres (§2.9), mass (§2.10),
 //! warping fields (§2.11). All results are about the mesh origin.
 use crate::assembly::{assemble, SectionMatrices, NPSI};
 use crate::centres::{classical_at, principal_bending_angle_deg, shear_center, tension_center};
@@ -69,6 +69,9 @@ impl Section {
 }
 
 /// Analyse a cross-section: validate the mesh, assemble, factor once, solve the Giavotto system.
+///
+/// Errors: input errors name the mesh field (`validate`, `material`); a numerical failure (singular
+/// system) has no field.
 pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, SectionError> {
     let _ = options;
     let model = SectionModel::build(mesh)?;

@@ -6,6 +6,9 @@
 //! Reference domains: triangles use area coordinates on the unit right triangle (0,0), (1,0), (0,1);
 //! quadrilaterals use the square [-1, 1]².
 
+// Index loops mirror the shape-function and Jacobian formulas component by component.
+#![allow(clippy::needless_range_loop)]
+
 /// Largest number of nodes of any supported element (Q9).
 pub const MAX_NODES: usize = 9;
 

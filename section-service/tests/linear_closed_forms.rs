@@ -81,11 +81,26 @@ fn energy_consistent_shear_factors() {
 
 /// Ring `ri..ro` of `nr × nt` Q8 elements built from polar coordinates (nodes exactly on the circles).
 fn tube(ri: f64, ro: f64, nr: usize, nt: usize, mat: shared::Material) -> shared::Mesh {
+    arc(ri, ro, nr, nt, 0.0, 360.0, mat)
+}
+
+/// Annular sector from `t0` to `t1` degrees (a full ring when the span is 360°).
+fn arc(
+    ri: f64,
+    ro: f64,
+    nr: usize,
+    nt: usize,
+    t0: f64,
+    t1: f64,
+    mat: shared::Material,
+) -> shared::Mesh {
     let (mr, mt) = (2 * nr, 2 * nt);
-    let id = |i: usize, j: usize| (j % mt) * (mr + 1) + i;
+    let closed = (t1 - t0 - 360.0).abs() < 1e-12;
+    let rows = if closed { mt } else { mt + 1 };
+    let id = |i: usize, j: usize| (j % rows) * (mr + 1) + i;
     let mut nodes = Vec::new();
-    for j in 0..mt {
-        let t = 2.0 * std::f64::consts::PI * j as f64 / mt as f64;
+    for j in 0..rows {
+        let t = (t0 + (t1 - t0) * j as f64 / mt as f64).to_radians();
         for i in 0..=mr {
             let r = ri + (ro - ri) * i as f64 / mr as f64;
             nodes.push([r * t.cos(), r * t.sin()]);
@@ -191,4 +206,55 @@ fn thin_tube_closed_forms() {
     let kf = k[(1, 1)] / (g * 2.0 * pi * r * t);
     println!("thin tube t/R = {t}: k = {kf:.6}");
     assert!((kf - 0.5).abs() < 5e-3, "k = {kf}");
+}
+
+#[test]
+fn half_tube_centres() {
+    // BECAS C2 half cylinder (§4.3): R = 0.1, t = 0.01, θ from 90° to 270°, iso1 (E = 100, ν = 0.2).
+    // Tension centre = area centroid of the half annulus, exact: x2 = −4(Ro³−Ri³)/(3π(Ro²−Ri²)) (1e-6 on
+    // curved Q8). Shear centre of a thin semicircular arc: x2 = −4 r_m/π (thin-wall theory; its
+    // thick-wall error is O((t/R)²) = 1 %, asserted within 1 %); published BECAS −1.206e-1 (their Q4 mesh)
+    // printed for comparison. Mirror symmetry x3 → −x3: both centres on x3 = 0.
+    let (ro, t) = (0.1, 0.01);
+    let ri = ro - t;
+    let s = analyze(
+        &arc(ri, ro, 2, 60, 90.0, 270.0, iso(100.0, 0.2, 1.0)),
+        &SectionOptions::default(),
+    )
+    .unwrap();
+    let p = &s.properties;
+    let pi = std::f64::consts::PI;
+    let xc = -4.0 * (ro.powi(3) - ri.powi(3)) / (3.0 * pi * (ro * ro - ri * ri));
+    println!(
+        "tension centre {:?} (exact {xc:.6}), shear centre {:?} (thin wall {:.6}, BECAS -1.206e-1)",
+        p.tension_center,
+        p.shear_center,
+        -4.0 * (ro - t / 2.0) / pi
+    );
+    assert!((p.tension_center[0] / xc - 1.0).abs() < 1e-6);
+    assert!((p.mass_center[0] / xc - 1.0).abs() < 1e-6);
+    let xs = -4.0 * (ro - t / 2.0) / pi;
+    assert!((p.shear_center[0] / xs - 1.0).abs() < 1e-2);
+    // BECAS's own mesh is straight-sided Q4 (4 x 60 nodes), ours curved Q8: compare 3 digits only.
+    assert_sig(p.shear_center[0], -1.206e-1, 3, "C2 shear centre");
+    assert_sig(p.tension_center[0], -6.051e-2, 3, "C2 tension centre");
+    assert!(p.tension_center[1].abs() < 1e-12 && p.shear_center[1].abs() < 1e-12);
+}
+
+#[test]
+fn principal_bending_angle_of_a_rotated_rectangle() {
+    // A 2 x 1 rectangle rotated by φ about x1: its first principal axis (largest ∫E x2'², the long side)
+    // is at φ (geometry); an unrotated one gives 0. Tolerance 1e-9 degrees (round-off).
+    for phi in [0.0f64, 30.0, -50.0] {
+        let mut m = rect(2.0, 1.0, 4, 2, Kind::Q8, iso(1.0, 0.3, 1.0));
+        let (s, c) = phi.to_radians().sin_cos();
+        for p in &mut m.nodes {
+            *p = [c * p[0] - s * p[1] + 0.3, s * p[0] + c * p[1] - 0.7];
+        }
+        let a = analyze(&m, &SectionOptions::default())
+            .unwrap()
+            .properties
+            .principal_bending_angle_deg;
+        assert!((a - phi).abs() < 1e-9, "φ = {phi}: {a}");
+    }
 }
