@@ -306,3 +306,27 @@ fn mixed_meshes_integrate_exactly_and_agree() {
         vabs_vs_giavotto(&m, &format!("mixed {left:?}+{right:?}"));
     }
 }
+
+#[test]
+fn classical_block_of_timoshenko_compliance_is_the_classical_compliance() {
+    // §2.6 property: the classical block (γ11, κ1, κ2, κ3) of the Timoshenko compliance K6⁻¹ equals A⁻¹
+    // of the Euler–Bernoulli 4x4 (shear forces zero ⇒ classical response). Also the Schur complement kept
+    // by the solver equals the energy form D_εε + V̂0ᵀD_hε. Round-off: 1e-9 relative.
+    for kind in [Kind::Q4, Kind::Q8, Kind::T6] {
+        let s = run(&asymmetric(kind));
+        let f6 = k6(&s).try_inverse().unwrap();
+        let f4 = a4(&s).try_inverse().unwrap();
+        let idx = [0usize, 3, 4, 5];
+        for i in 0..4 {
+            for j in 0..4 {
+                let scale = (f4[(i, i)] * f4[(j, j)]).sqrt();
+                assert!(
+                    (f6[(idx[i], idx[j])] - f4[(i, j)]).abs() < 1e-9 * scale,
+                    "{kind:?} ({i},{j})"
+                );
+                let sc = (s.system.a_cl[(i, i)] * s.system.a_cl[(j, j)]).sqrt();
+                assert!((s.system.a_cl[(i, j)] - a4(&s)[(i, j)]).abs() < 1e-9 * sc);
+            }
+        }
+    }
+}
