@@ -4,9 +4,13 @@
 //! Giavotto (per unit generalized force `[F1, F2, F3, M1, M2, M3]`, one column each): for forces `θ`,
 //! `u = x θ`, `u' = dx θ`, `ψ = y θ` and the 3-D strain is `Γ = Γ_ε ψ + Γ_h N u + Γ_l N u'`.
 //! Classical (per unit classical strain `[γ11, κ1, κ2, κ3]`): `V = v0 ε`, with `E v0 = −D_hε`
-//! normalized by the 4 area-weighted null-mode constraints. Note that the Giavotto `y`/`x` carry an
-//! arbitrary split between the shear strains of ψ and out-of-plane rotation modes of `u` (a gauge fixed by
-//! the two extra constraints, see `giavotto`): their combined strain `Γ` is unique.
+//! normalized by the 4 area-weighted null-mode constraints (`∫w dA = 0`, `∫(x2 w3 − x3 w2) dA = 0`).
+//!
+//! Gauge of the Giavotto fields (see `giavotto`): the shear rows of `y` are zero and the shear
+//! deformation lives in the out-of-plane rotation part of `x`; `x` and `dx` have zero warping at the 4
+//! pinned dofs (`SaddleSystem::pinned`). Recover stresses from the combined 3-D strain `Γ`, never from `y`
+//! alone. The compliance does not depend on this gauge (the BECAS and VABS-route tests check it); whether
+//! the recovered strain field is gauge-free has not been tested yet.
 use faer::Mat;
 use nalgebra::Matrix6;
 
