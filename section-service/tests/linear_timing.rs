@@ -8,7 +8,7 @@ use std::time::Instant;
 #[ignore]
 fn phase_timings() {
     faer::set_global_parallelism(faer::Par::Seq);
-    for n in [10usize, 20, 40, 80] {
+    for n in [10usize, 10, 10, 20, 40, 80] {
         let mesh = rect(1.0, 1.0, n, n, Kind::Q8, iso(1.0, 0.3, 1.0));
         let t0 = Instant::now();
         let model = section_service::model::SectionModel::build(&mesh).unwrap();
