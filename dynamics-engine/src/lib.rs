@@ -3,3 +3,8 @@
 //!
 //! Data flow: scene -> constitutive laws (inline, embedded section solver or HTTP service) -> beam
 //! elements -> assembly -> integrator -> sensors and outputs.
+
+pub mod output;
+pub mod progress;
+pub mod scene;
+pub mod validate;

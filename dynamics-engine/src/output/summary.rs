@@ -1,0 +1,187 @@
+//! `summary.json` (architecture.md §4): wall time, step and Newton statistics, coupling passes,
+//! what was skipped and why, and `{min, max, t_min, t_max, final}` of every scalar sensor component.
+use super::csv::TimeSeries;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Extremes and final value of one sensor column. Non-finite samples are counted, not ranked.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SensorStats {
+    pub min: f64,
+    pub max: f64,
+    pub t_min: f64,
+    pub t_max: f64,
+    #[serde(rename = "final")]
+    pub last: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub non_finite: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+impl SensorStats {
+    /// Statistics of one column; `None` for an empty series.
+    pub fn of(t: &[f64], v: &[f64]) -> Option<SensorStats> {
+        let mut s: Option<SensorStats> = None;
+        let mut bad = 0;
+        for (&ti, &vi) in t.iter().zip(v) {
+            if !vi.is_finite() {
+                bad += 1;
+                continue;
+            }
+            match &mut s {
+                None => {
+                    s = Some(SensorStats {
+                        min: vi,
+                        max: vi,
+                        t_min: ti,
+                        t_max: ti,
+                        last: vi,
+                        non_finite: 0,
+                    })
+                }
+                Some(s) => {
+                    if vi < s.min {
+                        s.min = vi;
+                        s.t_min = ti;
+                    }
+                    if vi > s.max {
+                        s.max = vi;
+                        s.t_max = ti;
+                    }
+                }
+            }
+        }
+        let mut s = s?;
+        s.last = *v.last()?;
+        s.non_finite = bad;
+        Some(s)
+    }
+
+    /// Statistics of every column of a time series, by column name.
+    pub fn all(ts: &TimeSeries) -> BTreeMap<String, SensorStats> {
+        ts.columns
+            .iter()
+            .enumerate()
+            .filter_map(|(k, name)| {
+                let col: Vec<f64> = ts.values.iter().map(|r| r[k]).collect();
+                SensorStats::of(&ts.t, &col).map(|s| (name.clone(), s))
+            })
+            .collect()
+    }
+}
+
+/// Work that a run did not do, and why (architecture.md §5).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Skipped {
+    pub what: String,
+    pub why: String,
+}
+
+/// Energies of the run, J. `driver_work` is the work done by driven joints (energy balance:
+/// `total_final − total_initial = driver_work + external_work − dissipated`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct EnergySummary {
+    pub initial: f64,
+    #[serde(rename = "final")]
+    pub last: f64,
+    pub max: f64,
+    pub min: f64,
+    pub driver_work: f64,
+    pub external_work: f64,
+    /// Largest increase of `total − driver_work − external_work` over one step (EDS: ≤ Newton
+    /// tolerance; EPS: the conservation error per step).
+    pub max_step_gain: f64,
+}
+
+/// The contents of `summary.json`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    #[serde(default)]
+    pub scene: Option<String>,
+    pub scheme: String,
+    pub wall_time_s: f64,
+    /// Accepted time steps (statics: load steps).
+    pub steps: usize,
+    #[serde(default)]
+    pub rejected_steps: usize,
+    pub newton_iterations: usize,
+    /// Coupling passes (1 for `linear`).
+    pub passes: usize,
+    #[serde(default)]
+    pub dt_min: Option<f64>,
+    #[serde(default)]
+    pub dt_max: Option<f64>,
+    /// Largest constraint violation at the end of a step, relative to the model size.
+    #[serde(default)]
+    pub max_constraint_violation: Option<f64>,
+    #[serde(default)]
+    pub energy: Option<EnergySummary>,
+    pub skipped: Vec<Skipped>,
+    pub sensors: BTreeMap<String, SensorStats>,
+}
+
+impl Summary {
+    pub fn write(&self, path: &std::path::Path) -> Result<(), std::io::Error> {
+        let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
+        std::fs::write(path, text + "\n")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_of_a_sine() {
+        // Reference: sin on [0, 2π] sampled at 1001 points has its max 1 at π/2 and min −1 at 3π/2
+        // (both are sample points: 250 and 750 of 1000 intervals).
+        let n = 1000;
+        let t: Vec<f64> = (0..=n)
+            .map(|i| 2.0 * std::f64::consts::PI * i as f64 / n as f64)
+            .collect();
+        let v: Vec<f64> = t.iter().map(|x| x.sin()).collect();
+        let s = SensorStats::of(&t, &v).unwrap();
+        assert!((s.max - 1.0).abs() < 1e-15);
+        assert!((s.min + 1.0).abs() < 1e-15);
+        assert!((s.t_max - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((s.t_min - 1.5 * std::f64::consts::PI).abs() < 1e-12);
+        assert!(s.last.abs() < 1e-12);
+    }
+
+    #[test]
+    fn summary_has_the_contract_fields() {
+        let mut s = Summary {
+            scheme: "eds".into(),
+            steps: 3,
+            passes: 1,
+            ..Default::default()
+        };
+        s.skipped.push(Skipped {
+            what: "recovery[0]".into(),
+            why: "not in this build".into(),
+        });
+        s.sensors.insert(
+            "z_C".into(),
+            SensorStats::of(&[0.0, 1.0], &[0.0, 2.0]).unwrap(),
+        );
+        let v = serde_json::to_value(&s).unwrap();
+        for key in [
+            "wall_time_s",
+            "steps",
+            "newton_iterations",
+            "passes",
+            "skipped",
+            "sensors",
+        ] {
+            assert!(v.get(key).is_some(), "missing {key}");
+        }
+        let z = &v["sensors"]["z_C"];
+        for key in ["min", "max", "t_min", "t_max", "final"] {
+            assert!(z.get(key).is_some(), "missing sensors.z_C.{key}");
+        }
+        assert_eq!(v["skipped"][0]["what"], "recovery[0]");
+    }
+}

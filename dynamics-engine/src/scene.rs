@@ -1,0 +1,801 @@
+//! Scene files: the JSON description of a multibody run (architecture.md §4).
+//!
+//! Conventions carried by these types (architecture.md §1):
+//! - SI units; angles in the file are degrees and named `*_deg`; drive angles `phi(t)` are in rad.
+//! - Points and directions are in the global frame `[x, y, z]`.
+//! - Section matrices are 6x6, row-major (`m[i][j]` = row i, column j), in VABS order:
+//!   stiffness rows `[F1, F2, F3, M1, M2, M3]`, columns `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`;
+//!   mass rows/columns `[v1, v2, v3, ω1, ω2, ω3]` (sectional velocities in the section frame).
+//! - The beam axis is x1 (from the first to the last reference point); `e2` fixes the section axis x2
+//!   (projected normal to x1), x3 = x1 × x2.
+//!
+//! Parsing reports the path of the offending field (`bodies[1].section: ...`), so every failure
+//! fits on one line. Semantic checks (units, geometry, definiteness) live in `validate.rs`.
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use shared::matrix::Mat6;
+
+pub type Vec3 = [f64; 3];
+
+/// The name a joint uses for the fixed frame.
+pub const GROUND: &str = "ground";
+
+/// A whole scene. Unknown fields are errors (a typo must not silently change a run).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Free text: where the data come from and which choices were made (initial conditions, ...).
+    #[serde(default)]
+    pub description: Option<String>,
+    pub bodies: Vec<Body>,
+    #[serde(default)]
+    pub joints: Vec<Joint>,
+    #[serde(default)]
+    pub loads: Vec<Load>,
+    #[serde(default)]
+    pub initial_conditions: InitialConditions,
+    pub integrator: IntegratorSpec,
+    #[serde(default)]
+    pub coupling: Coupling,
+    #[serde(default)]
+    pub sensors: Vec<Sensor>,
+    /// 3-D recovery requests (parsed; not run by this build, listed under `skipped`).
+    #[serde(default)]
+    pub recovery: Vec<RecoveryRequest>,
+}
+
+/// A flexible body. Only beams exist.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Body {
+    pub name: String,
+    #[serde(rename = "type", default)]
+    pub kind: BodyKind,
+    /// Reference line. Two points: a straight beam from `points[0]` to `points[1]`.
+    /// With `arc`, `points[0]` is the start of the arc and must be the only point.
+    pub points: Vec<Vec3>,
+    /// Circular reference line (initially curved beams, e.g. the Bathe–Bolourchi bend).
+    #[serde(default)]
+    pub arc: Option<Arc>,
+    /// Number of elements along the reference line (equal lengths).
+    pub elements: usize,
+    /// Polynomial order of the elements: 1 (2 nodes), 2 (3 nodes, quadratic) or 3 (4 nodes, cubic).
+    #[serde(default = "default_order")]
+    pub order: usize,
+    /// Approximate direction of section axis x2 in the reference configuration; it is made
+    /// orthogonal to the beam axis. Default: the global axis least aligned with x1, projected.
+    #[serde(default)]
+    pub e2: Option<Vec3>,
+    pub section: Section,
+}
+
+fn default_order() -> usize {
+    2
+}
+
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum BodyKind {
+    #[default]
+    Beam,
+}
+
+/// Arc of a circle starting at `points[0]`: centre, rotation axis (right-hand rule gives the
+/// direction of travel) and swept angle.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Arc {
+    pub center: Vec3,
+    pub axis: Vec3,
+    pub angle_deg: f64,
+}
+
+/// Cross-section of a beam: exactly one of inline matrices, a mesh, or a service `section_id`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Section {
+    /// Timoshenko 6x6 stiffness about the reference line, VABS order, row-major.
+    #[serde(default)]
+    pub stiffness: Option<Mat6>,
+    /// 6x6 sectional mass matrix per unit length, order `[v1, v2, v3, ω1, ω2, ω3]`.
+    #[serde(default)]
+    pub mass: Option<Mat6>,
+    /// A cross-section mesh (architecture.md §3 Mesh JSON), analysed by the section service.
+    #[serde(default)]
+    pub mesh: Option<serde_json::Value>,
+    /// A section already known to the section service.
+    #[serde(default)]
+    pub section_id: Option<String>,
+    /// Where the numbers come from (free text, e.g. closed forms used for shear and rotary inertia).
+    #[serde(default)]
+    pub source: Option<String>,
+}
+
+/// A joint between two bodies (or a body and `"ground"`), located at a node of each body.
+///
+/// `point` (or `points`, one per body, which must coincide) locates the joint; the engine
+/// attaches it to the node of each body that sits there.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Joint {
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(rename = "type")]
+    pub kind: JointKind,
+    /// `[body]` for a clamp, else `[body_a, body_b]`; either may be `"ground"`.
+    pub bodies: Vec<String>,
+    #[serde(default)]
+    pub point: Option<Vec3>,
+    #[serde(default)]
+    pub points: Option<Vec<Vec3>>,
+    /// Rotation axis of revolute joints, global frame, reference configuration (normalised).
+    #[serde(default)]
+    pub axis: Option<Vec3>,
+    /// Prescribed relative rotation of a driven revolute joint.
+    #[serde(default)]
+    pub phi: Option<Drive>,
+    /// Flexible joint: 6x6 stiffness of the relative displacement/rotation `[u1,u2,u3,θ1,θ2,θ3]`
+    /// in the global frame of the reference configuration (the seed's eqs. (13)–(14)).
+    #[serde(default)]
+    pub stiffness: Option<Mat6>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum JointKind {
+    Clamp,
+    Revolute,
+    DrivenRevolute,
+    Spherical,
+    Rigid,
+    Flexible,
+}
+
+/// A prescribed angle history `phi(t)` in rad.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Drive {
+    /// `phi = phi0 + rate·t`.
+    ConstantRate {
+        rate: f64,
+        #[serde(default)]
+        phi0: f64,
+    },
+    /// Smooth spin-up to `rate` over `ramp_time` (dynamics.md §2.4):
+    /// `phi = (rate/T)[t²/2 + (T/2π)²(cos(2πt/T) − 1)]` for `t < T`, `rate·(t − T/2)` after.
+    SmoothRamp { rate: f64, ramp_time: f64 },
+}
+
+impl Drive {
+    /// `phi(t)` in rad.
+    pub fn phi(&self, t: f64) -> f64 {
+        match *self {
+            Drive::ConstantRate { rate, phi0 } => phi0 + rate * t,
+            Drive::SmoothRamp { rate, ramp_time } => {
+                let tt = ramp_time;
+                if t < tt {
+                    let c = tt / (2.0 * std::f64::consts::PI);
+                    rate / tt
+                        * (0.5 * t * t
+                            + c * c * ((2.0 * std::f64::consts::PI * t / tt).cos() - 1.0))
+                } else {
+                    rate * (t - 0.5 * tt)
+                }
+            }
+        }
+    }
+    /// `dphi/dt` in rad/s.
+    pub fn rate(&self, t: f64) -> f64 {
+        match *self {
+            Drive::ConstantRate { rate, .. } => rate,
+            Drive::SmoothRamp { rate, ramp_time } => {
+                if t < ramp_time {
+                    rate / ramp_time
+                        * (t - ramp_time / (2.0 * std::f64::consts::PI)
+                            * (2.0 * std::f64::consts::PI * t / ramp_time).sin())
+                } else {
+                    rate
+                }
+            }
+        }
+    }
+}
+
+/// External loads.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Load {
+    /// Uniform gravity acceleration (m/s²) on every body.
+    Gravity { g: Vec3 },
+    /// A dead (fixed-direction, global frame) force and/or moment at a node of a body,
+    /// scaled by `time(t)` (or by the load factor in statics).
+    NodalLoad {
+        body: String,
+        point: Vec3,
+        #[serde(default)]
+        force: Vec3,
+        #[serde(default)]
+        moment: Vec3,
+        /// Moment/force kept fixed in the body's section frame instead of the global frame.
+        #[serde(default)]
+        follower: bool,
+        #[serde(default)]
+        time: TimeFunction,
+    },
+}
+
+/// Scalar time history multiplying a load.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TimeFunction {
+    #[default]
+    Constant,
+    /// Linear rise from 0 at t = 0 to 1 at `t_rise`, then 1.
+    Ramp { t_rise: f64 },
+    /// Triangle pulse: 0 → 1 at `t_peak` → 0 at `t_end`, then 0.
+    Triangle { t_peak: f64, t_end: f64 },
+}
+
+impl TimeFunction {
+    pub fn value(&self, t: f64) -> f64 {
+        match *self {
+            TimeFunction::Constant => 1.0,
+            TimeFunction::Ramp { t_rise } => (t / t_rise).clamp(0.0, 1.0),
+            TimeFunction::Triangle { t_peak, t_end } => {
+                if t <= 0.0 || t >= t_end {
+                    0.0
+                } else if t <= t_peak {
+                    t / t_peak
+                } else {
+                    (t_end - t) / (t_end - t_peak)
+                }
+            }
+        }
+    }
+}
+
+/// Initial conditions. Default: every body at rest in its reference configuration.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct InitialConditions {
+    /// Rigid-body velocity fields per body: `v(x) = velocity + angular_velocity × (x − about)`,
+    /// angular velocity `angular_velocity` everywhere on the body (global frame).
+    #[serde(default)]
+    pub bodies: Vec<BodyVelocity>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BodyVelocity {
+    pub body: String,
+    #[serde(default)]
+    pub velocity: Vec3,
+    #[serde(default)]
+    pub angular_velocity: Vec3,
+    #[serde(default)]
+    pub about: Vec3,
+}
+
+/// Time integration (architecture.md §4) or a static solve (`scheme: "static"`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorSpec {
+    pub scheme: Scheme,
+    /// End time, s (for statics: the load factor runs 0 → 1; `t_end` is ignored and may be omitted).
+    #[serde(default)]
+    pub t_end: Option<f64>,
+    /// Fixed step size when `tolerance` is absent, initial step size otherwise (s).
+    #[serde(default)]
+    pub dt: Option<f64>,
+    /// Target local error of the step-size controller (dynamics-schemes.md §8).
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+    /// Statics: number of load steps (default 10).
+    #[serde(default)]
+    pub load_steps: Option<usize>,
+    /// Output sampling interval for `timeseries.csv` (s); default: every accepted step.
+    #[serde(default)]
+    pub output_interval: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Scheme {
+    /// Energy-decaying scheme (dynamics-schemes.md §6).
+    Eds,
+    /// Energy-preserving scheme (dynamics-schemes.md §5).
+    Eps,
+    /// Static equilibrium by load stepping.
+    Static,
+}
+
+/// Coupling to the section service (architecture.md §4). Only `linear` runs in this build.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Coupling {
+    #[serde(default)]
+    pub mode: CouplingMode,
+    #[serde(default = "default_coupling_tol")]
+    pub tolerance: f64,
+    #[serde(default = "default_coupling_iters")]
+    pub max_iterations: usize,
+}
+
+fn default_coupling_tol() -> f64 {
+    1e-4
+}
+fn default_coupling_iters() -> usize {
+    10
+}
+
+impl Default for Coupling {
+    fn default() -> Self {
+        Coupling {
+            mode: CouplingMode::Linear,
+            tolerance: default_coupling_tol(),
+            max_iterations: default_coupling_iters(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingMode {
+    #[default]
+    Linear,
+    Outer,
+    Inline,
+}
+
+/// A sensor: one or more scalar columns of `timeseries.csv`.
+///
+/// Column naming: a sensor with one component is called `name`; otherwise `name_<component>`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Sensor {
+    pub name: String,
+    #[serde(rename = "type")]
+    pub kind: SensorKind,
+    #[serde(default)]
+    pub body: Option<String>,
+    #[serde(default)]
+    pub joint: Option<String>,
+    /// Material point (reference configuration) of point sensors; must be a node of `body`.
+    #[serde(default)]
+    pub point: Option<Vec3>,
+    /// Station along the body as a fraction of its length, 0 (first point) .. 1 (last point).
+    #[serde(default)]
+    pub station: Option<f64>,
+    /// Subset of components; default all (see [`SensorKind::components`]).
+    #[serde(default)]
+    pub components: Option<Vec<String>>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorKind {
+    /// Displacement `x − X` of a point, global frame, m. Components `x, y, z`.
+    PointDisplacement,
+    /// Rotation of the section triad at a point, as the rotation vector of `R·R0ᵀ`, global frame,
+    /// rad. Components `r1, r2, r3`.
+    PointRotation,
+    /// Relative rotation φ of a revolute joint about its axis, rad (unwrapped). One component `phi`.
+    JointRotation,
+    /// Sectional forces in the local (deformed section) axes, N and N·m. Components `F1..M3`.
+    SectionalForces,
+    /// Generalized strains, VABS order. Components `e11, e12, e13, k1, k2, k3`
+    /// (`γ11, 2γ12, 2γ13, κ1, κ2, κ3`).
+    Strains,
+    /// Energies of the whole model, J. Components `kinetic, strain, total`.
+    Energy,
+}
+
+impl SensorKind {
+    pub fn components(self) -> &'static [&'static str] {
+        match self {
+            SensorKind::PointDisplacement => &["x", "y", "z"],
+            SensorKind::PointRotation => &["r1", "r2", "r3"],
+            SensorKind::JointRotation => &["phi"],
+            SensorKind::SectionalForces => &["F1", "F2", "F3", "M1", "M2", "M3"],
+            SensorKind::Strains => &["e11", "e12", "e13", "k1", "k2", "k3"],
+            SensorKind::Energy => &["kinetic", "strain", "total"],
+        }
+    }
+}
+
+impl Sensor {
+    /// Indices into [`SensorKind::components`] selected by `components` (all by default).
+    /// Unknown component names are reported by validation; here they are skipped.
+    pub fn selected(&self) -> Vec<usize> {
+        let all = self.kind.components();
+        match &self.components {
+            None => (0..all.len()).collect(),
+            Some(list) => list
+                .iter()
+                .filter_map(|c| all.iter().position(|a| a == c))
+                .collect(),
+        }
+    }
+
+    /// Column names in `timeseries.csv`.
+    pub fn columns(&self) -> Vec<String> {
+        let all = self.kind.components();
+        let sel = self.selected();
+        if sel.len() == 1 && (self.components.is_some() || all.len() == 1) {
+            vec![self.name.clone()]
+        } else {
+            sel.iter()
+                .map(|&i| format!("{}_{}", self.name, all[i]))
+                .collect()
+        }
+    }
+}
+
+/// A 3-D recovery request (architecture.md §4): bar, station, times. Parsed only.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RecoveryRequest {
+    pub body: String,
+    pub station: f64,
+    pub times: Vec<f64>,
+}
+
+/// A scene input error: the JSON path of the field and what is wrong with it.
+/// Displayed as one line, `field: message`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct SceneError {
+    pub field: String,
+    pub message: String,
+}
+
+impl SceneError {
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        SceneError {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Deserialize `v` as `T`, naming `path` in the error.
+fn at<T: DeserializeOwned>(v: serde_json::Value, path: &str) -> Result<T, SceneError> {
+    serde_json::from_value(v).map_err(|e| SceneError::new(path, e.to_string()))
+}
+
+/// Deserialize a JSON array element by element so an error names the index.
+fn list_at<T: DeserializeOwned>(v: serde_json::Value, path: &str) -> Result<Vec<T>, SceneError> {
+    match v {
+        serde_json::Value::Array(items) => items
+            .into_iter()
+            .enumerate()
+            .map(|(i, item)| at(item, &format!("{path}[{i}]")))
+            .collect(),
+        other => at(other, path),
+    }
+}
+
+const NON_FINITE_MARKER: &str = "\u{1}vamflex-non-finite\u{1}";
+
+/// Replace bare `NaN`, `Infinity`, `-Infinity` tokens outside strings by a marker string.
+fn mark_non_finite(text: &str) -> (std::borrow::Cow<'_, str>, bool) {
+    if !text.contains("NaN") && !text.contains("Infinity") {
+        return (std::borrow::Cow::Borrowed(text), false);
+    }
+    let mut out = String::with_capacity(text.len());
+    let (mut in_str, mut esc, mut marked) = (false, false, false);
+    let mut i = 0;
+    'scan: while i < text.len() {
+        let ch = text[i..].chars().next().expect("in bounds");
+        if in_str {
+            if esc {
+                esc = false;
+            } else if ch == '\\' {
+                esc = true;
+            } else if ch == '"' {
+                in_str = false;
+            }
+        } else if ch == '"' {
+            in_str = true;
+        } else {
+            for tok in ["-Infinity", "Infinity", "NaN"] {
+                if text[i..].starts_with(tok) {
+                    out.push('"');
+                    out.push_str(NON_FINITE_MARKER);
+                    out.push('"');
+                    i += tok.len();
+                    marked = true;
+                    continue 'scan;
+                }
+            }
+        }
+        out.push(ch);
+        i += ch.len_utf8();
+    }
+    (std::borrow::Cow::Owned(out), marked)
+}
+
+/// JSON path (`bodies[0].section.stiffness[1][1]`) of the first marker string in `v`.
+fn find_marker(v: &serde_json::Value, path: String) -> Option<String> {
+    match v {
+        serde_json::Value::String(s) if s == NON_FINITE_MARKER => Some(if path.is_empty() {
+            "scene".into()
+        } else {
+            path
+        }),
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| find_marker(x, format!("{path}[{i}]"))),
+        serde_json::Value::Object(m) => m.iter().find_map(|(k, x)| {
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            find_marker(x, p)
+        }),
+        _ => None,
+    }
+}
+
+impl Scene {
+    /// Parse a scene from JSON text. Errors name the offending field (`joints[2]: unknown variant ...`).
+    /// Numbers that JSON cannot carry (NaN) are caught by `validate`.
+    pub fn from_json(text: &str) -> Result<Scene, SceneError> {
+        // JSON has no NaN/Infinity; a scene written by a careless tool may still contain them.
+        // They are swapped for a marker string first so the error can name the field.
+        let (text, marked) = mark_non_finite(text);
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| SceneError::new("scene", format!("not valid JSON: {e}")))?;
+        if marked {
+            if let Some(path) = find_marker(&v, String::new()) {
+                return Err(SceneError::new(
+                    path,
+                    "not a finite number (NaN/Infinity; scene values must be finite)",
+                ));
+            }
+        }
+        let serde_json::Value::Object(mut map) = v else {
+            return Err(SceneError::new("scene", "expected a JSON object"));
+        };
+        // Element-wise parsing of the lists gives precise paths; the rest is parsed as a whole.
+        let mut lists = serde_json::Map::new();
+        for key in ["bodies", "joints", "loads", "sensors", "recovery"] {
+            if let Some(val) = map.remove(key) {
+                lists.insert(key.to_string(), val);
+            }
+        }
+        let bodies: Vec<Body> = match lists.remove("bodies") {
+            Some(v) => list_at(v, "bodies")?,
+            None => return Err(SceneError::new("bodies", "missing (a scene needs bodies)")),
+        };
+        let joints: Vec<Joint> = lists
+            .remove("joints")
+            .map(|v| list_at(v, "joints"))
+            .transpose()?
+            .unwrap_or_default();
+        let loads: Vec<Load> = lists
+            .remove("loads")
+            .map(|v| list_at(v, "loads"))
+            .transpose()?
+            .unwrap_or_default();
+        let sensors: Vec<Sensor> = lists
+            .remove("sensors")
+            .map(|v| list_at(v, "sensors"))
+            .transpose()?
+            .unwrap_or_default();
+        let recovery: Vec<RecoveryRequest> = lists
+            .remove("recovery")
+            .map(|v| list_at(v, "recovery"))
+            .transpose()?
+            .unwrap_or_default();
+        let integrator: IntegratorSpec = match map.remove("integrator") {
+            Some(v) => at(v, "integrator")?,
+            None => return Err(SceneError::new("integrator", "missing")),
+        };
+        let coupling: Coupling = map
+            .remove("coupling")
+            .map(|v| at(v, "coupling"))
+            .transpose()?
+            .unwrap_or_default();
+        let initial_conditions: InitialConditions = map
+            .remove("initial_conditions")
+            .map(|v| at(v, "initial_conditions"))
+            .transpose()?
+            .unwrap_or_default();
+        let name: Option<String> = map.remove("name").map(|v| at(v, "name")).transpose()?;
+        let description: Option<String> = map
+            .remove("description")
+            .map(|v| at(v, "description"))
+            .transpose()?;
+        if let Some(key) = map.keys().next() {
+            return Err(SceneError::new(
+                key.clone(),
+                "unknown field (expected name, description, bodies, joints, loads, \
+                 initial_conditions, integrator, coupling, sensors, recovery)",
+            ));
+        }
+        Ok(Scene {
+            name,
+            description,
+            bodies,
+            joints,
+            loads,
+            initial_conditions,
+            integrator,
+            coupling,
+            sensors,
+            recovery,
+        })
+    }
+
+    /// Read and parse a scene file.
+    pub fn from_file(path: &std::path::Path) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            SceneError::new("scene", format!("cannot read {}: {e}", path.display()))
+        })?;
+        Scene::from_json(&text)
+    }
+
+    pub fn body_index(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|b| b.name == name)
+    }
+
+    /// All CSV columns after `t`, in sensor order.
+    pub fn columns(&self) -> Vec<String> {
+        self.sensors.iter().flat_map(|s| s.columns()).collect()
+    }
+}
+
+/// Reference-line geometry of a beam body (reference configuration).
+impl Body {
+    /// Number of nodes: `elements·order + 1` (elements share their end nodes).
+    pub fn node_count(&self) -> usize {
+        self.elements * self.order + 1
+    }
+
+    /// Length of the reference line, m.
+    pub fn length(&self) -> f64 {
+        match &self.arc {
+            Some(arc) => {
+                let (r, _, _) = arc_frame(arc, self.points[0]);
+                r * arc.angle_deg.to_radians().abs()
+            }
+            None => norm(sub(self.points[1], self.points[0])),
+        }
+    }
+
+    /// Position and unit tangent at the fraction `s ∈ [0, 1]` of the length.
+    pub fn point_at(&self, s: f64) -> (Vec3, Vec3) {
+        match &self.arc {
+            Some(arc) => {
+                let (r, u, w) = arc_frame(arc, self.points[0]);
+                let th = s * arc.angle_deg.to_radians();
+                let (sn, cs) = th.sin_cos();
+                // p = c + r(u cos θ + w sin θ); w = n × u so the arc turns right-handed about n.
+                let p = add(arc.center, scale(add(scale(u, cs), scale(w, sn)), r));
+                let sign = arc.angle_deg.signum();
+                let t = scale(add(scale(u, -sn), scale(w, cs)), sign);
+                (p, t)
+            }
+            None => {
+                let d = sub(self.points[1], self.points[0]);
+                (add(self.points[0], scale(d, s)), scale(d, 1.0 / norm(d)))
+            }
+        }
+    }
+
+    /// Nodes at equal arc-length spacing, first to last.
+    pub fn node_positions(&self) -> Vec<Vec3> {
+        let n = self.node_count();
+        (0..n)
+            .map(|k| self.point_at(k as f64 / (n - 1) as f64).0)
+            .collect()
+    }
+
+    /// Index of the node at `p` (within `1e-9·L`), or the distance to the nearest node.
+    pub fn node_at(&self, p: Vec3) -> Result<usize, f64> {
+        let tol = 1e-9 * self.length().max(1e-300) + 1e-12;
+        let mut best = (usize::MAX, f64::INFINITY);
+        for (k, q) in self.node_positions().into_iter().enumerate() {
+            let d = norm(sub(p, q));
+            if d < best.1 {
+                best = (k, d);
+            }
+        }
+        if best.1 <= tol {
+            Ok(best.0)
+        } else {
+            Err(best.1)
+        }
+    }
+}
+
+/// Radius and in-plane orthonormal pair `(u, w)` of an arc starting at `p0`:
+/// `u` points from the centre to `p0`, `w = n × u` (projected normal to the axis `n`).
+pub(crate) fn arc_frame(arc: &Arc, p0: Vec3) -> (f64, Vec3, Vec3) {
+    let n = scale(arc.axis, 1.0 / norm(arc.axis));
+    let d = sub(p0, arc.center);
+    let d = sub(d, scale(n, dot(d, n)));
+    let r = norm(d);
+    let u = scale(d, 1.0 / r);
+    (r, u, cross(n, u))
+}
+
+pub(crate) fn add(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+pub(crate) fn sub(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+pub(crate) fn scale(a: Vec3, s: f64) -> Vec3 {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+pub(crate) fn dot(a: Vec3, b: Vec3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+pub(crate) fn norm(a: Vec3) -> f64 {
+    dot(a, a).sqrt()
+}
+pub(crate) fn cross(a: Vec3, b: Vec3) -> Vec3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smooth_ramp_is_continuous_at_ramp_end() {
+        // dynamics.md §2.4: phi and its rate are continuous at t = T_s; rate reaches w_s.
+        let d = Drive::SmoothRamp {
+            rate: 4.0,
+            ramp_time: 15.0,
+        };
+        let eps = 1e-9;
+        assert!((d.phi(15.0 - eps) - d.phi(15.0 + eps)).abs() < 1e-7);
+        assert!((d.rate(15.0 - eps) - 4.0).abs() < 1e-7);
+        // rate is the derivative of phi (central difference, O(h²) ≈ 1e-8 here)
+        let h = 1e-4;
+        let fd = (d.phi(3.0 + h) - d.phi(3.0 - h)) / (2.0 * h);
+        assert!((fd - d.rate(3.0)).abs() < 1e-7);
+    }
+
+    #[test]
+    fn column_names_follow_the_contract() {
+        let s = Sensor {
+            name: "root1".into(),
+            kind: SensorKind::SectionalForces,
+            body: Some("bar1".into()),
+            joint: None,
+            point: None,
+            station: Some(0.0),
+            components: None,
+        };
+        assert_eq!(
+            s.columns(),
+            ["root1_F1", "root1_F2", "root1_F3", "root1_M1", "root1_M2", "root1_M3"]
+        );
+        let z = Sensor {
+            name: "z_C".into(),
+            kind: SensorKind::PointDisplacement,
+            components: Some(vec!["z".into()]),
+            ..s.clone()
+        };
+        assert_eq!(z.columns(), ["z_C"]);
+        let phi = Sensor {
+            name: "phi_A".into(),
+            kind: SensorKind::JointRotation,
+            components: None,
+            ..s
+        };
+        assert_eq!(phi.columns(), ["phi_A"]);
+    }
+}

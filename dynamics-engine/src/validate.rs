@@ -1,0 +1,706 @@
+//! Semantic checks of a parsed scene. The first problem found is returned as a [`SceneError`]
+//! whose `field` is the JSON path (`joints[2].bodies`) and whose message says what is wrong,
+//! so the CLI can print one line and exit 2.
+//!
+//! What is checked and why:
+//! - every number is finite (JSON cannot carry NaN, but a NaN would poison the Newton solve);
+//! - beams have positive length, 1..=3 element order, ≥ 1 element, a section axis `e2` that is
+//!   not parallel to the beam axis;
+//! - inline sections are symmetric and positive definite (stiffness: a non-PD matrix has a
+//!   zero- or negative-energy strain mode, the static/dynamic problem is then ill-posed; mass: the
+//!   kinetic energy must be positive for every sectional velocity);
+//! - mesh / `section_id` sections are recognised but need the section-service coupling (issue 6);
+//! - joints name known bodies, have the axis/drive/stiffness their kind needs, and their points
+//!   coincide and sit at nodes of the bodies they join (joints act on nodes);
+//! - the integrator has a positive end time and a step size or a tolerance;
+//! - only the `linear` coupling mode runs in this build;
+//! - sensor names and CSV columns are unique, and each sensor refers to something that exists.
+use crate::scene::*;
+use nalgebra::Matrix6;
+use shared::matrix::{mat6_to_na, Mat6};
+use std::collections::HashSet;
+
+type R = Result<(), SceneError>;
+
+fn err(field: impl Into<String>, msg: impl Into<String>) -> R {
+    Err(SceneError::new(field, msg))
+}
+
+fn finite3(field: &str, v: &Vec3) -> R {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        err(field, format!("not a finite vector: {v:?}"))
+    }
+}
+
+fn finite(field: &str, x: f64) -> R {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        err(field, format!("not a finite number: {x}"))
+    }
+}
+
+fn positive(field: &str, x: f64) -> R {
+    finite(field, x)?;
+    if x > 0.0 {
+        Ok(())
+    } else {
+        err(field, format!("must be positive, got {x}"))
+    }
+}
+
+/// Symmetric (to 1e-9 of the largest entry) and positive definite (Cholesky succeeds and the
+/// smallest eigenvalue is above 1e-12 of the largest, so round-off-level pivots are rejected too).
+pub fn check_spd(field: &str, m: &Mat6, what: &str) -> R {
+    for (i, row) in m.iter().enumerate() {
+        for (j, x) in row.iter().enumerate() {
+            if !x.is_finite() {
+                return err(
+                    format!("{field}[{i}][{j}]"),
+                    format!("not a finite number: {x}"),
+                );
+            }
+        }
+    }
+    let a: Matrix6<f64> = mat6_to_na(m);
+    let scale = a.amax();
+    if scale == 0.0 {
+        return err(field, format!("{what} matrix is zero"));
+    }
+    for i in 0..6 {
+        for j in 0..i {
+            if (a[(i, j)] - a[(j, i)]).abs() > 1e-9 * scale {
+                return err(
+                    format!("{field}[{i}][{j}]"),
+                    format!(
+                        "{what} matrix is not symmetric ({} vs {} at [{j}][{i}])",
+                        a[(i, j)],
+                        a[(j, i)]
+                    ),
+                );
+            }
+        }
+    }
+    let sym = (a + a.transpose()) * 0.5;
+    let eig = sym.symmetric_eigenvalues();
+    let (lo, hi) = (eig.min(), eig.max());
+    if lo <= 1e-12 * hi.abs() || sym.cholesky().is_none() {
+        return err(
+            field,
+            format!("{what} matrix is not positive definite (eigenvalues {lo:.4e} .. {hi:.4e})"),
+        );
+    }
+    Ok(())
+}
+
+/// Validate a scene; `Ok` means it can be built and run by this build.
+pub fn validate(scene: &Scene) -> R {
+    let mut names = HashSet::new();
+    for (i, b) in scene.bodies.iter().enumerate() {
+        let f = format!("bodies[{i}]");
+        body(&f, b)?;
+        if b.name == GROUND {
+            return err(
+                format!("{f}.name"),
+                "'ground' is reserved for the fixed frame",
+            );
+        }
+        if !names.insert(b.name.as_str()) {
+            return err(
+                format!("{f}.name"),
+                format!("duplicate body name '{}'", b.name),
+            );
+        }
+    }
+    if scene.bodies.is_empty() {
+        return err("bodies", "a scene needs at least one body");
+    }
+    let mut joint_names = HashSet::new();
+    for (i, j) in scene.joints.iter().enumerate() {
+        let f = format!("joints[{i}]");
+        joint(scene, &f, j)?;
+        if let Some(n) = &j.name {
+            if !joint_names.insert(n.as_str()) {
+                return err(format!("{f}.name"), format!("duplicate joint name '{n}'"));
+            }
+        }
+    }
+    for (i, l) in scene.loads.iter().enumerate() {
+        load(scene, &format!("loads[{i}]"), l)?;
+    }
+    for (i, v) in scene.initial_conditions.bodies.iter().enumerate() {
+        let f = format!("initial_conditions.bodies[{i}]");
+        if scene.body_index(&v.body).is_none() {
+            return err(format!("{f}.body"), format!("unknown body '{}'", v.body));
+        }
+        finite3(&format!("{f}.velocity"), &v.velocity)?;
+        finite3(&format!("{f}.angular_velocity"), &v.angular_velocity)?;
+        finite3(&format!("{f}.about"), &v.about)?;
+    }
+    integrator(&scene.integrator)?;
+    coupling(&scene.coupling)?;
+    let mut sensor_names = HashSet::new();
+    let mut columns = HashSet::new();
+    for (i, s) in scene.sensors.iter().enumerate() {
+        let f = format!("sensors[{i}]");
+        sensor(scene, &f, s)?;
+        if !sensor_names.insert(s.name.as_str()) {
+            return err(
+                format!("{f}.name"),
+                format!("duplicate sensor name '{}'", s.name),
+            );
+        }
+        for c in s.columns() {
+            if c == "t" || !columns.insert(c.clone()) {
+                return err(
+                    format!("{f}.name"),
+                    format!("column '{c}' clashes with another column"),
+                );
+            }
+        }
+    }
+    for (i, r) in scene.recovery.iter().enumerate() {
+        let f = format!("recovery[{i}]");
+        if scene.body_index(&r.body).is_none() {
+            return err(format!("{f}.body"), format!("unknown body '{}'", r.body));
+        }
+        station(&format!("{f}.station"), r.station)?;
+        for (k, t) in r.times.iter().enumerate() {
+            finite(&format!("{f}.times[{k}]"), *t)?;
+        }
+    }
+    Ok(())
+}
+
+fn station(field: &str, s: f64) -> R {
+    finite(field, s)?;
+    if (0.0..=1.0).contains(&s) {
+        Ok(())
+    } else {
+        err(
+            field,
+            format!("station is a fraction of the length in [0, 1], got {s}"),
+        )
+    }
+}
+
+fn body(f: &str, b: &Body) -> R {
+    if b.name.is_empty() {
+        return err(format!("{f}.name"), "empty name");
+    }
+    for (k, p) in b.points.iter().enumerate() {
+        finite3(&format!("{f}.points[{k}]"), p)?;
+    }
+    match &b.arc {
+        None => {
+            if b.points.len() != 2 {
+                return err(
+                    format!("{f}.points"),
+                    format!(
+                        "a straight beam needs exactly 2 points (start, end), got {}",
+                        b.points.len()
+                    ),
+                );
+            }
+        }
+        Some(arc) => {
+            if b.points.len() != 1 {
+                return err(
+                    format!("{f}.points"),
+                    "an arc beam takes exactly 1 point (the start of the arc)",
+                );
+            }
+            finite3(&format!("{f}.arc.center"), &arc.center)?;
+            finite3(&format!("{f}.arc.axis"), &arc.axis)?;
+            finite(&format!("{f}.arc.angle_deg"), arc.angle_deg)?;
+            if norm(arc.axis) == 0.0 {
+                return err(format!("{f}.arc.axis"), "zero vector");
+            }
+            let d = sub(b.points[0], arc.center);
+            let n = scale(arc.axis, 1.0 / norm(arc.axis));
+            let r = norm(sub(d, scale(n, dot(d, n))));
+            if r <= 1e-12 * norm(d).max(1.0) {
+                return err(format!("{f}.arc"), "zero radius (start point on the axis)");
+            }
+            if dot(d, n).abs() > 1e-9 * r {
+                return err(
+                    format!("{f}.arc.center"),
+                    "the start point is not in the plane through the centre normal to the axis",
+                );
+            }
+        }
+    }
+    let len = b.length();
+    let size = b.points.iter().map(|p| norm(*p)).fold(1e-300, f64::max);
+    if !(len > 1e-12 * size) || !len.is_finite() {
+        return err(
+            format!("{f}.points"),
+            format!("zero-length beam (length {len:e} m)"),
+        );
+    }
+    if b.elements == 0 {
+        return err(format!("{f}.elements"), "at least one element is needed");
+    }
+    if !(1..=3).contains(&b.order) {
+        return err(
+            format!("{f}.order"),
+            format!(
+                "element order must be 1, 2 or 3 (2, 3 or 4 nodes), got {}",
+                b.order
+            ),
+        );
+    }
+    if b.arc.is_some() && b.e2.is_some() {
+        return err(
+            format!("{f}.e2"),
+            "not used by arc beams (their section axis x2 points toward the centre)",
+        );
+    }
+    if let Some(e2) = b.e2 {
+        finite3(&format!("{f}.e2"), &e2)?;
+        for s in [0.0, 0.5, 1.0] {
+            let (_, t) = b.point_at(s);
+            let c = norm(cross(t, e2));
+            if c <= 1e-6 * norm(e2) {
+                return err(
+                    format!("{f}.e2"),
+                    "parallel to the beam axis (cannot define the section axis x2)",
+                );
+            }
+        }
+    }
+    section(&format!("{f}.section"), &b.section)
+}
+
+fn section(f: &str, s: &Section) -> R {
+    let inline = s.stiffness.is_some() || s.mass.is_some();
+    let forms = inline as usize + s.mesh.is_some() as usize + s.section_id.is_some() as usize;
+    if forms != 1 {
+        return err(
+            f,
+            "give exactly one of: inline 'stiffness' + 'mass', 'mesh', or 'section_id'",
+        );
+    }
+    if s.mesh.is_some() {
+        return err(
+            format!("{f}.mesh"),
+            "mesh sections need the section service coupling (issue 6), not available in this build; give inline 'stiffness' and 'mass'",
+        );
+    }
+    if s.section_id.is_some() {
+        return err(
+            format!("{f}.section_id"),
+            "section_id sections need the section service coupling (issue 6), not available in this build; give inline 'stiffness' and 'mass'",
+        );
+    }
+    let Some(k) = &s.stiffness else {
+        return err(
+            format!("{f}.stiffness"),
+            "missing (inline sections need 'stiffness' and 'mass')",
+        );
+    };
+    let Some(m) = &s.mass else {
+        return err(
+            format!("{f}.mass"),
+            "missing (inline sections need 'stiffness' and 'mass')",
+        );
+    };
+    check_spd(&format!("{f}.stiffness"), k, "stiffness")?;
+    check_spd(&format!("{f}.mass"), m, "mass")
+}
+
+/// Reference point of the joint: `point`, or `points[0]` after checking that the points coincide.
+pub fn joint_point(scene: &Scene, f: &str, j: &Joint) -> Result<Vec3, SceneError> {
+    let p = match (&j.point, &j.points) {
+        (Some(p), None) => {
+            finite3(&format!("{f}.point"), p)?;
+            *p
+        }
+        (None, Some(ps)) => {
+            if ps.len() != j.bodies.len() {
+                return Err(SceneError::new(
+                    format!("{f}.points"),
+                    format!(
+                        "one point per body expected ({}), got {}",
+                        j.bodies.len(),
+                        ps.len()
+                    ),
+                ));
+            }
+            for (k, p) in ps.iter().enumerate() {
+                finite3(&format!("{f}.points[{k}]"), p)?;
+            }
+            let len = j
+                .bodies
+                .iter()
+                .filter_map(|b| scene.body_index(b))
+                .map(|i| scene.bodies[i].length())
+                .fold(0.0, f64::max)
+                .max(1e-300);
+            for (k, p) in ps.iter().enumerate().skip(1) {
+                let d = norm(sub(*p, ps[0]));
+                if d > 1e-9 * len + 1e-12 {
+                    return Err(SceneError::new(
+                        format!("{f}.points[{k}]"),
+                        format!("joint points do not coincide ({d:.3e} m apart)"),
+                    ));
+                }
+            }
+            ps[0]
+        }
+        (Some(_), Some(_)) => {
+            return Err(SceneError::new(f, "give 'point' or 'points', not both"));
+        }
+        (None, None) => {
+            return Err(SceneError::new(
+                format!("{f}.point"),
+                "missing (where is the joint?)",
+            ));
+        }
+    };
+    Ok(p)
+}
+
+fn joint(scene: &Scene, f: &str, j: &Joint) -> R {
+    let want = if j.kind == JointKind::Clamp {
+        1..=2
+    } else {
+        2..=2
+    };
+    if !want.contains(&j.bodies.len()) {
+        return err(
+            format!("{f}.bodies"),
+            format!(
+                "a {:?} joint connects {} bodies, got {}",
+                j.kind,
+                if j.kind == JointKind::Clamp {
+                    "1 (or [ground, body])"
+                } else {
+                    "2"
+                },
+                j.bodies.len()
+            ),
+        );
+    }
+    for b in &j.bodies {
+        if b != GROUND && scene.body_index(b).is_none() {
+            return err(format!("{f}.bodies"), format!("unknown body '{b}'"));
+        }
+    }
+    if j.bodies.iter().all(|b| b == GROUND) {
+        return err(
+            format!("{f}.bodies"),
+            "a joint needs at least one body that is not ground",
+        );
+    }
+    if j.bodies.len() == 2 && j.bodies[0] == j.bodies[1] {
+        return err(
+            format!("{f}.bodies"),
+            format!("joins body '{}' to itself", j.bodies[0]),
+        );
+    }
+    let p = joint_point(scene, f, j)?;
+    for b in &j.bodies {
+        if b == GROUND {
+            continue;
+        }
+        let body = &scene.bodies[scene.body_index(b).expect("checked")];
+        if let Err(d) = body.node_at(p) {
+            let field = if j.point.is_some() { "point" } else { "points" };
+            return err(
+                format!("{f}.{field}"),
+                format!("not at a node of body '{b}' (nearest node {d:.3e} m away)"),
+            );
+        }
+    }
+    let needs_axis = matches!(j.kind, JointKind::Revolute | JointKind::DrivenRevolute);
+    match (&j.axis, needs_axis) {
+        (Some(a), true) => {
+            finite3(&format!("{f}.axis"), a)?;
+            if norm(*a) == 0.0 {
+                return err(format!("{f}.axis"), "zero vector");
+            }
+        }
+        (None, true) => {
+            return err(
+                format!("{f}.axis"),
+                "missing (revolute joints need an axis)",
+            )
+        }
+        (Some(_), false) => {
+            return err(
+                format!("{f}.axis"),
+                format!("not used by a {:?} joint", j.kind),
+            )
+        }
+        (None, false) => {}
+    }
+    match (&j.phi, j.kind == JointKind::DrivenRevolute) {
+        (Some(d), true) => match d {
+            Drive::ConstantRate { rate, phi0 } => {
+                finite(&format!("{f}.phi.rate"), *rate)?;
+                finite(&format!("{f}.phi.phi0"), *phi0)?;
+            }
+            Drive::SmoothRamp { rate, ramp_time } => {
+                finite(&format!("{f}.phi.rate"), *rate)?;
+                positive(&format!("{f}.phi.ramp_time"), *ramp_time)?;
+            }
+        },
+        (None, true) => {
+            return err(
+                format!("{f}.phi"),
+                "missing (a driven revolute needs phi(t))",
+            )
+        }
+        (Some(_), false) => {
+            return err(
+                format!("{f}.phi"),
+                format!("not used by a {:?} joint", j.kind),
+            )
+        }
+        (None, false) => {}
+    }
+    match (&j.stiffness, j.kind == JointKind::Flexible) {
+        (Some(k), true) => check_spd(&format!("{f}.stiffness"), k, "joint stiffness")?,
+        (None, true) => {
+            return err(
+                format!("{f}.stiffness"),
+                "missing (a flexible joint needs a 6x6 stiffness)",
+            )
+        }
+        (Some(_), false) => {
+            return err(
+                format!("{f}.stiffness"),
+                format!("not used by a {:?} joint", j.kind),
+            )
+        }
+        (None, false) => {}
+    }
+    Ok(())
+}
+
+fn load(scene: &Scene, f: &str, l: &Load) -> R {
+    match l {
+        Load::Gravity { g } => finite3(&format!("{f}.g"), g),
+        Load::NodalLoad {
+            body,
+            point,
+            force,
+            moment,
+            time,
+            ..
+        } => {
+            let Some(bi) = scene.body_index(body) else {
+                return err(format!("{f}.body"), format!("unknown body '{body}'"));
+            };
+            finite3(&format!("{f}.point"), point)?;
+            finite3(&format!("{f}.force"), force)?;
+            finite3(&format!("{f}.moment"), moment)?;
+            if let Err(d) = scene.bodies[bi].node_at(*point) {
+                return err(
+                    format!("{f}.point"),
+                    format!("not at a node of body '{body}' (nearest node {d:.3e} m away)"),
+                );
+            }
+            match *time {
+                TimeFunction::Constant => Ok(()),
+                TimeFunction::Ramp { t_rise } => positive(&format!("{f}.time.t_rise"), t_rise),
+                TimeFunction::Triangle { t_peak, t_end } => {
+                    positive(&format!("{f}.time.t_peak"), t_peak)?;
+                    positive(&format!("{f}.time.t_end"), t_end)?;
+                    if t_end <= t_peak {
+                        return err(format!("{f}.time.t_end"), "must be after t_peak");
+                    }
+                    Ok(())
+                }
+            }
+        }
+    }
+}
+
+fn integrator(i: &IntegratorSpec) -> R {
+    let f = "integrator";
+    if let Some(tol) = i.tolerance {
+        positive(&format!("{f}.tolerance"), tol)?;
+        if tol >= 1.0 {
+            return err(
+                format!("{f}.tolerance"),
+                format!("a relative error target below 1 is expected, got {tol}"),
+            );
+        }
+    }
+    if let Some(dt) = i.dt {
+        positive(&format!("{f}.dt"), dt)?;
+    }
+    if let Some(o) = i.output_interval {
+        positive(&format!("{f}.output_interval"), o)?;
+    }
+    if i.scheme == Scheme::Static {
+        if let Some(n) = i.load_steps {
+            if n == 0 {
+                return err(
+                    format!("{f}.load_steps"),
+                    "at least one load step is needed",
+                );
+            }
+        }
+        return Ok(());
+    }
+    if i.load_steps.is_some() {
+        return err(format!("{f}.load_steps"), "only used by scheme 'static'");
+    }
+    let Some(t_end) = i.t_end else {
+        return err(
+            format!("{f}.t_end"),
+            "missing (dynamic runs need an end time)",
+        );
+    };
+    positive(&format!("{f}.t_end"), t_end)?;
+    match (i.dt, i.tolerance) {
+        (None, None) => err(
+            format!("{f}.dt"),
+            "give a fixed 'dt' or a step-control 'tolerance' (with an optional initial 'dt')",
+        ),
+        (Some(dt), _) if dt > t_end => err(
+            format!("{f}.dt"),
+            format!("larger than t_end ({dt} > {t_end})"),
+        ),
+        _ => Ok(()),
+    }
+}
+
+fn coupling(c: &Coupling) -> R {
+    positive("coupling.tolerance", c.tolerance)?;
+    if c.max_iterations == 0 {
+        return err("coupling.max_iterations", "at least one pass is needed");
+    }
+    match c.mode {
+        CouplingMode::Linear => Ok(()),
+        m => err(
+            "coupling.mode",
+            format!(
+                "'{}' needs the section service coupling (issue 6), not available in this build; use 'linear'",
+                match m {
+                    CouplingMode::Outer => "outer",
+                    _ => "inline",
+                }
+            ),
+        ),
+    }
+}
+
+fn sensor(scene: &Scene, f: &str, s: &Sensor) -> R {
+    if s.name.is_empty() {
+        return err(format!("{f}.name"), "empty name");
+    }
+    if let Some(list) = &s.components {
+        let all = s.kind.components();
+        if list.is_empty() {
+            return err(format!("{f}.components"), "empty list");
+        }
+        for (k, c) in list.iter().enumerate() {
+            if !all.contains(&c.as_str()) {
+                return err(
+                    format!("{f}.components[{k}]"),
+                    format!(
+                        "unknown component '{c}' (expected one of {})",
+                        all.join(", ")
+                    ),
+                );
+            }
+        }
+    }
+    let need_body = matches!(
+        s.kind,
+        SensorKind::PointDisplacement
+            | SensorKind::PointRotation
+            | SensorKind::SectionalForces
+            | SensorKind::Strains
+    );
+    let body = match (&s.body, need_body) {
+        (Some(b), true) => match scene.body_index(b) {
+            Some(i) => Some(&scene.bodies[i]),
+            None => return err(format!("{f}.body"), format!("unknown body '{b}'")),
+        },
+        (None, true) => {
+            return err(
+                format!("{f}.body"),
+                format!("missing (a {:?} sensor needs a body)", s.kind),
+            )
+        }
+        (Some(_), false) => {
+            return err(
+                format!("{f}.body"),
+                format!("not used by a {:?} sensor", s.kind),
+            )
+        }
+        (None, false) => None,
+    };
+    match s.kind {
+        SensorKind::PointDisplacement | SensorKind::PointRotation => {
+            let Some(p) = &s.point else {
+                return err(format!("{f}.point"), "missing (point sensors need a point)");
+            };
+            finite3(&format!("{f}.point"), p)?;
+            let b = body.expect("checked");
+            if let Err(d) = b.node_at(*p) {
+                return err(
+                    format!("{f}.point"),
+                    format!(
+                        "not at a node of body '{}' (nearest node {d:.3e} m away)",
+                        b.name
+                    ),
+                );
+            }
+            if s.station.is_some() {
+                return err(
+                    format!("{f}.station"),
+                    "point sensors take a 'point', not a station",
+                );
+            }
+        }
+        SensorKind::SectionalForces | SensorKind::Strains => {
+            let Some(st) = s.station else {
+                return err(
+                    format!("{f}.station"),
+                    "missing (fraction of the body length, 0..1)",
+                );
+            };
+            station(&format!("{f}.station"), st)?;
+            if s.point.is_some() {
+                return err(
+                    format!("{f}.point"),
+                    "sectional sensors take a 'station', not a point",
+                );
+            }
+        }
+        SensorKind::JointRotation => {
+            let Some(jn) = &s.joint else {
+                return err(format!("{f}.joint"), "missing (name of a revolute joint)");
+            };
+            match scene.joints.iter().find(|j| j.name.as_deref() == Some(jn)) {
+                None => return err(format!("{f}.joint"), format!("unknown joint '{jn}'")),
+                Some(j) if !matches!(j.kind, JointKind::Revolute | JointKind::DrivenRevolute) => {
+                    return err(
+                        format!("{f}.joint"),
+                        format!(
+                            "joint '{jn}' is {:?}; relative rotation needs a revolute joint",
+                            j.kind
+                        ),
+                    )
+                }
+                Some(_) => {}
+            }
+        }
+        SensorKind::Energy => {}
+    }
+    if s.joint.is_some() && s.kind != SensorKind::JointRotation {
+        return err(
+            format!("{f}.joint"),
+            format!("not used by a {:?} sensor", s.kind),
+        );
+    }
+    Ok(())
+}
