@@ -31,3 +31,9 @@ pub mod validate;
 
 pub use model::*;
 pub use step_control::StepView;
+
+pub mod bench;
+pub mod build;
+pub mod cli;
+pub mod run;
+pub mod sensors;

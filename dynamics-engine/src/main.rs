@@ -1,35 +1,12 @@
-//! `dynamics-engine run SCENE.json --out DIR [--service URL]`. Bad scenes exit 2 with one line.
-use clap::{Parser, Subcommand};
-
-#[derive(Parser)]
-#[command(
-    name = "dynamics-engine",
-    version,
-    about = "vamflex flexible multibody dynamics"
-)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Run a scene and write timeseries.csv, summary.json and figures/ into DIR.
-    Run {
-        scene: std::path::PathBuf,
-        #[arg(long)]
-        out: std::path::PathBuf,
-        #[arg(long)]
-        service: Option<String>,
-    },
-}
+//! `dynamics-engine`: see `dynamics_engine::cli` for the commands and exit codes.
+use clap::Parser;
 
 fn main() {
-    let cli = Cli::parse();
-    match cli.command {
-        Command::Run { .. } => {
-            eprintln!("dynamics-engine: 'run' is not implemented yet");
-            std::process::exit(2);
-        }
+    let cli = dynamics_engine::cli::Cli::parse();
+    if let Err(e) = dynamics_engine::cli::execute(cli) {
+        // One line, whatever the message contains (architecture.md §4: exit 2 with one clear line).
+        let line = e.to_string().replace(['\n', '\r'], " ");
+        eprintln!("error: {line}");
+        std::process::exit(e.exit_code());
     }
 }

@@ -26,6 +26,14 @@ impl Progress {
         Progress { bar, t_end }
     }
 
+    /// A progress object that never draws (library use, tests, sweeps).
+    pub fn hidden() -> Progress {
+        Progress {
+            bar: None,
+            t_end: 0.0,
+        }
+    }
+
     /// Report the current simulated time and a short status message.
     pub fn update(&self, t: f64, msg: impl FnOnce() -> String) {
         if let Some(b) = &self.bar {

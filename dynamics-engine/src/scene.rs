@@ -477,7 +477,7 @@ fn list_at<T: DeserializeOwned>(v: serde_json::Value, path: &str) -> Result<Vec<
     }
 }
 
-const NON_FINITE_MARKER: &str = "\u{1}vamflex-non-finite\u{1}";
+const NON_FINITE_MARKER: &str = "__vamflex_non_finite_number__";
 
 /// Replace bare `NaN`, `Infinity`, `-Infinity` tokens outside strings by a marker string.
 fn mark_non_finite(text: &str) -> (std::borrow::Cow<'_, str>, bool) {

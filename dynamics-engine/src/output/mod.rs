@@ -4,4 +4,4 @@ pub mod figures;
 pub mod summary;
 
 pub use self::csv::TimeSeries;
-pub use self::summary::{SensorStats, Skipped, Summary};
+pub use self::summary::{EnergySummary, SensorStats, Skipped, StatsAccumulator, Summary};

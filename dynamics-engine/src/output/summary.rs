@@ -73,6 +73,75 @@ impl SensorStats {
     }
 }
 
+/// Online statistics of many columns (every accepted step counts, also those not written to
+/// the CSV, so peaks are not lost by output sampling).
+#[derive(Debug, Clone, Default)]
+pub struct StatsAccumulator {
+    names: Vec<String>,
+    stats: Vec<Option<SensorStats>>,
+    non_finite: Vec<usize>,
+}
+
+impl StatsAccumulator {
+    pub fn new(names: Vec<String>) -> Self {
+        let n = names.len();
+        StatsAccumulator {
+            names,
+            stats: vec![None; n],
+            non_finite: vec![0; n],
+        }
+    }
+
+    pub fn push(&mut self, t: f64, row: &[f64]) {
+        for (k, &v) in row.iter().enumerate() {
+            if !v.is_finite() {
+                self.non_finite[k] += 1;
+                if let Some(s) = &mut self.stats[k] {
+                    s.last = v;
+                }
+                continue;
+            }
+            match &mut self.stats[k] {
+                None => {
+                    self.stats[k] = Some(SensorStats {
+                        min: v,
+                        max: v,
+                        t_min: t,
+                        t_max: t,
+                        last: v,
+                        non_finite: 0,
+                    })
+                }
+                Some(s) => {
+                    if v < s.min {
+                        s.min = v;
+                        s.t_min = t;
+                    }
+                    if v > s.max {
+                        s.max = v;
+                        s.t_max = t;
+                    }
+                    s.last = v;
+                }
+            }
+        }
+    }
+
+    pub fn finish(&self) -> BTreeMap<String, SensorStats> {
+        self.names
+            .iter()
+            .zip(&self.stats)
+            .zip(&self.non_finite)
+            .filter_map(|((n, s), &bad)| {
+                s.map(|mut s| {
+                    s.non_finite = bad;
+                    (n.clone(), s)
+                })
+            })
+            .collect()
+    }
+}
+
 /// Work that a run did not do, and why (architecture.md §5).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Skipped {

@@ -1,0 +1,256 @@
+//! Scene → core [`Model`](crate::model::Model): beams, joints, loads and initial velocities.
+//!
+//! Mapping (architecture.md §4 scene → `model.rs` API):
+//! - a straight body becomes `BeamGeometry::Straight { start, end, e2 }`; an arc body becomes
+//!   `BeamGeometry::CircularArc` with its section axis x2 toward the centre;
+//! - inline sections become a `shared::law::LinearLaw` (the `linear` coupling mode: S at zero
+//!   strain) and the 6x6 mass;
+//! - joint `bodies: [a, b]` attach at the node of each body sitting at the joint point; `"ground"`
+//!   is `a = None`. The core measures φ as the rotation of `b` relative to `a`; when the scene
+//!   names ground second, the sides are swapped and φ (and a drive) change sign so that φ keeps
+//!   meaning "second body relative to first";
+//! - a follower moment is given in the scene as a global vector in the reference configuration and
+//!   handed to the core in the node's body axes (`Q0ᵀ m`).
+use crate::model::{
+    BeamGeometry, BeamHandle, BeamSpec, ElementOrder, JointId, JointKind, JointSpec, LoadSpec,
+    Model, NodeId, M6, V3,
+};
+use crate::scene::{self, Body, Load, Scene, SceneError, TimeFunction, GROUND};
+use shared::law::LinearLaw;
+use shared::matrix::mat6_to_na;
+use std::sync::Arc;
+
+/// A built model and the handles that link scene items to core items.
+pub struct Built {
+    pub model: Model,
+    /// Per scene body (same order as `scene.bodies`).
+    pub beams: Vec<BeamHandle>,
+    /// Per scene joint: the core joint and the sign that turns the core's φ into the scene's.
+    pub joints: Vec<(JointId, f64)>,
+}
+
+impl Built {
+    /// Node of body `bi` at reference point `p` (validated scenes only).
+    pub fn node(&self, scene: &Scene, bi: usize, p: scene::Vec3) -> Result<NodeId, SceneError> {
+        let k = scene.bodies[bi].node_at(p).map_err(|d| {
+            SceneError::new(
+                format!("bodies[{bi}]"),
+                format!("no node at {p:?} (nearest {d:.3e} m away)"),
+            )
+        })?;
+        self.beams[bi].nodes.get(k).copied().ok_or_else(|| {
+            SceneError::new(
+                format!("bodies[{bi}]"),
+                format!(
+                    "the core made {} nodes, the scene expects {}",
+                    self.beams[bi].nodes.len(),
+                    scene.bodies[bi].node_count()
+                ),
+            )
+        })
+    }
+}
+
+fn v3(a: scene::Vec3) -> V3 {
+    V3::new(a[0], a[1], a[2])
+}
+
+fn core_err(field: String) -> impl Fn(crate::model::DynError) -> SceneError {
+    move |e| SceneError::new(field.clone(), e.to_string())
+}
+
+/// The global axis least aligned with `t` (a safe default for the section axis x2).
+fn default_e2(t: V3) -> V3 {
+    let a = t.abs();
+    if a.x <= a.y && a.x <= a.z {
+        V3::x()
+    } else if a.y <= a.z {
+        V3::y()
+    } else {
+        V3::z()
+    }
+}
+
+fn geometry(b: &Body) -> BeamGeometry {
+    match &b.arc {
+        None => {
+            let start = v3(b.points[0]);
+            let end = v3(b.points[1]);
+            let e2 = b.e2.map(v3).unwrap_or_else(|| default_e2(end - start));
+            BeamGeometry::Straight { start, end, e2 }
+        }
+        Some(arc) => {
+            let (r, u, _) = scene::arc_frame(arc, b.points[0]);
+            let (_, t) = b.point_at(0.0);
+            BeamGeometry::CircularArc {
+                start: v3(b.points[0]),
+                tangent: v3(t),
+                toward_center: -v3(u),
+                radius: r,
+                angle: arc.angle_deg.to_radians().abs(),
+            }
+        }
+    }
+}
+
+fn order(o: usize) -> ElementOrder {
+    match o {
+        1 => ElementOrder::Linear,
+        2 => ElementOrder::Quadratic,
+        _ => ElementOrder::Cubic,
+    }
+}
+
+/// Build the core model of a validated scene.
+pub fn build(scene: &Scene) -> Result<Built, SceneError> {
+    let mut model = Model::new();
+    let mut beams = Vec::with_capacity(scene.bodies.len());
+    for (i, b) in scene.bodies.iter().enumerate() {
+        let f = format!("bodies[{i}]");
+        let (Some(k), Some(m)) = (&b.section.stiffness, &b.section.mass) else {
+            return Err(SceneError::new(
+                format!("{f}.section"),
+                "inline stiffness and mass are needed in this build",
+            ));
+        };
+        let mass: M6 = mat6_to_na(m);
+        let h = model
+            .add_beam(BeamSpec {
+                name: b.name.clone(),
+                geometry: geometry(b),
+                n_elements: b.elements,
+                order: order(b.order),
+                law: Arc::new(LinearLaw { k6: mat6_to_na(k) }),
+                mass,
+            })
+            .map_err(core_err(f.clone()))?;
+        if h.nodes.len() != b.node_count() {
+            return Err(SceneError::new(
+                f,
+                format!(
+                    "the core made {} nodes, the scene expects {}",
+                    h.nodes.len(),
+                    b.node_count()
+                ),
+            ));
+        }
+        beams.push(h);
+    }
+    let mut built = Built {
+        model,
+        beams,
+        joints: Vec::new(),
+    };
+    for (i, j) in scene.joints.iter().enumerate() {
+        let f = format!("joints[{i}]");
+        let p = crate::validate::joint_point(scene, &f, j)?;
+        let mut sides: Vec<Option<NodeId>> = Vec::new();
+        for name in &j.bodies {
+            if name == GROUND {
+                sides.push(None);
+            } else {
+                let bi = scene.body_index(name).ok_or_else(|| {
+                    SceneError::new(format!("{f}.bodies"), format!("unknown body '{name}'"))
+                })?;
+                sides.push(Some(built.node(scene, bi, p)?));
+            }
+        }
+        let (a, b, sign) = match sides.as_slice() {
+            [Some(b)] => (None, *b, 1.0),
+            [a, Some(b)] => (*a, *b, 1.0),
+            [Some(a), None] => (None, *a, -1.0),
+            _ => {
+                return Err(SceneError::new(
+                    format!("{f}.bodies"),
+                    "needs a body that is not ground",
+                ))
+            }
+        };
+        let kind = match j.kind {
+            scene::JointKind::Clamp => JointKind::Clamp,
+            scene::JointKind::Spherical => JointKind::Spherical,
+            scene::JointKind::Rigid => JointKind::Rigid,
+            scene::JointKind::Revolute => JointKind::Revolute {
+                axis: v3(j.axis.expect("validated")).normalize(),
+            },
+            scene::JointKind::DrivenRevolute => {
+                let drive = j.phi.clone().expect("validated");
+                JointKind::DrivenRevolute {
+                    axis: v3(j.axis.expect("validated")).normalize(),
+                    phi: Arc::new(move |t| sign * drive.phi(t)),
+                }
+            }
+            scene::JointKind::Flexible => JointKind::Flexible {
+                k6: mat6_to_na(&j.stiffness.expect("validated")),
+            },
+        };
+        let name = j.name.clone().unwrap_or_else(|| f.clone());
+        let id = built
+            .model
+            .add_joint(JointSpec { name, kind, a, b })
+            .map_err(core_err(f.clone()))?;
+        built.joints.push((id, sign));
+    }
+    for (i, l) in scene.loads.iter().enumerate() {
+        let f = format!("loads[{i}]");
+        match l {
+            Load::Gravity { g } => built.model.set_gravity(v3(*g)).map_err(core_err(f))?,
+            Load::NodalLoad {
+                body,
+                point,
+                force,
+                moment,
+                follower,
+                time,
+            } => {
+                let bi = scene.body_index(body).ok_or_else(|| {
+                    SceneError::new(format!("{f}.body"), format!("unknown body '{body}'"))
+                })?;
+                let node = built.node(scene, bi, *point)?;
+                let (m_dead, m_follow) = if *follower {
+                    if force.iter().any(|&x| x != 0.0) {
+                        return Err(SceneError::new(
+                            format!("{f}.force"),
+                            "follower forces are not supported (only follower moments); use a dead force",
+                        ));
+                    }
+                    (
+                        V3::zeros(),
+                        built.model.triad(node).transpose() * v3(*moment),
+                    )
+                } else {
+                    (v3(*moment), V3::zeros())
+                };
+                let scale: Option<Arc<dyn Fn(f64) -> f64 + Send + Sync>> = match time {
+                    TimeFunction::Constant => None,
+                    tf => {
+                        let tf = tf.clone();
+                        Some(Arc::new(move |t| tf.value(t)))
+                    }
+                };
+                built
+                    .model
+                    .add_load(LoadSpec {
+                        node,
+                        force: v3(*force),
+                        moment: m_dead,
+                        follower_moment: m_follow,
+                        scale,
+                    })
+                    .map_err(core_err(f))?;
+            }
+        }
+    }
+    for (i, v) in scene.initial_conditions.bodies.iter().enumerate() {
+        let f = format!("initial_conditions.bodies[{i}]");
+        let bi = scene.body_index(&v.body).ok_or_else(|| {
+            SceneError::new(format!("{f}.body"), format!("unknown body '{}'", v.body))
+        })?;
+        let nodes = built.beams[bi].nodes.clone();
+        built
+            .model
+            .set_rigid_velocity(&nodes, v3(v.about), v3(v.velocity), v3(v.angular_velocity))
+            .map_err(core_err(f))?;
+    }
+    Ok(built)
+}

@@ -1,0 +1,128 @@
+//! Command line (architecture.md §4):
+//!
+//! - `dynamics-engine run SCENE.json --out DIR [--service URL] [--cache-dir DIR]`: run a scene and
+//!   write `DIR/timeseries.csv`, `DIR/summary.json`, `DIR/figures/*.png`.
+//! - `dynamics-engine check SCENE.json`: parse and validate only.
+//! - `dynamics-engine bench [--out FILE] [--quick]`: the four-bar time-against-error table.
+//!
+//! Exit codes: 0 success; 2 bad input (one line on stderr naming the field); 1 a run that started
+//! but failed (Newton divergence, step collapse, I/O), also one line.
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "dynamics-engine",
+    version,
+    about = "vamflex flexible multibody dynamics"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a scene and write timeseries.csv, summary.json and figures/ into DIR.
+    Run {
+        scene: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Section service base URL (only needed by mesh / section_id sections).
+        #[arg(long)]
+        service: Option<String>,
+        /// Local cache of section analyses when no service is given.
+        #[arg(long, default_value = ".vamflex-cache")]
+        cache_dir: PathBuf,
+        /// Do not draw figures (faster for sweeps).
+        #[arg(long)]
+        no_figures: bool,
+    },
+    /// Parse and validate a scene; print a one-line summary.
+    Check { scene: PathBuf },
+    /// Four-bar benchmark: wall time, steps, Newton iterations and peak-z_C error against tolerance
+    /// and fixed step size. Writes a Markdown table.
+    Bench {
+        /// The four-bar scene to benchmark.
+        #[arg(long, default_value = "scenes/four-bar.json")]
+        scene: PathBuf,
+        /// Markdown output file (default: print to stdout).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Fewer, cheaper rows (for a smoke test).
+        #[arg(long)]
+        quick: bool,
+    },
+}
+
+/// A CLI failure: `BadInput` exits 2, `Failed` exits 1. Both print one line.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error("{0}")]
+    BadInput(String),
+    #[error("{0}")]
+    Failed(String),
+}
+
+impl CliError {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::BadInput(_) => 2,
+            CliError::Failed(_) => 1,
+        }
+    }
+}
+
+impl From<crate::scene::SceneError> for CliError {
+    fn from(e: crate::scene::SceneError) -> Self {
+        CliError::BadInput(e.to_string())
+    }
+}
+
+/// Parse and validate a scene file.
+pub fn load_scene(path: &std::path::Path) -> Result<crate::scene::Scene, CliError> {
+    let scene = crate::scene::Scene::from_file(path)?;
+    crate::validate::validate(&scene)?;
+    Ok(scene)
+}
+
+/// Execute a parsed command line.
+pub fn execute(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Run {
+            scene,
+            out,
+            service,
+            cache_dir: _,
+            no_figures,
+        } => {
+            let sc = load_scene(&scene)?;
+            let opts = crate::run::RunOptions {
+                service,
+                figures: !no_figures,
+                progress: true,
+            };
+            let summary = crate::run::run_to_dir(&sc, &out, &opts)?;
+            eprintln!(
+                "dynamics-engine: {} steps, {} Newton iterations, {:.3} s wall; wrote {}",
+                summary.steps,
+                summary.newton_iterations,
+                summary.wall_time_s,
+                out.display()
+            );
+            Ok(())
+        }
+        Command::Check { scene } => {
+            let sc = load_scene(&scene)?;
+            println!(
+                "ok: {} bodies, {} joints, {} loads, {} sensor columns",
+                sc.bodies.len(),
+                sc.joints.len(),
+                sc.loads.len(),
+                sc.columns().len()
+            );
+            Ok(())
+        }
+        Command::Bench { scene, out, quick } => crate::bench::run(&scene, out.as_deref(), quick),
+    }
+}

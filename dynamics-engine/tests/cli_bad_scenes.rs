@@ -1,0 +1,229 @@
+//! Bad scenes exit with code 2 and exactly one line on stderr that names the field
+//! (architecture.md §4, issue 5 item 6). Reference: the contract itself — each case states the
+//! field path and the words the line must contain.
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::process::Command;
+
+fn diag(v: [f64; 6]) -> Value {
+    let mut m = vec![vec![0.0; 6]; 6];
+    for i in 0..6 {
+        m[i][i] = v[i];
+    }
+    json!(m)
+}
+
+/// A valid two-beam scene: a clamped beam and a second beam hinged to its tip.
+fn base() -> Value {
+    let sec = json!({
+        "stiffness": diag([1e6, 1e6, 1e6, 1e3, 1e3, 1e3]),
+        "mass": diag([1.0, 1.0, 1.0, 0.02, 0.01, 0.01])
+    });
+    json!({
+        "name": "base",
+        "bodies": [
+            {"name": "beam1", "points": [[0, 0, 0], [1, 0, 0]], "elements": 2, "order": 2, "section": sec},
+            {"name": "beam2", "points": [[1, 0, 0], [2, 0, 0]], "elements": 2, "order": 2, "section": sec}
+        ],
+        "joints": [
+            {"name": "root", "type": "clamp", "bodies": ["ground", "beam1"], "point": [0, 0, 0]},
+            {"name": "hinge", "type": "revolute", "bodies": ["beam1", "beam2"], "point": [1, 0, 0], "axis": [0, 0, 1]}
+        ],
+        "loads": [{"type": "gravity", "g": [0, -9.81, 0]}],
+        "integrator": {"scheme": "eds", "t_end": 0.01, "dt": 1e-3},
+        "sensors": [
+            {"name": "phi_h", "type": "joint_rotation", "joint": "hinge"},
+            {"name": "tip", "type": "point_displacement", "body": "beam2", "point": [2, 0, 0]}
+        ]
+    })
+}
+
+fn exe() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_dynamics-engine"))
+}
+
+fn tmpdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vamflex-cli-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Run `check` on the given text; returns (exit code, stdout, stderr).
+fn check_text(tag: &str, text: &str) -> (i32, String, String) {
+    let d = tmpdir(tag);
+    let p = d.join("scene.json");
+    std::fs::write(&p, text).unwrap();
+    let o = Command::new(exe()).arg("check").arg(&p).output().unwrap();
+    std::fs::remove_dir_all(&d).ok();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn assert_bad(tag: &str, text: &str, expect: &[&str]) {
+    let (code, out, err) = check_text(tag, text);
+    assert_eq!(code, 2, "{tag}: exit code (stderr: {err})");
+    assert!(out.is_empty(), "{tag}: stdout should be empty, got {out}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "{tag}: exactly one line expected, got {err:?}"
+    );
+    for e in expect {
+        assert!(
+            lines[0].contains(e),
+            "{tag}: '{}' does not contain '{e}'",
+            lines[0]
+        );
+    }
+}
+
+#[test]
+fn the_base_scene_is_valid() {
+    let (code, out, err) = check_text("ok", &base().to_string());
+    assert_eq!(code, 0, "stderr: {err}");
+    assert!(out.starts_with("ok: 2 bodies, 2 joints"), "{out}");
+}
+
+#[test]
+fn bad_scene_table() {
+    type Mutation = fn(&mut Value);
+    let cases: Vec<(&str, Mutation, Vec<&str>)> = vec![
+        (
+            "unknown body",
+            |s| s["joints"][1]["bodies"] = json!(["beam1", "bar4"]),
+            vec!["joints[1].bodies: unknown body 'bar4'"],
+        ),
+        (
+            "zero-length beam",
+            |s| s["bodies"][0]["points"] = json!([[0, 0, 0], [0, 0, 0]]),
+            vec!["bodies[0].points", "zero-length beam"],
+        ),
+        (
+            "non-PD stiffness",
+            |s| s["bodies"][1]["section"]["stiffness"][4][4] = json!(-1.0e3),
+            vec!["bodies[1].section.stiffness", "not positive definite"],
+        ),
+        (
+            "asymmetric stiffness",
+            |s| s["bodies"][0]["section"]["stiffness"][0][5] = json!(5.0e3),
+            vec!["bodies[0].section.stiffness[5][0]", "not symmetric"],
+        ),
+        (
+            "singular mass",
+            |s| s["bodies"][0]["section"]["mass"][3][3] = json!(0.0),
+            vec![
+                "bodies[0].section.mass",
+                "mass matrix is not positive definite",
+            ],
+        ),
+        (
+            "joint points do not coincide",
+            |s| {
+                let j = s["joints"][1].as_object_mut().unwrap();
+                j.remove("point");
+                j.insert("points".into(), json!([[1, 0, 0], [1, 0.01, 0]]));
+            },
+            vec!["joints[1].points[1]", "joint points do not coincide"],
+        ),
+        (
+            "joint off the nodes",
+            |s| s["joints"][1]["point"] = json!([1.1, 0, 0]),
+            vec!["joints[1].point", "not at a node of body 'beam1'"],
+        ),
+        (
+            "revolute without axis",
+            |s| {
+                s["joints"][1].as_object_mut().unwrap().remove("axis");
+            },
+            vec!["joints[1].axis", "missing"],
+        ),
+        (
+            "unknown field",
+            |s| s["bodies"][0]["elemnts"] = json!(3),
+            vec!["bodies[0]", "unknown field `elemnts`"],
+        ),
+        (
+            "unknown joint type",
+            |s| s["joints"][1]["type"] = json!("hinge"),
+            vec!["joints[1]", "unknown variant `hinge`"],
+        ),
+        (
+            "mesh section",
+            |s| {
+                s["bodies"][0]["section"] =
+                    json!({"mesh": {"nodes": [], "elements": [], "materials": {}}})
+            },
+            vec![
+                "bodies[0].section.mesh",
+                "mesh sections need the section service coupling",
+            ],
+        ),
+        (
+            "outer coupling",
+            |s| s["coupling"] = json!({"mode": "outer"}),
+            vec!["coupling.mode", "section service coupling"],
+        ),
+        (
+            "unknown sensor joint",
+            |s| s["sensors"][0]["joint"] = json!("Z"),
+            vec!["sensors[0].joint: unknown joint 'Z'"],
+        ),
+        (
+            "no step size",
+            |s| {
+                s["integrator"].as_object_mut().unwrap().remove("dt");
+            },
+            vec!["integrator.dt", "tolerance"],
+        ),
+        (
+            "negative end time",
+            |s| s["integrator"]["t_end"] = json!(-1.0),
+            vec!["integrator.t_end", "positive"],
+        ),
+        (
+            "bad element order",
+            |s| s["bodies"][1]["order"] = json!(5),
+            vec!["bodies[1].order"],
+        ),
+        (
+            "duplicate column",
+            |s| s["sensors"][1]["name"] = json!("phi_h"),
+            vec!["sensors[1].name", "duplicate"],
+        ),
+    ];
+    for (tag, mutate, expect) in cases {
+        let mut s = base();
+        mutate(&mut s);
+        assert_bad(tag, &s.to_string(), &expect);
+    }
+}
+
+#[test]
+fn nan_is_reported_at_its_field() {
+    // JSON has no NaN; a NaN token must still produce one line naming the field.
+    let text = base().to_string().replacen("1000000.0", "NaN", 1);
+    assert!(text.contains("NaN"));
+    assert_bad(
+        "nan",
+        &text,
+        &["bodies[0].section.stiffness[0][0]", "not a finite number"],
+    );
+}
+
+#[test]
+fn broken_json_and_missing_file() {
+    assert_bad("json", "{\"bodies\": [", &["scene: not valid JSON"]);
+    let o = Command::new(exe())
+        .args(["run", "/nonexistent/scene.json", "--out"])
+        .arg(tmpdir("missing"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("scene: cannot read"), "{err}");
+}
