@@ -61,6 +61,19 @@ fn range(it: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// Tick label: plain decimals when the axis span is between 1e-2 and 1e4, else scientific.
+fn tick(v: f64, span: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    if (1e-2..1e4).contains(&span.abs()) {
+        let digits = (2.0 - span.abs().log10().floor()).clamp(0.0, 6.0) as usize;
+        format!("{v:.digits$}")
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
 /// Draw `fig` into a PNG of `width`x`height` pixels at `path`.
 pub fn draw(path: &Path, fig: &Figure, width: u32, height: u32) -> Result<(), String> {
     register_font()?;
@@ -82,7 +95,8 @@ pub fn draw(path: &Path, fig: &Figure, width: u32, height: u32) -> Result<(), St
         .y_desc(fig.y_label.as_str())
         .label_style((FAMILY, 14))
         .axis_desc_style((FAMILY, 16))
-        .y_label_formatter(&|v| format!("{v:.3e}"))
+        .y_label_formatter(&|v| tick(*v, y1 - y0))
+        .x_label_formatter(&|v| tick(*v, x1 - x0))
         .draw()
         .map_err(|x| e(&x))?;
     for (k, s) in fig.series.iter().enumerate() {
