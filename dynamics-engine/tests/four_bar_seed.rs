@@ -120,8 +120,8 @@ fn four_bar_eps_forces_are_noisy_eds_forces_smooth() {
         let mut s = base.clone();
         s.integrator.scheme = scheme;
         s.integrator.tolerance = None;
-        s.integrator.dt = Some(5e-5);
-        s.integrator.t_end = Some(0.2);
+        s.integrator.dt = Some(1e-4);
+        s.integrator.t_end = Some(0.12);
         runs.push(run(&s));
     }
     let f_eps = col(&runs[0].series, "root1_F1");
@@ -132,6 +132,15 @@ fn four_bar_eps_forces_are_noisy_eds_forces_smooth() {
         "four-bar root1_F1 high-frequency RMS: EPS {h_eps:.4e} N, EDS {h_eds:.4e} N (ratio {:.1}); |F1| max {range:.4e} N",
         h_eps / h_eds
     );
+    for c in [
+        "root1_F2", "root1_F3", "root1_M1", "root1_M2", "root1_M3", "mid2_F1",
+    ] {
+        let (a, b) = (
+            hf_rms(&col(&runs[0].series, c)),
+            hf_rms(&col(&runs[1].series, c)),
+        );
+        eprintln!("  {c}: EPS {a:.3e}, EDS {b:.3e} (ratio {:.1})", a / b);
+    }
     // The seed's observation, made a number: at least 10x more high-frequency content in EPS.
     assert!(h_eps > 10.0 * h_eds, "EPS {h_eps} vs EDS {h_eds}");
     if let Ok(dir) = std::env::var("VAMFLEX_FIGURE_DIR") {
@@ -139,6 +148,14 @@ fn four_bar_eps_forces_are_noisy_eds_forces_smooth() {
     } else {
         write_comparison(Path::new(env!("CARGO_TARGET_TMPDIR")), &runs[0], &runs[1]);
     }
+}
+
+fn high_pass(x: &[f64]) -> Vec<f64> {
+    let mut r = vec![0.0; x.len()];
+    for i in 1..x.len() - 1 {
+        r[i] = x[i] - 0.25 * (x[i - 1] + 2.0 * x[i] + x[i + 1]);
+    }
+    r
 }
 
 fn write_comparison(dir: &Path, eps: &RunOutput, eds: &RunOutput) {
@@ -149,7 +166,7 @@ fn write_comparison(dir: &Path, eps: &RunOutput, eds: &RunOutput) {
     draw(
         &dir.join("four-bar-eps-vs-eds-root1_F1.png"),
         &Figure {
-            title: "four-bar: axial force at the root of bar 1, fixed dt = 5e-5 s".into(),
+            title: "four-bar: axial force at the root of bar 1, fixed dt = 1e-4 s".into(),
             x_label: "t [s]".into(),
             y_label: "root1_F1 [N]".into(),
             series: vec![
@@ -162,6 +179,44 @@ fn write_comparison(dir: &Path, eps: &RunOutput, eds: &RunOutput) {
                     label: "EDS".into(),
                     t: &eds.series.t,
                     y: &b,
+                },
+            ],
+        },
+        1200,
+        700,
+    )
+    .unwrap();
+    let (ha, hb) = (high_pass(&a), high_pass(&b));
+    eprintln!(
+        "high-pass extremes: EPS {:.3e}, EDS {:.3e}",
+        ha.iter().fold(0.0f64, |m, x| m.max(x.abs())),
+        hb.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+    );
+    let mut ts = dynamics_engine::output::TimeSeries::new(vec![
+        "eps_root1_F1".into(),
+        "eds_root1_F1".into(),
+    ]);
+    for (k, t) in eps.series.t.iter().enumerate() {
+        ts.push(*t, vec![a[k], b.get(k).copied().unwrap_or(f64::NAN)]);
+    }
+    ts.write_csv(&dir.join("four-bar-eps-vs-eds-root1_F1.csv"))
+        .unwrap();
+    draw(
+        &dir.join("four-bar-eps-vs-eds-root1_F1-high-frequency.png"),
+        &Figure {
+            title: "four-bar root1_F1, high-frequency part x_i - (x_i-1 + 2x_i + x_i+1)/4".into(),
+            x_label: "t [s]".into(),
+            y_label: "high-pass root1_F1 [N]".into(),
+            series: vec![
+                Series {
+                    label: "EPS".into(),
+                    t: &eps.series.t,
+                    y: &ha,
+                },
+                Series {
+                    label: "EDS".into(),
+                    t: &eds.series.t,
+                    y: &hb,
                 },
             ],
         },

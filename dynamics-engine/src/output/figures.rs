@@ -107,7 +107,7 @@ pub fn draw(path: &Path, fig: &Figure, width: u32, height: u32) -> Result<(), St
                     .zip(s.y)
                     .filter(|(_, y)| y.is_finite())
                     .map(|(&t, &y)| (t, y)),
-                color.stroke_width(2),
+                color.stroke_width(1),
             ))
             .map_err(|x| e(&x))?
             .label(s.label.as_str())
