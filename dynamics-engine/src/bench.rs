@@ -132,6 +132,49 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
                 .unwrap_or_default()
         );
     }
+    if !quick {
+        // Mesh refinement at the scene's tolerance: the same peak under finer meshes and another
+        // element order says whether 2/4/2 cubic is converged in space.
+        let tol = scene.integrator.tolerance.unwrap_or(1e-6);
+        let _ = writeln!(
+            md,
+            "\nMesh refinement at step control {tol:e} (peak |z_C| against the 2/4/2 cubic reference run above):\n"
+        );
+        let _ = writeln!(md, "| elements (bar 1/2/3) | order | wall [s] | steps | Newton iterations | peak abs z_C [m] | difference [m] |");
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+        for (ne, order) in [
+            ([2, 4, 2], 3),
+            ([4, 8, 4], 3),
+            ([2, 4, 2], 2),
+            ([4, 8, 4], 2),
+            ([8, 16, 8], 2),
+        ] {
+            let mut sc = scene.clone();
+            for (b, n) in sc.bodies.iter_mut().zip(ne) {
+                b.elements = n;
+                b.order = order;
+            }
+            eprintln!("bench: mesh {ne:?} order {order} ...");
+            let r = bench_one(&sc, "mesh", Some(tol), None)?;
+            let _ = writeln!(
+                md,
+                "| {}/{}/{} | {} | {:.3} | {} | {} | {:.6e} | {:.2e} |{}",
+                ne[0],
+                ne[1],
+                ne[2],
+                order,
+                r.wall_s,
+                r.steps,
+                r.newton,
+                r.peak_z_c,
+                (r.peak_z_c - reference.peak_z_c).abs(),
+                r.failure
+                    .as_deref()
+                    .map(|f| format!(" failed: {f}"))
+                    .unwrap_or_default()
+            );
+        }
+    }
     match out {
         Some(p) => {
             std::fs::write(p, &md).map_err(|e| CliError::Failed(format!("{}: {e}", p.display())))?

@@ -34,7 +34,7 @@ fn last(out: &RunOutput, col: &str) -> f64 {
 fn rollup_scene_closes_the_circle() {
     // M = 2π EI/L bends the cantilever into a full circle: the tip returns to the root, tip
     // displacement (−L, 0, 0) (Simo & Vu-Quoc 1986; dynamics.md §2.1). Cubic elements interpolate
-    // the circle with an error O(h⁴): 10 elements of a 10 m circle leave ~1e-6 L.
+    // the circle with an error O(h⁴); the issue asks for 1e-6 relative with enough elements.
     let out = run(&scene("cantilever-rollup.json"));
     let l = 10.0;
     let (ux, uy, uz) = (
@@ -43,16 +43,16 @@ fn rollup_scene_closes_the_circle() {
         last(&out, "tip_z"),
     );
     eprintln!("roll-up tip displacement ({ux:.9}, {uy:.3e}, {uz:.3e}) m");
-    assert!((ux + l).abs() < 1e-5 * l, "ux = {ux}");
+    assert!((ux + l).abs() < 1e-6 * l, "ux = {ux}");
     assert!(
-        uy.abs() < 1e-5 * l && uz.abs() < 1e-9 * l,
+        uy.abs() < 1e-6 * l && uz.abs() < 1e-9 * l,
         "uy = {uy}, uz = {uz}"
     );
     // mid-span on the circle of radius L/(2π), half-way round: (0, 2R, 0) − (L/2, 0, 0)
     let r = l / (2.0 * std::f64::consts::PI);
     let (mx, my) = (last(&out, "mid_x"), last(&out, "mid_y"));
     assert!(
-        (mx + l / 2.0).abs() < 1e-5 * l && (my - 2.0 * r).abs() < 1e-5 * l,
+        (mx + l / 2.0).abs() < 1e-6 * l && (my - 2.0 * r).abs() < 1e-6 * l,
         "mid ({mx}, {my})"
     );
 }
@@ -114,7 +114,7 @@ fn pendulum_scene_has_the_closed_form_period() {
     // EPS (trapezoidal-like) period error ≈ (ω dt)²/12 = 1.2e-6; linear interpolation of the
     // crossing ≈ (ω dt)² θ0-level; the beam's flexibility (EI = 1e6) shifts T by < 1e-6.
     assert!(
-        (period - t_exact).abs() < 1e-4 * t_exact,
+        (period - t_exact).abs() < 2e-5 * t_exact,
         "period {period} vs {t_exact}"
     );
     // constraint violations at the end of every step below 1e-10 of the bar length (issue 5)
