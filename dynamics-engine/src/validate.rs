@@ -234,7 +234,7 @@ fn body(f: &str, b: &Body) -> R {
     }
     let len = b.length();
     let size = b.points.iter().map(|p| norm(*p)).fold(1e-300, f64::max);
-    if !(len > 1e-12 * size) || !len.is_finite() {
+    if !len.is_finite() || len <= 1e-12 * size {
         return err(
             format!("{f}.points"),
             format!("zero-length beam (length {len:e} m)"),
