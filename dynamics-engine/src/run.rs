@@ -82,12 +82,13 @@ fn skipped(scene: &Scene, opts: &RunOptions) -> Vec<Skipped> {
             why: "coupling mode 'linear' uses the zero-strain stiffness: one pass is exact".into(),
         });
     }
-    if let Some(url) = &opts.service {
-        out.push(Skipped {
-            what: format!("section service queries ({url})"),
-            why: "every section is given inline; no section analysis is needed".into(),
-        });
-    }
+    out.push(Skipped {
+        what: match &opts.service {
+            Some(url) => format!("section analysis and service queries ({url})"),
+            None => "section analysis (in-process solver and its cache)".into(),
+        },
+        why: "every section is given inline (6x6 stiffness and mass); nothing to analyse".into(),
+    });
     out
 }
 
