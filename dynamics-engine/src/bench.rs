@@ -58,7 +58,7 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
     } else {
         (
             vec![1e-3, 1e-4, 1e-5, 1e-6, 1e-7],
-            vec![1e-4, 5e-5, 2.5e-5, 1.25e-5],
+            vec![1e-4, 5e-5, 2.5e-5],
             1e-8,
         )
     };
