@@ -496,13 +496,13 @@ impl System {
     /// Numeric LU of the current Jacobian values (symbolic analysis reused).
     pub(crate) fn factor(&mut self) -> Result<(), String> {
         let a = SparseColMatRef::new(self.symbolic.as_ref(), &self.vals);
-        let mut stack = MemStack::new(&mut self.mem);
+        let stack = MemStack::new(&mut self.mem);
         self.lu_sym
             .factorize_numeric_lu(
                 &mut self.lu_num,
                 a,
                 Par::Seq,
-                &mut stack,
+                stack,
                 Spec::<PartialPivLuParams, f64>::default(),
             )
             .map_err(|e| format!("singular iteration matrix ({e:?})"))?;
@@ -513,10 +513,10 @@ impl System {
     /// Solves `J x = rhs` in place with the last factorization.
     pub(crate) fn solve(&mut self, rhs: &mut [f64]) {
         let lu = LuRef::new_unchecked(&self.lu_sym, &self.lu_num);
-        let mut stack = MemStack::new(&mut self.mem);
+        let stack = MemStack::new(&mut self.mem);
         let n = rhs.len();
         let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
-        lu.solve_in_place_with_conj(Conj::No, mat, Par::Seq, &mut stack);
+        lu.solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack);
     }
 
     /// Dense copy of the Jacobian (tests only).
@@ -668,6 +668,15 @@ pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
     }
     for (k, (x, q, nu)) in ends.into_iter().enumerate() {
         let n = &mut model.nodes[k];
+        if ctx.mode != Mode::Static {
+            let v0 = n.q * n.nu.fixed_rows::<3>(0);
+            let w0 = n.q * n.nu.fixed_rows::<3>(3);
+            let v1 = q * nu.fixed_rows::<3>(0);
+            let w1 = q * nu.fixed_rows::<3>(3);
+            let a = (v1 - v0) / ctx.dt;
+            let al = (w1 - w0) / ctx.dt;
+            n.acc = crate::model::V6::new(a.x, a.y, a.z, al.x, al.y, al.z);
+        }
         n.x = x;
         n.q = crate::rotation::orthonormalize(&q);
         n.nu = nu;
