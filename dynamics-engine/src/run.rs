@@ -120,10 +120,13 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliError
             .map_err(CliError::Failed)?;
         series.push(0.0, row.clone());
         stats.push(0.0, &row);
-        let sopts = StaticOptions {
+        let mut sopts = StaticOptions {
             load_steps: spec.load_steps.unwrap_or(10),
             ..Default::default()
         };
+        if let Some(nt) = spec.newton_tolerance {
+            sopts.newton_tol = nt;
+        }
         match solve_static(&mut built.model, &sopts) {
             Ok(rep) => {
                 summary.steps = rep.iterations.len();
@@ -152,6 +155,9 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliError
         );
         if let Some(tol) = spec.tolerance {
             integ = integ.with_tolerance(tol);
+        }
+        if let Some(nt) = spec.newton_tolerance {
+            integ.newton_tol = nt;
         }
         let progress = if opts.progress {
             Progress::new(t_end, scene.name.as_deref().unwrap_or("run"))

@@ -292,6 +292,11 @@ pub struct IntegratorSpec {
     /// Target local error of the step-size controller (dynamics-schemes.md §8).
     #[serde(default)]
     pub tolerance: Option<f64>,
+    /// Newton tolerance on the largest correction (translations relative to the model size,
+    /// rotation increments as they are); default: the core's (1e-10 dynamics, 1e-11 statics).
+    /// The energy statements of EPS/EDS hold to this tolerance.
+    #[serde(default)]
+    pub newton_tolerance: Option<f64>,
     /// Statics: number of load steps (default 10).
     #[serde(default)]
     pub load_steps: Option<usize>,

@@ -534,6 +534,9 @@ fn integrator(i: &IntegratorSpec) -> R {
     if let Some(dt) = i.dt {
         positive(&format!("{f}.dt"), dt)?;
     }
+    if let Some(nt) = i.newton_tolerance {
+        positive(&format!("{f}.newton_tolerance"), nt)?;
+    }
     if let Some(o) = i.output_interval {
         positive(&format!("{f}.output_interval"), o)?;
     }
