@@ -216,7 +216,14 @@ fn four_bar(scheme: Scheme, t_end: f64) -> Scene {
 }
 
 fn check_long_run(scheme: Scheme) {
-    let s = four_bar(scheme, 50.0);
+    let mut s = four_bar(scheme, 50.0);
+    if scheme == Scheme::Eps {
+        // EPS keeps the high-frequency content the EDS removes, so its step controller at 1e-6
+        // takes ~8e4 steps per simulated second (measured over 0.1 s): 50 s would be 4e6 steps.
+        // Fixed dt = 1e-4 s (5e5 steps, ~20 min CPU in release) tests the same stability claims.
+        s.integrator.tolerance = None;
+        s.integrator.dt = Some(1e-4);
+    }
     let out = run_scene(
         &s,
         &RunOptions {
