@@ -136,8 +136,10 @@ pub struct Joint {
     /// Prescribed relative rotation of a driven revolute joint.
     #[serde(default)]
     pub phi: Option<Drive>,
-    /// Flexible joint: 6x6 stiffness of the relative displacement/rotation `[u1,u2,u3,θ1,θ2,θ3]`
-    /// in the global frame of the reference configuration (the seed's eqs. (13)–(14)).
+    /// Flexible joint: 6x6 stiffness (row-major) of the relative displacement and rotation
+    /// `[u1, u2, u3, θ1, θ2, θ3]` of the second body with respect to the first, in the joint frame
+    /// (the first body's node frame, rotated with the mean rotation of both; ground: global axes),
+    /// the seed's eqs. (13)–(14); see `model::JointKind::Flexible`.
     #[serde(default)]
     pub stiffness: Option<Mat6>,
 }
