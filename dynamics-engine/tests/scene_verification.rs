@@ -135,3 +135,67 @@ fn free_spinning_beam_scene_conserves_energy_over_ten_thousand_steps() {
     eprintln!("free spinning beam: energy drift {drift:.3e} over 1e4 steps");
     assert!(drift < 1e-8, "drift {drift}");
 }
+
+#[test]
+fn every_joint_kind_builds_and_an_eps_chain_conserves_energy() {
+    // A chain hung from the ground with each joint kind once (clamp, rigid, spherical, flexible,
+    // revolute, driven revolute held at φ = 0) falling under gravity. Reference: conservation of
+    // T + V_strain + V_gravity under EPS (dynamics-schemes.md §5.3) — joints do no work (§4) and a
+    // drive held at constant φ does none either. Tolerance: the Newton tolerance 1e-12 times 100
+    // steps, relative to the energy exchanged.
+    let d = |v: [f64; 6]| {
+        let mut m = vec![vec![0.0; 6]; 6];
+        for i in 0..6 {
+            m[i][i] = v[i];
+        }
+        serde_json::json!(m)
+    };
+    let sec = serde_json::json!({"stiffness": d([1e5, 4e4, 4e4, 50.0, 80.0, 80.0]), "mass": d([1.0, 1.0, 1.0, 2e-3, 1e-3, 1e-3])});
+    let bodies: Vec<serde_json::Value> = (0..6)
+        .map(|k| {
+            let x0 = 0.5 * k as f64;
+            serde_json::json!({"name": format!("b{k}"), "points": [[x0, 0, 0], [x0 + 0.5, 0, 0]],
+                "elements": 1, "order": 2, "e2": [0, 1, 0], "section": sec})
+        })
+        .collect();
+    let p = |k: usize| serde_json::json!([0.5 * k as f64, 0, 0]);
+    let scene = serde_json::json!({
+        "name": "joint chain",
+        "bodies": bodies,
+        "joints": [
+            {"name": "J0", "type": "clamp", "bodies": ["ground", "b0"], "point": p(0)},
+            {"name": "J1", "type": "rigid", "bodies": ["b0", "b1"], "point": p(1)},
+            {"name": "J2", "type": "spherical", "bodies": ["b1", "b2"], "point": p(2)},
+            {"name": "J3", "type": "flexible", "bodies": ["b2", "b3"], "point": p(3),
+             "stiffness": d([1e5, 1e5, 1e5, 20.0, 20.0, 20.0])},
+            {"name": "J4", "type": "revolute", "bodies": ["b3", "b4"], "point": p(4), "axis": [0, 0, 1]},
+            {"name": "J5", "type": "driven_revolute", "bodies": ["b4", "b5"], "point": p(5), "axis": [0, 1, 0],
+             "phi": {"kind": "constant_rate", "rate": 0.0}}
+        ],
+        "loads": [{"type": "gravity", "g": [0, -9.81, 0]}],
+        "integrator": {"scheme": "eps", "t_end": 0.1, "dt": 1e-3, "newton_tolerance": 1e-12},
+        "sensors": [{"name": "phi4", "type": "joint_rotation", "joint": "J4"},
+                    {"name": "phi5", "type": "joint_rotation", "joint": "J5"},
+                    {"name": "energy", "type": "energy"}]
+    });
+    let s = Scene::from_json(&scene.to_string()).unwrap();
+    dynamics_engine::validate::validate(&s).unwrap();
+    let out = run(&s);
+    let e = out.summary.energy.as_ref().unwrap();
+    let exchanged = out.summary.sensors["energy_kinetic"].max;
+    assert!(
+        exchanged > 1e-3,
+        "the chain must move (kinetic energy {exchanged} J)"
+    );
+    let drift = (e.max - e.min) / exchanged;
+    eprintln!("joint chain: kinetic energy up to {exchanged:.4e} J, total energy spread {drift:.2e} of it");
+    assert!(drift < 1e-8, "energy spread {drift:e}");
+    // the held drive keeps φ5 = 0 (constraint to the Newton tolerance)
+    let phi5 = out.series.column("phi5").unwrap();
+    assert!(
+        phi5.iter().all(|p| p.abs() < 1e-9),
+        "phi5 {:?}",
+        phi5.last()
+    );
+    assert!(out.summary.max_constraint_violation.unwrap() < 1e-9);
+}
