@@ -6,6 +6,9 @@
 //!
 //! Numerical core (public API in [`model`]): [`rotation`], [`beam_element`], [`joint`], [`inertia`],
 //! [`assembly`], [`newton`], [`eps`], [`eds`], [`step_control`], [`statics`], [`energy`].
+//!
+//! Scenes and outputs: [`scene`] (JSON types), [`validate`], [`build`] (scene → model),
+//! [`sensors`], [`run`], [`output`] (CSV, summary, figures), [`progress`], [`cli`], [`bench`].
 pub mod assembly;
 pub mod autodiff;
 pub mod beam_element;
@@ -21,5 +24,16 @@ pub mod rotation;
 pub mod statics;
 pub mod step_control;
 
+pub mod output;
+pub mod progress;
+pub mod scene;
+pub mod validate;
+
 pub use model::*;
 pub use step_control::StepView;
+
+pub mod bench;
+pub mod build;
+pub mod cli;
+pub mod run;
+pub mod sensors;
