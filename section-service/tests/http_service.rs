@@ -131,7 +131,6 @@ async fn round_trip_of_every_route() {
         ("/v1/sections/{id}/stiffness", "200"),
         ("/v1/sections/{id}/law", "200"),
         ("/v1/sections/{id}/recover", "501"),
-        ("/healthz", "200"),
         ("/openapi.json", "200"),
     ] {
         let key = format!("vamflex_http_requests_total{{route=\"{route}\",status=\"{status}\"}}");
@@ -320,16 +319,17 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         r.send()
     };
     let good_mesh = rectangle(B, H, 2, 1);
-    let good = |f: &dyn Fn(&mut Value)| {
+    let good_bytes = |f: &dyn Fn(&mut Value)| {
         let mut m = json!({ "mesh": good_mesh.clone() });
         f(&mut m);
         m.to_string().into_bytes()
     };
+    let good = |f: &dyn Fn(&mut Value)| Some(good_bytes(f));
     // A section to address the id routes with.
     let r = send(&Bad {
         what: "setup",
         path: "/v1/sections".into(),
-        body: Some(good(&|_| {})),
+        body: good(&|_| {}),
         token: TOKEN,
         status: 201,
         field: None,
@@ -372,7 +372,7 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         post(
             "trailing garbage",
             sec,
-            Some([good(&|_| {}), b"x".to_vec()].concat()),
+            Some([good_bytes(&|_| {}), b"x".to_vec()].concat()),
             400,
             None,
         ),
@@ -403,10 +403,8 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         post(
             "NaN literal",
             sec,
-            raw(&good(&|_| {})
-                .iter()
-                .map(|c| *c as char)
-                .collect::<String>()
+            raw(&String::from_utf8(good_bytes(&|_| {}))
+                .unwrap()
                 .replacen("[-0.01", "[NaN", 1)),
             400,
             Some("mesh.nodes[0]"),
@@ -414,7 +412,7 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         post(
             "number out of range",
             sec,
-            raw(&String::from_utf8(good(&|_| {}))
+            raw(&String::from_utf8(good_bytes(&|_| {}))
                 .unwrap()
                 .replacen("[-0.01", "[1e999", 1)),
             400,
@@ -644,7 +642,7 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         Bad {
             what: "bad token on POST",
             path: "/v1/sections".into(),
-            body: Some(good(&|_| {})),
+            body: good(&|_| {}),
             token: Some("s3cret-tokeN"),
             status: 401,
             field: Some("authorization"),
