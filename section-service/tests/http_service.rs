@@ -14,6 +14,10 @@ fn props_of(v: &Value) -> &Value {
     &v["properties"]
 }
 
+fn first_k6(answer: &Value) -> shared::Mat6 {
+    serde_json::from_value(answer["properties"]["timoshenko_stiffness"].clone()).unwrap()
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn round_trip_of_every_route() {
     let dir = temp_dir("roundtrip");
@@ -111,6 +115,54 @@ async fn round_trip_of_every_route() {
         first["properties"]["timoshenko_stiffness"]
     );
     assert_eq!(law["solver_version"], cache::SOLVER_VERSION);
+    let law: shared::api_extra::LawResponse = serde_json::from_value(law).unwrap();
+    let trapeze = law
+        .trapeze
+        .expect("the law route serves the trapeze constants");
+
+    // Trapeze over HTTP: the identities of architecture.md §2 (secant·e = forces; secant(0) = K6), and the
+    // law served by /law, evaluated here, gives the same forces as /stiffness.
+    let e3 = [2e-3, 1e-4, -2e-4, 0.5, 0.8, -0.3];
+    let req = json!({ "model": "trapeze", "strains": [e3, [0, 0, 0, 0, 0, 0]] });
+    let (st, tz) = s.post(&format!("/v1/sections/{id}/stiffness"), &req).await;
+    assert_eq!(st, 200, "{tz}");
+    let r: shared::api::StiffnessResponse = serde_json::from_value(tz).unwrap();
+    let (f, sec) = (r.results[0].forces.unwrap(), r.results[0].secant.unwrap());
+    let fmax = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for i in 0..6 {
+        let se: f64 = (0..6).map(|j| sec[i][j] * e3[j]).sum();
+        // 1e-10 of the largest force: 2-point Gauss in t is exact for the quartic trapeze energy.
+        assert!(
+            (se - f[i]).abs() <= 1e-10 * fmax,
+            "row {i}: S·e {se} vs f {}",
+            f[i]
+        );
+    }
+    assert_eq!(
+        r.results[1].secant.unwrap(),
+        first_k6(&first),
+        "secant(0) = K6"
+    );
+    let local = trapeze.state(&nalgebra::Vector6::from_column_slice(&e3));
+    for i in 0..6 {
+        assert!(
+            (local.forces[i] - f[i]).abs() <= 1e-12 * fmax,
+            "local vs served F{}",
+            i + 1
+        );
+    }
+
+    // Exact over HTTP: strain states are cached per state; the same batch again is answered from the cache
+    // with identical numbers.
+    let req = json!({ "model": "exact", "strains": [[1e-3, 0, 0, 0.2, 0, 0], [0, 0, 0, 0, 0.3, 0]],
+                      "outputs": ["forces", "tangent"] });
+    let (st, ex1) = s.post(&format!("/v1/sections/{id}/stiffness"), &req).await;
+    assert_eq!(st, 200, "{ex1}");
+    let (st, ex2) = s.post(&format!("/v1/sections/{id}/stiffness"), &req).await;
+    assert_eq!(st, 200);
+    assert_eq!(ex1, ex2);
+    assert_eq!(s.metric("vamflex_strain_cache_misses_total").await, 2.0);
+    assert_eq!(s.metric("vamflex_strain_cache_hits_total").await, 2.0);
 
     // Recover: not implemented in this build, said clearly (not faked).
     let (st, rec) = s
@@ -128,7 +180,6 @@ async fn round_trip_of_every_route() {
         ("/v1/sections", "201"),
         ("/v1/sections", "200"),
         ("/v1/sections/{id}", "200"),
-        ("/v1/sections/{id}/stiffness", "200"),
         ("/v1/sections/{id}/law", "200"),
         ("/v1/sections/{id}/recover", "501"),
         ("/openapi.json", "200"),

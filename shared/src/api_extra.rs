@@ -20,8 +20,8 @@ pub struct RecoverRequest {
 ///
 /// `linear` is always complete: `u = ½ eᵀ K6 e` with `K6 = timoshenko_stiffness` (rows
 /// `[F1, F2, F3, M1, M2, M3]`, columns `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, about the mesh origin).
-/// `trapeze` carries the constant coefficients of the `trapeze` model (architecture.md §2) when this build
-/// provides them, as produced by the section library; `None` otherwise (then use `/stiffness`).
+/// `trapeze` carries the constant coefficients of the `trapeze` model (architecture.md §2), in the wire form
+/// of [`crate::trapeze_law::TrapezeLaw`] (validated on load); evaluate it with `TrapezeLaw::state`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LawResponse {
     pub section_id: String,
@@ -33,5 +33,5 @@ pub struct LawResponse {
     /// Classical 4x4, order `[γ11, κ1, κ2, κ3]`.
     pub classical_stiffness: Mat4,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub trapeze: Option<serde_json::Value>,
+    pub trapeze: Option<crate::trapeze_law::TrapezeLaw>,
 }

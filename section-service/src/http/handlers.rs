@@ -303,15 +303,22 @@ pub async fn law(
     let Some(section) = state.store.section(&id).await? else {
         return Err(ApiError::not_found_section(&id));
     };
-    let p = &section.properties;
-    let answer = LawResponse {
-        section_id: id,
-        solver_version: SOLVER_VERSION.to_string(),
-        local_models: vec![LawModel::Linear],
-        timoshenko_stiffness: p.timoshenko_stiffness,
-        classical_stiffness: p.classical_stiffness,
-        trapeze: None,
-    };
+    // Building the trapeze constants costs extra solves with the section's factorization (once per
+    // section, then cached by the library): off the async workers.
+    let answer = tokio::task::spawn_blocking(move || -> Result<LawResponse, ApiError> {
+        let trapeze = law::trapeze_law(&section).map_err(|e| ApiError::from_section(&e, ""))?;
+        let p = &section.properties;
+        Ok(LawResponse {
+            section_id: id,
+            solver_version: SOLVER_VERSION.to_string(),
+            local_models: vec![LawModel::Linear, LawModel::Trapeze],
+            timoshenko_stiffness: p.timoshenko_stiffness,
+            classical_stiffness: p.classical_stiffness,
+            trapeze: Some((*trapeze).clone()),
+        })
+    })
+    .await
+    .map_err(|e| ApiError::internal(e.to_string()))??;
     let bytes = serde_json::to_vec(&answer).map_err(|e| ApiError::internal(e.to_string()))?;
     Ok(json_response(StatusCode::OK, bytes))
 }
