@@ -395,6 +395,17 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
     let stiff = format!("/v1/sections/{id}/stiffness");
     let unknown = "0".repeat(64);
 
+    // One exact state in the strain cache, so that the bad exact batch below mixes a hit and a miss.
+    let r = client
+        .post(s.url(&stiff))
+        .bearer_auth("s3cret-token")
+        .json(
+            &json!({ "model": "exact", "strains": [[1e-4, 0, 0, 0, 0, 0]], "outputs": ["forces"] }),
+        )
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
     let raw = |s: &str| Some(s.as_bytes().to_vec());
     let post = |what, path: &str, body: Option<Vec<u8>>, status, field| Bad {
         what,
@@ -627,6 +638,25 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
             raw(r#"{"model":"linear","strains": [[0,0,0,0,0,0]], "outputs": []}"#),
             422,
             Some("outputs"),
+        ),
+        // γ11 = 0.9 is beyond the laws' moderate-strain range (|fibre strain| <= 0.5).
+        post(
+            "trapeze strain out of range",
+            &stiff,
+            raw(r#"{"model":"trapeze","strains": [[0,0,0,0,0,0],[0.9,0,0,0,0,0]]}"#),
+            422,
+            Some("strains[1][0]"),
+        ),
+        // The first state is a cache hit, so the library sees only the second: the field must still name the
+        // request's index.
+        post(
+            "exact strain out of range after a hit",
+            &stiff,
+            raw(
+                r#"{"model":"exact","strains": [[1e-4,0,0,0,0,0],[0.9,0,0,0,0,0]],"outputs":["forces"]}"#,
+            ),
+            422,
+            Some("strains[1][0]"),
         ),
         post(
             "batch over the limit",

@@ -9,7 +9,6 @@ use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
-use rayon::prelude::*;
 use shared::api::{SectionRequest, StiffnessRequest, StiffnessResponse, StiffnessResult};
 use shared::api_extra::{LawResponse, RecoverRequest};
 use shared::{LawModel, LawOutput, Vec6};
@@ -141,26 +140,34 @@ pub async fn get_section(
     }
 }
 
-/// Evaluate the law over a batch, in parallel chunks (the law is per state, so chunks are independent).
-fn evaluate_parallel(
+/// Evaluate the law at `strains`, whose entry `k` is entry `index(k)` of the request's `strains`: the library
+/// names a bad state `strains[k]` of the slice it was given, which is mapped back to the request's index.
+/// (The library parallelises large batches itself.)
+fn evaluate_states(
     section: &crate::Section,
     model: LawModel,
     strains: &[Vec6],
     outputs: &[LawOutput],
+    index: impl Fn(usize) -> usize,
 ) -> Result<Vec<StiffnessResult>, ApiError> {
-    // Exact states cost Newton solves: small chunks balance the cores; closed forms: large chunks.
-    let chunk = if model == LawModel::Exact { 4 } else { 4096 };
-    let err = |e: crate::SectionError| ApiError::from_section(&e, "");
-    if strains.len() <= chunk {
-        return law::evaluate(section, model, strains, outputs).map_err(err);
-    }
-    let parts: Vec<Vec<StiffnessResult>> = strains
-        .par_chunks(chunk)
-        .map(|c| law::evaluate(section, model, c, outputs))
-        .collect::<Result<_, _>>()
-        .map_err(err)?;
-    Ok(parts.into_iter().flatten().collect())
+    law::evaluate(section, model, strains, outputs).map_err(|e| {
+        let mut err = ApiError::from_section(&e, "");
+        if let Some(f) = &err.info.field {
+            if let Some(rest) = f.strip_prefix("strains[") {
+                if let Some((k, tail)) = rest.split_once(']') {
+                    if let Ok(k) = k.parse::<usize>() {
+                        err.info.field = Some(format!("strains[{}]{tail}", index(k)));
+                    }
+                }
+            }
+        }
+        err
+    })
 }
+
+/// Batches of the closed-form laws up to this size are evaluated on the async worker: handing them to the
+/// blocking pool costs more (thread wake-ups) than the microseconds of work.
+const INLINE_STATES: usize = 64;
 
 pub async fn stiffness(
     State(state): State<AppState>,
@@ -229,7 +236,8 @@ pub async fn stiffness(
         None
     };
     let st = state.clone();
-    let work = tokio::task::spawn_blocking(move || -> Result<(Vec<u8>, f64, f64), ApiError> {
+    let inline = strains.len() <= INLINE_STATES && (misses == 0 || model != LawModel::Exact);
+    let work = move || -> Result<(Vec<u8>, f64, f64), ApiError> {
         let m = &st.metrics;
         let results = match (found, section) {
             (Some(found), section) => {
@@ -242,7 +250,8 @@ pub async fn stiffness(
                     found.into_iter().map(Option::unwrap_or_default).collect();
                 if let Some(section) = section {
                     let miss_states: Vec<Vec6> = miss.iter().map(|i| strains[*i]).collect();
-                    let computed = evaluate_parallel(&section, model, &miss_states, &outputs)?;
+                    let computed =
+                        evaluate_states(&section, model, &miss_states, &outputs, |k| miss[k])?;
                     m.law_states.fetch_add(miss.len() as u64, Ordering::Relaxed);
                     st.store
                         .cache
@@ -256,7 +265,7 @@ pub async fn stiffness(
             (None, Some(section)) => {
                 m.law_states
                     .fetch_add(strains.len() as u64, Ordering::Relaxed);
-                evaluate_parallel(&section, model, &strains, &outputs)?
+                evaluate_states(&section, model, &strains, &outputs, |k| k)?
             }
             (None, None) => Vec::new(),
         };
@@ -265,21 +274,25 @@ pub async fn stiffness(
         let bytes = serde_json::to_vec(&StiffnessResponse { results })
             .map_err(|e| ApiError::internal(e.to_string()))?;
         Ok((bytes, compute_s, t_ser.elapsed().as_secs_f64()))
-    });
-    let timeout = state.config.limits.request_timeout;
-    let (bytes, compute_s, ser_s) = match tokio::time::timeout(timeout, work).await {
-        Err(_) => {
-            return Err(ApiError::new(
-                StatusCode::SERVICE_UNAVAILABLE,
-                "timeout",
-                format!(
-                    "the evaluation did not finish within {:.0} s",
-                    timeout.as_secs_f64()
-                ),
-                None,
-            ))
+    };
+    let (bytes, compute_s, ser_s) = if inline {
+        work()?
+    } else {
+        let timeout = state.config.limits.request_timeout;
+        match tokio::time::timeout(timeout, tokio::task::spawn_blocking(work)).await {
+            Err(_) => {
+                return Err(ApiError::new(
+                    StatusCode::SERVICE_UNAVAILABLE,
+                    "timeout",
+                    format!(
+                        "the evaluation did not finish within {:.0} s",
+                        timeout.as_secs_f64()
+                    ),
+                    None,
+                ))
+            }
+            Ok(joined) => joined.map_err(|e| ApiError::internal(e.to_string()))??,
         }
-        Ok(joined) => joined.map_err(|e| ApiError::internal(e.to_string()))??,
     };
     let mut resp = json_response(StatusCode::OK, bytes);
     // The split of the request's server time, for clients and the benchmark (W3C Server-Timing, ms).
