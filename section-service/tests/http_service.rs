@@ -83,8 +83,9 @@ async fn round_trip_of_every_route() {
     assert_eq!(results.len(), 2);
     let f1 = results[0]["forces"][0].as_f64().unwrap();
     assert!(rel(f1, E * B * H * g) < 1e-9, "F1 {f1}");
-    for k in 1..6 {
-        let fk = results[0]["forces"][k].as_f64().unwrap();
+    let forces0 = results[0]["forces"].as_array().unwrap();
+    for (k, fk) in forces0.iter().enumerate().skip(1) {
+        let fk = fk.as_f64().unwrap();
         assert!(
             fk.abs() < 1e-9 * f1.abs(),
             "F{} = {fk} under pure extension",
@@ -144,12 +145,8 @@ async fn round_trip_of_every_route() {
         "secant(0) = K6"
     );
     let local = trapeze.state(&nalgebra::Vector6::from_column_slice(&e3));
-    for i in 0..6 {
-        assert!(
-            (local.forces[i] - f[i]).abs() <= 1e-12 * fmax,
-            "local vs served F{}",
-            i + 1
-        );
+    for (i, (l, fi)) in local.forces.iter().zip(&f).enumerate() {
+        assert!((l - fi).abs() <= 1e-12 * fmax, "local vs served F{}", i + 1);
     }
 
     // Exact over HTTP: strain states are cached per state; the same batch again is answered from the cache
@@ -748,18 +745,15 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
             "{}: {text}",
             b.what
         );
-        match b.field {
-            Some(f) => {
-                let got = err["field"]
-                    .as_str()
-                    .unwrap_or_else(|| panic!("{}: no field in {text}", b.what));
-                assert!(
-                    got.starts_with(f),
-                    "{}: field '{got}', expected '{f}'",
-                    b.what
-                );
-            }
-            None => {}
+        if let Some(f) = b.field {
+            let got = err["field"]
+                .as_str()
+                .unwrap_or_else(|| panic!("{}: no field in {text}", b.what));
+            assert!(
+                got.starts_with(f),
+                "{}: field '{got}', expected '{f}'",
+                b.what
+            );
         }
     }
     // Still healthy, still serving the good section, and nothing bad was cached.
