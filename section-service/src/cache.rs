@@ -4,6 +4,8 @@
 //! - `requests`: section id → the canonical `SectionRequest` (mesh + options), so that a section can be
 //!   re-analysed from the cache alone (the in-memory `Section` objects are not serialized);
 //! - `sections`: section id → the JSON answer `{ "section_id", "properties" }` served by the API;
+//! - `laws`: section id → the JSON answer of `GET /v1/sections/{id}/law` (the trapeze constants cost extra
+//!   solves, so they are computed once per section, not once per process);
 //! - `strains`: strain-state key → one `StiffnessResult` in binary form, with the LRU bookkeeping trees
 //!   `strain_atime` (key → last-access tick) and `strain_lru` (tick ‖ key → ()).
 //!
@@ -34,6 +36,7 @@ const MAGIC: &[u8; 4] = b"VFC1";
 const HEADER: usize = 8;
 const TREE_REQUESTS: &str = "requests";
 const TREE_SECTIONS: &str = "sections";
+const TREE_LAWS: &str = "laws";
 const TREE_STRAINS: &str = "strains";
 const TREE_STRAIN_ATIME: &str = "strain_atime";
 const TREE_STRAIN_LRU: &str = "strain_lru";
@@ -42,6 +45,7 @@ const TREE_STRAIN_LRU: &str = "strain_lru";
 pub mod trees {
     pub const REQUESTS: &str = super::TREE_REQUESTS;
     pub const SECTIONS: &str = super::TREE_SECTIONS;
+    pub const LAWS: &str = super::TREE_LAWS;
     pub const STRAINS: &str = super::TREE_STRAINS;
 }
 
@@ -185,6 +189,7 @@ pub struct Cache {
     db: sled::Db,
     requests: sled::Tree,
     sections: sled::Tree,
+    laws: sled::Tree,
     strains: sled::Tree,
     strain_atime: sled::Tree,
     strain_lru: sled::Tree,
@@ -219,6 +224,7 @@ impl Cache {
         let cache = Cache {
             requests: db.open_tree(TREE_REQUESTS)?,
             sections: db.open_tree(TREE_SECTIONS)?,
+            laws: db.open_tree(TREE_LAWS)?,
             strain_atime: db.open_tree(TREE_STRAIN_ATIME)?,
             strains,
             strain_lru,
@@ -271,6 +277,19 @@ impl Cache {
         Ok(self
             .get_sealed(&self.sections, id.as_bytes())?
             .map(|v| v[HEADER..].to_vec()))
+    }
+
+    /// The stored `/law` answer of a section (JSON bytes).
+    pub fn get_law(&self, id: &str) -> Result<Option<Vec<u8>>, CacheError> {
+        Ok(self
+            .get_sealed(&self.laws, id.as_bytes())?
+            .map(|v| v[HEADER..].to_vec()))
+    }
+
+    /// Store the `/law` answer of a section (not flushed: it can be rebuilt from the stored request).
+    pub fn put_law(&self, id: &str, answer_json: &[u8]) -> Result<(), CacheError> {
+        self.laws.insert(id.as_bytes(), seal(answer_json))?;
+        Ok(())
     }
 
     /// The canonical request a section was analysed from. A stored value that no longer parses (written by

@@ -212,6 +212,9 @@ async fn restarted_server_answers_from_its_cache() {
     let (st, stiff1) = s.post(&stiff_path, &strains).await;
     assert_eq!(st, 200);
     assert_eq!(s.metric("vamflex_strain_cache_misses_total").await, 2.0);
+    let law_path = format!("/v1/sections/{id}/law");
+    let (st, law1) = s.get(&law_path).await;
+    assert_eq!(st, 200);
     s.stop().await;
 
     let s = TestServer::start(cfg).await;
@@ -231,6 +234,11 @@ async fn restarted_server_answers_from_its_cache() {
     assert_eq!(s.metric("vamflex_section_analyses_total").await, 0.0);
     assert_eq!(s.metric("vamflex_strain_cache_hits_total").await, 2.0);
     assert_eq!(s.metric("vamflex_law_states_evaluated_total").await, 0.0);
+    // The law's constants too come from the disk cache.
+    let (st, law2) = s.get(&law_path).await;
+    assert_eq!(st, 200);
+    assert_eq!(law2, law1);
+    assert_eq!(s.metric("vamflex_section_analyses_total").await, 0.0);
     // A state not seen before needs the Section: rebuilt once from the canonical request in the cache.
     let (st, _) = s
         .post(

@@ -313,27 +313,29 @@ pub async fn law(
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
     check_id(&id)?;
-    let Some(section) = state.store.section(&id).await? else {
-        return Err(ApiError::not_found_section(&id));
-    };
-    // Building the trapeze constants costs extra solves with the section's factorization (once per
-    // section, then cached by the library): off the async workers.
-    let answer = tokio::task::spawn_blocking(move || -> Result<LawResponse, ApiError> {
-        let trapeze = law::trapeze_law(&section).map_err(|e| ApiError::from_section(&e, ""))?;
-        let p = &section.properties;
-        Ok(LawResponse {
-            section_id: id,
-            solver_version: SOLVER_VERSION.to_string(),
-            local_models: vec![LawModel::Linear, LawModel::Trapeze],
-            timoshenko_stiffness: p.timoshenko_stiffness,
-            classical_stiffness: p.classical_stiffness,
-            trapeze: Some((*trapeze).clone()),
+    // Building the trapeze constants costs extra solves with the section's factorization: once per section
+    // (then cached on disk), off the async workers.
+    let key = id.clone();
+    let answer = state
+        .store
+        .law_answer(&id, move |section| {
+            let trapeze = law::trapeze_law(&section).map_err(|e| ApiError::from_section(&e, ""))?;
+            let p = &section.properties;
+            let answer = LawResponse {
+                section_id: key,
+                solver_version: SOLVER_VERSION.to_string(),
+                local_models: vec![LawModel::Linear, LawModel::Trapeze],
+                timoshenko_stiffness: p.timoshenko_stiffness,
+                classical_stiffness: p.classical_stiffness,
+                trapeze: Some((*trapeze).clone()),
+            };
+            serde_json::to_vec(&answer).map_err(|e| ApiError::internal(e.to_string()))
         })
-    })
-    .await
-    .map_err(|e| ApiError::internal(e.to_string()))??;
-    let bytes = serde_json::to_vec(&answer).map_err(|e| ApiError::internal(e.to_string()))?;
-    Ok(json_response(StatusCode::OK, bytes))
+        .await?;
+    match answer {
+        Some(bytes) => Ok(json_response(StatusCode::OK, bytes)),
+        None => Err(ApiError::not_found_section(&id)),
+    }
 }
 
 pub async fn recover(

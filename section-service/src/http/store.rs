@@ -82,6 +82,8 @@ pub struct Store {
     analyzer: Analyzer,
     answers: Mutex<Lru<Bytes>>,
     sections: Mutex<Lru<Arc<Section>>>,
+    /// `/law` answers (a few kB each, like the section answers).
+    laws: Mutex<Lru<Bytes>>,
     inflight: Mutex<HashMap<String, watch::Receiver<FlightResult>>>,
     permits: Arc<Semaphore>,
     timeout: std::time::Duration,
@@ -119,6 +121,7 @@ impl Store {
             analyzer,
             answers: Mutex::new(Lru::new(memory_answers)),
             sections: Mutex::new(Lru::new(memory_sections)),
+            laws: Mutex::new(Lru::new(memory_answers)),
             inflight: Mutex::new(HashMap::new()),
             permits: Arc::new(Semaphore::new(max_concurrent_analyses.max(1))),
             timeout,
@@ -140,6 +143,51 @@ impl Store {
             lock(&self.answers).insert(id.to_string(), b.clone());
             b
         }))
+    }
+
+    /// The `/law` answer of `id`: memory, then disk, else built by `build` from the section (re-analysed from
+    /// the stored request if need be) and stored. `None` if the id is unknown.
+    pub async fn law_answer(
+        self: &Arc<Self>,
+        id: &str,
+        build: impl FnOnce(Arc<Section>) -> Result<Vec<u8>, ApiError> + Send + 'static,
+    ) -> Result<Option<Bytes>, ApiError> {
+        if let Some(a) = lock(&self.laws).get(id) {
+            self.metrics
+                .section_cache_hits
+                .fetch_add(1, Ordering::Relaxed);
+            return Ok(Some(a));
+        }
+        let me = self.clone();
+        let key = id.to_string();
+        let disk = tokio::task::spawn_blocking(move || me.cache.get_law(&key))
+            .await
+            .map_err(|e| ApiError::internal(e.to_string()))??;
+        if let Some(v) = disk {
+            self.metrics
+                .section_cache_hits
+                .fetch_add(1, Ordering::Relaxed);
+            let b = Bytes::from(v);
+            lock(&self.laws).insert(id.to_string(), b.clone());
+            return Ok(Some(b));
+        }
+        self.metrics
+            .section_cache_misses
+            .fetch_add(1, Ordering::Relaxed);
+        let Some(section) = self.section(id).await? else {
+            return Ok(None);
+        };
+        let me = self.clone();
+        let key = id.to_string();
+        let b = tokio::task::spawn_blocking(move || -> Result<Bytes, ApiError> {
+            let bytes = build(section)?;
+            me.cache.put_law(&key, &bytes)?;
+            Ok(Bytes::from(bytes))
+        })
+        .await
+        .map_err(|e| ApiError::internal(e.to_string()))??;
+        lock(&self.laws).insert(id.to_string(), b.clone());
+        Ok(Some(b))
     }
 
     /// Whether `id` is a section this service can answer for (its answer or its request is cached).
