@@ -74,9 +74,17 @@ impl Default for CacheConfig {
 
 /// The section id of a request: content hash of canonical mesh (with materials), options and solver version.
 pub fn section_id(mesh: &shared::Mesh, options: &SectionOptions) -> Result<String, CacheError> {
+    section_id_for_version(mesh, options, SOLVER_VERSION)
+}
+
+fn section_id_for_version(
+    mesh: &shared::Mesh,
+    options: &SectionOptions,
+    version: &str,
+) -> Result<String, CacheError> {
     let mesh = serde_json::to_value(mesh)?;
     let options = serde_json::to_value(options)?;
-    let version = serde_json::Value::String(SOLVER_VERSION.to_string());
+    let version = serde_json::Value::String(version.to_string());
     Ok(shared::hash::content_hash(&[&mesh, &options, &version]))
 }
 
@@ -486,6 +494,29 @@ mod tests {
             bad[i] ^= 0x10;
             assert!(unseal(&bad).is_none(), "flip at byte {i} not detected");
         }
+    }
+
+    #[test]
+    fn section_ids_change_with_any_input_bit_and_with_the_solver_version() {
+        let mesh: shared::Mesh = serde_json::from_str(
+            r#"{ "nodes": [[0,0],[1,0],[0,1]], "elements": [ { "nodes": [0,1,2], "material": "m" } ],
+                 "materials": { "m": { "kind": "isotropic", "E": 2.0e11, "nu": 0.3, "rho": 7800 } } }"#,
+        )
+        .unwrap();
+        let o = SectionOptions::default();
+        let id = section_id(&mesh, &o).unwrap();
+        assert_eq!(id.len(), 64);
+        assert_eq!(id, section_id(&mesh.clone(), &o).unwrap());
+        assert_ne!(
+            id,
+            section_id_for_version(&mesh, &o, "another-solver").unwrap()
+        );
+        let mut m2 = mesh.clone();
+        m2.nodes[1][0] = f64::from_bits(1.0f64.to_bits() + 1);
+        assert_ne!(id, section_id(&m2, &o).unwrap());
+        let mut m3 = mesh.clone();
+        m3.elements[0].theta3_deg = 45.0;
+        assert_ne!(id, section_id(&m3, &o).unwrap());
     }
 
     #[test]

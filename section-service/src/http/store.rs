@@ -387,3 +387,23 @@ impl Store {
         r
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Lru;
+
+    #[test]
+    fn lru_evicts_the_least_recently_used() {
+        let mut l = Lru::new(2);
+        l.insert("a".into(), 1);
+        l.insert("b".into(), 2);
+        assert_eq!(l.get("a"), Some(1)); // a is now more recent than b
+        l.insert("c".into(), 3);
+        assert_eq!(l.get("b"), None);
+        assert_eq!(l.get("a"), Some(1));
+        assert_eq!(l.get("c"), Some(3));
+        l.insert("a".into(), 10); // replacing does not evict
+        assert_eq!(l.get("c"), Some(3));
+        assert_eq!(l.get("a"), Some(10));
+    }
+}
