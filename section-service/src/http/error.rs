@@ -111,8 +111,12 @@ impl IntoResponse for ApiError {
     }
 }
 
-/// Parse a JSON body into `T`, naming the failing field.
+/// Parse a JSON body into `T`, naming the failing field. The common case (a valid body) takes serde_json's
+/// plain path; only a failing body is parsed again with path tracking, to name the field.
 pub fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    if let Ok(v) = serde_json::from_slice(bytes) {
+        return Ok(v);
+    }
     let mut de = serde_json::Deserializer::from_slice(bytes);
     let value = serde_path_to_error::deserialize(&mut de).map_err(ApiError::from_json)?;
     de.end().map_err(|e| {
