@@ -109,6 +109,6 @@ PY
     done
   done
   echo
-  echo "Load average at end: $(cut -d' ' -f1-3 /proc/loadavg). Full wrk output of each row is printed by the script on failure only."
+  echo "Load average at end: $(cut -d' ' -f1-3 /proc/loadavg)."
 } >"$OUT"
 cat "$OUT"
