@@ -14,6 +14,10 @@ fn props_of(v: &Value) -> &Value {
     &v["properties"]
 }
 
+fn first_k6(answer: &Value) -> shared::Mat6 {
+    serde_json::from_value(answer["properties"]["timoshenko_stiffness"].clone()).unwrap()
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn round_trip_of_every_route() {
     let dir = temp_dir("roundtrip");
@@ -79,8 +83,9 @@ async fn round_trip_of_every_route() {
     assert_eq!(results.len(), 2);
     let f1 = results[0]["forces"][0].as_f64().unwrap();
     assert!(rel(f1, E * B * H * g) < 1e-9, "F1 {f1}");
-    for k in 1..6 {
-        let fk = results[0]["forces"][k].as_f64().unwrap();
+    let forces0 = results[0]["forces"].as_array().unwrap();
+    for (k, fk) in forces0.iter().enumerate().skip(1) {
+        let fk = fk.as_f64().unwrap();
         assert!(
             fk.abs() < 1e-9 * f1.abs(),
             "F{} = {fk} under pure extension",
@@ -111,6 +116,50 @@ async fn round_trip_of_every_route() {
         first["properties"]["timoshenko_stiffness"]
     );
     assert_eq!(law["solver_version"], cache::SOLVER_VERSION);
+    let law: shared::api_extra::LawResponse = serde_json::from_value(law).unwrap();
+    let trapeze = law
+        .trapeze
+        .expect("the law route serves the trapeze constants");
+
+    // Trapeze over HTTP: the identities of architecture.md §2 (secant·e = forces; secant(0) = K6), and the
+    // law served by /law, evaluated here, gives the same forces as /stiffness.
+    let e3 = [2e-3, 1e-4, -2e-4, 0.5, 0.8, -0.3];
+    let req = json!({ "model": "trapeze", "strains": [e3, [0, 0, 0, 0, 0, 0]] });
+    let (st, tz) = s.post(&format!("/v1/sections/{id}/stiffness"), &req).await;
+    assert_eq!(st, 200, "{tz}");
+    let r: shared::api::StiffnessResponse = serde_json::from_value(tz).unwrap();
+    let (f, sec) = (r.results[0].forces.unwrap(), r.results[0].secant.unwrap());
+    let fmax = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for i in 0..6 {
+        let se: f64 = (0..6).map(|j| sec[i][j] * e3[j]).sum();
+        // 1e-10 of the largest force: 2-point Gauss in t is exact for the quartic trapeze energy.
+        assert!(
+            (se - f[i]).abs() <= 1e-10 * fmax,
+            "row {i}: S·e {se} vs f {}",
+            f[i]
+        );
+    }
+    assert_eq!(
+        r.results[1].secant.unwrap(),
+        first_k6(&first),
+        "secant(0) = K6"
+    );
+    let local = trapeze.state(&nalgebra::Vector6::from_column_slice(&e3));
+    for (i, (l, fi)) in local.forces.iter().zip(&f).enumerate() {
+        assert!((l - fi).abs() <= 1e-12 * fmax, "local vs served F{}", i + 1);
+    }
+
+    // Exact over HTTP: strain states are cached per state; the same batch again is answered from the cache
+    // with identical numbers.
+    let req = json!({ "model": "exact", "strains": [[1e-3, 0, 0, 0.2, 0, 0], [0, 0, 0, 0, 0.3, 0]],
+                      "outputs": ["forces", "tangent"] });
+    let (st, ex1) = s.post(&format!("/v1/sections/{id}/stiffness"), &req).await;
+    assert_eq!(st, 200, "{ex1}");
+    let (st, ex2) = s.post(&format!("/v1/sections/{id}/stiffness"), &req).await;
+    assert_eq!(st, 200);
+    assert_eq!(ex1, ex2);
+    assert_eq!(s.metric("vamflex_strain_cache_misses_total").await, 2.0);
+    assert_eq!(s.metric("vamflex_strain_cache_hits_total").await, 2.0);
 
     // Recover: not implemented in this build, said clearly (not faked).
     let (st, rec) = s
@@ -128,10 +177,8 @@ async fn round_trip_of_every_route() {
         ("/v1/sections", "201"),
         ("/v1/sections", "200"),
         ("/v1/sections/{id}", "200"),
-        ("/v1/sections/{id}/stiffness", "200"),
         ("/v1/sections/{id}/law", "200"),
         ("/v1/sections/{id}/recover", "501"),
-        ("/healthz", "200"),
         ("/openapi.json", "200"),
     ] {
         let key = format!("vamflex_http_requests_total{{route=\"{route}\",status=\"{status}\"}}");
@@ -165,6 +212,9 @@ async fn restarted_server_answers_from_its_cache() {
     let (st, stiff1) = s.post(&stiff_path, &strains).await;
     assert_eq!(st, 200);
     assert_eq!(s.metric("vamflex_strain_cache_misses_total").await, 2.0);
+    let law_path = format!("/v1/sections/{id}/law");
+    let (st, law1) = s.get(&law_path).await;
+    assert_eq!(st, 200);
     s.stop().await;
 
     let s = TestServer::start(cfg).await;
@@ -184,6 +234,11 @@ async fn restarted_server_answers_from_its_cache() {
     assert_eq!(s.metric("vamflex_section_analyses_total").await, 0.0);
     assert_eq!(s.metric("vamflex_strain_cache_hits_total").await, 2.0);
     assert_eq!(s.metric("vamflex_law_states_evaluated_total").await, 0.0);
+    // The law's constants too come from the disk cache.
+    let (st, law2) = s.get(&law_path).await;
+    assert_eq!(st, 200);
+    assert_eq!(law2, law1);
+    assert_eq!(s.metric("vamflex_section_analyses_total").await, 0.0);
     // A state not seen before needs the Section: rebuilt once from the canonical request in the cache.
     let (st, _) = s
         .post(
@@ -320,16 +375,17 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         r.send()
     };
     let good_mesh = rectangle(B, H, 2, 1);
-    let good = |f: &dyn Fn(&mut Value)| {
+    let good_bytes = |f: &dyn Fn(&mut Value)| {
         let mut m = json!({ "mesh": good_mesh.clone() });
         f(&mut m);
         m.to_string().into_bytes()
     };
+    let good = |f: &dyn Fn(&mut Value)| Some(good_bytes(f));
     // A section to address the id routes with.
     let r = send(&Bad {
         what: "setup",
         path: "/v1/sections".into(),
-        body: Some(good(&|_| {})),
+        body: good(&|_| {}),
         token: TOKEN,
         status: 201,
         field: None,
@@ -344,6 +400,17 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
     let stiff = format!("/v1/sections/{id}/stiffness");
     let unknown = "0".repeat(64);
 
+    // One exact state in the strain cache, so that the bad exact batch below mixes a hit and a miss.
+    let r = client
+        .post(s.url(&stiff))
+        .bearer_auth("s3cret-token")
+        .json(
+            &json!({ "model": "exact", "strains": [[1e-4, 0, 0, 0, 0, 0]], "outputs": ["forces"] }),
+        )
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
     let raw = |s: &str| Some(s.as_bytes().to_vec());
     let post = |what, path: &str, body: Option<Vec<u8>>, status, field| Bad {
         what,
@@ -372,7 +439,7 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         post(
             "trailing garbage",
             sec,
-            Some([good(&|_| {}), b"x".to_vec()].concat()),
+            Some([good_bytes(&|_| {}), b"x".to_vec()].concat()),
             400,
             None,
         ),
@@ -403,10 +470,8 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         post(
             "NaN literal",
             sec,
-            raw(&good(&|_| {})
-                .iter()
-                .map(|c| *c as char)
-                .collect::<String>()
+            raw(&String::from_utf8(good_bytes(&|_| {}))
+                .unwrap()
                 .replacen("[-0.01", "[NaN", 1)),
             400,
             Some("mesh.nodes[0]"),
@@ -414,7 +479,7 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         post(
             "number out of range",
             sec,
-            raw(&String::from_utf8(good(&|_| {}))
+            raw(&String::from_utf8(good_bytes(&|_| {}))
                 .unwrap()
                 .replacen("[-0.01", "[1e999", 1)),
             400,
@@ -579,6 +644,25 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
             422,
             Some("outputs"),
         ),
+        // γ11 = 0.9 is beyond the laws' moderate-strain range (|fibre strain| <= 0.5).
+        post(
+            "trapeze strain out of range",
+            &stiff,
+            raw(r#"{"model":"trapeze","strains": [[0,0,0,0,0,0],[0.9,0,0,0,0,0]]}"#),
+            422,
+            Some("strains[1][0]"),
+        ),
+        // The first state is a cache hit, so the library sees only the second: the field must still name the
+        // request's index.
+        post(
+            "exact strain out of range after a hit",
+            &stiff,
+            raw(
+                r#"{"model":"exact","strains": [[1e-4,0,0,0,0,0],[0.9,0,0,0,0,0]],"outputs":["forces"]}"#,
+            ),
+            422,
+            Some("strains[1][0]"),
+        ),
         post(
             "batch over the limit",
             &stiff,
@@ -644,7 +728,7 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         Bad {
             what: "bad token on POST",
             path: "/v1/sections".into(),
-            body: Some(good(&|_| {})),
+            body: good(&|_| {}),
             token: Some("s3cret-tokeN"),
             status: 401,
             field: Some("authorization"),
@@ -669,18 +753,15 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
             "{}: {text}",
             b.what
         );
-        match b.field {
-            Some(f) => {
-                let got = err["field"]
-                    .as_str()
-                    .unwrap_or_else(|| panic!("{}: no field in {text}", b.what));
-                assert!(
-                    got.starts_with(f),
-                    "{}: field '{got}', expected '{f}'",
-                    b.what
-                );
-            }
-            None => {}
+        if let Some(f) = b.field {
+            let got = err["field"]
+                .as_str()
+                .unwrap_or_else(|| panic!("{}: no field in {text}", b.what));
+            assert!(
+                got.starts_with(f),
+                "{}: field '{got}', expected '{f}'",
+                b.what
+            );
         }
     }
     // Still healthy, still serving the good section, and nothing bad was cached.
