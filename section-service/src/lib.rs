@@ -7,6 +7,7 @@
 pub mod analysis;
 pub mod error;
 pub mod gmsh;
+pub mod helical_strain;
 pub mod law;
 pub mod mesh_gen;
 
