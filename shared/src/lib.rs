@@ -16,6 +16,7 @@ pub mod law;
 pub mod matrix;
 pub mod mesh;
 pub mod properties;
+pub mod recovery;
 pub mod trapeze_law;
 
 pub use error::{ErrorBody, ErrorInfo};

@@ -1,0 +1,589 @@
+//! 3-D strain and stress recovery over a cross-section from the 1-D state (`section-analysis.md` §2.11,
+//! Giavotto et al. 1983; the same quantities VABS's recovery step reports).
+//!
+//! With the Giavotto warping per unit force stored in [`Section::warping`] (`x`, `dx`, `y`, see
+//! `crate::warping`) and 1-D forces `θ = [F1, F2, F3, M1, M2, M3]` (or strains `e`, `θ = K6 e`):
+//!
+//! ```text
+//! ψ = Y θ,   u = X θ,   u' = dX θ                      (Saint-Venant central solution)
+//! Γ(x2, x3) = Γ_ε(x2, x3) ψ + Γ_h N u + Γ_l N u'       (3-D engineering strain, beam frame)
+//! σ = D Γ                                              (D = element stiffness in the beam frame)
+//! ```
+//!
+//! The central solution carries the force derivatives of equilibrium without distributed load,
+//! `θ' = T_r θ` (`M2' = F3`, `M3' = −F2`). When the caller gives the strain derivatives `e'` instead, the
+//! derivatives `θ' = K6 e'` replace `T_r θ` in Giavotto's two solves (same factorization):
+//!
+//! ```text
+//! K [u'; ψ'; λ] = [0; θ'; 0],     K [u; ψ; μ] = [(Cᵀ − C) u' + L ψ'; θ − Lᵀ u'; 0],
+//! ```
+//!
+//! which reduce to the stored fields exactly when `θ' = T_r θ` (a test).
+//!
+//! Frames: beam frame (x1, x2, x3); material frame from each element's VABS angles (`crate::material`),
+//! `γ_mat = T γ_beam`, `σ_mat = T⁻ᵀ σ_beam` (so that `σ_mat · γ_mat = σ_beam · γ_beam`). Voigt order
+//! `[11, 22, 33, 23, 13, 12]`, engineering shear strains. Values are given at every Gauss point of the
+//! analysis' rule (with its weight, so that sums integrate over the section) and at every node of every
+//! element (from that element's fields).
+use crate::analysis::Section;
+use crate::assembly::{
+    gamma_eps_rows, gamma_h_col, gamma_l_col, spmm_add, spmm_t_add, GAMMA_EPS_VOIGT, NPSI,
+};
+use crate::element::map_point;
+use crate::error::SectionError;
+use crate::material::{material_axes, strain_transform};
+use crate::model::{ModelElement, QuadPoint};
+use faer::Mat;
+use nalgebra::{Matrix6, Vector6};
+use shared::matrix::{mat6_to_na, vec6_from_na, vec6_to_na};
+use shared::recovery::{ElementRecovery, PointRecovery, RecoverInput, RecoverOutput};
+use shared::Vec6;
+
+/// The warping state of one 1-D state: `u`, `u'` (n each, dof `3a + c`) and ψ.
+struct WarpingState {
+    u: Vec<f64>,
+    du: Vec<f64>,
+    psi: Vector6<f64>,
+}
+
+fn check_vec(v: &Vec6, field: &str) -> Result<Vector6<f64>, SectionError> {
+    for (i, x) in v.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(SectionError::input(
+                "non_finite_value",
+                format!("{field}[{i}]"),
+                format!("{field}[{i}] must be finite, got {x}"),
+            ));
+        }
+    }
+    Ok(vec6_to_na(v))
+}
+
+/// Recover the 3-D strain and stress of `input` over `section` (module doc for the equations).
+///
+/// Errors (naming the field): both or neither of `strains` and `forces`; non-finite values.
+pub fn recover(section: &Section, input: &RecoverInput) -> Result<RecoverOutput, SectionError> {
+    let k6 = mat6_to_na(&section.properties.timoshenko_stiffness);
+    let (e, theta) = match (&input.strains, &input.forces) {
+        (Some(s), None) => {
+            let e = check_vec(s, "strains")?;
+            (e, k6 * e)
+        }
+        (None, Some(f)) => {
+            let theta = check_vec(f, "forces")?;
+            let e = k6.lu().solve(&theta).ok_or_else(|| {
+                SectionError::numerical("singular_stiffness", "the 6x6 stiffness is singular")
+            })?;
+            (e, theta)
+        }
+        _ => {
+            return Err(SectionError::input(
+                "strains_or_forces",
+                "strains",
+                "give exactly one of 'strains' and 'forces'",
+            ))
+        }
+    };
+    let (state, theta_d) = match &input.strain_derivatives {
+        None => (
+            central_state(section, &theta),
+            equilibrium_derivatives(&theta),
+        ),
+        Some(d) => {
+            let ed = check_vec(d, "strain_derivatives")?;
+            let theta_d = k6 * ed;
+            (general_state(section, &theta, &theta_d), theta_d)
+        }
+    };
+    let elements = section
+        .model
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(ie, el)| element_recovery(section, ie, el, &state))
+        .collect();
+    Ok(RecoverOutput {
+        strains: vec6_from_na(&e),
+        forces: vec6_from_na(&theta),
+        force_derivatives: vec6_from_na(&theta_d),
+        elements,
+    })
+}
+
+/// `θ' = T_r θ`: Saint-Venant equilibrium without distributed load, `M2' = F3`, `M3' = −F2`
+/// (VABS order; the `T_r` of `section-analysis.md` §2.5).
+fn equilibrium_derivatives(theta: &Vector6<f64>) -> Vector6<f64> {
+    let mut d = Vector6::zeros();
+    d[4] = theta[2];
+    d[5] = -theta[1];
+    d
+}
+
+fn mat_times(m: &Mat<f64>, v: &Vector6<f64>) -> Vec<f64> {
+    (0..m.nrows())
+        .map(|i| (0..NPSI).map(|j| m[(i, j)] * v[j]).sum())
+        .collect()
+}
+
+fn central_state(section: &Section, theta: &Vector6<f64>) -> WarpingState {
+    let w = &section.warping;
+    WarpingState {
+        u: mat_times(&w.x, theta),
+        du: mat_times(&w.dx, theta),
+        psi: w.y * theta,
+    }
+}
+
+/// Giavotto's two solves with the caller's force derivatives in place of `T_r θ` (module doc).
+fn general_state(section: &Section, theta: &Vector6<f64>, theta_d: &Vector6<f64>) -> WarpingState {
+    let n = section.system.n;
+    let nt = n + 2 * NPSI;
+    let m = &section.matrices;
+    let mut s1 = Mat::<f64>::zeros(nt, 1);
+    for i in 0..NPSI {
+        s1[(n + i, 0)] = theta_d[i];
+    }
+    section.system.solve_in_place(&mut s1);
+    let du = Mat::<f64>::from_fn(n, 1, |i, _| s1[(i, 0)]);
+    let dpsi = Vector6::from_fn(|i, _| s1[(n + i, 0)]);
+    let mut ctu = Mat::<f64>::zeros(n, 1);
+    spmm_t_add(&m.c, &du, &mut ctu);
+    let mut cu = Mat::<f64>::zeros(n, 1);
+    spmm_add(&m.c, &du, &mut cu);
+    let mut s2 = Mat::<f64>::zeros(nt, 1);
+    for i in 0..n {
+        let ldpsi: f64 = (0..NPSI).map(|q| m.l[(i, q)] * dpsi[q]).sum();
+        s2[(i, 0)] = ctu[(i, 0)] - cu[(i, 0)] + ldpsi;
+    }
+    for q in 0..NPSI {
+        let ltu: f64 = (0..n).map(|i| m.l[(i, q)] * du[(i, 0)]).sum();
+        s2[(n + q, 0)] = theta[q] - ltu;
+    }
+    section.system.solve_in_place(&mut s2);
+    WarpingState {
+        u: (0..n).map(|i| s2[(i, 0)]).collect(),
+        du: (0..n).map(|i| du[(i, 0)]).collect(),
+        psi: Vector6::from_fn(|i, _| s2[(n + i, 0)]),
+    }
+}
+
+/// Beam-frame engineering strain at one point of an element.
+fn strain_at(el: &ModelElement, p: &QuadPoint, st: &WarpingState) -> Vector6<f64> {
+    let mut g = Vector6::zeros();
+    for (row, coeffs) in GAMMA_EPS_VOIGT.iter().zip(gamma_eps_rows(p.x2, p.x3)) {
+        g[*row] += (0..NPSI).map(|j| coeffs[j] * st.psi[j]).sum::<f64>();
+    }
+    for (ln, &node) in el.nodes.iter().enumerate() {
+        for c in 0..3 {
+            let dof = 3 * node + c;
+            for (r, v) in gamma_h_col(p, ln, c) {
+                g[r] += v * st.u[dof];
+            }
+            let (r, v) = gamma_l_col(p, ln, c);
+            g[r] += v * st.du[dof];
+        }
+    }
+    g
+}
+
+fn element_recovery(
+    section: &Section,
+    index: usize,
+    el: &ModelElement,
+    st: &WarpingState,
+) -> ElementRecovery {
+    let t = strain_transform(&material_axes(el.theta_deg[0], el.theta_deg[1]));
+    // σ_mat = T⁻ᵀ σ_beam; the inverse rotation's strain transform is T⁻¹.
+    let t_inv_t: Matrix6<f64> =
+        strain_transform(&material_axes(el.theta_deg[0], el.theta_deg[1]).transpose()).transpose();
+    let point = |p: &QuadPoint, node: Option<usize>, weight: Option<f64>| {
+        let g = strain_at(el, p, st);
+        let s = el.d * g;
+        PointRecovery {
+            position: [p.x2, p.x3],
+            node,
+            weight,
+            strain_beam: vec6_from_na(&g),
+            stress_beam: vec6_from_na(&s),
+            strain_material: vec6_from_na(&(t * g)),
+            stress_material: vec6_from_na(&(t_inv_t * s)),
+        }
+    };
+    let gauss_points = el
+        .points
+        .iter()
+        .map(|p| point(p, None, Some(p.weight)))
+        .collect();
+    let xy: Vec<[f64; 2]> = el.nodes.iter().map(|&a| section.model.nodes[a]).collect();
+    let nodes = el
+        .kind
+        .node_coords()
+        .iter()
+        .zip(&el.nodes)
+        .map(|(rc, &node)| {
+            let mp = map_point(el.kind, &xy, rc[0], rc[1]);
+            let p = QuadPoint {
+                x2: mp.x2,
+                x3: mp.x3,
+                weight: 0.0,
+                n: mp.n,
+                dn: mp.dn,
+            };
+            point(&p, Some(node), None)
+        })
+        .collect();
+    ElementRecovery {
+        element: index,
+        gauss_points,
+        nodes,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::analyze;
+    use crate::mesh_gen::{rectangle, ElementKind};
+    use shared::api::SectionOptions;
+    use shared::{Material, Mesh};
+    use std::f64::consts::PI;
+
+    const E: f64 = 2.0e11;
+    const NU: f64 = 0.3;
+
+    fn iso() -> Material {
+        Material::Isotropic {
+            E,
+            nu: NU,
+            rho: 7800.0,
+        }
+    }
+
+    fn q8_rect(w: f64, h: f64, nx: usize, ny: usize, m: Material) -> Mesh {
+        rectangle(w, h, nx, ny, ElementKind::Quad8, "m", m).unwrap()
+    }
+
+    fn all_points(out: &RecoverOutput) -> impl Iterator<Item = &PointRecovery> {
+        out.elements
+            .iter()
+            .flat_map(|e| e.gauss_points.iter().chain(e.nodes.iter()))
+    }
+
+    /// Equilibrium of the recovery: the Gauss-point stresses integrate back to the 1-D forces. Exact for
+    /// the Giavotto solution (its ψ rows are `∫ Γ_εᵀ σ dA = θ`), so 1e-6 relative per component (issue 6)
+    /// leaves room only for round-off. Orthotropic BECAS S3 material at a 22.5° ply angle, off-centre mesh
+    /// and all six forces, so that every coupling is exercised.
+    #[test]
+    fn stresses_integrate_back_to_the_forces() {
+        let mut mesh = q8_rect(
+            0.1,
+            0.06,
+            10,
+            6,
+            Material::Orthotropic {
+                E1: 480e9,
+                E2: 120e9,
+                E3: 120e9,
+                G12: 60e9,
+                G13: 50e9,
+                G23: 60e9,
+                nu12: 0.19,
+                nu13: 0.26,
+                nu23: 0.19,
+                rho: 1500.0,
+            },
+        );
+        for el in &mut mesh.elements {
+            el.theta3_deg = 22.5;
+        }
+        for n in &mut mesh.nodes {
+            n[0] += 0.013;
+            n[1] -= 0.007;
+        }
+        let s = analyze(&mesh, &SectionOptions::default()).unwrap();
+        let theta = [1.2e5, -3.0e4, 2.1e4, 450.0, -820.0, 610.0];
+        let out = recover(
+            &s,
+            &RecoverInput {
+                forces: Some(theta),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let r = out.resultants();
+        for i in 0..6 {
+            assert!(
+                (r[i] - theta[i]).abs() <= 1e-6 * theta[i].abs(),
+                "component {i}: {} vs {}",
+                r[i],
+                theta[i]
+            );
+        }
+        // From strains: the resultants are K6 e (same relative tolerance).
+        let e = [1e-4, 2e-5, -1e-5, 3e-3, -2e-3, 1e-3];
+        let out = recover(
+            &s,
+            &RecoverInput {
+                strains: Some(e),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let f = mat6_to_na(&s.properties.timoshenko_stiffness) * vec6_to_na(&e);
+        let r = out.resultants();
+        for i in 0..6 {
+            assert!((r[i] - f[i]).abs() <= 1e-6 * f.abs().max(), "component {i}");
+        }
+        // The work density pairs the same way in both frames (σ·γ is frame-independent).
+        for p in all_points(&out) {
+            let wb: f64 = (0..6).map(|i| p.stress_beam[i] * p.strain_beam[i]).sum();
+            let wm: f64 = (0..6)
+                .map(|i| p.stress_material[i] * p.strain_material[i])
+                .sum();
+            assert!((wb - wm).abs() <= 1e-10 * wb.abs().max(1.0));
+        }
+    }
+
+    /// Extension of an isotropic rectangle: σ11 = F1/A uniform, all other stresses zero, lateral strains
+    /// −ν σ11/E (elementary Saint-Venant solution; representable exactly by the Q8 warping, so 1e-8).
+    /// In the material frame of a 90° ply the axial stress is σ22 (θ3 = 90° takes material axis 1 to x2).
+    #[test]
+    fn extension_matches_the_uniform_closed_form() {
+        let (w, h) = (0.04, 0.02);
+        let mut mesh = q8_rect(w, h, 10, 10, iso());
+        for el in &mut mesh.elements {
+            el.theta3_deg = 90.0;
+        }
+        let s = analyze(&mesh, &SectionOptions::default()).unwrap();
+        let f1 = 1.0e5;
+        let out = recover(
+            &s,
+            &RecoverInput {
+                forces: Some([f1, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let sig = f1 / (w * h);
+        for p in all_points(&out) {
+            let expect = [sig, 0.0, 0.0, 0.0, 0.0, 0.0];
+            let expect_mat = [0.0, sig, 0.0, 0.0, 0.0, 0.0];
+            for i in 0..6 {
+                assert!(
+                    (p.stress_beam[i] - expect[i]).abs() <= 1e-8 * sig,
+                    "{i}: {:?}",
+                    p
+                );
+                assert!((p.stress_material[i] - expect_mat[i]).abs() <= 1e-8 * sig);
+            }
+            let eps = sig / E;
+            assert!((p.strain_beam[0] - eps).abs() <= 1e-8 * eps);
+            assert!((p.strain_beam[1] + NU * eps).abs() <= 1e-8 * eps);
+            assert!((p.strain_beam[2] + NU * eps).abs() <= 1e-8 * eps);
+        }
+    }
+
+    /// Pure bending of an isotropic rectangle: σ11 = M2 x3 / I22 − M3 x2 / I33 (Navier), no other stress
+    /// (Saint-Venant pure bending; the anticlastic warping is quadratic, exact in Q8, so 1e-8 of the peak).
+    #[test]
+    fn bending_matches_navier() {
+        let (w, h) = (0.04, 0.02);
+        let s = analyze(&q8_rect(w, h, 10, 10, iso()), &SectionOptions::default()).unwrap();
+        let (m2, m3) = (300.0, -500.0);
+        let (i22, i33) = (w * h.powi(3) / 12.0, h * w.powi(3) / 12.0);
+        let out = recover(
+            &s,
+            &RecoverInput {
+                forces: Some([0.0, 0.0, 0.0, 0.0, m2, m3]),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let peak = m2.abs() * h / 2.0 / i22 + m3.abs() * w / 2.0 / i33;
+        for p in all_points(&out) {
+            let [x2, x3] = p.position;
+            let expect = [m2 * x3 / i22 - m3 * x2 / i33, 0.0, 0.0, 0.0, 0.0, 0.0];
+            for i in 0..6 {
+                assert!(
+                    (p.stress_beam[i] - expect[i]).abs() <= 1e-8 * peak,
+                    "{i} at {:?}: {} vs {}",
+                    p.position,
+                    p.stress_beam[i],
+                    expect[i]
+                );
+            }
+        }
+    }
+
+    /// Prandtl stress function of the Saint-Venant torsion of a rectangle |x2| ≤ p, |x3| ≤ q at unit
+    /// `G κ1` (Timoshenko & Goodier, Theory of Elasticity, §109): returns `(σ12, σ13) = (∂φ/∂x3, −∂φ/∂x2)`.
+    fn prandtl_stresses(p: f64, q: f64, x2: f64, x3: f64) -> (f64, f64) {
+        let (mut s12, mut s13) = (0.0, 0.0);
+        for k in 0..200 {
+            let n = (2 * k + 1) as f64;
+            let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+            let a = n * PI / (2.0 * p);
+            let c = 32.0 * p * p / (PI.powi(3) * n.powi(3)) * sign;
+            // cosh(a x3)/cosh(a q) and sinh(a x3)/cosh(a q) without overflow (|x3| ≤ q)
+            let ratio = |f: f64| {
+                ((a * (x3.abs() - q)).exp()) * (1.0 + f * (-2.0 * a * x3.abs()).exp())
+                    / (1.0 + (-2.0 * a * q).exp())
+            };
+            let ch = ratio(1.0);
+            let sh = x3.signum() * ratio(-1.0);
+            s13 -= c * (1.0 - ch) * (-a * (a * x2).sin());
+            s12 += c * (-a * sh) * (a * x2).cos();
+        }
+        (s12, s13)
+    }
+
+    /// Saint-Venant torsion of an isotropic 2:1 rectangle against the series solution; returns the interior
+    /// pointwise and the L2 relative errors of the shear stresses. The twist rate is `M1 / (G β a b³)` with
+    /// β = 0.228682 (`section-analysis.md` §4.1), so this compares the stresses of the same torque; the
+    /// mesh's torsion constant is checked within 1e-4 of the series first.
+    fn torsion_errors(nt: usize) -> (f64, f64) {
+        let (w, h) = (0.04, 0.02);
+        let s = analyze(&q8_rect(w, h, nt, nt, iso()), &SectionOptions::default()).unwrap();
+        let g = E / (2.0 * (1.0 + NU));
+        let beta = 0.228682;
+        let gj = g * beta * w * h.powi(3);
+        let k44 = s.properties.timoshenko_stiffness[3][3];
+        assert!((k44 / gj - 1.0).abs() < 1e-4, "GJ {k44} vs {gj}");
+        let m1 = 250.0;
+        let kappa = m1 / gj;
+        let out = recover(
+            &s,
+            &RecoverInput {
+                forces: Some([0.0, 0.0, 0.0, m1, 0.0, 0.0]),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        // peak shear stress of the series: at the middle of the long side (|σ13| there, x3 = ±h/2 ... the
+        // long side is along x2, so the stress there is σ12)
+        let peak = (g * kappa * prandtl_stresses(w / 2.0, h / 2.0, 0.0, h / 2.0).0).abs();
+        // Timoshenko & Goodier: τ_max = M1 / (β1 a b²) with β1 = 0.246 for a/b = 2 (their table, 3 digits)
+        assert!(
+            (peak / (m1 / (0.246 * w * h * h)) - 1.0).abs() < 2e-3,
+            "series peak {peak}"
+        );
+        // Near the four corners the series' stress has unbounded gradients (the r² ln r terms of the
+        // Prandtl function at a right angle), so the pointwise error there decays only like h; compare the
+        // interior pointwise and the whole section in the energy (L2) sense.
+        let (mut worst_interior, mut err2, mut ref2): (f64, f64, f64) = (0.0, 0.0, 0.0);
+        for el in &out.elements {
+            for p in &el.gauss_points {
+                let [x2, x3] = p.position;
+                let (s12, s13) = prandtl_stresses(w / 2.0, h / 2.0, x2, x3);
+                let (e12, e13) = (g * kappa * s12, g * kappa * s13);
+                let d = (p.stress_beam[5] - e12).hypot(p.stress_beam[4] - e13);
+                let wgt = p.weight.unwrap();
+                err2 += wgt * d * d;
+                ref2 += wgt * (e12 * e12 + e13 * e13);
+                let corner = (w / 2.0 - x2.abs()).hypot(h / 2.0 - x3.abs());
+                if corner > 0.2 * h {
+                    worst_interior = worst_interior.max(d);
+                }
+                for i in 0..4 {
+                    assert!(
+                        p.stress_beam[i].abs() <= 1e-8 * peak,
+                        "normal/in-plane stress {i}"
+                    );
+                }
+            }
+        }
+        let l2 = (err2 / ref2).sqrt();
+        eprintln!(
+            "torsion {nt}x{nt}: interior max error {:.3e} of peak, L2 error {l2:.3e}",
+            worst_interior / peak
+        );
+        (worst_interior / peak, l2)
+    }
+
+    /// Measured (Q8, 2:1 rectangle): 10x10 interior 8.8e-3, L2 8.7e-3; 20x20 interior 2.1e-3, L2 2.4e-3,
+    /// i.e. second-order convergence to the series. Tolerances: 1.2e-2 on the 100-element mesh of the
+    /// headline job, and a refinement ratio of at least 3 (h² would give 4), which a wrong field could not show.
+    #[test]
+    fn torsion_matches_the_saint_venant_series() {
+        let (i10, l10) = torsion_errors(10);
+        let (i20, l20) = torsion_errors(20);
+        assert!(i10 <= 1.2e-2 && l10 <= 1.2e-2);
+        assert!(
+            i10 / i20 >= 3.0 && l10 / l20 >= 3.0,
+            "no second-order convergence"
+        );
+    }
+
+    /// The derivative path reproduces the central solution when the given derivatives are the
+    /// equilibrium ones (`θ' = T_r θ`): the two solves then are Giavotto's own (1e-9 of the peak stress).
+    #[test]
+    fn equilibrium_derivatives_reproduce_the_central_solution() {
+        let s = analyze(
+            &q8_rect(0.04, 0.02, 6, 4, iso()),
+            &SectionOptions::default(),
+        )
+        .unwrap();
+        let theta = [1e4, 2e3, -3e3, 40.0, 60.0, -20.0];
+        let central = recover(
+            &s,
+            &RecoverInput {
+                forces: Some(theta),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let k6 = mat6_to_na(&s.properties.timoshenko_stiffness);
+        let td = equilibrium_derivatives(&vec6_to_na(&theta));
+        let ed = k6.lu().solve(&td).unwrap();
+        let general = recover(
+            &s,
+            &RecoverInput {
+                forces: Some(theta),
+                strain_derivatives: Some(vec6_from_na(&ed)),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let peak = all_points(&central)
+            .flat_map(|p| p.stress_beam.iter())
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        for (a, b) in all_points(&central).zip(all_points(&general)) {
+            for i in 0..6 {
+                assert!((a.stress_beam[i] - b.stress_beam[i]).abs() <= 1e-9 * peak);
+            }
+        }
+    }
+
+    #[test]
+    fn bad_input_names_the_field() {
+        let s = analyze(
+            &q8_rect(0.04, 0.02, 2, 2, iso()),
+            &SectionOptions::default(),
+        )
+        .unwrap();
+        let both = RecoverInput {
+            strains: Some([0.0; 6]),
+            forces: Some([0.0; 6]),
+            strain_derivatives: None,
+        };
+        assert_eq!(
+            recover(&s, &both).unwrap_err().info().code,
+            "strains_or_forces"
+        );
+        assert_eq!(
+            recover(&s, &RecoverInput::default())
+                .unwrap_err()
+                .info()
+                .code,
+            "strains_or_forces"
+        );
+        let nan = RecoverInput {
+            forces: Some([0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0]),
+            ..Default::default()
+        };
+        assert_eq!(
+            recover(&s, &nan).unwrap_err().info().field.as_deref(),
+            Some("forces[1]")
+        );
+    }
+}

@@ -1,0 +1,125 @@
+//! 3-D strain and stress recovery over a cross-section (architecture.md §3 `POST /v1/sections/{id}/recover`,
+//! `section-analysis.md` §2.11): wire types shared by the section library, the HTTP route and the engine.
+//!
+//! Conventions:
+//! - 1-D strains `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]` (1/m for curvatures), forces `[F1, F2, F3, M1, M2, M3]`
+//!   (N, N·m), in section axes about the mesh origin; their x1-derivatives in the same order per metre.
+//! - 3-D strains and stresses in Voigt order `[11, 22, 33, 23, 13, 12]` with engineering shear strains
+//!   (`2ε23, 2ε13, 2ε12`); stresses in Pa.
+//! - Beam frame: axes (x1, x2, x3) of the section. Material frame: the element's material axes
+//!   (1 = fibre, 2 = in-plane transverse, 3 = ply normal) from its VABS angles θ1, θ3 (`shared::mesh`).
+use crate::matrix::Vec6;
+use serde::{Deserialize, Serialize};
+
+/// The 1-D state to recover from: exactly one of `strains` or `forces`, and optionally the strains'
+/// x1-derivatives. Without derivatives the recovery is the Saint-Venant central solution, whose forces
+/// vary only as equilibrium without distributed load demands (`M2' = F3`, `M3' = −F2`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RecoverInput {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strains: Option<Vec6>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub forces: Option<Vec6>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain_derivatives: Option<Vec6>,
+}
+
+/// 3-D strain and stress at one point of one element, in beam and material frames.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointRecovery {
+    /// Position `[x2, x3]`, m.
+    pub position: [f64; 2],
+    /// Global node index (for element-node values), absent at Gauss points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub node: Option<usize>,
+    /// Gauss weight times Jacobian (m²) at Gauss points, so that `Σ weight · σ` integrates over the section;
+    /// absent at nodes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weight: Option<f64>,
+    pub strain_beam: Vec6,
+    pub stress_beam: Vec6,
+    pub strain_material: Vec6,
+    pub stress_material: Vec6,
+}
+
+/// Recovery for one element: its Gauss points (in the analysis' rule order) and its nodes (in the element's
+/// node order; values from this element alone, so they may jump between elements of different materials).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ElementRecovery {
+    pub element: usize,
+    pub gauss_points: Vec<PointRecovery>,
+    pub nodes: Vec<PointRecovery>,
+}
+
+/// The answer of a recovery: the 1-D state it used and the 3-D fields of every element.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecoverOutput {
+    /// 1-D strains used (given, or `K6⁻¹ · forces`).
+    pub strains: Vec6,
+    /// 1-D forces used (given, or `K6 · strains`).
+    pub forces: Vec6,
+    /// Force derivatives used: from `strain_derivatives` (`K6 · e'`) or the Saint-Venant equilibrium values.
+    pub force_derivatives: Vec6,
+    pub elements: Vec<ElementRecovery>,
+}
+
+impl RecoverOutput {
+    /// Resultants `∫ [σ11, σ12, σ13, x2σ13 − x3σ12, x3σ11, −x2σ11] dA` of the beam-frame Gauss-point
+    /// stresses (order `[F1, F2, F3, M1, M2, M3]`): equal to `forces` for a correct recovery.
+    pub fn resultants(&self) -> Vec6 {
+        let mut r = [0.0; 6];
+        for el in &self.elements {
+            for p in &el.gauss_points {
+                let w = p.weight.unwrap_or(0.0);
+                let [x2, x3] = p.position;
+                let s = &p.stress_beam;
+                r[0] += w * s[0];
+                r[1] += w * s[5];
+                r[2] += w * s[4];
+                r[3] += w * (x2 * s[4] - x3 * s[5]);
+                r[4] += w * x3 * s[0];
+                r[5] -= w * x2 * s[0];
+            }
+        }
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn input_rejects_unknown_fields_and_defaults_the_rest() {
+        let ok: RecoverInput = serde_json::from_str(r#"{ "forces": [1,0,0,0,0,0] }"#).unwrap();
+        assert_eq!(ok.forces, Some([1.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
+        assert!(ok.strains.is_none() && ok.strain_derivatives.is_none());
+        assert!(serde_json::from_str::<RecoverInput>(r#"{ "force": [1,0,0,0,0,0] }"#).is_err());
+    }
+
+    #[test]
+    fn resultants_of_a_uniform_axial_stress() {
+        // σ11 = 2 Pa on two unit-weight points at (±1, 0.5): F1 = 4, M2 = Σ w x3 σ11 = 2, M3 = 0.
+        let p = |x2: f64| PointRecovery {
+            position: [x2, 0.5],
+            node: None,
+            weight: Some(1.0),
+            strain_beam: [0.0; 6],
+            stress_beam: [2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            strain_material: [0.0; 6],
+            stress_material: [0.0; 6],
+        };
+        let out = RecoverOutput {
+            strains: [0.0; 6],
+            forces: [0.0; 6],
+            force_derivatives: [0.0; 6],
+            elements: vec![ElementRecovery {
+                element: 0,
+                gauss_points: vec![p(1.0), p(-1.0)],
+                nodes: vec![],
+            }],
+        };
+        assert_eq!(out.resultants(), [4.0, 0.0, 0.0, 0.0, 2.0, 0.0]);
+    }
+}
