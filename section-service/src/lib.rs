@@ -6,12 +6,15 @@
 
 pub mod analysis;
 pub mod assembly;
+pub mod cache;
 pub mod centres;
 pub mod classical;
 pub mod element;
 pub mod error;
 pub mod gmsh;
 pub mod helical_strain;
+pub mod giavotto;
+pub mod http;
 pub mod law;
 pub mod mesh_gen;
 pub mod giavotto;
