@@ -36,6 +36,8 @@ pub struct ModelElement {
     pub d: Matrix6<f64>,
     /// Density, kg/m³.
     pub rho: f64,
+    /// VABS layer-plane angle θ1 and ply angle θ3 of the element, degrees (material frame of 3-D recovery).
+    pub theta_deg: [f64; 2],
     pub points: Vec<QuadPoint>,
 }
 
@@ -82,6 +84,7 @@ impl SectionModel {
                 material: mat,
                 d: beam_frame_stiffness(&valid.material_c[mat], el.theta1_deg, el.theta3_deg),
                 rho: valid.material_rho[mat],
+                theta_deg: [el.theta1_deg, el.theta3_deg],
                 points,
             });
         }
