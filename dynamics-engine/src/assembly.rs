@@ -255,6 +255,13 @@ impl System {
         let mut ol: Vec<f64> = Vec::with_capacity(48);
         let mut ud: Vec<Dual> = Vec::with_capacity(48);
         let mut od: Vec<Dual> = Vec::with_capacity(48);
+        if let Some(c) = &model.law_clock {
+            c.set(if ctx.mode == Mode::Static {
+                ctx.t_f
+            } else {
+                0.5 * (ctx.t_i + ctx.t_f)
+            });
+        }
         for (ei, el) in model.elements.iter().enumerate() {
             let law = model.beams[el.beam].law.as_ref();
             let dofs = &self.dofs_elem[ei];
@@ -620,6 +627,9 @@ pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
     let ends = end_states(model, ctx, u);
     let mut x0: Vec<V3> = Vec::with_capacity(4);
     let mut ul: Vec<f64> = Vec::with_capacity(48);
+    if let Some(c) = &model.law_clock {
+        c.set(ctx.t_f);
+    }
     for ei in 0..model.elements.len() {
         let law = model.beams[model.elements[ei].beam].law.clone();
         x0.clear();

@@ -48,6 +48,19 @@ pub(crate) struct GaussPoint {
     /// Last converged strain and force (for output).
     pub strain: V6,
     pub force: V6,
+    /// A law for this point alone, replacing the beam's (coupling mode `outer`: the secant frozen from the
+    /// previous pass's strain history at this point, `crate::coupling`).
+    pub law: Option<PointLaw>,
+}
+
+/// A Gauss point's own sectional law (see [`GaussPoint::law`]).
+#[derive(Clone)]
+pub(crate) struct PointLaw(pub Arc<dyn ConstitutiveLaw>);
+
+impl std::fmt::Debug for PointLaw {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("PointLaw")
+    }
 }
 
 /// One beam element.
@@ -225,6 +238,7 @@ pub(crate) fn add_beam(model: &mut Model, spec: BeamSpec) -> Result<BeamHandle, 
                 gamma_ref,
                 strain: V6::zeros(),
                 force: spec.law.forces(&V6::zeros()),
+                law: None,
             });
         }
         elements.push(model.elements.len());
@@ -355,7 +369,9 @@ impl Element {
             *o = T::c(0.0);
         }
         let nn = self.nodes.len();
+        let beam_law = law;
         for gp in &self.gauss {
+            let law = gp.law.as_ref().map_or(beam_law, |l| l.0.as_ref());
             let mut xp0 = G3::<T>::zero();
             for (a, x) in x0.iter().enumerate().take(nn) {
                 xp0 += G3::from_f(x).scalef(gp.dh[a]);
@@ -402,7 +418,10 @@ impl Element {
     pub(crate) fn commit(&mut self, law: &dyn ConstitutiveLaw, x0: &[V3], u: &[f64], mode: Mode) {
         let stride = mode.node_dofs();
         let nn = self.nodes.len();
+        let beam_law = law;
         for gp in self.gauss.iter_mut() {
+            let point_law = gp.law.clone();
+            let law = point_law.as_ref().map_or(beam_law, |l| l.0.as_ref());
             let mut xp0 = G3::<f64>::zero();
             for (a, x) in x0.iter().enumerate().take(nn) {
                 xp0 += G3::from_f(x).scalef(gp.dh[a]);
@@ -437,11 +456,54 @@ impl Element {
 
     /// Strain energy `Σ_g w_g u(ε_g)` of the stored state.
     pub(crate) fn strain_energy(&self, law: &dyn ConstitutiveLaw) -> f64 {
-        self.gauss.iter().map(|g| g.w * law.energy(&g.strain)).sum()
+        self.gauss
+            .iter()
+            .map(|g| {
+                g.w * g
+                    .law
+                    .as_ref()
+                    .map_or(law, |l| l.0.as_ref())
+                    .energy(&g.strain)
+            })
+            .sum()
     }
 }
 
 impl Model {
+    /// Gives every Gauss point of `beam` its own law (`laws` in the order of [`Model::beam_sections`]),
+    /// replacing the beam's law there; `None` restores the beam's law everywhere.
+    pub fn set_point_laws(
+        &mut self,
+        beam: BeamId,
+        laws: Option<Vec<Arc<dyn ConstitutiveLaw>>>,
+    ) -> Result<(), DynError> {
+        let b = self
+            .beams
+            .get(beam.0)
+            .ok_or_else(|| DynError::input(format!("beam {}", beam.0), "unknown beam"))?;
+        let n: usize = b
+            .elements
+            .iter()
+            .map(|&e| self.elements[e].gauss.len())
+            .sum();
+        if let Some(l) = &laws {
+            if l.len() != n {
+                return Err(DynError::input(
+                    format!("beam '{}' point laws", b.name),
+                    format!("{} laws for {n} Gauss points", l.len()),
+                ));
+            }
+        }
+        let mut k = 0;
+        for &e in &b.elements.clone() {
+            for gp in self.elements[e].gauss.iter_mut() {
+                gp.law = laws.as_ref().map(|l| PointLaw(l[k].clone()));
+                k += 1;
+            }
+        }
+        Ok(())
+    }
+
     /// Sectional states at the Gauss points of a beam, ordered by arclength.
     pub fn beam_sections(&self, beam: BeamId) -> Vec<SectionState> {
         let Some(b) = self.beams.get(beam.0) else {

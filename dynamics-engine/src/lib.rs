@@ -36,4 +36,5 @@ pub mod bench;
 pub mod build;
 pub mod cli;
 pub mod run;
+pub mod section_source;
 pub mod sensors;

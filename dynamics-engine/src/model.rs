@@ -301,6 +301,24 @@ pub struct Model {
     pub(crate) t: f64,
     pub(crate) driver_work: f64,
     pub(crate) external_work: f64,
+    /// Time at which time-dependent laws are evaluated (see [`LawClock`]), if any law needs it.
+    pub(crate) law_clock: Option<Arc<LawClock>>,
+}
+
+/// The evaluation time of time-dependent sectional laws (coupling mode `outer`): set by the assembly to
+/// the mid-step time `(t_i + t_f)/2` while it evaluates element forces of a step (so a law frozen per
+/// point and time pairs with the step's mean stress), and to `t_f` when it records the converged state.
+#[derive(Debug, Default)]
+pub struct LawClock(std::sync::atomic::AtomicU64);
+
+impl LawClock {
+    pub fn get(&self) -> f64 {
+        f64::from_bits(self.0.load(std::sync::atomic::Ordering::Relaxed))
+    }
+    pub fn set(&self, t: f64) {
+        self.0
+            .store(t.to_bits(), std::sync::atomic::Ordering::Relaxed)
+    }
 }
 
 fn finite3(v: &V3) -> bool {
@@ -408,6 +426,11 @@ impl Model {
             self.set_velocity(id, v0 + omega.cross(&(x - origin)), omega)?;
         }
         Ok(())
+    }
+
+    /// Installs the clock that time-dependent laws read (see [`LawClock`]).
+    pub fn set_law_clock(&mut self, clock: Option<Arc<LawClock>>) {
+        self.law_clock = clock;
     }
 
     /// Current time (s).

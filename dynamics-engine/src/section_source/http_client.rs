@@ -1,0 +1,312 @@
+//! The section service over HTTP (`--service URL`, architecture.md §3), with a blocking reqwest client.
+//!
+//! - `resolve`: `POST /v1/sections` (mesh) or `GET /v1/sections/{id}`, then `GET /v1/sections/{id}/law` for
+//!   the closed-form trapeze law (absent if the service does not serve it).
+//! - `stiffness`: `POST /v1/sections/{id}/stiffness` in batches of at most [`HttpConfig::batch`] states.
+//! - `recover`: `POST /v1/sections/{id}/recover`.
+//!
+//! Failure policy: connection errors, timeouts and 5xx answers (a service restarting, overloaded or killed)
+//! are retried with exponential backoff (`backoff · 2^k`, at most [`HttpConfig::attempts`] attempts); 4xx
+//! answers are the caller's fault and are returned at once with the service's `{ code, message, field }`.
+//! When all attempts fail the error says which URL was unreachable and why.
+use super::{ResolvedSection, SectionRef, SectionSource, SourceCounters, SourceError};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+use shared::api::{
+    SectionRequest, SectionResponse, StiffnessRequest, StiffnessResponse, StiffnessResult,
+};
+use shared::recovery::{RecoverInput, RecoverOutput};
+use shared::trapeze_law::{TrapezeLaw, TrapezeLawData};
+use shared::{ErrorBody, LawModel, LawOutput, Vec6};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Client settings.
+#[derive(Debug, Clone)]
+pub struct HttpConfig {
+    /// Base URL, e.g. `http://127.0.0.1:8080`.
+    pub url: String,
+    /// Strain states per `/stiffness` request.
+    pub batch: usize,
+    /// Attempts per request (first try included).
+    pub attempts: u32,
+    /// First retry delay; doubled for each further retry.
+    pub backoff: Duration,
+    pub connect_timeout: Duration,
+    /// Whole-request timeout (a section analysis of a fine mesh can take seconds).
+    pub request_timeout: Duration,
+}
+
+impl HttpConfig {
+    pub fn new(url: impl Into<String>) -> Self {
+        HttpConfig {
+            url: url.into().trim_end_matches('/').to_string(),
+            batch: 50_000,
+            attempts: 6,
+            backoff: Duration::from_millis(200),
+            connect_timeout: Duration::from_secs(5),
+            request_timeout: Duration::from_secs(300),
+        }
+    }
+}
+
+/// The HTTP source (module doc).
+pub struct HttpSource {
+    config: HttpConfig,
+    client: reqwest::blocking::Client,
+    analyses: AtomicU64,
+    cache_hits: AtomicU64,
+    states: AtomicU64,
+    requests: AtomicU64,
+    retries: AtomicU64,
+}
+
+enum Failure {
+    /// Worth retrying (connection, timeout, 5xx).
+    Transient(String),
+    /// Final (4xx or a body this client cannot read).
+    Final(SourceError),
+}
+
+impl HttpSource {
+    pub fn new(config: HttpConfig) -> Result<Self, SourceError> {
+        if !(config.url.starts_with("http://") || config.url.starts_with("https://")) {
+            return Err(SourceError::Unreachable(format!(
+                "--service '{}': expected an http:// URL",
+                config.url
+            )));
+        }
+        let mut builder = reqwest::blocking::Client::builder()
+            .connect_timeout(config.connect_timeout)
+            .timeout(config.request_timeout);
+        let host = config.url.split("://").nth(1).unwrap_or("");
+        if host.starts_with("127.") || host.starts_with("localhost") || host.starts_with("[::1]") {
+            // a loopback service is never reached through an HTTP proxy from the environment
+            builder = builder.no_proxy();
+        }
+        let client = builder
+            .build()
+            .map_err(|e| SourceError::Unreachable(format!("HTTP client: {e}")))?;
+        Ok(HttpSource {
+            config,
+            client,
+            analyses: AtomicU64::new(0),
+            cache_hits: AtomicU64::new(0),
+            states: AtomicU64::new(0),
+            requests: AtomicU64::new(0),
+            retries: AtomicU64::new(0),
+        })
+    }
+
+    /// One request with retries; returns the status and the body of a 2xx answer.
+    fn call<B: Serialize>(
+        &self,
+        method: reqwest::Method,
+        path: &str,
+        body: Option<&B>,
+    ) -> Result<(u16, Vec<u8>), SourceError> {
+        let url = format!("{}{}", self.config.url, path);
+        // serialize once: a retry resends the same bytes
+        let payload = match body {
+            Some(b) => Some(
+                serde_json::to_vec(b)
+                    .map_err(|e| SourceError::Protocol(format!("encoding: {e}")))?,
+            ),
+            None => None,
+        };
+        let mut last = String::new();
+        for attempt in 0..self.config.attempts.max(1) {
+            if attempt > 0 {
+                self.retries.fetch_add(1, Ordering::Relaxed);
+                std::thread::sleep(self.config.backoff * 2u32.pow(attempt - 1));
+            }
+            self.requests.fetch_add(1, Ordering::Relaxed);
+            match self.once(method.clone(), &url, payload.as_deref()) {
+                Ok(r) => return Ok(r),
+                Err(Failure::Final(e)) => return Err(e),
+                Err(Failure::Transient(why)) => last = why,
+            }
+        }
+        Err(SourceError::Unreachable(format!(
+            "{} {url}: {last} (after {} attempts)",
+            method,
+            self.config.attempts.max(1)
+        )))
+    }
+
+    fn once(
+        &self,
+        method: reqwest::Method,
+        url: &str,
+        payload: Option<&[u8]>,
+    ) -> Result<(u16, Vec<u8>), Failure> {
+        let mut req = self.client.request(method, url);
+        if let Some(p) = payload {
+            req = req
+                .header(reqwest::header::CONTENT_TYPE, "application/json")
+                .body(p.to_vec());
+        }
+        let resp = req.send().map_err(|e| Failure::Transient(e.to_string()))?;
+        let status = resp.status();
+        let bytes = resp
+            .bytes()
+            .map_err(|e| Failure::Transient(format!("reading the answer: {e}")))?;
+        if status.is_success() {
+            return Ok((status.as_u16(), bytes.to_vec()));
+        }
+        if status.is_server_error() {
+            return Err(Failure::Transient(format!(
+                "status {status}: {}",
+                String::from_utf8_lossy(&bytes[..bytes.len().min(300)])
+            )));
+        }
+        Err(Failure::Final(
+            match serde_json::from_slice::<ErrorBody>(&bytes) {
+                Ok(b) => SourceError::Section(b.error),
+                Err(_) => SourceError::Protocol(format!(
+                    "status {status}: {}",
+                    String::from_utf8_lossy(&bytes[..bytes.len().min(300)])
+                )),
+            },
+        ))
+    }
+
+    fn parse<T: DeserializeOwned>(bytes: &[u8], what: &str) -> Result<T, SourceError> {
+        serde_json::from_slice(bytes).map_err(|e| SourceError::Protocol(format!("{what}: {e}")))
+    }
+
+    fn fetch_trapeze(&self, id: &str) -> Result<Option<Arc<TrapezeLaw>>, SourceError> {
+        let (_, body) = self.call::<()>(
+            reqwest::Method::GET,
+            &format!("/v1/sections/{id}/law"),
+            None,
+        )?;
+        let v: serde_json::Value = Self::parse(&body, "law answer")?;
+        match v.get("trapeze") {
+            None | Some(serde_json::Value::Null) => Ok(None),
+            Some(t) => {
+                let data: TrapezeLawData = serde_json::from_value(t.clone())
+                    .map_err(|e| SourceError::Protocol(format!("law answer 'trapeze': {e}")))?;
+                let law = TrapezeLaw::try_from(data)
+                    .map_err(|e| SourceError::Protocol(format!("law answer 'trapeze': {e:?}")))?;
+                Ok(Some(Arc::new(law)))
+            }
+        }
+    }
+}
+
+impl SectionSource for HttpSource {
+    fn resolve(&self, section: &SectionRef) -> Result<ResolvedSection, SourceError> {
+        let answer: SectionResponse = match section {
+            SectionRef::Mesh(mesh) => {
+                let req = SectionRequest {
+                    mesh: mesh.clone(),
+                    options: Default::default(),
+                };
+                let (status, body) =
+                    self.call(reqwest::Method::POST, "/v1/sections", Some(&req))?;
+                if status == 201 {
+                    self.analyses.fetch_add(1, Ordering::Relaxed);
+                } else {
+                    self.cache_hits.fetch_add(1, Ordering::Relaxed);
+                }
+                Self::parse(&body, "section answer")?
+            }
+            SectionRef::Id(id) => {
+                let (_, body) =
+                    self.call::<()>(reqwest::Method::GET, &format!("/v1/sections/{id}"), None)?;
+                self.cache_hits.fetch_add(1, Ordering::Relaxed);
+                Self::parse(&body, "section answer")?
+            }
+        };
+        let trapeze = self.fetch_trapeze(&answer.section_id)?;
+        Ok(ResolvedSection {
+            section_id: answer.section_id,
+            properties: answer.properties,
+            trapeze,
+        })
+    }
+
+    fn stiffness(
+        &self,
+        section_id: &str,
+        model: LawModel,
+        strains: &[Vec6],
+        outputs: &[LawOutput],
+    ) -> Result<Vec<StiffnessResult>, SourceError> {
+        let mut out = Vec::with_capacity(strains.len());
+        for (k, chunk) in strains.chunks(self.config.batch.max(1)).enumerate() {
+            let req = StiffnessRequest {
+                model,
+                strains: chunk.to_vec(),
+                outputs: outputs.to_vec(),
+            };
+            let (_, body) = self
+                .call(
+                    reqwest::Method::POST,
+                    &format!("/v1/sections/{section_id}/stiffness"),
+                    Some(&req),
+                )
+                .map_err(|e| match e {
+                    // re-base the service's `strains[i]` on the caller's slice
+                    SourceError::Section(mut info) => {
+                        if let Some(f) = &info.field {
+                            if let Some(rest) = f.strip_prefix("strains[") {
+                                if let Some((i, tail)) = rest.split_once(']') {
+                                    if let Ok(i) = i.parse::<usize>() {
+                                        info.field = Some(format!(
+                                            "strains[{}]{tail}",
+                                            i + k * self.config.batch.max(1)
+                                        ));
+                                    }
+                                }
+                            }
+                        }
+                        SourceError::Section(info)
+                    }
+                    e => e,
+                })?;
+            let r: StiffnessResponse = Self::parse(&body, "stiffness answer")?;
+            if r.results.len() != chunk.len() {
+                return Err(SourceError::Protocol(format!(
+                    "stiffness answer has {} results for {} states",
+                    r.results.len(),
+                    chunk.len()
+                )));
+            }
+            out.extend(r.results);
+        }
+        self.states
+            .fetch_add(strains.len() as u64, Ordering::Relaxed);
+        Ok(out)
+    }
+
+    fn recover(
+        &self,
+        section_id: &str,
+        input: &RecoverInput,
+    ) -> Result<RecoverOutput, SourceError> {
+        let (_, body) = self.call(
+            reqwest::Method::POST,
+            &format!("/v1/sections/{section_id}/recover"),
+            Some(input),
+        )?;
+        Self::parse(&body, "recover answer")
+    }
+
+    fn counters(&self) -> SourceCounters {
+        SourceCounters {
+            analyses: self.analyses.load(Ordering::Relaxed),
+            cache_hits: self.cache_hits.load(Ordering::Relaxed),
+            deduplicated: 0,
+            states_queried: self.states.load(Ordering::Relaxed),
+            requests: self.requests.load(Ordering::Relaxed),
+            retries: self.retries.load(Ordering::Relaxed),
+        }
+    }
+
+    fn describe(&self) -> String {
+        format!("service {}", self.config.url)
+    }
+}
