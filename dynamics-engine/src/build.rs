@@ -101,27 +101,55 @@ fn order(o: usize) -> ElementOrder {
     }
 }
 
-/// Build the core model of a validated scene.
+/// A body's sectional law and 6x6 mass per unit length (see `BeamSpec`).
+#[derive(Clone)]
+pub struct BodyLaw {
+    pub law: Arc<dyn shared::ConstitutiveLaw>,
+    pub mass: M6,
+}
+
+/// The laws of inline sections (`linear`: S at zero strain); mesh / `section_id` sections need
+/// `crate::coupling` to resolve them.
+pub fn inline_laws(scene: &Scene) -> Result<Vec<BodyLaw>, SceneError> {
+    scene
+        .bodies
+        .iter()
+        .enumerate()
+        .map(|(i, b)| match (&b.section.stiffness, &b.section.mass) {
+            (Some(k), Some(m)) => Ok(BodyLaw {
+                law: Arc::new(LinearLaw { k6: mat6_to_na(k) }),
+                mass: mat6_to_na(m),
+            }),
+            _ => Err(SceneError::new(
+                format!("bodies[{i}].section"),
+                "a mesh or section_id section needs the section coupling (crate::coupling)",
+            )),
+        })
+        .collect()
+}
+
+/// Build the core model of a validated scene with inline sections.
 pub fn build(scene: &Scene) -> Result<Built, SceneError> {
+    build_with(scene, &inline_laws(scene)?)
+}
+
+/// Build the core model of a validated scene with the given per-body laws (scene body order).
+pub fn build_with(scene: &Scene, laws: &[BodyLaw]) -> Result<Built, SceneError> {
     let mut model = Model::new();
     let mut beams = Vec::with_capacity(scene.bodies.len());
     for (i, b) in scene.bodies.iter().enumerate() {
         let f = format!("bodies[{i}]");
-        let (Some(k), Some(m)) = (&b.section.stiffness, &b.section.mass) else {
-            return Err(SceneError::new(
-                format!("{f}.section"),
-                "inline stiffness and mass are needed in this build",
-            ));
-        };
-        let mass: M6 = mat6_to_na(m);
+        let bl = laws
+            .get(i)
+            .ok_or_else(|| SceneError::new(f.clone(), "no law for this body"))?;
         let h = model
             .add_beam(BeamSpec {
                 name: b.name.clone(),
                 geometry: geometry(b),
                 n_elements: b.elements,
                 order: order(b.order),
-                law: Arc::new(LinearLaw { k6: mat6_to_na(k) }),
-                mass,
+                law: bl.law.clone(),
+                mass: bl.mass,
             })
             .map_err(core_err(f.clone()))?;
         if h.nodes.len() != b.node_count() {

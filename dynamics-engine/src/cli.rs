@@ -93,12 +93,13 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             scene,
             out,
             service,
-            cache_dir: _,
+            cache_dir,
             no_figures,
         } => {
             let sc = load_scene(&scene)?;
             let opts = crate::run::RunOptions {
                 service,
+                cache_dir: Some(cache_dir),
                 figures: !no_figures,
                 progress: true,
             };

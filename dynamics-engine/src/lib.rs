@@ -35,6 +35,7 @@ pub use step_control::StepView;
 pub mod bench;
 pub mod build;
 pub mod cli;
+pub mod coupling;
 pub mod run;
 pub mod section_source;
 pub mod sensors;

@@ -20,6 +20,8 @@ use std::time::Instant;
 pub struct RunOptions {
     /// Section service URL (unused by inline sections; recorded under `skipped`).
     pub service: Option<String>,
+    /// Local section cache of the embedded source (no `--service`); default `.vamflex-cache`.
+    pub cache_dir: Option<std::path::PathBuf>,
     /// Draw `figures/*.png`.
     pub figures: bool,
     /// Show a progress bar (only if stderr is a terminal).
@@ -30,6 +32,7 @@ impl Default for RunOptions {
     fn default() -> Self {
         RunOptions {
             service: None,
+            cache_dir: None,
             figures: true,
             progress: false,
         }
@@ -91,11 +94,42 @@ fn skipped(scene: &Scene, opts: &RunOptions) -> Vec<Skipped> {
     out
 }
 
+/// What a coupling pass changes in a run (`crate::coupling`): the per-body laws, a final touch of the
+/// built model (per-Gauss-point laws, law clock) and an observer of every accepted step.
+#[derive(Default)]
+pub struct PassHooks<'a> {
+    pub laws: Option<Vec<crate::build::BodyLaw>>,
+    #[allow(clippy::type_complexity)]
+    pub configure: Option<Box<dyn FnOnce(&mut Built) -> Result<(), String> + 'a>>,
+    #[allow(clippy::type_complexity)]
+    pub on_step: Option<Box<dyn FnMut(&StepView) + 'a>>,
+}
+
 /// Build and run a validated scene. Bad input (the core rejecting the model) is `BadInput`;
 /// a failure during integration is reported in `RunOutput::failure`.
 pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliError> {
+    run_scene_with(scene, opts, PassHooks::default())
+}
+
+/// [`run_scene`] with the laws and observers of a coupling pass.
+pub fn run_scene_with(
+    scene: &Scene,
+    opts: &RunOptions,
+    hooks: PassHooks,
+) -> Result<RunOutput, CliError> {
     let start = Instant::now();
-    let mut built: Built = build(scene)?;
+    let PassHooks {
+        laws,
+        configure,
+        mut on_step,
+    } = hooks;
+    let mut built: Built = match laws {
+        Some(l) => crate::build::build_with(scene, &l)?,
+        None => build(scene)?,
+    };
+    if let Some(c) = configure {
+        c(&mut built).map_err(CliError::Failed)?;
+    }
     let sensors = SensorSet::new(scene, &built)?;
     let mut series = TimeSeries::new(sensors.columns.clone());
     let mut stats = StatsAccumulator::new(sensors.columns.clone());
@@ -162,6 +196,9 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliError
         let mut energy = EnergySummary::default();
         let mut last_balance: Option<f64> = None;
         let mut obs = |v: &StepView| -> Result<(), String> {
+            if let Some(h) = on_step.as_mut() {
+                h(v);
+            }
             sensors.sample(v.model, &v.energies, &mut row)?;
             stats.push(v.t, &row);
             let last = v.t >= t_end - 1e-12 * t_end.max(1.0);
@@ -233,7 +270,11 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliError
 /// Run a scene and write its outputs into `dir` (created if needed). The outputs are written
 /// even when the integration fails part-way; the failure is then returned as `Failed`.
 pub fn run_to_dir(scene: &Scene, dir: &Path, opts: &RunOptions) -> Result<Summary, CliError> {
-    let out = run_scene(scene, opts)?;
+    let out = if crate::coupling::needs_coupling(scene) {
+        crate::coupling::run_coupled(scene, opts)?
+    } else {
+        run_scene(scene, opts)?
+    };
     let io = |e: std::io::Error| CliError::Failed(format!("writing {}: {e}", dir.display()));
     std::fs::create_dir_all(dir).map_err(io)?;
     out.series

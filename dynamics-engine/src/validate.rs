@@ -283,17 +283,19 @@ fn section(f: &str, s: &Section) -> R {
             "give exactly one of: inline 'stiffness' + 'mass', 'mesh', or 'section_id'",
         );
     }
-    if s.mesh.is_some() {
-        return err(
-            format!("{f}.mesh"),
-            "mesh sections need the section service coupling (issue 6), not available in this build; give inline 'stiffness' and 'mass'",
-        );
+    // mesh and section_id sections are analysed (or fetched) by the coupling (`crate::coupling`); the mesh
+    // must at least be Mesh JSON here, its geometry is checked by the section library with field paths
+    if let Some(m) = &s.mesh {
+        if let Err(e) = serde_json::from_value::<shared::Mesh>(m.clone()) {
+            return err(format!("{f}.mesh"), format!("not a mesh: {e}"));
+        }
+        return Ok(());
     }
-    if s.section_id.is_some() {
-        return err(
-            format!("{f}.section_id"),
-            "section_id sections need the section service coupling (issue 6), not available in this build; give inline 'stiffness' and 'mass'",
-        );
+    if let Some(id) = &s.section_id {
+        if id.is_empty() || !id.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return err(format!("{f}.section_id"), "expected a hex section id");
+        }
+        return Ok(());
     }
     let Some(k) = &s.stiffness else {
         return err(
@@ -577,17 +579,7 @@ fn coupling(c: &Coupling) -> R {
         return err("coupling.max_iterations", "at least one pass is needed");
     }
     match c.mode {
-        CouplingMode::Linear => Ok(()),
-        m => err(
-            "coupling.mode",
-            format!(
-                "'{}' needs the section service coupling (issue 6), not available in this build; use 'linear'",
-                match m {
-                    CouplingMode::Outer => "outer",
-                    _ => "inline",
-                }
-            ),
-        ),
+        CouplingMode::Linear | CouplingMode::Outer | CouplingMode::Inline => Ok(()),
     }
 }
 

@@ -190,6 +190,9 @@ pub struct Summary {
     pub energy: Option<EnergySummary>,
     pub skipped: Vec<Skipped>,
     pub sensors: BTreeMap<String, SensorStats>,
+    /// Coupling report (`crate::coupling::CouplingReport`): mode, per-pass changes, sections, queries.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coupling: Option<serde_json::Value>,
 }
 
 impl Summary {

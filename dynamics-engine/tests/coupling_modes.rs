@@ -1,0 +1,120 @@
+//! The three coupling modes on a small scene where the trapeze effect matters (issue 6): a clamped thin
+//! steel strip (50 x 2 mm, 10x2 Q8 mesh) under a ramped axial tension and tip twisting moment. Under
+//! tension T the twist stiffness of a strip is `GJ + T·Ip/A` (section-analysis.md §3.4, the trapeze
+//! effect; here T·Ip/A ≈ 0.4 GJ), so the nonlinear twist must be clearly smaller than the linear one.
+use dynamics_engine::coupling::run_coupled;
+use dynamics_engine::run::RunOptions;
+use dynamics_engine::scene::Scene;
+use section_service::mesh_gen::{rectangle, ElementKind};
+use shared::Material;
+
+const B: f64 = 0.05;
+const T: f64 = 0.002;
+const E: f64 = 2.0e11;
+const NU: f64 = 0.3;
+const TENSION: f64 = 2.0e4;
+/// A tension for which the trapeze correction is a few per cent (T·Ip/A ≈ 0.04 GJ).
+const MILD_TENSION: f64 = 2.0e3;
+const TWIST: f64 = 2.0;
+
+fn scene(mode: &str, cache: &str, tension: f64) -> (Scene, RunOptions) {
+    let mesh = rectangle(
+        B,
+        T,
+        10,
+        2,
+        ElementKind::Quad8,
+        "steel",
+        Material::Isotropic {
+            E,
+            nu: NU,
+            rho: 7800.0,
+        },
+    )
+    .unwrap();
+    let json = serde_json::json!({
+        "name": format!("strip-{mode}"),
+        "bodies": [{ "name": "strip", "points": [[0, 0, 0], [0.5, 0, 0]], "elements": 4, "order": 2,
+                     "e2": [0, 1, 0], "section": { "mesh": mesh } }],
+        "joints": [{ "name": "root", "type": "clamp", "bodies": ["ground", "strip"], "point": [0, 0, 0] }],
+        "loads": [{ "type": "nodal_load", "body": "strip", "point": [0.5, 0, 0],
+                    "force": [tension, 0, 0], "time": { "kind": "ramp", "t_rise": 0.02 } },
+                  { "type": "nodal_load", "body": "strip", "point": [0.5, 0, 0],
+                    "moment": [TWIST, 0, 0], "follower": true,
+                    "time": { "kind": "ramp", "t_rise": 0.02 } }],
+        "integrator": { "scheme": "eds", "t_end": 0.03, "dt": 2e-4 },
+        "coupling": { "mode": mode, "tolerance": 1e-5, "max_iterations": 12 },
+        "sensors": [{ "name": "tip", "type": "point_rotation", "body": "strip", "point": [0.5, 0, 0],
+                      "components": ["r1"] },
+                    { "name": "mid", "type": "strains", "body": "strip", "station": 0.5 }]
+    });
+    let scene = Scene::from_json(&json.to_string()).unwrap();
+    dynamics_engine::validate::validate(&scene).unwrap();
+    let dir = std::env::temp_dir().join(format!("vamflex-coupling-{cache}-{}", std::process::id()));
+    let opts = RunOptions {
+        figures: false,
+        cache_dir: Some(dir),
+        ..Default::default()
+    };
+    (scene, opts)
+}
+
+fn final_value(out: &dynamics_engine::run::RunOutput, col: &str) -> f64 {
+    let k = out.series.column_index(col).unwrap();
+    out.series.values.last().unwrap()[k]
+}
+
+#[test]
+fn trapeze_effect_of_a_tensioned_strip_inline_vs_linear() {
+    let (s, o) = scene("linear", "strong", TENSION);
+    let lin = run_coupled(&s, &o).unwrap();
+    let (s, o) = scene("inline", "strong", TENSION);
+    let inl = run_coupled(&s, &o).unwrap();
+    assert!(lin.failure.is_none() && inl.failure.is_none());
+    let (kl, ki) = (final_value(&lin, "mid_k1"), final_value(&inl, "mid_k1"));
+    eprintln!(
+        "strong tension: mid twist rate linear {kl:.6e}, inline {ki:.6e}, ratio {:.4}",
+        ki / kl
+    );
+    // closed form (quasi-static): κ_nl/κ_lin ≈ GJ/(GJ + T·Ip/A) with Ip/A = (b² + t²)/12 and the mesh's GJ;
+    // the dynamic response to the ramp oscillates about it, so only a clear stiffening is asserted here
+    // (measured ratio 0.60; the closed form gives 1/(1 + 0.40) = 0.71 before the cubic Buckley term).
+    assert!(
+        ki < 0.85 * kl,
+        "no trapeze stiffening: inline {ki} vs linear {kl}"
+    );
+    let v = inl.summary.coupling.as_ref().unwrap()["verification_max_rel_diff"]
+        .as_f64()
+        .unwrap();
+    // the engine's closed-form law and the library's batched evaluation are the same formula
+    assert!(v <= 1e-12, "verification {v}");
+}
+
+#[test]
+fn outer_converges_to_inline_and_both_differ_from_linear() {
+    let (s, o) = scene("linear", "modes", MILD_TENSION);
+    let lin = run_coupled(&s, &o).unwrap();
+    let (s, o) = scene("inline", "modes", MILD_TENSION);
+    let inl = run_coupled(&s, &o).unwrap();
+    let (s, o) = scene("outer", "modes", MILD_TENSION);
+    let out = run_coupled(&s, &o).unwrap();
+    for r in [&lin, &inl, &out] {
+        assert!(r.failure.is_none(), "{:?}", r.failure);
+    }
+    let c = out.summary.coupling.as_ref().unwrap();
+    eprintln!("outer report: {}", serde_json::to_string_pretty(c).unwrap());
+    let (kl, ki, ko) = (
+        final_value(&lin, "mid_k1"),
+        final_value(&inl, "mid_k1"),
+        final_value(&out, "mid_k1"),
+    );
+    eprintln!("mid twist rate: linear {kl:.6e}, inline {ki:.6e}, outer {ko:.6e}");
+    assert!(ki < kl, "no stiffening");
+    assert_eq!(c["converged"], true, "outer did not converge");
+    // at the fixed point the frozen secant reproduces the law exactly (S_NL(e)·e = f(e)), so outer and
+    // inline differ only by the tolerance on the pass change and the time interpolation of S
+    assert!(
+        (ko - ki).abs() <= 1e-3 * ki.abs(),
+        "outer {ko} vs inline {ki}"
+    );
+}
