@@ -9,11 +9,12 @@
 //! - inline sections are symmetric and positive definite (stiffness: a non-PD matrix has a
 //!   zero- or negative-energy strain mode, the static/dynamic problem is then ill-posed; mass: the
 //!   kinetic energy must be positive for every sectional velocity);
-//! - mesh / `section_id` sections are recognised but need the section-service coupling (issue 6);
+//! - mesh sections are checked by the section library's validation (field paths under `.mesh.`); they
+//!   and `section_id` sections are resolved by `crate::coupling`;
 //! - joints name known bodies, have the axis/drive/stiffness their kind needs, and their points
 //!   coincide and sit at nodes of the bodies they join (joints act on nodes);
 //! - the integrator has a positive end time and a step size or a tolerance;
-//! - only the `linear` coupling mode runs in this build;
+//! - coupling modes `linear`, `outer` and `inline` (`crate::coupling`);
 //! - sensor names and CSV columns are unique, and each sensor refers to something that exists.
 use crate::scene::*;
 use nalgebra::Matrix6;
@@ -286,8 +287,17 @@ fn section(f: &str, s: &Section) -> R {
     // mesh and section_id sections are analysed (or fetched) by the coupling (`crate::coupling`); the mesh
     // must at least be Mesh JSON here, its geometry is checked by the section library with field paths
     if let Some(m) = &s.mesh {
-        if let Err(e) = serde_json::from_value::<shared::Mesh>(m.clone()) {
-            return err(format!("{f}.mesh"), format!("not a mesh: {e}"));
+        let mesh = match serde_json::from_value::<shared::Mesh>(m.clone()) {
+            Ok(mesh) => mesh,
+            Err(e) => return err(format!("{f}.mesh"), format!("not a mesh: {e}")),
+        };
+        // the section library's own checks (cheap: no assembly), with its field paths
+        if let Err(e) = section_service::validate::validate(&mesh) {
+            let info = e.info();
+            return match &info.field {
+                Some(x) => err(format!("{f}.mesh.{x}"), info.message.clone()),
+                None => err(format!("{f}.mesh"), info.message.clone()),
+            };
         }
         return Ok(());
     }

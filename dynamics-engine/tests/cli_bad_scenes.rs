@@ -157,15 +157,12 @@ fn bad_scene_table() {
                 s["bodies"][0]["section"] =
                     json!({"mesh": {"nodes": [], "elements": [], "materials": {}}})
             },
-            vec![
-                "bodies[0].section.mesh",
-                "mesh sections need the section service coupling",
-            ],
+            vec!["bodies[0].section.mesh.nodes", "no nodes"],
         ),
         (
-            "outer coupling",
-            |s| s["coupling"] = json!({"mode": "outer"}),
-            vec!["coupling.mode", "section service coupling"],
+            "outer coupling with a bad tolerance",
+            |s| s["coupling"] = json!({"mode": "outer", "tolerance": -1.0}),
+            vec!["coupling.tolerance"],
         ),
         (
             "unknown sensor joint",
