@@ -311,6 +311,46 @@ fn predicted_correction(law: &dyn ConstitutiveLaw, k6: &M6, hist: &[Vec<V6>]) ->
         .fold(0.0, f64::max)
 }
 
+/// Trapeze forces of a sampled history, answered by the source in one batch (prediction without a local law).
+struct QueriedForces {
+    hist: Vec<Vec<V6>>,
+    forces: std::collections::HashMap<[u64; 6], V6>,
+}
+
+impl QueriedForces {
+    fn new(source: &dyn SectionSource, id: &str, h: &History, b: usize) -> Result<Self, CliError> {
+        let times = h.sample_times();
+        let hist: Vec<Vec<V6>> = times.iter().map(|&t| h.at(b, t)).collect();
+        let states: Vec<shared::Vec6> = hist.iter().flatten().map(vec6_from_na).collect();
+        let res = source
+            .stiffness(id, LawModel::Trapeze, &states, &[LawOutput::Forces])
+            .map_err(|e| CliError::Failed(format!("trapeze forces of section {id}: {e}")))?;
+        let mut forces = std::collections::HashMap::new();
+        for (e, r) in states.iter().zip(res) {
+            let f = r
+                .forces
+                .ok_or_else(|| CliError::Failed("forces missing in the answer".into()))?;
+            forces.insert(e.map(f64::to_bits), shared::matrix::vec6_to_na(&f));
+        }
+        Ok(QueriedForces { hist, forces })
+    }
+}
+
+impl ConstitutiveLaw for QueriedForces {
+    fn energy(&self, _e: &V6) -> f64 {
+        f64::NAN
+    }
+    fn forces(&self, e: &V6) -> V6 {
+        self.forces
+            .get(&vec6_from_na(e).map(f64::to_bits))
+            .copied()
+            .unwrap_or_else(|| V6::repeat(f64::NAN))
+    }
+    fn tangent(&self, _e: &V6) -> M6 {
+        M6::repeat(f64::NAN)
+    }
+}
+
 /// The `outer` law of one Gauss point: `f = S(t) e`, `S` interpolated linearly in time between the
 /// queried secants, `t` read from the law clock.
 struct FrozenSecant {
@@ -555,15 +595,21 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
             });
             let mut nonlinear = vec![false; nb];
             for b in 0..nb {
-                let Some(t) = trapeze(b) else { continue };
+                let Some(r) = sections[b].resolved.as_ref() else {
+                    continue;
+                };
                 if hist.e.is_empty() {
                     continue;
                 }
-                let c = predicted_correction(
-                    t.as_ref(),
-                    &sections[b].resolved.as_ref().unwrap().k6(),
-                    &hist.e[b],
-                );
+                let c = match trapeze(b) {
+                    Some(t) => predicted_correction(t.as_ref(), &r.k6(), &hist.e[b]),
+                    // the source serves no closed form (a service without /law trapeze data): predict with
+                    // its batched forces at a time sample of the history instead (counted as queries)
+                    None => {
+                        let law = QueriedForces::new(source.as_ref(), &r.section_id, &hist, b)?;
+                        predicted_correction(&law, &r.k6(), &law.hist)
+                    }
+                };
                 report.predicted_correction[b] = Some(c);
                 if c < tol {
                     skipped.push(Skipped {
