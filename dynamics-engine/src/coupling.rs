@@ -462,6 +462,8 @@ fn frozen_laws(
 
 /// Run a scene that needs the coupling (module doc) and return the final pass's outputs with the
 /// coupling report in `summary.coupling`.
+// body indices address the sections, laws, histories and reports alike
+#[allow(clippy::needless_range_loop)]
 pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliError> {
     let start = Instant::now();
     let source = open_source(opts)?;

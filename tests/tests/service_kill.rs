@@ -131,7 +131,7 @@ fn a_killed_service_fails_the_job_clearly_or_is_retried_through_a_restart() {
     // 1. killed and not restarted: the job must fail with a clear line and no summary.json
     let mut service = Service::start(&cache, "127.0.0.1:0");
     let out = dir.join("out-killed");
-    let mut child = engine(&scene, &out, Some(&service.url), &dir.join("c1"))
+    let child = engine(&scene, &out, Some(&service.url), &dir.join("c1"))
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
