@@ -13,7 +13,9 @@
 //! computed once and reused for every Newton iteration and step.
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::factor::PartialPivLuParams;
-use faer::sparse::linalg::lu::{factorize_symbolic_lu, NumericLu, SymbolicLu};
+use faer::sparse::linalg::lu::{
+    factorize_symbolic_lu, LuRef, LuSymbolicParams, NumericLu, SymbolicLu,
+};
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
 use faer::Spec;
 use faer::{Conj, MatMut, Par};
@@ -85,6 +87,9 @@ pub(crate) struct System {
     /// Node transfer matrices A_k (nd x nd, row-major).
     a_node: Vec<Vec<f64>>,
     pub et: Vec<f64>,
+    /// A factorization is available, computed at step size `factored_dt`.
+    pub factored: bool,
+    pub factored_dt: f64,
 }
 
 fn node_dof_list(node: usize, nd: usize) -> impl Iterator<Item = usize> {
@@ -159,7 +164,18 @@ impl System {
         let pos_elem: Vec<Vec<usize>> = blocks_elem.iter().map(pos_of).collect();
         let pos_node: Vec<Vec<usize>> = blocks_node.iter().map(pos_of).collect();
         let pos_joint: Vec<Vec<usize>> = blocks_joint.iter().map(pos_of).collect();
-        let lu_sym = factorize_symbolic_lu(symbolic.as_ref(), Default::default())
+        // COLAMD's default treats rows/columns with more than 0.5·sqrt(n) entries as dense and orders
+        // them last; every row of a beam model has 36–72 entries, so that default destroys the banded
+        // structure (measured: triangular solves dominated the run). Never classify as dense.
+        let params = LuSymbolicParams {
+            colamd_params: faer::sparse::linalg::colamd::Control {
+                dense_row: 1e6,
+                dense_col: 1e6,
+                aggressive: true,
+            },
+            ..Default::default()
+        };
+        let lu_sym = factorize_symbolic_lu(symbolic.as_ref(), params)
             .map_err(|e| DynError::input("model", format!("symbolic LU: {e:?}")))?;
         let req = lu_sym
             .factorize_numeric_lu_scratch::<f64>(
@@ -198,6 +214,8 @@ impl System {
             gtot: vec![0.0; n_node],
             a_node: vec![vec![0.0; nd * nd]; model.nodes.len()],
             et: vec![0.0; n_et],
+            factored: false,
+            factored_dt: 0.0,
         })
     }
 
@@ -482,24 +500,30 @@ impl System {
         }
     }
 
-    /// Factorizes the current Jacobian values and solves `J x = rhs` in place.
-    pub(crate) fn factor_solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
+    /// Numeric LU of the current Jacobian values (symbolic analysis reused).
+    pub(crate) fn factor(&mut self) -> Result<(), String> {
         let a = SparseColMatRef::new(self.symbolic.as_ref(), &self.vals);
-        let mut stack = MemStack::new(&mut self.mem);
-        let lu = self
-            .lu_sym
+        let stack = MemStack::new(&mut self.mem);
+        self.lu_sym
             .factorize_numeric_lu(
                 &mut self.lu_num,
                 a,
                 Par::Seq,
-                &mut stack,
+                stack,
                 Spec::<PartialPivLuParams, f64>::default(),
             )
             .map_err(|e| format!("singular iteration matrix ({e:?})"))?;
+        self.factored = true;
+        Ok(())
+    }
+
+    /// Solves `J x = rhs` in place with the last factorization.
+    pub(crate) fn solve(&mut self, rhs: &mut [f64]) {
+        let lu = LuRef::new_unchecked(&self.lu_sym, &self.lu_num);
+        let stack = MemStack::new(&mut self.mem);
         let n = rhs.len();
         let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
-        lu.solve_in_place_with_conj(Conj::No, mat, Par::Seq, &mut stack);
-        Ok(())
+        lu.solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack);
     }
 
     /// Dense copy of the Jacobian (tests only).
@@ -654,6 +678,15 @@ pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
     }
     for (k, (x, q, nu)) in ends.into_iter().enumerate() {
         let n = &mut model.nodes[k];
+        if ctx.mode != Mode::Static {
+            let v0 = n.q * n.nu.fixed_rows::<3>(0);
+            let w0 = n.q * n.nu.fixed_rows::<3>(3);
+            let v1 = q * nu.fixed_rows::<3>(0);
+            let w1 = q * nu.fixed_rows::<3>(3);
+            let a = (v1 - v0) / ctx.dt;
+            let al = (w1 - w0) / ctx.dt;
+            n.acc = crate::model::V6::new(a.x, a.y, a.z, al.x, al.y, al.z);
+        }
         n.x = x;
         n.q = crate::rotation::orthonormalize(&q);
         n.nu = nu;

@@ -16,6 +16,20 @@
 //! - Joint relative rotation φ: rotation of node `b` relative to side `a` (or ground) about the joint
 //!   axis, right-handed, zero in the reference configuration.
 //!
+//! What the observer can read after every accepted step (`StepView::model`): `position`, `triad`,
+//! `velocity`, `angular_velocity` of any node; `beam_sections` (Gauss points) and `section_at`
+//! (strains/forces interpolated from the element's Gauss points, e.g. `s = 0` for a root force);
+//! `joint_rotation` (unwrapped φ of revolute-type joints), `joint_multipliers` (physical multipliers
+//! in row order: 3 position rows = force in N, then orientation/drive rows in N·m), and
+//! `flexible_joint_force`; `energies()` (kinetic, strain, gravity, driver work), `linear_momentum`,
+//! `angular_momentum`, `constraint_violation`. `StepView` also carries t, Δt, Newton iterations and
+//! the rejected attempts before the step.
+//!
+//! Solver settings that matter: `Integrator::newton_tol` bounds the estimated error of the Newton
+//! iterate on the increments (translations relative to the model size, rotations in rad); energy and
+//! momentum statements hold to that level (velocity errors scale as 2·tol/Δt). The first step under
+//! step control is accepted with `dt0` (no error history yet), so choose `dt0` small.
+//!
 //! Typical use:
 //! ```ignore
 //! let mut m = Model::new();
@@ -171,6 +185,8 @@ pub struct BeamHandle {
 }
 
 /// Joint types (dynamics-schemes.md §4; seed eqs. (13)–(17)).
+// The 6x6 of `Flexible` makes the enum large; it is built once per joint, so boxing buys nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone)]
 pub enum JointKind {
     /// `b` fixed rigidly to the ground (a must be None) or to node `a` (coincident points): 3 position
@@ -188,8 +204,11 @@ pub enum JointKind {
     Spherical,
     /// Rigid connection of `b` to `a` (points may be apart: the offset is frozen in a's body frame).
     Rigid,
-    /// Flexible joint (seed eqs. (13)–(14)): 6x6 stiffness on `[relative displacement; relative
-    /// rotation]` in the joint frame (a's body frame at the reference configuration).
+    /// Flexible joint (seed eqs. (13)–(14)): 6x6 stiffness (symmetric positive semi-definite) on
+    /// `[relative displacement; relative rotation]` of b with respect to a, in the joint frame (a's body
+    /// frame, rotated with the mean rotation of a and b; see joint/flexible_joint.rs). The points need
+    /// not coincide: the initial offset is stress free. Its energy is part of `Energies::strain`; its
+    /// load is `Model::flexible_joint_force`.
     Flexible { k6: M6 },
 }
 
@@ -277,6 +296,8 @@ pub(crate) struct Node {
     pub q: M3,
     /// Material velocities `[v*; w*]`.
     pub nu: V6,
+    /// Mean spatial acceleration `[a; α]` of the last step (predictor only).
+    pub acc: V6,
     pub mass: M6,
 }
 
@@ -357,6 +378,7 @@ impl Model {
             x: spec.position,
             q: spec.triad,
             nu: V6::zeros(),
+            acc: V6::zeros(),
             mass: spec.mass,
         });
         Ok(NodeId(self.nodes.len() - 1))

@@ -85,12 +85,13 @@ fn skipped(scene: &Scene, opts: &RunOptions) -> Vec<Skipped> {
             why: "coupling mode 'linear' uses the zero-strain stiffness: one pass is exact".into(),
         });
     }
-    if let Some(url) = &opts.service {
-        out.push(Skipped {
-            what: format!("section service queries ({url})"),
-            why: "every section is given inline; no section analysis is needed".into(),
-        });
-    }
+    out.push(Skipped {
+        what: match &opts.service {
+            Some(url) => format!("section analysis and service queries ({url})"),
+            None => "section analysis (in-process solver and its cache)".into(),
+        },
+        why: "every section is given inline (6x6 stiffness and mass); nothing to analyse".into(),
+    });
     out
 }
 
@@ -153,10 +154,13 @@ pub fn run_scene_with(
             .map_err(CliError::Failed)?;
         series.push(0.0, row.clone());
         stats.push(0.0, &row);
-        let sopts = StaticOptions {
+        let mut sopts = StaticOptions {
             load_steps: spec.load_steps.unwrap_or(10),
             ..Default::default()
         };
+        if let Some(nt) = spec.newton_tolerance {
+            sopts.newton_tol = nt;
+        }
         match solve_static(&mut built.model, &sopts) {
             Ok(rep) => {
                 summary.steps = rep.iterations.len();
@@ -185,6 +189,9 @@ pub fn run_scene_with(
         );
         if let Some(tol) = spec.tolerance {
             integ = integ.with_tolerance(tol);
+        }
+        if let Some(nt) = spec.newton_tolerance {
+            integ.newton_tol = nt;
         }
         let progress = if opts.progress {
             Progress::new(t_end, scene.name.as_deref().unwrap_or("run"))

@@ -235,7 +235,7 @@ fn body(f: &str, b: &Body) -> R {
     }
     let len = b.length();
     let size = b.points.iter().map(|p| norm(*p)).fold(1e-300, f64::max);
-    if !(len > 1e-12 * size) || !len.is_finite() {
+    if !len.is_finite() || len <= 1e-12 * size {
         return err(
             format!("{f}.points"),
             format!("zero-length beam (length {len:e} m)"),
@@ -545,6 +545,9 @@ fn integrator(i: &IntegratorSpec) -> R {
     }
     if let Some(dt) = i.dt {
         positive(&format!("{f}.dt"), dt)?;
+    }
+    if let Some(nt) = i.newton_tolerance {
+        positive(&format!("{f}.newton_tolerance"), nt)?;
     }
     if let Some(o) = i.output_interval {
         positive(&format!("{f}.output_interval"), o)?;

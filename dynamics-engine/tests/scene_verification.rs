@@ -34,7 +34,7 @@ fn last(out: &RunOutput, col: &str) -> f64 {
 fn rollup_scene_closes_the_circle() {
     // M = 2π EI/L bends the cantilever into a full circle: the tip returns to the root, tip
     // displacement (−L, 0, 0) (Simo & Vu-Quoc 1986; dynamics.md §2.1). Cubic elements interpolate
-    // the circle with an error O(h⁴): 10 elements of a 10 m circle leave ~1e-6 L.
+    // the circle with an error O(h⁴); the issue asks for 1e-6 relative with enough elements.
     let out = run(&scene("cantilever-rollup.json"));
     let l = 10.0;
     let (ux, uy, uz) = (
@@ -43,16 +43,16 @@ fn rollup_scene_closes_the_circle() {
         last(&out, "tip_z"),
     );
     eprintln!("roll-up tip displacement ({ux:.9}, {uy:.3e}, {uz:.3e}) m");
-    assert!((ux + l).abs() < 1e-5 * l, "ux = {ux}");
+    assert!((ux + l).abs() < 1e-6 * l, "ux = {ux}");
     assert!(
-        uy.abs() < 1e-5 * l && uz.abs() < 1e-9 * l,
+        uy.abs() < 1e-6 * l && uz.abs() < 1e-9 * l,
         "uy = {uy}, uz = {uz}"
     );
     // mid-span on the circle of radius L/(2π), half-way round: (0, 2R, 0) − (L/2, 0, 0)
     let r = l / (2.0 * std::f64::consts::PI);
     let (mx, my) = (last(&out, "mid_x"), last(&out, "mid_y"));
     assert!(
-        (mx + l / 2.0).abs() < 1e-5 * l && (my - 2.0 * r).abs() < 1e-5 * l,
+        (mx + l / 2.0).abs() < 1e-6 * l && (my - 2.0 * r).abs() < 1e-6 * l,
         "mid ({mx}, {my})"
     );
 }
@@ -114,7 +114,7 @@ fn pendulum_scene_has_the_closed_form_period() {
     // EPS (trapezoidal-like) period error ≈ (ω dt)²/12 = 1.2e-6; linear interpolation of the
     // crossing ≈ (ω dt)² θ0-level; the beam's flexibility (EI = 1e6) shifts T by < 1e-6.
     assert!(
-        (period - t_exact).abs() < 1e-4 * t_exact,
+        (period - t_exact).abs() < 2e-5 * t_exact,
         "period {period} vs {t_exact}"
     );
     // constraint violations at the end of every step below 1e-10 of the bar length (issue 5)
@@ -134,4 +134,68 @@ fn free_spinning_beam_scene_conserves_energy_over_ten_thousand_steps() {
     let drift = (e.max - e.min) / e.initial;
     eprintln!("free spinning beam: energy drift {drift:.3e} over 1e4 steps");
     assert!(drift < 1e-8, "drift {drift}");
+}
+
+#[test]
+fn every_joint_kind_builds_and_an_eps_chain_conserves_energy() {
+    // A chain hung from the ground with each joint kind once (clamp, rigid, spherical, flexible,
+    // revolute, driven revolute held at φ = 0) falling under gravity. Reference: conservation of
+    // T + V_strain + V_gravity under EPS (dynamics-schemes.md §5.3) — joints do no work (§4) and a
+    // drive held at constant φ does none either. Tolerance: the Newton tolerance 1e-12 times 100
+    // steps, relative to the energy exchanged.
+    let d = |v: [f64; 6]| {
+        let mut m = vec![vec![0.0; 6]; 6];
+        for i in 0..6 {
+            m[i][i] = v[i];
+        }
+        serde_json::json!(m)
+    };
+    let sec = serde_json::json!({"stiffness": d([1e5, 4e4, 4e4, 50.0, 80.0, 80.0]), "mass": d([1.0, 1.0, 1.0, 2e-3, 1e-3, 1e-3])});
+    let bodies: Vec<serde_json::Value> = (0..6)
+        .map(|k| {
+            let x0 = 0.5 * k as f64;
+            serde_json::json!({"name": format!("b{k}"), "points": [[x0, 0, 0], [x0 + 0.5, 0, 0]],
+                "elements": 1, "order": 2, "e2": [0, 1, 0], "section": sec})
+        })
+        .collect();
+    let p = |k: usize| serde_json::json!([0.5 * k as f64, 0, 0]);
+    let scene = serde_json::json!({
+        "name": "joint chain",
+        "bodies": bodies,
+        "joints": [
+            {"name": "J0", "type": "clamp", "bodies": ["ground", "b0"], "point": p(0)},
+            {"name": "J1", "type": "rigid", "bodies": ["b0", "b1"], "point": p(1)},
+            {"name": "J2", "type": "spherical", "bodies": ["b1", "b2"], "point": p(2)},
+            {"name": "J3", "type": "flexible", "bodies": ["b2", "b3"], "point": p(3),
+             "stiffness": d([1e5, 1e5, 1e5, 20.0, 20.0, 20.0])},
+            {"name": "J4", "type": "revolute", "bodies": ["b3", "b4"], "point": p(4), "axis": [0, 0, 1]},
+            {"name": "J5", "type": "driven_revolute", "bodies": ["b4", "b5"], "point": p(5), "axis": [0, 1, 0],
+             "phi": {"kind": "constant_rate", "rate": 0.0}}
+        ],
+        "loads": [{"type": "gravity", "g": [0, -9.81, 0]}],
+        "integrator": {"scheme": "eps", "t_end": 0.1, "dt": 1e-3, "newton_tolerance": 1e-12},
+        "sensors": [{"name": "phi4", "type": "joint_rotation", "joint": "J4"},
+                    {"name": "phi5", "type": "joint_rotation", "joint": "J5"},
+                    {"name": "energy", "type": "energy"}]
+    });
+    let s = Scene::from_json(&scene.to_string()).unwrap();
+    dynamics_engine::validate::validate(&s).unwrap();
+    let out = run(&s);
+    let e = out.summary.energy.as_ref().unwrap();
+    let exchanged = out.summary.sensors["energy_kinetic"].max;
+    assert!(
+        exchanged > 1e-3,
+        "the chain must move (kinetic energy {exchanged} J)"
+    );
+    let drift = (e.max - e.min) / exchanged;
+    eprintln!("joint chain: kinetic energy up to {exchanged:.4e} J, total energy spread {drift:.2e} of it");
+    assert!(drift < 1e-8, "energy spread {drift:e}");
+    // the held drive keeps φ5 = 0 (constraint to the Newton tolerance)
+    let phi5 = out.series.column("phi5").unwrap();
+    assert!(
+        phi5.iter().all(|p| p.abs() < 1e-9),
+        "phi5 {:?}",
+        phi5.last()
+    );
+    assert!(out.summary.max_constraint_violation.unwrap() < 1e-9);
 }
