@@ -5,10 +5,13 @@
 //! `{ "strains": [...] }` (the HTTP request body shape). Output (stdout, JSON):
 //! `{ "model", "results": [ { "forces": [6], "tangent": [[6]x6], "secant": [[6]x6],
 //!    "error_estimate"?: f (trapeze: estimated force error vs exact, N / N·m),
-//!    "newton_iterations"?: n (exact) } ] }`, matrices row-major, about the mesh origin.
+//!    "newton_iterations"?: n (exact) } ], "non_classical"?: { "A_gamma11", "B_kappa1", "C_kappa2", "D_kappa3" } }`
+//! (4x4 each, with `--summary`), matrices row-major, about the mesh origin.
 use super::CliError;
 use section_service::analyze;
-use section_service::law::{check_strains, evaluate, evaluate_exact, trapeze_error_estimates};
+use section_service::law::{
+    check_strains, evaluate, evaluate_exact, trapeze_error_estimates, trapeze_law,
+};
 use serde::Serialize;
 use shared::api::{SectionOptions, StiffnessResult};
 use shared::{LawModel, LawOutput, Mesh, Vec6};
@@ -30,6 +33,22 @@ pub struct Args {
     /// One-line JSON.
     #[arg(long)]
     pub compact: bool,
+    /// Also print the 4x4 "non-classical" matrices of the seed's eq. (5) (trapeze cubic energy
+    /// `u₃ = cᵀ(γ11·A + κ1·B + κ2·C + κ3·D)c`, `c = (γ11, κ1, κ2, κ3)`, fully symmetric split).
+    #[arg(long)]
+    pub summary: bool,
+}
+
+#[derive(Serialize)]
+struct NonClassical {
+    #[serde(rename = "A_gamma11")]
+    a: [[f64; 4]; 4],
+    #[serde(rename = "B_kappa1")]
+    b: [[f64; 4]; 4],
+    #[serde(rename = "C_kappa2")]
+    c: [[f64; 4]; 4],
+    #[serde(rename = "D_kappa3")]
+    d: [[f64; 4]; 4],
 }
 
 #[derive(Serialize)]
@@ -46,13 +65,15 @@ struct Row {
 struct Answer {
     model: LawModel,
     results: Vec<Row>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    non_classical: Option<NonClassical>,
 }
 
 #[derive(serde::Deserialize)]
 #[serde(untagged)]
 enum StrainFile {
-    List(Vec<Vec6>),
-    Body { strains: Vec<Vec6> },
+    List(Vec<Vec<f64>>),
+    Body { strains: Vec<Vec<f64>> },
 }
 
 fn parse_model(s: &str) -> Result<LawModel, CliError> {
@@ -84,7 +105,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map_err(|e| format!("{}: not a mesh JSON: {e}", args.mesh.display()))?;
     let text = std::fs::read_to_string(&args.strains)
         .map_err(|e| format!("{}: cannot read: {e}", args.strains.display()))?;
-    let strains = match serde_json::from_str::<StrainFile>(&text) {
+    let raw = match serde_json::from_str::<StrainFile>(&text) {
         Ok(StrainFile::List(s)) | Ok(StrainFile::Body { strains: s }) => s,
         Err(_) => {
             return Err(format!(
@@ -95,6 +116,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .into())
         }
     };
+    let mut strains: Vec<Vec6> = Vec::with_capacity(raw.len());
+    for (i, e) in raw.iter().enumerate() {
+        let v: Vec6 = e.as_slice().try_into().map_err(|_| {
+            format!(
+                "strains[{i}]: a strain state has 6 components [γ11, 2γ12, 2γ13, κ1, κ2, κ3], got {} (wrong_length)",
+                e.len()
+            )
+        })?;
+        strains.push(v);
+    }
     let section = analyze(&mesh, &SectionOptions::default())?;
     let results: Vec<Row> = match model {
         LawModel::Exact => {
@@ -130,7 +161,23 @@ pub fn run(args: Args) -> Result<(), CliError> {
             })
             .collect(),
     };
-    let answer = Answer { model, results };
+    let non_classical = if args.summary {
+        let m = trapeze_law(&section)?.cubic_matrices();
+        let arr = |i: usize| shared::matrix::mat4_from_na(&m[i]);
+        Some(NonClassical {
+            a: arr(0),
+            b: arr(1),
+            c: arr(2),
+            d: arr(3),
+        })
+    } else {
+        None
+    };
+    let answer = Answer {
+        model,
+        results,
+        non_classical,
+    };
     let out = if args.compact {
         serde_json::to_string(&answer)?
     } else {
