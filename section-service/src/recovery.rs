@@ -15,8 +15,9 @@
 //! derivatives `θ' = K6 e'` replace `T_r θ` in Giavotto's two solves (same factorization):
 //!
 //! ```text
-//! K [u'; ψ'; λ] = [0; θ'; 0],     K [u; ψ; μ] = [(Cᵀ − C) u' + L ψ'; θ − Lᵀ u'; 0],
+//! [E R; Rᵀ A] [u'; ψ'] = [0; θ'],     [E R; Rᵀ A] [u; ψ] = [(Cᵀ − C) u' + L ψ'; θ − Lᵀ u']
 //! ```
+//! (in the library's gauge, `crate::giavotto::SaddleSystem::solve_giavotto`),
 //!
 //! which reduce to the stored fields exactly when `θ' = T_r θ` (a test).
 //!
@@ -137,33 +138,26 @@ fn central_state(section: &Section, theta: &Vector6<f64>) -> WarpingState {
 /// Giavotto's two solves with the caller's force derivatives in place of `T_r θ` (module doc).
 fn general_state(section: &Section, theta: &Vector6<f64>, theta_d: &Vector6<f64>) -> WarpingState {
     let n = section.system.n;
-    let nt = n + 2 * NPSI;
     let m = &section.matrices;
-    let mut s1 = Mat::<f64>::zeros(nt, 1);
-    for i in 0..NPSI {
-        s1[(n + i, 0)] = theta_d[i];
-    }
-    section.system.solve_in_place(&mut s1);
-    let du = Mat::<f64>::from_fn(n, 1, |i, _| s1[(i, 0)]);
-    let dpsi = Vector6::from_fn(|i, _| s1[(n + i, 0)]);
+    let g1 = Mat::<f64>::from_fn(NPSI, 1, |i, _| theta_d[i]);
+    let (du, dpsi) = section.system.solve_giavotto(&Mat::<f64>::zeros(n, 1), &g1);
     let mut ctu = Mat::<f64>::zeros(n, 1);
     spmm_t_add(&m.c, &du, &mut ctu);
     let mut cu = Mat::<f64>::zeros(n, 1);
     spmm_add(&m.c, &du, &mut cu);
-    let mut s2 = Mat::<f64>::zeros(nt, 1);
+    let mut f2 = Mat::<f64>::zeros(n, 1);
     for i in 0..n {
-        let ldpsi: f64 = (0..NPSI).map(|q| m.l[(i, q)] * dpsi[q]).sum();
-        s2[(i, 0)] = ctu[(i, 0)] - cu[(i, 0)] + ldpsi;
+        let ldpsi: f64 = (0..NPSI).map(|q| m.l[(i, q)] * dpsi[(q, 0)]).sum();
+        f2[(i, 0)] = ctu[(i, 0)] - cu[(i, 0)] + ldpsi;
     }
-    for q in 0..NPSI {
-        let ltu: f64 = (0..n).map(|i| m.l[(i, q)] * du[(i, 0)]).sum();
-        s2[(n + q, 0)] = theta[q] - ltu;
-    }
-    section.system.solve_in_place(&mut s2);
+    let g2 = Mat::<f64>::from_fn(NPSI, 1, |q, _| {
+        theta[q] - (0..n).map(|i| m.l[(i, q)] * du[(i, 0)]).sum::<f64>()
+    });
+    let (u, psi) = section.system.solve_giavotto(&f2, &g2);
     WarpingState {
-        u: (0..n).map(|i| s2[(i, 0)]).collect(),
+        u: (0..n).map(|i| u[(i, 0)]).collect(),
         du: (0..n).map(|i| du[(i, 0)]).collect(),
-        psi: Vector6::from_fn(|i, _| s2[(n + i, 0)]),
+        psi: Vector6::from_fn(|i, _| psi[(i, 0)]),
     }
 }
 

@@ -63,6 +63,7 @@ pub(crate) fn add(
             gamma_ref: q0.transpose() * xp0 - Vector3::x(),
             strain: V6::zeros(),
             force: V6::zeros(),
+            law: None,
         }],
     });
     Ok(model.elements.len() - 1)
