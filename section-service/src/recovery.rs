@@ -234,6 +234,8 @@ fn element_recovery(
 }
 
 #[cfg(test)]
+// component loops compare several arrays index by index
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
     use crate::analysis::analyze;
