@@ -30,6 +30,10 @@ enum Command {
 }
 
 fn main() {
+    // Parallelism lives at the level of sections and strain batches (rayon) and of requests (tokio);
+    // faer's own threads inside one factorization only add scheduling overhead at these sizes on
+    // few cores (seed mesh, 2 cores: 8-17 ms with them, 6-9 ms without; BENCHMARKS.md).
+    faer::set_global_parallelism(faer::Par::Seq);
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Analyze(a) => cli::analyze::run(a),
