@@ -161,15 +161,28 @@ async fn round_trip_of_every_route() {
     assert_eq!(s.metric("vamflex_strain_cache_misses_total").await, 2.0);
     assert_eq!(s.metric("vamflex_strain_cache_hits_total").await, 2.0);
 
-    // Recover: not implemented in this build, said clearly (not faked).
+    // Recover under pure extension: σ11 = E·γ11 at every Gauss point of the isotropic rectangle
+    // (closed form, 1e-9), and the stresses integrate back to F1 = E·b·h·γ11.
     let (st, rec) = s
         .post(
             &format!("/v1/sections/{id}/recover"),
             &json!({ "strains": [g, 0, 0, 0, 0, 0] }),
         )
         .await;
-    assert_eq!(st, 501);
-    assert_eq!(rec["error"]["code"], "not_implemented");
+    assert_eq!(st, 200, "{rec}");
+    let rec: shared::recovery::RecoverOutput = serde_json::from_value(rec).unwrap();
+    let mut f1 = 0.0;
+    for el in &rec.elements {
+        for p in &el.gauss_points {
+            assert!(
+                rel(p.stress_beam[0], E * g) < 1e-9,
+                "σ11 {}",
+                p.stress_beam[0]
+            );
+            f1 += p.weight.unwrap() * p.stress_beam[0];
+        }
+    }
+    assert!(rel(f1, E * B * H * g) < 1e-9, "∫σ11 {f1}");
 
     // Metrics: every route above was counted under its template.
     let m = s.metrics().await;
@@ -178,7 +191,7 @@ async fn round_trip_of_every_route() {
         ("/v1/sections", "200"),
         ("/v1/sections/{id}", "200"),
         ("/v1/sections/{id}/law", "200"),
-        ("/v1/sections/{id}/recover", "501"),
+        ("/v1/sections/{id}/recover", "200"),
         ("/openapi.json", "200"),
     ] {
         let key = format!("vamflex_http_requests_total{{route=\"{route}\",status=\"{status}\"}}");

@@ -357,12 +357,24 @@ pub async fn recover(
             Some("strains"),
         ));
     }
-    Err(ApiError::new(
-        StatusCode::NOT_IMPLEMENTED,
-        "not_implemented",
-        "3-D strain and stress recovery (issue 6) is not implemented in this build",
-        None,
-    ))
+    let section = match state.store.section(&id).await? {
+        Some(s) => s,
+        None => return Err(ApiError::not_found_section(&id)),
+    };
+    // Recovery visits every Gauss point and node of the mesh: off the async workers.
+    let input = shared::recovery::RecoverInput {
+        strains: request.strains,
+        forces: request.forces,
+        strain_derivatives: request.strain_derivatives,
+    };
+    let bytes = tokio::task::spawn_blocking(move || {
+        let out = crate::recovery::recover(&section, &input)
+            .map_err(|e| ApiError::from_section(&e, ""))?;
+        serde_json::to_vec(&out).map_err(|e| ApiError::internal(e.to_string()))
+    })
+    .await
+    .map_err(|e| ApiError::internal(e.to_string()))??;
+    Ok(json_response(StatusCode::OK, bytes))
 }
 
 pub async fn healthz(State(state): State<AppState>) -> Response {

@@ -78,7 +78,6 @@ pub fn document() -> Value {
     let mut recover_resp = common_errors(&[
         ("404", "Unknown section id."),
         ("422", "Give exactly one of strains and forces."),
-        ("501", "3-D recovery is not implemented in this build."),
     ]);
     recover_resp.insert(
         "200".into(),
