@@ -16,11 +16,6 @@ use shared::{Material, Mesh};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Solver version that enters the section id. Kept equal to the HTTP cache's `SOLVER_VERSION`, so that the
-/// CLI and the service print the same id for the same request.
-pub const SOLVER_VERSION: &str =
-    concat!("vamflex-section-", env!("CARGO_PKG_VERSION"), "+solver.1");
-
 #[derive(clap::Args)]
 pub struct Args {
     /// Mesh file: Mesh JSON, or Gmsh `.msh` (v4 ASCII).
@@ -37,12 +32,10 @@ pub struct Args {
     pub compact: bool,
 }
 
-/// The section id printed by the CLI: `shared::hash::content_hash` of canonical mesh, options, version.
+/// The section id printed by the CLI: the service cache's id (one definition, so that the CLI and the
+/// service always print the same id for the same request).
 pub fn section_id(mesh: &Mesh, options: &SectionOptions) -> Result<String, CliError> {
-    let mesh = serde_json::to_value(mesh)?;
-    let options = serde_json::to_value(options)?;
-    let version = serde_json::Value::String(SOLVER_VERSION.to_string());
-    Ok(shared::hash::content_hash(&[&mesh, &options, &version]))
+    Ok(section_service::cache::section_id(mesh, options)?)
 }
 
 fn read_text(path: &Path) -> Result<String, CliError> {
