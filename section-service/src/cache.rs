@@ -214,10 +214,25 @@ pub struct Cache {
 impl Cache {
     /// Open (or create) the cache in `dir`. A database left by a killed process is recovered by sled.
     pub fn open(dir: &Path, config: CacheConfig) -> Result<Cache, CacheError> {
-        let db = sled::Config::new()
-            .path(dir)
-            .flush_every_ms(Some(200))
-            .open()?;
+        // sled's background flusher keeps a closed database's file lock for up to one flush period, so a
+        // cache reopened right after a shutdown (a restart in the same process, or a process still exiting)
+        // waits for the lock, bounded, instead of failing.
+        let open = || {
+            sled::Config::new()
+                .path(dir)
+                .flush_every_ms(Some(200))
+                .open()
+        };
+        let mut attempt = 0;
+        let db = loop {
+            match open() {
+                Err(sled::Error::Io(e)) if e.to_string().contains("lock") && attempt < 60 => {
+                    attempt += 1;
+                    std::thread::sleep(std::time::Duration::from_millis(50));
+                }
+                other => break other?,
+            }
+        };
         let strains = db.open_tree(TREE_STRAINS)?;
         let strain_lru = db.open_tree(TREE_STRAIN_LRU)?;
         let mut bytes = 0u64;

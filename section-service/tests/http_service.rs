@@ -267,7 +267,20 @@ async fn restarted_server_answers_from_its_cache() {
 
 /// Flip one byte of a stored value through sled (the server is stopped, as a disk fault would be).
 fn flip_stored_byte(dir: &std::path::Path, tree: &str, key: &[u8], at: usize) {
-    let db = sled::open(dir).unwrap();
+    // `stop()` returns when the server future has finished; a detached task that still holds the store can
+    // release sled's file lock a moment later, so wait for the lock (bounded) instead of failing on it.
+    let mut tries = 0;
+    let db = loop {
+        match sled::open(dir) {
+            Ok(db) => break db,
+            Err(e) if tries < 100 => {
+                tries += 1;
+                let _ = e;
+                std::thread::sleep(std::time::Duration::from_millis(50));
+            }
+            Err(e) => panic!("cache still locked after 5 s: {e}"),
+        }
+    };
     let t = db.open_tree(tree).unwrap();
     let mut v = t.get(key).unwrap().expect("entry present").to_vec();
     let i = at.min(v.len() - 1);
