@@ -18,6 +18,9 @@
 //! The `n×n` matrices share one pattern (node adjacency in 3x3 blocks), built once; element contributions
 //! are added in place, so memory is O(nnz) instead of O(triplets). `R`, `L` and the constraint/rigid-mode
 //! columns are `n×6` dense column blocks (never an `n×n` dense matrix).
+// Index loops over small fixed arrays (nodes, dof components, strain modes) read as the equations do.
+#![allow(clippy::needless_range_loop)]
+use crate::element::MAX_NODES;
 use crate::model::{QuadPoint, SectionModel};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::Mat;
@@ -134,7 +137,103 @@ impl Pattern {
     }
 }
 
+/// Voigt row of `∂w_c/∂x_k` in `Γ_h` (`k = 0`: ∂/∂x2, `k = 1`: ∂/∂x3), as in [`gamma_h_col`].
+const H_ROW: [[usize; 2]; 3] = [[5, 4], [1, 3], [3, 2]];
+/// Voigt row of `w_c'` in `Γ_l`, as in [`gamma_l_col`].
+const L_ROW: [usize; 3] = [0, 5, 4];
+
+/// `Γ_ε` (rows 11, 13, 12 of [`gamma_eps_rows`]) as coefficients of `φ = (1, x2, x3)`:
+/// `Γ_ε[row][q] = Σ_m G_EPS[row][q][m] φ_m`, full Voigt row index.
+const fn gamma_eps_linear() -> [[[f64; 3]; 6]; 6] {
+    let mut g = [[[0.0; 3]; 6]; 6];
+    g[0][0][0] = 1.0; // γ11 → 1
+    g[0][4][2] = 1.0; // κ2 → x3
+    g[0][5][1] = -1.0; // κ3 → −x2
+    g[4][2][0] = 1.0; // 2γ13 → 1
+    g[4][3][1] = 1.0; // κ1 → x2
+    g[5][1][0] = 1.0; // 2γ12 → 1
+    g[5][3][2] = -1.0; // κ1 → −x3
+    g
+}
+const G_EPS: [[[f64; 3]; 6]; 6] = gamma_eps_linear();
+
+/// Gauss sums of one element that every operator is a linear combination of (`D` is constant per
+/// element): with `∂_k = ∂/∂x_k` (k = 2, 3 → 0, 1) and `φ = (1, x2, x3)`,
+/// `kk[2k+l][a][b] = Σ w ∂_kN_a ∂_lN_b`, `gk[k][a][b] = Σ w ∂_kN_a N_b`, `nab[a][b] = Σ w N_a N_b`,
+/// `q[k][a][m] = Σ w ∂_kN_a φ_m`, `pm[a][m] = Σ w N_a φ_m`, `phi[m][m'] = Σ w φ_m φ_m'`.
+/// The same Gauss rule as a point-by-point assembly, reordered: about 4x fewer flops for Q8.
+struct ElementMoments {
+    kk: [[[f64; MAX_NODES]; MAX_NODES]; 4],
+    gk: [[[f64; MAX_NODES]; MAX_NODES]; 2],
+    nab: [[f64; MAX_NODES]; MAX_NODES],
+    q: [[[f64; 3]; MAX_NODES]; 2],
+    pm: [[f64; 3]; MAX_NODES],
+    phi: [[f64; 3]; 3],
+}
+
+impl ElementMoments {
+    fn new(points: &[QuadPoint], nn: usize) -> Self {
+        let mut mo = ElementMoments {
+            kk: [[[0.0; MAX_NODES]; MAX_NODES]; 4],
+            gk: [[[0.0; MAX_NODES]; MAX_NODES]; 2],
+            nab: [[0.0; MAX_NODES]; MAX_NODES],
+            q: [[[0.0; 3]; MAX_NODES]; 2],
+            pm: [[0.0; 3]; MAX_NODES],
+            phi: [[0.0; 3]; 3],
+        };
+        for p in points {
+            let w = p.weight;
+            let f = [1.0, p.x2, p.x3];
+            let nv = &p.n;
+            let (d2v, d3v): ([f64; MAX_NODES], [f64; MAX_NODES]) = (
+                std::array::from_fn(|b| p.dn[b][0]),
+                std::array::from_fn(|b| p.dn[b][1]),
+            );
+            for a in 0..nn {
+                let (wn, w2, w3) = (w * nv[a], w * d2v[a], w * d3v[a]);
+                for b in 0..nn {
+                    mo.kk[1][a][b] += w2 * d3v[b];
+                    mo.gk[0][a][b] += w2 * nv[b];
+                    mo.gk[1][a][b] += w3 * nv[b];
+                }
+                // symmetric in (a, b): upper triangle only, mirrored below
+                for b in a..nn {
+                    mo.kk[0][a][b] += w2 * d2v[b];
+                    mo.kk[3][a][b] += w3 * d3v[b];
+                    mo.nab[a][b] += wn * nv[b];
+                }
+                for m in 0..3 {
+                    mo.q[0][a][m] += w2 * f[m];
+                    mo.q[1][a][m] += w3 * f[m];
+                    mo.pm[a][m] += wn * f[m];
+                }
+            }
+            for m in 0..3 {
+                for m2 in 0..3 {
+                    mo.phi[m][m2] += w * f[m] * f[m2];
+                }
+            }
+        }
+        for a in 0..nn {
+            for b in 0..nn {
+                mo.kk[2][a][b] = mo.kk[1][b][a];
+            }
+            for b in 0..a {
+                mo.kk[0][a][b] = mo.kk[0][b][a];
+                mo.kk[3][a][b] = mo.kk[3][b][a];
+                mo.nab[a][b] = mo.nab[b][a];
+            }
+        }
+        mo
+    }
+}
+
 /// Assemble all operators of `model`.
+///
+/// Per element, the Gauss sums of [`ElementMoments`] are formed once and each 3x3 node-pair block is
+/// `E_ab[c][d] = Σ_kl D[h(c,k), h(d,l)] kk[kl][a][b]`, `C_ab[c][d] = Σ_k D[h(c,k), l(d)] gk[k][a][b]`,
+/// `M_ab[c][d] = D[l(c), l(d)] nab[a][b]` (`h`, `l` the Voigt rows of `Γ_h`, `Γ_l`); `R`, `L`, `A` and the
+/// constraint columns likewise from the `φ`-moments.
 pub fn assemble(model: &SectionModel) -> SectionMatrices {
     let n = model.ndof;
     let pat = Pattern::new(model);
@@ -144,89 +243,108 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
     let mut l = Mat::<f64>::zeros(n, NPSI);
     let mut a = Matrix6::<f64>::zeros();
     let mut cons = Mat::<f64>::zeros(n, NPSI);
-    const NE: usize = 3 * crate::element::MAX_NODES;
-    let mut base = vec![0usize; 81];
     for el in &model.elements {
         let nn = el.nodes.len();
-        let ne = 3 * nn;
-        for (j, &b) in el.nodes.iter().enumerate() {
-            for (i, &ai) in el.nodes.iter().enumerate() {
-                base[j * nn + i] = pat.base(ai, b);
-            }
-        }
-        let mut ke = [[0.0; NE]; NE];
-        let mut ce = [[0.0; NE]; NE];
-        let mut me = [[0.0; NE]; NE];
         let d = &el.d;
-        for p in &el.points {
-            let w = p.weight;
-            // D·Γ_h N, D·Γ_l N and D·Γ_ε, column by column (6 entries each).
-            let mut db = [[0.0; 6]; NE];
-            let mut dl = [[0.0; 6]; NE];
-            for k in 0..nn {
-                for c in 0..3 {
-                    let col = 3 * k + c;
-                    let [(r0, v0), (r1, v1)] = gamma_h_col(p, k, c);
-                    let (rl, vl) = gamma_l_col(p, k, c);
-                    for s in 0..6 {
-                        db[col][s] = d[(s, r0)] * v0 + d[(s, r1)] * v1;
-                        dl[col][s] = d[(s, rl)] * vl;
+        let mo = ElementMoments::new(&el.points, nn);
+        // D entries the blocks need, per element.
+        let mut dh = [[[[0.0; 2]; 3]; 2]; 3]; // dh[c][k][d][l] = D[h(c,k), h(d,l)]
+        let mut dc = [[[0.0; 3]; 2]; 3]; // dc[c][k][d] = D[h(c,k), l(d)]
+        let mut dm = [[0.0; 3]; 3]; // dm[c][d] = D[l(c), l(d)]
+        for c in 0..3 {
+            for k in 0..2 {
+                for dd in 0..3 {
+                    for ll in 0..2 {
+                        dh[c][k][dd][ll] = d[(H_ROW[c][k], H_ROW[dd][ll])];
                     }
+                    dc[c][k][dd] = d[(H_ROW[c][k], L_ROW[dd])];
                 }
             }
-            let ge = gamma_eps_rows(p.x2, p.x3);
-            let mut dg = [[0.0; 6]; 6]; // dg[col][voigt]
-            for (col, dgc) in dg.iter_mut().enumerate() {
-                for (s, v) in dgc.iter_mut().enumerate() {
-                    *v = d[(s, 0)] * ge[0][col] + d[(s, 4)] * ge[1][col] + d[(s, 5)] * ge[2][col];
-                }
-            }
-            for i in 0..6 {
-                for (j, dgj) in dg.iter().enumerate() {
-                    a[(i, j)] += w * (ge[0][i] * dgj[0] + ge[1][i] * dgj[4] + ge[2][i] * dgj[5]);
-                }
-            }
-            for k in 0..nn {
-                let node = el.nodes[k];
-                for c in 0..3 {
-                    let i = 3 * k + c;
-                    let [(r0, v0), (r1, v1)] = gamma_h_col(p, k, c);
-                    let (rl, vl) = gamma_l_col(p, k, c);
-                    let (wv0, wv1, wvl) = (w * v0, w * v1, w * vl);
-                    for j in 0..ne {
-                        ke[i][j] += wv0 * db[j][r0] + wv1 * db[j][r1];
-                        ce[i][j] += wv0 * dl[j][r0] + wv1 * dl[j][r1];
-                        me[i][j] += wvl * dl[j][rl];
-                    }
-                    let g = 3 * node + c;
-                    for (q, dgq) in dg.iter().enumerate() {
-                        r[(g, q)] += wv0 * dgq[r0] + wv1 * dgq[r1];
-                        l[(g, q)] += wvl * dgq[rl];
-                    }
-                }
-                // Area-weighted constraint columns ∫ N_a m dA of the six modes.
-                let wn = w * p.n[k];
-                cons[(3 * node, 0)] += wn;
-                cons[(3 * node + 1, 1)] += wn;
-                cons[(3 * node + 2, 2)] += wn;
-                cons[(3 * node + 1, 3)] -= wn * p.x3;
-                cons[(3 * node + 2, 3)] += wn * p.x2;
-                cons[(3 * node, 4)] += wn * p.x2;
-                cons[(3 * node, 5)] += wn * p.x3;
+            for dd in 0..3 {
+                dm[c][dd] = d[(L_ROW[c], L_ROW[dd])];
             }
         }
-        for jn in 0..nn {
-            for in_ in 0..nn {
-                let b0 = base[jn * nn + in_];
-                for cj in 0..3 {
-                    let off = b0 + 3 * cj * pat.adj[el.nodes[jn]].len();
-                    for ci in 0..3 {
-                        let (i, j) = (3 * in_ + ci, 3 * jn + cj);
-                        ev[off + ci] += ke[i][j];
-                        cv[off + ci] += ce[i][j];
-                        mv[off + ci] += me[i][j];
+        // t[s][q][m] = Σ_r D[s, r] G_EPS[r][q][m]: D·Γ_ε as φ-coefficients.
+        let mut t = [[[0.0; 3]; 6]; 6];
+        for (s, ts) in t.iter_mut().enumerate() {
+            for rr in [0usize, 4, 5] {
+                let dsr = d[(s, rr)];
+                for q in 0..6 {
+                    for m in 0..3 {
+                        ts[q][m] += dsr * G_EPS[rr][q][m];
                     }
                 }
+            }
+        }
+        for (jn, &b) in el.nodes.iter().enumerate() {
+            let lenb = pat.adj[b].len();
+            for (in_, &ai) in el.nodes.iter().enumerate() {
+                let b0 = pat.base(ai, b);
+                let kab = [
+                    mo.kk[0][in_][jn],
+                    mo.kk[1][in_][jn],
+                    mo.kk[2][in_][jn],
+                    mo.kk[3][in_][jn],
+                ];
+                let gab = [mo.gk[0][in_][jn], mo.gk[1][in_][jn]];
+                let nab = mo.nab[in_][jn];
+                for cj in 0..3 {
+                    let off = b0 + 3 * cj * lenb;
+                    for ci in 0..3 {
+                        let h = &dh[ci];
+                        ev[off + ci] += h[0][cj][0] * kab[0]
+                            + h[0][cj][1] * kab[1]
+                            + h[1][cj][0] * kab[2]
+                            + h[1][cj][1] * kab[3];
+                        cv[off + ci] += dc[ci][0][cj] * gab[0] + dc[ci][1][cj] * gab[1];
+                        mv[off + ci] += dm[ci][cj] * nab;
+                    }
+                }
+            }
+        }
+        for (k, &node) in el.nodes.iter().enumerate() {
+            for c in 0..3 {
+                let g = 3 * node + c;
+                let (h0, h1, lr) = (H_ROW[c][0], H_ROW[c][1], L_ROW[c]);
+                for qq in 0..NPSI {
+                    let mut sr = 0.0;
+                    let mut sl = 0.0;
+                    for m in 0..3 {
+                        sr += t[h0][qq][m] * mo.q[0][k][m] + t[h1][qq][m] * mo.q[1][k][m];
+                        sl += t[lr][qq][m] * mo.pm[k][m];
+                    }
+                    r[(g, qq)] += sr;
+                    l[(g, qq)] += sl;
+                }
+            }
+            // Area-weighted constraint columns ∫ N_a m dA of the six modes.
+            let [p0, p2, p3] = mo.pm[k];
+            cons[(3 * node, 0)] += p0;
+            cons[(3 * node + 1, 1)] += p0;
+            cons[(3 * node + 2, 2)] += p0;
+            cons[(3 * node + 1, 3)] -= p3;
+            cons[(3 * node + 2, 3)] += p2;
+            cons[(3 * node, 4)] += p2;
+            cons[(3 * node, 5)] += p3;
+        }
+        // A = Σ_r Σ_m G_EPS[r][q][m] Σ_m' t[r][q'][m'] φφ[m][m'].
+        for qi in 0..6 {
+            for qj in 0..6 {
+                let mut s = 0.0;
+                for rr in [0usize, 4, 5] {
+                    for m in 0..3 {
+                        let gq = G_EPS[rr][qi][m];
+                        if gq == 0.0 {
+                            continue;
+                        }
+                        let mut tp = 0.0;
+                        for m2 in 0..3 {
+                            tp += t[rr][qj][m2] * mo.phi[m][m2];
+                        }
+                        s += gq * tp;
+                    }
+                }
+                a[(qi, qj)] += s;
             }
         }
     }

@@ -7,10 +7,11 @@ use faer::Mat;
 use nalgebra::Matrix4;
 
 /// Zeroth-order warping per unit classical strain, columns `[γ11, κ1, κ2, κ3]` (n×4).
+/// Equals `sys.solve_classical(−R_cl)`; reuses the factorization's `Ē⁻¹R_cl` (see
+/// [`SaddleSystem::zeroth_order_warping`]) instead of solving again.
 pub fn zeroth_order_warping(m: &SectionMatrices, sys: &SaddleSystem) -> Mat<f64> {
-    let n = sys.n;
-    let b = Mat::<f64>::from_fn(n, 4, |i, j| -m.r[(i, CLASSICAL[j])]);
-    sys.solve_classical(&b)
+    debug_assert_eq!(m.r.nrows(), sys.n);
+    sys.zeroth_order_warping()
 }
 
 /// `A = D_εε + V̂0ᵀ D_hε`, symmetrized (the asymmetry is round-off only).

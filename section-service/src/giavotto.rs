@@ -19,13 +19,20 @@
 //! complement keeps the dense part 4x4. Warping fields are finally normalized, where a caller needs a
 //! definite gauge, to the area-weighted constraints `∫w dA = 0`, `∫(x2 w3 − x3 w2) dA = 0` (§2.3, VABS
 //! `VᵀHΨ = 0`, architecture.md §2 `exact`).
-use crate::assembly::{spmm_add, spmm_t_add, SectionMatrices, CLASSICAL, NPSI};
+use crate::assembly::{SectionMatrices, CLASSICAL, NPSI};
 use crate::error::SectionError;
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::Llt;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::perm::PermRef;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::linalg::{amd, SupernodalThreshold};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
-use faer::{Mat, Side};
+use faer::{Conj, Mat, Par, Side};
 use nalgebra::{Matrix4, Matrix6};
+use std::sync::Arc;
 
 /// The factored, pinned warping operator `Ē` and the small matrices of the classical Schur complement.
 #[derive(Debug, Clone)]
@@ -36,19 +43,124 @@ pub struct SaddleSystem {
     pub pinned: [usize; 4],
     /// Free-dof index of each dof (`usize::MAX` for pinned ones).
     pub free_index: Vec<usize>,
-    /// Sparse Cholesky of `Ē` (free dofs only); its symbolic part can be reused for matrices with the
-    /// same pattern.
-    pub llt: Llt<usize, f64>,
+    /// Sparse Cholesky of `Ē` (free dofs only).
+    pub llt: PinnedCholesky,
     /// `Ē⁻¹ R_cl` (n×4, zero at pinned dofs).
-    zr: Mat<f64>,
+    pub(crate) zr: Mat<f64>,
     r_cl: Mat<f64>,
     /// Classical stiffness `Ā = A_cc − R_clᵀ Ē⁻¹ R_cl` (order `[γ11, κ1, κ2, κ3]`) and its inverse.
     pub a_cl: Matrix4<f64>,
-    a_cl_inv: Matrix4<f64>,
+    pub(crate) a_cl_inv: Matrix4<f64>,
     rt_d4_inv: Matrix4<f64>,
     d4t_r_inv: Matrix4<f64>,
     modes: Mat<f64>,
     constraints: Mat<f64>,
+}
+
+/// Sparse Cholesky `Ē = L Lᵀ` (AMD ordering) with its symbolic analysis shared behind an `Arc`, so that a
+/// matrix with the same pattern can be refactored without redoing it ([`PinnedCholesky::refactor`]).
+///
+/// The supernodal variant (dense blocks, BLAS-3 updates and multi-column solves) is used at every size
+/// (see `supernodal_threshold`).
+#[derive(Debug, Clone)]
+pub struct PinnedCholesky {
+    symbolic: Arc<SymbolicCholesky<usize>>,
+    values: Vec<f64>,
+}
+
+/// Always the supernodal factorization: measured on the seed square (Q8, `section-service bench`, CPU
+/// time per analysis), it beats the simplicial one from the 100-element mesh on (2.85 vs 3.1 ms with the
+/// rest of the analysis), and faer's own heuristic picks it anyway from ~1600 elements.
+fn supernodal_threshold() -> SupernodalThreshold {
+    SupernodalThreshold::FORCE_SUPERNODAL
+}
+
+/// faer's threads only pay off on big factors: below `PARALLEL_DOFS` unknowns one section is sequential
+/// (parallelism lives over sections, strain batches and requests); above, faer's global setting applies.
+const PARALLEL_DOFS: usize = 200_000;
+
+fn parallelism(n: usize) -> Par {
+    if n < PARALLEL_DOFS {
+        Par::Seq
+    } else {
+        faer::get_global_parallelism()
+    }
+}
+
+impl PinnedCholesky {
+    /// Symbolic analysis and numeric factorization of the lower triangle `a` (SPD), with faer's AMD
+    /// ordering or a caller's fill-reducing permutation `(fwd, inv)` (`fwd[k]` = the k-th pivot).
+    pub fn factor(
+        a: &SparseColMat<usize, f64>,
+        ordering: Option<(&[usize], &[usize])>,
+    ) -> Result<Self, String> {
+        let perm = ordering.map(|(fwd, inv)| PermRef::new_checked(fwd, inv, a.nrows()));
+        let ord = match perm {
+            Some(p) => SymmetricOrdering::Custom(p),
+            None => SymmetricOrdering::Amd,
+        };
+        let symbolic = factorize_symbolic_cholesky(
+            a.symbolic(),
+            Side::Lower,
+            ord,
+            CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: supernodal_threshold(),
+                ..Default::default()
+            },
+        )
+        .map_err(|e| format!("{e:?}"))?;
+        Self::with_symbolic(Arc::new(symbolic), a)
+    }
+
+    /// Numeric factorization of `a` on an existing symbolic analysis of the same pattern.
+    pub fn with_symbolic(
+        symbolic: Arc<SymbolicCholesky<usize>>,
+        a: &SparseColMat<usize, f64>,
+    ) -> Result<Self, String> {
+        let mut values = vec![0.0; symbolic.len_val()];
+        let par = parallelism(symbolic.nrows());
+        let mut mem = MemBuffer::try_new(
+            symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+        )
+        .map_err(|e| format!("{e:?}"))?;
+        symbolic
+            .factorize_numeric_llt(
+                &mut values,
+                a.as_ref(),
+                Side::Lower,
+                LltRegularization::default(),
+                par,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .map_err(|e| format!("{e:?}"))?;
+        Ok(Self { symbolic, values })
+    }
+
+    /// A new factorization of a matrix with the same pattern (symbolic analysis reused).
+    pub fn refactor(&self, a: &SparseColMat<usize, f64>) -> Result<Self, String> {
+        Self::with_symbolic(self.symbolic.clone(), a)
+    }
+
+    /// The shared symbolic analysis.
+    pub fn symbolic(&self) -> &Arc<SymbolicCholesky<usize>> {
+        &self.symbolic
+    }
+
+    /// `rhs ← Ē⁻¹ rhs`, all columns at once.
+    pub fn solve_in_place(&self, rhs: &mut Mat<f64>) {
+        let par = parallelism(self.symbolic.nrows());
+        let mut mem = MemBuffer::new(
+            self.symbolic
+                .solve_in_place_scratch::<f64>(rhs.ncols(), par),
+        );
+        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+            Conj::No,
+            rhs.as_mut(),
+            par,
+            MemStack::new(&mut mem),
+        );
+    }
 }
 
 fn dot_cols(a: &Mat<f64>, i: usize, b: &Mat<f64>, j: usize) -> f64 {
@@ -98,6 +210,80 @@ fn choose_pins(m: &SectionMatrices) -> [usize; 4] {
     [0, 1, 2, 3 * a1 + comp]
 }
 
+/// A fill-reducing ordering of the free dofs from AMD on the NODE graph (one vertex per node instead of
+/// three per node: the analysis is ~9x smaller), each node's free dofs kept together in the pivot order
+/// (or, for a decoupled operator, the w1 and the (w2, w3) dofs as two consecutive groups).
+/// Every dof graph of the warping operator (coupled, or split into w1 and (w2, w3) by exact zeros) has the
+/// node graph's topology, so the node ordering is as good for it. `None` if AMD fails (faer's own AMD on
+/// the dof graph is then used).
+fn node_amd_ordering(
+    m: &SectionMatrices,
+    free_index: &[usize],
+    nf: usize,
+) -> Option<(Vec<usize>, Vec<usize>)> {
+    let n = m.e.nrows();
+    let nn = n / 3;
+    let ecp = m.e.symbolic().col_ptr();
+    let eri = m.e.symbolic().row_idx();
+    let mut col_ptr = Vec::with_capacity(nn + 1);
+    let mut row_idx = Vec::with_capacity(eri.len() / 9 + 1);
+    col_ptr.push(0);
+    for b in 0..nn {
+        row_idx.extend(
+            eri[ecp[3 * b]..ecp[3 * b + 1]]
+                .iter()
+                .filter(|&&r| r % 3 == 0)
+                .map(|&r| r / 3),
+        );
+        col_ptr.push(row_idx.len());
+    }
+    let nnz = row_idx.len();
+    let graph = SymbolicSparseColMat::new_checked(nn, nn, col_ptr, None, row_idx);
+    let (mut perm, mut perm_inv) = (vec![0usize; nn], vec![0usize; nn]);
+    let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(nn, nnz)).ok()?;
+    amd::order(
+        &mut perm,
+        &mut perm_inv,
+        graph.as_ref(),
+        amd::Control::default(),
+        MemStack::new(&mut mem),
+    )
+    .ok()?;
+    // When w1 does not couple to (w2, w3) anywhere (exact zeros, see `SaddleSystem::factor`), the factor
+    // is two independent ones: order all w1 dofs first, then all (w2, w3), each in the node order, so
+    // that each keeps its supernodes (interleaving them would cut every supernode into 1- and 2-column
+    // pieces).
+    let ev = m.e.val();
+    let decoupled = (0..n).all(|j| {
+        let out_of_plane = j % 3 == 0;
+        (ecp[j]..ecp[j + 1]).all(|p| ev[p] == 0.0 || (eri[p] % 3 == 0) == out_of_plane)
+    });
+    let groups: &[&[usize]] = if decoupled {
+        &[&[0], &[1, 2]]
+    } else {
+        &[&[0, 1, 2]]
+    };
+    let mut fwd = Vec::with_capacity(nf);
+    for comps in groups {
+        for &node in &perm {
+            for &c in comps.iter() {
+                let f = free_index[3 * node + c];
+                if f != usize::MAX {
+                    fwd.push(f);
+                }
+            }
+        }
+    }
+    if fwd.len() != nf {
+        return None;
+    }
+    let mut inv = vec![0usize; nf];
+    for (k, &f) in fwd.iter().enumerate() {
+        inv[f] = k;
+    }
+    Some((fwd, inv))
+}
+
 impl SaddleSystem {
     /// Pin, factor `Ē` (sparse Cholesky) and form the classical Schur complement.
     pub fn factor(m: &SectionMatrices) -> Result<Self, SectionError> {
@@ -127,7 +313,9 @@ impl SaddleSystem {
             }
             for p in ecp[j]..ecp[j + 1] {
                 let fi = free_index[eri[p]];
-                if fi != usize::MAX && fi >= fj {
+                // exact zeros of the shared pattern (e.g. the w1–(w2, w3) coupling of isotropic and
+                // orthotropic elements) are left out: the same matrix, a sparser fill-reducing ordering
+                if fi != usize::MAX && fi >= fj && (ev[p] != 0.0 || fi == fj) {
                     row_idx.push(fi);
                     val.push(ev[p]);
                 }
@@ -136,12 +324,17 @@ impl SaddleSystem {
         }
         let sym = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
         let ebar = SparseColMat::new(sym, val);
-        let llt = ebar.sp_cholesky(Side::Lower).map_err(|e| {
+        let ordering = node_amd_ordering(m, &free_index, nf);
+        let llt = PinnedCholesky::factor(
+            &ebar,
+            ordering.as_ref().map(|(f, i)| (f.as_slice(), i.as_slice())),
+        )
+        .map_err(|e| {
             SectionError::numerical(
                 "singular_system",
                 format!(
                     "the warping operator is not positive definite after removing rigid modes \
-                     (mechanism in the mesh?): {e:?}"
+                     (mechanism in the mesh?): {e}"
                 ),
             )
         })?;
@@ -213,7 +406,13 @@ impl SaddleSystem {
     /// `f` is n×k, `g` 6×k (rows `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`); returns `(u, ψ)`.
     pub fn solve_giavotto(&self, f: &Mat<f64>, g: &Mat<f64>) -> (Mat<f64>, Mat<f64>) {
         let k = f.ncols();
-        let mut u = self.solve_pinned(f);
+        // a zero warping load (the first §2.5 solve, recovery's force-derivative solve) needs no
+        // triangular solve: its pinned-gauge response is exactly zero
+        let mut u = if (0..k).all(|c| f.col_as_slice(c).iter().all(|v| *v == 0.0)) {
+            Mat::<f64>::zeros(self.n, k)
+        } else {
+            self.solve_pinned(f)
+        };
         let mut psi = Mat::<f64>::zeros(NPSI, k);
         for col in 0..k {
             let rhs = nalgebra::Vector4::from_fn(|i, _| {
@@ -262,6 +461,23 @@ impl SaddleSystem {
     }
 }
 
+impl SaddleSystem {
+    /// The classical zeroth-order warping per unit `[γ11, κ1, κ2, κ3]`, i.e. `solve_classical(−R_cl)`,
+    /// from the stored `zr = Ē⁻¹R_cl` without another solve: the four null modes of `E` are orthogonal to
+    /// `R` (`Γ_h` annihilates translations and the in-plane rotation for isoparametric elements), so the
+    /// multiplier part `μ` of `solve_classical` vanishes up to round-off and only the null-mode
+    /// normalization `D4ᵀ v = 0` remains to apply.
+    pub fn zeroth_order_warping(&self) -> Mat<f64> {
+        let mut v = Mat::<f64>::from_fn(self.n, 4, |i, j| -self.zr[(i, j)]);
+        for col in 0..4 {
+            let d4v = nalgebra::Vector4::from_fn(|q, _| dot_cols(&self.constraints, q, &v, col));
+            let alpha = self.d4t_r_inv * d4v;
+            sub_comb4(&mut v, col, &self.modes, &alpha);
+        }
+        v
+    }
+}
+
 /// Warping fields of the Giavotto solution per unit generalized force `[F1, F2, F3, M1, M2, M3]`
 /// (column `j` = response to a unit force component `j`): `x` warping (n×6), `dx` its x1-derivative (n×6),
 /// `y` the rigid-section strains ψ (6×6, rows `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`).
@@ -283,25 +499,113 @@ fn t_r() -> Matrix6<f64> {
     t
 }
 
+/// `(C z, Cᵀ z, M z)` for the n×4 block `z`, in ONE pass over the pattern that `E`, `C` and `M` share
+/// (`assembly`): the three products cost one traversal of the index arrays instead of three.
+fn shared_pattern_products4(m: &SectionMatrices, z: &Mat<f64>) -> [Mat<f64>; 3] {
+    let n = z.nrows();
+    let cp = m.c.symbolic().col_ptr();
+    let ri = m.c.symbolic().row_idx();
+    debug_assert_eq!(cp, m.m.symbolic().col_ptr());
+    let (cv, mv) = (m.c.val(), m.m.val());
+    let zr: Vec<[f64; 4]> = (0..n).map(|i| std::array::from_fn(|q| z[(i, q)])).collect();
+    let mut cz = vec![[0.0; 4]; n];
+    let mut mz = vec![[0.0; 4]; n];
+    let mut ctz = vec![[0.0; 4]; n];
+    for j in 0..n {
+        let zj = zr[j];
+        let mut acc = [0.0; 4];
+        let range = cp[j]..cp[j + 1];
+        for ((&i, &c), &mm) in ri[range.clone()]
+            .iter()
+            .zip(&cv[range.clone()])
+            .zip(&mv[range])
+        {
+            let zi = zr[i];
+            let (czi, mzi) = (&mut cz[i], &mut mz[i]);
+            for q in 0..4 {
+                czi[q] += c * zj[q];
+                mzi[q] += mm * zj[q];
+                acc[q] += c * zi[q];
+            }
+        }
+        ctz[j] = acc;
+    }
+    let to_mat = |v: &[[f64; 4]]| Mat::<f64>::from_fn(n, 4, |i, q| v[i][q]);
+    [to_mat(&cz), to_mat(&ctz), to_mat(&mz)]
+}
+
+/// `E x` for an n×6 block (row-major traversal of the pattern, all six columns at once).
+fn e_times6(m: &SectionMatrices, x: &Mat<f64>) -> Mat<f64> {
+    let n = x.nrows();
+    let cp = m.e.symbolic().col_ptr();
+    let ri = m.e.symbolic().row_idx();
+    let ev = m.e.val();
+    let xr: Vec<[f64; 6]> = (0..n).map(|i| std::array::from_fn(|q| x[(i, q)])).collect();
+    let mut out = vec![[0.0; 6]; n];
+    for j in 0..n {
+        let xj = xr[j];
+        let range = cp[j]..cp[j + 1];
+        for (&i, &e) in ri[range.clone()].iter().zip(&ev[range]) {
+            let oi = &mut out[i];
+            for q in 0..6 {
+                oi[q] += e * xj[q];
+            }
+        }
+    }
+    Mat::<f64>::from_fn(n, 6, |i, q| out[i][q])
+}
+
+/// `aᵀ b` for an n×p and an n×q block.
+fn tr_mul(a: &Mat<f64>, b: &Mat<f64>) -> nalgebra::DMatrix<f64> {
+    nalgebra::DMatrix::from_fn(a.ncols(), b.ncols(), |i, j| dot_cols(a, i, b, j))
+}
+
 /// The §2.5 steps: two multi-RHS solves with the factored `K`, then the compliance as a quadratic form.
+///
+/// The first solve (`E dX + R dY = 0`, `Rᵀ dX + A dY = T_r`) has a zero warping load, so in the gauge of
+/// [`SaddleSystem::solve_giavotto`] its warping is `dX = −Ē⁻¹R_cl P = −zr P` (P the 4x6 classical strain
+/// response): no triangular solve is needed, and every sparse product with `dX` is a product with the
+/// four columns of `zr` (computed once, then combined). Only the second solve (6 right-hand sides) uses
+/// the factor.
 pub fn giavotto(m: &SectionMatrices, sys: &SaddleSystem) -> GiavottoSolution {
     let n = sys.n;
     let tr = t_r();
-    let g1 = Mat::<f64>::from_fn(NPSI, NPSI, |i, j| tr[(i, j)]);
-    let (dx, dyv) = sys.solve_giavotto(&Mat::<f64>::zeros(n, NPSI), &g1);
-    let dy = Matrix6::from_fn(|i, j| dyv[(i, j)]);
-    // rows u: (Cᵀ − C) dX + L dY;   rows ψ: I − Lᵀ dX
-    let mut f2 = Mat::<f64>::zeros(n, NPSI);
-    spmm_t_add(&m.c, &dx, &mut f2);
-    let mut cdx = Mat::<f64>::zeros(n, NPSI);
-    spmm_add(&m.c, &dx, &mut cdx);
-    let ldx = small_tr_mul(&m.l, &dx);
-    for j in 0..NPSI {
-        add_block_times(&mut f2, j, &m.l, &dy, 1.0);
-        for (fi, ci) in f2.col_as_slice_mut(j).iter_mut().zip(cdx.col_as_slice(j)) {
-            *fi -= ci;
+    // dY (classical rows) = Ā⁻¹ T_r,cl; dX = −zr P.
+    let mut p = nalgebra::SMatrix::<f64, 4, 6>::zeros();
+    let mut dy = Matrix6::zeros();
+    for col in 0..NPSI {
+        let g = nalgebra::Vector4::from_fn(|i, _| tr[(CLASSICAL[i], col)]);
+        let pc = sys.a_cl_inv * g;
+        for i in 0..4 {
+            p[(i, col)] = pc[i];
+            dy[(CLASSICAL[i], col)] = pc[i];
         }
     }
+    let zr = &sys.zr;
+    let dx = Mat::<f64>::from_fn(n, NPSI, |r, col| {
+        -(0..4).map(|i| zr[(r, i)] * p[(i, col)]).sum::<f64>()
+    });
+    let [czr, ctzr, mzr] = shared_pattern_products4(m, zr);
+    // rows u: (Cᵀ − C) dX + L dY = −((Cᵀ − C) zr) P + L dY;   rows ψ: I − Lᵀ dX
+    let mut f2 = Mat::<f64>::zeros(n, NPSI);
+    for j in 0..NPSI {
+        let dst = f2.col_as_slice_mut(j);
+        for q in 0..4 {
+            let c = p[(q, j)];
+            if c == 0.0 {
+                continue;
+            }
+            for ((d, a), b) in dst
+                .iter_mut()
+                .zip(ctzr.col_as_slice(q))
+                .zip(czr.col_as_slice(q))
+            {
+                *d -= (a - b) * c;
+            }
+        }
+        add_block_times(&mut f2, j, &m.l, &dy, 1.0);
+    }
+    let ldx = small_tr_mul(&m.l, &dx);
     let g2 = Mat::<f64>::from_fn(
         NPSI,
         NPSI,
@@ -310,19 +614,25 @@ pub fn giavotto(m: &SectionMatrices, sys: &SaddleSystem) -> GiavottoSolution {
     let (x, yv) = sys.solve_giavotto(&f2, &g2);
     let y = Matrix6::from_fn(|i, j| yv[(i, j)]);
 
-    // F = [X; dX; Y]ᵀ [[E, C, R], [Cᵀ, M, L], [Rᵀ, Lᵀ, A]] [X; dX; Y]
-    let mut top = Mat::<f64>::zeros(n, NPSI); // E X + C dX + R Y
-    spmm_add(&m.e, &x, &mut top);
-    spmm_add(&m.c, &dx, &mut top);
-    let mut mid = Mat::<f64>::zeros(n, NPSI); // Cᵀ X + M dX + L Y
-    spmm_t_add(&m.c, &x, &mut mid);
-    spmm_add(&m.m, &dx, &mut mid);
-    for j in 0..NPSI {
-        add_block_times(&mut top, j, &m.r, &y, 1.0);
-        add_block_times(&mut mid, j, &m.l, &y, 1.0);
-    }
+    // F = [X; dX; Y]ᵀ [[E, C, R], [Cᵀ, M, L], [Rᵀ, Lᵀ, A]] [X; dX; Y], term by term with dX = −zr P:
+    // Xᵀ E X + (Xᵀ C dX + its transpose) + dXᵀ M dX + (Xᵀ R + dXᵀ L) Y + Yᵀ (Rᵀ X + Lᵀ dX + A Y).
+    let ex = e_times6(m, &x);
+    let xex = small_tr_mul(&x, &ex);
+    let xczr = tr_mul(&x, &czr); // 6x4
+    let zmz = tr_mul(zr, &mzr); // 4x4
+    let pd = nalgebra::DMatrix::from_fn(4, NPSI, |i, j| p[(i, j)]);
+    let xcdx_d = -(&xczr * &pd);
+    let dxmdx_d = pd.transpose() * zmz * &pd;
+    let xcdx = Matrix6::from_fn(|i, j| xcdx_d[(i, j)]);
+    let dxmdx = Matrix6::from_fn(|i, j| dxmdx_d[(i, j)]);
     let rx = small_tr_mul(&m.r, &x);
-    let f = small_tr_mul(&x, &top) + small_tr_mul(&dx, &mid) + y.transpose() * (rx + ldx + m.a * y);
+    let f = xex
+        + xcdx
+        + xcdx.transpose()
+        + dxmdx
+        + rx.transpose() * y
+        + ldx.transpose() * y
+        + y.transpose() * (rx + ldx + m.a * y);
     let compliance = (f + f.transpose()) * 0.5;
     GiavottoSolution {
         x,
