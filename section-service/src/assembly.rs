@@ -15,28 +15,74 @@
 //! - `Γ_ε` the rigid-section strain modes for `ψ = [γ11, 2γ12, 2γ13, κ1, κ2, κ3]` (VABS order):
 //!   row 11 = `[1, 0, 0, 0, x3, −x2]`, row 13 = `[0, 0, 1, x2, 0, 0]`, row 12 = `[0, 1, 0, −x3, 0, 0]`.
 //!
-//! The `n×n` matrices share one pattern (node adjacency in 3x3 blocks), built once; element contributions
+//! The `n×n` matrices share one pattern (node adjacency in 3x3 blocks), built and stored once
+//! ([`PatternMatrix`]); element contributions
 //! are added in place, so memory is O(nnz) instead of O(triplets). `R`, `L` and the constraint/rigid-mode
 //! columns are `n×6` dense column blocks (never an `n×n` dense matrix).
 // Index loops over small fixed arrays (nodes, dof components, strain modes) read as the equations do.
 #![allow(clippy::needless_range_loop)]
 use crate::element::MAX_NODES;
 use crate::model::{QuadPoint, SectionModel};
-use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::Mat;
 use nalgebra::Matrix6;
+use std::sync::Arc;
 
 /// Number of rigid-section strains `ψ`.
 pub const NPSI: usize = 6;
 /// Indices of the classical strains `[γ11, κ1, κ2, κ3]` inside `ψ`.
 pub const CLASSICAL: [usize; 4] = [0, 3, 4, 5];
 
+/// An `n×n` CSC matrix whose sparsity pattern is shared (behind an `Arc`) with the other matrices of the
+/// section: `E`, `C` and `M` have the same node-adjacency pattern, so it is stored once (at 10^5 Q8
+/// elements the index arrays are ~350 MB each). Same accessors as faer's `SparseColMat`.
+#[derive(Debug, Clone)]
+pub struct PatternMatrix {
+    pattern: Arc<SymbolicSparseColMat<usize>>,
+    values: Vec<f64>,
+}
+
+impl PatternMatrix {
+    /// A matrix on `pattern` with `values` in its entry order.
+    pub fn new(pattern: Arc<SymbolicSparseColMat<usize>>, values: Vec<f64>) -> Self {
+        assert_eq!(
+            pattern.row_idx().len(),
+            values.len(),
+            "one value per pattern entry"
+        );
+        Self { pattern, values }
+    }
+    pub fn symbolic(&self) -> SymbolicSparseColMatRef<'_, usize> {
+        SymbolicSparseColMat::as_ref(&*self.pattern)
+    }
+    /// The shared pattern.
+    pub fn pattern(&self) -> &Arc<SymbolicSparseColMat<usize>> {
+        &self.pattern
+    }
+    pub fn val(&self) -> &[f64] {
+        &self.values
+    }
+    pub fn nrows(&self) -> usize {
+        self.pattern.nrows()
+    }
+    pub fn ncols(&self) -> usize {
+        self.pattern.ncols()
+    }
+    pub fn as_ref(&self) -> SparseColMatRef<'_, usize, f64> {
+        SparseColMatRef::new(SymbolicSparseColMat::as_ref(&*self.pattern), &self.values)
+    }
+    /// An owned faer copy (pattern included).
+    pub fn to_sparse_col_mat(&self) -> SparseColMat<usize, f64> {
+        SparseColMat::new((*self.pattern).clone(), self.values.clone())
+    }
+}
+
 /// The assembled operators of one section (module doc for the definitions).
 #[derive(Debug, Clone)]
 pub struct SectionMatrices {
-    pub e: SparseColMat<usize, f64>,
-    pub c: SparseColMat<usize, f64>,
-    pub m: SparseColMat<usize, f64>,
+    pub e: PatternMatrix,
+    pub c: PatternMatrix,
+    pub m: PatternMatrix,
     pub r: Mat<f64>,
     pub l: Mat<f64>,
     pub a: Matrix6<f64>,
@@ -348,7 +394,7 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
             }
         }
     }
-    let sym = pat.symbolic();
+    let sym = Arc::new(pat.symbolic());
     let mut modes = Mat::<f64>::zeros(n, NPSI);
     for (i, x) in model.nodes.iter().enumerate() {
         modes[(3 * i, 0)] = 1.0;
@@ -360,9 +406,9 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
         modes[(3 * i, 5)] = x[1];
     }
     SectionMatrices {
-        e: SparseColMat::new(sym.clone(), ev),
-        c: SparseColMat::new(sym.clone(), cv),
-        m: SparseColMat::new(sym, mv),
+        e: PatternMatrix::new(sym.clone(), ev),
+        c: PatternMatrix::new(sym.clone(), cv),
+        m: PatternMatrix::new(sym, mv),
         r,
         l,
         a: (a + a.transpose()) * 0.5,
@@ -372,7 +418,7 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
 }
 
 /// `y += A x` for a CSC matrix and a dense block `x` (n×k).
-pub fn spmm_add(a: &SparseColMat<usize, f64>, x: &Mat<f64>, y: &mut Mat<f64>) {
+pub fn spmm_add(a: &PatternMatrix, x: &Mat<f64>, y: &mut Mat<f64>) {
     let cp = a.symbolic().col_ptr();
     let ri = a.symbolic().row_idx();
     let v = a.val();
@@ -391,7 +437,7 @@ pub fn spmm_add(a: &SparseColMat<usize, f64>, x: &Mat<f64>, y: &mut Mat<f64>) {
 }
 
 /// `y += Aᵀ x` for a CSC matrix and a dense block `x`.
-pub fn spmm_t_add(a: &SparseColMat<usize, f64>, x: &Mat<f64>, y: &mut Mat<f64>) {
+pub fn spmm_t_add(a: &PatternMatrix, x: &Mat<f64>, y: &mut Mat<f64>) {
     let cp = a.symbolic().col_ptr();
     let ri = a.symbolic().row_idx();
     let v = a.val();

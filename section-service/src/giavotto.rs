@@ -23,7 +23,6 @@ use crate::assembly::{SectionMatrices, CLASSICAL, NPSI};
 use crate::error::SectionError;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
     SymmetricOrdering,
@@ -41,7 +40,8 @@ pub struct SaddleSystem {
     pub n: usize,
     /// The 4 pinned dofs (their warping is zero in the pinned gauge).
     pub pinned: [usize; 4],
-    /// Free-dof index of each dof (`usize::MAX` for pinned ones).
+    /// Position of each dof among the free dofs in the factor's (fill-reducing) order (`usize::MAX` for
+    /// pinned ones).
     pub free_index: Vec<usize>,
     /// Sparse Cholesky of `Ē` (free dofs only).
     pub llt: PinnedCholesky,
@@ -88,20 +88,17 @@ fn parallelism(n: usize) -> Par {
 }
 
 impl PinnedCholesky {
-    /// Symbolic analysis and numeric factorization of the lower triangle `a` (SPD), with faer's AMD
-    /// ordering or a caller's fill-reducing permutation `(fwd, inv)` (`fwd[k]` = the k-th pivot).
-    pub fn factor(
-        a: &SparseColMat<usize, f64>,
-        ordering: Option<(&[usize], &[usize])>,
-    ) -> Result<Self, String> {
-        let perm = ordering.map(|(fwd, inv)| PermRef::new_checked(fwd, inv, a.nrows()));
-        let ord = match perm {
-            Some(p) => SymmetricOrdering::Custom(p),
-            None => SymmetricOrdering::Amd,
+    /// Symbolic analysis and numeric factorization of the UPPER triangle `a` (SPD): as given when
+    /// `prepermuted` (the caller ordered it for fill), else with faer's AMD ordering.
+    pub fn factor(a: &SparseColMat<usize, f64>, prepermuted: bool) -> Result<Self, String> {
+        let ord = if prepermuted {
+            SymmetricOrdering::Identity
+        } else {
+            SymmetricOrdering::Amd
         };
         let symbolic = factorize_symbolic_cholesky(
             a.symbolic(),
-            Side::Lower,
+            Side::Upper,
             ord,
             CholeskySymbolicParams {
                 supernodal_flop_ratio_threshold: supernodal_threshold(),
@@ -127,7 +124,7 @@ impl PinnedCholesky {
             .factorize_numeric_llt(
                 &mut values,
                 a.as_ref(),
-                Side::Lower,
+                Side::Upper,
                 LltRegularization::default(),
                 par,
                 MemStack::new(&mut mem),
@@ -299,37 +296,45 @@ impl SaddleSystem {
                 nf += 1;
             }
         }
+        // Ē (upper triangle) is built directly in the fill-reducing order (node-graph AMD), so faer analyses
+        // and factors it as given (no permuted copies); `free_index` maps each dof to its position in
+        // that order.
+        let ordering = node_amd_ordering(m, &free_index, nf);
+        let prepermuted = ordering.is_some();
+        if let Some((_, inv)) = &ordering {
+            for f in free_index.iter_mut().filter(|f| **f != usize::MAX) {
+                *f = inv[*f];
+            }
+        }
+        let mut dof_of = vec![0usize; nf];
+        for (j, &f) in free_index.iter().enumerate() {
+            if f != usize::MAX {
+                dof_of[f] = j;
+            }
+        }
         let ecp = m.e.symbolic().col_ptr();
         let eri = m.e.symbolic().row_idx();
         let ev = m.e.val();
         let mut col_ptr = Vec::with_capacity(nf + 1);
-        let mut row_idx = Vec::with_capacity(ev.len() / 2 + n);
-        let mut val = Vec::with_capacity(ev.len() / 2 + n);
+        let mut entries: Vec<(usize, f64)> = Vec::with_capacity(ev.len() / 2 + n);
         col_ptr.push(0);
-        for j in 0..n {
-            let fj = free_index[j];
-            if fj == usize::MAX {
-                continue;
-            }
+        for (fj, &j) in dof_of.iter().enumerate() {
+            let start = entries.len();
             for p in ecp[j]..ecp[j + 1] {
                 let fi = free_index[eri[p]];
                 // exact zeros of the shared pattern (e.g. the w1–(w2, w3) coupling of isotropic and
-                // orthotropic elements) are left out: the same matrix, a sparser fill-reducing ordering
-                if fi != usize::MAX && fi >= fj && (ev[p] != 0.0 || fi == fj) {
-                    row_idx.push(fi);
-                    val.push(ev[p]);
+                // orthotropic elements) are left out: the same matrix, a sparser factor
+                if fi != usize::MAX && fi <= fj && (ev[p] != 0.0 || fi == fj) {
+                    entries.push((fi, ev[p]));
                 }
             }
-            col_ptr.push(row_idx.len());
+            entries[start..].sort_unstable_by_key(|e| e.0);
+            col_ptr.push(entries.len());
         }
+        let (row_idx, val): (Vec<usize>, Vec<f64>) = entries.into_iter().unzip();
         let sym = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
         let ebar = SparseColMat::new(sym, val);
-        let ordering = node_amd_ordering(m, &free_index, nf);
-        let llt = PinnedCholesky::factor(
-            &ebar,
-            ordering.as_ref().map(|(f, i)| (f.as_slice(), i.as_slice())),
-        )
-        .map_err(|e| {
+        let llt = PinnedCholesky::factor(&ebar, prepermuted).map_err(|e| {
             SectionError::numerical(
                 "singular_system",
                 format!(

@@ -120,9 +120,11 @@ pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row,
         let t0 = Instant::now();
         let section = section_service::analyze(&mesh, &options)?;
         times.push(t0.elapsed().as_secs_f64());
-        last = Some(section);
+        // keep only the numbers: a whole section (matrices, factor) alive during the next run would
+        // double the peak memory of big meshes
+        last = Some(section.properties);
     }
-    let p = last.expect("at least one run").properties;
+    let p = last.expect("at least one run");
     let g = SEED_E / (2.0 * (1.0 + nu));
     Ok(Row {
         n,
