@@ -47,7 +47,7 @@ def parse_ours(path):
             if m and k_ref is None:
                 k_ref = float(m.group(1))
             cells = [c.strip() for c in line.strip().strip("|").split("|")]
-            if len(cells) == 10 and re.match(r"^\d+x\d+$", cells[0]):
+            if len(cells) in (10, 11) and re.match(r"^\d+x\d+$", cells[0]):
                 k_err = None if cells[9] == "n/a" else float(cells[9])
                 rows.append((int(cells[1]), float(cells[5]), float(cells[7]), k_err))
     return rows, k_ref

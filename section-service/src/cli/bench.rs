@@ -72,6 +72,9 @@ pub struct Row {
     pub dofs: usize,
     pub runs: usize,
     pub median_s: f64,
+    /// Mean CPU time of this thread per run (s), when the OS reports it (Linux schedstat): on a shared
+    /// machine it is much less inflated by other jobs than the wall time (the analysis is sequential).
+    pub cpu_s: Option<f64>,
     pub gj: f64,
     pub k2: f64,
 }
@@ -116,6 +119,7 @@ pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row,
     let options = SectionOptions::default();
     let mut times = Vec::with_capacity(runs);
     let mut last = None;
+    let cpu0 = thread_cpu_ns();
     for _ in 0..runs.max(1) {
         let t0 = Instant::now();
         let section = section_service::analyze(&mesh, &options)?;
@@ -124,6 +128,10 @@ pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row,
         // double the peak memory of big meshes
         last = Some(section.properties);
     }
+    let cpu_s = match (cpu0, thread_cpu_ns()) {
+        (Some(a), Some(b)) => Some((b - a) as f64 * 1e-9 / times.len() as f64),
+        _ => None,
+    };
     let p = last.expect("at least one run");
     let g = SEED_E / (2.0 * (1.0 + nu));
     Ok(Row {
@@ -133,9 +141,20 @@ pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row,
         dofs: 3 * mesh.nodes.len(),
         runs: times.len(),
         median_s: median(times),
+        cpu_s,
         gj: p.timoshenko_stiffness[3][3],
         k2: p.timoshenko_stiffness[1][1] / (g * p.area),
     })
+}
+
+/// CPU time of the calling thread in ns (first field of `/proc/thread-self/schedstat`), Linux only.
+fn thread_cpu_ns() -> Option<u64> {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
 }
 
 /// Richardson extrapolation of three values on meshes refined by 2: (limit, observed order).
@@ -262,13 +281,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         "GJ reference: G*J = {gj_ref:.6e} N m^2 (Saint-Venant series, seed eq. (18)); k2 reference: {k_source}"
     );
     println!();
-    println!("| mesh | elements | nodes | dofs | runs | median time (ms) | GJ (N m²) | GJ rel. error | k2 | k2 rel. error |");
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| mesh | elements | nodes | dofs | runs | median time (ms) | GJ (N m²) | GJ rel. error | k2 | k2 rel. error | CPU time per run (ms) |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &rows {
         let gj_err = (r.gj - gj_ref) / gj_ref;
         let k_err = k_ref.map_or("n/a".to_string(), |k| format!("{:+.2e}", (r.k2 - k) / k));
         println!(
-            "| {0}x{0} | {1} | {2} | {3} | {4} | {5:.3} | {6:.6e} | {7:+.2e} | {8:.7} | {9} |",
+            "| {0}x{0} | {1} | {2} | {3} | {4} | {5:.3} | {6:.6e} | {7:+.2e} | {8:.7} | {9} | {10} |",
             r.n,
             r.elements,
             r.nodes,
@@ -278,7 +297,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
             r.gj,
             gj_err,
             r.k2,
-            k_err
+            k_err,
+            r.cpu_s
+                .map_or("n/a".to_string(), |c| format!("{:.3}", c * 1e3))
         );
     }
     let big: Vec<(f64, f64)> = rows
