@@ -10,7 +10,8 @@
 //! gives the same compliance. We choose the gauge that keeps the factorization sparse and SPD:
 //! - the 4 null modes of `E` are removed by pinning 4 dofs (w1, w2, w3 of one node and one in-plane
 //!   component of the node farthest from it), leaving `Ē` symmetric positive definite → sparse Cholesky
-//!   with a fill-reducing (AMD) ordering;
+//!   (`PinnedCholesky`: supernodal, AMD on the node graph, exact zeros of the pattern left out, `Ē` built
+//!   directly in that order);
 //! - the 2 shear strains of ψ are set to zero (their effect lives in the out-of-plane rotation modes of u),
 //!   so only the 4 classical ψ remain, eliminated through their 4x4 Schur complement
 //!   `Ā = A_cc − R_clᵀ Ē⁻¹ R_cl`, which is exactly the classical stiffness of §2.4.
@@ -69,8 +70,8 @@ pub struct PinnedCholesky {
 }
 
 /// Always the supernodal factorization: measured on the seed square (Q8, `section-service bench`, CPU
-/// time per analysis), it beats the simplicial one from the 100-element mesh on (2.85 vs 3.1 ms with the
-/// rest of the analysis), and faer's own heuristic picks it anyway from ~1600 elements.
+/// time per analysis), it beats the simplicial one at every size: 2.46–2.54 vs
+/// 2.64–2.77 ms for the whole analysis of the 100-element mesh, 54–57 vs 91–97 ms at 1600 elements.
 fn supernodal_threshold() -> SupernodalThreshold {
     SupernodalThreshold::FORCE_SUPERNODAL
 }
