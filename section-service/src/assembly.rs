@@ -322,10 +322,15 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
                 }
             }
         }
+        // E and M are symmetric (D is exactly symmetric and kk[0], kk[3], nab are mirrored, kk[2] = kk[1]ᵀ):
+        // each node pair's 3x3 blocks are computed once and written to (a, b) and, transposed, to (b, a).
+        // C is not symmetric: both of its blocks are computed.
         for (jn, &b) in el.nodes.iter().enumerate() {
             let lenb = pat.adj[b].len();
-            for (in_, &ai) in el.nodes.iter().enumerate() {
-                let b0 = pat.base(ai, b);
+            for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
+                let lena = pat.adj[ai].len();
+                let b_ab = pat.base(ai, b);
+                let b_ba = pat.base(b, ai);
                 let kab = [
                     mo.kk[0][in_][jn],
                     mo.kk[1][in_][jn],
@@ -333,17 +338,28 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
                     mo.kk[3][in_][jn],
                 ];
                 let gab = [mo.gk[0][in_][jn], mo.gk[1][in_][jn]];
+                let gba = [mo.gk[0][jn][in_], mo.gk[1][jn][in_]];
                 let nab = mo.nab[in_][jn];
                 for cj in 0..3 {
-                    let off = b0 + 3 * cj * lenb;
+                    let off = b_ab + 3 * cj * lenb;
+                    let off_t = b_ba + cj; // entry (row 3b + cj, col 3a + ci) at b_ba + 3·ci·lena + cj
                     for ci in 0..3 {
                         let h = &dh[ci];
-                        ev[off + ci] += h[0][cj][0] * kab[0]
+                        let e = h[0][cj][0] * kab[0]
                             + h[0][cj][1] * kab[1]
                             + h[1][cj][0] * kab[2]
                             + h[1][cj][1] * kab[3];
+                        let m = dm[ci][cj] * nab;
+                        ev[off + ci] += e;
+                        mv[off + ci] += m;
                         cv[off + ci] += dc[ci][0][cj] * gab[0] + dc[ci][1][cj] * gab[1];
-                        mv[off + ci] += dm[ci][cj] * nab;
+                        if in_ != jn {
+                            let t = off_t + 3 * ci * lena;
+                            ev[t] += e;
+                            mv[t] += m;
+                            // C_ba[cj][ci] = Σ_k D[h(cj,k), l(ci)] gk[k][b][a]
+                            cv[t] += dc[cj][0][ci] * gba[0] + dc[cj][1][ci] * gba[1];
+                        }
                     }
                 }
             }
