@@ -128,9 +128,10 @@ pub fn gamma_l_col(p: &QuadPoint, a: usize, c: usize) -> (usize, f64) {
     }
 }
 
-/// Node-adjacency pattern of the `n×n` matrices in 3x3 blocks.
+/// Node-adjacency pattern of the `n×n` matrices in 3x3 blocks, in flat (CSR-like) storage: the sorted
+/// neighbours of node `b` are `adj[off[b]..off[b + 1]]` (two allocations in all instead of one per node).
 struct Pattern {
-    adj: Vec<Vec<usize>>,
+    adj: Vec<usize>,
     /// start of node column block `b`: entries `9·off[b] ..`
     off: Vec<usize>,
 }
@@ -138,33 +139,59 @@ struct Pattern {
 impl Pattern {
     fn new(model: &SectionModel) -> Self {
         let nn = model.nodes.len();
-        let mut adj: Vec<Vec<usize>> = vec![Vec::new(); nn];
+        // node → incident elements
+        let mut start = vec![0usize; nn + 1];
         for el in &model.elements {
-            for &b in &el.nodes {
-                adj[b].extend_from_slice(&el.nodes);
+            for &a in &el.nodes {
+                start[a + 1] += 1;
             }
         }
-        let mut off = Vec::with_capacity(nn + 1);
-        let mut acc = 0;
-        for l in adj.iter_mut() {
-            l.sort_unstable();
-            l.dedup();
-            off.push(acc);
-            acc += l.len();
+        for b in 0..nn {
+            start[b + 1] += start[b];
         }
-        off.push(acc);
+        let mut cursor = start.clone();
+        let mut incident = vec![0usize; start[nn]];
+        for (e, el) in model.elements.iter().enumerate() {
+            for &a in &el.nodes {
+                incident[cursor[a]] = e;
+                cursor[a] += 1;
+            }
+        }
+        let mut mark = vec![usize::MAX; nn];
+        let mut adj = Vec::with_capacity(4 * start[nn]);
+        let mut off = Vec::with_capacity(nn + 1);
+        for b in 0..nn {
+            off.push(adj.len());
+            let first = adj.len();
+            for &e in &incident[start[b]..start[b + 1]] {
+                for &a in &model.elements[e].nodes {
+                    if mark[a] != b {
+                        mark[a] = b;
+                        adj.push(a);
+                    }
+                }
+            }
+            adj[first..].sort_unstable();
+        }
+        off.push(adj.len());
         Pattern { adj, off }
     }
 
+    /// Sorted neighbour nodes of node `b` (itself included).
+    #[inline]
+    fn neighbours(&self, b: usize) -> &[usize] {
+        &self.adj[self.off[b]..self.off[b + 1]]
+    }
+
     fn symbolic(&self) -> SymbolicSparseColMat<usize> {
-        let nn = self.adj.len();
+        let nn = self.off.len() - 1;
         let n = 3 * nn;
         let mut col_ptr = Vec::with_capacity(n + 1);
         let mut row_idx = Vec::with_capacity(9 * self.off[nn]);
         col_ptr.push(0);
         for b in 0..nn {
             for _c in 0..3 {
-                for &a in &self.adj[b] {
+                for &a in self.neighbours(b) {
                     row_idx.extend_from_slice(&[3 * a, 3 * a + 1, 3 * a + 2]);
                 }
                 col_ptr.push(row_idx.len());
@@ -176,7 +203,8 @@ impl Pattern {
     /// Value index of entry (row `3a + r`, column `3b + c`) is `base(a, b) + 3c·len(b) + r`.
     #[inline]
     fn base(&self, a: usize, b: usize) -> usize {
-        let pos = self.adj[b]
+        let pos = self
+            .neighbours(b)
             .binary_search(&a)
             .expect("pattern contains element pairs");
         9 * self.off[b] + 3 * pos
@@ -326,9 +354,9 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
         // each node pair's 3x3 blocks are computed once and written to (a, b) and, transposed, to (b, a).
         // C is not symmetric: both of its blocks are computed.
         for (jn, &b) in el.nodes.iter().enumerate() {
-            let lenb = pat.adj[b].len();
+            let lenb = pat.neighbours(b).len();
             for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
-                let lena = pat.adj[ai].len();
+                let lena = pat.neighbours(ai).len();
                 let b_ab = pat.base(ai, b);
                 let b_ba = pat.base(b, ai);
                 let kab = [

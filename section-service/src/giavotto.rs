@@ -227,10 +227,11 @@ fn node_amd_ordering(
     let mut row_idx = Vec::with_capacity(eri.len() / 9 + 1);
     col_ptr.push(0);
     for b in 0..nn {
+        // column 3b lists each neighbour node a as the three rows 3a, 3a + 1, 3a + 2 (`assembly`)
         row_idx.extend(
             eri[ecp[3 * b]..ecp[3 * b + 1]]
                 .iter()
-                .filter(|&&r| r % 3 == 0)
+                .step_by(3)
                 .map(|&r| r / 3),
         );
         col_ptr.push(row_idx.len());
