@@ -20,7 +20,10 @@ use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
 use faer::Spec;
 use faer::{Conj, MatMut, Par};
 
-use crate::autodiff::{Dual, Real};
+use crate::autodiff::{DualN, Real, LANES};
+
+/// The dual type of the Jacobian passes.
+type DN = DualN<LANES>;
 use crate::inertia::{node_residual, NodeLoad};
 use crate::model::{DynError, Model, V3};
 
@@ -69,6 +72,8 @@ pub(crate) struct System {
     pub n: usize,
     pub n_node: usize,
     joint_off: Vec<usize>,
+    /// Offset of each joint's E_t rows in `et`.
+    et_off: Vec<usize>,
     symbolic: SymbolicSparseColMat<usize>,
     lu_sym: SymbolicLu<usize>,
     lu_num: NumericLu<usize, f64>,
@@ -90,6 +95,72 @@ pub(crate) struct System {
     /// A factorization is available, computed at step size `factored_dt`.
     pub factored: bool,
     pub factored_dt: f64,
+    /// Multiplier scale σ of the factored matrix (reused with it, see `Ctx::with_sigma`).
+    pub factored_sigma: f64,
+    /// Counters for the run statistics: Jacobian evaluations and numeric factorizations.
+    pub n_jacobians: usize,
+    pub n_factorizations: usize,
+}
+
+/// Columns of the local Jacobian `∂out/∂u` (row-major `m × m` into `jac`) of a residual routine
+/// `f(u, out)` written over [`Real`], LANES columns per evaluation.
+fn local_jacobian<F>(ul: &[f64], ud: &mut Vec<DN>, od: &mut Vec<DN>, jac: &mut [f64], mut f: F)
+where
+    F: FnMut(&[DN], &mut [DN]),
+{
+    let m = ul.len();
+    for c0 in (0..m).step_by(LANES) {
+        let lanes = LANES.min(m - c0);
+        ud.clear();
+        ud.extend(ul.iter().map(|&v| DN::c(v)));
+        for l in 0..lanes {
+            ud[c0 + l].d[l] = 1.0;
+        }
+        od.clear();
+        od.resize(m, DN::default());
+        f(ud, od);
+        for r in 0..m {
+            for l in 0..lanes {
+                jac[r * m + c0 + l] = od[r].d[l];
+            }
+        }
+    }
+}
+
+/// One joint's residual from its local unknowns `[u_a (if any), u_b, multipliers]` into the local
+/// rows `[G_a, G_b, constraint rows]` (same ordering as `System::dofs_joint`).
+#[allow(clippy::too_many_arguments)]
+fn joint_residual<T: Real>(
+    j: &crate::joint::Joint,
+    na: Option<&crate::model::Node>,
+    nb: &crate::model::Node,
+    nd: usize,
+    ctx: &Ctx,
+    ul: &[T],
+    ol: &mut [T],
+    et: &mut [f64],
+) {
+    let na_dofs = if na.is_some() { nd } else { 0 };
+    let (ga, rest) = ol.split_at_mut(na_dofs);
+    let (gb, c) = rest.split_at_mut(nd);
+    let (ua, rest_u) = ul.split_at(na_dofs);
+    let (ub, lam) = rest_u.split_at(nd);
+    j.residual(
+        na,
+        nb,
+        ua,
+        ub,
+        lam,
+        ctx.mode,
+        ctx.lam_scale,
+        ctx.sigma,
+        ctx.t_i,
+        ctx.t_f,
+        ga,
+        gb,
+        c,
+        et,
+    );
 }
 
 fn node_dof_list(node: usize, nd: usize) -> impl Iterator<Item = usize> {
@@ -173,6 +244,11 @@ impl System {
                 dense_col: 1e6,
                 aggressive: true,
             },
+            // faer's flop heuristic picks the simplicial LU here; the supernodal one (dense blocks
+            // for the 12-dof node columns) measured 2x faster in the factorization and the
+            // triangular solves on the four-bar (366 unknowns, 20k entries).
+            supernodal_flop_ratio_threshold:
+                faer::sparse::linalg::SupernodalThreshold::FORCE_SUPERNODAL,
             ..Default::default()
         };
         let lu_sym = factorize_symbolic_lu(symbolic.as_ref(), params)
@@ -192,12 +268,18 @@ impl System {
             .iter()
             .map(|d| vec![0.0; d.len() * d.len()])
             .collect();
-        let n_et: usize = model.joints.iter().map(|j| lv * j.n_rows()).sum();
+        let mut et_off = Vec::with_capacity(model.joints.len());
+        let mut n_et = 0;
+        for j in &model.joints {
+            et_off.push(n_et);
+            n_et += lv * j.n_rows();
+        }
         Ok(System {
             mode,
             n,
             n_node,
             joint_off,
+            et_off,
             symbolic,
             lu_sym,
             lu_num: NumericLu::new(),
@@ -216,6 +298,9 @@ impl System {
             et: vec![0.0; n_et],
             factored: false,
             factored_dt: 0.0,
+            factored_sigma: 0.0,
+            n_jacobians: 0,
+            n_factorizations: 0,
         })
     }
 
@@ -244,6 +329,9 @@ impl System {
     pub(crate) fn evaluate(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool) {
         let nd = self.mode.node_dofs();
         let lv = self.mode.levels();
+        if jac {
+            self.n_jacobians += 1;
+        }
         self.res.iter_mut().for_each(|x| *x = 0.0);
         self.gtot.iter_mut().for_each(|x| *x = 0.0);
         let grav = model.gravity;
@@ -267,12 +355,12 @@ impl System {
             grav
         };
 
-        // Elements.
+        // Elements. The Jacobian columns come LANES at a time from one multi-direction dual pass.
         let mut x0: Vec<V3> = Vec::with_capacity(4);
         let mut ul: Vec<f64> = Vec::with_capacity(48);
         let mut ol: Vec<f64> = Vec::with_capacity(48);
-        let mut ud: Vec<Dual> = Vec::with_capacity(48);
-        let mut od: Vec<Dual> = Vec::with_capacity(48);
+        let mut ud: Vec<DN> = Vec::with_capacity(48);
+        let mut od: Vec<DN> = Vec::with_capacity(48);
         if let Some(c) = &model.law_clock {
             c.set(if ctx.mode == Mode::Static {
                 ctx.t_f
@@ -295,56 +383,35 @@ impl System {
                 self.gtot[d] += ol[i];
             }
             if jac {
-                let je = &mut self.jac_elem[ei];
-                for c in 0..m {
-                    ud.clear();
-                    ud.extend(ul.iter().map(|&v| Dual::c(v)));
-                    ud[c].d = 1.0;
-                    od.clear();
-                    od.resize(m, Dual::default());
-                    el.forces(law, &x0, &ud, ctx.mode, &mut od);
-                    for r in 0..m {
-                        je[r * m + c] = od[r].d;
-                    }
-                }
+                local_jacobian(&ul, &mut ud, &mut od, &mut self.jac_elem[ei], |ui, oi| {
+                    el.forces(law, &x0, ui, ctx.mode, oi)
+                });
             }
         }
 
         // Joints.
+        let mut et_scratch = vec![0.0; self.et.len()];
         for (ji, j) in model.joints.iter().enumerate() {
             let dofs = &self.dofs_joint[ji];
             let m = dofs.len();
             let na = j.a.map(|a| &model.nodes[a]);
             let nb = &model.nodes[j.b];
-            let has_a = j.a.is_some();
             let nrow = lv * j.n_rows();
-            let eto: usize = model.joints[..ji].iter().map(|jj| lv * jj.n_rows()).sum();
+            let eto = self.et_off[ji];
             ul.clear();
             ul.extend(dofs.iter().map(|&d| u[d]));
             ol.clear();
             ol.resize(m, 0.0);
-            {
-                let (ga, rest) = ol.split_at_mut(if has_a { nd } else { 0 });
-                let (gb, c) = rest.split_at_mut(nd);
-                let (ua, rest_u) = ul.split_at(if has_a { nd } else { 0 });
-                let (ub, lam) = rest_u.split_at(nd);
-                j.residual(
-                    na,
-                    nb,
-                    ua,
-                    ub,
-                    lam,
-                    ctx.mode,
-                    ctx.lam_scale,
-                    ctx.sigma,
-                    ctx.t_i,
-                    ctx.t_f,
-                    ga,
-                    gb,
-                    c,
-                    &mut self.et[eto..eto + nrow],
-                );
-            }
+            joint_residual(
+                j,
+                na,
+                nb,
+                nd,
+                ctx,
+                &ul,
+                &mut ol,
+                &mut self.et[eto..eto + nrow],
+            );
             for (i, &d) in dofs.iter().enumerate() {
                 if d < self.n_node {
                     self.gtot[d] += ol[i];
@@ -353,48 +420,22 @@ impl System {
                 }
             }
             if jac {
-                let mut etd = vec![0.0; nrow];
-                let jj = &mut self.jac_joint[ji];
-                for c in 0..m {
-                    ud.clear();
-                    ud.extend(ul.iter().map(|&v| Dual::c(v)));
-                    ud[c].d = 1.0;
-                    od.clear();
-                    od.resize(m, Dual::default());
-                    let (ga, rest) = od.split_at_mut(if has_a { nd } else { 0 });
-                    let (gb, cc) = rest.split_at_mut(nd);
-                    let (ua, rest_u) = ud.split_at(if has_a { nd } else { 0 });
-                    let (ub, lam) = rest_u.split_at(nd);
-                    j.residual(
-                        na,
-                        nb,
-                        ua,
-                        ub,
-                        lam,
-                        ctx.mode,
-                        ctx.lam_scale,
-                        ctx.sigma,
-                        ctx.t_i,
-                        ctx.t_f,
-                        ga,
-                        gb,
-                        cc,
-                        &mut etd,
-                    );
-                    for r in 0..m {
-                        jj[r * m + c] = od[r].d;
-                    }
-                }
+                // E_t of the dual passes equals the f64 one; it goes to a scratch buffer.
+                let etd = &mut et_scratch[eto..eto + nrow];
+                local_jacobian(&ul, &mut ud, &mut od, &mut self.jac_joint[ji], |ui, oi| {
+                    joint_residual(j, na, nb, nd, ctx, ui, oi, etd)
+                });
             }
         }
 
-        // Nodes: residual rows, node block, transfer matrices.
+        // Nodes: residual rows, node block, transfer matrices. The node routine is differentiated
+        // along its 2·nd inputs (u_k, then G_k), LANES directions per pass.
         if jac {
             self.vals.iter_mut().for_each(|x| *x = 0.0);
         }
-        let mut nu_d = vec![Dual::default(); nd];
-        let mut g_d = vec![Dual::default(); nd];
-        let mut o_d = vec![Dual::default(); nd];
+        let mut nu_d = vec![DN::default(); nd];
+        let mut g_d = vec![DN::default(); nd];
+        let mut o_d = vec![DN::default(); nd];
         for (k, node) in model.nodes.iter().enumerate() {
             let b = k * nd;
             let uk = &u[b..b + nd];
@@ -415,12 +456,20 @@ impl System {
             if jac {
                 let pos = &self.pos_node[k];
                 let ak = &mut self.a_node[k];
-                for c in 0..nd {
+                for c0 in (0..2 * nd).step_by(LANES) {
                     for i in 0..nd {
-                        nu_d[i] = Dual::c(uk[i]);
-                        g_d[i] = Dual::c(gk[i]);
+                        nu_d[i] = DN::c(uk[i]);
+                        g_d[i] = DN::c(gk[i]);
                     }
-                    nu_d[c].d = 1.0;
+                    let lanes = LANES.min(2 * nd - c0);
+                    for l in 0..lanes {
+                        let dir = c0 + l;
+                        if dir < nd {
+                            nu_d[dir].d[l] = 1.0;
+                        } else {
+                            g_d[dir - nd].d[l] = 1.0;
+                        }
+                    }
                     node_residual(
                         node,
                         &nu_d,
@@ -432,24 +481,15 @@ impl System {
                         &loads_jf[k],
                         &mut o_d,
                     );
-                    for r in 0..nd {
-                        self.vals[pos[r * nd + c]] += o_d[r].d;
-                    }
-                    nu_d[c].d = 0.0;
-                    g_d[c].d = 1.0;
-                    node_residual(
-                        node,
-                        &nu_d,
-                        &g_d,
-                        ctx.mode,
-                        ctx.dt,
-                        &grav,
-                        &loads_ij[k],
-                        &loads_jf[k],
-                        &mut o_d,
-                    );
-                    for r in 0..nd {
-                        ak[r * nd + c] = o_d[r].d;
+                    for l in 0..lanes {
+                        let dir = c0 + l;
+                        for r in 0..nd {
+                            if dir < nd {
+                                self.vals[pos[r * nd + dir]] += o_d[r].d[l];
+                            } else {
+                                ak[r * nd + dir - nd] = o_d[r].d[l];
+                            }
+                        }
                     }
                 }
             }
@@ -514,6 +554,7 @@ impl System {
             )
             .map_err(|e| format!("singular iteration matrix ({e:?})"))?;
         self.factored = true;
+        self.n_factorizations += 1;
         Ok(())
     }
 
@@ -591,6 +632,20 @@ pub(crate) fn make_ctx(model: &Model, mode: Mode, t_i: f64, dt: f64, load_factor
         sigma,
         lam_scale,
         load_factor,
+    }
+}
+
+impl Ctx {
+    /// The same increment with another multiplier scale σ. Any σ > 0 gives the same solution (it
+    /// scales the constraint rows and the multiplier unknowns); keeping the σ of a reused
+    /// factorization makes the multiplier columns and constraint rows of that matrix exact for the
+    /// new Δt, so a chord iteration with it only sees the Δt change of the mass/stiffness blocks.
+    pub(crate) fn with_sigma(mut self, sigma: f64) -> Self {
+        if self.mode != Mode::Static && sigma > 0.0 {
+            self.sigma = sigma;
+            self.lam_scale = sigma / self.dt;
+        }
+        self
     }
 }
 
@@ -864,5 +919,82 @@ mod tests {
     #[test]
     fn tangent_matches_finite_differences_eds() {
         check(Mode::Eds);
+    }
+
+    /// Factorization cost on the four-bar's EDS iteration matrix for several symbolic settings
+    /// (diagnostic, prints timings; run with `--ignored --nocapture`). With `VF_JAC_ONLY=1` it only
+    /// evaluates 51 Jacobians, for instruction counts under `valgrind --tool=callgrind` (the numbers
+    /// quoted at `autodiff::LANES`).
+    #[test]
+    #[ignore]
+    fn four_bar_factorization_timing() {
+        use faer::sparse::linalg::SupernodalThreshold;
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/four-bar.json");
+        let scene = crate::scene::Scene::from_file(std::path::Path::new(path)).unwrap();
+        let b = crate::build::build(&scene).unwrap();
+        let m = b.model;
+        let mut sys = System::new(&m, Mode::Eds).unwrap();
+        let ctx = make_ctx(&m, Mode::Eds, 0.0, 2e-4, 1.0);
+        let mut u = Vec::new();
+        initial_guess(&m, &sys, &ctx, &mut u);
+        sys.evaluate(&m, &ctx, &u, true);
+        println!("n = {}, nnz = {}", sys.n, sys.vals.len());
+        if std::env::var_os("VF_JAC_ONLY").is_some() {
+            for _ in 0..50 {
+                sys.evaluate(&m, &ctx, &u, true);
+            }
+            return;
+        }
+        let t = std::time::Instant::now();
+        for _ in 0..20 {
+            sys.evaluate(&m, &ctx, &u, true);
+        }
+        println!("evaluate+jac: {:?}", t.elapsed() / 20);
+        let t = std::time::Instant::now();
+        for _ in 0..20 {
+            sys.evaluate(&m, &ctx, &u, false);
+        }
+        println!("evaluate res: {:?}", t.elapsed() / 20);
+        for (name, thr, colamd) in [
+            ("auto colamd(no dense)", SupernodalThreshold::AUTO, true),
+            ("simplicial", SupernodalThreshold::FORCE_SIMPLICIAL, true),
+            ("supernodal", SupernodalThreshold::FORCE_SUPERNODAL, true),
+            ("auto default colamd", SupernodalThreshold::AUTO, false),
+        ] {
+            let mut params = LuSymbolicParams {
+                supernodal_flop_ratio_threshold: thr,
+                ..Default::default()
+            };
+            if colamd {
+                params.colamd_params = faer::sparse::linalg::colamd::Control {
+                    dense_row: 1e6,
+                    dense_col: 1e6,
+                    aggressive: true,
+                };
+            }
+            sys.lu_sym = factorize_symbolic_lu(sys.symbolic.as_ref(), params).unwrap();
+            let req = sys
+                .lu_sym
+                .factorize_numeric_lu_scratch::<f64>(
+                    Par::Seq,
+                    Spec::<PartialPivLuParams, f64>::default(),
+                )
+                .or(sys.lu_sym.solve_in_place_scratch::<f64>(1, Par::Seq));
+            sys.mem = MemBuffer::new(req);
+            sys.lu_num = NumericLu::new();
+            sys.factor().unwrap();
+            let t = std::time::Instant::now();
+            for _ in 0..20 {
+                sys.factor().unwrap();
+            }
+            let tf = t.elapsed() / 20;
+            let mut rhs = sys.res.clone();
+            let t = std::time::Instant::now();
+            for _ in 0..20 {
+                rhs.copy_from_slice(&sys.res);
+                sys.solve(&mut rhs);
+            }
+            println!("{name}: factor {tf:?}, solve {:?}", t.elapsed() / 20);
+        }
     }
 }

@@ -167,6 +167,151 @@ impl Real for Dual {
     }
 }
 
+/// Number of directional derivatives carried together by [`DualN`] when the Jacobian is built. The
+/// value part of a residual routine is then computed once per LANES columns instead of once per
+/// column; measured on the four-bar's EDS Jacobian (callgrind): 1 lane 23.0M instructions per
+/// Jacobian, 4 lanes 20.4M, 12 lanes 20.5M (the derivative arithmetic dominates, so wider lanes
+/// stop paying).
+pub const LANES: usize = 4;
+
+/// Multi-direction dual number `v + Σ_l d_l ε_l` (ε_l ε_m = 0): `N` columns of the local Jacobian in
+/// one evaluation of a residual routine. Same arithmetic as [`Dual`] lane by lane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DualN<const N: usize> {
+    pub v: f64,
+    pub d: [f64; N],
+}
+
+impl<const N: usize> Default for DualN<N> {
+    fn default() -> Self {
+        DualN {
+            v: 0.0,
+            d: [0.0; N],
+        }
+    }
+}
+
+impl<const N: usize> Add for DualN<N> {
+    type Output = Self;
+    #[inline]
+    fn add(self, o: Self) -> Self {
+        DualN {
+            v: self.v + o.v,
+            d: std::array::from_fn(|i| self.d[i] + o.d[i]),
+        }
+    }
+}
+impl<const N: usize> Sub for DualN<N> {
+    type Output = Self;
+    #[inline]
+    fn sub(self, o: Self) -> Self {
+        DualN {
+            v: self.v - o.v,
+            d: std::array::from_fn(|i| self.d[i] - o.d[i]),
+        }
+    }
+}
+impl<const N: usize> Mul for DualN<N> {
+    type Output = Self;
+    #[inline]
+    fn mul(self, o: Self) -> Self {
+        DualN {
+            v: self.v * o.v,
+            d: std::array::from_fn(|i| self.d[i] * o.v + self.v * o.d[i]),
+        }
+    }
+}
+impl<const N: usize> Div for DualN<N> {
+    type Output = Self;
+    #[inline]
+    fn div(self, o: Self) -> Self {
+        let inv = 1.0 / o.v;
+        let q = self.v / o.v;
+        DualN {
+            v: q,
+            d: std::array::from_fn(|i| (self.d[i] - q * o.d[i]) * inv),
+        }
+    }
+}
+impl<const N: usize> Neg for DualN<N> {
+    type Output = Self;
+    #[inline]
+    fn neg(self) -> Self {
+        DualN {
+            v: -self.v,
+            d: std::array::from_fn(|i| -self.d[i]),
+        }
+    }
+}
+impl<const N: usize> AddAssign for DualN<N> {
+    #[inline]
+    fn add_assign(&mut self, o: Self) {
+        self.v += o.v;
+        for i in 0..N {
+            self.d[i] += o.d[i];
+        }
+    }
+}
+impl<const N: usize> SubAssign for DualN<N> {
+    #[inline]
+    fn sub_assign(&mut self, o: Self) {
+        self.v -= o.v;
+        for i in 0..N {
+            self.d[i] -= o.d[i];
+        }
+    }
+}
+impl<const N: usize> Mul<f64> for DualN<N> {
+    type Output = Self;
+    #[inline]
+    fn mul(self, o: f64) -> Self {
+        DualN {
+            v: self.v * o,
+            d: std::array::from_fn(|i| self.d[i] * o),
+        }
+    }
+}
+impl<const N: usize> Div<f64> for DualN<N> {
+    type Output = Self;
+    #[inline]
+    fn div(self, o: f64) -> Self {
+        DualN {
+            v: self.v / o,
+            d: std::array::from_fn(|i| self.d[i] / o),
+        }
+    }
+}
+
+impl<const N: usize> Real for DualN<N> {
+    #[inline]
+    fn c(v: f64) -> Self {
+        DualN { v, d: [0.0; N] }
+    }
+    #[inline]
+    fn re(self) -> f64 {
+        self.v
+    }
+    fn law_forces(law: &dyn ConstitutiveLaw, e: &[Self; 6]) -> [Self; 6] {
+        let ev = Vector6::from_fn(|i, _| e[i].v);
+        let f = law.forces(&ev);
+        let mut out: [Self; 6] = std::array::from_fn(|i| Self::c(f[i]));
+        if e.iter().any(|x| x.d.iter().any(|&d| d != 0.0)) {
+            let k = law.tangent(&ev);
+            for (r, o) in out.iter_mut().enumerate() {
+                for (c, ec) in e.iter().enumerate() {
+                    let kc = k[(r, c)];
+                    if kc != 0.0 {
+                        for l in 0..N {
+                            o.d[l] += kc * ec.d[l];
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
 /// Generic 3-vector.
 #[derive(Clone, Copy, Debug)]
 pub struct G3<T>(pub [T; 3]);
@@ -378,6 +523,25 @@ mod tests {
         let y = (x * x + Dual::c(1.0)) / (x * 3.0);
         assert!((y.v - 5.0 / 6.0).abs() < 1e-15);
         assert!((y.d - 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn multi_lane_dual_matches_single_lane() {
+        // The same rational function as above differentiated along two lanes at once must give the
+        // single-lane derivatives (quotient and product rules, lane by lane).
+        let x = DualN::<2> {
+            v: 2.0,
+            d: [1.0, 0.0],
+        };
+        let z = DualN::<2> {
+            v: 0.5,
+            d: [0.0, 1.0],
+        };
+        let y = (x * x + DualN::c(1.0)) / (x * 3.0) * z - z / x;
+        // ∂/∂x: 0.25·z + z/x² = 0.125 + 0.125; ∂/∂z: (x²+1)/(3x) − 1/x = 5/6 − 1/2
+        assert!((y.d[0] - 0.25).abs() < 1e-15);
+        assert!((y.d[1] - (5.0 / 6.0 - 0.5)).abs() < 1e-15);
+        assert!((y.v - (5.0 / 12.0 - 0.25)).abs() < 1e-15);
     }
 
     #[test]

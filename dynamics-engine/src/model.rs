@@ -47,7 +47,7 @@ use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 use shared::ConstitutiveLaw;
 
 pub use crate::statics::{solve_static, StaticOptions, StaticReport};
-pub use crate::step_control::{simulate, Integrator, Scheme, SimStats};
+pub use crate::step_control::{simulate, Integrator, NewtonFailure, Scheme, SimStats};
 
 pub type V3 = Vector3<f64>;
 pub type M3 = Matrix3<f64>;

@@ -1,9 +1,12 @@
 //! Newton iteration with the exact (AD) tangent and the reused sparse LU (assembly.rs).
 //!
-//! Dynamics: the iteration matrix is kept (chord/modified Newton) across iterations and steps while the
-//! contraction ratio of the corrections stays below 0.25 and the step size is within 25 % of the one it
-//! was built for; otherwise it is rebuilt (schemes §7: the prototype refreshed at ratio 0.1). A stale
-//! matrix that fails is rebuilt once before the step is declared failed. Statics: full Newton.
+//! Dynamics: the iteration matrix is kept (chord/modified Newton) across iterations and steps while
+//! the step size is within 25 % of the one it was built for (with the multiplier scale σ of that
+//! matrix, `Ctx::with_sigma`) and the iteration contracts fast enough: it is rebuilt when the
+//! contraction ratio exceeds 0.4 and more than 4 further iterations are predicted, or when the
+//! predicted total would exceed the iteration limit (schemes §7: the prototype refreshed at ratio
+//! 0.1; here a refresh costs ~60 chord iterations, see the constants). A stale matrix that fails is
+//! rebuilt once before the step is declared failed. Statics: full Newton.
 //!
 //! Convergence: the estimated error of the iterate, `inc·ρ/(1 − ρ)` with `inc` the largest nodal
 //! correction (translations divided by the model length scale, Cayley increments as they are) and ρ
@@ -23,6 +26,18 @@ pub(crate) struct NewtonOpts {
     pub chord: bool,
 }
 
+/// A kept iteration matrix is reused for a step whose Δt is within this relative distance of the
+/// one it was built for: the mass (∝ 1/Δt) and stiffness (∝ Δt) blocks then differ by ≤ 25 %,
+/// which bounds the chord contraction ratio near 0.25.
+pub(crate) const STALE_DT: f64 = 0.25;
+/// Contraction ratio above which the matrix is rebuilt, unless the iteration is predicted to finish
+/// within [`CHORD_MAX_REMAINING`] more iterations anyway.
+const CHORD_RATIO: f64 = 0.4;
+/// A Jacobian plus factorization costs as much as ~60 chord iterations on the four-bar (callgrind:
+/// ~16M instructions against ~0.25M for a residual and a solve), so a slowly contracting iteration
+/// that will converge in a few more steps is cheaper than a refresh.
+const CHORD_MAX_REMAINING: f64 = 4.0;
+
 /// Solves `R(u) = 0` starting from `u`. Returns the number of iterations, or a reason on failure.
 /// On success `sys.res` and `sys.et` hold the values at the converged `u`.
 pub(crate) fn solve(
@@ -34,7 +49,7 @@ pub(crate) fn solve(
     rhs: &mut Vec<f64>,
 ) -> Result<usize, String> {
     let u0: Vec<f64> = u.to_vec();
-    let stale_ok = opts.chord && sys.factored && (ctx.dt / sys.factored_dt - 1.0).abs() <= 0.25;
+    let stale_ok = opts.chord && sys.factored && (ctx.dt / sys.factored_dt - 1.0).abs() <= STALE_DT;
     match iterate(sys, model, ctx, u, opts, rhs, !stale_ok) {
         Ok(it) => Ok(it),
         Err(_) if stale_ok => {
@@ -61,6 +76,7 @@ fn iterate(
         if refresh {
             sys.factor()?;
             sys.factored_dt = ctx.dt;
+            sys.factored_sigma = ctx.sigma;
         }
         rhs.clear();
         rhs.extend(sys.res.iter().map(|r| -r));
@@ -101,7 +117,17 @@ fn iterate(
         if ratio > 1.0 && !refresh && it > 1 {
             return Err("diverging with a stale iteration matrix".into());
         }
-        refresh = !opts.chord || ratio > 0.25;
+        // Remaining iterations at this contraction: ln(tol/err)/ln(ρ).
+        let n_rem = if it == 1 {
+            0.0
+        } else if ratio < 1.0 {
+            ((opts.tol / err.max(1e-300)).ln() / ratio.max(1e-300).ln()).max(0.0)
+        } else {
+            f64::INFINITY
+        };
+        refresh = !opts.chord
+            || (ratio > CHORD_RATIO && n_rem > CHORD_MAX_REMAINING)
+            || it as f64 + n_rem > opts.max_iter as f64 - 1.0;
         prev_inc = inc;
     }
     Err(format!("no convergence in {} iterations", opts.max_iter))

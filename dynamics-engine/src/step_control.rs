@@ -8,12 +8,16 @@
 //! Zienkiewicz–Xie bound (the schemes note it over-estimates by 1.3–3.7x). The norm
 //! `η = sqrt(mean_k[|e_x|²/(atol_x + rtol|Δx_k|)² + |e_rot|²/(atol_r + rtol|r_k|)²]/2)` uses
 //! `rtol = atol_r = tolerance`, `atol_x = tolerance · L` (L: model length scale); multipliers are
-//! excluded. Accept if η ≤ 1; new Δt = Δt·clamp(0.9 η^{−1/3}, 0.2, 2) (p = 2 for both schemes), no
-//! increase right after a rejection, and Δt/2 after a Newton failure. The very first step has no
-//! ā_{n−1} and is accepted with the given initial Δt (choose it small).
+//! excluded. Accept if η ≤ 1, else redo with Δt·max(0.2, 0.9 η^{−1/3}) (schemes §8.2). After an
+//! accepted step the new Δt = Δt·clamp(0.9 η_n^{−0.25} (η_{n−1}/η_n)^{0.1}, 0.2, 1.25), and a
+//! factor within [0.8, 1.2] keeps Δt (deviations from §8.2's I controller with growth limit 2,
+//! measured on the four-bar at 1e-6: rejected attempts 503 → 273, factorizations 1089 → 533, the
+//! peak z_C unchanged to 4e-8 m; see the constants). No increase right after a rejection; Δt/2
+//! after a Newton failure. The very first step has no ā_{n−1} and is accepted with the given
+//! initial Δt (choose it small).
 use crate::assembly::{commit, end_states, initial_guess, length_scale, make_ctx, Mode, System};
 use crate::model::{DynError, Energies, Model, V3};
-use crate::newton::{solve, NewtonOpts};
+use crate::newton::{solve, NewtonOpts, STALE_DT};
 
 /// Time scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,8 +40,8 @@ pub struct Integrator {
     pub tolerance: Option<f64>,
     /// Newton tolerance on the estimated error of the iterate (translations relative to the model
     /// size, rotations in rad). Too small a value (below round-off of the increments) makes Newton
-    /// fail; a failed step is retried at Δt/2, also with fixed steps, and counted in
-    /// `SimStats::newton_failures`.
+    /// fail; a failed step is retried at Δt/2 (fixed steps: as sub-steps that end on the same grid
+    /// point), counted in `SimStats::newton_failures` and listed in `SimStats::failures`.
     pub newton_tol: f64,
     pub max_newton: usize,
     /// Smallest step before the run stops with `StepCollapse`.
@@ -121,6 +125,21 @@ pub struct SimStats {
     pub dt_max: f64,
     /// Largest constraint violation at the end of any step: (position, m; orientation rows).
     pub max_violation: (f64, f64),
+    /// Jacobian evaluations and numeric LU factorizations (each Jacobian is factored once).
+    pub jacobians: usize,
+    pub factorizations: usize,
+    /// Every failed Newton solve, in order (also counted in `newton_failures`). Step control retries
+    /// it at Δt/2; fixed steps complete the failed step by sub-steps of half its size (recursively)
+    /// that end on the same grid point t0 + k·dt, then continue with dt.
+    pub failures: Vec<NewtonFailure>,
+}
+
+/// One failed Newton solve: start time and size of the attempted step, and the reason.
+#[derive(Debug, Clone)]
+pub struct NewtonFailure {
+    pub t: f64,
+    pub dt: f64,
+    pub why: String,
 }
 
 /// Per-node mean accelerations of an increment: position and the three directors.
@@ -188,27 +207,46 @@ pub fn simulate(
     let mut dt = integ.dt0;
     let mut prev_acc: Option<(Vec<[V3; 4]>, f64)> = None;
     let mut rejected_now = 0;
+    let mut eta_prev: Option<f64> = None;
     let mut no_increase = false;
     let t_eps = 1e-12 * integ.t_end.abs().max(1.0);
+    // Fixed steps: the end of the current step of the grid t0 + k·dt0 (a failed step is completed by
+    // sub-steps that land on it).
+    let t0 = model.t;
+    let mut k_grid: u64 = 1;
     while model.t < integ.t_end - t_eps {
         let mut h = dt.min(integ.dt_max);
+        if integ.tolerance.is_none() {
+            let t_next = (t0 + k_grid as f64 * integ.dt0).min(integ.t_end);
+            h = h.min(t_next - model.t);
+        }
         if model.t + h > integ.t_end - t_eps {
             h = integ.t_end - model.t;
         }
         if h < integ.dt_min {
             return Err(DynError::StepCollapse { t: model.t, dt: h });
         }
-        let ctx = make_ctx(model, mode, model.t, h, 1.0);
+        let mut ctx = make_ctx(model, mode, model.t, h, 1.0);
+        if sys.factored && (h / sys.factored_dt - 1.0).abs() <= STALE_DT {
+            ctx = ctx.with_sigma(sys.factored_sigma);
+        }
         initial_guess(model, &sys, &ctx, &mut u);
         let it = match solve(&mut sys, model, &ctx, &mut u, &nopts, &mut rhs) {
             Ok(it) => it,
             Err(why) => {
                 stats.newton_failures += 1;
                 stats.newton_iterations += integ.max_newton;
-                if integ.tolerance.is_none() && h <= integ.dt_min * 2.0 {
-                    return Err(DynError::NewtonFailed { t: model.t, why });
-                }
-                if h * 0.5 < integ.dt_min {
+                stats.failures.push(NewtonFailure {
+                    t: model.t,
+                    dt: h,
+                    why: why.clone(),
+                });
+                // Fixed steps are cut at most 10 times (dt0/1024).
+                let floor = match integ.tolerance {
+                    Some(_) => integ.dt_min,
+                    None => integ.dt_min.max(integ.dt0 / 1024.0),
+                };
+                if h * 0.5 < floor {
                     return Err(DynError::NewtonFailed { t: model.t, why });
                 }
                 dt = h * 0.5;
@@ -220,47 +258,21 @@ pub fn simulate(
         stats.newton_iterations += it;
         let mut factor = 1.0;
         let mut acc_now = None;
+        let mut eta_now = None;
         if let Some(tol) = integ.tolerance {
             let ends = end_states(model, &ctx, &u);
             let acc = mean_acc(model, &ends, h);
             if let Some((pa, hp)) = &prev_acc {
-                let scale = h / ((h + hp) * 0.5) * h * h / 12.0;
-                let nd = mode.node_dofs();
-                let mut sum = 0.0;
-                for (k, (an, ap)) in acc.iter().zip(pa).enumerate() {
-                    let ex = (an[0] - ap[0]) * scale;
-                    let mut er = V3::zeros();
-                    let q = &model.nodes[k].q;
-                    for c in 0..3 {
-                        let ed = (an[c + 1] - ap[c + 1]) * scale;
-                        er += q.column(c).cross(&ed) * 0.5;
-                    }
-                    let s = &u[k * nd..(k + 1) * nd];
-                    let (dxn, rn) = if mode == Mode::Eds {
-                        (
-                            (V3::new(s[0], s[1], s[2]) + V3::new(s[6], s[7], s[8])).norm(),
-                            (V3::new(s[3], s[4], s[5]) + V3::new(s[9], s[10], s[11])).norm(),
-                        )
-                    } else {
-                        (
-                            V3::new(s[0], s[1], s[2]).norm(),
-                            V3::new(s[3], s[4], s[5]).norm(),
-                        )
-                    };
-                    let sx = tol * len + tol * dxn;
-                    let sr = tol + tol * rn;
-                    sum += ex.norm_squared() / (sx * sx) + er.norm_squared() / (sr * sr);
-                }
-                let eta = (sum / (2.0 * model.nodes.len().max(1) as f64)).sqrt();
+                let eta = error_norm(model, mode, &u, &acc, pa, h, *hp, tol, len);
                 if eta > 1.0 {
-                    dt = h * (0.9 * eta.powf(-1.0 / 3.0)).max(0.2);
+                    dt = h * (SAFETY * eta.powf(-1.0 / 3.0)).max(0.2);
                     rejected_now += 1;
                     no_increase = true;
                     continue;
                 }
-                factor = (0.9 * eta.max(1e-12).powf(-1.0 / 3.0)).clamp(0.2, 2.0);
-            } else {
-                factor = 1.0;
+                let e = eta.max(1e-12);
+                factor = next_factor(e, eta_prev);
+                eta_now = Some(e);
             }
             acc_now = Some(acc);
         }
@@ -272,6 +284,8 @@ pub fn simulate(
         let v = model.constraint_violation();
         stats.max_violation.0 = stats.max_violation.0.max(v.0);
         stats.max_violation.1 = stats.max_violation.1.max(v.1);
+        stats.jacobians = sys.n_jacobians;
+        stats.factorizations = sys.n_factorizations;
         observer(&StepView {
             t: model.t,
             dt: h,
@@ -283,14 +297,22 @@ pub fn simulate(
         })
         .map_err(DynError::Observer)?;
         rejected_now = 0;
+        if eta_now.is_some() {
+            eta_prev = eta_now;
+        }
         if let Some(acc) = acc_now {
             prev_acc = Some((acc, h));
             if no_increase {
                 factor = factor.min(1.0);
             }
             dt = h * factor;
-        } else if h == dt {
-            dt = integ.dt0.max(h);
+        } else if integ.tolerance.is_none() {
+            // Back to dt0 once the grid point is reached (after sub-steps of a failed step).
+            let t_next = t0 + k_grid as f64 * integ.dt0;
+            if model.t >= t_next - t_eps {
+                k_grid += 1;
+                dt = integ.dt0;
+            }
         }
         no_increase = false;
     }
@@ -298,4 +320,77 @@ pub fn simulate(
         stats.dt_min = 0.0;
     }
     Ok(stats)
+}
+
+/// Safety factor of the step-size update (schemes §8.2).
+const SAFETY: f64 = 0.9;
+/// Step-size growth limit per accepted step. Schemes §8.2 recommends 2; on the four-bar the
+/// estimate grows much faster than Δt³ when Δt grows (η 0.06 → 2.7 for a doubled step, the bars'
+/// high modes enter the estimate), so large increases were mostly rejected: 1.25 gave fewer rejected
+/// steps and about the same number of accepted ones.
+const GROWTH_MAX: f64 = 1.25;
+/// Proposed step changes within [HOLD_LOW, HOLD_HIGH] keep Δt: an unchanged Δt lets Newton reuse its
+/// factorization (`newton::STALE_DT`), and the estimate is noisy at the 20 % level anyway.
+const HOLD_LOW: f64 = 0.8;
+const HOLD_HIGH: f64 = 1.2;
+/// PI controller exponents, Gustafsson's form `Δt_new = Δt·s·η_n^{−α}·(η_{n−1}/η_n)^β` (his
+/// values for order p are α ≈ 0.7/(p+1), β ≈ 0.4/(p+1): 0.23 and 0.13 for p = 2); β damps the
+/// accept/reject oscillation of the pure I controller `s·η^{−1/3}`.
+const PI_ALPHA: f64 = 0.25;
+const PI_BETA: f64 = 0.1;
+
+/// Step-size factor after an accepted step with normalized error `eta` (> 0), the previous
+/// accepted step's `eta_prev`.
+fn next_factor(eta: f64, eta_prev: Option<f64>) -> f64 {
+    let pi = eta_prev.map_or(1.0, |ep| (ep / eta).powf(PI_BETA));
+    let f = (SAFETY * eta.powf(-PI_ALPHA) * pi).clamp(0.2, GROWTH_MAX);
+    if (HOLD_LOW..=HOLD_HIGH).contains(&f) {
+        1.0
+    } else {
+        f
+    }
+}
+
+/// Normalized local error η of the increment (module doc): Zienkiewicz–Xie from the mean
+/// accelerations of this step (`acc`, Δt = `h`) and the previous one (`pa`, Δt = `hp`).
+#[allow(clippy::too_many_arguments)]
+fn error_norm(
+    model: &Model,
+    mode: Mode,
+    u: &[f64],
+    acc: &[[V3; 4]],
+    pa: &[[V3; 4]],
+    h: f64,
+    hp: f64,
+    tol: f64,
+    len: f64,
+) -> f64 {
+    let scale = h / ((h + hp) * 0.5) * h * h / 12.0;
+    let nd = mode.node_dofs();
+    let mut sum = 0.0;
+    for (k, (an, ap)) in acc.iter().zip(pa).enumerate() {
+        let ex = (an[0] - ap[0]) * scale;
+        let mut er = V3::zeros();
+        let q = &model.nodes[k].q;
+        for c in 0..3 {
+            let ed = (an[c + 1] - ap[c + 1]) * scale;
+            er += q.column(c).cross(&ed) * 0.5;
+        }
+        let s = &u[k * nd..(k + 1) * nd];
+        let (dxn, rn) = if mode == Mode::Eds {
+            (
+                (V3::new(s[0], s[1], s[2]) + V3::new(s[6], s[7], s[8])).norm(),
+                (V3::new(s[3], s[4], s[5]) + V3::new(s[9], s[10], s[11])).norm(),
+            )
+        } else {
+            (
+                V3::new(s[0], s[1], s[2]).norm(),
+                V3::new(s[3], s[4], s[5]).norm(),
+            )
+        };
+        let sx = tol * len + tol * dxn;
+        let sr = tol + tol * rn;
+        sum += ex.norm_squared() / (sx * sx) + er.norm_squared() / (sr * sr);
+    }
+    (sum / (2.0 * model.nodes.len().max(1) as f64)).sqrt()
 }
