@@ -390,7 +390,11 @@ impl System {
         }
 
         // Joints.
-        let mut et_scratch = vec![0.0; self.et.len()];
+        let mut et_scratch = if jac {
+            vec![0.0; self.et.len()]
+        } else {
+            Vec::new()
+        };
         for (ji, j) in model.joints.iter().enumerate() {
             let dofs = &self.dofs_joint[ji];
             let m = dofs.len();

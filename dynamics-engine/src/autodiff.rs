@@ -214,6 +214,7 @@ impl<const N: usize> Sub for DualN<N> {
 impl<const N: usize> Mul for DualN<N> {
     type Output = Self;
     #[inline]
+    #[allow(clippy::suspicious_arithmetic_impl)] // product rule
     fn mul(self, o: Self) -> Self {
         DualN {
             v: self.v * o.v,

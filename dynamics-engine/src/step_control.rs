@@ -394,3 +394,84 @@ fn error_norm(
     }
     (sum / (2.0 * model.nodes.len().max(1) as f64)).sqrt()
 }
+
+#[cfg(test)]
+mod tests {
+    //! Fixed steps and Newton failures: a failed fixed step is completed by logged sub-steps that
+    //! end on the same grid point, so the output grid `t0 + k·dt` is kept.
+    use super::*;
+    use crate::model::{BeamGeometry, BeamSpec, ElementOrder};
+    use nalgebra::{Matrix6, Vector6};
+    use std::sync::Arc;
+
+    fn spinning_beam() -> Model {
+        let mut m = Model::new();
+        m.add_beam(BeamSpec {
+            name: "b".into(),
+            geometry: BeamGeometry::Straight {
+                start: V3::zeros(),
+                end: V3::x(),
+                e2: V3::y(),
+            },
+            n_elements: 2,
+            order: ElementOrder::Quadratic,
+            law: Arc::new(shared::law::LinearLaw {
+                k6: Matrix6::from_diagonal(&Vector6::new(600.0, 400.0, 400.0, 10.0, 15.0, 10.0)),
+            }),
+            mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05)),
+        })
+        .unwrap();
+        m.set_rigid_velocity(
+            &[],
+            V3::zeros(),
+            V3::new(0.3, 0.0, 0.0),
+            V3::new(1.0, 4.0, 6.0),
+        )
+        .unwrap();
+        m
+    }
+
+    #[test]
+    fn failed_fixed_steps_are_completed_on_the_grid_and_logged() {
+        let dt = 0.05;
+        let t_end = 0.5;
+        // With few Newton iterations allowed, some full steps fail and their halves converge.
+        let mut seen_failure = false;
+        for max_newton in 2..=6 {
+            let mut m = spinning_beam();
+            let mut integ = Integrator::eds(t_end, dt);
+            integ.max_newton = max_newton;
+            integ.newton_tol = 1e-10;
+            let mut times = Vec::new();
+            let res = simulate(&mut m, &integ, &mut |v| {
+                times.push(v.t);
+                Ok(())
+            });
+            let Ok(st) = res else { continue };
+            assert_eq!(st.failures.len(), st.newton_failures);
+            // every grid point k·dt is an accepted step end (to round-off of the time sum)
+            for k in 1..=10 {
+                let tk = k as f64 * dt;
+                assert!(
+                    times.iter().any(|t| (t - tk).abs() < 1e-12),
+                    "max_newton {max_newton}: grid point {tk} missing in {times:?}"
+                );
+            }
+            if st.newton_failures > 0 {
+                seen_failure = true;
+                // the failed steps were split: more accepted steps than grid intervals
+                assert!(st.steps > 10, "{} steps", st.steps);
+                for f in &st.failures {
+                    assert!(f.dt <= dt * (1.0 + 1e-12) && !f.why.is_empty());
+                }
+                println!(
+                    "max_newton {max_newton}: {} failures, {} steps, first: {:?}",
+                    st.newton_failures, st.steps, st.failures[0]
+                );
+            } else {
+                assert_eq!(st.steps, 10);
+            }
+        }
+        assert!(seen_failure, "no configuration produced a Newton failure");
+    }
+}
