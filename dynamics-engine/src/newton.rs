@@ -3,7 +3,7 @@
 //! Dynamics: the iteration matrix is kept (chord/modified Newton) across iterations and steps while
 //! the step size is within 25 % of the one it was built for (with the multiplier scale σ of that
 //! matrix, `Ctx::with_sigma`) and the iteration contracts fast enough: it is rebuilt when the
-//! contraction ratio exceeds 0.4 and more than 4 further iterations are predicted, or when the
+//! contraction ratio exceeds 0.6 and more than 8 further iterations are predicted, or when the
 //! predicted total would exceed the iteration limit (schemes §7: the prototype refreshed at ratio
 //! 0.1; here a refresh costs ~60 chord iterations, see the constants). A stale matrix that fails is
 //! rebuilt once before the step is declared failed. Statics: full Newton.
@@ -31,12 +31,14 @@ pub(crate) struct NewtonOpts {
 /// which bounds the chord contraction ratio near 0.25.
 pub(crate) const STALE_DT: f64 = 0.25;
 /// Contraction ratio above which the matrix is rebuilt, unless the iteration is predicted to finish
-/// within [`CHORD_MAX_REMAINING`] more iterations anyway.
-const CHORD_RATIO: f64 = 0.4;
+/// within [`CHORD_MAX_REMAINING`] more iterations anyway. Measured on the four-bar (callgrind,
+/// first 0.05 s): (0.4, 4, 12 iterations max) 1.81G instructions, (0.5, 8, 20) 1.59G,
+/// (0.6, 8, 20) 1.57G, (0.7, 12, 25) 1.53G.
+const CHORD_RATIO: f64 = 0.6;
 /// A Jacobian plus factorization costs as much as ~60 chord iterations on the four-bar (callgrind:
 /// ~16M instructions against ~0.25M for a residual and a solve), so a slowly contracting iteration
 /// that will converge in a few more steps is cheaper than a refresh.
-const CHORD_MAX_REMAINING: f64 = 4.0;
+const CHORD_MAX_REMAINING: f64 = 8.0;
 
 /// Solves `R(u) = 0` starting from `u`. Returns the number of iterations, or a reason on failure.
 /// On success `sys.res` and `sys.et` hold the values at the converged `u`.

@@ -66,7 +66,8 @@ impl Integrator {
             dt0,
             tolerance: None,
             newton_tol: 1e-10,
-            max_newton: 12,
+            // chord iterations are cheap next to a refresh (newton.rs), so allow slow contraction
+            max_newton: 20,
             dt_min: 1e-12,
             dt_max: f64::INFINITY,
         }
