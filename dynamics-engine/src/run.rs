@@ -250,6 +250,7 @@ pub fn run_scene_with(
                 summary.steps = st.steps;
                 summary.rejected_steps = st.rejected;
                 summary.newton_iterations = st.newton_iterations;
+                summary.newton_failures = st.newton_failures;
                 summary.dt_min = st.dt_min.is_finite().then_some(st.dt_min);
                 summary.dt_max = (st.dt_max > 0.0).then_some(st.dt_max);
                 summary.max_constraint_violation =

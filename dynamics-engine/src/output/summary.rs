@@ -177,6 +177,10 @@ pub struct Summary {
     #[serde(default)]
     pub rejected_steps: usize,
     pub newton_iterations: usize,
+    /// Failed Newton solves (each retried at Δt/2, fixed steps by sub-steps on the same grid point;
+    /// `SimStats::failures` lists them).
+    #[serde(default)]
+    pub newton_failures: usize,
     /// Coupling passes (1 for `linear`).
     pub passes: usize,
     #[serde(default)]
