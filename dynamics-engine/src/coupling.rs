@@ -3,25 +3,60 @@
 //! (embedded library by default, `--service URL` otherwise), and the run proceeds in one of three modes.
 //!
 //! - `linear`: `S = K6` (zero-strain Timoshenko stiffness), one pass.
-//! - `outer` (the seed's method): pass 1 with `K6`; pass k+1 gives every Gauss point `g` the law
-//!   `f = S_NL(e_k(g, t)) · e`, with `S_NL` the secant of architecture.md §2 (`S_NL(e)·e = f(e)`) evaluated at
-//!   the strains `e_k` of pass k at that point, linearly interpolated in time between the sampled times (steps
-//!   of different passes differ under step control). The law is read at the step's mid time (`LawClock`).
-//!   The secants are queried in one batch per bar and pass. Stop when the largest relative change of the 1-D
-//!   strains between passes, `max_G max_{c∈G,g,t} |e_k − e_{k−1}|_c / max_{c∈G,g,t} |e_{k−1}|_c` over the
-//!   groups G of force strains and curvatures, falls under `coupling.tolerance`, or after `max_iterations`
-//!   passes (reported as not converged).
+//! - `outer` (the seed's method): pass 1 with `K6` under the scene's step control; pass k+1 gives every
+//!   Gauss point `g` the law `f = S_NL(e_k(g, t)) · e`, with `S_NL` the secant of architecture.md §2
+//!   (`S_NL(e)·e = f(e)`) evaluated at the strains `e_k` of pass k at that point and time, linearly
+//!   interpolated in time between the sampled times. The law is read at the step's mid time (`LawClock`).
+//!   The secants are queried in one batch per bar and pass.
+//!
+//!   **Time grid.** Passes 2, 3, … replay pass 1's accepted time grid (`step_control::simulate_on`) instead of
+//!   running their own step control. Each pass is then the same discrete map applied to a different law,
+//!   so the pass-to-pass change measures the law's effect alone, the secants are sampled exactly at the
+//!   step times, and the fixed-point iteration contracts geometrically. With step control in every pass
+//!   (the first version), passes landed on different grids and the strain histories differed by the
+//!   integrator's own error (two linear runs on different grids at tolerance 1e-6 differ by ~5e-4 in the
+//!   strains), which set a floor of 6e-4–9e-4 under which the change could never fall: on the four-bar the
+//!   iteration stalled at that level for 10 passes; with the replayed grid the change goes
+//!   0.11 → 6.4e-4 → 3.2e-5 and it converges at pass 4. The seed's procedure (its §2, "repeat the process
+//!   till the 1-D strain measures converge", 8 passes) compares the strain field pass to pass, which is
+//!   only meaningful on one grid. Pass 1's grid was chosen by the error control for the linear law; the
+//!   nonlinear trajectory differs from it by under 1 % in the curvatures and displacements (four-bar), so
+//!   the grid still resolves it.
+//!
+//!   **Convergence measure** ([`StrainChange`]): per body and per group of one unit — the force strains
+//!   `(γ11, 2γ12, 2γ13)` and the curvatures `(κ1, κ2, κ3)` — the largest change over all Gauss points and
+//!   times, divided by that group's largest magnitude in the previous pass; the iteration stops when the
+//!   largest of these falls under `coupling.tolerance`, or after `max_iterations` passes (reported as not
+//!   converged). Per body, because one bar's strains must not be measured against another's scale (bars 2
+//!   and 3 of the four-bar curve 8x more than bar 1: with a scale shared by all bodies, bar 1's change was
+//!   under-weighted 8x); per group, not per component, because a component that stays near round-off (a
+//!   shear strain of a planar motion) must not dominate. The max over the whole history is the strictest
+//!   norm of the strain field and the one the seed's "1-D strains converge" needs for its figures.
 //! - `inline`: the closed-form `trapeze` law is the beam's law, so it is evaluated inside every Newton
 //!   iteration; the core's EPS/EDS use the AVF discrete gradient `∫₀¹ f(e_i + τ(e_f − e_i)) dτ` (2-point Gauss,
 //!   exact for the quartic trapeze energy), which keeps the scheme energy consistent. One pass, then one
 //!   verification query: the service's forces at a sample of the run's strain states against the law the
 //!   engine evaluated.
 //!
+//! **Linear versus nonlinear** (`outer`): pass 1 is the linear run; `summary.json` `coupling.linear_vs_nonlinear`
+//! compares it with the final pass (same grid: point by point in time): every sensor's peaks and the largest
+//! difference of its time history, and per body and strain component the largest difference relative to
+//! that component's linear peak.
+//!
+//! **Size of the nonlinear correction** (checked, not a bug): on the four-bar the predicted correction
+//! `max |f_trapeze(e) − K6 e| / max |K6 e|` is 2.9 % for bar 1 and 19 % for bars 2 and 3. It is the axial
+//! force: bars 2 and 3 reach κ2 ≈ 0.57 1/m, κ1 ≈ 0.24 1/m (2.4 % fibre strain at the 5° defect) with γ11 only
+//! ≈ 1.6e-3, and the cubic energy term `(3/2 − ν)·E·I22·γ11·κ2²` (architecture.md §2) adds
+//! `(3/2 − ν)·E·I22·κ2² ≈ 1.4e4 N` to F1 ≈ 6e4 N. The exact section solve at the same states gives the same
+//! forces within 5e-4 (so the trapeze law is right there), and the resulting change of the dynamics is
+//! small, as the seed says: γ11 of bars 2/3 changes by ~23 % of its peak, the curvatures by 0.3–0.7 %,
+//! z_C and the root forces by well under 1 % (`linear_vs_nonlinear`).
+//!
 //! Skipping (§5): identical sections are analysed once (content hash); in `outer`, bars whose predicted
-//! nonlinear correction `max |f_trapeze(e) − K6 e| / max |K6 e|` (per force and per moment group, over the
-//! pass-1 history, evaluated with the local closed-form law: no queries) stays under the tolerance keep `K6`
-//! and cause no queries; inline sections have no mesh to derive a nonlinear law from and stay linear. Every
-//! skip is listed in `summary.json` `skipped` with its reason.
+//! nonlinear correction (per force and per moment group, over the pass-1 history, evaluated with the local
+//! closed-form law: no queries) stays under the tolerance keep `K6` and cause no queries; inline sections
+//! have no mesh to derive a nonlinear law from and stay linear. Every skip is listed in `summary.json`
+//! `skipped` with its reason.
 use crate::build::BodyLaw;
 use crate::cli::CliError;
 use crate::model::{BeamId, LawClock, M6, V6};
@@ -34,6 +69,7 @@ use crate::section_source::{ResolvedSection, SectionRef, SectionSource, SourceEr
 use serde::Serialize;
 use shared::law::LinearLaw;
 use shared::matrix::{mat6_to_na, vec6_from_na};
+use shared::trapeze_law::TrapezeLaw;
 use shared::{ConstitutiveLaw, LawModel, LawOutput};
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -79,16 +115,22 @@ struct BodySection {
     linear: BodyLaw,
 }
 
-/// Per-pass record of the `outer` iteration.
+/// Per-pass record of the coupling iteration.
 #[derive(Debug, Clone, Serialize)]
 pub struct PassRecord {
     pub pass: usize,
     /// Largest relative change of the 1-D strains against the previous pass (None for pass 1).
     pub change: Option<f64>,
+    /// The change per body, `[force strains, curvatures]` ([`StrainChange`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub change_per_body: Option<Vec<[f64; 2]>>,
     pub steps: usize,
+    pub newton_iterations: usize,
     pub wall_time_s: f64,
     /// Secant states queried to build this pass's laws.
     pub states_queried: usize,
+    /// `step_control` (the scene's step control) or `replay` (pass 1's accepted grid).
+    pub grid: &'static str,
 }
 
 /// What `summary.json` `coupling` holds.
@@ -113,6 +155,22 @@ pub struct CouplingReport {
     /// verification states.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub verification_max_rel_diff: Option<f64>,
+    /// `outer`: pass 1 (linear) against the final pass (module doc).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub linear_vs_nonlinear: Option<serde_json::Value>,
+}
+
+/// The data of a coupled run beyond its summary: what the figures of the seed's §4 (S_NL and strain surfaces
+/// over time and span) are drawn from.
+#[derive(Debug, Clone, Default)]
+pub struct CouplingData {
+    /// Scene body names, in scene order (the body index of [`History`]).
+    pub bodies: Vec<String>,
+    /// Strain history of every pass, in pass order (`outer`: pass 1 is the linear run; the last is the final
+    /// pass; `linear`/`inline`: one).
+    pub passes: Vec<History>,
+    /// Per body: the closed-form trapeze law when the section has one (`History::secants`).
+    pub laws: Vec<Option<Arc<TrapezeLaw>>>,
 }
 
 fn source_err(field: &str, e: SourceError) -> CliError {
@@ -206,18 +264,32 @@ fn resolve_all(
     Ok((out, info))
 }
 
-/// Strain history of one pass: times and, per body, per Gauss point (order of `beam_sections`), strains.
+/// Strain history of one coupling pass, sampled after every accepted step (and at the start).
+///
+/// Orderings: `t[k]` ascending (s); `s[body][point]` the reference arclength (m) of each Gauss point, in the
+/// order of `Model::beam_sections` (element by element, Gauss points along each element);
+/// `e[body][k][point]` the strains `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]` in section axes at `t[k]`. Bodies are the
+/// scene's, in order.
 #[derive(Debug, Clone, Default)]
-struct History {
-    t: Vec<f64>,
-    /// `e[body][time][point]`
-    e: Vec<Vec<Vec<V6>>>,
+pub struct History {
+    pub t: Vec<f64>,
+    pub s: Vec<Vec<f64>>,
+    pub e: Vec<Vec<Vec<V6>>>,
 }
 
 impl History {
     fn record(&mut self, v: &crate::step_control::StepView, nbodies: usize) {
         if self.e.is_empty() {
             self.e = vec![Vec::new(); nbodies];
+            self.s = (0..nbodies)
+                .map(|b| {
+                    v.model
+                        .beam_sections(BeamId(b))
+                        .iter()
+                        .map(|s| s.s)
+                        .collect()
+                })
+                .collect();
         }
         if let Some(&last) = self.t.last() {
             if v.t <= last {
@@ -237,7 +309,7 @@ impl History {
     }
 
     /// Strains of body `b` at time `t` (linear interpolation, clamped to the recorded interval).
-    fn at(&self, b: usize, t: f64) -> Vec<V6> {
+    pub fn at(&self, b: usize, t: f64) -> Vec<V6> {
         let ts = &self.t;
         let k = ts.partition_point(|&x| x < t);
         if k == 0 {
@@ -255,6 +327,15 @@ impl History {
             .collect()
     }
 
+    /// The secant `S_NL(e)` of body `b` at every recorded time and Gauss point (`[time][point]`), from the
+    /// closed-form law (the seed's Figs. 9–12 plot its (1,4), (1,5), (1,6) entries over time and span).
+    pub fn secants(&self, b: usize, law: &TrapezeLaw) -> Vec<Vec<M6>> {
+        self.e[b]
+            .iter()
+            .map(|row| row.iter().map(|e| law.secant(e)).collect())
+            .collect()
+    }
+
     /// Sample times for the secant queries: the recorded times, thinned to at most `MAX_TIME_SAMPLES`.
     fn sample_times(&self) -> Vec<f64> {
         let n = self.t.len();
@@ -267,16 +348,32 @@ impl History {
     }
 }
 
-/// Largest relative change of the 1-D strains of `new` against `old` (module doc), over all bodies. The
-/// strains are compared in two groups of one unit each, the force strains `(γ11, 2γ12, 2γ13)` and the
-/// curvatures `(κ1, κ2, κ3)`, each normalized by its largest magnitude in `old`: a component that stays at
-/// round-off level (a shear strain of a planar motion) must not dominate the measure.
-fn relative_change(old: &History, new: &History) -> f64 {
-    let mut diff = [0.0f64; 2];
-    let mut scale = [0.0f64; 2];
+/// Relative change of the 1-D strains between two passes (module doc): per body and group `G` (force
+/// strains `(γ11, 2γ12, 2γ13)`, curvatures `(κ1, κ2, κ3)`),
+/// `max_{c∈G, g, t} |e_new − e_old|_c / max_{c∈G, g, t} |e_old|_c`, the old pass interpolated to the new
+/// pass's times (on a replayed grid the times coincide and nothing is interpolated).
+#[derive(Debug, Clone, Serialize)]
+pub struct StrainChange {
+    /// The largest entry of `per_body`.
+    pub worst: f64,
+    /// Per body: `[force strains, curvatures]`.
+    pub per_body: Vec<[f64; 2]>,
+}
+
+fn relative_change(old: &History, new: &History) -> StrainChange {
+    let same_grid = old.t == new.t;
+    let mut per_body = Vec::with_capacity(new.e.len());
     for b in 0..new.e.len() {
+        let mut diff = [0.0f64; 2];
+        let mut scale = [0.0f64; 2];
         for (j, &t) in new.t.iter().enumerate() {
-            let prev = old.at(b, t);
+            let interpolated;
+            let prev = if same_grid {
+                &old.e[b][j]
+            } else {
+                interpolated = old.at(b, t);
+                &interpolated
+            };
             for (p, e) in prev.iter().zip(&new.e[b][j]) {
                 for c in 0..6 {
                     diff[c / 3] = diff[c / 3].max((e[c] - p[c]).abs());
@@ -284,11 +381,96 @@ fn relative_change(old: &History, new: &History) -> f64 {
                 }
             }
         }
+        per_body.push(std::array::from_fn(|g| {
+            if scale[g] > 0.0 {
+                diff[g] / scale[g]
+            } else {
+                0.0
+            }
+        }));
     }
-    (0..2)
-        .filter(|&g| scale[g] > 0.0)
-        .map(|g| diff[g] / scale[g])
-        .fold(0.0, f64::max)
+    let worst = per_body.iter().flatten().copied().fold(0.0, f64::max);
+    StrainChange { worst, per_body }
+}
+
+/// Pass 1 (linear) against the final pass (module doc): sensors and strains.
+fn linear_vs_nonlinear(
+    lin: &RunOutput,
+    lin_h: &History,
+    nl: &RunOutput,
+    nl_h: &History,
+    bodies: &[String],
+) -> serde_json::Value {
+    let mut sensors = serde_json::Map::new();
+    let ls = &lin.series;
+    for (name, st) in &nl.summary.sensors {
+        let (Some(kn), Some(kl)) = (nl.series.column_index(name), ls.column_index(name)) else {
+            continue;
+        };
+        let Some(lst) = lin.summary.sensors.get(name) else {
+            continue;
+        };
+        let peak = |a: f64, b: f64| a.abs().max(b.abs());
+        let (pl, pn) = (peak(lst.min, lst.max), peak(st.min, st.max));
+        // largest difference of the two time histories, the linear one interpolated to the final pass's times
+        let mut dmax: f64 = 0.0;
+        for (t, row) in nl.series.t.iter().zip(&nl.series.values) {
+            let j = ls.t.partition_point(|&x| x < *t);
+            let yl = if j == 0 {
+                ls.values[0][kl]
+            } else if j >= ls.t.len() {
+                ls.values[ls.t.len() - 1][kl]
+            } else {
+                let (t0, t1) = (ls.t[j - 1], ls.t[j]);
+                let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
+                ls.values[j - 1][kl] * (1.0 - w) + ls.values[j][kl] * w
+            };
+            dmax = dmax.max((row[kn] - yl).abs());
+        }
+        sensors.insert(
+            name.clone(),
+            serde_json::json!({
+                "linear": { "min": lst.min, "max": lst.max },
+                "nonlinear": { "min": st.min, "max": st.max },
+                "peak_rel_diff": if pl > 0.0 { (pn - pl) / pl } else { 0.0 },
+                "history_max_abs_diff": dmax,
+                "history_max_rel_diff": if pl > 0.0 { dmax / pl } else { 0.0 },
+            }),
+        );
+    }
+    let mut strains = serde_json::Map::new();
+    let names = ["g11", "g12", "g13", "k1", "k2", "k3"];
+    for b in 0..nl_h.e.len().min(lin_h.e.len()) {
+        let mut d = [0.0f64; 6];
+        let (mut pl, mut pn) = ([0.0f64; 6], [0.0f64; 6]);
+        for (j, &t) in nl_h.t.iter().enumerate() {
+            let l = lin_h.at(b, t);
+            for (el, en) in l.iter().zip(&nl_h.e[b][j]) {
+                for c in 0..6 {
+                    d[c] = d[c].max((en[c] - el[c]).abs());
+                    pl[c] = pl[c].max(el[c].abs());
+                    pn[c] = pn[c].max(en[c].abs());
+                }
+            }
+        }
+        let mut m = serde_json::Map::new();
+        for c in 0..6 {
+            m.insert(
+                names[c].into(),
+                serde_json::json!({
+                    "linear_peak": pl[c], "nonlinear_peak": pn[c],
+                    "max_abs_diff": d[c],
+                    "max_rel_diff": if pl[c] > 0.0 { d[c] / pl[c] } else { 0.0 },
+                }),
+            );
+        }
+        strains.insert(bodies[b].clone(), serde_json::Value::Object(m));
+    }
+    serde_json::json!({
+        "note": "pass 1 (K6) against the final pass; strains: largest difference over all Gauss points and times relative to the component's linear peak",
+        "sensors": sensors,
+        "strains": strains,
+    })
 }
 
 /// Predicted relative nonlinear correction of one body over a history, with the local closed-form law.
@@ -389,13 +571,15 @@ impl ConstitutiveLaw for FrozenSecant {
     }
 }
 
-/// Run one pass with the given laws and point laws, recording the strain history.
+/// Run one pass with the given laws and point laws, recording the strain history; `schedule` replays a
+/// time grid (`step_control::simulate_on`).
 fn pass(
     scene: &Scene,
     opts: &RunOptions,
     laws: Vec<BodyLaw>,
     point_laws: Vec<Option<Vec<Arc<dyn ConstitutiveLaw>>>>,
     clock: Arc<LawClock>,
+    schedule: Option<Vec<f64>>,
 ) -> Result<(RunOutput, History), CliError> {
     let nb = scene.bodies.len();
     let hist = RefCell::new(History::default());
@@ -417,9 +601,30 @@ fn pass(
                 Ok(())
             })),
             on_step: Some(Box::new(|v| hist.borrow_mut().record(v, nb))),
+            schedule,
         },
     )?;
     Ok((out, hist.into_inner()))
+}
+
+fn pass_record(
+    pass: usize,
+    out: &RunOutput,
+    t0: Instant,
+    change: Option<&StrainChange>,
+    states_queried: usize,
+    grid: &'static str,
+) -> PassRecord {
+    PassRecord {
+        pass,
+        change: change.map(|c| c.worst),
+        change_per_body: change.map(|c| c.per_body.clone()),
+        steps: out.summary.steps,
+        newton_iterations: out.summary.newton_iterations,
+        wall_time_s: t0.elapsed().as_secs_f64(),
+        states_queried,
+        grid,
+    }
 }
 
 /// Query the secants of body `b` at the sampled times of `hist` and build its point laws.
@@ -461,7 +666,7 @@ fn frozen_laws(
 }
 
 /// Run a scene that needs the coupling (module doc) and return the final pass's outputs with the
-/// coupling report in `summary.coupling`.
+/// coupling report in `summary.coupling` and the pass histories in `RunOutput::coupling`.
 // body indices address the sections, laws, histories and reports alike
 #[allow(clippy::needless_range_loop)]
 pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliError> {
@@ -472,6 +677,7 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
     let mode = scene.coupling.mode;
     let tol = scene.coupling.tolerance;
     let nb = sections.len();
+    let bodies: Vec<String> = scene.bodies.iter().map(|b| b.name.clone()).collect();
     let linear_laws: Vec<BodyLaw> = sections.iter().map(|s| s.linear.clone()).collect();
     let clock = Arc::new(LawClock::default());
     let mut report = CouplingReport {
@@ -494,6 +700,7 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
         requests: 0,
         retries: 0,
         verification_max_rel_diff: None,
+        linear_vs_nonlinear: None,
     };
     let trapeze = |b: usize| {
         sections[b]
@@ -501,17 +708,22 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
             .as_ref()
             .and_then(|r| r.trapeze.clone())
     };
+    let mut histories = Vec::new();
     let mut out = match mode {
         CouplingMode::Linear => {
             let t0 = Instant::now();
-            let (out, _) = pass(scene, opts, linear_laws, vec![None; nb], clock.clone())?;
-            report.passes.push(PassRecord {
-                pass: 1,
-                change: None,
-                steps: out.summary.steps,
-                wall_time_s: t0.elapsed().as_secs_f64(),
-                states_queried: 0,
-            });
+            let (out, hist) = pass(
+                scene,
+                opts,
+                linear_laws,
+                vec![None; nb],
+                clock.clone(),
+                None,
+            )?;
+            report
+                .passes
+                .push(pass_record(1, &out, t0, None, 0, "step_control"));
+            histories.push(hist);
             skipped.push(Skipped {
                 what: "coupling passes after the first".into(),
                 why: "coupling mode 'linear' uses the zero-strain stiffness: one pass is exact"
@@ -530,85 +742,42 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
                 })
                 .collect();
             let t0 = Instant::now();
-            let (out, hist) = pass(scene, opts, laws, vec![None; nb], clock.clone())?;
-            report.passes.push(PassRecord {
-                pass: 1,
-                change: None,
-                steps: out.summary.steps,
-                wall_time_s: t0.elapsed().as_secs_f64(),
-                states_queried: 0,
-            });
-            // verification: the source's forces at sampled states against the law the engine used
-            let mut worst: f64 = 0.0;
-            for b in 0..nb {
-                let (Some(t), Some(r)) = (trapeze(b), sections[b].resolved.as_ref()) else {
-                    continue;
-                };
-                if hist.t.is_empty() {
-                    continue;
-                }
-                let n = hist.t.len();
-                let states: Vec<V6> = (0..VERIFY_SAMPLES.min(n))
-                    .flat_map(|i| {
-                        hist.e[b][i * (n - 1) / (VERIFY_SAMPLES.min(n) - 1).max(1)].clone()
-                    })
-                    .collect();
-                let wire: Vec<shared::Vec6> = states.iter().map(vec6_from_na).collect();
-                let res = source
-                    .stiffness(
-                        &r.section_id,
-                        LawModel::Trapeze,
-                        &wire,
-                        &[LawOutput::Forces],
-                    )
-                    .map_err(|e| CliError::Failed(format!("verification query: {e}")))?;
-                let mut scale: f64 = 0.0;
-                let mut diff: f64 = 0.0;
-                for (e, q) in states.iter().zip(&res) {
-                    let f = t.forces(e);
-                    let g = q.forces.unwrap_or([f64::NAN; 6]);
-                    for c in 0..6 {
-                        scale = scale.max(f[c].abs());
-                        diff = diff.max((f[c] - g[c]).abs());
-                    }
-                }
-                if scale > 0.0 {
-                    worst = worst.max(diff / scale);
-                }
-            }
-            report.verification_max_rel_diff = Some(worst);
+            let (out, hist) = pass(scene, opts, laws, vec![None; nb], clock.clone(), None)?;
+            report
+                .passes
+                .push(pass_record(1, &out, t0, None, 0, "step_control"));
+            report.verification_max_rel_diff =
+                Some(verify_inline(source.as_ref(), &sections, &hist)?);
+            histories.push(hist);
             out
         }
         CouplingMode::Outer => {
             let t0 = Instant::now();
-            let (mut out, mut hist) = pass(
+            let (out1, hist1) = pass(
                 scene,
                 opts,
                 linear_laws.clone(),
                 vec![None; nb],
                 clock.clone(),
+                None,
             )?;
-            report.passes.push(PassRecord {
-                pass: 1,
-                change: None,
-                steps: out.summary.steps,
-                wall_time_s: t0.elapsed().as_secs_f64(),
-                states_queried: 0,
-            });
+            report
+                .passes
+                .push(pass_record(1, &out1, t0, None, 0, "step_control"));
             let mut nonlinear = vec![false; nb];
             for b in 0..nb {
                 let Some(r) = sections[b].resolved.as_ref() else {
                     continue;
                 };
-                if hist.e.is_empty() {
+                if hist1.e.is_empty() {
                     continue;
                 }
                 let c = match trapeze(b) {
-                    Some(t) => predicted_correction(t.as_ref(), &r.k6(), &hist.e[b]),
+                    Some(t) => predicted_correction(t.as_ref(), &r.k6(), &hist1.e[b]),
                     // the source serves no closed form (a service without /law trapeze data): predict with
                     // its batched forces at a time sample of the history instead (counted as queries)
                     None => {
-                        let law = QueriedForces::new(source.as_ref(), &r.section_id, &hist, b)?;
+                        let law = QueriedForces::new(source.as_ref(), &r.section_id, &hist1, b)?;
                         predicted_correction(&law, &r.k6(), &law.hist)
                     }
                 };
@@ -630,48 +799,73 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
                     why: "no bar's predicted nonlinear correction reaches the tolerance".into(),
                 });
             }
+            // passes 2, 3, ... replay pass 1's accepted grid (module doc: time grid)
+            let replay = scene.integrator.tolerance.is_some();
+            let grid = replay.then(|| hist1.t.iter().skip(1).copied().collect::<Vec<f64>>());
+            let grid_name = if replay { "replay" } else { "step_control" };
             let mut k = 1;
             report.converged = !nonlinear.iter().any(|&x| x);
-            while nonlinear.iter().any(|&x| x) && k < scene.coupling.max_iterations {
+            let mut out = out1.clone();
+            histories.push(hist1);
+            while out.failure.is_none()
+                && nonlinear.iter().any(|&x| x)
+                && k < scene.coupling.max_iterations
+            {
                 k += 1;
                 let t0 = Instant::now();
+                let prev = histories.last().expect("pass 1 is recorded");
                 let mut point_laws: Vec<Option<Vec<Arc<dyn ConstitutiveLaw>>>> = vec![None; nb];
                 let mut queried = 0;
                 for b in 0..nb {
                     if !nonlinear[b] {
                         continue;
                     }
-                    let id = &sections[b].resolved.as_ref().unwrap().section_id;
-                    let (l, n) = frozen_laws(source.as_ref(), id, &hist, b, &clock)?;
+                    let id = &sections[b]
+                        .resolved
+                        .as_ref()
+                        .expect("nonlinear bodies are resolved")
+                        .section_id;
+                    let (l, n) = frozen_laws(source.as_ref(), id, prev, b, &clock)?;
                     point_laws[b] = Some(l);
                     queried += n;
                 }
-                let (o, h) = pass(scene, opts, linear_laws.clone(), point_laws, clock.clone())?;
-                let change = relative_change(&hist, &h);
-                report.passes.push(PassRecord {
-                    pass: k,
-                    change: Some(change),
-                    steps: o.summary.steps,
-                    wall_time_s: t0.elapsed().as_secs_f64(),
-                    states_queried: queried,
-                });
+                let (o, h) = pass(
+                    scene,
+                    opts,
+                    linear_laws.clone(),
+                    point_laws,
+                    clock.clone(),
+                    grid.clone(),
+                )?;
+                let change = relative_change(prev, &h);
+                report
+                    .passes
+                    .push(pass_record(k, &o, t0, Some(&change), queried, grid_name));
                 out = o;
-                hist = h;
+                histories.push(h);
                 if out.failure.is_some() {
                     report.converged = false;
                     break;
                 }
-                if change < tol {
+                if change.worst < tol {
                     report.converged = true;
                     break;
                 }
             }
-            if hist.t.len() > MAX_TIME_SAMPLES {
+            if histories.len() > 1 {
+                report.linear_vs_nonlinear = Some(linear_vs_nonlinear(
+                    &out1,
+                    &histories[0],
+                    &out,
+                    histories.last().expect("several passes"),
+                    &bodies,
+                ));
+            }
+            let n_t = histories[0].t.len();
+            if n_t > MAX_TIME_SAMPLES {
                 skipped.push(Skipped {
                     what: format!(
-                        "secant queries at {} of {} recorded times per Gauss point",
-                        MAX_TIME_SAMPLES,
-                        hist.t.len()
+                        "secant queries at {MAX_TIME_SAMPLES} of {n_t} recorded times per Gauss point"
                     ),
                     why: "the frozen secant is interpolated linearly in time between samples"
                         .into(),
@@ -698,5 +892,59 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
     out.summary.wall_time_s = start.elapsed().as_secs_f64();
     out.summary.coupling =
         Some(serde_json::to_value(&report).map_err(|e| CliError::Failed(e.to_string()))?);
+    out.coupling = Some(CouplingData {
+        bodies,
+        passes: histories,
+        laws: (0..nb).map(trapeze).collect(),
+    });
     Ok(out)
+}
+
+/// `inline` verification: the source's forces at sampled states of the run against the law the engine
+/// evaluated; returns the largest difference relative to the largest force component.
+fn verify_inline(
+    source: &dyn SectionSource,
+    sections: &[BodySection],
+    hist: &History,
+) -> Result<f64, CliError> {
+    let mut worst: f64 = 0.0;
+    for (b, sec) in sections.iter().enumerate() {
+        let Some(r) = sec.resolved.as_ref() else {
+            continue;
+        };
+        let Some(t) = r.trapeze.as_ref() else {
+            continue;
+        };
+        if hist.t.is_empty() {
+            continue;
+        }
+        let n = hist.t.len();
+        let m = VERIFY_SAMPLES.min(n);
+        let states: Vec<V6> = (0..m)
+            .flat_map(|i| hist.e[b][i * (n - 1) / (m - 1).max(1)].clone())
+            .collect();
+        let wire: Vec<shared::Vec6> = states.iter().map(vec6_from_na).collect();
+        let res = source
+            .stiffness(
+                &r.section_id,
+                LawModel::Trapeze,
+                &wire,
+                &[LawOutput::Forces],
+            )
+            .map_err(|e| CliError::Failed(format!("verification query: {e}")))?;
+        let mut scale: f64 = 0.0;
+        let mut diff: f64 = 0.0;
+        for (e, q) in states.iter().zip(&res) {
+            let f = t.forces(e);
+            let g = q.forces.unwrap_or([f64::NAN; 6]);
+            for c in 0..6 {
+                scale = scale.max(f[c].abs());
+                diff = diff.max((f[c] - g[c]).abs());
+            }
+        }
+        if scale > 0.0 {
+            worst = worst.max(diff / scale);
+        }
+    }
+    Ok(worst)
 }

@@ -5,7 +5,7 @@
 //! `summary.json` and `figures/*.png`.
 use crate::build::{build, Built};
 use crate::cli::CliError;
-use crate::model::{simulate, solve_static, Integrator, StaticOptions};
+use crate::model::{solve_static, Integrator, StaticOptions};
 use crate::output::figures::{self, Figure, Series};
 use crate::output::{EnergySummary, Skipped, StatsAccumulator, Summary, TimeSeries};
 use crate::progress::Progress;
@@ -60,6 +60,8 @@ pub struct RunOutput {
     pub series: TimeSeries,
     pub steps: Vec<StepRecord>,
     pub failure: Option<String>,
+    /// Coupled runs: the strain history of every pass and the sections' laws (`crate::coupling`).
+    pub coupling: Option<crate::coupling::CouplingData>,
 }
 
 fn scheme_name(s: Scheme) -> &'static str {
@@ -104,6 +106,8 @@ pub struct PassHooks<'a> {
     pub configure: Option<Box<dyn FnOnce(&mut Built) -> Result<(), String> + 'a>>,
     #[allow(clippy::type_complexity)]
     pub on_step: Option<Box<dyn FnMut(&StepView) + 'a>>,
+    /// Step end times to replay instead of choosing steps (`step_control::simulate_on`); dynamic runs only.
+    pub schedule: Option<Vec<f64>>,
 }
 
 /// Build and run a validated scene. Bad input (the core rejecting the model) is `BadInput`;
@@ -123,6 +127,7 @@ pub fn run_scene_with(
         laws,
         configure,
         mut on_step,
+        schedule,
     } = hooks;
     let mut built: Built = match laws {
         Some(l) => crate::build::build_with(scene, &l)?,
@@ -245,7 +250,12 @@ pub fn run_scene_with(
             progress.update(v.t, || format!("t = {:.4e} s, dt = {:.2e} s", v.t, v.dt));
             Ok(())
         };
-        match simulate(&mut built.model, &integ, &mut obs) {
+        match crate::step_control::simulate_on(
+            &mut built.model,
+            &integ,
+            schedule.as_deref(),
+            &mut obs,
+        ) {
             Ok(st) => {
                 summary.steps = st.steps;
                 summary.rejected_steps = st.rejected;
@@ -271,6 +281,7 @@ pub fn run_scene_with(
         series,
         steps,
         failure,
+        coupling: None,
     })
 }
 

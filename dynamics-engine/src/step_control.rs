@@ -156,7 +156,36 @@ pub fn simulate(
     integ: &Integrator,
     observer: &mut dyn FnMut(&StepView) -> Result<(), String>,
 ) -> Result<SimStats, DynError> {
+    simulate_on(model, integ, None, observer)
+}
+
+/// [`simulate`] on a given time grid (`schedule`: ascending step end times; the run steps exactly to each
+/// of them after the model's current time, then to `t_end`). The step-size control's accept/reject and
+/// step choice are off: the grid replaces them (coupling mode `outer` replays pass 1's accepted grid so that
+/// successive passes differ only through their laws, `crate::coupling`). A Newton failure still halves the
+/// step towards the next grid time (the grid is then refined there; counted in `newton_failures`).
+pub fn simulate_on(
+    model: &mut Model,
+    integ: &Integrator,
+    schedule: Option<&[f64]>,
+    observer: &mut dyn FnMut(&StepView) -> Result<(), String>,
+) -> Result<SimStats, DynError> {
     integ.validate(model.t)?;
+    if let Some(s) = schedule {
+        if s.iter().any(|t| !t.is_finite()) || s.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(DynError::input(
+                "schedule",
+                "step times must be finite and strictly increasing",
+            ));
+        }
+    }
+    // step control is replaced by the grid when one is given
+    let tolerance = if schedule.is_some() {
+        None
+    } else {
+        integ.tolerance
+    };
+    let mut next_k = 0usize;
     let mode = match integ.scheme {
         Scheme::Eps => Mode::Eps,
         Scheme::Eds => Mode::Eds,
@@ -192,6 +221,17 @@ pub fn simulate(
     let t_eps = 1e-12 * integ.t_end.abs().max(1.0);
     while model.t < integ.t_end - t_eps {
         let mut h = dt.min(integ.dt_max);
+        if let Some(s) = schedule {
+            while next_k < s.len() && s[next_k] <= model.t + t_eps {
+                next_k += 1;
+            }
+            let target = s.get(next_k).copied().unwrap_or(integ.t_end);
+            h = if rejected_now > 0 {
+                dt.min(target - model.t)
+            } else {
+                target - model.t
+            };
+        }
         if model.t + h > integ.t_end - t_eps {
             h = integ.t_end - model.t;
         }
@@ -205,7 +245,7 @@ pub fn simulate(
             Err(why) => {
                 stats.newton_failures += 1;
                 stats.newton_iterations += integ.max_newton;
-                if integ.tolerance.is_none() && h <= integ.dt_min * 2.0 {
+                if tolerance.is_none() && h <= integ.dt_min * 2.0 {
                     return Err(DynError::NewtonFailed { t: model.t, why });
                 }
                 if h * 0.5 < integ.dt_min {
@@ -220,7 +260,7 @@ pub fn simulate(
         stats.newton_iterations += it;
         let mut factor = 1.0;
         let mut acc_now = None;
-        if let Some(tol) = integ.tolerance {
+        if let Some(tol) = tolerance {
             let ends = end_states(model, &ctx, &u);
             let acc = mean_acc(model, &ends, h);
             if let Some((pa, hp)) = &prev_acc {
