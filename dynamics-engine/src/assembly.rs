@@ -274,11 +274,11 @@ impl System {
         let mut ud: Vec<Dual> = Vec::with_capacity(48);
         let mut od: Vec<Dual> = Vec::with_capacity(48);
         if let Some(c) = &model.law_clock {
-            c.set(if ctx.mode == Mode::Static {
-                ctx.t_f
+            if ctx.mode == Mode::Static {
+                c.set(ctx.t_f);
             } else {
-                0.5 * (ctx.t_i + ctx.t_f)
-            });
+                c.set_step(ctx.t_i, 0.5 * (ctx.t_i + ctx.t_f));
+            }
         }
         for (ei, el) in model.elements.iter().enumerate() {
             let law = model.beams[el.beam].law.as_ref();

@@ -335,7 +335,9 @@ fn gp_increment<T: Real>(
             }
             sg
         }
-        Stress::End | Stress::Static => T::law_forces(law, &e1),
+        // the EDS i→j state j lies at t_i: a time-dependent law reads t_i there (`model::LawClock`)
+        Stress::End => crate::model::in_jump_stage(true, || T::law_forces(law, &e1)),
+        Stress::Static => T::law_forces(law, &e1),
     };
     let n = G3([sigma[0], sigma[1], sigma[2]]);
     let m = G3([sigma[3], sigma[4], sigma[5]]);

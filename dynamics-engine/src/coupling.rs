@@ -129,7 +129,8 @@ pub struct PassRecord {
     pub wall_time_s: f64,
     /// Secant states queried to build this pass's laws.
     pub states_queried: usize,
-    /// `step_control` (the scene's step control) or `replay` (pass 1's accepted grid).
+    /// `step_control` (the scene's step control), `replay` (pass 1's accepted grid) or `given`
+    /// ([`run_coupled_on`]).
     pub grid: &'static str,
 }
 
@@ -360,7 +361,7 @@ pub struct StrainChange {
     pub per_body: Vec<[f64; 2]>,
 }
 
-fn relative_change(old: &History, new: &History) -> StrainChange {
+pub fn relative_change(old: &History, new: &History) -> StrainChange {
     let same_grid = old.t == new.t;
     let mut per_body = Vec::with_capacity(new.e.len());
     for b in 0..new.e.len() {
@@ -670,6 +671,24 @@ fn frozen_laws(
 // body indices address the sections, laws, histories and reports alike
 #[allow(clippy::needless_range_loop)]
 pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliError> {
+    run_coupled_on(scene, opts, None)
+}
+
+/// [`run_coupled`] with every pass on the given time grid (step end times, `step_control::simulate_on`)
+/// instead of pass 1 under step control: compares modes on one discretization (e.g. `inline` on the grid of
+/// an `outer` run, so that their difference is the coupling's alone).
+#[allow(clippy::needless_range_loop)]
+pub fn run_coupled_on(
+    scene: &Scene,
+    opts: &RunOptions,
+    grid: Option<&[f64]>,
+) -> Result<RunOutput, CliError> {
+    let given = grid.map(|g| g.to_vec());
+    let first_grid = if given.is_some() {
+        "given"
+    } else {
+        "step_control"
+    };
     let start = Instant::now();
     let source = open_source(opts)?;
     let mut skipped = Vec::new();
@@ -718,11 +737,11 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
                 linear_laws,
                 vec![None; nb],
                 clock.clone(),
-                None,
+                given.clone(),
             )?;
             report
                 .passes
-                .push(pass_record(1, &out, t0, None, 0, "step_control"));
+                .push(pass_record(1, &out, t0, None, 0, first_grid));
             histories.push(hist);
             skipped.push(Skipped {
                 what: "coupling passes after the first".into(),
@@ -742,10 +761,17 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
                 })
                 .collect();
             let t0 = Instant::now();
-            let (out, hist) = pass(scene, opts, laws, vec![None; nb], clock.clone(), None)?;
+            let (out, hist) = pass(
+                scene,
+                opts,
+                laws,
+                vec![None; nb],
+                clock.clone(),
+                given.clone(),
+            )?;
             report
                 .passes
-                .push(pass_record(1, &out, t0, None, 0, "step_control"));
+                .push(pass_record(1, &out, t0, None, 0, first_grid));
             report.verification_max_rel_diff =
                 Some(verify_inline(source.as_ref(), &sections, &hist)?);
             histories.push(hist);
@@ -759,11 +785,11 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
                 linear_laws.clone(),
                 vec![None; nb],
                 clock.clone(),
-                None,
+                given.clone(),
             )?;
             report
                 .passes
-                .push(pass_record(1, &out1, t0, None, 0, "step_control"));
+                .push(pass_record(1, &out1, t0, None, 0, first_grid));
             let mut nonlinear = vec![false; nb];
             for b in 0..nb {
                 let Some(r) = sections[b].resolved.as_ref() else {
@@ -800,7 +826,7 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
                 });
             }
             // passes 2, 3, ... replay pass 1's accepted grid (module doc: time grid)
-            let replay = scene.integrator.tolerance.is_some();
+            let replay = scene.integrator.tolerance.is_some() || given.is_some();
             let grid = replay.then(|| hist1.t.iter().skip(1).copied().collect::<Vec<f64>>());
             let grid_name = if replay { "replay" } else { "step_control" };
             let mut k = 1;

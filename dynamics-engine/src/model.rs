@@ -326,19 +326,53 @@ pub struct Model {
     pub(crate) law_clock: Option<Arc<LawClock>>,
 }
 
-/// The evaluation time of time-dependent sectional laws (coupling mode `outer`): set by the assembly to
-/// the mid-step time `(t_i + t_f)/2` while it evaluates element forces of a step (so a law frozen per
-/// point and time pairs with the step's mean stress), and to `t_f` when it records the converged state.
+/// The evaluation time of time-dependent sectional laws (coupling mode `outer`: a law frozen per point and
+/// time). While the assembly evaluates the element forces of a step `t_i → t_f` it is the mid-step time
+/// `(t_i + t_f)/2` (the EPS stress and the EDS j→f stress are AVF averages over the step: a law interpolated
+/// linearly in time pairs with them to second order), except inside the EDS i→j "end" stress, whose state j
+/// lies at `t_i` (dynamics-schemes.md §6.2): there it reads `t_i` ([`in_jump_stage`]); reading the mid time
+/// there made the frozen law first-order wrong by `½ (S(t_f) − S(t_i)) e_j` and put the outer iteration's
+/// fixed point 5e-4 away from the `inline` solution on the four-bar. When the converged state is recorded
+/// it is `t_f`.
 #[derive(Debug, Default)]
-pub struct LawClock(std::sync::atomic::AtomicU64);
+pub struct LawClock {
+    main: std::sync::atomic::AtomicU64,
+    jump: std::sync::atomic::AtomicU64,
+}
+
+thread_local! {
+    static JUMP_STAGE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f` with the law clock reading the jump time (`on`: the EDS i→j "end" stress; see [`LawClock`]).
+pub(crate) fn in_jump_stage<R>(on: bool, f: impl FnOnce() -> R) -> R {
+    if !on {
+        return f();
+    }
+    let prev = JUMP_STAGE.with(|c| c.replace(true));
+    let r = f();
+    JUMP_STAGE.with(|c| c.set(prev));
+    r
+}
 
 impl LawClock {
     pub fn get(&self) -> f64 {
-        f64::from_bits(self.0.load(std::sync::atomic::Ordering::Relaxed))
+        let a = if JUMP_STAGE.with(|c| c.get()) {
+            &self.jump
+        } else {
+            &self.main
+        };
+        f64::from_bits(a.load(std::sync::atomic::Ordering::Relaxed))
     }
+    /// One time for every stage.
     pub fn set(&self, t: f64) {
-        self.0
-            .store(t.to_bits(), std::sync::atomic::Ordering::Relaxed)
+        self.set_step(t, t);
+    }
+    /// The EDS jump-stage time `t_jump` and the time of every other stage `t_main`.
+    pub fn set_step(&self, t_jump: f64, t_main: f64) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.main.store(t_main.to_bits(), Relaxed);
+        self.jump.store(t_jump.to_bits(), Relaxed);
     }
 }
 

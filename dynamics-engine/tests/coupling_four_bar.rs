@@ -1,0 +1,86 @@
+//! Issue 6 on the seed's four-bar (`scenes/four-bar-comprehensive.json`: three square sections as 10x10 Q8
+//! meshes, EDS, step control 1e-6): `outer` converges, `inline` reaches the outer-converged strains in one
+//! pass, and the linear and nonlinear responses differ little, as the seed's conclusions say for square
+//! sections. About 40 s in the test profile (four outer passes and two inline passes of 0.5 s).
+use dynamics_engine::coupling::{relative_change, run_coupled, run_coupled_on};
+use dynamics_engine::run::RunOptions;
+use dynamics_engine::scene::Scene;
+
+fn scene(mode: &str) -> Scene {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenes/four-bar-comprehensive.json"
+    );
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v["coupling"]["mode"] = mode.into();
+    let s = Scene::from_json(&v.to_string()).unwrap();
+    dynamics_engine::validate::validate(&s).unwrap();
+    s
+}
+
+#[test]
+fn outer_converges_and_inline_matches_it_on_the_four_bar() {
+    let dir = std::env::temp_dir().join(format!("vamflex-fourbar-{}", std::process::id()));
+    let opts = RunOptions {
+        figures: false,
+        cache_dir: Some(dir.clone()),
+        ..Default::default()
+    };
+    let outer = run_coupled(&scene("outer"), &opts).unwrap();
+    assert!(outer.failure.is_none(), "{:?}", outer.failure);
+    let rep = outer.summary.coupling.as_ref().unwrap();
+    let changes: Vec<f64> = rep["passes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|p| p["change"].as_f64())
+        .collect();
+    eprintln!("outer: per-pass change {changes:?}");
+    let tol = rep["tolerance"].as_f64().unwrap();
+    assert_eq!(
+        rep["converged"], true,
+        "outer did not converge: {changes:?}"
+    );
+    // the fixed-point iteration contracts: every pass's change is smaller than the one before
+    assert!(changes.windows(2).all(|w| w[1] < w[0]), "{changes:?}");
+    let data = outer.coupling.as_ref().unwrap();
+    let fin = data.passes.last().unwrap();
+    let grid: Vec<f64> = data.passes[0].t[1..].to_vec();
+
+    // inline on the outer run's grid: the difference is the coupling's alone
+    let inl_same = run_coupled_on(&scene("inline"), &opts, Some(&grid)).unwrap();
+    let d_same = relative_change(fin, &inl_same.coupling.as_ref().unwrap().passes[0]);
+    // inline under its own step control: the difference adds the integrator's error at tolerance 1e-6
+    let inl = run_coupled(&scene("inline"), &opts).unwrap();
+    let d_own = relative_change(fin, &inl.coupling.as_ref().unwrap().passes[0]);
+    eprintln!(
+        "inline vs outer: same grid {:?}; own grid {:?}",
+        d_same, d_own
+    );
+    let v = inl.summary.coupling.as_ref().unwrap()["verification_max_rel_diff"]
+        .as_f64()
+        .unwrap();
+    eprintln!("inline verification {v:e}");
+    assert!(
+        d_same.worst <= tol,
+        "inline vs outer on one grid: {d_same:?}"
+    );
+
+    // linear (pass 1) against nonlinear: the seed (§4, conclusions) finds the responses "not deviating much"
+    // for square sections; Exudyn 1.13.6 gives peak z_C = 2.830 mm for the linear four-bar (BENCHMARKS.md)
+    let lv = &rep["linear_vs_nonlinear"]["sensors"];
+    for k in [
+        "z_C", "phi_D", "root1_F1", "root1_M1", "root1_M2", "mid2_M2",
+    ] {
+        let d = lv[k]["history_max_rel_diff"].as_f64().unwrap();
+        eprintln!("{k}: linear vs nonlinear, largest history difference / linear peak = {d:.3e}");
+        assert!(d < 0.05, "{k}: {d}");
+    }
+    let zl = lv["z_C"]["linear"]["max"].as_f64().unwrap();
+    assert!(
+        (zl - 2.830e-3).abs() < 2e-3 * 2.830e-3,
+        "linear z_C peak {zl}"
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
