@@ -53,6 +53,40 @@ fn build_trapeze(section: &Section) -> Result<Option<Arc<TrapezeLaw>>, SourceErr
     )))
 }
 
+/// `trapeze` outputs of a batch from the closed-form law (errors name `strains[i]`).
+fn closed_form_batch(
+    law: &TrapezeLaw,
+    strains: &[Vec6],
+    outputs: &[LawOutput],
+) -> Result<Vec<StiffnessResult>, SourceError> {
+    use shared::matrix::{mat6_from_na, vec6_from_na};
+    let states = strains
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            law.check_strain(e, &format!("strains[{i}]")).map_err(|e| {
+                SourceError::Section(shared::ErrorInfo::new(e.code, e.message, Some(e.field)))
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let want = |o: LawOutput| outputs.contains(&o);
+    let (wf, wt, ws) = (
+        want(LawOutput::Forces),
+        want(LawOutput::Tangent),
+        want(LawOutput::Secant),
+    );
+    let one = |e: &nalgebra::Vector6<f64>| {
+        let s = law.state(e);
+        StiffnessResult {
+            forces: wf.then(|| vec6_from_na(&s.forces)),
+            tangent: wt.then(|| mat6_from_na(&s.tangent)),
+            secant: ws.then(|| mat6_from_na(&s.secant)),
+        }
+    };
+    // sequential: ~0.7 µs per state (26 808 states of a four-bar pass: ~20 ms)
+    Ok(states.iter().map(one).collect())
+}
+
 impl EmbeddedSource {
     /// Open (or create) the cache in `dir`.
     pub fn open(dir: &Path) -> Result<Self, SourceError> {
@@ -193,6 +227,20 @@ impl SectionSource for EmbeddedSource {
         strains: &[Vec6],
         outputs: &[LawOutput],
     ) -> Result<Vec<StiffnessResult>, SourceError> {
+        // The closed-form trapeze law of a resolved section answers `trapeze` queries without the analysed
+        // section: a warm run (cached properties and law) then analyses nothing at all. Same formula
+        // (`TrapezeLaw::state`) and the same strain validation as `section_service::law::evaluate`.
+        if model == LawModel::Trapeze {
+            let law = lock(&self.resolved)
+                .get(section_id)
+                .and_then(|r| r.trapeze.clone());
+            if let Some(law) = law {
+                self.states
+                    .fetch_add(strains.len() as u64, Ordering::Relaxed);
+                self.requests.fetch_add(1, Ordering::Relaxed);
+                return closed_form_batch(&law, strains, outputs);
+            }
+        }
         let s = self.section(section_id)?;
         self.states
             .fetch_add(strains.len() as u64, Ordering::Relaxed);
