@@ -628,42 +628,67 @@ fn pass_record(
     }
 }
 
-/// Query the secants of body `b` at the sampled times of `hist` and build its point laws.
+/// The frozen point laws of the bodies `bodies` that share the section `id`, from one batched secant query
+/// at the sampled times of `hist` (bit-identical states are sent once). Returns the laws per body (in the
+/// order of `bodies`) and the number of states sent.
+#[allow(clippy::type_complexity)]
 fn frozen_laws(
     source: &dyn SectionSource,
     id: &str,
     hist: &History,
-    b: usize,
+    bodies: &[usize],
     clock: &Arc<LawClock>,
-) -> Result<(Vec<Arc<dyn ConstitutiveLaw>>, usize), CliError> {
+) -> Result<(Vec<Vec<Arc<dyn ConstitutiveLaw>>>, usize), CliError> {
     let times = Arc::new(hist.sample_times());
-    let per_time: Vec<Vec<V6>> = times.iter().map(|&t| hist.at(b, t)).collect();
-    let np = per_time.first().map_or(0, |v| v.len());
-    let states: Vec<shared::Vec6> = per_time
-        .iter()
-        .flat_map(|v| v.iter().map(vec6_from_na))
-        .collect();
+    let mut index: std::collections::HashMap<[u64; 6], usize> = std::collections::HashMap::new();
+    let mut states: Vec<shared::Vec6> = Vec::new();
+    // slot[body][time][point] -> index into `states`
+    let mut slots: Vec<Vec<Vec<usize>>> = Vec::with_capacity(bodies.len());
+    for &b in bodies {
+        let mut per_time = Vec::with_capacity(times.len());
+        for &t in times.iter() {
+            let row: Vec<usize> = hist
+                .at(b, t)
+                .iter()
+                .map(|e| {
+                    let w = vec6_from_na(e);
+                    *index.entry(w.map(f64::to_bits)).or_insert_with(|| {
+                        states.push(w);
+                        states.len() - 1
+                    })
+                })
+                .collect();
+            per_time.push(row);
+        }
+        slots.push(per_time);
+    }
     let res = source
         .stiffness(id, LawModel::Trapeze, &states, &[LawOutput::Secant])
         .map_err(|e| CliError::Failed(format!("secant query of section {id}: {e}")))?;
-    let mut laws: Vec<Arc<dyn ConstitutiveLaw>> = Vec::with_capacity(np);
-    for p in 0..np {
-        let secants = (0..times.len())
-            .map(|k| {
-                res[k * np + p]
-                    .secant
-                    .as_ref()
-                    .map(mat6_to_na)
-                    .ok_or_else(|| CliError::Failed("secant missing in the answer".into()))
+    let secants: Vec<M6> = res
+        .iter()
+        .map(|r| {
+            r.secant
+                .as_ref()
+                .map(mat6_to_na)
+                .ok_or_else(|| CliError::Failed("secant missing in the answer".into()))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut out = Vec::with_capacity(bodies.len());
+    for per_time in &slots {
+        let np = per_time.first().map_or(0, |v| v.len());
+        let laws: Vec<Arc<dyn ConstitutiveLaw>> = (0..np)
+            .map(|p| {
+                Arc::new(FrozenSecant {
+                    times: times.clone(),
+                    secants: per_time.iter().map(|row| secants[row[p]]).collect(),
+                    clock: clock.clone(),
+                }) as Arc<dyn ConstitutiveLaw>
             })
-            .collect::<Result<Vec<_>, _>>()?;
-        laws.push(Arc::new(FrozenSecant {
-            times: times.clone(),
-            secants,
-            clock: clock.clone(),
-        }));
+            .collect();
+        out.push(laws);
     }
-    Ok((laws, states.len()))
+    Ok((out, states.len()))
 }
 
 /// Run a scene that needs the coupling (module doc) and return the final pass's outputs with the
@@ -842,17 +867,25 @@ pub fn run_coupled_on(
                 let prev = histories.last().expect("pass 1 is recorded");
                 let mut point_laws: Vec<Option<Vec<Arc<dyn ConstitutiveLaw>>>> = vec![None; nb];
                 let mut queried = 0;
-                for b in 0..nb {
-                    if !nonlinear[b] {
-                        continue;
-                    }
-                    let id = &sections[b]
+                // one batch per section: bodies with identical sections share it
+                let mut groups: Vec<(&str, Vec<usize>)> = Vec::new();
+                for b in (0..nb).filter(|&b| nonlinear[b]) {
+                    let id = sections[b]
                         .resolved
                         .as_ref()
                         .expect("nonlinear bodies are resolved")
-                        .section_id;
-                    let (l, n) = frozen_laws(source.as_ref(), id, prev, b, &clock)?;
-                    point_laws[b] = Some(l);
+                        .section_id
+                        .as_str();
+                    match groups.iter_mut().find(|g| g.0 == id) {
+                        Some(g) => g.1.push(b),
+                        None => groups.push((id, vec![b])),
+                    }
+                }
+                for (id, members) in &groups {
+                    let (laws, n) = frozen_laws(source.as_ref(), id, prev, members, &clock)?;
+                    for (&b, l) in members.iter().zip(laws) {
+                        point_laws[b] = Some(l);
+                    }
                     queried += n;
                 }
                 let (o, h) = pass(
