@@ -6,7 +6,10 @@
 //! - `dynamics-engine bench [--out FILE] [--quick]`: the four-bar time-against-error table.
 //!
 //! Exit codes: 0 success; 2 bad input (one line on stderr naming the field); 1 a run that started
-//! but failed (Newton divergence, step collapse, I/O), also one line.
+//! but failed (Newton divergence, step collapse, I/O), also one line. Command-line argument errors
+//! are bad input too (exit 2, one line: clap's message and its tip, without the usage block);
+//! `--help` and `--version` print and exit 0.
+use clap::error::ErrorKind;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -53,6 +56,63 @@ pub enum Command {
         #[arg(long)]
         quick: bool,
     },
+}
+
+/// One line for a clap error: its `error: ...` line plus any `tip:` lines, without the usage block
+/// (the contract is one clear line on stderr, architecture.md §4).
+pub fn clap_error_line(e: &clap::Error) -> String {
+    if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+        return "error: a subcommand is required (run, check, bench; see --help)".into();
+    }
+    let text = e.to_string();
+    // the message (its continuation lines list e.g. the missing arguments), then the tips; the
+    // usage block and the "--help" hint are left out
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .filter(|l| !l.is_empty())
+        .collect();
+    let (tips, msg): (Vec<&str>, Vec<&str>) =
+        lines.into_iter().partition(|l| l.starts_with("tip:"));
+    let mut line = if msg.is_empty() {
+        "error: invalid arguments".to_string()
+    } else {
+        msg.join(" ")
+    };
+    if !tips.is_empty() {
+        line = format!("{line} ({})", tips.join("; "));
+    }
+    line
+}
+
+/// What to do with a command line: run it, or exit now with a code after printing `text`
+/// (help/version on stdout with 0; an argument error as one line on stderr with 2).
+#[derive(Debug)]
+pub enum Parsed {
+    Run(Cli),
+    Exit { code: i32, text: String },
+}
+
+/// Parse `args` (program name first) without exiting (module doc: exit codes).
+pub fn parse_args<I, T>(args: I) -> Parsed
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    match Cli::try_parse_from(args) {
+        Ok(c) => Parsed::Run(c),
+        Err(e) if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) => {
+            Parsed::Exit {
+                code: 0,
+                text: e.to_string(),
+            }
+        }
+        Err(e) => Parsed::Exit {
+            code: 2,
+            text: clap_error_line(&e),
+        },
+    }
 }
 
 /// A CLI failure: `BadInput` exits 2, `Failed` exits 1. Both print one line.

@@ -1,5 +1,7 @@
 //! `section-service`: the CLI and HTTP front end of the vamflex section library.
-//! Bad input exits with code 2 and one line on stderr.
+//! Bad input exits with code 2 and one line on stderr; so do command-line argument errors (clap's
+//! message and tip without the usage block). `--help` and `--version` print and exit 0.
+use clap::error::ErrorKind;
 use clap::{Parser, Subcommand};
 
 mod cli;
@@ -29,12 +31,50 @@ enum Command {
     Serve(cli::serve::Args),
 }
 
+/// One line for a clap error: its `error: ...` line plus any `tip:` lines, without the usage block.
+fn clap_error_line(e: &clap::Error) -> String {
+    if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+        return "error: a subcommand is required (analyze, mesh, stiffness, bench, serve; see --help)"
+            .into();
+    }
+    let text = e.to_string();
+    // the message (its continuation lines list e.g. the missing arguments), then the tips; the
+    // usage block and the "--help" hint are left out
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .filter(|l| !l.is_empty())
+        .collect();
+    let (tips, msg): (Vec<&str>, Vec<&str>) =
+        lines.into_iter().partition(|l| l.starts_with("tip:"));
+    let mut line = if msg.is_empty() {
+        "error: invalid arguments".to_string()
+    } else {
+        msg.join(" ")
+    };
+    if !tips.is_empty() {
+        line = format!("{line} ({})", tips.join("; "));
+    }
+    line
+}
+
 fn main() {
     // Parallelism lives at the level of sections and strain batches (rayon) and of requests (tokio);
     // faer's own threads inside one factorization only add scheduling overhead at these sizes on
     // few cores (seed mesh, 2 cores: 8-17 ms with them, 6-9 ms without; BENCHMARKS.md).
     faer::set_global_parallelism(faer::Par::Seq);
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) => {
+            print!("{e}");
+            return;
+        }
+        Err(e) => {
+            eprintln!("section-service: {}", clap_error_line(&e));
+            std::process::exit(2);
+        }
+    };
     let result = match cli.command {
         Command::Analyze(a) => cli::analyze::run(a),
         Command::Mesh(a) => cli::mesh::run(a),

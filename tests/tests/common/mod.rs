@@ -15,21 +15,67 @@ fn bin_dir() -> PathBuf {
         .to_path_buf()
 }
 
-/// Path of a workspace binary, (re)built once per test process: `cargo test -p vamflex-e2e` builds only
-/// libraries, and a stale binary from an older build would test old code.
+/// Newest modification time of the sources a workspace binary is built from (its crate and the
+/// workspace crates it depends on, plus the manifests and the lock file).
+fn newest_source(name: &str) -> std::time::SystemTime {
+    fn walk(p: &Path, newest: &mut std::time::SystemTime) {
+        let Ok(meta) = std::fs::metadata(p) else {
+            return;
+        };
+        if meta.is_dir() {
+            if let Ok(rd) = std::fs::read_dir(p) {
+                for e in rd.flatten() {
+                    walk(&e.path(), newest);
+                }
+            }
+        } else if let Ok(m) = meta.modified() {
+            *newest = (*newest).max(m);
+        }
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root")
+        .to_path_buf();
+    let mut newest = std::time::SystemTime::UNIX_EPOCH;
+    let crates: &[&str] = match name {
+        "dynamics-engine" => &["shared", "section-service", "dynamics-engine"],
+        _ => &["shared", "section-service"],
+    };
+    for c in crates {
+        walk(&root.join(c).join("src"), &mut newest);
+        walk(&root.join(c).join("assets"), &mut newest);
+        walk(&root.join(c).join("Cargo.toml"), &mut newest);
+    }
+    walk(&root.join("Cargo.toml"), &mut newest);
+    walk(&root.join("Cargo.lock"), &mut newest);
+    newest
+}
+
+/// Path of a workspace binary. `cargo test --workspace` builds every member's binaries into the
+/// target dir of this test executable (`target/<profile>/NAME`) before running the tests, so that one
+/// is used. It is built here (`cargo build -p NAME --bin NAME`, once per test process) only when it is
+/// missing or older than its sources (e.g. under `cargo test -p vamflex-e2e`, which builds only
+/// libraries): a stale binary would test old code.
 pub fn binary(name: &str) -> PathBuf {
     static BUILT: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
     let p = bin_dir().join(name);
     let mut built = BUILT.lock().unwrap_or_else(|e| e.into_inner());
-    if !built.iter().any(|b| b == name) {
+    if built.iter().any(|b| b == name) {
+        return p;
+    }
+    let fresh = std::fs::metadata(&p)
+        .and_then(|m| m.modified())
+        .map(|t| t >= newest_source(name))
+        .unwrap_or(false);
+    if !fresh {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let status = Command::new(cargo)
             .args(["build", "-q", "-p", name, "--bin", name])
             .status()
             .expect("running cargo build");
         assert!(status.success(), "cargo build -p {name} failed");
-        built.push(name.to_string());
     }
+    built.push(name.to_string());
     assert!(p.exists(), "{} missing after build", p.display());
     p
 }
