@@ -595,6 +595,8 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
                 wall_time_s: t0.elapsed().as_secs_f64(),
                 states_queried: 0,
             });
+            // the linear run, kept for the linear-versus-nonlinear outputs (run.rs)
+            let pass1 = out.clone();
             let mut nonlinear = vec![false; nb];
             for b in 0..nb {
                 let Some(r) = sections[b].resolved.as_ref() else {
@@ -677,15 +679,32 @@ pub fn run_coupled(scene: &Scene, opts: &RunOptions) -> Result<RunOutput, CliErr
                         .into(),
                 });
             }
+            if report.passes.len() > 1 {
+                out.linear_pass = Some(Box::new(pass1));
+            }
             out
         }
     };
-    for r in &scene.recovery {
-        skipped.push(Skipped {
-            what: format!("3-D recovery of body '{}' at s = {}", r.body, r.station),
-            why: "recovery requests in scenes are not wired to the run in this build (use the section service's /recover or section_service::recovery::recover)".into(),
-        });
+    if !scene.recovery.is_empty() {
+        if out.failure.is_none() {
+            let ids: Vec<Option<String>> = sections
+                .iter()
+                .map(|s| s.resolved.as_ref().map(|r| r.section_id.clone()))
+                .collect();
+            out.recoveries =
+                crate::recovery::recover_all(scene, source.as_ref(), &ids, &out.recovery_states)?;
+        } else {
+            skipped.push(Skipped {
+                what: "3-D recovery requests".into(),
+                why: "the run stopped early".into(),
+            });
+        }
     }
+    out.section_laws = crate::run::SectionLaws(
+        (0..nb)
+            .map(|b| trapeze(b).map(|t| t as Arc<dyn ConstitutiveLaw>))
+            .collect(),
+    );
     let c = source.counters();
     report.analyses = c.analyses;
     report.cache_hits = c.cache_hits;

@@ -8,7 +8,8 @@
 //! [`assembly`], [`newton`], [`eps`], [`eds`], [`step_control`], [`statics`], [`energy`].
 //!
 //! Scenes and outputs: [`scene`] (JSON types), [`validate`], [`build`] (scene → model),
-//! [`sensors`], [`run`], [`output`] (CSV, summary, figures), [`progress`], [`cli`], [`bench`].
+//! [`sensors`], [`run`], [`recovery`] (3-D recovery requests), [`output`] (CSV, summary, figures,
+//! surfaces), [`progress`], [`cli`], [`bench`].
 pub mod assembly;
 pub mod autodiff;
 pub mod beam_element;
@@ -36,6 +37,7 @@ pub mod bench;
 pub mod build;
 pub mod cli;
 pub mod coupling;
+pub mod recovery;
 pub mod run;
 pub mod section_source;
 pub mod sensors;

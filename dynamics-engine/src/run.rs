@@ -2,11 +2,14 @@
 //! every accepted step, and write the outputs of architecture.md §4:
 //! `timeseries.csv` (`t`, then the sensor columns; for statics `t` is the load factor 0 → 1),
 //! `steps.csv` (per accepted step: `t, dt, newton_iterations, rejected, energy_total, work`),
-//! `summary.json` and `figures/*.png`.
+//! `summary.json` and `figures/*.png`; the seed's named figures `figures/seed/*.png|csv`
+//! (`output::seed_figures`), the surfaces over time and span `surfaces/*.png|csv` (`output::surfaces`) and
+//! the 3-D recovery requests `recovery/*.csv|png` (`output::recovery`).
 use crate::build::{build, Built};
 use crate::cli::CliError;
 use crate::model::{simulate, solve_static, Integrator, StaticOptions};
 use crate::output::figures::{self, Figure, Series};
+use crate::output::surfaces::{BodyStrains, StrainHistory};
 use crate::output::{EnergySummary, Skipped, StatsAccumulator, Summary, TimeSeries};
 use crate::progress::Progress;
 use crate::scene::{CouplingMode, Scene, Scheme, SensorKind};
@@ -52,6 +55,18 @@ pub struct StepRecord {
     pub work: f64,
 }
 
+/// Per body, the nonlinear sectional law the surfaces evaluate `S_NL` with (set by the coupling for
+/// sections with a closed-form law; `None` elsewhere).
+#[derive(Clone, Default)]
+pub struct SectionLaws(pub Vec<Option<std::sync::Arc<dyn shared::ConstitutiveLaw>>>);
+
+impl std::fmt::Debug for SectionLaws {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let present: Vec<bool> = self.0.iter().map(Option::is_some).collect();
+        f.debug_tuple("SectionLaws").field(&present).finish()
+    }
+}
+
 /// Everything a run produced. `failure` is set when the integration stopped early (the data
 /// up to that point are kept).
 #[derive(Debug, Clone)]
@@ -60,6 +75,16 @@ pub struct RunOutput {
     pub series: TimeSeries,
     pub steps: Vec<StepRecord>,
     pub failure: Option<String>,
+    /// Gauss-point strains of every beam at every accepted time (dynamic runs).
+    pub strains: StrainHistory,
+    /// Nonlinear laws for the `S_NL` surfaces (coupling).
+    pub section_laws: SectionLaws,
+    /// The linear first pass of an `outer` coupling that ran more passes (linear-vs-nonlinear comparison).
+    pub linear_pass: Option<Box<RunOutput>>,
+    /// 1-D states sampled for the recovery requests.
+    pub recovery_states: Vec<crate::recovery::RecoveryState>,
+    /// Recovered 3-D fields (coupling, with a section source).
+    pub recoveries: Vec<crate::recovery::RecoveryResult>,
 }
 
 fn scheme_name(s: Scheme) -> &'static str {
@@ -73,12 +98,6 @@ fn scheme_name(s: Scheme) -> &'static str {
 /// Work the run does not do, and why (architecture.md §5).
 fn skipped(scene: &Scene, opts: &RunOptions) -> Vec<Skipped> {
     let mut out = Vec::new();
-    for (i, r) in scene.recovery.iter().enumerate() {
-        out.push(Skipped {
-            what: format!("recovery[{i}] (body '{}', station {}, {} times)", r.body, r.station, r.times.len()),
-            why: "3-D recovery needs the section service coupling (issue 6); the request was parsed only".into(),
-        });
-    }
     if scene.coupling.mode == CouplingMode::Linear {
         out.push(Skipped {
             what: "coupling passes after the first".into(),
@@ -132,6 +151,21 @@ pub fn run_scene_with(
         c(&mut built).map_err(CliError::Failed)?;
     }
     let sensors = SensorSet::new(scene, &built)?;
+    let mut probe = crate::recovery::RecoveryProbe::new(scene, &built)?;
+    let beam_ids: Vec<crate::model::BeamId> = built.beams.iter().map(|b| b.id).collect();
+    let mut strains = StrainHistory {
+        t: Vec::new(),
+        bodies: scene
+            .bodies
+            .iter()
+            .zip(&beam_ids)
+            .map(|(b, &id)| BodyStrains {
+                name: b.name.clone(),
+                stations: built.model.beam_sections(id).iter().map(|s| s.s).collect(),
+                e: Vec::new(),
+            })
+            .collect(),
+    };
     let mut series = TimeSeries::new(sensors.columns.clone());
     let mut stats = StatsAccumulator::new(sensors.columns.clone());
     let mut summary = Summary {
@@ -208,6 +242,19 @@ pub fn run_scene_with(
             }
             sensors.sample(v.model, &v.energies, &mut row)?;
             stats.push(v.t, &row);
+            probe.observe(v.t, v.model)?;
+            if strains.t.last().is_none_or(|&l| v.t > l) {
+                strains.t.push(v.t);
+                for (b, &id) in strains.bodies.iter_mut().zip(&beam_ids) {
+                    b.e.push(
+                        v.model
+                            .beam_sections(id)
+                            .iter()
+                            .map(|s| std::array::from_fn(|c| s.strain[c]))
+                            .collect(),
+                    );
+                }
+            }
             let last = v.t >= t_end - 1e-12 * t_end.max(1.0);
             if v.step == 0 || last || interval == 0.0 || v.t >= next_out - 1e-9 * interval {
                 series.push(v.t, row.clone());
@@ -271,6 +318,11 @@ pub fn run_scene_with(
         series,
         steps,
         failure,
+        strains,
+        section_laws: SectionLaws::default(),
+        linear_pass: None,
+        recovery_states: probe.states,
+        recoveries: Vec::new(),
     })
 }
 
@@ -289,6 +341,7 @@ pub fn run_to_dir(scene: &Scene, dir: &Path, opts: &RunOptions) -> Result<Summar
         .map_err(io)?;
     write_steps(&dir.join("steps.csv"), &out.steps).map_err(io)?;
     let mut summary = out.summary.clone();
+    write_extra_outputs(dir, scene, &out, opts.figures, &mut summary).map_err(CliError::Failed)?;
     if opts.figures {
         write_figures(&dir.join("figures"), scene, &out).map_err(CliError::Failed)?;
     } else {
@@ -306,6 +359,88 @@ pub fn run_to_dir(scene: &Scene, dir: &Path, opts: &RunOptions) -> Result<Summar
         ))),
         None => Ok(summary),
     }
+}
+
+/// The seed's named figures and their CSVs (`figures/seed/`), the surfaces over time and span
+/// (`surfaces/`), the linear-versus-nonlinear comparison and the 3-D recovery outputs (`recovery/`),
+/// with their key numbers in `summary`. Without figures, the CSVs are still written.
+fn write_extra_outputs(
+    dir: &Path,
+    scene: &Scene,
+    out: &RunOutput,
+    figures: bool,
+    summary: &mut Summary,
+) -> Result<(), String> {
+    use crate::output::{recovery as rec_out, seed_figures, surfaces};
+    let name = scene.name.as_deref().unwrap_or("scene");
+    let linear = out.linear_pass.as_deref();
+    if figures {
+        seed_figures::write(
+            &dir.join("figures").join("seed"),
+            name,
+            &out.series,
+            linear.map(|l| &l.series),
+        )?;
+    }
+    if let Some(l) = linear {
+        let cmp: serde_json::Map<String, serde_json::Value> =
+            seed_figures::linear_vs_nonlinear(&out.series, &l.series)
+                .into_iter()
+                .map(|(c, d, r)| (c, serde_json::json!({ "max_abs_diff": d, "relative": r })))
+                .collect();
+        summary.linear_vs_nonlinear = Some(serde_json::Value::Object(cmp));
+    }
+    if !out.strains.t.is_empty() {
+        let mut report = serde_json::Map::new();
+        for b in 0..out.strains.bodies.len() {
+            let law = out.section_laws.0.get(b).and_then(|l| l.as_ref());
+            let s = surfaces::bar_surfaces(&out.strains, b, law, linear.map(|l| &l.strains));
+            if figures {
+                surfaces::write(&dir.join("surfaces"), &s, name)?;
+            } else {
+                surfaces::write_csv(&dir.join("surfaces"), &s)?;
+            }
+            let peaks: serde_json::Map<String, serde_json::Value> = s
+                .fields
+                .iter()
+                .map(|f| (f.name.clone(), serde_json::json!(surfaces::peak_abs(f))))
+                .collect();
+            report.insert(s.bar.clone(), serde_json::json!({ "peak_abs": peaks, "times": s.times.len(), "stations": s.stations.len() }));
+            if law.is_none() {
+                summary.skipped.push(Skipped {
+                    what: format!("S_NL surfaces of body '{}'", s.bar),
+                    why: "no closed-form nonlinear law for this section (inline 6x6 or a source without trapeze data)".into(),
+                });
+            }
+        }
+        summary.surfaces = Some(serde_json::Value::Object(report));
+    }
+    if !out.recoveries.is_empty() {
+        let plots: Vec<String> = scene
+            .recovery
+            .iter()
+            .map(|r| r.plot.clone().unwrap_or_else(|| "sigma11".into()))
+            .collect();
+        rec_out::write(&dir.join("recovery"), &out.recoveries, &plots, figures)?;
+        let list: Vec<serde_json::Value> = out
+            .recoveries
+            .iter()
+            .map(|r| {
+                let res = r.output.resultants();
+                let f = r.state.forces;
+                let scale = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let diff = (0..6).fold(0.0f64, |m, c| m.max((res[c] - f[c]).abs()));
+                serde_json::json!({
+                    "request": r.request, "body": r.body, "station": r.station, "t": r.state.time,
+                    "section_id": r.section_id, "strains": r.state.strains, "engine_forces": f,
+                    "stress_resultants": res,
+                    "max_rel_diff": if scale > 0.0 { diff / scale } else { diff },
+                })
+            })
+            .collect();
+        summary.recovery = Some(serde_json::Value::Array(list));
+    }
+    Ok(())
 }
 
 fn write_steps(path: &Path, steps: &[StepRecord]) -> Result<(), std::io::Error> {

@@ -41,7 +41,7 @@ pub struct Scene {
     pub coupling: Coupling,
     #[serde(default)]
     pub sensors: Vec<Sensor>,
-    /// 3-D recovery requests (parsed; not run by this build, listed under `skipped`).
+    /// 3-D recovery requests (`crate::recovery`): bodies with a mesh or `section_id` section.
     #[serde(default)]
     pub recovery: Vec<RecoveryRequest>,
 }
@@ -440,13 +440,19 @@ impl Sensor {
     }
 }
 
-/// A 3-D recovery request (architecture.md §4): bar, station, times. Parsed only.
+/// A 3-D recovery request (architecture.md §4; run by `crate::recovery`): the 3-D strain and stress over
+/// the section of `body` at `station` (fraction of the length in [0, 1]) at each of `times` (s, within
+/// `[0, t_end]` of a dynamic run), written as CSV, and a contour plot of `plot` over the section
+/// (`output::recovery::COMPONENTS`: `sigma11` … `sigma12`, `eps11` … `gamma12` in beam axes, `von_mises`;
+/// default `sigma11`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RecoveryRequest {
     pub body: String,
     pub station: f64,
     pub times: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plot: Option<String>,
 }
 
 /// A scene input error: the JSON path of the field and what is wrong with it.

@@ -164,12 +164,49 @@ pub fn validate(scene: &Scene) -> R {
     }
     for (i, r) in scene.recovery.iter().enumerate() {
         let f = format!("recovery[{i}]");
-        if scene.body_index(&r.body).is_none() {
+        let Some(b) = scene.body_index(&r.body) else {
             return err(format!("{f}.body"), format!("unknown body '{}'", r.body));
+        };
+        let sec = &scene.bodies[b].section;
+        if sec.mesh.is_none() && sec.section_id.is_none() {
+            return err(
+                format!("{f}.body"),
+                format!(
+                    "body '{}' has an inline 6x6 section; 3-D recovery needs its 'mesh' or 'section_id'",
+                    r.body
+                ),
+            );
         }
         station(&format!("{f}.station"), r.station)?;
+        if scene.integrator.scheme == crate::scene::Scheme::Static {
+            return err(
+                format!("{f}.times"),
+                "3-D recovery is available for dynamic runs (eds/eps) only",
+            );
+        }
+        if r.times.is_empty() {
+            return err(format!("{f}.times"), "empty (give at least one time)");
+        }
+        let t_end = scene.integrator.t_end.unwrap_or(0.0);
         for (k, t) in r.times.iter().enumerate() {
             finite(&format!("{f}.times[{k}]"), *t)?;
+            if !(0.0..=t_end).contains(t) {
+                return err(
+                    format!("{f}.times[{k}]"),
+                    format!("time {t} outside the run [0, {t_end}] s"),
+                );
+            }
+        }
+        if let Some(p) = &r.plot {
+            if !crate::output::recovery::COMPONENTS.contains(&p.as_str()) {
+                return err(
+                    format!("{f}.plot"),
+                    format!(
+                        "unknown component '{p}' (expected one of {})",
+                        crate::output::recovery::COMPONENTS.join(", ")
+                    ),
+                );
+            }
         }
     }
     Ok(())

@@ -7,9 +7,9 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
-const FAMILY: &str = "vamflex-dejavu";
+pub(crate) const FAMILY: &str = "vamflex-dejavu";
 
-fn register_font() -> Result<(), String> {
+pub(crate) fn register_font() -> Result<(), String> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {
         plotters::style::register_font(FAMILY, FontStyle::Normal, FONT)
@@ -62,7 +62,7 @@ fn range(it: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Tick label: plain decimals when the axis span is between 1e-2 and 1e4, else scientific.
-fn tick(v: f64, span: f64) -> String {
+pub(crate) fn tick(v: f64, span: f64) -> String {
     if v == 0.0 {
         return "0".into();
     }

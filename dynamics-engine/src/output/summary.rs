@@ -193,6 +193,17 @@ pub struct Summary {
     /// Coupling report (`crate::coupling::CouplingReport`): mode, per-pass changes, sections, queries.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coupling: Option<serde_json::Value>,
+    /// Per bar, the peak magnitude of every surface field (`output::surfaces`), and the files.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surfaces: Option<serde_json::Value>,
+    /// Per sensor column, `{ max_abs_diff, relative }` between the final pass and the linear first pass
+    /// of an `outer` coupling (`output::seed_figures::linear_vs_nonlinear`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linear_vs_nonlinear: Option<serde_json::Value>,
+    /// Per recovered state: request, body, station, time, the engine's forces, the stress resultants of
+    /// the recovered field and their largest relative difference (`crate::recovery`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recovery: Option<serde_json::Value>,
 }
 
 impl Summary {

@@ -1,0 +1,193 @@
+//! 3-D recovery requests of a scene (architecture.md §4 `recovery`, `section-analysis.md` §2.11): the run
+//! samples the 1-D state at the requested bars, stations and times ([`RecoveryProbe`]), and after the run the
+//! section source (embedded library or `POST /v1/sections/{id}/recover`) recovers the 3-D strain and stress
+//! over the section from the 1-D strains ([`recover_all`]).
+//!
+//! The 1-D state at a station is the engine's own: `Model::section_at` (Lagrange interpolation of the
+//! element's Gauss-point strains and forces), linearly interpolated in time between the two accepted steps
+//! around a requested time. The recovery gets the strains only (no x1-derivatives: the Saint-Venant
+//! central solution, whose force derivatives are the equilibrium values `M2' = F3`, `M3' = −F2`). The
+//! recovery is the linear 3-D field of the section's linear warping: its stress resultants are `K6·e`, which
+//! equal the engine's forces for a linear law and differ from them by the nonlinear correction otherwise
+//! (both are written, `summary.json` `recovery`).
+use crate::build::Built;
+use crate::cli::CliError;
+use crate::model::{BeamId, Model, V6};
+use crate::scene::Scene;
+use crate::section_source::SectionSource;
+use shared::recovery::{RecoverInput, RecoverOutput};
+
+/// The 1-D state of one request at one time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecoveryState {
+    /// Index into `scene.recovery`.
+    pub request: usize,
+    /// Requested time, s.
+    pub time: f64,
+    /// Strains `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]` at the station (section axes).
+    pub strains: [f64; 6],
+    /// The engine's sectional forces `[F1, F2, F3, M1, M2, M3]` there (its law at those strains).
+    pub forces: [f64; 6],
+}
+
+struct Item {
+    request: usize,
+    beam: BeamId,
+    /// Reference arclength, m.
+    s: f64,
+    /// Requested times, sorted.
+    times: Vec<f64>,
+    next: usize,
+}
+
+/// Samples the requested 1-D states during a run (module doc). Times outside the run are never reached
+/// and stay unsampled (validation keeps them inside `[0, t_end]`).
+pub struct RecoveryProbe {
+    items: Vec<Item>,
+    prev: Option<(f64, Vec<(V6, V6)>)>,
+    pub states: Vec<RecoveryState>,
+}
+
+impl RecoveryProbe {
+    pub fn new(scene: &Scene, built: &Built) -> Result<RecoveryProbe, CliError> {
+        let mut items = Vec::new();
+        for (i, r) in scene.recovery.iter().enumerate() {
+            let b = scene.body_index(&r.body).ok_or_else(|| {
+                CliError::BadInput(format!("recovery[{i}].body: unknown body '{}'", r.body))
+            })?;
+            let mut times = r.times.clone();
+            times.sort_by(f64::total_cmp);
+            items.push(Item {
+                request: i,
+                beam: built.beams[b].id,
+                s: r.station * scene.bodies[b].length(),
+                times,
+                next: 0,
+            });
+        }
+        Ok(RecoveryProbe {
+            items,
+            prev: None,
+            states: Vec::new(),
+        })
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+
+    /// Observe an accepted state at time `t` (the initial state first).
+    pub fn observe(&mut self, t: f64, model: &Model) -> Result<(), String> {
+        if self.items.is_empty() {
+            return Ok(());
+        }
+        let now: Vec<(V6, V6)> = self
+            .items
+            .iter()
+            .map(|it| {
+                model
+                    .section_at(it.beam, it.s)
+                    .map(|st| (st.strain, st.force))
+                    .map_err(|e| e.to_string())
+            })
+            .collect::<Result<_, _>>()?;
+        // a requested time within round-off of an accepted time is that time (fixed steps accumulate dt)
+        let eps = 1e-9 * t.abs().max(1e-300);
+        for (k, it) in self.items.iter_mut().enumerate() {
+            while it.next < it.times.len() && it.times[it.next] <= t + eps {
+                let tau = it.times[it.next];
+                let (e, f) = match &self.prev {
+                    Some((t0, p)) if tau < t - eps && t > *t0 => {
+                        let w = ((tau - t0) / (t - t0)).clamp(0.0, 1.0);
+                        (
+                            p[k].0 * (1.0 - w) + now[k].0 * w,
+                            p[k].1 * (1.0 - w) + now[k].1 * w,
+                        )
+                    }
+                    _ => now[k],
+                };
+                self.states.push(RecoveryState {
+                    request: it.request,
+                    time: tau,
+                    strains: std::array::from_fn(|c| e[c]),
+                    forces: std::array::from_fn(|c| f[c]),
+                });
+                it.next += 1;
+            }
+        }
+        self.prev = Some((t, now));
+        Ok(())
+    }
+}
+
+/// One recovered state: the request, its 1-D state and the source's 3-D answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecoveryResult {
+    pub request: usize,
+    pub body: String,
+    /// Fraction of the length, as requested.
+    pub station: f64,
+    pub section_id: String,
+    pub state: RecoveryState,
+    pub output: RecoverOutput,
+}
+
+/// Recover every sampled state through `source`; `section_ids[b]` is body `b`'s section id (validation
+/// guarantees one for every requested body).
+pub fn recover_all(
+    scene: &Scene,
+    source: &dyn SectionSource,
+    section_ids: &[Option<String>],
+    states: &[RecoveryState],
+) -> Result<Vec<RecoveryResult>, CliError> {
+    let mut out = Vec::with_capacity(states.len());
+    for st in states {
+        let r = &scene.recovery[st.request];
+        let f = format!("recovery[{}]", st.request);
+        let b = scene
+            .body_index(&r.body)
+            .ok_or_else(|| CliError::BadInput(format!("{f}.body: unknown body '{}'", r.body)))?;
+        let id = section_ids.get(b).cloned().flatten().ok_or_else(|| {
+            CliError::BadInput(format!(
+                "{f}.body: body '{}' has an inline 6x6 section; 3-D recovery needs its mesh or section_id",
+                r.body
+            ))
+        })?;
+        let output = source
+            .recover(
+                &id,
+                &RecoverInput {
+                    strains: Some(st.strains),
+                    forces: None,
+                    strain_derivatives: None,
+                },
+            )
+            .map_err(|e| CliError::Failed(format!("{f}: recovery at t = {}: {e}", st.time)))?;
+        out.push(RecoveryResult {
+            request: st.request,
+            body: r.body.clone(),
+            station: r.station,
+            section_id: id,
+            state: st.clone(),
+            output,
+        });
+    }
+    let missing: Vec<String> = scene
+        .recovery
+        .iter()
+        .enumerate()
+        .flat_map(|(i, r)| {
+            r.times
+                .iter()
+                .filter(move |&&t| !states.iter().any(|s| s.request == i && s.time == t))
+                .map(move |t| format!("recovery[{i}] t = {t}"))
+        })
+        .collect();
+    if !missing.is_empty() {
+        return Err(CliError::Failed(format!(
+            "the run did not reach {} (requested times must lie in [0, t_end])",
+            missing.join(", ")
+        )));
+    }
+    Ok(out)
+}
