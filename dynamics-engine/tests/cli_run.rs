@@ -16,7 +16,6 @@ fn run_writes_timeseries_summary_and_figures() {
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(src).unwrap()).unwrap();
     v["integrator"]["t_end"] = serde_json::json!(0.05);
-    v["recovery"] = serde_json::json!([{"body": "rod", "station": 0.5, "times": [0.01]}]);
     let d = tmpdir("pendulum");
     let scene = d.join("scene.json");
     std::fs::write(&scene, v.to_string()).unwrap();
@@ -75,10 +74,11 @@ fn run_writes_timeseries_summary_and_figures() {
         s["sensors"]["phi_O"]["final"].as_f64().unwrap(),
         *phi.last().unwrap()
     );
+    // a linear run of inline sections analyses nothing, and says so
     let skipped = s["skipped"].as_array().unwrap();
     assert!(skipped
         .iter()
-        .any(|k| k["what"].as_str().unwrap().starts_with("recovery[0]")));
+        .any(|k| k["what"].as_str().unwrap().starts_with("section analysis")));
     for f in [
         "joint_rotations.png",
         "tip_displacement.png",

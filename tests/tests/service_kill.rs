@@ -5,6 +5,7 @@ mod common;
 use common::{binary, temp_dir, Service};
 use section_service::mesh_gen::{rectangle, ElementKind};
 use shared::Material;
+use std::net::{TcpListener, TcpStream};
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -152,29 +153,156 @@ fn a_killed_service_fails_the_job_clearly_or_is_retried_through_a_restart() {
             "a failed job wrote summary.json"
         );
     }
-    // 2. killed and restarted on the same port within the retry window: the job completes
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Successful `/stiffness` answers the service has given so far (its `/metrics`), or `None` if it does
+/// not answer.
+fn stiffness_answers(addr: &str) -> Option<u64> {
+    use std::io::{Read, Write};
+    let mut c = TcpStream::connect(addr).ok()?;
+    c.set_read_timeout(Some(Duration::from_secs(2))).ok()?;
+    write!(
+        c,
+        "GET /metrics HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+    )
+    .ok()?;
+    let mut text = String::new();
+    c.read_to_string(&mut text).ok()?;
+    Some(
+        text.lines()
+            .filter(|l| {
+                l.starts_with("vamflex_http_requests_total{route=\"/v1/sections/{id}/stiffness\",status=\"200\"}")
+            })
+            .filter_map(|l| l.split_whitespace().last()?.parse::<u64>().ok())
+            .sum(),
+    )
+}
+
+/// Time series of a run directory: rows of `t` and the sensor columns.
+fn read_series(p: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(p.join("timeseries.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect()
+}
+
+/// The retry path itself: the service is killed in the middle of a job (after the job's first secant
+/// batch, so the next pass must query again), the job's next request meets the dead port (witnessed: a
+/// bare listener on the port accepts that connection and closes it without an answer, which the client
+/// must treat as transient), and the service is restarted on the same port with the same cache. The job
+/// must then complete with the embedded run's numbers (same library, same closed-form law: round-off
+/// only, as in `service_and_embedded_runs_agree`) and `summary.json` must record the retries (> 0).
+#[test]
+fn a_job_retries_through_a_service_restart() {
+    let dir = temp_dir("restart");
+    let scene = write_scene(&dir);
+    let cache = dir.join("svc");
+    let reference = dir.join("out-embedded");
+    let o = engine(&scene, &reference, None, &dir.join("c0"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let mut service = Service::start(&cache, "127.0.0.1:0");
     let addr = service.addr.clone();
-    let mut service = Service::start(&cache, &addr);
     let out = dir.join("out-restarted");
-    let child = engine(&scene, &out, Some(&service.url), &dir.join("c2"))
+    let mut child = engine(&scene, &out, Some(&service.url), &dir.join("c1"))
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    // 1. wait for the first secant batch (pass 2 is running; pass 3 will query again)
+    let t0 = Instant::now();
+    loop {
+        if stiffness_answers(&addr).unwrap_or(0) >= 1 {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the job ended before its first secant query"
+        );
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no secant query within 120 s"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // 2. kill -9, and hold the port with a listener that drops the job's next connection unanswered
     service.kill();
-    let t = Instant::now();
-    std::thread::sleep(Duration::from_millis(500));
+    let listener = {
+        let t = Instant::now();
+        loop {
+            match TcpListener::bind(&addr) {
+                Ok(l) => break l,
+                Err(e) if t.elapsed() < Duration::from_secs(5) => {
+                    let _ = e;
+                    std::thread::sleep(Duration::from_millis(10))
+                }
+                Err(e) => panic!("rebinding {addr} after the kill: {e}"),
+            }
+        }
+    };
+    listener.set_nonblocking(true).unwrap();
+    let t1 = Instant::now();
+    loop {
+        match listener.accept() {
+            Ok((conn, _)) => {
+                drop(conn);
+                break;
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                if let Some(st) = child.try_wait().unwrap() {
+                    panic!("the job ended ({st}) without another request after the kill");
+                }
+                assert!(
+                    t1.elapsed() < Duration::from_secs(120),
+                    "no request after the kill"
+                );
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            Err(e) => panic!("accept: {e}"),
+        }
+    }
+    drop(listener);
+    // 3. restart on the same port with the same cache, within the client's retry window
     let restarted = Service::start(&cache, &addr);
     let o = child.wait_with_output().unwrap();
     assert!(
         o.status.success(),
-        "job did not survive a restart {:?} after the kill: {}",
-        t.elapsed(),
+        "job did not survive the restart: {}",
         String::from_utf8_lossy(&o.stderr)
     );
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    eprintln!("retries after the restart: {}", s["coupling"]["retries"]);
+    let retries = s["coupling"]["retries"].as_u64().unwrap();
+    eprintln!("retries through the restart: {retries}");
+    assert!(retries > 0, "the restart was not seen as retries");
+    assert_eq!(s["coupling"]["converged"], true);
+    let (a, b) = (read_series(&out), read_series(&reference));
+    assert_eq!(a.len(), b.len(), "different step counts");
+    let gmax = b
+        .iter()
+        .flat_map(|r| r[1..].iter())
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut worst: f64 = 0.0;
+    for c in 1..b[0].len() {
+        let scale = b.iter().map(|r| r[c].abs()).fold(0.0, f64::max);
+        // columns at round-off level carry no signal (see service_and_embedded_runs_agree)
+        if scale > 1e-9 * gmax {
+            let d = a
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| (x[c] - y[c]).abs())
+                .fold(0.0, f64::max);
+            worst = worst.max(d / scale);
+        }
+    }
+    assert!(
+        worst <= 1e-12,
+        "restarted-service run differs from embedded by {worst:e}"
+    );
     drop(restarted);
     let _ = std::fs::remove_dir_all(&dir);
 }

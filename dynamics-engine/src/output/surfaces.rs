@@ -9,9 +9,9 @@
 //! - `K_14`, `K_15`, `K_16`: the same entries of the tangent `K(e) = ∂²u/∂e²`. For the trapeze law these
 //!   couplings are linear in the strains, so the tangent's are twice the secant's; the seed's Figs. 9–11 peak
 //!   values (6e4, 2.5e4, 4e3) are those of the tangent (BENCHMARKS.md, issue 3);
-//! - `gamma11`, `kappa1`, `kappa2`, `kappa3`: strain components 1, 4, 5, 6 of `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`
-//!   (`-`, 1/m, 1/m, 1/m);
-//! - `*_linear` and `*_nl_minus_linear`: the same strains of the linear (first) pass of an `outer` coupling,
+//! - `gamma11`, `two_gamma12`, `two_gamma13`, `kappa1`, `kappa2`, `kappa3`: the strains
+//!   `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]` (`-`, `-`, `-`, 1/m, 1/m, 1/m);
+//! - `*_linear` and `*_nl_minus_linear` (γ11, κ1, κ2, κ3): the same strains of the linear (first) pass of an `outer` coupling,
 //!   interpolated linearly in time onto the final pass's times, and the difference (seed Figs. 26–28).
 //!
 //! CSV layout (`surfaces/BAR.csv`): columns `t` (s), `s` (reference arclength of the Gauss point, m), then one
@@ -94,12 +94,17 @@ fn thin(n: usize, max: usize) -> Vec<usize> {
     (0..max).map(|i| i * (n - 1) / (max - 1)).collect()
 }
 
-const STRAINS: [(usize, &str, &str); 4] = [
+/// All six strain components: `(index, name, label)`.
+const STRAINS: [(usize, &str, &str); 6] = [
     (0, "gamma11", "γ11 [-]"),
+    (1, "two_gamma12", "2γ12 [-]"),
+    (2, "two_gamma13", "2γ13 [-]"),
     (3, "kappa1", "κ1 [1/m]"),
     (4, "kappa2", "κ2 [1/m]"),
     (5, "kappa3", "κ3 [1/m]"),
 ];
+/// The components the seed compares linear and nonlinear (Figs. 26–28: extension and curvatures).
+const SEED_STRAINS: [usize; 4] = [0, 3, 4, 5];
 
 /// The seed's fields of body `b` (module doc): strains always; `S_NL_1j`/`K_1j` when a nonlinear `law` is
 /// given; the linear-pass strains and the difference when `linear` (the first pass's history) is given.
@@ -158,7 +163,10 @@ pub fn bar_surfaces(
     }
     if let Some(lin) = linear.filter(|l| l.bodies.len() > b && !l.t.is_empty()) {
         let at: Vec<Vec<[f64; 6]>> = times.iter().map(|&t| lin.at(b, t)).collect();
-        for (c, name, label) in STRAINS {
+        for (c, name, label) in STRAINS
+            .into_iter()
+            .filter(|(c, _, _)| SEED_STRAINS.contains(c))
+        {
             let lv: Vec<Vec<f64>> = at
                 .iter()
                 .map(|r| r.iter().map(|e| e[c]).collect())
@@ -507,10 +515,13 @@ mod tests {
         let s = bar_surfaces(&h, 0, None, None);
         let dir = std::env::temp_dir().join(format!("vamflex-surf-{}", std::process::id()));
         let files = write(&dir, &s, "test").unwrap();
-        assert_eq!(files.len(), 1 + 4);
+        assert_eq!(files.len(), 1 + 6);
         let text = std::fs::read_to_string(&files[0]).unwrap();
         let mut lines = text.lines();
-        assert_eq!(lines.next().unwrap(), "t,s,gamma11,kappa1,kappa2,kappa3");
+        assert_eq!(
+            lines.next().unwrap(),
+            "t,s,gamma11,two_gamma12,two_gamma13,kappa1,kappa2,kappa3"
+        );
         // 5 times x 3 stations
         assert_eq!(lines.count(), 15);
         for f in &files[1..] {
