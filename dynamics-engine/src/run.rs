@@ -7,7 +7,7 @@
 //! the 3-D recovery requests `recovery/*.csv|png` (`output::recovery`).
 use crate::build::{build, Built};
 use crate::cli::CliError;
-use crate::model::{simulate, solve_static, Integrator, StaticOptions};
+use crate::model::{solve_static, Integrator, StaticOptions};
 use crate::output::figures::{self, Figure, Series};
 use crate::output::surfaces::{BodyStrains, StrainHistory};
 use crate::output::{EnergySummary, Skipped, StatsAccumulator, Summary, TimeSeries};
@@ -55,18 +55,6 @@ pub struct StepRecord {
     pub work: f64,
 }
 
-/// Per body, the nonlinear sectional law the surfaces evaluate `S_NL` with (set by the coupling for
-/// sections with a closed-form law; `None` elsewhere).
-#[derive(Clone, Default)]
-pub struct SectionLaws(pub Vec<Option<std::sync::Arc<dyn shared::ConstitutiveLaw>>>);
-
-impl std::fmt::Debug for SectionLaws {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let present: Vec<bool> = self.0.iter().map(Option::is_some).collect();
-        f.debug_tuple("SectionLaws").field(&present).finish()
-    }
-}
-
 /// Everything a run produced. `failure` is set when the integration stopped early (the data
 /// up to that point are kept).
 #[derive(Debug, Clone)]
@@ -77,14 +65,14 @@ pub struct RunOutput {
     pub failure: Option<String>,
     /// Gauss-point strains of every beam at every accepted time (dynamic runs).
     pub strains: StrainHistory,
-    /// Nonlinear laws for the `S_NL` surfaces (coupling).
-    pub section_laws: SectionLaws,
     /// The linear first pass of an `outer` coupling that ran more passes (linear-vs-nonlinear comparison).
     pub linear_pass: Option<Box<RunOutput>>,
     /// 1-D states sampled for the recovery requests.
     pub recovery_states: Vec<crate::recovery::RecoveryState>,
     /// Recovered 3-D fields (coupling, with a section source).
     pub recoveries: Vec<crate::recovery::RecoveryResult>,
+    /// Coupled runs: the strain history of every pass and the sections' laws (`crate::coupling`).
+    pub coupling: Option<crate::coupling::CouplingData>,
 }
 
 fn scheme_name(s: Scheme) -> &'static str {
@@ -123,6 +111,8 @@ pub struct PassHooks<'a> {
     pub configure: Option<Box<dyn FnOnce(&mut Built) -> Result<(), String> + 'a>>,
     #[allow(clippy::type_complexity)]
     pub on_step: Option<Box<dyn FnMut(&StepView) + 'a>>,
+    /// Step end times to replay instead of choosing steps (`step_control::simulate_on`); dynamic runs only.
+    pub schedule: Option<Vec<f64>>,
 }
 
 /// Build and run a validated scene. Bad input (the core rejecting the model) is `BadInput`;
@@ -142,6 +132,7 @@ pub fn run_scene_with(
         laws,
         configure,
         mut on_step,
+        schedule,
     } = hooks;
     let mut built: Built = match laws {
         Some(l) => crate::build::build_with(scene, &l)?,
@@ -292,7 +283,12 @@ pub fn run_scene_with(
             progress.update(v.t, || format!("t = {:.4e} s, dt = {:.2e} s", v.t, v.dt));
             Ok(())
         };
-        match simulate(&mut built.model, &integ, &mut obs) {
+        match crate::step_control::simulate_on(
+            &mut built.model,
+            &integ,
+            schedule.as_deref(),
+            &mut obs,
+        ) {
             Ok(st) => {
                 summary.steps = st.steps;
                 summary.rejected_steps = st.rejected;
@@ -319,10 +315,10 @@ pub fn run_scene_with(
         steps,
         failure,
         strains,
-        section_laws: SectionLaws::default(),
         linear_pass: None,
         recovery_states: probe.states,
         recoveries: Vec::new(),
+        coupling: None,
     })
 }
 
@@ -362,7 +358,7 @@ pub fn run_to_dir(scene: &Scene, dir: &Path, opts: &RunOptions) -> Result<Summar
 }
 
 /// The seed's named figures and their CSVs (`figures/seed/`), the surfaces over time and span
-/// (`surfaces/`), the linear-versus-nonlinear comparison and the 3-D recovery outputs (`recovery/`),
+/// (`surfaces/`, with the linear first pass of an `outer` coupling) and the 3-D recovery outputs (`recovery/`),
 /// with their key numbers in `summary`. Without figures, the CSVs are still written.
 fn write_extra_outputs(
     dir: &Path,
@@ -382,18 +378,15 @@ fn write_extra_outputs(
             linear.map(|l| &l.series),
         )?;
     }
-    if let Some(l) = linear {
-        let cmp: serde_json::Map<String, serde_json::Value> =
-            seed_figures::linear_vs_nonlinear(&out.series, &l.series)
-                .into_iter()
-                .map(|(c, d, r)| (c, serde_json::json!({ "max_abs_diff": d, "relative": r })))
-                .collect();
-        summary.linear_vs_nonlinear = Some(serde_json::Value::Object(cmp));
-    }
     if !out.strains.t.is_empty() {
         let mut report = serde_json::Map::new();
         for b in 0..out.strains.bodies.len() {
-            let law = out.section_laws.0.get(b).and_then(|l| l.as_ref());
+            let law: Option<std::sync::Arc<dyn shared::ConstitutiveLaw>> = out
+                .coupling
+                .as_ref()
+                .and_then(|c| c.laws.get(b).cloned().flatten())
+                .map(|l| l as std::sync::Arc<dyn shared::ConstitutiveLaw>);
+            let law = law.as_ref();
             let s = surfaces::bar_surfaces(&out.strains, b, law, linear.map(|l| &l.strains));
             if figures {
                 surfaces::write(&dir.join("surfaces"), &s, name)?;

@@ -183,30 +183,6 @@ pub fn write(
     Ok(files)
 }
 
-/// Largest difference between the final and the linear run of every common column, relative to the
-/// column's largest magnitude in the linear run (`summary.json` `linear_vs_nonlinear`).
-pub fn linear_vs_nonlinear(ts: &TimeSeries, linear: &TimeSeries) -> Vec<(String, f64, f64)> {
-    let mut out = Vec::new();
-    for (k, name) in ts.columns.iter().enumerate() {
-        let Some(l) = linear.column_index(name) else {
-            continue;
-        };
-        let lv: Vec<f64> = linear.values.iter().map(|r| r[l]).collect();
-        let scale = lv.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let diff =
-            ts.t.iter()
-                .zip(&ts.values)
-                .map(|(&t, r)| (r[k] - interp(&linear.t, &lv, t)).abs())
-                .fold(0.0f64, f64::max);
-        out.push((
-            name.clone(),
-            diff,
-            if scale > 0.0 { diff / scale } else { 0.0 },
-        ));
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -227,27 +203,5 @@ mod tests {
         for (x, y) in t.iter().zip(&u) {
             assert!((3.0 * x - y).abs() < 1e-9, "{x}: {y}");
         }
-    }
-
-    #[test]
-    fn comparison_of_interpolated_series() {
-        // final run y = 2t + 0.1 on t = 0, 0.1, …; linear run y = 2t on a coarser grid: difference 0.1,
-        // relative to max |2t| = 2 → 0.05
-        let ts = TimeSeries {
-            columns: vec!["z_C".into()],
-            t: (0..=10).map(|i| i as f64 * 0.1).collect(),
-            values: (0..=10).map(|i| vec![0.2 * i as f64 + 0.1]).collect(),
-        };
-        let lin = TimeSeries {
-            columns: vec!["z_C".into()],
-            t: vec![0.0, 0.5, 1.0],
-            values: vec![vec![0.0], vec![1.0], vec![2.0]],
-        };
-        let c = linear_vs_nonlinear(&ts, &lin);
-        assert_eq!(c.len(), 1);
-        assert!(
-            (c[0].1 - 0.1).abs() < 1e-12 && (c[0].2 - 0.05).abs() < 1e-12,
-            "{c:?}"
-        );
     }
 }
