@@ -930,14 +930,27 @@ pub fn run_coupled_on(
                         .into(),
                 });
             }
+            if histories.len() > 1 {
+                // the linear run, for the linear-versus-nonlinear figures and surfaces (run.rs)
+                out.linear_pass = Some(Box::new(out1.clone()));
+            }
             out
         }
     };
-    for r in &scene.recovery {
-        skipped.push(Skipped {
-            what: format!("3-D recovery of body '{}' at s = {}", r.body, r.station),
-            why: "recovery requests in scenes are not wired to the run in this build (use the section service's /recover or section_service::recovery::recover)".into(),
-        });
+    if !scene.recovery.is_empty() {
+        if out.failure.is_none() {
+            let ids: Vec<Option<String>> = sections
+                .iter()
+                .map(|s| s.resolved.as_ref().map(|r| r.section_id.clone()))
+                .collect();
+            out.recoveries =
+                crate::recovery::recover_all(scene, source.as_ref(), &ids, &out.recovery_states)?;
+        } else {
+            skipped.push(Skipped {
+                what: "3-D recovery requests".into(),
+                why: "the run stopped early".into(),
+            });
+        }
     }
     let c = source.counters();
     report.analyses = c.analyses;
