@@ -441,7 +441,11 @@ fn linear_vs_nonlinear(
     }
     let mut strains = serde_json::Map::new();
     let names = ["g11", "g12", "g13", "k1", "k2", "k3"];
-    for b in 0..nl_h.e.len().min(lin_h.e.len()) {
+    for (b, name) in bodies
+        .iter()
+        .enumerate()
+        .take(nl_h.e.len().min(lin_h.e.len()))
+    {
         let mut d = [0.0f64; 6];
         let (mut pl, mut pn) = ([0.0f64; 6], [0.0f64; 6]);
         for (j, &t) in nl_h.t.iter().enumerate() {
@@ -465,7 +469,7 @@ fn linear_vs_nonlinear(
                 }),
             );
         }
-        strains.insert(bodies[b].clone(), serde_json::Value::Object(m));
+        strains.insert(name.clone(), serde_json::Value::Object(m));
     }
     serde_json::json!({
         "note": "pass 1 (K6) against the final pass; strains: largest difference over all Gauss points and times relative to the component's linear peak",
