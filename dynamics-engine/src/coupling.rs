@@ -1024,3 +1024,68 @@ fn verify_inline(
     }
     Ok(worst)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn history(scale: &[f64], factor: f64) -> History {
+        // body b: e_c(t) = scale[b]·(c + 1)·sin(t)·factor at 3 points; 50 times on [0, 1]
+        let t: Vec<f64> = (0..50).map(|k| k as f64 / 49.0).collect();
+        History {
+            s: scale.iter().map(|_| vec![0.0, 0.5, 1.0]).collect(),
+            e: scale
+                .iter()
+                .map(|&a| {
+                    t.iter()
+                        .map(|&x| {
+                            vec![V6::from_fn(|c, _| a * (c as f64 + 1.0) * x.sin() * factor); 3]
+                        })
+                        .collect()
+                })
+                .collect(),
+            t,
+        }
+    }
+
+    #[test]
+    fn strain_change_is_relative_per_body_and_group() {
+        // a uniform scaling by (1 + δ) changes every body and group by exactly δ relative to its own peak,
+        // whatever the bodies' magnitudes (closed form: |(1+δ)e − e| / |e| = δ)
+        let old = history(&[1.0, 10.0], 1.0);
+        let new = history(&[1.0, 10.0], 1.0 + 1e-3);
+        let c = relative_change(&old, &new);
+        for b in &c.per_body {
+            for g in b {
+                assert!((g - 1e-3).abs() < 1e-12, "{c:?}");
+            }
+        }
+        // a change confined to the small body is measured against that body's scale, not the large one's
+        let mut new = history(&[1.0, 10.0], 1.0);
+        for row in &mut new.e[0] {
+            for e in row {
+                e[3] += 1e-3;
+            }
+        }
+        let c = relative_change(&old, &new);
+        // curvature group of body 0: peak |κ3| = 6·sin(1); change 1e-3
+        let want = 1e-3 / (6.0 * 1f64.sin());
+        assert!((c.per_body[0][1] - want).abs() < 1e-12 * want, "{c:?}");
+        assert_eq!(c.per_body[1], [0.0, 0.0]);
+        assert_eq!(c.worst, c.per_body[0][1]);
+    }
+
+    #[test]
+    fn strain_change_interpolates_a_different_grid() {
+        // the old pass on a coarser grid of the same linear-in-time field: linear interpolation is exact
+        let mk = |n: usize| History {
+            t: (0..n).map(|k| k as f64 / (n - 1) as f64).collect(),
+            s: vec![vec![0.0]],
+            e: vec![(0..n)
+                .map(|k| vec![V6::repeat(1.0 + k as f64 / (n - 1) as f64)])
+                .collect()],
+        };
+        let c = relative_change(&mk(5), &mk(17));
+        assert!(c.worst < 1e-15, "{c:?}");
+    }
+}
