@@ -151,7 +151,7 @@ fn outer_run_writes_surfaces_that_match_the_section_library() {
     // over all rows, at least the peak of the sampled rows
     assert!(p >= peak * (1.0 - 1e-9), "{p} < {peak}");
     // the trapeze effect softens the twist under tension: the linear and nonlinear κ1 differ
-    let d = s["linear_vs_nonlinear"]["mid_k1"]["relative"]
+    let d = s["coupling"]["linear_vs_nonlinear"]["sensors"]["mid_k1"]["history_max_rel_diff"]
         .as_f64()
         .unwrap();
     eprintln!("mid-span κ1: nonlinear vs linear pass differ by {d:.3e} (relative)");
