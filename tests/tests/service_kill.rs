@@ -124,36 +124,55 @@ fn service_and_embedded_runs_agree() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Killed in the middle of the job (after its first secant batch, so the next pass must query again) and
+/// not restarted: the job must fail after its retries with one line naming the unreachable address, and
+/// leave no `summary.json` (nothing that looks complete).
 #[test]
-fn a_killed_service_fails_the_job_clearly_or_is_retried_through_a_restart() {
+fn a_killed_service_fails_the_job_with_one_clear_line() {
     let dir = temp_dir("kill");
     let scene = write_scene(&dir);
-    let cache = dir.join("svc");
-    // 1. killed and not restarted: the job must fail with a clear line and no summary.json
-    let mut service = Service::start(&cache, "127.0.0.1:0");
+    let mut service = Service::start(&dir.join("svc"), "127.0.0.1:0");
     let out = dir.join("out-killed");
-    let child = engine(&scene, &out, Some(&service.url), &dir.join("c1"))
+    let mut child = engine(&scene, &out, Some(&service.url), &dir.join("c1"))
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    wait_for_first_secant(&service.addr, &mut child);
     service.kill();
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    if o.status.success() {
-        // the job was faster than the kill: then its outputs are complete
-        assert!(out.join("summary.json").exists());
-    } else {
-        assert!(
-            err.contains("unreachable") && err.contains(&service.addr),
-            "unclear failure: {err}"
-        );
-        assert!(
-            !out.join("summary.json").exists(),
-            "a failed job wrote summary.json"
-        );
-    }
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "a job without its service must fail: {err}"
+    );
+    assert_eq!(err.lines().count(), 1, "not one line: {err:?}");
+    assert!(
+        err.contains("unreachable") && err.contains(&service.addr),
+        "unclear failure: {err}"
+    );
+    assert!(
+        !out.join("summary.json").exists(),
+        "a failed job wrote summary.json"
+    );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Wait until the service at `addr` has answered the job's first `/stiffness` batch (pass 2 is running
+/// and pass 3 will query again: the scene needs at least 3 passes, `service_and_embedded_runs_agree`).
+fn wait_for_first_secant(addr: &str, child: &mut std::process::Child) {
+    let t0 = Instant::now();
+    while stiffness_answers(addr).unwrap_or(0) < 1 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the job ended before its first secant query"
+        );
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no secant query within 120 s"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
 }
 
 /// Successful `/stiffness` answers the service has given so far (its `/metrics`), or `None` if it does
@@ -214,21 +233,7 @@ fn a_job_retries_through_a_service_restart() {
         .spawn()
         .unwrap();
     // 1. wait for the first secant batch (pass 2 is running; pass 3 will query again)
-    let t0 = Instant::now();
-    loop {
-        if stiffness_answers(&addr).unwrap_or(0) >= 1 {
-            break;
-        }
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the job ended before its first secant query"
-        );
-        assert!(
-            t0.elapsed() < Duration::from_secs(120),
-            "no secant query within 120 s"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for_first_secant(&addr, &mut child);
     // 2. kill -9, and hold the port with a listener that drops the job's next connection unanswered
     service.kill();
     let listener = {
