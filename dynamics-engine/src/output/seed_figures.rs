@@ -194,10 +194,7 @@ mod tests {
         let pi = std::f64::consts::PI;
         let wrapped: Vec<f64> = t
             .iter()
-            .map(|&t| {
-                let a = (3.0 * t + pi).rem_euclid(2.0 * pi) - pi;
-                a
-            })
+            .map(|&t| (3.0 * t + pi).rem_euclid(2.0 * pi) - pi)
             .collect();
         let u = unwrap(&wrapped);
         for (x, y) in t.iter().zip(&u) {
