@@ -63,7 +63,8 @@ fn range(it: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// Tick label: plain decimals when the axis span is between 1e-2 and 1e4, else scientific.
 pub(crate) fn tick(v: f64, span: f64) -> String {
-    if v == 0.0 {
+    // a tick at round-off distance from zero is zero (not "-0.000")
+    if v == 0.0 || v.abs() <= 1e-9 * span.abs() {
         return "0".into();
     }
     if (1e-2..1e4).contains(&span.abs()) {
