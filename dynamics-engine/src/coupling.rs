@@ -14,14 +14,20 @@
 //!   so the pass-to-pass change measures the law's effect alone, the secants are sampled exactly at the
 //!   step times, and the fixed-point iteration contracts geometrically. With step control in every pass
 //!   (the first version), passes landed on different grids and the strain histories differed by the
-//!   integrator's own error (two linear runs on different grids at tolerance 1e-6 differ by ~5e-4 in the
-//!   strains), which set a floor of 6e-4–9e-4 under which the change could never fall: on the four-bar the
+//!   integrator's own error (at tolerance 1e-6 an `inline` run on its own grid differs from the
+//!   outer-converged strains by ~1e-3, against 3e-6 on the same grid), which set a floor of 6e-4–9e-4 under
+//!   which the change could never fall: on the four-bar the
 //!   iteration stalled at that level for 10 passes; with the replayed grid the change goes
 //!   0.11 → 6.4e-4 → 3.2e-5 and it converges at pass 4. The seed's procedure (its §2, "repeat the process
 //!   till the 1-D strain measures converge", 8 passes) compares the strain field pass to pass, which is
 //!   only meaningful on one grid. Pass 1's grid was chosen by the error control for the linear law; the
 //!   nonlinear trajectory differs from it by under 1 % in the curvatures and displacements (four-bar), so
 //!   the grid still resolves it.
+//!
+//!   **Law time.** The frozen secant is interpolated in time and read at the mid-step time, except inside the
+//!   EDS jump stage whose state lies at `t_i`, where it is read at `t_i` (`model::LawClock`): with the mid time
+//!   there, the frozen law was first-order wrong by `½ (S(t_f) − S(t_i)) e_j`, and the fixed point of the
+//!   iteration sat 4.9e-4 away from the `inline` solution on the same grid; now 3.3e-6.
 //!
 //!   **Convergence measure** ([`StrainChange`]): per body and per group of one unit — the force strains
 //!   `(γ11, 2γ12, 2γ13)` and the curvatures `(κ1, κ2, κ3)` — the largest change over all Gauss points and
@@ -49,7 +55,7 @@
 //! ≈ 1.6e-3, and the cubic energy term `(3/2 − ν)·E·I22·γ11·κ2²` (architecture.md §2) adds
 //! `(3/2 − ν)·E·I22·κ2² ≈ 1.4e4 N` to F1 ≈ 6e4 N. The exact section solve at the same states gives the same
 //! forces within 5e-4 (so the trapeze law is right there), and the resulting change of the dynamics is
-//! small, as the seed says: γ11 of bars 2/3 changes by ~23 % of its peak, the curvatures by 0.3–0.7 %,
+//! small, as the seed says: γ11 of bars 2/3 changes by ~23 % of its peak, the curvatures by 0.3–1.1 %,
 //! z_C and the root forces by well under 1 % (`linear_vs_nonlinear`).
 //!
 //! Skipping (§5): identical sections are analysed once (content hash); in `outer`, bars whose predicted
