@@ -72,7 +72,6 @@ use crate::scene::{CouplingMode, Scene};
 use crate::section_source::embedded::EmbeddedSource;
 use crate::section_source::http_client::{HttpConfig, HttpSource};
 use crate::section_source::{ResolvedSection, SectionRef, SectionSource, SourceError};
-use crate::step_control::WarmStart;
 use serde::Serialize;
 use shared::law::LinearLaw;
 use shared::matrix::{mat6_to_na, vec6_from_na};
@@ -592,7 +591,6 @@ fn pass(
     point_laws: Vec<Option<Vec<Arc<dyn ConstitutiveLaw>>>>,
     clock: Arc<LawClock>,
     schedule: Option<Vec<f64>>,
-    warm: Option<&mut WarmStart>,
 ) -> Result<(RunOutput, History), CliError> {
     let nb = scene.bodies.len();
     let hist = RefCell::new(History::default());
@@ -615,7 +613,6 @@ fn pass(
             })),
             on_step: Some(Box::new(|v| hist.borrow_mut().record(v, nb))),
             schedule,
-            warm_start: warm,
         },
     )?;
     Ok((out, hist.into_inner()))
@@ -776,7 +773,6 @@ pub fn run_coupled_on(
                 vec![None; nb],
                 clock.clone(),
                 given.clone(),
-                None,
             )?;
             report
                 .passes
@@ -807,7 +803,6 @@ pub fn run_coupled_on(
                 vec![None; nb],
                 clock.clone(),
                 given.clone(),
-                None,
             )?;
             report
                 .passes
@@ -819,8 +814,6 @@ pub fn run_coupled_on(
         }
         CouplingMode::Outer => {
             let t0 = Instant::now();
-            // Newton starting values carried from pass to pass on the replayed grid
-            let mut warm = WarmStart::default();
             let (out1, hist1) = pass(
                 scene,
                 opts,
@@ -828,9 +821,7 @@ pub fn run_coupled_on(
                 vec![None; nb],
                 clock.clone(),
                 given.clone(),
-                Some(&mut warm),
             )?;
-            warm.guesses = std::mem::take(&mut warm.record);
             report
                 .passes
                 .push(pass_record(1, &out1, t0, None, 0, first_grid));
@@ -914,9 +905,7 @@ pub fn run_coupled_on(
                     point_laws,
                     clock.clone(),
                     grid.clone(),
-                    replay.then_some(&mut warm),
                 )?;
-                warm.guesses = std::mem::take(&mut warm.record);
                 let change = relative_change(prev, &h);
                 report
                     .passes

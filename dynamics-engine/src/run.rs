@@ -113,8 +113,6 @@ pub struct PassHooks<'a> {
     pub on_step: Option<Box<dyn FnMut(&StepView) + 'a>>,
     /// Step end times to replay instead of choosing steps (`step_control::simulate_on`); dynamic runs only.
     pub schedule: Option<Vec<f64>>,
-    /// Newton starting values from a previous run on the same grid, and this run's (`step_control::WarmStart`).
-    pub warm_start: Option<&'a mut crate::step_control::WarmStart>,
 }
 
 /// Build and run a validated scene. Bad input (the core rejecting the model) is `BadInput`;
@@ -135,7 +133,6 @@ pub fn run_scene_with(
         configure,
         mut on_step,
         schedule,
-        mut warm_start,
     } = hooks;
     let mut built: Built = match laws {
         Some(l) => crate::build::build_with(scene, &l)?,
@@ -290,7 +287,6 @@ pub fn run_scene_with(
             &mut built.model,
             &integ,
             schedule.as_deref(),
-            warm_start.as_deref_mut(),
             &mut obs,
         ) {
             Ok(st) => {

@@ -175,18 +175,7 @@ pub fn simulate(
     integ: &Integrator,
     observer: &mut dyn FnMut(&StepView) -> Result<(), String>,
 ) -> Result<SimStats, DynError> {
-    simulate_on(model, integ, None, None, observer)
-}
-
-/// Newton starting values carried from one run to the next on the same time grid (coupling mode `outer`:
-/// successive passes differ by a small change of the law, so the previous pass's converged unknowns of a step
-/// start Newton closer than the predictor). The solution is the same to the Newton tolerance.
-#[derive(Debug, Clone, Default)]
-pub struct WarmStart {
-    /// Step end time and the converged local unknowns of that step, from the previous run (ascending time).
-    pub guesses: Vec<(f64, Vec<f64>)>,
-    /// Filled by this run, the same way.
-    pub record: Vec<(f64, Vec<f64>)>,
+    simulate_on(model, integ, None, observer)
 }
 
 /// [`simulate`] on a given time grid (`schedule`: ascending step end times; the run steps exactly to each
@@ -194,18 +183,12 @@ pub struct WarmStart {
 /// step choice are off: the grid replaces them (coupling mode `outer` replays pass 1's accepted grid so that
 /// successive passes differ only through their laws, `crate::coupling`). A Newton failure still halves the
 /// step towards the next grid time (the grid is then refined there; counted in `newton_failures`).
-/// `warm`: starting values from a previous run ([`WarmStart`]); this run's are recorded into it.
 pub fn simulate_on(
     model: &mut Model,
     integ: &Integrator,
     schedule: Option<&[f64]>,
-    mut warm: Option<&mut WarmStart>,
     observer: &mut dyn FnMut(&StepView) -> Result<(), String>,
 ) -> Result<SimStats, DynError> {
-    if let Some(w) = warm.as_deref_mut() {
-        w.record.clear();
-    }
-    let mut next_guess = 0usize;
     integ.validate(model.t)?;
     if let Some(s) = schedule {
         if s.iter().any(|t| !t.is_finite()) || s.windows(2).any(|w| w[1] <= w[0]) {
@@ -287,18 +270,6 @@ pub fn simulate_on(
             ctx = ctx.with_sigma(sys.factored_sigma);
         }
         initial_guess(model, &sys, &ctx, &mut u);
-        if let Some(w) = warm.as_deref() {
-            // the previous run's converged unknowns of the step ending at the same time, if any
-            let t_f = model.t + h;
-            while next_guess < w.guesses.len() && w.guesses[next_guess].0 < t_f - t_eps {
-                next_guess += 1;
-            }
-            if let Some((tg, g)) = w.guesses.get(next_guess) {
-                if (tg - t_f).abs() <= t_eps && g.len() == u.len() {
-                    u.copy_from_slice(g);
-                }
-            }
-        }
         let it = match solve(&mut sys, model, &ctx, &mut u, &nopts, &mut rhs) {
             Ok(it) => it,
             Err(why) => {
@@ -345,9 +316,6 @@ pub fn simulate_on(
             acc_now = Some(acc);
         }
         commit(model, &sys, &ctx, &u);
-        if let Some(w) = warm.as_deref_mut() {
-            w.record.push((model.t, u.clone()));
-        }
         stats.steps += 1;
         stats.rejected += rejected_now;
         stats.dt_min = stats.dt_min.min(h);
