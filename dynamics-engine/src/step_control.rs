@@ -176,7 +176,36 @@ pub fn simulate(
     integ: &Integrator,
     observer: &mut dyn FnMut(&StepView) -> Result<(), String>,
 ) -> Result<SimStats, DynError> {
+    simulate_on(model, integ, None, observer)
+}
+
+/// [`simulate`] on a given time grid (`schedule`: ascending step end times; the run steps exactly to each
+/// of them after the model's current time, then to `t_end`). The step-size control's accept/reject and
+/// step choice are off: the grid replaces them (coupling mode `outer` replays pass 1's accepted grid so that
+/// successive passes differ only through their laws, `crate::coupling`). A Newton failure still halves the
+/// step towards the next grid time (the grid is then refined there; counted in `newton_failures`).
+pub fn simulate_on(
+    model: &mut Model,
+    integ: &Integrator,
+    schedule: Option<&[f64]>,
+    observer: &mut dyn FnMut(&StepView) -> Result<(), String>,
+) -> Result<SimStats, DynError> {
     integ.validate(model.t)?;
+    if let Some(s) = schedule {
+        if s.iter().any(|t| !t.is_finite()) || s.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(DynError::input(
+                "schedule",
+                "step times must be finite and strictly increasing",
+            ));
+        }
+    }
+    // step control is replaced by the grid when one is given
+    let tolerance = if schedule.is_some() {
+        None
+    } else {
+        integ.tolerance
+    };
+    let mut next_k = 0usize;
     let mode = match integ.scheme {
         Scheme::Eps => Mode::Eps,
         Scheme::Eds => Mode::Eds,
@@ -217,7 +246,17 @@ pub fn simulate(
     let mut k_grid: u64 = 1;
     while model.t < integ.t_end - t_eps {
         let mut h = dt.min(integ.dt_max);
-        if integ.tolerance.is_none() {
+        if let Some(s) = schedule {
+            while next_k < s.len() && s[next_k] <= model.t + t_eps {
+                next_k += 1;
+            }
+            let target = s.get(next_k).copied().unwrap_or(integ.t_end);
+            h = if rejected_now > 0 {
+                dt.min(target - model.t)
+            } else {
+                target - model.t
+            };
+        } else if integ.tolerance.is_none() {
             let t_next = (t0 + k_grid as f64 * integ.dt0).min(integ.t_end);
             h = h.min(t_next - model.t);
         }
@@ -242,10 +281,10 @@ pub fn simulate(
                     dt: h,
                     why: why.clone(),
                 });
-                // Fixed steps are cut at most 10 times (dt0/1024).
-                let floor = match integ.tolerance {
-                    Some(_) => integ.dt_min,
-                    None => integ.dt_min.max(integ.dt0 / 1024.0),
+                // Fixed steps are cut at most 10 times (dt0/1024); a replayed grid down to dt_min.
+                let floor = match (integ.tolerance, schedule) {
+                    (None, None) => integ.dt_min.max(integ.dt0 / 1024.0),
+                    _ => integ.dt_min,
                 };
                 if h * 0.5 < floor {
                     return Err(DynError::NewtonFailed { t: model.t, why });
@@ -260,7 +299,7 @@ pub fn simulate(
         let mut factor = 1.0;
         let mut acc_now = None;
         let mut eta_now = None;
-        if let Some(tol) = integ.tolerance {
+        if let Some(tol) = tolerance {
             let ends = end_states(model, &ctx, &u);
             let acc = mean_acc(model, &ends, h);
             if let Some((pa, hp)) = &prev_acc {
@@ -307,7 +346,7 @@ pub fn simulate(
                 factor = factor.min(1.0);
             }
             dt = h * factor;
-        } else if integ.tolerance.is_none() {
+        } else if integ.tolerance.is_none() && schedule.is_none() {
             // Back to dt0 once the grid point is reached (after sub-steps of a failed step).
             let t_next = t0 + k_grid as f64 * integ.dt0;
             if model.t >= t_next - t_eps {
