@@ -1,6 +1,6 @@
 //! Surfaces over time and span (the seed's Figs. 9–16 and 26–28): per bar, a field sampled at the accepted
-//! times and the Gauss-point stations, drawn as a PNG heat map (time on x, station on y, value as colour)
-//! and written as CSV.
+//! times and the Gauss-point stations, written as CSV and, for the seed's fields (`S_NL_1j`, `gamma11`,
+//! `kappa1..3`, `*_nl_minus_linear`), drawn as a PNG heat map (time on x, station on y, value as colour).
 //!
 //! The plotting takes plain data ([`BarSurfaces`]); [`StrainHistory`] is the plain record of a run's
 //! Gauss-point strains that [`bar_surfaces`] turns into the seed's fields with a sectional law:
@@ -73,6 +73,8 @@ pub struct SurfaceField {
     /// Colour-bar label with the unit.
     pub label: String,
     pub values: Vec<Vec<f64>>,
+    /// Drawn as a heat map (the seed's fields); otherwise CSV only.
+    pub png: bool,
 }
 
 /// The surfaces of one bar: its name, the sample times and stations, and the fields.
@@ -126,6 +128,7 @@ pub fn bar_surfaces(
                 .iter()
                 .map(|&k| body.e[k].iter().map(|e| e[c]).collect())
                 .collect(),
+            png: SEED_STRAINS.contains(&c),
         });
     }
     if let Some(law) = law {
@@ -153,11 +156,13 @@ pub fn bar_surfaces(
                 name: format!("S_NL_1{}", 4 + j),
                 label: format!("S_NL(1,{}) secant [N m]", 4 + j),
                 values: s,
+                png: true,
             });
             fields.push(SurfaceField {
                 name: format!("K_1{}", 4 + j),
                 label: format!("K(1,{}) tangent [N m]", 4 + j),
                 values: t,
+                png: false,
             });
         }
     }
@@ -180,11 +185,13 @@ pub fn bar_surfaces(
                 name: format!("{name}_linear"),
                 label: format!("{label}, linear pass"),
                 values: lv,
+                png: false,
             });
             fields.push(SurfaceField {
                 name: format!("{name}_nl_minus_linear"),
                 label: format!("{label}, nonlinear − linear"),
                 values: dv,
+                png: true,
             });
         }
     }
@@ -220,22 +227,51 @@ pub fn peak_abs(f: &SurfaceField) -> f64 {
         .fold(0.0, |m, v| m.max(v.abs()))
 }
 
-/// Write `DIR/BAR.csv` and one heat map `DIR/BAR_FIELD.png` per field; returns the files written.
+/// Write `DIR/BAR.csv` and one heat map `DIR/BAR_FIELD.png` per field marked `png`; returns the files
+/// written. The heat maps are drawn on up to 4 threads (each is independent; PNG encoding dominates).
 pub fn write(dir: &Path, s: &BarSurfaces, title: &str) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut files = vec![write_csv(dir, s)?];
-    for f in &s.fields {
-        let p = dir.join(format!("{}_{}.png", s.bar, f.name));
-        heat_map(
-            &p,
-            &format!("{title} — {} of {}", f.label, s.bar),
-            s,
-            f,
-            1000,
-            600,
-        )?;
-        files.push(p);
+    let jobs: Vec<(&SurfaceField, PathBuf)> = s
+        .fields
+        .iter()
+        .filter(|f| f.png)
+        .map(|f| (f, dir.join(format!("{}_{}.png", s.bar, f.name))))
+        .collect();
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, 4);
+    let chunk = jobs.len().div_ceil(threads).max(1);
+    let results: Vec<Result<(), String>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = jobs
+            .chunks(chunk)
+            .map(|part| {
+                scope.spawn(move || {
+                    for (f, p) in part {
+                        heat_map(
+                            p,
+                            &format!("{title} — {} of {}", f.label, s.bar),
+                            s,
+                            f,
+                            1000,
+                            600,
+                        )?;
+                    }
+                    Ok(())
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err("a figure thread panicked".into()))
+            })
+            .collect()
+    });
+    for r in results {
+        r?;
     }
+    files.extend(jobs.into_iter().map(|(_, p)| p));
     Ok(files)
 }
 
@@ -516,7 +552,8 @@ mod tests {
         let s = bar_surfaces(&h, 0, None, None);
         let dir = std::env::temp_dir().join(format!("vamflex-surf-{}", std::process::id()));
         let files = write(&dir, &s, "test").unwrap();
-        assert_eq!(files.len(), 1 + 6);
+        // the CSV and the seed's four strain heat maps (γ11, κ1..3; the shear strains are CSV only)
+        assert_eq!(files.len(), 1 + 4);
         let text = std::fs::read_to_string(&files[0]).unwrap();
         let mut lines = text.lines();
         assert_eq!(
