@@ -109,7 +109,9 @@ fn resultants(head: &[String], rows: &[Vec<String>], t: f64) -> [f64; 6] {
 #[test]
 fn recovered_stresses_integrate_back_to_the_engines_sectional_forces() {
     let dir = temp_dir("recovery");
-    let times = [0.005, 0.01];
+    // 0.005 and 0.01 are step times (fixed dt 5e-4); 0.00737 lies inside a step, where the engine
+    // interpolates the 1-D state linearly in time between the two accepted steps around it
+    let times = [0.005, 0.00737, 0.01];
     let sc = scene(
         serde_json::json!([{ "body": "beam", "station": 0.3, "times": times, "plot": "sigma11" }]),
     );
@@ -123,17 +125,20 @@ fn recovered_stresses_integrate_back_to_the_engines_sectional_forces() {
     let (th, trows) = read_csv(&dir.join("embedded/timeseries.csv"));
     let (head, rows) = read_csv(&dir.join("embedded/recovery/request0_beam.csv"));
     for &t in &times {
-        // the engine's forces at the station: the timeseries row at this time (fixed steps hit it)
-        let row = trows
-            .iter()
-            .find(|r| (r[0].parse::<f64>().unwrap() - t).abs() < 1e-9)
-            .unwrap_or_else(|| panic!("no timeseries row at t = {t}"));
+        // the engine's forces at the station: the timeseries rows around this time, interpolated
+        // linearly by this test (a step time gives one row with weight 1)
+        let tt: Vec<f64> = trows.iter().map(|r| r[0].parse().unwrap()).collect();
+        let k = tt.partition_point(|&x| x < t - 1e-9).max(1);
+        let w = ((t - tt[k - 1]) / (tt[k] - tt[k - 1])).clamp(0.0, 1.0);
         let engine: Vec<f64> = ["sec_F1", "sec_F2", "sec_F3", "sec_M1", "sec_M2", "sec_M3"]
             .iter()
             .map(|c| {
-                row[th.iter().position(|h| h == c).unwrap()]
-                    .parse()
-                    .unwrap()
+                let j = th.iter().position(|h| h == c).unwrap();
+                let (a, b): (f64, f64) = (
+                    trows[k - 1][j].parse().unwrap(),
+                    trows[k][j].parse().unwrap(),
+                );
+                a * (1.0 - w) + b * w
             })
             .collect();
         let r = resultants(&head, &rows, t);
@@ -189,7 +194,7 @@ fn recovered_stresses_integrate_back_to_the_engines_sectional_forces() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("embedded/summary.json")).unwrap())
             .unwrap();
     let list = s["recovery"].as_array().unwrap();
-    assert_eq!(list.len(), 2);
+    assert_eq!(list.len(), times.len());
     for r in list {
         assert!(r["max_rel_diff"].as_f64().unwrap() <= 1e-6, "{r}");
     }
