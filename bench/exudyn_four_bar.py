@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 import exudyn as exu
-from exudyn.itemInterface import (ObjectGround, NodeRigidBodyRotVecLG, ObjectBeamGeometricallyExact,
+from exudyn.itemInterface import (SensorObject, ObjectGround, NodeRigidBodyRotVecLG, ObjectBeamGeometricallyExact,
                                   MarkerNodeRigid, MarkerBodyRigid, ObjectJointGeneric, SensorNode)
 from exudyn.rigidBodyUtilities import RotationMatrix2RotationVector
 
@@ -85,6 +85,7 @@ def build(scene, n_el, h, t_end, rho_inf):
         s = np.linalg.norm(np.array(point) - p0) / np.linalg.norm(p1 - p0)
         return ids[int(round(s * ne))], R
 
+    crank = {}
     for j in scene["joints"]:
         Rn = axis_frame(j["axis"])
         markers, rots = [], []
@@ -99,7 +100,8 @@ def build(scene, n_el, h, t_end, rho_inf):
         if j["type"] == "driven_revolute":
             def offset(mbs, t, itemNumber, par):
                 return [0, 0, 0, 0, 0, par[5] * t]
-            mbs.AddObject(ObjectJointGeneric(markerNumbers=markers, constrainedAxes=[1, 1, 1, 1, 1, 1],
+            crank["rot"] = rots[0]
+            crank["joint"] = mbs.AddObject(ObjectJointGeneric(markerNumbers=markers, constrainedAxes=[1, 1, 1, 1, 1, 1],
                                              rotationMarker0=rots[0], rotationMarker1=rots[1],
                                              offsetUserFunctionParameters=[0, 0, 0, 0, 0, omega],
                                              offsetUserFunction=offset))
@@ -112,6 +114,10 @@ def build(scene, n_el, h, t_end, rho_inf):
                                   storeInternal=True, writeToFile=False))
     sB = mbs.AddSensor(SensorNode(nodeNumber=nB, outputVariableType=exu.OutputVariableType.Position,
                                   storeInternal=True, writeToFile=False))
+    # Reaction of the driven joint A in its ground-side frame: its component along bar 1's axis is the root
+    # axial force F1 of bar 1 (up to the inertia of a zero-length piece), an independent check of our root1_F1.
+    sA = mbs.AddSensor(SensorObject(objectNumber=crank["joint"], outputVariableType=exu.OutputVariableType.ForceLocal,
+                                    storeInternal=True, writeToFile=False))
     mbs.Assemble()
     ss = exu.SimulationSettings()
     ss.timeIntegration.endTime = t_end
@@ -124,7 +130,7 @@ def build(scene, n_el, h, t_end, rho_inf):
     ss.displayStatistics = False
     ss.displayComputationTime = False
     ss.linearSolverType = exu.LinearSolverType.EigenSparse
-    return mbs, ss, sC, sB
+    return mbs, ss, sC, sB, (sA, crank["rot"], omega)
 
 
 def main():
@@ -141,10 +147,10 @@ def main():
     n_el = [int(x) for x in a.elements.split(",")]
     print(f"exudyn {exu.GetVersionString()}, elements {n_el} (2-node), generalized-alpha rho_inf {a.rho_inf}, "
           f"t_end {a.t_end} s")
-    print("| Exudyn h [s] | wall [s] | steps | peak abs z_C [m] | peak abs z_B [m] | error vs our reference [m] | final z_C [m] |")
-    print("|---|---|---|---|---|---|---|")
+    print("| Exudyn h [s] | wall [s] | steps | peak abs z_C [m] | peak abs z_B [m] | error vs our reference [m] | final z_C [m] | min axial reaction at A along bar 1 [N] |")
+    print("|---|---|---|---|---|---|---|---|")
     for h in [float(x) for x in a.steps.split(",")]:
-        mbs, ss, sC, sB = build(scene, n_el, h, a.t_end, a.rho_inf)
+        mbs, ss, sC, sB, (sA, RA, omega) = build(scene, n_el, h, a.t_end, a.rho_inf)
         t0 = time.perf_counter()
         try:
             mbs.SolveDynamic(ss)
@@ -157,7 +163,16 @@ def main():
         zc = np.abs(dC[:, 3]).max() if len(dC) else float("nan")
         zb = np.abs(dB[:, 3]).max() if len(dB) else float("nan")
         err = abs(zc - a.ref)
-        print(f"| {h:g} | {wall:.3f} | {int(round(a.t_end / h))} | {zc:.6e} | {zb:.6e} | {err:.2e} | {dC[-1, 3]:.4e} |{ok}")
+        dA = mbs.GetSensorStoredData(sA)
+        if len(dA):
+            phi = omega * dA[:, 0]
+            axis1 = np.column_stack([-np.sin(phi), np.cos(phi), 0 * phi])  # bar 1's axis, initially +y
+            f1 = ((dA[:, 1:4] @ RA.T) * axis1).sum(axis=1)
+            k = int(np.argmin(f1))
+            f1_txt = f"{f1[k]:.5e} at t = {dA[k, 0]:.4f}"
+        else:
+            f1_txt = "nan"
+        print(f"| {h:g} | {wall:.3f} | {int(round(a.t_end / h))} | {zc:.6e} | {zb:.6e} | {err:.2e} | {dC[-1, 3]:.4e} | {f1_txt} |{ok}")
         sys.stdout.flush()
 
 
