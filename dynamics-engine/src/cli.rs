@@ -58,32 +58,9 @@ pub enum Command {
     },
 }
 
-/// One line for a clap error: its `error: ...` line plus any `tip:` lines, without the usage block
-/// (the contract is one clear line on stderr, architecture.md §4).
+/// One line for a clap error (`shared::cli_error`), naming this program's subcommands.
 pub fn clap_error_line(e: &clap::Error) -> String {
-    if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
-        return "error: a subcommand is required (run, check, bench; see --help)".into();
-    }
-    let text = e.to_string();
-    // the message (its continuation lines list e.g. the missing arguments), then the tips; the
-    // usage block and the "--help" hint are left out
-    let lines: Vec<&str> = text
-        .lines()
-        .map(str::trim)
-        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
-        .filter(|l| !l.is_empty())
-        .collect();
-    let (tips, msg): (Vec<&str>, Vec<&str>) =
-        lines.into_iter().partition(|l| l.starts_with("tip:"));
-    let mut line = if msg.is_empty() {
-        "error: invalid arguments".to_string()
-    } else {
-        msg.join(" ")
-    };
-    if !tips.is_empty() {
-        line = format!("{line} ({})", tips.join("; "));
-    }
-    line
+    shared::cli_error::clap_error_line(e, "run, check, bench")
 }
 
 /// What to do with a command line: run it, or exit now with a code after printing `text`

@@ -31,34 +31,6 @@ enum Command {
     Serve(cli::serve::Args),
 }
 
-/// One line for a clap error: its `error: ...` line plus any `tip:` lines, without the usage block.
-fn clap_error_line(e: &clap::Error) -> String {
-    if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
-        return "error: a subcommand is required (analyze, mesh, stiffness, bench, serve; see --help)"
-            .into();
-    }
-    let text = e.to_string();
-    // the message (its continuation lines list e.g. the missing arguments), then the tips; the
-    // usage block and the "--help" hint are left out
-    let lines: Vec<&str> = text
-        .lines()
-        .map(str::trim)
-        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
-        .filter(|l| !l.is_empty())
-        .collect();
-    let (tips, msg): (Vec<&str>, Vec<&str>) =
-        lines.into_iter().partition(|l| l.starts_with("tip:"));
-    let mut line = if msg.is_empty() {
-        "error: invalid arguments".to_string()
-    } else {
-        msg.join(" ")
-    };
-    if !tips.is_empty() {
-        line = format!("{line} ({})", tips.join("; "));
-    }
-    line
-}
-
 fn main() {
     // Parallelism lives at the level of sections and strain batches (rayon) and of requests (tokio);
     // faer's own threads inside one factorization only add scheduling overhead at these sizes on
@@ -71,7 +43,10 @@ fn main() {
             return;
         }
         Err(e) => {
-            eprintln!("section-service: {}", clap_error_line(&e));
+            eprintln!(
+                "section-service: {}",
+                shared::cli_error::clap_error_line(&e, "analyze, mesh, stiffness, bench, serve")
+            );
             std::process::exit(2);
         }
     };

@@ -11,6 +11,8 @@
 
 pub mod api;
 pub mod api_extra;
+#[cfg(feature = "cli")]
+pub mod cli_error;
 pub mod error;
 pub mod hash;
 pub mod law;
