@@ -338,9 +338,22 @@ pub fn run_to_dir(scene: &Scene, dir: &Path, opts: &RunOptions) -> Result<Summar
         .map_err(io)?;
     write_steps(&dir.join("steps.csv"), &out.steps).map_err(io)?;
     let mut summary = out.summary.clone();
-    write_extra_outputs(dir, scene, &out, opts.figures, &mut summary).map_err(CliError::Failed)?;
-    if opts.figures {
-        write_figures(&dir.join("figures"), scene, &out).map_err(CliError::Failed)?;
+    // PNG encoding is a tenth of a short job (0.2-0.3 s of the headline's 3 s): the sensor figures are
+    // drawn on a second thread while this one writes the seed figures, surfaces and recovery outputs.
+    let (extra, figs) = std::thread::scope(|sc| {
+        let figs = opts
+            .figures
+            .then(|| sc.spawn(|| write_figures(&dir.join("figures"), scene, &out)));
+        let extra = write_extra_outputs(dir, scene, &out, opts.figures, &mut summary);
+        let figs = figs.map(|h| {
+            h.join()
+                .unwrap_or_else(|_| Err("drawing the figures panicked".into()))
+        });
+        (extra, figs)
+    });
+    extra.map_err(CliError::Failed)?;
+    if let Some(figs) = figs {
+        figs.map_err(CliError::Failed)?;
     } else {
         summary.skipped.push(Skipped {
             what: "figures".into(),
@@ -381,26 +394,51 @@ fn write_extra_outputs(
     }
     if !out.strains.t.is_empty() {
         let mut report = serde_json::Map::new();
-        for b in 0..out.strains.bodies.len() {
-            let law: Option<std::sync::Arc<dyn shared::ConstitutiveLaw>> = out
-                .coupling
-                .as_ref()
-                .and_then(|c| c.laws.get(b).cloned().flatten())
-                .map(|l| l as std::sync::Arc<dyn shared::ConstitutiveLaw>);
-            let law = law.as_ref();
-            let s = surfaces::bar_surfaces(&out.strains, b, law, linear.map(|l| &l.strains));
-            if figures {
-                surfaces::write(&dir.join("surfaces"), &s, name)?;
-            } else {
-                surfaces::write_csv(&dir.join("surfaces"), &s)?;
-            }
+        let bars: Vec<(surfaces::BarSurfaces, bool)> = (0..out.strains.bodies.len())
+            .map(|b| {
+                let law: Option<std::sync::Arc<dyn shared::ConstitutiveLaw>> = out
+                    .coupling
+                    .as_ref()
+                    .and_then(|c| c.laws.get(b).cloned().flatten())
+                    .map(|l| l as std::sync::Arc<dyn shared::ConstitutiveLaw>);
+                let s = surfaces::bar_surfaces(
+                    &out.strains,
+                    b,
+                    law.as_ref(),
+                    linear.map(|l| &l.strains),
+                );
+                (s, law.is_some())
+            })
+            .collect();
+        // one thread per bar: the heat maps are most of the PNG work
+        let surf_dir = dir.join("surfaces");
+        std::thread::scope(|sc| {
+            let jobs: Vec<_> = bars
+                .iter()
+                .map(|(s, _)| {
+                    let surf_dir = &surf_dir;
+                    sc.spawn(move || {
+                        if figures {
+                            surfaces::write(surf_dir, s, name).map(|_| ())
+                        } else {
+                            surfaces::write_csv(surf_dir, s).map(|_| ())
+                        }
+                    })
+                })
+                .collect();
+            jobs.into_iter().try_for_each(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err("drawing the surfaces panicked".into()))
+            })
+        })?;
+        for (s, has_law) in &bars {
             let peaks: serde_json::Map<String, serde_json::Value> = s
                 .fields
                 .iter()
                 .map(|f| (f.name.clone(), serde_json::json!(surfaces::peak_abs(f))))
                 .collect();
             report.insert(s.bar.clone(), serde_json::json!({ "peak_abs": peaks, "times": s.times.len(), "stations": s.stations.len() }));
-            if law.is_none() {
+            if !has_law {
                 summary.skipped.push(Skipped {
                     what: format!("S_NL surfaces of body '{}'", s.bar),
                     why: "no closed-form nonlinear law for this section (inline 6x6 or a source without trapeze data)".into(),

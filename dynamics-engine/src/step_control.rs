@@ -244,6 +244,8 @@ pub fn simulate_on(
     // sub-steps that land on it).
     let t0 = model.t;
     let mut k_grid: u64 = 1;
+    // a grid point reached to within this counts as reached (round-off of t, never a real step)
+    let grid_eps = 1e-6 * integ.dt0;
     while model.t < integ.t_end - t_eps {
         let mut h = dt.min(integ.dt_max);
         if let Some(s) = schedule {
@@ -257,8 +259,17 @@ pub fn simulate_on(
                 target - model.t
             };
         } else if integ.tolerance.is_none() {
+            // Every full step ends on the grid point itself (not at t + dt0): summing dt0 half a million
+            // times drifts off the grid by ~1e-10 s, which used to surface as a sliver step.
+            while t0 + k_grid as f64 * integ.dt0 <= model.t + grid_eps {
+                k_grid += 1;
+            }
             let t_next = (t0 + k_grid as f64 * integ.dt0).min(integ.t_end);
-            h = h.min(t_next - model.t);
+            h = if dt >= integ.dt0 {
+                t_next - model.t
+            } else {
+                h.min(t_next - model.t)
+            };
         }
         if model.t + h > integ.t_end - t_eps {
             h = integ.t_end - model.t;
@@ -349,7 +360,7 @@ pub fn simulate_on(
         } else if integ.tolerance.is_none() && schedule.is_none() {
             // Back to dt0 once the grid point is reached (after sub-steps of a failed step).
             let t_next = t0 + k_grid as f64 * integ.dt0;
-            if model.t >= t_next - t_eps {
+            if model.t >= t_next - grid_eps.max(t_eps) {
                 k_grid += 1;
                 dt = integ.dt0;
             }
