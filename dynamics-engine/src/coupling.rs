@@ -762,69 +762,49 @@ pub fn run_coupled_on(
             .as_ref()
             .and_then(|r| r.trapeze.clone())
     };
+    // Pass 1 is the same in every mode but for its laws: `inline` runs the nonlinear law from the start.
+    let first_laws: Vec<BodyLaw> = match mode {
+        CouplingMode::Inline => (0..nb)
+            .map(|b| match trapeze(b) {
+                Some(t) => BodyLaw {
+                    law: t,
+                    mass: sections[b].linear.mass,
+                },
+                None => sections[b].linear.clone(),
+            })
+            .collect(),
+        CouplingMode::Linear | CouplingMode::Outer => linear_laws.clone(),
+    };
+    let t0 = Instant::now();
+    let (out1, hist1) = pass(
+        scene,
+        opts,
+        first_laws,
+        vec![None; nb],
+        clock.clone(),
+        given.clone(),
+    )?;
+    report
+        .passes
+        .push(pass_record(1, &out1, t0, None, 0, first_grid));
     let mut histories = Vec::new();
     let mut out = match mode {
         CouplingMode::Linear => {
-            let t0 = Instant::now();
-            let (out, hist) = pass(
-                scene,
-                opts,
-                linear_laws,
-                vec![None; nb],
-                clock.clone(),
-                given.clone(),
-            )?;
-            report
-                .passes
-                .push(pass_record(1, &out, t0, None, 0, first_grid));
-            histories.push(hist);
+            histories.push(hist1);
             skipped.push(Skipped {
                 what: "coupling passes after the first".into(),
                 why: "coupling mode 'linear' uses the zero-strain stiffness: one pass is exact"
                     .into(),
             });
-            out
+            out1
         }
         CouplingMode::Inline => {
-            let laws: Vec<BodyLaw> = (0..nb)
-                .map(|b| match trapeze(b) {
-                    Some(t) => BodyLaw {
-                        law: t,
-                        mass: sections[b].linear.mass,
-                    },
-                    None => sections[b].linear.clone(),
-                })
-                .collect();
-            let t0 = Instant::now();
-            let (out, hist) = pass(
-                scene,
-                opts,
-                laws,
-                vec![None; nb],
-                clock.clone(),
-                given.clone(),
-            )?;
-            report
-                .passes
-                .push(pass_record(1, &out, t0, None, 0, first_grid));
             report.verification_max_rel_diff =
-                Some(verify_inline(source.as_ref(), &sections, &hist)?);
-            histories.push(hist);
-            out
+                Some(verify_inline(source.as_ref(), &sections, &hist1)?);
+            histories.push(hist1);
+            out1
         }
         CouplingMode::Outer => {
-            let t0 = Instant::now();
-            let (out1, hist1) = pass(
-                scene,
-                opts,
-                linear_laws.clone(),
-                vec![None; nb],
-                clock.clone(),
-                given.clone(),
-            )?;
-            report
-                .passes
-                .push(pass_record(1, &out1, t0, None, 0, first_grid));
             let mut nonlinear = vec![false; nb];
             for b in 0..nb {
                 let Some(r) = sections[b].resolved.as_ref() else {
