@@ -132,6 +132,8 @@ pub struct PassRecord {
     pub change_per_body: Option<Vec<[f64; 2]>>,
     pub steps: usize,
     pub newton_iterations: usize,
+    /// Jacobian evaluations of the pass.
+    pub jacobians: usize,
     pub wall_time_s: f64,
     /// Secant states queried to build this pass's laws.
     pub states_queried: usize,
@@ -582,15 +584,15 @@ impl ConstitutiveLaw for FrozenSecant {
     }
 }
 
-/// Run one pass with the given laws and point laws, recording the strain history; `schedule` replays a
-/// time grid (`step_control::simulate_on`).
+/// Run one pass with the given laws and point laws, recording the strain history; `grid` replays a
+/// time grid (`step_control::simulate_on`) with Newton starts from an earlier pass on it.
 fn pass(
     scene: &Scene,
     opts: &RunOptions,
     laws: Vec<BodyLaw>,
     point_laws: Vec<Option<Vec<Arc<dyn ConstitutiveLaw>>>>,
     clock: Arc<LawClock>,
-    schedule: Option<Vec<f64>>,
+    grid: PassGrid,
 ) -> Result<(RunOutput, History), CliError> {
     let nb = scene.bodies.len();
     let hist = RefCell::new(History::default());
@@ -612,10 +614,20 @@ fn pass(
                 Ok(())
             })),
             on_step: Some(Box::new(|v| hist.borrow_mut().record(v, nb))),
-            schedule,
+            schedule: grid.schedule,
+            starts: grid.starts,
+            record_starts: grid.record,
         },
     )?;
     Ok((out, hist.into_inner()))
+}
+
+/// The time grid of a pass and where its Newton iterations start (`step_control::Replay`).
+#[derive(Default)]
+struct PassGrid {
+    schedule: Option<Vec<f64>>,
+    starts: Option<Arc<crate::step_control::NewtonStarts>>,
+    record: bool,
 }
 
 fn pass_record(
@@ -632,6 +644,7 @@ fn pass_record(
         change_per_body: change.map(|c| c.per_body.clone()),
         steps: out.summary.steps,
         newton_iterations: out.summary.newton_iterations,
+        jacobians: out.summary.jacobians,
         wall_time_s: t0.elapsed().as_secs_f64(),
         states_queried,
         grid,
@@ -782,7 +795,12 @@ pub fn run_coupled_on(
         first_laws,
         vec![None; nb],
         clock.clone(),
-        given.clone(),
+        PassGrid {
+            schedule: given.clone(),
+            starts: None,
+            // passes 2+ of `outer` start Newton from the previous pass's solution
+            record: mode == CouplingMode::Outer,
+        },
     )?;
     report
         .passes
@@ -847,6 +865,9 @@ pub fn run_coupled_on(
             let mut k = 1;
             report.converged = !nonlinear.iter().any(|&x| x);
             let mut out = out1.clone();
+            // Newton starts of the next pass: the previous pass's converged steps (on a replayed grid the
+            // steps coincide; under free step control they rarely do and the predictor is used instead)
+            let mut starts = out1.newton_starts.clone();
             histories.push(hist1);
             while out.failure.is_none()
                 && nonlinear.iter().any(|&x| x)
@@ -884,8 +905,13 @@ pub fn run_coupled_on(
                     linear_laws.clone(),
                     point_laws,
                     clock.clone(),
-                    grid.clone(),
+                    PassGrid {
+                        schedule: grid.clone(),
+                        starts: starts.take(),
+                        record: true,
+                    },
                 )?;
+                starts = o.newton_starts.clone();
                 let change = relative_change(prev, &h);
                 report
                     .passes

@@ -4,9 +4,10 @@
 //! the step size is within 25 % of the one it was built for (with the multiplier scale σ of that
 //! matrix, `Ctx::with_sigma`) and the iteration contracts fast enough: it is rebuilt when the
 //! contraction ratio exceeds 0.6 and more than 8 further iterations are predicted, or when the
-//! predicted total would exceed the iteration limit (schemes §7: the prototype refreshed at ratio
-//! 0.1; here a refresh costs ~60 chord iterations, see the constants). A stale matrix that fails is
-//! rebuilt once before the step is declared failed. Statics: full Newton.
+//! predicted total would exceed the iteration limit, judged from the third ratio on (schemes §7: the
+//! prototype refreshed at ratio 0.1; here a refresh costs ~60 chord iterations, see the constants). A
+//! ratio ≥ 1 with a kept matrix is a failure; a stale matrix that fails is rebuilt once before the step
+//! is declared failed. Statics: full Newton.
 //!
 //! Convergence: the estimated error of the iterate, `inc·ρ/(1 − ρ)` with `inc` the largest nodal
 //! correction (translations divided by the model length scale, Cayley increments as they are) and ρ
@@ -39,6 +40,9 @@ const CHORD_RATIO: f64 = 0.6;
 /// ~16M instructions against ~0.25M for a residual and a solve), so a slowly contracting iteration
 /// that will converge in a few more steps is cheaper than a refresh.
 const CHORD_MAX_REMAINING: f64 = 8.0;
+/// Contraction ratios (from iteration 2 on) seen before a kept matrix may be refreshed for slow
+/// contraction (a ratio ≥ 1 refreshes at once), see `iterate`.
+const CHORD_UNTRUSTED_RATIOS: usize = 2;
 
 /// Solves `R(u) = 0` starting from `u`. Returns the number of iterations, or a reason on failure.
 /// On success `sys.res` and `sys.et` hold the values at the converged `u`.
@@ -103,14 +107,15 @@ fn iterate(
             }
         }
         // Error of the iterate after a linearly converging correction: inc·ρ/(1 − ρ) (ρ = contraction
-        // ratio, never less than inc); on the first iteration, without a ratio, a tenth of the tolerance.
+        // ratio, never less than inc); without a usable ratio (first iteration, or ρ ≥ 1) the correction
+        // must be under a tenth of the tolerance. ρ ≥ 1 with corrections that small is round-off noise of
+        // a start that was already converged (a replayed step's recorded solution, `NewtonStarts`), not
+        // divergence: treating it as divergence cost a matrix refresh per such step.
         let ratio = inc / prev_inc;
-        let err = if it == 1 {
+        let err = if it == 1 || ratio >= 1.0 {
             10.0 * inc
-        } else if ratio < 1.0 {
-            inc * (ratio / (1.0 - ratio)).max(1.0)
         } else {
-            f64::INFINITY
+            inc * (ratio / (1.0 - ratio)).max(1.0)
         };
         if err <= opts.tol || inc == 0.0 {
             sys.evaluate(model, ctx, u, false);
@@ -127,9 +132,16 @@ fn iterate(
         } else {
             f64::INFINITY
         };
+        // The first two ratios are not trusted for a refresh (only ρ ≥ 1 is): they often sit at
+        // 0.6-0.85 and the next one at 0.01-0.1 (the first correction removes the predictor's error in
+        // the modes the kept matrix represents well; what is left converges fast once the
+        // matrix-mismatch part is gone). Four-bar, `outer`, 4 passes: refreshes 1161 -> 778 for
+        // 20 112 -> 22 632 iterations (a refresh costs ~60 iterations), user time 2.8 -> 2.2 s.
+        let trusted = it > CHORD_UNTRUSTED_RATIOS + 1 || ratio >= 1.0;
         refresh = !opts.chord
-            || (ratio > CHORD_RATIO && n_rem > CHORD_MAX_REMAINING)
-            || it as f64 + n_rem > opts.max_iter as f64 - 1.0;
+            || (trusted
+                && ((ratio > CHORD_RATIO && n_rem > CHORD_MAX_REMAINING)
+                    || it as f64 + n_rem > opts.max_iter as f64 - 1.0));
         prev_inc = inc;
     }
     Err(format!("no convergence in {} iterations", opts.max_iter))

@@ -14,8 +14,9 @@ use crate::output::{EnergySummary, Skipped, StatsAccumulator, Summary, TimeSerie
 use crate::progress::Progress;
 use crate::scene::{CouplingMode, Scene, Scheme, SensorKind};
 use crate::sensors::SensorSet;
-use crate::step_control::StepView;
+use crate::step_control::{NewtonStarts, StepView};
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Options of a run that are not part of the scene.
@@ -73,6 +74,8 @@ pub struct RunOutput {
     pub recoveries: Vec<crate::recovery::RecoveryResult>,
     /// Coupled runs: the strain history of every pass and the sections' laws (`crate::coupling`).
     pub coupling: Option<crate::coupling::CouplingData>,
+    /// Converged Newton unknowns per accepted step, when [`PassHooks::record_starts`] asked for them.
+    pub newton_starts: Option<Arc<NewtonStarts>>,
 }
 
 fn scheme_name(s: Scheme) -> &'static str {
@@ -113,6 +116,10 @@ pub struct PassHooks<'a> {
     pub on_step: Option<Box<dyn FnMut(&StepView) + 'a>>,
     /// Step end times to replay instead of choosing steps (`step_control::simulate_on`); dynamic runs only.
     pub schedule: Option<Vec<f64>>,
+    /// Newton starts from an earlier run on the same grid (`step_control::NewtonStarts`).
+    pub starts: Option<Arc<NewtonStarts>>,
+    /// Keep this run's converged unknowns in [`RunOutput::newton_starts`].
+    pub record_starts: bool,
 }
 
 /// Build and run a validated scene. Bad input (the core rejecting the model) is `BadInput`;
@@ -133,7 +140,10 @@ pub fn run_scene_with(
         configure,
         mut on_step,
         schedule,
+        starts,
+        record_starts,
     } = hooks;
+    let mut newton_starts = None;
     let mut built: Built = match laws {
         Some(l) => crate::build::build_with(scene, &l)?,
         None => build(scene)?,
@@ -286,14 +296,20 @@ pub fn run_scene_with(
         match crate::step_control::simulate_on(
             &mut built.model,
             &integ,
-            schedule.as_deref(),
+            crate::step_control::Replay {
+                schedule: schedule.as_deref(),
+                starts: starts.as_deref(),
+                record: record_starts,
+            },
             &mut obs,
         ) {
             Ok(st) => {
+                newton_starts = st.starts.map(Arc::new);
                 summary.steps = st.steps;
                 summary.rejected_steps = st.rejected;
                 summary.newton_iterations = st.newton_iterations;
                 summary.newton_failures = st.newton_failures;
+                summary.jacobians = st.jacobians;
                 summary.dt_min = st.dt_min.is_finite().then_some(st.dt_min);
                 summary.dt_max = (st.dt_max > 0.0).then_some(st.dt_max);
                 summary.max_constraint_violation =
@@ -320,6 +336,7 @@ pub fn run_scene_with(
         recovery_states: probe.states,
         recoveries: Vec::new(),
         coupling: None,
+        newton_starts,
     })
 }
 

@@ -15,7 +15,9 @@
 //! peak z_C unchanged to 4e-8 m; see the constants). No increase right after a rejection; Δt/2
 //! after a Newton failure. The very first step has no ā_{n−1} and is accepted with the given
 //! initial Δt (choose it small).
-use crate::assembly::{commit, end_states, initial_guess, length_scale, make_ctx, Mode, System};
+use crate::assembly::{
+    commit, end_states, initial_guess, length_scale, make_ctx, Ctx, Mode, System,
+};
 use crate::model::{DynError, Energies, Model, V3};
 use crate::newton::{solve, NewtonOpts, STALE_DT};
 
@@ -133,6 +135,78 @@ pub struct SimStats {
     /// it at Δt/2; fixed steps complete the failed step by sub-steps of half its size (recursively)
     /// that end on the same grid point t0 + k·dt, then continue with dt.
     pub failures: Vec<NewtonFailure>,
+    /// This run's converged unknowns per accepted step, when [`Replay::record`] asked for them.
+    pub starts: Option<NewtonStarts>,
+}
+
+/// How [`simulate_on`] chooses its steps and Newton starts.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Replay<'a> {
+    /// Step end times to step to exactly (ascending), instead of the integrator's own step choice.
+    pub schedule: Option<&'a [f64]>,
+    /// Converged unknowns of an earlier run on the same grid, used as Newton starts where a step
+    /// matches one of them (same start time and Δt).
+    pub starts: Option<&'a NewtonStarts>,
+    /// Record this run's converged unknowns into [`SimStats::starts`].
+    pub record: bool,
+}
+
+/// Converged Newton unknowns of the accepted steps of one run, to start Newton from on a later run over
+/// the same time grid: coupling passes 2, 3, … (`crate::coupling`) differ from the previous pass only by
+/// their frozen laws (the per-pass strain change, 1e-1 … 1e-5), so the previous pass's solution of a step
+/// is much closer to this pass's than the predictor, and the chord iteration needs fewer iterations and
+/// fewer matrix refreshes. The converged step is the same to the Newton tolerance whatever the start.
+/// Layout of each `u`: the solver's unknowns (`assembly::System`, node blocks then joint multipliers)
+/// with the multipliers stored physical (λ, not λ/lam_scale), because the scale depends on which
+/// iteration matrix a run happened to reuse.
+#[derive(Debug, Clone, Default)]
+pub struct NewtonStarts {
+    steps: Vec<StartStep>,
+}
+
+#[derive(Debug, Clone)]
+struct StartStep {
+    t_i: f64,
+    dt: f64,
+    u: Vec<f64>,
+}
+
+impl NewtonStarts {
+    /// Recorded steps.
+    pub fn len(&self) -> usize {
+        self.steps.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.steps.is_empty()
+    }
+    fn push(&mut self, ctx: &Ctx, n_node: usize, u: &[f64]) {
+        let mut v = u.to_vec();
+        v[n_node..].iter_mut().for_each(|x| *x *= ctx.lam_scale);
+        self.steps.push(StartStep {
+            t_i: ctx.t_i,
+            dt: ctx.dt,
+            u: v,
+        });
+    }
+    /// Overwrites `u` with the recorded start of the step (t_i, dt) if there is one, searching forward
+    /// from `cursor` (steps are visited in time order). Returns whether it did.
+    fn apply(&self, cursor: &mut usize, ctx: &Ctx, n_node: usize, u: &mut [f64]) -> bool {
+        let tol = 1e-9 * ctx.dt.abs();
+        while *cursor < self.steps.len() && self.steps[*cursor].t_i < ctx.t_i - tol {
+            *cursor += 1;
+        }
+        let Some(s) = self.steps.get(*cursor) else {
+            return false;
+        };
+        if (s.t_i - ctx.t_i).abs() > tol || (s.dt - ctx.dt).abs() > tol || s.u.len() != u.len() {
+            return false;
+        }
+        u[..n_node].copy_from_slice(&s.u[..n_node]);
+        for (ui, si) in u[n_node..].iter_mut().zip(&s.u[n_node..]) {
+            *ui = si / ctx.lam_scale;
+        }
+        true
+    }
 }
 
 /// One failed Newton solve: start time and size of the attempted step, and the reason.
@@ -176,21 +250,25 @@ pub fn simulate(
     integ: &Integrator,
     observer: &mut dyn FnMut(&StepView) -> Result<(), String>,
 ) -> Result<SimStats, DynError> {
-    simulate_on(model, integ, None, observer)
+    simulate_on(model, integ, Replay::default(), observer)
 }
 
-/// [`simulate`] on a given time grid (`schedule`: ascending step end times; the run steps exactly to each
-/// of them after the model's current time, then to `t_end`). The step-size control's accept/reject and
-/// step choice are off: the grid replaces them (coupling mode `outer` replays pass 1's accepted grid so that
+/// [`simulate`] on a given time grid (`replay.schedule`: ascending step end times; the run steps exactly to
+/// each of them after the model's current time, then to `t_end`) and/or from given Newton starts
+/// (`replay.starts`, [`NewtonStarts`]). With a grid, the step-size control's accept/reject and step choice
+/// are off: the grid replaces them (coupling mode `outer` replays pass 1's accepted grid so that
 /// successive passes differ only through their laws, `crate::coupling`). A Newton failure still halves the
 /// step towards the next grid time (the grid is then refined there; counted in `newton_failures`).
 pub fn simulate_on(
     model: &mut Model,
     integ: &Integrator,
-    schedule: Option<&[f64]>,
+    replay: Replay,
     observer: &mut dyn FnMut(&StepView) -> Result<(), String>,
 ) -> Result<SimStats, DynError> {
     integ.validate(model.t)?;
+    let schedule = replay.schedule;
+    let mut recorded = replay.record.then(NewtonStarts::default);
+    let mut start_cursor = 0usize;
     if let Some(s) = schedule {
         if s.iter().any(|t| !t.is_finite()) || s.windows(2).any(|w| w[1] <= w[0]) {
             return Err(DynError::input(
@@ -282,6 +360,9 @@ pub fn simulate_on(
             ctx = ctx.with_sigma(sys.factored_sigma);
         }
         initial_guess(model, &sys, &ctx, &mut u);
+        if let Some(st) = replay.starts {
+            st.apply(&mut start_cursor, &ctx, sys.n_node, &mut u);
+        }
         let it = match solve(&mut sys, model, &ctx, &mut u, &nopts, &mut rhs) {
             Ok(it) => it,
             Err(why) => {
@@ -328,6 +409,9 @@ pub fn simulate_on(
             acc_now = Some(acc);
         }
         commit(model, &sys, &ctx, &u);
+        if let Some(r) = recorded.as_mut() {
+            r.push(&ctx, sys.n_node, &u);
+        }
         stats.steps += 1;
         stats.rejected += rejected_now;
         stats.dt_min = stats.dt_min.min(h);
@@ -370,6 +454,7 @@ pub fn simulate_on(
     if stats.dt_min == f64::INFINITY {
         stats.dt_min = 0.0;
     }
+    stats.starts = recorded;
     Ok(stats)
 }
 
@@ -524,5 +609,119 @@ mod tests {
             }
         }
         assert!(seen_failure, "no configuration produced a Newton failure");
+    }
+
+    /// A pinned flexible pendulum swinging at large amplitude (a revolute joint, so multipliers are
+    /// part of the unknowns), with the axial/bending stiffness scaled by `k`.
+    fn pendulum(k: f64) -> (Model, crate::model::NodeId) {
+        use crate::model::{JointKind, JointSpec};
+        let mut m = Model::new();
+        let b = m
+            .add_beam(BeamSpec {
+                name: "p".into(),
+                geometry: BeamGeometry::Straight {
+                    start: V3::zeros(),
+                    end: V3::new(1.0, 0.0, 0.0),
+                    e2: V3::y(),
+                },
+                n_elements: 2,
+                order: ElementOrder::Quadratic,
+                law: Arc::new(shared::law::LinearLaw {
+                    k6: Matrix6::from_diagonal(
+                        &(Vector6::new(1e5, 4e4, 4e4, 50.0, 80.0, 80.0) * k),
+                    ),
+                }),
+                mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3)),
+            })
+            .unwrap();
+        m.add_joint(JointSpec {
+            name: "pin".into(),
+            kind: JointKind::Revolute { axis: V3::z() },
+            a: None,
+            b: b.start,
+        })
+        .unwrap();
+        m.set_gravity(V3::new(0.0, -9.81, 0.0)).unwrap();
+        (m, b.end)
+    }
+
+    #[test]
+    fn newton_starts_replay_a_grid_and_converge_to_the_same_steps() {
+        let integ = Integrator::eds(0.4, 1e-3).with_tolerance(1e-5);
+        let (mut m1, tip) = pendulum(1.0);
+        let mut grid = Vec::new();
+        let st1 = simulate_on(
+            &mut m1,
+            &integ,
+            Replay {
+                record: true,
+                ..Replay::default()
+            },
+            &mut |v| {
+                if v.step > 0 {
+                    grid.push(v.t);
+                }
+                Ok(())
+            },
+        )
+        .unwrap();
+        let starts = st1.starts.expect("recorded");
+        assert_eq!(starts.len(), st1.steps);
+        let run = |k: f64, starts: Option<&NewtonStarts>| {
+            let (mut m, _) = pendulum(k);
+            let mut early_max = 0;
+            let st = simulate_on(
+                &mut m,
+                &integ,
+                Replay {
+                    schedule: Some(&grid),
+                    starts,
+                    record: false,
+                },
+                &mut |v| {
+                    if v.step > 0 && v.step <= 20 {
+                        early_max = early_max.max(v.newton_iterations);
+                    }
+                    Ok(())
+                },
+            )
+            .unwrap();
+            (st, m.position(tip), early_max)
+        };
+        // Same law from its own converged steps: every start already satisfies R = 0 to the Newton
+        // tolerance, so a step needs the one correction that confirms it plus at most one more (a wrong
+        // multiplier scale or a start matched to the wrong step would need the predictor's 5-10). Later
+        // steps start further off: the replay's states drift from the recorded ones by the per-step
+        // Newton tolerance, amplified by the swinging pendulum.
+        let (st_same, x_same, early_same) = run(1.0, Some(&starts));
+        let (st_same_pred, _, early_pred) = run(1.0, None);
+        println!(
+            "same law: {} iterations from the recorded starts, {} from the predictor, {} steps; \
+             most in steps 1-20: {early_same} vs {early_pred}",
+            st_same.newton_iterations, st_same_pred.newton_iterations, st_same.steps
+        );
+        assert_eq!(st_same.steps, st1.steps);
+        assert!(
+            early_same <= 2,
+            "{early_same} iterations in an early replayed step"
+        );
+        assert!(2 * st_same.newton_iterations < st_same_pred.newton_iterations);
+        let x1 = m1.position(tip);
+        assert!((x_same - x1).norm() < 1e-7, "{x_same} vs {x1}");
+        // A law 0.1 % stiffer (the size of a late `outer` pass change on the four-bar): the replay from
+        // the earlier run's steps converges to the run started from the predictor, to the Newton
+        // tolerance (1e-10 per step, accumulated over the steps), with fewer iterations.
+        let (st_pred, x_pred, _) = run(1.001, None);
+        let (st_warm, x_warm, _) = run(1.001, Some(&starts));
+        let d = (x_warm - x_pred).norm();
+        println!(
+            "stiffer law: {} vs {} iterations, {} vs {} Jacobians, tip difference {d:.1e} m",
+            st_warm.newton_iterations,
+            st_pred.newton_iterations,
+            st_warm.jacobians,
+            st_pred.jacobians
+        );
+        assert!(d < 1e-7, "warm-started replay differs by {d:e} m");
+        assert!(st_warm.newton_iterations < st_pred.newton_iterations);
     }
 }

@@ -181,6 +181,9 @@ pub struct Summary {
     /// `SimStats::failures` lists them).
     #[serde(default)]
     pub newton_failures: usize,
+    /// Jacobian evaluations (each factored once): the expensive part of a Newton iteration.
+    #[serde(default)]
+    pub jacobians: usize,
     /// Coupling passes (1 for `linear`).
     pub passes: usize,
     #[serde(default)]
