@@ -996,3 +996,125 @@ fn binary_survives_kill_9() {
     child.wait().unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// (hits of the in-memory tier, states evaluated by the law)
+async fn hot_counts(s: &TestServer) -> (f64, f64) {
+    (
+        s.metric("vamflex_fragment_cache_hits_total").await,
+        s.metric("vamflex_law_states_evaluated_total").await,
+    )
+}
+
+/// The in-memory tier of serialized results (`http::fragments`) answers with exactly the bytes the uncached
+/// path computes, and only for exactly the same input bits. Reference: a server with both cache tiers
+/// disabled, which formats every number from the law's result (serde_json, `float_roundtrip`).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn hot_fragments_match_fresh_answers_and_never_share_entries() {
+    let dir = temp_dir("fragments");
+    let mesh = rectangle(B, H, 6, 3);
+    let s = TestServer::start(config(&dir)).await;
+    let (st, first) = s.post("/v1/sections", &section_body(&mesh)).await;
+    assert_eq!(st, 201);
+    let id = first["section_id"].as_str().unwrap().to_string();
+    let path = format!("/v1/sections/{id}/stiffness");
+    let x = 1e-3f64;
+    let a = [x, 1e-4, -2e-4, 0.3, 0.5, -0.2];
+    let mut a_up = a;
+    a_up[0] = f64::from_bits(x.to_bits() + 1); // one ulp apart
+    let zero = [0.0f64; 6];
+    let mut neg_zero = zero;
+    neg_zero[5] = -0.0;
+    let b = [-2e-3, 0.0, 3e-4, -0.1, 0.2, 0.4];
+    let batch = |states: &[[f64; 6]]| json!({ "model": "trapeze", "strains": states });
+
+    let (st, cold) = s.post_bytes(&path, &batch(&[a, zero])).await;
+    assert_eq!(st, 200);
+    assert_eq!(hot_counts(&s).await, (0.0, 2.0));
+    let (st, warm) = s.post_bytes(&path, &batch(&[a, zero])).await;
+    assert_eq!(st, 200);
+    assert_eq!(
+        hot_counts(&s).await,
+        (2.0, 2.0),
+        "the second batch is two hits"
+    );
+    assert_eq!(cold, warm);
+    // 1 ulp and the sign of zero are other inputs: misses, evaluated by the law.
+    let (st, other) = s.post_bytes(&path, &batch(&[a_up, neg_zero])).await;
+    assert_eq!(st, 200);
+    assert_eq!(
+        hot_counts(&s).await,
+        (2.0, 4.0),
+        "a 1-ulp or -0.0 state never hits"
+    );
+    // A batch mixing hits and a miss, in request order.
+    let (st, mixed) = s.post_bytes(&path, &batch(&[zero, b, a])).await;
+    assert_eq!(st, 200);
+    assert_eq!(hot_counts(&s).await, (4.0, 5.0));
+    // Exact states: computed, then from memory, then (after a restart) from disk and promoted again.
+    let exact = json!({ "model": "exact", "strains": [[1e-3, 0, 0, 0.2, 0, 0]], "outputs": ["forces", "tangent"] });
+    let (st, ex_cold) = s.post_bytes(&path, &exact).await;
+    assert_eq!(st, 200);
+    let (st, ex_warm) = s.post_bytes(&path, &exact).await;
+    assert_eq!(st, 200);
+    assert_eq!(s.metric("vamflex_fragment_cache_hits_total").await, 5.0);
+    assert_eq!(ex_cold, ex_warm);
+    s.stop().await;
+    let s = TestServer::start(config(&dir)).await;
+    let (st, ex_disk) = s.post_bytes(&path, &exact).await;
+    assert_eq!(st, 200);
+    assert_eq!(s.metric("vamflex_strain_cache_hits_total").await, 1.0);
+    assert_eq!(s.metric("vamflex_fragment_cache_hits_total").await, 0.0);
+    let (st, ex_promoted) = s.post_bytes(&path, &exact).await;
+    assert_eq!(st, 200);
+    assert_eq!(s.metric("vamflex_fragment_cache_hits_total").await, 1.0);
+    assert_eq!(ex_disk, ex_cold);
+    assert_eq!(ex_promoted, ex_cold);
+    s.stop().await;
+
+    // The reference: no cache tier at all.
+    let mut cfg = config(&dir);
+    cfg.fragment_cache_bytes = 0;
+    cfg.strain_cache_models = vec![];
+    let s = TestServer::start(cfg).await;
+    let fresh = |body: Value| {
+        let s = &s;
+        let path = &path;
+        async move {
+            let (st, bytes) = s.post_bytes(path, &body).await;
+            assert_eq!(st, 200);
+            bytes
+        }
+    };
+    for (name, served, body) in [
+        ("warm", &warm, batch(&[a, zero])),
+        ("1 ulp / -0.0", &other, batch(&[a_up, neg_zero])),
+        ("mixed", &mixed, batch(&[zero, b, a])),
+        ("exact from memory", &ex_warm, exact.clone()),
+        ("exact from disk", &ex_disk, exact.clone()),
+    ] {
+        let reference = fresh(body).await;
+        // Number by number, bit for bit (the JSON round-trips f64 exactly), and then byte for byte.
+        let got: shared::api::StiffnessResponse = serde_json::from_slice(served).unwrap();
+        let want: shared::api::StiffnessResponse = serde_json::from_slice(&reference).unwrap();
+        assert_eq!(got.results.len(), want.results.len(), "{name}");
+        for (g, w) in got.results.iter().zip(&want.results) {
+            let bits = |r: &shared::api::StiffnessResult| -> Vec<u64> {
+                let mut v: Vec<u64> = r.forces.iter().flatten().map(|x| x.to_bits()).collect();
+                for m in [&r.tangent, &r.secant].into_iter().flatten() {
+                    v.extend(m.as_flattened().iter().map(|x| x.to_bits()));
+                }
+                v
+            };
+            assert_eq!(bits(g), bits(w), "{name}");
+            assert_eq!(
+                (g.forces.is_some(), g.tangent.is_some(), g.secant.is_some()),
+                (w.forces.is_some(), w.tangent.is_some(), w.secant.is_some()),
+                "{name}"
+            );
+        }
+        assert_eq!(served, &reference, "{name}: bytes");
+    }
+    assert_eq!(s.metric("vamflex_fragment_cache_hits_total").await, 0.0);
+    s.stop().await;
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -31,7 +31,11 @@ pub struct Args {
     /// Bound of the strain-state cache, MiB (least recently used states are evicted).
     #[arg(long, default_value_t = 1024)]
     strain_cache_mib: u64,
-    /// Models whose strain states are cached (comma separated: linear, trapeze, exact).
+    /// Bound of the in-memory hot tier of strain-state results (serialized JSON per state, all models),
+    /// MiB; 0 disables it.
+    #[arg(long, default_value_t = 64)]
+    fragment_cache_mib: usize,
+    /// Models whose strain states are cached on disk (comma separated: linear, trapeze, exact).
     #[arg(long, default_value = "exact", value_delimiter = ',')]
     strain_cache_models: Vec<String>,
     /// Analysed sections kept in memory for the law routes.
@@ -54,6 +58,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     config.limits.request_timeout = Duration::from_secs(args.timeout_s);
     config.cache.max_strain_bytes = args.strain_cache_mib << 20;
     config.memory_sections = args.memory_sections;
+    config.fragment_cache_bytes = args.fragment_cache_mib << 20;
     config.strain_cache_models = args
         .strain_cache_models
         .iter()

@@ -9,7 +9,7 @@ use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
-use shared::api::{SectionRequest, StiffnessRequest, StiffnessResponse, StiffnessResult};
+use shared::api::{SectionRequest, StiffnessRequest, StiffnessResult};
 use shared::api_extra::{LawResponse, RecoverRequest};
 use shared::{LawModel, LawOutput, Vec6};
 use std::sync::atomic::Ordering;
@@ -165,10 +165,129 @@ fn evaluate_states(
     })
 }
 
-/// Batches of the closed-form laws up to this size are evaluated on the async worker: handing them to the
-/// blocking pool costs more (thread wake-ups) than the microseconds of work.
+/// Batches up to this size are looked up, and (when nothing needs a Newton solve) evaluated and serialized,
+/// on the async worker: handing them to the blocking pool costs more (thread wake-ups, a second queue) than
+/// the microseconds of work.
 const INLINE_STATES: usize = 64;
 
+/// Batches above this size bypass the in-memory tier (no lookup, no insert): a bulk batch of distinct states
+/// would only flush the hot entries of the small batches (engines' Newton loops) and pay an extra copy.
+const HOT_MAX_STATES: usize = 4096;
+
+/// Upper estimate of the JSON of one state's result: 78 numbers of at most 24 characters plus the field
+/// names; used to size the answer buffer once.
+fn fragment_capacity(mask: u8) -> usize {
+    let numbers =
+        6 * (mask & 1) as usize + 36 * ((mask >> 1) & 1) as usize + 36 * ((mask >> 2) & 1) as usize;
+    numbers * 24 + 64
+}
+
+/// The `/stiffness` answer `{"results":[r0,r1,...]}` from per-state JSON fragments: `frags[i]` where known,
+/// else the next of `computed` serialized in place (and, if `hot_keys` is given, stored in the hot tier).
+/// Byte for byte what `serde_json::to_vec(&StiffnessResponse { results })` gives.
+fn assemble(
+    frags: &[Option<Bytes>],
+    computed: Vec<StiffnessResult>,
+    mask: u8,
+    hot: Option<(&super::fragments::FragmentCache, &[Vec<u8>])>,
+) -> Result<Vec<u8>, ApiError> {
+    let known: usize = frags.iter().flatten().map(|b| b.len() + 1).sum();
+    let mut body = Vec::with_capacity(16 + known + computed.len() * fragment_capacity(mask));
+    body.extend_from_slice(b"{\"results\":[");
+    let mut computed = computed.into_iter();
+    for (i, f) in frags.iter().enumerate() {
+        if i > 0 {
+            body.push(b',');
+        }
+        match f {
+            Some(b) => body.extend_from_slice(b),
+            None => {
+                let r = computed
+                    .next()
+                    .ok_or_else(|| ApiError::internal("fewer results than cache misses"))?;
+                let start = body.len();
+                serde_json::to_writer(&mut body, &r)
+                    .map_err(|e| ApiError::internal(e.to_string()))?;
+                if let Some((cache, keys)) = hot {
+                    cache.insert(&keys[i], Bytes::copy_from_slice(&body[start..]));
+                }
+            }
+        }
+    }
+    body.extend_from_slice(b"]}");
+    Ok(body)
+}
+
+/// Look the states up: the in-memory tier first (`keys` given), then, for the models cached on disk, sled.
+/// Disk hits are serialized and promoted to the memory tier. Returns one fragment per state (`None` = miss)
+/// and counts hits/misses of the cached models in the strain-cache metrics.
+fn lookup(
+    st: &AppState,
+    id: &str,
+    model: LawModel,
+    outputs: &[LawOutput],
+    strains: &[Vec6],
+    keys: Option<&[Vec<u8>]>,
+    mut frags: Vec<Option<Bytes>>,
+) -> Result<Vec<Option<Bytes>>, ApiError> {
+    let on_disk = st.config.strain_cache_models.contains(&model);
+    if let Some(keys) = keys {
+        if frags.is_empty() {
+            frags = keys.iter().map(|k| st.fragments.get(k)).collect();
+        }
+    } else {
+        frags = vec![None; strains.len()];
+    }
+    let mut hits = frags.iter().filter(|f| f.is_some()).count();
+    if on_disk && hits < strains.len() {
+        let miss: Vec<usize> = (0..strains.len()).filter(|i| frags[*i].is_none()).collect();
+        let miss_states: Vec<Vec6> = miss.iter().map(|i| strains[*i]).collect();
+        let found = st
+            .store
+            .cache
+            .get_strains(id, model, outputs, &miss_states)?;
+        for (i, r) in miss.into_iter().zip(found) {
+            if let Some(r) = r {
+                let json = Bytes::from(
+                    serde_json::to_vec(&r).map_err(|e| ApiError::internal(e.to_string()))?,
+                );
+                if let Some(keys) = keys {
+                    st.fragments.insert(&keys[i], json.clone());
+                }
+                frags[i] = Some(json);
+                hits += 1;
+            }
+        }
+    }
+    if on_disk {
+        let m = &st.metrics;
+        m.strain_cache_hits
+            .fetch_add(hits as u64, Ordering::Relaxed);
+        m.strain_cache_misses
+            .fetch_add((strains.len() - hits) as u64, Ordering::Relaxed);
+    }
+    Ok(frags)
+}
+
+/// The `Server-Timing` header (W3C, ms): the split of the request's server time, for clients and the
+/// benchmark.
+fn with_timing(mut resp: Response, parse_s: f64, compute_s: f64, ser_s: f64) -> Response {
+    let timing = format!(
+        "parse;dur={:.3}, compute;dur={:.3}, serialize;dur={:.3}",
+        parse_s * 1e3,
+        compute_s * 1e3,
+        ser_s * 1e3
+    );
+    if let Ok(v) = HeaderValue::from_str(&timing) {
+        resp.headers_mut().insert("server-timing", v);
+    }
+    resp
+}
+
+/// `POST /v1/sections/{id}/stiffness`. Every state is answered from, in order: the in-memory tier of
+/// serialized results (all models, small batches), the sled tier (`Config::strain_cache_models`), or the
+/// law. A small batch that hits entirely is answered on the async worker by copying bytes; anything that
+/// needs a Newton solve or is large runs on the blocking pool.
 pub async fn stiffness(
     State(state): State<AppState>,
     Path(id): Path<String>,
@@ -199,34 +318,71 @@ pub async fn stiffness(
             Some("strains"),
         ));
     }
-    if !state.store.known(&id).await? {
-        return Err(ApiError::not_found_section(&id));
-    }
     let t_compute = Instant::now();
     let StiffnessRequest {
         model,
         strains,
         outputs,
     } = request;
-    // Cached states are looked up first: a batch that hits entirely needs no `Section` (and so no
-    // re-analysis after a restart).
-    let cached_model = state.config.strain_cache_models.contains(&model);
-    let (strains, outputs, found) = if cached_model {
+    let n = strains.len();
+    let mask = cache::output_mask(&outputs);
+    let on_disk = state.config.strain_cache_models.contains(&model);
+    let use_hot = state.fragments.enabled() && n <= HOT_MAX_STATES;
+    let keys: Option<Vec<Vec<u8>>> = use_hot.then(|| {
+        strains
+            .iter()
+            .map(|e| cache::strain_key(&id, model, mask, e))
+            .collect()
+    });
+    // Small batches: the memory tier inline. Entries exist only for sections this service knows, so a batch
+    // that hits entirely needs neither the section lookup nor the blocking pool.
+    let mut frags: Vec<Option<Bytes>> = Vec::new();
+    if let Some(keys) = &keys {
+        if n <= INLINE_STATES {
+            frags = keys.iter().map(|k| state.fragments.get(k)).collect();
+            if frags.iter().all(Option::is_some) {
+                if on_disk {
+                    state
+                        .metrics
+                        .strain_cache_hits
+                        .fetch_add(n as u64, Ordering::Relaxed);
+                }
+                let compute_s = t_compute.elapsed().as_secs_f64();
+                let t_ser = Instant::now();
+                let bytes = assemble(&frags, Vec::new(), mask, None)?;
+                let ser_s = t_ser.elapsed().as_secs_f64();
+                return Ok(with_timing(
+                    json_response(StatusCode::OK, bytes),
+                    parse_s,
+                    compute_s,
+                    ser_s,
+                ));
+            }
+        }
+    }
+    if !state.store.known(&id).await? {
+        return Err(ApiError::not_found_section(&id));
+    }
+    // The disk tier (and the memory tier of large batches) off the async workers. A batch that hits
+    // entirely needs no `Section` (and so no re-analysis after a restart).
+    let (strains, outputs, keys, frags) = if on_disk || (keys.is_some() && frags.is_empty()) {
         let st = state.clone();
         let id = id.clone();
         tokio::task::spawn_blocking(move || {
-            let found = st.store.cache.get_strains(&id, model, &outputs, &strains)?;
-            Ok::<_, ApiError>((strains, outputs, Some(found)))
+            let frags = lookup(&st, &id, model, &outputs, &strains, keys.as_deref(), frags)?;
+            Ok::<_, ApiError>((strains, outputs, keys, frags))
         })
         .await
         .map_err(|e| ApiError::internal(e.to_string()))??
     } else {
-        (strains, outputs, None)
+        let frags = if frags.is_empty() {
+            vec![None; n]
+        } else {
+            frags
+        };
+        (strains, outputs, keys, frags)
     };
-    let misses = match &found {
-        Some(f) => f.iter().filter(|r| r.is_none()).count(),
-        None => strains.len(),
-    };
+    let misses = frags.iter().filter(|f| f.is_none()).count();
     let section = if misses > 0 {
         match state.store.section(&id).await? {
             Some(s) => Some(s),
@@ -236,43 +392,30 @@ pub async fn stiffness(
         None
     };
     let st = state.clone();
-    let inline = strains.len() <= INLINE_STATES && (misses == 0 || model != LawModel::Exact);
+    let inline = n <= INLINE_STATES && (misses == 0 || model != LawModel::Exact);
     let work = move || -> Result<(Vec<u8>, f64, f64), ApiError> {
-        let m = &st.metrics;
-        let results = match (found, section) {
-            (Some(found), section) => {
-                let miss: Vec<usize> = (0..strains.len()).filter(|i| found[*i].is_none()).collect();
-                m.strain_cache_hits
-                    .fetch_add((strains.len() - miss.len()) as u64, Ordering::Relaxed);
-                m.strain_cache_misses
+        let computed = match section {
+            Some(section) if misses > 0 => {
+                let miss: Vec<usize> = (0..n).filter(|i| frags[*i].is_none()).collect();
+                let miss_states: Vec<Vec6> = miss.iter().map(|i| strains[*i]).collect();
+                let computed =
+                    evaluate_states(&section, model, &miss_states, &outputs, |k| miss[k])?;
+                st.metrics
+                    .law_states
                     .fetch_add(miss.len() as u64, Ordering::Relaxed);
-                let mut results: Vec<StiffnessResult> =
-                    found.into_iter().map(Option::unwrap_or_default).collect();
-                if let Some(section) = section {
-                    let miss_states: Vec<Vec6> = miss.iter().map(|i| strains[*i]).collect();
-                    let computed =
-                        evaluate_states(&section, model, &miss_states, &outputs, |k| miss[k])?;
-                    m.law_states.fetch_add(miss.len() as u64, Ordering::Relaxed);
+                if on_disk {
                     st.store
                         .cache
                         .put_strains(&id, model, &outputs, &miss_states, &computed)?;
-                    for (i, r) in miss.into_iter().zip(computed) {
-                        results[i] = r;
-                    }
                 }
-                results
+                computed
             }
-            (None, Some(section)) => {
-                m.law_states
-                    .fetch_add(strains.len() as u64, Ordering::Relaxed);
-                evaluate_states(&section, model, &strains, &outputs, |k| k)?
-            }
-            (None, None) => Vec::new(),
+            _ => Vec::new(),
         };
         let compute_s = t_compute.elapsed().as_secs_f64();
         let t_ser = Instant::now();
-        let bytes = serde_json::to_vec(&StiffnessResponse { results })
-            .map_err(|e| ApiError::internal(e.to_string()))?;
+        let hot = keys.as_deref().map(|k| (&*st.fragments, k));
+        let bytes = assemble(&frags, computed, mask, hot)?;
         Ok((bytes, compute_s, t_ser.elapsed().as_secs_f64()))
     };
     let (bytes, compute_s, ser_s) = if inline {
@@ -294,18 +437,12 @@ pub async fn stiffness(
             Ok(joined) => joined.map_err(|e| ApiError::internal(e.to_string()))??,
         }
     };
-    let mut resp = json_response(StatusCode::OK, bytes);
-    // The split of the request's server time, for clients and the benchmark (W3C Server-Timing, ms).
-    let timing = format!(
-        "parse;dur={:.3}, compute;dur={:.3}, serialize;dur={:.3}",
-        parse_s * 1e3,
-        compute_s * 1e3,
-        ser_s * 1e3
-    );
-    if let Ok(v) = HeaderValue::from_str(&timing) {
-        resp.headers_mut().insert("server-timing", v);
-    }
-    Ok(resp)
+    Ok(with_timing(
+        json_response(StatusCode::OK, bytes),
+        parse_s,
+        compute_s,
+        ser_s,
+    ))
 }
 
 pub async fn law(
@@ -388,7 +525,38 @@ pub async fn healthz(State(state): State<AppState>) -> Response {
 
 pub async fn metrics(State(state): State<AppState>) -> Response {
     let c = &state.store.cache;
+    let f = &state.fragments;
     let text = state.metrics.render(&[
+        (
+            "vamflex_fragment_cache_hits_total",
+            "Strain states answered from the in-memory tier of serialized results (all models).",
+            "counter",
+            f.hits() as f64,
+        ),
+        (
+            "vamflex_fragment_cache_misses_total",
+            "Strain-state lookups that missed the in-memory tier.",
+            "counter",
+            f.misses() as f64,
+        ),
+        (
+            "vamflex_fragment_cache_evictions_total",
+            "Entries evicted from the in-memory tier (CLOCK).",
+            "counter",
+            f.evictions() as f64,
+        ),
+        (
+            "vamflex_fragment_cache_corrupt_entries_total",
+            "In-memory entries whose checksum failed: dropped and recomputed, never served.",
+            "counter",
+            f.corrupt_entries() as f64,
+        ),
+        (
+            "vamflex_fragment_cache_bytes",
+            "Bytes charged to the in-memory tier (keys, fragments, per-entry overhead).",
+            "gauge",
+            f.bytes() as f64,
+        ),
         (
             "vamflex_cache_corrupt_entries_total",
             "Cache values whose checksum failed: dropped and recomputed, never served.",

@@ -9,6 +9,7 @@
 //! `127.0.0.1:0`) and [`router`].
 pub mod auth;
 pub mod error;
+pub mod fragments;
 mod handlers;
 pub mod metrics;
 pub mod openapi;
@@ -63,11 +64,15 @@ pub struct Config {
     pub tokens: Option<Vec<String>>,
     pub limits: Limits,
     pub cache: CacheConfig,
-    /// Models whose strain-state results are cached per state. A lookup costs about as much as evaluating
-    /// the closed-form `linear` and `trapeze` laws, so by default only `exact` (Newton solves) is cached.
+    /// Models whose strain-state results are cached per state on disk (sled). A disk lookup costs about as
+    /// much as evaluating the closed-form `linear` and `trapeze` laws, so by default only `exact` (Newton
+    /// solves) is cached there; the in-memory tier (`fragment_cache_bytes`) serves every model.
     pub strain_cache_models: Vec<LawModel>,
     /// JSON answers kept in memory (a few kB each).
     pub memory_answers: usize,
+    /// Bound of the in-memory hot tier of strain-state results (serialized JSON per state, every model;
+    /// [`fragments::FragmentCache`]), bytes; 0 disables it. One state with all three outputs is ~1.7 kB.
+    pub fragment_cache_bytes: usize,
     /// Analysed `Section` objects kept in memory (they hold the warping fields; the law routes need them).
     pub memory_sections: usize,
     pub max_concurrent_analyses: usize,
@@ -84,6 +89,7 @@ impl Config {
             cache: CacheConfig::default(),
             strain_cache_models: vec![LawModel::Exact],
             memory_answers: 16_384,
+            fragment_cache_bytes: 64 << 20,
             memory_sections: 32,
             max_concurrent_analyses: std::thread::available_parallelism()
                 .map(|n| n.get())
@@ -107,6 +113,8 @@ pub struct AppState {
     pub store: Arc<store::Store>,
     pub metrics: Arc<metrics::Metrics>,
     pub config: Arc<Config>,
+    /// Hot tier of the strain-state cache (all models), in front of the sled tier (`strain_cache_models`).
+    pub fragments: Arc<fragments::FragmentCache>,
 }
 
 impl AppState {
@@ -125,6 +133,7 @@ impl AppState {
         Ok(AppState {
             store,
             metrics,
+            fragments: Arc::new(fragments::FragmentCache::new(config.fragment_cache_bytes)),
             config: Arc::new(config),
         })
     }

@@ -80,6 +80,19 @@ impl TestServer {
         (status, r.json().await.unwrap())
     }
 
+    /// POST and return the answer's raw bytes (for byte-level comparisons).
+    pub async fn post_bytes(&self, path: &str, body: &Value) -> (u16, Vec<u8>) {
+        let r = self
+            .client
+            .post(self.url(path))
+            .json(body)
+            .send()
+            .await
+            .unwrap();
+        let status = r.status().as_u16();
+        (status, r.bytes().await.unwrap().to_vec())
+    }
+
     pub async fn get(&self, path: &str) -> (u16, Value) {
         let r = self.client.get(self.url(path)).send().await.unwrap();
         let status = r.status().as_u16();
