@@ -189,6 +189,12 @@ pub async fn serve(
         .await
         .map_err(|e| std::io::Error::other(e.to_string()))??;
     let app = router(state.clone());
+    // An answer is written in one `writev`; with Nagle's algorithm on, a write while an earlier segment is
+    // still unacknowledged waits for the client's (delayed) ACK, which is pure latency for a request/response
+    // protocol.
+    let listener = axum::serve::ListenerExt::tap_io(listener, |tcp: &mut tokio::net::TcpStream| {
+        let _ = tcp.set_nodelay(true);
+    });
     axum::serve(listener, app)
         .with_graceful_shutdown(shutdown)
         .await?;
