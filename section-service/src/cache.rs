@@ -110,13 +110,18 @@ fn model_byte(model: LawModel) -> u8 {
 /// `section id ‖ model ‖ output mask ‖ bits of e[0..6]` (big-endian).
 pub fn strain_key(section_id: &str, model: LawModel, mask: u8, e: &Vec6) -> Vec<u8> {
     let mut k = Vec::with_capacity(section_id.len() + 2 + 48);
-    k.extend_from_slice(section_id.as_bytes());
-    k.push(model_byte(model));
-    k.push(mask);
-    for v in e {
-        k.extend_from_slice(&v.to_bits().to_be_bytes());
-    }
+    push_strain_key(&mut k, section_id, model, mask, e);
     k
+}
+
+/// Append [`strain_key`] to `out` (many keys in one buffer).
+pub fn push_strain_key(out: &mut Vec<u8>, section_id: &str, model: LawModel, mask: u8, e: &Vec6) {
+    out.extend_from_slice(section_id.as_bytes());
+    out.push(model_byte(model));
+    out.push(mask);
+    for v in e {
+        out.extend_from_slice(&v.to_bits().to_be_bytes());
+    }
 }
 
 fn seal(payload: &[u8]) -> Vec<u8> {

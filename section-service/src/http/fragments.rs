@@ -89,6 +89,35 @@ impl Shard {
     }
 }
 
+/// The strain keys ([`crate::cache::strain_key`]) of a batch, in one buffer.
+pub struct StrainKeys {
+    flat: Vec<u8>,
+    len: usize,
+}
+
+impl StrainKeys {
+    pub fn new(
+        section_id: &str,
+        model: shared::LawModel,
+        mask: u8,
+        strains: &[shared::Vec6],
+    ) -> Self {
+        let len = section_id.len() + 2 + 48;
+        let mut flat = Vec::with_capacity(len * strains.len());
+        for e in strains {
+            crate::cache::push_strain_key(&mut flat, section_id, model, mask, e);
+        }
+        StrainKeys { flat, len }
+    }
+    /// The key of state `i`.
+    pub fn get(&self, i: usize) -> &[u8] {
+        &self.flat[i * self.len..(i + 1) * self.len]
+    }
+    pub fn iter(&self) -> impl Iterator<Item = &[u8]> {
+        self.flat.chunks_exact(self.len)
+    }
+}
+
 /// See the module documentation.
 pub struct FragmentCache {
     shards: Vec<Mutex<Shard>>,

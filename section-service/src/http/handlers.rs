@@ -1,6 +1,7 @@
 //! Route handlers of architecture.md §3. Request bodies are read as bytes and parsed here (on the blocking
 //! pool when large) so that every parse error becomes a 400 naming the field.
 use super::error::{parse_json, ApiError};
+use super::fragments::StrainKeys;
 use super::AppState;
 use crate::cache::{self, SOLVER_VERSION};
 use crate::law;
@@ -183,13 +184,13 @@ fn fragment_capacity(mask: u8) -> usize {
 }
 
 /// The `/stiffness` answer `{"results":[r0,r1,...]}` from per-state JSON fragments: `frags[i]` where known,
-/// else the next of `computed` serialized in place (and, if `hot_keys` is given, stored in the hot tier).
+/// else the next of `computed` serialized in place (and, if `hot` is given, stored in the hot tier under its key).
 /// Byte for byte what `serde_json::to_vec(&StiffnessResponse { results })` gives.
 fn assemble(
     frags: &[Option<Bytes>],
     computed: Vec<StiffnessResult>,
     mask: u8,
-    hot: Option<(&super::fragments::FragmentCache, &[Vec<u8>])>,
+    hot: Option<(&super::fragments::FragmentCache, &StrainKeys)>,
 ) -> Result<Vec<u8>, ApiError> {
     let known: usize = frags.iter().flatten().map(|b| b.len() + 1).sum();
     let mut body = Vec::with_capacity(16 + known + computed.len() * fragment_capacity(mask));
@@ -209,7 +210,7 @@ fn assemble(
                 serde_json::to_writer(&mut body, &r)
                     .map_err(|e| ApiError::internal(e.to_string()))?;
                 if let Some((cache, keys)) = hot {
-                    cache.insert(&keys[i], Bytes::copy_from_slice(&body[start..]));
+                    cache.insert(keys.get(i), Bytes::copy_from_slice(&body[start..]));
                 }
             }
         }
@@ -227,7 +228,7 @@ fn lookup(
     model: LawModel,
     outputs: &[LawOutput],
     strains: &[Vec6],
-    keys: Option<&[Vec<u8>]>,
+    keys: Option<&StrainKeys>,
     mut frags: Vec<Option<Bytes>>,
 ) -> Result<Vec<Option<Bytes>>, ApiError> {
     let on_disk = st.config.strain_cache_models.contains(&model);
@@ -252,7 +253,7 @@ fn lookup(
                     serde_json::to_vec(&r).map_err(|e| ApiError::internal(e.to_string()))?,
                 );
                 if let Some(keys) = keys {
-                    st.fragments.insert(&keys[i], json.clone());
+                    st.fragments.insert(keys.get(i), json.clone());
                 }
                 frags[i] = Some(json);
                 hits += 1;
@@ -328,12 +329,7 @@ pub async fn stiffness(
     let mask = cache::output_mask(&outputs);
     let on_disk = state.config.strain_cache_models.contains(&model);
     let use_hot = state.fragments.enabled() && n <= HOT_MAX_STATES;
-    let keys: Option<Vec<Vec<u8>>> = use_hot.then(|| {
-        strains
-            .iter()
-            .map(|e| cache::strain_key(&id, model, mask, e))
-            .collect()
-    });
+    let keys = use_hot.then(|| StrainKeys::new(&id, model, mask, &strains));
     // Small batches: the memory tier inline. Entries exist only for sections this service knows, so a batch
     // that hits entirely needs neither the section lookup nor the blocking pool.
     let mut frags: Vec<Option<Bytes>> = Vec::new();
@@ -369,7 +365,7 @@ pub async fn stiffness(
         let st = state.clone();
         let id = id.clone();
         tokio::task::spawn_blocking(move || {
-            let frags = lookup(&st, &id, model, &outputs, &strains, keys.as_deref(), frags)?;
+            let frags = lookup(&st, &id, model, &outputs, &strains, keys.as_ref(), frags)?;
             Ok::<_, ApiError>((strains, outputs, keys, frags))
         })
         .await
@@ -414,7 +410,7 @@ pub async fn stiffness(
         };
         let compute_s = t_compute.elapsed().as_secs_f64();
         let t_ser = Instant::now();
-        let hot = keys.as_deref().map(|k| (&*st.fragments, k));
+        let hot = keys.as_ref().map(|k| (&*st.fragments, k));
         let bytes = assemble(&frags, computed, mask, hot)?;
         Ok((bytes, compute_s, t_ser.elapsed().as_secs_f64()))
     };

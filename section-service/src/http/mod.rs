@@ -107,14 +107,25 @@ pub enum ServeError {
     Io(#[from] std::io::Error),
 }
 
-/// Shared state of the handlers.
+/// Shared state of the handlers: one `Arc`, because axum clones the state for every request (router and
+/// each middleware layer), and one reference count bounced between the workers costs less than four.
 #[derive(Clone)]
-pub struct AppState {
+pub struct AppState(Arc<Shared>);
+
+/// What [`AppState`] shares (reached through `Deref`: `state.store`, `state.metrics`, ...).
+pub struct Shared {
     pub store: Arc<store::Store>,
     pub metrics: Arc<metrics::Metrics>,
     pub config: Arc<Config>,
     /// Hot tier of the strain-state cache (all models), in front of the sled tier (`strain_cache_models`).
     pub fragments: Arc<fragments::FragmentCache>,
+}
+
+impl std::ops::Deref for AppState {
+    type Target = Shared;
+    fn deref(&self) -> &Shared {
+        &self.0
+    }
 }
 
 impl AppState {
@@ -130,12 +141,12 @@ impl AppState {
             config.max_concurrent_analyses,
             config.limits.request_timeout,
         ));
-        Ok(AppState {
+        Ok(AppState(Arc::new(Shared {
             store,
             metrics,
             fragments: Arc::new(fragments::FragmentCache::new(config.fragment_cache_bytes)),
             config: Arc::new(config),
-        })
+        })))
     }
 }
 
