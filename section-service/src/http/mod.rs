@@ -9,6 +9,7 @@
 //! `127.0.0.1:0`) and [`router`].
 pub mod auth;
 pub mod error;
+pub mod fragments;
 mod handlers;
 pub mod metrics;
 pub mod openapi;
@@ -63,11 +64,15 @@ pub struct Config {
     pub tokens: Option<Vec<String>>,
     pub limits: Limits,
     pub cache: CacheConfig,
-    /// Models whose strain-state results are cached per state. A lookup costs about as much as evaluating
-    /// the closed-form `linear` and `trapeze` laws, so by default only `exact` (Newton solves) is cached.
+    /// Models whose strain-state results are cached per state on disk (sled). A disk lookup costs about as
+    /// much as evaluating the closed-form `linear` and `trapeze` laws, so by default only `exact` (Newton
+    /// solves) is cached there; the in-memory tier (`fragment_cache_bytes`) serves every model.
     pub strain_cache_models: Vec<LawModel>,
     /// JSON answers kept in memory (a few kB each).
     pub memory_answers: usize,
+    /// Bound of the in-memory hot tier of strain-state results (serialized JSON per state, every model;
+    /// [`fragments::FragmentCache`]), bytes; 0 disables it. One state with all three outputs is ~1.7 kB.
+    pub fragment_cache_bytes: usize,
     /// Analysed `Section` objects kept in memory (they hold the warping fields; the law routes need them).
     pub memory_sections: usize,
     pub max_concurrent_analyses: usize,
@@ -84,6 +89,7 @@ impl Config {
             cache: CacheConfig::default(),
             strain_cache_models: vec![LawModel::Exact],
             memory_answers: 16_384,
+            fragment_cache_bytes: 64 << 20,
             memory_sections: 32,
             max_concurrent_analyses: std::thread::available_parallelism()
                 .map(|n| n.get())
@@ -101,12 +107,25 @@ pub enum ServeError {
     Io(#[from] std::io::Error),
 }
 
-/// Shared state of the handlers.
+/// Shared state of the handlers: one `Arc`, because axum clones the state for every request (router and
+/// each middleware layer), and one reference count bounced between the workers costs less than four.
 #[derive(Clone)]
-pub struct AppState {
+pub struct AppState(Arc<Shared>);
+
+/// What [`AppState`] shares (reached through `Deref`: `state.store`, `state.metrics`, ...).
+pub struct Shared {
     pub store: Arc<store::Store>,
     pub metrics: Arc<metrics::Metrics>,
     pub config: Arc<Config>,
+    /// Hot tier of the strain-state cache (all models), in front of the sled tier (`strain_cache_models`).
+    pub fragments: Arc<fragments::FragmentCache>,
+}
+
+impl std::ops::Deref for AppState {
+    type Target = Shared;
+    fn deref(&self) -> &Shared {
+        &self.0
+    }
 }
 
 impl AppState {
@@ -122,11 +141,12 @@ impl AppState {
             config.max_concurrent_analyses,
             config.limits.request_timeout,
         ));
-        Ok(AppState {
+        Ok(AppState(Arc::new(Shared {
             store,
             metrics,
+            fragments: Arc::new(fragments::FragmentCache::new(config.fragment_cache_bytes)),
             config: Arc::new(config),
-        })
+        })))
     }
 }
 
@@ -180,6 +200,12 @@ pub async fn serve(
         .await
         .map_err(|e| std::io::Error::other(e.to_string()))??;
     let app = router(state.clone());
+    // An answer is written in one `writev`; with Nagle's algorithm on, a write while an earlier segment is
+    // still unacknowledged waits for the client's (delayed) ACK, which is pure latency for a request/response
+    // protocol.
+    let listener = axum::serve::ListenerExt::tap_io(listener, |tcp: &mut tokio::net::TcpStream| {
+        let _ = tcp.set_nodelay(true);
+    });
     axum::serve(listener, app)
         .with_graceful_shutdown(shutdown)
         .await?;
