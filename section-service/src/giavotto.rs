@@ -208,26 +208,17 @@ fn choose_pins(m: &SectionMatrices) -> [usize; 4] {
     [0, 1, 2, 3 * a1 + comp]
 }
 
-/// A fill-reducing ordering of the free dofs from AMD on the NODE graph (one vertex per node instead of
-/// three per node: the analysis is ~9x smaller), each node's free dofs kept together in the pivot order
-/// (or, for a decoupled operator, the w1 and the (w2, w3) dofs as two consecutive groups).
-/// Every dof graph of the warping operator (coupled, or split into w1 and (w2, w3) by exact zeros) has the
-/// node graph's topology, so the node ordering is as good for it. `None` if AMD fails (faer's own AMD on
-/// the dof graph is then used).
-fn node_amd_ordering(
-    m: &SectionMatrices,
-    free_index: &[usize],
-    nf: usize,
-) -> Option<(Vec<usize>, Vec<usize>)> {
-    let n = m.e.nrows();
-    let nn = n / 3;
+/// The node graph of the shared pattern: column `3b` of `E` lists each neighbour node `a` of node `b`
+/// as the three rows `3a, 3a + 1, 3a + 2` (`assembly`), so neighbour `k` of `b` is row
+/// `row_idx[col_ptr[3b] + 3k] / 3` and its entries in column `3b + c` start at `col_ptr[3b + c] + 3k`.
+fn node_graph(m: &SectionMatrices) -> SymbolicSparseColMat<usize> {
+    let nn = m.e.nrows() / 3;
     let ecp = m.e.symbolic().col_ptr();
     let eri = m.e.symbolic().row_idx();
     let mut col_ptr = Vec::with_capacity(nn + 1);
     let mut row_idx = Vec::with_capacity(eri.len() / 9 + 1);
     col_ptr.push(0);
     for b in 0..nn {
-        // column 3b lists each neighbour node a as the three rows 3a, 3a + 1, 3a + 2 (`assembly`)
         row_idx.extend(
             eri[ecp[3 * b]..ecp[3 * b + 1]]
                 .iter()
@@ -236,8 +227,14 @@ fn node_amd_ordering(
         );
         col_ptr.push(row_idx.len());
     }
-    let nnz = row_idx.len();
-    let graph = SymbolicSparseColMat::new_checked(nn, nn, col_ptr, None, row_idx);
+    SymbolicSparseColMat::new_checked(nn, nn, col_ptr, None, row_idx)
+}
+
+/// A fill-reducing node order from AMD on the NODE graph (one vertex per node instead of three per
+/// node: the analysis is ~9x smaller). `None` if AMD fails.
+fn node_amd(graph: &SymbolicSparseColMat<usize>) -> Option<Vec<usize>> {
+    let nn = graph.ncols();
+    let nnz = graph.row_idx().len();
     let (mut perm, mut perm_inv) = (vec![0usize; nn], vec![0usize; nn]);
     let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(nn, nnz)).ok()?;
     amd::order(
@@ -248,92 +245,110 @@ fn node_amd_ordering(
         MemStack::new(&mut mem),
     )
     .ok()?;
-    // When w1 does not couple to (w2, w3) anywhere (exact zeros, see `SaddleSystem::factor`), the factor
-    // is two independent ones: order all w1 dofs first, then all (w2, w3), each in the node order, so
-    // that each keeps its supernodes (interleaving them would cut every supernode into 1- and 2-column
-    // pieces).
+    Some(perm)
+}
+
+/// `true` when `w1` couples to `(w2, w3)` nowhere: every entry of `E` between the two is an exact zero
+/// (isotropic and orthotropic elements). `E` is exactly symmetric (`assembly`), so the `w1` columns
+/// suffice.
+fn is_decoupled(m: &SectionMatrices) -> bool {
+    let nn = m.e.nrows() / 3;
+    let ecp = m.e.symbolic().col_ptr();
     let ev = m.e.val();
-    let decoupled = (0..n).all(|j| {
-        let out_of_plane = j % 3 == 0;
-        (ecp[j]..ecp[j + 1]).all(|p| ev[p] == 0.0 || (eri[p] % 3 == 0) == out_of_plane)
-    });
-    let groups: &[&[usize]] = if decoupled {
-        &[&[0], &[1, 2]]
-    } else {
-        &[&[0, 1, 2]]
-    };
-    let mut fwd = Vec::with_capacity(nf);
-    for comps in groups {
-        for &node in &perm {
-            for &c in comps.iter() {
-                let f = free_index[3 * node + c];
-                if f != usize::MAX {
-                    fwd.push(f);
-                }
-            }
-        }
-    }
-    if fwd.len() != nf {
-        return None;
-    }
-    let mut inv = vec![0usize; nf];
-    for (k, &f) in fwd.iter().enumerate() {
-        inv[f] = k;
-    }
-    Some((fwd, inv))
+    (0..nn).all(|b| {
+        ev[ecp[3 * b]..ecp[3 * b + 1]]
+            .chunks_exact(3)
+            .all(|v| v[1] == 0.0 && v[2] == 0.0)
+    })
 }
 
 impl SaddleSystem {
     /// Pin, factor `Ē` (sparse Cholesky) and form the classical Schur complement.
     pub fn factor(m: &SectionMatrices) -> Result<Self, SectionError> {
         let n = m.e.nrows();
+        let nn = n / 3;
         let pinned = choose_pins(m);
-        let mut free_index = vec![0usize; n];
-        let mut nf = 0;
-        for (i, f) in free_index.iter_mut().enumerate() {
-            if pinned.contains(&i) {
-                *f = usize::MAX;
-            } else {
-                *f = nf;
-                nf += 1;
-            }
-        }
-        // Ē (upper triangle) is built directly in the fill-reducing order (node-graph AMD), so faer analyses
-        // and factors it as given (no permuted copies); `free_index` maps each dof to its position in
-        // that order.
-        let ordering = node_amd_ordering(m, &free_index, nf);
-        let prepermuted = ordering.is_some();
-        if let Some((_, inv)) = &ordering {
-            for f in free_index.iter_mut().filter(|f| **f != usize::MAX) {
-                *f = inv[*f];
-            }
-        }
-        let mut dof_of = vec![0usize; nf];
-        for (j, &f) in free_index.iter().enumerate() {
-            if f != usize::MAX {
-                dof_of[f] = j;
-            }
-        }
-        let ecp = m.e.symbolic().col_ptr();
-        let eri = m.e.symbolic().row_idx();
-        let ev = m.e.val();
-        let mut col_ptr = Vec::with_capacity(nf + 1);
-        let mut entries: Vec<(usize, f64)> = Vec::with_capacity(ev.len() / 2 + n);
-        col_ptr.push(0);
-        for (fj, &j) in dof_of.iter().enumerate() {
-            let start = entries.len();
-            for p in ecp[j]..ecp[j + 1] {
-                let fi = free_index[eri[p]];
-                // exact zeros of the shared pattern (e.g. the w1–(w2, w3) coupling of isotropic and
-                // orthotropic elements) are left out: the same matrix, a sparser factor
-                if fi != usize::MAX && fi <= fj && (ev[p] != 0.0 || fi == fj) {
-                    entries.push((fi, ev[p]));
+        let nf = n - 4;
+        let graph = node_graph(m);
+        let gcp = graph.col_ptr();
+        let gri = graph.row_idx();
+        // The free dofs in the fill-reducing order: nodes in the node-AMD order, each node's free dofs
+        // together (every dof graph of the warping operator, coupled or split by exact zeros into w1 and
+        // (w2, w3), has the node graph's topology, so the node order is as good for it). When w1 does not
+        // couple to (w2, w3), the factor is two independent ones: all w1 dofs first, then all (w2, w3), each
+        // in the node order, so that each keeps its supernodes (interleaving them would cut every
+        // supernode into 1- and 2-column pieces). Without an ordering (AMD failed) faer's own AMD on the
+        // dof graph is used.
+        let perm = node_amd(&graph);
+        let prepermuted = perm.is_some();
+        let perm = perm.unwrap_or_else(|| (0..nn).collect());
+        let groups: &[&[usize]] = if prepermuted && is_decoupled(m) {
+            &[&[0], &[1, 2]]
+        } else {
+            &[&[0, 1, 2]]
+        };
+        let mut free_index = vec![usize::MAX; n];
+        let mut dof_of = Vec::with_capacity(nf);
+        for comps in groups {
+            for &node in &perm {
+                for &c in comps.iter() {
+                    let j = 3 * node + c;
+                    if !pinned.contains(&j) {
+                        free_index[j] = dof_of.len();
+                        dof_of.push(j);
+                    }
                 }
             }
-            entries[start..].sort_unstable_by_key(|e| e.0);
-            col_ptr.push(entries.len());
         }
-        let (row_idx, val): (Vec<usize>, Vec<f64>) = entries.into_iter().unzip();
+        // Each node's neighbours (their positions `k` in the pattern) sorted by their place in the node
+        // order: walking a column's neighbours in that order, group by group, visits the rows of `Ē` in
+        // increasing order, so `Ē` is built sorted without a per-column sort.
+        let mut node_pos = vec![0usize; nn];
+        for (p, &node) in perm.iter().enumerate() {
+            node_pos[node] = p;
+        }
+        let mut sorted_k: Vec<u32> = Vec::with_capacity(gri.len());
+        for b in 0..nn {
+            let first = sorted_k.len();
+            sorted_k.extend(0..(gcp[b + 1] - gcp[b]) as u32);
+            let nb = &gri[gcp[b]..gcp[b + 1]];
+            sorted_k[first..].sort_unstable_by_key(|&k| node_pos[nb[k as usize]]);
+        }
+        let ecp = m.e.symbolic().col_ptr();
+        let ev = m.e.val();
+        let mut col_ptr = Vec::with_capacity(nf + 1);
+        let mut row_idx = Vec::with_capacity(ev.len() / 2 + n);
+        let mut val = Vec::with_capacity(ev.len() / 2 + n);
+        col_ptr.push(0);
+        for (fj, &j) in dof_of.iter().enumerate() {
+            let b = j / 3;
+            let nb = &gri[gcp[b]..gcp[b + 1]];
+            let ks = &sorted_k[gcp[b]..gcp[b + 1]];
+            let col = &ev[ecp[j]..ecp[j + 1]];
+            'groups: for comps in groups {
+                for &k in ks {
+                    let a = nb[k as usize];
+                    for &c in comps.iter() {
+                        let fi = free_index[3 * a + c];
+                        if fi == usize::MAX {
+                            continue;
+                        }
+                        if fi > fj {
+                            // the rows only grow from here on: the upper triangle of this column is done
+                            break 'groups;
+                        }
+                        let v = col[3 * k as usize + c];
+                        // exact zeros of the shared pattern (e.g. the w1–(w2, w3) coupling of isotropic and
+                        // orthotropic elements) are left out: the same matrix, a sparser factor
+                        if v != 0.0 || fi == fj {
+                            row_idx.push(fi);
+                            val.push(v);
+                        }
+                    }
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
         let sym = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
         let ebar = SparseColMat::new(sym, val);
         let llt = PinnedCholesky::factor(&ebar, prepermuted).map_err(|e| {

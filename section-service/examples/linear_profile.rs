@@ -1,0 +1,41 @@
+//! One mesh of the linear-analysis bench, for profilers and instruction counters (`valgrind
+//! --tool=callgrind`, `perf stat`): `cargo run --release -p section-service --example linear_profile --
+//! N RUNS [OUT.json]` analyses the seed square (bench section, Q8) on an N x N mesh RUNS times, prints the
+//! median wall time and, with OUT.json, writes the last run's properties (to compare outputs bit for bit
+//! between builds).
+use section_service::mesh_gen::{self, ElementKind};
+use shared::api::SectionOptions;
+use shared::Material;
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10);
+    let runs: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100);
+    let material = Material::Isotropic {
+        E: 555.55556e6,
+        nu: -0.28,
+        rho: 44.44444,
+    };
+    let mesh = mesh_gen::rectangle(0.26833, 0.26833, n, n, ElementKind::Quad8, "bar", material)
+        .expect("seed mesh");
+    let options = SectionOptions::default();
+    let mut times = Vec::with_capacity(runs);
+    let mut last = None;
+    for _ in 0..runs.max(1) {
+        let t0 = Instant::now();
+        let s = section_service::analyze(&mesh, &options).expect("analysis");
+        times.push(t0.elapsed().as_secs_f64());
+        last = Some(s.properties);
+    }
+    times.sort_by(|a, b| a.total_cmp(b));
+    println!(
+        "{n} x {n} Q8: median {:.3} ms over {} runs",
+        1e3 * times[times.len() / 2],
+        times.len()
+    );
+    if let Some(path) = args.get(3) {
+        let json = serde_json::to_string_pretty(&last.expect("one run")).expect("serialize");
+        std::fs::write(path, json).expect("write output");
+    }
+}
