@@ -2,7 +2,7 @@
 //! `E V̂0 = −D_hε` (4 null-mode constraints) and `A = D_εε + V̂0ᵀ D_hε`.
 //! Order `[γ11, κ1, κ2, κ3]` x `[F1, M1, M2, M3]`.
 use crate::assembly::{SectionMatrices, CLASSICAL};
-use crate::giavotto::SaddleSystem;
+use crate::giavotto::{dot, SaddleSystem};
 use faer::Mat;
 use nalgebra::Matrix4;
 
@@ -17,12 +17,9 @@ pub fn zeroth_order_warping(m: &SectionMatrices, sys: &SaddleSystem) -> Mat<f64>
 /// `A = D_εε + V̂0ᵀ D_hε`, symmetrized (the asymmetry is round-off only).
 pub fn classical_stiffness(m: &SectionMatrices, v0: &Mat<f64>) -> Matrix4<f64> {
     let n = v0.nrows();
+    debug_assert_eq!(m.r.nrows(), n);
     let a = Matrix4::from_fn(|i, j| {
-        let mut s = m.a[(CLASSICAL[i], CLASSICAL[j])];
-        for r in 0..n {
-            s += v0[(r, i)] * m.r[(r, CLASSICAL[j])];
-        }
-        s
+        m.a[(CLASSICAL[i], CLASSICAL[j])] + dot(v0.col_as_slice(i), m.r.col_as_slice(CLASSICAL[j]))
     });
     (a + a.transpose()) * 0.5
 }

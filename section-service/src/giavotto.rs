@@ -161,12 +161,28 @@ impl PinnedCholesky {
     }
 }
 
+/// `Σ a_i b_i` with eight independent partial sums (a fixed order, so the result is reproducible): one
+/// running sum would make every dot product of a long column wait on the add latency.
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 8];
+    let (ac, bc) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ar, br) = (ac.remainder(), bc.remainder());
+    for (x, y) in ac.zip(bc) {
+        for l in 0..8 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ar.iter().zip(br) {
+        tail += x * y;
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
+}
+
 fn dot_cols(a: &Mat<f64>, i: usize, b: &Mat<f64>, j: usize) -> f64 {
-    a.col_as_slice(i)
-        .iter()
-        .zip(b.col_as_slice(j))
-        .map(|(x, y)| x * y)
-        .sum()
+    dot(a.col_as_slice(i), b.col_as_slice(j))
 }
 
 /// `y[:, col] −= Σ_q a[:, q] c[q]` over the first 4 columns of `a`.
@@ -438,21 +454,15 @@ impl SaddleSystem {
         let mut psi = Mat::<f64>::zeros(NPSI, k);
         for col in 0..k {
             let rhs = nalgebra::Vector4::from_fn(|i, _| {
-                g[(CLASSICAL[i], col)]
-                    - (0..self.n)
-                        .map(|r| self.r_cl[(r, i)] * u[(r, col)])
-                        .sum::<f64>()
+                g[(CLASSICAL[i], col)] - dot_cols(&self.r_cl, i, &u, col)
             });
             let pc = self.a_cl_inv * rhs;
             for i in 0..4 {
                 psi[(CLASSICAL[i], col)] = pc[i];
             }
-            for r in 0..self.n {
-                let mut s = 0.0;
-                for i in 0..4 {
-                    s += self.zr[(r, i)] * pc[i];
-                }
-                u[(r, col)] -= s;
+            let z: [&[f64]; 4] = std::array::from_fn(|i| self.zr.col_as_slice(i));
+            for (r, ur) in u.col_as_slice_mut(col).iter_mut().enumerate() {
+                *ur -= z[0][r] * pc[0] + z[1][r] * pc[1] + z[2][r] * pc[2] + z[3][r] * pc[3];
             }
         }
         (u, psi)
