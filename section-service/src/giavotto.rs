@@ -566,27 +566,6 @@ fn shared_pattern_products4(m: &SectionMatrices, z: &Mat<f64>) -> [Mat<f64>; 3] 
     [to_mat(&cz), to_mat(&ctz), to_mat(&mz)]
 }
 
-/// `E x` for an n×6 block (row-major traversal of the pattern, all six columns at once).
-fn e_times6(m: &SectionMatrices, x: &Mat<f64>) -> Mat<f64> {
-    let n = x.nrows();
-    let cp = m.e.symbolic().col_ptr();
-    let ri = m.e.symbolic().row_idx();
-    let ev = m.e.val();
-    let xr: Vec<[f64; 6]> = (0..n).map(|i| std::array::from_fn(|q| x[(i, q)])).collect();
-    let mut out = vec![[0.0; 6]; n];
-    for j in 0..n {
-        let xj = xr[j];
-        let range = cp[j]..cp[j + 1];
-        for (&i, &e) in ri[range.clone()].iter().zip(&ev[range]) {
-            let oi = &mut out[i];
-            for q in 0..6 {
-                oi[q] += e * xj[q];
-            }
-        }
-    }
-    Mat::<f64>::from_fn(n, 6, |i, q| out[i][q])
-}
-
 /// `aᵀ b` for an n×p and an n×q block.
 fn tr_mul(a: &Mat<f64>, b: &Mat<f64>) -> nalgebra::DMatrix<f64> {
     nalgebra::DMatrix::from_fn(a.ncols(), b.ncols(), |i, j| dot_cols(a, i, b, j))
@@ -648,8 +627,10 @@ pub fn giavotto(m: &SectionMatrices, sys: &SaddleSystem) -> GiavottoSolution {
 
     // F = [X; dX; Y]ᵀ [[E, C, R], [Cᵀ, M, L], [Rᵀ, Lᵀ, A]] [X; dX; Y], term by term with dX = −zr P:
     // Xᵀ E X + (Xᵀ C dX + its transpose) + dXᵀ M dX + (Xᵀ R + dXᵀ L) Y + Yᵀ (Rᵀ X + Lᵀ dX + A Y).
-    let ex = e_times6(m, &x);
-    let xex = small_tr_mul(&x, &ex);
+    // Xᵀ E X without a product with E: X solves Ē X = f2 − R Y on the free dofs and is zero at the pinned
+    // ones, so Xᵀ E X = Xᵀ (f2 − R Y) = Xᵀ f2 − (Rᵀ X)ᵀ Y (equal up to the solve's round-off).
+    let rx = small_tr_mul(&m.r, &x);
+    let xex = small_tr_mul(&x, &f2) - rx.transpose() * y;
     let xczr = tr_mul(&x, &czr); // 6x4
     let zmz = tr_mul(zr, &mzr); // 4x4
     let pd = nalgebra::DMatrix::from_fn(4, NPSI, |i, j| p[(i, j)]);
@@ -657,7 +638,6 @@ pub fn giavotto(m: &SectionMatrices, sys: &SaddleSystem) -> GiavottoSolution {
     let dxmdx_d = pd.transpose() * zmz * &pd;
     let xcdx = Matrix6::from_fn(|i, j| xcdx_d[(i, j)]);
     let dxmdx = Matrix6::from_fn(|i, j| dxmdx_d[(i, j)]);
-    let rx = small_tr_mul(&m.r, &x);
     let f = xex
         + xcdx
         + xcdx.transpose()
