@@ -3,13 +3,14 @@
 //! Pipeline: validate the mesh → integration-point model → six FE matrices → ONE sparse Cholesky of the
 //! pinned warping operator (see `giavotto`) → Timoshenko 6x6 (§2.5), classical 4x4 (§2.4), centres (§2.9), mass (§2.10),
 //! warping fields (§2.11). All results are about the mesh origin.
-use crate::assembly::{assemble, SectionMatrices, NPSI};
+use crate::assembly::{assemble_coupling, assemble_warping, SectionMatrices, SharedPattern, NPSI};
 use crate::centres::{classical_at, principal_bending_angle_deg, shear_center, tension_center};
 use crate::classical::{classical_stiffness, zeroth_order_warping};
 use crate::error::SectionError;
-use crate::giavotto::{giavotto, SaddleSystem};
+use crate::giavotto::{giavotto, node_order, SaddleSystem};
 use crate::mass::{mass_matrix, mass_moments};
 use crate::model::SectionModel;
+use crate::pipeline::{self, Beside};
 use crate::warping::WarpingFields;
 use faer::Mat;
 use shared::api::SectionOptions;
@@ -72,11 +73,32 @@ impl Section {
 ///
 /// Errors: input errors name the mesh field (`validate`, `material`); a numerical failure (singular
 /// system) has no field.
+///
+/// Two threads (`pipeline`), when rayon's pool has a second one free and the mesh has at least
+/// `pipeline::PARALLEL_MIN_DOFS` unknowns: beside the assembly of `E`, `R`, `A` and its factorization,
+/// which are the critical path, a pool thread computes the node ordering (pattern only) and then assembles
+/// `C`, `M` and `L`. Each operator is computed by the same code in the same order on either thread, so
+/// the results are bit-identical to the one-thread run (`analysis_is_bit_identical_on_one_and_two_threads`).
 pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, SectionError> {
     let _ = options;
-    let model = SectionModel::build(mesh)?;
-    let mats = assemble(&model);
-    let sys = SaddleSystem::factor(&mats)?;
+    let model = Arc::new(SectionModel::build(mesh)?);
+    let pattern = Arc::new(SharedPattern::new(&model));
+    let parallel = pipeline::worth_a_second_thread(model.ndof);
+    let beside = {
+        let (model, pattern) = (model.clone(), pattern.clone());
+        Beside::start(
+            parallel,
+            move |publish_order: &dyn Fn(Option<Vec<usize>>)| {
+                publish_order(node_order(pattern.symbolic().as_ref().as_ref()));
+                assemble_coupling(&model, &pattern)
+            },
+        )
+    };
+    let warping = assemble_warping(&model, &pattern);
+    let sys = SaddleSystem::factor_ordered(&warping.view(), beside.first());
+    let coupling = beside.second();
+    let sys = sys?;
+    let mats = SectionMatrices::from_parts(warping, coupling);
     let sol = giavotto(&mats, &sys);
     let k6 = sol.compliance.try_inverse().ok_or_else(|| {
         SectionError::numerical("singular_compliance", "the 6x6 compliance is singular")
@@ -135,7 +157,7 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
     debug_assert_eq!(sol.y.ncols(), NPSI);
     Ok(Section {
         properties,
-        model: Arc::new(model),
+        model,
         matrices: Arc::new(mats),
         system: Arc::new(sys),
         warping: Arc::new(WarpingFields {

@@ -236,21 +236,34 @@ const G_EPS: [[[f64; 3]; 6]; 6] = gamma_eps_linear();
 /// `kk[2k+l][a][b] = Σ w ∂_kN_a ∂_lN_b`, `gk[k][a][b] = Σ w ∂_kN_a N_b`, `nab[a][b] = Σ w N_a N_b`,
 /// `q[k][a][m] = Σ w ∂_kN_a φ_m`, `pm[a][m] = Σ w N_a φ_m`, `phi[m][m'] = Σ w φ_m φ_m'`.
 /// The same Gauss rule as a point-by-point assembly, reordered: about 4x fewer flops for Q8.
-struct ElementMoments {
+/// Split in the sums `E`, `R`, `A` and the constraints need ([`EMoments`]) and those of `C`, `M`, `L`
+/// ([`CmMoments`]), so that the two groups can be assembled on two threads.
+struct EMoments {
     kk: [[[f64; MAX_NODES]; MAX_NODES]; 4],
-    gk: [[[f64; MAX_NODES]; MAX_NODES]; 2],
-    nab: [[f64; MAX_NODES]; MAX_NODES],
     q: [[[f64; 3]; MAX_NODES]; 2],
     pm: [[f64; 3]; MAX_NODES],
     phi: [[f64; 3]; 3],
 }
 
-impl ElementMoments {
+struct CmMoments {
+    gk: [[[f64; MAX_NODES]; MAX_NODES]; 2],
+    nab: [[f64; MAX_NODES]; MAX_NODES],
+    pm: [[f64; 3]; MAX_NODES],
+}
+
+/// `[∂N/∂x2]`, `[∂N/∂x3]` of a point as two arrays.
+#[inline]
+fn split_dn(p: &QuadPoint) -> ([f64; MAX_NODES], [f64; MAX_NODES]) {
+    (
+        std::array::from_fn(|b| p.dn[b][0]),
+        std::array::from_fn(|b| p.dn[b][1]),
+    )
+}
+
+impl EMoments {
     fn new(points: &[QuadPoint], nn: usize) -> Self {
-        let mut mo = ElementMoments {
+        let mut mo = EMoments {
             kk: [[[0.0; MAX_NODES]; MAX_NODES]; 4],
-            gk: [[[0.0; MAX_NODES]; MAX_NODES]; 2],
-            nab: [[0.0; MAX_NODES]; MAX_NODES],
             q: [[[0.0; 3]; MAX_NODES]; 2],
             pm: [[0.0; 3]; MAX_NODES],
             phi: [[0.0; 3]; 3],
@@ -259,22 +272,16 @@ impl ElementMoments {
             let w = p.weight;
             let f = [1.0, p.x2, p.x3];
             let nv = &p.n;
-            let (d2v, d3v): ([f64; MAX_NODES], [f64; MAX_NODES]) = (
-                std::array::from_fn(|b| p.dn[b][0]),
-                std::array::from_fn(|b| p.dn[b][1]),
-            );
+            let (d2v, d3v) = split_dn(p);
             for a in 0..nn {
                 let (wn, w2, w3) = (w * nv[a], w * d2v[a], w * d3v[a]);
                 for b in 0..nn {
                     mo.kk[1][a][b] += w2 * d3v[b];
-                    mo.gk[0][a][b] += w2 * nv[b];
-                    mo.gk[1][a][b] += w3 * nv[b];
                 }
                 // symmetric in (a, b): upper triangle only, mirrored below
                 for b in a..nn {
                     mo.kk[0][a][b] += w2 * d2v[b];
                     mo.kk[3][a][b] += w3 * d3v[b];
-                    mo.nab[a][b] += wn * nv[b];
                 }
                 for m in 0..3 {
                     mo.q[0][a][m] += w2 * f[m];
@@ -295,6 +302,40 @@ impl ElementMoments {
             for b in 0..a {
                 mo.kk[0][a][b] = mo.kk[0][b][a];
                 mo.kk[3][a][b] = mo.kk[3][b][a];
+            }
+        }
+        mo
+    }
+}
+
+impl CmMoments {
+    fn new(points: &[QuadPoint], nn: usize) -> Self {
+        let mut mo = CmMoments {
+            gk: [[[0.0; MAX_NODES]; MAX_NODES]; 2],
+            nab: [[0.0; MAX_NODES]; MAX_NODES],
+            pm: [[0.0; 3]; MAX_NODES],
+        };
+        for p in points {
+            let w = p.weight;
+            let f = [1.0, p.x2, p.x3];
+            let nv = &p.n;
+            let (d2v, d3v) = split_dn(p);
+            for a in 0..nn {
+                let (wn, w2, w3) = (w * nv[a], w * d2v[a], w * d3v[a]);
+                for b in 0..nn {
+                    mo.gk[0][a][b] += w2 * nv[b];
+                    mo.gk[1][a][b] += w3 * nv[b];
+                }
+                for b in a..nn {
+                    mo.nab[a][b] += wn * nv[b];
+                }
+                for m in 0..3 {
+                    mo.pm[a][m] += wn * f[m];
+                }
+            }
+        }
+        for a in 0..nn {
+            for b in 0..a {
                 mo.nab[a][b] = mo.nab[b][a];
             }
         }
@@ -302,57 +343,148 @@ impl ElementMoments {
     }
 }
 
-/// Assemble all operators of `model`.
+/// `t[s][q][m] = Σ_r D[s, r] G_EPS[r][q][m]`: `D·Γ_ε` as `φ`-coefficients.
+fn d_gamma_eps(d: &Matrix6<f64>) -> [[[f64; 3]; 6]; 6] {
+    let mut t = [[[0.0; 3]; 6]; 6];
+    for (s, ts) in t.iter_mut().enumerate() {
+        for rr in [0usize, 4, 5] {
+            let dsr = d[(s, rr)];
+            for q in 0..6 {
+                for m in 0..3 {
+                    ts[q][m] += dsr * G_EPS[rr][q][m];
+                }
+            }
+        }
+    }
+    t
+}
+
+/// The node-adjacency pattern that `E`, `C` and `M` share, built once per section.
+pub struct SharedPattern {
+    pat: Pattern,
+    symbolic: Arc<SymbolicSparseColMat<usize>>,
+}
+
+impl SharedPattern {
+    pub fn new(model: &SectionModel) -> Self {
+        let pat = Pattern::new(model);
+        let symbolic = Arc::new(pat.symbolic());
+        SharedPattern { pat, symbolic }
+    }
+    /// The `n×n` CSC pattern (node blocks of 3x3, see [`Pattern`]).
+    pub fn symbolic(&self) -> &Arc<SymbolicSparseColMat<usize>> {
+        &self.symbolic
+    }
+    fn nnz(&self) -> usize {
+        self.symbolic.row_idx().len()
+    }
+}
+
+/// The operators of the warping problem alone, `E`, `R`, `A`, the rigid modes and the constraint
+/// columns: everything the factorization needs (module doc for the definitions).
+pub struct WarpingOperator {
+    pub e: PatternMatrix,
+    pub r: Mat<f64>,
+    pub a: Matrix6<f64>,
+    pub modes: Mat<f64>,
+    pub constraints: Mat<f64>,
+}
+
+/// The warping operator borrowed from a [`WarpingOperator`] or a [`SectionMatrices`].
+#[derive(Clone, Copy)]
+pub struct WarpingView<'a> {
+    pub e: &'a PatternMatrix,
+    pub r: &'a Mat<f64>,
+    pub a: &'a Matrix6<f64>,
+    pub modes: &'a Mat<f64>,
+    pub constraints: &'a Mat<f64>,
+}
+
+impl WarpingOperator {
+    pub fn view(&self) -> WarpingView<'_> {
+        WarpingView {
+            e: &self.e,
+            r: &self.r,
+            a: &self.a,
+            modes: &self.modes,
+            constraints: &self.constraints,
+        }
+    }
+}
+
+impl SectionMatrices {
+    pub fn warping_view(&self) -> WarpingView<'_> {
+        WarpingView {
+            e: &self.e,
+            r: &self.r,
+            a: &self.a,
+            modes: &self.modes,
+            constraints: &self.constraints,
+        }
+    }
+}
+
+/// The coupling operators `C`, `M` and `L` (module doc), assembled apart from [`WarpingOperator`].
+pub struct CouplingOperators {
+    pub c: PatternMatrix,
+    pub m: PatternMatrix,
+    pub l: Mat<f64>,
+}
+
+/// Assemble all operators of `model` (sequentially; `analysis` runs the two halves on two threads).
 ///
-/// Per element, the Gauss sums of [`ElementMoments`] are formed once and each 3x3 node-pair block is
-/// `E_ab[c][d] = Σ_kl D[h(c,k), h(d,l)] kk[kl][a][b]`, `C_ab[c][d] = Σ_k D[h(c,k), l(d)] gk[k][a][b]`,
+/// Per element, the Gauss sums of [`EMoments`] / [`CmMoments`] are formed once and each 3x3 node-pair
+/// block is `E_ab[c][d] = Σ_kl D[h(c,k), h(d,l)] kk[kl][a][b]`, `C_ab[c][d] = Σ_k D[h(c,k), l(d)] gk[k][a][b]`,
 /// `M_ab[c][d] = D[l(c), l(d)] nab[a][b]` (`h`, `l` the Voigt rows of `Γ_h`, `Γ_l`); `R`, `L`, `A` and the
 /// constraint columns likewise from the `φ`-moments.
 pub fn assemble(model: &SectionModel) -> SectionMatrices {
+    let pat = SharedPattern::new(model);
+    let w = assemble_warping(model, &pat);
+    let cm = assemble_coupling(model, &pat);
+    SectionMatrices::from_parts(w, cm)
+}
+
+impl SectionMatrices {
+    /// The six operators from their two halves.
+    pub fn from_parts(w: WarpingOperator, cm: CouplingOperators) -> Self {
+        SectionMatrices {
+            e: w.e,
+            c: cm.c,
+            m: cm.m,
+            r: w.r,
+            l: cm.l,
+            a: w.a,
+            modes: w.modes,
+            constraints: w.constraints,
+        }
+    }
+}
+
+/// `E`, `R`, `A`, rigid modes and constraint columns of `model` on the shared pattern.
+pub fn assemble_warping(model: &SectionModel, sp: &SharedPattern) -> WarpingOperator {
     let n = model.ndof;
-    let pat = Pattern::new(model);
-    let nnz = 9 * pat.off[model.nodes.len()];
-    let (mut ev, mut cv, mut mv) = (vec![0.0; nnz], vec![0.0; nnz], vec![0.0; nnz]);
+    let pat = &sp.pat;
+    let mut ev = vec![0.0; sp.nnz()];
     let mut r = Mat::<f64>::zeros(n, NPSI);
-    let mut l = Mat::<f64>::zeros(n, NPSI);
     let mut a = Matrix6::<f64>::zeros();
     let mut cons = Mat::<f64>::zeros(n, NPSI);
     for el in &model.elements {
         let nn = el.nodes.len();
         let d = &el.d;
-        let mo = ElementMoments::new(&el.points, nn);
-        // D entries the blocks need, per element.
+        let mo = EMoments::new(&el.points, nn);
         let mut dh = [[[[0.0; 2]; 3]; 2]; 3]; // dh[c][k][d][l] = D[h(c,k), h(d,l)]
-        let mut dc = [[[0.0; 3]; 2]; 3]; // dc[c][k][d] = D[h(c,k), l(d)]
-        let mut dm = [[0.0; 3]; 3]; // dm[c][d] = D[l(c), l(d)]
         for c in 0..3 {
             for k in 0..2 {
                 for dd in 0..3 {
                     for ll in 0..2 {
                         dh[c][k][dd][ll] = d[(H_ROW[c][k], H_ROW[dd][ll])];
                     }
-                    dc[c][k][dd] = d[(H_ROW[c][k], L_ROW[dd])];
-                }
-            }
-            for dd in 0..3 {
-                dm[c][dd] = d[(L_ROW[c], L_ROW[dd])];
-            }
-        }
-        // t[s][q][m] = Σ_r D[s, r] G_EPS[r][q][m]: D·Γ_ε as φ-coefficients.
-        let mut t = [[[0.0; 3]; 6]; 6];
-        for (s, ts) in t.iter_mut().enumerate() {
-            for rr in [0usize, 4, 5] {
-                let dsr = d[(s, rr)];
-                for q in 0..6 {
-                    for m in 0..3 {
-                        ts[q][m] += dsr * G_EPS[rr][q][m];
-                    }
                 }
             }
         }
-        // E and M are symmetric (D is exactly symmetric and kk[0], kk[3], nab are mirrored, kk[2] = kk[1]ᵀ):
-        // each node pair's 3x3 blocks are computed once and written to (a, b) and, transposed, to (b, a).
-        // C is not symmetric: both of its blocks are computed.
+        let t = d_gamma_eps(d);
+        // E is symmetric (D is exactly symmetric and kk[0], kk[3] are mirrored, kk[2] = kk[1]ᵀ): each node
+        // pair's 3x3 block is computed once and written to (a, b) and, transposed, to (b, a).
         for (jn, &b) in el.nodes.iter().enumerate() {
             let lenb = pat.neighbours(b).len();
             for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
@@ -365,9 +497,6 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
                     mo.kk[2][in_][jn],
                     mo.kk[3][in_][jn],
                 ];
-                let gab = [mo.gk[0][in_][jn], mo.gk[1][in_][jn]];
-                let gba = [mo.gk[0][jn][in_], mo.gk[1][jn][in_]];
-                let nab = mo.nab[in_][jn];
                 for cj in 0..3 {
                     let off = b_ab + 3 * cj * lenb;
                     let off_t = b_ba + cj; // entry (row 3b + cj, col 3a + ci) at b_ba + 3·ci·lena + cj
@@ -377,16 +506,9 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
                             + h[0][cj][1] * kab[1]
                             + h[1][cj][0] * kab[2]
                             + h[1][cj][1] * kab[3];
-                        let m = dm[ci][cj] * nab;
                         ev[off + ci] += e;
-                        mv[off + ci] += m;
-                        cv[off + ci] += dc[ci][0][cj] * gab[0] + dc[ci][1][cj] * gab[1];
                         if in_ != jn {
-                            let t = off_t + 3 * ci * lena;
-                            ev[t] += e;
-                            mv[t] += m;
-                            // C_ba[cj][ci] = Σ_k D[h(cj,k), l(ci)] gk[k][b][a]
-                            cv[t] += dc[cj][0][ci] * gba[0] + dc[cj][1][ci] * gba[1];
+                            ev[off_t + 3 * ci * lena] += e;
                         }
                     }
                 }
@@ -395,16 +517,13 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
         for (k, &node) in el.nodes.iter().enumerate() {
             for c in 0..3 {
                 let g = 3 * node + c;
-                let (h0, h1, lr) = (H_ROW[c][0], H_ROW[c][1], L_ROW[c]);
+                let (h0, h1) = (H_ROW[c][0], H_ROW[c][1]);
                 for qq in 0..NPSI {
                     let mut sr = 0.0;
-                    let mut sl = 0.0;
                     for m in 0..3 {
                         sr += t[h0][qq][m] * mo.q[0][k][m] + t[h1][qq][m] * mo.q[1][k][m];
-                        sl += t[lr][qq][m] * mo.pm[k][m];
                     }
                     r[(g, qq)] += sr;
-                    l[(g, qq)] += sl;
                 }
             }
             // Area-weighted constraint columns ∫ N_a m dA of the six modes.
@@ -438,7 +557,6 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
             }
         }
     }
-    let sym = Arc::new(pat.symbolic());
     let mut modes = Mat::<f64>::zeros(n, NPSI);
     for (i, x) in model.nodes.iter().enumerate() {
         modes[(3 * i, 0)] = 1.0;
@@ -449,15 +567,84 @@ pub fn assemble(model: &SectionModel) -> SectionMatrices {
         modes[(3 * i, 4)] = x[0];
         modes[(3 * i, 5)] = x[1];
     }
-    SectionMatrices {
-        e: PatternMatrix::new(sym.clone(), ev),
-        c: PatternMatrix::new(sym.clone(), cv),
-        m: PatternMatrix::new(sym, mv),
+    WarpingOperator {
+        e: PatternMatrix::new(sp.symbolic.clone(), ev),
         r,
-        l,
         a: (a + a.transpose()) * 0.5,
         modes,
         constraints: cons,
+    }
+}
+
+/// `C`, `M` and `L` of `model` on the shared pattern.
+pub fn assemble_coupling(model: &SectionModel, sp: &SharedPattern) -> CouplingOperators {
+    let n = model.ndof;
+    let pat = &sp.pat;
+    let (mut cv, mut mv) = (vec![0.0; sp.nnz()], vec![0.0; sp.nnz()]);
+    let mut l = Mat::<f64>::zeros(n, NPSI);
+    for el in &model.elements {
+        let nn = el.nodes.len();
+        let d = &el.d;
+        let mo = CmMoments::new(&el.points, nn);
+        let mut dc = [[[0.0; 3]; 2]; 3]; // dc[c][k][d] = D[h(c,k), l(d)]
+        let mut dm = [[0.0; 3]; 3]; // dm[c][d] = D[l(c), l(d)]
+        for c in 0..3 {
+            for k in 0..2 {
+                for dd in 0..3 {
+                    dc[c][k][dd] = d[(H_ROW[c][k], L_ROW[dd])];
+                }
+            }
+            for dd in 0..3 {
+                dm[c][dd] = d[(L_ROW[c], L_ROW[dd])];
+            }
+        }
+        let t = d_gamma_eps(d);
+        // M is symmetric like E (one block per node pair, written twice); C is not: both of its blocks
+        // are computed.
+        for (jn, &b) in el.nodes.iter().enumerate() {
+            let lenb = pat.neighbours(b).len();
+            for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
+                let lena = pat.neighbours(ai).len();
+                let b_ab = pat.base(ai, b);
+                let b_ba = pat.base(b, ai);
+                let gab = [mo.gk[0][in_][jn], mo.gk[1][in_][jn]];
+                let gba = [mo.gk[0][jn][in_], mo.gk[1][jn][in_]];
+                let nab = mo.nab[in_][jn];
+                for cj in 0..3 {
+                    let off = b_ab + 3 * cj * lenb;
+                    let off_t = b_ba + cj;
+                    for ci in 0..3 {
+                        let m = dm[ci][cj] * nab;
+                        mv[off + ci] += m;
+                        cv[off + ci] += dc[ci][0][cj] * gab[0] + dc[ci][1][cj] * gab[1];
+                        if in_ != jn {
+                            let t = off_t + 3 * ci * lena;
+                            mv[t] += m;
+                            // C_ba[cj][ci] = Σ_k D[h(cj,k), l(ci)] gk[k][b][a]
+                            cv[t] += dc[cj][0][ci] * gba[0] + dc[cj][1][ci] * gba[1];
+                        }
+                    }
+                }
+            }
+        }
+        for (k, &node) in el.nodes.iter().enumerate() {
+            for c in 0..3 {
+                let g = 3 * node + c;
+                let lr = L_ROW[c];
+                for qq in 0..NPSI {
+                    let mut sl = 0.0;
+                    for m in 0..3 {
+                        sl += t[lr][qq][m] * mo.pm[k][m];
+                    }
+                    l[(g, qq)] += sl;
+                }
+            }
+        }
+    }
+    CouplingOperators {
+        c: PatternMatrix::new(sp.symbolic.clone(), cv),
+        m: PatternMatrix::new(sp.symbolic.clone(), mv),
+        l,
     }
 }
 

@@ -20,7 +20,7 @@
 //! complement keeps the dense part 4x4. Warping fields are finally normalized, where a caller needs a
 //! definite gauge, to the area-weighted constraints `∫w dA = 0`, `∫(x2 w3 − x3 w2) dA = 0` (§2.3, VABS
 //! `VᵀHΨ = 0`, architecture.md §2 `exact`).
-use crate::assembly::{SectionMatrices, CLASSICAL, NPSI};
+use crate::assembly::{SectionMatrices, WarpingView, CLASSICAL, NPSI};
 use crate::error::SectionError;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -29,7 +29,7 @@ use faer::sparse::linalg::cholesky::{
     SymmetricOrdering,
 };
 use faer::sparse::linalg::{amd, SupernodalThreshold};
-use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, Mat, Par, Side};
 use nalgebra::{Matrix4, Matrix6};
 use std::sync::Arc;
@@ -201,7 +201,7 @@ fn sub_comb4(y: &mut Mat<f64>, col: usize, a: &Mat<f64>, c: &nalgebra::Vector4<f
 
 /// Pins that remove the null modes of `E`: all components of node `a0` (node 0) and the in-plane
 /// component, at the node farthest from `a0`, that the in-plane rotation moves most.
-fn choose_pins(m: &SectionMatrices) -> [usize; 4] {
+fn choose_pins(m: &WarpingView) -> [usize; 4] {
     let nn = m.e.nrows() / 3;
     let x = |a: usize| [m.modes[(3 * a + 2, 3)], -m.modes[(3 * a + 1, 3)]];
     let p0 = x(0);
@@ -227,10 +227,10 @@ fn choose_pins(m: &SectionMatrices) -> [usize; 4] {
 /// The node graph of the shared pattern: column `3b` of `E` lists each neighbour node `a` of node `b`
 /// as the three rows `3a, 3a + 1, 3a + 2` (`assembly`), so neighbour `k` of `b` is row
 /// `row_idx[col_ptr[3b] + 3k] / 3` and its entries in column `3b + c` start at `col_ptr[3b + c] + 3k`.
-fn node_graph(m: &SectionMatrices) -> SymbolicSparseColMat<usize> {
-    let nn = m.e.nrows() / 3;
-    let ecp = m.e.symbolic().col_ptr();
-    let eri = m.e.symbolic().row_idx();
+fn node_graph(pattern: SymbolicSparseColMatRef<'_, usize>) -> SymbolicSparseColMat<usize> {
+    let nn = pattern.nrows() / 3;
+    let ecp = pattern.col_ptr();
+    let eri = pattern.row_idx();
     let mut col_ptr = Vec::with_capacity(nn + 1);
     let mut row_idx = Vec::with_capacity(eri.len() / 9 + 1);
     col_ptr.push(0);
@@ -246,8 +246,14 @@ fn node_graph(m: &SectionMatrices) -> SymbolicSparseColMat<usize> {
     SymbolicSparseColMat::new_checked(nn, nn, col_ptr, None, row_idx)
 }
 
-/// A fill-reducing node order from AMD on the NODE graph (one vertex per node instead of three per
-/// node: the analysis is ~9x smaller). `None` if AMD fails.
+/// A fill-reducing node order for the factorization of the warping operator on `pattern` (the
+/// shared node-block pattern of `assembly`): AMD on the NODE graph (one vertex per node instead of three
+/// per node: the analysis is ~9x smaller). Depends on the pattern only, not on the values. `None` if AMD
+/// fails.
+pub fn node_order(pattern: SymbolicSparseColMatRef<'_, usize>) -> Option<Vec<usize>> {
+    node_amd(&node_graph(pattern))
+}
+
 fn node_amd(graph: &SymbolicSparseColMat<usize>) -> Option<Vec<usize>> {
     let nn = graph.ncols();
     let nnz = graph.row_idx().len();
@@ -267,7 +273,7 @@ fn node_amd(graph: &SymbolicSparseColMat<usize>) -> Option<Vec<usize>> {
 /// `true` when `w1` couples to `(w2, w3)` nowhere: every entry of `E` between the two is an exact zero
 /// (isotropic and orthotropic elements). `E` is exactly symmetric (`assembly`), so the `w1` columns
 /// suffice.
-fn is_decoupled(m: &SectionMatrices) -> bool {
+fn is_decoupled(m: &WarpingView) -> bool {
     let nn = m.e.nrows() / 3;
     let ecp = m.e.symbolic().col_ptr();
     let ev = m.e.val();
@@ -281,11 +287,21 @@ fn is_decoupled(m: &SectionMatrices) -> bool {
 impl SaddleSystem {
     /// Pin, factor `Ē` (sparse Cholesky) and form the classical Schur complement.
     pub fn factor(m: &SectionMatrices) -> Result<Self, SectionError> {
+        let view = m.warping_view();
+        Self::factor_ordered(&view, node_order(m.e.symbolic()))
+    }
+
+    /// [`SaddleSystem::factor`] with the node order of [`node_order`] already computed (`None`: AMD
+    /// failed, faer orders the dof graph itself).
+    pub fn factor_ordered(
+        m: &WarpingView,
+        node_order: Option<Vec<usize>>,
+    ) -> Result<Self, SectionError> {
         let n = m.e.nrows();
         let nn = n / 3;
         let pinned = choose_pins(m);
         let nf = n - 4;
-        let graph = node_graph(m);
+        let graph = node_graph(m.e.symbolic());
         let gcp = graph.col_ptr();
         let gri = graph.row_idx();
         // The free dofs in the fill-reducing order: nodes in the node-AMD order, each node's free dofs
@@ -295,7 +311,7 @@ impl SaddleSystem {
         // in the node order, so that each keeps its supernodes (interleaving them would cut every
         // supernode into 1- and 2-column pieces). Without an ordering (AMD failed) faer's own AMD on the
         // dof graph is used.
-        let perm = node_amd(&graph);
+        let perm = node_order;
         let prepermuted = perm.is_some();
         let perm = perm.unwrap_or_else(|| (0..nn).collect());
         let groups: &[&[usize]] = if prepermuted && is_decoupled(m) {

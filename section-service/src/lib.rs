@@ -21,6 +21,7 @@ pub mod mass;
 pub mod material;
 pub mod mesh_gen;
 pub mod model;
+pub mod pipeline;
 pub mod recovery;
 pub mod saint_venant;
 pub mod trapeze;
