@@ -134,7 +134,13 @@ struct Pattern {
     adj: Vec<usize>,
     /// start of node column block `b`: entries `9·off[b] ..`
     off: Vec<usize>,
+    /// Per element (stride `MAX_NODES²`), entry `la·MAX_NODES + lb`: the position of the element's node
+    /// `la` among the sorted neighbours of its node `lb`, so that assembly finds each node-pair block
+    /// without searching (see [`Pattern::element_base`]).
+    elpos: Vec<u32>,
 }
+
+const EL_STRIDE: usize = MAX_NODES * MAX_NODES;
 
 impl Pattern {
     fn new(model: &SectionModel) -> Self {
@@ -160,10 +166,14 @@ impl Pattern {
         let mut mark = vec![usize::MAX; nn];
         let mut adj = Vec::with_capacity(4 * start[nn]);
         let mut off = Vec::with_capacity(nn + 1);
+        let mut elpos = vec![0u32; EL_STRIDE * model.elements.len()];
+        // position of each node in the current node's neighbour list (valid for the current list only)
+        let mut pos_in_list = vec![0u32; nn];
         for b in 0..nn {
             off.push(adj.len());
             let first = adj.len();
-            for &e in &incident[start[b]..start[b + 1]] {
+            let incident_b = &incident[start[b]..start[b + 1]];
+            for &e in incident_b {
                 for &a in &model.elements[e].nodes {
                     if mark[a] != b {
                         mark[a] = b;
@@ -172,9 +182,33 @@ impl Pattern {
                 }
             }
             adj[first..].sort_unstable();
+            for (k, &a) in adj[first..].iter().enumerate() {
+                pos_in_list[a] = k as u32;
+            }
+            for &e in incident_b {
+                let nodes = &model.elements[e].nodes;
+                for (lb, _) in nodes.iter().enumerate().filter(|(_, &x)| x == b) {
+                    for (la, &a) in nodes.iter().enumerate() {
+                        elpos[EL_STRIDE * e + MAX_NODES * la + lb] = pos_in_list[a];
+                    }
+                }
+            }
         }
         off.push(adj.len());
-        Pattern { adj, off }
+        Pattern { adj, off, elpos }
+    }
+
+    /// Value index of entry (row `3a + r`, column `3b + c`) for the nodes `a`, `b` at local positions
+    /// `la`, `lb` of element `e`: `element_base(e, la, lb, b) + 3c·len(b) + r` (as [`Pattern::base`]).
+    #[inline]
+    fn element_base(&self, e: usize, la: usize, lb: usize, b: usize) -> usize {
+        9 * self.off[b] + 3 * self.elpos[EL_STRIDE * e + MAX_NODES * la + lb] as usize
+    }
+
+    /// Number of neighbours of node `b` (itself included).
+    #[inline]
+    fn len(&self, b: usize) -> usize {
+        self.off[b + 1] - self.off[b]
     }
 
     /// Sorted neighbour nodes of node `b` (itself included).
@@ -468,7 +502,7 @@ pub fn assemble_warping(model: &SectionModel, sp: &SharedPattern) -> WarpingOper
     let mut r = Mat::<f64>::zeros(n, NPSI);
     let mut a = Matrix6::<f64>::zeros();
     let mut cons = Mat::<f64>::zeros(n, NPSI);
-    for el in &model.elements {
+    for (ie, el) in model.elements.iter().enumerate() {
         let nn = el.nodes.len();
         let d = &el.d;
         let mo = EMoments::new(&el.points, nn);
@@ -486,11 +520,12 @@ pub fn assemble_warping(model: &SectionModel, sp: &SharedPattern) -> WarpingOper
         // E is symmetric (D is exactly symmetric and kk[0], kk[3] are mirrored, kk[2] = kk[1]ᵀ): each node
         // pair's 3x3 block is computed once and written to (a, b) and, transposed, to (b, a).
         for (jn, &b) in el.nodes.iter().enumerate() {
-            let lenb = pat.neighbours(b).len();
+            let lenb = pat.len(b);
             for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
-                let lena = pat.neighbours(ai).len();
-                let b_ab = pat.base(ai, b);
-                let b_ba = pat.base(b, ai);
+                let lena = pat.len(ai);
+                let b_ab = pat.element_base(ie, in_, jn, b);
+                let b_ba = pat.element_base(ie, jn, in_, ai);
+                debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
                 let kab = [
                     mo.kk[0][in_][jn],
                     mo.kk[1][in_][jn],
@@ -582,7 +617,7 @@ pub fn assemble_coupling(model: &SectionModel, sp: &SharedPattern) -> CouplingOp
     let pat = &sp.pat;
     let (mut cv, mut mv) = (vec![0.0; sp.nnz()], vec![0.0; sp.nnz()]);
     let mut l = Mat::<f64>::zeros(n, NPSI);
-    for el in &model.elements {
+    for (ie, el) in model.elements.iter().enumerate() {
         let nn = el.nodes.len();
         let d = &el.d;
         let mo = CmMoments::new(&el.points, nn);
@@ -602,11 +637,12 @@ pub fn assemble_coupling(model: &SectionModel, sp: &SharedPattern) -> CouplingOp
         // M is symmetric like E (one block per node pair, written twice); C is not: both of its blocks
         // are computed.
         for (jn, &b) in el.nodes.iter().enumerate() {
-            let lenb = pat.neighbours(b).len();
+            let lenb = pat.len(b);
             for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
-                let lena = pat.neighbours(ai).len();
-                let b_ab = pat.base(ai, b);
-                let b_ba = pat.base(b, ai);
+                let lena = pat.len(ai);
+                let b_ab = pat.element_base(ie, in_, jn, b);
+                let b_ba = pat.element_base(ie, jn, in_, ai);
+                debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
                 let gab = [mo.gk[0][in_][jn], mo.gk[1][in_][jn]];
                 let gba = [mo.gk[0][jn][in_], mo.gk[1][jn][in_]];
                 let nab = mo.nab[in_][jn];
