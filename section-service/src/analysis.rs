@@ -3,11 +3,13 @@
 //! Pipeline: validate the mesh → integration-point model → six FE matrices → ONE sparse Cholesky of the
 //! pinned warping operator (see `giavotto`) → Timoshenko 6x6 (§2.5), classical 4x4 (§2.4), centres (§2.9), mass (§2.10),
 //! warping fields (§2.11). All results are about the mesh origin.
-use crate::assembly::{assemble_coupling, assemble_warping, SectionMatrices, SharedPattern, NPSI};
+use crate::assembly::{
+    assemble_coupling, assemble_warping, w1_decoupled, SectionMatrices, SharedPattern, NPSI,
+};
 use crate::centres::{classical_at, principal_bending_angle_deg, shear_center, tension_center};
 use crate::classical::{classical_stiffness, zeroth_order_warping};
 use crate::error::SectionError;
-use crate::giavotto::{giavotto, node_order, SaddleSystem};
+use crate::giavotto::{giavotto, node_amd, FactorPlan, SaddleSystem};
 use crate::mass::{mass_matrix, mass_moments};
 use crate::model::SectionModel;
 use crate::pipeline::{self, Beside};
@@ -69,6 +71,21 @@ impl Section {
     }
 }
 
+/// The factorization plan of `model`'s warping operator (values not needed).
+fn plan(
+    model: &SectionModel,
+    pattern: &SharedPattern,
+    decoupled: bool,
+) -> Result<FactorPlan, SectionError> {
+    FactorPlan::new(
+        pattern.symbolic().as_ref().as_ref(),
+        pattern.node_graph(),
+        &model.nodes,
+        node_amd(pattern.node_graph()),
+        decoupled,
+    )
+}
+
 /// Analyse a cross-section: validate the mesh, assemble, factor once, solve the Giavotto system.
 ///
 /// Errors: input errors name the mesh field (`validate`, `material`); a numerical failure (singular
@@ -88,14 +105,19 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
         let (model, pattern) = (model.clone(), pattern.clone());
         Beside::start(
             parallel,
-            move |publish_order: &dyn Fn(Option<Vec<usize>>)| {
-                publish_order(node_order(pattern.symbolic().as_ref().as_ref()));
+            move |publish_plan: &dyn Fn(Result<FactorPlan, SectionError>)| {
+                publish_plan(plan(&model, &pattern, w1_decoupled(&model)));
                 assemble_coupling(&model, &pattern)
             },
         )
     };
     let warping = assemble_warping(&model, &pattern);
-    let sys = SaddleSystem::factor_ordered(&warping.view(), beside.first());
+    let mut factor_plan = beside.first()?;
+    if !factor_plan.fits(&warping.view()) {
+        // not reached: `w1_decoupled` implies exact zeros (kept as a guard, not as a path)
+        factor_plan = plan(&model, &pattern, false)?;
+    }
+    let sys = SaddleSystem::factor_planned(&warping.view(), &factor_plan);
     let coupling = beside.second();
     let sys = sys?;
     let mats = SectionMatrices::from_parts(warping, coupling);
@@ -167,4 +189,57 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
             v0,
         }),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh_gen::{self, ElementKind};
+    use shared::Material;
+
+    /// The two-thread pipeline computes every operator with the same code in the same order as one thread:
+    /// the properties must agree to the last bit (an invariant of the implementation, no tolerance).
+    /// Anisotropic material so that the coupled (not split) factorization is exercised too.
+    #[test]
+    fn analysis_is_bit_identical_on_one_and_two_threads() {
+        let materials = [
+            Material::Isotropic {
+                E: 70e9,
+                nu: 0.3,
+                rho: 2700.0,
+            },
+            Material::Orthotropic {
+                E1: 140e9,
+                E2: 10e9,
+                E3: 10e9,
+                G12: 5e9,
+                G13: 5e9,
+                G23: 3.5e9,
+                nu12: 0.3,
+                nu13: 0.3,
+                nu23: 0.4,
+                rho: 1600.0,
+            },
+        ];
+        for (i, material) in materials.into_iter().enumerate() {
+            let mut mesh =
+                mesh_gen::rectangle(0.1, 0.05, 12, 8, ElementKind::Quad8, "m", material).unwrap();
+            if i == 1 {
+                for el in &mut mesh.elements {
+                    el.theta3_deg = 30.0; // ply angle: couples w1 to (w2, w3)
+                }
+            }
+            assert!(3 * mesh.nodes.len() >= pipeline::PARALLEL_MIN_DOFS);
+            let on = |threads: usize| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| analyze(&mesh, &SectionOptions::default()).unwrap())
+            };
+            let (one, two) = (on(1), on(2));
+            let bits = |s: &Section| serde_json::to_string(&s.properties).unwrap();
+            assert_eq!(bits(&one), bits(&two), "material {i}");
+        }
+    }
 }

@@ -245,6 +245,17 @@ impl Pattern {
     }
 }
 
+/// `true` when no element's `D` couples the out-of-plane shear strains of `w1` (Voigt 13, 12) to the
+/// in-plane strains of `(w2, w3)` (22, 33, 23), as for isotropic and orthotropic elements in the beam
+/// axes: every `w1`–`(w2, w3)` entry of `E` is then a sum of products with a zero factor, an exact zero.
+pub fn w1_decoupled(model: &SectionModel) -> bool {
+    model.elements.iter().all(|el| {
+        [4, 5]
+            .iter()
+            .all(|&r| [1, 2, 3].iter().all(|&c| el.d[(r, c)] == 0.0))
+    })
+}
+
 /// Voigt row of `∂w_c/∂x_k` in `Γ_h` (`k = 0`: ∂/∂x2, `k = 1`: ∂/∂x3), as in [`gamma_h_col`].
 const H_ROW: [[usize; 2]; 3] = [[5, 4], [1, 3], [3, 2]];
 /// Voigt row of `w_c'` in `Γ_l`, as in [`gamma_l_col`].
@@ -397,17 +408,30 @@ fn d_gamma_eps(d: &Matrix6<f64>) -> [[[f64; 3]; 6]; 6] {
 pub struct SharedPattern {
     pat: Pattern,
     symbolic: Arc<SymbolicSparseColMat<usize>>,
+    node_graph: SymbolicSparseColMat<usize>,
 }
 
 impl SharedPattern {
     pub fn new(model: &SectionModel) -> Self {
         let pat = Pattern::new(model);
         let symbolic = Arc::new(pat.symbolic());
-        SharedPattern { pat, symbolic }
+        let nn = model.nodes.len();
+        let node_graph =
+            SymbolicSparseColMat::new_checked(nn, nn, pat.off.clone(), None, pat.adj.clone());
+        SharedPattern {
+            pat,
+            symbolic,
+            node_graph,
+        }
     }
     /// The `n×n` CSC pattern (node blocks of 3x3, see [`Pattern`]).
     pub fn symbolic(&self) -> &Arc<SymbolicSparseColMat<usize>> {
         &self.symbolic
+    }
+    /// The node adjacency (`nodes × nodes`, each node its own neighbour, sorted): neighbour `k` of node
+    /// `b` has its entries in column `3b + c` at `col_ptr[3b + c] + 3k ..`.
+    pub fn node_graph(&self) -> SymbolicSparseColMatRef<'_, usize> {
+        self.node_graph.as_ref()
     }
     fn nnz(&self) -> usize {
         self.symbolic.row_idx().len()

@@ -29,7 +29,7 @@ use faer::sparse::linalg::cholesky::{
     SymmetricOrdering,
 };
 use faer::sparse::linalg::{amd, SupernodalThreshold};
-use faer::sparse::{SparseColMat, SymbolicSparseColMat, SymbolicSparseColMatRef};
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, Mat, Par, Side};
 use nalgebra::{Matrix4, Matrix6};
 use std::sync::Arc;
@@ -115,6 +115,14 @@ impl PinnedCholesky {
         symbolic: Arc<SymbolicCholesky<usize>>,
         a: &SparseColMat<usize, f64>,
     ) -> Result<Self, String> {
+        Self::with_symbolic_ref(symbolic, a.as_ref())
+    }
+
+    /// [`PinnedCholesky::with_symbolic`] of a borrowed matrix.
+    pub fn with_symbolic_ref(
+        symbolic: Arc<SymbolicCholesky<usize>>,
+        a: SparseColMatRef<'_, usize, f64>,
+    ) -> Result<Self, String> {
         let mut values = vec![0.0; symbolic.len_val()];
         let par = parallelism(symbolic.nrows());
         let mut mem = MemBuffer::try_new(
@@ -124,7 +132,7 @@ impl PinnedCholesky {
         symbolic
             .factorize_numeric_llt(
                 &mut values,
-                a.as_ref(),
+                a,
                 Side::Upper,
                 LltRegularization::default(),
                 par,
@@ -201,9 +209,9 @@ fn sub_comb4(y: &mut Mat<f64>, col: usize, a: &Mat<f64>, c: &nalgebra::Vector4<f
 
 /// Pins that remove the null modes of `E`: all components of node `a0` (node 0) and the in-plane
 /// component, at the node farthest from `a0`, that the in-plane rotation moves most.
-fn choose_pins(m: &WarpingView) -> [usize; 4] {
-    let nn = m.e.nrows() / 3;
-    let x = |a: usize| [m.modes[(3 * a + 2, 3)], -m.modes[(3 * a + 1, 3)]];
+fn choose_pins(nodes: &[[f64; 2]]) -> [usize; 4] {
+    let nn = nodes.len();
+    let x = |a: usize| nodes[a];
     let p0 = x(0);
     let (mut a1, mut d1) = (0, -1.0);
     for a in 1..nn {
@@ -251,10 +259,11 @@ fn node_graph(pattern: SymbolicSparseColMatRef<'_, usize>) -> SymbolicSparseColM
 /// per node: the analysis is ~9x smaller). Depends on the pattern only, not on the values. `None` if AMD
 /// fails.
 pub fn node_order(pattern: SymbolicSparseColMatRef<'_, usize>) -> Option<Vec<usize>> {
-    node_amd(&node_graph(pattern))
+    node_amd(node_graph(pattern).as_ref())
 }
 
-fn node_amd(graph: &SymbolicSparseColMat<usize>) -> Option<Vec<usize>> {
+/// AMD on a node graph (see [`node_order`]).
+pub fn node_amd(graph: SymbolicSparseColMatRef<'_, usize>) -> Option<Vec<usize>> {
     let nn = graph.ncols();
     let nnz = graph.row_idx().len();
     let (mut perm, mut perm_inv) = (vec![0usize; nn], vec![0usize; nn]);
@@ -262,7 +271,7 @@ fn node_amd(graph: &SymbolicSparseColMat<usize>) -> Option<Vec<usize>> {
     amd::order(
         &mut perm,
         &mut perm_inv,
-        graph.as_ref(),
+        graph,
         amd::Control::default(),
         MemStack::new(&mut mem),
     )
@@ -284,37 +293,49 @@ fn is_decoupled(m: &WarpingView) -> bool {
     })
 }
 
-impl SaddleSystem {
-    /// Pin, factor `Ē` (sparse Cholesky) and form the classical Schur complement.
-    pub fn factor(m: &SectionMatrices) -> Result<Self, SectionError> {
-        let view = m.warping_view();
-        Self::factor_ordered(&view, node_order(m.e.symbolic()))
-    }
+/// Everything about the factorization of the pinned warping operator `Ē` that does not depend on the
+/// values of `E`: pins, the fill-reducing dof order, the pattern of `Ē` (upper triangle, in that order)
+/// with the position in `E`'s values of each of its entries, and faer's symbolic analysis. It depends on
+/// the mesh topology, the node coordinates (pins) and on whether `w1` couples to `(w2, w3)` at all, so
+/// `analysis` builds it on the second thread while `E` is assembled.
+///
+/// Order: nodes in the node-AMD order ([`node_order`]), each node's free dofs together (every dof graph
+/// of the warping operator, coupled or split into w1 and (w2, w3), has the node graph's topology, so the
+/// node order is as good for it). For a decoupled operator the factor is two independent ones: all w1
+/// dofs first, then all (w2, w3), each in the node order, so that each keeps its supernodes
+/// (interleaving them would cut every supernode into 1- and 2-column pieces); the zero coupling blocks
+/// are left out of `Ē`. Without a node order (AMD failed) faer's own AMD on the dof graph is used.
+pub struct FactorPlan {
+    pinned: [usize; 4],
+    /// Position of each dof among the free dofs in the factor's order (`usize::MAX` for pinned ones).
+    free_index: Vec<usize>,
+    decoupled: bool,
+    ebar: SymbolicSparseColMat<usize>,
+    /// Index into `E`'s values of each entry of `Ē`.
+    source: Vec<usize>,
+    symbolic: Arc<SymbolicCholesky<usize>>,
+}
 
-    /// [`SaddleSystem::factor`] with the node order of [`node_order`] already computed (`None`: AMD
-    /// failed, faer orders the dof graph itself).
-    pub fn factor_ordered(
-        m: &WarpingView,
-        node_order: Option<Vec<usize>>,
+impl FactorPlan {
+    /// The plan for the warping operator on the shared node-block `pattern` (`assembly`) with node
+    /// graph `graph` (the node adjacency of `pattern`), node coordinates `nodes`, node order `order`
+    /// (`None`: faer orders the dofs), and `decoupled` when every `w1`–`(w2, w3)` entry of `E` is zero.
+    pub fn new(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        graph: SymbolicSparseColMatRef<'_, usize>,
+        nodes: &[[f64; 2]],
+        order: Option<Vec<usize>>,
+        decoupled: bool,
     ) -> Result<Self, SectionError> {
-        let n = m.e.nrows();
+        let n = pattern.nrows();
         let nn = n / 3;
-        let pinned = choose_pins(m);
         let nf = n - 4;
-        let graph = node_graph(m.e.symbolic());
+        let pinned = choose_pins(nodes);
         let gcp = graph.col_ptr();
         let gri = graph.row_idx();
-        // The free dofs in the fill-reducing order: nodes in the node-AMD order, each node's free dofs
-        // together (every dof graph of the warping operator, coupled or split by exact zeros into w1 and
-        // (w2, w3), has the node graph's topology, so the node order is as good for it). When w1 does not
-        // couple to (w2, w3), the factor is two independent ones: all w1 dofs first, then all (w2, w3), each
-        // in the node order, so that each keeps its supernodes (interleaving them would cut every
-        // supernode into 1- and 2-column pieces). Without an ordering (AMD failed) faer's own AMD on the
-        // dof graph is used.
-        let perm = node_order;
-        let prepermuted = perm.is_some();
-        let perm = perm.unwrap_or_else(|| (0..nn).collect());
-        let groups: &[&[usize]] = if prepermuted && is_decoupled(m) {
+        let prepermuted = order.is_some();
+        let perm = order.unwrap_or_else(|| (0..nn).collect());
+        let groups: &[&[usize]] = if decoupled {
             &[&[0], &[1, 2]]
         } else {
             &[&[0, 1, 2]]
@@ -346,44 +367,114 @@ impl SaddleSystem {
             let nb = &gri[gcp[b]..gcp[b + 1]];
             sorted_k[first..].sort_unstable_by_key(|&k| node_pos[nb[k as usize]]);
         }
-        let ecp = m.e.symbolic().col_ptr();
-        let ev = m.e.val();
+        let ecp = pattern.col_ptr();
         let mut col_ptr = Vec::with_capacity(nf + 1);
-        let mut row_idx = Vec::with_capacity(ev.len() / 2 + n);
-        let mut val = Vec::with_capacity(ev.len() / 2 + n);
+        let cap = pattern.row_idx().len() / 2 + n;
+        let (mut row_idx, mut source) = (Vec::with_capacity(cap), Vec::with_capacity(cap));
         col_ptr.push(0);
         for (fj, &j) in dof_of.iter().enumerate() {
             let b = j / 3;
             let nb = &gri[gcp[b]..gcp[b + 1]];
             let ks = &sorted_k[gcp[b]..gcp[b + 1]];
-            let col = &ev[ecp[j]..ecp[j + 1]];
-            'groups: for comps in groups {
-                for &k in ks {
-                    let a = nb[k as usize];
-                    for &c in comps.iter() {
-                        let fi = free_index[3 * a + c];
-                        if fi == usize::MAX {
-                            continue;
-                        }
-                        if fi > fj {
-                            // the rows only grow from here on: the upper triangle of this column is done
-                            break 'groups;
-                        }
-                        let v = col[3 * k as usize + c];
-                        // exact zeros of the shared pattern (e.g. the w1–(w2, w3) coupling of isotropic and
-                        // orthotropic elements) are left out: the same matrix, a sparser factor
-                        if v != 0.0 || fi == fj {
-                            row_idx.push(fi);
-                            val.push(v);
-                        }
+            // a decoupled column only meets rows of its own group
+            let comps: &[usize] = match (decoupled, j % 3) {
+                (false, _) => &[0, 1, 2],
+                (true, 0) => &[0],
+                (true, _) => &[1, 2],
+            };
+            for &k in ks {
+                let a = nb[k as usize];
+                let mut past = false;
+                for &c in comps {
+                    let fi = free_index[3 * a + c];
+                    if fi == usize::MAX {
+                        continue;
                     }
+                    if fi > fj {
+                        past = true;
+                        break;
+                    }
+                    row_idx.push(fi);
+                    source.push(ecp[j] + 3 * k as usize + c);
+                }
+                if past {
+                    // the rows only grow from here on: the upper triangle of this column is done
+                    break;
                 }
             }
             col_ptr.push(row_idx.len());
         }
-        let sym = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
-        let ebar = SparseColMat::new(sym, val);
-        let llt = PinnedCholesky::factor(&ebar, prepermuted).map_err(|e| {
+        let ebar = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
+        let ord = if prepermuted {
+            SymmetricOrdering::Identity
+        } else {
+            SymmetricOrdering::Amd
+        };
+        let symbolic = factorize_symbolic_cholesky(
+            ebar.as_ref(),
+            Side::Upper,
+            ord,
+            CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: supernodal_threshold(),
+                ..Default::default()
+            },
+        )
+        .map_err(|e| {
+            SectionError::numerical("singular_system", format!("symbolic analysis: {e:?}"))
+        })?;
+        Ok(FactorPlan {
+            pinned,
+            free_index,
+            decoupled,
+            ebar,
+            source,
+            symbolic: Arc::new(symbolic),
+        })
+    }
+
+    /// Whether the plan can factor `m`: a plan that splits the factor into `w1` and `(w2, w3)` parts
+    /// needs every coupling entry of `E` to be zero.
+    pub fn fits(&self, m: &WarpingView) -> bool {
+        !self.decoupled || is_decoupled(m)
+    }
+}
+
+/// Node coordinates `[x2, x3]` read back from the in-plane rotation mode (column 3 of `modes`).
+fn node_coordinates(modes: &Mat<f64>) -> Vec<[f64; 2]> {
+    (0..modes.nrows() / 3)
+        .map(|a| [modes[(3 * a + 2, 3)], -modes[(3 * a + 1, 3)]])
+        .collect()
+}
+
+impl SaddleSystem {
+    /// Pin, factor `Ē` (sparse Cholesky) and form the classical Schur complement.
+    pub fn factor(m: &SectionMatrices) -> Result<Self, SectionError> {
+        let view = m.warping_view();
+        let graph = node_graph(m.e.symbolic());
+        let plan = FactorPlan::new(
+            m.e.symbolic(),
+            graph.as_ref(),
+            &node_coordinates(&m.modes),
+            node_amd(graph.as_ref()),
+            is_decoupled(&view),
+        )?;
+        Self::factor_planned(&view, &plan)
+    }
+
+    /// [`SaddleSystem::factor`] on a [`FactorPlan`] of the same pattern. A plan made for a decoupled
+    /// operator is only valid if `E` is: checked here (error otherwise).
+    pub fn factor_planned(m: &WarpingView, plan: &FactorPlan) -> Result<Self, SectionError> {
+        let n = m.e.nrows();
+        if !plan.fits(m) {
+            return Err(SectionError::numerical(
+                "plan_mismatch",
+                "the factorization plan assumed w1 decoupled from (w2, w3), but E couples them",
+            ));
+        }
+        let ev = m.e.val();
+        let val: Vec<f64> = plan.source.iter().map(|&i| ev[i]).collect();
+        let ebar = SparseColMatRef::new(plan.ebar.as_ref(), &val);
+        let llt = PinnedCholesky::with_symbolic_ref(plan.symbolic.clone(), ebar).map_err(|e| {
             SectionError::numerical(
                 "singular_system",
                 format!(
@@ -392,6 +483,8 @@ impl SaddleSystem {
                 ),
             )
         })?;
+        let pinned = plan.pinned;
+        let free_index = plan.free_index.clone();
         let r_cl = Mat::<f64>::from_fn(n, 4, |i, j| m.r[(i, CLASSICAL[j])]);
         let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(&m.modes, i, &m.constraints, j));
         let rt_d4_inv = rt_d4.try_inverse().ok_or_else(|| {

@@ -72,8 +72,10 @@ pub struct Row {
     pub dofs: usize,
     pub runs: usize,
     pub median_s: f64,
-    /// Mean CPU time of this thread per run (s), when the OS reports it (Linux schedstat): on a shared
-    /// machine it is much less inflated by other jobs than the wall time (the analysis is sequential).
+    /// Mean CPU time of all threads of the process per run (s), when the OS reports it (Linux
+    /// schedstat): on a shared machine it is much less inflated by other jobs than the wall time. With
+    /// the two-thread pipeline (`section_service::pipeline`) it includes the pool thread's share (and
+    /// its brief spinning while idle).
     pub cpu_s: Option<f64>,
     pub gj: f64,
     pub k2: f64,
@@ -119,7 +121,7 @@ pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row,
     let options = SectionOptions::default();
     let mut times = Vec::with_capacity(runs);
     let mut last = None;
-    let cpu0 = thread_cpu_ns();
+    let cpu0 = process_cpu_ns();
     for _ in 0..runs.max(1) {
         let t0 = Instant::now();
         let section = section_service::analyze(&mesh, &options)?;
@@ -128,7 +130,7 @@ pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row,
         // double the peak memory of big meshes
         last = Some(section.properties);
     }
-    let cpu_s = match (cpu0, thread_cpu_ns()) {
+    let cpu_s = match (cpu0, process_cpu_ns()) {
         (Some(a), Some(b)) => Some((b - a) as f64 * 1e-9 / times.len() as f64),
         _ => None,
     };
@@ -147,14 +149,15 @@ pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row,
     })
 }
 
-/// CPU time of the calling thread in ns (first field of `/proc/thread-self/schedstat`), Linux only.
-fn thread_cpu_ns() -> Option<u64> {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()?
-        .split_whitespace()
-        .next()?
-        .parse()
-        .ok()
+/// CPU time of all threads of this process in ns (sum of the first fields of
+/// `/proc/self/task/*/schedstat`), Linux only.
+fn process_cpu_ns() -> Option<u64> {
+    let mut total = 0;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        total += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(total)
 }
 
 /// Richardson extrapolation of three values on meshes refined by 2: (limit, observed order).
@@ -277,6 +280,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 .join(" ")
         );
     }
+    println!(
+        "threads: rayon pool of {} (one analysis uses two above {} dofs; RAYON_NUM_THREADS=1 for one)",
+        rayon::current_num_threads(),
+        section_service::pipeline::PARALLEL_MIN_DOFS
+    );
     println!(
         "GJ reference: G*J = {gj_ref:.6e} N m^2 (Saint-Venant series, seed eq. (18)); k2 reference: {k_source}"
     );
