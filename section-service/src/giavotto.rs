@@ -486,7 +486,7 @@ impl SaddleSystem {
         let pinned = plan.pinned;
         let free_index = plan.free_index.clone();
         let r_cl = Mat::<f64>::from_fn(n, 4, |i, j| m.r[(i, CLASSICAL[j])]);
-        let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(&m.modes, i, &m.constraints, j));
+        let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(m.modes, i, m.constraints, j));
         let rt_d4_inv = rt_d4.try_inverse().ok_or_else(|| {
             SectionError::numerical("singular_system", "rigid-mode constraints are singular")
         })?;
