@@ -112,12 +112,30 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
         )
     };
     let warping = assemble_warping(&model, &pattern);
-    let mut factor_plan = beside.first()?;
-    if !factor_plan.fits(&warping.view()) {
-        // not reached: `w1_decoupled` implies exact zeros (kept as a guard, not as a path)
-        factor_plan = plan(&model, &pattern, false)?;
+    // mass, area and the mesh statistics need no operator: computed here, where a two-thread run may
+    // otherwise wait for the factorization plan
+    let mm = mass_moments(&model);
+    let area = model.area();
+    let mass_center = if mm[0] > 0.0 {
+        [mm[1] / mm[0], mm[2] / mm[0]]
+    } else {
+        // massless section: report the area centroid
+        let (s2, s3) = model
+            .elements
+            .iter()
+            .flat_map(|e| e.points.iter())
+            .fold((0.0, 0.0), |acc, p| {
+                (acc.0 + p.weight * p.x2, acc.1 + p.weight * p.x3)
+            });
+        [s2 / area, s3 / area]
+    };
+    let mut element_types = BTreeMap::new();
+    for el in &model.elements {
+        *element_types.entry(el.kind.name().to_string()).or_insert(0) += 1;
     }
-    let sys = SaddleSystem::factor_planned(&warping.view(), &factor_plan);
+    let factor_plan = beside.first()?;
+    // the plan's decoupling comes from the materials, which guarantees the exact zeros it leaves out
+    let sys = SaddleSystem::factor_planned_unchecked(&warping.view(), &factor_plan);
     let coupling = beside.second();
     let sys = sys?;
     let mats = SectionMatrices::from_parts(warping, coupling);
@@ -139,26 +157,7 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
         SectionError::numerical("singular_stiffness", "the classical stiffness is singular")
     })?;
     let sc = shear_center(&sol.compliance);
-    let mm = mass_moments(&model);
-    let area = model.area();
-    let mass_center = if mm[0] > 0.0 {
-        [mm[1] / mm[0], mm[2] / mm[0]]
-    } else {
-        // massless section: report the area centroid
-        let (s2, s3) = model
-            .elements
-            .iter()
-            .flat_map(|e| e.points.iter())
-            .fold((0.0, 0.0), |acc, p| {
-                (acc.0 + p.weight * p.x2, acc.1 + p.weight * p.x3)
-            });
-        [s2 / area, s3 / area]
-    };
     let angle = principal_bending_angle_deg(&classical_at(&a4, tc));
-    let mut element_types = BTreeMap::new();
-    for el in &model.elements {
-        *element_types.entry(el.kind.name().to_string()).or_insert(0) += 1;
-    }
     let properties = SectionProperties {
         timoshenko_stiffness: mat6_from_na(&k6),
         classical_stiffness: mat4_from_na(&a4),

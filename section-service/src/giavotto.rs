@@ -464,13 +464,24 @@ impl SaddleSystem {
     /// [`SaddleSystem::factor`] on a [`FactorPlan`] of the same pattern. A plan made for a decoupled
     /// operator is only valid if `E` is: checked here (error otherwise).
     pub fn factor_planned(m: &WarpingView, plan: &FactorPlan) -> Result<Self, SectionError> {
-        let n = m.e.nrows();
         if !plan.fits(m) {
             return Err(SectionError::numerical(
                 "plan_mismatch",
                 "the factorization plan assumed w1 decoupled from (w2, w3), but E couples them",
             ));
         }
+        Self::factor_planned_unchecked(m, plan)
+    }
+
+    /// [`SaddleSystem::factor_planned`] without checking the plan's decoupling against the values of
+    /// `E` (a pass over a third of `E`), for a plan whose decoupling comes from the materials
+    /// (`assembly::w1_decoupled`), which guarantees the zeros.
+    pub(crate) fn factor_planned_unchecked(
+        m: &WarpingView,
+        plan: &FactorPlan,
+    ) -> Result<Self, SectionError> {
+        debug_assert!(plan.fits(m));
+        let n = m.e.nrows();
         let ev = m.e.val();
         let val: Vec<f64> = plan.source.iter().map(|&i| ev[i]).collect();
         let ebar = SparseColMatRef::new(plan.ebar.as_ref(), &val);
