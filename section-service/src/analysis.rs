@@ -242,3 +242,49 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod plan_tests {
+    use crate::assembly::{assemble, w1_decoupled};
+    use crate::mesh_gen::{self, ElementKind};
+    use crate::model::SectionModel;
+    use shared::Material;
+
+    /// The factorization plan leaves the `w1`–`(w2, w3)` blocks out when the materials say they vanish
+    /// (`w1_decoupled`): check against the assembled `E` itself that they are then exact zeros, and that a
+    /// ply angle (which couples them) is detected. Reference: the structure of `E` (module doc of
+    /// `assembly`), no tolerance.
+    #[test]
+    fn materials_decide_the_w1_coupling_exactly_as_the_assembled_operator_does() {
+        let ortho = Material::Orthotropic {
+            E1: 140e9,
+            E2: 10e9,
+            E3: 10e9,
+            G12: 5e9,
+            G13: 5e9,
+            G23: 3.5e9,
+            nu12: 0.3,
+            nu13: 0.3,
+            nu23: 0.4,
+            rho: 1600.0,
+        };
+        for (kind, ply_deg, expect) in [
+            (ElementKind::Quad8, 0.0, true),
+            (ElementKind::Tri6, 0.0, true),
+            (ElementKind::Quad8, 30.0, false),
+        ] {
+            let mut mesh = mesh_gen::rectangle(0.1, 0.05, 6, 4, kind, "m", ortho.clone()).unwrap();
+            for el in &mut mesh.elements {
+                el.theta3_deg = ply_deg;
+            }
+            let model = SectionModel::build(&mesh).unwrap();
+            let e = assemble(&model).e;
+            let (cp, ri, v) = (e.symbolic().col_ptr(), e.symbolic().row_idx(), e.val());
+            let coupled = (0..e.ncols()).any(|j| {
+                (cp[j]..cp[j + 1]).any(|p| (ri[p] % 3 == 0) != (j % 3 == 0) && v[p] != 0.0)
+            });
+            assert_eq!(w1_decoupled(&model), expect, "{kind:?} ply {ply_deg}");
+            assert_eq!(!coupled, expect, "{kind:?} ply {ply_deg}");
+        }
+    }
+}

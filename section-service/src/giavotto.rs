@@ -10,8 +10,9 @@
 //! gives the same compliance. We choose the gauge that keeps the factorization sparse and SPD:
 //! - the 4 null modes of `E` are removed by pinning 4 dofs (w1, w2, w3 of one node and one in-plane
 //!   component of the node farthest from it), leaving `Ē` symmetric positive definite → sparse Cholesky
-//!   (`PinnedCholesky`: supernodal, AMD on the node graph, exact zeros of the pattern left out, `Ē` built
-//!   directly in that order);
+//!   (`PinnedCholesky`: supernodal, AMD on the node graph, the zero `w1`–`(w2, w3)` blocks of isotropic
+//!   and orthotropic sections left out, `Ē` built directly in that order; everything but the numeric
+//!   factorization is value-free, [`FactorPlan`]);
 //! - the 2 shear strains of ψ are set to zero (their effect lives in the out-of-plane rotation modes of u),
 //!   so only the 4 classical ψ remain, eliminated through their 4x4 Schur complement
 //!   `Ā = A_cc − R_clᵀ Ē⁻¹ R_cl`, which is exactly the classical stiffness of §2.4.
