@@ -135,8 +135,11 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
     }
     let factor_plan = beside.first()?;
     // the plan's decoupling comes from the materials, which guarantees the exact zeros it leaves out
-    let sys = SaddleSystem::factor_planned_unchecked(&warping.view(), &factor_plan);
+    let sys = SaddleSystem::factor_planned_unchecked(&warping.view(), factor_plan);
     let coupling = beside.second();
+    // the node pattern's per-element positions and node graph are no longer needed (the matrices share
+    // its CSC pattern through their own `Arc`)
+    drop(pattern);
     let sys = sys?;
     let mats = SectionMatrices::from_parts(warping, coupling);
     let sol = giavotto(&mats, &sys);

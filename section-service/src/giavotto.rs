@@ -459,12 +459,12 @@ impl SaddleSystem {
             node_amd(graph.as_ref()),
             is_decoupled(&view),
         )?;
-        Self::factor_planned(&view, &plan)
+        Self::factor_planned(&view, plan)
     }
 
     /// [`SaddleSystem::factor`] on a [`FactorPlan`] of the same pattern. A plan made for a decoupled
     /// operator is only valid if `E` is: checked here (error otherwise).
-    pub fn factor_planned(m: &WarpingView, plan: &FactorPlan) -> Result<Self, SectionError> {
+    pub fn factor_planned(m: &WarpingView, plan: FactorPlan) -> Result<Self, SectionError> {
         if !plan.fits(m) {
             return Err(SectionError::numerical(
                 "plan_mismatch",
@@ -476,27 +476,37 @@ impl SaddleSystem {
 
     /// [`SaddleSystem::factor_planned`] without checking the plan's decoupling against the values of
     /// `E` (a pass over a third of `E`), for a plan whose decoupling comes from the materials
-    /// (`assembly::w1_decoupled`), which guarantees the zeros.
+    /// (`assembly::w1_decoupled`), which guarantees the zeros. The plan is consumed: its index arrays are
+    /// freed as soon as they are used (they are the size of `Ē`; at 10^5 elements, ~100 MB each).
     pub(crate) fn factor_planned_unchecked(
         m: &WarpingView,
-        plan: &FactorPlan,
+        plan: FactorPlan,
     ) -> Result<Self, SectionError> {
         debug_assert!(plan.fits(m));
+        let FactorPlan {
+            pinned,
+            free_index,
+            ebar,
+            source,
+            symbolic,
+            ..
+        } = plan;
         let n = m.e.nrows();
         let ev = m.e.val();
-        let val: Vec<f64> = plan.source.iter().map(|&i| ev[i]).collect();
-        let ebar = SparseColMatRef::new(plan.ebar.as_ref(), &val);
-        let llt = PinnedCholesky::with_symbolic_ref(plan.symbolic.clone(), ebar).map_err(|e| {
-            SectionError::numerical(
-                "singular_system",
-                format!(
-                    "the warping operator is not positive definite after removing rigid modes \
-                     (mechanism in the mesh?): {e}"
-                ),
-            )
-        })?;
-        let pinned = plan.pinned;
-        let free_index = plan.free_index.clone();
+        let val: Vec<f64> = source.iter().map(|&i| ev[i]).collect();
+        drop(source);
+        let llt =
+            PinnedCholesky::with_symbolic_ref(symbolic, SparseColMatRef::new(ebar.as_ref(), &val))
+                .map_err(|e| {
+                    SectionError::numerical(
+                        "singular_system",
+                        format!(
+                        "the warping operator is not positive definite after removing rigid modes \
+                         (mechanism in the mesh?): {e}"
+                    ),
+                    )
+                })?;
+        drop((val, ebar));
         let r_cl = Mat::<f64>::from_fn(n, 4, |i, j| m.r[(i, CLASSICAL[j])]);
         let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(m.modes, i, m.constraints, j));
         let rt_d4_inv = rt_d4.try_inverse().ok_or_else(|| {
