@@ -3,13 +3,16 @@
 //! Pipeline: validate the mesh → integration-point model → six FE matrices → ONE sparse Cholesky of the
 //! pinned warping operator (see `giavotto`) → Timoshenko 6x6 (§2.5), classical 4x4 (§2.4), centres (§2.9), mass (§2.10),
 //! warping fields (§2.11). All results are about the mesh origin.
-use crate::assembly::{assemble, SectionMatrices, NPSI};
+use crate::assembly::{
+    assemble_coupling, assemble_warping, w1_decoupled, SectionMatrices, SharedPattern, NPSI,
+};
 use crate::centres::{classical_at, principal_bending_angle_deg, shear_center, tension_center};
 use crate::classical::{classical_stiffness, zeroth_order_warping};
 use crate::error::SectionError;
-use crate::giavotto::{giavotto, SaddleSystem};
+use crate::giavotto::{giavotto, node_amd, FactorPlan, SaddleSystem};
 use crate::mass::{mass_matrix, mass_moments};
 use crate::model::SectionModel;
+use crate::pipeline::{self, Beside};
 use crate::warping::WarpingFields;
 use faer::Mat;
 use shared::api::SectionOptions;
@@ -68,15 +71,77 @@ impl Section {
     }
 }
 
+/// The factorization plan of `model`'s warping operator (values not needed).
+fn plan(
+    model: &SectionModel,
+    pattern: &SharedPattern,
+    decoupled: bool,
+) -> Result<FactorPlan, SectionError> {
+    FactorPlan::new(
+        pattern.symbolic().as_ref().as_ref(),
+        pattern.node_graph(),
+        &model.nodes,
+        node_amd(pattern.node_graph()),
+        decoupled,
+    )
+}
+
 /// Analyse a cross-section: validate the mesh, assemble, factor once, solve the Giavotto system.
 ///
 /// Errors: input errors name the mesh field (`validate`, `material`); a numerical failure (singular
 /// system) has no field.
+///
+/// Two threads (`pipeline`), when rayon's pool has a second one free and the mesh has at least
+/// `pipeline::PARALLEL_MIN_DOFS` unknowns: beside the assembly of `E`, `R`, `A` and its factorization,
+/// which are the critical path, a pool thread computes the node ordering (pattern only) and then assembles
+/// `C`, `M` and `L`. Each operator is computed by the same code in the same order on either thread, so
+/// the results are bit-identical to the one-thread run (`analysis_is_bit_identical_on_one_and_two_threads`).
 pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, SectionError> {
     let _ = options;
-    let model = SectionModel::build(mesh)?;
-    let mats = assemble(&model);
-    let sys = SaddleSystem::factor(&mats)?;
+    let model = Arc::new(SectionModel::build(mesh)?);
+    let pattern = Arc::new(SharedPattern::new(&model));
+    let parallel = pipeline::worth_a_second_thread(model.ndof);
+    let beside = {
+        let (model, pattern) = (model.clone(), pattern.clone());
+        Beside::start(
+            parallel,
+            move |publish_plan: &dyn Fn(Result<FactorPlan, SectionError>)| {
+                publish_plan(plan(&model, &pattern, w1_decoupled(&model)));
+                assemble_coupling(&model, &pattern)
+            },
+        )
+    };
+    let warping = assemble_warping(&model, &pattern);
+    // mass, area and the mesh statistics need no operator: computed here, where a two-thread run may
+    // otherwise wait for the factorization plan
+    let mm = mass_moments(&model);
+    let area = model.area();
+    let mass_center = if mm[0] > 0.0 {
+        [mm[1] / mm[0], mm[2] / mm[0]]
+    } else {
+        // massless section: report the area centroid
+        let (s2, s3) = model
+            .elements
+            .iter()
+            .flat_map(|e| e.points.iter())
+            .fold((0.0, 0.0), |acc, p| {
+                (acc.0 + p.weight * p.x2, acc.1 + p.weight * p.x3)
+            });
+        [s2 / area, s3 / area]
+    };
+    let mut element_types = BTreeMap::new();
+    for el in &model.elements {
+        *element_types.entry(el.kind.name().to_string()).or_insert(0) += 1;
+    }
+    let factor_plan = beside.first()?;
+    // the plan's decoupling comes from the materials, which guarantees the exact zeros it leaves out
+    let sys = SaddleSystem::factor_planned_unchecked(&warping.view(), factor_plan);
+    let coupling = beside.second();
+    // the node pattern's per-element positions and node graph are no longer needed (the matrices share
+    // its CSC pattern through their own `Arc`)
+    drop(pattern);
+    let sys = sys?;
+    let mats = SectionMatrices::from_parts(warping, coupling);
     let sol = giavotto(&mats, &sys);
     let k6 = sol.compliance.try_inverse().ok_or_else(|| {
         SectionError::numerical("singular_compliance", "the 6x6 compliance is singular")
@@ -95,26 +160,7 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
         SectionError::numerical("singular_stiffness", "the classical stiffness is singular")
     })?;
     let sc = shear_center(&sol.compliance);
-    let mm = mass_moments(&model);
-    let area = model.area();
-    let mass_center = if mm[0] > 0.0 {
-        [mm[1] / mm[0], mm[2] / mm[0]]
-    } else {
-        // massless section: report the area centroid
-        let (s2, s3) = model
-            .elements
-            .iter()
-            .flat_map(|e| e.points.iter())
-            .fold((0.0, 0.0), |acc, p| {
-                (acc.0 + p.weight * p.x2, acc.1 + p.weight * p.x3)
-            });
-        [s2 / area, s3 / area]
-    };
     let angle = principal_bending_angle_deg(&classical_at(&a4, tc));
-    let mut element_types = BTreeMap::new();
-    for el in &model.elements {
-        *element_types.entry(el.kind.name().to_string()).or_insert(0) += 1;
-    }
     let properties = SectionProperties {
         timoshenko_stiffness: mat6_from_na(&k6),
         classical_stiffness: mat4_from_na(&a4),
@@ -135,7 +181,7 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
     debug_assert_eq!(sol.y.ncols(), NPSI);
     Ok(Section {
         properties,
-        model: Arc::new(model),
+        model,
         matrices: Arc::new(mats),
         system: Arc::new(sys),
         warping: Arc::new(WarpingFields {
@@ -145,4 +191,103 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
             v0,
         }),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh_gen::{self, ElementKind};
+    use shared::Material;
+
+    /// The two-thread pipeline computes every operator with the same code in the same order as one thread:
+    /// the properties must agree to the last bit (an invariant of the implementation, no tolerance).
+    /// Anisotropic material so that the coupled (not split) factorization is exercised too.
+    #[test]
+    fn analysis_is_bit_identical_on_one_and_two_threads() {
+        let materials = [
+            Material::Isotropic {
+                E: 70e9,
+                nu: 0.3,
+                rho: 2700.0,
+            },
+            Material::Orthotropic {
+                E1: 140e9,
+                E2: 10e9,
+                E3: 10e9,
+                G12: 5e9,
+                G13: 5e9,
+                G23: 3.5e9,
+                nu12: 0.3,
+                nu13: 0.3,
+                nu23: 0.4,
+                rho: 1600.0,
+            },
+        ];
+        for (i, material) in materials.into_iter().enumerate() {
+            let mut mesh =
+                mesh_gen::rectangle(0.1, 0.05, 12, 8, ElementKind::Quad8, "m", material).unwrap();
+            if i == 1 {
+                for el in &mut mesh.elements {
+                    el.theta3_deg = 30.0; // ply angle: couples w1 to (w2, w3)
+                }
+            }
+            assert!(3 * mesh.nodes.len() >= pipeline::PARALLEL_MIN_DOFS);
+            let on = |threads: usize| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| analyze(&mesh, &SectionOptions::default()).unwrap())
+            };
+            let (one, two) = (on(1), on(2));
+            let bits = |s: &Section| serde_json::to_string(&s.properties).unwrap();
+            assert_eq!(bits(&one), bits(&two), "material {i}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod plan_tests {
+    use crate::assembly::{assemble, w1_decoupled};
+    use crate::mesh_gen::{self, ElementKind};
+    use crate::model::SectionModel;
+    use shared::Material;
+
+    /// The factorization plan leaves the `w1`–`(w2, w3)` blocks out when the materials say they vanish
+    /// (`w1_decoupled`): check against the assembled `E` itself that they are then exact zeros, and that a
+    /// ply angle (which couples them) is detected. Reference: the structure of `E` (module doc of
+    /// `assembly`), no tolerance.
+    #[test]
+    fn materials_decide_the_w1_coupling_exactly_as_the_assembled_operator_does() {
+        let ortho = Material::Orthotropic {
+            E1: 140e9,
+            E2: 10e9,
+            E3: 10e9,
+            G12: 5e9,
+            G13: 5e9,
+            G23: 3.5e9,
+            nu12: 0.3,
+            nu13: 0.3,
+            nu23: 0.4,
+            rho: 1600.0,
+        };
+        for (kind, ply_deg, expect) in [
+            (ElementKind::Quad8, 0.0, true),
+            (ElementKind::Tri6, 0.0, true),
+            (ElementKind::Quad8, 30.0, false),
+        ] {
+            let mut mesh = mesh_gen::rectangle(0.1, 0.05, 6, 4, kind, "m", ortho.clone()).unwrap();
+            for el in &mut mesh.elements {
+                el.theta3_deg = ply_deg;
+            }
+            let model = SectionModel::build(&mesh).unwrap();
+            let e = assemble(&model).e;
+            let (cp, ri, v) = (e.symbolic().col_ptr(), e.symbolic().row_idx(), e.val());
+            let coupled = (0..e.ncols()).any(|j| {
+                (cp[j]..cp[j + 1]).any(|p| (ri[p] % 3 == 0) != (j % 3 == 0) && v[p] != 0.0)
+            });
+            assert_eq!(w1_decoupled(&model), expect, "{kind:?} ply {ply_deg}");
+            assert_eq!(!coupled, expect, "{kind:?} ply {ply_deg}");
+        }
+    }
 }

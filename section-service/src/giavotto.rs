@@ -10,8 +10,9 @@
 //! gives the same compliance. We choose the gauge that keeps the factorization sparse and SPD:
 //! - the 4 null modes of `E` are removed by pinning 4 dofs (w1, w2, w3 of one node and one in-plane
 //!   component of the node farthest from it), leaving `Ē` symmetric positive definite → sparse Cholesky
-//!   (`PinnedCholesky`: supernodal, AMD on the node graph, exact zeros of the pattern left out, `Ē` built
-//!   directly in that order);
+//!   (`PinnedCholesky`: supernodal, AMD on the node graph, the zero `w1`–`(w2, w3)` blocks of isotropic
+//!   and orthotropic sections left out, `Ē` built directly in that order; everything but the numeric
+//!   factorization is value-free, [`FactorPlan`]);
 //! - the 2 shear strains of ψ are set to zero (their effect lives in the out-of-plane rotation modes of u),
 //!   so only the 4 classical ψ remain, eliminated through their 4x4 Schur complement
 //!   `Ā = A_cc − R_clᵀ Ē⁻¹ R_cl`, which is exactly the classical stiffness of §2.4.
@@ -20,7 +21,7 @@
 //! complement keeps the dense part 4x4. Warping fields are finally normalized, where a caller needs a
 //! definite gauge, to the area-weighted constraints `∫w dA = 0`, `∫(x2 w3 − x3 w2) dA = 0` (§2.3, VABS
 //! `VᵀHΨ = 0`, architecture.md §2 `exact`).
-use crate::assembly::{SectionMatrices, CLASSICAL, NPSI};
+use crate::assembly::{SectionMatrices, WarpingView, CLASSICAL, NPSI};
 use crate::error::SectionError;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -29,7 +30,7 @@ use faer::sparse::linalg::cholesky::{
     SymmetricOrdering,
 };
 use faer::sparse::linalg::{amd, SupernodalThreshold};
-use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, Mat, Par, Side};
 use nalgebra::{Matrix4, Matrix6};
 use std::sync::Arc;
@@ -115,6 +116,14 @@ impl PinnedCholesky {
         symbolic: Arc<SymbolicCholesky<usize>>,
         a: &SparseColMat<usize, f64>,
     ) -> Result<Self, String> {
+        Self::with_symbolic_ref(symbolic, a.as_ref())
+    }
+
+    /// [`PinnedCholesky::with_symbolic`] of a borrowed matrix.
+    pub fn with_symbolic_ref(
+        symbolic: Arc<SymbolicCholesky<usize>>,
+        a: SparseColMatRef<'_, usize, f64>,
+    ) -> Result<Self, String> {
         let mut values = vec![0.0; symbolic.len_val()];
         let par = parallelism(symbolic.nrows());
         let mut mem = MemBuffer::try_new(
@@ -124,7 +133,7 @@ impl PinnedCholesky {
         symbolic
             .factorize_numeric_llt(
                 &mut values,
-                a.as_ref(),
+                a,
                 Side::Upper,
                 LltRegularization::default(),
                 par,
@@ -161,12 +170,28 @@ impl PinnedCholesky {
     }
 }
 
+/// `Σ a_i b_i` with eight independent partial sums (a fixed order, so the result is reproducible): one
+/// running sum would make every dot product of a long column wait on the add latency.
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 8];
+    let (ac, bc) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ar, br) = (ac.remainder(), bc.remainder());
+    for (x, y) in ac.zip(bc) {
+        for l in 0..8 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ar.iter().zip(br) {
+        tail += x * y;
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
+}
+
 fn dot_cols(a: &Mat<f64>, i: usize, b: &Mat<f64>, j: usize) -> f64 {
-    a.col_as_slice(i)
-        .iter()
-        .zip(b.col_as_slice(j))
-        .map(|(x, y)| x * y)
-        .sum()
+    dot(a.col_as_slice(i), b.col_as_slice(j))
 }
 
 /// `y[:, col] −= Σ_q a[:, q] c[q]` over the first 4 columns of `a`.
@@ -185,9 +210,9 @@ fn sub_comb4(y: &mut Mat<f64>, col: usize, a: &Mat<f64>, c: &nalgebra::Vector4<f
 
 /// Pins that remove the null modes of `E`: all components of node `a0` (node 0) and the in-plane
 /// component, at the node farthest from `a0`, that the in-plane rotation moves most.
-fn choose_pins(m: &SectionMatrices) -> [usize; 4] {
-    let nn = m.e.nrows() / 3;
-    let x = |a: usize| [m.modes[(3 * a + 2, 3)], -m.modes[(3 * a + 1, 3)]];
+fn choose_pins(nodes: &[[f64; 2]]) -> [usize; 4] {
+    let nn = nodes.len();
+    let x = |a: usize| nodes[a];
     let p0 = x(0);
     let (mut a1, mut d1) = (0, -1.0);
     for a in 1..nn {
@@ -208,26 +233,17 @@ fn choose_pins(m: &SectionMatrices) -> [usize; 4] {
     [0, 1, 2, 3 * a1 + comp]
 }
 
-/// A fill-reducing ordering of the free dofs from AMD on the NODE graph (one vertex per node instead of
-/// three per node: the analysis is ~9x smaller), each node's free dofs kept together in the pivot order
-/// (or, for a decoupled operator, the w1 and the (w2, w3) dofs as two consecutive groups).
-/// Every dof graph of the warping operator (coupled, or split into w1 and (w2, w3) by exact zeros) has the
-/// node graph's topology, so the node ordering is as good for it. `None` if AMD fails (faer's own AMD on
-/// the dof graph is then used).
-fn node_amd_ordering(
-    m: &SectionMatrices,
-    free_index: &[usize],
-    nf: usize,
-) -> Option<(Vec<usize>, Vec<usize>)> {
-    let n = m.e.nrows();
-    let nn = n / 3;
-    let ecp = m.e.symbolic().col_ptr();
-    let eri = m.e.symbolic().row_idx();
+/// The node graph of the shared pattern: column `3b` of `E` lists each neighbour node `a` of node `b`
+/// as the three rows `3a, 3a + 1, 3a + 2` (`assembly`), so neighbour `k` of `b` is row
+/// `row_idx[col_ptr[3b] + 3k] / 3` and its entries in column `3b + c` start at `col_ptr[3b + c] + 3k`.
+fn node_graph(pattern: SymbolicSparseColMatRef<'_, usize>) -> SymbolicSparseColMat<usize> {
+    let nn = pattern.nrows() / 3;
+    let ecp = pattern.col_ptr();
+    let eri = pattern.row_idx();
     let mut col_ptr = Vec::with_capacity(nn + 1);
     let mut row_idx = Vec::with_capacity(eri.len() / 9 + 1);
     col_ptr.push(0);
     for b in 0..nn {
-        // column 3b lists each neighbour node a as the three rows 3a, 3a + 1, 3a + 2 (`assembly`)
         row_idx.extend(
             eri[ecp[3 * b]..ecp[3 * b + 1]]
                 .iter()
@@ -236,117 +252,263 @@ fn node_amd_ordering(
         );
         col_ptr.push(row_idx.len());
     }
-    let nnz = row_idx.len();
-    let graph = SymbolicSparseColMat::new_checked(nn, nn, col_ptr, None, row_idx);
+    SymbolicSparseColMat::new_checked(nn, nn, col_ptr, None, row_idx)
+}
+
+/// A fill-reducing node order for the factorization of the warping operator on `pattern` (the
+/// shared node-block pattern of `assembly`): AMD on the NODE graph (one vertex per node instead of three
+/// per node: the analysis is ~9x smaller). Depends on the pattern only, not on the values. `None` if AMD
+/// fails.
+pub fn node_order(pattern: SymbolicSparseColMatRef<'_, usize>) -> Option<Vec<usize>> {
+    node_amd(node_graph(pattern).as_ref())
+}
+
+/// AMD on a node graph (see [`node_order`]).
+pub fn node_amd(graph: SymbolicSparseColMatRef<'_, usize>) -> Option<Vec<usize>> {
+    let nn = graph.ncols();
+    let nnz = graph.row_idx().len();
     let (mut perm, mut perm_inv) = (vec![0usize; nn], vec![0usize; nn]);
     let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(nn, nnz)).ok()?;
     amd::order(
         &mut perm,
         &mut perm_inv,
-        graph.as_ref(),
+        graph,
         amd::Control::default(),
         MemStack::new(&mut mem),
     )
     .ok()?;
-    // When w1 does not couple to (w2, w3) anywhere (exact zeros, see `SaddleSystem::factor`), the factor
-    // is two independent ones: order all w1 dofs first, then all (w2, w3), each in the node order, so
-    // that each keeps its supernodes (interleaving them would cut every supernode into 1- and 2-column
-    // pieces).
+    Some(perm)
+}
+
+/// `true` when `w1` couples to `(w2, w3)` nowhere: every entry of `E` between the two is an exact zero
+/// (isotropic and orthotropic elements). `E` is exactly symmetric (`assembly`), so the `w1` columns
+/// suffice.
+fn is_decoupled(m: &WarpingView) -> bool {
+    let nn = m.e.nrows() / 3;
+    let ecp = m.e.symbolic().col_ptr();
     let ev = m.e.val();
-    let decoupled = (0..n).all(|j| {
-        let out_of_plane = j % 3 == 0;
-        (ecp[j]..ecp[j + 1]).all(|p| ev[p] == 0.0 || (eri[p] % 3 == 0) == out_of_plane)
-    });
-    let groups: &[&[usize]] = if decoupled {
-        &[&[0], &[1, 2]]
-    } else {
-        &[&[0, 1, 2]]
-    };
-    let mut fwd = Vec::with_capacity(nf);
-    for comps in groups {
-        for &node in &perm {
-            for &c in comps.iter() {
-                let f = free_index[3 * node + c];
-                if f != usize::MAX {
-                    fwd.push(f);
+    (0..nn).all(|b| {
+        ev[ecp[3 * b]..ecp[3 * b + 1]]
+            .chunks_exact(3)
+            .all(|v| v[1] == 0.0 && v[2] == 0.0)
+    })
+}
+
+/// Everything about the factorization of the pinned warping operator `Ē` that does not depend on the
+/// values of `E`: pins, the fill-reducing dof order, the pattern of `Ē` (upper triangle, in that order)
+/// with the position in `E`'s values of each of its entries, and faer's symbolic analysis. It depends on
+/// the mesh topology, the node coordinates (pins) and on whether `w1` couples to `(w2, w3)` at all, so
+/// `analysis` builds it on the second thread while `E` is assembled.
+///
+/// Order: nodes in the node-AMD order ([`node_order`]), each node's free dofs together (every dof graph
+/// of the warping operator, coupled or split into w1 and (w2, w3), has the node graph's topology, so the
+/// node order is as good for it). For a decoupled operator the factor is two independent ones: all w1
+/// dofs first, then all (w2, w3), each in the node order, so that each keeps its supernodes
+/// (interleaving them would cut every supernode into 1- and 2-column pieces); the zero coupling blocks
+/// are left out of `Ē`. Without a node order (AMD failed) faer's own AMD on the dof graph is used.
+pub struct FactorPlan {
+    pinned: [usize; 4],
+    /// Position of each dof among the free dofs in the factor's order (`usize::MAX` for pinned ones).
+    free_index: Vec<usize>,
+    decoupled: bool,
+    ebar: SymbolicSparseColMat<usize>,
+    /// Index into `E`'s values of each entry of `Ē`.
+    source: Vec<usize>,
+    symbolic: Arc<SymbolicCholesky<usize>>,
+}
+
+impl FactorPlan {
+    /// The plan for the warping operator on the shared node-block `pattern` (`assembly`) with node
+    /// graph `graph` (the node adjacency of `pattern`), node coordinates `nodes`, node order `order`
+    /// (`None`: faer orders the dofs), and `decoupled` when every `w1`–`(w2, w3)` entry of `E` is zero.
+    pub fn new(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        graph: SymbolicSparseColMatRef<'_, usize>,
+        nodes: &[[f64; 2]],
+        order: Option<Vec<usize>>,
+        decoupled: bool,
+    ) -> Result<Self, SectionError> {
+        let n = pattern.nrows();
+        let nn = n / 3;
+        let nf = n - 4;
+        let pinned = choose_pins(nodes);
+        let gcp = graph.col_ptr();
+        let gri = graph.row_idx();
+        let prepermuted = order.is_some();
+        let perm = order.unwrap_or_else(|| (0..nn).collect());
+        let groups: &[&[usize]] = if decoupled {
+            &[&[0], &[1, 2]]
+        } else {
+            &[&[0, 1, 2]]
+        };
+        let mut free_index = vec![usize::MAX; n];
+        let mut dof_of = Vec::with_capacity(nf);
+        for comps in groups {
+            for &node in &perm {
+                for &c in comps.iter() {
+                    let j = 3 * node + c;
+                    if !pinned.contains(&j) {
+                        free_index[j] = dof_of.len();
+                        dof_of.push(j);
+                    }
                 }
             }
         }
+        // Each node's neighbours (their positions `k` in the pattern) sorted by their place in the node
+        // order: walking a column's neighbours in that order, group by group, visits the rows of `Ē` in
+        // increasing order, so `Ē` is built sorted without a per-column sort.
+        let mut node_pos = vec![0usize; nn];
+        for (p, &node) in perm.iter().enumerate() {
+            node_pos[node] = p;
+        }
+        let mut sorted_k: Vec<u32> = Vec::with_capacity(gri.len());
+        for b in 0..nn {
+            let first = sorted_k.len();
+            sorted_k.extend(0..(gcp[b + 1] - gcp[b]) as u32);
+            let nb = &gri[gcp[b]..gcp[b + 1]];
+            sorted_k[first..].sort_unstable_by_key(|&k| node_pos[nb[k as usize]]);
+        }
+        let ecp = pattern.col_ptr();
+        let mut col_ptr = Vec::with_capacity(nf + 1);
+        let cap = pattern.row_idx().len() / 2 + n;
+        let (mut row_idx, mut source) = (Vec::with_capacity(cap), Vec::with_capacity(cap));
+        col_ptr.push(0);
+        for (fj, &j) in dof_of.iter().enumerate() {
+            let b = j / 3;
+            let nb = &gri[gcp[b]..gcp[b + 1]];
+            let ks = &sorted_k[gcp[b]..gcp[b + 1]];
+            // a decoupled column only meets rows of its own group
+            let comps: &[usize] = match (decoupled, j % 3) {
+                (false, _) => &[0, 1, 2],
+                (true, 0) => &[0],
+                (true, _) => &[1, 2],
+            };
+            for &k in ks {
+                let a = nb[k as usize];
+                let mut past = false;
+                for &c in comps {
+                    let fi = free_index[3 * a + c];
+                    if fi == usize::MAX {
+                        continue;
+                    }
+                    if fi > fj {
+                        past = true;
+                        break;
+                    }
+                    row_idx.push(fi);
+                    source.push(ecp[j] + 3 * k as usize + c);
+                }
+                if past {
+                    // the rows only grow from here on: the upper triangle of this column is done
+                    break;
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let ebar = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
+        let ord = if prepermuted {
+            SymmetricOrdering::Identity
+        } else {
+            SymmetricOrdering::Amd
+        };
+        let symbolic = factorize_symbolic_cholesky(
+            ebar.as_ref(),
+            Side::Upper,
+            ord,
+            CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: supernodal_threshold(),
+                ..Default::default()
+            },
+        )
+        .map_err(|e| {
+            SectionError::numerical("singular_system", format!("symbolic analysis: {e:?}"))
+        })?;
+        Ok(FactorPlan {
+            pinned,
+            free_index,
+            decoupled,
+            ebar,
+            source,
+            symbolic: Arc::new(symbolic),
+        })
     }
-    if fwd.len() != nf {
-        return None;
+
+    /// Whether the plan can factor `m`: a plan that splits the factor into `w1` and `(w2, w3)` parts
+    /// needs every coupling entry of `E` to be zero.
+    pub fn fits(&self, m: &WarpingView) -> bool {
+        !self.decoupled || is_decoupled(m)
     }
-    let mut inv = vec![0usize; nf];
-    for (k, &f) in fwd.iter().enumerate() {
-        inv[f] = k;
-    }
-    Some((fwd, inv))
+}
+
+/// Node coordinates `[x2, x3]` read back from the in-plane rotation mode (column 3 of `modes`).
+fn node_coordinates(modes: &Mat<f64>) -> Vec<[f64; 2]> {
+    (0..modes.nrows() / 3)
+        .map(|a| [modes[(3 * a + 2, 3)], -modes[(3 * a + 1, 3)]])
+        .collect()
 }
 
 impl SaddleSystem {
     /// Pin, factor `Ē` (sparse Cholesky) and form the classical Schur complement.
     pub fn factor(m: &SectionMatrices) -> Result<Self, SectionError> {
+        let view = m.warping_view();
+        let graph = node_graph(m.e.symbolic());
+        let plan = FactorPlan::new(
+            m.e.symbolic(),
+            graph.as_ref(),
+            &node_coordinates(&m.modes),
+            node_amd(graph.as_ref()),
+            is_decoupled(&view),
+        )?;
+        Self::factor_planned(&view, plan)
+    }
+
+    /// [`SaddleSystem::factor`] on a [`FactorPlan`] of the same pattern. A plan made for a decoupled
+    /// operator is only valid if `E` is: checked here (error otherwise).
+    pub fn factor_planned(m: &WarpingView, plan: FactorPlan) -> Result<Self, SectionError> {
+        if !plan.fits(m) {
+            return Err(SectionError::numerical(
+                "plan_mismatch",
+                "the factorization plan assumed w1 decoupled from (w2, w3), but E couples them",
+            ));
+        }
+        Self::factor_planned_unchecked(m, plan)
+    }
+
+    /// [`SaddleSystem::factor_planned`] without checking the plan's decoupling against the values of
+    /// `E` (a pass over a third of `E`), for a plan whose decoupling comes from the materials
+    /// (`assembly::w1_decoupled`), which guarantees the zeros. The plan is consumed: its index arrays are
+    /// freed as soon as they are used (they are the size of `Ē`; at 10^5 elements, ~100 MB each).
+    pub(crate) fn factor_planned_unchecked(
+        m: &WarpingView,
+        plan: FactorPlan,
+    ) -> Result<Self, SectionError> {
+        debug_assert!(plan.fits(m));
+        let FactorPlan {
+            pinned,
+            free_index,
+            ebar,
+            source,
+            symbolic,
+            ..
+        } = plan;
         let n = m.e.nrows();
-        let pinned = choose_pins(m);
-        let mut free_index = vec![0usize; n];
-        let mut nf = 0;
-        for (i, f) in free_index.iter_mut().enumerate() {
-            if pinned.contains(&i) {
-                *f = usize::MAX;
-            } else {
-                *f = nf;
-                nf += 1;
-            }
-        }
-        // Ē (upper triangle) is built directly in the fill-reducing order (node-graph AMD), so faer analyses
-        // and factors it as given (no permuted copies); `free_index` maps each dof to its position in
-        // that order.
-        let ordering = node_amd_ordering(m, &free_index, nf);
-        let prepermuted = ordering.is_some();
-        if let Some((_, inv)) = &ordering {
-            for f in free_index.iter_mut().filter(|f| **f != usize::MAX) {
-                *f = inv[*f];
-            }
-        }
-        let mut dof_of = vec![0usize; nf];
-        for (j, &f) in free_index.iter().enumerate() {
-            if f != usize::MAX {
-                dof_of[f] = j;
-            }
-        }
-        let ecp = m.e.symbolic().col_ptr();
-        let eri = m.e.symbolic().row_idx();
         let ev = m.e.val();
-        let mut col_ptr = Vec::with_capacity(nf + 1);
-        let mut entries: Vec<(usize, f64)> = Vec::with_capacity(ev.len() / 2 + n);
-        col_ptr.push(0);
-        for (fj, &j) in dof_of.iter().enumerate() {
-            let start = entries.len();
-            for p in ecp[j]..ecp[j + 1] {
-                let fi = free_index[eri[p]];
-                // exact zeros of the shared pattern (e.g. the w1–(w2, w3) coupling of isotropic and
-                // orthotropic elements) are left out: the same matrix, a sparser factor
-                if fi != usize::MAX && fi <= fj && (ev[p] != 0.0 || fi == fj) {
-                    entries.push((fi, ev[p]));
-                }
-            }
-            entries[start..].sort_unstable_by_key(|e| e.0);
-            col_ptr.push(entries.len());
-        }
-        let (row_idx, val): (Vec<usize>, Vec<f64>) = entries.into_iter().unzip();
-        let sym = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
-        let ebar = SparseColMat::new(sym, val);
-        let llt = PinnedCholesky::factor(&ebar, prepermuted).map_err(|e| {
-            SectionError::numerical(
-                "singular_system",
-                format!(
-                    "the warping operator is not positive definite after removing rigid modes \
-                     (mechanism in the mesh?): {e}"
-                ),
-            )
-        })?;
+        let val: Vec<f64> = source.iter().map(|&i| ev[i]).collect();
+        drop(source);
+        let llt =
+            PinnedCholesky::with_symbolic_ref(symbolic, SparseColMatRef::new(ebar.as_ref(), &val))
+                .map_err(|e| {
+                    SectionError::numerical(
+                        "singular_system",
+                        format!(
+                        "the warping operator is not positive definite after removing rigid modes \
+                         (mechanism in the mesh?): {e}"
+                    ),
+                    )
+                })?;
+        drop((val, ebar));
         let r_cl = Mat::<f64>::from_fn(n, 4, |i, j| m.r[(i, CLASSICAL[j])]);
-        let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(&m.modes, i, &m.constraints, j));
+        let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(m.modes, i, m.constraints, j));
         let rt_d4_inv = rt_d4.try_inverse().ok_or_else(|| {
             SectionError::numerical("singular_system", "rigid-mode constraints are singular")
         })?;
@@ -423,21 +585,15 @@ impl SaddleSystem {
         let mut psi = Mat::<f64>::zeros(NPSI, k);
         for col in 0..k {
             let rhs = nalgebra::Vector4::from_fn(|i, _| {
-                g[(CLASSICAL[i], col)]
-                    - (0..self.n)
-                        .map(|r| self.r_cl[(r, i)] * u[(r, col)])
-                        .sum::<f64>()
+                g[(CLASSICAL[i], col)] - dot_cols(&self.r_cl, i, &u, col)
             });
             let pc = self.a_cl_inv * rhs;
             for i in 0..4 {
                 psi[(CLASSICAL[i], col)] = pc[i];
             }
-            for r in 0..self.n {
-                let mut s = 0.0;
-                for i in 0..4 {
-                    s += self.zr[(r, i)] * pc[i];
-                }
-                u[(r, col)] -= s;
+            let z: [&[f64]; 4] = std::array::from_fn(|i| self.zr.col_as_slice(i));
+            for (r, ur) in u.col_as_slice_mut(col).iter_mut().enumerate() {
+                *ur -= z[0][r] * pc[0] + z[1][r] * pc[1] + z[2][r] * pc[2] + z[3][r] * pc[3];
             }
         }
         (u, psi)
@@ -541,27 +697,6 @@ fn shared_pattern_products4(m: &SectionMatrices, z: &Mat<f64>) -> [Mat<f64>; 3] 
     [to_mat(&cz), to_mat(&ctz), to_mat(&mz)]
 }
 
-/// `E x` for an n×6 block (row-major traversal of the pattern, all six columns at once).
-fn e_times6(m: &SectionMatrices, x: &Mat<f64>) -> Mat<f64> {
-    let n = x.nrows();
-    let cp = m.e.symbolic().col_ptr();
-    let ri = m.e.symbolic().row_idx();
-    let ev = m.e.val();
-    let xr: Vec<[f64; 6]> = (0..n).map(|i| std::array::from_fn(|q| x[(i, q)])).collect();
-    let mut out = vec![[0.0; 6]; n];
-    for j in 0..n {
-        let xj = xr[j];
-        let range = cp[j]..cp[j + 1];
-        for (&i, &e) in ri[range.clone()].iter().zip(&ev[range]) {
-            let oi = &mut out[i];
-            for q in 0..6 {
-                oi[q] += e * xj[q];
-            }
-        }
-    }
-    Mat::<f64>::from_fn(n, 6, |i, q| out[i][q])
-}
-
 /// `aᵀ b` for an n×p and an n×q block.
 fn tr_mul(a: &Mat<f64>, b: &Mat<f64>) -> nalgebra::DMatrix<f64> {
     nalgebra::DMatrix::from_fn(a.ncols(), b.ncols(), |i, j| dot_cols(a, i, b, j))
@@ -623,8 +758,10 @@ pub fn giavotto(m: &SectionMatrices, sys: &SaddleSystem) -> GiavottoSolution {
 
     // F = [X; dX; Y]ᵀ [[E, C, R], [Cᵀ, M, L], [Rᵀ, Lᵀ, A]] [X; dX; Y], term by term with dX = −zr P:
     // Xᵀ E X + (Xᵀ C dX + its transpose) + dXᵀ M dX + (Xᵀ R + dXᵀ L) Y + Yᵀ (Rᵀ X + Lᵀ dX + A Y).
-    let ex = e_times6(m, &x);
-    let xex = small_tr_mul(&x, &ex);
+    // Xᵀ E X without a product with E: X solves Ē X = f2 − R Y on the free dofs and is zero at the pinned
+    // ones, so Xᵀ E X = Xᵀ (f2 − R Y) = Xᵀ f2 − (Rᵀ X)ᵀ Y (equal up to the solve's round-off).
+    let rx = small_tr_mul(&m.r, &x);
+    let xex = small_tr_mul(&x, &f2) - rx.transpose() * y;
     let xczr = tr_mul(&x, &czr); // 6x4
     let zmz = tr_mul(zr, &mzr); // 4x4
     let pd = nalgebra::DMatrix::from_fn(4, NPSI, |i, j| p[(i, j)]);
@@ -632,7 +769,6 @@ pub fn giavotto(m: &SectionMatrices, sys: &SaddleSystem) -> GiavottoSolution {
     let dxmdx_d = pd.transpose() * zmz * &pd;
     let xcdx = Matrix6::from_fn(|i, j| xcdx_d[(i, j)]);
     let dxmdx = Matrix6::from_fn(|i, j| dxmdx_d[(i, j)]);
-    let rx = small_tr_mul(&m.r, &x);
     let f = xex
         + xcdx
         + xcdx.transpose()
