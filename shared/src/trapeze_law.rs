@@ -123,6 +123,41 @@ pub struct TrapezeLaw {
     radius: f64,
 }
 
+/// The fully symmetric part of a cubic tensor, computed so that the result is exactly symmetric and a tensor
+/// that already is comes back bit for bit: one value per index set {i, j, k}, from the six permutations in a
+/// fixed order, written to all six. Averaging every entry separately gave permutations that differed in the
+/// last bit and a law that changed (tangent by ~1e-19 relative) each time it went through
+/// [`TrapezeLawData`], so a freshly built law and the same law read back from a cache or the service drove
+/// Newton to different round-off, and an `inline` run to 993 steps cold against 1003 warm.
+fn symmetrize_cubic(d: &Cubic6) -> Cubic6 {
+    let mut out = [[[0.0; 6]; 6]; 6];
+    for i in 0..6 {
+        for j in i..6 {
+            for k in j..6 {
+                let p = [
+                    d[i][j][k], d[i][k][j], d[j][i][k], d[j][k][i], d[k][i][j], d[k][j][i],
+                ];
+                let v = if p.iter().all(|x| x.to_bits() == p[0].to_bits()) {
+                    p[0]
+                } else {
+                    p.iter().sum::<f64>() / 6.0
+                };
+                for (a, b, c) in [
+                    (i, j, k),
+                    (i, k, j),
+                    (j, i, k),
+                    (j, k, i),
+                    (k, i, j),
+                    (k, j, i),
+                ] {
+                    out[a][b][c] = v;
+                }
+            }
+        }
+    }
+    out
+}
+
 /// Forces, tangent and secant of one state (shared work, one call).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LawState {
@@ -288,20 +323,7 @@ impl TrapezeLaw {
         }
         let k6 = (k6 + k6.transpose()) * 0.5;
         let s_hat = (s_hat + s_hat.transpose()) * 0.5;
-        let mut sym = [[[0.0; 6]; 6]; 6];
-        for i in 0..6 {
-            for j in 0..6 {
-                for k in 0..6 {
-                    sym[i][j][k] = (d_t[i][j][k]
-                        + d_t[i][k][j]
-                        + d_t[j][i][k]
-                        + d_t[j][k][i]
-                        + d_t[k][i][j]
-                        + d_t[k][j][i])
-                        / 6.0;
-                }
-            }
-        }
+        let sym = symmetrize_cubic(&d_t);
         let b = s_hat.fixed_view::<4, 7>(0, 4).into_owned();
         let c = s_hat.fixed_view::<7, 7>(4, 4).into_owned();
         Ok(Self {
@@ -581,6 +603,32 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn a_law_is_unchanged_by_its_stored_form() {
+        // Reference: the law itself. Law -> TrapezeLawData -> JSON -> law must give the same bits (the cache
+        // and the service hand out the stored form; a fresh law must equal it), and dT must come out exactly
+        // symmetric from a non-symmetric input.
+        for seed in 1..6 {
+            let law = random_law(seed);
+            let d = law.d_t();
+            for i in 0..6 {
+                for j in 0..6 {
+                    for k in 0..6 {
+                        assert_eq!(d[i][j][k].to_bits(), d[j][k][i].to_bits());
+                        assert_eq!(d[i][j][k].to_bits(), d[j][i][k].to_bits());
+                    }
+                }
+            }
+            let json = serde_json::to_vec(&TrapezeLawData::from(law.clone())).unwrap();
+            let back: TrapezeLawData = serde_json::from_slice(&json).unwrap();
+            let back = TrapezeLaw::try_from(back).unwrap();
+            assert_eq!(back, law, "seed {seed}");
+            let mut r = Lcg(seed + 50);
+            let e = random_strain(&mut r, 0.3);
+            assert_eq!(back.state(&e), law.state(&e));
         }
     }
 
