@@ -129,6 +129,7 @@ pub struct TrapezeLaw {
 /// last bit and a law that changed (tangent by ~1e-19 relative) each time it went through
 /// [`TrapezeLawData`], so a freshly built law and the same law read back from a cache or the service drove
 /// Newton to different round-off, and an `inline` run to 993 steps cold against 1003 warm.
+#[allow(clippy::needless_range_loop)]
 fn symmetrize_cubic(d: &Cubic6) -> Cubic6 {
     let mut out = [[[0.0; 6]; 6]; 6];
     for i in 0..6 {
