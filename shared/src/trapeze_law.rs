@@ -608,6 +608,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn a_law_is_unchanged_by_its_stored_form() {
         // Reference: the law itself. Law -> TrapezeLawData -> JSON -> law must give the same bits (the cache
         // and the service hand out the stored form; a fresh law must equal it), and dT must come out exactly
