@@ -123,6 +123,18 @@ pub struct TrapezeLaw {
     radius: f64,
 }
 
+/// The six orderings of the index triple (i, j, k) (repeated ones included when indices coincide).
+fn permutations(i: usize, j: usize, k: usize) -> [(usize, usize, usize); 6] {
+    [
+        (i, j, k),
+        (i, k, j),
+        (j, i, k),
+        (j, k, i),
+        (k, i, j),
+        (k, j, i),
+    ]
+}
+
 /// The fully symmetric part of a cubic tensor, computed so that the result is exactly symmetric and a tensor
 /// that already is comes back bit for bit: one value per index set {i, j, k}, from the six permutations in a
 /// fixed order, written to all six. Averaging every entry separately gave permutations that differed in the
@@ -143,14 +155,7 @@ fn symmetrize_cubic(d: &Cubic6) -> Cubic6 {
                 } else {
                     p.iter().sum::<f64>() / 6.0
                 };
-                for (a, b, c) in [
-                    (i, j, k),
-                    (i, k, j),
-                    (j, i, k),
-                    (j, k, i),
-                    (k, i, j),
-                    (k, j, i),
-                ] {
+                for (a, b, c) in permutations(i, j, k) {
                     out[a][b][c] = v;
                 }
             }
@@ -377,14 +382,7 @@ impl TrapezeLaw {
         let mut t = self.d_t;
         let mut add = |i: usize, j: usize, k: usize, v: f64| {
             // symmetrise the monomial v e_i e_j e_k over the 6 permutations
-            for (a, b, c) in [
-                (i, j, k),
-                (i, k, j),
-                (j, i, k),
-                (j, k, i),
-                (k, i, j),
-                (k, j, i),
-            ] {
+            for (a, b, c) in permutations(i, j, k) {
                 t[a][b][c] += v / 6.0;
             }
         };
