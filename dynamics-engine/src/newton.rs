@@ -132,11 +132,10 @@ fn iterate(
         } else {
             f64::INFINITY
         };
-        // The first two ratios are not trusted for a refresh (only ρ ≥ 1 is): they often sit at
-        // 0.6-0.85 and the next one at 0.01-0.1 (the first correction removes the predictor's error in
-        // the modes the kept matrix represents well; what is left converges fast once the
-        // matrix-mismatch part is gone). Four-bar, `outer`, 4 passes: refreshes 1161 -> 778 for
-        // 20 112 -> 22 632 iterations (a refresh costs ~60 iterations), user time 2.8 -> 2.2 s.
+        // The first two ratios are not trusted for a refresh (only ρ ≥ 1 is): on the four-bar they often
+        // sit at 0.6-0.85 and the next one at 0.01-0.1 (observed, cause not established). Four-bar,
+        // `outer`, 4 passes: refreshes 1161 -> 778 for 20 112 -> 22 632 iterations (a refresh costs ~60
+        // iterations), user time 2.8 -> 2.2 s on a loaded machine.
         let trusted = it > CHORD_UNTRUSTED_RATIOS + 1 || ratio >= 1.0;
         refresh = !opts.chord
             || (trusted
