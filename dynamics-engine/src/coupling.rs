@@ -67,7 +67,7 @@ use crate::build::BodyLaw;
 use crate::cli::CliError;
 use crate::model::{BeamId, LawClock, M6, V6};
 use crate::output::Skipped;
-use crate::run::{run_scene_with, PassHooks, RunOptions, RunOutput};
+use crate::run::{run_scene_with, PassGrid, PassHooks, RunOptions, RunOutput};
 use crate::scene::{CouplingMode, Scene};
 use crate::section_source::embedded::EmbeddedSource;
 use crate::section_source::http_client::{HttpConfig, HttpSource};
@@ -614,20 +614,10 @@ fn pass(
                 Ok(())
             })),
             on_step: Some(Box::new(|v| hist.borrow_mut().record(v, nb))),
-            schedule: grid.schedule,
-            starts: grid.starts,
-            record_starts: grid.record,
+            grid,
         },
     )?;
     Ok((out, hist.into_inner()))
-}
-
-/// The time grid of a pass and where its Newton iterations start (`step_control::Replay`).
-#[derive(Default)]
-struct PassGrid {
-    schedule: Option<Vec<f64>>,
-    starts: Option<Arc<crate::step_control::NewtonStarts>>,
-    record: bool,
 }
 
 fn pass_record(

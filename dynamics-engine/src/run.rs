@@ -74,7 +74,7 @@ pub struct RunOutput {
     pub recoveries: Vec<crate::recovery::RecoveryResult>,
     /// Coupled runs: the strain history of every pass and the sections' laws (`crate::coupling`).
     pub coupling: Option<crate::coupling::CouplingData>,
-    /// Converged Newton unknowns per accepted step, when [`PassHooks::record_starts`] asked for them.
+    /// Converged Newton unknowns per accepted step, when [`PassGrid::record`] asked for them.
     pub newton_starts: Option<Arc<NewtonStarts>>,
 }
 
@@ -114,12 +114,20 @@ pub struct PassHooks<'a> {
     pub configure: Option<Box<dyn FnOnce(&mut Built) -> Result<(), String> + 'a>>,
     #[allow(clippy::type_complexity)]
     pub on_step: Option<Box<dyn FnMut(&StepView) + 'a>>,
-    /// Step end times to replay instead of choosing steps (`step_control::simulate_on`); dynamic runs only.
+    /// The time grid and Newton starts of the run; dynamic runs only.
+    pub grid: PassGrid,
+}
+
+/// The time grid of a run and where its Newton iterations start (the owned form of
+/// `step_control::Replay`).
+#[derive(Debug, Clone, Default)]
+pub struct PassGrid {
+    /// Step end times to replay instead of choosing steps (`step_control::simulate_on`).
     pub schedule: Option<Vec<f64>>,
     /// Newton starts from an earlier run on the same grid (`step_control::NewtonStarts`).
     pub starts: Option<Arc<NewtonStarts>>,
     /// Keep this run's converged unknowns in [`RunOutput::newton_starts`].
-    pub record_starts: bool,
+    pub record: bool,
 }
 
 /// Build and run a validated scene. Bad input (the core rejecting the model) is `BadInput`;
@@ -139,9 +147,7 @@ pub fn run_scene_with(
         laws,
         configure,
         mut on_step,
-        schedule,
-        starts,
-        record_starts,
+        grid,
     } = hooks;
     let mut newton_starts = None;
     let mut built: Built = match laws {
@@ -297,9 +303,9 @@ pub fn run_scene_with(
             &mut built.model,
             &integ,
             crate::step_control::Replay {
-                schedule: schedule.as_deref(),
-                starts: starts.as_deref(),
-                record: record_starts,
+                schedule: grid.schedule.as_deref(),
+                starts: grid.starts.as_deref(),
+                record: grid.record,
             },
             &mut obs,
         ) {
