@@ -22,14 +22,18 @@ fn main() {
     let options = SectionOptions::default();
     let mut times = Vec::with_capacity(runs);
     let mut last = None;
-    let cpu0 = process_cpu_ns();
+    let cpu0 = section_service::pipeline::process_cpu_ns().unwrap_or(0);
     for _ in 0..runs.max(1) {
         let t0 = Instant::now();
         let s = section_service::analyze(&mesh, &options).expect("analysis");
         times.push(t0.elapsed().as_secs_f64());
         last = Some(s.properties);
     }
-    let cpu_ms = (process_cpu_ns() - cpu0) as f64 * 1e-6 / times.len() as f64;
+    let cpu_ms = section_service::pipeline::process_cpu_ns()
+        .unwrap_or(0)
+        .saturating_sub(cpu0) as f64
+        * 1e-6
+        / times.len() as f64;
     times.sort_by(|a, b| a.total_cmp(b));
     println!(
         "{n} x {n} Q8: median {:.3} ms, fastest {:.3} ms over {} runs; CPU (all threads) {cpu_ms:.3} ms per run",
@@ -41,16 +45,4 @@ fn main() {
         let json = serde_json::to_string_pretty(&last.expect("one run")).expect("serialize");
         std::fs::write(path, json).expect("write output");
     }
-}
-
-/// CPU time of all threads of this process in ns (sum of `/proc/self/task/*/schedstat`), Linux; 0 elsewhere.
-fn process_cpu_ns() -> u64 {
-    let Ok(dir) = std::fs::read_dir("/proc/self/task") else {
-        return 0;
-    };
-    dir.filter_map(|t| {
-        let s = std::fs::read_to_string(t.ok()?.path().join("schedstat")).ok()?;
-        s.split_whitespace().next()?.parse::<u64>().ok()
-    })
-    .sum()
 }

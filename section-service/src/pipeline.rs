@@ -13,6 +13,18 @@
 //! taken and does nothing), so it owns its inputs (`Arc`s).
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 
+/// CPU time of all threads of this process in ns (sum of the first fields of
+/// `/proc/self/task/*/schedstat`), Linux only.
+/// Both threads of a pipelined analysis count, so benches report the CPU an analysis really costs.
+pub fn process_cpu_ns() -> Option<u64> {
+    let mut total = 0;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        total += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(total)
+}
+
 type Job<A, B> = Box<dyn FnOnce(&dyn Fn(A)) -> B + Send>;
 
 struct Inner<A, B> {

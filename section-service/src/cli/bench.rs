@@ -121,7 +121,7 @@ pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row,
     let options = SectionOptions::default();
     let mut times = Vec::with_capacity(runs);
     let mut last = None;
-    let cpu0 = process_cpu_ns();
+    let cpu0 = section_service::pipeline::process_cpu_ns();
     for _ in 0..runs.max(1) {
         let t0 = Instant::now();
         let section = section_service::analyze(&mesh, &options)?;
@@ -130,7 +130,7 @@ pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row,
         // double the peak memory of big meshes
         last = Some(section.properties);
     }
-    let cpu_s = match (cpu0, process_cpu_ns()) {
+    let cpu_s = match (cpu0, section_service::pipeline::process_cpu_ns()) {
         (Some(a), Some(b)) => Some((b - a) as f64 * 1e-9 / times.len() as f64),
         _ => None,
     };
@@ -147,17 +147,6 @@ pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row,
         gj: p.timoshenko_stiffness[3][3],
         k2: p.timoshenko_stiffness[1][1] / (g * p.area),
     })
-}
-
-/// CPU time of all threads of this process in ns (sum of the first fields of
-/// `/proc/self/task/*/schedstat`), Linux only.
-fn process_cpu_ns() -> Option<u64> {
-    let mut total = 0;
-    for task in std::fs::read_dir("/proc/self/task").ok()? {
-        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
-        total += stat.split_whitespace().next()?.parse::<u64>().ok()?;
-    }
-    Some(total)
 }
 
 /// Richardson extrapolation of three values on meshes refined by 2: (limit, observed order).
