@@ -141,15 +141,12 @@ fn permutations(i: usize, j: usize, k: usize) -> [(usize, usize, usize); 6] {
 /// last bit and a law that changed (tangent by ~1e-19 relative) each time it went through
 /// [`TrapezeLawData`], so a freshly built law and the same law read back from a cache or the service drove
 /// Newton to different round-off, and an `inline` run to 993 steps cold against 1003 warm.
-#[allow(clippy::needless_range_loop)]
 fn symmetrize_cubic(d: &Cubic6) -> Cubic6 {
     let mut out = [[[0.0; 6]; 6]; 6];
     for i in 0..6 {
         for j in i..6 {
             for k in j..6 {
-                let p = [
-                    d[i][j][k], d[i][k][j], d[j][i][k], d[j][k][i], d[k][i][j], d[k][j][i],
-                ];
+                let p = permutations(i, j, k).map(|(a, b, c)| d[a][b][c]);
                 let v = if p.iter().all(|x| x.to_bits() == p[0].to_bits()) {
                     p[0]
                 } else {
