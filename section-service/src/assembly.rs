@@ -92,6 +92,9 @@ pub struct SectionMatrices {
     pub modes: Mat<f64>,
     /// Area-weighted constraint columns `∫ Nᵀ m_k dA` of the six modes (`H Ψ` of §2.3).
     pub constraints: Mat<f64>,
+    /// Every element is split ([`split_element`]): `C` is exactly zero within `w1` and within
+    /// `(w2, w3)`, `M` between them.
+    pub split: bool,
 }
 
 /// Rigid-section strain matrix `Γ_ε` rows 11, 13 and 12 (the other rows are zero) at `(x2, x3)`.
@@ -487,6 +490,8 @@ pub struct CouplingOperators {
     pub c: PatternMatrix,
     pub m: PatternMatrix,
     pub l: Mat<f64>,
+    /// Every element is split ([`split_element`]).
+    pub split: bool,
 }
 
 /// Assemble all operators of `model` (sequentially; `analysis` runs the two halves on two threads).
@@ -514,12 +519,22 @@ impl SectionMatrices {
             a: w.a,
             modes: w.modes,
             constraints: w.constraints,
+            split: cm.split,
         }
     }
 }
 
 /// `E`, `R`, `A`, rigid modes and constraint columns of `model` on the shared pattern.
 pub fn assemble_warping(model: &SectionModel, sp: &SharedPattern) -> WarpingOperator {
+    assemble_warping_with(model, sp, true)
+}
+
+/// [`assemble_warping`], leaving out the exact zeros of split elements when `allow_split`.
+fn assemble_warping_with(
+    model: &SectionModel,
+    sp: &SharedPattern,
+    allow_split: bool,
+) -> WarpingOperator {
     let n = model.ndof;
     let pat = &sp.pat;
     let mut ev = vec![0.0; sp.nnz()];
@@ -541,37 +556,10 @@ pub fn assemble_warping(model: &SectionModel, sp: &SharedPattern) -> WarpingOper
             }
         }
         let t = d_gamma_eps(d);
-        // E is symmetric (D is exactly symmetric and kk[0], kk[3] are mirrored, kk[2] = kk[1]ᵀ): each node
-        // pair's 3x3 block is computed once and written to (a, b) and, transposed, to (b, a).
-        for (jn, &b) in el.nodes.iter().enumerate() {
-            let lenb = pat.len(b);
-            for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
-                let lena = pat.len(ai);
-                let b_ab = pat.element_base(ie, in_, jn, b);
-                let b_ba = pat.element_base(ie, jn, in_, ai);
-                debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
-                let kab = [
-                    mo.kk[0][in_][jn],
-                    mo.kk[1][in_][jn],
-                    mo.kk[2][in_][jn],
-                    mo.kk[3][in_][jn],
-                ];
-                for cj in 0..3 {
-                    let off = b_ab + 3 * cj * lenb;
-                    let off_t = b_ba + cj; // entry (row 3b + cj, col 3a + ci) at b_ba + 3·ci·lena + cj
-                    for ci in 0..3 {
-                        let h = &dh[ci];
-                        let e = h[0][cj][0] * kab[0]
-                            + h[0][cj][1] * kab[1]
-                            + h[1][cj][0] * kab[2]
-                            + h[1][cj][1] * kab[3];
-                        ev[off + ci] += e;
-                        if in_ != jn {
-                            ev[off_t + 3 * ci * lena] += e;
-                        }
-                    }
-                }
-            }
+        if allow_split && split_element(d) {
+            add_e_blocks::<true>(&mut ev, pat, ie, &el.nodes, &mo, &dh);
+        } else {
+            add_e_blocks::<false>(&mut ev, pat, ie, &el.nodes, &mo, &dh);
         }
         for (k, &node) in el.nodes.iter().enumerate() {
             for c in 0..3 {
@@ -635,12 +623,137 @@ pub fn assemble_warping(model: &SectionModel, sp: &SharedPattern) -> WarpingOper
     }
 }
 
+/// `true` when the element's `D` couples no out-of-plane shear strain of `w1` (Voigt 13, 12) to an
+/// in-plane strain of `(w2, w3)` (22, 33, 23), nor `ε11` to the out-of-plane shears: isotropic and
+/// orthotropic elements in the beam axes. Then every `w1`–`(w2, w3)` entry of `E`, every `w1`–`w1` and
+/// `(w2, w3)`–`(w2, w3)` entry of `C` and every `w1`–`(w2, w3)` entry of `M` is a sum of products with a
+/// zero factor: an exact zero, which the zeroed values already hold, so the split assembly that leaves
+/// them out gives the same bits.
+fn split_element(d: &Matrix6<f64>) -> bool {
+    [4, 5]
+        .iter()
+        .all(|&r| [0, 1, 2, 3].iter().all(|&c| d[(r, c)] == 0.0))
+}
+
+/// Whether the (component `ci`, component `cj`) block entry of `E` can be non-zero; for a split element
+/// ([`split_element`]) only within `w1` and within `(w2, w3)`.
+#[inline(always)]
+fn e_couples<const SPLIT: bool>(ci: usize, cj: usize) -> bool {
+    !SPLIT || ((ci == 0) == (cj == 0))
+}
+
+/// The `E` blocks of element `ie` (nodes `nodes`, Gauss sums `mo`, `dh[c][k][d][l] = D[h(c,k), h(d,l)]`).
+/// `E` is symmetric (D is exactly symmetric and kk[0], kk[3] are mirrored, kk[2] = kk[1]ᵀ): each node
+/// pair's 3x3 block is computed once and written to (a, b) and, transposed, to (b, a).
+fn add_e_blocks<const SPLIT: bool>(
+    ev: &mut [f64],
+    pat: &Pattern,
+    ie: usize,
+    nodes: &[usize],
+    mo: &EMoments,
+    dh: &[[[[f64; 2]; 3]; 2]; 3],
+) {
+    for (jn, &b) in nodes.iter().enumerate() {
+        let lenb = pat.len(b);
+        for (in_, &ai) in nodes.iter().enumerate().take(jn + 1) {
+            let lena = pat.len(ai);
+            let b_ab = pat.element_base(ie, in_, jn, b);
+            let b_ba = pat.element_base(ie, jn, in_, ai);
+            debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
+            let kab = [
+                mo.kk[0][in_][jn],
+                mo.kk[1][in_][jn],
+                mo.kk[2][in_][jn],
+                mo.kk[3][in_][jn],
+            ];
+            for cj in 0..3 {
+                let off = b_ab + 3 * cj * lenb;
+                let off_t = b_ba + cj; // entry (row 3b + cj, col 3a + ci) at b_ba + 3·ci·lena + cj
+                for ci in 0..3 {
+                    if !e_couples::<SPLIT>(ci, cj) {
+                        continue;
+                    }
+                    let h = &dh[ci];
+                    let e = h[0][cj][0] * kab[0]
+                        + h[0][cj][1] * kab[1]
+                        + h[1][cj][0] * kab[2]
+                        + h[1][cj][1] * kab[3];
+                    ev[off + ci] += e;
+                    if in_ != jn {
+                        ev[off_t + 3 * ci * lena] += e;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The `C` and `M` blocks of element `ie` (`dc[c][k][d] = D[h(c,k), l(d)]`, `dm[c][d] = D[l(c), l(d)]`).
+/// `M` is symmetric like `E` (one block per node pair, written twice); `C` is not: both of its blocks are
+/// computed. For a split element ([`split_element`]) `C` only couples `w1` to `(w2, w3)` and `M` does not.
+#[allow(clippy::too_many_arguments)]
+fn add_cm_blocks<const SPLIT: bool>(
+    cv: &mut [f64],
+    mv: &mut [f64],
+    pat: &Pattern,
+    ie: usize,
+    nodes: &[usize],
+    mo: &CmMoments,
+    dc: &[[[f64; 3]; 2]; 3],
+    dm: &[[f64; 3]; 3],
+) {
+    for (jn, &b) in nodes.iter().enumerate() {
+        let lenb = pat.len(b);
+        for (in_, &ai) in nodes.iter().enumerate().take(jn + 1) {
+            let lena = pat.len(ai);
+            let b_ab = pat.element_base(ie, in_, jn, b);
+            let b_ba = pat.element_base(ie, jn, in_, ai);
+            debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
+            let gab = [mo.gk[0][in_][jn], mo.gk[1][in_][jn]];
+            let gba = [mo.gk[0][jn][in_], mo.gk[1][jn][in_]];
+            let nab = mo.nab[in_][jn];
+            for cj in 0..3 {
+                let off = b_ab + 3 * cj * lenb;
+                let off_t = b_ba + cj;
+                for ci in 0..3 {
+                    let t = off_t + 3 * ci * lena;
+                    let within = e_couples::<SPLIT>(ci, cj);
+                    if !SPLIT || within {
+                        let m = dm[ci][cj] * nab;
+                        mv[off + ci] += m;
+                        if in_ != jn {
+                            mv[t] += m;
+                        }
+                    }
+                    if !SPLIT || !within {
+                        cv[off + ci] += dc[ci][0][cj] * gab[0] + dc[ci][1][cj] * gab[1];
+                        if in_ != jn {
+                            // C_ba[cj][ci] = Σ_k D[h(cj,k), l(ci)] gk[k][b][a]
+                            cv[t] += dc[cj][0][ci] * gba[0] + dc[cj][1][ci] * gba[1];
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// `C`, `M` and `L` of `model` on the shared pattern.
 pub fn assemble_coupling(model: &SectionModel, sp: &SharedPattern) -> CouplingOperators {
+    assemble_coupling_with(model, sp, true)
+}
+
+/// [`assemble_coupling`], leaving out the exact zeros of split elements when `allow_split`.
+fn assemble_coupling_with(
+    model: &SectionModel,
+    sp: &SharedPattern,
+    allow_split: bool,
+) -> CouplingOperators {
     let n = model.ndof;
     let pat = &sp.pat;
     let (mut cv, mut mv) = (vec![0.0; sp.nnz()], vec![0.0; sp.nnz()]);
     let mut l = Mat::<f64>::zeros(n, NPSI);
+    let mut split = true;
     for (ie, el) in model.elements.iter().enumerate() {
         let nn = el.nodes.len();
         let d = &el.d;
@@ -658,34 +771,12 @@ pub fn assemble_coupling(model: &SectionModel, sp: &SharedPattern) -> CouplingOp
             }
         }
         let t = d_gamma_eps(d);
-        // M is symmetric like E (one block per node pair, written twice); C is not: both of its blocks
-        // are computed.
-        for (jn, &b) in el.nodes.iter().enumerate() {
-            let lenb = pat.len(b);
-            for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
-                let lena = pat.len(ai);
-                let b_ab = pat.element_base(ie, in_, jn, b);
-                let b_ba = pat.element_base(ie, jn, in_, ai);
-                debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
-                let gab = [mo.gk[0][in_][jn], mo.gk[1][in_][jn]];
-                let gba = [mo.gk[0][jn][in_], mo.gk[1][jn][in_]];
-                let nab = mo.nab[in_][jn];
-                for cj in 0..3 {
-                    let off = b_ab + 3 * cj * lenb;
-                    let off_t = b_ba + cj;
-                    for ci in 0..3 {
-                        let m = dm[ci][cj] * nab;
-                        mv[off + ci] += m;
-                        cv[off + ci] += dc[ci][0][cj] * gab[0] + dc[ci][1][cj] * gab[1];
-                        if in_ != jn {
-                            let t = off_t + 3 * ci * lena;
-                            mv[t] += m;
-                            // C_ba[cj][ci] = Σ_k D[h(cj,k), l(ci)] gk[k][b][a]
-                            cv[t] += dc[cj][0][ci] * gba[0] + dc[cj][1][ci] * gba[1];
-                        }
-                    }
-                }
-            }
+        let split_el = allow_split && split_element(d);
+        split &= split_el;
+        if split_el {
+            add_cm_blocks::<true>(&mut cv, &mut mv, pat, ie, &el.nodes, &mo, &dc, &dm);
+        } else {
+            add_cm_blocks::<false>(&mut cv, &mut mv, pat, ie, &el.nodes, &mo, &dc, &dm);
         }
         for (k, &node) in el.nodes.iter().enumerate() {
             for c in 0..3 {
@@ -705,6 +796,7 @@ pub fn assemble_coupling(model: &SectionModel, sp: &SharedPattern) -> CouplingOp
         c: PatternMatrix::new(sp.symbolic.clone(), cv),
         m: PatternMatrix::new(sp.symbolic.clone(), mv),
         l,
+        split,
     }
 }
 
@@ -741,6 +833,78 @@ pub fn spmm_t_add(a: &PatternMatrix, x: &Mat<f64>, y: &mut Mat<f64>) {
                 s += v[p] * xs[ri[p]];
             }
             *yj += s;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh_gen::{self, ElementKind};
+    use shared::Material;
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        // +0.0 and −0.0 are the same entry of an operator (a skipped `+= 0·x` may leave either)
+        v.iter().map(|x| (x + 0.0).to_bits()).collect()
+    }
+
+    /// Leaving out the couplings that split (isotropic, orthotropic) elements cannot have changes no
+    /// value of `E`, `C`, `M`, `R`, `L`: an invariant of the implementation, so bit for bit. Mixed mesh
+    /// of an isotropic and an anisotropic (45° ply, so not split) material, Q8 and T6 elements.
+    #[test]
+    fn the_split_assembly_leaves_out_only_exact_zeros() {
+        let iso = Material::Isotropic {
+            E: 70e9,
+            nu: 0.33,
+            rho: 2700.0,
+        };
+        for (kind, theta3) in [(ElementKind::Quad8, 0.0), (ElementKind::Tri6, 45.0)] {
+            let mut mesh = mesh_gen::rectangle(0.1, 0.05, 6, 3, kind, "iso", iso.clone()).unwrap();
+            mesh.materials.insert(
+                "ply".into(),
+                Material::Orthotropic {
+                    E1: 140e9,
+                    E2: 10e9,
+                    E3: 10e9,
+                    G12: 5e9,
+                    G13: 5e9,
+                    G23: 3.5e9,
+                    nu12: 0.3,
+                    nu13: 0.3,
+                    nu23: 0.45,
+                    rho: 1600.0,
+                },
+            );
+            for el in mesh.elements.iter_mut().step_by(3) {
+                el.material = "ply".into();
+                el.theta3_deg = theta3;
+            }
+            let model = SectionModel::build(&mesh).unwrap();
+            let sp = SharedPattern::new(&model);
+            let (w_split, w_full) = (
+                assemble_warping_with(&model, &sp, true),
+                assemble_warping_with(&model, &sp, false),
+            );
+            let (c_split, c_full) = (
+                assemble_coupling_with(&model, &sp, true),
+                assemble_coupling_with(&model, &sp, false),
+            );
+            assert_eq!(bits(w_split.e.val()), bits(w_full.e.val()));
+            assert_eq!(bits(c_split.c.val()), bits(c_full.c.val()));
+            assert_eq!(bits(c_split.m.val()), bits(c_full.m.val()));
+            for q in 0..NPSI {
+                assert_eq!(
+                    bits(w_split.r.col_as_slice(q)),
+                    bits(w_full.r.col_as_slice(q))
+                );
+                assert_eq!(
+                    bits(c_split.l.col_as_slice(q)),
+                    bits(c_full.l.col_as_slice(q))
+                );
+            }
+            // the 45° ply couples w1 to (w2, w3): that mesh is not split as a whole
+            assert_eq!(c_split.split, theta3 == 0.0);
+            assert!(!c_full.split);
         }
     }
 }

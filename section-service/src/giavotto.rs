@@ -544,12 +544,27 @@ impl SaddleSystem {
     }
 
     /// `Ē⁻¹ f` in the pinned gauge: rows of `f` at pinned dofs are ignored, the result is zero there.
+    ///
+    /// Columns of `f` that are exactly zero on the free dofs are not sent through the triangular solves:
+    /// their response is exactly zero (the second §2.5 solve has four such columns of six, `giavotto`).
     pub fn solve_pinned(&self, f: &Mat<f64>) -> Mat<f64> {
         let nf = self.n - 4;
-        let mut rhs = Mat::<f64>::zeros(nf, f.ncols());
-        for k in 0..f.ncols() {
+        let loaded: Vec<usize> = (0..f.ncols())
+            .filter(|&k| {
+                self.free_index
+                    .iter()
+                    .zip(f.col_as_slice(k))
+                    .any(|(&fi, &v)| v != 0.0 && fi != usize::MAX)
+            })
+            .collect();
+        let mut out = Mat::<f64>::zeros(self.n, f.ncols());
+        if loaded.is_empty() {
+            return out;
+        }
+        let mut rhs = Mat::<f64>::zeros(nf, loaded.len());
+        for (q, &k) in loaded.iter().enumerate() {
             let src = f.col_as_slice(k);
-            let dst = rhs.col_as_slice_mut(k);
+            let dst = rhs.col_as_slice_mut(q);
             for (&fi, &v) in self.free_index.iter().zip(src) {
                 if fi != usize::MAX {
                     dst[fi] = v;
@@ -557,9 +572,8 @@ impl SaddleSystem {
             }
         }
         self.llt.solve_in_place(&mut rhs);
-        let mut out = Mat::<f64>::zeros(self.n, f.ncols());
-        for k in 0..f.ncols() {
-            let src = rhs.col_as_slice(k);
+        for (q, &k) in loaded.iter().enumerate() {
+            let src = rhs.col_as_slice(q);
             let dst = out.col_as_slice_mut(k);
             for (&fi, d) in self.free_index.iter().zip(dst.iter_mut()) {
                 if fi != usize::MAX {
@@ -665,6 +679,60 @@ fn t_r() -> Matrix6<f64> {
 /// `(C z, Cᵀ z, M z)` for the n×4 block `z`, in ONE pass over the pattern that `E`, `C` and `M` share
 /// (`assembly`): the three products cost one traversal of the index arrays instead of three.
 fn shared_pattern_products4(m: &SectionMatrices, z: &Mat<f64>) -> [Mat<f64>; 3] {
+    if m.split {
+        shared_pattern_products4_split(m, z)
+    } else {
+        shared_pattern_products4_full(m, z)
+    }
+}
+
+/// [`shared_pattern_products4`] for a split section (`SectionMatrices::split`): an entry of `C` is
+/// exactly zero unless exactly one of its row and column is a `w1` dof, an entry of `M` unless both or
+/// neither are, so each entry feeds either `M z` or `C z`, `Cᵀ z`. The skipped terms are products with
+/// an exact zero, so the sums are the same bits as the full pass.
+fn shared_pattern_products4_split(m: &SectionMatrices, z: &Mat<f64>) -> [Mat<f64>; 3] {
+    let n = z.nrows();
+    let cp = m.c.symbolic().col_ptr();
+    let ri = m.c.symbolic().row_idx();
+    let (cv, mv) = (m.c.val(), m.m.val());
+    let zr: Vec<[f64; 4]> = (0..n).map(|i| std::array::from_fn(|q| z[(i, q)])).collect();
+    let mut cz = vec![[0.0; 4]; n];
+    let mut mz = vec![[0.0; 4]; n];
+    let mut ctz = vec![[0.0; 4]; n];
+    for j in 0..n {
+        let zj = zr[j];
+        let mut acc = [0.0; 4];
+        let range = cp[j]..cp[j + 1];
+        // rows come in node triples (3a, 3a + 1, 3a + 2) (`assembly::Pattern`)
+        for ((rows, cs), ms) in ri[range.clone()]
+            .chunks_exact(3)
+            .zip(cv[range.clone()].chunks_exact(3))
+            .zip(mv[range].chunks_exact(3))
+        {
+            for t in 0..3 {
+                let i = rows[t];
+                if (t == 0) == (j % 3 == 0) {
+                    let (mm, mzi) = (ms[t], &mut mz[i]);
+                    for q in 0..4 {
+                        mzi[q] += mm * zj[q];
+                    }
+                } else {
+                    let (c, zi, czi) = (cs[t], zr[i], &mut cz[i]);
+                    for q in 0..4 {
+                        czi[q] += c * zj[q];
+                        acc[q] += c * zi[q];
+                    }
+                }
+            }
+        }
+        ctz[j] = acc;
+    }
+    let to_mat = |v: &[[f64; 4]]| Mat::<f64>::from_fn(n, 4, |i, q| v[i][q]);
+    [to_mat(&cz), to_mat(&ctz), to_mat(&mz)]
+}
+
+/// [`shared_pattern_products4`] over every entry.
+fn shared_pattern_products4_full(m: &SectionMatrices, z: &Mat<f64>) -> [Mat<f64>; 3] {
     let n = z.nrows();
     let cp = m.c.symbolic().col_ptr();
     let ri = m.c.symbolic().row_idx();
@@ -801,4 +869,35 @@ fn add_block_times(out: &mut Mat<f64>, j: usize, a: &Mat<f64>, b: &Matrix6<f64>,
 /// `Aᵀ B` of two n×6 blocks.
 pub fn small_tr_mul(a: &Mat<f64>, b: &Mat<f64>) -> Matrix6<f64> {
     Matrix6::from_fn(|i, j| dot_cols(a, i, b, j))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::assemble;
+    use crate::mesh_gen::{self, ElementKind};
+    use crate::model::SectionModel;
+    use shared::Material;
+
+    /// The split product skips only products with exact zeros of `C` and `M`: the same values as the
+    /// full pass, bit for bit up to the sign of zero (an invariant of the implementation).
+    #[test]
+    fn the_split_products_equal_the_full_ones() {
+        let iso = Material::Isotropic {
+            E: 70e9,
+            nu: 0.33,
+            rho: 2700.0,
+        };
+        let mesh = mesh_gen::rectangle(0.1, 0.05, 5, 3, ElementKind::Quad8, "iso", iso).unwrap();
+        let m = assemble(&SectionModel::build(&mesh).unwrap());
+        assert!(m.split);
+        let z = Mat::<f64>::from_fn(m.e.nrows(), 4, |i, q| ((7 * i + 3 * q) % 11) as f64 - 5.0);
+        let split = shared_pattern_products4_split(&m, &z);
+        let full = shared_pattern_products4_full(&m, &z);
+        for (a, b) in split.iter().zip(&full) {
+            for q in 0..4 {
+                assert!(a.col_as_slice(q) == b.col_as_slice(q));
+            }
+        }
+    }
 }
