@@ -22,7 +22,7 @@
 // Index loops over small fixed arrays (nodes, dof components, strain modes) read as the equations do.
 #![allow(clippy::needless_range_loop)]
 use crate::element::MAX_NODES;
-use crate::model::{QuadPoint, SectionModel};
+use crate::model::{ModelElement, QuadPoint, SectionModel};
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::Mat;
 use nalgebra::Matrix6;
@@ -134,13 +134,14 @@ struct Pattern {
     adj: Vec<usize>,
     /// start of node column block `b`: entries `9·off[b] ..`
     off: Vec<usize>,
-    /// Per element (stride `MAX_NODES²`), entry `la·MAX_NODES + lb`: the position of the element's node
+    /// Per element (stride `stride²`), entry `la·stride + lb`: the position of the element's node
     /// `la` among the sorted neighbours of its node `lb`, so that assembly finds each node-pair block
     /// without searching (see [`Pattern::element_base`]).
     elpos: Vec<u32>,
+    /// Largest node count of the mesh's elements: a Q8 mesh keeps its 81 entries per element even
+    /// though Q16 elements exist (256 entries would triple this array).
+    stride: usize,
 }
-
-const EL_STRIDE: usize = MAX_NODES * MAX_NODES;
 
 impl Pattern {
     fn new(model: &SectionModel) -> Self {
@@ -166,7 +167,15 @@ impl Pattern {
         let mut mark = vec![usize::MAX; nn];
         let mut adj = Vec::with_capacity(4 * start[nn]);
         let mut off = Vec::with_capacity(nn + 1);
-        let mut elpos = vec![0u32; EL_STRIDE * model.elements.len()];
+        let stride = model
+            .elements
+            .iter()
+            .map(|el| el.nodes.len())
+            .max()
+            .unwrap_or(0);
+        debug_assert!(stride <= MAX_NODES);
+        let el_stride = stride * stride;
+        let mut elpos = vec![0u32; el_stride * model.elements.len()];
         // position of each node in the current node's neighbour list (valid for the current list only)
         let mut pos_in_list = vec![0u32; nn];
         for b in 0..nn {
@@ -189,20 +198,26 @@ impl Pattern {
                 let nodes = &model.elements[e].nodes;
                 for (lb, _) in nodes.iter().enumerate().filter(|(_, &x)| x == b) {
                     for (la, &a) in nodes.iter().enumerate() {
-                        elpos[EL_STRIDE * e + MAX_NODES * la + lb] = pos_in_list[a];
+                        elpos[el_stride * e + stride * la + lb] = pos_in_list[a];
                     }
                 }
             }
         }
         off.push(adj.len());
-        Pattern { adj, off, elpos }
+        Pattern {
+            adj,
+            off,
+            elpos,
+            stride,
+        }
     }
 
     /// Value index of entry (row `3a + r`, column `3b + c`) for the nodes `a`, `b` at local positions
     /// `la`, `lb` of element `e`: `element_base(e, la, lb, b) + 3c·len(b) + r` (as [`Pattern::base`]).
     #[inline]
     fn element_base(&self, e: usize, la: usize, lb: usize, b: usize) -> usize {
-        9 * self.off[b] + 3 * self.elpos[EL_STRIDE * e + MAX_NODES * la + lb] as usize
+        let s = self.stride;
+        9 * self.off[b] + 3 * self.elpos[s * (s * e + la) + lb] as usize
     }
 
     /// Number of neighbours of node `b` (itself included).
@@ -283,41 +298,48 @@ const G_EPS: [[[f64; 3]; 6]; 6] = gamma_eps_linear();
 /// The same Gauss rule as a point-by-point assembly, reordered: about 4x fewer flops for Q8.
 /// Split in the sums `E`, `R`, `A` and the constraints need ([`EMoments`]) and those of `C`, `M`, `L`
 /// ([`CmMoments`]), so that the two groups can be assembled on two threads.
-struct EMoments {
-    kk: [[[f64; MAX_NODES]; MAX_NODES]; 4],
-    q: [[[f64; 3]; MAX_NODES]; 2],
-    pm: [[f64; 3]; MAX_NODES],
+///
+/// `N` is the array size (at least the element's node count): [`SMALL_NODES`] for every element up to
+/// Q9, [`MAX_NODES`] for Q16, so that the common elements do not zero and walk 16x16 arrays.
+struct EMoments<const N: usize> {
+    kk: [[[f64; N]; N]; 4],
+    q: [[[f64; 3]; N]; 2],
+    pm: [[f64; 3]; N],
     phi: [[f64; 3]; 3],
 }
 
-struct CmMoments {
-    gk: [[[f64; MAX_NODES]; MAX_NODES]; 2],
-    nab: [[f64; MAX_NODES]; MAX_NODES],
-    pm: [[f64; 3]; MAX_NODES],
+struct CmMoments<const N: usize> {
+    gk: [[[f64; N]; N]; 2],
+    nab: [[f64; N]; N],
+    pm: [[f64; 3]; N],
 }
 
-/// `[∂N/∂x2]`, `[∂N/∂x3]` of a point as two arrays.
+/// Array size of the per-element sums of the elements with at most 9 nodes (all but Q16).
+const SMALL_NODES: usize = 9;
+
+/// `[∂N/∂x2]`, `[∂N/∂x3]` of a point as two arrays (first `N` nodes).
 #[inline]
-fn split_dn(p: &QuadPoint) -> ([f64; MAX_NODES], [f64; MAX_NODES]) {
+fn split_dn<const N: usize>(p: &QuadPoint) -> ([f64; N], [f64; N]) {
     (
         std::array::from_fn(|b| p.dn[b][0]),
         std::array::from_fn(|b| p.dn[b][1]),
     )
 }
 
-impl EMoments {
+impl<const N: usize> EMoments<N> {
     fn new(points: &[QuadPoint], nn: usize) -> Self {
+        debug_assert!(nn <= N);
         let mut mo = EMoments {
-            kk: [[[0.0; MAX_NODES]; MAX_NODES]; 4],
-            q: [[[0.0; 3]; MAX_NODES]; 2],
-            pm: [[0.0; 3]; MAX_NODES],
+            kk: [[[0.0; N]; N]; 4],
+            q: [[[0.0; 3]; N]; 2],
+            pm: [[0.0; 3]; N],
             phi: [[0.0; 3]; 3],
         };
         for p in points {
             let w = p.weight;
             let f = [1.0, p.x2, p.x3];
             let nv = &p.n;
-            let (d2v, d3v) = split_dn(p);
+            let (d2v, d3v) = split_dn::<N>(p);
             for a in 0..nn {
                 let (wn, w2, w3) = (w * nv[a], w * d2v[a], w * d3v[a]);
                 for b in 0..nn {
@@ -353,18 +375,19 @@ impl EMoments {
     }
 }
 
-impl CmMoments {
+impl<const N: usize> CmMoments<N> {
     fn new(points: &[QuadPoint], nn: usize) -> Self {
+        debug_assert!(nn <= N);
         let mut mo = CmMoments {
-            gk: [[[0.0; MAX_NODES]; MAX_NODES]; 2],
-            nab: [[0.0; MAX_NODES]; MAX_NODES],
-            pm: [[0.0; 3]; MAX_NODES],
+            gk: [[[0.0; N]; N]; 2],
+            nab: [[0.0; N]; N],
+            pm: [[0.0; 3]; N],
         };
         for p in points {
             let w = p.weight;
             let f = [1.0, p.x2, p.x3];
             let nv = &p.n;
-            let (d2v, d3v) = split_dn(p);
+            let (d2v, d3v) = split_dn::<N>(p);
             for a in 0..nn {
                 let (wn, w2, w3) = (w * nv[a], w * d2v[a], w * d3v[a]);
                 for b in 0..nn {
@@ -527,93 +550,10 @@ pub fn assemble_warping(model: &SectionModel, sp: &SharedPattern) -> WarpingOper
     let mut a = Matrix6::<f64>::zeros();
     let mut cons = Mat::<f64>::zeros(n, NPSI);
     for (ie, el) in model.elements.iter().enumerate() {
-        let nn = el.nodes.len();
-        let d = &el.d;
-        let mo = EMoments::new(&el.points, nn);
-        let mut dh = [[[[0.0; 2]; 3]; 2]; 3]; // dh[c][k][d][l] = D[h(c,k), h(d,l)]
-        for c in 0..3 {
-            for k in 0..2 {
-                for dd in 0..3 {
-                    for ll in 0..2 {
-                        dh[c][k][dd][ll] = d[(H_ROW[c][k], H_ROW[dd][ll])];
-                    }
-                }
-            }
-        }
-        let t = d_gamma_eps(d);
-        // E is symmetric (D is exactly symmetric and kk[0], kk[3] are mirrored, kk[2] = kk[1]ᵀ): each node
-        // pair's 3x3 block is computed once and written to (a, b) and, transposed, to (b, a).
-        for (jn, &b) in el.nodes.iter().enumerate() {
-            let lenb = pat.len(b);
-            for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
-                let lena = pat.len(ai);
-                let b_ab = pat.element_base(ie, in_, jn, b);
-                let b_ba = pat.element_base(ie, jn, in_, ai);
-                debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
-                let kab = [
-                    mo.kk[0][in_][jn],
-                    mo.kk[1][in_][jn],
-                    mo.kk[2][in_][jn],
-                    mo.kk[3][in_][jn],
-                ];
-                for cj in 0..3 {
-                    let off = b_ab + 3 * cj * lenb;
-                    let off_t = b_ba + cj; // entry (row 3b + cj, col 3a + ci) at b_ba + 3·ci·lena + cj
-                    for ci in 0..3 {
-                        let h = &dh[ci];
-                        let e = h[0][cj][0] * kab[0]
-                            + h[0][cj][1] * kab[1]
-                            + h[1][cj][0] * kab[2]
-                            + h[1][cj][1] * kab[3];
-                        ev[off + ci] += e;
-                        if in_ != jn {
-                            ev[off_t + 3 * ci * lena] += e;
-                        }
-                    }
-                }
-            }
-        }
-        for (k, &node) in el.nodes.iter().enumerate() {
-            for c in 0..3 {
-                let g = 3 * node + c;
-                let (h0, h1) = (H_ROW[c][0], H_ROW[c][1]);
-                for qq in 0..NPSI {
-                    let mut sr = 0.0;
-                    for m in 0..3 {
-                        sr += t[h0][qq][m] * mo.q[0][k][m] + t[h1][qq][m] * mo.q[1][k][m];
-                    }
-                    r[(g, qq)] += sr;
-                }
-            }
-            // Area-weighted constraint columns ∫ N_a m dA of the six modes.
-            let [p0, p2, p3] = mo.pm[k];
-            cons[(3 * node, 0)] += p0;
-            cons[(3 * node + 1, 1)] += p0;
-            cons[(3 * node + 2, 2)] += p0;
-            cons[(3 * node + 1, 3)] -= p3;
-            cons[(3 * node + 2, 3)] += p2;
-            cons[(3 * node, 4)] += p2;
-            cons[(3 * node, 5)] += p3;
-        }
-        // A = Σ_r Σ_m G_EPS[r][q][m] Σ_m' t[r][q'][m'] φφ[m][m'].
-        for qi in 0..6 {
-            for qj in 0..6 {
-                let mut s = 0.0;
-                for rr in [0usize, 4, 5] {
-                    for m in 0..3 {
-                        let gq = G_EPS[rr][qi][m];
-                        if gq == 0.0 {
-                            continue;
-                        }
-                        let mut tp = 0.0;
-                        for m2 in 0..3 {
-                            tp += t[rr][qj][m2] * mo.phi[m][m2];
-                        }
-                        s += gq * tp;
-                    }
-                }
-                a[(qi, qj)] += s;
-            }
+        if el.nodes.len() <= SMALL_NODES {
+            warping_element::<SMALL_NODES>(pat, ie, el, &mut ev, &mut r, &mut a, &mut cons);
+        } else {
+            warping_element::<MAX_NODES>(pat, ie, el, &mut ev, &mut r, &mut a, &mut cons);
         }
     }
     let mut modes = Mat::<f64>::zeros(n, NPSI);
@@ -635,6 +575,107 @@ pub fn assemble_warping(model: &SectionModel, sp: &SharedPattern) -> WarpingOper
     }
 }
 
+/// Add element `ie`'s contributions to `E` (values `ev`), `R`, `A` and the constraint columns, with its
+/// Gauss sums in arrays of size `N` ([`EMoments`]).
+fn warping_element<const N: usize>(
+    pat: &Pattern,
+    ie: usize,
+    el: &ModelElement,
+    ev: &mut [f64],
+    r: &mut Mat<f64>,
+    a: &mut Matrix6<f64>,
+    cons: &mut Mat<f64>,
+) {
+    let nn = el.nodes.len();
+    let d = &el.d;
+    let mo = EMoments::<N>::new(&el.points, nn);
+    let mut dh = [[[[0.0; 2]; 3]; 2]; 3]; // dh[c][k][d][l] = D[h(c,k), h(d,l)]
+    for c in 0..3 {
+        for k in 0..2 {
+            for dd in 0..3 {
+                for ll in 0..2 {
+                    dh[c][k][dd][ll] = d[(H_ROW[c][k], H_ROW[dd][ll])];
+                }
+            }
+        }
+    }
+    let t = d_gamma_eps(d);
+    // E is symmetric (D is exactly symmetric and kk[0], kk[3] are mirrored, kk[2] = kk[1]ᵀ): each node
+    // pair's 3x3 block is computed once and written to (a, b) and, transposed, to (b, a).
+    for (jn, &b) in el.nodes.iter().enumerate() {
+        let lenb = pat.len(b);
+        for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
+            let lena = pat.len(ai);
+            let b_ab = pat.element_base(ie, in_, jn, b);
+            let b_ba = pat.element_base(ie, jn, in_, ai);
+            debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
+            let kab = [
+                mo.kk[0][in_][jn],
+                mo.kk[1][in_][jn],
+                mo.kk[2][in_][jn],
+                mo.kk[3][in_][jn],
+            ];
+            for cj in 0..3 {
+                let off = b_ab + 3 * cj * lenb;
+                let off_t = b_ba + cj; // entry (row 3b + cj, col 3a + ci) at b_ba + 3·ci·lena + cj
+                for ci in 0..3 {
+                    let h = &dh[ci];
+                    let e = h[0][cj][0] * kab[0]
+                        + h[0][cj][1] * kab[1]
+                        + h[1][cj][0] * kab[2]
+                        + h[1][cj][1] * kab[3];
+                    ev[off + ci] += e;
+                    if in_ != jn {
+                        ev[off_t + 3 * ci * lena] += e;
+                    }
+                }
+            }
+        }
+    }
+    for (k, &node) in el.nodes.iter().enumerate() {
+        for c in 0..3 {
+            let g = 3 * node + c;
+            let (h0, h1) = (H_ROW[c][0], H_ROW[c][1]);
+            for qq in 0..NPSI {
+                let mut sr = 0.0;
+                for m in 0..3 {
+                    sr += t[h0][qq][m] * mo.q[0][k][m] + t[h1][qq][m] * mo.q[1][k][m];
+                }
+                r[(g, qq)] += sr;
+            }
+        }
+        // Area-weighted constraint columns ∫ N_a m dA of the six modes.
+        let [p0, p2, p3] = mo.pm[k];
+        cons[(3 * node, 0)] += p0;
+        cons[(3 * node + 1, 1)] += p0;
+        cons[(3 * node + 2, 2)] += p0;
+        cons[(3 * node + 1, 3)] -= p3;
+        cons[(3 * node + 2, 3)] += p2;
+        cons[(3 * node, 4)] += p2;
+        cons[(3 * node, 5)] += p3;
+    }
+    // A = Σ_r Σ_m G_EPS[r][q][m] Σ_m' t[r][q'][m'] φφ[m][m'].
+    for qi in 0..6 {
+        for qj in 0..6 {
+            let mut s = 0.0;
+            for rr in [0usize, 4, 5] {
+                for m in 0..3 {
+                    let gq = G_EPS[rr][qi][m];
+                    if gq == 0.0 {
+                        continue;
+                    }
+                    let mut tp = 0.0;
+                    for m2 in 0..3 {
+                        tp += t[rr][qj][m2] * mo.phi[m][m2];
+                    }
+                    s += gq * tp;
+                }
+            }
+            a[(qi, qj)] += s;
+        }
+    }
+}
+
 /// `C`, `M` and `L` of `model` on the shared pattern.
 pub fn assemble_coupling(model: &SectionModel, sp: &SharedPattern) -> CouplingOperators {
     let n = model.ndof;
@@ -642,69 +683,86 @@ pub fn assemble_coupling(model: &SectionModel, sp: &SharedPattern) -> CouplingOp
     let (mut cv, mut mv) = (vec![0.0; sp.nnz()], vec![0.0; sp.nnz()]);
     let mut l = Mat::<f64>::zeros(n, NPSI);
     for (ie, el) in model.elements.iter().enumerate() {
-        let nn = el.nodes.len();
-        let d = &el.d;
-        let mo = CmMoments::new(&el.points, nn);
-        let mut dc = [[[0.0; 3]; 2]; 3]; // dc[c][k][d] = D[h(c,k), l(d)]
-        let mut dm = [[0.0; 3]; 3]; // dm[c][d] = D[l(c), l(d)]
-        for c in 0..3 {
-            for k in 0..2 {
-                for dd in 0..3 {
-                    dc[c][k][dd] = d[(H_ROW[c][k], L_ROW[dd])];
-                }
-            }
-            for dd in 0..3 {
-                dm[c][dd] = d[(L_ROW[c], L_ROW[dd])];
-            }
-        }
-        let t = d_gamma_eps(d);
-        // M is symmetric like E (one block per node pair, written twice); C is not: both of its blocks
-        // are computed.
-        for (jn, &b) in el.nodes.iter().enumerate() {
-            let lenb = pat.len(b);
-            for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
-                let lena = pat.len(ai);
-                let b_ab = pat.element_base(ie, in_, jn, b);
-                let b_ba = pat.element_base(ie, jn, in_, ai);
-                debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
-                let gab = [mo.gk[0][in_][jn], mo.gk[1][in_][jn]];
-                let gba = [mo.gk[0][jn][in_], mo.gk[1][jn][in_]];
-                let nab = mo.nab[in_][jn];
-                for cj in 0..3 {
-                    let off = b_ab + 3 * cj * lenb;
-                    let off_t = b_ba + cj;
-                    for ci in 0..3 {
-                        let m = dm[ci][cj] * nab;
-                        mv[off + ci] += m;
-                        cv[off + ci] += dc[ci][0][cj] * gab[0] + dc[ci][1][cj] * gab[1];
-                        if in_ != jn {
-                            let t = off_t + 3 * ci * lena;
-                            mv[t] += m;
-                            // C_ba[cj][ci] = Σ_k D[h(cj,k), l(ci)] gk[k][b][a]
-                            cv[t] += dc[cj][0][ci] * gba[0] + dc[cj][1][ci] * gba[1];
-                        }
-                    }
-                }
-            }
-        }
-        for (k, &node) in el.nodes.iter().enumerate() {
-            for c in 0..3 {
-                let g = 3 * node + c;
-                let lr = L_ROW[c];
-                for qq in 0..NPSI {
-                    let mut sl = 0.0;
-                    for m in 0..3 {
-                        sl += t[lr][qq][m] * mo.pm[k][m];
-                    }
-                    l[(g, qq)] += sl;
-                }
-            }
+        if el.nodes.len() <= SMALL_NODES {
+            coupling_element::<SMALL_NODES>(pat, ie, el, &mut cv, &mut mv, &mut l);
+        } else {
+            coupling_element::<MAX_NODES>(pat, ie, el, &mut cv, &mut mv, &mut l);
         }
     }
     CouplingOperators {
         c: PatternMatrix::new(sp.symbolic.clone(), cv),
         m: PatternMatrix::new(sp.symbolic.clone(), mv),
         l,
+    }
+}
+
+/// Add element `ie`'s contributions to `C`, `M` (values `cv`, `mv`) and `L`, with its Gauss sums in
+/// arrays of size `N` ([`CmMoments`]).
+fn coupling_element<const N: usize>(
+    pat: &Pattern,
+    ie: usize,
+    el: &ModelElement,
+    cv: &mut [f64],
+    mv: &mut [f64],
+    l: &mut Mat<f64>,
+) {
+    let nn = el.nodes.len();
+    let d = &el.d;
+    let mo = CmMoments::<N>::new(&el.points, nn);
+    let mut dc = [[[0.0; 3]; 2]; 3]; // dc[c][k][d] = D[h(c,k), l(d)]
+    let mut dm = [[0.0; 3]; 3]; // dm[c][d] = D[l(c), l(d)]
+    for c in 0..3 {
+        for k in 0..2 {
+            for dd in 0..3 {
+                dc[c][k][dd] = d[(H_ROW[c][k], L_ROW[dd])];
+            }
+        }
+        for dd in 0..3 {
+            dm[c][dd] = d[(L_ROW[c], L_ROW[dd])];
+        }
+    }
+    let t = d_gamma_eps(d);
+    // M is symmetric like E (one block per node pair, written twice); C is not: both of its blocks
+    // are computed.
+    for (jn, &b) in el.nodes.iter().enumerate() {
+        let lenb = pat.len(b);
+        for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
+            let lena = pat.len(ai);
+            let b_ab = pat.element_base(ie, in_, jn, b);
+            let b_ba = pat.element_base(ie, jn, in_, ai);
+            debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
+            let gab = [mo.gk[0][in_][jn], mo.gk[1][in_][jn]];
+            let gba = [mo.gk[0][jn][in_], mo.gk[1][jn][in_]];
+            let nab = mo.nab[in_][jn];
+            for cj in 0..3 {
+                let off = b_ab + 3 * cj * lenb;
+                let off_t = b_ba + cj;
+                for ci in 0..3 {
+                    let m = dm[ci][cj] * nab;
+                    mv[off + ci] += m;
+                    cv[off + ci] += dc[ci][0][cj] * gab[0] + dc[ci][1][cj] * gab[1];
+                    if in_ != jn {
+                        let t = off_t + 3 * ci * lena;
+                        mv[t] += m;
+                        // C_ba[cj][ci] = Σ_k D[h(cj,k), l(ci)] gk[k][b][a]
+                        cv[t] += dc[cj][0][ci] * gba[0] + dc[cj][1][ci] * gba[1];
+                    }
+                }
+            }
+        }
+    }
+    for (k, &node) in el.nodes.iter().enumerate() {
+        for c in 0..3 {
+            let g = 3 * node + c;
+            let lr = L_ROW[c];
+            for qq in 0..NPSI {
+                let mut sl = 0.0;
+                for m in 0..3 {
+                    sl += t[lr][qq][m] * mo.pm[k][m];
+                }
+                l[(g, qq)] += sl;
+            }
+        }
     }
 }
 

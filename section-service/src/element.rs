@@ -1,16 +1,19 @@
 //! Isoparametric cross-section elements: shape functions and Gauss rules for 3/6-node triangles and
-//! 4/8/9-node quadrilaterals (`section-analysis.md` §2.2).
+//! 4/8/9/16-node quadrilaterals (`section-analysis.md` §2.2).
 //!
 //! Node order (architecture.md §3, `shared::mesh`): corners counter-clockwise, then mid-side nodes
 //! (mid-side node `k` sits on the edge from corner `k` to corner `k+1`), then (Q9) the centre node.
+//! The bicubic Q16 follows Gmsh's 16-node quadrangle (element type 36): corners, then two nodes per
+//! edge (edge `k` from corner `k` to corner `k+1`, in that direction, at 1/3 and 2/3 of it), then the four
+//! interior nodes numbered like an embedded Q4 (counter-clockwise from the one nearest corner 0).
 //! Reference domains: triangles use area coordinates on the unit right triangle (0,0), (1,0), (0,1);
 //! quadrilaterals use the square [-1, 1]².
 
 // Index loops mirror the shape-function and Jacobian formulas component by component.
 #![allow(clippy::needless_range_loop)]
 
-/// Largest number of nodes of any supported element (Q9).
-pub const MAX_NODES: usize = 9;
+/// Largest number of nodes of any supported element (Q16).
+pub const MAX_NODES: usize = 16;
 
 /// Element family and order, chosen from the node count.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -20,6 +23,7 @@ pub enum ElementKind {
     Quad4,
     Quad8,
     Quad9,
+    Quad16,
 }
 
 /// Shape-function values and reference-coordinate derivatives at one reference point; only the first
@@ -40,6 +44,7 @@ impl ElementKind {
             4 => Some(Self::Quad4),
             8 => Some(Self::Quad8),
             9 => Some(Self::Quad9),
+            16 => Some(Self::Quad16),
             _ => None,
         }
     }
@@ -51,6 +56,7 @@ impl ElementKind {
             Self::Quad4 => 4,
             Self::Quad8 => 8,
             Self::Quad9 => 9,
+            Self::Quad16 => 16,
         }
     }
 
@@ -70,6 +76,7 @@ impl ElementKind {
             Self::Quad4 => "quad4",
             Self::Quad8 => "quad8",
             Self::Quad9 => "quad9",
+            Self::Quad16 => "quad16",
         }
     }
 
@@ -95,12 +102,32 @@ impl ElementKind {
             [-1.0, 0.0],
             [0.0, 0.0],
         ];
+        const T: f64 = 1.0 / 3.0;
+        const Q16: [[f64; 2]; 16] = [
+            [-1.0, -1.0],
+            [1.0, -1.0],
+            [1.0, 1.0],
+            [-1.0, 1.0],
+            [-T, -1.0],
+            [T, -1.0],
+            [1.0, -T],
+            [1.0, T],
+            [T, 1.0],
+            [-T, 1.0],
+            [-1.0, T],
+            [-1.0, -T],
+            [-T, -T],
+            [T, -T],
+            [T, T],
+            [-T, T],
+        ];
         match self {
             Self::Tri3 => &T3,
             Self::Tri6 => &T6,
             Self::Quad4 => &Q9[..4],
             Self::Quad8 => &Q9[..8],
             Self::Quad9 => &Q9,
+            Self::Quad16 => &Q16,
         }
     }
 
@@ -109,13 +136,15 @@ impl ElementKind {
     /// Degrees are chosen so that, on affine (straight-sided parallelogram / triangle) elements, every
     /// integrand of §2.2 and of the mass matrix (§2.10) is integrated exactly: Tri3 3-point (degree 2),
     /// Tri6 6-point Dunavant (degree 4, as FEniCS/ANBA4 would use for P2), Quad4 2x2 (as GXBeam/BECAS),
-    /// Quad8 and Quad9 3x3.
+    /// Quad8 and Quad9 3x3, Quad16 4x4 (degree 7 per direction: the bicubic `N_a N_b` products of the
+    /// mass matrix are degree 6 per direction).
     pub fn gauss_rule(self) -> &'static [[f64; 3]] {
         match self {
             Self::Tri3 => &TRI3_RULE,
             Self::Tri6 => &TRI6_RULE,
             Self::Quad4 => &QUAD_2X2,
             Self::Quad8 | Self::Quad9 => &QUAD_3X3,
+            Self::Quad16 => &QUAD_4X4,
         }
     }
 
@@ -195,8 +224,56 @@ impl ElementKind {
                     s.dn[a] = [dlx * ly, lx * dly];
                 }
             }
+            Self::Quad16 => {
+                // Tensor product of the 1-D cubic Lagrange polynomials on nodes -1, -1/3, 1/3, 1.
+                let (lx, dlx) = cubic_lagrange(xi);
+                let (ly, dly) = cubic_lagrange(eta);
+                for (a, c) in Self::Quad16.node_coords().iter().enumerate() {
+                    let (i, j) = (cubic_index(c[0]), cubic_index(c[1]));
+                    s.n[a] = lx[i] * ly[j];
+                    s.dn[a] = [dlx[i] * ly[j], lx[i] * dly[j]];
+                }
+            }
         }
         s
+    }
+}
+
+/// The four 1-D cubic Lagrange polynomials on the nodes `-1, -1/3, 1/3, 1` and their derivatives at `s`:
+/// `L_i(s) = Π_{j≠i} (s − s_j)/(s_i − s_j)`.
+fn cubic_lagrange(s: f64) -> ([f64; 4], [f64; 4]) {
+    const NODES: [f64; 4] = [-1.0, -1.0 / 3.0, 1.0 / 3.0, 1.0];
+    let mut l = [0.0; 4];
+    let mut dl = [0.0; 4];
+    for i in 0..4 {
+        let mut denom = 1.0;
+        let mut prod = 1.0;
+        let mut dprod = 0.0;
+        for j in 0..4 {
+            if j == i {
+                continue;
+            }
+            denom *= NODES[i] - NODES[j];
+            // product rule, accumulated factor by factor
+            dprod = dprod * (s - NODES[j]) + prod;
+            prod *= s - NODES[j];
+        }
+        l[i] = prod / denom;
+        dl[i] = dprod / denom;
+    }
+    (l, dl)
+}
+
+/// Index of a 1-D cubic node coordinate (`-1, -1/3, 1/3, 1` → 0..3).
+fn cubic_index(c: f64) -> usize {
+    if c < -0.5 {
+        0
+    } else if c < 0.0 {
+        1
+    } else if c < 0.5 {
+        2
+    } else {
+        3
     }
 }
 
@@ -221,6 +298,26 @@ const QUAD_3X3: [[f64; 3]; 9] = [
     [0.0, G3, W3B * W3A],
     [G3, G3, W3A * W3A],
 ];
+// 4-point Gauss–Legendre: ±√(3/7 ∓ (2/7)√(6/5)), weights (18 ± √30)/36.
+const G4A: f64 = 0.339_981_043_584_856_3;
+const G4B: f64 = 0.861_136_311_594_052_6;
+const W4A: f64 = 0.652_145_154_862_546_2;
+const W4B: f64 = 0.347_854_845_137_453_8;
+const GAUSS4: [[f64; 2]; 4] = [[-G4B, W4B], [-G4A, W4A], [G4A, W4A], [G4B, W4B]];
+const fn quad_4x4() -> [[f64; 3]; 16] {
+    let mut r = [[0.0; 3]; 16];
+    let mut j = 0;
+    while j < 4 {
+        let mut i = 0;
+        while i < 4 {
+            r[4 * j + i] = [GAUSS4[i][0], GAUSS4[j][0], GAUSS4[i][1] * GAUSS4[j][1]];
+            i += 1;
+        }
+        j += 1;
+    }
+    r
+}
+const QUAD_4X4: [[f64; 3]; 16] = quad_4x4();
 const TRI3_RULE: [[f64; 3]; 3] = [
     [1.0 / 6.0, 1.0 / 6.0, 1.0 / 6.0],
     [2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0],
@@ -250,6 +347,20 @@ pub struct MappedPoint {
     pub n: [f64; MAX_NODES],
     /// `[∂N/∂x2, ∂N/∂x3]` per node.
     pub dn: [[f64; 2]; MAX_NODES],
+}
+
+/// Jacobian determinant `det(∂x/∂ξ)` of the map at one reference point (what [`map_point`] returns as
+/// `det_j`, without the physical derivatives: the validation checks it at many points).
+pub fn jacobian_det(kind: ElementKind, xy: &[[f64; 2]], xi: f64, eta: f64) -> f64 {
+    let s = kind.shape(xi, eta);
+    let mut j = [[0.0; 2]; 2];
+    for a in 0..kind.nodes() {
+        for c in 0..2 {
+            j[0][c] += s.dn[a][c] * xy[a][0];
+            j[1][c] += s.dn[a][c] * xy[a][1];
+        }
+    }
+    j[0][0] * j[1][1] - j[0][1] * j[1][0]
 }
 
 /// Map a reference point of an element with nodal coordinates `xy` (length `kind.nodes()`).
@@ -296,12 +407,13 @@ pub fn map_point(kind: ElementKind, xy: &[[f64; 2]], xi: f64, eta: f64) -> Mappe
 mod tests {
     use super::*;
 
-    const KINDS: [ElementKind; 5] = [
+    const KINDS: [ElementKind; 6] = [
         ElementKind::Tri3,
         ElementKind::Tri6,
         ElementKind::Quad4,
         ElementKind::Quad8,
         ElementKind::Quad9,
+        ElementKind::Quad16,
     ];
 
     #[test]
@@ -364,6 +476,7 @@ mod tests {
             (ElementKind::Tri6, 4),
             (ElementKind::Quad4, 3),
             (ElementKind::Quad8, 5),
+            (ElementKind::Quad16, 7),
         ] {
             for p in 0..=deg {
                 for q in 0..=(deg - p) {

@@ -3,8 +3,9 @@
 //! What is read: `$MeshFormat`, `$PhysicalNames`, `$Entities` (the physical groups of each surface),
 //! `$Nodes` and `$Elements`; other sections are skipped. Gmsh x, y become x2, x3 (every node must have
 //! z = 0 up to round-off). Only 2-D elements become section elements, of Gmsh types 2 (tri3), 3 (quad4),
-//! 9 (tri6), 10 (quad9) and 16 (quad8), whose local node orders (corners, then edge mid-nodes with edge i
-//! joining corners i and i+1, then the Q9 centre) already are the wire order of `architecture.md` §3;
+//! 9 (tri6), 10 (quad9), 16 (quad8) and 36 (quad16, bicubic), whose local node orders (corners, then
+//! edge nodes with edge i joining corners i and i+1, then the Q9 centre or the Q16 interior nodes)
+//! already are the wire order of `architecture.md` §3 and of [`crate::element`];
 //! points and lines are ignored; volumes and other 2-D types are errors. Clockwise elements are reversed
 //! to counter-clockwise (by the sign of [`crate::mesh_gen::signed_area`]). Only nodes used by a section
 //! element are kept, numbered 0-based in increasing Gmsh tag order.
@@ -292,7 +293,7 @@ pub fn parse_msh(
     if raw.is_empty() {
         return Err(err_at(
             lines.last_line(),
-            "no 2-D elements (types 2, 3, 9, 10, 16) in the file",
+            "no 2-D elements (types 2, 3, 9, 10, 16, 36) in the file",
         ));
     }
 
@@ -542,12 +543,13 @@ fn read_elements(
             (2, 9) => Some(ElementKind::Tri6),
             (2, 10) => Some(ElementKind::Quad9),
             (2, 16) => Some(ElementKind::Quad8),
+            (2, 36) => Some(ElementKind::Quad16),
             (2, t) => {
                 return Err(err_at(
                     bn,
                     format!(
                         "unsupported 2-D element type {t} (supported: 2 tri3, 3 quad4, 9 tri6, \
-                         10 quad9, 16 quad8)"
+                         10 quad9, 16 quad8, 36 quad16)"
                     ),
                 ))
             }

@@ -2,11 +2,11 @@
 //! field (`nodes[3]`, `elements[12].nodes`, `elements[4].material`, `materials.steel.nu`, ...), never a panic.
 //!
 //! Checks, in order: empty mesh; non-finite coordinates; materials (see `material::material_stiffness`);
-//! per element: node count (3, 4, 6, 8, 9), index range, repeated nodes, unknown material, non-finite
+//! per element: node count (3, 4, 6, 8, 9, 16), index range, repeated nodes, unknown material, non-finite
 //! angles, and the Jacobian at every integration point and every corner (inverted = negative,
 //! degenerate = zero relative to the element size); then unused (dangling) nodes and disconnected regions
 //! (elements are connected when they share a node).
-use crate::element::{map_point, ElementKind, MAX_NODES};
+use crate::element::{jacobian_det, ElementKind, MAX_NODES};
 use crate::error::SectionError;
 use crate::material::material_stiffness;
 use nalgebra::Matrix6;
@@ -74,7 +74,7 @@ pub fn validate(mesh: &Mesh) -> Result<ValidMesh, SectionError> {
                 "invalid_node_count",
                 field.clone(),
                 format!(
-                    "an element needs 3, 4, 6, 8 or 9 nodes, got {}",
+                    "an element needs 3, 4, 6, 8, 9 or 16 nodes, got {}",
                     el.nodes.len()
                 ),
             )
@@ -156,7 +156,7 @@ fn check_jacobian(mesh: &Mesh, e: usize, kind: ElementKind) -> Result<(), Sectio
         .chain(corners.iter().copied());
     let mut min_det = f64::INFINITY;
     for p in points {
-        min_det = min_det.min(map_point(kind, &xy[..kind.nodes()], p[0], p[1]).det_j);
+        min_det = min_det.min(jacobian_det(kind, &xy[..kind.nodes()], p[0], p[1]));
     }
     let field = format!("elements[{e}].nodes");
     if min_det < -tol {

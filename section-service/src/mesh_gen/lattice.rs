@@ -2,7 +2,8 @@
 //!
 //! Cells `(i, j)` span `[u_i, u_{i+1}] x [v_j, v_{j+1}]` in parametric coordinates; `map` sends `(u, v)` to
 //! `(x2, x3)`. Quadratic elements use the "fine" lattice with the parametric midpoints added (fine index
-//! `I = 2i (+1)`), so mid-side nodes of curved maps lie on the curve. With `periodic_u` the last `u`
+//! `I = 2i (+1)`), cubic (Q16) elements the one with the parametric thirds added (`I = 3i (+1, +2)`), so
+//! edge nodes of curved maps lie on the curve. With `periodic_u` the last `u`
 //! breakpoint is the first one (closed tube): fine index `I` is taken modulo `2·nu`.
 use super::{reverse_orientation, signed_area, Diagonal, ElementKind};
 use shared::{Element, Material, Mesh};
@@ -28,7 +29,7 @@ pub(crate) struct Lattice<'a> {
 
 impl Lattice<'_> {
     pub fn build(&self, materials: BTreeMap<String, Material>) -> Mesh {
-        let p = if self.kind.is_quadratic() { 2 } else { 1 };
+        let p = self.kind.edge_order();
         let nu = self.u.len() - 1;
         let nv = self.v.len() - 1;
         let fine_u = p * nu + if self.periodic_u { 0 } else { 1 };
@@ -36,10 +37,14 @@ impl Lattice<'_> {
         let wrap = |i: usize| if self.periodic_u { i % (p * nu) } else { i };
         let lin = |i: usize, j: usize| j * fine_u + wrap(i);
         let coord = |breaks: &[f64], fi: usize| {
-            if fi % p == 0 {
-                breaks[fi / p]
+            let (k, r) = (fi / p, fi % p);
+            if r == 0 {
+                breaks[k]
+            } else if 2 * r == p {
+                0.5 * (breaks[k] + breaks[k + 1])
             } else {
-                0.5 * (breaks[fi / p] + breaks[fi / p + 1])
+                let t = r as f64 / p as f64;
+                (1.0 - t) * breaks[k] + t * breaks[k + 1]
             }
         };
 
@@ -70,6 +75,25 @@ impl Lattice<'_> {
                     ElementKind::Quad9 => {
                         let mut pts = with_mids(&c);
                         pts.push((i0 + 1, j0 + 1));
+                        raw.push((pts, fill));
+                    }
+                    ElementKind::Quad16 => {
+                        // Gmsh type-36 order: corners, edge k's nodes at 1/3 and 2/3 from corner k
+                        // to corner k + 1, then the interior points counter-clockwise from corner 0's.
+                        let mut pts = c.to_vec();
+                        for k in 0..4 {
+                            let (a, b) = (c[k], c[(k + 1) % 4]);
+                            for t in 1..3 {
+                                let at = |x: usize, y: usize| (x * (3 - t) + y * t) / 3;
+                                pts.push((at(a.0, b.0), at(a.1, b.1)));
+                            }
+                        }
+                        pts.extend([
+                            (i0 + 1, j0 + 1),
+                            (i0 + 2, j0 + 1),
+                            (i0 + 2, j0 + 2),
+                            (i0 + 1, j0 + 2),
+                        ]);
                         raw.push((pts, fill));
                     }
                     ElementKind::Tri3 | ElementKind::Tri6 => {

@@ -40,15 +40,18 @@ pub enum ElementKind {
     Quad8,
     /// 9-node Lagrange quadrilateral.
     Quad9,
+    /// 16-node bicubic Lagrange quadrilateral (Gmsh type 36 node order).
+    Quad16,
 }
 
 impl ElementKind {
-    pub const ALL: [ElementKind; 5] = [
+    pub const ALL: [ElementKind; 6] = [
         ElementKind::Tri3,
         ElementKind::Tri6,
         ElementKind::Quad4,
         ElementKind::Quad8,
         ElementKind::Quad9,
+        ElementKind::Quad16,
     ];
 
     /// Wire/type name, as in `MeshStats::element_types`.
@@ -59,6 +62,7 @@ impl ElementKind {
             ElementKind::Quad4 => "quad4",
             ElementKind::Quad8 => "quad8",
             ElementKind::Quad9 => "quad9",
+            ElementKind::Quad16 => "quad16",
         }
     }
 
@@ -70,6 +74,7 @@ impl ElementKind {
             ElementKind::Quad4 => 4,
             ElementKind::Quad8 => 8,
             ElementKind::Quad9 => 9,
+            ElementKind::Quad16 => 16,
         }
     }
 
@@ -89,11 +94,20 @@ impl ElementKind {
         )
     }
 
+    /// Polynomial order along an edge: 1 (linear), 2 (quadratic) or 3 (Q16).
+    pub fn edge_order(self) -> usize {
+        match self {
+            ElementKind::Tri3 | ElementKind::Quad4 => 1,
+            ElementKind::Quad16 => 3,
+            _ => 2,
+        }
+    }
+
     pub fn is_triangle(self) -> bool {
         self.corner_count() == 3
     }
 
-    /// The kind with `n` nodes (3, 4, 6, 8, 9), if any.
+    /// The kind with `n` nodes (3, 4, 6, 8, 9, 16), if any.
     pub fn from_node_count(n: usize) -> Option<ElementKind> {
         match n {
             3 => Some(ElementKind::Tri3),
@@ -101,6 +115,7 @@ impl ElementKind {
             4 => Some(ElementKind::Quad4),
             8 => Some(ElementKind::Quad8),
             9 => Some(ElementKind::Quad9),
+            16 => Some(ElementKind::Quad16),
             _ => None,
         }
     }
@@ -114,7 +129,7 @@ impl std::fmt::Display for ElementKind {
 
 impl std::str::FromStr for ElementKind {
     type Err = String;
-    /// Accepts `tri3 tri6 quad4 quad8 quad9` and the short forms `t3 t6 q4 q8 q9` (any case).
+    /// Accepts `tri3 tri6 quad4 quad8 quad9 quad16` and the short forms `t3 t6 q4 q8 q9 q16` (any case).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.to_ascii_lowercase().as_str() {
             "tri3" | "t3" => Ok(ElementKind::Tri3),
@@ -122,8 +137,9 @@ impl std::str::FromStr for ElementKind {
             "quad4" | "q4" => Ok(ElementKind::Quad4),
             "quad8" | "q8" => Ok(ElementKind::Quad8),
             "quad9" | "q9" => Ok(ElementKind::Quad9),
+            "quad16" | "q16" => Ok(ElementKind::Quad16),
             other => Err(format!(
-                "unknown element kind '{other}' (expected tri3, tri6, quad4, quad8 or quad9)"
+                "unknown element kind '{other}' (expected tri3, tri6, quad4, quad8, quad9 or quad16)"
             )),
         }
     }
@@ -160,21 +176,27 @@ impl std::str::FromStr for Diagonal {
 
 /// Signed area of one element from its boundary, by Green's theorem `A = ∮ x2 dx3`.
 ///
-/// Each edge is the straight segment (linear elements) or the parabola through its two corners and its
-/// mid-side node (quadratic elements): `x2·dx3/ds` is then a cubic in the edge parameter and Simpson's
-/// rule integrates it exactly, so the value is the exact area of the isoparametric element (the Q9 centre
-/// node does not move the boundary). Positive means counter-clockwise. Node indices must be in range.
+/// Each edge is the straight segment (linear elements), the parabola through its two corners and its
+/// mid-side node (quadratic elements) or the cubic through its corners and its two edge nodes at 1/3 and
+/// 2/3 (Q16): `x2·dx3/ds` is then a cubic (quintic for Q16) in the edge parameter, which Simpson's rule
+/// (3-point Gauss–Legendre for Q16) integrates exactly, so the value is the exact area of the
+/// isoparametric element (interior nodes do not move the boundary). Positive means counter-clockwise.
+/// Node indices must be in range.
 pub fn signed_area(nodes: &[[f64; 2]], element: &[usize]) -> f64 {
     let corners = match element.len() {
         3 | 6 => 3,
         _ => 4,
     };
     let quadratic = element.len() > corners;
+    let cubic = element.len() == 16;
     let mut area = 0.0;
     for i in 0..corners {
         let a = nodes[element[i]];
         let b = nodes[element[(i + 1) % corners]];
-        if quadratic {
+        if cubic {
+            let p = [a, nodes[element[4 + 2 * i]], nodes[element[5 + 2 * i]], b];
+            area += cubic_edge_x2_dx3(&p);
+        } else if quadratic {
             let m = nodes[element[corners + i]];
             // Edge x(s) = quadratic through a (s=0), m (s=1/2), b (s=1); derivative at s = 0, 1/2, 1.
             let d0 = -3.0 * a[1] + 4.0 * m[1] - b[1];
@@ -188,16 +210,50 @@ pub fn signed_area(nodes: &[[f64; 2]], element: &[usize]) -> f64 {
     area
 }
 
+/// `∫ x2 dx3` along the cubic edge through `p[0..4]` at the edge parameters `0, 1/3, 2/3, 1`:
+/// the integrand is a quintic, exact with 3-point Gauss–Legendre.
+fn cubic_edge_x2_dx3(p: &[[f64; 2]; 4]) -> f64 {
+    const G: f64 = 0.774_596_669_241_483_4; // √(3/5)
+    let rule = [(-G, 5.0 / 9.0), (0.0, 8.0 / 9.0), (G, 5.0 / 9.0)];
+    let nodes = [-1.0, -1.0 / 3.0, 1.0 / 3.0, 1.0];
+    let mut sum = 0.0;
+    for (s, w) in rule {
+        let (mut x2, mut dx3) = (0.0, 0.0);
+        for i in 0..4 {
+            let (mut l, mut dl) = (1.0, 0.0);
+            let mut denom = 1.0;
+            for j in 0..4 {
+                if j != i {
+                    dl = dl * (s - nodes[j]) + l;
+                    l *= s - nodes[j];
+                    denom *= nodes[i] - nodes[j];
+                }
+            }
+            x2 += l / denom * p[i][0];
+            dx3 += dl / denom * p[i][1];
+        }
+        sum += w * x2 * dx3;
+    }
+    sum
+}
+
 /// Reverse the orientation of an element's node list in place, keeping the wire convention:
 /// corners `c0, c_{n-1}, ..., c1`; edge k of the result joins the old corners `-k` and `-k-1`, which is the
-/// old edge `n-1-k`, so the mid-side nodes are reversed likewise; the Q9 centre stays last.
+/// old edge `n-1-k`, so the mid-side nodes are reversed likewise; the Q9 centre stays last. Q16: the
+/// old edge `3-k` becomes edge `k` traversed backwards (its two nodes swap), and the four interior nodes,
+/// an embedded Q4, are reversed like the corners.
 pub fn reverse_orientation(element: &mut [usize]) {
     let corners = match element.len() {
         3 | 6 => 3,
         _ => 4,
     };
     element[1..corners].reverse();
-    if element.len() >= 2 * corners {
+    if element.len() == 16 {
+        // edge nodes 4..12 as a sequence (e0a e0b e1a e1b e2a e2b e3a e3b): reversing the whole
+        // sequence both reverses the edge order and swaps each edge's pair
+        element[4..12].reverse();
+        element[13..16].reverse();
+    } else if element.len() >= 2 * corners {
         element[corners..2 * corners].reverse();
     }
 }
@@ -259,34 +315,45 @@ pub(crate) mod test_support {
         total
     }
 
-    /// Mid-side node k lies on the parabola's midpoint between corners k and k+1: for straight edges,
-    /// exactly the midpoint; `tol` allows for curved (tube) edges.
+    /// The interior nodes of edge k (corner k to corner k+1), in that direction.
+    pub fn edge_nodes(el: &[usize], k: usize) -> Vec<usize> {
+        match el.len() {
+            3 | 4 => Vec::new(),
+            16 => vec![el[4 + 2 * k], el[5 + 2 * k]],
+            n => vec![el[if n == 6 { 3 } else { 4 } + k]],
+        }
+    }
+
+    /// Mid-side node k lies at the midpoint between corners k and k+1 (Q16: edge k's two nodes at 1/3
+    /// and 2/3 of it): for straight edges, exactly; `tol` allows for curved (tube) edges.
     pub fn assert_midside_between(mesh: &Mesh, tol: f64) {
         for (e, el) in mesh.elements.iter().enumerate() {
             let n = el.nodes.len();
             let c = if n == 3 || n == 6 { 3 } else { 4 };
-            if n == c {
-                continue;
-            }
             for k in 0..c {
                 let a = mesh.nodes[el.nodes[k]];
                 let b = mesh.nodes[el.nodes[(k + 1) % c]];
-                let m = mesh.nodes[el.nodes[c + k]];
-                let d = ((m[0] - 0.5 * (a[0] + b[0])).powi(2)
-                    + (m[1] - 0.5 * (a[1] + b[1])).powi(2))
-                .sqrt();
-                let len = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-                assert!(d <= tol * len, "element {e} mid-side {k} off by {d}");
+                let inner = edge_nodes(&el.nodes, k);
+                for (i, &node) in inner.iter().enumerate() {
+                    let t = (i + 1) as f64 / (inner.len() + 1) as f64;
+                    let m = mesh.nodes[node];
+                    let d = ((m[0] - (1.0 - t) * a[0] - t * b[0]).powi(2)
+                        + (m[1] - (1.0 - t) * a[1] - t * b[1]).powi(2))
+                    .sqrt();
+                    let len = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+                    assert!(d <= tol * len, "element {e} edge {k} node {i} off by {d}");
+                }
             }
         }
     }
 
     /// Conformity: every edge (by corner pair) is shared by at most two elements, traversed in opposite
-    /// directions, with the same mid-side node. Returns the total length of the boundary edges
-    /// (chord lengths), which the tests compare with the perimeter.
+    /// directions, with the same edge nodes at the same places. Returns the total length of the boundary
+    /// edges (chord lengths), which the tests compare with the perimeter.
     pub fn boundary_length(mesh: &Mesh) -> f64 {
-        // Edge (sorted corner pair) -> users (element, traversed low-to-high, mid-side node).
-        type Users = Vec<(usize, bool, Option<usize>)>;
+        // Edge (sorted corner pair) -> users (element, traversed low-to-high, edge nodes listed from
+        // the lower corner to the higher one).
+        type Users = Vec<(usize, bool, Vec<usize>)>;
         let mut edges: HashMap<(usize, usize), Users> = HashMap::new();
         for (e, el) in mesh.elements.iter().enumerate() {
             let n = el.nodes.len();
@@ -294,7 +361,10 @@ pub(crate) mod test_support {
             for k in 0..c {
                 let a = el.nodes[k];
                 let b = el.nodes[(k + 1) % c];
-                let mid = (n > c).then(|| el.nodes[c + k]);
+                let mut mid = edge_nodes(&el.nodes, k);
+                if a > b {
+                    mid.reverse();
+                }
                 let key = (a.min(b), a.max(b));
                 edges.entry(key).or_default().push((e, a < b, mid));
             }
@@ -318,6 +388,58 @@ pub(crate) mod test_support {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn signed_area_and_reversal_of_a_bicubic_quad() {
+        // Unit square as a Q16 (Gmsh type-36 order), reference area 1 (closed form). Then both bottom
+        // edge nodes moved to y = −d: the bottom edge becomes the interpolant through (0,0), (1/3,−d),
+        // (2/3,−d), (1,0), which is the parabola y = −(9/2)d·x(1−x); area added
+        // ∫ (9/2)d·x(1−x) dx = 3d/4 (closed form).
+        let t = 1.0 / 3.0;
+        let nodes = vec![
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [1.0, 1.0],
+            [0.0, 1.0],
+            [t, 0.0],
+            [2.0 * t, 0.0],
+            [1.0, t],
+            [1.0, 2.0 * t],
+            [2.0 * t, 1.0],
+            [t, 1.0],
+            [0.0, 2.0 * t],
+            [0.0, t],
+            [t, t],
+            [2.0 * t, t],
+            [2.0 * t, 2.0 * t],
+            [t, 2.0 * t],
+        ];
+        let mut el: Vec<usize> = (0..16).collect();
+        assert!((signed_area(&nodes, &el) - 1.0).abs() < 1e-15);
+        reverse_orientation(&mut el);
+        assert!((signed_area(&nodes, &el) + 1.0).abs() < 1e-15);
+        // Reversed: corners 0 3 2 1, edge k's nodes at 1/3 and 2/3 from corner k to corner k+1, and
+        // interior node k nearest corner k.
+        for k in 0..4 {
+            let a = nodes[el[k]];
+            let b = nodes[el[(k + 1) % 4]];
+            for (i, tt) in [(0, t), (1, 2.0 * t)] {
+                let p = nodes[el[4 + 2 * k + i]];
+                let q = [(1.0 - tt) * a[0] + tt * b[0], (1.0 - tt) * a[1] + tt * b[1]];
+                assert!((p[0] - q[0]).abs() < 1e-15 && (p[1] - q[1]).abs() < 1e-15);
+            }
+            let c = nodes[el[k]];
+            let inner = nodes[el[12 + k]];
+            let near = [t + c[0] * t, t + c[1] * t];
+            assert!((inner[0] - near[0]).abs() < 1e-15 && (inner[1] - near[1]).abs() < 1e-15);
+        }
+        let d = 0.1;
+        let mut bulged = nodes.clone();
+        bulged[4][1] = -d;
+        bulged[5][1] = -d;
+        let q16: Vec<usize> = (0..16).collect();
+        assert!((signed_area(&bulged, &q16) - (1.0 + 0.75 * d)).abs() < 1e-15);
+    }
 
     #[test]
     fn signed_area_of_unit_squares_and_reversal() {

@@ -14,7 +14,8 @@ use std::collections::BTreeMap;
 /// (x2 fastest) over the lattice of corner (and, for quadratic kinds, mid-side/centre) points; Q8 meshes
 /// omit the cell centres. Elements: cell by cell in the same order.
 ///
-/// Node counts: Q4/T3 `(nx+1)(ny+1)`; Q9/T6 `(2nx+1)(2ny+1)`; Q8 `(2nx+1)(2ny+1) − nx·ny`.
+/// Node counts: Q4/T3 `(nx+1)(ny+1)`; Q9/T6 `(2nx+1)(2ny+1)`; Q8 `(2nx+1)(2ny+1) − nx·ny`;
+/// Q16 `(3nx+1)(3ny+1)`.
 pub fn rectangle(
     width: f64,
     height: f64,
@@ -103,6 +104,7 @@ mod tests {
                     ElementKind::Tri3 | ElementKind::Quad4 => (nx + 1) * (ny + 1),
                     ElementKind::Tri6 | ElementKind::Quad9 => (2 * nx + 1) * (2 * ny + 1),
                     ElementKind::Quad8 => (2 * nx + 1) * (2 * ny + 1) - nx * ny,
+                    ElementKind::Quad16 => (3 * nx + 1) * (3 * ny + 1),
                 };
                 assert_eq!(m.nodes.len(), expected_nodes, "{kind}");
                 let per_cell = if kind.is_triangle() { 2 } else { 1 };

@@ -148,7 +148,21 @@ mod tests {
             assert_no_dangling(&m);
             let area = assert_ccw_and_area(&m);
             let (ro, ri) = (0.3f64, 0.1f64);
-            if kind.is_quadratic() {
+            if kind == ElementKind::Quad16 {
+                // Isoparametric cubic arcs through four equally spaced points of the circle at angles
+                // ±α, ±α/3 (α the half-angle of a segment): the interpolation error f − p of
+                // f = R·e^{it} is R·e^{it}·ω(t)/24 (radial) with ω = (t² − α²)(t² − α²/9), so the arc
+                // moves outward on average and the area grows by −R²/24 ∫ω dt = 2R²α⁵/405 per segment
+                // of area R²α: relative error +2α⁴/405 (+2.87e-8 at n = 64), for both circles alike.
+                let exact = PI * (ro * ro - ri * ri);
+                let alpha = PI / n as f64;
+                let predicted = 2.0 * alpha.powi(4) / 405.0;
+                let rel = (area - exact) / exact;
+                assert!(
+                    (rel - predicted).abs() < 0.01 * predicted.abs(),
+                    "{kind}: {rel:e} vs {predicted:e}"
+                );
+            } else if kind.is_quadratic() {
                 // Isoparametric arcs: per segment of half-angle α the parabola through three points of
                 // the circle misses the circular segment by R²α⁵/30 (series of 2/3·chord·sagitta vs
                 // R²(α − sin α cos α)), so the relative area error is −α⁴/30 (−1.93e-7 at n = 64).
@@ -173,6 +187,7 @@ mod tests {
                 ElementKind::Tri3 | ElementKind::Quad4 => n * radial,
                 ElementKind::Tri6 | ElementKind::Quad9 => 2 * n * (2 * radial - 1),
                 ElementKind::Quad8 => 2 * n * (2 * radial - 1) - n * (radial - 1),
+                ElementKind::Quad16 => 3 * n * (3 * radial - 2),
             };
             assert_eq!(m.nodes.len(), expected_nodes, "{kind}");
             // θ1 makes y3 = (−sin θ1, cos θ1) point along the outward radius at the element centroid.
