@@ -451,6 +451,64 @@ mod tests {
     }
 
     #[test]
+    fn quad16_reproduces_every_bicubic_monomial() {
+        // The Q16 space is exactly span{ξ^i η^j : i, j ≤ 3}: interpolating such a monomial at the 16
+        // nodes must reproduce it and its derivatives everywhere (closed-form values), and the Gmsh
+        // type-36 node layout must hold (corners, edge k at 1/3 and 2/3 from corner k to k+1, interior
+        // counter-clockwise from the one nearest corner 0).
+        let kind = ElementKind::Quad16;
+        let nc = kind.node_coords();
+        let t = 1.0 / 3.0;
+        for k in 0..4 {
+            let (a, b) = (nc[k], nc[(k + 1) % 4]);
+            for (i, f) in [(0, t), (1, 2.0 * t)] {
+                let p = nc[4 + 2 * k + i];
+                assert!(
+                    (p[0] - (a[0] + f * (b[0] - a[0]))).abs() < 1e-15,
+                    "edge {k} node {i}"
+                );
+                assert!(
+                    (p[1] - (a[1] + f * (b[1] - a[1]))).abs() < 1e-15,
+                    "edge {k} node {i}"
+                );
+            }
+            let inner = nc[12 + k];
+            assert_eq!(inner, [nc[k][0] * t, nc[k][1] * t], "interior node {k}");
+        }
+        for i in 0..=3 {
+            for j in 0..=3 {
+                let f = |x: f64, y: f64| x.powi(i) * y.powi(j);
+                let d = |p: i32, x: f64| {
+                    if p == 0 {
+                        0.0
+                    } else {
+                        p as f64 * x.powi(p - 1)
+                    }
+                };
+                for &(xi, eta) in &[(0.1, 0.2), (-0.73, 0.41), (0.95, -0.6)] {
+                    let s = kind.shape(xi, eta);
+                    let (mut v, mut dx, mut dy) = (0.0, 0.0, 0.0);
+                    for b in 0..16 {
+                        let fb = f(nc[b][0], nc[b][1]);
+                        v += s.n[b] * fb;
+                        dx += s.dn[b][0] * fb;
+                        dy += s.dn[b][1] * fb;
+                    }
+                    assert!((v - f(xi, eta)).abs() < 1e-13, "ξ^{i} η^{j}");
+                    assert!(
+                        (dx - d(i, xi) * eta.powi(j)).abs() < 1e-12,
+                        "∂ξ ξ^{i} η^{j}"
+                    );
+                    assert!(
+                        (dy - xi.powi(i) * d(j, eta)).abs() < 1e-12,
+                        "∂η ξ^{i} η^{j}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn derivatives_match_finite_differences() {
         for kind in KINDS {
             let (xi, eta, h) = (0.21, 0.17, 1e-6);

@@ -729,6 +729,57 @@ $EndElements
     }
 
     #[test]
+    fn bicubic_quadrangles_type_36() {
+        // Two 3x3 squares side by side ([0,3]x[0,3], [3,6]x[0,3]) as Gmsh 16-node quadrangles on the
+        // integer lattice x, y = 0..6, 0..3 (tag 1 + 7y + x). Element 1 is counter-clockwise in Gmsh's
+        // type-36 order (corners, edge k's two nodes from corner k towards k+1, interior nodes from the
+        // one nearest corner 0); element 2 lists the same kind of order clockwise, starting at (3,0).
+        let mut text =
+            String::from("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 28 1 28\n2 1 0 28\n");
+        for tag in 1..=28 {
+            text += &format!("{tag}\n");
+        }
+        for y in 0..4 {
+            for x in 0..7 {
+                text += &format!("{x} {y} 0\n");
+            }
+        }
+        text += "$EndNodes\n$Elements\n1 2 1 2\n2 1 36 2\n\
+                 1 1 4 25 22 2 3 11 18 24 23 15 8 9 10 17 16\n\
+                 2 4 25 28 7 11 18 26 27 21 14 6 5 12 19 20 13\n$EndElements\n";
+        let m = parse_msh(&text, materials(&["steel"]), &BTreeMap::new()).unwrap();
+        assert_eq!(m.nodes.len(), 28);
+        assert_eq!(m.nodes[24], [3.0, 3.0]);
+        let zero_based = |tags: &[usize]| tags.iter().map(|t| t - 1).collect::<Vec<_>>();
+        assert_eq!(
+            m.elements[0].nodes,
+            zero_based(&[1, 4, 25, 22, 2, 3, 11, 18, 24, 23, 15, 8, 9, 10, 17, 16])
+        );
+        // Element 2 turned counter-clockwise, written out by hand in the type-36 order from (3,0):
+        // corners (3,0) (6,0) (6,3) (3,3); edges (4,0) (5,0) | (6,1) (6,2) | (5,3) (4,3) | (3,2) (3,1);
+        // interior (4,1) (5,1) (5,2) (4,2).
+        assert_eq!(
+            m.elements[1].nodes,
+            zero_based(&[4, 7, 28, 25, 5, 6, 14, 21, 27, 26, 18, 11, 12, 13, 20, 19])
+        );
+        // Closed forms of the 6 x 3 rectangle [0,6]x[0,3] (E = 1e9, ρ = 1000 of `materials`): A = 18,
+        // EA, the bending stiffnesses about the coordinate origin (the stiffness reference point)
+        // E∫x3² dA = E·6·3³/3 = 54E and E∫x2² dA = E·3·6³/3 = 216E, mass ρA; the bicubic elements
+        // integrate these polynomial fields exactly, so only round-off (1e-9) separates them.
+        let p = crate::analyze(&m, &shared::api::SectionOptions::default())
+            .unwrap()
+            .properties;
+        let rel = |x: f64, y: f64| ((x - y) / y).abs();
+        let e = 1e9;
+        assert!(rel(p.area, 18.0) < 1e-12);
+        assert!(rel(p.timoshenko_stiffness[0][0], e * 18.0) < 1e-9);
+        assert!(rel(p.classical_stiffness[2][2], 54.0 * e) < 1e-9);
+        assert!(rel(p.classical_stiffness[3][3], 216.0 * e) < 1e-9);
+        assert!(rel(p.mass_per_length, 1000.0 * 18.0) < 1e-12);
+        assert_eq!(p.mesh_stats.element_types.get("quad16"), Some(&2));
+    }
+
+    #[test]
     fn malformed_files_name_the_line() {
         let mats = || materials(&["steel"]);
         let none = BTreeMap::new();

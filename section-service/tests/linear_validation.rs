@@ -195,3 +195,30 @@ fn non_finite_ply_angle() {
     m.elements[3].theta3_deg = f64::NAN;
     expect(&m, "non_finite_angle", "elements[3].theta3_deg");
 }
+
+#[test]
+fn inverted_and_folded_quad16_elements() {
+    // A clockwise Q16 (the wire order reversed consistently: corners 0 3 2 1, edges reversed, interior
+    // likewise) has a negative Jacobian everywhere; one with an edge node dragged past the next corner
+    // keeps a positive area but folds its bottom edge, so the Jacobian changes sign inside: both are
+    // rejected naming the element.
+    use section_service::mesh_gen::{self, reverse_orientation, ElementKind};
+    let good = || {
+        mesh_gen::rectangle(2.0, 1.0, 2, 1, ElementKind::Quad16, "m", iso(1.0, 0.3, 1.0)).unwrap()
+    };
+    assert!(analyze(&good(), &SectionOptions::default()).is_ok());
+    let mut m = good();
+    reverse_orientation(&mut m.elements[1].nodes);
+    let (c, f, msg) = err(&m);
+    assert_eq!(c, "inverted_element", "{msg}");
+    assert_eq!(f.as_deref(), Some("elements[1].nodes"));
+    assert!(msg.contains("element 1"), "{msg}");
+    let mut m = good();
+    // element 0 spans x in [-1, 0]; its first bottom edge node (x = -2/3) moved to x = 0.3, beyond
+    // corner 1 at x = 0 (the node belongs to element 0 only)
+    let node = m.elements[0].nodes[4];
+    m.nodes[node][0] = 0.3;
+    let (c, f, msg) = err(&m);
+    assert_eq!(c, "inverted_element", "{msg}");
+    assert_eq!(f.as_deref(), Some("elements[0].nodes"));
+}

@@ -2,7 +2,9 @@
 //!
 //! Section: the seed's bar-1 square (`a = 0.26833 m`, `E = 555.55556e6 Pa`, `ν = −0.28`,
 //! `ρ = 44.44444 kg/m³`; seed Tables 1–2) on `n x n` elements, from the seed's 10 x 10 (100 elements) up to
-//! `--max-elements` (n doubling from 10, plus the largest n that fits). For each mesh: the median wall
+//! `--max-elements` (n doubling from 10, plus the largest n that fits), or the `--sizes` given (the
+//! bicubic `quad16` reaches the Q8 errors on much coarser meshes, e.g. `--sizes 3,4,5,7,10`), uniform or
+//! graded toward the sides (`--grading β`, [`mesh_gen::rectangle_graded`]). For each mesh: the median wall
 //! time of `--runs` complete `section_service::analyze` calls (validation, assembly, factorization,
 //! solves, centres, mass; mesh generation excluded), and the errors of
 //! - GJ = K6[M1][κ1] against `G·J`, J from the Saint-Venant series of the seed's eq. (18)
@@ -61,6 +63,12 @@ pub struct Args {
     /// Poisson's ratio (default: the seed's −0.28).
     #[arg(long, default_value_t = SEED_NU, allow_negative_numbers = true)]
     pub nu: f64,
+    /// Mesh sizes n (n x n cells) instead of the doubling ladder, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub sizes: Option<Vec<usize>>,
+    /// Grading of the cells toward the sides, 0 (uniform) to 1 (`mesh_gen::rectangle_graded`).
+    #[arg(long, default_value_t = 0.0)]
+    pub grading: f64,
 }
 
 /// One row of the time-against-error table.
@@ -110,14 +118,21 @@ pub fn ladder(max_elements: usize, per_cell: usize) -> Vec<usize> {
     ns
 }
 
-/// Analyse the seed square on an n x n mesh `runs` times.
-pub fn measure(n: usize, kind: ElementKind, nu: f64, runs: usize) -> Result<Row, CliError> {
+/// Analyse the seed square on an n x n mesh (cells graded by `grading`) `runs` times.
+pub fn measure(
+    n: usize,
+    kind: ElementKind,
+    nu: f64,
+    grading: f64,
+    runs: usize,
+) -> Result<Row, CliError> {
     let material = Material::Isotropic {
         E: SEED_E,
         nu,
         rho: SEED_RHO,
     };
-    let mesh = mesh_gen::rectangle(SEED_SIDE, SEED_SIDE, n, n, kind, "bar", material)?;
+    let mesh =
+        mesh_gen::rectangle_graded(SEED_SIDE, SEED_SIDE, n, n, kind, grading, "bar", material)?;
     let options = SectionOptions::default();
     let mut times = Vec::with_capacity(runs);
     let mut last = None;
@@ -181,7 +196,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
         return Err("--runs must be at least 1".into());
     }
     let per_cell = if args.kind.is_triangle() { 2 } else { 1 };
-    let ns = ladder(args.max_elements, per_cell);
+    let ns = match &args.sizes {
+        Some(sizes) => {
+            if let Some(&bad) = sizes
+                .iter()
+                .find(|&&n| n == 0 || n * n * per_cell > args.max_elements)
+            {
+                return Err(format!(
+                    "--sizes: {bad} x {bad} is empty or above --max-elements {}",
+                    args.max_elements
+                )
+                .into());
+            }
+            sizes.clone()
+        }
+        None => ladder(args.max_elements, per_cell),
+    };
     if ns.is_empty() {
         return Err(format!(
             "--max-elements {} is below the seed mesh (100 cells)",
@@ -198,7 +228,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         } else {
             args.runs
         };
-        let row = measure(n, args.kind, args.nu, runs)?;
+        let row = measure(n, args.kind, args.nu, args.grading, runs)?;
         eprintln!(
             "  {} x {} {}: {:.3} ms (median of {})",
             n,
@@ -255,8 +285,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
 
     println!(
-        "Linear section analysis, seed square a = {SEED_SIDE} m, E = {SEED_E:e} Pa, nu = {}, {} elements",
-        args.nu, args.kind
+        "Linear section analysis, seed square a = {SEED_SIDE} m, E = {SEED_E:e} Pa, nu = {}, {} elements{}",
+        args.nu,
+        args.kind,
+        if args.grading > 0.0 {
+            format!(", cells graded toward the sides (grading {})", args.grading)
+        } else {
+            String::new()
+        }
     );
     // The machine is often shared: the load average says how far the times are from an idle machine's.
     if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {

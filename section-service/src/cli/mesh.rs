@@ -79,7 +79,7 @@ pub struct RectangleArgs {
     /// Elements along x3.
     #[arg(long)]
     pub ny: usize,
-    /// tri3, tri6, quad4, quad8 or quad9.
+    /// tri3, tri6, quad4, quad8, quad9 or quad16 (bicubic, Gmsh type-36 node order).
     #[arg(long, default_value = "quad8")]
     pub kind: ElementKind,
     /// Triangle split: right (lower-left to upper-right, dolfin's default) or left.

@@ -49,6 +49,93 @@ pub fn rectangle_with_diagonal(
     material_name: &str,
     material: Material,
 ) -> Result<Mesh, SectionError> {
+    build(
+        width,
+        height,
+        nx,
+        ny,
+        kind,
+        diagonal,
+        0.0,
+        material_name,
+        material,
+    )
+}
+
+/// [`rectangle`] with the cells graded toward the four sides: the cell breakpoints along x2 are
+/// `x = (1 − β)·s + β·(w/2)·sin(π s / w)` of the uniform ones `s ∈ [−w/2, w/2]` (likewise along x3),
+/// `β = grading ∈ [0, 1]` (0: uniform; 1: cosine spacing, boundary cells about `π/(2n)` times the
+/// uniform size). Edge and interior nodes stay at the parametric midpoints / thirds of each cell, so
+/// every element is a straight-sided rectangle.
+///
+/// Why: the Saint-Venant warping of a rectangle has `r² ln r` singular terms at the corners, which
+/// limit the torsion and shear stiffness error to O(h⁴) on uniform meshes whatever the element order;
+/// with bicubic elements ([`ElementKind::Quad16`]) that corner term dominates, and grading cuts the
+/// seed square's GJ error 3-9x at the same unknowns (`section-service bench --grading`).
+#[allow(clippy::too_many_arguments)]
+pub fn rectangle_graded(
+    width: f64,
+    height: f64,
+    nx: usize,
+    ny: usize,
+    kind: ElementKind,
+    grading: f64,
+    material_name: &str,
+    material: Material,
+) -> Result<Mesh, SectionError> {
+    if !(0.0..=1.0).contains(&grading) {
+        return Err(SectionError::input(
+            "invalid_parameter",
+            "grading",
+            format!("must be between 0 and 1, got {grading}"),
+        ));
+    }
+    build(
+        width,
+        height,
+        nx,
+        ny,
+        kind,
+        Diagonal::Right,
+        grading,
+        material_name,
+        material,
+    )
+}
+
+/// Breakpoints of `n` cells on `[−len/2, len/2]` graded by `beta` (see [`rectangle_graded`]); both ends
+/// exact.
+fn graded_breakpoints(len: f64, n: usize, beta: f64) -> Vec<f64> {
+    let uniform = linspace(-0.5 * len, 0.5 * len, n);
+    if beta == 0.0 {
+        return uniform;
+    }
+    let last = uniform.len() - 1;
+    uniform
+        .iter()
+        .enumerate()
+        .map(|(k, &s)| {
+            if k == 0 || k == last {
+                s
+            } else {
+                (1.0 - beta) * s + beta * 0.5 * len * (std::f64::consts::PI * s / len).sin()
+            }
+        })
+        .collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build(
+    width: f64,
+    height: f64,
+    nx: usize,
+    ny: usize,
+    kind: ElementKind,
+    diagonal: Diagonal,
+    grading: f64,
+    material_name: &str,
+    material: Material,
+) -> Result<Mesh, SectionError> {
     check_positive(width, "width")?;
     check_positive(height, "height")?;
     check_count(nx, "nx")?;
@@ -67,8 +154,8 @@ pub fn rectangle_with_diagonal(
         theta3_deg: 0.0,
     };
     let lattice = Lattice {
-        u: linspace(-0.5 * width, 0.5 * width, nx),
-        v: linspace(-0.5 * height, 0.5 * height, ny),
+        u: graded_breakpoints(width, nx, grading),
+        v: graded_breakpoints(height, ny, grading),
         periodic_u: false,
         kind,
         diagonal,
@@ -140,6 +227,38 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn graded_rectangle_breakpoints_and_conformity() {
+        // β = 1 on 4 cells of [−1, 1]: breakpoints sin(π s/2) at s = −1, −½, 0, ½, 1 →
+        // −1, −√½, 0, √½, 1 (closed form); the mesh keeps the exact area and conformity.
+        let b = graded_breakpoints(2.0, 4, 1.0);
+        let r = std::f64::consts::FRAC_1_SQRT_2;
+        for (got, want) in b.iter().zip([-1.0, -r, 0.0, r, 1.0]) {
+            assert!((got - want).abs() < 1e-15, "{b:?}");
+        }
+        for kind in [ElementKind::Quad8, ElementKind::Quad16, ElementKind::Tri6] {
+            let m = rectangle_graded(0.3, 0.2, 5, 4, kind, 0.8, "steel", steel()).unwrap();
+            let area = assert_ccw_and_area(&m);
+            assert!((area - 0.06).abs() < 1e-15, "{kind}: {area}");
+            assert_midside_between(&m, 1e-12);
+            assert!((boundary_length(&m) - 1.0).abs() < 1e-12, "{kind}");
+            // graded: the boundary cells are the smallest
+            let xs: Vec<f64> = {
+                let mut v: Vec<f64> = m.nodes.iter().map(|p| p[0]).collect();
+                v.sort_by(|a, b| a.total_cmp(b));
+                v.dedup();
+                v
+            };
+            assert!(
+                xs[1] - xs[0] < xs[xs.len() / 2] - xs[xs.len() / 2 - 1],
+                "{kind}"
+            );
+        }
+        let e =
+            rectangle_graded(1.0, 1.0, 2, 2, ElementKind::Quad16, 1.5, "a", steel()).unwrap_err();
+        assert_eq!(e.info().field.as_deref(), Some("grading"));
     }
 
     #[test]
