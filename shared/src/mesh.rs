@@ -2,7 +2,10 @@
 //!
 //! Nodes are `(x2, x3)` in metres. Elements list 0-based node indices, counter-clockwise, corner nodes
 //! first, then mid-side nodes (edge i joins corner i and corner i+1), then (Q9) the centre node:
-//! 3-node and 6-node triangles, 4-, 8- and 9-node quadrilaterals, mixed meshes allowed.
+//! 3-node and 6-node triangles, 4-, 8- and 9-node quadrilaterals, mixed meshes allowed. Extension of
+//! the §3 list: 16-node bicubic quadrilaterals in Gmsh's type-36 order (corners, two nodes per edge
+//! from corner i towards corner i+1, then the four interior nodes counter-clockwise from the one
+//! nearest corner 0).
 //! `theta1_deg` (layer-plane angle, right-hand rotation about x1 taking (x2, x3) to the ply's tangent and
 //! normal) and `theta3_deg` (ply angle, rotation about the ply normal taking x1 toward the ply tangent)
 //! follow VABS (`section-analysis.md` §2.8).
