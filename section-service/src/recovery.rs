@@ -265,6 +265,43 @@ mod tests {
             .flat_map(|e| e.gauss_points.iter().chain(e.nodes.iter()))
     }
 
+    /// The same equilibrium on a bicubic (Quad16) mesh: the 16 Gauss-point stresses per element integrate
+    /// back to the six forces (1e-6 relative, exact up to round-off), and every element reports its
+    /// 16 Gauss points and 16 nodes.
+    #[test]
+    fn quad16_stresses_integrate_back_to_the_forces() {
+        let mut mesh = rectangle(0.1, 0.06, 3, 2, ElementKind::Quad16, "m", iso()).unwrap();
+        for el in &mut mesh.elements {
+            el.theta3_deg = 22.5;
+        }
+        for n in &mut mesh.nodes {
+            n[0] += 0.013;
+        }
+        let s = analyze(&mesh, &SectionOptions::default()).unwrap();
+        let theta = [1.2e5, -3.0e4, 2.1e4, 450.0, -820.0, 610.0];
+        let out = recover(
+            &s,
+            &RecoverInput {
+                forces: Some(theta),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(out
+            .elements
+            .iter()
+            .all(|e| e.gauss_points.len() == 16 && e.nodes.len() == 16));
+        let r = out.resultants();
+        for i in 0..6 {
+            assert!(
+                (r[i] - theta[i]).abs() <= 1e-6 * theta[i].abs(),
+                "component {i}: {} vs {}",
+                r[i],
+                theta[i]
+            );
+        }
+    }
+
     /// Equilibrium of the recovery: the Gauss-point stresses integrate back to the 1-D forces. Exact for
     /// the Giavotto solution (its ψ rows are `∫ Γ_εᵀ σ dA = θ`), so 1e-6 relative per component (issue 6)
     /// leaves room only for round-off. Orthotropic BECAS S3 material at a 22.5° ply angle, off-centre mesh

@@ -165,3 +165,24 @@ fn seed_eq5_matrices_for_an_isotropic_square() {
         }
     }
 }
+
+#[test]
+fn quad16_sections_give_the_exact_trapeze_terms() {
+    // The trapeze model on a bicubic (Quad16) mesh: the same §3.4 closed forms as the Q8 tests above,
+    // K44(T) − GJ = T·Ip/A and F1 = ½E·Ip·κ1² at γ11 = 0 (Ip = bt(b² + t²)/12, integrated exactly by
+    // the 4x4 Gauss rule), 1e-9 relative.
+    use section_service::analyze;
+    use section_service::mesh_gen::{rectangle, ElementKind};
+    use shared::api::SectionOptions;
+    let (b, t) = (0.3, 0.1);
+    let mesh = rectangle(b, t, 6, 2, ElementKind::Quad16, "m", iso(E, 0.0)).unwrap();
+    let law = trapeze_law(&analyze(&mesh, &SectionOptions::default()).unwrap()).unwrap();
+    let (a, ip) = (b * t, b * t * (b * b + t * t) / 12.0);
+    let g = 1e-3;
+    let k44 = |g: f64| law.tangent(&Vector6::new(g, 0.0, 0.0, 0.0, 0.0, 0.0))[(3, 3)];
+    let slope = (k44(g) - k44(-g)) / 2.0;
+    assert!(rel(slope, E * a * g * ip / a) < 1e-9, "{slope}");
+    let k = 0.05;
+    let f1 = law.forces(&Vector6::new(0.0, 0.0, 0.0, k, 0.0, 0.0))[0];
+    assert!(rel(f1, 0.5 * E * ip * k * k) < 1e-9, "{f1}");
+}
