@@ -22,7 +22,7 @@
 // Index loops over small fixed arrays (nodes, dof components, strain modes) read as the equations do.
 #![allow(clippy::needless_range_loop)]
 use crate::element::MAX_NODES;
-use crate::model::{ModelElement, QuadPoint, SectionModel};
+use crate::model::{QuadPoint, SectionModel};
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::Mat;
 use nalgebra::Matrix6;
@@ -138,9 +138,19 @@ struct Pattern {
     /// `la` among the sorted neighbours of its node `lb`, so that assembly finds each node-pair block
     /// without searching (see [`Pattern::element_base`]).
     elpos: Vec<u32>,
-    /// Largest node count of the mesh's elements: a Q8 mesh keeps its 81 entries per element even
-    /// though Q16 elements exist (256 entries would triple this array).
+    /// Largest node count of the mesh's elements ([`max_nodes`]): a Q8 mesh keeps 81 entries per element
+    /// (a fixed `MAX_NODES² = 256` would triple the array).
     stride: usize,
+}
+
+/// Largest node count of `model`'s elements.
+fn max_nodes(model: &SectionModel) -> usize {
+    model
+        .elements
+        .iter()
+        .map(|el| el.nodes.len())
+        .max()
+        .unwrap_or(0)
 }
 
 impl Pattern {
@@ -167,12 +177,7 @@ impl Pattern {
         let mut mark = vec![usize::MAX; nn];
         let mut adj = Vec::with_capacity(4 * start[nn]);
         let mut off = Vec::with_capacity(nn + 1);
-        let stride = model
-            .elements
-            .iter()
-            .map(|el| el.nodes.len())
-            .max()
-            .unwrap_or(0);
+        let stride = max_nodes(model);
         debug_assert!(stride <= MAX_NODES);
         let el_stride = stride * stride;
         let mut elpos = vec![0u32; el_stride * model.elements.len()];
@@ -299,8 +304,9 @@ const G_EPS: [[[f64; 3]; 6]; 6] = gamma_eps_linear();
 /// Split in the sums `E`, `R`, `A` and the constraints need ([`EMoments`]) and those of `C`, `M`, `L`
 /// ([`CmMoments`]), so that the two groups can be assembled on two threads.
 ///
-/// `N` is the array size (at least the element's node count): [`SMALL_NODES`] for every element up to
-/// Q9, [`MAX_NODES`] for Q16, so that the common elements do not zero and walk 16x16 arrays.
+/// `N` is the array size (at least the element's node count): [`SMALL_NODES`] on meshes of elements up
+/// to Q9, [`MAX_NODES`] on meshes with Q16 elements, so that the common meshes do not zero and walk
+/// 16x16 arrays (the assembly functions dispatch once per mesh).
 struct EMoments<const N: usize> {
     kk: [[[f64; N]; N]; 4],
     q: [[[f64; 3]; N]; 2],
@@ -314,7 +320,7 @@ struct CmMoments<const N: usize> {
     pm: [[f64; 3]; N],
 }
 
-/// Array size of the per-element sums of the elements with at most 9 nodes (all but Q16).
+/// Array size of the per-element sums on meshes whose elements have at most 9 nodes (all but Q16).
 const SMALL_NODES: usize = 9;
 
 /// `[∂N/∂x2]`, `[∂N/∂x3]` of a point as two arrays (first `N` nodes).
@@ -543,6 +549,15 @@ impl SectionMatrices {
 
 /// `E`, `R`, `A`, rigid modes and constraint columns of `model` on the shared pattern.
 pub fn assemble_warping(model: &SectionModel, sp: &SharedPattern) -> WarpingOperator {
+    if max_nodes(model) <= SMALL_NODES {
+        assemble_warping_n::<SMALL_NODES>(model, sp)
+    } else {
+        assemble_warping_n::<MAX_NODES>(model, sp)
+    }
+}
+
+/// [`assemble_warping`] with per-element sums of array size `N` ([`EMoments`]).
+fn assemble_warping_n<const N: usize>(model: &SectionModel, sp: &SharedPattern) -> WarpingOperator {
     let n = model.ndof;
     let pat = &sp.pat;
     let mut ev = vec![0.0; sp.nnz()];
@@ -550,10 +565,93 @@ pub fn assemble_warping(model: &SectionModel, sp: &SharedPattern) -> WarpingOper
     let mut a = Matrix6::<f64>::zeros();
     let mut cons = Mat::<f64>::zeros(n, NPSI);
     for (ie, el) in model.elements.iter().enumerate() {
-        if el.nodes.len() <= SMALL_NODES {
-            warping_element::<SMALL_NODES>(pat, ie, el, &mut ev, &mut r, &mut a, &mut cons);
-        } else {
-            warping_element::<MAX_NODES>(pat, ie, el, &mut ev, &mut r, &mut a, &mut cons);
+        let nn = el.nodes.len();
+        let d = &el.d;
+        let mo = EMoments::<N>::new(&el.points, nn);
+        let mut dh = [[[[0.0; 2]; 3]; 2]; 3]; // dh[c][k][d][l] = D[h(c,k), h(d,l)]
+        for c in 0..3 {
+            for k in 0..2 {
+                for dd in 0..3 {
+                    for ll in 0..2 {
+                        dh[c][k][dd][ll] = d[(H_ROW[c][k], H_ROW[dd][ll])];
+                    }
+                }
+            }
+        }
+        let t = d_gamma_eps(d);
+        // E is symmetric (D is exactly symmetric and kk[0], kk[3] are mirrored, kk[2] = kk[1]ᵀ): each node
+        // pair's 3x3 block is computed once and written to (a, b) and, transposed, to (b, a).
+        for (jn, &b) in el.nodes.iter().enumerate() {
+            let lenb = pat.len(b);
+            for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
+                let lena = pat.len(ai);
+                let b_ab = pat.element_base(ie, in_, jn, b);
+                let b_ba = pat.element_base(ie, jn, in_, ai);
+                debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
+                let kab = [
+                    mo.kk[0][in_][jn],
+                    mo.kk[1][in_][jn],
+                    mo.kk[2][in_][jn],
+                    mo.kk[3][in_][jn],
+                ];
+                for cj in 0..3 {
+                    let off = b_ab + 3 * cj * lenb;
+                    let off_t = b_ba + cj; // entry (row 3b + cj, col 3a + ci) at b_ba + 3·ci·lena + cj
+                    for ci in 0..3 {
+                        let h = &dh[ci];
+                        let e = h[0][cj][0] * kab[0]
+                            + h[0][cj][1] * kab[1]
+                            + h[1][cj][0] * kab[2]
+                            + h[1][cj][1] * kab[3];
+                        ev[off + ci] += e;
+                        if in_ != jn {
+                            ev[off_t + 3 * ci * lena] += e;
+                        }
+                    }
+                }
+            }
+        }
+        for (k, &node) in el.nodes.iter().enumerate() {
+            for c in 0..3 {
+                let g = 3 * node + c;
+                let (h0, h1) = (H_ROW[c][0], H_ROW[c][1]);
+                for qq in 0..NPSI {
+                    let mut sr = 0.0;
+                    for m in 0..3 {
+                        sr += t[h0][qq][m] * mo.q[0][k][m] + t[h1][qq][m] * mo.q[1][k][m];
+                    }
+                    r[(g, qq)] += sr;
+                }
+            }
+            // Area-weighted constraint columns ∫ N_a m dA of the six modes.
+            let [p0, p2, p3] = mo.pm[k];
+            cons[(3 * node, 0)] += p0;
+            cons[(3 * node + 1, 1)] += p0;
+            cons[(3 * node + 2, 2)] += p0;
+            cons[(3 * node + 1, 3)] -= p3;
+            cons[(3 * node + 2, 3)] += p2;
+            cons[(3 * node, 4)] += p2;
+            cons[(3 * node, 5)] += p3;
+        }
+        // A = Σ_r Σ_m G_EPS[r][q][m] Σ_m' t[r][q'][m'] φφ[m][m'].
+        for qi in 0..6 {
+            for qj in 0..6 {
+                let mut s = 0.0;
+                for rr in [0usize, 4, 5] {
+                    for m in 0..3 {
+                        let gq = G_EPS[rr][qi][m];
+                        if gq == 0.0 {
+                            continue;
+                        }
+                        let mut tp = 0.0;
+                        for m2 in 0..3 {
+                            tp += t[rr][qj][m2] * mo.phi[m][m2];
+                        }
+                        s += gq * tp;
+                    }
+                }
+                a[(qi, qj)] += s;
+            }
         }
     }
     let mut modes = Mat::<f64>::zeros(n, NPSI);
@@ -575,194 +673,88 @@ pub fn assemble_warping(model: &SectionModel, sp: &SharedPattern) -> WarpingOper
     }
 }
 
-/// Add element `ie`'s contributions to `E` (values `ev`), `R`, `A` and the constraint columns, with its
-/// Gauss sums in arrays of size `N` ([`EMoments`]).
-fn warping_element<const N: usize>(
-    pat: &Pattern,
-    ie: usize,
-    el: &ModelElement,
-    ev: &mut [f64],
-    r: &mut Mat<f64>,
-    a: &mut Matrix6<f64>,
-    cons: &mut Mat<f64>,
-) {
-    let nn = el.nodes.len();
-    let d = &el.d;
-    let mo = EMoments::<N>::new(&el.points, nn);
-    let mut dh = [[[[0.0; 2]; 3]; 2]; 3]; // dh[c][k][d][l] = D[h(c,k), h(d,l)]
-    for c in 0..3 {
-        for k in 0..2 {
-            for dd in 0..3 {
-                for ll in 0..2 {
-                    dh[c][k][dd][ll] = d[(H_ROW[c][k], H_ROW[dd][ll])];
-                }
-            }
-        }
-    }
-    let t = d_gamma_eps(d);
-    // E is symmetric (D is exactly symmetric and kk[0], kk[3] are mirrored, kk[2] = kk[1]ᵀ): each node
-    // pair's 3x3 block is computed once and written to (a, b) and, transposed, to (b, a).
-    for (jn, &b) in el.nodes.iter().enumerate() {
-        let lenb = pat.len(b);
-        for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
-            let lena = pat.len(ai);
-            let b_ab = pat.element_base(ie, in_, jn, b);
-            let b_ba = pat.element_base(ie, jn, in_, ai);
-            debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
-            let kab = [
-                mo.kk[0][in_][jn],
-                mo.kk[1][in_][jn],
-                mo.kk[2][in_][jn],
-                mo.kk[3][in_][jn],
-            ];
-            for cj in 0..3 {
-                let off = b_ab + 3 * cj * lenb;
-                let off_t = b_ba + cj; // entry (row 3b + cj, col 3a + ci) at b_ba + 3·ci·lena + cj
-                for ci in 0..3 {
-                    let h = &dh[ci];
-                    let e = h[0][cj][0] * kab[0]
-                        + h[0][cj][1] * kab[1]
-                        + h[1][cj][0] * kab[2]
-                        + h[1][cj][1] * kab[3];
-                    ev[off + ci] += e;
-                    if in_ != jn {
-                        ev[off_t + 3 * ci * lena] += e;
-                    }
-                }
-            }
-        }
-    }
-    for (k, &node) in el.nodes.iter().enumerate() {
-        for c in 0..3 {
-            let g = 3 * node + c;
-            let (h0, h1) = (H_ROW[c][0], H_ROW[c][1]);
-            for qq in 0..NPSI {
-                let mut sr = 0.0;
-                for m in 0..3 {
-                    sr += t[h0][qq][m] * mo.q[0][k][m] + t[h1][qq][m] * mo.q[1][k][m];
-                }
-                r[(g, qq)] += sr;
-            }
-        }
-        // Area-weighted constraint columns ∫ N_a m dA of the six modes.
-        let [p0, p2, p3] = mo.pm[k];
-        cons[(3 * node, 0)] += p0;
-        cons[(3 * node + 1, 1)] += p0;
-        cons[(3 * node + 2, 2)] += p0;
-        cons[(3 * node + 1, 3)] -= p3;
-        cons[(3 * node + 2, 3)] += p2;
-        cons[(3 * node, 4)] += p2;
-        cons[(3 * node, 5)] += p3;
-    }
-    // A = Σ_r Σ_m G_EPS[r][q][m] Σ_m' t[r][q'][m'] φφ[m][m'].
-    for qi in 0..6 {
-        for qj in 0..6 {
-            let mut s = 0.0;
-            for rr in [0usize, 4, 5] {
-                for m in 0..3 {
-                    let gq = G_EPS[rr][qi][m];
-                    if gq == 0.0 {
-                        continue;
-                    }
-                    let mut tp = 0.0;
-                    for m2 in 0..3 {
-                        tp += t[rr][qj][m2] * mo.phi[m][m2];
-                    }
-                    s += gq * tp;
-                }
-            }
-            a[(qi, qj)] += s;
-        }
+/// `C`, `M` and `L` of `model` on the shared pattern.
+pub fn assemble_coupling(model: &SectionModel, sp: &SharedPattern) -> CouplingOperators {
+    if max_nodes(model) <= SMALL_NODES {
+        assemble_coupling_n::<SMALL_NODES>(model, sp)
+    } else {
+        assemble_coupling_n::<MAX_NODES>(model, sp)
     }
 }
 
-/// `C`, `M` and `L` of `model` on the shared pattern.
-pub fn assemble_coupling(model: &SectionModel, sp: &SharedPattern) -> CouplingOperators {
+/// [`assemble_coupling`] with per-element sums of array size `N` ([`CmMoments`]).
+fn assemble_coupling_n<const N: usize>(
+    model: &SectionModel,
+    sp: &SharedPattern,
+) -> CouplingOperators {
     let n = model.ndof;
     let pat = &sp.pat;
     let (mut cv, mut mv) = (vec![0.0; sp.nnz()], vec![0.0; sp.nnz()]);
     let mut l = Mat::<f64>::zeros(n, NPSI);
     for (ie, el) in model.elements.iter().enumerate() {
-        if el.nodes.len() <= SMALL_NODES {
-            coupling_element::<SMALL_NODES>(pat, ie, el, &mut cv, &mut mv, &mut l);
-        } else {
-            coupling_element::<MAX_NODES>(pat, ie, el, &mut cv, &mut mv, &mut l);
+        let nn = el.nodes.len();
+        let d = &el.d;
+        let mo = CmMoments::<N>::new(&el.points, nn);
+        let mut dc = [[[0.0; 3]; 2]; 3]; // dc[c][k][d] = D[h(c,k), l(d)]
+        let mut dm = [[0.0; 3]; 3]; // dm[c][d] = D[l(c), l(d)]
+        for c in 0..3 {
+            for k in 0..2 {
+                for dd in 0..3 {
+                    dc[c][k][dd] = d[(H_ROW[c][k], L_ROW[dd])];
+                }
+            }
+            for dd in 0..3 {
+                dm[c][dd] = d[(L_ROW[c], L_ROW[dd])];
+            }
+        }
+        let t = d_gamma_eps(d);
+        // M is symmetric like E (one block per node pair, written twice); C is not: both of its blocks
+        // are computed.
+        for (jn, &b) in el.nodes.iter().enumerate() {
+            let lenb = pat.len(b);
+            for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
+                let lena = pat.len(ai);
+                let b_ab = pat.element_base(ie, in_, jn, b);
+                let b_ba = pat.element_base(ie, jn, in_, ai);
+                debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
+                let gab = [mo.gk[0][in_][jn], mo.gk[1][in_][jn]];
+                let gba = [mo.gk[0][jn][in_], mo.gk[1][jn][in_]];
+                let nab = mo.nab[in_][jn];
+                for cj in 0..3 {
+                    let off = b_ab + 3 * cj * lenb;
+                    let off_t = b_ba + cj;
+                    for ci in 0..3 {
+                        let m = dm[ci][cj] * nab;
+                        mv[off + ci] += m;
+                        cv[off + ci] += dc[ci][0][cj] * gab[0] + dc[ci][1][cj] * gab[1];
+                        if in_ != jn {
+                            let t = off_t + 3 * ci * lena;
+                            mv[t] += m;
+                            // C_ba[cj][ci] = Σ_k D[h(cj,k), l(ci)] gk[k][b][a]
+                            cv[t] += dc[cj][0][ci] * gba[0] + dc[cj][1][ci] * gba[1];
+                        }
+                    }
+                }
+            }
+        }
+        for (k, &node) in el.nodes.iter().enumerate() {
+            for c in 0..3 {
+                let g = 3 * node + c;
+                let lr = L_ROW[c];
+                for qq in 0..NPSI {
+                    let mut sl = 0.0;
+                    for m in 0..3 {
+                        sl += t[lr][qq][m] * mo.pm[k][m];
+                    }
+                    l[(g, qq)] += sl;
+                }
+            }
         }
     }
     CouplingOperators {
         c: PatternMatrix::new(sp.symbolic.clone(), cv),
         m: PatternMatrix::new(sp.symbolic.clone(), mv),
         l,
-    }
-}
-
-/// Add element `ie`'s contributions to `C`, `M` (values `cv`, `mv`) and `L`, with its Gauss sums in
-/// arrays of size `N` ([`CmMoments`]).
-fn coupling_element<const N: usize>(
-    pat: &Pattern,
-    ie: usize,
-    el: &ModelElement,
-    cv: &mut [f64],
-    mv: &mut [f64],
-    l: &mut Mat<f64>,
-) {
-    let nn = el.nodes.len();
-    let d = &el.d;
-    let mo = CmMoments::<N>::new(&el.points, nn);
-    let mut dc = [[[0.0; 3]; 2]; 3]; // dc[c][k][d] = D[h(c,k), l(d)]
-    let mut dm = [[0.0; 3]; 3]; // dm[c][d] = D[l(c), l(d)]
-    for c in 0..3 {
-        for k in 0..2 {
-            for dd in 0..3 {
-                dc[c][k][dd] = d[(H_ROW[c][k], L_ROW[dd])];
-            }
-        }
-        for dd in 0..3 {
-            dm[c][dd] = d[(L_ROW[c], L_ROW[dd])];
-        }
-    }
-    let t = d_gamma_eps(d);
-    // M is symmetric like E (one block per node pair, written twice); C is not: both of its blocks
-    // are computed.
-    for (jn, &b) in el.nodes.iter().enumerate() {
-        let lenb = pat.len(b);
-        for (in_, &ai) in el.nodes.iter().enumerate().take(jn + 1) {
-            let lena = pat.len(ai);
-            let b_ab = pat.element_base(ie, in_, jn, b);
-            let b_ba = pat.element_base(ie, jn, in_, ai);
-            debug_assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
-            let gab = [mo.gk[0][in_][jn], mo.gk[1][in_][jn]];
-            let gba = [mo.gk[0][jn][in_], mo.gk[1][jn][in_]];
-            let nab = mo.nab[in_][jn];
-            for cj in 0..3 {
-                let off = b_ab + 3 * cj * lenb;
-                let off_t = b_ba + cj;
-                for ci in 0..3 {
-                    let m = dm[ci][cj] * nab;
-                    mv[off + ci] += m;
-                    cv[off + ci] += dc[ci][0][cj] * gab[0] + dc[ci][1][cj] * gab[1];
-                    if in_ != jn {
-                        let t = off_t + 3 * ci * lena;
-                        mv[t] += m;
-                        // C_ba[cj][ci] = Σ_k D[h(cj,k), l(ci)] gk[k][b][a]
-                        cv[t] += dc[cj][0][ci] * gba[0] + dc[cj][1][ci] * gba[1];
-                    }
-                }
-            }
-        }
-    }
-    for (k, &node) in el.nodes.iter().enumerate() {
-        for c in 0..3 {
-            let g = 3 * node + c;
-            let lr = L_ROW[c];
-            for qq in 0..NPSI {
-                let mut sl = 0.0;
-                for m in 0..3 {
-                    sl += t[lr][qq][m] * mo.pm[k][m];
-                }
-                l[(g, qq)] += sl;
-            }
-        }
     }
 }
 

@@ -4,7 +4,7 @@
 //! `(x2, x3)`. Quadratic elements use the "fine" lattice with the parametric midpoints added (fine index
 //! `I = 2i (+1)`), cubic (Q16) elements the one with the parametric thirds added (`I = 3i (+1, +2)`), so
 //! edge nodes of curved maps lie on the curve. With `periodic_u` the last `u`
-//! breakpoint is the first one (closed tube): fine index `I` is taken modulo `2·nu`.
+//! breakpoint is the first one (closed tube): fine index `I` is taken modulo `p·nu` (`p` the edge order).
 use super::{reverse_orientation, signed_area, Diagonal, ElementKind};
 use shared::{Element, Material, Mesh};
 use std::collections::BTreeMap;
