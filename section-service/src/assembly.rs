@@ -137,13 +137,24 @@ struct Pattern {
     adj: Vec<usize>,
     /// start of node column block `b`: entries `9·off[b] ..`
     off: Vec<usize>,
-    /// Per element (stride `MAX_NODES²`), entry `la·MAX_NODES + lb`: the position of the element's node
+    /// Per element (stride `stride²`), entry `la·stride + lb`: the position of the element's node
     /// `la` among the sorted neighbours of its node `lb`, so that assembly finds each node-pair block
     /// without searching (see [`Pattern::element_base`]).
     elpos: Vec<u32>,
+    /// Largest node count of the mesh's elements ([`max_nodes`]): a Q8 mesh keeps 81 entries per element
+    /// (a fixed `MAX_NODES² = 256` would triple the array).
+    stride: usize,
 }
 
-const EL_STRIDE: usize = MAX_NODES * MAX_NODES;
+/// Largest node count of `model`'s elements.
+fn max_nodes(model: &SectionModel) -> usize {
+    model
+        .elements
+        .iter()
+        .map(|el| el.nodes.len())
+        .max()
+        .unwrap_or(0)
+}
 
 impl Pattern {
     fn new(model: &SectionModel) -> Self {
@@ -169,7 +180,10 @@ impl Pattern {
         let mut mark = vec![usize::MAX; nn];
         let mut adj = Vec::with_capacity(4 * start[nn]);
         let mut off = Vec::with_capacity(nn + 1);
-        let mut elpos = vec![0u32; EL_STRIDE * model.elements.len()];
+        let stride = max_nodes(model);
+        debug_assert!(stride <= MAX_NODES);
+        let el_stride = stride * stride;
+        let mut elpos = vec![0u32; el_stride * model.elements.len()];
         // position of each node in the current node's neighbour list (valid for the current list only)
         let mut pos_in_list = vec![0u32; nn];
         for b in 0..nn {
@@ -192,20 +206,26 @@ impl Pattern {
                 let nodes = &model.elements[e].nodes;
                 for (lb, _) in nodes.iter().enumerate().filter(|(_, &x)| x == b) {
                     for (la, &a) in nodes.iter().enumerate() {
-                        elpos[EL_STRIDE * e + MAX_NODES * la + lb] = pos_in_list[a];
+                        elpos[el_stride * e + stride * la + lb] = pos_in_list[a];
                     }
                 }
             }
         }
         off.push(adj.len());
-        Pattern { adj, off, elpos }
+        Pattern {
+            adj,
+            off,
+            elpos,
+            stride,
+        }
     }
 
     /// Value index of entry (row `3a + r`, column `3b + c`) for the nodes `a`, `b` at local positions
     /// `la`, `lb` of element `e`: `element_base(e, la, lb, b) + 3c·len(b) + r` (as [`Pattern::base`]).
     #[inline]
     fn element_base(&self, e: usize, la: usize, lb: usize, b: usize) -> usize {
-        9 * self.off[b] + 3 * self.elpos[EL_STRIDE * e + MAX_NODES * la + lb] as usize
+        let s = self.stride;
+        9 * self.off[b] + 3 * self.elpos[s * (s * e + la) + lb] as usize
     }
 
     /// Number of neighbours of node `b` (itself included).
@@ -286,41 +306,49 @@ const G_EPS: [[[f64; 3]; 6]; 6] = gamma_eps_linear();
 /// The same Gauss rule as a point-by-point assembly, reordered: about 4x fewer flops for Q8.
 /// Split in the sums `E`, `R`, `A` and the constraints need ([`EMoments`]) and those of `C`, `M`, `L`
 /// ([`CmMoments`]), so that the two groups can be assembled on two threads.
-struct EMoments {
-    kk: [[[f64; MAX_NODES]; MAX_NODES]; 4],
-    q: [[[f64; 3]; MAX_NODES]; 2],
-    pm: [[f64; 3]; MAX_NODES],
+///
+/// `N` is the array size (at least the element's node count): [`SMALL_NODES`] on meshes of elements up
+/// to Q9, [`MAX_NODES`] on meshes with Q16 elements, so that the common meshes do not zero and walk
+/// 16x16 arrays (the assembly functions dispatch once per mesh).
+struct EMoments<const N: usize> {
+    kk: [[[f64; N]; N]; 4],
+    q: [[[f64; 3]; N]; 2],
+    pm: [[f64; 3]; N],
     phi: [[f64; 3]; 3],
 }
 
-struct CmMoments {
-    gk: [[[f64; MAX_NODES]; MAX_NODES]; 2],
-    nab: [[f64; MAX_NODES]; MAX_NODES],
-    pm: [[f64; 3]; MAX_NODES],
+struct CmMoments<const N: usize> {
+    gk: [[[f64; N]; N]; 2],
+    nab: [[f64; N]; N],
+    pm: [[f64; 3]; N],
 }
 
-/// `[∂N/∂x2]`, `[∂N/∂x3]` of a point as two arrays.
+/// Array size of the per-element sums on meshes whose elements have at most 9 nodes (all but Q16).
+const SMALL_NODES: usize = 9;
+
+/// `[∂N/∂x2]`, `[∂N/∂x3]` of a point as two arrays (first `N` nodes).
 #[inline]
-fn split_dn(p: &QuadPoint) -> ([f64; MAX_NODES], [f64; MAX_NODES]) {
+fn split_dn<const N: usize>(p: &QuadPoint) -> ([f64; N], [f64; N]) {
     (
         std::array::from_fn(|b| p.dn[b][0]),
         std::array::from_fn(|b| p.dn[b][1]),
     )
 }
 
-impl EMoments {
+impl<const N: usize> EMoments<N> {
     fn new(points: &[QuadPoint], nn: usize) -> Self {
+        debug_assert!(nn <= N);
         let mut mo = EMoments {
-            kk: [[[0.0; MAX_NODES]; MAX_NODES]; 4],
-            q: [[[0.0; 3]; MAX_NODES]; 2],
-            pm: [[0.0; 3]; MAX_NODES],
+            kk: [[[0.0; N]; N]; 4],
+            q: [[[0.0; 3]; N]; 2],
+            pm: [[0.0; 3]; N],
             phi: [[0.0; 3]; 3],
         };
         for p in points {
             let w = p.weight;
             let f = [1.0, p.x2, p.x3];
             let nv = &p.n;
-            let (d2v, d3v) = split_dn(p);
+            let (d2v, d3v) = split_dn::<N>(p);
             for a in 0..nn {
                 let (wn, w2, w3) = (w * nv[a], w * d2v[a], w * d3v[a]);
                 for b in 0..nn {
@@ -356,18 +384,19 @@ impl EMoments {
     }
 }
 
-impl CmMoments {
+impl<const N: usize> CmMoments<N> {
     fn new(points: &[QuadPoint], nn: usize) -> Self {
+        debug_assert!(nn <= N);
         let mut mo = CmMoments {
-            gk: [[[0.0; MAX_NODES]; MAX_NODES]; 2],
-            nab: [[0.0; MAX_NODES]; MAX_NODES],
-            pm: [[0.0; 3]; MAX_NODES],
+            gk: [[[0.0; N]; N]; 2],
+            nab: [[0.0; N]; N],
+            pm: [[0.0; 3]; N],
         };
         for p in points {
             let w = p.weight;
             let f = [1.0, p.x2, p.x3];
             let nv = &p.n;
-            let (d2v, d3v) = split_dn(p);
+            let (d2v, d3v) = split_dn::<N>(p);
             for a in 0..nn {
                 let (wn, w2, w3) = (w * nv[a], w * d2v[a], w * d3v[a]);
                 for b in 0..nn {
@@ -535,6 +564,19 @@ fn assemble_warping_with(
     sp: &SharedPattern,
     allow_split: bool,
 ) -> WarpingOperator {
+    if max_nodes(model) <= SMALL_NODES {
+        assemble_warping_n::<SMALL_NODES>(model, sp, allow_split)
+    } else {
+        assemble_warping_n::<MAX_NODES>(model, sp, allow_split)
+    }
+}
+
+/// [`assemble_warping_with`] with per-element sums of array size `N` ([`EMoments`]).
+fn assemble_warping_n<const N: usize>(
+    model: &SectionModel,
+    sp: &SharedPattern,
+    allow_split: bool,
+) -> WarpingOperator {
     let n = model.ndof;
     let pat = &sp.pat;
     let mut ev = vec![0.0; sp.nnz()];
@@ -544,7 +586,7 @@ fn assemble_warping_with(
     for (ie, el) in model.elements.iter().enumerate() {
         let nn = el.nodes.len();
         let d = &el.d;
-        let mo = EMoments::new(&el.points, nn);
+        let mo = EMoments::<N>::new(&el.points, nn);
         let mut dh = [[[[0.0; 2]; 3]; 2]; 3]; // dh[c][k][d][l] = D[h(c,k), h(d,l)]
         for c in 0..3 {
             for k in 0..2 {
@@ -557,9 +599,9 @@ fn assemble_warping_with(
         }
         let t = d_gamma_eps(d);
         if allow_split && split_element(d) {
-            add_e_blocks::<true>(&mut ev, pat, ie, &el.nodes, &mo, &dh);
+            add_e_blocks::<true, N>(&mut ev, pat, ie, &el.nodes, &mo, &dh);
         } else {
-            add_e_blocks::<false>(&mut ev, pat, ie, &el.nodes, &mo, &dh);
+            add_e_blocks::<false, N>(&mut ev, pat, ie, &el.nodes, &mo, &dh);
         }
         for (k, &node) in el.nodes.iter().enumerate() {
             for c in 0..3 {
@@ -645,12 +687,12 @@ fn e_couples<const SPLIT: bool>(ci: usize, cj: usize) -> bool {
 /// The `E` blocks of element `ie` (nodes `nodes`, Gauss sums `mo`, `dh[c][k][d][l] = D[h(c,k), h(d,l)]`).
 /// `E` is symmetric (D is exactly symmetric and kk[0], kk[3] are mirrored, kk[2] = kk[1]ᵀ): each node
 /// pair's 3x3 block is computed once and written to (a, b) and, transposed, to (b, a).
-fn add_e_blocks<const SPLIT: bool>(
+fn add_e_blocks<const SPLIT: bool, const N: usize>(
     ev: &mut [f64],
     pat: &Pattern,
     ie: usize,
     nodes: &[usize],
-    mo: &EMoments,
+    mo: &EMoments<N>,
     dh: &[[[[f64; 2]; 3]; 2]; 3],
 ) {
     for (jn, &b) in nodes.iter().enumerate() {
@@ -692,13 +734,13 @@ fn add_e_blocks<const SPLIT: bool>(
 /// `M` is symmetric like `E` (one block per node pair, written twice); `C` is not: both of its blocks are
 /// computed. For a split element ([`split_element`]) `C` only couples `w1` to `(w2, w3)` and `M` does not.
 #[allow(clippy::too_many_arguments)]
-fn add_cm_blocks<const SPLIT: bool>(
+fn add_cm_blocks<const SPLIT: bool, const N: usize>(
     cv: &mut [f64],
     mv: &mut [f64],
     pat: &Pattern,
     ie: usize,
     nodes: &[usize],
-    mo: &CmMoments,
+    mo: &CmMoments<N>,
     dc: &[[[f64; 3]; 2]; 3],
     dm: &[[f64; 3]; 3],
 ) {
@@ -749,6 +791,19 @@ fn assemble_coupling_with(
     sp: &SharedPattern,
     allow_split: bool,
 ) -> CouplingOperators {
+    if max_nodes(model) <= SMALL_NODES {
+        assemble_coupling_n::<SMALL_NODES>(model, sp, allow_split)
+    } else {
+        assemble_coupling_n::<MAX_NODES>(model, sp, allow_split)
+    }
+}
+
+/// [`assemble_coupling_with`] with per-element sums of array size `N` ([`CmMoments`]).
+fn assemble_coupling_n<const N: usize>(
+    model: &SectionModel,
+    sp: &SharedPattern,
+    allow_split: bool,
+) -> CouplingOperators {
     let n = model.ndof;
     let pat = &sp.pat;
     let (mut cv, mut mv) = (vec![0.0; sp.nnz()], vec![0.0; sp.nnz()]);
@@ -757,7 +812,7 @@ fn assemble_coupling_with(
     for (ie, el) in model.elements.iter().enumerate() {
         let nn = el.nodes.len();
         let d = &el.d;
-        let mo = CmMoments::new(&el.points, nn);
+        let mo = CmMoments::<N>::new(&el.points, nn);
         let mut dc = [[[0.0; 3]; 2]; 3]; // dc[c][k][d] = D[h(c,k), l(d)]
         let mut dm = [[0.0; 3]; 3]; // dm[c][d] = D[l(c), l(d)]
         for c in 0..3 {
@@ -774,9 +829,9 @@ fn assemble_coupling_with(
         let split_el = allow_split && split_element(d);
         split &= split_el;
         if split_el {
-            add_cm_blocks::<true>(&mut cv, &mut mv, pat, ie, &el.nodes, &mo, &dc, &dm);
+            add_cm_blocks::<true, N>(&mut cv, &mut mv, pat, ie, &el.nodes, &mo, &dc, &dm);
         } else {
-            add_cm_blocks::<false>(&mut cv, &mut mv, pat, ie, &el.nodes, &mo, &dc, &dm);
+            add_cm_blocks::<false, N>(&mut cv, &mut mv, pat, ie, &el.nodes, &mo, &dc, &dm);
         }
         for (k, &node) in el.nodes.iter().enumerate() {
             for c in 0..3 {
