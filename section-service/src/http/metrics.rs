@@ -47,7 +47,8 @@ pub struct Metrics {
     pub analyses: AtomicU64,
     pub analyses_in_flight: AtomicU64,
     pub analysis_errors: AtomicU64,
-    /// Requests that joined an analysis already in flight instead of starting one.
+    /// Requests that joined an analysis already in flight instead of starting one (also those whose cache
+    /// lookup missed while that flight was finishing, and which then took its result from memory).
     pub analyses_joined: AtomicU64,
     pub strain_cache_hits: AtomicU64,
     pub strain_cache_misses: AtomicU64,

@@ -276,10 +276,12 @@ impl Store {
                 Some(rx) => (rx.clone(), false),
                 None => {
                     // A flight that ended between the caller's cache check and here has already published its
-                    // result to memory (before leaving `inflight`): use it rather than analyse again.
+                    // result to memory (before leaving `inflight`): use it rather than analyse again. The
+                    // caller counted a cache miss; it counts as having joined that flight.
                     if need_section {
                         if let Some(s) = lock(&self.sections).get(id) {
                             let answer = lock(&self.answers).get(id).unwrap_or_default();
+                            self.metrics.analyses_joined.fetch_add(1, Ordering::Relaxed);
                             return Ok((
                                 Analysed {
                                     answer,
@@ -289,6 +291,7 @@ impl Store {
                             ));
                         }
                     } else if let Some(answer) = lock(&self.answers).get(id) {
+                        self.metrics.analyses_joined.fetch_add(1, Ordering::Relaxed);
                         return Ok((
                             Analysed {
                                 answer,
