@@ -145,19 +145,24 @@ def main():
                     w = math.log(target / e_lo) / math.log(e_hi / e_lo)
                     return math.exp(math.log(t_lo) + w * (math.log(t_hi) - math.log(t_lo)))
             return None
+        # The k2 reference has 7 significant digits and is uncertain in the last one (sectionproperties'
+        # finest meshes give 0.8189633 against the stated 0.8189632): k2 errors below 1.5e-7 cannot be told
+        # apart, so both sides' k2 errors are floored there before they are compared.
+        k_res = 1.5e-7 if k_ref else 0.0
         for el, ms, gj_err, k_err in ours:
             ok = []
             for r in results:
                 e_gj, e_k = errors(r[2], r[3])
-                if abs(e_gj) <= abs(gj_err) and (k_err is None or math.isnan(e_k) or abs(e_k) <= abs(k_err)):
+                k_fine = k_err is None or math.isnan(e_k) or max(abs(e_k), k_res) <= max(abs(k_err), k_res)
+                if abs(e_gj) <= abs(gj_err) and k_fine:
                     ok.append((r, e_gj, e_k))
             k_txt = "n/a" if k_err is None else f"{k_err:+.2e}"
-            if not ok:
-                print(f"| {el} | {ms:.3f} | {gj_err:+.2e} | {k_txt} | none up to {results[-1][0] if results else 0} elements | | | | | | |")
-                continue
-            (r, e_gj, e_k) = min(ok, key=lambda x: x[0][1])
             ti = interpolated_time(abs(gj_err))
             ti_txt = ("", "") if ti is None else (f"{ti * 1e3:.1f}", f"{ti * 1e3 / ms:.0f}x")
+            if not ok:
+                print(f"| {el} | {ms:.3f} | {gj_err:+.2e} | {k_txt} | none up to {results[-1][0] if results else 0} elements | | | | | {ti_txt[0]} | {ti_txt[1]} |")
+                continue
+            (r, e_gj, e_k) = min(ok, key=lambda x: x[0][1])
             print(
                 f"| {el} | {ms:.3f} | {gj_err:+.2e} | {k_txt} | {r[0]} | {r[1] * 1e3:.1f} | {e_gj:+.2e} | {e_k:+.2e} | {r[1] * 1e3 / ms:.0f}x | {ti_txt[0]} | {ti_txt[1]} |"
             )

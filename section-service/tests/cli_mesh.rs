@@ -179,6 +179,57 @@ fn box_and_tube_from_flags_and_specs() {
     );
 }
 
+/// `--grading` on the CLI: a graded Q16 rectangle keeps the closed-form area and node count, its cells
+/// are smaller at the sides than in the middle (breakpoints x = (1 − β)s + β(w/2)sin(πs/w)), and a grading
+/// outside [0, 1] is an error naming the field.
+#[test]
+fn graded_quad16_rectangle() {
+    let args = |grading: &str| {
+        let mut c = bin();
+        c.args(["mesh", "rectangle", "--width", "0.4", "--height", "0.2"])
+            .args([
+                "--nx",
+                "4",
+                "--ny",
+                "2",
+                "--kind",
+                "quad16",
+                "--grading",
+                grading,
+            ])
+            .args(["--E", "1", "--nu", "0.3", "--rho", "1"]);
+        c
+    };
+    let out = args("0.8").output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mesh: Mesh = serde_json::from_slice(&out.stdout).unwrap();
+    // Q16 lattice: (3·4+1)(3·2+1) nodes, 8 elements; area 0.4·0.2
+    assert_eq!(mesh.nodes.len(), 13 * 7);
+    assert_eq!(mesh.elements.len(), 8);
+    assert!((area(&mesh) - 0.08).abs() < 1e-15);
+    let mut xs: Vec<f64> = mesh
+        .elements
+        .iter()
+        .flat_map(|e| e.nodes[..4].iter().map(|&n| mesh.nodes[n][0]))
+        .collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    // breakpoints at s = −0.2, −0.1, 0, 0.1, 0.2: x = 0.2 s + 0.8 · 0.2 · sin(π s / 0.4)
+    let expect = |s: f64| 0.2 * s + 0.16 * (std::f64::consts::PI * s / 0.4).sin();
+    assert_eq!(xs.len(), 5);
+    for (x, s) in xs.iter().zip([-0.2, -0.1, 0.0, 0.1, 0.2]) {
+        assert!((x - expect(s)).abs() < 1e-15, "{x} vs {}", expect(s));
+    }
+    // side cell 0.0669, middle cell 0.1331 (ratio 0.503)
+    assert!(xs[1] - xs[0] < 0.6 * (xs[2] - xs[1]));
+    let err = one_line_failure(&args("1.5").output().unwrap());
+    assert!(err.contains("grading"), "{err}");
+}
+
 #[test]
 fn bad_input_exits_2_with_one_line() {
     let err = one_line_failure(

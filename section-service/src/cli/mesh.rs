@@ -85,6 +85,10 @@ pub struct RectangleArgs {
     /// Triangle split: right (lower-left to upper-right, dolfin's default) or left.
     #[arg(long, default_value = "right")]
     pub diagonal: Diagonal,
+    /// Grading of the cells toward the four sides, 0 (uniform) to 1 (cosine spacing); 0.8 suits quad16
+    /// (`mesh_gen::rectangle_graded`).
+    #[arg(long, default_value_t = 0.0)]
+    pub grading: f64,
     #[command(flatten)]
     pub material: MaterialArgs,
 }
@@ -161,13 +165,14 @@ fn single_material(m: &MaterialArgs) -> Result<BTreeMap<String, Material>, CliEr
 /// Build the mesh a `mesh` subcommand asks for.
 pub fn generate(shape: &Shape) -> Result<Mesh, CliError> {
     Ok(match shape {
-        Shape::Rectangle(a) => mesh_gen::rectangle_with_diagonal(
+        Shape::Rectangle(a) => mesh_gen::rectangle_graded_with_diagonal(
             a.width,
             a.height,
             a.nx,
             a.ny,
             a.kind,
             a.diagonal,
+            a.grading,
             &a.material.name,
             a.material.material()?,
         )?,

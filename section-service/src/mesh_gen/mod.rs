@@ -21,7 +21,9 @@ mod tube;
 pub use box_section::{
     thin_walled_box, BoxSpec, Ply, THETA1_BOTTOM, THETA1_LEFT, THETA1_RIGHT, THETA1_TOP,
 };
-pub use rectangle::{rectangle, rectangle_graded, rectangle_with_diagonal};
+pub use rectangle::{
+    rectangle, rectangle_graded, rectangle_graded_with_diagonal, rectangle_with_diagonal,
+};
 pub use tube::{tube, TubeSpec};
 
 use serde::{Deserialize, Serialize};

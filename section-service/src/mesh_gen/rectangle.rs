@@ -83,6 +83,32 @@ pub fn rectangle_graded(
     material_name: &str,
     material: Material,
 ) -> Result<Mesh, SectionError> {
+    rectangle_graded_with_diagonal(
+        width,
+        height,
+        nx,
+        ny,
+        kind,
+        Diagonal::Right,
+        grading,
+        material_name,
+        material,
+    )
+}
+
+/// [`rectangle_graded`] with a choice of the triangle split (as [`rectangle_with_diagonal`]).
+#[allow(clippy::too_many_arguments)]
+pub fn rectangle_graded_with_diagonal(
+    width: f64,
+    height: f64,
+    nx: usize,
+    ny: usize,
+    kind: ElementKind,
+    diagonal: Diagonal,
+    grading: f64,
+    material_name: &str,
+    material: Material,
+) -> Result<Mesh, SectionError> {
     if !(0.0..=1.0).contains(&grading) {
         return Err(SectionError::input(
             "invalid_parameter",
@@ -96,7 +122,7 @@ pub fn rectangle_graded(
         nx,
         ny,
         kind,
-        Diagonal::Right,
+        diagonal,
         grading,
         material_name,
         material,
