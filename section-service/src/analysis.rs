@@ -210,18 +210,7 @@ mod tests {
                 nu: 0.3,
                 rho: 2700.0,
             },
-            Material::Orthotropic {
-                E1: 140e9,
-                E2: 10e9,
-                E3: 10e9,
-                G12: 5e9,
-                G13: 5e9,
-                G23: 3.5e9,
-                nu12: 0.3,
-                nu13: 0.3,
-                nu23: 0.4,
-                rho: 1600.0,
-            },
+            crate::mesh_gen::test_support::cfrp(),
         ];
         for (i, material) in materials.into_iter().enumerate() {
             let mut mesh =
@@ -251,7 +240,6 @@ mod plan_tests {
     use crate::assembly::{assemble, w1_decoupled};
     use crate::mesh_gen::{self, ElementKind};
     use crate::model::SectionModel;
-    use shared::Material;
 
     /// The factorization plan leaves the `w1`–`(w2, w3)` blocks out when the materials say they vanish
     /// (`w1_decoupled`): check against the assembled `E` itself that they are then exact zeros, and that a
@@ -259,18 +247,7 @@ mod plan_tests {
     /// `assembly`), no tolerance.
     #[test]
     fn materials_decide_the_w1_coupling_exactly_as_the_assembled_operator_does() {
-        let ortho = Material::Orthotropic {
-            E1: 140e9,
-            E2: 10e9,
-            E3: 10e9,
-            G12: 5e9,
-            G13: 5e9,
-            G23: 3.5e9,
-            nu12: 0.3,
-            nu13: 0.3,
-            nu23: 0.4,
-            rho: 1600.0,
-        };
+        let ortho = crate::mesh_gen::test_support::cfrp();
         for (kind, ply_deg, expect) in [
             (ElementKind::Quad8, 0.0, true),
             (ElementKind::Tri6, 0.0, true),

@@ -915,21 +915,8 @@ mod tests {
         };
         for (kind, theta3) in [(ElementKind::Quad8, 0.0), (ElementKind::Tri6, 45.0)] {
             let mut mesh = mesh_gen::rectangle(0.1, 0.05, 6, 3, kind, "iso", iso.clone()).unwrap();
-            mesh.materials.insert(
-                "ply".into(),
-                Material::Orthotropic {
-                    E1: 140e9,
-                    E2: 10e9,
-                    E3: 10e9,
-                    G12: 5e9,
-                    G13: 5e9,
-                    G23: 3.5e9,
-                    nu12: 0.3,
-                    nu13: 0.3,
-                    nu23: 0.45,
-                    rho: 1600.0,
-                },
-            );
+            mesh.materials
+                .insert("ply".into(), crate::mesh_gen::test_support::cfrp());
             for el in mesh.elements.iter_mut().step_by(3) {
                 el.material = "ply".into();
                 el.theta3_deg = theta3;

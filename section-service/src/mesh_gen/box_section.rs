@@ -233,21 +233,7 @@ mod tests {
                 rho: 2700.0,
             },
         );
-        m.insert(
-            "cfrp".into(),
-            Material::Orthotropic {
-                E1: 140e9,
-                E2: 10e9,
-                E3: 10e9,
-                G12: 5e9,
-                G13: 5e9,
-                G23: 3.5e9,
-                nu12: 0.3,
-                nu13: 0.3,
-                nu23: 0.4,
-                rho: 1600.0,
-            },
-        );
+        m.insert("cfrp".into(), cfrp());
         m
     }
 
