@@ -1,6 +1,7 @@
 //! Criterion bench of the full linear section analysis (issue 2, "Speed"): the seed's bar-1 square
 //! (a = 0.26833 m, E = 555.55556e6 Pa, ν = −0.28, ρ = 44.44444 kg/m³) on n x n eight-node elements, from
-//! the seed's 10 x 10 mesh upward. Besides criterion's timing, each mesh's GJ error against the
+//! the seed's 10 x 10 mesh upward, and on n x n bicubic Q16 elements graded toward the sides (β = 0.8,
+//! `mesh_gen::rectangle_graded`), the fast element at matched error. Besides criterion's timing, each mesh's GJ error against the
 //! Saint-Venant series (seed eq. (18)) is printed once, so the time sits beside the error it buys.
 //! The full time-against-error table up to 10^5 elements (with the shear factor and the cost exponent) is
 //! `section-service bench`; this bench stays at 10 x 10 to 40 x 40 to keep `cargo bench` short.
@@ -22,37 +23,45 @@ fn linear_analysis(c: &mut Criterion) {
     let g = E / (2.0 * (1.0 + NU));
     let gj_ref = g * rectangle_torsion_constant(A, A);
     let options = SectionOptions::default();
-    let mut group = c.benchmark_group("linear_analysis_seed_square_q8");
-    group.sample_size(20);
-    for n in [10usize, 20, 40] {
-        let material = Material::Isotropic {
-            E,
-            nu: NU,
-            rho: RHO,
-        };
-        let mesh = mesh_gen::rectangle(A, A, n, n, ElementKind::Quad8, "bar", material)
-            .expect("valid rectangle");
-        match section_service::analyze(&mesh, &options) {
-            Ok(s) => {
-                let gj = s.properties.timoshenko_stiffness[3][3];
-                eprintln!(
-                    "{n}x{n} Q8 ({} elements): GJ = {gj:.6e}, rel. error vs Saint-Venant {:+.2e}",
-                    mesh.elements.len(),
-                    (gj - gj_ref) / gj_ref
-                );
+    let cases: [(&str, ElementKind, f64, &[usize]); 2] = [
+        ("q8", ElementKind::Quad8, 0.0, &[10, 20, 40]),
+        ("q16_graded", ElementKind::Quad16, 0.8, &[3, 5, 7, 10]),
+    ];
+    for (name, kind, grading, sizes) in cases {
+        let mut group = c.benchmark_group(format!("linear_analysis_seed_square_{name}"));
+        group.sample_size(20);
+        for &n in sizes {
+            let material = Material::Isotropic {
+                E,
+                nu: NU,
+                rho: RHO,
+            };
+            let mesh = mesh_gen::rectangle_graded(A, A, n, n, kind, grading, "bar", material)
+                .expect("valid rectangle");
+            match section_service::analyze(&mesh, &options) {
+                Ok(s) => {
+                    let gj = s.properties.timoshenko_stiffness[3][3];
+                    eprintln!(
+                        "{n}x{n} {name} ({} elements): GJ = {gj:.6e}, rel. error vs Saint-Venant {:+.2e}",
+                        mesh.elements.len(),
+                        (gj - gj_ref) / gj_ref
+                    );
+                }
+                Err(e) => {
+                    eprintln!("{n}x{n} {name}: analysis failed: {e}; nothing to time");
+                    continue;
+                }
             }
-            Err(e) => {
-                eprintln!("{n}x{n} Q8: analysis failed: {e}; nothing to time");
-                continue;
-            }
+            group.bench_with_input(
+                BenchmarkId::from_parameter(mesh.elements.len()),
+                &mesh,
+                |b, m| {
+                    b.iter(|| section_service::analyze(black_box(m), &options).expect("analysis"))
+                },
+            );
         }
-        group.bench_with_input(
-            BenchmarkId::from_parameter(mesh.elements.len()),
-            &mesh,
-            |b, m| b.iter(|| section_service::analyze(black_box(m), &options).expect("analysis")),
-        );
+        group.finish();
     }
-    group.finish();
 }
 
 criterion_group!(benches, linear_analysis);
