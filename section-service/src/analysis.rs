@@ -4,15 +4,16 @@
 //! pinned warping operator (see `giavotto`) → Timoshenko 6x6 (§2.5), classical 4x4 (§2.4), centres (§2.9), mass (§2.10),
 //! warping fields (§2.11). All results are about the mesh origin.
 use crate::assembly::{
-    assemble_coupling, assemble_warping, w1_decoupled, SectionMatrices, SharedPattern, NPSI,
+    assemble_coupling, assemble_warping, w1_decoupled_d, SectionMatrices, SharedPattern, NPSI,
 };
 use crate::centres::{classical_at, principal_bending_angle_deg, shear_center, tension_center};
 use crate::classical::{classical_stiffness, zeroth_order_warping};
 use crate::error::SectionError;
 use crate::giavotto::{giavotto, node_amd, FactorPlan, SaddleSystem};
 use crate::mass::{mass_matrix, mass_moments};
-use crate::model::SectionModel;
+use crate::model::{element_stiffness, SectionModel};
 use crate::pipeline::{self, Beside};
+use crate::validate::validate;
 use crate::warping::WarpingFields;
 use faer::Mat;
 use shared::api::SectionOptions;
@@ -73,14 +74,14 @@ impl Section {
 
 /// The factorization plan of `model`'s warping operator (values not needed).
 fn plan(
-    model: &SectionModel,
+    nodes: &[[f64; 2]],
     pattern: &SharedPattern,
     decoupled: bool,
 ) -> Result<FactorPlan, SectionError> {
     FactorPlan::new(
         pattern.symbolic().as_ref().as_ref(),
         pattern.node_graph(),
-        &model.nodes,
+        nodes,
         node_amd(pattern.node_graph()),
         decoupled,
     )
@@ -92,26 +93,37 @@ fn plan(
 /// system) has no field.
 ///
 /// Two threads (`pipeline`), when rayon's pool has a second one free and the mesh has at least
-/// `pipeline::PARALLEL_MIN_DOFS` unknowns: beside the assembly of `E`, `R`, `A` and its factorization,
-/// which are the critical path, a pool thread computes the node ordering (pattern only) and then assembles
-/// `C`, `M` and `L`. Each operator is computed by the same code in the same order on either thread, so
-/// the results are bit-identical to the one-thread run (`analysis_is_bit_identical_on_one_and_two_threads`).
+/// `pipeline::PARALLEL_MIN_DOFS` unknowns. The factorization plan (node ordering, symbolic analysis)
+/// depends on the connectivity, the node coordinates and on whether the materials decouple `w1`, not on
+/// the integration points, so as soon as the mesh is validated a pool thread builds the node pattern and
+/// then the plan, while this thread builds the integration-point model and, once the pattern has arrived,
+/// assembles all operators; the factorization then runs alone. Each result is computed by the same code
+/// in the same order on either thread, so the results are bit-identical to the one-thread run
+/// (`analysis_is_bit_identical_on_one_and_two_threads`).
 pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, SectionError> {
     let _ = options;
-    let model = Arc::new(SectionModel::build(mesh)?);
-    let pattern = Arc::new(SharedPattern::new(&model));
-    let parallel = pipeline::worth_a_second_thread(model.ndof);
+    let valid = validate(mesh)?;
+    let d = element_stiffness(mesh, &valid);
+    let decoupled = w1_decoupled_d(d.iter());
+    let parallel = pipeline::worth_a_second_thread(3 * mesh.nodes.len());
     let beside = {
-        let (model, pattern) = (model.clone(), pattern.clone());
+        // the job may outlive this call (`pipeline`): it owns copies of the connectivity and coordinates
+        let nodes = mesh.nodes.clone();
+        let connectivity: Vec<Vec<usize>> = mesh.elements.iter().map(|e| e.nodes.clone()).collect();
         Beside::start(
             parallel,
-            move |publish_plan: &dyn Fn(Result<FactorPlan, SectionError>)| {
-                publish_plan(plan(&model, &pattern, w1_decoupled(&model)));
-                assemble_coupling(&model, &pattern)
+            move |publish_pattern: &dyn Fn(Arc<SharedPattern>)| {
+                let elements: Vec<&[usize]> = connectivity.iter().map(|e| &e[..]).collect();
+                let pattern = Arc::new(SharedPattern::from_connectivity(nodes.len(), &elements));
+                publish_pattern(pattern.clone());
+                plan(&nodes, &pattern, decoupled)
             },
         )
     };
+    let model = Arc::new(SectionModel::from_validated(mesh, valid, d));
+    let pattern = beside.first();
     let warping = assemble_warping(&model, &pattern);
+    let coupling = assemble_coupling(&model, &pattern);
     // mass, area and the mesh statistics need no operator: computed here, where a two-thread run may
     // otherwise wait for the factorization plan
     let mm = mass_moments(&model);
@@ -133,14 +145,12 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
     for el in &model.elements {
         *element_types.entry(el.kind.name().to_string()).or_insert(0) += 1;
     }
-    let factor_plan = beside.first()?;
-    // the plan's decoupling comes from the materials, which guarantees the exact zeros it leaves out
-    let sys = SaddleSystem::factor_planned_unchecked(&warping.view(), factor_plan);
-    let coupling = beside.second();
     // the node pattern's per-element positions and node graph are no longer needed (the matrices share
     // its CSC pattern through their own `Arc`)
     drop(pattern);
-    let sys = sys?;
+    let factor_plan = beside.second()?;
+    // the plan's decoupling comes from the materials, which guarantees the exact zeros it leaves out
+    let sys = SaddleSystem::factor_planned_unchecked(&warping.view(), factor_plan)?;
     let mats = SectionMatrices::from_parts(warping, coupling);
     let sol = giavotto(&mats, &sys);
     let k6 = sol.compliance.try_inverse().ok_or_else(|| {

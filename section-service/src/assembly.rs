@@ -157,12 +157,11 @@ fn max_nodes(model: &SectionModel) -> usize {
 }
 
 impl Pattern {
-    fn new(model: &SectionModel) -> Self {
-        let nn = model.nodes.len();
+    fn new(nn: usize, elements: &[&[usize]]) -> Self {
         // node → incident elements
         let mut start = vec![0usize; nn + 1];
-        for el in &model.elements {
-            for &a in &el.nodes {
+        for el in elements {
+            for &a in el.iter() {
                 start[a + 1] += 1;
             }
         }
@@ -171,8 +170,8 @@ impl Pattern {
         }
         let mut cursor = start.clone();
         let mut incident = vec![0usize; start[nn]];
-        for (e, el) in model.elements.iter().enumerate() {
-            for &a in &el.nodes {
+        for (e, el) in elements.iter().enumerate() {
+            for &a in el.iter() {
                 incident[cursor[a]] = e;
                 cursor[a] += 1;
             }
@@ -180,10 +179,10 @@ impl Pattern {
         let mut mark = vec![usize::MAX; nn];
         let mut adj = Vec::with_capacity(4 * start[nn]);
         let mut off = Vec::with_capacity(nn + 1);
-        let stride = max_nodes(model);
+        let stride = elements.iter().map(|el| el.len()).max().unwrap_or(0);
         debug_assert!(stride <= MAX_NODES);
         let el_stride = stride * stride;
-        let mut elpos = vec![0u32; el_stride * model.elements.len()];
+        let mut elpos = vec![0u32; el_stride * elements.len()];
         // position of each node in the current node's neighbour list (valid for the current list only)
         let mut pos_in_list = vec![0u32; nn];
         for b in 0..nn {
@@ -191,7 +190,7 @@ impl Pattern {
             let first = adj.len();
             let incident_b = &incident[start[b]..start[b + 1]];
             for &e in incident_b {
-                for &a in &model.elements[e].nodes {
+                for &a in elements[e].iter() {
                     if mark[a] != b {
                         mark[a] = b;
                         adj.push(a);
@@ -203,7 +202,7 @@ impl Pattern {
                 pos_in_list[a] = k as u32;
             }
             for &e in incident_b {
-                let nodes = &model.elements[e].nodes;
+                let nodes = elements[e];
                 for (lb, _) in nodes.iter().enumerate().filter(|(_, &x)| x == b) {
                     for (la, &a) in nodes.iter().enumerate() {
                         elpos[el_stride * e + stride * la + lb] = pos_in_list[a];
@@ -272,10 +271,15 @@ impl Pattern {
 /// in-plane strains of `(w2, w3)` (22, 33, 23), as for isotropic and orthotropic elements in the beam
 /// axes: every `w1`–`(w2, w3)` entry of `E` is then a sum of products with a zero factor, an exact zero.
 pub fn w1_decoupled(model: &SectionModel) -> bool {
-    model.elements.iter().all(|el| {
+    w1_decoupled_d(model.elements.iter().map(|el| &el.d))
+}
+
+/// [`w1_decoupled`] of the elements' beam-frame stiffness matrices `ds`.
+pub fn w1_decoupled_d<'a>(mut ds: impl Iterator<Item = &'a Matrix6<f64>>) -> bool {
+    ds.all(|d| {
         [4, 5]
             .iter()
-            .all(|&r| [1, 2, 3].iter().all(|&c| el.d[(r, c)] == 0.0))
+            .all(|&r| [1, 2, 3].iter().all(|&c| d[(r, c)] == 0.0))
     })
 }
 
@@ -445,9 +449,15 @@ pub struct SharedPattern {
 
 impl SharedPattern {
     pub fn new(model: &SectionModel) -> Self {
-        let pat = Pattern::new(model);
+        let elements: Vec<&[usize]> = model.elements.iter().map(|el| &el.nodes[..]).collect();
+        Self::from_connectivity(model.nodes.len(), &elements)
+    }
+
+    /// The pattern of a mesh with `nn` nodes and these element node lists (the model keeps the mesh's
+    /// node and element order, so a validated mesh gives the pattern of its model).
+    pub fn from_connectivity(nn: usize, elements: &[&[usize]]) -> Self {
+        let pat = Pattern::new(nn, elements);
         let symbolic = Arc::new(pat.symbolic());
-        let nn = model.nodes.len();
         let node_graph =
             SymbolicSparseColMat::new_checked(nn, nn, pat.off.clone(), None, pat.adj.clone());
         SharedPattern {

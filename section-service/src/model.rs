@@ -7,7 +7,7 @@
 use crate::element::{map_point, ElementKind, MAX_NODES};
 use crate::error::SectionError;
 use crate::material::beam_frame_stiffness;
-use crate::validate::validate;
+use crate::validate::{validate, ValidMesh};
 use nalgebra::Matrix6;
 use shared::Mesh;
 
@@ -41,6 +41,18 @@ pub struct ModelElement {
     pub points: Vec<QuadPoint>,
 }
 
+/// Each element's material stiffness rotated to the beam frame (`ModelElement::d`) for a validated mesh.
+pub fn element_stiffness(mesh: &Mesh, valid: &ValidMesh) -> Vec<Matrix6<f64>> {
+    mesh.elements
+        .iter()
+        .enumerate()
+        .map(|(e, el)| {
+            let mat = valid.element_material[e];
+            beam_frame_stiffness(&valid.material_c[mat], el.theta1_deg, el.theta3_deg)
+        })
+        .collect()
+}
+
 /// The discretized cross-section (see the module doc for the dof map).
 #[derive(Debug, Clone)]
 pub struct SectionModel {
@@ -56,8 +68,15 @@ impl SectionModel {
     /// Validate `mesh` and build the integration-point data.
     pub fn build(mesh: &Mesh) -> Result<Self, SectionError> {
         let valid = validate(mesh)?;
+        let d = element_stiffness(mesh, &valid);
+        Ok(Self::from_validated(mesh, valid, d))
+    }
+
+    /// The model of a validated mesh (`valid = validate(mesh)`) whose elements have the beam-frame
+    /// stiffness `d` ([`element_stiffness`]).
+    pub fn from_validated(mesh: &Mesh, valid: ValidMesh, d: Vec<Matrix6<f64>>) -> Self {
         let mut elements = Vec::with_capacity(mesh.elements.len());
-        for (e, el) in mesh.elements.iter().enumerate() {
+        for ((e, el), d) in mesh.elements.iter().enumerate().zip(d) {
             let kind = valid.kinds[e];
             let mat = valid.element_material[e];
             let mut xy = [[0.0; 2]; MAX_NODES];
@@ -82,18 +101,18 @@ impl SectionModel {
                 kind,
                 nodes: el.nodes.clone(),
                 material: mat,
-                d: beam_frame_stiffness(&valid.material_c[mat], el.theta1_deg, el.theta3_deg),
+                d,
                 rho: valid.material_rho[mat],
                 theta_deg: [el.theta1_deg, el.theta3_deg],
                 points,
             });
         }
-        Ok(SectionModel {
+        SectionModel {
             nodes: mesh.nodes.clone(),
             elements,
             material_names: valid.material_names,
             ndof: 3 * mesh.nodes.len(),
-        })
+        }
     }
 
     /// Cross-section area `∫ dA`, m².
