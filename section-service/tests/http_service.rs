@@ -1118,3 +1118,30 @@ async fn hot_fragments_match_fresh_answers_and_never_share_entries() {
     s.stop().await;
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A graded bicubic (Q16) mesh through the service: created, then served from the cache with the same
+/// numbers, with the closed-form area, mass and EA of the rectangle (exact for Q16: the Poisson
+/// contraction of uniform extension is linear in (x2, x3)) and 16-node elements in the mesh statistics.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_graded_quad16_mesh_is_analysed_and_cached() {
+    use section_service::mesh_gen::{rectangle_graded, ElementKind};
+    let dir = temp_dir("quad16");
+    let material = shared::Material::Isotropic {
+        E,
+        nu: NU,
+        rho: RHO,
+    };
+    let mesh = rectangle_graded(B, H, 4, 2, ElementKind::Quad16, 0.8, "steel", material).unwrap();
+    let body = section_body(&serde_json::to_value(&mesh).unwrap());
+    let s = TestServer::start(config(&dir)).await;
+    let (st, first) = s.post("/v1/sections", &body).await;
+    assert_eq!(st, 201, "{first}");
+    check_rectangle_properties(props_of(&first), B, H);
+    assert_eq!(props_of(&first)["mesh_stats"]["element_types"]["quad16"], 8);
+    let (st, again) = s.post("/v1/sections", &body).await;
+    assert_eq!(st, 200);
+    assert_eq!(again, first);
+    assert_eq!(s.metric("vamflex_section_analyses_total").await, 1.0);
+    s.stop().await;
+    let _ = std::fs::remove_dir_all(&dir);
+}
