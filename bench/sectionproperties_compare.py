@@ -145,10 +145,12 @@ def main():
                     w = math.log(target / e_lo) / math.log(e_hi / e_lo)
                     return math.exp(math.log(t_lo) + w * (math.log(t_hi) - math.log(t_lo)))
             return None
-        # The k2 reference has 7 significant digits and is uncertain in the last one (sectionproperties'
-        # finest meshes give 0.8189633 against the stated 0.8189632): k2 errors below 1.5e-7 cannot be told
-        # apart, so both sides' k2 errors are floored there before they are compared.
-        k_res = 1.5e-7 if k_ref else 0.0
+        # The k2 reference read from vamflex's bench output (sectionproperties' converged 0.8189632) has 7
+        # significant digits and is uncertain in the last one (the saved sectionproperties runs give
+        # 0.81896325 on their finest meshes, 6.5e-8 from it): k2 errors below 1.5e-7 cannot be told apart,
+        # so both sides' k2 errors are floored there before they are compared. A reference given with
+        # --k-ref or taken from the table is used as exact (no floor).
+        k_res = 1.5e-7 if (k_from_ours and not args.k_ref) else 0.0
         for el, ms, gj_err, k_err in ours:
             ok = []
             for r in results:

@@ -915,7 +915,7 @@ mod tests {
 
     /// Leaving out the couplings that split (isotropic, orthotropic) elements cannot have changes no
     /// value of `E`, `C`, `M`, `R`, `L`: an invariant of the implementation, so bit for bit. Mixed mesh
-    /// of an isotropic and an anisotropic (45° ply, so not split) material, Q8 and T6 elements.
+    /// of an isotropic and an anisotropic (45° ply, so not split) material, Q8, T6 and Q16 elements (arrays of 9 and 16 nodes).
     #[test]
     fn the_split_assembly_leaves_out_only_exact_zeros() {
         let iso = Material::Isotropic {
@@ -923,7 +923,12 @@ mod tests {
             nu: 0.33,
             rho: 2700.0,
         };
-        for (kind, theta3) in [(ElementKind::Quad8, 0.0), (ElementKind::Tri6, 45.0)] {
+        for (kind, theta3) in [
+            (ElementKind::Quad8, 0.0),
+            (ElementKind::Tri6, 45.0),
+            (ElementKind::Quad16, 0.0),
+            (ElementKind::Quad16, 45.0),
+        ] {
             let mut mesh = mesh_gen::rectangle(0.1, 0.05, 6, 3, kind, "iso", iso.clone()).unwrap();
             mesh.materials
                 .insert("ply".into(), crate::mesh_gen::test_support::cfrp());

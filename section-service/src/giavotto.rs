@@ -704,6 +704,9 @@ fn shared_pattern_products4_split(m: &SectionMatrices, z: &Mat<f64>) -> [Mat<f64
         let mut acc = [0.0; 4];
         let range = cp[j]..cp[j + 1];
         // rows come in node triples (3a, 3a + 1, 3a + 2) (`assembly::Pattern`)
+        debug_assert!(
+            range.len() % 3 == 0 && ri[range.clone()].iter().step_by(3).all(|r| r % 3 == 0)
+        );
         for ((rows, cs), ms) in ri[range.clone()]
             .chunks_exact(3)
             .zip(cv[range.clone()].chunks_exact(3))

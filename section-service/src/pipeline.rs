@@ -10,7 +10,8 @@
 //! - the results are the same bits either way (the task is the same code on the same data).
 //!
 //! The job must be `'static` (it may outlive a caller that ran it itself: the pool later finds it
-//! taken and does nothing), so it owns its inputs (`Arc`s).
+//! taken and does nothing), so it owns its inputs (copies or `Arc`s). In `analysis` the early result is
+//! the node pattern and the final one the factorization plan.
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 
 /// CPU time of all threads of this process in ns (sum of the first fields of

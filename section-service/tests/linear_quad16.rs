@@ -183,8 +183,10 @@ fn box_spec(kind: ElementKind, refine: usize) -> BoxSpec {
 }
 
 #[test]
-fn quad16_matches_converged_quad8_on_a_composite_box() {
-    // An unsymmetric composite box (±30° and 45° CFRP plies, aluminium layers): every coupling of the
+fn quad16_agrees_with_refined_quad8_on_a_composite_box() {
+    // A consistency check between two elements of this code (no outside reference exists for this
+    // section; the outside references of Q16 are the closed forms, the Saint-Venant series and the tube
+    // above). An unsymmetric composite box (±30° and 45° CFRP plies, aluminium layers): every coupling of the
     // 6x6 stiffness is present. Its convergence is slow (material interfaces and the re-entrant corners
     // of the hollow: the Q8 entries change ~4x less per halving of h, order ~2), so the reference is Q8
     // on the finest mesh (refine 4: 768 elements, 7632 dofs) and its error is of the order of its last

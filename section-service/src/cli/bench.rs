@@ -198,10 +198,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let per_cell = if args.kind.is_triangle() { 2 } else { 1 };
     let ns = match &args.sizes {
         Some(sizes) => {
-            if let Some(&bad) = sizes
-                .iter()
-                .find(|&&n| n == 0 || n * n * per_cell > args.max_elements)
-            {
+            if let Some(&bad) = sizes.iter().find(|&&n| {
+                n == 0
+                    || n.checked_mul(n)
+                        .and_then(|m| m.checked_mul(per_cell))
+                        .is_none_or(|m| m > args.max_elements)
+            }) {
                 return Err(format!(
                     "--sizes: {bad} x {bad} is empty or above --max-elements {}",
                     args.max_elements

@@ -276,8 +276,9 @@ impl Store {
                 Some(rx) => (rx.clone(), false),
                 None => {
                     // A flight that ended between the caller's cache check and here has already published its
-                    // result to memory (before leaving `inflight`): use it rather than analyse again. The
-                    // caller counted a cache miss; it counts as having joined that flight.
+                    // result to memory (before leaving `inflight`): use it rather than analyse again. It
+                    // counts as having joined that flight (`get_or_create` and `get_answer` counted a cache
+                    // miss before; `section`, for the law routes, counts neither).
                     if need_section {
                         if let Some(s) = lock(&self.sections).get(id) {
                             let answer = lock(&self.answers).get(id).unwrap_or_default();

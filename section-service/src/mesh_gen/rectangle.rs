@@ -64,14 +64,14 @@ pub fn rectangle_with_diagonal(
 
 /// [`rectangle`] with the cells graded toward the four sides: the cell breakpoints along x2 are
 /// `x = (1 − β)·s + β·(w/2)·sin(π s / w)` of the uniform ones `s ∈ [−w/2, w/2]` (likewise along x3),
-/// `β = grading ∈ [0, 1]` (0: uniform; 1: cosine spacing, boundary cells about `π/(2n)` times the
-/// uniform size). Edge and interior nodes stay at the parametric midpoints / thirds of each cell, so
+/// `β = grading ∈ [0, 1]` (0: uniform; 1: cosine spacing, boundary cells `(n/2)(1 − cos(π/n)) ≈ π²/(4n)`
+/// times the uniform size). Edge and interior nodes stay at the parametric midpoints / thirds of each cell, so
 /// every element is a straight-sided rectangle.
 ///
 /// Why: the Saint-Venant warping of a rectangle has `r² ln r` singular terms at the corners, which
 /// limit the torsion and shear stiffness error to O(h⁴) on uniform meshes whatever the element order;
-/// with bicubic elements ([`ElementKind::Quad16`]) that corner term dominates, and grading cuts the
-/// seed square's GJ error 3-9x at the same unknowns (`section-service bench --grading`).
+/// with bicubic elements ([`ElementKind::Quad16`]) that corner term dominates, and grading (β = 0.8) cuts the
+/// seed square's GJ error 2.4-13x at the same unknowns (3x3 to 10x10) (`section-service bench --grading`).
 #[allow(clippy::too_many_arguments)]
 pub fn rectangle_graded(
     width: f64,
