@@ -27,6 +27,7 @@
 // Index loops over parallel small arrays (dof, strain and constraint indices) read as the equations do.
 #![allow(clippy::needless_range_loop)]
 use crate::analysis::Section;
+use crate::element::MAX_NODES;
 use crate::error::SectionError;
 use crate::helical_strain::{energy_density, ZVec, NZ, Z_W, Z_W2, Z_W3};
 use crate::model::SectionModel;
@@ -320,7 +321,7 @@ impl ExactSolver {
             },
             stress_scale: 0.0,
         };
-        let mut col = [[0.0f64; NZ]; 27];
+        let mut col = [[0.0f64; NZ]; 3 * MAX_NODES];
         for (ie, el) in self.model.elements.iter().enumerate() {
             let nn = el.nodes.len();
             let nd = 3 * nn;

@@ -178,3 +178,30 @@ fn exact_reproduces_the_thin_strip_closed_forms() {
     );
     assert!(rel(slope, tension * ip / a) < 1e-4);
 }
+
+#[test]
+fn exact_on_quad16_gives_gj_plus_t_ip_over_a() {
+    // The `exact` law on a bicubic (Quad16) strip: K44(T) − GJ = T·Ip/A with Ip = bt(b² + t²)/12 (the
+    // cubic γ11κ1² term, exact at ν = 0 whatever the element, as in the Q8 test above); tolerance 1e-4.
+    use section_service::mesh_gen::{rectangle, ElementKind};
+    let (b, t, e_mod) = (1.0, 0.05, 1.0e9);
+    let mesh = rectangle(b, t, 14, 1, ElementKind::Quad16, "m", iso(e_mod, 0.0)).unwrap();
+    let section = section_service::analyze(&mesh, &shared::api::SectionOptions::default()).unwrap();
+    let solver = exact_solver(&section).unwrap();
+    let k44 = |g: f64| {
+        solver
+            .solve(&Vector6::new(g, 0.0, 0.0, 0.0, 0.0, 0.0), None, true)
+            .unwrap()
+            .tangent
+            .unwrap()[(3, 3)]
+    };
+    let g = 1e-4;
+    let slope = (k44(g) - k44(-g)) / 2.0;
+    let (a, ip) = (b * t, b * t * (b * b + t * t) / 12.0);
+    let tension = e_mod * a * g;
+    println!(
+        "exact Q16 strip: K44(T) − GJ {slope:.6e} vs T·Ip/A {:.6e}",
+        tension * ip / a
+    );
+    assert!(rel(slope, tension * ip / a) < 1e-4);
+}
