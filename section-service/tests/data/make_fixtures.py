@@ -26,3 +26,26 @@ def square(path, order, quads):
 square("two_halves_tri6.msh", 2, 0)
 square("two_halves_quad8.msh", 2, 8)
 square("two_halves_quad4.msh", 1, 4)
+# Complete third order (16-node quads, type 36): exercises the reader's type-36 node order on Gmsh's own output.
+square("two_halves_quad16.msh", 3, 16)
+
+def tube(path, order, quads, ri=0.03, ro=0.05, size=0.006):
+    # Circular tube, one physical surface "alu": curved edges, so high-order nodes sit on the arcs.
+    gmsh.initialize()
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("tube")
+    outer = gmsh.model.occ.addDisk(0, 0, 0, ro, ro)
+    inner = gmsh.model.occ.addDisk(0, 0, 0, ri, ri)
+    ring, _ = gmsh.model.occ.cut([(2, outer)], [(2, inner)])
+    gmsh.model.occ.synchronize()
+    gmsh.model.addPhysicalGroup(2, [ring[0][1]], 21, name="alu")
+    gmsh.option.setNumber("Mesh.MeshSizeMax", size)
+    gmsh.option.setNumber("Mesh.RecombineAll", 1)
+    gmsh.option.setNumber("Mesh.SecondOrderIncomplete", 1 if quads == 8 else 0)
+    gmsh.model.mesh.generate(2)
+    gmsh.model.mesh.setOrder(order)
+    gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+    gmsh.write(path)
+    gmsh.finalize()
+tube("tube_quad16.msh", 3, 16)
+tube("tube_quad8.msh", 2, 8)
