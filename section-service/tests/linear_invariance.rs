@@ -43,18 +43,6 @@ fn asymmetric(kind: Kind) -> Mesh {
     })
 }
 
-fn max_rel_diff(a: &Matrix6<f64>, b: &Matrix6<f64>) -> f64 {
-    // relative to the diagonal scale of each entry, so that tiny couplings are compared fairly
-    let mut m: f64 = 0.0;
-    for i in 0..6 {
-        for j in 0..6 {
-            let s = (a[(i, i)] * a[(j, j)]).abs().sqrt();
-            m = m.max((a[(i, j)] - b[(i, j)]).abs() / s);
-        }
-    }
-    m
-}
-
 #[test]
 fn translating_moves_centres_and_keeps_stiffness_at_the_tension_centre() {
     // Rigid translation of the mesh by d: every centre moves by d (exact kinematics); the 6x6 moved to the

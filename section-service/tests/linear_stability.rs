@@ -47,18 +47,6 @@ fn asymmetric(s: f64, f: f64) -> Mesh {
     })
 }
 
-/// Largest entry of `a − b` relative to the diagonal scale `sqrt(|a_ii a_jj|)` of that entry.
-fn max_rel_diff(a: &Matrix6<f64>, b: &Matrix6<f64>) -> f64 {
-    let mut m: f64 = 0.0;
-    for i in 0..6 {
-        for j in 0..6 {
-            let d = (a[(i, i)] * a[(j, j)]).abs().sqrt();
-            m = m.max((a[(i, j)] - b[(i, j)]).abs() / d);
-        }
-    }
-    m
-}
-
 #[test]
 fn length_and_modulus_scales_follow_dimensional_analysis() {
     // Lengths × s and moduli × f: with strains (γ11, 2γ12, 2γ13, κ1, κ2, κ3) in VABS order, a force row

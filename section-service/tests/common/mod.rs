@@ -192,6 +192,19 @@ pub fn k6(s: &Section) -> nalgebra::Matrix6<f64> {
     shared::matrix::mat6_to_na(&s.properties.timoshenko_stiffness)
 }
 
+/// Largest entry of `a − b` relative to the diagonal scale `sqrt(|a_ii a_jj|)` of that entry, so that
+/// small couplings are compared fairly.
+pub fn max_rel_diff(a: &nalgebra::Matrix6<f64>, b: &nalgebra::Matrix6<f64>) -> f64 {
+    let mut m: f64 = 0.0;
+    for i in 0..6 {
+        for j in 0..6 {
+            let d = (a[(i, i)] * a[(j, j)]).abs().sqrt();
+            m = m.max((a[(i, j)] - b[(i, j)]).abs() / d);
+        }
+    }
+    m
+}
+
 pub fn a4(s: &Section) -> nalgebra::Matrix4<f64> {
     shared::matrix::mat4_to_na(&s.properties.classical_stiffness)
 }
