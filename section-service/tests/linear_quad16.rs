@@ -104,7 +104,9 @@ fn quad16_thick_tube_closed_forms() {
     // §4.3 thick aluminium tube (Chen, Yu & Capellaro 2010): Ro = 0.3, Ri = 0.1, E = 73 GPa, ν = 0.33.
     // Exact: EA = Eπ(Ro²−Ri²), EI = Eπ(Ro⁴−Ri⁴)/4, GJ = Gπ(Ro⁴−Ri⁴)/2, m = ρπ(Ro²−Ri²). The cubic
     // arcs through four points of each circle change the area by +2α⁴/405 (α = π/n_θ; 4.6e-7 at
-    // n_θ = 32, see the tube generator's test): 1e-6 relative on 1 x 32 Q16 (the Q8 test needs 4 x 64).
+    // n_θ = 32, see the tube generator's test): 1e-6 relative on 2 x 32 Q16 (the Q8 test needs 4 x 64).
+    // The shear stiffness needs the two elements through the 0.2 m wall: with one, K22 = 4.6839e9
+    // (4e-4 above the converged 4.68177e9 of 4 x 64 Q16), which no longer rounds to the published value.
     let (ri, ro, e, nu, rho) = (0.1, 0.3, 73e9, 0.33, 2800.0);
     let mut materials = BTreeMap::new();
     materials.insert("alu".to_string(), iso(e, nu, rho));
@@ -116,7 +118,7 @@ fn quad16_thick_tube_closed_forms() {
             angle_deg: 0.0,
         }],
         n_theta: 32,
-        elements_per_ply: 1,
+        elements_per_ply: 2,
         kind: ElementKind::Quad16,
         diagonal: Diagonal::Right,
         materials,

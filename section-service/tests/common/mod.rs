@@ -218,12 +218,14 @@ pub fn becas(k: &nalgebra::Matrix6<f64>, i: usize, j: usize) -> f64 {
     k[(FROM_BECAS[i - 1], FROM_BECAS[j - 1])]
 }
 
-/// Relative difference rounded to the reference's significant digits check.
+/// `got` rounded to `digits` significant digits is the published `want` (printed to those digits):
+/// "agrees to d digits" in the strict sense, not a relative band.
 pub fn assert_sig(got: f64, want: f64, digits: i32, what: &str) {
-    let tol = 0.5 * 10f64.powi(1 - digits) * want.abs();
+    let d = (digits - 1).max(0) as usize;
+    let (g, w) = (format!("{got:.d$e}"), format!("{want:.d$e}"));
     assert!(
-        (got - want).abs() <= tol,
-        "{what}: got {got:.6e}, want {want:.6e} ({digits} significant digits)"
+        g == w,
+        "{what}: got {got:.9e}, which rounds to {g}, want {w} ({digits} significant digits)"
     );
 }
 
