@@ -140,6 +140,102 @@ fn becas_s3_orthotropic_22_5_deg() {
     }
 }
 
+/// The S3 ply turned by the fibre angle θ about x3 (`e1 = cosθ x1 + sinθ x2`), as a general anisotropic
+/// stiffness in the beam axes: the orthotropic compliance is inverted and the fourth-order tensor rotated
+/// component by component, `C'_ijkl = a_mi a_nj a_pk a_ql C_mnpq` with `a_mi = e_m · x_i`, independently
+/// of the library's ply-rotation code. Returns the 21 upper-triangle entries, Voigt order
+/// `[11, 22, 33, 23, 13, 12]` with engineering shears (the `Anisotropic` wire format).
+fn s3_rotated_anisotropic(theta_deg: f64) -> Vec<f64> {
+    let (e1, e2, e3, g12, g13, g23, nu12, nu13, nu23) =
+        (480.0, 120.0, 120.0, 60.0, 50.0, 60.0, 0.19, 0.26, 0.19);
+    let mut s = nalgebra::Matrix6::<f64>::zeros();
+    s[(0, 0)] = 1.0 / e1;
+    s[(1, 1)] = 1.0 / e2;
+    s[(2, 2)] = 1.0 / e3;
+    s[(0, 1)] = -nu12 / e1;
+    s[(0, 2)] = -nu13 / e1;
+    s[(1, 2)] = -nu23 / e2;
+    s[(3, 3)] = 1.0 / g23;
+    s[(4, 4)] = 1.0 / g13;
+    s[(5, 5)] = 1.0 / g12;
+    let s = nalgebra::Matrix6::from_fn(|i, j| s[(i.min(j), i.max(j))]);
+    let c = s.try_inverse().unwrap();
+    let voigt = |i: usize, j: usize| match (i.min(j), i.max(j)) {
+        (0, 0) => 0,
+        (1, 1) => 1,
+        (2, 2) => 2,
+        (1, 2) => 3,
+        (0, 2) => 4,
+        _ => 5,
+    };
+    let (co, si) = (theta_deg.to_radians().cos(), theta_deg.to_radians().sin());
+    let a = [[co, si, 0.0], [-si, co, 0.0], [0.0, 0.0, 1.0]];
+    let rotated = |i: usize, j: usize, k: usize, l: usize| {
+        let mut sum = 0.0;
+        for m in 0..3 {
+            for n in 0..3 {
+                for p in 0..3 {
+                    for q in 0..3 {
+                        sum +=
+                            a[m][i] * a[n][j] * a[p][k] * a[q][l] * c[(voigt(m, n), voigt(p, q))];
+                    }
+                }
+            }
+        }
+        sum
+    };
+    let pairs = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)];
+    let mut upper = Vec::new();
+    for (row, &(i, j)) in pairs.iter().enumerate() {
+        for &(k, l) in &pairs[row..] {
+            upper.push(rotated(i, j, k, l));
+        }
+    }
+    upper
+}
+
+#[test]
+fn becas_s3_22_5_deg_as_a_general_anisotropic_material() {
+    // The general anisotropic input path against the same BECAS S3 θ = 22.5° values (4 significant
+    // digits), with the ply rotation done outside the library (`s3_rotated_anisotropic`) and element
+    // angles 0; and equal to the orthotropic input with θ3 = 22.5° to round-off (1e-12 of the diagonal
+    // scale: both describe the same material).
+    let mut mats = std::collections::BTreeMap::new();
+    mats.insert(
+        "aniso".to_string(),
+        shared::Material::Anisotropic {
+            C: s3_rotated_anisotropic(22.5),
+            rho: 1.0,
+        },
+    );
+    let mesh = rect_with(0.1, 0.1, 10, 10, Kind::Q4, mats, &|_, _| {
+        ("aniso".to_string(), 0.0, 0.0)
+    });
+    let k = k6(&analyze(&mesh, &SectionOptions::default()).unwrap());
+    for (i, j, want) in [
+        (1, 1, 7.598e-1),
+        (2, 2, 4.129e-1),
+        (3, 3, 3.435),
+        (4, 4, 2.489e-3),
+        (5, 5, 2.274e-3),
+        (6, 6, 9.499e-4),
+        (1, 3, 7.387e-1),
+        (4, 6, -4.613e-4),
+    ] {
+        assert_sig(
+            becas(&k, i, j),
+            want,
+            4,
+            &format!("anisotropic S3(22.5) K{i}{j}"),
+        );
+    }
+    let diff = max_rel_diff(&s3(22.5), &k);
+    assert!(
+        diff < 1e-12,
+        "anisotropic vs orthotropic θ3 = 22.5°: {diff:e}"
+    );
+}
+
 #[test]
 fn becas_s3_orthotropic_90_deg() {
     // S3 θ = 90°, 5 significant digits as published.

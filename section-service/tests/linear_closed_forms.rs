@@ -13,12 +13,19 @@ fn run(mesh: &shared::Mesh) -> nalgebra::Matrix6<f64> {
 fn torsion_constants_of_the_aspect_ratio_table() {
     // §4.1: β with J = β a b³; the series is computed here (saint_venant_j) and must reproduce the table,
     // then the FE (Q8, Richardson extrapolation of h and h/2 with the measured Q8 order 4) within 1e-4.
+    // Every row of the table, a/b = 1 to 100 (square cells: 6 across b up to a/b = 4, 4 across beyond).
     let table = [
         (1.0, 0.140577),
         (1.5, 0.195761),
         (2.0, 0.228682),
+        (2.5, 0.249365),
         (3.0, 0.263317),
         (4.0, 0.280813),
+        (5.0, 0.291317),
+        (10.0, 0.312325),
+        (20.0, 0.322829),
+        (50.0, 0.329132),
+        (100.0, 0.331233),
     ];
     let (e, nu) = (1.0, 0.3);
     let g = e / (2.0 * (1.0 + nu));
@@ -29,7 +36,7 @@ fn torsion_constants_of_the_aspect_ratio_table() {
             (j / (a * b * b * b) - beta).abs() < 1e-6,
             "series β({ratio})"
         );
-        let ny = 6usize;
+        let ny = if ratio <= 4.0 { 6usize } else { 4 };
         let nx = (ny as f64 * ratio).round() as usize;
         let j1 = run(&rect(a, b, nx, ny, Kind::Q8, iso(e, nu, 1.0)))[(3, 3)] / g;
         let j2 = run(&rect(a, b, 2 * nx, 2 * ny, Kind::Q8, iso(e, nu, 1.0)))[(3, 3)] / g;
@@ -43,10 +50,12 @@ fn torsion_constants_of_the_aspect_ratio_table() {
 fn energy_consistent_shear_factors() {
     // §4.1 table (converged Q4 + Richardson in the research notes, matching Pilkey/sectionproperties):
     // k = K22/(GA) (shear along x2), K33/(GA) (shear along x3). Here: Q8, meshes h and h/2, Richardson with
-    // order 4; tolerance 1e-4 absolute on k (the table's 5-6 digits).
+    // order 4; tolerance 1e-4 relative on k (the table's 5-6 digits). The table's solid circle is
+    // `solid_circle_shear_factor` below.
     let table = [
         (1.0, 1.0, 0.0, 0.833333, 0.833333),
         (1.0, 1.0, 0.2, 0.830656, 0.830656),
+        (1.0, 1.0, 0.25, 0.82948, 0.82948),
         (1.0, 1.0, 0.3, 0.828216, 0.828216),
         (1.0, 1.0, 0.33, 0.827423, 0.827423),
         (2.0, 1.0, 0.25, 0.83304, 0.79607),
@@ -67,16 +76,103 @@ fn energy_consistent_shear_factors() {
             rich(2)
         );
         assert!(
-            (rich(1) - k2).abs() < 1e-4,
+            ((rich(1) - k2) / k2).abs() < 1e-4,
             "k2 {w}x{h} ν={nu}: {}",
             rich(1)
         );
         assert!(
-            (rich(2) - k3).abs() < 1e-4,
+            ((rich(2) - k3) / k3).abs() < 1e-4,
             "k3 {w}x{h} ν={nu}: {}",
             rich(2)
         );
     }
+}
+
+/// Solid disk of radius `r`: a fan of `nt` 6-node triangles around the centre (corners on the circle of
+/// radius r/nr) and `nr − 1` rings of `nt` Q8 outside it; every node on its circle, so the outer edge is
+/// the isoparametric (quadratic) arc through three points of the circle.
+fn disk(r: f64, nr: usize, nt: usize, mat: shared::Material) -> shared::Mesh {
+    let (mr, mt) = (2 * nr, 2 * nt);
+    // node 0 is the centre; ring i = 1..=mr has mt nodes at radius r·i/mr
+    let id = |i: usize, j: usize| if i == 0 { 0 } else { 1 + (i - 1) * mt + j % mt };
+    let mut nodes = vec![[0.0, 0.0]];
+    for i in 1..=mr {
+        for j in 0..mt {
+            let (rad, t) = (
+                r * i as f64 / mr as f64,
+                std::f64::consts::TAU * j as f64 / mt as f64,
+            );
+            nodes.push([rad * t.cos(), rad * t.sin()]);
+        }
+    }
+    let element = |nodes: Vec<usize>| shared::Element {
+        nodes,
+        material: "m".into(),
+        theta1_deg: 0.0,
+        theta3_deg: 0.0,
+    };
+    let mut elements = Vec::new();
+    for cj in 0..nt {
+        let (a, b) = (2 * cj, 2 * cj + 2);
+        // counter-clockwise: centre, then the arc from angle a to b; midsides 0-1, 1-2, 2-0
+        elements.push(element(vec![
+            id(0, 0),
+            id(2, a),
+            id(2, b),
+            id(1, a),
+            id(2, a + 1),
+            id(1, b),
+        ]));
+        for ci in 1..nr {
+            let i0 = 2 * ci;
+            elements.push(element(vec![
+                id(i0, a),
+                id(i0 + 2, a),
+                id(i0 + 2, b),
+                id(i0, b),
+                id(i0 + 1, a),
+                id(i0 + 2, a + 1),
+                id(i0 + 1, b),
+                id(i0, a + 1),
+            ]));
+        }
+    }
+    let mut materials = std::collections::BTreeMap::new();
+    materials.insert("m".to_string(), mat);
+    let mut mesh = shared::Mesh {
+        nodes,
+        elements,
+        materials,
+    };
+    // the Q8 cell centres and ring 1's odd nodes belong to no element
+    drop_unused(&mut mesh);
+    mesh
+}
+
+#[test]
+fn solid_circle_shear_factor() {
+    // §4.1 table, solid circle at ν = 0.3: 0.8507 (4 digits); the energy-consistent closed form of the
+    // circle is k = 6(1+ν)²/(7+14ν+8ν²) = 0.8506711 (§4.1; not Cowper's 0.8497, a different
+    // definition). Mixed T6 + Q8 disk, 8 rings x 32 sectors; tolerance 1e-4 relative on k against the
+    // closed form (measured 1.4e-6; the outer arc's approximation moves A by 1e-7 here, so the exact
+    // πR² is used).
+    let (r, e, nu) = (1.0, 1.0, 0.3);
+    let s = analyze(&disk(r, 8, 32, iso(e, nu, 1.0)), &SectionOptions::default()).unwrap();
+    let k = k6(&s);
+    let ga = e / (2.0 * (1.0 + nu)) * std::f64::consts::PI * r * r;
+    let closed = 6.0 * (1.0 + nu).powi(2) / (7.0 + 14.0 * nu + 8.0 * nu * nu);
+    for i in [1, 2] {
+        let got = k[(i, i)] / ga;
+        println!(
+            "solid circle k{}: {got:.7} (closed form {closed:.7})",
+            i + 1
+        );
+        assert!(((got - closed) / closed).abs() < 1e-4, "k{} = {got}", i + 1);
+        assert_sig(got, 0.8507, 4, "solid circle k");
+    }
+    // and the disk's torsion has no warping: GJ = G·πR⁴/2
+    let gj = e / (2.0 * (1.0 + nu)) * std::f64::consts::PI * r.powi(4) / 2.0;
+    assert!(((k[(3, 3)] - gj) / gj).abs() < 1e-5, "GJ {}", k[(3, 3)]);
 }
 
 /// Ring `ri..ro` of `nr × nt` Q8 elements built from polar coordinates (nodes exactly on the circles).
@@ -256,5 +352,60 @@ fn principal_bending_angle_of_a_rotated_rectangle() {
             .properties
             .principal_bending_angle_deg;
         assert!((a - phi).abs() < 1e-9, "φ = {phi}: {a}");
+    }
+}
+
+#[test]
+fn mass_matrix_of_a_rotated_offset_rectangle_is_the_kinetic_energy() {
+    // §2.10: ½ Vᵀ M V = ½ ∫ρ |v + ω × ξ|² dA with V = [v1, v2, v3, ω1, ω2, ω3], ξ = (0, x2, x3). The
+    // reference evaluates that integral on the exact rectangle (w × h, turned by φ, centred at d) with a
+    // 3 x 3 Gauss rule in its own axes (exact for the quadratic integrand), and reads every entry of M
+    // by polarization, M_ij = ¼[E(e_i + e_j) − E(e_i − e_j)] with E(V) = ∫ρ|v + ω × ξ|²: every coupling
+    // (the static moments, i23 and its sign) is checked, none assumed. Tolerance 1e-12 of the diagonal
+    // scale (round-off).
+    use nalgebra::{Vector3, Vector6};
+    let (w, h, phi, d, rho) = (0.3, 0.1, 25f64.to_radians(), [0.2, -0.15], 7.0);
+    let mut mesh = rect(w, h, 4, 2, Kind::Q8, iso(1e9, 0.3, rho));
+    let (c, s) = (phi.cos(), phi.sin());
+    for p in &mut mesh.nodes {
+        *p = [c * p[0] - s * p[1] + d[0], s * p[0] + c * p[1] + d[1]];
+    }
+    let got = shared::matrix::mat6_to_na(
+        &analyze(&mesh, &SectionOptions::default())
+            .unwrap()
+            .properties
+            .mass_matrix,
+    );
+    let (gx, gw) = (
+        [-(0.6f64).sqrt(), 0.0, (0.6f64).sqrt()],
+        [5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0],
+    );
+    let energy = |v: &Vector6<f64>| {
+        let (lin, ang) = (
+            Vector3::new(v[0], v[1], v[2]),
+            Vector3::new(v[3], v[4], v[5]),
+        );
+        let mut sum = 0.0;
+        for (a, wa) in gx.iter().zip(gw) {
+            for (b, wb) in gx.iter().zip(gw) {
+                let (u, t) = (a * w / 2.0, b * h / 2.0);
+                let xi = Vector3::new(0.0, c * u - s * t + d[0], s * u + c * t + d[1]);
+                sum += wa * wb * (w * h / 4.0) * rho * (lin + ang.cross(&xi)).norm_squared();
+            }
+        }
+        sum
+    };
+    let unit = |i: usize| Vector6::from_fn(|k, _| if k == i { 1.0 } else { 0.0 });
+    let want = nalgebra::Matrix6::from_fn(|i, j| {
+        0.25 * (energy(&(unit(i) + unit(j))) - energy(&(unit(i) - unit(j))))
+    });
+    let diff = max_rel_diff(&want, &got);
+    assert!(
+        diff < 1e-12,
+        "mass matrix off the kinetic energy by {diff:e}:\n{got:.6e}\n{want:.6e}"
+    );
+    // the offset and the turn make every coupling present: a test that cannot miss a sign
+    for (i, j) in [(0, 4), (0, 5), (1, 3), (2, 3), (4, 5)] {
+        assert!(want[(i, j)].abs() > 1e-3 * (want[(i, i)] * want[(j, j)]).sqrt());
     }
 }
