@@ -120,22 +120,26 @@ fn becas_s3_orthotropic_0_deg() {
     }
 }
 
+/// BECAS S3 at θ = 22.5° (section-analysis.md §4.2), 4 significant digits: (i, j, K_ij) at BECAS
+/// indices, with the couplings K13 (Fx–Fz: shear–extension) and K46 (Mx–Mz: bending–twist).
+const S3_22_5_DEG: [(usize, usize, f64); 8] = [
+    (1, 1, 7.598e-1),
+    (2, 2, 4.129e-1),
+    (3, 3, 3.435),
+    (4, 4, 2.489e-3),
+    (5, 5, 2.274e-3),
+    (6, 6, 9.499e-4),
+    (1, 3, 7.387e-1),
+    (4, 6, -4.613e-4),
+];
+
 #[test]
 fn becas_s3_orthotropic_22_5_deg() {
     // S3 θ = 22.5°, 4 significant digits, including the couplings K13 (Fx–Fz: shear–extension) and
     // K46 (Mx–Mz: bending–twist) whose signs pin down the ply-angle convention.
     let k = s3(22.5);
     println!("{k:.4e}");
-    for (i, j, want) in [
-        (1, 1, 7.598e-1),
-        (2, 2, 4.129e-1),
-        (3, 3, 3.435),
-        (4, 4, 2.489e-3),
-        (5, 5, 2.274e-3),
-        (6, 6, 9.499e-4),
-        (1, 3, 7.387e-1),
-        (4, 6, -4.613e-4),
-    ] {
+    for (i, j, want) in S3_22_5_DEG {
         assert_sig(becas(&k, i, j), want, 4, &format!("S3(22.5) K{i}{j}"));
     }
 }
@@ -212,16 +216,7 @@ fn becas_s3_22_5_deg_as_a_general_anisotropic_material() {
         ("aniso".to_string(), 0.0, 0.0)
     });
     let k = k6(&analyze(&mesh, &SectionOptions::default()).unwrap());
-    for (i, j, want) in [
-        (1, 1, 7.598e-1),
-        (2, 2, 4.129e-1),
-        (3, 3, 3.435),
-        (4, 4, 2.489e-3),
-        (5, 5, 2.274e-3),
-        (6, 6, 9.499e-4),
-        (1, 3, 7.387e-1),
-        (4, 6, -4.613e-4),
-    ] {
+    for (i, j, want) in S3_22_5_DEG {
         assert_sig(
             becas(&k, i, j),
             want,
