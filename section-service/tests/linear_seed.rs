@@ -5,8 +5,10 @@ use common::*;
 use section_service::analyze;
 use shared::api::SectionOptions;
 
-/// Seed eq. (18), transcribed literally: `J = b a³/3 − (64 a⁴/π⁵) Σ_{n≥0} tanh(k_n b/2)/(2n+1)⁵`,
-/// `k_n = (2n+1)π/a`, b ≥ a.
+/// Seed eq. (18): `J = b a³/3 − (64 a⁴/π⁵) Σ_{n≥0} tanh(k_n b/2)/(2n+1)⁵`, `k_n = (2n+1)π/a`, b ≥ a.
+/// The seed's argument prints as "k_n b/2a"; read with k_n = (2n+1)π/a that would not be dimensionless,
+/// so this is the dimensionless reading, the classical Saint-Venant series (it equals `saint_venant_j`,
+/// which reproduces the §4.1 β table).
 fn seed_eq18(a: f64, b: f64) -> f64 {
     let pi = std::f64::consts::PI;
     let mut s = 0.0;
