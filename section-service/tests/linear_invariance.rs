@@ -188,6 +188,42 @@ fn mirror_symmetric_section_has_zero_couplings() {
 }
 
 #[test]
+fn mirror_symmetric_off_axis_ply_section_has_zero_couplings() {
+    // The same mirror x3 → −x3 with an orthotropic ply whose fibres are turned by θ3 = 30° in the
+    // (x1, x2) plane: x3 stays a material axis, so the ply is its own mirror image and the section is
+    // still symmetric. The even–odd couplings vanish (round-off 1e-12) while the ply's anisotropic
+    // even–even couplings appear: extension–shear F1–F2 and shear–bending F2–M3.
+    let mut mats = BTreeMap::new();
+    mats.insert("ply".to_string(), ortho());
+    mats.insert("b".to_string(), iso(7.0, 0.1, 1.0));
+    let mesh = rect_with(0.3, 0.1, 12, 4, Kind::Q8, mats, &|x, _| {
+        if x < 0.05 {
+            ("ply".to_string(), 0.0, 30.0)
+        } else {
+            ("b".to_string(), 0.0, 0.0)
+        }
+    });
+    let k = k6(&run(&mesh));
+    for i in [0, 1, 5] {
+        for j in [2, 3, 4] {
+            let scale = (k[(i, i)] * k[(j, j)]).sqrt();
+            assert!(
+                k[(i, j)].abs() < 1e-12 * scale,
+                "K[{i}][{j}] = {:e}",
+                k[(i, j)]
+            );
+        }
+    }
+    for (i, j) in [(0, 1), (1, 5)] {
+        assert!(
+            k[(i, j)].abs() > 1e-3 * (k[(i, i)] * k[(j, j)]).sqrt(),
+            "K[{i}][{j}] = {:e} should be present",
+            k[(i, j)]
+        );
+    }
+}
+
+#[test]
 fn flipping_every_ply_angle_flips_the_couplings() {
     // θ3 → −θ3 with θ1 = 0 on a section symmetric under x2 → −x2 is that mirror applied to the material;
     // parities [F1, F2, F3, M1, M2, M3] = [+, −, +, −, +, −], so K(−θ) = P K(θ) P (round-off 1e-12).
