@@ -95,9 +95,11 @@ fn plan(
 /// Two threads (`pipeline`), when rayon's pool has a second one free and the mesh has at least
 /// `pipeline::PARALLEL_MIN_DOFS` unknowns. The factorization plan (node ordering, symbolic analysis)
 /// depends on the connectivity, the node coordinates and on whether the materials decouple `w1`, not on
-/// the integration points, so as soon as the mesh is validated a pool thread builds the node pattern and
-/// then the plan, while this thread builds the integration-point model and, once the pattern has arrived,
-/// assembles all operators; the factorization then runs alone. Each result is computed by the same code
+/// the integration points, so once the mesh is validated and this thread has built the node pattern
+/// (which the assembly needs too), a pool thread builds the plan while this thread builds the
+/// integration-point model and assembles all operators; the factorization then runs alone. (With the
+/// pattern on the pool thread as well, this thread waited for it and then again for the plan: the plan
+/// is the longer branch, and the pattern is cheaper here than a hand-over and a wake-up.) Each result is computed by the same code
 /// in the same order on either thread, so the results are bit-identical to the one-thread run
 /// (`analysis_is_bit_identical_on_one_and_two_threads`).
 pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, SectionError> {
@@ -106,22 +108,20 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
     let d = element_stiffness(mesh, &valid);
     let decoupled = w1_decoupled_d(d.iter());
     let parallel = pipeline::worth_a_second_thread(3 * mesh.nodes.len());
+    let pattern = {
+        let elements: Vec<&[usize]> = mesh.elements.iter().map(|e| &e.nodes[..]).collect();
+        Arc::new(SharedPattern::from_connectivity(
+            mesh.nodes.len(),
+            &elements,
+        ))
+    };
     let beside = {
-        // the job may outlive this call (`pipeline`): it owns copies of the connectivity and coordinates
+        // the job may outlive this call (`pipeline`): it owns a copy of the coordinates
         let nodes = mesh.nodes.clone();
-        let connectivity: Vec<Vec<usize>> = mesh.elements.iter().map(|e| e.nodes.clone()).collect();
-        Beside::start(
-            parallel,
-            move |publish_pattern: &dyn Fn(Arc<SharedPattern>)| {
-                let elements: Vec<&[usize]> = connectivity.iter().map(|e| &e[..]).collect();
-                let pattern = Arc::new(SharedPattern::from_connectivity(nodes.len(), &elements));
-                publish_pattern(pattern.clone());
-                plan(&nodes, &pattern, decoupled)
-            },
-        )
+        let pattern = pattern.clone();
+        Beside::start(parallel, move || plan(&nodes, &pattern, decoupled))
     };
     let model = Arc::new(SectionModel::from_validated(mesh, valid, d));
-    let pattern = beside.first();
     let warping = assemble_warping(&model, &pattern);
     let coupling = assemble_coupling(&model, &pattern);
     // mass, area and the mesh statistics need no operator: computed here, where a two-thread run may
@@ -148,7 +148,7 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
     // the node pattern's per-element positions and node graph are no longer needed (the matrices share
     // its CSC pattern through their own `Arc`)
     drop(pattern);
-    let factor_plan = beside.second()?;
+    let factor_plan = beside.result()?;
     // the plan's decoupling comes from the materials, which guarantees the exact zeros it leaves out
     let sys = SaddleSystem::factor_planned_unchecked(&warping.view(), factor_plan)?;
     let mats = SectionMatrices::from_parts(warping, coupling);

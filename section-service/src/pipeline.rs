@@ -1,17 +1,17 @@
 //! One task run beside the calling thread: the two-core pipeline of a single analysis (`analysis`).
 //!
-//! The task is handed to rayon's global pool and delivers two results, an early one (`A`) and a final one
-//! (`B`). Whoever needs a result first and finds the task not yet started runs it on its own thread, so:
+//! The task is handed to rayon's global pool and delivers one result. Whoever needs the result first and
+//! finds the task not yet started runs it on its own thread, so:
 //! - there is never more than one thread per analysis waiting for work of that analysis: the caller only
 //!   blocks while a pool thread is actually running the task;
 //! - nothing oversubscribes: the extra thread is one of rayon's fixed pool threads. When the pool is busy
 //!   (the service analysing many sections at once, law batches, a caller that is itself a pool thread),
 //!   the task is simply run by the caller, in the same order as the sequential code;
-//! - the results are the same bits either way (the task is the same code on the same data).
+//! - the result is the same bits either way (the task is the same code on the same data).
 //!
 //! The job must be `'static` (it may outlive a caller that ran it itself: the pool later finds it
-//! taken and does nothing), so it owns its inputs (copies or `Arc`s). In `analysis` the early result is
-//! the node pattern and the final one the factorization plan.
+//! taken and does nothing), so it owns its inputs (copies or `Arc`s). In `analysis` the result is the
+//! factorization plan.
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 
 /// CPU time of all threads of this process in ns (sum of the first fields of
@@ -26,48 +26,41 @@ pub fn process_cpu_ns() -> Option<u64> {
     Some(total)
 }
 
-type Job<A, B> = Box<dyn FnOnce(&dyn Fn(A)) -> B + Send>;
+type Job<B> = Box<dyn FnOnce() -> B + Send>;
 
-struct Inner<A, B> {
-    job: Option<Job<A, B>>,
-    first: Option<A>,
-    second: Option<B>,
+struct Inner<B> {
+    job: Option<Job<B>>,
+    result: Option<B>,
     /// The job panicked on a pool thread.
     failed: bool,
 }
 
-struct Shared<A, B> {
-    inner: Mutex<Inner<A, B>>,
+struct Shared<B> {
+    inner: Mutex<Inner<B>>,
     done: Condvar,
 }
 
-impl<A, B> Shared<A, B> {
-    fn lock(&self) -> MutexGuard<'_, Inner<A, B>> {
+impl<B> Shared<B> {
+    fn lock(&self) -> MutexGuard<'_, Inner<B>> {
         // a poisoned lock only means another thread panicked while holding it; the data stays consistent
         // (every critical section is a plain field assignment)
         self.inner.lock().unwrap_or_else(|e| e.into_inner())
     }
-    fn publish_first(&self, a: A) {
-        self.lock().first = Some(a);
-        self.done.notify_all();
-    }
 }
 
-/// A task that runs beside the caller (module doc). `A` is published by the job through the callback it
-/// receives, `B` is its return value.
-pub struct Beside<A, B> {
-    shared: Arc<Shared<A, B>>,
+/// A task that runs beside the caller (module doc); `B` is its result.
+pub struct Beside<B> {
+    shared: Arc<Shared<B>>,
 }
 
-impl<A: Send + 'static, B: Send + 'static> Beside<A, B> {
+impl<B: Send + 'static> Beside<B> {
     /// Hand `job` to the pool when `parallel`, else keep it for the caller (who then runs it, in place,
-    /// at its first `wait_*`).
-    pub fn start(parallel: bool, job: impl FnOnce(&dyn Fn(A)) -> B + Send + 'static) -> Self {
+    /// in `result`).
+    pub fn start(parallel: bool, job: impl FnOnce() -> B + Send + 'static) -> Self {
         let shared = Arc::new(Shared {
             inner: Mutex::new(Inner {
                 job: Some(Box::new(job)),
-                first: None,
-                second: None,
+                result: None,
                 failed: false,
             }),
             done: Condvar::new(),
@@ -78,11 +71,10 @@ impl<A: Send + 'static, B: Send + 'static> Beside<A, B> {
                 let Some(job) = s.lock().job.take() else {
                     return; // the caller already ran it
                 };
-                let publish = |a: A| s.publish_first(a);
-                let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(&publish)));
+                let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(job));
                 let mut g = s.lock();
                 match out {
-                    Ok(b) => g.second = Some(b),
+                    Ok(b) => g.result = Some(b),
                     Err(_) => g.failed = true,
                 }
                 drop(g);
@@ -92,44 +84,20 @@ impl<A: Send + 'static, B: Send + 'static> Beside<A, B> {
         Beside { shared }
     }
 
-    /// Run the job here if nobody has started it; returns whether it did.
-    fn run_if_unclaimed(&self) -> bool {
+    /// The result: runs the job here if nobody has started it, else waits for the pool thread.
+    pub fn result(self) -> B {
         let job = self.shared.lock().job.take();
-        match job {
-            Some(job) => {
-                let s = &self.shared;
-                let publish = |a: A| s.publish_first(a);
-                let b = job(&publish);
-                s.lock().second = Some(b);
-                true
-            }
-            None => false,
+        if let Some(job) = job {
+            return job();
         }
-    }
-
-    fn wait_until<T>(&self, mut take: impl FnMut(&mut Inner<A, B>) -> Option<T>) -> T {
-        if let Some(v) = take(&mut self.shared.lock()) {
-            return v;
-        }
-        self.run_if_unclaimed();
         let mut g = self.shared.lock();
         loop {
-            if let Some(v) = take(&mut g) {
-                return v;
+            if let Some(b) = g.result.take() {
+                return b;
             }
             assert!(!g.failed, "the analysis' helper task panicked");
             g = self.shared.done.wait(g).unwrap_or_else(|e| e.into_inner());
         }
-    }
-
-    /// The early result (runs the job here if it has not started).
-    pub fn first(&self) -> A {
-        self.wait_until(|g| g.first.take())
-    }
-
-    /// The final result (runs the job here if it has not started).
-    pub fn second(self) -> B {
-        self.wait_until(|g| g.second.take())
     }
 }
 
@@ -147,21 +115,19 @@ pub const PARALLEL_MIN_DOFS: usize = 300;
 mod tests {
     use super::*;
 
-    /// Both results arrive whether the job runs on the pool or on the caller (same values: the job is
+    /// The result arrives whether the job runs on the pool or on the caller (same value: the job is
     /// deterministic), and a job taken by the caller is not run twice.
     #[test]
-    fn results_arrive_on_either_thread_and_the_job_runs_once() {
+    fn the_result_arrives_on_either_thread_and_the_job_runs_once() {
         use std::sync::atomic::{AtomicUsize, Ordering};
         for parallel in [false, true] {
             let runs = Arc::new(AtomicUsize::new(0));
             let r = runs.clone();
-            let t = Beside::start(parallel, move |publish: &dyn Fn(u64)| {
+            let t = Beside::start(parallel, move || {
                 r.fetch_add(1, Ordering::SeqCst);
-                publish(6 * 7);
                 (1..=10u64).product::<u64>()
             });
-            assert_eq!(t.first(), 42);
-            assert_eq!(t.second(), 3_628_800); // 10!
+            assert_eq!(t.result(), 3_628_800); // 10!
                                                // give a late pool thread the chance to (wrongly) run it again
             std::thread::sleep(std::time::Duration::from_millis(5));
             assert_eq!(runs.load(Ordering::SeqCst), 1);
