@@ -17,7 +17,8 @@
 //!   measurement). With a tabulated reference the Richardson value is printed as a cross-check.
 //!
 //! Then the cost exponent: the least-squares slope of log(time) against log(elements) over the meshes with
-//! at least 1000 elements (smaller ones are dominated by fixed overheads).
+//! at least 1000 elements (smaller ones are dominated by fixed overheads), when their sizes span at least
+//! 4x, and over all meshes.
 //!
 //! Release build, once: `cargo run --release -p section-service -- bench` (CPU-heavy at 10^5 elements).
 use super::CliError;
@@ -173,6 +174,10 @@ pub fn richardson(coarse: f64, mid: f64, fine: f64) -> Option<(f64, f64)> {
     let p = ratio.log2();
     Some((fine + (fine - mid) / (2f64.powf(p) - 1.0), p))
 }
+
+/// The smallest ratio of largest to smallest mesh (in elements) over which the large-mesh slope is
+/// printed: below it the timing noise of two neighbouring meshes dominates the slope.
+const MIN_SLOPE_SPAN: f64 = 4.0;
 
 /// Least-squares slope of log(y) against log(x).
 pub fn log_slope(points: &[(f64, f64)]) -> Option<f64> {
@@ -347,9 +352,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map(|r| (r.elements as f64, r.median_s))
         .collect();
     println!();
+    // two meshes of nearly the same size (the ladder's 40x40 and 41x41) give a slope that is all noise
+    let span = big.iter().map(|p| p.0).fold(0.0, f64::max)
+        / big.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
     match log_slope(&big) {
-        Some(s) => println!(
+        Some(s) if span >= MIN_SLOPE_SPAN => println!(
             "cost exponent (slope of log time vs log elements, meshes >= 1000 elements): {s:.3}"
+        ),
+        Some(_) => println!(
+            "cost exponent (meshes >= 1000 elements): their sizes span {span:.2}x, under \
+             {MIN_SLOPE_SPAN}x: too close for a slope (raise --max-elements)"
         ),
         None => println!("cost exponent: needs two meshes with >= 1000 elements"),
     }
