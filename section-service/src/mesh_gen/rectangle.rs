@@ -49,7 +49,7 @@ pub fn rectangle_with_diagonal(
     material_name: &str,
     material: Material,
 ) -> Result<Mesh, SectionError> {
-    build(
+    rectangle_graded_with_diagonal(
         width,
         height,
         nx,
@@ -116,52 +116,6 @@ pub fn rectangle_graded_with_diagonal(
             format!("must be between 0 and 1, got {grading}"),
         ));
     }
-    build(
-        width,
-        height,
-        nx,
-        ny,
-        kind,
-        diagonal,
-        grading,
-        material_name,
-        material,
-    )
-}
-
-/// Breakpoints of `n` cells on `[−len/2, len/2]` graded by `beta` (see [`rectangle_graded`]); both ends
-/// exact.
-fn graded_breakpoints(len: f64, n: usize, beta: f64) -> Vec<f64> {
-    let uniform = linspace(-0.5 * len, 0.5 * len, n);
-    if beta == 0.0 {
-        return uniform;
-    }
-    let last = uniform.len() - 1;
-    uniform
-        .iter()
-        .enumerate()
-        .map(|(k, &s)| {
-            if k == 0 || k == last {
-                s
-            } else {
-                (1.0 - beta) * s + beta * 0.5 * len * (std::f64::consts::PI * s / len).sin()
-            }
-        })
-        .collect()
-}
-
-#[allow(clippy::too_many_arguments)]
-fn build(
-    width: f64,
-    height: f64,
-    nx: usize,
-    ny: usize,
-    kind: ElementKind,
-    diagonal: Diagonal,
-    grading: f64,
-    material_name: &str,
-    material: Material,
-) -> Result<Mesh, SectionError> {
     check_positive(width, "width")?;
     check_positive(height, "height")?;
     check_count(nx, "nx")?;
@@ -191,6 +145,27 @@ fn build(
     let mut materials = BTreeMap::new();
     materials.insert(material_name.to_string(), material);
     Ok(lattice.build(materials))
+}
+
+/// Breakpoints of `n` cells on `[−len/2, len/2]` graded by `beta` (see [`rectangle_graded`]); both ends
+/// exact.
+fn graded_breakpoints(len: f64, n: usize, beta: f64) -> Vec<f64> {
+    let uniform = linspace(-0.5 * len, 0.5 * len, n);
+    if beta == 0.0 {
+        return uniform;
+    }
+    let last = uniform.len() - 1;
+    uniform
+        .iter()
+        .enumerate()
+        .map(|(k, &s)| {
+            if k == 0 || k == last {
+                s
+            } else {
+                (1.0 - beta) * s + beta * 0.5 * len * (std::f64::consts::PI * s / len).sin()
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
