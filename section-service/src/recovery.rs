@@ -265,6 +265,30 @@ mod tests {
             .flat_map(|e| e.gauss_points.iter().chain(e.nodes.iter()))
     }
 
+    /// Recovers all six forces `θ` on `s` and asserts the Gauss-point stresses integrate back to them,
+    /// 1e-6 relative per component (see `stresses_integrate_back_to_the_forces`).
+    fn forces_integrate_back(s: &Section) -> RecoverOutput {
+        let theta = [1.2e5, -3.0e4, 2.1e4, 450.0, -820.0, 610.0];
+        let out = recover(
+            s,
+            &RecoverInput {
+                forces: Some(theta),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let r = out.resultants();
+        for i in 0..6 {
+            assert!(
+                (r[i] - theta[i]).abs() <= 1e-6 * theta[i].abs(),
+                "component {i}: {} vs {}",
+                r[i],
+                theta[i]
+            );
+        }
+        out
+    }
+
     /// The same equilibrium on a bicubic (Quad16) mesh: the 16 Gauss-point stresses per element integrate
     /// back to the six forces (1e-6 relative, exact up to round-off), and every element reports its
     /// 16 Gauss points and 16 nodes.
@@ -278,28 +302,11 @@ mod tests {
             n[0] += 0.013;
         }
         let s = analyze(&mesh, &SectionOptions::default()).unwrap();
-        let theta = [1.2e5, -3.0e4, 2.1e4, 450.0, -820.0, 610.0];
-        let out = recover(
-            &s,
-            &RecoverInput {
-                forces: Some(theta),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let out = forces_integrate_back(&s);
         assert!(out
             .elements
             .iter()
             .all(|e| e.gauss_points.len() == 16 && e.nodes.len() == 16));
-        let r = out.resultants();
-        for i in 0..6 {
-            assert!(
-                (r[i] - theta[i]).abs() <= 1e-6 * theta[i].abs(),
-                "component {i}: {} vs {}",
-                r[i],
-                theta[i]
-            );
-        }
     }
 
     /// Equilibrium of the recovery: the Gauss-point stresses integrate back to the 1-D forces. Exact for
@@ -334,24 +341,7 @@ mod tests {
             n[1] -= 0.007;
         }
         let s = analyze(&mesh, &SectionOptions::default()).unwrap();
-        let theta = [1.2e5, -3.0e4, 2.1e4, 450.0, -820.0, 610.0];
-        let out = recover(
-            &s,
-            &RecoverInput {
-                forces: Some(theta),
-                ..Default::default()
-            },
-        )
-        .unwrap();
-        let r = out.resultants();
-        for i in 0..6 {
-            assert!(
-                (r[i] - theta[i]).abs() <= 1e-6 * theta[i].abs(),
-                "component {i}: {} vs {}",
-                r[i],
-                theta[i]
-            );
-        }
+        forces_integrate_back(&s);
         // From strains: the resultants are K6 e (same relative tolerance).
         let e = [1e-4, 2e-5, -1e-5, 3e-3, -2e-3, 1e-3];
         let out = recover(

@@ -237,43 +237,15 @@ fn arc(
 
 #[test]
 fn thick_tube_closed_forms() {
-    // §4.3 thick aluminium tube (Chen, Yu & Capellaro 2010): Ro = 0.3, Ri = 0.1, E = 73 GPa, ν = 0.33,
-    // ρ = 2800. Exact: EA = Eπ(Ro²−Ri²), EI = Eπ(Ro⁴−Ri⁴)/4, GJ = Gπ(Ro⁴−Ri⁴)/2 (no torsion warping in a
-    // circular tube), m = ρπ(Ro²−Ri²). Quadratic elements approximate the circles: 1e-6 relative on
-    // 4 x 64 Q8. The published K44 = 3.519e8 is 2 % off the exact GJ (§4.3), so it is not used.
-    let (ri, ro, e, nu, rho) = (0.1, 0.3, 73e9, 0.33, 2800.0);
+    // §4.3 thick aluminium tube (`common::assert_thick_tube_references`): quadratic elements approximate
+    // the circles, 1e-6 relative on 4 x 64 Q8.
+    let (ri, ro, e, nu, rho) = THICK_TUBE;
     let s = analyze(
         &tube(ri, ro, 4, 64, iso(e, nu, rho)),
         &SectionOptions::default(),
     )
     .unwrap();
-    let k = k6(&s);
-    let pi = std::f64::consts::PI;
-    let g = e / (2.0 * (1.0 + nu));
-    let (a, ip) = (
-        pi * (ro * ro - ri * ri),
-        pi * (ro.powi(4) - ri.powi(4)) / 2.0,
-    );
-    let rel = |x: f64, y: f64| ((x - y) / y).abs();
-    assert!(rel(k[(0, 0)], e * a) < 1e-6, "EA {}", k[(0, 0)]);
-    assert!(rel(k[(4, 4)], e * ip / 2.0) < 1e-6, "EI {}", k[(4, 4)]);
-    assert!(
-        rel(k[(3, 3)], g * ip) < 1e-6,
-        "GJ {} vs {}",
-        k[(3, 3)],
-        g * ip
-    );
-    assert!(rel(s.properties.mass_per_length, rho * a) < 1e-6);
-    // Published shear stiffness K22 = K33 = 4.682e9 (GXBeam order), 4 digits.
-    println!(
-        "thick tube: K22 = {:.6e}, k = {:.6}",
-        k[(1, 1)],
-        k[(1, 1)] / (g * a)
-    );
-    assert_sig(k[(1, 1)], 4.682e9, 4, "thick tube K22");
-    assert_sig(k[(2, 2)], 4.682e9, 4, "thick tube K33");
-    // Mass matrix: M55 = M66 = ρ I = 17.59 (published, 4 digits).
-    assert_sig(s.properties.mass_matrix[4][4], 17.59, 4, "M55");
+    assert_thick_tube_references(&s);
 }
 
 #[test]

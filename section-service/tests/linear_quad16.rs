@@ -101,13 +101,12 @@ fn graded_quad16_meshes_beat_uniform_ones_on_the_seed_torsion() {
 
 #[test]
 fn quad16_thick_tube_closed_forms() {
-    // §4.3 thick aluminium tube (Chen, Yu & Capellaro 2010): Ro = 0.3, Ri = 0.1, E = 73 GPa, ν = 0.33.
-    // Exact: EA = Eπ(Ro²−Ri²), EI = Eπ(Ro⁴−Ri⁴)/4, GJ = Gπ(Ro⁴−Ri⁴)/2, m = ρπ(Ro²−Ri²). The cubic
+    // §4.3 thick aluminium tube (`common::assert_thick_tube_references`, as the Q8 test). The cubic
     // arcs through four points of each circle change the area by +2α⁴/405 (α = π/n_θ; 4.6e-7 at
     // n_θ = 32, see the tube generator's test): 1e-6 relative on 2 x 32 Q16 (the Q8 test needs 4 x 64).
     // The shear stiffness needs the two elements through the 0.2 m wall: with one, K22 = 4.6839e9
     // (4e-4 above the converged 4.68177e9 of 4 x 64 Q16), which no longer rounds to the published value.
-    let (ri, ro, e, nu, rho) = (0.1, 0.3, 73e9, 0.33, 2800.0);
+    let (ri, ro, e, nu, rho) = THICK_TUBE;
     let mut materials = BTreeMap::new();
     materials.insert("alu".to_string(), iso(e, nu, rho));
     let spec = TubeSpec {
@@ -124,25 +123,7 @@ fn quad16_thick_tube_closed_forms() {
         materials,
     };
     let s = analyze(&mesh_gen::tube(&spec).unwrap(), &SectionOptions::default()).unwrap();
-    let k = k6(&s);
-    let pi = std::f64::consts::PI;
-    let g = e / (2.0 * (1.0 + nu));
-    let (a, ip) = (
-        pi * (ro * ro - ri * ri),
-        pi * (ro.powi(4) - ri.powi(4)) / 2.0,
-    );
-    assert!(rel(k[(0, 0)], e * a) < 1e-6, "EA {}", k[(0, 0)]);
-    assert!(rel(k[(4, 4)], e * ip / 2.0) < 1e-6, "EI {}", k[(4, 4)]);
-    assert!(
-        rel(k[(3, 3)], g * ip) < 1e-6,
-        "GJ {} vs {}",
-        k[(3, 3)],
-        g * ip
-    );
-    assert!(rel(s.properties.mass_per_length, rho * a) < 1e-6);
-    // Published K22 = K33 = 4.682e9 (4 digits), as the Q8 test.
-    assert_sig(k[(1, 1)], 4.682e9, 4, "thick tube K22");
-    assert_sig(k[(2, 2)], 4.682e9, 4, "thick tube K33");
+    assert_thick_tube_references(&s);
 }
 
 fn box_spec(kind: ElementKind, refine: usize) -> BoxSpec {

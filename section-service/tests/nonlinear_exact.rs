@@ -161,7 +161,19 @@ fn exact_reproduces_the_thin_strip_closed_forms() {
         rel(held, 0.5 * e_mod * irr)
     );
     assert!(rel(held, 0.5 * e_mod * irr) < 3e-2);
-    let g = 1e-4;
+    assert_k44_gains_t_ip_over_a(&solver, b, t, e_mod, "exact strip");
+}
+
+/// The trapeze term of a `b × t` strip (modulus `e_mod`, ν = 0) under `exact`: the torsional tangent
+/// grows with the tension `T = E·A·γ11` as `dK44/dT = Ip/A`, `Ip = bt(b² + t²)/12`, measured by a central
+/// difference at γ11 = ±1e-4; tolerance 1e-4 relative.
+fn assert_k44_gains_t_ip_over_a(
+    solver: &section_service::exact::ExactSolver,
+    b: f64,
+    t: f64,
+    e_mod: f64,
+    what: &str,
+) {
     let k44 = |g: f64| {
         solver
             .solve(&Vector6::new(g, 0.0, 0.0, 0.0, 0.0, 0.0), None, true)
@@ -169,14 +181,15 @@ fn exact_reproduces_the_thin_strip_closed_forms() {
             .tangent
             .unwrap()[(3, 3)]
     };
+    let g = 1e-4;
     let slope = (k44(g) - k44(-g)) / 2.0;
     let (a, ip) = (b * t, b * t * (b * b + t * t) / 12.0);
     let tension = e_mod * a * g;
     println!(
-        "exact strip: K44(T) − GJ {slope:.6e} vs T·Ip/A {:.6e}",
+        "{what}: K44(T) − GJ {slope:.6e} vs T·Ip/A {:.6e}",
         tension * ip / a
     );
-    assert!(rel(slope, tension * ip / a) < 1e-4);
+    assert!(rel(slope, tension * ip / a) < 1e-4, "{what}");
 }
 
 #[test]
@@ -188,20 +201,5 @@ fn exact_on_quad16_gives_gj_plus_t_ip_over_a() {
     let mesh = rectangle(b, t, 14, 1, ElementKind::Quad16, "m", iso(e_mod, 0.0)).unwrap();
     let section = section_service::analyze(&mesh, &shared::api::SectionOptions::default()).unwrap();
     let solver = exact_solver(&section).unwrap();
-    let k44 = |g: f64| {
-        solver
-            .solve(&Vector6::new(g, 0.0, 0.0, 0.0, 0.0, 0.0), None, true)
-            .unwrap()
-            .tangent
-            .unwrap()[(3, 3)]
-    };
-    let g = 1e-4;
-    let slope = (k44(g) - k44(-g)) / 2.0;
-    let (a, ip) = (b * t, b * t * (b * b + t * t) / 12.0);
-    let tension = e_mod * a * g;
-    println!(
-        "exact Q16 strip: K44(T) − GJ {slope:.6e} vs T·Ip/A {:.6e}",
-        tension * ip / a
-    );
-    assert!(rel(slope, tension * ip / a) < 1e-4);
+    assert_k44_gains_t_ip_over_a(&solver, b, t, e_mod, "exact Q16 strip");
 }

@@ -242,3 +242,41 @@ pub fn saint_venant_j(a: f64, b: f64) -> f64 {
     }
     (1.0 - 192.0 / pi.powi(5) * (b / a) * s) / 3.0 * a * b.powi(3)
 }
+
+/// §4.3 thick aluminium tube (Chen, Yu & Capellaro, Wind Energy 13 (2010) 497–516, via GXBeam's test):
+/// `(Ri, Ro, E, ν, ρ)` in m, Pa, -, kg/m³.
+pub const THICK_TUBE: (f64, f64, f64, f64, f64) = (0.1, 0.3, 73e9, 0.33, 2800.0);
+
+/// The §4.3 thick-tube references on an analysed mesh of [`THICK_TUBE`]: the exact EA = Eπ(Ro²−Ri²),
+/// EI = Eπ(Ro⁴−Ri⁴)/4, GJ = Gπ(Ro⁴−Ri⁴)/2 (no torsion warping in a circular tube) and m = ρπ(Ro²−Ri²) to
+/// 1e-6 relative (the meshes' arcs approximate the circles), and the published K22 = K33 = 4.682e9 N
+/// (GXBeam order) and M55 = M66 = ρI = 17.59 kg·m to their 4 digits. The published K44 = 3.519e8 is 2 %
+/// off the exact GJ (§4.3), so it is not used.
+pub fn assert_thick_tube_references(s: &Section) {
+    let (ri, ro, e, nu, rho) = THICK_TUBE;
+    let k = k6(s);
+    let pi = std::f64::consts::PI;
+    let g = e / (2.0 * (1.0 + nu));
+    let (a, ip) = (
+        pi * (ro * ro - ri * ri),
+        pi * (ro.powi(4) - ri.powi(4)) / 2.0,
+    );
+    let rel = |x: f64, y: f64| ((x - y) / y).abs();
+    assert!(rel(k[(0, 0)], e * a) < 1e-6, "EA {}", k[(0, 0)]);
+    assert!(rel(k[(4, 4)], e * ip / 2.0) < 1e-6, "EI {}", k[(4, 4)]);
+    assert!(
+        rel(k[(3, 3)], g * ip) < 1e-6,
+        "GJ {} vs {}",
+        k[(3, 3)],
+        g * ip
+    );
+    assert!(rel(s.properties.mass_per_length, rho * a) < 1e-6);
+    println!(
+        "thick tube: K22 = {:.6e}, k = {:.6}",
+        k[(1, 1)],
+        k[(1, 1)] / (g * a)
+    );
+    assert_sig(k[(1, 1)], 4.682e9, 4, "thick tube K22");
+    assert_sig(k[(2, 2)], 4.682e9, 4, "thick tube K33");
+    assert_sig(s.properties.mass_matrix[4][4], 17.59, 4, "thick tube M55");
+}
