@@ -99,9 +99,9 @@ fn plan(
 /// (which the assembly needs too), a pool thread builds the plan while this thread builds the
 /// integration-point model and assembles all operators; the factorization then runs alone. (With the
 /// pattern on the pool thread as well, this thread waited for it and then again for the plan: the plan
-/// is the longer branch, and the pattern is cheaper here than a hand-over and a wake-up.) Each result is computed by the same code
-/// in the same order on either thread, so the results are bit-identical to the one-thread run
-/// (`analysis_is_bit_identical_on_one_and_two_threads`).
+/// is the longer branch, and the pattern is cheaper here than a hand-over and a wake-up.) Each result
+/// is computed by the same code in the same order on either thread, so the results are bit-identical to
+/// the one-thread run (`analysis_is_bit_identical_on_one_and_two_threads`).
 pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, SectionError> {
     let _ = options;
     let valid = validate(mesh)?;
