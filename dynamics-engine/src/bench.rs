@@ -187,10 +187,6 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
 impl crate::scene::IntegratorSpec {
     /// "EDS" / "EPS" / "static" for tables.
     pub fn scheme_label(&self) -> &'static str {
-        match self.scheme {
-            crate::scene::Scheme::Eds => "EDS",
-            crate::scene::Scheme::Eps => "EPS",
-            crate::scene::Scheme::Static => "static",
-        }
+        self.scheme.label()
     }
 }

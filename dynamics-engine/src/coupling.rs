@@ -6,7 +6,7 @@
 //! - `outer` (the seed's method): pass 1 with `K6` under the scene's step control; pass k+1 gives every
 //!   Gauss point `g` the law `f = S_NL(e_k(g, t)) · e`, with `S_NL` the secant of architecture.md §2
 //!   (`S_NL(e)·e = f(e)`) evaluated at the strains `e_k` of pass k at that point and time, linearly
-//!   interpolated in time between the sampled times. The law is read at the step's mid time (`LawClock`).
+//!   interpolated in time between the sampled times. The law is read at the step's mid time (the time argument of `TimedLaw`).
 //!   The secants are queried in one batch per bar and pass.
 //!
 //!   **Time grid.** Passes 2, 3, … replay pass 1's accepted time grid (`step_control::simulate_on`) instead of
@@ -25,7 +25,7 @@
 //!   the grid still resolves it.
 //!
 //!   **Law time.** The frozen secant is interpolated in time and read at the mid-step time, except inside the
-//!   EDS jump stage whose state lies at `t_i`, where it is read at `t_i` (`model::LawClock`): with the mid time
+//!   EDS jump stage whose state lies at `t_i`, where it is read at `t_i` (`state::LawTimes`): with the mid time
 //!   there, the frozen law was first-order wrong by `½ (S(t_f) − S(t_i)) e_j`, and the fixed point of the
 //!   iteration sat 4.9e-4 away from the `inline` solution on the same grid; now 3.3e-6.
 //!
@@ -65,7 +65,8 @@
 //! `skipped` with its reason.
 use crate::build::BodyLaw;
 use crate::cli::CliError;
-use crate::model::{BeamId, LawClock, M6, V6};
+use crate::elements::TimedLaw;
+use crate::model::{BeamId, M6, V6};
 use crate::output::Skipped;
 use crate::run::{run_scene_with, PassGrid, PassHooks, RunOptions, RunOutput};
 use crate::scene::{CouplingMode, Scene};
@@ -287,7 +288,7 @@ pub struct History {
 }
 
 impl History {
-    fn record(&mut self, v: &crate::step_control::StepView, nbodies: usize) {
+    fn record(&mut self, v: &crate::integrators::StepView, nbodies: usize) {
         if self.e.is_empty() {
             self.e = vec![Vec::new(); nbodies];
             self.s = (0..nbodies)
@@ -547,16 +548,14 @@ impl ConstitutiveLaw for QueriedForces {
 }
 
 /// The `outer` law of one Gauss point: `f = S(t) e`, `S` interpolated linearly in time between the
-/// queried secants, `t` read from the law clock.
+/// queried secants, at the time `t` the integrator passes.
 struct FrozenSecant {
     times: Arc<Vec<f64>>,
     secants: Vec<M6>,
-    clock: Arc<LawClock>,
 }
 
 impl FrozenSecant {
-    fn s(&self) -> M6 {
-        let t = self.clock.get();
+    fn s(&self, t: f64) -> M6 {
         let ts = &self.times;
         let k = ts.partition_point(|&x| x < t);
         if k == 0 {
@@ -571,15 +570,15 @@ impl FrozenSecant {
     }
 }
 
-impl ConstitutiveLaw for FrozenSecant {
-    fn energy(&self, e: &V6) -> f64 {
-        0.5 * e.dot(&(self.s() * e))
+impl TimedLaw for FrozenSecant {
+    fn energy_at(&self, e: &V6, t: f64) -> f64 {
+        0.5 * e.dot(&(self.s(t) * e))
     }
-    fn forces(&self, e: &V6) -> V6 {
-        self.s() * e
+    fn forces_at(&self, e: &V6, t: f64) -> V6 {
+        self.s(t) * e
     }
-    fn tangent(&self, _e: &V6) -> M6 {
-        let s = self.s();
+    fn tangent_at(&self, _e: &V6, t: f64) -> M6 {
+        let s = self.s(t);
         (s + s.transpose()) * 0.5
     }
 }
@@ -590,8 +589,7 @@ fn pass(
     scene: &Scene,
     opts: &RunOptions,
     laws: Vec<BodyLaw>,
-    point_laws: Vec<Option<Vec<Arc<dyn ConstitutiveLaw>>>>,
-    clock: Arc<LawClock>,
+    point_laws: Vec<Option<Vec<Arc<dyn TimedLaw>>>>,
     grid: PassGrid,
 ) -> Result<(RunOutput, History), CliError> {
     let nb = scene.bodies.len();
@@ -610,7 +608,6 @@ fn pass(
                             .map_err(|e| e.to_string())?;
                     }
                 }
-                built.model.set_law_clock(Some(clock));
                 Ok(())
             })),
             on_step: Some(Box::new(|v| hist.borrow_mut().record(v, nb))),
@@ -650,8 +647,7 @@ fn frozen_laws(
     id: &str,
     hist: &History,
     bodies: &[usize],
-    clock: &Arc<LawClock>,
-) -> Result<(Vec<Vec<Arc<dyn ConstitutiveLaw>>>, usize), CliError> {
+) -> Result<(Vec<Vec<Arc<dyn TimedLaw>>>, usize), CliError> {
     let times = Arc::new(hist.sample_times());
     let mut index: std::collections::HashMap<[u64; 6], usize> = std::collections::HashMap::new();
     let mut states: Vec<shared::Vec6> = Vec::new();
@@ -690,13 +686,12 @@ fn frozen_laws(
     let mut out = Vec::with_capacity(bodies.len());
     for per_time in &slots {
         let np = per_time.first().map_or(0, |v| v.len());
-        let laws: Vec<Arc<dyn ConstitutiveLaw>> = (0..np)
+        let laws: Vec<Arc<dyn TimedLaw>> = (0..np)
             .map(|p| {
                 Arc::new(FrozenSecant {
                     times: times.clone(),
                     secants: per_time.iter().map(|row| secants[row[p]]).collect(),
-                    clock: clock.clone(),
-                }) as Arc<dyn ConstitutiveLaw>
+                }) as Arc<dyn TimedLaw>
             })
             .collect();
         out.push(laws);
@@ -736,7 +731,6 @@ pub fn run_coupled_on(
     let nb = sections.len();
     let bodies: Vec<String> = scene.bodies.iter().map(|b| b.name.clone()).collect();
     let linear_laws: Vec<BodyLaw> = sections.iter().map(|s| s.linear.clone()).collect();
-    let clock = Arc::new(LawClock::default());
     let mut report = CouplingReport {
         mode: match mode {
             CouplingMode::Linear => "linear",
@@ -784,7 +778,6 @@ pub fn run_coupled_on(
         opts,
         first_laws,
         vec![None; nb],
-        clock.clone(),
         PassGrid {
             schedule: given.clone(),
             starts: None,
@@ -866,7 +859,7 @@ pub fn run_coupled_on(
                 k += 1;
                 let t0 = Instant::now();
                 let prev = histories.last().expect("pass 1 is recorded");
-                let mut point_laws: Vec<Option<Vec<Arc<dyn ConstitutiveLaw>>>> = vec![None; nb];
+                let mut point_laws: Vec<Option<Vec<Arc<dyn TimedLaw>>>> = vec![None; nb];
                 let mut queried = 0;
                 // one batch per section: bodies with identical sections share it
                 let mut groups: Vec<(&str, Vec<usize>)> = Vec::new();
@@ -883,7 +876,7 @@ pub fn run_coupled_on(
                     }
                 }
                 for (id, members) in &groups {
-                    let (laws, n) = frozen_laws(source.as_ref(), id, prev, members, &clock)?;
+                    let (laws, n) = frozen_laws(source.as_ref(), id, prev, members)?;
                     for (&b, l) in members.iter().zip(laws) {
                         point_laws[b] = Some(l);
                     }
@@ -894,7 +887,6 @@ pub fn run_coupled_on(
                     opts,
                     linear_laws.clone(),
                     point_laws,
-                    clock.clone(),
                     PassGrid {
                         schedule: grid.clone(),
                         starts: starts.take(),

@@ -7,14 +7,14 @@
 //! the 3-D recovery requests `recovery/*.csv|png` (`output::recovery`).
 use crate::build::{build, Built};
 use crate::cli::CliError;
-use crate::model::{solve_static, Integrator, StaticOptions};
+use crate::integrators::{solve_static, Integrator, StaticOptions};
 use crate::output::figures::{self, Figure, Series};
 use crate::output::surfaces::{BodyStrains, StrainHistory};
 use crate::output::{EnergySummary, Skipped, StatsAccumulator, Summary, TimeSeries};
 use crate::progress::Progress;
 use crate::scene::{CouplingMode, Scene, Scheme, SensorKind};
 use crate::sensors::SensorSet;
-use crate::step_control::{NewtonStarts, StepView};
+use crate::integrators::{NewtonStarts, StepView};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -78,13 +78,6 @@ pub struct RunOutput {
     pub newton_starts: Option<Arc<NewtonStarts>>,
 }
 
-fn scheme_name(s: Scheme) -> &'static str {
-    match s {
-        Scheme::Eds => "eds",
-        Scheme::Eps => "eps",
-        Scheme::Static => "static",
-    }
-}
 
 /// Work the run does not do, and why (architecture.md §5).
 fn skipped(scene: &Scene, opts: &RunOptions) -> Vec<Skipped> {
@@ -177,7 +170,7 @@ pub fn run_scene_with(
     let mut stats = StatsAccumulator::new(sensors.columns.clone());
     let mut summary = Summary {
         scene: scene.name.clone(),
-        scheme: scheme_name(scene.integrator.scheme).into(),
+        scheme: scene.integrator.scheme.name().into(),
         passes: 1,
         skipped: skipped(scene, opts),
         ..Default::default()
@@ -221,10 +214,7 @@ pub fn run_scene_with(
         let t_end = spec.t_end.unwrap_or(0.0);
         let dt0 = spec.dt.unwrap_or(t_end * 1e-5);
         let mut integ = Integrator::new(
-            match spec.scheme {
-                Scheme::Eps => crate::model::Scheme::Eps,
-                _ => crate::model::Scheme::Eds,
-            },
+            spec.scheme,
             t_end,
             dt0,
         );
@@ -299,10 +289,10 @@ pub fn run_scene_with(
             progress.update(v.t, || format!("t = {:.4e} s, dt = {:.2e} s", v.t, v.dt));
             Ok(())
         };
-        match crate::step_control::simulate_on(
+        match crate::integrators::simulate_on(
             &mut built.model,
             &integ,
-            crate::step_control::Replay {
+            crate::integrators::Replay {
                 schedule: grid.schedule.as_deref(),
                 starts: grid.starts.as_deref(),
                 record: grid.record,

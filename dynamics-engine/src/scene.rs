@@ -307,16 +307,8 @@ pub struct IntegratorSpec {
     pub output_interval: Option<f64>,
 }
 
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum Scheme {
-    /// Energy-decaying scheme (dynamics-schemes.md §6).
-    Eds,
-    /// Energy-preserving scheme (dynamics-schemes.md §5).
-    Eps,
-    /// Static equilibrium by load stepping.
-    Static,
-}
+/// The scheme of a scene's integrator (`"eds"`, `"eps"`, `"static"`): the core's own enum.
+pub use crate::state::Scheme;
 
 /// Coupling to the section service (architecture.md §4). Only `linear` runs in this build.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

@@ -232,6 +232,7 @@ fn eps_m_with_mass_offset_conserves_energy_and_eds_decays() {
         println!("{scheme:?} with offset: max |E-E0|/E0 = {max_de:.2e}, monotone {monotone}");
         match scheme {
             Scheme::Eps => assert!(max_de < 1e-12),
+            Scheme::Static => unreachable!(),
             Scheme::Eds => assert!(monotone && max_de > 0.0),
         }
     }

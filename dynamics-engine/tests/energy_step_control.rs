@@ -81,6 +81,7 @@ fn step_control_error_and_step_count_follow_the_target() {
             );
             match scheme {
                 Scheme::Eps => assert!(de < 1e-9),
+                Scheme::Static => unreachable!(),
                 Scheme::Eds => assert!(mono),
             }
             rows.push((st.steps as f64, err));

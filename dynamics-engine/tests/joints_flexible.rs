@@ -54,7 +54,7 @@ fn flexible_joint_static_response_is_c_inverse_times_load() {
     .unwrap();
     let u = m.position(b) - Vector3::new(0.3, 0.2, 0.1);
     // rotation vector from the Cayley parameters (an acos-based log loses ~1e-10 rad at this size)
-    let r = dynamics_engine::rotation::cay_inv(&m.triad(b));
+    let r = dynamics_engine::math::rotation::cay_inv(&m.triad(b));
     let th = r * (2.0 * (r.norm() / 2.0).atan() / r.norm());
     for i in 0..3 {
         let (ue, te) = (f[i] / k[i], mo[i] / k[3 + i]);
@@ -142,6 +142,7 @@ fn flexible_joint_between_free_beams_conserves_eps_invariants() {
         assert!(maxs > 1e-3 * e0, "the joint and beams deform");
         match scheme {
             Scheme::Eps => assert!(de < 1e-10 && dp < 1e-10 && dh < 1e-10),
+            Scheme::Static => unreachable!(),
             Scheme::Eds => assert!(mono),
         }
     }

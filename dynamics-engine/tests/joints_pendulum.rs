@@ -181,6 +181,7 @@ fn double_pendulum_free_reproduces_prototype() {
         assert!(max_viol < 1e-10);
         match scheme {
             Scheme::Eps => assert!(max_step_de < 1e-12),
+            Scheme::Static => unreachable!(),
             Scheme::Eds => {
                 assert!(monotone);
                 // prototype E_T = 0.675525 (6 digits)
@@ -209,6 +210,7 @@ fn driven_double_pendulum_energy_balance_closes() {
                 let gap = (e - prev_e) - (w - prev_w);
                 match scheme {
                     Scheme::Eps => max_gap = max_gap.max(gap.abs()),
+                    Scheme::Static => unreachable!(),
                     Scheme::Eds => max_gap = max_gap.max(gap),
                 }
             }
@@ -231,6 +233,7 @@ fn driven_double_pendulum_energy_balance_closes() {
                 assert!(max_gap < 1e-11);
                 assert!(prev_w.abs() > 0.1, "the drive does work");
             }
+            Scheme::Static => unreachable!(),
             Scheme::Eds => {
                 // EDS: energy change never exceeds the driver work (schemes §6.4)
                 assert!(max_gap <= 1e-13);

@@ -1,7 +1,7 @@
 //! Property tests of the rotation identities the schemes rely on (dynamics-schemes.md §2 table).
 //! Cayley vectors of size 1e-2 to 50 as in the prototype's `check_identities.py`.
-use dynamics_engine::autodiff::G3;
-use dynamics_engine::rotation::*;
+use dynamics_engine::math::autodiff::G3;
+use dynamics_engine::math::rotation::*;
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
 

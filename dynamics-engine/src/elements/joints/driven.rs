@@ -3,7 +3,7 @@
 use super::Row;
 
 pub(crate) fn rows() -> Vec<Row> {
-    let mut r = super::revolute_joint::rows();
+    let mut r = super::revolute::rows();
     r.push(Row::Drive);
     r
 }

@@ -1,9 +1,10 @@
 //! Static solver: load stepping with Newton on the exact gradient of the strain energy (the beam
-//! residual with the "static" pairing, beam_element.rs) under dead forces and moments, follower
+//! residual with the "static" pairing, elements/beam.rs) under dead forces and moments, follower
 //! moments and gravity, all multiplied by the load factor λ = k/n for k = 1..n.
-use crate::assembly::{commit, initial_guess, length_scale, make_ctx, Mode, System};
+use super::increment::{commit, initial_guess};
 use crate::model::{DynError, Model};
-use crate::newton::{solve, NewtonOpts};
+use crate::state::Scheme;
+use crate::system::{length_scale, make_ctx, solve, NewtonOpts, System};
 
 /// Load-stepping options.
 #[derive(Debug, Clone, Copy)]
@@ -38,7 +39,7 @@ pub fn solve_static(model: &mut Model, opts: &StaticOptions) -> Result<StaticRep
     if opts.load_steps == 0 {
         return Err(DynError::input("static.load_steps", "must be at least 1"));
     }
-    let mut sys = System::new(model, Mode::Static)?;
+    let mut sys = System::new(model, Scheme::Static)?;
     let nopts = NewtonOpts {
         tol: opts.newton_tol,
         max_iter: opts.max_newton,
@@ -53,7 +54,7 @@ pub fn solve_static(model: &mut Model, opts: &StaticOptions) -> Result<StaticRep
     let mut bisections = 0;
     while lf < 1.0 - 1e-14 {
         let target = (lf + dl).min(1.0);
-        let ctx = make_ctx(model, Mode::Static, model.t, 1.0, target);
+        let ctx = make_ctx(model, Scheme::Static, model.t, 1.0, target);
         initial_guess(model, &sys, &ctx, &mut u);
         match solve(&mut sys, model, &ctx, &mut u, &nopts, &mut rhs) {
             Ok(it) => {

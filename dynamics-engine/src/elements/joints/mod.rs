@@ -15,19 +15,19 @@
 //! (statics) and the constraint rows are multiplied by σ, with σ ≈ 2 m_ref/Δt + Δt k_ref, so that both
 //! off-diagonal blocks have the size of the momentum block as Δt shrinks (schemes §7).
 //! Reported multipliers are physical: forces (N) for position rows, moments (N·m) for the others.
-pub mod clamp;
-pub mod driven;
-pub mod flexible_joint;
-pub mod revolute_joint;
-pub mod rigid;
-pub mod spherical;
+pub(crate) mod clamp;
+pub(crate) mod driven;
+pub(crate) mod flexible;
+pub(crate) mod revolute;
+pub(crate) mod rigid;
+pub(crate) mod spherical;
 
 use std::sync::Arc;
 
-use crate::assembly::Mode;
-use crate::autodiff::{Real, G3, G33};
-use crate::model::{DynError, JointId, JointKind, JointSpec, Model, Node, M3, V3};
-use crate::rotation::cay_g;
+use crate::math::autodiff::{Real, G3, G33};
+use crate::math::rotation::cay_g;
+use crate::math::{M3, V3};
+use crate::state::{Ctx, Node, Scheme};
 
 /// A scalar constraint row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -66,130 +66,6 @@ pub(crate) struct Joint {
 pub(crate) struct Side<T> {
     pub x: G3<T>,
     pub q: G33<T>,
-}
-
-fn frame_from_axis(axis: &V3) -> M3 {
-    let e3 = axis.normalize();
-    let trial = if e3.x.abs() < 0.9 { V3::x() } else { V3::y() };
-    let e1 = (trial - e3 * e3.dot(&trial)).normalize();
-    let e2 = e3.cross(&e1);
-    M3::from_columns(&[e1, e2, e3])
-}
-
-/// Builds a joint (see `Model::add_joint`).
-pub(crate) fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, DynError> {
-    let item = format!("joint '{}'", spec.name);
-    let nb = model
-        .nodes
-        .get(spec.b.0)
-        .ok_or_else(|| DynError::input(format!("{item}.b"), "unknown node"))?
-        .clone();
-    let na = match spec.a {
-        Some(a) => Some(
-            model
-                .nodes
-                .get(a.0)
-                .ok_or_else(|| DynError::input(format!("{item}.a"), "unknown node"))?
-                .clone(),
-        ),
-        None => None,
-    };
-    if spec.a == Some(spec.b) {
-        return Err(DynError::input(item, "a and b are the same node"));
-    }
-    let scale = model
-        .nodes
-        .iter()
-        .map(|n| n.x.norm())
-        .fold(0.0f64, f64::max)
-        .max(1.0);
-    let sep = na.as_ref().map(|n| (n.x - nb.x).norm()).unwrap_or(0.0);
-    let needs_coincide = !matches!(spec.kind, JointKind::Rigid | JointKind::Flexible { .. });
-    if needs_coincide && sep > 1e-9 * scale {
-        return Err(DynError::input(
-            item,
-            format!("the two joint points do not coincide (distance {sep:e} m)"),
-        ));
-    }
-    let axis = match &spec.kind {
-        JointKind::Revolute { axis } | JointKind::DrivenRevolute { axis, .. } => {
-            if !axis.iter().all(|x| x.is_finite()) || axis.norm() < 1e-12 {
-                return Err(DynError::input(
-                    format!("{item}.axis"),
-                    "zero or not finite",
-                ));
-            }
-            *axis
-        }
-        _ => V3::z(),
-    };
-    let e = frame_from_axis(&axis);
-    let (ea, d) = match &na {
-        Some(n) => (n.q.transpose() * e, n.q.transpose() * (nb.x - n.x)),
-        None => (e, nb.x),
-    };
-    let eb = nb.q.transpose() * e;
-    let (rows, drive, phi) = match &spec.kind {
-        JointKind::Clamp => (clamp::rows(), None, None),
-        JointKind::Rigid => (rigid::rows(), None, None),
-        JointKind::Spherical => (spherical::rows(), None, None),
-        JointKind::Revolute { .. } => (revolute_joint::rows(), None, Some(0.0)),
-        JointKind::DrivenRevolute { phi, .. } => {
-            let p0 = phi(0.0);
-            if !p0.is_finite() {
-                return Err(DynError::input(format!("{item}.phi"), "phi(0) not finite"));
-            }
-            (driven::rows(), Some(phi.clone()), Some(0.0))
-        }
-        JointKind::Flexible { k6 } => {
-            let a = match spec.a {
-                Some(a) => a.0,
-                None => {
-                    let g = flexible_joint::hidden_ground_node(model, &spec.name, nb.x, nb.q);
-                    add_joint(
-                        model,
-                        JointSpec {
-                            name: format!("{}#ground", spec.name),
-                            kind: JointKind::Clamp,
-                            a: None,
-                            b: crate::model::NodeId(g),
-                        },
-                    )?;
-                    g
-                }
-            };
-            let el = flexible_joint::add(model, &spec.name, a, spec.b.0, k6)?;
-            model.joints.push(Joint {
-                name: spec.name,
-                a: Some(a),
-                b: spec.b.0,
-                rows: Vec::new(),
-                ea,
-                eb,
-                d,
-                drive: None,
-                lambda: Vec::new(),
-                phi: None,
-                flex_element: Some(el),
-            });
-            return Ok(JointId(model.joints.len() - 1));
-        }
-    };
-    let n = rows.len();
-    model.joints.push(Joint {
-        name: spec.name,
-        a: spec.a.map(|a| a.0),
-        b: spec.b.0,
-        rows,
-        ea,
-        eb,
-        d,
-        drive,
-        lambda: vec![0.0; n],
-        phi,
-        flex_element: None,
-    });
-    Ok(JointId(model.joints.len() - 1))
 }
 
 impl Joint {
@@ -328,7 +204,7 @@ impl Joint {
         ua: &[T],
         ub: &[T],
         lam: &[T],
-        mode: Mode,
+        mode: Scheme,
         lam_scale: f64,
         sigma: f64,
         t_i: f64,
@@ -358,7 +234,7 @@ impl Joint {
         let ga: &mut [T] = if na.is_some() { ga } else { &mut dummy };
         let ua0: &[T] = if na.is_some() { &ua[0..6] } else { &zero6 };
         match mode {
-            Mode::Static | Mode::Eps => {
+            Scheme::Static | Scheme::Eps => {
                 self.increment(
                     &sa,
                     &sb,
@@ -369,14 +245,14 @@ impl Joint {
                     sigma,
                     t_i,
                     t_f,
-                    mode == Mode::Static,
+                    mode == Scheme::Static,
                     &mut ga[0..6],
                     &mut gb[0..6],
                     &mut c[0..n],
                     &mut et[0..n],
                 );
             }
-            Mode::Eds => {
+            Scheme::Eds => {
                 let (sa_j, sb_j) = self.increment(
                     &sa,
                     &sb,
@@ -412,6 +288,43 @@ impl Joint {
                 );
             }
         }
+    }
+
+    /// The residual from the joint's local unknowns `[u_a (if any), u_b, multipliers]` into the local
+    /// rows `[G_a, G_b, constraint rows]` (the ordering of the assembly's local dof list), `nd` unknowns
+    /// per node.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn local_residual<T: Real>(
+        &self,
+        na: Option<&Node>,
+        nb: &Node,
+        nd: usize,
+        ctx: &Ctx,
+        ul: &[T],
+        ol: &mut [T],
+        et: &mut [f64],
+    ) {
+        let na_dofs = if na.is_some() { nd } else { 0 };
+        let (ga, rest) = ol.split_at_mut(na_dofs);
+        let (gb, c) = rest.split_at_mut(nd);
+        let (ua, rest_u) = ul.split_at(na_dofs);
+        let (ub, lam) = rest_u.split_at(nd);
+        self.residual(
+            na,
+            nb,
+            ua,
+            ub,
+            lam,
+            ctx.mode,
+            ctx.lam_scale,
+            ctx.sigma,
+            ctx.t_i,
+            ctx.t_f,
+            ga,
+            gb,
+            c,
+            et,
+        );
     }
 
     /// g11 = e_a1·e_b1, g12 = e_a1·e_b2 at the current state.
@@ -454,39 +367,3 @@ impl Joint {
     }
 }
 
-impl Model {
-    /// Relative rotation φ of a revolute-type joint (rad, unwrapped over the run, b relative to a about
-    /// the axis); None for other joints.
-    pub fn joint_rotation(&self, j: JointId) -> Option<f64> {
-        self.joints.get(j.0).and_then(|j| j.phi)
-    }
-    /// Physical multipliers of a joint in row order (position rows: global force on b... as
-    /// `B^T λ`; see module docs), last converged step.
-    pub fn joint_multipliers(&self, j: JointId) -> &[f64] {
-        self.joints
-            .get(j.0)
-            .map(|j| j.lambda.as_slice())
-            .unwrap_or(&[])
-    }
-    /// Joint load of a flexible joint: `C s` in a's reference body frame, ordered
-    /// `[F1, F2, F3, M1, M2, M3]` (force and moment on b), last converged state; None otherwise.
-    pub fn flexible_joint_force(&self, j: JointId) -> Option<crate::model::V6> {
-        let e = self.joints.get(j.0)?.flex_element?;
-        Some(self.elements[e].gauss[0].force)
-    }
-    /// Name of a joint.
-    pub fn joint_name(&self, j: JointId) -> &str {
-        self.joints.get(j.0).map(|j| j.name.as_str()).unwrap_or("")
-    }
-    /// Largest constraint violation over all joints: (position in m, orientation rows dimensionless).
-    pub fn constraint_violation(&self) -> (f64, f64) {
-        let mut out = (0.0f64, 0.0f64);
-        for j in &self.joints {
-            let na = j.a.map(|a| &self.nodes[a]);
-            let (p, a) = j.violation(na, &self.nodes[j.b], self.t);
-            out.0 = out.0.max(p);
-            out.1 = out.1.max(a);
-        }
-        out
-    }
-}

@@ -5,10 +5,10 @@
 //! as the node's unknowns); external loads and gravity are added here because, with a mass-centre
 //! offset η or a follower moment, they depend on the node's own rotation. Mass matrices are the lumped
 //! 6x6 material matrices pairing `[v*; w*]`; with an offset η the velocity block is `M_vw = −m η~`.
-use crate::assembly::Mode;
-use crate::autodiff::{Real, G3, G33};
-use crate::model::{Node, M6, V3};
-use crate::rotation::cay_g;
+use crate::math::autodiff::{Real, G3, G33};
+use crate::math::rotation::cay_g;
+use crate::math::{M6, V3};
+use crate::state::{Node, Scheme};
 
 /// Point loads acting on a node over an increment (already multiplied by their time scale).
 #[derive(Debug, Clone, Copy, Default)]
@@ -46,7 +46,7 @@ pub(crate) fn offset_of(m: &M6) -> (f64, V3) {
     }
     // M_vw = −m η~  ⇒  η~ = −M_vw/m.
     let a = m.fixed_view::<3, 3>(0, 3) * (-1.0 / mt);
-    (mt, crate::rotation::axial(&a.into_owned()))
+    (mt, crate::math::rotation::axial(&a.into_owned()))
 }
 
 fn mass_mul<T: Real>(m: &M6, v: &[T; 6]) -> [T; 6] {
@@ -98,7 +98,7 @@ pub(crate) fn node_residual<T: Real>(
     node: &Node,
     u: &[T],
     g: &[T],
-    mode: Mode,
+    mode: Scheme,
     dt: f64,
     grav: &V3,
     load_ij: &NodeLoad,
@@ -111,14 +111,14 @@ pub(crate) fn node_residual<T: Real>(
     let r = G3::from_slice(&u[3..6]);
     let q1 = cay_g(&r).mm(&qi);
     match mode {
-        Mode::Static => {
+        Scheme::Static => {
             let mut gx = G3::from_slice(&g[0..3]);
             let mut gr = G3::from_slice(&g[3..6]);
             add_external(node, &q1, grav, load_jf, &mut gx, &mut gr);
             out[0..3].copy_from_slice(&gx.0);
             out[3..6].copy_from_slice(&gr.0);
         }
-        Mode::Eps => {
+        Scheme::Eps => {
             let qm = (qi + q1).scale(T::c(0.5));
             let mut gx = G3::from_slice(&g[0..3]);
             let mut gr = G3::from_slice(&g[3..6]);
@@ -159,7 +159,7 @@ pub(crate) fn node_residual<T: Real>(
                 }
             }
         }
-        Mode::Eds => {
+        Scheme::Eds => {
             // EDS (schemes §6.2–6.3): u = [Δx^ij, r^ij, Δx^jf, r^jf], g = [F^ij; F^jf].
             let qj = q1;
             let dx2 = G3::from_slice(&u[6..9]);

@@ -1,4 +1,4 @@
-//! Newton iteration with the exact (AD) tangent and the reused sparse LU (assembly.rs).
+//! Newton iteration with the exact (AD) tangent and the reused sparse LU (`assembly`, `factorization`).
 //!
 //! Dynamics: the iteration matrix is kept (chord/modified Newton) across iterations and steps while
 //! the step size is within 25 % of the one it was built for (with the multiplier scale σ of that
@@ -13,8 +13,9 @@
 //! correction (translations divided by the model length scale, Cayley increments as they are) and ρ
 //! the contraction ratio, falls below `tol`. The energy statements of the schemes depend only on the
 //! converged residual (schemes §7), so they hold to this tolerance whatever matrix is used.
-use crate::assembly::{Ctx, System};
+use super::assembly::System;
 use crate::model::Model;
+use crate::state::Ctx;
 
 /// Newton settings.
 #[derive(Debug, Clone, Copy)]

@@ -15,20 +15,12 @@
 //! peak z_C unchanged to 4e-8 m; see the constants). No increase right after a rejection; Δt/2
 //! after a Newton failure. The very first step has no ā_{n−1} and is accepted with the given
 //! initial Δt (choose it small).
-use crate::assembly::{
-    commit, end_states, initial_guess, length_scale, make_ctx, Ctx, Mode, System,
-};
-use crate::model::{DynError, Energies, Model, V3};
-use crate::newton::{solve, NewtonOpts, STALE_DT};
-
-/// Time scheme.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Scheme {
-    /// Energy-preserving (schemes §5).
-    Eps,
-    /// Energy-decaying (schemes §6).
-    Eds,
-}
+use super::increment::{commit, end_states, initial_guess};
+use super::replay::{NewtonStarts, Replay};
+use crate::math::{M3, V3, V6};
+use crate::model::{DynError, Energies, Model};
+use crate::state::{Ctx, Scheme};
+use crate::system::{length_scale, make_ctx, solve, NewtonOpts, System, STALE_DT};
 
 /// Integrator settings.
 #[derive(Debug, Clone, Copy)]
@@ -81,6 +73,9 @@ impl Integrator {
     }
     fn validate(&self, t0: f64) -> Result<(), DynError> {
         let bad = |f: &str, w: &str| Err(DynError::input(format!("integrator.{f}"), w));
+        if self.scheme == Scheme::Static {
+            return bad("scheme", "a time scheme (eds or eps); statics is `solve_static`");
+        }
         if !self.t_end.is_finite() || self.t_end < t0 {
             return bad("t_end", "must be finite and not before the current time");
         }
@@ -139,75 +134,6 @@ pub struct SimStats {
     pub starts: Option<NewtonStarts>,
 }
 
-/// How [`simulate_on`] chooses its steps and Newton starts.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Replay<'a> {
-    /// Step end times to step to exactly (ascending), instead of the integrator's own step choice.
-    pub schedule: Option<&'a [f64]>,
-    /// Converged unknowns of an earlier run on the same grid, used as Newton starts where a step
-    /// matches one of them (same start time and Δt).
-    pub starts: Option<&'a NewtonStarts>,
-    /// Record this run's converged unknowns into [`SimStats::starts`].
-    pub record: bool,
-}
-
-/// Converged Newton unknowns of the accepted steps of one run, to start Newton from on a later run over
-/// the same time grid: coupling passes 2, 3, … (`crate::coupling`) differ from the previous pass only by
-/// their frozen laws (the per-pass strain change, 1e-1 … 1e-5), so the previous pass's solution of a step
-/// is much closer to this pass's than the predictor, and the chord iteration needs fewer iterations and
-/// fewer matrix refreshes. The converged step is the same to the Newton tolerance whatever the start.
-/// Layout of each `u`: the solver's unknowns (`assembly::System`, node blocks then joint multipliers)
-/// with the multipliers stored physical (λ, not λ/lam_scale), because the scale depends on which
-/// iteration matrix a run happened to reuse.
-#[derive(Debug, Clone, Default)]
-pub struct NewtonStarts {
-    steps: Vec<StartStep>,
-}
-
-#[derive(Debug, Clone)]
-struct StartStep {
-    t_i: f64,
-    dt: f64,
-    u: Vec<f64>,
-}
-
-impl NewtonStarts {
-    /// Recorded steps.
-    pub fn len(&self) -> usize {
-        self.steps.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.steps.is_empty()
-    }
-    fn push(&mut self, ctx: &Ctx, n_node: usize, u: &[f64]) {
-        let mut v = u.to_vec();
-        v[n_node..].iter_mut().for_each(|x| *x *= ctx.lam_scale);
-        self.steps.push(StartStep {
-            t_i: ctx.t_i,
-            dt: ctx.dt,
-            u: v,
-        });
-    }
-    /// Overwrites `u` with the recorded start of the step (t_i, dt) if there is one, searching forward
-    /// from `cursor` (steps are visited in time order); otherwise leaves `u` as it is.
-    fn apply(&self, cursor: &mut usize, ctx: &Ctx, n_node: usize, u: &mut [f64]) {
-        let tol = 1e-9 * ctx.dt.abs();
-        while *cursor < self.steps.len() && self.steps[*cursor].t_i < ctx.t_i - tol {
-            *cursor += 1;
-        }
-        let Some(s) = self.steps.get(*cursor) else {
-            return;
-        };
-        if (s.t_i - ctx.t_i).abs() > tol || (s.dt - ctx.dt).abs() > tol || s.u.len() != u.len() {
-            return;
-        }
-        u[..n_node].copy_from_slice(&s.u[..n_node]);
-        for (ui, si) in u[n_node..].iter_mut().zip(&s.u[n_node..]) {
-            *ui = si / ctx.lam_scale;
-        }
-    }
-}
-
 /// One failed Newton solve: start time and size of the attempted step, and the reason.
 #[derive(Debug, Clone)]
 pub struct NewtonFailure {
@@ -219,7 +145,7 @@ pub struct NewtonFailure {
 /// Per-node mean accelerations of an increment: position and the three directors.
 fn mean_acc(
     model: &Model,
-    ends: &[(V3, crate::model::M3, crate::model::V6)],
+    ends: &[(V3, M3, V6)],
     dt: f64,
 ) -> Vec<[V3; 4]> {
     model
@@ -264,41 +190,7 @@ pub fn simulate_on(
     replay: Replay,
     observer: &mut dyn FnMut(&StepView) -> Result<(), String>,
 ) -> Result<SimStats, DynError> {
-    integ.validate(model.t)?;
-    let schedule = replay.schedule;
-    let mut recorded = replay.record.then(NewtonStarts::default);
-    let mut start_cursor = 0usize;
-    if let Some(s) = schedule {
-        if s.iter().any(|t| !t.is_finite()) || s.windows(2).any(|w| w[1] <= w[0]) {
-            return Err(DynError::input(
-                "schedule",
-                "step times must be finite and strictly increasing",
-            ));
-        }
-    }
-    // step control is replaced by the grid when one is given
-    let tolerance = if schedule.is_some() {
-        None
-    } else {
-        integ.tolerance
-    };
-    let mut next_k = 0usize;
-    let mode = match integ.scheme {
-        Scheme::Eps => Mode::Eps,
-        Scheme::Eds => Mode::Eds,
-    };
-    let mut sys = System::new(model, mode)?;
-    let len = length_scale(model);
-    let nopts = NewtonOpts {
-        tol: integ.newton_tol,
-        max_iter: integ.max_newton,
-        len_ref: len,
-        chord: true,
-    };
-    let mut stats = SimStats {
-        dt_min: f64::INFINITY,
-        ..Default::default()
-    };
+    let mut run = Stepper::new(model, integ, replay)?;
     observer(&StepView {
         t: model.t,
         dt: 0.0,
@@ -309,152 +201,296 @@ pub fn simulate_on(
         energies: model.energies(),
     })
     .map_err(DynError::Observer)?;
-    let mut u = Vec::new();
-    let mut rhs = Vec::new();
-    let mut dt = integ.dt0;
-    let mut prev_acc: Option<(Vec<[V3; 4]>, f64)> = None;
-    let mut rejected_now = 0;
-    let mut eta_prev: Option<f64> = None;
-    let mut no_increase = false;
-    let t_eps = 1e-12 * integ.t_end.abs().max(1.0);
-    // Fixed steps: the end of the current step of the grid t0 + k·dt0 (a failed step is completed by
-    // sub-steps that land on it).
-    let t0 = model.t;
-    let mut k_grid: u64 = 1;
-    // a grid point reached to within this counts as reached (round-off of t, never a real step)
-    let grid_eps = 1e-6 * integ.dt0;
-    while model.t < integ.t_end - t_eps {
-        let mut h = dt.min(integ.dt_max);
-        if let Some(s) = schedule {
-            while next_k < s.len() && s[next_k] <= model.t + t_eps {
-                next_k += 1;
+    while model.t < integ.t_end - run.t_eps {
+        let h = run.step_size(model);
+        if h < integ.dt_min {
+            return Err(DynError::StepCollapse { t: model.t, dt: h });
+        }
+        let ctx = run.increment(model, h);
+        let it = match run.solve(model, &ctx) {
+            Ok(it) => it,
+            Err(why) => {
+                run.newton_failed(model, h, why)?;
+                continue;
             }
-            let target = s.get(next_k).copied().unwrap_or(integ.t_end);
-            h = if rejected_now > 0 {
+        };
+        run.stats.newton_iterations += it;
+        let Some(control) = run.control(model, &ctx, h) else {
+            continue;
+        };
+        run.accept(model, &ctx, h);
+        observer(&StepView {
+            t: model.t,
+            dt: h,
+            step: run.stats.steps,
+            newton_iterations: it,
+            rejected: run.rejected_now,
+            model,
+            energies: model.energies(),
+        })
+        .map_err(DynError::Observer)?;
+        run.next_dt(model, h, control);
+    }
+    Ok(run.finish())
+}
+
+/// The step-size controller's verdict on an accepted step: the proposed factor for the next Δt, this
+/// step's mean accelerations and normalized error (when the error was estimated).
+struct Control {
+    factor: f64,
+    acc: Option<Vec<[V3; 4]>>,
+    eta: Option<f64>,
+}
+
+/// The state of one [`simulate_on`] run between steps.
+struct Stepper<'a> {
+    integ: &'a Integrator,
+    replay: Replay<'a>,
+    /// Step-control target (None with fixed steps or a replayed grid).
+    tolerance: Option<f64>,
+    mode: Scheme,
+    sys: System,
+    len: f64,
+    nopts: NewtonOpts,
+    stats: SimStats,
+    recorded: Option<NewtonStarts>,
+    start_cursor: usize,
+    /// Next index into the replayed grid.
+    next_k: usize,
+    u: Vec<f64>,
+    rhs: Vec<f64>,
+    /// The step to try next.
+    dt: f64,
+    prev_acc: Option<(Vec<[V3; 4]>, f64)>,
+    rejected_now: usize,
+    eta_prev: Option<f64>,
+    no_increase: bool,
+    t_eps: f64,
+    /// Fixed steps: the start time and the index of the end of the current step of the grid
+    /// t0 + k·dt0 (a failed step is completed by sub-steps that land on it).
+    t0: f64,
+    k_grid: u64,
+    /// A grid point reached to within this counts as reached (round-off of t, never a real step).
+    grid_eps: f64,
+}
+
+impl<'a> Stepper<'a> {
+    fn new(model: &Model, integ: &'a Integrator, replay: Replay<'a>) -> Result<Self, DynError> {
+        integ.validate(model.t)?;
+        let schedule = replay.schedule;
+        if let Some(s) = schedule {
+            if s.iter().any(|t| !t.is_finite()) || s.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(DynError::input(
+                    "schedule",
+                    "step times must be finite and strictly increasing",
+                ));
+            }
+        }
+        // step control is replaced by the grid when one is given
+        let tolerance = if schedule.is_some() {
+            None
+        } else {
+            integ.tolerance
+        };
+        let mode = integ.scheme;
+        let sys = System::new(model, mode)?;
+        let len = length_scale(model);
+        Ok(Stepper {
+            integ,
+            replay,
+            tolerance,
+            mode,
+            sys,
+            len,
+            nopts: NewtonOpts {
+                tol: integ.newton_tol,
+                max_iter: integ.max_newton,
+                len_ref: len,
+                chord: true,
+            },
+            stats: SimStats {
+                dt_min: f64::INFINITY,
+                ..Default::default()
+            },
+            recorded: replay.record.then(NewtonStarts::default),
+            start_cursor: 0,
+            next_k: 0,
+            u: Vec::new(),
+            rhs: Vec::new(),
+            dt: integ.dt0,
+            prev_acc: None,
+            rejected_now: 0,
+            eta_prev: None,
+            no_increase: false,
+            t_eps: 1e-12 * integ.t_end.abs().max(1.0),
+            t0: model.t,
+            k_grid: 1,
+            grid_eps: 1e-6 * integ.dt0,
+        })
+    }
+
+    /// The size of the next attempt: to the next grid time (replayed grid), to the next point of the
+    /// fixed grid, or the controller's Δt; never past `t_end`.
+    fn step_size(&mut self, model: &Model) -> f64 {
+        let integ = self.integ;
+        let dt = self.dt;
+        let mut h = dt.min(integ.dt_max);
+        if let Some(s) = self.replay.schedule {
+            while self.next_k < s.len() && s[self.next_k] <= model.t + self.t_eps {
+                self.next_k += 1;
+            }
+            let target = s.get(self.next_k).copied().unwrap_or(integ.t_end);
+            h = if self.rejected_now > 0 {
                 dt.min(target - model.t)
             } else {
                 target - model.t
             };
         } else if integ.tolerance.is_none() {
             // Every full step ends on the grid point itself (not at t + dt0): summing dt0 half a million
-            // times drifts off the grid by ~1e-10 s, which used to surface as a sliver step.
-            while t0 + k_grid as f64 * integ.dt0 <= model.t + grid_eps {
-                k_grid += 1;
+            // times drifts off the grid by ~1e-10 s and would surface as a sliver step.
+            while self.t0 + self.k_grid as f64 * integ.dt0 <= model.t + self.grid_eps {
+                self.k_grid += 1;
             }
-            let t_next = (t0 + k_grid as f64 * integ.dt0).min(integ.t_end);
+            let t_next = (self.t0 + self.k_grid as f64 * integ.dt0).min(integ.t_end);
             h = if dt >= integ.dt0 {
                 t_next - model.t
             } else {
                 h.min(t_next - model.t)
             };
         }
-        if model.t + h > integ.t_end - t_eps {
+        if model.t + h > integ.t_end - self.t_eps {
             h = integ.t_end - model.t;
         }
-        if h < integ.dt_min {
-            return Err(DynError::StepCollapse { t: model.t, dt: h });
+        h
+    }
+
+    /// The increment of a step of size `h`, with the multiplier scale of a reusable factorization.
+    fn increment(&self, model: &Model, h: f64) -> Ctx {
+        let mut ctx = make_ctx(model, self.mode, model.t, h, 1.0);
+        if self.sys.factored && (h / self.sys.factored_dt - 1.0).abs() <= STALE_DT {
+            ctx = ctx.with_sigma(self.sys.factored_sigma);
         }
-        let mut ctx = make_ctx(model, mode, model.t, h, 1.0);
-        if sys.factored && (h / sys.factored_dt - 1.0).abs() <= STALE_DT {
-            ctx = ctx.with_sigma(sys.factored_sigma);
+        ctx
+    }
+
+    /// Newton from the predictor (or the replayed start) of the increment.
+    fn solve(&mut self, model: &Model, ctx: &Ctx) -> Result<usize, String> {
+        initial_guess(model, &self.sys, ctx, &mut self.u);
+        if let Some(st) = self.replay.starts {
+            st.apply(&mut self.start_cursor, ctx, self.sys.n_node, &mut self.u);
         }
-        initial_guess(model, &sys, &ctx, &mut u);
-        if let Some(st) = replay.starts {
-            st.apply(&mut start_cursor, &ctx, sys.n_node, &mut u);
-        }
-        let it = match solve(&mut sys, model, &ctx, &mut u, &nopts, &mut rhs) {
-            Ok(it) => it,
-            Err(why) => {
-                stats.newton_failures += 1;
-                stats.newton_iterations += integ.max_newton;
-                stats.failures.push(NewtonFailure {
-                    t: model.t,
-                    dt: h,
-                    why: why.clone(),
-                });
-                // Fixed steps are cut at most 10 times (dt0/1024); a replayed grid down to dt_min.
-                let floor = match (integ.tolerance, schedule) {
-                    (None, None) => integ.dt_min.max(integ.dt0 / 1024.0),
-                    _ => integ.dt_min,
-                };
-                if h * 0.5 < floor {
-                    return Err(DynError::NewtonFailed { t: model.t, why });
-                }
-                dt = h * 0.5;
-                rejected_now += 1;
-                no_increase = true;
-                continue;
-            }
+        solve(
+            &mut self.sys,
+            model,
+            ctx,
+            &mut self.u,
+            &self.nopts,
+            &mut self.rhs,
+        )
+    }
+
+    /// Logs a failed Newton solve of a step of size `h` and halves the step, or gives up below the
+    /// floor (fixed steps are cut at most 10 times, dt0/1024; a replayed grid down to dt_min).
+    fn newton_failed(&mut self, model: &Model, h: f64, why: String) -> Result<(), DynError> {
+        let integ = self.integ;
+        self.stats.newton_failures += 1;
+        self.stats.newton_iterations += integ.max_newton;
+        self.stats.failures.push(NewtonFailure {
+            t: model.t,
+            dt: h,
+            why: why.clone(),
+        });
+        let floor = match (integ.tolerance, self.replay.schedule) {
+            (None, None) => integ.dt_min.max(integ.dt0 / 1024.0),
+            _ => integ.dt_min,
         };
-        stats.newton_iterations += it;
-        let mut factor = 1.0;
-        let mut acc_now = None;
-        let mut eta_now = None;
-        if let Some(tol) = tolerance {
-            let ends = end_states(model, &ctx, &u);
+        if h * 0.5 < floor {
+            return Err(DynError::NewtonFailed { t: model.t, why });
+        }
+        self.dt = h * 0.5;
+        self.rejected_now += 1;
+        self.no_increase = true;
+        Ok(())
+    }
+
+    /// Under step control, the error estimate of the converged step: None rejects it (and sets the
+    /// Δt of the retry), otherwise the verdict for the next Δt.
+    fn control(&mut self, model: &Model, ctx: &Ctx, h: f64) -> Option<Control> {
+        let mut control = Control {
+            factor: 1.0,
+            acc: None,
+            eta: None,
+        };
+        if let Some(tol) = self.tolerance {
+            let ends = end_states(model, ctx, &self.u);
             let acc = mean_acc(model, &ends, h);
-            if let Some((pa, hp)) = &prev_acc {
-                let eta = error_norm(model, mode, &u, &acc, pa, h, *hp, tol, len);
+            if let Some((pa, hp)) = &self.prev_acc {
+                let eta = error_norm(model, self.mode, &self.u, &acc, pa, h, *hp, tol, self.len);
                 if eta > 1.0 {
-                    dt = h * (SAFETY * eta.powf(-1.0 / 3.0)).max(0.2);
-                    rejected_now += 1;
-                    no_increase = true;
-                    continue;
+                    self.dt = h * (SAFETY * eta.powf(-1.0 / 3.0)).max(0.2);
+                    self.rejected_now += 1;
+                    self.no_increase = true;
+                    return None;
                 }
                 let e = eta.max(1e-12);
-                factor = next_factor(e, eta_prev);
-                eta_now = Some(e);
+                control.factor = next_factor(e, self.eta_prev);
+                control.eta = Some(e);
             }
-            acc_now = Some(acc);
+            control.acc = Some(acc);
         }
-        commit(model, &sys, &ctx, &u);
-        if let Some(r) = recorded.as_mut() {
-            r.push(&ctx, sys.n_node, &u);
+        Some(control)
+    }
+
+    /// Moves the model to the end of the accepted step and updates the statistics.
+    fn accept(&mut self, model: &mut Model, ctx: &Ctx, h: f64) {
+        commit(model, &self.sys, ctx, &self.u);
+        if let Some(r) = self.recorded.as_mut() {
+            r.push(ctx, self.sys.n_node, &self.u);
         }
+        let stats = &mut self.stats;
         stats.steps += 1;
-        stats.rejected += rejected_now;
+        stats.rejected += self.rejected_now;
         stats.dt_min = stats.dt_min.min(h);
         stats.dt_max = stats.dt_max.max(h);
         let v = model.constraint_violation();
         stats.max_violation.0 = stats.max_violation.0.max(v.0);
         stats.max_violation.1 = stats.max_violation.1.max(v.1);
-        stats.jacobians = sys.n_jacobians;
-        stats.factorizations = sys.n_factorizations;
-        observer(&StepView {
-            t: model.t,
-            dt: h,
-            step: stats.steps,
-            newton_iterations: it,
-            rejected: rejected_now,
-            model,
-            energies: model.energies(),
-        })
-        .map_err(DynError::Observer)?;
-        rejected_now = 0;
-        if eta_now.is_some() {
-            eta_prev = eta_now;
+        stats.jacobians = self.sys.n_jacobians;
+        stats.factorizations = self.sys.n_factorizations;
+    }
+
+    /// The Δt after an accepted step of size `h`: the controller's, or back to dt0 once a fixed grid
+    /// point is reached (after sub-steps of a failed step).
+    fn next_dt(&mut self, model: &Model, h: f64, control: Control) {
+        let integ = self.integ;
+        self.rejected_now = 0;
+        if control.eta.is_some() {
+            self.eta_prev = control.eta;
         }
-        if let Some(acc) = acc_now {
-            prev_acc = Some((acc, h));
-            if no_increase {
+        if let Some(acc) = control.acc {
+            self.prev_acc = Some((acc, h));
+            let mut factor = control.factor;
+            if self.no_increase {
                 factor = factor.min(1.0);
             }
-            dt = h * factor;
-        } else if integ.tolerance.is_none() && schedule.is_none() {
-            // Back to dt0 once the grid point is reached (after sub-steps of a failed step).
-            let t_next = t0 + k_grid as f64 * integ.dt0;
-            if model.t >= t_next - grid_eps.max(t_eps) {
-                k_grid += 1;
-                dt = integ.dt0;
+            self.dt = h * factor;
+        } else if integ.tolerance.is_none() && self.replay.schedule.is_none() {
+            let t_next = self.t0 + self.k_grid as f64 * integ.dt0;
+            if model.t >= t_next - self.grid_eps.max(self.t_eps) {
+                self.k_grid += 1;
+                self.dt = integ.dt0;
             }
         }
-        no_increase = false;
+        self.no_increase = false;
     }
-    if stats.dt_min == f64::INFINITY {
-        stats.dt_min = 0.0;
+
+    fn finish(mut self) -> SimStats {
+        if self.stats.dt_min == f64::INFINITY {
+            self.stats.dt_min = 0.0;
+        }
+        self.stats.starts = self.recorded;
+        self.stats
     }
-    stats.starts = recorded;
-    Ok(stats)
 }
 
 /// Safety factor of the step-size update (schemes §8.2).
@@ -491,7 +527,7 @@ fn next_factor(eta: f64, eta_prev: Option<f64>) -> f64 {
 #[allow(clippy::too_many_arguments)]
 fn error_norm(
     model: &Model,
-    mode: Mode,
+    mode: Scheme,
     u: &[f64],
     acc: &[[V3; 4]],
     pa: &[[V3; 4]],
@@ -512,7 +548,7 @@ fn error_norm(
             er += q.column(c).cross(&ed) * 0.5;
         }
         let s = &u[k * nd..(k + 1) * nd];
-        let (dxn, rn) = if mode == Mode::Eds {
+        let (dxn, rn) = if mode == Scheme::Eds {
             (
                 (V3::new(s[0], s[1], s[2]) + V3::new(s[6], s[7], s[8])).norm(),
                 (V3::new(s[3], s[4], s[5]) + V3::new(s[9], s[10], s[11])).norm(),
@@ -724,3 +760,4 @@ mod tests {
         assert!(st_warm.newton_iterations < st_pred.newton_iterations);
     }
 }
+

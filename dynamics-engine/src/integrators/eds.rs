@@ -1,9 +1,10 @@
 //! EDS (energy-decaying scheme, TDG-P1 structure, dynamics-schemes.md §6): predictor and node update.
 //! Unknowns per node `[Δx^ij, r^ij, Δx^jf, r^jf]`; velocities from the TDG relations
 //! `nu_f = (c^jf − 2 c^ij)/Δt` with `c = [P⁻¹ Δx; Q_startᵀ r]`.
-use crate::autodiff::{G3, G33};
-use crate::model::{Node, M3, V3, V6};
-use crate::rotation::cay;
+use crate::math::autodiff::{G3, G33};
+use crate::math::rotation::cay;
+use crate::math::{M3, V3, V6};
+use crate::state::Node;
 
 /// Predictor from the TDG relations with a linear-in-time velocity `ν_i + τ a`:
 /// `c^ij = Δt(ν_j − ν_f)/6 ≈ −Δt² a/6`, `c^jf = Δt(ν_j + 2ν_f)/3 ≈ Δt ν_i + ⅔ Δt² a` (spatial form;
@@ -13,7 +14,7 @@ pub(crate) fn predict(node: &Node, dt: f64, u: &mut [f64]) {
     let al = node.acc.fixed_rows::<3>(3) * (-dt * dt / 6.0);
     u[0..3].copy_from_slice(a.as_slice());
     u[3..6].copy_from_slice(al.as_slice());
-    crate::eps::predict_with(node, dt, 2.0 / 3.0, &mut u[6..12]);
+    super::eps::predict_with(node, dt, 2.0 / 3.0, &mut u[6..12]);
 }
 
 fn c_of(q0: &M3, q1: &M3, dx: &V3, r: &V3) -> V6 {
@@ -41,9 +42,10 @@ mod tests {
     //! EDS high-frequency dissipation on the linearized free beam: excite exactly one eigenmode
     //! (K φ = ω² M φ from the static tangent at the reference state) and compare with the TDG-P1
     //! spectral radius of schemes §9 (ρ(EDS) = 0.2043978 at ωΔt = 10, 0.9999986 at ωΔt = 0.1).
-    use crate::assembly::{make_ctx, Mode, System};
+    use crate::integrators::{simulate, Integrator};
     use crate::model::*;
-    use crate::step_control::{simulate, Integrator, Scheme};
+    use crate::state::Scheme;
+    use crate::system::{make_ctx, System};
     use nalgebra::{DMatrix, Matrix6, Vector6};
     use std::sync::Arc;
 
@@ -69,8 +71,8 @@ mod tests {
 
     /// Returns (ω, φ) of the mode with index `which` (sorted by frequency), mass-normalized.
     fn mode(m: &Model, which: usize) -> (f64, Vec<f64>) {
-        let mut sys = System::new(m, Mode::Static).unwrap();
-        let ctx = make_ctx(m, Mode::Static, 0.0, 1.0, 0.0);
+        let mut sys = System::new(m, Scheme::Static).unwrap();
+        let ctx = make_ctx(m, Scheme::Static, 0.0, 1.0, 0.0);
         let u = vec![0.0; sys.n];
         sys.evaluate(m, &ctx, &u, true);
         let j = sys.dense_jacobian();

@@ -1,10 +1,12 @@
 //! EPS (energy-preserving scheme, dynamics-schemes.md §5): predictor and the update of the node
-//! states from a converged increment. The residual rows live in inertia.rs (EPS-S for nodes with
-//! `diag(m I, J)` mass, EPS-M otherwise), beam_element.rs (AVF discrete-gradient forces) and joint/.
-use crate::autodiff::{G3, G33};
-use crate::inertia::is_simple_mass;
-use crate::model::{Node, M3, V3, V6};
-use crate::rotation::cay;
+//! states from a converged increment. The residual rows live in elements/inertia.rs (EPS-S for nodes
+//! with `diag(m I, J)` mass, EPS-M otherwise), elements/beam.rs (AVF discrete-gradient forces) and
+//! elements/joints/.
+use crate::elements::inertia::is_simple_mass;
+use crate::math::autodiff::{G3, G33};
+use crate::math::rotation::cay;
+use crate::math::{M3, V3, V6};
+use crate::state::Node;
 
 /// Predictor `[Δx, r] = Δt [v, w] + c Δt² [a, α]` with the spatial velocities and the mean
 /// accelerations of the previous step (c = ½ for the EPS); only the Newton start depends on it.

@@ -12,7 +12,7 @@
 //! - Curvature update `k*_f − k*_i = Q_mᵀ T(r) r'`, `T(r) = I − r rᵀ/(4 + r·r)`.
 use nalgebra::{Matrix3, Vector3};
 
-use crate::autodiff::{Real, G3, G33};
+use super::autodiff::{Real, G3, G33};
 
 /// Skew matrix `a~` (`a~ b = a × b`).
 pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {

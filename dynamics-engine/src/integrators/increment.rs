@@ -1,0 +1,352 @@
+//! The increment update shared by the integrators: the Newton start of an increment (predictor for
+//! the nodes, the previous multipliers), the end states of the nodes from the converged increments,
+//! and the move of the model to the end of the increment (Gauss points, nodes and their mean
+//! accelerations, multipliers, unwrapped joint angles, driver and external work, time).
+//!
+//! The unknowns are laid out as in `crate::system::pattern`.
+use crate::math::{M3, V3, V6};
+use crate::model::Model;
+use crate::state::{Ctx, Scheme};
+use crate::system::System;
+
+/// Initial guess of the unknowns: predictor for nodes, previous multipliers.
+pub(crate) fn initial_guess(model: &Model, sys: &System, ctx: &Ctx, u: &mut Vec<f64>) {
+    u.clear();
+    u.resize(sys.n, 0.0);
+    let nd = ctx.mode.node_dofs();
+    for (k, node) in model.nodes.iter().enumerate() {
+        let s = &mut u[k * nd..(k + 1) * nd];
+        match ctx.mode {
+            Scheme::Static => {}
+            Scheme::Eps => super::eps::predict(node, ctx.dt, s),
+            Scheme::Eds => super::eds::predict(node, ctx.dt, s),
+        }
+    }
+    for (ji, j) in model.joints.iter().enumerate() {
+        let off = sys.joint_offset(ji);
+        for lv in 0..ctx.mode.levels() {
+            for (r, l) in j.lambda.iter().enumerate() {
+                u[off + lv * j.n_rows() + r] = l / ctx.lam_scale;
+            }
+        }
+    }
+}
+
+/// End states of all nodes for a converged increment (without changing the model).
+pub(crate) fn end_states(
+    model: &Model,
+    ctx: &Ctx,
+    u: &[f64],
+) -> Vec<(V3, M3, V6)> {
+    let nd = ctx.mode.node_dofs();
+    model
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(k, node)| {
+            let s = &u[k * nd..(k + 1) * nd];
+            match ctx.mode {
+                Scheme::Static => {
+                    let dx = V3::new(s[0], s[1], s[2]);
+                    let r = V3::new(s[3], s[4], s[5]);
+                    (node.x + dx, crate::math::rotation::cay(&r) * node.q, node.nu)
+                }
+                Scheme::Eps => super::eps::end_state(node, s, ctx.dt),
+                Scheme::Eds => super::eds::end_state(node, s, ctx.dt),
+            }
+        })
+        .collect()
+}
+
+/// Moves the model to the end of the converged increment: Gauss points, nodes, multipliers, joint
+/// angles, driver work, time.
+pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
+    let nd = ctx.mode.node_dofs();
+    let lv = ctx.mode.levels();
+    let ends = end_states(model, ctx, u);
+    let mut x0: Vec<V3> = Vec::with_capacity(4);
+    let mut ul: Vec<f64> = Vec::with_capacity(48);
+    for ei in 0..model.elements.len() {
+        let law = model.beams[model.elements[ei].beam].law.clone();
+        x0.clear();
+        ul.clear();
+        for &k in &model.elements[ei].nodes {
+            x0.push(model.nodes[k].x);
+            ul.extend_from_slice(&u[k * nd..(k + 1) * nd]);
+        }
+        model.elements[ei].commit(law.as_ref(), &x0, &ul, ctx.mode, ctx.t_f);
+    }
+    // External work of the dead loads, midpoint rule.
+    if ctx.mode != Scheme::Static {
+        let tm = 0.5 * (ctx.t_i + ctx.t_f);
+        let mut w = 0.0;
+        for l in &model.loads {
+            let s = l.scale.as_ref().map(|f| f(tm)).unwrap_or(1.0);
+            let k = l.node.0;
+            let (xf, _, _) = ends[k];
+            w += s * l.force.dot(&(xf - model.nodes[k].x));
+        }
+        model.external_work += w;
+    }
+    for (k, (x, q, nu)) in ends.into_iter().enumerate() {
+        let n = &mut model.nodes[k];
+        if ctx.mode != Scheme::Static {
+            let v0 = n.q * n.nu.fixed_rows::<3>(0);
+            let w0 = n.q * n.nu.fixed_rows::<3>(3);
+            let v1 = q * nu.fixed_rows::<3>(0);
+            let w1 = q * nu.fixed_rows::<3>(3);
+            let a = (v1 - v0) / ctx.dt;
+            let al = (w1 - w0) / ctx.dt;
+            n.acc = V6::new(a.x, a.y, a.z, al.x, al.y, al.z);
+        }
+        n.x = x;
+        n.q = crate::math::rotation::orthonormalize(&q);
+        n.nu = nu;
+    }
+    let mut eto = 0;
+    let mut work = 0.0;
+    for ji in 0..model.joints.len() {
+        let off = sys.joint_offset(ji);
+        let nr = model.joints[ji].n_rows();
+        let last = off + (lv - 1) * nr;
+        for r in 0..nr {
+            let lam = u[last + r] * ctx.lam_scale;
+            model.joints[ji].lambda[r] = lam;
+            if ctx.mode != Scheme::Static {
+                work += lam * sys.et[eto + (lv - 1) * nr + r];
+            }
+        }
+        eto += lv * nr;
+        if let Some(prev) = model.joints[ji].phi {
+            let j = &model.joints[ji];
+            let (g11, g12) = j.g11_g12(j.a.map(|a| &model.nodes[a]), &model.nodes[j.b]);
+            let raw = (-g12).atan2(g11);
+            let mut d = raw - prev.rem_euclid(2.0 * std::f64::consts::PI);
+            d = (d + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+                - std::f64::consts::PI;
+            model.joints[ji].phi = Some(prev + d);
+        }
+    }
+    model.driver_work += work;
+    model.t = ctx.t_f;
+}
+
+
+#[cfg(test)]
+mod tests {
+    //! The AD Jacobian of the increment against central finite differences of the residual (schemes §7
+    //! requires the consistent tangent; FD with h = 1e-6 is accurate to ~1e-8 relative here), from the
+    //! integrators' Newton start.
+    use super::*;
+    use crate::model::*;
+    use crate::system::make_ctx;
+    use nalgebra::{Matrix6, Vector6};
+    use std::sync::Arc;
+
+    fn test_model() -> Model {
+        let mut m = Model::new();
+        let k6 = {
+            let mut k = Matrix6::from_diagonal(&Vector6::new(60.0, 40.0, 35.0, 1.0, 1.5, 1.2));
+            k[(0, 4)] = 0.3;
+            k[(4, 0)] = 0.3;
+            k
+        };
+        let mut mass = Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05));
+        // mass-centre offset η = (0, 0.02, −0.01): M_vw = −m η~
+        let eta = V3::new(0.0, 0.02, -0.01);
+        let s = crate::math::rotation::skew(&eta);
+        for r in 0..3 {
+            for c in 0..3 {
+                mass[(r, 3 + c)] = -s[(r, c)];
+                mass[(3 + c, r)] = -s[(r, c)];
+            }
+        }
+        let b1 = m
+            .add_beam(BeamSpec {
+                name: "b1".into(),
+                geometry: BeamGeometry::Straight {
+                    start: V3::zeros(),
+                    end: V3::new(1.0, 0.2, 0.1),
+                    e2: V3::y(),
+                },
+                n_elements: 2,
+                order: ElementOrder::Quadratic,
+                law: Arc::new(shared::law::LinearLaw { k6 }),
+                mass,
+            })
+            .unwrap();
+        let b2 = m
+            .add_beam(BeamSpec {
+                name: "b2".into(),
+                geometry: BeamGeometry::Straight {
+                    start: V3::new(1.0, 0.2, 0.1),
+                    end: V3::new(1.3, 1.0, 0.0),
+                    e2: V3::z(),
+                },
+                n_elements: 1,
+                order: ElementOrder::Cubic,
+                law: Arc::new(shared::law::LinearLaw { k6 }),
+                mass: Matrix6::identity(),
+            })
+            .unwrap();
+        m.add_joint(JointSpec {
+            name: "A".into(),
+            kind: JointKind::DrivenRevolute {
+                axis: V3::new(0.1, 0.2, 1.0),
+                phi: Arc::new(|t| 3.0 * t),
+            },
+            a: None,
+            b: b1.start,
+        })
+        .unwrap();
+        m.add_joint(JointSpec {
+            name: "B".into(),
+            kind: JointKind::Revolute {
+                axis: V3::new(0.3, 0.0, 1.0),
+            },
+            a: Some(b1.end),
+            b: b2.start,
+        })
+        .unwrap();
+        m.add_joint(JointSpec {
+            name: "C".into(),
+            kind: JointKind::Clamp,
+            a: None,
+            b: b2.end,
+        })
+        .unwrap();
+        m.set_gravity(V3::new(0.0, -9.81, 0.0)).unwrap();
+        m.add_load(LoadSpec {
+            node: b2.nodes[1],
+            force: V3::new(0.1, 0.2, 0.3),
+            moment: V3::new(0.0, 0.1, 0.0),
+            follower_moment: V3::new(0.05, 0.0, 0.02),
+            scale: None,
+        })
+        .unwrap();
+        m.set_rigid_velocity(
+            &[],
+            V3::zeros(),
+            V3::new(0.1, 0.2, 0.0),
+            V3::new(0.5, -1.0, 2.0),
+        )
+        .unwrap();
+        m
+    }
+
+    fn check(mode: Scheme) {
+        let m = test_model();
+        let mut sys = System::new(&m, mode).unwrap();
+        let ctx = make_ctx(&m, mode, 0.1, 0.01, 0.7);
+        let mut u = Vec::new();
+        initial_guess(&m, &sys, &ctx, &mut u);
+        // perturb away from the predictor so that every term is active
+        for (i, x) in u.iter_mut().enumerate() {
+            *x += 1e-2 * ((i as f64 * 0.7).sin());
+        }
+        sys.evaluate(&m, &ctx, &u, true);
+        let jac = sys.dense_jacobian();
+        let n = sys.n;
+        let h = 1e-6;
+        let mut maxerr = 0.0f64;
+        let mut maxval = 0.0f64;
+        for c in 0..n {
+            let mut up = u.clone();
+            up[c] += h;
+            sys.evaluate(&m, &ctx, &up, false);
+            let rp = sys.res.clone();
+            let mut um = u.clone();
+            um[c] -= h;
+            sys.evaluate(&m, &ctx, &um, false);
+            for r in 0..n {
+                let fd = (rp[r] - sys.res[r]) / (2.0 * h);
+                maxerr = maxerr.max((fd - jac[r][c]).abs());
+                maxval = maxval.max(fd.abs());
+            }
+        }
+        println!("{mode:?}: max |J_AD - J_FD| = {maxerr:e}, max |J| = {maxval:e}");
+        assert!(maxerr < 1e-6 * maxval, "{mode:?}: {maxerr:e} vs {maxval:e}");
+    }
+
+    #[test]
+    fn tangent_matches_finite_differences_static() {
+        check(Scheme::Static);
+    }
+    #[test]
+    fn tangent_matches_finite_differences_eps() {
+        check(Scheme::Eps);
+    }
+    #[test]
+    fn tangent_matches_finite_differences_eds() {
+        check(Scheme::Eds);
+    }
+
+    /// Factorization cost on the four-bar's EDS iteration matrix for several symbolic settings
+    /// (diagnostic, prints timings; run with `--ignored --nocapture`). With `VF_JAC_ONLY=1` it only
+    /// evaluates 51 Jacobians, for instruction counts under `valgrind --tool=callgrind` (the numbers
+    /// quoted at `autodiff::LANES`).
+    #[test]
+    #[ignore]
+    fn four_bar_factorization_timing() {
+        use faer::sparse::linalg::lu::LuSymbolicParams;
+        use faer::sparse::linalg::SupernodalThreshold;
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/four-bar.json");
+        let scene = crate::scene::Scene::from_file(std::path::Path::new(path)).unwrap();
+        let b = crate::build::build(&scene).unwrap();
+        let m = b.model;
+        let mut sys = System::new(&m, Scheme::Eds).unwrap();
+        let ctx = make_ctx(&m, Scheme::Eds, 0.0, 2e-4, 1.0);
+        let mut u = Vec::new();
+        initial_guess(&m, &sys, &ctx, &mut u);
+        sys.evaluate(&m, &ctx, &u, true);
+        println!("n = {}, nnz = {}", sys.n, sys.nnz());
+        if std::env::var_os("VF_JAC_ONLY").is_some() {
+            for _ in 0..50 {
+                sys.evaluate(&m, &ctx, &u, true);
+            }
+            return;
+        }
+        let t = std::time::Instant::now();
+        for _ in 0..20 {
+            sys.evaluate(&m, &ctx, &u, true);
+        }
+        println!("evaluate+jac: {:?}", t.elapsed() / 20);
+        let t = std::time::Instant::now();
+        for _ in 0..20 {
+            sys.evaluate(&m, &ctx, &u, false);
+        }
+        println!("evaluate res: {:?}", t.elapsed() / 20);
+        for (name, thr, colamd) in [
+            ("auto colamd(no dense)", SupernodalThreshold::AUTO, true),
+            ("simplicial", SupernodalThreshold::FORCE_SIMPLICIAL, true),
+            ("supernodal", SupernodalThreshold::FORCE_SUPERNODAL, true),
+            ("auto default colamd", SupernodalThreshold::AUTO, false),
+        ] {
+            let mut params = LuSymbolicParams {
+                supernodal_flop_ratio_threshold: thr,
+                ..Default::default()
+            };
+            if colamd {
+                params.colamd_params = faer::sparse::linalg::colamd::Control {
+                    dense_row: 1e6,
+                    dense_col: 1e6,
+                    aggressive: true,
+                };
+            }
+            sys.resymbolize(params);
+            sys.factor().unwrap();
+            let t = std::time::Instant::now();
+            for _ in 0..20 {
+                sys.factor().unwrap();
+            }
+            let tf = t.elapsed() / 20;
+            let mut rhs = sys.res.clone();
+            let t = std::time::Instant::now();
+            for _ in 0..20 {
+                rhs.copy_from_slice(&sys.res);
+                sys.solve(&mut rhs);
+            }
+            println!("{name}: factor {tf:?}, solve {:?}", t.elapsed() / 20);
+        }
+    }
+}

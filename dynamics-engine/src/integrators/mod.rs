@@ -1,0 +1,15 @@
+//! The drivers that move a model: time integration with the energy-preserving (`eps`) or
+//! energy-decaying (`eds`) scheme under fixed steps or step-size control (`step_control`, with
+//! `replay` of an earlier run's grid and Newton starts), and static load stepping (`statics`). Each
+//! step is one increment of the nonlinear system (`crate::system`); `increment` starts it from the
+//! scheme's predictor and moves the model to its end once Newton has converged.
+mod eds;
+mod eps;
+mod increment;
+mod replay;
+mod statics;
+mod step_control;
+
+pub use replay::{NewtonStarts, Replay};
+pub use statics::{solve_static, StaticOptions, StaticReport};
+pub use step_control::{simulate, simulate_on, Integrator, NewtonFailure, SimStats, StepView};

@@ -1,0 +1,73 @@
+//! Replaying a run: a given time grid and Newton starts recorded on an earlier run over the same grid
+//! (coupling passes 2, 3, … replay pass 1's grid, `crate::coupling`).
+use crate::state::Ctx;
+
+/// How [`simulate_on`](super::simulate_on) chooses its steps and Newton starts.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Replay<'a> {
+    /// Step end times to step to exactly (ascending), instead of the integrator's own step choice.
+    pub schedule: Option<&'a [f64]>,
+    /// Converged unknowns of an earlier run on the same grid, used as Newton starts where a step
+    /// matches one of them (same start time and Δt).
+    pub starts: Option<&'a NewtonStarts>,
+    /// Record this run's converged unknowns into [`SimStats::starts`](super::SimStats::starts).
+    pub record: bool,
+}
+
+/// Converged Newton unknowns of the accepted steps of one run, to start Newton from on a later run over
+/// the same time grid: coupling passes 2, 3, … (`crate::coupling`) differ from the previous pass only by
+/// their frozen laws (the per-pass strain change, 1e-1 … 1e-5), so the previous pass's solution of a step
+/// is much closer to this pass's than the predictor, and the chord iteration needs fewer iterations and
+/// fewer matrix refreshes. The converged step is the same to the Newton tolerance whatever the start.
+/// Layout of each `u`: the solver's unknowns (`assembly::System`, node blocks then joint multipliers)
+/// with the multipliers stored physical (λ, not λ/lam_scale), because the scale depends on which
+/// iteration matrix a run happened to reuse.
+#[derive(Debug, Clone, Default)]
+pub struct NewtonStarts {
+    steps: Vec<StartStep>,
+}
+
+#[derive(Debug, Clone)]
+struct StartStep {
+    t_i: f64,
+    dt: f64,
+    u: Vec<f64>,
+}
+
+impl NewtonStarts {
+    /// Recorded steps.
+    pub fn len(&self) -> usize {
+        self.steps.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.steps.is_empty()
+    }
+    pub(super) fn push(&mut self, ctx: &Ctx, n_node: usize, u: &[f64]) {
+        let mut v = u.to_vec();
+        v[n_node..].iter_mut().for_each(|x| *x *= ctx.lam_scale);
+        self.steps.push(StartStep {
+            t_i: ctx.t_i,
+            dt: ctx.dt,
+            u: v,
+        });
+    }
+    /// Overwrites `u` with the recorded start of the step (t_i, dt) if there is one, searching forward
+    /// from `cursor` (steps are visited in time order); otherwise leaves `u` as it is.
+    pub(super) fn apply(&self, cursor: &mut usize, ctx: &Ctx, n_node: usize, u: &mut [f64]) {
+        let tol = 1e-9 * ctx.dt.abs();
+        while *cursor < self.steps.len() && self.steps[*cursor].t_i < ctx.t_i - tol {
+            *cursor += 1;
+        }
+        let Some(s) = self.steps.get(*cursor) else {
+            return;
+        };
+        if (s.t_i - ctx.t_i).abs() > tol || (s.dt - ctx.dt).abs() > tol || s.u.len() != u.len() {
+            return;
+        }
+        u[..n_node].copy_from_slice(&s.u[..n_node]);
+        for (ui, si) in u[n_node..].iter_mut().zip(&s.u[n_node..]) {
+            *ui = si / ctx.lam_scale;
+        }
+    }
+}
+

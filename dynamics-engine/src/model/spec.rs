@@ -1,0 +1,210 @@
+//! What the user gives the builder (nodes, beam geometry and sections, joints, loads) and what the
+//! model reports back (beam handles, sectional states, energies). Conventions: see the `model` module.
+use std::sync::Arc;
+
+use shared::ConstitutiveLaw;
+
+use super::ids::{BeamId, NodeId};
+use crate::math::{M3, M6, V3, V6};
+
+/// A free node (rigid mass point or attachment point), not part of a beam.
+#[derive(Debug, Clone)]
+pub struct NodeSpec {
+    pub name: String,
+    pub position: V3,
+    /// Rotation matrix, columns = body axes in the inertial frame.
+    pub triad: M3,
+    /// Lumped 6x6 material mass pairing `[v*; w*]` (kg, kg·m, kg·m²). May be zero for a massless
+    /// attachment point only if the node is fully constrained or carries stiffness.
+    pub mass: M6,
+}
+
+/// Reference (stress-free) geometry of a beam. The section triad at arclength s has e1 = tangent.
+#[derive(Clone)]
+pub enum BeamGeometry {
+    /// Straight beam from `start` to `end`; `e2` is a hint for section axis 2 (made orthogonal to the
+    /// axis; must not be parallel to it).
+    Straight { start: V3, end: V3, e2: V3 },
+    /// Circular arc starting at `start` with unit tangent `tangent`, bending toward `toward_center`
+    /// (orthogonalized against the tangent), radius `radius`, subtended angle `angle` (rad). Section
+    /// axes at the start: e1 = tangent, e2 = toward the centre, e3 = e1 x e2.
+    CircularArc {
+        start: V3,
+        tangent: V3,
+        toward_center: V3,
+        radius: f64,
+        angle: f64,
+    },
+    /// General curve by arclength s in [0, length]: returns (position, triad with e1 = tangent). Use for
+    /// pretwisted or arbitrarily curved beams; the reference strains are those of the interpolated
+    /// reference configuration, so the beam is stress free there.
+    Curve {
+        length: f64,
+        frame: Arc<dyn Fn(f64) -> (V3, M3) + Send + Sync>,
+    },
+}
+
+impl std::fmt::Debug for BeamGeometry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BeamGeometry::Straight { start, end, .. } => {
+                write!(f, "Straight({start:?} -> {end:?})")
+            }
+            BeamGeometry::CircularArc { radius, angle, .. } => {
+                write!(f, "CircularArc(R={radius}, angle={angle})")
+            }
+            BeamGeometry::Curve { length, .. } => write!(f, "Curve(length={length})"),
+        }
+    }
+}
+
+/// Lagrange element order. Reduced Gauss integration with (nodes − 1) points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ElementOrder {
+    /// 2 nodes, 1 Gauss point (the prototype element of dynamics-schemes.md §9).
+    Linear,
+    /// 3 nodes, 2 Gauss points.
+    Quadratic,
+    /// 4 nodes, 3 Gauss points.
+    Cubic,
+}
+
+impl ElementOrder {
+    pub fn nodes_per_element(self) -> usize {
+        match self {
+            ElementOrder::Linear => 2,
+            ElementOrder::Quadratic => 3,
+            ElementOrder::Cubic => 4,
+        }
+    }
+}
+
+/// A beam made of `n_elements` equal-length elements along its reference curve.
+#[derive(Clone)]
+pub struct BeamSpec {
+    pub name: String,
+    pub geometry: BeamGeometry,
+    pub n_elements: usize,
+    pub order: ElementOrder,
+    /// Sectional law (strains and forces in section axes, see module docs).
+    pub law: Arc<dyn ConstitutiveLaw>,
+    /// 6x6 sectional mass per unit length pairing `[v*; w*]` (kg/m, kg, kg·m).
+    pub mass: M6,
+}
+
+/// What [`Model::add_beam`] returns.
+#[derive(Debug, Clone)]
+pub struct BeamHandle {
+    pub id: BeamId,
+    /// All nodes along the beam, ordered by arclength (end nodes are shared between elements).
+    pub nodes: Vec<NodeId>,
+    /// Reference arclength of each node (m).
+    pub node_s: Vec<f64>,
+    pub start: NodeId,
+    pub end: NodeId,
+    pub length: f64,
+}
+
+/// Joint types (dynamics-schemes.md §4; seed eqs. (13)–(17)).
+// The 6x6 of `Flexible` makes the enum large; it is built once per joint, so boxing buys nothing.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone)]
+pub enum JointKind {
+    /// `b` fixed rigidly to the ground (a must be None) or to node `a` (coincident points): 3 position
+    /// + 3 rotation constraints.
+    Clamp,
+    /// Revolute about `axis` (global, reference configuration): 3 position + 2 orientation constraints.
+    Revolute { axis: V3 },
+    /// Revolute with prescribed relative rotation φ(t) (rad): the revolute constraints plus
+    /// `g11 sin φ + g12 cos φ = 0` (schemes §4). The driver work is reported in the energies.
+    DrivenRevolute {
+        axis: V3,
+        phi: Arc<dyn Fn(f64) -> f64 + Send + Sync>,
+    },
+    /// Coincident points: 3 position constraints.
+    Spherical,
+    /// Rigid connection of `b` to `a` (points may be apart: the offset is frozen in a's body frame).
+    Rigid,
+    /// Flexible joint (seed eqs. (13)–(14)): 6x6 stiffness (symmetric positive semi-definite) on
+    /// `[relative displacement; relative rotation]` of b with respect to a, in the joint frame (a's body
+    /// frame, rotated with the mean rotation of a and b; see joint/flexible_joint.rs). The points need
+    /// not coincide: the initial offset is stress free. Its energy is part of `Energies::strain`; its
+    /// load is `Model::flexible_joint_force`.
+    Flexible { k6: M6 },
+}
+
+impl std::fmt::Debug for JointKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = match self {
+            JointKind::Clamp => "Clamp",
+            JointKind::Revolute { .. } => "Revolute",
+            JointKind::DrivenRevolute { .. } => "DrivenRevolute",
+            JointKind::Spherical => "Spherical",
+            JointKind::Rigid => "Rigid",
+            JointKind::Flexible { .. } => "Flexible",
+        };
+        f.write_str(s)
+    }
+}
+
+/// A joint between side `a` (a node, or the ground when None) and node `b`.
+#[derive(Clone, Debug)]
+pub struct JointSpec {
+    pub name: String,
+    pub kind: JointKind,
+    pub a: Option<NodeId>,
+    pub b: NodeId,
+}
+
+/// A point load on a node. Dead force and moment are global; the follower moment is in the node's
+/// body axes. All are multiplied by `scale(t)` (default 1); in statics by the load factor instead.
+#[derive(Clone)]
+pub struct LoadSpec {
+    pub node: NodeId,
+    pub force: V3,
+    pub moment: V3,
+    pub follower_moment: V3,
+    pub scale: Option<Arc<dyn Fn(f64) -> f64 + Send + Sync>>,
+}
+
+impl std::fmt::Debug for LoadSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "LoadSpec(node {:?}, F {:?}, M {:?}, Mf {:?})",
+            self.node, self.force, self.moment, self.follower_moment
+        )
+    }
+}
+
+/// Sectional state at a Gauss point (or interpolated to a station) of a beam.
+#[derive(Debug, Clone, Copy)]
+pub struct SectionState {
+    /// Reference arclength (m).
+    pub s: f64,
+    /// Strains `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]` relative to the reference configuration.
+    pub strain: V6,
+    /// Sectional forces `[F1, F2, F3, M1, M2, M3]` in section axes = law.forces(strain).
+    pub force: V6,
+}
+
+/// Energies of the current state (J).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Energies {
+    pub kinetic: f64,
+    pub strain: f64,
+    /// Potential of gravity, `−Σ m g·x`.
+    pub gravity: f64,
+    /// Work done by the driven joints since t = 0 (schemes §4: E_f − E_i = λ·E_t).
+    pub driver_work: f64,
+    /// Work of external loads since t = 0, approximated by the trapezoid rule (not energy consistent
+    /// for follower loads).
+    pub external_work: f64,
+}
+
+impl Energies {
+    /// Mechanical energy `T + V_strain + V_gravity`.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.strain + self.gravity
+    }
+}

@@ -1,0 +1,432 @@
+//! Assembly of the global residual and its exact Jacobian for one configuration increment, shared by
+//! the statics, the EPS and the EDS. The unknowns and rows are ordered as in `pattern`.
+//!
+//! Elements and joints produce spatial generalized forces `G` (pairing with the increments); the node
+//! routine (elements/inertia.rs) turns the nodal sum into the node rows, `R_k = Inertia_k(u_k) + A_k(u_k)
+//! G_k`. The Jacobian is therefore `∂R_k/∂u_k` (node block, includes ∂A_k/∂u_k·G_k) plus `A_k · ∂G/∂u`
+//! for every element/joint block. Local derivatives come from forward-mode AD (math/autodiff.rs). The
+//! sparsity pattern is fixed per model and scheme: the triplet → CSC position map and the symbolic LU
+//! are computed once and reused for every Newton iteration and step.
+use super::factorization::Factorization;
+use super::pattern::Pattern;
+use crate::elements::inertia::{node_residual, NodeLoad};
+use crate::math::autodiff::{DualN, Real, LANES};
+use crate::math::V3;
+use crate::model::{DynError, Model};
+use crate::state::{Ctx, Scheme};
+
+/// The dual type of the Jacobian passes.
+type DN = DualN<LANES>;
+
+/// Reusable sparse system for one model and scheme.
+pub(crate) struct System {
+    pub mode: Scheme,
+    pub n: usize,
+    pub n_node: usize,
+    pub(super) pattern: Pattern,
+    pub(super) lu: Factorization,
+    pub(super) vals: Vec<f64>,
+    jac_elem: Vec<Vec<f64>>,
+    jac_joint: Vec<Vec<f64>>,
+    pub res: Vec<f64>,
+    gtot: Vec<f64>,
+    /// Node transfer matrices A_k (nd x nd, row-major).
+    a_node: Vec<Vec<f64>>,
+    pub et: Vec<f64>,
+    /// A factorization is available, computed at step size `factored_dt`.
+    pub factored: bool,
+    pub factored_dt: f64,
+    /// Multiplier scale σ of the factored matrix (reused with it, see `Ctx::with_sigma`).
+    pub factored_sigma: f64,
+    /// Counters for the run statistics: Jacobian evaluations and numeric factorizations.
+    pub n_jacobians: usize,
+    pub n_factorizations: usize,
+}
+
+/// Columns of the local Jacobian `∂out/∂u` (row-major `m × m` into `jac`) of a residual routine
+/// `f(u, out)` written over [`Real`], LANES columns per evaluation.
+fn local_jacobian<F>(ul: &[f64], ud: &mut Vec<DN>, od: &mut Vec<DN>, jac: &mut [f64], mut f: F)
+where
+    F: FnMut(&[DN], &mut [DN]),
+{
+    let m = ul.len();
+    for c0 in (0..m).step_by(LANES) {
+        let lanes = LANES.min(m - c0);
+        ud.clear();
+        ud.extend(ul.iter().map(|&v| DN::c(v)));
+        for l in 0..lanes {
+            ud[c0 + l].d[l] = 1.0;
+        }
+        od.clear();
+        od.resize(m, DN::default());
+        f(ud, od);
+        for r in 0..m {
+            for l in 0..lanes {
+                jac[r * m + c0 + l] = od[r].d[l];
+            }
+        }
+    }
+}
+
+/// Buffers of the local (element / joint) evaluations, reused across blocks.
+struct Scratch {
+    x0: Vec<V3>,
+    ul: Vec<f64>,
+    ol: Vec<f64>,
+    ud: Vec<DN>,
+    od: Vec<DN>,
+}
+
+impl Scratch {
+    fn new() -> Self {
+        Scratch {
+            x0: Vec::with_capacity(4),
+            ul: Vec::with_capacity(48),
+            ol: Vec::with_capacity(48),
+            ud: Vec::with_capacity(48),
+            od: Vec::with_capacity(48),
+        }
+    }
+}
+
+/// External actions of one increment: point loads of the i→j and j→f stages (the same in statics and
+/// EPS) and gravity.
+struct Externals {
+    loads_ij: Vec<NodeLoad>,
+    loads_jf: Vec<NodeLoad>,
+    grav: V3,
+}
+
+/// Adds the `nd` block rows of `jac` (a local `m`-column Jacobian) premultiplied by the node transfer
+/// matrix `ak` into the values at `pos`: rows `blk·nd .. (blk+1)·nd`.
+#[inline]
+fn add_premultiplied(
+    vals: &mut [f64],
+    pos: &[usize],
+    ak: &[f64],
+    jac: &[f64],
+    blk: usize,
+    nd: usize,
+    m: usize,
+) {
+    for r in 0..nd {
+        for c in 0..m {
+            let mut s = 0.0;
+            for q in 0..nd {
+                s += ak[r * nd + q] * jac[(blk * nd + q) * m + c];
+            }
+            vals[pos[(blk * nd + r) * m + c]] += s;
+        }
+    }
+}
+
+impl System {
+    pub(crate) fn new(model: &Model, mode: Scheme) -> Result<Self, DynError> {
+        let nd = mode.node_dofs();
+        let pattern = Pattern::new(model, mode)?;
+        let lu = Factorization::new(&pattern.symbolic)?;
+        let square = |d: &Vec<usize>| vec![0.0; d.len() * d.len()];
+        Ok(System {
+            mode,
+            n: pattern.n,
+            n_node: pattern.n_node,
+            vals: vec![0.0; pattern.nnz()],
+            jac_elem: pattern.dofs_elem.iter().map(square).collect(),
+            jac_joint: pattern.dofs_joint.iter().map(square).collect(),
+            res: vec![0.0; pattern.n],
+            gtot: vec![0.0; pattern.n_node],
+            a_node: vec![vec![0.0; nd * nd]; model.nodes.len()],
+            et: vec![0.0; pattern.n_et],
+            pattern,
+            lu,
+            factored: false,
+            factored_dt: 0.0,
+            factored_sigma: 0.0,
+            n_jacobians: 0,
+            n_factorizations: 0,
+        })
+    }
+
+    pub(crate) fn joint_offset(&self, j: usize) -> usize {
+        self.pattern.joint_off[j]
+    }
+
+    /// Loads per node at time t (dynamics) or load factor (statics).
+    fn node_loads(model: &Model, t: f64, factor: Option<f64>) -> Vec<NodeLoad> {
+        let mut out = vec![NodeLoad::default(); model.nodes.len()];
+        for l in &model.loads {
+            let s = match factor {
+                Some(f) => f,
+                None => l.scale.as_ref().map(|f| f(t)).unwrap_or(1.0),
+            };
+            let nl = &mut out[l.node.0];
+            nl.force += l.force * s;
+            nl.moment += l.moment * s;
+            nl.follower += l.follower_moment * s;
+        }
+        out
+    }
+
+    /// Loads of the stages (statics: the load factor at t_f; EPS: the mid time; EDS: t_i for i→j, the
+    /// mid time for j→f) and gravity (scaled by the load factor in statics).
+    fn externals(model: &Model, ctx: &Ctx) -> Externals {
+        let grav = model.gravity;
+        let (loads_ij, loads_jf) = match ctx.mode {
+            Scheme::Static => {
+                let l = Self::node_loads(model, ctx.t_f, Some(ctx.load_factor));
+                (l.clone(), l)
+            }
+            Scheme::Eps => {
+                let l = Self::node_loads(model, 0.5 * (ctx.t_i + ctx.t_f), None);
+                (l.clone(), l)
+            }
+            Scheme::Eds => (
+                Self::node_loads(model, ctx.t_i, None),
+                Self::node_loads(model, 0.5 * (ctx.t_i + ctx.t_f), None),
+            ),
+        };
+        let grav = if ctx.mode == Scheme::Static {
+            grav * ctx.load_factor
+        } else {
+            grav
+        };
+        Externals {
+            loads_ij,
+            loads_jf,
+            grav,
+        }
+    }
+
+    /// Evaluates the residual (into `self.res`) and, if `jac`, the Jacobian values; E_t per joint row
+    /// goes to `self.et`.
+    pub(crate) fn evaluate(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool) {
+        if jac {
+            self.n_jacobians += 1;
+        }
+        self.res.iter_mut().for_each(|x| *x = 0.0);
+        self.gtot.iter_mut().for_each(|x| *x = 0.0);
+        let ext = Self::externals(model, ctx);
+        let mut scratch = Scratch::new();
+        self.add_elements(model, ctx, u, jac, &mut scratch);
+        self.add_joints(model, ctx, u, jac, &mut scratch);
+        if jac {
+            self.vals.iter_mut().for_each(|x| *x = 0.0);
+        }
+        self.add_nodes(model, ctx, u, jac, &ext);
+        if jac {
+            self.add_block_jacobians();
+        }
+    }
+
+    /// Element forces into the nodal sums `gtot`; with `jac`, the local Jacobians, LANES columns at a
+    /// time from one multi-direction dual pass.
+    fn add_elements(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool, s: &mut Scratch) {
+        let times = ctx.law_times();
+        for (ei, el) in model.elements.iter().enumerate() {
+            let law = model.beams[el.beam].law.as_ref();
+            let dofs = &self.pattern.dofs_elem[ei];
+            let m = dofs.len();
+            s.x0.clear();
+            s.x0.extend(el.nodes.iter().map(|&k| model.nodes[k].x));
+            s.ul.clear();
+            s.ul.extend(dofs.iter().map(|&d| u[d]));
+            s.ol.clear();
+            s.ol.resize(m, 0.0);
+            el.forces(law, &s.x0, &s.ul, ctx.mode, times, &mut s.ol);
+            for (i, &d) in dofs.iter().enumerate() {
+                self.gtot[d] += s.ol[i];
+            }
+            if jac {
+                let x0 = &s.x0;
+                local_jacobian(&s.ul, &mut s.ud, &mut s.od, &mut self.jac_elem[ei], |ui, oi| {
+                    el.forces(law, x0, ui, ctx.mode, times, oi)
+                });
+            }
+        }
+    }
+
+    /// Joint forces into `gtot`, constraint rows into `res`, E_t into `et`; with `jac`, the local
+    /// Jacobians.
+    fn add_joints(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool, s: &mut Scratch) {
+        let nd = self.mode.node_dofs();
+        let lv = self.mode.levels();
+        let mut et_scratch = if jac {
+            vec![0.0; self.et.len()]
+        } else {
+            Vec::new()
+        };
+        for (ji, j) in model.joints.iter().enumerate() {
+            let dofs = &self.pattern.dofs_joint[ji];
+            let m = dofs.len();
+            let na = j.a.map(|a| &model.nodes[a]);
+            let nb = &model.nodes[j.b];
+            let nrow = lv * j.n_rows();
+            let eto = self.pattern.et_off[ji];
+            s.ul.clear();
+            s.ul.extend(dofs.iter().map(|&d| u[d]));
+            s.ol.clear();
+            s.ol.resize(m, 0.0);
+            j.local_residual(
+                na,
+                nb,
+                nd,
+                ctx,
+                &s.ul,
+                &mut s.ol,
+                &mut self.et[eto..eto + nrow],
+            );
+            for (i, &d) in dofs.iter().enumerate() {
+                if d < self.n_node {
+                    self.gtot[d] += s.ol[i];
+                } else {
+                    self.res[d] += s.ol[i];
+                }
+            }
+            if jac {
+                // E_t of the dual passes equals the f64 one; it goes to a scratch buffer.
+                let etd = &mut et_scratch[eto..eto + nrow];
+                local_jacobian(&s.ul, &mut s.ud, &mut s.od, &mut self.jac_joint[ji], |ui, oi| {
+                    j.local_residual(na, nb, nd, ctx, ui, oi, etd)
+                });
+            }
+        }
+    }
+
+    /// Node rows into `res`; with `jac`, the node blocks into the values and the transfer matrices
+    /// A_k. The node routine is differentiated along its 2·nd inputs (u_k, then G_k), LANES directions
+    /// per pass.
+    fn add_nodes(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool, ext: &Externals) {
+        let nd = self.mode.node_dofs();
+        let mut nu_d = vec![DN::default(); nd];
+        let mut g_d = vec![DN::default(); nd];
+        let mut o_d = vec![DN::default(); nd];
+        for (k, node) in model.nodes.iter().enumerate() {
+            let b = k * nd;
+            let uk = &u[b..b + nd];
+            let gk = &self.gtot[b..b + nd];
+            let mut out = [0.0f64; 12];
+            node_residual(
+                node,
+                uk,
+                gk,
+                ctx.mode,
+                ctx.dt,
+                &ext.grav,
+                &ext.loads_ij[k],
+                &ext.loads_jf[k],
+                &mut out[..nd],
+            );
+            self.res[b..b + nd].copy_from_slice(&out[..nd]);
+            if !jac {
+                continue;
+            }
+            let pos = &self.pattern.pos_node[k];
+            let ak = &mut self.a_node[k];
+            for c0 in (0..2 * nd).step_by(LANES) {
+                for i in 0..nd {
+                    nu_d[i] = DN::c(uk[i]);
+                    g_d[i] = DN::c(gk[i]);
+                }
+                let lanes = LANES.min(2 * nd - c0);
+                for l in 0..lanes {
+                    let dir = c0 + l;
+                    if dir < nd {
+                        nu_d[dir].d[l] = 1.0;
+                    } else {
+                        g_d[dir - nd].d[l] = 1.0;
+                    }
+                }
+                node_residual(
+                    node,
+                    &nu_d,
+                    &g_d,
+                    ctx.mode,
+                    ctx.dt,
+                    &ext.grav,
+                    &ext.loads_ij[k],
+                    &ext.loads_jf[k],
+                    &mut o_d,
+                );
+                for l in 0..lanes {
+                    let dir = c0 + l;
+                    for r in 0..nd {
+                        if dir < nd {
+                            self.vals[pos[r * nd + dir]] += o_d[r].d[l];
+                        } else {
+                            ak[r * nd + dir - nd] = o_d[r].d[l];
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Element and joint blocks into the values, premultiplied by A_k on their node rows (the joint's
+    /// constraint rows as they are).
+    fn add_block_jacobians(&mut self) {
+        let nd = self.mode.node_dofs();
+        for (ei, dofs) in self.pattern.dofs_elem.iter().enumerate() {
+            let m = dofs.len();
+            let je = &self.jac_elem[ei];
+            let pos = &self.pattern.pos_elem[ei];
+            for (blk, chunk) in dofs.chunks(nd).enumerate() {
+                let ak = &self.a_node[chunk[0] / nd];
+                add_premultiplied(&mut self.vals, pos, ak, je, blk, nd, m);
+            }
+        }
+        for (ji, dofs) in self.pattern.dofs_joint.iter().enumerate() {
+            let m = dofs.len();
+            let jj = &self.jac_joint[ji];
+            let pos = &self.pattern.pos_joint[ji];
+            let n_node_rows = dofs.iter().filter(|&&d| d < self.n_node).count();
+            for blk in 0..n_node_rows / nd {
+                let ak = &self.a_node[dofs[blk * nd] / nd];
+                add_premultiplied(&mut self.vals, pos, ak, jj, blk, nd, m);
+            }
+            for r in n_node_rows..m {
+                for c in 0..m {
+                    self.vals[pos[r * m + c]] += jj[r * m + c];
+                }
+            }
+        }
+    }
+
+    /// Numeric LU of the current Jacobian values (symbolic analysis reused).
+    pub(crate) fn factor(&mut self) -> Result<(), String> {
+        self.lu.factor(&self.pattern.symbolic, &self.vals)?;
+        self.factored = true;
+        self.n_factorizations += 1;
+        Ok(())
+    }
+
+    /// Solves `J x = rhs` in place with the last factorization.
+    pub(crate) fn solve(&mut self, rhs: &mut [f64]) {
+        self.lu.solve(rhs);
+    }
+
+    /// Number of stored Jacobian entries.
+    #[cfg(test)]
+    pub(crate) fn nnz(&self) -> usize {
+        self.vals.len()
+    }
+
+    /// Redoes the symbolic analysis with other settings (diagnostics only).
+    #[cfg(test)]
+    pub(crate) fn resymbolize(&mut self, params: faer::sparse::linalg::lu::LuSymbolicParams) {
+        self.lu = Factorization::with_params(&self.pattern.symbolic, params).unwrap();
+    }
+
+    /// Dense copy of the Jacobian (tests only).
+    #[cfg(test)]
+    pub(crate) fn dense_jacobian(&self) -> Vec<Vec<f64>> {
+        let mut d = vec![vec![0.0; self.n]; self.n];
+        let cp = self.pattern.symbolic.col_ptr();
+        let ri = self.pattern.symbolic.row_idx();
+        for c in 0..self.n {
+            for p in cp[c]..cp[c + 1] {
+                d[ri[p]][c] += self.vals[p];
+            }
+        }
+        d
+    }
+}

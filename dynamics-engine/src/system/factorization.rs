@@ -1,0 +1,98 @@
+//! The sparse LU of the iteration matrix (faer): the symbolic analysis once per pattern, the numeric
+//! factorization per Jacobian, the triangular solves per Newton iteration.
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::lu::partial_pivoting::factor::PartialPivLuParams;
+use faer::sparse::linalg::lu::{
+    factorize_symbolic_lu, LuRef, LuSymbolicParams, NumericLu, SymbolicLu,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::Spec;
+use faer::{Conj, MatMut, Par};
+
+use crate::model::DynError;
+
+/// Symbolic and numeric LU of one sparsity pattern, with its scratch memory.
+pub(crate) struct Factorization {
+    pub(super) lu_sym: SymbolicLu<usize>,
+    pub(super) lu_num: NumericLu<usize, f64>,
+    pub(super) mem: MemBuffer,
+}
+
+/// The symbolic settings: see [`Factorization::new`].
+pub(super) fn symbolic_params() -> LuSymbolicParams<'static> {
+    LuSymbolicParams {
+        // COLAMD's default treats rows/columns with more than 0.5·sqrt(n) entries as dense and orders
+        // them last; every row of a beam model has 36–72 entries, so that default destroys the banded
+        // structure (triangular solves then dominate the run). Never classify as dense.
+        colamd_params: faer::sparse::linalg::colamd::Control {
+            dense_row: 1e6,
+            dense_col: 1e6,
+            aggressive: true,
+        },
+        // faer's flop heuristic picks the simplicial LU here; the supernodal one (dense blocks for the
+        // 12-dof node columns) is faster in the factorization and the triangular solves on beam models
+        // (docs/notes/solver-performance.md).
+        supernodal_flop_ratio_threshold:
+            faer::sparse::linalg::SupernodalThreshold::FORCE_SUPERNODAL,
+        ..Default::default()
+    }
+}
+
+/// Scratch memory for factorizing and solving with `lu_sym`.
+pub(super) fn scratch(lu_sym: &SymbolicLu<usize>) -> MemBuffer {
+    let req = lu_sym
+        .factorize_numeric_lu_scratch::<f64>(Par::Seq, Spec::<PartialPivLuParams, f64>::default())
+        .or(lu_sym.solve_in_place_scratch::<f64>(1, Par::Seq));
+    MemBuffer::new(req)
+}
+
+impl Factorization {
+    /// Symbolic analysis of `symbolic` (no dense rows, supernodal LU).
+    pub(crate) fn new(symbolic: &SymbolicSparseColMat<usize>) -> Result<Self, DynError> {
+        Self::with_params(symbolic, symbolic_params())
+    }
+
+    /// Symbolic analysis of `symbolic` with the given settings.
+    pub(crate) fn with_params(
+        symbolic: &SymbolicSparseColMat<usize>,
+        params: LuSymbolicParams,
+    ) -> Result<Self, DynError> {
+        let lu_sym = factorize_symbolic_lu(symbolic.as_ref(), params)
+            .map_err(|e| DynError::input("model", format!("symbolic LU: {e:?}")))?;
+        let mem = scratch(&lu_sym);
+        Ok(Factorization {
+            lu_sym,
+            lu_num: NumericLu::new(),
+            mem,
+        })
+    }
+
+    /// Numeric LU of the matrix with pattern `symbolic` and values `vals`.
+    pub(crate) fn factor(
+        &mut self,
+        symbolic: &SymbolicSparseColMat<usize>,
+        vals: &[f64],
+    ) -> Result<(), String> {
+        let a = SparseColMatRef::new(symbolic.as_ref(), vals);
+        let stack = MemStack::new(&mut self.mem);
+        self.lu_sym
+            .factorize_numeric_lu(
+                &mut self.lu_num,
+                a,
+                Par::Seq,
+                stack,
+                Spec::<PartialPivLuParams, f64>::default(),
+            )
+            .map_err(|e| format!("singular iteration matrix ({e:?})"))?;
+        Ok(())
+    }
+
+    /// Solves `J x = rhs` in place with the last factorization.
+    pub(crate) fn solve(&mut self, rhs: &mut [f64]) {
+        let lu = LuRef::new_unchecked(&self.lu_sym, &self.lu_num);
+        let stack = MemStack::new(&mut self.mem);
+        let n = rhs.len();
+        let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        lu.solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack);
+    }
+}
