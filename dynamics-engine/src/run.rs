@@ -8,13 +8,13 @@
 use crate::build::{build, Built};
 use crate::cli::CliError;
 use crate::integrators::{solve_static, Integrator, StaticOptions};
+use crate::integrators::{NewtonStarts, StepView};
 use crate::output::figures::{self, Figure, Series};
 use crate::output::surfaces::{BodyStrains, StrainHistory};
 use crate::output::{EnergySummary, Skipped, StatsAccumulator, Summary, TimeSeries};
 use crate::progress::Progress;
 use crate::scene::{CouplingMode, Scene, Scheme, SensorKind};
 use crate::sensors::SensorSet;
-use crate::integrators::{NewtonStarts, StepView};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -77,7 +77,6 @@ pub struct RunOutput {
     /// Converged Newton unknowns per accepted step, when [`PassGrid::record`] asked for them.
     pub newton_starts: Option<Arc<NewtonStarts>>,
 }
-
 
 /// Work the run does not do, and why (architecture.md §5).
 fn skipped(scene: &Scene, opts: &RunOptions) -> Vec<Skipped> {
@@ -213,11 +212,7 @@ pub fn run_scene_with(
     } else {
         let t_end = spec.t_end.unwrap_or(0.0);
         let dt0 = spec.dt.unwrap_or(t_end * 1e-5);
-        let mut integ = Integrator::new(
-            spec.scheme,
-            t_end,
-            dt0,
-        );
+        let mut integ = Integrator::new(spec.scheme, t_end, dt0);
         if let Some(tol) = spec.tolerance {
             integ = integ.with_tolerance(tol);
         }

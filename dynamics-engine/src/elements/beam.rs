@@ -270,7 +270,8 @@ impl Element {
                     rp += ra.scalef(gp.dh[a]);
                     dxp += G3::from_slice(&u[b..b + 3]).scalef(gp.dh[a]);
                 }
-                let (st1, _) = gp_increment(law, gp, &cur, &r, &rp, &dxp, Stress::End, LawTimes::at(t_f));
+                let (st1, _) =
+                    gp_increment(law, gp, &cur, &r, &rp, &dxp, Stress::End, LawTimes::at(t_f));
                 cur = st1;
             }
             gp.q = crate::math::rotation::orthonormalize(&cur.q.re());
@@ -289,4 +290,3 @@ impl Element {
             .sum()
     }
 }
-

@@ -43,30 +43,18 @@ mod tests {
     //! (K φ = ω² M φ from the static tangent at the reference state) and compare with the TDG-P1
     //! spectral radius of schemes §9 (ρ(EDS) = 0.2043978 at ωΔt = 10, 0.9999986 at ωΔt = 0.1).
     use crate::integrators::{simulate, Integrator};
+    use crate::model::fixtures::unit_beam;
     use crate::model::*;
     use crate::state::Scheme;
     use crate::system::{make_ctx, System};
-    use nalgebra::{DMatrix, Matrix6, Vector6};
-    use std::sync::Arc;
+    use nalgebra::{DMatrix, Vector6};
 
     fn beam() -> Model {
-        let mut m = Model::new();
-        m.add_beam(BeamSpec {
-            name: "b".into(),
-            geometry: BeamGeometry::Straight {
-                start: V3::zeros(),
-                end: V3::x(),
-                e2: V3::y(),
-            },
-            n_elements: 2,
-            order: ElementOrder::Quadratic,
-            law: Arc::new(shared::law::LinearLaw {
-                k6: Matrix6::from_diagonal(&Vector6::new(60.0, 40.0, 40.0, 1.0, 1.5, 1.0)),
-            }),
-            mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05)),
-        })
-        .unwrap();
-        m
+        unit_beam(
+            Vector6::new(60.0, 40.0, 40.0, 1.0, 1.5, 1.0),
+            Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05),
+        )
+        .0
     }
 
     /// Returns (ω, φ) of the mode with index `which` (sorted by frequency), mass-normalized.

@@ -33,11 +33,7 @@ pub(crate) fn initial_guess(model: &Model, sys: &System, ctx: &Ctx, u: &mut Vec<
 }
 
 /// End states of all nodes for a converged increment (without changing the model).
-pub(crate) fn end_states(
-    model: &Model,
-    ctx: &Ctx,
-    u: &[f64],
-) -> Vec<(V3, M3, V6)> {
+pub(crate) fn end_states(model: &Model, ctx: &Ctx, u: &[f64]) -> Vec<(V3, M3, V6)> {
     let nd = ctx.mode.node_dofs();
     model
         .nodes
@@ -49,7 +45,11 @@ pub(crate) fn end_states(
                 Scheme::Static => {
                     let dx = V3::new(s[0], s[1], s[2]);
                     let r = V3::new(s[3], s[4], s[5]);
-                    (node.x + dx, crate::math::rotation::cay(&r) * node.q, node.nu)
+                    (
+                        node.x + dx,
+                        crate::math::rotation::cay(&r) * node.q,
+                        node.nu,
+                    )
                 }
                 Scheme::Eps => super::eps::end_state(node, s, ctx.dt),
                 Scheme::Eds => super::eds::end_state(node, s, ctx.dt),
@@ -61,9 +61,19 @@ pub(crate) fn end_states(
 /// Moves the model to the end of the converged increment: Gauss points, nodes, multipliers, joint
 /// angles, driver work, time.
 pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
-    let nd = ctx.mode.node_dofs();
-    let lv = ctx.mode.levels();
     let ends = end_states(model, ctx, u);
+    commit_elements(model, ctx, u);
+    if ctx.mode != Scheme::Static {
+        add_external_work(model, ctx, &ends);
+    }
+    commit_nodes(model, ctx, ends);
+    commit_joints(model, sys, ctx, u);
+    model.t = ctx.t_f;
+}
+
+/// Gauss-point triads, curvatures, strains and forces at the end of the increment (the laws read t_f).
+fn commit_elements(model: &mut Model, ctx: &Ctx, u: &[f64]) {
+    let nd = ctx.mode.node_dofs();
     let mut x0: Vec<V3> = Vec::with_capacity(4);
     let mut ul: Vec<f64> = Vec::with_capacity(48);
     for ei in 0..model.elements.len() {
@@ -76,18 +86,24 @@ pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
         }
         model.elements[ei].commit(law.as_ref(), &x0, &ul, ctx.mode, ctx.t_f);
     }
-    // External work of the dead loads, midpoint rule.
-    if ctx.mode != Scheme::Static {
-        let tm = 0.5 * (ctx.t_i + ctx.t_f);
-        let mut w = 0.0;
-        for l in &model.loads {
-            let s = l.scale.as_ref().map(|f| f(tm)).unwrap_or(1.0);
-            let k = l.node.0;
-            let (xf, _, _) = ends[k];
-            w += s * l.force.dot(&(xf - model.nodes[k].x));
-        }
-        model.external_work += w;
+}
+
+/// External work of the dead loads over the increment, midpoint rule: `Σ s(t_m) F·(x_f − x_i)`.
+fn add_external_work(model: &mut Model, ctx: &Ctx, ends: &[(V3, M3, V6)]) {
+    let tm = 0.5 * (ctx.t_i + ctx.t_f);
+    let mut w = 0.0;
+    for l in &model.loads {
+        let s = l.scale.as_ref().map(|f| f(tm)).unwrap_or(1.0);
+        let k = l.node.0;
+        let (xf, _, _) = ends[k];
+        w += s * l.force.dot(&(xf - model.nodes[k].x));
     }
+    model.external_work += w;
+}
+
+/// Node end states; in dynamics also the mean spatial accelerations `(v_f − v_i)/Δt`,
+/// `(ω_f − ω_i)/Δt` (predictor of the next step).
+fn commit_nodes(model: &mut Model, ctx: &Ctx, ends: Vec<(V3, M3, V6)>) {
     for (k, (x, q, nu)) in ends.into_iter().enumerate() {
         let n = &mut model.nodes[k];
         if ctx.mode != Scheme::Static {
@@ -103,6 +119,12 @@ pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
         n.q = crate::math::rotation::orthonormalize(&q);
         n.nu = nu;
     }
+}
+
+/// Physical multipliers of the last level, the driver work `Σ λ E_t` (dynamics) and the unwrapped
+/// relative rotation φ of revolute-type joints (nodes already at the end state).
+fn commit_joints(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
+    let lv = ctx.mode.levels();
     let mut eto = 0;
     let mut work = 0.0;
     for ji in 0..model.joints.len() {
@@ -128,9 +150,7 @@ pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
         }
     }
     model.driver_work += work;
-    model.t = ctx.t_f;
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -284,7 +304,7 @@ mod tests {
     /// Factorization cost on the four-bar's EDS iteration matrix for several symbolic settings
     /// (diagnostic, prints timings; run with `--ignored --nocapture`). With `VF_JAC_ONLY=1` it only
     /// evaluates 51 Jacobians, for instruction counts under `valgrind --tool=callgrind` (the numbers
-    /// quoted at `autodiff::LANES`).
+    /// in docs/notes/solver-performance.md).
     #[test]
     #[ignore]
     fn four_bar_factorization_timing() {

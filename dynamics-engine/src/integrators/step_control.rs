@@ -10,10 +10,10 @@
 //! `rtol = atol_r = tolerance`, `atol_x = tolerance · L` (L: model length scale); multipliers are
 //! excluded. Accept if η ≤ 1, else redo with Δt·max(0.2, 0.9 η^{−1/3}) (schemes §8.2). After an
 //! accepted step the new Δt = Δt·clamp(0.9 η_n^{−0.25} (η_{n−1}/η_n)^{0.1}, 0.2, 1.25), and a
-//! factor within [0.8, 1.2] keeps Δt (deviations from §8.2's I controller with growth limit 2,
-//! measured on the four-bar at 1e-6: rejected attempts 503 → 273, factorizations 1089 → 533, the
-//! peak z_C unchanged to 4e-8 m; see the constants). No increase right after a rejection; Δt/2
-//! after a Newton failure. The very first step has no ā_{n−1} and is accepted with the given
+//! factor within [0.8, 1.2] keeps Δt (deviations from §8.2's I controller with growth limit 2 that
+//! halve the rejected attempts and factorizations on the four-bar; see the constants and
+//! docs/notes/solver-performance.md). No increase right after a rejection; Δt/2 after a Newton
+//! failure. The very first step has no ā_{n−1} and is accepted with the given
 //! initial Δt (choose it small).
 use super::increment::{commit, end_states, initial_guess};
 use super::replay::{NewtonStarts, Replay};
@@ -74,7 +74,10 @@ impl Integrator {
     fn validate(&self, t0: f64) -> Result<(), DynError> {
         let bad = |f: &str, w: &str| Err(DynError::input(format!("integrator.{f}"), w));
         if self.scheme == Scheme::Static {
-            return bad("scheme", "a time scheme (eds or eps); statics is `solve_static`");
+            return bad(
+                "scheme",
+                "a time scheme (eds or eps); statics is `solve_static`",
+            );
         }
         if !self.t_end.is_finite() || self.t_end < t0 {
             return bad("t_end", "must be finite and not before the current time");
@@ -143,11 +146,7 @@ pub struct NewtonFailure {
 }
 
 /// Per-node mean accelerations of an increment: position and the three directors.
-fn mean_acc(
-    model: &Model,
-    ends: &[(V3, M3, V6)],
-    dt: f64,
-) -> Vec<[V3; 4]> {
+fn mean_acc(model: &Model, ends: &[(V3, M3, V6)], dt: f64) -> Vec<[V3; 4]> {
     model
         .nodes
         .iter()
@@ -346,8 +345,8 @@ impl<'a> Stepper<'a> {
                 target - model.t
             };
         } else if integ.tolerance.is_none() {
-            // Every full step ends on the grid point itself (not at t + dt0): summing dt0 half a million
-            // times drifts off the grid by ~1e-10 s and would surface as a sliver step.
+            // Every full step ends on the grid point itself, not at t + dt0: a sum of many dt0 drifts off
+            // the grid and would end the run with a sliver step.
             while self.t0 + self.k_grid as f64 * integ.dt0 <= model.t + self.grid_eps {
                 self.k_grid += 1;
             }
@@ -495,10 +494,9 @@ impl<'a> Stepper<'a> {
 
 /// Safety factor of the step-size update (schemes §8.2).
 const SAFETY: f64 = 0.9;
-/// Step-size growth limit per accepted step. Schemes §8.2 recommends 2; on the four-bar the
-/// estimate grows much faster than Δt³ when Δt grows (η 0.06 → 2.7 for a doubled step, the bars'
-/// high modes enter the estimate), so large increases were mostly rejected: 1.25 gave fewer rejected
-/// steps and about the same number of accepted ones.
+/// Step-size growth limit per accepted step. Schemes §8.2 recommends 2; on beam models the estimate
+/// grows much faster than Δt³ when Δt grows (the high modes enter it), so large increases are mostly
+/// rejected (docs/notes/solver-performance.md).
 const GROWTH_MAX: f64 = 1.25;
 /// Proposed step changes within [HOLD_LOW, HOLD_HIGH] keep Δt: an unchanged Δt lets Newton reuse its
 /// factorization (`newton::STALE_DT`), and the estimate is noisy at the 20 % level anyway.
@@ -571,27 +569,14 @@ mod tests {
     //! Fixed steps and Newton failures: a failed fixed step is completed by logged sub-steps that
     //! end on the same grid point, so the output grid `t0 + k·dt` is kept.
     use super::*;
-    use crate::model::{BeamGeometry, BeamSpec, ElementOrder};
-    use nalgebra::{Matrix6, Vector6};
-    use std::sync::Arc;
+    use crate::model::fixtures::unit_beam;
+    use nalgebra::Vector6;
 
     fn spinning_beam() -> Model {
-        let mut m = Model::new();
-        m.add_beam(BeamSpec {
-            name: "b".into(),
-            geometry: BeamGeometry::Straight {
-                start: V3::zeros(),
-                end: V3::x(),
-                e2: V3::y(),
-            },
-            n_elements: 2,
-            order: ElementOrder::Quadratic,
-            law: Arc::new(shared::law::LinearLaw {
-                k6: Matrix6::from_diagonal(&Vector6::new(600.0, 400.0, 400.0, 10.0, 15.0, 10.0)),
-            }),
-            mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05)),
-        })
-        .unwrap();
+        let (mut m, _) = unit_beam(
+            Vector6::new(600.0, 400.0, 400.0, 10.0, 15.0, 10.0),
+            Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05),
+        );
         m.set_rigid_velocity(
             &[],
             V3::zeros(),
@@ -650,25 +635,10 @@ mod tests {
     /// part of the unknowns), with the axial/bending stiffness scaled by `k`.
     fn pendulum(k: f64) -> (Model, crate::model::NodeId) {
         use crate::model::{JointKind, JointSpec};
-        let mut m = Model::new();
-        let b = m
-            .add_beam(BeamSpec {
-                name: "p".into(),
-                geometry: BeamGeometry::Straight {
-                    start: V3::zeros(),
-                    end: V3::new(1.0, 0.0, 0.0),
-                    e2: V3::y(),
-                },
-                n_elements: 2,
-                order: ElementOrder::Quadratic,
-                law: Arc::new(shared::law::LinearLaw {
-                    k6: Matrix6::from_diagonal(
-                        &(Vector6::new(1e5, 4e4, 4e4, 50.0, 80.0, 80.0) * k),
-                    ),
-                }),
-                mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3)),
-            })
-            .unwrap();
+        let (mut m, b) = unit_beam(
+            Vector6::new(1e5, 4e4, 4e4, 50.0, 80.0, 80.0) * k,
+            Vector6::new(1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3),
+        );
         m.add_joint(JointSpec {
             name: "pin".into(),
             kind: JointKind::Revolute { axis: V3::z() },
@@ -760,4 +730,3 @@ mod tests {
         assert!(st_warm.newton_iterations < st_pred.newton_iterations);
     }
 }
-

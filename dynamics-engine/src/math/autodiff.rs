@@ -169,9 +169,8 @@ impl Real for Dual {
 
 /// Number of directional derivatives carried together by [`DualN`] when the Jacobian is built. The
 /// value part of a residual routine is then computed once per LANES columns instead of once per
-/// column; measured on the four-bar's EDS Jacobian (callgrind): 1 lane 23.0M instructions per
-/// Jacobian, 4 lanes 20.4M, 12 lanes 20.5M (the derivative arithmetic dominates, so wider lanes
-/// stop paying).
+/// column; the derivative arithmetic dominates, so wider lanes stop paying (the measurement:
+/// docs/notes/solver-performance.md).
 pub const LANES: usize = 4;
 
 /// Multi-direction dual number `v + Σ_l d_l ε_l` (ε_l ε_m = 0): `N` columns of the local Jacobian in

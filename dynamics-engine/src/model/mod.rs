@@ -43,6 +43,8 @@
 //! ```
 mod build;
 mod error;
+#[cfg(test)]
+pub(crate) mod fixtures;
 mod ids;
 mod queries;
 mod spec;
@@ -58,9 +60,9 @@ pub use spec::{
     NodeSpec, SectionState,
 };
 
-pub use crate::math::{M3, M6, V3, V6};
 use crate::elements::beam::Element;
 use crate::elements::joints::Joint;
+pub use crate::math::{M3, M6, V3, V6};
 use crate::state::Node;
 
 /// One beam (internal): its law, elements and nodes.

@@ -238,9 +238,13 @@ impl System {
             }
             if jac {
                 let x0 = &s.x0;
-                local_jacobian(&s.ul, &mut s.ud, &mut s.od, &mut self.jac_elem[ei], |ui, oi| {
-                    el.forces(law, x0, ui, ctx.mode, times, oi)
-                });
+                local_jacobian(
+                    &s.ul,
+                    &mut s.ud,
+                    &mut s.od,
+                    &mut self.jac_elem[ei],
+                    |ui, oi| el.forces(law, x0, ui, ctx.mode, times, oi),
+                );
             }
         }
     }
@@ -285,9 +289,13 @@ impl System {
             if jac {
                 // E_t of the dual passes equals the f64 one; it goes to a scratch buffer.
                 let etd = &mut et_scratch[eto..eto + nrow];
-                local_jacobian(&s.ul, &mut s.ud, &mut s.od, &mut self.jac_joint[ji], |ui, oi| {
-                    j.local_residual(na, nb, nd, ctx, ui, oi, etd)
-                });
+                local_jacobian(
+                    &s.ul,
+                    &mut s.ud,
+                    &mut s.od,
+                    &mut self.jac_joint[ji],
+                    |ui, oi| j.local_residual(na, nb, nd, ctx, ui, oi, etd),
+                );
             }
         }
     }

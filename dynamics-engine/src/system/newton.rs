@@ -33,13 +33,11 @@ pub(crate) struct NewtonOpts {
 /// which bounds the chord contraction ratio near 0.25.
 pub(crate) const STALE_DT: f64 = 0.25;
 /// Contraction ratio above which the matrix is rebuilt, unless the iteration is predicted to finish
-/// within [`CHORD_MAX_REMAINING`] more iterations anyway. Measured on the four-bar (callgrind,
-/// first 0.05 s): (0.4, 4, 12 iterations max) 1.81G instructions, (0.5, 8, 20) 1.59G,
-/// (0.6, 8, 20) 1.57G, (0.7, 12, 25) 1.53G.
+/// within [`CHORD_MAX_REMAINING`] more iterations anyway (chosen by instruction counts on the four-bar,
+/// docs/notes/solver-performance.md).
 const CHORD_RATIO: f64 = 0.6;
-/// A Jacobian plus factorization costs as much as ~60 chord iterations on the four-bar (callgrind:
-/// ~16M instructions against ~0.25M for a residual and a solve), so a slowly contracting iteration
-/// that will converge in a few more steps is cheaper than a refresh.
+/// A Jacobian plus factorization costs as much as ~60 chord iterations on the four-bar, so a slowly
+/// contracting iteration that will converge in a few more steps is cheaper than a refresh.
 const CHORD_MAX_REMAINING: f64 = 8.0;
 /// Contraction ratios (from iteration 2 on) seen before a kept matrix may be refreshed for slow
 /// contraction (a ratio ≥ 1 refreshes at once), see `iterate`.
@@ -133,10 +131,9 @@ fn iterate(
         } else {
             f64::INFINITY
         };
-        // The first two ratios are not trusted for a refresh (only ρ ≥ 1 is): on the four-bar they often
-        // sit at 0.6-0.85 and the next one at 0.01-0.1 (observed, cause not established). Four-bar,
-        // `outer`, 4 passes: refreshes 1161 -> 778 for 20 112 -> 22 632 iterations (a refresh costs ~60
-        // iterations), user time 2.8 -> 2.2 s on a loaded machine.
+        // The first two ratios are not trusted for a refresh (only ρ ≥ 1 is): they are often high while
+        // the next one is small, and refreshing on them costs more than it saves
+        // (docs/notes/solver-performance.md).
         let trusted = it > CHORD_UNTRUSTED_RATIOS + 1 || ratio >= 1.0;
         refresh = !opts.chord
             || (trusted
