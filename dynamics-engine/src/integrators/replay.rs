@@ -19,7 +19,7 @@ pub struct Replay<'a> {
 /// their frozen laws (the per-pass strain change, 1e-1 … 1e-5), so the previous pass's solution of a step
 /// is much closer to this pass's than the predictor, and the chord iteration needs fewer iterations and
 /// fewer matrix refreshes. The converged step is the same to the Newton tolerance whatever the start.
-/// Layout of each `u`: the solver's unknowns (`assembly::System`, node blocks then joint multipliers)
+/// Layout of each `u`: the solver's unknowns (`system::pattern`, node blocks then joint multipliers)
 /// with the multipliers stored physical (λ, not λ/lam_scale), because the scale depends on which
 /// iteration matrix a run happened to reuse.
 #[derive(Debug, Clone, Default)]

@@ -60,7 +60,7 @@ impl Integrator {
             dt0,
             tolerance: None,
             newton_tol: 1e-10,
-            // chord iterations are cheap next to a refresh (newton.rs), so allow slow contraction
+            // chord iterations are cheap next to a refresh (system/newton.rs), so allow slow contraction
             max_newton: 20,
             dt_min: 1e-12,
             dt_max: f64::INFINITY,

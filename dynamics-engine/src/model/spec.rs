@@ -127,9 +127,9 @@ pub enum JointKind {
     Rigid,
     /// Flexible joint (seed eqs. (13)–(14)): 6x6 stiffness (symmetric positive semi-definite) on
     /// `[relative displacement; relative rotation]` of b with respect to a, in the joint frame (a's body
-    /// frame, rotated with the mean rotation of a and b; see joint/flexible_joint.rs). The points need
-    /// not coincide: the initial offset is stress free. Its energy is part of `Energies::strain`; its
-    /// load is `Model::flexible_joint_force`.
+    /// frame, rotated with the mean rotation of a and b; see elements/joints/flexible.rs). The points
+    /// need not coincide: the initial offset is stress free. Its energy is part of `Energies::strain`;
+    /// its load is `Model::flexible_joint_force`.
     Flexible { k6: M6 },
 }
 
