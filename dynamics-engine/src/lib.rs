@@ -12,7 +12,7 @@
 //!
 //! Scenes and outputs: [`scene`] (JSON types), [`validate`], [`build`] (scene → model),
 //! [`sensors`], [`run`], [`recovery`] (3-D recovery requests), [`output`] (CSV, summary, figures,
-//! surfaces), [`progress`], [`cli`], [`bench`].
+//! surfaces), [`progress`], [`cli`], [`bench`](mod@bench).
 mod elements;
 pub mod integrators;
 pub mod math;

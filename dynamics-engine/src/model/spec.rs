@@ -92,7 +92,7 @@ pub struct BeamSpec {
     pub mass: M6,
 }
 
-/// What [`Model::add_beam`] returns.
+/// What [`Model::add_beam`](super::Model::add_beam) returns.
 #[derive(Debug, Clone)]
 pub struct BeamHandle {
     pub id: BeamId,
