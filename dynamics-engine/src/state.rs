@@ -71,7 +71,7 @@ pub(crate) struct Node {
 /// Data of one increment `t_i → t_f`.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Ctx {
-    pub mode: Scheme,
+    pub scheme: Scheme,
     pub t_i: f64,
     pub t_f: f64,
     /// Time step (1 in statics, where it only scales nothing).
@@ -90,7 +90,7 @@ impl Ctx {
     /// factorization makes the multiplier columns and constraint rows of that matrix exact for the
     /// new Δt, so a chord iteration with it only sees the Δt change of the mass/stiffness blocks.
     pub(crate) fn with_sigma(mut self, sigma: f64) -> Self {
-        if self.mode != Scheme::Static && sigma > 0.0 {
+        if self.scheme != Scheme::Static && sigma > 0.0 {
             self.sigma = sigma;
             self.lam_scale = sigma / self.dt;
         }
@@ -100,7 +100,7 @@ impl Ctx {
     /// The times at which the sectional laws are read while the residual of this increment is
     /// evaluated (see [`LawTimes`]).
     pub(crate) fn law_times(&self) -> LawTimes {
-        if self.mode == Scheme::Static {
+        if self.scheme == Scheme::Static {
             LawTimes::at(self.t_f)
         } else {
             LawTimes {

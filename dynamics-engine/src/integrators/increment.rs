@@ -13,10 +13,10 @@ use crate::system::System;
 pub(crate) fn initial_guess(model: &Model, sys: &System, ctx: &Ctx, u: &mut Vec<f64>) {
     u.clear();
     u.resize(sys.n, 0.0);
-    let nd = ctx.mode.node_dofs();
+    let nd = ctx.scheme.node_dofs();
     for (k, node) in model.nodes.iter().enumerate() {
         let s = &mut u[k * nd..(k + 1) * nd];
-        match ctx.mode {
+        match ctx.scheme {
             Scheme::Static => {}
             Scheme::Eps => super::eps::predict(node, ctx.dt, s),
             Scheme::Eds => super::eds::predict(node, ctx.dt, s),
@@ -24,7 +24,7 @@ pub(crate) fn initial_guess(model: &Model, sys: &System, ctx: &Ctx, u: &mut Vec<
     }
     for (ji, j) in model.joints.iter().enumerate() {
         let off = sys.joint_offset(ji);
-        for lv in 0..ctx.mode.levels() {
+        for lv in 0..ctx.scheme.levels() {
             for (r, l) in j.lambda.iter().enumerate() {
                 u[off + lv * j.n_rows() + r] = l / ctx.lam_scale;
             }
@@ -34,14 +34,14 @@ pub(crate) fn initial_guess(model: &Model, sys: &System, ctx: &Ctx, u: &mut Vec<
 
 /// End states of all nodes for a converged increment (without changing the model).
 pub(crate) fn end_states(model: &Model, ctx: &Ctx, u: &[f64]) -> Vec<(V3, M3, V6)> {
-    let nd = ctx.mode.node_dofs();
+    let nd = ctx.scheme.node_dofs();
     model
         .nodes
         .iter()
         .enumerate()
         .map(|(k, node)| {
             let s = &u[k * nd..(k + 1) * nd];
-            match ctx.mode {
+            match ctx.scheme {
                 Scheme::Static => {
                     let dx = V3::new(s[0], s[1], s[2]);
                     let r = V3::new(s[3], s[4], s[5]);
@@ -63,7 +63,7 @@ pub(crate) fn end_states(model: &Model, ctx: &Ctx, u: &[f64]) -> Vec<(V3, M3, V6
 pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
     let ends = end_states(model, ctx, u);
     commit_elements(model, ctx, u);
-    if ctx.mode != Scheme::Static {
+    if ctx.scheme != Scheme::Static {
         add_external_work(model, ctx, &ends);
     }
     commit_nodes(model, ctx, ends);
@@ -73,7 +73,7 @@ pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
 
 /// Gauss-point triads, curvatures, strains and forces at the end of the increment (the laws read t_f).
 fn commit_elements(model: &mut Model, ctx: &Ctx, u: &[f64]) {
-    let nd = ctx.mode.node_dofs();
+    let nd = ctx.scheme.node_dofs();
     let mut x0: Vec<V3> = Vec::with_capacity(4);
     let mut ul: Vec<f64> = Vec::with_capacity(48);
     for ei in 0..model.elements.len() {
@@ -84,7 +84,7 @@ fn commit_elements(model: &mut Model, ctx: &Ctx, u: &[f64]) {
             x0.push(model.nodes[k].x);
             ul.extend_from_slice(&u[k * nd..(k + 1) * nd]);
         }
-        model.elements[ei].commit(law.as_ref(), &x0, &ul, ctx.mode, ctx.t_f);
+        model.elements[ei].commit(law.as_ref(), &x0, &ul, ctx.scheme, ctx.t_f);
     }
 }
 
@@ -106,7 +106,7 @@ fn add_external_work(model: &mut Model, ctx: &Ctx, ends: &[(V3, M3, V6)]) {
 fn commit_nodes(model: &mut Model, ctx: &Ctx, ends: Vec<(V3, M3, V6)>) {
     for (k, (x, q, nu)) in ends.into_iter().enumerate() {
         let n = &mut model.nodes[k];
-        if ctx.mode != Scheme::Static {
+        if ctx.scheme != Scheme::Static {
             let v0 = n.q * n.nu.fixed_rows::<3>(0);
             let w0 = n.q * n.nu.fixed_rows::<3>(3);
             let v1 = q * nu.fixed_rows::<3>(0);
@@ -124,7 +124,7 @@ fn commit_nodes(model: &mut Model, ctx: &Ctx, ends: Vec<(V3, M3, V6)>) {
 /// Physical multipliers of the last level, the driver work `Σ λ E_t` (dynamics) and the unwrapped
 /// relative rotation φ of revolute-type joints (nodes already at the end state).
 fn commit_joints(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
-    let lv = ctx.mode.levels();
+    let lv = ctx.scheme.levels();
     let mut eto = 0;
     let mut work = 0.0;
     for ji in 0..model.joints.len() {
@@ -134,7 +134,7 @@ fn commit_joints(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
         for r in 0..nr {
             let lam = u[last + r] * ctx.lam_scale;
             model.joints[ji].lambda[r] = lam;
-            if ctx.mode != Scheme::Static {
+            if ctx.scheme != Scheme::Static {
                 work += lam * sys.et[eto + (lv - 1) * nr + r];
             }
         }

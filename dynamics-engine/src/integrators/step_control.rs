@@ -247,7 +247,7 @@ struct Stepper<'a> {
     replay: Replay<'a>,
     /// Step-control target (None with fixed steps or a replayed grid).
     tolerance: Option<f64>,
-    mode: Scheme,
+    scheme: Scheme,
     sys: System,
     len: f64,
     nopts: NewtonOpts,
@@ -291,14 +291,14 @@ impl<'a> Stepper<'a> {
         } else {
             integ.tolerance
         };
-        let mode = integ.scheme;
-        let sys = System::new(model, mode)?;
+        let scheme = integ.scheme;
+        let sys = System::new(model, scheme)?;
         let len = length_scale(model);
         Ok(Stepper {
             integ,
             replay,
             tolerance,
-            mode,
+            scheme,
             sys,
             len,
             nopts: NewtonOpts {
@@ -365,7 +365,7 @@ impl<'a> Stepper<'a> {
 
     /// The increment of a step of size `h`, with the multiplier scale of a reusable factorization.
     fn increment(&self, model: &Model, h: f64) -> Ctx {
-        let mut ctx = make_ctx(model, self.mode, model.t, h, 1.0);
+        let mut ctx = make_ctx(model, self.scheme, model.t, h, 1.0);
         if self.sys.factored && (h / self.sys.factored_dt - 1.0).abs() <= STALE_DT {
             ctx = ctx.with_sigma(self.sys.factored_sigma);
         }
@@ -424,7 +424,7 @@ impl<'a> Stepper<'a> {
             let ends = end_states(model, ctx, &self.u);
             let acc = mean_acc(model, &ends, h);
             if let Some((pa, hp)) = &self.prev_acc {
-                let eta = error_norm(model, self.mode, &self.u, &acc, pa, h, *hp, tol, self.len);
+                let eta = error_norm(model, self.scheme, &self.u, &acc, pa, h, *hp, tol, self.len);
                 if eta > 1.0 {
                     self.dt = h * (SAFETY * eta.powf(-1.0 / 3.0)).max(0.2);
                     self.rejected_now += 1;

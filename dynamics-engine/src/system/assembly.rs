@@ -20,7 +20,7 @@ type DN = DualN<LANES>;
 
 /// Reusable sparse system for one model and scheme.
 pub(crate) struct System {
-    pub mode: Scheme,
+    pub scheme: Scheme,
     pub n: usize,
     pub n_node: usize,
     pub(super) pattern: Pattern,
@@ -127,7 +127,7 @@ impl System {
         let lu = Factorization::new(&pattern.symbolic)?;
         let square = |d: &Vec<usize>| vec![0.0; d.len() * d.len()];
         Ok(System {
-            mode,
+            scheme: mode,
             n: pattern.n,
             n_node: pattern.n_node,
             vals: vec![0.0; pattern.nnz()],
@@ -171,7 +171,7 @@ impl System {
     /// mid time for j→f) and gravity (scaled by the load factor in statics).
     fn externals(model: &Model, ctx: &Ctx) -> Externals {
         let grav = model.gravity;
-        let (loads_ij, loads_jf) = match ctx.mode {
+        let (loads_ij, loads_jf) = match ctx.scheme {
             Scheme::Static => {
                 let l = Self::node_loads(model, ctx.t_f, Some(ctx.load_factor));
                 (l.clone(), l)
@@ -185,7 +185,7 @@ impl System {
                 Self::node_loads(model, 0.5 * (ctx.t_i + ctx.t_f), None),
             ),
         };
-        let grav = if ctx.mode == Scheme::Static {
+        let grav = if ctx.scheme == Scheme::Static {
             grav * ctx.load_factor
         } else {
             grav
@@ -232,7 +232,7 @@ impl System {
             s.ul.extend(dofs.iter().map(|&d| u[d]));
             s.ol.clear();
             s.ol.resize(m, 0.0);
-            el.forces(law, &s.x0, &s.ul, ctx.mode, times, &mut s.ol);
+            el.forces(law, &s.x0, &s.ul, ctx.scheme, times, &mut s.ol);
             for (i, &d) in dofs.iter().enumerate() {
                 self.gtot[d] += s.ol[i];
             }
@@ -243,7 +243,7 @@ impl System {
                     &mut s.ud,
                     &mut s.od,
                     &mut self.jac_elem[ei],
-                    |ui, oi| el.forces(law, x0, ui, ctx.mode, times, oi),
+                    |ui, oi| el.forces(law, x0, ui, ctx.scheme, times, oi),
                 );
             }
         }
@@ -252,8 +252,8 @@ impl System {
     /// Joint forces into `gtot`, constraint rows into `res`, E_t into `et`; with `jac`, the local
     /// Jacobians.
     fn add_joints(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool, s: &mut Scratch) {
-        let nd = self.mode.node_dofs();
-        let lv = self.mode.levels();
+        let nd = self.scheme.node_dofs();
+        let lv = self.scheme.levels();
         let mut et_scratch = if jac {
             vec![0.0; self.et.len()]
         } else {
@@ -304,7 +304,7 @@ impl System {
     /// A_k. The node routine is differentiated along its 2·nd inputs (u_k, then G_k), LANES directions
     /// per pass.
     fn add_nodes(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool, ext: &Externals) {
-        let nd = self.mode.node_dofs();
+        let nd = self.scheme.node_dofs();
         let mut nu_d = vec![DN::default(); nd];
         let mut g_d = vec![DN::default(); nd];
         let mut o_d = vec![DN::default(); nd];
@@ -317,7 +317,7 @@ impl System {
                 node,
                 uk,
                 gk,
-                ctx.mode,
+                ctx.scheme,
                 ctx.dt,
                 &ext.grav,
                 &ext.loads_ij[k],
@@ -348,7 +348,7 @@ impl System {
                     node,
                     &nu_d,
                     &g_d,
-                    ctx.mode,
+                    ctx.scheme,
                     ctx.dt,
                     &ext.grav,
                     &ext.loads_ij[k],
@@ -372,7 +372,7 @@ impl System {
     /// Element and joint blocks into the values, premultiplied by A_k on their node rows (the joint's
     /// constraint rows as they are).
     fn add_block_jacobians(&mut self) {
-        let nd = self.mode.node_dofs();
+        let nd = self.scheme.node_dofs();
         for (ei, dofs) in self.pattern.dofs_elem.iter().enumerate() {
             let m = dofs.len();
             let je = &self.jac_elem[ei];

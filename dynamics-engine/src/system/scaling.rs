@@ -48,7 +48,7 @@ pub(crate) fn make_ctx(model: &Model, mode: Scheme, t_i: f64, dt: f64, load_fact
         _ => (t_i + dt, dt, sigma / dt),
     };
     Ctx {
-        mode,
+        scheme: mode,
         t_i,
         t_f,
         dt: dtt,

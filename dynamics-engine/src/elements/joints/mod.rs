@@ -315,7 +315,7 @@ impl Joint {
             ua,
             ub,
             lam,
-            ctx.mode,
+            ctx.scheme,
             ctx.lam_scale,
             ctx.sigma,
             ctx.t_i,
