@@ -7,8 +7,7 @@
 //! the 3-D recovery requests `recovery/*.csv|png` (`output::recovery`).
 use crate::build::{build, Built};
 use crate::cli::CliError;
-use crate::integrators::{solve_static, Integrator, StaticOptions};
-use crate::integrators::{NewtonStarts, StepView};
+use crate::integrators::{solve_static, Integrator, NewtonStarts, StaticOptions, StepView};
 use crate::output::figures::{self, Figure, Series};
 use crate::output::surfaces::{BodyStrains, StrainHistory};
 use crate::output::{EnergySummary, Skipped, StatsAccumulator, Summary, TimeSeries};
