@@ -193,9 +193,10 @@ impl Joint {
         (sa1, sb1)
     }
 
-    /// Residual of the joint for one scheme: `ua`, `ub` have `mode.node_dofs()` entries; `lam` has
-    /// `mode.levels() * n_rows` scaled multipliers (EDS: μ then λ); `ga`, `gb` get B^T λ in the node
-    /// layout, `c` the constraint rows. Returns E_t of the last increment (driver work per unit λ).
+    /// Residual of the joint over the increment `ctx`: `ua`, `ub` have `ctx.scheme.node_dofs()`
+    /// entries; `lam` has `ctx.scheme.levels() * n_rows` scaled multipliers (EDS: μ then λ); `ga`,
+    /// `gb` get B^T λ in the node layout, `c` the constraint rows, `et` the E_t of each increment
+    /// (driver work per unit λ).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn residual<T: Real>(
         &self,
@@ -204,11 +205,7 @@ impl Joint {
         ua: &[T],
         ub: &[T],
         lam: &[T],
-        mode: Scheme,
-        lam_scale: f64,
-        sigma: f64,
-        t_i: f64,
-        t_f: f64,
+        ctx: &Ctx,
         ga: &mut [T],
         gb: &mut [T],
         c: &mut [T],
@@ -233,7 +230,7 @@ impl Joint {
         let mut dummy = [T::c(0.0); 12];
         let ga: &mut [T] = if na.is_some() { ga } else { &mut dummy };
         let ua0: &[T] = if na.is_some() { &ua[0..6] } else { &zero6 };
-        match mode {
+        match ctx.scheme {
             Scheme::Static | Scheme::Eps => {
                 self.increment(
                     &sa,
@@ -241,11 +238,11 @@ impl Joint {
                     ua0,
                     &ub[0..6],
                     &lam[0..n],
-                    lam_scale,
-                    sigma,
-                    t_i,
-                    t_f,
-                    mode == Scheme::Static,
+                    ctx.lam_scale,
+                    ctx.sigma,
+                    ctx.t_i,
+                    ctx.t_f,
+                    ctx.scheme == Scheme::Static,
                     &mut ga[0..6],
                     &mut gb[0..6],
                     &mut c[0..n],
@@ -259,10 +256,10 @@ impl Joint {
                     ua0,
                     &ub[0..6],
                     &lam[0..n],
-                    lam_scale,
-                    sigma,
-                    t_i,
-                    t_i,
+                    ctx.lam_scale,
+                    ctx.sigma,
+                    ctx.t_i,
+                    ctx.t_i,
                     false,
                     &mut ga[0..6],
                     &mut gb[0..6],
@@ -276,10 +273,10 @@ impl Joint {
                     ua1,
                     &ub[6..12],
                     &lam[n..2 * n],
-                    lam_scale,
-                    sigma,
-                    t_i,
-                    t_f,
+                    ctx.lam_scale,
+                    ctx.sigma,
+                    ctx.t_i,
+                    ctx.t_f,
                     false,
                     &mut ga[6..12],
                     &mut gb[6..12],
@@ -309,22 +306,7 @@ impl Joint {
         let (gb, c) = rest.split_at_mut(nd);
         let (ua, rest_u) = ul.split_at(na_dofs);
         let (ub, lam) = rest_u.split_at(nd);
-        self.residual(
-            na,
-            nb,
-            ua,
-            ub,
-            lam,
-            ctx.scheme,
-            ctx.lam_scale,
-            ctx.sigma,
-            ctx.t_i,
-            ctx.t_f,
-            ga,
-            gb,
-            c,
-            et,
-        );
+        self.residual(na, nb, ua, ub, lam, ctx, ga, gb, c, et);
     }
 
     /// g11 = e_a1·e_b1, g12 = e_a1·e_b2 at the current state.
