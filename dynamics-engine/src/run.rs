@@ -7,14 +7,13 @@
 //! the 3-D recovery requests `recovery/*.csv|png` (`output::recovery`).
 use crate::build::{build, Built};
 use crate::cli::CliError;
-use crate::model::{solve_static, Integrator, StaticOptions};
+use crate::integrators::{solve_static, Integrator, NewtonStarts, StaticOptions, StepView};
 use crate::output::figures::{self, Figure, Series};
 use crate::output::surfaces::{BodyStrains, StrainHistory};
 use crate::output::{EnergySummary, Skipped, StatsAccumulator, Summary, TimeSeries};
 use crate::progress::Progress;
 use crate::scene::{CouplingMode, Scene, Scheme, SensorKind};
 use crate::sensors::SensorSet;
-use crate::step_control::{NewtonStarts, StepView};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -76,14 +75,6 @@ pub struct RunOutput {
     pub coupling: Option<crate::coupling::CouplingData>,
     /// Converged Newton unknowns per accepted step, when [`PassGrid::record`] asked for them.
     pub newton_starts: Option<Arc<NewtonStarts>>,
-}
-
-fn scheme_name(s: Scheme) -> &'static str {
-    match s {
-        Scheme::Eds => "eds",
-        Scheme::Eps => "eps",
-        Scheme::Static => "static",
-    }
 }
 
 /// Work the run does not do, and why (architecture.md §5).
@@ -177,7 +168,7 @@ pub fn run_scene_with(
     let mut stats = StatsAccumulator::new(sensors.columns.clone());
     let mut summary = Summary {
         scene: scene.name.clone(),
-        scheme: scheme_name(scene.integrator.scheme).into(),
+        scheme: scene.integrator.scheme.name().into(),
         passes: 1,
         skipped: skipped(scene, opts),
         ..Default::default()
@@ -220,14 +211,7 @@ pub fn run_scene_with(
     } else {
         let t_end = spec.t_end.unwrap_or(0.0);
         let dt0 = spec.dt.unwrap_or(t_end * 1e-5);
-        let mut integ = Integrator::new(
-            match spec.scheme {
-                Scheme::Eps => crate::model::Scheme::Eps,
-                _ => crate::model::Scheme::Eds,
-            },
-            t_end,
-            dt0,
-        );
+        let mut integ = Integrator::new(spec.scheme, t_end, dt0);
         if let Some(tol) = spec.tolerance {
             integ = integ.with_tolerance(tol);
         }
@@ -299,10 +283,10 @@ pub fn run_scene_with(
             progress.update(v.t, || format!("t = {:.4e} s, dt = {:.2e} s", v.t, v.dt));
             Ok(())
         };
-        match crate::step_control::simulate_on(
+        match crate::integrators::simulate_on(
             &mut built.model,
             &integ,
-            crate::step_control::Replay {
+            crate::integrators::Replay {
                 schedule: grid.schedule.as_deref(),
                 starts: grid.starts.as_deref(),
                 record: grid.record,
