@@ -934,8 +934,8 @@ mod tests {
     fn four_bar_factorization_timing() {
         use faer::sparse::linalg::SupernodalThreshold;
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/four-bar.json");
-        let scene = crate::scene::Scene::from_file(std::path::Path::new(path)).unwrap();
-        let b = crate::build::build(&scene).unwrap();
+        let scene = crate::scene::ValidScene::from_file(std::path::Path::new(path)).unwrap();
+        let b = crate::scene::build(&scene).unwrap();
         let m = b.model;
         let mut sys = System::new(&m, Mode::Eds).unwrap();
         let ctx = make_ctx(&m, Mode::Eds, 0.0, 2e-4, 1.0);

@@ -6,8 +6,8 @@
 //! control 1e-8 (the last digit of which is checked by comparing with the 1e-7 run).
 //! Build with `--release`: `cargo run --release -p dynamics-engine -- bench --out bench/dynamics-four-bar.md`.
 use crate::cli::{load_scene, CliError};
-use crate::run::{run_scene, RunOptions};
-use crate::scene::Scene;
+use dynamics_engine::run::{run_scene, RunOptions};
+use dynamics_engine::scene::{IntegratorSpec, Scheme, ValidScene};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -25,18 +25,18 @@ pub struct BenchRow {
 
 /// Run `scene` with the given step control (`tolerance`) or fixed step (`dt`).
 pub fn bench_one(
-    scene: &Scene,
+    scene: &ValidScene,
     label: &str,
     tolerance: Option<f64>,
     dt: Option<f64>,
 ) -> Result<BenchRow, CliError> {
-    let mut sc = scene.clone();
+    let mut sc = scene.clone().into_scene();
     sc.integrator.tolerance = tolerance;
     if dt.is_some() {
         sc.integrator.dt = dt;
     }
     sc.integrator.output_interval = Some(sc.integrator.t_end.unwrap_or(1.0));
-    let out = run_scene(&sc, &RunOptions::default())?;
+    let out = run_scene(&ValidScene::new(sc)?, &RunOptions::default())?;
     let z = out.summary.sensors.get("z_C");
     let peak = z.map(|s| s.max.abs().max(s.min.abs())).unwrap_or(f64::NAN);
     Ok(BenchRow {
@@ -93,7 +93,7 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
         md,
         "### Four-bar (`{}`), {} 0.5 s: time against error\n",
         scene_path.display(),
-        scene.integrator.scheme_label()
+        scheme_label(&scene.integrator)
     );
     let _ = writeln!(
         md,
@@ -149,11 +149,12 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
             ([4, 8, 4], 2),
             ([8, 16, 8], 2),
         ] {
-            let mut sc = scene.clone();
+            let mut sc = scene.clone().into_scene();
             for (b, n) in sc.bodies.iter_mut().zip(ne) {
                 b.elements = n;
                 b.order = order;
             }
+            let sc = ValidScene::new(sc)?;
             eprintln!("bench: mesh {ne:?} order {order} ...");
             let r = bench_one(&sc, "mesh", Some(tol), None)?;
             let _ = writeln!(
@@ -176,21 +177,20 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
         }
     }
     match out {
-        Some(p) => {
-            std::fs::write(p, &md).map_err(|e| CliError::Failed(format!("{}: {e}", p.display())))?
-        }
+        Some(p) => std::fs::write(p, &md).map_err(|source| CliError::Write {
+            path: p.to_path_buf(),
+            source,
+        })?,
         None => print!("{md}"),
     }
     Ok(())
 }
 
-impl crate::scene::IntegratorSpec {
-    /// "EDS" / "EPS" / "static" for tables.
-    pub fn scheme_label(&self) -> &'static str {
-        match self.scheme {
-            crate::scene::Scheme::Eds => "EDS",
-            crate::scene::Scheme::Eps => "EPS",
-            crate::scene::Scheme::Static => "static",
-        }
+/// "EDS" / "EPS" / "static" for tables.
+fn scheme_label(spec: &IntegratorSpec) -> &'static str {
+    match spec.scheme {
+        Scheme::Eds => "EDS",
+        Scheme::Eps => "EPS",
+        Scheme::Static => "static",
     }
 }

@@ -8,9 +8,11 @@
 //! Exit codes: 0 success; 2 bad input (one line on stderr naming the field); 1 a run that started
 //! but failed (Newton divergence, step collapse, I/O), also one line. Command-line argument errors
 //! are bad input too (exit 2, one line: clap's message and its tip, without the usage block);
-//! `--help` and `--version` print and exit 0.
+//! `--help` and `--version` print and exit 0. [`CliError`] maps the library's errors to these codes.
 use clap::error::ErrorKind;
 use clap::{Parser, Subcommand};
+use dynamics_engine::run::{run_to_dir, RunError, RunOptions};
+use dynamics_engine::scene::{SceneError, ValidScene};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
@@ -92,75 +94,73 @@ where
     }
 }
 
-/// A CLI failure: `BadInput` exits 2, `Failed` exits 1. Both print one line.
+/// A CLI failure: bad input exits 2, a run that failed exits 1. Both print one line.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
-    #[error("{0}")]
-    BadInput(String),
-    #[error("{0}")]
-    Failed(String),
+    /// The scene file is unreadable or not a valid scene.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// The run rejected its input or failed ([`RunError::is_bad_input`]).
+    #[error(transparent)]
+    Run(#[from] RunError),
+    /// An output file of the command could not be written.
+    #[error("{}: {source}", .path.display())]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }
 
 impl CliError {
     pub fn exit_code(&self) -> i32 {
         match self {
-            CliError::BadInput(_) => 2,
-            CliError::Failed(_) => 1,
+            CliError::Scene(_) => 2,
+            CliError::Run(e) if e.is_bad_input() => 2,
+            CliError::Run(_) | CliError::Write { .. } => 1,
         }
-    }
-}
-
-impl From<crate::scene::SceneError> for CliError {
-    fn from(e: crate::scene::SceneError) -> Self {
-        CliError::BadInput(e.to_string())
     }
 }
 
 /// Parse and validate a scene file.
-pub fn load_scene(path: &std::path::Path) -> Result<crate::scene::Scene, CliError> {
-    let scene = crate::scene::Scene::from_file(path)?;
-    crate::validate::validate(&scene)?;
-    Ok(scene)
+pub fn load_scene(path: &std::path::Path) -> Result<ValidScene, CliError> {
+    Ok(ValidScene::from_file(path)?)
 }
 
-/// Execute a parsed command line.
-pub fn execute(cli: Cli) -> Result<(), CliError> {
-    match cli.command {
-        Command::Run {
-            scene,
-            out,
-            service,
-            cache_dir,
-            no_figures,
-        } => {
-            let sc = load_scene(&scene)?;
-            let opts = crate::run::RunOptions {
-                service,
-                cache_dir: Some(cache_dir),
-                figures: !no_figures,
-                progress: true,
-            };
-            let summary = crate::run::run_to_dir(&sc, &out, &opts)?;
-            eprintln!(
-                "dynamics-engine: {} steps, {} Newton iterations, {:.3} s wall; wrote {}",
-                summary.steps,
-                summary.newton_iterations,
-                summary.wall_time_s,
-                out.display()
-            );
-            Ok(())
-        }
-        Command::Check { scene } => {
-            let sc = load_scene(&scene)?;
-            println!(
-                "ok: {} bodies, {} joints, {} loads, {} sensor columns",
-                sc.bodies.len(),
-                sc.joints.len(),
-                sc.loads.len(),
-                sc.columns().len()
-            );
-            Ok(())
-        }
-        Command::Bench { scene, out, quick } => crate::bench::run(&scene, out.as_deref(), quick),
-    }
+/// `dynamics-engine run`: run the scene and write its outputs into `out`.
+pub fn run(
+    scene: &std::path::Path,
+    out: &std::path::Path,
+    service: Option<String>,
+    cache_dir: PathBuf,
+    no_figures: bool,
+) -> Result<(), CliError> {
+    let sc = load_scene(scene)?;
+    let opts = RunOptions {
+        service,
+        cache_dir: Some(cache_dir),
+        figures: !no_figures,
+        progress: true,
+    };
+    let summary = run_to_dir(&sc, out, &opts)?;
+    eprintln!(
+        "dynamics-engine: {} steps, {} Newton iterations, {:.3} s wall; wrote {}",
+        summary.steps,
+        summary.newton_iterations,
+        summary.wall_time_s,
+        out.display()
+    );
+    Ok(())
+}
+
+/// `dynamics-engine check`: parse and validate the scene, print a one-line summary.
+pub fn check(scene: &std::path::Path) -> Result<(), CliError> {
+    let sc = load_scene(scene)?;
+    println!(
+        "ok: {} bodies, {} joints, {} loads, {} sensor columns",
+        sc.bodies.len(),
+        sc.joints.len(),
+        sc.loads.len(),
+        sc.columns().len()
+    );
+    Ok(())
 }

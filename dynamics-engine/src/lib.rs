@@ -7,9 +7,11 @@
 //! Numerical core (public API in [`model`]): [`rotation`], [`beam_element`], [`joint`], [`inertia`],
 //! [`assembly`], [`newton`], [`eps`], [`eds`], [`step_control`], [`statics`], [`energy`].
 //!
-//! Scenes and outputs: [`scene`] (JSON types), [`validate`], [`build`] (scene → model),
-//! [`sensors`], [`run`], [`recovery`] (3-D recovery requests), [`output`] (CSV, summary, figures,
-//! surfaces), [`progress`], [`cli`], [`bench`].
+//! Application layers, data flowing one way: [`scene`] (the JSON types, validation into a
+//! [`scene::ValidScene`], the model it builds) → [`section_source`] (sections given as meshes or ids) →
+//! [`run`] (one pass, sensors, 3-D recovery states, the coupling with the section analysis) → [`output`]
+//! (records and their writers: CSV, summary, figures, surfaces, recovery). The command line
+//! (`dynamics-engine run | check | bench`) is the binary's own, over [`run::run_to_dir`].
 pub mod assembly;
 pub mod autodiff;
 pub mod beam_element;
@@ -26,18 +28,9 @@ pub mod statics;
 pub mod step_control;
 
 pub mod output;
-pub mod progress;
+pub mod run;
 pub mod scene;
-pub mod validate;
+pub mod section_source;
 
 pub use model::*;
 pub use step_control::StepView;
-
-pub mod bench;
-pub mod build;
-pub mod cli;
-pub mod coupling;
-pub mod recovery;
-pub mod run;
-pub mod section_source;
-pub mod sensors;

@@ -1,5 +1,9 @@
-//! `dynamics-engine`: see `dynamics_engine::cli` for the commands and exit codes.
-use dynamics_engine::cli::{parse_args, Parsed};
+//! `dynamics-engine`: a thin binary over the library. [`cli`] has the commands and exit codes, [`bench`]
+//! the four-bar benchmark.
+mod bench;
+mod cli;
+
+use cli::{parse_args, CliError, Command, Parsed};
 
 fn main() {
     let cli = match parse_args(std::env::args_os()) {
@@ -13,10 +17,25 @@ fn main() {
             std::process::exit(code);
         }
     };
-    if let Err(e) = dynamics_engine::cli::execute(cli) {
+    if let Err(e) = execute(cli.command) {
         // One line, whatever the message contains (architecture.md §4: exit 2 with one clear line).
         let line = e.to_string().replace(['\n', '\r'], " ");
         eprintln!("error: {line}");
         std::process::exit(e.exit_code());
+    }
+}
+
+/// Execute a parsed command.
+fn execute(command: Command) -> Result<(), CliError> {
+    match command {
+        Command::Run {
+            scene,
+            out,
+            service,
+            cache_dir,
+            no_figures,
+        } => cli::run(&scene, &out, service, cache_dir, no_figures),
+        Command::Check { scene } => cli::check(&scene),
+        Command::Bench { scene, out, quick } => bench::run(&scene, out.as_deref(), quick),
     }
 }

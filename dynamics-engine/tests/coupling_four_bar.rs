@@ -2,11 +2,11 @@
 //! meshes, EDS, step control 1e-6): `outer` converges, `inline` reaches the outer-converged strains in one
 //! pass, and the linear and nonlinear responses differ little, as the seed's conclusions say for square
 //! sections. About 40 s in the test profile (four outer passes and two inline passes of 0.5 s).
-use dynamics_engine::coupling::{relative_change, run_coupled, run_coupled_on};
+use dynamics_engine::run::coupling::{relative_change, run_coupled, run_coupled_on};
 use dynamics_engine::run::RunOptions;
-use dynamics_engine::scene::Scene;
+use dynamics_engine::scene::ValidScene;
 
-fn scene(mode: &str) -> Scene {
+fn scene(mode: &str) -> ValidScene {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../scenes/four-bar-comprehensive.json"
@@ -14,8 +14,7 @@ fn scene(mode: &str) -> Scene {
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     v["coupling"]["mode"] = mode.into();
-    let s = Scene::from_json(&v.to_string()).unwrap();
-    dynamics_engine::validate::validate(&s).unwrap();
+    let s = ValidScene::from_json(&v.to_string()).unwrap();
     s
 }
 

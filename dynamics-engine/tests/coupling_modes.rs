@@ -2,9 +2,9 @@
 //! steel strip (50 x 2 mm, 10x2 Q8 mesh) under a ramped axial tension and tip twisting moment. Under
 //! tension T the twist stiffness of a strip is `GJ + T·Ip/A` (section-analysis.md §3.4, the trapeze
 //! effect; here T·Ip/A ≈ 0.4 GJ), so the nonlinear twist must be clearly smaller than the linear one.
-use dynamics_engine::coupling::run_coupled;
+use dynamics_engine::run::coupling::run_coupled;
 use dynamics_engine::run::RunOptions;
-use dynamics_engine::scene::Scene;
+use dynamics_engine::scene::ValidScene;
 use section_service::mesh_gen::{rectangle, ElementKind};
 use shared::Material;
 
@@ -17,7 +17,7 @@ const TENSION: f64 = 2.0e4;
 const MILD_TENSION: f64 = 2.0e3;
 const TWIST: f64 = 2.0;
 
-fn scene(mode: &str, cache: &str, tension: f64) -> (Scene, RunOptions) {
+fn scene(mode: &str, cache: &str, tension: f64) -> (ValidScene, RunOptions) {
     let mesh = rectangle(
         B,
         T,
@@ -48,8 +48,7 @@ fn scene(mode: &str, cache: &str, tension: f64) -> (Scene, RunOptions) {
                       "components": ["r1"] },
                     { "name": "mid", "type": "strains", "body": "strip", "station": 0.5 }]
     });
-    let scene = Scene::from_json(&json.to_string()).unwrap();
-    dynamics_engine::validate::validate(&scene).unwrap();
+    let scene = ValidScene::from_json(&json.to_string()).unwrap();
     let dir = std::env::temp_dir().join(format!("vamflex-coupling-{cache}-{}", std::process::id()));
     let opts = RunOptions {
         figures: false,

@@ -9,9 +9,9 @@
 //!   of architecture.md §2, `Γ11 = s + ½ r² κ1²` with `s = γ11 + ½γ11²`, derived by hand:
 //!   `F1 = (1 + γ11)(EA s + ½ E Ip κ1²) = T`, `M1 = GJ κ1 + E Ip s κ1 + ½ E I_rr κ1³`,
 //!   `I_rr = (b⁵t + bt⁵)/80 + b³t³/72`.
-use dynamics_engine::coupling::run_coupled;
+use dynamics_engine::run::coupling::run_coupled;
 use dynamics_engine::run::RunOptions;
-use dynamics_engine::scene::Scene;
+use dynamics_engine::scene::ValidScene;
 
 const E: f64 = 2.0e11;
 const B: f64 = 0.05;
@@ -19,13 +19,12 @@ const T: f64 = 0.002;
 const TENSION: f64 = 3.0e4;
 const M1: f64 = 10.0;
 
-fn scene(mode: &str) -> Scene {
+fn scene(mode: &str) -> ValidScene {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/strip-trapeze.json");
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     v["coupling"]["mode"] = mode.into();
-    let s = Scene::from_json(&v.to_string()).unwrap();
-    dynamics_engine::validate::validate(&s).unwrap();
+    let s = ValidScene::from_json(&v.to_string()).unwrap();
     s
 }
 

@@ -4,19 +4,18 @@
 //! plane; EPS forces carry high-frequency noise that the EDS removes).
 use dynamics_engine::output::TimeSeries;
 use dynamics_engine::run::{run_scene, RunOptions, RunOutput};
-use dynamics_engine::scene::{Scene, Scheme};
+use dynamics_engine::scene::{Scheme, ValidScene};
 use std::path::{Path, PathBuf};
 
-fn scene(name: &str) -> Scene {
+fn scene(name: &str) -> ValidScene {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../scenes")
         .join(name);
-    let s = Scene::from_file(&p).unwrap();
-    dynamics_engine::validate::validate(&s).unwrap();
+    let s = ValidScene::from_file(&p).unwrap();
     s
 }
 
-fn run(s: &Scene) -> RunOutput {
+fn run(s: &ValidScene) -> RunOutput {
     let out = run_scene(s, &RunOptions::default()).unwrap();
     assert!(out.failure.is_none(), "run failed: {:?}", out.failure);
     out
@@ -117,12 +116,12 @@ fn four_bar_eps_forces_are_noisy_eds_forces_smooth() {
     let base = scene("four-bar.json");
     let mut runs = Vec::new();
     for scheme in [Scheme::Eps, Scheme::Eds] {
-        let mut s = base.clone();
+        let mut s = base.clone().into_scene();
         s.integrator.scheme = scheme;
         s.integrator.tolerance = None;
         s.integrator.dt = Some(1e-4);
         s.integrator.t_end = Some(0.12);
-        runs.push(run(&s));
+        runs.push(run(&ValidScene::new(s).unwrap()));
     }
     let f_eps = col(&runs[0].series, "root1_F1");
     let f_eds = col(&runs[1].series, "root1_F1");

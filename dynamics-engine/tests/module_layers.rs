@@ -4,7 +4,8 @@
 //! - between the sibling files of each folder (the folder's `mod.rs` is left out: it declares and re-exports its
 //!   children, and the children may name its items).
 //!
-//! `lib.rs` and `main.rs` are the roots and are left out. Run `cargo test -p dynamics-engine --test module_layers`
+//! `lib.rs` and `main.rs` are the roots and are left out, and so are `#[cfg(test)]` items (unit tests may drive a
+//! module through a higher layer). Run `cargo test -p dynamics-engine --test module_layers`
 //! to see any cycle, printed as a chain of modules.
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
@@ -51,6 +52,40 @@ fn strip_comments(src: &str) -> String {
             i += 1;
         }
     }
+    out
+}
+
+/// Removes `#[cfg(test)]` items (unit-test modules and test-only functions): they are not part of the library's
+/// import graph, and a unit test may drive its module through a higher layer.
+fn strip_test_items(src: &str) -> String {
+    let mut out = String::with_capacity(src.len());
+    let mut rest = src;
+    while let Some(at) = rest.find("#[cfg(test)]") {
+        out.push_str(&rest[..at]);
+        let item = &rest[at..];
+        // The item ends at the `;` or the brace that closes its first `{`, whichever comes first.
+        let mut depth = 0usize;
+        let mut end = item.len();
+        for (i, c) in item.char_indices() {
+            match c {
+                '{' => depth += 1,
+                '}' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        end = i + 1;
+                        break;
+                    }
+                }
+                ';' if depth == 0 => {
+                    end = i + 1;
+                    break;
+                }
+                _ => {}
+            }
+        }
+        rest = &item[end..];
+    }
+    out.push_str(rest);
     out
 }
 
@@ -148,7 +183,8 @@ fn named_paths(text: &str) -> Vec<Vec<String>> {
     let mut k = 0;
     while k < toks.len() {
         if let Tok::Id(s) = &toks[k] {
-            let starts = (s == "crate" || s == "super" || s == "self") && toks.get(k + 1) == Some(&Tok::Sep);
+            let starts =
+                (s == "crate" || s == "super" || s == "self") && toks.get(k + 1) == Some(&Tok::Sep);
             let preceded_by_sep = k > 0 && toks[k - 1] == Tok::Sep;
             if starts && !preceded_by_sep {
                 k = tree(&toks, k, &[], &mut out);
@@ -164,7 +200,10 @@ fn named_paths(text: &str) -> Vec<Vec<String>> {
 /// `src/run/coupling/mod.rs`).
 fn module_path(src: &Path, file: &Path) -> Vec<String> {
     let rel = file.strip_prefix(src).unwrap();
-    let mut parts: Vec<String> = rel.iter().map(|p| p.to_string_lossy().into_owned()).collect();
+    let mut parts: Vec<String> = rel
+        .iter()
+        .map(|p| p.to_string_lossy().into_owned())
+        .collect();
     let last = parts.pop().unwrap();
     let stem = last.trim_end_matches(".rs").to_string();
     if stem != "mod" {
@@ -210,46 +249,69 @@ fn absolute(from: &[String], path: &[String]) -> Vec<String> {
     base
 }
 
-fn find_cycle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
-    // Depth-first search with colours; returns the first cycle found.
-    fn visit(
-        n: &str,
-        graph: &BTreeMap<String, BTreeSet<String>>,
-        colour: &mut BTreeMap<String, u8>,
-        stack: &mut Vec<String>,
-    ) -> Option<Vec<String>> {
-        colour.insert(n.to_string(), 1);
-        stack.push(n.to_string());
-        for m in graph.get(n).into_iter().flatten() {
-            match colour.get(m.as_str()).copied().unwrap_or(0) {
-                1 => {
-                    let at = stack.iter().position(|s| s == m).unwrap();
-                    let mut cycle = stack[at..].to_vec();
-                    cycle.push(m.clone());
-                    return Some(cycle);
+/// The strongly connected components of more than one module (each is a set of modules that reach each other),
+/// or a module that names itself through a path, by Tarjan's algorithm.
+fn cycles(graph: &BTreeMap<String, BTreeSet<String>>) -> Vec<Vec<String>> {
+    struct Tarjan<'a> {
+        graph: &'a BTreeMap<String, BTreeSet<String>>,
+        index: BTreeMap<String, usize>,
+        low: BTreeMap<String, usize>,
+        stack: Vec<String>,
+        on_stack: BTreeSet<String>,
+        next: usize,
+        found: Vec<Vec<String>>,
+    }
+    impl Tarjan<'_> {
+        fn visit(&mut self, n: &str) {
+            self.index.insert(n.to_string(), self.next);
+            self.low.insert(n.to_string(), self.next);
+            self.next += 1;
+            self.stack.push(n.to_string());
+            self.on_stack.insert(n.to_string());
+            for m in self.graph.get(n).into_iter().flatten() {
+                if !self.index.contains_key(m) {
+                    self.visit(m);
+                    let l = self.low[m].min(self.low[n]);
+                    self.low.insert(n.to_string(), l);
+                } else if self.on_stack.contains(m) {
+                    let l = self.index[m].min(self.low[n]);
+                    self.low.insert(n.to_string(), l);
                 }
-                0 => {
-                    if let Some(c) = visit(m, graph, colour, stack) {
-                        return Some(c);
+            }
+            if self.low[n] == self.index[n] {
+                let mut scc = Vec::new();
+                loop {
+                    let m = self.stack.pop().unwrap();
+                    self.on_stack.remove(&m);
+                    let done = m == n;
+                    scc.push(m);
+                    if done {
+                        break;
                     }
                 }
-                _ => {}
+                let self_loop = self.graph.get(n).is_some_and(|s| s.contains(n));
+                if scc.len() > 1 || self_loop {
+                    scc.sort();
+                    self.found.push(scc);
+                }
             }
         }
-        stack.pop();
-        colour.insert(n.to_string(), 2);
-        None
     }
-    let mut colour = BTreeMap::new();
+    let mut t = Tarjan {
+        graph,
+        index: BTreeMap::new(),
+        low: BTreeMap::new(),
+        stack: Vec::new(),
+        on_stack: BTreeSet::new(),
+        next: 0,
+        found: Vec::new(),
+    };
     for n in graph.keys() {
-        if colour.get(n.as_str()).copied().unwrap_or(0) == 0 {
-            let mut stack = Vec::new();
-            if let Some(c) = visit(n, graph, &mut colour, &mut stack) {
-                return Some(c);
-            }
+        if !t.index.contains_key(n) {
+            t.visit(n);
         }
     }
-    None
+    t.found
 }
 
 #[test]
@@ -262,27 +324,26 @@ fn engine_modules_form_layers() {
     let modules: BTreeSet<Vec<String>> = files.iter().map(|f| module_path(&src, f)).collect();
     // Longest known module that prefixes `p`.
     let resolve = |p: &[String]| -> Option<Vec<String>> {
-        (1..=p.len()).rev().map(|n| p[..n].to_vec()).find(|m| modules.contains(m))
+        (1..=p.len())
+            .rev()
+            .map(|n| p[..n].to_vec())
+            .find(|m| modules.contains(m))
     };
 
-    // Level 1: top-level modules. Level 2: siblings inside each folder, keyed by the folder.
-    let mut top: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    // Edges between siblings: the top-level modules of `src/` are the siblings of the root, the files of a
+    // folder are siblings of each other.
     let mut siblings: BTreeMap<Vec<String>, BTreeMap<String, BTreeSet<String>>> = BTreeMap::new();
     for f in &files {
         let from = module_path(&src, f);
         if from.is_empty() || from == ["main"] {
             continue; // lib.rs / main.rs: the roots
         }
-        let text = strip_comments(&fs::read_to_string(f).unwrap());
-        top.entry(from[0].clone()).or_default();
+        let text = strip_test_items(&strip_comments(&fs::read_to_string(f).unwrap()));
         for p in named_paths(&text) {
             let abs = absolute(&from, &p);
             let Some(to) = resolve(&abs) else { continue };
-            if to[0] != from[0] {
-                top.entry(from[0].clone()).or_default().insert(to[0].clone());
-            }
-            // Sibling edge: the same parent folder, two different children. A folder's `mod.rs` is the parent
-            // itself (`from`/`to` no longer than the common prefix) and so never makes one.
+            // A folder's `mod.rs` is the parent itself (`from`/`to` no longer than the common prefix) and so
+            // never makes a sibling edge.
             let common = from.iter().zip(&to).take_while(|(a, b)| a == b).count();
             if from.len() > common && to.len() > common {
                 siblings
@@ -296,33 +357,60 @@ fn engine_modules_form_layers() {
     }
 
     let mut problems = Vec::new();
-    if let Some(c) = find_cycle(&top) {
-        problems.push(format!("top-level cycle: {}", c.join(" -> ")));
-    }
     for (parent, g) in &siblings {
-        if let Some(c) = find_cycle(g) {
-            let at = if parent.is_empty() { "src".to_string() } else { parent.join("/") };
-            problems.push(format!("cycle inside {at}/: {}", c.join(" -> ")));
+        for c in cycles(g) {
+            let at = if parent.is_empty() {
+                "src".to_string()
+            } else {
+                format!("src/{}", parent.join("/"))
+            };
+            let edges: Vec<String> = c
+                .iter()
+                .flat_map(|a| {
+                    g[a].iter()
+                        .filter(|b| c.contains(b))
+                        .map(move |b| format!("{a} -> {b}"))
+                })
+                .collect();
+            problems.push(format!(
+                "in {at}/: {{{}}} reach each other ({})",
+                c.join(", "),
+                edges.join("; ")
+            ));
         }
     }
-    assert!(problems.is_empty(), "module import cycles:\n{}", problems.join("\n"));
+    assert!(
+        problems.is_empty(),
+        "module import cycles:\n{}",
+        problems.join("\n")
+    );
 }
 
 #[test]
 fn the_scanner_sees_use_trees_and_inline_paths() {
-    let text = strip_comments(
-        "use crate::{a::X, b::{c::Y, Z}};\n// crate::hidden::Q\nfn f() { super::d::g(); let v = crate::e::H; }",
-    );
+    let text = strip_test_items(&strip_comments(
+        "use crate::{a::X, b::{c::Y, Z}};\n// crate::hidden::Q\nfn f() { super::d::g(); let v = crate::e::H; }\n\
+         #[cfg(test)]\nmod tests { use crate::hidden::T; fn t() { if x { crate::hidden::u() } } }\n\
+         #[cfg(test)]\nuse crate::hidden::V;\nfn g() { crate::f::I }",
+    ));
     let paths: Vec<String> = named_paths(&text).iter().map(|p| p.join("::")).collect();
-    for want in ["crate::a::X", "crate::b::c::Y", "crate::b::Z", "super::d::g", "crate::e::H"] {
+    for want in [
+        "crate::a::X",
+        "crate::b::c::Y",
+        "crate::b::Z",
+        "super::d::g",
+        "crate::e::H",
+        "crate::f::I",
+    ] {
         assert!(paths.iter().any(|p| p == want), "{want} not in {paths:?}");
     }
     assert!(!paths.iter().any(|p| p.contains("hidden")), "{paths:?}");
-    // A two-module cycle is found; a chain is not a cycle.
+    // A three-module cycle is found; a chain is not a cycle.
     let mut g: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
     g.entry("a".into()).or_default().insert("b".into());
     g.entry("b".into()).or_default().insert("c".into());
-    assert!(find_cycle(&g).is_none());
+    g.entry("d".into()).or_default().insert("a".into());
+    assert!(cycles(&g).is_empty());
     g.entry("c".into()).or_default().insert("a".into());
-    assert_eq!(find_cycle(&g).unwrap(), ["a", "b", "c", "a"]);
+    assert_eq!(cycles(&g), [["a", "b", "c"]]);
 }

@@ -7,7 +7,7 @@
 //! mesh) at the CSV's strain states; the surfaces' strains are compared with the engine's `strains` sensor
 //! at mid-span, which samples them through another path (`Model::section_at`).
 use dynamics_engine::run::{run_to_dir, RunOptions};
-use dynamics_engine::scene::Scene;
+use dynamics_engine::scene::ValidScene;
 use section_service::mesh_gen::{rectangle, ElementKind};
 use shared::{LawModel, LawOutput, Material};
 
@@ -40,8 +40,7 @@ fn outer_run_writes_surfaces_that_match_the_section_library() {
         "coupling": { "mode": "outer", "tolerance": 1e-5, "max_iterations": 12 },
         "sensors": [{ "name": "mid", "type": "strains", "body": "strip", "station": 0.5 }]
     });
-    let scene = Scene::from_json(&json.to_string()).unwrap();
-    dynamics_engine::validate::validate(&scene).unwrap();
+    let scene = ValidScene::from_json(&json.to_string()).unwrap();
     let dir = std::env::temp_dir().join(format!("vamflex-surfaces-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let opts = RunOptions {

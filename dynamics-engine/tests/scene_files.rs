@@ -1,15 +1,14 @@
 //! The shipped scenes parse, validate, and carry the data their descriptions claim.
 //! References: the seed's Tables 1 and 2 (four-bar bar properties and the square sections they
 //! come from), dynamics.md §1.1–1.2 (geometry, joint axes, 2016 parameters).
-use dynamics_engine::scene::{Drive, JointKind, Scene, Scheme};
+use dynamics_engine::scene::{Drive, JointKind, Scheme, ValidScene};
 use std::path::Path;
 
-fn scene(name: &str) -> Scene {
+fn scene(name: &str) -> ValidScene {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../scenes")
         .join(name);
-    let s = Scene::from_file(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
-    dynamics_engine::validate::validate(&s).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let s = ValidScene::from_file(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
     s
 }
 

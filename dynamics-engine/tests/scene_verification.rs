@@ -1,19 +1,18 @@
 //! The shipped verification scenes (`scenes/*.json`) run through the scene → model → sensor path
 //! and are checked against closed forms and published values (references in each test).
 use dynamics_engine::run::{run_scene, RunOptions, RunOutput};
-use dynamics_engine::scene::Scene;
+use dynamics_engine::scene::ValidScene;
 use std::path::Path;
 
-fn scene(name: &str) -> Scene {
+fn scene(name: &str) -> ValidScene {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../scenes")
         .join(name);
-    let s = Scene::from_file(&p).unwrap();
-    dynamics_engine::validate::validate(&s).unwrap();
+    let s = ValidScene::from_file(&p).unwrap();
     s
 }
 
-fn run(s: &Scene) -> RunOutput {
+fn run(s: &ValidScene) -> RunOutput {
     let out = run_scene(
         s,
         &RunOptions {
@@ -178,8 +177,7 @@ fn every_joint_kind_builds_and_an_eps_chain_conserves_energy() {
                     {"name": "phi5", "type": "joint_rotation", "joint": "J5"},
                     {"name": "energy", "type": "energy"}]
     });
-    let s = Scene::from_json(&scene.to_string()).unwrap();
-    dynamics_engine::validate::validate(&s).unwrap();
+    let s = ValidScene::from_json(&scene.to_string()).unwrap();
     let out = run(&s);
     let e = out.summary.energy.as_ref().unwrap();
     let exchanged = out.summary.sensors["energy_kinetic"].max;

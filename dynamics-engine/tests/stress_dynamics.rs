@@ -5,7 +5,7 @@
 //! constant, dynamics-schemes.md §5.3; EDS: it never increases, §6.4) and a fine-step reference
 //! solution for the low modes.
 use dynamics_engine::run::{run_scene, RunOptions, RunOutput};
-use dynamics_engine::scene::{Scene, Scheme};
+use dynamics_engine::scene::{Scene, Scheme, ValidScene};
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -49,8 +49,7 @@ fn diag(v: [f64; 6]) -> Value {
 }
 
 fn run(scene: &Value) -> RunOutput {
-    let s = Scene::from_json(&scene.to_string()).unwrap();
-    dynamics_engine::validate::validate(&s).unwrap();
+    let s = ValidScene::from_json(&scene.to_string()).unwrap();
     run_scene(
         &s,
         &RunOptions {
@@ -225,7 +224,7 @@ fn check_long_run(scheme: Scheme) {
         s.integrator.dt = Some(1e-4);
     }
     let out = run_scene(
-        &s,
+        &ValidScene::new(s).unwrap(),
         &RunOptions {
             figures: false,
             ..Default::default()

@@ -1,4 +1,4 @@
-//! Output of the 3-D recovery requests (`crate::recovery`): one CSV per request and one PNG contour plot of
+//! The 3-D recovery records ([`RecoveryState`], [`RecoveryResult`]) and their output: one CSV per request and one PNG contour plot of
 //! the requested component over the section per request and time, in `DIR/recovery/`.
 //!
 //! CSV `request{i}_{body}.csv`, one row per (time, element, point): `t` (s), `element`, `kind` (`gauss` or
@@ -10,28 +10,37 @@
 //!
 //! The contour plot fills each element with the component interpolated by the element's shape functions
 //! from its nodal values (values of that element alone: a jump between materials stays visible).
-use crate::recovery::RecoveryResult;
 use plotters::prelude::*;
 use section_service::element::ElementKind;
-use shared::recovery::PointRecovery;
+use shared::recovery::{PointRecovery, RecoverOutput};
 use std::path::{Path, PathBuf};
 
-/// Components a request may plot (`recovery[].plot`): beam-frame stresses, beam-frame strains, von Mises.
-pub const COMPONENTS: [&str; 13] = [
-    "sigma11",
-    "sigma22",
-    "sigma33",
-    "sigma23",
-    "sigma13",
-    "sigma12",
-    "eps11",
-    "eps22",
-    "eps33",
-    "gamma23",
-    "gamma13",
-    "gamma12",
-    "von_mises",
-];
+/// The 1-D state of one request at one time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecoveryState {
+    /// Index into `scene.recovery`.
+    pub request: usize,
+    /// Requested time, s.
+    pub time: f64,
+    /// Strains `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]` at the station (section axes).
+    pub strains: [f64; 6],
+    /// The engine's sectional forces `[F1, F2, F3, M1, M2, M3]` there (its law at those strains).
+    pub forces: [f64; 6],
+}
+
+/// One recovered state: the request, its 1-D state and the source's 3-D answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecoveryResult {
+    pub request: usize,
+    pub body: String,
+    /// Fraction of the length, as requested.
+    pub station: f64,
+    pub section_id: String,
+    pub state: RecoveryState,
+    pub output: RecoverOutput,
+}
+
+pub use crate::scene::RECOVERY_COMPONENTS as COMPONENTS;
 
 /// The value of component `name` (one of [`COMPONENTS`]) at a point, and its unit.
 pub fn component(p: &PointRecovery, name: &str) -> Option<(f64, &'static str)> {

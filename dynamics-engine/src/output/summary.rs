@@ -22,6 +22,30 @@ fn is_zero(n: &usize) -> bool {
 }
 
 impl SensorStats {
+    /// The statistics of the single finite sample `v` at `t`.
+    fn first(t: f64, v: f64) -> SensorStats {
+        SensorStats {
+            min: v,
+            max: v,
+            t_min: t,
+            t_max: t,
+            last: v,
+            non_finite: 0,
+        }
+    }
+
+    /// Take the finite sample `v` at `t` into the extremes (the first time an extreme is reached wins).
+    fn include(&mut self, t: f64, v: f64) {
+        if v < self.min {
+            self.min = v;
+            self.t_min = t;
+        }
+        if v > self.max {
+            self.max = v;
+            self.t_max = t;
+        }
+    }
+
     /// Statistics of one column; `None` for an empty series.
     pub fn of(t: &[f64], v: &[f64]) -> Option<SensorStats> {
         let mut s: Option<SensorStats> = None;
@@ -32,26 +56,8 @@ impl SensorStats {
                 continue;
             }
             match &mut s {
-                None => {
-                    s = Some(SensorStats {
-                        min: vi,
-                        max: vi,
-                        t_min: ti,
-                        t_max: ti,
-                        last: vi,
-                        non_finite: 0,
-                    })
-                }
-                Some(s) => {
-                    if vi < s.min {
-                        s.min = vi;
-                        s.t_min = ti;
-                    }
-                    if vi > s.max {
-                        s.max = vi;
-                        s.t_max = ti;
-                    }
-                }
+                None => s = Some(SensorStats::first(ti, vi)),
+                Some(s) => s.include(ti, vi),
             }
         }
         let mut s = s?;
@@ -102,25 +108,9 @@ impl StatsAccumulator {
                 continue;
             }
             match &mut self.stats[k] {
-                None => {
-                    self.stats[k] = Some(SensorStats {
-                        min: v,
-                        max: v,
-                        t_min: t,
-                        t_max: t,
-                        last: v,
-                        non_finite: 0,
-                    })
-                }
+                None => self.stats[k] = Some(SensorStats::first(t, v)),
                 Some(s) => {
-                    if v < s.min {
-                        s.min = v;
-                        s.t_min = t;
-                    }
-                    if v > s.max {
-                        s.max = v;
-                        s.t_max = t;
-                    }
+                    s.include(t, v);
                     s.last = v;
                 }
             }
@@ -197,14 +187,14 @@ pub struct Summary {
     pub energy: Option<EnergySummary>,
     pub skipped: Vec<Skipped>,
     pub sensors: BTreeMap<String, SensorStats>,
-    /// Coupling report (`crate::coupling::CouplingReport`): mode, per-pass changes, sections, queries.
+    /// Coupling report (`crate::run::coupling::CouplingReport`): mode, per-pass changes, sections, queries.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coupling: Option<serde_json::Value>,
     /// Per bar, the peak magnitude of every surface field (`output::surfaces`), and the files.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub surfaces: Option<serde_json::Value>,
     /// Per recovered state: request, body, station, time, the engine's forces, the stress resultants of
-    /// the recovered field and their largest relative difference (`crate::recovery`).
+    /// the recovered field and their largest relative difference (`crate::run::recovery`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recovery: Option<serde_json::Value>,
 }

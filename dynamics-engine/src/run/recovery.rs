@@ -10,25 +10,12 @@
 //! recovery is the linear 3-D field of the section's linear warping: its stress resultants are `K6·e`, which
 //! equal the engine's forces for a linear law and differ from them by the nonlinear correction otherwise
 //! (both are written, `summary.json` `recovery`).
-use crate::build::Built;
-use crate::cli::CliError;
+use super::error::RunError;
 use crate::model::{BeamId, Model, V6};
-use crate::scene::Scene;
+use crate::output::recovery::{RecoveryResult, RecoveryState};
+use crate::scene::{Built, Scene, SceneError};
 use crate::section_source::SectionSource;
-use shared::recovery::{RecoverInput, RecoverOutput};
-
-/// The 1-D state of one request at one time.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RecoveryState {
-    /// Index into `scene.recovery`.
-    pub request: usize,
-    /// Requested time, s.
-    pub time: f64,
-    /// Strains `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]` at the station (section axes).
-    pub strains: [f64; 6],
-    /// The engine's sectional forces `[F1, F2, F3, M1, M2, M3]` there (its law at those strains).
-    pub forces: [f64; 6],
-}
+use shared::recovery::RecoverInput;
 
 struct Item {
     request: usize,
@@ -49,11 +36,14 @@ pub struct RecoveryProbe {
 }
 
 impl RecoveryProbe {
-    pub fn new(scene: &Scene, built: &Built) -> Result<RecoveryProbe, CliError> {
+    pub fn new(scene: &Scene, built: &Built) -> Result<RecoveryProbe, SceneError> {
         let mut items = Vec::new();
         for (i, r) in scene.recovery.iter().enumerate() {
             let b = scene.body_index(&r.body).ok_or_else(|| {
-                CliError::BadInput(format!("recovery[{i}].body: unknown body '{}'", r.body))
+                SceneError::new(
+                    format!("recovery[{i}].body"),
+                    format!("unknown body '{}'", r.body),
+                )
             })?;
             let mut times = r.times.clone();
             times.sort_by(f64::total_cmp);
@@ -120,18 +110,6 @@ impl RecoveryProbe {
     }
 }
 
-/// One recovered state: the request, its 1-D state and the source's 3-D answer.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RecoveryResult {
-    pub request: usize,
-    pub body: String,
-    /// Fraction of the length, as requested.
-    pub station: f64,
-    pub section_id: String,
-    pub state: RecoveryState,
-    pub output: RecoverOutput,
-}
-
 /// Recover every sampled state through `source`; `section_ids[b]` is body `b`'s section id (validation
 /// guarantees one for every requested body).
 pub fn recover_all(
@@ -139,19 +117,22 @@ pub fn recover_all(
     source: &dyn SectionSource,
     section_ids: &[Option<String>],
     states: &[RecoveryState],
-) -> Result<Vec<RecoveryResult>, CliError> {
+) -> Result<Vec<RecoveryResult>, RunError> {
     let mut out = Vec::with_capacity(states.len());
     for st in states {
         let r = &scene.recovery[st.request];
         let f = format!("recovery[{}]", st.request);
-        let b = scene
-            .body_index(&r.body)
-            .ok_or_else(|| CliError::BadInput(format!("{f}.body: unknown body '{}'", r.body)))?;
+        let b = scene.body_index(&r.body).ok_or_else(|| {
+            SceneError::new(format!("{f}.body"), format!("unknown body '{}'", r.body))
+        })?;
         let id = section_ids.get(b).cloned().flatten().ok_or_else(|| {
-            CliError::BadInput(format!(
-                "{f}.body: body '{}' has an inline 6x6 section; 3-D recovery needs its mesh or section_id",
-                r.body
-            ))
+            SceneError::new(
+                format!("{f}.body"),
+                format!(
+                    "body '{}' has an inline 6x6 section; 3-D recovery needs its mesh or section_id",
+                    r.body
+                ),
+            )
         })?;
         let output = source
             .recover(
@@ -162,7 +143,10 @@ pub fn recover_all(
                     strain_derivatives: None,
                 },
             )
-            .map_err(|e| CliError::Failed(format!("{f}: recovery at t = {}: {e}", st.time)))?;
+            .map_err(|source| RunError::Query {
+                what: format!("{f}: recovery at t = {}", st.time),
+                source,
+            })?;
         out.push(RecoveryResult {
             request: st.request,
             body: r.body.clone(),
@@ -184,10 +168,7 @@ pub fn recover_all(
         })
         .collect();
     if !missing.is_empty() {
-        return Err(CliError::Failed(format!(
-            "the run did not reach {} (requested times must lie in [0, t_end])",
-            missing.join(", ")
-        )));
+        return Err(RunError::Unreached(missing.join(", ")));
     }
     Ok(out)
 }

@@ -41,7 +41,7 @@ pub struct Scene {
     pub coupling: Coupling,
     #[serde(default)]
     pub sensors: Vec<Sensor>,
-    /// 3-D recovery requests (`crate::recovery`): bodies with a mesh or `section_id` section.
+    /// 3-D recovery requests (`crate::run::recovery`): bodies with a mesh or `section_id` section.
     #[serde(default)]
     pub recovery: Vec<RecoveryRequest>,
 }
@@ -440,10 +440,27 @@ impl Sensor {
     }
 }
 
-/// A 3-D recovery request (architecture.md §4; run by `crate::recovery`): the 3-D strain and stress over
+/// Components a request may plot (`recovery[].plot`): beam-frame stresses, beam-frame strains, von Mises.
+pub const RECOVERY_COMPONENTS: [&str; 13] = [
+    "sigma11",
+    "sigma22",
+    "sigma33",
+    "sigma23",
+    "sigma13",
+    "sigma12",
+    "eps11",
+    "eps22",
+    "eps33",
+    "gamma23",
+    "gamma13",
+    "gamma12",
+    "von_mises",
+];
+
+/// A 3-D recovery request (architecture.md §4; run by `crate::run::recovery`): the 3-D strain and stress over
 /// the section of `body` at `station` (fraction of the length in [0, 1]) at each of `times` (s, within
 /// `[0, t_end]` of a dynamic run), written as CSV, and a contour plot of `plot` over the section
-/// (`output::recovery::COMPONENTS`: `sigma11` … `sigma12`, `eps11` … `gamma12` in beam axes, `von_mises`;
+/// ([`RECOVERY_COMPONENTS`]: `sigma11` … `sigma12`, `eps11` … `gamma12` in beam axes, `von_mises`;
 /// default `sigma11`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]

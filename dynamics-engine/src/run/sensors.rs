@@ -9,9 +9,8 @@
 //!   forces in the local deformed section axes `[F1, F2, F3, M1, M2, M3]`, strains
 //!   `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`;
 //! - energy: kinetic, strain and total mechanical energy (kinetic + strain + gravity), J.
-use crate::build::Built;
 use crate::model::{BeamId, Energies, JointId, Model, NodeId, M3, V3};
-use crate::scene::{Scene, SceneError, SensorKind};
+use crate::scene::{Built, Scene, SceneError, SensorKind};
 use nalgebra::Rotation3;
 
 enum Probe {

@@ -1,6 +1,7 @@
-//! Semantic checks of a parsed scene. The first problem found is returned as a [`SceneError`]
-//! whose `field` is the JSON path (`joints[2].bodies`) and whose message says what is wrong,
-//! so the CLI can print one line and exit 2.
+//! Semantic checks of a parsed scene, and the [`ValidScene`] they certify. The first problem found is
+//! returned as a [`SceneError`] whose `field` is the JSON path (`joints[2].bodies`) and whose message says
+//! what is wrong, so the CLI can print one line and exit 2. Building and running take a [`ValidScene`]
+//! only: what is checked here is what they rely on.
 //!
 //! What is checked and why:
 //! - every number is finite (JSON cannot carry NaN, but a NaN would poison the Newton solve);
@@ -10,13 +11,13 @@
 //!   zero- or negative-energy strain mode, the static/dynamic problem is then ill-posed; mass: the
 //!   kinetic energy must be positive for every sectional velocity);
 //! - mesh sections are checked by the section library's validation (field paths under `.mesh.`); they
-//!   and `section_id` sections are resolved by `crate::coupling`;
+//!   and `section_id` sections are resolved by the coupling (`run::coupling`);
 //! - joints name known bodies, have the axis/drive/stiffness their kind needs, and their points
 //!   coincide and sit at nodes of the bodies they join (joints act on nodes);
 //! - the integrator has a positive end time and a step size or a tolerance;
-//! - coupling modes `linear`, `outer` and `inline` (`crate::coupling`);
+//! - coupling modes `linear`, `outer` and `inline` (`run::coupling`);
 //! - sensor names and CSV columns are unique, and each sensor refers to something that exists.
-use crate::scene::*;
+use super::parse::*;
 use nalgebra::Matrix6;
 use shared::matrix::{mat6_to_na, Mat6};
 use std::collections::HashSet;
@@ -96,7 +97,43 @@ pub fn check_spd(field: &str, m: &Mat6, what: &str) -> R {
     Ok(())
 }
 
-/// Validate a scene; `Ok` means it can be built and run by this build.
+/// A scene that passed [`validate`]: every number finite, every name resolved, every joint at nodes of
+/// the bodies it joins, the integrator and coupling complete. Read it as a [`Scene`] (`Deref`); change it
+/// through [`ValidScene::into_scene`] and validate again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidScene(Scene);
+
+impl ValidScene {
+    /// Validate `scene`.
+    pub fn new(scene: Scene) -> Result<ValidScene, SceneError> {
+        validate(&scene)?;
+        Ok(ValidScene(scene))
+    }
+
+    /// Parse and validate JSON text ([`Scene::from_json`], then [`validate`]).
+    pub fn from_json(text: &str) -> Result<ValidScene, SceneError> {
+        ValidScene::new(Scene::from_json(text)?)
+    }
+
+    /// Read, parse and validate a scene file.
+    pub fn from_file(path: &std::path::Path) -> Result<ValidScene, SceneError> {
+        ValidScene::new(Scene::from_file(path)?)
+    }
+
+    /// The scene, to be changed (and validated again).
+    pub fn into_scene(self) -> Scene {
+        self.0
+    }
+}
+
+impl std::ops::Deref for ValidScene {
+    type Target = Scene;
+    fn deref(&self) -> &Scene {
+        &self.0
+    }
+}
+
+/// Validate a scene; `Ok` means it can be built and run by this build ([`ValidScene::new`] keeps the proof).
 pub fn validate(scene: &Scene) -> R {
     let mut names = HashSet::new();
     for (i, b) in scene.bodies.iter().enumerate() {
@@ -178,7 +215,7 @@ pub fn validate(scene: &Scene) -> R {
             );
         }
         station(&format!("{f}.station"), r.station)?;
-        if scene.integrator.scheme == crate::scene::Scheme::Static {
+        if scene.integrator.scheme == Scheme::Static {
             return err(
                 format!("{f}.times"),
                 "3-D recovery is available for dynamic runs (eds/eps) only",
@@ -198,12 +235,12 @@ pub fn validate(scene: &Scene) -> R {
             }
         }
         if let Some(p) = &r.plot {
-            if !crate::output::recovery::COMPONENTS.contains(&p.as_str()) {
+            if !RECOVERY_COMPONENTS.contains(&p.as_str()) {
                 return err(
                     format!("{f}.plot"),
                     format!(
                         "unknown component '{p}' (expected one of {})",
-                        crate::output::recovery::COMPONENTS.join(", ")
+                        RECOVERY_COMPONENTS.join(", ")
                     ),
                 );
             }
@@ -321,7 +358,7 @@ fn section(f: &str, s: &Section) -> R {
             "give exactly one of: inline 'stiffness' + 'mass', 'mesh', or 'section_id'",
         );
     }
-    // mesh and section_id sections are analysed (or fetched) by the coupling (`crate::coupling`); the mesh
+    // mesh and section_id sections are analysed (or fetched) by the coupling (`crate::run::coupling`); the mesh
     // must at least be Mesh JSON here, its geometry is checked by the section library with field paths
     if let Some(m) = &s.mesh {
         let mesh = match serde_json::from_value::<shared::Mesh>(m.clone()) {
@@ -465,69 +502,69 @@ fn joint(scene: &Scene, f: &str, j: &Joint) -> R {
         }
     }
     let needs_axis = matches!(j.kind, JointKind::Revolute | JointKind::DrivenRevolute);
-    match (&j.axis, needs_axis) {
-        (Some(a), true) => {
-            finite3(&format!("{f}.axis"), a)?;
+    kind_field(
+        f,
+        "axis",
+        j.axis.as_ref(),
+        needs_axis,
+        "missing (revolute joints need an axis)",
+        j.kind,
+        |field, a| {
+            finite3(field, a)?;
             if norm(*a) == 0.0 {
-                return err(format!("{f}.axis"), "zero vector");
+                return err(field, "zero vector");
             }
-        }
-        (None, true) => {
-            return err(
-                format!("{f}.axis"),
-                "missing (revolute joints need an axis)",
-            )
-        }
-        (Some(_), false) => {
-            return err(
-                format!("{f}.axis"),
-                format!("not used by a {:?} joint", j.kind),
-            )
-        }
-        (None, false) => {}
-    }
-    match (&j.phi, j.kind == JointKind::DrivenRevolute) {
-        (Some(d), true) => match d {
+            Ok(())
+        },
+    )?;
+    kind_field(
+        f,
+        "phi",
+        j.phi.as_ref(),
+        j.kind == JointKind::DrivenRevolute,
+        "missing (a driven revolute needs phi(t))",
+        j.kind,
+        |field, d| match d {
             Drive::ConstantRate { rate, phi0 } => {
-                finite(&format!("{f}.phi.rate"), *rate)?;
-                finite(&format!("{f}.phi.phi0"), *phi0)?;
+                finite(&format!("{field}.rate"), *rate)?;
+                finite(&format!("{field}.phi0"), *phi0)
             }
             Drive::SmoothRamp { rate, ramp_time } => {
-                finite(&format!("{f}.phi.rate"), *rate)?;
-                positive(&format!("{f}.phi.ramp_time"), *ramp_time)?;
+                finite(&format!("{field}.rate"), *rate)?;
+                positive(&format!("{field}.ramp_time"), *ramp_time)
             }
         },
-        (None, true) => {
-            return err(
-                format!("{f}.phi"),
-                "missing (a driven revolute needs phi(t))",
-            )
-        }
-        (Some(_), false) => {
-            return err(
-                format!("{f}.phi"),
-                format!("not used by a {:?} joint", j.kind),
-            )
-        }
-        (None, false) => {}
-    }
-    match (&j.stiffness, j.kind == JointKind::Flexible) {
-        (Some(k), true) => check_spd(&format!("{f}.stiffness"), k, "joint stiffness")?,
-        (None, true) => {
-            return err(
-                format!("{f}.stiffness"),
-                "missing (a flexible joint needs a 6x6 stiffness)",
-            )
-        }
-        (Some(_), false) => {
-            return err(
-                format!("{f}.stiffness"),
-                format!("not used by a {:?} joint", j.kind),
-            )
-        }
-        (None, false) => {}
-    }
+    )?;
+    kind_field(
+        f,
+        "stiffness",
+        j.stiffness.as_ref(),
+        j.kind == JointKind::Flexible,
+        "missing (a flexible joint needs a 6x6 stiffness)",
+        j.kind,
+        |field, k| check_spd(field, k, "joint stiffness"),
+    )?;
     Ok(())
+}
+
+/// A joint field `f.name` that some joint kinds need and the others must not have: `check`ed when given
+/// and `needed`, `missing` when needed and absent.
+fn kind_field<T>(
+    f: &str,
+    name: &str,
+    value: Option<&T>,
+    needed: bool,
+    missing: &str,
+    kind: JointKind,
+    check: impl FnOnce(&str, &T) -> R,
+) -> R {
+    let field = format!("{f}.{name}");
+    match (value, needed) {
+        (Some(v), true) => check(&field, v),
+        (None, true) => err(field, missing),
+        (Some(_), false) => err(field, format!("not used by a {kind:?} joint")),
+        (None, false) => Ok(()),
+    }
 }
 
 fn load(scene: &Scene, f: &str, l: &Load) -> R {

@@ -1,4 +1,4 @@
-//! Scene → core [`Model`](crate::model::Model): beams, joints, loads and initial velocities.
+//! Valid scene → core [`Model`](crate::model::Model): beams, joints, loads and initial velocities.
 //!
 //! Mapping (architecture.md §4 scene → `model.rs` API):
 //! - a straight body becomes `BeamGeometry::Straight { start, end, e2 }`; an arc body becomes
@@ -11,11 +11,12 @@
 //!   meaning "second body relative to first";
 //! - a follower moment is given in the scene as a global vector in the reference configuration and
 //!   handed to the core in the node's body axes (`Q0ᵀ m`).
+use super::parse::{self as scene, Body, Load, Scene, SceneError, TimeFunction, GROUND};
+use super::validate::{joint_point, ValidScene};
 use crate::model::{
     BeamGeometry, BeamHandle, BeamSpec, ElementOrder, JointId, JointKind, JointSpec, LoadSpec,
     Model, NodeId, M6, V3,
 };
-use crate::scene::{self, Body, Load, Scene, SceneError, TimeFunction, GROUND};
 use shared::law::LinearLaw;
 use shared::matrix::mat6_to_na;
 use std::sync::Arc;
@@ -109,7 +110,7 @@ pub struct BodyLaw {
 }
 
 /// The laws of inline sections (`linear`: S at zero strain); mesh / `section_id` sections need
-/// `crate::coupling` to resolve them.
+/// `crate::run::coupling` to resolve them.
 pub fn inline_laws(scene: &Scene) -> Result<Vec<BodyLaw>, SceneError> {
     scene
         .bodies
@@ -122,19 +123,19 @@ pub fn inline_laws(scene: &Scene) -> Result<Vec<BodyLaw>, SceneError> {
             }),
             _ => Err(SceneError::new(
                 format!("bodies[{i}].section"),
-                "a mesh or section_id section needs the section coupling (crate::coupling)",
+                "a mesh or section_id section needs the section coupling (crate::run::coupling)",
             )),
         })
         .collect()
 }
 
-/// Build the core model of a validated scene with inline sections.
-pub fn build(scene: &Scene) -> Result<Built, SceneError> {
+/// Build the core model of a scene with inline sections.
+pub fn build(scene: &ValidScene) -> Result<Built, SceneError> {
     build_with(scene, &inline_laws(scene)?)
 }
 
-/// Build the core model of a validated scene with the given per-body laws (scene body order).
-pub fn build_with(scene: &Scene, laws: &[BodyLaw]) -> Result<Built, SceneError> {
+/// Build the core model of a scene with the given per-body laws (scene body order).
+pub fn build_with(scene: &ValidScene, laws: &[BodyLaw]) -> Result<Built, SceneError> {
     let mut model = Model::new();
     let mut beams = Vec::with_capacity(scene.bodies.len());
     for (i, b) in scene.bodies.iter().enumerate() {
@@ -171,7 +172,7 @@ pub fn build_with(scene: &Scene, laws: &[BodyLaw]) -> Result<Built, SceneError> 
     };
     for (i, j) in scene.joints.iter().enumerate() {
         let f = format!("joints[{i}]");
-        let p = crate::validate::joint_point(scene, &f, j)?;
+        let p = joint_point(scene, &f, j)?;
         let mut sides: Vec<Option<NodeId>> = Vec::new();
         for name in &j.bodies {
             if name == GROUND {
@@ -199,17 +200,17 @@ pub fn build_with(scene: &Scene, laws: &[BodyLaw]) -> Result<Built, SceneError> 
             scene::JointKind::Spherical => JointKind::Spherical,
             scene::JointKind::Rigid => JointKind::Rigid,
             scene::JointKind::Revolute => JointKind::Revolute {
-                axis: v3(j.axis.expect("validated")).normalize(),
+                axis: v3(j.axis.expect("a valid scene")).normalize(),
             },
             scene::JointKind::DrivenRevolute => {
-                let drive = j.phi.clone().expect("validated");
+                let drive = j.phi.clone().expect("a valid scene");
                 JointKind::DrivenRevolute {
-                    axis: v3(j.axis.expect("validated")).normalize(),
+                    axis: v3(j.axis.expect("a valid scene")).normalize(),
                     phi: Arc::new(move |t| sign * drive.phi(t)),
                 }
             }
             scene::JointKind::Flexible => JointKind::Flexible {
-                k6: mat6_to_na(&j.stiffness.expect("validated")),
+                k6: mat6_to_na(&j.stiffness.expect("a valid scene")),
             },
         };
         let name = j.name.clone().unwrap_or_else(|| f.clone());

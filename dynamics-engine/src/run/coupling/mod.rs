@@ -1,0 +1,95 @@
+//! Coupling of the dynamics with the section analysis: sections given as meshes or `section_id`s are
+//! resolved through a [`SectionSource`](crate::section_source::SectionSource) (the embedded library by
+//! default, `--service URL` otherwise), and the run proceeds in one of three modes.
+//!
+//! - `linear`: `S = K6` (zero-strain Timoshenko stiffness), one pass.
+//! - `outer` (the seed's method): pass 1 with `K6` under the scene's step control; pass k+1 gives every
+//!   Gauss point `g` the law `f = S_NL(e_k(g, t)) · e`, with `S_NL` the secant of architecture.md §2
+//!   (`S_NL(e)·e = f(e)`) at the strains `e_k` of pass k at that point and time, linearly interpolated in
+//!   time between the sampled times (at most [`MAX_TIME_SAMPLES`]), queried in one batch per section and
+//!   pass. Passes 2, 3, … replay pass 1's accepted time grid, so that the pass-to-pass change measures
+//!   the law's effect alone. The frozen law is read at the step's mid time, and at `t_i` inside the EDS
+//!   jump stage whose state lies there (`model::LawClock`). The iteration stops when the
+//!   [`StrainChange`] — per body and per group of one unit (force strains `(γ11, 2γ12, 2γ13)`,
+//!   curvatures `(κ1, κ2, κ3)`), the largest change over all Gauss points and times divided by that
+//!   group's largest magnitude in the previous pass — falls under `coupling.tolerance`, or after
+//!   `max_iterations` passes (reported as not converged). `summary.json` `coupling.linear_vs_nonlinear`
+//!   compares pass 1 with the final pass.
+//! - `inline`: the closed-form `trapeze` law is the beam's law, evaluated inside every Newton iteration
+//!   (the core's discrete gradient keeps the scheme energy consistent). One pass, then one verification
+//!   query: the source's forces at a sample of the run's states against the law the engine evaluated.
+//!
+//! Skipping (architecture.md §5): identical sections are analysed once (content hash); in `outer`, bars
+//! whose predicted nonlinear correction over pass 1 (closed-form law, no queries) stays under the
+//! tolerance keep `K6`; inline sections have no mesh to derive a nonlinear law from and stay linear. Every
+//! skip is listed in `summary.json` `skipped` with its reason. Why the grid is replayed, the law time and
+//! the convergence measure are chosen as they are, and the size of the correction on the four-bar:
+//! `docs/notes/coupling.md`.
+mod history;
+mod laws;
+mod passes;
+mod report;
+mod sources;
+
+pub use history::{relative_change, History, StrainChange, MAX_TIME_SAMPLES};
+pub use passes::VERIFY_SAMPLES;
+pub use report::{CouplingReport, PassRecord};
+pub use sources::open_source;
+
+use super::error::RunError;
+use super::{RunOptions, RunOutput};
+use crate::scene::{CouplingMode, Scene, ValidScene};
+use passes::Coupled;
+use shared::trapeze_law::TrapezeLaw;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Does the scene need the coupling (a non-inline section or a non-linear mode)?
+pub fn needs_coupling(scene: &Scene) -> bool {
+    scene.coupling.mode != CouplingMode::Linear
+        || scene
+            .bodies
+            .iter()
+            .any(|b| b.section.stiffness.is_none() || b.section.mass.is_none())
+}
+
+/// The data of a coupled run beyond its summary: what the figures of the seed's §4 (S_NL and strain surfaces
+/// over time and span) are drawn from.
+#[derive(Debug, Clone, Default)]
+pub struct CouplingData {
+    /// Scene body names, in scene order (the body index of [`History`]).
+    pub bodies: Vec<String>,
+    /// Strain history of every pass, in pass order (`outer`: pass 1 is the linear run; the last is the final
+    /// pass; `linear`/`inline`: one).
+    pub passes: Vec<History>,
+    /// Per body: the closed-form trapeze law when the section has one (`History::secants`).
+    pub laws: Vec<Option<Arc<TrapezeLaw>>>,
+}
+
+/// Run a scene that needs the coupling and return the final pass's outputs with the coupling report in
+/// `summary.coupling` and the pass histories in `RunOutput::coupling`.
+pub fn run_coupled(scene: &ValidScene, opts: &RunOptions) -> Result<RunOutput, RunError> {
+    run_coupled_on(scene, opts, None)
+}
+
+/// [`run_coupled`] with every pass on the given time grid (step end times, `step_control::simulate_on`)
+/// instead of pass 1 under step control: compares modes on one discretization (e.g. `inline` on the grid of
+/// an `outer` run, so that their difference is the coupling's alone).
+pub fn run_coupled_on(
+    scene: &ValidScene,
+    opts: &RunOptions,
+    grid: Option<&[f64]>,
+) -> Result<RunOutput, RunError> {
+    let start = Instant::now();
+    let source = open_source(opts)?;
+    let mut skipped = Vec::new();
+    let sections = sources::resolve_all(scene, source.as_ref(), &mut skipped)?;
+    let mut run = Coupled::new(scene, opts, source, sections, skipped);
+    let mut out = match scene.coupling.mode {
+        CouplingMode::Linear => run.linear(grid)?,
+        CouplingMode::Inline => run.inline(grid)?,
+        CouplingMode::Outer => run.outer(grid)?,
+    };
+    run.recover(&mut out)?;
+    run.finish(out, start)
+}

@@ -1,0 +1,419 @@
+//! The passes of a coupled run, one function per mode: [`Coupled::linear`] (one pass with `K6`),
+//! [`Coupled::inline`] (one pass with the closed-form law, then a verification query) and
+//! [`Coupled::outer`] (the fixed-point iteration over frozen secants); then the 3-D recovery and the report.
+use super::super::error::RunError;
+use super::super::pass::{run_scene_with, PassHooks};
+use super::super::recovery::recover_all;
+use super::super::{RunOptions, RunOutput};
+use super::history::{relative_change, History, MAX_TIME_SAMPLES};
+use super::laws::{frozen_laws, predicted_correction, QueriedForces};
+use super::report::{linear_vs_nonlinear, pass_record, CouplingReport};
+use super::sources::BodySection;
+use super::CouplingData;
+use crate::model::{LawClock, V6};
+use crate::output::Skipped;
+use crate::scene::{BodyLaw, ValidScene};
+use crate::section_source::SectionSource;
+use crate::step_control::Replay;
+use shared::matrix::vec6_from_na;
+use shared::trapeze_law::TrapezeLaw;
+use shared::{ConstitutiveLaw, LawModel, LawOutput};
+use std::cell::RefCell;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Per-Gauss-point laws of each body (`None`: the body's own law everywhere).
+type PointLaws = Vec<Option<Vec<Arc<dyn ConstitutiveLaw>>>>;
+
+/// A coupled run in progress: its sections and source, the law clock its frozen laws read, and what it has
+/// recorded so far (the report, the work skipped, the strain history of every pass).
+pub(super) struct Coupled<'a> {
+    scene: &'a ValidScene,
+    opts: &'a RunOptions,
+    source: Box<dyn SectionSource>,
+    sections: Vec<BodySection>,
+    clock: Arc<LawClock>,
+    report: CouplingReport,
+    skipped: Vec<Skipped>,
+    histories: Vec<History>,
+}
+
+impl<'a> Coupled<'a> {
+    pub fn new(
+        scene: &'a ValidScene,
+        opts: &'a RunOptions,
+        source: Box<dyn SectionSource>,
+        (sections, info): (Vec<BodySection>, Vec<serde_json::Value>),
+        skipped: Vec<Skipped>,
+    ) -> Self {
+        let report = CouplingReport::new(
+            scene.coupling.mode,
+            scene.coupling.tolerance,
+            source.as_ref(),
+            info,
+        );
+        Coupled {
+            scene,
+            opts,
+            source,
+            sections,
+            clock: Arc::new(LawClock::default()),
+            report,
+            skipped,
+            histories: Vec::new(),
+        }
+    }
+
+    fn nb(&self) -> usize {
+        self.sections.len()
+    }
+
+    /// Body `b`'s closed-form trapeze law, when its source provides one.
+    fn trapeze(&self, b: usize) -> Option<Arc<TrapezeLaw>> {
+        self.sections[b]
+            .resolved
+            .as_ref()
+            .and_then(|r| r.trapeze.clone())
+    }
+
+    fn linear_laws(&self) -> Vec<BodyLaw> {
+        self.sections.iter().map(|s| s.linear.clone()).collect()
+    }
+
+    /// Run one pass with the given laws and point laws, recording the strain history; `replay` replays a
+    /// time grid (`step_control::simulate_on`) with Newton starts from an earlier pass on it.
+    fn pass(
+        &self,
+        laws: Vec<BodyLaw>,
+        point_laws: PointLaws,
+        replay: Replay,
+    ) -> Result<(RunOutput, History), RunError> {
+        let nb = self.scene.bodies.len();
+        let clock = self.clock.clone();
+        let hist = RefCell::new(History::default());
+        let out = run_scene_with(
+            self.scene,
+            self.opts,
+            PassHooks {
+                laws: Some(laws),
+                configure: Some(Box::new(move |built| {
+                    for (b, pl) in point_laws.into_iter().enumerate() {
+                        if pl.is_some() {
+                            built.model.set_point_laws(built.beams[b].id, pl)?;
+                        }
+                    }
+                    built.model.set_law_clock(Some(clock));
+                    Ok(())
+                })),
+                on_step: Some(Box::new(|v| hist.borrow_mut().record(v, nb))),
+                replay,
+            },
+        )?;
+        Ok((out, hist.into_inner()))
+    }
+
+    /// Pass 1, the same in every mode but for its laws, on the `given` grid or under the scene's step
+    /// control; `record` keeps its Newton starts for the passes after it.
+    fn first_pass(
+        &mut self,
+        laws: Vec<BodyLaw>,
+        given: Option<&[f64]>,
+        record: bool,
+    ) -> Result<(RunOutput, History), RunError> {
+        let t0 = Instant::now();
+        let (out, hist) = self.pass(
+            laws,
+            vec![None; self.nb()],
+            Replay {
+                schedule: given,
+                starts: None,
+                record,
+            },
+        )?;
+        let grid = if given.is_some() {
+            "given"
+        } else {
+            "step_control"
+        };
+        self.report
+            .passes
+            .push(pass_record(1, &out, t0, None, 0, grid));
+        Ok((out, hist))
+    }
+
+    /// `linear`: `S = K6`, one pass (exact).
+    pub fn linear(&mut self, given: Option<&[f64]>) -> Result<RunOutput, RunError> {
+        let (out, hist) = self.first_pass(self.linear_laws(), given, false)?;
+        self.histories.push(hist);
+        self.skipped.push(Skipped {
+            what: "coupling passes after the first".into(),
+            why: "coupling mode 'linear' uses the zero-strain stiffness: one pass is exact".into(),
+        });
+        Ok(out)
+    }
+
+    /// `inline`: the closed-form trapeze law is the beam's law, evaluated in every Newton iteration; one
+    /// pass, then the source's forces at a sample of its states against that law.
+    pub fn inline(&mut self, given: Option<&[f64]>) -> Result<RunOutput, RunError> {
+        let laws = (0..self.nb())
+            .map(|b| match self.trapeze(b) {
+                Some(t) => BodyLaw {
+                    law: t,
+                    mass: self.sections[b].linear.mass,
+                },
+                None => self.sections[b].linear.clone(),
+            })
+            .collect();
+        let (out, hist) = self.first_pass(laws, given, false)?;
+        self.report.verification_max_rel_diff =
+            Some(verify_inline(self.source.as_ref(), &self.sections, &hist)?);
+        self.histories.push(hist);
+        Ok(out)
+    }
+
+    /// `outer`: pass 1 with `K6`, then passes with the secants frozen at the previous pass's strains, on
+    /// pass 1's grid, until the strain change falls under the tolerance or `max_iterations` passes ran.
+    pub fn outer(&mut self, given: Option<&[f64]>) -> Result<RunOutput, RunError> {
+        let tol = self.scene.coupling.tolerance;
+        // passes 2+ start Newton from the previous pass's solution
+        let (out1, hist1) = self.first_pass(self.linear_laws(), given, true)?;
+        let nonlinear = self.select_nonlinear(&hist1)?;
+        // passes 2, 3, ... replay pass 1's accepted grid
+        let replay = self.scene.integrator.tolerance.is_some() || given.is_some();
+        let grid = replay.then(|| hist1.t.iter().skip(1).copied().collect::<Vec<f64>>());
+        let grid_name = if replay { "replay" } else { "step_control" };
+        let mut k = 1;
+        self.report.converged = !nonlinear.iter().any(|&x| x);
+        let mut out = out1.clone();
+        // Newton starts of the next pass: the previous pass's converged steps (on a replayed grid the
+        // steps coincide; under free step control they rarely do and the predictor is used instead)
+        let mut starts = out1.newton_starts.clone();
+        self.histories.push(hist1);
+        while out.failure.is_none()
+            && nonlinear.iter().any(|&x| x)
+            && k < self.scene.coupling.max_iterations
+        {
+            k += 1;
+            let t0 = Instant::now();
+            let prev = self.histories.last().expect("pass 1 is recorded");
+            let (point_laws, queried) = self.frozen_point_laws(&nonlinear, prev)?;
+            let (o, h) = self.pass(
+                self.linear_laws(),
+                point_laws,
+                Replay {
+                    schedule: grid.as_deref(),
+                    starts: starts.as_deref(),
+                    record: true,
+                },
+            )?;
+            starts = o.newton_starts.clone();
+            let change = relative_change(prev, &h);
+            self.report
+                .passes
+                .push(pass_record(k, &o, t0, Some(&change), queried, grid_name));
+            out = o;
+            self.histories.push(h);
+            if out.failure.is_some() {
+                self.report.converged = false;
+                break;
+            }
+            if change.worst < tol {
+                self.report.converged = true;
+                break;
+            }
+        }
+        let h = &self.histories;
+        if h.len() > 1 {
+            let bodies: Vec<String> = self.scene.bodies.iter().map(|b| b.name.clone()).collect();
+            self.report.linear_vs_nonlinear = Some(linear_vs_nonlinear(
+                &out1,
+                &h[0],
+                &out,
+                h.last().expect("several passes"),
+                &bodies,
+            ));
+        }
+        let n_t = h[0].t.len();
+        if n_t > MAX_TIME_SAMPLES {
+            self.skipped.push(Skipped {
+                what: format!(
+                    "secant queries at {MAX_TIME_SAMPLES} of {n_t} recorded times per Gauss point"
+                ),
+                why: "the frozen secant is interpolated linearly in time between samples".into(),
+            });
+        }
+        if self.histories.len() > 1 {
+            // the linear run, for the linear-versus-nonlinear figures and surfaces
+            out.linear_pass = Some(Box::new(out1.clone()));
+        }
+        Ok(out)
+    }
+
+    /// The bodies whose predicted nonlinear correction over pass 1 reaches the tolerance (`outer`); the
+    /// others keep `K6` and cause no queries.
+    fn select_nonlinear(&mut self, hist1: &History) -> Result<Vec<bool>, RunError> {
+        let tol = self.scene.coupling.tolerance;
+        let mut nonlinear = vec![false; self.nb()];
+        for b in 0..self.nb() {
+            let Some(r) = self.sections[b].resolved.as_ref() else {
+                continue;
+            };
+            if hist1.e.is_empty() {
+                continue;
+            }
+            let c = match self.trapeze(b) {
+                Some(t) => predicted_correction(|e| t.forces(e), &r.k6(), &hist1.e[b]),
+                // the source serves no closed form (a service without /law trapeze data): predict with
+                // its batched forces at a time sample of the history instead (counted as queries)
+                None => {
+                    let q = QueriedForces::new(self.source.as_ref(), &r.section_id, hist1, b)?;
+                    predicted_correction(|e| q.forces(e), &r.k6(), &q.hist)
+                }
+            };
+            self.report.predicted_correction[b] = Some(c);
+            if c < tol {
+                self.skipped.push(Skipped {
+                    what: format!("S_NL queries of body '{}'", self.scene.bodies[b].name),
+                    why: format!(
+                        "predicted nonlinear correction {c:.2e} (closed-form trapeze law over pass 1) is under the coupling tolerance {tol:.1e}: the bar stays linear"
+                    ),
+                });
+            } else {
+                nonlinear[b] = true;
+            }
+        }
+        if !nonlinear.iter().any(|&x| x) {
+            self.skipped.push(Skipped {
+                what: "coupling passes after the first".into(),
+                why: "no bar's predicted nonlinear correction reaches the tolerance".into(),
+            });
+        }
+        Ok(nonlinear)
+    }
+
+    /// The frozen point laws of the `nonlinear` bodies at the strains of `prev`, one batched query per
+    /// section (bodies with identical sections share it); returns them and the number of states sent.
+    fn frozen_point_laws(
+        &self,
+        nonlinear: &[bool],
+        prev: &History,
+    ) -> Result<(PointLaws, usize), RunError> {
+        let mut point_laws: PointLaws = vec![None; self.nb()];
+        let mut queried = 0;
+        let mut groups: Vec<(&str, Vec<usize>)> = Vec::new();
+        for b in (0..self.nb()).filter(|&b| nonlinear[b]) {
+            let id = self.sections[b]
+                .resolved
+                .as_ref()
+                .expect("nonlinear bodies are resolved")
+                .section_id
+                .as_str();
+            match groups.iter_mut().find(|g| g.0 == id) {
+                Some(g) => g.1.push(b),
+                None => groups.push((id, vec![b])),
+            }
+        }
+        for (id, members) in &groups {
+            let (laws, n) = frozen_laws(self.source.as_ref(), id, prev, members, &self.clock)?;
+            for (&b, l) in members.iter().zip(laws) {
+                point_laws[b] = Some(l);
+            }
+            queried += n;
+        }
+        Ok((point_laws, queried))
+    }
+
+    /// The 3-D recovery requests of the scene, at the states the final pass sampled (none when it
+    /// stopped early).
+    pub fn recover(&mut self, out: &mut RunOutput) -> Result<(), RunError> {
+        if self.scene.recovery.is_empty() {
+            return Ok(());
+        }
+        if out.failure.is_none() {
+            let ids: Vec<Option<String>> = self
+                .sections
+                .iter()
+                .map(|s| s.resolved.as_ref().map(|r| r.section_id.clone()))
+                .collect();
+            out.recoveries =
+                recover_all(self.scene, self.source.as_ref(), &ids, &out.recovery_states)?;
+        } else {
+            self.skipped.push(Skipped {
+                what: "3-D recovery requests".into(),
+                why: "the run stopped early".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The final pass's output with the report in `summary.coupling` and the pass histories in
+    /// `RunOutput::coupling`.
+    pub fn finish(mut self, mut out: RunOutput, start: Instant) -> Result<RunOutput, RunError> {
+        self.report.count(self.source.counters());
+        out.summary.passes = self.report.passes.len();
+        out.summary.wall_time_s = start.elapsed().as_secs_f64();
+        out.summary.coupling = Some(serde_json::to_value(&self.report)?);
+        out.coupling = Some(CouplingData {
+            bodies: self.scene.bodies.iter().map(|b| b.name.clone()).collect(),
+            laws: (0..self.nb()).map(|b| self.trapeze(b)).collect(),
+            passes: self.histories,
+        });
+        out.summary.skipped = self.skipped;
+        Ok(out)
+    }
+}
+
+/// States sampled for the `inline` verification query, per bar.
+pub const VERIFY_SAMPLES: usize = 500;
+
+/// `inline` verification: the source's forces at sampled states of the run against the law the engine
+/// evaluated; returns the largest difference relative to the largest force component.
+fn verify_inline(
+    source: &dyn SectionSource,
+    sections: &[BodySection],
+    hist: &History,
+) -> Result<f64, RunError> {
+    let mut worst: f64 = 0.0;
+    for (b, sec) in sections.iter().enumerate() {
+        let Some(r) = sec.resolved.as_ref() else {
+            continue;
+        };
+        let Some(t) = r.trapeze.as_ref() else {
+            continue;
+        };
+        if hist.t.is_empty() {
+            continue;
+        }
+        let n = hist.t.len();
+        let m = VERIFY_SAMPLES.min(n);
+        let states: Vec<V6> = (0..m)
+            .flat_map(|i| hist.e[b][i * (n - 1) / (m - 1).max(1)].clone())
+            .collect();
+        let wire: Vec<shared::Vec6> = states.iter().map(vec6_from_na).collect();
+        let res = source
+            .stiffness(
+                &r.section_id,
+                LawModel::Trapeze,
+                &wire,
+                &[LawOutput::Forces],
+            )
+            .map_err(|source| RunError::Query {
+                what: "verification query".into(),
+                source,
+            })?;
+        let mut scale: f64 = 0.0;
+        let mut diff: f64 = 0.0;
+        for (e, q) in states.iter().zip(&res) {
+            let f = t.forces(e);
+            let g = q.forces.unwrap_or([f64::NAN; 6]);
+            for c in 0..6 {
+                scale = scale.max(f[c].abs());
+                diff = diff.max((f[c] - g[c]).abs());
+            }
+        }
+        if scale > 0.0 {
+            worst = worst.max(diff / scale);
+        }
+    }
+    Ok(worst)
+}

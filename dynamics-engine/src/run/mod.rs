@@ -1,0 +1,122 @@
+//! Running a valid scene: one pass of the integrator (or the static solve) over the built model
+//! ([`run_scene`]), or the coupling with the section analysis when a section is a mesh or a `section_id`
+//! or the coupling mode is not `linear` ([`coupling`]); then the outputs ([`run_to_dir`], written by
+//! `crate::output`).
+//!
+//! Inside: [`pass`] runs one pass and samples the [`sensors`] and the 3-D [`recovery`] states after every
+//! accepted step; [`coupling`] runs passes. Data flow one way: scene → section source → pass → coupling →
+//! outputs. A failure during integration is not an error of the pass: the data up to that point are kept
+//! and `RunOutput::failure` says why it stopped.
+pub mod coupling;
+mod error;
+mod pass;
+mod progress;
+pub mod recovery;
+pub mod sensors;
+
+pub use coupling::{needs_coupling, run_coupled, run_coupled_on};
+pub use error::RunError;
+pub use pass::{run_scene, run_scene_with, PassHooks};
+
+use crate::output::recovery::{RecoveryResult, RecoveryState};
+use crate::output::surfaces::StrainHistory;
+use crate::output::{PassRecords, RunRecords, StepRecord, Summary, TimeSeries};
+use crate::scene::ValidScene;
+use crate::step_control::NewtonStarts;
+use std::path::Path;
+use std::sync::Arc;
+
+/// Options of a run that are not part of the scene.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Section service URL (unused by inline sections; recorded under `skipped`).
+    pub service: Option<String>,
+    /// Local section cache of the embedded source (no `--service`); default `.vamflex-cache`.
+    pub cache_dir: Option<std::path::PathBuf>,
+    /// Draw `figures/*.png`.
+    pub figures: bool,
+    /// Show a progress bar (only if stderr is a terminal).
+    pub progress: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            service: None,
+            cache_dir: None,
+            figures: true,
+            progress: false,
+        }
+    }
+}
+
+/// Everything a run produced. `failure` is set when the integration stopped early (the data
+/// up to that point are kept).
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    pub summary: Summary,
+    pub series: TimeSeries,
+    pub steps: Vec<StepRecord>,
+    pub failure: Option<String>,
+    /// Gauss-point strains of every beam at every accepted time (dynamic runs).
+    pub strains: StrainHistory,
+    /// The linear first pass of an `outer` coupling that ran more passes (linear-vs-nonlinear comparison).
+    pub linear_pass: Option<Box<RunOutput>>,
+    /// 1-D states sampled for the recovery requests.
+    pub recovery_states: Vec<RecoveryState>,
+    /// Recovered 3-D fields (coupling, with a section source).
+    pub recoveries: Vec<RecoveryResult>,
+    /// Coupled runs: the strain history of every pass and the sections' laws ([`coupling`]).
+    pub coupling: Option<coupling::CouplingData>,
+    /// Converged Newton unknowns per accepted step, when the pass's `Replay::record` asked for them.
+    pub newton_starts: Option<Arc<NewtonStarts>>,
+}
+
+impl RunOutput {
+    /// The records `crate::output` writes.
+    pub fn records(&self) -> RunRecords<'_> {
+        RunRecords {
+            series: &self.series,
+            steps: &self.steps,
+            strains: &self.strains,
+            linear: self.linear_pass.as_deref().map(|l| PassRecords {
+                series: &l.series,
+                strains: &l.strains,
+            }),
+            laws: (0..self.strains.bodies.len())
+                .map(|b| {
+                    self.coupling
+                        .as_ref()
+                        .and_then(|c| c.laws.get(b).cloned().flatten())
+                        .map(|l| l as Arc<dyn shared::ConstitutiveLaw>)
+                })
+                .collect(),
+            recoveries: &self.recoveries,
+        }
+    }
+}
+
+/// Run a scene and write its outputs into `dir` (created if needed). The outputs are written
+/// even when the integration fails part-way; the failure is then returned as [`RunError::Stopped`].
+pub fn run_to_dir(scene: &ValidScene, dir: &Path, opts: &RunOptions) -> Result<Summary, RunError> {
+    let out = if needs_coupling(scene) {
+        run_coupled(scene, opts)?
+    } else {
+        run_scene(scene, opts)?
+    };
+    let summary = crate::output::write_run(
+        dir,
+        scene,
+        &out.records(),
+        opts.figures,
+        out.summary.clone(),
+    )?;
+    match out.failure {
+        Some(reason) => Err(RunError::Stopped {
+            t: out.series.t.last().copied().unwrap_or(0.0),
+            reason,
+            dir: dir.to_path_buf(),
+        }),
+        None => Ok(summary),
+    }
+}

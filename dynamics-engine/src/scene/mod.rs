@@ -1,0 +1,11 @@
+//! Scenes: the JSON description of a run ([`parse`]: the file's types, errors naming the field path),
+//! its semantic checks ([`validate`] → [`ValidScene`]) and the core model it describes ([`build`]).
+//!
+//! Data flows one way: text → [`Scene`] → [`ValidScene`] → [`Built`]; nothing here runs a model.
+mod build;
+mod parse;
+mod validate;
+
+pub use build::{build, build_with, inline_laws, BodyLaw, Built};
+pub use parse::*;
+pub use validate::{check_spd, joint_point, validate, ValidScene};
