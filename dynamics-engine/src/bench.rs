@@ -1,4 +1,4 @@
-//! `dynamics-engine bench`: the four-bar time-against-error table (issue 5, "Speed").
+//! `dynamics-engine bench`: the four-bar time-against-error table.
 //!
 //! Runs the scene (EDS, 0.5 s) with step-control targets 1e-3 … 1e-7 and with fixed steps, and
 //! reports wall time, accepted steps, Newton iterations, the peak out-of-plane displacement of C

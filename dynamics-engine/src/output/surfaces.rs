@@ -8,7 +8,7 @@
 //!   the secant `S_NL(e) = ∫₀¹ K(τe) dτ` of architecture.md §2 at the run's strains (force per curvature: N·m);
 //! - `K_14`, `K_15`, `K_16`: the same entries of the tangent `K(e) = ∂²u/∂e²`. For the trapeze law these
 //!   couplings are linear in the strains, so the tangent's are twice the secant's; the seed's Figs. 9–11 peak
-//!   values (6e4, 2.5e4, 4e3) are those of the tangent (BENCHMARKS.md, issue 3);
+//!   values (6e4, 2.5e4, 4e3) are those of the tangent (BENCHMARKS.md);
 //! - `gamma11`, `two_gamma12`, `two_gamma13`, `kappa1`, `kappa2`, `kappa3`: the strains
 //!   `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]` (`-`, `-`, `-`, 1/m, 1/m, 1/m);
 //! - `*_linear` and `*_nl_minus_linear` (γ11, κ1, κ2, κ3): the same strains of the linear (first) pass of an `outer` coupling,

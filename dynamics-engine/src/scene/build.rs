@@ -123,7 +123,7 @@ pub fn inline_laws(scene: &Scene) -> Result<Vec<BodyLaw>, SceneError> {
             }),
             _ => Err(SceneError::new(
                 format!("bodies[{i}].section"),
-                "a mesh or section_id section needs the section coupling (crate::run::coupling)",
+                "a mesh or section_id section needs the section coupling (run::coupling)",
             )),
         })
         .collect()
