@@ -14,8 +14,7 @@ fn scene(mode: &str) -> ValidScene {
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     v["coupling"]["mode"] = mode.into();
-    let s = ValidScene::from_json(&v.to_string()).unwrap();
-    s
+    ValidScene::from_json(&v.to_string()).unwrap()
 }
 
 #[test]

@@ -8,8 +8,7 @@ fn scene(name: &str) -> ValidScene {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../scenes")
         .join(name);
-    let s = ValidScene::from_file(&p).unwrap();
-    s
+    ValidScene::from_file(&p).unwrap()
 }
 
 fn run(s: &ValidScene) -> RunOutput {

@@ -16,7 +16,7 @@ pub mod sensors;
 
 pub use coupling::{needs_coupling, run_coupled, run_coupled_on};
 pub use error::RunError;
-pub use pass::{run_scene, run_scene_with, PassHooks};
+pub use pass::run_scene;
 
 use crate::output::recovery::{RecoveryResult, RecoveryState};
 use crate::output::surfaces::StrainHistory;

@@ -22,12 +22,15 @@ use std::time::Instant;
 #[derive(Default)]
 pub struct PassHooks<'a> {
     pub laws: Option<Vec<BodyLaw>>,
-    #[allow(clippy::type_complexity)]
-    pub configure: Option<Box<dyn FnOnce(&mut Built) -> Result<(), RunError> + 'a>>,
-    #[allow(clippy::type_complexity)]
-    pub on_step: Option<Box<dyn FnMut(&StepView) + 'a>>,
+    pub configure: Option<Configure<'a>>,
+    pub on_step: Option<StepObserver<'a>>,
     pub replay: Replay<'a>,
 }
+
+/// A last change to the built model before the pass runs.
+pub type Configure<'a> = Box<dyn FnOnce(&mut Built) -> Result<(), RunError> + 'a>;
+/// An observer of every accepted state (the initial state first).
+pub type StepObserver<'a> = Box<dyn FnMut(&StepView) + 'a>;
 
 /// Build and run a scene with its inline sections. Bad input (the core rejecting the model) is an error;
 /// a failure during integration is reported in `RunOutput::failure`.
@@ -226,7 +229,7 @@ struct Recorder<'a> {
     sensors: SensorSet,
     probe: RecoveryProbe,
     beam_ids: Vec<BeamId>,
-    on_step: Option<Box<dyn FnMut(&StepView) + 'a>>,
+    on_step: Option<StepObserver<'a>>,
     row: Vec<f64>,
     series: TimeSeries,
     stats: StatsAccumulator,
@@ -245,7 +248,7 @@ impl<'a> Recorder<'a> {
     fn new(
         scene: &ValidScene,
         built: &Built,
-        on_step: Option<Box<dyn FnMut(&StepView) + 'a>>,
+        on_step: Option<StepObserver<'a>>,
     ) -> Result<Self, RunError> {
         let sensors = SensorSet::new(scene, built)?;
         let probe = RecoveryProbe::new(scene, built)?;

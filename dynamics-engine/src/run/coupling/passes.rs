@@ -251,6 +251,8 @@ impl<'a> Coupled<'a> {
 
     /// The bodies whose predicted nonlinear correction over pass 1 reaches the tolerance (`outer`); the
     /// others keep `K6` and cause no queries.
+    // body indices address the sections, the report and the flags alike
+    #[allow(clippy::needless_range_loop)]
     fn select_nonlinear(&mut self, hist1: &History) -> Result<Vec<bool>, RunError> {
         let tol = self.scene.coupling.tolerance;
         let mut nonlinear = vec![false; self.nb()];
