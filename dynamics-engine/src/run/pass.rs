@@ -17,20 +17,17 @@ use std::sync::Arc;
 use std::time::Instant;
 
 /// What a coupling pass changes in a run (`super::coupling`): the per-body laws, a final touch of the
-/// built model (per-Gauss-point laws, law clock), an observer of every accepted step, and the time grid
-/// and Newton starts to replay (dynamic runs only).
+/// built model (per-Gauss-point laws, law clock), and the time grid and Newton starts to replay (dynamic
+/// runs only).
 #[derive(Default)]
 pub struct PassHooks<'a> {
     pub laws: Option<Vec<BodyLaw>>,
     pub configure: Option<Configure<'a>>,
-    pub on_step: Option<StepObserver<'a>>,
     pub replay: Replay<'a>,
 }
 
 /// A last change to the built model before the pass runs.
 pub type Configure<'a> = Box<dyn FnOnce(&mut Built) -> Result<(), RunError> + 'a>;
-/// An observer of every accepted state (the initial state first).
-pub type StepObserver<'a> = Box<dyn FnMut(&StepView) + 'a>;
 
 /// Build and run a scene with its inline sections. Bad input (the core rejecting the model) is an error;
 /// a failure during integration is reported in `RunOutput::failure`.
@@ -38,7 +35,7 @@ pub fn run_scene(scene: &ValidScene, opts: &RunOptions) -> Result<RunOutput, Run
     run_scene_with(scene, opts, PassHooks::default())
 }
 
-/// [`run_scene`] with the laws, observer and time grid of a coupling pass.
+/// [`run_scene`] with the laws and time grid of a coupling pass.
 pub fn run_scene_with(
     scene: &ValidScene,
     opts: &RunOptions,
@@ -48,7 +45,6 @@ pub fn run_scene_with(
     let PassHooks {
         laws,
         configure,
-        on_step,
         replay,
     } = hooks;
     let mut built: Built = match laws {
@@ -58,7 +54,7 @@ pub fn run_scene_with(
     if let Some(c) = configure {
         c(&mut built)?;
     }
-    let mut rec = Recorder::new(scene, &built, on_step)?;
+    let mut rec = Recorder::new(scene, &built)?;
     let mut summary = Summary {
         scene: scene.name.clone(),
         scheme: scheme_name(scene.integrator.scheme).into(),
@@ -225,11 +221,10 @@ fn run_dynamic(
 
 /// What a pass records of every accepted state: sensor rows (all for the statistics, those at the output
 /// times for the series), the recovery states, the Gauss-point strains, the energies and the steps.
-struct Recorder<'a> {
+struct Recorder {
     sensors: SensorSet,
     probe: RecoveryProbe,
     beam_ids: Vec<BeamId>,
-    on_step: Option<StepObserver<'a>>,
     row: Vec<f64>,
     series: TimeSeries,
     stats: StatsAccumulator,
@@ -244,12 +239,8 @@ struct Recorder<'a> {
     next_out: f64,
 }
 
-impl<'a> Recorder<'a> {
-    fn new(
-        scene: &ValidScene,
-        built: &Built,
-        on_step: Option<StepObserver<'a>>,
-    ) -> Result<Self, RunError> {
+impl Recorder {
+    fn new(scene: &ValidScene, built: &Built) -> Result<Self, RunError> {
         let sensors = SensorSet::new(scene, built)?;
         let probe = RecoveryProbe::new(scene, built)?;
         let beam_ids: Vec<BeamId> = built.beams.iter().map(|b| b.id).collect();
@@ -272,7 +263,6 @@ impl<'a> Recorder<'a> {
             sensors,
             probe,
             beam_ids,
-            on_step,
             row: Vec::new(),
             strains,
             steps: Vec::new(),
@@ -303,9 +293,6 @@ impl<'a> Recorder<'a> {
 
     /// An accepted dynamic state (step 0 is the initial state).
     fn observe(&mut self, v: &StepView) -> Result<(), String> {
-        if let Some(h) = self.on_step.as_mut() {
-            h(v);
-        }
         self.sensors.sample(v.model, &v.energies, &mut self.row)?;
         self.stats.push(v.t, &self.row);
         self.probe.observe(v.t, v.model)?;

@@ -1,14 +1,14 @@
 //! The strain history of a coupling pass ([`History`]: Gauss-point strains at every accepted time) and the
 //! pass-to-pass change that decides convergence ([`relative_change`]).
-use crate::model::{BeamId, M6, V6};
-use crate::step_control::StepView;
+use crate::model::{M6, V6};
+use crate::output::surfaces::StrainHistory;
 use serde::Serialize;
 use shared::trapeze_law::TrapezeLaw;
 
 /// Largest number of time samples per Gauss point whose secant is queried per pass; the frozen law
 /// interpolates between them. The strain histories of the seed's four-bar are smooth on this scale.
 pub const MAX_TIME_SAMPLES: usize = 2000;
-/// Strain history of one coupling pass, sampled after every accepted step (and at the start).
+/// Strain history of one coupling pass, at every accepted time (and the start), as the coupling reads it.
 ///
 /// Orderings: `t[k]` ascending (s); `s[body][point]` the reference arclength (m) of each Gauss point, in the
 /// order of `Model::beam_sections` (element by element, Gauss points along each element);
@@ -22,34 +22,24 @@ pub struct History {
 }
 
 impl History {
-    /// Record the accepted state `v` (a time not after the last recorded one is skipped).
-    pub fn record(&mut self, v: &StepView, nbodies: usize) {
-        if self.e.is_empty() {
-            self.e = vec![Vec::new(); nbodies];
-            self.s = (0..nbodies)
+    /// The history of a pass from the Gauss-point strains it recorded (empty when it recorded no time:
+    /// a static pass).
+    pub fn of(strains: &StrainHistory) -> History {
+        if strains.t.is_empty() {
+            return History::default();
+        }
+        History {
+            t: strains.t.clone(),
+            s: strains.bodies.iter().map(|b| b.stations.clone()).collect(),
+            e: strains
+                .bodies
+                .iter()
                 .map(|b| {
-                    v.model
-                        .beam_sections(BeamId(b))
-                        .iter()
-                        .map(|s| s.s)
+                    b.e.iter()
+                        .map(|row| row.iter().map(|e| V6::from_column_slice(e)).collect())
                         .collect()
                 })
-                .collect();
-        }
-        if let Some(&last) = self.t.last() {
-            if v.t <= last {
-                return;
-            }
-        }
-        self.t.push(v.t);
-        for (b, hist) in self.e.iter_mut().enumerate() {
-            hist.push(
-                v.model
-                    .beam_sections(BeamId(b))
-                    .iter()
-                    .map(|s| s.strain)
-                    .collect(),
-            );
+                .collect(),
         }
     }
 

@@ -18,7 +18,6 @@ use crate::step_control::Replay;
 use shared::matrix::vec6_from_na;
 use shared::trapeze_law::TrapezeLaw;
 use shared::{ConstitutiveLaw, LawModel, LawOutput};
-use std::cell::RefCell;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -80,7 +79,7 @@ impl<'a> Coupled<'a> {
         self.sections.iter().map(|s| s.linear.clone()).collect()
     }
 
-    /// Run one pass with the given laws and point laws, recording the strain history; `replay` replays a
+    /// Run one pass with the given laws and point laws and return its strain history; `replay` replays a
     /// time grid (`step_control::simulate_on`) with Newton starts from an earlier pass on it.
     fn pass(
         &self,
@@ -88,9 +87,7 @@ impl<'a> Coupled<'a> {
         point_laws: PointLaws,
         replay: Replay,
     ) -> Result<(RunOutput, History), RunError> {
-        let nb = self.scene.bodies.len();
         let clock = self.clock.clone();
-        let hist = RefCell::new(History::default());
         let out = run_scene_with(
             self.scene,
             self.opts,
@@ -105,11 +102,11 @@ impl<'a> Coupled<'a> {
                     built.model.set_law_clock(Some(clock));
                     Ok(())
                 })),
-                on_step: Some(Box::new(|v| hist.borrow_mut().record(v, nb))),
                 replay,
             },
         )?;
-        Ok((out, hist.into_inner()))
+        let hist = History::of(&out.strains);
+        Ok((out, hist))
     }
 
     /// Pass 1, the same in every mode but for its laws, on the `given` grid or under the scene's step
