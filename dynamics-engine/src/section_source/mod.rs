@@ -84,7 +84,7 @@ pub enum SourceError {
 }
 
 /// Work counters of a source (architecture.md §5 reporting: what was analysed, what came from a cache).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct SourceCounters {
     /// Section analyses run (embedded) or section POSTs answered as created (service).
     pub analyses: u64,

@@ -348,7 +348,7 @@ impl<'a> Coupled<'a> {
     /// The final pass's output with the report in `summary.coupling` and the pass histories in
     /// `RunOutput::coupling`.
     pub fn finish(mut self, mut out: RunOutput, start: Instant) -> Result<RunOutput, RunError> {
-        self.report.count(self.source.counters());
+        self.report.counters = self.source.counters();
         out.summary.passes = self.report.passes.len();
         out.summary.wall_time_s = start.elapsed().as_secs_f64();
         out.summary.coupling = Some(serde_json::to_value(&self.report)?);

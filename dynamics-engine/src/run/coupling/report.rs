@@ -40,12 +40,9 @@ pub struct CouplingReport {
     pub sections: Vec<serde_json::Value>,
     /// Predicted relative nonlinear correction per body (`outer`, from pass 1).
     pub predicted_correction: Vec<Option<f64>>,
-    pub analyses: u64,
-    pub cache_hits: u64,
-    pub deduplicated: u64,
-    pub states_queried: u64,
-    pub requests: u64,
-    pub retries: u64,
+    /// The source's work counters at the end of the run.
+    #[serde(flatten)]
+    pub counters: SourceCounters,
     /// `inline`: largest relative difference between the source's forces and the engine's law at the
     /// verification states.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -77,25 +74,10 @@ impl CouplingReport {
             passes: Vec::new(),
             sections,
             predicted_correction: vec![None; nb],
-            analyses: 0,
-            cache_hits: 0,
-            deduplicated: 0,
-            states_queried: 0,
-            requests: 0,
-            retries: 0,
+            counters: SourceCounters::default(),
             verification_max_rel_diff: None,
             linear_vs_nonlinear: None,
         }
-    }
-
-    /// The source's work counters at the end of the run.
-    pub(super) fn count(&mut self, c: SourceCounters) {
-        self.analyses = c.analyses;
-        self.cache_hits = c.cache_hits;
-        self.deduplicated = c.deduplicated;
-        self.states_queried = c.states_queried;
-        self.requests = c.requests;
-        self.retries = c.retries;
     }
 }
 
