@@ -10,9 +10,11 @@
 //! `system` (assembly, sparse LU, Newton) -> [`integrators`] (EPS, EDS, step control, statics). Its
 //! public API is re-exported here.
 //!
-//! Scenes and outputs: [`scene`] (JSON types), [`validate`], [`build`] (scene → model),
-//! [`sensors`], [`run`], [`recovery`] (3-D recovery requests), [`output`] (CSV, summary, figures,
-//! surfaces), [`progress`], [`cli`], [`bench`](mod@bench).
+//! Application layers, data flowing one way: [`scene`] (the JSON types, validation into a
+//! [`scene::ValidScene`], the model it builds) → [`section_source`] (sections given as meshes or ids) →
+//! [`run`] (one pass, sensors, 3-D recovery states, the coupling with the section analysis) → [`output`]
+//! (records and their writers: CSV, summary, figures, surfaces, recovery). The command line
+//! (`dynamics-engine run | check | bench`) is the binary's own, over [`run::run_to_dir`].
 mod elements;
 pub mod integrators;
 pub mod math;
@@ -32,15 +34,6 @@ pub use model::{
 pub use state::Scheme;
 
 pub mod output;
-pub mod progress;
-pub mod scene;
-pub mod validate;
-
-pub mod bench;
-pub mod build;
-pub mod cli;
-pub mod coupling;
-pub mod recovery;
 pub mod run;
+pub mod scene;
 pub mod section_source;
-pub mod sensors;
