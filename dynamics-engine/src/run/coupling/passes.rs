@@ -219,13 +219,20 @@ impl<'a> Coupled<'a> {
                 break;
             }
         }
+        self.compare_with_linear(&out1, &mut out);
+        Ok(out)
+    }
+
+    /// After the `outer` passes: the linear pass against the final one, the time sampling of the secant
+    /// queries, and the linear pass kept for the linear-versus-nonlinear figures and surfaces.
+    fn compare_with_linear(&mut self, out1: &RunOutput, out: &mut RunOutput) {
         let h = &self.histories;
         if h.len() > 1 {
             let bodies: Vec<String> = self.scene.bodies.iter().map(|b| b.name.clone()).collect();
             self.report.linear_vs_nonlinear = Some(linear_vs_nonlinear(
-                &out1,
+                out1,
                 &h[0],
-                &out,
+                out,
                 h.last().expect("several passes"),
                 &bodies,
             ));
@@ -243,7 +250,6 @@ impl<'a> Coupled<'a> {
             // the linear run, for the linear-versus-nonlinear figures and surfaces
             out.linear_pass = Some(Box::new(out1.clone()));
         }
-        Ok(out)
     }
 
     /// The bodies whose predicted nonlinear correction over pass 1 reaches the tolerance (`outer`); the

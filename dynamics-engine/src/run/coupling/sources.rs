@@ -3,7 +3,7 @@
 use super::super::error::RunError;
 use super::super::RunOptions;
 use crate::output::Skipped;
-use crate::scene::{BodyLaw, CouplingMode, Scene, SceneError};
+use crate::scene::{Body, BodyLaw, CouplingMode, Scene, SceneError};
 use crate::section_source::embedded::EmbeddedSource;
 use crate::section_source::http_client::{HttpConfig, HttpSource};
 use crate::section_source::{ResolvedSection, SectionRef, SectionSource, SourceError};
@@ -51,6 +51,52 @@ fn source_err(field: &str, e: SourceError) -> RunError {
     }
 }
 
+/// Body `b`'s section through `source` when it is a mesh or a `section_id` (`None`: inline); `field` is
+/// its scene path.
+fn resolve_one(
+    source: &dyn SectionSource,
+    field: &str,
+    b: &Body,
+) -> Result<Option<ResolvedSection>, RunError> {
+    if let Some(m) = &b.section.mesh {
+        let mesh: shared::Mesh =
+            serde_json::from_value(m.clone()).map_err(|source| RunError::Mesh {
+                field: format!("{field}.mesh"),
+                source,
+            })?;
+        Ok(Some(
+            source
+                .resolve(&SectionRef::Mesh(mesh))
+                .map_err(|e| source_err(&format!("{field}.mesh"), e))?,
+        ))
+    } else if let Some(id) = &b.section.section_id {
+        Ok(Some(source.resolve(&SectionRef::Id(id.clone())).map_err(
+            |e| source_err(&format!("{field}.section_id"), e),
+        )?))
+    } else {
+        Ok(None)
+    }
+}
+
+/// Body `b`'s zero-strain law `K6` and mass: the resolved section's, or the inline 6x6s.
+fn linear_law(field: String, b: &Body, r: Option<&ResolvedSection>) -> Result<BodyLaw, RunError> {
+    match (r, &b.section.stiffness, &b.section.mass) {
+        (Some(r), _, _) => Ok(BodyLaw {
+            law: Arc::new(LinearLaw { k6: r.k6() }),
+            mass: r.mass(),
+        }),
+        (None, Some(k), Some(m)) => Ok(BodyLaw {
+            law: Arc::new(LinearLaw { k6: mat6_to_na(k) }),
+            mass: mat6_to_na(m),
+        }),
+        _ => Err(SceneError::new(
+            field,
+            "give inline 'stiffness' + 'mass', 'mesh', or 'section_id'",
+        )
+        .into()),
+    }
+}
+
 /// Resolve every body's section through `source` (identical sections once); returns the sections and
 /// their entries of the report's `sections`.
 pub(super) fn resolve_all(
@@ -63,43 +109,8 @@ pub(super) fn resolve_all(
     let mut seen: Vec<(String, String)> = Vec::new();
     for (i, b) in scene.bodies.iter().enumerate() {
         let field = format!("bodies[{i}].section");
-        let r = if let Some(m) = &b.section.mesh {
-            let mesh: shared::Mesh =
-                serde_json::from_value(m.clone()).map_err(|source| RunError::Mesh {
-                    field: format!("{field}.mesh"),
-                    source,
-                })?;
-            Some(
-                source
-                    .resolve(&SectionRef::Mesh(mesh))
-                    .map_err(|e| source_err(&format!("{field}.mesh"), e))?,
-            )
-        } else if let Some(id) = &b.section.section_id {
-            Some(
-                source
-                    .resolve(&SectionRef::Id(id.clone()))
-                    .map_err(|e| source_err(&format!("{field}.section_id"), e))?,
-            )
-        } else {
-            None
-        };
-        let linear = match (&r, &b.section.stiffness, &b.section.mass) {
-            (Some(r), _, _) => BodyLaw {
-                law: Arc::new(LinearLaw { k6: r.k6() }),
-                mass: r.mass(),
-            },
-            (None, Some(k), Some(m)) => BodyLaw {
-                law: Arc::new(LinearLaw { k6: mat6_to_na(k) }),
-                mass: mat6_to_na(m),
-            },
-            _ => {
-                return Err(SceneError::new(
-                    field,
-                    "give inline 'stiffness' + 'mass', 'mesh', or 'section_id'",
-                )
-                .into())
-            }
-        };
+        let r = resolve_one(source, &field, b)?;
+        let linear = linear_law(field, b, r.as_ref())?;
         match &r {
             Some(r) => {
                 if let Some((first, _)) = seen.iter().find(|(_, id)| *id == r.section_id) {
