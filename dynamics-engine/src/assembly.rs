@@ -815,7 +815,7 @@ mod tests {
                 },
                 n_elements: 2,
                 order: ElementOrder::Quadratic,
-                law: Arc::new(shared::law::LinearLaw { k6 }),
+                law: Arc::new(vamflex_law::LinearLaw { k6 }),
                 mass,
             })
             .unwrap();
@@ -829,7 +829,7 @@ mod tests {
                 },
                 n_elements: 1,
                 order: ElementOrder::Cubic,
-                law: Arc::new(shared::law::LinearLaw { k6 }),
+                law: Arc::new(vamflex_law::LinearLaw { k6 }),
                 mass: Matrix6::identity(),
             })
             .unwrap();

@@ -9,7 +9,7 @@
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
 use nalgebra::{Matrix3, Vector3, Vector6};
-use shared::ConstitutiveLaw;
+use vamflex_law::ConstitutiveLaw;
 
 /// Scalar usable in the residual routines.
 pub trait Real:

@@ -18,7 +18,7 @@
 use std::sync::Arc;
 
 use nalgebra::{Matrix3, Vector3};
-use shared::ConstitutiveLaw;
+use vamflex_law::ConstitutiveLaw;
 
 use crate::assembly::Mode;
 use crate::autodiff::{Real, G3, G33};

@@ -3,7 +3,7 @@
 //! Mapping (architecture.md §4 scene → `model.rs` API):
 //! - a straight body becomes `BeamGeometry::Straight { start, end, e2 }`; an arc body becomes
 //!   `BeamGeometry::CircularArc` with its section axis x2 toward the centre;
-//! - inline sections become a `shared::law::LinearLaw` (the `linear` coupling mode: S at zero
+//! - inline sections become a `vamflex_law::LinearLaw` (the `linear` coupling mode: S at zero
 //!   strain) and the 6x6 mass;
 //! - joint `bodies: [a, b]` attach at the node of each body sitting at the joint point; `"ground"`
 //!   is `a = None`. The core measures φ as the rotation of `b` relative to `a`; when the scene
@@ -16,7 +16,7 @@ use crate::model::{
     Model, NodeId, M6, V3,
 };
 use crate::scene::{self, Body, Load, Scene, SceneError, TimeFunction, GROUND};
-use shared::law::LinearLaw;
+use vamflex_law::LinearLaw;
 use shared::matrix::mat6_to_na;
 use std::sync::Arc;
 
@@ -104,7 +104,7 @@ fn order(o: usize) -> ElementOrder {
 /// A body's sectional law and 6x6 mass per unit length (see `BeamSpec`).
 #[derive(Clone)]
 pub struct BodyLaw {
-    pub law: Arc<dyn shared::ConstitutiveLaw>,
+    pub law: Arc<dyn vamflex_law::ConstitutiveLaw>,
     pub mass: M6,
 }
 

@@ -58,7 +58,7 @@ mod tests {
             },
             n_elements: 2,
             order: ElementOrder::Quadratic,
-            law: Arc::new(shared::law::LinearLaw {
+            law: Arc::new(vamflex_law::LinearLaw {
                 k6: Matrix6::from_diagonal(&Vector6::new(60.0, 40.0, 40.0, 1.0, 1.5, 1.0)),
             }),
             mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05)),

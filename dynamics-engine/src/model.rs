@@ -10,7 +10,7 @@
 //! - Velocities are stored in material form `nu = [v*; w*]`, `v* = Qᵀ ẋ`, `w* = axial(Qᵀ Q̇)`;
 //!   accessors return inertial (global) vectors.
 //! - 6x6 sectional matrices: strains `e = [γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, forces `[F1, F2, F3, M1, M2,
-//!   M3]` in section axes (the `shared::ConstitutiveLaw` contract). The sectional mass per unit length is
+//!   M3]` in section axes (the `vamflex_law::ConstitutiveLaw` contract). The sectional mass per unit length is
 //!   the 6x6 matrix pairing `[v*; w*]` of the reference line (kinetic energy ½ nuᵀ M nu per unit length),
 //!   so a mass-centre offset appears as the off-diagonal blocks `m η̃ᵀ`, `m η̃`.
 //! - Joint relative rotation φ: rotation of node `b` relative to side `a` (or ground) about the joint
@@ -44,7 +44,7 @@
 use std::sync::Arc;
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
-use shared::ConstitutiveLaw;
+use vamflex_law::ConstitutiveLaw;
 
 pub use crate::statics::{solve_static, StaticOptions, StaticReport};
 pub use crate::step_control::{simulate, Integrator, NewtonFailure, Scheme, SimStats};

@@ -419,11 +419,11 @@ fn write_extra_outputs(
         let mut report = serde_json::Map::new();
         let bars: Vec<(surfaces::BarSurfaces, bool)> = (0..out.strains.bodies.len())
             .map(|b| {
-                let law: Option<std::sync::Arc<dyn shared::ConstitutiveLaw>> = out
+                let law: Option<std::sync::Arc<dyn vamflex_law::ConstitutiveLaw>> = out
                     .coupling
                     .as_ref()
                     .and_then(|c| c.laws.get(b).cloned().flatten())
-                    .map(|l| l as std::sync::Arc<dyn shared::ConstitutiveLaw>);
+                    .map(|l| l as std::sync::Arc<dyn vamflex_law::ConstitutiveLaw>);
                 let s = surfaces::bar_surfaces(
                     &out.strains,
                     b,

@@ -550,7 +550,7 @@ mod tests {
             },
             n_elements: 2,
             order: ElementOrder::Quadratic,
-            law: Arc::new(shared::law::LinearLaw {
+            law: Arc::new(vamflex_law::LinearLaw {
                 k6: Matrix6::from_diagonal(&Vector6::new(600.0, 400.0, 400.0, 10.0, 15.0, 10.0)),
             }),
             mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05)),
@@ -625,7 +625,7 @@ mod tests {
                 },
                 n_elements: 2,
                 order: ElementOrder::Quadratic,
-                law: Arc::new(shared::law::LinearLaw {
+                law: Arc::new(vamflex_law::LinearLaw {
                     k6: Matrix6::from_diagonal(
                         &(Vector6::new(1e5, 4e4, 4e4, 50.0, 80.0, 80.0) * k),
                     ),

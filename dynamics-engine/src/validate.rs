@@ -329,7 +329,7 @@ fn section(f: &str, s: &Section) -> R {
             Err(e) => return err(format!("{f}.mesh"), format!("not a mesh: {e}")),
         };
         // the section library's own checks (cheap: no assembly), with its field paths
-        if let Err(e) = section_service::validate::validate(&mesh) {
+        if let Err(e) = section_service::mesh::validate(&mesh) {
             let info = e.info();
             return match &info.field {
                 Some(x) => err(format!("{f}.mesh.{x}"), info.message.clone()),

@@ -5,7 +5,7 @@
 use dynamics_engine::coupling::run_coupled;
 use dynamics_engine::run::RunOptions;
 use dynamics_engine::scene::Scene;
-use section_service::mesh_gen::{rectangle, ElementKind};
+use section_service::mesh::{rectangle, ElementKind};
 use shared::Material;
 
 const B: f64 = 0.05;

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use dynamics_engine::*;
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
+use vamflex_law::LinearLaw;
 
 fn free_beam(n_el: usize, order: ElementOrder, w0_uniform: bool) -> (Model, Vec<NodeId>) {
     let mut m = Model::new();

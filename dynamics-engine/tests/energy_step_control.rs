@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use dynamics_engine::*;
 use nalgebra::{Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
+use vamflex_law::LinearLaw;
 
 fn free_beam() -> (Model, Vec<NodeId>) {
     let mut m = Model::new();

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use dynamics_engine::*;
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
+use vamflex_law::LinearLaw;
 
 #[test]
 fn flexible_joint_static_response_is_c_inverse_times_load() {

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use dynamics_engine::*;
 use nalgebra::{Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
+use vamflex_law::LinearLaw;
 
 /// Bar section: EA = 40 MN, GA = EA/2.6 (isotropic, ν = 0.3, shear factor 1), EI, GJ from the table;
 /// rotary inertia per length ρI = m EI/EA (solid section), ρJ = 2ρI.

@@ -3,7 +3,7 @@ use std::sync::Arc;
 
 use dynamics_engine::*;
 use nalgebra::{Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
+use vamflex_law::LinearLaw;
 
 fn spec(name: &str, s: Vector3<f64>, e: Vector3<f64>, k: [f64; 6]) -> BeamSpec {
     BeamSpec {

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use dynamics_engine::*;
 use nalgebra::{Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
+use vamflex_law::LinearLaw;
 
 fn law(c: [f64; 6]) -> Arc<LinearLaw> {
     Arc::new(LinearLaw {

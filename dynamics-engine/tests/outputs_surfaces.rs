@@ -3,12 +3,12 @@
 //!
 //! Independent references: the `S_NL(1,4..6)` surfaces (the engine's 3-point Gauss integral of the
 //! closed-form tangent, `output::surfaces::secant`) are compared with the section library's own secant
-//! answer (`section_service::law::evaluate`, the `/stiffness` route's code, a separate analysis of the same
+//! answer (`section_service::nonlinear::evaluate`, the `/stiffness` route's code, a separate analysis of the same
 //! mesh) at the CSV's strain states; the surfaces' strains are compared with the engine's `strains` sensor
 //! at mid-span, which samples them through another path (`Model::section_at`).
 use dynamics_engine::run::{run_to_dir, RunOptions};
 use dynamics_engine::scene::Scene;
-use section_service::mesh_gen::{rectangle, ElementKind};
+use section_service::mesh::{rectangle, ElementKind};
 use shared::{LawModel, LawOutput, Material};
 
 #[test]
@@ -85,7 +85,7 @@ fn outer_run_writes_surfaces_that_match_the_section_library() {
     let section =
         section_service::analyze(&mesh, &Default::default()).expect("analysis of the strip");
     let res =
-        section_service::law::evaluate(&section, LawModel::Trapeze, &states, &[LawOutput::Secant])
+        section_service::nonlinear::evaluate(&section, LawModel::Trapeze, &states, &[LawOutput::Secant])
             .unwrap();
     let mut worst: f64 = 0.0;
     let mut peak: f64 = 0.0;

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use dynamics_engine::*;
 use nalgebra::{Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
+use vamflex_law::LinearLaw;
 
 #[test]
 fn bathe_bolourchi_45_degree_bend() {

@@ -1,15 +1,15 @@
 //! Criterion bench of the full linear section analysis (issue 2, "Speed"): the seed's bar-1 square
 //! (a = 0.26833 m, E = 555.55556e6 Pa, ν = −0.28, ρ = 44.44444 kg/m³) on n x n eight-node elements, from
 //! the seed's 10 x 10 mesh upward, and on n x n bicubic Q16 elements graded toward the sides (β = 0.8,
-//! `mesh_gen::rectangle_graded`), the fast element at matched error. Besides criterion's timing, each mesh's GJ error against the
+//! `mesh::rectangle_graded`), the fast element at matched error. Besides criterion's timing, each mesh's GJ error against the
 //! Saint-Venant series (seed eq. (18)) is printed once, so the time sits beside the error it buys.
 //! The full time-against-error table up to 10^5 elements (with the shear factor and the cost exponent) is
 //! `section-service bench`; this bench stays at 10 x 10 to 40 x 40 to keep `cargo bench` short.
 //!
 //! Run: `cargo bench -p section-service --bench section_linear`.
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use section_service::mesh_gen::{self, ElementKind};
-use section_service::saint_venant::rectangle_torsion_constant;
+use section_service::linear::rectangle_torsion_constant;
+use section_service::mesh::{self, ElementKind};
 use shared::api::SectionOptions;
 use shared::Material;
 use std::hint::black_box;
@@ -36,7 +36,7 @@ fn linear_analysis(c: &mut Criterion) {
                 nu: NU,
                 rho: RHO,
             };
-            let mesh = mesh_gen::rectangle_graded(A, A, n, n, kind, grading, "bar", material)
+            let mesh = mesh::rectangle_graded(A, A, n, n, kind, grading, "bar", material)
                 .expect("valid rectangle");
             match section_service::analyze(&mesh, &options) {
                 Ok(s) => {

@@ -3,7 +3,7 @@
 //! N RUNS [OUT.json]` analyses the seed square (bench section, Q8) on an N x N mesh RUNS times, prints the
 //! median wall time and, with OUT.json, writes the last run's properties (to compare outputs bit for bit
 //! between builds).
-use section_service::mesh_gen::{self, ElementKind};
+use section_service::mesh::{self, ElementKind};
 use shared::api::SectionOptions;
 use shared::Material;
 use std::time::Instant;
@@ -17,19 +17,19 @@ fn main() {
         nu: -0.28,
         rho: 44.44444,
     };
-    let mesh = mesh_gen::rectangle(0.26833, 0.26833, n, n, ElementKind::Quad8, "bar", material)
+    let mesh = mesh::rectangle(0.26833, 0.26833, n, n, ElementKind::Quad8, "bar", material)
         .expect("seed mesh");
     let options = SectionOptions::default();
     let mut times = Vec::with_capacity(runs);
     let mut last = None;
-    let cpu0 = section_service::pipeline::process_cpu_ns().unwrap_or(0);
+    let cpu0 = section_service::linear::process_cpu_ns().unwrap_or(0);
     for _ in 0..runs.max(1) {
         let t0 = Instant::now();
         let s = section_service::analyze(&mesh, &options).expect("analysis");
         times.push(t0.elapsed().as_secs_f64());
         last = Some(s.properties);
     }
-    let cpu_ms = section_service::pipeline::process_cpu_ns()
+    let cpu_ms = section_service::linear::process_cpu_ns()
         .unwrap_or(0)
         .saturating_sub(cpu0) as f64
         * 1e-6

@@ -6,12 +6,13 @@
 //! (`|Δf_i| / K6_ii` for forces, `|Δf_i| ρ / K6_ii` for moments, ρ the section radius), relative to the same
 //! norm of the exact forces.
 use nalgebra::Vector6;
-use section_service::law::{exact_solver, trapeze_law};
-use section_service::mesh_gen::{rectangle, ElementKind};
+use section_service::mesh::{rectangle, ElementKind};
+use section_service::nonlinear::{exact_solver, trapeze_law};
 use shared::api::SectionOptions;
-use shared::{ConstitutiveLaw, Material};
+use shared::Material;
 use std::hint::black_box;
 use std::time::Instant;
+use vamflex_law::ConstitutiveLaw;
 
 fn main() {
     let side = 0.26833;
@@ -191,7 +192,8 @@ fn main() {
                     let lin = scale(&(k6 * e - fe)) / nrm;
                     let ft = law.forces(&e);
                     let tr = scale(&(ft - fe)) / nrm;
-                    let est = section_service::trapeze::error_estimate(&law, &e) / (ft - fe).norm();
+                    let est =
+                        section_service::nonlinear::error_estimate(&law, &e) / (ft - fe).norm();
                     println!(
                         "| {name} | {a:.0e} | {lin:.2e} | {tr:.2e} | {est:.1} | {} |",
                         st.iterations

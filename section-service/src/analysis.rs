@@ -9,10 +9,13 @@ use crate::assembly::{
 use crate::centres::{classical_at, principal_bending_angle_deg, shear_center, tension_center};
 use crate::classical::{classical_stiffness, zeroth_order_warping};
 use crate::error::SectionError;
-use crate::giavotto::{giavotto, node_amd, FactorPlan, SaddleSystem};
+use crate::giavotto::giavotto;
+use crate::law::SectionLaws;
 use crate::mass::{mass_matrix, mass_moments};
 use crate::model::{element_stiffness, SectionModel};
 use crate::pipeline::{self, Beside};
+use crate::saddle::SaddleSystem;
+use crate::sparse::{node_amd, FactorPlan};
 use crate::validate::validate;
 use crate::warping::WarpingFields;
 use faer::Mat;
@@ -38,6 +41,8 @@ pub struct Section {
     pub system: Arc<SaddleSystem>,
     /// Giavotto warping per unit force and the classical zeroth-order warping `V̂0` (`warping`).
     pub warping: Arc<WarpingFields>,
+    /// The nonlinear laws built from this analysis on first use, shared by every clone (`law`).
+    pub(crate) laws: Arc<SectionLaws>,
 }
 
 impl Section {
@@ -200,6 +205,7 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
             y: sol.y,
             v0,
         }),
+        laws: Arc::default(),
     })
 }
 

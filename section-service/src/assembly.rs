@@ -30,8 +30,6 @@ use std::sync::Arc;
 
 /// Number of rigid-section strains `ψ`.
 pub const NPSI: usize = 6;
-/// Indices of the classical strains `[γ11, κ1, κ2, κ3]` inside `ψ`.
-pub const CLASSICAL: [usize; 4] = [0, 3, 4, 5];
 
 /// An `n×n` CSC matrix whose sparsity pattern is shared (behind an `Arc`) with the other matrices of the
 /// section: `E`, `C` and `M` have the same node-adjacency pattern, so it is stored once (at 10^5 Q8
@@ -270,6 +268,7 @@ impl Pattern {
 /// `true` when no element's `D` couples the out-of-plane shear strains of `w1` (Voigt 13, 12) to the
 /// in-plane strains of `(w2, w3)` (22, 33, 23), as for isotropic and orthotropic elements in the beam
 /// axes: every `w1`–`(w2, w3)` entry of `E` is then a sum of products with a zero factor, an exact zero.
+#[cfg(test)]
 pub fn w1_decoupled(model: &SectionModel) -> bool {
     w1_decoupled_d(model.elements.iter().map(|el| &el.d))
 }

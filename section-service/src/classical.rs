@@ -1,10 +1,12 @@
 //! Classical (Euler–Bernoulli) 4x4 stiffness (`section-analysis.md` §2.4): zeroth-order warping
 //! `E V̂0 = −D_hε` (4 null-mode constraints) and `A = D_εε + V̂0ᵀ D_hε`.
 //! Order `[γ11, κ1, κ2, κ3]` x `[F1, M1, M2, M3]`.
-use crate::assembly::{SectionMatrices, CLASSICAL};
-use crate::giavotto::{dot, SaddleSystem};
+use crate::assembly::SectionMatrices;
+use crate::dense::dot;
+use crate::saddle::SaddleSystem;
 use faer::Mat;
 use nalgebra::Matrix4;
+use shared::matrix::CLASSICAL;
 
 /// Zeroth-order warping per unit classical strain, columns `[γ11, κ1, κ2, κ3]` (n×4).
 /// Equals `sys.solve_classical(−R_cl)`; reuses the factorization's `Ē⁻¹R_cl` (see

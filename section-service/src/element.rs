@@ -12,17 +12,26 @@
 // Index loops mirror the shape-function and Jacobian formulas component by component.
 #![allow(clippy::needless_range_loop)]
 
+use serde::{Deserialize, Serialize};
+
 /// Largest number of nodes of any supported element (Q16).
 pub const MAX_NODES: usize = 16;
 
-/// Element family and order, chosen from the node count.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+/// Element family and order, chosen from the node count (wire and command-line names `tri3 … quad16`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum ElementKind {
+    /// 3-node linear triangle.
     Tri3,
+    /// 6-node quadratic triangle.
     Tri6,
+    /// 4-node bilinear quadrilateral.
     Quad4,
+    /// 8-node serendipity quadrilateral.
     Quad8,
+    /// 9-node Lagrange quadrilateral.
     Quad9,
+    /// 16-node bicubic Lagrange quadrilateral (Gmsh type 36 node order).
     Quad16,
 }
 
@@ -36,6 +45,36 @@ pub struct ShapeValues {
 }
 
 impl ElementKind {
+    pub const ALL: [ElementKind; 6] = [
+        ElementKind::Tri3,
+        ElementKind::Tri6,
+        ElementKind::Quad4,
+        ElementKind::Quad8,
+        ElementKind::Quad9,
+        ElementKind::Quad16,
+    ];
+
+    /// True for the quadratic kinds (mid-side nodes present).
+    pub fn is_quadratic(self) -> bool {
+        matches!(
+            self,
+            ElementKind::Tri6 | ElementKind::Quad8 | ElementKind::Quad9
+        )
+    }
+
+    /// Polynomial order along an edge: 1 (linear), 2 (quadratic) or 3 (Q16).
+    pub fn edge_order(self) -> usize {
+        match self {
+            ElementKind::Tri3 | ElementKind::Quad4 => 1,
+            ElementKind::Quad16 => 3,
+            _ => 2,
+        }
+    }
+
+    pub fn is_triangle(self) -> bool {
+        self.corners() == 3
+    }
+
     /// The kind with `count` nodes, if supported.
     pub fn from_node_count(count: usize) -> Option<Self> {
         match count {
@@ -236,6 +275,30 @@ impl ElementKind {
             }
         }
         s
+    }
+}
+
+impl std::fmt::Display for ElementKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for ElementKind {
+    type Err = String;
+    /// Accepts `tri3 tri6 quad4 quad8 quad9 quad16` and the short forms `t3 t6 q4 q8 q9 q16` (any case).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "tri3" | "t3" => Ok(ElementKind::Tri3),
+            "tri6" | "t6" => Ok(ElementKind::Tri6),
+            "quad4" | "q4" => Ok(ElementKind::Quad4),
+            "quad8" | "q8" => Ok(ElementKind::Quad8),
+            "quad9" | "q9" => Ok(ElementKind::Quad9),
+            "quad16" | "q16" => Ok(ElementKind::Quad16),
+            other => Err(format!(
+                "unknown element kind '{other}' (expected tri3, tri6, quad4, quad8, quad9 or quad16)"
+            )),
+        }
     }
 }
 

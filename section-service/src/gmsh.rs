@@ -67,6 +67,17 @@ impl std::str::FromStr for GroupAssignment {
     }
 }
 
+/// The count a section header (at line `n0`) announces against what its blocks hold.
+fn check_total(n0: usize, what: &str, total: usize, count: usize) -> Result<(), SectionError> {
+    if count != total {
+        return Err(err_at(
+            n0,
+            format!("the header announces {total} {what} but the blocks hold {count}"),
+        ));
+    }
+    Ok(())
+}
+
 fn err_at(line: usize, msg: impl Into<String>) -> SectionError {
     SectionError::input("malformed_msh", format!("line {line}"), msg)
 }
@@ -399,7 +410,7 @@ pub fn parse_msh(
         if signed_area(&nodes, &ids) < 0.0 {
             reverse_orientation(&mut ids);
         }
-        debug_assert_eq!(ids.len(), e.kind.node_count());
+        debug_assert_eq!(ids.len(), e.kind.nodes());
         elements.push(Element {
             nodes: ids,
             material: assignment.material,
@@ -503,12 +514,7 @@ fn read_nodes(
         }
         count += in_block;
     }
-    if count != total {
-        return Err(err_at(
-            n0,
-            format!("the header announces {total} nodes but the blocks hold {count}"),
-        ));
-    }
+    check_total(n0, "nodes", total, count)?;
     lines.expect_end("Nodes")
 }
 
@@ -564,12 +570,12 @@ fn read_elements(
             let (ln, t) = lines.tokens("an element line 'tag node...'")?;
             let Some(kind) = kind else { continue };
             let tag: u64 = num(&t, 0, ln, "element tag")?;
-            if t.len() != 1 + kind.node_count() {
+            if t.len() != 1 + kind.nodes() {
                 return Err(err_at(
                     ln,
                     format!(
                         "element {tag} of type {gmsh_type} ({kind}) needs {} node tags, found {}",
-                        kind.node_count(),
+                        kind.nodes(),
                         t.len() - 1
                     ),
                 ));
@@ -587,12 +593,7 @@ fn read_elements(
         }
         count += in_block;
     }
-    if count != total {
-        return Err(err_at(
-            n0,
-            format!("the header announces {total} elements but the blocks hold {count}"),
-        ));
-    }
+    check_total(n0, "elements", total, count)?;
     lines.expect_end("Elements")
 }
 

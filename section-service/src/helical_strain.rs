@@ -66,7 +66,8 @@ fn voigt_green(f: &Matrix3<f64>) -> Vector6<f64> {
     )
 }
 
-/// Green–Lagrange strain (Voigt, engineering shears).
+/// Green–Lagrange strain (Voigt, engineering shears); the tests' reference for the parts and the Jacobian.
+#[cfg(test)]
 pub fn green_lagrange(x2: f64, x3: f64, z: &ZVec) -> Vector6<f64> {
     voigt_green(&deformation_gradient(x2, x3, z))
 }
@@ -121,10 +122,19 @@ fn variation(a: usize, y: &Vector3<f64>, k: &Vector3<f64>) -> (usize, Vector3<f6
     }
 }
 
-/// `E` and `∂E/∂z`.
+/// `E` and `∂E/∂z` (the tests check [`strain_jacobian`] through it).
+#[cfg(test)]
 pub fn strain_and_jacobian(x2: f64, x3: f64, z: &ZVec) -> (Vector6<f64>, StrainJacobian) {
     let f = deformation_gradient(x2, x3, z);
     let (cols, _) = columns_and_vectors(x2, x3, z);
+    let b = strain_jacobian(&f, &cols);
+    (voigt_green(&f), b)
+}
+
+/// `∂E/∂z` (Voigt `[11, 22, 33, 23, 13, 12]`, engineering shear): column `a` from `u = Fᵀ v`, with `v` the
+/// variation of column `col` of `F` along `z_a`.
+#[inline]
+fn strain_jacobian(f: &Matrix3<f64>, cols: &[(usize, Vector3<f64>); NZ]) -> StrainJacobian {
     let mut b = StrainJacobian::zeros();
     for (a, (col, v)) in cols.iter().enumerate() {
         let u = f.transpose() * v;
@@ -135,7 +145,7 @@ pub fn strain_and_jacobian(x2: f64, x3: f64, z: &ZVec) -> (Vector6<f64>, StrainJ
         };
         b.set_column(a, &dv);
     }
-    (voigt_green(&f), b)
+    b
 }
 
 #[inline]
@@ -150,16 +160,7 @@ fn columns_and_vectors(x2: f64, x3: f64, z: &ZVec) -> ([(usize, Vector3<f64>); N
 pub fn energy_density(x2: f64, x3: f64, z: &ZVec, d: &Matrix6<f64>) -> (f64, ZVec, ZMat) {
     let f = deformation_gradient(x2, x3, z);
     let (cols, _) = columns_and_vectors(x2, x3, z);
-    let mut b = StrainJacobian::zeros();
-    for (a, (col, v)) in cols.iter().enumerate() {
-        let u = f.transpose() * v;
-        let dv = match col {
-            0 => Vector6::new(u[0], 0.0, 0.0, 0.0, u[2], u[1]),
-            1 => Vector6::new(0.0, u[1], 0.0, u[2], 0.0, u[0]),
-            _ => Vector6::new(0.0, 0.0, u[2], u[1], u[0], 0.0),
-        };
-        b.set_column(a, &dv);
-    }
+    let b = strain_jacobian(&f, &cols);
     let e = voigt_green(&f);
     let sigma = d * e;
     let psi = 0.5 * e.dot(&sigma);

@@ -1,70 +1,57 @@
 //! Evaluation of a section's constitutive law at strain states (architecture.md §2): the entry the
 //! CLI `stiffness` command and the HTTP `/stiffness` route share.
 //!
-//! Models: `linear` (`u = ½eᵀK6e`), `trapeze` (closed form, [`shared::trapeze_law`], built once per section by
+//! Models: `linear` (`u = ½eᵀK6e`), `trapeze` (closed form, [`vamflex_law::TrapezeLaw`], built once per section by
 //! [`crate::trapeze`]), `exact` (Newton on the warping per state, [`crate::exact`]). The per-section objects
-//! (trapeze constants, exact solver with its symbolic factorization) are built on first use and cached for as
-//! long as the section's discretization is alive, so calling [`evaluate`] on many small chunks costs nothing
+//! (trapeze constants, exact solver with its symbolic factorization) are built on first use and held by the
+//! section (and its clones) for as long as it lives, so calling [`evaluate`] on many small chunks costs nothing
 //! extra.
 //!
 //! Every state is validated first (6 finite components, dimensionless strain within
-//! [`shared::trapeze_law::MAX_DIMENSIONLESS_STRAIN`]); the error names `strains[i]` (or `strains[i][k]`), with
+//! [`vamflex_law::MAX_DIMENSIONLESS_STRAIN`]); the error names `strains[i]` (or `strains[i][k]`), with
 //! `i` the index in the slice given to the call.
 use crate::analysis::Section;
 use crate::error::SectionError;
 use crate::exact::ExactSolver;
-use crate::model::SectionModel;
 use crate::trapeze::{build_trapeze, error_estimate};
 use nalgebra::Vector6;
 use rayon::prelude::*;
 use shared::api::StiffnessResult;
 use shared::matrix::{mat6_from_na, mat6_to_na, vec6_from_na};
-use shared::trapeze_law::{check_strain, LawError};
-use shared::{ConstitutiveLaw, LawModel, LawOutput, TrapezeLaw, Vec6};
-use std::sync::{Arc, Mutex, OnceLock, Weak};
+use shared::{LawModel, LawOutput, Vec6};
+use std::sync::{Arc, OnceLock};
+use vamflex_law::{check_strain, ConstitutiveLaw, LawError, TrapezeLaw};
 
-/// Per-section nonlinear objects, built lazily.
+/// Per-section nonlinear objects, built on first use and held by the [`Section`] (and its clones) for as
+/// long as it lives.
 #[derive(Default)]
-struct SectionLaws {
+pub(crate) struct SectionLaws {
     trapeze: OnceLock<Result<Arc<TrapezeLaw>, SectionError>>,
     exact: OnceLock<Result<Arc<ExactSolver>, SectionError>>,
 }
 
-type CacheEntry = (Weak<SectionModel>, Arc<SectionLaws>);
-
-/// Cache keyed by the identity of the section's discretization (a `Weak` guards against address reuse).
-fn laws_of(section: &Section) -> Arc<SectionLaws> {
-    static CACHE: OnceLock<Mutex<Vec<CacheEntry>>> = OnceLock::new();
-    let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
-    let mut c = cache.lock().unwrap_or_else(|p| p.into_inner());
-    // An entry is dead when nobody but its own exact solver (which holds one strong reference to the
-    // model) keeps the discretization alive.
-    c.retain(|(w, l)| {
-        let own = usize::from(matches!(l.exact.get(), Some(Ok(_))));
-        w.strong_count() > own
-    });
-    if let Some((_, l)) = c
-        .iter()
-        .find(|(w, _)| w.upgrade().is_some_and(|m| Arc::ptr_eq(&m, &section.model)))
-    {
-        return l.clone();
+impl std::fmt::Debug for SectionLaws {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SectionLaws")
+            .field("trapeze", &self.trapeze.get().map(|r| r.is_ok()))
+            .field("exact", &self.exact.get().map(|r| r.is_ok()))
+            .finish()
     }
-    let l = Arc::new(SectionLaws::default());
-    c.push((Arc::downgrade(&section.model), l.clone()));
-    l
 }
 
 /// The section's `trapeze` law (what `GET /v1/sections/{id}/law` serves), built once per section.
 pub fn trapeze_law(section: &Section) -> Result<Arc<TrapezeLaw>, SectionError> {
-    laws_of(section)
+    section
+        .laws
         .trapeze
-        .get_or_init(|| build_trapeze(section).map(|b| Arc::new(b.law)))
+        .get_or_init(|| build_trapeze(section).map(Arc::new))
         .clone()
 }
 
 /// The section's exact solver, built once per section.
 pub fn exact_solver(section: &Section) -> Result<Arc<ExactSolver>, SectionError> {
-    laws_of(section)
+    section
+        .laws
         .exact
         .get_or_init(|| ExactSolver::new(section).map(Arc::new))
         .clone()

@@ -1,33 +1,93 @@
 //! vamflex section analysis: a pure library (mesh -> sectional properties -> constitutive law) with the
-//! `section-service` binary (CLI and HTTP service) as a thin layer over it.
+//! `section-service` binary (CLI and, with the `server` feature, the HTTP service) as a thin layer over it.
 //!
 //! Data flow: `Mesh` (shared) -> validated mesh -> element matrices -> sparse assembly -> one
 //! factorization -> Giavotto 6x6 / classical 4x4 / centres / mass / warping (`Section`) -> laws.
+//!
+//! Every module is private; the public API is what this file re-exports, grouped by physics:
+//! - the crate root: [`analyze`] and its [`Section`], [`SectionError`], 3-D [`recover`]y, and the persistent
+//!   [`Cache`] of analysed sections keyed by [`section_id`] (the engine's warm cache uses it too);
+//! - [`mesh`]: generated meshes (rectangle, box, tube), Gmsh import, validation;
+//! - [`fe`]: the isoparametric elements and the integration-point model with its assembled matrices;
+//! - [`linear`]: the factorization, the Giavotto 6x6, closed forms and reference formulas;
+//! - [`nonlinear`]: the sectional laws (`linear`, `trapeze`, `exact`) evaluated at strain states;
+//! - [`http`] (feature `server`): the HTTP service.
 
-pub mod analysis;
-pub mod assembly;
-pub mod cache;
-pub mod centres;
-pub mod classical;
-pub mod element;
-pub mod error;
-pub mod exact;
-pub mod giavotto;
-pub mod gmsh;
-pub mod helical_strain;
+mod analysis;
+mod assembly;
+mod cache;
+mod centres;
+mod classical;
+mod dense;
+mod element;
+mod error;
+mod exact;
+mod giavotto;
+mod gmsh;
+mod hash;
+mod helical_strain;
+#[cfg(feature = "server")]
 pub mod http;
-pub mod law;
-pub mod mass;
-pub mod material;
-pub mod mesh_gen;
-pub mod model;
-pub mod pipeline;
-pub mod recovery;
-pub mod saint_venant;
-pub mod trapeze;
-pub mod vabs;
-pub mod validate;
-pub mod warping;
+mod law;
+mod mass;
+mod material;
+mod mesh_gen;
+mod model;
+mod pipeline;
+mod recovery;
+mod saddle;
+mod saint_venant;
+mod sparse;
+mod trapeze;
+mod vabs;
+mod validate;
+mod warping;
 
 pub use analysis::{analyze, Section};
+pub use cache::{section_id, trees, Cache, CacheConfig, CacheError, SOLVER_VERSION};
 pub use error::SectionError;
+pub use recovery::recover;
+
+/// Cross-section meshes: generators (every element counter-clockwise, corner nodes first), the Gmsh
+/// reader, and the validation every analysis starts with.
+pub mod mesh {
+    pub use crate::element::ElementKind;
+    pub use crate::gmsh::{parse_msh, read_msh, GroupAssignment};
+    pub use crate::mesh_gen::{
+        rectangle, rectangle_graded, rectangle_graded_with_diagonal, reverse_orientation,
+        signed_area, thin_walled_box, tube, BoxSpec, Diagonal, Ply, TubeSpec, THETA1_BOTTOM,
+        THETA1_LEFT, THETA1_RIGHT, THETA1_TOP,
+    };
+    pub use crate::validate::{validate, ValidMesh};
+}
+
+/// Finite elements of the section: shape functions and Gauss rules, the integration-point model, and
+/// the six assembled matrices `E, R, A, C, L, M`.
+pub mod fe {
+    pub use crate::assembly::{assemble, SectionMatrices};
+    pub use crate::element::{jacobian_det, map_point, ElementKind, ShapeValues, MAX_NODES};
+    pub use crate::model::SectionModel;
+}
+
+/// Linear analysis: the one factorization, the Giavotto 6x6 and the classical warping, the VABS
+/// Timoshenko reduction, the centre transfer and closed-form references; timing helpers of the pipeline.
+pub mod linear {
+    pub use crate::centres::transfer_matrix;
+    pub use crate::classical::zeroth_order_warping;
+    pub use crate::giavotto::giavotto;
+    pub use crate::pipeline::{process_cpu_ns, PARALLEL_MIN_DOFS};
+    pub use crate::saddle::SaddleSystem;
+    pub use crate::saint_venant::rectangle_torsion_constant;
+    pub use crate::vabs::vabs_timoshenko;
+}
+
+/// Nonlinear sectional laws of an analysed section: evaluation of `linear`, `trapeze` (closed form, built
+/// once per section) and `exact` (Newton on the warping) at strain states.
+pub mod nonlinear {
+    pub use crate::exact::{ExactOptions, ExactSolver, ExactState};
+    pub use crate::law::{
+        check_strains, energy, evaluate, evaluate_exact, exact_solver, trapeze_error_estimates,
+        trapeze_law, ExactReport,
+    };
+    pub use crate::trapeze::error_estimate;
+}

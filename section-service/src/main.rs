@@ -28,8 +28,15 @@ enum Command {
     /// Time against error of the linear analysis.
     Bench(cli::bench::Args),
     /// Run the HTTP service.
+    #[cfg(feature = "server")]
     Serve(cli::serve::Args),
 }
+
+/// The subcommands, for the "no subcommand given" message.
+#[cfg(feature = "server")]
+const SUBCOMMANDS: &str = "analyze, mesh, stiffness, bench, serve";
+#[cfg(not(feature = "server"))]
+const SUBCOMMANDS: &str = "analyze, mesh, stiffness, bench";
 
 fn main() {
     // Parallelism lives at the level of sections and strain batches (rayon) and of requests (tokio);
@@ -45,7 +52,7 @@ fn main() {
         Err(e) => {
             eprintln!(
                 "section-service: {}",
-                shared::cli_error::clap_error_line(&e, "analyze, mesh, stiffness, bench, serve")
+                shared::cli_error::clap_error_line(&e, SUBCOMMANDS)
             );
             std::process::exit(2);
         }
@@ -55,6 +62,7 @@ fn main() {
         Command::Mesh(a) => cli::mesh::run(a),
         Command::Stiffness(a) => cli::stiffness::run(a),
         Command::Bench(a) => cli::bench::run(a),
+        #[cfg(feature = "server")]
         Command::Serve(a) => cli::serve::run(a),
     };
     if let Err(e) = result {

@@ -17,7 +17,7 @@
 //! ```text
 //! [E R; Rᵀ A] [u'; ψ'] = [0; θ'],     [E R; Rᵀ A] [u; ψ] = [(Cᵀ − C) u' + L ψ'; θ − Lᵀ u']
 //! ```
-//! (in the library's gauge, `crate::giavotto::SaddleSystem::solve_giavotto`),
+//! (in the library's gauge, `crate::saddle::SaddleSystem::solve_giavotto`),
 //!
 //! which reduce to the stored fields exactly when `θ' = T_r θ` (a test).
 //!

@@ -1,5 +1,5 @@
-//! Building the `trapeze` law of a section (`../shared/docs/architecture.md` §2; the closed-form law and
-//! all orderings are in [`shared::trapeze_law`]).
+//! Building the `trapeze` law of a section (architecture.md §2; the closed-form law and
+//! all orderings are in [`vamflex_law::TrapezeLaw`]).
 //!
 //! 1. Eleven strain modes: the four classical ones (`γ11`: Γ11 = 1; `κ1`: 2Γ13 = x2, 2Γ12 = −x3; `κ2`: Γ11 = x3;
 //!    `κ3`: Γ11 = −x2) and the seven axial pseudo-strain modes `½, ½r², ½x3², ½x2², x3, −x2, −x2x3`. Their
@@ -20,7 +20,7 @@ use crate::error::SectionError;
 use crate::helical_strain::{green_lagrange_parts, ZVec, Z_W, Z_W2, Z_W3};
 use faer::Mat;
 use nalgebra::{SMatrix, Vector6};
-use shared::trapeze_law::{Cubic6, TrapezeLaw, N_HAT};
+use vamflex_law::{LawError, TrapezeLaw, N_HAT};
 
 type Mode = fn(f64, f64) -> [f64; 6];
 
@@ -45,16 +45,9 @@ const MODES: [Mode; N_HAT + 2] = [
 /// Mode column of each strain of `e = [γ11, g2, g3, κ1, κ2, κ3]`.
 const E_COLUMN: [usize; 6] = [0, N_HAT, N_HAT + 1, 1, 2, 3];
 
-/// The trapeze law of a section together with what it was built from.
-#[derive(Debug, Clone)]
-pub struct TrapezeBuild {
-    pub law: TrapezeLaw,
-    /// Exact cubic tensor `T_ijk` over `e`, `u₃(e) = Σ T_ijk e_i e_j e_k`.
-    pub exact_cubic: Cubic6,
-}
-
-/// Build the trapeze law of an analysed section (module doc).
-pub fn build_trapeze(section: &Section) -> Result<TrapezeBuild, SectionError> {
+/// Build the trapeze law of an analysed section (module doc); the cached entry point is
+/// [`crate::law::trapeze_law`].
+pub(crate) fn build_trapeze(section: &Section) -> Result<TrapezeLaw, SectionError> {
     let model = &section.model;
     let modes: Vec<&dyn Fn(f64, f64) -> [f64; 6]> = MODES
         .iter()
@@ -137,7 +130,7 @@ pub fn build_trapeze(section: &Section) -> Result<TrapezeBuild, SectionError> {
         .iter()
         .map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt())
         .fold(0.0, f64::max);
-    let law_err = |e: shared::trapeze_law::LawError| {
+    let law_err = |e: LawError| {
         SectionError::numerical(
             "trapeze_build_failed",
             format!("{}: {}", e.field, e.message),
@@ -153,8 +146,7 @@ pub fn build_trapeze(section: &Section) -> Result<TrapezeBuild, SectionError> {
             }
         }
     }
-    let law = TrapezeLaw::new(k6, s_hat, d_t, radius).map_err(law_err)?;
-    Ok(TrapezeBuild { law, exact_cubic })
+    TrapezeLaw::new(k6, s_hat, d_t, radius).map_err(law_err)
 }
 
 /// Estimated error of the trapeze forces at `e` against `exact` (module doc): `‖f₄(e)‖ + ‖f₃(e)‖·ε*`, with

@@ -1,11 +1,12 @@
 //! The VABS route to the generalized Timoshenko 6x6 (`section-analysis.md` §2.6): zeroth- and
 //! first-order warping with 4 null-mode constraints, then the transformation to Timoshenko form.
 //! An independent cross-check of the Giavotto route (same FE matrices, different algebra).
-use crate::assembly::{spmm_add, spmm_t_add, SectionMatrices, CLASSICAL};
+use crate::assembly::{spmm_add, spmm_t_add, SectionMatrices};
 use crate::classical::{classical_stiffness, zeroth_order_warping};
-use crate::giavotto::SaddleSystem;
+use crate::saddle::SaddleSystem;
 use faer::Mat;
 use nalgebra::{Matrix2, Matrix4, Matrix6, SMatrix};
+use shared::matrix::CLASSICAL;
 
 fn tr4(a: &Mat<f64>, b: &Mat<f64>) -> Matrix4<f64> {
     Matrix4::from_fn(|i, j| (0..a.nrows()).map(|r| a[(r, i)] * b[(r, j)]).sum())

@@ -1,5 +1,5 @@
 //! `section-service analyze ...` end to end on the built binary.
-use section_service::mesh_gen::{self, ElementKind};
+use section_service::mesh::{self, ElementKind};
 use shared::api::SectionResponse;
 use shared::Material;
 use std::path::PathBuf;
@@ -169,7 +169,7 @@ fn analyze_ok(args: &[&std::ffi::OsStr]) -> SectionResponse {
 fn seed_square_properties_and_section_id() {
     // Seed bar 1: a = 0.26833 m, E = 555.55556e6 Pa, nu = -0.28, rho = 44.44444 kg/m³, 10 x 10 Q8.
     let (a, e, rho) = (0.26833, 555.55556e6, 44.44444);
-    let mesh = mesh_gen::rectangle(
+    let mesh = mesh::rectangle(
         a,
         a,
         10,
@@ -205,7 +205,7 @@ fn seed_square_properties_and_section_id() {
 #[test]
 fn msh_input_equals_the_generated_json_mesh() {
     // The same 2 x 1 plate of two quad4 from the generator (JSON) and from the .msh file.
-    let mesh = mesh_gen::rectangle(
+    let mesh = mesh::rectangle(
         2.0,
         1.0,
         2,

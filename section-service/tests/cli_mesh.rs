@@ -1,5 +1,5 @@
 //! `section-service mesh ...` end to end on the built binary.
-use section_service::mesh_gen::signed_area;
+use section_service::mesh::signed_area;
 use shared::Mesh;
 use std::path::PathBuf;
 use std::process::{Command, Output};

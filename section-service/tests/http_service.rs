@@ -3,7 +3,7 @@
 mod http_support;
 
 use http_support::*;
-use section_service::cache::{self, trees};
+use section_service::{section_id, trees, SOLVER_VERSION};
 use serde_json::{json, Value};
 use std::time::Duration;
 
@@ -26,7 +26,7 @@ async fn round_trip_of_every_route() {
     let (st, health) = s.get("/healthz").await;
     assert_eq!(st, 200);
     assert_eq!(health["status"], "ok");
-    assert_eq!(health["solver_version"], cache::SOLVER_VERSION);
+    assert_eq!(health["solver_version"], SOLVER_VERSION);
 
     let (st, doc) = s.get("/openapi.json").await;
     assert_eq!(st, 200);
@@ -49,7 +49,7 @@ async fn round_trip_of_every_route() {
     assert_eq!(st, 201, "{first}");
     let id = first["section_id"].as_str().unwrap().to_string();
     let typed: shared::Mesh = serde_json::from_value(mesh.clone()).unwrap();
-    assert_eq!(id, cache::section_id(&typed, &Default::default()).unwrap());
+    assert_eq!(id, section_id(&typed, &Default::default()).unwrap());
     check_rectangle_properties(props_of(&first), B, H);
 
     // The same mesh again, with keys in another order and default angles spelled out: same id, 200, and the
@@ -115,11 +115,13 @@ async fn round_trip_of_every_route() {
         law["timoshenko_stiffness"],
         first["properties"]["timoshenko_stiffness"]
     );
-    assert_eq!(law["solver_version"], cache::SOLVER_VERSION);
-    let law: shared::api_extra::LawResponse = serde_json::from_value(law).unwrap();
-    let trapeze = law
-        .trapeze
-        .expect("the law route serves the trapeze constants");
+    assert_eq!(law["solver_version"], SOLVER_VERSION);
+    let law: shared::law::LawResponse = serde_json::from_value(law).unwrap();
+    let trapeze = vamflex_law::TrapezeLaw::try_from(
+        law.trapeze
+            .expect("the law route serves the trapeze constants"),
+    )
+    .expect("the served trapeze law loads");
 
     // Trapeze over HTTP: the identities of architecture.md §2 (secant·e = forces; secant(0) = K6), and the
     // law served by /law, evaluated here, gives the same forces as /stiffness.
@@ -195,11 +197,7 @@ async fn round_trip_of_every_route() {
         ("/openapi.json", "200"),
     ] {
         let key = format!("vamflex_http_requests_total{{route=\"{route}\",status=\"{status}\"}}");
-        assert_eq!(
-            section_service::http::metrics::sample(&m, &key),
-            Some(1.0),
-            "{key}"
-        );
+        assert_eq!(section_service::http::sample(&m, &key), Some(1.0), "{key}");
     }
     assert!(m.contains(
         "vamflex_http_request_duration_seconds_bucket{route=\"/v1/sections\",le=\"+Inf\"} 2"
@@ -815,7 +813,7 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         .await
         .unwrap();
     assert_eq!(
-        section_service::http::metrics::sample(&m, "vamflex_section_analyses_total"),
+        section_service::http::sample(&m, "vamflex_section_analyses_total"),
         Some(7.0),
         "setup + the six 422 meshes were analysed (and rejected); nothing else"
     );
@@ -842,7 +840,7 @@ async fn bounded_mixed_load_has_no_errors_and_no_mismatches() {
     let mut ids = Vec::new();
     for (i, (b, h, nx, ny)) in sizes.iter().enumerate() {
         let m: shared::Mesh = serde_json::from_value(rectangle(*b, *h, *nx, *ny)).unwrap();
-        ids.push(cache::section_id(&m, &Default::default()).unwrap());
+        ids.push(section_id(&m, &Default::default()).unwrap());
         if i < 3 {
             let (st, _) = s
                 .post("/v1/sections", &section_body(&rectangle(*b, *h, *nx, *ny)))
@@ -988,7 +986,7 @@ fn binary_survives_kill_9() {
             .await
             .unwrap();
         assert_eq!(
-            section_service::http::metrics::sample(&m, "vamflex_section_analyses_total"),
+            section_service::http::sample(&m, "vamflex_section_analyses_total"),
             Some(0.0)
         );
     });
@@ -1124,7 +1122,7 @@ async fn hot_fragments_match_fresh_answers_and_never_share_entries() {
 /// contraction of uniform extension is linear in (x2, x3)) and 16-node elements in the mesh statistics.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_graded_quad16_mesh_is_analysed_and_cached() {
-    use section_service::mesh_gen::{rectangle_graded, ElementKind};
+    use section_service::mesh::{rectangle_graded, ElementKind};
     let dir = temp_dir("quad16");
     let material = shared::Material::Isotropic {
         E,

@@ -3,8 +3,8 @@
 mod common;
 use common::*;
 use nalgebra::Matrix6;
-use section_service::centres::transfer_matrix;
-use section_service::{analyze, vabs::vabs_timoshenko, Section};
+use section_service::linear::transfer_matrix;
+use section_service::{analyze, linear::vabs_timoshenko, Section};
 use shared::api::SectionOptions;
 use shared::Mesh;
 use std::collections::BTreeMap;

@@ -4,7 +4,7 @@
 mod common;
 use common::*;
 use section_service::analyze;
-use section_service::mesh_gen::{self, BoxSpec, Diagonal, ElementKind, Ply, TubeSpec};
+use section_service::mesh::{self, BoxSpec, Diagonal, ElementKind, Ply, TubeSpec};
 use shared::api::SectionOptions;
 use shared::Material;
 use std::collections::BTreeMap;
@@ -20,7 +20,7 @@ fn rel(x: f64, y: f64) -> f64 {
 }
 
 fn seed_gj_error(n: usize, grading: f64) -> f64 {
-    let mesh = mesh_gen::rectangle_graded(
+    let mesh = mesh::rectangle_graded(
         SIDE,
         SIDE,
         n,
@@ -47,7 +47,7 @@ fn quad16_rectangles_reproduce_the_exact_polynomial_properties() {
         (0.3, 0.2, 3, 1, 2.0e11, 0.3, 7800.0),
     ] {
         let mesh =
-            mesh_gen::rectangle(w, h, nx, ny, ElementKind::Quad16, "m", iso(e, nu, rho)).unwrap();
+            mesh::rectangle(w, h, nx, ny, ElementKind::Quad16, "m", iso(e, nu, rho)).unwrap();
         let p = analyze(&mesh, &SectionOptions::default())
             .unwrap()
             .properties;
@@ -122,7 +122,7 @@ fn quad16_thick_tube_closed_forms() {
         diagonal: Diagonal::Right,
         materials,
     };
-    let s = analyze(&mesh_gen::tube(&spec).unwrap(), &SectionOptions::default()).unwrap();
+    let s = analyze(&mesh::tube(&spec).unwrap(), &SectionOptions::default()).unwrap();
     assert_thick_tube_references(&s);
 }
 
@@ -177,7 +177,7 @@ fn quad16_agrees_with_refined_quad8_on_a_composite_box() {
     // lie within 0.3x that change of the reference for every entry, i.e. be at least ~3x closer to it
     // than Q8 refine 2 is; measured: at most 0.12x (K23 entry; K33: 4.6e-5 vs a change of 1.0e-3).
     let k = |kind, refine| {
-        let mesh = mesh_gen::thin_walled_box(&box_spec(kind, refine)).unwrap();
+        let mesh = mesh::thin_walled_box(&box_spec(kind, refine)).unwrap();
         k6(&analyze(&mesh, &SectionOptions::default()).unwrap())
     };
     let (q8_mid, q8_ref, q16) = (

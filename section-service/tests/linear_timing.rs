@@ -11,15 +11,15 @@ fn phase_timings() {
     for n in [10usize, 10, 10, 20, 40, 80] {
         let mesh = rect(1.0, 1.0, n, n, Kind::Q8, iso(1.0, 0.3, 1.0));
         let t0 = Instant::now();
-        let model = section_service::model::SectionModel::build(&mesh).unwrap();
+        let model = section_service::fe::SectionModel::build(&mesh).unwrap();
         let t1 = Instant::now();
-        let mats = section_service::assembly::assemble(&model);
+        let mats = section_service::fe::assemble(&model);
         let t2 = Instant::now();
-        let sys = section_service::giavotto::SaddleSystem::factor(&mats).unwrap();
+        let sys = section_service::linear::SaddleSystem::factor(&mats).unwrap();
         let t3 = Instant::now();
-        let _sol = section_service::giavotto::giavotto(&mats, &sys);
+        let _sol = section_service::linear::giavotto(&mats, &sys);
         let t4 = Instant::now();
-        let _v0 = section_service::classical::zeroth_order_warping(&mats, &sys);
+        let _v0 = section_service::linear::zeroth_order_warping(&mats, &sys);
         let t5 = Instant::now();
         let _ = section_service::analyze(&mesh, &Default::default()).unwrap();
         let t6 = Instant::now();

@@ -202,10 +202,9 @@ fn inverted_and_folded_quad16_elements() {
     // likewise) has a negative Jacobian everywhere; one with an edge node dragged past the next corner
     // keeps a positive area but folds its bottom edge, so the Jacobian changes sign inside: both are
     // rejected naming the element.
-    use section_service::mesh_gen::{self, reverse_orientation, ElementKind};
-    let good = || {
-        mesh_gen::rectangle(2.0, 1.0, 2, 1, ElementKind::Quad16, "m", iso(1.0, 0.3, 1.0)).unwrap()
-    };
+    use section_service::mesh::{self, reverse_orientation, ElementKind};
+    let good =
+        || mesh::rectangle(2.0, 1.0, 2, 1, ElementKind::Quad16, "m", iso(1.0, 0.3, 1.0)).unwrap();
     assert!(analyze(&good(), &SectionOptions::default()).is_ok());
     let mut m = good();
     reverse_orientation(&mut m.elements[1].nodes);

@@ -3,7 +3,7 @@
 #![allow(clippy::needless_range_loop)]
 mod nonlinear_common;
 use nonlinear_common::*;
-use section_service::law::trapeze_law;
+use section_service::nonlinear::trapeze_law;
 use shared::matrix::vec6_to_na;
 use std::process::Command;
 

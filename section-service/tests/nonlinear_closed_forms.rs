@@ -4,8 +4,8 @@
 mod nonlinear_common;
 use nalgebra::Vector6;
 use nonlinear_common::*;
-use section_service::law::trapeze_law;
-use shared::{ConstitutiveLaw, TrapezeLaw};
+use section_service::nonlinear::trapeze_law;
+use vamflex_law::{ConstitutiveLaw, TrapezeLaw};
 
 const E: f64 = 2.0e11;
 
@@ -172,7 +172,7 @@ fn quad16_sections_give_the_exact_trapeze_terms() {
     // K44(T) − GJ = T·Ip/A and F1 = ½E·Ip·κ1² at γ11 = 0 (Ip = bt(b² + t²)/12, integrated exactly by
     // the 4x4 Gauss rule), 1e-9 relative.
     use section_service::analyze;
-    use section_service::mesh_gen::{rectangle, ElementKind};
+    use section_service::mesh::{rectangle, ElementKind};
     use shared::api::SectionOptions;
     let (b, t) = (0.3, 0.1);
     let mesh = rectangle(b, t, 6, 2, ElementKind::Quad16, "m", iso(E, 0.0)).unwrap();

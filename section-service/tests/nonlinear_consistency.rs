@@ -4,7 +4,7 @@
 mod nonlinear_common;
 use nalgebra::{Matrix6, Vector6};
 use nonlinear_common::*;
-use section_service::law::{energy, evaluate, exact_solver};
+use section_service::nonlinear::{energy, evaluate, exact_solver};
 use section_service::{analyze, Section};
 use shared::api::SectionOptions;
 use shared::matrix::{mat6_to_na, vec6_from_na, vec6_to_na};

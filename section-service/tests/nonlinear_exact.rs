@@ -4,10 +4,10 @@
 mod nonlinear_common;
 use nalgebra::Vector6;
 use nonlinear_common::*;
-use section_service::law::{exact_solver, trapeze_law};
-use section_service::trapeze::error_estimate;
+use section_service::nonlinear::error_estimate;
+use section_service::nonlinear::{exact_solver, trapeze_law};
 use section_service::Section;
-use shared::ConstitutiveLaw;
+use vamflex_law::ConstitutiveLaw;
 
 fn forces_exact(section: &Section, e: &Vector6<f64>) -> Vector6<f64> {
     exact_solver(section)
@@ -99,7 +99,7 @@ fn trapeze_approaches_exact_at_third_order() {
 fn exact_fails_with_a_clear_error_when_newton_does_not_converge() {
     // One Newton iteration cannot reach 1e-10 at a moderately large strain: the solver must say so.
     let section = rect_section(0.2, 0.1, 4, 2, iso(2.0e11, 0.3));
-    let mut solver = section_service::exact::ExactSolver::new(&section).unwrap();
+    let mut solver = section_service::nonlinear::ExactSolver::new(&section).unwrap();
     solver.options.max_iterations = 1;
     let err = solver
         .solve(&Vector6::new(0.01, 0.0, 0.0, 1.0, 0.5, 0.0), None, false)
@@ -168,7 +168,7 @@ fn exact_reproduces_the_thin_strip_closed_forms() {
 /// grows with the tension `T = E·A·γ11` as `dK44/dT = Ip/A`, `Ip = bt(b² + t²)/12`, measured by a central
 /// difference at γ11 = ±1e-4; tolerance 1e-4 relative.
 fn assert_k44_gains_t_ip_over_a(
-    solver: &section_service::exact::ExactSolver,
+    solver: &section_service::nonlinear::ExactSolver,
     b: f64,
     t: f64,
     e_mod: f64,
@@ -196,7 +196,7 @@ fn assert_k44_gains_t_ip_over_a(
 fn exact_on_quad16_gives_gj_plus_t_ip_over_a() {
     // The `exact` law on a bicubic (Quad16) strip: K44(T) − GJ = T·Ip/A with Ip = bt(b² + t²)/12 (the
     // cubic γ11κ1² term, exact at ν = 0 whatever the element, as in the Q8 test above); tolerance 1e-4.
-    use section_service::mesh_gen::{rectangle, ElementKind};
+    use section_service::mesh::{rectangle, ElementKind};
     let (b, t, e_mod) = (1.0, 0.05, 1.0e9);
     let mesh = rectangle(b, t, 14, 1, ElementKind::Quad16, "m", iso(e_mod, 0.0)).unwrap();
     let section = section_service::analyze(&mesh, &shared::api::SectionOptions::default()).unwrap();

@@ -10,7 +10,7 @@
 mod nonlinear_common;
 use nalgebra::Vector6;
 use nonlinear_common::*;
-use section_service::law::{exact_solver, trapeze_law};
+use section_service::nonlinear::{exact_solver, trapeze_law};
 
 #[test]
 fn seed_bar1_extension_couplings() {

@@ -1,9 +1,7 @@
-//! The sectional constitutive law seen by the dynamics engine (architecture.md §2).
-//!
-//! For a section, `u(e)` is the strain energy per unit length; `forces = ∂u/∂e`, `tangent = ∂²u/∂e²`,
-//! `secant = ∫₀¹ K(t·e) dt` with `secant(e)·e = forces(e)` and `secant(0) = K6`.
-//! Strains `e = [γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, forces `[F1, F2, F3, M1, M2, M3]`.
-use nalgebra::{Matrix6, Vector6};
+//! Wire types of the sectional law (architecture.md §2, §3): the model and output names of
+//! `/v1/sections/{id}/stiffness`, the answer of `GET /v1/sections/{id}/law` and the wire form of the
+//! closed-form `trapeze` law. The numerics that evaluate them are in the `vamflex-law` crate.
+use crate::matrix::{Mat4, Mat6};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -23,31 +21,51 @@ pub enum LawOutput {
     Secant,
 }
 
-/// A sectional law evaluated at a strain state. Implemented by the embedded solver, by the HTTP client,
-/// and by the closed-form laws the dynamics engine evaluates itself.
-pub trait ConstitutiveLaw: Send + Sync {
-    /// Strain energy per unit length, J/m.
-    fn energy(&self, e: &Vector6<f64>) -> f64;
-    /// `f(e) = ∂u/∂e`.
-    fn forces(&self, e: &Vector6<f64>) -> Vector6<f64>;
-    /// `K(e) = ∂²u/∂e²`, symmetric.
-    fn tangent(&self, e: &Vector6<f64>) -> Matrix6<f64>;
+/// Number of pseudo-strains `ε_NL`.
+pub const N_NL: usize = 7;
+/// Size of `ε̂ = (c, ε_NL)`.
+pub const N_HAT: usize = 4 + N_NL;
+/// Format version of the wire form (bump on any change of meaning).
+pub const TRAPEZE_LAW_FORMAT: u32 = 1;
+
+/// A symmetric 6x6x6 cubic tensor over `e`: `T(e,e,e) = Σ_ijk T[i][j][k] e_i e_j e_k`.
+pub type Cubic6 = [[[f64; 6]; 6]; 6];
+
+/// The wire form of the closed-form `trapeze` law (JSON, row-major nested arrays); `vamflex_law::TrapezeLaw`
+/// validates and evaluates it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrapezeLawData {
+    /// [`TRAPEZE_LAW_FORMAT`].
+    pub format: u32,
+    /// Linear Timoshenko stiffness `K6`, `[F1..M3] x [γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, about the mesh origin.
+    pub k6: [[f64; 6]; 6],
+    /// Augmented constant stiffness `Ŝ` over `ε̂ = (γ11, κ1, κ2, κ3, ε_NL[0..7])` (`vamflex_law::TrapezeLaw` for `ε_NL`).
+    pub s_hat: [[f64; N_HAT]; N_HAT],
+    /// Symmetric cubic correction `dT[i][j][k]` over the six strains `e`; its energy is `Σ dT_ijk e_i e_j e_k`.
+    pub d_t: Cubic6,
+    /// `H_NL = ∇²u_NL(0)` (6x6, `A` at the classical slots). Redundant with `s_hat`; checked on load.
+    pub h_nl: [[f64; 6]; 6],
+    /// Largest distance of material from the origin, m (`ρ` of `vamflex_law::MAX_DIMENSIONLESS_STRAIN`).
+    pub radius: f64,
 }
 
-/// The linear law `u = ½ eᵀ K6 e`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LinearLaw {
-    pub k6: Matrix6<f64>,
-}
-
-impl ConstitutiveLaw for LinearLaw {
-    fn energy(&self, e: &Vector6<f64>) -> f64 {
-        0.5 * e.dot(&(self.k6 * e))
-    }
-    fn forces(&self, e: &Vector6<f64>) -> Vector6<f64> {
-        self.k6 * e
-    }
-    fn tangent(&self, _e: &Vector6<f64>) -> Matrix6<f64> {
-        self.k6
-    }
+/// `GET /v1/sections/{id}/law`: what an engine needs to evaluate the section's law itself.
+///
+/// `linear` is always complete: `u = ½ eᵀ K6 e` with `K6 = timoshenko_stiffness` (rows
+/// `[F1, F2, F3, M1, M2, M3]`, columns `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, about the mesh origin).
+/// `trapeze` carries the constant coefficients of the `trapeze` model (architecture.md §2), in the wire form
+/// [`TrapezeLawData`]; load it with `vamflex_law::TrapezeLaw::try_from` and evaluate it with `TrapezeLaw::state`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LawResponse {
+    pub section_id: String,
+    /// Solver build that produced the numbers (also part of the section id).
+    pub solver_version: String,
+    /// Models this answer lets a client evaluate locally.
+    pub local_models: Vec<LawModel>,
+    pub timoshenko_stiffness: Mat6,
+    /// Classical 4x4, order `[γ11, κ1, κ2, κ3]`.
+    pub classical_stiffness: Mat4,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trapeze: Option<TrapezeLawData>,
 }

@@ -1,13 +1,16 @@
 //! Wire representations of small matrices and their conversion to nalgebra.
 //!
 //! On the wire a matrix is row-major: `m[i][j]` is row `i`, column `j` (architecture.md §1).
-use nalgebra::{Matrix4, Matrix6, Vector6};
+use nalgebra::{Matrix4, Matrix6, SMatrix, Vector6};
 
 /// 6x6 matrix, row-major, in the order `[F1, F2, F3, M1, M2, M3]` x `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`
 /// (stiffness) or `[v1, v2, v3, ω1, ω2, ω3]` (mass), unless the carrying field says otherwise.
 pub type Mat6 = [[f64; 6]; 6];
 /// 4x4 matrix, row-major, classical order `[γ11, κ1, κ2, κ3]`.
 pub type Mat4 = [[f64; 4]; 4];
+/// Positions of the classical strains `(γ11, κ1, κ2, κ3)` inside `e = [γ11, 2γ12, 2γ13, κ1, κ2, κ3]` (and of
+/// `(F1, M1, M2, M3)` inside the forces): the rows and columns of a [`Mat4`] inside a [`Mat6`].
+pub const CLASSICAL: [usize; 4] = [0, 3, 4, 5];
 /// 6-vector: strains `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]` or forces `[F1, F2, F3, M1, M2, M3]`.
 pub type Vec6 = [f64; 6];
 
@@ -16,13 +19,7 @@ pub fn mat6_to_na(m: &Mat6) -> Matrix6<f64> {
 }
 
 pub fn mat6_from_na(m: &Matrix6<f64>) -> Mat6 {
-    let mut out = [[0.0; 6]; 6];
-    for (i, row) in out.iter_mut().enumerate() {
-        for (j, v) in row.iter_mut().enumerate() {
-            *v = m[(i, j)];
-        }
-    }
-    out
+    rows(m)
 }
 
 pub fn mat4_to_na(m: &Mat4) -> Matrix4<f64> {
@@ -30,13 +27,12 @@ pub fn mat4_to_na(m: &Mat4) -> Matrix4<f64> {
 }
 
 pub fn mat4_from_na(m: &Matrix4<f64>) -> Mat4 {
-    let mut out = [[0.0; 4]; 4];
-    for (i, row) in out.iter_mut().enumerate() {
-        for (j, v) in row.iter_mut().enumerate() {
-            *v = m[(i, j)];
-        }
-    }
-    out
+    rows(m)
+}
+
+/// The row-major wire form of a square matrix.
+fn rows<const N: usize>(m: &SMatrix<f64, N, N>) -> [[f64; N]; N] {
+    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
 }
 
 pub fn vec6_to_na(v: &Vec6) -> Vector6<f64> {

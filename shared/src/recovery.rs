@@ -11,8 +11,9 @@
 use crate::matrix::Vec6;
 use serde::{Deserialize, Serialize};
 
-/// The 1-D state to recover from: exactly one of `strains` or `forces`, and optionally the strains'
-/// x1-derivatives. Without derivatives the recovery is the Saint-Venant central solution, whose forces
+/// The 1-D state to recover from (the body of `POST /v1/sections/{id}/recover` and the argument of the
+/// library's recovery): exactly one of `strains` (`[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`) or `forces`
+/// (`[F1, F2, F3, M1, M2, M3]`), and optionally the strains' x1-derivatives (1/m). Without derivatives the recovery is the Saint-Venant central solution, whose forces
 /// vary only as equilibrium without distributed load demands (`M2' = F3`, `M3' = −F2`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]

@@ -9,7 +9,7 @@
 //! line naming the field.
 mod common;
 use common::{binary, temp_dir, Service};
-use section_service::mesh_gen::{rectangle, ElementKind};
+use section_service::mesh::{rectangle, ElementKind};
 use shared::Material;
 use std::path::Path;
 use std::process::Command;

@@ -9,7 +9,7 @@ use common::{temp_dir, Service};
 use dynamics_engine::section_source::embedded::EmbeddedSource;
 use dynamics_engine::section_source::http_client::{HttpConfig, HttpSource};
 use dynamics_engine::section_source::{SectionRef, SectionSource, SourceError};
-use section_service::mesh_gen::{rectangle, ElementKind};
+use section_service::mesh::{rectangle, ElementKind};
 use shared::{LawModel, LawOutput, Material, Mesh};
 
 /// Bars 2 and 3 of the seed's four-bar: Table 2 square (side 0.08485 m, E = 5.5555556e9 Pa, ν = −0.28,
@@ -91,7 +91,7 @@ fn embedded_and_service_give_identical_numbers() {
         &a.trapeze,
         http.stiffness(&b.section_id, LawModel::Trapeze, &e, &[LawOutput::Forces]),
     ) {
-        use shared::ConstitutiveLaw;
+        use vamflex_law::ConstitutiveLaw;
         for (s, r) in e.iter().zip(&rb) {
             let f = t.forces(&shared::matrix::vec6_to_na(s));
             let g = r.forces.unwrap();

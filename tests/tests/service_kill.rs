@@ -3,7 +3,7 @@
 //! complete (`summary.json` is written last, only by a run that finished).
 mod common;
 use common::{binary, temp_dir, Service};
-use section_service::mesh_gen::{rectangle, ElementKind};
+use section_service::mesh::{rectangle, ElementKind};
 use shared::Material;
 use std::net::{TcpListener, TcpStream};
 use std::path::Path;

@@ -42,7 +42,7 @@ pub(crate) fn add(
     }
     let q0 = model.nodes[a].q;
     let xp0 = model.nodes[b].x - model.nodes[a].x;
-    let law = Arc::new(shared::law::LinearLaw { k6: *k6 });
+    let law = Arc::new(vamflex_law::LinearLaw { k6: *k6 });
     let beam = model.beams.len();
     model.beams.push(Beam {
         name: format!("joint '{name}'"),

@@ -12,7 +12,7 @@
 //! from its nodal values (values of that element alone: a jump between materials stays visible).
 use crate::recovery::RecoveryResult;
 use plotters::prelude::*;
-use section_service::element::ElementKind;
+use section_service::fe::ElementKind;
 use shared::recovery::PointRecovery;
 use std::path::{Path, PathBuf};
 

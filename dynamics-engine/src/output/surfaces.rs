@@ -18,7 +18,7 @@
 //! column per field; one row per (time, station), times outer, stations inner.
 use nalgebra::Vector6;
 use plotters::prelude::*;
-use shared::ConstitutiveLaw;
+use vamflex_law::ConstitutiveLaw;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -433,7 +433,7 @@ fn heat_map(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use shared::law::LinearLaw;
+    use vamflex_law::LinearLaw;
 
     /// u = ½ eᵀ K e + (c/6) γ11 κ2² ... a quartic-free cubic law whose secant and tangent are known in closed
     /// form: for u = a γ11 κ2², K(1,5) = 2 a κ2, S_NL(1,5) = ∫ 2 a τ κ2 dτ = a κ2 (half the tangent).

@@ -1,9 +1,9 @@
 //! The section library in-process (the engine's default, no `--service`), with a persistent cache.
 //!
 //! Cache layout under `--cache-dir` (default `.vamflex-cache`):
-//! - `sections/`: the section service's own cache ([`section_service::cache::Cache`]): canonical request and
+//! - `sections/`: the section service's own cache ([`section_service::Cache`]): canonical request and
 //!   `{ section_id, properties }` answer per section id, the same keys as the HTTP service
-//!   ([`section_service::cache::section_id`]: SHA-256 of canonical mesh, options and solver version), so a
+//!   ([`section_service::section_id`]: SHA-256 of canonical mesh, options and solver version), so a
 //!   section id printed by one is valid for the other;
 //! - `trapeze/ID.json`: the closed-form trapeze law ([`TrapezeLawData`]) of each section, written to a
 //!   temporary file and renamed (a crash never leaves a half-written law), so that a warm run needs no
@@ -13,11 +13,11 @@
 //! from the cached canonical request when a query needs them (`stiffness` with a model other than the
 //! closed forms, `recover`).
 use super::{ResolvedSection, SectionRef, SectionSource, SourceCounters, SourceError};
-use section_service::cache::{section_id, Cache, CacheConfig};
+use section_service::{section_id, Cache, CacheConfig};
 use section_service::Section;
 use shared::api::{SectionOptions, SectionRequest, SectionResponse, StiffnessResult};
 use shared::recovery::{RecoverInput, RecoverOutput};
-use shared::trapeze_law::{TrapezeLaw, TrapezeLawData};
+use vamflex_law::{TrapezeLaw, TrapezeLawData};
 use shared::{LawModel, LawOutput, Vec6};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -48,9 +48,7 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 
 /// The trapeze law of an analysed section, built by the section library.
 fn build_trapeze(section: &Section) -> Result<Option<Arc<TrapezeLaw>>, SourceError> {
-    Ok(Some(Arc::new(
-        section_service::trapeze::build_trapeze(section)?.law,
-    )))
+    Ok(Some(section_service::nonlinear::trapeze_law(section)?))
 }
 
 /// `trapeze` outputs of a batch from the closed-form law (errors name `strains[i]`).
@@ -229,7 +227,7 @@ impl SectionSource for EmbeddedSource {
     ) -> Result<Vec<StiffnessResult>, SourceError> {
         // The closed-form trapeze law of a resolved section answers `trapeze` queries without the analysed
         // section: a warm run (cached properties and law) then analyses nothing at all. Same formula
-        // (`TrapezeLaw::state`) and the same strain validation as `section_service::law::evaluate`.
+        // (`TrapezeLaw::state`) and the same strain validation as `section_service::nonlinear::evaluate`.
         if model == LawModel::Trapeze {
             let law = lock(&self.resolved)
                 .get(section_id)
@@ -245,7 +243,7 @@ impl SectionSource for EmbeddedSource {
         self.states
             .fetch_add(strains.len() as u64, Ordering::Relaxed);
         self.requests.fetch_add(1, Ordering::Relaxed);
-        Ok(section_service::law::evaluate(&s, model, strains, outputs)?)
+        Ok(section_service::nonlinear::evaluate(&s, model, strains, outputs)?)
     }
 
     fn recover(
@@ -254,7 +252,7 @@ impl SectionSource for EmbeddedSource {
         input: &RecoverInput,
     ) -> Result<RecoverOutput, SourceError> {
         let s = self.section(section_id)?;
-        Ok(section_service::recovery::recover(&s, input)?)
+        Ok(section_service::recover(&s, input)?)
     }
 
     fn counters(&self) -> SourceCounters {

@@ -16,7 +16,7 @@ use shared::api::{
     SectionRequest, SectionResponse, StiffnessRequest, StiffnessResponse, StiffnessResult,
 };
 use shared::recovery::{RecoverInput, RecoverOutput};
-use shared::trapeze_law::{TrapezeLaw, TrapezeLawData};
+use vamflex_law::{TrapezeLaw, TrapezeLawData};
 use shared::{ErrorBody, LawModel, LawOutput, Vec6};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;

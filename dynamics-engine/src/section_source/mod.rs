@@ -12,11 +12,12 @@ pub mod http_client;
 
 use nalgebra::Matrix6;
 use shared::api::StiffnessResult;
-use shared::law::LinearLaw;
+use vamflex_law::LinearLaw;
 use shared::matrix::mat6_to_na;
 use shared::recovery::{RecoverInput, RecoverOutput};
-use shared::trapeze_law::TrapezeLaw;
-use shared::{ConstitutiveLaw, LawModel, LawOutput, Mesh, SectionProperties, Vec6};
+use vamflex_law::TrapezeLaw;
+use shared::{LawModel, LawOutput, Mesh, SectionProperties, Vec6};
+use vamflex_law::ConstitutiveLaw;
 use std::sync::Arc;
 
 /// A section as a scene names it.

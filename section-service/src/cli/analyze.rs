@@ -8,9 +8,9 @@
 //! Input: a Mesh JSON file (`architecture.md` §3), or a Gmsh `.msh` v4 ASCII file (chosen by the `.msh`
 //! extension) together with `--materials FILE.json` (an object of materials by name, as in the mesh
 //! JSON's `materials`) and optional `--material-map GROUP=MATERIAL[,theta1=DEG][,theta3=DEG]` entries
-//! (see [`section_service::gmsh`] for how physical groups find their material).
+//! (see [`section_service::mesh::read_msh`] for how physical groups find their material).
 use super::CliError;
-use section_service::gmsh::{self, GroupAssignment};
+use section_service::mesh::{read_msh, GroupAssignment};
 use shared::api::{SectionOptions, SectionResponse};
 use shared::{Material, Mesh};
 use std::collections::BTreeMap;
@@ -35,7 +35,7 @@ pub struct Args {
 /// The section id printed by the CLI: the service cache's id (one definition, so that the CLI and the
 /// service always print the same id for the same request).
 pub fn section_id(mesh: &Mesh, options: &SectionOptions) -> Result<String, CliError> {
-    Ok(section_service::cache::section_id(mesh, options)?)
+    Ok(section_service::section_id(mesh, options)?)
 }
 
 fn read_text(path: &Path) -> Result<String, CliError> {
@@ -84,7 +84,7 @@ pub fn load_mesh(
         let mats: BTreeMap<String, Material> = serde_json::from_str(&text)
             .map_err(|e| format!("{}: invalid materials JSON: {e}", mat_path.display()))?;
         let map = parse_material_map(material_map)?;
-        Ok(gmsh::read_msh(path, mats, &map)?)
+        Ok(read_msh(path, mats, &map)?)
     } else {
         if !material_map.is_empty() {
             return Err("--material-map applies to .msh meshes only".into());
@@ -114,11 +114,5 @@ pub fn run(args: Args) -> Result<(), CliError> {
         section_id: section_id(&mesh, &options)?,
         properties: section.properties,
     };
-    let text = if args.compact {
-        serde_json::to_string(&response)?
-    } else {
-        serde_json::to_string_pretty(&response)?
-    };
-    println!("{text}");
-    Ok(())
+    super::print_json(&response, args.compact)
 }

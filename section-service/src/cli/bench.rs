@@ -4,11 +4,11 @@
 //! `ρ = 44.44444 kg/m³`; seed Tables 1–2) on `n x n` elements, from the seed's 10 x 10 (100 elements) up to
 //! `--max-elements` (n doubling from 10, plus the largest n that fits), or the `--sizes` given (the
 //! bicubic `quad16` reaches the Q8 errors on much coarser meshes, e.g. `--sizes 3,4,5,7,10`), uniform or
-//! graded toward the sides (`--grading β`, [`mesh_gen::rectangle_graded`]). For each mesh: the median wall
+//! graded toward the sides (`--grading β`, [`mesh::rectangle_graded`]). For each mesh: the median wall
 //! time of `--runs` complete `section_service::analyze` calls (validation, assembly, factorization,
 //! solves, centres, mass; mesh generation excluded), and the errors of
 //! - GJ = K6[M1][κ1] against `G·J`, J from the Saint-Venant series of the seed's eq. (18)
-//!   ([`section_service::saint_venant::rectangle_torsion_constant`]);
+//!   ([`section_service::linear::rectangle_torsion_constant`]);
 //! - the shear factor k2 = K6[F2][2γ12] / (G·A) against the converged value of `section-analysis.md` §4.1
 //!   when ν is one of that table's (0, 0.2, 0.25, 0.3, 0.33); for the seed's ν = −0.28 (not tabulated)
 //!   against the converged value of the Python `sectionproperties` package (an independent code, see
@@ -22,8 +22,8 @@
 //!
 //! Release build, once: `cargo run --release -p section-service -- bench` (CPU-heavy at 10^5 elements).
 use super::CliError;
-use section_service::mesh_gen::{self, ElementKind};
-use section_service::saint_venant::rectangle_torsion_constant;
+use section_service::linear::rectangle_torsion_constant;
+use section_service::mesh::{self, ElementKind};
 use shared::api::SectionOptions;
 use shared::Material;
 use std::time::Instant;
@@ -67,7 +67,7 @@ pub struct Args {
     /// Mesh sizes n (n x n cells) instead of the doubling ladder, comma-separated.
     #[arg(long, value_delimiter = ',')]
     pub sizes: Option<Vec<usize>>,
-    /// Grading of the cells toward the sides, 0 (uniform) to 1 (`mesh_gen::rectangle_graded`).
+    /// Grading of the cells toward the sides, 0 (uniform) to 1 (`mesh::rectangle_graded`).
     #[arg(long, default_value_t = 0.0)]
     pub grading: f64,
 }
@@ -132,12 +132,11 @@ pub fn measure(
         nu,
         rho: SEED_RHO,
     };
-    let mesh =
-        mesh_gen::rectangle_graded(SEED_SIDE, SEED_SIDE, n, n, kind, grading, "bar", material)?;
+    let mesh = mesh::rectangle_graded(SEED_SIDE, SEED_SIDE, n, n, kind, grading, "bar", material)?;
     let options = SectionOptions::default();
     let mut times = Vec::with_capacity(runs);
     let mut last = None;
-    let cpu0 = section_service::pipeline::process_cpu_ns();
+    let cpu0 = section_service::linear::process_cpu_ns();
     for _ in 0..runs.max(1) {
         let t0 = Instant::now();
         let section = section_service::analyze(&mesh, &options)?;
@@ -146,7 +145,7 @@ pub fn measure(
         // double the peak memory of big meshes
         last = Some(section.properties);
     }
-    let cpu_s = match (cpu0, section_service::pipeline::process_cpu_ns()) {
+    let cpu_s = match (cpu0, section_service::linear::process_cpu_ns()) {
         (Some(a), Some(b)) => Some((b - a) as f64 * 1e-9 / times.len() as f64),
         _ => None,
     };
@@ -315,7 +314,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     println!(
         "threads: rayon pool of {} (one analysis uses two above {} dofs; RAYON_NUM_THREADS=1 for one)",
         rayon::current_num_threads(),
-        section_service::pipeline::PARALLEL_MIN_DOFS
+        section_service::linear::PARALLEL_MIN_DOFS
     );
     println!(
         "GJ reference: G*J = {gj_ref:.6e} N m^2 (Saint-Venant series, seed eq. (18)); k2 reference: {k_source}"

@@ -3,10 +3,10 @@
 //!
 //! `rectangle` takes one isotropic material from `--E --nu --rho` (or any material from `--material-json`).
 //! `box` and `tube` take either a full layup spec (`--spec FILE.json`, the JSON form of
-//! [`section_service::mesh_gen::BoxSpec`] / [`section_service::mesh_gen::TubeSpec`]) or, for a single isotropic wall, the
+//! [`section_service::mesh::BoxSpec`] / [`section_service::mesh::TubeSpec`]) or, for a single isotropic wall, the
 //! geometry flags with `--E --nu --rho`.
 use super::CliError;
-use section_service::mesh_gen::{self, BoxSpec, Diagonal, ElementKind, Ply, TubeSpec};
+use section_service::mesh::{self, BoxSpec, Diagonal, ElementKind, Ply, TubeSpec};
 use shared::{Material, Mesh};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -86,7 +86,7 @@ pub struct RectangleArgs {
     #[arg(long, default_value = "right")]
     pub diagonal: Diagonal,
     /// Grading of the cells toward the four sides, 0 (uniform) to 1 (cosine spacing); 0.8 suits quad16
-    /// (`mesh_gen::rectangle_graded`).
+    /// (`mesh::rectangle_graded`).
     #[arg(long, default_value_t = 0.0)]
     pub grading: f64,
     #[command(flatten)]
@@ -165,7 +165,7 @@ fn single_material(m: &MaterialArgs) -> Result<BTreeMap<String, Material>, CliEr
 /// Build the mesh a `mesh` subcommand asks for.
 pub fn generate(shape: &Shape) -> Result<Mesh, CliError> {
     Ok(match shape {
-        Shape::Rectangle(a) => mesh_gen::rectangle_graded_with_diagonal(
+        Shape::Rectangle(a) => mesh::rectangle_graded_with_diagonal(
             a.width,
             a.height,
             a.nx,
@@ -202,7 +202,7 @@ pub fn generate(shape: &Shape) -> Result<Mesh, CliError> {
                     }
                 }
             };
-            mesh_gen::thin_walled_box(&spec)?
+            mesh::thin_walled_box(&spec)?
         }
         Shape::Tube(a) => {
             let spec: TubeSpec = match &a.spec {
@@ -221,7 +221,7 @@ pub fn generate(shape: &Shape) -> Result<Mesh, CliError> {
                     materials: single_material(&a.material)?,
                 },
             };
-            mesh_gen::tube(&spec)?
+            mesh::tube(&spec)?
         }
     })
 }

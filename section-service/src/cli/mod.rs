@@ -2,8 +2,20 @@
 pub mod analyze;
 pub mod bench;
 pub mod mesh;
+#[cfg(feature = "server")]
 pub mod serve;
 pub mod stiffness;
 
 /// A CLI failure: printed as one line, exit code 2.
 pub type CliError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Print `value` as JSON on stdout: one line when `compact`, else indented.
+pub fn print_json<T: serde::Serialize>(value: &T, compact: bool) -> Result<(), CliError> {
+    let text = if compact {
+        serde_json::to_string(value)?
+    } else {
+        serde_json::to_string_pretty(value)?
+    };
+    println!("{text}");
+    Ok(())
+}

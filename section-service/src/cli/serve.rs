@@ -1,7 +1,7 @@
 //! `section-service serve --addr 127.0.0.1:8720 --cache-dir DIR [--token-file F]`: run the HTTP service
 //! (architecture.md §3) until SIGINT or SIGTERM, then flush the cache and exit 0.
 use super::CliError;
-use section_service::http::{self, auth, Config};
+use section_service::http::{self, Config};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -49,7 +49,7 @@ pub struct Args {
 pub fn run(args: Args) -> Result<(), CliError> {
     let mut config = Config::new(&args.cache_dir);
     if let Some(f) = &args.token_file {
-        config.tokens = Some(auth::load_tokens(f)?);
+        config.tokens = Some(http::load_tokens(f)?);
     }
     config.limits.max_body_bytes = args.max_body_mib << 20;
     config.limits.max_batch = args.max_batch;

@@ -9,7 +9,7 @@
 //! (4x4 each, with `--summary`), matrices row-major, about the mesh origin.
 use super::CliError;
 use section_service::analyze;
-use section_service::law::{
+use section_service::nonlinear::{
     check_strains, evaluate, evaluate_exact, trapeze_error_estimates, trapeze_law,
 };
 use serde::Serialize;
@@ -178,11 +178,5 @@ pub fn run(args: Args) -> Result<(), CliError> {
         results,
         non_classical,
     };
-    let out = if args.compact {
-        serde_json::to_string(&answer)?
-    } else {
-        serde_json::to_string_pretty(&answer)?
-    };
-    println!("{out}");
-    Ok(())
+    super::print_json(&answer, args.compact)
 }

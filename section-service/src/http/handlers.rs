@@ -11,7 +11,8 @@ use axum::extract::{Path, State};
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use shared::api::{SectionRequest, StiffnessRequest, StiffnessResult};
-use shared::api_extra::{LawResponse, RecoverRequest};
+use shared::law::LawResponse;
+use shared::recovery::RecoverInput;
 use shared::{LawModel, LawOutput, Vec6};
 use std::sync::atomic::Ordering;
 use std::sync::OnceLock;
@@ -460,7 +461,7 @@ pub async fn law(
                 local_models: vec![LawModel::Linear, LawModel::Trapeze],
                 timoshenko_stiffness: p.timoshenko_stiffness,
                 classical_stiffness: p.classical_stiffness,
-                trapeze: Some((*trapeze).clone()),
+                trapeze: Some((*trapeze).clone().into()),
             };
             serde_json::to_vec(&answer).map_err(|e| ApiError::internal(e.to_string()))
         })
@@ -481,8 +482,8 @@ pub async fn recover(
     if !state.store.known(&id).await? {
         return Err(ApiError::not_found_section(&id));
     }
-    let request: RecoverRequest = parse_json(&body)?;
-    if request.strains.is_some() == request.forces.is_some() {
+    let input: RecoverInput = parse_json(&body)?;
+    if input.strains.is_some() == input.forces.is_some() {
         return Err(ApiError::new(
             StatusCode::UNPROCESSABLE_ENTITY,
             "strains_or_forces",
@@ -495,11 +496,6 @@ pub async fn recover(
         None => return Err(ApiError::not_found_section(&id)),
     };
     // Recovery visits every Gauss point and node of the mesh: off the async workers.
-    let input = shared::recovery::RecoverInput {
-        strains: request.strains,
-        forces: request.forces,
-        strain_derivatives: request.strain_derivatives,
-    };
     let bytes = tokio::task::spawn_blocking(move || {
         let out = crate::recovery::recover(&section, &input)
             .map_err(|e| ApiError::from_section(&e, ""))?;
@@ -519,57 +515,60 @@ pub async fn healthz(State(state): State<AppState>) -> Response {
     json_response(StatusCode::OK, body.to_string())
 }
 
+/// One extra metric of [`metrics`]: `(name, help, type, value)`.
+type Sample = (&'static str, &'static str, &'static str, f64);
+
+fn counter(name: &'static str, help: &'static str, value: u64) -> Sample {
+    (name, help, "counter", value as f64)
+}
+
+fn gauge(name: &'static str, help: &'static str, value: u64) -> Sample {
+    (name, help, "gauge", value as f64)
+}
+
 pub async fn metrics(State(state): State<AppState>) -> Response {
     let c = &state.store.cache;
     let f = &state.fragments;
     let text = state.metrics.render(&[
-        (
+        counter(
             "vamflex_fragment_cache_hits_total",
             "Strain states answered from the in-memory tier of serialized results (all models).",
-            "counter",
-            f.hits() as f64,
+            f.hits(),
         ),
-        (
+        counter(
             "vamflex_fragment_cache_misses_total",
             "Strain-state lookups that missed the in-memory tier.",
-            "counter",
-            f.misses() as f64,
+            f.misses(),
         ),
-        (
+        counter(
             "vamflex_fragment_cache_evictions_total",
             "Entries evicted from the in-memory tier (CLOCK).",
-            "counter",
-            f.evictions() as f64,
+            f.evictions(),
         ),
-        (
+        counter(
             "vamflex_fragment_cache_corrupt_entries_total",
             "In-memory entries whose checksum failed: dropped and recomputed, never served.",
-            "counter",
-            f.corrupt_entries() as f64,
+            f.corrupt_entries(),
         ),
-        (
+        gauge(
             "vamflex_fragment_cache_bytes",
             "Bytes charged to the in-memory tier (keys, fragments, per-entry overhead).",
-            "gauge",
-            f.bytes() as f64,
+            f.bytes() as u64,
         ),
-        (
+        counter(
             "vamflex_cache_corrupt_entries_total",
             "Cache values whose checksum failed: dropped and recomputed, never served.",
-            "counter",
-            c.corrupt_entries() as f64,
+            c.corrupt_entries(),
         ),
-        (
+        counter(
             "vamflex_strain_cache_evictions_total",
             "Strain-state entries evicted (least recently used first).",
-            "counter",
-            c.evictions() as f64,
+            c.evictions(),
         ),
-        (
+        gauge(
             "vamflex_strain_cache_bytes",
             "Bytes (keys + values) of the cached strain states.",
-            "gauge",
-            c.strain_bytes() as f64,
+            c.strain_bytes(),
         ),
     ]);
     (

@@ -7,13 +7,13 @@
 //!
 //! Entry points: [`serve`] (used by `section-service serve` and by the integration tests, which bind
 //! `127.0.0.1:0`) and [`router`].
-pub mod auth;
-pub mod error;
-pub mod fragments;
+mod auth;
+mod error;
+mod fragments;
 mod handlers;
-pub mod metrics;
-pub mod openapi;
-pub mod store;
+mod metrics;
+mod openapi;
+mod store;
 
 use crate::cache::{Cache, CacheConfig};
 use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
@@ -27,7 +27,9 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+pub use auth::load_tokens;
 pub use error::ApiError;
+pub use metrics::sample;
 pub use store::Analyzer;
 
 /// Size and time limits. Beyond a size limit the answer is 413 naming the field; beyond the time limit 503

@@ -60,9 +60,6 @@ impl<V: Clone> Lru<V> {
         }
         self.map.insert(k, (v, self.tick));
     }
-    pub fn remove(&mut self, k: &str) {
-        self.map.remove(k);
-    }
 }
 
 /// What an analysis produces: the JSON answer and the in-memory section.

@@ -42,24 +42,17 @@ pub struct BoxSpec {
     pub left: Vec<Ply>,
     pub bottom: Vec<Ply>,
     pub right: Vec<Ply>,
-    #[serde(default = "one")]
+    #[serde(default = "super::one")]
     pub elements_per_ply: usize,
     pub n_width: usize,
     pub n_height: usize,
     /// Element type (default quad8, as the CLI).
-    #[serde(default = "quad8")]
+    #[serde(default = "super::quad8")]
     pub kind: ElementKind,
     /// Triangle split of each cell (Tri3/Tri6 only).
     #[serde(default)]
     pub diagonal: Diagonal,
     pub materials: BTreeMap<String, Material>,
-}
-
-fn one() -> usize {
-    1
-}
-fn quad8() -> ElementKind {
-    ElementKind::Quad8
 }
 
 /// θ1 of each wall, degrees.
@@ -132,6 +125,31 @@ enum Band {
     Free,
 }
 
+/// A wall of the box seen from one axis: its plies (outer first), total thickness and the band of its cells.
+type Wall<'a> = (&'a [Ply], f64, fn(usize) -> Band);
+
+/// Breakpoints along one axis of half-length `half` and the band of each cell: the `low` wall outer→inner,
+/// `n_free` cells of free span, the `high` wall inner→outer; `per_ply` cells through each ply.
+fn axis_breaks(
+    half: f64,
+    (n_free, per_ply): (usize, usize),
+    (low_plies, t_low, low_band): Wall<'_>,
+    (high_plies, t_high, high_band): Wall<'_>,
+) -> (Vec<f64>, Vec<Band>) {
+    let (low_b, low_o) = ply_breaks(low_plies, -half, 1.0, per_ply);
+    let (mut high_b, mut high_o) = ply_breaks(high_plies, half, -1.0, per_ply);
+    high_b.reverse();
+    high_o.reverse();
+    let free = linspace(-half + t_low, half - t_high, n_free);
+    let mut breaks = low_b;
+    breaks.extend_from_slice(&free[1..free.len() - 1]);
+    breaks.extend_from_slice(&high_b);
+    let mut band: Vec<Band> = low_o.iter().map(|&k| low_band(k)).collect();
+    band.extend(std::iter::repeat_n(Band::Free, n_free));
+    band.extend(high_o.iter().map(|&k| high_band(k)));
+    (breaks, band)
+}
+
 /// Mesh of a thin-walled box (see [`BoxSpec`] for conventions).
 pub fn thin_walled_box(spec: &BoxSpec) -> Result<Mesh, SectionError> {
     check_positive(spec.width, "width")?;
@@ -166,31 +184,20 @@ pub fn thin_walled_box(spec: &BoxSpec) -> Result<Mesh, SectionError> {
     let (w2, h2) = (0.5 * spec.width, 0.5 * spec.height);
     let n = spec.elements_per_ply;
 
-    // x2 breakpoints: left wall outer→inner, free span, right wall inner→outer.
-    let (left_b, left_o) = ply_breaks(&spec.left, -w2, 1.0, n);
-    let (mut right_b, mut right_o) = ply_breaks(&spec.right, w2, -1.0, n);
-    right_b.reverse();
-    right_o.reverse();
-    let free_u = linspace(-w2 + t_left, w2 - t_right, spec.n_width);
-    let mut u = left_b.clone();
-    u.extend_from_slice(&free_u[1..free_u.len() - 1]);
-    u.extend_from_slice(&right_b);
-    let mut u_band: Vec<Band> = left_o.iter().map(|&k| Band::Left(k)).collect();
-    u_band.extend(std::iter::repeat_n(Band::Free, spec.n_width));
-    u_band.extend(right_o.iter().map(|&k| Band::Right(k)));
-
-    // x3 breakpoints: bottom wall outer→inner, free span, top wall inner→outer.
-    let (bot_b, bot_o) = ply_breaks(&spec.bottom, -h2, 1.0, n);
-    let (mut top_b, mut top_o) = ply_breaks(&spec.top, h2, -1.0, n);
-    top_b.reverse();
-    top_o.reverse();
-    let free_v = linspace(-h2 + t_bottom, h2 - t_top, spec.n_height);
-    let mut v = bot_b.clone();
-    v.extend_from_slice(&free_v[1..free_v.len() - 1]);
-    v.extend_from_slice(&top_b);
-    let mut v_band: Vec<Band> = bot_o.iter().map(|&k| Band::Bottom(k)).collect();
-    v_band.extend(std::iter::repeat_n(Band::Free, spec.n_height));
-    v_band.extend(top_o.iter().map(|&k| Band::Top(k)));
+    // x2 breakpoints: left wall outer→inner, free span, right wall inner→outer; likewise along x3 from
+    // the bottom wall to the top wall.
+    let (u, u_band) = axis_breaks(
+        w2,
+        (spec.n_width, n),
+        (&spec.left, t_left, Band::Left),
+        (&spec.right, t_right, Band::Right),
+    );
+    let (v, v_band) = axis_breaks(
+        h2,
+        (spec.n_height, n),
+        (&spec.bottom, t_bottom, Band::Bottom),
+        (&spec.top, t_top, Band::Top),
+    );
 
     let fill_of = |ply: &Ply, theta1: f64| CellFill {
         material: ply.material.clone(),

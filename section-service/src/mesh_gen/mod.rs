@@ -18,133 +18,23 @@ mod lattice;
 mod rectangle;
 mod tube;
 
+pub use crate::element::ElementKind;
 pub use box_section::{
     thin_walled_box, BoxSpec, Ply, THETA1_BOTTOM, THETA1_LEFT, THETA1_RIGHT, THETA1_TOP,
 };
-pub use rectangle::{
-    rectangle, rectangle_graded, rectangle_graded_with_diagonal, rectangle_with_diagonal,
-};
+pub use rectangle::{rectangle, rectangle_graded, rectangle_graded_with_diagonal};
 pub use tube::{tube, TubeSpec};
 
 use serde::{Deserialize, Serialize};
 
-/// Element type of a generated mesh.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ElementKind {
-    /// 3-node linear triangle.
-    Tri3,
-    /// 6-node quadratic triangle.
-    Tri6,
-    /// 4-node bilinear quadrilateral.
-    Quad4,
-    /// 8-node serendipity quadrilateral.
-    Quad8,
-    /// 9-node Lagrange quadrilateral.
-    Quad9,
-    /// 16-node bicubic Lagrange quadrilateral (Gmsh type 36 node order).
-    Quad16,
+/// Serde default of the layup specs' `elements_per_ply`.
+fn one() -> usize {
+    1
 }
 
-impl ElementKind {
-    pub const ALL: [ElementKind; 6] = [
-        ElementKind::Tri3,
-        ElementKind::Tri6,
-        ElementKind::Quad4,
-        ElementKind::Quad8,
-        ElementKind::Quad9,
-        ElementKind::Quad16,
-    ];
-
-    /// Wire/type name, as in `MeshStats::element_types`.
-    pub fn name(self) -> &'static str {
-        match self {
-            ElementKind::Tri3 => "tri3",
-            ElementKind::Tri6 => "tri6",
-            ElementKind::Quad4 => "quad4",
-            ElementKind::Quad8 => "quad8",
-            ElementKind::Quad9 => "quad9",
-            ElementKind::Quad16 => "quad16",
-        }
-    }
-
-    /// Nodes per element.
-    pub fn node_count(self) -> usize {
-        match self {
-            ElementKind::Tri3 => 3,
-            ElementKind::Tri6 => 6,
-            ElementKind::Quad4 => 4,
-            ElementKind::Quad8 => 8,
-            ElementKind::Quad9 => 9,
-            ElementKind::Quad16 => 16,
-        }
-    }
-
-    /// Corner nodes per element (3 or 4).
-    pub fn corner_count(self) -> usize {
-        match self {
-            ElementKind::Tri3 | ElementKind::Tri6 => 3,
-            _ => 4,
-        }
-    }
-
-    /// True for the quadratic kinds (mid-side nodes present).
-    pub fn is_quadratic(self) -> bool {
-        matches!(
-            self,
-            ElementKind::Tri6 | ElementKind::Quad8 | ElementKind::Quad9
-        )
-    }
-
-    /// Polynomial order along an edge: 1 (linear), 2 (quadratic) or 3 (Q16).
-    pub fn edge_order(self) -> usize {
-        match self {
-            ElementKind::Tri3 | ElementKind::Quad4 => 1,
-            ElementKind::Quad16 => 3,
-            _ => 2,
-        }
-    }
-
-    pub fn is_triangle(self) -> bool {
-        self.corner_count() == 3
-    }
-
-    /// The kind with `n` nodes (3, 4, 6, 8, 9, 16), if any.
-    pub fn from_node_count(n: usize) -> Option<ElementKind> {
-        match n {
-            3 => Some(ElementKind::Tri3),
-            6 => Some(ElementKind::Tri6),
-            4 => Some(ElementKind::Quad4),
-            8 => Some(ElementKind::Quad8),
-            9 => Some(ElementKind::Quad9),
-            16 => Some(ElementKind::Quad16),
-            _ => None,
-        }
-    }
-}
-
-impl std::fmt::Display for ElementKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for ElementKind {
-    type Err = String;
-    /// Accepts `tri3 tri6 quad4 quad8 quad9 quad16` and the short forms `t3 t6 q4 q8 q9 q16` (any case).
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.to_ascii_lowercase().as_str() {
-            "tri3" | "t3" => Ok(ElementKind::Tri3),
-            "tri6" | "t6" => Ok(ElementKind::Tri6),
-            "quad4" | "q4" => Ok(ElementKind::Quad4),
-            "quad8" | "q8" => Ok(ElementKind::Quad8),
-            "quad9" | "q9" => Ok(ElementKind::Quad9),
-            "quad16" | "q16" => Ok(ElementKind::Quad16),
-            other => Err(format!(
-                "unknown element kind '{other}' (expected tri3, tri6, quad4, quad8, quad9 or quad16)"
-            )),
-        }
-    }
+/// Serde default of the specs' element type (the CLI's default too).
+fn quad8() -> ElementKind {
+    ElementKind::Quad8
 }
 
 /// How each structured cell is split into two triangles (Tri3/Tri6 only).

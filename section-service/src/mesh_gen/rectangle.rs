@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 ///
 /// Quadrilaterals: one element per cell. Triangles: two per cell split along the lower-left to
 /// upper-right diagonal ([`Diagonal::Right`], dolfin's default, as in ANBA4's `UnitSquareMesh`); use
-/// [`rectangle_with_diagonal`] for the other split. Node order: row by row from the lower-left corner
+/// [`rectangle_graded_with_diagonal`] for the other split. Node order: row by row from the lower-left corner
 /// (x2 fastest) over the lattice of corner (and, for quadratic kinds, mid-side/centre) points; Q8 meshes
 /// omit the cell centres. Elements: cell by cell in the same order.
 ///
@@ -25,37 +25,13 @@ pub fn rectangle(
     material_name: &str,
     material: Material,
 ) -> Result<Mesh, SectionError> {
-    rectangle_with_diagonal(
-        width,
-        height,
-        nx,
-        ny,
-        kind,
-        Diagonal::Right,
-        material_name,
-        material,
-    )
-}
-
-/// [`rectangle`] with a chosen triangle split (ignored for quadrilaterals).
-#[allow(clippy::too_many_arguments)]
-pub fn rectangle_with_diagonal(
-    width: f64,
-    height: f64,
-    nx: usize,
-    ny: usize,
-    kind: ElementKind,
-    diagonal: Diagonal,
-    material_name: &str,
-    material: Material,
-) -> Result<Mesh, SectionError> {
     rectangle_graded_with_diagonal(
         width,
         height,
         nx,
         ny,
         kind,
-        diagonal,
+        Diagonal::Right,
         0.0,
         material_name,
         material,
@@ -96,7 +72,7 @@ pub fn rectangle_graded(
     )
 }
 
-/// [`rectangle_graded`] with a choice of the triangle split (as [`rectangle_with_diagonal`]).
+/// [`rectangle_graded`] with a choice of the triangle split (ignored for quadrilaterals).
 #[allow(clippy::too_many_arguments)]
 pub fn rectangle_graded_with_diagonal(
     width: f64,
@@ -186,8 +162,18 @@ mod tests {
         let (w, h, nx, ny) = (0.3, 0.2, 5, 3);
         for kind in ElementKind::ALL {
             for diagonal in [Diagonal::Right, Diagonal::Left] {
-                let m = rectangle_with_diagonal(w, h, nx, ny, kind, diagonal, "steel", steel())
-                    .unwrap();
+                let m = rectangle_graded_with_diagonal(
+                    w,
+                    h,
+                    nx,
+                    ny,
+                    kind,
+                    diagonal,
+                    0.0,
+                    "steel",
+                    steel(),
+                )
+                .unwrap();
                 let expected_nodes = match kind {
                     ElementKind::Tri3 | ElementKind::Quad4 => (nx + 1) * (ny + 1),
                     ElementKind::Tri6 | ElementKind::Quad9 => (2 * nx + 1) * (2 * ny + 1),
@@ -200,7 +186,7 @@ mod tests {
                 assert!(m
                     .elements
                     .iter()
-                    .all(|e| e.nodes.len() == kind.node_count() && e.material == "steel"));
+                    .all(|e| e.nodes.len() == kind.nodes() && e.material == "steel"));
                 assert_no_dangling(&m);
                 // Closed form: area w·h (round-off only).
                 let area = assert_ccw_and_area(&m);

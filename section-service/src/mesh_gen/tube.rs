@@ -24,21 +24,14 @@ pub struct TubeSpec {
     pub outer_radius: f64,
     pub plies: Vec<Ply>,
     pub n_theta: usize,
-    #[serde(default = "one")]
+    #[serde(default = "super::one")]
     pub elements_per_ply: usize,
     /// Element type (default quad8, as the CLI).
-    #[serde(default = "quad8")]
+    #[serde(default = "super::quad8")]
     pub kind: ElementKind,
     #[serde(default)]
     pub diagonal: Diagonal,
     pub materials: BTreeMap<String, Material>,
-}
-
-fn one() -> usize {
-    1
-}
-fn quad8() -> ElementKind {
-    ElementKind::Quad8
 }
 
 /// Mesh of a circular tube (see [`TubeSpec`] for conventions).

@@ -112,7 +112,7 @@ impl TestServer {
 
     pub async fn metric(&self, name: &str) -> f64 {
         let text = self.metrics().await;
-        http::metrics::sample(&text, name).unwrap_or_else(|| panic!("metric {name} missing"))
+        http::sample(&text, name).unwrap_or_else(|| panic!("metric {name} missing"))
     }
 }
 

@@ -1,7 +1,7 @@
 //! Helpers shared by the `nonlinear_*` tests: meshes, sections and small numerics.
 #![allow(dead_code, clippy::needless_range_loop)]
 use nalgebra::{Matrix6, Vector6};
-use section_service::mesh_gen::{rectangle, tube, ElementKind, Ply, TubeSpec};
+use section_service::mesh::{rectangle, tube, ElementKind, Ply, TubeSpec};
 use section_service::{analyze, Section};
 use shared::api::SectionOptions;
 use shared::{Material, Mesh};

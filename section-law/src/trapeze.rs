@@ -1,4 +1,4 @@
-//! The `trapeze` sectional law in closed form (`../shared/docs/architecture.md` §2): what
+//! The `trapeze` sectional law in closed form (architecture.md §2): what
 //! `GET /v1/sections/{id}/law` serves and what the dynamics engine evaluates inside its Newton iterations.
 //!
 //! Orderings (fixed):
@@ -46,18 +46,11 @@
 //! tensor the cubic energy equals the exact one for every `e`, and the law is origin-independent.
 //!
 //! Nothing allocates per state: all work is on fixed-size nalgebra arrays on the stack.
-use crate::law::ConstitutiveLaw;
+use crate::constitutive::ConstitutiveLaw;
 use nalgebra::{Matrix4, Matrix6, SMatrix, SVector, Vector4, Vector6};
 use serde::{Deserialize, Serialize};
-
-/// Number of pseudo-strains `ε_NL`.
-pub const N_NL: usize = 7;
-/// Size of `ε̂ = (c, ε_NL)`.
-pub const N_HAT: usize = 4 + N_NL;
-/// Positions of the classical strains `(γ11, κ1, κ2, κ3)` inside `e`.
-pub const CLASSICAL: [usize; 4] = [0, 3, 4, 5];
-/// Format version of the wire form (bump on any change of meaning).
-pub const TRAPEZE_LAW_FORMAT: u32 = 1;
+use shared::law::{Cubic6, TrapezeLawData, N_HAT, TRAPEZE_LAW_FORMAT};
+use shared::matrix::CLASSICAL;
 
 /// Largest accepted dimensionless strain `max(|γ11|, |2γ12|, |2γ13|, ρ|κ1|, ρ|κ2|, ρ|κ3|)`, with `ρ` the largest
 /// distance of the section's material from the origin. 0.5 means 50 % fibre strain: far beyond the moderate-strain
@@ -65,30 +58,10 @@ pub const TRAPEZE_LAW_FORMAT: u32 = 1;
 /// almost certainly a unit or ordering mistake and is rejected rather than answered.
 pub const MAX_DIMENSIONLESS_STRAIN: f64 = 0.5;
 
-/// A symmetric 6x6x6 cubic tensor over `e`: `T(e,e,e) = Σ_ijk T[i][j][k] e_i e_j e_k`.
-pub type Cubic6 = [[[f64; 6]; 6]; 6];
 type Mat7x6 = SMatrix<f64, 7, 6>;
 type Mat7 = SMatrix<f64, 7, 7>;
 type Mat4x7 = SMatrix<f64, 4, 7>;
 type Vec7 = SVector<f64, 7>;
-
-/// The wire form of a [`TrapezeLaw`] (JSON): row-major nested arrays.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TrapezeLawData {
-    /// [`TRAPEZE_LAW_FORMAT`].
-    pub format: u32,
-    /// Linear Timoshenko stiffness `K6`, `[F1..M3] x [γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, about the mesh origin.
-    pub k6: [[f64; 6]; 6],
-    /// Augmented constant stiffness `Ŝ` over `ε̂ = (γ11, κ1, κ2, κ3, ε_NL[0..7])` (module doc for `ε_NL`).
-    pub s_hat: [[f64; N_HAT]; N_HAT],
-    /// Symmetric cubic correction `dT[i][j][k]` over the six strains `e`; its energy is `Σ dT_ijk e_i e_j e_k`.
-    pub d_t: Cubic6,
-    /// `H_NL = ∇²u_NL(0)` (6x6, `A` at the classical slots). Redundant with `s_hat`; checked on load.
-    pub h_nl: [[f64; 6]; 6],
-    /// Largest distance of material from the origin, m (`ρ` of [`MAX_DIMENSIONLESS_STRAIN`]).
-    pub radius: f64,
-}
 
 /// Errors of building or loading a law, or of a strain input. `field` names the offending input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -3,14 +3,7 @@
 //! Canonical JSON = `serde_json::Value` serialization: object keys sorted (BTreeMap), no whitespace,
 //! numbers in their shortest round-trip form. Two inputs that differ in any bit of any number hash
 //! differently; the same input always hashes the same, whatever the key order of the file it came from.
-use serde::Serialize;
 use sha2::{Digest, Sha256};
-
-/// Canonical JSON text of `value`.
-pub fn canonical_json<T: Serialize + ?Sized>(value: &T) -> serde_json::Result<String> {
-    let v = serde_json::to_value(value)?;
-    serde_json::to_string(&v)
-}
 
 /// Lower-case hex SHA-256 of the canonical JSON of each part, separated by a NUL byte
 /// (so that `("ab", "c")` and `("a", "bc")` differ).

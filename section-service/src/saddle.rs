@@ -1,0 +1,270 @@
+//! The pinned saddle system of the linear analysis (`section-analysis.md` §2.5): ONE sparse Cholesky
+//! factorization of the warping operator, on which the Giavotto compliance (`giavotto`), every classical
+//! solve (§2.4, §2.6, extra strain modes) and the recovery are solved.
+//!
+//! The saddle system of §2.5 is `[[E, R, D],[Rᵀ, A, 0],[Dᵀ, 0, 0]]` in (u: warping, ψ: 6 rigid-section
+//! strains, λ). Its zero-energy modes are the 4 null modes of `E` (3 translations, in-plane rotation) and,
+//! because ψ is an unknown, the 2 out-of-plane rotations of the warping (`w1 = x2`, `w1 = x3`) paired with
+//! opposite shear strains `2γ12`, `2γ13`. The §2.5 right-hand sides are orthogonal to all six modes (a
+//! consequence of `M' = −e1 × F`: checked by hand for each mode and by the BECAS tests), so any gauge
+//! gives the same compliance. We choose the gauge that keeps the factorization sparse and SPD:
+//! - the 4 null modes of `E` are removed by pinning 4 dofs (w1, w2, w3 of one node and one in-plane
+//!   component of the node farthest from it), leaving `Ē` symmetric positive definite → sparse Cholesky
+//!   (`PinnedCholesky`: supernodal, AMD on the node graph, the zero `w1`–`(w2, w3)` blocks of isotropic
+//!   and orthotropic sections left out, `Ē` built directly in that order; everything but the numeric
+//!   factorization is value-free, [`FactorPlan`]);
+//! - the 2 shear strains of ψ are set to zero (their effect lives in the out-of-plane rotation modes of u),
+//!   so only the 4 classical ψ remain, eliminated through their 4x4 Schur complement
+//!   `Ā = A_cc − R_clᵀ Ē⁻¹ R_cl`, which is exactly the classical stiffness of §2.4.
+//!
+//! Bordering with dense rows inside a sparse LU would make the fill (and memory) explode; the Schur
+//! complement keeps the dense part 4x4. Warping fields are finally normalized, where a caller needs a
+//! definite gauge, to the area-weighted constraints `∫w dA = 0`, `∫(x2 w3 − x3 w2) dA = 0` (§2.3, VABS
+//! `VᵀHΨ = 0`, architecture.md §2 `exact`).
+use crate::assembly::{SectionMatrices, WarpingView, NPSI};
+use crate::dense::{dot_cols, sub_comb4};
+use crate::error::SectionError;
+use crate::sparse::{is_decoupled, node_amd, node_graph, FactorPlan, PinnedCholesky};
+use faer::sparse::SparseColMatRef;
+use faer::Mat;
+use nalgebra::Matrix4;
+use shared::matrix::CLASSICAL;
+
+/// The factored, pinned warping operator `Ē` and the small matrices of the classical Schur complement.
+#[derive(Debug, Clone)]
+pub struct SaddleSystem {
+    /// Warping dofs `n` (3 per node).
+    pub n: usize,
+    /// The 4 pinned dofs (their warping is zero in the pinned gauge).
+    pub pinned: [usize; 4],
+    /// Position of each dof among the free dofs in the factor's (fill-reducing) order (`usize::MAX` for
+    /// pinned ones).
+    pub free_index: Vec<usize>,
+    /// Sparse Cholesky of `Ē` (free dofs only).
+    pub llt: PinnedCholesky,
+    /// `Ē⁻¹ R_cl` (n×4, zero at pinned dofs).
+    pub(crate) zr: Mat<f64>,
+    r_cl: Mat<f64>,
+    /// Classical stiffness `Ā = A_cc − R_clᵀ Ē⁻¹ R_cl` (order `[γ11, κ1, κ2, κ3]`) and its inverse.
+    pub a_cl: Matrix4<f64>,
+    pub(crate) a_cl_inv: Matrix4<f64>,
+    rt_d4_inv: Matrix4<f64>,
+    d4t_r_inv: Matrix4<f64>,
+    modes: Mat<f64>,
+    constraints: Mat<f64>,
+}
+
+/// Node coordinates `[x2, x3]` read back from the in-plane rotation mode (column 3 of `modes`).
+fn node_coordinates(modes: &Mat<f64>) -> Vec<[f64; 2]> {
+    (0..modes.nrows() / 3)
+        .map(|a| [modes[(3 * a + 2, 3)], -modes[(3 * a + 1, 3)]])
+        .collect()
+}
+
+impl SaddleSystem {
+    /// Pin, factor `Ē` (sparse Cholesky) and form the classical Schur complement.
+    pub fn factor(m: &SectionMatrices) -> Result<Self, SectionError> {
+        let view = m.warping_view();
+        let graph = node_graph(m.e.symbolic());
+        let plan = FactorPlan::new(
+            m.e.symbolic(),
+            graph.as_ref(),
+            &node_coordinates(&m.modes),
+            node_amd(graph.as_ref()),
+            is_decoupled(&view),
+        )?;
+        Self::factor_planned(&view, plan)
+    }
+
+    /// [`SaddleSystem::factor`] on a [`FactorPlan`] of the same pattern. A plan made for a decoupled
+    /// operator is only valid if `E` is: checked here (error otherwise).
+    pub fn factor_planned(m: &WarpingView, plan: FactorPlan) -> Result<Self, SectionError> {
+        if !plan.fits(m) {
+            return Err(SectionError::numerical(
+                "plan_mismatch",
+                "the factorization plan assumed w1 decoupled from (w2, w3), but E couples them",
+            ));
+        }
+        Self::factor_planned_unchecked(m, plan)
+    }
+
+    /// [`SaddleSystem::factor_planned`] without checking the plan's decoupling against the values of
+    /// `E` (a pass over a third of `E`), for a plan whose decoupling comes from the materials
+    /// (`assembly::w1_decoupled`), which guarantees the zeros. The plan is consumed: its index arrays are
+    /// freed as soon as they are used (they are the size of `Ē`; at 10^5 elements, ~100 MB each).
+    pub(crate) fn factor_planned_unchecked(
+        m: &WarpingView,
+        plan: FactorPlan,
+    ) -> Result<Self, SectionError> {
+        debug_assert!(plan.fits(m));
+        let FactorPlan {
+            pinned,
+            free_index,
+            ebar,
+            source,
+            symbolic,
+            ..
+        } = plan;
+        let n = m.e.nrows();
+        let ev = m.e.val();
+        let val: Vec<f64> = source.iter().map(|&i| ev[i]).collect();
+        drop(source);
+        let llt =
+            PinnedCholesky::with_symbolic_ref(symbolic, SparseColMatRef::new(ebar.as_ref(), &val))
+                .map_err(|e| {
+                    SectionError::numerical(
+                        "singular_system",
+                        format!(
+                        "the warping operator is not positive definite after removing rigid modes \
+                         (mechanism in the mesh?): {e}"
+                    ),
+                    )
+                })?;
+        drop((val, ebar));
+        let r_cl = Mat::<f64>::from_fn(n, 4, |i, j| m.r[(i, CLASSICAL[j])]);
+        let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(m.modes, i, m.constraints, j));
+        let rt_d4_inv = rt_d4.try_inverse().ok_or_else(|| {
+            SectionError::numerical("singular_system", "rigid-mode constraints are singular")
+        })?;
+        let mut sys = SaddleSystem {
+            n,
+            pinned,
+            free_index,
+            llt,
+            zr: Mat::zeros(n, 4),
+            r_cl,
+            a_cl: Matrix4::zeros(),
+            a_cl_inv: Matrix4::zeros(),
+            rt_d4_inv,
+            d4t_r_inv: rt_d4_inv.transpose(),
+            modes: m.modes.clone(),
+            constraints: m.constraints.clone(),
+        };
+        sys.zr = sys.solve_pinned(&sys.r_cl);
+        let a_cl = Matrix4::from_fn(|i, j| {
+            m.a[(CLASSICAL[i], CLASSICAL[j])] - dot_cols(&sys.r_cl, i, &sys.zr, j)
+        });
+        sys.a_cl = (a_cl + a_cl.transpose()) * 0.5;
+        sys.a_cl_inv = sys.a_cl.try_inverse().ok_or_else(|| {
+            SectionError::numerical("singular_system", "classical stiffness is singular")
+        })?;
+        if !sys.a_cl_inv.iter().all(|v| v.is_finite()) {
+            return Err(SectionError::numerical(
+                "singular_system",
+                "the factorization produced non-finite values",
+            ));
+        }
+        Ok(sys)
+    }
+
+    /// `Ē⁻¹ f` in the pinned gauge: rows of `f` at pinned dofs are ignored, the result is zero there.
+    ///
+    /// Columns of `f` that are exactly zero on the free dofs are not sent through the triangular solves:
+    /// their response is exactly zero (the second §2.5 solve has four such columns of six, `giavotto`).
+    pub fn solve_pinned(&self, f: &Mat<f64>) -> Mat<f64> {
+        let nf = self.n - 4;
+        let loaded: Vec<usize> = (0..f.ncols())
+            .filter(|&k| {
+                self.free_index
+                    .iter()
+                    .zip(f.col_as_slice(k))
+                    .any(|(&fi, &v)| v != 0.0 && fi != usize::MAX)
+            })
+            .collect();
+        let mut out = Mat::<f64>::zeros(self.n, f.ncols());
+        if loaded.is_empty() {
+            return out;
+        }
+        let mut rhs = Mat::<f64>::zeros(nf, loaded.len());
+        for (q, &k) in loaded.iter().enumerate() {
+            let src = f.col_as_slice(k);
+            let dst = rhs.col_as_slice_mut(q);
+            for (&fi, &v) in self.free_index.iter().zip(src) {
+                if fi != usize::MAX {
+                    dst[fi] = v;
+                }
+            }
+        }
+        self.llt.solve_in_place(&mut rhs);
+        for (q, &k) in loaded.iter().enumerate() {
+            let src = rhs.col_as_slice(q);
+            let dst = out.col_as_slice_mut(k);
+            for (&fi, d) in self.free_index.iter().zip(dst.iter_mut()) {
+                if fi != usize::MAX {
+                    *d = src[fi];
+                }
+            }
+        }
+        out
+    }
+
+    /// Solve the (gauge-fixed) Giavotto system `E u + R ψ = f`, `Rᵀ u + A ψ = g` for loads orthogonal
+    /// to its six zero-energy modes (module doc), in the gauge `ψ_shear = 0`, pinned null modes.
+    /// `f` is n×k, `g` 6×k (rows `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`); returns `(u, ψ)`.
+    pub fn solve_giavotto(&self, f: &Mat<f64>, g: &Mat<f64>) -> (Mat<f64>, Mat<f64>) {
+        let k = f.ncols();
+        // a zero warping load (the first §2.5 solve, recovery's force-derivative solve) needs no
+        // triangular solve: its pinned-gauge response is exactly zero
+        let mut u = if (0..k).all(|c| f.col_as_slice(c).iter().all(|v| *v == 0.0)) {
+            Mat::<f64>::zeros(self.n, k)
+        } else {
+            self.solve_pinned(f)
+        };
+        let mut psi = Mat::<f64>::zeros(NPSI, k);
+        for col in 0..k {
+            let rhs = nalgebra::Vector4::from_fn(|i, _| {
+                g[(CLASSICAL[i], col)] - dot_cols(&self.r_cl, i, &u, col)
+            });
+            let pc = self.a_cl_inv * rhs;
+            for i in 0..4 {
+                psi[(CLASSICAL[i], col)] = pc[i];
+            }
+            let z: [&[f64]; 4] = std::array::from_fn(|i| self.zr.col_as_slice(i));
+            for (r, ur) in u.col_as_slice_mut(col).iter_mut().enumerate() {
+                *ur -= z[0][r] * pc[0] + z[1][r] * pc[1] + z[2][r] * pc[2] + z[3][r] * pc[3];
+            }
+        }
+        (u, psi)
+    }
+
+    /// Classical warping: solve `E v + D4 μ = b` with `D4ᵀ v = 0` (the 4 area-weighted null-mode
+    /// constraints of §2.3/VABS `VᵀHΨ = 0`) for each column of `b` (`n×k`), with the one factorization.
+    ///
+    /// For a strain mode `Γ_g` (3-D strain field per unit amplitude) the warping that minimizes the energy
+    /// is `solve_classical(−∫(Γ_h N)ᵀ D Γ_g dA)`; `b` need not be orthogonal to the null modes (VABS's
+    /// first-order right-hand side is not): `μ = (rᵀD4)⁻¹ rᵀ b` absorbs its null-mode part, the rest is
+    /// solved in the pinned gauge and the null-mode part of `v` is then fixed by `D4ᵀ v = 0`.
+    pub fn solve_classical(&self, b: &Mat<f64>) -> Mat<f64> {
+        let k = b.ncols();
+        let mut bb = b.clone();
+        for col in 0..k {
+            let rb = nalgebra::Vector4::from_fn(|q, _| dot_cols(&self.modes, q, b, col));
+            let mu = self.rt_d4_inv * rb;
+            sub_comb4(&mut bb, col, &self.constraints, &mu);
+        }
+        let mut v = self.solve_pinned(&bb);
+        for col in 0..k {
+            let d4v = nalgebra::Vector4::from_fn(|q, _| dot_cols(&self.constraints, q, &v, col));
+            let alpha = self.d4t_r_inv * d4v;
+            sub_comb4(&mut v, col, &self.modes, &alpha);
+        }
+        v
+    }
+}
+
+impl SaddleSystem {
+    /// The classical zeroth-order warping per unit `[γ11, κ1, κ2, κ3]`, i.e. `solve_classical(−R_cl)`,
+    /// from the stored `zr = Ē⁻¹R_cl` without another solve: the four null modes of `E` are orthogonal to
+    /// `R` (`Γ_h` annihilates translations and the in-plane rotation for isoparametric elements), so the
+    /// multiplier part `μ` of `solve_classical` vanishes up to round-off and only the null-mode
+    /// normalization `D4ᵀ v = 0` remains to apply.
+    pub fn zeroth_order_warping(&self) -> Mat<f64> {
+        let mut v = Mat::<f64>::from_fn(self.n, 4, |i, j| -self.zr[(i, j)]);
+        for col in 0..4 {
+            let d4v = nalgebra::Vector4::from_fn(|q, _| dot_cols(&self.constraints, q, &v, col));
+            let alpha = self.d4t_r_inv * d4v;
+            sub_comb4(&mut v, col, &self.modes, &alpha);
+        }
+        v
+    }
+}

@@ -1,0 +1,180 @@
+//! The symbolic plan of the factorization of the pinned warping operator `Ē`: the pins that remove the null
+//! modes of `E`, the free-dof order, the pattern of `Ē` with the source of each entry in `E`, and faer's
+//! symbolic analysis. Value-free, so `analysis` builds it while `E` is being assembled.
+use super::cholesky::symbolic_cholesky;
+use crate::assembly::WarpingView;
+use crate::error::SectionError;
+use faer::sparse::linalg::cholesky::SymbolicCholesky;
+use faer::sparse::{SymbolicSparseColMat, SymbolicSparseColMatRef};
+use std::sync::Arc;
+
+/// Pins that remove the null modes of `E`: all components of node `a0` (node 0) and the in-plane
+/// component, at the node farthest from `a0`, that the in-plane rotation moves most.
+fn choose_pins(nodes: &[[f64; 2]]) -> [usize; 4] {
+    let nn = nodes.len();
+    let x = |a: usize| nodes[a];
+    let p0 = x(0);
+    let (mut a1, mut d1) = (0, -1.0);
+    for a in 1..nn {
+        let p = x(a);
+        let d = (p[0] - p0[0]).powi(2) + (p[1] - p0[1]).powi(2);
+        if d > d1 {
+            a1 = a;
+            d1 = d;
+        }
+    }
+    let p1 = x(a1);
+    // rotation θ moves a1 relative to a0 by θ(−dy, dx): pin the larger component
+    let comp = if (p1[0] - p0[0]).abs() >= (p1[1] - p0[1]).abs() {
+        2
+    } else {
+        1
+    };
+    [0, 1, 2, 3 * a1 + comp]
+}
+
+/// `true` when `w1` couples to `(w2, w3)` nowhere: every entry of `E` between the two is an exact zero
+/// (isotropic and orthotropic elements). `E` is exactly symmetric (`assembly`), so the `w1` columns
+/// suffice.
+pub(crate) fn is_decoupled(m: &WarpingView) -> bool {
+    let nn = m.e.nrows() / 3;
+    let ecp = m.e.symbolic().col_ptr();
+    let ev = m.e.val();
+    (0..nn).all(|b| {
+        ev[ecp[3 * b]..ecp[3 * b + 1]]
+            .chunks_exact(3)
+            .all(|v| v[1] == 0.0 && v[2] == 0.0)
+    })
+}
+
+/// Everything about the factorization of the pinned warping operator `Ē` that does not depend on the
+/// values of `E`: pins, the fill-reducing dof order, the pattern of `Ē` (upper triangle, in that order)
+/// with the position in `E`'s values of each of its entries, and faer's symbolic analysis. It depends on
+/// the mesh topology, the node coordinates (pins) and on whether `w1` couples to `(w2, w3)` at all, so
+/// `analysis` builds it on the second thread while `E` is assembled.
+///
+/// Order: nodes in the node-AMD order ([`super::node_amd`]), each node's free dofs together (every dof graph
+/// of the warping operator, coupled or split into w1 and (w2, w3), has the node graph's topology, so the
+/// node order is as good for it). For a decoupled operator the factor is two independent ones: all w1
+/// dofs first, then all (w2, w3), each in the node order, so that each keeps its supernodes
+/// (interleaving them would cut every supernode into 1- and 2-column pieces); the zero coupling blocks
+/// are left out of `Ē`. Without a node order (AMD failed) faer's own AMD on the dof graph is used.
+pub struct FactorPlan {
+    pub(crate) pinned: [usize; 4],
+    /// Position of each dof among the free dofs in the factor's order (`usize::MAX` for pinned ones).
+    pub(crate) free_index: Vec<usize>,
+    decoupled: bool,
+    pub(crate) ebar: SymbolicSparseColMat<usize>,
+    /// Index into `E`'s values of each entry of `Ē`.
+    pub(crate) source: Vec<usize>,
+    pub(crate) symbolic: Arc<SymbolicCholesky<usize>>,
+}
+
+impl FactorPlan {
+    /// The plan for the warping operator on the shared node-block `pattern` (`assembly`) with node
+    /// graph `graph` (the node adjacency of `pattern`), node coordinates `nodes`, node order `order`
+    /// (`None`: faer orders the dofs), and `decoupled` when every `w1`–`(w2, w3)` entry of `E` is zero.
+    pub fn new(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        graph: SymbolicSparseColMatRef<'_, usize>,
+        nodes: &[[f64; 2]],
+        order: Option<Vec<usize>>,
+        decoupled: bool,
+    ) -> Result<Self, SectionError> {
+        let n = pattern.nrows();
+        let nn = n / 3;
+        let nf = n - 4;
+        let pinned = choose_pins(nodes);
+        let gcp = graph.col_ptr();
+        let gri = graph.row_idx();
+        let prepermuted = order.is_some();
+        let perm = order.unwrap_or_else(|| (0..nn).collect());
+        let groups: &[&[usize]] = if decoupled {
+            &[&[0], &[1, 2]]
+        } else {
+            &[&[0, 1, 2]]
+        };
+        let mut free_index = vec![usize::MAX; n];
+        let mut dof_of = Vec::with_capacity(nf);
+        for comps in groups {
+            for &node in &perm {
+                for &c in comps.iter() {
+                    let j = 3 * node + c;
+                    if !pinned.contains(&j) {
+                        free_index[j] = dof_of.len();
+                        dof_of.push(j);
+                    }
+                }
+            }
+        }
+        // Each node's neighbours (their positions `k` in the pattern) sorted by their place in the node
+        // order: walking a column's neighbours in that order, group by group, visits the rows of `Ē` in
+        // increasing order, so `Ē` is built sorted without a per-column sort.
+        let mut node_pos = vec![0usize; nn];
+        for (p, &node) in perm.iter().enumerate() {
+            node_pos[node] = p;
+        }
+        let mut sorted_k: Vec<u32> = Vec::with_capacity(gri.len());
+        for b in 0..nn {
+            let first = sorted_k.len();
+            sorted_k.extend(0..(gcp[b + 1] - gcp[b]) as u32);
+            let nb = &gri[gcp[b]..gcp[b + 1]];
+            sorted_k[first..].sort_unstable_by_key(|&k| node_pos[nb[k as usize]]);
+        }
+        let ecp = pattern.col_ptr();
+        let mut col_ptr = Vec::with_capacity(nf + 1);
+        let cap = pattern.row_idx().len() / 2 + n;
+        let (mut row_idx, mut source) = (Vec::with_capacity(cap), Vec::with_capacity(cap));
+        col_ptr.push(0);
+        for (fj, &j) in dof_of.iter().enumerate() {
+            let b = j / 3;
+            let nb = &gri[gcp[b]..gcp[b + 1]];
+            let ks = &sorted_k[gcp[b]..gcp[b + 1]];
+            // a decoupled column only meets rows of its own group
+            let comps: &[usize] = match (decoupled, j % 3) {
+                (false, _) => &[0, 1, 2],
+                (true, 0) => &[0],
+                (true, _) => &[1, 2],
+            };
+            for &k in ks {
+                let a = nb[k as usize];
+                let mut past = false;
+                for &c in comps {
+                    let fi = free_index[3 * a + c];
+                    if fi == usize::MAX {
+                        continue;
+                    }
+                    if fi > fj {
+                        past = true;
+                        break;
+                    }
+                    row_idx.push(fi);
+                    source.push(ecp[j] + 3 * k as usize + c);
+                }
+                if past {
+                    // the rows only grow from here on: the upper triangle of this column is done
+                    break;
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let ebar = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
+        let symbolic = symbolic_cholesky(ebar.as_ref(), prepermuted).map_err(|e| {
+            SectionError::numerical("singular_system", format!("symbolic analysis: {e:?}"))
+        })?;
+        Ok(FactorPlan {
+            pinned,
+            free_index,
+            decoupled,
+            ebar,
+            source,
+            symbolic: Arc::new(symbolic),
+        })
+    }
+
+    /// Whether the plan can factor `m`: a plan that splits the factor into `w1` and `(w2, w3)` parts
+    /// needs every coupling entry of `E` to be zero.
+    pub fn fits(&self, m: &WarpingView) -> bool {
+        !self.decoupled || is_decoupled(m)
+    }
+}
