@@ -16,9 +16,9 @@ use crate::model::{
     Model, NodeId, M6, V3,
 };
 use crate::scene::{self, Body, Load, Scene, SceneError, TimeFunction, GROUND};
-use vamflex_law::LinearLaw;
 use shared::matrix::mat6_to_na;
 use std::sync::Arc;
+use vamflex_law::LinearLaw;
 
 /// A built model and the handles that link scene items to core items.
 pub struct Built {

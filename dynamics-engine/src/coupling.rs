@@ -73,14 +73,14 @@ use crate::section_source::embedded::EmbeddedSource;
 use crate::section_source::http_client::{HttpConfig, HttpSource};
 use crate::section_source::{ResolvedSection, SectionRef, SectionSource, SourceError};
 use serde::Serialize;
-use vamflex_law::LinearLaw;
 use shared::matrix::{mat6_to_na, vec6_from_na};
-use vamflex_law::TrapezeLaw;
 use shared::{LawModel, LawOutput};
-use vamflex_law::ConstitutiveLaw;
 use std::cell::RefCell;
 use std::sync::Arc;
 use std::time::Instant;
+use vamflex_law::ConstitutiveLaw;
+use vamflex_law::LinearLaw;
+use vamflex_law::TrapezeLaw;
 
 /// Largest number of time samples per Gauss point whose secant is queried per pass; the frozen law
 /// interpolates between them. The strain histories of the seed's four-bar are smooth on this scale.

@@ -18,9 +18,9 @@
 //! column per field; one row per (time, station), times outer, stations inner.
 use nalgebra::Vector6;
 use plotters::prelude::*;
-use vamflex_law::ConstitutiveLaw;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use vamflex_law::ConstitutiveLaw;
 
 /// Largest number of time samples drawn and written per bar: the accepted steps, thinned evenly by index
 /// (a heat map 900 pixels wide cannot show more; the CSV follows the figure).

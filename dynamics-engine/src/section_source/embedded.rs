@@ -13,16 +13,16 @@
 //! from the cached canonical request when a query needs them (`stiffness` with a model other than the
 //! closed forms, `recover`).
 use super::{ResolvedSection, SectionRef, SectionSource, SourceCounters, SourceError};
-use section_service::{section_id, Cache, CacheConfig};
 use section_service::Section;
+use section_service::{section_id, Cache, CacheConfig};
 use shared::api::{SectionOptions, SectionRequest, SectionResponse, StiffnessResult};
 use shared::recovery::{RecoverInput, RecoverOutput};
-use vamflex_law::{TrapezeLaw, TrapezeLawData};
 use shared::{LawModel, LawOutput, Vec6};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
+use vamflex_law::{TrapezeLaw, TrapezeLawData};
 
 /// The in-process source (module doc).
 pub struct EmbeddedSource {
@@ -243,7 +243,9 @@ impl SectionSource for EmbeddedSource {
         self.states
             .fetch_add(strains.len() as u64, Ordering::Relaxed);
         self.requests.fetch_add(1, Ordering::Relaxed);
-        Ok(section_service::nonlinear::evaluate(&s, model, strains, outputs)?)
+        Ok(section_service::nonlinear::evaluate(
+            &s, model, strains, outputs,
+        )?)
     }
 
     fn recover(

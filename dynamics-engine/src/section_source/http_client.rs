@@ -16,11 +16,11 @@ use shared::api::{
     SectionRequest, SectionResponse, StiffnessRequest, StiffnessResponse, StiffnessResult,
 };
 use shared::recovery::{RecoverInput, RecoverOutput};
-use vamflex_law::{TrapezeLaw, TrapezeLawData};
 use shared::{ErrorBody, LawModel, LawOutput, Vec6};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
+use vamflex_law::{TrapezeLaw, TrapezeLawData};
 
 /// Client settings.
 #[derive(Debug, Clone)]

@@ -12,13 +12,13 @@ pub mod http_client;
 
 use nalgebra::Matrix6;
 use shared::api::StiffnessResult;
-use vamflex_law::LinearLaw;
 use shared::matrix::mat6_to_na;
 use shared::recovery::{RecoverInput, RecoverOutput};
-use vamflex_law::TrapezeLaw;
 use shared::{LawModel, LawOutput, Mesh, SectionProperties, Vec6};
-use vamflex_law::ConstitutiveLaw;
 use std::sync::Arc;
+use vamflex_law::ConstitutiveLaw;
+use vamflex_law::LinearLaw;
+use vamflex_law::TrapezeLaw;
 
 /// A section as a scene names it.
 #[derive(Debug, Clone, PartialEq)]

@@ -67,7 +67,7 @@ pub struct Args {
     /// Mesh sizes n (n x n cells) instead of the doubling ladder, comma-separated.
     #[arg(long, value_delimiter = ',')]
     pub sizes: Option<Vec<usize>>,
-    /// Grading of the cells toward the sides, 0 (uniform) to 1 (`mesh::rectangle_graded`).
+    /// Grading of the cells toward the sides, 0 (uniform) to 1 (`mesh_gen::rectangle_graded`).
     #[arg(long, default_value_t = 0.0)]
     pub grading: f64,
 }

@@ -86,7 +86,7 @@ pub struct RectangleArgs {
     #[arg(long, default_value = "right")]
     pub diagonal: Diagonal,
     /// Grading of the cells toward the four sides, 0 (uniform) to 1 (cosine spacing); 0.8 suits quad16
-    /// (`mesh::rectangle_graded`).
+    /// (`mesh_gen::rectangle_graded`).
     #[arg(long, default_value_t = 0.0)]
     pub grading: f64,
     #[command(flatten)]
