@@ -129,3 +129,18 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Api
     })?;
     Ok(value)
 }
+
+/// Run `f` on tokio's blocking pool, off the async workers (analyses, law evaluation, JSON of large batches,
+/// disk reads); a task that panicked is an internal error.
+pub(crate) async fn off_workers<T, E>(
+    f: impl FnOnce() -> Result<T, E> + Send + 'static,
+) -> Result<T, ApiError>
+where
+    T: Send + 'static,
+    E: Into<ApiError> + Send + 'static,
+{
+    tokio::task::spawn_blocking(f)
+        .await
+        .map_err(|e| ApiError::internal(e.to_string()))?
+        .map_err(Into::into)
+}

@@ -1,6 +1,6 @@
 //! Route handlers of architecture.md §3. Request bodies are read as bytes and parsed here (on the blocking
 //! pool when large) so that every parse error becomes a 400 naming the field.
-use super::error::{parse_json, ApiError};
+use super::error::{off_workers, parse_json, ApiError};
 use super::fragments::StrainKeys;
 use super::AppState;
 use crate::cache::{self, SOLVER_VERSION};
@@ -365,12 +365,11 @@ pub async fn stiffness(
     let (strains, outputs, keys, frags) = if on_disk || (keys.is_some() && frags.is_empty()) {
         let st = state.clone();
         let id = id.clone();
-        tokio::task::spawn_blocking(move || {
+        off_workers(move || {
             let frags = lookup(&st, &id, model, &outputs, &strains, keys.as_ref(), frags)?;
             Ok::<_, ApiError>((strains, outputs, keys, frags))
         })
-        .await
-        .map_err(|e| ApiError::internal(e.to_string()))??
+        .await?
     } else {
         let frags = if frags.is_empty() {
             vec![None; n]
@@ -496,13 +495,12 @@ pub async fn recover(
         None => return Err(ApiError::not_found_section(&id)),
     };
     // Recovery visits every Gauss point and node of the mesh: off the async workers.
-    let bytes = tokio::task::spawn_blocking(move || {
+    let bytes = off_workers(move || {
         let out = crate::recovery::recover(&section, &input)
             .map_err(|e| ApiError::from_section(&e, ""))?;
         serde_json::to_vec(&out).map_err(|e| ApiError::internal(e.to_string()))
     })
-    .await
-    .map_err(|e| ApiError::internal(e.to_string()))??;
+    .await?;
     Ok(json_response(StatusCode::OK, bytes))
 }
 

@@ -5,7 +5,7 @@
 //! Lookup order for a section id: answer LRU → disk answer → (for the law routes) `Section` LRU → re-analysis
 //! from the canonical request stored on disk. Analyses run on the blocking pool, at most
 //! `max_concurrent_analyses` at a time, so that the async workers keep answering health checks and hits.
-use super::error::ApiError;
+use super::error::{off_workers, ApiError};
 use super::metrics::Metrics;
 use crate::analysis::Section;
 use crate::cache::Cache;
@@ -132,9 +132,7 @@ impl Store {
         }
         let me = self.clone();
         let key = id.to_string();
-        let disk = tokio::task::spawn_blocking(move || me.cache.get_section(&key))
-            .await
-            .map_err(|e| ApiError::internal(e.to_string()))??;
+        let disk = off_workers(move || me.cache.get_section(&key)).await?;
         Ok(disk.map(|v| {
             let b = Bytes::from(v);
             lock(&self.answers).insert(id.to_string(), b.clone());
@@ -157,9 +155,7 @@ impl Store {
         }
         let me = self.clone();
         let key = id.to_string();
-        let disk = tokio::task::spawn_blocking(move || me.cache.get_law(&key))
-            .await
-            .map_err(|e| ApiError::internal(e.to_string()))??;
+        let disk = off_workers(move || me.cache.get_law(&key)).await?;
         if let Some(v) = disk {
             self.metrics
                 .section_cache_hits
@@ -176,13 +172,12 @@ impl Store {
         };
         let me = self.clone();
         let key = id.to_string();
-        let b = tokio::task::spawn_blocking(move || -> Result<Bytes, ApiError> {
+        let b = off_workers(move || -> Result<Bytes, ApiError> {
             let bytes = build(section)?;
             me.cache.put_law(&key, &bytes)?;
             Ok(Bytes::from(bytes))
         })
-        .await
-        .map_err(|e| ApiError::internal(e.to_string()))??;
+        .await?;
         lock(&self.laws).insert(id.to_string(), b.clone());
         Ok(Some(b))
     }
@@ -250,11 +245,7 @@ impl Store {
     ) -> Result<Option<SectionRequest>, ApiError> {
         let me = self.clone();
         let key = id.to_string();
-        Ok(
-            tokio::task::spawn_blocking(move || me.cache.get_request(&key))
-                .await
-                .map_err(|e| ApiError::internal(e.to_string()))??,
-        )
+        Ok(off_workers(move || me.cache.get_request(&key)).await?)
     }
 
     /// Run (or join) the analysis of `id`. Returns the result and whether this call started it.
