@@ -245,7 +245,7 @@ impl Store {
     ) -> Result<Option<SectionRequest>, ApiError> {
         let me = self.clone();
         let key = id.to_string();
-        Ok(off_workers(move || me.cache.get_request(&key)).await?)
+        off_workers(move || me.cache.get_request(&key)).await
     }
 
     /// Run (or join) the analysis of `id`. Returns the result and whether this call started it.
