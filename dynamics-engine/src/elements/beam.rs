@@ -17,7 +17,7 @@
 //! `[F1, F2, F3, M1, M2, M3]`.
 use std::sync::Arc;
 
-use shared::ConstitutiveLaw;
+use vamflex_law::ConstitutiveLaw;
 
 use super::law::{LawRef, TimedLaw};
 use crate::math::autodiff::{Real, G3, G33};

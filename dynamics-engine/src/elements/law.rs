@@ -7,7 +7,7 @@
 //! binds it for the dual-number kernels, which only see a `ConstitutiveLaw`.
 //!
 //! Strains `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, forces `[F1, F2, F3, M1, M2, M3]`, in section axes.
-use shared::ConstitutiveLaw;
+use vamflex_law::ConstitutiveLaw;
 
 use crate::math::{M6, V6};
 

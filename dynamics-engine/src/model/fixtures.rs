@@ -20,7 +20,7 @@ pub(crate) fn unit_beam(k6: Vector6<f64>, mass: Vector6<f64>) -> (Model, BeamHan
             },
             n_elements: 2,
             order: ElementOrder::Quadratic,
-            law: Arc::new(shared::law::LinearLaw {
+            law: Arc::new(vamflex_law::LinearLaw {
                 k6: Matrix6::from_diagonal(&k6),
             }),
             mass: Matrix6::from_diagonal(&mass),

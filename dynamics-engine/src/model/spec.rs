@@ -2,7 +2,7 @@
 //! model reports back (beam handles, sectional states, energies). Conventions: see the `model` module.
 use std::sync::Arc;
 
-use shared::ConstitutiveLaw;
+use vamflex_law::ConstitutiveLaw;
 
 use super::ids::{BeamId, NodeId};
 use crate::math::{M3, M6, V3, V6};

@@ -11,7 +11,7 @@
 //! The contour plot fills each element with the component interpolated by the element's shape functions
 //! from its nodal values (values of that element alone: a jump between materials stays visible).
 use plotters::prelude::*;
-use section_service::element::ElementKind;
+use section_service::fe::ElementKind;
 use shared::recovery::{PointRecovery, RecoverOutput};
 use std::path::{Path, PathBuf};
 

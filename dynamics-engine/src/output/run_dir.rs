@@ -10,7 +10,7 @@ use super::steps::{write_steps, StepRecord};
 use super::summary::{Skipped, Summary};
 use super::surfaces::{self, StrainHistory};
 use crate::scene::Scene;
-use shared::ConstitutiveLaw;
+use vamflex_law::ConstitutiveLaw;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 

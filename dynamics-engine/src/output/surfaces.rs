@@ -18,9 +18,9 @@
 //! column per field; one row per (time, station), times outer, stations inner.
 use nalgebra::Vector6;
 use plotters::prelude::*;
-use shared::ConstitutiveLaw;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use vamflex_law::ConstitutiveLaw;
 
 /// Largest number of time samples drawn and written per bar: the accepted steps, thinned evenly by index
 /// (a heat map 900 pixels wide cannot show more; the CSV follows the figure).
@@ -433,7 +433,7 @@ fn heat_map(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use shared::law::LinearLaw;
+    use vamflex_law::LinearLaw;
 
     /// u = ½ eᵀ K e + (c/6) γ11 κ2² ... a quartic-free cubic law whose secant and tangent are known in closed
     /// form: for u = a γ11 κ2², K(1,5) = 2 a κ2, S_NL(1,5) = ∫ 2 a τ κ2 dτ = a κ2 (half the tangent).

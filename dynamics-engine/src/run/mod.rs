@@ -88,7 +88,7 @@ impl RunOutput {
                     self.coupling
                         .as_ref()
                         .and_then(|c| c.laws.get(b).cloned().flatten())
-                        .map(|l| l as Arc<dyn shared::ConstitutiveLaw>)
+                        .map(|l| l as Arc<dyn vamflex_law::ConstitutiveLaw>)
                 })
                 .collect(),
             recoveries: &self.recoveries,

@@ -12,12 +12,13 @@ pub mod http_client;
 
 use nalgebra::Matrix6;
 use shared::api::StiffnessResult;
-use shared::law::LinearLaw;
 use shared::matrix::mat6_to_na;
 use shared::recovery::{RecoverInput, RecoverOutput};
-use shared::trapeze_law::TrapezeLaw;
-use shared::{ConstitutiveLaw, LawModel, LawOutput, Mesh, SectionProperties, Vec6};
+use shared::{LawModel, LawOutput, Mesh, SectionProperties, Vec6};
 use std::sync::Arc;
+use vamflex_law::ConstitutiveLaw;
+use vamflex_law::LinearLaw;
+use vamflex_law::TrapezeLaw;
 
 /// A section as a scene names it.
 #[derive(Debug, Clone, PartialEq)]

@@ -3,7 +3,7 @@
 use crate::model::{M6, V6};
 use crate::output::surfaces::StrainHistory;
 use serde::Serialize;
-use shared::trapeze_law::TrapezeLaw;
+use vamflex_law::TrapezeLaw;
 
 /// Largest number of time samples per Gauss point whose secant is queried per pass; the frozen law
 /// interpolates between them. The strain histories of the seed's four-bar are smooth on this scale.

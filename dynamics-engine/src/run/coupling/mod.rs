@@ -40,7 +40,7 @@ use super::error::RunError;
 use super::{RunOptions, RunOutput};
 use crate::scene::{CouplingMode, Scene, ValidScene};
 use passes::Coupled;
-use shared::trapeze_law::TrapezeLaw;
+use vamflex_law::TrapezeLaw;
 use std::sync::Arc;
 use std::time::Instant;
 

@@ -17,8 +17,9 @@ use crate::output::Skipped;
 use crate::scene::{BodyLaw, ValidScene};
 use crate::section_source::SectionSource;
 use shared::matrix::vec6_from_na;
-use shared::trapeze_law::TrapezeLaw;
-use shared::{ConstitutiveLaw, LawModel, LawOutput};
+use vamflex_law::TrapezeLaw;
+use shared::{LawModel, LawOutput};
+use vamflex_law::ConstitutiveLaw;
 use std::sync::Arc;
 use std::time::Instant;
 

@@ -7,7 +7,7 @@ use crate::scene::{Body, BodyLaw, CouplingMode, Scene, SceneError};
 use crate::section_source::embedded::EmbeddedSource;
 use crate::section_source::http_client::{HttpConfig, HttpSource};
 use crate::section_source::{ResolvedSection, SectionRef, SectionSource, SourceError};
-use shared::law::LinearLaw;
+use vamflex_law::LinearLaw;
 use shared::matrix::mat6_to_na;
 use std::sync::Arc;
 
