@@ -4,6 +4,7 @@
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::process::Command;
+use test_support::{run, temp_dir};
 
 fn diag(v: [f64; 6]) -> Value {
     let mut m = vec![vec![0.0; 6]; 6];
@@ -42,24 +43,12 @@ fn exe() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_dynamics-engine"))
 }
 
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vamflex-cli-{}-{tag}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 /// Run `check` on the given text; returns (exit code, stdout, stderr).
 fn check_text(tag: &str, text: &str) -> (i32, String, String) {
-    let d = tmpdir(tag);
-    let p = d.join("scene.json");
+    let d = temp_dir(&format!("cli-{tag}"));
+    let p = d.path().join("scene.json");
     std::fs::write(&p, text).unwrap();
-    let o = Command::new(exe()).arg("check").arg(&p).output().unwrap();
-    std::fs::remove_dir_all(&d).ok();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    run(exe(), &[std::ffi::OsStr::new("check"), p.as_os_str()])
 }
 
 fn assert_bad(tag: &str, text: &str, expect: &[&str]) {
@@ -214,9 +203,10 @@ fn nan_is_reported_at_its_field() {
 #[test]
 fn broken_json_and_missing_file() {
     assert_bad("json", "{\"bodies\": [", &["scene: not valid JSON"]);
+    let missing = temp_dir("cli-missing");
     let o = Command::new(exe())
         .args(["run", "/nonexistent/scene.json", "--out"])
-        .arg(tmpdir("missing"))
+        .arg(missing.path())
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));

@@ -1,14 +1,9 @@
 //! `dynamics-engine run SCENE --out DIR` writes the files of architecture.md §4 with the fixed
 //! names and fields. Reference: the contract (column layout, summary fields) and the scene itself
 //! (a 0.05 s pendulum run must have t = 0 first and t_end last).
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
-
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vamflex-run-{}-{tag}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use test_support::{assert_success, temp_dir};
 
 #[test]
 fn run_writes_timeseries_summary_and_figures() {
@@ -16,7 +11,8 @@ fn run_writes_timeseries_summary_and_figures() {
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(src).unwrap()).unwrap();
     v["integrator"]["t_end"] = serde_json::json!(0.05);
-    let d = tmpdir("pendulum");
+    let tmp = temp_dir("run-pendulum");
+    let d = tmp.path();
     let scene = d.join("scene.json");
     std::fs::write(&scene, v.to_string()).unwrap();
     let out = d.join("out");
@@ -27,11 +23,7 @@ fn run_writes_timeseries_summary_and_figures() {
         .arg(&out)
         .output()
         .unwrap();
-    assert!(
-        o.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_success(&o, "run");
     // timeseries.csv: `t`, then one column per sensor component, in scene order
     let ts = dynamics_engine::output::TimeSeries::read_csv(&out.join("timeseries.csv")).unwrap();
     assert_eq!(
@@ -89,5 +81,4 @@ fn run_writes_timeseries_summary_and_figures() {
             std::fs::read(out.join("figures").join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert_eq!(&bytes[..4], b"\x89PNG", "{f}");
     }
-    std::fs::remove_dir_all(&d).ok();
 }

@@ -5,6 +5,7 @@
 use dynamics_engine::coupling::{relative_change, run_coupled, run_coupled_on};
 use dynamics_engine::run::RunOptions;
 use dynamics_engine::scene::Scene;
+use test_support::temp_dir;
 
 fn scene(mode: &str) -> Scene {
     let path = concat!(
@@ -21,10 +22,10 @@ fn scene(mode: &str) -> Scene {
 
 #[test]
 fn outer_converges_and_inline_matches_it_on_the_four_bar() {
-    let dir = std::env::temp_dir().join(format!("vamflex-fourbar-{}", std::process::id()));
+    let dir = temp_dir("fourbar");
     let opts = RunOptions {
         figures: false,
-        cache_dir: Some(dir.clone()),
+        cache_dir: Some(dir.path().to_path_buf()),
         ..Default::default()
     };
     let outer = run_coupled(&scene("outer"), &opts).unwrap();
@@ -82,5 +83,4 @@ fn outer_converges_and_inline_matches_it_on_the_four_bar() {
         (zl - 2.830e-3).abs() < 2e-3 * 2.830e-3,
         "linear z_C peak {zl}"
     );
-    let _ = std::fs::remove_dir_all(dir);
 }

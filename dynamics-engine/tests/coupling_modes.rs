@@ -2,11 +2,15 @@
 //! steel strip (50 x 2 mm, 10x2 Q8 mesh) under a ramped axial tension and tip twisting moment. Under
 //! tension T the twist stiffness of a strip is `GJ + T·Ip/A` (section-analysis.md §3.4, the trapeze
 //! effect; here T·Ip/A ≈ 0.4 GJ), so the nonlinear twist must be clearly smaller than the linear one.
+mod common;
+use common::final_value;
 use dynamics_engine::coupling::run_coupled;
 use dynamics_engine::run::RunOptions;
 use dynamics_engine::scene::Scene;
 use section_service::mesh_gen::{rectangle, ElementKind};
 use shared::Material;
+use std::path::Path;
+use test_support::temp_dir;
 
 const B: f64 = 0.05;
 const T: f64 = 0.002;
@@ -17,7 +21,7 @@ const TENSION: f64 = 2.0e4;
 const MILD_TENSION: f64 = 2.0e3;
 const TWIST: f64 = 2.0;
 
-fn scene(mode: &str, cache: &str, tension: f64) -> (Scene, RunOptions) {
+fn scene(mode: &str, cache: &Path, tension: f64) -> (Scene, RunOptions) {
     let mesh = rectangle(
         B,
         T,
@@ -50,25 +54,20 @@ fn scene(mode: &str, cache: &str, tension: f64) -> (Scene, RunOptions) {
     });
     let scene = Scene::from_json(&json.to_string()).unwrap();
     dynamics_engine::validate::validate(&scene).unwrap();
-    let dir = std::env::temp_dir().join(format!("vamflex-coupling-{cache}-{}", std::process::id()));
     let opts = RunOptions {
         figures: false,
-        cache_dir: Some(dir),
+        cache_dir: Some(cache.to_path_buf()),
         ..Default::default()
     };
     (scene, opts)
 }
 
-fn final_value(out: &dynamics_engine::run::RunOutput, col: &str) -> f64 {
-    let k = out.series.column_index(col).unwrap();
-    out.series.values.last().unwrap()[k]
-}
-
 #[test]
 fn trapeze_effect_of_a_tensioned_strip_inline_vs_linear() {
-    let (s, o) = scene("linear", "strong", TENSION);
+    let cache = temp_dir("coupling-strong");
+    let (s, o) = scene("linear", cache.path(), TENSION);
     let lin = run_coupled(&s, &o).unwrap();
-    let (s, o) = scene("inline", "strong", TENSION);
+    let (s, o) = scene("inline", cache.path(), TENSION);
     let inl = run_coupled(&s, &o).unwrap();
     assert!(lin.failure.is_none() && inl.failure.is_none());
     let (kl, ki) = (final_value(&lin, "mid_k1"), final_value(&inl, "mid_k1"));
@@ -92,11 +91,12 @@ fn trapeze_effect_of_a_tensioned_strip_inline_vs_linear() {
 
 #[test]
 fn outer_converges_to_inline_and_both_differ_from_linear() {
-    let (s, o) = scene("linear", "modes", MILD_TENSION);
+    let cache = temp_dir("coupling-modes");
+    let (s, o) = scene("linear", cache.path(), MILD_TENSION);
     let lin = run_coupled(&s, &o).unwrap();
-    let (s, o) = scene("inline", "modes", MILD_TENSION);
+    let (s, o) = scene("inline", cache.path(), MILD_TENSION);
     let inl = run_coupled(&s, &o).unwrap();
-    let (s, o) = scene("outer", "modes", MILD_TENSION);
+    let (s, o) = scene("outer", cache.path(), MILD_TENSION);
     let out = run_coupled(&s, &o).unwrap();
     for r in [&lin, &inl, &out] {
         assert!(r.failure.is_none(), "{:?}", r.failure);

@@ -9,9 +9,12 @@
 //!   of architecture.md §2, `Γ11 = s + ½ r² κ1²` with `s = γ11 + ½γ11²`, derived by hand:
 //!   `F1 = (1 + γ11)(EA s + ½ E Ip κ1²) = T`, `M1 = GJ κ1 + E Ip s κ1 + ½ E I_rr κ1³`,
 //!   `I_rr = (b⁵t + bt⁵)/80 + b³t³/72`.
+mod common;
+use common::final_value;
 use dynamics_engine::coupling::run_coupled;
 use dynamics_engine::run::RunOptions;
 use dynamics_engine::scene::Scene;
+use test_support::temp_dir;
 
 const E: f64 = 2.0e11;
 const B: f64 = 0.05;
@@ -29,17 +32,12 @@ fn scene(mode: &str) -> Scene {
     s
 }
 
-fn final_value(out: &dynamics_engine::run::RunOutput, col: &str) -> f64 {
-    let k = out.series.column_index(col).unwrap();
-    out.series.values.last().unwrap()[k]
-}
-
 #[test]
 fn strip_twist_under_tension_follows_the_trapeze_closed_forms() {
-    let dir = std::env::temp_dir().join(format!("vamflex-strip-{}", std::process::id()));
+    let dir = temp_dir("strip");
     let opts = RunOptions {
         figures: false,
-        cache_dir: Some(dir.clone()),
+        cache_dir: Some(dir.path().to_path_buf()),
         ..Default::default()
     };
     let lin = run_coupled(&scene("linear"), &opts).unwrap();
@@ -95,5 +93,4 @@ fn strip_twist_under_tension_follows_the_trapeze_closed_forms() {
     );
     // the difference shown: the tension stiffens the twist by T·Ip/A ≈ 48 % of GJ
     assert!(ki < 0.7 * kl, "no trapeze stiffening: {ki} vs {kl}");
-    let _ = std::fs::remove_dir_all(dir);
 }

@@ -1,45 +1,11 @@
 //! Free-flying, spinning, vibrating beam (dynamics-schemes.md §9, `run_beam.py free`): L = 1 along x,
 //! C = diag(60, 40, 40, 1, 1.5, 1), m = 1, ρJ = (0.08, 0.05, 0.05) per length; initial spatial angular
-//! velocity w(s) = (0.5, 1.0, 6.0 + 2 sin(π s)) and velocity w0 × X + (0, 0.3, s − 0.5).
-use std::f64::consts::PI;
-use std::sync::Arc;
-
+//! velocity w(s) = (0.5, 1.0, 6.0 + 2 sin(π s)) and velocity w0 × X + (0, 0.3, s − 0.5)
+//! (`common::free_beam`).
+mod common;
+use common::{free_beam, free_beam_with};
 use dynamics_engine::*;
-use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
-
-fn free_beam(n_el: usize, order: ElementOrder, w0_uniform: bool) -> (Model, Vec<NodeId>) {
-    let mut m = Model::new();
-    let b = m
-        .add_beam(BeamSpec {
-            name: "free".into(),
-            geometry: BeamGeometry::Straight {
-                start: Vector3::zeros(),
-                end: Vector3::x(),
-                e2: Vector3::y(),
-            },
-            n_elements: n_el,
-            order,
-            law: Arc::new(LinearLaw {
-                k6: Matrix6::from_diagonal(&Vector6::new(60.0, 40.0, 40.0, 1.0, 1.5, 1.0)),
-            }),
-            mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05)),
-        })
-        .unwrap();
-    for (k, &n) in b.nodes.iter().enumerate() {
-        let s = b.node_s[k];
-        let x = Vector3::new(s, 0.0, 0.0);
-        let w = Vector3::new(0.5, 1.0, 6.0 + 2.0 * (PI * s).sin());
-        let w0 = if w0_uniform {
-            Vector3::new(0.5, 1.0, 6.0)
-        } else {
-            w
-        };
-        m.set_velocity(n, w0.cross(&x) + Vector3::new(0.0, 0.3, s - 0.5), w)
-            .unwrap();
-    }
-    (m, b.nodes)
-}
+use nalgebra::{Matrix3, Matrix6, Vector3};
 
 fn run_to(
     scheme: Scheme,
@@ -178,39 +144,12 @@ fn eps_m_with_mass_offset_conserves_energy_and_eds_decays() {
     // Offset η = (0, 0.02, −0.01) as in schemes §9 (`run_offset_and_tangent.py`, 50 steps of 0.01):
     // EPS-M energy to round-off (prototype 1.8e-15), EDS monotone.
     let build = || {
-        let mut m = Model::new();
-        let b = m
-            .add_beam(BeamSpec {
-                name: "offset".into(),
-                geometry: BeamGeometry::Straight {
-                    start: Vector3::zeros(),
-                    end: Vector3::x(),
-                    e2: Vector3::y(),
-                },
-                n_elements: 3,
-                order: ElementOrder::Linear,
-                law: Arc::new(LinearLaw {
-                    k6: Matrix6::from_diagonal(&Vector6::new(60.0, 40.0, 40.0, 1.0, 1.5, 1.0)),
-                }),
-                mass: offset_mass(
-                    1.0,
-                    Vector3::new(0.0, 0.02, -0.01),
-                    Vector3::new(0.08, 0.05, 0.05),
-                ),
-            })
-            .unwrap();
-        for (k, &n) in b.nodes.iter().enumerate() {
-            let s = b.node_s[k];
-            let w = Vector3::new(0.5, 1.0, 6.0 + 2.0 * (PI * s).sin());
-            m.set_velocity(
-                n,
-                Vector3::new(0.5, 1.0, 6.0).cross(&Vector3::new(s, 0.0, 0.0))
-                    + Vector3::new(0.0, 0.3, s - 0.5),
-                w,
-            )
-            .unwrap();
-        }
-        m
+        let mass = offset_mass(
+            1.0,
+            Vector3::new(0.0, 0.02, -0.01),
+            Vector3::new(0.08, 0.05, 0.05),
+        );
+        free_beam_with("offset", 3, ElementOrder::Linear, true, mass).0
     };
     for scheme in [Scheme::Eps, Scheme::Eds] {
         let mut m = build();

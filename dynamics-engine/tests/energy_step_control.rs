@@ -2,39 +2,13 @@
 //! error must fall as the target falls, the step count must follow the controller's design
 //! (local error ∝ Δt³ ⇒ steps ∝ tol^(−1/3)), and energy stays conserved (EPS) / decaying (EDS) with
 //! variable steps.
-use std::f64::consts::PI;
-use std::sync::Arc;
-
+mod common;
 use dynamics_engine::*;
-use nalgebra::{Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
+use nalgebra::Vector3;
 
+/// The free beam of schemes §9: 3 linear elements, w0 the uniform part of the angular velocity.
 fn free_beam() -> (Model, Vec<NodeId>) {
-    let mut m = Model::new();
-    let b = m
-        .add_beam(BeamSpec {
-            name: "free".into(),
-            geometry: BeamGeometry::Straight {
-                start: Vector3::zeros(),
-                end: Vector3::x(),
-                e2: Vector3::y(),
-            },
-            n_elements: 3,
-            order: ElementOrder::Linear,
-            law: Arc::new(LinearLaw {
-                k6: Matrix6::from_diagonal(&Vector6::new(60.0, 40.0, 40.0, 1.0, 1.5, 1.0)),
-            }),
-            mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.08, 0.05, 0.05)),
-        })
-        .unwrap();
-    for (k, &n) in b.nodes.iter().enumerate() {
-        let s = b.node_s[k];
-        let w = Vector3::new(0.5, 1.0, 6.0 + 2.0 * (PI * s).sin());
-        let v = Vector3::new(0.5, 1.0, 6.0).cross(&Vector3::new(s, 0.0, 0.0))
-            + Vector3::new(0.0, 0.3, s - 0.5);
-        m.set_velocity(n, v, w).unwrap();
-    }
-    (m, b.nodes)
+    common::free_beam(3, ElementOrder::Linear, true)
 }
 
 fn run(integ: &Integrator) -> (Vec<Vector3<f64>>, SimStats, f64, bool) {

@@ -1,10 +1,9 @@
 //! Flexible joint (seed eqs. (13)–(14)): linear static response against `u = C⁻¹ [F; M]`, and the
 //! conservation laws of the EPS / decay of the EDS with the joint's "mid" force.
-use std::sync::Arc;
-
+mod common;
+use common::{dead_load, diag6, joint_test_beam};
 use dynamics_engine::*;
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
 
 #[test]
 fn flexible_joint_static_response_is_c_inverse_times_load() {
@@ -24,24 +23,14 @@ fn flexible_joint_static_response_is_c_inverse_times_load() {
         .unwrap();
     m.add_joint(JointSpec {
         name: "bushing".into(),
-        kind: JointKind::Flexible {
-            k6: Matrix6::from_diagonal(&Vector6::from_column_slice(&k)),
-        },
+        kind: JointKind::Flexible { k6: diag6(k) },
         a: None,
         b,
     })
     .unwrap();
     let f = Vector3::new(1.0, 2.0, 3.0) * 1e-4;
     let mo = Vector3::new(1.0, 2.0, 3.0) * 1e-4;
-    m.add_load(LoadSpec {
-        node: b,
-        force: f,
-        moment: mo,
-        follower_moment: Vector3::zeros(),
-        scale: None,
-    })
-    .unwrap();
-    // tiny displacements: the absolute Newton tolerance must be far below them
+    m.add_load(dead_load(b, f, mo)).unwrap();
     // tiny displacements: the absolute Newton tolerance must be far below them
     solve_static(
         &mut m,
@@ -73,21 +62,7 @@ fn flexible_joint_static_response_is_c_inverse_times_load() {
 #[test]
 fn flexible_joint_between_free_beams_conserves_eps_invariants() {
     let mk = |m: &mut Model, name: &str, s: Vector3<f64>, e: Vector3<f64>| {
-        m.add_beam(BeamSpec {
-            name: name.into(),
-            geometry: BeamGeometry::Straight {
-                start: s,
-                end: e,
-                e2: Vector3::z(),
-            },
-            n_elements: 2,
-            order: ElementOrder::Quadratic,
-            law: Arc::new(LinearLaw {
-                k6: Matrix6::from_diagonal(&Vector6::new(2e3, 1e3, 1e3, 20.0, 30.0, 25.0)),
-            }),
-            mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.02, 0.01, 0.01)),
-        })
-        .unwrap()
+        joint_test_beam(m, name, s, e, Vector3::z())
     };
     for scheme in [Scheme::Eps, Scheme::Eds] {
         let mut m = Model::new();

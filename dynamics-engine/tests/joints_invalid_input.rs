@@ -1,23 +1,16 @@
 //! Bad input gives an error naming the item, never a panic (TEAM-BRIEF standards, issue 5 item 6).
-use std::sync::Arc;
-
+mod common;
+use common::{dead_load, diagonal_law, straight};
 use dynamics_engine::*;
-use nalgebra::{Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
+use nalgebra::{Matrix6, Vector3};
 
 fn spec(name: &str, s: Vector3<f64>, e: Vector3<f64>, k: [f64; 6]) -> BeamSpec {
     BeamSpec {
         name: name.into(),
-        geometry: BeamGeometry::Straight {
-            start: s,
-            end: e,
-            e2: Vector3::y(),
-        },
+        geometry: straight(s, e, Vector3::y()),
         n_elements: 2,
         order: ElementOrder::Quadratic,
-        law: Arc::new(LinearLaw {
-            k6: Matrix6::from_diagonal(&Vector6::from_column_slice(&k)),
-        }),
+        law: diagonal_law(k),
         mass: Matrix6::identity(),
     }
 }
@@ -119,13 +112,11 @@ fn bad_joints_loads_and_integrators_are_rejected() {
         .unwrap_err();
     assert!(msg(e).contains("axis"));
     let e = m
-        .add_load(LoadSpec {
-            node: a.end,
-            force: Vector3::new(f64::NAN, 0.0, 0.0),
-            moment: Vector3::zeros(),
-            follower_moment: Vector3::zeros(),
-            scale: None,
-        })
+        .add_load(dead_load(
+            a.end,
+            Vector3::new(f64::NAN, 0.0, 0.0),
+            Vector3::zeros(),
+        ))
         .unwrap_err();
     assert!(msg(e).contains("load"));
     let e = simulate(&mut m, &Integrator::eds(1.0, 0.0), &mut |_| Ok(())).unwrap_err();

@@ -3,15 +3,10 @@
 use std::f64::consts::PI;
 use std::sync::Arc;
 
+mod common;
+use common::{diag6, diagonal_law as law, straight};
 use dynamics_engine::*;
-use nalgebra::{Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
-
-fn law(c: [f64; 6]) -> Arc<LinearLaw> {
-    Arc::new(LinearLaw {
-        k6: Matrix6::from_diagonal(&Vector6::from_column_slice(&c)),
-    })
-}
+use nalgebra::Vector3;
 
 #[test]
 fn stiff_pendulum_small_amplitude_period() {
@@ -23,15 +18,11 @@ fn stiff_pendulum_small_amplitude_period() {
     let b = m
         .add_beam(BeamSpec {
             name: "pendulum".into(),
-            geometry: BeamGeometry::Straight {
-                start: Vector3::zeros(),
-                end: Vector3::new(0.0, -l, 0.0),
-                e2: Vector3::x(),
-            },
+            geometry: straight(Vector3::zeros(), Vector3::new(0.0, -l, 0.0), Vector3::x()),
             n_elements: 2,
             order: ElementOrder::Quadratic,
             law: law([1e8, 5e7, 5e7, 1e6, 1e6, 1e6]),
-            mass: Matrix6::from_diagonal(&Vector6::new(rho_a, rho_a, rho_a, 1e-3, 1e-3, rho_j3)),
+            mass: diag6([rho_a, rho_a, rho_a, 1e-3, 1e-3, rho_j3]),
         })
         .unwrap();
     let pin = m
@@ -90,15 +81,15 @@ fn double_pendulum(driven: bool) -> (Model, Vec<JointId>) {
     let mk = |m: &mut Model, name: &str, x0: f64| {
         m.add_beam(BeamSpec {
             name: name.into(),
-            geometry: BeamGeometry::Straight {
-                start: Vector3::new(x0, 0.0, 0.0),
-                end: Vector3::new(x0 + 0.6, 0.0, 0.0),
-                e2: Vector3::y(),
-            },
+            geometry: straight(
+                Vector3::new(x0, 0.0, 0.0),
+                Vector3::new(x0 + 0.6, 0.0, 0.0),
+                Vector3::y(),
+            ),
             n_elements: 2,
             order: ElementOrder::Linear,
             law: law([200.0, 100.0, 100.0, 1.0, 1.5, 1.0]),
-            mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.02, 0.01, 0.01)),
+            mass: diag6([1.0, 1.0, 1.0, 0.02, 0.01, 0.01]),
         })
         .unwrap()
     };

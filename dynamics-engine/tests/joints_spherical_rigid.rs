@@ -1,34 +1,9 @@
 //! Spherical and rigid joints: conservation laws of the EPS with constraints (schemes §4–§5) and the
 //! constraint drift requirement (< 1e-10 relative to the bar length at the end of every step).
-use std::sync::Arc;
-
+mod common;
+use common::joint_test_beam as beam;
 use dynamics_engine::*;
-use nalgebra::{Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
-
-fn beam(
-    m: &mut Model,
-    name: &str,
-    s: Vector3<f64>,
-    e: Vector3<f64>,
-    e2: Vector3<f64>,
-) -> BeamHandle {
-    m.add_beam(BeamSpec {
-        name: name.into(),
-        geometry: BeamGeometry::Straight {
-            start: s,
-            end: e,
-            e2,
-        },
-        n_elements: 2,
-        order: ElementOrder::Quadratic,
-        law: Arc::new(LinearLaw {
-            k6: Matrix6::from_diagonal(&Vector6::new(2e3, 1e3, 1e3, 20.0, 30.0, 25.0)),
-        }),
-        mass: Matrix6::from_diagonal(&Vector6::new(1.0, 1.0, 1.0, 0.02, 0.01, 0.01)),
-    })
-    .unwrap()
-}
+use nalgebra::Vector3;
 
 #[test]
 fn spherical_pendulum_conserves_energy_and_vertical_momentum() {

@@ -9,24 +9,12 @@
 use dynamics_engine::run::{run_to_dir, RunOptions};
 use dynamics_engine::scene::Scene;
 use section_service::mesh_gen::{rectangle, ElementKind};
-use shared::{LawModel, LawOutput, Material};
+use shared::{LawModel, LawOutput};
+use test_support::{steel, temp_dir};
 
 #[test]
 fn outer_run_writes_surfaces_that_match_the_section_library() {
-    let mesh = rectangle(
-        0.05,
-        0.002,
-        10,
-        2,
-        ElementKind::Quad8,
-        "steel",
-        Material::Isotropic {
-            E: 2.0e11,
-            nu: 0.3,
-            rho: 7800.0,
-        },
-    )
-    .unwrap();
+    let mesh = rectangle(0.05, 0.002, 10, 2, ElementKind::Quad8, "steel", steel()).unwrap();
     let json = serde_json::json!({
         "name": "strip-surfaces",
         "bodies": [{ "name": "strip", "points": [[0, 0, 0], [0.5, 0, 0]], "elements": 4, "order": 2,
@@ -42,8 +30,8 @@ fn outer_run_writes_surfaces_that_match_the_section_library() {
     });
     let scene = Scene::from_json(&json.to_string()).unwrap();
     dynamics_engine::validate::validate(&scene).unwrap();
-    let dir = std::env::temp_dir().join(format!("vamflex-surfaces-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let tmp = temp_dir("surfaces");
+    let dir = tmp.path();
     let opts = RunOptions {
         figures: true,
         cache_dir: Some(dir.join("cache")),
@@ -156,5 +144,4 @@ fn outer_run_writes_surfaces_that_match_the_section_library() {
         .unwrap();
     eprintln!("mid-span κ1: nonlinear vs linear pass differ by {d:.3e} (relative)");
     assert!(d > 1e-4, "no linear/nonlinear difference recorded: {d}");
-    let _ = std::fs::remove_dir_all(&dir);
 }

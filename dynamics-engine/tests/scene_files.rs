@@ -3,6 +3,7 @@
 //! come from), dynamics.md §1.1–1.2 (geometry, joint axes, 2016 parameters).
 use dynamics_engine::scene::{Drive, JointKind, Scene, Scheme};
 use std::path::Path;
+use test_support::rel;
 
 fn scene(name: &str) -> Scene {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -55,7 +56,6 @@ fn four_bar_scene_has_the_seed_data() {
         let mm = b.section.mass.unwrap();
         let area: f64 = a * a;
         let g = e / (2.0 * (1.0 - 0.28));
-        let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
         assert!(rel(k[0][0], 40e6) < 1e-12);
         assert!(
             rel(k[0][0], e * area) < 1e-4,

@@ -4,18 +4,16 @@
 //! the OpenFAST BeamDyn r-test README and Kynema docs): in-plane along the initial tangent −23.5,
 //! toward the centre −13.4, out of plane +53.4 (in); BeamDyn −23.7, −13.5, 53.4. Requirement: within 1 %.
 use std::f64::consts::PI;
-use std::sync::Arc;
 
+mod common;
+use common::{dead_load, diagonal_law, root_clamp};
 use dynamics_engine::*;
-use nalgebra::{Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
+use nalgebra::{Matrix6, Vector3};
 
 #[test]
 fn bathe_bolourchi_45_degree_bend() {
     let c = [1e7, 4.16667e6, 4.16667e6, 8.333e5, 8.333e5, 8.333e5];
-    let law = Arc::new(LinearLaw {
-        k6: Matrix6::from_diagonal(&Vector6::from_column_slice(&c)),
-    });
+    let law = diagonal_law(c);
     let mut m = Model::new();
     let b = m
         .add_beam(BeamSpec {
@@ -33,23 +31,15 @@ fn bathe_bolourchi_45_degree_bend() {
             mass: Matrix6::identity(),
         })
         .unwrap();
-    m.add_joint(JointSpec {
-        name: "root".into(),
-        kind: JointKind::Clamp,
-        a: None,
-        b: b.start,
-    })
-    .unwrap();
+    m.add_joint(root_clamp(b.start)).unwrap();
     let tip0 = m.position(b.end);
     // Reference tip (100 sin 45°, 100 (1 − cos 45°), 0): geometry check, not a result.
     assert!((tip0 - Vector3::new(70.7107, 29.2893, 0.0)).norm() < 1e-3);
-    m.add_load(LoadSpec {
-        node: b.end,
-        force: Vector3::new(0.0, 0.0, 600.0),
-        moment: Vector3::zeros(),
-        follower_moment: Vector3::zeros(),
-        scale: None,
-    })
+    m.add_load(dead_load(
+        b.end,
+        Vector3::new(0.0, 0.0, 600.0),
+        Vector3::zeros(),
+    ))
     .unwrap();
     let rep = solve_static(
         &mut m,

@@ -1,17 +1,11 @@
 //! Static benchmarks: cantilever roll-up under a tip moment (closed form, dynamics.md §2.1, Simo & Vu-Quoc
 //! 1986) and the Bathe–Bolourchi 45° bend (published tip displacement, dynamics.md §2.2).
 use std::f64::consts::PI;
-use std::sync::Arc;
 
+mod common;
+use common::{dead_load, diagonal_law, root_clamp, straight};
 use dynamics_engine::*;
-use nalgebra::{Matrix6, Vector3, Vector6};
-use shared::law::LinearLaw;
-
-fn law(c: [f64; 6]) -> Arc<LinearLaw> {
-    Arc::new(LinearLaw {
-        k6: Matrix6::from_diagonal(&Vector6::from_column_slice(&c)),
-    })
-}
+use nalgebra::{Matrix6, Vector3};
 
 /// Cantilever of length L along x, clamped at the root, dead tip moment M about z; returns the tip position.
 fn rollup(n_el: usize, order: ElementOrder, factor: f64, steps: usize) -> (Vector3<f64>, f64, f64) {
@@ -20,32 +14,20 @@ fn rollup(n_el: usize, order: ElementOrder, factor: f64, steps: usize) -> (Vecto
     let b = m
         .add_beam(BeamSpec {
             name: "cantilever".into(),
-            geometry: BeamGeometry::Straight {
-                start: Vector3::zeros(),
-                end: Vector3::new(l, 0.0, 0.0),
-                e2: Vector3::y(),
-            },
+            geometry: straight(Vector3::zeros(), Vector3::new(l, 0.0, 0.0), Vector3::y()),
             n_elements: n_el,
             order,
-            law: law([1e4, 1e4, 1e4, 1.5, ei, ei]),
+            law: diagonal_law([1e4, 1e4, 1e4, 1.5, ei, ei]),
             mass: Matrix6::identity(),
         })
         .unwrap();
-    m.add_joint(JointSpec {
-        name: "root".into(),
-        kind: JointKind::Clamp,
-        a: None,
-        b: b.start,
-    })
-    .unwrap();
+    m.add_joint(root_clamp(b.start)).unwrap();
     let mz = factor * 2.0 * PI * ei / l;
-    m.add_load(LoadSpec {
-        node: b.end,
-        force: Vector3::zeros(),
-        moment: Vector3::new(0.0, 0.0, mz),
-        follower_moment: Vector3::zeros(),
-        scale: None,
-    })
+    m.add_load(dead_load(
+        b.end,
+        Vector3::zeros(),
+        Vector3::new(0.0, 0.0, mz),
+    ))
     .unwrap();
     solve_static(
         &mut m,

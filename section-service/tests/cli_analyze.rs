@@ -2,31 +2,17 @@
 use section_service::mesh_gen::{self, ElementKind};
 use shared::api::SectionResponse;
 use shared::Material;
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Command;
+use test_support::{assert_success, one_line_failure, rel, scratch_path, steel};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_section-service"))
-}
+/// Start of every error line of the binary.
+const PROG: &str = "section-service: ";
 
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cli_analyze_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-/// Exit code 2 and exactly one line on stderr starting with the program name; returns the line.
-fn one_line_failure(out: &Output) -> String {
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "stdout: {}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    let err = String::from_utf8(out.stderr.clone()).unwrap();
-    assert_eq!(err.lines().count(), 1, "stderr: {err}");
-    assert!(err.starts_with("section-service: "), "{err}");
-    err
+/// `section-service analyze`, arguments to follow.
+fn analyze() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_section-service"));
+    c.arg("analyze");
+    c
 }
 
 const MATERIALS: &str =
@@ -71,23 +57,21 @@ $EndElements
 #[test]
 fn unreadable_and_malformed_inputs_exit_2_with_one_line() {
     let err = one_line_failure(
-        &bin()
-            .args(["analyze", "/nonexistent/mesh.json"])
-            .output()
-            .unwrap(),
+        &analyze().args(["/nonexistent/mesh.json"]).output().unwrap(),
+        PROG,
     );
     assert!(
         err.contains("/nonexistent/mesh.json") && err.contains("cannot read"),
         "{err}"
     );
 
-    let bad = tmp("bad.json");
+    let bad = scratch_path("bad.json");
     std::fs::write(
         &bad,
         "{\n  \"nodes\": [[0, 0], [1, 0]],\n  \"elements\": [ {\"nodes\": [0, 1,, 2]} ]\n}",
     )
     .unwrap();
-    let err = one_line_failure(&bin().arg("analyze").arg(&bad).output().unwrap());
+    let err = one_line_failure(&analyze().arg(&bad).output().unwrap(), PROG);
     assert!(err.contains("line 3 column"), "{err}");
 
     // Wrong shape: unknown field (the wire types deny unknown fields).
@@ -96,46 +80,46 @@ fn unreadable_and_malformed_inputs_exit_2_with_one_line() {
         r#"{"nodes": [], "elements": [], "materials": {}, "extra": 1}"#,
     )
     .unwrap();
-    let err = one_line_failure(&bin().arg("analyze").arg(&bad).output().unwrap());
+    let err = one_line_failure(&analyze().arg(&bad).output().unwrap(), PROG);
     assert!(err.contains("extra"), "{err}");
 
     // .msh needs --materials.
-    let msh = tmp("plate.msh");
+    let msh = scratch_path("plate.msh");
     std::fs::write(&msh, PLATE_MSH).unwrap();
-    let err = one_line_failure(&bin().arg("analyze").arg(&msh).output().unwrap());
+    let err = one_line_failure(&analyze().arg(&msh).output().unwrap(), PROG);
     assert!(err.contains("--materials"), "{err}");
 
     // The physical group has no material: the error names file and line of the first element.
-    let mats = tmp("materials.json");
+    let mats = scratch_path("materials.json");
     std::fs::write(&mats, MATERIALS).unwrap();
     let err = one_line_failure(
-        &bin()
-            .arg("analyze")
+        &analyze()
             .arg(&msh)
             .arg("--materials")
             .arg(&mats)
             .output()
             .unwrap(),
+        PROG,
     );
     assert!(err.contains("plate.msh:31"), "{err}");
     assert!(err.contains("'plate'"), "{err}");
 
     // Truncated .msh: the line of the end of file is named.
-    let truncated = tmp("truncated.msh");
+    let truncated = scratch_path("truncated.msh");
     std::fs::write(
         &truncated,
         &PLATE_MSH[..PLATE_MSH.find("$EndNodes").unwrap()],
     )
     .unwrap();
     let err = one_line_failure(
-        &bin()
-            .arg("analyze")
+        &analyze()
             .arg(&truncated)
             .arg("--materials")
             .arg(&mats)
             .args(["--material-map", "plate=steel"])
             .output()
             .unwrap(),
+        PROG,
     );
     assert!(
         err.contains("truncated.msh:26") && err.contains("$EndNodes"),
@@ -143,25 +127,21 @@ fn unreadable_and_malformed_inputs_exit_2_with_one_line() {
     );
 
     let err = one_line_failure(
-        &bin()
-            .arg("analyze")
+        &analyze()
             .arg(&msh)
             .arg("--materials")
             .arg(&mats)
             .args(["--material-map", "plate"])
             .output()
             .unwrap(),
+        PROG,
     );
     assert!(err.contains("GROUP=MATERIAL"), "{err}");
 }
 
 fn analyze_ok(args: &[&std::ffi::OsStr]) -> SectionResponse {
-    let out = bin().arg("analyze").args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = analyze().args(args).output().unwrap();
+    assert_success(&out, "analyze");
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -183,11 +163,10 @@ fn seed_square_properties_and_section_id() {
         },
     )
     .unwrap();
-    let path = tmp("seed.json");
+    let path = scratch_path("seed.json");
     std::fs::write(&path, serde_json::to_string(&mesh).unwrap()).unwrap();
     let r = analyze_ok(&[path.as_os_str()]);
     let p = &r.properties;
-    let rel = |x: f64, y: f64| ((x - y) / y).abs();
     // Closed forms E·A, E·a⁴/12, ρ·A (issue 2: 1e-9 relative).
     assert!(rel(p.area, a * a) < 1e-9);
     assert!(rel(p.timoshenko_stiffness[0][0], e * a * a) < 1e-9);
@@ -205,25 +184,12 @@ fn seed_square_properties_and_section_id() {
 #[test]
 fn msh_input_equals_the_generated_json_mesh() {
     // The same 2 x 1 plate of two quad4 from the generator (JSON) and from the .msh file.
-    let mesh = mesh_gen::rectangle(
-        2.0,
-        1.0,
-        2,
-        1,
-        ElementKind::Quad4,
-        "steel",
-        Material::Isotropic {
-            E: 2.0e11,
-            nu: 0.3,
-            rho: 7800.0,
-        },
-    )
-    .unwrap();
-    let json = tmp("plate.json");
+    let mesh = mesh_gen::rectangle(2.0, 1.0, 2, 1, ElementKind::Quad4, "steel", steel()).unwrap();
+    let json = scratch_path("plate.json");
     std::fs::write(&json, serde_json::to_string(&mesh).unwrap()).unwrap();
-    let msh = tmp("plate2.msh");
+    let msh = scratch_path("plate2.msh");
     std::fs::write(&msh, PLATE_MSH).unwrap();
-    let mats = tmp("materials2.json");
+    let mats = scratch_path("materials2.json");
     std::fs::write(&mats, MATERIALS).unwrap();
     let a = analyze_ok(&[json.as_os_str()]);
     let b = analyze_ok(&[
@@ -241,13 +207,13 @@ fn msh_input_equals_the_generated_json_mesh() {
 
 #[test]
 fn invalid_mesh_names_the_field() {
-    let bad = tmp("unknown_material.json");
+    let bad = scratch_path("unknown_material.json");
     std::fs::write(
         &bad,
         r#"{"nodes": [[0,0],[1,0],[0,1]], "elements": [{"nodes": [0,1,2], "material": "wood"}],
             "materials": {"steel": {"kind": "isotropic", "E": 2e11, "nu": 0.3, "rho": 7800}}}"#,
     )
     .unwrap();
-    let err = one_line_failure(&bin().arg("analyze").arg(&bad).output().unwrap());
+    let err = one_line_failure(&analyze().arg(&bad).output().unwrap(), PROG);
     assert!(err.contains("elements[0].material"), "{err}");
 }

@@ -1,22 +1,13 @@
 //! `section-service bench` with the bicubic element, chosen sizes and graded meshes: the table rows, and
 //! bad options as clear errors.
-use std::process::Command;
-
-fn run(args: &[&str]) -> (bool, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_section-service"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.success(),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+/// `(exit code, stdout, stderr)` of the binary.
+fn run(args: &[&str]) -> (i32, String, String) {
+    test_support::run(env!("CARGO_BIN_EXE_section-service"), args)
 }
 
 #[test]
 fn quad16_rows_on_chosen_graded_sizes() {
-    let (ok, out, err) = run(&[
+    let (code, out, err) = run(&[
         "bench",
         "--kind",
         "q16",
@@ -27,7 +18,7 @@ fn quad16_rows_on_chosen_graded_sizes() {
         "--grading",
         "0.8",
     ]);
-    assert!(ok, "{err}");
+    assert_eq!(code, 0, "{err}");
     assert!(
         out.contains("quad16 elements, cells graded toward the sides (grading 0.8)"),
         "{out}"
@@ -74,8 +65,8 @@ fn bad_bench_options_are_clear_errors() {
             "grading",
         ),
     ] {
-        let (ok, _, err) = run(args);
-        assert!(!ok, "{args:?} accepted");
+        let (code, _, err) = run(args);
+        assert_ne!(code, 0, "{args:?} accepted");
         assert!(err.contains(word), "{args:?}: {err}");
     }
 }

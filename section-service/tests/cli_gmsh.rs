@@ -6,6 +6,7 @@
 use shared::api::SectionResponse;
 use std::path::PathBuf;
 use std::process::Command;
+use test_support::{assert_success, rel, scratch_path};
 
 const E_SOFT: f64 = 1.0e9;
 const E_HARD: f64 = 1.0e10;
@@ -29,9 +30,7 @@ fn analyze(file: &str) -> SectionResponse {
 }
 
 fn analyze_with(file: &str, materials: &str, extra: &[&str]) -> SectionResponse {
-    let dir = std::env::temp_dir().join(format!("cli_gmsh_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let mats = dir.join(format!("materials_{file}.json"));
+    let mats = scratch_path(&format!("materials_{file}.json"));
     std::fs::write(&mats, materials).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_section-service"))
         .arg("analyze")
@@ -41,11 +40,7 @@ fn analyze_with(file: &str, materials: &str, extra: &[&str]) -> SectionResponse 
         .args(extra)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{file}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out, file);
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -61,7 +56,6 @@ fn gmsh_files_give_the_closed_form_axial_and_mass_properties() {
         let p = analyze(file).properties;
         assert_eq!(p.mesh_stats.element_types.get(kind), Some(&count), "{file}");
         assert_eq!(p.mesh_stats.elements, count, "{file}");
-        let rel = |x: f64, y: f64| ((x - y) / y).abs();
         // Closed forms (straight-edged rectangle, exact on any mesh of it): area, EA = ΣE·A,
         // mass = Σρ·A, tension centre x2 = Σ E·A·x̄2 / EA with half centroids at ∓0.05 m, mass centre
         // likewise with ρ. Tolerance 1e-9 relative (round-off of the solver only).
@@ -120,7 +114,6 @@ fn gmsh_tube_meshes_give_the_closed_form_tube_properties() {
     ] {
         let p = analyze_with(file, &materials, &[]).properties;
         assert_eq!(p.mesh_stats.element_types.get(kind), Some(&183), "{file}");
-        let rel = |x: f64, y: f64| ((x - y) / y).abs();
         assert!(rel(p.area, area) < tol_area, "{file}: area {}", p.area);
         assert!(rel(p.mass_per_length, rho * area) < tol_area, "{file}");
         let k = &p.timoshenko_stiffness;

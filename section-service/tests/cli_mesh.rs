@@ -1,31 +1,32 @@
 //! `section-service mesh ...` end to end on the built binary.
 use section_service::mesh_gen::signed_area;
 use shared::Mesh;
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Command;
+use test_support::{assert_success, one_line_failure, scratch_path};
+
+/// Start of every error line of the binary.
+const PROG: &str = "section-service: ";
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_section-service"))
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cli_mesh_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-/// Exit code 2 and exactly one line on stderr starting with the program name; returns the line.
-fn one_line_failure(out: &Output) -> String {
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "stdout: {}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    let err = String::from_utf8(out.stderr.clone()).unwrap();
-    assert_eq!(err.lines().count(), 1, "stderr: {err}");
-    assert!(err.starts_with("section-service: "), "{err}");
-    err
+/// `section-service mesh rectangle --width W --height H --nx NX --ny NY` for `[W, H, NX, NY]`.
+fn rectangle([w, h, nx, ny]: [&str; 4]) -> Command {
+    let mut c = bin();
+    c.args([
+        "mesh",
+        "rectangle",
+        "--width",
+        w,
+        "--height",
+        h,
+        "--nx",
+        nx,
+        "--ny",
+        ny,
+    ]);
+    c
 }
 
 fn area(mesh: &Mesh) -> f64 {
@@ -37,20 +38,8 @@ fn area(mesh: &Mesh) -> f64 {
 
 #[test]
 fn rectangle_to_file_and_stdout() {
-    let out_path = tmp("rect.json");
-    let out = bin()
-        .args([
-            "mesh",
-            "rectangle",
-            "--width",
-            "0.3",
-            "--height",
-            "0.2",
-            "--nx",
-            "6",
-            "--ny",
-            "4",
-        ])
+    let out_path = scratch_path("rect.json");
+    let out = rectangle(["0.3", "0.2", "6", "4"])
         .args([
             "--kind",
             "quad9",
@@ -67,11 +56,7 @@ fn rectangle_to_file_and_stdout() {
         .arg(&out_path)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out, "mesh");
     let mesh: Mesh = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
     // Q9 lattice: (2·6+1)(2·4+1) nodes, 24 elements; area 0.3·0.2 (closed form).
     assert_eq!(mesh.nodes.len(), 13 * 9);
@@ -79,19 +64,7 @@ fn rectangle_to_file_and_stdout() {
     assert!((area(&mesh) - 0.06).abs() < 1e-15);
     assert!(mesh.materials.contains_key("steel"));
 
-    let out = bin()
-        .args([
-            "mesh",
-            "rectangle",
-            "--width",
-            "1",
-            "--height",
-            "1",
-            "--nx",
-            "2",
-            "--ny",
-            "2",
-        ])
+    let out = rectangle(["1", "1", "2", "2"])
         .args([
             "--kind",
             "tri3",
@@ -131,11 +104,7 @@ fn box_and_tube_from_flags_and_specs() {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out, "mesh");
     let mesh: Mesh = serde_json::from_slice(&out.stdout).unwrap();
     let exact = 0.2 * 0.1 - 0.19 * 0.09;
     assert!((area(&mesh) - exact).abs() < 1e-15);
@@ -146,9 +115,9 @@ fn box_and_tube_from_flags_and_specs() {
                    { "thickness": 0.002, "material": "cfrp", "angle_deg": -30 } ],
         "materials": { "cfrp": { "kind": "orthotropic", "E1": 140e9, "E2": 10e9, "E3": 10e9,
             "G12": 5e9, "G13": 5e9, "G23": 3.5e9, "nu12": 0.3, "nu13": 0.3, "nu23": 0.4, "rho": 1600 } } }"#;
-    let spec_path = tmp("tube.json");
+    let spec_path = scratch_path("tube.json");
     std::fs::write(&spec_path, spec).unwrap();
-    let out_path = tmp("tube_mesh.json");
+    let out_path = scratch_path("tube_mesh.json");
     let out = bin()
         .args(["mesh", "tube", "--spec"])
         .arg(&spec_path)
@@ -156,11 +125,7 @@ fn box_and_tube_from_flags_and_specs() {
         .arg(&out_path)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out, "mesh");
     let mesh: Mesh = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
     let pi = std::f64::consts::PI;
     let exact = pi * (0.1f64.powi(2) - 0.096f64.powi(2));
@@ -201,11 +166,7 @@ fn graded_quad16_rectangle() {
         c
     };
     let out = args("0.8").output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out, "mesh");
     let mesh: Mesh = serde_json::from_slice(&out.stdout).unwrap();
     // Q16 lattice: (3·4+1)(3·2+1) nodes, 8 elements; area 0.4·0.2
     assert_eq!(mesh.nodes.len(), 13 * 7);
@@ -226,7 +187,7 @@ fn graded_quad16_rectangle() {
     }
     // side cell 0.0669, middle cell 0.1331 (ratio 0.503)
     assert!(xs[1] - xs[0] < 0.6 * (xs[2] - xs[1]));
-    let err = one_line_failure(&args("1.5").output().unwrap());
+    let err = one_line_failure(&args("1.5").output().unwrap(), PROG);
     assert!(err.contains("grading"), "{err}");
 }
 
@@ -248,27 +209,12 @@ fn bad_input_exits_2_with_one_line() {
             .args(["--E", "1", "--nu", "0.3", "--rho", "1"])
             .output()
             .unwrap(),
+        PROG,
     );
     assert!(err.contains("width"), "{err}");
-    let err = one_line_failure(
-        &bin()
-            .args([
-                "mesh",
-                "rectangle",
-                "--width",
-                "1",
-                "--height",
-                "1",
-                "--nx",
-                "2",
-                "--ny",
-                "2",
-            ])
-            .output()
-            .unwrap(),
-    );
+    let err = one_line_failure(&rectangle(["1", "1", "2", "2"]).output().unwrap(), PROG);
     assert!(err.contains("--E"), "{err}");
-    let spec_path = tmp("bad_box.json");
+    let spec_path = scratch_path("bad_box.json");
     std::fs::write(&spec_path, "{\n  \"width\": 0.2,\n  \"height\": oops\n}").unwrap();
     let err = one_line_failure(
         &bin()
@@ -276,6 +222,7 @@ fn bad_input_exits_2_with_one_line() {
             .arg(&spec_path)
             .output()
             .unwrap(),
+        PROG,
     );
     assert!(err.contains("line 3 column"), "{err}");
     let err = one_line_failure(
@@ -283,6 +230,7 @@ fn bad_input_exits_2_with_one_line() {
             .args(["mesh", "tube", "--spec", "/nonexistent/tube.json"])
             .output()
             .unwrap(),
+        PROG,
     );
     assert!(err.contains("/nonexistent/tube.json"), "{err}");
     // A layup naming an unknown material names the field.
@@ -295,6 +243,7 @@ fn bad_input_exits_2_with_one_line() {
             .arg(&spec_path)
             .output()
             .unwrap(),
+        PROG,
     );
     assert!(err.contains("plies[0].material"), "{err}");
 }

@@ -6,6 +6,7 @@ use http_support::*;
 use section_service::cache::{self, trees};
 use serde_json::{json, Value};
 use std::time::Duration;
+use test_support::Service;
 
 const B: f64 = 0.02;
 const H: f64 = 0.01;
@@ -20,7 +21,7 @@ fn first_k6(answer: &Value) -> shared::Mat6 {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn round_trip_of_every_route() {
-    let dir = temp_dir("roundtrip");
+    let (_tmp, dir) = cache_dir("roundtrip");
     let s = TestServer::start(config(&dir)).await;
 
     let (st, health) = s.get("/healthz").await;
@@ -205,12 +206,11 @@ async fn round_trip_of_every_route() {
         "vamflex_http_request_duration_seconds_bucket{route=\"/v1/sections\",le=\"+Inf\"} 2"
     ));
     s.stop().await;
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn restarted_server_answers_from_its_cache() {
-    let dir = temp_dir("restart");
+    let (_tmp, dir) = cache_dir("restart");
     let mut cfg = config(&dir);
     // Cache linear states too, so that the restart can be seen on the strain cache as well.
     cfg.strain_cache_models = vec![shared::LawModel::Linear];
@@ -262,7 +262,6 @@ async fn restarted_server_answers_from_its_cache() {
     assert_eq!(st, 200);
     assert_eq!(s.metric("vamflex_section_analyses_total").await, 1.0);
     s.stop().await;
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Flip one byte of a stored value through sled (the server is stopped, as a disk fault would be).
@@ -291,7 +290,7 @@ fn flip_stored_byte(dir: &std::path::Path, tree: &str, key: &[u8], at: usize) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn corrupted_cache_values_are_detected_and_recomputed() {
-    let dir = temp_dir("corrupt");
+    let (_tmp, dir) = cache_dir("corrupt");
     let mesh = rectangle(B, H, 6, 3);
     let s = TestServer::start(config(&dir)).await;
     let (st, first) = s.post("/v1/sections", &section_body(&mesh)).await;
@@ -323,12 +322,11 @@ async fn corrupted_cache_values_are_detected_and_recomputed() {
     assert_eq!(again, first);
     assert_eq!(s.metric("vamflex_section_analyses_total").await, 1.0);
     s.stop().await;
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn concurrent_posts_of_a_new_mesh_run_one_analysis() {
-    let dir = temp_dir("flight");
+    let (_tmp, dir) = cache_dir("flight");
     let s = std::sync::Arc::new(TestServer::start(config(&dir)).await);
     // Large enough that the analysis is still running when all 32 requests have arrived.
     let body = section_body(&rectangle(B, H, 60, 30));
@@ -362,7 +360,6 @@ async fn concurrent_posts_of_a_new_mesh_run_one_analysis() {
     assert_eq!(joined + hits, 31.0, "joined {joined} + hits {hits}");
     assert_eq!(s.metric("vamflex_section_analyses_in_flight").await, 0.0);
     std::sync::Arc::try_unwrap(s).ok().unwrap().stop().await;
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// One bad request: method, path, body, expected status and error field (`None`: no field applies).
@@ -377,7 +374,7 @@ struct Bad {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
-    let dir = temp_dir("bad");
+    let (_tmp, dir) = cache_dir("bad");
     let mut cfg = config(&dir);
     cfg.tokens = Some(vec!["s3cret-token".into()]);
     cfg.limits.max_body_bytes = 256 * 1024;
@@ -821,12 +818,11 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
     );
     drop(client);
     s.stop().await;
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn bounded_mixed_load_has_no_errors_and_no_mismatches() {
-    let dir = temp_dir("load");
+    let (_tmp, dir) = cache_dir("load");
     let s = std::sync::Arc::new(TestServer::start(config(&dir)).await);
     // 6 sections: 3 posted up front (cached), 3 first seen during the load (uncached, many posts racing).
     let sizes: Vec<(f64, f64, usize, usize)> = (0..6)
@@ -915,47 +911,21 @@ async fn bounded_mixed_load_has_no_errors_and_no_mismatches() {
         );
     }
     std::sync::Arc::try_unwrap(s).ok().unwrap().stop().await;
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The real binary: a section answered with 201 survives `kill -9` right after the answer.
 #[test]
 fn binary_survives_kill_9() {
-    use std::io::{BufRead, BufReader};
-    use std::process::{Command, Stdio};
-    let dir = temp_dir("kill9");
-    let start = || {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_section-service"))
-            .args(["serve", "--addr", "127.0.0.1:0", "--cache-dir"])
-            .arg(&dir)
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let mut line = String::new();
-        let mut err = BufReader::new(child.stderr.take().unwrap());
-        err.read_line(&mut line).unwrap();
-        // Keep draining stderr so the server never writes into a closed pipe.
-        std::thread::spawn(move || {
-            let mut rest = String::new();
-            while err.read_line(&mut rest).map(|n| n > 0).unwrap_or(false) {
-                rest.clear();
-            }
-        });
-        let addr = line
-            .split("http://")
-            .nth(1)
-            .and_then(|r| r.split_whitespace().next())
-            .unwrap_or_else(|| panic!("no address in {line:?}"))
-            .to_string();
-        (child, format!("http://{addr}"))
-    };
+    let (_tmp, dir) = cache_dir("kill9");
+    let bin = std::path::Path::new(env!("CARGO_BIN_EXE_section-service"));
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
         .unwrap();
     let client = reqwest::Client::builder().no_proxy().build().unwrap();
     let body = section_body(&rectangle(B, H, 5, 3));
-    let (mut child, base) = start();
+    let mut service = Service::start(bin, &dir, "127.0.0.1:0");
+    let base = service.url.clone();
     let first: Value = rt.block_on(async {
         let r = client
             .post(format!("{base}/v1/sections"))
@@ -966,10 +936,10 @@ fn binary_survives_kill_9() {
         assert_eq!(r.status(), 201);
         r.json().await.unwrap()
     });
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
+    service.kill(); // SIGKILL
     std::thread::sleep(Duration::from_millis(100));
-    let (mut child, base) = start();
+    let mut service = Service::start(bin, &dir, "127.0.0.1:0");
+    let base = service.url.clone();
     rt.block_on(async {
         let r = client
             .post(format!("{base}/v1/sections"))
@@ -992,9 +962,7 @@ fn binary_survives_kill_9() {
             Some(0.0)
         );
     });
-    child.kill().unwrap();
-    child.wait().unwrap();
-    let _ = std::fs::remove_dir_all(&dir);
+    service.kill();
 }
 
 /// (hits of the in-memory tier, states evaluated by the law)
@@ -1010,7 +978,7 @@ async fn hot_counts(s: &TestServer) -> (f64, f64) {
 /// disabled, which formats every number from the law's result (serde_json, `float_roundtrip`).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn hot_fragments_match_fresh_answers_and_never_share_entries() {
-    let dir = temp_dir("fragments");
+    let (_tmp, dir) = cache_dir("fragments");
     let mesh = rectangle(B, H, 6, 3);
     let s = TestServer::start(config(&dir)).await;
     let (st, first) = s.post("/v1/sections", &section_body(&mesh)).await;
@@ -1116,7 +1084,6 @@ async fn hot_fragments_match_fresh_answers_and_never_share_entries() {
     }
     assert_eq!(s.metric("vamflex_fragment_cache_hits_total").await, 0.0);
     s.stop().await;
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A graded bicubic (Q16) mesh through the service: created, then served from the cache with the same
@@ -1125,7 +1092,7 @@ async fn hot_fragments_match_fresh_answers_and_never_share_entries() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_graded_quad16_mesh_is_analysed_and_cached() {
     use section_service::mesh_gen::{rectangle_graded, ElementKind};
-    let dir = temp_dir("quad16");
+    let (_tmp, dir) = cache_dir("quad16");
     let material = shared::Material::Isotropic {
         E,
         nu: NU,
@@ -1143,5 +1110,4 @@ async fn a_graded_quad16_mesh_is_analysed_and_cached() {
     assert_eq!(again, first);
     assert_eq!(s.metric("vamflex_section_analyses_total").await, 1.0);
     s.stop().await;
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -3,8 +3,7 @@
 mod common;
 use common::*;
 use faer::Mat;
-use section_service::{analyze, Section};
-use shared::api::SectionOptions;
+use section_service::Section;
 use std::sync::Arc;
 
 fn half_r2(x2: f64, x3: f64) -> [f64; 6] {
@@ -43,17 +42,9 @@ fn trapeze_column_of_the_unit_square() {
     // §3.3 (research notes, verified scratch): unit square, E = 1. ν = 0: s_qq = ∫E r⁴ = 7/180 exactly
     // (no in-plane coupling; exact quadrature, 1e-12). ν = 0.3: s_1 = E·Ip = 1/6 exactly (the γ11 warping
     // is the linear Poisson field, exact for Q8; 1e-10) and s_qq = 0.039505 (5 digits, converged mesh).
-    let s0 = analyze(
-        &rect(1.0, 1.0, 8, 8, Kind::Q8, iso(1.0, 0.0, 1.0)),
-        &SectionOptions::default(),
-    )
-    .unwrap();
+    let s0 = analyze_default(&rect(1.0, 1.0, 8, 8, Kind::Q8, iso(1.0, 0.0, 1.0)));
     assert!((coupling(&s0, &half_r2, &half_r2) - 7.0 / 180.0).abs() < 1e-12);
-    let s = analyze(
-        &rect(1.0, 1.0, 16, 16, Kind::Q8, iso(1.0, 0.3, 1.0)),
-        &SectionOptions::default(),
-    )
-    .unwrap();
+    let s = analyze_default(&rect(1.0, 1.0, 16, 16, Kind::Q8, iso(1.0, 0.3, 1.0)));
     let s1 = coupling(&s, &gamma11, &half_r2);
     assert!((s1 - 1.0 / 6.0).abs() < 1e-10, "s_1 = {s1}");
     let sqq = coupling(&s, &half_r2, &half_r2);
@@ -66,7 +57,7 @@ fn classical_solve_reproduces_the_stored_warping_and_constraints() {
     // The γ11 mode through the public API equals the stored zeroth-order warping column, and the result
     // satisfies the area-weighted rigid-mode constraints ∫w dA = 0, ∫(x2 w3 − x3 w2) dA = 0.
     let mesh = rect(0.3, 0.1, 6, 2, Kind::T6, iso(5.0, 0.3, 1.0));
-    let s = analyze(&mesh, &SectionOptions::default()).unwrap();
+    let s = analyze_default(&mesh);
     let b = s.mode_load(&[&gamma11]);
     let v = s.solve_classical(&Mat::<f64>::from_fn(b.nrows(), 1, |i, _| -b[(i, 0)]));
     let scale = (0..v.nrows()).fold(0.0f64, |m, i| m.max(s.warping.v0[(i, 0)].abs()));
@@ -83,11 +74,7 @@ fn classical_solve_reproduces_the_stored_warping_and_constraints() {
 
 #[test]
 fn section_clones_share_the_heavy_parts() {
-    let s = analyze(
-        &rect(1.0, 1.0, 2, 2, Kind::Q4, iso(1.0, 0.3, 1.0)),
-        &SectionOptions::default(),
-    )
-    .unwrap();
+    let s = analyze_default(&rect(1.0, 1.0, 2, 2, Kind::Q4, iso(1.0, 0.3, 1.0)));
     let t = s.clone();
     assert!(Arc::ptr_eq(&s.system, &t.system) && Arc::ptr_eq(&s.model, &t.model));
     assert_eq!(s.properties, t.properties);

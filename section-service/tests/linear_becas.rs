@@ -1,14 +1,12 @@
 //! BECAS / ANBA4 mesh-exact references (`section-analysis.md` §4.1–4.2) on the same meshes.
 mod common;
 use common::*;
-use section_service::analyze;
-use shared::api::SectionOptions;
 
 #[test]
 fn becas_s1_square_q4() {
     // BECAS user guide S1 (GXBeam test/section.jl): 0.1 square, E = 100, ν = 0.2, 10x10 Q4, 4 digits.
     let mesh = rect(0.1, 0.1, 10, 10, Kind::Q4, iso(100.0, 0.2, 1.0));
-    let s = analyze(&mesh, &SectionOptions::default()).unwrap();
+    let s = analyze_default(&mesh);
     let k = k6(&s);
     println!("{k:.6e}");
     for (i, want) in [
@@ -34,18 +32,7 @@ fn becas_mesh_two(w: f64, left: shared::Material, right: shared::Material) -> sh
 
 fn s3_material() -> shared::Material {
     // BECAS S3 orthotropic (section-analysis.md §4.2)
-    shared::Material::Orthotropic {
-        E1: 480.0,
-        E2: 120.0,
-        E3: 120.0,
-        G12: 60.0,
-        G13: 50.0,
-        G23: 60.0,
-        nu12: 0.19,
-        nu13: 0.26,
-        nu23: 0.19,
-        rho: 1.0,
-    }
+    becas_s3_ply(1.0)
 }
 
 fn s3(theta: f64) -> nalgebra::Matrix6<f64> {
@@ -55,14 +42,14 @@ fn s3(theta: f64) -> nalgebra::Matrix6<f64> {
     let mesh = rect_with(0.1, 0.1, 10, 10, Kind::Q4, mats, &|_, _| {
         ("ply".to_string(), 0.0, theta)
     });
-    k6(&analyze(&mesh, &SectionOptions::default()).unwrap())
+    k6(&analyze_default(&mesh))
 }
 
 #[test]
 fn becas_s1_centres_and_zero_couplings() {
     // S1: sc = tc = (0, 0); a doubly symmetric isotropic square has a diagonal 6x6.
     let mesh = rect(0.1, 0.1, 10, 10, Kind::Q4, iso(100.0, 0.2, 1.0));
-    let s = analyze(&mesh, &SectionOptions::default()).unwrap();
+    let s = analyze_default(&mesh);
     let k = k6(&s);
     for i in 0..6 {
         for j in 0..6 {
@@ -84,11 +71,11 @@ fn becas_s1_centres_and_zero_couplings() {
 fn becas_s2_two_materials() {
     // S2 (GXBeam test/section.jl): left half iso1 (E = 100, ν = 0.2), right half E = 10 (iso1/10, same ν;
     // GXBeam notes the guide's ν of iso2 is a misprint). References have 3 significant digits.
-    let k6m = k6(&analyze(
-        &becas_mesh_two(0.1, iso(100.0, 0.2, 1.0), iso(10.0, 0.2, 1.0)),
-        &SectionOptions::default(),
-    )
-    .unwrap());
+    let k6m = k6(&analyze_default(&becas_mesh_two(
+        0.1,
+        iso(100.0, 0.2, 1.0),
+        iso(10.0, 0.2, 1.0),
+    )));
     println!("{k6m:.4e}");
     for (i, j, want) in [
         (1, 1, 1.28e-1),
@@ -215,7 +202,7 @@ fn becas_s3_22_5_deg_as_a_general_anisotropic_material() {
     let mesh = rect_with(0.1, 0.1, 10, 10, Kind::Q4, mats, &|_, _| {
         ("aniso".to_string(), 0.0, 0.0)
     });
-    let k = k6(&analyze(&mesh, &SectionOptions::default()).unwrap());
+    let k = k6(&analyze_default(&mesh));
     for (i, j, want) in S3_22_5_DEG {
         assert_sig(
             becas(&k, i, j),
@@ -253,17 +240,16 @@ fn anba4_unit_square_p2() {
     // "right" diagonal: each cell split from its lower-left to its upper-right corner), P2 = tri6, centred.
     // Published diag (Fx, Fy, Fz, Mx, My, Mz) = (0.311064401, 0.311064401, 1.0, 0.0833333, 0.0833333,
     // 0.0528559454); mass (ρ = 1) diag (1, 1, 1, 1/12, 1/12, 1/6).
-    let s = analyze(
-        &rect(1.0, 1.0, 10, 10, Kind::T6, iso(1.0, 0.33, 1.0)),
-        &SectionOptions::default(),
-    )
-    .unwrap();
+    let s = analyze_default(&rect(1.0, 1.0, 10, 10, Kind::T6, iso(1.0, 0.33, 1.0)));
     let k = k6(&s);
-    let other = k6(&analyze(
-        &rect(1.0, 1.0, 10, 10, Kind::T6Alt, iso(1.0, 0.33, 1.0)),
-        &SectionOptions::default(),
-    )
-    .unwrap());
+    let other = k6(&analyze_default(&rect(
+        1.0,
+        1.0,
+        10,
+        10,
+        Kind::T6Alt,
+        iso(1.0, 0.33, 1.0),
+    )));
     println!(
         "right diagonal: {:.9} {:.9} {:.10}",
         becas(&k, 1, 1),

@@ -157,7 +157,7 @@ fn solid_circle_shear_factor() {
     // closed form (measured 1.4e-6; the outer arc's approximation moves A by 1e-7 here, so the exact
     // πR² is used).
     let (r, e, nu) = (1.0, 1.0, 0.3);
-    let s = analyze(&disk(r, 8, 32, iso(e, nu, 1.0)), &SectionOptions::default()).unwrap();
+    let s = analyze_default(&disk(r, 8, 32, iso(e, nu, 1.0)));
     let k = k6(&s);
     let ga = e / (2.0 * (1.0 + nu)) * std::f64::consts::PI * r * r;
     let closed = 6.0 * (1.0 + nu).powi(2) / (7.0 + 14.0 * nu + 8.0 * nu * nu);
@@ -240,11 +240,7 @@ fn thick_tube_closed_forms() {
     // §4.3 thick aluminium tube (`common::assert_thick_tube_references`): quadratic elements approximate
     // the circles, 1e-6 relative on 4 x 64 Q8.
     let (ri, ro, e, nu, rho) = THICK_TUBE;
-    let s = analyze(
-        &tube(ri, ro, 4, 64, iso(e, nu, rho)),
-        &SectionOptions::default(),
-    )
-    .unwrap();
+    let s = analyze_default(&tube(ri, ro, 4, 64, iso(e, nu, rho)));
     assert_thick_tube_references(&s);
 }
 
@@ -254,15 +250,10 @@ fn thin_tube_closed_forms() {
     // error O((t/R)²) = 2.5e-5 for t/R = 0.01... checked against the exact annulus forms, and the
     // energy-consistent shear factor k → 1/2 as t/R → 0 (shear flow V sinθ/(πR)).
     let (r, t, e, nu) = (1.0, 0.01, 1.0, 0.3);
-    let s = analyze(
-        &tube(r - t / 2.0, r + t / 2.0, 1, 128, iso(e, nu, 1.0)),
-        &SectionOptions::default(),
-    )
-    .unwrap();
+    let s = analyze_default(&tube(r - t / 2.0, r + t / 2.0, 1, 128, iso(e, nu, 1.0)));
     let k = k6(&s);
     let pi = std::f64::consts::PI;
     let g = e / (2.0 * (1.0 + nu));
-    let rel = |x: f64, y: f64| ((x - y) / y).abs();
     // thin-wall forms, O((t/R)²) = 1e-4 model error
     assert!(rel(k[(0, 0)], 2.0 * pi * r * t * e) < 1e-4);
     assert!(rel(k[(4, 4)], pi * r.powi(3) * t * e) < 1e-4);
@@ -285,11 +276,7 @@ fn half_tube_centres() {
     // printed for comparison. Mirror symmetry x3 → −x3: both centres on x3 = 0.
     let (ro, t) = (0.1, 0.01);
     let ri = ro - t;
-    let s = analyze(
-        &arc(ri, ro, 2, 60, 90.0, 270.0, iso(100.0, 0.2, 1.0)),
-        &SectionOptions::default(),
-    )
-    .unwrap();
+    let s = analyze_default(&arc(ri, ro, 2, 60, 90.0, 270.0, iso(100.0, 0.2, 1.0)));
     let p = &s.properties;
     let pi = std::f64::consts::PI;
     let xc = -4.0 * (ro.powi(3) - ri.powi(3)) / (3.0 * pi * (ro * ro - ri * ri));
@@ -319,10 +306,7 @@ fn principal_bending_angle_of_a_rotated_rectangle() {
         for p in &mut m.nodes {
             *p = [c * p[0] - s * p[1] + 0.3, s * p[0] + c * p[1] - 0.7];
         }
-        let a = analyze(&m, &SectionOptions::default())
-            .unwrap()
-            .properties
-            .principal_bending_angle_deg;
+        let a = analyze_default(&m).properties.principal_bending_angle_deg;
         assert!((a - phi).abs() < 1e-9, "φ = {phi}: {a}");
     }
 }
@@ -342,12 +326,7 @@ fn mass_matrix_of_a_rotated_offset_rectangle_is_the_kinetic_energy() {
     for p in &mut mesh.nodes {
         *p = [c * p[0] - s * p[1] + d[0], s * p[0] + c * p[1] + d[1]];
     }
-    let got = shared::matrix::mat6_to_na(
-        &analyze(&mesh, &SectionOptions::default())
-            .unwrap()
-            .properties
-            .mass_matrix,
-    );
+    let got = shared::matrix::mat6_to_na(&analyze_default(&mesh).properties.mass_matrix);
     let (gx, gw) = (
         [-(0.6f64).sqrt(), 0.0, (0.6f64).sqrt()],
         [5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0],

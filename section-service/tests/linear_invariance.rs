@@ -4,43 +4,21 @@ mod common;
 use common::*;
 use nalgebra::Matrix6;
 use section_service::centres::transfer_matrix;
-use section_service::{analyze, vabs::vabs_timoshenko, Section};
-use shared::api::SectionOptions;
+use section_service::{vabs::vabs_timoshenko, Section};
 use shared::Mesh;
 use std::collections::BTreeMap;
 
-fn run(mesh: &Mesh) -> Section {
-    analyze(mesh, &SectionOptions::default()).unwrap()
-}
+use common::analyze_default as run;
 
+/// The BECAS S3 ply at density 1.5.
 fn ortho() -> shared::Material {
-    shared::Material::Orthotropic {
-        E1: 480.0,
-        E2: 120.0,
-        E3: 120.0,
-        G12: 60.0,
-        G13: 50.0,
-        G23: 60.0,
-        nu12: 0.19,
-        nu13: 0.26,
-        nu23: 0.19,
-        rho: 1.5,
-    }
+    becas_s3_ply(1.5)
 }
 
 /// An asymmetric two-material section with an off-axis ply: every coupling is nonzero, centres are
 /// off the origin.
 fn asymmetric(kind: Kind) -> Mesh {
-    let mut mats = BTreeMap::new();
-    mats.insert("iso".to_string(), iso(100.0, 0.3, 2.0));
-    mats.insert("ply".to_string(), ortho());
-    rect_with(0.2, 0.1, 8, 4, kind, mats, &|x, y| {
-        if x < 0.0 && y > 0.0 {
-            ("iso".to_string(), 0.0, 0.0)
-        } else {
-            ("ply".to_string(), 15.0, 30.0)
-        }
-    })
+    quadrant_section(0.2, 0.1, kind, iso(100.0, 0.3, 2.0), ortho(), (15.0, 30.0))
 }
 
 #[test]

@@ -3,9 +3,7 @@
 //! graded meshes), the exact thick-tube forms, and the converged Q8 stiffness of a composite box.
 mod common;
 use common::*;
-use section_service::analyze;
 use section_service::mesh_gen::{self, BoxSpec, Diagonal, ElementKind, Ply, TubeSpec};
-use shared::api::SectionOptions;
 use shared::Material;
 use std::collections::BTreeMap;
 
@@ -14,10 +12,6 @@ const SIDE: f64 = 0.26833;
 const E_SEED: f64 = 555.55556e6;
 const NU_SEED: f64 = -0.28;
 const RHO_SEED: f64 = 44.44444;
-
-fn rel(x: f64, y: f64) -> f64 {
-    ((x - y) / y).abs()
-}
 
 fn seed_gj_error(n: usize, grading: f64) -> f64 {
     let mesh = mesh_gen::rectangle_graded(
@@ -31,7 +25,7 @@ fn seed_gj_error(n: usize, grading: f64) -> f64 {
         iso(E_SEED, NU_SEED, RHO_SEED),
     )
     .unwrap();
-    let k = k6(&analyze(&mesh, &SectionOptions::default()).unwrap());
+    let k = k6(&analyze_default(&mesh));
     let g = E_SEED / (2.0 * (1.0 + NU_SEED));
     let gj = g * saint_venant_j(SIDE, SIDE);
     (k[(3, 3)] - gj) / gj
@@ -48,9 +42,7 @@ fn quad16_rectangles_reproduce_the_exact_polynomial_properties() {
     ] {
         let mesh =
             mesh_gen::rectangle(w, h, nx, ny, ElementKind::Quad16, "m", iso(e, nu, rho)).unwrap();
-        let p = analyze(&mesh, &SectionOptions::default())
-            .unwrap()
-            .properties;
+        let p = analyze_default(&mesh).properties;
         let a = w * h;
         assert!(rel(p.area, a) < 1e-12, "area {}", p.area);
         assert!(rel(p.timoshenko_stiffness[0][0], e * a) < 1e-9);
@@ -122,7 +114,7 @@ fn quad16_thick_tube_closed_forms() {
         diagonal: Diagonal::Right,
         materials,
     };
-    let s = analyze(&mesh_gen::tube(&spec).unwrap(), &SectionOptions::default()).unwrap();
+    let s = analyze_default(&mesh_gen::tube(&spec).unwrap());
     assert_thick_tube_references(&s);
 }
 
@@ -178,7 +170,7 @@ fn quad16_agrees_with_refined_quad8_on_a_composite_box() {
     // than Q8 refine 2 is; measured: at most 0.12x (K23 entry; K33: 4.6e-5 vs a change of 1.0e-3).
     let k = |kind, refine| {
         let mesh = mesh_gen::thin_walled_box(&box_spec(kind, refine)).unwrap();
-        k6(&analyze(&mesh, &SectionOptions::default()).unwrap())
+        k6(&analyze_default(&mesh))
     };
     let (q8_mid, q8_ref, q16) = (
         k(ElementKind::Quad8, 2),

@@ -2,8 +2,6 @@
 //! square bars, isotropic, ν = −0.28, 10 x 10 eight-node elements.
 mod common;
 use common::*;
-use section_service::analyze;
-use shared::api::SectionOptions;
 
 /// Seed eq. (18): `J = b a³/3 − (64 a⁴/π⁵) Σ_{n≥0} tanh(k_n b/2)/(2n+1)⁵`, `k_n = (2n+1)π/a`, b ≥ a.
 /// The seed's argument prints as "k_n b/2a"; read with k_n = (2n+1)π/a that would not be dimensionless,
@@ -23,11 +21,10 @@ fn seed_eq18(a: f64, b: f64) -> f64 {
 fn check_bar(a: f64, e: f64, rho: f64, table1: [f64; 4]) {
     let nu = -0.28;
     let mesh = rect(a, a, 10, 10, Kind::Q8, iso(e, nu, rho));
-    let s = analyze(&mesh, &SectionOptions::default()).unwrap();
+    let s = analyze_default(&mesh);
     let k = k6(&s);
     let area = a * a;
     let (ea, ei, m) = (e * area, e * a.powi(4) / 12.0, rho * area);
-    let rel = |x: f64, y: f64| ((x - y) / y).abs();
     // Exact integrals of polynomials on the mesh: 1e-9 relative (round-off only).
     assert!(rel(k[(0, 0)], ea) < 1e-9, "EA {} vs {}", k[(0, 0)], ea);
     assert!(rel(k[(4, 4)], ei) < 1e-9, "EI22 {} vs {}", k[(4, 4)], ei);
@@ -80,7 +77,7 @@ fn seed_bar1_gj_converges_at_the_q8_rate() {
     let mut errs = Vec::new();
     for n in [2usize, 4, 8, 16] {
         let mesh = rect(a, a, n, n, Kind::Q8, iso(e, nu, 1.0));
-        let k = k6(&analyze(&mesh, &SectionOptions::default()).unwrap());
+        let k = k6(&analyze_default(&mesh));
         let err = (k[(3, 3)] - gj) / gj;
         assert!(
             err > 0.0,

@@ -7,14 +7,10 @@
 mod common;
 use common::*;
 use nalgebra::Matrix6;
-use section_service::{analyze, Section};
-use shared::api::SectionOptions;
 use shared::{Material, Mesh};
 use std::collections::BTreeMap;
 
-fn run(mesh: &Mesh) -> Section {
-    analyze(mesh, &SectionOptions::default()).unwrap()
-}
+use common::analyze_default as run;
 
 /// A carbon-like ply with every modulus multiplied by `f` (Pa) and density `rho`.
 fn ply(f: f64, rho: f64) -> Material {
@@ -35,16 +31,8 @@ fn ply(f: f64, rho: f64) -> Material {
 /// Asymmetric two-material 0.2 x 0.1 m section (lengths times `s`, moduli times `f`) with an off-axis ply
 /// in three quadrants: every coupling of the 6x6 is nonzero and the centres are off the origin.
 fn asymmetric(s: f64, f: f64) -> Mesh {
-    let mut mats = BTreeMap::new();
-    mats.insert("iso".to_string(), iso(70.0 * f, 0.33, 2700.0));
-    mats.insert("ply".to_string(), ply(f, 1600.0));
-    rect_with(0.2 * s, 0.1 * s, 8, 4, Kind::Q8, mats, &|x, y| {
-        if x < 0.0 && y > 0.0 {
-            ("iso".to_string(), 0.0, 0.0)
-        } else {
-            ("ply".to_string(), 25.0, 40.0)
-        }
-    })
+    let (iso, ply) = (iso(70.0 * f, 0.33, 2700.0), ply(f, 1600.0));
+    quadrant_section(0.2 * s, 0.1 * s, Kind::Q8, iso, ply, (25.0, 40.0))
 }
 
 #[test]
@@ -176,7 +164,6 @@ fn skin_core_contrasts_up_to_1e8_keep_the_layered_closed_forms() {
             .sum();
         let ei33: f64 = layers.iter().map(|l| l.0 * l.2 * b.powi(3) / 12.0).sum();
         let mass: f64 = layers.iter().map(|l| l.1 * b * l.2).sum();
-        let rel = |x: f64, y: f64| ((x - y) / y).abs();
         let k = &pr.classical_stiffness;
         assert!(rel(k[0][0], ea) < 1e-10, "ratio {ratio:e}: EA {}", k[0][0]);
         assert!(

@@ -5,24 +5,15 @@ mod nonlinear_common;
 use nonlinear_common::*;
 use section_service::law::trapeze_law;
 use shared::matrix::vec6_to_na;
-use std::process::Command;
 
 fn run(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_section-service"))
-        .args(args)
-        .output()
-        .expect("run section-service");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    test_support::run(env!("CARGO_BIN_EXE_section-service"), args)
 }
 
 #[test]
 fn stiffness_command_prints_the_law() {
-    let dir = std::env::temp_dir().join(format!("vamflex-nl-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let tmp = test_support::temp_dir("nl-cli");
+    let dir = tmp.path();
     let mesh = rect_mesh(0.2, 0.1, 4, 2, iso(2.0e11, 0.3));
     let mesh_path = dir.join("mesh.json");
     std::fs::write(&mesh_path, serde_json::to_string(&mesh).unwrap()).unwrap();
@@ -32,15 +23,14 @@ fn stiffness_command_prints_the_law() {
     ];
     let s_path = dir.join("strains.json");
     std::fs::write(&s_path, serde_json::to_string(&strains).unwrap()).unwrap();
-    let (code, out, err) = run(&[
-        "stiffness",
-        mesh_path.to_str().unwrap(),
-        "--model",
-        "trapeze",
-        "--strains",
-        s_path.to_str().unwrap(),
-        "--summary",
-    ]);
+    // `stiffness MESH --strains STRAINS` and the further options
+    let (mesh_arg, strains_arg) = (mesh_path.to_str().unwrap(), s_path.to_str().unwrap());
+    let stiffness = |options: &[&str]| {
+        let mut args = vec!["stiffness", mesh_arg, "--strains", strains_arg];
+        args.extend_from_slice(options);
+        run(&args)
+    };
+    let (code, out, err) = stiffness(&["--model", "trapeze", "--summary"]);
     assert_eq!(code, 0, "stderr: {err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let section = rect_section(0.2, 0.1, 4, 2, iso(2.0e11, 0.3));
@@ -58,41 +48,21 @@ fn stiffness_command_prints_the_law() {
     }
     assert!(v["non_classical"]["A_gamma11"].is_array());
     // exact reports its Newton iterations
-    let (code, out, err) = run(&[
-        "stiffness",
-        mesh_path.to_str().unwrap(),
-        "--model",
-        "exact",
-        "--strains",
-        s_path.to_str().unwrap(),
-        "--outputs",
-        "forces",
-    ]);
+    let (code, out, err) = stiffness(&["--model", "exact", "--outputs", "forces"]);
     assert_eq!(code, 0, "stderr: {err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!(v["results"][0]["newton_iterations"].as_u64().unwrap() >= 1);
     assert!(v["results"][0].get("tangent").is_none());
     // bad input: a 5-component state and an absurd curvature
     std::fs::write(&s_path, "[[0,0,0,0,0,0],[1,2,3,4,5]]").unwrap();
-    let (code, _, err) = run(&[
-        "stiffness",
-        mesh_path.to_str().unwrap(),
-        "--strains",
-        s_path.to_str().unwrap(),
-    ]);
+    let (code, _, err) = stiffness(&[]);
     assert_eq!(code, 2);
     assert!(err.contains("strains[1]"), "{err}");
     std::fs::write(&s_path, "[[0,0,0,0,0,0],[0,0,0,0,1e4,0]]").unwrap();
-    let (code, _, err) = run(&[
-        "stiffness",
-        mesh_path.to_str().unwrap(),
-        "--strains",
-        s_path.to_str().unwrap(),
-    ]);
+    let (code, _, err) = stiffness(&[]);
     assert_eq!(code, 2);
     assert!(
         err.contains("strains[1][4]") && err.contains("strain_out_of_range"),
         "{err}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

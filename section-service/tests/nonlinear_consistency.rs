@@ -96,12 +96,7 @@ fn anisotropic_off_origin_section_all_models() {
     let k6 = mat6_to_na(&section.properties.timoshenko_stiffness);
     // the section is coupled: K6 has sizeable off-diagonal terms
     assert!(k6[(0, 3)].abs() > 1e-3 * (k6[(0, 0)] * k6[(3, 3)]).sqrt());
-    let radius = section
-        .model
-        .nodes
-        .iter()
-        .map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt())
-        .fold(0.0, f64::max);
+    let radius = section_radius(&section);
     let e = mixed_direction(radius, 5) * 2e-3;
     for model in [LawModel::Linear, LawModel::Trapeze] {
         check_model(&section, model, &e, 1e-6, 1e-12);

@@ -21,12 +21,7 @@ fn forces_exact(section: &Section, e: &Vector6<f64>) -> Vector6<f64> {
 /// use each row divided by the linear stiffness row scale so that forces and moments are comparable.
 fn scaled_norm(section: &Section, f: &Vector6<f64>) -> f64 {
     let k6 = shared::matrix::mat6_to_na(&section.properties.timoshenko_stiffness);
-    let r = section
-        .model
-        .nodes
-        .iter()
-        .map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt())
-        .fold(0.0, f64::max);
+    let r = section_radius(section);
     (0..6)
         .map(|i| {
             let s = if i >= 3 { k6[(i, i)] / r } else { k6[(i, i)] };

@@ -7,30 +7,15 @@
 //! engine reports for the same station and time in `timeseries.csv` (its own constitutive output `K6·e`,
 //! interpolated from the Gauss points), to 1e-6 relative (issue 6 "must show"). Bad requests exit 2 with one
 //! line naming the field.
-mod common;
-use common::{binary, temp_dir, Service};
 use section_service::mesh_gen::{rectangle, ElementKind};
-use shared::Material;
 use std::path::Path;
 use std::process::Command;
+use test_support::{binary, steel, temp_dir, Service};
 
 /// A clamped steel cantilever with a rectangular Q8 section under a ramped tip force (axial, both lateral
 /// directions) and a follower twisting moment: all six sectional forces are nonzero at the station.
 fn scene(recovery: serde_json::Value) -> serde_json::Value {
-    let mesh = rectangle(
-        0.03,
-        0.02,
-        6,
-        4,
-        ElementKind::Quad8,
-        "steel",
-        Material::Isotropic {
-            E: 2.0e11,
-            nu: 0.3,
-            rho: 7800.0,
-        },
-    )
-    .unwrap();
+    let mesh = rectangle(0.03, 0.02, 6, 4, ElementKind::Quad8, "steel", steel()).unwrap();
     serde_json::json!({
         "name": "recovery-cantilever",
         "bodies": [{ "name": "beam", "points": [[0, 0, 0], [1.0, 0, 0]], "elements": 4, "order": 2,
@@ -108,7 +93,8 @@ fn resultants(head: &[String], rows: &[Vec<String>], t: f64) -> [f64; 6] {
 
 #[test]
 fn recovered_stresses_integrate_back_to_the_engines_sectional_forces() {
-    let dir = temp_dir("recovery");
+    let tmp = temp_dir("recovery");
+    let dir = tmp.path();
     // 0.005 and 0.01 are step times (fixed dt 5e-4); 0.00737 lies inside a step, where the engine
     // interpolates the 1-D state linearly in time between the two accepted steps around it
     let times = [0.005, 0.00737, 0.01];
@@ -117,7 +103,7 @@ fn recovered_stresses_integrate_back_to_the_engines_sectional_forces() {
     );
     let o = run(&sc, &dir, "embedded", None);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let service = Service::start(&dir.join("svc"), "127.0.0.1:0");
+    let service = Service::start(&binary("section-service"), &dir.join("svc"), "127.0.0.1:0");
     let o = run(&sc, &dir, "service", Some(&service.url));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     drop(service);
@@ -198,12 +184,12 @@ fn recovered_stresses_integrate_back_to_the_engines_sectional_forces() {
     for r in list {
         assert!(r["max_rel_diff"].as_f64().unwrap() <= 1e-6, "{r}");
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn bad_recovery_requests_exit_2_with_one_line() {
-    let dir = temp_dir("recovery-bad");
+    let tmp = temp_dir("recovery-bad");
+    let dir = tmp.path();
     let cases = [
         (
             serde_json::json!([{ "body": "bar9", "station": 0.5, "times": [0.005] }]),
@@ -276,5 +262,4 @@ fn bad_recovery_requests_exit_2_with_one_line() {
         err.contains("recovery[0].body") && err.contains("inline"),
         "{err:?}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

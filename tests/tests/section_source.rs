@@ -4,13 +4,13 @@
 //! "Identical" is checked bit for bit: both sides run the same library function on the same mesh, and the
 //! wire carries shortest round-trip decimal numbers, so any difference would be a real divergence (a
 //! different cache key, mesh, options or law build).
-mod common;
-use common::{temp_dir, Service};
 use dynamics_engine::section_source::embedded::EmbeddedSource;
 use dynamics_engine::section_source::http_client::{HttpConfig, HttpSource};
 use dynamics_engine::section_source::{SectionRef, SectionSource, SourceError};
 use section_service::mesh_gen::{rectangle, ElementKind};
 use shared::{LawModel, LawOutput, Material, Mesh};
+use std::path::Path;
+use test_support::{binary, temp_dir, Service};
 
 /// Bars 2 and 3 of the seed's four-bar: Table 2 square (side 0.08485 m, E = 5.5555556e9 Pa, ν = −0.28,
 /// ρ = 222.2222 kg/m³) as 10x10 Q8 elements.
@@ -31,6 +31,19 @@ fn bar2_mesh() -> Mesh {
     .unwrap()
 }
 
+/// A service process with its cache in `dir/service-cache`, the HTTP source on it, and the embedded source
+/// with its cache in `dir/engine-cache`.
+fn both_sources(dir: &Path) -> (Service, HttpSource, EmbeddedSource) {
+    let service = Service::start(
+        &binary("section-service"),
+        &dir.join("service-cache"),
+        "127.0.0.1:0",
+    );
+    let http = HttpSource::new(HttpConfig::new(&service.url)).unwrap();
+    let embedded = EmbeddedSource::open(&dir.join("engine-cache")).unwrap();
+    (service, http, embedded)
+}
+
 fn states() -> Vec<[f64; 6]> {
     (0..40)
         .map(|k| {
@@ -49,10 +62,8 @@ fn states() -> Vec<[f64; 6]> {
 
 #[test]
 fn embedded_and_service_give_identical_numbers() {
-    let dir = temp_dir("identical");
-    let service = Service::start(&dir.join("service-cache"), "127.0.0.1:0");
-    let http = HttpSource::new(HttpConfig::new(&service.url)).unwrap();
-    let embedded = EmbeddedSource::open(&dir.join("engine-cache")).unwrap();
+    let tmp = temp_dir("identical");
+    let (service, http, embedded) = both_sources(tmp.path());
     let mesh = SectionRef::Mesh(bar2_mesh());
     let a = embedded.resolve(&mesh).unwrap();
     let b = http.resolve(&mesh).unwrap();
@@ -108,7 +119,6 @@ fn embedded_and_service_give_identical_numbers() {
         .unwrap();
     assert_eq!(by_id.properties, a.properties);
     drop(service);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -138,10 +148,8 @@ fn an_unreachable_service_is_a_clear_error() {
 
 #[test]
 fn a_bad_mesh_is_rejected_with_its_field_on_both_paths() {
-    let dir = temp_dir("badmesh");
-    let service = Service::start(&dir.join("service-cache"), "127.0.0.1:0");
-    let http = HttpSource::new(HttpConfig::new(&service.url)).unwrap();
-    let embedded = EmbeddedSource::open(&dir.join("engine-cache")).unwrap();
+    let tmp = temp_dir("badmesh");
+    let (service, http, embedded) = both_sources(tmp.path());
     let mut mesh = bar2_mesh();
     mesh.elements[3].nodes[1] = 10_000;
     for src in [&http as &dyn SectionSource, &embedded] {
@@ -158,7 +166,6 @@ fn a_bad_mesh_is_rejected_with_its_field_on_both_paths() {
         }
     }
     drop(service);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Mesh coordinates survive the wire bit for bit (serde_json `float_roundtrip`): otherwise the service's

@@ -1,32 +1,17 @@
 //! The engine against a real `section-service` process that dies in the middle of a job (issue 6, item 6):
 //! the job either retries through a restart or fails with one clear line, and never leaves results that look
 //! complete (`summary.json` is written last, only by a run that finished).
-mod common;
-use common::{binary, temp_dir, Service};
 use section_service::mesh_gen::{rectangle, ElementKind};
-use shared::Material;
 use std::net::{TcpListener, TcpStream};
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
+use test_support::{binary, read_numeric_csv, series_rel_diff, steel, temp_dir, Service};
 
 /// A clamped thin steel strip under ramped tension and tip twist, `outer` coupling: several passes, each
 /// querying the service (the scene of `dynamics-engine/tests/coupling_modes.rs`, mild tension).
 fn write_scene(dir: &Path) -> std::path::PathBuf {
-    let mesh = rectangle(
-        0.05,
-        0.002,
-        10,
-        2,
-        ElementKind::Quad8,
-        "steel",
-        Material::Isotropic {
-            E: 2e11,
-            nu: 0.3,
-            rho: 7800.0,
-        },
-    )
-    .unwrap();
+    let mesh = rectangle(0.05, 0.002, 10, 2, ElementKind::Quad8, "steel", steel()).unwrap();
     let json = serde_json::json!({
         "name": "strip-outer",
         "bodies": [{ "name": "strip", "points": [[0, 0, 0], [0.5, 0, 0]], "elements": 4, "order": 2,
@@ -61,9 +46,10 @@ fn engine(scene: &Path, out: &Path, service: Option<&str>, cache: &Path) -> Comm
 
 #[test]
 fn service_and_embedded_runs_agree() {
-    let dir = temp_dir("agree");
+    let tmp = temp_dir("agree");
+    let dir = tmp.path();
     let scene = write_scene(&dir);
-    let service = Service::start(&dir.join("svc"), "127.0.0.1:0");
+    let service = Service::start(&binary("section-service"), &dir.join("svc"), "127.0.0.1:0");
     let a = engine(
         &scene,
         &dir.join("out-service"),
@@ -78,37 +64,13 @@ fn service_and_embedded_runs_agree() {
         .unwrap();
     assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
     // same section numbers and the same closed-form law: the time series agree to round-off
-    let read = |p: &str| -> Vec<Vec<f64>> {
-        std::fs::read_to_string(dir.join(p))
-            .unwrap()
-            .lines()
-            .skip(1)
-            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-            .collect()
-    };
     let (ta, tb) = (
-        read("out-service/timeseries.csv"),
-        read("out-embedded/timeseries.csv"),
+        read_numeric_csv(&dir.join("out-service/timeseries.csv")),
+        read_numeric_csv(&dir.join("out-embedded/timeseries.csv")),
     );
     assert_eq!(ta.len(), tb.len(), "different step counts");
-    let ncol = ta[0].len();
-    let mut worst: f64 = 0.0;
-    let gmax = ta
-        .iter()
-        .flat_map(|r| r[1..].iter())
-        .fold(0.0f64, |m, v| m.max(v.abs()));
-    for c in 1..ncol {
-        let scale = ta.iter().map(|r| r[c].abs()).fold(0.0, f64::max);
-        // columns at round-off level (shear strains, off-plane curvatures of this load) carry no signal
-        if scale > 1e-9 * gmax {
-            let d = ta
-                .iter()
-                .zip(&tb)
-                .map(|(x, y)| (x[c] - y[c]).abs())
-                .fold(0.0, f64::max);
-            worst = worst.max(d / scale);
-        }
-    }
+    // columns at round-off level (shear strains, off-plane curvatures of this load) carry no signal
+    let worst = series_rel_diff(&ta, &tb);
     eprintln!("service vs embedded run: largest relative difference {worst:.3e}");
     assert!(
         worst <= 1e-12,
@@ -121,7 +83,6 @@ fn service_and_embedded_runs_agree() {
     assert_eq!(s["coupling"]["converged"], true);
     assert!(s["passes"].as_u64().unwrap() >= 3);
     drop(service);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Killed in the middle of the job (after its first secant batch, so the next pass must query again) and
@@ -129,9 +90,10 @@ fn service_and_embedded_runs_agree() {
 /// leave no `summary.json` (nothing that looks complete).
 #[test]
 fn a_killed_service_fails_the_job_with_one_clear_line() {
-    let dir = temp_dir("kill");
+    let tmp = temp_dir("kill");
+    let dir = tmp.path();
     let scene = write_scene(&dir);
-    let mut service = Service::start(&dir.join("svc"), "127.0.0.1:0");
+    let mut service = Service::start(&binary("section-service"), &dir.join("svc"), "127.0.0.1:0");
     let out = dir.join("out-killed");
     let mut child = engine(&scene, &out, Some(&service.url), &dir.join("c1"))
         .stderr(std::process::Stdio::piped())
@@ -155,7 +117,6 @@ fn a_killed_service_fails_the_job_with_one_clear_line() {
         !out.join("summary.json").exists(),
         "a failed job wrote summary.json"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Wait until the service at `addr` has answered the job's first `/stiffness` batch (pass 2 is running
@@ -200,12 +161,7 @@ fn stiffness_answers(addr: &str) -> Option<u64> {
 
 /// Time series of a run directory: rows of `t` and the sensor columns.
 fn read_series(p: &Path) -> Vec<Vec<f64>> {
-    std::fs::read_to_string(p.join("timeseries.csv"))
-        .unwrap()
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect()
+    read_numeric_csv(&p.join("timeseries.csv"))
 }
 
 /// The retry path itself: the service is killed in the middle of a job (after the job's first secant
@@ -216,7 +172,8 @@ fn read_series(p: &Path) -> Vec<Vec<f64>> {
 /// only, as in `service_and_embedded_runs_agree`) and `summary.json` must record the retries (> 0).
 #[test]
 fn a_job_retries_through_a_service_restart() {
-    let dir = temp_dir("restart");
+    let tmp = temp_dir("restart");
+    let dir = tmp.path();
     let scene = write_scene(&dir);
     let cache = dir.join("svc");
     let reference = dir.join("out-embedded");
@@ -225,7 +182,7 @@ fn a_job_retries_through_a_service_restart() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 
-    let mut service = Service::start(&cache, "127.0.0.1:0");
+    let mut service = Service::start(&binary("section-service"), &cache, "127.0.0.1:0");
     let addr = service.addr.clone();
     let out = dir.join("out-restarted");
     let mut child = engine(&scene, &out, Some(&service.url), &dir.join("c1"))
@@ -272,7 +229,7 @@ fn a_job_retries_through_a_service_restart() {
     }
     drop(listener);
     // 3. restart on the same port with the same cache, within the client's retry window
-    let restarted = Service::start(&cache, &addr);
+    let restarted = Service::start(&binary("section-service"), &cache, &addr);
     let o = child.wait_with_output().unwrap();
     assert!(
         o.status.success(),
@@ -287,27 +244,11 @@ fn a_job_retries_through_a_service_restart() {
     assert_eq!(s["coupling"]["converged"], true);
     let (a, b) = (read_series(&out), read_series(&reference));
     assert_eq!(a.len(), b.len(), "different step counts");
-    let gmax = b
-        .iter()
-        .flat_map(|r| r[1..].iter())
-        .fold(0.0f64, |m, v| m.max(v.abs()));
-    let mut worst: f64 = 0.0;
-    for c in 1..b[0].len() {
-        let scale = b.iter().map(|r| r[c].abs()).fold(0.0, f64::max);
-        // columns at round-off level carry no signal (see service_and_embedded_runs_agree)
-        if scale > 1e-9 * gmax {
-            let d = a
-                .iter()
-                .zip(&b)
-                .map(|(x, y)| (x[c] - y[c]).abs())
-                .fold(0.0, f64::max);
-            worst = worst.max(d / scale);
-        }
-    }
+    // columns at round-off level carry no signal (see service_and_embedded_runs_agree)
+    let worst = series_rel_diff(&b, &a);
     assert!(
         worst <= 1e-12,
         "restarted-service run differs from embedded by {worst:e}"
     );
     drop(restarted);
-    let _ = std::fs::remove_dir_all(&dir);
 }

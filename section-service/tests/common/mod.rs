@@ -19,6 +19,7 @@ pub enum Kind {
     T6Alt,
 }
 
+/// Isotropic material (Young's modulus, Poisson's ratio, density).
 pub fn iso(e: f64, nu: f64, rho: f64) -> Material {
     Material::Isotropic { E: e, nu, rho }
 }
@@ -188,22 +189,56 @@ pub fn drop_unused(mesh: &mut Mesh) {
     mesh.nodes = nodes;
 }
 
+/// The linear analysis of `mesh` with the default options.
+pub fn analyze_default(mesh: &Mesh) -> Section {
+    section_service::analyze(mesh, &shared::api::SectionOptions::default()).unwrap()
+}
+
+/// The BECAS S3 orthotropic ply (section-analysis.md §4.2) with density `rho`.
+pub fn becas_s3_ply(rho: f64) -> Material {
+    Material::Orthotropic {
+        E1: 480.0,
+        E2: 120.0,
+        E3: 120.0,
+        G12: 60.0,
+        G13: 50.0,
+        G23: 60.0,
+        nu12: 0.19,
+        nu13: 0.26,
+        nu23: 0.19,
+        rho,
+    }
+}
+
+/// Asymmetric two-material `w × h` section of 8 × 4 cells of `kind`: the quadrant x2 < 0, x3 > 0 of
+/// `iso` (material `"iso"`, no angles), the other three of `ply` (material `"ply"`) at the fibre angles
+/// `(θ1, θ3)` in degrees. Every coupling of the 6x6 is nonzero and the centres are off the origin.
+pub fn quadrant_section(
+    w: f64,
+    h: f64,
+    kind: Kind,
+    iso: Material,
+    ply: Material,
+    (theta1, theta3): (f64, f64),
+) -> Mesh {
+    let mut mats = BTreeMap::new();
+    mats.insert("iso".to_string(), iso);
+    mats.insert("ply".to_string(), ply);
+    rect_with(w, h, 8, 4, kind, mats, &|x, y| {
+        if x < 0.0 && y > 0.0 {
+            ("iso".to_string(), 0.0, 0.0)
+        } else {
+            ("ply".to_string(), theta1, theta3)
+        }
+    })
+}
+
 pub fn k6(s: &Section) -> nalgebra::Matrix6<f64> {
     shared::matrix::mat6_to_na(&s.properties.timoshenko_stiffness)
 }
 
-/// Largest entry of `a − b` relative to the diagonal scale `sqrt(|a_ii a_jj|)` of that entry, so that
-/// small couplings are compared fairly.
-pub fn max_rel_diff(a: &nalgebra::Matrix6<f64>, b: &nalgebra::Matrix6<f64>) -> f64 {
-    let mut m: f64 = 0.0;
-    for i in 0..6 {
-        for j in 0..6 {
-            let d = (a[(i, i)] * a[(j, j)]).abs().sqrt();
-            m = m.max((a[(i, j)] - b[(i, j)]).abs() / d);
-        }
-    }
-    m
-}
+#[allow(unused_imports)] // each test file uses some of them
+pub use test_support::{assert_sig, max_rel_diff, rel};
 
 pub fn a4(s: &Section) -> nalgebra::Matrix4<f64> {
     shared::matrix::mat4_to_na(&s.properties.classical_stiffness)
@@ -216,17 +251,6 @@ pub const FROM_BECAS: [usize; 6] = [1, 2, 0, 4, 5, 3];
 /// Entry (i, j) of our VABS-ordered 6x6 at BECAS indices (1-based as printed in the docs).
 pub fn becas(k: &nalgebra::Matrix6<f64>, i: usize, j: usize) -> f64 {
     k[(FROM_BECAS[i - 1], FROM_BECAS[j - 1])]
-}
-
-/// `got` rounded to `digits` significant digits is the published `want` (printed to those digits):
-/// "agrees to d digits" in the strict sense, not a relative band.
-pub fn assert_sig(got: f64, want: f64, digits: i32, what: &str) {
-    let d = (digits - 1).max(0) as usize;
-    let (g, w) = (format!("{got:.d$e}"), format!("{want:.d$e}"));
-    assert!(
-        g == w,
-        "{what}: got {got:.9e}, which rounds to {g}, want {w} ({digits} significant digits)"
-    );
 }
 
 /// Saint-Venant torsion constant of an a × b rectangle (a ≥ b), seed eq. (18) / §4.1 series
@@ -261,7 +285,6 @@ pub fn assert_thick_tube_references(s: &Section) {
         pi * (ro * ro - ri * ri),
         pi * (ro.powi(4) - ri.powi(4)) / 2.0,
     );
-    let rel = |x: f64, y: f64| ((x - y) / y).abs();
     assert!(rel(k[(0, 0)], e * a) < 1e-6, "EA {}", k[(0, 0)]);
     assert!(rel(k[(4, 4)], e * ip / 2.0) < 1e-6, "EI {}", k[(4, 4)]);
     assert!(

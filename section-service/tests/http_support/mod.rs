@@ -1,11 +1,14 @@
 //! Helpers of the HTTP integration tests: a real server on an ephemeral loopback port (in-process through
-//! `section_service::http::serve`), a client, rectangle meshes and metric readers.
+//! `section_service::http::serve`), a client, cache directories and metric readers. The rectangle meshes
+//! (`rectangle`: b x h, nx x ny 4-node quadrilaterals of steel) and `rel` are the test-support crate's.
 #![allow(dead_code)]
 
 use section_service::http::{self, Config};
 use serde_json::{json, Value};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
+pub use test_support::{rectangle_json as rectangle, rel};
+use test_support::{TempDir, E_STEEL, NU_STEEL, RHO_STEEL};
 use tokio::sync::oneshot;
 
 pub struct TestServer {
@@ -116,10 +119,12 @@ impl TestServer {
     }
 }
 
-pub fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vamflex-http-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+/// A cache directory that does not exist yet (the server creates it), inside a temporary directory that
+/// is removed when the first element is dropped: keep it alive for the whole test.
+pub fn cache_dir(name: &str) -> (TempDir, PathBuf) {
+    let tmp = test_support::temp_dir(&format!("http-{name}"));
+    let dir = tmp.path().join("cache");
+    (tmp, dir)
 }
 
 pub fn config(dir: &Path) -> Config {
@@ -129,46 +134,12 @@ pub fn config(dir: &Path) -> Config {
 }
 
 /// Steel-like isotropic material of the rectangle meshes.
-pub const E: f64 = 2.0e11;
-pub const NU: f64 = 0.3;
-pub const RHO: f64 = 7800.0;
-
-/// A `b` x `h` rectangle centred on the origin, `nx` x `ny` counter-clockwise 4-node quadrilaterals of one
-/// isotropic material, as the mesh JSON of architecture.md §3.
-pub fn rectangle(b: f64, h: f64, nx: usize, ny: usize) -> Value {
-    let mut nodes = Vec::new();
-    for j in 0..=ny {
-        for i in 0..=nx {
-            nodes.push(json!([
-                -b / 2.0 + b * i as f64 / nx as f64,
-                -h / 2.0 + h * j as f64 / ny as f64
-            ]));
-        }
-    }
-    let n = |i: usize, j: usize| j * (nx + 1) + i;
-    let mut elements = Vec::new();
-    for j in 0..ny {
-        for i in 0..nx {
-            elements.push(json!({
-                "nodes": [n(i, j), n(i + 1, j), n(i + 1, j + 1), n(i, j + 1)],
-                "material": "steel"
-            }));
-        }
-    }
-    json!({
-        "nodes": nodes,
-        "elements": elements,
-        "materials": { "steel": { "kind": "isotropic", "E": E, "nu": NU, "rho": RHO } }
-    })
-}
+pub const E: f64 = E_STEEL;
+pub const NU: f64 = NU_STEEL;
+pub const RHO: f64 = RHO_STEEL;
 
 pub fn section_body(mesh: &Value) -> Value {
     json!({ "mesh": mesh })
-}
-
-/// Relative difference.
-pub fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
 }
 
 /// Check the closed-form properties of a homogeneous isotropic `b` x `h` rectangle centred on the origin:

@@ -96,8 +96,17 @@ pub fn strains_after_shift(e: &Vector6<f64>, s2: f64, s3: f64) -> Vector6<f64> {
     Vector6::new(e[0] - d[0], e[1] - d[1], e[2] - d[2], e[3], e[4], e[5])
 }
 
-pub fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs()
+#[allow(unused_imports)] // each test file uses some of them
+pub use test_support::rel;
+
+/// Largest distance of a node of the analysed mesh from the origin of the section's axes.
+pub fn section_radius(section: &Section) -> f64 {
+    section
+        .model
+        .nodes
+        .iter()
+        .map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt())
+        .fold(0.0, f64::max)
 }
 
 pub fn sym_defect(m: &Matrix6<f64>) -> f64 {

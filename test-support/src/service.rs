@@ -1,9 +1,9 @@
-//! Support of the end-to-end tests: the workspace's real binaries, a section-service process on a free
-//! loopback port, temporary directories.
-#![allow(dead_code)]
-use std::io::{BufRead, BufReader};
+//! The workspace's real binaries, and a `section-service serve` process as the end-to-end tests use it.
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
 
 /// `target/<profile>/` of this test executable.
 fn bin_dir() -> PathBuf {
@@ -51,9 +51,10 @@ fn newest_source(name: &str) -> std::time::SystemTime {
     newest
 }
 
-/// Path of a workspace binary. `cargo test --workspace` builds every member's binaries into the
-/// target dir of this test executable (`target/<profile>/NAME`) before running the tests, so that one
-/// is used. It is built here (`cargo build -p NAME --bin NAME`, once per test process) only when it is
+/// Path of a workspace binary, for tests outside the binary's own crate (inside it, use
+/// `env!("CARGO_BIN_EXE_NAME")`). `cargo test --workspace` builds every member's binaries into the
+/// target dir of the test executable (`target/<profile>/NAME`) before running the tests, so that one is
+/// used. It is built here (`cargo build -p NAME --bin NAME`, once per test process) only when it is
 /// missing or older than its sources (e.g. under `cargo test -p vamflex-e2e`, which builds only
 /// libraries): a stale binary would test old code.
 pub fn binary(name: &str) -> PathBuf {
@@ -80,32 +81,22 @@ pub fn binary(name: &str) -> PathBuf {
     p
 }
 
-/// A fresh empty directory under the system temp dir.
-pub fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "vamflex-e2e-{tag}-{}-{:?}",
-        std::process::id(),
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap()
-            .as_nanos()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// A running `section-service serve` process; killed on drop.
+/// A running `section-service serve` process; killed (SIGKILL) on drop.
 pub struct Service {
-    pub child: Child,
+    child: Child,
+    /// `http://ADDR`
     pub url: String,
+    /// The address it listens on, `127.0.0.1:PORT`.
     pub addr: String,
 }
 
 impl Service {
-    /// Start on `addr` (`127.0.0.1:0` for a free port) with the cache in `cache_dir`.
-    pub fn start(cache_dir: &Path, addr: &str) -> Service {
-        let mut child = Command::new(binary("section-service"))
+    /// Start the binary `bin` on `addr` (`127.0.0.1:0` for a free port) with its cache in `cache_dir`,
+    /// and return once it answers `GET /healthz` (any status). The address is the one its first stderr
+    /// line announces (`… listening on http://ADDR …`); the rest of stderr is drained so that the server
+    /// never writes into a closed pipe.
+    pub fn start(bin: &Path, cache_dir: &Path, addr: &str) -> Service {
+        let mut child = Command::new(bin)
             .args(["serve", "--addr", addr, "--cache-dir"])
             .arg(cache_dir)
             .stderr(Stdio::piped())
@@ -127,22 +118,70 @@ impl Service {
             .and_then(|r| r.split_whitespace().next())
             .unwrap_or_else(|| panic!("no address in {line:?}"))
             .to_string();
-        Service {
+        let mut s = Service {
             child,
             url: format!("http://{addr}"),
             addr,
+        };
+        s.wait_healthy();
+        s
+    }
+
+    /// Poll `GET /healthz` until an HTTP answer comes back (the cache is open and the router answers).
+    fn wait_healthy(&mut self) {
+        let t0 = Instant::now();
+        loop {
+            if self.answers_healthz() {
+                return;
+            }
+            if let Some(st) = self.child.try_wait().unwrap() {
+                panic!(
+                    "section-service on {} exited ({st}) before answering",
+                    self.addr
+                );
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(60),
+                "section-service on {} did not answer /healthz within 60 s",
+                self.addr
+            );
+            std::thread::sleep(Duration::from_millis(10));
         }
     }
 
-    /// SIGKILL, as a crash would.
+    fn answers_healthz(&self) -> bool {
+        let Ok(mut c) = TcpStream::connect(&self.addr) else {
+            return false;
+        };
+        let _ = c.set_read_timeout(Some(Duration::from_secs(5)));
+        let req = format!(
+            "GET /healthz HTTP/1.1\r\nHost: {}\r\nConnection: close\r\n\r\n",
+            self.addr
+        );
+        if c.write_all(req.as_bytes()).is_err() {
+            return false;
+        }
+        let mut head = [0u8; 12];
+        c.read_exact(&mut head).is_ok() && head.starts_with(b"HTTP/1.1 ")
+    }
+
+    /// SIGKILL, as a crash would, and reap the process; panics if it had already exited (a test that
+    /// kills a service means to kill a live one).
     pub fn kill(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        if let Some(st) = self.child.try_wait().unwrap() {
+            panic!(
+                "section-service on {} had exited ({st}) before the kill",
+                self.addr
+            );
+        }
+        self.child.kill().expect("SIGKILL section-service");
+        self.child.wait().expect("reaping section-service");
     }
 }
 
 impl Drop for Service {
     fn drop(&mut self) {
-        self.kill();
+        let _ = self.child.kill();
+        let _ = self.child.wait();
     }
 }

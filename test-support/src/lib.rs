@@ -1,0 +1,26 @@
+//! Helpers shared by the tests of every crate of the workspace.
+//!
+//! - [`run`] and the command-line contract checks ([`assert_argument_errors`], [`assert_help_and_version`],
+//!   [`one_line_failure`]): a binary as a process, its exit code and its two streams;
+//! - [`temp_dir`]: a fresh directory removed when the handle is dropped;
+//! - [`binary`] and [`Service`]: the workspace's real binaries, a `section-service serve` process on a free
+//!   loopback port, killed on drop;
+//! - [`rel`], [`max_rel_diff`], [`assert_sig`], [`series_rel_diff`]: the numeric comparisons the tests state
+//!   their tolerances with;
+//! - [`rectangle_json`], [`steel`]: the meshes several tests send as JSON.
+//!
+//! Nothing here knows the numerics of the crates under test: it depends on `shared` (the wire types) only.
+mod dirs;
+mod mesh;
+mod numeric;
+mod process;
+mod service;
+
+pub use dirs::{scratch_path, temp_dir};
+pub use mesh::{rectangle_json, steel, E_STEEL, NU_STEEL, RHO_STEEL};
+pub use numeric::{assert_sig, max_rel_diff, read_numeric_csv, rel, series_rel_diff};
+pub use process::{
+    assert_argument_errors, assert_help_and_version, assert_success, one_line_failure, run, CliCase,
+};
+pub use service::{binary, Service};
+pub use tempfile::TempDir;
