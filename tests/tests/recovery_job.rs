@@ -101,10 +101,10 @@ fn recovered_stresses_integrate_back_to_the_engines_sectional_forces() {
     let sc = scene(
         serde_json::json!([{ "body": "beam", "station": 0.3, "times": times, "plot": "sigma11" }]),
     );
-    let o = run(&sc, &dir, "embedded", None);
+    let o = run(&sc, dir, "embedded", None);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let service = Service::start(&binary("section-service"), &dir.join("svc"), "127.0.0.1:0");
-    let o = run(&sc, &dir, "service", Some(&service.url));
+    let o = run(&sc, dir, "service", Some(&service.url));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     drop(service);
 
@@ -228,7 +228,7 @@ fn bad_recovery_requests_exit_2_with_one_line() {
         ),
     ];
     for (i, (rec, field, word)) in cases.into_iter().enumerate() {
-        let o = run(&scene(rec), &dir, &format!("bad{i}"), None);
+        let o = run(&scene(rec), dir, &format!("bad{i}"), None);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "case {i}: {err}");
         assert_eq!(err.lines().count(), 1, "case {i}: not one line: {err:?}");
@@ -254,7 +254,7 @@ fn bad_recovery_requests_exit_2_with_one_line() {
     };
     sc["bodies"][0]["section"] = serde_json::json!({
         "stiffness": diag([1.2e8, 4e7, 4e7, 2e4, 4e3, 9e3]), "mass": diag([4.7, 4.7, 4.7, 1e-3, 2e-4, 5e-4]) });
-    let o = run(&sc, &dir, "inline", None);
+    let o = run(&sc, dir, "inline", None);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert_eq!(err.lines().count(), 1, "{err:?}");

@@ -48,7 +48,7 @@ fn engine(scene: &Path, out: &Path, service: Option<&str>, cache: &Path) -> Comm
 fn service_and_embedded_runs_agree() {
     let tmp = temp_dir("agree");
     let dir = tmp.path();
-    let scene = write_scene(&dir);
+    let scene = write_scene(dir);
     let service = Service::start(&binary("section-service"), &dir.join("svc"), "127.0.0.1:0");
     let a = engine(
         &scene,
@@ -92,7 +92,7 @@ fn service_and_embedded_runs_agree() {
 fn a_killed_service_fails_the_job_with_one_clear_line() {
     let tmp = temp_dir("kill");
     let dir = tmp.path();
-    let scene = write_scene(&dir);
+    let scene = write_scene(dir);
     let mut service = Service::start(&binary("section-service"), &dir.join("svc"), "127.0.0.1:0");
     let out = dir.join("out-killed");
     let mut child = engine(&scene, &out, Some(&service.url), &dir.join("c1"))
@@ -174,7 +174,7 @@ fn read_series(p: &Path) -> Vec<Vec<f64>> {
 fn a_job_retries_through_a_service_restart() {
     let tmp = temp_dir("restart");
     let dir = tmp.path();
-    let scene = write_scene(&dir);
+    let scene = write_scene(dir);
     let cache = dir.join("svc");
     let reference = dir.join("out-embedded");
     let o = engine(&scene, &reference, None, &dir.join("c0"))
