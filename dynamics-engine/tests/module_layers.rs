@@ -148,8 +148,7 @@ fn named_paths(text: &str) -> Vec<Vec<String>> {
     let mut k = 0;
     while k < toks.len() {
         if let Tok::Id(s) = &toks[k] {
-            let starts =
-                (s == "crate" || s == "super" || s == "self") && toks.get(k + 1) == Some(&Tok::Sep);
+            let starts = (s == "crate" || s == "super" || s == "self") && toks.get(k + 1) == Some(&Tok::Sep);
             let preceded_by_sep = k > 0 && toks[k - 1] == Tok::Sep;
             if starts && !preceded_by_sep {
                 k = tree(&toks, k, &[], &mut out);
@@ -165,10 +164,7 @@ fn named_paths(text: &str) -> Vec<Vec<String>> {
 /// `src/run/coupling/mod.rs`).
 fn module_path(src: &Path, file: &Path) -> Vec<String> {
     let rel = file.strip_prefix(src).unwrap();
-    let mut parts: Vec<String> = rel
-        .iter()
-        .map(|p| p.to_string_lossy().into_owned())
-        .collect();
+    let mut parts: Vec<String> = rel.iter().map(|p| p.to_string_lossy().into_owned()).collect();
     let last = parts.pop().unwrap();
     let stem = last.trim_end_matches(".rs").to_string();
     if stem != "mod" {
@@ -266,10 +262,7 @@ fn engine_modules_form_layers() {
     let modules: BTreeSet<Vec<String>> = files.iter().map(|f| module_path(&src, f)).collect();
     // Longest known module that prefixes `p`.
     let resolve = |p: &[String]| -> Option<Vec<String>> {
-        (1..=p.len())
-            .rev()
-            .map(|n| p[..n].to_vec())
-            .find(|m| modules.contains(m))
+        (1..=p.len()).rev().map(|n| p[..n].to_vec()).find(|m| modules.contains(m))
     };
 
     // Level 1: top-level modules. Level 2: siblings inside each folder, keyed by the folder.
@@ -286,9 +279,7 @@ fn engine_modules_form_layers() {
             let abs = absolute(&from, &p);
             let Some(to) = resolve(&abs) else { continue };
             if to[0] != from[0] {
-                top.entry(from[0].clone())
-                    .or_default()
-                    .insert(to[0].clone());
+                top.entry(from[0].clone()).or_default().insert(to[0].clone());
             }
             // Sibling edge: the same parent folder, two different children. A folder's `mod.rs` is the parent
             // itself (`from`/`to` no longer than the common prefix) and so never makes one.
@@ -310,19 +301,11 @@ fn engine_modules_form_layers() {
     }
     for (parent, g) in &siblings {
         if let Some(c) = find_cycle(g) {
-            let at = if parent.is_empty() {
-                "src".to_string()
-            } else {
-                parent.join("/")
-            };
+            let at = if parent.is_empty() { "src".to_string() } else { parent.join("/") };
             problems.push(format!("cycle inside {at}/: {}", c.join(" -> ")));
         }
     }
-    assert!(
-        problems.is_empty(),
-        "module import cycles:\n{}",
-        problems.join("\n")
-    );
+    assert!(problems.is_empty(), "module import cycles:\n{}", problems.join("\n"));
 }
 
 #[test]
@@ -331,13 +314,7 @@ fn the_scanner_sees_use_trees_and_inline_paths() {
         "use crate::{a::X, b::{c::Y, Z}};\n// crate::hidden::Q\nfn f() { super::d::g(); let v = crate::e::H; }",
     );
     let paths: Vec<String> = named_paths(&text).iter().map(|p| p.join("::")).collect();
-    for want in [
-        "crate::a::X",
-        "crate::b::c::Y",
-        "crate::b::Z",
-        "super::d::g",
-        "crate::e::H",
-    ] {
+    for want in ["crate::a::X", "crate::b::c::Y", "crate::b::Z", "super::d::g", "crate::e::H"] {
         assert!(paths.iter().any(|p| p == want), "{want} not in {paths:?}");
     }
     assert!(!paths.iter().any(|p| p.contains("hidden")), "{paths:?}");
