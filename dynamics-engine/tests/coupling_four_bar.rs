@@ -5,6 +5,7 @@
 use dynamics_engine::run::coupling::{relative_change, run_coupled, run_coupled_on};
 use dynamics_engine::run::RunOptions;
 use dynamics_engine::scene::ValidScene;
+use test_support::temp_dir;
 
 fn scene(mode: &str) -> ValidScene {
     let path = concat!(
@@ -19,10 +20,10 @@ fn scene(mode: &str) -> ValidScene {
 
 #[test]
 fn outer_converges_and_inline_matches_it_on_the_four_bar() {
-    let dir = std::env::temp_dir().join(format!("vamflex-fourbar-{}", std::process::id()));
+    let dir = temp_dir("fourbar");
     let opts = RunOptions {
         figures: false,
-        cache_dir: Some(dir.clone()),
+        cache_dir: Some(dir.path().to_path_buf()),
         ..Default::default()
     };
     let outer = run_coupled(&scene("outer"), &opts).unwrap();
@@ -80,5 +81,4 @@ fn outer_converges_and_inline_matches_it_on_the_four_bar() {
         (zl - 2.830e-3).abs() < 2e-3 * 2.830e-3,
         "linear z_C peak {zl}"
     );
-    let _ = std::fs::remove_dir_all(dir);
 }
