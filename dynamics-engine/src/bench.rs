@@ -185,4 +185,3 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
     }
     Ok(())
 }
-

@@ -71,9 +71,13 @@ fn outer_run_writes_surfaces_that_match_the_section_library() {
         .collect();
     let section =
         section_service::analyze(&mesh, &Default::default()).expect("analysis of the strip");
-    let res =
-        section_service::nonlinear::evaluate(&section, LawModel::Trapeze, &states, &[LawOutput::Secant])
-            .unwrap();
+    let res = section_service::nonlinear::evaluate(
+        &section,
+        LawModel::Trapeze,
+        &states,
+        &[LawOutput::Secant],
+    )
+    .unwrap();
     let mut worst: f64 = 0.0;
     let mut peak: f64 = 0.0;
     for (r, q) in rows.iter().step_by(37).zip(&res) {

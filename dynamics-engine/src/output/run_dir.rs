@@ -10,9 +10,9 @@ use super::steps::{write_steps, StepRecord};
 use super::summary::{Skipped, Summary};
 use super::surfaces::{self, StrainHistory};
 use crate::scene::Scene;
-use vamflex_law::ConstitutiveLaw;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use vamflex_law::ConstitutiveLaw;
 
 /// Why an output was not written.
 #[derive(Debug, thiserror::Error)]

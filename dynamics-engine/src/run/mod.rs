@@ -18,11 +18,11 @@ pub use coupling::{needs_coupling, run_coupled, run_coupled_on};
 pub use error::RunError;
 pub use pass::run_scene;
 
+use crate::integrators::NewtonStarts;
 use crate::output::recovery::{RecoveryResult, RecoveryState};
 use crate::output::surfaces::StrainHistory;
 use crate::output::{PassRecords, RunRecords, StepRecord, Summary, TimeSeries};
 use crate::scene::ValidScene;
-use crate::integrators::NewtonStarts;
 use std::path::Path;
 use std::sync::Arc;
 

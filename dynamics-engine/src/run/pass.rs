@@ -7,13 +7,13 @@ use super::progress::Progress;
 use super::recovery::RecoveryProbe;
 use super::sensors::SensorSet;
 use super::{RunOptions, RunOutput};
+use crate::integrators::{
+    simulate_on, solve_static, Integrator, NewtonStarts, Replay, StaticOptions, StepView,
+};
 use crate::model::BeamId;
 use crate::output::surfaces::{BodyStrains, StrainHistory};
 use crate::output::{EnergySummary, Skipped, StatsAccumulator, StepRecord, Summary, TimeSeries};
 use crate::scene::{build, build_with, BodyLaw, Built, CouplingMode, Scheme, ValidScene};
-use crate::integrators::{
-    simulate_on, solve_static, Integrator, NewtonStarts, Replay, StaticOptions, StepView,
-};
 use std::sync::Arc;
 use std::time::Instant;
 

@@ -17,9 +17,9 @@ use crate::model::{
     BeamGeometry, BeamHandle, BeamSpec, ElementOrder, JointId, JointKind, JointSpec, LoadSpec,
     Model, NodeId, M6, V3,
 };
-use vamflex_law::LinearLaw;
 use shared::matrix::mat6_to_na;
 use std::sync::Arc;
+use vamflex_law::LinearLaw;
 
 /// A built model and the handles that link scene items to core items.
 pub struct Built {

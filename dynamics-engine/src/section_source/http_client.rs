@@ -1,4 +1,5 @@
-//! The section service over HTTP (`--service URL`, architecture.md §3), with a blocking reqwest client.
+//! The section service over HTTP (`--service URL`, architecture.md §3), with a blocking `ureq` client
+//! (no async runtime and no server stack in the engine).
 //!
 //! - `resolve`: `POST /v1/sections` (mesh) or `GET /v1/sections/{id}`, then `GET /v1/sections/{id}/law` for
 //!   the closed-form trapeze law (absent if the service does not serve it).
@@ -51,10 +52,26 @@ impl HttpConfig {
     }
 }
 
+/// The two methods the section routes use.
+#[derive(Debug, Clone, Copy)]
+enum Method {
+    Get,
+    Post,
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Method::Get => "GET",
+            Method::Post => "POST",
+        })
+    }
+}
+
 /// The HTTP source (module doc).
 pub struct HttpSource {
     config: HttpConfig,
-    client: reqwest::blocking::Client,
+    agent: ureq::Agent,
     analyses: AtomicU64,
     cache_hits: AtomicU64,
     states: AtomicU64,
@@ -77,20 +94,20 @@ impl HttpSource {
                 config.url
             )));
         }
-        let mut builder = reqwest::blocking::Client::builder()
-            .connect_timeout(config.connect_timeout)
-            .timeout(config.request_timeout);
+        // Status codes are answers, not transport errors: the policy below sorts them.
+        let mut builder = ureq::Agent::config_builder()
+            .timeout_connect(Some(config.connect_timeout))
+            .timeout_global(Some(config.request_timeout))
+            .http_status_as_error(false);
         let host = config.url.split("://").nth(1).unwrap_or("");
         if host.starts_with("127.") || host.starts_with("localhost") || host.starts_with("[::1]") {
             // a loopback service is never reached through an HTTP proxy from the environment
-            builder = builder.no_proxy();
+            builder = builder.proxy(None);
         }
-        let client = builder
-            .build()
-            .map_err(|e| SourceError::Unreachable(format!("HTTP client: {e}")))?;
+        let agent: ureq::Agent = builder.build().into();
         Ok(HttpSource {
             config,
-            client,
+            agent,
             analyses: AtomicU64::new(0),
             cache_hits: AtomicU64::new(0),
             states: AtomicU64::new(0),
@@ -102,7 +119,7 @@ impl HttpSource {
     /// One request with retries; returns the status and the body of a 2xx answer.
     fn call<B: Serialize>(
         &self,
-        method: reqwest::Method,
+        method: Method,
         path: &str,
         body: Option<&B>,
     ) -> Result<(u16, Vec<u8>), SourceError> {
@@ -122,7 +139,7 @@ impl HttpSource {
                 std::thread::sleep(self.config.backoff * 2u32.pow(attempt - 1));
             }
             self.requests.fetch_add(1, Ordering::Relaxed);
-            match self.once(method.clone(), &url, payload.as_deref()) {
+            match self.once(method, &url, payload.as_deref()) {
                 Ok(r) => return Ok(r),
                 Err(Failure::Final(e)) => return Err(e),
                 Err(Failure::Transient(why)) => last = why,
@@ -137,23 +154,30 @@ impl HttpSource {
 
     fn once(
         &self,
-        method: reqwest::Method,
+        method: Method,
         url: &str,
         payload: Option<&[u8]>,
     ) -> Result<(u16, Vec<u8>), Failure> {
-        let mut req = self.client.request(method, url);
-        if let Some(p) = payload {
-            req = req
-                .header(reqwest::header::CONTENT_TYPE, "application/json")
-                .body(p.to_vec());
-        }
-        let resp = req.send().map_err(|e| Failure::Transient(e.to_string()))?;
+        let sent = match (method, payload) {
+            (Method::Get, _) => self.agent.get(url).call(),
+            (Method::Post, Some(p)) => self
+                .agent
+                .post(url)
+                .header("content-type", "application/json")
+                .send(p),
+            (Method::Post, None) => self.agent.post(url).send_empty(),
+        };
+        let mut resp = sent.map_err(|e| Failure::Transient(e.to_string()))?;
         let status = resp.status();
+        // A tangent batch answer can exceed the default 10 MB read limit; the service bounds its answers.
         let bytes = resp
-            .bytes()
+            .body_mut()
+            .with_config()
+            .limit(u64::MAX)
+            .read_to_vec()
             .map_err(|e| Failure::Transient(format!("reading the answer: {e}")))?;
         if status.is_success() {
-            return Ok((status.as_u16(), bytes.to_vec()));
+            return Ok((status.as_u16(), bytes));
         }
         if status.is_server_error() {
             return Err(Failure::Transient(format!(
@@ -177,11 +201,7 @@ impl HttpSource {
     }
 
     fn fetch_trapeze(&self, id: &str) -> Result<Option<Arc<TrapezeLaw>>, SourceError> {
-        let (_, body) = self.call::<()>(
-            reqwest::Method::GET,
-            &format!("/v1/sections/{id}/law"),
-            None,
-        )?;
+        let (_, body) = self.call::<()>(Method::Get, &format!("/v1/sections/{id}/law"), None)?;
         let v: serde_json::Value = Self::parse(&body, "law answer")?;
         match v.get("trapeze") {
             None | Some(serde_json::Value::Null) => Ok(None),
@@ -204,8 +224,7 @@ impl SectionSource for HttpSource {
                     mesh: mesh.clone(),
                     options: Default::default(),
                 };
-                let (status, body) =
-                    self.call(reqwest::Method::POST, "/v1/sections", Some(&req))?;
+                let (status, body) = self.call(Method::Post, "/v1/sections", Some(&req))?;
                 if status == 201 {
                     self.analyses.fetch_add(1, Ordering::Relaxed);
                 } else {
@@ -215,7 +234,7 @@ impl SectionSource for HttpSource {
             }
             SectionRef::Id(id) => {
                 let (_, body) =
-                    self.call::<()>(reqwest::Method::GET, &format!("/v1/sections/{id}"), None)?;
+                    self.call::<()>(Method::Get, &format!("/v1/sections/{id}"), None)?;
                 self.cache_hits.fetch_add(1, Ordering::Relaxed);
                 Self::parse(&body, "section answer")?
             }
@@ -244,7 +263,7 @@ impl SectionSource for HttpSource {
             };
             let (_, body) = self
                 .call(
-                    reqwest::Method::POST,
+                    Method::Post,
                     &format!("/v1/sections/{section_id}/stiffness"),
                     Some(&req),
                 )
@@ -288,7 +307,7 @@ impl SectionSource for HttpSource {
         input: &RecoverInput,
     ) -> Result<RecoverOutput, SourceError> {
         let (_, body) = self.call(
-            reqwest::Method::POST,
+            Method::Post,
             &format!("/v1/sections/{section_id}/recover"),
             Some(input),
         )?;

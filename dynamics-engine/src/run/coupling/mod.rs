@@ -40,9 +40,9 @@ use super::error::RunError;
 use super::{RunOptions, RunOutput};
 use crate::scene::{CouplingMode, Scene, ValidScene};
 use passes::Coupled;
-use vamflex_law::TrapezeLaw;
 use std::sync::Arc;
 use std::time::Instant;
+use vamflex_law::TrapezeLaw;
 
 /// Does the scene need the coupling (a non-inline section or a non-linear mode)?
 pub fn needs_coupling(scene: &Scene) -> bool {

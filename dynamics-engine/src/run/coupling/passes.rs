@@ -17,11 +17,11 @@ use crate::output::Skipped;
 use crate::scene::{BodyLaw, ValidScene};
 use crate::section_source::SectionSource;
 use shared::matrix::vec6_from_na;
-use vamflex_law::TrapezeLaw;
 use shared::{LawModel, LawOutput};
-use vamflex_law::ConstitutiveLaw;
 use std::sync::Arc;
 use std::time::Instant;
+use vamflex_law::ConstitutiveLaw;
+use vamflex_law::TrapezeLaw;
 
 /// Per-Gauss-point laws of each body (`None`: the body's own law everywhere).
 type PointLaws = Vec<Option<Vec<Arc<dyn TimedLaw>>>>;

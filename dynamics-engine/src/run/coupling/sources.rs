@@ -7,9 +7,9 @@ use crate::scene::{Body, BodyLaw, CouplingMode, Scene, SceneError};
 use crate::section_source::embedded::EmbeddedSource;
 use crate::section_source::http_client::{HttpConfig, HttpSource};
 use crate::section_source::{ResolvedSection, SectionRef, SectionSource, SourceError};
-use vamflex_law::LinearLaw;
 use shared::matrix::mat6_to_na;
 use std::sync::Arc;
+use vamflex_law::LinearLaw;
 
 /// The source the options ask for: `--service URL` or the embedded library with its cache.
 pub fn open_source(opts: &RunOptions) -> Result<Box<dyn SectionSource>, RunError> {
