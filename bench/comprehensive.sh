@@ -1,5 +1,5 @@
 #!/bin/sh
-# The comprehensive four-bar analysis (issue 6): linear / outer / inline, embedded (cold and warm cache) and
+# The comprehensive four-bar analysis: linear / outer / inline, embedded (cold and warm cache) and
 # through a section-service process (cold and warm service cache). Prints one table row per run
 # (bench/comprehensive.md). Usage, from the workspace root after
 #   cargo build --release -p dynamics-engine --bin dynamics-engine -p section-service --bin section-service:

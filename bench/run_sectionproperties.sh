@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Side-by-side timing of the Python `sectionproperties` package on the seed square (issue 2, "Speed").
+# Side-by-side timing of the Python `sectionproperties` package on the seed square.
 # Creates a virtual environment under bench/.venv (once), pip-installs sectionproperties into it, runs
 # bench/sectionproperties_compare.py. Not part of the test suite (the README test command needs no Python).
 #

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Benchmark of the section service over loopback (issue 4 "Speed"): cached GET /v1/sections/{id} and cached
+# Benchmark of the section service over loopback: cached GET /v1/sections/{id} and cached
 # /stiffness batches at 1, 8 and 64 connections with wrk (fixed duration per run, so bounded), then one
 # 100 000-state trapeze batch end to end with the server's own JSON/compute split (Server-Timing header).
 #

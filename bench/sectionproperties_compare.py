@@ -6,7 +6,7 @@ Section: a = 0.26833 m square, E = 555.55556e6 Pa, nu = -0.28 (seed Tables 1-2),
 linear analysis; meshing is timed separately) and reports the errors of
   GJ  vs G*J, J from the Saint-Venant series (seed eq. (18), the same reference as the Rust bench), and
   k2 = A_s2/A (energy-consistent shear factor, sectionproperties computes it with nu) vs the reference
-     given by --k-ref, or read from the vamflex bench output (--ours), or the section-analysis.md table.
+     given by --k-ref, or read from the vamflex bench output (--ours), or the docs/theory/section-analysis.md table.
 With --ours (the markdown output of `section-service bench`), it also prints, for each vamflex mesh, the
 fastest sectionproperties run whose |GJ error| (and |k2 error|) is at most vamflex's, and the time ratio.
 """

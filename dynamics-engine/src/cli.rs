@@ -1,4 +1,4 @@
-//! Command line (architecture.md §4):
+//! Command line (docs/cli.md):
 //!
 //! - `dynamics-engine run SCENE.json --out DIR [--service URL] [--cache-dir DIR]`: run a scene and
 //!   write `DIR/timeseries.csv`, `DIR/summary.json`, `DIR/figures/*.png`.

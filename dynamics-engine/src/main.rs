@@ -18,7 +18,7 @@ fn main() {
         }
     };
     if let Err(e) = execute(cli.command) {
-        // One line, whatever the message contains (architecture.md §4: exit 2 with one clear line).
+        // One line, whatever the message contains (docs/cli.md: exit 2 with one clear line).
         let line = e.to_string().replace(['\n', '\r'], " ");
         eprintln!("error: {line}");
         std::process::exit(e.exit_code());

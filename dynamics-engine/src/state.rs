@@ -14,9 +14,9 @@ use crate::math::{M3, M6, V3, V6};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Scheme {
-    /// Energy-decaying scheme (dynamics-schemes.md §6).
+    /// Energy-decaying scheme (docs/theory/time-integration.md §6).
     Eds,
-    /// Energy-preserving scheme (dynamics-schemes.md §5).
+    /// Energy-preserving scheme (docs/theory/time-integration.md §5).
     Eps,
     /// Static equilibrium by load stepping.
     Static,
@@ -115,7 +115,7 @@ impl Ctx {
 /// law frozen per point and time). In dynamics every stress of a step `t_i → t_f` reads the mid-step
 /// time `main = (t_i + t_f)/2` (the EPS stress and the EDS j→f stress are AVF averages over the step: a
 /// law interpolated linearly in time pairs with them to second order), except the EDS i→j "end" stress,
-/// whose state j lies at `t_i` (dynamics-schemes.md §6.2): it reads `jump = t_i`. In statics, and when
+/// whose state j lies at `t_i` (docs/theory/time-integration.md §6.2): it reads `jump = t_i`. In statics, and when
 /// the converged state is recorded, both are `t_f`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct LawTimes {

@@ -1,4 +1,4 @@
-//! Command-line argument errors follow the same rule as bad scenes (architecture.md §4: exit 2 with one
+//! Command-line argument errors follow the same rule as bad scenes (docs/cli.md: exit 2 with one
 //! clear line on stderr); `--help` and `--version` are not errors (exit 0, on stdout). Reference: the
 //! contract, and clap's wording of the offending argument (each case names the word the line must hold).
 use std::path::Path;

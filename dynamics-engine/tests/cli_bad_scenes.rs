@@ -1,5 +1,5 @@
 //! Bad scenes exit with code 2 and exactly one line on stderr that names the field
-//! (architecture.md §4, issue 5 item 6). Reference: the contract itself — each case states the
+//! (docs/cli.md). Reference: the contract itself — each case states the
 //! field path and the words the line must contain.
 use serde_json::{json, Value};
 use std::path::PathBuf;

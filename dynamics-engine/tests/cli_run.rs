@@ -1,4 +1,4 @@
-//! `dynamics-engine run SCENE --out DIR` writes the files of architecture.md §4 with the fixed
+//! `dynamics-engine run SCENE --out DIR` writes the files of docs/cli.md with the fixed
 //! names and fields. Reference: the contract (column layout, summary fields) and the scene itself
 //! (a 0.05 s pendulum run must have t = 0 first and t_end last).
 use std::path::Path;

@@ -1,4 +1,4 @@
-//! Issue 6 on the seed's four-bar (`scenes/four-bar-comprehensive.json`: three square sections as 10x10 Q8
+//! The comprehensive analysis of the seed's four-bar (`scenes/four-bar-comprehensive.json`: three square sections as 10x10 Q8
 //! meshes, EDS, step control 1e-6): `outer` converges, `inline` reaches the outer-converged strains in one
 //! pass, and the linear and nonlinear responses differ little, as the seed's conclusions say for square
 //! sections. About 40 s in the test profile (four outer passes and two inline passes of 0.5 s).

@@ -1,6 +1,6 @@
-//! The three coupling modes on a small scene where the trapeze effect matters (issue 6): a clamped thin
+//! The three coupling modes on a small scene where the trapeze effect matters: a clamped thin
 //! steel strip (50 x 2 mm, 10x2 Q8 mesh) under a ramped axial tension and tip twisting moment. Under
-//! tension T the twist stiffness of a strip is `GJ + T·Ip/A` (section-analysis.md §3.4, the trapeze
+//! tension T the twist stiffness of a strip is `GJ + T·Ip/A` (docs/theory/nonlinear-laws.md §3.4, the trapeze
 //! effect; here T·Ip/A ≈ 0.4 GJ), so the nonlinear twist must be clearly smaller than the linear one.
 mod common;
 use common::final_value;

@@ -1,12 +1,12 @@
-//! The trapeze effect where it matters (issue 6): `scenes/strip-trapeze.json`, a clamped thin steel strip
+//! The trapeze effect where it matters: `scenes/strip-trapeze.json`, a clamped thin steel strip
 //! (50 x 2 mm, ν = 0) under a tip axial force T = 3e4 N and twisting moment M1 = 10 N·m, solved statically
 //! with the trapeze law inside Newton (`inline`) and with `linear`. The references are closed forms, not
 //! numbers of this code:
 //! - linear: `κ1 = M1/GJ` (GJ = the section's K6[3][3], the only number taken from the section analysis);
-//! - section-analysis.md §3.4 (leading order): `M1 = (GJ + T·Ip/A) κ1 + c3 κ1³`, `Ip/A = (b² + t²)/12`,
+//! - docs/theory/nonlinear-laws.md §3.4 (leading order): `M1 = (GJ + T·Ip/A) κ1 + c3 κ1³`, `Ip/A = (b² + t²)/12`,
 //!   `c3 = E (b⁵t + bt⁵)/360` (free axial shortening);
 //! - the same with the stretch term of the Green–Lagrange axial strain that §3.4 drops, i.e. the ν = 0 energy
-//!   of architecture.md §2, `Γ11 = s + ½ r² κ1²` with `s = γ11 + ½γ11²`, derived by hand:
+//!   of docs/theory/nonlinear-laws.md, `Γ11 = s + ½ r² κ1²` with `s = γ11 + ½γ11²`, derived by hand:
 //!   `F1 = (1 + γ11)(EA s + ½ E Ip κ1²) = T`, `M1 = GJ κ1 + E Ip s κ1 + ½ E I_rr κ1³`,
 //!   `I_rr = (b⁵t + bt⁵)/80 + b³t³/72`.
 mod common;
@@ -77,7 +77,7 @@ fn strip_twist_under_tension_follows_the_trapeze_closed_forms() {
         ki / kl,
         k34 / kl
     );
-    // the trapeze law at ν = 0 is this energy (architecture.md §2; the prototype matched §3.4 to 1e-14);
+    // the trapeze law at ν = 0 is this energy (docs/theory/nonlinear-laws.md; the prototype matched §3.4 to 1e-14);
     // what remains is the section's own warping terms at ν = 0, measured 3.4e-7: 1e-5 leaves margin
     assert!((ki - k).abs() <= 1e-5 * k, "inline {ki} vs closed form {k}");
     assert!(

@@ -1,4 +1,4 @@
-//! Free-flying, spinning, vibrating beam (dynamics-schemes.md §9, `run_beam.py free`): L = 1 along x,
+//! Free-flying, spinning, vibrating beam (docs/benchmark-problems.md §3, `run_beam.py free`): L = 1 along x,
 //! C = diag(60, 40, 40, 1, 1.5, 1), m = 1, ρJ = (0.08, 0.05, 0.05) per length; initial spatial angular
 //! velocity w(s) = (0.5, 1.0, 6.0 + 2 sin(π s)) and velocity w0 × X + (0, 0.3, s − 0.5)
 //! (`common::free_beam`).
@@ -45,7 +45,7 @@ fn errs(
 
 #[test]
 fn free_beam_self_convergence_matches_prototype_and_design_order() {
-    // Prototype table (schemes §9): 3 linear elements, T = 0.5, errors vs the same scheme at T/1024.
+    // Prototype table (docs/benchmark-problems.md §3): 3 linear elements, T = 0.5, errors vs the same scheme at T/1024.
     // rows: dt, EPS-S x, EPS-S rot, EDS x, EDS rot, EDS E_T/E0 - 1.
     let table = [
         (64.0, 2.85e-3, 8.39e-3, 3.21e-3, 3.46e-3, -6.21e-4),
@@ -73,7 +73,7 @@ fn free_beam_self_convergence_matches_prototype_and_design_order() {
                 "   measured orders EPS x {:.2} rot {:.2}, EDS x {:.2} rot {:.2}",
                 ord[0], ord[1], ord[2], ord[3]
             );
-            // design order 2 for both schemes (schemes §5.3, §6.5); prototype measured 1.9-2.1
+            // design order 2 for both schemes (docs/theory/time-integration.md §5.3, §6.5); prototype measured 1.9-2.1
             for o in ord {
                 assert!((1.8..2.3).contains(&o), "order {o}");
             }
@@ -113,7 +113,7 @@ fn offset_mass(m: f64, eta: Vector3<f64>, j: Vector3<f64>) -> Matrix6<f64> {
 
 #[test]
 fn eps_conserves_energy_and_momenta_over_1e4_steps() {
-    // Conservation laws of the EPS (schemes §5.1/§5.3): energy exact to the Newton tolerance and round-off,
+    // Conservation laws of the EPS (docs/theory/time-integration.md §5.1/§5.3): energy exact to the Newton tolerance and round-off,
     // linear and angular momentum exact for EPS-S. Requirement: relative energy drift < 1e-8 over 1e4 steps.
     let (mut m, _) = free_beam(2, ElementOrder::Quadratic, false);
     let e0 = m.energies().total();
@@ -141,7 +141,7 @@ fn eps_conserves_energy_and_momenta_over_1e4_steps() {
 
 #[test]
 fn eps_m_with_mass_offset_conserves_energy_and_eds_decays() {
-    // Offset η = (0, 0.02, −0.01) as in schemes §9 (`run_offset_and_tangent.py`, 50 steps of 0.01):
+    // Offset η = (0, 0.02, −0.01) as in docs/benchmark-problems.md §3 (`run_offset_and_tangent.py`, 50 steps of 0.01):
     // EPS-M energy to round-off (prototype 1.8e-15), EDS monotone.
     let build = || {
         let mass = offset_mass(
@@ -179,7 +179,7 @@ fn eps_m_with_mass_offset_conserves_energy_and_eds_decays() {
 
 #[test]
 fn eds_never_increases_energy_of_free_beam() {
-    // EDS energy identity (schemes §6.4): E_f − E_i = −½|ν_j − ν_i|²_M − ½|ε_j − ε_i|²_C ≤ 0 every step.
+    // EDS energy identity (docs/theory/time-integration.md §6.4): E_f − E_i = −½|ν_j − ν_i|²_M − ½|ε_j − ε_i|²_C ≤ 0 every step.
     let (mut m, _) = free_beam(2, ElementOrder::Quadratic, false);
     let e0 = m.energies().total();
     let mut prev = e0;

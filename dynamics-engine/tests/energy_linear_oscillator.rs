@@ -1,4 +1,4 @@
-//! Linear oscillator (dynamics-schemes.md §9, `run_spectral.py`): for linear problems the EDS is exactly
+//! Linear oscillator (docs/benchmark-problems.md §3, `run_spectral.py`): for linear problems the EDS is exactly
 //! TDG-P1, with spectral radius |R(iΩΔt)|, R(z) = (1 + z/3)/(1 − 2z/3 + z²/6), third order at the step
 //! ends; the EPS has spectral radius 1. The oscillator is a unit mass on a unit flexible joint to the
 //! ground (Ω = 1 rad/s; the joint is exactly linear for pure translation).
@@ -100,7 +100,7 @@ fn eds_third_order_and_eps_neutral_on_the_linear_oscillator() {
     assert!(de < 1e-12);
 }
 
-/// The EDS states equal the TDG-P1 recursion (schemes §6.1: y_f − y_i = Δt/2 A(y_j + y_f),
+/// The EDS states equal the TDG-P1 recursion (docs/theory/time-integration.md §6.1: y_f − y_i = Δt/2 A(y_j + y_f),
 /// y_f − y_j = Δt/3 A(y_j + 2y_f)) solved independently as a 4x4 linear system.
 #[test]
 fn eds_states_equal_the_tdg_p1_recursion() {

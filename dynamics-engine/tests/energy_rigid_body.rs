@@ -1,4 +1,4 @@
-//! Rigid body of dynamics-schemes.md §9 (`run_rigid.py`): M = diag(2 I, diag(1, 2, 3.5)),
+//! Rigid body of docs/benchmark-problems.md §3 (`run_rigid.py`): M = diag(2 I, diag(1, 2, 3.5)),
 //! Q0 = exp((0.3, −0.2, 0.5)~), w*0 = (0.2, 4.0, 0.6) (near the unstable intermediate axis), T = 2 s.
 //! Reference: an independent RK4 integration of Euler's equations and Q̇ = Q w*~ at Δt = 1e-4
 //! (the prototype used DOP853 at 1e-13; RK4's error here is ~1e-13 as well).
@@ -88,7 +88,7 @@ fn run(scheme: Scheme, dt: f64, qr: &Matrix3<f64>, wr: &Vector3<f64>) -> Run {
 #[test]
 fn rigid_body_reproduces_prototype_table() {
     let (qr, wr) = reference();
-    // dynamics-schemes.md §9 rigid-body table: dt, EPS rot err, EDS rot err, EDS w err, EDS E_T/E0 - 1.
+    // docs/benchmark-problems.md §3 rigid-body table: dt, EPS rot err, EDS rot err, EDS w err, EDS E_T/E0 - 1.
     let table = [
         (0.04, 2.589e-2, 2.027e-2, 1.804e-4, -7.14e-5),
         (0.02, 6.499e-3, 5.071e-3, 2.246e-5, -8.95e-6),

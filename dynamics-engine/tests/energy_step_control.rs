@@ -1,4 +1,4 @@
-//! Step-size control (dynamics-schemes.md §8.2) on the free-flying beam of schemes §9: the global
+//! Step-size control (docs/theory/step-control.md §8.2) on the free-flying beam of docs/benchmark-problems.md §3: the global
 //! error must fall as the target falls, the step count must follow the controller's design
 //! (local error ∝ Δt³ ⇒ steps ∝ tol^(−1/3)), and energy stays conserved (EPS) / decaying (EDS) with
 //! variable steps.
@@ -6,7 +6,7 @@ mod common;
 use dynamics_engine::*;
 use nalgebra::Vector3;
 
-/// The free beam of schemes §9: 3 linear elements, w0 the uniform part of the angular velocity.
+/// The free beam of docs/benchmark-problems.md §3: 3 linear elements, w0 the uniform part of the angular velocity.
 fn free_beam() -> (Model, Vec<NodeId>) {
     common::free_beam(3, ElementOrder::Linear, true)
 }

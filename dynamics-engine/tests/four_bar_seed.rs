@@ -43,7 +43,7 @@ fn four_bar_seed_kinematics_and_peak_out_of_plane_displacement() {
     }
     // Bar 3 never completes a turn (seed §4.1): its excursion stays below 2π, and it reverses
     // (oscillates) — its rotation rate changes sign at least twice in 0.5 s (the flat
-    // configurations at t = 0.0785, 0.2356, 0.3927 s, dynamics.md §1.3).
+    // configurations at t = 0.0785, 0.2356, 0.3927 s, docs/benchmark-problems.md §1.3).
     let (lo, hi) = phi_d
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
@@ -83,7 +83,7 @@ fn four_bar_seed_kinematics_and_peak_out_of_plane_displacement() {
         (1.95e-3..4.05e-3).contains(&peak),
         "peak |z_C| = {peak} m, seed: about 3 mm"
     );
-    // The EDS never gains energy beyond the driver's work (dynamics-schemes.md §6.4); the tolerance
+    // The EDS never gains energy beyond the driver's work (docs/theory/time-integration.md §6.4); the tolerance
     // is the Newton tolerance times the energy scale.
     let e = out.summary.energy.as_ref().unwrap();
     assert!(

@@ -1,4 +1,4 @@
-//! The seed's flexible four-bar through the core API (geometry and joints of dynamics.md §1.1,
+//! The seed's flexible four-bar through the core API (geometry and joints of docs/benchmark-problems.md §1.1,
 //! 1999 bar properties of §1.2(a); GA and rotary inertia are our choice, see `bar`). The scene file,
 //! sensors and figures are built by the scene layer; this test checks the mechanism-level facts the
 //! core must deliver: the crank follows the drive exactly, constraints hold to 1e-10 of the bar

@@ -1,4 +1,4 @@
-//! Bad input gives an error naming the item, never a panic (TEAM-BRIEF standards, issue 5 item 6).
+//! Bad input gives an error naming the item, never a panic (the project's bad-input contract).
 mod common;
 use common::{dead_load, diagonal_law, straight};
 use dynamics_engine::*;

@@ -1,5 +1,5 @@
 //! Joints: stiff pendulum period, constraint drift, and the flexible double pendulum of
-//! dynamics-schemes.md §9 (`run_constraints.py`) with its energy and driver-work numbers.
+//! docs/benchmark-problems.md §3 (`run_constraints.py`) with its energy and driver-work numbers.
 use std::f64::consts::PI;
 use std::sync::Arc;
 
@@ -73,7 +73,7 @@ fn stiff_pendulum_small_amplitude_period() {
     assert!(max_viol < 1e-10);
 }
 
-/// The flexible double pendulum of schemes §9: two beams of L = 0.6 along x, 2 linear elements each,
+/// The flexible double pendulum of docs/benchmark-problems.md §3: two beams of L = 0.6 along x, 2 linear elements each,
 /// EA 200, GA 100, GJ 1, EI 1.5/1, ρJ (0.02, 0.01, 0.01), m = 1, gravity −9.81 along y; revolute to
 /// ground at the root (axis z), revolute between the beams with its axis tilted 30° about the beam axis.
 fn double_pendulum(driven: bool) -> (Model, Vec<JointId>) {
@@ -97,7 +97,7 @@ fn double_pendulum(driven: bool) -> (Model, Vec<JointId>) {
     let b2 = mk(&mut m, "beam2", 0.6);
     m.set_gravity(Vector3::new(0.0, -9.81, 0.0)).unwrap();
     // Free case: both joints passive. Driven case: the elbow is driven, φ̇ ramping linearly to
-    // 4 rad/s over 0.3 s and then constant. (schemes §9 does not say which joint is driven nor the ramp
+    // 4 rad/s over 0.3 s and then constant. (docs/benchmark-problems.md §3 does not say which joint is driven nor the ramp
     // shape; neither the root nor the elbow reading, linear or cosine ramp, reproduces its E_T = 0.2145,
     // so only the balance itself is asserted for the driven case.)
     let j1 = m
@@ -146,7 +146,7 @@ fn double_pendulum(driven: bool) -> (Model, Vec<JointId>) {
 
 #[test]
 fn double_pendulum_free_reproduces_prototype() {
-    // schemes §9: E0 = 0.681750; EPS |ΔE| per step ≤ 7.1e-15 (prototype); EDS E_T = 0.675525,
+    // docs/benchmark-problems.md §3: E0 = 0.681750; EPS |ΔE| per step ≤ 7.1e-15 (prototype); EDS E_T = 0.675525,
     // monotone; |C| ≤ 1.5e-16 at the step ends. Our requirement: violation < 1e-10 (relative to L).
     for scheme in [Scheme::Eps, Scheme::Eds] {
         let (mut m, _) = double_pendulum(false);
@@ -184,8 +184,8 @@ fn double_pendulum_free_reproduces_prototype() {
 
 #[test]
 fn driven_double_pendulum_energy_balance_closes() {
-    // Energy balance E_f − E_i = λ·E_t per step (schemes §4): EPS closes it to the Newton tolerance
-    // (prototype: 7.6e-15 per step); the EDS never gains more than the driver work (schemes §6.4).
+    // Energy balance E_f − E_i = λ·E_t per step (docs/theory/beams-and-joints.md §4): EPS closes it to the Newton tolerance
+    // (prototype: 7.6e-15 per step); the EDS never gains more than the driver work (docs/theory/time-integration.md §6.4).
     for scheme in [Scheme::Eps, Scheme::Eds] {
         let (mut m, j) = double_pendulum(true);
         let mut prev_e = m.energies().total();
@@ -226,7 +226,7 @@ fn driven_double_pendulum_energy_balance_closes() {
             }
             Scheme::Static => unreachable!(),
             Scheme::Eds => {
-                // EDS: energy change never exceeds the driver work (schemes §6.4)
+                // EDS: energy change never exceeds the driver work (docs/theory/time-integration.md §6.4)
                 assert!(max_gap <= 1e-13);
                 assert!(prev_e < prev_w);
             }

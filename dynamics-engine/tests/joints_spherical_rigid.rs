@@ -1,4 +1,4 @@
-//! Spherical and rigid joints: conservation laws of the EPS with constraints (schemes §4–§5) and the
+//! Spherical and rigid joints: conservation laws of the EPS with constraints (docs/theory/beams-and-joints.md §4–§5) and the
 //! constraint drift requirement (< 1e-10 relative to the bar length at the end of every step).
 mod common;
 use common::joint_test_beam as beam;
@@ -53,7 +53,7 @@ fn spherical_pendulum_conserves_energy_and_vertical_momentum() {
 fn rigid_joint_with_offset_keeps_relative_pose_and_free_body_invariants() {
     // Two beams joined rigidly with an offset of 0.1 m between the connected nodes, flying freely:
     // the relative position in a's body frame and the relative rotation stay constant, and the EPS
-    // conserves energy and linear and angular momentum (schemes §5.1; no external forces).
+    // conserves energy and linear and angular momentum (docs/theory/time-integration.md §5.1; no external forces).
     let mut m = Model::new();
     let b1 = beam(
         &mut m,

@@ -1,4 +1,4 @@
-//! The surfaces over time and span and the seed figures of a coupled run (issue 6 item 5, seed Figs. 3–16,
+//! The surfaces over time and span and the seed figures of a coupled run (seed Figs. 3–16,
 //! 26–28), on the thin steel strip of `coupling_modes.rs` (outer coupling, mild tension and twist).
 //!
 //! Independent references: the `S_NL(1,4..6)` surfaces (the engine's 3-point Gauss integral of the

@@ -1,4 +1,4 @@
-//! Property tests of the rotation identities the schemes rely on (dynamics-schemes.md §2 table).
+//! Property tests of the rotation identities the schemes rely on (docs/theory/beams-and-joints.md §2 table).
 //! Cayley vectors of size 1e-2 to 50 as in the prototype's `check_identities.py`.
 use dynamics_engine::math::autodiff::G3;
 use dynamics_engine::math::rotation::*;
@@ -65,7 +65,7 @@ proptest! {
 
     #[test]
     fn curvature_update_identity(r in vec3(5.0), rp in vec3(5.0), qi in rot()) {
-        // k*_f − k*_i = Q_mᵀ T(r) r' = Q_iᵀ (I − r~/2) r'/(1 + r·r/4) (schemes §2, both forms)
+        // k*_f − k*_i = Q_mᵀ T(r) r' = Q_iᵀ (I − r~/2) r'/(1 + r·r/4) (docs/theory/beams-and-joints.md §2, both forms)
         let qf = cay(&r) * qi;
         let qm = (qi + qf) * 0.5;
         let t = curvature_operator_g(&G3::<f64>::from_f(&r)).re();
@@ -93,7 +93,7 @@ proptest! {
 
     #[test]
     fn force_strain_identity(r in vec3(5.0), xp_i in vec3(2.0), dxp in vec3(1.0), qi in rot()) {
-        // e*_f − e*_i = Q_mᵀ [(x'_f − x'_i) + x'_m~ r] (schemes §2), e* = Qᵀ x'
+        // e*_f − e*_i = Q_mᵀ [(x'_f − x'_i) + x'_m~ r] (docs/theory/beams-and-joints.md §2), e* = Qᵀ x'
         let qf = cay(&r) * qi;
         let qm = (qi + qf) * 0.5;
         let xp_f = xp_i + dxp;
@@ -106,7 +106,7 @@ proptest! {
     #[test]
     fn dot_product_discrete_gradient(ra in vec3(3.0), rb in vec3(3.0), qa in rot(), qb in rot(),
                                      pb in vec3(1.0), qbar in vec3(1.0)) {
-        // Δ(p·q) = r_a·(p_m × q_m) + r_b·(q_m × p_m) (schemes §4, revolute DG)
+        // Δ(p·q) = r_a·(p_m × q_m) + r_b·(q_m × p_m) (docs/theory/beams-and-joints.md §4, revolute DG)
         let (p0, q0) = (qa * pb, qb * qbar);
         let (p1, q1) = (cay(&ra) * qa * pb, cay(&rb) * qb * qbar);
         let (pm, qm) = ((p0 + p1) * 0.5, (q0 + q1) * 0.5);

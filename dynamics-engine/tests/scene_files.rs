@@ -1,6 +1,6 @@
 //! The shipped scenes parse, validate, and carry the data their descriptions claim.
 //! References: the seed's Tables 1 and 2 (four-bar bar properties and the square sections they
-//! come from), dynamics.md §1.1–1.2 (geometry, joint axes, 2016 parameters).
+//! come from), docs/benchmark-problems.md §1.1–1.2 (geometry, joint axes, 2016 parameters).
 use dynamics_engine::scene::{Drive, JointKind, Scheme, ValidScene};
 use std::path::Path;
 use test_support::rel;
@@ -76,7 +76,7 @@ fn four_bar_scene_has_the_seed_data() {
             }
         }
     }
-    // joints: A driven at 20 rad/s about z; C tilted 5° about y (dynamics.md §1.1)
+    // joints: A driven at 20 rad/s about z; C tilted 5° about y (docs/benchmark-problems.md §1.1)
     let a = &s.joints[0];
     assert_eq!(a.kind, JointKind::DrivenRevolute);
     assert_eq!(
@@ -99,7 +99,7 @@ fn four_bar_scene_has_the_seed_data() {
 
 #[test]
 fn four_bar_2016_scene_has_the_benchmark_data() {
-    // dynamics.md §1.2(b): 16 mm bars 1, 2 and an 8 mm bar 3; ω = −0.6 rad/s; T = 12 s; from rest
+    // docs/benchmark-problems.md §1.2(b): 16 mm bars 1, 2 and an 8 mm bar 3; ω = −0.6 rad/s; T = 12 s; from rest
     let s = scene("four-bar-2016.json");
     let ea: Vec<f64> = s
         .bodies

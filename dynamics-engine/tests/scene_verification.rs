@@ -31,7 +31,7 @@ fn last(out: &RunOutput, col: &str) -> f64 {
 #[test]
 fn rollup_scene_closes_the_circle() {
     // M = 2π EI/L bends the cantilever into a full circle: the tip returns to the root, tip
-    // displacement (−L, 0, 0) (Simo & Vu-Quoc 1986; dynamics.md §2.1). Cubic elements interpolate
+    // displacement (−L, 0, 0) (Simo & Vu-Quoc 1986; docs/benchmark-problems.md §2.1). Cubic elements interpolate
     // the circle with an error O(h⁴); the issue asks for 1e-6 relative with enough elements.
     let out = run(&scene("cantilever-rollup.json"));
     let l = 10.0;
@@ -58,7 +58,7 @@ fn rollup_scene_closes_the_circle() {
 #[test]
 fn bathe_bolourchi_scene_matches_the_published_tip_displacement() {
     // Published tip displacement for 600 lb (Bathe & Bolourchi 1979, via OpenFAST r-test / Kynema,
-    // dynamics.md §2.2), in the scene's axes: (−23.5, −13.4, 53.4) in; the issue asks for 1 %.
+    // docs/benchmark-problems.md §2.2), in the scene's axes: (−23.5, −13.4, 53.4) in; the issue asks for 1 %.
     let out = run(&scene("bathe-bolourchi.json"));
     let inch = 0.0254;
     let u = [
@@ -115,7 +115,7 @@ fn pendulum_scene_has_the_closed_form_period() {
         (period - t_exact).abs() < 2e-5 * t_exact,
         "period {period} vs {t_exact}"
     );
-    // constraint violations at the end of every step below 1e-10 of the bar length (issue 5)
+    // constraint violations at the end of every step below 1e-10 of the bar length
     assert!(out.summary.max_constraint_violation.unwrap() < 1e-10);
     // EPS: energy conserved (no driver; gravity is in the total)
     let e = out.summary.energy.as_ref().unwrap();
@@ -138,7 +138,7 @@ fn free_spinning_beam_scene_conserves_energy_over_ten_thousand_steps() {
 fn every_joint_kind_builds_and_an_eps_chain_conserves_energy() {
     // A chain hung from the ground with each joint kind once (clamp, rigid, spherical, flexible,
     // revolute, driven revolute held at φ = 0) falling under gravity. Reference: conservation of
-    // T + V_strain + V_gravity under EPS (dynamics-schemes.md §5.3) — joints do no work (§4) and a
+    // T + V_strain + V_gravity under EPS (docs/theory/time-integration.md §5.3) — joints do no work (§4) and a
     // drive held at constant φ does none either. Tolerance: the Newton tolerance 1e-12 times 100
     // steps, relative to the energy exchanged.
     let d = |v: [f64; 6]| {

@@ -1,4 +1,4 @@
-//! Bathe–Bolourchi 45° bend (dynamics.md §2.2): arc of radius 100 in through 45°, 1 in x 1 in
+//! Bathe–Bolourchi 45° bend (docs/benchmark-problems.md §2.2): arc of radius 100 in through 45°, 1 in x 1 in
 //! section, E = 1e7 psi, ν = 0: EA = 1e7 lb, kGA = 4.16667e6 lb, EI = GJ = 8.333e5 lb·in²; tip load
 //! 600 lb normal to the plane of the arc. Published tip displacement (Bathe & Bolourchi, as quoted in
 //! the OpenFAST BeamDyn r-test README and Kynema docs): in-plane along the initial tangent −23.5,
@@ -50,7 +50,7 @@ fn bathe_bolourchi_45_degree_bend() {
     )
     .unwrap();
     let d = m.position(b.end) - tip0;
-    // Bathe & Bolourchi (1979) and BeamDyn (Wang et al. 2015), both as quoted in dynamics.md §2.2.
+    // Bathe & Bolourchi (1979) and BeamDyn (Wang et al. 2015), both as quoted in docs/benchmark-problems.md §2.2.
     let bb = Vector3::new(-23.5, -13.4, 53.4);
     let beamdyn = Vector3::new(-23.7, -13.5, 53.4);
     println!("tip displacement {d:?}, Newton its {:?}", rep.iterations);

@@ -1,5 +1,5 @@
-//! Static benchmarks: cantilever roll-up under a tip moment (closed form, dynamics.md §2.1, Simo & Vu-Quoc
-//! 1986) and the Bathe–Bolourchi 45° bend (published tip displacement, dynamics.md §2.2).
+//! Static benchmarks: cantilever roll-up under a tip moment (closed form, docs/benchmark-problems.md §2.1, Simo & Vu-Quoc
+//! 1986) and the Bathe–Bolourchi 45° bend (published tip displacement, docs/benchmark-problems.md §2.2).
 use std::f64::consts::PI;
 
 mod common;
@@ -43,7 +43,7 @@ fn rollup(n_el: usize, order: ElementOrder, factor: f64, steps: usize) -> (Vecto
 #[test]
 fn full_circle_rollup_returns_tip_to_root() {
     // M = 2πEI/L bends the beam into a full circle: the tip returns to the root (closed form,
-    // dynamics.md §2.1). Requirement: 1e-6 relative to L with enough elements.
+    // docs/benchmark-problems.md §2.1). Requirement: 1e-6 relative to L with enough elements.
     for (n, order) in [(16, ElementOrder::Cubic), (32, ElementOrder::Quadratic)] {
         let (tip, _, _) = rollup(n, order, 1.0, 8);
         let err = tip.norm() / 10.0;
@@ -55,7 +55,7 @@ fn full_circle_rollup_returns_tip_to_root() {
 #[test]
 fn partial_rollups_match_closed_form() {
     // Tip of a cantilever under end moment M: x = (EI/M) sin(ML/EI), y = (EI/M)(1 − cos(ML/EI))
-    // (constant curvature M/EI; dynamics.md §2.1). 8 cubic elements, tolerance 1e-6 L.
+    // (constant curvature M/EI; docs/benchmark-problems.md §2.1). 8 cubic elements, tolerance 1e-6 L.
     for f in [0.25, 0.5, 0.75] {
         let (tip, mz, ei) = rollup(8, ElementOrder::Cubic, f, 4);
         let a = mz * 10.0 / ei;

@@ -1,8 +1,8 @@
-//! Stress tests of numerical stability (issue 5, "Stress tests"). The long ones are `#[ignore]`d;
+//! Stress tests of numerical stability. The long ones are `#[ignore]`d;
 //! run them with
 //!     cargo test -p dynamics-engine --release --test stress_dynamics -- --ignored --nocapture
 //! References: conservation laws (EPS: total energy minus the work of the loads and drivers is
-//! constant, dynamics-schemes.md §5.3; EDS: it never increases, §6.4) and a fine-step reference
+//! constant, docs/theory/time-integration.md §5.3; EDS: it never increases, §6.4) and a fine-step reference
 //! solution for the low modes.
 use dynamics_engine::run::{run_scene, RunOptions, RunOutput};
 use dynamics_engine::scene::{Scene, Scheme, ValidScene};

@@ -1,4 +1,4 @@
-//! The sectional constitutive law seen by the dynamics engine (architecture.md §2).
+//! The sectional constitutive law seen by the dynamics engine (docs/theory/nonlinear-laws.md).
 //!
 //! For a section, `u(e)` is the strain energy per unit length; `forces = ∂u/∂e`, `tangent = ∂²u/∂e²`,
 //! `secant = ∫₀¹ K(t·e) dt` with `secant(e)·e = forces(e)` and `secant(0) = K6`.

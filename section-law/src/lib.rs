@@ -1,4 +1,4 @@
-//! The sectional constitutive laws of vamflex (architecture.md §2), one implementation used bit for bit by the
+//! The sectional constitutive laws of vamflex (docs/theory/nonlinear-laws.md), one implementation used bit for bit by the
 //! section service (which builds and serves them) and by the dynamics engine (which evaluates them inside its
 //! Newton iterations, from the service's answer or from its own cache).
 //!

@@ -1,4 +1,4 @@
-//! The `trapeze` sectional law in closed form (architecture.md §2): what
+//! The `trapeze` sectional law in closed form (docs/theory/nonlinear-laws.md): what
 //! `GET /v1/sections/{id}/law` serves and what the dynamics engine evaluates inside its Newton iterations.
 //!
 //! Orderings (fixed):
@@ -39,7 +39,7 @@
 //! S_NL(e) = ∫₀¹ K(t e) dt = K6 + ½ K₃(e) + ⅓ K₄(e)                          (exact, closed form)
 //! ```
 //!
-//! `dT` is the consistent cubic correction of architecture.md §2 (exact cubic term minus that of ½ε̂ᵀŜε̂),
+//! `dT` is the consistent cubic correction of docs/theory/nonlinear-laws.md (exact cubic term minus that of ½ε̂ᵀŜε̂),
 //! taken over all six strains rather than the classical four: the exact cubic energy has terms in the shear
 //! strains too (e.g. the twist about the deformed tangent, `κ1 + g2κ2 + g3κ3`), and a classical-only `dT` makes
 //! the law depend on the mesh origin (moving the origin mixes `κ × s` into `(γ11, g2, g3)`). With the full

@@ -1,4 +1,4 @@
-//! Criterion bench of the full linear section analysis (issue 2, "Speed"): the seed's bar-1 square
+//! Criterion bench of the full linear section analysis: the seed's bar-1 square
 //! (a = 0.26833 m, E = 555.55556e6 Pa, ν = −0.28, ρ = 44.44444 kg/m³) on n x n eight-node elements, from
 //! the seed's 10 x 10 mesh upward, and on n x n bicubic Q16 elements graded toward the sides (β = 0.8,
 //! `mesh::rectangle_graded`), the fast element at matched error. Besides criterion's timing, each mesh's GJ error against the

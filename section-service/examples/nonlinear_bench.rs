@@ -1,4 +1,4 @@
-//! Time against error of the sectional laws (issue 3 benchmark), on the seed's four-bar bar-1 section
+//! Time against error of the sectional laws, on the seed's four-bar bar-1 section
 //! (0.26833 m square, E = 555.55556e6 Pa, ν = −0.28, 10x10 Q8 = 100 elements).
 //!
 //! Run: `cargo run --release -p section-service --example nonlinear_bench` (prints a Markdown report).

@@ -1,4 +1,4 @@
-//! Entry point of the linear cross-section analysis (`section-analysis.md` §2; architecture.md §1, §3).
+//! Entry point of the linear cross-section analysis (`docs/theory/section-analysis.md` §2; docs/conventions.md, docs/http-api.md).
 //!
 //! Pipeline: validate the mesh → integration-point model → six FE matrices → ONE sparse Cholesky of the
 //! pinned warping operator (see `giavotto`) → Timoshenko 6x6 (§2.5), classical 4x4 (§2.4), centres (§2.9), mass (§2.10),

@@ -1,4 +1,4 @@
-//! Assembly of the six cross-section FE matrices (`section-analysis.md` §2.1–2.2), Giavotto/BECAS names
+//! Assembly of the six cross-section FE matrices (`docs/theory/section-analysis.md` §2.1–2.2), Giavotto/BECAS names
 //! with the VABS names in brackets:
 //!
 //! - `E` (D_hh) = ∫ (Γ_h N)ᵀ D (Γ_h N) dA      n×n, symmetric, singular (4 rigid modes)

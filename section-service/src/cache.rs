@@ -1,4 +1,4 @@
-//! The persistent, content-addressed result cache of the section service (issue 4, architecture.md §3, §5).
+//! The persistent, content-addressed result cache of the section service (docs/http-api.md, ARCHITECTURE.md §6).
 //!
 //! One sled database holds
 //! - `requests`: section id → the canonical `SectionRequest` (mesh + options), so that a section can be

@@ -1,4 +1,4 @@
-//! Tension, shear and mass centres and the principal bending angle (`section-analysis.md` §2.9).
+//! Tension, shear and mass centres and the principal bending angle (`docs/theory/section-analysis.md` §2.9).
 //! Centres are `[x2, x3]` in m, in the mesh frame.
 use nalgebra::{Matrix2, Matrix4, Matrix6, Vector2};
 

@@ -1,4 +1,4 @@
-//! Classical (Euler–Bernoulli) 4x4 stiffness (`section-analysis.md` §2.4): zeroth-order warping
+//! Classical (Euler–Bernoulli) 4x4 stiffness (`docs/theory/section-analysis.md` §2.4): zeroth-order warping
 //! `E V̂0 = −D_hε` (4 null-mode constraints) and `A = D_εε + V̂0ᵀ D_hε`.
 //! Order `[γ11, κ1, κ2, κ3]` x `[F1, M1, M2, M3]`.
 use crate::assembly::SectionMatrices;

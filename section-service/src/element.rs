@@ -1,7 +1,7 @@
 //! Isoparametric cross-section elements: shape functions and Gauss rules for 3/6-node triangles and
-//! 4/8/9/16-node quadrilaterals (`section-analysis.md` §2.2).
+//! 4/8/9/16-node quadrilaterals (`docs/theory/section-analysis.md` §2.2).
 //!
-//! Node order (architecture.md §3, `shared::mesh`): corners counter-clockwise, then mid-side nodes
+//! Node order (docs/http-api.md, `shared::mesh`): corners counter-clockwise, then mid-side nodes
 //! (mid-side node `k` sits on the edge from corner `k` to corner `k+1`), then (Q9) the centre node.
 //! The bicubic Q16 follows Gmsh's 16-node quadrangle (element type 36): corners, then two nodes per
 //! edge (edge `k` from corner `k` to corner `k+1`, in that direction, at 1/3 and 2/3 of it), then the four

@@ -1,5 +1,5 @@
 //! The `exact` sectional law: the fully nonlinear uniform-strain (helical, Saint-Venant) cross-section
-//! problem of `../shared/docs/architecture.md` §2, solved by Newton on the warping.
+//! problem of `docs/theory/nonlinear-laws.md` §2, solved by Newton on the warping.
 //!
 //! For a strain state `e = [γ11, 2γ12, 2γ13, κ1, κ2, κ3]` the section energy is
 //! `u_NL(e) = min_w Π(e, w)`, `Π = ∫ ½ EᵀDE dA` with the Green–Lagrange strain `E` of

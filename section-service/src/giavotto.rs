@@ -1,4 +1,4 @@
-//! The Giavotto/BECAS equilibrium route to the 6x6 compliance (`section-analysis.md` §2.5, as in GXBeam
+//! The Giavotto/BECAS equilibrium route to the 6x6 compliance (`docs/theory/section-analysis.md` §2.5, as in GXBeam
 //! `compliance_matrix`): two multi-right-hand-side solves of the pinned saddle system (`saddle`), then the
 //! compliance as a quadratic form over the shared-pattern matrices.
 use crate::assembly::{SectionMatrices, NPSI};

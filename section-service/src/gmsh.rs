@@ -5,7 +5,7 @@
 //! z = 0 up to round-off). Only 2-D elements become section elements, of Gmsh types 2 (tri3), 3 (quad4),
 //! 9 (tri6), 10 (quad9), 16 (quad8) and 36 (quad16, bicubic), whose local node orders (corners, then
 //! edge nodes with edge i joining corners i and i+1, then the Q9 centre or the Q16 interior nodes)
-//! already are the wire order of `architecture.md` §3 and of [`crate::element`];
+//! already are the wire order of `docs/http-api.md` and of [`crate::element`];
 //! points and lines are ignored; volumes and other 2-D types are errors. Clockwise elements are reversed
 //! to counter-clockwise (by the sign of [`crate::mesh_gen::signed_area`]). Only nodes used by a section
 //! element are kept, numbered 0-based in increasing Gmsh tag order.
@@ -19,7 +19,7 @@ use crate::mesh_gen::{reverse_orientation, signed_area, ElementKind};
 use shared::{Element, Material, Mesh};
 use std::collections::{BTreeMap, HashMap};
 
-/// Material and VABS orientation (`section-analysis.md` §2.8) given to the elements of one physical group.
+/// Material and VABS orientation (`docs/theory/section-analysis.md` §2.8) given to the elements of one physical group.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GroupAssignment {
     pub material: String,

@@ -1,5 +1,5 @@
 //! Pointwise kinematics of the uniform-strain ("helical") deformation of a cross-section
-//! (`../shared/docs/architecture.md` §2, model `exact`).
+//! (`docs/theory/nonlinear-laws.md` §2, model `exact`).
 //!
 //! The beam deforms as `X = r(x1) + Q(x1)·y(x2, x3)` with `r' = Q·((1 + γ11) e1 + g2 e2 + g3 e3)`, `Q' = Q·K̃`,
 //! `K = (κ1, κ2, κ3)` constant in the section frame, and `y = (w1, x2 + w2, x3 + w3)` (warping `w`, independent
@@ -10,7 +10,7 @@
 //! ```
 //!
 //! and the Green–Lagrange strain `E = ½(FᵀF − I)` (Voigt `[11, 22, 33, 23, 13, 12]`, engineering shears
-//! `2E23, 2E13, 2E12`). At first order this is `section-analysis.md` §2.1 (`Γ11 = γ11 + x3κ2 − x2κ3`,
+//! `2E23, 2E13, 2E12`). At first order this is `docs/theory/section-analysis.md` §2.1 (`Γ11 = γ11 + x3κ2 − x2κ3`,
 //! `2Γ12 = g2 − x3κ1 + w1,2`, `2Γ13 = g3 + x2κ1 + w1,3`, in-plane strains from `w2, w3`).
 //!
 //! Point variables `z` (15, this order): `e = [γ11, g2, g3, κ1, κ2, κ3]` (0..6), `w = [w1, w2, w3]` (6..9),
@@ -222,7 +222,7 @@ mod tests {
 
     #[test]
     fn linear_part_is_the_section_analysis_strain() {
-        // section-analysis.md §2.1 (rigid-section + warping strains), with g2, g3 added to 2Γ12, 2Γ13.
+        // docs/theory/section-analysis.md §2.1 (rigid-section + warping strains), with g2, g3 added to 2Γ12, 2Γ13.
         let (x2, x3) = (0.3, -0.7);
         let z = sample_z(1.0);
         let (e1, _) = green_lagrange_parts(x2, x3, &z);

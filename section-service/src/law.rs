@@ -1,4 +1,4 @@
-//! Evaluation of a section's constitutive law at strain states (architecture.md §2): the entry the
+//! Evaluation of a section's constitutive law at strain states (docs/theory/nonlinear-laws.md): the entry the
 //! CLI `stiffness` command and the HTTP `/stiffness` route share.
 //!
 //! Models: `linear` (`u = ½eᵀK6e`), `trapeze` (closed form, [`vamflex_law::TrapezeLaw`], built once per section by

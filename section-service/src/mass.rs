@@ -1,4 +1,4 @@
-//! 6x6 sectional mass matrix per unit length about the mesh origin (`section-analysis.md` §2.10),
+//! 6x6 sectional mass matrix per unit length about the mesh origin (`docs/theory/section-analysis.md` §2.10),
 //! integrated with each element's Gauss rule (so each element's own inertia is included).
 //! Order `[v1, v2, v3, ω1, ω2, ω3]`; `i22 = ∫ρx3² dA`, `i33 = ∫ρx2² dA`, `i23 = ∫ρx2x3 dA`.
 use crate::model::SectionModel;

@@ -1,7 +1,7 @@
-//! Material stiffness in the beam frame (`section-analysis.md` §2.8).
+//! Material stiffness in the beam frame (`docs/theory/section-analysis.md` §2.8).
 //!
 //! Voigt order everywhere in this module: `[11, 22, 33, 23, 13, 12]` with engineering shear strains
-//! (architecture.md §1). Material axes: 1 = fibre, 2 = in-plane transverse, 3 = ply normal.
+//! (docs/conventions.md). Material axes: 1 = fibre, 2 = in-plane transverse, 3 = ply normal.
 //!
 //! Orientation (VABS convention, `shared::mesh`): the layer-plane angle θ1 is a right-hand rotation about
 //! x1 taking (x2, x3) to (y2, y3) (y2 ply tangent, y3 ply normal); the ply angle θ3 is a rotation about y3
@@ -210,7 +210,7 @@ mod tests {
     use super::*;
 
     fn ortho() -> Material {
-        // BECAS S3 material (section-analysis.md §4.2)
+        // BECAS S3 material (docs/theory/section-analysis.md §4.2)
         Material::Orthotropic {
             E1: 480.0,
             E2: 120.0,

@@ -1,4 +1,4 @@
-//! 3-D strain and stress recovery over a cross-section from the 1-D state (`section-analysis.md` §2.11,
+//! 3-D strain and stress recovery over a cross-section from the 1-D state (`docs/theory/section-analysis.md` §2.11,
 //! Giavotto et al. 1983; the same quantities VABS's recovery step reports).
 //!
 //! With the Giavotto warping per unit force stored in [`Section::warping`] (`x`, `dx`, `y`, see
@@ -112,7 +112,7 @@ pub fn recover(section: &Section, input: &RecoverInput) -> Result<RecoverOutput,
 }
 
 /// `θ' = T_r θ`: Saint-Venant equilibrium without distributed load, `M2' = F3`, `M3' = −F2`
-/// (VABS order; the `T_r` of `section-analysis.md` §2.5).
+/// (VABS order; the `T_r` of `docs/theory/section-analysis.md` §2.5).
 fn equilibrium_derivatives(theta: &Vector6<f64>) -> Vector6<f64> {
     let mut d = Vector6::zeros();
     d[4] = theta[2];
@@ -310,7 +310,7 @@ mod tests {
     }
 
     /// Equilibrium of the recovery: the Gauss-point stresses integrate back to the 1-D forces. Exact for
-    /// the Giavotto solution (its ψ rows are `∫ Γ_εᵀ σ dA = θ`), so 1e-6 relative per component (issue 6)
+    /// the Giavotto solution (its ψ rows are `∫ Γ_εᵀ σ dA = θ`), so 1e-6 relative per component
     /// leaves room only for round-off. Orthotropic BECAS S3 material at a 22.5° ply angle, off-centre mesh
     /// and all six forces, so that every coupling is exercised.
     #[test]
@@ -462,7 +462,7 @@ mod tests {
 
     /// Saint-Venant torsion of an isotropic 2:1 rectangle against the series solution; returns the interior
     /// pointwise and the L2 relative errors of the shear stresses. The twist rate is `M1 / (G β a b³)` with
-    /// β = 0.228682 (`section-analysis.md` §4.1), so this compares the stresses of the same torque; the
+    /// β = 0.228682 (`docs/theory/section-analysis.md` §4.1), so this compares the stresses of the same torque; the
     /// mesh's torsion constant is checked within 1e-4 of the series first.
     fn torsion_errors(nt: usize) -> (f64, f64) {
         let (w, h) = (0.04, 0.02);

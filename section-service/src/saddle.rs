@@ -1,4 +1,4 @@
-//! The pinned saddle system of the linear analysis (`section-analysis.md` §2.5): ONE sparse Cholesky
+//! The pinned saddle system of the linear analysis (`docs/theory/section-analysis.md` §2.5): ONE sparse Cholesky
 //! factorization of the warping operator, on which the Giavotto compliance (`giavotto`), every classical
 //! solve (§2.4, §2.6, extra strain modes) and the recovery are solved.
 //!
@@ -20,7 +20,7 @@
 //! Bordering with dense rows inside a sparse LU would make the fill (and memory) explode; the Schur
 //! complement keeps the dense part 4x4. Warping fields are finally normalized, where a caller needs a
 //! definite gauge, to the area-weighted constraints `∫w dA = 0`, `∫(x2 w3 − x3 w2) dA = 0` (§2.3, VABS
-//! `VᵀHΨ = 0`, architecture.md §2 `exact`).
+//! `VᵀHΨ = 0`, docs/theory/nonlinear-laws.md `exact`).
 use crate::assembly::{SectionMatrices, WarpingView, NPSI};
 use crate::dense::{dot_cols, sub_comb4};
 use crate::error::SectionError;

@@ -1,12 +1,12 @@
 //! Closed-form Saint-Venant torsion of a solid rectangle: the reference of the GJ benchmarks and tests.
 
 /// Saint-Venant torsion constant J (m⁴) of a solid `width` x `height` rectangle, by the series of the
-/// seed paper's eq. (18) (`../shared/seed/comprehensive-nonlinear-multibody-beams.txt`), with a the short
+/// seed paper's eq. (18) (Pollayi and Harursampath; `docs/README.md`), with a the short
 /// and b the long side:
 ///
 /// `J = b a³/3 − (64 a⁴/π⁵) Σ_{n≥0} tanh((2n+1)π b / (2a)) / (2n+1)⁵`
 ///
-/// (equivalently `J = β b a³`, β of `section-analysis.md` §4.1). Terms are summed until they no longer
+/// (equivalently `J = β b a³`, β of `docs/theory/section-analysis.md` §4.1). Terms are summed until they no longer
 /// change the sum (the series converges like n⁻⁵; tanh → 1), so the value is exact to round-off.
 /// Returns NaN unless both sides are finite and positive.
 pub fn rectangle_torsion_constant(width: f64, height: f64) -> f64 {
@@ -33,7 +33,7 @@ mod tests {
 
     #[test]
     fn matches_published_beta_table() {
-        // β = J/(b a³) of section-analysis.md §4.1 (computed there from the same series, 6 digits).
+        // β = J/(b a³) of docs/theory/section-analysis.md §4.1 (computed there from the same series, 6 digits).
         for (ratio, beta) in [
             (1.0, 0.140577),
             (2.0, 0.228682),

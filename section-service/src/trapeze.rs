@@ -1,4 +1,4 @@
-//! Building the `trapeze` law of a section (architecture.md §2; the closed-form law and
+//! Building the `trapeze` law of a section (docs/theory/nonlinear-laws.md; the closed-form law and
 //! all orderings are in [`vamflex_law::TrapezeLaw`]).
 //!
 //! 1. Eleven strain modes: the four classical ones (`γ11`: Γ11 = 1; `κ1`: 2Γ13 = x2, 2Γ12 = −x3; `κ2`: Γ11 = x3;

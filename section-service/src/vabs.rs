@@ -1,4 +1,4 @@
-//! The VABS route to the generalized Timoshenko 6x6 (`section-analysis.md` §2.6): zeroth- and
+//! The VABS route to the generalized Timoshenko 6x6 (`docs/theory/section-analysis.md` §2.6): zeroth- and
 //! first-order warping with 4 null-mode constraints, then the transformation to Timoshenko form.
 //! An independent cross-check of the Giavotto route (same FE matrices, different algebra).
 use crate::assembly::{spmm_add, spmm_t_add, SectionMatrices};

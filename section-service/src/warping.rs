@@ -1,4 +1,4 @@
-//! Warping fields kept in a `Section` for 3-D recovery (`section-analysis.md` §2.11).
+//! Warping fields kept in a `Section` for 3-D recovery (`docs/theory/section-analysis.md` §2.11).
 //!
 //! Dof layout of every n-row block: `3a + c`, node `a`, component `c` (0: w1 axial, 1: w2, 2: w3).
 //! Giavotto (per unit generalized force `[F1, F2, F3, M1, M2, M3]`, one column each): for forces `θ`,

@@ -167,7 +167,7 @@ fn seed_square_properties_and_section_id() {
     std::fs::write(&path, serde_json::to_string(&mesh).unwrap()).unwrap();
     let r = analyze_ok(&[path.as_os_str()]);
     let p = &r.properties;
-    // Closed forms E·A, E·a⁴/12, ρ·A (issue 2: 1e-9 relative).
+    // Closed forms E·A, E·a⁴/12, ρ·A (1e-9 relative).
     assert!(rel(p.area, a * a) < 1e-9);
     assert!(rel(p.timoshenko_stiffness[0][0], e * a * a) < 1e-9);
     assert!(rel(p.classical_stiffness[2][2], e * a.powi(4) / 12.0) < 1e-9);

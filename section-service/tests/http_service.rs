@@ -1,4 +1,4 @@
-//! Integration tests of the section service over real HTTP (issue 4 "Must show"): each test starts the server
+//! Integration tests of the section service over real HTTP: each test starts the server
 //! in-process on `127.0.0.1:0` (or the binary, for `kill -9`) with its own cache directory.
 mod http_support;
 
@@ -97,7 +97,7 @@ async fn round_trip_of_every_route() {
         results[0].get("tangent").is_none(),
         "only the requested outputs"
     );
-    // secant·e = forces (architecture.md §2), checked on the second state.
+    // secant·e = forces (docs/theory/nonlinear-laws.md), checked on the second state.
     let e2 = [0.0, 0.0, 0.0, 0.1, 0.2, -0.3];
     let sec = &results[1]["secant"];
     for i in 0..6 {
@@ -124,7 +124,7 @@ async fn round_trip_of_every_route() {
     )
     .expect("the served trapeze law loads");
 
-    // Trapeze over HTTP: the identities of architecture.md §2 (secant·e = forces; secant(0) = K6), and the
+    // Trapeze over HTTP: the identities of docs/theory/nonlinear-laws.md (secant·e = forces; secant(0) = K6), and the
     // law served by /law, evaluated here, gives the same forces as /stiffness.
     let e3 = [2e-3, 1e-4, -2e-4, 0.5, 0.8, -0.3];
     let req = json!({ "model": "trapeze", "strains": [e3, [0, 0, 0, 0, 0, 0]] });

@@ -1,5 +1,5 @@
 //! The extension API other modules build on (`Section::mode_load`, `Section::solve_classical`): extra
-//! strain-mode columns solved with the same factorization (`section-analysis.md` §3.3).
+//! strain-mode columns solved with the same factorization (`docs/theory/nonlinear-laws.md` §3.3).
 mod common;
 use common::*;
 use faer::Mat;

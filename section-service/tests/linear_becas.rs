@@ -1,4 +1,4 @@
-//! BECAS / ANBA4 mesh-exact references (`section-analysis.md` §4.1–4.2) on the same meshes.
+//! BECAS / ANBA4 mesh-exact references (`docs/theory/section-analysis.md` §4.1–4.2) on the same meshes.
 mod common;
 use common::*;
 
@@ -31,7 +31,7 @@ fn becas_mesh_two(w: f64, left: shared::Material, right: shared::Material) -> sh
 }
 
 fn s3_material() -> shared::Material {
-    // BECAS S3 orthotropic (section-analysis.md §4.2)
+    // BECAS S3 orthotropic (docs/theory/section-analysis.md §4.2)
     becas_s3_ply(1.0)
 }
 
@@ -107,7 +107,7 @@ fn becas_s3_orthotropic_0_deg() {
     }
 }
 
-/// BECAS S3 at θ = 22.5° (section-analysis.md §4.2), 4 significant digits: (i, j, K_ij) at BECAS
+/// BECAS S3 at θ = 22.5° (docs/theory/section-analysis.md §4.2), 4 significant digits: (i, j, K_ij) at BECAS
 /// indices, with the couplings K13 (Fx–Fz: shear–extension) and K46 (Mx–Mz: bending–twist).
 const S3_22_5_DEG: [(usize, usize, f64); 8] = [
     (1, 1, 7.598e-1),

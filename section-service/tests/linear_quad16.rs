@@ -35,7 +35,7 @@ fn seed_gj_error(n: usize, grading: f64) -> f64 {
 fn quad16_rectangles_reproduce_the_exact_polynomial_properties() {
     // EA = E·A, EI = E·w·h³/12 and h·w³/12 (the Poisson warping of bending is quadratic, inside the
     // bicubic space), mass ρ·A: closed forms, which the 4x4 Gauss rule integrates exactly on these
-    // rectangles, so only round-off separates them (1e-9 relative, as the Q8 checks of issue 2).
+    // rectangles, so only round-off separates them (1e-9 relative, as the Q8 checks).
     for (w, h, nx, ny, e, nu, rho) in [
         (SIDE, SIDE, 2, 2, E_SEED, NU_SEED, RHO_SEED),
         (0.3, 0.2, 3, 1, 2.0e11, 0.3, 7800.0),

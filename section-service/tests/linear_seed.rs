@@ -32,7 +32,7 @@ fn check_bar(a: f64, e: f64, rho: f64, table1: [f64; 4]) {
     assert!(rel(s.properties.mass_per_length, m) < 1e-9);
     let a4 = a4(&s);
     assert!(rel(a4[(0, 0)], ea) < 1e-9 && rel(a4[(2, 2)], ei) < 1e-9);
-    // Saint-Venant GJ, seed eq. (18): within 0.05 % on the 10x10 Q8 mesh (issue 2).
+    // Saint-Venant GJ, seed eq. (18): within 0.05 % on the 10x10 Q8 mesh.
     let g = e / (2.0 * (1.0 + nu));
     let gj = g * seed_eq18(a, a);
     assert!(rel(k[(3, 3)], gj) < 5e-4, "GJ {} vs {}", k[(3, 3)], gj);

@@ -1,4 +1,4 @@
-//! Bad meshes give one clear error naming the field (issue 2 "Must show"), never a panic.
+//! Bad meshes give one clear error naming the field, never a panic.
 mod common;
 use common::*;
 use section_service::analyze;

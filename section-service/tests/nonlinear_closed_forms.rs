@@ -1,5 +1,5 @@
-//! The trapeze model against the closed forms of `section-analysis.md` §3.4 (isotropic, ν = 0, where the
-//! architecture says the model reproduces them exactly) and the eq. (5) coefficients of `architecture.md` §2
+//! The trapeze model against the closed forms of `docs/theory/nonlinear-laws.md` §3.4 (isotropic, ν = 0, where the
+//! architecture says the model reproduces them exactly) and the eq. (5) coefficients of `docs/theory/nonlinear-laws.md` §2
 //! for ν ≠ 0.
 mod nonlinear_common;
 use nalgebra::Vector6;
@@ -35,7 +35,7 @@ fn cubic_twist(law: &TrapezeLaw, k: f64, free: bool) -> f64 {
 
 #[test]
 fn torsion_under_axial_force_is_gj_plus_t_ip_over_a() {
-    // section-analysis.md §3.4: K44 = GJ + T·Ip/A with T = EAγ11; the odd part in γ11 of K44 isolates the
+    // docs/theory/nonlinear-laws.md §3.4: K44 = GJ + T·Ip/A with T = EAγ11; the odd part in γ11 of K44 isolates the
     // T-linear term exactly. Rectangle 0.3 × 0.1: Ip = bt(b² + t²)/12 (integrated exactly by Q8 + 3x3 Gauss).
     let (b, t) = (0.3, 0.1);
     let law = trapeze_law(&rect_section(b, t, 12, 4, iso(E, 0.0))).unwrap();
@@ -136,7 +136,7 @@ fn solid_circle_and_thin_tube_cubic_twist() {
 
 #[test]
 fn seed_eq5_matrices_for_an_isotropic_square() {
-    // architecture.md §2: for an isotropic square the γ11κ2² and γ11κ1² coefficients of the cubic energy are
+    // docs/theory/nonlinear-laws.md: for an isotropic square the γ11κ2² and γ11κ1² coefficients of the cubic energy are
     // (3/2 − ν)·E·I22 and ½·E·Ip − 2ν·GJ (at ν = 0: 3/2·E·I22 and ½·E·Ip); coefficient of γ11κ2² = 3·A[2][2]
     // with A = M[0] the γ11 matrix (fully symmetric split, `TrapezeLaw::cubic_matrices`).
     let a: f64 = 0.2;

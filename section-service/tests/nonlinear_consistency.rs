@@ -1,4 +1,4 @@
-//! Consistency of the three laws (architecture.md §2): f = ∂u/∂e and K = ∂f/∂e by central differences,
+//! Consistency of the three laws (docs/theory/nonlinear-laws.md): f = ∂u/∂e and K = ∂f/∂e by central differences,
 //! S_NL(e)·e = f(e), symmetry of K and S_NL, S_NL(0) = K6, on an isotropic (ν = 0.3) and on an anisotropic,
 //! off-origin section; and invariance of the energy under a change of the mesh origin.
 mod nonlinear_common;
@@ -141,7 +141,7 @@ fn exact_reports_iterations_and_fails_clearly() {
 fn energy_is_independent_of_the_mesh_origin() {
     // Same physical state about another origin: nodes moved by s, strains by −K×s (helical kinematics).
     // References: the linear law transforms exactly (K_P = T K_O Tᵀ); the exact problem is invariant by
-    // construction; trapeze by its shear-completed pseudo-strains (architecture.md §2).
+    // construction; trapeze by its shear-completed pseudo-strains (docs/theory/nonlinear-laws.md).
     let mesh = rect_mesh(0.2, 0.1, 4, 2, anisotropic());
     let (s2, s3) = (0.05, -0.03);
     let a = analyze(&mesh, &SectionOptions::default()).unwrap();

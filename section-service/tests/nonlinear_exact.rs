@@ -1,4 +1,4 @@
-//! `exact` against `trapeze` and the closed forms (architecture.md §2): at small strain the forces differ by
+//! `exact` against `trapeze` and the closed forms (docs/theory/nonlinear-laws.md): at small strain the forces differ by
 //! O(|e|³) (the nonlinear correction itself is O(|e|²)), the cubic energy of `trapeze` is that of `exact`,
 //! and `exact` reproduces the thin-strip closed forms up to the O((t/b)²) the architecture states.
 mod nonlinear_common;
@@ -129,7 +129,7 @@ fn trapeze_cubic_energy_is_the_exact_one() {
 
 #[test]
 fn exact_reproduces_the_thin_strip_closed_forms() {
-    // section-analysis.md §3.4 / architecture.md §2: exact differs from the thin-strip closed forms by
+    // docs/theory/nonlinear-laws.md §3.4 / docs/theory/nonlinear-laws.md: exact differs from the thin-strip closed forms by
     // O((t/b)²): ~1 % in the twist stiffening (held γ11 = 0: ½E·I_rr) at t/b = 0.05. Tolerance 3 %.
     // And exact gives GJ + T·Ip/A (the cubic γ11κ1² term, exact in both models at ν = 0): tolerance 1e-4.
     let (b, t, e_mod) = (1.0, 0.05, 1.0e9);

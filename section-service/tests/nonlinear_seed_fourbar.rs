@@ -3,7 +3,7 @@
 //! γ11 ≈ 2e-4): the extension couplings (1,4), (1,5), (1,6) of the tangent and of the secant.
 //!
 //! Hand-derived closed forms (isotropic doubly-symmetric square, leading order): the cubic energy holds
-//! `a·γ11κ1² + b·γ11(κ2² + κ3²)` with `a = ½E·Ip − 2ν·GJ`, `b = (3/2 − ν)·E·I22` (architecture.md §2), and no
+//! `a·γ11κ1² + b·γ11(κ2² + κ3²)` with `a = ½E·Ip − 2ν·GJ`, `b = (3/2 − ν)·E·I22` (docs/theory/nonlinear-laws.md), and no
 //! other monomial linear in γ11 (symmetry), so `K14 = 2aκ1`, `K15 = 2bκ2`, `K16 = 2bκ3` (+ O(|e|²) from the
 //! quartic terms), and the secant (`K6 + ½K₃ + ⅓K₄`) has half of each.
 //! The seed (Figs. 9–11) reports S15 up to about 6e4, S14 about 2.5e4, S16 about 4e3.

@@ -1,4 +1,4 @@
-//! Request and response bodies of the section service (architecture.md §3).
+//! Request and response bodies of the section service (docs/http-api.md).
 use crate::law::{LawModel, LawOutput};
 use crate::matrix::{Mat6, Vec6};
 use crate::mesh::Mesh;

@@ -1,4 +1,4 @@
-//! The command-line error contract shared by both programs (architecture.md §4): a bad command line exits
+//! The command-line error contract shared by both programs (docs/cli.md): a bad command line exits
 //! with code 2 and one clear line on stderr. clap's own messages span several lines (the message, tips, a
 //! usage block and a "--help" hint); this folds one into a single line. Behind the `cli` feature so that
 //! library users of the wire types do not pull in clap.

@@ -1,4 +1,4 @@
-//! The error body of every 4xx answer and of every CLI failure (architecture.md §3):
+//! The error body of every 4xx answer and of every CLI failure (docs/http-api.md):
 //! `{ "error": { "code", "message", "field" } }`.
 use serde::{Deserialize, Serialize};
 

@@ -1,4 +1,4 @@
-//! Wire types of the sectional law (architecture.md §2, §3): the model and output names of
+//! Wire types of the sectional law (docs/theory/nonlinear-laws.md, §3): the model and output names of
 //! `/v1/sections/{id}/stiffness`, the answer of `GET /v1/sections/{id}/law` and the wire form of the
 //! closed-form `trapeze` law. The numerics that evaluate them are in the `vamflex-law` crate.
 use crate::matrix::{Mat4, Mat6};
@@ -54,7 +54,7 @@ pub struct TrapezeLawData {
 ///
 /// `linear` is always complete: `u = ½ eᵀ K6 e` with `K6 = timoshenko_stiffness` (rows
 /// `[F1, F2, F3, M1, M2, M3]`, columns `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, about the mesh origin).
-/// `trapeze` carries the constant coefficients of the `trapeze` model (architecture.md §2), in the wire form
+/// `trapeze` carries the constant coefficients of the `trapeze` model (docs/theory/nonlinear-laws.md), in the wire form
 /// [`TrapezeLawData`]; load it with `vamflex_law::TrapezeLaw::try_from` and evaluate it with `TrapezeLaw::state`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LawResponse {

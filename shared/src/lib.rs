@@ -2,7 +2,7 @@
 //! service, the files of the engine's section cache) and the conventions they rely on. Nothing here computes;
 //! the law numerics are in the `vamflex-law` crate, the section analysis in `section-service`.
 //!
-//! Conventions (fixed by architecture.md §1; every type below repeats the part it carries):
+//! Conventions (fixed by docs/conventions.md; every type below repeats the part it carries):
 //! - SI units (m, N, Pa, kg, s, rad); angles in files are degrees and named `*_deg`.
 //! - Beam axis x1; cross-section coordinates (x2, x3), right-handed.
 //! - Generalized strains `e = [γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, sectional forces `f = [F1, F2, F3, M1, M2, M3]`

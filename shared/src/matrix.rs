@@ -1,6 +1,6 @@
 //! Wire representations of small matrices and their conversion to nalgebra.
 //!
-//! On the wire a matrix is row-major: `m[i][j]` is row `i`, column `j` (architecture.md §1).
+//! On the wire a matrix is row-major: `m[i][j]` is row `i`, column `j` (docs/conventions.md).
 use nalgebra::{Matrix4, Matrix6, SMatrix, Vector6};
 
 /// 6x6 matrix, row-major, in the order `[F1, F2, F3, M1, M2, M3]` x `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`

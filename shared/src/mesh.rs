@@ -1,4 +1,4 @@
-//! Cross-section mesh and materials, as on the wire (architecture.md §3 "Mesh JSON").
+//! Cross-section mesh and materials, as on the wire (docs/http-api.md "Mesh JSON").
 //!
 //! Nodes are `(x2, x3)` in metres. Elements list 0-based node indices, counter-clockwise, corner nodes
 //! first, then mid-side nodes (edge i joins corner i and corner i+1), then (Q9) the centre node:
@@ -8,7 +8,7 @@
 //! nearest corner 0).
 //! `theta1_deg` (layer-plane angle, right-hand rotation about x1 taking (x2, x3) to the ply's tangent and
 //! normal) and `theta3_deg` (ply angle, rotation about the ply normal taking x1 toward the ply tangent)
-//! follow VABS (`section-analysis.md` §2.8).
+//! follow VABS (`docs/theory/section-analysis.md` §2.8).
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 

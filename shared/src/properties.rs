@@ -1,4 +1,4 @@
-//! Sectional properties as on the wire (architecture.md §3 `properties`).
+//! Sectional properties as on the wire (docs/http-api.md `properties`).
 use crate::matrix::{Mat4, Mat6};
 use serde::{Deserialize, Serialize};
 
@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 /// otherwise. Orders: `timoshenko_stiffness` is `[F1, F2, F3, M1, M2, M3]` x `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`;
 /// `classical_stiffness` is `[F1, M1, M2, M3]` x `[γ11, κ1, κ2, κ3]` (the Euler–Bernoulli 4x4, which is
 /// not the classical block of the 6x6); `mass_matrix` maps `[v1, v2, v3, ω1, ω2, ω3]` to momenta
-/// (`section-analysis.md` §2.10). Centres are `[x2, x3]` in m.
+/// (`docs/theory/section-analysis.md` §2.10). Centres are `[x2, x3]` in m.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SectionProperties {
     pub timoshenko_stiffness: Mat6,

@@ -1,5 +1,5 @@
-//! 3-D strain and stress recovery over a cross-section (architecture.md §3 `POST /v1/sections/{id}/recover`,
-//! `section-analysis.md` §2.11): wire types shared by the section library, the HTTP route and the engine.
+//! 3-D strain and stress recovery over a cross-section (docs/http-api.md `POST /v1/sections/{id}/recover`,
+//! `docs/theory/section-analysis.md` §2.11): wire types shared by the section library, the HTTP route and the engine.
 //!
 //! Conventions:
 //! - 1-D strains `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]` (1/m for curvatures), forces `[F1, F2, F3, M1, M2, M3]`

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Names that are not references: a placeholder in a usage line.
-const NOT_REFERENCES: &[&str] = &["OURS.md"];
+const NOT_REFERENCES: &[&str] = &["OURS.md", "OUR_TABLE.md"];
 
 fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -66,7 +66,10 @@ fn every_named_document_is_in_the_repository() {
     for f in tracked_files(&root) {
         let ext = f.extension().and_then(|e| e.to_str()).unwrap_or("");
         let name = f.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        if !text_ext.contains(&ext) && name != "run" {
+        // This file's own examples are not references.
+        if f.ends_with("tests/tests/doc_references.rs")
+            || (!text_ext.contains(&ext) && name != "run")
+        {
             continue;
         }
         let Ok(text) = std::fs::read_to_string(&f) else {

@@ -1,11 +1,11 @@
-//! 3-D recovery requests in a job (issue 6 item 4, architecture.md §4 `recovery`): the engine samples the
+//! 3-D recovery requests in a job (docs/scene-format.md `recovery`): the engine samples the
 //! 1-D strains at the requested bar, station and times and recovers the 3-D stresses through the section
 //! source (embedded library, or `POST /v1/sections/{id}/recover` of a real service process).
 //!
 //! Independent check: the recovered beam-frame stresses at the Gauss points, integrated over the section
 //! by this test (`Σ w·[σ11, σ12, σ13, x2σ13 − x3σ12, x3σ11, −x2σ11]`), equal the sectional forces the
 //! engine reports for the same station and time in `timeseries.csv` (its own constitutive output `K6·e`,
-//! interpolated from the Gauss points), to 1e-6 relative (issue 6 "must show"). Bad requests exit 2 with one
+//! interpolated from the Gauss points), to 1e-6 relative. Bad requests exit 2 with one
 //! line naming the field.
 use section_service::mesh::{rectangle, ElementKind};
 use std::path::Path;
@@ -138,7 +138,7 @@ fn recovered_stresses_integrate_back_to_the_engines_sectional_forces() {
                     "t = {t}: component {c}: recovered {:.9e}, engine {:.9e}, rel {rel:.2e}",
                     r[c], engine[c]
                 );
-                // issue 6: recovered stresses integrate back to the 1-D forces to 1e-6 relative
+                // recovered stresses integrate back to the 1-D forces to 1e-6 relative
                 assert!(
                     rel <= 1e-6,
                     "group {g} component {c} at t = {t}: rel {rel:e}"

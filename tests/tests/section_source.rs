@@ -1,5 +1,5 @@
 //! The engine's two section sources — the section library in-process (default) and a real
-//! `section-service` process over HTTP — give identical numbers for the same mesh (issue 6, item 1).
+//! `section-service` process over HTTP — give identical numbers for the same mesh.
 //!
 //! "Identical" is checked bit for bit: both sides run the same library function on the same mesh, and the
 //! wire carries shortest round-trip decimal numbers, so any difference would be a real divergence (a

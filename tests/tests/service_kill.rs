@@ -1,4 +1,4 @@
-//! The engine against a real `section-service` process that dies in the middle of a job (issue 6, item 6):
+//! The engine against a real `section-service` process that dies in the middle of a job:
 //! the job either retries through a restart or fails with one clear line, and never leaves results that look
 //! complete (`summary.json` is written last, only by a run that finished).
 use section_service::mesh::{rectangle, ElementKind};

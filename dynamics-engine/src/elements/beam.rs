@@ -1,5 +1,5 @@
 //! Geometrically exact (Timoshenko–Reissner) beam element with incremental interpolation of the nodal
-//! Cayley increments and stored quadrature-point triads and curvatures (dynamics-schemes.md §3.1–§3.2).
+//! Cayley increments and stored quadrature-point triads and curvatures (docs/theory/beams-and-joints.md §3.1–§3.2).
 //!
 //! Per Gauss point g (shape functions h_k, h'_k = dh_k/ds), for a configuration change 0 → 1 with nodal
 //! increments (Δx_k, r_k):

@@ -1,5 +1,5 @@
 //! Nodal inertia, gravity and point loads: the per-node residual rows of the schemes
-//! (dynamics-schemes.md §5.1 EPS-S, §5.2 EPS-M, §6.2–6.3 EDS) and of the static problem.
+//! (docs/theory/time-integration.md §5.1 EPS-S, §5.2 EPS-M, §6.2–6.3 EDS) and of the static problem.
 //!
 //! `g` is the sum of the spatial generalized forces of elements and constraints at the node (same layout
 //! as the node's unknowns); external loads and gravity are added here because, with a mass-centre
@@ -19,7 +19,7 @@ pub(crate) struct NodeLoad {
 }
 
 /// True when the node mass is `diag(m I, J)` (no offset): the EPS then uses the spatial-momentum form
-/// EPS-S, which conserves linear and angular momentum exactly (schemes §5.1).
+/// EPS-S, which conserves linear and angular momentum exactly (docs/theory/time-integration.md §5.1).
 pub(crate) fn is_simple_mass(m: &M6) -> bool {
     let mut off = 0.0f64;
     for r in 0..3 {
@@ -62,7 +62,7 @@ fn mass_mul<T: Real>(m: &M6, v: &[T; 6]) -> [T; 6] {
     })
 }
 
-/// Gyroscopic vector `g(nu) = −[w* × p; w* × h + v* × p]`, `[p; h] = M nu` (schemes §1).
+/// Gyroscopic vector `g(nu) = −[w* × p; w* × h + v* × p]`, `[p; h] = M nu` (docs/theory/beams-and-joints.md §1).
 fn gyro<T: Real>(m: &M6, nu: &[T; 6]) -> [T; 6] {
     let ph = mass_mul(m, nu);
     let v = G3([nu[0], nu[1], nu[2]]);
@@ -124,7 +124,7 @@ pub(crate) fn node_residual<T: Real>(
             let mut gr = G3::from_slice(&g[3..6]);
             add_external(node, &qm, grav, load_jf, &mut gx, &mut gr);
             if is_simple_mass(&node.mass) {
-                // EPS-S (schemes §5.1): spatial translational momentum, rotational momentum Q J w*.
+                // EPS-S (docs/theory/time-integration.md §5.1): spatial translational momentum, rotational momentum Q J w*.
                 let m = node.mass[(0, 0)];
                 let vi = qi.mv(&G3([nu_i[0], nu_i[1], nu_i[2]]));
                 let wi = G3([nu_i[3], nu_i[4], nu_i[5]]);
@@ -139,7 +139,7 @@ pub(crate) fn node_residual<T: Real>(
                     out[3 + k] = hf.0[k] - hi.0[k] + gr.0[k] * dt;
                 }
             } else {
-                // EPS-M (schemes §5.2).
+                // EPS-M (docs/theory/time-integration.md §5.2).
                 let p = (qi + q1).scale(T::c(0.5));
                 let c1 = p.inverse().mv(&dx);
                 let c2 = qi.tmv(&r);
@@ -160,7 +160,7 @@ pub(crate) fn node_residual<T: Real>(
             }
         }
         Scheme::Eds => {
-            // EDS (schemes §6.2–6.3): u = [Δx^ij, r^ij, Δx^jf, r^jf], g = [F^ij; F^jf].
+            // EDS (docs/theory/time-integration.md §6.2–6.3): u = [Δx^ij, r^ij, Δx^jf, r^jf], g = [F^ij; F^jf].
             let qj = q1;
             let dx2 = G3::from_slice(&u[6..9]);
             let r2 = G3::from_slice(&u[9..12]);

@@ -1,4 +1,4 @@
-//! EDS (energy-decaying scheme, TDG-P1 structure, dynamics-schemes.md §6): predictor and node update.
+//! EDS (energy-decaying scheme, TDG-P1 structure, docs/theory/time-integration.md §6): predictor and node update.
 //! Unknowns per node `[Δx^ij, r^ij, Δx^jf, r^jf]`; velocities from the TDG relations
 //! `nu_f = (c^jf − 2 c^ij)/Δt` with `c = [P⁻¹ Δx; Q_startᵀ r]`.
 use crate::math::autodiff::{G3, G33};
@@ -8,7 +8,7 @@ use crate::state::Node;
 
 /// Predictor from the TDG relations with a linear-in-time velocity `ν_i + τ a`:
 /// `c^ij = Δt(ν_j − ν_f)/6 ≈ −Δt² a/6`, `c^jf = Δt(ν_j + 2ν_f)/3 ≈ Δt ν_i + ⅔ Δt² a` (spatial form;
-/// with a = 0 this is the schemes §6.5 predictor). Only the Newton start depends on it.
+/// with a = 0 this is the docs/theory/time-integration.md §6.5 predictor). Only the Newton start depends on it.
 pub(crate) fn predict(node: &Node, dt: f64, u: &mut [f64]) {
     let a = node.acc.fixed_rows::<3>(0) * (-dt * dt / 6.0);
     let al = node.acc.fixed_rows::<3>(3) * (-dt * dt / 6.0);
@@ -41,7 +41,7 @@ pub(crate) fn end_state(node: &Node, u: &[f64], dt: f64) -> (V3, M3, V6) {
 mod tests {
     //! EDS high-frequency dissipation on the linearized free beam: excite exactly one eigenmode
     //! (K φ = ω² M φ from the static tangent at the reference state) and compare with the TDG-P1
-    //! spectral radius of schemes §9 (ρ(EDS) = 0.2043978 at ωΔt = 10, 0.9999986 at ωΔt = 0.1).
+    //! spectral radius of docs/benchmark-problems.md §3 (ρ(EDS) = 0.2043978 at ωΔt = 10, 0.9999986 at ωΔt = 0.1).
     use crate::integrators::{simulate, Integrator};
     use crate::model::fixtures::unit_beam;
     use crate::model::*;

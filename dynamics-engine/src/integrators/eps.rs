@@ -1,4 +1,4 @@
-//! EPS (energy-preserving scheme, dynamics-schemes.md §5): predictor and the update of the node
+//! EPS (energy-preserving scheme, docs/theory/time-integration.md §5): predictor and the update of the node
 //! states from a converged increment. The residual rows live in elements/inertia.rs (EPS-S for nodes
 //! with `diag(m I, J)` mass, EPS-M otherwise), elements/beam.rs (AVF discrete-gradient forces) and
 //! elements/joints/.
@@ -24,7 +24,7 @@ pub(crate) fn predict(node: &Node, dt: f64, u: &mut [f64]) {
     predict_with(node, dt, 0.5, u);
 }
 
-/// End state `(x_f, Q_f, nu_f)` of a node from its converged increment (schemes §5.1/§5.2).
+/// End state `(x_f, Q_f, nu_f)` of a node from its converged increment (docs/theory/time-integration.md §5.1/§5.2).
 pub(crate) fn end_state(node: &Node, u: &[f64], dt: f64) -> (V3, M3, V6) {
     let dx = V3::new(u[0], u[1], u[2]);
     let r = V3::new(u[3], u[4], u[5]);

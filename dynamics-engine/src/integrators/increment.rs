@@ -154,7 +154,7 @@ fn commit_joints(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
 
 #[cfg(test)]
 mod tests {
-    //! The AD Jacobian of the increment against central finite differences of the residual (schemes §7
+    //! The AD Jacobian of the increment against central finite differences of the residual (docs/theory/time-integration.md §7
     //! requires the consistent tangent; FD with h = 1e-6 is accurate to ~1e-8 relative here), from the
     //! integrators' Newton start.
     use super::*;

@@ -1,14 +1,14 @@
 //! Time integration driver: fixed steps or automatic step-size control from a local error estimate
-//! with accept/reject (dynamics-schemes.md §8.2).
+//! with accept/reject (docs/theory/step-control.md §8.2).
 //!
-//! Error estimate (schemes §8.1, "cheap version", no extra solve): per node
+//! Error estimate (docs/theory/step-control.md §8.1, "cheap version", no extra solve): per node
 //! `e = Δt²/12 (ā_n − ā_{n−1}) · Δt_n/((Δt_n + Δt_{n−1})/2)` with the mean accelerations
 //! `ā_n = (v_{n+1} − v_n)/Δt_n`, applied to the position and to the three directors `d_c = Q e_c`
 //! (ḋ_c = ω × d_c); the rotation error is `½ Σ_c d_c × e_{d_c}`. For the EDS this is the conservative
 //! Zienkiewicz–Xie bound (the schemes note it over-estimates by 1.3–3.7x). The norm
 //! `η = sqrt(mean_k[|e_x|²/(atol_x + rtol|Δx_k|)² + |e_rot|²/(atol_r + rtol|r_k|)²]/2)` uses
 //! `rtol = atol_r = tolerance`, `atol_x = tolerance · L` (L: model length scale); multipliers are
-//! excluded. Accept if η ≤ 1, else redo with Δt·max(0.2, 0.9 η^{−1/3}) (schemes §8.2). After an
+//! excluded. Accept if η ≤ 1, else redo with Δt·max(0.2, 0.9 η^{−1/3}) (docs/theory/step-control.md §8.2). After an
 //! accepted step the new Δt = Δt·clamp(0.9 η_n^{−0.25} (η_{n−1}/η_n)^{0.1}, 0.2, 1.25), and a
 //! factor within [0.8, 1.2] keeps Δt (deviations from §8.2's I controller with growth limit 2 that
 //! halve the rejected attempts and factorizations on the four-bar; see the constants and
@@ -492,7 +492,7 @@ impl<'a> Stepper<'a> {
     }
 }
 
-/// Safety factor of the step-size update (schemes §8.2).
+/// Safety factor of the step-size update (docs/theory/step-control.md §8.2).
 const SAFETY: f64 = 0.9;
 /// Step-size growth limit per accepted step. Schemes §8.2 recommends 2; on beam models the estimate
 /// grows much faster than Δt³ when Δt grows (the high modes enter it), so large increases are mostly

@@ -1,5 +1,5 @@
 //! Forward-mode automatic differentiation for the consistent Newton tangent
-//! (dynamics-schemes.md §7: "forward-mode AD over the element and constraint routines").
+//! (docs/theory/time-integration.md §7: "forward-mode AD over the element and constraint routines").
 //!
 //! Every residual routine (beam element, node inertia, constraint) is written once, generic over
 //! [`Real`], on the small fixed-size types [`G3`] (3-vector) and [`G33`] (3x3, row-major). Instantiated

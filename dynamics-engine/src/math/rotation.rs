@@ -1,11 +1,11 @@
-//! Rotations: the Cayley map used for incremental rotations (dynamics-schemes.md §1–§2).
+//! Rotations: the Cayley map used for incremental rotations (docs/theory/beams-and-joints.md §1–§2).
 //!
 //! A node's triad is stored as a rotation matrix `Q` (columns = body axes). Over a step the triad is
 //! updated by a *spatial* Cayley increment, `Q_f = cay(r) Q_i`, `r = 2 tan(φ/2) n`. The total rotation
 //! is never parameterized, so there is no singularity at 2π (the roll-up benchmark turns the tip by
 //! exactly 2π); an increment is singular only at φ = π, far beyond any Newton or time step.
 //!
-//! Identities used by the schemes (schemes §2, tested in `tests/rotation_identities.rs`):
+//! Identities used by the schemes (docs/theory/beams-and-joints.md §2, tested in `tests/rotation_identities.rs`):
 //! - `cay(r) = (I − r~/2)⁻¹(I + r~/2) = I + (r~ + r~r~/2)/(1 + r·r/4)`, orthogonal, `cay(r) r = r`.
 //! - `Q_f − Q_i = r~ (Q_i + Q_f)/2`.
 //! - `d cay(r) = (H(r) dr)~ cay(r)`, `H(r) = (I + r~/2)/(1 + r·r/4)`.
@@ -51,7 +51,7 @@ pub fn cay_tangent(r: &Vector3<f64>) -> Matrix3<f64> {
     (Matrix3::identity() + skew(r) * 0.5) / (1.0 + r.dot(r) * 0.25)
 }
 
-/// `T(r) = I − r rᵀ/(4 + r·r)`, the operator of the curvature update (schemes §2, §3.1).
+/// `T(r) = I − r rᵀ/(4 + r·r)`, the operator of the curvature update (docs/theory/beams-and-joints.md §2, §3.1).
 pub fn curvature_operator_g<T: Real>(r: &G3<T>) -> G33<T> {
     let den = T::c(1.0) / (T::c(4.0) + r.dot(r));
     G33::identity() - r.outer(r).scale(den)

@@ -1,6 +1,6 @@
 //! The multibody model: build a [`Model`] of beams, nodes, joints and loads and read its state. The
 //! drivers that move it in time or load are in `crate::integrators` (`simulate`: EPS or EDS time
-//! integration, `../shared/docs/dynamics-schemes.md` §5–§8; `solve_static`: load stepping).
+//! integration, `docs/theory/time-integration.md` §5–§7 and `docs/theory/step-control.md` §8; `solve_static`: load stepping).
 //!
 //! Conventions (carried by every type below):
 //! - SI units; all vectors given to the builder are in the inertial (global) frame unless named

@@ -61,7 +61,7 @@ impl std::fmt::Debug for BeamGeometry {
 /// Lagrange element order. Reduced Gauss integration with (nodes − 1) points.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ElementOrder {
-    /// 2 nodes, 1 Gauss point (the prototype element of dynamics-schemes.md §9).
+    /// 2 nodes, 1 Gauss point (the prototype element of docs/benchmark-problems.md §3).
     Linear,
     /// 3 nodes, 2 Gauss points.
     Quadratic,
@@ -105,7 +105,7 @@ pub struct BeamHandle {
     pub length: f64,
 }
 
-/// Joint types (dynamics-schemes.md §4; seed eqs. (13)–(17)).
+/// Joint types (docs/theory/beams-and-joints.md §4; seed eqs. (13)–(17)).
 // The 6x6 of `Flexible` makes the enum large; it is built once per joint, so boxing buys nothing.
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone)]
@@ -116,7 +116,7 @@ pub enum JointKind {
     /// Revolute about `axis` (global, reference configuration): 3 position + 2 orientation constraints.
     Revolute { axis: V3 },
     /// Revolute with prescribed relative rotation φ(t) (rad): the revolute constraints plus
-    /// `g11 sin φ + g12 cos φ = 0` (schemes §4). The driver work is reported in the energies.
+    /// `g11 sin φ + g12 cos φ = 0` (docs/theory/beams-and-joints.md §4). The driver work is reported in the energies.
     DrivenRevolute {
         axis: V3,
         phi: Arc<dyn Fn(f64) -> f64 + Send + Sync>,
@@ -195,7 +195,7 @@ pub struct Energies {
     pub strain: f64,
     /// Potential of gravity, `−Σ m g·x`.
     pub gravity: f64,
-    /// Work done by the driven joints since t = 0 (schemes §4: E_f − E_i = λ·E_t).
+    /// Work done by the driven joints since t = 0 (docs/theory/beams-and-joints.md §4: E_f − E_i = λ·E_t).
     pub driver_work: f64,
     /// Work of external loads since t = 0, approximated by the trapezoid rule (not energy consistent
     /// for follower loads).

@@ -1,5 +1,5 @@
 //! `timeseries.csv`: a `t` column (s), then one column per sensor component in scene order
-//! (architecture.md §4). Values are written with Rust's shortest round-trip formatting, so the
+//! (docs/cli.md). Values are written with Rust's shortest round-trip formatting, so the
 //! file reproduces the in-memory numbers exactly.
 use std::path::Path;
 

@@ -1,4 +1,4 @@
-//! Run outputs (architecture.md §4): the records a run produces and their writers — `timeseries.csv`,
+//! Run outputs (docs/cli.md): the records a run produces and their writers — `timeseries.csv`,
 //! `steps.csv`, `summary.json`, `figures/*.png`, `surfaces/`, `recovery/` ([`write_run`]). Nothing here
 //! runs a model: the writers take records.
 pub mod csv;

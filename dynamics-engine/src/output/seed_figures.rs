@@ -1,5 +1,5 @@
 //! The seed paper's time-history figures of the four-bar (Figs. 3–8), by the sensor names of
-//! architecture.md §4 (`phi_A`, `phi_D`, `rot_mid2_r3`, `z_B`, `z_C`, `root1_F1..M3`, `mid2_F1..M3`): one PNG
+//! docs/cli.md (`phi_A`, `phi_D`, `rot_mid2_r3`, `z_B`, `z_C`, `root1_F1..M3`, `mid2_F1..M3`): one PNG
 //! and one CSV (`t`, then the figure's columns) per figure in `figures/seed/`. A figure is drawn when the
 //! scene has at least one of its columns.
 //!

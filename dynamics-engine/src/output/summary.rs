@@ -1,4 +1,4 @@
-//! `summary.json` (architecture.md §4): wall time, step and Newton statistics, coupling passes,
+//! `summary.json` (docs/cli.md): wall time, step and Newton statistics, coupling passes,
 //! what was skipped and why, and `{min, max, t_min, t_max, final}` of every scalar sensor component.
 use super::csv::TimeSeries;
 use serde::{Deserialize, Serialize};
@@ -132,7 +132,7 @@ impl StatsAccumulator {
     }
 }
 
-/// Work that a run did not do, and why (architecture.md §5).
+/// Work that a run did not do, and why (ARCHITECTURE.md §6).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Skipped {
     pub what: String,

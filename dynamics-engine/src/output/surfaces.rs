@@ -5,7 +5,7 @@
 //! The plotting takes plain data ([`BarSurfaces`]); [`StrainHistory`] is the plain record of a run's
 //! Gauss-point strains that [`bar_surfaces`] turns into the seed's fields with a sectional law:
 //! - `S_NL_14`, `S_NL_15`, `S_NL_16`: entries (1,4), (1,5), (1,6) (1-based, row `F1`, columns `κ1, κ2, κ3`) of
-//!   the secant `S_NL(e) = ∫₀¹ K(τe) dτ` of architecture.md §2 at the run's strains (force per curvature: N·m);
+//!   the secant `S_NL(e) = ∫₀¹ K(τe) dτ` of docs/theory/nonlinear-laws.md at the run's strains (force per curvature: N·m);
 //! - `K_14`, `K_15`, `K_16`: the same entries of the tangent `K(e) = ∂²u/∂e²`. For the trapeze law these
 //!   couplings are linear in the strains, so the tangent's are twice the secant's; the seed's Figs. 9–11 peak
 //!   values (6e4, 2.5e4, 4e3) are those of the tangent (BENCHMARKS.md);

@@ -96,7 +96,7 @@ pub fn run_scene_with(
     })
 }
 
-/// Work the run does not do, and why (architecture.md §5).
+/// Work the run does not do, and why (ARCHITECTURE.md §6).
 fn skipped(scene: &ValidScene, opts: &RunOptions) -> Vec<Skipped> {
     let mut out = Vec::new();
     if scene.coupling.mode == CouplingMode::Linear {

@@ -1,4 +1,4 @@
-//! 3-D recovery requests of a scene (architecture.md §4 `recovery`, `section-analysis.md` §2.11): the run
+//! 3-D recovery requests of a scene (docs/scene-format.md `recovery`, `docs/theory/section-analysis.md` §2.11): the run
 //! samples the 1-D state at the requested bars, stations and times ([`RecoveryProbe`]), and after the run the
 //! section source (embedded library or `POST /v1/sections/{id}/recover`) recovers the 3-D strain and stress
 //! over the section from the 1-D strains ([`recover_all`]).

@@ -1,4 +1,4 @@
-//! Sensors: sample the model state into the scene's CSV columns (architecture.md §4).
+//! Sensors: sample the model state into the scene's CSV columns (docs/scene-format.md, docs/cli.md).
 //!
 //! - point displacement: `x(t) − X` of the node at the sensor point, global frame, m;
 //! - point rotation: rotation vector of `Q(t)·Q0ᵀ` (global frame, rad, |r| ≤ π);

@@ -1,6 +1,6 @@
 //! Valid scene → core [`Model`](crate::model::Model): beams, joints, loads and initial velocities.
 //!
-//! Mapping (architecture.md §4 scene → `model.rs` API):
+//! Mapping (docs/scene-format.md scene → `model.rs` API):
 //! - a straight body becomes `BeamGeometry::Straight { start, end, e2 }`; an arc body becomes
 //!   `BeamGeometry::CircularArc` with its section axis x2 toward the centre;
 //! - inline sections become a `vamflex_law::LinearLaw` (the `linear` coupling mode: S at zero

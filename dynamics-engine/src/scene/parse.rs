@@ -1,6 +1,6 @@
-//! Scene files: the JSON description of a multibody run (architecture.md §4).
+//! Scene files: the JSON description of a multibody run (docs/scene-format.md).
 //!
-//! Conventions carried by these types (architecture.md §1):
+//! Conventions carried by these types (docs/conventions.md):
 //! - SI units; angles in the file are degrees and named `*_deg`; drive angles `phi(t)` are in rad.
 //! - Points and directions are in the global frame `[x, y, z]`.
 //! - Section matrices are 6x6, row-major (`m[i][j]` = row i, column j), in VABS order:
@@ -102,7 +102,7 @@ pub struct Section {
     /// 6x6 sectional mass matrix per unit length, order `[v1, v2, v3, ω1, ω2, ω3]`.
     #[serde(default)]
     pub mass: Option<Mat6>,
-    /// A cross-section mesh (architecture.md §3 Mesh JSON), analysed by the section service.
+    /// A cross-section mesh (docs/http-api.md Mesh JSON), analysed by the section service.
     #[serde(default)]
     pub mesh: Option<serde_json::Value>,
     /// A section already known to the section service.
@@ -165,7 +165,7 @@ pub enum Drive {
         #[serde(default)]
         phi0: f64,
     },
-    /// Smooth spin-up to `rate` over `ramp_time` (dynamics.md §2.4):
+    /// Smooth spin-up to `rate` over `ramp_time` (docs/benchmark-problems.md §2.4):
     /// `phi = (rate/T)[t²/2 + (T/2π)²(cos(2πt/T) − 1)]` for `t < T`, `rate·(t − T/2)` after.
     SmoothRamp { rate: f64, ramp_time: f64 },
 }
@@ -280,7 +280,7 @@ pub struct BodyVelocity {
     pub about: Vec3,
 }
 
-/// Time integration (architecture.md §4) or a static solve (`scheme: "static"`).
+/// Time integration (docs/scene-format.md) or a static solve (`scheme: "static"`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorSpec {
@@ -291,7 +291,7 @@ pub struct IntegratorSpec {
     /// Fixed step size when `tolerance` is absent, initial step size otherwise (s).
     #[serde(default)]
     pub dt: Option<f64>,
-    /// Target local error of the step-size controller (dynamics-schemes.md §8).
+    /// Target local error of the step-size controller (docs/theory/step-control.md §8).
     #[serde(default)]
     pub tolerance: Option<f64>,
     /// Newton tolerance on the largest correction (translations relative to the model size,
@@ -310,7 +310,7 @@ pub struct IntegratorSpec {
 /// The scheme of a scene's integrator (`"eds"`, `"eps"`, `"static"`): the core's own enum.
 pub use crate::state::Scheme;
 
-/// Coupling to the section service (architecture.md §4). Only `linear` runs in this build.
+/// Coupling to the section service (docs/scene-format.md, docs/theory/coupling.md). Only `linear` runs in this build.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Coupling {
@@ -449,7 +449,7 @@ pub const RECOVERY_COMPONENTS: [&str; 13] = [
     "von_mises",
 ];
 
-/// A 3-D recovery request (architecture.md §4; run by `crate::run::recovery`): the 3-D strain and stress over
+/// A 3-D recovery request (docs/scene-format.md; run by `crate::run::recovery`): the 3-D strain and stress over
 /// the section of `body` at `station` (fraction of the length in [0, 1]) at each of `times` (s, within
 /// `[0, t_end]` of a dynamic run), written as CSV, and a contour plot of `plot` over the section
 /// ([`RECOVERY_COMPONENTS`]: `sigma11` … `sigma12`, `eps11` … `gamma12` in beam axes, `von_mises`;
@@ -776,7 +776,7 @@ mod tests {
 
     #[test]
     fn smooth_ramp_is_continuous_at_ramp_end() {
-        // dynamics.md §2.4: phi and its rate are continuous at t = T_s; rate reaches w_s.
+        // docs/benchmark-problems.md §2.4: phi and its rate are continuous at t = T_s; rate reaches w_s.
         let d = Drive::SmoothRamp {
             rate: 4.0,
             ramp_time: 15.0,

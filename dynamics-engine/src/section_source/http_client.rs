@@ -1,4 +1,4 @@
-//! The section service over HTTP (`--service URL`, architecture.md §3), with a blocking `ureq` client
+//! The section service over HTTP (`--service URL`, docs/http-api.md), with a blocking `ureq` client
 //! (no async runtime and no server stack in the engine).
 //!
 //! - `resolve`: `POST /v1/sections` (mesh) or `GET /v1/sections/{id}`, then `GET /v1/sections/{id}/law` for

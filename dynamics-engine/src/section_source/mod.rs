@@ -1,11 +1,11 @@
 //! Where a beam's cross-section comes from when a scene gives it as a mesh or a `section_id`
-//! (architecture.md §3, §4): the section service over HTTP ([`http_client::HttpSource`], `--service URL`) or
+//! (docs/http-api.md, docs/cli.md): the section service over HTTP ([`http_client::HttpSource`], `--service URL`) or
 //! the same library in-process with a local sled cache ([`embedded::EmbeddedSource`], the default).
 //!
 //! Both answer the same questions with the same numbers: the linear properties (Timoshenko 6x6 `K6` and
 //! the 6x6 mass, about the mesh origin, orders of [`shared::SectionProperties`]), the closed-form `trapeze`
 //! law (so that the engine can evaluate it inside every Newton iteration), batched law queries
-//! (`forces`, `tangent`, `secant` at strain states `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, architecture.md §2) and
+//! (`forces`, `tangent`, `secant` at strain states `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`, docs/theory/nonlinear-laws.md) and
 //! 3-D recovery.
 pub mod embedded;
 pub mod http_client;
@@ -41,7 +41,7 @@ impl ResolvedSection {
     pub fn k6(&self) -> Matrix6<f64> {
         mat6_to_na(&self.properties.timoshenko_stiffness)
     }
-    /// 6x6 mass per unit length pairing `[v1, v2, v3, ω1, ω2, ω3]` (section-analysis.md §2.10).
+    /// 6x6 mass per unit length pairing `[v1, v2, v3, ω1, ω2, ω3]` (docs/theory/section-analysis.md §2.10).
     pub fn mass(&self) -> Matrix6<f64> {
         mat6_to_na(&self.properties.mass_matrix)
     }
@@ -84,7 +84,7 @@ pub enum SourceError {
     Cache(String),
 }
 
-/// Work counters of a source (architecture.md §5 reporting: what was analysed, what came from a cache).
+/// Work counters of a source (ARCHITECTURE.md §6 reporting: what was analysed, what came from a cache).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct SourceCounters {
     /// Section analyses run (embedded) or section POSTs answered as created (service).

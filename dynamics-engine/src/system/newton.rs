@@ -4,7 +4,7 @@
 //! the step size is within 25 % of the one it was built for (with the multiplier scale σ of that
 //! matrix, `Ctx::with_sigma`) and the iteration contracts fast enough: it is rebuilt when the
 //! contraction ratio exceeds 0.6 and more than 8 further iterations are predicted, or when the
-//! predicted total would exceed the iteration limit, judged from the third ratio on (schemes §7: the
+//! predicted total would exceed the iteration limit, judged from the third ratio on (docs/theory/time-integration.md §7: the
 //! prototype refreshed at ratio 0.1; here a refresh costs ~60 chord iterations, see the constants). A
 //! ratio ≥ 1 with a kept matrix is a failure; a stale matrix that fails is rebuilt once before the step
 //! is declared failed. Statics: full Newton.
@@ -12,7 +12,7 @@
 //! Convergence: the estimated error of the iterate, `inc·ρ/(1 − ρ)` with `inc` the largest nodal
 //! correction (translations divided by the model length scale, Cayley increments as they are) and ρ
 //! the contraction ratio, falls below `tol`. The energy statements of the schemes depend only on the
-//! converged residual (schemes §7), so they hold to this tolerance whatever matrix is used.
+//! converged residual (docs/theory/time-integration.md §7), so they hold to this tolerance whatever matrix is used.
 use super::assembly::System;
 use crate::model::Model;
 use crate::state::Ctx;

@@ -1,5 +1,5 @@
 //! The scales of one model that the solver's norms and the constraint rows use: the model length
-//! (Newton and step-error norms) and the multiplier scale σ (schemes §7), and the increment built
+//! (Newton and step-error norms) and the multiplier scale σ (docs/theory/time-integration.md §7), and the increment built
 //! from them.
 use crate::math::{V3, V6};
 use crate::model::Model;
@@ -17,7 +17,7 @@ pub(crate) fn length_scale(model: &Model) -> f64 {
         .fold(1e-3, f64::max)
 }
 
-/// Multiplier scale σ (schemes §7): `2 m_ref/Δt + Δt k_ref` in dynamics, `k_ref` in statics, with
+/// Multiplier scale σ (docs/theory/time-integration.md §7): `2 m_ref/Δt + Δt k_ref` in dynamics, `k_ref` in statics, with
 /// m_ref the largest nodal mass and k_ref the largest axial stiffness per element length.
 pub(crate) fn multiplier_scale(model: &Model, mode: Scheme, dt: f64) -> f64 {
     let m_ref = model

@@ -1,5 +1,5 @@
 //! Model builders shared by the engine's tests: diagonal sectional matrices and laws, straight beams, the
-//! beam of the joint tests, the free-flying beam of dynamics-schemes.md §9, a root clamp and a dead load;
+//! beam of the joint tests, the free-flying beam of docs/benchmark-problems.md §3, a root clamp and a dead load;
 //! and the last value of a run's sensor column.
 #![allow(dead_code)]
 use std::f64::consts::PI;
@@ -45,7 +45,7 @@ pub fn joint_test_beam(
     .unwrap()
 }
 
-/// The free-flying, spinning, vibrating beam of dynamics-schemes.md §9 (`run_beam.py free`): L = 1 along
+/// The free-flying, spinning, vibrating beam of docs/benchmark-problems.md §3 (`run_beam.py free`): L = 1 along
 /// x, C = diag(60, 40, 40, 1, 1.5, 1), m = 1, ρJ = (0.08, 0.05, 0.05) per length; initial spatial angular
 /// velocity w(s) = (0.5, 1.0, 6.0 + 2 sin(π s)) and velocity w0 × X + (0, 0.3, s − 0.5), where w0 is
 /// w(s) itself or, with `w0_uniform`, the uniform part (0.5, 1.0, 6.0). Returns the model and its nodes.

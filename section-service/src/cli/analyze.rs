@@ -1,11 +1,11 @@
 //! `section-service analyze MESH.json|MESH.msh`: analyse a cross-section and print its properties.
 //!
 //! Output (stdout, pretty JSON): the same body as the HTTP API's `POST /v1/sections` answer
-//! (`architecture.md` §3), `{ "section_id": "<hex>", "properties": { ... } }`, so that a script can feed
+//! (`docs/http-api.md`), `{ "section_id": "<hex>", "properties": { ... } }`, so that a script can feed
 //! either source to the same reader. `section_id` is the content hash of the canonical mesh (with its
 //! materials), the options and the solver version ([`section_id`]).
 //!
-//! Input: a Mesh JSON file (`architecture.md` §3), or a Gmsh `.msh` v4 ASCII file (chosen by the `.msh`
+//! Input: a Mesh JSON file (`docs/http-api.md`), or a Gmsh `.msh` v4 ASCII file (chosen by the `.msh`
 //! extension) together with `--materials FILE.json` (an object of materials by name, as in the mesh
 //! JSON's `materials`) and optional `--material-map GROUP=MATERIAL[,theta1=DEG][,theta3=DEG]` entries
 //! (see [`section_service::mesh::read_msh`] for how physical groups find their material).

@@ -1,4 +1,4 @@
-//! `section-service bench`: time against error of the full linear analysis (issue 2, "Speed").
+//! `section-service bench`: time against error of the full linear analysis.
 //!
 //! Section: the seed's bar-1 square (`a = 0.26833 m`, `E = 555.55556e6 Pa`, `ν = −0.28`,
 //! `ρ = 44.44444 kg/m³`; seed Tables 1–2) on `n x n` elements, from the seed's 10 x 10 (100 elements) up to
@@ -9,7 +9,7 @@
 //! solves, centres, mass; mesh generation excluded), and the errors of
 //! - GJ = K6[M1][κ1] against `G·J`, J from the Saint-Venant series of the seed's eq. (18)
 //!   ([`section_service::linear::rectangle_torsion_constant`]);
-//! - the shear factor k2 = K6[F2][2γ12] / (G·A) against the converged value of `section-analysis.md` §4.1
+//! - the shear factor k2 = K6[F2][2γ12] / (G·A) against the converged value of `docs/theory/section-analysis.md` §4.1
 //!   when ν is one of that table's (0, 0.2, 0.25, 0.3, 0.33); for the seed's ν = −0.28 (not tabulated)
 //!   against the converged value of the Python `sectionproperties` package (an independent code, see
 //!   `bench/`); otherwise against a Richardson extrapolation of the three finest meshes of the doubling
@@ -36,11 +36,11 @@ pub const SEED_RHO: f64 = 44.44444;
 
 /// Converged energy-consistent shear factors of a square (ν, k, source).
 const SQUARE_K_TABLE: [(f64, f64, &str); 6] = [
-    (0.0, 0.833333, "section-analysis.md §4.1"),
-    (0.2, 0.830656, "section-analysis.md §4.1"),
-    (0.25, 0.82948, "section-analysis.md §4.1"),
-    (0.3, 0.828216, "section-analysis.md §4.1"),
-    (0.33, 0.827423, "section-analysis.md §4.1"),
+    (0.0, 0.833333, "docs/theory/section-analysis.md §4.1"),
+    (0.2, 0.830656, "docs/theory/section-analysis.md §4.1"),
+    (0.25, 0.82948, "docs/theory/section-analysis.md §4.1"),
+    (0.3, 0.828216, "docs/theory/section-analysis.md §4.1"),
+    (0.33, 0.827423, "docs/theory/section-analysis.md §4.1"),
     // Seed ν: not in the §4.1 table. Python sectionproperties 3.10.2 (Tri6, A_s2/A with ν), converged:
     // 0.8189633 / 0.8189632 / 0.8189633 on 2520 / 5110 / 10115 elements (bench/run_sectionproperties.sh).
     (

@@ -1,5 +1,5 @@
 //! `section-service mesh rectangle|box|tube ... [--out FILE]`: write a generated mesh as Mesh JSON
-//! (`architecture.md` §3) to FILE, or to stdout without `--out`.
+//! (`docs/http-api.md`) to FILE, or to stdout without `--out`.
 //!
 //! `rectangle` takes one isotropic material from `--E --nu --rho` (or any material from `--material-json`).
 //! `box` and `tube` take either a full layup spec (`--spec FILE.json`, the JSON form of

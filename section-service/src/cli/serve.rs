@@ -1,5 +1,5 @@
 //! `section-service serve --addr 127.0.0.1:8720 --cache-dir DIR [--token-file F]`: run the HTTP service
-//! (architecture.md §3) until SIGINT or SIGTERM, then flush the cache and exit 0.
+//! (docs/http-api.md) until SIGINT or SIGTERM, then flush the cache and exit 0.
 use super::CliError;
 use section_service::http::{self, Config};
 use std::path::PathBuf;

@@ -1,5 +1,5 @@
 //! `section-service stiffness MESH.json --model trapeze --strains STRAINS.json`: evaluate a sectional law
-//! (architecture.md §2) at strain states and print, per state, the forces, tangent and secant.
+//! (docs/theory/nonlinear-laws.md) at strain states and print, per state, the forces, tangent and secant.
 //!
 //! `STRAINS.json` is either an array of states `[[γ11, 2γ12, 2γ13, κ1, κ2, κ3], ...]` or an object
 //! `{ "strains": [...] }` (the HTTP request body shape). Output (stdout, JSON):
@@ -19,7 +19,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Mesh JSON file (architecture.md §3).
+    /// Mesh JSON file (docs/http-api.md).
     pub mesh: PathBuf,
     /// Law: linear, trapeze or exact.
     #[arg(long, default_value = "trapeze")]

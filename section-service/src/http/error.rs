@@ -1,4 +1,4 @@
-//! API errors: every non-2xx answer is `{ "error": { "code", "message", "field" } }` (architecture.md §3),
+//! API errors: every non-2xx answer is `{ "error": { "code", "message", "field" } }` (docs/http-api.md),
 //! never a bare status or a panic.
 //!
 //! Status policy: 400 = the body is not the JSON the route expects (syntax, types, missing or unknown fields;

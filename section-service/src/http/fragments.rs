@@ -1,5 +1,5 @@
 //! The in-memory hot tier of the strain-state cache: the serialized JSON of one state's result, ready to be
-//! copied into a `/stiffness` answer (issue 4, "cached stiffness batches").
+//! copied into a `/stiffness` answer.
 //!
 //! Why JSON fragments and not numbers: for a cached batch, formatting the floats (78 per state with all three
 //! outputs) is most of the server's work, so a hit copies the bytes serde_json produced when the state was

@@ -1,4 +1,4 @@
-//! Route handlers of architecture.md §3. Request bodies are read as bytes and parsed here (on the blocking
+//! Route handlers of docs/http-api.md. Request bodies are read as bytes and parsed here (on the blocking
 //! pool when large) so that every parse error becomes a 400 naming the field.
 use super::error::{off_workers, parse_json, ApiError};
 use super::fragments::StrainKeys;

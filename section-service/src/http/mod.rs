@@ -1,4 +1,4 @@
-//! The HTTP service of architecture.md §3 (issue 4): axum on tokio, one process, one sled cache, many clients.
+//! The HTTP service of docs/http-api.md: axum on tokio, one process, one sled cache, many clients.
 //!
 //! Layers, outermost first: metrics (every request is counted and timed by route template, errors
 //! included) → bearer-token auth (when tokens are configured) → body-size limit → router. The handlers do

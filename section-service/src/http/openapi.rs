@@ -1,4 +1,4 @@
-//! The OpenAPI 3.1 description served at `/openapi.json` (architecture.md §3).
+//! The OpenAPI 3.1 description served at `/openapi.json` (docs/http-api.md).
 use serde_json::{json, Value};
 
 fn error_response(description: &str) -> Value {
@@ -87,7 +87,7 @@ pub fn document() -> Value {
     json!({
       "openapi": "3.1.0",
       "info": { "title": "vamflex section service", "version": crate::cache::SOLVER_VERSION,
-                "description": "Cross-section analysis and sectional constitutive laws (architecture.md §3). SI units; strains [γ11, 2γ12, 2γ13, κ1, κ2, κ3], forces [F1, F2, F3, M1, M2, M3]." },
+                "description": "Cross-section analysis and sectional constitutive laws (docs/http-api.md). SI units; strains [γ11, 2γ12, 2γ13, κ1, κ2, κ3], forces [F1, F2, F3, M1, M2, M3]." },
       "components": {
         "securitySchemes": { "bearer": { "type": "http", "scheme": "bearer" } },
         "schemas": {

@@ -15,7 +15,7 @@ pub struct Ply {
     /// Name of an entry of the spec's `materials`.
     pub material: String,
     /// VABS ply (layup) angle θ3, degrees: rotation about the ply normal y3 taking x1 toward the wall
-    /// tangent y2 (`section-analysis.md` §2.8).
+    /// tangent y2 (`docs/theory/section-analysis.md` §2.8).
     #[serde(default)]
     pub angle_deg: f64,
 }
@@ -23,7 +23,7 @@ pub struct Ply {
 /// A thin-walled rectangular box: outer `width` (x2) x `height` (x3), centred at the origin, one layup per
 /// wall. Each layup lists its plies **from the outer surface inward**.
 ///
-/// Layer-plane angle θ1 per wall (VABS convention, `section-analysis.md` §2.8, vabs-doc `convention.md`):
+/// Layer-plane angle θ1 per wall (VABS convention, `docs/theory/section-analysis.md` §2.8, and the conventions chapter of the VABS manual):
 /// top 0°, left 90°, bottom 180°, right 270°, so that the ply normal y3 points out of the box and the
 /// tangent y2 = y3 rotated by −90° about x1 (top: +x2, left: +x3, bottom: −x2, right: −x3).
 ///

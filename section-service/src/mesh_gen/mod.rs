@@ -1,8 +1,8 @@
-//! Mesh generators for the cross-sections that users need and the tests use (issue 2, item 3):
+//! Mesh generators for the cross-sections that users need and the tests use:
 //! solid rectangle ([`rectangle`]), thin-walled rectangular box with a layup per wall ([`thin_walled_box`]),
 //! circular tube with a layup ([`tube`]). Gmsh files are read by [`crate::gmsh`].
 //!
-//! Every generated element follows the wire convention of `architecture.md` §3 (and `shared::mesh`):
+//! Every generated element follows the wire convention of `docs/http-api.md` (and `shared::mesh`):
 //! 0-based node indices, counter-clockwise, corner nodes first, then mid-side nodes with edge i joining
 //! corner i and corner i+1 (mod n), then (Q9) the centre node. Only nodes used by some element are
 //! emitted (no dangling nodes), numbered row by row of the underlying structured lattice.
@@ -41,7 +41,7 @@ fn quad8() -> ElementKind {
 ///
 /// Names follow FEniCS/dolfin's `RectangleMesh` `diagonal` argument, so that [`Diagonal::Right`] with
 /// `nx = ny = 10` gives the same triangles as `UnitSquareMesh(10, 10)` (the ANBA4 reference of
-/// `section-analysis.md` §4.1), shifted to be centred and with each triangle's vertices listed
+/// `docs/theory/section-analysis.md` §4.1), shifted to be centred and with each triangle's vertices listed
 /// counter-clockwise (dolfin lists them by increasing global index instead; the element set is the same).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

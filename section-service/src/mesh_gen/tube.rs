@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 /// (the inner radius is `outer_radius − Σ thickness`), `n_theta` segments around, `elements_per_ply`
 /// elements through each ply.
 ///
-/// Each element gets the VABS layer-plane angle θ1 (`section-analysis.md` §2.8) that makes its ply normal
+/// Each element gets the VABS layer-plane angle θ1 (`docs/theory/section-analysis.md` §2.8) that makes its ply normal
 /// y3 radial and outward: with φ the polar angle of the element's mid-plane from x2, y3 = (cos φ, sin φ)
 /// requires θ1 = φ − 90° (reported in [0°, 360°)); the tangent y2 = (sin φ, −cos φ) then runs clockwise,
 /// as on the box (top wall θ1 = 0° at φ = 90°). The segments start at φ = 0 (the +x2 axis).

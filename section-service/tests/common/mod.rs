@@ -194,7 +194,7 @@ pub fn analyze_default(mesh: &Mesh) -> Section {
     section_service::analyze(mesh, &shared::api::SectionOptions::default()).unwrap()
 }
 
-/// The BECAS S3 orthotropic ply (section-analysis.md §4.2) with density `rho`.
+/// The BECAS S3 orthotropic ply (docs/theory/section-analysis.md §4.2) with density `rho`.
 pub fn becas_s3_ply(rho: f64) -> Material {
     Material::Orthotropic {
         E1: 480.0,

@@ -2,7 +2,7 @@
 //! rotation of node b with respect to side a, with the energy-preserving "mid" force `C (s_f + s_i)/2`.
 //!
 //! It is built as a zero-length two-node "beam" point (elements/beam.rs) with `h = (½, ½)`,
-//! `h' = (−1, +1)` and weight 1, so that the discrete-gradient identities of the beam (schemes §3.2)
+//! `h' = (−1, +1)` and weight 1, so that the discrete-gradient identities of the beam (docs/theory/beams-and-joints.md §3.2)
 //! hold for it unchanged:
 //! `s = [Q_gᵀ (x_b − x_a) − Q_g0ᵀ (x_b0 − x_a0); κ]`, `κ_1 = κ_0 + Q_gmᵀ T(r_g) (r_b − r_a)`,
 //! `Q_g1 = cay(r_g) Q_g0`, `r_g = (r_a + r_b)/2`, and `Q_g0` = a's triad at the reference (the joint

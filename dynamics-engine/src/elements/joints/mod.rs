@@ -1,4 +1,4 @@
-//! Joints as discrete-gradient constraints (dynamics-schemes.md §4; the seed's eqs. (15)–(17)).
+//! Joints as discrete-gradient constraints (docs/theory/beams-and-joints.md §4; the seed's eqs. (15)–(17)).
 //!
 //! Every joint is a list of scalar constraint rows built from three primitives, each supplying for a
 //! configuration change 0 → 1 the value C(q1, t1), the exact discrete gradient B with
@@ -13,7 +13,7 @@
 //! Forces enter the node rows as `B^T λ` inside the spatial generalized force (which the schemes
 //! multiply by Δt). Multipliers are unknowns scaled as `λ = σ λ̂ / Δt` (dynamics) or `λ = σ λ̂`
 //! (statics) and the constraint rows are multiplied by σ, with σ ≈ 2 m_ref/Δt + Δt k_ref, so that both
-//! off-diagonal blocks have the size of the momentum block as Δt shrinks (schemes §7).
+//! off-diagonal blocks have the size of the momentum block as Δt shrinks (docs/theory/time-integration.md §7).
 //! Reported multipliers are physical: forces (N) for position rows, moments (N·m) for the others.
 pub(crate) mod clamp;
 pub(crate) mod driven;

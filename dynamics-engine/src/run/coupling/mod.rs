@@ -4,7 +4,7 @@
 //!
 //! - `linear`: `S = K6` (zero-strain Timoshenko stiffness), one pass.
 //! - `outer` (the seed's method): pass 1 with `K6` under the scene's step control; pass k+1 gives every
-//!   Gauss point `g` the law `f = S_NL(e_k(g, t)) · e`, with `S_NL` the secant of architecture.md §2
+//!   Gauss point `g` the law `f = S_NL(e_k(g, t)) · e`, with `S_NL` the secant of docs/theory/nonlinear-laws.md
 //!   (`S_NL(e)·e = f(e)`) at the strains `e_k` of pass k at that point and time, linearly interpolated in
 //!   time between the sampled times (at most [`MAX_TIME_SAMPLES`]), queried in one batch per section and
 //!   pass. Passes 2, 3, … replay pass 1's accepted time grid, so that the pass-to-pass change measures
@@ -19,7 +19,7 @@
 //!   (the core's discrete gradient keeps the scheme energy consistent). One pass, then one verification
 //!   query: the source's forces at a sample of the run's states against the law the engine evaluated.
 //!
-//! Skipping (architecture.md §5): identical sections are analysed once (content hash); in `outer`, bars
+//! Skipping (ARCHITECTURE.md §6): identical sections are analysed once (content hash); in `outer`, bars
 //! whose predicted nonlinear correction over pass 1 (closed-form law, no queries) stays under the
 //! tolerance keep `K6`; inline sections have no mesh to derive a nonlinear law from and stay linear. Every
 //! skip is listed in `summary.json` `skipped` with its reason. Why the grid is replayed, the law time and
