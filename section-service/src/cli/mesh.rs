@@ -36,8 +36,8 @@ pub struct MaterialArgs {
     /// Young's modulus, Pa.
     #[arg(long = "E")]
     pub e: Option<f64>,
-    /// Poisson's ratio.
-    #[arg(long)]
+    /// Poisson's ratio (negative for auxetic materials, as the seed's bars: `--nu -0.28`).
+    #[arg(long, allow_negative_numbers = true)]
     pub nu: Option<f64>,
     /// Density, kg/m³.
     #[arg(long)]
