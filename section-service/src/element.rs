@@ -470,20 +470,11 @@ pub fn map_point(kind: ElementKind, xy: &[[f64; 2]], xi: f64, eta: f64) -> Mappe
 mod tests {
     use super::*;
 
-    const KINDS: [ElementKind; 6] = [
-        ElementKind::Tri3,
-        ElementKind::Tri6,
-        ElementKind::Quad4,
-        ElementKind::Quad8,
-        ElementKind::Quad9,
-        ElementKind::Quad16,
-    ];
-
     #[test]
     fn shape_functions_interpolate_nodes_and_reproduce_linear_fields() {
         // Kronecker property at the nodes, partition of unity and linear completeness: the defining
         // properties of isoparametric Lagrange/serendipity bases.
-        for kind in KINDS {
+        for kind in ElementKind::ALL {
             let nc = kind.node_coords();
             for (a, c) in nc.iter().enumerate() {
                 let s = kind.shape(c[0], c[1]);
@@ -573,7 +564,7 @@ mod tests {
 
     #[test]
     fn derivatives_match_finite_differences() {
-        for kind in KINDS {
+        for kind in ElementKind::ALL {
             let (xi, eta, h) = (0.21, 0.17, 1e-6);
             let s = kind.shape(xi, eta);
             let sx = (kind.shape(xi + h, eta), kind.shape(xi - h, eta));

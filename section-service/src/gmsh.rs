@@ -455,14 +455,27 @@ pub fn read_msh(
     })
 }
 
+/// The first two numbers of the header line of a 4.x `$Nodes` / `$Elements` section: the number of
+/// blocks and the total count of entities, after the header's line (for [`check_total`]); `blocks` and
+/// `entities` name them in the errors.
+fn block_counts(
+    lines: &mut Lines<'_>,
+    section: &str,
+    blocks: &str,
+    entities: &str,
+) -> Result<(usize, usize, usize), SectionError> {
+    let (n0, t) = lines.tokens(&format!("the ${section} header"))?;
+    let n_blocks = num(&t, 0, n0, &format!("number of {blocks}"))?;
+    let total = num(&t, 1, n0, &format!("number of {entities}"))?;
+    Ok((n0, n_blocks, total))
+}
+
 fn read_nodes(
     lines: &mut Lines<'_>,
     version: Version,
     out: &mut HashMap<u64, ([f64; 3], usize)>,
 ) -> Result<(), SectionError> {
-    let (n0, t) = lines.tokens("the $Nodes header")?;
-    let blocks: usize = num(&t, 0, n0, "number of node blocks")?;
-    let total: usize = num(&t, 1, n0, "number of nodes")?;
+    let (n0, blocks, total) = block_counts(lines, "Nodes", "node blocks", "nodes")?;
     let mut count = 0usize;
     for _ in 0..blocks {
         let (bn, b) = lines.tokens("a node block header")?;
@@ -523,9 +536,7 @@ fn read_elements(
     version: Version,
     out: &mut Vec<RawElement>,
 ) -> Result<(), SectionError> {
-    let (n0, t) = lines.tokens("the $Elements header")?;
-    let blocks: usize = num(&t, 0, n0, "number of element blocks")?;
-    let total: usize = num(&t, 1, n0, "number of elements")?;
+    let (n0, blocks, total) = block_counts(lines, "Elements", "element blocks", "elements")?;
     let mut count = 0usize;
     for _ in 0..blocks {
         let (bn, b) = lines.tokens("an element block header")?;

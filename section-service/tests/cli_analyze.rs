@@ -8,6 +8,11 @@ use test_support::{assert_success, one_line_failure, rel, scratch_path, steel};
 /// Start of every error line of the binary.
 const PROG: &str = "section-service: ";
 
+/// Run `cmd`, check that it fails with exit status 2 and one `section-service: ` line, return that line.
+fn failure(cmd: &mut Command) -> String {
+    one_line_failure(&cmd.output().unwrap(), PROG)
+}
+
 /// `section-service analyze`, arguments to follow.
 fn analyze() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_section-service"));
@@ -56,10 +61,7 @@ $EndElements
 
 #[test]
 fn unreadable_and_malformed_inputs_exit_2_with_one_line() {
-    let err = one_line_failure(
-        &analyze().args(["/nonexistent/mesh.json"]).output().unwrap(),
-        PROG,
-    );
+    let err = failure(analyze().args(["/nonexistent/mesh.json"]));
     assert!(
         err.contains("/nonexistent/mesh.json") && err.contains("cannot read"),
         "{err}"
@@ -71,7 +73,7 @@ fn unreadable_and_malformed_inputs_exit_2_with_one_line() {
         "{\n  \"nodes\": [[0, 0], [1, 0]],\n  \"elements\": [ {\"nodes\": [0, 1,, 2]} ]\n}",
     )
     .unwrap();
-    let err = one_line_failure(&analyze().arg(&bad).output().unwrap(), PROG);
+    let err = failure(analyze().arg(&bad));
     assert!(err.contains("line 3 column"), "{err}");
 
     // Wrong shape: unknown field (the wire types deny unknown fields).
@@ -80,27 +82,19 @@ fn unreadable_and_malformed_inputs_exit_2_with_one_line() {
         r#"{"nodes": [], "elements": [], "materials": {}, "extra": 1}"#,
     )
     .unwrap();
-    let err = one_line_failure(&analyze().arg(&bad).output().unwrap(), PROG);
+    let err = failure(analyze().arg(&bad));
     assert!(err.contains("extra"), "{err}");
 
     // .msh needs --materials.
     let msh = scratch_path("plate.msh");
     std::fs::write(&msh, PLATE_MSH).unwrap();
-    let err = one_line_failure(&analyze().arg(&msh).output().unwrap(), PROG);
+    let err = failure(analyze().arg(&msh));
     assert!(err.contains("--materials"), "{err}");
 
     // The physical group has no material: the error names file and line of the first element.
     let mats = scratch_path("materials.json");
     std::fs::write(&mats, MATERIALS).unwrap();
-    let err = one_line_failure(
-        &analyze()
-            .arg(&msh)
-            .arg("--materials")
-            .arg(&mats)
-            .output()
-            .unwrap(),
-        PROG,
-    );
+    let err = failure(&mut analyze_msh(&msh, &mats));
     assert!(err.contains("plate.msh:31"), "{err}");
     assert!(err.contains("'plate'"), "{err}");
 
@@ -111,32 +105,21 @@ fn unreadable_and_malformed_inputs_exit_2_with_one_line() {
         &PLATE_MSH[..PLATE_MSH.find("$EndNodes").unwrap()],
     )
     .unwrap();
-    let err = one_line_failure(
-        &analyze()
-            .arg(&truncated)
-            .arg("--materials")
-            .arg(&mats)
-            .args(["--material-map", "plate=steel"])
-            .output()
-            .unwrap(),
-        PROG,
-    );
+    let err = failure(analyze_msh(&truncated, &mats).args(["--material-map", "plate=steel"]));
     assert!(
         err.contains("truncated.msh:26") && err.contains("$EndNodes"),
         "{err}"
     );
 
-    let err = one_line_failure(
-        &analyze()
-            .arg(&msh)
-            .arg("--materials")
-            .arg(&mats)
-            .args(["--material-map", "plate"])
-            .output()
-            .unwrap(),
-        PROG,
-    );
+    let err = failure(analyze_msh(&msh, &mats).args(["--material-map", "plate"]));
     assert!(err.contains("GROUP=MATERIAL"), "{err}");
+}
+
+/// `section-service analyze <msh> --materials <mats>`, further arguments to follow.
+fn analyze_msh(msh: &std::path::Path, mats: &std::path::Path) -> Command {
+    let mut c = analyze();
+    c.arg(msh).arg("--materials").arg(mats);
+    c
 }
 
 fn analyze_ok(args: &[&std::ffi::OsStr]) -> SectionResponse {
@@ -214,6 +197,6 @@ fn invalid_mesh_names_the_field() {
             "materials": {"steel": {"kind": "isotropic", "E": 2e11, "nu": 0.3, "rho": 7800}}}"#,
     )
     .unwrap();
-    let err = one_line_failure(&analyze().arg(&bad).output().unwrap(), PROG);
+    let err = failure(analyze().arg(&bad));
     assert!(err.contains("elements[0].material"), "{err}");
 }

@@ -7,6 +7,11 @@ use test_support::{assert_success, one_line_failure, scratch_path};
 /// Start of every error line of the binary.
 const PROG: &str = "section-service: ";
 
+/// Run `cmd`, check that it fails with exit status 2 and one `section-service: ` line, return that line.
+fn failure(cmd: &mut Command) -> String {
+    one_line_failure(&cmd.output().unwrap(), PROG)
+}
+
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_section-service"))
 }
@@ -187,14 +192,14 @@ fn graded_quad16_rectangle() {
     }
     // side cell 0.0669, middle cell 0.1331 (ratio 0.503)
     assert!(xs[1] - xs[0] < 0.6 * (xs[2] - xs[1]));
-    let err = one_line_failure(&args("1.5").output().unwrap(), PROG);
+    let err = failure(&mut args("1.5"));
     assert!(err.contains("grading"), "{err}");
 }
 
 #[test]
 fn bad_input_exits_2_with_one_line() {
-    let err = one_line_failure(
-        &bin()
+    let err = failure(
+        bin()
             .args([
                 "mesh",
                 "rectangle",
@@ -206,44 +211,21 @@ fn bad_input_exits_2_with_one_line() {
                 "--ny",
                 "2",
             ])
-            .args(["--E", "1", "--nu", "0.3", "--rho", "1"])
-            .output()
-            .unwrap(),
-        PROG,
+            .args(["--E", "1", "--nu", "0.3", "--rho", "1"]),
     );
     assert!(err.contains("width"), "{err}");
-    let err = one_line_failure(&rectangle(["1", "1", "2", "2"]).output().unwrap(), PROG);
+    let err = failure(&mut rectangle(["1", "1", "2", "2"]));
     assert!(err.contains("--E"), "{err}");
     let spec_path = scratch_path("bad_box.json");
     std::fs::write(&spec_path, "{\n  \"width\": 0.2,\n  \"height\": oops\n}").unwrap();
-    let err = one_line_failure(
-        &bin()
-            .args(["mesh", "box", "--spec"])
-            .arg(&spec_path)
-            .output()
-            .unwrap(),
-        PROG,
-    );
+    let err = failure(bin().args(["mesh", "box", "--spec"]).arg(&spec_path));
     assert!(err.contains("line 3 column"), "{err}");
-    let err = one_line_failure(
-        &bin()
-            .args(["mesh", "tube", "--spec", "/nonexistent/tube.json"])
-            .output()
-            .unwrap(),
-        PROG,
-    );
+    let err = failure(bin().args(["mesh", "tube", "--spec", "/nonexistent/tube.json"]));
     assert!(err.contains("/nonexistent/tube.json"), "{err}");
     // A layup naming an unknown material names the field.
     let spec = r#"{ "outer_radius": 0.1, "n_theta": 8, "plies": [ { "thickness": 0.01, "material": "wood" } ],
         "materials": { "steel": { "kind": "isotropic", "E": 2e11, "nu": 0.3, "rho": 7800 } } }"#;
     std::fs::write(&spec_path, spec).unwrap();
-    let err = one_line_failure(
-        &bin()
-            .args(["mesh", "tube", "--spec"])
-            .arg(&spec_path)
-            .output()
-            .unwrap(),
-        PROG,
-    );
+    let err = failure(bin().args(["mesh", "tube", "--spec"]).arg(&spec_path));
     assert!(err.contains("plies[0].material"), "{err}");
 }

@@ -80,6 +80,20 @@ fn check_id(id: &str) -> Result<(), ApiError> {
     }
 }
 
+/// The 413 for a mesh with more `what` (`"nodes"` or `"elements"`) than the configured limit, naming
+/// the field `mesh.<what>`: one message for both counts so that clients can match on it.
+fn check_mesh_size(count: usize, max: usize, what: &str) -> Result<(), ApiError> {
+    if count > max {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "mesh_too_large",
+            format!("{count} {what}; this service accepts at most {max}"),
+            Some(&format!("mesh.{what}")),
+        ));
+    }
+    Ok(())
+}
+
 pub async fn post_section(
     State(state): State<AppState>,
     body: Result<Bytes, BytesRejection>,
@@ -89,30 +103,8 @@ pub async fn post_section(
     let (id, request) = maybe_blocking(body.len(), move || {
         let request: SectionRequest = parse_json(&body)?;
         let mesh = &request.mesh;
-        if mesh.nodes.len() > limits.max_mesh_nodes {
-            return Err(ApiError::new(
-                StatusCode::PAYLOAD_TOO_LARGE,
-                "mesh_too_large",
-                format!(
-                    "{} nodes; this service accepts at most {}",
-                    mesh.nodes.len(),
-                    limits.max_mesh_nodes
-                ),
-                Some("mesh.nodes"),
-            ));
-        }
-        if mesh.elements.len() > limits.max_mesh_elements {
-            return Err(ApiError::new(
-                StatusCode::PAYLOAD_TOO_LARGE,
-                "mesh_too_large",
-                format!(
-                    "{} elements; this service accepts at most {}",
-                    mesh.elements.len(),
-                    limits.max_mesh_elements
-                ),
-                Some("mesh.elements"),
-            ));
-        }
+        check_mesh_size(mesh.nodes.len(), limits.max_mesh_nodes, "nodes")?;
+        check_mesh_size(mesh.elements.len(), limits.max_mesh_elements, "elements")?;
         let id = cache::section_id(&request.mesh, &request.options)
             .map_err(|e| ApiError::internal(e.to_string()))?;
         Ok((id, request))

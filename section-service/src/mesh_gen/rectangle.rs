@@ -25,17 +25,7 @@ pub fn rectangle(
     material_name: &str,
     material: Material,
 ) -> Result<Mesh, SectionError> {
-    rectangle_graded_with_diagonal(
-        width,
-        height,
-        nx,
-        ny,
-        kind,
-        Diagonal::Right,
-        0.0,
-        material_name,
-        material,
-    )
+    rectangle_graded(width, height, nx, ny, kind, 0.0, material_name, material)
 }
 
 /// [`rectangle`] with the cells graded toward the four sides: the cell breakpoints along x2 are

@@ -58,29 +58,25 @@ impl TestServer {
         self.handle.take().unwrap().await.unwrap().unwrap();
     }
 
-    pub async fn post(&self, path: &str, body: &Value) -> (u16, Value) {
-        let r = self
-            .client
-            .post(self.url(path))
-            .json(body)
-            .send()
-            .await
-            .unwrap();
+    /// Send `request` and return the status with the JSON body.
+    async fn json_answer(request: reqwest::RequestBuilder) -> (u16, Value) {
+        let r = request.send().await.unwrap();
         let status = r.status().as_u16();
         (status, r.json().await.unwrap())
     }
 
+    pub async fn post(&self, path: &str, body: &Value) -> (u16, Value) {
+        Self::json_answer(self.client.post(self.url(path)).json(body)).await
+    }
+
     pub async fn post_raw(&self, path: &str, body: Vec<u8>) -> (u16, Value) {
-        let r = self
-            .client
-            .post(self.url(path))
-            .header("content-type", "application/json")
-            .body(body)
-            .send()
-            .await
-            .unwrap();
-        let status = r.status().as_u16();
-        (status, r.json().await.unwrap())
+        Self::json_answer(
+            self.client
+                .post(self.url(path))
+                .header("content-type", "application/json")
+                .body(body),
+        )
+        .await
     }
 
     /// POST and return the answer's raw bytes (for byte-level comparisons).
@@ -97,9 +93,7 @@ impl TestServer {
     }
 
     pub async fn get(&self, path: &str) -> (u16, Value) {
-        let r = self.client.get(self.url(path)).send().await.unwrap();
-        let status = r.status().as_u16();
-        (status, r.json().await.unwrap())
+        Self::json_answer(self.client.get(self.url(path))).await
     }
 
     pub async fn metrics(&self) -> String {
