@@ -11,6 +11,7 @@
 //! - [`fe`]: the isoparametric elements and the integration-point model with its assembled matrices;
 //! - [`linear`]: the factorization, the Giavotto 6x6, closed forms and reference formulas;
 //! - [`nonlinear`]: the sectional laws (`linear`, `trapeze`, `exact`) evaluated at strain states;
+//! - [`materials`]: reference plies (the BECAS benchmark ply, a carbon ply) for tests and examples;
 //! - [`http`] (feature `server`): the HTTP service.
 
 mod analysis;
@@ -35,6 +36,7 @@ mod mesh_gen;
 mod model;
 mod pipeline;
 mod recovery;
+mod reference_materials;
 mod saddle;
 mod saint_venant;
 mod sparse;
@@ -86,8 +88,13 @@ pub mod linear {
 pub mod nonlinear {
     pub use crate::exact::{ExactOptions, ExactSolver, ExactState};
     pub use crate::law::{
-        check_strains, energy, evaluate, evaluate_exact, exact_solver, trapeze_error_estimates,
-        trapeze_law, ExactReport,
+        check_strains, energy, evaluate, evaluate_exact, exact_solver, section_radius,
+        trapeze_error_estimates, trapeze_law, ExactReport,
     };
     pub use crate::trapeze::error_estimate;
+}
+
+/// Reference plies of the benchmarks and examples.
+pub mod materials {
+    pub use crate::reference_materials::{becas_s3_ply, cfrp_ply};
 }

@@ -210,19 +210,7 @@ mod tests {
     use super::*;
 
     fn ortho() -> Material {
-        // BECAS S3 material (docs/theory/section-analysis.md §4.2)
-        Material::Orthotropic {
-            E1: 480.0,
-            E2: 120.0,
-            E3: 120.0,
-            G12: 60.0,
-            G13: 50.0,
-            G23: 60.0,
-            nu12: 0.19,
-            nu13: 0.26,
-            nu23: 0.19,
-            rho: 1.0,
-        }
+        crate::reference_materials::becas_s3_ply(1.0)
     }
 
     #[test]

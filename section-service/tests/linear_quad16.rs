@@ -3,8 +3,8 @@
 //! graded meshes), the exact thick-tube forms, and the converged Q8 stiffness of a composite box.
 mod common;
 use common::*;
+use section_service::materials::cfrp_ply;
 use section_service::mesh::{self, BoxSpec, Diagonal, ElementKind, Ply, TubeSpec};
-use shared::Material;
 use std::collections::BTreeMap;
 
 /// Seed bar 1 (seed Tables 1–2), as the `bench` command.
@@ -126,21 +126,7 @@ fn box_spec(kind: ElementKind, refine: usize) -> BoxSpec {
     };
     let mut materials = BTreeMap::new();
     materials.insert("alu".to_string(), iso(70e9, 0.33, 2700.0));
-    materials.insert(
-        "cfrp".to_string(),
-        Material::Orthotropic {
-            E1: 140e9,
-            E2: 10e9,
-            E3: 10e9,
-            G12: 5e9,
-            G13: 5e9,
-            G23: 3.5e9,
-            nu12: 0.3,
-            nu13: 0.3,
-            nu23: 0.4,
-            rho: 1600.0,
-        },
-    );
+    materials.insert("cfrp".to_string(), cfrp_ply());
     BoxSpec {
         width: 0.2,
         height: 0.1,

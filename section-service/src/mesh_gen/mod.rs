@@ -183,21 +183,7 @@ pub(crate) mod test_support {
     use shared::Mesh;
     use std::collections::HashMap;
 
-    /// The carbon-fibre ply (orthotropic, fibres along x1) of the crate's unit tests.
-    pub fn cfrp() -> shared::Material {
-        shared::Material::Orthotropic {
-            E1: 140e9,
-            E2: 10e9,
-            E3: 10e9,
-            G12: 5e9,
-            G13: 5e9,
-            G23: 3.5e9,
-            nu12: 0.3,
-            nu13: 0.3,
-            nu23: 0.4,
-            rho: 1600.0,
-        }
-    }
+    pub use crate::reference_materials::cfrp_ply as cfrp;
 
     /// Every node is used by some element, every index is in range.
     pub fn assert_no_dangling(mesh: &Mesh) {

@@ -147,6 +147,16 @@ pub fn rect_with(
             }
         }
     }
+    trimmed_mesh(nodes, elements, materials)
+}
+
+/// The mesh of `nodes`, `elements` and `materials` without the nodes no element uses (generators that
+/// lay out a full grid of nodes and skip some: Q8 cell centres, unused ring nodes).
+pub fn trimmed_mesh(
+    nodes: Vec<[f64; 2]>,
+    elements: Vec<Element>,
+    materials: BTreeMap<String, Material>,
+) -> Mesh {
     let mut mesh = Mesh {
         nodes,
         elements,
@@ -154,6 +164,11 @@ pub fn rect_with(
     };
     drop_unused(&mut mesh);
     mesh
+}
+
+/// [`trimmed_mesh`] of a single material named `"m"`.
+pub fn trimmed_mesh_of(nodes: Vec<[f64; 2]>, elements: Vec<Element>, mat: Material) -> Mesh {
+    trimmed_mesh(nodes, elements, BTreeMap::from([("m".to_string(), mat)]))
 }
 
 /// Rectangle of one isotropic material.
@@ -194,21 +209,9 @@ pub fn analyze_default(mesh: &Mesh) -> Section {
     section_service::analyze(mesh, &shared::api::SectionOptions::default()).unwrap()
 }
 
-/// The BECAS S3 orthotropic ply (docs/theory/section-analysis.md §4.2) with density `rho`.
-pub fn becas_s3_ply(rho: f64) -> Material {
-    Material::Orthotropic {
-        E1: 480.0,
-        E2: 120.0,
-        E3: 120.0,
-        G12: 60.0,
-        G13: 50.0,
-        G23: 60.0,
-        nu12: 0.19,
-        nu13: 0.26,
-        nu23: 0.19,
-        rho,
-    }
-}
+/// The BECAS S3 ply of the benchmarks (the library's reference material: an input here, not a reference).
+#[allow(unused_imports)] // each test file uses some of them
+pub use section_service::materials::becas_s3_ply;
 
 /// Asymmetric two-material `w × h` section of 8 × 4 cells of `kind`: the quadrant x2 < 0, x3 > 0 of
 /// `iso` (material `"iso"`, no angles), the other three of `ply` (material `"ply"`) at the fibre angles
