@@ -61,7 +61,9 @@ fn strain_error(e: LawError) -> SectionError {
     SectionError::input(e.code, e.field, e.message)
 }
 
-fn section_radius(section: &Section) -> f64 {
+/// Largest distance of a node of the analysed mesh from the origin of the section's axes: the length
+/// that turns curvatures into strains (strain limits, the trapeze law's radius, error scales).
+pub fn section_radius(section: &Section) -> f64 {
     section
         .model
         .nodes

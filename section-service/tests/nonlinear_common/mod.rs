@@ -99,15 +99,8 @@ pub fn strains_after_shift(e: &Vector6<f64>, s2: f64, s3: f64) -> Vector6<f64> {
 #[allow(unused_imports)] // each test file uses some of them
 pub use test_support::rel;
 
-/// Largest distance of a node of the analysed mesh from the origin of the section's axes.
-pub fn section_radius(section: &Section) -> f64 {
-    section
-        .model
-        .nodes
-        .iter()
-        .map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt())
-        .fold(0.0, f64::max)
-}
+#[allow(unused_imports)] // each test file uses some of them
+pub use section_service::nonlinear::section_radius;
 
 pub fn sym_defect(m: &Matrix6<f64>) -> f64 {
     (m - m.transpose()).amax() / m.amax()
