@@ -162,6 +162,15 @@ fn single_material(m: &MaterialArgs) -> Result<BTreeMap<String, Material>, CliEr
     Ok(map)
 }
 
+/// The one-ply layup of the flags: `--thickness` of the `--material`, fibres along x1.
+fn single_ply(thickness: Option<f64>, m: &MaterialArgs) -> Result<Vec<Ply>, CliError> {
+    Ok(vec![Ply {
+        thickness: required(thickness, "--thickness")?,
+        material: m.name.clone(),
+        angle_deg: 0.0,
+    }])
+}
+
 /// Build the mesh a `mesh` subcommand asks for.
 pub fn generate(shape: &Shape) -> Result<Mesh, CliError> {
     Ok(match shape {
@@ -180,12 +189,7 @@ pub fn generate(shape: &Shape) -> Result<Mesh, CliError> {
             let spec: BoxSpec = match &a.spec {
                 Some(p) => read_spec(p)?,
                 None => {
-                    let t = required(a.thickness, "--thickness")?;
-                    let wall = vec![Ply {
-                        thickness: t,
-                        material: a.material.name.clone(),
-                        angle_deg: 0.0,
-                    }];
+                    let wall = single_ply(a.thickness, &a.material)?;
                     BoxSpec {
                         width: required(a.width, "--width")?,
                         height: required(a.height, "--height")?,
@@ -209,11 +213,7 @@ pub fn generate(shape: &Shape) -> Result<Mesh, CliError> {
                 Some(p) => read_spec(p)?,
                 None => TubeSpec {
                     outer_radius: required(a.outer_radius, "--outer-radius")?,
-                    plies: vec![Ply {
-                        thickness: required(a.thickness, "--thickness")?,
-                        material: a.material.name.clone(),
-                        angle_deg: 0.0,
-                    }],
+                    plies: single_ply(a.thickness, &a.material)?,
                     n_theta: a.n_theta,
                     elements_per_ply: a.through,
                     kind: a.kind,

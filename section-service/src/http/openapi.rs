@@ -24,7 +24,8 @@ pub fn document() -> Value {
         json!({ "type": "array", "items": { "type": "number" }, "minItems": 6, "maxItems": 6 });
     let mat6 = json!({ "type": "array", "items": vec6.clone(), "minItems": 6, "maxItems": 6,
         "description": "Row-major 6x6." });
-    let common_errors = |extra: &[(&str, &str)]| {
+    // Every route's responses: the 400 and 401 all routes share, its own errors, then its successes.
+    let responses = |errors: &[(&str, &str)], successes: &[(&str, Value)]| {
         let mut m = serde_json::Map::new();
         m.insert(
             "400".into(),
@@ -34,54 +35,64 @@ pub fn document() -> Value {
             "401".into(),
             error_response("Missing or wrong bearer token (when the service has tokens)."),
         );
-        for (code, d) in extra {
+        for (code, d) in errors {
             m.insert((*code).into(), error_response(d));
+        }
+        for (code, v) in successes {
+            m.insert((*code).into(), v.clone());
         }
         m
     };
-    let mut post_sections_resp = common_errors(&[
-        ("413", "Body or mesh over the size limits."),
-        (
-            "422",
-            "Invalid mesh (unknown material, inverted element, ...); `field` names it.",
-        ),
-        (
-            "503",
-            "The analysis exceeded the time limit; it continues and will be cached.",
-        ),
-    ]);
-    post_sections_resp.insert("201".into(), ok("Analysed now.", "SectionResponse"));
-    post_sections_resp.insert(
-        "200".into(),
-        ok("Already in the cache (idempotent).", "SectionResponse"),
+    let unknown_id = ("404", "Unknown section id.");
+    let post_sections_resp = responses(
+        &[
+            ("413", "Body or mesh over the size limits."),
+            (
+                "422",
+                "Invalid mesh (unknown material, inverted element, ...); `field` names it.",
+            ),
+            (
+                "503",
+                "The analysis exceeded the time limit; it continues and will be cached.",
+            ),
+        ],
+        &[
+            ("201", ok("Analysed now.", "SectionResponse")),
+            (
+                "200",
+                ok("Already in the cache (idempotent).", "SectionResponse"),
+            ),
+        ],
     );
-    let mut get_section_resp = common_errors(&[("404", "Unknown section id.")]);
-    get_section_resp.insert(
-        "200".into(),
-        ok("The section's properties.", "SectionResponse"),
+    let get_section_resp = responses(
+        &[unknown_id],
+        &[("200", ok("The section's properties.", "SectionResponse"))],
     );
-    let mut stiffness_resp = common_errors(&[
-        ("404", "Unknown section id."),
-        ("413", "Body or batch over the size limits."),
-        ("422", "Invalid request (e.g. empty outputs)."),
-        ("501", "Model not implemented in this build."),
-    ]);
-    stiffness_resp.insert(
-        "200".into(),
-        ok("Results in the order of `strains`.", "StiffnessResponse"),
+    let stiffness_resp = responses(
+        &[
+            unknown_id,
+            ("413", "Body or batch over the size limits."),
+            ("422", "Invalid request (e.g. empty outputs)."),
+            ("501", "Model not implemented in this build."),
+        ],
+        &[(
+            "200",
+            ok("Results in the order of `strains`.", "StiffnessResponse"),
+        )],
     );
-    let mut law_resp = common_errors(&[("404", "Unknown section id.")]);
-    law_resp.insert(
-        "200".into(),
-        ok("The law's constant coefficients.", "LawResponse"),
+    let law_resp = responses(
+        &[unknown_id],
+        &[("200", ok("The law's constant coefficients.", "LawResponse"))],
     );
-    let mut recover_resp = common_errors(&[
-        ("404", "Unknown section id."),
-        ("422", "Give exactly one of strains and forces."),
-    ]);
-    recover_resp.insert(
-        "200".into(),
-        json!({ "description": "3-D strain and stress at Gauss points and nodes." }),
+    let recover_resp = responses(
+        &[
+            unknown_id,
+            ("422", "Give exactly one of strains and forces."),
+        ],
+        &[(
+            "200",
+            json!({ "description": "3-D strain and stress at Gauss points and nodes." }),
+        )],
     );
 
     json!({
