@@ -259,6 +259,30 @@ mod tests {
         rectangle(w, h, nx, ny, ElementKind::Quad8, "m", m).unwrap()
     }
 
+    /// The recovery for the resultants `forces` alone (Saint-Venant central solution).
+    fn recover_forces(s: &Section, forces: Vec6) -> RecoverOutput {
+        recover(
+            s,
+            &RecoverInput {
+                forces: Some(forces),
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    }
+
+    /// The recovery for the strains `strains` alone.
+    fn recover_strains(s: &Section, strains: Vec6) -> RecoverOutput {
+        recover(
+            s,
+            &RecoverInput {
+                strains: Some(strains),
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    }
+
     fn all_points(out: &RecoverOutput) -> impl Iterator<Item = &PointRecovery> {
         out.elements
             .iter()
@@ -269,14 +293,7 @@ mod tests {
     /// 1e-6 relative per component (see `stresses_integrate_back_to_the_forces`).
     fn forces_integrate_back(s: &Section) -> RecoverOutput {
         let theta = [1.2e5, -3.0e4, 2.1e4, 450.0, -820.0, 610.0];
-        let out = recover(
-            s,
-            &RecoverInput {
-                forces: Some(theta),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let out = recover_forces(s, theta);
         let r = out.resultants();
         for i in 0..6 {
             assert!(
@@ -344,14 +361,7 @@ mod tests {
         forces_integrate_back(&s);
         // From strains: the resultants are K6 e (same relative tolerance).
         let e = [1e-4, 2e-5, -1e-5, 3e-3, -2e-3, 1e-3];
-        let out = recover(
-            &s,
-            &RecoverInput {
-                strains: Some(e),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let out = recover_strains(&s, e);
         let f = mat6_to_na(&s.properties.timoshenko_stiffness) * vec6_to_na(&e);
         let r = out.resultants();
         for i in 0..6 {
@@ -379,14 +389,7 @@ mod tests {
         }
         let s = analyze(&mesh, &SectionOptions::default()).unwrap();
         let f1 = 1.0e5;
-        let out = recover(
-            &s,
-            &RecoverInput {
-                forces: Some([f1, 0.0, 0.0, 0.0, 0.0, 0.0]),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let out = recover_forces(&s, [f1, 0.0, 0.0, 0.0, 0.0, 0.0]);
         let sig = f1 / (w * h);
         for p in all_points(&out) {
             let expect = [sig, 0.0, 0.0, 0.0, 0.0, 0.0];
@@ -414,14 +417,7 @@ mod tests {
         let s = analyze(&q8_rect(w, h, 10, 10, iso()), &SectionOptions::default()).unwrap();
         let (m2, m3) = (300.0, -500.0);
         let (i22, i33) = (w * h.powi(3) / 12.0, h * w.powi(3) / 12.0);
-        let out = recover(
-            &s,
-            &RecoverInput {
-                forces: Some([0.0, 0.0, 0.0, 0.0, m2, m3]),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let out = recover_forces(&s, [0.0, 0.0, 0.0, 0.0, m2, m3]);
         let peak = m2.abs() * h / 2.0 / i22 + m3.abs() * w / 2.0 / i33;
         for p in all_points(&out) {
             let [x2, x3] = p.position;
@@ -474,14 +470,7 @@ mod tests {
         assert!((k44 / gj - 1.0).abs() < 1e-4, "GJ {k44} vs {gj}");
         let m1 = 250.0;
         let kappa = m1 / gj;
-        let out = recover(
-            &s,
-            &RecoverInput {
-                forces: Some([0.0, 0.0, 0.0, m1, 0.0, 0.0]),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let out = recover_forces(&s, [0.0, 0.0, 0.0, m1, 0.0, 0.0]);
         // peak shear stress of the series: at the middle of the long side (|σ13| there, x3 = ±h/2 ... the
         // long side is along x2, so the stress there is σ12)
         let peak = (g * kappa * prandtl_stresses(w / 2.0, h / 2.0, 0.0, h / 2.0).0).abs();
@@ -547,14 +536,7 @@ mod tests {
         )
         .unwrap();
         let theta = [1e4, 2e3, -3e3, 40.0, 60.0, -20.0];
-        let central = recover(
-            &s,
-            &RecoverInput {
-                forces: Some(theta),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let central = recover_forces(&s, theta);
         let k6 = mat6_to_na(&s.properties.timoshenko_stiffness);
         let td = equilibrium_derivatives(&vec6_to_na(&theta));
         let ed = k6.lu().solve(&td).unwrap();

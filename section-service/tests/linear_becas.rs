@@ -9,15 +9,19 @@ fn becas_s1_square_q4() {
     let s = analyze_default(&mesh);
     let k = k6(&s);
     println!("{k:.6e}");
-    for (i, want) in [
-        (1, 3.4899e-1),
-        (2, 3.4899e-1),
-        (3, 1.0),
-        (4, 8.3384e-4),
-        (5, 8.3384e-4),
-        (6, 5.9084e-4),
-    ] {
-        assert_sig(becas(&k, i, i), want, 5, &format!("K{i}{i}"));
+    assert_becas_diagonal(
+        &k,
+        [3.4899e-1, 3.4899e-1, 1.0, 8.3384e-4, 8.3384e-4, 5.9084e-4],
+        5,
+        "",
+    );
+}
+
+/// The BECAS diagonal `K11..K66` of `k` against `want` to `digits` significant digits, the entries
+/// named `{label}Kii` in the failure message.
+fn assert_becas_diagonal(k: &nalgebra::Matrix6<f64>, want: [f64; 6], digits: i32, label: &str) {
+    for (i, want) in (1..=6).zip(want) {
+        assert_sig(becas(k, i, i), want, digits, &format!("{label}K{i}{i}"));
     }
 }
 
@@ -95,16 +99,12 @@ fn becas_s2_two_materials() {
 fn becas_s3_orthotropic_0_deg() {
     // S3 θ = 0°, references with 4 significant digits.
     let k = s3(0.0);
-    for (i, want) in [
-        (1, 5.039e-1),
-        (2, 4.201e-1),
-        (3, 4.800),
-        (4, 4.001e-3),
-        (5, 4.001e-3),
-        (6, 7.737e-4),
-    ] {
-        assert_sig(becas(&k, i, i), want, 4, &format!("S3(0) K{i}{i}"));
-    }
+    assert_becas_diagonal(
+        &k,
+        [5.039e-1, 4.201e-1, 4.800, 4.001e-3, 4.001e-3, 7.737e-4],
+        4,
+        "S3(0) ",
+    );
 }
 
 /// BECAS S3 at θ = 22.5° (docs/theory/section-analysis.md §4.2), 4 significant digits: (i, j, K_ij) at BECAS
@@ -222,16 +222,12 @@ fn becas_s3_22_5_deg_as_a_general_anisotropic_material() {
 fn becas_s3_orthotropic_90_deg() {
     // S3 θ = 90°, 5 significant digits as published.
     let k = s3(90.0);
-    for (i, want) in [
-        (1, 5.0202e-1),
-        (2, 5.0406e-1),
-        (3, 1.2),
-        (4, 1.0004e-3),
-        (5, 1.0002e-3),
-        (6, 8.5081e-4),
-    ] {
-        assert_sig(becas(&k, i, i), want, 5, &format!("S3(90) K{i}{i}"));
-    }
+    assert_becas_diagonal(
+        &k,
+        [5.0202e-1, 5.0406e-1, 1.2, 1.0004e-3, 1.0002e-3, 8.5081e-4],
+        5,
+        "S3(90) ",
+    );
 }
 
 #[test]
@@ -262,16 +258,19 @@ fn anba4_unit_square_p2() {
         becas(&other, 2, 2),
         becas(&other, 6, 6)
     );
-    for (i, want) in [
-        (1, 0.311064401),
-        (2, 0.311064401),
-        (3, 1.0),
-        (4, 0.0833333),
-        (5, 0.0833333),
-        (6, 0.0528559454),
-    ] {
-        assert_sig(becas(&k, i, i), want, 6, &format!("ANBA K{i}{i}"));
-    }
+    assert_becas_diagonal(
+        &k,
+        [
+            0.311064401,
+            0.311064401,
+            1.0,
+            0.0833333,
+            0.0833333,
+            0.0528559454,
+        ],
+        6,
+        "ANBA ",
+    );
     let m = &s.properties.mass_matrix;
     for (i, want) in [
         (0, 1.0),

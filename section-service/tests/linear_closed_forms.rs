@@ -137,16 +137,8 @@ fn disk(r: f64, nr: usize, nt: usize, mat: shared::Material) -> shared::Mesh {
             ]));
         }
     }
-    let mut materials = std::collections::BTreeMap::new();
-    materials.insert("m".to_string(), mat);
-    let mut mesh = shared::Mesh {
-        nodes,
-        elements,
-        materials,
-    };
     // the Q8 cell centres and ring 1's odd nodes belong to no element
-    drop_unused(&mut mesh);
-    mesh
+    trimmed_mesh_of(nodes, elements, mat)
 }
 
 #[test]
@@ -224,15 +216,7 @@ fn arc(
             });
         }
     }
-    let mut materials = std::collections::BTreeMap::new();
-    materials.insert("m".to_string(), mat);
-    let mut m = shared::Mesh {
-        nodes,
-        elements,
-        materials,
-    };
-    drop_unused(&mut m);
-    m
+    trimmed_mesh_of(nodes, elements, mat)
 }
 
 #[test]

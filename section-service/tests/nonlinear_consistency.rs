@@ -78,16 +78,21 @@ fn check_model(section: &Section, model: LawModel, e: &Vector6<f64>, fd_tol: f64
     assert!((k0 - k6).amax() < 1e-9 * k6.amax(), "{model:?} K(0) = K6");
 }
 
+/// [`check_model`] for every model at `e`, each at the tolerances its evaluation allows.
+fn check_all_models(section: &Section, e: &Vector6<f64>) {
+    for model in [LawModel::Linear, LawModel::Trapeze] {
+        check_model(section, model, e, 1e-6, 1e-12);
+    }
+    // exact: Newton to 1e-10 relative residual; differences of two solves limit the FD check
+    check_model(section, LawModel::Exact, e, 1e-5, 1e-9);
+}
+
 #[test]
 fn isotropic_section_all_models() {
     let section = rect_section(0.2, 0.1, 4, 2, iso(2.0e11, 0.3));
     let r = 0.5 * (0.2f64.powi(2) + 0.1f64.powi(2)).sqrt();
     let e = mixed_direction(r, 1) * 2e-3;
-    for model in [LawModel::Linear, LawModel::Trapeze] {
-        check_model(&section, model, &e, 1e-6, 1e-12);
-    }
-    // exact: Newton to 1e-10 relative residual; differences of two solves limit the FD check
-    check_model(&section, LawModel::Exact, &e, 1e-5, 1e-9);
+    check_all_models(&section, &e);
 }
 
 #[test]
@@ -98,10 +103,7 @@ fn anisotropic_off_origin_section_all_models() {
     assert!(k6[(0, 3)].abs() > 1e-3 * (k6[(0, 0)] * k6[(3, 3)]).sqrt());
     let radius = section_radius(&section);
     let e = mixed_direction(radius, 5) * 2e-3;
-    for model in [LawModel::Linear, LawModel::Trapeze] {
-        check_model(&section, model, &e, 1e-6, 1e-12);
-    }
-    check_model(&section, LawModel::Exact, &e, 1e-5, 1e-9);
+    check_all_models(&section, &e);
 }
 
 #[test]
