@@ -666,21 +666,35 @@ mod tests {
         }
     }
 
+    /// The odd part of the energy is its cubic part, `½(u(e) − u(−e)) = u3(e)`: `u3` against it at five
+    /// strains drawn from `r` (the shear strains zeroed unless `shear`).
+    fn assert_cubic_energy(
+        law: &TrapezeLaw,
+        mut r: Lcg,
+        shear: bool,
+        u3: impl Fn(&Vector6<f64>) -> f64,
+    ) {
+        for _ in 0..5 {
+            let mut e = random_strain(&mut r, 0.2);
+            if !shear {
+                e[1] = 0.0;
+                e[2] = 0.0;
+            }
+            let u3 = u3(&e);
+            let odd = 0.5 * (law.energy(&e) - law.energy(&(-e)));
+            assert!((u3 - odd).abs() < 1e-13 * odd.abs().max(1e-3));
+        }
+    }
+
     #[test]
     fn cubic_matrices_reproduce_the_cubic_energy() {
         // u(c) − ½cᵀAc − quartic = Σ_i c_i cᵀM_i c: check by the odd part u(c) − u(−c) = 2 u3(c).
         let law = random_law(11);
         let m = law.cubic_matrices();
-        let mut r = Lcg(12);
-        for _ in 0..5 {
-            let mut e = random_strain(&mut r, 0.2);
-            e[1] = 0.0;
-            e[2] = 0.0;
-            let c = classical(&e);
-            let u3: f64 = (0..4).map(|i| c[i] * c.dot(&(m[i] * c))).sum();
-            let odd = 0.5 * (law.energy(&e) - law.energy(&(-e)));
-            assert!((u3 - odd).abs() < 1e-13 * odd.abs().max(1e-3));
-        }
+        assert_cubic_energy(&law, Lcg(12), false, |e| {
+            let c = classical(e);
+            (0..4).map(|i| c[i] * c.dot(&(m[i] * c))).sum()
+        });
     }
 
     #[test]
@@ -688,9 +702,7 @@ mod tests {
         // odd part u(e) − u(−e) = 2 u3(e) for any e (shear strains included)
         let law = random_law(13);
         let t = law.cubic_tensor();
-        let mut r = Lcg(14);
-        for _ in 0..5 {
-            let e = random_strain(&mut r, 0.2);
+        assert_cubic_energy(&law, Lcg(14), true, |e| {
             let mut u3 = 0.0;
             for i in 0..6 {
                 for j in 0..6 {
@@ -699,9 +711,8 @@ mod tests {
                     }
                 }
             }
-            let odd = 0.5 * (law.energy(&e) - law.energy(&(-e)));
-            assert!((u3 - odd).abs() < 1e-13 * odd.abs().max(1e-3));
-        }
+            u3
+        });
     }
 
     #[test]

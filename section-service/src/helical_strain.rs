@@ -207,17 +207,7 @@ mod tests {
     }
 
     fn iso_d(e: f64, nu: f64) -> Matrix6<f64> {
-        let l = e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu));
-        let g = e / (2.0 * (1.0 + nu));
-        let mut d = Matrix6::zeros();
-        for i in 0..3 {
-            for j in 0..3 {
-                d[(i, j)] = l;
-            }
-            d[(i, i)] = l + 2.0 * g;
-            d[(i + 3, i + 3)] = g;
-        }
-        d
+        crate::material::isotropic_stiffness(e, nu)
     }
 
     #[test]

@@ -15,6 +15,23 @@ use shared::Material;
 /// Voigt index → tensor index pair.
 const VOIGT: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)];
 
+/// Hooke's stiffness of an isotropic material (Lamé form, Voigt order, engineering shears), for
+/// already validated `E` and `nu`; also the elasticity the kinematics tests integrate.
+#[allow(non_snake_case)]
+pub(crate) fn isotropic_stiffness(E: f64, nu: f64) -> Matrix6<f64> {
+    let g = E / (2.0 * (1.0 + nu));
+    let lam = E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu));
+    let mut c = Matrix6::zeros();
+    for i in 0..3 {
+        for j in 0..3 {
+            c[(i, j)] = lam;
+        }
+        c[(i, i)] = lam + 2.0 * g;
+        c[(i + 3, i + 3)] = g;
+    }
+    c
+}
+
 /// Check a material and return its 6x6 stiffness in material axes (Voigt, engineering shear).
 ///
 /// Errors name the field, e.g. `materials.steel.nu`: non-finite or non-positive moduli, isotropic ν
@@ -51,17 +68,7 @@ pub fn material_stiffness(name: &str, m: &Material) -> Result<Matrix6<f64>, Sect
                     format!("isotropic Poisson ratio must lie in (-1, 0.5), got {nu}"),
                 ));
             }
-            let g = E / (2.0 * (1.0 + nu));
-            let lam = E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu));
-            let mut c = Matrix6::zeros();
-            for i in 0..3 {
-                for j in 0..3 {
-                    c[(i, j)] = lam;
-                }
-                c[(i, i)] = lam + 2.0 * g;
-                c[(i + 3, i + 3)] = g;
-            }
-            c
+            isotropic_stiffness(E, nu)
         }
         Material::Orthotropic {
             E1,

@@ -259,28 +259,24 @@ mod tests {
         rectangle(w, h, nx, ny, ElementKind::Quad8, "m", m).unwrap()
     }
 
+    /// The recovery for exactly one of `strains` and `forces`, without strain derivatives.
+    fn recover_from(s: &Section, strains: Option<Vec6>, forces: Option<Vec6>) -> RecoverOutput {
+        let input = RecoverInput {
+            strains,
+            forces,
+            strain_derivatives: None,
+        };
+        recover(s, &input).unwrap()
+    }
+
     /// The recovery for the resultants `forces` alone (Saint-Venant central solution).
     fn recover_forces(s: &Section, forces: Vec6) -> RecoverOutput {
-        recover(
-            s,
-            &RecoverInput {
-                forces: Some(forces),
-                ..Default::default()
-            },
-        )
-        .unwrap()
+        recover_from(s, None, Some(forces))
     }
 
     /// The recovery for the strains `strains` alone.
     fn recover_strains(s: &Section, strains: Vec6) -> RecoverOutput {
-        recover(
-            s,
-            &RecoverInput {
-                strains: Some(strains),
-                ..Default::default()
-            },
-        )
-        .unwrap()
+        recover_from(s, Some(strains), None)
     }
 
     fn all_points(out: &RecoverOutput) -> impl Iterator<Item = &PointRecovery> {

@@ -34,6 +34,21 @@ fn rectangle([w, h, nx, ny]: [&str; 4]) -> Command {
     c
 }
 
+/// Run a `mesh` command with `--out` the scratch file `name`, check that it succeeded, read the mesh.
+fn mesh_to_file(cmd: &mut Command, name: &str) -> Mesh {
+    let out_path = scratch_path(name);
+    let out = cmd.arg("--out").arg(&out_path).output().unwrap();
+    assert_success(&out, "mesh");
+    serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap()
+}
+
+/// Run a `mesh` command that writes to stdout, check that it succeeded, parse the mesh.
+fn mesh_from_stdout(cmd: &mut Command) -> Mesh {
+    let out = cmd.output().unwrap();
+    assert_success(&out, "mesh");
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 fn area(mesh: &Mesh) -> f64 {
     mesh.elements
         .iter()
@@ -43,9 +58,8 @@ fn area(mesh: &Mesh) -> f64 {
 
 #[test]
 fn rectangle_to_file_and_stdout() {
-    let out_path = scratch_path("rect.json");
-    let out = rectangle(["0.3", "0.2", "6", "4"])
-        .args([
+    let mesh = mesh_to_file(
+        rectangle(["0.3", "0.2", "6", "4"]).args([
             "--kind",
             "quad9",
             "--E",
@@ -56,13 +70,9 @@ fn rectangle_to_file_and_stdout() {
             "7800",
             "--material",
             "steel",
-        ])
-        .arg("--out")
-        .arg(&out_path)
-        .output()
-        .unwrap();
-    assert_success(&out, "mesh");
-    let mesh: Mesh = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
+        ]),
+        "rect.json",
+    );
     // Q9 lattice: (2·6+1)(2·4+1) nodes, 24 elements; area 0.3·0.2 (closed form).
     assert_eq!(mesh.nodes.len(), 13 * 9);
     assert_eq!(mesh.elements.len(), 24);
@@ -93,24 +103,22 @@ fn rectangle_to_file_and_stdout() {
 #[test]
 fn box_and_tube_from_flags_and_specs() {
     // Uniform isotropic box from flags: area = outer − hollow (closed form).
-    let out = bin()
-        .args([
-            "mesh",
-            "box",
-            "--width",
-            "0.2",
-            "--height",
-            "0.1",
-            "--thickness",
-            "0.005",
-        ])
-        .args([
-            "--E", "70e9", "--nu", "0.33", "--rho", "2700", "--kind", "quad4",
-        ])
-        .output()
-        .unwrap();
-    assert_success(&out, "mesh");
-    let mesh: Mesh = serde_json::from_slice(&out.stdout).unwrap();
+    let mesh = mesh_from_stdout(
+        bin()
+            .args([
+                "mesh",
+                "box",
+                "--width",
+                "0.2",
+                "--height",
+                "0.1",
+                "--thickness",
+                "0.005",
+            ])
+            .args([
+                "--E", "70e9", "--nu", "0.33", "--rho", "2700", "--kind", "quad4",
+            ]),
+    );
     let exact = 0.2 * 0.1 - 0.19 * 0.09;
     assert!((area(&mesh) - exact).abs() < 1e-15);
 
@@ -122,16 +130,10 @@ fn box_and_tube_from_flags_and_specs() {
             "G12": 5e9, "G13": 5e9, "G23": 3.5e9, "nu12": 0.3, "nu13": 0.3, "nu23": 0.4, "rho": 1600 } } }"#;
     let spec_path = scratch_path("tube.json");
     std::fs::write(&spec_path, spec).unwrap();
-    let out_path = scratch_path("tube_mesh.json");
-    let out = bin()
-        .args(["mesh", "tube", "--spec"])
-        .arg(&spec_path)
-        .arg("--out")
-        .arg(&out_path)
-        .output()
-        .unwrap();
-    assert_success(&out, "mesh");
-    let mesh: Mesh = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
+    let mesh = mesh_to_file(
+        bin().args(["mesh", "tube", "--spec"]).arg(&spec_path),
+        "tube_mesh.json",
+    );
     let pi = std::f64::consts::PI;
     let exact = pi * (0.1f64.powi(2) - 0.096f64.powi(2));
     let alpha = pi / 48.0;
@@ -170,9 +172,7 @@ fn graded_quad16_rectangle() {
             .args(["--E", "1", "--nu", "0.3", "--rho", "1"]);
         c
     };
-    let out = args("0.8").output().unwrap();
-    assert_success(&out, "mesh");
-    let mesh: Mesh = serde_json::from_slice(&out.stdout).unwrap();
+    let mesh = mesh_from_stdout(&mut args("0.8"));
     // Q16 lattice: (3·4+1)(3·2+1) nodes, 8 elements; area 0.4·0.2
     assert_eq!(mesh.nodes.len(), 13 * 7);
     assert_eq!(mesh.elements.len(), 8);

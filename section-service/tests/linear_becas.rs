@@ -96,15 +96,24 @@ fn becas_s2_two_materials() {
 }
 
 #[test]
-fn becas_s3_orthotropic_0_deg() {
-    // S3 θ = 0°, references with 4 significant digits.
-    let k = s3(0.0);
-    assert_becas_diagonal(
-        &k,
-        [5.039e-1, 4.201e-1, 4.800, 4.001e-3, 4.001e-3, 7.737e-4],
-        4,
-        "S3(0) ",
-    );
+fn becas_s3_orthotropic_0_and_90_deg() {
+    // S3 θ = 0° with 4 significant digits, θ = 90° with 5 as published.
+    for (theta, want, digits, label) in [
+        (
+            0.0,
+            [5.039e-1, 4.201e-1, 4.800, 4.001e-3, 4.001e-3, 7.737e-4],
+            4,
+            "S3(0) ",
+        ),
+        (
+            90.0,
+            [5.0202e-1, 5.0406e-1, 1.2, 1.0004e-3, 1.0002e-3, 8.5081e-4],
+            5,
+            "S3(90) ",
+        ),
+    ] {
+        assert_becas_diagonal(&s3(theta), want, digits, label);
+    }
 }
 
 /// BECAS S3 at θ = 22.5° (docs/theory/section-analysis.md §4.2), 4 significant digits: (i, j, K_ij) at BECAS
@@ -215,18 +224,6 @@ fn becas_s3_22_5_deg_as_a_general_anisotropic_material() {
     assert!(
         diff < 1e-12,
         "anisotropic vs orthotropic θ3 = 22.5°: {diff:e}"
-    );
-}
-
-#[test]
-fn becas_s3_orthotropic_90_deg() {
-    // S3 θ = 90°, 5 significant digits as published.
-    let k = s3(90.0);
-    assert_becas_diagonal(
-        &k,
-        [5.0202e-1, 5.0406e-1, 1.2, 1.0004e-3, 1.0002e-3, 8.5081e-4],
-        5,
-        "S3(90) ",
     );
 }
 

@@ -150,6 +150,19 @@ fn axis_breaks(
     (breaks, band)
 }
 
+/// The two opposite `walls` (thicknesses `a`, `b`) must leave a hollow inside the outer `extent`
+/// (the spec field `field`).
+fn check_hollow(walls: &str, a: f64, b: f64, field: &str, extent: f64) -> Result<(), SectionError> {
+    if a + b >= extent {
+        return Err(SectionError::input(
+            "invalid_parameter",
+            field,
+            format!("the {walls} ({a} + {b} m) leave no hollow inside {field} {extent}"),
+        ));
+    }
+    Ok(())
+}
+
 /// Mesh of a thin-walled box (see [`BoxSpec`] for conventions).
 pub fn thin_walled_box(spec: &BoxSpec) -> Result<Mesh, SectionError> {
     check_positive(spec.width, "width")?;
@@ -161,26 +174,8 @@ pub fn thin_walled_box(spec: &BoxSpec) -> Result<Mesh, SectionError> {
     let t_left = check_layup(&spec.left, "left", &spec.materials)?;
     let t_bottom = check_layup(&spec.bottom, "bottom", &spec.materials)?;
     let t_right = check_layup(&spec.right, "right", &spec.materials)?;
-    if t_left + t_right >= spec.width {
-        return Err(SectionError::input(
-            "invalid_parameter",
-            "width",
-            format!(
-                "the side walls ({t_left} + {t_right} m) leave no hollow inside width {}",
-                spec.width
-            ),
-        ));
-    }
-    if t_top + t_bottom >= spec.height {
-        return Err(SectionError::input(
-            "invalid_parameter",
-            "height",
-            format!(
-                "the flanges ({t_top} + {t_bottom} m) leave no hollow inside height {}",
-                spec.height
-            ),
-        ));
-    }
+    check_hollow("side walls", t_left, t_right, "width", spec.width)?;
+    check_hollow("flanges", t_top, t_bottom, "height", spec.height)?;
     let (w2, h2) = (0.5 * spec.width, 0.5 * spec.height);
     let n = spec.elements_per_ply;
 
