@@ -259,6 +259,11 @@ mod tests {
         rectangle(w, h, nx, ny, ElementKind::Quad8, "m", m).unwrap()
     }
 
+    /// The analysed `w × h` rectangle of `nx × ny` Q8 cells of [`iso`].
+    fn q8_iso_section(w: f64, h: f64, nx: usize, ny: usize) -> Section {
+        analyze(&q8_rect(w, h, nx, ny, iso()), &SectionOptions::default()).unwrap()
+    }
+
     /// The recovery for exactly one of `strains` and `forces`, without strain derivatives.
     fn recover_from(s: &Section, strains: Option<Vec6>, forces: Option<Vec6>) -> RecoverOutput {
         let input = RecoverInput {
@@ -410,7 +415,7 @@ mod tests {
     #[test]
     fn bending_matches_navier() {
         let (w, h) = (0.04, 0.02);
-        let s = analyze(&q8_rect(w, h, 10, 10, iso()), &SectionOptions::default()).unwrap();
+        let s = q8_iso_section(w, h, 10, 10);
         let (m2, m3) = (300.0, -500.0);
         let (i22, i33) = (w * h.powi(3) / 12.0, h * w.powi(3) / 12.0);
         let out = recover_forces(&s, [0.0, 0.0, 0.0, 0.0, m2, m3]);
@@ -458,7 +463,7 @@ mod tests {
     /// mesh's torsion constant is checked within 1e-4 of the series first.
     fn torsion_errors(nt: usize) -> (f64, f64) {
         let (w, h) = (0.04, 0.02);
-        let s = analyze(&q8_rect(w, h, nt, nt, iso()), &SectionOptions::default()).unwrap();
+        let s = q8_iso_section(w, h, nt, nt);
         let g = E / (2.0 * (1.0 + NU));
         let beta = 0.228682;
         let gj = g * beta * w * h.powi(3);
@@ -526,11 +531,7 @@ mod tests {
     /// equilibrium ones (`θ' = T_r θ`): the two solves then are Giavotto's own (1e-9 of the peak stress).
     #[test]
     fn equilibrium_derivatives_reproduce_the_central_solution() {
-        let s = analyze(
-            &q8_rect(0.04, 0.02, 6, 4, iso()),
-            &SectionOptions::default(),
-        )
-        .unwrap();
+        let s = q8_iso_section(0.04, 0.02, 6, 4);
         let theta = [1e4, 2e3, -3e3, 40.0, 60.0, -20.0];
         let central = recover_forces(&s, theta);
         let k6 = mat6_to_na(&s.properties.timoshenko_stiffness);
@@ -557,11 +558,7 @@ mod tests {
 
     #[test]
     fn bad_input_names_the_field() {
-        let s = analyze(
-            &q8_rect(0.04, 0.02, 2, 2, iso()),
-            &SectionOptions::default(),
-        )
-        .unwrap();
+        let s = q8_iso_section(0.04, 0.02, 2, 2);
         let both = RecoverInput {
             strains: Some([0.0; 6]),
             forces: Some([0.0; 6]),
