@@ -183,6 +183,7 @@ pub(crate) mod test_support {
     use shared::Mesh;
     use std::collections::HashMap;
 
+    /// The orthotropic ply of the generators' tests.
     pub use crate::reference_materials::cfrp_ply as cfrp;
 
     /// Every node is used by some element, every index is in range.

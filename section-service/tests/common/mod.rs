@@ -209,7 +209,8 @@ pub fn analyze_default(mesh: &Mesh) -> Section {
     section_service::analyze(mesh, &shared::api::SectionOptions::default()).unwrap()
 }
 
-/// The BECAS S3 ply of the benchmarks (the library's reference material: an input here, not a reference).
+/// The BECAS S3 ply (docs/theory/section-analysis.md §4.2), the library's copy: shared safely because
+/// the tests feed it in as an input, never compare against it.
 #[allow(unused_imports)] // each test file uses some of them
 pub use section_service::materials::becas_s3_ply;
 
