@@ -7,6 +7,11 @@ use test_support::{assert_success, one_line_failure, scratch_path};
 /// Start of every error line of the binary.
 const PROG: &str = "section-service: ";
 
+/// Run `cmd`, check that it fails with exit status 2 and one `section-service: ` line, return that line.
+fn failure(cmd: &mut Command) -> String {
+    one_line_failure(&cmd.output().unwrap(), PROG)
+}
+
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_section-service"))
 }
@@ -29,6 +34,21 @@ fn rectangle([w, h, nx, ny]: [&str; 4]) -> Command {
     c
 }
 
+/// Run a `mesh` command with `--out` the scratch file `name`, check that it succeeded, read the mesh.
+fn mesh_to_file(cmd: &mut Command, name: &str) -> Mesh {
+    let out_path = scratch_path(name);
+    let out = cmd.arg("--out").arg(&out_path).output().unwrap();
+    assert_success(&out, "mesh");
+    serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap()
+}
+
+/// Run a `mesh` command that writes to stdout, check that it succeeded, parse the mesh.
+fn mesh_from_stdout(cmd: &mut Command) -> Mesh {
+    let out = cmd.output().unwrap();
+    assert_success(&out, "mesh");
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 fn area(mesh: &Mesh) -> f64 {
     mesh.elements
         .iter()
@@ -38,9 +58,8 @@ fn area(mesh: &Mesh) -> f64 {
 
 #[test]
 fn rectangle_to_file_and_stdout() {
-    let out_path = scratch_path("rect.json");
-    let out = rectangle(["0.3", "0.2", "6", "4"])
-        .args([
+    let mesh = mesh_to_file(
+        rectangle(["0.3", "0.2", "6", "4"]).args([
             "--kind",
             "quad9",
             "--E",
@@ -51,13 +70,9 @@ fn rectangle_to_file_and_stdout() {
             "7800",
             "--material",
             "steel",
-        ])
-        .arg("--out")
-        .arg(&out_path)
-        .output()
-        .unwrap();
-    assert_success(&out, "mesh");
-    let mesh: Mesh = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
+        ]),
+        "rect.json",
+    );
     // Q9 lattice: (2·6+1)(2·4+1) nodes, 24 elements; area 0.3·0.2 (closed form).
     assert_eq!(mesh.nodes.len(), 13 * 9);
     assert_eq!(mesh.elements.len(), 24);
@@ -88,24 +103,22 @@ fn rectangle_to_file_and_stdout() {
 #[test]
 fn box_and_tube_from_flags_and_specs() {
     // Uniform isotropic box from flags: area = outer − hollow (closed form).
-    let out = bin()
-        .args([
-            "mesh",
-            "box",
-            "--width",
-            "0.2",
-            "--height",
-            "0.1",
-            "--thickness",
-            "0.005",
-        ])
-        .args([
-            "--E", "70e9", "--nu", "0.33", "--rho", "2700", "--kind", "quad4",
-        ])
-        .output()
-        .unwrap();
-    assert_success(&out, "mesh");
-    let mesh: Mesh = serde_json::from_slice(&out.stdout).unwrap();
+    let mesh = mesh_from_stdout(
+        bin()
+            .args([
+                "mesh",
+                "box",
+                "--width",
+                "0.2",
+                "--height",
+                "0.1",
+                "--thickness",
+                "0.005",
+            ])
+            .args([
+                "--E", "70e9", "--nu", "0.33", "--rho", "2700", "--kind", "quad4",
+            ]),
+    );
     let exact = 0.2 * 0.1 - 0.19 * 0.09;
     assert!((area(&mesh) - exact).abs() < 1e-15);
 
@@ -117,16 +130,10 @@ fn box_and_tube_from_flags_and_specs() {
             "G12": 5e9, "G13": 5e9, "G23": 3.5e9, "nu12": 0.3, "nu13": 0.3, "nu23": 0.4, "rho": 1600 } } }"#;
     let spec_path = scratch_path("tube.json");
     std::fs::write(&spec_path, spec).unwrap();
-    let out_path = scratch_path("tube_mesh.json");
-    let out = bin()
-        .args(["mesh", "tube", "--spec"])
-        .arg(&spec_path)
-        .arg("--out")
-        .arg(&out_path)
-        .output()
-        .unwrap();
-    assert_success(&out, "mesh");
-    let mesh: Mesh = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
+    let mesh = mesh_to_file(
+        bin().args(["mesh", "tube", "--spec"]).arg(&spec_path),
+        "tube_mesh.json",
+    );
     let pi = std::f64::consts::PI;
     let exact = pi * (0.1f64.powi(2) - 0.096f64.powi(2));
     let alpha = pi / 48.0;
@@ -165,9 +172,7 @@ fn graded_quad16_rectangle() {
             .args(["--E", "1", "--nu", "0.3", "--rho", "1"]);
         c
     };
-    let out = args("0.8").output().unwrap();
-    assert_success(&out, "mesh");
-    let mesh: Mesh = serde_json::from_slice(&out.stdout).unwrap();
+    let mesh = mesh_from_stdout(&mut args("0.8"));
     // Q16 lattice: (3·4+1)(3·2+1) nodes, 8 elements; area 0.4·0.2
     assert_eq!(mesh.nodes.len(), 13 * 7);
     assert_eq!(mesh.elements.len(), 8);
@@ -187,14 +192,14 @@ fn graded_quad16_rectangle() {
     }
     // side cell 0.0669, middle cell 0.1331 (ratio 0.503)
     assert!(xs[1] - xs[0] < 0.6 * (xs[2] - xs[1]));
-    let err = one_line_failure(&args("1.5").output().unwrap(), PROG);
+    let err = failure(&mut args("1.5"));
     assert!(err.contains("grading"), "{err}");
 }
 
 #[test]
 fn bad_input_exits_2_with_one_line() {
-    let err = one_line_failure(
-        &bin()
+    let err = failure(
+        bin()
             .args([
                 "mesh",
                 "rectangle",
@@ -206,44 +211,21 @@ fn bad_input_exits_2_with_one_line() {
                 "--ny",
                 "2",
             ])
-            .args(["--E", "1", "--nu", "0.3", "--rho", "1"])
-            .output()
-            .unwrap(),
-        PROG,
+            .args(["--E", "1", "--nu", "0.3", "--rho", "1"]),
     );
     assert!(err.contains("width"), "{err}");
-    let err = one_line_failure(&rectangle(["1", "1", "2", "2"]).output().unwrap(), PROG);
+    let err = failure(&mut rectangle(["1", "1", "2", "2"]));
     assert!(err.contains("--E"), "{err}");
     let spec_path = scratch_path("bad_box.json");
     std::fs::write(&spec_path, "{\n  \"width\": 0.2,\n  \"height\": oops\n}").unwrap();
-    let err = one_line_failure(
-        &bin()
-            .args(["mesh", "box", "--spec"])
-            .arg(&spec_path)
-            .output()
-            .unwrap(),
-        PROG,
-    );
+    let err = failure(bin().args(["mesh", "box", "--spec"]).arg(&spec_path));
     assert!(err.contains("line 3 column"), "{err}");
-    let err = one_line_failure(
-        &bin()
-            .args(["mesh", "tube", "--spec", "/nonexistent/tube.json"])
-            .output()
-            .unwrap(),
-        PROG,
-    );
+    let err = failure(bin().args(["mesh", "tube", "--spec", "/nonexistent/tube.json"]));
     assert!(err.contains("/nonexistent/tube.json"), "{err}");
     // A layup naming an unknown material names the field.
     let spec = r#"{ "outer_radius": 0.1, "n_theta": 8, "plies": [ { "thickness": 0.01, "material": "wood" } ],
         "materials": { "steel": { "kind": "isotropic", "E": 2e11, "nu": 0.3, "rho": 7800 } } }"#;
     std::fs::write(&spec_path, spec).unwrap();
-    let err = one_line_failure(
-        &bin()
-            .args(["mesh", "tube", "--spec"])
-            .arg(&spec_path)
-            .output()
-            .unwrap(),
-        PROG,
-    );
+    let err = failure(bin().args(["mesh", "tube", "--spec"]).arg(&spec_path));
     assert!(err.contains("plies[0].material"), "{err}");
 }
