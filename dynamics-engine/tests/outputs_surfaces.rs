@@ -10,24 +10,16 @@ use dynamics_engine::run::{run_to_dir, RunOptions};
 use dynamics_engine::scene::ValidScene;
 use section_service::mesh::{rectangle, ElementKind};
 use shared::{LawModel, LawOutput};
-use test_support::{steel, temp_dir};
+use test_support::{outer_strip_scene, steel, temp_dir};
 
 #[test]
 fn outer_run_writes_surfaces_that_match_the_section_library() {
     let mesh = rectangle(0.05, 0.002, 10, 2, ElementKind::Quad8, "steel", steel()).unwrap();
-    let json = serde_json::json!({
-        "name": "strip-surfaces",
-        "bodies": [{ "name": "strip", "points": [[0, 0, 0], [0.5, 0, 0]], "elements": 4, "order": 2,
-                     "e2": [0, 1, 0], "section": { "mesh": mesh } }],
-        "joints": [{ "name": "root", "type": "clamp", "bodies": ["ground", "strip"], "point": [0, 0, 0] }],
-        "loads": [{ "type": "nodal_load", "body": "strip", "point": [0.5, 0, 0],
-                    "force": [2.0e3, 0, 0], "time": { "kind": "ramp", "t_rise": 0.02 } },
-                  { "type": "nodal_load", "body": "strip", "point": [0.5, 0, 0],
-                    "moment": [2.0, 0.5, 0], "follower": true, "time": { "kind": "ramp", "t_rise": 0.02 } }],
-        "integrator": { "scheme": "eds", "t_end": 0.03, "dt": 2e-4 },
-        "coupling": { "mode": "outer", "tolerance": 1e-5, "max_iterations": 12 },
-        "sensors": [{ "name": "mid", "type": "strains", "body": "strip", "station": 0.5 }]
-    });
+    let json = outer_strip_scene(
+        "strip-surfaces",
+        serde_json::to_value(&mesh).unwrap(),
+        [2.0, 0.5, 0.0],
+    );
     let scene = ValidScene::from_json(&json.to_string()).unwrap();
     let tmp = temp_dir("surfaces");
     let dir = tmp.path();

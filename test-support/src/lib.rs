@@ -7,13 +7,15 @@
 //!   loopback port, killed on drop;
 //! - [`rel`], [`max_rel_diff`], [`assert_sig`], [`series_rel_diff`]: the numeric comparisons the tests state
 //!   their tolerances with;
-//! - [`rectangle_json`], [`steel`]: the meshes several tests send as JSON.
+//! - [`rectangle_json`], [`steel`]: the meshes several tests send as JSON;
+//! - [`outer_strip_scene`]: a coupled scene that the engine's and the end-to-end tests both run.
 //!
 //! Nothing here knows the numerics of the crates under test: it depends on `shared` (the wire types) only.
 mod dirs;
 mod mesh;
 mod numeric;
 mod process;
+mod scenes;
 mod service;
 
 pub use dirs::{scratch_path, temp_dir};
@@ -22,5 +24,6 @@ pub use numeric::{assert_sig, max_rel_diff, read_numeric_csv, rel, series_rel_di
 pub use process::{
     assert_argument_errors, assert_help_and_version, assert_success, one_line_failure, run, CliCase,
 };
+pub use scenes::outer_strip_scene;
 pub use service::{binary, Service};
 pub use tempfile::TempDir;

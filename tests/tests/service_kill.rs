@@ -6,25 +6,19 @@ use std::net::{TcpListener, TcpStream};
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
-use test_support::{binary, read_numeric_csv, series_rel_diff, steel, temp_dir, Service};
+use test_support::{
+    binary, outer_strip_scene, read_numeric_csv, series_rel_diff, steel, temp_dir, Service,
+};
 
 /// A clamped thin steel strip under ramped tension and tip twist, `outer` coupling: several passes, each
 /// querying the service (the scene of `dynamics-engine/tests/coupling_modes.rs`, mild tension).
 fn write_scene(dir: &Path) -> std::path::PathBuf {
     let mesh = rectangle(0.05, 0.002, 10, 2, ElementKind::Quad8, "steel", steel()).unwrap();
-    let json = serde_json::json!({
-        "name": "strip-outer",
-        "bodies": [{ "name": "strip", "points": [[0, 0, 0], [0.5, 0, 0]], "elements": 4, "order": 2,
-                     "e2": [0, 1, 0], "section": { "mesh": mesh } }],
-        "joints": [{ "name": "root", "type": "clamp", "bodies": ["ground", "strip"], "point": [0, 0, 0] }],
-        "loads": [{ "type": "nodal_load", "body": "strip", "point": [0.5, 0, 0],
-                    "force": [2.0e3, 0, 0], "time": { "kind": "ramp", "t_rise": 0.02 } },
-                  { "type": "nodal_load", "body": "strip", "point": [0.5, 0, 0],
-                    "moment": [2.0, 0, 0], "follower": true, "time": { "kind": "ramp", "t_rise": 0.02 } }],
-        "integrator": { "scheme": "eds", "t_end": 0.03, "dt": 2e-4 },
-        "coupling": { "mode": "outer", "tolerance": 1e-5, "max_iterations": 12 },
-        "sensors": [{ "name": "mid", "type": "strains", "body": "strip", "station": 0.5 }]
-    });
+    let json = outer_strip_scene(
+        "strip-outer",
+        serde_json::to_value(&mesh).unwrap(),
+        [2.0, 0.0, 0.0],
+    );
     let p = dir.join("scene.json");
     std::fs::write(&p, json.to_string()).unwrap();
     p

@@ -1,0 +1,22 @@
+//! Scenes that tests of more than one crate run, as scene JSON (docs/scene-format.md).
+use serde_json::{json, Value};
+
+/// A clamped thin steel strip (0.5 m, 4 cubic elements) under a ramped tip tension of 2 kN and a ramped
+/// follower tip moment `moment`, `outer` coupling, with a `strains` sensor `mid` at mid-span: several
+/// coupling passes, each querying the section source. `mesh` is the strip's section as mesh JSON (the
+/// engine's and the end-to-end tests use `section_service::mesh::rectangle(0.05, 0.002, 10, 2, Quad8, ..)`).
+pub fn outer_strip_scene(name: &str, mesh: Value, moment: [f64; 3]) -> Value {
+    json!({
+        "name": name,
+        "bodies": [{ "name": "strip", "points": [[0, 0, 0], [0.5, 0, 0]], "elements": 4, "order": 2,
+                     "e2": [0, 1, 0], "section": { "mesh": mesh } }],
+        "joints": [{ "name": "root", "type": "clamp", "bodies": ["ground", "strip"], "point": [0, 0, 0] }],
+        "loads": [{ "type": "nodal_load", "body": "strip", "point": [0.5, 0, 0],
+                    "force": [2.0e3, 0, 0], "time": { "kind": "ramp", "t_rise": 0.02 } },
+                  { "type": "nodal_load", "body": "strip", "point": [0.5, 0, 0],
+                    "moment": moment, "follower": true, "time": { "kind": "ramp", "t_rise": 0.02 } }],
+        "integrator": { "scheme": "eds", "t_end": 0.03, "dt": 2e-4 },
+        "coupling": { "mode": "outer", "tolerance": 1e-5, "max_iterations": 12 },
+        "sensors": [{ "name": "mid", "type": "strains", "body": "strip", "station": 0.5 }]
+    })
+}
