@@ -55,91 +55,104 @@ pub(crate) fn solve(
 ) -> Result<usize, String> {
     let u0: Vec<f64> = u.to_vec();
     let stale_ok = opts.chord && sys.factored && (ctx.dt / sys.factored_dt - 1.0).abs() <= STALE_DT;
-    match iterate(sys, model, ctx, u, opts, rhs, !stale_ok) {
+    let mut newton = Iteration {
+        sys,
+        model,
+        ctx,
+        opts,
+        rhs,
+    };
+    match newton.run(u, !stale_ok) {
         Ok(it) => Ok(it),
         Err(_) if stale_ok => {
             u.copy_from_slice(&u0);
-            iterate(sys, model, ctx, u, opts, rhs, true)
+            newton.run(u, true)
         }
         Err(e) => Err(e),
     }
 }
 
-fn iterate(
-    sys: &mut System,
-    model: &Model,
-    ctx: &Ctx,
-    u: &mut [f64],
-    opts: &NewtonOpts,
-    rhs: &mut Vec<f64>,
-    mut refresh: bool,
-) -> Result<usize, String> {
-    let n_node = sys.n_node;
-    let mut prev_inc = f64::INFINITY;
-    for it in 1..=opts.max_iter {
-        sys.evaluate(model, ctx, u, refresh);
-        if refresh {
-            sys.factor()?;
-            sys.factored_dt = ctx.dt;
-            sys.factored_sigma = ctx.sigma;
-        }
-        rhs.clear();
-        rhs.extend(sys.res.iter().map(|r| -r));
-        if rhs.iter().any(|x| !x.is_finite()) {
-            return Err("residual is not finite".into());
-        }
-        sys.solve(rhs);
-        let mut inc = 0.0f64;
-        for (i, (ui, di)) in u.iter_mut().zip(rhs.iter()).enumerate() {
-            if !di.is_finite() {
-                return Err("Newton correction is not finite".into());
+/// What one `solve` iterates on, so that its two attempts (kept matrix, then refreshed) share them.
+struct Iteration<'a> {
+    sys: &'a mut System,
+    model: &'a Model,
+    ctx: &'a Ctx,
+    opts: &'a NewtonOpts,
+    rhs: &'a mut Vec<f64>,
+}
+
+impl Iteration<'_> {
+    /// Newton iterations from `u`, refreshing the iteration matrix first if `refresh`.
+    fn run(&mut self, u: &mut [f64], mut refresh: bool) -> Result<usize, String> {
+        let (sys, model, ctx, opts) = (&mut *self.sys, self.model, self.ctx, self.opts);
+        let rhs = &mut *self.rhs;
+        let n_node = sys.n_node;
+        let mut prev_inc = f64::INFINITY;
+        for it in 1..=opts.max_iter {
+            sys.evaluate(model, ctx, u, refresh);
+            if refresh {
+                sys.factor()?;
+                sys.factored_dt = ctx.dt;
+                sys.factored_sigma = ctx.sigma;
             }
-            *ui += di;
-            if i < n_node {
-                let is_trans = (i % 6) < 3;
-                let m = if is_trans {
-                    di.abs() / opts.len_ref
-                } else {
-                    di.abs()
-                };
-                inc = inc.max(m);
+            rhs.clear();
+            rhs.extend(sys.res.iter().map(|r| -r));
+            if rhs.iter().any(|x| !x.is_finite()) {
+                return Err("residual is not finite".into());
             }
+            sys.solve(rhs);
+            let mut inc = 0.0f64;
+            for (i, (ui, di)) in u.iter_mut().zip(rhs.iter()).enumerate() {
+                if !di.is_finite() {
+                    return Err("Newton correction is not finite".into());
+                }
+                *ui += di;
+                if i < n_node {
+                    let is_trans = (i % 6) < 3;
+                    let m = if is_trans {
+                        di.abs() / opts.len_ref
+                    } else {
+                        di.abs()
+                    };
+                    inc = inc.max(m);
+                }
+            }
+            // Error of the iterate after a linearly converging correction: inc·ρ/(1 − ρ) (ρ = contraction
+            // ratio, never less than inc); without a usable ratio (first iteration, or ρ ≥ 1) the correction
+            // must be under a tenth of the tolerance. ρ ≥ 1 with corrections that small is round-off noise of
+            // a start that was already converged (a replayed step's recorded solution, `NewtonStarts`), not
+            // divergence: treating it as divergence cost a matrix refresh per such step.
+            let ratio = inc / prev_inc;
+            let err = if it == 1 || ratio >= 1.0 {
+                10.0 * inc
+            } else {
+                inc * (ratio / (1.0 - ratio)).max(1.0)
+            };
+            if err <= opts.tol || inc == 0.0 {
+                sys.evaluate(model, ctx, u, false);
+                return Ok(it);
+            }
+            if ratio > 1.0 && !refresh && it > 1 {
+                return Err("diverging with a stale iteration matrix".into());
+            }
+            // Remaining iterations at this contraction: ln(tol/err)/ln(ρ).
+            let n_rem = if it == 1 {
+                0.0
+            } else if ratio < 1.0 {
+                ((opts.tol / err.max(1e-300)).ln() / ratio.max(1e-300).ln()).max(0.0)
+            } else {
+                f64::INFINITY
+            };
+            // The first two ratios are not trusted for a refresh (only ρ ≥ 1 is): they are often high while
+            // the next one is small, and refreshing on them costs more than it saves
+            // (docs/notes/solver-performance.md).
+            let trusted = it > CHORD_UNTRUSTED_RATIOS + 1 || ratio >= 1.0;
+            refresh = !opts.chord
+                || (trusted
+                    && ((ratio > CHORD_RATIO && n_rem > CHORD_MAX_REMAINING)
+                        || it as f64 + n_rem > opts.max_iter as f64 - 1.0));
+            prev_inc = inc;
         }
-        // Error of the iterate after a linearly converging correction: inc·ρ/(1 − ρ) (ρ = contraction
-        // ratio, never less than inc); without a usable ratio (first iteration, or ρ ≥ 1) the correction
-        // must be under a tenth of the tolerance. ρ ≥ 1 with corrections that small is round-off noise of
-        // a start that was already converged (a replayed step's recorded solution, `NewtonStarts`), not
-        // divergence: treating it as divergence cost a matrix refresh per such step.
-        let ratio = inc / prev_inc;
-        let err = if it == 1 || ratio >= 1.0 {
-            10.0 * inc
-        } else {
-            inc * (ratio / (1.0 - ratio)).max(1.0)
-        };
-        if err <= opts.tol || inc == 0.0 {
-            sys.evaluate(model, ctx, u, false);
-            return Ok(it);
-        }
-        if ratio > 1.0 && !refresh && it > 1 {
-            return Err("diverging with a stale iteration matrix".into());
-        }
-        // Remaining iterations at this contraction: ln(tol/err)/ln(ρ).
-        let n_rem = if it == 1 {
-            0.0
-        } else if ratio < 1.0 {
-            ((opts.tol / err.max(1e-300)).ln() / ratio.max(1e-300).ln()).max(0.0)
-        } else {
-            f64::INFINITY
-        };
-        // The first two ratios are not trusted for a refresh (only ρ ≥ 1 is): they are often high while
-        // the next one is small, and refreshing on them costs more than it saves
-        // (docs/notes/solver-performance.md).
-        let trusted = it > CHORD_UNTRUSTED_RATIOS + 1 || ratio >= 1.0;
-        refresh = !opts.chord
-            || (trusted
-                && ((ratio > CHORD_RATIO && n_rem > CHORD_MAX_REMAINING)
-                    || it as f64 + n_rem > opts.max_iter as f64 - 1.0));
-        prev_inc = inc;
+        Err(format!("no convergence in {} iterations", opts.max_iter))
     }
-    Err(format!("no convergence in {} iterations", opts.max_iter))
 }
