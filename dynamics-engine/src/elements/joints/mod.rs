@@ -229,60 +229,34 @@ impl Joint {
         let zero6 = [T::c(0.0); 6];
         let mut dummy = [T::c(0.0); 12];
         let ga: &mut [T] = if na.is_some() { ga } else { &mut dummy };
-        let ua0: &[T] = if na.is_some() { &ua[0..6] } else { &zero6 };
+        // One increment of the scheme at level `k` (EDS: 0 = μ, 1 = λ): its slices of every array.
+        let mut level = |k: usize, sa: &Side<T>, sb: &Side<T>, t0: f64, t1: f64, statics: bool| {
+            let (d, r) = (6 * k..6 * k + 6, n * k..n * (k + 1));
+            let uak: &[T] = if na.is_some() { &ua[d.clone()] } else { &zero6 };
+            self.increment(
+                sa,
+                sb,
+                uak,
+                &ub[d.clone()],
+                &lam[r.clone()],
+                ctx.lam_scale,
+                ctx.sigma,
+                t0,
+                t1,
+                statics,
+                &mut ga[d.clone()],
+                &mut gb[d],
+                &mut c[r.clone()],
+                &mut et[r],
+            )
+        };
         match ctx.scheme {
             Scheme::Static | Scheme::Eps => {
-                self.increment(
-                    &sa,
-                    &sb,
-                    ua0,
-                    &ub[0..6],
-                    &lam[0..n],
-                    ctx.lam_scale,
-                    ctx.sigma,
-                    ctx.t_i,
-                    ctx.t_f,
-                    ctx.scheme == Scheme::Static,
-                    &mut ga[0..6],
-                    &mut gb[0..6],
-                    &mut c[0..n],
-                    &mut et[0..n],
-                );
+                level(0, &sa, &sb, ctx.t_i, ctx.t_f, ctx.scheme == Scheme::Static);
             }
             Scheme::Eds => {
-                let (sa_j, sb_j) = self.increment(
-                    &sa,
-                    &sb,
-                    ua0,
-                    &ub[0..6],
-                    &lam[0..n],
-                    ctx.lam_scale,
-                    ctx.sigma,
-                    ctx.t_i,
-                    ctx.t_i,
-                    false,
-                    &mut ga[0..6],
-                    &mut gb[0..6],
-                    &mut c[0..n],
-                    &mut et[0..n],
-                );
-                let ua1: &[T] = if na.is_some() { &ua[6..12] } else { &zero6 };
-                self.increment(
-                    &sa_j,
-                    &sb_j,
-                    ua1,
-                    &ub[6..12],
-                    &lam[n..2 * n],
-                    ctx.lam_scale,
-                    ctx.sigma,
-                    ctx.t_i,
-                    ctx.t_f,
-                    false,
-                    &mut ga[6..12],
-                    &mut gb[6..12],
-                    &mut c[n..2 * n],
-                    &mut et[n..2 * n],
-                );
+                let (sa_j, sb_j) = level(0, &sa, &sb, ctx.t_i, ctx.t_i, false);
+                level(1, &sa_j, &sb_j, ctx.t_i, ctx.t_f, false);
             }
         }
     }
