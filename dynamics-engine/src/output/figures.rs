@@ -75,11 +75,17 @@ pub(crate) fn tick(v: f64, span: f64) -> String {
     }
 }
 
+/// Prepares drawing the figure at `path`: registers the vendored font, and returns the text of a drawing
+/// failure there (`figure PATH: why`), so that every figure reports its failures alike.
+pub(crate) fn begin(path: &Path) -> Result<impl Fn(&dyn std::fmt::Display) -> String + '_, String> {
+    register_font()?;
+    Ok(move |x: &dyn std::fmt::Display| format!("figure {}: {x}", path.display()))
+}
+
 /// Draw `fig` into a PNG of `width`x`height` pixels at `path`.
 pub fn draw(path: &Path, fig: &Figure, width: u32, height: u32) -> Result<(), String> {
-    register_font()?;
+    let e = begin(path)?;
     let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
-    let e = |e: &dyn std::fmt::Display| format!("figure {}: {e}", path.display());
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let (x0, x1) = range(fig.series.iter().flat_map(|s| s.t.iter().copied()));
     let (y0, y1) = range(fig.series.iter().flat_map(|s| s.y.iter().copied()));

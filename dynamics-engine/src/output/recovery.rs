@@ -10,6 +10,7 @@
 //!
 //! The contour plot fills each element with the component interpolated by the element's shape functions
 //! from its nodal values (values of that element alone: a jump between materials stays visible).
+use super::figures::FAMILY;
 use plotters::prelude::*;
 use section_service::fe::ElementKind;
 use shared::recovery::{PointRecovery, RecoverOutput};
@@ -184,7 +185,7 @@ fn colour(u: f64) -> RGBColor {
     let x = u.clamp(0.0, 1.0) * 4.0;
     let k = (x.floor() as usize).min(3);
     let w = x - k as f64;
-    let l = |a: f64, b: f64| (a + (b - a) * w).round() as u8;
+    let l = |a: f64, b: f64| super::colour_bar::channel(a, b, w);
     RGBColor(
         l(A[k].0, A[k + 1].0),
         l(A[k].1, A[k + 1].1),
@@ -200,9 +201,7 @@ pub fn contour(
     width: u32,
     height: u32,
 ) -> Result<(), String> {
-    super::figures::register_font()?;
-    let family = super::figures::FAMILY;
-    let e = |x: &dyn std::fmt::Display| format!("figure {}: {x}", path.display());
+    let e = super::figures::begin(path)?;
     // element polygons with values
     let mut polys: Vec<(Vec<(f64, f64)>, f64)> = Vec::new();
     let mut unit = "";
@@ -276,7 +275,7 @@ pub fn contour(
         r.body, r.station, r.state.time
     );
     let mut chart = ChartBuilder::on(&main)
-        .caption(title, (family, 18))
+        .caption(title, (FAMILY, 18))
         .margin(12)
         .x_label_area_size(45)
         .y_label_area_size(70)
@@ -290,8 +289,8 @@ pub fn contour(
         .disable_mesh()
         .x_desc("x2 [m]")
         .y_desc("x3 [m]")
-        .label_style((family, 14))
-        .axis_desc_style((family, 16))
+        .label_style((FAMILY, 14))
+        .axis_desc_style((FAMILY, 16))
         .x_label_formatter(&|v| super::figures::tick(*v, span))
         .y_label_formatter(&|v| super::figures::tick(*v, span))
         .draw()
@@ -315,32 +314,8 @@ pub fn contour(
             Some(PathElement::new(pts, BLACK.mix(0.25).stroke_width(1)))
         }))
         .map_err(|x| e(&x))?;
-    let mut cb = ChartBuilder::on(&bar)
-        .margin_top(50)
-        .margin_bottom(57)
-        .margin_left(15)
-        .margin_right(15)
-        .y_label_area_size(0)
-        .right_y_label_area_size(60)
-        .build_cartesian_2d(0.0..1.0, lo..hi)
-        .map_err(|x| e(&x))?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .label_style((family, 12))
-        .y_label_formatter(&|v| super::figures::tick(*v, hi - lo))
-        .draw()
-        .map_err(|x| e(&x))?;
-    let n = 100;
-    cb.draw_series((0..n).map(|i| {
-        let a = lo + (hi - lo) * i as f64 / n as f64;
-        let b = lo + (hi - lo) * (i + 1) as f64 / n as f64;
-        Rectangle::new(
-            [(0.0, a), (1.0, b)],
-            colour((i as f64 + 0.5) / n as f64).filled(),
-        )
-    }))
-    .map_err(|x| e(&x))?;
+    let fill = |i: usize, _: f64, _: f64| colour((i as f64 + 0.5) / super::colour_bar::BINS as f64);
+    super::colour_bar::draw(&bar, (lo, hi), 60, fill, &e)?;
     root.present().map_err(|x| e(&x))?;
     Ok(())
 }

@@ -16,6 +16,7 @@
 //!
 //! CSV layout (`surfaces/BAR.csv`): columns `t` (s), `s` (reference arclength of the Gauss point, m), then one
 //! column per field; one row per (time, station), times outer, stations inner.
+use super::figures::FAMILY;
 use nalgebra::Vector6;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -329,7 +330,7 @@ fn edges(x: &[f64]) -> Vec<f64> {
 /// reads at a glance.
 fn colour(u: f64) -> RGBColor {
     let u = u.clamp(-1.0, 1.0);
-    let lerp = |a: f64, b: f64, w: f64| (a + (b - a) * w).round() as u8;
+    let lerp = super::colour_bar::channel;
     if u < 0.0 {
         let w = -u;
         RGBColor(
@@ -354,9 +355,7 @@ fn heat_map(
     width: u32,
     height: u32,
 ) -> Result<(), String> {
-    super::figures::register_font()?;
-    let family = super::figures::FAMILY;
-    let e = |x: &dyn std::fmt::Display| format!("figure {}: {x}", path.display());
+    let e = super::figures::begin(path)?;
     let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let (main, bar) = root.split_horizontally(width - 130);
@@ -368,7 +367,7 @@ fn heat_map(
     let vmax = peak_abs(f);
     let scale = if vmax > 0.0 { vmax } else { 1.0 };
     let mut chart = ChartBuilder::on(&main)
-        .caption(title, (family, 20))
+        .caption(title, (FAMILY, 20))
         .margin(12)
         .x_label_area_size(45)
         .y_label_area_size(70)
@@ -379,8 +378,8 @@ fn heat_map(
         .disable_mesh()
         .x_desc("t [s]")
         .y_desc("station s [m]")
-        .label_style((family, 14))
-        .axis_desc_style((family, 16))
+        .label_style((FAMILY, 14))
+        .axis_desc_style((FAMILY, 16))
         .x_label_formatter(&|v| super::figures::tick(*v, te[te.len() - 1] - te[0]))
         .y_label_formatter(&|v| super::figures::tick(*v, se[se.len() - 1] - se[0]))
         .draw()
@@ -400,32 +399,8 @@ fn heat_map(
         }))
         .map_err(|x| e(&x))?;
     // colour bar: −max .. +max
-    let mut cb = ChartBuilder::on(&bar)
-        .margin_top(50)
-        .margin_bottom(57)
-        .margin_left(15)
-        .margin_right(15)
-        .y_label_area_size(0)
-        .right_y_label_area_size(70)
-        .build_cartesian_2d(0.0..1.0, -scale..scale)
-        .map_err(|x| e(&x))?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .label_style((family, 12))
-        .y_label_formatter(&|v| super::figures::tick(*v, 2.0 * scale))
-        .draw()
-        .map_err(|x| e(&x))?;
-    let n = 100;
-    cb.draw_series((0..n).map(|i| {
-        let a = -scale + 2.0 * scale * i as f64 / n as f64;
-        let b = -scale + 2.0 * scale * (i + 1) as f64 / n as f64;
-        Rectangle::new(
-            [(0.0, a), (1.0, b)],
-            colour((a + b) / (2.0 * scale)).filled(),
-        )
-    }))
-    .map_err(|x| e(&x))?;
+    let fill = |_: usize, a: f64, b: f64| colour((a + b) / (2.0 * scale));
+    super::colour_bar::draw(&bar, (-scale, scale), 70, fill, &e)?;
     root.present().map_err(|x| e(&x))?;
     Ok(())
 }
