@@ -33,6 +33,23 @@ pub(super) fn predicted_correction(forces: impl Fn(&V6) -> V6, k6: &M6, hist: &[
         .fold(0.0, f64::max)
 }
 
+/// The trapeze law of section `id` at `states`, `output` only, in one batch; a failure names the query as
+/// `WHAT of section ID`.
+fn trapeze_query(
+    source: &dyn SectionSource,
+    id: &str,
+    states: &[shared::Vec6],
+    output: LawOutput,
+    what: &str,
+) -> Result<Vec<shared::api::StiffnessResult>, RunError> {
+    source
+        .stiffness(id, LawModel::Trapeze, states, &[output])
+        .map_err(|source| RunError::Query {
+            what: format!("{what} of section {id}"),
+            source,
+        })
+}
+
 /// Trapeze forces at the states of a sampled history, answered by the source in one batch: the prediction
 /// of a section whose source serves no closed-form law. Forces only, at those states only (not a law: it
 /// has no energy or tangent, and no value elsewhere).
@@ -53,12 +70,7 @@ impl QueriedForces {
         let times = h.sample_times();
         let hist: Vec<Vec<V6>> = times.iter().map(|&t| h.at(b, t)).collect();
         let states: Vec<shared::Vec6> = hist.iter().flatten().map(vec6_from_na).collect();
-        let res = source
-            .stiffness(id, LawModel::Trapeze, &states, &[LawOutput::Forces])
-            .map_err(|source| RunError::Query {
-                what: format!("trapeze forces of section {id}"),
-                source,
-            })?;
+        let res = trapeze_query(source, id, &states, LawOutput::Forces, "trapeze forces")?;
         let mut forces = std::collections::HashMap::new();
         for (e, r) in states.iter().zip(res) {
             let f = r.forces.ok_or(RunError::MissingOutput("forces"))?;
@@ -145,12 +157,7 @@ pub(super) fn frozen_laws(
         }
         slots.push(per_time);
     }
-    let res = source
-        .stiffness(id, LawModel::Trapeze, &states, &[LawOutput::Secant])
-        .map_err(|source| RunError::Query {
-            what: format!("secant query of section {id}"),
-            source,
-        })?;
+    let res = trapeze_query(source, id, &states, LawOutput::Secant, "secant query")?;
     let secants: Vec<M6> = res
         .iter()
         .map(|r| {
