@@ -2,31 +2,20 @@
 //! meshes, EDS, step control 1e-6): `outer` converges, `inline` reaches the outer-converged strains in one
 //! pass, and the linear and nonlinear responses differ little, as the seed's conclusions say for square
 //! sections. About 40 s in the test profile (four outer passes and two inline passes of 0.5 s).
+mod common;
+use common::{cached_options, shipped_scene_in_mode};
 use dynamics_engine::run::coupling::{relative_change, run_coupled, run_coupled_on};
 use dynamics_engine::run::RunOptions;
-use dynamics_engine::scene::ValidScene;
 use test_support::temp_dir;
 
-fn scene(mode: &str) -> ValidScene {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../scenes/four-bar-comprehensive.json"
-    );
-    let mut v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    v["coupling"]["mode"] = mode.into();
-    ValidScene::from_json(&v.to_string()).unwrap()
-}
+/// The shipped scene of this test.
+const SCENE: &str = "four-bar-comprehensive.json";
 
 #[test]
 fn outer_converges_and_inline_matches_it_on_the_four_bar() {
     let dir = temp_dir("fourbar");
-    let opts = RunOptions {
-        figures: false,
-        cache_dir: Some(dir.path().to_path_buf()),
-        ..Default::default()
-    };
-    let outer = run_coupled(&scene("outer"), &opts).unwrap();
+    let opts = cached_options(dir.path());
+    let outer = run_coupled(&shipped_scene_in_mode(SCENE, "outer"), &opts).unwrap();
     assert!(outer.failure.is_none(), "{:?}", outer.failure);
     let rep = outer.summary.coupling.as_ref().unwrap();
     let changes: Vec<f64> = rep["passes"]
@@ -48,10 +37,11 @@ fn outer_converges_and_inline_matches_it_on_the_four_bar() {
     let grid: Vec<f64> = data.passes[0].t[1..].to_vec();
 
     // inline on the outer run's grid: the difference is the coupling's alone
-    let inl_same = run_coupled_on(&scene("inline"), &opts, Some(&grid)).unwrap();
+    let inl_same =
+        run_coupled_on(&shipped_scene_in_mode(SCENE, "inline"), &opts, Some(&grid)).unwrap();
     let d_same = relative_change(fin, &inl_same.coupling.as_ref().unwrap().passes[0]);
     // inline under its own step control: the difference adds the integrator's error at tolerance 1e-6
-    let inl = run_coupled(&scene("inline"), &opts).unwrap();
+    let inl = run_coupled(&shipped_scene_in_mode(SCENE, "inline"), &opts).unwrap();
     let d_own = relative_change(fin, &inl.coupling.as_ref().unwrap().passes[0]);
     eprintln!(
         "inline vs outer: same grid {:?}; own grid {:?}",

@@ -3,39 +3,24 @@
 //! tension T the twist stiffness of a strip is `GJ + T·Ip/A` (docs/theory/nonlinear-laws.md §3.4, the trapeze
 //! effect; here T·Ip/A ≈ 0.4 GJ), so the nonlinear twist must be clearly smaller than the linear one.
 mod common;
-use common::final_value;
+use common::{cached_options, final_value};
 use dynamics_engine::run::coupling::run_coupled;
-use dynamics_engine::run::RunOptions;
+use dynamics_engine::run::RunOutput;
 use dynamics_engine::scene::ValidScene;
 use section_service::mesh::{rectangle, ElementKind};
-use shared::Material;
 use std::path::Path;
-use test_support::temp_dir;
+use test_support::{steel, temp_dir};
 
 const B: f64 = 0.05;
 const T: f64 = 0.002;
-const E: f64 = 2.0e11;
-const NU: f64 = 0.3;
 const TENSION: f64 = 2.0e4;
 /// A tension for which the trapeze correction is a few per cent (T·Ip/A ≈ 0.04 GJ).
 const MILD_TENSION: f64 = 2.0e3;
 const TWIST: f64 = 2.0;
 
-fn scene(mode: &str, cache: &Path, tension: f64) -> (ValidScene, RunOptions) {
-    let mesh = rectangle(
-        B,
-        T,
-        10,
-        2,
-        ElementKind::Quad8,
-        "steel",
-        Material::Isotropic {
-            E,
-            nu: NU,
-            rho: 7800.0,
-        },
-    )
-    .unwrap();
+/// The strip under `tension` run in coupling `mode`, sections cached in `cache`.
+fn run_mode(mode: &str, cache: &Path, tension: f64) -> RunOutput {
+    let mesh = rectangle(B, T, 10, 2, ElementKind::Quad8, "steel", steel()).unwrap();
     let json = serde_json::json!({
         "name": format!("strip-{mode}"),
         "bodies": [{ "name": "strip", "points": [[0, 0, 0], [0.5, 0, 0]], "elements": 4, "order": 2,
@@ -53,21 +38,14 @@ fn scene(mode: &str, cache: &Path, tension: f64) -> (ValidScene, RunOptions) {
                     { "name": "mid", "type": "strains", "body": "strip", "station": 0.5 }]
     });
     let scene = ValidScene::from_json(&json.to_string()).unwrap();
-    let opts = RunOptions {
-        figures: false,
-        cache_dir: Some(cache.to_path_buf()),
-        ..Default::default()
-    };
-    (scene, opts)
+    run_coupled(&scene, &cached_options(cache)).unwrap()
 }
 
 #[test]
 fn trapeze_effect_of_a_tensioned_strip_inline_vs_linear() {
     let cache = temp_dir("coupling-strong");
-    let (s, o) = scene("linear", cache.path(), TENSION);
-    let lin = run_coupled(&s, &o).unwrap();
-    let (s, o) = scene("inline", cache.path(), TENSION);
-    let inl = run_coupled(&s, &o).unwrap();
+    let lin = run_mode("linear", cache.path(), TENSION);
+    let inl = run_mode("inline", cache.path(), TENSION);
     assert!(lin.failure.is_none() && inl.failure.is_none());
     let (kl, ki) = (final_value(&lin, "mid_k1"), final_value(&inl, "mid_k1"));
     eprintln!(
@@ -91,12 +69,9 @@ fn trapeze_effect_of_a_tensioned_strip_inline_vs_linear() {
 #[test]
 fn outer_converges_to_inline_and_both_differ_from_linear() {
     let cache = temp_dir("coupling-modes");
-    let (s, o) = scene("linear", cache.path(), MILD_TENSION);
-    let lin = run_coupled(&s, &o).unwrap();
-    let (s, o) = scene("inline", cache.path(), MILD_TENSION);
-    let inl = run_coupled(&s, &o).unwrap();
-    let (s, o) = scene("outer", cache.path(), MILD_TENSION);
-    let out = run_coupled(&s, &o).unwrap();
+    let lin = run_mode("linear", cache.path(), MILD_TENSION);
+    let inl = run_mode("inline", cache.path(), MILD_TENSION);
+    let out = run_mode("outer", cache.path(), MILD_TENSION);
     for r in [&lin, &inl, &out] {
         assert!(r.failure.is_none(), "{:?}", r.failure);
     }

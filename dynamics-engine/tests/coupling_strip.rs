@@ -10,10 +10,9 @@
 //!   `F1 = (1 + γ11)(EA s + ½ E Ip κ1²) = T`, `M1 = GJ κ1 + E Ip s κ1 + ½ E I_rr κ1³`,
 //!   `I_rr = (b⁵t + bt⁵)/80 + b³t³/72`.
 mod common;
-use common::final_value;
+use common::{cached_options, final_value, shipped_scene_in_mode};
 use dynamics_engine::run::coupling::run_coupled;
 use dynamics_engine::run::RunOptions;
-use dynamics_engine::scene::ValidScene;
 use test_support::temp_dir;
 
 const E: f64 = 2.0e11;
@@ -22,24 +21,15 @@ const T: f64 = 0.002;
 const TENSION: f64 = 3.0e4;
 const M1: f64 = 10.0;
 
-fn scene(mode: &str) -> ValidScene {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/strip-trapeze.json");
-    let mut v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    v["coupling"]["mode"] = mode.into();
-    ValidScene::from_json(&v.to_string()).unwrap()
-}
+/// The shipped scene of this test.
+const SCENE: &str = "strip-trapeze.json";
 
 #[test]
 fn strip_twist_under_tension_follows_the_trapeze_closed_forms() {
     let dir = temp_dir("strip");
-    let opts = RunOptions {
-        figures: false,
-        cache_dir: Some(dir.path().to_path_buf()),
-        ..Default::default()
-    };
-    let lin = run_coupled(&scene("linear"), &opts).unwrap();
-    let inl = run_coupled(&scene("inline"), &opts).unwrap();
+    let opts = cached_options(dir.path());
+    let lin = run_coupled(&shipped_scene_in_mode(SCENE, "linear"), &opts).unwrap();
+    let inl = run_coupled(&shipped_scene_in_mode(SCENE, "inline"), &opts).unwrap();
     assert!(lin.failure.is_none() && inl.failure.is_none());
     let gj = inl.summary.coupling.as_ref().unwrap()["sections"][0]["timoshenko_stiffness_diagonal"]
         [3]

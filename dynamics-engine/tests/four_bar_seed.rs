@@ -2,17 +2,12 @@
 //! EDS, 0.5 s, step control 1e-6). References: the seed paper §4.1 (bar 1 turns at the imposed
 //! Ω = 20 rad/s; bar 3 oscillates and never completes a turn; point C peaks at about 3 mm out of
 //! plane; EPS forces carry high-frequency noise that the EDS removes).
+mod common;
+use common::shipped_scene as scene;
 use dynamics_engine::output::TimeSeries;
 use dynamics_engine::run::{run_scene, RunOptions, RunOutput};
 use dynamics_engine::scene::{Scheme, ValidScene};
 use std::path::{Path, PathBuf};
-
-fn scene(name: &str) -> ValidScene {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../scenes")
-        .join(name);
-    ValidScene::from_file(&p).unwrap()
-}
 
 fn run(s: &ValidScene) -> RunOutput {
     let out = run_scene(s, &RunOptions::default()).unwrap();
@@ -161,29 +156,38 @@ fn write_comparison(dir: &Path, eps: &RunOutput, eds: &RunOutput) {
     std::fs::create_dir_all(dir).unwrap();
     let a = col(&eps.series, "root1_F1");
     let b = col(&eds.series, "root1_F1");
-    draw(
-        &dir.join("four-bar-eps-vs-eds-root1_F1.png"),
-        &Figure {
-            title: "four-bar: axial force at the root of bar 1, fixed dt = 1e-4 s".into(),
-            x_label: "t [s]".into(),
-            y_label: "root1_F1 [N]".into(),
-            series: vec![
-                Series {
-                    label: "EPS".into(),
-                    t: &eps.series.t,
-                    y: &a,
-                },
-                Series {
-                    label: "EDS".into(),
-                    t: &eds.series.t,
-                    y: &b,
-                },
-            ],
-        },
-        1200,
-        700,
-    )
-    .unwrap();
+    let eps_vs_eds = |file: &str, title: &str, y_label: &str, ya: &[f64], yb: &[f64]| {
+        draw(
+            &dir.join(file),
+            &Figure {
+                title: title.into(),
+                x_label: "t [s]".into(),
+                y_label: y_label.into(),
+                series: vec![
+                    Series {
+                        label: "EPS".into(),
+                        t: &eps.series.t,
+                        y: ya,
+                    },
+                    Series {
+                        label: "EDS".into(),
+                        t: &eds.series.t,
+                        y: yb,
+                    },
+                ],
+            },
+            1200,
+            700,
+        )
+        .unwrap();
+    };
+    eps_vs_eds(
+        "four-bar-eps-vs-eds-root1_F1.png",
+        "four-bar: axial force at the root of bar 1, fixed dt = 1e-4 s",
+        "root1_F1 [N]",
+        &a,
+        &b,
+    );
     let (ha, hb) = (high_pass(&a), high_pass(&b));
     eprintln!(
         "high-pass extremes: EPS {:.3e}, EDS {:.3e}",
@@ -199,27 +203,11 @@ fn write_comparison(dir: &Path, eps: &RunOutput, eds: &RunOutput) {
     }
     ts.write_csv(&dir.join("four-bar-eps-vs-eds-root1_F1.csv"))
         .unwrap();
-    draw(
-        &dir.join("four-bar-eps-vs-eds-root1_F1-high-frequency.png"),
-        &Figure {
-            title: "four-bar root1_F1, high-frequency part x_i - (x_i-1 + 2x_i + x_i+1)/4".into(),
-            x_label: "t [s]".into(),
-            y_label: "high-pass root1_F1 [N]".into(),
-            series: vec![
-                Series {
-                    label: "EPS".into(),
-                    t: &eps.series.t,
-                    y: &ha,
-                },
-                Series {
-                    label: "EDS".into(),
-                    t: &eds.series.t,
-                    y: &hb,
-                },
-            ],
-        },
-        1200,
-        700,
-    )
-    .unwrap();
+    eps_vs_eds(
+        "four-bar-eps-vs-eds-root1_F1-high-frequency.png",
+        "four-bar root1_F1, high-frequency part x_i - (x_i-1 + 2x_i + x_i+1)/4",
+        "high-pass root1_F1 [N]",
+        &ha,
+        &hb,
+    );
 }

@@ -1,7 +1,7 @@
 //! Flexible joint (seed eqs. (13)–(14)): linear static response against `u = C⁻¹ [F; M]`, and the
 //! conservation laws of the EPS / decay of the EDS with the joint's "mid" force.
 mod common;
-use common::{dead_load, diag6, joint_test_beam};
+use common::{dead_load, diag6, joint, joint_test_beam, kick};
 use dynamics_engine::*;
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
@@ -76,12 +76,12 @@ fn flexible_joint_between_free_beams_conserves_eps_invariants() {
         let mut c = Matrix6::from_diagonal(&Vector6::new(500.0, 400.0, 300.0, 5.0, 4.0, 3.0));
         c[(0, 4)] = 10.0; // displacement-rotation coupling
         c[(4, 0)] = 10.0;
-        m.add_joint(JointSpec {
-            name: "hinge".into(),
-            kind: JointKind::Flexible { k6: c },
-            a: Some(b1.end),
-            b: b2.start,
-        })
+        m.add_joint(joint(
+            "hinge",
+            JointKind::Flexible { k6: c },
+            Some(b1.end),
+            b2.start,
+        ))
         .unwrap();
         m.set_rigid_velocity(
             &[],
@@ -90,12 +90,7 @@ fn flexible_joint_between_free_beams_conserves_eps_invariants() {
             Vector3::new(0.3, 1.0, 3.0),
         )
         .unwrap();
-        m.set_velocity(
-            b2.end,
-            m.velocity(b2.end) + Vector3::new(0.0, 0.0, 2.0),
-            m.angular_velocity(b2.end),
-        )
-        .unwrap();
+        kick(&mut m, b2.end, Vector3::new(0.0, 0.0, 2.0));
         let e0 = m.energies().total();
         let (p0, h0) = (m.linear_momentum(), m.angular_momentum());
         let (mut de, mut dp, mut dh, mut maxs, mut prev, mut mono) =

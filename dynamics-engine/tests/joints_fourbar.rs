@@ -77,32 +77,23 @@ pub fn four_bar() -> (Model, [NodeId; 2], [JointId; 4]) {
             b: b1.start,
         })
         .unwrap();
-    let jb = md
-        .add_joint(JointSpec {
-            name: "B".into(),
-            kind: JointKind::Revolute { axis: z },
-            a: Some(b1.end),
-            b: b2.start,
+    let mut revolute = |name: &str, axis: Vector3<f64>, a: Option<NodeId>, b: NodeId| {
+        md.add_joint(JointSpec {
+            name: name.into(),
+            kind: JointKind::Revolute { axis },
+            a,
+            b,
         })
-        .unwrap();
-    let jc = md
-        .add_joint(JointSpec {
-            name: "C".into(),
-            kind: JointKind::Revolute {
-                axis: Vector3::new(t5.sin(), 0.0, t5.cos()),
-            },
-            a: Some(b2.end),
-            b: b3.start,
-        })
-        .unwrap();
-    let jd = md
-        .add_joint(JointSpec {
-            name: "D".into(),
-            kind: JointKind::Revolute { axis: z },
-            a: None,
-            b: b3.end,
-        })
-        .unwrap();
+        .unwrap()
+    };
+    let jb = revolute("B", z, Some(b1.end), b2.start);
+    let jc = revolute(
+        "C",
+        Vector3::new(t5.sin(), 0.0, t5.cos()),
+        Some(b2.end),
+        b3.start,
+    );
+    let jd = revolute("D", z, None, b3.end);
     (md, [b1.end, b2.end], [ja, jb, jc, jd])
 }
 

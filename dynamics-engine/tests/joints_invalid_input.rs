@@ -1,6 +1,6 @@
 //! Bad input gives an error naming the item, never a panic (the project's bad-input contract).
 mod common;
-use common::{dead_load, diagonal_law, straight};
+use common::{dead_load, diagonal_law, load_steps, straight};
 use dynamics_engine::*;
 use nalgebra::{Matrix6, Vector3};
 
@@ -23,32 +23,30 @@ fn msg(e: DynError) -> String {
 fn bad_beams_are_rejected_with_their_name() {
     let k = [1.0; 6];
     let mut m = Model::new();
-    let e = m
-        .add_beam(spec("zero", Vector3::x(), Vector3::x(), k))
-        .unwrap_err();
-    assert!(msg(e).contains("beam 'zero'"));
-    let e = m
-        .add_beam(spec(
+    // (name, start, end, stiffness diagonal, what the message must name)
+    let cases: [(&str, Vector3<f64>, Vector3<f64>, [f64; 6], &[&str]); 3] = [
+        ("zero", Vector3::x(), Vector3::x(), k, &["beam 'zero'"]),
+        (
             "nan",
             Vector3::zeros(),
             Vector3::new(f64::NAN, 0.0, 0.0),
             k,
-        ))
-        .unwrap_err();
-    assert!(msg(e).contains("beam 'nan'"));
-    let e = m
-        .add_beam(spec(
+            &["beam 'nan'"],
+        ),
+        (
             "soft",
             Vector3::zeros(),
             Vector3::x(),
             [1.0, 1.0, -1.0, 1.0, 1.0, 1.0],
-        ))
-        .unwrap_err();
-    let s = msg(e);
-    assert!(
-        s.contains("beam 'soft'") && s.contains("positive definite"),
-        "{s}"
-    );
+            &["beam 'soft'", "positive definite"],
+        ),
+    ];
+    for (name, start, end, stiffness, needles) in cases {
+        let s = msg(m.add_beam(spec(name, start, end, stiffness)).unwrap_err());
+        for needle in needles {
+            assert!(s.contains(needle), "{name}: {s}");
+        }
+    }
     let mut bad_mass = spec("mass", Vector3::zeros(), Vector3::x(), k);
     bad_mass.mass[(0, 0)] = -1.0;
     assert!(msg(m.add_beam(bad_mass).unwrap_err()).contains("beam 'mass'"));
@@ -128,14 +126,7 @@ fn bad_joints_loads_and_integrators_are_rejected() {
     )
     .unwrap_err();
     assert!(msg(e).contains("integrator.tolerance"));
-    let e = solve_static(
-        &mut m,
-        &StaticOptions {
-            load_steps: 0,
-            ..Default::default()
-        },
-    )
-    .unwrap_err();
+    let e = solve_static(&mut m, &load_steps(0)).unwrap_err();
     assert!(msg(e).contains("load_steps"));
     // an observer error stops the run and is reported
     let e = simulate(&mut m, &Integrator::eps(1.0, 1e-3), &mut |_| {

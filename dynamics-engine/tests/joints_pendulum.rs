@@ -4,9 +4,14 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 
 mod common;
-use common::{diag6, diagonal_law as law, straight};
+use common::{diag6, diagonal_law as law, joint, straight};
 use dynamics_engine::*;
 use nalgebra::Vector3;
+
+/// A revolute joint about the global z axis (the pendulums swing in the x–y plane).
+fn about_z() -> JointKind {
+    JointKind::Revolute { axis: Vector3::z() }
+}
 
 #[test]
 fn stiff_pendulum_small_amplitude_period() {
@@ -25,14 +30,7 @@ fn stiff_pendulum_small_amplitude_period() {
             mass: diag6([rho_a, rho_a, rho_a, 1e-3, 1e-3, rho_j3]),
         })
         .unwrap();
-    let pin = m
-        .add_joint(JointSpec {
-            name: "pin".into(),
-            kind: JointKind::Revolute { axis: Vector3::z() },
-            a: None,
-            b: b.start,
-        })
-        .unwrap();
+    let pin = m.add_joint(joint("pin", about_z(), None, b.start)).unwrap();
     m.set_gravity(Vector3::new(0.0, -g, 0.0)).unwrap();
     let th0 = 0.02;
     // start at the bottom with the angular velocity of amplitude θ0: ω0 = θ0 Ω
@@ -101,12 +99,7 @@ fn double_pendulum(driven: bool) -> (Model, Vec<JointId>) {
     // shape; neither the root nor the elbow reading, linear or cosine ramp, reproduces its E_T = 0.2145,
     // so only the balance itself is asserted for the driven case.)
     let j1 = m
-        .add_joint(JointSpec {
-            name: "root".into(),
-            kind: JointKind::Revolute { axis: Vector3::z() },
-            a: None,
-            b: b1.start,
-        })
+        .add_joint(joint("root", about_z(), None, b1.start))
         .unwrap();
     let a = 30f64.to_radians();
     let axis = Vector3::new(0.0, -a.sin(), a.cos());

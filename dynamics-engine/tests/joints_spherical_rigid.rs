@@ -1,7 +1,7 @@
 //! Spherical and rigid joints: conservation laws of the EPS with constraints (docs/theory/beams-and-joints.md §4–§5) and the
 //! constraint drift requirement (< 1e-10 relative to the bar length at the end of every step).
 mod common;
-use common::joint_test_beam as beam;
+use common::{joint, joint_test_beam as beam, kick};
 use dynamics_engine::*;
 use nalgebra::Vector3;
 
@@ -18,13 +18,8 @@ fn spherical_pendulum_conserves_energy_and_vertical_momentum() {
         Vector3::new(0.8, 0.0, -0.3),
         Vector3::y(),
     );
-    m.add_joint(JointSpec {
-        name: "ball".into(),
-        kind: JointKind::Spherical,
-        a: None,
-        b: b.start,
-    })
-    .unwrap();
+    m.add_joint(joint("ball", JointKind::Spherical, None, b.start))
+        .unwrap();
     m.set_gravity(Vector3::new(0.0, 0.0, -9.81)).unwrap();
     m.set_rigid_velocity(
         &[],
@@ -69,13 +64,8 @@ fn rigid_joint_with_offset_keeps_relative_pose_and_free_body_invariants() {
         Vector3::new(1.1, 0.7, 0.2),
         Vector3::x(),
     );
-    m.add_joint(JointSpec {
-        name: "weld".into(),
-        kind: JointKind::Rigid,
-        a: Some(b1.end),
-        b: b2.start,
-    })
-    .unwrap();
+    m.add_joint(joint("weld", JointKind::Rigid, Some(b1.end), b2.start))
+        .unwrap();
     m.set_rigid_velocity(
         &[],
         Vector3::new(0.5, 0.0, 0.0),
@@ -84,12 +74,7 @@ fn rigid_joint_with_offset_keeps_relative_pose_and_free_body_invariants() {
     )
     .unwrap();
     // superpose a vibration of beam b so that the weld carries load
-    m.set_velocity(
-        b2.end,
-        m.velocity(b2.end) + Vector3::new(0.0, 0.0, 1.0),
-        m.angular_velocity(b2.end),
-    )
-    .unwrap();
+    kick(&mut m, b2.end, Vector3::new(0.0, 0.0, 1.0));
     let rel = |m: &Model| {
         let (qa, qb) = (m.triad(b1.end), m.triad(b2.start));
         (

@@ -1,15 +1,10 @@
 //! The shipped verification scenes (`scenes/*.json`) run through the scene → model → sensor path
 //! and are checked against closed forms and published values (references in each test).
+mod common;
+use common::shipped_scene as scene;
 use dynamics_engine::run::{run_scene, RunOptions, RunOutput};
 use dynamics_engine::scene::ValidScene;
 use std::path::Path;
-
-fn scene(name: &str) -> ValidScene {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../scenes")
-        .join(name);
-    ValidScene::from_file(&p).unwrap()
-}
 
 fn run(s: &ValidScene) -> RunOutput {
     let out = run_scene(

@@ -6,7 +6,7 @@
 use std::f64::consts::PI;
 
 mod common;
-use common::{dead_load, diagonal_law, root_clamp};
+use common::{dead_load, diagonal_law, load_steps, root_clamp};
 use dynamics_engine::*;
 use nalgebra::{Matrix6, Vector3};
 
@@ -41,14 +41,7 @@ fn bathe_bolourchi_45_degree_bend() {
         Vector3::zeros(),
     ))
     .unwrap();
-    let rep = solve_static(
-        &mut m,
-        &StaticOptions {
-            load_steps: 6,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let rep = solve_static(&mut m, &load_steps(6)).unwrap();
     let d = m.position(b.end) - tip0;
     // Bathe & Bolourchi (1979) and BeamDyn (Wang et al. 2015), both as quoted in docs/benchmark-problems.md §2.2.
     let bb = Vector3::new(-23.5, -13.4, 53.4);

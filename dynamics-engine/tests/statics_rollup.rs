@@ -3,7 +3,7 @@
 use std::f64::consts::PI;
 
 mod common;
-use common::{dead_load, diagonal_law, root_clamp, straight};
+use common::{dead_load, diagonal_law, load_steps, root_clamp, straight};
 use dynamics_engine::*;
 use nalgebra::{Matrix6, Vector3};
 
@@ -29,14 +29,7 @@ fn rollup(n_el: usize, order: ElementOrder, factor: f64, steps: usize) -> (Vecto
         Vector3::new(0.0, 0.0, mz),
     ))
     .unwrap();
-    solve_static(
-        &mut m,
-        &StaticOptions {
-            load_steps: steps,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    solve_static(&mut m, &load_steps(steps)).unwrap();
     (m.position(b.end), mz, ei)
 }
 

@@ -97,6 +97,13 @@ fn random_free_beam(rng: &mut Rng, scheme: &str) -> (Value, f64) {
     (scene, ratio)
 }
 
+/// Largest departure of the balance E − W from its initial value `initial` over the accepted steps of
+/// `out`, relative to the energy scale `scale` (the quantity the EPS conserves, docs/theory/time-integration.md).
+fn balance_drift(out: &RunOutput, initial: f64, scale: f64) -> f64 {
+    let bal: Vec<f64> = out.steps.iter().map(|s| s.energy_total - s.work).collect();
+    bal.iter().map(|b| (b - initial).abs()).fold(0.0, f64::max) / scale
+}
+
 #[test]
 fn random_sweep_eps_conserves_and_eds_never_gains_energy() {
     let mut rng = Rng(20261215);
@@ -117,12 +124,7 @@ fn random_sweep_eps_conserves_and_eds_never_gains_energy() {
             let e = out.summary.energy.clone().unwrap();
             // energy scale: the largest of the initial energy and the work of the load
             let scale = e.max.abs().max(e.external_work.abs()).max(1e-300);
-            let bal: Vec<f64> = out.steps.iter().map(|s| s.energy_total - s.work).collect();
-            let drift = bal
-                .iter()
-                .map(|b| (b - e.initial).abs())
-                .fold(0.0, f64::max)
-                / scale;
+            let drift = balance_drift(&out, e.initial, scale);
             if scheme == "eps" {
                 worst_eps = worst_eps.max(drift);
                 // EPS: E − W constant to the Newton tolerance (1e-10 on the corrections);
@@ -251,12 +253,7 @@ fn check_long_run(scheme: Scheme) {
     match scheme {
         // EPS: E − W_driver constant to the Newton tolerance over the whole run
         Scheme::Eps => {
-            let bal: Vec<f64> = out.steps.iter().map(|s| s.energy_total - s.work).collect();
-            let drift = bal
-                .iter()
-                .map(|b| (b - e.initial).abs())
-                .fold(0.0, f64::max)
-                / scale;
+            let drift = balance_drift(&out, e.initial, scale);
             assert!(drift < 1e-6, "EPS balance drift {drift}");
         }
         // EDS: E − W_driver never increases

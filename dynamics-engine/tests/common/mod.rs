@@ -1,6 +1,6 @@
 //! Model builders shared by the engine's tests: diagonal sectional matrices and laws, straight beams, the
-//! beam of the joint tests, the free-flying beam of docs/benchmark-problems.md §3, a root clamp and a dead load;
-//! and the last value of a run's sensor column.
+//! beam of the joint tests, the free-flying beam of docs/benchmark-problems.md §3, a joint, a root clamp, a dead load and velocity kick; static options by load steps;
+//! the shipped scenes of `scenes/` and the options of a run without figures; and the last value of a run's sensor column.
 #![allow(dead_code)]
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -88,6 +88,16 @@ pub fn free_beam_with(
     (m, b.nodes)
 }
 
+/// A joint `name` of `kind` between nodes `a` (`None`: the ground) and `b`.
+pub fn joint(name: &str, kind: JointKind, a: Option<NodeId>, b: NodeId) -> JointSpec {
+    JointSpec {
+        name: name.into(),
+        kind,
+        a,
+        b,
+    }
+}
+
 /// A clamp named `root` holding `node` to the ground.
 pub fn root_clamp(node: NodeId) -> JointSpec {
     JointSpec {
@@ -113,4 +123,46 @@ pub fn dead_load(node: NodeId, force: Vector3<f64>, moment: Vector3<f64>) -> Loa
 pub fn final_value(out: &dynamics_engine::run::RunOutput, col: &str) -> f64 {
     let k = out.series.column_index(col).unwrap();
     out.series.values.last().unwrap()[k]
+}
+
+/// The shipped scene `scenes/<name>`, validated.
+pub fn shipped_scene(name: &str) -> dynamics_engine::scene::ValidScene {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes")
+        .join(name);
+    dynamics_engine::scene::ValidScene::from_file(&p).unwrap()
+}
+
+/// The shipped scene `scenes/<name>` with its coupling mode set to `mode`, validated.
+pub fn shipped_scene_in_mode(name: &str, mode: &str) -> dynamics_engine::scene::ValidScene {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes")
+        .join(name);
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+    v["coupling"]["mode"] = mode.into();
+    dynamics_engine::scene::ValidScene::from_json(&v.to_string()).unwrap()
+}
+
+/// Run options without figures, sections cached in `cache`.
+pub fn cached_options(cache: &std::path::Path) -> dynamics_engine::run::RunOptions {
+    dynamics_engine::run::RunOptions {
+        figures: false,
+        cache_dir: Some(cache.to_path_buf()),
+        ..Default::default()
+    }
+}
+
+/// Static solution options with `n` load steps, the rest default.
+pub fn load_steps(n: usize) -> StaticOptions {
+    StaticOptions {
+        load_steps: n,
+        ..Default::default()
+    }
+}
+
+/// Adds `dv` to the velocity of `node`, its angular velocity unchanged (a vibration superposed on a motion).
+pub fn kick(m: &mut Model, node: NodeId, dv: Vector3<f64>) {
+    m.set_velocity(node, m.velocity(node) + dv, m.angular_velocity(node))
+        .unwrap();
 }
