@@ -12,7 +12,6 @@
 mod common;
 use common::{cached_options, final_value, shipped_scene_in_mode};
 use dynamics_engine::run::coupling::run_coupled;
-use dynamics_engine::run::RunOptions;
 use test_support::temp_dir;
 
 const E: f64 = 2.0e11;

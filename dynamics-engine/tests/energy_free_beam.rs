@@ -3,7 +3,7 @@
 //! velocity w(s) = (0.5, 1.0, 6.0 + 2 sin(π s)) and velocity w0 × X + (0, 0.3, s − 0.5)
 //! (`common::free_beam`).
 mod common;
-use common::{free_beam, free_beam_with};
+use common::{free_beam, free_beam_with, EnergyWatch};
 use dynamics_engine::*;
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
@@ -153,21 +153,16 @@ fn eps_m_with_mass_offset_conserves_energy_and_eds_decays() {
     };
     for scheme in [Scheme::Eps, Scheme::Eds] {
         let mut m = build();
-        let e0 = m.energies().total();
-        let mut prev = e0;
-        let mut max_de = 0.0f64;
-        let mut monotone = true;
+        let mut watch = EnergyWatch::new(m.energies().total(), 1e-14);
         let mut integ = Integrator::new(scheme, 0.5, 0.01);
         // energy is exact to the Newton tolerance; the velocity error is 2δ/Δt for an increment error δ
         integ.newton_tol = 1e-14;
         simulate(&mut m, &integ, &mut |v| {
-            let e = v.energies.total();
-            max_de = max_de.max((e - e0).abs() / e0);
-            monotone &= e <= prev * (1.0 + 1e-14);
-            prev = e;
+            watch.observe(v.energies.total());
             Ok(())
         })
         .unwrap();
+        let (max_de, monotone) = (watch.max_de, watch.monotone);
         println!("{scheme:?} with offset: max |E-E0|/E0 = {max_de:.2e}, monotone {monotone}");
         match scheme {
             Scheme::Eps => assert!(max_de < 1e-12),

@@ -13,23 +13,17 @@ fn free_beam() -> (Model, Vec<NodeId>) {
 
 fn run(integ: &Integrator) -> (Vec<Vector3<f64>>, SimStats, f64, bool) {
     let (mut m, nodes) = free_beam();
-    let e0 = m.energies().total();
-    let mut max_de = 0.0f64;
-    let mut prev = e0;
-    let mut monotone = true;
+    let mut watch = common::EnergyWatch::new(m.energies().total(), 1e-13);
     let st = simulate(&mut m, integ, &mut |v| {
-        let e = v.energies.total();
-        max_de = max_de.max((e - e0).abs() / e0);
-        monotone &= e <= prev * (1.0 + 1e-13);
-        prev = e;
+        watch.observe(v.energies.total());
         Ok(())
     })
     .unwrap();
     (
         nodes.iter().map(|&n| m.position(n)).collect(),
         st,
-        max_de,
-        monotone,
+        watch.max_de,
+        watch.monotone,
     )
 }
 

@@ -4,7 +4,6 @@ mod common;
 use common::shipped_scene as scene;
 use dynamics_engine::run::{run_scene, RunOptions, RunOutput};
 use dynamics_engine::scene::ValidScene;
-use std::path::Path;
 
 fn run(s: &ValidScene) -> RunOutput {
     let out = run_scene(

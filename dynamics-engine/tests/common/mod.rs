@@ -1,5 +1,5 @@
 //! Model builders shared by the engine's tests: diagonal sectional matrices and laws, straight beams, the
-//! beam of the joint tests, the free-flying beam of docs/benchmark-problems.md §3, a joint, a root clamp, a dead load and velocity kick; static options by load steps;
+//! beam of the joint tests, the free-flying beam of docs/benchmark-problems.md §3, a joint, a root clamp, a dead load and velocity kick; static options by load steps; an energy watch over a run;
 //! the shipped scenes of `scenes/` and the options of a run without figures; and the last value of a run's sensor column.
 #![allow(dead_code)]
 use std::f64::consts::PI;
@@ -165,4 +165,33 @@ pub fn load_steps(n: usize) -> StaticOptions {
 pub fn kick(m: &mut Model, node: NodeId, dv: Vector3<f64>) {
     m.set_velocity(node, m.velocity(node) + dv, m.angular_velocity(node))
         .unwrap();
+}
+
+/// Watches the total energy over a run from its initial value `e0`: the largest relative change
+/// `|E − E0|/E0`, and whether it never rose by more than the relative `slack` from one step to the next.
+pub struct EnergyWatch {
+    e0: f64,
+    prev: f64,
+    slack: f64,
+    pub max_de: f64,
+    pub monotone: bool,
+}
+
+impl EnergyWatch {
+    pub fn new(e0: f64, slack: f64) -> Self {
+        EnergyWatch {
+            e0,
+            prev: e0,
+            slack,
+            max_de: 0.0,
+            monotone: true,
+        }
+    }
+
+    /// Records the energy `e` of the next step.
+    pub fn observe(&mut self, e: f64) {
+        self.max_de = self.max_de.max((e - self.e0).abs() / self.e0);
+        self.monotone &= e <= self.prev * (1.0 + self.slack);
+        self.prev = e;
+    }
 }
