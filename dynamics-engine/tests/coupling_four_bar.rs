@@ -5,7 +5,6 @@
 mod common;
 use common::{cached_options, shipped_scene_in_mode};
 use dynamics_engine::run::coupling::{relative_change, run_coupled, run_coupled_on};
-use dynamics_engine::run::RunOptions;
 use test_support::temp_dir;
 
 /// The shipped scene of this test.

@@ -19,12 +19,20 @@ fn msg(e: DynError) -> String {
     e.to_string()
 }
 
+/// A beam that must be rejected: name, start, end, stiffness diagonal, and what the message must name.
+type BadBeam = (
+    &'static str,
+    Vector3<f64>,
+    Vector3<f64>,
+    [f64; 6],
+    &'static [&'static str],
+);
+
 #[test]
 fn bad_beams_are_rejected_with_their_name() {
     let k = [1.0; 6];
     let mut m = Model::new();
-    // (name, start, end, stiffness diagonal, what the message must name)
-    let cases: [(&str, Vector3<f64>, Vector3<f64>, [f64; 6], &[&str]); 3] = [
+    let cases: [BadBeam; 3] = [
         ("zero", Vector3::x(), Vector3::x(), k, &["beam 'zero'"]),
         (
             "nan",
