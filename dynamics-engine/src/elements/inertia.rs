@@ -49,6 +49,7 @@ pub(crate) fn offset_of(m: &M6) -> (f64, V3) {
     (mt, crate::math::rotation::axial(&a.into_owned()))
 }
 
+#[inline]
 fn mass_mul<T: Real>(m: &M6, v: &[T; 6]) -> [T; 6] {
     std::array::from_fn(|r| {
         let mut s = T::c(0.0);
@@ -63,6 +64,7 @@ fn mass_mul<T: Real>(m: &M6, v: &[T; 6]) -> [T; 6] {
 }
 
 /// Gyroscopic vector `g(nu) = −[w* × p; w* × h + v* × p]`, `[p; h] = M nu` (docs/theory/beams-and-joints.md §1).
+#[inline]
 fn gyro<T: Real>(m: &M6, nu: &[T; 6]) -> [T; 6] {
     let ph = mass_mul(m, nu);
     let v = G3([nu[0], nu[1], nu[2]]);
@@ -76,6 +78,7 @@ fn gyro<T: Real>(m: &M6, nu: &[T; 6]) -> [T; 6] {
 
 /// Adds gravity and loads (spatial, as "−F_ext" in the internal-force convention) to `gx`, `gr`.
 /// `qp` is the triad used for the offset and follower terms (Q_m for increments, Q_1 in statics).
+#[inline]
 fn add_external<T: Real>(
     node: &Node,
     qp: &G33<T>,
@@ -94,6 +97,7 @@ fn add_external<T: Real>(
 /// Node residual rows. `u`, `g`, `out` have `mode.node_dofs()` entries. For the EDS, `load_ij` acts on
 /// the i→j increment (at t_i) and `load_jf` on j→f (at t_m); EPS/statics use `load_jf` only.
 #[allow(clippy::too_many_arguments)]
+#[inline]
 pub(crate) fn node_residual<T: Real>(
     node: &Node,
     u: &[T],
