@@ -235,7 +235,7 @@ pub fn check_strain(e: &[f64], radius: f64, field: &str) -> Result<Vector6<f64>,
                 "strain_out_of_range",
                 format!("{field}[{i}]"),
                 format!(
-                    "strain component {v} gives a fibre strain of {:.3} (limit {MAX_DIMENSIONLESS_STRAIN}; \
+                    "strain component {v:.6e} gives a fibre strain of {:.3e} (limit {MAX_DIMENSIONLESS_STRAIN}; \
                      curvatures are scaled by the section radius {radius:.4} m): beyond the moderate-strain theory",
                     (v * scale).abs()
                 ),

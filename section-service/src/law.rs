@@ -19,8 +19,49 @@ use rayon::prelude::*;
 use shared::api::StiffnessResult;
 use shared::matrix::{mat6_from_na, mat6_to_na, vec6_from_na};
 use shared::{LawModel, LawOutput, Vec6};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
+use std::time::Instant;
 use vamflex_law::{check_strain, ConstitutiveLaw, LawError, TrapezeLaw};
+
+/// Cooperative cancellation of an evaluation: set by [`Cancel::cancel`] (e.g. the client went away) or
+/// reached by its deadline. `exact` evaluations check it before every state (a state costs milliseconds),
+/// and stop with the error code [`CANCELLED`]; the closed-form models do not check it.
+#[derive(Debug, Clone, Default)]
+pub struct Cancel {
+    flag: Arc<AtomicBool>,
+    deadline: Option<Instant>,
+}
+
+/// The error code of an evaluation stopped by its [`Cancel`].
+pub const CANCELLED: &str = "cancelled";
+
+impl Cancel {
+    /// A token that is cancelled at `deadline` (never, if `None`) or by [`Cancel::cancel`].
+    pub fn new(deadline: Option<Instant>) -> Self {
+        Cancel {
+            flag: Arc::default(),
+            deadline,
+        }
+    }
+    /// Cancel this token and every clone of it.
+    pub fn cancel(&self) {
+        self.flag.store(true, Ordering::Relaxed);
+    }
+    pub fn is_cancelled(&self) -> bool {
+        self.flag.load(Ordering::Relaxed) || self.deadline.is_some_and(|d| Instant::now() >= d)
+    }
+    fn check(&self) -> Result<(), SectionError> {
+        if self.is_cancelled() {
+            Err(SectionError::numerical(
+                CANCELLED,
+                "the evaluation was cancelled (time limit reached or client gone)",
+            ))
+        } else {
+            Ok(())
+        }
+    }
+}
 
 /// Per-section nonlinear objects, built on first use and held by the [`Section`] (and its clones) for as
 /// long as it lives.
@@ -93,6 +134,18 @@ pub fn evaluate(
     strains: &[Vec6],
     outputs: &[LawOutput],
 ) -> Result<Vec<StiffnessResult>, SectionError> {
+    evaluate_cancellable(section, model, strains, outputs, &Cancel::default())
+}
+
+/// [`evaluate`], stopped with the error code [`CANCELLED`] once `cancel` is cancelled (`exact` only: the
+/// closed forms finish a batch in less time than the checks would be worth).
+pub fn evaluate_cancellable(
+    section: &Section,
+    model: LawModel,
+    strains: &[Vec6],
+    outputs: &[LawOutput],
+    cancel: &Cancel,
+) -> Result<Vec<StiffnessResult>, SectionError> {
     let states = check_strains(section, strains)?;
     let want = |o: LawOutput| outputs.contains(&o);
     match model {
@@ -124,10 +177,12 @@ pub fn evaluate(
                 states.iter().map(one).collect()
             })
         }
-        LawModel::Exact => Ok(evaluate_exact(section, &states, outputs)?
-            .into_iter()
-            .map(|r| r.result)
-            .collect()),
+        LawModel::Exact => Ok(
+            evaluate_exact_cancellable(section, &states, outputs, cancel)?
+                .into_iter()
+                .map(|r| r.result)
+                .collect(),
+        ),
     }
 }
 
@@ -147,9 +202,20 @@ pub fn evaluate_exact(
     states: &[Vector6<f64>],
     outputs: &[LawOutput],
 ) -> Result<Vec<ExactReport>, SectionError> {
+    evaluate_exact_cancellable(section, states, outputs, &Cancel::default())
+}
+
+/// [`evaluate_exact`], checking `cancel` before every state.
+pub fn evaluate_exact_cancellable(
+    section: &Section,
+    states: &[Vector6<f64>],
+    outputs: &[LawOutput],
+    cancel: &Cancel,
+) -> Result<Vec<ExactReport>, SectionError> {
     let solver = exact_solver(section)?;
     let want = |o: LawOutput| outputs.contains(&o);
     let one = |(i, e): (usize, &Vector6<f64>)| -> Result<ExactReport, SectionError> {
+        cancel.check()?;
         let named = |err: SectionError| {
             let mut info = err.0;
             info.field = Some(format!("strains[{i}]"));

@@ -88,8 +88,9 @@ pub mod linear {
 pub mod nonlinear {
     pub use crate::exact::{ExactOptions, ExactSolver, ExactState};
     pub use crate::law::{
-        check_strains, energy, evaluate, evaluate_exact, exact_solver, section_radius,
-        trapeze_error_estimates, trapeze_law, ExactReport,
+        check_strains, energy, evaluate, evaluate_cancellable, evaluate_exact,
+        evaluate_exact_cancellable, exact_solver, section_radius, trapeze_error_estimates,
+        trapeze_law, Cancel, ExactReport, CANCELLED,
     };
     pub use crate::trapeze::error_estimate;
 }

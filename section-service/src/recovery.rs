@@ -60,20 +60,41 @@ fn check_vec(v: &Vec6, field: &str) -> Result<Vector6<f64>, SectionError> {
     Ok(vec6_to_na(v))
 }
 
+/// The strain state as the sectional laws accept it (`vamflex_law::check_strain`: finite, fibre strain at
+/// most [`vamflex_law::MAX_DIMENSIONLESS_STRAIN`]), its error named `field`.
+fn check_strain_range(e: &[f64], radius: f64, field: &str) -> Result<Vector6<f64>, SectionError> {
+    vamflex_law::check_strain(e, radius, field)
+        .map_err(|err| SectionError::input(err.code, err.field, err.message))
+}
+
 /// Recover the 3-D strain and stress of `input` over `section` (module doc for the equations).
 ///
-/// Errors (naming the field): both or neither of `strains` and `forces`; non-finite values.
+/// Errors (naming the field): both or neither of `strains` and `forces`; non-finite values; strains
+/// (given, or `K6⁻¹ · forces`) beyond the range the sectional laws accept
+/// ([`vamflex_law::MAX_DIMENSIONLESS_STRAIN`] of fibre strain, curvatures scaled by the section radius);
+/// strain derivatives whose change over one section radius is beyond that range; and, should the
+/// arithmetic still overflow, any non-finite value in the answer (`non_finite_result`).
 pub fn recover(section: &Section, input: &RecoverInput) -> Result<RecoverOutput, SectionError> {
     let k6 = mat6_to_na(&section.properties.timoshenko_stiffness);
+    let radius = crate::law::section_radius(section);
     let (e, theta) = match (&input.strains, &input.forces) {
         (Some(s), None) => {
-            let e = check_vec(s, "strains")?;
+            let e = check_strain_range(s, radius, "strains")?;
             (e, k6 * e)
         }
         (None, Some(f)) => {
             let theta = check_vec(f, "forces")?;
             let e = k6.lu().solve(&theta).ok_or_else(|| {
                 SectionError::numerical("singular_stiffness", "the 6x6 stiffness is singular")
+            })?;
+            check_strain_range(e.as_slice(), radius, "forces").map_err(|err| {
+                let mut info = err.0;
+                info.field = Some("forces".into());
+                info.message = format!(
+                    "these forces give strains K6⁻¹·forces beyond the accepted range: {}",
+                    info.message
+                );
+                SectionError(info)
             })?;
             (e, theta)
         }
@@ -85,6 +106,19 @@ pub fn recover(section: &Section, input: &RecoverInput) -> Result<RecoverOutput,
             ))
         }
     };
+    if let Some(d) = &input.strain_derivatives {
+        let ed = check_vec(d, "strain_derivatives")?;
+        // The change of the strains over one section radius along the beam.
+        let change: Vec<f64> = ed.iter().map(|v| v * radius).collect();
+        check_strain_range(&change, radius, "strain_derivatives").map_err(|err| {
+            let mut info = err.0;
+            info.message = format!(
+                "a strain derivative times the section radius ({radius:.4e} m) must be within the strain range: {}",
+                info.message
+            );
+            SectionError(info)
+        })?;
+    }
     let (state, theta_d) = match &input.strain_derivatives {
         None => (
             central_state(section, &theta),
@@ -103,12 +137,39 @@ pub fn recover(section: &Section, input: &RecoverInput) -> Result<RecoverOutput,
         .enumerate()
         .map(|(ie, el)| element_recovery(section, ie, el, &state))
         .collect();
-    Ok(RecoverOutput {
+    let out = RecoverOutput {
         strains: vec6_from_na(&e),
         forces: vec6_from_na(&theta),
         force_derivatives: vec6_from_na(&theta_d),
         elements,
-    })
+    };
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let points_finite = out.elements.iter().all(|el| {
+        el.gauss_points.iter().chain(&el.nodes).all(|p| {
+            finite(&p.strain_beam)
+                && finite(&p.stress_beam)
+                && finite(&p.strain_material)
+                && finite(&p.stress_material)
+                && p.weight.is_none_or(f64::is_finite)
+        })
+    });
+    if !(points_finite
+        && finite(&out.strains)
+        && finite(&out.forces)
+        && finite(&out.force_derivatives))
+    {
+        let field = if input.strains.is_some() {
+            "strains"
+        } else {
+            "forces"
+        };
+        return Err(SectionError::input(
+            "non_finite_result",
+            field,
+            "the recovery overflowed to a non-finite value; the input is too large",
+        ));
+    }
+    Ok(out)
 }
 
 /// `θ' = T_r θ`: Saint-Venant equilibrium without distributed load, `M2' = F3`, `M3' = −F2`

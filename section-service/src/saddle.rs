@@ -112,8 +112,9 @@ impl SaddleSystem {
         let llt =
             PinnedCholesky::with_symbolic_ref(symbolic, SparseColMatRef::new(ebar.as_ref(), &val))
                 .map_err(|e| {
-                    SectionError::numerical(
+                    SectionError::input(
                         "singular_system",
+                        "elements",
                         format!(
                         "the warping operator is not positive definite after removing rigid modes \
                          (mechanism in the mesh?): {e}"
@@ -124,7 +125,11 @@ impl SaddleSystem {
         let r_cl = Mat::<f64>::from_fn(n, 4, |i, j| m.r[(i, CLASSICAL[j])]);
         let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(m.modes, i, m.constraints, j));
         let rt_d4_inv = rt_d4.try_inverse().ok_or_else(|| {
-            SectionError::numerical("singular_system", "rigid-mode constraints are singular")
+            SectionError::input(
+                "singular_system",
+                "elements",
+                "rigid-mode constraints are singular",
+            )
         })?;
         let mut sys = SaddleSystem {
             n,
@@ -146,11 +151,16 @@ impl SaddleSystem {
         });
         sys.a_cl = (a_cl + a_cl.transpose()) * 0.5;
         sys.a_cl_inv = sys.a_cl.try_inverse().ok_or_else(|| {
-            SectionError::numerical("singular_system", "classical stiffness is singular")
+            SectionError::input(
+                "singular_system",
+                "elements",
+                "classical stiffness is singular",
+            )
         })?;
         if !sys.a_cl_inv.iter().all(|v| v.is_finite()) {
-            return Err(SectionError::numerical(
+            return Err(SectionError::input(
                 "singular_system",
+                "elements",
                 "the factorization produced non-finite values",
             ));
         }

@@ -376,7 +376,7 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
     let mut cfg = config(&dir);
     cfg.tokens = Some(vec!["s3cret-token".into()]);
     cfg.limits.max_body_bytes = 256 * 1024;
-    cfg.limits.max_batch = 1000;
+    cfg.limits.max_batch_linear = 1000;
     cfg.limits.max_mesh_nodes = 2000;
     let s = TestServer::start(cfg).await;
     const TOKEN: Option<&str> = Some("s3cret-token");

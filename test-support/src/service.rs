@@ -96,9 +96,15 @@ impl Service {
     /// line announces (`… listening on http://ADDR …`); the rest of stderr is drained so that the server
     /// never writes into a closed pipe.
     pub fn start(bin: &Path, cache_dir: &Path, addr: &str) -> Service {
+        Service::start_with(bin, cache_dir, addr, &[])
+    }
+
+    /// [`Service::start`] with extra `serve` flags (limits, time limit, tokens, ...).
+    pub fn start_with(bin: &Path, cache_dir: &Path, addr: &str, extra: &[&str]) -> Service {
         let mut child = Command::new(bin)
             .args(["serve", "--addr", addr, "--cache-dir"])
             .arg(cache_dir)
+            .args(extra)
             .stderr(Stdio::piped())
             .stdout(Stdio::null())
             .spawn()
@@ -163,6 +169,11 @@ impl Service {
         }
         let mut head = [0u8; 12];
         c.read_exact(&mut head).is_ok() && head.starts_with(b"HTTP/1.1 ")
+    }
+
+    /// The server's process id (e.g. to read its CPU time from `/proc`).
+    pub fn pid(&self) -> u32 {
+        self.child.id()
     }
 
     /// SIGKILL, as a crash would, and reap the process; panics if it had already exited (a test that

@@ -19,15 +19,30 @@ pub struct Args {
     /// Largest request body, MiB.
     #[arg(long, default_value_t = 256)]
     max_body_mib: usize,
-    /// Largest number of strain states per /stiffness request.
-    #[arg(long, default_value_t = 1_000_000)]
-    max_batch: usize,
+    /// Largest number of strain states per /stiffness request with model linear.
+    #[arg(long, default_value_t = 100_000)]
+    max_batch_linear: usize,
+    /// Largest number of strain states per /stiffness request with model trapeze.
+    #[arg(long, default_value_t = 100_000)]
+    max_batch_trapeze: usize,
+    /// Largest number of strain states per /stiffness request with model exact.
+    #[arg(long, default_value_t = 1_000)]
+    max_batch_exact: usize,
+    /// Largest /stiffness answer, MiB (bounded before any work, every number at its longest).
+    #[arg(long, default_value_t = 256)]
+    max_response_mib: usize,
+    /// exact batches evaluated at once (default: the number of cores).
+    #[arg(long)]
+    exact_workers: Option<usize>,
+    /// exact batches that may wait for a worker; beyond, 503 with Retry-After (default: 4 per core).
+    #[arg(long)]
+    exact_queue: Option<usize>,
     /// Largest mesh (nodes, and elements).
     #[arg(long, default_value_t = 1_000_000)]
     max_mesh: usize,
-    /// Time limit of one request, seconds.
-    #[arg(long, default_value_t = 600)]
-    timeout_s: u64,
+    /// Time limit of one request, seconds (fractions allowed).
+    #[arg(long, default_value_t = 600.0, value_parser = positive_seconds)]
+    timeout_s: f64,
     /// Bound of the strain-state cache, MiB (least recently used states are evicted).
     #[arg(long, default_value_t = 1024)]
     strain_cache_mib: u64,
@@ -52,10 +67,19 @@ pub fn run(args: Args) -> Result<(), CliError> {
         config.tokens = Some(http::load_tokens(f)?);
     }
     config.limits.max_body_bytes = args.max_body_mib << 20;
-    config.limits.max_batch = args.max_batch;
+    config.limits.max_batch_linear = args.max_batch_linear;
+    config.limits.max_batch_trapeze = args.max_batch_trapeze;
+    config.limits.max_batch_exact = args.max_batch_exact;
+    config.limits.max_response_bytes = args.max_response_mib << 20;
+    if let Some(w) = args.exact_workers {
+        config.limits.exact_workers = w.max(1);
+    }
+    if let Some(q) = args.exact_queue {
+        config.limits.exact_queue = q;
+    }
     config.limits.max_mesh_nodes = args.max_mesh;
     config.limits.max_mesh_elements = args.max_mesh;
-    config.limits.request_timeout = Duration::from_secs(args.timeout_s);
+    config.limits.request_timeout = Duration::from_secs_f64(args.timeout_s);
     config.cache.max_strain_bytes = args.strain_cache_mib << 20;
     config.memory_sections = args.memory_sections;
     config.fragment_cache_bytes = args.fragment_cache_mib << 20;
@@ -93,6 +117,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
         eprintln!("section-service: stopped, cache flushed");
         Ok::<(), CliError>(())
     })
+}
+
+/// A time limit: a finite number of seconds above 0 and at most a year.
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v > 0.0 && v <= 3.2e7 => Ok(v),
+        _ => Err(format!("'{s}' is not a number of seconds in (0, 3.2e7]")),
+    }
 }
 
 async fn shutdown_signal() {

@@ -1,6 +1,7 @@
 //! Optional bearer-token authentication. Without a token file the service is open (bind it to loopback);
-//! with one, every request, `/healthz` and `/metrics` included, needs `Authorization: Bearer <token>`
-//! with one of the file's tokens, else 401.
+//! with one, every request needs `Authorization: Bearer <token>` with one of the file's tokens, else 401,
+//! except `GET /healthz`: a liveness probe should not need the secret, and the answer tells nothing but
+//! that the process serves (status, solver version, analyses in flight). `/metrics` stays behind the token.
 use super::{ApiError, AppState};
 use axum::extract::{Request, State};
 use axum::http::{header, StatusCode};
@@ -24,6 +25,9 @@ pub fn load_tokens(path: &Path) -> Result<Vec<String>, String> {
     Ok(tokens)
 }
 
+/// The one route answered without a token (liveness).
+pub const OPEN_PATH: &str = "/healthz";
+
 /// Comparison whose time does not depend on where the first differing byte is.
 fn same(a: &[u8], b: &[u8]) -> bool {
     a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
@@ -33,6 +37,9 @@ pub async fn require_token(State(state): State<AppState>, req: Request, next: Ne
     let Some(tokens) = &state.config.tokens else {
         return next.run(req).await;
     };
+    if req.uri().path() == OPEN_PATH {
+        return next.run(req).await;
+    }
     let given = req
         .headers()
         .get(header::AUTHORIZATION)

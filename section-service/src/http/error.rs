@@ -14,6 +14,8 @@ use shared::{ErrorBody, ErrorInfo};
 pub struct ApiError {
     pub status: StatusCode,
     pub info: ErrorInfo,
+    /// Seconds for a `Retry-After` header (503 of a full pool).
+    pub retry_after: Option<u32>,
 }
 
 impl ApiError {
@@ -26,7 +28,14 @@ impl ApiError {
         ApiError {
             status,
             info: ErrorInfo::new(code, message, field.map(str::to_string)),
+            retry_after: None,
         }
+    }
+
+    /// The same error with a `Retry-After: secs` header.
+    pub fn with_retry_after(mut self, secs: u32) -> Self {
+        self.retry_after = Some(secs);
+        self
     }
 
     pub fn not_found_section(id: &str) -> Self {
@@ -55,12 +64,16 @@ impl ApiError {
                 });
             }
         }
-        let status = if info.code == "not_implemented" {
-            StatusCode::NOT_IMPLEMENTED
-        } else {
-            StatusCode::UNPROCESSABLE_ENTITY
+        let status = match info.code.as_str() {
+            "not_implemented" => StatusCode::NOT_IMPLEMENTED,
+            crate::law::CANCELLED => StatusCode::SERVICE_UNAVAILABLE,
+            _ => StatusCode::UNPROCESSABLE_ENTITY,
         };
-        ApiError { status, info }
+        ApiError {
+            status,
+            info,
+            retry_after: None,
+        }
     }
 
     /// A JSON body that does not parse into the route's request type: 400 with the path where it failed.
@@ -68,15 +81,19 @@ impl ApiError {
         let mut path = e.path().to_string();
         let inner = e.into_inner();
         let msg = inner.to_string();
-        // serde reports a missing or unknown field at the enclosing object: name the field itself.
+        // serde reports a missing field at the enclosing object: name the field itself. (An unknown field's
+        // path already ends with its name.)
         for marker in ["missing field `", "unknown field `"] {
             if let Some(rest) = msg.strip_prefix(marker) {
                 if let Some(name) = rest.split('`').next() {
-                    path = if path == "." {
-                        name.to_string()
-                    } else {
-                        format!("{path}.{name}")
-                    };
+                    let named = path == name || path.ends_with(&format!(".{name}"));
+                    if !named {
+                        path = if path == "." {
+                            name.to_string()
+                        } else {
+                            format!("{path}.{name}")
+                        };
+                    }
                 }
             }
         }
@@ -99,16 +116,102 @@ impl From<crate::cache::CacheError> for ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let body = serde_json::to_vec(&ErrorBody { error: self.info }).unwrap_or_else(|_| {
+        let mut info = self.info;
+        info.message = shorten_numbers(&info.message);
+        let body = serde_json::to_vec(&ErrorBody { error: info }).unwrap_or_else(|_| {
             br#"{"error":{"code":"internal","message":"error encoding"}}"#.to_vec()
         });
-        (
+        let mut resp = (
             self.status,
             [(header::CONTENT_TYPE, "application/json")],
             body,
         )
-            .into_response()
+            .into_response();
+        if let Some(secs) = self.retry_after {
+            resp.headers_mut()
+                .insert(header::RETRY_AFTER, header::HeaderValue::from(secs));
+        }
+        resp
     }
+}
+
+/// Longest run of digits an error message prints as it is; longer numbers (serde prints `1e300` as 301
+/// digits) are rewritten in scientific notation with at most 6 significant digits.
+const MAX_DIGITS: usize = 20;
+
+/// `message` with every decimal number of more than [`MAX_DIGITS`] digits in scientific notation.
+pub fn shorten_numbers(message: &str) -> String {
+    let b = message.as_bytes();
+    let mut out = String::with_capacity(message.len());
+    let mut i = 0;
+    while i < b.len() {
+        if !b[i].is_ascii_digit() {
+            let start = i;
+            while i < b.len() && !b[i].is_ascii_digit() {
+                i += 1;
+            }
+            out.push_str(&message[start..i]);
+            continue;
+        }
+        let start = i;
+        while i < b.len() && (b[i].is_ascii_digit() || b[i] == b'.') {
+            i += 1;
+        }
+        let run = &message[start..i];
+        let digits = run.bytes().filter(u8::is_ascii_digit).count();
+        match run.trim_end_matches('.').parse::<f64>() {
+            Ok(v) if digits > MAX_DIGITS => {
+                let sci = format!("{v:.5e}");
+                // 1.00000e300 -> 1e300
+                let (mantissa, exp) = sci.split_once('e').unwrap_or((&sci, "0"));
+                let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+                out.push_str(&format!("{mantissa}e{exp}"));
+                if run.ends_with('.') {
+                    out.push('.');
+                }
+            }
+            _ => out.push_str(run),
+        }
+    }
+    out
+}
+
+/// For a body that failed with "trailing characters" inside a value (a fixed-size array given too many
+/// items, e.g. a 7-component strain): the number of items the array at the error has before the error
+/// position, and its total, when the array holds only numbers. `None` when it cannot tell.
+fn array_overflow(bytes: &[u8], line: usize, column: usize) -> Option<(usize, usize)> {
+    // Byte offset of (line, column), both 1-based.
+    let mut offset = 0;
+    for _ in 1..line {
+        offset += bytes[offset..].iter().position(|&c| c == b'\n')? + 1;
+    }
+    let at = (offset + column).checked_sub(1)?.min(bytes.len());
+    let numeric = |c: u8| c.is_ascii_digit() || b"+-.eE \t\r\n".contains(&c);
+    // serde_json stops on the first character after the separator that should have been `]`: the items
+    // before it are as many as the separators before it.
+    let mut j = at;
+    let mut before = 0;
+    loop {
+        j = j.checked_sub(1)?;
+        match bytes[j] {
+            b'[' => break,
+            b',' => before += 1,
+            c if numeric(c) => {}
+            _ => return None,
+        }
+    }
+    // Forwards to its `]`.
+    let mut total = before + 1;
+    let mut k = at;
+    while k < bytes.len() && bytes[k] != b']' {
+        match bytes[k] {
+            b',' => total += 1,
+            c if numeric(c) => {}
+            _ => return None,
+        }
+        k += 1;
+    }
+    (k < bytes.len()).then_some((before, total))
 }
 
 /// Parse a JSON body into `T`, naming the failing field. The common case (a valid body) takes serde_json's
@@ -118,7 +221,23 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Api
         return Ok(v);
     }
     let mut de = serde_json::Deserializer::from_slice(bytes);
-    let value = serde_path_to_error::deserialize(&mut de).map_err(ApiError::from_json)?;
+    let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.inner();
+        let trailing = inner.to_string().starts_with("trailing characters");
+        let counts = (trailing && path != ".")
+            .then(|| array_overflow(bytes, inner.line(), inner.column()))
+            .flatten();
+        match counts {
+            Some((want, got)) => ApiError::new(
+                StatusCode::BAD_REQUEST,
+                "invalid_request",
+                format!("expected {want} components, got {got}"),
+                Some(&path),
+            ),
+            None => ApiError::from_json(e),
+        }
+    })?;
     de.end().map_err(|e| {
         ApiError::new(
             StatusCode::BAD_REQUEST,

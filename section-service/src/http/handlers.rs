@@ -6,9 +6,9 @@ use super::AppState;
 use crate::cache::{self, SOLVER_VERSION};
 use crate::law;
 use axum::body::Bytes;
-use axum::extract::rejection::BytesRejection;
+use axum::extract::rejection::{BytesRejection, PathRejection};
 use axum::extract::{Path, State};
-use axum::http::{header, HeaderValue, StatusCode};
+use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use shared::api::{SectionRequest, StiffnessRequest, StiffnessResult};
 use shared::law::LawResponse;
@@ -53,6 +53,35 @@ fn body_bytes(body: Result<Bytes, BytesRejection>, state: &AppState) -> Result<B
     })
 }
 
+/// The 415 for a POST whose `Content-Type` is not `application/json` (parameters such as `charset`
+/// allowed, no other type, and not absent): a browser may send `text/plain` or an untyped body
+/// cross-origin without asking first, never `application/json`.
+fn require_json(headers: &HeaderMap) -> Result<(), ApiError> {
+    let given = headers
+        .get(header::CONTENT_TYPE)
+        .map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned());
+    let essence = given.as_deref().map(|v| {
+        v.split(';')
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_ascii_lowercase()
+    });
+    if essence.as_deref() == Some("application/json") {
+        return Ok(());
+    }
+    let what = match given {
+        Some(v) => format!("Content-Type '{}'", v.chars().take(100).collect::<String>()),
+        None => "no Content-Type".to_string(),
+    };
+    Err(ApiError::new(
+        StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        "unsupported_media_type",
+        format!("{what}; this route takes 'application/json'"),
+        Some("content-type"),
+    ))
+}
+
 /// Run `f` inline for small inputs, on the blocking pool for large ones.
 async fn maybe_blocking<T: Send + 'static>(
     size: usize,
@@ -80,6 +109,23 @@ fn check_id(id: &str) -> Result<(), ApiError> {
     }
 }
 
+/// The section id of the path: a segment that is not UTF-8 once percent-decoded (`%FF`) cannot be an id
+/// either, so it gets the same 404 as any other unknown id.
+fn path_id(id: Result<Path<String>, PathRejection>) -> Result<String, ApiError> {
+    match id {
+        Ok(Path(id)) => {
+            check_id(&id)?;
+            Ok(id)
+        }
+        Err(_) => Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "unknown_section",
+            "the section id in the path is not valid UTF-8 once percent-decoded; ids are 64 hex digits",
+            Some("section_id"),
+        )),
+    }
+}
+
 /// The 413 for a mesh with more `what` (`"nodes"` or `"elements"`) than the configured limit, naming
 /// the field `mesh.<what>`: one message for both counts so that clients can match on it.
 fn check_mesh_size(count: usize, max: usize, what: &str) -> Result<(), ApiError> {
@@ -96,8 +142,10 @@ fn check_mesh_size(count: usize, max: usize, what: &str) -> Result<(), ApiError>
 
 pub async fn post_section(
     State(state): State<AppState>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
+    require_json(&headers)?;
     let body = body_bytes(body, &state)?;
     let limits = state.config.limits.clone();
     let (id, request) = maybe_blocking(body.len(), move || {
@@ -125,9 +173,9 @@ pub async fn post_section(
 
 pub async fn get_section(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    id: Result<Path<String>, PathRejection>,
 ) -> Result<Response, ApiError> {
-    check_id(&id)?;
+    let id = path_id(id)?;
     match state.store.get_answer(&id).await? {
         Some(a) => Ok(json_response(StatusCode::OK, a)),
         None => Err(ApiError::not_found_section(&id)),
@@ -142,9 +190,10 @@ fn evaluate_states(
     model: LawModel,
     strains: &[Vec6],
     outputs: &[LawOutput],
+    cancel: &law::Cancel,
     index: impl Fn(usize) -> usize,
 ) -> Result<Vec<StiffnessResult>, ApiError> {
-    law::evaluate(section, model, strains, outputs).map_err(|e| {
+    law::evaluate_cancellable(section, model, strains, outputs, cancel).map_err(|e| {
         let mut err = ApiError::from_section(&e, "");
         if let Some(f) = &err.info.field {
             if let Some(rest) = f.strip_prefix("strains[") {
@@ -210,6 +259,223 @@ fn assemble(
     }
     body.extend_from_slice(b"]}");
     Ok(body)
+}
+
+/// Longest JSON of one state's result with the outputs of `mask`, separator included: every number at its
+/// longest (24 characters, e.g. `-2.2250738585072014e-308`). The bound of the response-size limit.
+fn max_state_bytes(mask: u8) -> usize {
+    const VEC6: usize = 2 + 6 * 24 + 5;
+    const MAT6: usize = 2 + 6 * VEC6 + 5;
+    let mut n = 3;
+    if mask & 1 != 0 {
+        n += "\"forces\":,".len() + VEC6;
+    }
+    if mask & 2 != 0 {
+        n += "\"tangent\":,".len() + MAT6;
+    }
+    if mask & 4 != 0 {
+        n += "\"secant\":,".len() + MAT6;
+    }
+    n
+}
+
+fn model_name(model: LawModel) -> &'static str {
+    match model {
+        LawModel::Linear => "linear",
+        LawModel::Trapeze => "trapeze",
+        LawModel::Exact => "exact",
+    }
+}
+
+/// The 503 of a request whose time limit passed.
+fn timeout_error(timeout: std::time::Duration) -> ApiError {
+    ApiError::new(
+        StatusCode::SERVICE_UNAVAILABLE,
+        "timeout",
+        format!(
+            "the evaluation did not finish within {} s (the time limit of this service)",
+            timeout.as_secs_f64()
+        ),
+        None,
+    )
+}
+
+/// Cancels its token when dropped: when the request's future is dropped (client gone, or the 503 of its
+/// deadline answered) the `exact` work it started stops at the next state.
+struct CancelOnDrop(law::Cancel);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.cancel();
+    }
+}
+
+/// Fill the `None` entries of `frags` (states the caches did not hold) with `exact` results, evaluating
+/// each distinct state once across concurrent requests ([`super::exact_pool`]): states another request is
+/// evaluating are waited for; the others are evaluated here, on the bounded pool, cancelled at `deadline`
+/// or when this request is dropped, then cached and published to the waiters.
+#[allow(clippy::too_many_arguments)]
+async fn exact_single_flight(
+    state: &AppState,
+    id: &str,
+    section: std::sync::Arc<crate::Section>,
+    mask: u8,
+    outputs: Vec<LawOutput>,
+    strains: Vec<Vec6>,
+    mut frags: Vec<Option<Bytes>>,
+    deadline: Instant,
+) -> Result<Vec<Option<Bytes>>, ApiError> {
+    use super::exact_pool::Claim;
+    let timeout = state.config.limits.request_timeout;
+    let tokio_deadline = tokio::time::Instant::from_std(deadline);
+    let outputs = std::sync::Arc::new(outputs);
+    let on_disk = state.config.strain_cache_models.contains(&LawModel::Exact);
+    loop {
+        let pending: Vec<usize> = (0..frags.len()).filter(|i| frags[*i].is_none()).collect();
+        if pending.is_empty() {
+            return Ok(frags);
+        }
+        let keys: Vec<Box<[u8]>> = pending
+            .iter()
+            .map(|&i| cache::strain_key(id, LawModel::Exact, mask, &strains[i]).into_boxed_slice())
+            .collect();
+        let (claims, guard) = state.exact.claim(keys.clone());
+        let mut lead = Vec::new();
+        let mut follow = Vec::new();
+        for ((i, key), claim) in pending.into_iter().zip(keys).zip(claims) {
+            match claim {
+                Claim::Lead(tx) => lead.push((i, key, tx)),
+                Claim::Follow(rx) => follow.push((i, rx)),
+            }
+        }
+        if !lead.is_empty() {
+            let Some(admission) = state.exact.admit() else {
+                return Err(ApiError::new(
+                    StatusCode::SERVICE_UNAVAILABLE,
+                    "busy",
+                    format!(
+                        "all {} exact workers and {} queue places are taken; retry later",
+                        state.config.limits.exact_workers, state.config.limits.exact_queue
+                    ),
+                    None,
+                )
+                .with_retry_after(1));
+            };
+            let Ok(permit) = tokio::time::timeout_at(tokio_deadline, admission.worker()).await
+            else {
+                return Err(timeout_error(timeout));
+            };
+            let cancel = law::Cancel::new(Some(deadline));
+            let _cancel_on_drop = CancelOnDrop(cancel.clone());
+            let st = state.clone();
+            let id = id.to_string();
+            let section = section.clone();
+            let outputs = outputs.clone();
+            let lead_states: Vec<(usize, Vec6)> =
+                lead.iter().map(|(i, _, _)| (*i, strains[*i])).collect();
+            let work = move || -> Result<Vec<(usize, Bytes)>, ApiError> {
+                // Held until the CPU work stops, whatever the request does meanwhile.
+                let _permit = permit;
+                let _admission = admission;
+                let _guard = guard;
+                // Another request may have cached a state between this request's lookup and its claim.
+                let mut found: Vec<Option<Bytes>> = lead
+                    .iter()
+                    .map(|(_, key, _)| st.fragments.get(key))
+                    .collect();
+                if on_disk {
+                    let miss: Vec<usize> =
+                        (0..lead.len()).filter(|j| found[*j].is_none()).collect();
+                    let miss_states: Vec<Vec6> = miss.iter().map(|j| lead_states[*j].1).collect();
+                    let disk =
+                        st.store
+                            .cache
+                            .get_strains(&id, LawModel::Exact, &outputs, &miss_states)?;
+                    for (j, r) in miss.into_iter().zip(disk) {
+                        if let Some(r) = r {
+                            found[j] = Some(Bytes::from(
+                                serde_json::to_vec(&r)
+                                    .map_err(|e| ApiError::internal(e.to_string()))?,
+                            ));
+                        }
+                    }
+                }
+                let todo: Vec<usize> = (0..lead.len()).filter(|j| found[*j].is_none()).collect();
+                if !todo.is_empty() {
+                    let todo_states: Vec<Vec6> = todo.iter().map(|j| lead_states[*j].1).collect();
+                    let computed = evaluate_states(
+                        &section,
+                        LawModel::Exact,
+                        &todo_states,
+                        &outputs,
+                        &cancel,
+                        |k| lead_states[todo[k]].0,
+                    );
+                    let computed = match computed {
+                        Err(e) if e.status == StatusCode::SERVICE_UNAVAILABLE => {
+                            st.exact.cancelled.fetch_add(1, Ordering::Relaxed);
+                            return Err(e);
+                        }
+                        other => other?,
+                    };
+                    st.metrics
+                        .law_states
+                        .fetch_add(todo.len() as u64, Ordering::Relaxed);
+                    if on_disk {
+                        st.store.cache.put_strains(
+                            &id,
+                            LawModel::Exact,
+                            &outputs,
+                            &todo_states,
+                            &computed,
+                        )?;
+                    }
+                    for (j, r) in todo.into_iter().zip(computed) {
+                        let json = Bytes::from(
+                            serde_json::to_vec(&r)
+                                .map_err(|e| ApiError::internal(e.to_string()))?,
+                        );
+                        st.fragments.insert(&lead[j].1, json.clone());
+                        found[j] = Some(json);
+                    }
+                }
+                let mut out = Vec::with_capacity(lead.len());
+                for ((i, _, tx), json) in lead.into_iter().zip(found) {
+                    let json = json.ok_or_else(|| ApiError::internal("exact state not filled"))?;
+                    tx.send_replace(Some(json.clone()));
+                    out.push((i, json));
+                }
+                Ok(out)
+            };
+            let done =
+                tokio::time::timeout_at(tokio_deadline, tokio::task::spawn_blocking(work)).await;
+            let results = match done {
+                Err(_) => return Err(timeout_error(timeout)),
+                Ok(joined) => match joined.map_err(|e| ApiError::internal(e.to_string()))? {
+                    Err(e) if e.status == StatusCode::SERVICE_UNAVAILABLE => {
+                        return Err(timeout_error(timeout))
+                    }
+                    other => other?,
+                },
+            };
+            for (i, json) in results {
+                frags[i] = Some(json);
+            }
+        } else {
+            drop(guard);
+        }
+        for (i, mut rx) in follow {
+            match tokio::time::timeout_at(tokio_deadline, rx.wait_for(Option::is_some)).await {
+                Err(_) => return Err(timeout_error(timeout)),
+                Ok(Ok(v)) => {
+                    frags[i] = v.clone();
+                    state.exact.joined.fetch_add(1, Ordering::Relaxed);
+                }
+                // The evaluation was dropped without a result: claim the state again.
+                Ok(Err(_)) => {}
+            }
+        }
+    }
 }
 
 /// Look the states up: the in-memory tier first (`keys` given), then, for the models cached on disk, sled.
@@ -284,10 +550,12 @@ fn with_timing(mut resp: Response, parse_s: f64, compute_s: f64, ser_s: f64) -> 
 /// needs a Newton solve or is large runs on the blocking pool.
 pub async fn stiffness(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    id: Result<Path<String>, PathRejection>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
-    check_id(&id)?;
+    let id = path_id(id)?;
+    require_json(&headers)?;
     let body = body_bytes(body, &state)?;
     let t_parse = Instant::now();
     let request: StiffnessRequest = maybe_blocking(body.len(), move || parse_json(&body)).await?;
@@ -300,18 +568,38 @@ pub async fn stiffness(
             Some("outputs"),
         ));
     }
-    let max_batch = state.config.limits.max_batch;
+    let limits = &state.config.limits;
+    let max_batch = limits.max_batch(request.model);
     if request.strains.len() > max_batch {
         return Err(ApiError::new(
             StatusCode::PAYLOAD_TOO_LARGE,
             "batch_too_large",
             format!(
-                "{} strain states; this service accepts at most {max_batch} per request",
-                request.strains.len()
+                "{} strain states; this service accepts at most {max_batch} per request for model '{}'",
+                request.strains.len(),
+                model_name(request.model)
             ),
             Some("strains"),
         ));
     }
+    let per_state = max_state_bytes(cache::output_mask(&request.outputs));
+    let bound = 16 + request.strains.len() * per_state;
+    if bound > limits.max_response_bytes {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "response_too_large",
+            format!(
+                "the answer to {} strain states could take {bound} bytes ({per_state} per state for these \
+                 outputs); this service answers at most {} bytes: send at most {} states per request or \
+                 fewer outputs",
+                request.strains.len(),
+                limits.max_response_bytes,
+                limits.max_response_bytes.saturating_sub(16) / per_state
+            ),
+            Some("strains"),
+        ));
+    }
+    let deadline = t_parse + limits.request_timeout;
     let t_compute = Instant::now();
     let StiffnessRequest {
         model,
@@ -379,15 +667,41 @@ pub async fn stiffness(
     } else {
         None
     };
+    if model == LawModel::Exact && misses > 0 {
+        let section = section.ok_or_else(|| ApiError::internal("no section for the misses"))?;
+        let frags = exact_single_flight(
+            &state, &id, section, mask, outputs, strains, frags, deadline,
+        )
+        .await?;
+        let compute_s = t_compute.elapsed().as_secs_f64();
+        let t_ser = Instant::now();
+        let bytes = maybe_blocking(n * per_state, move || {
+            assemble(&frags, Vec::new(), mask, None)
+        })
+        .await?;
+        let ser_s = t_ser.elapsed().as_secs_f64();
+        return Ok(with_timing(
+            json_response(StatusCode::OK, bytes),
+            parse_s,
+            compute_s,
+            ser_s,
+        ));
+    }
     let st = state.clone();
-    let inline = n <= INLINE_STATES && (misses == 0 || model != LawModel::Exact);
+    let inline = n <= INLINE_STATES;
     let work = move || -> Result<(Vec<u8>, f64, f64), ApiError> {
         let computed = match section {
             Some(section) if misses > 0 => {
                 let miss: Vec<usize> = (0..n).filter(|i| frags[*i].is_none()).collect();
                 let miss_states: Vec<Vec6> = miss.iter().map(|i| strains[*i]).collect();
-                let computed =
-                    evaluate_states(&section, model, &miss_states, &outputs, |k| miss[k])?;
+                let computed = evaluate_states(
+                    &section,
+                    model,
+                    &miss_states,
+                    &outputs,
+                    &law::Cancel::default(),
+                    |k| miss[k],
+                )?;
                 st.metrics
                     .law_states
                     .fetch_add(miss.len() as u64, Ordering::Relaxed);
@@ -411,17 +725,7 @@ pub async fn stiffness(
     } else {
         let timeout = state.config.limits.request_timeout;
         match tokio::time::timeout(timeout, tokio::task::spawn_blocking(work)).await {
-            Err(_) => {
-                return Err(ApiError::new(
-                    StatusCode::SERVICE_UNAVAILABLE,
-                    "timeout",
-                    format!(
-                        "the evaluation did not finish within {:.0} s",
-                        timeout.as_secs_f64()
-                    ),
-                    None,
-                ))
-            }
+            Err(_) => return Err(timeout_error(timeout)),
             Ok(joined) => joined.map_err(|e| ApiError::internal(e.to_string()))??,
         }
     };
@@ -435,9 +739,9 @@ pub async fn stiffness(
 
 pub async fn law(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    id: Result<Path<String>, PathRejection>,
 ) -> Result<Response, ApiError> {
-    check_id(&id)?;
+    let id = path_id(id)?;
     // Building the trapeze constants costs extra solves with the section's factorization: once per section
     // (then cached on disk), off the async workers.
     let key = id.clone();
@@ -465,10 +769,12 @@ pub async fn law(
 
 pub async fn recover(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    id: Result<Path<String>, PathRejection>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
-    check_id(&id)?;
+    let id = path_id(id)?;
+    require_json(&headers)?;
     let body = body_bytes(body, &state)?;
     if !state.store.known(&id).await? {
         return Err(ApiError::not_found_section(&id));
@@ -554,6 +860,26 @@ pub async fn metrics(State(state): State<AppState>) -> Response {
             "vamflex_strain_cache_evictions_total",
             "Strain-state entries evicted (least recently used first).",
             c.evictions(),
+        ),
+        counter(
+            "vamflex_exact_states_joined_total",
+            "exact states a request took from another request's evaluation in flight (single flight).",
+            state.exact.joined.load(Ordering::Relaxed),
+        ),
+        counter(
+            "vamflex_exact_batches_rejected_total",
+            "exact batches refused with 503 because every worker and queue place was taken.",
+            state.exact.rejected.load(Ordering::Relaxed),
+        ),
+        counter(
+            "vamflex_exact_evaluations_cancelled_total",
+            "exact evaluations stopped by their request's deadline or by the client going away.",
+            state.exact.cancelled.load(Ordering::Relaxed),
+        ),
+        gauge(
+            "vamflex_exact_states_in_flight",
+            "exact states being evaluated (registered for single flight).",
+            state.exact.in_flight() as u64,
         ),
         gauge(
             "vamflex_strain_cache_bytes",

@@ -19,8 +19,8 @@ pub const ROUTES: [&str; 9] = [
     "other",
 ];
 
-const STATUSES: [u16; 13] = [
-    200, 201, 400, 401, 404, 405, 413, 422, 500, 501, 503, 504, 0,
+const STATUSES: [u16; 14] = [
+    200, 201, 400, 401, 404, 405, 413, 415, 422, 500, 501, 503, 504, 0,
 ];
 
 /// Upper bounds of the latency buckets, seconds.

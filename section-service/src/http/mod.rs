@@ -9,6 +9,7 @@
 //! `127.0.0.1:0`) and [`router`].
 mod auth;
 mod error;
+mod exact_pool;
 mod fragments;
 mod handlers;
 mod metrics;
@@ -32,28 +33,59 @@ pub use error::ApiError;
 pub use metrics::sample;
 pub use store::Analyzer;
 
-/// Size and time limits. Beyond a size limit the answer is 413 naming the field; beyond the time limit 503
-/// (the work goes on and is cached).
+/// Size, work and time limits (docs/http-api.md, "Limits"). Beyond a size limit the answer is 413 naming
+/// the field and the limit; beyond the time limit 503.
 #[derive(Debug, Clone)]
 pub struct Limits {
     /// Largest request body, bytes. A 100 000-state batch is about 13 MB of JSON.
     pub max_body_bytes: usize,
     pub max_mesh_nodes: usize,
     pub max_mesh_elements: usize,
-    /// Largest number of strain states in one `/stiffness` request.
-    pub max_batch: usize,
-    /// Longest a request waits for an analysis or a law evaluation.
+    /// Largest number of strain states in one `/stiffness` request, per model: `linear` and `trapeze`
+    /// cost microseconds per state, `exact` milliseconds (a Newton solve on the warping).
+    pub max_batch_linear: usize,
+    pub max_batch_trapeze: usize,
+    pub max_batch_exact: usize,
+    /// Largest `/stiffness` answer, bytes, as bounded before any work: every number counts its longest
+    /// JSON form (24 characters), so a batch is refused when its answer *could* exceed this, whatever
+    /// digits the results turn out to have.
+    pub max_response_bytes: usize,
+    /// Longest a request waits for an analysis or a law evaluation. An `exact` evaluation is cancelled
+    /// when it passes (or when the client goes away); an analysis goes on and is cached.
     pub request_timeout: Duration,
+    /// `exact` batches computed at once (each spreads its states over all cores).
+    pub exact_workers: usize,
+    /// `exact` batches allowed to wait for a worker; beyond, 503 with `Retry-After`.
+    pub exact_queue: usize,
+}
+
+impl Limits {
+    /// The batch limit of `model`.
+    pub fn max_batch(&self, model: LawModel) -> usize {
+        match model {
+            LawModel::Linear => self.max_batch_linear,
+            LawModel::Trapeze => self.max_batch_trapeze,
+            LawModel::Exact => self.max_batch_exact,
+        }
+    }
 }
 
 impl Default for Limits {
     fn default() -> Self {
+        let cores = std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(2);
         Limits {
             max_body_bytes: 256 << 20,
             max_mesh_nodes: 1_000_000,
             max_mesh_elements: 1_000_000,
-            max_batch: 1_000_000,
+            max_batch_linear: 100_000,
+            max_batch_trapeze: 100_000,
+            max_batch_exact: 1_000,
+            max_response_bytes: 256 << 20,
             request_timeout: Duration::from_secs(600),
+            exact_workers: cores,
+            exact_queue: 4 * cores,
         }
     }
 }
@@ -121,6 +153,8 @@ pub struct Shared {
     pub config: Arc<Config>,
     /// Hot tier of the strain-state cache (all models), in front of the sled tier (`strain_cache_models`).
     pub fragments: Arc<fragments::FragmentCache>,
+    /// `exact` states being evaluated, for single flight, and the bounded pool that evaluates them.
+    pub exact: Arc<exact_pool::ExactWork>,
 }
 
 impl std::ops::Deref for AppState {
@@ -147,6 +181,10 @@ impl AppState {
             store,
             metrics,
             fragments: Arc::new(fragments::FragmentCache::new(config.fragment_cache_bytes)),
+            exact: Arc::new(exact_pool::ExactWork::new(
+                config.limits.exact_workers,
+                config.limits.exact_queue,
+            )),
             config: Arc::new(config),
         })))
     }

@@ -44,9 +44,14 @@ pub fn document() -> Value {
         m
     };
     let unknown_id = ("404", "Unknown section id.");
+    let not_json = (
+        "415",
+        "The body's Content-Type is not application/json (or is absent).",
+    );
     let post_sections_resp = responses(
         &[
             ("413", "Body or mesh over the size limits."),
+            not_json,
             (
                 "422",
                 "Invalid mesh (unknown material, inverted element, ...); `field` names it.",
@@ -71,9 +76,17 @@ pub fn document() -> Value {
     let stiffness_resp = responses(
         &[
             unknown_id,
-            ("413", "Body or batch over the size limits."),
-            ("422", "Invalid request (e.g. empty outputs)."),
+            (
+                "413",
+                "Body, batch (per model) or the bound of the answer's size over the limits.",
+            ),
+            not_json,
+            ("422", "Invalid request (e.g. empty outputs, strain out of range)."),
             ("501", "Model not implemented in this build."),
+            (
+                "503",
+                "Time limit reached (the exact evaluation is cancelled), or every exact worker and queue place taken (with Retry-After).",
+            ),
         ],
         &[(
             "200",
@@ -87,11 +100,18 @@ pub fn document() -> Value {
     let recover_resp = responses(
         &[
             unknown_id,
-            ("422", "Give exactly one of strains and forces."),
+            not_json,
+            (
+                "422",
+                "Not exactly one of strains and forces, a value out of range, or a non-finite result.",
+            ),
         ],
         &[(
             "200",
-            json!({ "description": "3-D strain and stress at Gauss points and nodes." }),
+            ok(
+                "3-D strain and stress at Gauss points and nodes.",
+                "RecoverOutput",
+            ),
         )],
     );
 
@@ -132,8 +152,20 @@ pub fn document() -> Value {
               "properties": { "section_id": { "type": "string" }, "solver_version": { "type": "string" },
                   "local_models": { "type": "array", "items": { "enum": ["linear", "trapeze", "exact"] } },
                   "timoshenko_stiffness": mat6.clone(), "trapeze": { "type": "object" } } },
-          "RecoverRequest": { "type": "object", "properties": {
-              "strains": vec6.clone(), "forces": vec6.clone(), "strain_derivatives": vec6.clone() } }
+          "RecoverInput": { "type": "object", "additionalProperties": false, "properties": {
+              "strains": vec6.clone(), "forces": vec6.clone(), "strain_derivatives": vec6.clone() } },
+          "PointRecovery": { "type": "object", "required": ["position", "strain_beam", "stress_beam", "strain_material", "stress_material"],
+              "properties": { "position": { "type": "array", "items": { "type": "number" }, "minItems": 2, "maxItems": 2 },
+                  "node": { "type": "integer", "minimum": 0 }, "weight": { "type": "number" },
+                  "strain_beam": vec6.clone(), "stress_beam": vec6.clone(), "strain_material": vec6.clone(), "stress_material": vec6.clone() } },
+          "RecoverOutput": { "type": "object", "required": ["strains", "forces", "force_derivatives", "elements"], "properties": {
+              "strains": vec6.clone(), "forces": vec6.clone(), "force_derivatives": vec6.clone(),
+              "elements": { "type": "array", "items": { "type": "object", "required": ["element", "gauss_points", "nodes"], "properties": {
+                  "element": { "type": "integer", "minimum": 0 },
+                  "gauss_points": { "type": "array", "items": { "$ref": "#/components/schemas/PointRecovery" } },
+                  "nodes": { "type": "array", "items": { "$ref": "#/components/schemas/PointRecovery" } } } } } } },
+          "Health": { "type": "object", "required": ["status", "solver_version", "analyses_in_flight"], "properties": {
+              "status": { "const": "ok" }, "solver_version": { "type": "string" }, "analyses_in_flight": { "type": "integer", "minimum": 0 } } }
         }
       },
       "security": [ {}, { "bearer": [] } ],
@@ -147,9 +179,12 @@ pub fn document() -> Value {
         "/v1/sections/{id}/law": { "get": { "summary": "Constant coefficients to evaluate the law client-side.",
             "parameters": id_param.clone(), "responses": law_resp } },
         "/v1/sections/{id}/recover": { "post": { "summary": "3-D strain and stress recovery.",
-            "parameters": id_param, "requestBody": json_body("RecoverRequest"), "responses": recover_resp } },
-        "/healthz": { "get": { "summary": "Liveness.", "responses": { "200": { "description": "ok" } } } },
-        "/metrics": { "get": { "summary": "Prometheus text metrics.", "responses": { "200": { "description": "text/plain; version=0.0.4" } } } },
+            "parameters": id_param, "requestBody": json_body("RecoverInput"), "responses": recover_resp } },
+        "/healthz": { "get": { "summary": "Liveness; open even when the service has tokens.", "security": [ {} ],
+            "responses": { "200": ok("The process serves.", "Health") } } },
+        "/metrics": { "get": { "summary": "Prometheus text metrics.", "responses": {
+            "200": { "description": "Prometheus exposition format 0.0.4.", "content": { "text/plain": { "schema": { "type": "string" } } } },
+            "401": error_response("Missing or wrong bearer token (when the service has tokens).") } } },
         "/openapi.json": { "get": { "summary": "This document.", "responses": { "200": { "description": "OpenAPI 3.1" } } } }
       }
     })

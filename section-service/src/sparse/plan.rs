@@ -160,7 +160,11 @@ impl FactorPlan {
         }
         let ebar = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
         let symbolic = symbolic_cholesky(ebar.as_ref(), prepermuted).map_err(|e| {
-            SectionError::numerical("singular_system", format!("symbolic analysis: {e:?}"))
+            SectionError::input(
+                "singular_system",
+                "elements",
+                format!("symbolic analysis: {e:?}"),
+            )
         })?;
         Ok(FactorPlan {
             pinned,
