@@ -6,9 +6,10 @@ fn error_response(description: &str) -> Value {
             "content": { "application/json": { "schema": { "$ref": "#/components/schemas/Error" } } } })
 }
 
-fn json_body(schema: &str) -> Value {
+fn json_body(schema: &str, example: Value) -> Value {
     json!({ "required": true,
-            "content": { "application/json": { "schema": { "$ref": format!("#/components/schemas/{schema}") } } } })
+            "content": { "application/json": { "schema": { "$ref": format!("#/components/schemas/{schema}") },
+                                               "example": example } } })
 }
 
 fn ok(description: &str, schema: &str) -> Value {
@@ -17,6 +18,11 @@ fn ok(description: &str, schema: &str) -> Value {
 }
 
 pub fn document() -> Value {
+    // A 0.1 m x 0.2 m steel rectangle of two 4-node elements: a request that analyses in milliseconds.
+    let section_example = json!({ "mesh": {
+        "nodes": [[-0.05, -0.1], [0.0, -0.1], [0.05, -0.1], [-0.05, 0.1], [0.0, 0.1], [0.05, 0.1]],
+        "elements": [{ "nodes": [0, 1, 4, 3], "material": "steel" }, { "nodes": [1, 2, 5, 4], "material": "steel" }],
+        "materials": { "steel": { "kind": "isotropic", "E": 2.0e11, "nu": 0.3, "rho": 7800.0 } } } });
     let id_param = json!([{ "name": "id", "in": "path", "required": true,
         "description": "Section id: lower-case hex SHA-256 of canonical mesh + options + solver version.",
         "schema": { "type": "string", "pattern": "^[0-9a-f]{64}$" } }]);
@@ -171,15 +177,16 @@ pub fn document() -> Value {
       "security": [ {}, { "bearer": [] } ],
       "paths": {
         "/v1/sections": { "post": { "summary": "Analyse a mesh (idempotent; content-addressed cache).",
-            "requestBody": json_body("SectionRequest"), "responses": post_sections_resp } },
+            "requestBody": json_body("SectionRequest", section_example), "responses": post_sections_resp } },
         "/v1/sections/{id}": { "get": { "summary": "Properties of a cached section.", "parameters": id_param.clone(),
             "responses": get_section_resp } },
         "/v1/sections/{id}/stiffness": { "post": { "summary": "Evaluate the law at a batch of strain states.",
-            "parameters": id_param.clone(), "requestBody": json_body("StiffnessRequest"), "responses": stiffness_resp } },
+            "parameters": id_param.clone(), "requestBody": json_body("StiffnessRequest", json!({ "model": "trapeze",
+                "strains": [[1e-3, 0, 0, 0.01, 0.02, 0], [0, 1e-4, 0, 0, 0, 0.05]], "outputs": ["forces", "tangent"] })), "responses": stiffness_resp } },
         "/v1/sections/{id}/law": { "get": { "summary": "Constant coefficients to evaluate the law client-side.",
             "parameters": id_param.clone(), "responses": law_resp } },
         "/v1/sections/{id}/recover": { "post": { "summary": "3-D strain and stress recovery.",
-            "parameters": id_param, "requestBody": json_body("RecoverInput"), "responses": recover_resp } },
+            "parameters": id_param, "requestBody": json_body("RecoverInput", json!({ "forces": [1000, 0, 0, 0, 10, 0] })), "responses": recover_resp } },
         "/healthz": { "get": { "summary": "Liveness; open even when the service has tokens.", "security": [ {} ],
             "responses": { "200": ok("The process serves.", "Health") } } },
         "/metrics": { "get": { "summary": "Prometheus text metrics.", "responses": {
