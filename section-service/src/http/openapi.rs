@@ -6,9 +6,10 @@ fn error_response(description: &str) -> Value {
             "content": { "application/json": { "schema": { "$ref": "#/components/schemas/Error" } } } })
 }
 
-fn json_body(schema: &str) -> Value {
+fn json_body(schema: &str, example: Value) -> Value {
     json!({ "required": true,
-            "content": { "application/json": { "schema": { "$ref": format!("#/components/schemas/{schema}") } } } })
+            "content": { "application/json": { "schema": { "$ref": format!("#/components/schemas/{schema}") },
+                                               "example": example } } })
 }
 
 fn ok(description: &str, schema: &str) -> Value {
@@ -17,6 +18,11 @@ fn ok(description: &str, schema: &str) -> Value {
 }
 
 pub fn document() -> Value {
+    // A 0.1 m x 0.2 m steel rectangle of two 4-node elements: a request that analyses in milliseconds.
+    let section_example = json!({ "mesh": {
+        "nodes": [[-0.05, -0.1], [0.0, -0.1], [0.05, -0.1], [-0.05, 0.1], [0.0, 0.1], [0.05, 0.1]],
+        "elements": [{ "nodes": [0, 1, 4, 3], "material": "steel" }, { "nodes": [1, 2, 5, 4], "material": "steel" }],
+        "materials": { "steel": { "kind": "isotropic", "E": 2.0e11, "nu": 0.3, "rho": 7800.0 } } } });
     let id_param = json!([{ "name": "id", "in": "path", "required": true,
         "description": "Section id: lower-case hex SHA-256 of canonical mesh + options + solver version.",
         "schema": { "type": "string", "pattern": "^[0-9a-f]{64}$" } }]);
@@ -44,9 +50,14 @@ pub fn document() -> Value {
         m
     };
     let unknown_id = ("404", "Unknown section id.");
+    let not_json = (
+        "415",
+        "The body's Content-Type is not application/json (or is absent).",
+    );
     let post_sections_resp = responses(
         &[
             ("413", "Body or mesh over the size limits."),
+            not_json,
             (
                 "422",
                 "Invalid mesh (unknown material, inverted element, ...); `field` names it.",
@@ -71,9 +82,17 @@ pub fn document() -> Value {
     let stiffness_resp = responses(
         &[
             unknown_id,
-            ("413", "Body or batch over the size limits."),
-            ("422", "Invalid request (e.g. empty outputs)."),
+            (
+                "413",
+                "Body, batch (per model) or the bound of the answer's size over the limits.",
+            ),
+            not_json,
+            ("422", "Invalid request (e.g. empty outputs, strain out of range)."),
             ("501", "Model not implemented in this build."),
+            (
+                "503",
+                "Time limit reached (the exact evaluation is cancelled), or every exact worker and queue place taken (with Retry-After).",
+            ),
         ],
         &[(
             "200",
@@ -87,11 +106,18 @@ pub fn document() -> Value {
     let recover_resp = responses(
         &[
             unknown_id,
-            ("422", "Give exactly one of strains and forces."),
+            not_json,
+            (
+                "422",
+                "Not exactly one of strains and forces, a value out of range, or a non-finite result.",
+            ),
         ],
         &[(
             "200",
-            json!({ "description": "3-D strain and stress at Gauss points and nodes." }),
+            ok(
+                "3-D strain and stress at Gauss points and nodes.",
+                "RecoverOutput",
+            ),
         )],
     );
 
@@ -132,24 +158,40 @@ pub fn document() -> Value {
               "properties": { "section_id": { "type": "string" }, "solver_version": { "type": "string" },
                   "local_models": { "type": "array", "items": { "enum": ["linear", "trapeze", "exact"] } },
                   "timoshenko_stiffness": mat6.clone(), "trapeze": { "type": "object" } } },
-          "RecoverRequest": { "type": "object", "properties": {
-              "strains": vec6.clone(), "forces": vec6.clone(), "strain_derivatives": vec6.clone() } }
+          "RecoverInput": { "type": "object", "additionalProperties": false, "properties": {
+              "strains": vec6.clone(), "forces": vec6.clone(), "strain_derivatives": vec6.clone() } },
+          "PointRecovery": { "type": "object", "required": ["position", "strain_beam", "stress_beam", "strain_material", "stress_material"],
+              "properties": { "position": { "type": "array", "items": { "type": "number" }, "minItems": 2, "maxItems": 2 },
+                  "node": { "type": "integer", "minimum": 0 }, "weight": { "type": "number" },
+                  "strain_beam": vec6.clone(), "stress_beam": vec6.clone(), "strain_material": vec6.clone(), "stress_material": vec6.clone() } },
+          "RecoverOutput": { "type": "object", "required": ["strains", "forces", "force_derivatives", "elements"], "properties": {
+              "strains": vec6.clone(), "forces": vec6.clone(), "force_derivatives": vec6.clone(),
+              "elements": { "type": "array", "items": { "type": "object", "required": ["element", "gauss_points", "nodes"], "properties": {
+                  "element": { "type": "integer", "minimum": 0 },
+                  "gauss_points": { "type": "array", "items": { "$ref": "#/components/schemas/PointRecovery" } },
+                  "nodes": { "type": "array", "items": { "$ref": "#/components/schemas/PointRecovery" } } } } } } },
+          "Health": { "type": "object", "required": ["status", "solver_version", "analyses_in_flight"], "properties": {
+              "status": { "const": "ok" }, "solver_version": { "type": "string" }, "analyses_in_flight": { "type": "integer", "minimum": 0 } } }
         }
       },
       "security": [ {}, { "bearer": [] } ],
       "paths": {
         "/v1/sections": { "post": { "summary": "Analyse a mesh (idempotent; content-addressed cache).",
-            "requestBody": json_body("SectionRequest"), "responses": post_sections_resp } },
+            "requestBody": json_body("SectionRequest", section_example), "responses": post_sections_resp } },
         "/v1/sections/{id}": { "get": { "summary": "Properties of a cached section.", "parameters": id_param.clone(),
             "responses": get_section_resp } },
         "/v1/sections/{id}/stiffness": { "post": { "summary": "Evaluate the law at a batch of strain states.",
-            "parameters": id_param.clone(), "requestBody": json_body("StiffnessRequest"), "responses": stiffness_resp } },
+            "parameters": id_param.clone(), "requestBody": json_body("StiffnessRequest", json!({ "model": "trapeze",
+                "strains": [[1e-3, 0, 0, 0.01, 0.02, 0], [0, 1e-4, 0, 0, 0, 0.05]], "outputs": ["forces", "tangent"] })), "responses": stiffness_resp } },
         "/v1/sections/{id}/law": { "get": { "summary": "Constant coefficients to evaluate the law client-side.",
             "parameters": id_param.clone(), "responses": law_resp } },
         "/v1/sections/{id}/recover": { "post": { "summary": "3-D strain and stress recovery.",
-            "parameters": id_param, "requestBody": json_body("RecoverRequest"), "responses": recover_resp } },
-        "/healthz": { "get": { "summary": "Liveness.", "responses": { "200": { "description": "ok" } } } },
-        "/metrics": { "get": { "summary": "Prometheus text metrics.", "responses": { "200": { "description": "text/plain; version=0.0.4" } } } },
+            "parameters": id_param, "requestBody": json_body("RecoverInput", json!({ "forces": [1000, 0, 0, 0, 10, 0] })), "responses": recover_resp } },
+        "/healthz": { "get": { "summary": "Liveness; open even when the service has tokens.", "security": [ {} ],
+            "responses": { "200": ok("The process serves.", "Health") } } },
+        "/metrics": { "get": { "summary": "Prometheus text metrics.", "responses": {
+            "200": { "description": "Prometheus exposition format 0.0.4.", "content": { "text/plain": { "schema": { "type": "string" } } } },
+            "401": error_response("Missing or wrong bearer token (when the service has tokens).") } } },
         "/openapi.json": { "get": { "summary": "This document.", "responses": { "200": { "description": "OpenAPI 3.1" } } } }
       }
     })
