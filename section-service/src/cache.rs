@@ -23,7 +23,7 @@
 //! [`CacheConfig::max_strain_bytes`] (keys + values) and the least recently used ones are evicted first.
 use shared::api::{SectionOptions, SectionRequest, StiffnessResult};
 use shared::{LawModel, LawOutput, Vec6};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
@@ -55,6 +55,116 @@ pub enum CacheError {
     Sled(#[from] sled::Error),
     #[error("cache encoding: {0}")]
     Json(#[from] serde_json::Error),
+    /// Another process holds the database lock (a second service on the same directory).
+    #[error("cache {dir} is in use by another process: {source}")]
+    Locked {
+        dir: PathBuf,
+        #[source]
+        source: sled::Error,
+    },
+    /// The store exists but cannot be opened: damaged files, files we may not read or write, a file where
+    /// a directory belongs.
+    #[error("cache {dir} cannot be opened: {cause}")]
+    Damaged {
+        dir: PathBuf,
+        #[source]
+        cause: DamageCause,
+    },
+    #[error("cannot set the damaged cache {dir} aside: {source}")]
+    SetAside {
+        dir: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Why a store could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum DamageCause {
+    #[error("{0}")]
+    Sled(#[source] sled::Error),
+    /// sled panicked while reading it (the panic message).
+    #[error("the database reader failed on its contents ({0})")]
+    Panic(String),
+    #[error("the path is not a directory")]
+    NotADirectory,
+}
+
+/// What to do with a store that cannot be opened (`section-service serve --on-damaged-cache`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OnDamage {
+    /// Rename it to `<dir>.damaged-<unix seconds>` and start with an empty cache.
+    #[default]
+    SetAside,
+    /// Fail to start.
+    Refuse,
+}
+
+/// The strain tree, the recency tree, the bytes of the strain entries and the next recency tick.
+fn scan_strains(db: &sled::Db) -> sled::Result<(sled::Tree, sled::Tree, u64, u64)> {
+    let strains = db.open_tree(TREE_STRAINS)?;
+    let strain_lru = db.open_tree(TREE_STRAIN_LRU)?;
+    let mut bytes = 0u64;
+    for kv in strains.iter() {
+        let (k, v) = kv?;
+        bytes += (k.len() + v.len()) as u64;
+    }
+    let tick = match strain_lru.last()? {
+        Some((k, _)) if k.len() >= 8 => u64::from_be_bytes(k[..8].try_into().expect("8")) + 1,
+        _ => 0,
+    };
+    Ok((strains, strain_lru, bytes, tick))
+}
+
+fn is_lock_error(e: &sled::Error) -> bool {
+    matches!(e, sled::Error::Io(io) if io.to_string().contains("could not acquire lock"))
+}
+
+/// Rename `dir` to a free `<dir>.damaged-<unix seconds>[-n]` beside it.
+fn set_aside(dir: &Path) -> Result<PathBuf, CacheError> {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let base = format!("{}.damaged-{secs}", dir.display());
+    let mut target = PathBuf::from(&base);
+    let mut n = 1;
+    while target.exists() {
+        target = PathBuf::from(format!("{base}-{n}"));
+        n += 1;
+    }
+    std::fs::rename(dir, &target).map_err(|source| CacheError::SetAside {
+        dir: dir.to_path_buf(),
+        source,
+    })?;
+    Ok(target)
+}
+
+thread_local! {
+    static QUIET_PANICS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Run `f`, turning a panic into `Err(message)`. While `f` runs, a panic on this thread prints nothing
+/// (no message, no backtrace); panics elsewhere reach the hook that was installed before.
+fn quiet_catch_unwind<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET_PANICS.with(|q| q.get()) {
+                previous(info);
+            }
+        }));
+    });
+    QUIET_PANICS.with(|q| q.set(true));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    QUIET_PANICS.with(|q| q.set(false));
+    r.map_err(|p| {
+        p.downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| p.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "panic".into())
+    })
 }
 
 #[derive(Debug, Clone)]
@@ -218,7 +328,56 @@ pub struct Cache {
 
 impl Cache {
     /// Open (or create) the cache in `dir`. A database left by a killed process is recovered by sled.
+    ///
+    /// Never panics: a panic inside sled while it reads a damaged database (it has some) is caught and
+    /// reported as [`CacheError::Damaged`], without its message or backtrace on stderr. A lock held by
+    /// another process is [`CacheError::Locked`]; any other failure to open or to scan the database is
+    /// [`CacheError::Damaged`].
     pub fn open(dir: &Path, config: CacheConfig) -> Result<Cache, CacheError> {
+        if dir.exists() && !dir.is_dir() {
+            return Err(CacheError::Damaged {
+                dir: dir.to_path_buf(),
+                cause: DamageCause::NotADirectory,
+            });
+        }
+        match quiet_catch_unwind(|| Self::open_inner(dir, config)) {
+            Ok(Ok(c)) => Ok(c),
+            Ok(Err(e)) if is_lock_error(&e) => Err(CacheError::Locked {
+                dir: dir.to_path_buf(),
+                source: e,
+            }),
+            Ok(Err(e)) => Err(CacheError::Damaged {
+                dir: dir.to_path_buf(),
+                cause: DamageCause::Sled(e),
+            }),
+            Err(msg) => Err(CacheError::Damaged {
+                dir: dir.to_path_buf(),
+                cause: DamageCause::Panic(msg),
+            }),
+        }
+    }
+
+    /// [`Cache::open`], and on a damaged store what `policy` says: [`OnDamage::SetAside`] renames `dir` to
+    /// `<dir>.damaged-<unix seconds>` and opens an empty cache in `dir` (the new name is returned, for the
+    /// log); [`OnDamage::Refuse`] returns the error. A lock held by another process is always an error: the
+    /// store has a live owner and is not damaged.
+    pub fn open_or_set_aside(
+        dir: &Path,
+        config: CacheConfig,
+        policy: OnDamage,
+    ) -> Result<(Cache, Option<(PathBuf, CacheError)>), CacheError> {
+        match Self::open(dir, config.clone()) {
+            Ok(c) => Ok((c, None)),
+            Err(e @ CacheError::Damaged { .. }) if policy == OnDamage::SetAside => {
+                let aside = set_aside(dir)?;
+                let c = Self::open(dir, config)?;
+                Ok((c, Some((aside, e))))
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    fn open_inner(dir: &Path, config: CacheConfig) -> Result<Cache, sled::Error> {
         // sled's background flusher keeps a closed database's file lock for up to one flush period, so a
         // cache reopened right after a shutdown (a restart in the same process, or a process still exiting)
         // waits for the lock, bounded, instead of failing.
@@ -231,23 +390,26 @@ impl Cache {
         let mut attempt = 0;
         let db = loop {
             match open() {
-                Err(sled::Error::Io(e)) if e.to_string().contains("lock") && attempt < 60 => {
+                Err(e) if is_lock_error(&e) && attempt < 60 => {
                     attempt += 1;
                     std::thread::sleep(std::time::Duration::from_millis(50));
                 }
                 other => break other?,
             }
         };
-        let strains = db.open_tree(TREE_STRAINS)?;
-        let strain_lru = db.open_tree(TREE_STRAIN_LRU)?;
-        let mut bytes = 0u64;
-        for kv in strains.iter() {
-            let (k, v) = kv?;
-            bytes += (k.len() + v.len()) as u64;
-        }
-        let tick = match strain_lru.last()? {
-            Some((k, _)) if k.len() >= 8 => u64::from_be_bytes(k[..8].try_into().expect("8")) + 1,
-            _ => 0,
+        let mut corrupt = 0;
+        let (strains, strain_lru, bytes, tick) = match scan_strains(&db) {
+            Ok(v) => v,
+            Err(e) => {
+                // A damaged page among the strain states: they are only a speed-up, so drop all three
+                // strain trees and keep the sections. If even that fails, the store is damaged as a whole.
+                corrupt += 1;
+                tracing::warn!(error = %e, "strain-state cache unreadable: dropped, states will be recomputed");
+                for t in [TREE_STRAINS, TREE_STRAIN_ATIME, TREE_STRAIN_LRU] {
+                    db.drop_tree(t)?;
+                }
+                scan_strains(&db)?
+            }
         };
         let cache = Cache {
             requests: db.open_tree(TREE_REQUESTS)?,
@@ -260,11 +422,33 @@ impl Cache {
             config,
             strain_bytes: AtomicU64::new(bytes),
             tick: AtomicU64::new(tick),
-            corrupt: AtomicU64::new(0),
+            corrupt: AtomicU64::new(corrupt),
             evictions: AtomicU64::new(0),
             lru_lock: Mutex::new(()),
         };
         Ok(cache)
+    }
+
+    /// An entry that could not be read (sled reported corruption or an I/O error for it, or our checksum,
+    /// format or decoding rejected it): counted, logged, and from then on treated as a miss.
+    fn unreadable(&self, tree: &str, why: &dyn std::fmt::Display) {
+        self.corrupt.fetch_add(1, Ordering::Relaxed);
+        tracing::warn!(tree, error = %why, "cache entry unreadable: dropped, it will be recomputed");
+    }
+
+    /// The outcome of a write that only speeds things up (the value can be recomputed): sled's corruption
+    /// of the page the key lives on is counted and logged and the value is simply not stored; any other
+    /// error (disk full, I/O) is returned.
+    fn best_effort<T>(&self, tree: &str, r: sled::Result<T>) -> Result<Option<T>, CacheError> {
+        match r {
+            Ok(v) => Ok(Some(v)),
+            Err(e @ sled::Error::Corruption { .. }) => {
+                self.corrupt.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(tree, error = %e, "cache write hit a corrupt page: value not stored");
+                Ok(None)
+            }
+            Err(e) => Err(e.into()),
+        }
     }
 
     /// Corrupt entries detected (and dropped) since this process opened the cache.
@@ -287,57 +471,75 @@ impl Cache {
         self.strains.len()
     }
 
-    /// Read a sealed value; a corrupt one is counted, removed and reported as a miss.
-    fn get_sealed(&self, tree: &sled::Tree, key: &[u8]) -> Result<Option<sled::IVec>, CacheError> {
-        let Some(v) = tree.get(key)? else {
-            return Ok(None);
+    /// Read a sealed value; one that cannot be read or fails its check is counted, removed and reported as
+    /// a miss.
+    fn get_sealed(
+        &self,
+        tree: &sled::Tree,
+        name: &str,
+        key: &[u8],
+    ) -> Result<Option<sled::IVec>, CacheError> {
+        let v = match tree.get(key) {
+            Ok(None) => return Ok(None),
+            Ok(Some(v)) => v,
+            Err(e) => {
+                self.unreadable(name, &e);
+                // The removal may hit the same damaged page; the entry stays a miss either way.
+                let _ = tree.remove(key);
+                return Ok(None);
+            }
         };
         if unseal(&v).is_some() {
             return Ok(Some(v));
         }
-        self.corrupt.fetch_add(1, Ordering::Relaxed);
-        tree.remove(key)?;
+        self.unreadable(name, &"checksum or format mismatch");
+        self.best_effort(name, tree.remove(key))?;
         Ok(None)
     }
 
     /// The stored API answer `{ "section_id", "properties" }` of a section (JSON bytes).
     pub fn get_section(&self, id: &str) -> Result<Option<Vec<u8>>, CacheError> {
         Ok(self
-            .get_sealed(&self.sections, id.as_bytes())?
+            .get_sealed(&self.sections, TREE_SECTIONS, id.as_bytes())?
             .map(|v| v[HEADER..].to_vec()))
     }
 
     /// The stored `/law` answer of a section (JSON bytes).
     pub fn get_law(&self, id: &str) -> Result<Option<Vec<u8>>, CacheError> {
         Ok(self
-            .get_sealed(&self.laws, id.as_bytes())?
+            .get_sealed(&self.laws, TREE_LAWS, id.as_bytes())?
             .map(|v| v[HEADER..].to_vec()))
     }
 
     /// Store the `/law` answer of a section (not flushed: it can be rebuilt from the stored request).
     pub fn put_law(&self, id: &str, answer_json: &[u8]) -> Result<(), CacheError> {
-        self.laws.insert(id.as_bytes(), seal(answer_json))?;
+        self.best_effort(
+            TREE_LAWS,
+            self.laws.insert(id.as_bytes(), seal(answer_json)),
+        )?;
         Ok(())
     }
 
     /// The canonical request a section was analysed from. A stored value that no longer parses (written by
     /// an incompatible build) is treated like a corrupt one.
     pub fn get_request(&self, id: &str) -> Result<Option<SectionRequest>, CacheError> {
-        let Some(v) = self.get_sealed(&self.requests, id.as_bytes())? else {
+        let Some(v) = self.get_sealed(&self.requests, TREE_REQUESTS, id.as_bytes())? else {
             return Ok(None);
         };
         match serde_json::from_slice(&v[HEADER..]) {
             Ok(r) => Ok(Some(r)),
-            Err(_) => {
-                self.corrupt.fetch_add(1, Ordering::Relaxed);
-                self.requests.remove(id.as_bytes())?;
+            Err(e) => {
+                self.unreadable(TREE_REQUESTS, &e);
+                self.best_effort(TREE_REQUESTS, self.requests.remove(id.as_bytes()))?;
                 Ok(None)
             }
         }
     }
 
     /// Store a new section (request and answer) and flush it to disk before returning, so that an answer
-    /// given after this call survives a crash.
+    /// given after this call survives a crash. The one exception: when sled reports the page the id lives
+    /// on as corrupt, the section is not stored (counted and logged) and the answer is served all the same;
+    /// a later request analyses it again.
     pub fn put_section(
         &self,
         id: &str,
@@ -345,8 +547,18 @@ impl Cache {
         answer_json: &[u8],
     ) -> Result<(), CacheError> {
         let req = serde_json::to_vec(request)?;
-        self.requests.insert(id.as_bytes(), seal(&req))?;
-        self.sections.insert(id.as_bytes(), seal(answer_json))?;
+        if self
+            .best_effort(
+                TREE_REQUESTS,
+                self.requests.insert(id.as_bytes(), seal(&req)),
+            )?
+            .is_some()
+        {
+            self.best_effort(
+                TREE_SECTIONS,
+                self.sections.insert(id.as_bytes(), seal(answer_json)),
+            )?;
+        }
         self.db.flush()?;
         Ok(())
     }
@@ -365,16 +577,22 @@ impl Cache {
         let mut hits = Vec::new();
         for e in strains {
             let key = strain_key(id, model, mask, e);
-            let found = match self.strains.get(&key)? {
-                None => None,
-                Some(v) => match unseal(&v).and_then(|p| decode_result(p, mask)) {
+            let found = match self.strains.get(&key) {
+                Ok(None) => None,
+                Ok(Some(v)) => match unseal(&v).and_then(|p| decode_result(p, mask)) {
                     Some(r) => Some(r),
                     None => {
-                        self.corrupt.fetch_add(1, Ordering::Relaxed);
-                        self.remove_strain(&key)?;
+                        self.unreadable(TREE_STRAINS, &"checksum or format mismatch");
+                        // A failed removal leaves an entry that keeps failing its check: still a miss.
+                        let _ = self.remove_strain(&key);
                         None
                     }
                 },
+                Err(e) => {
+                    self.unreadable(TREE_STRAINS, &e);
+                    let _ = self.remove_strain(&key);
+                    None
+                }
             };
             if found.is_some() {
                 hits.push(key);
@@ -384,14 +602,17 @@ impl Cache {
         if !hits.is_empty() {
             let _g = self.lru_lock.lock().unwrap_or_else(|p| p.into_inner());
             for key in hits {
-                self.touch(&key)?;
+                // The recency order is bookkeeping: a damaged page there must not fail the lookup.
+                if let Err(e) = self.touch(&key) {
+                    self.best_effort(TREE_STRAIN_LRU, Err::<(), _>(e))?;
+                }
             }
         }
         Ok(out)
     }
 
     /// Move `key` to the recent end of the LRU order (caller holds `lru_lock`).
-    fn touch(&self, key: &[u8]) -> Result<(), CacheError> {
+    fn touch(&self, key: &[u8]) -> sled::Result<()> {
         let t = self.tick.fetch_add(1, Ordering::Relaxed);
         if let Some(old) = self.strain_atime.insert(key, &t.to_be_bytes())? {
             self.strain_lru.remove(lru_key(&old, key))?;
@@ -436,12 +657,18 @@ impl Cache {
             let key = strain_key(id, model, mask, e);
             let value = seal(&payload);
             let added = (key.len() + value.len()) as u64;
-            if let Some(old) = self.strains.insert(&key, value)? {
-                self.strain_bytes
-                    .fetch_sub((key.len() + old.len()) as u64, Ordering::Relaxed);
+            match self.best_effort(TREE_STRAINS, self.strains.insert(&key, value))? {
+                None => continue,
+                Some(Some(old)) => {
+                    self.strain_bytes
+                        .fetch_sub((key.len() + old.len()) as u64, Ordering::Relaxed);
+                }
+                Some(None) => {}
             }
             self.strain_bytes.fetch_add(added, Ordering::Relaxed);
-            self.touch(&key)?;
+            if let Err(e) = self.touch(&key) {
+                self.best_effort(TREE_STRAIN_LRU, Err::<(), _>(e))?;
+            }
         }
         self.evict_locked()
     }
@@ -453,7 +680,11 @@ impl Cache {
         }
         let target = max - max / 10;
         while self.strain_bytes.load(Ordering::Relaxed) > target {
-            let Some((lk, _)) = self.strain_lru.pop_min()? else {
+            // A damaged recency tree stops the eviction round (the bound is enforced again on the next
+            // write) instead of failing the write.
+            let Some(Some((lk, _))) =
+                self.best_effort(TREE_STRAIN_LRU, self.strain_lru.pop_min())?
+            else {
                 break;
             };
             let key = &lk[8..];

@@ -46,7 +46,9 @@ mod validate;
 mod warping;
 
 pub use analysis::{analyze, Section};
-pub use cache::{section_id, trees, Cache, CacheConfig, CacheError, SOLVER_VERSION};
+pub use cache::{
+    section_id, trees, Cache, CacheConfig, CacheError, DamageCause, OnDamage, SOLVER_VERSION,
+};
 pub use error::SectionError;
 pub use recovery::recover;
 

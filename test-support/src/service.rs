@@ -3,6 +3,7 @@ use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// `target/<profile>/` of this test executable.
@@ -88,43 +89,97 @@ pub struct Service {
     pub url: String,
     /// The address it listens on, `127.0.0.1:PORT`.
     pub addr: String,
+    /// Every stderr line so far (the log), in order.
+    log: Arc<Mutex<Vec<String>>>,
 }
 
 impl Service {
     /// Start the binary `bin` on `addr` (`127.0.0.1:0` for a free port) with its cache in `cache_dir`,
-    /// and return once it answers `GET /healthz` (any status). The address is the one its first stderr
-    /// line announces (`… listening on http://ADDR …`); the rest of stderr is drained so that the server
-    /// never writes into a closed pipe.
+    /// and return once it answers `GET /healthz` (any status). The address is the one its
+    /// `… listening on http://ADDR …` log line announces; stderr is collected (see [`Service::log`]) so
+    /// that the server never writes into a closed pipe.
     pub fn start(bin: &Path, cache_dir: &Path, addr: &str) -> Service {
+        Self::start_with(bin, cache_dir, addr, &[])
+    }
+
+    /// [`Service::start`] with more `serve` flags.
+    pub fn start_with(bin: &Path, cache_dir: &Path, addr: &str, extra: &[&str]) -> Service {
         let mut child = Command::new(bin)
             .args(["serve", "--addr", addr, "--cache-dir"])
             .arg(cache_dir)
+            .args(extra)
             .stderr(Stdio::piped())
             .stdout(Stdio::null())
             .spawn()
             .expect("starting section-service");
         let mut err = BufReader::new(child.stderr.take().unwrap());
+        let log = Arc::new(Mutex::new(Vec::new()));
         let mut line = String::new();
-        err.read_line(&mut line).unwrap();
+        let announced = loop {
+            line.clear();
+            if err.read_line(&mut line).unwrap_or(0) == 0 {
+                let _ = child.kill();
+                let _ = child.wait();
+                panic!(
+                    "section-service ended before announcing its address; stderr: {:?}",
+                    log.lock().unwrap()
+                );
+            }
+            log.lock().unwrap().push(line.trim_end().to_string());
+            if line.contains("listening on http://") {
+                break line.clone();
+            }
+        };
+        let sink = log.clone();
         std::thread::spawn(move || {
             let mut rest = String::new();
             while err.read_line(&mut rest).map(|n| n > 0).unwrap_or(false) {
+                sink.lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .push(rest.trim_end().to_string());
                 rest.clear();
             }
         });
-        let addr = line
+        let addr = announced
             .split("http://")
             .nth(1)
-            .and_then(|r| r.split_whitespace().next())
-            .unwrap_or_else(|| panic!("no address in {line:?}"))
+            .and_then(|r| r.split(|c: char| c.is_whitespace() || c == '"').next())
+            .unwrap_or_else(|| panic!("no address in {announced:?}"))
             .to_string();
         let mut s = Service {
             child,
             url: format!("http://{addr}"),
             addr,
+            log,
         };
         s.wait_healthy();
         s
+    }
+
+    /// The stderr lines written so far.
+    pub fn log(&self) -> Vec<String> {
+        self.log.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+
+    /// Send SIGTERM (a graceful stop) without waiting.
+    pub fn terminate(&self) {
+        let st = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .expect("running kill");
+        assert!(st.success(), "kill -TERM failed");
+    }
+
+    /// Wait at most `limit` for the process to exit; its status, or `None` if it is still running.
+    pub fn wait_exit(&mut self, limit: Duration) -> Option<std::process::ExitStatus> {
+        let t0 = Instant::now();
+        while t0.elapsed() < limit {
+            if let Some(st) = self.child.try_wait().unwrap() {
+                return Some(st);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        None
     }
 
     /// Poll `GET /healthz` until an HTTP answer comes back (the cache is open and the router answers).

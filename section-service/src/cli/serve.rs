@@ -1,7 +1,11 @@
 //! `section-service serve --addr 127.0.0.1:8720 --cache-dir DIR [--token-file F]`: run the HTTP service
-//! (docs/http-api.md) until SIGINT or SIGTERM, then flush the cache and exit 0.
+//! (docs/http-api.md) until SIGINT or SIGTERM, then drain, flush the cache and exit 0.
+//!
+//! Order of start-up: logging, the cache (a damaged one is set aside or refused, `--on-damaged-cache`),
+//! then the port. "listening on" is logged only once the service can answer.
 use super::CliError;
-use section_service::http::{self, Config};
+use section_service::http::{self, AppState, Config, LogFormat};
+use section_service::OnDamage;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -44,10 +48,63 @@ pub struct Args {
     /// Worker threads of the async runtime (default: the number of cores).
     #[arg(long)]
     workers: Option<usize>,
+    /// A connection must deliver a complete request head within this many seconds of being accepted
+    /// or of its previous answer (so this is also the keep-alive idle timeout); otherwise it is closed.
+    #[arg(long, default_value_t = 10.0)]
+    header_timeout_s: f64,
+    /// The whole request body must arrive within this many seconds of its head (else 400 and close).
+    #[arg(long, default_value_t = 60.0)]
+    body_timeout_s: f64,
+    /// Largest number of open connections (default and ceiling: the file-descriptor limit minus 32).
+    #[arg(long)]
+    max_connections: Option<usize>,
+    /// On SIGTERM/SIGINT, how long in-flight requests may take to finish, seconds.
+    #[arg(long, default_value_t = 30.0)]
+    drain_timeout_s: f64,
+    /// A cache directory whose store cannot be opened: `set-aside` renames it to
+    /// `<dir>.damaged-<unix seconds>` and starts empty; `refuse` exits with code 2.
+    #[arg(long, value_enum, default_value_t = DamagedCache::SetAside)]
+    on_damaged_cache: DamagedCache,
+    /// Log lines on stderr: `text` or `json` (one object per line). Filter with RUST_LOG.
+    #[arg(long, value_enum, default_value_t = LogFormatArg::Text)]
+    log_format: LogFormatArg,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum DamagedCache {
+    SetAside,
+    Refuse,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum LogFormatArg {
+    Text,
+    Json,
+}
+
+/// A duration flag in seconds: finite and positive.
+fn seconds(flag: &str, v: f64) -> Result<Duration, CliError> {
+    if v.is_finite() && v > 0.0 && v < 1e9 {
+        Ok(Duration::from_secs_f64(v))
+    } else {
+        Err(format!("--{flag}: must be a positive number of seconds, got {v}").into())
+    }
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
+    http::init_logging(match args.log_format {
+        LogFormatArg::Text => LogFormat::Text,
+        LogFormatArg::Json => LogFormat::Json,
+    });
     let mut config = Config::new(&args.cache_dir);
+    config.connections.header_timeout = seconds("header-timeout-s", args.header_timeout_s)?;
+    config.connections.body_timeout = seconds("body-timeout-s", args.body_timeout_s)?;
+    config.connections.drain_timeout = seconds("drain-timeout-s", args.drain_timeout_s)?;
+    config.connections.max_connections = args.max_connections;
+    config.on_damaged_cache = match args.on_damaged_cache {
+        DamagedCache::SetAside => OnDamage::SetAside,
+        DamagedCache::Refuse => OnDamage::Refuse,
+    };
     if let Some(f) = &args.token_file {
         config.tokens = Some(http::load_tokens(f)?);
     }
@@ -75,24 +132,40 @@ pub fn run(args: Args) -> Result<(), CliError> {
         rt.worker_threads(w.max(1));
     }
     let rt = rt.build()?;
-    rt.block_on(async move {
+    let tokens = if config.tokens.is_some() {
+        "bearer tokens required"
+    } else {
+        "open"
+    };
+    // The cache first: a port that accepts connections before the service can answer makes clients stall.
+    let state = AppState::new(config).map_err(one_line)?;
+    let served = rt.block_on(async move {
         let listener = tokio::net::TcpListener::bind(&args.addr)
             .await
             .map_err(|e| format!("cannot listen on {}: {e}", args.addr))?;
         let local = listener.local_addr()?;
-        eprintln!(
-            "section-service: listening on http://{local} (cache {}, {})",
+        tracing::info!(
+            addr = %local,
+            cache = %args.cache_dir.display(),
+            "listening on http://{local} (cache {}, {tokens})",
             args.cache_dir.display(),
-            if config.tokens.is_some() {
-                "bearer tokens required"
-            } else {
-                "open"
-            }
         );
-        http::serve(listener, config, shutdown_signal()).await?;
-        eprintln!("section-service: stopped, cache flushed");
+        http::serve_state(listener, state, shutdown_signal()).await?;
+        tracing::info!("stopped, cache flushed");
         Ok::<(), CliError>(())
-    })
+    });
+    // Analyses still running on the blocking pool have no one left to answer; do not wait for them.
+    rt.shutdown_timeout(Duration::from_secs(1));
+    served
+}
+
+/// The error as one line (a panic message caught from the store may span several).
+fn one_line(e: impl std::fmt::Display) -> CliError {
+    e.to_string()
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+        .into()
 }
 
 async fn shutdown_signal() {

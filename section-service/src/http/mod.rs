@@ -1,11 +1,13 @@
 //! The HTTP service of docs/http-api.md: axum on tokio, one process, one sled cache, many clients.
 //!
-//! Layers, outermost first: metrics (every request is counted and timed by route template, errors
-//! included) → bearer-token auth (when tokens are configured) → body-size limit → router. The handlers do
+//! Connections are served by [`server`] (read timeouts, connection limit, drain on shutdown). Layers,
+//! outermost first: request body deadline → metrics and the request log (every request is counted, timed
+//! and logged by route template, errors included; [`reqlog`]) → bearer-token auth (when tokens are configured) → body-size limit → router. The handlers do
 //! the CPU-heavy work (JSON of large batches, analyses, law evaluation) on the blocking pool, so the async
 //! workers keep answering `/healthz` and cache hits while a large mesh is being analysed.
 //!
-//! Entry points: [`serve`] (used by `section-service serve` and by the integration tests, which bind
+//! Entry points: [`AppState::new`] then [`serve_state`] (used by `section-service serve`, which opens the
+//! cache before it binds the port), [`serve`] (both in one, for the integration tests, which bind
 //! `127.0.0.1:0`) and [`router`].
 mod auth;
 mod error;
@@ -13,9 +15,11 @@ mod fragments;
 mod handlers;
 mod metrics;
 mod openapi;
+pub mod reqlog;
+pub mod server;
 mod store;
 
-use crate::cache::{Cache, CacheConfig};
+use crate::cache::{Cache, CacheConfig, OnDamage};
 use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
 use axum::middleware::Next;
 use axum::response::Response;
@@ -30,6 +34,8 @@ use std::time::{Duration, Instant};
 pub use auth::load_tokens;
 pub use error::ApiError;
 pub use metrics::sample;
+pub use reqlog::{init_logging, LogFormat};
+pub use server::ConnectionLimits;
 pub use store::Analyzer;
 
 /// Size and time limits. Beyond a size limit the answer is 413 naming the field; beyond the time limit 503
@@ -65,7 +71,11 @@ pub struct Config {
     /// Accepted bearer tokens; `None` = open service (meant for loopback).
     pub tokens: Option<Vec<String>>,
     pub limits: Limits,
+    /// Read timeouts, connection bound and shutdown drain of the connection layer.
+    pub connections: ConnectionLimits,
     pub cache: CacheConfig,
+    /// What to do when the cache directory holds a store that cannot be opened.
+    pub on_damaged_cache: OnDamage,
     /// Models whose strain-state results are cached per state on disk (sled). A disk lookup costs about as
     /// much as evaluating the closed-form `linear` and `trapeze` laws, so by default only `exact` (Newton
     /// solves) is cached there; the in-memory tier (`fragment_cache_bytes`) serves every model.
@@ -88,7 +98,9 @@ impl Config {
             cache_dir: cache_dir.into(),
             tokens: None,
             limits: Limits::default(),
+            connections: ConnectionLimits::default(),
             cache: CacheConfig::default(),
+            on_damaged_cache: OnDamage::default(),
             strain_cache_models: vec![LawModel::Exact],
             memory_answers: 16_384,
             fragment_cache_bytes: 64 << 20,
@@ -131,8 +143,23 @@ impl std::ops::Deref for AppState {
 }
 
 impl AppState {
+    /// Open the cache (applying [`Config::on_damaged_cache`]) and build the shared state. Blocking: call it
+    /// before binding the port, or off the async workers.
     pub fn new(config: Config) -> Result<AppState, ServeError> {
-        let cache = Arc::new(Cache::open(&config.cache_dir, config.cache.clone())?);
+        let (cache, aside) = Cache::open_or_set_aside(
+            &config.cache_dir,
+            config.cache.clone(),
+            config.on_damaged_cache,
+        )?;
+        if let Some((moved_to, why)) = aside {
+            tracing::error!(
+                cache = %config.cache_dir.display(),
+                set_aside_to = %moved_to.display(),
+                reason = %why,
+                "DAMAGED CACHE SET ASIDE: starting with an empty cache; the old store is kept for inspection"
+            );
+        }
+        let cache = Arc::new(cache);
         let metrics = Arc::new(metrics::Metrics::default());
         let store = Arc::new(store::Store::new(
             cache,
@@ -179,20 +206,47 @@ pub fn router(state: AppState) -> Router {
 }
 
 async fn record_metrics(State(state): State<AppState>, req: Request, next: Next) -> Response {
-    let route = req
+    let matched = req
         .extensions()
         .get::<MatchedPath>()
-        .map(|m| metrics::Metrics::route_index(m.as_str()))
+        .map(|m| m.as_str().to_string());
+    let route = matched
+        .as_deref()
+        .map(metrics::Metrics::route_index)
         .unwrap_or(metrics::ROUTES.len() - 1);
+    let request_id = reqlog::request_id(req.headers().get("x-request-id"));
+    let method = req.method().clone();
+    // The routes under `/v1/sections/{id}` name their section in the path; `POST /v1/sections` learns it
+    // from the store.
+    let path_section = matched
+        .as_deref()
+        .filter(|m| m.starts_with("/v1/sections/{id}"))
+        .and_then(|_| req.uri().path().split('/').nth(3))
+        .filter(|id| id.len() <= 64 && id.bytes().all(|b| b.is_ascii_alphanumeric()))
+        .map(str::to_string);
     let t0 = Instant::now();
-    let resp = next.run(req).await;
-    state
-        .metrics
-        .record(route, resp.status().as_u16(), t0.elapsed());
+    let (mut resp, notes) = reqlog::with_notes(next.run(req)).await;
+    let elapsed = t0.elapsed();
+    state.metrics.record(route, resp.status().as_u16(), elapsed);
+    if let Ok(v) = axum::http::HeaderValue::from_str(&request_id) {
+        resp.headers_mut().insert("x-request-id", v);
+    }
+    let section_id = path_section.or(notes.section_id);
+    tracing::info!(
+        request_id,
+        method = %method,
+        route = matched.as_deref().unwrap_or("unmatched"),
+        status = resp.status().as_u16(),
+        latency_ms = elapsed.as_secs_f64() * 1e3,
+        section_id = section_id.as_deref(),
+        cache = notes.cache,
+        "request"
+    );
     resp
 }
 
-/// Serve on `listener` until `shutdown` resolves, then flush the cache.
+/// Serve on `listener` until `shutdown` resolves, then flush the cache. Opens the cache first (on the
+/// blocking pool); see [`serve_state`] to open it before binding.
 pub async fn serve(
     listener: tokio::net::TcpListener,
     config: Config,
@@ -201,16 +255,21 @@ pub async fn serve(
     let state = tokio::task::spawn_blocking(move || AppState::new(config))
         .await
         .map_err(|e| std::io::Error::other(e.to_string()))??;
+    serve_state(listener, state, shutdown).await
+}
+
+/// Serve `state` on `listener` until `shutdown` resolves; then stop accepting, drain in-flight requests
+/// (bounded by [`ConnectionLimits::drain_timeout`]) and flush the cache.
+pub async fn serve_state(
+    listener: tokio::net::TcpListener,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> Result<(), ServeError> {
     let app = router(state.clone());
-    // An answer is written in one `writev`; with Nagle's algorithm on, a write while an earlier segment is
-    // still unacknowledged waits for the client's (delayed) ACK, which is pure latency for a request/response
-    // protocol.
-    let listener = axum::serve::ListenerExt::tap_io(listener, |tcp: &mut tokio::net::TcpStream| {
-        let _ = tcp.set_nodelay(true);
-    });
-    axum::serve(listener, app)
-        .with_graceful_shutdown(shutdown)
-        .await?;
-    state.store.cache.flush()?;
+    server::run(listener, app, &state.config.connections, shutdown).await;
+    let cache = state.store.cache.clone();
+    tokio::task::spawn_blocking(move || cache.flush())
+        .await
+        .map_err(|e| std::io::Error::other(e.to_string()))??;
     Ok(())
 }

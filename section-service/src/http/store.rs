@@ -7,6 +7,7 @@
 //! `max_concurrent_analyses` at a time, so that the async workers keep answering health checks and hits.
 use super::error::{off_workers, ApiError};
 use super::metrics::Metrics;
+use super::reqlog::{note_cache, note_section};
 use crate::analysis::Section;
 use crate::cache::Cache;
 use axum::body::Bytes;
@@ -128,12 +129,14 @@ impl Store {
     /// The cached answer of `id`, from memory or disk (a corrupt disk entry counts as absent).
     pub async fn cached_answer(self: &Arc<Self>, id: &str) -> Result<Option<Bytes>, ApiError> {
         if let Some(a) = lock(&self.answers).get(id) {
+            note_cache("memory");
             return Ok(Some(a));
         }
         let me = self.clone();
         let key = id.to_string();
         let disk = off_workers(move || me.cache.get_section(&key)).await?;
         Ok(disk.map(|v| {
+            note_cache("disk");
             let b = Bytes::from(v);
             lock(&self.answers).insert(id.to_string(), b.clone());
             b
@@ -148,6 +151,7 @@ impl Store {
         build: impl FnOnce(Arc<Section>) -> Result<Vec<u8>, ApiError> + Send + 'static,
     ) -> Result<Option<Bytes>, ApiError> {
         if let Some(a) = lock(&self.laws).get(id) {
+            note_cache("memory");
             self.metrics
                 .section_cache_hits
                 .fetch_add(1, Ordering::Relaxed);
@@ -157,6 +161,7 @@ impl Store {
         let key = id.to_string();
         let disk = off_workers(move || me.cache.get_law(&key)).await?;
         if let Some(v) = disk {
+            note_cache("disk");
             self.metrics
                 .section_cache_hits
                 .fetch_add(1, Ordering::Relaxed);
@@ -196,6 +201,7 @@ impl Store {
         id: &str,
         request: SectionRequest,
     ) -> Result<(Bytes, bool), ApiError> {
+        note_section(id);
         if let Some(a) = self.cached_answer(id).await? {
             self.metrics
                 .section_cache_hits
@@ -306,7 +312,10 @@ impl Store {
                 }
             }
         };
-        if !leader {
+        if leader {
+            note_cache("analysis");
+        } else {
+            note_cache("joined");
             self.metrics.analyses_joined.fetch_add(1, Ordering::Relaxed);
         }
         let waited = tokio::time::timeout(self.timeout, rx.wait_for(Option::is_some)).await;
