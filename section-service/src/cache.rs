@@ -359,7 +359,7 @@ impl Cache {
 
     /// [`Cache::open`], and on a damaged store what `policy` says: [`OnDamage::SetAside`] renames `dir` to
     /// `<dir>.damaged-<unix seconds>` and opens an empty cache in `dir` (the new name is returned, for the
-    /// log); [`OnDamage::Refuse`] returns the error. A lock held by another process is always an error: the
+    /// log; the damaged store counts as one corrupt entry); [`OnDamage::Refuse`] returns the error. A lock held by another process is always an error: the
     /// store has a live owner and is not damaged.
     pub fn open_or_set_aside(
         dir: &Path,
@@ -371,6 +371,8 @@ impl Cache {
             Err(e @ CacheError::Damaged { .. }) if policy == OnDamage::SetAside => {
                 let aside = set_aside(dir)?;
                 let c = Self::open(dir, config)?;
+                // The store as a whole is the entry that could not be read: counted once.
+                c.corrupt.fetch_add(1, Ordering::Relaxed);
                 Ok((c, Some((aside, e))))
             }
             Err(e) => Err(e),

@@ -18,11 +18,13 @@ pub enum LogFormat {
     Json,
 }
 
-/// Install the global subscriber: events at `info` and above unless `RUST_LOG` says otherwise (its
-/// `EnvFilter` syntax, e.g. `RUST_LOG=section_service=debug`). A second call does nothing.
+/// Install the global subscriber: events at `info` and above, none from the storage engine's internals
+/// (`sled`: what matters of its failures reaches our own events), unless `RUST_LOG` says otherwise (its
+/// `EnvFilter` syntax, e.g. `RUST_LOG=section_service=debug,sled=warn`). A second call does nothing.
 pub fn init_logging(format: LogFormat) {
     use tracing_subscriber::EnvFilter;
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let filter =
+        EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info,sled=off"));
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
