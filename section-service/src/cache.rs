@@ -739,6 +739,68 @@ mod tests {
     const OUT: [LawOutput; 2] = [LawOutput::Forces, LawOutput::Tangent];
 
     #[test]
+    fn a_store_that_cannot_be_opened_is_set_aside_or_refused() {
+        let dir = tmp("damaged");
+        {
+            let c = Cache::open(&dir, CacheConfig::default()).unwrap();
+            c.flush().unwrap();
+        }
+        // A configuration file of zeros: sled cannot read it.
+        let conf = dir.join("conf");
+        let n = std::fs::metadata(&conf).unwrap().len() as usize;
+        std::fs::write(&conf, vec![0u8; n]).unwrap();
+        let refused = Cache::open_or_set_aside(&dir, CacheConfig::default(), OnDamage::Refuse);
+        assert!(
+            matches!(refused, Err(CacheError::Damaged { .. })),
+            "{:?}",
+            refused.err()
+        );
+        assert!(dir.exists(), "refuse leaves the store where it is");
+        let (c, aside) =
+            Cache::open_or_set_aside(&dir, CacheConfig::default(), OnDamage::SetAside).unwrap();
+        let (moved, why) = aside.expect("set aside");
+        assert!(matches!(why, CacheError::Damaged { .. }));
+        assert!(moved
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .contains(".damaged-"));
+        assert_eq!(std::fs::read(moved.join("conf")).unwrap(), vec![0u8; n]);
+        assert_eq!(c.corrupt_entries(), 1);
+        assert_eq!(c.get_section("x").unwrap(), None);
+        drop(c);
+        let _ = std::fs::remove_dir_all(&dir);
+        let _ = std::fs::remove_dir_all(&moved);
+    }
+
+    #[test]
+    fn a_file_where_the_cache_directory_belongs_is_damage() {
+        let dir = tmp("file");
+        std::fs::write(&dir, b"x").unwrap();
+        assert!(matches!(
+            Cache::open(&dir, CacheConfig::default()),
+            Err(CacheError::Damaged {
+                cause: DamageCause::NotADirectory,
+                ..
+            })
+        ));
+        let _ = std::fs::remove_file(&dir);
+    }
+
+    #[test]
+    fn panics_become_errors_with_their_message() {
+        assert_eq!(quiet_catch_unwind(|| 3), Ok(3));
+        assert_eq!(
+            quiet_catch_unwind(|| -> () { panic!("tried to serialize {}", "x") }),
+            Err("tried to serialize x".to_string())
+        );
+        assert_eq!(
+            quiet_catch_unwind(|| -> () { panic!("static") }),
+            Err("static".to_string())
+        );
+    }
+
+    #[test]
     fn seal_detects_any_single_flipped_byte() {
         let sealed = seal(b"{\"area\":1.0e-4}");
         assert!(unseal(&sealed).is_some());

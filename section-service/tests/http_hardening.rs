@@ -580,7 +580,10 @@ fn start_on(dir: &Path, extra: &[&str]) -> (std::process::Child, Start) {
     }
 }
 
-fn damage_variants() -> Vec<(&'static str, fn(&Path))> {
+/// A named way to damage a cache directory.
+type Damage = (&'static str, fn(&Path));
+
+fn damage_variants() -> Vec<Damage> {
     fn write(p: &Path, b: &[u8]) {
         std::fs::write(p, b).unwrap()
     }
