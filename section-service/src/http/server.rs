@@ -45,6 +45,9 @@ impl Default for ConnectionLimits {
 /// runtime's event queue, sled's files and the ones it opens while it writes a snapshot.
 pub const DESCRIPTOR_HEADROOM: u64 = 32;
 
+/// At most one "connection limit reached" warning per period.
+const LIMIT_WARNING_PERIOD: Duration = Duration::from_secs(10);
+
 /// The soft `RLIMIT_NOFILE` of this process (`None` where there is no such limit or it cannot be read).
 pub fn descriptor_limit() -> Option<u64> {
     #[cfg(unix)]
@@ -116,24 +119,24 @@ pub async fn run(
         .header_read_timeout(Some(limits.header_timeout))
         .keep_alive(true);
     tokio::pin!(shutdown);
-    let mut saturated = false;
+    // The limit-reached warning is rate limited: under a flood of idle clients the bound is reached again
+    // after every header timeout.
+    let mut last_warning: Option<std::time::Instant> = None;
+    let mut unreported = 0u64;
     loop {
         let slot = match slots.clone().try_acquire_owned() {
-            Ok(s) => {
-                if saturated {
-                    saturated = false;
-                    tracing::info!(max_connections = max, "below the connection limit again");
-                }
-                s
-            }
+            Ok(s) => s,
             Err(_) => {
-                if !saturated {
-                    saturated = true;
+                unreported += 1;
+                if last_warning.is_none_or(|t| t.elapsed() >= LIMIT_WARNING_PERIOD) {
+                    last_warning = Some(std::time::Instant::now());
                     tracing::warn!(
                         max_connections = max,
+                        times = unreported,
                         "connection limit reached: new clients wait until a connection closes \
                          (idle ones are closed after the header timeout)"
                     );
+                    unreported = 0;
                 }
                 tokio::select! {
                     s = slots.clone().acquire_owned() => s.expect("the semaphore is never closed"),
