@@ -2,9 +2,10 @@
 //!
 //! Connections are served by [`server`] (read timeouts, connection limit, drain on shutdown). Layers,
 //! outermost first: request body deadline → metrics and the request log (every request is counted, timed
-//! and logged by route template, errors included; [`reqlog`]) → bearer-token auth (when tokens are configured) → body-size limit → router. The handlers do
-//! the CPU-heavy work (JSON of large batches, analyses, law evaluation) on the blocking pool, so the async
-//! workers keep answering `/healthz` and cache hits while a large mesh is being analysed.
+//! and logged by route template, errors included; [`reqlog`]) → bearer-token auth (when tokens are
+//! configured) → body-size limit → router. The handlers do the CPU-heavy work (JSON of large batches,
+//! analyses, law evaluation) on the blocking pool, so the async workers keep answering `/healthz` and
+//! cache hits while a large mesh is being analysed.
 //!
 //! Entry points: [`AppState::new`] then [`serve_state`] (used by `section-service serve`, which opens the
 //! cache before it binds the port), [`serve`] (both in one, for the integration tests, which bind
