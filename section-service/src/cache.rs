@@ -359,8 +359,8 @@ impl Cache {
 
     /// [`Cache::open`], and on a damaged store what `policy` says: [`OnDamage::SetAside`] renames `dir` to
     /// `<dir>.damaged-<unix seconds>` and opens an empty cache in `dir` (the new name is returned, for the
-    /// log; the damaged store counts as one corrupt entry); [`OnDamage::Refuse`] returns the error. A lock held by another process is always an error: the
-    /// store has a live owner and is not damaged.
+    /// log; the damaged store counts as one corrupt entry); [`OnDamage::Refuse`] returns the error. A lock
+    /// held by another process is always an error: the store has a live owner and is not damaged.
     pub fn open_or_set_aside(
         dir: &Path,
         config: CacheConfig,
@@ -406,7 +406,10 @@ impl Cache {
                 // A damaged page among the strain states: they are only a speed-up, so drop all three
                 // strain trees and keep the sections. If even that fails, the store is damaged as a whole.
                 corrupt += 1;
-                tracing::warn!(error = %e, "strain-state cache unreadable: dropped, states will be recomputed");
+                tracing::warn!(
+                    error = %e,
+                    "strain-state cache unreadable: dropped, states will be recomputed"
+                );
                 for t in [TREE_STRAINS, TREE_STRAIN_ATIME, TREE_STRAIN_LRU] {
                     db.drop_tree(t)?;
                 }
