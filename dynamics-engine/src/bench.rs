@@ -62,7 +62,9 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
             1e-8,
         )
     };
-    eprintln!("bench: reference run at tolerance {ref_tol:e} ...");
+    shared::cli_output::eprint_line(&format!(
+        "bench: reference run at tolerance {ref_tol:e} ..."
+    ));
     let reference = bench_one(
         &scene,
         &format!("reference, tolerance {ref_tol:e}"),
@@ -71,7 +73,7 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
     )?;
     let mut rows = Vec::new();
     for &t in &tols {
-        eprintln!("bench: tolerance {t:e} ...");
+        shared::cli_output::eprint_line(&format!("bench: tolerance {t:e} ..."));
         rows.push(bench_one(
             &scene,
             &format!("step control {t:e}"),
@@ -80,7 +82,7 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
         )?);
     }
     for &dt in &dts {
-        eprintln!("bench: fixed dt {dt:e} ...");
+        shared::cli_output::eprint_line(&format!("bench: fixed dt {dt:e} ..."));
         rows.push(bench_one(
             &scene,
             &format!("fixed dt {dt:e} s"),
@@ -155,7 +157,7 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
                 b.order = order;
             }
             let sc = ValidScene::new(sc)?;
-            eprintln!("bench: mesh {ne:?} order {order} ...");
+            shared::cli_output::eprint_line(&format!("bench: mesh {ne:?} order {order} ..."));
             let r = bench_one(&sc, "mesh", Some(tol), None)?;
             let _ = writeln!(
                 md,
@@ -181,7 +183,7 @@ pub fn run(scene_path: &Path, out: Option<&Path>, quick: bool) -> Result<(), Cli
             path: p.to_path_buf(),
             source,
         })?,
-        None => print!("{md}"),
+        None => shared::cli_output::print_stdout(&md).map_err(CliError::Stdout)?,
     }
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! Command line (docs/cli.md):
 //!
-//! - `dynamics-engine run SCENE.json --out DIR [--service URL] [--cache-dir DIR]`: run a scene and
+//! - `dynamics-engine run SCENE.json --out DIR [--service URL] [--service-*] [--cache-dir DIR]`: run a scene and
 //!   write `DIR/timeseries.csv`, `DIR/summary.json`, `DIR/figures/*.png`.
 //! - `dynamics-engine check SCENE.json`: parse and validate only.
 //! - `dynamics-engine bench [--out FILE] [--quick]`: the four-bar time-against-error table.
@@ -13,7 +13,9 @@ use clap::error::ErrorKind;
 use clap::{Parser, Subcommand};
 use dynamics_engine::run::{run_to_dir, RunError, RunOptions};
 use dynamics_engine::scene::{SceneError, ValidScene};
+use dynamics_engine::section_source::http_client::ServiceLimits;
 use std::path::PathBuf;
+use std::time::Duration;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -36,6 +38,8 @@ pub enum Command {
         /// Section service base URL (only needed by mesh / section_id sections).
         #[arg(long)]
         service: Option<String>,
+        #[command(flatten)]
+        limits: ServiceArgs,
         /// Local cache of section analyses when no service is given.
         #[arg(long, default_value = ".vamflex-cache")]
         cache_dir: PathBuf,
@@ -58,6 +62,44 @@ pub enum Command {
         #[arg(long)]
         quick: bool,
     },
+}
+
+/// How long to wait for the section service (docs/cli.md, "Waiting for the service").
+#[derive(clap::Args, Debug, Clone)]
+pub struct ServiceArgs {
+    /// Seconds one attempt may take, from connecting to the end of the answer.
+    #[arg(long, value_name = "SECONDS", default_value = "120", value_parser = parse_seconds)]
+    pub service_timeout: Duration,
+    /// Seconds to establish the connection of one attempt.
+    #[arg(long, value_name = "SECONDS", default_value = "5", value_parser = parse_seconds)]
+    pub service_connect_timeout: Duration,
+    /// Seconds one query may take, all its attempts and waits included.
+    #[arg(long, value_name = "SECONDS", default_value = "300", value_parser = parse_seconds)]
+    pub service_deadline: Duration,
+    /// Attempts per query (the first try included).
+    #[arg(long, value_name = "N", default_value = "6",
+          value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub service_attempts: u32,
+}
+
+impl ServiceArgs {
+    pub fn limits(&self) -> ServiceLimits {
+        ServiceLimits {
+            connect_timeout: self.service_connect_timeout,
+            request_timeout: self.service_timeout,
+            deadline: self.service_deadline,
+            attempts: self.service_attempts,
+        }
+    }
+}
+
+/// A positive number of seconds, at most a day (fractions allowed: `0.5`).
+fn parse_seconds(s: &str) -> Result<Duration, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v > 0.0 && v <= 86_400.0 => Ok(Duration::from_secs_f64(v)),
+        Ok(_) => Err(format!("'{s}' is not a number of seconds in (0, 86400]")),
+        Err(_) => Err(format!("'{s}' is not a number of seconds")),
+    }
 }
 
 /// One line for a clap error (`shared::cli_error`), naming this program's subcommands.
@@ -109,6 +151,9 @@ pub enum CliError {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// Standard output could not be written (a closed pipe is not an error: docs/cli.md).
+    #[error("writing to standard output: {0}")]
+    Stdout(std::io::Error),
 }
 
 impl CliError {
@@ -116,7 +161,7 @@ impl CliError {
         match self {
             CliError::Scene(_) => 2,
             CliError::Run(e) if e.is_bad_input() => 2,
-            CliError::Run(_) | CliError::Write { .. } => 1,
+            CliError::Run(_) | CliError::Write { .. } | CliError::Stdout(_) => 1,
         }
     }
 }
@@ -131,36 +176,38 @@ pub fn run(
     scene: &std::path::Path,
     out: &std::path::Path,
     service: Option<String>,
+    service_limits: ServiceLimits,
     cache_dir: PathBuf,
     no_figures: bool,
 ) -> Result<(), CliError> {
     let sc = load_scene(scene)?;
     let opts = RunOptions {
         service,
+        service_limits,
         cache_dir: Some(cache_dir),
         figures: !no_figures,
         progress: true,
     };
     let summary = run_to_dir(&sc, out, &opts)?;
-    eprintln!(
+    shared::cli_output::eprint_line(&format!(
         "dynamics-engine: {} steps, {} Newton iterations, {:.3} s wall; wrote {}",
         summary.steps,
         summary.newton_iterations,
         summary.wall_time_s,
         out.display()
-    );
+    ));
     Ok(())
 }
 
 /// `dynamics-engine check`: parse and validate the scene, print a one-line summary.
 pub fn check(scene: &std::path::Path) -> Result<(), CliError> {
     let sc = load_scene(scene)?;
-    println!(
-        "ok: {} bodies, {} joints, {} loads, {} sensor columns",
+    shared::cli_output::print_stdout(&format!(
+        "ok: {} bodies, {} joints, {} loads, {} sensor columns\n",
         sc.bodies.len(),
         sc.joints.len(),
         sc.loads.len(),
         sc.columns().len()
-    );
-    Ok(())
+    ))
+    .map_err(CliError::Stdout)
 }

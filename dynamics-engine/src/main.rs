@@ -1,26 +1,31 @@
 //! `dynamics-engine`: a thin binary over the library. [`cli`] has the commands and exit codes, [`bench`]
-//! the four-bar benchmark.
+//! the four-bar benchmark. Output goes through `shared::cli_output`: a closed pipe ends the program
+//! quietly (docs/cli.md).
 mod bench;
 mod cli;
 
 use cli::{parse_args, CliError, Command, Parsed};
+use shared::cli_output::{eprint_line, print_stdout};
 
 fn main() {
     let cli = match parse_args(std::env::args_os()) {
         Parsed::Run(c) => c,
         Parsed::Exit { code: 0, text } => {
-            print!("{text}");
+            if let Err(e) = print_stdout(&text) {
+                eprint_line(&format!("error: writing to standard output: {e}"));
+                std::process::exit(1);
+            }
             return;
         }
         Parsed::Exit { code, text } => {
-            eprintln!("{text}");
+            eprint_line(&text);
             std::process::exit(code);
         }
     };
     if let Err(e) = execute(cli.command) {
         // One line, whatever the message contains (docs/cli.md: exit 2 with one clear line).
         let line = e.to_string().replace(['\n', '\r'], " ");
-        eprintln!("error: {line}");
+        eprint_line(&format!("error: {line}"));
         std::process::exit(e.exit_code());
     }
 }
@@ -32,9 +37,17 @@ fn execute(command: Command) -> Result<(), CliError> {
             scene,
             out,
             service,
+            limits,
             cache_dir,
             no_figures,
-        } => cli::run(&scene, &out, service, cache_dir, no_figures),
+        } => cli::run(
+            &scene,
+            &out,
+            service,
+            limits.limits(),
+            cache_dir,
+            no_figures,
+        ),
         Command::Check { scene } => cli::check(&scene),
         Command::Bench { scene, out, quick } => bench::run(&scene, out.as_deref(), quick),
     }

@@ -1,8 +1,10 @@
 //! `section-service`: the CLI and HTTP front end of the vamflex section library.
 //! Bad input exits with code 2 and one line on stderr; so do command-line argument errors (clap's
-//! message and tip without the usage block). `--help` and `--version` print and exit 0.
+//! message and tip without the usage block). `--help` and `--version` print and exit 0. A closed stdout
+//! (`| head`) ends the program quietly with code 0 (`shared::cli_output`).
 use clap::error::ErrorKind;
 use clap::{Parser, Subcommand};
+use shared::cli_output::{eprint_line, print_stdout};
 
 mod cli;
 
@@ -46,14 +48,19 @@ fn main() {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) => {
-            print!("{e}");
+            if let Err(err) = print_stdout(&e.to_string()) {
+                eprint_line(&format!(
+                    "section-service: writing to standard output: {err}"
+                ));
+                std::process::exit(2);
+            }
             return;
         }
         Err(e) => {
-            eprintln!(
+            eprint_line(&format!(
                 "section-service: {}",
                 shared::cli_error::clap_error_line(&e, SUBCOMMANDS)
-            );
+            ));
             std::process::exit(2);
         }
     };
@@ -66,7 +73,7 @@ fn main() {
         Command::Serve(a) => cli::serve::run(a),
     };
     if let Err(e) = result {
-        eprintln!("section-service: {e}");
+        eprint_line(&format!("section-service: {e}"));
         std::process::exit(2);
     }
 }

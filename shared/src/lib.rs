@@ -11,11 +11,14 @@
 //!   unless a field name says otherwise.
 //! - 3-D strain/stress Voigt order `[11, 22, 33, 23, 13, 12]`, engineering shear strains.
 //!
-//! Feature `cli`: [`cli_error`], the one-line command-line error contract of both binaries (needs clap).
+//! Feature `cli`: [`cli_error`], the one-line command-line error contract of both binaries (needs clap), and
+//! [`cli_output`], their behaviour on a closed pipe.
 
 pub mod api;
 #[cfg(feature = "cli")]
 pub mod cli_error;
+#[cfg(feature = "cli")]
+pub mod cli_output;
 pub mod error;
 pub mod law;
 pub mod matrix;

@@ -130,7 +130,7 @@ fn an_unreachable_service_is_a_clear_error() {
         .unwrap()
         .port();
     let mut cfg = HttpConfig::new(format!("http://127.0.0.1:{port}"));
-    cfg.attempts = 3;
+    cfg.limits.attempts = 3;
     cfg.backoff = std::time::Duration::from_millis(10);
     let http = HttpSource::new(cfg).unwrap();
     let err = http.resolve(&SectionRef::Mesh(bar2_mesh())).unwrap_err();

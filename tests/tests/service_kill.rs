@@ -1,6 +1,6 @@
 //! The engine against a real `section-service` process that dies in the middle of a job:
 //! the job either retries through a restart or fails with one clear line, and never leaves results that look
-//! complete (`summary.json` is written last, only by a run that finished).
+//! complete (`--out` is replaced by a finished run's outputs or by a `FAILED` marker, docs/cli.md).
 use section_service::mesh::{rectangle, ElementKind};
 use std::net::{TcpListener, TcpStream};
 use std::path::Path;
@@ -80,8 +80,8 @@ fn service_and_embedded_runs_agree() {
 }
 
 /// Killed in the middle of the job (after its first secant batch, so the next pass must query again) and
-/// not restarted: the job must fail after its retries with one line naming the unreachable address, and
-/// leave no `summary.json` (nothing that looks complete).
+/// not restarted: the job must fail after its retries (one line each) with one line naming the
+/// unreachable address, and leave no `summary.json` (nothing that looks complete), only `FAILED`.
 #[test]
 fn a_killed_service_fails_the_job_with_one_clear_line() {
     let tmp = temp_dir("kill");
@@ -102,15 +102,29 @@ fn a_killed_service_fails_the_job_with_one_clear_line() {
         Some(1),
         "a job without its service must fail: {err}"
     );
-    assert_eq!(err.lines().count(), 1, "not one line: {err:?}");
+    // one line per retry (docs/cli.md, "Waiting for the service"), then the failure
+    let lines: Vec<&str> = err.lines().collect();
+    let (last, retries) = lines.split_last().expect("no output");
+    for (k, l) in retries.iter().enumerate() {
+        assert!(
+            l.starts_with("dynamics-engine: ")
+                && l.contains(&service.addr)
+                && l.contains(&format!("attempt {} of", k + 1))
+                && l.contains("retrying in"),
+            "not a retry line: {l}"
+        );
+    }
+    assert!(!retries.is_empty(), "no retry before failing: {err}");
     assert!(
-        err.contains("unreachable") && err.contains(&service.addr),
+        last.starts_with("error: ") && last.contains("unreachable") && last.contains(&service.addr),
         "unclear failure: {err}"
     );
     assert!(
         !out.join("summary.json").exists(),
         "a failed job wrote summary.json"
     );
+    let marker = std::fs::read_to_string(out.join("FAILED")).expect("no FAILED marker");
+    assert!(marker.contains(&service.addr), "{marker}");
 }
 
 /// Wait until the service at `addr` has answered the job's first `/stiffness` batch (pass 2 is running

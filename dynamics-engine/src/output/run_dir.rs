@@ -25,6 +25,9 @@ pub enum OutputError {
     /// A figure, surface or recovery file failed (the message names the file).
     #[error("{0}")]
     Draw(String),
+    /// `--out` names something a run may not replace (`staging` module doc).
+    #[error("--out {}: {why}", .dir.display())]
+    NotResultDir { dir: PathBuf, why: String },
 }
 
 /// The time series and strain history of one pass.

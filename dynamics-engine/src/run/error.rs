@@ -49,7 +49,8 @@ pub enum RunError {
     /// An output could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
-    /// The integration stopped early; the outputs up to `t` were written into `dir`.
+    /// The integration stopped early; the outputs up to `t` were written into `dir` (`--out`'s
+    /// `partial/`, beside the `FAILED` marker).
     #[error("run stopped at t = {t}: {reason} (partial outputs in {})", .dir.display())]
     Stopped {
         t: f64,
@@ -63,7 +64,10 @@ impl RunError {
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
-            RunError::Scene(_) | RunError::Section { .. } | RunError::Mesh { .. }
+            RunError::Scene(_)
+                | RunError::Section { .. }
+                | RunError::Mesh { .. }
+                | RunError::Output(crate::output::OutputError::NotResultDir { .. })
         )
     }
 }

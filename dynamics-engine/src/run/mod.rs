@@ -21,8 +21,9 @@ pub use pass::run_scene;
 use crate::integrators::NewtonStarts;
 use crate::output::recovery::{RecoveryResult, RecoveryState};
 use crate::output::surfaces::StrainHistory;
-use crate::output::{PassRecords, RunRecords, StepRecord, Summary, TimeSeries};
+use crate::output::{PassRecords, RunRecords, Staging, StepRecord, Summary, TimeSeries};
 use crate::scene::ValidScene;
+use crate::section_source::http_client::ServiceLimits;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -31,6 +32,8 @@ use std::sync::Arc;
 pub struct RunOptions {
     /// Section service URL (unused by inline sections; recorded under `skipped`).
     pub service: Option<String>,
+    /// Timeouts, deadline and attempts of the queries to `service`.
+    pub service_limits: ServiceLimits,
     /// Local section cache of the embedded source (no `--service`); default `.vamflex-cache`.
     pub cache_dir: Option<std::path::PathBuf>,
     /// Draw `figures/*.png`.
@@ -43,6 +46,7 @@ impl Default for RunOptions {
     fn default() -> Self {
         RunOptions {
             service: None,
+            service_limits: ServiceLimits::default(),
             cache_dir: None,
             figures: true,
             progress: false,
@@ -96,27 +100,48 @@ impl RunOutput {
     }
 }
 
-/// Run a scene and write its outputs into `dir` (created if needed). The outputs are written
-/// even when the integration fails part-way; the failure is then returned as [`RunError::Stopped`].
+/// Run a scene and write its outputs into `dir`, all or nothing ([`crate::output::staging`]): a
+/// finished run replaces `dir` with its outputs; a failed one replaces it with a `FAILED` marker (and,
+/// when the integration stopped part-way, the outputs up to the stop in `dir/partial/`, the failure
+/// returned as [`RunError::Stopped`]). A `dir` holding anything but a previous run's outputs is refused
+/// before the run starts.
 pub fn run_to_dir(scene: &ValidScene, dir: &Path, opts: &RunOptions) -> Result<Summary, RunError> {
-    let out = if needs_coupling(scene) {
-        run_coupled(scene, opts)?
-    } else {
-        run_scene(scene, opts)?
-    };
-    let summary = crate::output::write_run(
-        dir,
-        scene,
-        &out.records(),
-        opts.figures,
-        out.summary.clone(),
-    )?;
-    match out.failure {
-        Some(reason) => Err(RunError::Stopped {
-            t: out.series.t.last().copied().unwrap_or(0.0),
-            reason,
-            dir: dir.to_path_buf(),
-        }),
-        None => Ok(summary),
+    let staging = Staging::begin(dir)?;
+    let ran = (|| {
+        let out = if needs_coupling(scene) {
+            run_coupled(scene, opts)?
+        } else {
+            run_scene(scene, opts)?
+        };
+        let summary = crate::output::write_run(
+            staging.path(),
+            scene,
+            &out.records(),
+            opts.figures,
+            out.summary.clone(),
+        )?;
+        Ok::<_, RunError>((summary, out))
+    })();
+    match ran {
+        Ok((summary, out)) => match out.failure {
+            None => {
+                staging.commit()?;
+                Ok(summary)
+            }
+            Some(reason) => {
+                let e = RunError::Stopped {
+                    t: out.series.t.last().copied().unwrap_or(0.0),
+                    reason,
+                    dir: dir.join("partial"),
+                };
+                // the run's own failure is the error to report, even if the marker cannot be written
+                let _ = staging.fail(&e.to_string(), true);
+                Err(e)
+            }
+        },
+        Err(e) => {
+            let _ = staging.fail(&e.to_string(), false);
+            Err(e)
+        }
     }
 }

@@ -7,9 +7,12 @@
 //! - `recover`: `POST /v1/sections/{id}/recover`.
 //!
 //! Failure policy: connection errors, timeouts and 5xx answers (a service restarting, overloaded or killed)
-//! are retried with exponential backoff (`backoff · 2^k`, at most [`HttpConfig::attempts`] attempts); 4xx
-//! answers are the caller's fault and are returned at once with the service's `{ code, message, field }`.
-//! When all attempts fail the error says which URL was unreachable and why.
+//! are retried with exponential backoff (`backoff · 2^k`, capped at [`HttpConfig::max_backoff`]), within the
+//! [`ServiceLimits`] of the query: a connect timeout, a timeout per attempt and a deadline per query, and at
+//! most [`ServiceLimits::attempts`] attempts. Each retry prints one line on stderr (what failed, attempt k of
+//! n, the wait). 4xx answers are the caller's fault and are returned at once with the service's
+//! `{ code, message, field }`. When the attempts or the deadline run out, the error names the method and
+//! URL, the last failure, the attempts made and the limits in force.
 use super::{ResolvedSection, SectionRef, SectionSource, SourceCounters, SourceError};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -20,8 +23,55 @@ use shared::recovery::{RecoverInput, RecoverOutput};
 use shared::{ErrorBody, LawModel, LawOutput, Vec6};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use vamflex_law::{TrapezeLaw, TrapezeLawData};
+
+/// How long the client waits for the service and how often it tries (docs/cli.md, "Waiting for the
+/// service"): the `--service-*` flags of `dynamics-engine run`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServiceLimits {
+    /// Establishing the TCP connection of one attempt.
+    pub connect_timeout: Duration,
+    /// One attempt, from connecting to the last byte of the answer. The service says nothing while it
+    /// analyses a mesh, so this is also the longest silence the client accepts.
+    pub request_timeout: Duration,
+    /// One query, all its attempts and waits included: no attempt starts after it, and an attempt's
+    /// timeout is cut to what is left of it.
+    pub deadline: Duration,
+    /// Attempts per query (first try included).
+    pub attempts: u32,
+}
+
+impl Default for ServiceLimits {
+    /// 5 s to connect, 120 s per attempt (a 10^5-element mesh analyses in about 10 s), 300 s per query,
+    /// 6 attempts: a restarting service is waited for through ~8 s of backoff, a silent one is given up
+    /// after 300 s.
+    fn default() -> Self {
+        ServiceLimits {
+            connect_timeout: Duration::from_secs(5),
+            request_timeout: Duration::from_secs(120),
+            deadline: Duration::from_secs(300),
+            attempts: 6,
+        }
+    }
+}
+
+impl std::fmt::Display for ServiceLimits {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "connect timeout {}, timeout per attempt {}, deadline per query {}",
+            secs(self.connect_timeout),
+            secs(self.request_timeout),
+            secs(self.deadline)
+        )
+    }
+}
+
+/// A duration for a message: `2 s`, `0.25 s`.
+fn secs(d: Duration) -> String {
+    format!("{} s", (d.as_secs_f64() * 1000.0).round() / 1000.0)
+}
 
 /// Client settings.
 #[derive(Debug, Clone)]
@@ -30,13 +80,13 @@ pub struct HttpConfig {
     pub url: String,
     /// Strain states per `/stiffness` request.
     pub batch: usize,
-    /// Attempts per request (first try included).
-    pub attempts: u32,
-    /// First retry delay; doubled for each further retry.
+    /// Timeouts, deadline and attempts.
+    pub limits: ServiceLimits,
+    /// First retry delay; doubled for each further retry up to [`HttpConfig::max_backoff`].
     pub backoff: Duration,
-    pub connect_timeout: Duration,
-    /// Whole-request timeout (a section analysis of a fine mesh can take seconds).
-    pub request_timeout: Duration,
+    pub max_backoff: Duration,
+    /// Print one line on stderr per retry (what failed, attempt k of n, the wait).
+    pub report_retries: bool,
 }
 
 impl HttpConfig {
@@ -44,11 +94,18 @@ impl HttpConfig {
         HttpConfig {
             url: url.into().trim_end_matches('/').to_string(),
             batch: 50_000,
-            attempts: 6,
-            backoff: Duration::from_millis(200),
-            connect_timeout: Duration::from_secs(5),
-            request_timeout: Duration::from_secs(300),
+            limits: ServiceLimits::default(),
+            backoff: Duration::from_millis(250),
+            max_backoff: Duration::from_secs(4),
+            report_retries: true,
         }
+    }
+
+    /// The wait before retry `k` (1 for the first retry).
+    fn wait_before(&self, k: u32) -> Duration {
+        self.backoff
+            .saturating_mul(2u32.saturating_pow(k.saturating_sub(1)))
+            .min(self.max_backoff)
     }
 }
 
@@ -96,8 +153,8 @@ impl HttpSource {
         }
         // Status codes are answers, not transport errors: the policy below sorts them.
         let mut builder = ureq::Agent::config_builder()
-            .timeout_connect(Some(config.connect_timeout))
-            .timeout_global(Some(config.request_timeout))
+            .timeout_connect(Some(config.limits.connect_timeout))
+            .timeout_global(Some(config.limits.request_timeout))
             .http_status_as_error(false);
         let host = config.url.split("://").nth(1).unwrap_or("");
         if host.starts_with("127.") || host.starts_with("localhost") || host.starts_with("[::1]") {
@@ -116,7 +173,7 @@ impl HttpSource {
         })
     }
 
-    /// One request with retries; returns the status and the body of a 2xx answer.
+    /// One query with retries (module doc); returns the status and the body of a 2xx answer.
     fn call<B: Serialize>(
         &self,
         method: Method,
@@ -132,42 +189,92 @@ impl HttpSource {
             ),
             None => None,
         };
+        let limits = self.config.limits;
+        let attempts = limits.attempts.max(1);
+        let start = Instant::now();
+        let mut tried = 0;
         let mut last = String::new();
-        for attempt in 0..self.config.attempts.max(1) {
-            if attempt > 0 {
-                self.retries.fetch_add(1, Ordering::Relaxed);
-                std::thread::sleep(self.config.backoff * 2u32.pow(attempt - 1));
+        let mut cut_by_deadline = false;
+        while tried < attempts {
+            let left = limits.deadline.saturating_sub(start.elapsed());
+            if left.is_zero() {
+                cut_by_deadline = true;
+                break;
             }
+            tried += 1;
             self.requests.fetch_add(1, Ordering::Relaxed);
-            match self.once(method, &url, payload.as_deref()) {
+            let limit = limits.request_timeout.min(left);
+            match self.once(method, &url, payload.as_deref(), limit) {
                 Ok(r) => return Ok(r),
                 Err(Failure::Final(e)) => return Err(e),
                 Err(Failure::Transient(why)) => last = why,
             }
+            if tried == attempts {
+                break;
+            }
+            let left = limits.deadline.saturating_sub(start.elapsed());
+            let wait = self.config.wait_before(tried);
+            if wait >= left {
+                cut_by_deadline = true;
+                break;
+            }
+            if self.config.report_retries {
+                shared::cli_output::eprint_line(&format!(
+                    "dynamics-engine: {method} {url}: {last}; attempt {tried} of {attempts}, retrying in {}",
+                    secs(wait)
+                ));
+            }
+            self.retries.fetch_add(1, Ordering::Relaxed);
+            std::thread::sleep(wait);
         }
+        let why = if cut_by_deadline {
+            format!(
+                "the deadline of {} per query was reached",
+                secs(limits.deadline)
+            )
+        } else {
+            "attempts used up".to_string()
+        };
         Err(SourceError::Unreachable(format!(
-            "{} {url}: {last} (after {} attempts)",
-            method,
-            self.config.attempts.max(1)
+            "{method} {url}: {last} (after {tried} attempts in {}; {why}; {limits})",
+            secs(start.elapsed())
         )))
     }
 
+    /// One attempt, given at most `limit` in all.
     fn once(
         &self,
         method: Method,
         url: &str,
         payload: Option<&[u8]>,
+        limit: Duration,
     ) -> Result<(u16, Vec<u8>), Failure> {
+        let transport = |e: ureq::Error| Failure::Transient(self.transport_error(&e, limit));
         let sent = match (method, payload) {
-            (Method::Get, _) => self.agent.get(url).call(),
+            (Method::Get, _) => self
+                .agent
+                .get(url)
+                .config()
+                .timeout_global(Some(limit))
+                .build()
+                .call(),
             (Method::Post, Some(p)) => self
                 .agent
                 .post(url)
+                .config()
+                .timeout_global(Some(limit))
+                .build()
                 .header("content-type", "application/json")
                 .send(p),
-            (Method::Post, None) => self.agent.post(url).send_empty(),
+            (Method::Post, None) => self
+                .agent
+                .post(url)
+                .config()
+                .timeout_global(Some(limit))
+                .build()
+                .send_empty(),
         };
-        let mut resp = sent.map_err(|e| Failure::Transient(e.to_string()))?;
+        let mut resp = sent.map_err(transport)?;
         let status = resp.status();
         // A tangent batch answer can exceed the default 10 MB read limit; the service bounds its answers.
         let bytes = resp
@@ -175,7 +282,12 @@ impl HttpSource {
             .with_config()
             .limit(u64::MAX)
             .read_to_vec()
-            .map_err(|e| Failure::Transient(format!("reading the answer: {e}")))?;
+            .map_err(|e| {
+                Failure::Transient(format!(
+                    "reading the answer: {}",
+                    self.transport_error(&e, limit)
+                ))
+            })?;
         if status.is_success() {
             return Ok((status.as_u16(), bytes));
         }
@@ -194,6 +306,19 @@ impl HttpSource {
                 )),
             },
         ))
+    }
+
+    /// What went wrong with the transport, in words that name the limit that fired.
+    fn transport_error(&self, e: &ureq::Error, limit: Duration) -> String {
+        match e {
+            ureq::Error::Timeout(ureq::Timeout::Connect) => format!(
+                "no connection within {} (connect timeout)",
+                secs(self.config.limits.connect_timeout)
+            ),
+            ureq::Error::Timeout(_) => format!("no complete answer within {}", secs(limit)),
+            ureq::Error::Io(io) => format!("{io}"),
+            e => e.to_string(),
+        }
     }
 
     fn parse<T: DeserializeOwned>(bytes: &[u8], what: &str) -> Result<T, SourceError> {

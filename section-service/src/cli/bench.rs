@@ -28,6 +28,17 @@ use shared::api::SectionOptions;
 use shared::Material;
 use std::time::Instant;
 
+/// A line of the report on stdout through `shared::cli_output` (a closed pipe ends the program quietly;
+/// any other write error ends the command).
+macro_rules! outln {
+    () => {
+        shared::cli_output::print_stdout("\n")?
+    };
+    ($($arg:tt)*) => {
+        shared::cli_output::print_stdout(&format!("{}\n", format_args!($($arg)*)))?
+    };
+}
+
 /// Seed bar 1 (Table 1–2 of the seed paper).
 pub const SEED_SIDE: f64 = 0.26833;
 pub const SEED_E: f64 = 555.55556e6;
@@ -235,14 +246,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
             args.runs
         };
         let row = measure(n, args.kind, args.nu, args.grading, runs)?;
-        eprintln!(
+        shared::cli_output::eprint_line(&format!(
             "  {} x {} {}: {:.3} ms (median of {})",
             n,
             n,
             args.kind,
             row.median_s * 1e3,
             row.runs
-        );
+        ));
         rows.push(row);
     }
 
@@ -290,7 +301,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         );
     }
 
-    println!(
+    outln!(
         "Linear section analysis, seed square a = {SEED_SIDE} m, E = {SEED_E:e} Pa, nu = {}, {} elements{}",
         args.nu,
         args.kind,
@@ -303,7 +314,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     // The machine is often shared: the load average says how far the times are from an idle machine's.
     if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
         let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-        println!(
+        outln!(
             "machine: {cores} cores, load average (1/5/15 min) at the end: {}",
             load.split_whitespace()
                 .take(3)
@@ -311,21 +322,21 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 .join(" ")
         );
     }
-    println!(
+    outln!(
         "threads: rayon pool of {} (one analysis uses two above {} dofs; RAYON_NUM_THREADS=1 for one)",
         rayon::current_num_threads(),
         section_service::linear::PARALLEL_MIN_DOFS
     );
-    println!(
+    outln!(
         "GJ reference: G*J = {gj_ref:.6e} N m^2 (Saint-Venant series, seed eq. (18)); k2 reference: {k_source}"
     );
-    println!();
-    println!("| mesh | elements | nodes | dofs | runs | median time (ms) | GJ (N m²) | GJ rel. error | k2 | k2 rel. error | CPU time per run (ms) |");
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    outln!();
+    outln!("| mesh | elements | nodes | dofs | runs | median time (ms) | GJ (N m²) | GJ rel. error | k2 | k2 rel. error | CPU time per run (ms) |");
+    outln!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &rows {
         let gj_err = (r.gj - gj_ref) / gj_ref;
         let k_err = k_ref.map_or("n/a".to_string(), |k| format!("{:+.2e}", (r.k2 - k) / k));
-        println!(
+        outln!(
             "| {0}x{0} | {1} | {2} | {3} | {4} | {5:.3} | {6:.6e} | {7:+.2e} | {8:.7} | {9} | {10} |",
             r.n,
             r.elements,
@@ -350,22 +361,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .iter()
         .map(|r| (r.elements as f64, r.median_s))
         .collect();
-    println!();
+    outln!();
     // two meshes of nearly the same size (the ladder's 40x40 and 41x41) give a slope that is all noise
     let span = big.iter().map(|p| p.0).fold(0.0, f64::max)
         / big.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
     match log_slope(&big) {
-        Some(s) if span >= MIN_SLOPE_SPAN => println!(
+        Some(s) if span >= MIN_SLOPE_SPAN => outln!(
             "cost exponent (slope of log time vs log elements, meshes >= 1000 elements): {s:.3}"
         ),
-        Some(_) => println!(
+        Some(_) => outln!(
             "cost exponent (meshes >= 1000 elements): their sizes span {span:.2}x, under \
              {MIN_SLOPE_SPAN}x: too close for a slope (raise --max-elements)"
         ),
-        None => println!("cost exponent: needs two meshes with >= 1000 elements"),
+        None => outln!("cost exponent: needs two meshes with >= 1000 elements"),
     }
     if let Some(s) = log_slope(&all) {
-        println!("cost exponent over all meshes: {s:.3}");
+        outln!("cost exponent over all meshes: {s:.3}");
     }
     Ok(())
 }

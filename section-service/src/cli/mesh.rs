@@ -232,7 +232,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     match &args.out {
         Some(path) => std::fs::write(path, text + "\n")
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?,
-        None => println!("{text}"),
+        None => shared::cli_output::print_stdout(&(text + "\n"))?,
     }
     Ok(())
 }

@@ -14,9 +14,13 @@ use vamflex_law::LinearLaw;
 /// The source the options ask for: `--service URL` or the embedded library with its cache.
 pub fn open_source(opts: &RunOptions) -> Result<Box<dyn SectionSource>, RunError> {
     match &opts.service {
-        Some(url) => Ok(Box::new(
-            HttpSource::new(HttpConfig::new(url)).map_err(RunError::OpenSource)?,
-        )),
+        Some(url) => {
+            let mut config = HttpConfig::new(url);
+            config.limits = opts.service_limits;
+            Ok(Box::new(
+                HttpSource::new(config).map_err(RunError::OpenSource)?,
+            ))
+        }
         None => {
             let dir = opts
                 .cache_dir

@@ -1,0 +1,301 @@
+//! The result folder of a run (`--out DIR`), written all or nothing (docs/cli.md, "All or nothing").
+//!
+//! A run writes into a fresh folder beside `DIR` (`.NAME.partial-PID`, same parent, so the same file
+//! system) and only a finished run's folder is renamed onto `DIR`. An existing `DIR` is first moved aside
+//! (`.NAME.old-PID`), the new folder renamed in, then the old one removed; if the second rename fails the
+//! old folder is put back. A failed run replaces `DIR` the same way with a folder that holds only `FAILED`
+//! (the error line), and, for a run whose integration stopped part-way, the outputs up to the stop in
+//! `DIR/partial/`. So `DIR` holds either one finished run's outputs, or a `FAILED` marker, never a mix of
+//! two runs. A killed process leaves its `.NAME.partial-PID` beside `DIR`, never a half-written `DIR`.
+//!
+//! `DIR` is replaced only when it is absent, empty, or holds nothing but the names a run writes
+//! ([`RESULT_ENTRIES`]): a folder with anything else in it is refused before the run starts, so a
+//! mistyped `--out` never deletes a user's files.
+use super::run_dir::OutputError;
+use std::path::{Path, PathBuf};
+
+/// The top-level entries of a result folder: what a run writes and what a failed run leaves.
+pub const RESULT_ENTRIES: [&str; 8] = [
+    "timeseries.csv",
+    "steps.csv",
+    "summary.json",
+    "figures",
+    "surfaces",
+    "recovery",
+    "FAILED",
+    "partial",
+];
+
+/// The marker file of a failed run.
+pub const FAILED: &str = "FAILED";
+
+/// A run's result folder being written (module doc). Dropped without [`Staging::commit`] or
+/// [`Staging::fail`] (a panic), it removes its partial folder and leaves `DIR` as it was.
+#[derive(Debug)]
+pub struct Staging {
+    target: PathBuf,
+    partial: Option<PathBuf>,
+}
+
+fn io_at(dir: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
+    move |source| OutputError::Io {
+        dir: dir.to_path_buf(),
+        source,
+    }
+}
+
+/// `.NAME.TAG-PID` beside `target`.
+fn sibling(target: &Path, tag: &str) -> PathBuf {
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    target.with_file_name(format!(".{name}.{tag}-{}", std::process::id()))
+}
+
+fn remove_if_present(p: &Path) -> std::io::Result<()> {
+    match std::fs::symlink_metadata(p) {
+        Ok(m) if m.is_dir() => std::fs::remove_dir_all(p),
+        Ok(_) => std::fs::remove_file(p),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(e),
+    }
+}
+
+/// Refuse a `target` that is not absent, an empty folder or a previous result folder.
+fn check_replaceable(target: &Path) -> Result<(), OutputError> {
+    let refuse = |why: String| OutputError::NotResultDir {
+        dir: target.to_path_buf(),
+        why,
+    };
+    if target.file_name().is_none() {
+        return Err(refuse(
+            "names no folder (give a folder path such as out/run1)".into(),
+        ));
+    }
+    let meta = match std::fs::symlink_metadata(target) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(io_at(target)(e)),
+    };
+    if meta.file_type().is_symlink() {
+        return Err(refuse(
+            "is a symbolic link; give the folder it points to".into(),
+        ));
+    }
+    if !meta.is_dir() {
+        return Err(refuse("is a file, not a folder".into()));
+    }
+    for entry in std::fs::read_dir(target).map_err(io_at(target))? {
+        let entry = entry.map_err(io_at(target))?;
+        let name = entry.file_name();
+        if !RESULT_ENTRIES.iter().any(|k| name == *k) {
+            return Err(refuse(format!(
+                "holds '{}', which is not an output of a run; a run replaces the whole folder, so give a new or empty one",
+                name.to_string_lossy()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Put the folder `new` in place of `target` (module doc: move the old aside, rename in, remove the old).
+fn swap_in(new: &Path, target: &Path) -> std::io::Result<()> {
+    match std::fs::symlink_metadata(target) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => std::fs::rename(new, target),
+        Err(e) => Err(e),
+        Ok(_) => {
+            let old = sibling(target, "old");
+            remove_if_present(&old)?;
+            std::fs::rename(target, &old)?;
+            if let Err(e) = std::fs::rename(new, target) {
+                let _ = std::fs::rename(&old, target);
+                return Err(e);
+            }
+            // The new result is in place; an old folder that cannot be removed is only litter.
+            let _ = std::fs::remove_dir_all(&old);
+            Ok(())
+        }
+    }
+}
+
+impl Staging {
+    /// Check that `target` may be replaced (module doc) and create the partial folder beside it
+    /// (and `target`'s parent folders if needed).
+    pub fn begin(target: &Path) -> Result<Staging, OutputError> {
+        check_replaceable(target)?;
+        let partial = sibling(target, "partial");
+        if let Some(parent) = partial.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent).map_err(io_at(parent))?;
+        }
+        remove_if_present(&partial).map_err(io_at(&partial))?;
+        std::fs::create_dir(&partial).map_err(io_at(&partial))?;
+        Ok(Staging {
+            target: target.to_path_buf(),
+            partial: Some(partial),
+        })
+    }
+
+    /// Where the run writes its outputs.
+    pub fn path(&self) -> &Path {
+        self.partial.as_deref().unwrap_or(&self.target)
+    }
+
+    /// The run finished: its outputs replace `target`.
+    pub fn commit(mut self) -> Result<(), OutputError> {
+        let Some(partial) = self.partial.take() else {
+            return Ok(());
+        };
+        swap_in(&partial, &self.target).map_err(|e| {
+            let _ = std::fs::remove_dir_all(&partial);
+            io_at(&self.target)(e)
+        })
+    }
+
+    /// The run failed with `error`: `target` is replaced by a folder holding only `FAILED` (the error
+    /// and a newline) and, when `keep_partial`, the outputs written so far in `partial/`.
+    pub fn fail(mut self, error: &str, keep_partial: bool) -> Result<(), OutputError> {
+        let Some(partial) = self.partial.take() else {
+            return Ok(());
+        };
+        let failed = sibling(&self.target, "failed");
+        let result = (|| {
+            remove_if_present(&failed)?;
+            std::fs::create_dir(&failed)?;
+            std::fs::write(failed.join(FAILED), format!("{error}\n"))?;
+            if keep_partial {
+                std::fs::rename(&partial, failed.join("partial"))?;
+            }
+            swap_in(&failed, &self.target)
+        })();
+        let _ = remove_if_present(&partial);
+        if result.is_err() {
+            let _ = remove_if_present(&failed);
+        }
+        result.map_err(io_at(&self.target))
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if let Some(p) = self.partial.take() {
+            let _ = std::fs::remove_dir_all(p);
+        }
+    }
+}
+
+/// Write `bytes` to `path` atomically: into a temporary file beside it, then renamed over it, so that a
+/// reader sees the old content or the new one, never a part.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = sibling(path, "tmp");
+    std::fs::write(&tmp, bytes)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .inspect_err(|_| {
+            let _ = std::fs::remove_file(&tmp);
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(tag: &str) -> PathBuf {
+        let p = std::env::temp_dir().join(format!("vamflex-staging-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        p
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn commit_replaces_a_previous_result_wholly_and_leaves_nothing_beside_it() {
+        let root = tmp("commit");
+        let out = root.join("out");
+        std::fs::create_dir(&out).unwrap();
+        std::fs::write(out.join("summary.json"), "old").unwrap();
+        std::fs::write(out.join("steps.csv"), "old").unwrap();
+        let s = Staging::begin(&out).unwrap();
+        assert_eq!(s.path().parent(), Some(root.as_path()));
+        std::fs::write(s.path().join("summary.json"), "new").unwrap();
+        s.commit().unwrap();
+        assert_eq!(names(&out), ["summary.json"]);
+        assert_eq!(
+            std::fs::read_to_string(out.join("summary.json")).unwrap(),
+            "new"
+        );
+        assert_eq!(names(&root), ["out"]);
+        std::fs::remove_dir_all(root).unwrap();
+    }
+
+    #[test]
+    fn fail_leaves_only_the_marker_and_optionally_the_partial_outputs() {
+        let root = tmp("fail");
+        let out = root.join("out");
+        std::fs::create_dir(&out).unwrap();
+        std::fs::write(out.join("summary.json"), "old").unwrap();
+        let s = Staging::begin(&out).unwrap();
+        std::fs::write(s.path().join("timeseries.csv"), "t\n0\n").unwrap();
+        s.fail("it broke", false).unwrap();
+        assert_eq!(names(&out), ["FAILED"]);
+        assert_eq!(
+            std::fs::read_to_string(out.join("FAILED")).unwrap(),
+            "it broke\n"
+        );
+        let s = Staging::begin(&out).unwrap();
+        std::fs::write(s.path().join("timeseries.csv"), "t\n0\n").unwrap();
+        s.fail("stopped", true).unwrap();
+        assert_eq!(names(&out), ["FAILED", "partial"]);
+        assert_eq!(names(&out.join("partial")), ["timeseries.csv"]);
+        assert_eq!(names(&root), ["out"]);
+        std::fs::remove_dir_all(root).unwrap();
+    }
+
+    #[test]
+    fn a_folder_with_foreign_files_is_refused_and_left_alone() {
+        let root = tmp("refuse");
+        std::fs::write(root.join("scene.json"), "{}").unwrap();
+        match Staging::begin(&root) {
+            Err(OutputError::NotResultDir { why, .. }) => {
+                assert!(why.contains("scene.json"), "{why}")
+            }
+            other => panic!("expected a refusal, got {other:?}"),
+        }
+        let file = root.join("scene.json");
+        assert!(matches!(
+            Staging::begin(&file),
+            Err(OutputError::NotResultDir { .. })
+        ));
+        assert_eq!(names(&root), ["scene.json"]);
+        std::fs::remove_dir_all(root).unwrap();
+    }
+
+    #[test]
+    fn a_dropped_staging_removes_its_partial_folder() {
+        let root = tmp("drop");
+        let out = root.join("deep").join("out");
+        let s = Staging::begin(&out).unwrap();
+        std::fs::write(s.path().join("steps.csv"), "x").unwrap();
+        drop(s);
+        assert!(names(&root.join("deep")).is_empty());
+        std::fs::remove_dir_all(root).unwrap();
+    }
+
+    #[test]
+    fn write_atomic_replaces_the_file() {
+        let root = tmp("atomic");
+        let p = root.join("summary.json");
+        std::fs::write(&p, "old").unwrap();
+        write_atomic(&p, b"new").unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "new");
+        assert_eq!(names(&root), ["summary.json"]);
+        std::fs::remove_dir_all(root).unwrap();
+    }
+}
