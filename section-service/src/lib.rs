@@ -29,6 +29,7 @@ mod hash;
 mod helical_strain;
 #[cfg(feature = "server")]
 pub mod http;
+mod input;
 mod law;
 mod mass;
 mod material;
@@ -50,11 +51,12 @@ pub use cache::{section_id, trees, Cache, CacheConfig, CacheError, SOLVER_VERSIO
 pub use error::SectionError;
 pub use recovery::recover;
 
-/// Cross-section meshes: generators (every element counter-clockwise, corner nodes first), the Gmsh
-/// reader, and the validation every analysis starts with.
+/// Cross-section meshes: generators (every element counter-clockwise, corner nodes first), the Mesh JSON
+/// and Gmsh readers, and the validation every analysis starts with.
 pub mod mesh {
     pub use crate::element::ElementKind;
     pub use crate::gmsh::{parse_msh, read_msh, GroupAssignment};
+    pub use crate::input::mesh_from_json;
     pub use crate::mesh_gen::{
         rectangle, rectangle_graded, rectangle_graded_with_diagonal, reverse_orientation,
         signed_area, thin_walled_box, tube, BoxSpec, Diagonal, Ply, TubeSpec, THETA1_BOTTOM,
@@ -87,6 +89,7 @@ pub mod linear {
 /// once per section) and `exact` (Newton on the warping) at strain states.
 pub mod nonlinear {
     pub use crate::exact::{ExactOptions, ExactSolver, ExactState};
+    pub use crate::input::strains_from_json;
     pub use crate::law::{
         check_strains, energy, evaluate, evaluate_exact, exact_solver, section_radius,
         trapeze_error_estimates, trapeze_law, ExactReport,

@@ -572,6 +572,10 @@ impl Scene {
         let (text, marked) = mark_non_finite(text);
         let v: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| SceneError::new("scene", format!("not valid JSON: {e}")))?;
+        // the shape of the whole first: a marker inside a non-object would get a path rooted nowhere
+        if !v.is_object() {
+            return Err(SceneError::new("scene", "expected a JSON object"));
+        }
         if marked {
             if let Some(path) = find_marker(&v, String::new()) {
                 return Err(SceneError::new(

@@ -10,7 +10,7 @@
 //! JSON's `materials`) and optional `--material-map GROUP=MATERIAL[,theta1=DEG][,theta3=DEG]` entries
 //! (see [`section_service::mesh::read_msh`] for how physical groups find their material).
 use super::CliError;
-use section_service::mesh::{read_msh, GroupAssignment};
+use section_service::mesh::{mesh_from_json, read_msh, GroupAssignment};
 use shared::api::{SectionOptions, SectionResponse};
 use shared::{Material, Mesh};
 use std::collections::BTreeMap;
@@ -90,7 +90,7 @@ pub fn load_mesh(
             return Err("--material-map applies to .msh meshes only".into());
         }
         let text = read_text(path)?;
-        let mut mesh: Mesh = serde_json::from_str(&text)
+        let mut mesh: Mesh = mesh_from_json(&text)
             .map_err(|e| format!("{}: invalid mesh JSON: {e}", path.display()))?;
         if let Some(mat_path) = materials {
             // Extra materials (e.g. a shared library file) join the mesh's own; the mesh's win.

@@ -9,8 +9,10 @@
 //! (4x4 each, with `--summary`), matrices row-major, about the mesh origin.
 use super::CliError;
 use section_service::analyze;
+use section_service::mesh::mesh_from_json;
 use section_service::nonlinear::{
-    check_strains, evaluate, evaluate_exact, trapeze_error_estimates, trapeze_law,
+    check_strains, evaluate, evaluate_exact, strains_from_json, trapeze_error_estimates,
+    trapeze_law,
 };
 use serde::Serialize;
 use shared::api::{SectionOptions, StiffnessResult};
@@ -69,13 +71,6 @@ struct Answer {
     non_classical: Option<NonClassical>,
 }
 
-#[derive(serde::Deserialize)]
-#[serde(untagged)]
-enum StrainFile {
-    List(Vec<Vec<f64>>),
-    Body { strains: Vec<Vec<f64>> },
-}
-
 fn parse_model(s: &str) -> Result<LawModel, CliError> {
     serde_json::from_value(serde_json::Value::String(s.to_string())).map_err(|_| {
         format!("--model: unknown model '{s}' (expected linear, trapeze or exact)").into()
@@ -101,31 +96,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     let text = std::fs::read_to_string(&args.mesh)
         .map_err(|e| format!("{}: cannot read: {e}", args.mesh.display()))?;
-    let mesh: Mesh = serde_json::from_str(&text)
+    let mesh: Mesh = mesh_from_json(&text)
         .map_err(|e| format!("{}: not a mesh JSON: {e}", args.mesh.display()))?;
     let text = std::fs::read_to_string(&args.strains)
         .map_err(|e| format!("{}: cannot read: {e}", args.strains.display()))?;
-    let raw = match serde_json::from_str::<StrainFile>(&text) {
-        Ok(StrainFile::List(s)) | Ok(StrainFile::Body { strains: s }) => s,
-        Err(_) => {
-            return Err(format!(
-                "{}: expected an array of 6-component strain states [γ11, 2γ12, 2γ13, κ1, κ2, κ3] \
-                 or {{\"strains\": [...]}}",
-                args.strains.display()
-            )
-            .into())
-        }
-    };
-    let mut strains: Vec<Vec6> = Vec::with_capacity(raw.len());
-    for (i, e) in raw.iter().enumerate() {
-        let v: Vec6 = e.as_slice().try_into().map_err(|_| {
-            format!(
-                "strains[{i}]: a strain state has 6 components [γ11, 2γ12, 2γ13, κ1, κ2, κ3], got {} (wrong_length)",
-                e.len()
-            )
-        })?;
-        strains.push(v);
-    }
+    let strains: Vec<Vec6> =
+        strains_from_json(&text).map_err(|e| format!("{}: {e}", args.strains.display()))?;
     let section = analyze(&mesh, &SectionOptions::default())?;
     let results: Vec<Row> = match model {
         LawModel::Exact => {
