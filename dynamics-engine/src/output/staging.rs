@@ -11,6 +11,7 @@
 //! `DIR` is replaced only when it is absent, empty, or holds nothing but the names a run writes
 //! ([`RESULT_ENTRIES`]): a folder with anything else in it is refused before the run starts, so a
 //! mistyped `--out` never deletes a user's files.
+use super::atomic::sibling;
 use super::run_dir::OutputError;
 use std::path::{Path, PathBuf};
 
@@ -42,15 +43,6 @@ fn io_at(dir: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
         dir: dir.to_path_buf(),
         source,
     }
-}
-
-/// `.NAME.TAG-PID` beside `target`.
-fn sibling(target: &Path, tag: &str) -> PathBuf {
-    let name = target
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    target.with_file_name(format!(".{name}.{tag}-{}", std::process::id()))
 }
 
 fn remove_if_present(p: &Path) -> std::io::Result<()> {
@@ -184,17 +176,6 @@ impl Drop for Staging {
     }
 }
 
-/// Write `bytes` to `path` atomically: into a temporary file beside it, then renamed over it, so that a
-/// reader sees the old content or the new one, never a part.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = sibling(path, "tmp");
-    std::fs::write(&tmp, bytes)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .inspect_err(|_| {
-            let _ = std::fs::remove_file(&tmp);
-        })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -285,17 +266,6 @@ mod tests {
         std::fs::write(s.path().join("steps.csv"), "x").unwrap();
         drop(s);
         assert!(names(&root.join("deep")).is_empty());
-        std::fs::remove_dir_all(root).unwrap();
-    }
-
-    #[test]
-    fn write_atomic_replaces_the_file() {
-        let root = tmp("atomic");
-        let p = root.join("summary.json");
-        std::fs::write(&p, "old").unwrap();
-        write_atomic(&p, b"new").unwrap();
-        assert_eq!(std::fs::read_to_string(&p).unwrap(), "new");
-        assert_eq!(names(&root), ["summary.json"]);
         std::fs::remove_dir_all(root).unwrap();
     }
 }

@@ -202,7 +202,7 @@ pub struct Summary {
 impl Summary {
     pub fn write(&self, path: &std::path::Path) -> Result<(), std::io::Error> {
         let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
-        super::staging::write_atomic(path, (text + "\n").as_bytes())
+        super::atomic::write_atomic(path, (text + "\n").as_bytes())
     }
 }
 
