@@ -3,7 +3,7 @@
 //!
 //! - `resolve`: `POST /v1/sections` (mesh) or `GET /v1/sections/{id}`, then `GET /v1/sections/{id}/law` for
 //!   the closed-form trapeze law (absent if the service does not serve it).
-//! - `stiffness`: `POST /v1/sections/{id}/stiffness` in batches of at most [`HttpConfig::batch`] states.
+//! - `stiffness`: `POST /v1/sections/{id}/stiffness` in batches of at most [`HttpConfig::batch`] states (`exact`: [`HttpConfig::exact_batch`]).
 //! - `recover`: `POST /v1/sections/{id}/recover`.
 //!
 //! Failure policy: connection errors, timeouts and 5xx answers (a service restarting, overloaded or killed)
@@ -78,8 +78,11 @@ fn secs(d: Duration) -> String {
 pub struct HttpConfig {
     /// Base URL, e.g. `http://127.0.0.1:8080`.
     pub url: String,
-    /// Strain states per `/stiffness` request.
+    /// Strain states per `/stiffness` request of the `linear` and `trapeze` models.
     pub batch: usize,
+    /// Strain states per `exact` request: the service's default `--max-batch-exact` (each state is a
+    /// nonlinear section solve, so the service accepts far fewer per request).
+    pub exact_batch: usize,
     /// Timeouts, deadline and attempts.
     pub limits: ServiceLimits,
     /// First retry delay; doubled for each further retry up to [`HttpConfig::max_backoff`].
@@ -94,6 +97,7 @@ impl HttpConfig {
         HttpConfig {
             url: url.into().trim_end_matches('/').to_string(),
             batch: 50_000,
+            exact_batch: 1_000,
             limits: ServiceLimits::default(),
             backoff: Duration::from_millis(250),
             max_backoff: Duration::from_secs(4),
@@ -380,7 +384,12 @@ impl SectionSource for HttpSource {
         outputs: &[LawOutput],
     ) -> Result<Vec<StiffnessResult>, SourceError> {
         let mut out = Vec::with_capacity(strains.len());
-        for (k, chunk) in strains.chunks(self.config.batch.max(1)).enumerate() {
+        let batch = match model {
+            LawModel::Exact => self.config.exact_batch,
+            _ => self.config.batch,
+        }
+        .max(1);
+        for (k, chunk) in strains.chunks(batch).enumerate() {
             let req = StiffnessRequest {
                 model,
                 strains: chunk.to_vec(),
@@ -399,10 +408,8 @@ impl SectionSource for HttpSource {
                             if let Some(rest) = f.strip_prefix("strains[") {
                                 if let Some((i, tail)) = rest.split_once(']') {
                                     if let Ok(i) = i.parse::<usize>() {
-                                        info.field = Some(format!(
-                                            "strains[{}]{tail}",
-                                            i + k * self.config.batch.max(1)
-                                        ));
+                                        info.field =
+                                            Some(format!("strains[{}]{tail}", i + k * batch));
                                     }
                                 }
                             }
