@@ -140,6 +140,7 @@ pub fn run(
         cache_dir: Some(cache_dir),
         figures: !no_figures,
         progress: true,
+        on_step: None,
     };
     let summary = run_to_dir(&sc, out, &opts)?;
     eprintln!(

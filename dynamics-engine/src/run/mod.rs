@@ -37,6 +37,21 @@ pub struct RunOptions {
     pub figures: bool,
     /// Show a progress bar (only if stderr is a terminal).
     pub progress: bool,
+    /// Called after every accepted step of every pass ([`StepCallback`]).
+    pub on_step: Option<StepCallback>,
+}
+
+/// An observer of a run's progress, for library users (the Python package's progress callback): called
+/// after every accepted step with the simulated time and the scene's end time, in s. A coupled run calls it
+/// in every pass, the time starting again from 0. An `Err` stops the integration: the pass ends as a
+/// failure with that message, as a Newton failure would.
+#[derive(Clone)]
+pub struct StepCallback(pub Arc<dyn Fn(f64, f64) -> Result<(), String> + Send + Sync>);
+
+impl std::fmt::Debug for StepCallback {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("StepCallback")
+    }
 }
 
 impl Default for RunOptions {
@@ -46,6 +61,7 @@ impl Default for RunOptions {
             cache_dir: None,
             figures: true,
             progress: false,
+            on_step: None,
         }
     }
 }

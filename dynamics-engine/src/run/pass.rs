@@ -177,6 +177,9 @@ fn run_dynamic(
     let mut obs = |v: &StepView| -> Result<(), String> {
         rec.observe(v)?;
         progress.update(v.t, || format!("t = {:.4e} s, dt = {:.2e} s", v.t, v.dt));
+        if let Some(cb) = &opts.on_step {
+            (cb.0)(v.t, t_end)?;
+        }
         Ok(())
     };
     let mut failure = None;

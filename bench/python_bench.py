@@ -1,0 +1,68 @@
+"""Speed of the Python package against the Rust library on the seed's bar-1 square (10x10 Q8).
+
+- `section.stiffness` on 10^5 trapeze states (the strain magnitudes of
+  `section-service/examples/nonlinear_bench.rs`), all three outputs and forces alone: time per state;
+- `vamflex.analyze` of the seed mesh (a `vamflex.Mesh` built once): wall time per analysis.
+
+Prints one JSON line per measurement (median and range over --runs repetitions). Compare with
+`cargo run --release -p section-service --example nonlinear_bench` (trapeze per-state cost) and
+`section-service bench --sizes 10 --runs 101` (in-process analysis), interleaved (bench/python_bench.sh).
+
+Run: python bench/python_bench.py [--runs N] [--what stiffness|analyze|all]
+"""
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+import vamflex
+
+
+def states(n):
+    x = (np.arange(n) % 1024) * 0.618
+    return np.stack(
+        [1e-4 * np.sin(x), 1e-4 * np.cos(2 * x), 1e-4 * np.sin(3 * x), 0.03 * np.cos(x), 0.07 * np.sin(0.5 * x),
+         0.005 * np.sin(x)],
+        axis=1,
+    )
+
+
+def stats(name, samples, per=1):
+    s = np.array(samples) / per
+    return {"what": name, "median": float(np.median(s)), "min": float(s.min()), "max": float(s.max()), "runs": len(s)}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=21)
+    ap.add_argument("--what", default="all")
+    a = ap.parse_args()
+    mesh = vamflex.mesh.rectangle(0.26833, 0.26833, 10, 10, vamflex.mesh.isotropic(555.55556e6, -0.28, 44.44444))
+    section = vamflex.analyze(mesh)
+    if a.what in ("all", "stiffness"):
+        n = 100_000
+        e = states(n)
+        section.stiffness(e[:10])  # the law is built on first use
+        for outputs, label in ((("forces", "tangent", "secant"), "trapeze all outputs, ns/state"),
+                               ("forces", "trapeze forces, ns/state")):
+            t = []
+            for _ in range(a.runs):
+                t0 = time.perf_counter()
+                section.stiffness(e, model="trapeze", outputs=outputs)
+                t.append((time.perf_counter() - t0) * 1e9)
+            print(json.dumps(stats(label, t, n)))
+    if a.what in ("all", "analyze"):
+        for _ in range(5):
+            vamflex.analyze(mesh)
+        t = []
+        for _ in range(max(a.runs, 101)):
+            t0 = time.perf_counter()
+            vamflex.analyze(mesh)
+            t.append((time.perf_counter() - t0) * 1e3)
+        print(json.dumps(stats("analyze seed 10x10 Q8, ms", t)))
+
+
+if __name__ == "__main__":
+    main()

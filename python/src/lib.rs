@@ -1,0 +1,25 @@
+//! The native part of the `vamflex` Python package (`vamflex._native`): meshes, the in-process section
+//! analysis with its laws and recovery, and scene runs, over the same library code as the two CLIs. The
+//! Python part of the package (`python/vamflex/`) gives it its public shape; see `docs/python.md`.
+mod error;
+mod mesh;
+mod run;
+mod section;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<mesh::PyMesh>()?;
+    m.add_class::<section::PySection>()?;
+    m.add_function(wrap_pyfunction!(mesh::read_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::rectangle, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::box_section, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::tube, m)?)?;
+    m.add_function(wrap_pyfunction!(section::analyze, m)?)?;
+    m.add_function(wrap_pyfunction!(run::run, m)?)?;
+    m.add_function(wrap_pyfunction!(run::check_scene, m)?)?;
+    m.add("SOLVER_VERSION", section_service::SOLVER_VERSION)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

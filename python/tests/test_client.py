@@ -1,0 +1,96 @@
+"""`vamflex.Client` against a real `section-service serve` process: the same `Section` interface, the same
+numbers as in-process (bit for bit: the service writes shortest round-trip floats), errors with fields."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import vamflex
+from conftest import Service
+from test_section import MATRICES, seed_states
+
+
+@pytest.fixture(scope="module")
+def remote(service, seed_mesh_file):
+    client = vamflex.Client(service.url)
+    return client.analyze(vamflex.read_mesh(seed_mesh_file))
+
+
+def test_health(service):
+    h = vamflex.Client(service.url).health()
+    assert h["status"] == "ok" and h["solver_version"] == vamflex.SOLVER_VERSION
+
+
+def test_remote_section_is_the_local_one(remote, seed_section, service):
+    assert remote.remote and not seed_section.remote
+    assert remote.id == seed_section.id
+    for name in MATRICES:
+        assert np.array_equal(getattr(remote, name), getattr(seed_section, name)), name
+    assert remote.properties == seed_section.properties
+    again = vamflex.Client(service.url).section(remote.id)
+    assert np.array_equal(again.mass_matrix, seed_section.mass_matrix)
+
+
+@pytest.mark.parametrize("model", ["linear", "trapeze"])
+def test_remote_stiffness_is_the_local_one(remote, seed_section, model):
+    e = seed_states(40)
+    for a, b in zip(remote.stiffness(e, model=model), seed_section.stiffness(e, model=model)):
+        assert a.shape == b.shape and a.dtype == np.float64
+        assert np.array_equal(a, b)
+    one = remote.stiffness(e[5], model=model, outputs="tangent")
+    assert one.shape == (6, 6) and np.array_equal(one, seed_section.stiffness(e[5], model=model, outputs="tangent"))
+
+
+def test_remote_law_and_recovery_are_the_local_ones(remote, seed_section):
+    a, b = remote.law(), seed_section.law()
+    assert a.keys() == b.keys() and a["trapeze"].keys() == b["trapeze"].keys()
+    for k, v in b["trapeze"].items():
+        assert np.array_equal(a["trapeze"][k], v), k
+    e = seed_states(3)[2]
+    ra, rb = remote.recover(strains=e), seed_section.recover(strains=e)
+    for k, v in rb.gauss.items():
+        assert np.array_equal(ra.gauss[k], v), k
+    assert np.array_equal(ra.nodes["stress_material"], rb.nodes["stress_material"])
+
+
+def test_remote_errors_carry_field_and_status(service, seed_mesh_file, remote):
+    client = vamflex.Client(service.url)
+    mesh = json.loads(seed_mesh_file.read_text())
+    mesh["elements"][7]["nodes"][2] = 10_000
+    with pytest.raises(vamflex.MeshError) as err:
+        client.analyze(mesh)
+    assert isinstance(err.value, ValueError)
+    assert (err.value.status, err.value.field, err.value.code) == (422, "mesh.elements[7].nodes[2]", "node_index_out_of_range")
+    e = seed_states(6)
+    e[4, 4] = 50.0
+    with pytest.raises(vamflex.StrainError) as err:
+        remote.stiffness(e)
+    assert (err.value.status, err.value.field) == (422, "strains[4][4]")
+    e[4, 4] = np.nan
+    with pytest.raises(vamflex.StrainError) as err:
+        remote.stiffness(e)
+    assert err.value.field == "strains[4][4]"
+    with pytest.raises(vamflex.UnknownSectionError) as err:
+        client.section("0" * 64)
+    assert err.value.status == 404
+    with pytest.raises(vamflex.ServiceError) as err:
+        vamflex.Client("http://127.0.0.1:9").health()
+    assert err.value.code == "unreachable"
+
+
+def test_token(tmp_path, seed_mesh_file):
+    tokens = tmp_path / "tokens"
+    tokens.write_text("s3cret-token\n")
+    (tmp_path / "cache").mkdir()
+    s = Service(tmp_path / "cache", token_file=tokens)
+    try:
+        with pytest.raises(vamflex.ServiceError) as err:
+            vamflex.Client(s.url).health()
+        assert (err.value.status, err.value.code) == (401, "unauthorized")
+        section = vamflex.Client(s.url, token="s3cret-token").analyze(vamflex.read_mesh(seed_mesh_file))
+        assert section.stiffness(np.zeros(6), outputs="forces").shape == (6,)
+    finally:
+        s.stop()

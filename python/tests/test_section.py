@@ -1,0 +1,260 @@
+"""In-process sections against the CLI's JSON for the same input (bit for bit: same library code path),
+shapes and dtypes, closed forms the code did not produce, and the errors with their field paths."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import vamflex
+from conftest import SEED_MATERIAL, SIDE, run_cli
+
+MATRICES = {"timoshenko_stiffness": (6, 6), "classical_stiffness": (4, 4), "mass_matrix": (6, 6)}
+CENTRES = ("mass_center", "tension_center", "shear_center")
+SCALARS = ("mass_per_length", "area", "principal_bending_angle_deg")
+
+
+def seed_states(n: int) -> np.ndarray:
+    """Strain states of the seed's bar-1 magnitudes (those of the Rust law bench)."""
+    x = np.arange(n) * 0.618
+    return np.stack(
+        [1e-4 * np.sin(x), 1e-4 * np.cos(2 * x), 1e-4 * np.sin(3 * x), 0.03 * np.cos(x), 0.07 * np.sin(0.5 * x),
+         0.005 * np.sin(x)],
+        axis=1,
+    )
+
+
+def test_generator_makes_the_clis_mesh(seed_mesh_file):
+    ours = vamflex.mesh.rectangle(SIDE, SIDE, 10, 10, SEED_MATERIAL, kind="quad8")
+    assert json.loads(ours.to_json()) == json.loads(seed_mesh_file.read_text())
+    assert (ours.n_nodes, ours.n_elements) == (21 * 21 - 100, 100)
+    assert ours.nodes.shape == (341, 2) and ours.nodes.dtype == np.float64
+
+
+def test_properties_are_the_clis_bit_for_bit(seed_section, cli_analysis):
+    props = cli_analysis["properties"]
+    for name, shape in MATRICES.items():
+        a = getattr(seed_section, name)
+        assert a.shape == shape and a.dtype == np.float64
+        # array_equal on float64: every bit of every entry (no NaNs here).
+        assert np.array_equal(a, np.array(props[name])), name
+    for name in CENTRES:
+        a = getattr(seed_section, name)
+        assert a.shape == (2,) and np.array_equal(a, np.array(props[name])), name
+    for name in SCALARS:
+        assert getattr(seed_section, name) == props[name], name
+    assert seed_section.mesh_stats == props["mesh_stats"]
+    assert seed_section.id == cli_analysis["section_id"]
+    assert len(seed_section.id) == 64
+
+
+def test_closed_forms_of_the_square(seed_section):
+    a, E, nu, rho = SIDE, 555.55556e6, -0.28, 44.44444
+    G = E / (2 * (1 + nu))
+    k6 = seed_section.timoshenko_stiffness
+    assert seed_section.area == pytest.approx(a * a, rel=1e-12)
+    assert seed_section.mass_per_length == pytest.approx(rho * a * a, rel=1e-12)
+    assert k6[0, 0] == pytest.approx(E * a * a, rel=1e-9)
+    assert k6[4, 4] == pytest.approx(E * a**4 / 12, rel=1e-9)
+    # Saint-Venant torsion of a square: J = 0.140577 a^4 (series); the 10x10 Q8 mesh is within 1e-3.
+    assert k6[3, 3] == pytest.approx(0.1405770 * G * a**4, rel=1e-3)
+    assert np.allclose(seed_section.shear_center, 0, atol=1e-12)
+
+
+def test_mesh_sources_give_the_same_section(seed_mesh_file, seed_section):
+    text = seed_mesh_file.read_text()
+    for source in (text, json.loads(text), vamflex.Mesh(text), seed_mesh_file, str(seed_mesh_file)):
+        s = vamflex.analyze(source)
+        assert s.id == seed_section.id
+        assert np.array_equal(s.timoshenko_stiffness, seed_section.timoshenko_stiffness)
+
+
+@pytest.mark.parametrize("model", ["trapeze", "linear"])
+def test_stiffness_is_the_clis_bit_for_bit(tmp_path, seed_mesh_file, seed_section, model):
+    e = seed_states(25)
+    (tmp_path / "s.json").write_text(json.dumps(e.tolist()))
+    cli = json.loads(
+        run_cli("section-service", "stiffness", seed_mesh_file, "--strains", tmp_path / "s.json", "--model", model,
+                "--compact").stdout
+    )["results"]
+    f, k, s = seed_section.stiffness(e, model=model)
+    assert f.shape == (25, 6) and k.shape == (25, 6, 6) and s.shape == (25, 6, 6)
+    assert f.dtype == k.dtype == s.dtype == np.float64
+    assert np.array_equal(f, np.array([r["forces"] for r in cli]))
+    assert np.array_equal(k, np.array([r["tangent"] for r in cli]))
+    assert np.array_equal(s, np.array([r["secant"] for r in cli]))
+
+
+def test_exact_is_the_clis_bit_for_bit(tmp_path, seed_mesh_file, seed_section):
+    e = seed_states(2)
+    (tmp_path / "s.json").write_text(json.dumps(e.tolist()))
+    cli = json.loads(
+        run_cli("section-service", "stiffness", seed_mesh_file, "--strains", tmp_path / "s.json", "--model", "exact",
+                "--outputs", "forces,tangent", "--compact").stdout
+    )["results"]
+    f, k = seed_section.stiffness(e, model="exact", outputs=("forces", "tangent"))
+    assert np.array_equal(f, np.array([r["forces"] for r in cli]))
+    assert np.array_equal(k, np.array([r["tangent"] for r in cli]))
+
+
+def test_stiffness_identities(seed_section):
+    e = seed_states(50)
+    f_lin = seed_section.stiffness(e, model="linear", outputs="forces")
+    assert np.allclose(f_lin, e @ seed_section.timoshenko_stiffness.T, rtol=1e-14, atol=0)
+    f, s = seed_section.stiffness(e, outputs=("forces", "secant"))
+    # S_NL(e) e = f(e), and the trapeze forces differ from the linear ones (the trapeze effect).
+    assert np.allclose(np.einsum("nij,nj->ni", s, e), f, rtol=1e-10, atol=1e-9 * np.abs(f).max())
+    assert not np.allclose(f, f_lin, rtol=1e-6)
+    # At zero strain the tangent is K6.
+    k0 = seed_section.stiffness(np.zeros(6), outputs="tangent")
+    assert k0.shape == (6, 6) and np.allclose(k0, seed_section.timoshenko_stiffness, rtol=1e-12)
+
+
+def test_stiffness_outputs_order_and_input_forms(seed_section):
+    e = seed_states(10)
+    f, k, s = seed_section.stiffness(e)
+    s2, f2 = seed_section.stiffness(e, outputs=["secant", "forces"])
+    assert np.array_equal(s2, s) and np.array_equal(f2, f)
+    # Lists, Fortran-ordered and float32-exact arrays are converted once; the numbers do not change.
+    assert np.array_equal(seed_section.stiffness(e.tolist(), outputs="forces"), f)
+    assert np.array_equal(seed_section.stiffness(np.asfortranarray(e), outputs="forces"), f)
+    one = seed_section.stiffness(e[3], outputs=("forces", "tangent"))
+    assert one[0].shape == (6,) and one[1].shape == (6, 6)
+    assert np.array_equal(one[0], f[3]) and np.array_equal(one[1], k[3])
+    empty = seed_section.stiffness(np.zeros((0, 6)), outputs="forces")
+    assert empty.shape == (0, 6)
+
+
+def test_parallel_batches_equal_one_at_a_time(seed_section):
+    e = seed_states(9000)  # more than two chunks of 4096
+    f = seed_section.stiffness(e, outputs="forces")
+    for i in (0, 4095, 4096, 8191, 8999):
+        assert np.array_equal(seed_section.stiffness(e[i], outputs="forces"), f[i])
+
+
+def test_stiffness_releases_the_gil(seed_section):
+    e = seed_states(400_000)
+    count = 0
+    stop = threading.Event()
+
+    def spin():
+        nonlocal count
+        while not stop.is_set():
+            count += 1
+
+    t = threading.Thread(target=spin)
+    t.start()
+    time.sleep(0.05)
+    before = count
+    start = time.perf_counter()
+    seed_section.stiffness(e)
+    elapsed = time.perf_counter() - start
+    during = count - before
+    stop.set()
+    t.join()
+    # With the GIL held the other thread could not count at all while the batch runs.
+    assert elapsed > 0.02, elapsed
+    assert during > 10_000, during
+
+
+def test_law_data(seed_section):
+    law = seed_section.law()
+    assert law["section_id"] == seed_section.id
+    assert law["solver_version"] == vamflex.SOLVER_VERSION
+    assert law["local_models"] == ["linear", "trapeze"]
+    t = law["trapeze"]
+    assert t["k6"].shape == (6, 6) and t["s_hat"].shape == (11, 11) and t["d_t"].shape == (6, 6, 6)
+    assert t["h_nl"].shape == (6, 6)
+    assert np.array_equal(t["k6"], seed_section.timoshenko_stiffness)
+    assert np.array_equal(law["classical_stiffness"], seed_section.classical_stiffness)
+    # The radius is the farthest node: the square's corner.
+    assert t["radius"] == pytest.approx(SIDE / np.sqrt(2), rel=1e-12)
+    assert np.allclose(t["d_t"], np.transpose(t["d_t"], (1, 0, 2)), rtol=0, atol=0)
+
+
+def test_recovery(seed_section):
+    e = seed_states(4)[3]
+    r = seed_section.recover(strains=e)
+    m = 100 * 9  # 3x3 Gauss points per Q8
+    g = r.gauss
+    assert g["position"].shape == (m, 2) and g["weight"].shape == (m,) and g["element"].dtype == np.int64
+    for name in ("strain_beam", "stress_beam", "strain_material", "stress_material"):
+        assert g[name].shape == (m, 6) and g[name].dtype == np.float64
+    assert r.nodes["node"].shape == (800,)
+    assert np.array_equal(r.strains, e)
+    assert np.allclose(r.forces, seed_section.timoshenko_stiffness @ e, rtol=1e-14)
+    assert g["weight"].sum() == pytest.approx(SIDE * SIDE, rel=1e-12)
+    scale = np.abs(r.forces).max()
+    assert np.allclose(r.resultants(), r.forces, rtol=1e-8, atol=1e-8 * scale)
+    # From forces: the same state back.
+    back = seed_section.recover(forces=r.forces)
+    assert np.allclose(back.strains, e, rtol=1e-9, atol=1e-15)
+
+
+def test_bad_mesh_names_the_field_as_the_cli(tmp_path, seed_mesh_file):
+    mesh = json.loads(seed_mesh_file.read_text())
+    mesh["elements"][7]["nodes"][2] = 10_000
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(mesh))
+    cli = run_cli("section-service", "analyze", path, check=False)
+    assert cli.returncode == 2
+    with pytest.raises(vamflex.MeshError) as err:
+        vamflex.analyze(mesh)
+    assert isinstance(err.value, ValueError) and isinstance(err.value, vamflex.VamflexError)
+    assert err.value.field == "elements[7].nodes[2]"
+    assert err.value.code == "node_index_out_of_range"
+    assert err.value.field in cli.stderr and err.value.code in cli.stderr
+
+
+def test_mesh_shape_errors_name_the_path():
+    with pytest.raises(vamflex.MeshError) as err:
+        vamflex.Mesh({"nodes": [[0, 0], [1, 0], [1, 1]], "elements": [{"nodes": [0, 1, "x"], "material": "m"}],
+                      "materials": {}})
+    assert err.value.field == "elements[0].nodes[2]"
+    with pytest.raises(vamflex.MeshError) as err:
+        vamflex.Mesh('{"nodes": [[0, 0]], "elements": [], "materials": {"m": {"kind": "isotropic", "E": 1}}}')
+    assert err.value.field == "materials.m"
+    with pytest.raises(vamflex.MeshError) as err:
+        vamflex.mesh.rectangle(1, 1, 2, 2, SEED_MATERIAL, kind="quad7")
+    assert err.value.field == "kind"
+    with pytest.raises(vamflex.MeshError) as err:
+        vamflex.mesh.rectangle(1, 1, 2, 2, SEED_MATERIAL, grading=2.0)
+    assert err.value.code == "invalid_parameter"
+
+
+def test_strain_errors_name_the_state(seed_section):
+    e = seed_states(6)
+    e[4, 4] = 50.0  # κ2 = 50 1/m: a fibre strain of 9.5 at the corner
+    with pytest.raises(vamflex.StrainError) as err:
+        seed_section.stiffness(e)
+    assert (err.value.field, err.value.code) == ("strains[4][4]", "strain_out_of_range")
+    e[4, 4] = 0.0
+    e[2, 1] = np.nan
+    with pytest.raises(vamflex.StrainError) as err:
+        seed_section.stiffness(e)
+    assert (err.value.field, err.value.code) == ("strains[2][1]", "not_finite")
+    with pytest.raises(vamflex.StrainError) as err:
+        seed_section.stiffness(np.zeros((3, 5)))
+    assert (err.value.field, err.value.code) == ("strains", "wrong_length")
+    with pytest.raises(vamflex.InputError) as err:
+        seed_section.stiffness(np.zeros(6), model="cubic")
+    assert err.value.field == "model"
+    with pytest.raises(ValueError) as err:
+        seed_section.stiffness(np.zeros(6), outputs=("forces", "energy"))
+    assert err.value.field == "outputs[1]"
+    with pytest.raises(vamflex.StrainError) as err:
+        seed_section.recover(strains=[0, 0, 0, np.inf, 0, 0])
+    assert err.value.field == "strains[3]"
+    with pytest.raises(vamflex.StrainError) as err:
+        seed_section.recover(strains=np.zeros(6), forces=np.zeros(6))
+    assert err.value.code == "strains_or_forces"
+
+
+def test_unknown_options_are_rejected(seed_mesh_file):
+    with pytest.raises(vamflex.InputError) as err:
+        vamflex.analyze(seed_mesh_file, refine=2)
+    assert err.value.field.startswith("options")
