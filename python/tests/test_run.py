@@ -70,9 +70,11 @@ def test_pendulum_period(tmp_path):
 def test_progress_callback(tmp_path):
     seen = []
     r = vamflex.run(PENDULUM, progress=lambda t, t_end: seen.append((t, t_end)), cache_dir=tmp_path)
-    assert len(seen) == r.summary["steps"]
+    # Once at the start, then after every accepted step.
+    assert len(seen) == r.summary["steps"] + 1
     ts = np.array([t for t, _ in seen])
-    assert np.all(np.diff(ts) > 0) and ts[-1] == pytest.approx(seen[0][1])
+    assert ts[0] == 0.0 and np.all(np.diff(ts) > 0) and ts[-1] == pytest.approx(seen[0][1])
+    assert np.array_equal(ts, r.t)
 
 
 def test_progress_callback_can_stop_the_run(tmp_path):

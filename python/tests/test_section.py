@@ -4,6 +4,7 @@ shapes and dtypes, closed forms the code did not produce, and the errors with th
 from __future__ import annotations
 
 import json
+import sys
 import threading
 import time
 
@@ -89,7 +90,9 @@ def test_stiffness_is_the_clis_bit_for_bit(tmp_path, seed_mesh_file, seed_sectio
     assert np.array_equal(s, np.array([r["secant"] for r in cli]))
 
 
-def test_exact_is_the_clis_bit_for_bit(tmp_path, seed_mesh_file, seed_section):
+def test_exact_is_the_clis_to_round_off(tmp_path, seed_mesh_file, seed_section):
+    """`exact` solves run faer's parallel kernels, whose summation order follows the thread split: the same
+    states agree to round-off of the largest force, not bit for bit."""
     e = seed_states(2)
     (tmp_path / "s.json").write_text(json.dumps(e.tolist()))
     cli = json.loads(
@@ -97,8 +100,11 @@ def test_exact_is_the_clis_bit_for_bit(tmp_path, seed_mesh_file, seed_section):
                 "--outputs", "forces,tangent", "--compact").stdout
     )["results"]
     f, k = seed_section.stiffness(e, model="exact", outputs=("forces", "tangent"))
-    assert np.array_equal(f, np.array([r["forces"] for r in cli]))
-    assert np.array_equal(k, np.array([r["tangent"] for r in cli]))
+    f_cli, k_cli = np.array([r["forces"] for r in cli]), np.array([r["tangent"] for r in cli])
+    assert np.allclose(f, f_cli, rtol=1e-10, atol=1e-12 * np.abs(f_cli).max())
+    assert np.allclose(k, k_cli, rtol=1e-10, atol=1e-12 * np.abs(k_cli).max())
+    # Not the trapeze numbers: the nonlinear solve is a different law.
+    assert not np.allclose(f, seed_section.stiffness(e, outputs="forces"), rtol=1e-9)
 
 
 def test_stiffness_identities(seed_section):
@@ -137,7 +143,9 @@ def test_parallel_batches_equal_one_at_a_time(seed_section):
 
 
 def test_stiffness_releases_the_gil(seed_section):
-    e = seed_states(400_000)
+    """A thread that counts gets the interpreter while the batch runs. The switch interval is raised to
+    1 s, so a call that kept the GIL would not be interrupted for the counter during its run (0.02–0.5 s)."""
+    e = seed_states(200_000)
     count = 0
     stop = threading.Event()
 
@@ -145,20 +153,23 @@ def test_stiffness_releases_the_gil(seed_section):
         nonlocal count
         while not stop.is_set():
             count += 1
+            if count % 100 == 0:
+                time.sleep(0)  # lets the main thread back in once the call returns
 
-    t = threading.Thread(target=spin)
-    t.start()
-    time.sleep(0.05)
-    before = count
-    start = time.perf_counter()
-    seed_section.stiffness(e)
-    elapsed = time.perf_counter() - start
-    during = count - before
-    stop.set()
-    t.join()
-    # With the GIL held the other thread could not count at all while the batch runs.
-    assert elapsed > 0.02, elapsed
-    assert during > 10_000, during
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1.0)
+    try:
+        t = threading.Thread(target=spin)
+        t.start()
+        time.sleep(0.01)
+        before = count
+        seed_section.stiffness(e, outputs=("forces", "tangent"))
+        during = count - before
+        stop.set()
+        t.join()
+    finally:
+        sys.setswitchinterval(old)
+    assert during > 1000, during
 
 
 def test_law_data(seed_section):

@@ -75,7 +75,7 @@ def run(
 
     ``out``: also write the output folder of ``dynamics-engine run`` (CSV, summary.json, figures unless
     ``figures=False``). ``progress``: ``True`` draws the engine's progress bar on a terminal; a callable
-    ``f(t, t_end)`` (s) is called after every accepted step of every coupling pass, and an exception it
+    ``f(t, t_end)`` (s) is called at the start (``t = 0``) and after every accepted step of every coupling pass, and an exception it
     raises stops the run and propagates. ``cache_dir``: the local section cache (default ``.vamflex-cache``
     in the working directory); ``service``: analyse sections through the service at this URL instead.
 

@@ -37,12 +37,12 @@ pub struct RunOptions {
     pub figures: bool,
     /// Show a progress bar (only if stderr is a terminal).
     pub progress: bool,
-    /// Called after every accepted step of every pass ([`StepCallback`]).
+    /// Called at the start and after every accepted step of every pass ([`StepCallback`]).
     pub on_step: Option<StepCallback>,
 }
 
 /// An observer of a run's progress, for library users (the Python package's progress callback): called
-/// after every accepted step with the simulated time and the scene's end time, in s. A coupled run calls it
+/// with the initial state (t = 0) and after every accepted step, with the simulated time and the scene's end time, in s. A coupled run calls it
 /// in every pass, the time starting again from 0. An `Err` stops the integration: the pass ends as a
 /// failure with that message, as a Newton failure would.
 #[derive(Clone)]
