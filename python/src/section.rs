@@ -14,6 +14,7 @@ use shared::matrix::mat6_to_na;
 use shared::recovery::RecoverInput;
 use shared::{LawModel, LawOutput, Mesh};
 use std::sync::OnceLock;
+use vamflex_law::ConstitutiveLaw;
 
 /// States per parallel task: large enough that scheduling costs nothing next to the evaluations.
 const CHUNK: usize = 4096;
@@ -221,6 +222,16 @@ fn compute(
         }
         LawModel::Trapeze => {
             let law = trapeze_law(section).map_err(|e| Error::section(InputKind::Strain, e))?;
+            if outs == [LawOutput::Forces] {
+                // The force part of `state` alone: the same operations in the same order, so the same bits,
+                // without the tangent and secant work.
+                fill(n, &mut b, |i, f, _, _| {
+                    if let Some(f) = f {
+                        f.copy_from_slice(law.forces(&state(i)).as_slice());
+                    }
+                });
+                return Ok(b);
+            }
             fill(n, &mut b, |i, f, t, s| {
                 let st = law.state(&state(i));
                 if let Some(f) = f {
