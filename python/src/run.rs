@@ -64,6 +64,7 @@ pub fn run<'py>(
     });
     let opts = RunOptions {
         service,
+        service_limits: Default::default(),
         cache_dir,
         figures,
         progress: bar,
