@@ -23,8 +23,9 @@ fn main() {
         }
     };
     if let Err(e) = execute(cli.command) {
-        // One line, whatever the message contains (docs/cli.md: exit 2 with one clear line).
-        let line = e.to_string().replace(['\n', '\r'], " ");
+        // One line, whatever the message contains (docs/cli.md: exit 2 with one clear line), and no
+        // 300-digit numbers (serde prints a float where an integer belongs in full).
+        let line = shared::error::shorten_numbers(&e.to_string().replace(['\n', '\r'], " "));
         eprint_line(&format!("error: {line}"));
         std::process::exit(e.exit_code());
     }

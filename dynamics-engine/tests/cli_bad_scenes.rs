@@ -71,6 +71,19 @@ fn assert_bad(tag: &str, text: &str, expect: &[&str]) {
 }
 
 #[test]
+fn huge_numbers_in_the_error_line_are_printed_short() {
+    // A float given for an integer: the line shows it short, never as its 301 digits.
+    let mut s = base();
+    s["bodies"][0]["elements"] = json!(1e300);
+    let (code, _, err) = check_text("huge", &s.to_string());
+    assert_eq!(code, 2, "stderr: {err}");
+    assert!(
+        (err.contains("1e300") || err.contains("1e+300")) && !err.contains("0000000000"),
+        "{err}"
+    );
+}
+
+#[test]
 fn the_base_scene_is_valid() {
     let (code, out, err) = check_text("ok", &base().to_string());
     assert_eq!(code, 0, "stderr: {err}");

@@ -73,7 +73,10 @@ fn main() {
         Command::Serve(a) => cli::serve::run(a),
     };
     if let Err(e) = result {
-        eprint_line(&format!("section-service: {e}"));
+        // No 300-digit numbers in the line (serde prints a float where an integer belongs in full).
+        eprint_line(&shared::error::shorten_numbers(&format!(
+            "section-service: {e}"
+        )));
         std::process::exit(2);
     }
 }

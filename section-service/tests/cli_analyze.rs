@@ -113,6 +113,18 @@ fn unreadable_and_malformed_inputs_exit_2_with_one_line() {
 
     let err = failure(analyze_msh(&msh, &mats).args(["--material-map", "plate"]));
     assert!(err.contains("GROUP=MATERIAL"), "{err}");
+
+    // A float where a node index belongs: the line shows it short (`1e300`), never as its 301 digits.
+    std::fs::write(
+        &bad,
+        r#"{"nodes": [[0, 0], [1, 0], [1, 1]], "elements": [{"nodes": [0, 1, 1e300]}], "materials": {}}"#,
+    )
+    .unwrap();
+    let err = failure(analyze().arg(&bad));
+    assert!(
+        (err.contains("1e300") || err.contains("1e+300")) && !err.contains("0000000000"),
+        "{err}"
+    );
 }
 
 /// `section-service analyze <msh> --materials <mats>`, further arguments to follow.

@@ -117,7 +117,7 @@ impl From<crate::cache::CacheError> for ApiError {
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let mut info = self.info;
-        info.message = shorten_numbers(&info.message);
+        info.message = shared::error::shorten_numbers(&info.message);
         let body = serde_json::to_vec(&ErrorBody { error: info }).unwrap_or_else(|_| {
             br#"{"error":{"code":"internal","message":"error encoding"}}"#.to_vec()
         });
@@ -133,47 +133,6 @@ impl IntoResponse for ApiError {
         }
         resp
     }
-}
-
-/// Longest run of digits an error message prints as it is; longer numbers (serde prints `1e300` as 301
-/// digits) are rewritten in scientific notation with at most 6 significant digits.
-const MAX_DIGITS: usize = 20;
-
-/// `message` with every decimal number of more than [`MAX_DIGITS`] digits in scientific notation.
-pub fn shorten_numbers(message: &str) -> String {
-    let b = message.as_bytes();
-    let mut out = String::with_capacity(message.len());
-    let mut i = 0;
-    while i < b.len() {
-        if !b[i].is_ascii_digit() {
-            let start = i;
-            while i < b.len() && !b[i].is_ascii_digit() {
-                i += 1;
-            }
-            out.push_str(&message[start..i]);
-            continue;
-        }
-        let start = i;
-        while i < b.len() && (b[i].is_ascii_digit() || b[i] == b'.') {
-            i += 1;
-        }
-        let run = &message[start..i];
-        let digits = run.bytes().filter(u8::is_ascii_digit).count();
-        match run.trim_end_matches('.').parse::<f64>() {
-            Ok(v) if digits > MAX_DIGITS => {
-                let sci = format!("{v:.5e}");
-                // 1.00000e300 -> 1e300
-                let (mantissa, exp) = sci.split_once('e').unwrap_or((&sci, "0"));
-                let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
-                out.push_str(&format!("{mantissa}e{exp}"));
-                if run.ends_with('.') {
-                    out.push('.');
-                }
-            }
-            _ => out.push_str(run),
-        }
-    }
-    out
 }
 
 /// For a body that failed with "trailing characters" inside a value (a fixed-size array given too many
