@@ -87,8 +87,10 @@ def test_token(tmp_path, seed_mesh_file):
     (tmp_path / "cache").mkdir()
     s = Service(tmp_path / "cache", token_file=tokens)
     try:
+        # /healthz is the open liveness probe; everything else needs the token (docs/http-api.md).
+        assert vamflex.Client(s.url).health()["status"] == "ok"
         with pytest.raises(vamflex.ServiceError) as err:
-            vamflex.Client(s.url).health()
+            vamflex.Client(s.url).analyze(vamflex.read_mesh(seed_mesh_file))
         assert (err.value.status, err.value.code) == (401, "unauthorized")
         section = vamflex.Client(s.url, token="s3cret-token").analyze(vamflex.read_mesh(seed_mesh_file))
         assert section.stiffness(np.zeros(6), outputs="forces").shape == (6,)
