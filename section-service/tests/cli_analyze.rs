@@ -13,6 +13,12 @@ fn failure(cmd: &mut Command) -> String {
     one_line_failure(&cmd.output().unwrap(), PROG)
 }
 
+/// Write `text` to `path`, run `section-service analyze` on it and return its one failure line.
+fn analyze_text(path: &std::path::Path, text: &str) -> String {
+    std::fs::write(path, text).unwrap();
+    failure(analyze().arg(path))
+}
+
 /// `section-service analyze`, arguments to follow.
 fn analyze() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_section-service"));
@@ -68,21 +74,17 @@ fn unreadable_and_malformed_inputs_exit_2_with_one_line() {
     );
 
     let bad = scratch_path("bad.json");
-    std::fs::write(
+    let err = analyze_text(
         &bad,
         "{\n  \"nodes\": [[0, 0], [1, 0]],\n  \"elements\": [ {\"nodes\": [0, 1,, 2]} ]\n}",
-    )
-    .unwrap();
-    let err = failure(analyze().arg(&bad));
+    );
     assert!(err.contains("line 3 column"), "{err}");
 
     // Wrong shape: unknown field (the wire types deny unknown fields).
-    std::fs::write(
+    let err = analyze_text(
         &bad,
         r#"{"nodes": [], "elements": [], "materials": {}, "extra": 1}"#,
-    )
-    .unwrap();
-    let err = failure(analyze().arg(&bad));
+    );
     assert!(err.contains("extra"), "{err}");
 
     // .msh needs --materials.
@@ -115,12 +117,10 @@ fn unreadable_and_malformed_inputs_exit_2_with_one_line() {
     assert!(err.contains("GROUP=MATERIAL"), "{err}");
 
     // A float where a node index belongs: the line shows it short (`1e300`), never as its 301 digits.
-    std::fs::write(
+    let err = analyze_text(
         &bad,
         r#"{"nodes": [[0, 0], [1, 0], [1, 1]], "elements": [{"nodes": [0, 1, 1e300]}], "materials": {}}"#,
-    )
-    .unwrap();
-    let err = failure(analyze().arg(&bad));
+    );
     assert!(
         (err.contains("1e300") || err.contains("1e+300")) && !err.contains("0000000000"),
         "{err}"
@@ -203,12 +203,10 @@ fn msh_input_equals_the_generated_json_mesh() {
 #[test]
 fn invalid_mesh_names_the_field() {
     let bad = scratch_path("unknown_material.json");
-    std::fs::write(
+    let err = analyze_text(
         &bad,
         r#"{"nodes": [[0,0],[1,0],[0,1]], "elements": [{"nodes": [0,1,2], "material": "wood"}],
             "materials": {"steel": {"kind": "isotropic", "E": 2e11, "nu": 0.3, "rho": 7800}}}"#,
-    )
-    .unwrap();
-    let err = failure(analyze().arg(&bad));
+    );
     assert!(err.contains("elements[0].material"), "{err}");
 }

@@ -20,6 +20,14 @@ fn bin() -> &'static Path {
     Path::new(env!("CARGO_BIN_EXE_section-service"))
 }
 
+/// A service on a free port with its cache in a fresh temporary folder (kept while the first value lives)
+/// and the extra `serve` flags.
+fn start(tag: &str, flags: &[&str]) -> (test_support::TempDir, Service) {
+    let tmp = test_support::temp_dir(tag);
+    let svc = Service::start_with(bin(), &tmp.path().join("cache"), "127.0.0.1:0", flags);
+    (tmp, svc)
+}
+
 fn runtime() -> tokio::runtime::Runtime {
     tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -95,13 +103,7 @@ fn healthz(addr: &str, limit: Duration) -> Option<u16> {
 
 #[test]
 fn a_client_that_stalls_in_its_headers_or_idles_is_closed_within_the_header_timeout() {
-    let tmp = test_support::temp_dir("slow-head");
-    let svc = Service::start_with(
-        bin(),
-        &tmp.path().join("cache"),
-        "127.0.0.1:0",
-        &["--header-timeout-s", "1"],
-    );
+    let (_tmp, svc) = start("slow-head", &["--header-timeout-s", "1"]);
     // Half a request head, then nothing.
     let mut half = TcpStream::connect(&svc.addr).unwrap();
     half.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: ")
@@ -136,13 +138,7 @@ fn a_client_that_stalls_in_its_headers_or_idles_is_closed_within_the_header_time
 
 #[test]
 fn a_body_shorter_than_its_content_length_gets_a_json_400_within_the_body_timeout() {
-    let tmp = test_support::temp_dir("slow-body");
-    let svc = Service::start_with(
-        bin(),
-        &tmp.path().join("cache"),
-        "127.0.0.1:0",
-        &["--body-timeout-s", "1"],
-    );
+    let (_tmp, svc) = start("slow-body", &["--body-timeout-s", "1"]);
     let mut s = TcpStream::connect(&svc.addr).unwrap();
     let t0 = Instant::now();
     s.write_all(
@@ -170,11 +166,8 @@ fn a_body_shorter_than_its_content_length_gets_a_json_400_within_the_body_timeou
 /// idle sockets are closed after the header timeout, and a new client's `/healthz` is answered.
 #[test]
 fn idle_sockets_beyond_the_connection_limit_do_not_lock_out_healthz() {
-    let tmp = test_support::temp_dir("conn-limit");
-    let svc = Service::start_with(
-        bin(),
-        &tmp.path().join("cache"),
-        "127.0.0.1:0",
+    let (_tmp, svc) = start(
+        "conn-limit",
         &["--max-connections", "16", "--header-timeout-s", "1"],
     );
     let idle: Vec<TcpStream> = (0..70)
@@ -264,13 +257,7 @@ fn wait_for_line(lines: &Lines, needle: &str, limit: Duration) -> Option<String>
 
 #[test]
 fn json_logs_name_route_status_latency_section_and_cache_tier() {
-    let tmp = test_support::temp_dir("json-log");
-    let svc = Service::start_with(
-        bin(),
-        &tmp.path().join("cache"),
-        "127.0.0.1:0",
-        &["--log-format", "json"],
-    );
+    let (_tmp, svc) = start("json-log", &["--log-format", "json"]);
     let rt = runtime();
     let body = section_body(&rectangle(B, H, 4, 2));
     let (st, first) = post(&rt, &format!("{}/v1/sections", svc.url), &body);
@@ -375,8 +362,7 @@ fn meshes() -> Vec<Value> {
 
 /// The answers of a fresh service (its own new cache) to `meshes()`.
 fn fresh_answers(rt: &tokio::runtime::Runtime) -> Vec<Value> {
-    let tmp = test_support::temp_dir("fresh");
-    let svc = Service::start(bin(), &tmp.path().join("cache"), "127.0.0.1:0");
+    let (_tmp, svc) = start("fresh", &[]);
     meshes()
         .iter()
         .map(|m| {
@@ -398,8 +384,7 @@ fn exact_batch() -> Value {
 
 /// The fresh service's answer to `exact_batch()` on the first mesh.
 fn fresh_exact(rt: &tokio::runtime::Runtime, first: &Value) -> Value {
-    let tmp = test_support::temp_dir("fresh-exact");
-    let svc = Service::start(bin(), &tmp.path().join("cache"), "127.0.0.1:0");
+    let (_tmp, svc) = start("fresh-exact", &[]);
     let (st, _) = post(rt, &format!("{}/v1/sections", svc.url), &meshes()[0]);
     assert_eq!(st, 201);
     let id = first["section_id"].as_str().unwrap();

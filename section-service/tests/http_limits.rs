@@ -31,6 +31,15 @@ async fn post(c: &reqwest::Client, url: &str, body: &Value) -> (u16, Value) {
     (st, r.json().await.unwrap())
 }
 
+/// POST an `exact` batch of `strains` (all outputs).
+async fn post_exact(
+    c: &reqwest::Client,
+    url: &str,
+    strains: impl serde::Serialize,
+) -> (u16, Value) {
+    post(c, url, &json!({ "model": "exact", "strains": strains })).await
+}
+
 /// POST a rectangle section and return its id.
 async fn section(c: &reqwest::Client, svc: &Service, nx: usize, ny: usize) -> String {
     let (st, v) = post(
@@ -242,20 +251,10 @@ async fn exact_work_stops_at_the_deadline_and_when_the_client_goes_away() {
     let url = format!("{}/v1/sections/{id}/stiffness", svc.url);
     // Cost of one exact state on this mesh (all outputs: five solves each), to size a batch that needs
     // well over the time limit.
-    let (st, v) = post(
-        &c,
-        &url,
-        &json!({ "model": "exact", "strains": distinct_states(1, 99.0) }),
-    )
-    .await;
+    let (st, v) = post_exact(&c, &url, distinct_states(1, 99.0)).await;
     assert_eq!(st, 200, "{v}");
     let t0 = Instant::now();
-    let (st, v) = post(
-        &c,
-        &url,
-        &json!({ "model": "exact", "strains": distinct_states(4, 100.0) }),
-    )
-    .await;
+    let (st, v) = post_exact(&c, &url, distinct_states(4, 100.0)).await;
     assert_eq!(st, 200, "{v}");
     let per_state = t0.elapsed().as_secs_f64() / 4.0;
     let n = ((12.0 / per_state) as usize).clamp(60, 5000);
@@ -263,12 +262,7 @@ async fn exact_work_stops_at_the_deadline_and_when_the_client_goes_away() {
 
     // The deadline: a 503 after about 1 s, then no more CPU work for this batch.
     let t0 = Instant::now();
-    let (st, v) = post(
-        &c,
-        &url,
-        &json!({ "model": "exact", "strains": distinct_states(n, 0.0) }),
-    )
-    .await;
+    let (st, v) = post_exact(&c, &url, distinct_states(n, 0.0)).await;
     let waited = t0.elapsed().as_secs_f64();
     assert_eq!(st, 503, "{v}");
     assert_eq!(error_of(&v).0, "timeout");
@@ -284,12 +278,7 @@ async fn exact_work_stops_at_the_deadline_and_when_the_client_goes_away() {
     let (_tmp2, svc) = start(&["--timeout-s", "60", "--max-batch-exact", "5000"]);
     let id = section(&c, &svc, 8, 8).await;
     let url = format!("{}/v1/sections/{id}/stiffness", svc.url);
-    let (st, v) = post(
-        &c,
-        &url,
-        &json!({ "model": "exact", "strains": distinct_states(1, 99.0) }),
-    )
-    .await;
+    let (st, v) = post_exact(&c, &url, distinct_states(1, 99.0)).await;
     assert_eq!(st, 200, "{v}");
     let s = raw_exact_request(&svc.addr, &id, &distinct_states(n, 7.0));
     std::thread::sleep(Duration::from_millis(500));
@@ -374,14 +363,7 @@ async fn a_full_exact_pool_answers_503_with_retry_after() {
     let long = tokio::spawn({
         let c = c.clone();
         let url = url.clone();
-        async move {
-            post(
-                &c,
-                &url,
-                &json!({ "model": "exact", "strains": distinct_states(60, 0.0) }),
-            )
-            .await
-        }
+        async move { post_exact(&c, &url, distinct_states(60, 0.0)).await }
     });
     let t0 = Instant::now();
     while metric(&c, &svc, "vamflex_exact_states_in_flight").await == 0.0 {

@@ -20,12 +20,8 @@ use test_support::{mutate_json, rectangle_json, Mutation, MUTATION_KINDS};
 
 /// The cases of a run: `PROPTEST_CASES`, else 2000; failures are not written into the source tree.
 fn config() -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(2000);
     ProptestConfig {
-        cases,
+        cases: test_support::property_cases(),
         failure_persistence: None,
         ..ProptestConfig::default()
     }

@@ -24,7 +24,7 @@ mod service;
 
 pub use dirs::{scratch_path, temp_dir};
 pub use mesh::{rectangle_json, steel, E_STEEL, NU_STEEL, RHO_STEEL};
-pub use mutate::{mutate_json, Mutation, MUTATION_KINDS};
+pub use mutate::{mutate_json, property_cases, Mutation, MUTATION_KINDS};
 pub use numeric::{assert_sig, max_rel_diff, read_numeric_csv, rel, series_rel_diff};
 pub use pipes::run_with_closed_stdout;
 pub use process::{

@@ -180,3 +180,12 @@ pub fn mutate_json(doc: &Value, mutations: &[Mutation]) -> String {
     }
     text
 }
+
+/// Cases per property of the parser property tests: `PROPTEST_CASES` when set (10^5 for a long run),
+/// else 2000.
+pub fn property_cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2000)
+}
