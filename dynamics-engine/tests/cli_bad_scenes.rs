@@ -4,7 +4,7 @@
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::process::Command;
-use test_support::{run, temp_dir};
+use test_support::{one_line_error, run, temp_dir};
 
 fn diag(v: [f64; 6]) -> Value {
     let mut m = vec![vec![0.0; 6]; 6];
@@ -222,8 +222,5 @@ fn broken_json_and_missing_file() {
         .arg(missing.path())
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.contains("scene: cannot read"), "{err}");
+    one_line_error(&o, &["scene: cannot read"], "a missing scene file");
 }

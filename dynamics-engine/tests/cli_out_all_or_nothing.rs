@@ -5,7 +5,9 @@
 //! own files (a rerun must reproduce the same listing).
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use test_support::temp_dir;
+use test_support::{
+    one_line_error, sorted_names as listing, steel, temp_dir, write_outer_strip_scene,
+};
 
 /// The pendulum scene cut to 0.05 s, with `edit` applied, written into `dir`.
 fn pendulum(dir: &Path, tag: &str, edit: impl FnOnce(&mut serde_json::Value)) -> PathBuf {
@@ -22,24 +24,8 @@ fn pendulum(dir: &Path, tag: &str, edit: impl FnOnce(&mut serde_json::Value)) ->
 /// A scene whose section is a mesh, so that the run must ask the section service.
 fn mesh_scene(dir: &Path) -> PathBuf {
     use section_service::mesh::{rectangle, ElementKind};
-    let mesh = rectangle(
-        0.05,
-        0.002,
-        10,
-        2,
-        ElementKind::Quad8,
-        "steel",
-        test_support::steel(),
-    )
-    .unwrap();
-    let json = test_support::outer_strip_scene(
-        "strip",
-        serde_json::to_value(&mesh).unwrap(),
-        [2.0, 0.0, 0.0],
-    );
-    let p = dir.join("mesh.json");
-    std::fs::write(&p, json.to_string()).unwrap();
-    p
+    let mesh = rectangle(0.05, 0.002, 10, 2, ElementKind::Quad8, "steel", steel()).unwrap();
+    write_outer_strip_scene(&dir.join("mesh.json"), "strip", &mesh)
 }
 
 fn engine(scene: &Path, out: &Path, extra: &[&str]) -> Output {
@@ -52,16 +38,6 @@ fn engine(scene: &Path, out: &Path, extra: &[&str]) -> Output {
         .args(extra)
         .output()
         .unwrap()
-}
-
-/// The sorted names in `dir`.
-fn listing(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// A loopback port nobody listens on.
@@ -153,13 +129,8 @@ fn a_folder_with_other_files_is_refused_and_left_alone() {
     let good = pendulum(root, "good", |_| {});
     // `root` holds the scene file itself: not a result folder
     let o = engine(&good, root, &[]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(
-        err.contains("--out") && err.contains("good.json"),
-        "the refusal must name --out and the foreign file: {err}"
-    );
+    // the refusal names --out and the foreign file
+    one_line_error(&o, &["--out", "good.json"], "a folder with a scene in it");
     assert_eq!(listing(root), ["good.json"]);
     // a file is not a folder either
     let o = engine(&good, &good, &[]);

@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
-use test_support::{outer_strip_scene, steel, temp_dir};
+use test_support::{one_line_error, steel, temp_dir, write_outer_strip_scene};
 
 /// What the fake service does with a connection.
 #[derive(Clone, Copy, PartialEq)]
@@ -76,14 +76,7 @@ impl Drop for FakeService {
 /// A coupled scene whose section is a mesh: the run's first act is `POST /v1/sections`.
 fn mesh_scene(dir: &Path) -> PathBuf {
     let mesh = rectangle(0.05, 0.002, 10, 2, ElementKind::Quad8, "steel", steel()).unwrap();
-    let json = outer_strip_scene(
-        "strip",
-        serde_json::to_value(&mesh).unwrap(),
-        [2.0, 0.0, 0.0],
-    );
-    let p = dir.join("scene.json");
-    std::fs::write(&p, json.to_string()).unwrap();
-    p
+    write_outer_strip_scene(&dir.join("scene.json"), "strip", &mesh)
 }
 
 /// Run the engine against `url` with `flags`; returns the exit code, the stderr lines and the wall time.
@@ -250,12 +243,6 @@ fn bad_service_flags_are_argument_errors() {
             ])
             .output()
             .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{flag} {value}: {err}");
-        assert_eq!(err.lines().count(), 1, "{flag} {value}: {err}");
-        assert!(
-            err.contains(flag) && err.contains(value),
-            "{flag} {value}: {err}"
-        );
+        one_line_error(&o, &[flag, value], &format!("{flag} {value}"));
     }
 }

@@ -14,5 +14,6 @@ mod trapeze;
 pub use constitutive::{ConstitutiveLaw, LinearLaw};
 pub use shared::law::{Cubic6, TrapezeLawData, N_HAT, N_NL, TRAPEZE_LAW_FORMAT};
 pub use trapeze::{
-    check_strain, pseudo_strains, LawError, LawState, TrapezeLaw, MAX_DIMENSIONLESS_STRAIN,
+    check_strain, check_strain_length, pseudo_strains, LawError, LawState, TrapezeLaw,
+    MAX_DIMENSIONLESS_STRAIN,
 };

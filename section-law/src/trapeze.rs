@@ -208,19 +208,22 @@ fn classical(e: &Vector6<f64>) -> Vector4<f64> {
     Vector4::new(e[0], e[3], e[4], e[5])
 }
 
+/// A strain state of `len` components has the six it must have; else a `wrong_length` error naming `field`.
+pub fn check_strain_length(len: usize, field: &str) -> Result<(), LawError> {
+    if len == 6 {
+        return Ok(());
+    }
+    Err(LawError::new(
+        "wrong_length",
+        field,
+        format!("a strain state has 6 components [γ11, 2γ12, 2γ13, κ1, κ2, κ3], got {len}"),
+    ))
+}
+
 /// Validate one strain state: 6 finite numbers within [`MAX_DIMENSIONLESS_STRAIN`]. `field` is the name the
 /// error reports (e.g. `strains[12]`).
 pub fn check_strain(e: &[f64], radius: f64, field: &str) -> Result<Vector6<f64>, LawError> {
-    if e.len() != 6 {
-        return Err(LawError::new(
-            "wrong_length",
-            field,
-            format!(
-                "a strain state has 6 components [γ11, 2γ12, 2γ13, κ1, κ2, κ3], got {}",
-                e.len()
-            ),
-        ));
-    }
+    check_strain_length(e.len(), field)?;
     for (i, v) in e.iter().enumerate() {
         if !v.is_finite() {
             return Err(LawError::new(

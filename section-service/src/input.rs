@@ -5,10 +5,12 @@
 //! (finite coordinates, valid elements, strain limits) is checked afterwards by
 //! [`crate::mesh::validate`] and [`crate::nonlinear::check_strains`], which name fields the same way.
 use crate::error::SectionError;
+use crate::law::strain_error;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
 use shared::{Element, Material, Mesh, Vec6};
 use std::collections::BTreeMap;
+use vamflex_law::check_strain_length;
 
 /// `serde_json`'s message for a missing or unknown field names it only in the text: the field itself
 /// is the path to report, one level below the object that lacks or carries it.
@@ -60,6 +62,23 @@ fn element_at(v: Value, path: &str) -> Result<Element, SectionError> {
     whole
 }
 
+/// The items of the array `v`, each parsed by `item` with its path `name[i]`; a `v` that is not an array is
+/// an error naming `name`.
+fn items_at<T: DeserializeOwned>(
+    v: Value,
+    name: &str,
+    item: impl Fn(Value, &str) -> Result<T, SectionError>,
+) -> Result<Vec<T>, SectionError> {
+    match v {
+        Value::Array(items) => items
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| item(v, &format!("{name}[{i}]")))
+            .collect(),
+        other => at(other, name),
+    }
+}
+
 /// Parse Mesh JSON `{ "nodes", "elements", "materials" }` (module doc for the error fields).
 pub fn mesh_from_json(text: &str) -> Result<Mesh, SectionError> {
     let Value::Object(mut m) = parse_value(text, "mesh")? else {
@@ -85,22 +104,8 @@ pub fn mesh_from_json(text: &str) -> Result<Mesh, SectionError> {
         })
     };
     let (nodes, elements, materials) = (take("nodes")?, take("elements")?, take("materials")?);
-    let nodes: Vec<[f64; 2]> = match nodes {
-        Value::Array(items) => items
-            .into_iter()
-            .enumerate()
-            .map(|(i, v)| at(v, &format!("nodes[{i}]")))
-            .collect::<Result<_, _>>()?,
-        other => at(other, "nodes")?,
-    };
-    let elements: Vec<Element> = match elements {
-        Value::Array(items) => items
-            .into_iter()
-            .enumerate()
-            .map(|(i, v)| element_at(v, &format!("elements[{i}]")))
-            .collect::<Result<_, _>>()?,
-        other => at(other, "elements")?,
-    };
+    let nodes: Vec<[f64; 2]> = items_at(nodes, "nodes", at)?;
+    let elements: Vec<Element> = items_at(elements, "elements", element_at)?;
     let materials: BTreeMap<String, Material> = match materials {
         Value::Object(entries) => entries
             .into_iter()
@@ -160,16 +165,7 @@ pub fn strains_from_json(text: &str) -> Result<Vec<Vec6>, SectionError> {
                     "a strain state is an array [γ11, 2γ12, 2γ13, κ1, κ2, κ3]",
                 ));
             };
-            if parts.len() != 6 {
-                return Err(SectionError::input(
-                    "wrong_length",
-                    path,
-                    format!(
-                        "a strain state has 6 components [γ11, 2γ12, 2γ13, κ1, κ2, κ3], got {}",
-                        parts.len()
-                    ),
-                ));
-            }
+            check_strain_length(parts.len(), &path).map_err(strain_error)?;
             let mut e = [0.0; 6];
             for (k, p) in parts.into_iter().enumerate() {
                 e[k] = at(p, &format!("{path}[{k}]"))?;

@@ -98,7 +98,8 @@ pub fn exact_solver(section: &Section) -> Result<Arc<ExactSolver>, SectionError>
         .clone()
 }
 
-fn strain_error(e: LawError) -> SectionError {
+/// The input error of a strain state the law refuses (same code, field and message).
+pub(crate) fn strain_error(e: LawError) -> SectionError {
     SectionError::input(e.code, e.field, e.message)
 }
 

@@ -4,11 +4,14 @@
 //! (measured in the server's CPU time), single flight of identical `exact` states, the bounded `exact`
 //! pool, the range checks of `/recover`, field paths of parse errors, and what clients see for requests
 //! the HTTP layer rejects before routing.
+mod http_support;
+
+use http_support::{metric, rectangle};
 use serde_json::{json, Value};
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
-use test_support::{rectangle_json, Service, TempDir};
+use test_support::{Service, TempDir};
 
 fn start(extra: &[&str]) -> (TempDir, Service) {
     let tmp = test_support::temp_dir("http-limits");
@@ -45,7 +48,7 @@ async fn section(c: &reqwest::Client, svc: &Service, nx: usize, ny: usize) -> St
     let (st, v) = post(
         c,
         &format!("{}/v1/sections", svc.url),
-        &json!({ "mesh": rectangle_json(0.1, 0.2, nx, ny) }),
+        &json!({ "mesh": rectangle(0.1, 0.2, nx, ny) }),
     )
     .await;
     assert!(st == 200 || st == 201, "{v}");
@@ -88,18 +91,6 @@ fn cpu_seconds(pid: u32) -> f64 {
     let f: Vec<&str> = after.split_whitespace().collect();
     // after ") ": field 3 (state) is f[0], so utime (14) is f[11] and stime (15) f[12].
     (f[11].parse::<f64>().unwrap() + f[12].parse::<f64>().unwrap()) / 100.0
-}
-
-async fn metric(c: &reqwest::Client, svc: &Service, name: &str) -> f64 {
-    let text = c
-        .get(format!("{}/metrics", svc.url))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
-    section_service::http::sample(&text, name).unwrap_or_else(|| panic!("metric {name} missing"))
 }
 
 /// The longest JSON of one state's result (docs/http-api.md): 24 characters per number, the brackets,
@@ -179,7 +170,7 @@ async fn batch_limits_are_per_model_and_the_answer_size_is_bounded() {
 async fn posts_that_are_not_json_get_415() {
     let (_tmp, svc) = start(&[]);
     let c = client();
-    let body = json!({ "mesh": rectangle_json(0.1, 0.2, 2, 1) }).to_string();
+    let body = json!({ "mesh": rectangle(0.1, 0.2, 2, 1) }).to_string();
     let url = format!("{}/v1/sections", svc.url);
     for ct in [
         Some("text/plain"),
@@ -258,7 +249,7 @@ async fn exact_work_stops_at_the_deadline_and_when_the_client_goes_away() {
     assert_eq!(st, 200, "{v}");
     let per_state = t0.elapsed().as_secs_f64() / 4.0;
     let n = ((12.0 / per_state) as usize).clamp(60, 5000);
-    let cancelled0 = metric(&c, &svc, "vamflex_exact_evaluations_cancelled_total").await;
+    let cancelled0 = metric(&c, &svc.url, "vamflex_exact_evaluations_cancelled_total").await;
 
     // The deadline: a 503 after about 1 s, then no more CPU work for this batch.
     let t0 = Instant::now();
@@ -271,7 +262,7 @@ async fn exact_work_stops_at_the_deadline_and_when_the_client_goes_away() {
     let burnt = cpu_during(svc.pid(), Duration::from_secs(2));
     eprintln!("exact batch of {n} states ({per_state:.4} s each): CPU in the 2 s after the 503: {burnt:.2} s");
     assert!(burnt < 0.3, "{burnt:.2} CPU-s in the 2 s after the 503");
-    assert!(metric(&c, &svc, "vamflex_exact_evaluations_cancelled_total").await > cancelled0);
+    assert!(metric(&c, &svc.url, "vamflex_exact_evaluations_cancelled_total").await > cancelled0);
 
     // The client goes away: a fresh service with a long limit, a batch abandoned after 0.5 s.
     drop(svc);
@@ -296,7 +287,7 @@ async fn exact_work_stops_at_the_deadline_and_when_the_client_goes_away() {
     assert!(burnt < 0.3, "{burnt:.2} CPU-s after the client went away");
     let c = client();
     assert_eq!(
-        metric(&c, &svc, "vamflex_exact_evaluations_cancelled_total").await,
+        metric(&c, &svc.url, "vamflex_exact_evaluations_cancelled_total").await,
         1.0
     );
 }
@@ -309,20 +300,20 @@ async fn identical_exact_requests_evaluate_each_state_once() {
     let url = format!("{}/v1/sections/{id}/stiffness", svc.url);
     let states = distinct_states(3, 3.0);
     let body = json!({ "model": "exact", "strains": states });
-    let evaluated0 = metric(&c, &svc, "vamflex_law_states_evaluated_total").await;
-    let joined0 = metric(&c, &svc, "vamflex_exact_states_joined_total").await;
+    let evaluated0 = metric(&c, &svc.url, "vamflex_law_states_evaluated_total").await;
+    let joined0 = metric(&c, &svc.url, "vamflex_exact_states_joined_total").await;
     let answers = futures_join(&c, &url, &body, 32).await;
     for (st, bytes) in &answers {
         assert_eq!(*st, 200, "{}", String::from_utf8_lossy(bytes));
         assert_eq!(bytes, &answers[0].1, "every answer is the same bytes");
     }
-    let evaluated = metric(&c, &svc, "vamflex_law_states_evaluated_total").await - evaluated0;
-    let joined = metric(&c, &svc, "vamflex_exact_states_joined_total").await - joined0;
+    let evaluated = metric(&c, &svc.url, "vamflex_law_states_evaluated_total").await - evaluated0;
+    let joined = metric(&c, &svc.url, "vamflex_exact_states_joined_total").await - joined0;
     eprintln!("32 identical requests of 3 states: {evaluated} evaluations, {joined} states joined");
     assert_eq!(evaluated, 3.0, "one evaluation per distinct state");
     assert!(joined >= 3.0, "no request waited for another's evaluation");
     assert_eq!(
-        metric(&c, &svc, "vamflex_exact_states_in_flight").await,
+        metric(&c, &svc.url, "vamflex_exact_states_in_flight").await,
         0.0
     );
     // The answer is the library's.
@@ -366,7 +357,7 @@ async fn a_full_exact_pool_answers_503_with_retry_after() {
         async move { post_exact(&c, &url, distinct_states(60, 0.0)).await }
     });
     let t0 = Instant::now();
-    while metric(&c, &svc, "vamflex_exact_states_in_flight").await == 0.0 {
+    while metric(&c, &svc.url, "vamflex_exact_states_in_flight").await == 0.0 {
         assert!(
             t0.elapsed() < Duration::from_secs(20),
             "the long batch never started"
@@ -393,7 +384,7 @@ async fn a_full_exact_pool_answers_503_with_retry_after() {
     // Once the pool is free the same batch is served.
     assert_eq!(post(&c, &url, &other).await.0, 200);
     assert_eq!(
-        metric(&c, &svc, "vamflex_exact_batches_rejected_total").await,
+        metric(&c, &svc.url, "vamflex_exact_batches_rejected_total").await,
         1.0
     );
 }
@@ -413,38 +404,26 @@ async fn recover_checks_its_range_and_errors_name_their_fields() {
     let c = client();
     let id = section(&c, &svc, 4, 4).await;
     let url = format!("{}/v1/sections/{id}/recover", svc.url);
+    // Every case is out of range: the code is `strain_out_of_range`, the field the offending component.
     let cases = [
-        (
-            json!({ "strains": [1e300, 0, 0, 0, 0, 0] }),
-            "strains[0]",
-            "strain_out_of_range",
-        ),
-        (
-            json!({ "strains": [0, 0, 0, 0, 0, 1e300] }),
-            "strains[5]",
-            "strain_out_of_range",
-        ),
-        (
-            json!({ "strains": [0.6, 0, 0, 0, 0, 0] }),
-            "strains[0]",
-            "strain_out_of_range",
-        ),
-        (
-            json!({ "forces": [1e300, 0, 0, 0, 0, 0] }),
-            "forces",
-            "strain_out_of_range",
-        ),
+        (json!({ "strains": [1e300, 0, 0, 0, 0, 0] }), "strains[0]"),
+        (json!({ "strains": [0, 0, 0, 0, 0, 1e300] }), "strains[5]"),
+        (json!({ "strains": [0.6, 0, 0, 0, 0, 0] }), "strains[0]"),
+        (json!({ "forces": [1e300, 0, 0, 0, 0, 0] }), "forces"),
         (
             json!({ "strains": [1e-3, 0, 0, 0, 0, 0], "strain_derivatives": [0, 0, 0, 1e300, 0, 0] }),
             "strain_derivatives[3]",
-            "strain_out_of_range",
         ),
     ];
-    for (body, field, code) in cases {
+    for (body, field) in cases {
         let (st, v) = post(&c, &url, &body).await;
         assert_eq!(st, 422, "{body}: {v}");
-        let (got_code, msg, got_field) = error_of(&v);
-        assert_eq!((got_code, got_field), (code, Some(field)), "{body}: {v}");
+        let (code, msg, got_field) = error_of(&v);
+        assert_eq!(
+            (code, got_field),
+            ("strain_out_of_range", Some(field)),
+            "{body}: {v}"
+        );
         no_long_numbers(msg);
     }
     // In range: 200 with finite numbers only (a null would fail to parse as f64 here).
@@ -471,7 +450,7 @@ async fn recover_checks_its_range_and_errors_name_their_fields() {
         }
     };
     let sections = format!("{}/v1/sections", svc.url);
-    let mesh = rectangle_json(0.1, 0.2, 2, 1);
+    let mesh = rectangle(0.1, 0.2, 2, 1);
     let with_options = json!({ "mesh": mesh, "options": { "fast": true } }).to_string();
     let mut bad_node = json!({ "mesh": mesh });
     bad_node["mesh"]["elements"][0]["nodes"][0] = json!(1e300);

@@ -800,15 +800,7 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         .await
         .unwrap();
     assert_eq!(r.status(), 200);
-    let m = client
-        .get(s.url("/metrics"))
-        .bearer_auth("s3cret-token")
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let m = metrics_page(&client, &s.base, Some("s3cret-token")).await;
     assert_eq!(
         section_service::http::sample(&m, "vamflex_section_analyses_total"),
         Some(7.0),
@@ -947,14 +939,7 @@ fn binary_survives_kill_9() {
             .unwrap();
         assert_eq!(r.status(), 200, "the section must have survived kill -9");
         assert_eq!(r.json::<Value>().await.unwrap(), first);
-        let m = client
-            .get(format!("{base}/metrics"))
-            .send()
-            .await
-            .unwrap()
-            .text()
-            .await
-            .unwrap();
+        let m = metrics_page(&client, &base, None).await;
         assert_eq!(
             section_service::http::sample(&m, "vamflex_section_analyses_total"),
             Some(0.0)

@@ -17,3 +17,13 @@ pub fn scratch_path(name: &str) -> std::path::PathBuf {
     static DIR: std::sync::OnceLock<TempDir> = std::sync::OnceLock::new();
     DIR.get_or_init(|| temp_dir("scratch")).path().join(name)
 }
+
+/// The names of the entries of `dir`, sorted (to compare a folder's listing with a literal).
+pub fn sorted_names(dir: &std::path::Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("listing {}: {e}", dir.display()))
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}

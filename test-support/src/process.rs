@@ -31,6 +31,18 @@ pub fn one_line_failure(out: &Output, prefix: &str) -> String {
     err
 }
 
+/// Exit code 2 and exactly one line on stderr that holds every one of `words` (the field path and the
+/// offending value, say); `what` names the case in the failure messages. Returns the line.
+pub fn one_line_error(out: &Output, words: &[&str], what: &str) -> String {
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{what}: {err}");
+    assert_eq!(err.lines().count(), 1, "{what}: not one line: {err:?}");
+    for word in words {
+        assert!(err.contains(word), "{what}: {err:?} lacks {word:?}");
+    }
+    err
+}
+
 /// Arguments, and the word the error line must hold (clap's wording of the offending argument).
 pub type CliCase<'a> = (&'a [&'a str], &'a str);
 

@@ -1,5 +1,6 @@
 //! Scenes that tests of more than one crate run, as scene JSON (docs/scene-format.md).
 use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
 
 /// A clamped thin steel strip (0.5 m, 4 cubic elements) under a ramped tip tension of 2 kN and a ramped
 /// follower tip moment `moment`, `outer` coupling, with a `strains` sensor `mid` at mid-span: several
@@ -19,4 +20,14 @@ pub fn outer_strip_scene(name: &str, mesh: Value, moment: [f64; 3]) -> Value {
         "coupling": { "mode": "outer", "tolerance": 1e-5, "max_iterations": 12 },
         "sensors": [{ "name": "mid", "type": "strains", "body": "strip", "station": 0.5 }]
     })
+}
+
+/// Write [`outer_strip_scene`] named `name` with the section `mesh` (any mesh the wire format takes) and a
+/// tip moment of (2, 0, 0) N·m to the file `path`; returns `path`.
+pub fn write_outer_strip_scene(path: &Path, name: &str, mesh: &impl serde::Serialize) -> PathBuf {
+    let mesh = serde_json::to_value(mesh).expect("a mesh serialises to JSON");
+    let scene = outer_strip_scene(name, mesh, [2.0, 0.0, 0.0]);
+    std::fs::write(path, scene.to_string())
+        .unwrap_or_else(|e| panic!("writing {}: {e}", path.display()));
+    path.to_path_buf()
 }

@@ -10,7 +10,7 @@
 use section_service::mesh::{rectangle, ElementKind};
 use std::path::Path;
 use std::process::Command;
-use test_support::{binary, steel, temp_dir, Service};
+use test_support::{binary, one_line_error, steel, temp_dir, Service};
 
 /// A clamped steel cantilever with a rectangular Q8 section under a ramped tip force (axial, both lateral
 /// directions) and a follower twisting moment: all six sectional forces are nonzero at the station.
@@ -229,13 +229,7 @@ fn bad_recovery_requests_exit_2_with_one_line() {
     ];
     for (i, (rec, field, word)) in cases.into_iter().enumerate() {
         let o = run(&scene(rec), dir, &format!("bad{i}"), None);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "case {i}: {err}");
-        assert_eq!(err.lines().count(), 1, "case {i}: not one line: {err:?}");
-        assert!(
-            err.contains(field) && err.contains(word),
-            "case {i}: {err:?} lacks {field} / {word}"
-        );
+        one_line_error(&o, &[field, word], &format!("case {i}"));
         assert!(
             !dir.join(format!("bad{i}/summary.json")).exists(),
             "case {i} wrote a summary"
@@ -255,11 +249,5 @@ fn bad_recovery_requests_exit_2_with_one_line() {
     sc["bodies"][0]["section"] = serde_json::json!({
         "stiffness": diag([1.2e8, 4e7, 4e7, 2e4, 4e3, 9e3]), "mass": diag([4.7, 4.7, 4.7, 1e-3, 2e-4, 5e-4]) });
     let o = run(&sc, dir, "inline", None);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert_eq!(err.lines().count(), 1, "{err:?}");
-    assert!(
-        err.contains("recovery[0].body") && err.contains("inline"),
-        "{err:?}"
-    );
+    one_line_error(&o, &["recovery[0].body", "inline"], "an inline section");
 }

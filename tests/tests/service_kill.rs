@@ -7,21 +7,14 @@ use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 use test_support::{
-    binary, outer_strip_scene, read_numeric_csv, series_rel_diff, steel, temp_dir, Service,
+    binary, read_numeric_csv, series_rel_diff, steel, temp_dir, write_outer_strip_scene, Service,
 };
 
 /// A clamped thin steel strip under ramped tension and tip twist, `outer` coupling: several passes, each
 /// querying the service (the scene of `dynamics-engine/tests/coupling_modes.rs`, mild tension).
 fn write_scene(dir: &Path) -> std::path::PathBuf {
     let mesh = rectangle(0.05, 0.002, 10, 2, ElementKind::Quad8, "steel", steel()).unwrap();
-    let json = outer_strip_scene(
-        "strip-outer",
-        serde_json::to_value(&mesh).unwrap(),
-        [2.0, 0.0, 0.0],
-    );
-    let p = dir.join("scene.json");
-    std::fs::write(&p, json.to_string()).unwrap();
-    p
+    write_outer_strip_scene(&dir.join("scene.json"), "strip-outer", &mesh)
 }
 
 fn engine(scene: &Path, out: &Path, service: Option<&str>, cache: &Path) -> Command {

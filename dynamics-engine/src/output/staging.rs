@@ -179,32 +179,25 @@ impl Drop for Staging {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use test_support::{sorted_names as names, temp_dir};
 
-    fn tmp(tag: &str) -> PathBuf {
-        let p = std::env::temp_dir().join(format!("vamflex-staging-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        p
-    }
-
-    fn names(dir: &Path) -> Vec<String> {
-        let mut v: Vec<String> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        v.sort();
-        v
+    /// `root/out` holding an earlier run's `files`, each with the text `old`.
+    fn previous_result(root: &Path, files: &[&str]) -> PathBuf {
+        let out = root.join("out");
+        std::fs::create_dir(&out).unwrap();
+        for f in files {
+            std::fs::write(out.join(f), "old").unwrap();
+        }
+        out
     }
 
     #[test]
     fn commit_replaces_a_previous_result_wholly_and_leaves_nothing_beside_it() {
-        let root = tmp("commit");
-        let out = root.join("out");
-        std::fs::create_dir(&out).unwrap();
-        std::fs::write(out.join("summary.json"), "old").unwrap();
-        std::fs::write(out.join("steps.csv"), "old").unwrap();
+        let tmp = temp_dir("staging-commit");
+        let root = tmp.path();
+        let out = previous_result(root, &["summary.json", "steps.csv"]);
         let s = Staging::begin(&out).unwrap();
-        assert_eq!(s.path().parent(), Some(root.as_path()));
+        assert_eq!(s.path().parent(), Some(root));
         std::fs::write(s.path().join("summary.json"), "new").unwrap();
         s.commit().unwrap();
         assert_eq!(names(&out), ["summary.json"]);
@@ -212,38 +205,37 @@ mod tests {
             std::fs::read_to_string(out.join("summary.json")).unwrap(),
             "new"
         );
-        assert_eq!(names(&root), ["out"]);
-        std::fs::remove_dir_all(root).unwrap();
+        assert_eq!(names(root), ["out"]);
     }
 
     #[test]
     fn fail_leaves_only_the_marker_and_optionally_the_partial_outputs() {
-        let root = tmp("fail");
-        let out = root.join("out");
-        std::fs::create_dir(&out).unwrap();
-        std::fs::write(out.join("summary.json"), "old").unwrap();
-        let s = Staging::begin(&out).unwrap();
-        std::fs::write(s.path().join("timeseries.csv"), "t\n0\n").unwrap();
-        s.fail("it broke", false).unwrap();
-        assert_eq!(names(&out), ["FAILED"]);
-        assert_eq!(
-            std::fs::read_to_string(out.join("FAILED")).unwrap(),
-            "it broke\n"
-        );
-        let s = Staging::begin(&out).unwrap();
-        std::fs::write(s.path().join("timeseries.csv"), "t\n0\n").unwrap();
-        s.fail("stopped", true).unwrap();
-        assert_eq!(names(&out), ["FAILED", "partial"]);
+        let tmp = temp_dir("staging-fail");
+        let root = tmp.path();
+        let out = previous_result(root, &["summary.json"]);
+        for (error, keep_partial, listing) in [
+            ("it broke", false, &["FAILED"][..]),
+            ("stopped", true, &["FAILED", "partial"]),
+        ] {
+            let s = Staging::begin(&out).unwrap();
+            std::fs::write(s.path().join("timeseries.csv"), "t\n0\n").unwrap();
+            s.fail(error, keep_partial).unwrap();
+            assert_eq!(names(&out), listing);
+            assert_eq!(
+                std::fs::read_to_string(out.join("FAILED")).unwrap(),
+                format!("{error}\n")
+            );
+        }
         assert_eq!(names(&out.join("partial")), ["timeseries.csv"]);
-        assert_eq!(names(&root), ["out"]);
-        std::fs::remove_dir_all(root).unwrap();
+        assert_eq!(names(root), ["out"]);
     }
 
     #[test]
     fn a_folder_with_foreign_files_is_refused_and_left_alone() {
-        let root = tmp("refuse");
+        let tmp = temp_dir("staging-refuse");
+        let root = tmp.path();
         std::fs::write(root.join("scene.json"), "{}").unwrap();
-        match Staging::begin(&root) {
+        match Staging::begin(root) {
             Err(OutputError::NotResultDir { why, .. }) => {
                 assert!(why.contains("scene.json"), "{why}")
             }
@@ -254,18 +246,17 @@ mod tests {
             Staging::begin(&file),
             Err(OutputError::NotResultDir { .. })
         ));
-        assert_eq!(names(&root), ["scene.json"]);
-        std::fs::remove_dir_all(root).unwrap();
+        assert_eq!(names(root), ["scene.json"]);
     }
 
     #[test]
     fn a_dropped_staging_removes_its_partial_folder() {
-        let root = tmp("drop");
+        let tmp = temp_dir("staging-drop");
+        let root = tmp.path();
         let out = root.join("deep").join("out");
         let s = Staging::begin(&out).unwrap();
         std::fs::write(s.path().join("steps.csv"), "x").unwrap();
         drop(s);
         assert!(names(&root.join("deep")).is_empty());
-        std::fs::remove_dir_all(root).unwrap();
     }
 }

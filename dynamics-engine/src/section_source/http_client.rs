@@ -68,6 +68,11 @@ impl std::fmt::Display for ServiceLimits {
     }
 }
 
+/// `request` with the whole exchange (connect, send, wait, read) bounded by `limit`.
+fn within<B>(request: ureq::RequestBuilder<B>, limit: Duration) -> ureq::RequestBuilder<B> {
+    request.config().timeout_global(Some(limit)).build()
+}
+
 /// A duration for a message: `2 s`, `0.25 s`.
 fn secs(d: Duration) -> String {
     format!("{} s", (d.as_secs_f64() * 1000.0).round() / 1000.0)
@@ -255,28 +260,11 @@ impl HttpSource {
     ) -> Result<(u16, Vec<u8>), Failure> {
         let transport = |e: ureq::Error| Failure::Transient(self.transport_error(&e, limit));
         let sent = match (method, payload) {
-            (Method::Get, _) => self
-                .agent
-                .get(url)
-                .config()
-                .timeout_global(Some(limit))
-                .build()
-                .call(),
-            (Method::Post, Some(p)) => self
-                .agent
-                .post(url)
-                .config()
-                .timeout_global(Some(limit))
-                .build()
+            (Method::Get, _) => within(self.agent.get(url), limit).call(),
+            (Method::Post, Some(p)) => within(self.agent.post(url), limit)
                 .header("content-type", "application/json")
                 .send(p),
-            (Method::Post, None) => self
-                .agent
-                .post(url)
-                .config()
-                .timeout_global(Some(limit))
-                .build()
-                .send_empty(),
+            (Method::Post, None) => within(self.agent.post(url), limit).send_empty(),
         };
         let mut resp = sent.map_err(transport)?;
         let status = resp.status();

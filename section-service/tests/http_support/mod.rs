@@ -1,5 +1,6 @@
 //! Helpers of the HTTP integration tests: a real server on an ephemeral loopback port (in-process through
-//! `section_service::http::serve`), a client, cache directories and metric readers. The rectangle meshes
+//! `section_service::http::serve`), a client, cache directories and metric readers (also for a
+//! `section-service serve` process: [`metrics_page`], [`metric`]). The rectangle meshes
 //! (`rectangle`: b x h, nx x ny 4-node quadrilaterals of steel) and `rel` are the test-support crate's.
 #![allow(dead_code)]
 
@@ -97,20 +98,27 @@ impl TestServer {
     }
 
     pub async fn metrics(&self) -> String {
-        self.client
-            .get(self.url("/metrics"))
-            .send()
-            .await
-            .unwrap()
-            .text()
-            .await
-            .unwrap()
+        metrics_page(&self.client, &self.base, None).await
     }
 
     pub async fn metric(&self, name: &str) -> f64 {
-        let text = self.metrics().await;
-        http::sample(&text, name).unwrap_or_else(|| panic!("metric {name} missing"))
+        metric(&self.client, &self.base, name).await
     }
+}
+
+/// The `/metrics` page of the service at `base`, asked for with the bearer `token` when given.
+pub async fn metrics_page(client: &reqwest::Client, base: &str, token: Option<&str>) -> String {
+    let mut request = client.get(format!("{base}/metrics"));
+    if let Some(token) = token {
+        request = request.bearer_auth(token);
+    }
+    request.send().await.unwrap().text().await.unwrap()
+}
+
+/// The value of the sample `name` on the `/metrics` page of the service at `base`; panics if it is absent.
+pub async fn metric(client: &reqwest::Client, base: &str, name: &str) -> f64 {
+    let text = metrics_page(client, base, None).await;
+    http::sample(&text, name).unwrap_or_else(|| panic!("metric {name} missing"))
 }
 
 /// A cache directory that does not exist yet (the server creates it), inside a temporary directory that
