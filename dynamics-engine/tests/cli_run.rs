@@ -47,14 +47,7 @@ fn run_writes_timeseries_summary_and_figures() {
     // summary.json: the contract's fields, and stats that agree with the CSV
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    for key in [
-        "wall_time_s",
-        "steps",
-        "newton_iterations",
-        "passes",
-        "skipped",
-        "sensors",
-    ] {
+    for key in test_support::SUMMARY_FIELDS {
         assert!(s.get(key).is_some(), "summary.json lacks {key}");
     }
     assert_eq!(s["steps"], 50);

@@ -3,8 +3,8 @@
 //! pass, and the linear and nonlinear responses differ little, as the seed's conclusions say for square
 //! sections. About 40 s in the test profile (four outer passes and two inline passes of 0.5 s).
 mod common;
-use common::{cached_options, shipped_scene_in_mode};
-use dynamics_engine::run::coupling::{relative_change, run_coupled, run_coupled_on};
+use common::{cached_options, run_shipped_in_mode, shipped_scene_in_mode};
+use dynamics_engine::run::coupling::{relative_change, run_coupled_on};
 use test_support::temp_dir;
 
 /// The shipped scene of this test.
@@ -13,9 +13,7 @@ const SCENE: &str = "four-bar-comprehensive.json";
 #[test]
 fn outer_converges_and_inline_matches_it_on_the_four_bar() {
     let dir = temp_dir("fourbar");
-    let opts = cached_options(dir.path());
-    let outer = run_coupled(&shipped_scene_in_mode(SCENE, "outer"), &opts).unwrap();
-    assert!(outer.failure.is_none(), "{:?}", outer.failure);
+    let outer = run_shipped_in_mode(SCENE, "outer", dir.path());
     let rep = outer.summary.coupling.as_ref().unwrap();
     let changes: Vec<f64> = rep["passes"]
         .as_array()
@@ -36,11 +34,12 @@ fn outer_converges_and_inline_matches_it_on_the_four_bar() {
     let grid: Vec<f64> = data.passes[0].t[1..].to_vec();
 
     // inline on the outer run's grid: the difference is the coupling's alone
+    let opts = cached_options(dir.path());
     let inl_same =
         run_coupled_on(&shipped_scene_in_mode(SCENE, "inline"), &opts, Some(&grid)).unwrap();
     let d_same = relative_change(fin, &inl_same.coupling.as_ref().unwrap().passes[0]);
     // inline under its own step control: the difference adds the integrator's error at tolerance 1e-6
-    let inl = run_coupled(&shipped_scene_in_mode(SCENE, "inline"), &opts).unwrap();
+    let inl = run_shipped_in_mode(SCENE, "inline", dir.path());
     let d_own = relative_change(fin, &inl.coupling.as_ref().unwrap().passes[0]);
     eprintln!(
         "inline vs outer: same grid {:?}; own grid {:?}",

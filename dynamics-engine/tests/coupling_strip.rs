@@ -10,8 +10,7 @@
 //!   `F1 = (1 + γ11)(EA s + ½ E Ip κ1²) = T`, `M1 = GJ κ1 + E Ip s κ1 + ½ E I_rr κ1³`,
 //!   `I_rr = (b⁵t + bt⁵)/80 + b³t³/72`.
 mod common;
-use common::{cached_options, final_value, shipped_scene_in_mode};
-use dynamics_engine::run::coupling::run_coupled;
+use common::{final_value, run_shipped_in_mode};
 use test_support::temp_dir;
 
 const E: f64 = 2.0e11;
@@ -26,10 +25,8 @@ const SCENE: &str = "strip-trapeze.json";
 #[test]
 fn strip_twist_under_tension_follows_the_trapeze_closed_forms() {
     let dir = temp_dir("strip");
-    let opts = cached_options(dir.path());
-    let lin = run_coupled(&shipped_scene_in_mode(SCENE, "linear"), &opts).unwrap();
-    let inl = run_coupled(&shipped_scene_in_mode(SCENE, "inline"), &opts).unwrap();
-    assert!(lin.failure.is_none() && inl.failure.is_none());
+    let lin = run_shipped_in_mode(SCENE, "linear", dir.path());
+    let inl = run_shipped_in_mode(SCENE, "inline", dir.path());
     let gj = inl.summary.coupling.as_ref().unwrap()["sections"][0]["timoshenko_stiffness_diagonal"]
         [3]
     .as_f64()

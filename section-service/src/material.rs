@@ -307,18 +307,7 @@ mod tests {
         .unwrap_err();
         assert_eq!(e.info().field.as_deref(), Some("materials.s.E"));
         // Orthotropic with ν12² E2/E1 > 1: not positive definite.
-        let bad = Material::Orthotropic {
-            E1: 1.0,
-            E2: 100.0,
-            E3: 1.0,
-            G12: 1.0,
-            G13: 1.0,
-            G23: 1.0,
-            nu12: 0.9,
-            nu13: 0.0,
-            nu23: 0.0,
-            rho: 1.0,
-        };
+        let bad = test_support::non_positive_definite_ply();
         let e = material_stiffness("ply", &bad).unwrap_err();
         assert_eq!(e.info().code, "not_positive_definite");
         assert_eq!(e.info().field.as_deref(), Some("materials.ply"));

@@ -55,6 +55,19 @@ async fn section(c: &reqwest::Client, svc: &Service, nx: usize, ny: usize) -> St
     v["section_id"].as_str().unwrap().to_string()
 }
 
+/// A service started with the `extra` flags, a client, and the id of an `nx` x `ny` rectangle section
+/// posted to it.
+async fn with_section(
+    extra: &[&str],
+    nx: usize,
+    ny: usize,
+) -> (TempDir, Service, reqwest::Client, String) {
+    let (tmp, svc) = start(extra);
+    let c = client();
+    let id = section(&c, &svc, nx, ny).await;
+    (tmp, svc, c, id)
+}
+
 fn error_of(v: &Value) -> (&str, &str, Option<&str>) {
     let e = &v["error"];
     (
@@ -113,9 +126,8 @@ fn bound_per_state(forces: bool, tangent: bool, secant: bool) -> usize {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn batch_limits_are_per_model_and_the_answer_size_is_bounded() {
-    let (_tmp, svc) = start(&["--max-batch-exact", "3", "--max-response-mib", "1"]);
-    let c = client();
-    let id = section(&c, &svc, 4, 4).await;
+    let (_tmp, svc, c, id) =
+        with_section(&["--max-batch-exact", "3", "--max-response-mib", "1"], 4, 4).await;
     let url = format!("{}/v1/sections/{id}/stiffness", svc.url);
 
     // exact: 4 states > 3 -> 413 naming the field, the model and the limit; trapeze takes the same batch.
@@ -236,9 +248,8 @@ fn cpu_during(pid: u32, window: Duration) -> f64 {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn exact_work_stops_at_the_deadline_and_when_the_client_goes_away() {
-    let (_tmp, svc) = start(&["--timeout-s", "2", "--max-batch-exact", "5000"]);
-    let c = client();
-    let id = section(&c, &svc, 8, 8).await;
+    let (_tmp, svc, c, id) =
+        with_section(&["--timeout-s", "2", "--max-batch-exact", "5000"], 8, 8).await;
     let url = format!("{}/v1/sections/{id}/stiffness", svc.url);
     // Cost of one exact state on this mesh (all outputs: five solves each), to size a batch that needs
     // well over the time limit.
@@ -294,9 +305,7 @@ async fn exact_work_stops_at_the_deadline_and_when_the_client_goes_away() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn identical_exact_requests_evaluate_each_state_once() {
-    let (_tmp, svc) = start(&[]);
-    let c = client();
-    let id = section(&c, &svc, 6, 6).await;
+    let (_tmp, svc, c, id) = with_section(&[], 6, 6).await;
     let url = format!("{}/v1/sections/{id}/stiffness", svc.url);
     let states = distinct_states(3, 3.0);
     let body = json!({ "model": "exact", "strains": states });
@@ -347,9 +356,8 @@ async fn futures_join(
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_full_exact_pool_answers_503_with_retry_after() {
-    let (_tmp, svc) = start(&["--exact-workers", "1", "--exact-queue", "0"]);
-    let c = client();
-    let id = section(&c, &svc, 8, 8).await;
+    let (_tmp, svc, c, id) =
+        with_section(&["--exact-workers", "1", "--exact-queue", "0"], 8, 8).await;
     let url = format!("{}/v1/sections/{id}/stiffness", svc.url);
     let long = tokio::spawn({
         let c = c.clone();
@@ -400,9 +408,7 @@ fn no_long_numbers(msg: &str) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn recover_checks_its_range_and_errors_name_their_fields() {
-    let (_tmp, svc) = start(&[]);
-    let c = client();
-    let id = section(&c, &svc, 4, 4).await;
+    let (_tmp, svc, c, id) = with_section(&[], 4, 4).await;
     let url = format!("{}/v1/sections/{id}/recover", svc.url);
     // Every case is out of range: the code is `strain_out_of_range`, the field the offending component.
     let cases = [

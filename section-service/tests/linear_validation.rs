@@ -153,21 +153,8 @@ fn poisson_ratio_out_of_range() {
 #[test]
 fn non_positive_definite_material() {
     let mut m = good();
-    m.materials.insert(
-        "m".into(),
-        Material::Orthotropic {
-            E1: 1.0,
-            E2: 100.0,
-            E3: 1.0,
-            G12: 1.0,
-            G13: 1.0,
-            G23: 1.0,
-            nu12: 0.9,
-            nu13: 0.0,
-            nu23: 0.0,
-            rho: 1.0,
-        },
-    );
+    m.materials
+        .insert("m".into(), test_support::non_positive_definite_ply());
     expect(&m, "not_positive_definite", "materials.m");
     let mut c = vec![0.0; 21];
     // diagonal entries of rows 0..5 in the upper-triangle layout: 0, 6, 11, 15, 18, 20

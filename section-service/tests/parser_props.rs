@@ -16,7 +16,7 @@ use shared::Material;
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::OnceLock;
-use test_support::{mutate_json, rectangle_json, Mutation, MUTATION_KINDS};
+use test_support::{cut_at_seed, mutate_json, rectangle_json, Mutation, MUTATION_KINDS};
 
 /// The cases of a run: `PROPTEST_CASES`, else 2000; failures are not written into the source tree.
 fn config() -> ProptestConfig {
@@ -181,11 +181,7 @@ fn mutate_msh(text: &str, changes: &[Mutation]) -> String {
     }
     let mut out = lines.join("\n");
     if let Some(seed) = cut {
-        let mut at = (seed % (out.len() as u64 + 1)) as usize;
-        while !out.is_char_boundary(at) {
-            at -= 1;
-        }
-        out.truncate(at);
+        cut_at_seed(&mut out, seed);
     }
     out
 }

@@ -8,10 +8,11 @@
 //!   loopback port, killed on drop;
 //! - [`rel`], [`max_rel_diff`], [`assert_sig`], [`series_rel_diff`]: the numeric comparisons the tests state
 //!   their tolerances with;
-//! - [`rectangle_json`], [`steel`]: the meshes several tests send as JSON;
-//! - [`mutate_json`]: damaged copies of a valid JSON document for the parsers' property tests;
+//! - [`rectangle_json`], [`steel`], [`non_positive_definite_ply`]: the meshes and materials several tests
+//!   build;
+//! - [`mutate_json`], [`cut_at_seed`]: damaged copies of a valid document for the parsers' property tests;
 //! - [`outer_strip_scene`], [`write_outer_strip_scene`]: a coupled scene that the engine's and the
-//!   end-to-end tests both run.
+//!   end-to-end tests both run; [`SUMMARY_FIELDS`]: what every `summary.json` holds.
 //!
 //! Nothing here knows the numerics of the crates under test: it depends on `shared` (the wire types) only.
 mod dirs;
@@ -24,14 +25,14 @@ mod scenes;
 mod service;
 
 pub use dirs::{scratch_path, sorted_names, temp_dir};
-pub use mesh::{rectangle_json, steel, E_STEEL, NU_STEEL, RHO_STEEL};
-pub use mutate::{mutate_json, property_cases, Mutation, MUTATION_KINDS};
+pub use mesh::{non_positive_definite_ply, rectangle_json, steel, E_STEEL, NU_STEEL, RHO_STEEL};
+pub use mutate::{cut_at_seed, mutate_json, property_cases, Mutation, MUTATION_KINDS};
 pub use numeric::{assert_sig, max_rel_diff, read_numeric_csv, rel, series_rel_diff};
 pub use pipes::run_with_closed_stdout;
 pub use process::{
     assert_argument_errors, assert_help_and_version, assert_success, one_line_error,
     one_line_failure, run, CliCase,
 };
-pub use scenes::{outer_strip_scene, write_outer_strip_scene};
+pub use scenes::{outer_strip_scene, write_outer_strip_scene, SUMMARY_FIELDS};
 pub use service::{binary, Service};
 pub use tempfile::TempDir;

@@ -18,6 +18,23 @@ pub fn steel() -> Material {
     }
 }
 
+/// An orthotropic material whose stiffness is not positive definite (ν12² E2/E1 = 81 > 1), for the
+/// checks that refuse it.
+pub fn non_positive_definite_ply() -> Material {
+    Material::Orthotropic {
+        E1: 1.0,
+        E2: 100.0,
+        E3: 1.0,
+        G12: 1.0,
+        G13: 1.0,
+        G23: 1.0,
+        nu12: 0.9,
+        nu13: 0.0,
+        nu23: 0.0,
+        rho: 1.0,
+    }
+}
+
 /// A `b` × `h` rectangle centred on the origin, `nx` × `ny` counter-clockwise 4-node quadrilaterals of
 /// the tests' steel (material `"steel"`), as the mesh JSON of the wire contract (nodes row by row from
 /// the lower-left corner).

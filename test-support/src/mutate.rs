@@ -172,13 +172,19 @@ pub fn mutate_json(doc: &Value, mutations: &[Mutation]) -> String {
         k += 1;
     }
     if let Some(seed) = cut {
-        let mut at = (seed % (text.len() as u64 + 1)) as usize;
-        while !text.is_char_boundary(at) {
-            at -= 1;
-        }
-        text.truncate(at);
+        cut_at_seed(&mut text, seed);
     }
     text
+}
+
+/// Truncate `text` at a place chosen by `seed` (`seed` modulo one more than its length, moved back to a
+/// character boundary): the cut a mutation makes, anywhere from nothing left to the whole text.
+pub fn cut_at_seed(text: &mut String, seed: u64) {
+    let mut at = (seed % (text.len() as u64 + 1)) as usize;
+    while !text.is_char_boundary(at) {
+        at -= 1;
+    }
+    text.truncate(at);
 }
 
 /// Cases per property of the parser property tests: `PROPTEST_CASES` when set (10^5 for a long run),

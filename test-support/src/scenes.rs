@@ -2,6 +2,16 @@
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
+/// Fields that every `summary.json` of a run holds (docs/cli.md, "summary.json"), whatever the scene.
+pub const SUMMARY_FIELDS: [&str; 6] = [
+    "wall_time_s",
+    "steps",
+    "newton_iterations",
+    "passes",
+    "skipped",
+    "sensors",
+];
+
 /// A clamped thin steel strip (0.5 m, 4 cubic elements) under a ramped tip tension of 2 kN and a ramped
 /// follower tip moment `moment`, `outer` coupling, with a `strains` sensor `mid` at mid-span: several
 /// coupling passes, each querying the section source. `mesh` is the strip's section as mesh JSON (the

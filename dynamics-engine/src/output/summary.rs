@@ -244,14 +244,7 @@ mod tests {
             SensorStats::of(&[0.0, 1.0], &[0.0, 2.0]).unwrap(),
         );
         let v = serde_json::to_value(&s).unwrap();
-        for key in [
-            "wall_time_s",
-            "steps",
-            "newton_iterations",
-            "passes",
-            "skipped",
-            "sensors",
-        ] {
+        for key in test_support::SUMMARY_FIELDS {
             assert!(v.get(key).is_some(), "missing {key}");
         }
         let z = &v["sensors"]["z_C"];

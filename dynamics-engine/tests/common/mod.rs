@@ -1,6 +1,6 @@
 //! Model builders shared by the engine's tests: diagonal sectional matrices and laws, straight beams, the
 //! beam of the joint tests, the free-flying beam of docs/benchmark-problems.md §3, a joint, a root clamp, a dead load and velocity kick; static options by load steps; an energy watch over a run;
-//! the shipped scenes of `scenes/` and the options of a run without figures; and the last value of a run's sensor column.
+//! the shipped scenes of `scenes/`, the options of a run without figures and a coupled run of a shipped scene; and the last value of a run's sensor column.
 #![allow(dead_code)]
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -142,6 +142,24 @@ pub fn shipped_scene_in_mode(name: &str, mode: &str) -> dynamics_engine::scene::
         serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
     v["coupling"]["mode"] = mode.into();
     dynamics_engine::scene::ValidScene::from_json(&v.to_string()).unwrap()
+}
+
+/// The shipped scene `scenes/<name>` run coupled in `mode` (no figures, sections cached in `cache`);
+/// panics if the run errs or fails part-way.
+pub fn run_shipped_in_mode(
+    name: &str,
+    mode: &str,
+    cache: &std::path::Path,
+) -> dynamics_engine::run::RunOutput {
+    let scene = shipped_scene_in_mode(name, mode);
+    let out = dynamics_engine::run::coupling::run_coupled(&scene, &cached_options(cache))
+        .unwrap_or_else(|e| panic!("{name} in mode {mode}: {e}"));
+    assert!(
+        out.failure.is_none(),
+        "{name} in mode {mode}: {:?}",
+        out.failure
+    );
+    out
 }
 
 /// Run options without figures, sections cached in `cache`.

@@ -7,7 +7,7 @@ use crate::cache::{self, SOLVER_VERSION};
 use crate::law;
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, PathRejection};
-use axum::extract::{Path, State};
+use axum::extract::{FromRequest, FromRequestParts, Path, Request, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use shared::api::{SectionRequest, StiffnessRequest, StiffnessResult};
@@ -123,6 +123,31 @@ fn path_id(id: Result<Path<String>, PathRejection>) -> Result<String, ApiError> 
             "the section id in the path is not valid UTF-8 once percent-decoded; ids are 64 hex digits",
             Some("section_id"),
         )),
+    }
+}
+
+/// What a `POST /v1/sections/{id}/…` carries: the section id of the path and the JSON body. Like separate
+/// extractors, it reads the whole request first and then checks the id, the content type and the body (its
+/// size) in that order, so the first of these errors is the one answered.
+pub struct SectionPost {
+    id: String,
+    body: Bytes,
+}
+
+impl FromRequest<AppState> for SectionPost {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &AppState) -> Result<Self, ApiError> {
+        let (mut parts, body) = req.into_parts();
+        let id = Path::<String>::from_request_parts(&mut parts, state).await;
+        let json = require_json(&parts.headers);
+        let body = Bytes::from_request(Request::from_parts(parts, body), state).await;
+        let id = path_id(id)?;
+        json?;
+        Ok(SectionPost {
+            id,
+            body: body_bytes(body, state)?,
+        })
     }
 }
 
@@ -529,9 +554,10 @@ fn lookup(
     Ok(frags)
 }
 
-/// The `Server-Timing` header (W3C, ms): the split of the request's server time, for clients and the
-/// benchmark.
-fn with_timing(mut resp: Response, parse_s: f64, compute_s: f64, ser_s: f64) -> Response {
+/// A 200 with the JSON `bytes` and the `Server-Timing` header (W3C, ms): the split of the request's server
+/// time, for clients and the benchmark.
+fn timed_ok(bytes: Vec<u8>, parse_s: f64, compute_s: f64, ser_s: f64) -> Response {
+    let mut resp = json_response(StatusCode::OK, bytes);
     let timing = format!(
         "parse;dur={:.3}, compute;dur={:.3}, serialize;dur={:.3}",
         parse_s * 1e3,
@@ -550,13 +576,8 @@ fn with_timing(mut resp: Response, parse_s: f64, compute_s: f64, ser_s: f64) -> 
 /// needs a Newton solve or is large runs on the blocking pool.
 pub async fn stiffness(
     State(state): State<AppState>,
-    id: Result<Path<String>, PathRejection>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
+    SectionPost { id, body }: SectionPost,
 ) -> Result<Response, ApiError> {
-    let id = path_id(id)?;
-    require_json(&headers)?;
-    let body = body_bytes(body, &state)?;
     let t_parse = Instant::now();
     let request: StiffnessRequest = maybe_blocking(body.len(), move || parse_json(&body)).await?;
     let parse_s = t_parse.elapsed().as_secs_f64();
@@ -628,12 +649,7 @@ pub async fn stiffness(
                 let t_ser = Instant::now();
                 let bytes = assemble(&frags, Vec::new(), mask, None)?;
                 let ser_s = t_ser.elapsed().as_secs_f64();
-                return Ok(with_timing(
-                    json_response(StatusCode::OK, bytes),
-                    parse_s,
-                    compute_s,
-                    ser_s,
-                ));
+                return Ok(timed_ok(bytes, parse_s, compute_s, ser_s));
             }
         }
     }
@@ -680,12 +696,7 @@ pub async fn stiffness(
         })
         .await?;
         let ser_s = t_ser.elapsed().as_secs_f64();
-        return Ok(with_timing(
-            json_response(StatusCode::OK, bytes),
-            parse_s,
-            compute_s,
-            ser_s,
-        ));
+        return Ok(timed_ok(bytes, parse_s, compute_s, ser_s));
     }
     let st = state.clone();
     let inline = n <= INLINE_STATES;
@@ -729,12 +740,7 @@ pub async fn stiffness(
             Ok(joined) => joined.map_err(|e| ApiError::internal(e.to_string()))??,
         }
     };
-    Ok(with_timing(
-        json_response(StatusCode::OK, bytes),
-        parse_s,
-        compute_s,
-        ser_s,
-    ))
+    Ok(timed_ok(bytes, parse_s, compute_s, ser_s))
 }
 
 pub async fn law(
@@ -769,13 +775,8 @@ pub async fn law(
 
 pub async fn recover(
     State(state): State<AppState>,
-    id: Result<Path<String>, PathRejection>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
+    SectionPost { id, body }: SectionPost,
 ) -> Result<Response, ApiError> {
-    let id = path_id(id)?;
-    require_json(&headers)?;
-    let body = body_bytes(body, &state)?;
     if !state.store.known(&id).await? {
         return Err(ApiError::not_found_section(&id));
     }
