@@ -13,6 +13,7 @@
 mod auth;
 mod error;
 mod exact_pool;
+mod first_head;
 mod fragments;
 mod handlers;
 mod metrics;

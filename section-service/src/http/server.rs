@@ -3,6 +3,11 @@
 //!
 //! Why not `axum::serve`: it has no header or body read timeout and no connection limit, so a client that
 //! opens sockets and never finishes a request holds them (and file descriptors) for ever.
+//!
+//! The first request head of each connection is read and checked here ([`super::first_head`]) before hyper
+//! is given the connection, so that a head hyper would refuse with an empty answer gets the JSON envelope.
+use super::first_head::{self, FirstHead, Replay};
+use axum::response::IntoResponse;
 use axum::Router;
 use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::server::graceful::GracefulShutdown;
@@ -115,9 +120,14 @@ pub async fn run(
         .layer(RequestBodyDeadlineLayer::new(limits.body_timeout))
         .service(app);
     let mut http = hyper::server::conn::http1::Builder::new();
+    // The head bounds are hyper's defaults, set here so that they are the ones `first_head` checks.
     http.timer(TokioTimer::new())
         .header_read_timeout(Some(limits.header_timeout))
+        .max_buf_size(first_head::MAX_HEAD_BYTES)
+        .max_headers(first_head::MAX_HEADERS)
         .keep_alive(true);
+    let http = Arc::new(http);
+    let header_timeout = limits.header_timeout;
     tokio::pin!(shutdown);
     // The limit-reached warning is rate limited: under a flood of idle clients the bound is reached again
     // after every header timeout.
@@ -169,12 +179,28 @@ pub async fn run(
         // is still unacknowledged waits for the client's (delayed) ACK, which is pure latency for a
         // request/response protocol.
         let _ = tcp.set_nodelay(true);
-        let conn =
-            http.serve_connection(TokioIo::new(tcp), TowerToHyperService::new(service.clone()));
-        let conn = graceful.watch(conn);
+        // Taken now, so that a connection still reading its first head when the drain starts is waited
+        // for (at most the header timeout) and then answered like any other.
+        let watcher = graceful.watcher();
+        let http = http.clone();
+        let service = service.clone();
         tokio::spawn(async move {
-            if let Err(e) = conn.await {
-                tracing::debug!(error = %e, "connection closed with an error");
+            let mut tcp = tcp;
+            match first_head::read_first_head(&mut tcp, header_timeout).await {
+                FirstHead::Good(head) => {
+                    let conn = http.serve_connection(
+                        TokioIo::new(Replay::new(head, tcp)),
+                        TowerToHyperService::new(service),
+                    );
+                    if let Err(e) = watcher.watch(conn).await {
+                        tracing::debug!(error = %e, "connection closed with an error");
+                    }
+                }
+                FirstHead::Bad(rejection) => {
+                    reject(&http, tcp, rejection).await;
+                    drop(watcher);
+                }
+                FirstHead::Gone => drop(watcher),
             }
             drop(slot);
         });
@@ -194,6 +220,35 @@ pub async fn run(
             open_connections = max - slots.available_permits(),
             "drain timeout: remaining connections dropped"
         );
+    }
+}
+
+/// Answer a connection whose first head was refused: hyper is fed [`first_head::REJECTED_REQUEST`] and
+/// answers it with the refusal's JSON envelope and `Connection: close`; then the connection is closed.
+async fn reject(
+    http: &hyper::server::conn::http1::Builder,
+    tcp: tokio::net::TcpStream,
+    rejection: first_head::Rejection,
+) {
+    tracing::info!(
+        status = rejection.status.as_u16(),
+        code = rejection.code,
+        field = rejection.field,
+        "request refused before routing"
+    );
+    let error = rejection.to_api_error();
+    let answer = hyper::service::service_fn(move |_| {
+        let mut resp = error.clone().into_response();
+        resp.headers_mut().insert(
+            axum::http::header::CONNECTION,
+            axum::http::HeaderValue::from_static("close"),
+        );
+        std::future::ready(Ok::<_, std::convert::Infallible>(resp))
+    });
+    let io = TokioIo::new(Replay::only(first_head::REJECTED_REQUEST, tcp));
+    match http.serve_connection(io, answer).without_shutdown().await {
+        Ok(parts) => first_head::linger(parts.io.into_inner().into_inner()).await,
+        Err(e) => tracing::debug!(error = %e, "refused connection closed with an error"),
     }
 }
 
