@@ -201,7 +201,7 @@ fn check_complete(req: &httparse::Request<'_, '_>) -> Result<(), Rejection> {
     if let Err(e) = Uri::try_from(target) {
         return Err(Rejection::bad(
             "path",
-            format!("the request target is not a valid URI ({e}); non-ASCII bytes must be percent-encoded"),
+            format!("the request target is not a valid URI ({e}); bytes that are not UTF-8 must be percent-encoded"),
         ));
     }
     let mut length: Option<u64> = None;

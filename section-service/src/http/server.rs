@@ -126,7 +126,12 @@ pub async fn run(
         .max_buf_size(first_head::MAX_HEAD_BYTES)
         .max_headers(first_head::MAX_HEADERS)
         .keep_alive(true);
+    // A refused connection is fed one synthetic request and then the end of the stream; hyper must answer
+    // it instead of taking that end for a client gone mid-request.
+    let mut refusing = http.clone();
+    refusing.half_close(true);
     let http = Arc::new(http);
+    let refusing = Arc::new(refusing);
     let header_timeout = limits.header_timeout;
     tokio::pin!(shutdown);
     // The limit-reached warning is rate limited: under a flood of idle clients the bound is reached again
@@ -183,6 +188,7 @@ pub async fn run(
         // for (at most the header timeout) and then answered like any other.
         let watcher = graceful.watcher();
         let http = http.clone();
+        let refusing = refusing.clone();
         let service = service.clone();
         tokio::spawn(async move {
             let mut tcp = tcp;
@@ -197,7 +203,7 @@ pub async fn run(
                     }
                 }
                 FirstHead::Bad(rejection) => {
-                    reject(&http, tcp, rejection).await;
+                    reject(&refusing, tcp, rejection).await;
                     drop(watcher);
                 }
                 FirstHead::Gone => drop(watcher),
