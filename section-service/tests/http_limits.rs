@@ -5,7 +5,7 @@
 //! pool, the range checks of `/recover`, field paths of parse errors, and what clients see for requests
 //! the HTTP layer rejects before routing.
 use serde_json::{json, Value};
-use std::io::{Read, Write};
+use std::io::Write;
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 use test_support::{rectangle_json, Service, TempDir};

@@ -486,6 +486,16 @@ mod tests {
                 "headers",
             ),
             (
+                b"GET / HTTP/1.1\r\nA: b\r\n c\r\n\r\n".to_vec(),
+                400,
+                "headers",
+            ),
+            (
+                b"GET / HTTP/1.1\r\nA: b\x01c\r\n\r\n".to_vec(),
+                400,
+                "headers",
+            ),
+            (
                 b"POST / HTTP/1.1\r\nContent-Length: -5\r\n\r\n".to_vec(),
                 400,
                 "content-length",
