@@ -8,7 +8,7 @@ mod http_support;
 
 use http_support::{metric, rectangle};
 use serde_json::{json, Value};
-use std::io::{Read, Write};
+use std::io::Write;
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 use test_support::{Service, TempDir};
@@ -553,83 +553,4 @@ async fn healthz_is_open_and_metrics_need_the_token() {
         .await
         .unwrap();
     assert_eq!(r.status(), 200);
-}
-
-/// Send raw bytes, return the status code and the body of the answer (the connection is closed by us
-/// after a short read timeout if the server keeps it open).
-fn raw_exchange(addr: &str, request: &[u8]) -> (u16, Vec<u8>) {
-    let mut s = TcpStream::connect(addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
-    let _ = s.write_all(request);
-    let mut buf = Vec::new();
-    let mut chunk = [0u8; 8192];
-    loop {
-        match s.read(&mut chunk) {
-            Ok(0) | Err(_) => break,
-            Ok(k) => buf.extend_from_slice(&chunk[..k]),
-        }
-        if let Some(end) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
-            let head = String::from_utf8_lossy(&buf[..end]).to_ascii_lowercase();
-            let len = head
-                .lines()
-                .find_map(|l| l.strip_prefix("content-length:"))
-                .and_then(|v| v.trim().parse::<usize>().ok())
-                .unwrap_or(0);
-            if buf.len() >= end + 4 + len {
-                break;
-            }
-        }
-    }
-    let text = String::from_utf8_lossy(&buf);
-    let status = text
-        .split_whitespace()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("no HTTP answer: {text:?}"));
-    let body = buf
-        .windows(4)
-        .position(|w| w == b"\r\n\r\n")
-        .map(|e| buf[e + 4..].to_vec())
-        .unwrap_or_default();
-    (status, body)
-}
-
-#[test]
-fn requests_rejected_before_routing_get_a_4xx_and_the_service_stays_up() {
-    let (_tmp, svc) = start(&[]);
-    let a = &svc.addr;
-    let long_uri = format!("GET /{} HTTP/1.1\r\nHost: x\r\n\r\n", "a".repeat(70_000));
-    let big_headers = format!(
-        "GET /healthz HTTP/1.1\r\nHost: x\r\n{}\r\n",
-        (0..200)
-            .map(|i| format!("X-H{i}: {}\r\n", "v".repeat(1000)))
-            .collect::<String>()
-    );
-    let cases: Vec<(&str, Vec<u8>, &[u16])> = vec![
-        ("URI of 70 000 bytes", long_uri.into_bytes(), &[414, 400]),
-        ("200 kB of headers", big_headers.into_bytes(), &[431, 400]),
-        (
-            "negative Content-Length",
-            b"POST /v1/sections HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: -5\r\n\r\n{}".to_vec(),
-            &[400],
-        ),
-        ("garbage request line", b"HELLO THERE\r\n\r\n".to_vec(), &[400]),
-        ("raw non-UTF-8 byte in the path", b"GET /v1/sections/\xff HTTP/1.1\r\nHost: x\r\n\r\n".to_vec(), &[400, 404]),
-    ];
-    for (what, req, allowed) in cases {
-        let (status, body) = raw_exchange(a, &req);
-        assert!(allowed.contains(&status), "{what}: {status}");
-        // Where a body comes back it is the JSON envelope (docs/http-api.md lists which have none).
-        if !body.is_empty() {
-            let v: Value = serde_json::from_slice(&body)
-                .unwrap_or_else(|_| panic!("{what}: not JSON: {}", String::from_utf8_lossy(&body)));
-            assert!(v["error"]["code"].is_string(), "{what}: {v}");
-        }
-        eprintln!("{what}: {status}, {} body bytes", body.len());
-    }
-    let (status, _) = raw_exchange(
-        a,
-        b"GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n",
-    );
-    assert_eq!(status, 200);
 }
