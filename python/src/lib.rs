@@ -8,6 +8,17 @@ mod section;
 
 use pyo3::prelude::*;
 
+/// `section_id(request_json)`: the id the service gives the section request `{"mesh", "options"}` (the
+/// content hash of `shared::section_id` with this build's solver version), sent by `vamflex.Client` in the
+/// `x-section-id` routing header.
+#[pyfunction]
+fn section_id(request_json: &str) -> PyResult<String> {
+    let req: shared::api::SectionRequest =
+        mesh::from_json(error::InputKind::Mesh, "", request_json)?;
+    section_service::section_id(&req.mesh, &req.options)
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("section id: {e}")))
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mesh::PyMesh>()?;
@@ -19,6 +30,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(section::analyze, m)?)?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(run::check_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(section_id, m)?)?;
     m.add("SOLVER_VERSION", section_service::SOLVER_VERSION)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

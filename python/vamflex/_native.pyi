@@ -80,6 +80,8 @@ def tube(spec: Mapping[str, Any]) -> Mesh: ...
 def analyze(mesh: Mesh, options: Optional[Mapping[str, Any]] = None) -> Tuple[Section, str]:
     """The native section and the JSON text of its ``properties``. Runs without the GIL."""
 def check_scene(scene_json: str) -> None: ...
+def section_id(request_json: str) -> str:
+    """The service's id of the request ``{"mesh", "options"}`` (JSON text): the routing key ``Client`` sends."""
 def run(
     scene_json: str,
     out: Optional[str] = None,

@@ -38,9 +38,21 @@ _STRAIN_CODES = {"not_finite", "strain_out_of_range", "wrong_length", "strains_o
 class _Remote:
     """The backend of a remote section: the routes under ``/v1/sections/{id}``."""
 
-    def __init__(self, client: "Client", section_id: str) -> None:
+    def __init__(self, client: "Client", section_id: str, request: Optional[Dict[str, Any]] = None) -> None:
         self._client = client
         self.id = section_id
+        # The request that made the section, if this client posted it: posted again when a replica that
+        # never saw the id answers 404 (a proxy moved the section after its replica died).
+        self._request_body = request
+
+    def _ask(self, method: str, path: str, body: Any = None) -> Any:
+        try:
+            return self._client._request(method, path, body, self.id)
+        except UnknownSectionError:
+            if self._request_body is None:
+                raise
+            self._client._request("POST", "/v1/sections", self._request_body, self.id)
+            return self._client._request(method, path, body, self.id)
 
     def stiffness(self, strains: np.ndarray, model: str, outputs: List[str]) -> Tuple[Optional[np.ndarray], ...]:
         n = strains.shape[0]
@@ -51,7 +63,7 @@ class _Remote:
             raise StrainError(
                 f"strain component is not a finite number ({strains[i, k]})", "not_finite", f"strains[{i}][{k}]"
             )
-        answer = self._client._request(
+        answer = self._ask(
             "POST",
             f"/v1/sections/{self.id}/stiffness",
             {"model": model, "strains": strains.tolist(), "outputs": outputs},
@@ -66,10 +78,10 @@ class _Remote:
         return tuple(out)
 
     def law_json(self) -> str:
-        return json.dumps(self._client._request("GET", f"/v1/sections/{self.id}/law"))
+        return json.dumps(self._ask("GET", f"/v1/sections/{self.id}/law"))
 
     def recover_json(self, body: str) -> str:
-        return json.dumps(self._client._request("POST", f"/v1/sections/{self.id}/recover", json.loads(body)))
+        return json.dumps(self._ask("POST", f"/v1/sections/{self.id}/recover", json.loads(body)))
 
 
 class Client:
@@ -89,10 +101,13 @@ class Client:
     def __repr__(self) -> str:
         return f"Client({self.url!r})"
 
-    def _request(self, method: str, path: str, body: Any = None) -> Any:
+    def _request(self, method: str, path: str, body: Any = None, section_id: Optional[str] = None) -> Any:
         data = None if body is None else json.dumps(body, allow_nan=False).encode()
         req = urllib.request.Request(self.url + path, data=data, method=method)
         req.add_header("Accept", "application/json")
+        if section_id is not None:
+            # the routing key of a proxy in front of several replicas (docs/scale-out.md)
+            req.add_header("X-Section-Id", section_id)
         if data is not None:
             req.add_header("Content-Type", "application/json")
         if self.token is not None:
@@ -130,10 +145,12 @@ class Client:
             mesh = json.loads(mesh.to_json())
         elif isinstance(mesh, str):
             mesh = json.loads(mesh)
-        answer = self._request("POST", "/v1/sections", {"mesh": mesh, "options": dict(options)})
-        return Section(_Remote(self, answer["section_id"]), answer["properties"], answer["section_id"])
+        body = {"mesh": mesh, "options": dict(options)}
+        route = _native.section_id(json.dumps(body, allow_nan=False))
+        answer = self._request("POST", "/v1/sections", body, route)
+        return Section(_Remote(self, answer["section_id"], body), answer["properties"], answer["section_id"])
 
     def section(self, section_id: str) -> Section:
         """``GET /v1/sections/{id}``: a section the service already knows."""
-        answer = self._request("GET", f"/v1/sections/{section_id}")
+        answer = self._request("GET", f"/v1/sections/{section_id}", None, section_id)
         return Section(_Remote(self, answer["section_id"]), answer["properties"], answer["section_id"])

@@ -10,7 +10,7 @@
 //!   `strain_atime` (key → last-access tick) and `strain_lru` (tick ‖ key → ()).
 //!
 //! Keys. A section id is the lower-case hex SHA-256 of the canonical JSON of the mesh (which carries its
-//! materials), of the options and of [`SOLVER_VERSION`] (`crate::hash::content_hash`), so a new solver never
+//! materials), of the options and of [`SOLVER_VERSION`] ([`shared::section_id`]), so a new solver never
 //! serves an old entry. A strain-state key is `section id ‖ model ‖ output mask ‖ the 6 strains' IEEE-754 bits`
 //! (big-endian): `0.0` and `-0.0` are different keys, and no rounding ever maps two states to one answer.
 //!
@@ -192,10 +192,7 @@ fn section_id_for_version(
     options: &SectionOptions,
     version: &str,
 ) -> Result<String, CacheError> {
-    let mesh = serde_json::to_value(mesh)?;
-    let options = serde_json::to_value(options)?;
-    let version = serde_json::Value::String(version.to_string());
-    Ok(crate::hash::content_hash(&[&mesh, &options, &version]))
+    Ok(shared::section_id(mesh, options, version)?)
 }
 
 /// Bit mask of requested outputs (forces 1, tangent 2, secant 4): part of a strain-state key.

@@ -25,7 +25,6 @@ mod error;
 mod exact;
 mod giavotto;
 mod gmsh;
-mod hash;
 mod helical_strain;
 #[cfg(feature = "server")]
 pub mod http;

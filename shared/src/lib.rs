@@ -1,6 +1,7 @@
 //! The wire contract of vamflex: the JSON types both programs exchange (the HTTP routes of the section
-//! service, the files of the engine's section cache) and the conventions they rely on. Nothing here computes;
-//! the law numerics are in the `vamflex-law` crate, the section analysis in `section-service`.
+//! service, the files of the engine's section cache), the conventions they rely on, and the section id
+//! ([`section_id`]) that service and clients both compute. Nothing here computes numbers: the law numerics are
+//! in the `vamflex-law` crate, the section analysis in `section-service`.
 //!
 //! Conventions (fixed by docs/conventions.md; every type below repeats the part it carries):
 //! - SI units (m, N, Pa, kg, s, rad); angles in files are degrees and named `*_deg`.
@@ -25,9 +26,11 @@ pub mod matrix;
 pub mod mesh;
 pub mod properties;
 pub mod recovery;
+pub mod section_id;
 
 pub use error::{ErrorBody, ErrorInfo};
 pub use law::{LawModel, LawOutput};
 pub use matrix::{Mat4, Mat6, Vec6};
 pub use mesh::{Element, Material, Mesh};
 pub use properties::{MeshStats, SectionProperties};
+pub use section_id::{section_id, SECTION_ID_HEADER};

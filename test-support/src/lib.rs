@@ -6,6 +6,7 @@
 //! - [`temp_dir`]: a fresh directory removed when the handle is dropped;
 //! - [`binary`] and [`Service`]: the workspace's real binaries, a `section-service serve` process on a free
 //!   loopback port, killed on drop;
+//! - [`Nginx`]: a real nginx with the shipped `deploy/nginx/` configuration in front of service replicas;
 //! - [`rel`], [`max_rel_diff`], [`assert_sig`], [`series_rel_diff`]: the numeric comparisons the tests state
 //!   their tolerances with;
 //! - [`rectangle_json`], [`steel`]: the meshes several tests send as JSON;
@@ -16,6 +17,7 @@
 mod dirs;
 mod mesh;
 mod mutate;
+mod nginx;
 mod numeric;
 mod pipes;
 mod process;
@@ -25,6 +27,7 @@ mod service;
 pub use dirs::{scratch_path, temp_dir};
 pub use mesh::{rectangle_json, steel, E_STEEL, NU_STEEL, RHO_STEEL};
 pub use mutate::{mutate_json, property_cases, Mutation, MUTATION_KINDS};
+pub use nginx::{nginx_binary, Nginx};
 pub use numeric::{assert_sig, max_rel_diff, read_numeric_csv, rel, series_rel_diff};
 pub use pipes::run_with_closed_stdout;
 pub use process::{

@@ -177,3 +177,46 @@ fn mesh_numbers_survive_the_wire() {
     let back: Mesh = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
     assert_eq!(m, back);
 }
+
+/// A replica that takes over a section it never saw (a proxy moved the id after the first replica died):
+/// the client posts the mesh again on `404 unknown_section` and the answer is the one the first replica gave.
+/// Modelled without a proxy: the service on the client's port is killed and a new one with an empty cache
+/// starts on the same port.
+#[test]
+fn a_replica_that_never_saw_the_section_gets_the_mesh_again() {
+    let tmp = temp_dir("takeover");
+    let dir = tmp.path();
+    let mut first = Service::start(&binary("section-service"), &dir.join("a"), "127.0.0.1:0");
+    let addr = first.addr.clone();
+    let mut cfg = HttpConfig::new(&first.url);
+    cfg.backoff = std::time::Duration::from_millis(20);
+    let http = HttpSource::new(cfg).unwrap();
+    let mesh = bar2_mesh();
+    let a = http.resolve(&SectionRef::Mesh(mesh.clone())).unwrap();
+    // the id the client sends as its routing key is the one the service computed
+    assert_eq!(
+        shared::section_id(&mesh, &Default::default(), section_service::SOLVER_VERSION).unwrap(),
+        a.section_id
+    );
+    let e = states();
+    let before = http
+        .stiffness(&a.section_id, LawModel::Linear, &e, &[LawOutput::Forces])
+        .unwrap();
+    first.kill();
+    let second = Service::start(&binary("section-service"), &dir.join("b"), &addr);
+    let after = http
+        .stiffness(&a.section_id, LawModel::Linear, &e, &[LawOutput::Forces])
+        .unwrap();
+    assert_eq!(
+        before, after,
+        "the survivor's numbers are the first replica's"
+    );
+    let c = http.counters();
+    assert_eq!(c.analyses, 2, "one analysis on each replica: {c:?}");
+    // an id this client never posted stays an error (nothing to post again)
+    match http.stiffness(&"0".repeat(64), LawModel::Linear, &e, &[LawOutput::Forces]) {
+        Err(SourceError::Section(info)) => assert_eq!(info.code, "unknown_section"),
+        r => panic!("expected unknown_section, got {r:?}"),
+    }
+    drop(second);
+}

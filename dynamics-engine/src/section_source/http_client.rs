@@ -13,6 +13,13 @@
 //! n, the wait). 4xx answers are the caller's fault and are returned at once with the service's
 //! `{ code, message, field }`. When the attempts or the deadline run out, the error names the method and
 //! URL, the last failure, the attempts made and the limits in force.
+//!
+//! Replicas (docs/scale-out.md): every request about a section carries its id in the `x-section-id` header
+//! ([`shared::SECTION_ID_HEADER`]; for the first `POST` of a mesh the id is computed here, with the same
+//! hash and solver version as the service), so a proxy that hashes on it sends one section's requests to one
+//! replica. When a replica dies, the proxy sends its sections elsewhere and the survivor answers
+//! `404 unknown_section` for an id it never saw: the client then posts the mesh again (it keeps the meshes it
+//! posted) and repeats the request once.
 use super::{ResolvedSection, SectionRef, SectionSource, SourceCounters, SourceError};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -21,8 +28,9 @@ use shared::api::{
 };
 use shared::recovery::{RecoverInput, RecoverOutput};
 use shared::{ErrorBody, LawModel, LawOutput, Vec6};
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use vamflex_law::{TrapezeLaw, TrapezeLawData};
 
@@ -138,6 +146,9 @@ pub struct HttpSource {
     states: AtomicU64,
     requests: AtomicU64,
     retries: AtomicU64,
+    /// The meshes this client posted, by the id the service gave them: posted again when a replica that
+    /// does not know the id answers 404 (module doc).
+    posted: Mutex<HashMap<String, shared::Mesh>>,
 }
 
 enum Failure {
@@ -174,14 +185,17 @@ impl HttpSource {
             states: AtomicU64::new(0),
             requests: AtomicU64::new(0),
             retries: AtomicU64::new(0),
+            posted: Mutex::new(HashMap::new()),
         })
     }
 
     /// One query with retries (module doc); returns the status and the body of a 2xx answer.
+    /// `section_id` goes into the routing header.
     fn call<B: Serialize>(
         &self,
         method: Method,
         path: &str,
+        section_id: &str,
         body: Option<&B>,
     ) -> Result<(u16, Vec<u8>), SourceError> {
         let url = format!("{}{}", self.config.url, path);
@@ -208,7 +222,7 @@ impl HttpSource {
             tried += 1;
             self.requests.fetch_add(1, Ordering::Relaxed);
             let limit = limits.request_timeout.min(left);
-            match self.once(method, &url, payload.as_deref(), limit) {
+            match self.once(method, &url, section_id, payload.as_deref(), limit) {
                 Ok(r) => return Ok(r),
                 Err(Failure::Final(e)) => return Err(e),
                 Err(Failure::Transient(why)) => last = why,
@@ -250,6 +264,7 @@ impl HttpSource {
         &self,
         method: Method,
         url: &str,
+        section_id: &str,
         payload: Option<&[u8]>,
         limit: Duration,
     ) -> Result<(u16, Vec<u8>), Failure> {
@@ -261,6 +276,7 @@ impl HttpSource {
                 .config()
                 .timeout_global(Some(limit))
                 .build()
+                .header(shared::SECTION_ID_HEADER, section_id)
                 .call(),
             (Method::Post, Some(p)) => self
                 .agent
@@ -269,6 +285,7 @@ impl HttpSource {
                 .timeout_global(Some(limit))
                 .build()
                 .header("content-type", "application/json")
+                .header(shared::SECTION_ID_HEADER, section_id)
                 .send(p),
             (Method::Post, None) => self
                 .agent
@@ -276,6 +293,7 @@ impl HttpSource {
                 .config()
                 .timeout_global(Some(limit))
                 .build()
+                .header(shared::SECTION_ID_HEADER, section_id)
                 .send_empty(),
         };
         let mut resp = sent.map_err(transport)?;
@@ -329,8 +347,55 @@ impl HttpSource {
         serde_json::from_slice(bytes).map_err(|e| SourceError::Protocol(format!("{what}: {e}")))
     }
 
+    /// `POST /v1/sections` with the client-computed id in the routing header; counts an analysis (201) or a
+    /// cache hit (200).
+    fn post_mesh(&self, mesh: &shared::Mesh) -> Result<SectionResponse, SourceError> {
+        let req = SectionRequest {
+            mesh: mesh.clone(),
+            options: Default::default(),
+        };
+        let route = section_service::section_id(&req.mesh, &req.options)
+            .map_err(|e| SourceError::Protocol(format!("section id: {e}")))?;
+        let (status, body) = self.call(Method::Post, "/v1/sections", &route, Some(&req))?;
+        if status == 201 {
+            self.analyses.fetch_add(1, Ordering::Relaxed);
+        } else {
+            self.cache_hits.fetch_add(1, Ordering::Relaxed);
+        }
+        Self::parse(&body, "section answer")
+    }
+
+    /// Runs `query` about section `id`; if the service does not know the id (a replica that took over from
+    /// one that died) and this client posted the mesh, posts it again and runs `query` once more.
+    fn on_section<T>(
+        &self,
+        id: &str,
+        query: impl Fn() -> Result<T, SourceError>,
+    ) -> Result<T, SourceError> {
+        match query() {
+            Err(SourceError::Section(info)) if info.code == "unknown_section" => {
+                let mesh = self
+                    .posted
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .get(id)
+                    .cloned();
+                match mesh {
+                    Some(mesh) => {
+                        self.post_mesh(&mesh)?;
+                        query()
+                    }
+                    None => Err(SourceError::Section(info)),
+                }
+            }
+            r => r,
+        }
+    }
+
     fn fetch_trapeze(&self, id: &str) -> Result<Option<Arc<TrapezeLaw>>, SourceError> {
-        let (_, body) = self.call::<()>(Method::Get, &format!("/v1/sections/{id}/law"), None)?;
+        let (_, body) = self.on_section(id, || {
+            self.call::<()>(Method::Get, &format!("/v1/sections/{id}/law"), id, None)
+        })?;
         let v: serde_json::Value = Self::parse(&body, "law answer")?;
         match v.get("trapeze") {
             None | Some(serde_json::Value::Null) => Ok(None),
@@ -349,21 +414,16 @@ impl SectionSource for HttpSource {
     fn resolve(&self, section: &SectionRef) -> Result<ResolvedSection, SourceError> {
         let answer: SectionResponse = match section {
             SectionRef::Mesh(mesh) => {
-                let req = SectionRequest {
-                    mesh: mesh.clone(),
-                    options: Default::default(),
-                };
-                let (status, body) = self.call(Method::Post, "/v1/sections", Some(&req))?;
-                if status == 201 {
-                    self.analyses.fetch_add(1, Ordering::Relaxed);
-                } else {
-                    self.cache_hits.fetch_add(1, Ordering::Relaxed);
-                }
-                Self::parse(&body, "section answer")?
+                let answer = self.post_mesh(mesh)?;
+                self.posted
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .insert(answer.section_id.clone(), mesh.clone());
+                answer
             }
             SectionRef::Id(id) => {
                 let (_, body) =
-                    self.call::<()>(Method::Get, &format!("/v1/sections/{id}"), None)?;
+                    self.call::<()>(Method::Get, &format!("/v1/sections/{id}"), id, None)?;
                 self.cache_hits.fetch_add(1, Ordering::Relaxed);
                 Self::parse(&body, "section answer")?
             }
@@ -396,11 +456,14 @@ impl SectionSource for HttpSource {
                 outputs: outputs.to_vec(),
             };
             let (_, body) = self
-                .call(
-                    Method::Post,
-                    &format!("/v1/sections/{section_id}/stiffness"),
-                    Some(&req),
-                )
+                .on_section(section_id, || {
+                    self.call(
+                        Method::Post,
+                        &format!("/v1/sections/{section_id}/stiffness"),
+                        section_id,
+                        Some(&req),
+                    )
+                })
                 .map_err(|e| match e {
                     // re-base the service's `strains[i]` on the caller's slice
                     SourceError::Section(mut info) => {
@@ -438,11 +501,14 @@ impl SectionSource for HttpSource {
         section_id: &str,
         input: &RecoverInput,
     ) -> Result<RecoverOutput, SourceError> {
-        let (_, body) = self.call(
-            Method::Post,
-            &format!("/v1/sections/{section_id}/recover"),
-            Some(input),
-        )?;
+        let (_, body) = self.on_section(section_id, || {
+            self.call(
+                Method::Post,
+                &format!("/v1/sections/{section_id}/recover"),
+                section_id,
+                Some(input),
+            )
+        })?;
         Self::parse(&body, "recover answer")
     }
 
