@@ -3,6 +3,8 @@
 //! - `dynamics-engine run SCENE.json --out DIR [--service URL] [--service-*] [--cache-dir DIR]`: run a scene and
 //!   write `DIR/timeseries.csv`, `DIR/summary.json`, `DIR/figures/*.png`.
 //! - `dynamics-engine check SCENE.json`: parse and validate only.
+//! - `dynamics-engine sweep SWEEP.json --out DIR [--jobs N] [--index I] [--check] [--emit slurm]`, and
+//!   `dynamics-engine sweep collect DIR`: parameter sweeps (docs/sweeps.md).
 //! - `dynamics-engine bench [--out FILE] [--quick]`: the four-bar time-against-error table.
 //!
 //! Exit codes: 0 success; 2 bad input (one line on stderr naming the field); 1 a run that started
@@ -49,6 +51,8 @@ pub enum Command {
     },
     /// Parse and validate a scene; print a one-line summary.
     Check { scene: PathBuf },
+    /// Run a parameter sweep (docs/sweeps.md): SWEEP.json --out DIR, or `sweep collect DIR`.
+    Sweep(SweepArgs),
     /// Four-bar benchmark: wall time, steps, Newton iterations and peak-z_C error against tolerance
     /// and fixed step size. Writes a Markdown table.
     Bench {
@@ -62,6 +66,60 @@ pub enum Command {
         #[arg(long)]
         quick: bool,
     },
+}
+
+/// `dynamics-engine sweep` (docs/sweeps.md).
+#[derive(clap::Args, Debug)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct SweepArgs {
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
+    /// The sweep file.
+    #[arg(required = true)]
+    pub sweep: Option<PathBuf>,
+    /// The sweep folder (runs/, sweep.csv, plots/); not needed with --check.
+    #[arg(long, required_unless_present = "check")]
+    pub out: Option<PathBuf>,
+    /// Runs at a time.
+    #[arg(long, default_value = "1", value_parser = clap::value_parser!(u32).range(1..=1024),
+          conflicts_with = "index")]
+    pub jobs: u32,
+    /// Run only run I (else SLURM_ARRAY_TASK_ID, else JOB_COMPLETION_INDEX, if set).
+    #[arg(long, value_name = "I")]
+    pub index: Option<usize>,
+    /// Check the sweep file and every run's scene, print the number of runs, run nothing.
+    #[arg(long, conflicts_with_all = ["index", "emit"])]
+    pub check: bool,
+    /// Write job scripts instead of running: `slurm` (needs --service).
+    #[arg(long, value_enum, requires = "service", conflicts_with = "index")]
+    pub emit: Option<Emit>,
+    /// Slurm tasks running at once (the `%K` of `--array`).
+    #[arg(long, value_name = "K", default_value = "8", value_parser = clap::value_parser!(u32).range(1..))]
+    pub max_parallel: u32,
+    /// Section service base URL (only needed by mesh / section_id sections).
+    #[arg(long)]
+    pub service: Option<String>,
+    #[command(flatten)]
+    pub limits: ServiceArgs,
+    /// Local cache of section analyses when no service is given.
+    #[arg(long, default_value = ".vamflex-cache")]
+    pub cache_dir: PathBuf,
+    /// Do not draw the runs' figures (the sweep's plots are drawn).
+    #[arg(long)]
+    pub no_figures: bool,
+}
+
+/// `dynamics-engine sweep collect DIR`.
+#[derive(Subcommand, Debug)]
+pub enum SweepAction {
+    /// Build sweep.csv and the plots from the finished runs of DIR; list the others.
+    Collect { dir: PathBuf },
+}
+
+/// The job scripts `sweep --emit` writes.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Emit {
+    Slurm,
 }
 
 /// How long to wait for the section service (docs/cli.md, "Waiting for the service").
@@ -104,7 +162,7 @@ fn parse_seconds(s: &str) -> Result<Duration, String> {
 
 /// One line for a clap error (`shared::cli_error`), naming this program's subcommands.
 pub fn clap_error_line(e: &clap::Error) -> String {
-    shared::cli_error::clap_error_line(e, "run, check, bench")
+    shared::cli_error::clap_error_line(e, "run, check, sweep, bench")
 }
 
 /// What to do with a command line: run it, or exit now with a code after printing `text`
@@ -154,6 +212,19 @@ pub enum CliError {
     /// Standard output could not be written (a closed pipe is not an error: docs/cli.md).
     #[error("writing to standard output: {0}")]
     Stdout(std::io::Error),
+    /// A sweep file, a sweep folder or one of its files.
+    #[error(transparent)]
+    Sweep(#[from] dynamics_engine::sweep::FolderError),
+    /// A run index (`--index`, `SLURM_ARRAY_TASK_ID`, `JOB_COMPLETION_INDEX`) that names no run.
+    #[error("{source_name} {given}: {why}")]
+    Index {
+        source_name: String,
+        given: String,
+        why: String,
+    },
+    /// Some runs of a sweep failed or did not finish (their errors are in the table).
+    #[error("{what}; see {}", .table.display())]
+    Incomplete { what: String, table: PathBuf },
 }
 
 impl CliError {
@@ -161,7 +232,13 @@ impl CliError {
         match self {
             CliError::Scene(_) => 2,
             CliError::Run(e) if e.is_bad_input() => 2,
-            CliError::Run(_) | CliError::Write { .. } | CliError::Stdout(_) => 1,
+            CliError::Sweep(e) if e.is_bad_input() => 2,
+            CliError::Index { .. } => 2,
+            CliError::Run(_)
+            | CliError::Write { .. }
+            | CliError::Stdout(_)
+            | CliError::Sweep(_)
+            | CliError::Incomplete { .. } => 1,
         }
     }
 }

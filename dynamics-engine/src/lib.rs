@@ -14,7 +14,8 @@
 //! [`scene::ValidScene`], the model it builds) → [`section_source`] (sections given as meshes or ids) →
 //! [`run`] (one pass, sensors, 3-D recovery states, the coupling with the section analysis) → [`output`]
 //! (records and their writers: CSV, summary, figures, surfaces, recovery). The command line
-//! (`dynamics-engine run | check | bench`) is the binary's own, over [`run::run_to_dir`].
+//! (`dynamics-engine run | check | sweep | bench`) is the binary's own, over [`run::run_to_dir`]; above
+//! [`run`], [`sweep`] expands a parameter sweep into runs and tabulates them.
 mod elements;
 pub mod integrators;
 pub mod math;
@@ -37,3 +38,4 @@ pub mod output;
 pub mod run;
 pub mod scene;
 pub mod section_source;
+pub mod sweep;

@@ -3,6 +3,7 @@
 //! quietly (docs/cli.md).
 mod bench;
 mod cli;
+mod sweep_cmd;
 
 use cli::{parse_args, CliError, Command, Parsed};
 use shared::cli_output::{eprint_line, print_stdout};
@@ -50,6 +51,7 @@ fn execute(command: Command) -> Result<(), CliError> {
             no_figures,
         ),
         Command::Check { scene } => cli::check(&scene),
+        Command::Sweep(args) => sweep_cmd::execute(args),
         Command::Bench { scene, out, quick } => bench::run(&scene, out.as_deref(), quick),
     }
 }

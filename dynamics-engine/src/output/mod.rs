@@ -1,7 +1,7 @@
 //! Run outputs (docs/cli.md): the records a run produces and their writers — `timeseries.csv`,
 //! `steps.csv`, `summary.json`, `figures/*.png`, `surfaces/`, `recovery/` ([`write_run`]). Nothing here
 //! runs a model: the writers take records.
-mod atomic;
+pub(crate) mod atomic;
 mod colour_bar;
 pub mod csv;
 pub mod figures;
