@@ -25,6 +25,17 @@ pub fn sh_quote(s: &str) -> String {
     format!("'{}'", s.replace('\'', r"'\''"))
 }
 
+/// `s` as one `sh` word: as it is when it holds only letters, digits and `-_./:=,@%+`, else quoted.
+pub fn sh_word(s: &str) -> String {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "-_./:=,@%+".contains(c);
+    if !s.is_empty() && s.chars().all(plain) {
+        s.to_string()
+    } else {
+        sh_quote(s)
+    }
+}
+
+/// A path, always quoted (a folder may hold spaces).
 fn q(p: &Path) -> String {
     sh_quote(&p.to_string_lossy())
 }
@@ -35,7 +46,7 @@ pub fn scripts(job: &SlurmJob) -> (String, String, String) {
     let args = job
         .run_args
         .iter()
-        .map(|a| sh_quote(a))
+        .map(|a| sh_word(a))
         .collect::<Vec<_>>()
         .join(" ");
     let array = format!(
@@ -88,5 +99,9 @@ mod tests {
     fn quoting_survives_single_quotes_and_spaces() {
         assert_eq!(sh_quote("a b"), "'a b'");
         assert_eq!(sh_quote("it's"), r"'it'\''s'");
+        assert_eq!(sh_word("--service-timeout"), "--service-timeout");
+        assert_eq!(sh_word("http://h:8720/x"), "http://h:8720/x");
+        assert_eq!(sh_word("a b"), "'a b'");
+        assert_eq!(sh_word(""), "''");
     }
 }
