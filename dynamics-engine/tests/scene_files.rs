@@ -19,7 +19,12 @@ fn every_shipped_scene_is_valid_and_documented() {
     let mut n = 0;
     for e in std::fs::read_dir(dir).unwrap() {
         let p = e.unwrap().path();
-        if p.extension().and_then(|x| x.to_str()) == Some("json") {
+        if p.to_string_lossy().ends_with("-sweep.json") {
+            // a sweep file (docs/sweeps.md): every run it expands to is a valid scene
+            if let Err(e) = dynamics_engine::sweep::ValidSweep::from_file(&p) {
+                panic!("{}: {e}", p.display());
+            }
+        } else if p.extension().and_then(|x| x.to_str()) == Some("json") {
             let name = p.file_name().unwrap().to_str().unwrap().to_string();
             let s = scene(&name);
             assert!(

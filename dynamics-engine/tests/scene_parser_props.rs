@@ -30,6 +30,8 @@ fn scenes() -> &'static [(String, serde_json::Value)] {
             .unwrap()
             .map(|e| e.unwrap().path())
             .filter(|p| p.extension().is_some_and(|x| x == "json"))
+            // sweep files, not scenes (tests/sweep_parser_props.rs)
+            .filter(|p| !p.to_string_lossy().ends_with("-sweep.json"))
             .map(|p| {
                 let text = std::fs::read_to_string(&p).unwrap();
                 (

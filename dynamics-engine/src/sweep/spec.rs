@@ -176,6 +176,9 @@ pub struct Metric {
     pub source: MetricSource,
 }
 
+/// The most runs a sweep may have (a larger product is refused before it is expanded).
+pub const MAX_RUNS: usize = 10_000;
+
 /// The numeric top-level fields of `summary.json` a metric may name alone.
 pub const SUMMARY_FIELDS: [&str; 10] = [
     "wall_time_s",
@@ -363,6 +366,15 @@ fn check_parameter(i: usize, p: &ParameterFile) -> Result<Parameter, SweepError>
                     "is 0: the range is empty",
                 ));
             }
+            if r.count > MAX_RUNS {
+                return Err(field(
+                    format!("{at}.range.count"),
+                    format!(
+                        "is {}, more than the {MAX_RUNS} runs a sweep may have",
+                        r.count
+                    ),
+                ));
+            }
             (0..r.count)
                 .map(|k| {
                     let x = if k + 1 == r.count && r.count > 1 {
@@ -418,12 +430,17 @@ impl ValidSweep {
             path: path.to_path_buf(),
             source,
         })?;
-        let file: SweepFile = serde_json::from_str(&text).map_err(|source| SweepError::Parse {
+        ValidSweep::from_json(&text, path)
+    }
+
+    /// Parse, check and expand the text of the sweep file at `path` (named in a parse error; a relative
+    /// `scene` is read beside it).
+    pub fn from_json(text: &str, path: &Path) -> Result<ValidSweep, SweepError> {
+        let file: SweepFile = serde_json::from_str(text).map_err(|source| SweepError::Parse {
             path: path.to_path_buf(),
             source,
         })?;
-        let base = path.parent().unwrap_or(Path::new(""));
-        ValidSweep::new(file, base)
+        ValidSweep::new(file, path.parent().unwrap_or(Path::new("")))
     }
 
     /// Check and expand `file`; a `scene` given as a path is read relative to `base`.
@@ -523,9 +540,25 @@ fn combinations(params: &[Parameter], combine: Combine) -> Result<Vec<Vec<usize>
                     ),
                 ));
             }
+            if n > MAX_RUNS {
+                return Err(field(
+                    "parameters[0]",
+                    format!("has {n} values, more than the {MAX_RUNS} runs a sweep may have"),
+                ));
+            }
             Ok((0..n).map(|k| vec![k; params.len()]).collect())
         }
         Combine::Product => {
+            let n = params
+                .iter()
+                .try_fold(1usize, |n, p| n.checked_mul(p.values.len()))
+                .filter(|&n| n <= MAX_RUNS);
+            if n.is_none() {
+                return Err(field(
+                    "parameters",
+                    format!("the product of the value lists has more than the {MAX_RUNS} runs a sweep may have"),
+                ));
+            }
             let mut out = vec![vec![]];
             for p in params {
                 out = out
