@@ -6,6 +6,7 @@
 //! - [`temp_dir`]: a fresh directory removed when the handle is dropped; [`sorted_names`]: a folder's listing;
 //! - [`binary`] and [`Service`]: the workspace's real binaries, a `section-service serve` process on a free
 //!   loopback port, killed on drop;
+//! - [`Nginx`]: a real nginx with the shipped `deploy/nginx/` configuration in front of service replicas;
 //! - [`rel`], [`max_rel_diff`], [`assert_sig`], [`series_rel_diff`]: the numeric comparisons the tests state
 //!   their tolerances with;
 //! - [`rectangle_json`], [`steel`], [`non_positive_definite_ply`]: the meshes and materials several tests
@@ -18,6 +19,7 @@
 mod dirs;
 mod mesh;
 mod mutate;
+mod nginx;
 mod numeric;
 mod pipes;
 mod process;
@@ -27,6 +29,7 @@ mod service;
 pub use dirs::{scratch_path, sorted_names, temp_dir};
 pub use mesh::{non_positive_definite_ply, rectangle_json, steel, E_STEEL, NU_STEEL, RHO_STEEL};
 pub use mutate::{cut_at_seed, mutate_json, property_cases, Mutation, MUTATION_KINDS};
+pub use nginx::{nginx_binary, Nginx};
 pub use numeric::{assert_sig, max_rel_diff, read_numeric_csv, rel, series_rel_diff};
 pub use pipes::run_with_closed_stdout;
 pub use process::{
