@@ -3,7 +3,9 @@
 use crate::error::{Error, InputKind, Result};
 use crate::mesh::{from_json, from_py, PyMesh};
 use nalgebra::Vector6;
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    PyArrayDyn, PyArrayMethods, PyReadonlyArray2, PyReadwriteArrayDyn, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use rayon::prelude::*;
 use section_service::nonlinear::{evaluate_exact, section_radius, trapeze_law};
@@ -108,60 +110,54 @@ fn put6x6(out: &mut [f64], m: &nalgebra::Matrix6<f64>) {
     }
 }
 
-/// Outputs of `n` states, flat row-major: forces `n*6`, tangent and secant `n*36` (empty when not asked).
-struct Buffers {
-    forces: Vec<f64>,
-    tangent: Vec<f64>,
-    secant: Vec<f64>,
+/// Where the outputs of `n` states go: flat row-major slices of the numpy arrays (forces `n*6`, tangent and
+/// secant `n*36`), `None` for an output not asked for.
+struct Outs<'a> {
+    forces: Option<&'a mut [f64]>,
+    tangent: Option<&'a mut [f64]>,
+    secant: Option<&'a mut [f64]>,
 }
 
-impl Buffers {
-    fn new(n: usize, outs: &[LawOutput]) -> Buffers {
-        let len = |o: LawOutput, k: usize| if outs.contains(&o) { n * k } else { 0 };
-        Buffers {
-            forces: vec![0.0; len(LawOutput::Forces, 6)],
-            tangent: vec![0.0; len(LawOutput::Tangent, 36)],
-            secant: vec![0.0; len(LawOutput::Secant, 36)],
-        }
-    }
-}
-
-/// Fill the buffers of a run of states with `one(state index, forces, tangent, secant)`, in parallel chunks
+/// Fill the outputs of a run of states with `one(state index, forces, tangent, secant)`, in parallel chunks
 /// when there are many (every state is computed alone, so the numbers do not depend on the split).
-fn fill<F>(n: usize, b: &mut Buffers, one: F)
+fn fill<F>(n: usize, outs: Outs<'_>, one: F)
 where
     F: Fn(usize, Option<&mut [f64]>, Option<&mut [f64]>, Option<&mut [f64]>) + Sync,
 {
-    let chunk = |c: usize, f: &mut [f64], t: &mut [f64], s: &mut [f64]| {
+    let nchunks = n.div_ceil(CHUNK);
+    // Per-chunk slices of one output; an output not asked for gives `None` for every chunk.
+    fn split(v: Option<&mut [f64]>, per: usize, nchunks: usize) -> Vec<Option<&mut [f64]>> {
+        match v {
+            Some(v) => v.chunks_mut(per * CHUNK).map(Some).collect(),
+            None => (0..nchunks).map(|_| None).collect(),
+        }
+    }
+    let chunk = |c: usize,
+                 ((mut f, mut t), mut s): (
+        (Option<&mut [f64]>, Option<&mut [f64]>),
+        Option<&mut [f64]>,
+    )| {
         let start = c * CHUNK;
-        let m = (n - start).min(CHUNK);
-        for k in 0..m {
+        for k in 0..(n - start).min(CHUNK) {
             one(
                 start + k,
-                (!f.is_empty()).then(|| &mut f[6 * k..6 * k + 6]),
-                (!t.is_empty()).then(|| &mut t[36 * k..36 * k + 36]),
-                (!s.is_empty()).then(|| &mut s[36 * k..36 * k + 36]),
+                f.as_deref_mut().map(|f| &mut f[6 * k..6 * k + 6]),
+                t.as_deref_mut().map(|t| &mut t[36 * k..36 * k + 36]),
+                s.as_deref_mut().map(|s| &mut s[36 * k..36 * k + 36]),
             );
         }
     };
-    let nchunks = n.div_ceil(CHUNK);
-    // Split each buffer into per-chunk slices (an empty buffer gives empty slices).
-    fn split(v: &mut [f64], per: usize, nchunks: usize) -> Vec<&mut [f64]> {
-        if v.is_empty() {
-            return (0..nchunks).map(|_| <&mut [f64]>::default()).collect();
-        }
-        v.chunks_mut(per).collect()
-    }
-    let f = split(&mut b.forces, 6 * CHUNK, nchunks);
-    let t = split(&mut b.tangent, 36 * CHUNK, nchunks);
-    let s = split(&mut b.secant, 36 * CHUNK, nchunks);
-    let jobs: Vec<_> = f.into_iter().zip(t).zip(s).enumerate().collect();
+    let jobs = split(outs.forces, 6, nchunks)
+        .into_iter()
+        .zip(split(outs.tangent, 36, nchunks))
+        .zip(split(outs.secant, 36, nchunks))
+        .enumerate();
     if nchunks > 1 {
-        jobs.into_par_iter()
-            .for_each(|(c, ((f, t), s))| chunk(c, f, t, s));
+        jobs.collect::<Vec<_>>()
+            .into_par_iter()
+            .for_each(|(c, job)| chunk(c, job));
     } else {
-        jobs.into_iter()
-            .for_each(|(c, ((f, t), s))| chunk(c, f, t, s));
+        jobs.for_each(|(c, job)| chunk(c, job));
     }
 }
 
@@ -195,20 +191,16 @@ fn check(section: &Section, flat: &[f64]) -> Result<()> {
     }
 }
 
-fn compute(
-    section: &Section,
-    model: LawModel,
-    flat: &[f64],
-    outs: &[LawOutput],
-) -> Result<Buffers> {
+/// Evaluate `model` at the states `flat` (`n*6`) into `outs`. The states are checked first and nothing is
+/// written when the call fails, so an `out=` array keeps its contents on an error.
+fn compute(section: &Section, model: LawModel, flat: &[f64], outs: Outs<'_>) -> Result<()> {
     check(section, flat)?;
     let n = flat.len() / 6;
-    let mut b = Buffers::new(n, outs);
     let state = |i: usize| Vector6::from_column_slice(&flat[6 * i..6 * i + 6]);
     match model {
         LawModel::Linear => {
             let k6 = mat6_to_na(&section.properties.timoshenko_stiffness);
-            fill(n, &mut b, |i, f, t, s| {
+            fill(n, outs, |i, f, t, s| {
                 if let Some(f) = f {
                     f.copy_from_slice((k6 * state(i)).as_slice());
                 }
@@ -222,17 +214,17 @@ fn compute(
         }
         LawModel::Trapeze => {
             let law = trapeze_law(section).map_err(|e| Error::section(InputKind::Strain, e))?;
-            if outs == [LawOutput::Forces] {
+            if outs.tangent.is_none() && outs.secant.is_none() {
                 // The force part of `state` alone: the same operations in the same order, so the same bits,
                 // without the tangent and secant work.
-                fill(n, &mut b, |i, f, _, _| {
+                fill(n, outs, |i, f, _, _| {
                     if let Some(f) = f {
                         f.copy_from_slice(law.forces(&state(i)).as_slice());
                     }
                 });
-                return Ok(b);
+                return Ok(());
             }
-            fill(n, &mut b, |i, f, t, s| {
+            fill(n, outs, |i, f, t, s| {
                 let st = law.state(&state(i));
                 if let Some(f) = f {
                     f.copy_from_slice(st.forces.as_slice());
@@ -246,27 +238,72 @@ fn compute(
             });
         }
         LawModel::Exact => {
+            let asked: Vec<LawOutput> = [
+                (outs.forces.is_some(), LawOutput::Forces),
+                (outs.tangent.is_some(), LawOutput::Tangent),
+                (outs.secant.is_some(), LawOutput::Secant),
+            ]
+            .into_iter()
+            .filter_map(|(want, o)| want.then_some(o))
+            .collect();
             let states: Vec<Vector6<f64>> = (0..n).map(state).collect();
-            let reports = evaluate_exact(section, &states, outs)
+            let reports = evaluate_exact(section, &states, &asked)
                 .map_err(|e| Error::section(InputKind::Strain, e))?;
+            let Outs {
+                mut forces,
+                mut tangent,
+                mut secant,
+            } = outs;
+            // Every asked output of every state is written (a new output array starts uninitialised).
+            let missing = |what: &str| {
+                Error::Computation(shared::ErrorInfo::new(
+                    "internal",
+                    format!("the exact solve returned no {what}"),
+                    None,
+                ))
+            };
             for (i, r) in reports.iter().enumerate() {
-                if let Some(v) = &r.result.forces {
-                    b.forces[6 * i..6 * i + 6].copy_from_slice(v);
+                if let Some(out) = forces.as_deref_mut() {
+                    let v = r.result.forces.as_ref().ok_or_else(|| missing("forces"))?;
+                    out[6 * i..6 * i + 6].copy_from_slice(v);
                 }
-                for (m, buf) in [
-                    (&r.result.tangent, &mut b.tangent),
-                    (&r.result.secant, &mut b.secant),
+                for (out, m, what) in [
+                    (tangent.as_deref_mut(), &r.result.tangent, "tangent"),
+                    (secant.as_deref_mut(), &r.result.secant, "secant"),
                 ] {
-                    if let Some(m) = m {
+                    if let Some(out) = out {
+                        let m = m.as_ref().ok_or_else(|| missing(what))?;
                         for (row, vals) in m.iter().enumerate() {
-                            buf[36 * i + 6 * row..36 * i + 6 * row + 6].copy_from_slice(vals);
+                            out[36 * i + 6 * row..36 * i + 6 * row + 6].copy_from_slice(vals);
                         }
                     }
                 }
             }
         }
     }
-    Ok(b)
+    Ok(())
+}
+
+/// The array an output is written into: `given` when the caller passed one (it must have `shape`), else a
+/// new C-ordered array whose every element the evaluation writes before it is returned.
+fn target<'py>(
+    py: Python<'py>,
+    given: Option<Bound<'py, PyArrayDyn<f64>>>,
+    field: &str,
+    shape: &[usize],
+) -> Result<Bound<'py, PyArrayDyn<f64>>> {
+    match given {
+        Some(a) if a.shape() == shape => Ok(a),
+        Some(a) => Err(Error::input(
+            InputKind::Other,
+            "invalid_out",
+            field,
+            format!("expected shape {shape:?}, got {:?}", a.shape()),
+        )),
+        // SAFETY: uninitialised memory of plain f64; `compute` writes every element (each state's full
+        // output) before the array reaches Python, and the array is dropped unread when it fails.
+        None => Ok(unsafe { PyArrayDyn::<f64>::new(py, shape, false) }),
+    }
 }
 
 type Out<'py> = Option<Bound<'py, PyAny>>;
@@ -288,12 +325,19 @@ impl PySection {
 
     /// Evaluate `model` at the `(n, 6)` float64 C-contiguous `strains`; returns `(forces (n, 6) | None,
     /// tangent (n, 6, 6) | None, secant (n, 6, 6) | None)`, each computed only when named in `outputs`.
+    /// `out_forces`, `out_tangent`, `out_secant`: C-contiguous writeable float64 arrays of those shapes to
+    /// write into (and return) instead of new ones; `None` allocates.
+    #[pyo3(signature = (strains, model, outputs, out_forces=None, out_tangent=None, out_secant=None))]
+    #[allow(clippy::too_many_arguments)]
     fn stiffness<'py>(
         &self,
         py: Python<'py>,
         strains: PyReadonlyArray2<'py, f64>,
         model: &str,
         outputs: Vec<String>,
+        out_forces: Option<Bound<'py, PyArrayDyn<f64>>>,
+        out_tangent: Option<Bound<'py, PyArrayDyn<f64>>>,
+        out_secant: Option<Bound<'py, PyArrayDyn<f64>>>,
     ) -> PyResult<(Out<'py>, Out<'py>, Out<'py>)> {
         let model = self::model(model)?;
         let outs = self::outputs(&outputs)?;
@@ -319,31 +363,56 @@ impl PySection {
                 e.to_string(),
             )
         })?;
-        let section = &self.section;
-        let b = py.detach(|| compute(section, model, flat, &outs))?;
-        let arr = |v: Vec<f64>, dims: &[usize]| -> PyResult<Out<'py>> {
-            if v.is_empty() && n > 0 {
-                return Ok(None);
-            }
-            Ok(Some(PyArray1::from_vec(py, v).reshape(dims)?.into_any()))
-        };
         let want = |o: LawOutput| outs.contains(&o);
+        let forces = want(LawOutput::Forces)
+            .then(|| target(py, out_forces, "out.forces", &[n, 6]))
+            .transpose()?;
+        let tangent = want(LawOutput::Tangent)
+            .then(|| target(py, out_tangent, "out.tangent", &[n, 6, 6]))
+            .transpose()?;
+        let secant = want(LawOutput::Secant)
+            .then(|| target(py, out_secant, "out.secant", &[n, 6, 6]))
+            .transpose()?;
+        {
+            // Write access to every output for the call: the borrow checking of `numpy` refuses an
+            // output that overlaps `strains` or another output, or is read-only.
+            let borrow = |a: &Bound<'py, PyArrayDyn<f64>>, field: &str| {
+                a.try_readwrite().map_err(|e| {
+                    Error::input(InputKind::Other, "invalid_out", field, e.to_string())
+                })
+            };
+            let mut gf = forces
+                .as_ref()
+                .map(|a| borrow(a, "out.forces"))
+                .transpose()?;
+            let mut gt = tangent
+                .as_ref()
+                .map(|a| borrow(a, "out.tangent"))
+                .transpose()?;
+            let mut gs = secant
+                .as_ref()
+                .map(|a| borrow(a, "out.secant"))
+                .transpose()?;
+            fn slice<'a>(
+                g: &'a mut PyReadwriteArrayDyn<'_, f64>,
+                field: &str,
+            ) -> Result<&'a mut [f64]> {
+                g.as_slice_mut().map_err(|e| {
+                    Error::input(InputKind::Other, "invalid_out", field, e.to_string())
+                })
+            }
+            let dest = Outs {
+                forces: gf.as_mut().map(|g| slice(g, "out.forces")).transpose()?,
+                tangent: gt.as_mut().map(|g| slice(g, "out.tangent")).transpose()?,
+                secant: gs.as_mut().map(|g| slice(g, "out.secant")).transpose()?,
+            };
+            let section = &self.section;
+            py.detach(|| compute(section, model, flat, dest))?;
+        }
         Ok((
-            if want(LawOutput::Forces) {
-                arr(b.forces, &[n, 6])?
-            } else {
-                None
-            },
-            if want(LawOutput::Tangent) {
-                arr(b.tangent, &[n, 6, 6])?
-            } else {
-                None
-            },
-            if want(LawOutput::Secant) {
-                arr(b.secant, &[n, 6, 6])?
-            } else {
-                None
-            },
+            forces.map(Bound::into_any),
+            tangent.map(Bound::into_any),
+            secant.map(Bound::into_any),
         ))
     }
 

@@ -42,6 +42,12 @@ def test_remote_stiffness_is_the_local_one(remote, seed_section, model):
         assert np.array_equal(a, b)
     one = remote.stiffness(e[5], model=model, outputs="tangent")
     assert one.shape == (6, 6) and np.array_equal(one, seed_section.stiffness(e[5], model=model, outputs="tangent"))
+    # `out=` through the service: the parsed answer lands in the caller's arrays.
+    out = (np.full((40, 6, 6), np.nan), np.full((40, 6), np.nan))
+    got = remote.stiffness(e, model=model, outputs=("secant", "forces"), out=out)
+    assert got[0] is out[0] and got[1] is out[1]
+    assert np.array_equal(out[0], seed_section.stiffness(e, model=model, outputs="secant"))
+    assert np.array_equal(out[1], seed_section.stiffness(e, model=model, outputs="forces"))
 
 
 def test_remote_law_and_recovery_are_the_local_ones(remote, seed_section):

@@ -269,3 +269,86 @@ def test_unknown_options_are_rejected(seed_mesh_file):
     with pytest.raises(vamflex.InputError) as err:
         vamflex.analyze(seed_mesh_file, refine=2)
     assert err.value.field.startswith("options")
+
+
+@pytest.mark.parametrize("model", ["trapeze", "linear"])
+def test_out_arrays_are_written_in_place(seed_section, model):
+    e = seed_states(5000)  # two chunks: both are written into the caller's arrays
+    f, k, s = seed_section.stiffness(e, model=model)
+    out = (np.full((5000, 6), np.nan), np.full((5000, 6, 6), np.nan), np.full((5000, 6, 6), np.nan))
+    got = seed_section.stiffness(e, model=model, out=out)
+    assert all(g is o for g, o in zip(got, out))
+    assert np.array_equal(out[0], f) and np.array_equal(out[1], k) and np.array_equal(out[2], s)
+    # Reused for other states, in another order of outputs, and for one output alone.
+    e2 = e[::-1].copy()
+    k2, f2 = seed_section.stiffness(e2, model=model, outputs=("tangent", "forces"), out=(out[1], out[0]))
+    assert k2 is out[1] and np.array_equal(k2, k[::-1]) and np.array_equal(f2, f[::-1])
+    only = seed_section.stiffness(e, model=model, outputs="secant", out=out[2])
+    assert only is out[2] and np.array_equal(only, s)
+
+
+def test_out_arrays_of_one_state_and_of_exact(seed_section):
+    e = seed_states(3)
+    f1, k1 = np.empty(6), np.empty((6, 6))
+    got = seed_section.stiffness(e[2], outputs=("forces", "tangent"), out=(f1, k1))
+    assert got[0] is f1 and got[1] is k1
+    f, k = seed_section.stiffness(e, outputs=("forces", "tangent"))
+    assert np.array_equal(f1, f[2]) and np.array_equal(k1, k[2])
+    fx = np.full((1, 6), np.nan)
+    seed_section.stiffness(e[:1], model="exact", outputs="forces", out=fx)
+    assert np.array_equal(fx, seed_section.stiffness(e[:1], model="exact", outputs="forces"))
+
+
+def test_new_output_arrays_are_numpys_own(seed_section):
+    """The results are ordinary numpy arrays the law wrote into: owning their memory, C-ordered, writeable,
+    and with every entry written (new arrays start uninitialised): finite symmetric tangents and secants
+    that give the forces."""
+    e = seed_states(10_000)
+    f, k, s = seed_section.stiffness(e)
+    for a in (f, k, s):
+        assert a.flags.owndata and a.flags.c_contiguous and a.flags.writeable and a.base is None
+    k6 = seed_section.timoshenko_stiffness
+    assert np.all(np.isfinite(k)) and np.allclose(k, np.transpose(k, (0, 2, 1)), rtol=1e-12, atol=1e-9 * k6.max())
+    assert np.allclose(np.einsum("nij,nj->ni", s, e), f, rtol=1e-10, atol=1e-9 * np.abs(f).max())
+
+
+def test_bad_out_arrays_name_the_field(seed_section):
+    e = seed_states(4)
+    good = (np.empty((4, 6)), np.empty((4, 6, 6)), np.empty((4, 6, 6)))
+    read_only = np.empty((4, 6, 6))
+    read_only.flags.writeable = False
+    cases = [
+        ((good[0], good[1]), "out", "expected 3 arrays"),
+        (good[0], "out", "sequence"),
+        ((good[0], good[1].astype(np.float32), good[2]), "out[1]", "float64"),
+        ((good[0], np.empty((4, 36)), good[2]), "out[1]", "shape"),
+        ((good[0], good[1], np.empty((6, 6, 4)).transpose(2, 0, 1)), "out[2]", "C-contiguous"),
+        ((good[0], good[1], read_only), "out[2]", "read-only"),
+        ((good[0].tolist(), good[1], good[2]), "out[0]", "numpy array"),
+        ((good[0], good[1], good[1]), "out[2]", "another output"),
+        ((e, good[1], good[2]), "out[0]", "strains"),
+    ]
+    for out, field, words in cases:
+        with pytest.raises(vamflex.InputError) as err:
+            seed_section.stiffness(e, out=out)
+        assert err.value.field == field and words in err.value.message, (field, err.value)
+    with pytest.raises(vamflex.InputError) as err:
+        seed_section.stiffness(e, outputs="forces", out=np.empty((5, 6)))
+    assert err.value.field == "out"
+    # The extension checks the same on its own (shape, overlap) when called directly.
+    with pytest.raises(vamflex.InputError) as err:
+        seed_section._backend.stiffness(e, "trapeze", ["forces"], out_forces=np.empty((3, 6)))
+    assert err.value.field == "out.forces"
+    with pytest.raises(vamflex.InputError) as err:
+        seed_section._backend.stiffness(e, "trapeze", ["forces"], out_forces=e)
+    assert err.value.field == "out.forces"
+
+
+def test_out_arrays_keep_their_contents_on_a_bad_state(seed_section):
+    e = seed_states(6000)
+    e[5500, 4] = np.inf
+    out = (np.zeros((6000, 6)), np.zeros((6000, 6, 6)), np.zeros((6000, 6, 6)))
+    with pytest.raises(vamflex.StrainError) as err:
+        seed_section.stiffness(e, out=out)
+    assert err.value.field == "strains[5500][4]"
+    assert not any(a.any() for a in out)

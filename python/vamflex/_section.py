@@ -71,6 +71,55 @@ def _outputs(outputs: Union[str, Sequence[str]]) -> Tuple[Tuple[str, ...], bool]
     return names, one
 
 
+def _out_arrays(
+    out: Any, names: Tuple[str, ...], one: bool, strains: np.ndarray, single: bool
+) -> Dict[str, np.ndarray]:
+    """The ``out=`` arrays of ``Section.stiffness`` as the backend's keywords ``out_forces`` …, each checked
+    (float64, C-contiguous, writeable, the output's shape, no memory shared with ``strains`` or another
+    output) and viewed as ``(n, 6)`` / ``(n, 6, 6)``."""
+    n = len(strains)
+    if out is None:
+        return {}
+    if one:
+        given, fields = [out], ["out"]
+    else:
+        if isinstance(out, np.ndarray) or not isinstance(out, Sequence):
+            raise InputError(
+                f"expected a sequence of {len(names)} arrays, one per output", "invalid_out", "out"
+            )
+        given, fields = list(out), [f"out[{k}]" for k in range(len(out))]
+        if len(given) != len(names):
+            raise InputError(
+                f"expected {len(names)} arrays, one per output, got {len(given)}", "invalid_out", "out"
+            )
+    targets: Dict[str, np.ndarray] = {}
+    for name, a, field in zip(names, given, fields):
+        tail = (6,) if name == "forces" else (6, 6)
+        shape = tail if single else (n, *tail)
+        if not isinstance(a, np.ndarray):
+            raise InputError(f"expected a numpy array, got {type(a).__name__}", "invalid_out", field)
+        problem = None
+        if a.dtype != np.float64:
+            problem = f"dtype is {a.dtype}, expected float64"
+        elif a.shape != shape:
+            problem = f"shape is {a.shape}, expected {shape} for {name}"
+        elif not a.flags.c_contiguous:
+            problem = "not C-contiguous"
+        elif not a.flags.writeable:
+            problem = "read-only"
+        elif np.may_share_memory(a, strains):
+            problem = "shares memory with strains"
+        elif any(np.may_share_memory(a, b) for b in targets.values()):
+            problem = "shares memory with another output"
+        if problem is not None:
+            raise InputError(problem, "invalid_out", field)
+        key = f"out_{name}"
+        if key in targets:
+            raise InputError(f"{name} is named twice in outputs", "invalid_out", field)
+        targets[key] = a.reshape((n, *tail))
+    return targets
+
+
 def _model(model: str) -> str:
     if model not in MODELS:
         raise InputError(f"unknown model {model!r} (expected linear, trapeze or exact)", "unknown_model", "model")
@@ -181,6 +230,8 @@ class Section:
         strains: Any,
         model: str = "trapeze",
         outputs: Union[str, Sequence[str]] = OUTPUTS,
+        *,
+        out: Union[None, np.ndarray, Sequence[np.ndarray]] = None,
     ) -> Union[np.ndarray, Tuple[np.ndarray, ...]]:
         """Evaluate the sectional law at strain states.
 
@@ -193,13 +244,25 @@ class Section:
 
         Returns the one array asked for when ``outputs`` is a string, else a tuple in the order of
         ``outputs``; a single ``(6,)`` state gives ``(6,)`` and ``(6, 6)`` arrays. In-process the
-        evaluation runs without the GIL (states in parallel above 4096). Raises :class:`StrainError`
-        naming ``strains[i][k]`` for a non-finite or out-of-range component.
+        evaluation runs without the GIL (states in parallel above 4096) and writes straight into the
+        returned arrays. Raises :class:`StrainError` naming ``strains[i][k]`` for a non-finite or
+        out-of-range component.
+
+        ``out``: arrays to write the results into instead of new ones, shaped as the result (one array when
+        ``outputs`` is a string, else a sequence in the order of ``outputs``); each must be a writeable
+        float64 C-contiguous array of exactly the output's shape that shares no memory with ``strains`` or
+        another output (else :class:`InputError` naming ``out`` or ``out[k]``). They are returned, and are
+        written only when the call succeeds. Through a service the parsed answer is copied into them.
         """
         a, single = _strains(strains)
         names, one = _outputs(outputs)
-        res = self._backend.stiffness(a, _model(model), list(names))
+        targets = _out_arrays(out, names, one, a, single)
+        res = self._backend.stiffness(a, _model(model), list(names), **targets)
         by_name = dict(zip(OUTPUTS, res))
+        if out is not None:
+            # The caller's own arrays, in their own shape (a single state's (6,) and (6, 6)).
+            given = (out,) if one else tuple(out)
+            return given[0] if one else given
         picked = tuple(by_name[n][0] if single else by_name[n] for n in names)
         return picked[0] if one else picked
 

@@ -42,7 +42,15 @@ class _Remote:
         self._client = client
         self.id = section_id
 
-    def stiffness(self, strains: np.ndarray, model: str, outputs: List[str]) -> Tuple[Optional[np.ndarray], ...]:
+    def stiffness(
+        self,
+        strains: np.ndarray,
+        model: str,
+        outputs: List[str],
+        out_forces: Optional[np.ndarray] = None,
+        out_tangent: Optional[np.ndarray] = None,
+        out_secant: Optional[np.ndarray] = None,
+    ) -> Tuple[Optional[np.ndarray], ...]:
         n = strains.shape[0]
         bad = np.argwhere(~np.isfinite(strains))
         if bad.size:
@@ -57,10 +65,16 @@ class _Remote:
             {"model": model, "strains": strains.tolist(), "outputs": outputs},
         )
         results = answer["results"]
+        targets = {"forces": out_forces, "tangent": out_tangent, "secant": out_secant}
         out: List[Optional[np.ndarray]] = []
         for name, shape in (("forces", (n, 6)), ("tangent", (n, 6, 6)), ("secant", (n, 6, 6))):
             if name in outputs:
-                out.append(np.array([r[name] for r in results], dtype=np.float64).reshape(shape))
+                a = np.array([r[name] for r in results], dtype=np.float64).reshape(shape)
+                # The answer is parsed into a new array either way; an `out=` array gets a copy of it.
+                if targets[name] is not None:
+                    np.copyto(targets[name], a)
+                    a = targets[name]
+                out.append(a)
             else:
                 out.append(None)
         return tuple(out)
