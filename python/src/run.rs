@@ -3,11 +3,13 @@
 use crate::error::{Error, InputKind, Result};
 use dynamics_engine::run::{needs_coupling, run_coupled, run_scene, RunOptions, StepCallback};
 use dynamics_engine::scene::ValidScene;
+use dynamics_engine::section_source::http_client::ServiceLimits;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::time::Duration;
 
 fn validate(text: &str) -> Result<ValidScene> {
     ValidScene::from_json(text).map_err(|s| Error::Input {
@@ -23,13 +25,62 @@ pub fn check_scene(scene_json: &str) -> PyResult<()> {
     Ok(())
 }
 
+/// `value` seconds as a duration: a number in (0, 86400], as the CLI's `--service-*` seconds.
+fn seconds(field: &str, value: Option<f64>, default: Duration) -> Result<Duration> {
+    match value {
+        None => Ok(default),
+        Some(v) if v > 0.0 && v <= 86_400.0 => Ok(Duration::from_secs_f64(v)),
+        Some(v) => Err(Error::input(
+            InputKind::Other,
+            "invalid_argument",
+            field,
+            format!("{v} is not a number of seconds in (0, 86400]"),
+        )),
+    }
+}
+
+/// The limits of the service client from the keyword arguments, each defaulting to the CLI's default.
+fn limits(
+    connect_timeout: Option<f64>,
+    timeout: Option<f64>,
+    deadline: Option<f64>,
+    attempts: Option<i64>,
+) -> Result<ServiceLimits> {
+    let d = ServiceLimits::default();
+    let attempts = match attempts {
+        None => d.attempts,
+        Some(n @ 1..=100) => n as u32,
+        Some(n) => {
+            return Err(Error::input(
+                InputKind::Other,
+                "invalid_argument",
+                "service_attempts",
+                format!("{n} is not a number of attempts in [1, 100]"),
+            ))
+        }
+    };
+    Ok(ServiceLimits {
+        connect_timeout: seconds(
+            "service_connect_timeout",
+            connect_timeout,
+            d.connect_timeout,
+        )?,
+        request_timeout: seconds("service_timeout", timeout, d.request_timeout)?,
+        deadline: seconds("service_deadline", deadline, d.deadline)?,
+        attempts,
+    })
+}
+
 /// Run the scene (JSON text). `out`: also write the output folder of `dynamics-engine run` there.
 /// `progress`: `True` for the terminal progress bar, or a callable `f(t, t_end)` called after every
 /// accepted step (an exception it raises stops the run). Returns a dict: `summary` (JSON text of
 /// `summary.json`), `columns` (sensor column names), `t` (n,), `values` (n, columns), and `steps` (a dict
-/// of per-step arrays), `failure` (None, or why the integration stopped early).
+/// of per-step arrays), `failure` (None, or why the integration stopped early). `service_*`: the limits
+/// of the `--service-*` flags of `dynamics-engine run` (seconds; attempts), `None` for the CLI's default.
 #[pyfunction]
-#[pyo3(signature = (scene_json, out=None, progress=None, cache_dir=None, service=None, figures=true))]
+#[pyo3(signature = (scene_json, out=None, progress=None, cache_dir=None, service=None, figures=true,
+    service_connect_timeout=None, service_timeout=None, service_deadline=None, service_attempts=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn run<'py>(
     py: Python<'py>,
     scene_json: &str,
@@ -38,7 +89,17 @@ pub fn run<'py>(
     cache_dir: Option<PathBuf>,
     service: Option<String>,
     figures: bool,
+    service_connect_timeout: Option<f64>,
+    service_timeout: Option<f64>,
+    service_deadline: Option<f64>,
+    service_attempts: Option<i64>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let service_limits = limits(
+        service_connect_timeout,
+        service_timeout,
+        service_deadline,
+        service_attempts,
+    )?;
     let scene = validate(scene_json)?;
     let (bar, callback) = match &progress {
         None => (false, None),
@@ -64,7 +125,7 @@ pub fn run<'py>(
     });
     let opts = RunOptions {
         service,
-        service_limits: Default::default(),
+        service_limits,
         cache_dir,
         figures,
         progress: bar,

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import numbers
 import os
 from typing import Any, Callable, Dict, List, Optional, Union
 
 import numpy as np
 
 from . import _native
-from .errors import RunError
+from .errors import InputError, RunError
 
 __all__ = ["Run", "run", "check_scene"]
 
@@ -57,6 +58,24 @@ def _scene_text(scene: Any) -> str:
     return json.dumps(scene, allow_nan=False)
 
 
+def _number(value: Any, field: str, kind: type) -> Any:
+    """``value`` as a ``kind`` (``float``: any real number; ``int``: an integer), ``None`` kept; a bool, a
+    string or another type is an :class:`InputError` naming ``field`` (the range is checked natively)."""
+    if value is None:
+        return None
+    ok = isinstance(value, numbers.Integral) if kind is int else isinstance(value, numbers.Real)
+    if not ok or isinstance(value, (bool, np.bool_)):
+        what = "an integer" if kind is int else "a number of seconds"
+        raise InputError(f"expected {what}, got {value!r}", "invalid_argument", field)
+    if kind is int and not -(2**63) <= value < 2**63:
+        # Beyond what the extension takes; the range itself is the extension's check.
+        raise InputError(f"{value} is not a number of attempts in [1, 100]", "invalid_argument", field)
+    try:
+        return kind(value)
+    except OverflowError:
+        raise InputError(f"{value} is not a number of seconds in (0, 86400]", "invalid_argument", field) from None
+
+
 def check_scene(scene: Any) -> None:
     """Parse and validate a scene (path, dict or JSON text); raises :class:`SceneError` naming the field."""
     _native.check_scene(_scene_text(scene))
@@ -70,6 +89,10 @@ def run(
     cache_dir: Optional[Union[str, os.PathLike]] = None,
     service: Optional[str] = None,
     figures: bool = True,
+    service_connect_timeout: Optional[float] = None,
+    service_timeout: Optional[float] = None,
+    service_deadline: Optional[float] = None,
+    service_attempts: Optional[int] = None,
 ) -> Run:
     """Run a scene (a path to a scene file, a dict, or JSON text; docs/scene-format.md).
 
@@ -79,10 +102,24 @@ def run(
     raises stops the run and propagates. ``cache_dir``: the local section cache (default ``.vamflex-cache``
     in the working directory); ``service``: analyse sections through the service at this URL instead.
 
+    How long the run waits for the service, as the ``--service-*`` options of ``dynamics-engine run``
+    (docs/cli.md, "Waiting for the service"; ``None`` keeps the CLI's default): ``service_connect_timeout``
+    (s, 5) to connect one attempt, ``service_timeout`` (s, 120) per attempt, ``service_deadline`` (s, 300)
+    per question to the service, all attempts and waits included, and ``service_attempts`` (1 to 100, 6).
+    Seconds are numbers in (0, 86400]; anything else is an :class:`InputError` naming the keyword. A
+    service that cannot be reached or does not answer within these limits fails the run with a
+    :class:`RunError` naming the method and URL. Without ``service`` the limits are checked and unused.
+
     Raises :class:`SceneError` (a ``ValueError``) naming the field for a bad scene, :class:`RunError` when
     the run started and failed (with the partial :class:`Run` as ``.run`` when the integration stopped).
     The run itself holds no GIL: other Python threads keep running.
     """
+    limits = {
+        "service_connect_timeout": _number(service_connect_timeout, "service_connect_timeout", float),
+        "service_timeout": _number(service_timeout, "service_timeout", float),
+        "service_deadline": _number(service_deadline, "service_deadline", float),
+        "service_attempts": _number(service_attempts, "service_attempts", int),
+    }
     text = _scene_text(scene)
     raw = _native.run(
         text,
@@ -91,6 +128,7 @@ def run(
         None if cache_dir is None else os.fspath(cache_dir),
         service,
         figures,
+        **limits,
     )
     result = Run(raw, None if out is None else os.fspath(out))
     if result.failure is not None:
