@@ -1,5 +1,6 @@
 """Optional matplotlib helpers (``pip install matplotlib``): a recovered field over the section, a run's
-time series, a stiffness surface. Each draws into ``ax`` (a new figure's axes when omitted) and returns it."""
+time series, a stiffness surface. Each draws into ``ax`` (a new figure's axes when omitted) and returns it;
+``ax.figure.savefig("name.png")`` writes it."""
 
 from __future__ import annotations
 
@@ -25,29 +26,54 @@ def _axes(ax: Any) -> Any:
     return plt.figure().add_subplot()
 
 
+def _corners(n_nodes: int) -> int:
+    """Corner count of an element with ``n_nodes`` nodes: triangles have 3 or 6, quadrilaterals 4, 8, 9 or
+    16 (corners come first in every kind, counter-clockwise: docs/http-api.md)."""
+    return 3 if n_nodes in (3, 6) else 4
+
+
 def section(
     sec: Section,
     recovery: Optional[Recovery] = None,
     field: str = "stress_beam_11",
     ax: Any = None,
-    **scatter: Any,
+    points: bool = False,
+    **polys: Any,
 ) -> Any:
-    """The Gauss-point values of a recovered field over the section's (x2, x3) plane.
+    """A recovered field over the section's (x2, x3) plane: one filled polygon per element (its corners),
+    coloured by the Gauss-weighted mean of the field over the element, with a colour bar.
 
     ``field`` is ``{strain|stress}_{beam|material}_{11|22|33|23|13|12}`` (Pa for stresses); ``recovery``
-    defaults to ``sec.recover(strains=[0, 0, 0, 0, 1e-3, 0])`` (a unit-ish κ2)."""
+    defaults to ``sec.recover(strains=[0, 0, 0, 0, 1e-3, 0])`` (κ2 = 1e-3 1/m). ``points=True`` also marks
+    the Gauss points. Other keywords go to the ``PolyCollection`` (``cmap``, ``edgecolor``…)."""
+    from matplotlib.collections import PolyCollection
+
     if recovery is None:
         recovery = sec.recover(strains=[0, 0, 0, 0, 1e-3, 0])
     name, comp = field.rsplit("_", 1)
-    values = recovery.gauss[name][:, _VOIGT[comp]]
+    if name not in ("strain_beam", "stress_beam", "strain_material", "stress_material") or comp not in _VOIGT:
+        raise ValueError(f"unknown field {field!r} (e.g. stress_beam_11, strain_material_12)")
+    g, nd = recovery.gauss, recovery.nodes
+    n_el = int(nd["element"].max()) + 1 if len(nd["element"]) else 0
+    # Element means weighted by the Gauss weights (the element's area share of each point).
+    w = g["weight"]
+    values = np.bincount(g["element"], w * g[name][:, _VOIGT[comp]], n_el) / np.bincount(g["element"], w, n_el)
+    starts = np.flatnonzero(np.r_[True, nd["element"][1:] != nd["element"][:-1]])
+    ends = np.r_[starts[1:], len(nd["element"])]
+    verts = [nd["position"][a : a + _corners(b - a)] for a, b in zip(starts, ends)]
     ax = _axes(ax)
-    x2, x3 = recovery.gauss["position"].T
-    art = ax.scatter(x2, x3, c=values, s=scatter.pop("s", 6), **scatter)
+    polys.setdefault("edgecolor", "0.3")
+    polys.setdefault("linewidths", 0.3)
+    art = PolyCollection(verts, array=values, **polys)
+    ax.add_collection(art)
+    if points:
+        ax.scatter(*g["position"].T, s=2, c="k")
+    ax.autoscale_view()
     ax.set_aspect("equal")
     ax.set_xlabel("x2 (m)")
     ax.set_ylabel("x3 (m)")
     ax.set_title(field)
-    ax.figure.colorbar(art, ax=ax)
+    ax.figure.colorbar(art, ax=ax, label="Pa" if name.startswith("stress") else "")
     return ax
 
 
