@@ -43,13 +43,21 @@ class Section:
     def id(self) -> str:
         """Content id: hex SHA-256 of the canonical mesh, the options and the solver version."""
     def stiffness(
-        self, strains: npt.NDArray[np.float64], model: str, outputs: List[str]
+        self,
+        strains: npt.NDArray[np.float64],
+        model: str,
+        outputs: List[str],
+        out_forces: Optional[npt.NDArray[np.float64]] = None,
+        out_tangent: Optional[npt.NDArray[np.float64]] = None,
+        out_secant: Optional[npt.NDArray[np.float64]] = None,
     ) -> Tuple[
         Optional[npt.NDArray[np.float64]], Optional[npt.NDArray[np.float64]], Optional[npt.NDArray[np.float64]]
     ]:
         """``strains`` (n, 6) C-contiguous float64 ``[γ11, 2γ12, 2γ13, κ1, κ2, κ3]``; returns
         ``(forces (n, 6), tangent (n, 6, 6), secant (n, 6, 6))``, ``None`` for outputs not asked.
-        Runs without the GIL."""
+        ``out_*``: writeable C-contiguous float64 arrays of exactly those shapes to write into and return
+        (``InputError`` naming ``out.forces`` … otherwise, or when one overlaps ``strains`` or another);
+        ``None`` allocates a new array. Runs without the GIL, writing straight into the arrays."""
     def law_json(self) -> str:
         """JSON text of ``GET /v1/sections/{id}/law``."""
     def recover_json(self, body: str) -> str:
@@ -87,6 +95,12 @@ def run(
     cache_dir: Optional[str] = None,
     service: Optional[str] = None,
     figures: bool = True,
+    service_connect_timeout: Optional[float] = None,
+    service_timeout: Optional[float] = None,
+    service_deadline: Optional[float] = None,
+    service_attempts: Optional[int] = None,
 ) -> Dict[str, Any]:
     """Keys ``summary`` (JSON text), ``columns``, ``t`` (n,), ``values`` (n, columns), ``steps`` (dict of
-    arrays), ``failure``. Runs without the GIL except inside the progress callback."""
+    arrays), ``failure``. ``service_*``: the limits of the CLI's ``--service-*`` options (seconds in
+    (0, 86400]; attempts in [1, 100]), ``None`` for its defaults; else ``InputError`` naming the keyword.
+    Runs without the GIL except inside the progress callback."""
