@@ -3,6 +3,7 @@
 //! Python part of the package (`python/vamflex/`) gives it its public shape; see `docs/python.md`.
 mod error;
 mod mesh;
+mod pool;
 mod run;
 mod section;
 
@@ -12,6 +13,7 @@ use pyo3::prelude::*;
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mesh::PyMesh>()?;
     m.add_class::<section::PySection>()?;
+    m.add_class::<pool::OutputBuffer>()?;
     m.add_function(wrap_pyfunction!(mesh::read_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::rectangle, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::box_section, m)?)?;

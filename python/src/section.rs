@@ -118,6 +118,12 @@ struct Outs<'a> {
     secant: Option<&'a mut [f64]>,
 }
 
+/// One chunk's slices of (forces, tangent) and secant, as the zipped per-output splits give them.
+type ChunkJob<'a> = (
+    (Option<&'a mut [f64]>, Option<&'a mut [f64]>),
+    Option<&'a mut [f64]>,
+);
+
 /// Fill the outputs of a run of states with `one(state index, forces, tangent, secant)`, in parallel chunks
 /// when there are many (every state is computed alone, so the numbers do not depend on the split).
 fn fill<F>(n: usize, outs: Outs<'_>, one: F)
@@ -132,11 +138,7 @@ where
             None => (0..nchunks).map(|_| None).collect(),
         }
     }
-    let chunk = |c: usize,
-                 ((mut f, mut t), mut s): (
-        (Option<&mut [f64]>, Option<&mut [f64]>),
-        Option<&mut [f64]>,
-    )| {
+    let chunk = |c: usize, ((mut f, mut t), mut s): ChunkJob<'_>| {
         let start = c * CHUNK;
         for k in 0..(n - start).min(CHUNK) {
             one(
@@ -254,7 +256,7 @@ fn compute(section: &Section, model: LawModel, flat: &[f64], outs: Outs<'_>) -> 
                 mut tangent,
                 mut secant,
             } = outs;
-            // Every asked output of every state is written (a new output array starts uninitialised).
+            // Every asked output of every state is written (a new output array holds stale values).
             let missing = |what: &str| {
                 Error::Computation(shared::ErrorInfo::new(
                     "internal",
@@ -285,13 +287,14 @@ fn compute(section: &Section, model: LawModel, flat: &[f64], outs: Outs<'_>) -> 
 }
 
 /// The array an output is written into: `given` when the caller passed one (it must have `shape`), else a
-/// new C-ordered array whose every element the evaluation writes before it is returned.
+/// new C-ordered array on recycled memory ([`crate::pool`]) whose every element the evaluation writes
+/// before it is returned.
 fn target<'py>(
     py: Python<'py>,
     given: Option<Bound<'py, PyArrayDyn<f64>>>,
     field: &str,
     shape: &[usize],
-) -> Result<Bound<'py, PyArrayDyn<f64>>> {
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     match given {
         Some(a) if a.shape() == shape => Ok(a),
         Some(a) => Err(Error::input(
@@ -299,10 +302,9 @@ fn target<'py>(
             "invalid_out",
             field,
             format!("expected shape {shape:?}, got {:?}", a.shape()),
-        )),
-        // SAFETY: uninitialised memory of plain f64; `compute` writes every element (each state's full
-        // output) before the array reaches Python, and the array is dropped unread when it fails.
-        None => Ok(unsafe { PyArrayDyn::<f64>::new(py, shape, false) }),
+        )
+        .into()),
+        None => crate::pool::array(py, shape),
     }
 }
 

@@ -299,17 +299,34 @@ def test_out_arrays_of_one_state_and_of_exact(seed_section):
     assert np.array_equal(fx, seed_section.stiffness(e[:1], model="exact", outputs="forces"))
 
 
-def test_new_output_arrays_are_numpys_own(seed_section):
-    """The results are ordinary numpy arrays the law wrote into: owning their memory, C-ordered, writeable,
-    and with every entry written (new arrays start uninitialised): finite symmetric tangents and secants
-    that give the forces."""
-    e = seed_states(10_000)
-    f, k, s = seed_section.stiffness(e)
-    for a in (f, k, s):
-        assert a.flags.owndata and a.flags.c_contiguous and a.flags.writeable and a.base is None
-    k6 = seed_section.timoshenko_stiffness
-    assert np.all(np.isfinite(k)) and np.allclose(k, np.transpose(k, (0, 2, 1)), rtol=1e-12, atol=1e-9 * k6.max())
-    assert np.allclose(np.einsum("nij,nj->ni", s, e), f, rtol=1e-10, atol=1e-9 * np.abs(f).max())
+def test_new_output_arrays_are_never_shared_and_fully_written(seed_section):
+    """New result arrays sit on memory recycled from freed results (docs/python.md): a live result is never
+    handed out again, and every entry of a recycled buffer is rewritten (the reference: the same call into
+    NaN-filled `out=` arrays)."""
+    e, e2 = seed_states(5000), seed_states(5000)[::-1] * 0.5
+    ref = (np.full((5000, 6), np.nan), np.full((5000, 6, 6), np.nan), np.full((5000, 6, 6), np.nan))
+    seed_section.stiffness(e2, out=ref)
+    first = seed_section.stiffness(e)
+    kept = tuple(a.copy() for a in first)
+    for a in first:
+        assert a.flags.c_contiguous and a.flags.writeable and a.dtype == np.float64
+    second = seed_section.stiffness(e2)
+    for a, b in zip(first, second):
+        assert not np.shares_memory(a, b)
+    assert all(np.array_equal(a, k) for a, k in zip(first, kept))
+    assert all(np.array_equal(a, r) for a, r in zip(second, ref))
+    ref_lin = seed_section.stiffness(e2, model="linear", outputs="forces", out=np.full((5000, 6), np.nan))
+    del first, second
+    for _ in range(3):  # buffers of the freed results come back: still every entry written
+        again = seed_section.stiffness(e2)
+        assert all(np.array_equal(a, r) for a, r in zip(again, ref))
+        forces = seed_section.stiffness(e2, model="linear", outputs="forces")
+        assert np.array_equal(forces, ref_lin)
+        del again, forces
+    # A result outlives its section and can be written by the caller.
+    f = vamflex.analyze(vamflex.mesh.rectangle(SIDE, SIDE, 2, 2, SEED_MATERIAL)).stiffness(e, outputs="forces")
+    f[:] = 1.0
+    assert np.all(f == 1.0)
 
 
 def test_bad_out_arrays_name_the_field(seed_section):
