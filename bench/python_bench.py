@@ -1,7 +1,8 @@
 """Speed of the Python package against the Rust library on the seed's bar-1 square (10x10 Q8).
 
 - `section.stiffness` on 10^5 trapeze states (the strain magnitudes of
-  `section-service/examples/nonlinear_bench.rs`), all three outputs and forces alone: time per state;
+  `section-service/examples/nonlinear_bench.rs`), all three outputs (new arrays, and arrays given with `out=`)
+  and forces alone, in one call and as 100 calls of 1000 states: time per state;
 - `vamflex.analyze` of the seed mesh (a `vamflex.Mesh` built once): wall time per analysis.
 
 Prints one JSON line per measurement (median and range over --runs repetitions). Compare with
@@ -53,6 +54,25 @@ def main():
                 section.stiffness(e, model="trapeze", outputs=outputs)
                 t.append((time.perf_counter() - t0) * 1e9)
             print(json.dumps(stats(label, t, n)))
+        # The same call writing into arrays allocated once (`out=`): no fresh memory per call.
+        out = (np.empty((n, 6)), np.empty((n, 6, 6)), np.empty((n, 6, 6)))
+        t = []
+        for _ in range(a.runs):
+            t0 = time.perf_counter()
+            section.stiffness(e, model="trapeze", out=out)
+            t.append((time.perf_counter() - t0) * 1e9)
+        print(json.dumps(stats("trapeze all outputs into out=, ns/state", t, n)))
+        # 10^5 states as 100 calls of 1000, each call's results dropped before the next.
+        small = e[:1000].copy()
+        for outputs, label in ((("forces", "tangent", "secant"), "trapeze all outputs, 1000-state calls, ns/state"),
+                               ("forces", "trapeze forces, 1000-state calls, ns/state")):
+            t = []
+            for _ in range(a.runs):
+                t0 = time.perf_counter()
+                for _ in range(100):
+                    section.stiffness(small, model="trapeze", outputs=outputs)
+                t.append((time.perf_counter() - t0) * 1e9)
+            print(json.dumps(stats(label, t, 100 * 1000)))
     if a.what in ("all", "analyze"):
         for _ in range(5):
             vamflex.analyze(mesh)

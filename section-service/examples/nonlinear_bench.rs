@@ -85,6 +85,13 @@ fn main() {
     }
     let trap_all = t.elapsed().as_secs_f64() / n as f64;
     black_box(acc);
+    // The same with every entry of the state kept: with `law.state` inlined, the loop above lets the
+    // optimiser drop the entries it does not read, which a caller that keeps the outputs cannot.
+    let t = Instant::now();
+    for i in 0..n {
+        black_box(law.state(black_box(&states[i & 1023])));
+    }
+    let trap_kept = t.elapsed().as_secs_f64() / n as f64;
     let t = Instant::now();
     let mut acc = Vector6::zeros();
     for i in 0..n {
@@ -134,6 +141,11 @@ fn main() {
         "| trapeze | forces + tangent + secant | {:.1} ns | {:.2e} |",
         trap_all * 1e9,
         1.0 / trap_all
+    );
+    println!(
+        "| trapeze | forces + tangent + secant, every entry kept | {:.1} ns | {:.2e} |",
+        trap_kept * 1e9,
+        1.0 / trap_kept
     );
     println!(
         "| exact | forces ({:.1} Newton iterations avg) | {:.2} ms | {:.0} |",
