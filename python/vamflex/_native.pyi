@@ -63,6 +63,10 @@ class Section:
     def recover_json(self, body: str) -> str:
         """JSON text of ``POST /v1/sections/{id}/recover``'s answer for the JSON ``body``."""
 
+class OutputBuffer:
+    """The ``base`` of a new result array of ``Section.stiffness``: owns its memory and gives it back to the
+    extension's pool of output buffers when numpy frees the array (docs/python.md)."""
+
 def read_mesh(
     path: Union[str, PathLike[str]],
     materials: Optional[Mapping[str, Any]] = None,
