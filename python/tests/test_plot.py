@@ -93,8 +93,8 @@ def test_surface_contours_span_the_data(seed_section, tmp_path):
     states[..., 0], states[..., 3] = g[:, None], k1[None, :]
     m1 = seed_section.stiffness(states.reshape(-1, 6), outputs="forces")[:, 3].reshape(len(g), len(k1))
     ax = vamflex.plot.surface(k1, g, m1, labels=("κ1 (1/m)", "γ11", "M1 (N·m)"))
-    cs = ax.collections[0] if hasattr(ax.collections[0], "levels") else None
-    cs = next(c for c in ax.collections if hasattr(c, "levels")) if cs is None else cs
+    cs = next(c for c in ax.collections if hasattr(c, "levels"))  # the ContourSet
+    assert len(cs.levels) >= 10
     assert cs.levels[0] <= m1.min() and cs.levels[-1] >= m1.max()
     assert (ax.get_xlabel(), ax.get_ylabel()) == ("κ1 (1/m)", "γ11")
     assert ax.figure.axes[1].get_ylabel() == "M1 (N·m)"
