@@ -4,7 +4,9 @@
 #![cfg(unix)]
 mod http_support;
 
-use http_support::{check_rectangle_properties, rectangle, section_body};
+use http_support::{
+    check_rectangle_properties, read_until_closed, rectangle, section_body, OnReset,
+};
 use serde_json::Value;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
@@ -62,33 +64,6 @@ fn metric(rt: &tokio::runtime::Runtime, base: &str, name: &str) -> f64 {
     section_service::http::sample(&text, name).unwrap_or_else(|| panic!("metric {name} missing"))
 }
 
-/// Read from `s` until the peer closes the connection or `limit` passes. Returns what was read and the time
-/// at which the connection was seen closed (`None`: still open at `limit`).
-fn read_until_closed(s: &mut TcpStream, limit: Duration) -> (Vec<u8>, Option<Duration>) {
-    let t0 = Instant::now();
-    let mut out = Vec::new();
-    let mut buf = [0u8; 4096];
-    loop {
-        let left = limit.saturating_sub(t0.elapsed());
-        if left.is_zero() {
-            return (out, None);
-        }
-        s.set_read_timeout(Some(left.min(Duration::from_millis(200))))
-            .unwrap();
-        match s.read(&mut buf) {
-            Ok(0) => return (out, Some(t0.elapsed())),
-            Ok(n) => out.extend_from_slice(&buf[..n]),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) => {}
-            // A reset is a close too.
-            Err(_) => return (out, Some(t0.elapsed())),
-        }
-    }
-}
-
 /// `GET /healthz` on a new connection; the status line's code, or `None` if no answer within `limit`.
 fn healthz(addr: &str, limit: Duration) -> Option<u16> {
     let mut s = TcpStream::connect(addr).ok()?;
@@ -96,7 +71,7 @@ fn healthz(addr: &str, limit: Duration) -> Option<u16> {
         format!("GET /healthz HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").as_bytes(),
     )
     .ok()?;
-    let (answer, _) = read_until_closed(&mut s, limit);
+    let (answer, _) = read_until_closed(&mut s, limit, OnReset::Closed);
     let text = String::from_utf8_lossy(&answer);
     text.strip_prefix("HTTP/1.1 ")?.get(..3)?.parse().ok()
 }
@@ -114,19 +89,19 @@ fn a_client_that_stalls_in_its_headers_or_idles_is_closed_within_the_header_time
     let mut kept = TcpStream::connect(&svc.addr).unwrap();
     kept.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
         .unwrap();
-    let (h, closed) = read_until_closed(&mut half, Duration::from_secs(6));
+    let (h, closed) = read_until_closed(&mut half, Duration::from_secs(6), OnReset::Closed);
     let closed = closed.expect("half-headers connection still open after 6 s");
     assert!(h.is_empty(), "no answer to half a head: {h:?}");
     assert!(
         closed < Duration::from_secs(3),
         "closed after {closed:?}, timeout 1 s"
     );
-    let (_, closed) = read_until_closed(&mut silent, Duration::from_secs(6));
+    let (_, closed) = read_until_closed(&mut silent, Duration::from_secs(6), OnReset::Closed);
     assert!(
         closed.expect("silent connection still open") < Duration::from_secs(3),
         "silent connection"
     );
-    let (answer, closed) = read_until_closed(&mut kept, Duration::from_secs(6));
+    let (answer, closed) = read_until_closed(&mut kept, Duration::from_secs(6), OnReset::Closed);
     assert!(
         String::from_utf8_lossy(&answer).starts_with("HTTP/1.1 200"),
         "{answer:?}"
@@ -146,7 +121,7 @@ fn a_body_shorter_than_its_content_length_gets_a_json_400_within_the_body_timeou
           Content-Length: 1000\r\n\r\n{\"mesh\": {",
     )
     .unwrap();
-    let (answer, closed) = read_until_closed(&mut s, Duration::from_secs(8));
+    let (answer, closed) = read_until_closed(&mut s, Duration::from_secs(8), OnReset::Closed);
     let elapsed = t0.elapsed();
     assert!(closed.is_some(), "connection still open after 8 s");
     assert!(
@@ -186,7 +161,7 @@ fn idle_sockets_beyond_the_connection_limit_do_not_lock_out_healthz() {
     );
     // Every idle socket was closed by the server.
     for mut s in idle {
-        let (_, closed) = read_until_closed(&mut s, Duration::from_secs(10));
+        let (_, closed) = read_until_closed(&mut s, Duration::from_secs(10), OnReset::Closed);
         assert!(closed.is_some(), "an idle socket is still open");
     }
 }

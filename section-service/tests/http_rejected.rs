@@ -7,7 +7,9 @@
 #![cfg(unix)]
 mod http_support;
 
-use http_support::{check_rectangle_properties, rectangle, section_body};
+use http_support::{
+    check_rectangle_properties, read_until_closed, rectangle, section_body, OnReset,
+};
 use serde_json::Value;
 use std::io::{Read, Write};
 use std::net::TcpStream;
@@ -94,29 +96,9 @@ fn exchange(addr: &str, parts: &[&[u8]], pause: Duration) -> (Vec<Answer>, bool)
         }
         s.write_all(p).unwrap();
     }
-    let (bytes, closed) = read_until_closed(&mut s, Duration::from_secs(10));
+    let (bytes, closed) = read_until_closed(&mut s, Duration::from_secs(10), OnReset::Panic);
+    let closed = closed.is_some();
     (answers(&bytes), closed)
-}
-
-fn read_until_closed(s: &mut TcpStream, limit: Duration) -> (Vec<u8>, bool) {
-    let t0 = Instant::now();
-    let mut out = Vec::new();
-    let mut buf = [0u8; 8192];
-    while t0.elapsed() < limit {
-        s.set_read_timeout(Some(Duration::from_millis(200)))
-            .unwrap();
-        match s.read(&mut buf) {
-            Ok(0) => return (out, true),
-            Ok(n) => out.extend_from_slice(&buf[..n]),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) => {}
-            Err(e) => panic!("read failed after {} bytes: {e}", out.len()),
-        }
-    }
-    (out, false)
 }
 
 #[test]
@@ -347,7 +329,8 @@ fn a_later_bad_request_on_a_kept_alive_connection_gets_hypers_own_answer() {
     }
     assert_eq!(answers(&first)[0].status, 200);
     s.write_all(b"HELLO THERE\r\n\r\n").unwrap();
-    let (rest, closed) = read_until_closed(&mut s, Duration::from_secs(10));
+    let (rest, closed) = read_until_closed(&mut s, Duration::from_secs(10), OnReset::Panic);
+    let closed = closed.is_some();
     let text = String::from_utf8_lossy(&rest);
     assert!(text.starts_with("HTTP/1.1 400"), "{text:?}");
     let got = answers(&rest);

@@ -71,6 +71,19 @@ fn table(out: &Path) -> Vec<Vec<String>> {
     rows
 }
 
+/// The sweep run in-process into `dir/in-process`: the table every other way must reproduce.
+fn in_process_table(file: &Path, dir: &Path, runs: usize) -> Vec<Vec<String>> {
+    let cache = dir.join("engine-cache");
+    run_sweep(
+        file,
+        &dir.join("in-process"),
+        &["--cache-dir", cache.to_str().unwrap()],
+    );
+    let t = table(&dir.join("in-process"));
+    assert_eq!(t.len(), runs + 1, "{runs} runs and a header");
+    t
+}
+
 fn analyses(replica: &Service) -> f64 {
     let text = ureq::get(format!("{}/metrics", replica.url))
         .call()
@@ -99,13 +112,7 @@ fn a_sweep_through_nginx_analyses_each_section_once_and_survives_a_dead_replica(
 
     let file = write_sweep(&dir.join("a"), &[1.9e11, 2.0e11, 2.1e11, 2.2e11]);
     // the same sweep in-process: the numbers every other way must reproduce
-    run_sweep(
-        &file,
-        &dir.join("embedded"),
-        &["--cache-dir", dir.join("engine-cache").to_str().unwrap()],
-    );
-    let reference = table(&dir.join("embedded"));
-    assert_eq!(reference.len(), 17, "16 runs and a header");
+    let reference = in_process_table(&file, dir, 16);
 
     run_sweep(
         &file,
@@ -195,13 +202,7 @@ fn a_sweep_as_a_slurm_job_array_gives_the_local_table() {
     let dir = tmp.path();
     let service = Service::start(&binary("section-service"), &dir.join("svc"), "127.0.0.1:0");
     let file = write_sweep(&dir.join("s"), &[1.9e11, 2.1e11]);
-    run_sweep(
-        &file,
-        &dir.join("local"),
-        &["--cache-dir", dir.join("engine-cache").to_str().unwrap()],
-    );
-    let reference = table(&dir.join("local"));
-    assert_eq!(reference.len(), 9, "8 runs and a header");
+    let reference = in_process_table(&file, dir, 8);
 
     let out = dir.join("array");
     let o = Command::new(binary("dynamics-engine"))
@@ -254,13 +255,7 @@ fn a_sweep_as_a_slurm_job_array_gives_the_local_table() {
         reference,
         "the array's collected table against the local sweep"
     );
-    let text = ureq::get(format!("{}/metrics", service.url))
-        .call()
-        .unwrap()
-        .body_mut()
-        .read_to_string()
-        .unwrap();
-    let n = section_service::http::sample(&text, "vamflex_section_analyses_total").unwrap();
+    let n = analyses(&service);
     assert_eq!(
         n, 2.0,
         "each of the 2 distinct sections analysed once for the 8 tasks"

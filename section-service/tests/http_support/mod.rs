@@ -6,8 +6,10 @@
 
 use section_service::http::{self, Config};
 use serde_json::{json, Value};
-use std::net::SocketAddr;
+use std::io::Read;
+use std::net::{SocketAddr, TcpStream};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 pub use test_support::{rectangle_json as rectangle, rel};
 use test_support::{TempDir, E_STEEL, NU_STEEL, RHO_STEEL};
 use tokio::sync::oneshot;
@@ -155,4 +157,46 @@ pub fn check_rectangle_properties(props: &Value, b: f64, h: f64) {
     let ea = props["timoshenko_stiffness"][0][0].as_f64().unwrap();
     // Tolerance 1e-9: the value comes out of a 6x6 compliance inversion.
     assert!(rel(ea, E * b * h) < 1e-9, "EA {ea} vs E·b·h {}", E * b * h);
+}
+
+/// How a raw-socket reader treats a connection reset.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum OnReset {
+    /// A reset is a close (the peer went away either way).
+    Closed,
+    /// A reset fails the test (an answer followed by a reset may never reach the client).
+    Panic,
+}
+
+/// Read from `s` until the peer closes the connection or `limit` passes. Returns what was read and the time
+/// at which the connection was seen closed (`None`: still open at `limit`).
+pub fn read_until_closed(
+    s: &mut TcpStream,
+    limit: Duration,
+    on_reset: OnReset,
+) -> (Vec<u8>, Option<Duration>) {
+    let t0 = Instant::now();
+    let mut out = Vec::new();
+    let mut buf = [0u8; 8192];
+    loop {
+        let left = limit.saturating_sub(t0.elapsed());
+        if left.is_zero() {
+            return (out, None);
+        }
+        s.set_read_timeout(Some(left.min(Duration::from_millis(200))))
+            .unwrap();
+        match s.read(&mut buf) {
+            Ok(0) => return (out, Some(t0.elapsed())),
+            Ok(n) => out.extend_from_slice(&buf[..n]),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(e) if on_reset == OnReset::Panic => {
+                panic!("read failed after {} bytes: {e}", out.len())
+            }
+            Err(_) => return (out, Some(t0.elapsed())),
+        }
+    }
 }
