@@ -116,7 +116,7 @@ fn the_shipped_four_bar_sweep_reaches_crank_speed_and_defect_angle() {
         );
         assert!((got - want).abs() < 1e-6, "{p}: {got} against {want}");
     }
-    // the first run: 10 rad/s and 1 degree
+    // the first run: 10 rad/s and 3 degrees
     let first = &s.runs[0];
     assert_eq!(at(first, "/joints/0/phi/rate").as_f64(), Some(10.0));
     let v = at(first, "/initial_conditions/bodies/1/velocity/0")
@@ -125,8 +125,13 @@ fn the_shipped_four_bar_sweep_reaches_crank_speed_and_defect_angle() {
     assert!((v + 1.2).abs() < 1e-12, "{v}");
     let ax = at(first, "/joints/2/axis/0").as_f64().unwrap();
     assert!(
-        (ax - 0.017_452_406_437_283_5).abs() < 1e-15,
-        "sin 1 deg: {ax}"
+        (ax - 0.052_335_956_242_943_83).abs() < 1e-15,
+        "sin 3 deg: {ax}"
+    );
+    let mid = at(&s.runs[1], "/joints/2/axis/2").as_f64().unwrap();
+    assert!(
+        (mid - 0.997_564_050_259_824_2).abs() < 1e-15,
+        "cos 4 deg: {mid}"
     );
 }
 
