@@ -261,6 +261,19 @@ fn index_runs_one_run_alone_and_collect_lists_the_rest() {
     assert_eq!(status, ["ok", "ok", "ok", "missing"]);
     assert!(rows[3][4..8].iter().all(String::is_empty));
     assert!(rows[0][4..8].iter().all(|c| c.parse::<f64>().is_ok()));
+
+    // a task of a changed sweep may not replace the folder's sweep.json, nor touch its runs
+    let frozen = std::fs::read_to_string(out.join("sweep.json")).unwrap();
+    let t0 = mtime(&out.join("runs/0000/run.json"));
+    let changed = sweep_file(d, json!([0.05, 0.06]), json!([-9.81, -5.0]));
+    let o = sweep(&changed, &out, &["--index", "0"]);
+    let line = test_support::one_line_failure(&o, "error: ");
+    assert!(line.contains("holds another sweep"), "{line}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("sweep.json")).unwrap(),
+        frozen
+    );
+    assert_eq!(mtime(&out.join("runs/0000/run.json")), t0);
 }
 
 #[test]
