@@ -6,7 +6,7 @@
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use test_support::{assert_success, temp_dir};
+use test_support::{assert_success, sorted_names, temp_dir, TempDir};
 
 const W0: &str = "/initial_conditions/bodies/0/angular_velocity/2";
 const G: &str = "/loads/0/g/1";
@@ -21,6 +21,14 @@ fn pendulum() -> Value {
     let mut v: Value = serde_json::from_str(&std::fs::read_to_string(src).unwrap()).unwrap();
     v["integrator"]["t_end"] = json!(0.02);
     v
+}
+
+/// The 2 x 2 sweep (`w0` 0.01, 0.02 x `g` -9.81, -5) in a fresh folder: the folder, the sweep file, `out`.
+fn two_by_two(name: &str) -> (TempDir, PathBuf, PathBuf) {
+    let tmp = temp_dir(name);
+    let file = sweep_file(tmp.path(), json!([0.01, 0.02]), json!([-9.81, -5.0]));
+    let out = tmp.path().join("out");
+    (tmp, file, out)
 }
 
 fn sweep_file(dir: &Path, w0: Value, g: Value) -> PathBuf {
@@ -87,10 +95,8 @@ fn metrics_of(summary: &Value) -> Vec<f64> {
 
 #[test]
 fn a_sweep_tabulates_the_runs_exactly_and_resumes_without_rerunning() {
-    let tmp = temp_dir("sweep-run");
+    let (tmp, file, out) = two_by_two("sweep-run");
     let d = tmp.path();
-    let file = sweep_file(d, json!([0.01, 0.02]), json!([-9.81, -5.0]));
-    let out = d.join("out");
     let o = sweep(&file, &out, &["--jobs", "2"]);
     assert_success(&o, "sweep");
     let (header, rows) = table(&out);
@@ -147,12 +153,10 @@ fn a_sweep_tabulates_the_runs_exactly_and_resumes_without_rerunning() {
         }
     }
     // nothing left beside the run folders
-    let mut names: Vec<String> = std::fs::read_dir(out.join("runs"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    assert_eq!(names, ["0000", "0001", "0002", "0003"]);
+    assert_eq!(
+        sorted_names(&out.join("runs")),
+        ["0000", "0001", "0002", "0003"]
+    );
 
     // again: every run is recognised by its scene's hash and skipped
     let stamps: Vec<_> = (0..4)
@@ -197,20 +201,11 @@ fn a_sweep_tabulates_the_runs_exactly_and_resumes_without_rerunning() {
 
 #[test]
 fn index_runs_one_run_alone_and_collect_lists_the_rest() {
-    let tmp = temp_dir("sweep-index");
+    let (tmp, file, out) = two_by_two("sweep-index");
     let d = tmp.path();
-    let file = sweep_file(d, json!([0.01, 0.02]), json!([-9.81, -5.0]));
-    let out = d.join("out");
     let o = sweep(&file, &out, &["--index", "2"]);
     assert_success(&o, "--index 2");
-    let runs = |out: &Path| {
-        let mut v: Vec<String> = std::fs::read_dir(out.join("runs"))
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        v.sort();
-        v
-    };
+    let runs = |out: &Path| sorted_names(&out.join("runs"));
     assert_eq!(runs(&out), ["0002"]);
     assert!(
         !out.join("sweep.csv").exists(),
@@ -320,10 +315,8 @@ fn a_failing_run_is_recorded_and_the_others_finish() {
 
 #[test]
 fn slurm_scripts_run_one_task_each_and_submit_collect_after_the_array() {
-    let tmp = temp_dir("sweep-slurm");
+    let (tmp, file, out) = two_by_two("sweep-slurm");
     let d = tmp.path();
-    let file = sweep_file(d, json!([0.01, 0.02]), json!([-9.81, -5.0]));
-    let out = d.join("out");
     let url = "http://127.0.0.1:9";
     let o = sweep(
         &file,

@@ -33,7 +33,7 @@ pub struct Figure<'a> {
     pub series: Vec<Series<'a>>,
 }
 
-const PALETTE: [RGBColor; 6] = [
+pub(crate) const PALETTE: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -43,7 +43,7 @@ const PALETTE: [RGBColor; 6] = [
 ];
 
 /// Axis range of finite values, padded by 5 % (a flat curve gets a unit-relative band).
-fn range(it: impl Iterator<Item = f64>) -> (f64, f64) {
+pub(crate) fn range(it: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in it.filter(|v| v.is_finite()) {
         lo = lo.min(v);
@@ -89,23 +89,14 @@ pub fn draw(path: &Path, fig: &Figure, width: u32, height: u32) -> Result<(), St
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let (x0, x1) = range(fig.series.iter().flat_map(|s| s.t.iter().copied()));
     let (y0, y1) = range(fig.series.iter().flat_map(|s| s.y.iter().copied()));
-    let mut chart = ChartBuilder::on(&root)
-        .caption(&fig.title, (FAMILY, 22))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|x| e(&x))?;
-    chart
-        .configure_mesh()
-        .x_desc(fig.x_label.as_str())
-        .y_desc(fig.y_label.as_str())
-        .label_style((FAMILY, 14))
-        .axis_desc_style((FAMILY, 16))
-        .y_label_formatter(&|v| tick(*v, y1 - y0))
-        .x_label_formatter(&|v| tick(*v, x1 - x0))
-        .draw()
-        .map_err(|x| e(&x))?;
+    let mut chart = axes(
+        &root,
+        &fig.title,
+        (&fig.x_label, &fig.y_label),
+        (x0, x1),
+        (y0, y1),
+    )
+    .map_err(|x| e(&x))?;
     for (k, s) in fig.series.iter().enumerate() {
         let color = PALETTE[k % PALETTE.len()];
         chart
@@ -122,15 +113,54 @@ pub fn draw(path: &Path, fig: &Figure, width: u32, height: u32) -> Result<(), St
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
     }
+    legend(&mut chart).map_err(|x| e(&x))?;
+    root.present().map_err(|x| e(&x))?;
+    Ok(())
+}
+
+/// A line chart's frame: the plot area of `root` over `x` x `y` with its caption, axis labels and ticks
+/// (the house style of every line figure and sweep plot).
+pub(crate) type LineChart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+pub(crate) fn axes<'a, 'b>(
+    root: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    caption: &str,
+    (x_label, y_label): (&str, &str),
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<LineChart<'a, 'b>, DrawingAreaErrorKind<<BitMapBackend<'b> as DrawingBackend>::ErrorType>>
+{
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, (FAMILY, 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style((FAMILY, 14))
+        .axis_desc_style((FAMILY, 16))
+        .y_label_formatter(&|v| tick(*v, y1 - y0))
+        .x_label_formatter(&|v| tick(*v, x1 - x0))
+        .draw()?;
+    Ok(chart)
+}
+
+/// The legend box of the labelled series of `chart`.
+pub(crate) fn legend<'a, 'b: 'a>(chart: &mut LineChart<'a, 'b>) -> Result<(), String> {
     chart
         .configure_series_labels()
         .label_font((FAMILY, 14))
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()
-        .map_err(|x| e(&x))?;
-    root.present().map_err(|x| e(&x))?;
-    Ok(())
+        .map_err(|x| x.to_string())
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 //! combination of the other parameters' values (the runs that finished with a number).
 use super::spec::{cell, ValidSweep};
 use super::table::{Row, Status};
-use crate::output::figures::{register_font, tick, FAMILY};
+use crate::output::figures::{axes, legend, range, register_font, PALETTE};
 use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -15,15 +15,6 @@ pub struct PlotError {
     pub path: PathBuf,
     pub message: String,
 }
-
-const PALETTE: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(23, 190, 207),
-];
 
 /// A file-name part for a metric or parameter name: letters, digits, `-`, `.` and `_` kept, anything
 /// else `_` (`/sensors/z_C/max` → `sensors_z_C_max`).
@@ -39,19 +30,6 @@ pub fn file_part(name: &str) -> String {
         })
         .collect();
     s.trim_matches('_').to_string()
-}
-
-fn padded(lo: f64, hi: f64) -> (f64, f64) {
-    if !(lo.is_finite() && hi.is_finite()) {
-        return (-1.0, 1.0);
-    }
-    let span = hi - lo;
-    let pad = if span > 0.0 {
-        0.05 * span
-    } else {
-        0.5 * lo.abs().max(1e-12)
-    };
-    (lo - pad, hi + pad)
 }
 
 /// Draw every plot (module doc) into `out/plots/`; returns the files written.
@@ -124,34 +102,19 @@ fn draw(
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     }
     let all = || curves.iter().flat_map(|(_, p)| p.iter());
-    let (x0, x1) = padded(
-        all().map(|p| p.0).fold(f64::INFINITY, f64::min),
-        all().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max),
-    );
-    let (y0, y1) = padded(
-        all().map(|p| p.1).fold(f64::INFINITY, f64::min),
-        all().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max),
-    );
+    let x = range(all().map(|p| p.0));
+    let y = range(all().map(|p| p.1));
     let e = |x: &dyn std::fmt::Display| x.to_string();
     let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(format!("{metric} against {param}"), (FAMILY, 22))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|x| e(&x))?;
-    chart
-        .configure_mesh()
-        .x_desc(param)
-        .y_desc(metric)
-        .label_style((FAMILY, 14))
-        .axis_desc_style((FAMILY, 16))
-        .y_label_formatter(&|v| tick(*v, y1 - y0))
-        .x_label_formatter(&|v| tick(*v, x1 - x0))
-        .draw()
-        .map_err(|x| e(&x))?;
+    let mut chart = axes(
+        &root,
+        &format!("{metric} against {param}"),
+        (param, metric),
+        x,
+        y,
+    )
+    .map_err(|x| e(&x))?;
     let labelled = curves.len() > 1 && curves.iter().all(|(l, _)| !l.is_empty());
     for (k, (label, pts)) in curves.iter().enumerate() {
         let color = PALETTE[k % PALETTE.len()];
@@ -168,13 +131,7 @@ fn draw(
             .map_err(|x| e(&x))?;
     }
     if labelled {
-        chart
-            .configure_series_labels()
-            .label_font((FAMILY, 14))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|x| e(&x))?;
+        legend(&mut chart).map_err(|x| e(&x))?;
     }
     root.present().map_err(|x| e(&x))?;
     Ok(())
