@@ -31,6 +31,14 @@ fn two_by_two(name: &str) -> (TempDir, PathBuf, PathBuf) {
     (tmp, file, out)
 }
 
+/// [`two_by_two`], swept once with `args` (which must succeed).
+fn swept_two_by_two(name: &str, args: &[&str]) -> (TempDir, PathBuf, PathBuf) {
+    let (tmp, file, out) = two_by_two(name);
+    let o = sweep(&file, &out, args);
+    assert_success(&o, &format!("sweep {}", args.join(" ")));
+    (tmp, file, out)
+}
+
 fn sweep_file(dir: &Path, w0: Value, g: Value) -> PathBuf {
     let f = json!({
         "scene": pendulum(),
@@ -95,10 +103,8 @@ fn metrics_of(summary: &Value) -> Vec<f64> {
 
 #[test]
 fn a_sweep_tabulates_the_runs_exactly_and_resumes_without_rerunning() {
-    let (tmp, file, out) = two_by_two("sweep-run");
+    let (tmp, file, out) = swept_two_by_two("sweep-run", &["--jobs", "2"]);
     let d = tmp.path();
-    let o = sweep(&file, &out, &["--jobs", "2"]);
-    assert_success(&o, "sweep");
     let (header, rows) = table(&out);
     let mut want = vec!["index", "status", "w0", "g"];
     want.extend(METRICS);
@@ -201,10 +207,8 @@ fn a_sweep_tabulates_the_runs_exactly_and_resumes_without_rerunning() {
 
 #[test]
 fn index_runs_one_run_alone_and_collect_lists_the_rest() {
-    let (tmp, file, out) = two_by_two("sweep-index");
+    let (tmp, file, out) = swept_two_by_two("sweep-index", &["--index", "2"]);
     let d = tmp.path();
-    let o = sweep(&file, &out, &["--index", "2"]);
-    assert_success(&o, "--index 2");
     let runs = |out: &Path| sorted_names(&out.join("runs"));
     assert_eq!(runs(&out), ["0002"]);
     assert!(

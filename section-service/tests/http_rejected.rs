@@ -14,7 +14,7 @@ use serde_json::Value;
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use test_support::Service;
 
 fn start(tag: &str) -> (test_support::TempDir, Service) {
