@@ -102,3 +102,84 @@ def test_token(tmp_path, seed_mesh_file):
         assert section.stiffness(np.zeros(6), outputs="forces").shape == (6,)
     finally:
         s.stop()
+
+
+class _RecordingProxy:
+    """A loopback HTTP proxy in front of a service: forwards every request to ``self.upstream`` and records
+    (method, path, X-Section-Id) — the routing key a consistent-hashing proxy would hash on."""
+
+    def __init__(self, upstream: str) -> None:
+        import http.server
+        import threading
+        import urllib.error
+        import urllib.request
+
+        self.upstream = upstream
+        self.seen: list = []
+        proxy = self
+
+        class Handler(http.server.BaseHTTPRequestHandler):
+            def log_message(self, *args):  # quiet
+                pass
+
+            def _forward(self):
+                n = int(self.headers.get("Content-Length") or 0)
+                body = self.rfile.read(n) if n else None
+                proxy.seen.append((self.command, self.path, self.headers.get("X-Section-Id")))
+                req = urllib.request.Request(proxy.upstream + self.path, data=body, method=self.command)
+                for k in ("Content-Type", "Accept"):
+                    if self.headers.get(k):
+                        req.add_header(k, self.headers[k])
+                try:
+                    with urllib.request.urlopen(req, timeout=60) as r:
+                        status, data = r.status, r.read()
+                except urllib.error.HTTPError as e:
+                    status, data = e.code, e.read()
+                self.send_response(status)
+                self.send_header("Content-Type", "application/json")
+                self.send_header("Content-Length", str(len(data)))
+                self.end_headers()
+                self.wfile.write(data)
+
+            do_GET = _forward
+            do_POST = _forward
+
+        self.server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.url = f"http://127.0.0.1:{self.server.server_address[1]}"
+        threading.Thread(target=self.server.serve_forever, daemon=True).start()
+
+    def close(self) -> None:
+        self.server.shutdown()
+        self.server.server_close()
+
+
+def test_every_section_request_carries_its_id_and_a_new_replica_gets_the_mesh_again(
+    service, seed_mesh_file, seed_section, tmp_path
+):
+    proxy = _RecordingProxy(service.url)
+    other = None
+    try:
+        remote = vamflex.Client(proxy.url).analyze(vamflex.read_mesh(seed_mesh_file))
+        e = seed_states(8)
+        before = remote.stiffness(e, model="linear")
+        remote.law()
+        vamflex.Client(proxy.url).section(remote.id)
+        # the id sent with the first POST is computed client-side, and equals the service's
+        assert proxy.seen[0][:2] == ("POST", "/v1/sections")
+        assert all(key == remote.id for _, _, key in proxy.seen), proxy.seen
+        assert len(proxy.seen) >= 4
+        # a replica that never saw the section (a new process with an empty cache) takes over
+        other = Service(tmp_path / "replica-cache")
+        proxy.upstream = other.url
+        proxy.seen.clear()
+        after = remote.stiffness(e, model="linear")
+        for a, b in zip(before, after):
+            if a is not None:
+                assert np.array_equal(a, b)
+        assert [m for m, _, _ in proxy.seen] == ["POST", "POST", "POST"], proxy.seen
+        assert proxy.seen[1][1] == "/v1/sections", "the mesh is posted again after the 404"
+        assert all(key == remote.id for _, _, key in proxy.seen)
+    finally:
+        proxy.close()
+        if other is not None:
+            other.stop()
