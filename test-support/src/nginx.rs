@@ -81,7 +81,9 @@ impl Nginx {
             .arg("-c")
             .arg(dir.join("nginx.conf"))
             .stdout(Stdio::null())
-            .stderr(Stdio::piped())
+            .stderr(Stdio::from(
+                std::fs::File::create(dir.join("logs/stderr.log")).expect("nginx stderr file"),
+            ))
             .spawn()
             .expect("starting nginx");
         let n = Nginx {
@@ -101,14 +103,28 @@ impl Nginx {
         n
     }
 
-    /// nginx's error log so far.
+    /// nginx's error log so far (and what it wrote on stderr before opening it).
     pub fn error_log(&self) -> String {
-        std::fs::read_to_string(self.dir.join("logs/error.log")).unwrap_or_default()
+        let read =
+            |f: &str| std::fs::read_to_string(self.dir.join("logs").join(f)).unwrap_or_default();
+        read("stderr.log") + &read("error.log")
     }
 }
 
 impl Drop for Nginx {
+    /// SIGTERM, so that the master stops its worker (a SIGKILLed master leaves the worker running, holding
+    /// the port); SIGKILL if it has not exited within 5 s.
     fn drop(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status();
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(5) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
