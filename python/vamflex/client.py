@@ -38,7 +38,7 @@ _STRAIN_CODES = {"not_finite", "strain_out_of_range", "wrong_length", "strains_o
 class _Remote:
     """The backend of a remote section: the routes under ``/v1/sections/{id}``."""
 
-    def __init__(self, client: "Client", section_id: str, request: Optional[Dict[str, Any]] = None) -> None:
+    def __init__(self, client: "Client", section_id: str, request: Optional[bytes] = None) -> None:
         self._client = client
         self.id = section_id
         # The request that made the section, if this client posted it: posted again when a replica that
@@ -116,7 +116,11 @@ class Client:
         return f"Client({self.url!r})"
 
     def _request(self, method: str, path: str, body: Any = None, section_id: Optional[str] = None) -> Any:
-        data = None if body is None else json.dumps(body, allow_nan=False).encode()
+        """``body``: a JSON-able value, or its encoding already made (bytes)."""
+        if body is None or isinstance(body, bytes):
+            data = body
+        else:
+            data = json.dumps(body, allow_nan=False).encode()
         req = urllib.request.Request(self.url + path, data=data, method=method)
         req.add_header("Accept", "application/json")
         if section_id is not None:
@@ -159,8 +163,10 @@ class Client:
             mesh = json.loads(mesh.to_json())
         elif isinstance(mesh, str):
             mesh = json.loads(mesh)
-        body = {"mesh": mesh, "options": dict(options)}
-        route = _native.section_id(json.dumps(body, allow_nan=False))
+        # encoded once: for the routing key, the request, and a repeat to a replica that never saw it
+        body = json.dumps({"mesh": mesh, "options": dict(options)}, allow_nan=False)
+        route = _native.section_id(body)
+        body = body.encode()
         answer = self._request("POST", "/v1/sections", body, route)
         return Section(_Remote(self, answer["section_id"], body), answer["properties"], answer["section_id"])
 
