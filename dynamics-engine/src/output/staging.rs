@@ -11,7 +11,7 @@
 //! `DIR` is replaced only when it is absent, empty, or holds nothing but the names a run writes
 //! ([`RESULT_ENTRIES`]): a folder with anything else in it is refused before the run starts, so a
 //! mistyped `--out` never deletes a user's files.
-use super::atomic::sibling;
+use super::atomic::{remove_if_present, sibling, swap_in};
 use super::run_dir::OutputError;
 use std::path::{Path, PathBuf};
 
@@ -42,15 +42,6 @@ fn io_at(dir: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
     move |source| OutputError::Io {
         dir: dir.to_path_buf(),
         source,
-    }
-}
-
-fn remove_if_present(p: &Path) -> std::io::Result<()> {
-    match std::fs::symlink_metadata(p) {
-        Ok(m) if m.is_dir() => std::fs::remove_dir_all(p),
-        Ok(_) => std::fs::remove_file(p),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(e) => Err(e),
     }
 }
 
@@ -91,26 +82,6 @@ fn check_replaceable(target: &Path) -> Result<(), OutputError> {
     Ok(())
 }
 
-/// Put the folder `new` in place of `target` (module doc: move the old aside, rename in, remove the old).
-fn swap_in(new: &Path, target: &Path) -> std::io::Result<()> {
-    match std::fs::symlink_metadata(target) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => std::fs::rename(new, target),
-        Err(e) => Err(e),
-        Ok(_) => {
-            let old = sibling(target, "old");
-            remove_if_present(&old)?;
-            std::fs::rename(target, &old)?;
-            if let Err(e) = std::fs::rename(new, target) {
-                let _ = std::fs::rename(&old, target);
-                return Err(e);
-            }
-            // The new result is in place; an old folder that cannot be removed is only litter.
-            let _ = std::fs::remove_dir_all(&old);
-            Ok(())
-        }
-    }
-}
-
 impl Staging {
     /// Check that `target` may be replaced (module doc) and create the partial folder beside it
     /// (and `target`'s parent folders if needed).
@@ -138,7 +109,7 @@ impl Staging {
         let Some(partial) = self.partial.take() else {
             return Ok(());
         };
-        swap_in(&partial, &self.target).map_err(|e| {
+        swap_in(&partial, &self.target, &sibling(&self.target, "old")).map_err(|e| {
             let _ = std::fs::remove_dir_all(&partial);
             io_at(&self.target)(e)
         })
@@ -158,7 +129,7 @@ impl Staging {
             if keep_partial {
                 std::fs::rename(&partial, failed.join("partial"))?;
             }
-            swap_in(&failed, &self.target)
+            swap_in(&failed, &self.target, &sibling(&self.target, "old"))
         })();
         let _ = remove_if_present(&partial);
         if result.is_err() {

@@ -4,6 +4,7 @@
 //! (`runs/.NNNN.partial-PID-NANOS`) and renamed into it once complete, so `runs/NNNN/` is either a
 //! complete record or absent, and a process working on run I touches no other run's folder.
 use super::spec::{RunSpec, ValidSweep};
+use crate::output::atomic::{swap_in, unique_sibling};
 use crate::output::staging::FAILED;
 use crate::run::{run_to_dir, RunOptions};
 use serde::{Deserialize, Serialize};
@@ -49,26 +50,6 @@ pub(crate) fn io_at(path: &Path) -> impl Fn(std::io::Error) -> StoreError + '_ {
 /// `DIR/runs/NNNN` (four digits at least).
 pub fn run_dir(out: &Path, index: usize) -> PathBuf {
     out.join("runs").join(format!("{index:04}"))
-}
-
-/// A name beside `target` that no other process, and no earlier attempt of this one, uses.
-fn unique_sibling(target: &Path, tag: &str) -> PathBuf {
-    let name = target
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    let thread = format!("{:?}", std::thread::current().id())
-        .chars()
-        .filter(char::is_ascii_digit)
-        .collect::<String>();
-    target.with_file_name(format!(
-        ".{name}.{tag}-{}-{thread}-{nanos}",
-        std::process::id()
-    ))
 }
 
 /// The record in `dir/run.json`, if there is a readable one.
@@ -145,33 +126,11 @@ pub fn execute(
         };
         let json = serde_json::to_string_pretty(&record).expect("a record serialises");
         std::fs::write(tmp.join("run.json"), json + "\n").map_err(io_at(&tmp.join("run.json")))?;
-        swap_in(&tmp, &target)?;
+        swap_in(&tmp, &target, &unique_sibling(&target, "old")).map_err(io_at(&target))?;
         Ok(record)
     })();
     if result.is_err() {
         let _ = std::fs::remove_dir_all(&tmp);
     }
     result.map(Outcome::Ran)
-}
-
-/// Put the complete folder `new` in place of `target`: an existing `target` is moved aside first and
-/// removed once `new` is in place.
-fn swap_in(new: &Path, target: &Path) -> Result<(), StoreError> {
-    match std::fs::symlink_metadata(target) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            std::fs::rename(new, target).map_err(io_at(target))
-        }
-        Err(e) => Err(io_at(target)(e)),
-        Ok(_) => {
-            let old = unique_sibling(target, "old");
-            std::fs::rename(target, &old).map_err(io_at(target))?;
-            if let Err(e) = std::fs::rename(new, target) {
-                let _ = std::fs::rename(&old, target);
-                return Err(io_at(target)(e));
-            }
-            // the new run is in place; an old folder that cannot be removed is only litter
-            let _ = std::fs::remove_dir_all(&old);
-            Ok(())
-        }
-    }
 }
