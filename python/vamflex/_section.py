@@ -191,7 +191,8 @@ class Section:
     - ``classical_stiffness`` (4, 4): Euler–Bernoulli, ``[F1, M1, M2, M3]`` x ``[γ11, κ1, κ2, κ3]``;
     - ``mass_matrix`` (6, 6): per unit length on ``[v1, v2, v3, ω1, ω2, ω3]``;
     - ``mass_per_length`` (kg/m), ``area`` (m²), ``principal_bending_angle_deg`` (degrees in (−90, 90],
-      from x2 to the first principal bending axis about the tension centre): floats;
+      from x2 to the first principal bending axis, VABS's definition: bending uncoupled with extension and
+      twist free): floats;
     - ``mass_center``, ``tension_center``, ``shear_center`` (2,): ``[x2, x3]`` in m;
     - ``mesh_stats``: dict ``{nodes, elements, dofs, element_types}``.
 

@@ -46,8 +46,9 @@ def rectangle(
 def box(spec: Mapping[str, Any]) -> Mesh:
     """A thin-walled rectangular box: ``spec`` is the JSON of ``section-service mesh box --spec``
     (``width``, ``height`` in m, plies per wall ``top``/``left``/``bottom``/``right`` as
-    ``{"thickness", "material", "angle_deg"}``, ``elements_per_ply``, ``n_width``, ``n_height``, ``kind``,
-    ``materials``)."""
+    ``{"thickness", "material", "angle_deg"}`` from the outer surface inward, ``angle_deg`` in the layup
+    frame of published box data (docs/conventions.md §4), ``elements_per_ply``, ``n_width``, ``n_height``,
+    ``kind``, ``corners`` (``"flanges"`` or ``"mitred"``), ``materials``)."""
     return _native.box_section(dict(spec))
 
 

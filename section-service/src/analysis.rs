@@ -6,7 +6,7 @@
 use crate::assembly::{
     assemble_coupling, assemble_warping, w1_decoupled_d, SectionMatrices, SharedPattern, NPSI,
 };
-use crate::centres::{classical_at, principal_bending_angle_deg, shear_center, tension_center};
+use crate::centres::{principal_bending_angle_deg, shear_center, tension_center};
 use crate::classical::{classical_stiffness, zeroth_order_warping};
 use crate::error::SectionError;
 use crate::giavotto::giavotto;
@@ -175,7 +175,9 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
         SectionError::numerical("singular_stiffness", "the classical stiffness is singular")
     })?;
     let sc = shear_center(&sol.compliance);
-    let angle = principal_bending_angle_deg(&classical_at(&a4, tc));
+    let angle = principal_bending_angle_deg(&a4).ok_or_else(|| {
+        SectionError::numerical("singular_stiffness", "the classical stiffness is singular")
+    })?;
     let properties = SectionProperties {
         timoshenko_stiffness: mat6_from_na(&k6),
         classical_stiffness: mat4_from_na(&a4),

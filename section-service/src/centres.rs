@@ -37,33 +37,25 @@ pub fn transfer_matrix(d: [f64; 2]) -> Matrix6<f64> {
     t
 }
 
-/// Angle (degrees, in (−90, 90]) from x2 to the first principal bending axis x2': the axis for which the
-/// bending cross term vanishes and the modulus-weighted spread `∫E x2'² dA` (about the tension centre) is
-/// largest, i.e. bending about x2' is the softest. From the classical 4x4 about the tension centre:
-/// `∫E x3² = A_κ2κ2`, `∫E x2² = A_κ3κ3`, `∫E x2x3 = −A_κ2κ3`, `θ = ½ atan2(2∫Ex2x3, ∫Ex2² − ∫Ex3²)`.
-pub fn principal_bending_angle_deg(a4_at_tension_center: &Matrix4<f64>) -> f64 {
-    let a = a4_at_tension_center;
-    let p = -a[(2, 3)];
-    let q2 = a[(3, 3)];
-    let q3 = a[(2, 2)];
+/// Angle (degrees, in (−90, 90]) from x2 to the first principal bending axis x2', as VABS defines it
+/// (`docs/theory/section-analysis.md` §2.9): the axes in which bending is uncoupled when extension and
+/// twist are free. Invert the classical compliance `S = A⁻¹` (any reference point: its bending block
+/// does not depend on it), take its bending block `S_b` (rows/columns κ2, κ3) and the effective bending
+/// stiffness `B = S_b⁻¹`; then `∫E x3² ↔ B_22`, `∫E x2² ↔ B_33`, `∫E x2x3 ↔ −B_23` and
+/// `θ = ½ atan2(−2B_23, B_33 − B_22)`, the axis with the largest `B`-weighted spread `∫E x2'²`. Without
+/// bending–twist coupling `B` is the bending block of `A` at the tension centre. `None` if `A` or `S_b`
+/// is singular.
+pub fn principal_bending_angle_deg(a4: &Matrix4<f64>) -> Option<f64> {
+    let s = a4.try_inverse()?;
+    let sb = Matrix2::new(s[(2, 2)], s[(2, 3)], s[(3, 2)], s[(3, 3)]);
+    let b = sb.try_inverse()?;
+    let p = -0.5 * (b[(0, 1)] + b[(1, 0)]);
+    let q2 = b[(1, 1)];
+    let q3 = b[(0, 0)];
     let scale = q2.abs().max(q3.abs());
     if (2.0 * p).abs() <= 1e-12 * scale && (q2 - q3).abs() <= 1e-12 * scale {
-        return 0.0;
+        return Some(0.0);
     }
     let th = 0.5 * (2.0 * p).atan2(q2 - q3).to_degrees();
-    if th <= -90.0 {
-        th + 180.0
-    } else {
-        th
-    }
-}
-
-/// Classical 4x4 moved to the reference point `d`: `γ11_O = γ11_P + d3 κ2 − d2 κ3` etc., i.e.
-/// `A_P = Gᵀ A_O G` with the strain map `ε_O = G ε_P`... expressed through forces: `F1` unchanged,
-/// `M2_P = M2_O − d3 F1`, `M3_P = M3_O + d2 F1`.
-pub fn classical_at(a4: &Matrix4<f64>, d: [f64; 2]) -> Matrix4<f64> {
-    let mut t = Matrix4::identity();
-    t[(2, 0)] = -d[1];
-    t[(3, 0)] = d[0];
-    t * a4 * t.transpose()
+    Some(if th <= -90.0 { th + 180.0 } else { th })
 }

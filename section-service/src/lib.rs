@@ -60,8 +60,8 @@ pub mod mesh {
     pub use crate::input::mesh_from_json;
     pub use crate::mesh_gen::{
         rectangle, rectangle_graded, rectangle_graded_with_diagonal, reverse_orientation,
-        signed_area, thin_walled_box, tube, BoxSpec, Diagonal, Ply, TubeSpec, THETA1_BOTTOM,
-        THETA1_LEFT, THETA1_RIGHT, THETA1_TOP,
+        signed_area, thin_walled_box, tube, BoxSpec, Corners, Diagonal, Ply, TubeSpec,
+        THETA1_BOTTOM, THETA1_LEFT, THETA1_RIGHT, THETA1_TOP,
     };
     pub use crate::validate::{validate, ValidMesh};
 }

@@ -332,3 +332,46 @@ fn classical_block_of_timoshenko_compliance_is_the_classical_compliance() {
         }
     }
 }
+
+#[test]
+fn principal_bending_axes_uncouple_bending_with_extension_and_twist_free() {
+    // VABS's definition (docs/theory/section-analysis.md §2.9): in the principal axes a bending moment
+    // about one axis causes no curvature about the other when no other load acts, i.e. the classical
+    // compliance has no κ2–κ3 term. Rotating the asymmetric composite section by −θ (nodes and layer
+    // planes) must bring that term to round-off and the reported angle to 0 (1e-8 degrees); the test does
+    // not use the formula, only the analysis of the rotated mesh.
+    let base = asymmetric(Kind::Q8);
+    let theta = analyze_default(&base)
+        .properties
+        .principal_bending_angle_deg;
+    let (s, c) = (-theta).to_radians().sin_cos();
+    let mut rot = base.clone();
+    for p in &mut rot.nodes {
+        *p = [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+    }
+    for e in &mut rot.elements {
+        e.theta1_deg -= theta;
+    }
+    let r = analyze_default(&rot);
+    let comp = a4(&r).try_inverse().unwrap();
+    let cross = comp[(2, 3)] / (comp[(2, 2)] * comp[(3, 3)]).sqrt();
+    assert!(
+        cross.abs() < 1e-9,
+        "κ2–κ3 compliance in the principal axes: {cross:e}"
+    );
+    assert!(r.properties.principal_bending_angle_deg.abs() < 1e-8);
+    // The bending block of the stiffness at the tension centre (twist held) gives another angle on this
+    // coupled section: the two definitions are not interchangeable (measured difference below).
+    let k = a4(&analyze_default(&base));
+    let tc = analyze_default(&base).properties.tension_center;
+    let mut t = nalgebra::Matrix4::identity();
+    t[(2, 0)] = -tc[1];
+    t[(3, 0)] = tc[0];
+    let at_tc = t * k * t.transpose();
+    let held = 0.5
+        * (-2.0 * at_tc[(2, 3)])
+            .atan2(at_tc[(3, 3)] - at_tc[(2, 2)])
+            .to_degrees();
+    println!("principal angle: free twist {theta:.4}°, twist held {held:.4}°");
+    assert!((held - theta).abs() > 1e-3);
+}

@@ -139,6 +139,7 @@ fn box_spec(kind: ElementKind, refine: usize) -> BoxSpec {
         n_height: 4 * refine,
         kind,
         diagonal: Diagonal::Right,
+        corners: mesh::Corners::Flanges,
         materials,
     }
 }

@@ -19,7 +19,8 @@ pub struct SectionProperties {
     pub mass_center: [f64; 2],
     pub tension_center: [f64; 2],
     pub shear_center: [f64; 2],
-    /// Angle from x2 to the first principal bending axis about the tension centre, degrees.
+    /// Angle from x2 to the first principal bending axis, degrees in (−90, 90]: VABS's definition, the axes
+    /// in which bending is uncoupled with extension and twist free (`docs/theory/section-analysis.md` §2.9).
     pub principal_bending_angle_deg: f64,
     pub mesh_stats: MeshStats,
 }

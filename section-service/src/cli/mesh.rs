@@ -202,6 +202,7 @@ pub fn generate(shape: &Shape) -> Result<Mesh, CliError> {
                         n_height: a.n_height,
                         kind: a.kind,
                         diagonal: Diagonal::Right,
+                        corners: mesh::Corners::Flanges,
                         materials: single_material(&a.material)?,
                     }
                 }

@@ -14,22 +14,41 @@ pub struct Ply {
     pub thickness: f64,
     /// Name of an entry of the spec's `materials`.
     pub material: String,
-    /// VABS ply (layup) angle θ3, degrees: rotation about the ply normal y3 taking x1 toward the wall
-    /// tangent y2 (`docs/theory/section-analysis.md` §2.8).
+    /// Fibre angle, degrees, in the **layup frame** of the generated walls (`docs/conventions.md` §4):
+    /// y1 = x1, y2 the wall tangent running counter-clockwise round the section (right-handed about x1),
+    /// y3 = y1 × y2 pointing into the wall from the outer surface (the stacking direction); the fibre is
+    /// `cos α y1 + sin α y2`. This is the frame of the published thin-walled box and pipe layups (a CUS
+    /// box is `[15°]` on every wall); each element gets VABS angles θ1 = (wall's outward θ1) + 180°,
+    /// θ3 = α.
     #[serde(default)]
     pub angle_deg: f64,
+}
+
+/// How the plies of two walls meet at a corner of a [`BoxSpec`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Corners {
+    /// The top and bottom walls span the full width and the side walls fit between them: each corner
+    /// block carries the flange plies.
+    #[default]
+    Flanges,
+    /// The walls meet on the line from the outer to the inner corner, as a layup laid along one closed
+    /// contour does (PreVABS, ANBA4's CUS example): a corner cell belongs to the wall whose outer surface
+    /// is nearer in units of that wall's thickness; a cell that the line cuts through its centre goes to
+    /// the flanges and the side walls in turn along the line, so the areas balance.
+    Mitred,
 }
 
 /// A thin-walled rectangular box: outer `width` (x2) x `height` (x3), centred at the origin, one layup per
 /// wall. Each layup lists its plies **from the outer surface inward**.
 ///
-/// Layer-plane angle θ1 per wall (VABS convention, `docs/theory/section-analysis.md` §2.8, and the conventions chapter of the VABS manual):
-/// top 0°, left 90°, bottom 180°, right 270°, so that the ply normal y3 points out of the box and the
-/// tangent y2 = y3 rotated by −90° about x1 (top: +x2, left: +x3, bottom: −x2, right: −x3).
+/// Element angles (VABS convention, `docs/conventions.md` §4): θ1 per wall is [`THETA1_TOP`] 180°,
+/// [`THETA1_LEFT`] 270°, [`THETA1_BOTTOM`] 0°, [`THETA1_RIGHT`] 90°, so that y2 runs counter-clockwise
+/// (top: −x2, left: −x3, bottom: +x2, right: +x3) and y3 points into the wall; θ3 is the ply's
+/// `angle_deg`.
 ///
-/// Corners: the top and bottom walls span the full width; the left and right walls fit between them. The
-/// corner blocks therefore carry the top/bottom plies (with θ1 = 0° / 180°); they are meshed on the
-/// tensor grid of the side-wall and flange ply boundaries, so the mesh is conforming.
+/// Corners: see [`Corners`]; both are meshed on the tensor grid of the side-wall and flange ply
+/// boundaries, so the mesh is conforming.
 ///
 /// Mesh: `elements_per_ply` elements through each ply, `n_width` elements across the free span between
 /// the side walls, `n_height` along the free span between the flanges.
@@ -52,14 +71,17 @@ pub struct BoxSpec {
     /// Triangle split of each cell (Tri3/Tri6 only).
     #[serde(default)]
     pub diagonal: Diagonal,
+    /// How the walls meet at the corners (default `flanges`).
+    #[serde(default)]
+    pub corners: Corners,
     pub materials: BTreeMap<String, Material>,
 }
 
-/// θ1 of each wall, degrees.
-pub const THETA1_TOP: f64 = 0.0;
-pub const THETA1_LEFT: f64 = 90.0;
-pub const THETA1_BOTTOM: f64 = 180.0;
-pub const THETA1_RIGHT: f64 = 270.0;
+/// Element θ1 of each wall, degrees (the layup frame of [`Ply::angle_deg`]).
+pub const THETA1_TOP: f64 = 180.0;
+pub const THETA1_LEFT: f64 = 270.0;
+pub const THETA1_BOTTOM: f64 = 0.0;
+pub const THETA1_RIGHT: f64 = 90.0;
 
 pub(crate) fn check_layup(
     plies: &[Ply],
@@ -199,13 +221,53 @@ pub fn thin_walled_box(spec: &BoxSpec) -> Result<Mesh, SectionError> {
         theta1_deg: theta1,
         theta3_deg: ply.angle_deg,
     };
+    // Mitred corners: depth of a cell centre below each wall's outer surface, in units of that wall's
+    // thickness; the flange wins when it is the shallower one.
+    let centres = |b: &[f64]| {
+        b.windows(2)
+            .map(|w| 0.5 * (w[0] + w[1]))
+            .collect::<Vec<_>>()
+    };
+    let (u_mid, v_mid) = (centres(&u), centres(&v));
+    let flange_wins = |i: usize, j: usize, t_side: f64, t_flange: f64| -> bool {
+        if spec.corners == Corners::Flanges {
+            return true;
+        }
+        let (uc, vc) = (u_mid[i], v_mid[j]);
+        let side = (w2 - uc.abs()) / t_side;
+        let flange = (h2 - vc.abs()) / t_flange;
+        let tie = 1e-9 * side.abs().max(flange.abs()).max(1.0);
+        if (side - flange).abs() <= tie {
+            // On the mitre line: alternate along it (index through the corner block).
+            let k = (if uc < 0.0 { i } else { u_mid.len() - 1 - i }) % 2;
+            k == 0
+        } else {
+            flange < side
+        }
+    };
     let fill = |i: usize, j: usize| -> Option<CellFill> {
-        match (v_band[j], u_band[i]) {
-            (Band::Top(k), _) => Some(fill_of(&spec.top[k], THETA1_TOP)),
-            (Band::Bottom(k), _) => Some(fill_of(&spec.bottom[k], THETA1_BOTTOM)),
-            (_, Band::Left(k)) => Some(fill_of(&spec.left[k], THETA1_LEFT)),
-            (_, Band::Right(k)) => Some(fill_of(&spec.right[k], THETA1_RIGHT)),
+        let side = |band: Band| match band {
+            Band::Left(k) => Some(fill_of(&spec.left[k], THETA1_LEFT)),
+            Band::Right(k) => Some(fill_of(&spec.right[k], THETA1_RIGHT)),
             _ => None,
+        };
+        let t_side = |band: Band| {
+            if matches!(band, Band::Left(_)) {
+                t_left
+            } else {
+                t_right
+            }
+        };
+        match (v_band[j], u_band[i]) {
+            (Band::Top(k), b) if matches!(b, Band::Free) || flange_wins(i, j, t_side(b), t_top) => {
+                Some(fill_of(&spec.top[k], THETA1_TOP))
+            }
+            (Band::Bottom(k), b)
+                if matches!(b, Band::Free) || flange_wins(i, j, t_side(b), t_bottom) =>
+            {
+                Some(fill_of(&spec.bottom[k], THETA1_BOTTOM))
+            }
+            (_, b) => side(b),
         }
     };
     let lattice = Lattice {
@@ -260,6 +322,7 @@ mod tests {
             n_height: 5,
             kind,
             diagonal: Diagonal::Right,
+            corners: Corners::Flanges,
             materials: materials(),
         }
     }
@@ -287,12 +350,40 @@ mod tests {
                     .map(|e| super::super::signed_area(&m.nodes, &e.nodes))
                     .sum()
             };
-            assert!((area_of(0.0, 15.0, "cfrp") - 0.2 * 0.002).abs() < 1e-15);
-            assert!((area_of(180.0, -15.0, "cfrp") - 0.2 * 0.001).abs() < 1e-15);
+            assert!((area_of(THETA1_TOP, 15.0, "cfrp") - 0.2 * 0.002).abs() < 1e-15);
+            assert!((area_of(THETA1_BOTTOM, -15.0, "cfrp") - 0.2 * 0.001).abs() < 1e-15);
             let web = 0.1 - tt - tb;
-            assert!((area_of(90.0, 0.0, "alu") - web * 0.004).abs() < 1e-15);
-            assert!((area_of(270.0, 30.0, "cfrp") - web * 0.002).abs() < 1e-15);
-            assert!((area_of(270.0, -30.0, "cfrp") - web * 0.002).abs() < 1e-15);
+            assert!((area_of(THETA1_LEFT, 0.0, "alu") - web * 0.004).abs() < 1e-15);
+            assert!((area_of(THETA1_RIGHT, 30.0, "cfrp") - web * 0.002).abs() < 1e-15);
+            assert!((area_of(THETA1_RIGHT, -30.0, "cfrp") - web * 0.002).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn mitred_corners_give_each_wall_its_trapezoid() {
+        // Equal walls of one ply, an even number of cells through it: the staircase along each corner
+        // diagonal gives a wall exactly the area of its trapezoid, (outer + inner length)/2 · t (closed
+        // form, round-off); the flanges-through corners give the top wall its full-width rectangle.
+        let t = 0.004;
+        let wall = || vec![ply(t, "cfrp", 15.0)];
+        let mut s = spec(ElementKind::Quad8);
+        (s.top, s.left, s.bottom, s.right) = (wall(), wall(), wall(), wall());
+        for (corners, top_area) in [
+            (Corners::Mitred, 0.5 * (0.2 + (0.2 - 2.0 * t)) * t),
+            (Corners::Flanges, 0.2 * t),
+        ] {
+            s.corners = corners;
+            let m = thin_walled_box(&s).unwrap();
+            let area: f64 = m
+                .elements
+                .iter()
+                .filter(|e| e.theta1_deg == THETA1_TOP)
+                .map(|e| super::super::signed_area(&m.nodes, &e.nodes))
+                .sum();
+            assert!(
+                (area - top_area).abs() < 1e-15,
+                "{corners:?}: {area} vs {top_area}"
+            );
         }
     }
 

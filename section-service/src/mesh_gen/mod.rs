@@ -20,7 +20,7 @@ mod tube;
 
 pub use crate::element::ElementKind;
 pub use box_section::{
-    thin_walled_box, BoxSpec, Ply, THETA1_BOTTOM, THETA1_LEFT, THETA1_RIGHT, THETA1_TOP,
+    thin_walled_box, BoxSpec, Corners, Ply, THETA1_BOTTOM, THETA1_LEFT, THETA1_RIGHT, THETA1_TOP,
 };
 pub use rectangle::{rectangle, rectangle_graded, rectangle_graded_with_diagonal};
 pub use tube::{tube, TubeSpec};

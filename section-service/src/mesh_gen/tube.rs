@@ -11,10 +11,12 @@ use std::collections::BTreeMap;
 /// (the inner radius is `outer_radius − Σ thickness`), `n_theta` segments around, `elements_per_ply`
 /// elements through each ply.
 ///
-/// Each element gets the VABS layer-plane angle θ1 (`docs/theory/section-analysis.md` §2.8) that makes its ply normal
-/// y3 radial and outward: with φ the polar angle of the element's mid-plane from x2, y3 = (cos φ, sin φ)
-/// requires θ1 = φ − 90° (reported in [0°, 360°)); the tangent y2 = (sin φ, −cos φ) then runs clockwise,
-/// as on the box (top wall θ1 = 0° at φ = 90°). The segments start at φ = 0 (the +x2 axis).
+/// Ply angles are in the layup frame of the box ([`Ply::angle_deg`], `docs/conventions.md` §4): each
+/// element gets the VABS layer-plane angle θ1 that makes its ply normal y3 radial and inward (the stacking
+/// direction from the outer surface): with φ the polar angle of the element's mid-plane from x2,
+/// y3 = (−cos φ, −sin φ) requires θ1 = φ + 90° (reported in [0°, 360°)); the tangent y2 = (−sin φ, cos φ)
+/// then runs counter-clockwise, as on the box (top wall θ1 = 180° at φ = 90°). The segments start at
+/// φ = 0 (the +x2 axis).
 ///
 /// Edges: Q4/T3 use straight chords (polygon); quadratic kinds put their mid-side nodes on the circle
 /// (isoparametric arcs, area error O(Δφ⁴)).
@@ -71,7 +73,7 @@ pub fn tube(spec: &TubeSpec) -> Result<Mesh, SectionError> {
         let phi_mid = (0.5 * (phi_breaks[i] + phi_breaks[i + 1])).to_degrees();
         Some(CellFill {
             material: ply.material.clone(),
-            theta1_deg: (phi_mid - 90.0).rem_euclid(360.0),
+            theta1_deg: (phi_mid + 90.0).rem_euclid(360.0),
             theta3_deg: ply.angle_deg,
         })
     };
@@ -183,14 +185,14 @@ mod tests {
                 ElementKind::Quad16 => 3 * n * (3 * radial - 2),
             };
             assert_eq!(m.nodes.len(), expected_nodes, "{kind}");
-            // θ1 makes y3 = (−sin θ1, cos θ1) point along the outward radius at the element centroid.
+            // θ1 makes y3 = (−sin θ1, cos θ1) point along the inward radius at the element centroid.
             for e in &m.elements {
                 let c = e.nodes.iter().fold([0.0, 0.0], |s, &k| {
                     [s[0] + m.nodes[k][0], s[1] + m.nodes[k][1]]
                 });
                 let len = (c[0] * c[0] + c[1] * c[1]).sqrt();
                 let th = e.theta1_deg.to_radians();
-                let dot = (-th.sin() * c[0] + th.cos() * c[1]) / len;
+                let dot = (th.sin() * c[0] - th.cos() * c[1]) / len;
                 assert!(dot > (PI / n as f64).cos() - 1e-12, "{kind}: dot {dot}");
             }
             // The outer ply (steel, 20°) lies outside r = 0.25.
