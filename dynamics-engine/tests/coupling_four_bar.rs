@@ -64,6 +64,32 @@ fn outer_converges_and_inline_matches_it_on_the_four_bar() {
         eprintln!("{k}: linear vs nonlinear, largest history difference / linear peak = {d:.3e}");
         assert!(d < 0.05, "{k}: {d}");
     }
+    // 3-D recovery at the converged state with the exact section field (the scene's `model: exact`): its
+    // stress resultants are the exact law's forces, so they differ from the engine's trapeze forces by the
+    // trapeze law's own error at these strains (O(|e|³), docs/theory/nonlinear-laws.md §2.4) plus the
+    // second-order moment of the field's linear shear part; the linear field differs by the whole
+    // nonlinear correction (2.0 % and 4.7 % of the largest force on this job). Measured 2.3e-5 and 2.6e-5,
+    // asserted 2e-4.
+    assert_eq!(outer.recoveries.len(), 2);
+    for r in &outer.recoveries {
+        assert_eq!(r.output.model, shared::recovery::RecoveryModel::Exact);
+        let res = r.output.resultants();
+        let f = r.state.forces;
+        let scale = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = (0..6).fold(0.0f64, |m, c| m.max((res[c] - f[c]).abs()));
+        eprintln!(
+            "recovery {} ({}): exact field vs engine forces {:.3e}",
+            r.request,
+            r.body,
+            diff / scale
+        );
+        assert!(
+            diff <= 2e-4 * scale,
+            "recovery {}: {:.3e}",
+            r.request,
+            diff / scale
+        );
+    }
     let zl = lv["z_C"]["linear"]["max"].as_f64().unwrap();
     assert!(
         (zl - 2.830e-3).abs() < 2e-3 * 2.830e-3,

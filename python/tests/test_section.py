@@ -206,6 +206,21 @@ def test_recovery(seed_section):
     assert np.allclose(back.strains, e, rtol=1e-9, atol=1e-15)
 
 
+def test_exact_recovery_integrates_to_the_exact_law(seed_section):
+    # The exact field's resultants F = ∫t, M = ∫ y × t against the `exact` law's own forces at the state
+    # (computed by `stiffness`, not by the recovery): forces to 1e-9 of the largest, moments to 1e-3 (the
+    # Timoshenko correction the law adds is linear, so its moment about the warped position differs at
+    # second order; docs/theory/recovery.md §5).
+    e = seed_states(4)[3]
+    r = seed_section.recover(strains=e, model="exact")
+    assert r.model == "exact" and r.gauss["traction"].shape == (900, 3) and r.gauss["warping"].shape == (900, 3)
+    f = np.asarray(seed_section.stiffness(e, model="exact", outputs="forces")).reshape(6)
+    assert np.allclose(r.forces, f, rtol=1e-12, atol=1e-12 * np.abs(f).max())
+    res = r.resultants()
+    assert np.allclose(res[:3], f[:3], rtol=0, atol=1e-9 * np.abs(f[:3]).max())
+    assert np.allclose(res[3:], f[3:], rtol=0, atol=1e-3 * np.abs(f[3:]).max())
+
+
 def test_bad_mesh_names_the_field_as_the_cli(tmp_path, seed_mesh_file):
     mesh = json.loads(seed_mesh_file.read_text())
     mesh["elements"][7]["nodes"][2] = 10_000

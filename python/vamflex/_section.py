@@ -140,10 +140,16 @@ class Recovery:
       ``[11, 22, 33, 23, 13, 12]``, engineering shear strains, stresses in Pa; beam axes (x1, x2, x3) or the
       element's material axes (1 fibre, 2 in-plane transverse, 3 ply normal).
 
-    ``strains``, ``forces`` (6,): the 1-D state used (given, or derived with K6); ``force_derivatives`` (6,).
+    With ``model="exact"`` each set also has ``warping`` (m, 3), the section's warping ``[w1, w2, w3]`` (m), and
+    ``traction`` (m, 3), the traction on the section per unit reference area (Pa); strains are then
+    Green–Lagrange and stresses second Piola–Kirchhoff (docs/theory/recovery.md §4).
+
+    ``model`` (``"linear"`` or ``"exact"``); ``strains``, ``forces`` (6,): the 1-D state used (given, or
+    derived with K6; the exact law's forces for ``"exact"``); ``force_derivatives`` (6,).
     """
 
     def __init__(self, answer: Mapping[str, Any]) -> None:
+        self.model: str = answer.get("model", "linear")
         self.strains = np.array(answer["strains"], dtype=np.float64)
         self.forces = np.array(answer["forces"], dtype=np.float64)
         self.force_derivatives = np.array(answer["force_derivatives"], dtype=np.float64)
@@ -161,23 +167,22 @@ class Recovery:
         out[extra] = np.array([p[extra] for _, p in rows], dtype=dtype)
         for f in ("strain_beam", "stress_beam", "strain_material", "stress_material"):
             out[f] = np.array([p[f] for _, p in rows], dtype=np.float64).reshape(-1, 6)
+        for f in ("warping", "traction"):
+            if rows and f in rows[0][1]:
+                out[f] = np.array([p[f] for _, p in rows], dtype=np.float64).reshape(-1, 3)
         return out
 
     def resultants(self) -> np.ndarray:
-        """``∫ [σ11, σ12, σ13, x2σ13 − x3σ12, x3σ11, −x2σ11] dA`` of the beam-frame Gauss-point stresses
-        (order ``[F1, F2, F3, M1, M2, M3]``, N and N·m): equal to ``forces`` for a correct recovery."""
+        """``F = ∫ t dA``, ``M = ∫ y × t dA`` of the Gauss points (order ``[F1, F2, F3, M1, M2, M3]``, N and
+        N·m): equal to ``forces`` for a correct recovery. Linear: ``t = [σ11, σ12, σ13]`` and
+        ``y = (0, x2, x3)``; exact: the points' ``traction`` and ``y = (w1, x2 + w2, x3 + w3)``."""
         g = self.gauss
         w, (x2, x3), s = g["weight"], g["position"].T, g["stress_beam"]
-        return np.array(
-            [
-                w @ s[:, 0],
-                w @ s[:, 5],
-                w @ s[:, 4],
-                w @ (x2 * s[:, 4] - x3 * s[:, 5]),
-                w @ (x3 * s[:, 0]),
-                -(w @ (x2 * s[:, 0])),
-            ]
-        )
+        t = g["traction"] if "traction" in g else s[:, [0, 5, 4]]
+        u = g["warping"] if "warping" in g else np.zeros((len(w), 3))
+        y = np.stack([u[:, 0], x2 + u[:, 1], x3 + u[:, 2]], axis=1)
+        m = np.cross(y, t)
+        return np.concatenate([w @ t, w @ m])
 
 
 class Section:
@@ -279,12 +284,15 @@ class Section:
         strains: Any = None,
         forces: Any = None,
         strain_derivatives: Any = None,
+        model: str = "linear",
     ) -> Recovery:
         """3-D strain and stress over the section from one 1-D state: exactly one of ``strains``
         (``[γ11, 2γ12, 2γ13, κ1, κ2, κ3]``) or ``forces`` (``[F1, F2, F3, M1, M2, M3]``, N, N·m), optionally
         the strains' x1-derivatives (1/m, 1/m²). Without derivatives the field is the Saint-Venant central
-        solution. Returns a :class:`Recovery`."""
-        body: Dict[str, Any] = {}
+        solution. ``model="exact"`` returns the field of the ``exact`` law at ``strains`` (Green–Lagrange
+        strain, second Piola–Kirchhoff stress, warping and traction; docs/theory/recovery.md §4). Returns a
+        :class:`Recovery`."""
+        body: Dict[str, Any] = {} if model == "linear" else {"model": model}
         for name, v in (("strains", strains), ("forces", forces), ("strain_derivatives", strain_derivatives)):
             if v is not None:
                 a = np.asarray(v, dtype=np.float64)

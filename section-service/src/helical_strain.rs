@@ -66,8 +66,8 @@ fn voigt_green(f: &Matrix3<f64>) -> Vector6<f64> {
     )
 }
 
-/// Green–Lagrange strain (Voigt, engineering shears); the tests' reference for the parts and the Jacobian.
-#[cfg(test)]
+/// Green–Lagrange strain (Voigt, engineering shears): the exact recovery's strain, and the tests' reference
+/// for the parts and the Jacobian.
 pub fn green_lagrange(x2: f64, x3: f64, z: &ZVec) -> Vector6<f64> {
     voigt_green(&deformation_gradient(x2, x3, z))
 }

@@ -32,12 +32,17 @@ use crate::assembly::{
 };
 use crate::element::map_point;
 use crate::error::SectionError;
+use crate::helical_strain::{
+    deformation_gradient, green_lagrange, green_lagrange_parts, ZVec, Z_W, Z_W2, Z_W3,
+};
 use crate::material::{material_axes, strain_transform};
 use crate::model::{ModelElement, QuadPoint};
 use faer::Mat;
 use nalgebra::{Matrix6, Vector6};
 use shared::matrix::{mat6_to_na, vec6_from_na, vec6_to_na};
-use shared::recovery::{ElementRecovery, PointRecovery, RecoverInput, RecoverOutput};
+use shared::recovery::{
+    ElementRecovery, PointRecovery, RecoverInput, RecoverOutput, RecoveryModel,
+};
 use shared::Vec6;
 
 /// The warping state of one 1-D state: `u`, `u'` (n each, dof `3a + c`) and ψ.
@@ -106,6 +111,23 @@ pub fn recover(section: &Section, input: &RecoverInput) -> Result<RecoverOutput,
             ))
         }
     };
+    if input.model == RecoveryModel::Exact {
+        if input.forces.is_some() {
+            return Err(SectionError::input(
+                "exact_needs_strains",
+                "forces",
+                "model 'exact' recovers the field of a strain state: give 'strains' (the exact law's forces are not inverted)",
+            ));
+        }
+        if input.strain_derivatives.is_some() {
+            return Err(SectionError::input(
+                "unsupported_for_model",
+                "strain_derivatives",
+                "model 'exact' is the uniform-strain state; strain derivatives are taken with model 'linear' only",
+            ));
+        }
+        return exact_recovery(section, &e, input);
+    }
     if let Some(d) = &input.strain_derivatives {
         let ed = check_vec(d, "strain_derivatives")?;
         // The change of the strains over one section radius along the beam.
@@ -138,11 +160,20 @@ pub fn recover(section: &Section, input: &RecoverInput) -> Result<RecoverOutput,
         .map(|(ie, el)| element_recovery(section, ie, el, &state))
         .collect();
     let out = RecoverOutput {
+        model: RecoveryModel::Linear,
         strains: vec6_from_na(&e),
         forces: vec6_from_na(&theta),
         force_derivatives: vec6_from_na(&theta_d),
         elements,
     };
+    finite_or_error(out, input)
+}
+
+/// The answer, or `non_finite_result` naming the input field when the arithmetic overflowed.
+fn finite_or_error(
+    out: RecoverOutput,
+    input: &RecoverInput,
+) -> Result<RecoverOutput, SectionError> {
     let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
     let points_finite = out.elements.iter().all(|el| {
         el.gauss_points.iter().chain(&el.nodes).all(|p| {
@@ -151,6 +182,8 @@ pub fn recover(section: &Section, input: &RecoverInput) -> Result<RecoverOutput,
                 && finite(&p.strain_material)
                 && finite(&p.stress_material)
                 && p.weight.is_none_or(f64::is_finite)
+                && p.warping.is_none_or(|v| finite(&v))
+                && p.traction.is_none_or(|v| finite(&v))
         })
     });
     if !(points_finite
@@ -262,8 +295,23 @@ fn element_recovery(
             stress_beam: vec6_from_na(&s),
             strain_material: vec6_from_na(&(t * g)),
             stress_material: vec6_from_na(&(t_inv_t * s)),
+            warping: None,
+            traction: None,
         }
     };
+    element_points(section, index, el, &point)
+}
+
+/// One point's values from its quadrature point, global node (element nodes) and weight (Gauss points).
+type PointFn<'a> = dyn Fn(&QuadPoint, Option<usize>, Option<f64>) -> PointRecovery + 'a;
+
+/// The element's values at its Gauss points (with weights) and at its nodes, from `point`.
+fn element_points(
+    section: &Section,
+    index: usize,
+    el: &ModelElement,
+    point: &PointFn,
+) -> ElementRecovery {
     let gauss_points = el
         .points
         .iter()
@@ -292,6 +340,88 @@ fn element_recovery(
         gauss_points,
         nodes,
     }
+}
+
+/// The point variables of the helical kinematics (`crate::helical_strain`): strains `e`, and the nodal
+/// warping `w` (dof `3a + c`) interpolated with its two in-plane derivatives.
+fn helical_point(el: &ModelElement, p: &QuadPoint, e: &Vector6<f64>, w: &[f64]) -> ZVec {
+    let mut z = ZVec::zeros();
+    for a in 0..6 {
+        z[a] = e[a];
+    }
+    for (ln, &node) in el.nodes.iter().enumerate() {
+        for c in 0..3 {
+            let wv = w[3 * node + c];
+            z[Z_W + c] += p.n[ln] * wv;
+            z[Z_W2 + c] += p.dn[ln][0] * wv;
+            z[Z_W3 + c] += p.dn[ln][1] * wv;
+        }
+    }
+    z
+}
+
+/// The `exact` model's field at strains `e` (`docs/theory/recovery.md` §4): the converged warping `w*` of the
+/// exact law gives the Green–Lagrange strain `E` and `S = D E`; the law adds `½ eᵀ (K6 − H_NL) e` to the
+/// helical energy, whose field is the linear central solution of `K6 e` minus the linear uniform-strain
+/// field of `e` (`Γ_c`, `σ_c = D Γ_c`). Strain `E + Γ_c`, stress `S + σ_c`, traction `F S e1 + σ_c e1`.
+fn exact_recovery(
+    section: &Section,
+    e: &Vector6<f64>,
+    input: &RecoverInput,
+) -> Result<RecoverOutput, SectionError> {
+    let k6 = mat6_to_na(&section.properties.timoshenko_stiffness);
+    let solver = crate::law::exact_solver(section)?;
+    let state = solver.solve(e, None, false)?;
+    let w = &state.warping;
+    let w_lin = solver.linear_warping(e);
+    let central = central_state(section, &(k6 * e));
+    let elements = section
+        .model
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(ie, el)| {
+            let t = strain_transform(&material_axes(el.theta_deg[0], el.theta_deg[1]));
+            let t_inv_t: Matrix6<f64> =
+                strain_transform(&material_axes(el.theta_deg[0], el.theta_deg[1]).transpose())
+                    .transpose();
+            let point = |p: &QuadPoint, node: Option<usize>, weight: Option<f64>| {
+                let z = helical_point(el, p, e, w);
+                let f = deformation_gradient(p.x2, p.x3, &z);
+                let (lin_uniform, _) =
+                    green_lagrange_parts(p.x2, p.x3, &helical_point(el, p, e, &w_lin));
+                let gc = strain_at(el, p, &central) - lin_uniform;
+                let sc = el.d * gc;
+                let big_e = green_lagrange(p.x2, p.x3, &z);
+                let big_s = el.d * big_e;
+                let s_col = nalgebra::Vector3::new(big_s[0], big_s[5], big_s[4]);
+                let tr = f * s_col + nalgebra::Vector3::new(sc[0], sc[5], sc[4]);
+                let g = big_e + gc;
+                let s = big_s + sc;
+                PointRecovery {
+                    position: [p.x2, p.x3],
+                    node,
+                    weight,
+                    strain_beam: vec6_from_na(&g),
+                    stress_beam: vec6_from_na(&s),
+                    strain_material: vec6_from_na(&(t * g)),
+                    stress_material: vec6_from_na(&(t_inv_t * s)),
+                    warping: Some([z[Z_W], z[Z_W + 1], z[Z_W + 2]]),
+                    traction: Some([tr[0], tr[1], tr[2]]),
+                }
+            };
+            element_points(section, ie, el, &point)
+        })
+        .collect();
+    let theta = state.forces;
+    let out = RecoverOutput {
+        model: RecoveryModel::Exact,
+        strains: vec6_from_na(e),
+        forces: vec6_from_na(&theta),
+        force_derivatives: vec6_from_na(&equilibrium_derivatives(&theta)),
+        elements,
+    };
+    finite_or_error(out, input)
 }
 
 #[cfg(test)]
@@ -330,7 +460,7 @@ mod tests {
         let input = RecoverInput {
             strains,
             forces,
-            strain_derivatives: None,
+            ..Default::default()
         };
         recover(s, &input).unwrap()
     }
@@ -623,7 +753,7 @@ mod tests {
         let both = RecoverInput {
             strains: Some([0.0; 6]),
             forces: Some([0.0; 6]),
-            strain_derivatives: None,
+            ..Default::default()
         };
         assert_eq!(
             recover(&s, &both).unwrap_err().info().code,

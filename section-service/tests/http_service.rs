@@ -203,6 +203,25 @@ async fn round_trip_of_every_route() {
     assert!(m.contains(
         "vamflex_http_request_duration_seconds_bucket{route=\"/v1/sections\",le=\"+Inf\"} 2"
     ));
+
+    // The exact field over HTTP: named in the answer, with warping and traction at every point, and its
+    // force resultant F1 = ∫t1 equal to the exact law's F1 served above for the same state (1e-9).
+    let (st, rec) = s
+        .post(
+            &format!("/v1/sections/{id}/recover"),
+            &json!({ "model": "exact", "strains": [1e-3, 0, 0, 0.2, 0, 0] }),
+        )
+        .await;
+    assert_eq!(st, 200, "{rec}");
+    let rec: shared::recovery::RecoverOutput = serde_json::from_value(rec).unwrap();
+    assert_eq!(rec.model, shared::recovery::RecoveryModel::Exact);
+    assert!(rec.elements[0].gauss_points[0].traction.is_some());
+    let law_f1 = ex1["results"][0]["forces"][0].as_f64().unwrap();
+    assert!(
+        rel(rec.resultants()[0], law_f1) < 1e-9,
+        "{} vs {law_f1}",
+        rec.resultants()[0]
+    );
     s.stop().await;
 }
 
@@ -690,6 +709,20 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
             raw(&big_batch),
             413,
             Some("strains"),
+        ),
+        post(
+            "exact recovery from forces",
+            &format!("/v1/sections/{id}/recover"),
+            raw(r#"{"model":"exact","forces":[1,0,0,0,0,0]}"#),
+            422,
+            Some("forces"),
+        ),
+        post(
+            "recover with an unknown model",
+            &format!("/v1/sections/{id}/recover"),
+            raw(r#"{"model":"trapeze","strains":[0,0,0,0,0,0]}"#),
+            400,
+            Some("model"),
         ),
         post(
             "recover with strains and forces",

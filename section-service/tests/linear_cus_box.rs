@@ -54,7 +54,8 @@ fn cus_box(angle_deg: f64, through: usize, corners: Corners) -> BoxSpec {
 }
 
 /// Published VABS values (1-based VABS indices, value): Yu, Hodges & Ho, Int. J. Eng. Sci. 59 (2012)
-/// 40–64, as tabulated in PreVABS's `share/examples/ex_box/README.md` (MPL-2.0), 4 significant digits.
+/// 40–64, as tabulated in the box example of the PreVABS repository (wenbinyugroup/prevabs, GPL-2.0; the nine published numbers only), 4 significant
+/// digits.
 const PUBLISHED: [((usize, usize), f64); 9] = [
     ((1, 1), 1.437e6),
     ((2, 2), 9.027e4),

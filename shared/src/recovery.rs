@@ -18,12 +18,35 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct RecoverInput {
+    /// Which 3-D field to rebuild (default `linear`).
+    #[serde(default, skip_serializing_if = "RecoveryModel::is_linear")]
+    pub model: RecoveryModel,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub strains: Option<Vec6>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub forces: Option<Vec6>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub strain_derivatives: Option<Vec6>,
+}
+
+/// The section model whose 3-D field a recovery returns (`docs/theory/recovery.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RecoveryModel {
+    /// The linear field of the Saint-Venant central solution: engineering strain and Cauchy stress of
+    /// small displacements; resultants `K6 · e`.
+    #[default]
+    Linear,
+    /// The field of the `exact` sectional law at the strain state: the Green–Lagrange strain and the second
+    /// Piola–Kirchhoff stress of the nonlinear uniform-strain (helical) state, plus the linear Timoshenko
+    /// correction that the law adds to it; resultants = the `exact` law's forces at that state.
+    Exact,
+}
+
+impl RecoveryModel {
+    pub fn is_linear(&self) -> bool {
+        *self == RecoveryModel::Linear
+    }
 }
 
 /// 3-D strain and stress at one point of one element, in beam and material frames.
@@ -42,6 +65,15 @@ pub struct PointRecovery {
     pub stress_beam: Vec6,
     pub strain_material: Vec6,
     pub stress_material: Vec6,
+    /// `exact` only: the section's warping displacement `[w1, w2, w3]` at the point, m (the deformed
+    /// position in the section frame is `y = (w1, x2 + w2, x3 + w3)`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warping: Option<[f64; 3]>,
+    /// `exact` only: the traction on the section per unit reference area in the section frame, `t = F·S·e1`
+    /// (the first Piola–Kirchhoff stress's axial column), Pa. Its resultants are `F = ∫ t dA`,
+    /// `M = ∫ y × t dA`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub traction: Option<[f64; 3]>,
 }
 
 /// Recovery for one element: its Gauss points (in the analysis' rule order) and its nodes (in the element's
@@ -56,6 +88,9 @@ pub struct ElementRecovery {
 /// The answer of a recovery: the 1-D state it used and the 3-D fields of every element.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RecoverOutput {
+    /// The model of the field (`linear` unless asked otherwise).
+    #[serde(default)]
+    pub model: RecoveryModel,
     /// 1-D strains used (given, or `K6⁻¹ · forces`).
     pub strains: Vec6,
     /// 1-D forces used (given, or `K6 · strains`).
@@ -66,8 +101,10 @@ pub struct RecoverOutput {
 }
 
 impl RecoverOutput {
-    /// Resultants `∫ [σ11, σ12, σ13, x2σ13 − x3σ12, x3σ11, −x2σ11] dA` of the beam-frame Gauss-point
-    /// stresses (order `[F1, F2, F3, M1, M2, M3]`): equal to `forces` for a correct recovery.
+    /// Resultants `F = ∫ t dA`, `M = ∫ y × t dA` of the Gauss-point values (order `[F1, F2, F3, M1, M2, M3]`):
+    /// equal to `forces` for a correct recovery. Linear: `t = [σ11, σ12, σ13]` (beam frame) and
+    /// `y = (0, x2, x3)`, i.e. `∫ [σ11, σ12, σ13, x2σ13 − x3σ12, x3σ11, −x2σ11] dA`; exact: the points'
+    /// `traction` and the deformed position `y = (w1, x2 + w2, x3 + w3)`.
     pub fn resultants(&self) -> Vec6 {
         let mut r = [0.0; 6];
         for el in &self.elements {
@@ -75,12 +112,15 @@ impl RecoverOutput {
                 let w = p.weight.unwrap_or(0.0);
                 let [x2, x3] = p.position;
                 let s = &p.stress_beam;
-                r[0] += w * s[0];
-                r[1] += w * s[5];
-                r[2] += w * s[4];
-                r[3] += w * (x2 * s[4] - x3 * s[5]);
-                r[4] += w * x3 * s[0];
-                r[5] -= w * x2 * s[0];
+                let t = p.traction.unwrap_or([s[0], s[5], s[4]]);
+                let u = p.warping.unwrap_or([0.0; 3]);
+                let y = [u[0], x2 + u[1], x3 + u[2]];
+                r[0] += w * t[0];
+                r[1] += w * t[1];
+                r[2] += w * t[2];
+                r[3] += w * (y[1] * t[2] - y[2] * t[1]);
+                r[4] += w * (y[2] * t[0] - y[0] * t[2]);
+                r[5] += w * (y[0] * t[1] - y[1] * t[0]);
             }
         }
         r
@@ -110,8 +150,11 @@ mod tests {
             stress_beam: [2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
             strain_material: [0.0; 6],
             stress_material: [0.0; 6],
+            warping: None,
+            traction: None,
         };
         let out = RecoverOutput {
+            model: RecoveryModel::Linear,
             strains: [0.0; 6],
             forces: [0.0; 6],
             force_derivatives: [0.0; 6],

@@ -335,6 +335,8 @@ mod tests {
             stress_beam: [0.0, 0.0, 0.0, 0.0, 0.0, 2.0],
             strain_material: [0.0; 6],
             stress_material: [0.0; 6],
+            warping: None,
+            traction: None,
         };
         let (v, u) = component(&p, "von_mises").unwrap();
         assert!((v - 3f64.sqrt() * 2.0).abs() < 1e-15 && u == "Pa");

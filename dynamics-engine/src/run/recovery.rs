@@ -138,9 +138,9 @@ pub fn recover_all(
             .recover(
                 &id,
                 &RecoverInput {
+                    model: r.model,
                     strains: Some(st.strains),
-                    forces: None,
-                    strain_derivatives: None,
+                    ..Default::default()
                 },
             )
             .map_err(|source| RunError::Query {

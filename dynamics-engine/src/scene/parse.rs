@@ -460,6 +460,12 @@ pub struct RecoveryRequest {
     pub body: String,
     pub station: f64,
     pub times: Vec<f64>,
+    /// The section model of the recovered field (`docs/theory/recovery.md`): `linear` (default) or `exact`.
+    #[serde(
+        default,
+        skip_serializing_if = "shared::recovery::RecoveryModel::is_linear"
+    )]
+    pub model: shared::recovery::RecoveryModel,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plot: Option<String>,
 }

@@ -159,12 +159,16 @@ pub fn document() -> Value {
                   "local_models": { "type": "array", "items": { "enum": ["linear", "trapeze", "exact"] } },
                   "timoshenko_stiffness": mat6.clone(), "trapeze": { "type": "object" } } },
           "RecoverInput": { "type": "object", "additionalProperties": false, "properties": {
+              "model": { "enum": ["linear", "exact"] },
               "strains": vec6.clone(), "forces": vec6.clone(), "strain_derivatives": vec6.clone() } },
           "PointRecovery": { "type": "object", "required": ["position", "strain_beam", "stress_beam", "strain_material", "stress_material"],
               "properties": { "position": { "type": "array", "items": { "type": "number" }, "minItems": 2, "maxItems": 2 },
                   "node": { "type": "integer", "minimum": 0 }, "weight": { "type": "number" },
-                  "strain_beam": vec6.clone(), "stress_beam": vec6.clone(), "strain_material": vec6.clone(), "stress_material": vec6.clone() } },
-          "RecoverOutput": { "type": "object", "required": ["strains", "forces", "force_derivatives", "elements"], "properties": {
+                  "strain_beam": vec6.clone(), "stress_beam": vec6.clone(), "strain_material": vec6.clone(), "stress_material": vec6.clone(),
+                  "warping": { "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 },
+                  "traction": { "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 } } },
+          "RecoverOutput": { "type": "object", "required": ["model", "strains", "forces", "force_derivatives", "elements"], "properties": {
+              "model": { "enum": ["linear", "exact"] },
               "strains": vec6.clone(), "forces": vec6.clone(), "force_derivatives": vec6.clone(),
               "elements": { "type": "array", "items": { "type": "object", "required": ["element", "gauss_points", "nodes"], "properties": {
                   "element": { "type": "integer", "minimum": 0 },
