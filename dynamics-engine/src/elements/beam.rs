@@ -20,7 +20,7 @@ use std::sync::Arc;
 use vamflex_law::ConstitutiveLaw;
 
 use super::law::{LawRef, TimedLaw};
-use crate::math::autodiff::{Real, G3, G33};
+use crate::math::autodiff::{DualN, Real, G3, G33};
 use crate::math::rotation::{cay_g, curvature_operator_g};
 use crate::math::{M3, V3, V6};
 use crate::state::{LawTimes, Scheme};
@@ -230,6 +230,127 @@ impl Element {
         }
     }
 
+    /// [`Element::forces`] at `u` together with its exact Jacobian `jac = ∂out/∂u` (row-major
+    /// `m × m`, `m = u.len()`), for the Newton tangent.
+    ///
+    /// The element forces depend on the nodal unknowns only through the Gauss-point variables of each
+    /// stage, `z = [Σ h'_k Δx_k, r_g, r'_g]` (9 per stage), which are linear in them. So the kernel
+    /// `gp_increment` is differentiated along those 9 (EPS, statics) or 18 (EDS, both stages; the j→f
+    /// stage depends on the i→j one through its start state) directions only, and the chain rule
+    /// through the shape functions is written out here: the 48 columns of a cubic EDS element cost
+    /// one 18-direction kernel pass per Gauss point instead of twelve 4-direction passes of the whole
+    /// element. The arithmetic is the kernel's own, so the result equals the element-level forward
+    /// derivative to round-off (test `condensed_tangent_matches_element_ad`).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn forces_jacobian(
+        &self,
+        law: &dyn ConstitutiveLaw,
+        x0: &[V3],
+        u: &[f64],
+        mode: Scheme,
+        times: LawTimes,
+        out: &mut [f64],
+        jac: &mut [f64],
+    ) {
+        match mode {
+            Scheme::Eds => self.forces_jacobian_n::<18>(law, x0, u, mode, times, out, jac),
+            Scheme::Eps | Scheme::Static => {
+                self.forces_jacobian_n::<9>(law, x0, u, mode, times, out, jac)
+            }
+        }
+    }
+
+    /// [`Element::forces_jacobian`] with `N = 9 · stages` dual directions.
+    #[allow(clippy::too_many_arguments)]
+    fn forces_jacobian_n<const N: usize>(
+        &self,
+        law: &dyn ConstitutiveLaw,
+        x0: &[V3],
+        u: &[f64],
+        mode: Scheme,
+        times: LawTimes,
+        out: &mut [f64],
+        jac: &mut [f64],
+    ) {
+        let stride = mode.node_dofs();
+        let m = u.len();
+        out.fill(0.0);
+        jac.fill(0.0);
+        let nn = self.nodes.len();
+        let stages: &[(usize, Stress)] = match mode {
+            Scheme::Static => &[(0, Stress::Static)],
+            Scheme::Eps => &[(0, Stress::Mid)],
+            Scheme::Eds => &[(0, Stress::End), (6, Stress::Mid)],
+        };
+        debug_assert_eq!(N, 9 * stages.len());
+        let zero = DualN::<N>::c(0.0);
+        for gp in &self.gauss {
+            let law = gp.law(law);
+            let mut xp0 = V3::zeros();
+            for (a, x) in x0.iter().enumerate().take(nn) {
+                xp0 += x * gp.dh[a];
+            }
+            let mut cur = GState {
+                q: G33::from_f(&gp.q),
+                kappa: G3::from_f(&gp.kappa),
+                xp: G3::from_f(&xp0),
+            };
+            let mut forces = [[G3([zero; 3]); 3]; 2];
+            for (s, &(off, stress)) in stages.iter().enumerate() {
+                // z = [x'-increment, r_g, r'_g] of this stage, seeded in directions 9s..9s+9.
+                let mut z = [zero; 9];
+                for a in 0..nn {
+                    let b = a * stride + off;
+                    for i in 0..3 {
+                        z[i].v += u[b + i] * gp.dh[a];
+                        z[3 + i].v += u[b + 3 + i] * gp.h[a];
+                        z[6 + i].v += u[b + 3 + i] * gp.dh[a];
+                    }
+                }
+                for (i, zi) in z.iter_mut().enumerate() {
+                    zi.d[9 * s + i] = 1.0;
+                }
+                let dxp = G3([z[0], z[1], z[2]]);
+                let r = G3([z[3], z[4], z[5]]);
+                let rp = G3([z[6], z[7], z[8]]);
+                let (st1, f) = gp_increment(law, gp, &cur, &r, &rp, &dxp, stress, times);
+                forces[s] = f;
+                cur = st1;
+            }
+            for (s, &(off, _)) in stages.iter().enumerate() {
+                let f = &forces[s];
+                for a in 0..nn {
+                    let b = a * stride + off;
+                    let (wh, wdh) = (gp.w * gp.h[a], gp.w * gp.dh[a]);
+                    for i in 0..3 {
+                        out[b + i] += f[0].0[i].v * wdh;
+                        out[b + 3 + i] += f[1].0[i].v * wh + f[2].0[i].v * wdh;
+                        // ∂(row)/∂z of the translation row b+i and the rotation row b+3+i.
+                        let dx_row: [f64; N] = std::array::from_fn(|l| f[0].0[i].d[l] * wdh);
+                        let dr_row: [f64; N] =
+                            std::array::from_fn(|l| f[1].0[i].d[l] * wh + f[2].0[i].d[l] * wdh);
+                        let (jx, jr) = (b + i, b + 3 + i);
+                        for (t, &(off_t, _)) in stages.iter().enumerate().take(s + 1) {
+                            let zt = 9 * t;
+                            for c in 0..nn {
+                                let bc = c * stride + off_t;
+                                let (hc, dhc) = (gp.h[c], gp.dh[c]);
+                                for j in 0..3 {
+                                    let (cx, cr) = (bc + j, bc + 3 + j);
+                                    let (ix, ir, ip) = (zt + j, zt + 3 + j, zt + 6 + j);
+                                    jac[jx * m + cx] += dx_row[ix] * dhc;
+                                    jac[jx * m + cr] += dx_row[ir] * hc + dx_row[ip] * dhc;
+                                    jac[jr * m + cx] += dr_row[ix] * dhc;
+                                    jac[jr * m + cr] += dr_row[ir] * hc + dr_row[ip] * dhc;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Moves the stored Gauss-point states to the end of the converged increment and records strains
     /// and forces for output; time-dependent laws read `t_f`, the end of the increment.
     pub(crate) fn commit(
@@ -288,5 +409,158 @@ impl Element {
             .iter()
             .map(|g| g.w * g.law(law).energy(&g.strain, t))
             .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::autodiff::Dual;
+    use crate::math::interpolation::{gauss, lagrange};
+    use crate::math::rotation::cay;
+    use crate::math::M6;
+    use vamflex_law::LinearLaw;
+
+    /// Deterministic numbers in [-1, 1) (a 64-bit LCG; the test needs spread, not quality).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        }
+        fn v3(&mut self, s: f64) -> V3 {
+            V3::new(self.next() * s, self.next() * s, self.next() * s)
+        }
+    }
+
+    /// `u = ½ eᵀK e + c Σ e_i⁴`: a law whose tangent changes with the strain, so the AVF average and
+    /// the chain rule through `K(e)` are exercised.
+    struct Quartic {
+        k: M6,
+        c: f64,
+    }
+    impl ConstitutiveLaw for Quartic {
+        fn energy(&self, e: &V6) -> f64 {
+            0.5 * e.dot(&(self.k * e)) + self.c * e.iter().map(|x| x.powi(4)).sum::<f64>()
+        }
+        fn forces(&self, e: &V6) -> V6 {
+            self.k * e + e.map(|x| 4.0 * self.c * x.powi(3))
+        }
+        fn tangent(&self, e: &V6) -> M6 {
+            self.k + M6::from_diagonal(&e.map(|x| 12.0 * self.c * x * x))
+        }
+    }
+
+    fn stiffness(rng: &mut Lcg) -> M6 {
+        let a = M6::from_fn(|_, _| rng.next());
+        a * a.transpose() + M6::identity() * 3.0
+    }
+
+    /// An element of `nn` nodes along a bent line, with a random stored state at its Gauss points.
+    fn element(nn: usize, rng: &mut Lcg) -> (Element, Vec<V3>) {
+        let len = 0.7;
+        let x0: Vec<V3> = (0..nn)
+            .map(|a| V3::new(len * a as f64 / (nn - 1) as f64, 0.0, 0.0) + rng.v3(0.05))
+            .collect();
+        let (gx, gw) = gauss(nn - 1);
+        let jac = len / 2.0;
+        let gauss = gx
+            .iter()
+            .zip(&gw)
+            .map(|(xi, w)| {
+                let (h, dhx) = lagrange(nn, *xi);
+                GaussPoint {
+                    s: (xi + 1.0) * jac,
+                    w: w * jac,
+                    h,
+                    dh: dhx.iter().map(|d| d / jac).collect(),
+                    q: cay(&rng.v3(0.8)),
+                    kappa: rng.v3(0.3),
+                    gamma_ref: rng.v3(0.05),
+                    strain: V6::zeros(),
+                    force: V6::zeros(),
+                    law: None,
+                }
+            })
+            .collect();
+        let el = Element {
+            beam: 0,
+            nodes: (0..nn).collect(),
+            gauss,
+        };
+        (el, x0)
+    }
+
+    /// The oracle: the element-level forward derivative, one unknown at a time.
+    fn element_ad(
+        el: &Element,
+        law: &dyn ConstitutiveLaw,
+        x0: &[V3],
+        u: &[f64],
+        mode: Scheme,
+        times: LawTimes,
+    ) -> Vec<f64> {
+        let m = u.len();
+        let mut jac = vec![0.0; m * m];
+        let mut out = vec![Dual::c(0.0); m];
+        for c in 0..m {
+            let ud: Vec<Dual> = u
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| if i == c { Dual::var(v) } else { Dual::c(v) })
+                .collect();
+            el.forces(law, x0, &ud, mode, times, &mut out);
+            for r in 0..m {
+                jac[r * m + c] = out[r].d;
+            }
+        }
+        jac
+    }
+
+    #[test]
+    fn condensed_tangent_matches_element_ad() {
+        let mut rng = Lcg(0x5eed);
+        let times = LawTimes {
+            jump: 0.1,
+            main: 0.15,
+        };
+        for nn in 2..=4 {
+            for mode in [Scheme::Static, Scheme::Eps, Scheme::Eds] {
+                for nonlinear in [false, true] {
+                    let (el, x0) = element(nn, &mut rng);
+                    let k = stiffness(&mut rng);
+                    let law: Box<dyn ConstitutiveLaw> = if nonlinear {
+                        Box::new(Quartic { k, c: 40.0 })
+                    } else {
+                        Box::new(LinearLaw { k6: k })
+                    };
+                    let m = nn * mode.node_dofs();
+                    let u: Vec<f64> = (0..m).map(|_| rng.next() * 0.2).collect();
+                    let mut out = vec![0.0; m];
+                    let mut jac = vec![0.0; m * m];
+                    el.forces_jacobian(law.as_ref(), &x0, &u, mode, times, &mut out, &mut jac);
+                    let mut f = vec![0.0; m];
+                    el.forces(law.as_ref(), &x0, &u, mode, times, &mut f);
+                    let oracle = element_ad(&el, law.as_ref(), &x0, &u, mode, times);
+                    let scale = oracle.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+                    let fscale = f.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+                    assert!(scale > 1.0 && fscale > 0.1, "degenerate case");
+                    for (i, (a, b)) in jac.iter().zip(&oracle).enumerate() {
+                        assert!(
+                            (a - b).abs() <= 1e-12 * scale,
+                            "{nn} nodes {mode:?} nonlinear={nonlinear}: J[{}][{}] = {a} vs {b}",
+                            i / m,
+                            i % m
+                        );
+                    }
+                    for (a, b) in out.iter().zip(&f) {
+                        assert!((a - b).abs() <= 1e-13 * fscale, "forces {a} vs {b}");
+                    }
+                }
+            }
+        }
     }
 }

@@ -41,6 +41,13 @@ pub(crate) struct System {
     /// Counters for the run statistics: Jacobian evaluations and numeric factorizations.
     pub n_jacobians: usize,
     pub n_factorizations: usize,
+    /// Buffers of the evaluations, kept so that a Newton iteration allocates nothing.
+    scratch: Scratch,
+    ext: Externals,
+    /// E_t of the joints' dual passes (equal to `et`, discarded).
+    et_dual: Vec<f64>,
+    /// The start of the current Newton solve (restored for a retry with a fresh matrix).
+    pub(super) u_start: Vec<f64>,
 }
 
 /// Columns of the local Jacobian `∂out/∂u` (row-major `m × m` into `jac`) of a residual routine
@@ -68,7 +75,8 @@ where
     }
 }
 
-/// Buffers of the local (element / joint) evaluations, reused across blocks.
+/// Buffers of the local (element / joint) evaluations, reused across blocks and evaluations.
+#[derive(Default)]
 struct Scratch {
     x0: Vec<V3>,
     ul: Vec<f64>,
@@ -91,6 +99,7 @@ impl Scratch {
 
 /// External actions of one increment: point loads of the i→j and j→f stages (the same in statics and
 /// EPS) and gravity.
+#[derive(Default)]
 struct Externals {
     loads_ij: Vec<NodeLoad>,
     loads_jf: Vec<NodeLoad>,
@@ -126,6 +135,7 @@ impl System {
         let pattern = Pattern::new(model, mode)?;
         let lu = Factorization::new(&pattern.symbolic)?;
         let square = |d: &Vec<usize>| vec![0.0; d.len() * d.len()];
+        let (pattern_n_et, pattern_n) = (pattern.n_et, pattern.n);
         Ok(System {
             scheme: mode,
             n: pattern.n,
@@ -144,6 +154,14 @@ impl System {
             factored_sigma: 0.0,
             n_jacobians: 0,
             n_factorizations: 0,
+            scratch: Scratch::new(),
+            ext: Externals {
+                loads_ij: Vec::with_capacity(model.nodes.len()),
+                loads_jf: Vec::with_capacity(model.nodes.len()),
+                grav: V3::zeros(),
+            },
+            et_dual: vec![0.0; pattern_n_et],
+            u_start: Vec::with_capacity(pattern_n),
         })
     }
 
@@ -151,9 +169,10 @@ impl System {
         self.pattern.joint_off[j]
     }
 
-    /// Loads per node at time t (dynamics) or load factor (statics).
-    fn node_loads(model: &Model, t: f64, factor: Option<f64>) -> Vec<NodeLoad> {
-        let mut out = vec![NodeLoad::default(); model.nodes.len()];
+    /// Loads per node at time t (dynamics) or load factor (statics), into `out`.
+    fn node_loads(model: &Model, t: f64, factor: Option<f64>, out: &mut Vec<NodeLoad>) {
+        out.clear();
+        out.resize(model.nodes.len(), NodeLoad::default());
         for l in &model.loads {
             let s = match factor {
                 Some(f) => f,
@@ -164,37 +183,26 @@ impl System {
             nl.moment += l.moment * s;
             nl.follower += l.follower_moment * s;
         }
-        out
     }
 
     /// Loads of the stages (statics: the load factor at t_f; EPS: the mid time; EDS: t_i for i→j, the
     /// mid time for j→f) and gravity (scaled by the load factor in statics).
-    fn externals(model: &Model, ctx: &Ctx) -> Externals {
-        let grav = model.gravity;
-        let (loads_ij, loads_jf) = match ctx.scheme {
-            Scheme::Static => {
-                let l = Self::node_loads(model, ctx.t_f, Some(ctx.load_factor));
-                (l.clone(), l)
-            }
+    fn externals(model: &Model, ctx: &Ctx, ext: &mut Externals) {
+        let (t_ij, t_jf, factor) = match ctx.scheme {
+            Scheme::Static => (ctx.t_f, ctx.t_f, Some(ctx.load_factor)),
             Scheme::Eps => {
-                let l = Self::node_loads(model, 0.5 * (ctx.t_i + ctx.t_f), None);
-                (l.clone(), l)
+                let tm = 0.5 * (ctx.t_i + ctx.t_f);
+                (tm, tm, None)
             }
-            Scheme::Eds => (
-                Self::node_loads(model, ctx.t_i, None),
-                Self::node_loads(model, 0.5 * (ctx.t_i + ctx.t_f), None),
-            ),
+            Scheme::Eds => (ctx.t_i, 0.5 * (ctx.t_i + ctx.t_f), None),
         };
-        let grav = if ctx.scheme == Scheme::Static {
-            grav * ctx.load_factor
+        Self::node_loads(model, t_ij, factor, &mut ext.loads_ij);
+        Self::node_loads(model, t_jf, factor, &mut ext.loads_jf);
+        ext.grav = if ctx.scheme == Scheme::Static {
+            model.gravity * ctx.load_factor
         } else {
-            grav
+            model.gravity
         };
-        Externals {
-            loads_ij,
-            loads_jf,
-            grav,
-        }
     }
 
     /// Evaluates the residual (into `self.res`) and, if `jac`, the Jacobian values; E_t per joint row
@@ -205,21 +213,25 @@ impl System {
         }
         self.res.iter_mut().for_each(|x| *x = 0.0);
         self.gtot.iter_mut().for_each(|x| *x = 0.0);
-        let ext = Self::externals(model, ctx);
-        let mut scratch = Scratch::new();
+        // The buffers are moved out for the calls below (which borrow `self`) and back: no allocation.
+        let mut ext = std::mem::take(&mut self.ext);
+        let mut scratch = std::mem::take(&mut self.scratch);
+        Self::externals(model, ctx, &mut ext);
         self.add_elements(model, ctx, u, jac, &mut scratch);
         self.add_joints(model, ctx, u, jac, &mut scratch);
+        self.scratch = scratch;
         if jac {
             self.vals.iter_mut().for_each(|x| *x = 0.0);
         }
         self.add_nodes(model, ctx, u, jac, &ext);
+        self.ext = ext;
         if jac {
             self.add_block_jacobians();
         }
     }
 
-    /// Element forces into the nodal sums `gtot`; with `jac`, the local Jacobians, LANES columns at a
-    /// time from one multi-direction dual pass.
+    /// Element forces into the nodal sums `gtot`; with `jac`, the local Jacobians (the condensed
+    /// tangent of `Element::forces_jacobian`).
     fn add_elements(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool, s: &mut Scratch) {
         let times = ctx.law_times();
         for (ei, el) in model.elements.iter().enumerate() {
@@ -232,19 +244,21 @@ impl System {
             s.ul.extend(dofs.iter().map(|&d| u[d]));
             s.ol.clear();
             s.ol.resize(m, 0.0);
-            el.forces(law, &s.x0, &s.ul, ctx.scheme, times, &mut s.ol);
+            if jac {
+                el.forces_jacobian(
+                    law,
+                    &s.x0,
+                    &s.ul,
+                    ctx.scheme,
+                    times,
+                    &mut s.ol,
+                    &mut self.jac_elem[ei],
+                );
+            } else {
+                el.forces(law, &s.x0, &s.ul, ctx.scheme, times, &mut s.ol);
+            }
             for (i, &d) in dofs.iter().enumerate() {
                 self.gtot[d] += s.ol[i];
-            }
-            if jac {
-                let x0 = &s.x0;
-                local_jacobian(
-                    &s.ul,
-                    &mut s.ud,
-                    &mut s.od,
-                    &mut self.jac_elem[ei],
-                    |ui, oi| el.forces(law, x0, ui, ctx.scheme, times, oi),
-                );
             }
         }
     }
@@ -254,11 +268,6 @@ impl System {
     fn add_joints(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool, s: &mut Scratch) {
         let nd = self.scheme.node_dofs();
         let lv = self.scheme.levels();
-        let mut et_scratch = if jac {
-            vec![0.0; self.et.len()]
-        } else {
-            Vec::new()
-        };
         for (ji, j) in model.joints.iter().enumerate() {
             let dofs = &self.pattern.dofs_joint[ji];
             let m = dofs.len();
@@ -288,7 +297,7 @@ impl System {
             }
             if jac {
                 // E_t of the dual passes equals the f64 one; it goes to a scratch buffer.
-                let etd = &mut et_scratch[eto..eto + nrow];
+                let etd = &mut self.et_dual[eto..eto + nrow];
                 local_jacobian(
                     &s.ul,
                     &mut s.ud,
@@ -305,9 +314,9 @@ impl System {
     /// per pass.
     fn add_nodes(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool, ext: &Externals) {
         let nd = self.scheme.node_dofs();
-        let mut nu_d = vec![DN::default(); nd];
-        let mut g_d = vec![DN::default(); nd];
-        let mut o_d = vec![DN::default(); nd];
+        let mut nu_d = [DN::default(); 12];
+        let mut g_d = [DN::default(); 12];
+        let mut o_d = [DN::default(); 12];
         for (k, node) in model.nodes.iter().enumerate() {
             let b = k * nd;
             let uk = &u[b..b + nd];
@@ -346,14 +355,14 @@ impl System {
                 }
                 node_residual(
                     node,
-                    &nu_d,
-                    &g_d,
+                    &nu_d[..nd],
+                    &g_d[..nd],
                     ctx.scheme,
                     ctx.dt,
                     &ext.grav,
                     &ext.loads_ij[k],
                     &ext.loads_jf[k],
-                    &mut o_d,
+                    &mut o_d[..nd],
                 );
                 for l in 0..lanes {
                     let dir = c0 + l;
@@ -436,5 +445,98 @@ impl System {
             }
         }
         d
+    }
+}
+
+#[cfg(test)]
+mod alloc_tests {
+    //! A Newton iteration allocates nothing once its system exists (the numeric LU of a new matrix
+    //! aside, which is faer's): the heap allocations of the test's own thread are counted by a global
+    //! allocator around each call.
+    use std::alloc::{GlobalAlloc, Layout, System as Heap};
+    use std::cell::Cell;
+
+    use super::System;
+    use crate::state::Scheme;
+    use crate::system::make_ctx;
+
+    struct Counting;
+
+    thread_local! {
+        static ALLOCS: Cell<usize> = const { Cell::new(0) };
+    }
+
+    // SAFETY: forwards to the system allocator; the counter is a const-initialised thread-local Cell,
+    // which does not allocate.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+            ALLOCS.with(|c| c.set(c.get() + 1));
+            unsafe { Heap.alloc(l) }
+        }
+        unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+            unsafe { Heap.dealloc(p, l) }
+        }
+        unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+            ALLOCS.with(|c| c.set(c.get() + 1));
+            unsafe { Heap.realloc(p, l, n) }
+        }
+    }
+
+    #[global_allocator]
+    static COUNTING: Counting = Counting;
+
+    fn allocations(f: impl FnOnce()) -> usize {
+        let before = ALLOCS.with(|c| c.get());
+        f();
+        ALLOCS.with(|c| c.get()) - before
+    }
+
+    #[test]
+    fn newton_iteration_allocates_nothing() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/four-bar.json");
+        let scene = crate::scene::ValidScene::from_file(std::path::Path::new(path)).unwrap();
+        let m = crate::scene::build(&scene).unwrap().model;
+        for scheme in [Scheme::Eds, Scheme::Eps, Scheme::Static] {
+            let mut sys = System::new(&m, scheme).unwrap();
+            let ctx = make_ctx(&m, scheme, 0.0, 2e-4, 1.0);
+            let u = vec![0.0; sys.n];
+            // The first solve sizes the reused buffers.
+            let mut rhs = Vec::new();
+            let opts = super::super::newton::NewtonOpts {
+                tol: 1e-8,
+                max_iter: 20,
+                len_ref: 0.24,
+                chord: true,
+            };
+            let mut u1 = u.clone();
+            super::super::newton::solve(&mut sys, &m, &ctx, &mut u1, &opts, &mut rhs).unwrap();
+            assert_eq!(
+                allocations(|| sys.evaluate(&m, &ctx, &u, true)),
+                0,
+                "{scheme:?} jacobian"
+            );
+            assert_eq!(
+                allocations(|| sys.evaluate(&m, &ctx, &u, false)),
+                0,
+                "{scheme:?} residual"
+            );
+            let mut x = sys.res.clone();
+            // faer's numeric LU allocates its own blocks (once per Jacobian, not per iteration).
+            sys.factor().unwrap();
+            assert_eq!(allocations(|| sys.solve(&mut x)), 0, "{scheme:?} solve");
+            // A solve on the kept matrix (dynamics: chord iterations) allocates nothing at all.
+            let mut u2 = u.clone();
+            let factorizations = sys.n_factorizations;
+            let n = allocations(|| {
+                super::super::newton::solve(&mut sys, &m, &ctx, &mut u2, &opts, &mut rhs).unwrap();
+            });
+            if scheme != Scheme::Static {
+                assert_eq!(
+                    sys.n_factorizations, factorizations,
+                    "{scheme:?}: matrix kept"
+                );
+                assert_eq!(n, 0, "{scheme:?} Newton solve");
+            }
+        }
     }
 }

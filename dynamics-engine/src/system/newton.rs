@@ -53,7 +53,8 @@ pub(crate) fn solve(
     opts: &NewtonOpts,
     rhs: &mut Vec<f64>,
 ) -> Result<usize, String> {
-    let u0: Vec<f64> = u.to_vec();
+    sys.u_start.clear();
+    sys.u_start.extend_from_slice(u);
     let stale_ok = opts.chord && sys.factored && (ctx.dt / sys.factored_dt - 1.0).abs() <= STALE_DT;
     let mut newton = Iteration {
         sys,
@@ -65,7 +66,7 @@ pub(crate) fn solve(
     match newton.run(u, !stale_ok) {
         Ok(it) => Ok(it),
         Err(_) if stale_ok => {
-            u.copy_from_slice(&u0);
+            u.copy_from_slice(&newton.sys.u_start);
             newton.run(u, true)
         }
         Err(e) => Err(e),
