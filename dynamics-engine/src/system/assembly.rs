@@ -4,9 +4,12 @@
 //! Elements and joints produce spatial generalized forces `G` (pairing with the increments); the node
 //! routine (elements/inertia.rs) turns the nodal sum into the node rows, `R_k = Inertia_k(u_k) + A_k(u_k)
 //! G_k`. The Jacobian is therefore `∂R_k/∂u_k` (node block, includes ∂A_k/∂u_k·G_k) plus `A_k · ∂G/∂u`
-//! for every element/joint block. Local derivatives come from forward-mode AD (math/autodiff.rs). The
-//! sparsity pattern is fixed per model and scheme: the triplet → CSC position map and the symbolic LU
-//! are computed once and reused for every Newton iteration and step.
+//! for every element/joint block. Local derivatives come from forward-mode AD (math/autodiff.rs): over
+//! the whole local routine, LANES columns per pass, for nodes and joints; over the Gauss-point kernel
+//! only, with the shape-function chain rule written out, for beam elements (`Element::forces_jacobian`).
+//! The sparsity pattern is fixed per model and scheme: the triplet → CSC position map and the symbolic LU
+//! are computed once and reused for every Newton iteration and step. An evaluation allocates nothing: its
+//! buffers belong to the `System`.
 use super::factorization::Factorization;
 use super::pattern::Pattern;
 use crate::elements::inertia::{node_residual, NodeLoad};
