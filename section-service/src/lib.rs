@@ -23,6 +23,7 @@ mod dense;
 mod element;
 mod error;
 mod exact;
+mod formats;
 mod giavotto;
 mod gmsh;
 mod helical_strain;
@@ -64,6 +65,14 @@ pub mod mesh {
         THETA1_LEFT, THETA1_RIGHT, THETA1_TOP,
     };
     pub use crate::validate::{validate, ValidMesh};
+}
+
+/// Other tools' section files (docs/formats.md): VABS input (read, write) and `.K` report, BECAS input
+/// (read); errors carry the line and column.
+pub mod files {
+    pub use crate::formats::becas::{parse_becas, read_becas_dir, BecasError, BecasFile, BecasFiles};
+    pub use crate::formats::vabs::{k_report, parse_vabs, write_vabs, VABS_TO_VOIGT};
+    pub use crate::formats::FormatError;
 }
 
 /// Finite elements of the section: shape functions and Gauss rules, the integration-point model, and
