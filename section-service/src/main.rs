@@ -21,8 +21,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Analyse a mesh (JSON or Gmsh .msh) and print its properties JSON.
+    /// Analyse a mesh (JSON, Gmsh .msh, VABS input or BECAS folder) and print its properties.
     Analyze(cli::analyze::Args),
+    /// Write a mesh as a VABS input file.
+    Export(cli::export::Args),
     /// Write a generated mesh (rectangle, box, tube) as JSON.
     Mesh(cli::mesh::Args),
     /// Evaluate a sectional law (forces, tangent, secant) at strain states.
@@ -36,9 +38,9 @@ enum Command {
 
 /// The subcommands, for the "no subcommand given" message.
 #[cfg(feature = "server")]
-const SUBCOMMANDS: &str = "analyze, mesh, stiffness, bench, serve";
+const SUBCOMMANDS: &str = "analyze, export, mesh, stiffness, bench, serve";
 #[cfg(not(feature = "server"))]
-const SUBCOMMANDS: &str = "analyze, mesh, stiffness, bench";
+const SUBCOMMANDS: &str = "analyze, export, mesh, stiffness, bench";
 
 fn main() {
     // Parallelism lives at the level of sections and strain batches (rayon) and of requests (tokio);
@@ -66,6 +68,7 @@ fn main() {
     };
     let result = match cli.command {
         Command::Analyze(a) => cli::analyze::run(a),
+        Command::Export(a) => cli::export::run(a),
         Command::Mesh(a) => cli::mesh::run(a),
         Command::Stiffness(a) => cli::stiffness::run(a),
         Command::Bench(a) => cli::bench::run(a),

@@ -1,4 +1,5 @@
-//! `section-service analyze MESH.json|MESH.msh`: analyse a cross-section and print its properties.
+//! `section-service analyze MESH.json|MESH.msh|FILE.sg|FILE.dat|DIR`: analyse a cross-section and print
+//! its properties.
 //!
 //! Output (stdout, pretty JSON): the same body as the HTTP API's `POST /v1/sections` answer
 //! (`docs/http-api.md`), `{ "section_id": "<hex>", "properties": { ... } }`, so that a script can feed
@@ -8,8 +9,11 @@
 //! Input: a Mesh JSON file (`docs/http-api.md`), or a Gmsh `.msh` v4 ASCII file (chosen by the `.msh`
 //! extension) together with `--materials FILE.json` (an object of materials by name, as in the mesh
 //! JSON's `materials`) and optional `--material-map GROUP=MATERIAL[,theta1=DEG][,theta3=DEG]` entries
-//! (see [`section_service::mesh::read_msh`] for how physical groups find their material).
+//! (see [`section_service::mesh::read_msh`] for how physical groups find their material), a VABS input
+//! (`.sg` / `.dat`, or `--format vabs`) or a BECAS input folder (a directory, or `--format becas`); see
+//! docs/formats.md. `--report vabs-k` prints a VABS-style `.K` text instead of the JSON.
 use super::CliError;
+use section_service::files::{k_report, parse_vabs, read_becas_dir};
 use section_service::mesh::{mesh_from_json, read_msh, GroupAssignment};
 use shared::api::{SectionOptions, SectionResponse};
 use shared::{Material, Mesh};
@@ -18,8 +22,14 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Mesh file: Mesh JSON, or Gmsh `.msh` (v4 ASCII).
+    /// Mesh file: Mesh JSON, Gmsh `.msh` (v4 ASCII), VABS input (`.sg`, `.dat`) or a BECAS folder.
     pub mesh: PathBuf,
+    /// Input format; by default from the extension (`.msh`, `.sg`/`.dat`, a directory = BECAS, else JSON).
+    #[arg(long, value_enum)]
+    pub format: Option<InputFormat>,
+    /// What to print: `json` (default) or `vabs-k` (a VABS-style `.K` report).
+    #[arg(long, value_enum, default_value = "json")]
+    pub report: Report,
     /// Materials by name (JSON object, as the mesh JSON's `materials`); required for `.msh` input.
     #[arg(long)]
     pub materials: Option<PathBuf>,
@@ -30,6 +40,41 @@ pub struct Args {
     /// Print the JSON on one line instead of indented.
     #[arg(long)]
     pub compact: bool,
+}
+
+/// Formats of `analyze MESH` (and `export MESH`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum InputFormat {
+    Json,
+    Msh,
+    Vabs,
+    Becas,
+}
+
+/// What `analyze` prints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Report {
+    Json,
+    VabsK,
+}
+
+impl InputFormat {
+    /// The format of `path` by its extension (a directory is a BECAS folder).
+    pub fn of(path: &Path) -> Self {
+        if path.is_dir() {
+            return InputFormat::Becas;
+        }
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("msh") => InputFormat::Msh,
+            Some("sg") | Some("dat") => InputFormat::Vabs,
+            _ => InputFormat::Json,
+        }
+    }
 }
 
 /// The section id printed by the CLI: the service cache's id (one definition, so that the CLI and the
@@ -66,13 +111,27 @@ pub fn parse_material_map(
 /// for JSON syntax/shape errors, the line and column.
 pub fn load_mesh(
     path: &Path,
+    format: Option<InputFormat>,
     materials: Option<&Path>,
     material_map: &[String],
 ) -> Result<Mesh, CliError> {
-    let is_msh = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("msh"));
-    if is_msh {
+    let format = format.unwrap_or_else(|| InputFormat::of(path));
+    if matches!(format, InputFormat::Vabs | InputFormat::Becas) {
+        if materials.is_some() || !material_map.is_empty() {
+            return Err(format!(
+                "{}: --materials and --material-map apply to JSON and .msh meshes only (VABS and BECAS files carry their materials)",
+                path.display()
+            )
+            .into());
+        }
+        if format == InputFormat::Becas {
+            return Ok(read_becas_dir(path)?);
+        }
+        let text = read_text(path)?;
+        return parse_vabs(&text)
+            .map_err(|e| e.into_section_error(&path.display().to_string()).into());
+    }
+    if format == InputFormat::Msh {
         let Some(mat_path) = materials else {
             return Err(format!(
                 "{}: a .msh mesh needs --materials FILE.json (materials by name)",
@@ -106,10 +165,19 @@ pub fn load_mesh(
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let mesh = load_mesh(&args.mesh, args.materials.as_deref(), &args.material_map)?;
+    let mesh = load_mesh(
+        &args.mesh,
+        args.format,
+        args.materials.as_deref(),
+        &args.material_map,
+    )?;
     let options = SectionOptions::default();
     let section = section_service::analyze(&mesh, &options)
         .map_err(|e| format!("{}: {e}", args.mesh.display()))?;
+    if args.report == Report::VabsK {
+        shared::cli_output::print_stdout(&k_report(&section))?;
+        return Ok(());
+    }
     let response = SectionResponse {
         section_id: section_id(&mesh, &options)?,
         properties: section.properties,

@@ -10,7 +10,11 @@ use axum::extract::rejection::{BytesRejection, PathRejection};
 use axum::extract::{FromRequest, FromRequestParts, Path, Request, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
-use shared::api::{SectionRequest, StiffnessRequest, StiffnessResult};
+use crate::formats::becas::{parse_becas, BecasFiles};
+use crate::formats::vabs::parse_vabs;
+use crate::formats::FormatError;
+use shared::api::{SectionOptions, SectionRequest, StiffnessRequest, StiffnessResult};
+use shared::Mesh;
 use shared::law::LawResponse;
 use shared::recovery::RecoverInput;
 use shared::{LawModel, LawOutput, Vec6};
@@ -152,17 +156,83 @@ impl FromRequest<AppState> for SectionPost {
 }
 
 /// The 413 for a mesh with more `what` (`"nodes"` or `"elements"`) than the configured limit, naming
-/// the field `mesh.<what>`: one message for both counts so that clients can match on it.
-fn check_mesh_size(count: usize, max: usize, what: &str) -> Result<(), ApiError> {
+/// the field `<source>.<what>` (`mesh.nodes`; `vabs.nodes` for a VABS input): one message for both counts
+/// so that clients can match on it.
+fn check_mesh_size(count: usize, max: usize, source: &str, what: &str) -> Result<(), ApiError> {
     if count > max {
         return Err(ApiError::new(
             StatusCode::PAYLOAD_TOO_LARGE,
             "mesh_too_large",
             format!("{count} {what}; this service accepts at most {max}"),
-            Some(&format!("mesh.{what}")),
+            Some(&format!("{source}.{what}")),
         ));
     }
     Ok(())
+}
+
+/// The body of `POST /v1/sections`: exactly one of `mesh` (Mesh JSON), `vabs` (the text of a VABS
+/// input) or `becas` (the texts of BECAS's four input files), and `options`. A file input is read into
+/// a mesh here, so the section id and the cache are those of that mesh.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SectionBody {
+    #[serde(default)]
+    mesh: Option<Mesh>,
+    #[serde(default)]
+    vabs: Option<String>,
+    #[serde(default)]
+    becas: Option<BecasFiles>,
+    #[serde(default)]
+    options: SectionOptions,
+}
+
+/// A reader error as an API error naming `field`: 400 for text that does not parse, 422 for a
+/// well-formed file of an unsupported or invalid section.
+fn format_error(e: FormatError, field: &str) -> ApiError {
+    let status = if e.is_syntax() {
+        StatusCode::BAD_REQUEST
+    } else {
+        StatusCode::UNPROCESSABLE_ENTITY
+    };
+    let info = e.into_section_error(field).info().clone();
+    ApiError::new(status, &info.code, info.message, info.field.as_deref())
+}
+
+/// The mesh of a section body, and the prefix of the field its size errors name.
+fn body_mesh(body: SectionBody) -> Result<(Mesh, SectionOptions, &'static str), ApiError> {
+    let given = [body.mesh.is_some(), body.vabs.is_some(), body.becas.is_some()];
+    match given.iter().filter(|g| **g).count() {
+        0 => {
+            return Err(ApiError::new(
+                StatusCode::BAD_REQUEST,
+                "invalid_request",
+                "missing field `mesh` (or give a VABS input as `vabs` or BECAS input as `becas`)",
+                Some("mesh"),
+            ))
+        }
+        1 => {}
+        _ => {
+            return Err(ApiError::new(
+                StatusCode::BAD_REQUEST,
+                "invalid_request",
+                "give exactly one of `mesh`, `vabs` and `becas`",
+                Some(if body.mesh.is_some() { "vabs" } else { "becas" }),
+            ))
+        }
+    }
+    if let Some(text) = body.vabs {
+        let mesh = parse_vabs(&text).map_err(|e| format_error(e, "vabs"))?;
+        return Ok((mesh, body.options, "vabs"));
+    }
+    if let Some(files) = body.becas {
+        let mesh = parse_becas(&files).map_err(|e| {
+            let field = format!("becas.{}", e.file.key());
+            format_error(e.source, &field)
+        })?;
+        return Ok((mesh, body.options, "becas"));
+    }
+    let mesh = body.mesh.expect("one input is given");
+    Ok((mesh, body.options, "mesh"))
 }
 
 pub async fn post_section(
@@ -174,10 +244,10 @@ pub async fn post_section(
     let body = body_bytes(body, &state)?;
     let limits = state.config.limits.clone();
     let (id, request) = maybe_blocking(body.len(), move || {
-        let request: SectionRequest = parse_json(&body)?;
-        let mesh = &request.mesh;
-        check_mesh_size(mesh.nodes.len(), limits.max_mesh_nodes, "nodes")?;
-        check_mesh_size(mesh.elements.len(), limits.max_mesh_elements, "elements")?;
+        let (mesh, options, source) = body_mesh(parse_json(&body)?)?;
+        check_mesh_size(mesh.nodes.len(), limits.max_mesh_nodes, source, "nodes")?;
+        check_mesh_size(mesh.elements.len(), limits.max_mesh_elements, source, "elements")?;
+        let request = SectionRequest { mesh, options };
         let id = cache::section_id(&request.mesh, &request.options)
             .map_err(|e| ApiError::internal(e.to_string()))?;
         Ok((id, request))

@@ -60,7 +60,7 @@ pub fn document() -> Value {
             not_json,
             (
                 "422",
-                "Invalid mesh (unknown material, inverted element, ...); `field` names it.",
+                "Invalid mesh (unknown material, inverted element, ...) or a VABS/BECAS file of an unsupported kind; `field` names it (`vabs`, `becas.e2d`, ... with the line and column in the message).",
             ),
             (
                 "503",
@@ -139,8 +139,16 @@ pub fn document() -> Value {
                   "material": { "type": "string" }, "theta1_deg": { "type": "number" }, "theta3_deg": { "type": "number" } } } },
               "materials": { "type": "object", "additionalProperties": { "type": "object", "required": ["kind", "rho"],
                   "properties": { "kind": { "enum": ["isotropic", "orthotropic", "anisotropic"] } } } } } },
-          "SectionRequest": { "type": "object", "required": ["mesh"], "properties": {
-              "mesh": { "$ref": "#/components/schemas/Mesh" }, "options": { "type": "object" } } },
+          "SectionRequest": { "type": "object",
+              "description": "Exactly one of mesh (Mesh JSON), vabs (the text of a VABS homogenization input) or becas (the texts of BECAS's N2D.in, E2D.in, EMAT.in, MATPROPS.in); docs/formats.md.",
+              "oneOf": [{ "required": ["mesh"] }, { "required": ["vabs"] }, { "required": ["becas"] }],
+              "properties": {
+              "mesh": { "$ref": "#/components/schemas/Mesh" },
+              "vabs": { "type": "string" },
+              "becas": { "type": "object", "required": ["n2d", "e2d", "emat", "matprops"], "additionalProperties": false,
+                  "properties": { "n2d": { "type": "string" }, "e2d": { "type": "string" },
+                      "emat": { "type": "string" }, "matprops": { "type": "string" } } },
+              "options": { "type": "object" } } },
           "SectionResponse": { "type": "object", "required": ["section_id", "properties"], "properties": {
               "section_id": { "type": "string" },
               "properties": { "type": "object", "required": ["timoshenko_stiffness", "classical_stiffness", "mass_matrix",

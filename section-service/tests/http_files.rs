@@ -1,0 +1,118 @@
+//! `POST /v1/sections` with a VABS input (`{"vabs": "..."}`) or BECAS files (`{"becas": {...}}`)
+//! instead of Mesh JSON (docs/http-api.md, docs/formats.md): same id and cache entry as the mesh they
+//! read to, errors in the JSON envelope naming the field with the line and column.
+mod http_support;
+
+use http_support::*;
+use section_service::files::{parse_vabs, write_vabs};
+use section_service::section_id;
+use serde_json::{json, Value};
+
+fn data(path: &str) -> String {
+    let p = format!("{}/tests/data/{path}", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{p}: {e}"))
+}
+
+fn becas_body() -> Value {
+    json!({ "becas": {
+        "n2d": data("becas/s3_square_q4/N2D.in"),
+        "e2d": data("becas/s3_square_q4/E2D.in"),
+        "emat": data("becas/s3_square_q4/EMAT.in"),
+        "matprops": data("becas/s3_square_q4/MATPROPS.in"),
+    } })
+}
+
+fn error_of(v: &Value) -> (&str, &str, &str) {
+    (
+        v["error"]["code"].as_str().unwrap_or(""),
+        v["error"]["field"].as_str().unwrap_or(""),
+        v["error"]["message"].as_str().unwrap_or(""),
+    )
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn vabs_and_becas_bodies_are_the_mesh_they_read_to() {
+    let (_tmp, dir) = cache_dir("files");
+    let s = TestServer::start(config(&dir)).await;
+    let text = data("vabs/s3_square_q4.sg");
+    let mesh = parse_vabs(&text).unwrap();
+    let id = section_id(&mesh, &Default::default()).unwrap();
+
+    let (st, first) = s.post("/v1/sections", &json!({ "vabs": text })).await;
+    assert_eq!(st, 201, "{first}");
+    assert_eq!(first["section_id"], id.as_str());
+    // The same section as Mesh JSON, as VABS text written by our writer, and as BECAS files: one entry.
+    let (st, again) = s.post("/v1/sections", &json!({ "mesh": mesh })).await;
+    assert_eq!((st, &again), (200, &first));
+    let written = write_vabs(&mesh).unwrap();
+    let (st, again) = s.post("/v1/sections", &json!({ "vabs": written })).await;
+    assert_eq!((st, &again), (200, &first));
+    let (st, again) = s.post("/v1/sections", &becas_body()).await;
+    assert_eq!((st, &again), (200, &first));
+    s.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn file_errors_name_the_field_line_and_column() {
+    let (_tmp, dir) = cache_dir("files-errors");
+    let s = TestServer::start(config(&dir)).await;
+    let text = data("vabs/s3_square_q4.sg");
+    let cases = [
+        (
+            json!({ "vabs": text.replacen("9 4 1 ", "9 4 x ", 1) }),
+            400,
+            "malformed_vabs",
+            "vabs",
+            "line 6, column 5: ",
+        ),
+        (
+            json!({ "vabs": text.replacen("0 0 0 0 ", "1 0 0 0 ", 1) }),
+            422,
+            "unsupported_vabs",
+            "vabs",
+            "line 5, column 1: ",
+        ),
+        (
+            json!({ "vabs": text.replacen("2 2 3 6 5 0", "2 2 5 6 3 0", 1) }),
+            422,
+            "inverted_element",
+            "vabs",
+            "line 21, column 1: element 2",
+        ),
+        (
+            json!({ "vabs": 7 }),
+            400,
+            "invalid_request",
+            "vabs",
+            "",
+        ),
+        (
+            json!({ "vabs": text, "mesh": parse_vabs(&text).unwrap() }),
+            400,
+            "invalid_request",
+            "vabs",
+            "exactly one",
+        ),
+        (json!({ "options": {} }), 400, "invalid_request", "mesh", "missing field `mesh`"),
+    ];
+    for (body, status, code, field, message) in cases {
+        let (st, v) = s.post("/v1/sections", &body).await;
+        assert_eq!(st, status, "{v}");
+        let (c, f, m) = error_of(&v);
+        assert_eq!((c, f), (code, field), "{v}");
+        assert!(m.starts_with(message) || m.contains(message), "{v}");
+    }
+    let mut bad = becas_body();
+    bad["becas"]["e2d"] = json!(data("becas/s3_square_q4/E2D.in").replace("2 2 3 6 5", "2 2 3 x 5"));
+    let (st, v) = s.post("/v1/sections", &bad).await;
+    assert_eq!(st, 400, "{v}");
+    let (c, f, m) = error_of(&v);
+    assert_eq!((c, f), ("malformed_becas", "becas.e2d"), "{v}");
+    assert!(m.starts_with("line 2, column 7: "), "{v}");
+    let mut missing = becas_body();
+    missing["becas"].as_object_mut().unwrap().remove("emat");
+    let (st, v) = s.post("/v1/sections", &missing).await;
+    assert_eq!(st, 400, "{v}");
+    assert_eq!(error_of(&v).1, "becas.emat", "{v}");
+    s.stop().await;
+}
