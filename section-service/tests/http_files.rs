@@ -109,6 +109,10 @@ async fn file_errors_name_the_field_line_and_column() {
     let (c, f, m) = error_of(&v);
     assert_eq!((c, f), ("malformed_becas", "becas.e2d"), "{v}");
     assert!(m.starts_with("line 2, column 7: "), "{v}");
+    let mut both = becas_body();
+    both["mesh"] = rectangle(0.02, 0.01, 2, 1);
+    let (st, v) = s.post("/v1/sections", &both).await;
+    assert_eq!((st, error_of(&v).1), (400, "becas"), "{v}");
     let mut missing = becas_body();
     missing["becas"].as_object_mut().unwrap().remove("emat");
     let (st, v) = s.post("/v1/sections", &missing).await;

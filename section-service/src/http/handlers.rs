@@ -216,7 +216,12 @@ fn body_mesh(body: SectionBody) -> Result<(Mesh, SectionOptions, &'static str), 
                 StatusCode::BAD_REQUEST,
                 "invalid_request",
                 "give exactly one of `mesh`, `vabs` and `becas`",
-                Some(if body.mesh.is_some() { "vabs" } else { "becas" }),
+                ["mesh", "vabs", "becas"]
+                    .into_iter()
+                    .zip(given)
+                    .filter(|(_, g)| *g)
+                    .nth(1)
+                    .map(|(name, _)| name),
             ))
         }
     }
