@@ -70,7 +70,9 @@ pub mod mesh {
 /// Other tools' section files (docs/formats.md): VABS input (read, write) and `.K` report, BECAS input
 /// (read); errors carry the line and column.
 pub mod files {
-    pub use crate::formats::becas::{parse_becas, read_becas_dir, BecasError, BecasFile, BecasFiles};
+    pub use crate::formats::becas::{
+        parse_becas, read_becas_dir, BecasError, BecasFile, BecasFiles,
+    };
     pub use crate::formats::vabs::{k_report, parse_vabs, write_vabs, VABS_TO_VOIGT};
     pub use crate::formats::FormatError;
 }

@@ -96,7 +96,8 @@ fn bad_files_exit_2_with_one_line_naming_file_line_and_column() {
     let err = String::from_utf8(out.stderr).unwrap();
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(
-        err.contains(&format!("{}: line 6, column 5: ", bad.display())) && err.contains("malformed_vabs"),
+        err.contains(&format!("{}: line 6, column 5: ", bad.display()))
+            && err.contains("malformed_vabs"),
         "{err}"
     );
     // A BECAS folder with a bad E2D.in names that file.
@@ -143,8 +144,16 @@ fn bad_files_exit_2_with_one_line_naming_file_line_and_column() {
         mesh.as_os_str(),
     ]);
     assert_success(&gen, "mesh rectangle");
-    let out = run(&["export".as_ref(), mesh.as_os_str(), "--format".as_ref(), "vabs".as_ref()]);
+    let out = run(&[
+        "export".as_ref(),
+        mesh.as_os_str(),
+        "--format".as_ref(),
+        "vabs".as_ref(),
+    ]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).unwrap();
-    assert!(err.contains("elements[0].nodes") && err.contains("unsupported_element"), "{err}");
+    assert!(
+        err.contains("elements[0].nodes") && err.contains("unsupported_element"),
+        "{err}"
+    );
 }

@@ -95,7 +95,10 @@ fn becas_s1_and_s2_through_becas_files() {
 
 fn s3_mesh(fibre: f64) -> Mesh {
     let mut mats = BTreeMap::new();
-    mats.insert("ply".to_string(), section_service::materials::becas_s3_ply(1.0));
+    mats.insert(
+        "ply".to_string(),
+        section_service::materials::becas_s3_ply(1.0),
+    );
     rect_with(0.1, 0.1, 10, 10, Kind::Q4, mats, &|_, _| {
         ("ply".to_string(), 0.0, fibre)
     })
@@ -104,12 +107,25 @@ fn s3_mesh(fibre: f64) -> Mesh {
 #[test]
 fn becas_s3_fibre_angles_through_becas_files() {
     for (theta, want, digits) in [
-        (0.0, [5.039e-1, 4.201e-1, 4.800, 4.001e-3, 4.001e-3, 7.737e-4], 4),
-        (90.0, [5.0202e-1, 5.0406e-1, 1.2, 1.0004e-3, 1.0002e-3, 8.5081e-4], 5),
+        (
+            0.0,
+            [5.039e-1, 4.201e-1, 4.800, 4.001e-3, 4.001e-3, 7.737e-4],
+            4,
+        ),
+        (
+            90.0,
+            [5.0202e-1, 5.0406e-1, 1.2, 1.0004e-3, 1.0002e-3, 8.5081e-4],
+            5,
+        ),
     ] {
         let k = k_of(&becas_files(&s3_mesh(theta), &["ply"]));
         for (i, want) in (1..=6).zip(want) {
-            assert_sig(becas(&k, i, i), want, digits, &format!("S3({theta}) K{i}{i}"));
+            assert_sig(
+                becas(&k, i, i),
+                want,
+                digits,
+                &format!("S3({theta}) K{i}{i}"),
+            );
         }
     }
     // 22.5°: the couplings K13 (shear–extension) and K46 (bending–twist) fix the sign of the fibre angle.
@@ -176,7 +192,8 @@ fn folder() -> std::path::PathBuf {
 fn hand_written_folder_is_the_hand_written_vabs_file() {
     // Comments, commas, five-column Q4 rows and a clockwise element (reversed on reading).
     let becas = read_becas_dir(&folder()).unwrap();
-    let vabs_path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/vabs/s3_square_q4.sg");
+    let vabs_path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/vabs/s3_square_q4.sg");
     let vabs = parse_vabs(&std::fs::read_to_string(vabs_path).unwrap()).unwrap();
     assert_eq!(becas, vabs);
 }
@@ -193,14 +210,62 @@ fn bad_becas_files_name_the_file_line_and_column() {
     assert!(parse_becas(&good).is_ok());
     type Edit = fn(&mut BecasFiles);
     let cases: [(Edit, BecasFile, &str, usize, usize); 8] = [
-        (|f| f.e2d = f.e2d.replace("2 2 3 6 5", "2 2 3 x 5"), BecasFile::E2d, "malformed_becas", 2, 7),
-        (|f| f.e2d = f.e2d.replace("2 2 3 6 5", "2 2 3 16 5"), BecasFile::E2d, "malformed_becas", 2, 7),
-        (|f| f.e2d = f.e2d.replace("2 2 3 6 5", "2 2 3 6"), BecasFile::E2d, "malformed_becas", 2, 8),
-        (|f| f.n2d = f.n2d.replace("3, 0.05, -0.05", "3, 0.05, -0.05, 1"), BecasFile::N2d, "malformed_becas", 4, 17),
-        (|f| f.emat = f.emat.replace("3 1 22.5 0.0\n", ""), BecasFile::Emat, "malformed_becas", 3, 1),
-        (|f| f.emat = f.emat.replace("3 1 22.5", "3 2 22.5"), BecasFile::Emat, "malformed_becas", 3, 3),
-        (|f| f.matprops = f.matprops.replace("0.19 0.26", "0.19 2.26"), BecasFile::Matprops, "not_positive_definite", 1, 1),
-        (|f| f.e2d = f.e2d.replace("4 5 6 9 8", "4 5 6 5 8"), BecasFile::E2d, "repeated_node", 4, 1),
+        (
+            |f| f.e2d = f.e2d.replace("2 2 3 6 5", "2 2 3 x 5"),
+            BecasFile::E2d,
+            "malformed_becas",
+            2,
+            7,
+        ),
+        (
+            |f| f.e2d = f.e2d.replace("2 2 3 6 5", "2 2 3 16 5"),
+            BecasFile::E2d,
+            "malformed_becas",
+            2,
+            7,
+        ),
+        (
+            |f| f.e2d = f.e2d.replace("2 2 3 6 5", "2 2 3 6"),
+            BecasFile::E2d,
+            "malformed_becas",
+            2,
+            8,
+        ),
+        (
+            |f| f.n2d = f.n2d.replace("3, 0.05, -0.05", "3, 0.05, -0.05, 1"),
+            BecasFile::N2d,
+            "malformed_becas",
+            4,
+            17,
+        ),
+        (
+            |f| f.emat = f.emat.replace("3 1 22.5 0.0\n", ""),
+            BecasFile::Emat,
+            "malformed_becas",
+            3,
+            1,
+        ),
+        (
+            |f| f.emat = f.emat.replace("3 1 22.5", "3 2 22.5"),
+            BecasFile::Emat,
+            "malformed_becas",
+            3,
+            3,
+        ),
+        (
+            |f| f.matprops = f.matprops.replace("0.19 0.26", "0.19 2.26"),
+            BecasFile::Matprops,
+            "not_positive_definite",
+            1,
+            1,
+        ),
+        (
+            |f| f.e2d = f.e2d.replace("4 5 6 9 8", "4 5 6 5 8"),
+            BecasFile::E2d,
+            "repeated_node",
+            4,
+            1,
+        ),
     ];
     for (i, (edit, file, code, line, column)) in cases.into_iter().enumerate() {
         let mut f = good.clone();
@@ -208,7 +273,12 @@ fn bad_becas_files_name_the_file_line_and_column() {
         assert_ne!(f, good, "case {i} changed nothing");
         let e = parse_becas(&f).expect_err(&format!("case {i}"));
         assert_eq!(
-            (e.file, e.source.code.as_str(), e.source.line, e.source.column),
+            (
+                e.file,
+                e.source.code.as_str(),
+                e.source.line,
+                e.source.column
+            ),
             (file, code, line, column),
             "case {i}: {e}"
         );
@@ -217,5 +287,8 @@ fn bad_becas_files_name_the_file_line_and_column() {
     let dir = test_support::temp_dir("becas-missing");
     std::fs::write(dir.path().join("N2D.in"), &good.n2d).unwrap();
     let e = read_becas_dir(dir.path()).unwrap_err();
-    assert!(e.info().field.as_deref().unwrap().ends_with("E2D.in"), "{e}");
+    assert!(
+        e.info().field.as_deref().unwrap().ends_with("E2D.in"),
+        "{e}"
+    );
 }

@@ -184,10 +184,18 @@ fn anisotropic_constants_in_vabs_order_give_the_published_becas_s3_couplings() {
     assert_s3_22_5(&mesh, "VABS orth=2");
     // The same 21 numbers taken as Voigt order are a different material.
     let mut wrong = mesh.clone();
-    let upper: Vec<f64> = (0..6).flat_map(|i| (i..6).map(move |j| (i, j))).map(|(i, j)| c[i][j]).collect();
-    wrong.materials.insert("1".into(), Material::Anisotropic { C: upper, rho: 1.0 });
+    let upper: Vec<f64> = (0..6)
+        .flat_map(|i| (i..6).map(move |j| (i, j)))
+        .map(|(i, j)| c[i][j])
+        .collect();
+    wrong
+        .materials
+        .insert("1".into(), Material::Anisotropic { C: upper, rho: 1.0 });
     let k = k6(&analyze_default(&wrong));
-    assert!((becas(&k, 3, 3) - 3.435).abs() > 0.01, "the permutation matters");
+    assert!(
+        (becas(&k, 3, 3) - 3.435).abs() > 0.01,
+        "the permutation matters"
+    );
 }
 
 #[test]
@@ -213,7 +221,11 @@ fn every_vabs_element_kind_reads_to_its_own_kind() {
     let s = analyze_default(&m);
     let stats = &s.properties.mesh_stats;
     assert_eq!(stats.nodes, 18 + 2);
-    let kinds: Vec<(&str, usize)> = stats.element_types.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+    let kinds: Vec<(&str, usize)> = stats
+        .element_types
+        .iter()
+        .map(|(k, v)| (k.as_str(), *v))
+        .collect();
     assert_eq!(kinds, [("quad8", 1), ("quad9", 1), ("tri6", 2)]);
     let p = &s.properties;
     assert!((p.area - 3.0).abs() < 1e-12);
@@ -248,13 +260,25 @@ fn sample_meshes() -> Vec<Mesh> {
             "7".to_string(),
             Material::Anisotropic {
                 C: (0..21)
-                    .map(|k| if [0, 6, 11, 15, 18, 20].contains(&k) { 1e10 } else { 1e8 / (k as f64 + 3.0) })
+                    .map(|k| {
+                        if [0, 6, 11, 15, 18, 20].contains(&k) {
+                            1e10
+                        } else {
+                            1e8 / (k as f64 + 3.0)
+                        }
+                    })
                     .collect(),
                 rho: 1e3 / 3.0,
             },
         );
         let mut mesh = rect_with(0.3, 0.1, 4, 2, kind, mats, &|x, y| {
-            let name = if x < -0.05 { "alu 7075" } else if y > 0.0 { "s3" } else { "7" };
+            let name = if x < -0.05 {
+                "alu 7075"
+            } else if y > 0.0 {
+                "s3"
+            } else {
+                "7"
+            };
             (name.to_string(), x * 1234.567, -y * 98.7654321)
         });
         drop_unused(&mut mesh);
@@ -275,22 +299,29 @@ fn write_then_read_is_exact() {
     // The hand-written files survive a round trip too (their mesh, not their text).
     for name in ["s3_square_q4.sg", "quadratic_kinds.sg", "linear_kinds.dat"] {
         let mesh = parse(name);
-        assert_eq!(parse_vabs(&write_vabs(&mesh).unwrap()).unwrap(), mesh, "{name}");
+        assert_eq!(
+            parse_vabs(&write_vabs(&mesh).unwrap()).unwrap(),
+            mesh,
+            "{name}"
+        );
     }
 }
 
 #[test]
 fn writer_refuses_what_vabs_cannot_hold() {
     let mut mesh = sample_meshes().remove(0);
-    let e = write_vabs(&section_service::mesh::rectangle(
-        0.1,
-        0.1,
-        1,
-        1,
-        section_service::mesh::ElementKind::Quad16,
-        "m",
-        iso(1e9, 0.3, 1.0),
-    ).unwrap())
+    let e = write_vabs(
+        &section_service::mesh::rectangle(
+            0.1,
+            0.1,
+            1,
+            1,
+            section_service::mesh::ElementKind::Quad16,
+            "m",
+            iso(1e9, 0.3, 1.0),
+        )
+        .unwrap(),
+    )
     .unwrap_err();
     assert_eq!(e.info().code, "unsupported_element");
     assert_eq!(e.info().field.as_deref(), Some("elements[0].nodes"));
@@ -319,18 +350,60 @@ const BAD: &[(&str, &str, &str, usize, usize)] = &[
     ("9 4 1 ", "99999999 4 1 ", "malformed_vabs", 6, 1),
     ("3  0.05 -0.05", "3  0.05 -0.05e", "malformed_vabs", 11, 9),
     ("8  0.0   0.05", "1  0.0   0.05", "malformed_vabs", 15, 1),
-    ("2 2 3 6 5 0 0 0 0 0", "2 2 3 6 10 0 0 0 0 0", "malformed_vabs", 21, 9),
-    ("2 2 3 6 5 0 0 0 0 0", "2 2 3 6 5 0 0 0 0", "malformed_vabs", 21, 18),
-    ("2 2 3 6 5 0 0 0 0 0", "2 2 3 0 5 0 0 0 0 0", "malformed_vabs", 21, 7),
-    ("2 2 3 6 5 0 0 0 0 0", "2 2 5 6 3 0 0 0 0 0", "inverted_element", 21, 1),
-    ("2 2 3 6 5 0 0 0 0 0", "2 2 3 6 3 0 0 0 0 0", "repeated_node", 21, 1),
+    (
+        "2 2 3 6 5 0 0 0 0 0",
+        "2 2 3 6 10 0 0 0 0 0",
+        "malformed_vabs",
+        21,
+        9,
+    ),
+    (
+        "2 2 3 6 5 0 0 0 0 0",
+        "2 2 3 6 5 0 0 0 0",
+        "malformed_vabs",
+        21,
+        18,
+    ),
+    (
+        "2 2 3 6 5 0 0 0 0 0",
+        "2 2 3 0 5 0 0 0 0 0",
+        "malformed_vabs",
+        21,
+        7,
+    ),
+    (
+        "2 2 3 6 5 0 0 0 0 0",
+        "2 2 5 6 3 0 0 0 0 0",
+        "inverted_element",
+        21,
+        1,
+    ),
+    (
+        "2 2 3 6 5 0 0 0 0 0",
+        "2 2 3 6 3 0 0 0 0 0",
+        "repeated_node",
+        21,
+        1,
+    ),
     ("1 1 0.0", "1 2 0.0", "malformed_vabs", 27, 3),
     ("1 1 22.5", "1 3 22.5", "malformed_vabs", 32, 3),
-    ("0.19 0.26 0.19", "0.19 0.26 1.5", "not_positive_definite", 35, 1),
+    (
+        "0.19 0.26 0.19",
+        "0.19 0.26 1.5",
+        "not_positive_definite",
+        35,
+        1,
+    ),
     ("480 120 120", "480 -120 120", "invalid_modulus", 35, 1),
     ("1 1\n480", "1 3\n480", "malformed_vabs", 35, 3),
     ("1.0\n", "1.0\n7\n", "malformed_vabs", 40, 1),
-    ("0.19 0.26 0.19\n1.0\n", "0.19 0.26 0.19\n", "malformed_vabs", 38, 15),
+    (
+        "0.19 0.26 0.19\n1.0\n",
+        "0.19 0.26 0.19\n",
+        "malformed_vabs",
+        38,
+        15,
+    ),
 ];
 
 #[test]
@@ -347,7 +420,9 @@ fn bad_files_name_the_line_and_column_of_the_first_bad_token() {
         );
         let s = e.clone().into_section_error("box.sg");
         assert_eq!(s.info().field.as_deref(), Some("box.sg"));
-        assert!(s.to_string().starts_with(&format!("box.sg: line {line}, column {column}: ")));
+        assert!(s
+            .to_string()
+            .starts_with(&format!("box.sg: line {line}, column {column}: ")));
     }
 }
 
@@ -365,7 +440,11 @@ fn a_transition_to_a_linear_element_is_refused_with_its_line() {
         "3 1 22.5 0.0 0.0 10.0 0.0 0 0 0 0 0",
     );
     let e = parse_vabs(&text).unwrap_err();
-    assert_eq!((e.code.as_str(), e.line, e.column), ("unsupported_vabs", 20, 18), "{e}");
+    assert_eq!(
+        (e.code.as_str(), e.line, e.column),
+        ("unsupported_vabs", 20, 18),
+        "{e}"
+    );
 }
 
 #[test]
@@ -378,9 +457,7 @@ fn no_truncation_or_token_change_panics() {
         }
     }
     assert!(cut > good.len() / 2);
-    let tokens: Vec<(usize, &str)> = good
-        .match_indices(|c: char| !c.is_whitespace())
-        .collect();
+    let tokens: Vec<(usize, &str)> = good.match_indices(|c: char| !c.is_whitespace()).collect();
     for &(at, _) in tokens.iter().step_by(3) {
         for repl in ["x", "-1", "0", "1e999", "4294967296", "2.5", ""] {
             let mut t = good.clone();
@@ -397,7 +474,10 @@ fn k_block(text: &str, title: &str, rows: usize) -> Vec<Vec<f64>> {
         .iter()
         .position(|l| l.trim() == title)
         .unwrap_or_else(|| panic!("no heading {title:?}"));
-    assert!(lines[at + 1].trim().chars().all(|c| c == '='), "a rule under {title:?}");
+    assert!(
+        lines[at + 1].trim().chars().all(|c| c == '='),
+        "a rule under {title:?}"
+    );
     assert!(lines[at + 2].trim().is_empty());
     lines[at + 3..at + 3 + rows]
         .iter()
@@ -433,7 +513,11 @@ fn k_report_has_vabs_headings_and_the_analysed_numbers() {
     let text = k_report(&s);
     let p = &s.properties;
     let close = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * b.abs().max(1e-300);
-    let t = k_block(&text, "Timoshenko Stiffness Matrix (1-extension; 2,3-shear, 4-twist; 5,6-bending)", 6);
+    let t = k_block(
+        &text,
+        "Timoshenko Stiffness Matrix (1-extension; 2,3-shear, 4-twist; 5,6-bending)",
+        6,
+    );
     let m = k_block(&text, "The 6X6 Mass Matrix", 6);
     for i in 0..6 {
         assert_eq!(t[i].len(), 6);
@@ -444,7 +528,11 @@ fn k_report_has_vabs_headings_and_the_analysed_numbers() {
             assert!((m[i][j] - p.mass_matrix[i][j]).abs() <= 1e-10 * mscale);
         }
     }
-    let c = k_block(&text, "Classical Stiffness Matrix (1-extension; 2-twist; 3,4-bending)", 4);
+    let c = k_block(
+        &text,
+        "Classical Stiffness Matrix (1-extension; 2-twist; 3,4-bending)",
+        4,
+    );
     assert!(close(c[0][0], e * b * h, 1e-9));
     // The mass matrix at the mass centre has no offsets.
     let mc = k_block(&text, "The 6X6 Mass Matrix at the Mass Center", 6);
@@ -454,13 +542,40 @@ fn k_report_has_vabs_headings_and_the_analysed_numbers() {
     assert!(close(k_value(&text, "Xt3 ="), -0.01, 1e-9));
     assert!(close(k_value(&text, "Xg2 ="), 0.02, 1e-9));
     assert!(close(k_value(&text, "Area ="), b * h, 1e-10));
-    assert!(close(k_value(&text, "Mass per unit span"), rho * b * h, 1e-10));
-    assert!(close(k_value(&text, "The extension stiffness EA"), e * b * h, 1e-9));
+    assert!(close(
+        k_value(&text, "Mass per unit span"),
+        rho * b * h,
+        1e-10
+    ));
+    assert!(close(
+        k_value(&text, "The extension stiffness EA"),
+        e * b * h,
+        1e-9
+    ));
     // Softest principal axis first: bending about x2 (the thin direction).
-    assert!(close(k_value(&text, "Principal bending stiffness EI22"), e * b * h.powi(3) / 12.0, 1e-6));
-    assert!(close(k_value(&text, "Principal bending stiffness EI33"), e * h * b.powi(3) / 12.0, 1e-6));
+    assert!(close(
+        k_value(&text, "Principal bending stiffness EI22"),
+        e * b * h.powi(3) / 12.0,
+        1e-6
+    ));
+    assert!(close(
+        k_value(&text, "Principal bending stiffness EI33"),
+        e * h * b.powi(3) / 12.0,
+        1e-6
+    ));
     let g = e / (2.0 * (1.0 + nu));
-    assert!(close(k_value(&text, "The torsional stiffness GJ"), g * saint_venant_j(b, h), 2e-3));
+    assert!(close(
+        k_value(&text, "The torsional stiffness GJ"),
+        g * saint_venant_j(b, h),
+        2e-3
+    ));
     assert!(close(k_value(&text, "Xs2 ="), 0.02, 1e-6));
-    assert!(k_block(&text, "Timoshenko Compliance Matrix (1-extension; 2,3-shear, 4-twist; 5,6-bending)", 6)[0][0] > 0.0);
+    assert!(
+        k_block(
+            &text,
+            "Timoshenko Compliance Matrix (1-extension; 2,3-shear, 4-twist; 5,6-bending)",
+            6
+        )[0][0]
+            > 0.0
+    );
 }

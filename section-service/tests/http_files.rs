@@ -79,13 +79,7 @@ async fn file_errors_name_the_field_line_and_column() {
             "vabs",
             "line 21, column 1: element 2",
         ),
-        (
-            json!({ "vabs": 7 }),
-            400,
-            "invalid_request",
-            "vabs",
-            "",
-        ),
+        (json!({ "vabs": 7 }), 400, "invalid_request", "vabs", ""),
         (
             json!({ "vabs": text, "mesh": parse_vabs(&text).unwrap() }),
             400,
@@ -93,7 +87,13 @@ async fn file_errors_name_the_field_line_and_column() {
             "vabs",
             "exactly one",
         ),
-        (json!({ "options": {} }), 400, "invalid_request", "mesh", "missing field `mesh`"),
+        (
+            json!({ "options": {} }),
+            400,
+            "invalid_request",
+            "mesh",
+            "missing field `mesh`",
+        ),
     ];
     for (body, status, code, field, message) in cases {
         let (st, v) = s.post("/v1/sections", &body).await;
@@ -103,7 +103,8 @@ async fn file_errors_name_the_field_line_and_column() {
         assert!(m.starts_with(message) || m.contains(message), "{v}");
     }
     let mut bad = becas_body();
-    bad["becas"]["e2d"] = json!(data("becas/s3_square_q4/E2D.in").replace("2 2 3 6 5", "2 2 3 x 5"));
+    bad["becas"]["e2d"] =
+        json!(data("becas/s3_square_q4/E2D.in").replace("2 2 3 6 5", "2 2 3 x 5"));
     let (st, v) = s.post("/v1/sections", &bad).await;
     assert_eq!(st, 400, "{v}");
     let (c, f, m) = error_of(&v);

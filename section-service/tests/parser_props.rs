@@ -3,11 +3,14 @@
 //! (`parse_msh`, then `validate`). Damaged copies of valid inputs never panic, and every error is an input
 //! error naming a field: a path into the document (`nodes[3]`, `elements[2].nodes`, `materials.steel.E`,
 //! `strains[4][1]`), the document itself (`mesh`, `strains`) for text that is not JSON, or the file line
-//! (`line 12`) for Gmsh.
+//! (`line 12`) for Gmsh. VABS input and BECAS folders (`parse_vabs`, `parse_becas`): damaged copies of the
+//! files in `tests/data/vabs` and `tests/data/becas` never panic, every error has a line and column
+//! inside the text, and what is accepted is a valid mesh that survives the VABS write → read round trip.
 //!
 //! 2000 cases per parser by default; `PROPTEST_CASES=100000 cargo test --release -p section-service
 //! --test parser_props` runs 10^5 (docs/README.md, "Property tests of the parsers").
 use proptest::prelude::*;
+use section_service::files::{parse_becas, parse_vabs, write_vabs, BecasFiles, FormatError};
 use section_service::mesh::{mesh_from_json, parse_msh, validate, GroupAssignment};
 use section_service::nonlinear::{check_strains, strains_from_json};
 use section_service::{analyze, Section, SectionError};
@@ -186,8 +189,96 @@ fn mutate_msh(text: &str, changes: &[Mutation]) -> String {
     out
 }
 
+/// The VABS files of `tests/data/vabs`.
+fn vabs_files() -> &'static [String] {
+    static F: OnceLock<Vec<String>> = OnceLock::new();
+    F.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/vabs");
+        let mut names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        names.sort();
+        names
+            .iter()
+            .map(|p| std::fs::read_to_string(p).unwrap())
+            .collect()
+    })
+}
+
+/// The hand-written BECAS folder.
+fn becas_files() -> &'static BecasFiles {
+    static F: OnceLock<BecasFiles> = OnceLock::new();
+    F.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/becas/s3_square_q4");
+        let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+        BecasFiles {
+            n2d: read("N2D.in"),
+            e2d: read("E2D.in"),
+            emat: read("EMAT.in"),
+            matprops: read("MATPROPS.in"),
+        }
+    })
+}
+
+/// A reader error points into `text` (a line that exists, or the last one; a column ≥ 1) and says what.
+fn placed(e: &FormatError, text: &str) -> Result<(), TestCaseError> {
+    let lines = text.lines().count().max(1);
+    prop_assert!(
+        e.line >= 1 && e.line <= lines,
+        "line {} of {lines}: {e}",
+        e.line
+    );
+    prop_assert!(e.column >= 1, "{e}");
+    prop_assert!(!e.message.is_empty() && !e.code.is_empty(), "{e}");
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(config())]
+
+    #[test]
+    fn damaged_vabs_files_are_rejected_at_a_place_never_a_panic(
+        which in any::<prop::sample::Index>(),
+        changes in prop::collection::vec(mutation(), 1..4),
+    ) {
+        let text = mutate_msh(&vabs_files()[which.index(vabs_files().len())], &changes);
+        match parse_vabs(&text) {
+            Err(e) => placed(&e, &text)?,
+            Ok(mesh) => {
+                prop_assert!(validate(&mesh).is_ok());
+                let again = parse_vabs(&write_vabs(&mesh).unwrap()).unwrap();
+                prop_assert_eq!(again, mesh);
+            }
+        }
+    }
+
+    #[test]
+    fn damaged_becas_files_are_rejected_at_a_place_never_a_panic(
+        file in 0..4usize,
+        changes in prop::collection::vec(mutation(), 1..4),
+    ) {
+        let mut files = becas_files().clone();
+        let text = match file {
+            0 => &mut files.n2d,
+            1 => &mut files.e2d,
+            2 => &mut files.emat,
+            _ => &mut files.matprops,
+        };
+        *text = mutate_msh(text, &changes);
+        match parse_becas(&files) {
+            Err(e) => {
+                let text = match e.file.key() {
+                    "n2d" => &files.n2d,
+                    "e2d" => &files.e2d,
+                    "emat" => &files.emat,
+                    _ => &files.matprops,
+                };
+                placed(&e.source, text)?
+            }
+            Ok(mesh) => prop_assert!(validate(&mesh).is_ok()),
+        }
+    }
 
     #[test]
     fn damaged_mesh_json_is_rejected_with_a_field_never_a_panic(

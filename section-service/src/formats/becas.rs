@@ -93,8 +93,12 @@ fn int(t: &Token, what: &str) -> Result<i64, FormatError> {
 }
 
 fn real(t: &Token, what: &str) -> Result<f64, FormatError> {
-    parse_real(t.text)
-        .ok_or_else(|| err(t, format!("{what}: '{}' is not a finite number", clip(t.text))))
+    parse_real(t.text).ok_or_else(|| {
+        err(
+            t,
+            format!("{what}: '{}' is not a finite number", clip(t.text)),
+        )
+    })
 }
 
 fn need(l: &Line, n: usize, what: &str) -> Result<(), FormatError> {
@@ -103,7 +107,10 @@ fn need(l: &Line, n: usize, what: &str) -> Result<(), FormatError> {
             MALFORMED,
             l.number,
             l.end_column,
-            format!("expected {n} values ({what}), the line has {}", l.tokens.len()),
+            format!(
+                "expected {n} values ({what}), the line has {}",
+                l.tokens.len()
+            ),
         ));
     }
     Ok(())
@@ -148,7 +155,10 @@ pub fn parse_becas(files: &BecasFiles) -> Result<Mesh, BecasError> {
         let x = real(&l.tokens[1], "x").map_err(in_file(f))?;
         let y = real(&l.tokens[2], "y").map_err(in_file(f))?;
         if index.insert(id, nodes.len()).is_some() {
-            return Err(in_file(f)(err(&l.tokens[0], format!("node {id} is given twice"))));
+            return Err(in_file(f)(err(
+                &l.tokens[0],
+                format!("node {id} is given twice"),
+            )));
         }
         nodes.push([x, y]);
         node_lines.push((l.number, l.tokens[0].column));
@@ -161,7 +171,9 @@ pub fn parse_becas(files: &BecasFiles) -> Result<Mesh, BecasError> {
     }
     let mut materials = BTreeMap::new();
     let mut material_lines = HashMap::new();
-    let names = ["E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho"];
+    let names = [
+        "E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho",
+    ];
     for (i, l) in rows.iter().enumerate() {
         need(l, 10, "E1 E2 E3 G12 G13 G23 nu12 nu13 nu23 rho").map_err(in_file(f))?;
         let mut x = [0.0; 10];
@@ -243,9 +255,9 @@ pub fn parse_becas(files: &BecasFiles) -> Result<Mesh, BecasError> {
         };
         let mut conn = Vec::with_capacity(count);
         for (v, t) in &ids[..count] {
-            let a = index.get(v).ok_or_else(|| {
-                in_file(f)(err(t, format!("node {v} is not in N2D.in")))
-            })?;
+            let a = index
+                .get(v)
+                .ok_or_else(|| in_file(f)(err(t, format!("node {v} is not in N2D.in"))))?;
             conn.push(*a);
         }
         let (material, fibre, plane) = emat.get(&id).cloned().ok_or_else(|| BecasError {

@@ -125,7 +125,10 @@ pub(crate) fn clip(s: &str) -> String {
 
 /// A Fortran real: also `1.5D3` / `1.5d3` (double-precision exponent letter). Finite values only.
 pub(crate) fn parse_real(s: &str) -> Option<f64> {
-    let v: f64 = s.parse().ok().or_else(|| s.replace(['D', 'd'], "e").parse().ok())?;
+    let v: f64 = s
+        .parse()
+        .ok()
+        .or_else(|| s.replace(['D', 'd'], "e").parse().ok())?;
     v.is_finite().then_some(v)
 }
 

@@ -64,7 +64,11 @@ impl<'a> Cursor<'a> {
 
     /// The next line, which must hold exactly `n` values.
     fn record(&mut self, n: usize, what: &str) -> Result<Line<'a>, FormatError> {
-        let line = self.lines.get(self.pos).cloned().ok_or_else(|| self.eof(what))?;
+        let line = self
+            .lines
+            .get(self.pos)
+            .cloned()
+            .ok_or_else(|| self.eof(what))?;
         self.pos += 1;
         if line.tokens.len() < n {
             return Err(FormatError::new(
@@ -172,7 +176,10 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
         pos: 0,
     };
     // Line 1 `format_flag nlayer` exists since VABS 3; a first line of three flags is an older file.
-    let first = cur.peek().ok_or_else(|| cur.eof("format_flag nlayer"))?.clone();
+    let first = cur
+        .peek()
+        .ok_or_else(|| cur.eof("format_flag nlayer"))?
+        .clone();
     let (new_format, nlayer) = if first.tokens.len() == 2 {
         cur.pos += 1;
         let new = int_in(&first.tokens[0], "format_flag", 0, 1)? == 1;
@@ -236,7 +243,8 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
     // Every node, element, element property, layer and material takes at least one line: counts the
     // file cannot hold are refused before anything is allocated for them.
     let remaining = cur.lines.len() - cur.pos;
-    let needed = nnode as u64 + 2 * nelem as u64 + nmate as u64 + if new_format { nlayer as u64 } else { 0 };
+    let needed =
+        nnode as u64 + 2 * nelem as u64 + nmate as u64 + if new_format { nlayer as u64 } else { 0 };
     if needed > remaining as u64 {
         return Err(err(
             MALFORMED,
@@ -257,7 +265,11 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
             return Err(err(
                 MALFORMED,
                 &l.tokens[0],
-                format!("node {} is given twice (first on line {})", id + 1, node_lines[id].0),
+                format!(
+                    "node {} is given twice (first on line {})",
+                    id + 1,
+                    node_lines[id].0
+                ),
             ));
         }
         nodes[id] = [real(&l.tokens[1], "x2")?, real(&l.tokens[2], "x3")?];
@@ -273,12 +285,21 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
             return Err(err(
                 MALFORMED,
                 &l.tokens[0],
-                format!("element {} is given twice (first on line {})", id + 1, first.number),
+                format!(
+                    "element {} is given twice (first on line {})",
+                    id + 1,
+                    first.number
+                ),
             ));
         }
         let mut n = [0usize; 9];
         for k in 0..9 {
-            n[k] = int_in(&l.tokens[k + 1], "node number (0 = absent)", 0, nnode as i64)? as usize;
+            n[k] = int_in(
+                &l.tokens[k + 1],
+                "node number (0 = absent)",
+                0,
+                nnode as i64,
+            )? as usize;
         }
         for k in 0..3 {
             if n[k] == 0 {
@@ -365,7 +386,11 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
         let mat = int(&l.tokens[1], "mate_type")?;
         let th3 = real(&l.tokens[2], "theta_3")?;
         if layers.insert(id, (mat, th3, l.tokens[1])).is_some() {
-            return Err(err(MALFORMED, &l.tokens[0], format!("layer {id} is given twice")));
+            return Err(err(
+                MALFORMED,
+                &l.tokens[0],
+                format!("layer {id} is given twice"),
+            ));
         }
     }
 
@@ -374,7 +399,12 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
     for _ in 0..nmate {
         let l = cur.record(2, "mat_id orth")?;
         let id = int(&l.tokens[0], "mat_id")?;
-        let orth = int_in(&l.tokens[1], "orth (0 isotropic, 1 orthotropic, 2 anisotropic)", 0, 2)?;
+        let orth = int_in(
+            &l.tokens[1],
+            "orth (0 isotropic, 1 orthotropic, 2 anisotropic)",
+            0,
+            2,
+        )?;
         let name = match l.comment.strip_prefix(NAME_MARK) {
             Some(n) if !n.trim().is_empty() => n.trim().to_string(),
             _ => id.to_string(),
@@ -393,7 +423,9 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
                     10,
                     "the orthotropic constants E1 E2 E3 G12 G13 G23 nu12 nu13 nu23 rho",
                 )?;
-                let names = ["E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho"];
+                let names = [
+                    "E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho",
+                ];
                 let mut x = [0.0; 10];
                 for k in 0..10 {
                     x[k] = real(&v[k], names[k])?;
@@ -456,7 +488,11 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
             at: (l.number, l.tokens[0].column),
         };
         if mats.insert(id, raw).is_some() {
-            return Err(err(MALFORMED, &l.tokens[0], format!("material {id} is given twice")));
+            return Err(err(
+                MALFORMED,
+                &l.tokens[0],
+                format!("material {id} is given twice"),
+            ));
         }
     }
     if let Some(l) = cur.peek() {
@@ -481,7 +517,9 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
     let mut element_lines = Vec::with_capacity(nelem);
     let mut raw_nodes: Vec<(ElementKind, Vec<usize>, [usize; 9])> = Vec::with_capacity(nelem);
     for e in 0..nelem {
-        let (l, n) = conn[e].as_ref().expect("every element number was read once");
+        let (l, n) = conn[e]
+            .as_ref()
+            .expect("every element number was read once");
         let (pl, pc, p) = props[e].as_ref().expect("checked above");
         let at = Token {
             text: "",
@@ -508,7 +546,11 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
         let corners = if tri { 3 } else { 4 };
         let mids = &n[4..4 + corners];
         let centre = if tri { 0 } else { n[8] };
-        let kind = match (tri, mids.iter().any(|&m| m != 0) || centre != 0, centre != 0) {
+        let kind = match (
+            tri,
+            mids.iter().any(|&m| m != 0) || centre != 0,
+            centre != 0,
+        ) {
             (true, false, _) => ElementKind::Tri3,
             (true, true, _) => ElementKind::Tri6,
             (false, false, _) => ElementKind::Quad4,
@@ -624,7 +666,9 @@ fn trace(e: &SectionError, o: &Origins) -> FormatError {
             .and_then(|i| i.parse::<usize>().ok())
     };
     let at = if let Some(i) = index("elements[") {
-        o.element_lines.get(i).map(|&p| (p, format!("element {}", i + 1)))
+        o.element_lines
+            .get(i)
+            .map(|&p| (p, format!("element {}", i + 1)))
     } else if let Some(i) = index("nodes[") {
         o.node_lines.get(i).map(|&p| (p, format!("node {}", i + 1)))
     } else if let Some(rest) = field.strip_prefix("materials.") {
@@ -637,9 +681,12 @@ fn trace(e: &SectionError, o: &Origins) -> FormatError {
         None
     };
     match at {
-        Some(((line, column), what)) => {
-            FormatError::new(&info.code, line, column, format!("{what}: {}", info.message))
-        }
+        Some(((line, column), what)) => FormatError::new(
+            &info.code,
+            line,
+            column,
+            format!("{what}: {}", info.message),
+        ),
         None => FormatError::new(&info.code, 1, 1, info.message.clone()),
     }
 }
@@ -715,7 +762,12 @@ pub fn write_vabs(mesh: &Mesh) -> Result<String, SectionError> {
         line(format!("{} {}", e + 1, cols.join(" ")));
     }
     for (e, el) in mesh.elements.iter().enumerate() {
-        line(format!("{} {} {}", e + 1, layer_of[e], real_text(el.theta1_deg)));
+        line(format!(
+            "{} {} {}",
+            e + 1,
+            layer_of[e],
+            real_text(el.theta1_deg)
+        ));
     }
     for (l, (m, th3)) in layers.iter().enumerate() {
         line(format!("{} {} {}", l + 1, m, real_text(*th3)));
@@ -727,7 +779,12 @@ pub fn write_vabs(mesh: &Mesh) -> Result<String, SectionError> {
         } else {
             format!(" ! {NAME_MARK} {name}")
         };
-        let r = |v: &[f64]| v.iter().map(|&x| real_text(x)).collect::<Vec<_>>().join(" ");
+        let r = |v: &[f64]| {
+            v.iter()
+                .map(|&x| real_text(x))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
         match m {
             Material::Isotropic { E, nu, rho } => {
                 line(format!("{id} 0{tag}"));
@@ -866,14 +923,14 @@ pub fn k_report(section: &Section) -> String {
         "The Mass Properties with respect to Principal Inertial Axes",
     );
     value(&mut s, "Mass per unit span                     =", mu);
-    value(&mut s, "Mass moment of inertia i11             =", i22 + i33);
-    value(&mut s, "Principal mass moments of inertia i22  =", i22);
-    value(&mut s, "Principal mass moments of inertia i33  =", i33);
     value(
         &mut s,
-        "Principal inertial axes angle (deg)    =",
-        angle,
+        "Mass moment of inertia i11             =",
+        i22 + i33,
     );
+    value(&mut s, "Principal mass moments of inertia i22  =", i22);
+    value(&mut s, "Principal mass moments of inertia i33  =", i33);
+    value(&mut s, "Principal inertial axes angle (deg)    =", angle);
     let rg = if mu > 0.0 {
         ((i22 + i33) / mu).sqrt()
     } else {
@@ -926,8 +983,16 @@ pub fn k_report(section: &Section) -> String {
         f4[(3, 2)],
         f4[(3, 3)],
     ));
-    value(&mut s, "Principal bending stiffness EI22       =", 1.0 / c22);
-    value(&mut s, "Principal bending stiffness EI33       =", 1.0 / c33);
+    value(
+        &mut s,
+        "Principal bending stiffness EI22       =",
+        1.0 / c22,
+    );
+    value(
+        &mut s,
+        "Principal bending stiffness EI33       =",
+        1.0 / c33,
+    );
     value(&mut s, "Principal bending axes angle (deg)     =", bend);
     let k6 = mat6_to_na(&p.timoshenko_stiffness);
     let f6 = k6.try_inverse().unwrap_or_else(Matrix6::zeros);
@@ -960,8 +1025,16 @@ pub fn k_report(section: &Section) -> String {
         fs[(2, 1)],
         fs[(2, 2)],
     ));
-    value(&mut s, "Principal shear stiffness GA22         =", 1.0 / s22);
-    value(&mut s, "Principal shear stiffness GA33         =", 1.0 / s33);
+    value(
+        &mut s,
+        "Principal shear stiffness GA22         =",
+        1.0 / s22,
+    );
+    value(
+        &mut s,
+        "Principal shear stiffness GA33         =",
+        1.0 / s33,
+    );
     value(&mut s, "Principal shear axes angle (deg)       =", shear);
     s
 }

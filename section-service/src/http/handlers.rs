@@ -4,19 +4,19 @@ use super::error::{off_workers, parse_json, ApiError};
 use super::fragments::StrainKeys;
 use super::AppState;
 use crate::cache::{self, SOLVER_VERSION};
+use crate::formats::becas::{parse_becas, BecasFiles};
+use crate::formats::vabs::parse_vabs;
+use crate::formats::FormatError;
 use crate::law;
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, PathRejection};
 use axum::extract::{FromRequest, FromRequestParts, Path, Request, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
-use crate::formats::becas::{parse_becas, BecasFiles};
-use crate::formats::vabs::parse_vabs;
-use crate::formats::FormatError;
 use shared::api::{SectionOptions, SectionRequest, StiffnessRequest, StiffnessResult};
-use shared::Mesh;
 use shared::law::LawResponse;
 use shared::recovery::RecoverInput;
+use shared::Mesh;
 use shared::{LawModel, LawOutput, Vec6};
 use std::sync::atomic::Ordering;
 use std::sync::OnceLock;
@@ -200,7 +200,11 @@ fn format_error(e: FormatError, field: &str) -> ApiError {
 
 /// The mesh of a section body, and the prefix of the field its size errors name.
 fn body_mesh(body: SectionBody) -> Result<(Mesh, SectionOptions, &'static str), ApiError> {
-    let given = [body.mesh.is_some(), body.vabs.is_some(), body.becas.is_some()];
+    let given = [
+        body.mesh.is_some(),
+        body.vabs.is_some(),
+        body.becas.is_some(),
+    ];
     match given.iter().filter(|g| **g).count() {
         0 => {
             return Err(ApiError::new(
@@ -251,7 +255,12 @@ pub async fn post_section(
     let (id, request) = maybe_blocking(body.len(), move || {
         let (mesh, options, source) = body_mesh(parse_json(&body)?)?;
         check_mesh_size(mesh.nodes.len(), limits.max_mesh_nodes, source, "nodes")?;
-        check_mesh_size(mesh.elements.len(), limits.max_mesh_elements, source, "elements")?;
+        check_mesh_size(
+            mesh.elements.len(),
+            limits.max_mesh_elements,
+            source,
+            "elements",
+        )?;
         let request = SectionRequest { mesh, options };
         let id = cache::section_id(&request.mesh, &request.options)
             .map_err(|e| ApiError::internal(e.to_string()))?;
