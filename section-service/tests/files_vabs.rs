@@ -2,6 +2,10 @@
 //! published BECAS S3 numbers through VABS text (orthotropic and, with the 21 constants in VABS's order,
 //! anisotropic), every element kind, the write → read round trip, errors with their line and column,
 //! and the `.K` report.
+
+// Index loops mirror the matrix index formulas.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 use common::*;
 use section_service::files::{k_report, parse_vabs, write_vabs};

@@ -12,6 +12,10 @@
 //! Rejected with the line and column of the flag: damping (or VABS III's recover flag), thermal analysis,
 //! initial curvature/twist, oblique sections and the Vlasov model. The trapeze flag is read and has no
 //! effect (the trapeze law is always available from the analysed section).
+
+// Index loops mirror the record layouts and the matrix index formulas (VABS slot k, Voigt position i).
+#![allow(clippy::needless_range_loop)]
+
 use super::{clip, lines, parse_real, real_text, FormatError, Line, Token};
 use crate::analysis::Section;
 use crate::centres::transfer_matrix;
