@@ -528,8 +528,17 @@ fn k_report_has_vabs_headings_and_the_analysed_numbers() {
         for j in 0..6 {
             let scale = (p.timoshenko_stiffness[i][i] * p.timoshenko_stiffness[j][j]).sqrt();
             assert!((t[i][j] - p.timoshenko_stiffness[i][j]).abs() <= 1e-10 * scale);
+            // VABS's sign of the product of inertia (docs/conventions.md §6).
+            let sign = if (i, j) == (4, 5) || (i, j) == (5, 4) {
+                -1.0
+            } else {
+                1.0
+            };
             let mscale = (p.mass_matrix[i][i] * p.mass_matrix[j][j]).sqrt();
-            assert!((m[i][j] - p.mass_matrix[i][j]).abs() <= 1e-10 * mscale);
+            assert!(
+                (m[i][j] - sign * p.mass_matrix[i][j]).abs() <= 1e-10 * mscale,
+                "M{i}{j}"
+            );
         }
     }
     let c = k_block(
@@ -538,6 +547,8 @@ fn k_report_has_vabs_headings_and_the_analysed_numbers() {
         4,
     );
     assert!(close(c[0][0], e * b * h, 1e-9));
+    // The product of inertia is not zero here, so the sign above is tested: i23 = ∫ρ x2 x3 = ρ A x2m x3m.
+    assert!(close(m[4][5], rho * b * h * 0.02 * -0.01, 1e-9));
     // The mass matrix at the mass centre has no offsets.
     let mc = k_block(&text, "The 6X6 Mass Matrix at the Mass Center", 6);
     assert!(mc[0][4].abs() < 1e-9 * mc[0][0] && mc[1][3].abs() < 1e-9 * mc[0][0]);

@@ -897,8 +897,15 @@ pub fn k_report(section: &Section) -> String {
     let value = |s: &mut String, label: &str, v: f64| {
         s.push_str(&format!(" {label:<40}{}\n", es(v)));
     };
+    // VABS prints the product of inertia at (5, 6) with the opposite sign to our mass matrix
+    // (docs/theory/section-analysis.md §2.10): the report follows VABS.
+    let vabs_sign = |mut m: Matrix6<f64>| {
+        m[(4, 5)] = -m[(4, 5)];
+        m[(5, 4)] = -m[(5, 4)];
+        m
+    };
     let mm = mass_moments(&section.model);
-    let m6 = mat6_to_na(&p.mass_matrix);
+    let m6 = vabs_sign(mat6_to_na(&p.mass_matrix));
     let [xm2, xm3] = p.mass_center;
     title(&mut s, "The 6X6 Mass Matrix");
     rows6(&mut s, &m6);
@@ -915,7 +922,7 @@ pub fn k_report(section: &Section) -> String {
         mm[5] - mu * xm2 * xm3,
     ]);
     title(&mut s, "The 6X6 Mass Matrix at the Mass Center");
-    rows6(&mut s, &mc);
+    rows6(&mut s, &vabs_sign(mc));
     let (angle, i22, i33) = principal(&Matrix2::new(
         mc[(4, 4)],
         mc[(4, 5)],
