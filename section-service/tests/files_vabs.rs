@@ -493,7 +493,25 @@ fn k_block(text: &str, title: &str, rows: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The value after `label` (`Xt2 =`, `The torsional stiffness GJ`).
+/// The two coordinates printed under the heading `title`.
+fn k_point(text: &str, title: &str) -> [f64; 2] {
+    let row = &k_block(text, title, 1)[0];
+    assert_eq!(row.len(), 2, "{title}");
+    [row[0], row[1]]
+}
+
+/// The number before "degrees" in VABS's sentence about the `what` principal axes.
+fn k_angle(text: &str, what: &str) -> f64 {
+    let line = text
+        .lines()
+        .find(|l| l.contains(&format!("principal {what} axes rotated")))
+        .unwrap_or_else(|| panic!("no {what} axes"));
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let at = words.iter().position(|w| *w == "degrees").unwrap();
+    words[at - 1].parse().unwrap()
+}
+
+/// The value after `label` (`Area =`, `The torsional stiffness GJ`).
 fn k_value(text: &str, label: &str) -> f64 {
     let line = text
         .lines()
@@ -553,9 +571,22 @@ fn k_report_has_vabs_headings_and_the_analysed_numbers() {
     let mc = k_block(&text, "The 6X6 Mass Matrix at the Mass Center", 6);
     assert!(mc[0][4].abs() < 1e-9 * mc[0][0] && mc[1][3].abs() < 1e-9 * mc[0][0]);
     assert!(close(mc[4][4], rho * b * h.powi(3) / 12.0, 1e-9));
-    assert!(close(k_value(&text, "Xm2 ="), 0.02, 1e-9));
-    assert!(close(k_value(&text, "Xt3 ="), -0.01, 1e-9));
-    assert!(close(k_value(&text, "Xg2 ="), 0.02, 1e-9));
+    let mass_centre = k_point(&text, "The Mass Center of the Cross Section");
+    assert!(close(mass_centre[0], 0.02, 1e-9) && close(mass_centre[1], -0.01, 1e-9));
+    assert!(close(
+        k_point(&text, "The Tension Center of the Cross Section")[1],
+        -0.01,
+        1e-9
+    ));
+    assert!(close(
+        k_point(&text, "The Geometric Center of the Cross Section")[0],
+        0.02,
+        1e-9
+    ));
+    // A rectangle's principal axes are the mesh axes.
+    for what in ["inertial", "bending", "shear"] {
+        assert!(k_angle(&text, what).abs() < 1e-6, "{what}");
+    }
     assert!(close(k_value(&text, "Area ="), b * h, 1e-10));
     assert!(close(
         k_value(&text, "Mass per unit span"),
@@ -584,7 +615,11 @@ fn k_report_has_vabs_headings_and_the_analysed_numbers() {
         g * saint_venant_j(b, h),
         2e-3
     ));
-    assert!(close(k_value(&text, "Xs2 ="), 0.02, 1e-6));
+    let shear_centre = k_point(
+        &text,
+        "The Generalized Shear Center of the Cross Section in the User Coordinate System",
+    );
+    assert!(close(shear_centre[0], 0.02, 1e-6) && close(shear_centre[1], -0.01, 1e-6));
     assert!(
         k_block(
             &text,
@@ -593,4 +628,26 @@ fn k_report_has_vabs_headings_and_the_analysed_numbers() {
         )[0][0]
             > 0.0
     );
+}
+
+#[test]
+fn k_report_angles_follow_a_turned_rectangle() {
+    // The rectangle turned by 30° about x1: its principal inertial, bending and shear axes turn with it,
+    // and the bending angle is the JSON property `principal_bending_angle_deg`.
+    let mut mesh = rect(0.1, 0.05, 12, 6, Kind::Q8, iso(70e9, 0.3, 2700.0));
+    drop_unused(&mut mesh);
+    let (s, c) = 30f64.to_radians().sin_cos();
+    for p in &mut mesh.nodes {
+        *p = [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+    }
+    let section = analyze_default(&mesh);
+    let text = k_report(&section);
+    assert!((section.properties.principal_bending_angle_deg - 30.0).abs() < 1e-6);
+    for what in ["inertial", "bending", "shear"] {
+        assert!(
+            (k_angle(&text, what) - 30.0).abs() < 1e-6,
+            "{what}: {}",
+            k_angle(&text, what)
+        );
+    }
 }

@@ -847,19 +847,25 @@ fn es(v: f64) -> String {
     format!("{:>20}", format!("{m}E{sign}{:02}", e.abs()))
 }
 
-/// The angle (degrees) turning the axes of the symmetric 2x2 `a` to its principal axes, the first
-/// principal value the larger, and the two values.
-fn principal(a: &Matrix2<f64>) -> (f64, f64, f64) {
+/// The angle (degrees) turning the axes of the symmetric 2x2 `a` to its principal axes, and the two
+/// principal values: with `larger_first` the first value is the larger (angle in (−90°, 90°]), else the
+/// principal axes are those nearest the mesh axes (angle in [−45°, 45°]).
+fn principal(a: &Matrix2<f64>, larger_first: bool) -> (f64, f64, f64) {
     let (p, b, q) = (a[(0, 0)], a[(0, 1)], a[(1, 1)]);
     let scale = p.abs().max(q.abs());
+    let quarter = std::f64::consts::FRAC_PI_4;
     let phi = if (2.0 * b).abs() <= 1e-12 * scale {
-        if p >= q {
+        if p >= q || !larger_first {
             0.0
         } else {
             std::f64::consts::FRAC_PI_2
         }
-    } else {
+    } else if larger_first {
         0.5 * (2.0 * b).atan2(p - q)
+    } else if p == q {
+        quarter.copysign(b)
+    } else {
+        0.5 * (2.0 * b / (p - q)).atan()
     };
     let (s, c) = phi.sin_cos();
     let first = c * c * p + 2.0 * c * s * b + s * s * q;
@@ -897,6 +903,17 @@ pub fn k_report(section: &Section) -> String {
     let value = |s: &mut String, label: &str, v: f64| {
         s.push_str(&format!(" {label:<40}{}\n", es(v)));
     };
+    // A point as VABS 4 prints it: both coordinates on the line after the heading's blank line.
+    let point = |s: &mut String, [x2, x3]: [f64; 2]| {
+        s.push_str(&format!(" {}{}\n", es(x2), es(x3)));
+    };
+    // VABS's sentence for the angle of principal axes (readers take the number before "degrees").
+    let axes = |s: &mut String, what: &str, deg: f64| {
+        s.push_str(&format!(
+            " The principal {what} axes rotated from user coordinate system by {} degrees about the positive direction of x1 axis.\n",
+            es(deg).trim()
+        ));
+    };
     // VABS prints the product of inertia at (5, 6) with the opposite sign to our mass matrix
     // (docs/theory/section-analysis.md §2.10): the report follows VABS.
     let vabs_sign = |mut m: Matrix6<f64>| {
@@ -910,8 +927,7 @@ pub fn k_report(section: &Section) -> String {
     title(&mut s, "The 6X6 Mass Matrix");
     rows6(&mut s, &m6);
     title(&mut s, "The Mass Center of the Cross Section");
-    value(&mut s, "Xm2 =", xm2);
-    value(&mut s, "Xm3 =", xm3);
+    point(&mut s, [xm2, xm3]);
     let mu = mm[0];
     let mc = mass_matrix(&[
         mu,
@@ -923,12 +939,10 @@ pub fn k_report(section: &Section) -> String {
     ]);
     title(&mut s, "The 6X6 Mass Matrix at the Mass Center");
     rows6(&mut s, &vabs_sign(mc));
-    let (angle, i22, i33) = principal(&Matrix2::new(
-        mc[(4, 4)],
-        mc[(4, 5)],
-        mc[(5, 4)],
-        mc[(5, 5)],
-    ));
+    let (angle, i22, i33) = principal(
+        &Matrix2::new(mc[(4, 4)], mc[(4, 5)], mc[(5, 4)], mc[(5, 5)]),
+        false,
+    );
     title(
         &mut s,
         "The Mass Properties with respect to Principal Inertial Axes",
@@ -941,7 +955,7 @@ pub fn k_report(section: &Section) -> String {
     );
     value(&mut s, "Principal mass moments of inertia i22  =", i22);
     value(&mut s, "Principal mass moments of inertia i33  =", i33);
-    value(&mut s, "Principal inertial axes angle (deg)    =", angle);
+    axes(&mut s, "inertial", angle);
     let rg = if mu > 0.0 {
         ((i22 + i33) / mu).sqrt()
     } else {
@@ -957,8 +971,7 @@ pub fn k_report(section: &Section) -> String {
         }
     }
     title(&mut s, "The Geometric Center of the Cross Section");
-    value(&mut s, "Xg2 =", g2 / a);
-    value(&mut s, "Xg3 =", g3 / a);
+    point(&mut s, [g2 / a, g3 / a]);
     title(&mut s, "The Area of the Cross Section");
     value(&mut s, "Area =", p.area);
     let a4 = mat4_to_na(&p.classical_stiffness);
@@ -975,8 +988,7 @@ pub fn k_report(section: &Section) -> String {
     rows4(&mut s, &f4);
     let [xt2, xt3] = p.tension_center;
     title(&mut s, "The Tension Center of the Cross Section");
-    value(&mut s, "Xt2 =", xt2);
-    value(&mut s, "Xt3 =", xt3);
+    point(&mut s, [xt2, xt3]);
     s.push('\n');
     value(
         &mut s,
@@ -988,12 +1000,11 @@ pub fn k_report(section: &Section) -> String {
         "The torsional stiffness GJ             =",
         1.0 / f4[(1, 1)],
     );
-    let (bend, c22, c33) = principal(&Matrix2::new(
-        f4[(2, 2)],
-        f4[(2, 3)],
-        f4[(3, 2)],
-        f4[(3, 3)],
-    ));
+    // Softest bending axis first, as `principal_bending_angle_deg` of the properties.
+    let (bend, c22, c33) = principal(
+        &Matrix2::new(f4[(2, 2)], f4[(2, 3)], f4[(3, 2)], f4[(3, 3)]),
+        true,
+    );
     value(
         &mut s,
         "Principal bending stiffness EI22       =",
@@ -1004,7 +1015,7 @@ pub fn k_report(section: &Section) -> String {
         "Principal bending stiffness EI33       =",
         1.0 / c33,
     );
-    value(&mut s, "Principal bending axes angle (deg)     =", bend);
+    axes(&mut s, "bending", bend);
     let k6 = mat6_to_na(&p.timoshenko_stiffness);
     let f6 = k6.try_inverse().unwrap_or_else(Matrix6::zeros);
     title(
@@ -1022,20 +1033,17 @@ pub fn k_report(section: &Section) -> String {
         &mut s,
         "The Generalized Shear Center of the Cross Section in the User Coordinate System",
     );
-    value(&mut s, "Xs2 =", xs2);
-    value(&mut s, "Xs3 =", xs3);
+    point(&mut s, [xs2, xs3]);
     s.push('\n');
     // Shear compliance about the shear centre (forces move with the reference point, K_P = T K Tᵀ).
     let t = transfer_matrix(p.shear_center);
     let fs = (t * k6 * t.transpose())
         .try_inverse()
         .unwrap_or_else(Matrix6::zeros);
-    let (shear, s22, s33) = principal(&Matrix2::new(
-        fs[(1, 1)],
-        fs[(1, 2)],
-        fs[(2, 1)],
-        fs[(2, 2)],
-    ));
+    let (shear, s22, s33) = principal(
+        &Matrix2::new(fs[(1, 1)], fs[(1, 2)], fs[(2, 1)], fs[(2, 2)]),
+        false,
+    );
     value(
         &mut s,
         "Principal shear stiffness GA22         =",
@@ -1046,6 +1054,6 @@ pub fn k_report(section: &Section) -> String {
         "Principal shear stiffness GA33         =",
         1.0 / s33,
     );
-    value(&mut s, "Principal shear axes angle (deg)       =", shear);
+    axes(&mut s, "shear", shear);
     s
 }
