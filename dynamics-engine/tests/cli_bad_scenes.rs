@@ -224,3 +224,119 @@ fn broken_json_and_missing_file() {
         .unwrap();
     one_line_error(&o, &["scene: cannot read"], "a missing scene file");
 }
+
+#[test]
+fn time_function_errors_name_the_field_path() {
+    // The hinge made a driven revolute with the drive `phi`; every failure names the path inside it.
+    fn driven(s: &mut Value, phi: Value) {
+        s["joints"][1]["type"] = json!("driven_revolute");
+        s["joints"][1]["phi"] = phi;
+    }
+    type Mutation = fn(&mut Value);
+    let cases: Vec<(&str, Mutation, Vec<&str>)> = vec![
+        (
+            "unknown kind",
+            |s| driven(s, json!({"kind": "cosine", "target": 1.0})),
+            vec![
+                "joints[1].phi.kind: unknown kind 'cosine'",
+                "cosine_ramp",
+                "table",
+            ],
+        ),
+        (
+            "table out of order",
+            |s| {
+                driven(
+                    s,
+                    json!({"kind": "table", "times": [0, 0.1, 0.2, 0.3, 0.25], "values": [0, 1, 2, 3, 4]}),
+                )
+            },
+            vec!["joints[1].phi.times[4]", "increase strictly"],
+        ),
+        (
+            "table lengths",
+            |s| {
+                driven(
+                    s,
+                    json!({"kind": "table", "times": [0, 1, 2], "values": [0, 1]}),
+                )
+            },
+            vec!["joints[1].phi.values", "2 entries for 3 times"],
+        ),
+        (
+            "missing field",
+            |s| driven(s, json!({"kind": "cosine_ramp", "target": 1.0})),
+            vec!["joints[1].phi.duration: missing"],
+        ),
+        (
+            "field of another kind",
+            |s| {
+                driven(
+                    s,
+                    json!({"kind": "harmonic", "amplitude": 1.0, "freq": 2.0}),
+                )
+            },
+            vec![
+                "joints[1].phi.freq: unknown field for kind 'harmonic'",
+                "frequency",
+            ],
+        ),
+        (
+            "wrong type",
+            |s| {
+                driven(
+                    s,
+                    json!({"kind": "harmonic", "amplitude": "big", "frequency": 2.0}),
+                )
+            },
+            vec!["joints[1].phi.amplitude:", "expected f64"],
+        ),
+        (
+            "nested unknown kind",
+            |s| {
+                driven(
+                    s,
+                    json!({"kind": "piecewise", "segments": [
+                        {"start": 0, "function": {"kind": "constant", "value": 0}},
+                        {"start": 1, "function": {"kind": "hold"}}]}),
+                )
+            },
+            vec!["joints[1].phi.segments[1].function.kind: unknown kind 'hold'"],
+        ),
+        (
+            "segments out of order",
+            |s| {
+                driven(
+                    s,
+                    json!({"kind": "piecewise", "segments": [
+                        {"start": 1, "function": {"kind": "constant", "value": 0}},
+                        {"start": 1, "function": {"kind": "constant", "value": 1}}]}),
+                )
+            },
+            vec!["joints[1].phi.segments[1].start", "increase strictly"],
+        ),
+        (
+            "negative delay",
+            |s| {
+                driven(
+                    s,
+                    json!({"kind": "delay", "delay": -1, "function": {"kind": "constant_rate", "rate": 1}}),
+                )
+            },
+            vec!["joints[1].phi.delay", "negative"],
+        ),
+        (
+            "load time kind",
+            |s| {
+                s["loads"] = json!([{"type": "nodal_load", "body": "beam2", "point": [2, 0, 0],
+                    "force": [0, 1, 0], "time": {"kind": "step"}}])
+            },
+            vec!["loads[0].time.kind: unknown kind 'step'"],
+        ),
+    ];
+    for (tag, mutate, expect) in cases {
+        let mut s = base();
+        mutate(&mut s);
+        assert_bad(tag, &s.to_string(), &expect);
+    }
+}

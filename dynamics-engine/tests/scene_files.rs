@@ -1,7 +1,7 @@
 //! The shipped scenes parse, validate, and carry the data their descriptions claim.
 //! References: the seed's Tables 1 and 2 (four-bar bar properties and the square sections they
 //! come from), docs/benchmark-problems.md §1.1–1.2 (geometry, joint axes, 2016 parameters).
-use dynamics_engine::scene::{Drive, JointKind, Scheme, ValidScene};
+use dynamics_engine::scene::{JointKind, Scheme, TimeFunction, ValidScene};
 use std::path::Path;
 use test_support::rel;
 
@@ -86,7 +86,7 @@ fn four_bar_scene_has_the_seed_data() {
     assert_eq!(a.kind, JointKind::DrivenRevolute);
     assert_eq!(
         a.phi,
-        Some(Drive::ConstantRate {
+        Some(TimeFunction::ConstantRate {
             rate: 20.0,
             phi0: 0.0
         })
@@ -116,7 +116,7 @@ fn four_bar_2016_scene_has_the_benchmark_data() {
     assert!((207e9 * 0.016f64.powi(2) - 52.99e6).abs() < 1e-3 * 52.99e6);
     assert_eq!(
         s.joints[0].phi,
-        Some(Drive::ConstantRate {
+        Some(TimeFunction::ConstantRate {
             rate: -0.6,
             phi0: 0.0
         })

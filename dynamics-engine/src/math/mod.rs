@@ -1,9 +1,11 @@
 //! The mathematics the mechanics is written in: forward-mode dual numbers and small fixed-size
 //! vectors over them ([`autodiff`]), the Cayley rotation map and its identities ([`rotation`]),
-//! Lagrange shape functions and Gauss rules ([`interpolation`]). No mechanics here.
+//! Lagrange shape functions and Gauss rules ([`interpolation`]), scalar functions of time with their
+//! derivatives ([`time_function`]). No mechanics here.
 pub mod autodiff;
 pub mod interpolation;
 pub mod rotation;
+pub mod time_function;
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 

@@ -206,7 +206,7 @@ pub fn build_with(scene: &ValidScene, laws: &[BodyLaw]) -> Result<Built, SceneEr
                 let drive = j.phi.clone().expect("a valid scene");
                 JointKind::DrivenRevolute {
                     axis: v3(j.axis.expect("a valid scene")).normalize(),
-                    phi: Arc::new(move |t| sign * drive.phi(t)),
+                    phi: Arc::new(move |t| sign * drive.value(t)),
                 }
             }
             scene::JointKind::Flexible => JointKind::Flexible {
@@ -251,7 +251,8 @@ pub fn build_with(scene: &ValidScene, laws: &[BodyLaw]) -> Result<Built, SceneEr
                     (v3(*moment), V3::zeros())
                 };
                 let scale: Option<Arc<dyn Fn(f64) -> f64 + Send + Sync>> = match time {
-                    TimeFunction::Constant => None,
+                    // an unscaled load keeps the path without a scale (as before time functions had values)
+                    TimeFunction::Constant { value } if *value == 1.0 => None,
                     tf => {
                         let tf = tf.clone();
                         Some(Arc::new(move |t| tf.value(t)))

@@ -135,7 +135,7 @@ pub struct Joint {
     pub axis: Option<Vec3>,
     /// Prescribed relative rotation of a driven revolute joint.
     #[serde(default)]
-    pub phi: Option<Drive>,
+    pub phi: Option<TimeFunction>,
     /// Flexible joint: 6x6 stiffness (row-major) of the relative displacement and rotation
     /// `[u1, u2, u3, θ1, θ2, θ3]` of the second body with respect to the first, in the joint frame
     /// (the first body's node frame, rotated with the mean rotation of both; ground: global axes),
@@ -153,56 +153,6 @@ pub enum JointKind {
     Spherical,
     Rigid,
     Flexible,
-}
-
-/// A prescribed angle history `phi(t)` in rad.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum Drive {
-    /// `phi = phi0 + rate·t`.
-    ConstantRate {
-        rate: f64,
-        #[serde(default)]
-        phi0: f64,
-    },
-    /// Smooth spin-up to `rate` over `ramp_time` (docs/benchmark-problems.md §2.4):
-    /// `phi = (rate/T)[t²/2 + (T/2π)²(cos(2πt/T) − 1)]` for `t < T`, `rate·(t − T/2)` after.
-    SmoothRamp { rate: f64, ramp_time: f64 },
-}
-
-impl Drive {
-    /// `phi(t)` in rad.
-    pub fn phi(&self, t: f64) -> f64 {
-        match *self {
-            Drive::ConstantRate { rate, phi0 } => phi0 + rate * t,
-            Drive::SmoothRamp { rate, ramp_time } => {
-                let tt = ramp_time;
-                if t < tt {
-                    let c = tt / (2.0 * std::f64::consts::PI);
-                    rate / tt
-                        * (0.5 * t * t
-                            + c * c * ((2.0 * std::f64::consts::PI * t / tt).cos() - 1.0))
-                } else {
-                    rate * (t - 0.5 * tt)
-                }
-            }
-        }
-    }
-    /// `dphi/dt` in rad/s.
-    pub fn rate(&self, t: f64) -> f64 {
-        match *self {
-            Drive::ConstantRate { rate, .. } => rate,
-            Drive::SmoothRamp { rate, ramp_time } => {
-                if t < ramp_time {
-                    rate / ramp_time
-                        * (t - ramp_time / (2.0 * std::f64::consts::PI)
-                            * (2.0 * std::f64::consts::PI * t / ramp_time).sin())
-                } else {
-                    rate
-                }
-            }
-        }
-    }
 }
 
 /// External loads.
@@ -228,34 +178,269 @@ pub enum Load {
     },
 }
 
-/// Scalar time history multiplying a load.
-#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum TimeFunction {
-    #[default]
-    Constant,
-    /// Linear rise from 0 at t = 0 to 1 at `t_rise`, then 1.
-    Ramp { t_rise: f64 },
-    /// Triangle pulse: 0 → 1 at `t_peak` → 0 at `t_end`, then 0.
-    Triangle { t_peak: f64, t_end: f64 },
+pub use crate::math::time_function::{Interpolation, Segment, TimeFunction};
+
+/// The kinds of [`TimeFunction`] a scene may name in `kind`.
+pub const TIME_FUNCTION_KINDS: [&str; 10] = [
+    "constant",
+    "ramp",
+    "triangle",
+    "constant_rate",
+    "smooth_ramp",
+    "table",
+    "harmonic",
+    "cosine_ramp",
+    "piecewise",
+    "delay",
+];
+
+/// The fields of a time function of kind `kind` (besides `kind`).
+fn time_function_fields(kind: &str) -> &'static [&'static str] {
+    match kind {
+        "constant" => &["value"],
+        "ramp" => &["t_rise"],
+        "triangle" => &["t_peak", "t_end"],
+        "constant_rate" => &["rate", "phi0"],
+        "smooth_ramp" => &["rate", "ramp_time"],
+        "table" => &["times", "values", "derivatives", "interpolation"],
+        "harmonic" => &["amplitude", "frequency", "phase", "offset"],
+        "cosine_ramp" => &["target", "duration", "initial"],
+        "piecewise" => &["segments"],
+        "delay" => &["delay", "function"],
+        _ => &[],
+    }
 }
 
-impl TimeFunction {
-    pub fn value(&self, t: f64) -> f64 {
-        match *self {
-            TimeFunction::Constant => 1.0,
-            TimeFunction::Ramp { t_rise } => (t / t_rise).clamp(0.0, 1.0),
-            TimeFunction::Triangle { t_peak, t_end } => {
-                if t <= 0.0 || t >= t_end {
-                    0.0
-                } else if t <= t_peak {
-                    t / t_peak
-                } else {
-                    (t_end - t) / (t_end - t_peak)
+/// The fields of an object at `path`, read one by one so that an error names the field.
+struct Fields<'a> {
+    map: &'a serde_json::Map<String, serde_json::Value>,
+    path: &'a str,
+}
+
+impl Fields<'_> {
+    fn field(&self, key: &str) -> String {
+        if self.path.is_empty() {
+            key.to_string()
+        } else {
+            format!("{}.{key}", self.path)
+        }
+    }
+    fn get<T: DeserializeOwned>(&self, key: &str) -> Result<Option<T>, SceneError> {
+        match self.map.get(key) {
+            None => Ok(None),
+            Some(v) => at(v.clone(), &self.field(key)).map(Some),
+        }
+    }
+    fn need<T: DeserializeOwned>(&self, key: &str, what: &str) -> Result<T, SceneError> {
+        self.get(key)?
+            .ok_or_else(|| SceneError::new(self.field(key), format!("missing ({what})")))
+    }
+    fn number(&self, key: &str, what: &str) -> Result<f64, SceneError> {
+        self.need(key, what)
+    }
+    fn number_or(&self, key: &str, default: f64) -> Result<f64, SceneError> {
+        Ok(self.get(key)?.unwrap_or(default))
+    }
+    fn numbers(&self, key: &str, what: &str) -> Result<Vec<f64>, SceneError> {
+        match self.map.get(key) {
+            None => Err(SceneError::new(
+                self.field(key),
+                format!("missing ({what})"),
+            )),
+            Some(v) => list_at(v.clone(), &self.field(key)),
+        }
+    }
+}
+
+/// Parse a time function from its JSON form; every error names its path under `path`
+/// (`joints[3].phi.kind`, `loads[0].time.segments[1].function.rate`).
+pub fn time_function_at(v: &serde_json::Value, path: &str) -> Result<TimeFunction, SceneError> {
+    let here = |key: &str| {
+        if path.is_empty() {
+            key.to_string()
+        } else {
+            format!("{path}.{key}")
+        }
+    };
+    let root = if path.is_empty() {
+        "time function"
+    } else {
+        path
+    };
+    let Some(map) = v.as_object() else {
+        return Err(SceneError::new(
+            root,
+            format!(
+                "expected an object with a 'kind' (one of {})",
+                TIME_FUNCTION_KINDS.join(", ")
+            ),
+        ));
+    };
+    let kind = match map.get("kind") {
+        None => {
+            return Err(SceneError::new(
+                here("kind"),
+                format!("missing (one of {})", TIME_FUNCTION_KINDS.join(", ")),
+            ))
+        }
+        Some(serde_json::Value::String(k)) if TIME_FUNCTION_KINDS.contains(&k.as_str()) => {
+            k.as_str()
+        }
+        Some(other) => {
+            let name = match other {
+                serde_json::Value::String(k) => format!("'{k}'"),
+                v => v.to_string(),
+            };
+            return Err(SceneError::new(
+                here("kind"),
+                format!(
+                    "unknown kind {name} (expected one of {})",
+                    TIME_FUNCTION_KINDS.join(", ")
+                ),
+            ));
+        }
+    };
+    let allowed = time_function_fields(kind);
+    if let Some(key) = map
+        .keys()
+        .find(|k| *k != "kind" && !allowed.contains(&k.as_str()))
+    {
+        return Err(SceneError::new(
+            here(key),
+            format!(
+                "unknown field for kind '{kind}' (expected {})",
+                allowed.join(", ")
+            ),
+        ));
+    }
+    let f = Fields { map, path };
+    Ok(match kind {
+        "constant" => TimeFunction::Constant {
+            value: f.number_or("value", 1.0)?,
+        },
+        "ramp" => TimeFunction::Ramp {
+            t_rise: f.number("t_rise", "rise time, s")?,
+        },
+        "triangle" => TimeFunction::Triangle {
+            t_peak: f.number("t_peak", "time of the peak, s")?,
+            t_end: f.number("t_end", "end of the pulse, s")?,
+        },
+        "constant_rate" => TimeFunction::ConstantRate {
+            rate: f.number("rate", "rate per s")?,
+            phi0: f.number_or("phi0", 0.0)?,
+        },
+        "smooth_ramp" => TimeFunction::SmoothRamp {
+            rate: f.number("rate", "final rate per s")?,
+            ramp_time: f.number("ramp_time", "duration of the ramp, s")?,
+        },
+        "table" => TimeFunction::Table {
+            times: f.numbers("times", "knot times, s")?,
+            values: f.numbers("values", "one value per time")?,
+            derivatives: match map.get("derivatives") {
+                None => None,
+                Some(_) => Some(f.numbers("derivatives", "one slope per time")?),
+            },
+            interpolation: match f.get::<String>("interpolation")?.as_deref() {
+                None | Some("cubic_hermite") => Interpolation::CubicHermite,
+                Some("linear") => Interpolation::Linear,
+                Some(other) => {
+                    return Err(SceneError::new(
+                        here("interpolation"),
+                        format!("unknown interpolation '{other}' (expected cubic_hermite, linear)"),
+                    ))
                 }
+            },
+        },
+        "harmonic" => TimeFunction::Harmonic {
+            amplitude: f.number("amplitude", "amplitude")?,
+            frequency: f.number("frequency", "frequency, Hz")?,
+            phase: f.number_or("phase", 0.0)?,
+            offset: f.number_or("offset", 0.0)?,
+        },
+        "cosine_ramp" => TimeFunction::CosineRamp {
+            target: f.number("target", "value held after the ramp")?,
+            duration: f.number("duration", "duration of the ramp, s")?,
+            initial: f.number_or("initial", 0.0)?,
+        },
+        "piecewise" => {
+            let list = match map.get("segments") {
+                Some(serde_json::Value::Array(a)) => a,
+                Some(_) => {
+                    return Err(SceneError::new(
+                        here("segments"),
+                        "expected a list of {start, function}",
+                    ))
+                }
+                None => {
+                    return Err(SceneError::new(
+                        here("segments"),
+                        "missing (a list of {start, function})",
+                    ))
+                }
+            };
+            let mut segments = Vec::with_capacity(list.len());
+            for (k, item) in list.iter().enumerate() {
+                let sp = format!("{}[{k}]", here("segments"));
+                let Some(m) = item.as_object() else {
+                    return Err(SceneError::new(sp, "expected an object {start, function}"));
+                };
+                if let Some(key) = m.keys().find(|k| *k != "start" && *k != "function") {
+                    return Err(SceneError::new(
+                        format!("{sp}.{key}"),
+                        "unknown field (expected start, function)",
+                    ));
+                }
+                let sf = Fields { map: m, path: &sp };
+                let start = sf.number("start", "time at which the segment takes over, s")?;
+                let function = match m.get("function") {
+                    Some(v) => time_function_at(v, &format!("{sp}.function"))?,
+                    None => {
+                        return Err(SceneError::new(
+                            format!("{sp}.function"),
+                            "missing (the segment's time function)",
+                        ))
+                    }
+                };
+                segments.push(Segment { start, function });
+            }
+            TimeFunction::Piecewise { segments }
+        }
+        "delay" => TimeFunction::Delay {
+            delay: f.number("delay", "start delay, s")?,
+            function: Box::new(match map.get("function") {
+                Some(v) => time_function_at(v, &here("function"))?,
+                None => {
+                    return Err(SceneError::new(
+                        here("function"),
+                        "missing (the delayed time function)",
+                    ))
+                }
+            }),
+        },
+        _ => unreachable!("kinds are checked above"),
+    })
+}
+
+/// Scene files deserialize time functions through [`time_function_at`] (paths relative to the function);
+/// [`Scene::from_json`] calls it first with the full path, so its errors name the whole path.
+impl<'de> Deserialize<'de> for TimeFunction {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = serde_json::Value::deserialize(d)?;
+        time_function_at(&v, "").map_err(serde::de::Error::custom)
+    }
+}
+
+/// Parse the time function under `key` of every object in the list `v` named `list` (`joints`), so that its
+/// errors carry the full path (`joints[3].phi.kind`).
+fn check_time_functions(v: &serde_json::Value, list: &str, key: &str) -> Result<(), SceneError> {
+    if let serde_json::Value::Array(items) = v {
+        for (i, item) in items.iter().enumerate() {
+            if let Some(tf) = item.get(key).filter(|x| !x.is_null()) {
+                time_function_at(tf, &format!("{list}[{i}].{key}"))?;
             }
         }
     }
+    Ok(())
 }
 
 /// Initial conditions. Default: every body at rest in its reference configuration.
@@ -598,6 +783,11 @@ impl Scene {
             Some(v) => list_at(v, "bodies")?,
             None => return Err(SceneError::new("bodies", "missing (a scene needs bodies)")),
         };
+        for (list, key) in [("joints", "phi"), ("loads", "time")] {
+            if let Some(v) = lists.get(list) {
+                check_time_functions(v, list, key)?;
+            }
+        }
         let joints: Vec<Joint> = lists
             .remove("joints")
             .map(|v| list_at(v, "joints"))
@@ -777,22 +967,6 @@ pub(crate) fn cross(a: Vec3, b: Vec3) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn smooth_ramp_is_continuous_at_ramp_end() {
-        // docs/benchmark-problems.md §2.4: phi and its rate are continuous at t = T_s; rate reaches w_s.
-        let d = Drive::SmoothRamp {
-            rate: 4.0,
-            ramp_time: 15.0,
-        };
-        let eps = 1e-9;
-        assert!((d.phi(15.0 - eps) - d.phi(15.0 + eps)).abs() < 1e-7);
-        assert!((d.rate(15.0 - eps) - 4.0).abs() < 1e-7);
-        // rate is the derivative of phi (central difference, O(h²) ≈ 1e-8 here)
-        let h = 1e-4;
-        let fd = (d.phi(3.0 + h) - d.phi(3.0 - h)) / (2.0 * h);
-        assert!((fd - d.rate(3.0)).abs() < 1e-7);
-    }
 
     #[test]
     fn column_names_follow_the_contract() {

@@ -524,16 +524,7 @@ fn joint(scene: &Scene, f: &str, j: &Joint) -> R {
         j.kind == JointKind::DrivenRevolute,
         "missing (a driven revolute needs phi(t))",
         j.kind,
-        |field, d| match d {
-            Drive::ConstantRate { rate, phi0 } => {
-                finite(&format!("{field}.rate"), *rate)?;
-                finite(&format!("{field}.phi0"), *phi0)
-            }
-            Drive::SmoothRamp { rate, ramp_time } => {
-                finite(&format!("{field}.rate"), *rate)?;
-                positive(&format!("{field}.ramp_time"), *ramp_time)
-            }
-        },
+        time_function,
     )?;
     kind_field(
         f,
@@ -590,18 +581,145 @@ fn load(scene: &Scene, f: &str, l: &Load) -> R {
                     format!("not at a node of body '{body}' (nearest node {d:.3e} m away)"),
                 );
             }
-            match *time {
-                TimeFunction::Constant => Ok(()),
-                TimeFunction::Ramp { t_rise } => positive(&format!("{f}.time.t_rise"), t_rise),
-                TimeFunction::Triangle { t_peak, t_end } => {
-                    positive(&format!("{f}.time.t_peak"), t_peak)?;
-                    positive(&format!("{f}.time.t_end"), t_end)?;
-                    if t_end <= t_peak {
-                        return err(format!("{f}.time.t_end"), "must be after t_peak");
-                    }
-                    Ok(())
-                }
+            time_function(&format!("{f}.time"), time)
+        }
+    }
+}
+
+/// A time function's numbers are finite, its durations positive, its knots and segment starts strictly
+/// increasing (each failure names the field under `f`: `joints[3].phi.times[4]`).
+pub fn time_function(f: &str, tf: &TimeFunction) -> R {
+    let increasing = |field: &str, xs: &[f64]| -> R {
+        for (k, x) in xs.iter().enumerate() {
+            finite(&format!("{field}[{k}]"), *x)?;
+            if k > 0 && *x <= xs[k - 1] {
+                return err(
+                    format!("{field}[{k}]"),
+                    format!(
+                        "not after the previous one ({x} <= {}); times must increase strictly",
+                        xs[k - 1]
+                    ),
+                );
             }
+        }
+        Ok(())
+    };
+    match tf {
+        TimeFunction::Constant { value } => finite(&format!("{f}.value"), *value),
+        TimeFunction::Ramp { t_rise } => positive(&format!("{f}.t_rise"), *t_rise),
+        TimeFunction::Triangle { t_peak, t_end } => {
+            positive(&format!("{f}.t_peak"), *t_peak)?;
+            positive(&format!("{f}.t_end"), *t_end)?;
+            if t_end <= t_peak {
+                return err(format!("{f}.t_end"), "must be after t_peak");
+            }
+            Ok(())
+        }
+        TimeFunction::ConstantRate { rate, phi0 } => {
+            finite(&format!("{f}.rate"), *rate)?;
+            finite(&format!("{f}.phi0"), *phi0)
+        }
+        TimeFunction::SmoothRamp { rate, ramp_time } => {
+            finite(&format!("{f}.rate"), *rate)?;
+            positive(&format!("{f}.ramp_time"), *ramp_time)
+        }
+        TimeFunction::Table {
+            times,
+            values,
+            derivatives,
+            interpolation,
+        } => {
+            if times.len() < 2 {
+                return err(
+                    format!("{f}.times"),
+                    format!("at least two knots are needed, got {}", times.len()),
+                );
+            }
+            increasing(&format!("{f}.times"), times)?;
+            let same_length = |name: &str, xs: &[f64]| -> R {
+                if xs.len() != times.len() {
+                    return err(
+                        format!("{f}.{name}"),
+                        format!(
+                            "{} entries for {} times (one per time expected)",
+                            xs.len(),
+                            times.len()
+                        ),
+                    );
+                }
+                for (k, x) in xs.iter().enumerate() {
+                    finite(&format!("{f}.{name}[{k}]"), *x)?;
+                }
+                Ok(())
+            };
+            same_length("values", values)?;
+            if let Some(d) = derivatives {
+                if *interpolation == Interpolation::Linear {
+                    return err(
+                        format!("{f}.derivatives"),
+                        "not used by 'linear' interpolation (slopes are for cubic_hermite)",
+                    );
+                }
+                same_length("derivatives", d)?;
+            }
+            Ok(())
+        }
+        TimeFunction::Harmonic {
+            amplitude,
+            frequency,
+            phase,
+            offset,
+        } => {
+            finite(&format!("{f}.amplitude"), *amplitude)?;
+            finite(&format!("{f}.frequency"), *frequency)?;
+            if *frequency < 0.0 {
+                return err(
+                    format!("{f}.frequency"),
+                    format!("must not be negative, got {frequency} Hz"),
+                );
+            }
+            finite(&format!("{f}.phase"), *phase)?;
+            finite(&format!("{f}.offset"), *offset)
+        }
+        TimeFunction::CosineRamp {
+            target,
+            duration,
+            initial,
+        } => {
+            finite(&format!("{f}.target"), *target)?;
+            positive(&format!("{f}.duration"), *duration)?;
+            finite(&format!("{f}.initial"), *initial)
+        }
+        TimeFunction::Piecewise { segments } => {
+            if segments.is_empty() {
+                return err(format!("{f}.segments"), "empty (give at least one segment)");
+            }
+            for (k, s) in segments.iter().enumerate() {
+                let sf = format!("{f}.segments[{k}]");
+                finite(&format!("{sf}.start"), s.start)?;
+                if k > 0 && s.start <= segments[k - 1].start {
+                    return err(
+                        format!("{sf}.start"),
+                        format!(
+                            "not after the previous segment's start ({} <= {}); starts must increase strictly",
+                            s.start,
+                            segments[k - 1].start
+                        ),
+                    );
+                }
+                time_function(&format!("{sf}.function"), &s.function)?;
+            }
+            Ok(())
+        }
+        TimeFunction::Delay { delay, function } => {
+            finite(&format!("{f}.delay"), *delay)?;
+            if *delay < 0.0 {
+                return err(
+                    format!("{f}.delay"),
+                    format!("must not be negative, got {delay} s"),
+                );
+            }
+            time_function(&format!("{f}.function"), function)
         }
     }
 }
