@@ -340,3 +340,45 @@ fn time_function_errors_name_the_field_path() {
         assert_bad(tag, &s.to_string(), &expect);
     }
 }
+
+#[test]
+fn sensor_frame_errors_name_the_field_path() {
+    type Mutation = fn(&mut Value);
+    let cases: Vec<(&str, Mutation, Vec<&str>)> = vec![
+        (
+            "unknown frame body",
+            |s| s["sensors"][1]["frame"] = json!({"body": "beam9", "point": [0, 0, 0]}),
+            vec!["sensors[1].frame.body: unknown body 'beam9'"],
+        ),
+        (
+            "unknown frame joint",
+            |s| s["sensors"][1]["frame"] = json!({"joint": "elbow"}),
+            vec!["sensors[1].frame.joint: unknown joint 'elbow'"],
+        ),
+        (
+            "frame point off the nodes",
+            |s| s["sensors"][1]["frame"] = json!({"body": "beam1", "point": [0.3, 0, 0]}),
+            vec!["sensors[1].frame.point", "not at a node of body 'beam1'"],
+        ),
+        (
+            "frame without point",
+            |s| s["sensors"][1]["frame"] = json!({"body": "beam1"}),
+            vec!["sensors[1].frame.point: missing"],
+        ),
+        (
+            "frame on a joint sensor",
+            |s| s["sensors"][0]["frame"] = json!({"joint": "hinge"}),
+            vec!["sensors[0].frame", "frames are for point sensors"],
+        ),
+        (
+            "unknown frame field",
+            |s| s["sensors"][1]["frame"] = json!({"node": 3}),
+            vec!["sensors[1]", "unknown field `node`"],
+        ),
+    ];
+    for (tag, mutate, expect) in cases {
+        let mut s = base();
+        mutate(&mut s);
+        assert_bad(tag, &s.to_string(), &expect);
+    }
+}

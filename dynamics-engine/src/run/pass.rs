@@ -1,11 +1,13 @@
 //! One pass: build the model of a valid scene with the given laws, integrate it (or solve the statics),
 //! and sample the sensors, the Gauss-point strains, the energies and the 3-D recovery states after every
-//! accepted step. `timeseries.csv` rows are kept at the scene's `output_interval` (every step when 0; the
-//! first and last always); for statics the time column is the load factor 0 → 1.
+//! accepted step. `timeseries.csv` rows are at the scene's `output_interval` (every step when 0; the
+//! first and last always): at `k·interval` exactly, a step's own row when the step ends there (to 1e-9 of the
+//! interval, as a fixed step that divides the interval does), else a row interpolated inside the step that
+//! crosses it (`SensorSet::sample_between`); for statics the time column is the load factor 0 → 1.
 use super::error::RunError;
 use super::progress::Progress;
 use super::recovery::RecoveryProbe;
-use super::sensors::SensorSet;
+use super::sensors::{NodeStates, SensorSet};
 use super::{RunOptions, RunOutput};
 use crate::integrators::{
     simulate_on, solve_static, Integrator, NewtonStarts, Replay, StaticOptions, StepView,
@@ -223,9 +225,13 @@ struct Recorder {
     /// `E − W` after the previous step.
     last_balance: Option<f64>,
     t_end: f64,
-    /// Output interval of the series (0: every step) and the next output time.
+    /// Output interval of the series (0: every step) and the index `k` of the next output time `k·interval`.
     interval: f64,
-    next_out: f64,
+    next_out: u64,
+    /// With an output interval: the previous accepted state's time, point-sensor node states and row.
+    prev: Option<(f64, NodeStates, Vec<f64>)>,
+    /// Scratch row of the interpolated samples.
+    between: Vec<f64>,
 }
 
 impl Recorder {
@@ -259,7 +265,9 @@ impl Recorder {
             last_balance: None,
             t_end: 0.0,
             interval: 0.0,
-            next_out: 0.0,
+            next_out: 0,
+            prev: None,
+            between: Vec::new(),
         })
     }
 
@@ -277,7 +285,8 @@ impl Recorder {
     fn start_dynamic(&mut self, t_end: f64, interval: f64) {
         self.t_end = t_end;
         self.interval = interval;
-        self.next_out = 0.0;
+        self.next_out = 0;
+        self.prev = None;
     }
 
     /// An accepted dynamic state (step 0 is the initial state).
@@ -306,15 +315,44 @@ impl Recorder {
         }
     }
 
-    /// The row of the series: the first and last states, and those at the output times.
+    /// The rows of the series: the first and last states, and those at the output times (module docs).
     fn record_output_row(&mut self, v: &StepView) {
         let (t_end, interval) = (self.t_end, self.interval);
         let last = v.t >= t_end - 1e-12 * t_end.max(1.0);
-        if v.step == 0 || last || interval == 0.0 || v.t >= self.next_out - 1e-9 * interval {
+        if v.step == 0 || interval == 0.0 {
             self.series.push(v.t, self.row.clone());
-            while self.next_out <= v.t + 1e-9 * interval.max(1e-300) && interval > 0.0 {
-                self.next_out += interval;
+        } else {
+            let tol = 1e-9 * interval;
+            let mut at_step = false;
+            loop {
+                let tk = self.next_out as f64 * interval;
+                if tk > v.t + tol {
+                    break;
+                }
+                if tk >= v.t - tol {
+                    self.series.push(v.t, self.row.clone());
+                    at_step = true;
+                } else if let Some((t0, a, row0)) = &self.prev {
+                    let b = self.sensors.node_states(v.model);
+                    self.sensors.sample_between(
+                        (*t0, a, row0),
+                        (v.t, &b, &self.row),
+                        tk,
+                        &mut self.between,
+                    );
+                    self.series.push(tk, self.between.clone());
+                }
+                self.next_out += 1;
             }
+            if last && !at_step {
+                self.series.push(v.t, self.row.clone());
+            }
+        }
+        if interval > 0.0 {
+            if v.step == 0 {
+                self.next_out = 1;
+            }
+            self.prev = Some((v.t, self.sensors.node_states(v.model), self.row.clone()));
         }
     }
 

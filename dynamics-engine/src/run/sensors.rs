@@ -9,15 +9,47 @@
 //!   forces in the local deformed section axes `[F1, F2, F3, M1, M2, M3]`, strains
 //!   `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`;
 //! - energy: kinetic, strain and total mechanical energy (kinetic + strain + gravity), J.
+//!
+//! A point sensor with a `frame` reports in that moving frame (origin `o(t)`, axes the columns of `F(t)`, both
+//! of the frame's node): displacement `F(t)ᵀ(x(t) − o(t)) − F(0)ᵀ(X − o(0))`, rotation the rotation vector of
+//! `(F(t)ᵀQ(t))(F(0)ᵀQ0)ᵀ`, both in the frame's axes.
+//!
+//! Rows between the ends of an accepted step ([`SensorSet::sample_between`]): the point sensors are evaluated
+//! on node states interpolated in the step (positions cubic Hermite in time with the step's end velocities,
+//! rotations along the rotation vector of the step's relative rotation); the other columns linearly between
+//! the step's end values.
 use crate::model::{BeamId, Energies, JointId, Model, NodeId, M3, V3};
-use crate::scene::{Built, Scene, SceneError, SensorKind};
+use crate::scene::{frame_node, Built, Scene, SceneError, SensorKind};
 use nalgebra::Rotation3;
 
+/// A sensor frame: its node and the node's reference position and triad.
+#[derive(Clone, Copy)]
+struct Frame {
+    node: NodeId,
+    o0: V3,
+    f0: M3,
+}
+
 enum Probe {
-    Displacement { node: NodeId, x0: V3 },
-    Rotation { node: NodeId, q0: M3 },
-    Joint { id: JointId, sign: f64 },
-    Section { beam: BeamId, s: f64, strains: bool },
+    Displacement {
+        node: NodeId,
+        x0: V3,
+        frame: Option<Frame>,
+    },
+    Rotation {
+        node: NodeId,
+        q0: M3,
+        frame: Option<Frame>,
+    },
+    Joint {
+        id: JointId,
+        sign: f64,
+    },
+    Section {
+        beam: BeamId,
+        s: f64,
+        strains: bool,
+    },
     Energy,
 }
 
@@ -31,12 +63,44 @@ struct Item {
 pub struct SensorSet {
     items: Vec<Item>,
     pub columns: Vec<String>,
+    /// The nodes the point sensors and their frames read, for [`NodeStates`].
+    nodes: Vec<NodeId>,
+}
+
+/// Position, triad, velocity and angular velocity (global) of the nodes the point sensors read, at one time.
+#[derive(Clone, Default)]
+pub struct NodeStates(Vec<(NodeId, V3, M3, V3, V3)>);
+
+impl NodeStates {
+    fn get(&self, n: NodeId) -> (V3, M3, V3, V3) {
+        let &(_, x, q, v, w) = self
+            .0
+            .iter()
+            .find(|e| e.0 == n)
+            .expect("the sensor set lists its nodes");
+        (x, q, v, w)
+    }
+}
+
+/// A node's position and triad at the fraction `s` of a step of length `h` between states `a` and `b`:
+/// position cubic Hermite with the end velocities, triad `exp(s θ) Q_a` with `θ` the rotation vector of
+/// `Q_b Q_aᵀ`.
+fn interpolate(a: (V3, M3, V3, V3), b: (V3, M3, V3, V3), s: f64, h: f64) -> (V3, M3) {
+    let (s2, s3) = (s * s, s * s * s);
+    let x = a.0 * (2.0 * s3 - 3.0 * s2 + 1.0)
+        + a.2 * ((s3 - 2.0 * s2 + s) * h)
+        + b.0 * (-2.0 * s3 + 3.0 * s2)
+        + b.2 * ((s3 - s2) * h);
+    let theta = Rotation3::from_matrix_unchecked(b.1 * a.1.transpose()).scaled_axis();
+    let q = Rotation3::new(theta * s).matrix() * a.1;
+    (x, q)
 }
 
 impl SensorSet {
     /// Resolve every sensor of a validated scene against the built model (reference state).
     pub fn new(scene: &Scene, built: &Built) -> Result<SensorSet, SceneError> {
         let mut items = Vec::new();
+        let mut nodes = Vec::new();
         for (i, s) in scene.sensors.iter().enumerate() {
             let f = format!("sensors[{i}]");
             let body = |field: &str| -> Result<usize, SceneError> {
@@ -52,15 +116,33 @@ impl SensorSet {
                         .point
                         .ok_or_else(|| SceneError::new(format!("{f}.point"), "missing"))?;
                     let node = built.node(scene, bi, p)?;
+                    let frame = match &s.frame {
+                        None => None,
+                        Some(fr) => {
+                            let (fb, fp) = frame_node(scene, fr).ok_or_else(|| {
+                                SceneError::new(format!("{f}.frame"), "unknown body or joint")
+                            })?;
+                            let n = built.node(scene, fb, fp)?;
+                            nodes.push(n);
+                            Some(Frame {
+                                node: n,
+                                o0: built.model.position(n),
+                                f0: built.model.triad(n),
+                            })
+                        }
+                    };
+                    nodes.push(node);
                     if s.kind == SensorKind::PointDisplacement {
                         Probe::Displacement {
                             node,
                             x0: built.model.position(node),
+                            frame,
                         }
                     } else {
                         Probe::Rotation {
                             node,
                             q0: built.model.triad(node),
+                            frame,
                         }
                     }
                 }
@@ -95,10 +177,56 @@ impl SensorSet {
                 sel: s.selected(),
             });
         }
+        nodes.sort_by_key(|n| n.0);
+        nodes.dedup();
         Ok(SensorSet {
             items,
             columns: scene.columns(),
+            nodes,
         })
+    }
+
+    /// The states of the nodes the point sensors read (empty when there are none).
+    pub fn node_states(&self, model: &Model) -> NodeStates {
+        NodeStates(
+            self.nodes
+                .iter()
+                .map(|&n| {
+                    (
+                        n,
+                        model.position(n),
+                        model.triad(n),
+                        model.velocity(n),
+                        model.angular_velocity(n),
+                    )
+                })
+                .collect(),
+        )
+    }
+
+    /// A row at time `t` inside the step from `(t_a, a, row_a)` to `(t_b, b, row_b)` (module docs): point
+    /// sensors on interpolated node states, the other columns linear in time. `out` is cleared first.
+    pub fn sample_between(
+        &self,
+        (t_a, a, row_a): (f64, &NodeStates, &[f64]),
+        (t_b, b, row_b): (f64, &NodeStates, &[f64]),
+        t: f64,
+        out: &mut Vec<f64>,
+    ) {
+        let h = t_b - t_a;
+        let s = (t - t_a) / h;
+        out.clear();
+        out.extend(row_a.iter().zip(row_b).map(|(&ya, &yb)| ya + s * (yb - ya)));
+        let at = |n: NodeId| interpolate(a.get(n), b.get(n), s, h);
+        let mut col = 0;
+        for it in &self.items {
+            if let Some(full) = point_probe(&it.probe, &at) {
+                for (k, &c) in it.sel.iter().enumerate() {
+                    out[col + k] = full[c];
+                }
+            }
+            col += it.sel.len();
+        }
     }
 
     /// Sample every column into `out` (cleared first). Errors name the sensor that failed.
@@ -110,15 +238,10 @@ impl SensorSet {
     ) -> Result<(), String> {
         out.clear();
         for it in &self.items {
+            let at = |n: NodeId| (model.position(n), model.triad(n));
             let full: [f64; 6] = match &it.probe {
-                Probe::Displacement { node, x0 } => {
-                    let d = model.position(*node) - x0;
-                    [d.x, d.y, d.z, 0.0, 0.0, 0.0]
-                }
-                Probe::Rotation { node, q0 } => {
-                    let r = Rotation3::from_matrix_unchecked(model.triad(*node) * q0.transpose());
-                    let v = r.scaled_axis();
-                    [v.x, v.y, v.z, 0.0, 0.0, 0.0]
+                Probe::Displacement { .. } | Probe::Rotation { .. } => {
+                    point_probe(&it.probe, &at).expect("a point probe")
                 }
                 Probe::Joint { id, sign } => {
                     let phi = model.joint_rotation(*id).ok_or_else(|| {
@@ -144,4 +267,33 @@ impl SensorSet {
         }
         Ok(())
     }
+}
+
+/// A point sensor's components from the nodes' positions and triads `at(node)`; `None` for other sensors.
+fn point_probe(probe: &Probe, at: &dyn Fn(NodeId) -> (V3, M3)) -> Option<[f64; 6]> {
+    let v = match probe {
+        Probe::Displacement { node, x0, frame } => {
+            let (x, _) = at(*node);
+            match frame {
+                None => x - x0,
+                Some(fr) => {
+                    let (o, f) = at(fr.node);
+                    f.transpose() * (x - o) - fr.f0.transpose() * (x0 - fr.o0)
+                }
+            }
+        }
+        Probe::Rotation { node, q0, frame } => {
+            let (_, q) = at(*node);
+            let rel = match frame {
+                None => q * q0.transpose(),
+                Some(fr) => {
+                    let (_, f) = at(fr.node);
+                    (f.transpose() * q) * (fr.f0.transpose() * q0).transpose()
+                }
+            };
+            Rotation3::from_matrix_unchecked(rel).scaled_axis()
+        }
+        _ => return None,
+    };
+    Some([v.x, v.y, v.z, 0.0, 0.0, 0.0])
 }

@@ -555,6 +555,43 @@ pub struct Sensor {
     /// Subset of components; default all (see [`SensorKind::components`]).
     #[serde(default)]
     pub components: Option<Vec<String>>,
+    /// Moving frame the point sensors report in (docs/scene-format.md, "Sensors in a moving frame");
+    /// default the global frame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<SensorFrame>,
+}
+
+/// A moving frame for point sensors: a body node's current frame (`body` and `point`, a node of it), or the
+/// frame of a joint's node on its second body (`joint`; its only body when the other side is ground).
+/// The frame's origin is the node's current position, its axes the node's current section triad.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SensorFrame {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body: Option<String>,
+    /// Reference-configuration point of `body` (must be a node of it), global frame, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<Vec3>,
+    /// Name of a joint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint: Option<String>,
+}
+
+/// The body and reference point of the node that carries a sensor frame (`frame.body`/`frame.point`, or the
+/// joint's node on its second body); `None` when a name does not resolve (validation reports it).
+pub fn frame_node(scene: &Scene, frame: &SensorFrame) -> Option<(usize, Vec3)> {
+    if let Some(jn) = &frame.joint {
+        let j = scene
+            .joints
+            .iter()
+            .find(|j| j.name.as_deref() == Some(jn))?;
+        let body = j.bodies.iter().rev().find(|b| *b != GROUND)?;
+        let p = j
+            .point
+            .or_else(|| j.points.as_ref().and_then(|ps| ps.first().copied()))?;
+        return Some((scene.body_index(body)?, p));
+    }
+    Some((scene.body_index(frame.body.as_deref()?)?, frame.point?))
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
@@ -978,6 +1015,7 @@ mod tests {
             point: None,
             station: Some(0.0),
             components: None,
+            frame: None,
         };
         assert_eq!(
             s.columns(),

@@ -893,6 +893,9 @@ fn sensor(scene: &Scene, f: &str, s: &Sensor) -> R {
         }
         SensorKind::Energy => {}
     }
+    if let Some(fr) = &s.frame {
+        sensor_frame(scene, &format!("{f}.frame"), s.kind, fr)?;
+    }
     if s.joint.is_some() && s.kind != SensorKind::JointRotation {
         return err(
             format!("{f}.joint"),
@@ -900,4 +903,58 @@ fn sensor(scene: &Scene, f: &str, s: &Sensor) -> R {
         );
     }
     Ok(())
+}
+
+/// A point sensor's moving frame: `joint` alone, or `body` with `point` at a node of it.
+fn sensor_frame(scene: &Scene, f: &str, kind: SensorKind, fr: &SensorFrame) -> R {
+    if !matches!(
+        kind,
+        SensorKind::PointDisplacement | SensorKind::PointRotation
+    ) {
+        return err(
+            f,
+            format!("not used by a {kind:?} sensor (frames are for point sensors)"),
+        );
+    }
+    match (&fr.joint, &fr.body) {
+        (Some(jn), None) => {
+            if fr.point.is_some() {
+                return err(
+                    format!("{f}.point"),
+                    "not used with 'joint' (the joint fixes the point)",
+                );
+            }
+            let Some(j) = scene.joints.iter().find(|j| j.name.as_deref() == Some(jn)) else {
+                return err(format!("{f}.joint"), format!("unknown joint '{jn}'"));
+            };
+            if frame_node(scene, fr).is_none() {
+                return err(
+                    format!("{f}.joint"),
+                    format!("joint '{jn}' has no body besides ground ({:?})", j.bodies),
+                );
+            }
+            Ok(())
+        }
+        (None, Some(b)) => {
+            let Some(bi) = scene.body_index(b) else {
+                return err(format!("{f}.body"), format!("unknown body '{b}'"));
+            };
+            let Some(p) = &fr.point else {
+                return err(
+                    format!("{f}.point"),
+                    "missing (the node of the body that carries the frame)",
+                );
+            };
+            finite3(&format!("{f}.point"), p)?;
+            if let Err(d) = scene.bodies[bi].node_at(*p) {
+                return err(
+                    format!("{f}.point"),
+                    format!("not at a node of body '{b}' (nearest node {d:.3e} m away)"),
+                );
+            }
+            Ok(())
+        }
+        (Some(_), Some(_)) => err(f, "give 'joint', or 'body' with 'point', not both"),
+        (None, None) => err(f, "give 'joint', or 'body' with 'point'"),
+    }
 }
