@@ -23,15 +23,25 @@ fn run(v: &Value) -> RunOutput {
     out
 }
 
-fn pendulum() -> Value {
-    serde_json::to_value(shipped_scene("pendulum.json").into_scene()).unwrap()
-}
-
 /// Small-amplitude swing: φ(t) = (ω0/Ω) sin Ωt with Ω = 2π/T, T = 1.63857 s (the scene's closed form);
 /// the tip (L = 1 m, hanging) is displaced by x = L sin φ.
-fn tip_x(t: f64) -> f64 {
+fn phi(t: f64) -> f64 {
     let om = 2.0 * std::f64::consts::PI / 1.63857;
-    (0.01 / om * (om * t).sin()).sin()
+    0.01 / om * (om * t).sin()
+}
+fn tip_x(t: f64) -> f64 {
+    phi(t).sin()
+}
+
+/// The pendulum with its sensors: the tip's `x` displacement and the rotation `r3` of its section (the swing
+/// angle, the rod being stiff).
+fn pendulum() -> Value {
+    let mut s = serde_json::to_value(shipped_scene("pendulum.json").into_scene()).unwrap();
+    s["sensors"] = json!([
+        {"name": "tip", "type": "point_displacement", "body": "rod", "point": [0, -1.0, 0], "components": ["x"]},
+        {"name": "rot", "type": "point_rotation", "body": "rod", "point": [0, -1.0, 0], "components": ["r3"]}
+    ]);
+    s
 }
 
 #[test]
@@ -52,8 +62,10 @@ fn step_control_rows_are_at_the_requested_times_and_follow_the_closed_form() {
         .filter(|t| !a.series.t.contains(t))
         .count();
     assert!(inside > 60, "only {inside} rows fall inside steps");
-    let col = b.series.column_index("tip_x").unwrap();
+    let col = b.series.column_index("tip").unwrap();
+    let rot = b.series.column_index("rot").unwrap();
     let (mut err_rows, mut err_steps) = (0.0f64, 0.0f64);
+    let (mut rot_rows, mut rot_steps) = (0.0f64, 0.0f64);
     assert_eq!(b.series.len(), 67, "t = 0, 0.05, ..., 3.3");
     for (k, (&t, row)) in b.series.t.iter().zip(&b.series.values).enumerate() {
         let want = k as f64 * 0.05;
@@ -62,10 +74,12 @@ fn step_control_rows_are_at_the_requested_times_and_follow_the_closed_form() {
             "row {k} at t = {t}, not {want}"
         );
         err_rows = err_rows.max((row[col] - tip_x(t)).abs());
+        rot_rows = rot_rows.max((row[rot] - phi(t)).abs());
     }
-    let ca = a.series.column_index("tip_x").unwrap();
+    let ca = a.series.column_index("tip").unwrap();
     for (&t, row) in a.series.t.iter().zip(&a.series.values) {
         err_steps = err_steps.max((row[ca] - tip_x(t)).abs());
+        rot_steps = rot_steps.max((row[ca + 1] - phi(t)).abs());
     }
     let amp = 0.01 / (2.0 * std::f64::consts::PI / 1.63857);
     eprintln!(
@@ -73,8 +87,12 @@ fn step_control_rows_are_at_the_requested_times_and_follow_the_closed_form() {
          {err_rows:.2e} m at the rows (amplitude {amp:.2e} m)",
         a.steps.len()
     );
+    eprintln!(
+        "pendulum: |r3 − φ| ≤ {rot_steps:.2e} rad at the steps, {rot_rows:.2e} rad at the rows"
+    );
     // interpolation adds less than the scheme's own error at the step ends
     assert!(err_rows <= 1.5 * err_steps, "{err_rows:e} vs {err_steps:e}");
+    assert!(rot_rows <= 1.5 * rot_steps, "{rot_rows:e} vs {rot_steps:e}");
     assert!(err_rows < 1e-2 * amp);
 }
 

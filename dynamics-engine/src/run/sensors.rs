@@ -15,9 +15,8 @@
 //! `(F(t)ᵀQ(t))(F(0)ᵀQ0)ᵀ`, both in the frame's axes.
 //!
 //! Rows between the ends of an accepted step ([`SensorSet::sample_between`]): the point sensors are evaluated
-//! on node states interpolated in the step (positions cubic Hermite in time with the step's end velocities,
-//! rotations along the rotation vector of the step's relative rotation); the other columns linearly between
-//! the step's end values.
+//! on node states interpolated in the step (positions and rotation vectors cubic Hermite in time with the
+//! step's end velocities and angular velocities); the other columns linearly between the step's end values.
 use crate::model::{BeamId, Energies, JointId, Model, NodeId, M3, V3};
 use crate::scene::{frame_node, Built, Scene, SceneError, SensorKind};
 use nalgebra::Rotation3;
@@ -82,18 +81,37 @@ impl NodeStates {
     }
 }
 
-/// A node's position and triad at the fraction `s` of a step of length `h` between states `a` and `b`:
-/// position cubic Hermite with the end velocities, triad `exp(s θ) Q_a` with `θ` the rotation vector of
-/// `Q_b Q_aᵀ`.
+/// A node's position and triad at the fraction `s` of a step of length `h` between states `a` and `b`
+/// (position, triad, velocity, angular velocity): both cubic Hermite in time, matching the states and the
+/// velocities at the step's ends. The triad is `exp(ψ(s)) Q_a`, with `ψ` the Hermite cubic from 0 to the
+/// rotation vector `θ` of `Q_b Q_aᵀ` whose end slopes are `h ω_a` and `h J(θ)⁻¹ ω_b` (`J` the Jacobian of the
+/// exponential map that turns `ψ'` into the spatial angular velocity).
 fn interpolate(a: (V3, M3, V3, V3), b: (V3, M3, V3, V3), s: f64, h: f64) -> (V3, M3) {
     let (s2, s3) = (s * s, s * s * s);
-    let x = a.0 * (2.0 * s3 - 3.0 * s2 + 1.0)
-        + a.2 * ((s3 - 2.0 * s2 + s) * h)
-        + b.0 * (-2.0 * s3 + 3.0 * s2)
-        + b.2 * ((s3 - s2) * h);
+    let (h00, h10, h01, h11) = (
+        2.0 * s3 - 3.0 * s2 + 1.0,
+        (s3 - 2.0 * s2 + s) * h,
+        -2.0 * s3 + 3.0 * s2,
+        (s3 - s2) * h,
+    );
+    let x = a.0 * h00 + a.2 * h10 + b.0 * h01 + b.2 * h11;
     let theta = Rotation3::from_matrix_unchecked(b.1 * a.1.transpose()).scaled_axis();
-    let q = Rotation3::new(theta * s).matrix() * a.1;
+    let psi = a.3 * h10 + theta * h01 + inverse_exp_jacobian(&theta) * b.3 * h11;
+    let q = Rotation3::new(psi).matrix() * a.1;
     (x, q)
+}
+
+/// `J(θ)⁻¹ = I − θ̃/2 + (1 − (|θ|/2) cot(|θ|/2)) θ̃²/|θ|²`, the inverse of the exponential map's Jacobian
+/// (spatial angular velocity `ω = J(ψ) ψ'` for `Q = exp(ψ) Q_a`); its series near 0.
+fn inverse_exp_jacobian(theta: &V3) -> M3 {
+    let a = theta.norm();
+    let k = theta.cross_matrix();
+    let c = if a < 1e-4 {
+        1.0 / 12.0 + a * a / 720.0
+    } else {
+        (1.0 - 0.5 * a / (0.5 * a).tan()) / (a * a)
+    };
+    M3::identity() - k * 0.5 + k * k * c
 }
 
 impl SensorSet {
@@ -296,4 +314,46 @@ fn point_probe(probe: &Probe, at: &dyn Fn(NodeId) -> (V3, M3)) -> Option<[f64; 6
         _ => return None,
     };
     Some([v.x, v.y, v.z, 0.0, 0.0, 0.0])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `Q(t) = Rz(a t) Rx(b t)`, a rotation whose axis turns; spatial angular velocity `a e3 + Rz(a t) b e1`.
+    fn motion(t: f64) -> (V3, M3, V3, V3) {
+        let (a, b) = (1.3, 2.1);
+        let rz = Rotation3::from_axis_angle(&V3::z_axis(), a * t);
+        let q = rz * Rotation3::from_axis_angle(&V3::x_axis(), b * t);
+        let w = V3::z() * a + rz * (V3::x() * b);
+        // a point on a helix-like path: x = (cos t, sin 2t, t²)
+        let x = V3::new(t.cos(), (2.0 * t).sin(), t * t);
+        let v = V3::new(-t.sin(), 2.0 * (2.0 * t).cos(), 2.0 * t);
+        (x, *q.matrix(), v, w)
+    }
+
+    /// Largest error at the step's middle of the interpolation over a step `h` from t = 0.4.
+    fn errors(h: f64) -> (f64, f64) {
+        let (t0, s) = (0.4, 0.5);
+        let (x, q) = interpolate(motion(t0), motion(t0 + h), s, h);
+        let (xe, qe, _, _) = motion(t0 + s * h);
+        let dr = Rotation3::from_matrix_unchecked(q * qe.transpose()).angle();
+        ((x - xe).norm(), dr)
+    }
+
+    #[test]
+    fn interpolated_states_converge_at_fourth_order_and_match_the_ends() {
+        // Hermite interpolation of values and slopes: error O(h⁴), so halving h divides it by ~16
+        let (ex1, er1) = errors(0.1);
+        let (ex2, er2) = errors(0.05);
+        assert!(ex1 / ex2 > 12.0, "position errors {ex1:e}, {ex2:e}");
+        assert!(er1 / er2 > 12.0, "rotation errors {er1:e}, {er2:e}");
+        assert!(er1 < 1e-4 && ex1 < 1e-4, "{er1:e} {ex1:e}");
+        // the ends are the step's states
+        let (a, b) = (motion(0.4), motion(0.5));
+        let (x0, q0) = interpolate(a, b, 0.0, 0.1);
+        let (x1, q1) = interpolate(a, b, 1.0, 0.1);
+        assert!((x0 - a.0).norm() < 1e-15 && (q0 - a.1).norm() < 1e-15);
+        assert!((x1 - b.0).norm() < 1e-14 && (q1 - b.1).norm() < 1e-14);
+    }
 }
