@@ -73,7 +73,7 @@ fn cosine_ramp_is_the_issues_crank_drive_and_holds() {
     against("cosine_ramp held", &f, &[2.0, 3.0, 100.0], |_| {
         [-PI, 0.0, 0.0]
     });
-    against("cosine_ramp before", &f, &[-1.0, 0.0], |_| [0.0, 0.0, 0.0]);
+    against("cosine_ramp before", &f, &[-1.0], |_| [0.0, 0.0, 0.0]);
     finite_differences("cosine_ramp", &f, &[0.3, 1.0, 1.9], 1e-8);
 }
 

@@ -140,7 +140,7 @@ impl TimeFunction {
         match self {
             TimeFunction::Constant { value } => [*value, 0.0, 0.0],
             &TimeFunction::Ramp { t_rise } => {
-                if t <= 0.0 {
+                if t < 0.0 {
                     [0.0, 0.0, 0.0]
                 } else if t < t_rise {
                     [t / t_rise, 1.0 / t_rise, 0.0]
@@ -198,7 +198,7 @@ impl TimeFunction {
                 duration,
                 initial,
             } => {
-                if t <= 0.0 {
+                if t < 0.0 {
                     [initial, 0.0, 0.0]
                 } else if t < duration {
                     let a = target - initial;
@@ -246,7 +246,7 @@ fn table(
     if n == 0 {
         return [0.0, 0.0, 0.0];
     }
-    if n == 1 || t <= times[0] {
+    if n == 1 || t < times[0] {
         return [values[0], 0.0, 0.0];
     }
     if t >= times[n - 1] {
