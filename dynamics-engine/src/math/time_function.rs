@@ -100,7 +100,8 @@ impl TimeFunction {
     /// The value at `t`.
     pub fn value(&self, t: f64) -> f64 {
         match *self {
-            // the kinds that existed before the others keep their historical expressions (bit-identical runs)
+            // these kinds keep the exact expressions their scenes have always been run with (outputs stay the same bit
+            // for bit); `eval` agrees with them to rounding
             TimeFunction::Ramp { t_rise } => (t / t_rise).clamp(0.0, 1.0),
             TimeFunction::Triangle { t_peak, t_end } => {
                 if t <= 0.0 || t >= t_end {

@@ -251,7 +251,7 @@ pub fn build_with(scene: &ValidScene, laws: &[BodyLaw]) -> Result<Built, SceneEr
                     (v3(*moment), V3::zeros())
                 };
                 let scale: Option<Arc<dyn Fn(f64) -> f64 + Send + Sync>> = match time {
-                    // an unscaled load keeps the path without a scale (as before time functions had values)
+                    // constant 1 is the unscaled load: no scale to call
                     TimeFunction::Constant { value } if *value == 1.0 => None,
                     tf => {
                         let tf = tf.clone();
