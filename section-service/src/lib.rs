@@ -15,6 +15,7 @@
 //! - [`http`] (feature `server`): the HTTP service.
 
 mod analysis;
+pub mod blade;
 mod assembly;
 mod cache;
 mod centres;

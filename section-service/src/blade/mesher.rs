@@ -1,0 +1,610 @@
+//! The layered mesh of one blade station (`docs/blade.md` §3).
+//!
+//! The skin is a structured band along the closed contour: columns at arc positions, and through the
+//! thickness one band of rows per skin layer, in the order the file lists them (outermost first). A
+//! layer is present everywhere along the contour in this band structure; where it is absent its
+//! thickness is zero and its rows collapse onto the node above. A layer ending inside the skin tapers
+//! linearly to zero over `taper` of arc centred on its end, so its last column of elements are
+//! triangles and the layers inside it step outwards there. Nodes at equal depth of one column are one
+//! node, so the mesh is conforming. Webs are straight blocks between the innermost skin surfaces of
+//! the two sides, sharing the skin's inner nodes at their feet.
+use super::shape::{dist, lerp, Contour};
+use super::BladeError;
+use crate::mesh_gen::signed_area;
+use shared::{Element, Material, Mesh};
+use std::collections::{BTreeMap, HashMap};
+
+/// A skin layer at one station, placed on the contour.
+#[derive(Debug, Clone)]
+pub struct SkinLayer {
+    pub name: String,
+    pub material: String,
+    pub theta3_deg: f64,
+    /// m
+    pub thickness: f64,
+    /// Arc start (m along the closed contour) and covered length; `len >= contour length` covers it all.
+    pub c0: f64,
+    pub len: f64,
+    pub rows: usize,
+}
+
+#[derive(Debug, Clone)]
+pub struct WebLayer {
+    pub name: String,
+    pub material: String,
+    pub theta3_deg: f64,
+    pub thickness: f64,
+    pub rows: usize,
+}
+
+/// A web at one station: its centre line meets the contour at arc lengths `c_ss` (suction side) and
+/// `c_ps` (pressure side); its layers are stacked from the leading-edge face to the trailing-edge face.
+#[derive(Debug, Clone)]
+pub struct WebDef {
+    pub name: String,
+    pub c_ss: f64,
+    pub c_ps: f64,
+    pub layers: Vec<WebLayer>,
+}
+
+/// What the mesher did beyond the data: where it clipped the laminate.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct MeshReport {
+    /// Largest fraction of the stacked skin thickness removed at a column (0 = none).
+    pub max_clip_fraction: f64,
+    /// Arc-length fractions (0..1 over the closed contour) of the columns where the skin was clipped.
+    pub clipped_columns: Vec<f64>,
+    /// Smallest ratio of the smallest to the largest corner Jacobian over the elements.
+    pub min_corner_ratio: f64,
+    pub columns: usize,
+    /// Index into [`CLIP_RULES`] of the rule the mesh was made with.
+    pub clip_rule: usize,
+}
+
+/// The geometric rules for how deep the laminate may reach at a column, tried in turn:
+/// `(opposite, clearance)`: at most `opposite` times the distance to the opposite side along the depth
+/// direction, and the inner point at least `clearance` times its depth away from any part of the
+/// outer surface (this closes the laminate at a sharp trailing edge, where the two sides meet).
+pub const CLIP_RULES: [(f64, f64); 3] = [(0.45, 0.8), (0.35, 0.9), (0.25, 0.95)];
+
+pub struct Station<'a> {
+    pub label: String,
+    pub contour: &'a Contour,
+    pub layers: Vec<SkinLayer>,
+    pub webs: Vec<WebDef>,
+    pub materials: &'a BTreeMap<String, Material>,
+    /// Target element length along the contour and the webs (m).
+    pub h: f64,
+}
+
+#[derive(Hash, PartialEq, Eq, Clone, Copy)]
+enum Key {
+    Skin(usize, usize),
+    Web(usize, usize, usize),
+    Mid(usize, usize),
+}
+
+struct Nodes {
+    pos: Vec<[f64; 2]>,
+    map: HashMap<Key, usize>,
+}
+
+impl Nodes {
+    fn get(&mut self, key: Key, p: impl FnOnce() -> [f64; 2]) -> usize {
+        if let Some(&k) = self.map.get(&key) {
+            return k;
+        }
+        self.pos.push(p());
+        let k = self.pos.len() - 1;
+        self.map.insert(key, k);
+        k
+    }
+}
+
+/// Linear ramp of a layer over the closed contour of length `l`: 1 inside, 0 outside, linear over
+/// `taper` centred on each end.
+fn coverage(layer: &SkinLayer, c: f64, l: f64, taper: f64) -> f64 {
+    if layer.len >= l - 1e-12 * l {
+        return 1.0;
+    }
+    let half = 0.5 * taper;
+    let u = (c - layer.c0 + half).rem_euclid(l) - half;
+    let up = ((u + half) / taper).clamp(0.0, 1.0);
+    let down = ((layer.len - u + half) / taper).clamp(0.0, 1.0);
+    // a column at a ramp's end is exactly outside or inside, whatever the round-off of the arc sums
+    let f = up.min(down);
+    if f < 1e-6 {
+        0.0
+    } else if f > 1.0 - 1e-6 {
+        1.0
+    } else {
+        f
+    }
+}
+
+impl Station<'_> {
+    fn fail(&self, layer: &str, message: impl Into<String>) -> BladeError {
+        BladeError::Mesh {
+            station: self.label.clone(),
+            layer: layer.to_string(),
+            message: message.into(),
+        }
+    }
+
+    /// Mesh the station with quadratic elements (8-node quadrilaterals; 6-node triangles where a
+    /// layer tapers to nothing).
+    ///
+    /// Where the laminate does not fit (a thin trailing edge), the skin is clipped (see
+    /// [`CLIP_RULES`]); when the first rule still leaves inverted elements, the stricter ones are
+    /// tried in turn, and the report says which one was used.
+    pub fn mesh(&self) -> Result<(Mesh, MeshReport), BladeError> {
+        let mut first_error = None;
+        for (k, &rule) in CLIP_RULES.iter().enumerate() {
+            match self.mesh_with(rule) {
+                Ok((m, mut r)) => {
+                    r.clip_rule = k;
+                    return Ok((m, r));
+                }
+                Err(e @ BladeError::Mesh { .. }) => {
+                    first_error.get_or_insert(e);
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        Err(first_error.unwrap_or_else(|| self.fail("", "no clipping rule applies")))
+    }
+
+    fn mesh_with(&self, (opposite_fraction, clearance_fraction): (f64, f64)) -> Result<(Mesh, MeshReport), BladeError> {
+        let ct = self.contour;
+        let l = ct.length();
+        let h = self.h;
+        let taper = (0.5 * h).min(0.25 * l);
+        let near = |a: f64, b: f64| ((a - b + 0.5 * l).rem_euclid(l) - 0.5 * l).abs() < 1e-9 * l;
+
+        // Breakpoints: trailing-edge points and the leading edge (`corners`), layer ramps.
+        let corners_c: Vec<f64> = vec![0.0, ct.l_af.rem_euclid(l), ct.c_le];
+        let mut ramps: Vec<f64> = Vec::new();
+        for layer in &self.layers {
+            if layer.len < l - 1e-12 * l {
+                for e in [layer.c0, layer.c0 + layer.len] {
+                    ramps.push((e - 0.5 * taper).rem_euclid(l));
+                    ramps.push((e + 0.5 * taper).rem_euclid(l));
+                }
+            }
+        }
+        let gap = |a: f64, b: f64| ((a - b + 0.5 * l).rem_euclid(l) - 0.5 * l).abs();
+        // Web feet: the arc positions where each face of each web row meets the contour.
+        let mut feet: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
+        for web in &self.webs {
+            let p_ss = ct.point(web.c_ss);
+            let p_ps = ct.point(web.c_ps);
+            let len = dist(p_ss, p_ps);
+            if len <= 0.0 {
+                return Err(self.fail(&web.name, "the web has zero length"));
+            }
+            let d = [(p_ps[0] - p_ss[0]) / len, (p_ps[1] - p_ss[1]) / len];
+            let m = [-d[1], d[0]];
+            let total: f64 = web.layers.iter().map(|w| w.thickness).sum();
+            let mut offsets = vec![0.5 * total];
+            for wl in &web.layers {
+                let top = *offsets.last().unwrap_or(&0.0);
+                for r in 1..=wl.rows {
+                    offsets.push(top - wl.thickness * r as f64 / wl.rows as f64);
+                }
+            }
+            let mut ss = Vec::new();
+            let mut ps = Vec::new();
+            for &o in &offsets {
+                let a = [p_ss[0] + o * m[0], p_ss[1] + o * m[1]];
+                let b = [p_ps[0] + o * m[0], p_ps[1] + o * m[1]];
+                let fs = ct.intersect_near(a, d, web.c_ss);
+                let fp = ct.intersect_near(b, d, web.c_ps);
+                match (fs, fp) {
+                    (Some(x), Some(y)) => {
+                        ss.push(x);
+                        ps.push(y);
+                    }
+                    _ => return Err(self.fail(&web.name, "a face of the web misses the contour")),
+                }
+            }
+            if std::env::var_os("BLADE_DEBUG").is_some() {
+                eprintln!("FEET {} offsets {offsets:?} ss {ss:?} ps {ps:?}", web.name);
+            }
+            feet.push((ss, ps));
+        }
+        // Webs must not cross or overlap: along the suction side (increasing arc towards the LE) and
+        // the pressure side (increasing arc towards the TE) their order must be mirrored.
+        for a in 0..self.webs.len() {
+            for b in a + 1..self.webs.len() {
+                let (sa, pa) = (&feet[a].0, &feet[a].1);
+                let (sb, pb) = (&feet[b].0, &feet[b].1);
+                let (sa0, sa1) = span(sa);
+                let (sb0, sb1) = span(sb);
+                let (pa0, pa1) = span(pa);
+                let (pb0, pb1) = span(pb);
+                let ss_overlap = sa0 <= sb1 && sb0 <= sa1;
+                let ps_overlap = pa0 <= pb1 && pb0 <= pa1;
+                let crossing = (sa0 < sb0) == (pa0 < pb0);
+                if ss_overlap || ps_overlap || crossing {
+                    return Err(self.fail(
+                        &self.webs[b].name,
+                        format!(
+                            "webs '{}' and '{}' cross or overlap (suction-side nd_arc {:.4} and {:.4}, pressure-side {:.4} and {:.4})",
+                            self.webs[a].name,
+                            self.webs[b].name,
+                            self.webs[a].c_ss / ct.l_af,
+                            self.webs[b].c_ss / ct.l_af,
+                            self.webs[a].c_ps / ct.l_af,
+                            self.webs[b].c_ps / ct.l_af
+                        ),
+                    ));
+                }
+            }
+        }
+        // Nothing but the feet inside a foot, so that each web row meets exactly one skin column span.
+        let inside_foot = |c: f64| {
+            feet.iter().any(|(ss, ps)| {
+                let (a, b) = span(ss);
+                let (p, q) = span(ps);
+                (c > a - 1e-9 * l && c < b + 1e-9 * l) || (c > p - 1e-9 * l && c < q + 1e-9 * l)
+            })
+        };
+        // Feet exactly; then the corners unless they fall on a foot; then the ramp ends, unless
+        // closer than h/10 to a breakpoint already taken (a ramp evaluated at a neighbouring column
+        // only shifts the taper, while a sliver column would spoil the elements).
+        let mut breaks: Vec<f64> = Vec::new();
+        for (ss, ps) in &feet {
+            breaks.extend(ss.iter().chain(ps).map(|c| c.rem_euclid(l)));
+        }
+        for &c in &corners_c {
+            if !inside_foot(c) && breaks.iter().all(|&b| gap(b, c) > 1e-6 * l) {
+                breaks.push(c);
+            }
+        }
+        // A blunt trailing edge's closing segment is one column span between its two corners: the
+        // laminates of both sides meet across it (an inward offset of the short segment would vanish).
+        let on_te_segment = |c: f64| ct.l_gap > 0.0 && c > ct.l_af + 1e-9 * l && c < l - 1e-9 * l;
+        for &c in &ramps {
+            if !inside_foot(c) && !on_te_segment(c) && breaks.iter().all(|&b| gap(b, c) > 0.1 * h) {
+                breaks.push(c);
+            }
+        }
+        breaks.sort_by(f64::total_cmp);
+        breaks.dedup_by(|a, b| near(*a, *b));
+        if breaks.len() > 1 && near(breaks[0], breaks[breaks.len() - 1] - l) {
+            breaks.pop();
+        }
+        // Fill: no column wider than h (h/2 within 5 % of the contour length of the LE, h/2 within
+        // 3 % of the trailing edge), none inside a foot.
+        let foot_interval = |a: f64, b: f64| {
+            feet.iter().any(|(ss, ps)| {
+                let (x, y) = span(ss);
+                let (p, q) = span(ps);
+                let m = 0.5 * (a + b);
+                (m > x && m < y) || (m > p && m < q)
+            })
+        };
+        let mut cols: Vec<f64> = Vec::new();
+        for k in 0..breaks.len() {
+            let a = breaks[k];
+            let b = if k + 1 < breaks.len() {
+                breaks[k + 1]
+            } else {
+                breaks[0] + l
+            };
+            cols.push(a);
+            if foot_interval(a, b) || on_te_segment(0.5 * (a + b)) {
+                continue;
+            }
+            let mid = 0.5 * (a + b);
+            let le_dist = ((mid - ct.c_le + 0.5 * l).rem_euclid(l) - 0.5 * l).abs();
+            let te_dist = gap(mid, 0.0).min(gap(mid, ct.l_af));
+            // finer at the trailing edge, where the laminates of the two sides meet and are clipped
+            let hl = if te_dist < 0.03 * l {
+                0.5 * h
+            } else if le_dist < 0.05 * l {
+                0.5 * h
+            } else {
+                h
+            };
+            let n = ((b - a) / hl).ceil().max(1.0) as usize;
+            for s in 1..n {
+                cols.push(a + (b - a) * s as f64 / n as f64);
+            }
+        }
+        // No column closer to a blunt trailing edge's corner than 0.6 times the closing segment: the
+        // corner's laminate reaches in along the mitre by up to 0.45 of it (the cap below), and a
+        // column nearer than that would have its inner point behind the corner's.
+        let keep_clear = 0.6 * ct.l_gap;
+        let cols: Vec<f64> = cols
+            .into_iter()
+            .map(|c| c.rem_euclid(l))
+            .filter(|&c| {
+                let d = gap(c, 0.0).min(gap(c, ct.l_af));
+                ct.l_gap == 0.0 || d < 1e-9 * l || d >= keep_clear || inside_foot(c)
+            })
+            .collect();
+        let nc = cols.len();
+        if nc < 8 {
+            return Err(self.fail("", "too few columns along the contour"));
+        }
+        let col_of = |c: f64| cols.iter().position(|&x| near(x, c));
+
+        // Outer points, depth directions (mitred bisectors of the adjacent column edges).
+        let pts: Vec<[f64; 2]> = cols.iter().map(|&c| ct.point(c)).collect();
+        let dirs: Vec<[f64; 2]> = cols.iter().map(|&c| ct.depth_dir(c)).collect();
+
+        // Layer thickness per column, clipped where the laminate would not fit.
+        let nl = self.layers.len();
+        let mut thick = vec![vec![0.0; nl]; nc];
+        let mut report = MeshReport {
+            columns: nc,
+            min_corner_ratio: f64::INFINITY,
+            ..Default::default()
+        };
+        let mut depth_cap = vec![f64::INFINITY; nc];
+        for i in 0..nc {
+            for (k, layer) in self.layers.iter().enumerate() {
+                thick[i][k] = layer.thickness * coverage(layer, cols[i], l, taper);
+            }
+            let total: f64 = thick[i].iter().sum();
+            if total <= 0.0 {
+                depth_cap[i] = 0.0;
+                continue;
+            }
+            let v = dirs[i];
+            let vn = (v[0] * v[0] + v[1] * v[1]).sqrt();
+            let unit = [v[0] / vn, v[1] / vn];
+            let opposite = ct.ray(pts[i], unit, 1e-9 * l) / vn;
+            let mut allowed = total.min(opposite_fraction * opposite);
+            // at a blunt trailing edge's corners the two sides' laminates must leave the closing
+            // span an inner edge
+            let corner = ct.l_gap > 0.0 && (near(cols[i], 0.0) || near(cols[i], ct.l_af));
+            if corner {
+                allowed = allowed.min(opposite_fraction * ct.l_gap);
+            }
+            let fits = |d: f64| {
+                let q = [pts[i][0] + d * v[0], pts[i][1] + d * v[1]];
+                ct.distance(q) >= clearance_fraction * d
+            };
+            if !fits(allowed) {
+                let (mut lo, mut hi) = (0.0, allowed);
+                for _ in 0..40 {
+                    let m = 0.5 * (lo + hi);
+                    if fits(m) {
+                        lo = m;
+                    } else {
+                        hi = m;
+                    }
+                }
+                allowed = lo;
+            }
+            depth_cap[i] = allowed;
+        }
+        // The cap varies by at most half the arc distance between columns (two sweeps each way around
+        // the closed contour), so clipped laminates taper instead of stepping from column to column.
+        for _ in 0..2 {
+            for i in 0..nc {
+                let j = (i + 1) % nc;
+                let d = gap(cols[i], cols[j]);
+                depth_cap[j] = depth_cap[j].min(depth_cap[i] + 0.5 * d);
+            }
+            for i in (0..nc).rev() {
+                let j = (i + nc - 1) % nc;
+                let d = gap(cols[i], cols[j]);
+                depth_cap[j] = depth_cap[j].min(depth_cap[i] + 0.5 * d);
+            }
+        }
+        for i in 0..nc {
+            let total: f64 = thick[i].iter().sum();
+            if total > 0.0 && depth_cap[i] < total {
+                let f = depth_cap[i] / total;
+                for t in &mut thick[i] {
+                    *t *= f;
+                }
+                report.max_clip_fraction = report.max_clip_fraction.max(1.0 - f);
+                report.clipped_columns.push(cols[i] / l);
+            }
+        }
+
+        // Levels per column: depth at each sub-row boundary; equal depths are one node.
+        let rows: usize = self.layers.iter().map(|x| x.rows).sum();
+        let mut depth = vec![vec![0.0; rows + 1]; nc];
+        let mut level_id = vec![vec![0usize; rows + 1]; nc];
+        for i in 0..nc {
+            let mut j = 0;
+            let mut d = 0.0;
+            for (k, layer) in self.layers.iter().enumerate() {
+                let top = d;
+                for r in 1..=layer.rows {
+                    j += 1;
+                    depth[i][j] = top + thick[i][k] * r as f64 / layer.rows as f64;
+                }
+                d = top + thick[i][k];
+            }
+            for j in 1..=rows {
+                level_id[i][j] = level_id[i][j - 1] + usize::from(depth[i][j] > depth[i][j - 1]);
+            }
+        }
+        let mut nodes = Nodes {
+            pos: Vec::new(),
+            map: HashMap::new(),
+        };
+        let skin_node = |nodes: &mut Nodes, i: usize, j: usize| {
+            let (p, v, d) = (pts[i], dirs[i], depth[i][j]);
+            nodes.get(Key::Skin(i, level_id[i][j]), || {
+                [p[0] + d * v[0], p[1] + d * v[1]]
+            })
+        };
+        let mut elements: Vec<(Vec<usize>, String, f64, f64, String)> = Vec::new();
+        for i in 0..nc {
+            let i1 = (i + 1) % nc;
+            let t = [pts[i1][0] - pts[i][0], pts[i1][1] - pts[i][1]];
+            let theta1 = t[1].atan2(t[0]).to_degrees();
+            let mut j = 0;
+            for layer in &self.layers {
+                for _ in 0..layer.rows {
+                    let c = [
+                        skin_node(&mut nodes, i, j),
+                        skin_node(&mut nodes, i, j + 1),
+                        skin_node(&mut nodes, i1, j + 1),
+                        skin_node(&mut nodes, i1, j),
+                    ];
+                    j += 1;
+                    let mut corners: Vec<usize> = Vec::with_capacity(4);
+                    for &n in &c {
+                        if corners.last() != Some(&n) && corners.first() != Some(&n) {
+                            corners.push(n);
+                        }
+                    }
+                    if corners.len() < 3 {
+                        continue;
+                    }
+                    elements.push((
+                        corners,
+                        layer.material.clone(),
+                        theta1,
+                        layer.theta3_deg,
+                        layer.name.clone(),
+                    ));
+                }
+            }
+        }
+
+        // Webs: rows across the thickness between consecutive foot columns, divided along the length.
+        for (w, web) in self.webs.iter().enumerate() {
+            let (ss, ps) = &feet[w];
+            let ci_ss: Vec<usize> = ss
+                .iter()
+                .map(|&c| col_of(c.rem_euclid(l)))
+                .collect::<Option<_>>()
+                .ok_or_else(|| self.fail(&web.name, "a web foot lost its column"))?;
+            let ci_ps: Vec<usize> = ps
+                .iter()
+                .map(|&c| col_of(c.rem_euclid(l)))
+                .collect::<Option<_>>()
+                .ok_or_else(|| self.fail(&web.name, "a web foot lost its column"))?;
+            let inner = |nodes: &mut Nodes, i: usize| skin_node(nodes, i, rows);
+            let ia = inner(&mut nodes, ci_ss[0]);
+            let a_in = nodes.pos[ia];
+            let ib = inner(&mut nodes, ci_ps[0]);
+            let b_in = nodes.pos[ib];
+            let len = dist(a_in, b_in);
+            let nw = ((len / h).ceil() as usize).max(2);
+            let d = [b_in[0] - a_in[0], b_in[1] - a_in[1]];
+            let theta1 = d[1].atan2(d[0]).to_degrees();
+            let mut f = 0;
+            for wl in &web.layers {
+                for _ in 0..wl.rows {
+                    let node_at = |nodes: &mut Nodes, f: usize, k: usize| -> usize {
+                        if k == 0 {
+                            return inner(nodes, ci_ss[f]);
+                        }
+                        if k == nw {
+                            return inner(nodes, ci_ps[f]);
+                        }
+                        let ia = inner(nodes, ci_ss[f]);
+                        let ib = inner(nodes, ci_ps[f]);
+                        let (a, b) = (nodes.pos[ia], nodes.pos[ib]);
+                        nodes.get(Key::Web(w, f, k), || lerp(a, b, k as f64 / nw as f64))
+                    };
+                    for k in 0..nw {
+                        let corners = vec![
+                            node_at(&mut nodes, f, k),
+                            node_at(&mut nodes, f + 1, k),
+                            node_at(&mut nodes, f + 1, k + 1),
+                            node_at(&mut nodes, f, k + 1),
+                        ];
+                        elements.push((
+                            corners,
+                            wl.material.clone(),
+                            theta1,
+                            wl.theta3_deg,
+                            format!("{}/{}", web.name, wl.name),
+                        ));
+                    }
+                    f += 1;
+                }
+            }
+        }
+
+        // Quality, then quadratic mid-side nodes.
+        let mut out = Vec::with_capacity(elements.len());
+        for (corners, material, theta1, theta3, name) in elements {
+            let n = corners.len();
+            let mut jmin = f64::INFINITY;
+            let mut jmax: f64 = 0.0;
+            let mut h2: f64 = 0.0;
+            for a in &corners {
+                for b in &corners {
+                    let (p, q) = (nodes.pos[*a], nodes.pos[*b]);
+                    h2 = h2.max((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2));
+                }
+            }
+            for k in 0..n {
+                let p = nodes.pos[corners[(k + n - 1) % n]];
+                let q = nodes.pos[corners[k]];
+                let r = nodes.pos[corners[(k + 1) % n]];
+                let cross = (r[0] - q[0]) * (p[1] - q[1]) - (r[1] - q[1]) * (p[0] - q[0]);
+                jmin = jmin.min(cross);
+                jmax = jmax.max(cross.abs());
+            }
+            if std::env::var_os("BLADE_DEBUG").is_some() && (!(jmin > 1e-8 * h2) || !(signed_area(&nodes.pos, &corners) > 0.0)) {
+                let pts: Vec<[f64; 2]> = corners.iter().map(|&c| nodes.pos[c]).collect();
+                eprintln!("BAD {name} {pts:?} {jmin} {jmax}");
+                continue;
+            }
+            // stricter than the analysis' own test (1e-10 of the squared size), so that every mesh
+            // made here passes it
+            if !(jmin > 1e-8 * h2) || !(signed_area(&nodes.pos, &corners) > 0.0) {
+                let at = nodes.pos[corners[0]];
+                return Err(self.fail(
+                    &name,
+                    format!(
+                        "an element near ({:.4}, {:.4}) m is inverted or degenerate (corner Jacobian ratio {:.2e})",
+                        at[0],
+                        at[1],
+                        jmin / jmax
+                    ),
+                ));
+            }
+            report.min_corner_ratio = report.min_corner_ratio.min(jmin / jmax);
+            let mut all = corners.clone();
+            for k in 0..n {
+                let (a, b) = (corners[k], corners[(k + 1) % n]);
+                let (pa, pb) = (nodes.pos[a], nodes.pos[b]);
+                all.push(nodes.get(Key::Mid(a.min(b), a.max(b)), || lerp(pa, pb, 0.5)));
+            }
+            out.push(Element {
+                nodes: all,
+                material,
+                theta1_deg: theta1,
+                theta3_deg: theta3,
+            });
+        }
+        let used: std::collections::BTreeSet<&str> =
+            out.iter().map(|e| e.material.as_str()).collect();
+        let mut materials = BTreeMap::new();
+        for name in used {
+            let m = self
+                .materials
+                .get(name)
+                .ok_or_else(|| self.fail("", format!("material '{name}' is not defined")))?;
+            materials.insert(name.to_string(), m.clone());
+        }
+        Ok((
+            Mesh {
+                nodes: nodes.pos,
+                elements: out,
+                materials,
+            },
+            report,
+        ))
+    }
+}
+
+fn span(v: &[f64]) -> (f64, f64) {
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (lo, hi)
+}

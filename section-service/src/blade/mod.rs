@@ -1,0 +1,502 @@
+//! windIO blade → layered cross-section meshes → sectional properties along the span
+//! (`docs/blade.md`).
+//!
+//! [`read`] parses a windIO file; [`Blade::stations`] resolves the layup at span positions;
+//! [`Blade::mesh_station`] meshes one; [`analyse`] meshes and analyses many in parallel;
+//! [`output`] writes `blade.csv`, the BeamDyn files and the figures.
+mod mesher;
+pub mod output;
+mod shape;
+pub mod windio;
+
+pub use mesher::{MeshReport, CLIP_RULES};
+use mesher::{SkinLayer, Station, WebDef, WebLayer};
+use rayon::prelude::*;
+use shape::{interp, interp_xy, resample, Contour, Resampled};
+use shared::{Material, Mesh, SectionProperties};
+use std::collections::BTreeMap;
+use windio::{Layer, Placement, WindIo};
+
+/// Everything that can go wrong between a windIO file and the blade's properties.
+#[derive(Debug, thiserror::Error)]
+pub enum BladeError {
+    /// The YAML does not parse, or a key is missing or of the wrong type.
+    #[error("{source_name}: {path} (line {line}, column {column}): {source}")]
+    Yaml {
+        source_name: String,
+        path: String,
+        line: usize,
+        column: usize,
+        #[source]
+        source: serde_norway::Error,
+    },
+    /// A value that parses but cannot be used, named by its YAML path.
+    #[error("{path}: {message}")]
+    Data { path: String, message: String },
+    /// Data that cannot be placed at one station.
+    #[error("station {station}: layer '{layer}': {message}")]
+    Layup {
+        station: String,
+        layer: String,
+        message: String,
+    },
+    /// The mesher could not mesh a station.
+    #[error("station {station}: mesh near '{layer}': {message}")]
+    Mesh {
+        station: String,
+        layer: String,
+        message: String,
+    },
+    /// The section analysis refused a station's mesh.
+    #[error("station {station}: analysis: {source}")]
+    Analysis {
+        station: String,
+        #[source]
+        source: crate::SectionError,
+    },
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{0}")]
+    Output(String),
+}
+
+impl BladeError {
+    pub fn data(path: impl Into<String>, message: impl Into<String>) -> Self {
+        BladeError::Data {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Mesh controls.
+#[derive(Debug, Clone, Default)]
+pub struct MeshOptions {
+    /// Largest element length along the contour and the webs (m); default chord / 60.
+    pub max_element_size: Option<f64>,
+    /// Element rows through a layer: one per this many plies (`n_plies`); default one row a layer.
+    pub plies_per_element: Option<usize>,
+}
+
+const STRUCT: &str = "components.blade.internal_structure_2d_fem";
+const SHAPE: &str = "components.blade.outer_shape_bem";
+
+/// A parsed blade: the file plus its resampled airfoils and converted materials.
+pub struct Blade {
+    pub file: WindIo,
+    airfoils: BTreeMap<String, (usize, Resampled)>,
+    pub materials: BTreeMap<String, Material>,
+}
+
+/// Read a windIO file (see the module doc of `windio` for what is read).
+pub fn read(path: &std::path::Path) -> Result<Blade, BladeError> {
+    let text = std::fs::read_to_string(path).map_err(|e| BladeError::Io {
+        path: path.display().to_string(),
+        source: e,
+    })?;
+    parse(&text, &path.display().to_string())
+}
+
+/// Parse the text of a windIO file; `source` names it in errors.
+pub fn parse(text: &str, source: &str) -> Result<Blade, BladeError> {
+    let file = windio::parse(text, source)?;
+    let mut airfoils = BTreeMap::new();
+    for (k, af) in file.airfoils.iter().enumerate() {
+        let r = resample(af, &format!("airfoils[{k}]"))?;
+        airfoils.insert(af.name.clone(), (k, r));
+    }
+    let materials = file.materials()?;
+    let blade = Blade {
+        file,
+        airfoils,
+        materials,
+    };
+    blade.check()?;
+    Ok(blade)
+}
+
+/// One analysed station.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct StationResult {
+    /// Non-dimensional span position (the windIO grid coordinate).
+    pub eta: f64,
+    /// Reference-axis coordinates (m) and twist (rad) at the station.
+    pub ref_axis: [f64; 3],
+    pub twist_rad: f64,
+    pub chord: f64,
+    pub mesh_report: MeshReport,
+    pub properties: SectionProperties,
+    #[serde(skip)]
+    pub mesh: Mesh,
+}
+
+impl Blade {
+    fn shape(&self) -> &windio::OuterShape {
+        &self.file.components.blade.outer_shape_bem
+    }
+    fn structure(&self) -> &windio::Internal {
+        &self.file.components.blade.internal_structure_2d_fem
+    }
+
+    /// Names the file refers to exist; materials and webs of layers are known.
+    fn check(&self) -> Result<(), BladeError> {
+        let pos = &self.shape().airfoil_position;
+        if pos.grid.len() != pos.labels.len() || pos.grid.is_empty() {
+            return Err(BladeError::data(
+                format!("{SHAPE}.airfoil_position"),
+                format!(
+                    "grid and labels need the same non-zero length, got {} and {}",
+                    pos.grid.len(),
+                    pos.labels.len()
+                ),
+            ));
+        }
+        for (k, label) in pos.labels.iter().enumerate() {
+            if !self.airfoils.contains_key(label) {
+                return Err(BladeError::data(
+                    format!("{SHAPE}.airfoil_position.labels[{k}]"),
+                    format!("no airfoil named '{label}' in airfoils"),
+                ));
+            }
+        }
+        let webs: Vec<&str> = self
+            .structure()
+            .webs
+            .iter()
+            .map(|w| w.name.as_str())
+            .collect();
+        for (k, layer) in self.structure().layers.iter().enumerate() {
+            if !self.materials.contains_key(&layer.material) {
+                return Err(BladeError::data(
+                    format!("{STRUCT}.layers[{k}].material"),
+                    format!("no material named '{}' in materials", layer.material),
+                ));
+            }
+            if let Some(w) = &layer.web {
+                if !webs.contains(&w.as_str()) {
+                    return Err(BladeError::data(
+                        format!("{STRUCT}.layers[{k}].web"),
+                        format!("no web named '{w}' in webs"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The default stations: the grid of the layer thickness with the most points (the file's
+    /// structural stations).
+    pub fn default_stations(&self) -> Vec<f64> {
+        self.structure()
+            .layers
+            .iter()
+            .map(|l| &l.thickness.grid)
+            .max_by_key(|g| g.len())
+            .cloned()
+            .unwrap_or_else(|| vec![0.0, 1.0])
+    }
+
+    /// The contour at `eta`: the airfoils at the two bracketing `airfoil_position`s blended linearly in
+    /// span, scaled by the chord, pitch axis at the origin.
+    pub fn contour(&self, eta: f64) -> Result<(Contour, f64), BladeError> {
+        let s = self.shape();
+        let chord = interp(&s.chord, eta, &format!("{SHAPE}.chord"))?;
+        let pa = interp(&s.pitch_axis, eta, &format!("{SHAPE}.pitch_axis"))?;
+        if !(chord > 0.0) {
+            return Err(BladeError::data(
+                format!("{SHAPE}.chord"),
+                format!("chord {chord} m at span {eta} is not positive"),
+            ));
+        }
+        let pos = &s.airfoil_position;
+        let n = pos.grid.len();
+        let k = pos.grid.partition_point(|&g| g <= eta);
+        let (ia, ib, w) = if k == 0 {
+            (0, 0, 0.0)
+        } else if k >= n {
+            (n - 1, n - 1, 0.0)
+        } else {
+            let (g0, g1) = (pos.grid[k - 1], pos.grid[k]);
+            (k - 1, k, if g1 > g0 { (eta - g0) / (g1 - g0) } else { 1.0 })
+        };
+        let a = &self.airfoils[&pos.labels[ia]].1;
+        let b = &self.airfoils[&pos.labels[ib]].1;
+        Ok((Contour::new(a, b, w, chord, pa), chord))
+    }
+
+    /// Resolve an arc placement (`start_nd_arc`, `end_nd_arc`, `midpoint_nd_arc`) at `eta`.
+    /// `end` selects which end a `fixed` layer reference takes: a start fixed to a layer is that
+    /// layer's end, an end fixed to a layer is that layer's start.
+    fn placement(
+        &self,
+        p: &Placement,
+        eta: f64,
+        path: &str,
+        le: f64,
+        is_start: bool,
+        depth: usize,
+    ) -> Result<f64, BladeError> {
+        if let Some(f) = &p.fixed {
+            match f.as_str() {
+                "TE" => return Ok(if is_start { 0.0 } else { 1.0 }),
+                "LE" => return Ok(le),
+                name => {
+                    let layers = &self.structure().layers;
+                    let Some(k) = layers.iter().position(|l| l.name == name) else {
+                        return Err(BladeError::data(
+                            format!("{path}.fixed"),
+                            format!("'{name}' is neither TE, LE nor a layer"),
+                        ));
+                    };
+                    if depth > layers.len() {
+                        return Err(BladeError::data(
+                            format!("{path}.fixed"),
+                            "the layers' fixed references form a cycle",
+                        ));
+                    }
+                    let (s, e) = self.arc_of(&layers[k], k, eta, le, depth + 1)?;
+                    return Ok(if is_start { e } else { s });
+                }
+            }
+        }
+        match (&p.grid, &p.values) {
+            (Some(g), Some(v)) => interp_xy(g, v, eta, path),
+            _ => Err(BladeError::data(
+                path,
+                "needs `fixed` or `grid` and `values`",
+            )),
+        }
+    }
+
+    /// A skin layer's start and end nd_arc at `eta` (possibly wrapping: start > end).
+    fn arc_of(
+        &self,
+        layer: &Layer,
+        k: usize,
+        eta: f64,
+        le: f64,
+        depth: usize,
+    ) -> Result<(f64, f64), BladeError> {
+        let path = format!("{STRUCT}.layers[{k}]");
+        let perimeter = self.contour(eta)?.0.l_af;
+        let width = match &layer.width {
+            Some(w) => Some(interp(w, eta, &format!("{path}.width"))? / perimeter),
+            None => None,
+        };
+        let start = match &layer.start_nd_arc {
+            Some(p) => Some(self.placement(p, eta, &format!("{path}.start_nd_arc"), le, true, depth)?),
+            None => None,
+        };
+        let end = match &layer.end_nd_arc {
+            Some(p) => Some(self.placement(p, eta, &format!("{path}.end_nd_arc"), le, false, depth)?),
+            None => None,
+        };
+        let (s, e) = match (start, end, width) {
+            (Some(s), Some(e), _) => (s, e),
+            (Some(s), None, Some(w)) => (s, s + w),
+            (None, Some(e), Some(w)) => (e - w, e),
+            (None, None, Some(w)) => {
+                let Some(mid) = &layer.midpoint_nd_arc else {
+                    return Err(BladeError::data(
+                        format!("{path}.midpoint_nd_arc"),
+                        "a layer placed by width needs start_nd_arc, end_nd_arc or midpoint_nd_arc",
+                    ));
+                };
+                let m = self.placement(mid, eta, &format!("{path}.midpoint_nd_arc"), le, true, depth)?;
+                (m - 0.5 * w, m + 0.5 * w)
+            }
+            _ => {
+                return Err(BladeError::data(
+                    format!("{path}.start_nd_arc"),
+                    "the layer has no placement (start_nd_arc and end_nd_arc, or width with start, end or midpoint)",
+                ))
+            }
+        };
+        Ok((s, e))
+    }
+
+    /// Mesh one station at span `eta`.
+    pub fn mesh_station(
+        &self,
+        eta: f64,
+        options: &MeshOptions,
+    ) -> Result<(Mesh, MeshReport), BladeError> {
+        let label = format!("{eta:.5}");
+        let (contour, chord) = self.contour(eta)?;
+        let le = contour.c_le / contour.l_af;
+        let l_af = contour.l_af;
+        let l = contour.length();
+        let rows_of = |layer: &Layer, path: &str| -> Result<usize, BladeError> {
+            match (options.plies_per_element, &layer.n_plies) {
+                (Some(per), Some(np)) if per > 0 => {
+                    let n = interp(np, eta, &format!("{path}.n_plies"))?;
+                    Ok(((n / per as f64).ceil() as usize).clamp(1, 64))
+                }
+                _ => Ok(1),
+            }
+        };
+        let theta3 = |layer: &Layer, path: &str| -> Result<f64, BladeError> {
+            match &layer.fiber_orientation {
+                Some(f) => Ok(interp(f, eta, &format!("{path}.fiber_orientation"))?.to_degrees()),
+                None => Ok(0.0),
+            }
+        };
+        let mut skin = Vec::new();
+        let mut web_layers: BTreeMap<&str, Vec<WebLayer>> = BTreeMap::new();
+        for (k, layer) in self.structure().layers.iter().enumerate() {
+            let path = format!("{STRUCT}.layers[{k}]");
+            let t = interp(&layer.thickness, eta, &format!("{path}.thickness"))?;
+            if t < 0.0 {
+                return Err(BladeError::Layup {
+                    station: label.clone(),
+                    layer: layer.name.clone(),
+                    message: format!("thickness {t} m is negative"),
+                });
+            }
+            if t == 0.0 {
+                continue;
+            }
+            if let Some(w) = &layer.web {
+                web_layers.entry(w.as_str()).or_default().push(WebLayer {
+                    name: layer.name.clone(),
+                    material: layer.material.clone(),
+                    theta3_deg: theta3(layer, &path)?,
+                    thickness: t,
+                    rows: rows_of(layer, &path)?,
+                });
+                continue;
+            }
+            let (s, e) = self.arc_of(layer, k, eta, le, 0)?;
+            for (name, v) in [("start_nd_arc", s), ("end_nd_arc", e)] {
+                if !(-1e-9..=1.0 + 1e-9).contains(&v) {
+                    return Err(BladeError::Layup {
+                        station: label.clone(),
+                        layer: layer.name.clone(),
+                        message: format!("{name} {v:.6} is outside [0, 1]"),
+                    });
+                }
+            }
+            let (s, e) = (s.clamp(0.0, 1.0), e.clamp(0.0, 1.0));
+            // A layer reaching a trailing-edge end of the arc runs on over half of a blunt trailing
+            // edge's closing segment; one covering [0, 1] covers all of it.
+            let full = s <= 1e-9 && e >= 1.0 - 1e-9;
+            let half_gap = 0.5 * contour.l_gap;
+            let mut c0 = s * l_af;
+            let mut c1 = if e >= s { e * l_af } else { e * l_af + l };
+            if s <= 1e-9 {
+                c0 = -half_gap;
+            }
+            if e >= 1.0 - 1e-9 {
+                c1 = l_af + half_gap;
+            }
+            let len = if full { l } else { c1 - c0 };
+            if len <= 0.0 {
+                continue;
+            }
+            skin.push(SkinLayer {
+                name: layer.name.clone(),
+                material: layer.material.clone(),
+                theta3_deg: theta3(layer, &path)?,
+                thickness: t,
+                c0: c0.rem_euclid(l),
+                len,
+                rows: rows_of(layer, &path)?,
+            });
+        }
+        let mut webs = Vec::new();
+        for (k, web) in self.structure().webs.iter().enumerate() {
+            let Some(layers) = web_layers.remove(web.name.as_str()) else {
+                continue;
+            };
+            let path = format!("{STRUCT}.webs[{k}]");
+            let get = |p: &Option<Placement>, key: &str, is_start: bool| -> Result<f64, BladeError> {
+                match p {
+                    Some(p) => self.placement(p, eta, &format!("{path}.{key}"), le, is_start, 0),
+                    None => Err(BladeError::data(
+                        format!("{path}.{key}"),
+                        "a web needs start_nd_arc and end_nd_arc (placement by rotation and offset is not read)",
+                    )),
+                }
+            };
+            let s = get(&web.start_nd_arc, "start_nd_arc", true)?;
+            let e = get(&web.end_nd_arc, "end_nd_arc", false)?;
+            if !(0.0..le).contains(&s) || !(le..=1.0).contains(&e) {
+                return Err(BladeError::Layup {
+                    station: label.clone(),
+                    layer: web.name.clone(),
+                    message: format!(
+                        "web nd_arc {s:.6} .. {e:.6}: the start must lie on the suction side [0, {le:.4}) and the end on the pressure side [{le:.4}, 1]"
+                    ),
+                });
+            }
+            webs.push(WebDef {
+                name: web.name.clone(),
+                c_ss: s * l_af,
+                c_ps: e * l_af,
+                layers,
+            });
+        }
+        let h = options.max_element_size.unwrap_or(chord / 60.0);
+        if !(h > 0.0) {
+            return Err(BladeError::data("--max-element-size", "must be positive"));
+        }
+        let station = Station {
+            label,
+            contour: &contour,
+            layers: skin,
+            webs,
+            materials: &self.materials,
+            h,
+        };
+        station.mesh()
+    }
+
+    /// Mesh and analyse one station.
+    pub fn analyse_station(
+        &self,
+        eta: f64,
+        options: &MeshOptions,
+    ) -> Result<StationResult, BladeError> {
+        let (mesh, mesh_report) = self.mesh_station(eta, options)?;
+        let section = crate::analyze(&mesh, &shared::api::SectionOptions::default()).map_err(
+            |e| BladeError::Analysis {
+                station: format!("{eta:.5}"),
+                source: e,
+            },
+        )?;
+        let s = self.shape();
+        let ra = &s.reference_axis;
+        Ok(StationResult {
+            eta,
+            ref_axis: [
+                interp(&ra.x, eta, &format!("{SHAPE}.reference_axis.x"))?,
+                interp(&ra.y, eta, &format!("{SHAPE}.reference_axis.y"))?,
+                interp(&ra.z, eta, &format!("{SHAPE}.reference_axis.z"))?,
+            ],
+            twist_rad: interp(&s.twist, eta, &format!("{SHAPE}.twist"))?,
+            chord: interp(&s.chord, eta, &format!("{SHAPE}.chord"))?,
+            mesh_report,
+            properties: section.properties,
+            mesh,
+        })
+    }
+}
+
+/// Mesh and analyse `stations` in parallel (rayon); results in the order given. The first station
+/// that fails (in span order) is the error.
+pub fn analyse(
+    blade: &Blade,
+    stations: &[f64],
+    options: &MeshOptions,
+) -> Result<Vec<StationResult>, BladeError> {
+    stations
+        .par_iter()
+        .map(|&eta| blade.analyse_station(eta, options))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .collect()
+}
