@@ -15,8 +15,8 @@
 //! - [`http`] (feature `server`): the HTTP service.
 
 mod analysis;
-pub mod blade;
 mod assembly;
+pub mod blade;
 mod cache;
 mod centres;
 mod classical;

@@ -29,6 +29,8 @@ enum Command {
     Stiffness(cli::stiffness::Args),
     /// Time against error of the linear analysis.
     Bench(cli::bench::Args),
+    /// Mesh and analyse a windIO blade at span stations (BeamDyn files, blade.csv, figures).
+    Blade(cli::blade::Args),
     /// Run the HTTP service.
     #[cfg(feature = "server")]
     Serve(cli::serve::Args),
@@ -36,9 +38,9 @@ enum Command {
 
 /// The subcommands, for the "no subcommand given" message.
 #[cfg(feature = "server")]
-const SUBCOMMANDS: &str = "analyze, mesh, stiffness, bench, serve";
+const SUBCOMMANDS: &str = "analyze, mesh, stiffness, bench, blade, serve";
 #[cfg(not(feature = "server"))]
-const SUBCOMMANDS: &str = "analyze, mesh, stiffness, bench";
+const SUBCOMMANDS: &str = "analyze, mesh, stiffness, bench, blade";
 
 fn main() {
     // Parallelism lives at the level of sections and strain batches (rayon) and of requests (tokio);
@@ -69,6 +71,7 @@ fn main() {
         Command::Mesh(a) => cli::mesh::run(a),
         Command::Stiffness(a) => cli::stiffness::run(a),
         Command::Bench(a) => cli::bench::run(a),
+        Command::Blade(a) => cli::blade::run(a),
         #[cfg(feature = "server")]
         Command::Serve(a) => cli::serve::run(a),
     };

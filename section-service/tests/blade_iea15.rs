@@ -1,35 +1,262 @@
-//! The windIO blade mesher and analysis on the IEA 15-MW blade (data: `tests/data/iea15/`).
-use section_service::blade::{self, MeshOptions};
+//! The windIO blade mesher and analysis on the IEA 15-MW blade (data: `tests/data/iea15/`, its own
+//! README names the source and licence) and on small edits of it for the error paths.
+use section_service::blade::{self, output, BladeError, MeshOptions, StationResult};
 use std::path::PathBuf;
 
-fn iea15() -> PathBuf {
+fn iea15_path() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/iea15/IEA-15-240-RWT.yaml")
 }
 
+fn iea15_text() -> String {
+    std::fs::read_to_string(iea15_path()).unwrap()
+}
+
+/// The file's own beam properties (`components.blade.elastic_properties_mb.six_x_six`, computed by its
+/// authors with their own section tool): mass per length (kg/m) at span 0, 0.1, 0.5, 0.9.
+const FILE_MASS: [(f64, f64); 4] = [
+    (0.0, 3127.4021155424143),
+    (0.1, 1694.5071226473444),
+    (0.5, 377.73123303078404),
+    (0.9, 54.70473032506861),
+];
+
+fn analyse(stations: &[f64], options: &MeshOptions) -> Vec<StationResult> {
+    let b = blade::read(&iea15_path()).unwrap();
+    blade::analyse(&b, stations, options).unwrap()
+}
+
+/// Every structural station of the file meshes and analyses; the mass per length integrates to the
+/// blade mass of the turbine's definition report (Gaertner et al. 2020, NREL/TP-5000-75698, Table 1:
+/// blade mass 65 t, 65,250 kg in its blade table) within 5 %; the stiffness falls from root to tip.
 #[test]
-fn smoke_mesh_every_station() {
-    let b = blade::read(&iea15()).unwrap();
-    let only: Option<f64> = std::env::var("ETA").ok().map(|v| v.parse().unwrap());
-    for eta in b.default_stations() {
-        if only.is_some_and(|o| (o - eta).abs() > 1e-3) { continue; }
-        match b.analyse_station(eta, &MeshOptions::default()) {
-            Ok(r) => {
-                eprintln!("{eta:.4}: {} nodes {} elements clip {:.3} minq {:.2e} m {:.1}", r.mesh.nodes.len(), r.mesh.elements.len(), r.mesh_report.max_clip_fraction, r.mesh_report.min_corner_ratio, r.properties.mass_per_length);
-                if only.is_some() {
-                    blade::output::station_plot(std::path::Path::new("/tmp/hb/st.png"), &r).unwrap();
-                }
-            }
-            Err(e) => eprintln!("{eta:.4}: {e}"),
+fn the_whole_blade_meshes_analyses_and_weighs_what_the_report_says() {
+    let b = blade::read(&iea15_path()).unwrap();
+    let stations = b.default_stations();
+    assert_eq!(stations.len(), 50);
+    let results = blade::analyse(&b, &stations, &MeshOptions::default()).unwrap();
+    let rows: Vec<output::Row> = results.iter().map(output::row).collect();
+    let mass = output::blade_mass(&rows);
+    eprintln!("blade mass {mass:.0} kg");
+    assert!(
+        (mass - 65_250.0).abs() < 0.05 * 65_250.0,
+        "blade mass {mass} kg"
+    );
+    let at = |eta: f64| rows.iter().find(|r| (r.eta - eta).abs() < 0.011).unwrap();
+    // stiffness root to tip: EA falls (the caps keep it up to mid-span), the bending and torsional
+    // stiffnesses fall by at least half from 10 % to 50 % and again from 50 % to 90 %
+    let (a, m, t) = (at(0.1).ea, at(0.5).ea, at(0.9).ea);
+    assert!(a > m && m > t && t < 0.2 * a, "EA {a} {m} {t}");
+    for pick in [
+        |r: &output::Row| r.ei_flap,
+        |r: &output::Row| r.ei_edge,
+        |r: &output::Row| r.gj,
+    ] {
+        let (a, m, t) = (pick(at(0.1)), pick(at(0.5)), pick(at(0.9)));
+        assert!(m < 0.5 * a && t < 0.5 * m, "{a} {m} {t}");
+    }
+}
+
+/// EA and EI_flap from the same table (BeamDyn order upper triangle entries 11 and 18).
+const FILE_EA_EIFLAP: [(f64, f64); 4] = [
+    (46051081603.60474, 149729095916.4146),
+    (27339201435.297394, 52263394041.374664),
+    (19923519424.805744, 4893346064.323091),
+    (2675615584.13509, 113253467.97005808),
+];
+
+/// The mass per length against the file's own beam properties at four stations: within 8 % (the
+/// root, a plain laminated tube, within 1 %); EA and EI_flap within 5 %. (The skins clipped at the thin
+/// trailing edge make the mass and EI_edge there come out low; `docs/blade.md` §3.)
+#[test]
+fn mass_and_stiffness_match_the_files_beam_properties() {
+    let stations: Vec<f64> = FILE_MASS.iter().map(|p| p.0).collect();
+    let results = analyse(&stations, &MeshOptions::default());
+    for ((r, (eta, want)), (ea, eif)) in results.iter().zip(FILE_MASS).zip(FILE_EA_EIFLAP) {
+        let got = r.properties.mass_per_length;
+        let tol = if eta == 0.0 { 0.01 } else { 0.08 };
+        assert!(
+            (got - want).abs() < tol * want,
+            "eta {eta}: {got} vs {want}"
+        );
+        let row = output::row(r);
+        assert!(
+            (row.ea - ea).abs() < 0.05 * ea,
+            "eta {eta}: EA {} vs {ea}",
+            row.ea
+        );
+        assert!(
+            (row.ei_flap - eif).abs() < 0.05 * eif,
+            "eta {eta}: EI_flap {} vs {eif}",
+            row.ei_flap
+        );
+    }
+}
+
+/// Halving the element size changes no diagonal entry of the 6x6 by more than 0.5 % (1 % at the
+/// thick blunt trailing edge of 20 % span).
+#[test]
+fn default_mesh_is_converged_to_half_a_percent_on_the_diagonal() {
+    let stations = [0.2, 0.5, 0.8];
+    let b = blade::read(&iea15_path()).unwrap();
+    for &eta in &stations {
+        let coarse = b.analyse_station(eta, &MeshOptions::default()).unwrap();
+        let fine = b
+            .analyse_station(
+                eta,
+                &MeshOptions {
+                    max_element_size: Some(coarse.chord / 160.0),
+                    plies_per_element: None,
+                },
+            )
+            .unwrap();
+        for i in 0..6 {
+            let (c, f) = (
+                coarse.properties.timoshenko_stiffness[i][i],
+                fine.properties.timoshenko_stiffness[i][i],
+            );
+            // the thick blunt trailing edge at 20 % span is clipped column by column (docs/blade.md §3)
+            let tol = if eta == 0.2 { 0.01 } else { 0.005 };
+            assert!((c - f).abs() < tol * f, "eta {eta} K{i}{i}: {c} vs {f}");
         }
     }
 }
 
+/// The spar caps carry the flapwise bending: with the carbon made as soft as foam, EI_flap at mid-span
+/// drops by more than half, EI_edge by much less.
 #[test]
-fn debug_plot() {
-    let Ok(eta) = std::env::var("PLOT") else { return };
-    let eta: f64 = eta.parse().unwrap();
-    let w: Vec<f64> = std::env::var("WIN").unwrap().split(',').map(|v| v.parse().unwrap()).collect();
-    let b = blade::read(&iea15()).unwrap();
-    let (m, _) = b.mesh_station(eta, &MeshOptions::default()).unwrap();
-    blade::output::layup_plot(std::path::Path::new("/tmp/hb/zoom.png"), &m, "zoom", &[], Some([w[0], w[1], w[2], w[3]])).unwrap();
+fn the_spar_caps_dominate_flapwise_bending() {
+    let mut b = blade::read(&iea15_path()).unwrap();
+    let base = output::row(&b.analyse_station(0.5, &MeshOptions::default()).unwrap());
+    b.materials.insert(
+        "CarbonUD".into(),
+        shared::Material::Isotropic {
+            E: 1.292e8,
+            nu: 0.32,
+            rho: 1220.0,
+        },
+    );
+    let soft = output::row(&b.analyse_station(0.5, &MeshOptions::default()).unwrap());
+    assert!(
+        soft.ei_flap < 0.5 * base.ei_flap,
+        "{} {}",
+        soft.ei_flap,
+        base.ei_flap
+    );
+    assert!(soft.ei_edge / base.ei_edge > soft.ei_flap / base.ei_flap);
+}
+
+/// Our 6x6 into BeamDyn's frame, against the rotation written as a matrix: `T K Tᵀ` with
+/// `T = diag(B, B)`, `B` taking `(F1, F2, F3)` to `(Fx, Fy, Fz) = (F3, −F2, F1)`.
+#[test]
+fn beamdyn_frame_conversion_is_the_rotation() {
+    let mut k = [[0.0; 6]; 6];
+    for (i, row) in k.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = (1 + i.min(j)) as f64 * 10.0 + (i.max(j)) as f64 + 0.5 * (i == j) as u8 as f64;
+        }
+    }
+    let b = nalgebra::Matrix3::new(0.0, 0.0, 1.0, 0.0, -1.0, 0.0, 1.0, 0.0, 0.0);
+    let mut t = nalgebra::Matrix6::zeros();
+    t.fixed_view_mut::<3, 3>(0, 0).copy_from(&b);
+    t.fixed_view_mut::<3, 3>(3, 3).copy_from(&b);
+    let km = nalgebra::Matrix6::from_fn(|i, j| k[i][j]);
+    let want = t * km * t.transpose();
+    let got = output::to_beamdyn(&k);
+    assert!((got - want).abs().max() < 1e-12);
+    // the diagonal is [K_ShrFlp, K_ShrEdg, EA, EI_Edg, EI_Flp, GJ]
+    assert_eq!(got[(2, 2)], k[0][0]);
+    assert_eq!(got[(4, 4)], k[4][4]);
+    assert_eq!(got[(3, 3)], k[5][5]);
+}
+
+fn parse_err(text: &str) -> BladeError {
+    match blade::parse(text, "edited.yaml") {
+        Ok(b) => blade::analyse(&b, &[0.5], &MeshOptions::default()).unwrap_err(),
+        Err(e) => e,
+    }
+}
+
+#[test]
+fn a_missing_or_mistyped_key_names_its_yaml_path_and_line() {
+    // `chord:` renamed: the path of the missing key's parent and a line number
+    let text = iea15_text().replacen("            chord:", "            chords:", 1);
+    let e = parse_err(&text).to_string();
+    assert!(
+        e.contains("components.blade.outer_shape_bem")
+            && e.contains("chord")
+            && e.contains("line "),
+        "{e}"
+    );
+    // a string where a number belongs
+    let text = iea15_text().replacen("rho: 1940.0", "rho: heavy", 1);
+    let e = parse_err(&text).to_string();
+    assert!(
+        e.contains("materials[") && e.contains("rho") && e.contains("line 7"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_unknown_airfoil_label_is_named() {
+    let text = iea15_text().replacen("SNL-FFA-W3-500, FFA-W3-360", "SNL-FFA-W3-500, NACA-0000", 1);
+    let e = parse_err(&text).to_string();
+    assert!(
+        e.contains("airfoil_position.labels[3]") && e.contains("NACA-0000"),
+        "{e}"
+    );
+}
+
+#[test]
+fn nd_arc_outside_the_unit_interval_names_station_layer_and_value() {
+    // Shell_skin's end_nd_arc 0.99 becomes 1.25
+    let text = iea15_text().replacen(
+        "values: [1.0, 1.0, 0.99, 0.99]",
+        "values: [1.0, 1.0, 1.25, 1.25]",
+        1,
+    );
+    let e = parse_err(&text).to_string();
+    assert!(
+        e.contains("station 0.50000") && e.contains("Shell_skin") && e.contains("1.25"),
+        "{e}"
+    );
+}
+
+#[test]
+fn webs_that_cross_are_refused() {
+    // web1 (the trailing-edge web) gets web0's suction-side foot moved further towards the leading
+    // edge; its pressure-side foot stays behind web0's, so the two webs cross
+    let mut b = blade::read(&iea15_path()).unwrap();
+    let webs = &mut b.file.components.blade.internal_structure_2d_fem.webs;
+    let mut start = webs[0].start_nd_arc.clone().unwrap();
+    for v in start.values.iter_mut().flatten() {
+        *v += 0.03;
+    }
+    webs[1].start_nd_arc = Some(start);
+    let e = b
+        .analyse_station(0.5, &MeshOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("station 0.50000") && e.contains("cross") && e.contains("web0"),
+        "{e}"
+    );
+}
+
+/// A layer thicker than the whole section cannot be meshed: the error names the station and the layer.
+#[test]
+fn a_layer_thicker_than_the_section_is_an_error_naming_station_and_layer() {
+    let text = iea15_text().replacen(
+        "               -  name: UV_protection\n                  material: Gelcoat\n                  thickness:\n                      grid: [0.0, 1.0]\n                      values: [0.001, 0.001]",
+        "               -  name: UV_protection\n                  material: Gelcoat\n                  thickness:\n                      grid: [0.0, 1.0]\n                      values: [0.5, 0.5]",
+        1,
+    );
+    let thick = blade::parse(&text, "thick.yaml").unwrap();
+    let e = thick
+        .analyse_station(0.9, &MeshOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("station 0.90000") && e.contains("UV_protection"),
+        "{e}"
+    );
 }

@@ -62,10 +62,13 @@ pub struct MeshReport {
 }
 
 /// The geometric rules for how deep the laminate may reach at a column, tried in turn:
-/// `(opposite, clearance)`: at most `opposite` times the distance to the opposite side along the depth
-/// direction, and the inner point at least `clearance` times its depth away from any part of the
-/// outer surface (this closes the laminate at a sharp trailing edge, where the two sides meet).
-pub const CLIP_RULES: [(f64, f64); 3] = [(0.45, 0.8), (0.35, 0.9), (0.25, 0.95)];
+/// `(opposite, clearance, keep_clear)`: at most `opposite` times the distance to the opposite side
+/// along the depth direction, and the inner point at least `clearance` times its depth away from any
+/// part of the outer surface (this closes the laminate at a sharp trailing edge, where the two sides
+/// meet); no column nearer to a blunt trailing edge's corner than `keep_clear` times its closing
+/// segment.
+pub const CLIP_RULES: [(f64, f64, f64); 3] =
+    [(0.45, 0.8, 0.6), (0.35, 0.9, 1.0), (0.25, 0.95, 1.5)];
 
 pub struct Station<'a> {
     pub label: String,
@@ -154,11 +157,16 @@ impl Station<'_> {
         Err(first_error.unwrap_or_else(|| self.fail("", "no clipping rule applies")))
     }
 
-    fn mesh_with(&self, (opposite_fraction, clearance_fraction): (f64, f64)) -> Result<(Mesh, MeshReport), BladeError> {
+    fn mesh_with(
+        &self,
+        (opposite_fraction, clearance_fraction, keep_clear_fraction): (f64, f64, f64),
+    ) -> Result<(Mesh, MeshReport), BladeError> {
         let ct = self.contour;
         let l = ct.length();
         let h = self.h;
-        let taper = (0.5 * h).min(0.25 * l);
+        // a fixed share of the contour (about 1 % of the chord), so that the geometry does not move
+        // with the element size
+        let taper = 0.005 * l;
         let near = |a: f64, b: f64| ((a - b + 0.5 * l).rem_euclid(l) - 0.5 * l).abs() < 1e-9 * l;
 
         // Breakpoints: trailing-edge points and the leading edge (`corners`), layer ramps.
@@ -206,9 +214,6 @@ impl Station<'_> {
                     }
                     _ => return Err(self.fail(&web.name, "a face of the web misses the contour")),
                 }
-            }
-            if std::env::var_os("BLADE_DEBUG").is_some() {
-                eprintln!("FEET {} offsets {offsets:?} ss {ss:?} ps {ps:?}", web.name);
             }
             feet.push((ss, ps));
         }
@@ -312,10 +317,10 @@ impl Station<'_> {
                 cols.push(a + (b - a) * s as f64 / n as f64);
             }
         }
-        // No column closer to a blunt trailing edge's corner than 0.6 times the closing segment: the
-        // corner's laminate reaches in along the mitre by up to 0.45 of it (the cap below), and a
-        // column nearer than that would have its inner point behind the corner's.
-        let keep_clear = 0.6 * ct.l_gap;
+        // No column closer to a blunt trailing edge's corner than `keep_clear` times the closing
+        // segment: the corner's laminate reaches in along the mitre by up to `opposite` of it (the cap
+        // below), and a column nearer than that would have its inner point behind the corner's.
+        let keep_clear = keep_clear_fraction * ct.l_gap;
         let cols: Vec<f64> = cols
             .into_iter()
             .map(|c| c.rem_euclid(l))
@@ -548,11 +553,6 @@ impl Station<'_> {
                 let cross = (r[0] - q[0]) * (p[1] - q[1]) - (r[1] - q[1]) * (p[0] - q[0]);
                 jmin = jmin.min(cross);
                 jmax = jmax.max(cross.abs());
-            }
-            if std::env::var_os("BLADE_DEBUG").is_some() && (!(jmin > 1e-8 * h2) || !(signed_area(&nodes.pos, &corners) > 0.0)) {
-                let pts: Vec<[f64; 2]> = corners.iter().map(|&c| nodes.pos[c]).collect();
-                eprintln!("BAD {name} {pts:?} {jmin} {jmax}");
-                continue;
             }
             // stricter than the analysis' own test (1e-10 of the squared size), so that every mesh
             // made here passes it

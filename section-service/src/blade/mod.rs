@@ -76,7 +76,7 @@ impl BladeError {
 /// Mesh controls.
 #[derive(Debug, Clone, Default)]
 pub struct MeshOptions {
-    /// Largest element length along the contour and the webs (m); default chord / 60.
+    /// Largest element length along the contour and the webs (m); default chord / 80.
     pub max_element_size: Option<f64>,
     /// Element rows through a layer: one per this many plies (`n_plies`); default one row a layer.
     pub plies_per_element: Option<usize>,
@@ -288,11 +288,15 @@ impl Blade {
             None => None,
         };
         let start = match &layer.start_nd_arc {
-            Some(p) => Some(self.placement(p, eta, &format!("{path}.start_nd_arc"), le, true, depth)?),
+            Some(p) => {
+                Some(self.placement(p, eta, &format!("{path}.start_nd_arc"), le, true, depth)?)
+            }
             None => None,
         };
         let end = match &layer.end_nd_arc {
-            Some(p) => Some(self.placement(p, eta, &format!("{path}.end_nd_arc"), le, false, depth)?),
+            Some(p) => {
+                Some(self.placement(p, eta, &format!("{path}.end_nd_arc"), le, false, depth)?)
+            }
             None => None,
         };
         let (s, e) = match (start, end, width) {
@@ -413,7 +417,10 @@ impl Blade {
                 continue;
             };
             let path = format!("{STRUCT}.webs[{k}]");
-            let get = |p: &Option<Placement>, key: &str, is_start: bool| -> Result<f64, BladeError> {
+            let get = |p: &Option<Placement>,
+                       key: &str,
+                       is_start: bool|
+             -> Result<f64, BladeError> {
                 match p {
                     Some(p) => self.placement(p, eta, &format!("{path}.{key}"), le, is_start, 0),
                     None => Err(BladeError::data(
@@ -440,11 +447,11 @@ impl Blade {
                 layers,
             });
         }
-        let h = options.max_element_size.unwrap_or(chord / 60.0);
+        let h = options.max_element_size.unwrap_or(chord / 80.0);
         if !(h > 0.0) {
             return Err(BladeError::data("--max-element-size", "must be positive"));
         }
-        let station = Station {
+        let mut station = Station {
             label,
             contour: &contour,
             layers: skin,
@@ -452,7 +459,20 @@ impl Blade {
             materials: &self.materials,
             h,
         };
-        station.mesh()
+        // Where the columns chosen for `h` leave an inverted element at a thin trailing edge, a finer
+        // and a coarser column spacing are tried before giving up (the first error is reported).
+        let mut first = None;
+        for scale in [1.0, 0.75, 1.5, 0.5, 2.0] {
+            station.h = h * scale;
+            match station.mesh() {
+                Ok(m) => return Ok(m),
+                Err(e @ BladeError::Mesh { .. }) => {
+                    first.get_or_insert(e);
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        Err(first.unwrap_or_else(|| BladeError::data("--max-element-size", "no mesh")))
     }
 
     /// Mesh and analyse one station.
@@ -462,12 +482,13 @@ impl Blade {
         options: &MeshOptions,
     ) -> Result<StationResult, BladeError> {
         let (mesh, mesh_report) = self.mesh_station(eta, options)?;
-        let section = crate::analyze(&mesh, &shared::api::SectionOptions::default()).map_err(
-            |e| BladeError::Analysis {
-                station: format!("{eta:.5}"),
-                source: e,
-            },
-        )?;
+        let section =
+            crate::analyze(&mesh, &shared::api::SectionOptions::default()).map_err(|e| {
+                BladeError::Analysis {
+                    station: format!("{eta:.5}"),
+                    source: e,
+                }
+            })?;
         let s = self.shape();
         let ra = &s.reference_axis;
         Ok(StationResult {

@@ -16,13 +16,14 @@ const FAMILY: &str = "vamflex-blade-dejavu";
 
 fn register_font() -> Result<(), BladeError> {
     static DONE: OnceLock<bool> = OnceLock::new();
-    let ok = *DONE.get_or_init(|| {
-        plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok()
-    });
+    let ok = *DONE
+        .get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
     if ok {
         Ok(())
     } else {
-        Err(BladeError::Output("the vendored font could not be loaded".into()))
+        Err(BladeError::Output(
+            "the vendored font could not be loaded".into(),
+        ))
     }
 }
 
@@ -121,19 +122,52 @@ pub fn to_beamdyn(k: &[[f64; 6]; 6]) -> Matrix6<f64> {
 /// fractions are used as given), no damping.
 pub fn beamdyn_blade(stations: &[StationResult], title: &str) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "------- BEAMDYN V1.00.* INDIVIDUAL BLADE INPUT FILE --------------------------");
+    let _ = writeln!(
+        s,
+        "------- BEAMDYN V1.00.* INDIVIDUAL BLADE INPUT FILE --------------------------"
+    );
     let _ = writeln!(s, "{title}");
-    let _ = writeln!(s, "---------------------- BLADE PARAMETERS --------------------------------------");
-    let _ = writeln!(s, "{:>8}   station_total    - Number of blade input stations (-)", stations.len());
-    let _ = writeln!(s, "{:>8}   damp_type        - Damping type: 0: no damping; 1: damped", 0);
-    let _ = writeln!(s, "---------------------- DAMPING COEFFICIENT------------------------------------");
-    let _ = writeln!(s, "   mu1        mu2        mu3        mu4        mu5        mu6");
-    let _ = writeln!(s, "   (-)        (-)        (-)        (-)        (-)        (-)");
-    let _ = writeln!(s, " 0.0E+00    0.0E+00    0.0E+00    0.0E+00    0.0E+00    0.0E+00");
-    let _ = writeln!(s, "---------------------- DISTRIBUTED PROPERTIES---------------------------------");
+    let _ = writeln!(
+        s,
+        "---------------------- BLADE PARAMETERS --------------------------------------"
+    );
+    let _ = writeln!(
+        s,
+        "{:>8}   station_total    - Number of blade input stations (-)",
+        stations.len()
+    );
+    let _ = writeln!(
+        s,
+        "{:>8}   damp_type        - Damping type: 0: no damping; 1: damped",
+        0
+    );
+    let _ = writeln!(
+        s,
+        "---------------------- DAMPING COEFFICIENT------------------------------------"
+    );
+    let _ = writeln!(
+        s,
+        "   mu1        mu2        mu3        mu4        mu5        mu6"
+    );
+    let _ = writeln!(
+        s,
+        "   (-)        (-)        (-)        (-)        (-)        (-)"
+    );
+    let _ = writeln!(
+        s,
+        " 0.0E+00    0.0E+00    0.0E+00    0.0E+00    0.0E+00    0.0E+00"
+    );
+    let _ = writeln!(
+        s,
+        "---------------------- DISTRIBUTED PROPERTIES---------------------------------"
+    );
     let (eta0, eta1) = (stations[0].eta, stations[stations.len() - 1].eta);
     for st in stations {
-        let eta = if eta1 > eta0 { (st.eta - eta0) / (eta1 - eta0) } else { 0.0 };
+        let eta = if eta1 > eta0 {
+            (st.eta - eta0) / (eta1 - eta0)
+        } else {
+            0.0
+        };
         let _ = writeln!(s, "{eta:.10e}");
         for m in [
             to_beamdyn(&st.properties.timoshenko_stiffness),
@@ -153,12 +187,36 @@ pub fn beamdyn_blade(stations: &[StationResult], title: &str) -> String {
 /// points, with the initial twist in degrees (the windIO twist, same sign).
 pub fn beamdyn_keypoints(stations: &[StationResult]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "---------------------- MEMBER GEOMETRY ---------------------------------------");
-    let _ = writeln!(s, "{:>8}   member_total    - Total number of members (-)", 1);
-    let _ = writeln!(s, "{:>8}   kp_total        - Total number of key points (-) [must be at least 3]", stations.len());
-    let _ = writeln!(s, "{:>8} {:>8}                  - Member number; Number of key points in this member", 1, stations.len());
-    let _ = writeln!(s, "{:>18} {:>18} {:>18} {:>18}", "kp_xr", "kp_yr", "kp_zr", "initial_twist");
-    let _ = writeln!(s, "{:>18} {:>18} {:>18} {:>18}", "(m)", "(m)", "(m)", "(deg)");
+    let _ = writeln!(
+        s,
+        "---------------------- MEMBER GEOMETRY ---------------------------------------"
+    );
+    let _ = writeln!(
+        s,
+        "{:>8}   member_total    - Total number of members (-)",
+        1
+    );
+    let _ = writeln!(
+        s,
+        "{:>8}   kp_total        - Total number of key points (-) [must be at least 3]",
+        stations.len()
+    );
+    let _ = writeln!(
+        s,
+        "{:>8} {:>8}                  - Member number; Number of key points in this member",
+        1,
+        stations.len()
+    );
+    let _ = writeln!(
+        s,
+        "{:>18} {:>18} {:>18} {:>18}",
+        "kp_xr", "kp_yr", "kp_zr", "initial_twist"
+    );
+    let _ = writeln!(
+        s,
+        "{:>18} {:>18} {:>18} {:>18}",
+        "(m)", "(m)", "(m)", "(deg)"
+    );
     for st in stations {
         let _ = writeln!(
             s,
@@ -181,7 +239,12 @@ pub fn spanwise_plots(dir: &Path, rows: &[Row]) -> Result<(), BladeError> {
     register_font()?;
     type Pick = fn(&Row) -> f64;
     let groups: [(&str, &str, Vec<(&str, Pick)>, bool); 4] = [
-        ("mass", "mass per length (kg/m)", vec![("m", |r| r.mass_per_length)], false),
+        (
+            "mass",
+            "mass per length (kg/m)",
+            vec![("m", |r| r.mass_per_length)],
+            false,
+        ),
         (
             "stiffness",
             "stiffness (N, N m²), log scale",
@@ -205,7 +268,12 @@ pub fn spanwise_plots(dir: &Path, rows: &[Row]) -> Result<(), BladeError> {
             ],
             false,
         ),
-        ("principal_angle", "principal bending angle (deg)", vec![("angle", |r| r.principal_angle_deg)], false),
+        (
+            "principal_angle",
+            "principal bending angle (deg)",
+            vec![("angle", |r| r.principal_angle_deg)],
+            false,
+        ),
     ];
     let palette = [
         RGBColor(31, 119, 180),
@@ -221,7 +289,9 @@ pub fn spanwise_plots(dir: &Path, rows: &[Row]) -> Result<(), BladeError> {
         root.fill(&WHITE).map_err(|e| draw_err(&path, e))?;
         let xs: Vec<f64> = rows.iter().map(|r| r.span).collect();
         let (x0, x1) = bounds(xs.iter().copied());
-        let vals = rows.iter().flat_map(|r| series.iter().map(move |(_, f)| f(r)));
+        let vals = rows
+            .iter()
+            .flat_map(|r| series.iter().map(move |(_, f)| f(r)));
         let tr = |v: f64| if log { v.abs().max(1e-300).log10() } else { v };
         let (y0, y1) = bounds(vals.map(tr));
         let mut chart = ChartBuilder::on(&root)
@@ -247,7 +317,9 @@ pub fn spanwise_plots(dir: &Path, rows: &[Row]) -> Result<(), BladeError> {
                 ))
                 .map_err(|e| draw_err(&path, e))?
                 .label(*label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()
@@ -325,14 +397,18 @@ pub fn layup_plot(
     ];
     for (k, name) in names.iter().enumerate() {
         let c = colours[k % colours.len()];
-        let polys = mesh.elements.iter().filter(|e| &&e.material == name).map(|e| {
-            let corners = if e.nodes.len() == 6 { 3 } else { 4 };
-            let pts: Vec<(f64, f64)> = e.nodes[..corners]
-                .iter()
-                .map(|&n| (mesh.nodes[n][0], mesh.nodes[n][1]))
-                .collect();
-            Polygon::new(pts, c.filled())
-        });
+        let polys = mesh
+            .elements
+            .iter()
+            .filter(|e| &&e.material == name)
+            .map(|e| {
+                let corners = if e.nodes.len() == 6 { 3 } else { 4 };
+                let pts: Vec<(f64, f64)> = e.nodes[..corners]
+                    .iter()
+                    .map(|&n| (mesh.nodes[n][0], mesh.nodes[n][1]))
+                    .collect();
+                Polygon::new(pts, c.filled())
+            });
         chart
             .draw_series(polys)
             .map_err(|e| draw_err(path, e))?
@@ -353,7 +429,11 @@ pub fn layup_plot(
     }
     for &(label, c, col) in marks {
         chart
-            .draw_series(std::iter::once(Cross::new((c[0], c[1]), 8, col.stroke_width(2))))
+            .draw_series(std::iter::once(Cross::new(
+                (c[0], c[1]),
+                8,
+                col.stroke_width(2),
+            )))
             .map_err(|e| draw_err(path, e))?
             .label(label)
             .legend(move |(x, y)| Cross::new((x + 7, y), 5, col.stroke_width(2)));
@@ -378,12 +458,20 @@ fn bounds(it: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 * lo.abs().max(1e-9) };
+    let pad = if hi > lo {
+        0.05 * (hi - lo)
+    } else {
+        0.5 * lo.abs().max(1e-9)
+    };
     (lo - pad, hi + pad)
 }
 
 /// Write everything for the analysed `stations` into `dir` (created if needed).
-pub fn write_all(dir: &Path, stations: &[StationResult], title: &str) -> Result<Vec<Row>, BladeError> {
+pub fn write_all(
+    dir: &Path,
+    stations: &[StationResult],
+    title: &str,
+) -> Result<Vec<Row>, BladeError> {
     let io = |p: &Path, e: std::io::Error| BladeError::Io {
         path: p.display().to_string(),
         source: e,
@@ -393,16 +481,31 @@ pub fn write_all(dir: &Path, stations: &[StationResult], title: &str) -> Result<
     let write = |p: &Path, text: &str| std::fs::write(p, text).map_err(|e| io(p, e));
     for st in stations {
         let name = format!("{:.5}", st.eta);
-        let mesh_json = serde_json::to_string(&st.mesh).map_err(|e| BladeError::Output(e.to_string()))?;
+        let mesh_json =
+            serde_json::to_string(&st.mesh).map_err(|e| BladeError::Output(e.to_string()))?;
         write(&sdir.join(format!("{name}.json")), &mesh_json)?;
-        let props = serde_json::to_string_pretty(st).map_err(|e| BladeError::Output(e.to_string()))?;
+        let props =
+            serde_json::to_string_pretty(st).map_err(|e| BladeError::Output(e.to_string()))?;
         write(&sdir.join(format!("{name}.props.json")), &props)?;
         station_plot(&sdir.join(format!("{name}.png")), st)?;
     }
     let rows: Vec<Row> = stations.iter().map(row).collect();
     write(&dir.join("blade.csv"), &csv(&rows))?;
-    write(&dir.join("blade_BeamDyn_blade.dat"), &beamdyn_blade(stations, title))?;
-    write(&dir.join("blade_BeamDyn_keypoints.txt"), &beamdyn_keypoints(stations))?;
+    write(
+        &dir.join("blade_BeamDyn_blade.dat"),
+        &beamdyn_blade(stations, title),
+    )?;
+    write(
+        &dir.join("blade_BeamDyn_keypoints.txt"),
+        &beamdyn_keypoints(stations),
+    )?;
     spanwise_plots(dir, &rows)?;
     Ok(rows)
+}
+
+/// The blade's mass from the mass per length of the rows, trapezoidal rule over the span (m).
+pub fn blade_mass(rows: &[Row]) -> f64 {
+    rows.windows(2)
+        .map(|w| 0.5 * (w[0].mass_per_length + w[1].mass_per_length) * (w[1].span - w[0].span))
+        .sum()
 }

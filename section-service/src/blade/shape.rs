@@ -1,7 +1,7 @@
 //! The outer shape of a blade station: airfoil blending, scaling to the chord and the closed contour
 //! parametrised by arc length (`docs/blade.md` §2).
-use super::BladeError;
 use super::windio::{Airfoil, Curve};
+use super::BladeError;
 
 /// Points per airfoil surface after resampling (cosine spacing in x, dense at both ends).
 const SURFACE_POINTS: usize = 121;
@@ -23,7 +23,10 @@ pub fn interp_xy(grid: &[f64], values: &[f64], eta: f64, path: &str) -> Result<f
             ),
         ));
     }
-    if let Some(k) = grid.windows(2).position(|w| w[1] < w[0] || !w[0].is_finite()) {
+    if let Some(k) = grid
+        .windows(2)
+        .position(|w| w[1] < w[0] || !w[0].is_finite())
+    {
         return Err(BladeError::data(
             format!("{path}.grid[{}]", k + 1),
             "the grid must not decrease",
@@ -273,7 +276,10 @@ impl Contour {
             let t = (c - self.l_af) / self.l_gap;
             return lerp(last, first, t);
         }
-        let k = self.cum.partition_point(|&s| s <= c).clamp(1, self.cum.len() - 1);
+        let k = self
+            .cum
+            .partition_point(|&s| s <= c)
+            .clamp(1, self.cum.len() - 1);
         let (s0, s1) = (self.cum[k - 1], self.cum[k]);
         let t = if s1 > s0 { (c - s0) / (s1 - s0) } else { 0.0 };
         lerp(self.pts[k - 1], self.pts[k], t)

@@ -1,6 +1,7 @@
 //! One module per subcommand; each exposes `Args` (clap) and `run(Args) -> Result<(), CliError>`.
 pub mod analyze;
 pub mod bench;
+pub mod blade;
 pub mod mesh;
 #[cfg(feature = "server")]
 pub mod serve;
