@@ -305,9 +305,7 @@ impl Station<'_> {
             let le_dist = ((mid - ct.c_le + 0.5 * l).rem_euclid(l) - 0.5 * l).abs();
             let te_dist = gap(mid, 0.0).min(gap(mid, ct.l_af));
             // finer at the trailing edge, where the laminates of the two sides meet and are clipped
-            let hl = if te_dist < 0.03 * l {
-                0.5 * h
-            } else if le_dist < 0.05 * l {
+            let hl = if te_dist < 0.03 * l || le_dist < 0.05 * l {
                 0.5 * h
             } else {
                 h
@@ -556,7 +554,10 @@ impl Station<'_> {
             }
             // stricter than the analysis' own test (1e-10 of the squared size), so that every mesh
             // made here passes it
-            if !(jmin > 1e-8 * h2) || !(signed_area(&nodes.pos, &corners) > 0.0) {
+            let area = signed_area(&nodes.pos, &corners);
+            // NaN (a node at infinity) fails too
+            let good = jmin > 1e-8 * h2 && area > 0.0;
+            if !good {
                 let at = nodes.pos[corners[0]];
                 return Err(self.fail(
                     &name,

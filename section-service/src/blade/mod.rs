@@ -206,7 +206,7 @@ impl Blade {
         let s = self.shape();
         let chord = interp(&s.chord, eta, &format!("{SHAPE}.chord"))?;
         let pa = interp(&s.pitch_axis, eta, &format!("{SHAPE}.pitch_axis"))?;
-        if !(chord > 0.0) {
+        if chord.is_nan() || chord <= 0.0 {
             return Err(BladeError::data(
                 format!("{SHAPE}.chord"),
                 format!("chord {chord} m at span {eta} is not positive"),
@@ -448,7 +448,7 @@ impl Blade {
             });
         }
         let h = options.max_element_size.unwrap_or(chord / 80.0);
-        if !(h > 0.0) {
+        if h.is_nan() || h <= 0.0 {
             return Err(BladeError::data("--max-element-size", "must be positive"));
         }
         let mut station = Station {

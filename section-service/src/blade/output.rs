@@ -238,7 +238,8 @@ fn draw_err(path: &Path, e: impl std::fmt::Display) -> BladeError {
 pub fn spanwise_plots(dir: &Path, rows: &[Row]) -> Result<(), BladeError> {
     register_font()?;
     type Pick = fn(&Row) -> f64;
-    let groups: [(&str, &str, Vec<(&str, Pick)>, bool); 4] = [
+    type Group<'a> = (&'a str, &'a str, Vec<(&'a str, Pick)>, bool);
+    let groups: [Group; 4] = [
         (
             "mass",
             "mass per length (kg/m)",

@@ -168,9 +168,9 @@ impl Contour {
         let n = xs.len();
         let mut pts = Vec::with_capacity(2 * n - 1);
         let map = |x: f64, y: f64| [(pitch_axis - x) * chord, y * chord];
-        for i in 0..n {
+        for (i, &x) in xs.iter().enumerate() {
             let y = (1.0 - w) * a.upper[i] + w * b.upper[i];
-            pts.push(map(xs[i], y));
+            pts.push(map(x, y));
         }
         for i in (0..n - 1).rev() {
             let y = (1.0 - w) * a.lower[i] + w * b.lower[i];
