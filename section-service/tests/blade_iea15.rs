@@ -187,11 +187,14 @@ fn a_missing_or_mistyped_key_names_its_yaml_path_and_line() {
             && e.contains("line "),
         "{e}"
     );
-    // a string where a number belongs
-    let text = iea15_text().replacen("rho: 1940.0", "rho: heavy", 1);
+    // a string where a number belongs: the error names the material's key and the line it is on
+    let original = iea15_text();
+    let at = original.find("rho: 1940.0").unwrap();
+    let line = original[..at].lines().count();
+    let text = original.replacen("rho: 1940.0", "rho: heavy", 1);
     let e = parse_err(&text).to_string();
     assert!(
-        e.contains("materials[") && e.contains("rho") && e.contains("line 7"),
+        e.contains("materials[4].rho") && e.contains(&format!("(line {line}, column")),
         "{e}"
     );
 }
