@@ -16,6 +16,7 @@
 
 mod analysis;
 mod assembly;
+pub mod blade;
 mod cache;
 mod centres;
 mod classical;
