@@ -59,3 +59,12 @@ pub fn principal_bending_angle_deg(a4: &Matrix4<f64>) -> Option<f64> {
     let th = 0.5 * (2.0 * p).atan2(q2 - q3).to_degrees();
     Some(if th <= -90.0 { th + 180.0 } else { th })
 }
+
+/// Classical 4x4 moved to the reference point `d`: `F1` unchanged, `M2_P = M2_O − d3 F1`,
+/// `M3_P = M3_O + d2 F1` (the forces' transfer), so `A_P = T A_O Tᵀ`.
+pub fn classical_at(a4: &Matrix4<f64>, d: [f64; 2]) -> Matrix4<f64> {
+    let mut t = Matrix4::identity();
+    t[(2, 0)] = -d[1];
+    t[(3, 0)] = d[0];
+    t * a4 * t.transpose()
+}

@@ -327,18 +327,7 @@ impl ExactSolver {
             let nd = 3 * nn;
             let pos = &self.elem_pos[ie];
             for p in &el.points {
-                let mut z = ZVec::zeros();
-                for a in 0..6 {
-                    z[a] = e[a];
-                }
-                for (ln, &node) in el.nodes.iter().enumerate() {
-                    for c in 0..3 {
-                        let wv = w[3 * node + c];
-                        z[Z_W + c] += p.n[ln] * wv;
-                        z[Z_W2 + c] += p.dn[ln][0] * wv;
-                        z[Z_W3 + c] += p.dn[ln][1] * wv;
-                    }
-                }
+                let z = point_variables(el, p, e, w);
                 let (psi, grad, hess) = energy_density(p.x2, p.x3, &z, &el.d);
                 let wt = p.weight;
                 out.energy += wt * psi;
@@ -658,6 +647,29 @@ impl ExactSolver {
         let s = exact_secant_correction(s, e, &at_e.forces);
         Ok((s, at_e, total))
     }
+}
+
+/// The point variables of the helical kinematics (`crate::helical_strain`) at `p`: strains `e`, and the
+/// nodal warping `w` (dof `3a + c`) interpolated with its two in-plane derivatives.
+pub(crate) fn point_variables(
+    el: &crate::model::ModelElement,
+    p: &crate::model::QuadPoint,
+    e: &Vector6<f64>,
+    w: &[f64],
+) -> ZVec {
+    let mut z = ZVec::zeros();
+    for a in 0..6 {
+        z[a] = e[a];
+    }
+    for (ln, &node) in el.nodes.iter().enumerate() {
+        for c in 0..3 {
+            let wv = w[3 * node + c];
+            z[Z_W + c] += p.n[ln] * wv;
+            z[Z_W2 + c] += p.dn[ln][0] * wv;
+            z[Z_W3 + c] += p.dn[ln][1] * wv;
+        }
+    }
+    z
 }
 
 fn pos_diag(col_ptr: &[usize], row_idx: &[usize], i: usize) -> usize {

@@ -32,9 +32,7 @@ use crate::assembly::{
 };
 use crate::element::map_point;
 use crate::error::SectionError;
-use crate::helical_strain::{
-    deformation_gradient, green_lagrange, green_lagrange_parts, ZVec, Z_W, Z_W2, Z_W3,
-};
+use crate::helical_strain::{deformation_gradient, green_lagrange, green_lagrange_parts, Z_W};
 use crate::material::{material_axes, strain_transform};
 use crate::model::{ModelElement, QuadPoint};
 use faer::Mat;
@@ -280,26 +278,51 @@ fn element_recovery(
     el: &ModelElement,
     st: &WarpingState,
 ) -> ElementRecovery {
-    let t = strain_transform(&material_axes(el.theta_deg[0], el.theta_deg[1]));
-    // σ_mat = T⁻ᵀ σ_beam; the inverse rotation's strain transform is T⁻¹.
-    let t_inv_t: Matrix6<f64> =
-        strain_transform(&material_axes(el.theta_deg[0], el.theta_deg[1]).transpose()).transpose();
+    let frames = MaterialFrame::of(el);
     let point = |p: &QuadPoint, node: Option<usize>, weight: Option<f64>| {
         let g = strain_at(el, p, st);
-        let s = el.d * g;
+        frames.point(p, node, weight, g, el.d * g)
+    };
+    element_points(section, index, el, &point)
+}
+
+/// The strain and stress transforms of an element's material frame: `γ_mat = T γ_beam`,
+/// `σ_mat = T⁻ᵀ σ_beam` (the inverse rotation's strain transform is `T⁻¹`).
+struct MaterialFrame {
+    t: Matrix6<f64>,
+    t_inv_t: Matrix6<f64>,
+}
+
+impl MaterialFrame {
+    fn of(el: &ModelElement) -> Self {
+        let a = material_axes(el.theta_deg[0], el.theta_deg[1]);
+        MaterialFrame {
+            t: strain_transform(&a),
+            t_inv_t: strain_transform(&a.transpose()).transpose(),
+        }
+    }
+
+    /// A point's values from its beam-frame strain `g` and stress `s`.
+    fn point(
+        &self,
+        p: &QuadPoint,
+        node: Option<usize>,
+        weight: Option<f64>,
+        g: Vector6<f64>,
+        s: Vector6<f64>,
+    ) -> PointRecovery {
         PointRecovery {
             position: [p.x2, p.x3],
             node,
             weight,
             strain_beam: vec6_from_na(&g),
             stress_beam: vec6_from_na(&s),
-            strain_material: vec6_from_na(&(t * g)),
-            stress_material: vec6_from_na(&(t_inv_t * s)),
+            strain_material: vec6_from_na(&(self.t * g)),
+            stress_material: vec6_from_na(&(self.t_inv_t * s)),
             warping: None,
             traction: None,
         }
-    };
-    element_points(section, index, el, &point)
+    }
 }
 
 /// One point's values from its quadrature point, global node (element nodes) and weight (Gauss points).
@@ -342,24 +365,6 @@ fn element_points(
     }
 }
 
-/// The point variables of the helical kinematics (`crate::helical_strain`): strains `e`, and the nodal
-/// warping `w` (dof `3a + c`) interpolated with its two in-plane derivatives.
-fn helical_point(el: &ModelElement, p: &QuadPoint, e: &Vector6<f64>, w: &[f64]) -> ZVec {
-    let mut z = ZVec::zeros();
-    for a in 0..6 {
-        z[a] = e[a];
-    }
-    for (ln, &node) in el.nodes.iter().enumerate() {
-        for c in 0..3 {
-            let wv = w[3 * node + c];
-            z[Z_W + c] += p.n[ln] * wv;
-            z[Z_W2 + c] += p.dn[ln][0] * wv;
-            z[Z_W3 + c] += p.dn[ln][1] * wv;
-        }
-    }
-    z
-}
-
 /// The `exact` model's field at strains `e` (`docs/theory/recovery.md` §4): the converged warping `w*` of the
 /// exact law gives the Green–Lagrange strain `E` and `S = D E`; the law adds `½ eᵀ (K6 − H_NL) e` to the
 /// helical energy, whose field is the linear central solution of `K6 e` minus the linear uniform-strain
@@ -381,33 +386,25 @@ fn exact_recovery(
         .iter()
         .enumerate()
         .map(|(ie, el)| {
-            let t = strain_transform(&material_axes(el.theta_deg[0], el.theta_deg[1]));
-            let t_inv_t: Matrix6<f64> =
-                strain_transform(&material_axes(el.theta_deg[0], el.theta_deg[1]).transpose())
-                    .transpose();
+            let frames = MaterialFrame::of(el);
             let point = |p: &QuadPoint, node: Option<usize>, weight: Option<f64>| {
-                let z = helical_point(el, p, e, w);
+                let z = crate::exact::point_variables(el, p, e, w);
                 let f = deformation_gradient(p.x2, p.x3, &z);
-                let (lin_uniform, _) =
-                    green_lagrange_parts(p.x2, p.x3, &helical_point(el, p, e, &w_lin));
+                let (lin_uniform, _) = green_lagrange_parts(
+                    p.x2,
+                    p.x3,
+                    &crate::exact::point_variables(el, p, e, &w_lin),
+                );
                 let gc = strain_at(el, p, &central) - lin_uniform;
                 let sc = el.d * gc;
                 let big_e = green_lagrange(p.x2, p.x3, &z);
                 let big_s = el.d * big_e;
                 let s_col = nalgebra::Vector3::new(big_s[0], big_s[5], big_s[4]);
                 let tr = f * s_col + nalgebra::Vector3::new(sc[0], sc[5], sc[4]);
-                let g = big_e + gc;
-                let s = big_s + sc;
                 PointRecovery {
-                    position: [p.x2, p.x3],
-                    node,
-                    weight,
-                    strain_beam: vec6_from_na(&g),
-                    stress_beam: vec6_from_na(&s),
-                    strain_material: vec6_from_na(&(t * g)),
-                    stress_material: vec6_from_na(&(t_inv_t * s)),
                     warping: Some([z[Z_W], z[Z_W + 1], z[Z_W + 2]]),
                     traction: Some([tr[0], tr[1], tr[2]]),
+                    ..frames.point(p, node, weight, big_e + gc, big_s + sc)
                 }
             };
             element_points(section, ie, el, &point)
