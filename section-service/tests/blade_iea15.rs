@@ -169,6 +169,92 @@ fn beamdyn_frame_conversion_is_the_rotation() {
     assert_eq!(got[(3, 3)], k[5][5]);
 }
 
+#[test]
+fn a_section_turned_in_its_plane_gives_the_turned_beamdyn_matrices() {
+    // Invariance, not an example: turning a section by φ about the span axis (nodes and layer planes) is a
+    // rotation by φ about BeamDyn's z (the same axis, both frames right-handed), so the converted stiffness
+    // and mass must obey K_BD(φ) = Q K_BD(0) Qᵀ with Q = diag(Rz(φ), Rz(φ)) in BeamDyn components. A sign
+    // or axis slip in the conversion (a left-handed BeamDyn frame, x and y swapped) turns the wrong way and
+    // fails. An asymmetric two-material section with an off-axis ply makes every entry nonzero. 1e-9.
+    use section_service::mesh::{rectangle, ElementKind};
+    use shared::Material;
+    let mut mesh = rectangle(
+        0.3,
+        0.1,
+        6,
+        2,
+        ElementKind::Quad8,
+        "ply",
+        Material::Orthotropic {
+            E1: 140e9,
+            E2: 10e9,
+            E3: 10e9,
+            G12: 5e9,
+            G13: 5e9,
+            G23: 3.5e9,
+            nu12: 0.3,
+            nu13: 0.3,
+            nu23: 0.4,
+            rho: 1600.0,
+        },
+    )
+    .unwrap();
+    mesh.materials.insert(
+        "foam".into(),
+        Material::Isotropic {
+            E: 0.1e9,
+            nu: 0.3,
+            rho: 100.0,
+        },
+    );
+    for (k, e) in mesh.elements.iter_mut().enumerate() {
+        e.theta3_deg = 25.0;
+        if k % 3 == 0 {
+            e.material = "foam".into();
+        }
+    }
+    for p in &mut mesh.nodes {
+        p[0] += 0.04;
+        p[1] -= 0.01;
+    }
+    let phi: f64 = 35.0;
+    let (s, c) = phi.to_radians().sin_cos();
+    let mut turned = mesh.clone();
+    for p in &mut turned.nodes {
+        *p = [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+    }
+    for e in &mut turned.elements {
+        e.theta1_deg += phi;
+    }
+    let opts = shared::api::SectionOptions::default();
+    let a = section_service::analyze(&mesh, &opts).unwrap();
+    let b = section_service::analyze(&turned, &opts).unwrap();
+    let mut q = nalgebra::Matrix6::zeros();
+    for o in [0, 3] {
+        q[(o, o)] = c;
+        q[(o, o + 1)] = -s;
+        q[(o + 1, o)] = s;
+        q[(o + 1, o + 1)] = c;
+        q[(o + 2, o + 2)] = 1.0;
+    }
+    for (ka, kb) in [
+        (
+            a.properties.timoshenko_stiffness,
+            b.properties.timoshenko_stiffness,
+        ),
+        (a.properties.mass_matrix, b.properties.mass_matrix),
+    ] {
+        let (ba, bb) = (output::to_beamdyn(&ka), output::to_beamdyn(&kb));
+        let want = q * ba * q.transpose();
+        let scale = ba.abs().max();
+        let err = (bb - want).abs().max() / scale;
+        assert!(err < 1e-9, "turned section: {err:e}");
+        // and the other sense is wrong by far (the check can fail)
+        let wrong = q.transpose() * ba * q;
+        assert!((bb - wrong).abs().max() / scale > 1e-3);
+    }
+}
+
 fn parse_err(text: &str) -> BladeError {
     match blade::parse(text, "edited.yaml") {
         Ok(b) => blade::analyse(&b, &[0.5], &MeshOptions::default()).unwrap_err(),
