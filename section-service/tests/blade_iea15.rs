@@ -185,18 +185,7 @@ fn a_section_turned_in_its_plane_gives_the_turned_beamdyn_matrices() {
         2,
         ElementKind::Quad8,
         "ply",
-        Material::Orthotropic {
-            E1: 140e9,
-            E2: 10e9,
-            E3: 10e9,
-            G12: 5e9,
-            G13: 5e9,
-            G23: 3.5e9,
-            nu12: 0.3,
-            nu13: 0.3,
-            nu23: 0.4,
-            rho: 1600.0,
-        },
+        section_service::materials::cfrp_ply(),
     )
     .unwrap();
     mesh.materials.insert(

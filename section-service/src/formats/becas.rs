@@ -11,12 +11,12 @@
 //! `MATPROPS.in` row `i` is material `i` (named `"i"`): `E1 E2 E3 G12 G13 G23 nu12 nu13 nu23 rho`,
 //! further columns (strengths in newer BECAS versions) are ignored. Text after `%` or `#` is a comment;
 //! commas separate values like spaces.
-use super::{clip, lines, parse_real, FormatError, Line, Token};
+use super::{clip, lines, orthotropic, parse_real, FormatError, Line, Token, ORTHOTROPIC_NAMES};
 use crate::error::SectionError;
 use crate::mesh_gen::{reverse_orientation, signed_area};
 use crate::validate::validate;
 use serde::{Deserialize, Serialize};
-use shared::{Element, Material, Mesh};
+use shared::{Element, Mesh};
 use std::collections::{BTreeMap, HashMap};
 
 const MALFORMED: &str = "malformed_becas";
@@ -171,9 +171,7 @@ pub fn parse_becas(files: &BecasFiles) -> Result<Mesh, BecasError> {
     }
     let mut materials = BTreeMap::new();
     let mut material_lines = HashMap::new();
-    let names = [
-        "E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho",
-    ];
+    let names = ORTHOTROPIC_NAMES;
     for (i, l) in rows.iter().enumerate() {
         need(l, 10, "E1 E2 E3 G12 G13 G23 nu12 nu13 nu23 rho").map_err(in_file(f))?;
         let mut x = [0.0; 10];
@@ -182,21 +180,7 @@ pub fn parse_becas(files: &BecasFiles) -> Result<Mesh, BecasError> {
         }
         let name = (i + 1).to_string();
         material_lines.insert(name.clone(), (l.number, 1));
-        materials.insert(
-            name,
-            Material::Orthotropic {
-                E1: x[0],
-                E2: x[1],
-                E3: x[2],
-                G12: x[3],
-                G13: x[4],
-                G23: x[5],
-                nu12: x[6],
-                nu13: x[7],
-                nu23: x[8],
-                rho: x[9],
-            },
-        );
+        materials.insert(name, orthotropic(x));
     }
     // Element materials and angles.
     let f = BecasFile::Emat;

@@ -10,6 +10,30 @@ pub mod becas;
 pub mod vabs;
 
 use crate::error::SectionError;
+use shared::Material;
+
+/// The ten orthotropic constants in the order both VABS and BECAS list them.
+pub(crate) const ORTHOTROPIC_NAMES: [&str; 10] = [
+    "E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho",
+];
+
+/// An orthotropic material from its constants in [`ORTHOTROPIC_NAMES`] order.
+#[allow(non_snake_case)] // the field names of `Material::Orthotropic`
+pub(crate) fn orthotropic(x: [f64; 10]) -> Material {
+    let [E1, E2, E3, G12, G13, G23, nu12, nu13, nu23, rho] = x;
+    Material::Orthotropic {
+        E1,
+        E2,
+        E3,
+        G12,
+        G13,
+        G23,
+        nu12,
+        nu13,
+        nu23,
+        rho,
+    }
+}
 
 /// A reader error at a place in the text.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -16,7 +16,9 @@
 // Index loops mirror the record layouts and the matrix index formulas (VABS slot k, Voigt position i).
 #![allow(clippy::needless_range_loop)]
 
-use super::{clip, lines, parse_real, real_text, FormatError, Line, Token};
+use super::{
+    clip, lines, orthotropic, parse_real, real_text, FormatError, Line, Token, ORTHOTROPIC_NAMES,
+};
 use crate::analysis::Section;
 use crate::centres::transfer_matrix;
 use crate::element::ElementKind;
@@ -427,25 +429,12 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
                     10,
                     "the orthotropic constants E1 E2 E3 G12 G13 G23 nu12 nu13 nu23 rho",
                 )?;
-                let names = [
-                    "E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho",
-                ];
+                let names = ORTHOTROPIC_NAMES;
                 let mut x = [0.0; 10];
                 for k in 0..10 {
                     x[k] = real(&v[k], names[k])?;
                 }
-                Material::Orthotropic {
-                    E1: x[0],
-                    E2: x[1],
-                    E3: x[2],
-                    G12: x[3],
-                    G13: x[4],
-                    G23: x[5],
-                    nu12: x[6],
-                    nu13: x[7],
-                    nu23: x[8],
-                    rho: x[9],
-                }
+                orthotropic(x)
             }
             _ => {
                 let v = cur.stream(22, "the 21 anisotropic constants c11 … c66 and rho")?;
