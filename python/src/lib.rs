@@ -1,11 +1,13 @@
 //! The native part of the `vamflex` Python package (`vamflex._native`): meshes, the in-process section
 //! analysis with its laws and recovery, and scene runs, over the same library code as the two CLIs. The
 //! Python part of the package (`python/vamflex/`) gives it its public shape; see `docs/python.md`.
+mod blade;
 mod error;
 mod mesh;
 mod pool;
 mod run;
 mod section;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -23,6 +25,7 @@ fn section_id(request_json: &str) -> PyResult<String> {
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mesh::PyMesh>()?;
+    m.add_class::<blade::PyBlade>()?;
     m.add_class::<section::PySection>()?;
     m.add_class::<pool::OutputBuffer>()?;
     m.add_function(wrap_pyfunction!(mesh::read_mesh, m)?)?;
@@ -32,6 +35,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(section::analyze, m)?)?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(run::check_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::run_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::check_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(section_id, m)?)?;
     m.add("SOLVER_VERSION", section_service::SOLVER_VERSION)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

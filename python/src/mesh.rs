@@ -3,6 +3,7 @@ use crate::error::{Error, InputKind, Result};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
+use section_service::files;
 use section_service::mesh::{
     self as gen, BoxSpec, Diagonal, ElementKind, GroupAssignment, TubeSpec,
 };
@@ -151,64 +152,126 @@ fn diagonal(s: &str) -> Result<Diagonal> {
     }
 }
 
-/// Read a mesh file: Mesh JSON, or a Gmsh `.msh` v4 ASCII file (by its extension) whose physical groups get
-/// their material from `material_map` (group name or number to `MATERIAL[,theta1=DEG][,theta3=DEG]`).
+/// The mesh file formats `read_mesh` knows, as `section-service analyze --format` names them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum FileFormat {
+    Json,
+    Msh,
+    Vabs,
+    Becas,
+}
+
+impl FileFormat {
+    /// The format named by `format`, or by default the one `section-service analyze` infers: `.msh` Gmsh,
+    /// `.sg` / `.dat` VABS, a directory a BECAS folder, anything else Mesh JSON.
+    fn of(path: &std::path::Path, format: Option<&str>) -> Result<Self> {
+        match format {
+            Some("json") => Ok(FileFormat::Json),
+            Some("msh") => Ok(FileFormat::Msh),
+            Some("vabs") => Ok(FileFormat::Vabs),
+            Some("becas") => Ok(FileFormat::Becas),
+            Some(other) => Err(Error::input(
+                InputKind::Other,
+                "unknown_format",
+                "format",
+                format!("unknown mesh format '{other}' (expected json, msh, vabs or becas)"),
+            )),
+            None if path.is_dir() => Ok(FileFormat::Becas),
+            None => {
+                let ext = path
+                    .extension()
+                    .map(|e| e.to_string_lossy().to_ascii_lowercase());
+                Ok(match ext.as_deref() {
+                    Some("msh") => FileFormat::Msh,
+                    Some("sg") | Some("dat") => FileFormat::Vabs,
+                    _ => FileFormat::Json,
+                })
+            }
+        }
+    }
+}
+
+/// Read a mesh file: Mesh JSON, a Gmsh `.msh` v4 ASCII file whose physical groups get their material from
+/// `material_map` (group name or number to `MATERIAL[,theta1=DEG][,theta3=DEG]`), a VABS input file or a
+/// BECAS input folder; `format` as `section-service analyze --format`, by default from the path.
 #[pyfunction]
-#[pyo3(signature = (path, materials=None, material_map=None))]
+#[pyo3(signature = (path, materials=None, material_map=None, format=None))]
 pub fn read_mesh(
     path: PathBuf,
     materials: Option<&Bound<'_, PyAny>>,
     material_map: Option<BTreeMap<String, String>>,
+    format: Option<&str>,
 ) -> PyResult<PyMesh> {
+    let format = FileFormat::of(&path, format)?;
     let mats: Option<BTreeMap<String, Material>> = materials
         .map(|m| from_py(InputKind::Mesh, "materials", m))
         .transpose()?;
-    let is_msh = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("msh"));
-    let mesh = if is_msh {
-        let Some(mats) = mats else {
-            return Err(Error::input(
-                InputKind::Mesh,
-                "missing_materials",
-                "materials",
-                "a .msh mesh needs materials (a dict of materials by name)",
-            )
-            .into());
-        };
-        let mut map = BTreeMap::new();
-        for (group, value) in material_map.unwrap_or_default() {
-            let a: GroupAssignment = value.parse().map_err(|m: String| {
-                Error::input(
-                    InputKind::Mesh,
-                    "invalid_parameter",
-                    format!("material_map.{group}"),
-                    m,
-                )
-            })?;
-            map.insert(group, a);
-        }
-        gen::read_msh(&path, mats, &map).map_err(|e| Error::section(InputKind::Mesh, e))?
-    } else {
-        if material_map.is_some() {
+    if material_map.is_some() && format != FileFormat::Msh {
+        return Err(Error::input(
+            InputKind::Mesh,
+            "invalid_parameter",
+            "material_map",
+            "material_map applies to .msh meshes only",
+        )
+        .into());
+    }
+    let read_text = |path: &std::path::Path| {
+        std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.display().to_string(),
+            source,
+        })
+    };
+    let mesh = match format {
+        FileFormat::Vabs | FileFormat::Becas if mats.is_some() => {
             return Err(Error::input(
                 InputKind::Mesh,
                 "invalid_parameter",
-                "material_map",
-                "material_map applies to .msh meshes only",
+                "materials",
+                "VABS and BECAS files carry their own materials",
             )
             .into());
         }
-        let text = std::fs::read_to_string(&path).map_err(|source| Error::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
-        let mut mesh: Mesh = from_json(InputKind::Mesh, "", &text)?;
-        // As the CLI: extra materials join the mesh's own; the mesh's win.
-        for (k, v) in mats.unwrap_or_default() {
-            mesh.materials.entry(k).or_insert(v);
+        FileFormat::Vabs => files::parse_vabs(&read_text(&path)?).map_err(|e| {
+            Error::section(
+                InputKind::Mesh,
+                e.into_section_error(&path.display().to_string()),
+            )
+        })?,
+        FileFormat::Becas => {
+            files::read_becas_dir(&path).map_err(|e| Error::section(InputKind::Mesh, e))?
         }
-        mesh
+        FileFormat::Msh => {
+            let Some(mats) = mats else {
+                return Err(Error::input(
+                    InputKind::Mesh,
+                    "missing_materials",
+                    "materials",
+                    "a .msh mesh needs materials (a dict of materials by name)",
+                )
+                .into());
+            };
+            let mut map = BTreeMap::new();
+            for (group, value) in material_map.unwrap_or_default() {
+                let a: GroupAssignment = value.parse().map_err(|m: String| {
+                    Error::input(
+                        InputKind::Mesh,
+                        "invalid_parameter",
+                        format!("material_map.{group}"),
+                        m,
+                    )
+                })?;
+                map.insert(group, a);
+            }
+            gen::read_msh(&path, mats, &map).map_err(|e| Error::section(InputKind::Mesh, e))?
+        }
+        FileFormat::Json => {
+            let mut mesh: Mesh = from_json(InputKind::Mesh, "", &read_text(&path)?)?;
+            // As the CLI: extra materials join the mesh's own; the mesh's win.
+            for (k, v) in mats.unwrap_or_default() {
+                mesh.materials.entry(k).or_insert(v);
+            }
+            mesh
+        }
     };
     Ok(PyMesh { mesh })
 }

@@ -40,7 +40,7 @@ fn seconds(field: &str, value: Option<f64>, default: Duration) -> Result<Duratio
 }
 
 /// The limits of the service client from the keyword arguments, each defaulting to the CLI's default.
-fn limits(
+pub(crate) fn limits(
     connect_timeout: Option<f64>,
     timeout: Option<f64>,
     deadline: Option<f64>,

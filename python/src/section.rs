@@ -47,17 +47,25 @@ pub fn analyze(
     let section = py
         .detach(|| section_service::analyze(&mesh, &options))
         .map_err(|e| Error::section(InputKind::Mesh, e))?;
-    let props = serde_json::to_string(&section.properties)
-        .map_err(|e| Error::Computation(shared::ErrorInfo::new("internal", e.to_string(), None)))?;
-    Ok((
-        PySection {
-            section,
-            mesh,
-            options,
-            id: OnceLock::new(),
-        },
-        props,
-    ))
+    Ok(PySection::new(section, mesh, options)?)
+}
+
+impl PySection {
+    /// Wrap an analysed section; with the JSON text of its `properties` (docs/http-api.md).
+    pub fn new(section: Section, mesh: Mesh, options: SectionOptions) -> Result<(Self, String)> {
+        let props = serde_json::to_string(&section.properties).map_err(|e| {
+            Error::Computation(shared::ErrorInfo::new("internal", e.to_string(), None))
+        })?;
+        Ok((
+            PySection {
+                section,
+                mesh,
+                options,
+                id: OnceLock::new(),
+            },
+            props,
+        ))
+    }
 }
 
 fn model(s: &str) -> Result<LawModel> {
@@ -125,10 +133,12 @@ type ChunkJob<'a> = (
 );
 
 /// Fill the outputs of a run of states with `one(state index, forces, tangent, secant)`, in parallel chunks
-/// when there are many (every state is computed alone, so the numbers do not depend on the split).
-fn fill<F>(n: usize, outs: Outs<'_>, one: F)
+/// when there are many (every state is computed alone, so the numbers do not depend on the split). `one`
+/// returns false for a state it refuses; each chunk stops at its first refusal and the lowest refused index
+/// is returned (`None`: every state written).
+fn fill<F>(n: usize, outs: Outs<'_>, one: F) -> Option<usize>
 where
-    F: Fn(usize, Option<&mut [f64]>, Option<&mut [f64]>, Option<&mut [f64]>) + Sync,
+    F: Fn(usize, Option<&mut [f64]>, Option<&mut [f64]>, Option<&mut [f64]>) -> bool + Sync,
 {
     let nchunks = n.div_ceil(CHUNK);
     // Per-chunk slices of one output; an output not asked for gives `None` for every chunk.
@@ -141,13 +151,17 @@ where
     let chunk = |c: usize, ((mut f, mut t), mut s): ChunkJob<'_>| {
         let start = c * CHUNK;
         for k in 0..(n - start).min(CHUNK) {
-            one(
+            let ok = one(
                 start + k,
                 f.as_deref_mut().map(|f| &mut f[6 * k..6 * k + 6]),
                 t.as_deref_mut().map(|t| &mut t[36 * k..36 * k + 36]),
                 s.as_deref_mut().map(|s| &mut s[36 * k..36 * k + 36]),
             );
+            if !ok {
+                return Some(start + k);
+            }
         }
+        None
     };
     let jobs = split(outs.forces, 6, nchunks)
         .into_iter()
@@ -157,54 +171,72 @@ where
     if nchunks > 1 {
         jobs.collect::<Vec<_>>()
             .into_par_iter()
-            .for_each(|(c, job)| chunk(c, job));
+            .filter_map(|(c, job)| chunk(c, job))
+            .min()
     } else {
-        jobs.for_each(|(c, job)| chunk(c, job));
+        jobs.filter_map(|(c, job)| chunk(c, job)).min()
     }
 }
 
-/// Check every state as the library does (finite, within the moderate-strain range), naming `strains[i][k]`.
-fn check(section: &Section, flat: &[f64]) -> Result<()> {
-    let radius = section_radius(section);
-    // The field name is only formatted for the state that fails.
-    let bad = flat
-        .par_chunks(6 * CHUNK)
+/// The index of the first state that is not finite or beyond the moderate-strain range.
+fn first_bad(radius: f64, flat: &[f64]) -> Option<usize> {
+    flat.par_chunks(6 * CHUNK)
         .enumerate()
         .find_map_first(|(c, states)| {
-            states.chunks_exact(6).enumerate().find_map(|(k, e)| {
-                vamflex_law::check_strain(e, radius, "")
-                    .err()
-                    .map(|_| c * CHUNK + k)
-            })
-        });
-    match bad {
-        None => Ok(()),
-        Some(i) => {
-            let e = &flat[6 * i..6 * i + 6];
-            let err = vamflex_law::check_strain(e, radius, &format!("strains[{i}]"))
-                .expect_err("failed above");
-            Err(Error::input(
-                InputKind::Strain,
-                err.code,
-                err.field,
-                err.message,
-            ))
-        }
+            states
+                .chunks_exact(6)
+                .position(|e| vamflex_law::check_strain(e, radius, "").is_err())
+                .map(|k| c * CHUNK + k)
+        })
+}
+
+/// The error of state `i`, which the library's check refuses, naming `strains[i][k]`.
+fn strain_error(radius: f64, flat: &[f64], i: usize) -> Error {
+    let e = &flat[6 * i..6 * i + 6];
+    match vamflex_law::check_strain(e, radius, &format!("strains[{i}]")) {
+        Err(err) => Error::input(InputKind::Strain, err.code, err.field, err.message),
+        Ok(_) => Error::Computation(shared::ErrorInfo::new(
+            "internal",
+            format!("state {i} was refused and then accepted"),
+            None,
+        )),
     }
 }
 
-/// Evaluate `model` at the states `flat` (`n*6`) into `outs`. The states are checked first and nothing is
-/// written when the call fails, so an `out=` array keeps its contents on an error.
-fn compute(section: &Section, model: LawModel, flat: &[f64], outs: Outs<'_>) -> Result<()> {
-    check(section, flat)?;
+/// Evaluate `model` at the states `flat` (`n*6`) into `outs`, every state checked as the library does
+/// (finite, within the moderate-strain range). With `keep_on_error` (an `out=` array the caller keeps) all
+/// states are checked before anything is written, so the array keeps its contents when the call fails;
+/// otherwise (new arrays, dropped on an error) each state is checked as it is evaluated, in one pass.
+fn compute(
+    section: &Section,
+    model: LawModel,
+    flat: &[f64],
+    outs: Outs<'_>,
+    keep_on_error: bool,
+) -> Result<()> {
+    let radius = section_radius(section);
+    if keep_on_error || model == LawModel::Exact {
+        if let Some(i) = first_bad(radius, flat) {
+            return Err(strain_error(radius, flat, i));
+        }
+    }
     let n = flat.len() / 6;
     let state = |i: usize| Vector6::from_column_slice(&flat[6 * i..6 * i + 6]);
-    match model {
+    // Checked here unless checked above; a refused state stops its chunk (the arrays are dropped).
+    let checked = |i: usize| -> Option<Vector6<f64>> {
+        if keep_on_error {
+            Some(state(i))
+        } else {
+            vamflex_law::check_strain(&flat[6 * i..6 * i + 6], radius, "").ok()
+        }
+    };
+    let refused = match model {
         LawModel::Linear => {
             let k6 = mat6_to_na(&section.properties.timoshenko_stiffness);
             fill(n, outs, |i, f, t, s| {
+                let Some(e) = checked(i) else { return false };
                 if let Some(f) = f {
-                    f.copy_from_slice((k6 * state(i)).as_slice());
+                    f.copy_from_slice((k6 * e).as_slice());
                 }
                 if let Some(t) = t {
                     put6x6(t, &k6);
@@ -212,7 +244,8 @@ fn compute(section: &Section, model: LawModel, flat: &[f64], outs: Outs<'_>) -> 
                 if let Some(s) = s {
                     put6x6(s, &k6);
                 }
-            });
+                true
+            })
         }
         LawModel::Trapeze => {
             let law = trapeze_law(section).map_err(|e| Error::section(InputKind::Strain, e))?;
@@ -220,24 +253,28 @@ fn compute(section: &Section, model: LawModel, flat: &[f64], outs: Outs<'_>) -> 
                 // The force part of `state` alone: the same operations in the same order, so the same bits,
                 // without the tangent and secant work.
                 fill(n, outs, |i, f, _, _| {
+                    let Some(e) = checked(i) else { return false };
                     if let Some(f) = f {
-                        f.copy_from_slice(law.forces(&state(i)).as_slice());
+                        f.copy_from_slice(law.forces(&e).as_slice());
                     }
-                });
-                return Ok(());
+                    true
+                })
+            } else {
+                fill(n, outs, |i, f, t, s| {
+                    let Some(e) = checked(i) else { return false };
+                    let st = law.state(&e);
+                    if let Some(f) = f {
+                        f.copy_from_slice(st.forces.as_slice());
+                    }
+                    if let Some(t) = t {
+                        put6x6(t, &st.tangent);
+                    }
+                    if let Some(s) = s {
+                        put6x6(s, &st.secant);
+                    }
+                    true
+                })
             }
-            fill(n, outs, |i, f, t, s| {
-                let st = law.state(&state(i));
-                if let Some(f) = f {
-                    f.copy_from_slice(st.forces.as_slice());
-                }
-                if let Some(t) = t {
-                    put6x6(t, &st.tangent);
-                }
-                if let Some(s) = s {
-                    put6x6(s, &st.secant);
-                }
-            });
         }
         LawModel::Exact => {
             let asked: Vec<LawOutput> = [
@@ -281,9 +318,13 @@ fn compute(section: &Section, model: LawModel, flat: &[f64], outs: Outs<'_>) -> 
                     }
                 }
             }
+            None
         }
+    };
+    match refused {
+        Some(i) => Err(strain_error(radius, flat, i)),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// The array an output is written into: `given` when the caller passed one (it must have `shape`), else a
@@ -366,6 +407,11 @@ impl PySection {
             )
         })?;
         let want = |o: LawOutput| outs.contains(&o);
+        let (out_forces_given, out_tangent_given, out_secant_given) = (
+            out_forces.is_some(),
+            out_tangent.is_some(),
+            out_secant.is_some(),
+        );
         let forces = want(LawOutput::Forces)
             .then(|| target(py, out_forces, "out.forces", &[n, 6]))
             .transpose()?;
@@ -409,7 +455,8 @@ impl PySection {
                 secant: gs.as_mut().map(|g| slice(g, "out.secant")).transpose()?,
             };
             let section = &self.section;
-            py.detach(|| compute(section, model, flat, dest))?;
+            let keep = out_forces_given || out_tangent_given || out_secant_given;
+            py.detach(|| compute(section, model, flat, dest, keep))?;
         }
         Ok((
             forces.map(Bound::into_any),

@@ -384,3 +384,21 @@ def test_out_arrays_keep_their_contents_on_a_bad_state(seed_section):
         seed_section.stiffness(e, out=out)
     assert err.value.field == "strains[5500][4]"
     assert not any(a.any() for a in out)
+
+
+@pytest.mark.parametrize("outputs", ["forces", ("forces", "tangent", "secant")])
+@pytest.mark.parametrize("model", ["linear", "trapeze"])
+def test_the_first_bad_state_is_named_across_parallel_chunks(seed_section, model, outputs):
+    # New output arrays check each state as it is evaluated, chunk by chunk in parallel; the error must
+    # still name the lowest bad index, as the check-everything-first path of `out=` does.
+    e = seed_states(20000)
+    e[17000, 3] = np.inf
+    e[9001, 5] = 50.0
+    e[9001, 0] = np.nan
+    with pytest.raises(vamflex.StrainError) as err:
+        seed_section.stiffness(e, model=model, outputs=outputs)
+    assert (err.value.field, err.value.code) == ("strains[9001][0]", "not_finite")
+    out = np.full((20000, 6), 7.0)
+    with pytest.raises(vamflex.StrainError) as err2:
+        seed_section.stiffness(e, model=model, outputs="forces", out=out)
+    assert err2.value.field == err.value.field and (out == 7.0).all()

@@ -13,11 +13,13 @@ forces ``[F1, F2, F3, M1, M2, M3]``; matrices as float64 arrays, row-major; 3-D 
 Voigt order ``[11, 22, 33, 23, 13, 12]`` with engineering shear strains.
 """
 
-from . import errors, mesh
+from . import blade, errors, mesh
 from ._native import SOLVER_VERSION, Mesh, read_mesh
 from ._native import __version__
 from ._run import Run, check_scene, run
+from ._sweep import Sweep, check_sweep, sweep
 from ._section import MODELS, OUTPUTS, Recovery, Section, analyze
+from .blade import Blade, read_blade
 from .client import Client
 from .errors import (
     ComputationError,
@@ -32,7 +34,7 @@ from .errors import (
 )
 
 __all__ = [
-    "Mesh", "read_mesh", "mesh", "analyze", "Section", "Recovery", "run", "Run", "check_scene", "Client",
+    "Mesh", "read_mesh", "mesh", "blade", "Blade", "read_blade", "analyze", "Section", "Recovery", "run", "Run", "check_scene", "sweep", "Sweep", "check_sweep", "Client",
     "errors", "VamflexError", "InputError", "MeshError", "StrainError", "SceneError", "ComputationError",
     "RunError", "UnknownSectionError", "ServiceError", "MODELS", "OUTPUTS", "SOLVER_VERSION", "__version__",
 ]

@@ -4,7 +4,7 @@ Users import from `vamflex`; the functions here take the already-checked argumen
 """
 
 from os import PathLike
-from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -71,10 +71,34 @@ def read_mesh(
     path: Union[str, PathLike[str]],
     materials: Optional[Mapping[str, Any]] = None,
     material_map: Optional[Mapping[str, str]] = None,
+    format: Optional[str] = None,
 ) -> Mesh:
-    """Mesh JSON, or Gmsh ``.msh`` v4 ASCII (by extension) with ``materials`` by name and ``material_map``
-    from physical group (name or number) to ``MATERIAL[,theta1=DEG][,theta3=DEG]``; a group without an
-    entry takes the material of its own name."""
+    """Mesh JSON, Gmsh ``.msh`` v4 ASCII with ``materials`` by name and ``material_map`` from physical group
+    (name or number) to ``MATERIAL[,theta1=DEG][,theta3=DEG]`` (a group without an entry takes the material
+    of its own name), a VABS input file or a BECAS input folder. ``format``: ``json``, ``msh``, ``vabs`` or
+    ``becas``; by default ``.msh`` is Gmsh, ``.sg``/``.dat`` VABS, a directory BECAS, anything else JSON."""
+
+class Blade:
+    """A parsed windIO blade (see ``vamflex.Blade``)."""
+    def __init__(self, path: Union[str, PathLike[str]]) -> None: ...
+    @staticmethod
+    def from_text(text: str, source: str = "<text>") -> Blade: ...
+    def default_stations(self) -> List[float]: ...
+    def mesh(
+        self, eta: float, max_element_size: Optional[float] = None, plies_per_element: Optional[int] = None
+    ) -> Mesh: ...
+    def analyze(
+        self,
+        stations: Optional[Sequence[float]] = None,
+        max_element_size: Optional[float] = None,
+        plies_per_element: Optional[int] = None,
+    ) -> List[Tuple[Section, str]]: ...
+    def table_csv(
+        self,
+        stations: Optional[Sequence[float]] = None,
+        max_element_size: Optional[float] = None,
+        plies_per_element: Optional[int] = None,
+    ) -> str: ...
 
 def rectangle(
     width: float,
@@ -92,6 +116,21 @@ def tube(spec: Mapping[str, Any]) -> Mesh: ...
 def analyze(mesh: Mesh, options: Optional[Mapping[str, Any]] = None) -> Tuple[Section, str]:
     """The native section and the JSON text of its ``properties``. Runs without the GIL."""
 def check_scene(scene_json: str) -> None: ...
+def check_sweep(sweep_json: str, path: str) -> int: ...
+def sweep(
+    sweep_json: str,
+    path: str,
+    out: str,
+    jobs: int = 1,
+    cache_dir: Optional[str] = None,
+    service: Optional[str] = None,
+    figures: bool = True,
+    service_connect_timeout: Optional[float] = None,
+    service_timeout: Optional[float] = None,
+    service_deadline: Optional[float] = None,
+    service_attempts: Optional[int] = None,
+) -> Tuple[str, List[Tuple[int, str, float]]]:
+    """Run every run of a sweep into ``out``; the text of ``sweep.csv`` and ``(index, status, seconds)`` per run."""
 def section_id(request_json: str) -> str:
     """The service's id of the request ``{"mesh", "options"}`` (JSON text): the routing key ``Client`` sends."""
 def run(

@@ -12,7 +12,7 @@ from typing import Any, Mapping
 from . import _native
 from ._native import Mesh, read_mesh
 
-__all__ = ["Mesh", "read_mesh", "rectangle", "box", "tube", "isotropic"]
+__all__ = ["Mesh", "read_mesh", "rectangle", "box", "tube", "blade", "isotropic"]
 
 
 def isotropic(E: float, nu: float, rho: float) -> dict:
@@ -56,3 +56,11 @@ def tube(spec: Mapping[str, Any]) -> Mesh:
     """A circular tube: ``spec`` is the JSON of ``section-service mesh tube --spec`` (``outer_radius`` in m,
     ``plies`` from the outside in, ``n_theta``, ``elements_per_ply``, ``kind``, ``materials``)."""
     return _native.tube(dict(spec))
+
+
+def blade(path: Any, eta: float, max_element_size: Any = None, plies_per_element: Any = None) -> Mesh:
+    """The layered mesh of one station of a windIO blade file (``path``) at span fraction ``eta``; see
+    :class:`vamflex.Blade` to mesh and analyse many stations from one read of the file."""
+    from .blade import read_blade
+
+    return read_blade(path).mesh(eta, max_element_size, plies_per_element)
