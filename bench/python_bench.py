@@ -62,6 +62,19 @@ def main():
             section.stiffness(e, model="trapeze", out=out)
             t.append((time.perf_counter() - t0) * 1e9)
         print(json.dumps(stats("trapeze all outputs into out=, ns/state", t, n)))
+        # Forces alone, new arrays (each state checked as it is evaluated, one pass) and into `out=` (every
+        # state checked before the first is evaluated, so the array survives an error), alternated.
+        fout = np.empty((n, 6))
+        t_new, t_out = [], []
+        for _ in range(a.runs):
+            t0 = time.perf_counter()
+            section.stiffness(e, model="trapeze", outputs="forces")
+            t_new.append((time.perf_counter() - t0) * 1e9)
+            t0 = time.perf_counter()
+            section.stiffness(e, model="trapeze", outputs="forces", out=fout)
+            t_out.append((time.perf_counter() - t0) * 1e9)
+        print(json.dumps(stats("trapeze forces (alternated), new arrays, ns/state", t_new, n)))
+        print(json.dumps(stats("trapeze forces (alternated), into out=, ns/state", t_out, n)))
         # 10^5 states as 100 calls of 1000, each call's results dropped before the next.
         small = e[:1000].copy()
         for outputs, label in ((("forces", "tangent", "secant"), "trapeze all outputs, 1000-state calls, ns/state"),

@@ -99,6 +99,26 @@ fn main() {
     }
     let trap_f = t.elapsed().as_secs_f64() / n as f64;
     black_box(acc);
+    // The job of a batch call (the HTTP service's and the Python package's): 10^5 states read from one
+    // flat array, each checked as the library checks input, the forces stored in another flat array.
+    let batch = 100_000usize;
+    let flat: Vec<f64> = (0..batch)
+        .flat_map(|i| states[i & 1023].iter().copied().collect::<Vec<_>>())
+        .collect();
+    let mut stored = vec![0.0; 6 * batch];
+    let reps = n / batch;
+    let t = Instant::now();
+    for _ in 0..reps {
+        for (e, f) in black_box(&flat)
+            .chunks_exact(6)
+            .zip(stored.chunks_exact_mut(6))
+        {
+            let e = law.check_strain(e, "").expect("in range");
+            f.copy_from_slice(law.forces(&e).as_slice());
+        }
+        black_box(&mut stored);
+    }
+    let trap_f_batch = t.elapsed().as_secs_f64() / (reps * batch) as f64;
     let t = Instant::now();
     let mut acc = Vector6::zeros();
     for i in 0..n {
@@ -136,6 +156,11 @@ fn main() {
         "| trapeze | forces | {:.1} ns | {:.2e} |",
         trap_f * 1e9,
         1.0 / trap_f
+    );
+    println!(
+        "| trapeze | forces of 10^5 states, each checked, stored in an array | {:.1} ns | {:.2e} |",
+        trap_f_batch * 1e9,
+        1.0 / trap_f_batch
     );
     println!(
         "| trapeze | forces + tangent + secant | {:.1} ns | {:.2e} |",
