@@ -69,8 +69,11 @@ pub mod mesh {
 }
 
 /// Other tools' section files (docs/formats.md): VABS input (read, write) and `.K` report, BECAS input
-/// (read); errors carry the line and column.
+/// (read), BeamDyn blade files (read; the writer is `blade::output`); errors carry the line and column.
 pub mod files {
+    pub use crate::formats::beamdyn::{
+        from_beamdyn, parse_beamdyn_blade, to_beamdyn, BeamDynBlade, BeamDynStation, DampType,
+    };
     pub use crate::formats::becas::{
         parse_becas, read_becas_dir, BecasError, BecasFile, BecasFiles,
     };

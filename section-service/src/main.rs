@@ -33,6 +33,9 @@ enum Command {
     Bench(cli::bench::Args),
     /// Mesh and analyse a windIO blade at span stations (BeamDyn files, blade.csv, figures).
     Blade(cli::blade::Args),
+    /// Read a BeamDyn blade file and print its stations' matrices in our frame as JSON.
+    #[command(name = "beamdyn-read")]
+    BeamdynRead(cli::beamdyn::Args),
     /// Run the HTTP service.
     #[cfg(feature = "server")]
     Serve(cli::serve::Args),
@@ -40,9 +43,9 @@ enum Command {
 
 /// The subcommands, for the "no subcommand given" message.
 #[cfg(feature = "server")]
-const SUBCOMMANDS: &str = "analyze, export, mesh, stiffness, bench, blade, serve";
+const SUBCOMMANDS: &str = "analyze, export, mesh, stiffness, bench, blade, beamdyn-read, serve";
 #[cfg(not(feature = "server"))]
-const SUBCOMMANDS: &str = "analyze, export, mesh, stiffness, bench, blade";
+const SUBCOMMANDS: &str = "analyze, export, mesh, stiffness, bench, blade, beamdyn-read";
 
 fn main() {
     // Parallelism lives at the level of sections and strain batches (rayon) and of requests (tokio);
@@ -75,6 +78,7 @@ fn main() {
         Command::Stiffness(a) => cli::stiffness::run(a),
         Command::Bench(a) => cli::bench::run(a),
         Command::Blade(a) => cli::blade::run(a),
+        Command::BeamdynRead(a) => cli::beamdyn::run(a),
         #[cfg(feature = "server")]
         Command::Serve(a) => cli::serve::run(a),
     };

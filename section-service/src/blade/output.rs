@@ -9,9 +9,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::OnceLock;
 
-/// The DejaVu Sans font vendored with the dynamics engine (Bitstream Vera licence), so that figures
-/// render without system fonts.
-static FONT: &[u8] = include_bytes!("../../../dynamics-engine/assets/DejaVuSans.ttf");
+/// The DejaVu Sans font of both programs' figures (`shared::font`, Bitstream Vera licence), so that
+/// figures render without system fonts.
+static FONT: &[u8] = shared::font::DEJAVU_SANS;
 const FAMILY: &str = "vamflex-blade-dejavu";
 
 fn register_font() -> Result<(), BladeError> {
@@ -110,16 +110,18 @@ pub fn csv(rows: &[Row]) -> String {
 /// Our 6x6 (order `[F1, F2, F3, M1, M2, M3]`, x1 along the span, x2 towards the leading edge, x3
 /// towards the suction side) in BeamDyn's order and frame (z along the span, x towards the suction
 /// side, y towards the trailing edge): `(x, y, z) = (x3, −x2, x1)`, so
-/// `K_BD[i][j] = s_i s_j K[p_i][p_j]`, `p = (2, 1, 0, 5, 4, 3)`, `s = (+, −, +, +, −, +)`.
+/// `K_BD[i][j] = s_i s_j K[p_i][p_j]`, `p = (2, 1, 0, 5, 4, 3)`, `s = (+, −, +, +, −, +)`
+/// (`section_service::files::to_beamdyn`; the reader applies the inverse).
 pub fn to_beamdyn(k: &[[f64; 6]; 6]) -> Matrix6<f64> {
-    const P: [usize; 6] = [2, 1, 0, 5, 4, 3];
-    const S: [f64; 6] = [1.0, -1.0, 1.0, 1.0, -1.0, 1.0];
-    Matrix6::from_fn(|i, j| S[i] * S[j] * k[P[i]][P[j]])
+    crate::formats::beamdyn::to_beamdyn(k)
 }
 
 /// The BeamDyn blade input file: stations at `eta` of the blade's length along the reference axis
 /// (BeamDyn's `eta` is the fraction of the arc length of the reference line; the stations' span
-/// fractions are used as given), no damping.
+/// fractions are used as given), no damping. The matrix entries are written in the shortest form that
+/// reads back as the same number, so `files::parse_beamdyn_blade` gives the matrices back exactly. The
+/// modal-damping block of OpenFAST 4 (`n_modes`, `zeta`) is written too (unused with `damp_type` 0), so
+/// that current and older BeamDyn versions read the file.
 pub fn beamdyn_blade(stations: &[StationResult], title: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(
@@ -138,7 +140,7 @@ pub fn beamdyn_blade(stations: &[StationResult], title: &str) -> String {
     );
     let _ = writeln!(
         s,
-        "{:>8}   damp_type        - Damping type: 0: no damping; 1: damped",
+        "{:>8}   damp_type        - Damping type (switch) {{0: none, 1: stiffness-proportional, 2: modal}}",
         0
     );
     let _ = writeln!(
@@ -159,6 +161,19 @@ pub fn beamdyn_blade(stations: &[StationResult], title: &str) -> String {
     );
     let _ = writeln!(
         s,
+        "---------------------- MODAL DAMPING [used only if damp_type=2] -------------"
+    );
+    let _ = writeln!(
+        s,
+        "{:>8}   n_modes          - Number of modal damping coefficients (-)",
+        1
+    );
+    let _ = writeln!(
+        s,
+        "     0.0   zeta             - Damping coefficients for mode 1 through n_modes"
+    );
+    let _ = writeln!(
+        s,
         "---------------------- DISTRIBUTED PROPERTIES---------------------------------"
     );
     let (eta0, eta1) = (stations[0].eta, stations[stations.len() - 1].eta);
@@ -174,7 +189,7 @@ pub fn beamdyn_blade(stations: &[StationResult], title: &str) -> String {
             to_beamdyn(&st.properties.mass_matrix),
         ] {
             for i in 0..6 {
-                let line: Vec<String> = (0..6).map(|j| format!("{:>18.10e}", m[(i, j)])).collect();
+                let line: Vec<String> = (0..6).map(|j| format!("{:>24e}", m[(i, j)])).collect();
                 let _ = writeln!(s, "{}", line.join(" "));
             }
             let _ = writeln!(s);

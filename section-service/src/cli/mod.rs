@@ -1,5 +1,6 @@
 //! One module per subcommand; each exposes `Args` (clap) and `run(Args) -> Result<(), CliError>`.
 pub mod analyze;
+pub mod beamdyn;
 pub mod bench;
 pub mod blade;
 pub mod export;

@@ -1,11 +1,12 @@
 //! Readers and writers of other section tools' input files (docs/formats.md): VABS homogenization input
 //! ([`vabs`]: read, write, and a VABS-style `.K` report of an analysed section) and BECAS's 2-D input
-//! folder ([`becas`]: read).
+//! folder ([`becas`]: read) and OpenFAST BeamDyn blade files ([`beamdyn`]: read, with the frame change).
 //!
 //! Every reader error is a [`FormatError`]: the 1-based line and column of the first token that is wrong
 //! (or of the place where a missing one was expected), a snake_case code and a message. A caller turns it
 //! into a [`SectionError`] naming its own field (the file path on the command line, `vabs` or
 //! `becas.n2d` in an HTTP body) with [`FormatError::into_section_error`].
+pub mod beamdyn;
 pub mod becas;
 pub mod vabs;
 
@@ -39,7 +40,7 @@ pub(crate) fn orthotropic(x: [f64; 10]) -> Material {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("line {line}, column {column}: {message}")]
 pub struct FormatError {
-    /// snake_case: `malformed_vabs`, `unsupported_vabs`, `malformed_becas`, or the code of a mesh
+    /// snake_case: `malformed_vabs`, `unsupported_vabs`, `malformed_becas`, `malformed_beamdyn`, or the code of a mesh
     /// validation error (e.g. `inverted_element`) traced back to the line that defines the item.
     pub code: String,
     /// 1-based.
