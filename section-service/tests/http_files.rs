@@ -121,3 +121,89 @@ async fn file_errors_name_the_field_line_and_column() {
     assert_eq!(error_of(&v).1, "becas.emat", "{v}");
     s.stop().await;
 }
+
+/// A windIO station as the body: the mesh `section-service blade` makes of it (same id, one cache entry),
+/// and its errors in the envelope naming `windio.yaml` / `windio.station` (docs/http-api.md).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_windio_station_is_the_mesh_the_blade_mesher_makes() {
+    use section_service::blade::{self, MeshOptions};
+    let (_tmp, dir) = cache_dir("files-windio");
+    let s = TestServer::start(config(&dir)).await;
+    let yaml = data("mh104/MH-104.yaml");
+    let options = MeshOptions {
+        max_element_size: Some(0.1),
+        plies_per_element: None,
+    };
+    let (mesh, _) = blade::parse(&yaml, "MH-104.yaml")
+        .unwrap()
+        .mesh_station(0.3, &options)
+        .unwrap();
+    let id = section_id(&mesh, &Default::default()).unwrap();
+    let body = json!({ "windio": { "yaml": yaml, "station": 0.3, "max_element_size": 0.1 } });
+    let (st, first) = s.post("/v1/sections", &body).await;
+    assert_eq!(st, 201, "{first}");
+    assert_eq!(first["section_id"], id.as_str());
+    let (st, again) = s.post("/v1/sections", &json!({ "mesh": mesh })).await;
+    assert_eq!((st, &again), (200, &first));
+
+    let cases = [
+        (
+            json!({ "windio": { "yaml": yaml.replacen("      chord:", "      chords:", 1), "station": 0.3 } }),
+            400,
+            "malformed_windio",
+            "windio.yaml",
+            "components.blade.outer_shape_bem",
+        ),
+        (
+            json!({ "windio": { "yaml": yaml.replacen("material: balsa", "material: cork", 1), "station": 0.3 } }),
+            422,
+            "invalid_windio",
+            "windio.yaml",
+            "no material named 'cork'",
+        ),
+        (
+            json!({ "windio": { "yaml": yaml.replacen("values: [0.0, 0.0]}\n          end_nd_arc: {grid: [0.0, 1.0], values: [1.0, 1.0]}",
+                "values: [0.0, 0.0]}\n          end_nd_arc: {grid: [0.0, 1.0], values: [1.5, 1.5]}", 1), "station": 0.3 } }),
+            422,
+            "unmeshable_station",
+            "windio.station",
+            "outside [0, 1]",
+        ),
+        (
+            json!({ "windio": { "yaml": yaml, "station": 1.5 } }),
+            400,
+            "invalid_request",
+            "windio.station",
+            "[0, 1]",
+        ),
+        (
+            json!({ "windio": { "yaml": yaml, "station": "tip" } }),
+            400,
+            "invalid_request",
+            "windio.station",
+            "",
+        ),
+        (
+            json!({ "windio": { "yaml": yaml, "station": 0.3, "max_element_size": -1.0 } }),
+            400,
+            "invalid_request",
+            "windio.max_element_size",
+            "positive",
+        ),
+        (
+            json!({ "windio": { "yaml": yaml, "station": 0.3 }, "mesh": mesh }),
+            400,
+            "invalid_request",
+            "windio",
+            "exactly one",
+        ),
+    ];
+    for (body, status, code, field, message) in cases {
+        let (st, v) = s.post("/v1/sections", &body).await;
+        assert_eq!(st, status, "{v}");
+        let (c, f, m) = error_of(&v);
+        assert_eq!((c, f), (code, field), "{v}");
+        assert!(m.contains(message), "{v}");
+    }
+    s.stop().await;
+}

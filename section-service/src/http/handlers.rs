@@ -171,8 +171,9 @@ fn check_mesh_size(count: usize, max: usize, source: &str, what: &str) -> Result
 }
 
 /// The body of `POST /v1/sections`: exactly one of `mesh` (Mesh JSON), `vabs` (the text of a VABS
-/// input) or `becas` (the texts of BECAS's four input files), and `options`. A file input is read into
-/// a mesh here, so the section id and the cache are those of that mesh.
+/// input), `becas` (the texts of BECAS's four input files) or `windio` (a windIO blade and a span
+/// station), and `options`. A file input is read (a windIO station meshed) into a mesh here, so the
+/// section id and the cache are those of that mesh.
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SectionBody {
@@ -183,7 +184,78 @@ struct SectionBody {
     #[serde(default)]
     becas: Option<BecasFiles>,
     #[serde(default)]
+    windio: Option<WindioStation>,
+    #[serde(default)]
     options: SectionOptions,
+}
+
+/// One station of a windIO blade (docs/http-api.md): the YAML text, the span position and the mesh
+/// controls of `section-service blade`.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WindioStation {
+    yaml: String,
+    station: f64,
+    #[serde(default)]
+    max_element_size: Option<f64>,
+    #[serde(default)]
+    plies_per_element: Option<usize>,
+}
+
+/// Mesh a windIO station; errors name `windio.yaml` (the file: 400 `malformed_windio` when the YAML or
+/// a key does not parse, 422 `invalid_windio` for values that cannot be used), `windio.station` (400 for
+/// a position outside [0, 1]; 422 `unmeshable_station` when the layup cannot be placed or meshed there)
+/// or the mesh control.
+fn windio_mesh(w: &WindioStation) -> Result<Mesh, ApiError> {
+    use crate::blade::{self, BladeError, MeshOptions};
+    if !(0.0..=1.0).contains(&w.station) {
+        return Err(ApiError::new(
+            StatusCode::BAD_REQUEST,
+            "invalid_request",
+            format!("the span station must lie in [0, 1], got {}", w.station),
+            Some("windio.station"),
+        ));
+    }
+    for (value, field) in [
+        (
+            w.max_element_size.is_some_and(|h| h.is_nan() || h <= 0.0),
+            "windio.max_element_size",
+        ),
+        (w.plies_per_element == Some(0), "windio.plies_per_element"),
+    ] {
+        if value {
+            return Err(ApiError::new(
+                StatusCode::BAD_REQUEST,
+                "invalid_request",
+                "must be positive",
+                Some(field),
+            ));
+        }
+    }
+    let as_api = |e: BladeError| {
+        let (status, code, field) = match &e {
+            BladeError::Yaml { .. } => (StatusCode::BAD_REQUEST, "malformed_windio", "windio.yaml"),
+            BladeError::Data { .. } => (
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "invalid_windio",
+                "windio.yaml",
+            ),
+            BladeError::Layup { .. } | BladeError::Mesh { .. } => (
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "unmeshable_station",
+                "windio.station",
+            ),
+            _ => return ApiError::internal(e.to_string()),
+        };
+        ApiError::new(status, code, e.to_string(), Some(field))
+    };
+    let b = blade::parse(&w.yaml, "windio.yaml").map_err(as_api)?;
+    let options = MeshOptions {
+        max_element_size: w.max_element_size,
+        plies_per_element: w.plies_per_element,
+    };
+    let (mesh, _) = b.mesh_station(w.station, &options).map_err(as_api)?;
+    Ok(mesh)
 }
 
 /// A reader error as an API error naming `field`: 400 for text that does not parse, 422 for a
@@ -204,13 +276,14 @@ fn body_mesh(body: SectionBody) -> Result<(Mesh, SectionOptions, &'static str), 
         body.mesh.is_some(),
         body.vabs.is_some(),
         body.becas.is_some(),
+        body.windio.is_some(),
     ];
     match given.iter().filter(|g| **g).count() {
         0 => {
             return Err(ApiError::new(
                 StatusCode::BAD_REQUEST,
                 "invalid_request",
-                "missing field `mesh` (or give a VABS input as `vabs` or BECAS input as `becas`)",
+                "missing field `mesh` (or give a VABS input as `vabs`, BECAS input as `becas` or a windIO station as `windio`)",
                 Some("mesh"),
             ))
         }
@@ -219,8 +292,8 @@ fn body_mesh(body: SectionBody) -> Result<(Mesh, SectionOptions, &'static str), 
             return Err(ApiError::new(
                 StatusCode::BAD_REQUEST,
                 "invalid_request",
-                "give exactly one of `mesh`, `vabs` and `becas`",
-                ["mesh", "vabs", "becas"]
+                "give exactly one of `mesh`, `vabs`, `becas` and `windio`",
+                ["mesh", "vabs", "becas", "windio"]
                     .into_iter()
                     .zip(given)
                     .filter(|(_, g)| *g)
@@ -239,6 +312,9 @@ fn body_mesh(body: SectionBody) -> Result<(Mesh, SectionOptions, &'static str), 
             format_error(e.source, &field)
         })?;
         return Ok((mesh, body.options, "becas"));
+    }
+    if let Some(w) = &body.windio {
+        return Ok((windio_mesh(w)?, body.options, "windio"));
     }
     let mesh = body.mesh.expect("one input is given");
     Ok((mesh, body.options, "mesh"))

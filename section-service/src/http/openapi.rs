@@ -60,7 +60,7 @@ pub fn document() -> Value {
             not_json,
             (
                 "422",
-                "Invalid mesh (unknown material, inverted element, ...) or a VABS/BECAS file of an unsupported kind; `field` names it (`vabs`, `becas.e2d`, ... with the line and column in the message).",
+                "Invalid mesh (unknown material, inverted element, ...) or a VABS/BECAS file of an unsupported kind, or a windIO station that cannot be meshed; `field` names it (`vabs`, `becas.e2d`, ... with the line and column in the message; `windio.yaml`, `windio.station`).",
             ),
             (
                 "503",
@@ -140,14 +140,18 @@ pub fn document() -> Value {
               "materials": { "type": "object", "additionalProperties": { "type": "object", "required": ["kind", "rho"],
                   "properties": { "kind": { "enum": ["isotropic", "orthotropic", "anisotropic"] } } } } } },
           "SectionRequest": { "type": "object",
-              "description": "Exactly one of mesh (Mesh JSON), vabs (the text of a VABS homogenization input) or becas (the texts of BECAS's N2D.in, E2D.in, EMAT.in, MATPROPS.in); docs/formats.md.",
-              "oneOf": [{ "required": ["mesh"] }, { "required": ["vabs"] }, { "required": ["becas"] }],
+              "description": "Exactly one of mesh (Mesh JSON), vabs (the text of a VABS homogenization input), becas (the texts of BECAS's N2D.in, E2D.in, EMAT.in, MATPROPS.in) or windio (a windIO blade's YAML and a span station, meshed as by section-service blade); docs/formats.md, docs/blade.md.",
+              "oneOf": [{ "required": ["mesh"] }, { "required": ["vabs"] }, { "required": ["becas"] }, { "required": ["windio"] }],
               "properties": {
               "mesh": { "$ref": "#/components/schemas/Mesh" },
               "vabs": { "type": "string" },
               "becas": { "type": "object", "required": ["n2d", "e2d", "emat", "matprops"], "additionalProperties": false,
                   "properties": { "n2d": { "type": "string" }, "e2d": { "type": "string" },
                       "emat": { "type": "string" }, "matprops": { "type": "string" } } },
+              "windio": { "type": "object", "required": ["yaml", "station"], "additionalProperties": false,
+                  "properties": { "yaml": { "type": "string" }, "station": { "type": "number", "minimum": 0, "maximum": 1 },
+                      "max_element_size": { "type": "number", "exclusiveMinimum": 0 },
+                      "plies_per_element": { "type": "integer", "minimum": 1 } } },
               "options": { "type": "object" } } },
           "SectionResponse": { "type": "object", "required": ["section_id", "properties"], "properties": {
               "section_id": { "type": "string" },
