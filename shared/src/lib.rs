@@ -21,6 +21,8 @@ pub mod cli_error;
 #[cfg(feature = "cli")]
 pub mod cli_output;
 pub mod error;
+#[cfg(feature = "font")]
+pub mod font;
 pub mod law;
 pub mod matrix;
 pub mod mesh;

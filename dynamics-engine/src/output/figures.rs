@@ -1,12 +1,12 @@
 //! PNG line plots of sensor groups (plotters, bitmap backend). Text is drawn with the DejaVu Sans
-//! font vendored in `dynamics-engine/assets/` (Bitstream Vera licence, `DejaVuSans.LICENSE`), so
-//! figures render on a machine without system fonts.
+//! font vendored in `shared/assets/` (`shared::font`; Bitstream Vera licence, `DejaVuSans.LICENSE`),
+//! so figures render on a machine without system fonts.
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::Path;
 use std::sync::OnceLock;
 
-static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+static FONT: &[u8] = shared::font::DEJAVU_SANS;
 pub(crate) const FAMILY: &str = "vamflex-dejavu";
 
 pub(crate) fn register_font() -> Result<(), String> {
