@@ -15,8 +15,6 @@ use section_service::blade::{self, MeshOptions, StationResult};
 use std::path::PathBuf;
 use std::time::Instant;
 
-const CHORD: f64 = 1.9;
-
 /// The published VABS Timoshenko stiffness (upper triangle, 1-based `(i, j, value)`) about the shear
 /// centre, frame and order of the module doc.
 const K_PUB: [(usize, usize, f64); 21] = [
