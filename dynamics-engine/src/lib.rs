@@ -29,8 +29,9 @@ pub use integrators::{
     StaticOptions, StaticReport, StepView,
 };
 pub use model::{
-    BeamGeometry, BeamHandle, BeamId, BeamSpec, DynError, ElementOrder, Energies, JointId,
-    JointKind, JointSpec, LoadSpec, Model, NodeId, NodeSpec, SectionState, M3, M6, V3, V6,
+    BeamGeometry, BeamHandle, BeamId, BeamSpec, DynError, ElementOrder, Energies, JointFrame,
+    JointId, JointKind, JointSpec, LoadSpec, Model, NodeId, NodeSpec, SectionState, SpringDamper,
+    M3, M6, V3, V6,
 };
 pub use state::Scheme;
 

@@ -129,7 +129,158 @@ fn bad_scene_table() {
                 j.remove("point");
                 j.insert("points".into(), json!([[1, 0, 0], [1, 0.01, 0]]));
             },
-            vec!["joints[1].points[1]", "joint points do not coincide"],
+            vec![
+                "joints[1].points[1]",
+                "joint points do not coincide",
+                "frames[1].offset",
+            ],
+        ),
+        (
+            "offset that does not close the gap",
+            |s| {
+                let j = s["joints"][1].as_object_mut().unwrap();
+                j.remove("point");
+                j.insert("points".into(), json!([[1, 0, 0], [1, 0, 0]]));
+                j.insert("frames".into(), json!([{}, {"offset": [0, 1e-4, 0]}]));
+            },
+            vec![
+                "joints[1].points[1]",
+                "1.000e-4 m apart",
+                "frames[1].offset",
+            ],
+        ),
+        (
+            "frames: one per body",
+            |s| s["joints"][1]["frames"] = json!([{}]),
+            vec!["joints[1].frames", "one frame per body expected (2), got 1"],
+        ),
+        (
+            "frame offset with an unknown field",
+            |s| s["joints"][1]["frames"] = json!([{}, {"ofset": [0, 0, 0]}]),
+            vec!["joints[1]", "ofset"],
+        ),
+        (
+            "ground with an offset",
+            |s| s["joints"][0]["frames"] = json!([{"offset": [0, 0, 0.1]}, {}]),
+            vec!["joints[0].frames[0].offset", "the ground takes no offset"],
+        ),
+        (
+            "orientation not orthonormal",
+            |s| {
+                s["joints"][1].as_object_mut().unwrap().remove("axis");
+                s["joints"][1]["frames"] =
+                    json!([{"orientation": [[1, 0, 0], [0.01, 1, 0], [0, 0, 1]]}, {}]);
+            },
+            vec!["joints[1].frames[0].orientation[1]", "not orthonormal"],
+        ),
+        (
+            "orientation with a zero axis",
+            |s| {
+                s["joints"][1].as_object_mut().unwrap().remove("axis");
+                s["joints"][1]["frames"] =
+                    json!([{"orientation": [[0, 0, 0], [0, 1, 0], [0, 0, 1]]}, {}]);
+            },
+            vec!["joints[1].frames[0].orientation[0]", "length 0"],
+        ),
+        (
+            "left-handed orientation",
+            |s| {
+                s["joints"][1].as_object_mut().unwrap().remove("axis");
+                s["joints"][1]["frames"] =
+                    json!([{}, {"orientation": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]}]);
+            },
+            vec!["joints[1].frames[1].orientation", "left-handed"],
+        ),
+        (
+            "orientation and axis",
+            |s| {
+                s["joints"][1]["frames"] =
+                    json!([{"orientation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}, {}]);
+            },
+            vec!["joints[1].axis", "not both"],
+        ),
+        (
+            "frames that violate the revolute",
+            |s| {
+                s["joints"][1].as_object_mut().unwrap().remove("axis");
+                s["joints"][1]["frames"] = json!([
+                    {"orientation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]},
+                    {"orientation": [[1, 0, 0], [0, 0, 1], [0, -1, 0]]}
+                ]);
+            },
+            vec![
+                "joints[1].frames[1].orientation",
+                "violate the Revolute joint",
+            ],
+        ),
+        (
+            "orientation on a spherical joint",
+            |s| {
+                s["joints"][1]["type"] = json!("spherical");
+                s["joints"][1].as_object_mut().unwrap().remove("axis");
+                s["joints"][1]["frames"] =
+                    json!([{}, {"orientation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}]);
+                s["sensors"].as_array_mut().unwrap().remove(0);
+            },
+            vec![
+                "joints[1].frames[1].orientation",
+                "not used by a Spherical joint",
+            ],
+        ),
+        (
+            "prismatic without axis",
+            |s| {
+                s["joints"][1]["type"] = json!("prismatic");
+                s["joints"][1].as_object_mut().unwrap().remove("axis");
+                s["sensors"].as_array_mut().unwrap().remove(0);
+            },
+            vec!["joints[1].axis", "missing"],
+        ),
+        (
+            "negative spring damping",
+            |s| {
+                s["joints"][1]["type"] = json!("prismatic");
+                s["joints"][1]["spring"] = json!({"stiffness": 10.0, "damping": -1.0});
+                s["sensors"].as_array_mut().unwrap().remove(0);
+            },
+            vec!["joints[1].spring.damping", "must be ≥ 0"],
+        ),
+        (
+            "spring on a spherical joint",
+            |s| {
+                s["joints"][1]["type"] = json!("spherical");
+                s["joints"][1].as_object_mut().unwrap().remove("axis");
+                s["joints"][1]["spring"] = json!({"stiffness": 10.0});
+                s["sensors"].as_array_mut().unwrap().remove(0);
+            },
+            vec!["joints[1].spring", "not used by a Spherical joint"],
+        ),
+        (
+            "driven prismatic without slide",
+            |s| {
+                s["joints"][1]["type"] = json!("driven_prismatic");
+                s["sensors"].as_array_mut().unwrap().remove(0);
+            },
+            vec!["joints[1].slide", "missing"],
+        ),
+        (
+            "bad slide function",
+            |s| {
+                s["joints"][1]["type"] = json!("driven_prismatic");
+                s["joints"][1]["slide"] = json!({"kind": "ramp", "t_rise": -1.0});
+                s["sensors"].as_array_mut().unwrap().remove(0);
+            },
+            vec!["joints[1].slide.t_rise"],
+        ),
+        (
+            "prismatic with the ground second",
+            |s| {
+                s["joints"][1]["type"] = json!("prismatic");
+                s["joints"][1]["bodies"] = json!(["beam2", "ground"]);
+                s["joints"][1]["point"] = json!([2, 0, 0]);
+                s["sensors"].as_array_mut().unwrap().remove(0);
+            },
+            vec!["joints[1].bodies", "put \"ground\" first"],
         ),
         (
             "joint off the nodes",

@@ -148,6 +148,14 @@ fn commit_joints(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
                 - std::f64::consts::PI;
             model.joints[ji].phi = Some(prev + d);
         }
+        if let Some(sp) = model.joints[ji].spring {
+            let j = &model.joints[ji];
+            let q = j.coordinate_now(j.a.map(|a| &model.nodes[a]), &model.nodes[j.b]);
+            if ctx.scheme != Scheme::Static && sp.c != 0.0 {
+                model.damper_work -= sp.c * (q - j.coord).powi(2) / ctx.dt;
+            }
+            model.joints[ji].coord = q;
+        }
     }
     model.driver_work += work;
 }

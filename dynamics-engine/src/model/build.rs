@@ -6,8 +6,8 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, Vector3};
 
 use super::{
-    Beam, BeamGeometry, BeamHandle, BeamId, BeamSpec, DynError, JointId, JointKind, JointSpec,
-    LoadSpec, Model, NodeId, NodeSpec,
+    Beam, BeamGeometry, BeamHandle, BeamId, BeamSpec, DynError, JointFrame, JointId, JointKind,
+    JointSpec, LoadSpec, Model, NodeId, NodeSpec, SpringDamper,
 };
 use crate::elements::beam::{Element, GaussPoint, PointLaw};
 use crate::elements::joints::{self, flexible, Joint};
@@ -59,9 +59,52 @@ impl Model {
         add_beam(self, spec)
     }
 
-    /// Adds a joint; the two points must coincide (within 1e-9 of the model size) except for `Rigid`.
+    /// Adds a joint; the two points must coincide (within 1e-9 of the model size) except for `Rigid`
+    /// and `Flexible`.
     pub fn add_joint(&mut self, spec: JointSpec) -> Result<JointId, DynError> {
-        add_joint(self, spec)
+        add_joint(self, spec, [JointFrame::default(); 2])
+    }
+
+    /// Adds a joint whose point and frame sit on rigid arms: `frames[0]` on side a, `frames[1]` on b
+    /// (see [`JointFrame`]). The joint points `x + Q·offset` of both sides must coincide (except for
+    /// `Rigid` and `Flexible`, which ignore the frames) and the frames must satisfy the joint's
+    /// orientation rows at the reference (to 1e-9). Errors name `joint 'J'.frames[k].offset` /
+    /// `.orientation`.
+    pub fn add_joint_framed(
+        &mut self,
+        spec: JointSpec,
+        frames: [JointFrame; 2],
+    ) -> Result<JointId, DynError> {
+        add_joint(self, spec, frames)
+    }
+
+    /// Puts a linear spring-damper on the free coordinate of a `Revolute` (angle) or `Prismatic`
+    /// (slide) joint, replacing any earlier one. Errors name `joint 'J'.spring.stiffness` / `.damping`.
+    pub fn set_joint_spring(&mut self, j: JointId, sd: SpringDamper) -> Result<(), DynError> {
+        let jt = self
+            .joints
+            .get_mut(j.0)
+            .ok_or_else(|| DynError::input(format!("joint {}", j.0), "unknown joint"))?;
+        let item = format!("joint '{}'", jt.name);
+        for (name, v) in [("stiffness", sd.stiffness), ("damping", sd.damping)] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(DynError::input(
+                    format!("{item}.spring.{name}"),
+                    format!("must be finite and ≥ 0, got {v}"),
+                ));
+            }
+        }
+        if jt.rows != joints::revolute::rows() && jt.rows != joints::prismatic::rows() {
+            return Err(DynError::input(
+                format!("{item}.spring"),
+                "only revolute and prismatic joints take a spring-damper",
+            ));
+        }
+        jt.spring = Some(joints::SpringDamper {
+            k: sd.stiffness,
+            c: sd.damping,
+        });
+        Ok(())
     }
 
     /// Adds a point load.
@@ -378,8 +421,30 @@ fn frame_from_axis(axis: &V3) -> M3 {
     M3::from_columns(&[e1, e2, e3])
 }
 
-/// Builds a joint (see `Model::add_joint`).
-fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, DynError> {
+/// Checks a joint frame's orientation: finite, orthonormal and right-handed to 1e-9.
+fn check_orientation(item: &str, r: &M3) -> Result<(), DynError> {
+    if !r.iter().all(|x| x.is_finite()) {
+        return Err(DynError::input(item, "not finite"));
+    }
+    let e = (r.transpose() * r - M3::identity()).amax();
+    if e > 1e-9 {
+        return Err(DynError::input(
+            item,
+            format!("not orthonormal (|RᵀR − I| = {e:.3e})"),
+        ));
+    }
+    if r.determinant() < 0.0 {
+        return Err(DynError::input(item, "left-handed (determinant −1)"));
+    }
+    Ok(())
+}
+
+/// Builds a joint (see `Model::add_joint_framed`).
+fn add_joint(
+    model: &mut Model,
+    spec: JointSpec,
+    frames: [JointFrame; 2],
+) -> Result<JointId, DynError> {
     let item = format!("joint '{}'", spec.name);
     let nb = model
         .nodes
@@ -399,22 +464,57 @@ fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, DynError> {
     if spec.a == Some(spec.b) {
         return Err(DynError::input(item, "a and b are the same node"));
     }
+    let framed = !matches!(spec.kind, JointKind::Rigid | JointKind::Flexible { .. });
+    let frames = if framed {
+        frames
+    } else {
+        [JointFrame::default(); 2]
+    };
+    for (k, f) in frames.iter().enumerate() {
+        if !f.offset.iter().all(|x| x.is_finite()) {
+            return Err(DynError::input(
+                format!("{item}.frames[{k}].offset"),
+                "not finite",
+            ));
+        }
+        if let Some(r) = &f.orientation {
+            check_orientation(&format!("{item}.frames[{k}].orientation"), r)?;
+        }
+    }
+    if na.is_none() && frames[0].offset != V3::zeros() {
+        return Err(DynError::input(
+            format!("{item}.frames[0].offset"),
+            "the ground side takes no offset (its point is the other side's joint point)",
+        ));
+    }
     let scale = model
         .nodes
         .iter()
         .map(|n| n.x.norm())
         .fold(0.0f64, f64::max)
         .max(1.0);
-    let sep = na.as_ref().map(|n| (n.x - nb.x).norm()).unwrap_or(0.0);
-    let needs_coincide = !matches!(spec.kind, JointKind::Rigid | JointKind::Flexible { .. });
-    if needs_coincide && sep > 1e-9 * scale {
+    let db = frames[1].offset;
+    let pb = nb.x + nb.q * db;
+    let sep = na
+        .as_ref()
+        .map(|n| (n.x + n.q * frames[0].offset - pb).norm())
+        .unwrap_or(0.0);
+    if framed && sep > 1e-9 * scale {
         return Err(DynError::input(
             item,
-            format!("the two joint points do not coincide (distance {sep:e} m)"),
+            format!(
+                "the two joint points do not coincide (distance {sep:e} m); give a side an offset (frames[k].offset)"
+            ),
         ));
     }
     let axis = match &spec.kind {
-        JointKind::Revolute { axis } | JointKind::DrivenRevolute { axis, .. } => {
+        JointKind::Revolute { axis }
+        | JointKind::DrivenRevolute { axis, .. }
+        | JointKind::Prismatic { axis, .. }
+        | JointKind::DrivenPrismatic { axis, .. }
+        | JointKind::Cylindrical { axis }
+        | JointKind::Universal { axis }
+        | JointKind::Planar { axis } => {
             if !axis.iter().all(|x| x.is_finite()) || axis.norm() < 1e-12 {
                 return Err(DynError::input(
                     format!("{item}.axis"),
@@ -425,12 +525,27 @@ fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, DynError> {
         }
         _ => V3::z(),
     };
-    let e = frame_from_axis(&axis);
-    let (ea, d) = match &na {
-        Some(n) => (n.q.transpose() * e, n.q.transpose() * (nb.x - n.x)),
-        None => (e, nb.x),
+    let qa = na.as_ref().map(|n| n.q).unwrap_or_else(M3::identity);
+    // The global joint frame of a side without an orientation: that of the oriented side (a first),
+    // else the one built from the axis.
+    let e = match (&frames[0].orientation, &frames[1].orientation) {
+        (Some(r), _) => qa * r,
+        (None, Some(r)) => nb.q * r,
+        (None, None) => frame_from_axis(&axis),
     };
-    let eb = nb.q.transpose() * e;
+    let ea = match (&frames[0].orientation, &na) {
+        (Some(r), _) => *r,
+        (None, Some(n)) => n.q.transpose() * e,
+        (None, None) => e,
+    };
+    let d = match &na {
+        Some(n) => n.q.transpose() * (pb - n.x),
+        None => pb,
+    };
+    let eb = match &frames[1].orientation {
+        Some(r) => *r,
+        None => nb.q.transpose() * e,
+    };
     let (rows, drive, phi) = match &spec.kind {
         JointKind::Clamp => (joints::clamp::rows(), None, None),
         JointKind::Rigid => (joints::rigid::rows(), None, None),
@@ -443,6 +558,16 @@ fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, DynError> {
             }
             (joints::driven::rows(), Some(phi.clone()), Some(0.0))
         }
+        JointKind::Prismatic { .. } => (joints::prismatic::rows(), None, None),
+        JointKind::DrivenPrismatic { s, .. } => {
+            if !s(0.0).is_finite() {
+                return Err(DynError::input(format!("{item}.s"), "s(0) not finite"));
+            }
+            (joints::prismatic::driven_rows(), Some(s.clone()), None)
+        }
+        JointKind::Cylindrical { .. } => (joints::prismatic::cylindrical_rows(), None, Some(0.0)),
+        JointKind::Universal { .. } => (joints::universal::rows(), None, None),
+        JointKind::Planar { .. } => (joints::planar::rows(), None, Some(0.0)),
         JointKind::Flexible { k6 } => {
             let a = match spec.a {
                 Some(a) => a.0,
@@ -456,6 +581,7 @@ fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, DynError> {
                             a: None,
                             b: NodeId(g),
                         },
+                        [JointFrame::default(); 2],
                     )?;
                     g
                 }
@@ -469,6 +595,9 @@ fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, DynError> {
                 ea,
                 eb,
                 d,
+                db: V3::zeros(),
+                spring: None,
+                coord: 0.0,
                 drive: None,
                 lambda: Vec::new(),
                 phi: None,
@@ -478,7 +607,7 @@ fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, DynError> {
         }
     };
     let n = rows.len();
-    model.joints.push(Joint {
+    let joint = Joint {
         name: spec.name,
         a: spec.a.map(|a| a.0),
         b: spec.b.0,
@@ -486,11 +615,41 @@ fn add_joint(model: &mut Model, spec: JointSpec) -> Result<JointId, DynError> {
         ea,
         eb,
         d,
+        db,
+        spring: None,
+        coord: 0.0,
         drive,
         lambda: vec![0.0; n],
         phi,
         flex_element: None,
-    });
+    };
+    // Frames given on both sides (or one given against the axis of the other) must satisfy the
+    // orientation rows at the start, or the first step would have to snap them together.
+    let ang = joint
+        .rows
+        .iter()
+        .filter_map(|r| match *r {
+            joints::Row::Dot(ka, kb) => {
+                Some(((qa * ea.column(ka)).dot(&(nb.q * eb.column(kb)))).abs())
+            }
+            _ => None,
+        })
+        .fold(0.0f64, f64::max);
+    if ang > 1e-9 {
+        let k = if frames[1].orientation.is_some() {
+            1
+        } else {
+            0
+        };
+        return Err(DynError::input(
+            format!("{item}.frames[{k}].orientation"),
+            format!(
+                "the joint frames violate the {:?} joint's orientation rows at the start (by {ang:.3e})",
+                spec.kind
+            ),
+        ));
+    }
+    model.joints.push(joint);
     Ok(JointId(model.joints.len() - 1))
 }
 

@@ -56,8 +56,8 @@ use vamflex_law::ConstitutiveLaw;
 pub use error::DynError;
 pub use ids::{BeamId, JointId, NodeId};
 pub use spec::{
-    BeamGeometry, BeamHandle, BeamSpec, ElementOrder, Energies, JointKind, JointSpec, LoadSpec,
-    NodeSpec, SectionState,
+    BeamGeometry, BeamHandle, BeamSpec, ElementOrder, Energies, JointFrame, JointKind, JointSpec,
+    LoadSpec, NodeSpec, SectionState, SpringDamper,
 };
 
 use crate::elements::beam::Element;
@@ -85,5 +85,6 @@ pub struct Model {
     pub(crate) gravity: V3,
     pub(crate) t: f64,
     pub(crate) driver_work: f64,
+    pub(crate) damper_work: f64,
     pub(crate) external_work: f64,
 }

@@ -74,6 +74,7 @@ impl Model {
             strain: self.strain_energy(),
             gravity,
             driver_work: self.driver_work,
+            damper_work: self.damper_work,
             external_work: self.external_work,
         }
     }
@@ -127,12 +128,30 @@ impl Model {
         Ok(SectionState { s, strain, force })
     }
 
-    /// Beam strain energy (J).
+    /// Strain energy of the beams, flexible joints and joint springs (J).
     pub fn strain_energy(&self) -> f64 {
-        self.elements
+        let beams: f64 = self
+            .elements
             .iter()
             .map(|e| e.strain_energy(self.beams[e.beam].law.as_ref(), self.t))
-            .sum()
+            .sum();
+        let springs = self.joints.iter().filter(|j| j.spring.is_some());
+        if springs.clone().next().is_none() {
+            return beams;
+        }
+        beams
+            + springs
+                .map(|j| j.spring_energy(j.a.map(|a| &self.nodes[a]), &self.nodes[j.b]))
+                .sum::<f64>()
+    }
+
+    /// Slide of a prismatic-type joint (m, b relative to a along the axis, zero at the reference);
+    /// None for other joints.
+    pub fn joint_slide(&self, j: JointId) -> Option<f64> {
+        let jt = self.joints.get(j.0)?;
+        use crate::elements::joints::Row;
+        (jt.rows.contains(&Row::Trans(0)) && jt.rows.contains(&Row::Trans(1)))
+            .then(|| jt.slide_now(jt.a.map(|a| &self.nodes[a]), &self.nodes[jt.b]))
     }
 
     /// Relative rotation φ of a revolute-type joint (rad, unwrapped over the run, b relative to a about

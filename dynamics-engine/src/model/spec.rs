@@ -131,6 +131,49 @@ pub enum JointKind {
     /// need not coincide: the initial offset is stress free. Its energy is part of `Energies::strain`;
     /// its load is `Model::flexible_joint_force`.
     Flexible { k6: M6 },
+    /// Prismatic: the joint points stay on a's joint axis e3 (2 translation rows) and the relative
+    /// rotation is locked (3 rows): one relative translation `s` along `axis` is free (a spring-damper
+    /// on it: `Model::set_joint_spring`).
+    Prismatic { axis: V3 },
+    /// Prismatic with the prescribed slide `s(t)` (m) of b along a's axis: the prismatic rows plus
+    /// `e_a3·(p_a − p_b) + s(t) = 0`; its work is in `Energies::driver_work`.
+    DrivenPrismatic {
+        axis: V3,
+        s: Arc<dyn Fn(f64) -> f64 + Send + Sync>,
+    },
+    /// Cylindrical: 2 translation rows normal to a's axis e3 and `e_a3 ∥ e_b3` (2 rows): slide along
+    /// and rotation about the axis are free.
+    Cylindrical { axis: V3 },
+    /// Universal (Cardan): coincident points and `e_a1·e_b2 = 0`, the two pins of the cross (e1 of a's
+    /// joint frame, e2 of b's) staying perpendicular; e3 of each frame is its shaft.
+    Universal { axis: V3 },
+    /// Planar: the gap along a's axis e3 stays zero and `e_a3 ∥ e_b3`: b moves in the plane normal to
+    /// the axis and turns about it.
+    Planar { axis: V3 },
+}
+
+/// A linear spring-damper on the free coordinate of a revolute (the angle φ, rad) or prismatic (the
+/// slide s, m) joint, unstretched at the reference: force (moment) `stiffness·q + damping·q̇`. Its
+/// energy is part of `Energies::strain`, its damper's work is `Energies::damper_work`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpringDamper {
+    /// Stiffness (N/m, or N·m/rad on an angle), ≥ 0.
+    pub stiffness: f64,
+    /// Damping coefficient (N·s/m, or N·m·s/rad), ≥ 0.
+    pub damping: f64,
+}
+
+/// Where a joint sits on one side and how its frame is turned there (a rigid arm). Default: the node
+/// itself, with the frame given by the joint's axis.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointFrame {
+    /// Offset of the joint point from the node, in the node's body frame at the reference (m). On the
+    /// ground side it must be zero (the ground point is the other side's joint point).
+    pub offset: V3,
+    /// Columns: the joint frame's axes e1, e2, e3 in the node's body frame (ground: global frame).
+    /// Orthonormal and right-handed (to 1e-9). When given it replaces `axis` on this side; a side
+    /// without one takes the global joint frame of the other side (or the one built from `axis`).
+    pub orientation: Option<M3>,
 }
 
 impl std::fmt::Debug for JointKind {
@@ -142,6 +185,11 @@ impl std::fmt::Debug for JointKind {
             JointKind::Spherical => "Spherical",
             JointKind::Rigid => "Rigid",
             JointKind::Flexible { .. } => "Flexible",
+            JointKind::Prismatic { .. } => "Prismatic",
+            JointKind::DrivenPrismatic { .. } => "DrivenPrismatic",
+            JointKind::Cylindrical { .. } => "Cylindrical",
+            JointKind::Universal { .. } => "Universal",
+            JointKind::Planar { .. } => "Planar",
         };
         f.write_str(s)
     }
@@ -197,6 +245,8 @@ pub struct Energies {
     pub gravity: f64,
     /// Work done by the driven joints since t = 0 (docs/theory/beams-and-joints.md §4: E_f − E_i = λ·E_t).
     pub driver_work: f64,
+    /// Work of the joint dampers since t = 0 (≤ 0; `−Σ c (Δs)²/Δt`, exact for the schemes).
+    pub damper_work: f64,
     /// Work of external loads since t = 0, approximated by the trapezoid rule (not energy consistent
     /// for follower loads).
     pub external_work: f64,

@@ -10,7 +10,7 @@ pub struct StepRecord {
     pub rejected: usize,
     /// Total mechanical energy (J).
     pub energy_total: f64,
-    /// Driver work + external work since t = 0 (J).
+    /// Driver work + external work + joint-damper work (≤ 0) since t = 0 (J).
     pub work: f64,
 }
 

@@ -360,7 +360,7 @@ impl Recorder {
     fn record_energy_and_step(&mut self, v: &StepView) {
         let energy = &mut self.energy;
         let e = v.energies.total();
-        let work = v.energies.driver_work + v.energies.external_work;
+        let work = v.energies.driver_work + v.energies.external_work + v.energies.damper_work;
         let bal = e - work;
         if v.step == 0 {
             energy.initial = e;

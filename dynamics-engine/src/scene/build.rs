@@ -12,10 +12,10 @@
 //! - a follower moment is given in the scene as a global vector in the reference configuration and
 //!   handed to the core in the node's body axes (`Q0ᵀ m`).
 use super::parse::{self as scene, Body, Load, Scene, SceneError, TimeFunction, GROUND};
-use super::validate::{joint_point, ValidScene};
+use super::validate::{joint_orientation, joint_points, ValidScene};
 use crate::model::{
-    BeamGeometry, BeamHandle, BeamSpec, ElementOrder, JointId, JointKind, JointSpec, LoadSpec,
-    Model, NodeId, M6, V3,
+    BeamGeometry, BeamHandle, BeamSpec, ElementOrder, JointFrame, JointId, JointKind, JointSpec,
+    LoadSpec, Model, NodeId, SpringDamper, M3, M6, V3,
 };
 use shared::matrix::mat6_to_na;
 use std::sync::Arc;
@@ -172,22 +172,42 @@ pub fn build_with(scene: &ValidScene, laws: &[BodyLaw]) -> Result<Built, SceneEr
     };
     for (i, j) in scene.joints.iter().enumerate() {
         let f = format!("joints[{i}]");
-        let p = joint_point(scene, &f, j)?;
+        let ps = joint_points(scene, &f, j)?;
         let mut sides: Vec<Option<NodeId>> = Vec::new();
-        for name in &j.bodies {
+        for (k, name) in j.bodies.iter().enumerate() {
             if name == GROUND {
                 sides.push(None);
             } else {
                 let bi = scene.body_index(name).ok_or_else(|| {
                     SceneError::new(format!("{f}.bodies"), format!("unknown body '{name}'"))
                 })?;
-                sides.push(Some(built.node(scene, bi, p)?));
+                sides.push(Some(built.node(scene, bi, ps[k])?));
             }
         }
-        let (a, b, sign) = match sides.as_slice() {
-            [Some(b)] => (None, *b, 1.0),
-            [a, Some(b)] => (*a, *b, 1.0),
-            [Some(a), None] => (None, *a, -1.0),
+        // Scene frames are global at the reference; the core takes them in the node's body frame.
+        let frame_of = |k: usize, node: Option<NodeId>| -> JointFrame {
+            let Some(fr) = j.frames.as_ref().and_then(|fs| fs.get(k)) else {
+                return JointFrame::default();
+            };
+            let q = node
+                .map(|n| built.model.triad(n))
+                .unwrap_or_else(M3::identity);
+            JointFrame {
+                offset: q.transpose() * v3(fr.offset.unwrap_or([0.0; 3])),
+                orientation: fr
+                    .orientation
+                    .map(|e| q.transpose() * M3::from_columns(&[v3(e[0]), v3(e[1]), v3(e[2])])),
+            }
+        };
+        let (a, b, sign, frames) = match sides.as_slice() {
+            [Some(b)] => (
+                None,
+                *b,
+                1.0,
+                [JointFrame::default(), frame_of(0, Some(*b))],
+            ),
+            [a, Some(b)] => (*a, *b, 1.0, [frame_of(0, *a), frame_of(1, Some(*b))]),
+            [Some(a), None] => (None, *a, -1.0, [frame_of(1, None), frame_of(0, Some(*a))]),
             _ => {
                 return Err(SceneError::new(
                     format!("{f}.bodies"),
@@ -195,29 +215,57 @@ pub fn build_with(scene: &ValidScene, laws: &[BodyLaw]) -> Result<Built, SceneEr
                 ))
             }
         };
+        // With an orientation the axis is its e3 (validation allows one or the other).
+        let axis = || match (j.axis, joint_orientation(j)) {
+            (Some(a), _) => v3(a).normalize(),
+            (None, Some(e)) => v3(e[2]),
+            (None, None) => unreachable!("a valid scene has an axis or an orientation"),
+        };
         let kind = match j.kind {
             scene::JointKind::Clamp => JointKind::Clamp,
             scene::JointKind::Spherical => JointKind::Spherical,
             scene::JointKind::Rigid => JointKind::Rigid,
-            scene::JointKind::Revolute => JointKind::Revolute {
-                axis: v3(j.axis.expect("a valid scene")).normalize(),
-            },
+            scene::JointKind::Revolute => JointKind::Revolute { axis: axis() },
             scene::JointKind::DrivenRevolute => {
                 let drive = j.phi.clone().expect("a valid scene");
                 JointKind::DrivenRevolute {
-                    axis: v3(j.axis.expect("a valid scene")).normalize(),
+                    axis: axis(),
                     phi: Arc::new(move |t| sign * drive.value(t)),
                 }
             }
             scene::JointKind::Flexible => JointKind::Flexible {
                 k6: mat6_to_na(&j.stiffness.expect("a valid scene")),
             },
+            scene::JointKind::Prismatic => JointKind::Prismatic { axis: axis() },
+            scene::JointKind::DrivenPrismatic => {
+                let drive = j.slide.clone().expect("a valid scene");
+                JointKind::DrivenPrismatic {
+                    axis: axis(),
+                    s: Arc::new(move |t| drive.value(t)),
+                }
+            }
+            scene::JointKind::Cylindrical => JointKind::Cylindrical { axis: axis() },
+            scene::JointKind::Universal => JointKind::Universal { axis: axis() },
+            scene::JointKind::Planar => JointKind::Planar { axis: axis() },
         };
         let name = j.name.clone().unwrap_or_else(|| f.clone());
-        let id = built
-            .model
-            .add_joint(JointSpec { name, kind, a, b })
-            .map_err(core_err(f.clone()))?;
+        let spec = JointSpec { name, kind, a, b };
+        let id = if j.frames.is_some() {
+            built.model.add_joint_framed(spec, frames)
+        } else {
+            built.model.add_joint(spec)
+        }
+        .map_err(core_err(f.clone()))?;
+        if let Some(sp) = j.spring {
+            let sd = SpringDamper {
+                stiffness: sp.stiffness,
+                damping: sp.damping,
+            };
+            built
+                .model
+                .set_joint_spring(id, sd)
+                .map_err(core_err(f.clone()))?;
+        }
         built.joints.push((id, sign));
     }
     for (i, l) in scene.loads.iter().enumerate() {

@@ -8,4 +8,4 @@ mod validate;
 
 pub use build::{build, build_with, inline_laws, BodyLaw, Built};
 pub use parse::*;
-pub use validate::{check_spd, joint_point, validate, ValidScene};
+pub use validate::{check_spd, joint_points, validate, ValidScene};

@@ -130,9 +130,21 @@ pub struct Joint {
     pub point: Option<Vec3>,
     #[serde(default)]
     pub points: Option<Vec<Vec3>>,
-    /// Rotation axis of revolute joints, global frame, reference configuration (normalised).
+    /// Joint axis e3 (revolute: rotation axis; prismatic: slide direction; cylindrical: both;
+    /// universal: the first shaft; planar: the plane's normal), global frame, reference configuration
+    /// (normalised). Not with a `frames[k].orientation`.
     #[serde(default)]
     pub axis: Option<Vec3>,
+    /// One joint frame per body (same order as `bodies`): where the joint sits relative to the node
+    /// (a rigid arm) and how its frame is turned. Default: at the node, the frame from `axis`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frames: Option<Vec<JointFrame>>,
+    /// Linear spring-damper on the slide of a prismatic joint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spring: Option<JointSpring>,
+    /// Prescribed slide (m) of a driven prismatic joint: the second body along the first's axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slide: Option<TimeFunction>,
     /// Prescribed relative rotation of a driven revolute joint.
     #[serde(default)]
     pub phi: Option<TimeFunction>,
@@ -153,6 +165,62 @@ pub enum JointKind {
     Spherical,
     Rigid,
     Flexible,
+    Prismatic,
+    DrivenPrismatic,
+    Cylindrical,
+    Universal,
+    Planar,
+}
+
+impl JointKind {
+    /// Kinds whose frame is built from `axis` (or given by an orientation).
+    pub fn has_axis(self) -> bool {
+        !matches!(
+            self,
+            JointKind::Clamp | JointKind::Spherical | JointKind::Rigid | JointKind::Flexible
+        )
+    }
+
+    /// Orientation rows `e_a(ka)·e_b(kb) = 0` of the kind (the joint frame columns, 0-based).
+    pub fn dot_rows(self) -> &'static [(usize, usize)] {
+        match self {
+            JointKind::Clamp | JointKind::Prismatic | JointKind::DrivenPrismatic => {
+                &[(1, 2), (2, 0), (0, 1)]
+            }
+            JointKind::Revolute
+            | JointKind::DrivenRevolute
+            | JointKind::Cylindrical
+            | JointKind::Planar => &[(2, 0), (2, 1)],
+            JointKind::Universal => &[(0, 1)],
+            JointKind::Spherical | JointKind::Rigid | JointKind::Flexible => &[],
+        }
+    }
+}
+
+/// A joint's frame on one body: offset of the joint point from the body's node and the frame's axes,
+/// both in the global frame at the reference configuration (like every point and direction of a
+/// scene); the engine freezes them in the node's body frame (a rigid arm).
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct JointFrame {
+    /// Joint point minus node point (m). Default zero. Zero on the ground side.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<Vec3>,
+    /// The joint frame's axes `[e1, e2, e3]` (unit vectors, pairwise orthogonal, right-handed to 1e-9).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<[Vec3; 3]>,
+}
+
+/// A linear spring-damper on a joint coordinate.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct JointSpring {
+    /// N/m, ≥ 0 (unstretched at the reference).
+    #[serde(default)]
+    pub stiffness: f64,
+    /// N·s/m, ≥ 0.
+    #[serde(default)]
+    pub damping: f64,
 }
 
 /// External loads.
@@ -585,11 +653,11 @@ pub fn frame_node(scene: &Scene, frame: &SensorFrame) -> Option<(usize, Vec3)> {
             .joints
             .iter()
             .find(|j| j.name.as_deref() == Some(jn))?;
-        let body = j.bodies.iter().rev().find(|b| *b != GROUND)?;
+        let k = j.bodies.iter().rposition(|b| b != GROUND)?;
         let p = j
             .point
-            .or_else(|| j.points.as_ref().and_then(|ps| ps.first().copied()))?;
-        return Some((scene.body_index(body)?, p));
+            .or_else(|| j.points.as_ref().and_then(|ps| ps.get(k).copied()))?;
+        return Some((scene.body_index(&j.bodies[k])?, p));
     }
     Some((scene.body_index(frame.body.as_deref()?)?, frame.point?))
 }
@@ -826,7 +894,7 @@ impl Scene {
             Some(v) => list_at(v, "bodies")?,
             None => return Err(SceneError::new("bodies", "missing (a scene needs bodies)")),
         };
-        for (list, key) in [("joints", "phi"), ("loads", "time")] {
+        for (list, key) in [("joints", "phi"), ("joints", "slide"), ("loads", "time")] {
             if let Some(v) = lists.get(list) {
                 check_time_functions(v, list, key)?;
             }

@@ -397,12 +397,13 @@ fn section(f: &str, s: &Section) -> R {
     check_spd(&format!("{f}.mass"), m, "mass")
 }
 
-/// Reference point of the joint: `point`, or `points[0]` after checking that the points coincide.
-pub fn joint_point(scene: &Scene, f: &str, j: &Joint) -> Result<Vec3, SceneError> {
-    let p = match (&j.point, &j.points) {
+/// The node point of each body of the joint (`point` for all, or `points[k]`), after checking that the
+/// joint points — node point plus `frames[k].offset` — coincide.
+pub fn joint_points(scene: &Scene, f: &str, j: &Joint) -> Result<Vec<Vec3>, SceneError> {
+    let nodes = match (&j.point, &j.points) {
         (Some(p), None) => {
             finite3(&format!("{f}.point"), p)?;
-            *p
+            vec![*p; j.bodies.len()]
         }
         (None, Some(ps)) => {
             if ps.len() != j.bodies.len() {
@@ -418,23 +419,7 @@ pub fn joint_point(scene: &Scene, f: &str, j: &Joint) -> Result<Vec3, SceneError
             for (k, p) in ps.iter().enumerate() {
                 finite3(&format!("{f}.points[{k}]"), p)?;
             }
-            let len = j
-                .bodies
-                .iter()
-                .filter_map(|b| scene.body_index(b))
-                .map(|i| scene.bodies[i].length())
-                .fold(0.0, f64::max)
-                .max(1e-300);
-            for (k, p) in ps.iter().enumerate().skip(1) {
-                let d = norm(sub(*p, ps[0]));
-                if d > 1e-9 * len + 1e-12 {
-                    return Err(SceneError::new(
-                        format!("{f}.points[{k}]"),
-                        format!("joint points do not coincide ({d:.3e} m apart)"),
-                    ));
-                }
-            }
-            ps[0]
+            ps.clone()
         }
         (Some(_), Some(_)) => {
             return Err(SceneError::new(f, "give 'point' or 'points', not both"));
@@ -446,7 +431,141 @@ pub fn joint_point(scene: &Scene, f: &str, j: &Joint) -> Result<Vec3, SceneError
             ));
         }
     };
-    Ok(p)
+    let offsets = joint_offsets(f, j)?;
+    let len = j
+        .bodies
+        .iter()
+        .filter_map(|b| scene.body_index(b))
+        .map(|i| scene.bodies[i].length())
+        .fold(0.0, f64::max)
+        .max(1e-300);
+    let at = |k: usize| add(nodes[k], offsets[k]);
+    for k in 1..nodes.len() {
+        let d = norm(sub(at(k), at(0)));
+        if d > 1e-9 * len + 1e-12 {
+            let field = if j.point.is_some() {
+                format!("{f}.point")
+            } else {
+                format!("{f}.points[{k}]")
+            };
+            return Err(SceneError::new(
+                field,
+                format!(
+                    "joint points do not coincide ({d:.3e} m apart); to put the joint off a node give it an offset, frames[{k}].offset"
+                ),
+            ));
+        }
+    }
+    Ok(nodes)
+}
+
+/// `frames[k].offset` of each body (zero without `frames`), checked finite.
+fn joint_offsets(f: &str, j: &Joint) -> Result<Vec<Vec3>, SceneError> {
+    let n = j.bodies.len();
+    let Some(frames) = &j.frames else {
+        return Ok(vec![[0.0; 3]; n]);
+    };
+    if frames.len() != n {
+        return Err(SceneError::new(
+            format!("{f}.frames"),
+            format!("one frame per body expected ({n}), got {}", frames.len()),
+        ));
+    }
+    let mut out = Vec::with_capacity(n);
+    for (k, fr) in frames.iter().enumerate() {
+        let o = fr.offset.unwrap_or([0.0; 3]);
+        finite3(&format!("{f}.frames[{k}].offset"), &o)?;
+        out.push(o);
+    }
+    Ok(out)
+}
+
+/// A joint frame's axes `[e1, e2, e3]`: finite, unit, pairwise orthogonal and right-handed to 1e-9.
+fn orientation(field: &str, e: &[Vec3; 3]) -> R {
+    for (i, v) in e.iter().enumerate() {
+        finite3(&format!("{field}[{i}]"), v)?;
+    }
+    for i in 0..3 {
+        for k in i..3 {
+            let want = if i == k { 1.0 } else { 0.0 };
+            let got = dot(e[i], e[k]);
+            if (got - want).abs() > 1e-9 {
+                let what = if i == k {
+                    format!("axis e{} has length {:.9}, not 1", i + 1, got.sqrt())
+                } else {
+                    format!("e{}·e{} = {got:.3e}, not 0", i + 1, k + 1)
+                };
+                return err(
+                    format!("{field}[{}]", k),
+                    format!("not orthonormal: {what}"),
+                );
+            }
+        }
+    }
+    if dot(cross(e[0], e[1]), e[2]) < 0.0 {
+        return err(field, "left-handed (e1 × e2 = −e3)");
+    }
+    Ok(())
+}
+
+/// Frames, spring and slide of a joint: which kinds take them, and their numbers.
+fn joint_frames(f: &str, j: &Joint) -> R {
+    let Some(frames) = &j.frames else {
+        return Ok(());
+    };
+    if matches!(j.kind, JointKind::Rigid | JointKind::Flexible) {
+        return err(
+            format!("{f}.frames"),
+            format!(
+                "not used by a {:?} joint (its points may be apart anyway)",
+                j.kind
+            ),
+        );
+    }
+    joint_offsets(f, j)?;
+    for (k, fr) in frames.iter().enumerate() {
+        if j.bodies[k] == GROUND && fr.offset.is_some_and(|o| o != [0.0; 3]) {
+            return err(
+                format!("{f}.frames[{k}].offset"),
+                "the ground takes no offset (its point is the other body's joint point)",
+            );
+        }
+        if let Some(e) = &fr.orientation {
+            if !j.kind.has_axis() {
+                return err(
+                    format!("{f}.frames[{k}].orientation"),
+                    format!("not used by a {:?} joint (it has no axes)", j.kind),
+                );
+            }
+            orientation(&format!("{f}.frames[{k}].orientation"), e)?;
+        }
+    }
+    if let [Some(ea), Some(eb)] = [0, 1].map(|k| frames.get(k).and_then(|fr| fr.orientation)) {
+        for &(ka, kb) in j.kind.dot_rows() {
+            let v = dot(ea[ka], eb[kb]);
+            if v.abs() > 1e-9 {
+                return err(
+                    format!("{f}.frames[1].orientation"),
+                    format!(
+                        "the two frames violate the {:?} joint at the start: e{}·e{} = {v:.3e} (first body's e{}, second's e{}), must be 0",
+                        j.kind,
+                        ka + 1,
+                        kb + 1,
+                        ka + 1,
+                        kb + 1
+                    ),
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The first orientation among a joint's frames, if any.
+pub(crate) fn joint_orientation(j: &Joint) -> Option<[Vec3; 3]> {
+    j.frames
+        .as_ref()
+        .and_then(|fs| fs.iter().find_map(|fr| fr.orientation))
 }
 
 fn joint(scene: &Scene, f: &str, j: &Joint) -> R {
@@ -487,27 +606,49 @@ fn joint(scene: &Scene, f: &str, j: &Joint) -> R {
             format!("joins body '{}' to itself", j.bodies[0]),
         );
     }
-    let p = joint_point(scene, f, j)?;
-    for b in &j.bodies {
+    joint_frames(f, j)?;
+    let ps = joint_points(scene, f, j)?;
+    for (k, b) in j.bodies.iter().enumerate() {
         if b == GROUND {
             continue;
         }
         let body = &scene.bodies[scene.body_index(b).expect("checked")];
-        if let Err(d) = body.node_at(p) {
-            let field = if j.point.is_some() { "point" } else { "points" };
+        if let Err(d) = body.node_at(ps[k]) {
+            let field = if j.point.is_some() {
+                "point".to_string()
+            } else {
+                format!("points[{k}]")
+            };
             return err(
                 format!("{f}.{field}"),
                 format!("not at a node of body '{b}' (nearest node {d:.3e} m away)"),
             );
         }
     }
-    let needs_axis = matches!(j.kind, JointKind::Revolute | JointKind::DrivenRevolute);
+    let new_kind =
+        j.kind.has_axis() && !matches!(j.kind, JointKind::Revolute | JointKind::DrivenRevolute);
+    if new_kind && j.bodies.len() == 2 && j.bodies[1] == GROUND {
+        return err(
+            format!("{f}.bodies"),
+            format!(
+                "put \"ground\" first for a {:?} joint (the first body carries the axis)",
+                j.kind
+            ),
+        );
+    }
+    let oriented = joint_orientation(j).is_some();
+    if oriented && j.axis.is_some() {
+        return err(
+            format!("{f}.axis"),
+            "give 'axis' or frames[k].orientation, not both (the orientation's e3 is the axis)",
+        );
+    }
     kind_field(
         f,
         "axis",
         j.axis.as_ref(),
-        needs_axis,
-        "missing (revolute joints need an axis)",
+        j.kind.has_axis() && !oriented,
+        "missing (this joint needs an axis, or frames[k].orientation)",
         j.kind,
         |field, a| {
             finite3(field, a)?;
@@ -526,6 +667,35 @@ fn joint(scene: &Scene, f: &str, j: &Joint) -> R {
         j.kind,
         time_function,
     )?;
+    kind_field(
+        f,
+        "slide",
+        j.slide.as_ref(),
+        j.kind == JointKind::DrivenPrismatic,
+        "missing (a driven prismatic needs slide(t))",
+        j.kind,
+        time_function,
+    )?;
+    if let Some(sp) = &j.spring {
+        if !matches!(j.kind, JointKind::Prismatic | JointKind::Revolute) {
+            return err(
+                format!("{f}.spring"),
+                format!(
+                    "not used by a {:?} joint (only revolute and prismatic)",
+                    j.kind
+                ),
+            );
+        }
+        for (name, v) in [("stiffness", sp.stiffness), ("damping", sp.damping)] {
+            finite(&format!("{f}.spring.{name}"), v)?;
+            if v < 0.0 {
+                return err(
+                    format!("{f}.spring.{name}"),
+                    format!("must be ≥ 0, got {v}"),
+                );
+            }
+        }
+    }
     kind_field(
         f,
         "stiffness",
@@ -879,7 +1049,15 @@ fn sensor(scene: &Scene, f: &str, s: &Sensor) -> R {
             };
             match scene.joints.iter().find(|j| j.name.as_deref() == Some(jn)) {
                 None => return err(format!("{f}.joint"), format!("unknown joint '{jn}'")),
-                Some(j) if !matches!(j.kind, JointKind::Revolute | JointKind::DrivenRevolute) => {
+                Some(j)
+                    if !matches!(
+                        j.kind,
+                        JointKind::Revolute
+                            | JointKind::DrivenRevolute
+                            | JointKind::Cylindrical
+                            | JointKind::Planar
+                    ) =>
+                {
                     return err(
                         format!("{f}.joint"),
                         format!(

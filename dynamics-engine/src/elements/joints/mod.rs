@@ -8,6 +8,11 @@
 //! - dot product `p·q` of body vectors `p = Q_a p̄`, `q = Q_b q̄`: `Δc = r_a·(p_m × q_m) + r_b·(q_m × p_m)`;
 //! - drive `g11 sin φ(t) + g12 cos φ(t)`, `g11 = e_a1·e_b1`, `g12 = e_a1·e_b2`:
 //!   `B = s_m DG(g11) + c_m DG(g12)`, `E_t = g11_m Δsin φ + g12_m Δcos φ`.
+//! - translation `u·w`, `u = Q_a ē_k`, `w = p_a − p_b` the gap between the joint points (product rule of
+//!   exact means): `Δ(u·w) = r_a·(u_m × w_m) + u_m·Δw`; a slide drive adds `s(t)` with `E_t = Δs`.
+//!
+//! Each side's joint point is the end of a rigid arm frozen in its body frame (`d`, `db`), and each
+//! side has its own joint frame (`ea`, `eb`), so eccentric and turned joints need no extra body.
 //!
 //! In the statics the rows use the gradient at state 1 instead (means → state-1 values).
 //! Forces enter the node rows as `B^T λ` inside the spatial generalized force (which the schemes
@@ -18,9 +23,12 @@
 pub(crate) mod clamp;
 pub(crate) mod driven;
 pub(crate) mod flexible;
+pub(crate) mod planar;
+pub(crate) mod prismatic;
 pub(crate) mod revolute;
 pub(crate) mod rigid;
 pub(crate) mod spherical;
+pub(crate) mod universal;
 
 use std::sync::Arc;
 
@@ -38,6 +46,37 @@ pub(crate) enum Row {
     Dot(usize, usize),
     /// The driving row of a driven revolute.
     Drive,
+    /// Component along joint-frame column `k` of side a of the gap between the joint points,
+    /// `(Q_a ē_k)·(p_a − p_b)` (prismatic, cylindrical, planar).
+    Trans(usize),
+    /// The driving row of a driven prismatic: `(Q_a ē_3)·(p_a − p_b) + s(t)`, so that the slide of b
+    /// along a's axis is `s(t)`.
+    Slide,
+}
+
+/// A linear spring-damper on the joint coordinate q — the slide `s = (Q_a ē_3)·(p_b − p_a)` of a
+/// prismatic joint, or the unwrapped angle φ of a revolute — unstretched at q = 0: the generalized
+/// force `k q̄ + c (q_f − q_i)/Δt` paired with an exact discrete gradient of q. `q̄` is the mean of the
+/// increment's ends (EPS), the end of the jump (EDS level j) or the state-1 value (statics, no damper).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SpringDamper {
+    /// Stiffness (N/m or N·m/rad).
+    pub k: f64,
+    /// Damping (N·s/m or N·m·s/rad).
+    pub c: f64,
+}
+
+/// `reference + wrap(atan2(−g12, g11) − reference)` (wrap to [−π, π)), with its first-order
+/// derivative for dual numbers: the relative angle φ of a revolute near `reference`.
+fn angle<T: Real>(g11: T, g12: T, reference: f64) -> T {
+    let (x, y) = (g11, -g12);
+    let (xr, yr) = (x.re(), y.re());
+    let tau = 2.0 * std::f64::consts::PI;
+    let d =
+        (yr.atan2(xr) - reference + std::f64::consts::PI).rem_euclid(tau) - std::f64::consts::PI;
+    let r2 = xr * xr + yr * yr;
+    let (dx, dy) = (x - T::c(xr), y - T::c(yr));
+    T::c(reference + d) + (dy * xr - dx * yr) / r2
 }
 
 #[derive(Clone)]
@@ -52,6 +91,13 @@ pub(crate) struct Joint {
     pub eb: M3,
     /// Offset of the joint point in a's body frame (global fixed point when a is the ground).
     pub d: V3,
+    /// Offset of the joint point in b's body frame (the rigid arm of b; zero: the node itself, and
+    /// then no arm term is evaluated, so joints without arms cost what they did before).
+    pub db: V3,
+    /// The spring-damper on the joint coordinate, if any.
+    pub spring: Option<SpringDamper>,
+    /// The spring's coordinate at the last converged state (for the damper's work).
+    pub coord: f64,
     pub drive: Option<Arc<dyn Fn(f64) -> f64 + Send + Sync>>,
     /// Last converged physical multipliers (level f).
     pub lambda: Vec<f64>,
@@ -68,7 +114,97 @@ pub(crate) struct Side<T> {
     pub q: G33<T>,
 }
 
+impl<T: Real> Side<T> {
+    /// The side after the increment `u = [Δx, r]` (Cayley update of the triad).
+    fn advance(&self, u: &[T]) -> Side<T> {
+        Side {
+            x: self.x + G3::from_slice(&u[0..3]),
+            q: cay_g(&G3::from_slice(&u[3..6])).mm(&self.q),
+        }
+    }
+}
+
 impl Joint {
+    /// Whether the spring acts on the slide (prismatic) rather than on the angle (revolute).
+    fn on_slide(&self) -> bool {
+        self.rows.first() == Some(&Row::Trans(0))
+    }
+
+    /// `k q̄ + c·rate` for the coordinate's values `q0`, `q1` at the ends of the increment.
+    fn spring_force<T: Real>(
+        &self,
+        sp: SpringDamper,
+        q0: T,
+        q1: T,
+        statics: bool,
+        spring_end: bool,
+        rate: T,
+    ) -> T {
+        if statics {
+            q1 * sp.k
+        } else {
+            let qm = if spring_end { q1 } else { (q0 + q1) * 0.5 };
+            qm * sp.k + rate * sp.c
+        }
+    }
+
+    /// The spring's coordinate at the state (`sa`, `sb`): the slide, or the angle near the last
+    /// converged one.
+    fn coordinate<T: Real>(&self, sa: &Side<T>, sb: &Side<T>) -> T {
+        if self.on_slide() {
+            return self.slide(sa, sb);
+        }
+        let ea = G33::<T>::from_f(&self.ea);
+        let eb = G33::<T>::from_f(&self.eb);
+        let a1 = sa.q.mv(&ea.col(0));
+        let (b1, b2) = (sb.q.mv(&eb.col(0)), sb.q.mv(&eb.col(1)));
+        angle(a1.dot(&b1), a1.dot(&b2), self.phi.unwrap_or(0.0))
+    }
+
+    /// The slide `(Q_a ē_3)·(p_b − p_a)` of b along a's joint axis at the state (`sa`, `sb`).
+    fn slide<T: Real>(&self, sa: &Side<T>, sb: &Side<T>) -> T {
+        let e = G33::<T>::from_f(&self.ea).col(2);
+        let (u, pa) = match self.a {
+            None => (e, G3::from_f(&self.d)),
+            Some(_) => (sa.q.mv(&e), sa.x + sa.q.mv(&G3::from_f(&self.d))),
+        };
+        let pb = sb.x + sb.q.mv(&G3::from_f(&self.db));
+        u.dot(&(pb - pa))
+    }
+
+    /// The slide of a prismatic-type joint at the current state (m).
+    pub(crate) fn slide_now(&self, na: Option<&Node>, nb: &Node) -> f64 {
+        let side = |n: Option<&Node>| match n {
+            Some(n) => Side {
+                x: G3::from_f(&n.x),
+                q: G33::from_f(&n.q),
+            },
+            None => Side {
+                x: G3::zero(),
+                q: G33::identity(),
+            },
+        };
+        self.slide::<f64>(&side(na), &side(Some(nb)))
+    }
+
+    /// The spring's coordinate at the current state: the slide, or the unwrapped angle (which the
+    /// step commit keeps in `phi`).
+    pub(crate) fn coordinate_now(&self, na: Option<&Node>, nb: &Node) -> f64 {
+        if self.on_slide() {
+            self.slide_now(na, nb)
+        } else {
+            self.phi.unwrap_or(0.0)
+        }
+    }
+
+    /// Energy of the joint's spring at the current state (J).
+    pub(crate) fn spring_energy(&self, na: Option<&Node>, nb: &Node) -> f64 {
+        match self.spring {
+            Some(sp) => 0.5 * sp.k * self.coordinate_now(na, nb).powi(2),
+            None => 0.0,
+        }
+    }
+
     pub(crate) fn n_rows(&self) -> usize {
         self.rows.len()
     }
@@ -89,6 +225,8 @@ impl Joint {
         t0: f64,
         t1: f64,
         statics: bool,
+        spring_end: bool,
+        rate: T,
         ga: &mut [T],
         gb: &mut [T],
         c: &mut [T],
@@ -125,12 +263,110 @@ impl Joint {
         let pb = |q: &G33<T>, k: usize| q.mv(&eb.col(k));
         let point_a1 = if ground { dvec } else { sa1.x + armd1 };
         let arm_m = mean(armd0, armd1);
+        let has_db = self.db != V3::zeros();
+        let dbvec = G3::<T>::from_f(&self.db);
+        let (armb0, armb1) = if has_db {
+            (sb.q.mv(&dbvec), qb1.mv(&dbvec))
+        } else {
+            (G3::zero(), G3::zero())
+        };
+        let armb_m = mean(armb0, armb1);
+        let point_b1 = if has_db { sb1.x + armb1 } else { sb1.x };
+        // The gap p_a − p_b between the joint points at 0 and 1 (translation rows only).
+        let gap = || {
+            let pa0 = if ground { dvec } else { sa.x + armd0 };
+            let pb0 = if has_db { sb.x + armb0 } else { sb.x };
+            (pa0 - pb0, point_a1 - point_b1)
+        };
+        // Adds B^T l of the row `u·(p_a − p_b)`, u = column k of a's joint frame, and returns (u0·w0, u1·w1):
+        // Δ(u·w) = r_a·(u_m × w_m) + u_m·(Δx_a + r_a × arm_a − Δx_b − r_b × arm_b) (the means exact
+        // under the Cayley update, so the identity C1 − C0 = B·Δq holds to round-off).
+        let trans = |k: usize, l: T, ga: &mut [T], gb: &mut [T]| {
+            let (w0, w1) = gap();
+            let e = ea.col(k);
+            let (u0, u1) = if ground {
+                (e, e)
+            } else {
+                (sa.q.mv(&e), qa1.mv(&e))
+            };
+            let (um, wm) = (mean(u0, u1), mean(w0, w1));
+            let f = um.scale(l);
+            for j in 0..3 {
+                gb[j] -= f.0[j];
+            }
+            if !ground {
+                let m = um.cross(&wm) + arm_m.cross(&um);
+                for j in 0..3 {
+                    ga[j] += f.0[j];
+                    ga[3 + j] += m.0[j] * l;
+                }
+            }
+            if has_db {
+                let m = armb_m.cross(&um);
+                for j in 0..3 {
+                    gb[3 + j] -= m.0[j] * l;
+                }
+            }
+            (u0.dot(&w0), u1.dot(&w1))
+        };
+        if let Some(sp) = self.spring {
+            if self.on_slide() {
+                // The slide s = −u3·w: G = F DG(s) = −F DG(u3·w), F = k s̄ + c ṡ along the axis.
+                let (w0, w1) = gap();
+                let e = ea.col(2);
+                let (u0, u1) = if ground {
+                    (e, e)
+                } else {
+                    (sa.q.mv(&e), qa1.mv(&e))
+                };
+                let (s0, s1) = (-u0.dot(&w0), -u1.dot(&w1));
+                let f = self.spring_force(sp, s0, s1, statics, spring_end, rate);
+                trans(2, -f, ga, gb);
+            } else {
+                // The angle φ(g11, g12): G = M ∇̄φ·DG(g), with the discrete gradient of Gonzalez,
+                // ∇̄φ = ∇φ(g_m) + (Δφ − ∇φ(g_m)·Δg) Δg/|Δg|², so that ∇̄φ·Δg = Δφ exactly.
+                let (a10, a11) = (pa(&sa.q, 0), pa(&qa1, 0));
+                let (b10, b11) = (pb(&sb.q, 0), pb(&qb1, 0));
+                let (b20, b21) = (pb(&sb.q, 1), pb(&qb1, 1));
+                let g0 = (a10.dot(&b10), a10.dot(&b20));
+                let g1 = (a11.dot(&b11), a11.dot(&b21));
+                let reference = self.phi.unwrap_or(0.0);
+                let (p0, p1) = (angle(g0.0, g0.1, reference), angle(g1.0, g1.1, reference));
+                let gm = if statics {
+                    g1
+                } else {
+                    ((g0.0 + g1.0) * 0.5, (g0.1 + g1.1) * 0.5)
+                };
+                let r2 = gm.0 * gm.0 + gm.1 * gm.1;
+                let mut grad = (gm.1 / r2, -gm.0 / r2);
+                if !statics {
+                    let dg = (g1.0 - g0.0, g1.1 - g0.1);
+                    let n2 = dg.0 * dg.0 + dg.1 * dg.1;
+                    // below this the correction is round-off: the midpoint gradient is exact to it
+                    if n2.re() > 1e-24 {
+                        let k = (p1 - p0 - grad.0 * dg.0 - grad.1 * dg.1) / n2;
+                        grad = (grad.0 + k * dg.0, grad.1 + k * dg.1);
+                    }
+                }
+                let m = self.spring_force(sp, p0, p1, statics, spring_end, rate);
+                let am = mean(a10, a11);
+                let v = (am.cross(&mean(b10, b11)).scale(grad.0)
+                    + am.cross(&mean(b20, b21)).scale(grad.1))
+                .scale(m);
+                for j in 0..3 {
+                    if !ground {
+                        ga[3 + j] += v.0[j];
+                    }
+                    gb[3 + j] -= v.0[j];
+                }
+            }
+        }
         for (i, row) in self.rows.iter().enumerate() {
             let l = lam[i] * lam_scale;
             et[i] = 0.0;
             match *row {
                 Row::Pos(k) => {
-                    c[i] = (point_a1.0[k] - sb1.x.0[k]) * sigma;
+                    c[i] = (point_a1.0[k] - point_b1.0[k]) * sigma;
                     let mut ek = G3::<T>::zero();
                     ek.0[k] = l;
                     if !ground {
@@ -141,6 +377,12 @@ impl Joint {
                         }
                     }
                     gb[k] -= l;
+                    if has_db {
+                        let m = armb_m.cross(&ek);
+                        for j in 0..3 {
+                            gb[3 + j] -= m.0[j];
+                        }
+                    }
                 }
                 Row::Dot(ka, kb) => {
                     let p0 = pa(&sa.q, ka);
@@ -188,6 +430,17 @@ impl Joint {
                     let g12_m = (a10.dot(&b20) + g12_1).re() / 2.0;
                     et[i] = g11_m * (s1 - s0) + g12_m * (c1 - c0);
                 }
+                Row::Trans(k) => {
+                    let (_, v1) = trans(k, l, ga, gb);
+                    c[i] = v1 * sigma;
+                }
+                Row::Slide => {
+                    let f = self.drive.as_ref().expect("slide row without a drive");
+                    let (s0, s1) = (f(t0), f(t1));
+                    let (_, v1) = trans(2, l, ga, gb);
+                    c[i] = (v1 + T::c(s1)) * sigma;
+                    et[i] = s1 - s0;
+                }
             }
         }
         (sa1, sb1)
@@ -230,7 +483,29 @@ impl Joint {
         let mut dummy = [T::c(0.0); 12];
         let ga: &mut [T] = if na.is_some() { ga } else { &mut dummy };
         // One increment of the scheme at level `k` (EDS: 0 = μ, 1 = λ): its slices of every array.
-        let mut level = |k: usize, sa: &Side<T>, sb: &Side<T>, t0: f64, t1: f64, statics: bool| {
+        // The damper's rate (s_f − s_i)/Δt over the whole step, the same at both EDS levels so that its
+        // pairing with the two increments is c (s_f − s_i)²/Δt ≥ 0.
+        let rate = match self.spring {
+            Some(sp) if sp.c != 0.0 && ctx.scheme != Scheme::Static => {
+                let (mut a, mut b) = (sa, sb);
+                for k in 0..ctx.scheme.levels() {
+                    let d = 6 * k..6 * k + 6;
+                    if na.is_some() {
+                        a = a.advance(&ua[d.clone()]);
+                    }
+                    b = b.advance(&ub[d]);
+                }
+                (self.coordinate(&a, &b) - self.coordinate(&sa, &sb)) / ctx.dt
+            }
+            _ => T::c(0.0),
+        };
+        let mut level = |k: usize,
+                         sa: &Side<T>,
+                         sb: &Side<T>,
+                         t0: f64,
+                         t1: f64,
+                         statics: bool,
+                         spring_end: bool| {
             let (d, r) = (6 * k..6 * k + 6, n * k..n * (k + 1));
             let uak: &[T] = if na.is_some() { &ua[d.clone()] } else { &zero6 };
             self.increment(
@@ -244,6 +519,8 @@ impl Joint {
                 t0,
                 t1,
                 statics,
+                spring_end,
+                rate,
                 &mut ga[d.clone()],
                 &mut gb[d],
                 &mut c[r.clone()],
@@ -252,11 +529,21 @@ impl Joint {
         };
         match ctx.scheme {
             Scheme::Static | Scheme::Eps => {
-                level(0, &sa, &sb, ctx.t_i, ctx.t_f, ctx.scheme == Scheme::Static);
+                level(
+                    0,
+                    &sa,
+                    &sb,
+                    ctx.t_i,
+                    ctx.t_f,
+                    ctx.scheme == Scheme::Static,
+                    false,
+                );
             }
             Scheme::Eds => {
-                let (sa_j, sb_j) = level(0, &sa, &sb, ctx.t_i, ctx.t_i, false);
-                level(1, &sa_j, &sb_j, ctx.t_i, ctx.t_f, false);
+                // The jump i → j pairs with the spring force at j (the "end" force of the beams), which
+                // gives V_j − V_i + ½ k (s_j − s_i)² ≥ V_j − V_i.
+                let (sa_j, sb_j) = level(0, &sa, &sb, ctx.t_i, ctx.t_i, false, true);
+                level(1, &sa_j, &sb_j, ctx.t_i, ctx.t_f, false, false);
             }
         }
     }
@@ -302,11 +589,18 @@ impl Joint {
         } else {
             self.d
         };
+        let point_b = nb.x + nb.q * self.db;
+        let gap = point - point_b;
         let mut pos = 0.0f64;
         let mut ang = 0.0f64;
         for row in &self.rows {
             match *row {
-                Row::Pos(k) => pos = pos.max((point[k] - nb.x[k]).abs()),
+                Row::Pos(k) => pos = pos.max((point[k] - point_b[k]).abs()),
+                Row::Trans(k) => pos = pos.max((qa * self.ea.column(k)).dot(&gap).abs()),
+                Row::Slide => {
+                    let s = self.drive.as_ref().map(|f| f(t)).unwrap_or(0.0);
+                    pos = pos.max(((qa * self.ea.column(2)).dot(&gap) + s).abs());
+                }
                 Row::Dot(ka, kb) => {
                     let p = qa * self.ea.column(ka);
                     let q = nb.q * self.eb.column(kb);
