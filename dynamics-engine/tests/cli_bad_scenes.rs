@@ -273,6 +273,27 @@ fn bad_scene_table() {
             vec!["joints[1].slide.t_rise"],
         ),
         (
+            "point mass off the nodes",
+            |s| s["bodies"][1]["point_masses"] = json!([{"point": [1.2, 0, 0], "mass": 1.0}]),
+            vec![
+                "bodies[1].point_masses[0].point",
+                "not at a node of body 'beam2'",
+            ],
+        ),
+        (
+            "point mass with an asymmetric inertia",
+            |s| {
+                s["bodies"][1]["point_masses"] = json!([{"point": [2, 0, 0], "mass": 1.0,
+                    "inertia": [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]}])
+            },
+            vec!["bodies[1].point_masses[0].inertia[1][0]", "not symmetric"],
+        ),
+        (
+            "point mass with a negative mass",
+            |s| s["bodies"][1]["point_masses"] = json!([{"point": [2, 0, 0], "mass": -1.0}]),
+            vec!["bodies[1].point_masses[0].mass", "must be ≥ 0"],
+        ),
+        (
             "prismatic with the ground second",
             |s| {
                 s["joints"][1]["type"] = json!("prismatic");

@@ -811,3 +811,60 @@ fn revolute_spring_damper_oscillator_and_energy_identity() {
         }
     }
 }
+
+#[test]
+fn rigid_body_at_a_node_gives_the_compound_pendulum_period() {
+    // A stiff rod (L = 1, ρA = 0.5) hinged at its top carries at its bottom node a rigid body of mass
+    // M = 2 whose centre sits 0.1 m further down, with J_zz = 0.02 about that centre (scene field
+    // bodies[0].point_masses). About the hinge: I_O = ρA L³/3 + ρJ3 L + M (L + 0.1)² + J_zz, and
+    // m g d = g (ρA L²/2 + M (L + 0.1)); T = 2π sqrt(I_O/(m g d)) (1 + θ0²/16).
+    use dynamics_engine::run::{run_scene, RunOptions};
+    use dynamics_engine::scene::ValidScene;
+    let diag = |d: [f64; 6]| {
+        let mut m = vec![vec![0.0; 6]; 6];
+        for i in 0..6 {
+            m[i][i] = d[i];
+        }
+        m
+    };
+    let (l, rho_a, rho_j3, big_m, off, jzz, g) = (1.0f64, 0.5, 1e-3, 2.0, 0.1, 0.02, 9.81);
+    let i_o = rho_a * l * l * l / 3.0 + rho_j3 * l + big_m * (l + off) * (l + off) + jzz;
+    let mgd = g * (rho_a * l * l / 2.0 + big_m * (l + off));
+    let omega = (mgd / i_o).sqrt();
+    let th0 = 0.02;
+    let t_exact = 2.0 * PI / omega * (1.0 + th0 * th0 / 16.0);
+    let scene = serde_json::json!({
+        "name": "pendulum with a rigid body",
+        "bodies": [{
+            "name": "rod", "points": [[0, 0, 0], [0, -l, 0]], "elements": 2, "order": 2, "e2": [1, 0, 0],
+            "section": {"stiffness": diag([1e8, 5e7, 5e7, 1e6, 1e6, 1e6]), "mass": diag([rho_a, rho_a, rho_a, 1e-3, 1e-3, rho_j3])},
+            "point_masses": [{"point": [0, -l, 0], "mass": big_m, "offset": [0, -off, 0],
+                              "inertia": [[0.01, 0, 0], [0, 0.01, 0], [0, 0, jzz]]}]
+        }],
+        "joints": [{"name": "pin", "type": "revolute", "bodies": ["ground", "rod"], "point": [0, 0, 0], "axis": [0, 0, 1]}],
+        "loads": [{"type": "gravity", "g": [0, -g, 0]}],
+        "initial_conditions": {"bodies": [{"body": "rod", "angular_velocity": [0, 0, th0 * omega]}]},
+        "integrator": {"scheme": "eps", "t_end": 2.2 * t_exact, "dt": 1e-3, "newton_tolerance": 1e-12},
+        "sensors": [{"name": "phi", "type": "joint_rotation", "joint": "pin"}]
+    });
+    let scene = ValidScene::from_json(&scene.to_string()).unwrap();
+    let out = run_scene(
+        &scene,
+        &RunOptions {
+            figures: false,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let (t, phi) = (out.series.t.clone(), out.series.column("phi").unwrap());
+    let mut crossings = Vec::new();
+    for k in 1..t.len() {
+        if phi[k - 1] > 0.0 && phi[k] <= 0.0 {
+            crossings.push(t[k - 1] + (t[k] - t[k - 1]) * phi[k - 1] / (phi[k - 1] - phi[k]));
+        }
+    }
+    let period = crossings[1] - crossings[0];
+    let rel = (period - t_exact).abs() / t_exact;
+    println!("pendulum with a rigid body: period {period:.7} s vs {t_exact:.7} s (rel {rel:.1e})");
+    assert!(rel < 1e-4);
+}

@@ -107,6 +107,57 @@ impl Model {
         Ok(())
     }
 
+    /// Adds a rigid body (or point mass) to an existing node: mass `mass` (kg) with its centre at
+    /// `offset` from the node and the inertia `inertia` (kg·m²) about that centre, both in the node's
+    /// body frame at the reference. The node's 6x6 mass grows by `[m I, −m ξ~; m ξ~, J_c − m ξ~ξ~]`
+    /// (ξ = `offset`), the pairing of `Node::mass`. Errors name `node 'N'.point_mass.*`.
+    pub fn add_node_mass(
+        &mut self,
+        node: NodeId,
+        mass: f64,
+        offset: V3,
+        inertia: M3,
+    ) -> Result<(), DynError> {
+        let n = self
+            .nodes
+            .get(node.0)
+            .ok_or_else(|| DynError::input(format!("node {}", node.0), "unknown node"))?;
+        let item = format!("node '{}'.point_mass", n.name);
+        if !mass.is_finite() || mass < 0.0 {
+            return Err(DynError::input(
+                format!("{item}.mass"),
+                format!("must be finite and ≥ 0, got {mass}"),
+            ));
+        }
+        if !finite3(&offset) {
+            return Err(DynError::input(format!("{item}.offset"), "not finite"));
+        }
+        if inertia.iter().any(|x| !x.is_finite())
+            || (inertia - inertia.transpose()).amax() > 1e-9 * inertia.amax()
+            || inertia
+                .symmetric_eigenvalues()
+                .iter()
+                .any(|&e| e < -1e-12 * inertia.amax())
+        {
+            return Err(DynError::input(
+                format!("{item}.inertia"),
+                "not a symmetric positive semi-definite 3x3 matrix",
+            ));
+        }
+        let xi = crate::math::rotation::skew(&offset);
+        let mut add = M6::zeros();
+        add.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(M3::identity() * mass));
+        add.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-xi * mass));
+        add.fixed_view_mut::<3, 3>(3, 0).copy_from(&(xi * mass));
+        add.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(inertia - xi * xi * mass));
+        let total = self.nodes[node.0].mass + add;
+        check_mass(&total, &item)?;
+        self.nodes[node.0].mass = total;
+        Ok(())
+    }
+
     /// Adds a point load.
     pub fn add_load(&mut self, load: LoadSpec) -> Result<(), DynError> {
         let item = format!("load on node {}", load.node.0);

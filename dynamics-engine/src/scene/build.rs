@@ -163,6 +163,27 @@ pub fn build_with(scene: &ValidScene, laws: &[BodyLaw]) -> Result<Built, SceneEr
                 ),
             ));
         }
+        for (k, pm) in b.point_masses.iter().enumerate() {
+            let node = scene
+                .bodies
+                .get(i)
+                .and_then(|b| b.node_at(pm.point).ok())
+                .and_then(|n| h.nodes.get(n).copied())
+                .ok_or_else(|| {
+                    SceneError::new(format!("{f}.point_masses[{k}].point"), "not at a node")
+                })?;
+            // global at the reference → the node's body frame
+            let q = model.triad(node);
+            let j = M3::from_fn(|r, c| pm.inertia[r][c]);
+            model
+                .add_node_mass(
+                    node,
+                    pm.mass,
+                    q.transpose() * v3(pm.offset),
+                    q.transpose() * j * q,
+                )
+                .map_err(core_err(format!("{f}.point_masses[{k}]")))?;
+        }
         beams.push(h);
     }
     let mut built = Built {

@@ -69,6 +69,28 @@ pub struct Body {
     #[serde(default)]
     pub e2: Option<Vec3>,
     pub section: Section,
+    /// Rigid bodies or point masses carried by nodes of the beam (added to the nodes' lumped masses).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub point_masses: Vec<PointMass>,
+}
+
+/// A rigid body at a node of a beam: its mass, the position of its centre relative to the node and its
+/// inertia about that centre, in the global frame at the reference configuration (the engine freezes
+/// them in the node's body frame).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PointMass {
+    /// The node (a point of the body's reference line), m.
+    pub point: Vec3,
+    /// kg, ≥ 0.
+    pub mass: f64,
+    /// Centre of mass minus node point, m. Default zero.
+    #[serde(default)]
+    pub offset: Vec3,
+    /// Inertia tensor about the centre of mass (row-major 3x3, kg·m²), symmetric positive
+    /// semi-definite. Default zero (a point mass).
+    #[serde(default)]
+    pub inertia: [Vec3; 3],
 }
 
 fn default_order() -> usize {

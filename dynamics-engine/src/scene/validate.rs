@@ -139,6 +139,9 @@ pub fn validate(scene: &Scene) -> R {
     for (i, b) in scene.bodies.iter().enumerate() {
         let f = format!("bodies[{i}]");
         body(&f, b)?;
+        for (k, pm) in b.point_masses.iter().enumerate() {
+            point_mass(&format!("{f}.point_masses[{k}]"), b, pm)?;
+        }
         if b.name == GROUND {
             return err(
                 format!("{f}.name"),
@@ -259,6 +262,53 @@ fn station(field: &str, s: f64) -> R {
             format!("station is a fraction of the length in [0, 1], got {s}"),
         )
     }
+}
+
+/// A rigid body at a node: finite numbers, mass ≥ 0, inertia symmetric positive semi-definite (to
+/// 1e-12 of its largest entry), at a node of the body.
+fn point_mass(f: &str, b: &Body, pm: &PointMass) -> R {
+    finite3(&format!("{f}.point"), &pm.point)?;
+    finite(&format!("{f}.mass"), pm.mass)?;
+    if pm.mass < 0.0 {
+        return err(format!("{f}.mass"), format!("must be ≥ 0, got {}", pm.mass));
+    }
+    finite3(&format!("{f}.offset"), &pm.offset)?;
+    for (i, row) in pm.inertia.iter().enumerate() {
+        finite3(&format!("{f}.inertia[{i}]"), row)?;
+    }
+    let j = nalgebra::Matrix3::from_fn(|r, c| pm.inertia[r][c]);
+    let scale = j.amax();
+    for r in 0..3 {
+        for c in 0..r {
+            if (j[(r, c)] - j[(c, r)]).abs() > 1e-9 * scale {
+                return err(
+                    format!("{f}.inertia[{r}][{c}]"),
+                    format!(
+                        "not symmetric ({} vs {} at [{c}][{r}])",
+                        j[(r, c)],
+                        j[(c, r)]
+                    ),
+                );
+            }
+        }
+    }
+    let lo = j.symmetric_eigenvalues().min();
+    if lo < -1e-12 * scale {
+        return err(
+            format!("{f}.inertia"),
+            format!("not positive semi-definite (smallest eigenvalue {lo:.4e})"),
+        );
+    }
+    if let Err(d) = b.node_at(pm.point) {
+        return err(
+            format!("{f}.point"),
+            format!(
+                "not at a node of body '{}' (nearest node {d:.3e} m away)",
+                b.name
+            ),
+        );
+    }
+    Ok(())
 }
 
 fn body(f: &str, b: &Body) -> R {
