@@ -291,8 +291,8 @@ impl Joint {
             };
             let (um, wm) = (mean(u0, u1), mean(w0, w1));
             let f = um.scale(l);
-            for j in 0..3 {
-                gb[j] -= f.0[j];
+            for (g, fj) in gb.iter_mut().zip(f.0) {
+                *g -= fj;
             }
             if !ground {
                 let m = um.cross(&wm) + arm_m.cross(&um);
