@@ -8,6 +8,7 @@ use crate::assembly::{
 };
 use crate::centres::{principal_bending_angle_deg, shear_center, tension_center};
 use crate::classical::{classical_stiffness, zeroth_order_warping};
+use crate::curvature::{classical_correction, corrected_compliance, mass_moments_curved};
 use crate::error::SectionError;
 use crate::giavotto::giavotto;
 use crate::law::SectionLaws;
@@ -131,7 +132,11 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
     let coupling = assemble_coupling(&model, &pattern);
     // mass, area and the mesh statistics need no operator: computed here, where a two-thread run may
     // otherwise wait for the factorization plan
-    let mm = mass_moments(&model);
+    let curvature = mesh.curvature();
+    let mm = match &curvature {
+        None => mass_moments(&model),
+        Some(k) => mass_moments_curved(&model, k),
+    };
     let area = model.area();
     let mass_center = if mm[0] > 0.0 {
         [mm[1] / mm[0], mm[2] / mm[0]]
@@ -157,13 +162,26 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
     // the plan's decoupling comes from the materials, which guarantees the exact zeros it leaves out
     let sys = SaddleSystem::factor_planned_unchecked(&warping.view(), factor_plan)?;
     let mats = SectionMatrices::from_parts(warping, coupling);
-    let sol = giavotto(&mats, &sys);
+    let mut sol = giavotto(&mats, &sys);
+    let v0 = zeroth_order_warping(&mats, &sys);
+    let mut a4 = classical_stiffness(&mats, &v0);
+    if let Some(k) = &curvature {
+        // to second order in k (`curvature`); the straight path above is left untouched, so a mesh without
+        // curvature gives the same bits as before
+        let (a1, a2) = classical_correction(&model, &v0, k, |b| sys.solve_classical(b));
+        let da = a1 + a2;
+        sol.compliance = corrected_compliance(&sol.compliance, &a4, &da).ok_or_else(|| {
+            SectionError::numerical(
+                "singular_stiffness",
+                "the classical stiffness of the curved beam is singular",
+            )
+        })?;
+        a4 += da;
+    }
     let k6 = sol.compliance.try_inverse().ok_or_else(|| {
         SectionError::numerical("singular_compliance", "the 6x6 compliance is singular")
     })?;
     let k6 = (k6 + k6.transpose()) * 0.5;
-    let v0 = zeroth_order_warping(&mats, &sys);
-    let a4 = classical_stiffness(&mats, &v0);
     let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
     if !finite(k6.as_slice()) || !finite(a4.as_slice()) {
         return Err(SectionError::numerical(

@@ -422,6 +422,7 @@ pub fn parse_msh(
         nodes,
         elements,
         materials,
+        initial_curvature: None,
     })
 }
 

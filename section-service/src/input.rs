@@ -79,7 +79,8 @@ fn items_at<T: DeserializeOwned>(
     }
 }
 
-/// Parse Mesh JSON `{ "nodes", "elements", "materials" }` (module doc for the error fields).
+/// Parse Mesh JSON `{ "nodes", "elements", "materials" }` and the optional `initial_curvature`
+/// `{ "k1", "k2", "k3" }` (module doc for the error fields).
 pub fn mesh_from_json(text: &str) -> Result<Mesh, SectionError> {
     let Value::Object(mut m) = parse_value(text, "mesh")? else {
         return Err(SectionError::input(
@@ -88,16 +89,22 @@ pub fn mesh_from_json(text: &str) -> Result<Mesh, SectionError> {
             "expected a JSON object with 'nodes', 'elements' and 'materials'",
         ));
     };
-    if let Some(extra) = m
-        .keys()
-        .find(|k| !["nodes", "elements", "materials"].contains(&k.as_str()))
-    {
+    if let Some(extra) = m.keys().find(|k| {
+        !["nodes", "elements", "materials", "initial_curvature"].contains(&k.as_str())
+    }) {
         return Err(SectionError::input(
             "invalid_request",
             extra.clone(),
-            format!("unknown field `{extra}`, expected one of `nodes`, `elements`, `materials`"),
+            format!(
+                "unknown field `{extra}`, expected one of `nodes`, `elements`, `materials`, \
+                 `initial_curvature`"
+            ),
         ));
     }
+    let initial_curvature = match m.remove("initial_curvature") {
+        None | Some(Value::Null) => None,
+        Some(v) => Some(at::<shared::InitialCurvature>(v, "initial_curvature")?),
+    };
     let mut take = |key: &str| {
         m.remove(key).ok_or_else(|| {
             SectionError::input("invalid_request", key, format!("missing field `{key}`"))
@@ -120,6 +127,7 @@ pub fn mesh_from_json(text: &str) -> Result<Mesh, SectionError> {
         nodes,
         elements,
         materials,
+        initial_curvature,
     })
 }
 
@@ -211,6 +219,20 @@ mod tests {
             "extra"
         );
         assert_eq!(field(bad("\"materials\"", "\"material\"")), "material");
+        // the optional initial curvature: read when present, its errors named below it
+        let curved = |k: &str| ok.replacen("{\"nodes\"", &format!("{{\"initial_curvature\": {k}, \"nodes\""), 1);
+        let mesh = mesh_from_json(&curved(r#"{"k1": 0.5, "k3": -2}"#)).unwrap();
+        let k = mesh.initial_curvature.unwrap();
+        assert_eq!((k.k1, k.k2, k.k3), (0.5, 0.0, -2.0));
+        assert_eq!(mesh_from_json(ok).unwrap().initial_curvature, None);
+        assert_eq!(
+            field(mesh_from_json(&curved(r#"{"k4": 1}"#))),
+            "initial_curvature.k4"
+        );
+        assert_eq!(
+            field(mesh_from_json(&curved(r#"{"k1": "x"}"#))),
+            "initial_curvature"
+        );
         assert_eq!(field(mesh_from_json("{\"nodes\": [")), "mesh");
         assert!(mesh_from_json("{\n\"nodes\": [,]}")
             .unwrap_err()

@@ -20,6 +20,7 @@ pub mod blade;
 mod cache;
 mod centres;
 mod classical;
+mod curvature;
 mod dense;
 mod element;
 mod error;

@@ -53,6 +53,7 @@ pub fn validate(mesh: &Mesh) -> Result<ValidMesh, SectionError> {
             ));
         }
     }
+    check_curvature(mesh)?;
     let mut index: BTreeMap<&str, usize> = BTreeMap::new();
     let mut material_names = Vec::new();
     let mut material_c = Vec::new();
@@ -131,6 +132,59 @@ pub fn validate(mesh: &Mesh) -> Result<ValidMesh, SectionError> {
         material_c,
         material_rho,
     })
+}
+
+/// The initial curvature (`Mesh::initial_curvature`) must be finite and small against the section:
+/// with `r_max` the largest distance of a node from the origin, each `|k_i|·r_max < 1` and
+/// `√(k2² + k3²)·r_max < 1`, so that the metric `√g = 1 − x2·k3 + x3·k2` stays positive on the whole section
+/// (`docs/theory/section-analysis.md` §2.13).
+fn check_curvature(mesh: &Mesh) -> Result<(), SectionError> {
+    let Some(k) = mesh.initial_curvature else {
+        return Ok(());
+    };
+    for (v, name) in k.as_array().into_iter().zip(["k1", "k2", "k3"]) {
+        if !v.is_finite() {
+            return Err(SectionError::input(
+                "non_finite_curvature",
+                format!("initial_curvature.{name}"),
+                format!("the initial curvature must be finite, got {v}"),
+            ));
+        }
+    }
+    let r_max = mesh
+        .nodes
+        .iter()
+        .map(|p| p[0].hypot(p[1]))
+        .fold(0.0, f64::max);
+    let limit = 1.0 / r_max;
+    for (v, name) in k.as_array().into_iter().zip(["k1", "k2", "k3"]) {
+        if v.abs() * r_max >= 1.0 {
+            return Err(SectionError::input(
+                "curvature_too_large",
+                format!("initial_curvature.{name}"),
+                format!(
+                    "|{name}| = {} rad/m times the largest node distance from the origin ({r_max} m) \
+                     is {}, it must be below 1: |{name}| < {limit} rad/m",
+                    v.abs(),
+                    v.abs() * r_max
+                ),
+            ));
+        }
+    }
+    let bend = k.k2.hypot(k.k3);
+    if bend * r_max >= 1.0 {
+        return Err(SectionError::input(
+            "curvature_too_large",
+            "initial_curvature",
+            format!(
+                "the curvature √(k2² + k3²) = {bend} rad/m times the largest node distance from the \
+                 origin ({r_max} m) is {}, it must be below 1 (the metric 1 − x2·k3 + x3·k2 must stay \
+                 positive): √(k2² + k3²) < {limit} rad/m",
+                bend * r_max
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn check_jacobian(mesh: &Mesh, e: usize, kind: ElementKind) -> Result<(), SectionError> {

@@ -343,7 +343,11 @@ fn writer_refuses_what_vabs_cannot_hold() {
 /// (replace `from` by `to` in s3_square_q4.sg, code, line, column).
 const BAD: &[(&str, &str, &str, usize, usize)] = &[
     ("9 4 1 ", "9 4 x ", "malformed_vabs", 6, 5),
-    ("0 0 0 0 ", "1 0 0 0 ", "unsupported_vabs", 5, 1),
+    // curve_flag = 1 reads k1 k2 k3 from the next line
+    ("0 0 0 0 ", "1 0 0 0 \n0.5 x 0 ", "malformed_vabs", 6, 5),
+    ("0 0 0 0 ", "1 0 0 0 \n0.5 0 0 0 ", "malformed_vabs", 6, 9),
+    // |k1| times the largest node distance (0.05·√2 m) is 2.1 ≥ 1: placed at the k line
+    ("0 0 0 0 ", "1 0 0 0 \n30 0 0 ", "curvature_too_large", 6, 1),
     ("0 0 0 0 ", "0 1 0 0 ", "unsupported_vabs", 5, 3),
     ("0 0 0 0 ", "0 0 0 1 ", "unsupported_vabs", 5, 7),
     ("0 0 0 0 ", "0 0 2 0 ", "malformed_vabs", 5, 5),
@@ -650,4 +654,30 @@ fn k_report_angles_follow_a_turned_rectangle() {
             k_angle(&text, what)
         );
     }
+}
+
+/// `curve_flag = 1`: the `k1 k2 k3` line of VABS's manual (the line after the flags) becomes the mesh's
+/// `initial_curvature`, the writer writes it back (text fixed point), and a mesh without it writes
+/// `curve_flag = 0` with no extra line.
+#[test]
+fn curve_flag_reads_and_writes_the_initial_twist_and_curvatures() {
+    let good = data("s3_square_q4.sg");
+    let text = good.replacen("0 0 0 0 ", "1 0 0 0 \n0.5 0.25 -1.5e-1 ", 1);
+    let mesh = parse_vabs(&text).unwrap();
+    let k = mesh.initial_curvature.expect("curvature read");
+    assert_eq!((k.k1, k.k2, k.k3), (0.5, 0.25, -0.15));
+    let mut straight = mesh.clone();
+    straight.initial_curvature = None;
+    assert_eq!(straight, parse("s3_square_q4.sg"));
+    let written = write_vabs(&mesh).unwrap();
+    let back = parse_vabs(&written).unwrap();
+    assert_eq!(back, mesh);
+    assert_eq!(write_vabs(&back).unwrap(), written);
+    assert!(written.lines().nth(2) == Some("1 0 0 0"), "{written}");
+    let plain = write_vabs(&straight).unwrap();
+    assert!(plain.lines().nth(2) == Some("0 0 0 0"), "{plain}");
+    // a zero curvature is the straight beam: written without the line
+    let mut zero = straight.clone();
+    zero.initial_curvature = Some(shared::InitialCurvature::default());
+    assert_eq!(write_vabs(&zero).unwrap(), plain);
 }

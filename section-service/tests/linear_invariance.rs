@@ -118,6 +118,7 @@ fn renumbering_nodes_and_elements_changes_nothing() {
         nodes,
         elements,
         materials: base.materials.clone(),
+        initial_curvature: None,
     };
     let (p0, p1) = (run(&base).properties, run(&renum).properties);
     let diff = max_rel_diff(
@@ -265,6 +266,7 @@ fn mixed(left: Kind, right: Kind, mat: shared::Material) -> Mesh {
         nodes: a.nodes,
         elements,
         materials: a.materials,
+        initial_curvature: None,
     }
 }
 

@@ -31,6 +31,6 @@ pub mod section_id;
 pub use error::{ErrorBody, ErrorInfo};
 pub use law::{LawModel, LawOutput};
 pub use matrix::{Mat4, Mat6, Vec6};
-pub use mesh::{Element, Material, Mesh};
+pub use mesh::{Element, InitialCurvature, Material, Mesh};
 pub use properties::{MeshStats, SectionProperties};
 pub use section_id::{section_id, SECTION_ID_HEADER};

@@ -20,6 +20,49 @@ pub struct Mesh {
     pub elements: Vec<Element>,
     /// Materials by name. A BTreeMap so that the canonical form (and the content hash) is order-free.
     pub materials: BTreeMap<String, Material>,
+    /// Initial twist rate and curvatures of the beam's reference line at this section (rad/m).
+    /// Absent, or all three components zero, is a straight, untwisted beam: such a mesh serializes
+    /// without the field, so its content hash and its results are those of a mesh that never had it.
+    #[serde(default, skip_serializing_if = "InitialCurvature::is_absent")]
+    pub initial_curvature: Option<InitialCurvature>,
+}
+
+/// Initial curvature of the reference line in the section frame (VABS's `curve_flag` values): `k1` the
+/// twist rate (positive when `x2` turns toward `x3` as `x1` grows), `k2` and `k3` the curvatures about
+/// `x2` and `x3` (the reference triad turns as `b_i' = k × b_i`). All in rad/m.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialCurvature {
+    #[serde(default)]
+    pub k1: f64,
+    #[serde(default)]
+    pub k2: f64,
+    #[serde(default)]
+    pub k3: f64,
+}
+
+impl InitialCurvature {
+    /// `[k1, k2, k3]`.
+    pub fn as_array(&self) -> [f64; 3] {
+        [self.k1, self.k2, self.k3]
+    }
+
+    /// All three components are zero (either sign).
+    pub fn is_zero(&self) -> bool {
+        self.as_array().iter().all(|&k| k == 0.0)
+    }
+
+    /// `None` or all zero: the straight, untwisted beam (the field is then left out of the wire form).
+    pub fn is_absent(k: &Option<InitialCurvature>) -> bool {
+        k.is_none_or(|k| k.is_zero())
+    }
+}
+
+impl Mesh {
+    /// The initial curvature when it is present and not zero.
+    pub fn curvature(&self) -> Option<InitialCurvature> {
+        self.initial_curvature.filter(|k| !k.is_zero())
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -598,6 +598,7 @@ impl Station<'_> {
                 nodes: nodes.pos,
                 elements: out,
                 materials,
+                initial_curvature: None,
             },
             report,
         ))

@@ -269,6 +269,7 @@ pub fn parse_becas(files: &BecasFiles) -> Result<Mesh, BecasError> {
         nodes,
         elements,
         materials,
+        initial_curvature: None,
     };
     if let Err(e) = validate(&mesh) {
         let info = e.info();

@@ -9,8 +9,9 @@
 //! Each record is one line; the constants of a material may span lines. Nodes `k` become index `k − 1`;
 //! elements come out in the order of their numbers.
 //!
-//! Rejected with the line and column of the flag: damping (or VABS III's recover flag), thermal analysis,
-//! initial curvature/twist, oblique sections and the Vlasov model. The trapeze flag is read and has no
+//! With `curve_flag` = 1 the next line's `k1 k2 k3` become the mesh's `initial_curvature` (and the writer
+//! writes a nonzero one back the same way). Rejected with the line and column of the flag: damping (or
+//! VABS III's recover flag), thermal analysis, oblique sections and the Vlasov model. The trapeze flag is read and has no
 //! effect (the trapeze law is always available from the analysed section).
 
 // Index loops mirror the record layouts and the matrix index formulas (VABS slot k, Voigt position i).
@@ -23,7 +24,7 @@ use crate::analysis::Section;
 use crate::centres::transfer_matrix;
 use crate::element::ElementKind;
 use crate::error::SectionError;
-use crate::mass::{mass_matrix, mass_moments};
+use crate::mass::mass_matrix;
 use crate::validate::validate;
 use nalgebra::{Matrix2, Matrix4, Matrix6};
 use shared::matrix::{mat4_to_na, mat6_to_na};
@@ -165,6 +166,8 @@ struct Origins {
     node_lines: Vec<(usize, usize)>,
     element_lines: Vec<(usize, usize)>,
     material_lines: BTreeMap<String, (usize, usize)>,
+    /// The `k1 k2 k3` line, when `curve_flag` is 1.
+    curvature_line: Option<(usize, usize)>,
 }
 
 /// One material block as read.
@@ -226,11 +229,7 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
         }
     }
     let l = cur.record(4, "curve_flag oblique_flag trapeze_flag Vlasov_flag")?;
-    flag(
-        &l.tokens[0],
-        "curve_flag",
-        Some("initially curved or twisted beams are not supported"),
-    )?;
+    let curved = flag(&l.tokens[0], "curve_flag", None)?;
     flag(
         &l.tokens[1],
         "oblique_flag",
@@ -242,6 +241,26 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
         "Vlasov_flag",
         Some("the Vlasov model is not supported"),
     )?;
+    // curve_flag = 1: the next line holds the twist rate k1 and the curvatures k2, k3 (VABS manual)
+    let (initial_curvature, curvature_line) = if curved {
+        let l = cur.record(3, "k1 k2 k3")?;
+        let k: [f64; 3] = [
+            real(&l.tokens[0], "k1")?,
+            real(&l.tokens[1], "k2")?,
+            real(&l.tokens[2], "k3")?,
+        ];
+        let at = (l.tokens[0].line, l.tokens[0].column);
+        (
+            Some(shared::InitialCurvature {
+                k1: k[0],
+                k2: k[1],
+                k3: k[2],
+            }),
+            Some(at),
+        )
+    } else {
+        (None, None)
+    };
     let l = cur.record(3, "nnode nelem nmate")?;
     let nnode = int_in(&l.tokens[0], "nnode", 1, i64::from(u32::MAX))? as usize;
     let nelem = int_in(&l.tokens[1], "nelem", 1, i64::from(u32::MAX))? as usize;
@@ -636,11 +655,13 @@ pub fn parse_vabs(text: &str) -> Result<Mesh, FormatError> {
         node_lines,
         element_lines,
         material_lines: mats.values().map(|m| (m.name.clone(), m.at)).collect(),
+        curvature_line,
     };
     let mesh = Mesh {
         nodes,
         elements,
         materials,
+        initial_curvature,
     };
     if let Err(e) = validate(&mesh) {
         return Err(trace(&e, &origins));
@@ -670,6 +691,8 @@ fn trace(e: &SectionError, o: &Origins) -> FormatError {
             .filter(|(name, _)| rest.starts_with(name.as_str()))
             .max_by_key(|(name, _)| name.len())
             .map(|(name, &p)| (p, format!("material '{}'", clip(name))))
+    } else if field.starts_with("initial_curvature") {
+        o.curvature_line.map(|p| (p, "k1 k2 k3".to_string()))
     } else {
         None
     };
@@ -733,7 +756,18 @@ pub fn write_vabs(mesh: &Mesh) -> Result<String, SectionError> {
     };
     line(format!("1 {}", layers.len()));
     line("1 0 0".into());
-    line("0 0 0 0".into());
+    match mesh.curvature() {
+        None => line("0 0 0 0".into()),
+        Some(k) => {
+            line("1 0 0 0".into());
+            line(format!(
+                "{} {} {}",
+                real_text(k.k1),
+                real_text(k.k2),
+                real_text(k.k3)
+            ));
+        }
+    }
     line(format!(
         "{} {} {}",
         mesh.nodes.len(),
@@ -910,8 +944,18 @@ pub fn k_report(section: &Section) -> String {
         m[(5, 4)] = -m[(5, 4)];
         m
     };
-    let mm = mass_moments(&section.model);
-    let m6 = vabs_sign(mat6_to_na(&p.mass_matrix));
+    // the moments as the analysis integrated them (with the metric of an initially curved beam): read
+    // back from the mass matrix, which holds them unchanged (§2.10)
+    let m_own = mat6_to_na(&p.mass_matrix);
+    let mm = [
+        m_own[(0, 0)],
+        0.0,
+        0.0,
+        m_own[(4, 4)],
+        m_own[(5, 5)],
+        -m_own[(4, 5)],
+    ];
+    let m6 = vabs_sign(m_own);
     let [xm2, xm3] = p.mass_center;
     title(&mut s, "The 6X6 Mass Matrix");
     rows6(&mut s, &m6);

@@ -147,6 +147,7 @@ impl Lattice<'_> {
             nodes,
             elements,
             materials,
+            initial_curvature: None,
         }
     }
 }

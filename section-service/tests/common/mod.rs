@@ -161,6 +161,7 @@ pub fn trimmed_mesh(
         nodes,
         elements,
         materials,
+        initial_curvature: None,
     };
     drop_unused(&mut mesh);
     mesh

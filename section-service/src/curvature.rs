@@ -1,0 +1,182 @@
+//! Initially twisted and curved beams (`docs/theory/section-analysis.md` §2.13): the corrections to
+//! second order in the initial twist rate `k1` and curvatures `k2`, `k3` of the classical stiffness, the
+//! same change of the classical block of the 6x6 compliance, and the mass moments with the metric
+//! `√g = 1 − x2·k3 + x3·k2`.
+//!
+//! The classical stiffness of the curved beam is the minimum over the warping of the energy
+//! `∫ √g Γᵀ D Γ dA` with `Γ = Γ_h w + (Γ_ε ε + Γ_R w)/√g`; at `k = 0` the minimizer is the straight beam's
+//! zeroth-order warping `V̂0 ε` and the constraints do not depend on `k`, so the first derivative of the
+//! minimum in `k` is the derivative of the energy at that fixed warping: no new solve. With
+//! `δ = √g − 1`,
+//!
+//! `A1 = ∫ [δ LᵀDL + Lᵀ D Γ1 + Γ1ᵀ D L] dA`, `L = Γ_h N V̂0 + Γ_ε`, `Γ1 = Γ_R N V̂0 − δ Γ_ε`.
+//!
+//! At fixed warping the energy density `√g ΓᵀDΓ` is exactly `LᵀDL + [δ LᵀDL + 2 LᵀDΓ1] + Γ1ᵀDΓ1 + O(k³)`,
+//! and the first-order warping correction `dV = −E⁻¹ b1` (one constrained solve with the straight
+//! factorization, `b1` the warping gradient of the first-order term) gives the second-order term
+//! `A2 = ∫ Γ1ᵀDΓ1 dA − b1ᵀ E⁻¹ b1`. The error of `A + A1 + A2` is `O((k·r)³)` relative to `A`.
+// Index loops over small fixed arrays (strain rows, columns, components) read as the equations do.
+#![allow(clippy::needless_range_loop)]
+use crate::model::SectionModel;
+use faer::Mat;
+use nalgebra::{Matrix4, Matrix6};
+use shared::matrix::CLASSICAL;
+use shared::InitialCurvature;
+
+/// Change of the classical stiffness (order `[γ11, κ1, κ2, κ3]`) for the initial curvature `k`, split
+/// by order: `(A1, A2)` with `A(k) = A + A1 + A2 + O(k³)`, `A1` linear and `A2` quadratic in `k`
+/// (module doc). `v0` is the straight beam's zeroth-order warping (n×4); `solve` is the constrained
+/// solve of the straight warping operator (`SaddleSystem::solve_classical`), called once with four
+/// right-hand sides.
+pub fn classical_correction(
+    model: &SectionModel,
+    v0: &Mat<f64>,
+    k: &InitialCurvature,
+    solve: impl FnOnce(&Mat<f64>) -> Mat<f64>,
+) -> (Matrix4<f64>, Matrix4<f64>) {
+    let [k1, k2, k3] = k.as_array();
+    let mut a1 = [[0.0; 4]; 4];
+    let mut f2 = [[0.0; 4]; 4];
+    // b1: the warping load of the first-order energy (its gradient in the warping), n×4
+    let mut b1 = Mat::<f64>::zeros(model.ndof, 4);
+    for el in &model.elements {
+        let d = &el.d;
+        for p in &el.points {
+            let (x2, x3) = (p.x2, p.x3);
+            // warping of the four unit strains at the point: value and in-plane derivatives, [component][strain]
+            let (mut w, mut w2, mut w3) = ([[0.0; 4]; 3], [[0.0; 4]; 3], [[0.0; 4]; 3]);
+            for (a, &node) in el.nodes.iter().enumerate() {
+                let (na, [da2, da3]) = (p.n[a], p.dn[a]);
+                for c in 0..3 {
+                    for q in 0..4 {
+                        let v = v0[(3 * node + c, q)];
+                        w[c][q] += na * v;
+                        w2[c][q] += da2 * v;
+                        w3[c][q] += da3 * v;
+                    }
+                }
+            }
+            // Γ_ε (classical columns), Voigt rows [11, 22, 33, 23, 13, 12]
+            let mut ge = [[0.0; 4]; 6];
+            ge[0] = [1.0, 0.0, x3, -x2];
+            ge[4][1] = x2;
+            ge[5][1] = -x3;
+            // L = Γ_h N V̂0 + Γ_ε, the straight beam's strain
+            let mut l = ge;
+            for q in 0..4 {
+                l[1][q] += w2[1][q];
+                l[2][q] += w3[2][q];
+                l[3][q] += w3[1][q] + w2[2][q];
+                l[4][q] += w3[0][q];
+                l[5][q] += w2[0][q];
+            }
+            let delta = x3 * k2 - x2 * k3;
+            // Γ1 = Γ_R N V̂0 − δ Γ_ε: the b1-derivative of the warping in the twisted, curved frame,
+            // k1 (x3 ∂2 − x2 ∂3) w + k × w, goes to the rows of w1 (11), w2 (12) and w3 (13)
+            let mut g1 = [[0.0; 4]; 6];
+            for q in 0..4 {
+                let rot = |c: usize| x3 * w2[c][q] - x2 * w3[c][q];
+                g1[0][q] = k1 * rot(0) - k3 * w[1][q] + k2 * w[2][q];
+                g1[5][q] = k1 * rot(1) + k3 * w[0][q] - k1 * w[2][q];
+                g1[4][q] = k1 * rot(2) - k2 * w[0][q] + k1 * w[1][q];
+                for r in [0, 4, 5] {
+                    g1[r][q] -= delta * ge[r][q];
+                }
+            }
+            let times_d = |m: &[[f64; 4]; 6]| {
+                let mut out = [[0.0; 4]; 6];
+                for r in 0..6 {
+                    for q in 0..4 {
+                        out[r][q] = (0..6).map(|s| d[(r, s)] * m[s][q]).sum();
+                    }
+                }
+                out
+            };
+            let (dl, dg1) = (times_d(&l), times_d(&g1));
+            let wt = p.weight;
+            for i in 0..4 {
+                for j in 0..4 {
+                    let (mut s1, mut s2) = (0.0, 0.0);
+                    for r in 0..6 {
+                        s1 += delta * l[r][i] * dl[r][j] + dl[r][i] * g1[r][j] + g1[r][i] * dl[r][j];
+                        s2 += g1[r][i] * dg1[r][j];
+                    }
+                    a1[i][j] += wt * s1;
+                    f2[i][j] += wt * s2;
+                }
+            }
+            // b1 = ∫ (Γ_h N)ᵀ (δ D L + D Γ1) + (Γ_R N)ᵀ D L dA
+            for (a, &node) in el.nodes.iter().enumerate() {
+                let (na, [da2, da3]) = (p.n[a], p.dn[a]);
+                let rot = x3 * da2 - x2 * da3;
+                let gr: [[(usize, f64); 3]; 3] = [
+                    [(0, k1 * rot), (5, k3 * na), (4, -k2 * na)],
+                    [(0, -k3 * na), (5, k1 * rot), (4, k1 * na)],
+                    [(0, k2 * na), (5, -k1 * na), (4, k1 * rot)],
+                ];
+                for c in 0..3 {
+                    let row = 3 * node + c;
+                    for q in 0..4 {
+                        let mut s = 0.0;
+                        for (r, v) in crate::assembly::gamma_h_col(p, a, c) {
+                            s += v * (delta * dl[r][q] + dg1[r][q]);
+                        }
+                        for (r, v) in gr[c] {
+                            s += v * dl[r][q];
+                        }
+                        b1[(row, q)] += wt * s;
+                    }
+                }
+            }
+        }
+    }
+    // the first-order warping correction dV = −E⁻¹ b1 (constrained) lowers the energy by b1ᵀ E⁻¹ b1
+    let neg = Mat::<f64>::from_fn(b1.nrows(), 4, |i, q| -b1[(i, q)]);
+    let dv = solve(&neg);
+    let a1 = Matrix4::from_fn(|i, j| a1[i][j]);
+    let a2 = Matrix4::from_fn(|i, j| {
+        f2[i][j] + crate::dense::dot(b1.col_as_slice(i), dv.col_as_slice(j))
+    });
+    ((a1 + a1.transpose()) * 0.5, (a2 + a2.transpose()) * 0.5)
+}
+
+/// The 6x6 compliance (VABS order) with the classical correction: the classical block of the
+/// compliance `f6` changes by `(A + ΔA)⁻¹ − A⁻¹`, the first-order change of the classical flexibility,
+/// so that the classical rows and columns of the result invert to `A + ΔA` as they invert to `A` for
+/// the straight beam. The shear rows and columns keep the straight values. `None` if `A + ΔA` is
+/// singular.
+pub fn corrected_compliance(
+    f6: &Matrix6<f64>,
+    a: &Matrix4<f64>,
+    da: &Matrix4<f64>,
+) -> Option<Matrix6<f64>> {
+    let fa = a.try_inverse()?;
+    let fk = (a + da).try_inverse()?;
+    let dfl = fk - fa;
+    let mut f = *f6;
+    for i in 0..4 {
+        for j in 0..4 {
+            f[(CLASSICAL[i], CLASSICAL[j])] += dfl[(i, j)];
+        }
+    }
+    Some((f + f.transpose()) * 0.5)
+}
+
+/// Mass moments `(μ, ∫ρx2, ∫ρx3, i22, i33, i23)` per unit length of the reference line: each area
+/// element weighted by the metric `√g = 1 − x2·k3 + x3·k2` (the length of its fibre per unit reference
+/// length). Exact in `k`; `k1` does not change the metric.
+pub fn mass_moments_curved(model: &SectionModel, k: &InitialCurvature) -> [f64; 6] {
+    let mut s = [0.0; 6];
+    for el in &model.elements {
+        for p in &el.points {
+            let w = el.rho * p.weight * (1.0 - p.x2 * k.k3 + p.x3 * k.k2);
+            s[0] += w;
+            s[1] += w * p.x2;
+            s[2] += w * p.x3;
+            s[3] += w * p.x3 * p.x3;
+            s[4] += w * p.x2 * p.x2;
+            s[5] += w * p.x2 * p.x3;
+        }
+    }
+    s
+}
