@@ -24,8 +24,8 @@ fn main() {
         nu: -0.28,
         rho: 44.44444,
     };
-    let straight = mesh::rectangle(side, side, n, n, ElementKind::Quad8, "bar", material)
-        .expect("seed mesh");
+    let straight =
+        mesh::rectangle(side, side, n, n, ElementKind::Quad8, "bar", material).expect("seed mesh");
     let options = SectionOptions::default();
     println!("{n} x {n} Q8, {runs} interleaved runs each");
     println!("k·a/2 | k1 (rad/m) | straight (ms) | curved (ms) | ratio | GJ | S(γ11, κ1)");

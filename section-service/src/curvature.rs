@@ -98,7 +98,8 @@ pub fn classical_correction(
                 for j in 0..4 {
                     let (mut s1, mut s2) = (0.0, 0.0);
                     for r in 0..6 {
-                        s1 += delta * l[r][i] * dl[r][j] + dl[r][i] * g1[r][j] + g1[r][i] * dl[r][j];
+                        s1 +=
+                            delta * l[r][i] * dl[r][j] + dl[r][i] * g1[r][j] + g1[r][i] * dl[r][j];
                         s2 += g1[r][i] * dg1[r][j];
                     }
                     a1[i][j] += wt * s1;

@@ -89,9 +89,10 @@ pub fn mesh_from_json(text: &str) -> Result<Mesh, SectionError> {
             "expected a JSON object with 'nodes', 'elements' and 'materials'",
         ));
     };
-    if let Some(extra) = m.keys().find(|k| {
-        !["nodes", "elements", "materials", "initial_curvature"].contains(&k.as_str())
-    }) {
+    if let Some(extra) = m
+        .keys()
+        .find(|k| !["nodes", "elements", "materials", "initial_curvature"].contains(&k.as_str()))
+    {
         return Err(SectionError::input(
             "invalid_request",
             extra.clone(),
@@ -220,7 +221,13 @@ mod tests {
         );
         assert_eq!(field(bad("\"materials\"", "\"material\"")), "material");
         // the optional initial curvature: read when present, its errors named below it
-        let curved = |k: &str| ok.replacen("{\"nodes\"", &format!("{{\"initial_curvature\": {k}, \"nodes\""), 1);
+        let curved = |k: &str| {
+            ok.replacen(
+                "{\"nodes\"",
+                &format!("{{\"initial_curvature\": {k}, \"nodes\""),
+                1,
+            )
+        };
         let mesh = mesh_from_json(&curved(r#"{"k1": 0.5, "k3": -2}"#)).unwrap();
         let k = mesh.initial_curvature.unwrap();
         assert_eq!((k.k1, k.k2, k.k3), (0.5, 0.0, -2.0));

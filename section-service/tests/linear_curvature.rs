@@ -25,10 +25,7 @@ fn absent_or_zero_curvature_is_the_straight_beam_bit_for_bit_and_hash_for_hash()
     let o = shared::api::SectionOptions::default();
     let straight = analyze_default(&mesh);
     let id = section_service::section_id(&mesh, &o).unwrap();
-    for zero in [
-        with_k(&mesh, 0.0, 0.0, 0.0),
-        with_k(&mesh, -0.0, 0.0, -0.0),
-    ] {
+    for zero in [with_k(&mesh, 0.0, 0.0, 0.0), with_k(&mesh, -0.0, 0.0, -0.0)] {
         assert_eq!(json(&analyze_default(&zero)), json(&straight));
         assert_eq!(section_service::section_id(&zero, &o).unwrap(), id);
         // and the wire form leaves the field out
@@ -79,7 +76,12 @@ fn curvatures_beyond_the_metric_limit_are_refused_naming_the_field_and_the_limit
         ("non_finite_curvature", Some("initial_curvature.k1"))
     );
     // just inside the limit is accepted
-    let m = with_k(&mesh, 0.0, 0.99 * limit / 2f64.sqrt(), 0.99 * limit / 2f64.sqrt());
+    let m = with_k(
+        &mesh,
+        0.0,
+        0.99 * limit / 2f64.sqrt(),
+        0.99 * limit / 2f64.sqrt(),
+    );
     assert!(section_service::analyze(&m, &shared::api::SectionOptions::default()).is_ok());
 }
 
@@ -100,8 +102,8 @@ fn pretwisted_rectangle_couples_extension_and_twist_by_e_k_ip_minus_j() {
     let s = analyze_default(&with_k(&mesh, k, 0.0, 0.0));
     let a = a4(&s);
     let want = e * k * (ip - j);
-    // FE torsion of a 32 x 8 Q8 mesh: J within 1e-4 (§2.12); Ip − J is 4x J here
-    assert!(rel(a[(0, 1)], want) < 5e-4, "S14 {} vs {want}", a[(0, 1)]);
+    // FE torsion of a 32 x 8 Q8 mesh: J within 1e-5 of the series; Ip − J is 4x J here (3e-6 seen)
+    assert!(rel(a[(0, 1)], want) < 3e-5, "S14 {} vs {want}", a[(0, 1)]);
     // the Timoshenko 6x6 carries the same coupling (F1–M1) in its classical rows
     let f6 = k6(&s).try_inverse().unwrap();
     let f4 = a.try_inverse().unwrap();
@@ -135,11 +137,11 @@ fn pretwisted_strip_stiffens_in_torsion_by_e_k2_irr_minus_ip2_over_a() {
     let mut gains = Vec::new();
     for k in [0.08, 0.04, 0.02, 0.01] {
         let a = a4(&analyze_default(&with_k(&mesh, k, 0.0, 0.0)));
-        // coupling: EA k b²/12 to leading order in t/b
-        assert!(rel(a[(0, 1)], ea * k * b * b / 12.0) < 2e-2, "k {k}");
+        // coupling: EA k b²/12 to leading order in t/b; E(Ip − J) exceeds it by ≈ 3(t/b)² = 1.2e-3
+        assert!(rel(a[(0, 1)], ea * k * b * b / 12.0) < 2e-3, "k {k}");
         let gain = (free(&a) - free(&straight)) / (k * k);
-        // the closed form takes the thin strip's warping φ = −x2 x3, right to O(t/b)
-        assert!(rel(gain, closed) < 3e-2, "k {k}: gain {gain} vs {closed}");
+        // the closed form takes the thin strip's warping φ = −x2 x3, right to O(t/b) (0.5 % seen)
+        assert!(rel(gain, closed) < 1e-2, "k {k}: gain {gain} vs {closed}");
         gains.push(gain);
     }
     // the free torsional stiffness is GJ + k² gain + O(k⁴): the gain's changes shrink 4x per halving
@@ -172,11 +174,19 @@ fn curved_rectangle_follows_the_curved_bar_integrals_with_errors_of_the_carried_
             let (ea_w, coupling_w, got) = if axis == 3 {
                 // √g = 1 − x2 k3; coupling γ11–κ3 = ∫ E (−x2)/√g
                 let a = a4(&analyze_default(&with_k(&mesh, 0.0, 0.0, k)));
-                (e * other * i0(k, c), -e * other * i1(k, c), (a[(0, 0)], a[(0, 3)]))
+                (
+                    e * other * i0(k, c),
+                    -e * other * i1(k, c),
+                    (a[(0, 0)], a[(0, 3)]),
+                )
             } else {
                 // √g = 1 + x3 k2; coupling γ11–κ2 = ∫ E x3/√g = ∫ E x3/(1 − (−k2) x3)
                 let a = a4(&analyze_default(&with_k(&mesh, 0.0, k, 0.0)));
-                (e * other * i0(-k, c), e * other * i1(-k, c), (a[(0, 0)], a[(0, 2)]))
+                (
+                    e * other * i0(-k, c),
+                    e * other * i1(-k, c),
+                    (a[(0, 0)], a[(0, 2)]),
+                )
             };
             // first order −E I k; its k² term vanishes by symmetry
             assert!(rel(got.1, -e * inertia * k) < 1e-9, "axis {axis} k {k}");
@@ -184,8 +194,14 @@ fn curved_rectangle_follows_the_curved_bar_integrals_with_errors_of_the_carried_
         }
         for p in errs.windows(2) {
             let (r_ea, r_c) = (p[0].0 / p[1].0, p[0].1 / p[1].1);
-            assert!((r_ea - 16.0).abs() < 1.0, "axis {axis}: EA error ratio {r_ea}");
-            assert!((r_c - 4.0).abs() < 0.3, "axis {axis}: coupling error ratio {r_c}");
+            assert!(
+                (r_ea - 16.0).abs() < 1.0,
+                "axis {axis}: EA error ratio {r_ea}"
+            );
+            assert!(
+                (r_c - 4.0).abs() < 0.3,
+                "axis {axis}: coupling error ratio {r_c}"
+            );
         }
     }
 }
