@@ -2,16 +2,17 @@
 //! (`docs/theory/section-analysis.md` §2.13; BENCHMARKS.md): `cargo run --release -p section-service
 //! --example curvature_timing -- N RUNS` analyses the seed square (bench section, Q8) on an N x N mesh with
 //! a ladder of curvatures `k = (k, k/2, −k/3)`, `k·a/2` from 0 (straight) to 0.4, interleaving the
-//! straight and the curved runs, and prints for each the median wall time, its ratio to the straight one,
+//! straight and the curved runs, and prints for each the median and the fastest wall time, their ratios to the straight one,
 //! and the curved GJ and `γ11–κ1` coupling.
 use section_service::mesh::{self, ElementKind};
 use shared::api::SectionOptions;
 use shared::{InitialCurvature, Material};
 use std::time::Instant;
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// Median and fastest of `v`.
+fn stats(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
+    (v[v.len() / 2], v[0])
 }
 
 fn main() {
@@ -28,7 +29,9 @@ fn main() {
         mesh::rectangle(side, side, n, n, ElementKind::Quad8, "bar", material).expect("seed mesh");
     let options = SectionOptions::default();
     println!("{n} x {n} Q8, {runs} interleaved runs each");
-    println!("k·a/2 | k1 (rad/m) | straight (ms) | curved (ms) | ratio | GJ | S(γ11, κ1)");
+    println!(
+        "k·a/2 | k1 (rad/m) | straight median / fastest (ms) | curved median / fastest (ms) | ratio of medians / fastest | GJ | S(γ11, κ1)"
+    );
     for ka in [0.0, 0.01, 0.05, 0.1, 0.2, 0.4] {
         let k = ka * 2.0 / side;
         let mut curved = straight.clone();
@@ -49,10 +52,15 @@ fn main() {
             last = Some(s.properties.classical_stiffness);
         }
         let a = last.expect("one run");
-        let (ms, mc) = (1e3 * median(ts), 1e3 * median(tc));
+        let ((ms, fs), (mc, fc)) = (stats(ts), stats(tc));
         println!(
-            "{ka} | {k:.4} | {ms:.3} | {mc:.3} | {:.3} | {:.6e} | {:.6e}",
+            "{ka} | {k:.4} | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} / {:.3} | {:.6e} | {:.6e}",
+            1e3 * ms,
+            1e3 * fs,
+            1e3 * mc,
+            1e3 * fc,
             mc / ms,
+            fc / fs,
             a[1][1],
             a[0][1]
         );

@@ -162,22 +162,26 @@ pub fn analyze(mesh: &Mesh, options: &SectionOptions) -> Result<Section, Section
     // the plan's decoupling comes from the materials, which guarantees the exact zeros it leaves out
     let sys = SaddleSystem::factor_planned_unchecked(&warping.view(), factor_plan)?;
     let mats = SectionMatrices::from_parts(warping, coupling);
-    let mut sol = giavotto(&mats, &sys);
     let v0 = zeroth_order_warping(&mats, &sys);
     let mut a4 = classical_stiffness(&mats, &v0);
-    if let Some(k) = &curvature {
-        // to second order in k (`curvature`); the straight path above is left untouched, so a mesh without
-        // curvature gives the same bits as before
-        let (a1, a2) = classical_correction(&model, &v0, k, |b| sys.solve_classical(b));
-        let da = a1 + a2;
-        sol.compliance = corrected_compliance(&sol.compliance, &a4, &da).ok_or_else(|| {
-            SectionError::numerical(
-                "singular_stiffness",
-                "the classical stiffness of the curved beam is singular",
-            )
-        })?;
-        a4 += da;
-    }
+    let sol = match &curvature {
+        None => giavotto(&mats, &sys),
+        Some(k) => {
+            // to second order in k (`curvature`); a mesh without curvature never comes here. (Run
+            // beside the Giavotto solves with `rayon::join` it was slower on a busy machine.)
+            let mut sol = giavotto(&mats, &sys);
+            let (a1, a2) = classical_correction(&model, &v0, k, |b| sys.solve_classical(b));
+            let da = a1 + a2;
+            sol.compliance = corrected_compliance(&sol.compliance, &a4, &da).ok_or_else(|| {
+                SectionError::numerical(
+                    "singular_stiffness",
+                    "the classical stiffness of the curved beam is singular",
+                )
+            })?;
+            a4 += da;
+            sol
+        }
+    };
     let k6 = sol.compliance.try_inverse().ok_or_else(|| {
         SectionError::numerical("singular_compliance", "the 6x6 compliance is singular")
     })?;

@@ -17,6 +17,7 @@
 //! `A2 = ∫ Γ1ᵀDΓ1 dA − b1ᵀ E⁻¹ b1`. The error of `A + A1 + A2` is `O((k·r)³)` relative to `A`.
 // Index loops over small fixed arrays (strain rows, columns, components) read as the equations do.
 #![allow(clippy::needless_range_loop)]
+use crate::element::MAX_NODES;
 use crate::model::SectionModel;
 use faer::Mat;
 use nalgebra::{Matrix4, Matrix6};
@@ -39,17 +40,29 @@ pub fn classical_correction(
     let mut f2 = [[0.0; 4]; 4];
     // b1: the warping load of the first-order energy (its gradient in the warping), n×4
     let mut b1 = Mat::<f64>::zeros(model.ndof, 4);
+    // the element's nodal warping [node][component][strain], gathered once (v0 is column-major), and its
+    // share of b1, scattered once
+    let mut ve = [[[0.0; 4]; 3]; MAX_NODES];
     for el in &model.elements {
         let d = &el.d;
+        let nn = el.nodes.len();
+        for (a, &node) in el.nodes.iter().enumerate() {
+            for c in 0..3 {
+                for q in 0..4 {
+                    ve[a][c][q] = v0[(3 * node + c, q)];
+                }
+            }
+        }
+        let mut be = [[[0.0; 4]; 3]; MAX_NODES];
         for p in &el.points {
             let (x2, x3) = (p.x2, p.x3);
             // warping of the four unit strains at the point: value and in-plane derivatives, [component][strain]
             let (mut w, mut w2, mut w3) = ([[0.0; 4]; 3], [[0.0; 4]; 3], [[0.0; 4]; 3]);
-            for (a, &node) in el.nodes.iter().enumerate() {
+            for a in 0..nn {
                 let (na, [da2, da3]) = (p.n[a], p.dn[a]);
                 for c in 0..3 {
                     for q in 0..4 {
-                        let v = v0[(3 * node + c, q)];
+                        let v = ve[a][c][q];
                         w[c][q] += na * v;
                         w2[c][q] += da2 * v;
                         w3[c][q] += da3 * v;
@@ -94,8 +107,9 @@ pub fn classical_correction(
             };
             let (dl, dg1) = (times_d(&l), times_d(&g1));
             let wt = p.weight;
+            // symmetric: the upper triangle, mirrored at the end
             for i in 0..4 {
-                for j in 0..4 {
+                for j in i..4 {
                     let (mut s1, mut s2) = (0.0, 0.0);
                     for r in 0..6 {
                         s1 +=
@@ -107,26 +121,35 @@ pub fn classical_correction(
                 }
             }
             // b1 = ∫ (Γ_h N)ᵀ (δ D L + D Γ1) + (Γ_R N)ᵀ D L dA
-            for (a, &node) in el.nodes.iter().enumerate() {
+            let mut x = [[0.0; 4]; 6];
+            for r in 0..6 {
+                for q in 0..4 {
+                    x[r][q] = wt * (delta * dl[r][q] + dg1[r][q]);
+                }
+            }
+            let y = dl.map(|row| row.map(|v| wt * v));
+            for a in 0..nn {
                 let (na, [da2, da3]) = (p.n[a], p.dn[a]);
                 let rot = x3 * da2 - x2 * da3;
-                let gr: [[(usize, f64); 3]; 3] = [
-                    [(0, k1 * rot), (5, k3 * na), (4, -k2 * na)],
-                    [(0, -k3 * na), (5, k1 * rot), (4, k1 * na)],
-                    [(0, k2 * na), (5, -k1 * na), (4, k1 * rot)],
-                ];
-                for c in 0..3 {
-                    let row = 3 * node + c;
-                    for q in 0..4 {
-                        let mut s = 0.0;
-                        for (r, v) in crate::assembly::gamma_h_col(p, a, c) {
-                            s += v * (delta * dl[r][q] + dg1[r][q]);
-                        }
-                        for (r, v) in gr[c] {
-                            s += v * dl[r][q];
-                        }
-                        b1[(row, q)] += wt * s;
-                    }
+                for q in 0..4 {
+                    // Γ_h N: w1 → (13: ∂3, 12: ∂2), w2 → (22: ∂2, 23: ∂3), w3 → (33: ∂3, 23: ∂2);
+                    // Γ_R N: the rows of Γ1 above
+                    be[a][0][q] +=
+                        da3 * x[4][q] + da2 * x[5][q] + k1 * rot * y[0][q] + k3 * na * y[5][q]
+                            - k2 * na * y[4][q];
+                    be[a][1][q] += da2 * x[1][q] + da3 * x[3][q] - k3 * na * y[0][q]
+                        + k1 * rot * y[5][q]
+                        + k1 * na * y[4][q];
+                    be[a][2][q] += da3 * x[2][q] + da2 * x[3][q] + k2 * na * y[0][q]
+                        - k1 * na * y[5][q]
+                        + k1 * rot * y[4][q];
+                }
+            }
+        }
+        for (a, &node) in el.nodes.iter().enumerate() {
+            for c in 0..3 {
+                for q in 0..4 {
+                    b1[(3 * node + c, q)] += be[a][c][q];
                 }
             }
         }
@@ -134,6 +157,12 @@ pub fn classical_correction(
     // the first-order warping correction dV = −E⁻¹ b1 (constrained) lowers the energy by b1ᵀ E⁻¹ b1
     let neg = Mat::<f64>::from_fn(b1.nrows(), 4, |i, q| -b1[(i, q)]);
     let dv = solve(&neg);
+    for i in 0..4 {
+        for j in 0..i {
+            a1[i][j] = a1[j][i];
+            f2[i][j] = f2[j][i];
+        }
+    }
     let a1 = Matrix4::from_fn(|i, j| a1[i][j]);
     let a2 = Matrix4::from_fn(|i, j| {
         f2[i][j] + crate::dense::dot(b1.col_as_slice(i), dv.col_as_slice(j))
