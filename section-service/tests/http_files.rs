@@ -66,11 +66,11 @@ async fn file_errors_name_the_field_line_and_column() {
             "line 6, column 5: ",
         ),
         (
-            json!({ "vabs": text.replacen("0 0 0 0 ", "1 0 0 0 ", 1) }),
+            json!({ "vabs": text.replacen("0 0 0 0 ", "0 1 0 0 ", 1) }),
             422,
             "unsupported_vabs",
             "vabs",
-            "line 5, column 1: ",
+            "line 5, column 3: ",
         ),
         (
             json!({ "vabs": text.replacen("2 2 3 6 5 0", "2 2 5 6 3 0", 1) }),

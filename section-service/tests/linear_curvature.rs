@@ -229,3 +229,60 @@ fn mass_per_unit_reference_length_is_weighted_by_the_metric() {
     let first2 = rho * (area * s2 - k3 * i33 + k2 * i23);
     assert!(rel(s.properties.mass_center[0], first2 / mu) < 1e-12);
 }
+
+/// Composite section (isotropic quadrant and an off-axis ply, every coupling nonzero), twisted and
+/// curved: turning the mesh by φ about x1 (nodes, layer plane θ1 += φ, and the curvature vector
+/// `(k2, k3)` with them; `k1` is a twist and stays) turns the classical stiffness and the 6x6 as the
+/// straight ones turn (`linear_invariance.rs`), `K' = Q K Qᵀ`. The curvature terms mix the section's
+/// axes, so this checks their frame consistency on anisotropic elements.
+#[test]
+fn turning_a_curved_composite_section_turns_its_stiffness() {
+    let base = quadrant_section(
+        0.2,
+        0.1,
+        Kind::Q8,
+        iso(100.0, 0.3, 2.0),
+        becas_s3_ply(1.5),
+        (15.0, 30.0),
+    );
+    let (k1, k2, k3) = (0.8, 1.5, -2.5); // |k|·r_max ≤ 0.3
+    let phi: f64 = 35.0;
+    let (s, c) = phi.to_radians().sin_cos();
+    let mut rot = base.clone();
+    for p in &mut rot.nodes {
+        *p = [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+    }
+    for e in &mut rot.elements {
+        e.theta1_deg += phi;
+    }
+    let (a, b) = (
+        analyze_default(&with_k(&base, k1, k2, k3)),
+        analyze_default(&with_k(&rot, k1, c * k2 - s * k3, s * k2 + c * k3)),
+    );
+    let mut q6 = nalgebra::Matrix6::zeros();
+    for o in [0, 3] {
+        q6[(o, o)] = 1.0;
+        q6[(o + 1, o + 1)] = c;
+        q6[(o + 1, o + 2)] = -s;
+        q6[(o + 2, o + 1)] = s;
+        q6[(o + 2, o + 2)] = c;
+    }
+    let q4 = nalgebra::Matrix4::new(
+        1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, c, -s, 0.0, 0.0, s, c,
+    );
+    let d6 = max_rel_diff(&(q6 * k6(&a) * q6.transpose()), &k6(&b));
+    let diff4 = |x: &nalgebra::Matrix4<f64>, y: &nalgebra::Matrix4<f64>| {
+        let mut m: f64 = 0.0;
+        for i in 0..4 {
+            for j in 0..4 {
+                m = m.max((x[(i, j)] - y[(i, j)]).abs() / (x[(i, i)] * x[(j, j)]).sqrt());
+            }
+        }
+        m
+    };
+    let d4 = diff4(&(q4 * a4(&a) * q4.transpose()), &a4(&b));
+    assert!(d6 < 1e-9 && d4 < 1e-9, "6x6 {d6:e}, 4x4 {d4:e}");
+    // and the curvature did change the section (so the check is not of the straight one)
+    let straight = a4(&analyze_default(&base));
+    assert!(diff4(&a4(&a), &straight) > 1e-3);
+}
