@@ -210,7 +210,7 @@ def test_exact_recovery_integrates_to_the_exact_law(seed_section):
     # The exact field's resultants F = ∫t, M = ∫ y × t against the `exact` law's own forces at the state
     # (computed by `stiffness`, not by the recovery): forces to 1e-9 of the largest, moments to 1e-3 (the
     # Timoshenko correction the law adds is linear, so its moment about the warped position differs at
-    # second order; docs/theory/recovery.md §5).
+    # second order; docs/theory/recovery.md §4).
     e = seed_states(4)[3]
     r = seed_section.recover(strains=e, model="exact")
     assert r.model == "exact" and r.gauss["traction"].shape == (900, 3) and r.gauss["warping"].shape == (900, 3)
@@ -219,6 +219,25 @@ def test_exact_recovery_integrates_to_the_exact_law(seed_section):
     res = r.resultants()
     assert np.allclose(res[:3], f[:3], rtol=0, atol=1e-9 * np.abs(f[:3]).max())
     assert np.allclose(res[3:], f[3:], rtol=0, atol=1e-3 * np.abs(f[3:]).max())
+
+
+def test_trapeze_recovery_integrates_to_the_trapeze_law(seed_section):
+    # The trapeze field's resultants (∫t, ∫x × t, plus the cubic correction it reports) against the trapeze
+    # law's own forces at the state (computed by `stiffness`, not by the recovery): to round-off, 1e-9 of the
+    # largest force and moment (docs/theory/recovery.md §5).
+    e = seed_states(4)[3]
+    r = seed_section.recover(strains=e, model="trapeze")
+    assert r.model == "trapeze" and r.gauss["traction"].shape == (900, 3) and "warping" not in r.gauss
+    assert r.correction_forces is not None and r.correction_forces.shape == (6,)
+    f = np.asarray(seed_section.stiffness(e, model="trapeze", outputs="forces")).reshape(6)
+    assert np.allclose(r.forces, f, rtol=1e-12, atol=1e-12 * np.abs(f).max())
+    res = r.resultants()
+    assert np.allclose(res[:3], f[:3], rtol=0, atol=1e-9 * np.abs(f[:3]).max())
+    assert np.allclose(res[3:], f[3:], rtol=0, atol=1e-9 * np.abs(f[3:]).max())
+    # a state beyond the laws' range is an error naming the component, not a field
+    with pytest.raises(vamflex.VamflexError) as err:
+        seed_section.recover(strains=[0, 0, 0, 1e3, 0, 0], model="trapeze")
+    assert (err.value.field, err.value.code) == ("strains[3]", "strain_out_of_range")
 
 
 def test_bad_mesh_names_the_field_as_the_cli(tmp_path, seed_mesh_file):
@@ -274,7 +293,7 @@ def test_strain_errors_name_the_state(seed_section):
     assert err.value.field == "outputs[1]"
     with pytest.raises(vamflex.StrainError) as err:
         seed_section.recover(strains=[0, 0, 0, np.inf, 0, 0])
-    assert err.value.field == "strains[3]"
+    assert (err.value.field, err.value.code) == ("strains[3]", "strain_out_of_range")
     with pytest.raises(vamflex.StrainError) as err:
         seed_section.recover(strains=np.zeros(6), forces=np.zeros(6))
     assert err.value.code == "strains_or_forces"

@@ -144,8 +144,12 @@ class Recovery:
     ``traction`` (m, 3), the traction on the section per unit reference area (Pa); strains are then
     Green–Lagrange and stresses second Piola–Kirchhoff (docs/theory/recovery.md §4).
 
-    ``model`` (``"linear"`` or ``"exact"``); ``strains``, ``forces`` (6,): the 1-D state used (given, or
-    derived with K6; the exact law's forces for ``"exact"``); ``force_derivatives`` (6,).
+    With ``model="trapeze"`` each set also has ``traction`` (m, 3): ``[σ11, σ12, σ13]`` plus the trapeze part's
+    axial stress along the tilted fibre (docs/theory/recovery.md §5), and ``correction_forces`` (6,) holds the
+    forces of the law's cubic correction, which has no field (``None`` for the other models).
+
+    ``model`` (``"linear"``, ``"exact"`` or ``"trapeze"``); ``strains``, ``forces`` (6,): the 1-D state used
+    (given, or derived with K6; the exact or trapeze law's forces for those models); ``force_derivatives`` (6,).
     """
 
     def __init__(self, answer: Mapping[str, Any]) -> None:
@@ -153,6 +157,8 @@ class Recovery:
         self.strains = np.array(answer["strains"], dtype=np.float64)
         self.forces = np.array(answer["forces"], dtype=np.float64)
         self.force_derivatives = np.array(answer["force_derivatives"], dtype=np.float64)
+        corr = answer.get("correction_forces")
+        self.correction_forces = None if corr is None else np.array(corr, dtype=np.float64)
         self.gauss = self._points(answer["elements"], "gauss_points", "weight")
         self.nodes = self._points(answer["elements"], "nodes", "node")
 
@@ -175,14 +181,16 @@ class Recovery:
     def resultants(self) -> np.ndarray:
         """``F = ∫ t dA``, ``M = ∫ y × t dA`` of the Gauss points (order ``[F1, F2, F3, M1, M2, M3]``, N and
         N·m): equal to ``forces`` for a correct recovery. Linear: ``t = [σ11, σ12, σ13]`` and
-        ``y = (0, x2, x3)``; exact: the points' ``traction`` and ``y = (w1, x2 + w2, x3 + w3)``."""
+        ``y = (0, x2, x3)``; exact: the points' ``traction`` and ``y = (w1, x2 + w2, x3 + w3)``; trapeze: the
+        points' ``traction``, ``y = (0, x2, x3)``, plus ``correction_forces``."""
         g = self.gauss
         w, (x2, x3), s = g["weight"], g["position"].T, g["stress_beam"]
         t = g["traction"] if "traction" in g else s[:, [0, 5, 4]]
         u = g["warping"] if "warping" in g else np.zeros((len(w), 3))
         y = np.stack([u[:, 0], x2 + u[:, 1], x3 + u[:, 2]], axis=1)
         m = np.cross(y, t)
-        return np.concatenate([w @ t, w @ m])
+        r = np.concatenate([w @ t, w @ m])
+        return r if self.correction_forces is None else r + self.correction_forces
 
 
 class Section:
@@ -290,8 +298,9 @@ class Section:
         (``[γ11, 2γ12, 2γ13, κ1, κ2, κ3]``) or ``forces`` (``[F1, F2, F3, M1, M2, M3]``, N, N·m), optionally
         the strains' x1-derivatives (1/m, 1/m²). Without derivatives the field is the Saint-Venant central
         solution. ``model="exact"`` returns the field of the ``exact`` law at ``strains`` (Green–Lagrange
-        strain, second Piola–Kirchhoff stress, warping and traction; docs/theory/recovery.md §4). Returns a
-        :class:`Recovery`."""
+        strain, second Piola–Kirchhoff stress, warping and traction; docs/theory/recovery.md §4),
+        ``model="trapeze"`` the consistent field of the ``trapeze`` law (the linear field plus the trapeze
+        terms, traction and the cubic correction's forces; §5). Returns a :class:`Recovery`."""
         body: Dict[str, Any] = {} if model == "linear" else {"model": model}
         for name, v in (("strains", strains), ("forces", forces), ("strain_derivatives", strain_derivatives)):
             if v is not None:

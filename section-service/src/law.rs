@@ -68,6 +68,8 @@ impl Cancel {
 #[derive(Default)]
 pub(crate) struct SectionLaws {
     trapeze: OnceLock<Result<Arc<TrapezeLaw>, SectionError>>,
+    /// The warping responses of the trapeze law's strain modes (`crate::trapeze::mode_warping`).
+    trapeze_modes: OnceLock<Arc<faer::Mat<f64>>>,
     exact: OnceLock<Result<Arc<ExactSolver>, SectionError>>,
 }
 
@@ -86,6 +88,16 @@ pub fn trapeze_law(section: &Section) -> Result<Arc<TrapezeLaw>, SectionError> {
         .laws
         .trapeze
         .get_or_init(|| build_trapeze(section).map(Arc::new))
+        .clone()
+}
+
+/// The warping responses of the trapeze law's strain modes (n × 13), solved once per section: the law
+/// builder integrates them, the `trapeze` recovery evaluates them at points.
+pub(crate) fn trapeze_mode_warping(section: &Section) -> Arc<faer::Mat<f64>> {
+    section
+        .laws
+        .trapeze_modes
+        .get_or_init(|| Arc::new(crate::trapeze::mode_warping(section)))
         .clone()
 }
 

@@ -109,22 +109,34 @@ pub fn recover(section: &Section, input: &RecoverInput) -> Result<RecoverOutput,
             ))
         }
     };
-    if input.model == RecoveryModel::Exact {
+    if input.model != RecoveryModel::Linear {
+        let name = match input.model {
+            RecoveryModel::Exact => "exact",
+            _ => "trapeze",
+        };
         if input.forces.is_some() {
             return Err(SectionError::input(
-                "exact_needs_strains",
+                if name == "exact" {
+                    "exact_needs_strains"
+                } else {
+                    "trapeze_needs_strains"
+                },
                 "forces",
-                "model 'exact' recovers the field of a strain state: give 'strains' (the exact law's forces are not inverted)",
+                format!("model '{name}' recovers the field of a strain state: give 'strains' (the {name} law's forces are not inverted)"),
             ));
         }
         if input.strain_derivatives.is_some() {
             return Err(SectionError::input(
                 "unsupported_for_model",
                 "strain_derivatives",
-                "model 'exact' is the uniform-strain state; strain derivatives are taken with model 'linear' only",
+                format!("model '{name}' is the uniform-strain state; strain derivatives are taken with model 'linear' only"),
             ));
         }
-        return exact_recovery(section, &e, input);
+        return if input.model == RecoveryModel::Exact {
+            exact_recovery(section, &e, input)
+        } else {
+            trapeze_recovery(section, &e, input)
+        };
     }
     if let Some(d) = &input.strain_derivatives {
         let ed = check_vec(d, "strain_derivatives")?;
@@ -162,6 +174,7 @@ pub fn recover(section: &Section, input: &RecoverInput) -> Result<RecoverOutput,
         strains: vec6_from_na(&e),
         forces: vec6_from_na(&theta),
         force_derivatives: vec6_from_na(&theta_d),
+        correction_forces: None,
         elements,
     };
     finite_or_error(out, input)
@@ -416,6 +429,107 @@ fn exact_recovery(
         strains: vec6_from_na(e),
         forces: vec6_from_na(&theta),
         force_derivatives: vec6_from_na(&equilibrium_derivatives(&theta)),
+        correction_forces: None,
+        elements,
+    };
+    finite_or_error(out, input)
+}
+
+/// `Σ_j a_j V_j`: the nodal warping of the mode amplitudes `a` (one per column of `v`, `None` skips one).
+fn combine_modes(v: &Mat<f64>, amplitudes: &[Option<f64>]) -> Vec<f64> {
+    let mut w = vec![0.0; v.nrows()];
+    for (j, a) in amplitudes.iter().enumerate() {
+        if let Some(a) = a.filter(|a| *a != 0.0) {
+            for (i, wi) in w.iter_mut().enumerate() {
+                *wi += a * v[(i, j)];
+            }
+        }
+    }
+    w
+}
+
+/// The `trapeze` model's field at strains `e` (`docs/theory/recovery.md` §5). With `c` the classical strains,
+/// `ε_NL(e)` the pseudo-strains and `ε_j = mode_j + Γ_h V_j` the linear strain of each of the law's modes:
+/// strain `Γ = Γ_central(K6 e) + Σ_k ε_NL[k] ε_{4+k}` (the law's `½eᵀK6e − ½cᵀAc` is the central solution
+/// minus the classical field `Σ c_j ε_j`, and its `½ε̂ᵀŜε̂` is the field `Σ c_j ε_j + Σ_k ε_NL[k] ε_{4+k}`, so the
+/// classical field cancels), stress `σ = D Γ`, traction `t = [σ11, σ12, σ13] + σ11ᵀ h1` with `σᵀ` the stress of
+/// the `ε̂` part and `h1` the tilt of the fibre of a rigid section. The cubic correction `dT` has no field; its
+/// forces `3 dT(e, e, ·)` are reported as `correction_forces`.
+fn trapeze_recovery(
+    section: &Section,
+    e: &Vector6<f64>,
+    input: &RecoverInput,
+) -> Result<RecoverOutput, SectionError> {
+    use crate::trapeze::MODES;
+    let law = crate::law::trapeze_law(section)?;
+    let v = crate::law::trapeze_mode_warping(section);
+    let k6 = mat6_to_na(&section.properties.timoshenko_stiffness);
+    let central = central_state(section, &(k6 * e));
+    let c = [e[0], e[3], e[4], e[5]];
+    let q = vamflex_law::pseudo_strains(e);
+    let n_hat = vamflex_law::N_HAT;
+    // mode amplitudes: the classical field (columns 0..4) and the pseudo-strain field (4..N_HAT)
+    let amp_cl: Vec<Option<f64>> = (0..n_hat).map(|j| (j < 4).then(|| c[j])).collect();
+    let amp_nl: Vec<Option<f64>> = (0..n_hat).map(|j| (j >= 4).then(|| q[j - 4])).collect();
+    let w_cl = combine_modes(&v, &amp_cl);
+    let w_nl = combine_modes(&v, &amp_nl);
+    let (g, g2, g3, k1, k2, k3) = (e[0], e[1], e[2], e[3], e[4], e[5]);
+    let zero = Vector6::zeros();
+    let elements = section
+        .model
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(ie, el)| {
+            let frames = MaterialFrame::of(el);
+            let point = |p: &QuadPoint, node: Option<usize>, weight: Option<f64>| {
+                let (x2, x3) = (p.x2, p.x3);
+                let warp = |w: &[f64]| {
+                    green_lagrange_parts(x2, x3, &crate::exact::point_variables(el, p, &zero, w)).0
+                };
+                let mode = |j: usize| Vector6::from_column_slice(&MODES[j](x2, x3));
+                let mut g_cl = warp(&w_cl);
+                let mut g_nl = warp(&w_nl);
+                for j in 0..4 {
+                    g_cl += mode(j) * c[j];
+                }
+                for k in 0..q.len() {
+                    g_nl += mode(4 + k) * q[k];
+                }
+                let strain = strain_at(el, p, &central) + g_nl;
+                let stress = el.d * strain;
+                let s_hat = el.d * (g_cl + g_nl);
+                let h1 = [g + x3 * k2 - x2 * k3, g2 - x3 * k1, g3 + x2 * k1];
+                let tr = [
+                    stress[0] + s_hat[0] * h1[0],
+                    stress[5] + s_hat[0] * h1[1],
+                    stress[4] + s_hat[0] * h1[2],
+                ];
+                PointRecovery {
+                    traction: Some(tr),
+                    ..frames.point(p, node, weight, strain, stress)
+                }
+            };
+            element_points(section, ie, el, &point)
+        })
+        .collect();
+    let d_t = law.d_t();
+    let correction = Vector6::from_fn(|i, _| {
+        let mut s = 0.0;
+        for j in 0..6 {
+            for k in 0..6 {
+                s += d_t[i][j][k] * e[j] * e[k];
+            }
+        }
+        3.0 * s
+    });
+    let theta = vamflex_law::ConstitutiveLaw::forces(&*law, e);
+    let out = RecoverOutput {
+        model: RecoveryModel::Trapeze,
+        strains: vec6_from_na(e),
+        forces: vec6_from_na(&theta),
+        force_derivatives: vec6_from_na(&equilibrium_derivatives(&theta)),
+        correction_forces: Some(vec6_from_na(&correction)),
         elements,
     };
     finite_or_error(out, input)

@@ -26,7 +26,7 @@ type Mode = fn(f64, f64) -> [f64; 6];
 
 /// Strain modes (Voigt `[11, 22, 33, 23, 13, 12]`, engineering shear) of `ε̂ = (c, ε_NL)`, then of the
 /// uniform shears `g2` (2Γ12 = 1) and `g3` (2Γ13 = 1), needed for the cubic tensor over all six strains.
-const MODES: [Mode; N_HAT + 2] = [
+pub(crate) const MODES: [Mode; N_HAT + 2] = [
     |_, _| [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
     |x2, x3| [0.0, 0.0, 0.0, 0.0, x2, -x3],
     |_, x3| [x3, 0.0, 0.0, 0.0, 0.0, 0.0],
@@ -45,10 +45,10 @@ const MODES: [Mode; N_HAT + 2] = [
 /// Mode column of each strain of `e = [γ11, g2, g3, κ1, κ2, κ3]`.
 const E_COLUMN: [usize; 6] = [0, N_HAT, N_HAT + 1, 1, 2, 3];
 
-/// Build the trapeze law of an analysed section (module doc); the cached entry point is
-/// [`crate::law::trapeze_law`].
-pub(crate) fn build_trapeze(section: &Section) -> Result<TrapezeLaw, SectionError> {
-    let model = &section.model;
+/// The warping responses `V_j` (n × 13, dof `3a + c`) of the [`MODES`]: the warping minimizing the energy of
+/// each mode, from the linear analysis' factorization. The cached entry point is
+/// [`crate::law::trapeze_mode_warping`] (the law builder and the `trapeze` recovery share it).
+pub(crate) fn mode_warping(section: &Section) -> Mat<f64> {
     let modes: Vec<&dyn Fn(f64, f64) -> [f64; 6]> = MODES
         .iter()
         .map(|m| m as &dyn Fn(f64, f64) -> [f64; 6])
@@ -60,7 +60,15 @@ pub(crate) fn build_trapeze(section: &Section) -> Result<TrapezeLaw, SectionErro
             neg[(i, j)] = -b[(i, j)];
         }
     }
-    let v = section.solve_classical(&neg);
+    section.solve_classical(&neg)
+}
+
+/// Build the trapeze law of an analysed section (module doc); the cached entry point is
+/// [`crate::law::trapeze_law`].
+pub(crate) fn build_trapeze(section: &Section) -> Result<TrapezeLaw, SectionError> {
+    let model = &section.model;
+    let v = crate::law::trapeze_mode_warping(section);
+    let v = &*v;
     let mut s_hat = SMatrix::<f64, N_HAT, N_HAT>::zeros();
     let mut tau = [[[0.0; 6]; 6]; 6];
     const NM: usize = N_HAT + 2;

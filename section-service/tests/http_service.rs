@@ -222,6 +222,38 @@ async fn round_trip_of_every_route() {
         "{} vs {law_f1}",
         rec.resultants()[0]
     );
+
+    // The trapeze field over HTTP: named in the answer, its resultants (with the cubic correction it
+    // reports) equal to the trapeze forces /stiffness served above for the same state, 1e-9 of the largest.
+    let (st, rec) = s
+        .post(
+            &format!("/v1/sections/{id}/recover"),
+            &json!({ "model": "trapeze", "strains": e3 }),
+        )
+        .await;
+    assert_eq!(st, 200, "{rec}");
+    let rec: shared::recovery::RecoverOutput = serde_json::from_value(rec).unwrap();
+    assert_eq!(rec.model, shared::recovery::RecoveryModel::Trapeze);
+    assert!(rec.correction_forces.is_some());
+    let res = rec.resultants();
+    for i in 0..6 {
+        assert!(
+            (res[i] - f[i]).abs() <= 1e-9 * fmax,
+            "F{}: {} vs {}",
+            i + 1,
+            res[i],
+            f[i]
+        );
+    }
+    // A state beyond the laws' range: 422 naming the component, never a field of nulls.
+    let (st, err) = s
+        .post(
+            &format!("/v1/sections/{id}/recover"),
+            &json!({ "model": "trapeze", "strains": [0, 0, 0, 1e4, 0, 0] }),
+        )
+        .await;
+    assert_eq!(st, 422, "{err}");
+    assert_eq!(err["error"]["field"], "strains[3]", "{err}");
     s.stop().await;
 }
 

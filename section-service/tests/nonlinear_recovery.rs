@@ -1,10 +1,11 @@
-//! The 3-D field of the `exact` sectional law (`docs/theory/recovery.md` §4): a thin strip under tension and
-//! twist against the closed forms of the trapeze effect, the resultants of the field against the law's own
-//! forces, and the limits of the model.
+//! The 3-D fields of the nonlinear sectional laws (`docs/theory/recovery.md` §4–5): a thin strip under tension
+//! and twist against the closed forms of the trapeze effect, the resultants of each field against its law's
+//! own forces, and the limits of the models.
 mod common;
 mod nonlinear_common;
 use common::*;
-use section_service::nonlinear::exact_solver;
+use section_service::nonlinear::{exact_solver, trapeze_law};
+use vamflex_law::ConstitutiveLaw;
 use section_service::recover;
 use shared::recovery::{RecoverInput, RecoverOutput, RecoveryModel};
 use std::time::Instant;
@@ -20,10 +21,14 @@ fn strip() -> section_service::Section {
 }
 
 fn exact_at(s: &section_service::Section, e: [f64; 6]) -> RecoverOutput {
+    field_at(s, e, RecoveryModel::Exact)
+}
+
+fn field_at(s: &section_service::Section, e: [f64; 6], model: RecoveryModel) -> RecoverOutput {
     recover(
         s,
         &RecoverInput {
-            model: RecoveryModel::Exact,
+            model,
             strains: Some(e),
             ..Default::default()
         },
@@ -198,4 +203,175 @@ fn exact_recovery_time_on_the_seed_mesh() {
         t0.elapsed().as_secs_f64() * 1e3
     );
     assert_eq!(out.elements.len(), 100);
+}
+
+/// `a − b` component by component.
+fn minus(a: [f64; 6], b: [f64; 6]) -> [f64; 6] {
+    std::array::from_fn(|i| a[i] - b[i])
+}
+
+#[test]
+fn trapeze_field_of_a_strip_under_tension_and_twist_follows_the_closed_forms() {
+    // ν = 0 strip: the trapeze law is the closed form of docs/theory/nonlinear-laws.md §3.4 to round-off, and
+    // its field is σ11 = E(γ11 + ½γ11²) + ½Eκ1² r² (the pseudo-strain modes ½ and ½r² have no warping
+    // response without Poisson coupling), i.e. the mean axial stress plus ½Eκ1²(x2² + x3² − Ip/A) across the
+    // width. Everything here is polynomial and integrated exactly by the Q8 rule, so 1e-9 leaves room for
+    // round-off only.
+    let s = strip();
+    let (g11, k1) = (1.0e-3, 1.0);
+    let e = [g11, 0.0, 0.0, k1, 0.0, 0.0];
+    let out = field_at(&s, e, RecoveryModel::Trapeze);
+    assert_eq!(out.model, RecoveryModel::Trapeze);
+    assert!(out.elements[0].gauss_points[0].warping.is_none());
+    let a = B * T;
+    let ip_a = (B * B + T * T) / 12.0;
+    let (mut f1_axial, mut area) = (0.0, 0.0);
+    for p in out.elements.iter().flat_map(|el| &el.gauss_points) {
+        f1_axial += p.weight.unwrap() * p.stress_beam[0];
+        area += p.weight.unwrap();
+    }
+    assert!((area - a).abs() < 1e-12 * a);
+    let mean = f1_axial / a;
+    let mean_expected = E * (g11 + 0.5 * g11 * g11) + 0.5 * E * k1 * k1 * ip_a;
+    assert!((mean - mean_expected).abs() < 1e-9 * mean_expected);
+    let peak = E * (g11 + 0.5 * k1 * k1 * (B * B / 4.0));
+    for el in &out.elements {
+        for p in el.gauss_points.iter().chain(&el.nodes) {
+            let [x2, x3] = p.position;
+            let across = 0.5 * E * k1 * k1 * (x2 * x2 + x3 * x3 - ip_a);
+            assert!(
+                (p.stress_beam[0] - mean - across).abs() < 1e-9 * peak,
+                "σ11 at ({x2}, {x3}): {} vs {}",
+                p.stress_beam[0],
+                mean + across
+            );
+            // the only other stresses are the linear torsion shears
+            for i in 1..4 {
+                assert!(p.stress_beam[i].abs() < 1e-9 * peak);
+            }
+        }
+    }
+    // Resultants = the trapeze law's forces (the law is the integral of the field plus the cubic correction,
+    // reported apart): to round-off.
+    let law = trapeze_law(&s).unwrap();
+    let f = law.forces(&nalgebra::Vector6::from(e));
+    let r = out.resultants();
+    for i in 0..6 {
+        let scale = if i < 3 { f[0].abs() } else { f[3].abs() };
+        assert!(
+            (r[i] - f[i]).abs() < 1e-9 * scale && (out.forces[i] - f[i]).abs() <= 1e-12 * scale,
+            "resultant {i}: {} vs law {}",
+            r[i],
+            f[i]
+        );
+    }
+    // Torque: M1 = (GJ + T·Ip/A) κ1 + c3 κ1³ with T = ∫σ11 dA (the axial stress the helices carry) and
+    // c3 = ½E(I_rr − Ip²/A), exact integrals of the rectangle; the field alone (without the cubic correction).
+    let field = minus(r, out.correction_forces.unwrap());
+    let gj = k6(&s)[(3, 3)];
+    let irr = (B.powi(5) * T + B * T.powi(5)) / 80.0 + B.powi(3) * T.powi(3) / 72.0;
+    let c3 = 0.5 * E * (irr - a * ip_a * ip_a);
+    let m1 = (gj + f1_axial * ip_a) * k1 + c3 * k1.powi(3);
+    println!(
+        "trapeze strip: M1 field {:.9e}, closed form {m1:.9e}, law {:.9e}, correction {:.3e}",
+        field[3], f[3], out.correction_forces.unwrap()[3]
+    );
+    assert!(
+        (field[3] - m1).abs() < 1e-9 * m1,
+        "M1 {} vs closed form {m1}",
+        field[3]
+    );
+}
+
+#[test]
+fn trapeze_field_of_a_general_state_integrates_to_the_law() {
+    // All six strains on the anisotropic, off-origin section: the field's resultants (∫t, ∫x × t) are
+    // K6e + P_cᵀBε_NL + Jᵀn of the law exactly (its ½ε̂ᵀŜε̂ is the energy of the ε̂ field and the warping
+    // responses are orthogonal to the stress of that field), so with the cubic correction's forces they are
+    // the law's forces to round-off: 1e-9 of the largest force (moment) component.
+    let s = nonlinear_common::anisotropic_section();
+    let d = nonlinear_common::mixed_direction(0.15, 8) * 4e-3;
+    let e: [f64; 6] = std::array::from_fn(|i| d[i]);
+    let out = field_at(&s, e, RecoveryModel::Trapeze);
+    let law = trapeze_law(&s).unwrap();
+    let f = law.forces(&d);
+    let r = out.resultants();
+    let corr = out.correction_forces.unwrap();
+    let fmax = f.as_slice()[..3].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mmax = f.as_slice()[3..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let nonlinear = law.nonlinear_forces(&d);
+    for i in 0..6 {
+        let scale = if i < 3 { fmax } else { mmax };
+        println!(
+            "{i}: resultant {:.9e} law {:.9e} ({:.1e}); nonlinear part {:.3e}, cubic correction {:.3e}",
+            r[i],
+            f[i],
+            (r[i] - f[i]) / scale,
+            nonlinear[i],
+            corr[i]
+        );
+        assert!(
+            (r[i] - f[i]).abs() < 1e-9 * scale,
+            "resultant {i}: {} vs {}",
+            r[i],
+            f[i]
+        );
+    }
+    // The nonlinear part is really in the field: the linear field's resultants miss it.
+    let lin = recover(
+        &s,
+        &RecoverInput {
+            strains: Some(e),
+            ..Default::default()
+        },
+    )
+    .unwrap()
+    .resultants();
+    let missed = (0..6)
+        .map(|i| (lin[i] - f[i]).abs() / if i < 3 { fmax } else { mmax })
+        .fold(0.0, f64::max);
+    assert!(missed > 1e-4, "the state is too small to test anything ({missed:.1e})");
+}
+
+#[test]
+fn trapeze_recovery_refuses_what_it_does_not_model() {
+    let s = strip();
+    let err = |input: RecoverInput| recover(&s, &input).unwrap_err().info().clone();
+    let trapeze = |strains: Option<[f64; 6]>, forces: Option<[f64; 6]>| RecoverInput {
+        model: RecoveryModel::Trapeze,
+        strains,
+        forces,
+        ..Default::default()
+    };
+    let e = err(trapeze(None, Some([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])));
+    assert_eq!(
+        (e.code.as_str(), e.field.as_deref()),
+        ("trapeze_needs_strains", Some("forces"))
+    );
+    let e = err(RecoverInput {
+        strain_derivatives: Some([0.0; 6]),
+        ..trapeze(Some([0.0; 6]), None)
+    });
+    assert_eq!(e.field.as_deref(), Some("strain_derivatives"));
+    // Beyond the laws' range (κ1 ρ = 10 > 0.5 on this strip): the range error naming the component, for
+    // every model; a non-finite component is named too.
+    for model in [
+        RecoveryModel::Linear,
+        RecoveryModel::Exact,
+        RecoveryModel::Trapeze,
+    ] {
+        let e = err(RecoverInput {
+            model,
+            strains: Some([0.0, 0.0, 0.0, 200.0, 0.0, 0.0]),
+            ..Default::default()
+        });
+        assert_eq!(e.field.as_deref(), Some("strains[3]"), "{model:?}: {e:?}");
+        assert_eq!(e.code, "strain_out_of_range", "{}", e.message);
+        let e = err(RecoverInput {
+            model,
+            strains: Some([0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0]),
+            ..Default::default()
+        });
+        assert_eq!(e.field.as_deref(), Some("strains[1]"), "{model:?}: {e:?}");
+    }
 }

@@ -41,6 +41,11 @@ pub enum RecoveryModel {
     /// Piola–Kirchhoff stress of the nonlinear uniform-strain (helical) state, plus the linear Timoshenko
     /// correction that the law adds to it; resultants = the `exact` law's forces at that state.
     Exact,
+    /// The consistent field of the `trapeze` law at the strain state: the linear central solution of `K6 · e`
+    /// plus the law's pseudo-strain terms (the axial strains `½|h1|²` of the tilted fibres with their warping
+    /// responses); the traction carries the axial stress along the tilted fibre. Its resultants plus
+    /// `correction_forces` (the cubic correction, which has no field) are the `trapeze` law's forces.
+    Trapeze,
 }
 
 impl RecoveryModel {
@@ -65,13 +70,14 @@ pub struct PointRecovery {
     pub stress_beam: Vec6,
     pub strain_material: Vec6,
     pub stress_material: Vec6,
-    /// `exact` only: the section's warping displacement `[w1, w2, w3]` at the point, m (the deformed
+    /// `exact` only (absent for `trapeze`, whose positions stay `(0, x2, x3)`): the section's warping displacement `[w1, w2, w3]` at the point, m (the deformed
     /// position in the section frame is `y = (w1, x2 + w2, x3 + w3)`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub warping: Option<[f64; 3]>,
-    /// `exact` only: the traction on the section per unit reference area in the section frame, `t = F·S·e1`
-    /// (the first Piola–Kirchhoff stress's axial column), Pa. Its resultants are `F = ∫ t dA`,
-    /// `M = ∫ y × t dA`.
+    /// `exact` and `trapeze`: the traction on the section per unit reference area in the section frame, Pa;
+    /// `exact`: `t = F·S·e1` (the first Piola–Kirchhoff stress's axial column); `trapeze`: `[σ11, σ12, σ13]`
+    /// plus the trapeze part's axial stress along the tilted fibre, `σ11ᵀ h1` (docs/theory/recovery.md §5).
+    /// Its resultants are `F = ∫ t dA`, `M = ∫ y × t dA`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub traction: Option<[f64; 3]>,
 }
@@ -97,6 +103,10 @@ pub struct RecoverOutput {
     pub forces: Vec6,
     /// Force derivatives used: from `strain_derivatives` (`K6 · e'`) or the Saint-Venant equilibrium values.
     pub force_derivatives: Vec6,
+    /// `trapeze` only: the forces of the law's cubic correction `3 dT(e, e, ·)` (docs/theory/recovery.md §5),
+    /// the part of the law that no 3-D field carries; [`RecoverOutput::resultants`] adds them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub correction_forces: Option<Vec6>,
     pub elements: Vec<ElementRecovery>,
 }
 
@@ -104,9 +114,10 @@ impl RecoverOutput {
     /// Resultants `F = ∫ t dA`, `M = ∫ y × t dA` of the Gauss-point values (order `[F1, F2, F3, M1, M2, M3]`):
     /// equal to `forces` for a correct recovery. Linear: `t = [σ11, σ12, σ13]` (beam frame) and
     /// `y = (0, x2, x3)`, i.e. `∫ [σ11, σ12, σ13, x2σ13 − x3σ12, x3σ11, −x2σ11] dA`; exact: the points'
-    /// `traction` and the deformed position `y = (w1, x2 + w2, x3 + w3)`.
+    /// `traction` and the deformed position `y = (w1, x2 + w2, x3 + w3)`; trapeze: the points' `traction`,
+    /// `y = (0, x2, x3)`, plus `correction_forces`.
     pub fn resultants(&self) -> Vec6 {
-        let mut r = [0.0; 6];
+        let mut r = self.correction_forces.unwrap_or([0.0; 6]);
         for el in &self.elements {
             for p in &el.gauss_points {
                 let w = p.weight.unwrap_or(0.0);
@@ -158,6 +169,7 @@ mod tests {
             strains: [0.0; 6],
             forces: [0.0; 6],
             force_derivatives: [0.0; 6],
+            correction_forces: None,
             elements: vec![ElementRecovery {
                 element: 0,
                 gauss_points: vec![p(1.0), p(-1.0)],

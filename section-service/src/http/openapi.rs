@@ -167,7 +167,7 @@ pub fn document() -> Value {
                   "local_models": { "type": "array", "items": { "enum": ["linear", "trapeze", "exact"] } },
                   "timoshenko_stiffness": mat6.clone(), "trapeze": { "type": "object" } } },
           "RecoverInput": { "type": "object", "additionalProperties": false, "properties": {
-              "model": { "enum": ["linear", "exact"] },
+              "model": { "enum": ["linear", "exact", "trapeze"] },
               "strains": vec6.clone(), "forces": vec6.clone(), "strain_derivatives": vec6.clone() } },
           "PointRecovery": { "type": "object", "required": ["position", "strain_beam", "stress_beam", "strain_material", "stress_material"],
               "properties": { "position": { "type": "array", "items": { "type": "number" }, "minItems": 2, "maxItems": 2 },
@@ -176,8 +176,8 @@ pub fn document() -> Value {
                   "warping": { "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 },
                   "traction": { "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 } } },
           "RecoverOutput": { "type": "object", "required": ["model", "strains", "forces", "force_derivatives", "elements"], "properties": {
-              "model": { "enum": ["linear", "exact"] },
-              "strains": vec6.clone(), "forces": vec6.clone(), "force_derivatives": vec6.clone(),
+              "model": { "enum": ["linear", "exact", "trapeze"] },
+              "strains": vec6.clone(), "forces": vec6.clone(), "force_derivatives": vec6.clone(), "correction_forces": vec6.clone(),
               "elements": { "type": "array", "items": { "type": "object", "required": ["element", "gauss_points", "nodes"], "properties": {
                   "element": { "type": "integer", "minimum": 0 },
                   "gauss_points": { "type": "array", "items": { "$ref": "#/components/schemas/PointRecovery" } },
