@@ -29,13 +29,13 @@
 use crate::analysis::Section;
 use crate::element::MAX_NODES;
 use crate::error::SectionError;
-use crate::helical_strain::{energy_density, ZVec, NZ, Z_W, Z_W2, Z_W3};
+use crate::helical_strain::{energy_density, energy_gradient, ZVec, NZ, Z_W, Z_W2, Z_W3};
 use crate::model::SectionModel;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::Mat;
 use nalgebra::{Matrix4, Matrix6, Vector4, Vector6};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// Newton controls of the exact solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,6 +101,24 @@ pub struct ExactSolver {
     w_lin: Vec<[f64; 6]>,
     radius: f64,
     pub options: ExactOptions,
+    /// The last states solved from the default start (newest last, at most [`RECENT_STATES`]): a state asked
+    /// again (a recovery at a state the law has just evaluated, a repeated batch) is answered from here,
+    /// bit-identical to a new solve from the same start.
+    recent: Mutex<Vec<Arc<RecentState>>>,
+}
+
+/// How many converged states an [`ExactSolver`] keeps for repeated requests (fewer on large meshes: see
+/// [`RECENT_WARPING_VALUES`]).
+pub const RECENT_STATES: usize = 16;
+
+/// The kept states' warping values per section are at most this many (8 MB), but one state is always kept.
+pub const RECENT_WARPING_VALUES: usize = 1 << 20;
+
+/// One kept state: the strains (by their bits), the options it was solved with, the answer.
+struct RecentState {
+    e: [u64; 6],
+    options: ExactOptions,
+    state: ExactState,
 }
 
 /// Everything one assembly pass produces.
@@ -108,8 +126,8 @@ struct Assembled {
     energy: f64,
     g_e: Vector6<f64>,
     g_w: Vec<f64>,
+    /// `Π_ee` and `Π_we` (n × 6): assembled with the matrix only (zero otherwise).
     h_ee: Matrix6<f64>,
-    /// `Π_we` (n × 6).
     h_we: Vec<[f64; 6]>,
     values: Vec<f64>,
     /// `Σ |σ| dA`, for the residual reference.
@@ -249,6 +267,7 @@ impl ExactSolver {
             w_lin: vec![[0.0; 6]; n],
             radius,
             options: ExactOptions::default(),
+            recent: Mutex::new(Vec::new()),
         };
         // linear problem at e = 0: constraint scaling, linear warping per unit strain, H_NL
         let zero = vec![0.0; n];
@@ -328,13 +347,32 @@ impl ExactSolver {
             let pos = &self.elem_pos[ie];
             for p in &el.points {
                 let z = point_variables(el, p, e, w);
-                let (psi, grad, hess) = energy_density(p.x2, p.x3, &z, &el.d);
+                // The iterations without a matrix need no Hessian (most of the cost of a point).
+                let (psi, grad, hess) = if with_matrix {
+                    let (psi, grad, hess) = energy_density(p.x2, p.x3, &z, &el.d);
+                    (psi, grad, Some(hess))
+                } else {
+                    let (psi, grad) = energy_gradient(p.x2, p.x3, &z, &el.d);
+                    (psi, grad, None)
+                };
                 let wt = p.weight;
                 out.energy += wt * psi;
                 // stress magnitude for the residual reference: |σ| ≈ sqrt(2ψ·max D)
                 out.stress_scale += wt * (2.0 * psi * el.d.amax()).sqrt();
                 for a in 0..6 {
                     out.g_e[a] += wt * grad[a];
+                }
+                let Some(hess) = hess else {
+                    for (ln, &node) in el.nodes.iter().enumerate() {
+                        let (nv, d2, d3) = (p.n[ln], p.dn[ln][0], p.dn[ln][1]);
+                        for c in 0..3 {
+                            out.g_w[3 * node + c] +=
+                                wt * (nv * grad[Z_W + c] + d2 * grad[Z_W2 + c] + d3 * grad[Z_W3 + c]);
+                        }
+                    }
+                    continue;
+                };
+                for a in 0..6 {
                     for b in 0..6 {
                         out.h_ee[(a, b)] += wt * hess[(a, b)];
                     }
@@ -345,30 +383,26 @@ impl ExactSolver {
                         let r = 3 * node + c;
                         out.g_w[r] +=
                             wt * (nv * grad[Z_W + c] + d2 * grad[Z_W2 + c] + d3 * grad[Z_W3 + c]);
-                        if with_matrix {
-                            let k = 3 * ln + c;
-                            let cv = &mut col[k];
-                            for (q, v) in cv.iter_mut().enumerate() {
-                                *v = nv * hess[(q, Z_W + c)]
-                                    + d2 * hess[(q, Z_W2 + c)]
-                                    + d3 * hess[(q, Z_W3 + c)];
-                            }
-                            for a in 0..6 {
-                                out.h_we[r][a] += wt * cv[a];
-                            }
+                        let k = 3 * ln + c;
+                        let cv = &mut col[k];
+                        for (q, v) in cv.iter_mut().enumerate() {
+                            *v = nv * hess[(q, Z_W + c)]
+                                + d2 * hess[(q, Z_W2 + c)]
+                                + d3 * hess[(q, Z_W3 + c)];
+                        }
+                        for a in 0..6 {
+                            out.h_we[r][a] += wt * cv[a];
                         }
                     }
                 }
-                if with_matrix {
-                    for (lm, _) in el.nodes.iter().enumerate() {
-                        let (nv, d2, d3) = (p.n[lm], p.dn[lm][0], p.dn[lm][1]);
-                        for ci in 0..3 {
-                            let rl = 3 * lm + ci;
-                            let base = rl * nd;
-                            for (k, cv) in col.iter().enumerate().take(nd) {
-                                let v = nv * cv[Z_W + ci] + d2 * cv[Z_W2 + ci] + d3 * cv[Z_W3 + ci];
-                                out.values[pos[base + k]] += wt * v;
-                            }
+                for (lm, _) in el.nodes.iter().enumerate() {
+                    let (nv, d2, d3) = (p.n[lm], p.dn[lm][0], p.dn[lm][1]);
+                    for ci in 0..3 {
+                        let rl = 3 * lm + ci;
+                        let base = rl * nd;
+                        for (k, cv) in col.iter().enumerate().take(nd) {
+                            let v = nv * cv[Z_W + ci] + d2 * cv[Z_W2 + ci] + d3 * cv[Z_W3 + ci];
+                            out.values[pos[base + k]] += wt * v;
                         }
                     }
                 }
@@ -514,7 +548,51 @@ impl ExactSolver {
     /// Iteration: quasi-Newton steps with the zero-strain factorization (each step contracts the error by
     /// O(|e|)); as soon as a step contracts the residual by less than 4x, full Newton (assemble the tangent,
     /// numeric LU with the stored symbolic structure) for the remaining steps.
+    ///
+    /// A state solved before from the default start (`guess` `None`) with the same options is answered from
+    /// the last [`RECENT_STATES`] kept ones without a solve (the same numbers a solve gives).
     pub fn solve(
+        &self,
+        e: &Vector6<f64>,
+        guess: Option<&[f64]>,
+        with_tangent: bool,
+    ) -> Result<ExactState, SectionError> {
+        if guess.is_some() {
+            return self.solve_from(e, guess, with_tangent);
+        }
+        let key: [u64; 6] = std::array::from_fn(|i| e[i].to_bits());
+        let recent = |r: &RecentState| {
+            r.e == key && r.options == self.options && (!with_tangent || r.state.tangent.is_some())
+        };
+        let kept = self
+            .recent
+            .lock()
+            .ok()
+            .and_then(|list| list.iter().rev().find(|r| recent(r)).cloned());
+        if let Some(r) = kept {
+            let mut state = r.state.clone();
+            if !with_tangent {
+                state.tangent = None;
+            }
+            return Ok(state);
+        }
+        let state = self.solve_from(e, None, with_tangent)?;
+        if let Ok(mut list) = self.recent.lock() {
+            // at most RECENT_STATES, and at most about 8 MB of kept warping per section
+            let cap = (RECENT_WARPING_VALUES / self.n.max(1)).clamp(1, RECENT_STATES);
+            while list.len() >= cap {
+                list.remove(0);
+            }
+            list.push(Arc::new(RecentState {
+                e: key,
+                options: self.options,
+                state: state.clone(),
+            }));
+        }
+        Ok(state)
+    }
+
+    fn solve_from(
         &self,
         e: &Vector6<f64>,
         guess: Option<&[f64]>,

@@ -155,6 +155,17 @@ fn columns_and_vectors(x2: f64, x3: f64, z: &ZVec) -> ([(usize, Vector3<f64>); N
     (std::array::from_fn(|a| variation(a, &y, &k)), ())
 }
 
+/// Energy density `ψ = ½ EᵀDE` and its gradient `∇ψ = Bᵀσ` in `z`, without the Hessian: the same expressions
+/// as [`energy_density`] (bit-identical values) at a fraction of its cost, for the iterations that need no matrix.
+pub fn energy_gradient(x2: f64, x3: f64, z: &ZVec, d: &Matrix6<f64>) -> (f64, ZVec) {
+    let f = deformation_gradient(x2, x3, z);
+    let (cols, _) = columns_and_vectors(x2, x3, z);
+    let b = strain_jacobian(&f, &cols);
+    let e = voigt_green(&f);
+    let sigma = d * e;
+    (0.5 * e.dot(&sigma), b.transpose() * sigma)
+}
+
 /// Energy density `ψ = ½ EᵀDE` (St Venant–Kirchhoff, `d` the beam-frame 6x6), its gradient and Hessian in `z`:
 /// `∇ψ = Bᵀσ`, `∇²ψ = BᵀDB + G` with `σ = DE`, `S` its tensor, `G_ab = S_{c_a c_b} v_a·v_b + S[:,0]ᵀFᵀ ∂²a1/∂z_a∂z_b`.
 pub fn energy_density(x2: f64, x3: f64, z: &ZVec, d: &Matrix6<f64>) -> (f64, ZVec, ZMat) {
@@ -267,6 +278,7 @@ mod tests {
         let z = sample_z(0.2);
         let (e, b) = strain_and_jacobian(x2, x3, &z);
         let (psi, g, h) = energy_density(x2, x3, &z, &d);
+        assert_eq!(energy_gradient(x2, x3, &z, &d), (psi, g), "the Hessian-free path");
         assert!((e - green_lagrange(x2, x3, &z)).amax() < 1e-15);
         assert!((psi - 0.5 * e.dot(&(d * e))).abs() < 1e-15);
         let hstep = 1e-6;
