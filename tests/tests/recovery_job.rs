@@ -187,6 +187,45 @@ fn recovered_stresses_integrate_back_to_the_engines_sectional_forces() {
 }
 
 #[test]
+fn trapeze_field_at_the_peak_state_integrates_to_the_engines_forces() {
+    // `inline` coupling: the engine's sectional law is `trapeze`, and the requests ask for the trapeze field
+    // (docs/theory/recovery.md §5) at two step times and at the peak state (`peak`: the accepted step with
+    // the largest eᵀf at the station). The summary names the model and marks the peak; the peak's eᵀf is at
+    // least that of every requested step; the field's resultants equal the engine's forces there.
+    let tmp = temp_dir("recovery-peak");
+    let dir = tmp.path();
+    let times = [0.005, 0.01];
+    let mut sc = scene(serde_json::json!([{ "body": "beam", "station": 0.3, "times": times,
+                                            "peak": true, "model": "trapeze" }]));
+    sc["coupling"] = serde_json::json!({ "mode": "inline" });
+    let o = run(&sc, dir, "peak", None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("peak/summary.json")).unwrap())
+            .unwrap();
+    let list = s["recovery"].as_array().unwrap();
+    assert_eq!(list.len(), times.len() + 1, "{list:?}");
+    let work = |r: &serde_json::Value| -> f64 {
+        (0..6)
+            .map(|c| r["strains"][c].as_f64().unwrap() * r["engine_forces"][c].as_f64().unwrap())
+            .sum()
+    };
+    let peaks: Vec<&serde_json::Value> = list.iter().filter(|r| r["peak"] == true).collect();
+    assert_eq!(peaks.len(), 1, "{list:?}");
+    let peak = peaks[0];
+    let tp = peak["t"].as_f64().unwrap();
+    // a step of the fixed 5e-4 s grid (the initial state included)
+    assert!((tp / 5e-4 - (tp / 5e-4).round()).abs() < 1e-6 && (0.0..=0.01).contains(&tp), "{tp}");
+    for r in list {
+        assert_eq!(r["model"], "trapeze", "{r}");
+        assert!(work(r) <= work(peak), "{r} above the peak {peak}");
+        let d = r["max_rel_diff"].as_f64().unwrap();
+        eprintln!("t = {}: trapeze field vs engine forces {d:.2e}", r["t"]);
+        assert!(d <= 1e-6, "{r}");
+    }
+}
+
+#[test]
 fn bad_recovery_requests_exit_2_with_one_line() {
     let tmp = temp_dir("recovery-bad");
     let dir = tmp.path();

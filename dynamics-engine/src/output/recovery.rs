@@ -21,8 +21,10 @@ use std::path::{Path, PathBuf};
 pub struct RecoveryState {
     /// Index into `scene.recovery`.
     pub request: usize,
-    /// Requested time, s.
+    /// Requested time, s (for the peak state: the time of that step).
     pub time: f64,
+    /// The request's peak state (`recovery[].peak`), not one of its `times`.
+    pub peak: bool,
     /// Strains `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]` at the station (section axes).
     pub strains: [f64; 6],
     /// The engine's sectional forces `[F1, F2, F3, M1, M2, M3]` there (its law at those strains).

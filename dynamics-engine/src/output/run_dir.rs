@@ -181,6 +181,7 @@ fn write_extra_outputs(
                 let diff = (0..6).fold(0.0f64, |m, c| m.max((res[c] - f[c]).abs()));
                 serde_json::json!({
                     "request": r.request, "body": r.body, "station": r.station, "t": r.state.time,
+                    "peak": r.state.peak, "model": r.output.model,
                     "section_id": r.section_id, "strains": r.state.strains, "engine_forces": f,
                     "stress_resultants": res,
                     "max_rel_diff": if scale > 0.0 { diff / scale } else { diff },

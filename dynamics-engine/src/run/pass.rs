@@ -91,7 +91,7 @@ pub fn run_scene_with(
         failure,
         strains: rec.strains,
         linear_pass: None,
-        recovery_states: rec.probe.states,
+        recovery_states: rec.probe.finish(),
         recoveries: Vec::new(),
         coupling: None,
         newton_starts,

@@ -5,11 +5,13 @@
 //!
 //! The 1-D state at a station is the engine's own: `Model::section_at` (Lagrange interpolation of the
 //! element's Gauss-point strains and forces), linearly interpolated in time between the two accepted steps
-//! around a requested time. The recovery gets the strains only (no x1-derivatives: the Saint-Venant
+//! around a requested time; with `peak`, the accepted step (or the initial state) of the largest `eᵀf` at the
+//! station, the strains times the engine's forces (twice the strain energy per unit length for a linear law:
+//! where the section works hardest). The recovery gets the strains only (no x1-derivatives: the Saint-Venant
 //! central solution, whose force derivatives are the equilibrium values `M2' = F3`, `M3' = −F2`). The
-//! recovery is the linear 3-D field of the section's linear warping: its stress resultants are `K6·e`, which
-//! equal the engine's forces for a linear law and differ from them by the nonlinear correction otherwise
-//! (both are written, `summary.json` `recovery`).
+//! request's `model` chooses the field (`docs/theory/recovery.md` §6): `linear` (resultants `K6·e`), `exact` or
+//! `trapeze` (resultants the forces of that law); both the engine's forces and the field's resultants are
+//! written (`summary.json` `recovery`).
 use super::error::RunError;
 use crate::model::{BeamId, Model, V6};
 use crate::output::recovery::{RecoveryResult, RecoveryState};
@@ -25,6 +27,8 @@ struct Item {
     /// Requested times, sorted.
     times: Vec<f64>,
     next: usize,
+    /// With `peak`: the largest `eᵀf` seen so far, its time, strains and forces.
+    peak: Option<Option<(f64, f64, V6, V6)>>,
 }
 
 /// Samples the requested 1-D states during a run (module doc). Times outside the run are never reached
@@ -53,6 +57,7 @@ impl RecoveryProbe {
                 s: r.station * scene.bodies[b].length(),
                 times,
                 next: 0,
+                peak: r.peak.then_some(None),
             });
         }
         Ok(RecoveryProbe {
@@ -84,6 +89,14 @@ impl RecoveryProbe {
         // a requested time within round-off of an accepted time is that time (fixed steps accumulate dt)
         let eps = 1e-9 * t.abs().max(1e-300);
         for (k, it) in self.items.iter_mut().enumerate() {
+            if let Some(best) = &mut it.peak {
+                let (e, f) = now[k];
+                let work = e.dot(&f);
+                // the first state of the largest work wins (a tie keeps the earlier step)
+                if best.is_none_or(|(w, ..)| work > w) {
+                    *best = Some((work, t, e, f));
+                }
+            }
             while it.next < it.times.len() && it.times[it.next] <= t + eps {
                 let tau = it.times[it.next];
                 let (e, f) = match &self.prev {
@@ -101,12 +114,29 @@ impl RecoveryProbe {
                     time: tau,
                     strains: std::array::from_fn(|c| e[c]),
                     forces: std::array::from_fn(|c| f[c]),
+                    peak: false,
                 });
                 it.next += 1;
             }
         }
         self.prev = Some((t, now));
         Ok(())
+    }
+
+    /// The sampled states, the peak states (`recovery[].peak`) after the requested times of the run.
+    pub fn finish(mut self) -> Vec<RecoveryState> {
+        for it in &self.items {
+            if let Some(Some((_, t, e, f))) = it.peak {
+                self.states.push(RecoveryState {
+                    request: it.request,
+                    time: t,
+                    strains: std::array::from_fn(|c| e[c]),
+                    forces: std::array::from_fn(|c| f[c]),
+                    peak: true,
+                });
+            }
+        }
+        self.states
     }
 }
 

@@ -673,7 +673,7 @@ pub const RECOVERY_COMPONENTS: [&str; 13] = [
 
 /// A 3-D recovery request (docs/scene-format.md; run by `crate::run::recovery`): the 3-D strain and stress over
 /// the section of `body` at `station` (fraction of the length in [0, 1]) at each of `times` (s, within
-/// `[0, t_end]` of a dynamic run), written as CSV, and a contour plot of `plot` over the section
+/// `[0, t_end]` of a dynamic run) and, with `peak`, at the step of the largest `eᵀf` there, written as CSV, and a contour plot of `plot` over the section
 /// ([`RECOVERY_COMPONENTS`]: `sigma11` … `sigma12`, `eps11` … `gamma12` in beam axes, `von_mises`;
 /// default `sigma11`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -681,8 +681,16 @@ pub const RECOVERY_COMPONENTS: [&str; 13] = [
 pub struct RecoveryRequest {
     pub body: String,
     pub station: f64,
+    /// Requested times (may be empty when `peak` is set).
+    #[serde(default)]
     pub times: Vec<f64>,
-    /// The section model of the recovered field (`docs/theory/recovery.md`): `linear` (default) or `exact`.
+    /// Also recover at the accepted step where the station works hardest: the largest `eᵀf` of its strains
+    /// and the engine's forces (twice the strain energy per unit length for a linear law), initial state
+    /// included (docs/scene-format.md `recovery`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub peak: bool,
+    /// The section model of the recovered field (`docs/theory/recovery.md`): `linear` (default), `exact` or
+    /// `trapeze`.
     #[serde(
         default,
         skip_serializing_if = "shared::recovery::RecoveryModel::is_linear"

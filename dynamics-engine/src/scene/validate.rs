@@ -221,8 +221,11 @@ pub fn validate(scene: &Scene) -> R {
                 "3-D recovery is available for dynamic runs (eds/eps) only",
             );
         }
-        if r.times.is_empty() {
-            return err(format!("{f}.times"), "empty (give at least one time)");
+        if r.times.is_empty() && !r.peak {
+            return err(
+                format!("{f}.times"),
+                "empty (give at least one time, or \"peak\": true)",
+            );
         }
         let t_end = scene.integrator.t_end.unwrap_or(0.0);
         for (k, t) in r.times.iter().enumerate() {
