@@ -68,20 +68,31 @@ fn outer_converges_and_inline_matches_it_on_the_four_bar() {
     // stress resultants are the exact law's forces, so they differ from the engine's trapeze forces by the
     // trapeze law's own error at these strains (O(|e|³), docs/theory/nonlinear-laws.md §2.4) plus the
     // second-order moment of the field's linear shear part; the linear field differs by the whole
-    // nonlinear correction (2.0 % and 4.7 % of the largest force on this job). Measured 2.3e-5 and 2.6e-5,
-    // asserted 2e-4.
+    // nonlinear correction (2.0 % and 4.7 % of the largest force on this job). Measured 2.3e-5 and 2.6e-5 at
+    // t = 0.25 s, 5.9e-5 and 7.5e-5 at the peak states (t = 0.234 and 0.236 s, larger strains), asserted 2e-4.
     // Two requests, each at t = 0.25 s and at its peak state (`peak`: the step of the largest eᵀf at the
     // station over the run).
     assert_eq!(outer.recoveries.len(), 4);
     for req in 0..2 {
-        let mine: Vec<_> = outer.recoveries.iter().filter(|r| r.request == req).collect();
+        let mine: Vec<_> = outer
+            .recoveries
+            .iter()
+            .filter(|r| r.request == req)
+            .collect();
         assert_eq!(mine.len(), 2);
         let work = |r: &&dynamics_engine::output::recovery::RecoveryResult| -> f64 {
             (0..6).map(|c| r.state.strains[c] * r.state.forces[c]).sum()
         };
-        let (timed, peak) = if mine[0].state.peak { (mine[1], mine[0]) } else { (mine[0], mine[1]) };
+        let (timed, peak) = if mine[0].state.peak {
+            (mine[1], mine[0])
+        } else {
+            (mine[0], mine[1])
+        };
         assert!(peak.state.peak && !timed.state.peak);
-        assert!(work(&peak) >= work(&timed), "request {req}: peak below t = 0.25 s");
+        assert!(
+            work(&peak) >= work(&timed),
+            "request {req}: peak below t = 0.25 s"
+        );
         eprintln!(
             "request {req}: peak at t = {} s, eᵀf {:.4e} (at 0.25 s: {:.4e})",
             peak.state.time,

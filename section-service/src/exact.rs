@@ -366,8 +366,8 @@ impl ExactSolver {
                     for (ln, &node) in el.nodes.iter().enumerate() {
                         let (nv, d2, d3) = (p.n[ln], p.dn[ln][0], p.dn[ln][1]);
                         for c in 0..3 {
-                            out.g_w[3 * node + c] +=
-                                wt * (nv * grad[Z_W + c] + d2 * grad[Z_W2 + c] + d3 * grad[Z_W3 + c]);
+                            out.g_w[3 * node + c] += wt
+                                * (nv * grad[Z_W + c] + d2 * grad[Z_W2 + c] + d3 * grad[Z_W3 + c]);
                         }
                     }
                     continue;

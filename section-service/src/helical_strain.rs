@@ -278,7 +278,11 @@ mod tests {
         let z = sample_z(0.2);
         let (e, b) = strain_and_jacobian(x2, x3, &z);
         let (psi, g, h) = energy_density(x2, x3, &z, &d);
-        assert_eq!(energy_gradient(x2, x3, &z, &d), (psi, g), "the Hessian-free path");
+        assert_eq!(
+            energy_gradient(x2, x3, &z, &d),
+            (psi, g),
+            "the Hessian-free path"
+        );
         assert!((e - green_lagrange(x2, x3, &z)).amax() < 1e-15);
         assert!((psi - 0.5 * e.dot(&(d * e))).abs() < 1e-15);
         let hstep = 1e-6;

@@ -490,11 +490,11 @@ fn trapeze_recovery(
                 let mode = |j: usize| Vector6::from_column_slice(&MODES[j](x2, x3));
                 let mut g_cl = warp(&w_cl);
                 let mut g_nl = warp(&w_nl);
-                for j in 0..4 {
-                    g_cl += mode(j) * c[j];
+                for (j, cj) in c.iter().enumerate() {
+                    g_cl += mode(j) * *cj;
                 }
-                for k in 0..q.len() {
-                    g_nl += mode(4 + k) * q[k];
+                for (k, qk) in q.iter().enumerate() {
+                    g_nl += mode(4 + k) * *qk;
                 }
                 let strain = strain_at(el, p, &central) + g_nl;
                 let stress = el.d * strain;

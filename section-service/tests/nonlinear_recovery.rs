@@ -5,10 +5,10 @@ mod common;
 mod nonlinear_common;
 use common::*;
 use section_service::nonlinear::{exact_solver, trapeze_law};
-use vamflex_law::ConstitutiveLaw;
 use section_service::recover;
 use shared::recovery::{RecoverInput, RecoverOutput, RecoveryModel};
 use std::time::Instant;
+use vamflex_law::ConstitutiveLaw;
 
 /// Strip `b × t` (t/b = 0.05), steel-like E with ν = 0 so that the axial stress is E times the axial
 /// Green–Lagrange strain with no Poisson coupling.
@@ -274,7 +274,9 @@ fn trapeze_field_of_a_strip_under_tension_and_twist_follows_the_closed_forms() {
     let m1 = (gj + f1_axial * ip_a) * k1 + c3 * k1.powi(3);
     println!(
         "trapeze strip: M1 field {:.9e}, closed form {m1:.9e}, law {:.9e}, correction {:.3e}",
-        field[3], f[3], out.correction_forces.unwrap()[3]
+        field[3],
+        f[3],
+        out.correction_forces.unwrap()[3]
     );
     assert!(
         (field[3] - m1).abs() < 1e-9 * m1,
@@ -330,7 +332,10 @@ fn trapeze_field_of_a_general_state_integrates_to_the_law() {
     let missed = (0..6)
         .map(|i| (lin[i] - f[i]).abs() / if i < 3 { fmax } else { mmax })
         .fold(0.0, f64::max);
-    assert!(missed > 1e-4, "the state is too small to test anything ({missed:.1e})");
+    assert!(
+        missed > 1e-4,
+        "the state is too small to test anything ({missed:.1e})"
+    );
 }
 
 #[test]

@@ -195,8 +195,10 @@ fn trapeze_field_at_the_peak_state_integrates_to_the_engines_forces() {
     let tmp = temp_dir("recovery-peak");
     let dir = tmp.path();
     let times = [0.005, 0.01];
-    let mut sc = scene(serde_json::json!([{ "body": "beam", "station": 0.3, "times": times,
-                                            "peak": true, "model": "trapeze" }]));
+    let mut sc = scene(
+        serde_json::json!([{ "body": "beam", "station": 0.3, "times": times,
+                                            "peak": true, "model": "trapeze" }]),
+    );
     sc["coupling"] = serde_json::json!({ "mode": "inline" });
     let o = run(&sc, dir, "peak", None);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -215,7 +217,10 @@ fn trapeze_field_at_the_peak_state_integrates_to_the_engines_forces() {
     let peak = peaks[0];
     let tp = peak["t"].as_f64().unwrap();
     // a step of the fixed 5e-4 s grid (the initial state included)
-    assert!((tp / 5e-4 - (tp / 5e-4).round()).abs() < 1e-6 && (0.0..=0.01).contains(&tp), "{tp}");
+    assert!(
+        (tp / 5e-4 - (tp / 5e-4).round()).abs() < 1e-6 && (0.0..=0.01).contains(&tp),
+        "{tp}"
+    );
     for r in list {
         assert_eq!(r["model"], "trapeze", "{r}");
         assert!(work(r) <= work(peak), "{r} above the peak {peak}");
