@@ -752,9 +752,16 @@ async fn bad_inputs_get_clear_errors_and_the_server_stays_healthy() {
         post(
             "recover with an unknown model",
             &format!("/v1/sections/{id}/recover"),
-            raw(r#"{"model":"trapeze","strains":[0,0,0,0,0,0]}"#),
+            raw(r#"{"model":"cubic","strains":[0,0,0,0,0,0]}"#),
             400,
             Some("model"),
+        ),
+        post(
+            "trapeze recover with forces",
+            &format!("/v1/sections/{id}/recover"),
+            raw(r#"{"model":"trapeze","forces":[1,0,0,0,0,0]}"#),
+            422,
+            Some("forces"),
         ),
         post(
             "recover with strains and forces",
