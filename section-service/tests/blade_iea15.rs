@@ -1,5 +1,7 @@
 //! The windIO blade mesher and analysis on the IEA 15-MW blade (data: `tests/data/iea15/`, its own
 //! README names the source and licence) and on small edits of it for the error paths.
+mod common;
+
 use section_service::blade::{self, output, BladeError, MeshOptions, StationResult};
 use std::path::PathBuf;
 
@@ -176,36 +178,7 @@ fn a_section_turned_in_its_plane_gives_the_turned_beamdyn_matrices() {
     // and mass must obey K_BD(φ) = Q K_BD(0) Qᵀ with Q = diag(Rz(φ), Rz(φ)) in BeamDyn components. A sign
     // or axis slip in the conversion (a left-handed BeamDyn frame, x and y swapped) turns the wrong way and
     // fails. An asymmetric two-material section with an off-axis ply makes every entry nonzero. 1e-9.
-    use section_service::mesh::{rectangle, ElementKind};
-    use shared::Material;
-    let mut mesh = rectangle(
-        0.3,
-        0.1,
-        6,
-        2,
-        ElementKind::Quad8,
-        "ply",
-        section_service::materials::cfrp_ply(),
-    )
-    .unwrap();
-    mesh.materials.insert(
-        "foam".into(),
-        Material::Isotropic {
-            E: 0.1e9,
-            nu: 0.3,
-            rho: 100.0,
-        },
-    );
-    for (k, e) in mesh.elements.iter_mut().enumerate() {
-        e.theta3_deg = 25.0;
-        if k % 3 == 0 {
-            e.material = "foam".into();
-        }
-    }
-    for p in &mut mesh.nodes {
-        p[0] += 0.04;
-        p[1] -= 0.01;
-    }
+    let mesh = common::asymmetric_ply_foam_mesh();
     let phi: f64 = 35.0;
     let (s, c) = phi.to_radians().sin_cos();
     let mut turned = mesh.clone();

@@ -2,11 +2,11 @@
 //! (`tests/data/beamdyn/`, its README names the source and licence) against its own text, the frame change
 //! as a rotation, the blade writer read back, the damping types and the errors with line and column, and
 //! the `beamdyn-read` command.
+mod common;
+
 use nalgebra::Matrix6;
 use section_service::blade::{output, MeshReport, StationResult};
 use section_service::files::{from_beamdyn, parse_beamdyn_blade, to_beamdyn, DampType};
-use section_service::mesh::{rectangle, ElementKind};
-use shared::Material;
 use std::path::PathBuf;
 use std::process::Command;
 use test_support::{assert_success, one_line_error, scratch_path};
@@ -154,34 +154,7 @@ fn station(eta: f64, mesh: &shared::Mesh) -> StationResult {
 #[test]
 fn the_blade_writer_read_back_gives_the_matrices_exactly() {
     // An off-axis ply and an off-centre foam strip make every entry of K and M nonzero.
-    let mut mesh = rectangle(
-        0.3,
-        0.1,
-        6,
-        2,
-        ElementKind::Quad8,
-        "ply",
-        section_service::materials::cfrp_ply(),
-    )
-    .unwrap();
-    mesh.materials.insert(
-        "foam".into(),
-        Material::Isotropic {
-            E: 0.1e9,
-            nu: 0.3,
-            rho: 100.0,
-        },
-    );
-    for (k, e) in mesh.elements.iter_mut().enumerate() {
-        e.theta3_deg = 25.0;
-        if k % 3 == 0 {
-            e.material = "foam".into();
-        }
-    }
-    for p in &mut mesh.nodes {
-        p[0] += 0.04;
-        p[1] -= 0.01;
-    }
+    let mesh = common::asymmetric_ply_foam_mesh();
     let mut thin = mesh.clone();
     for p in &mut thin.nodes {
         p[1] *= 0.7;

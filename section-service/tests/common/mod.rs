@@ -308,3 +308,39 @@ pub fn assert_thick_tube_references(s: &Section) {
     assert_sig(k[(2, 2)], 4.682e9, 4, "thick tube K33");
     assert_sig(s.properties.mass_matrix[4][4], 17.59, 4, "thick tube M55");
 }
+
+/// A 0.3 x 0.1 m two-material section off the origin (CFRP ply at θ3 = 25° with every third element foam,
+/// 6x2 Q8, shifted by (0.04, −0.01) m): asymmetric and anisotropic, so every entry of its K6 and M6 is
+/// nonzero (the frame-change tests of the BeamDyn writer and reader use it).
+pub fn asymmetric_ply_foam_mesh() -> Mesh {
+    use section_service::mesh::{rectangle, ElementKind};
+    let mut mesh = rectangle(
+        0.3,
+        0.1,
+        6,
+        2,
+        ElementKind::Quad8,
+        "ply",
+        section_service::materials::cfrp_ply(),
+    )
+    .unwrap();
+    mesh.materials.insert(
+        "foam".into(),
+        Material::Isotropic {
+            E: 0.1e9,
+            nu: 0.3,
+            rho: 100.0,
+        },
+    );
+    for (k, e) in mesh.elements.iter_mut().enumerate() {
+        e.theta3_deg = 25.0;
+        if k % 3 == 0 {
+            e.material = "foam".into();
+        }
+    }
+    for p in &mut mesh.nodes {
+        p[0] += 0.04;
+        p[1] -= 0.01;
+    }
+    mesh
+}
