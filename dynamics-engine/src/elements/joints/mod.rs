@@ -115,6 +115,20 @@ pub(crate) struct Side<T> {
 }
 
 impl<T: Real> Side<T> {
+    /// A node's state as a side, or the ground's (at the origin, unturned) for `None`.
+    fn of(n: Option<&Node>) -> Side<T> {
+        match n {
+            Some(n) => Side {
+                x: G3::from_f(&n.x),
+                q: G33::from_f(&n.q),
+            },
+            None => Side {
+                x: G3::zero(),
+                q: G33::identity(),
+            },
+        }
+    }
+
     /// The side after the increment `u = [Δx, r]` (Cayley update of the triad).
     fn advance(&self, u: &[T]) -> Side<T> {
         Side {
@@ -174,17 +188,7 @@ impl Joint {
 
     /// The slide of a prismatic-type joint at the current state (m).
     pub(crate) fn slide_now(&self, na: Option<&Node>, nb: &Node) -> f64 {
-        let side = |n: Option<&Node>| match n {
-            Some(n) => Side {
-                x: G3::from_f(&n.x),
-                q: G33::from_f(&n.q),
-            },
-            None => Side {
-                x: G3::zero(),
-                q: G33::identity(),
-            },
-        };
-        self.slide::<f64>(&side(na), &side(Some(nb)))
+        self.slide::<f64>(&Side::of(na), &Side::of(Some(nb)))
     }
 
     /// The spring's coordinate at the current state: the slide, or the unwrapped angle (which the
@@ -464,20 +468,8 @@ impl Joint {
         c: &mut [T],
         et: &mut [f64],
     ) {
-        let sa = match na {
-            Some(n) => Side {
-                x: G3::from_f(&n.x),
-                q: G33::from_f(&n.q),
-            },
-            None => Side {
-                x: G3::zero(),
-                q: G33::identity(),
-            },
-        };
-        let sb = Side {
-            x: G3::from_f(&nb.x),
-            q: G33::from_f(&nb.q),
-        };
+        let sa = Side::<T>::of(na);
+        let sb = Side::<T>::of(Some(nb));
         let n = self.n_rows();
         let zero6 = [T::c(0.0); 6];
         let mut dummy = [T::c(0.0); 12];
