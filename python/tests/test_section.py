@@ -293,7 +293,7 @@ def test_strain_errors_name_the_state(seed_section):
     assert err.value.field == "outputs[1]"
     with pytest.raises(vamflex.StrainError) as err:
         seed_section.recover(strains=[0, 0, 0, np.inf, 0, 0])
-    assert (err.value.field, err.value.code) == ("strains[3]", "strain_out_of_range")
+    assert (err.value.field, err.value.code) == ("strains[3]", "not_finite")
     with pytest.raises(vamflex.StrainError) as err:
         seed_section.recover(strains=np.zeros(6), forces=np.zeros(6))
     assert err.value.code == "strains_or_forces"
