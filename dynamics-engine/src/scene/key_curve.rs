@@ -73,6 +73,12 @@ impl Spline {
         Spline { y: y.to_vec(), m }
     }
 
+    /// The second derivative on interval `k` at `u = t − t_k` (interval length `h`).
+    fn second(&self, k: usize, h: f64, u: f64) -> f64 {
+        let (m0, m1) = (self.m[k], self.m[k + 1]);
+        m0 + u * (m1 - m0) / h
+    }
+
     /// Value and first derivative on interval `k` at `u = t − t_k` (interval length `h`).
     fn eval(&self, k: usize, h: f64, u: f64) -> (f64, f64) {
         let (y0, y1, m0, m1) = (self.y[k], self.y[k + 1], self.m[k], self.m[k + 1]);
@@ -241,6 +247,35 @@ impl KeyCurve {
         (x, Matrix3::from_columns(&[e1, e2, e1.cross(&e2)]))
     }
 
+    /// The twist rate and curvatures `[k1, k2, k3]` (rad/m) of the section triad at arclength `s`, in
+    /// the section axes: the triad turns as `e_i' = K × e_i` along the line and `k_i = K · e_i`, the
+    /// convention of the section analysis's `initial_curvature` (so `k3 = e2 · e1'`, `k2 = −e3 · e1'`,
+    /// `k1 = e3 · e2'`). From the spline's first and second derivatives, no differencing: with `r' =
+    /// dr/dt`, `e1' = (r'' − e1 (e1 · r'')) / |r'|²`; the hint frame `(b2, b3)` turns about `e1` at
+    /// `τ = b3 · b2' = −(e1 · h)(b3 · e1') / |h − e1 (e1 · h)|` and the twist adds `φ' = (dφ/dt) / |r'|`,
+    /// so `k1 = φ' + τ`. A natural spline has zero second derivative at its ends, so the line's
+    /// curvature is zero there.
+    pub fn curvature(&self, s: f64) -> [f64; 3] {
+        let (k, u) = self.at_arclength(s);
+        let h = self.h(k);
+        let d1 = self.derivative(k, u);
+        let d2 = V3::new(
+            self.x[0].second(k, h, u),
+            self.x[1].second(k, h, u),
+            self.x[2].second(k, h, u),
+        );
+        let speed = d1.norm();
+        let (_, q) = self.frame(s);
+        let e1 = d1 / speed;
+        let de1 = (d2 - e1 * e1.dot(&d2)) / (speed * speed);
+        let v = self.e2 - e1 * e1.dot(&self.e2);
+        let b3 = e1.cross(&v.normalize());
+        let tau = -e1.dot(&self.e2) * b3.dot(&de1) / v.norm();
+        let dphi = self.twist.eval(k, h, u).1 / speed;
+        let (e2, e3) = (q.column(1).into_owned(), q.column(2).into_owned());
+        [dphi + tau, -e3.dot(&de1), e2.dot(&de1)]
+    }
+
     /// The arclength fraction of each key point.
     pub fn key_eta(&self) -> Vec<f64> {
         let l = self.length();
@@ -288,6 +323,35 @@ mod tests {
         let r = (x - V3::new(0.0, 2.0, 0.0)).norm();
         assert!((r - 2.0).abs() < 1e-5, "{r}");
         assert!((x.x - x.y * 0.0 - 2.0 * std::f64::consts::FRAC_PI_4.sin()).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_triad_turns_with_the_curvature_it_reports() {
+        // a helix-like spatial curve with a twist: k from the spline's derivatives against the
+        // triad's own change, e_i(s + δ) − e_i(s − δ) ≈ 2δ K × e_i, K = Σ k_i e_i (central differences)
+        let pts: Vec<[f64; 3]> = (0..7)
+            .map(|k| {
+                let a = 0.4 * k as f64;
+                [a.cos(), a.sin(), 0.3 * a]
+            })
+            .collect();
+        let c = KeyCurve::new(&pts, Some(&[0.0, 10.0, 25.0, 30.0, 20.0, 5.0, 0.0]), V3::x()).unwrap();
+        let d = 1e-5;
+        for &s in &[0.3, 0.9, 1.7] {
+            let k = c.curvature(s);
+            let (_, q) = c.frame(s);
+            let big_k = q * V3::new(k[0], k[1], k[2]);
+            let (_, qa) = c.frame(s - d);
+            let (_, qb) = c.frame(s + d);
+            for i in 0..3 {
+                let fd = (qb.column(i) - qa.column(i)) / (2.0 * d);
+                let want = big_k.cross(&q.column(i));
+                assert!((fd - want).norm() < 1e-6, "s {s} e{}: {fd} vs {want}", i + 1);
+            }
+        }
+        // the natural end: zero curvature, the twist rate alone
+        let k0 = c.curvature(0.0);
+        assert!(k0[1].abs() < 1e-12 && k0[2].abs() < 1e-12, "{k0:?}");
     }
 
     #[test]

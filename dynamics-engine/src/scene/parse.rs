@@ -1193,6 +1193,38 @@ impl Body {
         })
     }
 
+    /// The initial twist rate and curvatures at the arclength fraction `eta`, as
+    /// [`initial_curvature`](Self::initial_curvature) gives them: an arc's everywhere; on a key-point
+    /// line, its triad's rate of turn there in the section axes (`KeyCurve::curvature`), `None` where it
+    /// is exactly zero (a straight untwisted stretch is the straight body's section); a straight body
+    /// none.
+    pub fn initial_curvature_at(&self, eta: f64) -> Option<shared::InitialCurvature> {
+        if self.key_points.is_none() {
+            return self.initial_curvature();
+        }
+        let c = self.key_curve()?;
+        let [k1, k2, k3] = c.curvature(eta * c.length());
+        (k1 != 0.0 || k2 != 0.0 || k3 != 0.0).then_some(shared::InitialCurvature { k1, k2, k3 })
+    }
+
+    /// The mesh of the `mesh` station section `s` at `eta` as the engine analyses it, with the line's
+    /// [`initial_curvature_at`](Self::initial_curvature_at) that station.
+    pub fn station_mesh(
+        &self,
+        s: &Section,
+        eta: f64,
+    ) -> Option<Result<shared::Mesh, serde_json::Error>> {
+        let m = s.mesh.as_ref()?;
+        Some(
+            serde_json::from_value::<shared::Mesh>(m.clone()).map(|mut mesh| {
+                if let Some(k) = self.initial_curvature_at(eta) {
+                    mesh.initial_curvature = Some(k);
+                }
+                mesh
+            }),
+        )
+    }
+
     /// The mesh of a `mesh` section as the engine analyses it: the scene's Mesh JSON with the body's
     /// [`initial_curvature`](Self::initial_curvature). `None` for other sections.
     pub fn section_mesh(&self) -> Option<Result<shared::Mesh, serde_json::Error>> {

@@ -433,14 +433,7 @@ fn stations(f: &str, b: &Body, list: &[Station]) -> R {
         }
         let fs = format!("{f}[{k}].section");
         let s = &st.section;
-        if b.key_points.is_some() && s.mesh.is_some() {
-            return err(
-                format!("{fs}.mesh"),
-                "a body given by key_points takes inline or section_id stations (a mesh would need \
-                 the line's curvature and twist)",
-            );
-        }
-        section_in(&fs, s, b.mesh_of(s))?;
+        section_in(&fs, s, b.station_mesh(s, st.eta))?;
     }
     Ok(())
 }

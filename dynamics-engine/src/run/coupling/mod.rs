@@ -30,6 +30,7 @@ mod laws;
 mod passes;
 mod report;
 mod sources;
+mod station_outer;
 
 pub use history::{relative_change, History, StrainChange, MAX_TIME_SAMPLES};
 pub use passes::VERIFY_SAMPLES;
@@ -84,12 +85,12 @@ pub fn run_coupled_on(
     let source = open_source(opts)?;
     let mut skipped = Vec::new();
     // mesh and section_id stations become inline (K6 and mass) in the scene the passes build; their
-    // trapeze laws go to the `inline` pass as point laws
-    let (resolved, stations) = sources::resolve_stations(scene, source.as_ref(), &mut skipped)?;
+    // trapeze laws go to the `inline` pass as point laws, their secants to the `outer` passes
+    let (resolved, stations, station_info) = sources::resolve_stations(scene, source.as_ref())?;
     let scene = resolved.as_ref().unwrap_or(scene);
-    let sections = sources::resolve_all(scene, source.as_ref(), &mut skipped)?;
+    let sections = sources::resolve_all(scene, source.as_ref(), &mut skipped, &station_info)?;
     let mut run = Coupled::new(scene, opts, source, sections, skipped);
-    run.set_station_laws(stations);
+    run.set_stations(stations);
     let mut out = match scene.coupling.mode {
         CouplingMode::Linear => run.linear(grid)?,
         CouplingMode::Inline => run.inline(grid)?,
@@ -108,7 +109,7 @@ pub fn run_coupled_on(
 pub fn modal_laws(scene: &Scene, opts: &RunOptions) -> Result<Vec<BodyLaw>, RunError> {
     let source = open_source(opts)?;
     let mut skipped = Vec::new();
-    let (sections, _) = sources::resolve_all(scene, source.as_ref(), &mut skipped)?;
+    let (sections, _) = sources::resolve_all(scene, source.as_ref(), &mut skipped, &[])?;
     sections
         .into_iter()
         .enumerate()

@@ -8,13 +8,14 @@ use super::super::{RunOptions, RunOutput};
 use super::history::{relative_change, History, MAX_TIME_SAMPLES};
 use super::laws::{frozen_laws, predicted_correction, QueriedForces};
 use super::report::{linear_vs_nonlinear, pass_record, CouplingReport};
-use super::sources::BodySection;
+use super::sources::{BodySection, StationSet};
+use super::station_outer;
 use super::CouplingData;
 use crate::elements::TimedLaw;
 use crate::integrators::Replay;
 use crate::model::{BeamStations, V6};
 use crate::output::Skipped;
-use crate::scene::{BodyLaw, ValidScene};
+use crate::scene::{BodyLaw, CouplingMode, ValidScene};
 use crate::section_source::SectionSource;
 use shared::matrix::vec6_from_na;
 use shared::{LawModel, LawOutput};
@@ -38,12 +39,26 @@ pub(super) struct Coupled<'a> {
     histories: Vec<History>,
     /// Per body: the stations' laws each Gauss point reads in the `inline` pass (`None`: the body's own).
     station_laws: Vec<Option<BeamStations>>,
+    /// Per body: its resolved stations (`None`: a body with one section or inline stations only).
+    stations: Vec<Option<StationSet>>,
 }
 
 impl<'a> Coupled<'a> {
-    /// The stations' laws of the `inline` pass (`sources::resolve_stations`).
-    pub fn set_station_laws(&mut self, laws: Vec<Option<BeamStations>>) {
-        self.station_laws = laws;
+    /// The resolved stations (`sources::resolve_stations`): their laws are the `inline` pass's point
+    /// laws, their secants the `outer` passes'.
+    pub fn set_stations(&mut self, stations: Vec<Option<StationSet>>) {
+        if self.scene.coupling.mode == CouplingMode::Inline {
+            self.station_laws = stations
+                .iter()
+                .map(|s| s.as_ref().map(|s| s.laws.clone()))
+                .collect();
+        }
+        self.stations = stations;
+    }
+
+    /// Body `b`'s resolved stations, if any.
+    fn station_set(&self, b: usize) -> Option<&StationSet> {
+        self.stations.get(b).and_then(Option::as_ref)
     }
 
     pub fn new(
@@ -68,6 +83,7 @@ impl<'a> Coupled<'a> {
             skipped,
             histories: Vec::new(),
             station_laws: Vec::new(),
+            stations: Vec::new(),
         }
     }
 
@@ -277,20 +293,17 @@ impl<'a> Coupled<'a> {
         let tol = self.scene.coupling.tolerance;
         let mut nonlinear = vec![false; self.nb()];
         for b in 0..self.nb() {
-            let Some(r) = self.sections[b].resolved.as_ref() else {
-                continue;
-            };
             if hist1.e.is_empty() {
                 continue;
             }
-            let c = match self.trapeze(b) {
-                Some(t) => predicted_correction(|e| t.forces(e), &r.k6(), &hist1.e[b]),
-                // the source serves no closed form (a service without /law trapeze data): predict with
-                // its batched forces at a time sample of the history instead (counted as queries)
-                None => {
-                    let q = QueriedForces::new(self.source.as_ref(), &r.section_id, hist1, b)?;
-                    predicted_correction(|e| q.forces(e), &r.k6(), &q.hist)
-                }
+            let c = if let Some(set) = self.station_set(b) {
+                let length = self.scene.bodies[b].length();
+                station_outer::predicted(set, self.source.as_ref(), hist1, b, length)?
+            } else {
+                let Some(r) = self.sections[b].resolved.as_ref() else {
+                    continue;
+                };
+                self.body_correction(b, r, hist1)?
             };
             self.report.predicted_correction[b] = Some(c);
             if c < tol {
@@ -313,6 +326,24 @@ impl<'a> Coupled<'a> {
         Ok(nonlinear)
     }
 
+    /// The predicted correction of body `b` with its one resolved section `r` over `hist1`.
+    fn body_correction(
+        &self,
+        b: usize,
+        r: &crate::section_source::ResolvedSection,
+        hist1: &History,
+    ) -> Result<f64, RunError> {
+        Ok(match self.trapeze(b) {
+                Some(t) => predicted_correction(|e| t.forces(e), &r.k6(), &hist1.e[b]),
+                // the source serves no closed form (a service without /law trapeze data): predict with
+                // its batched forces at a time sample of the history instead (counted as queries)
+                None => {
+                    let q = QueriedForces::new(self.source.as_ref(), &r.section_id, hist1, b)?;
+                    predicted_correction(|e| q.forces(e), &r.k6(), &q.hist)
+                }
+        })
+    }
+
     /// The frozen point laws of the `nonlinear` bodies at the strains of `prev`, one batched query per
     /// section (bodies with identical sections share it); returns them and the number of states sent.
     fn frozen_point_laws(
@@ -324,6 +355,14 @@ impl<'a> Coupled<'a> {
         let mut queried = 0;
         let mut groups: Vec<(&str, Vec<usize>)> = Vec::new();
         for b in (0..self.nb()).filter(|&b| nonlinear[b]) {
+            if let Some(set) = self.station_set(b) {
+                let length = self.scene.bodies[b].length();
+                let (laws, n) =
+                    station_outer::frozen(set, self.source.as_ref(), prev, b, length)?;
+                point_laws[b] = Some(laws);
+                queried += n;
+                continue;
+            }
             let id = self.sections[b]
                 .resolved
                 .as_ref()

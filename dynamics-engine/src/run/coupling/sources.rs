@@ -4,6 +4,7 @@ use super::super::error::RunError;
 use super::super::RunOptions;
 use crate::model::{BeamStations, StationLaw};
 use crate::output::Skipped;
+use crate::model::M6;
 use crate::scene::{Body, BodyLaw, CouplingMode, Scene, SceneError, Section, ValidScene};
 use crate::section_source::embedded::EmbeddedSource;
 use crate::section_source::http_client::{HttpConfig, HttpSource};
@@ -106,18 +107,35 @@ fn linear_law(field: String, b: &Body, r: Option<&ResolvedSection>) -> Result<Bo
     }
 }
 
+/// The resolved stations of one body: their laws (the closed-form trapeze law of a resolved station
+/// when the source serves one, the 6x6 of an inline one) and masses, and per station its section id
+/// (`None`: inline) and zero-strain stiffness.
+#[derive(Clone)]
+pub(super) struct StationSet {
+    pub laws: BeamStations,
+    pub ids: Vec<Option<String>>,
+    pub k6: Vec<M6>,
+}
+
 /// The scene with every mesh or `section_id` station resolved through `source` into an inline section
-/// (its `K6` and mass; `None` when the scene has no such station), and per body the stations' laws for
-/// the `inline` mode (the closed-form trapeze law of a resolved station, the 6x6 of an inline one; `None`
-/// for a body without resolved stations).
+/// (its `K6` and mass; `None` when the scene has no such station), per body its [`StationSet`] (`None`
+/// for a body without resolved stations) and per body the report entries of its stations (empty for
+/// the others).
 #[allow(clippy::type_complexity)]
 pub(super) fn resolve_stations(
     scene: &ValidScene,
     source: &dyn SectionSource,
-    skipped: &mut Vec<Skipped>,
-) -> Result<(Option<ValidScene>, Vec<Option<BeamStations>>), RunError> {
+) -> Result<
+    (
+        Option<ValidScene>,
+        Vec<Option<StationSet>>,
+        Vec<Vec<serde_json::Value>>,
+    ),
+    RunError,
+> {
     let mut out = scene.clone().into_scene();
-    let mut laws = vec![None; scene.bodies.len()];
+    let mut sets = vec![None; scene.bodies.len()];
+    let mut info = vec![Vec::new(); scene.bodies.len()];
     let mut any = false;
     for (i, b) in scene.bodies.iter().enumerate() {
         let Some(list) = &b.stations else { continue };
@@ -125,14 +143,19 @@ pub(super) fn resolve_stations(
             continue;
         }
         any = true;
-        let mut st = BeamStations {
-            eta: Vec::new(),
-            laws: Vec::new(),
-            mass: Vec::new(),
+        let mut st = StationSet {
+            laws: BeamStations {
+                eta: Vec::new(),
+                laws: Vec::new(),
+                mass: Vec::new(),
+            },
+            ids: Vec::new(),
+            k6: Vec::new(),
         };
         for (k, s) in list.iter().enumerate() {
             let field = format!("bodies[{i}].stations[{k}].section");
-            let r = if let Some(parsed) = b.mesh_of(&s.section) {
+            let curvature = b.initial_curvature_at(s.eta);
+            let r = if let Some(parsed) = b.station_mesh(&s.section, s.eta) {
                 let mesh = parsed.map_err(|source| RunError::Mesh {
                     field: format!("{field}.mesh"),
                     source,
@@ -151,14 +174,25 @@ pub(super) fn resolve_stations(
             } else {
                 None
             };
-            st.eta.push(s.eta);
+            st.laws.eta.push(s.eta);
             match r {
                 Some(r) => {
-                    st.mass.push(r.mass());
-                    st.laws.push(match &r.trapeze {
+                    st.laws.mass.push(r.mass());
+                    st.k6.push(r.k6());
+                    st.laws.laws.push(match &r.trapeze {
                         Some(t) => StationLaw::Law(t.clone()),
                         None => StationLaw::Linear(r.k6()),
                     });
+                    info[i].push(serde_json::json!({
+                        "eta": s.eta, "section_id": r.section_id,
+                        "from": if s.section.mesh.is_some() { "mesh" } else { "section_id" },
+                        // what the analysis took from the reference line (null: none)
+                        "initial_curvature": if s.section.mesh.is_some() { curvature } else { None },
+                        "mass_per_length": r.properties.mass_per_length,
+                        "timoshenko_stiffness_diagonal":
+                            (0..6).map(|c| r.properties.timoshenko_stiffness[c][c]).collect::<Vec<_>>(),
+                    }));
+                    st.ids.push(Some(r.section_id.clone()));
                     out.bodies[i]
                         .stations
                         .as_mut()
@@ -172,35 +206,34 @@ pub(super) fn resolve_stations(
                 }
                 None => {
                     let k6 = s.section.stiffness.as_ref().map(mat6_to_na);
-                    st.laws.push(StationLaw::Linear(k6.unwrap_or_default()));
-                    st.mass
+                    st.laws
+                        .laws
+                        .push(StationLaw::Linear(k6.unwrap_or_default()));
+                    st.k6.push(k6.unwrap_or_default());
+                    st.laws
+                        .mass
                         .push(s.section.mass.as_ref().map(mat6_to_na).unwrap_or_default());
+                    st.ids.push(None);
+                    info[i].push(serde_json::json!({ "eta": s.eta, "from": "inline" }));
                 }
             }
         }
-        if scene.coupling.mode == CouplingMode::Outer {
-            skipped.push(Skipped {
-                what: format!("nonlinear law of body '{}'", b.name),
-                why:
-                    "sections at stations: the frozen secants of 'outer' are per body section; its \
-                      stations keep their K6 (mode 'inline' reads each station's trapeze law)"
-                        .into(),
-            });
-        }
-        laws[i] = (scene.coupling.mode == CouplingMode::Inline).then_some(st);
+        sets[i] = Some(st);
     }
     if !any {
-        return Ok((None, laws));
+        return Ok((None, sets, info));
     }
-    Ok((Some(ValidScene::new(out)?), laws))
+    Ok((Some(ValidScene::new(out)?), sets, info))
 }
 
 /// Resolve every body's section through `source` (identical sections once); returns the sections and
-/// their entries of the report's `sections`.
+/// their entries of the report's `sections`. `stations` holds per body the report entries of its
+/// resolved stations (`resolve_stations`; empty or missing for the others).
 pub(super) fn resolve_all(
     scene: &Scene,
     source: &dyn SectionSource,
     skipped: &mut Vec<Skipped>,
+    stations: &[Vec<serde_json::Value>],
 ) -> Result<(Vec<BodySection>, Vec<serde_json::Value>), RunError> {
     let mut out = Vec::new();
     let mut info = Vec::new();
@@ -229,6 +262,12 @@ pub(super) fn resolve_all(
                     "timoshenko_stiffness_diagonal":
                         (0..6).map(|k| r.properties.timoshenko_stiffness[k][k]).collect::<Vec<_>>(),
                 }));
+            }
+            // a body whose stations were resolved: its stations' laws couple (`Coupled::inline`,
+            // `Coupled::outer`), its entry lists them
+            None if stations.get(i).is_some_and(|s| !s.is_empty()) => {
+                info.push(serde_json::json!({ "body": b.name, "from": "stations",
+                                              "stations": stations[i] }));
             }
             None => {
                 if scene.coupling.mode != CouplingMode::Linear {
