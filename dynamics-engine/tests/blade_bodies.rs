@@ -586,7 +586,7 @@ fn bad_blade_bodies_are_refused_naming_the_field() {
             ],
         ),
         (
-            "mesh station on key points",
+            "mesh station with its own curvature",
             |s| {
                 let mesh = section_service::mesh::rectangle(
                     0.02,
@@ -598,9 +598,15 @@ fn bad_blade_bodies_are_refused_naming_the_field() {
                     test_support::steel(),
                 )
                 .unwrap();
+                let mut mesh = serde_json::to_value(mesh).unwrap();
+                // the key-point line sets each station's curvature and twist
+                mesh["initial_curvature"] = json!({ "k1": 0.1 });
                 s["bodies"][0]["stations"][1]["section"] = json!({ "mesh": mesh });
             },
-            vec!["bodies[0].stations[1].section.mesh", "key_points"],
+            vec![
+                "bodies[0].stations[1].section.mesh.initial_curvature",
+                "reference line",
+            ],
         ),
         (
             "bad section id station",

@@ -136,3 +136,281 @@ fn outer_with_two_different_mesh_stations_converges_to_inline() {
     let (ti, to) = (final_value(&inl, "tip"), final_value(&out, "tip"));
     assert!((to - ti).abs() <= 1e-3 * ti.abs(), "tip: outer {to} vs inline {ti}");
 }
+
+// ---- the reference line's curvature and twist at each mesh station -----------------------------------
+
+const R: f64 = 0.5;
+/// Centroid offset of the section from the reference line along x2, m (`coupling_curved_body.rs`).
+const C: f64 = 0.005;
+
+fn offset_mesh() -> shared::Mesh {
+    let mut mesh = rectangle(0.02, 0.01, 8, 4, ElementKind::Quad8, "steel", steel()).unwrap();
+    for p in &mut mesh.nodes {
+        p[0] += C;
+    }
+    mesh
+}
+
+/// A clamped body `body` in a one-step static scene in coupling mode `linear`, clamped at `root`.
+fn static_scene(body: Value, root: [f64; 3]) -> Value {
+    json!({
+        "name": "station-curvature",
+        "bodies": [body],
+        "joints": [{ "name": "root", "type": "clamp", "bodies": ["ground", "b"], "point": root }],
+        "integrator": { "scheme": "static", "load_steps": 1 },
+        "coupling": { "mode": "linear" },
+    })
+}
+
+/// The report's entries of the body's sections: the station list of a body with stations, else the
+/// one section.
+fn sections(json: &Value, tag: &str) -> Vec<Value> {
+    let cache = temp_dir(tag);
+    let out = run(json, cache.path());
+    let s = &report(&out)["sections"][0];
+    match s.get("stations") {
+        Some(list) => list.as_array().unwrap().clone(),
+        None => vec![s.clone()],
+    }
+}
+
+fn diagonal(entry: &Value) -> Vec<f64> {
+    entry["timoshenko_stiffness_diagonal"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+fn curvature(entry: &Value) -> Option<[f64; 3]> {
+    let k = &entry["initial_curvature"];
+    (!k.is_null()).then(|| ["k1", "k2", "k3"].map(|c| k[c].as_f64().unwrap_or(0.0)))
+}
+
+/// The library's Timoshenko diagonal of `mesh` with the initial curvature `k`.
+fn library_diagonal(mesh: &shared::Mesh, k: Option<[f64; 3]>) -> Vec<f64> {
+    let mut m = mesh.clone();
+    m.initial_curvature = k.map(|[k1, k2, k3]| shared::InitialCurvature { k1, k2, k3 });
+    let p = section_service::analyze(&m, &shared::api::SectionOptions::default())
+        .unwrap()
+        .properties;
+    (0..6).map(|i| p.timoshenko_stiffness[i][i]).collect()
+}
+
+/// `n` key points on the quarter circle of radius `r` about the z axis from `(r, 0, 0)` to `(0, r, 0)`.
+fn circle_points(r: f64, n: usize) -> Value {
+    let pts: Vec<[f64; 3]> = (0..n)
+        .map(|k| {
+            let a = std::f64::consts::FRAC_PI_2 * k as f64 / (n - 1) as f64;
+            [r * a.cos(), r * a.sin(), 0.0]
+        })
+        .collect();
+    json!(pts)
+}
+
+/// A key-point body on the quarter circle of radius `r` with mesh stations at `eta`; its hint
+/// `(−1, −1, 0)` has a positive component toward the centre all along, so x2 points there, as an arc
+/// body's does.
+fn circle_body(r: f64, mesh: &shared::Mesh, eta: &[f64]) -> Value {
+    let st: Vec<Value> = eta
+        .iter()
+        .map(|&e| json!({ "eta": e, "section": { "mesh": mesh } }))
+        .collect();
+    json!({ "name": "b", "key_points": circle_points(r, 13), "e2": [-1, -1, 0], "elements": 4,
+            "order": 2, "stations": st })
+}
+
+#[test]
+fn key_points_on_a_circle_give_their_mesh_stations_the_arc_curvature_and_section() {
+    let mesh = offset_mesh();
+    let st = sections(
+        &static_scene(circle_body(R, &mesh, &[0.0, 0.5, 1.0]), [R, 0.0, 0.0]),
+        "station-circle",
+    );
+    let arc = sections(
+        &static_scene(
+            json!({ "name": "b", "points": [[R, 0, 0]], "elements": 2, "order": 2,
+                    "arc": { "center": [0, 0, 0], "axis": [0, 0, 1], "angle_deg": 90.0 },
+                    "section": { "mesh": mesh } }),
+            [R, 0.0, 0.0],
+        ),
+        "station-arc",
+    );
+    let straight = sections(
+        &static_scene(
+            json!({ "name": "b", "points": [[R, 0, 0], [R, 0.5, 0]], "elements": 2, "order": 2,
+                    "e2": [-1, 0, 0], "section": { "mesh": mesh } }),
+            [R, 0.0, 0.0],
+        ),
+        "station-straight",
+    );
+    // mid span: k3 = 1/R to the spline's accuracy (the natural spline's end condition, zero curvature,
+    // decays into the span: measured |k3 R − 1| ≈ 9e-4 with 13 key points), no twist and no curvature
+    // out of the plane of the line and the hint
+    let k = curvature(&st[1]).expect("a curved station");
+    eprintln!("mid-span station k = {k:?}, 1/R = {}", 1.0 / R);
+    assert_eq!([k[0], k[1]], [0.0, 0.0]);
+    let dk = (k[2] * R - 1.0).abs();
+    assert!(dk < 2e-3, "{k:?}");
+    // its section is the library's at that curvature, to the bit, and the arc body's to the size of
+    // dk: the metric 1 − k3 x2 moves by at most dk·k3·r_max (r_max ≈ 0.016 m, the farthest node), and the
+    // stiffnesses with it (measured: 2.4e-5 on GA3 for dk = 8.7e-4, a bound of 2·dk·k3·r_max = 5.6e-5)
+    let d = diagonal(&st[1]);
+    assert_eq!(d, library_diagonal(&mesh, Some(k)));
+    let arc_d = diagonal(&arc[0]);
+    let bound = 2.0 * dk * 0.016 / R;
+    for c in 0..6 {
+        assert!(
+            (d[c] - arc_d[c]).abs() < bound * arc_d[c],
+            "{c}: {} vs {}",
+            d[c],
+            arc_d[c]
+        );
+    }
+    assert_ne!(d, diagonal(&straight[0]));
+    // the natural spline's ends are straight (zero second derivative): the end stations get the
+    // straight body's section, the same content hash
+    for e in [&st[0], &st[2]] {
+        assert!(curvature(e).is_none(), "{e}");
+        assert_eq!(e["section_id"], straight[0]["section_id"]);
+    }
+}
+
+#[test]
+fn a_straight_twisted_key_point_body_gives_its_stations_the_twist_rate() {
+    let mesh = offset_mesh();
+    let body = |twist: f64| {
+        json!({ "name": "b", "key_points": [[0, 0, 0], [2, 0, 0]], "twist_deg": [0, twist],
+                "e2": [0, 1, 0], "elements": 4, "order": 2,
+                "stations": [{ "eta": 0.0, "section": { "mesh": mesh } },
+                             { "eta": 1.0, "section": { "mesh": mesh } }] })
+    };
+    let st = sections(&static_scene(body(90.0), [0.0; 3]), "station-twist");
+    let want = std::f64::consts::FRAC_PI_2 / 2.0;
+    for e in &st {
+        let k = curvature(e).expect("a twisted station");
+        // a straight line: dφ/ds = Δφ / L, to the round-off of |dr/dt| = 1
+        assert!((k[0] - want).abs() <= 4.0 * f64::EPSILON * want, "{k:?}");
+        assert_eq!([k[1], k[2]], [0.0, 0.0]);
+        assert_eq!(diagonal(e), library_diagonal(&mesh, Some(k)));
+    }
+    assert_eq!(st[0]["section_id"], st[1]["section_id"]);
+    // untwisted: no curvature, and the straight body's section (the same content hash)
+    let flat = sections(&static_scene(body(0.0), [0.0; 3]), "station-flat");
+    let plain = sections(
+        &static_scene(
+            json!({ "name": "b", "points": [[0, 0, 0], [2, 0, 0]], "e2": [0, 1, 0], "elements": 4,
+                    "order": 2, "section": { "mesh": mesh } }),
+            [0.0; 3],
+        ),
+        "station-plain",
+    );
+    for e in &flat {
+        assert!(curvature(e).is_none(), "{e}");
+        assert_eq!(e["section_id"], plain[0]["section_id"]);
+    }
+    assert_ne!(st[0]["section_id"], plain[0]["section_id"]);
+}
+
+#[test]
+fn a_key_point_line_tighter_than_a_station_section_is_refused_naming_the_station() {
+    // r_max ≈ 0.016 m: a circle of radius 0.01 m puts its centre inside the mid-span section
+    let json = static_scene(
+        circle_body(0.01, &offset_mesh(), &[0.0, 0.5, 1.0]),
+        [0.01, 0.0, 0.0],
+    );
+    let e = ValidScene::from_json(&json.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bodies[0].stations[1].section.mesh.initial_curvature"),
+        "{e}"
+    );
+}
+
+// ---- 3-D recovery on a body with stations ------------------------------------------------------------
+
+/// The strip of the coupling tests in mode `mode` with the recovery request `request`.
+fn recovery_scene(mode: &str, section: (&str, Value), request: Value) -> Value {
+    let mut json = strip_scene(mode, section);
+    json["recovery"] = json!([request]);
+    json
+}
+
+fn stresses(r: &dynamics_engine::output::recovery::RecoveryResult) -> Vec<[f64; 6]> {
+    r.output
+        .elements
+        .iter()
+        .flat_map(|e| e.gauss_points.iter().chain(&e.nodes))
+        .map(|p| p.stress_beam)
+        .collect()
+}
+
+#[test]
+fn a_body_with_two_identical_stations_recovers_the_fields_of_its_one_section() {
+    let cache = temp_dir("station-recovery");
+    let mesh = strip_mesh(0.05);
+    let request = json!({ "body": "strip", "station": 0.3, "times": [0.01, 0.03], "model": "trapeze" });
+    for mode in ["linear", "outer"] {
+        let one = run(
+            &recovery_scene(mode, ("section", json!({ "mesh": mesh })), request.clone()),
+            cache.path(),
+        );
+        let two = run(
+            &recovery_scene(mode, stations(&mesh, &mesh), request.clone()),
+            cache.path(),
+        );
+        assert_eq!(one.recoveries.len(), 2);
+        assert_eq!(two.recoveries.len(), 2);
+        for (a, b) in one.recoveries.iter().zip(&two.recoveries) {
+            assert_eq!(a.section_id, b.section_id);
+            // the nearest station to 0.3 is the root's
+            assert_eq!(b.section_station, Some((0, 0.0)));
+            assert_eq!(a.section_station, None);
+            let (sa, sb) = (stresses(a), stresses(b));
+            let scale = sa.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(scale > 0.0);
+            let diff = sa
+                .iter()
+                .flatten()
+                .zip(sb.iter().flatten())
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            // the same strains to the round-off of (1 − w) K + w K and Newton's 1e-10
+            assert!(diff <= 1e-8 * scale, "{mode} t {}: {diff:e} of {scale:e}", a.state.time);
+        }
+    }
+}
+
+#[test]
+fn recovery_at_a_station_without_a_mesh_is_refused_naming_the_request() {
+    let mesh = strip_mesh(0.05);
+    let inline = json!({ "stiffness": common_diag(1e6), "mass": common_diag(1.0) });
+    let json = recovery_scene(
+        "linear",
+        (
+            "stations",
+            json!([{ "eta": 0.0, "section": { "mesh": mesh } }, { "eta": 1.0, "section": inline }]),
+        ),
+        json!({ "body": "strip", "station": 0.8, "times": [0.01] }),
+    );
+    let e = ValidScene::from_json(&json.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("recovery[0].station") && e.contains("stations[1]"),
+        "{e}"
+    );
+    // near the root the mesh station is read: the scene is valid
+    let mut ok = json.clone();
+    ok["recovery"][0]["station"] = json!(0.2);
+    ValidScene::from_json(&ok.to_string()).unwrap();
+}
+
+fn common_diag(d: f64) -> Value {
+    let mut m = vec![vec![0.0; 6]; 6];
+    for (k, row) in m.iter_mut().enumerate() {
+        row[k] = d;
+    }
+    json!(m)
+}

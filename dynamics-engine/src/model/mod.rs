@@ -60,7 +60,7 @@ pub use spec::{
     BeamGeometry, BeamHandle, BeamSpec, ElementOrder, Energies, JointFrame, JointKind, JointSpec,
     LoadSpec, NodeSpec, SectionState, SpringDamper,
 };
-pub use stations::{BeamStations, StationLaw};
+pub use stations::{nearest_station, BeamStations, StationLaw};
 
 use crate::elements::beam::Element;
 use crate::elements::joints::Joint;

@@ -80,6 +80,17 @@ impl BeamStations {
     }
 }
 
+/// The index of the station in `eta` (ascending) nearest to `x`, the one toward the start at a tie.
+pub fn nearest_station(eta: &[f64], x: f64) -> usize {
+    let mut best = 0;
+    for (k, e) in eta.iter().enumerate() {
+        if (e - x).abs() < (eta[best] - x).abs() {
+            best = k;
+        }
+    }
+    best
+}
+
 impl BeamStations {
     /// [`BeamStations::law_at`] as a Gauss point's own law (`Model::set_point_laws`).
     pub fn point_law_at(&self, eta: f64) -> Arc<dyn crate::elements::TimedLaw> {

@@ -39,6 +39,9 @@ pub struct RecoveryResult {
     /// Fraction of the length, as requested.
     pub station: f64,
     pub section_id: String,
+    /// On a body with stations: the index and `eta` of the station whose section was recovered (the
+    /// nearest to the requested point; `None` on a body with one section).
+    pub section_station: Option<(usize, f64)>,
     pub state: RecoveryState,
     pub output: RecoverOutput,
 }

@@ -179,13 +179,17 @@ fn write_extra_outputs(
                 let f = r.state.forces;
                 let scale = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 let diff = (0..6).fold(0.0f64, |m, c| m.max((res[c] - f[c]).abs()));
-                serde_json::json!({
+                let mut entry = serde_json::json!({
                     "request": r.request, "body": r.body, "station": r.station, "t": r.state.time,
                     "peak": r.state.peak, "model": r.output.model,
                     "section_id": r.section_id, "strains": r.state.strains, "engine_forces": f,
                     "stress_resultants": res,
                     "max_rel_diff": if scale > 0.0 { diff / scale } else { diff },
-                })
+                });
+                if let Some((k, eta)) = r.section_station {
+                    entry["section_station"] = serde_json::json!({ "index": k, "eta": eta });
+                }
+                entry
             })
             .collect();
         summary.recovery = Some(serde_json::Value::Array(list));

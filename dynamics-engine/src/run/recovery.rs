@@ -140,12 +140,44 @@ impl RecoveryProbe {
     }
 }
 
-/// Recover every sampled state through `source`; `section_ids[b]` is body `b`'s section id (validation
-/// guarantees one for every requested body).
+/// The section a body's recovery reads (`recover_all`).
+#[derive(Debug, Clone)]
+pub enum RecoverySection {
+    /// The body's one section, by id.
+    One(String),
+    /// A body with stations: per station its `eta` and section id (`None`: an inline 6x6).
+    Stations(Vec<(f64, Option<String>)>),
+}
+
+impl RecoverySection {
+    /// The section id at the arclength fraction `eta` and the station it comes from: the body's one
+    /// section, or the station nearest to `eta` (the one toward the root at a tie). `Err` names the
+    /// nearest station when it has no mesh or section id.
+    fn at(&self, eta: f64) -> Result<(String, Option<(usize, f64)>), (usize, f64)> {
+        match self {
+            RecoverySection::One(id) => Ok((id.clone(), None)),
+            RecoverySection::Stations(list) => {
+                let etas: Vec<f64> = list.iter().map(|s| s.0).collect();
+                let best = crate::model::nearest_station(&etas, eta);
+                let (e, id) = &list[best];
+                match id {
+                    Some(id) => Ok((id.clone(), Some((best, *e)))),
+                    None => Err((best, *e)),
+                }
+            }
+        }
+    }
+}
+
+/// Recover every sampled state through `source`; `sections[b]` is what body `b`'s recovery reads
+/// (validation guarantees one for every requested body). On a body with stations the 1-D strain is the
+/// engine's at the requested point (its Gauss points read the blend of two stations) and the field is
+/// recovered on the mesh of the station nearest to that point: fields on two different meshes cannot be
+/// blended point by point.
 pub fn recover_all(
     scene: &Scene,
     source: &dyn SectionSource,
-    section_ids: &[Option<String>],
+    sections: &[Option<RecoverySection>],
     states: &[RecoveryState],
 ) -> Result<Vec<RecoveryResult>, RunError> {
     let mut out = Vec::with_capacity(states.len());
@@ -155,7 +187,7 @@ pub fn recover_all(
         let b = scene.body_index(&r.body).ok_or_else(|| {
             SceneError::new(format!("{f}.body"), format!("unknown body '{}'", r.body))
         })?;
-        let id = section_ids.get(b).cloned().flatten().ok_or_else(|| {
+        let inline = || {
             SceneError::new(
                 format!("{f}.body"),
                 format!(
@@ -163,7 +195,23 @@ pub fn recover_all(
                     r.body
                 ),
             )
-        })?;
+        };
+        let (id, section_station) = sections
+            .get(b)
+            .cloned()
+            .flatten()
+            .ok_or_else(inline)?
+            .at(r.station)
+            .map_err(|(k, eta)| {
+                SceneError::new(
+                    format!("{f}.station"),
+                    format!(
+                        "the station nearest to {} is body '{}''s stations[{k}] (eta {eta}), an \
+                         inline 6x6; 3-D recovery needs a mesh or section_id there",
+                        r.station, r.body
+                    ),
+                )
+            })?;
         let output = source
             .recover(
                 &id,
@@ -182,6 +230,7 @@ pub fn recover_all(
             body: r.body.clone(),
             station: r.station,
             section_id: id,
+            section_station,
             state: st.clone(),
             output,
         });

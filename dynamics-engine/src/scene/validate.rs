@@ -127,6 +127,16 @@ impl ValidScene {
     }
 
     /// The scene, to be changed (and validated again).
+    /// `scene`, a valid scene's copy whose mesh and `section_id` stations were resolved into inline
+    /// sections by the coupling: validated without its recovery requests (a request reads the station's
+    /// mesh, which the copy no longer names), which the original's validation checked.
+    pub(crate) fn resolved_copy(mut scene: Scene) -> Result<ValidScene, SceneError> {
+        let recovery = std::mem::take(&mut scene.recovery);
+        validate(&scene)?;
+        scene.recovery = recovery;
+        Ok(ValidScene(scene))
+    }
+
     pub fn into_scene(self) -> Scene {
         self.0
     }
@@ -213,8 +223,17 @@ pub fn validate(scene: &Scene) -> R {
         let Some(b) = scene.body_index(&r.body) else {
             return err(format!("{f}.body"), format!("unknown body '{}'", r.body));
         };
-        let sec = &scene.bodies[b].section;
-        if sec.mesh.is_none() && sec.section_id.is_none() {
+        let body = &scene.bodies[b];
+        let sec = &body.section;
+        // a body with stations recovers on its nearest station's section (`recover_all`): at least one
+        // must have a mesh or section id; which one is checked against the station when it is known
+        let has_section = match body.station_list() {
+            Some(list) => list
+                .iter()
+                .any(|s| s.section.mesh.is_some() || s.section.section_id.is_some()),
+            None => sec.mesh.is_some() || sec.section_id.is_some(),
+        };
+        if !has_section {
             return err(
                 format!("{f}.body"),
                 format!(
@@ -224,6 +243,21 @@ pub fn validate(scene: &Scene) -> R {
             );
         }
         station(&format!("{f}.station"), r.station)?;
+        if let Some(list) = body.station_list() {
+            let etas: Vec<f64> = list.iter().map(|s| s.eta).collect();
+            let k = crate::model::nearest_station(&etas, r.station);
+            let s = &list[k].section;
+            if s.mesh.is_none() && s.section_id.is_none() {
+                return err(
+                    format!("{f}.station"),
+                    format!(
+                        "the station nearest to {} is body '{}''s stations[{k}] (eta {}), an inline \
+                         6x6; 3-D recovery reads the nearest station's mesh or section_id",
+                        r.station, r.body, list[k].eta
+                    ),
+                );
+            }
+        }
         if scene.integrator.scheme == Scheme::Static {
             return err(
                 format!("{f}.times"),

@@ -3,7 +3,7 @@
 //! [`Coupled::outer`] (the fixed-point iteration over frozen secants); then the 3-D recovery and the report.
 use super::super::error::RunError;
 use super::super::pass::{run_scene_with, PassHooks};
-use super::super::recovery::recover_all;
+use super::super::recovery::{recover_all, RecoverySection};
 use super::super::{RunOptions, RunOutput};
 use super::history::{relative_change, History, MAX_TIME_SAMPLES};
 use super::laws::{frozen_laws, predicted_correction, QueriedForces};
@@ -391,10 +391,16 @@ impl<'a> Coupled<'a> {
             return Ok(());
         }
         if out.failure.is_none() {
-            let ids: Vec<Option<String>> = self
-                .sections
-                .iter()
-                .map(|s| s.resolved.as_ref().map(|r| r.section_id.clone()))
+            let ids: Vec<Option<RecoverySection>> = (0..self.nb())
+                .map(|b| match self.station_set(b) {
+                    Some(set) => Some(RecoverySection::Stations(
+                        set.laws.eta.iter().copied().zip(set.ids.clone()).collect(),
+                    )),
+                    None => self.sections[b]
+                        .resolved
+                        .as_ref()
+                        .map(|r| RecoverySection::One(r.section_id.clone())),
+                })
                 .collect();
             out.recoveries =
                 recover_all(self.scene, self.source.as_ref(), &ids, &out.recovery_states)?;

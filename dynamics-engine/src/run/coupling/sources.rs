@@ -223,7 +223,7 @@ pub(super) fn resolve_stations(
     if !any {
         return Ok((None, sets, info));
     }
-    Ok((Some(ValidScene::new(out)?), sets, info))
+    Ok((Some(ValidScene::resolved_copy(out)?), sets, info))
 }
 
 /// Resolve every body's section through `source` (identical sections once); returns the sections and
