@@ -14,6 +14,9 @@
 //!   al. 2009, NREL/TP-500-38060, Table 9-1 (FAST / ADAMS); at 12.1 rpm against the Rayleigh quotient of
 //!   the non-rotating shapes with the centrifugal tension of the BeamDyn data; the spin-up's stretch and
 //!   root tension at the held speed against the closed forms of that tension;
+//! - its Campbell lines (`modes --sweep` from rest to 12.1 rpm): the first flap and edge lines against
+//!   Southwell's `ω² = ω0² + φ Ω²` with `φ` the same Rayleigh quotient of the at-rest mode, the lines
+//!   tracked with MAC > 0.99 between consecutive speeds;
 //! - mesh stations: a body whose two stations carry the same mesh equals the body with that mesh as its
 //!   section, in the `linear` and `inline` coupling modes (the inline trapeze law's tension–twist
 //!   stiffening shows that the stations' laws are the ones read);
@@ -763,4 +766,92 @@ fn mesh_stations_are_analysed_and_equal_the_body_section_in_linear_and_inline_co
     // 0.2 % of GJ for this strip), so the tip twists less than with the linear law
     let (lin, trap) = (tips[0][3], tips[1][3]);
     assert!(trap.abs() < lin.abs() * (1.0 - 1e-4), "{lin} vs {trap}");
+}
+
+/// The Campbell lines of the blade, `modes --sweep hub.rate=0:RATE:n`: the rates and, per line,
+/// the frequencies (Hz) and the MACs with the previous rate (NaN at the first).
+fn campbell_of_the_blade(n: usize) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let tmp = temp_dir("blade-campbell");
+    let out = tmp.path().join("out");
+    let scene = scenes_dir().join("rotor-blade-spinup.json");
+    let args = [
+        "modes".to_string(),
+        scene.to_string_lossy().into_owned(),
+        "--sweep".into(),
+        format!("hub.rate=0:{RATE}:{n}"),
+        "--count".into(),
+        "8".into(),
+        "--out".into(),
+        out.to_string_lossy().into_owned(),
+    ];
+    let (code, _, err) = run(env!("CARGO_BIN_EXE_dynamics-engine"), &args);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(out.join("campbell.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.trim().parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let rates = rows.iter().map(|r| r[col("rate_rad_s")]).collect();
+    let per_line = |suffix: &str| -> Vec<Vec<f64>> {
+        (1..=8)
+            .map(|k| {
+                let c = col(&format!("mode_{k}_{suffix}"));
+                rows.iter().map(|r| r[c]).collect()
+            })
+            .collect()
+    };
+    (rates, per_line("hz"), per_line("mac"))
+}
+
+#[test]
+fn the_nrel_5mw_blade_campbell_lines_follow_southwell_with_the_centrifugal_quotient() {
+    let st = nrel_stations();
+    let rest = modes_of_the_blade(false);
+    let n = 5;
+    let (rates, hz, mac) = campbell_of_the_blade(n);
+    assert_eq!(rates.len(), n);
+    assert!((rates[n - 1] - RATE).abs() < 1e-12 && rates[0] == 0.0);
+    for (axis, name, inplane) in [(2, "flap", 0.0), (1, "edge", 1.0)] {
+        let (f0, s, w) = family(&rest, axis)[0].clone();
+        // the line that starts at this mode: at rate 0 the sweep's modes are the reference's
+        let line = (0..8)
+            .find(|&k| (hz[k][0] - f0).abs() < 1e-6 * f0)
+            .unwrap_or_else(|| {
+                panic!("no Campbell line starts at the {name} mode {f0} Hz: {hz:?}")
+            });
+        // Southwell: ω² = ω0² + φ Ω², φ the Rayleigh quotient of the at-rest shape with the centrifugal
+        // tension (less 1 in the rotor plane, the mode's own centrifugal softening)
+        let phi = centrifugal_quotient(&st, &s, &w) - inplane;
+        let w0 = 2.0 * PI * f0;
+        for (j, &om) in rates.iter().enumerate() {
+            let want = (w0 * w0 + phi * om * om).sqrt() / (2.0 * PI);
+            let got = hz[line][j];
+            println!(
+                "{name} at {om:.4} rad/s: {got:.5} Hz, Southwell {want:.5} Hz, MAC {:.6}",
+                mac[line][j]
+            );
+            // the quotient of the at-rest shape bounds the rotating mode from above and is close to it
+            // for a first mode (the shape changes little up to rated speed): 1 % on the frequency, and
+            // the stiffening f² − f0² itself within 5 % (measured: 3 % under the bound at 12.1 rpm)
+            assert!(
+                (got - want).abs() < 0.01 * want,
+                "{name} at {om}: {got} vs {want}"
+            );
+            if j > 0 {
+                let rise = got * got - f0 * f0;
+                let want_rise = want * want - f0 * f0;
+                assert!(
+                    (rise - want_rise).abs() <= 0.05 * want_rise.abs(),
+                    "{name} at {om}: f² − f0² = {rise} vs {want_rise}"
+                );
+                assert!(mac[line][j] > 0.99, "{name} at {om}: MAC {}", mac[line][j]);
+            }
+        }
+    }
 }

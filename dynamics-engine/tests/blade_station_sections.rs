@@ -132,9 +132,15 @@ fn outer_with_two_different_mesh_stations_converges_to_inline() {
     assert!(ki < kl * (1.0 - 1e-3), "no stiffening: {ki} vs {kl}");
     // ... and outer reaches inline's blend to the tolerance on the pass change and the time
     // interpolation of the secants, as the one-section strip does (coupling_modes.rs: 1e-3)
-    assert!((ko - ki).abs() <= 1e-3 * ki.abs(), "outer {ko} vs inline {ki}");
+    assert!(
+        (ko - ki).abs() <= 1e-3 * ki.abs(),
+        "outer {ko} vs inline {ki}"
+    );
     let (ti, to) = (final_value(&inl, "tip"), final_value(&out, "tip"));
-    assert!((to - ti).abs() <= 1e-3 * ti.abs(), "tip: outer {to} vs inline {ti}");
+    assert!(
+        (to - ti).abs() <= 1e-3 * ti.abs(),
+        "tip: outer {to} vs inline {ti}"
+    );
 }
 
 // ---- the reference line's curvature and twist at each mesh station -----------------------------------
@@ -351,7 +357,8 @@ fn stresses(r: &dynamics_engine::output::recovery::RecoveryResult) -> Vec<[f64; 
 fn a_body_with_two_identical_stations_recovers_the_fields_of_its_one_section() {
     let cache = temp_dir("station-recovery");
     let mesh = strip_mesh(0.05);
-    let request = json!({ "body": "strip", "station": 0.3, "times": [0.01, 0.03], "model": "trapeze" });
+    let request =
+        json!({ "body": "strip", "station": 0.3, "times": [0.01, 0.03], "model": "trapeze" });
     for mode in ["linear", "outer"] {
         let one = run(
             &recovery_scene(mode, ("section", json!({ "mesh": mesh })), request.clone()),
@@ -377,7 +384,11 @@ fn a_body_with_two_identical_stations_recovers_the_fields_of_its_one_section() {
                 .zip(sb.iter().flatten())
                 .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
             // the same strains to the round-off of (1 − w) K + w K and Newton's 1e-10
-            assert!(diff <= 1e-8 * scale, "{mode} t {}: {diff:e} of {scale:e}", a.state.time);
+            assert!(
+                diff <= 1e-8 * scale,
+                "{mode} t {}: {diff:e} of {scale:e}",
+                a.state.time
+            );
         }
     }
 }

@@ -335,7 +335,12 @@ mod tests {
                 [a.cos(), a.sin(), 0.3 * a]
             })
             .collect();
-        let c = KeyCurve::new(&pts, Some(&[0.0, 10.0, 25.0, 30.0, 20.0, 5.0, 0.0]), V3::x()).unwrap();
+        let c = KeyCurve::new(
+            &pts,
+            Some(&[0.0, 10.0, 25.0, 30.0, 20.0, 5.0, 0.0]),
+            V3::x(),
+        )
+        .unwrap();
         let d = 1e-5;
         for &s in &[0.3, 0.9, 1.7] {
             let k = c.curvature(s);
@@ -346,7 +351,11 @@ mod tests {
             for i in 0..3 {
                 let fd = (qb.column(i) - qa.column(i)) / (2.0 * d);
                 let want = big_k.cross(&q.column(i));
-                assert!((fd - want).norm() < 1e-6, "s {s} e{}: {fd} vs {want}", i + 1);
+                assert!(
+                    (fd - want).norm() < 1e-6,
+                    "s {s} e{}: {fd} vs {want}",
+                    i + 1
+                );
             }
         }
         // the natural end: zero curvature, the twist rate alone

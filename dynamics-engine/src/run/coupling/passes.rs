@@ -334,13 +334,13 @@ impl<'a> Coupled<'a> {
         hist1: &History,
     ) -> Result<f64, RunError> {
         Ok(match self.trapeze(b) {
-                Some(t) => predicted_correction(|e| t.forces(e), &r.k6(), &hist1.e[b]),
-                // the source serves no closed form (a service without /law trapeze data): predict with
-                // its batched forces at a time sample of the history instead (counted as queries)
-                None => {
-                    let q = QueriedForces::new(self.source.as_ref(), &r.section_id, hist1, b)?;
-                    predicted_correction(|e| q.forces(e), &r.k6(), &q.hist)
-                }
+            Some(t) => predicted_correction(|e| t.forces(e), &r.k6(), &hist1.e[b]),
+            // the source serves no closed form (a service without /law trapeze data): predict with
+            // its batched forces at a time sample of the history instead (counted as queries)
+            None => {
+                let q = QueriedForces::new(self.source.as_ref(), &r.section_id, hist1, b)?;
+                predicted_correction(|e| q.forces(e), &r.k6(), &q.hist)
+            }
         })
     }
 
@@ -357,8 +357,7 @@ impl<'a> Coupled<'a> {
         for b in (0..self.nb()).filter(|&b| nonlinear[b]) {
             if let Some(set) = self.station_set(b) {
                 let length = self.scene.bodies[b].length();
-                let (laws, n) =
-                    station_outer::frozen(set, self.source.as_ref(), prev, b, length)?;
+                let (laws, n) = station_outer::frozen(set, self.source.as_ref(), prev, b, length)?;
                 point_laws[b] = Some(laws);
                 queried += n;
                 continue;

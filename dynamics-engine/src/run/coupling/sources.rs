@@ -2,9 +2,9 @@
 //! with its cache) and every body's section resolved through it, identical sections analysed once.
 use super::super::error::RunError;
 use super::super::RunOptions;
+use crate::model::M6;
 use crate::model::{BeamStations, StationLaw};
 use crate::output::Skipped;
-use crate::model::M6;
 use crate::scene::{Body, BodyLaw, CouplingMode, Scene, SceneError, Section, ValidScene};
 use crate::section_source::embedded::EmbeddedSource;
 use crate::section_source::http_client::{HttpConfig, HttpSource};
