@@ -140,6 +140,9 @@ impl RecoveryProbe {
     }
 }
 
+/// A station of a body: its index and `eta`.
+type Station = (usize, f64);
+
 /// The section a body's recovery reads (`recover_all`).
 #[derive(Debug, Clone)]
 pub enum RecoverySection {
@@ -153,7 +156,7 @@ impl RecoverySection {
     /// The section id at the arclength fraction `eta` and the station it comes from: the body's one
     /// section, or the station nearest to `eta` (the one toward the root at a tie). `Err` names the
     /// nearest station when it has no mesh or section id.
-    fn at(&self, eta: f64) -> Result<(String, Option<(usize, f64)>), (usize, f64)> {
+    fn at(&self, eta: f64) -> Result<(String, Option<Station>), Station> {
         match self {
             RecoverySection::One(id) => Ok((id.clone(), None)),
             RecoverySection::Stations(list) => {

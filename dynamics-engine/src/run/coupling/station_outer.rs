@@ -18,6 +18,9 @@ use crate::section_source::SectionSource;
 use std::sync::Arc;
 use vamflex_law::LinearLaw;
 
+/// The frozen laws of one station: the points that read it (ascending) and their laws, in that order.
+type StationLaws = (Vec<usize>, Vec<Arc<dyn TimedLaw>>);
+
 /// Which stations each Gauss point reads: per point, `(station, weight)` with a positive weight (one or
 /// two terms).
 fn readers(set: &StationSet, hist: &History, b: usize, length: f64) -> Vec<Vec<(usize, f64)>> {
@@ -105,7 +108,7 @@ pub(super) fn frozen(
     let r = readers(set, prev, b, length);
     let n = set.ids.len();
     // per station: the frozen laws of the points that read it, in the order of `points_of`
-    let mut laws: Vec<Option<(Vec<usize>, Vec<Arc<dyn TimedLaw>>)>> = vec![None; n];
+    let mut laws: Vec<Option<StationLaws>> = vec![None; n];
     let mut queried = 0;
     let mut done = vec![false; n];
     for k in 0..n {
