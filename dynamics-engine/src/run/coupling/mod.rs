@@ -19,6 +19,10 @@
 //!   (the core's discrete gradient keeps the scheme energy consistent). One pass, then one verification
 //!   query: the source's forces at a sample of the run's states against the law the engine evaluated.
 //!
+//! A body with mesh or `section_id` stations couples per station: in `inline` every Gauss point reads the
+//! blend of its two stations' trapeze laws, in `outer` the blend of their secants frozen at its own strains
+//! (`station_outer`).
+//!
 //! Skipping (ARCHITECTURE.md §6): identical sections are analysed once (content hash); in `outer`, bars
 //! whose predicted nonlinear correction over pass 1 (closed-form law, no queries) stays under the
 //! tolerance keep `K6`; inline sections have no mesh to derive a nonlinear law from and stay linear. Every
