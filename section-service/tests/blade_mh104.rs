@@ -53,6 +53,14 @@ const INERTIA_ANGLE_DEG: f64 = -1.244;
 
 const S: [f64; 6] = [-1.0, -1.0, 1.0, -1.0, -1.0, 1.0];
 
+/// A second VABS model of the same section: the diagonal of the Timoshenko stiffness of the PreVABS
+/// MH-104 example (wenbinyugroup/prevabs, `share/examples/ex_airfoil_r/mh104.sg.K`, GPL-2.0; the
+/// numbers only), moved from its quarter-chord origin to its shear centre, in the published frame
+/// (PreVABS's own), and that shear centre from the pitch axis (m, x towards the trailing edge, y
+/// towards the suction side). Our solver on PreVABS's mesh reproduces that file to 5e-10 (docs/blade.md).
+const PREVABS_DIAGONAL: [f64; 6] = [2.4033e9, 4.3207e8, 2.8637e7, 2.1626e7, 1.9730e7, 4.5726e8];
+const PREVABS_SHEAR_CENTRE: [f64; 2] = [0.02095, 0.04039];
+
 /// Couplings below this fraction of `sqrt(K_ii K_jj)` (K26 ≈ 9e-4, K35 ≈ 3e-5 in the published matrix)
 /// are numerically zero: their sign depends on details of the mesh below the data's resolution, and
 /// GXBeam's own test leaves these two out.
@@ -97,18 +105,24 @@ fn fine() -> MeshOptions {
     }
 }
 
-/// Diagonal entries that agree with the published VABS values, with the tolerance asserted: EA and
-/// EI_flap move by under 0.2 % per mesh step (`mh104_is_mesh_converged`), so 3 % leaves room for the
-/// known geometry differences (segment boundaries by `nd_arc`, tapered layer ends). The others do not
-/// agree (docs/blade.md §7): K22 (edgewise shear) and K33 (flapwise shear) come out 66 % and 20 %
-/// high, K44 (torsion) 14 % low, K66 (edgewise bending about the shear centre) 37 % high because our
-/// shear centre lies 0.12 m ahead of the published one.
-const DIAGONAL_CHECKED: [(usize, f64); 2] = [(0, 0.03), (4, 0.03)];
+/// The diagonal against the published VABS values, with the tolerance asserted (ours / published at
+/// 1 % of the chord: 1.004, 1.027, 1.066, 0.995, 1.005, 1.030; every entry moves by under 0.2 % per
+/// mesh step, `mh104_is_mesh_converged`). K33, the flapwise shear, is 6.6 % high: PreVABS's model of
+/// the same published description is itself 4.4 % above it, and ours is 2.1 % above PreVABS's (its
+/// stepped layer ends and exactly placed webs against our tapers and webs standing on the skin's inner
+/// nodes, docs/blade.md §7), so it is held to 7 %.
+const DIAGONAL_CHECKED: [(usize, f64); 6] = [
+    (0, 0.03),
+    (1, 0.05),
+    (2, 0.07),
+    (3, 0.05),
+    (4, 0.03),
+    (5, 0.05),
+];
 
-/// Couplings whose sign is not asserted, besides the negligible ones: K45 and K46 (twist–flap and
-/// twist–edge couplings about the shear centre, 3e-3 and 1.5e-2 of their diagonals), which follow the
-/// shear centre's position.
-const SIGN_SKIPPED: [(usize, usize); 2] = [(3, 4), (3, 5)];
+/// Every diagonal entry against PreVABS's model (ours / PreVABS: 0.998, 1.030, 1.021, 0.997, 1.003,
+/// 0.993).
+const PREVABS_TOLERANCE: f64 = 0.035;
 
 #[test]
 fn mh104_stiffness_and_mass_against_published_vabs() {
@@ -141,9 +155,7 @@ fn mh104_stiffness_and_mass_against_published_vabs() {
     for i in 0..6 {
         for j in i + 1..6 {
             let w = want[(i, j)];
-            if w.abs() < NEGLIGIBLE * (want[(i, i)] * want[(j, j)]).sqrt()
-                || SIGN_SKIPPED.contains(&(i, j))
-            {
+            if w.abs() < NEGLIGIBLE * (want[(i, i)] * want[(j, j)]).sqrt() {
                 continue;
             }
             assert_eq!(
@@ -156,6 +168,30 @@ fn mh104_stiffness_and_mass_against_published_vabs() {
             );
         }
     }
+    for i in 0..6 {
+        let rel = k[(i, i)] / PREVABS_DIAGONAL[i] - 1.0;
+        assert!(
+            rel.abs() < PREVABS_TOLERANCE,
+            "K{}{} against PreVABS: {:+.2} %",
+            i + 1,
+            i + 1,
+            100.0 * rel
+        );
+    }
+    // The shear centre in the published frame (x towards the trailing edge): ours 0.027 m aft of the
+    // pitch axis and 0.040 m up, PreVABS's 0.021 and 0.040; 1 cm (0.5 % of the chord) is what moving
+    // our webs by hand onto PreVABS's places and the layer-end shapes leave open.
+    let sc = r.properties.shear_center;
+    let (scx, scy) = (-sc[0], sc[1]);
+    eprintln!("shear centre ({scx:.4}, {scy:.4}) m");
+    assert!(
+        (scx - PREVABS_SHEAR_CENTRE[0]).abs() < 0.01,
+        "shear centre x {scx}"
+    );
+    assert!(
+        (scy - PREVABS_SHEAR_CENTRE[1]).abs() < 0.002,
+        "shear centre y {scy}"
+    );
     // The tension centre (not moved by the reference point): published 0.233 m aft of the pitch axis,
     // 0.029 m towards the suction side.
     let tc = r.properties.tension_center;
@@ -210,9 +246,8 @@ fn mh104_stiffness_and_mass_against_published_vabs() {
 #[test]
 fn mh104_is_mesh_converged() {
     // The 6x6 diagonal and the edgewise mass moment on a ladder of element sizes along the contour
-    // (4, 2, 1 and 0.8 % of the chord; one row per layer): the last step moves no entry by 1.5 % or
-    // more, and no step by 3 % or more (the flapwise shear K33 converges slowest: 0.1, 2.0 and 1.0 %
-    // per step; EA, EI_flap, GJ and EI_edge under 0.5 %).
+    // (4, 2, 1 and 0.8 % of the chord; one row per layer): no step moves any entry by 0.5 % or more
+    // (measured: at most 0.17 %, K22 and K66 on the first two steps, 0.04 % on the last).
     let ladder = [0.04, 0.02, 0.01, 0.008].map(|h| MeshOptions {
         max_element_size: Some(h),
         plies_per_element: None,
@@ -238,7 +273,7 @@ fn mh104_is_mesh_converged() {
         );
     }
     for (step, w) in runs.windows(2).enumerate() {
-        let limit = if step + 2 == runs.len() { 0.015 } else { 0.03 };
+        let limit = 0.005;
         for i in 0..6 {
             let d = (w[0].0[(i, i)] / w[1].0[(i, i)] - 1.0).abs();
             assert!(

@@ -76,6 +76,27 @@ components:
           fiber_orientation: {grid: [0.0, 1.0], values: [-0.3490658503988659, -0.3490658503988659]}
           start_nd_arc: {grid: [0.0, 1.0], values: [0.566980107339643, 0.566980107339643]}
           end_nd_arc: {grid: [0.0, 1.0], values: [1.0, 1.0]}
+        - name: balsa_te
+          material: balsa
+          thickness: {grid: [0.0, 1.0], values: [0.003125, 0.003125]}
+          n_plies: {grid: [0.0, 1.0], values: [1.0, 1.0]}
+          fiber_orientation: {grid: [0.0, 1.0], values: [0.0, 0.0]}
+          start_nd_arc: {grid: [0.0, 1.0], values: [0.7730379100136647, 0.7730379100136647]}
+          end_nd_arc: {grid: [0.0, 1.0], values: [0.22852218820874579, 0.22852218820874579]}
+        - name: double_inner_te_ss
+          material: double
+          thickness: {grid: [0.0, 1.0], values: [0.00848, 0.00848]}
+          n_plies: {grid: [0.0, 1.0], values: [16.0, 16.0]}
+          fiber_orientation: {grid: [0.0, 1.0], values: [0.0, 0.0]}
+          start_nd_arc: {grid: [0.0, 1.0], values: [0.0, 0.0]}
+          end_nd_arc: {grid: [0.0, 1.0], values: [0.22852218820874579, 0.22852218820874579]}
+        - name: double_inner_te_ps
+          material: double
+          thickness: {grid: [0.0, 1.0], values: [0.00848, 0.00848]}
+          n_plies: {grid: [0.0, 1.0], values: [16.0, 16.0]}
+          fiber_orientation: {grid: [0.0, 1.0], values: [0.0, 0.0]}
+          start_nd_arc: {grid: [0.0, 1.0], values: [0.7730379100136647, 0.7730379100136647]}
+          end_nd_arc: {grid: [0.0, 1.0], values: [1.0, 1.0]}
         - name: cap_outer_ss
           material: uni
           thickness: {grid: [0.0, 1.0], values: [0.020139999999999998, 0.020139999999999998]}
@@ -90,13 +111,20 @@ components:
           fiber_orientation: {grid: [0.0, 1.0], values: [-0.5235987755982988, -0.5235987755982988]}
           start_nd_arc: {grid: [0.0, 1.0], values: [0.566980107339643, 0.566980107339643]}
           end_nd_arc: {grid: [0.0, 1.0], values: [0.7730379100136647, 0.7730379100136647]}
-        - name: balsa_core
+        - name: balsa_cap_ss
           material: balsa
           thickness: {grid: [0.0, 1.0], values: [0.003125, 0.003125]}
           n_plies: {grid: [0.0, 1.0], values: [1.0, 1.0]}
           fiber_orientation: {grid: [0.0, 1.0], values: [0.0, 0.0]}
-          start_nd_arc: {grid: [0.0, 1.0], values: [0.566980107339643, 0.566980107339643]}
-          end_nd_arc: {grid: [0.0, 1.0], values: [0.4359062303691804, 0.4359062303691804]}
+          start_nd_arc: {grid: [0.0, 1.0], values: [0.22352218820874578, 0.22352218820874578]}
+          end_nd_arc: {grid: [0.0, 1.0], values: [0.4409062303691804, 0.4409062303691804]}
+        - name: balsa_cap_ps
+          material: balsa
+          thickness: {grid: [0.0, 1.0], values: [0.003125, 0.003125]}
+          n_plies: {grid: [0.0, 1.0], values: [1.0, 1.0]}
+          fiber_orientation: {grid: [0.0, 1.0], values: [0.0, 0.0]}
+          start_nd_arc: {grid: [0.0, 1.0], values: [0.561980107339643, 0.561980107339643]}
+          end_nd_arc: {grid: [0.0, 1.0], values: [0.7780379100136647, 0.7780379100136647]}
         - name: cap_inner_ss
           material: uni
           thickness: {grid: [0.0, 1.0], values: [0.01961, 0.01961]}
@@ -125,20 +153,6 @@ components:
           fiber_orientation: {grid: [0.0, 1.0], values: [-0.3490658503988659, -0.3490658503988659]}
           start_nd_arc: {grid: [0.0, 1.0], values: [0.566980107339643, 0.566980107339643]}
           end_nd_arc: {grid: [0.0, 1.0], values: [0.7730379100136647, 0.7730379100136647]}
-        - name: double_inner_te_ss
-          material: double
-          thickness: {grid: [0.0, 1.0], values: [0.00848, 0.00848]}
-          n_plies: {grid: [0.0, 1.0], values: [16.0, 16.0]}
-          fiber_orientation: {grid: [0.0, 1.0], values: [0.0, 0.0]}
-          start_nd_arc: {grid: [0.0, 1.0], values: [0.0, 0.0]}
-          end_nd_arc: {grid: [0.0, 1.0], values: [0.22852218820874579, 0.22852218820874579]}
-        - name: double_inner_te_ps
-          material: double
-          thickness: {grid: [0.0, 1.0], values: [0.00848, 0.00848]}
-          n_plies: {grid: [0.0, 1.0], values: [16.0, 16.0]}
-          fiber_orientation: {grid: [0.0, 1.0], values: [0.0, 0.0]}
-          start_nd_arc: {grid: [0.0, 1.0], values: [0.7730379100136647, 0.7730379100136647]}
-          end_nd_arc: {grid: [0.0, 1.0], values: [1.0, 1.0]}
         - name: web_front_0
           material: uni
           web: web_front

@@ -63,6 +63,17 @@ u = lambda xc: arc(xc, True)
 lo = lambda xc: arc(xc, False)
 B1, B2, B3 = 0.0041, 0.1147, 0.5366
 LE = "LE"  # windIO's leading edge (the mesher's: the point of smallest x)
+# The published layup is given by segments, each a stack laid inward from the outer surface: LE
+# (layup1), nose (layup2), spar cap (layup3: double 17, uni 38, balsa, uni 37, double 16) and
+# trailing-edge panel (layup4: double 17, balsa, double 16 at 0 deg). windIO stacks all layers in file
+# order, a layer being of zero thickness where it is absent, so the order decides what a segment's
+# laminate touches where it ends. As in the segment model (the PreVABS MH-104 example meshes it so),
+# the trailing-edge panel's core and inner double-bias are their own layers, stacked above the spar
+# cap's (at the spar's end the thin panel meets the cap's outer face, not its inner one), and the spar
+# cap's core runs on CORE_RUN of the contour beyond the faces at both ends: the mesher tapers a layer
+# end to zero, so a core ending with its faces would join the two faces at the tip, where the segment
+# model ends the sandwich with a free face and the faces stay apart (docs/blade.md, "MH-104").
+CORE_RUN = 0.005
 # (name, material, plies or None, thickness, fibre angle deg, start, end), outer surface inwards;
 # a start above the end wraps over the trailing edge. The published layup has one angle per layer in
 # a frame running round the section in one sense (the same rotation about the outward normal
@@ -78,15 +89,17 @@ LAYERS = [
     ("double_nose_ps", "double", 33, 33 * PLY, -20, lo(B1), lo(B2)),
     ("double_outer_ss", "double", 17, 17 * PLY, 20, 0.0, u(B2)),
     ("double_outer_ps", "double", 17, 17 * PLY, -20, lo(B2), 1.0),
+    ("balsa_te", "balsa", 1, 0.003125, 0, lo(B3), u(B3)),
+    ("double_inner_te_ss", "double", 16, 16 * PLY, 0, 0.0, u(B3)),
+    ("double_inner_te_ps", "double", 16, 16 * PLY, 0, lo(B3), 1.0),
     ("cap_outer_ss", "uni", 38, 38 * PLY, 30, u(B3), u(B2)),
     ("cap_outer_ps", "uni", 38, 38 * PLY, -30, lo(B2), lo(B3)),
-    ("balsa_core", "balsa", 1, 0.003125, 0, lo(B2), u(B2)),
+    ("balsa_cap_ss", "balsa", 1, 0.003125, 0, u(B3) - CORE_RUN, u(B2) + CORE_RUN),
+    ("balsa_cap_ps", "balsa", 1, 0.003125, 0, lo(B2) - CORE_RUN, lo(B3) + CORE_RUN),
     ("cap_inner_ss", "uni", 37, 37 * PLY, 30, u(B3), u(B2)),
     ("cap_inner_ps", "uni", 37, 37 * PLY, -30, lo(B2), lo(B3)),
     ("double_inner_ss", "double", 16, 16 * PLY, 20, u(B3), u(B2)),
     ("double_inner_ps", "double", 16, 16 * PLY, -20, lo(B2), lo(B3)),
-    ("double_inner_te_ss", "double", 16, 16 * PLY, 0, 0.0, u(B3)),
-    ("double_inner_te_ps", "double", 16, 16 * PLY, 0, lo(B3), 1.0),
 ]
 WEBS = [("web_front", 0.15), ("web_rear", 0.5)]
 WEB_LAYERS = [("uni", 38, 38 * PLY), ("balsa", 1, 0.003125), ("uni", 38, 38 * PLY)]
