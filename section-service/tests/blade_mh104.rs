@@ -438,3 +438,38 @@ fn windio_fibre_angles_lean_towards_the_leading_edge_on_both_sides() {
     assert!(rel(0, 3).abs() < 1e-3, "K14 {:e}", k[0][3]);
     assert!(rel(3, 4).abs() > 0.1, "K45 {:e}", k[3][4]);
 }
+
+#[test]
+fn mh104_webs_stand_on_their_lines() {
+    // Each web is the block of its layers' total thickness (2 x 38 plies of 0.53 mm and 3.125 mm of
+    // balsa) centred on the line between its outer-contour points at x/c = 0.15 and 0.5 (vertical:
+    // the same x/c on both sides), from the inner skin surface of one side to that of the other. So
+    // every node of its elements lies within half the thickness of x2 = (0.25 − x/c) · chord, and
+    // both faces are reached. (Feet placed where the face lines cross the outer contour put the
+    // web's ends on the inner skin points below those crossings: on the 6 cm spar caps, whose
+    // surfaces slope, the front web came out tilted with its faces 1 cm aft of their lines.) The
+    // nd_arc of the data is that of the coordinate polyline, which the mesher resamples: 1 mm.
+    let b = blade::read(&yaml()).unwrap();
+    let (mesh, _) = b.mesh_station(0.5, &fine()).unwrap();
+    let half = 0.5 * (2.0 * 38.0 * 0.00053 + 0.003125);
+    for xc in [0.15, 0.5] {
+        let x2 = (0.25 - xc) * 1.9;
+        // the web elements: the only unidirectional elements at 0° (the spar caps' are at 30°)
+        let xs: Vec<f64> = mesh
+            .elements
+            .iter()
+            .filter(|e| e.material == "uni" && e.theta3_deg == 0.0)
+            .flat_map(|e| e.nodes.iter().map(|&n| mesh.nodes[n][0]))
+            .filter(|x| (x - x2).abs() < 0.1)
+            .collect();
+        let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        eprintln!(
+            "web at x/c {xc}: faces at x2 {lo:.4} and {hi:.4} m, its line ± half thickness {:.4} and {:.4}",
+            x2 - half,
+            x2 + half
+        );
+        assert!((lo - (x2 - half)).abs() < 1e-3, "web at x/c {xc}: {lo}");
+        assert!((hi - (x2 + half)).abs() < 1e-3, "web at x/c {xc}: {hi}");
+    }
+}

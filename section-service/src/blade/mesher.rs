@@ -181,7 +181,44 @@ impl Station<'_> {
             }
         }
         let gap = |a: f64, b: f64| ((a - b + 0.5 * l).rem_euclid(l) - 0.5 * l).abs();
-        // Web feet: the arc positions where each face of each web row meets the contour.
+        // Web feet: the arc positions of the columns whose inner skin point (the outer point moved
+        // along the depth direction by the unclipped stack there, as the skin's nodes are below) lies
+        // on each face line of each web row. Starting from the face line's crossing of the outer
+        // contour, Newton's method on the signed distance of that inner point from the line; a
+        // column at the outer crossing would put the web's end beside its line by the stack depth
+        // times the surface's slope (on MH-104's 6 cm spar caps, a web tilted and 1 cm off).
+        let stack = |c: f64| -> f64 {
+            self.layers
+                .iter()
+                .map(|x| x.thickness * coverage(x, c, l, taper))
+                .sum()
+        };
+        let on_line = |c0: f64, a: [f64; 2], m: [f64; 2]| -> f64 {
+            let g = |c: f64| {
+                let (p, v, t) = (ct.point(c), ct.depth_dir(c), stack(c));
+                (p[0] + t * v[0] - a[0]) * m[0] + (p[1] + t * v[1] - a[1]) * m[1]
+            };
+            let delta = 1e-7 * l;
+            let mut c = c0;
+            for _ in 0..30 {
+                let gc = g(c);
+                if gc.abs() < 1e-12 * l {
+                    return c;
+                }
+                let slope = (g(c + delta) - g(c - delta)) / (2.0 * delta);
+                if slope.abs() < 1e-3 {
+                    break;
+                }
+                // a step no longer than the laminate could shift the point (a few stack depths)
+                c -= (gc / slope).clamp(-0.02 * l, 0.02 * l);
+            }
+            // no root near the crossing (a web in a tight corner): keep the outer crossing
+            if g(c).abs() < 1e-9 * l {
+                c
+            } else {
+                c0
+            }
+        };
         let mut feet: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
         for web in &self.webs {
             let p_ss = ct.point(web.c_ss);
@@ -209,8 +246,9 @@ impl Station<'_> {
                 let fp = ct.intersect_near(b, d, web.c_ps);
                 match (fs, fp) {
                     (Some(x), Some(y)) => {
-                        ss.push(x);
-                        ps.push(y);
+                        // m is the line's unit normal; the face line passes through a and b
+                        ss.push(on_line(x, a, m));
+                        ps.push(on_line(y, b, m));
                     }
                     _ => return Err(self.fail(&web.name, "a face of the web misses the contour")),
                 }
