@@ -106,11 +106,10 @@ fn fine() -> MeshOptions {
 }
 
 /// The diagonal against the published VABS values, with the tolerance asserted (ours / published at
-/// 1 % of the chord: 1.004, 1.027, 1.066, 0.995, 1.005, 1.030; every entry moves by under 0.2 % per
-/// mesh step, `mh104_is_mesh_converged`). K33, the flapwise shear, is 6.6 % high: PreVABS's model of
-/// the same published description is itself 4.4 % above it, and ours is 2.1 % above PreVABS's (its
-/// stepped layer ends and exactly placed webs against our tapers and webs standing on the skin's inner
-/// nodes, docs/blade.md §7), so it is held to 7 %.
+/// 1 % of the chord: 1.008, 1.025, 1.065, 1.007, 1.004, 1.039; every entry moves by under 0.2 % per
+/// mesh step, `mh104_is_mesh_converged`). K33, the flapwise shear, is 6.5 % high: PreVABS's model of
+/// the same published description is itself 4.4 % above it, and ours is 2.0 % above PreVABS's (0.5 %
+/// of it from our tapered layer ends against its stepped ones, docs/blade.md §7), so it is held to 7 %.
 const DIAGONAL_CHECKED: [(usize, f64); 6] = [
     (0, 0.03),
     (1, 0.05),
@@ -120,8 +119,8 @@ const DIAGONAL_CHECKED: [(usize, f64); 6] = [
     (5, 0.05),
 ];
 
-/// Every diagonal entry against PreVABS's model (ours / PreVABS: 0.998, 1.030, 1.021, 0.997, 1.003,
-/// 0.993).
+/// Every diagonal entry against PreVABS's model (ours / PreVABS: 1.002, 1.028, 1.020, 1.009, 1.003,
+/// 1.001).
 const PREVABS_TOLERANCE: f64 = 0.035;
 
 #[test]
@@ -178,9 +177,9 @@ fn mh104_stiffness_and_mass_against_published_vabs() {
             100.0 * rel
         );
     }
-    // The shear centre in the published frame (x towards the trailing edge): ours 0.027 m aft of the
-    // pitch axis and 0.040 m up, PreVABS's 0.021 and 0.040; 1 cm (0.5 % of the chord) is what moving
-    // our webs by hand onto PreVABS's places and the layer-end shapes leave open.
+    // The shear centre in the published frame (x towards the trailing edge): ours 0.025 m aft of the
+    // pitch axis and 0.040 m up, PreVABS's 0.021 and 0.040; 1 cm (0.5 % of the chord) leaves room for
+    // the layer-end shapes (our tapers against its steps), which alone move it by 2.4 mm.
     let sc = r.properties.shear_center;
     let (scx, scy) = (-sc[0], sc[1]);
     eprintln!("shear centre ({scx:.4}, {scy:.4}) m");
