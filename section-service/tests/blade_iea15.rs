@@ -410,19 +410,103 @@ fn unsupported_placements_name_their_field() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("webs[1].rotation"), "{e}");
-    // a layer placed by side alone
+    // a layer placed by side without its width, then without the plane through its midpoint, then
+    // on a side that is neither
     let mut b = blade::read(&iea15_path()).unwrap();
     let layers = &mut b.file.components.blade.internal_structure_2d_fem.layers;
     let k = layers
         .iter()
-        .position(|l| l.side.is_some() && l.web.is_none())
+        .position(|l| l.side.is_some() && l.web.is_none() && l.offset_y_pa.is_some())
         .unwrap();
     layers[k].start_nd_arc = None;
     layers[k].end_nd_arc = None;
-    layers[k].width = None;
+    let width = layers[k].width.take();
+    let e = b
+        .mesh_station(0.5, &MeshOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains(&format!("layers[{k}].width")), "{e}");
+    let layers = &mut b.file.components.blade.internal_structure_2d_fem.layers;
+    layers[k].width = width;
+    let rotation = layers[k].rotation.take();
+    let e = b
+        .mesh_station(0.5, &MeshOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains(&format!("layers[{k}].rotation")), "{e}");
+    let layers = &mut b.file.components.blade.internal_structure_2d_fem.layers;
+    layers[k].rotation = rotation;
+    layers[k].side = Some("upper".into());
     let e = b
         .mesh_station(0.5, &MeshOptions::default())
         .unwrap_err()
         .to_string();
     assert!(e.contains(&format!("layers[{k}].side")), "{e}");
+}
+
+#[test]
+fn spar_caps_placed_by_side_width_and_offset_meet_the_files_nd_arc() {
+    // The IEA 15-MW file places both spar caps by side, width, rotation (fixed: twist) and
+    // offset_y_pa, and also lists their start and end nd_arc, written by the file's own tool. Without
+    // those, the caps are centred where the plane at offset_y_pa crosses their side and span their
+    // width along the arc: within 0.5 % of the contour of the file's nd_arc, as the webs placed the
+    // same way (the two tools' nd_arc differ a little, not the cap's place); and the span is the
+    // width, exactly.
+    let by_arc = blade::read(&iea15_path()).unwrap();
+    let mut by_side = blade::read(&iea15_path()).unwrap();
+    let mut caps = Vec::new();
+    for layer in &mut by_side
+        .file
+        .components
+        .blade
+        .internal_structure_2d_fem
+        .layers
+    {
+        if layer.side.is_some() && layer.offset_y_pa.is_some() {
+            layer.start_nd_arc = None;
+            layer.end_nd_arc = None;
+            caps.push(layer.name.clone());
+        }
+    }
+    assert_eq!(caps, ["Spar_Cap_SS", "Spar_Cap_PS"]);
+    for eta in [0.2, 0.35, 0.5, 0.7, 0.9] {
+        let file = by_arc.layer_arcs(eta).unwrap();
+        let ours = by_side.layer_arcs(eta).unwrap();
+        let perimeter = by_side.contour(eta).unwrap().0.l_af;
+        for name in &caps {
+            let pick = |v: &[(String, f64, f64)]| {
+                v.iter()
+                    .find(|(n, _, _)| n == name)
+                    .map(|&(_, s, e)| (s, e))
+                    .unwrap()
+            };
+            let ((s, e), (fs, fe)) = (pick(&ours), pick(&file));
+            eprintln!("eta {eta} {name}: start {s:.5} / file {fs:.5}, end {e:.5} / file {fe:.5}");
+            assert!(
+                (s - fs).abs() < 5e-3 && (e - fe).abs() < 5e-3,
+                "{name} at {eta}"
+            );
+            // the width (m of arc) from the file's own distribution, linear in span
+            let layer = by_side
+                .file
+                .components
+                .blade
+                .internal_structure_2d_fem
+                .layers
+                .iter()
+                .find(|l| &l.name == name)
+                .unwrap();
+            let w = layer.width.as_ref().unwrap();
+            let k = w
+                .grid
+                .partition_point(|&x| x <= eta)
+                .clamp(1, w.grid.len() - 1);
+            let t = (eta - w.grid[k - 1]) / (w.grid[k] - w.grid[k - 1]);
+            let width = w.values[k - 1] + t * (w.values[k] - w.values[k - 1]);
+            assert!(
+                ((e - s) * perimeter - width).abs() < 1e-9,
+                "{name} at {eta}"
+            );
+        }
+    }
 }

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use shape::{interp, interp_xy, resample, Contour, Resampled};
 use shared::{Material, Mesh, SectionProperties};
 use std::collections::BTreeMap;
-use windio::{Layer, Placement, WindIo};
+use windio::{Curve, Layer, Placement, WindIo};
 
 /// Everything that can go wrong between a windIO file and the blade's properties.
 #[derive(Debug, thiserror::Error)]
@@ -304,19 +304,24 @@ impl Blade {
             (Some(s), None, Some(w)) => (s, s + w),
             (None, Some(e), Some(w)) => (e - w, e),
             (None, None, Some(w)) => {
-                let Some(mid) = &layer.midpoint_nd_arc else {
-                    return Err(BladeError::data(
-                        format!("{path}.midpoint_nd_arc"),
-                        "a layer placed by width needs start_nd_arc, end_nd_arc or midpoint_nd_arc",
-                    ));
+                let m = match (&layer.midpoint_nd_arc, &layer.side) {
+                    (Some(mid), _) => {
+                        self.placement(mid, eta, &format!("{path}.midpoint_nd_arc"), le, true, depth)?
+                    }
+                    (None, Some(side)) => self.midpoint_by_side(layer, side, &path, eta)?,
+                    (None, None) => {
+                        return Err(BladeError::data(
+                            format!("{path}.midpoint_nd_arc"),
+                            "a layer placed by width needs start_nd_arc, end_nd_arc, midpoint_nd_arc or side (with rotation and offset_y_pa)",
+                        ))
+                    }
                 };
-                let m = self.placement(mid, eta, &format!("{path}.midpoint_nd_arc"), le, true, depth)?;
                 (m - 0.5 * w, m + 0.5 * w)
             }
             _ if layer.side.is_some() => {
                 return Err(BladeError::data(
-                    format!("{path}.side"),
-                    "a layer placed by side (with offset_y_pa and rotation) is not read; give start_nd_arc and end_nd_arc, or width with start, end or midpoint",
+                    format!("{path}.width"),
+                    "a layer placed by side (with rotation and offset_y_pa) needs width",
                 ))
             }
             _ => {
@@ -327,6 +332,54 @@ impl Blade {
             }
         };
         Ok((s, e))
+    }
+
+    /// The `nd_arc` of the midpoint of a layer placed by `side`, `rotation` and `offset_y_pa`: where
+    /// the plane they give (a web's plane, docs/blade.md §1) crosses the contour on that side.
+    fn midpoint_by_side(
+        &self,
+        layer: &Layer,
+        side: &str,
+        path: &str,
+        eta: f64,
+    ) -> Result<f64, BladeError> {
+        let suction = match side.to_ascii_lowercase().as_str() {
+            "suction" => true,
+            "pressure" => false,
+            _ => {
+                return Err(BladeError::data(
+                    format!("{path}.side"),
+                    format!("'{side}' is neither suction nor pressure"),
+                ))
+            }
+        };
+        let (contour, _) = self.contour(eta)?;
+        let (s, p) = self.plane_feet(
+            layer.rotation.as_ref(),
+            layer.offset_y_pa.as_ref(),
+            "the layer's midpoint",
+            &layer.name,
+            path,
+            eta,
+            &contour,
+        )?;
+        Ok(if suction { s } else { p })
+    }
+
+    /// Each skin layer's name, start and end `nd_arc` at `eta` as the mesher places it (a start above
+    /// the end wraps over the trailing edge; before the check against [0, 1]); layers of zero
+    /// thickness there included.
+    pub fn layer_arcs(&self, eta: f64) -> Result<Vec<(String, f64, f64)>, BladeError> {
+        let (contour, _) = self.contour(eta)?;
+        let le = contour.c_le / contour.l_af;
+        let mut out = Vec::new();
+        for (k, layer) in self.structure().layers.iter().enumerate() {
+            if layer.web.is_none() {
+                let (s, e) = self.arc_of(layer, k, eta, le, 0)?;
+                out.push((layer.name.clone(), s, e));
+            }
+        }
+        Ok(out)
     }
 
     /// Every web's name and the `nd_arc` of its suction- and pressure-side feet at `eta` as placed by
@@ -356,16 +409,41 @@ impl Blade {
         eta: f64,
         contour: &Contour,
     ) -> Result<(f64, f64), BladeError> {
-        let Some(rotation) = &web.rotation else {
+        self.plane_feet(
+            web.rotation.as_ref(),
+            web.offset_y_pa.as_ref(),
+            "a web",
+            &web.name,
+            path,
+            eta,
+            contour,
+        )
+    }
+
+    /// The `nd_arc` of the suction- and pressure-side crossings of the plane given by `rotation`
+    /// and `offset_y_pa` (a web's, or the one through a layer's midpoint): the rules of
+    /// [`Self::web_by_offset`]. `what` names the placed thing in errors, `name` is its name.
+    #[allow(clippy::too_many_arguments)]
+    fn plane_feet(
+        &self,
+        rotation: Option<&Placement>,
+        offset: Option<&Curve>,
+        what: &str,
+        name: &str,
+        path: &str,
+        eta: f64,
+        contour: &Contour,
+    ) -> Result<(f64, f64), BladeError> {
+        let Some(rotation) = rotation else {
             return Err(BladeError::data(
                 format!("{path}.rotation"),
-                "a web placed by offset_y_pa needs rotation (fixed: twist)",
+                format!("{what} placed by offset_y_pa needs rotation (fixed: twist)"),
             ));
         };
-        let Some(offset) = &web.offset_y_pa else {
+        let Some(offset) = offset else {
             return Err(BladeError::data(
                 format!("{path}.offset_y_pa"),
-                "a web placed by rotation needs offset_y_pa",
+                format!("{what} placed by rotation needs offset_y_pa"),
             ));
         };
         let twist = interp(&self.shape().twist, eta, &format!("{SHAPE}.twist"))?;
@@ -392,7 +470,7 @@ impl Blade {
             return Err(BladeError::data(
                 format!("{path}.rotation"),
                 format!(
-                    "at span {eta} the web is not perpendicular to the chord (rotation is not minus the twist); only such webs are read, or give start_nd_arc and end_nd_arc"
+                    "at span {eta} the plane of {what} is not perpendicular to the chord (rotation is not minus the twist); only such planes are read, or give start_nd_arc and end_nd_arc"
                 ),
             ));
         }
@@ -412,8 +490,8 @@ impl Blade {
             (Some(a), Some(b)) => Ok((a / l_af, b / l_af)),
             _ => Err(BladeError::Layup {
                 station: format!("{eta:.5}"),
-                layer: web.name.clone(),
-                message: format!("offset_y_pa {o} m puts the web outside the section"),
+                layer: name.to_string(),
+                message: format!("offset_y_pa {o} m puts {what} outside the section"),
             }),
         }
     }

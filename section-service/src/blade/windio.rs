@@ -113,8 +113,16 @@ pub struct Layer {
     pub width: Option<Curve>,
     #[serde(default)]
     pub midpoint_nd_arc: Option<Placement>,
+    /// `suction` or `pressure`: with `rotation` and `offset_y_pa`, the side whose contour the
+    /// layer's plane crosses at its midpoint
     #[serde(default)]
     pub side: Option<String>,
+    /// rad; the angle of the plane through the layer's midpoint, as a web's (`fixed: twist`)
+    #[serde(default)]
+    pub rotation: Option<Placement>,
+    /// m; the distance of that plane from the pitch axis (towards the trailing edge)
+    #[serde(default)]
+    pub offset_y_pa: Option<Curve>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
