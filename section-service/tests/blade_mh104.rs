@@ -53,6 +53,14 @@ const INERTIA_ANGLE_DEG: f64 = -1.244;
 
 const S: [f64; 6] = [-1.0, -1.0, 1.0, -1.0, -1.0, 1.0];
 
+/// A second VABS model of the same section: the diagonal of the Timoshenko stiffness of the PreVABS
+/// MH-104 example (wenbinyugroup/prevabs, `share/examples/ex_airfoil_r/mh104.sg.K`, GPL-2.0; the
+/// numbers only), moved from its quarter-chord origin to its shear centre, in the published frame
+/// (PreVABS's own), and that shear centre from the pitch axis (m, x towards the trailing edge, y
+/// towards the suction side). Our solver on PreVABS's mesh reproduces that file to 5e-10 (docs/blade.md).
+const PREVABS_DIAGONAL: [f64; 6] = [2.4033e9, 4.3207e8, 2.8637e7, 2.1626e7, 1.9730e7, 4.5726e8];
+const PREVABS_SHEAR_CENTRE: [f64; 2] = [0.02095, 0.04039];
+
 /// Couplings below this fraction of `sqrt(K_ii K_jj)` (K26 ≈ 9e-4, K35 ≈ 3e-5 in the published matrix)
 /// are numerically zero: their sign depends on details of the mesh below the data's resolution, and
 /// GXBeam's own test leaves these two out.
@@ -97,18 +105,23 @@ fn fine() -> MeshOptions {
     }
 }
 
-/// Diagonal entries that agree with the published VABS values, with the tolerance asserted: EA and
-/// EI_flap move by under 0.2 % per mesh step (`mh104_is_mesh_converged`), so 3 % leaves room for the
-/// known geometry differences (segment boundaries by `nd_arc`, tapered layer ends). The others do not
-/// agree (docs/blade.md §7): K22 (edgewise shear) and K33 (flapwise shear) come out 66 % and 20 %
-/// high, K44 (torsion) 14 % low, K66 (edgewise bending about the shear centre) 37 % high because our
-/// shear centre lies 0.12 m ahead of the published one.
-const DIAGONAL_CHECKED: [(usize, f64); 2] = [(0, 0.03), (4, 0.03)];
+/// The diagonal against the published VABS values, with the tolerance asserted (ours / published at
+/// 1 % of the chord: 1.008, 1.025, 1.065, 1.007, 1.004, 1.039; every entry moves by under 0.2 % per
+/// mesh step, `mh104_is_mesh_converged`). K33, the flapwise shear, is 6.5 % high: PreVABS's model of
+/// the same published description is itself 4.4 % above it, and ours is 2.0 % above PreVABS's (0.5 %
+/// of it from our tapered layer ends against its stepped ones, docs/blade.md §7), so it is held to 7 %.
+const DIAGONAL_CHECKED: [(usize, f64); 6] = [
+    (0, 0.03),
+    (1, 0.05),
+    (2, 0.07),
+    (3, 0.05),
+    (4, 0.03),
+    (5, 0.05),
+];
 
-/// Couplings whose sign is not asserted, besides the negligible ones: K45 and K46 (twist–flap and
-/// twist–edge couplings about the shear centre, 3e-3 and 1.5e-2 of their diagonals), which follow the
-/// shear centre's position.
-const SIGN_SKIPPED: [(usize, usize); 2] = [(3, 4), (3, 5)];
+/// Every diagonal entry against PreVABS's model (ours / PreVABS: 1.002, 1.028, 1.020, 1.009, 1.003,
+/// 1.001).
+const PREVABS_TOLERANCE: f64 = 0.035;
 
 #[test]
 fn mh104_stiffness_and_mass_against_published_vabs() {
@@ -141,9 +154,7 @@ fn mh104_stiffness_and_mass_against_published_vabs() {
     for i in 0..6 {
         for j in i + 1..6 {
             let w = want[(i, j)];
-            if w.abs() < NEGLIGIBLE * (want[(i, i)] * want[(j, j)]).sqrt()
-                || SIGN_SKIPPED.contains(&(i, j))
-            {
+            if w.abs() < NEGLIGIBLE * (want[(i, i)] * want[(j, j)]).sqrt() {
                 continue;
             }
             assert_eq!(
@@ -156,6 +167,30 @@ fn mh104_stiffness_and_mass_against_published_vabs() {
             );
         }
     }
+    for i in 0..6 {
+        let rel = k[(i, i)] / PREVABS_DIAGONAL[i] - 1.0;
+        assert!(
+            rel.abs() < PREVABS_TOLERANCE,
+            "K{}{} against PreVABS: {:+.2} %",
+            i + 1,
+            i + 1,
+            100.0 * rel
+        );
+    }
+    // The shear centre in the published frame (x towards the trailing edge): ours 0.025 m aft of the
+    // pitch axis and 0.040 m up, PreVABS's 0.021 and 0.040; 1 cm (0.5 % of the chord) leaves room for
+    // the layer-end shapes (our tapers against its steps), which alone move it by 2.4 mm.
+    let sc = r.properties.shear_center;
+    let (scx, scy) = (-sc[0], sc[1]);
+    eprintln!("shear centre ({scx:.4}, {scy:.4}) m");
+    assert!(
+        (scx - PREVABS_SHEAR_CENTRE[0]).abs() < 0.01,
+        "shear centre x {scx}"
+    );
+    assert!(
+        (scy - PREVABS_SHEAR_CENTRE[1]).abs() < 0.002,
+        "shear centre y {scy}"
+    );
     // The tension centre (not moved by the reference point): published 0.233 m aft of the pitch axis,
     // 0.029 m towards the suction side.
     let tc = r.properties.tension_center;
@@ -210,9 +245,8 @@ fn mh104_stiffness_and_mass_against_published_vabs() {
 #[test]
 fn mh104_is_mesh_converged() {
     // The 6x6 diagonal and the edgewise mass moment on a ladder of element sizes along the contour
-    // (4, 2, 1 and 0.8 % of the chord; one row per layer): the last step moves no entry by 1.5 % or
-    // more, and no step by 3 % or more (the flapwise shear K33 converges slowest: 0.1, 2.0 and 1.0 %
-    // per step; EA, EI_flap, GJ and EI_edge under 0.5 %).
+    // (4, 2, 1 and 0.8 % of the chord; one row per layer): no step moves any entry by 0.5 % or more
+    // (measured: at most 0.17 %, K22 and K66 on the first two steps, 0.04 % on the last).
     let ladder = [0.04, 0.02, 0.01, 0.008].map(|h| MeshOptions {
         max_element_size: Some(h),
         plies_per_element: None,
@@ -238,7 +272,7 @@ fn mh104_is_mesh_converged() {
         );
     }
     for (step, w) in runs.windows(2).enumerate() {
-        let limit = if step + 2 == runs.len() { 0.015 } else { 0.03 };
+        let limit = 0.005;
         for i in 0..6 {
             let d = (w[0].0[(i, i)] / w[1].0[(i, i)] - 1.0).abs();
             assert!(
@@ -402,4 +436,39 @@ fn windio_fibre_angles_lean_towards_the_leading_edge_on_both_sides() {
     // (1e-4 here: the columns of the two sides are not mirror images of each other)
     assert!(rel(0, 3).abs() < 1e-3, "K14 {:e}", k[0][3]);
     assert!(rel(3, 4).abs() > 0.1, "K45 {:e}", k[3][4]);
+}
+
+#[test]
+fn mh104_webs_stand_on_their_lines() {
+    // Each web is the block of its layers' total thickness (2 x 38 plies of 0.53 mm and 3.125 mm of
+    // balsa) centred on the line between its outer-contour points at x/c = 0.15 and 0.5 (vertical:
+    // the same x/c on both sides), from the inner skin surface of one side to that of the other. So
+    // every node of its elements lies within half the thickness of x2 = (0.25 − x/c) · chord, and
+    // both faces are reached. (Feet placed where the face lines cross the outer contour put the
+    // web's ends on the inner skin points below those crossings: on the 6 cm spar caps, whose
+    // surfaces slope, the front web came out tilted with its faces 1 cm aft of their lines.) The
+    // nd_arc of the data is that of the coordinate polyline, which the mesher resamples: 1 mm.
+    let b = blade::read(&yaml()).unwrap();
+    let (mesh, _) = b.mesh_station(0.5, &fine()).unwrap();
+    let half = 0.5 * (2.0 * 38.0 * 0.00053 + 0.003125);
+    for xc in [0.15, 0.5] {
+        let x2 = (0.25 - xc) * 1.9;
+        // the web elements: the only unidirectional elements at 0° (the spar caps' are at 30°)
+        let xs: Vec<f64> = mesh
+            .elements
+            .iter()
+            .filter(|e| e.material == "uni" && e.theta3_deg == 0.0)
+            .flat_map(|e| e.nodes.iter().map(|&n| mesh.nodes[n][0]))
+            .filter(|x| (x - x2).abs() < 0.1)
+            .collect();
+        let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        eprintln!(
+            "web at x/c {xc}: faces at x2 {lo:.4} and {hi:.4} m, its line ± half thickness {:.4} and {:.4}",
+            x2 - half,
+            x2 + half
+        );
+        assert!((lo - (x2 - half)).abs() < 1e-3, "web at x/c {xc}: {lo}");
+        assert!((hi - (x2 + half)).abs() < 1e-3, "web at x/c {xc}: {hi}");
+    }
 }
