@@ -550,15 +550,9 @@ fn k_report_has_vabs_headings_and_the_analysed_numbers() {
         for j in 0..6 {
             let scale = (p.timoshenko_stiffness[i][i] * p.timoshenko_stiffness[j][j]).sqrt();
             assert!((t[i][j] - p.timoshenko_stiffness[i][j]).abs() <= 1e-10 * scale);
-            // VABS's sign of the product of inertia (docs/conventions.md §6).
-            let sign = if (i, j) == (4, 5) || (i, j) == (5, 4) {
-                -1.0
-            } else {
-                1.0
-            };
             let mscale = (p.mass_matrix[i][i] * p.mass_matrix[j][j]).sqrt();
             assert!(
-                (m[i][j] - sign * p.mass_matrix[i][j]).abs() <= 1e-10 * mscale,
+                (m[i][j] - p.mass_matrix[i][j]).abs() <= 1e-10 * mscale,
                 "M{i}{j}"
             );
         }
@@ -569,8 +563,12 @@ fn k_report_has_vabs_headings_and_the_analysed_numbers() {
         4,
     );
     assert!(close(c[0][0], e * b * h, 1e-9));
-    // The product of inertia is not zero here, so the sign above is tested: i23 = ∫ρ x2 x3 = ρ A x2m x3m.
-    assert!(close(m[4][5], rho * b * h * 0.02 * -0.01, 1e-9));
+    // The product of inertia is not zero here, so its sign is tested: VABS prints −∫ρ x2 x3 dA at (5, 6)
+    // (its own output for PreVABS's MH-104 example, `share/examples/ex_airfoil_r/mh104.sg.K` of
+    // wenbinyugroup/prevabs: −1.0388 about the origin and +0.8993 about the mass centre, which with its
+    // μ = 259.67 kg/m and mass centre (0.27629, 0.027014) m are one product of inertia only in this
+    // sign), and ∫ρ x2 x3 = ρ A x2m x3m for this rectangle.
+    assert!(close(m[4][5], -rho * b * h * 0.02 * -0.01, 1e-9));
     // The mass matrix at the mass centre has no offsets.
     let mc = k_block(&text, "The 6X6 Mass Matrix at the Mass Center", 6);
     assert!(mc[0][4].abs() < 1e-9 * mc[0][0] && mc[1][3].abs() < 1e-9 * mc[0][0]);

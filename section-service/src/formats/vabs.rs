@@ -937,13 +937,8 @@ pub fn k_report(section: &Section) -> String {
             es(deg).trim()
         ));
     };
-    // VABS prints the product of inertia at (5, 6) with the opposite sign to our mass matrix
-    // (docs/theory/section-analysis.md §2.10): the report follows VABS.
-    let vabs_sign = |mut m: Matrix6<f64>| {
-        m[(4, 5)] = -m[(4, 5)];
-        m[(5, 4)] = -m[(5, 4)];
-        m
-    };
+    // VABS prints the mass matrix as ours is (docs/theory/section-analysis.md §2.10), the product
+    // of inertia at (5, 6) as −∫ρ x2 x3 dA, about the origin and about the mass centre alike.
     // the moments as the analysis integrated them (with the metric of an initially curved beam): read
     // back from the mass matrix, which holds them unchanged (§2.10)
     let m_own = mat6_to_na(&p.mass_matrix);
@@ -955,10 +950,9 @@ pub fn k_report(section: &Section) -> String {
         m_own[(5, 5)],
         -m_own[(4, 5)],
     ];
-    let m6 = vabs_sign(m_own);
     let [xm2, xm3] = p.mass_center;
     title(&mut s, "The 6X6 Mass Matrix");
-    rows6(&mut s, &m6);
+    rows6(&mut s, &m_own);
     title(&mut s, "The Mass Center of the Cross Section");
     point(&mut s, [xm2, xm3]);
     let mu = mm[0];
@@ -971,7 +965,7 @@ pub fn k_report(section: &Section) -> String {
         mm[5] - mu * xm2 * xm3,
     ]);
     title(&mut s, "The 6X6 Mass Matrix at the Mass Center");
-    rows6(&mut s, &vabs_sign(mc));
+    rows6(&mut s, &mc);
     let (angle, i22, i33) = principal(
         &Matrix2::new(mc[(4, 4)], mc[(4, 5)], mc[(5, 4)], mc[(5, 5)]),
         false,
