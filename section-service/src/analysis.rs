@@ -11,6 +11,7 @@ use crate::centres::{principal_bending_angle_deg, shear_center, tension_center};
 use crate::classical::{classical_stiffness, zeroth_order_warping};
 use crate::curvature::{classical_correction, corrected_compliance, mass_moments_curved};
 use crate::curved::{curved_classical, CurvedClassical};
+use crate::curved_shear::curved_giavotto;
 use crate::error::SectionError;
 use crate::giavotto::giavotto;
 use crate::law::SectionLaws;
@@ -249,11 +250,15 @@ fn analyze_with(
             // a mesh without curvature never comes here
             let mut sol = giavotto(&mats, &sys);
             let solved = OnceLock::new();
+            let mut exact_compliance = None;
             let stiffness = match options.curvature {
                 CurvatureSolve::Exact => {
                     let cc = curved_classical(&model, &sp, &sys, &v0, k)?;
                     let a = cc.stiffness;
                     let _ = solved.set(Arc::new(cc));
+                    // the whole 6x6 from the curved central solution (`curved_shear`); the stored
+                    // warping fields stay the straight beam's (curved recovery solves its own)
+                    exact_compliance = Some(curved_giavotto(&model, &sp, &sys, k)?.compliance);
                     a
                 }
                 CurvatureSolve::Expansion => {
@@ -263,13 +268,16 @@ fn analyze_with(
                     a4 + a1 + a2
                 }
             };
-            sol.compliance = corrected_compliance(&sol.compliance, &a4, &(stiffness - a4))
-                .ok_or_else(|| {
-                    SectionError::numerical(
-                        "singular_stiffness",
-                        "the classical stiffness of the curved beam is singular",
-                    )
-                })?;
+            sol.compliance = match exact_compliance {
+                Some(f) => f,
+                None => corrected_compliance(&sol.compliance, &a4, &(stiffness - a4))
+                    .ok_or_else(|| {
+                        SectionError::numerical(
+                            "singular_stiffness",
+                            "the classical stiffness of the curved beam is singular",
+                        )
+                    })?,
+            };
             a4 = stiffness;
             let state = CurvedState {
                 k: *k,

@@ -22,6 +22,7 @@ mod centres;
 mod classical;
 mod curvature;
 mod curved;
+mod curved_shear;
 mod dense;
 mod element;
 mod error;

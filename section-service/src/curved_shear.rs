@@ -1,0 +1,532 @@
+//! The generalized Timoshenko 6x6 of an initially twisted and curved beam, exact in `k`
+//! (`docs/theory/section-analysis.md` §2.13, "Shear rows"): the Giavotto central solution of §2.5 with
+//! the curved beam's six operators and its equilibrium in the turning triad.
+//!
+//! With constant `k` the beam is invariant along `x1` in the turning triad, and so is the central
+//! solution: warping `u = X θ`, rigid-section strains `ψ = Y θ` for the local resultants `θ`, which now
+//! vary as `θ' = T θ` with `F' = −k × F`, `M' = −k × M − e1 × F` (no distributed load). The curved
+//! strain `Γ = [B̃ u + Γ_ε ψ + Γ_l N u'] / √g`, `B̃ = √g Γ_h N + Γ_R N`, gives the six operators
+//! `E_k = ∫ B̃ᵀDB̃/√g`, `C_k = ∫ B̃ᵀD(Γ_l N)/√g`, `M_k = ∫ (Γ_l N)ᵀD(Γ_l N)/√g`, `R_k = ∫ B̃ᵀDΓ_ε/√g`,
+//! `L_k = ∫ (Γ_l N)ᵀDΓ_ε/√g`, `A_k = ∫ Γ_εᵀDΓ_ε/√g`, and the Euler–Lagrange equations of the warping and
+//! the definition of `θ` as the conjugate of `ψ` read, with `u' = X T θ`, `u'' = X T² θ`, `ψ' = Y T θ`:
+//!
+//! `E_k X + R_k Y = (C_kᵀ − C_k) X T + M_k X T² + L_k Y T`,  `R_kᵀ X + A_k Y = I − L_kᵀ X T`.
+//!
+//! At `k = 0`, `T² = 0` and this is §2.5's pair of solves. For `k ≠ 0` it is a Sylvester-type system;
+//! it is solved in the straight pinned gauge (§2.3) by GMRES on the system preconditioned with the
+//! straight beam's factored saddle system `K̄_0` (no second factorization): the preconditioned
+//! operator is the identity minus a nilpotent map at `k = 0` (§2.5's two solves) and a perturbation
+//! of it for `k ≠ 0`. (The plain stationary iteration `S ← S + K̄_0⁻¹ res(S)` diverges already at
+//! `k·r ≈ 0.1`: a perturbed nilpotent map has eigenvalues of order `(k·r)^(1/3)`.) Its solvability (the loads orthogonal to the six zero-energy modes of
+//! the curved slice) is the turning-triad equilibrium, so the reactions at the pins vanish at
+//! convergence (checked by the tests). The compliance is the energy per unit length of the central
+//! solution, `F = [X; XT; Y]ᵀ [[E_k, C_k, R_k], [C_kᵀ, M_k, L_k], [R_kᵀ, L_kᵀ, A_k]] [X; XT; Y]`.
+// Index loops over small fixed arrays (strain rows, columns, components) read as the equations do.
+#![allow(clippy::needless_range_loop)]
+use crate::assembly::{
+    gamma_eps_rows, gamma_l_col, spmm_add, spmm_t_add, PatternMatrix, SharedPattern,
+    GAMMA_EPS_VOIGT, NPSI,
+};
+use crate::curved::point_operator;
+use crate::dense::dot_cols;
+use crate::element::MAX_NODES;
+use crate::error::SectionError;
+use crate::model::SectionModel;
+use crate::saddle::SaddleSystem;
+use faer::Mat;
+use nalgebra::Matrix6;
+use shared::InitialCurvature;
+
+const MAX_DOFS: usize = 3 * MAX_NODES;
+
+/// Stop of the iteration: the preconditioned residual (the step `K̄_0⁻¹ res`, all six columns) below
+/// this fraction of its value at `S = 0`. The pinned gauge's reactions then fall to about 1e-9 of the
+/// elastic forces (they are zero for the exact solution).
+const RELATIVE_STEP: f64 = 1e-13;
+
+/// Iterations before the solve is declared not converged.
+pub const MAX_ITERATIONS: usize = 400;
+
+/// The 6x6 compliance of the curved beam's central solution and how it was solved. (The warping fields
+/// are not kept: the section stores the straight beam's, and curved recovery solves its own.)
+#[derive(Debug, Clone)]
+// the solve's diagnostics are read by the unit tests only
+#[cfg_attr(not(test), allow(dead_code))]
+pub struct CurvedGiavotto {
+    /// 6x6 compliance (VABS orders), the energy form.
+    pub compliance: Matrix6<f64>,
+    /// Iterations used.
+    pub iterations: usize,
+    /// Largest reaction at the pinned dofs and in the shear rows of `ψ` at convergence, relative to the
+    /// largest load of its column: zero up to round-off when the equilibrium `T` is the right one.
+    pub reaction: f64,
+}
+
+/// `T` of the turning-triad equilibrium `θ' = T θ` (VABS order).
+pub fn equilibrium(k: &InitialCurvature) -> Matrix6<f64> {
+    let [k1, k2, k3] = k.as_array();
+    let mut t = Matrix6::zeros();
+    // −k × (·) on the forces and on the moments
+    for o in [0, 3] {
+        t[(o, o + 1)] = k3;
+        t[(o, o + 2)] = -k2;
+        t[(o + 1, o)] = -k3;
+        t[(o + 1, o + 2)] = k1;
+        t[(o + 2, o)] = k2;
+        t[(o + 2, o + 1)] = -k1;
+    }
+    // −e1 × F
+    t[(4, 2)] += 1.0;
+    t[(5, 1)] -= 1.0;
+    t
+}
+
+/// The six curved operators.
+struct Operators {
+    e: PatternMatrix,
+    c: PatternMatrix,
+    m: PatternMatrix,
+    r: Mat<f64>,
+    l: Mat<f64>,
+    a: Matrix6<f64>,
+}
+
+fn assemble(model: &SectionModel, sp: &SharedPattern, k: &InitialCurvature) -> Operators {
+    let nnz = sp.symbolic().row_idx().len();
+    let n = model.ndof;
+    let (mut ev, mut cv, mut mv) = (vec![0.0; nnz], vec![0.0; nnz], vec![0.0; nnz]);
+    let mut r = Mat::<f64>::zeros(n, NPSI);
+    let mut l = Mat::<f64>::zeros(n, NPSI);
+    let mut a = Matrix6::<f64>::zeros();
+    let mut ke = vec![0.0; MAX_DOFS * MAX_DOFS];
+    let mut ce = vec![0.0; MAX_DOFS * MAX_DOFS];
+    let mut me = vec![0.0; MAX_DOFS * MAX_DOFS];
+    for (ie, el) in model.elements.iter().enumerate() {
+        let d = &el.d;
+        let nn = el.nodes.len();
+        let nd = 3 * nn;
+        ke[..nd * nd].fill(0.0);
+        ce[..nd * nd].fill(0.0);
+        me[..nd * nd].fill(0.0);
+        let mut re = [[0.0; NPSI]; MAX_DOFS];
+        let mut le = [[0.0; NPSI]; MAX_DOFS];
+        for p in &el.points {
+            let (g, b) = point_operator(p, nn, k);
+            let s = p.weight / g;
+            let mut ge = [[0.0; NPSI]; 6];
+            for (row, v) in GAMMA_EPS_VOIGT.iter().zip(gamma_eps_rows(p.x2, p.x3)) {
+                ge[*row] = v;
+            }
+            // Γ_l N: one (row, value) per dof
+            let gl: Vec<(usize, f64)> = (0..nd).map(|j| gamma_l_col(p, j / 3, j % 3)).collect();
+            let mut db = [[0.0; MAX_DOFS]; 6];
+            let mut dge = [[0.0; NPSI]; 6];
+            for i in 0..6 {
+                for m in 0..6 {
+                    let dim = d[(i, m)];
+                    if dim == 0.0 {
+                        continue;
+                    }
+                    for j in 0..nd {
+                        db[i][j] += dim * b[m][j];
+                    }
+                    for q in 0..NPSI {
+                        dge[i][q] += dim * ge[m][q];
+                    }
+                }
+            }
+            for j in 0..nd {
+                let (rj, vj) = gl[j];
+                for i in 0..nd {
+                    let mut v = 0.0;
+                    for m in 0..6 {
+                        v += b[m][i] * db[m][j];
+                    }
+                    ke[j * nd + i] += s * v;
+                    // (B̃ᵀ D Γ_l N)_ij = (D B̃)_{rj, i} v_j
+                    ce[j * nd + i] += s * db[rj][i] * vj;
+                    let (ri, vi) = gl[i];
+                    me[j * nd + i] += s * vi * d[(ri, rj)] * vj;
+                }
+            }
+            for i in 0..nd {
+                let (ri, vi) = gl[i];
+                for q in 0..NPSI {
+                    let mut v = 0.0;
+                    for m in 0..6 {
+                        v += b[m][i] * dge[m][q];
+                    }
+                    re[i][q] += s * v;
+                    le[i][q] += s * vi * dge[ri][q];
+                }
+            }
+            for i in 0..NPSI {
+                for q in 0..NPSI {
+                    let mut v = 0.0;
+                    for m in 0..6 {
+                        v += ge[m][i] * dge[m][q];
+                    }
+                    a[(i, q)] += s * v;
+                }
+            }
+        }
+        for (lb, &nb) in el.nodes.iter().enumerate() {
+            for la in 0..nn {
+                for c in 0..3 {
+                    for rr in 0..3 {
+                        let (i, j) = (3 * la + rr, 3 * lb + c);
+                        let at = sp.element_entry(ie, la, lb, nb, rr, c);
+                        ev[at] += ke[j * nd + i];
+                        cv[at] += ce[j * nd + i];
+                        mv[at] += me[j * nd + i];
+                    }
+                }
+            }
+            for c in 0..3 {
+                for q in 0..NPSI {
+                    r[(3 * nb + c, q)] += re[3 * lb + c][q];
+                    l[(3 * nb + c, q)] += le[3 * lb + c][q];
+                }
+            }
+        }
+    }
+    let pat = sp.symbolic().clone();
+    Operators {
+        e: PatternMatrix::new(pat.clone(), ev),
+        c: PatternMatrix::new(pat.clone(), cv),
+        m: PatternMatrix::new(pat, mv),
+        r,
+        l,
+        a: (a + a.transpose()) * 0.5,
+    }
+}
+
+/// `x · t` for an n×6 block and a 6x6.
+fn times6(x: &Mat<f64>, t: &Matrix6<f64>) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(x.nrows(), NPSI);
+    for j in 0..NPSI {
+        for i in 0..NPSI {
+            let c = t[(i, j)];
+            if c == 0.0 {
+                continue;
+            }
+            let src = x.col_as_slice(i).to_vec();
+            for (o, v) in out.col_as_slice_mut(j).iter_mut().zip(&src) {
+                *o += c * v;
+            }
+        }
+    }
+    out
+}
+
+/// `out += a · y` for an n×6 block and a 6x6 (`s` a sign).
+fn add_times(out: &mut Mat<f64>, a: &Mat<f64>, y: &Matrix6<f64>, s: f64) {
+    for j in 0..NPSI {
+        for i in 0..NPSI {
+            let c = s * y[(i, j)];
+            if c == 0.0 {
+                continue;
+            }
+            for (o, v) in out.col_as_slice_mut(j).iter_mut().zip(a.col_as_slice(i)) {
+                *o += c * v;
+            }
+        }
+    }
+}
+
+fn tr6(a: &Mat<f64>, b: &Mat<f64>) -> Matrix6<f64> {
+    Matrix6::from_fn(|i, j| dot_cols(a, i, b, j))
+}
+
+/// The residual of the two equations (module doc) at `(X, Y)`: warping rows (n×6) and `ψ` rows.
+fn residual(
+    op: &Operators,
+    t: &Matrix6<f64>,
+    x: &Mat<f64>,
+    y: &Matrix6<f64>,
+) -> (Mat<f64>, Matrix6<f64>, Mat<f64>) {
+    let n = x.nrows();
+    let xt = times6(x, t);
+    let xt2 = times6(&xt, t);
+    let yt = y * t;
+    let mut f = Mat::<f64>::zeros(n, NPSI);
+    spmm_t_add(&op.c, &xt, &mut f);
+    let mut cxt = Mat::<f64>::zeros(n, NPSI);
+    spmm_add(&op.c, &xt, &mut cxt);
+    let mut ex = Mat::<f64>::zeros(n, NPSI);
+    spmm_add(&op.e, x, &mut ex);
+    spmm_add(&op.m, &xt2, &mut f);
+    for j in 0..NPSI {
+        for ((fi, ci), ei) in f
+            .col_as_slice_mut(j)
+            .iter_mut()
+            .zip(cxt.col_as_slice(j))
+            .zip(ex.col_as_slice(j))
+        {
+            *fi -= ci + ei;
+        }
+    }
+    add_times(&mut f, &op.l, &yt, 1.0);
+    add_times(&mut f, &op.r, y, -1.0);
+    let g = Matrix6::identity() - tr6(&op.l, &xt) - tr6(&op.r, x) - op.a * y;
+    (f, g, xt)
+}
+
+/// Solve the curved central solution (module doc) with the straight beam's factored system `sys` on
+/// the pattern `sp` the straight operators were assembled on.
+///
+/// Errors: the iteration does not converge in [`MAX_ITERATIONS`] or diverges (a curvature so large
+/// that the straight beam is no preconditioner for the curved one).
+pub fn curved_giavotto(
+    model: &SectionModel,
+    sp: &SharedPattern,
+    sys: &SaddleSystem,
+    k: &InitialCurvature,
+) -> Result<CurvedGiavotto, SectionError> {
+    let op = assemble(model, sp, k);
+    let t = equilibrium(k);
+    let n = model.ndof;
+    // the preconditioned step G(S) = K̄0⁻¹ res(S), flattened (X column-major, then Y column-major);
+    // it is affine, so the preconditioned operator is S ↦ G(0) − G(S)
+    let step = |v: &[f64]| -> Vec<f64> {
+        let (x, y) = unflatten(v, n);
+        let (f, g, _) = residual(&op, &t, &x, &y);
+        let gm = Mat::<f64>::from_fn(NPSI, NPSI, |i, j| g[(i, j)]);
+        let (dx, dy) = sys.solve_giavotto(&f, &gm);
+        let dy = Matrix6::from_fn(|i, j| dy[(i, j)]);
+        flatten(&dx, &dy)
+    };
+    let (v, iterations) = gmres(step, NPSI * (n + NPSI))?;
+    let (x, y) = unflatten(&v, n);
+    let (f, g, xt) = residual(&op, &t, &x, &y);
+    let mut ex = Mat::<f64>::zeros(n, NPSI);
+    spmm_add(&op.e, &x, &mut ex);
+    let rx = tr6(&op.r, &x);
+    // the reactions: the residual where the pinned gauge does not solve (pinned dofs, shear rows of
+    // ψ), relative to the elastic forces of the column (`E_k X`, `R_kᵀ X + A_k Y`)
+    let psi_forces = rx + op.a * y;
+    let mut reaction: f64 = 0.0;
+    for j in 0..NPSI {
+        let su = ex
+            .col_as_slice(j)
+            .iter()
+            .fold(0.0_f64, |m, v| m.max(v.abs()));
+        let sg = psi_forces.column(j).amax();
+        for &p in &sys.pinned {
+            reaction = reaction.max(f[(p, j)].abs() / su);
+        }
+        reaction = reaction.max(g[(1, j)].abs().max(g[(2, j)].abs()) / sg);
+    }
+    // F = Xᵀ E X + Xᵀ C XT + (XT)ᵀ Cᵀ X + (XT)ᵀ M XT + Xᵀ R Y + (XT)ᵀ L Y + Yᵀ (Rᵀ X + Lᵀ XT + A Y)
+    let mut cxt = Mat::<f64>::zeros(n, NPSI);
+    spmm_add(&op.c, &xt, &mut cxt);
+    let mut mxt = Mat::<f64>::zeros(n, NPSI);
+    spmm_add(&op.m, &xt, &mut mxt);
+    let xcxt = tr6(&x, &cxt);
+    let lxt = tr6(&op.l, &xt);
+    let fm = tr6(&x, &ex)
+        + xcxt
+        + xcxt.transpose()
+        + tr6(&xt, &mxt)
+        + rx.transpose() * y
+        + lxt.transpose() * y
+        + y.transpose() * (rx + lxt + op.a * y);
+    Ok(CurvedGiavotto {
+        compliance: (fm + fm.transpose()) * 0.5,
+        iterations,
+        reaction,
+    })
+}
+
+fn flatten(x: &Mat<f64>, y: &Matrix6<f64>) -> Vec<f64> {
+    let mut v = Vec::with_capacity(NPSI * (x.nrows() + NPSI));
+    for j in 0..NPSI {
+        v.extend_from_slice(x.col_as_slice(j));
+    }
+    v.extend_from_slice(y.as_slice());
+    v
+}
+
+fn unflatten(v: &[f64], n: usize) -> (Mat<f64>, Matrix6<f64>) {
+    let mut x = Mat::<f64>::zeros(n, NPSI);
+    for j in 0..NPSI {
+        x.col_as_slice_mut(j)
+            .copy_from_slice(&v[j * n..(j + 1) * n]);
+    }
+    (x, Matrix6::from_column_slice(&v[NPSI * n..]))
+}
+
+/// Krylov vectors kept before a restart.
+const RESTART: usize = 60;
+
+/// Solve `G(0) − G(s) = G(0)` (that is `res(s) = 0`) for the affine preconditioned step `G` by
+/// restarted GMRES from `s = 0`; returns the solution and the number of `G` evaluations. Stops when
+/// the step `G(s)` is below [`RELATIVE_STEP`] of `G(0)` (at `k = 0` after the first cycle's third
+/// vector: the operator is the identity minus a nilpotent map).
+fn gmres(step: impl Fn(&[f64]) -> Vec<f64>, len: usize) -> Result<(Vec<f64>, usize), SectionError> {
+    let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let zero = vec![0.0; len];
+    let g0 = step(&zero);
+    let target = RELATIVE_STEP * norm(&g0);
+    let mut s = zero;
+    let mut r = g0.clone();
+    let mut evaluations = 1;
+    loop {
+        let beta = norm(&r);
+        if !beta.is_finite() {
+            return Err(not_converged());
+        }
+        if beta <= target {
+            return Ok((s, evaluations));
+        }
+        if evaluations > MAX_ITERATIONS {
+            return Err(not_converged());
+        }
+        let mut basis: Vec<Vec<f64>> = vec![r.iter().map(|v| v / beta).collect()];
+        let mut h: Vec<Vec<f64>> = Vec::new(); // columns of the Hessenberg matrix
+        let (mut cs, mut sn) = (Vec::<f64>::new(), Vec::<f64>::new());
+        let mut rhs = vec![beta];
+        for j in 0..RESTART {
+            // A v = G(0) − G(v)
+            let gv = step(&basis[j]);
+            evaluations += 1;
+            let mut w: Vec<f64> = g0.iter().zip(&gv).map(|(a, b)| a - b).collect();
+            let mut col = Vec::with_capacity(j + 2);
+            for b in &basis {
+                let hij = crate::dense::dot(&w, b);
+                for (wi, bi) in w.iter_mut().zip(b) {
+                    *wi -= hij * bi;
+                }
+                col.push(hij);
+            }
+            let hn = norm(&w);
+            col.push(hn);
+            for i in 0..j {
+                let (a, b) = (col[i], col[i + 1]);
+                col[i] = cs[i] * a + sn[i] * b;
+                col[i + 1] = -sn[i] * a + cs[i] * b;
+            }
+            let d = col[j].hypot(col[j + 1]);
+            let (c, sg) = if d == 0.0 {
+                (1.0, 0.0)
+            } else {
+                (col[j] / d, col[j + 1] / d)
+            };
+            col[j] = d;
+            col[j + 1] = 0.0;
+            cs.push(c);
+            sn.push(sg);
+            rhs.push(-sg * rhs[j]);
+            rhs[j] *= c;
+            h.push(col);
+            let converged = rhs[j + 1].abs() <= target || hn == 0.0;
+            if converged || j + 1 == RESTART || evaluations > MAX_ITERATIONS {
+                // back substitution, then the update of s
+                let m = j + 1;
+                let mut yv = vec![0.0; m];
+                for i in (0..m).rev() {
+                    let mut v = rhs[i];
+                    for l in i + 1..m {
+                        v -= h[l][i] * yv[l];
+                    }
+                    yv[i] = v / h[i][i];
+                }
+                for (l, yl) in yv.iter().enumerate() {
+                    for (si, bi) in s.iter_mut().zip(&basis[l]) {
+                        *si += yl * bi;
+                    }
+                }
+                break;
+            }
+            basis.push(w.iter().map(|v| v / hn).collect());
+        }
+        // the true preconditioned residual at the new iterate
+        r = step(&s);
+        evaluations += 1;
+    }
+}
+
+fn not_converged() -> SectionError {
+    SectionError::numerical(
+        "curved_warping_not_converged",
+        "the central solution of the curved beam did not converge; the initial curvature is too \
+         close to the metric limit for this section",
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::assemble;
+    use crate::giavotto::giavotto;
+    use crate::mesh_gen::{self, ElementKind};
+
+    fn setup(material: shared::Material, ply: f64) -> (SectionModel, SharedPattern, SaddleSystem) {
+        let mut mesh =
+            mesh_gen::rectangle(0.1, 0.06, 8, 6, ElementKind::Quad8, "m", material).unwrap();
+        for el in &mut mesh.elements {
+            el.theta3_deg = ply;
+        }
+        let model = SectionModel::build(&mesh).unwrap();
+        let m = assemble(&model);
+        let sys = SaddleSystem::factor(&m).unwrap();
+        let sp = SharedPattern::new(&model);
+        (model, sp, sys)
+    }
+
+    fn max_rel6(x: &Matrix6<f64>, y: &Matrix6<f64>) -> f64 {
+        let mut m: f64 = 0.0;
+        for i in 0..6 {
+            for j in 0..6 {
+                m = m.max((x[(i, j)] - y[(i, j)]).abs() / (x[(i, i)] * x[(j, j)]).sqrt());
+            }
+        }
+        m
+    }
+
+    /// At `k = 0` the iteration is §2.5's two solves (then one step that changes nothing): the
+    /// compliance is the straight Giavotto one (reference: `giavotto`, an independent code path with
+    /// its own operators), to round-off, on an isotropic and a coupled (30° ply) section.
+    #[test]
+    fn at_zero_curvature_the_iteration_is_the_straight_giavotto_solution() {
+        let mats = [
+            shared::Material::Isotropic {
+                E: 70e9,
+                nu: 0.3,
+                rho: 2700.0,
+            },
+            crate::mesh_gen::test_support::cfrp(),
+        ];
+        for (i, mat) in mats.into_iter().enumerate() {
+            let (model, sp, sys) = setup(mat, if i == 1 { 30.0 } else { 0.0 });
+            let straight = giavotto(&assemble(&model), &sys).compliance;
+            let k = InitialCurvature {
+                k1: 0.0,
+                k2: 0.0,
+                k3: 0.0,
+            };
+            let c = curved_giavotto(&model, &sp, &sys, &k).unwrap();
+            assert!(c.iterations <= 5, "{}", c.iterations);
+            let d = max_rel6(&straight, &c.compliance);
+            assert!(d < 1e-11, "material {i}: {d:e}");
+            assert!(c.reaction < 1e-10, "{:e}", c.reaction);
+        }
+    }
+
+    /// With curvature the pinned gauge solves the full system: the reactions at the pins and in the
+    /// shear rows vanish at convergence, which holds only for the turning-triad equilibrium `T`
+    /// (with the straight `T_r` instead they are of the order of `k·r`).
+    #[test]
+    fn the_turning_triad_equilibrium_makes_the_pinned_gauge_reaction_free() {
+        let (model, sp, sys) = setup(crate::mesh_gen::test_support::cfrp(), 30.0);
+        let k = InitialCurvature {
+            k1: 2.0,
+            k2: -1.5,
+            k3: 1.0,
+        };
+        let c = curved_giavotto(&model, &sp, &sys, &k).unwrap();
+        eprintln!("iterations {} reaction {:e}", c.iterations, c.reaction);
+        assert!(c.reaction < 1e-9, "{:e}", c.reaction);
+        assert!(c.iterations < 60, "{}", c.iterations);
+    }
+}

@@ -1,0 +1,135 @@
+//! The shear rows of the 6x6 of initially curved and twisted sections (`docs/theory/section-analysis.md`
+//! §2.13, "Shear rows"), with the option `curvature: exact`, against references the code does not
+//! use: the plane-elasticity solution of a curved bar bent by a force at its end (Timoshenko & Goodier,
+//! *Theory of Elasticity*, "Bending of a curved bar by a force at the end", stress function
+//! `(A r³ + B/r + C r ln r) sin θ`), exact in 3-D for ν = 0; the in-plane rotation of a curved section;
+//! and the straight limit.
+
+mod common;
+use common::*;
+use nalgebra::Matrix6;
+use shared::{InitialCurvature, Mesh};
+
+fn exact() -> shared::api::SectionOptions {
+    shared::api::SectionOptions {
+        curvature: shared::api::CurvatureSolve::Exact,
+    }
+}
+
+fn with_k(mesh: &Mesh, k1: f64, k2: f64, k3: f64) -> Mesh {
+    let mut m = mesh.clone();
+    m.initial_curvature = Some(InitialCurvature { k1, k2, k3 });
+    m
+}
+
+fn compliance(mesh: &Mesh, options: &shared::api::SectionOptions) -> Matrix6<f64> {
+    k6(&section_service::analyze(mesh, options).unwrap())
+        .try_inverse()
+        .unwrap()
+}
+
+/// `∫_a^b f` by 5-point Gauss–Legendre on 400 panels (the integrands are smooth: far below 1e-14).
+fn integrate(a: f64, b: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let x = [
+        0.0,
+        -0.538_469_310_105_683_1,
+        0.538_469_310_105_683_1,
+        -0.906_179_845_938_664,
+        0.906_179_845_938_664,
+    ];
+    let w = [
+        0.568_888_888_888_888_9,
+        0.478_628_670_499_366_5,
+        0.478_628_670_499_366_5,
+        0.236_926_885_056_189_1,
+        0.236_926_885_056_189_1,
+    ];
+    let n = 400;
+    let h = (b - a) / n as f64;
+    let mut s = 0.0;
+    for i in 0..n {
+        let c = a + (i as f64 + 0.5) * h;
+        for q in 0..5 {
+            s += w[q] * f(c + 0.5 * h * x[q]);
+        }
+    }
+    0.5 * h * s
+}
+
+/// The curved bar of inner radius `a`, outer `b` and thickness `t` (plane stress, ν = 0) loaded by a
+/// radial force at its end `θ = 0`: with `f = A r³ + B/r + C r ln r`, `σ_r = g sin θ`,
+/// `τ_rθ = −g cos θ`, `σ_θ = f'' sin θ`, `g = 2Ar − 2B/r³ + C/r`, free faces `g(a) = g(b) = 0` (C = 1
+/// fixes the scale). The section at `θ` carries the radial shear `−t Q cos θ`, the hoop force
+/// `t Q sin θ` and no moment about the centre, `Q = [f/r]_a^b`; the strain energy per unit arc length of
+/// the mid-radius `R0` is `(t / 2R0) ∫ [sin²θ (g² + f''²)/E + cos²θ g²/G] r dr`. Matching it with the
+/// beam's `½ θᵀ F θ` for these resultants gives the radial-shear compliance and one combination of
+/// the hoop/moment compliances, and says the shear–hoop coupling combination vanishes.
+struct EndLoadedBar {
+    /// `F_VV`: radial-shear compliance.
+    shear: f64,
+    /// `F_NN − 2 R0 F_NM + R0² F_MM` for the hoop force `N` and the moment `M` about the mid-radius.
+    hoop: f64,
+}
+
+fn end_loaded_bar(a: f64, b: f64, t: f64, e: f64) -> EndLoadedBar {
+    let g_mod = e / 2.0;
+    // 2A a − 2B/a³ = −1/a, 2A b − 2B/b³ = −1/b
+    let det = 2.0 * a * (-2.0 / b.powi(3)) - (-2.0 / a.powi(3)) * 2.0 * b;
+    let (ra, rb) = (-1.0 / a, -1.0 / b);
+    let ca = (ra * (-2.0 / b.powi(3)) - (-2.0 / a.powi(3)) * rb) / det;
+    let cb = (2.0 * a * rb - 2.0 * b * ra) / det;
+    let f_over_r = |r: f64| ca * r * r + cb / (r * r) + r.ln();
+    let g = |r: f64| 2.0 * ca * r - 2.0 * cb / r.powi(3) + 1.0 / r;
+    let fpp = |r: f64| 6.0 * ca * r + 2.0 * cb / r.powi(3) + 1.0 / r;
+    assert!(
+        g(a).abs() < 1e-9 * g(0.5 * (a + b)).abs() && g(b).abs() < 1e-9 * g(0.5 * (a + b)).abs()
+    );
+    let q = f_over_r(b) - f_over_r(a);
+    let r0 = 0.5 * (a + b);
+    let scale = 1.0 / (r0 * t * q * q);
+    EndLoadedBar {
+        shear: scale * integrate(a, b, |r| g(r).powi(2) * r) / g_mod,
+        hoop: scale * integrate(a, b, |r| (g(r).powi(2) + fpp(r).powi(2)) * r) / e,
+    }
+}
+
+/// Curved isotropic bar, ν = 0, curved in the `x3` direction (`k2 > 0`, centre at `x3 = −1/k2`; radial
+/// shear `F3`, hoop force `F1`, moment `M2 = ∫x3 σ11 = −R0 N` about the mid-radius): at `k·h/2` = 0.3,
+/// 0.15, 0.075 the exact solve's radial-shear compliance is the elasticity solution's to the mesh's
+/// error, while the straight value (what the default expansion serves) is off by the curvature's
+/// effect, `O((k·h)²)` (3.4 % at 0.3). The hoop/moment combination and the vanishing shear–hoop
+/// coupling check the couplings of the shear rows with the classical ones. A finer mesh (2x24
+/// against 2x12) brings the shear compliance closer.
+#[test]
+fn curved_bar_under_an_end_force_has_the_elasticity_solutions_shear_compliance() {
+    let e = 200e9;
+    let (w, h) = (0.1, 0.3);
+    let mat = iso(e, 0.0, 7800.0);
+    let coarse = rect(w, h, 2, 12, Kind::Q8, mat.clone());
+    let fine = rect(w, h, 2, 24, Kind::Q8, mat);
+    let straight = compliance(&fine, &exact());
+    for k in [2.0, 1.0, 0.5] {
+        let r0 = 1.0 / k;
+        let (a, b) = (r0 - h / 2.0, r0 + h / 2.0);
+        let refr = end_loaded_bar(a, b, w, e);
+        let f = compliance(&with_k(&fine, 0.0, k, 0.0), &exact());
+        let fc = compliance(&with_k(&coarse, 0.0, k, 0.0), &exact());
+        let d = |f: &Matrix6<f64>| rel(f[(2, 2)], refr.shear);
+        let hoop = f[(0, 0)] - 2.0 * r0 * f[(0, 4)] + r0 * r0 * f[(4, 4)];
+        let cross = (f[(0, 2)] - r0 * f[(4, 2)]) / (f[(0, 0)] * f[(2, 2)]).sqrt();
+        eprintln!(
+            "k·h/2 {}: shear {:e} (coarse {:e}, straight {:e}), hoop {:e}, cross {:e}",
+            k * h / 2.0,
+            d(&f),
+            d(&fc),
+            d(&straight),
+            rel(hoop, refr.hoop),
+            cross
+        );
+        assert!(d(&f) < 1e-5, "k {k}: {} vs {}", f[(2, 2)], refr.shear);
+        assert!(d(&f) <= d(&fc), "k {k}");
+        assert!(d(&straight) > 100.0 * d(&f), "k {k}");
+        assert!(rel(hoop, refr.hoop) < 1e-6, "k {k}");
+        assert!(cross.abs() < 1e-6, "k {k}: {cross:e}");
+    }
+}
