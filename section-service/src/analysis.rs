@@ -258,7 +258,11 @@ fn analyze_with(
                     let _ = solved.set(Arc::new(cc));
                     // the whole 6x6 from the curved central solution (`curved_shear`); the stored
                     // warping fields stay the straight beam's (curved recovery solves its own)
-                    exact_compliance = Some(curved_giavotto(&model, &sp, &sys, k)?.compliance);
+                    // (where the iteration does not converge the shear rows stay the straight
+                    // beam's, as with the expansion: docs §2.13)
+                    exact_compliance = curved_giavotto(&model, &mats, &sp, &sys, k)
+                        .ok()
+                        .map(|c| c.compliance);
                     a
                 }
                 CurvatureSolve::Expansion => {
@@ -270,13 +274,14 @@ fn analyze_with(
             };
             sol.compliance = match exact_compliance {
                 Some(f) => f,
-                None => corrected_compliance(&sol.compliance, &a4, &(stiffness - a4))
-                    .ok_or_else(|| {
+                None => corrected_compliance(&sol.compliance, &a4, &(stiffness - a4)).ok_or_else(
+                    || {
                         SectionError::numerical(
                             "singular_stiffness",
                             "the classical stiffness of the curved beam is singular",
                         )
-                    })?,
+                    },
+                )?,
             };
             a4 = stiffness;
             let state = CurvedState {

@@ -55,7 +55,11 @@ pub struct CurvedClassical {
 
 /// The curved strain operator at one point: `√g` and `B̃ = √g Γ_h N + Γ_R N` (Voigt rows
 /// `[11, 22, 33, 23, 13, 12]`, columns the element dofs `3a + c`).
-pub(crate) fn point_operator(p: &QuadPoint, nn: usize, k: &InitialCurvature) -> (f64, [[f64; MAX_DOFS]; 6]) {
+pub(crate) fn point_operator(
+    p: &QuadPoint,
+    nn: usize,
+    k: &InitialCurvature,
+) -> (f64, [[f64; MAX_DOFS]; 6]) {
     let [k1, k2, k3] = k.as_array();
     let (x2, x3) = (p.x2, p.x3);
     let g = 1.0 - x2 * k3 + x3 * k2;

@@ -133,3 +133,124 @@ fn curved_bar_under_an_end_force_has_the_elasticity_solutions_shear_compliance()
         assert!(cross.abs() < 1e-6, "k {k}: {cross:e}");
     }
 }
+
+/// A rectangle of one orthotropic ply at the fibre angles (20°, 30°) (every coupling of the 6x6
+/// nonzero) with all three components of `k`.
+fn ply_section(k: [f64; 3]) -> Mesh {
+    let mut m = rect(0.1, 0.06, 8, 6, Kind::Q8, becas_s3_ply(1500.0));
+    for e in &mut m.elements {
+        e.theta1_deg = 20.0;
+        e.theta3_deg = 30.0;
+    }
+    with_k(&m, k[0], k[1], k[2])
+}
+
+/// Rotating a curved section in its plane by φ (nodes, layer plane `θ1 += φ`, and the curvature
+/// vector's `(k2, k3)`, a vector in the section plane) rotates its exact 6x6: `K' = Q K Qᵀ`,
+/// `Q = diag(R, R)`, to 1e-10 (forces and moments are vectors; the turning triad rotates with the
+/// section).
+#[test]
+fn rotating_a_curved_section_rotates_its_exact_6x6() {
+    let phi: f64 = 35.0;
+    let (s, c) = phi.to_radians().sin_cos();
+    let k = [2.0, -1.5, 1.0];
+    let base = ply_section(k);
+    let mut rot = base.clone();
+    for p in &mut rot.nodes {
+        *p = [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+    }
+    for e in &mut rot.elements {
+        e.theta1_deg += phi;
+    }
+    rot.initial_curvature = Some(InitialCurvature {
+        k1: k[0],
+        k2: c * k[1] - s * k[2],
+        k3: s * k[1] + c * k[2],
+    });
+    let run = |m: &Mesh| k6(&section_service::analyze(m, &exact()).unwrap());
+    let (k0, k1) = (run(&base), run(&rot));
+    let mut q = Matrix6::zeros();
+    for b in [0, 3] {
+        q[(b, b)] = 1.0;
+        q[(b + 1, b + 1)] = c;
+        q[(b + 1, b + 2)] = -s;
+        q[(b + 2, b + 1)] = s;
+        q[(b + 2, b + 2)] = c;
+    }
+    let diff = max_rel_diff(&(q * k0 * q.transpose()), &k1);
+    assert!(diff < 1e-10, "rotation: {diff:e}");
+}
+
+/// Largest entry of `x − y` relative to the diagonal of `y`.
+fn max_rel6(x: &Matrix6<f64>, y: &Matrix6<f64>) -> f64 {
+    let mut m: f64 = 0.0;
+    for i in 0..6 {
+        for j in 0..6 {
+            m = m.max((x[(i, j)] - y[(i, j)]).abs() / (y[(i, i)] * y[(j, j)]).sqrt());
+        }
+    }
+    m
+}
+
+/// Convergence in `k` on the anisotropic section: along `s·k`, the exact compliance is smooth in `s`
+/// and tends to the straight one, `F(s) = F0 + s F1 + s² F2 + …`: the first difference quotient
+/// `(F(s) − F0)/s` converges linearly (its change halves per halving of `s`), and the classical
+/// block of the exact 6x6 is the inverse of the exact classical 4x4 to the same order as for the
+/// expansion (printed: it differs at second order).
+#[test]
+fn the_exact_6x6_converges_to_the_straight_one_at_first_order() {
+    let k = [2.0, -1.5, 1.0];
+    let f0 = compliance(&ply_section([0.0; 3]), &exact());
+    let quotient = |s: f64| {
+        let f = compliance(&ply_section([s * k[0], s * k[1], s * k[2]]), &exact());
+        (f - f0) / s
+    };
+    let q: Vec<Matrix6<f64>> = [0.8, 0.4, 0.2, 0.1].iter().map(|&s| quotient(s)).collect();
+    let steps: Vec<f64> = q
+        .windows(2)
+        .map(|w| max_rel6(&(f0 + w[0] - w[1]), &f0))
+        .collect();
+    eprintln!("steps {steps:?}");
+
+    for w in steps.windows(2) {
+        let ratio = w[0] / w[1];
+        assert!((1.7..2.3).contains(&ratio), "{steps:?}");
+    }
+    // the shear rows move at first order in k: the default (straight shear rows) differs from the
+    // exact solve by about |k|·r there
+    let mesh = ply_section(k);
+    let fe = compliance(&mesh, &exact());
+    let fd = compliance(&mesh, &shared::api::SectionOptions::default());
+    let s = section_service::analyze(&mesh, &exact()).unwrap();
+    let fcl = a4(&s).try_inverse().unwrap();
+    let cl = [0, 3, 4, 5];
+    let mut dcl: f64 = 0.0;
+    for i in 0..4 {
+        for j in 0..4 {
+            let (a, b) = (fe[(cl[i], cl[j])], fcl[(i, j)]);
+            dcl = dcl.max((a - b).abs() / (fcl[(i, i)] * fcl[(j, j)]).sqrt());
+        }
+    }
+    let dd = max_rel6(&fd, &fe);
+    eprintln!("default vs exact {dd:e}, classical block vs 4x4 {dcl:e}");
+    // first-order shear couplings of about 0.06·s of the diagonal (the quotients above)
+    assert!(dd > 1e-2 && dd < 0.2, "{dd:e}");
+    // the classical rows of the central solution are not the inverse of the classical 4x4 of a curved
+    // beam (4.4e-2 here): its classical states carry shear-force gradients (F' = −k × F)
+    assert!(dcl > 1e-3 && dcl < 0.2, "{dcl:e}");
+}
+
+/// `k → 0`: an all-zero curvature with the exact option is the straight analysis bit for bit, and a
+/// curvature at the metric limit is refused naming the field.
+#[test]
+fn zero_curvature_is_the_straight_beam_and_the_metric_limit_is_refused() {
+    let straight = rect(0.1, 0.06, 8, 6, Kind::Q8, becas_s3_ply(1500.0));
+    let zero = with_k(&straight, 0.0, 0.0, 0.0);
+    let bits = |m: &Mesh| {
+        serde_json::to_string(&section_service::analyze(m, &exact()).unwrap().properties).unwrap()
+    };
+    assert_eq!(bits(&straight), bits(&zero));
+    // |k3|·max|x2| = 1 at x2 = 0.05
+    let err = section_service::analyze(&with_k(&straight, 0.0, 0.0, 20.0), &exact()).unwrap_err();
+    assert_eq!(err.info().field.as_deref(), Some("initial_curvature.k3"));
+}
