@@ -30,7 +30,8 @@ pub struct PySection {
     id: OnceLock<String>,
 }
 
-/// Analyse `mesh` (a `vamflex.Mesh`) with `options` (a dict; empty in this version). Returns the native
+/// Analyse `mesh` (a `vamflex.Mesh`) with `options` (a dict of the analysis options, docs/http-api.md
+/// `options`: `{"curvature": "expansion" | "exact"}`, default expansion). Returns the native
 /// section and its properties as the JSON text of `properties` (docs/http-api.md).
 #[pyfunction]
 #[pyo3(signature = (mesh, options=None))]
