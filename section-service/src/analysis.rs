@@ -258,11 +258,10 @@ fn analyze_with(
                     let _ = solved.set(Arc::new(cc));
                     // the whole 6x6 from the curved central solution (`curved_shear`); the stored
                     // warping fields stay the straight beam's (curved recovery solves its own)
-                    // (where the iteration does not converge the shear rows stay the straight
-                    // beam's, as with the expansion: docs §2.13)
-                    exact_compliance = curved_giavotto(&model, &mats, &sp, &sys, k)
-                        .ok()
-                        .map(|c| c.compliance);
+                    // (where the iteration does not converge the analysis says so,
+                    // `curved_warping_not_converged`, rather than serve straight shear rows under
+                    // the name `exact`: docs §2.13)
+                    exact_compliance = Some(curved_giavotto(&model, &mats, &sp, &sys, k)?.compliance);
                     a
                 }
                 CurvatureSolve::Expansion => {
