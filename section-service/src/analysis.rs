@@ -92,6 +92,12 @@ impl Section {
         Ok(Some(state.solved.get_or_init(|| c).clone()))
     }
 
+    /// The mesh's initial twist and curvature (`docs/theory/section-analysis.md` §2.13); `None` for a
+    /// straight beam (absent or all-zero field).
+    pub fn initial_curvature(&self) -> Option<InitialCurvature> {
+        self.curved.as_ref().map(|c| c.k)
+    }
+
     /// Load vector `b = ∫ (Γ_h N)ᵀ D Γ_g dA` (n×k) of 3-D strain modes `Γ_g(x2, x3)` (Voigt
     /// `[11, 22, 33, 23, 13, 12]`, engineering shear, per unit amplitude), integrated with the model's
     /// Gauss rules. Example: the axial mode `½ r²` is `|x2, x3| [0.5 * (x2*x2 + x3*x3), 0., 0., 0., 0., 0.]`.

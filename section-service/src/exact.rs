@@ -29,7 +29,9 @@
 use crate::analysis::Section;
 use crate::element::MAX_NODES;
 use crate::error::SectionError;
-use crate::helical_strain::{energy_density, energy_gradient, ZVec, NZ, Z_W, Z_W2, Z_W3};
+use crate::helical_strain::{
+    energy_density_at, energy_gradient_at, CurvedPoint, ZVec, NZ, Z_W, Z_W2, Z_W3,
+};
 use crate::model::SectionModel;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
@@ -100,6 +102,9 @@ pub struct ExactSolver {
     /// Linear warping per unit strain (n × 6).
     w_lin: Vec<[f64; 6]>,
     radius: f64,
+    /// For an initially twisted or curved section: the reference geometry of every quadrature point
+    /// (per element, per point; `crate::helical_strain::CurvedPoint`); `None` for a straight one.
+    curved: Option<Vec<Vec<CurvedPoint>>>,
     pub options: ExactOptions,
     /// The last states solved from the default start (newest last, at most [`RECENT_STATES`]): a state asked
     /// again (a recovery at a state the law has just evaluated, a repeated batch) is answered from here,
@@ -138,11 +143,51 @@ impl ExactSolver {
     /// Prepare the exact solver of an analysed section.
     pub fn new(section: &Section) -> Result<Self, SectionError> {
         let k6 = shared::matrix::mat6_to_na(&section.properties.timoshenko_stiffness);
-        Self::from_model(section.model.clone(), k6)
+        Self::from_model_curved(
+            section.model.clone(),
+            k6,
+            section.initial_curvature().map(|k| k.as_array()),
+        )
     }
 
     /// Prepare from a discretized section and its linear Timoshenko stiffness.
     pub fn from_model(model: Arc<SectionModel>, k6: Matrix6<f64>) -> Result<Self, SectionError> {
+        Self::from_model_curved(model, k6, None)
+    }
+
+    /// Prepare from a discretized section of a beam with the initial twist and curvature
+    /// `k = [k1, k2, k3]` (rad/m; `None` or all zero: straight) and its linear Timoshenko stiffness.
+    /// The kinematics are `docs/theory/nonlinear-laws.md` §2.6's: energy `∫ ½ẼᵀD̃Ẽ dA` with the strain
+    /// measured from the curved reference. Error: a quadrature point beyond a centre of curvature
+    /// (`√g ≤ 0`, `curvature_beyond_section`).
+    pub fn from_model_curved(
+        model: Arc<SectionModel>,
+        k6: Matrix6<f64>,
+        k: Option<[f64; 3]>,
+    ) -> Result<Self, SectionError> {
+        let curved = match k.filter(|k| k.iter().any(|v| *v != 0.0)) {
+            None => None,
+            Some(k) => Some(
+                model
+                    .elements
+                    .iter()
+                    .map(|el| {
+                        el.points
+                            .iter()
+                            .map(|p| {
+                                CurvedPoint::new(p.x2, p.x3, k, &el.d).ok_or_else(|| {
+                                    SectionError::numerical(
+                                        "curvature_beyond_section",
+                                        "the initial curvature puts a point of the section beyond its \
+                                         centre of curvature (1 − x2·k3 + x3·k2 ≤ 0)",
+                                    )
+                                })
+                            })
+                            .collect::<Result<Vec<_>, _>>()
+                    })
+                    .collect::<Result<Vec<_>, _>>()?,
+            ),
+        };
         let n = model.ndof;
         let nt = n + 4;
         // sparsity: element dof pairs, constraints, and the (structurally zero) multiplier diagonal
@@ -266,6 +311,7 @@ impl ExactSolver {
             cons_scale: 1.0,
             w_lin: vec![[0.0; 6]; n],
             radius,
+            curved,
             options: ExactOptions::default(),
             recent: Mutex::new(Vec::new()),
         };
@@ -312,6 +358,76 @@ impl ExactSolver {
         &self.h_nl
     }
 
+    /// The reference geometry of quadrature point `point` of element `element` of an initially twisted or
+    /// curved section (`None` for a straight one).
+    pub fn curved_point(&self, element: usize, point: usize) -> Option<&CurvedPoint> {
+        self.curved.as_ref().map(|c| &c[element][point])
+    }
+
+    /// The exact cubic energy `u₃(e) = Σ T_ijk e_i e_j e_k` of the section as the symmetric tensor `T`
+    /// (envelope theorem: `u₃ = ∫ σ̃₁ : Ẽ₂(e, W_lin e) dA`, `σ̃₁ = D̃ Ẽ₁` the linear stress of the
+    /// uniform-strain state; `docs/theory/nonlinear-laws.md` §2.3). It uses this solver's kinematics, so
+    /// on a curved section it carries every term in `k` ([`crate::helical_strain::convected_green_parts`]).
+    pub fn cubic_tensor(&self) -> [[[f64; 6]; 6]; 6] {
+        use crate::helical_strain::convected_green_parts;
+        let mut tau = [[[0.0; 6]; 6]; 6];
+        for (ie, el) in self.model.elements.iter().enumerate() {
+            for (ip, p) in el.points.iter().enumerate() {
+                let cur = self.curved.as_ref().map(|c| &c[ie][ip]);
+                let d = cur.map_or(&el.d, |c| &c.d);
+                let ze: [ZVec; 6] = std::array::from_fn(|a| {
+                    let mut z = ZVec::zeros();
+                    z[a] = 1.0;
+                    for (ln, &node) in el.nodes.iter().enumerate() {
+                        for c in 0..3 {
+                            let wv = self.w_lin[3 * node + c][a];
+                            z[Z_W + c] += p.n[ln] * wv;
+                            z[Z_W2 + c] += p.dn[ln][0] * wv;
+                            z[Z_W3 + c] += p.dn[ln][1] * wv;
+                        }
+                    }
+                    z
+                });
+                let parts: [(Vector6<f64>, Vector6<f64>); 6] =
+                    std::array::from_fn(|a| convected_green_parts(p.x2, p.x3, &ze[a], cur));
+                let sig: [Vector6<f64>; 6] = std::array::from_fn(|a| d * parts[a].0);
+                for j in 0..6 {
+                    for k in j..6 {
+                        let b2 = if j == k {
+                            parts[j].1
+                        } else {
+                            (convected_green_parts(p.x2, p.x3, &(ze[j] + ze[k]), cur).1
+                                - parts[j].1
+                                - parts[k].1)
+                                * 0.5
+                        };
+                        for (i, s) in sig.iter().enumerate() {
+                            let val = p.weight * s.dot(&b2);
+                            tau[i][j][k] += val;
+                            if k != j {
+                                tau[i][k][j] += val;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let mut t = [[[0.0; 6]; 6]; 6];
+        for i in 0..6 {
+            for j in 0..6 {
+                for k in 0..6 {
+                    t[i][j][k] = (tau[i][j][k] + tau[j][k][i] + tau[k][i][j]) / 3.0;
+                }
+            }
+        }
+        t
+    }
+
+    /// Whether the section has an initial twist or curvature.
+    pub fn is_curved(&self) -> bool {
+        self.curved.is_some()
+    }
+
     /// Largest distance of a node from the origin, m.
     pub fn radius(&self) -> f64 {
         self.radius
@@ -345,20 +461,22 @@ impl ExactSolver {
             let nn = el.nodes.len();
             let nd = 3 * nn;
             let pos = &self.elem_pos[ie];
-            for p in &el.points {
+            for (ip, p) in el.points.iter().enumerate() {
                 let z = point_variables(el, p, e, w);
+                let cur = self.curved.as_ref().map(|c| &c[ie][ip]);
+                let d = cur.map_or(&el.d, |c| &c.d);
                 // The iterations without a matrix need no Hessian (most of the cost of a point).
                 let (psi, grad, hess) = if with_matrix {
-                    let (psi, grad, hess) = energy_density(p.x2, p.x3, &z, &el.d);
+                    let (psi, grad, hess) = energy_density_at(p.x2, p.x3, &z, d, cur);
                     (psi, grad, Some(hess))
                 } else {
-                    let (psi, grad) = energy_gradient(p.x2, p.x3, &z, &el.d);
+                    let (psi, grad) = energy_gradient_at(p.x2, p.x3, &z, d, cur);
                     (psi, grad, None)
                 };
                 let wt = p.weight;
                 out.energy += wt * psi;
                 // stress magnitude for the residual reference: |σ| ≈ sqrt(2ψ·max D)
-                out.stress_scale += wt * (2.0 * psi * el.d.amax()).sqrt();
+                out.stress_scale += wt * (2.0 * psi * d.amax()).sqrt();
                 for a in 0..6 {
                     out.g_e[a] += wt * grad[a];
                 }

@@ -41,11 +41,83 @@ fn position(x2: f64, x3: f64, z: &ZVec) -> Vector3<f64> {
     Vector3::new(z[Z_W], x2 + z[Z_W + 1], x3 + z[Z_W + 2])
 }
 
+/// The reference geometry of one point of an initially twisted and curved section
+/// (`docs/theory/nonlinear-laws.md` §2.6): the reference line's constant `k = (k1, k2, k3)`, the
+/// reference gradient `G = [g1 | e2 | e3]` in convected coordinates (`g1 = e1 + k × (0, x2, x3)`,
+/// `det G = √g = 1 − x2 k3 + x3 k2`), and what the energy needs of it.
+///
+/// With `F_c = [a1 | y,2 | y,3]` and `a1 = (1 + γ11, g2, g3) + (k + κ) × y` the convected deformation
+/// gradient, the physical Green–Lagrange strain in the local triad is `E = G⁻ᵀ Ẽ G⁻¹` with
+/// `Ẽ = ½(F_cᵀF_c − GᵀG)` (zero at `e = 0`, `w = 0`), and `√g ½EᵀDE = ½ẼᵀD̃Ẽ` with `D̃ = √g TᵀDT`,
+/// `T` the Voigt form of `Ẽ ↦ G⁻ᵀẼG⁻¹`. So the straight kinematics serve unchanged in `z`, with
+/// `Ẽ` in place of `E` and `D̃` in place of `D`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurvedPoint {
+    /// The initial curvature `k` (section frame, rad/m).
+    pub k: Vector3<f64>,
+    /// `√g`.
+    pub sqrt_g: f64,
+    /// `G⁻¹`.
+    pub g_inv: Matrix3<f64>,
+    /// Voigt `½(GᵀG − I)` (engineering shears), subtracted from `½(F_cᵀF_c − I)`.
+    pub e0: Vector6<f64>,
+    /// `T`: `E = T Ẽ` (Voigt, engineering shears).
+    pub t: Matrix6<f64>,
+    /// `D̃ = √g TᵀDT`.
+    pub d: Matrix6<f64>,
+}
+
+impl CurvedPoint {
+    /// The reference geometry at `(x2, x3)` for the curvature `k` and the beam-frame stiffness `d`.
+    /// `None` where the metric is not positive (`√g ≤ 0`: the point lies beyond the centre of curvature).
+    pub fn new(x2: f64, x3: f64, k: [f64; 3], d: &Matrix6<f64>) -> Option<Self> {
+        let k = Vector3::from(k);
+        let g1 = Vector3::x() + k.cross(&Vector3::new(0.0, x2, x3));
+        let g = Matrix3::from_columns(&[g1, Vector3::y(), Vector3::z()]);
+        let sqrt_g = g1[0];
+        if sqrt_g <= 0.0 || !sqrt_g.is_finite() {
+            return None;
+        }
+        let g_inv = g.try_inverse()?;
+        let t = crate::material::strain_transform(&g_inv.transpose());
+        Some(CurvedPoint {
+            k,
+            sqrt_g,
+            g_inv,
+            e0: voigt_green(&g),
+            t,
+            d: t.transpose() * d * t * sqrt_g,
+        })
+    }
+}
+
+/// `κ` of the deformed line: the strain's `κ` plus the initial `k` on a curved section.
+#[inline]
+fn kappa(z: &ZVec, cur: Option<&CurvedPoint>) -> Vector3<f64> {
+    let k = Vector3::new(z[3], z[4], z[5]);
+    match cur {
+        Some(c) => c.k + k,
+        None => k,
+    }
+}
+
 /// The deformation gradient `F` (in the section frame) at `(x2, x3)`.
 #[inline]
 pub fn deformation_gradient(x2: f64, x3: f64, z: &ZVec) -> Matrix3<f64> {
+    deformation_gradient_at(x2, x3, z, None)
+}
+
+/// The convected deformation gradient `F_c` of a curved section's point ([`CurvedPoint`]); with `None`,
+/// [`deformation_gradient`].
+#[inline]
+pub fn deformation_gradient_at(
+    x2: f64,
+    x3: f64,
+    z: &ZVec,
+    cur: Option<&CurvedPoint>,
+) -> Matrix3<f64> {
     let y = position(x2, x3, z);
-    let k = Vector3::new(z[3], z[4], z[5]);
+    let k = kappa(z, cur);
     let a1 = Vector3::new(1.0 + z[0], z[1], z[2]) + k.cross(&y);
     let c2 = Vector3::new(z[Z_W2], 1.0 + z[Z_W2 + 1], z[Z_W2 + 2]);
     let c3 = Vector3::new(z[Z_W3], z[Z_W3 + 1], 1.0 + z[Z_W3 + 2]);
@@ -70,6 +142,64 @@ fn voigt_green(f: &Matrix3<f64>) -> Vector6<f64> {
 /// for the parts and the Jacobian.
 pub fn green_lagrange(x2: f64, x3: f64, z: &ZVec) -> Vector6<f64> {
     voigt_green(&deformation_gradient(x2, x3, z))
+}
+
+/// `Ẽ = ½(F_cᵀF_c − GᵀG)` of a curved section's point (Voigt, engineering shears; the physical
+/// strain is `cur.t · Ẽ`); with `None`, [`green_lagrange`].
+#[inline]
+pub fn convected_green(x2: f64, x3: f64, z: &ZVec, cur: Option<&CurvedPoint>) -> Vector6<f64> {
+    let e = voigt_green(&deformation_gradient_at(x2, x3, z, cur));
+    match cur {
+        Some(c) => e - c.e0,
+        None => e,
+    }
+}
+
+/// The linear and quadratic parts in `z` of `Ẽ` on a curved section's point: with `H = F_c − G`,
+/// `Ẽ = sym(GᵀH) + ½HᵀH`, `H = H1 + H2`, `H1 = [(γ11, g2, g3) + κ × x̂ + k × w | w,2 | w,3]`
+/// (`x̂ = (0, x2, x3)`) and `H2 = [κ × w | 0 | 0]`: `Ẽ1 = sym(GᵀH1)`, `Ẽ2 = sym(GᵀH2) + ½H1ᵀH1`.
+/// With `None`, [`green_lagrange_parts`].
+pub fn convected_green_parts(
+    x2: f64,
+    x3: f64,
+    z: &ZVec,
+    cur: Option<&CurvedPoint>,
+) -> (Vector6<f64>, Vector6<f64>) {
+    let Some(c) = cur else {
+        return green_lagrange_parts(x2, x3, z);
+    };
+    let k = Vector3::new(z[3], z[4], z[5]);
+    let w = Vector3::new(z[Z_W], z[Z_W + 1], z[Z_W + 2]);
+    let h1c0 = Vector3::new(z[0], z[1], z[2]) + k.cross(&Vector3::new(0.0, x2, x3)) + c.k.cross(&w);
+    let h1 = Matrix3::from_columns(&[
+        h1c0,
+        Vector3::new(z[Z_W2], z[Z_W2 + 1], z[Z_W2 + 2]),
+        Vector3::new(z[Z_W3], z[Z_W3 + 1], z[Z_W3 + 2]),
+    ]);
+    let h2 = Matrix3::from_columns(&[k.cross(&w), Vector3::zeros(), Vector3::zeros()]);
+    let g = c.g_inv.try_inverse().unwrap_or_else(Matrix3::identity);
+    let sym = |m: &Matrix3<f64>| {
+        Vector6::new(
+            m[(0, 0)],
+            m[(1, 1)],
+            m[(2, 2)],
+            m[(1, 2)] + m[(2, 1)],
+            m[(0, 2)] + m[(2, 0)],
+            m[(0, 1)] + m[(1, 0)],
+        )
+    };
+    let q = h1.transpose() * h1;
+    let e1 = sym(&(g.transpose() * h1));
+    let e2 = sym(&(g.transpose() * h2))
+        + Vector6::new(
+            0.5 * q[(0, 0)],
+            0.5 * q[(1, 1)],
+            0.5 * q[(2, 2)],
+            q[(1, 2)],
+            q[(0, 2)],
+            q[(0, 1)],
+        );
+    (e1, e2)
 }
 
 /// The linear and quadratic parts of `E` in `z` (the Taylor terms of degree 1 and 2), used by the envelope
@@ -148,31 +278,74 @@ fn strain_jacobian(f: &Matrix3<f64>, cols: &[(usize, Vector3<f64>); NZ]) -> Stra
     b
 }
 
+#[cfg(test)]
 #[inline]
 fn columns_and_vectors(x2: f64, x3: f64, z: &ZVec) -> ([(usize, Vector3<f64>); NZ], ()) {
+    columns_and_vectors_at(x2, x3, z, None)
+}
+
+#[inline]
+fn columns_and_vectors_at(
+    x2: f64,
+    x3: f64,
+    z: &ZVec,
+    cur: Option<&CurvedPoint>,
+) -> ([(usize, Vector3<f64>); NZ], ()) {
     let y = position(x2, x3, z);
-    let k = Vector3::new(z[3], z[4], z[5]);
+    let k = kappa(z, cur);
     (std::array::from_fn(|a| variation(a, &y, &k)), ())
 }
 
 /// Energy density `ψ = ½ EᵀDE` and its gradient `∇ψ = Bᵀσ` in `z`, without the Hessian: the same expressions
 /// as [`energy_density`] (bit-identical values) at a fraction of its cost, for the iterations that need no matrix.
+#[cfg(test)]
 pub fn energy_gradient(x2: f64, x3: f64, z: &ZVec, d: &Matrix6<f64>) -> (f64, ZVec) {
-    let f = deformation_gradient(x2, x3, z);
-    let (cols, _) = columns_and_vectors(x2, x3, z);
+    energy_gradient_at(x2, x3, z, d, None)
+}
+
+/// [`energy_gradient`] of a curved section's point: `ψ = ½ẼᵀD̃Ẽ` (per unit reference area of the
+/// straight coordinates, `√g` included) with `d` = `cur.d`; with `None`, the straight density.
+pub fn energy_gradient_at(
+    x2: f64,
+    x3: f64,
+    z: &ZVec,
+    d: &Matrix6<f64>,
+    cur: Option<&CurvedPoint>,
+) -> (f64, ZVec) {
+    let f = deformation_gradient_at(x2, x3, z, cur);
+    let (cols, _) = columns_and_vectors_at(x2, x3, z, cur);
     let b = strain_jacobian(&f, &cols);
-    let e = voigt_green(&f);
+    let e = match cur {
+        Some(c) => voigt_green(&f) - c.e0,
+        None => voigt_green(&f),
+    };
     let sigma = d * e;
     (0.5 * e.dot(&sigma), b.transpose() * sigma)
 }
 
 /// Energy density `ψ = ½ EᵀDE` (St Venant–Kirchhoff, `d` the beam-frame 6x6), its gradient and Hessian in `z`:
 /// `∇ψ = Bᵀσ`, `∇²ψ = BᵀDB + G` with `σ = DE`, `S` its tensor, `G_ab = S_{c_a c_b} v_a·v_b + S[:,0]ᵀFᵀ ∂²a1/∂z_a∂z_b`.
+#[cfg(test)]
 pub fn energy_density(x2: f64, x3: f64, z: &ZVec, d: &Matrix6<f64>) -> (f64, ZVec, ZMat) {
-    let f = deformation_gradient(x2, x3, z);
-    let (cols, _) = columns_and_vectors(x2, x3, z);
+    energy_density_at(x2, x3, z, d, None)
+}
+
+/// [`energy_density`] of a curved section's point (see [`energy_gradient_at`]); the Hessian has the
+/// same form, with `F_c` and the stress `D̃Ẽ`.
+pub fn energy_density_at(
+    x2: f64,
+    x3: f64,
+    z: &ZVec,
+    d: &Matrix6<f64>,
+    cur: Option<&CurvedPoint>,
+) -> (f64, ZVec, ZMat) {
+    let f = deformation_gradient_at(x2, x3, z, cur);
+    let (cols, _) = columns_and_vectors_at(x2, x3, z, cur);
     let b = strain_jacobian(&f, &cols);
-    let e = voigt_green(&f);
+    let e = match cur {
+        Some(c) => voigt_green(&f) - c.e0,
+        None => voigt_green(&f),
+    };
     let sigma = d * e;
     let psi = 0.5 * e.dot(&sigma);
     let grad = b.transpose() * sigma;

@@ -272,23 +272,7 @@ fn curved_recovery(
     cc: &CurvedClassical,
     theta: &Vector6<f64>,
 ) -> Result<Vec<ElementRecovery>, SectionError> {
-    let tc = nalgebra::Vector4::new(theta[0], theta[3], theta[4], theta[5]);
-    let c = cc.stiffness.lu().solve(&tc).ok_or_else(|| {
-        SectionError::numerical("singular_stiffness", "the classical stiffness is singular")
-    })?;
-    let c = [c[0], c[1], c[2], c[3]];
-    let w = combine_modes(&cc.warping, &c.map(Some));
-    // the shear resultants of the classical field
-    let (mut f2, mut f3) = (0.0, 0.0);
-    for el in &section.model.elements {
-        for p in &el.points {
-            let s = el.d * curved::strain_at(el, p, &cc.k, &w, &c);
-            f2 += p.weight * s[5];
-            f3 += p.weight * s[4];
-        }
-    }
-    let shear = Vector6::new(0.0, theta[1] - f2, theta[2] - f3, 0.0, 0.0, 0.0);
-    let state = central_state(section, &shear);
+    let field = CurvedLinearField::new(section, cc, theta)?;
     Ok(section
         .model
         .elements
@@ -297,12 +281,57 @@ fn curved_recovery(
         .map(|(ie, el)| {
             let frames = MaterialFrame::of(el);
             let point = |p: &QuadPoint, node: Option<usize>, weight: Option<f64>| {
-                let g = curved::strain_at(el, p, &cc.k, &w, &c) + strain_at(el, p, &state);
+                let g = field.strain(el, p);
                 frames.point(p, node, weight, g, el.d * g)
             };
             element_points(section, ie, el, &point)
         })
         .collect())
+}
+
+/// The linear field of the forces `θ` on a curved section ([`curved_recovery`]): the curved classical
+/// field of `(F1, M1, M2, M3)` plus the straight Saint-Venant field of the shear forces it leaves.
+struct CurvedLinearField {
+    k: InitialCurvature,
+    c: [f64; 4],
+    w: Vec<f64>,
+    shear: WarpingState,
+}
+
+impl CurvedLinearField {
+    fn new(
+        section: &Section,
+        cc: &CurvedClassical,
+        theta: &Vector6<f64>,
+    ) -> Result<Self, SectionError> {
+        let tc = nalgebra::Vector4::new(theta[0], theta[3], theta[4], theta[5]);
+        let c = cc.stiffness.lu().solve(&tc).ok_or_else(|| {
+            SectionError::numerical("singular_stiffness", "the classical stiffness is singular")
+        })?;
+        let c = [c[0], c[1], c[2], c[3]];
+        let w = combine_modes(&cc.warping, &c.map(Some));
+        // the shear resultants of the classical field
+        let (mut f2, mut f3) = (0.0, 0.0);
+        for el in &section.model.elements {
+            for p in &el.points {
+                let s = el.d * curved::strain_at(el, p, &cc.k, &w, &c);
+                f2 += p.weight * s[5];
+                f3 += p.weight * s[4];
+            }
+        }
+        let shear = Vector6::new(0.0, theta[1] - f2, theta[2] - f3, 0.0, 0.0, 0.0);
+        Ok(CurvedLinearField {
+            k: cc.k,
+            c,
+            w,
+            shear: central_state(section, &shear),
+        })
+    }
+
+    /// The beam-frame engineering strain at one point.
+    fn strain(&self, el: &ModelElement, p: &QuadPoint) -> Vector6<f64> {
+        curved::strain_at(el, p, &self.k, &self.w, &self.c) + strain_at(el, p, &self.shear)
+    }
 }
 
 fn mat_times(m: &Mat<f64>, v: &Vector6<f64>) -> Vec<f64> {
@@ -472,6 +501,9 @@ fn exact_recovery(
     let state = solver.solve(e, None, false)?;
     let w = &state.warping;
     let w_lin = solver.linear_warping(e);
+    if let Some(cc) = section.curved_classical()? {
+        return exact_recovery_curved(section, &cc, e, &state, &w_lin, input);
+    }
     let central = central_state(section, &(k6 * e));
     let elements = section
         .model
@@ -515,6 +547,75 @@ fn exact_recovery(
     finite_or_error(out, input)
 }
 
+/// [`exact_recovery`] on an initially twisted or curved section (`docs/theory/recovery.md` §7): the
+/// converged warping of the curved exact law gives the convected deformation gradient `F_c`, the
+/// physical Green–Lagrange strain `E = T Ẽ` in the local triad and `S = D E`; the traction on the
+/// section (normal `b1`, per unit reference area) is `P e1 = F_c G⁻¹ S e1`. The linear correction is the
+/// curved linear field of `K6 e` ([`CurvedLinearField`]) minus the curved linear uniform-strain field of
+/// `W_lin e`.
+fn exact_recovery_curved(
+    section: &Section,
+    cc: &CurvedClassical,
+    e: &Vector6<f64>,
+    state: &crate::exact::ExactState,
+    w_lin: &[f64],
+    input: &RecoverInput,
+) -> Result<RecoverOutput, SectionError> {
+    use crate::helical_strain::{
+        convected_green, convected_green_parts, deformation_gradient_at, CurvedPoint,
+    };
+    let k6 = mat6_to_na(&section.properties.timoshenko_stiffness);
+    let field = CurvedLinearField::new(section, cc, &(k6 * e))?;
+    let w = &state.warping;
+    let k = cc.k.as_array();
+    let elements = section
+        .model
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(ie, el)| {
+            let frames = MaterialFrame::of(el);
+            let point = |p: &QuadPoint, node: Option<usize>, weight: Option<f64>| {
+                let (x2, x3) = (p.x2, p.x3);
+                let z = crate::exact::point_variables(el, p, e, w);
+                let Some(cur) = CurvedPoint::new(x2, x3, k, &el.d) else {
+                    // beyond the centre of curvature (a node only; the solve's points are inside):
+                    // no field, which `finite_or_error` reports
+                    let nan = Vector6::repeat(f64::NAN);
+                    return frames.point(p, node, weight, nan, nan);
+                };
+                let (t, g_inv) = (cur.t, cur.g_inv);
+                let cur = Some(&cur);
+                let fc = deformation_gradient_at(x2, x3, &z, cur);
+                let big_e = t * convected_green(x2, x3, &z, cur);
+                let big_s = el.d * big_e;
+                let zl = crate::exact::point_variables(el, p, e, w_lin);
+                let lin_uniform = t * convected_green_parts(x2, x3, &zl, cur).0;
+                let gc = field.strain(el, p) - lin_uniform;
+                let sc = el.d * gc;
+                let s_col = nalgebra::Vector3::new(big_s[0], big_s[5], big_s[4]);
+                let tr = fc * (g_inv * s_col) + nalgebra::Vector3::new(sc[0], sc[5], sc[4]);
+                PointRecovery {
+                    warping: Some([z[Z_W], z[Z_W + 1], z[Z_W + 2]]),
+                    traction: Some([tr[0], tr[1], tr[2]]),
+                    ..frames.point(p, node, weight, big_e + gc, big_s + sc)
+                }
+            };
+            element_points(section, ie, el, &point)
+        })
+        .collect();
+    let theta = state.forces;
+    let out = RecoverOutput {
+        model: RecoveryModel::Exact,
+        strains: vec6_from_na(e),
+        forces: vec6_from_na(&theta),
+        force_derivatives: vec6_from_na(&curved_equilibrium_derivatives(&theta, &cc.k)),
+        correction_forces: None,
+        elements,
+    };
+    finite_or_error(out, input)
+}
+
 /// `Σ_j a_j V_j`: the nodal warping of the mode amplitudes `a` (one per column of `v`, `None` skips one).
 fn combine_modes(v: &Mat<f64>, amplitudes: &[Option<f64>]) -> Vec<f64> {
     let mut w = vec![0.0; v.nrows()];
@@ -545,6 +646,12 @@ fn trapeze_recovery(
     let v = crate::law::trapeze_mode_warping(section);
     let k6 = mat6_to_na(&section.properties.timoshenko_stiffness);
     let central = central_state(section, &(k6 * e));
+    // on a curved section the linear part is the curved linear field of K6 e (§7)
+    let curved = section.curved_classical()?;
+    let curved_field = match &curved {
+        Some(cc) => Some(CurvedLinearField::new(section, cc, &(k6 * e))?),
+        None => None,
+    };
     let c = [e[0], e[3], e[4], e[5]];
     let q = vamflex_law::pseudo_strains(e);
     let n_hat = vamflex_law::N_HAT;
@@ -576,7 +683,11 @@ fn trapeze_recovery(
                 for (k, qk) in q.iter().enumerate() {
                     g_nl += mode(4 + k) * *qk;
                 }
-                let strain = strain_at(el, p, &central) + g_nl;
+                let linear = match &curved_field {
+                    Some(f) => f.strain(el, p),
+                    None => strain_at(el, p, &central),
+                };
+                let strain = linear + g_nl;
                 let stress = el.d * strain;
                 let s_hat = el.d * (g_cl + g_nl);
                 let h1 = [g + x3 * k2 - x2 * k3, g2 - x3 * k1, g3 + x2 * k1];
@@ -604,11 +715,15 @@ fn trapeze_recovery(
         3.0 * s
     });
     let theta = vamflex_law::ConstitutiveLaw::forces(&*law, e);
+    let force_derivatives = match &curved {
+        Some(cc) => curved_equilibrium_derivatives(&theta, &cc.k),
+        None => equilibrium_derivatives(&theta),
+    };
     let out = RecoverOutput {
         model: RecoveryModel::Trapeze,
         strains: vec6_from_na(e),
         forces: vec6_from_na(&theta),
-        force_derivatives: vec6_from_na(&equilibrium_derivatives(&theta)),
+        force_derivatives: vec6_from_na(&force_derivatives),
         correction_forces: Some(vec6_from_na(&correction)),
         elements,
     };

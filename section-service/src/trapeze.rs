@@ -132,6 +132,11 @@ pub(crate) fn build_trapeze(section: &Section) -> Result<TrapezeLaw, SectionErro
             }
         }
     }
+    if section.initial_curvature().is_some() {
+        // An initially twisted or curved section: the exact cubic energy of the curved kinematics
+        // (docs/theory/nonlinear-laws.md §2.6), from the exact solver's uniform-strain linear warping.
+        exact_cubic = crate::law::exact_solver(section)?.cubic_tensor();
+    }
     let k6 = shared::matrix::mat6_to_na(&section.properties.timoshenko_stiffness);
     let radius = model
         .nodes
