@@ -6,7 +6,8 @@
 //! calls, after the section's laws are built. The state is the 5 % fibre-strain state of BENCHMARKS.md; each
 //! call perturbs it in the last bits, so that no call is answered from the exact solver's kept states
 //! (`repeat` measures that case on purpose). Models the binary does not know are skipped, so the same file
-//! times older builds too (BENCHMARKS.md compares them interleaved).
+//! times older builds too (BENCHMARKS.md compares them interleaved). The `recover_curved_*` rows time the
+//! same square with an initial twist and curvature.
 use nalgebra::Vector6;
 use section_service::mesh::{rectangle, ElementKind};
 use section_service::nonlinear::exact_solver;
@@ -101,4 +102,31 @@ fn main() {
         ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
     println!("recover_exact_repeat {}", stats(&mut ms));
+    // the same square as a slice of a twisted and curved bar (k1 = k3 = 0.5 rad/m, k·a/2 ≈ 0.07; the
+    // default expansion analysis): its curved fields (the first call solves the curved classical problem)
+    let mut curved_mesh = mesh.clone();
+    curved_mesh.initial_curvature = Some(shared::InitialCurvature {
+        k1: 0.5,
+        k2: 0.0,
+        k3: 0.5,
+    });
+    let curved =
+        section_service::analyze(&curved_mesh, &SectionOptions::default()).expect("analysis");
+    for model in ["linear", "trapeze", "exact"] {
+        let Some(first) = input(model, STATE) else {
+            continue;
+        };
+        if section_service::recover(&curved, &first).is_err() {
+            println!("curved {model}: not known to this build");
+            continue;
+        }
+        let mut ms = Vec::with_capacity(rounds);
+        for k in 1..=rounds {
+            let inp = input(model, state(k)).expect("known model");
+            let t = Instant::now();
+            black_box(section_service::recover(&curved, &inp).expect("recovery"));
+            ms.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        println!("recover_curved_{model} {}", stats(&mut ms));
+    }
 }

@@ -484,4 +484,104 @@ mod tests {
         }
         assert!((h - h.transpose()).amax() < 1e-14 * h.amax());
     }
+
+    fn curved_point(x2: f64, x3: f64) -> CurvedPoint {
+        CurvedPoint::new(x2, x3, [0.4, -0.3, 0.5], &iso_d(3.0, 0.3)).unwrap()
+    }
+
+    #[test]
+    fn curved_reference_is_stress_free_and_linearizes_to_the_curved_strain() {
+        // e = 0, w = 0 is the reference: no strain. The linear part T·Ẽ1 is the curved strain of
+        // docs/theory/section-analysis.md §2.13, written out row by row:
+        // Γ11 = [γ11 + x3κ2 − x2κ3 + k1(x3 w1,2 − x2 w1,3) − k3 w2 + k2 w3]/√g, Γ22 = w2,2, Γ33 = w3,3,
+        // 2Γ23 = w2,3 + w3,2, 2Γ12 = w1,2 + [g2 − x3κ1 + k1(x3 w2,2 − x2 w2,3) + k3 w1 − k1 w3]/√g,
+        // 2Γ13 = w1,3 + [g3 + x2κ1 + k1(x3 w3,2 − x2 w3,3) − k2 w1 + k1 w2]/√g.
+        let (x2, x3) = (0.3, -0.45);
+        let c = curved_point(x2, x3);
+        let (k1, k2, k3) = (c.k[0], c.k[1], c.k[2]);
+        let sg = 1.0 - x2 * k3 + x3 * k2;
+        assert!((c.sqrt_g - sg).abs() < 1e-15);
+        assert!(convected_green(x2, x3, &ZVec::zeros(), Some(&c)).amax() < 1e-15);
+        let z = sample_z(1.0);
+        let (w, w2, w3) = (|i| z[Z_W + i], |i| z[Z_W2 + i], |i| z[Z_W3 + i]);
+        let rot = |i| k1 * (x3 * w2(i) - x2 * w3(i));
+        let expect = Vector6::new(
+            (z[0] + x3 * z[4] - x2 * z[5] + rot(0) - k3 * w(1) + k2 * w(2)) / sg,
+            w2(1),
+            w3(2),
+            w3(1) + w2(2),
+            w3(0) + (z[2] + x2 * z[3] + rot(2) - k2 * w(0) + k1 * w(1)) / sg,
+            w2(0) + (z[1] - x3 * z[3] + rot(1) + k3 * w(0) - k1 * w(2)) / sg,
+        );
+        let (e1, _) = convected_green_parts(x2, x3, &z, Some(&c));
+        assert!((c.t * e1 - expect).amax() < 1e-14, "{}", c.t * e1 - expect);
+        // and the parts sum to Ẽ up to cubic terms (remainder falls 8x per halving)
+        let rem = |s: f64| {
+            let zs = z * s;
+            let (e1, e2) = convected_green_parts(x2, x3, &zs, Some(&c));
+            (convected_green(x2, x3, &zs, Some(&c)) - e1 - e2).norm()
+        };
+        let r = rem(1e-2) / rem(5e-3);
+        assert!((r - 8.0).abs() < 0.1, "ratio {r}");
+    }
+
+    #[test]
+    fn curved_energy_is_the_physical_energy_and_its_derivatives_match_finite_differences() {
+        // ½ẼᵀD̃Ẽ = √g·½EᵀDE with E = G⁻ᵀẼG⁻¹ formed as a tensor (independently of T); gradient and
+        // Hessian against central differences (h = 1e-6) as for the straight density.
+        let d = iso_d(3.0, 0.3);
+        let (x2, x3) = (-0.2, 0.35);
+        let c = curved_point(x2, x3);
+        let z = sample_z(0.2);
+        let et = convected_green(x2, x3, &z, Some(&c));
+        let tensor = |v: &Vector6<f64>| {
+            Matrix3::new(
+                v[0],
+                0.5 * v[5],
+                0.5 * v[4],
+                0.5 * v[5],
+                v[1],
+                0.5 * v[3],
+                0.5 * v[4],
+                0.5 * v[3],
+                v[2],
+            )
+        };
+        let em = c.g_inv.transpose() * tensor(&et) * c.g_inv;
+        let ev = Vector6::new(
+            em[(0, 0)],
+            em[(1, 1)],
+            em[(2, 2)],
+            2.0 * em[(1, 2)],
+            2.0 * em[(0, 2)],
+            2.0 * em[(0, 1)],
+        );
+        assert!((c.t * et - ev).amax() < 1e-15);
+        let (psi, g, h) = energy_density_at(x2, x3, &z, &c.d, Some(&c));
+        assert!((psi - c.sqrt_g * 0.5 * ev.dot(&(d * ev))).abs() < 1e-14);
+        assert_eq!(energy_gradient_at(x2, x3, &z, &c.d, Some(&c)), (psi, g));
+        let hstep = 1e-6;
+        for a in 0..NZ {
+            let mut zp = z;
+            let mut zm = z;
+            zp[a] += hstep;
+            zm[a] -= hstep;
+            let (pp, gp, _) = energy_density_at(x2, x3, &zp, &c.d, Some(&c));
+            let (pm, gm, _) = energy_density_at(x2, x3, &zm, &c.d, Some(&c));
+            assert!(
+                ((pp - pm) / (2.0 * hstep) - g[a]).abs() < 1e-7 * g.amax(),
+                "dpsi[{a}]"
+            );
+            let dg = (gp - gm) / (2.0 * hstep);
+            for bb in 0..NZ {
+                assert!((dg[bb] - h[(bb, a)]).abs() < 1e-7 * h.amax(), "H[{bb},{a}]");
+            }
+        }
+    }
+
+    #[test]
+    fn no_reference_geometry_beyond_the_centre_of_curvature() {
+        // √g = 1 − x2·k3 ≤ 0 at x2 ≥ 1/k3
+        assert!(CurvedPoint::new(2.0, 0.0, [0.0, 0.0, 0.5], &iso_d(1.0, 0.0)).is_none());
+    }
 }
