@@ -8,6 +8,11 @@
 //! modes of `w` are not null modes of the nonlinear energy). It is embedded as
 //! `u(e) = ½eᵀK6e + u_NL(e) − ½eᵀH_NL e` with `H_NL = ∇²u_NL(0)`, so that `K(0) = K6`.
 //!
+//! Initially twisted and curved sections (`docs/theory/nonlinear-laws.md` §2.6): the strain is measured
+//! from the curved reference, `Ẽ = ½(F_cᵀF_c − GᵀG)` with `κ → k + κ` in `F_c`, and every quadrature point
+//! carries `D̃ = √g TᵀDT` ([`crate::helical_strain::CurvedPoint`]); everything below is unchanged. A straight
+//! section (no or all-zero curvature) takes the straight expressions, bit for bit.
+//!
 //! Newton: the saddle matrix `[[Π_ww, Cᵀ], [C, 0]]` has the same sparsity at every iterate, so its
 //! symbolic LU (fill-reducing ordering, elimination structure) is computed once per section, and so is the
 //! numeric factorization at `e = 0`. Steps start as quasi-Newton steps with that zero-strain factorization
@@ -352,8 +357,9 @@ impl ExactSolver {
         Ok(solver)
     }
 
-    /// `∇²u_NL(0)` (6x6): the uniform-strain linear stiffness (its shear block is ~0: a uniform shear strain
-    /// is absorbed by an out-of-plane rotation of the warping).
+    /// `∇²u_NL(0)` (6x6): the uniform-strain linear stiffness (on a straight section its shear block is ~0:
+    /// a uniform shear strain is absorbed by an out-of-plane rotation of the warping; on a curved one the
+    /// rotation strains the curved fibres, and its classical block is the curved classical stiffness).
     pub fn h_nl(&self) -> &Matrix6<f64> {
         &self.h_nl
     }

@@ -10,6 +10,9 @@
 //!    quadratic part of the helical Green–Lagrange strain ([`crate::helical_strain::green_lagrange_parts`]),
 //!    as the symmetric tensor `T_ijk` over all six strains (the uniform shears `g2, g3` are two more modes; their
 //!    linear warping is the out-of-plane rotation that absorbs them); `dT = T − (cubic tensor of ½ε̂ᵀŜε̂)`.
+//!    On an initially twisted or curved section `T` is that of the curved kinematics
+//!    ([`crate::exact::ExactSolver::cubic_tensor`], `docs/theory/nonlinear-laws.md` §2.6), so the law's
+//!    cubic energy is exact in `k`; `Ŝ` stays the straight one.
 //!
 //! The `error_estimate` of a state is the generic size of the first term the model does not reproduce exactly:
 //! the model's cubic energy is exact (by construction of `dT`), its quartic energy is

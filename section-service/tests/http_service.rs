@@ -1166,3 +1166,53 @@ async fn a_graded_quad16_mesh_is_analysed_and_cached() {
     assert_eq!(s.metric("vamflex_section_analyses_total").await, 1.0);
     s.stop().await;
 }
+
+/// `/recover` of an initially twisted and curved section with the nonlinear models: the answer names the
+/// model, and its resultants equal the forces `/stiffness` serves for the same model and state (the
+/// curved laws, `docs/theory/nonlinear-laws.md` §2.6): `exact` to 1e-4 of the largest component (the
+/// linear correction's second-order moment arm), `trapeze` (with its `correction_forces`) to 1e-9.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn recover_serves_the_curved_nonlinear_fields() {
+    let (_tmp, dir) = cache_dir("curved_nonlinear");
+    let s = TestServer::start(config(&dir)).await;
+    let mut mesh = rectangle(B, H, 8, 4);
+    mesh["initial_curvature"] = json!({ "k1": 20.0, "k3": 15.0 });
+    let (st, sec) = s.post("/v1/sections", &section_body(&mesh)).await;
+    assert_eq!(st, 201, "{sec}");
+    let id = sec["section_id"].as_str().unwrap().to_string();
+    let e = [1e-3, 2e-4, -1e-4, 0.2, 0.1, -0.15];
+    for (model, tol) in [("exact", 1e-4), ("trapeze", 1e-9)] {
+        let (st, law) = s
+            .post(
+                &format!("/v1/sections/{id}/stiffness"),
+                &json!({ "model": model, "strains": [e], "outputs": ["forces"] }),
+            )
+            .await;
+        assert_eq!(st, 200, "{law}");
+        let (st, rec) = s
+            .post(
+                &format!("/v1/sections/{id}/recover"),
+                &json!({ "model": model, "strains": e }),
+            )
+            .await;
+        assert_eq!(st, 200, "{rec}");
+        assert_eq!(rec["model"], model);
+        let rec: shared::recovery::RecoverOutput = serde_json::from_value(rec).unwrap();
+        let res = rec.resultants();
+        let f: Vec<f64> = (0..6)
+            .map(|i| law["results"][0]["forces"][i].as_f64().unwrap())
+            .collect();
+        for i in 0..6 {
+            let scale = if i < 3 { &f[..3] } else { &f[3..] }
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(
+                (res[i] - f[i]).abs() < tol * scale,
+                "{model} {i}: field {} vs law {}",
+                res[i],
+                f[i]
+            );
+        }
+    }
+    s.stop().await;
+}
