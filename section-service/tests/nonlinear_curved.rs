@@ -394,3 +394,41 @@ fn curved_nonlinear_recovery_refuses_states_beyond_the_range() {
         assert_eq!(info.code, "strain_out_of_range");
     }
 }
+
+/// `k → 0`: an all-zero `initial_curvature` is the straight section bit for bit (the straight code path,
+/// the same `section_id`), and a tiny curvature moves the laws continuously (by `O(k r)` relative).
+#[test]
+fn zero_curvature_is_the_straight_section_bit_for_bit() {
+    let mesh = nonlinear_common::rect_mesh(0.2, 0.1, 6, 4, anisotropic());
+    let straight = section_service::analyze(&mesh, &SectionOptions::default()).unwrap();
+    let zero = section_service::analyze(&with_k(&mesh, 0.0, -0.0, 0.0), &SectionOptions::default())
+        .unwrap();
+    assert!(zero.initial_curvature().is_none());
+    let tiny = section_service::analyze(
+        &with_k(&mesh, 1e-7, 2e-7, -1e-7),
+        &SectionOptions::default(),
+    )
+    .unwrap();
+    let e = Vector6::new(2e-3, 1e-3, -5e-4, 0.02, -0.01, 0.03);
+    let exact = |s: &Section| exact_solver(s).unwrap().solve(&e, None, true).unwrap();
+    let (a, b, c) = (exact(&straight), exact(&zero), exact(&tiny));
+    assert_eq!(a.forces, b.forces);
+    assert_eq!(a.tangent, b.tangent);
+    assert_eq!(a.warping, b.warping);
+    let (ta, tb, tc) = (
+        trapeze_law(&straight).unwrap(),
+        trapeze_law(&zero).unwrap(),
+        trapeze_law(&tiny).unwrap(),
+    );
+    assert_eq!(ta.forces(&e), tb.forces(&e));
+    assert_eq!(ta.tangent(&e), tb.tangent(&e));
+    let r = 0.2f64.hypot(0.1) / 2.0;
+    let d_exact = (c.forces - a.forces).amax() / a.forces.amax();
+    let d_trap = (tc.forces(&e) - ta.forces(&e)).amax() / ta.forces(&e).amax();
+    println!(
+        "tiny curvature: exact forces move {d_exact:.2e}, trapeze {d_trap:.2e} (k r ≈ {:.1e})",
+        2e-7 * r
+    );
+    assert!(d_exact > 0.0 && d_exact < 1e-5);
+    assert!(d_trap > 0.0 && d_trap < 1e-5);
+}
