@@ -104,6 +104,11 @@ pub struct ModesArgs {
     /// Local cache of section analyses when no service is given.
     #[arg(long, default_value = ".vamflex-cache")]
     pub cache_dir: PathBuf,
+    /// The law of mesh and section_id sections: coupling (the scene's coupling mode decides) or
+    /// exact (the section source's exact law, for the state and its tangent).
+    #[arg(long, default_value = "coupling", value_name = "coupling|exact",
+          value_parser = dynamics_engine::modal::run::SectionLaw::parse)]
+    pub law: dynamics_engine::modal::run::SectionLaw,
 }
 
 /// `dynamics-engine sweep` (docs/sweeps.md).
@@ -346,6 +351,7 @@ pub fn modes(args: &ModesArgs) -> Result<(), CliError> {
         at,
         sweep: args.sweep.clone(),
         count: args.count as usize,
+        law: args.law,
         sections: dynamics_engine::run::RunOptions {
             service: args.service.clone(),
             cache_dir: Some(args.cache_dir.clone()),

@@ -9,6 +9,7 @@
 //! first order). There is no damping in it but what the gyroscopic terms and an unstable stiffness
 //! give: the numerical damping of the EDS is a property of the scheme and its step, not of the model.
 mod eigen;
+pub mod exact;
 mod linearize;
 pub mod run;
 

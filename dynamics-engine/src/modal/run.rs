@@ -17,9 +17,12 @@ use crate::integrators::{simulate, Integrator};
 use crate::integrators::{solve_static, solve_steady, StaticOptions, SteadyOptions};
 use crate::model::DynError;
 use crate::output::figures::{draw, Figure, Series};
-use crate::run::coupling::modal_laws;
+use super::exact::ExactLaw;
+use crate::run::coupling::{modal_laws, open_source};
+use crate::section_source::{SectionRef, SectionSource};
+use std::sync::Arc;
 use crate::run::{needs_coupling, RunError, RunOptions};
-use crate::scene::{build, build_with, Built, JointKind, Load, SceneError, ValidScene, GROUND};
+use crate::scene::{build, build_with, BodyLaw, Built, JointKind, Load, SceneError, ValidScene, GROUND};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -113,6 +116,28 @@ impl RateSweep {
     }
 }
 
+/// Which law mesh and `section_id` sections take in `modes` (docs/cli.md, "modes").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SectionLaw {
+    /// The scene's coupling mode decides: `linear` → `K6`, `inline` and `outer` → `trapeze`.
+    #[default]
+    Coupling,
+    /// The section source's `exact` law (the helical-strain solve), for the state and the tangent,
+    /// whatever the coupling mode.
+    Exact,
+}
+
+impl SectionLaw {
+    /// Parses `coupling` or `exact` (`--law`).
+    pub fn parse(s: &str) -> Result<SectionLaw, String> {
+        match s {
+            "coupling" => Ok(SectionLaw::Coupling),
+            "exact" => Ok(SectionLaw::Exact),
+            _ => Err(format!("'{s}' is not one of coupling, exact")),
+        }
+    }
+}
+
 /// What `modes` is asked to do.
 #[derive(Debug, Clone)]
 pub struct ModesRequest {
@@ -120,6 +145,9 @@ pub struct ModesRequest {
     pub sweep: Option<RateSweep>,
     /// Modes per state (≥ 1).
     pub count: usize,
+    /// The law of mesh and `section_id` sections: [`SectionLaw::Coupling`] (the coupling mode's) or
+    /// [`SectionLaw::Exact`] (`--law exact`).
+    pub law: SectionLaw,
     /// Where mesh and `section_id` sections are resolved (`service`, `cache_dir`) and, for `--at t=T`,
     /// nothing else: the run to `T` writes no files.
     pub sections: RunOptions,
@@ -389,11 +417,96 @@ pub fn run_modes(
     if req.sweep.is_some() && req.at != At::Steady {
         return Err(SceneError::new("--at", "a --sweep needs --at steady").into());
     }
-    let mut built = if needs_coupling(scene) {
+    let mut exact_laws = Vec::new();
+    let mut built = if req.law == SectionLaw::Exact {
+        let (laws, exact) = exact_body_laws(scene, &req.sections)?;
+        exact_laws = exact;
+        build_with(scene, &laws)?
+    } else if needs_coupling(scene) {
         build_with(scene, &modal_laws(scene, &req.sections)?)?
     } else {
         build(scene)?
     };
+    // a failed exact query surfaces as NaN forces and a Newton failure: report the query instead
+    let exact_failure = |e: ModesError| -> ModesError {
+        match exact_laws.iter().find_map(|l| l.failure()) {
+            Some(source) => RunError::Query {
+                what: "the exact law".into(),
+                source,
+            }
+            .into(),
+            None => e,
+        }
+    };
+    let result = modes_at(scene, req, &mut built).map_err(exact_failure);
+    let (result, rotor_info, campbell) = result?;
+    let file = ModesFile {
+        scene: scene.name.clone(),
+        at: req.at.name(),
+        time_s: match req.at {
+            At::Time(_) => Some(built.model.t),
+            _ => None,
+        },
+        rotor: rotor_info,
+        problem: result.problem,
+        dofs: result.dofs,
+        constraint_rank: result.constraint_rank,
+        massless: result.massless,
+        frequencies_hz: result.modes.iter().map(|m| m.frequency_hz).collect(),
+        damping_ratios: result.modes.iter().map(|m| m.damping_ratio).collect(),
+        nodes: node_infos(scene, &built),
+        modes: result.modes,
+    };
+    let written = write(out, &file, req.sweep.as_ref().map(|_| campbell.as_slice()))?;
+    Ok(ModesSummary {
+        file,
+        campbell,
+        written,
+    })
+}
+
+/// The laws of [`SectionLaw::Exact`]: every mesh or `section_id` section of a body without stations
+/// takes the source's `exact` law (its mass the analysed one); the others keep those of
+/// [`modal_laws`]. Also returns the exact laws, whose failures `run_modes` reports.
+fn exact_body_laws(
+    scene: &ValidScene,
+    sections: &RunOptions,
+) -> Result<(Vec<BodyLaw>, Vec<Arc<ExactLaw>>), ModesError> {
+    let mut laws = modal_laws(scene, sections)?;
+    let source: Arc<dyn SectionSource> = Arc::from(open_source(sections)?);
+    let mut exact = Vec::new();
+    for (i, b) in scene.bodies.iter().enumerate() {
+        if b.station_list().is_some() {
+            continue;
+        }
+        let field = format!("bodies[{i}].section");
+        let section = match (b.section_mesh(), &b.section.section_id) {
+            (Some(mesh), _) => SectionRef::Mesh(mesh.map_err(|source| RunError::Mesh {
+                field: format!("{field}.mesh"),
+                source,
+            })?),
+            (None, Some(id)) => SectionRef::Id(id.clone()),
+            (None, None) => continue,
+        };
+        let r = source
+            .resolve(&section)
+            .map_err(|source| RunError::Query {
+                what: field.clone(),
+                source,
+            })?;
+        let law = Arc::new(ExactLaw::new(source.clone(), r.section_id));
+        laws[i].law = law.clone();
+        exact.push(law);
+    }
+    Ok((laws, exact))
+}
+
+/// The state of `req.at`, its modes, its rotor and (with a sweep) the Campbell rows.
+fn modes_at(
+    scene: &ValidScene,
+    req: &ModesRequest,
+    built: &mut Built,
+) -> Result<(Modes, Option<RotorInfo>, Vec<CampbellRow>), ModesError> {
     let mut rot = Rotation::default();
     let mut rotor_info = None;
     let mut campbell = Vec::new();
@@ -415,13 +528,13 @@ pub fn run_modes(
             modes(&built.model, &opts(rot))?
         }
         At::Time(t) => {
-            run_to(scene, &mut built, t)?;
+            run_to(scene, built, t)?;
             // the turning frame of the rotor, when the scene has one, at its rate at T
             let has_rotor = scene.joints.iter().any(|j| {
                 j.kind == JointKind::DrivenRevolute && j.bodies.iter().any(|b| b == GROUND)
             });
             if has_rotor {
-                let r = rotor(scene, &built, None, t)?;
+                let r = rotor(scene, built, None, t)?;
                 rot = Rotation {
                     omega: r.dir * r.scene_rate,
                     point: r.point,
@@ -439,7 +552,7 @@ pub fn run_modes(
             let t_end = scene.integrator.t_end.unwrap_or(0.0);
             let r = rotor(
                 scene,
-                &built,
+                built,
                 req.sweep.as_ref().map(|s| s.joint.as_str()),
                 t_end,
             )?;
@@ -499,29 +612,7 @@ pub fn run_modes(
             last.expect("at least one rate")
         }
     };
-    let file = ModesFile {
-        scene: scene.name.clone(),
-        at: req.at.name(),
-        time_s: match req.at {
-            At::Time(_) => Some(built.model.t),
-            _ => None,
-        },
-        rotor: rotor_info,
-        problem: result.problem,
-        dofs: result.dofs,
-        constraint_rank: result.constraint_rank,
-        massless: result.massless,
-        frequencies_hz: result.modes.iter().map(|m| m.frequency_hz).collect(),
-        damping_ratios: result.modes.iter().map(|m| m.damping_ratio).collect(),
-        nodes: node_infos(scene, &built),
-        modes: result.modes,
-    };
-    let written = write(out, &file, req.sweep.as_ref().map(|_| campbell.as_slice()))?;
-    Ok(ModesSummary {
-        file,
-        campbell,
-        written,
-    })
+    Ok((result, rotor_info, campbell))
 }
 
 /// Runs the scene from its initial state to `t` (no outputs): the scene's scheme, step and step
