@@ -115,7 +115,6 @@ fn torsion_frequency_under_tension_rises_by_the_trapeze_term_and_linear_misses_i
     );
 }
 
-
 /// The `exact` law (`--law exact`, the section source's helical-strain solve) on the same strip: the
 /// state is its own equilibrium and `K` its tangent there.
 ///
@@ -149,7 +148,11 @@ fn the_exact_law_gives_the_trapeze_torsion_frequency_to_its_own_difference_from_
 
     // the twisted strip's modes (before the test opens the cache itself)
     let m1 = 10.0;
-    let ft = first_torsion(&twisted_strip("inline", m1), &cache, &tmp.path().join("tw-t"));
+    let ft = first_torsion(
+        &twisted_strip("inline", m1),
+        &cache,
+        &tmp.path().join("tw-t"),
+    );
     let fe = first_torsion_with(
         &twisted_strip("inline", m1),
         SectionLaw::Exact,
@@ -180,7 +183,10 @@ fn the_exact_law_gives_the_trapeze_torsion_frequency_to_its_own_difference_from_
         dk / gj_eff
     );
     assert!((dk / gj_eff).abs() < 1e-9, "{dk}");
-    assert!((f_exact / f_trap - 1.0).abs() < 1e-8, "{f_exact} vs {f_trap}");
+    assert!(
+        (f_exact / f_trap - 1.0).abs() < 1e-8,
+        "{f_exact} vs {f_trap}"
+    );
     assert!(
         (f_exact / shaft - 1.0).abs() < 3e-3,
         "exact {f_exact} vs shaft {shaft}"

@@ -73,8 +73,23 @@ pub(crate) fn inertial_blocks(
     rot: &Rotation,
     q: &[f64; 6],
 ) -> ([f64; 6], Block, Block, Block) {
+    inertial_blocks_moving(node, rot, q, &[0.0; 6])
+}
+
+/// [`inertial_blocks`] about the relative state `(q, q̇₀, 0)`: a node moving relative to the turning
+/// frame with `q̇₀ = [ẋ_r, ω_r]` (global; the relative angular velocity, which equals `ṙ` at `r = 0`).
+/// The derivatives with respect to `q` and `q̇` are taken at that velocity, so `K_c` and `G` carry the
+/// terms of the relative motion (the gyroscopic force of a node's own spin included). A rotation
+/// increment `δθ` of a triad that turns at `ω_r` changes its angular velocity by `δθ × ω_r` (from
+/// `(exp(δθ~) Q)˙ (exp(δθ~) Q)ᵀ`), which the `r` columns of `K_c` hold as well.
+pub(crate) fn inertial_blocks_moving(
+    node: &Node,
+    rot: &Rotation,
+    q: &[f64; 6],
+    qd: &[f64; 6],
+) -> ([f64; 6], Block, Block, Block) {
     let z = [0.0; 6];
-    let f0 = inertial_force(node, rot, q, &z, &z);
+    let f0 = inertial_force(node, rot, q, qd, &z);
     let mut kc = [[0.0; 6]; 6];
     let mut g = [[0.0; 6]; 6];
     let mut m = [[0.0; 6]; 6];
@@ -86,17 +101,28 @@ pub(crate) fn inertial_blocks(
         qp[c] += H;
         qm[c] -= H;
         let neg: [f64; 6] = std::array::from_fn(|k| -e[k]);
+        let (mut qdp, mut qdm) = (*qd, *qd);
+        qdp[c] += H;
+        qdm[c] -= H;
+        let (mut qd_rp, mut qd_rm) = (*qd, *qd);
+        if c >= 3 {
+            let turn = V3::from_fn(|k, _| e[k + 3]).cross(&v(qd, 3));
+            for k in 0..3 {
+                qd_rp[3 + k] += turn[k];
+                qd_rm[3 + k] -= turn[k];
+            }
+        }
         let dk = (
-            inertial_force(node, rot, &qp, &z, &z),
-            inertial_force(node, rot, &qm, &z, &z),
+            inertial_force(node, rot, &qp, &qd_rp, &z),
+            inertial_force(node, rot, &qm, &qd_rm, &z),
         );
         let dg = (
-            inertial_force(node, rot, q, &e, &z),
-            inertial_force(node, rot, q, &neg, &z),
+            inertial_force(node, rot, q, &qdp, &z),
+            inertial_force(node, rot, q, &qdm, &z),
         );
         let dm = (
-            inertial_force(node, rot, q, &z, &e),
-            inertial_force(node, rot, q, &z, &neg),
+            inertial_force(node, rot, q, qd, &e),
+            inertial_force(node, rot, q, qd, &neg),
         );
         for r in 0..6 {
             kc[r][c] = (dk.0[r] - dk.1[r]) / (2.0 * H);
@@ -179,6 +205,30 @@ mod tests {
             for c in 0..3 {
                 assert!((g[3 + r][3 + c] - gref[(r, c)]).abs() < 1e-8, "G {r}{c}");
                 assert!((kc[3 + r][3 + c] - kref[(r, c)]).abs() < 1e-7, "K {r}{c}");
+            }
+        }
+    }
+
+    /// A rigid body spinning at `ω₀` in the inertial frame, as a relative velocity: Euler's equations
+    /// `J ω̇ + ω × J ω` linearized about the spin give `G = ω₀~ J − (J ω₀)~` and, the spin turning with a
+    /// rotation increment (`δω = δθ × ω₀`), `K = ((J ω₀) × ω₀)~`, zero about a principal axis.
+    #[test]
+    fn a_spinning_rigid_body_as_a_relative_velocity() {
+        let j = M3::new(3.0, 0.2, -0.1, 0.2, 2.0, 0.3, -0.1, 0.3, 1.5);
+        let mut mm = M6::zeros();
+        mm.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(M3::identity() * 4.0));
+        mm.fixed_view_mut::<3, 3>(3, 3).copy_from(&j);
+        let w0 = V3::new(0.3, -1.1, 2.0);
+        let qd = [0.0, 0.0, 0.0, w0.x, w0.y, w0.z];
+        let (_, kc, g, _) =
+            inertial_blocks_moving(&node(mm, V3::zeros()), &Rotation::default(), &[0.0; 6], &qd);
+        let g_ref = skew(&w0) * j - skew(&(j * w0));
+        let k_ref = skew(&(j * w0).cross(&w0));
+        for r in 0..3 {
+            for c in 0..3 {
+                assert!((g[3 + r][3 + c] - g_ref[(r, c)]).abs() < 1e-8, "G {r}{c}");
+                assert!((kc[3 + r][3 + c] - k_ref[(r, c)]).abs() < 1e-7, "K {r}{c}");
             }
         }
     }

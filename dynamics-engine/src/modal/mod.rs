@@ -97,7 +97,29 @@ pub fn modes_warm(
     opts: &ModalOptions,
     warm: &mut WarmStart,
 ) -> Result<Modes, ModalError> {
-    let lin = linearize::linearize(model, &opts.rotation)?;
+    modes_linearized(model, opts, warm, false)
+}
+
+/// [`modes`] about the model's velocities relative to the frame turning with `opts.rotation`
+/// (docs/theory/linearization.md §3, `t=T`): the inertia rows are the derivatives at those velocities,
+/// so a node's own motion relative to the frame adds its gyroscopic and Coriolis terms.
+pub fn modes_in_motion(model: &Model, opts: &ModalOptions) -> Result<Modes, ModalError> {
+    modes_linearized(model, opts, &mut WarmStart::default(), true)
+}
+
+/// The frame of the rigid motion with the model's momentum (docs/theory/linearization.md §3): turning
+/// with its angular velocity about its axis; `None` for a model without rotational momentum.
+pub fn momentum_frame(model: &Model) -> Option<Rotation> {
+    linearize::momentum_frame(model)
+}
+
+fn modes_linearized(
+    model: &Model,
+    opts: &ModalOptions,
+    warm: &mut WarmStart,
+    moving: bool,
+) -> Result<Modes, ModalError> {
+    let lin = linearize::linearize(model, &opts.rotation, moving)?;
     let len = crate::system::length_scale(model);
     let s = eigen::solve(&lin, opts.count, len, warm)?;
     Ok(Modes {

@@ -7,24 +7,28 @@
 //! States: `reference` (the scene's reference configuration, multipliers zero), `static` (the static
 //! equilibrium under the scene's loads and gravity, the scene's `load_steps`), `steady` (at rest in the
 //! frame turning with the rotor joint: a `driven_revolute` with one side on the ground, at the rate of
-//! its `phi` at the scene's `t_end`, or at each rate of the sweep), `t=T` (the scene's run frozen at `T`,
-//! in the rotor's frame at its rate at `T` when there is a rotor). A sweep runs by continuation: every
-//! steady state starts from the previous one.
+//! its `phi` at the scene's `t_end`, or at each rate of the sweep), `t=T` (the scene's run at `T`,
+//! linearized about its velocities relative to the rotor's frame at its rate at `T`, or to the frame of
+//! its momentum without a rotor). A sweep runs by continuation: every steady state starts from the
+//! previous one.
+use super::exact::ExactLaw;
 use super::{
-    modes, modes_warm, ModalError, ModalOptions, Mode, Modes, Problem, Rotation, WarmStart,
+    modes, modes_in_motion, modes_warm, momentum_frame, ModalError, ModalOptions, Mode, Modes,
+    Problem, Rotation, WarmStart,
 };
 use crate::integrators::{simulate, Integrator};
 use crate::integrators::{solve_static, solve_steady, StaticOptions, SteadyOptions};
 use crate::model::DynError;
 use crate::output::figures::{draw, Figure, Series};
-use super::exact::ExactLaw;
 use crate::run::coupling::{modal_laws, open_source};
-use crate::section_source::{SectionRef, SectionSource};
-use std::sync::Arc;
 use crate::run::{needs_coupling, RunError, RunOptions};
-use crate::scene::{build, build_with, BodyLaw, Built, JointKind, Load, SceneError, ValidScene, GROUND};
+use crate::scene::{
+    build, build_with, BodyLaw, Built, JointKind, Load, SceneError, ValidScene, GROUND,
+};
+use crate::section_source::{SectionRef, SectionSource};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The state the modes are computed about.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -223,6 +227,9 @@ pub struct ModesFile {
     /// The rotor joint and its rate (rad/s), for a steady state.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rotor: Option<RotorInfo>,
+    /// For `t=T` without a rotor, when the model moves: the frame of its momentum's rigid motion.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spin: Option<SpinInfo>,
     pub problem: Problem,
     pub dofs: usize,
     pub constraint_rank: usize,
@@ -231,6 +238,14 @@ pub struct ModesFile {
     pub damping_ratios: Vec<f64>,
     pub nodes: Vec<NodeInfo>,
     pub modes: Vec<Mode>,
+}
+
+/// The turning frame of a `t=T` state without a rotor: the angular velocity (rad/s, global) and a
+/// point of the axis (m) of the rigid motion with the model's momentum.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpinInfo {
+    pub omega_rad_s: [f64; 3],
+    pub point: [f64; 3],
 }
 
 /// The rotor of a steady state.
@@ -439,7 +454,7 @@ pub fn run_modes(
         }
     };
     let result = modes_at(scene, req, &mut built).map_err(exact_failure);
-    let (result, rotor_info, campbell) = result?;
+    let (result, rotor_info, spin, campbell) = result?;
     let file = ModesFile {
         scene: scene.name.clone(),
         at: req.at.name(),
@@ -448,6 +463,7 @@ pub fn run_modes(
             _ => None,
         },
         rotor: rotor_info,
+        spin,
         problem: result.problem,
         dofs: result.dofs,
         constraint_rank: result.constraint_rank,
@@ -488,12 +504,10 @@ fn exact_body_laws(
             (None, Some(id)) => SectionRef::Id(id.clone()),
             (None, None) => continue,
         };
-        let r = source
-            .resolve(&section)
-            .map_err(|source| RunError::Query {
-                what: field.clone(),
-                source,
-            })?;
+        let r = source.resolve(&section).map_err(|source| RunError::Query {
+            what: field.clone(),
+            source,
+        })?;
         let law = Arc::new(ExactLaw::new(source.clone(), r.section_id));
         laws[i].law = law.clone();
         exact.push(law);
@@ -501,12 +515,15 @@ fn exact_body_laws(
     Ok((laws, exact))
 }
 
+/// The modes of a state, its rotor or momentum frame, and (with a sweep) the Campbell rows.
+type StateModes = (Modes, Option<RotorInfo>, Option<SpinInfo>, Vec<CampbellRow>);
+
 /// The state of `req.at`, its modes, its rotor and (with a sweep) the Campbell rows.
 fn modes_at(
     scene: &ValidScene,
     req: &ModesRequest,
     built: &mut Built,
-) -> Result<(Modes, Option<RotorInfo>, Vec<CampbellRow>), ModesError> {
+) -> Result<StateModes, ModesError> {
     let mut rot = Rotation::default();
     let mut rotor_info = None;
     let mut campbell = Vec::new();
@@ -514,8 +531,8 @@ fn modes_at(
         count: req.count,
         rotation,
     };
-    let result: Modes = match req.at {
-        At::Reference => modes(&built.model, &opts(rot))?,
+    let (result, spin): (Modes, Option<SpinInfo>) = match req.at {
+        At::Reference => (modes(&built.model, &opts(rot))?, None),
         At::Static => {
             let mut sopts = StaticOptions {
                 load_steps: scene.integrator.load_steps.unwrap_or(10),
@@ -525,7 +542,7 @@ fn modes_at(
                 sopts.newton_tol = nt;
             }
             solve_static(&mut built.model, &sopts)?;
-            modes(&built.model, &opts(rot))?
+            (modes(&built.model, &opts(rot))?, None)
         }
         At::Time(t) => {
             run_to(scene, built, t)?;
@@ -533,6 +550,7 @@ fn modes_at(
             let has_rotor = scene.joints.iter().any(|j| {
                 j.kind == JointKind::DrivenRevolute && j.bodies.iter().any(|b| b == GROUND)
             });
+            let mut spin = None;
             if has_rotor {
                 let r = rotor(scene, built, None, t)?;
                 rot = Rotation {
@@ -545,8 +563,15 @@ fn modes_at(
                     axis: [r.dir.x, r.dir.y, r.dir.z],
                     point: [r.point.x, r.point.y, r.point.z],
                 });
+            } else if let Some(frame) = momentum_frame(&built.model) {
+                // no drive: the frame of the motion's own momentum (a free spin)
+                rot = frame;
+                spin = Some(SpinInfo {
+                    omega_rad_s: [frame.omega.x, frame.omega.y, frame.omega.z],
+                    point: [frame.point.x, frame.point.y, frame.point.z],
+                });
             }
-            modes(&built.model, &opts(rot))?
+            (modes_in_motion(&built.model, &opts(rot))?, spin)
         }
         At::Steady => {
             let t_end = scene.integrator.t_end.unwrap_or(0.0);
@@ -609,10 +634,10 @@ fn modes_at(
                 axis: [r.dir.x, r.dir.y, r.dir.z],
                 point: [r.point.x, r.point.y, r.point.z],
             });
-            last.expect("at least one rate")
+            (last.expect("at least one rate"), None)
         }
     };
-    Ok((result, rotor_info, campbell))
+    Ok((result, rotor_info, spin, campbell))
 }
 
 /// Runs the scene from its initial state to `t` (no outputs): the scene's scheme, step and step
