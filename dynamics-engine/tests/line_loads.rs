@@ -4,7 +4,9 @@
 //! rising to the tip, root moments `q₀L²/6`, `q₀L²/3`; e.g. Roark's Formulas for Stress and Strain,
 //! table 8.1), the exact integral of a tabulated distribution with a knot inside an element, Beck's
 //! column (a follower end force: flutter at `P = 20.05 EI/L²`, Beck 1952), and the energy balance of the
-//! EPS under a time-scaled dead line load (`E − E₀ = W_ext` to the Newton tolerance).
+//! EPS under a time-scaled dead line load (`E − E₀ = W_ext` to the Newton tolerance), and the same
+//! balance under follower loads only (a follower line load, end force and end moment), whose
+//! non-conservative work `W_ext` holds in the schemes' own pairing (EPS: `=`, EDS: `≤`).
 use dynamics_engine::modal::{modes, ModalOptions, Rotation};
 use dynamics_engine::run::{run_scene, RunOptions};
 use dynamics_engine::scene::{build, ValidScene};
@@ -223,4 +225,64 @@ fn eps_energy_balance_with_a_line_load() {
     println!("energy {e:?}, balance {balance:e}");
     assert!(e.external_work.abs() > 1e-3, "the load did work");
     assert!(balance.abs() < 1e-6 * e.external_work.abs(), "{balance:e}");
+}
+
+/// Follower loads only (a follower line load, a compressive follower end force below Beck's flutter
+/// load and a follower end moment, all ramped in): `external_work` holds their work in the pairing of
+/// the scheme's energy identity (docs/theory/time-integration.md §5.2, §6.4).
+fn follower_loaded(integrator: Value) -> ValidScene {
+    cantilever(
+        4,
+        2,
+        json!([
+            {"type": "line_load", "body": "beam", "force": [0, 30.0, 10.0], "follower": true,
+             "distribution": {"eta": [0, 0.5, 1], "factor": [0.5, 1.0, 2.0]},
+             "time": {"kind": "ramp", "t_rise": 0.05}},
+            {"type": "nodal_load", "body": "beam", "point": [2, 0, 0], "force": [-2500.0, 0, 0],
+             "moment": [20.0, 0, 50.0], "follower": true,
+             "time": {"kind": "ramp", "t_rise": 0.03}}
+        ]),
+        integrator,
+    )
+}
+
+#[test]
+fn eps_energy_balance_with_follower_loads() {
+    // E − E₀ = W_ext to the Newton tolerance: the follower loads' non-conservative work is counted
+    // (there is no dead load: before, W_ext stayed 0 and the balance was off by all of it)
+    let sc = follower_loaded(json!({"scheme": "eps", "t_end": 0.2, "dt": 1e-3,
+                                    "newton_tolerance": 1e-11}));
+    let out = run_scene(&sc, &RunOptions::default()).unwrap();
+    assert!(out.failure.is_none());
+    let e = out.summary.energy.unwrap();
+    let balance = e.last - e.initial - e.external_work - e.driver_work;
+    println!("energy {e:?}, balance {balance:e}");
+    assert!(e.external_work.abs() > 1e-1, "the loads did work");
+    assert!(balance.abs() < 1e-8 * e.external_work.abs(), "{balance:e}");
+    assert!(
+        e.max_step_gain.abs() < 1e-8 * e.external_work.abs(),
+        "{}",
+        e.max_step_gain
+    );
+}
+
+#[test]
+fn eds_energy_decays_against_follower_work() {
+    // EDS: E − E₀ ≤ W_ext, and no step gains more than the Newton tolerance over its own work
+    let sc = follower_loaded(json!({"scheme": "eds", "t_end": 0.2, "dt": 1e-3,
+                                    "newton_tolerance": 1e-11}));
+    let out = run_scene(&sc, &RunOptions::default()).unwrap();
+    assert!(out.failure.is_none());
+    let e = out.summary.energy.unwrap();
+    let balance = e.last - e.initial - e.external_work - e.driver_work;
+    println!("energy {e:?}, balance {balance:e}");
+    assert!(e.external_work.abs() > 1e-1, "the loads did work");
+    assert!(balance < 1e-9 * e.external_work.abs(), "{balance:e}");
+    // the dissipation is the scheme's high-frequency decay: small against the work at this step
+    assert!(-balance < 1e-2 * e.external_work.abs(), "{balance:e}");
+    assert!(
+        e.max_step_gain < 1e-9 * e.external_work.abs(),
+        "{}",
+        e.max_step_gain
+    );
 }

@@ -64,7 +64,7 @@ pub(crate) fn commit(model: &mut Model, sys: &System, ctx: &Ctx, u: &[f64]) {
     let ends = end_states(model, ctx, u);
     commit_elements(model, ctx, u);
     if ctx.scheme != Scheme::Static {
-        add_external_work(model, ctx, &ends);
+        add_external_work(model, ctx, u);
     }
     commit_nodes(model, ctx, ends);
     commit_joints(model, sys, ctx, u);
@@ -88,15 +88,37 @@ fn commit_elements(model: &mut Model, ctx: &Ctx, u: &[f64]) {
     }
 }
 
-/// External work of the dead loads over the increment, midpoint rule: `Σ s(t_m) F·(x_f − x_i)`.
-fn add_external_work(model: &mut Model, ctx: &Ctx, ends: &[(V3, M3, V6)]) {
+/// Work of the point loads over the increment (dead and follower, forces and moments; line loads are
+/// point loads at the nodes), the pairing of the scheme's energy identity
+/// (docs/theory/time-integration.md §5.2, §6.4): per stage with increment `[Δx, r]` from triad `Q_a`
+/// to `Q_b = cay(r) Q_a`, the loads at the stage's time (EPS: `t_m`; EDS: `t_i` for `i → j`, `t_m`
+/// for `j → f`) with the follower parts turned by `P = (Q_a + Q_b)/2`, as the residual turns them:
+/// `s(t) [(F + P F_f)·Δx + (M + P M_f)·r]`. The balance `E − E₀ = W_ext + W_driver` then holds to the
+/// Newton tolerance under EPS, also for a follower load's non-conservative work.
+fn add_external_work(model: &mut Model, ctx: &Ctx, u: &[f64]) {
+    let nd = ctx.scheme.node_dofs();
     let tm = 0.5 * (ctx.t_i + ctx.t_f);
+    let v = |s: &[f64], o: usize| V3::new(s[o], s[o + 1], s[o + 2]);
     let mut w = 0.0;
     for l in &model.loads {
-        let s = l.scale.as_ref().map(|f| f(tm)).unwrap_or(1.0);
         let k = l.node.0;
-        let (xf, _, _) = ends[k];
-        w += s * l.force.dot(&(xf - model.nodes[k].x));
+        let s = &u[k * nd..(k + 1) * nd];
+        let scale = |t: f64| l.scale.as_ref().map(|f| f(t)).unwrap_or(1.0);
+        let stage = |dx: V3, r: V3, qa: &M3, t: f64| {
+            let p = (qa + crate::math::rotation::cay(&r) * qa) * 0.5;
+            scale(t)
+                * ((l.force + p * l.follower_force).dot(&dx)
+                    + (l.moment + p * l.follower_moment).dot(&r))
+        };
+        let qi = model.nodes[k].q;
+        match ctx.scheme {
+            Scheme::Static => {}
+            Scheme::Eps => w += stage(v(s, 0), v(s, 3), &qi, tm),
+            Scheme::Eds => {
+                let qj = crate::math::rotation::cay(&v(s, 3)) * qi;
+                w += stage(v(s, 0), v(s, 3), &qi, ctx.t_i) + stage(v(s, 6), v(s, 9), &qj, tm);
+            }
+        }
     }
     model.external_work += w;
 }

@@ -179,8 +179,8 @@ mod tests {
     fn answers_forces_tangent_and_the_path_energy_and_keeps_a_failure() {
         let law = ExactLaw::new(Arc::new(Cubic), "x".into());
         let e = V6::new(0.3, 0.0, 0.0, 0.0, 0.0, 0.0);
-        assert_eq!(law.forces(&e)[0], 0.6 + 3.0 * 0.09);
-        assert_eq!(law.tangent(&e)[(0, 0)], 2.0 + 1.8);
+        assert!((law.forces(&e)[0] - (0.6 + 0.27)).abs() < 1e-15);
+        assert!((law.tangent(&e)[(0, 0)] - (2.0 + 1.8)).abs() < 1e-15);
         // four-point Gauss integrates the cubic path exactly
         assert!((law.energy(&e) - (0.09 + 0.027)).abs() < 1e-15);
         assert_eq!(law.states(), 5);

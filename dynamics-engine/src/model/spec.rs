@@ -250,8 +250,9 @@ pub struct Energies {
     pub driver_work: f64,
     /// Work of the joint dampers since t = 0 (≤ 0; `−Σ c (Δs)²/Δt`, exact for the schemes).
     pub damper_work: f64,
-    /// Work of external loads since t = 0, approximated by the trapezoid rule (not energy consistent
-    /// for follower loads).
+    /// Work of the point and line loads (dead and follower) since t = 0, in the pairing of the
+    /// scheme's energy identity (`E − E₀ = W_ext + W_driver (+ W_damper)` to the Newton tolerance under
+    /// EPS, `≤` under EDS).
     pub external_work: f64,
 }
 
