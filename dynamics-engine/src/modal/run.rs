@@ -7,21 +7,28 @@
 //! States: `reference` (the scene's reference configuration, multipliers zero), `static` (the static
 //! equilibrium under the scene's loads and gravity, the scene's `load_steps`), `steady` (at rest in the
 //! frame turning with the rotor joint: a `driven_revolute` with one side on the ground, at the rate of
-//! its `phi` at the scene's `t_end`, or at each rate of the sweep), `t=T` (the scene's run frozen at `T`,
-//! in the rotor's frame at its rate at `T` when there is a rotor). A sweep runs by continuation: every
-//! steady state starts from the previous one.
+//! its `phi` at the scene's `t_end`, or at each rate of the sweep), `t=T` (the scene's run at `T`,
+//! linearized about its velocities relative to the rotor's frame at its rate at `T`, or to the frame of
+//! its momentum without a rotor). A sweep runs by continuation: every steady state starts from the
+//! previous one.
+use super::exact::ExactLaw;
 use super::{
-    modes, modes_warm, ModalError, ModalOptions, Mode, Modes, Problem, Rotation, WarmStart,
+    modes, modes_in_motion, modes_warm, momentum_frame, ModalError, ModalOptions, Mode, Modes,
+    Problem, Rotation, WarmStart,
 };
 use crate::integrators::{simulate, Integrator};
 use crate::integrators::{solve_static, solve_steady, StaticOptions, SteadyOptions};
 use crate::model::DynError;
 use crate::output::figures::{draw, Figure, Series};
-use crate::run::coupling::modal_laws;
+use crate::run::coupling::{modal_laws, open_source};
 use crate::run::{needs_coupling, RunError, RunOptions};
-use crate::scene::{build, build_with, Built, JointKind, Load, SceneError, ValidScene, GROUND};
+use crate::scene::{
+    build, build_with, BodyLaw, Built, JointKind, Load, SceneError, ValidScene, GROUND,
+};
+use crate::section_source::{SectionRef, SectionSource};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The state the modes are computed about.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -113,6 +120,28 @@ impl RateSweep {
     }
 }
 
+/// Which law mesh and `section_id` sections take in `modes` (docs/cli.md, "modes").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SectionLaw {
+    /// The scene's coupling mode decides: `linear` → `K6`, `inline` and `outer` → `trapeze`.
+    #[default]
+    Coupling,
+    /// The section source's `exact` law (the helical-strain solve), for the state and the tangent,
+    /// whatever the coupling mode.
+    Exact,
+}
+
+impl SectionLaw {
+    /// Parses `coupling` or `exact` (`--law`).
+    pub fn parse(s: &str) -> Result<SectionLaw, String> {
+        match s {
+            "coupling" => Ok(SectionLaw::Coupling),
+            "exact" => Ok(SectionLaw::Exact),
+            _ => Err(format!("'{s}' is not one of coupling, exact")),
+        }
+    }
+}
+
 /// What `modes` is asked to do.
 #[derive(Debug, Clone)]
 pub struct ModesRequest {
@@ -120,6 +149,9 @@ pub struct ModesRequest {
     pub sweep: Option<RateSweep>,
     /// Modes per state (≥ 1).
     pub count: usize,
+    /// The law of mesh and `section_id` sections: [`SectionLaw::Coupling`] (the coupling mode's) or
+    /// [`SectionLaw::Exact`] (`--law exact`).
+    pub law: SectionLaw,
     /// Where mesh and `section_id` sections are resolved (`service`, `cache_dir`) and, for `--at t=T`,
     /// nothing else: the run to `T` writes no files.
     pub sections: RunOptions,
@@ -195,6 +227,9 @@ pub struct ModesFile {
     /// The rotor joint and its rate (rad/s), for a steady state.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rotor: Option<RotorInfo>,
+    /// For `t=T` without a rotor, when the model moves: the frame of its momentum's rigid motion.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spin: Option<SpinInfo>,
     pub problem: Problem,
     pub dofs: usize,
     pub constraint_rank: usize,
@@ -203,6 +238,14 @@ pub struct ModesFile {
     pub damping_ratios: Vec<f64>,
     pub nodes: Vec<NodeInfo>,
     pub modes: Vec<Mode>,
+}
+
+/// The turning frame of a `t=T` state without a rotor: the angular velocity (rad/s, global) and a
+/// point of the axis (m) of the rigid motion with the model's momentum.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpinInfo {
+    pub omega_rad_s: [f64; 3],
+    pub point: [f64; 3],
 }
 
 /// The rotor of a steady state.
@@ -389,11 +432,98 @@ pub fn run_modes(
     if req.sweep.is_some() && req.at != At::Steady {
         return Err(SceneError::new("--at", "a --sweep needs --at steady").into());
     }
-    let mut built = if needs_coupling(scene) {
+    let mut exact_laws = Vec::new();
+    let mut built = if req.law == SectionLaw::Exact {
+        let (laws, exact) = exact_body_laws(scene, &req.sections)?;
+        exact_laws = exact;
+        build_with(scene, &laws)?
+    } else if needs_coupling(scene) {
         build_with(scene, &modal_laws(scene, &req.sections)?)?
     } else {
         build(scene)?
     };
+    // a failed exact query surfaces as NaN forces and a Newton failure: report the query instead
+    let exact_failure = |e: ModesError| -> ModesError {
+        match exact_laws.iter().find_map(|l| l.failure()) {
+            Some(source) => RunError::Query {
+                what: "the exact law".into(),
+                source,
+            }
+            .into(),
+            None => e,
+        }
+    };
+    let result = modes_at(scene, req, &mut built).map_err(exact_failure);
+    let (result, rotor_info, spin, campbell) = result?;
+    let file = ModesFile {
+        scene: scene.name.clone(),
+        at: req.at.name(),
+        time_s: match req.at {
+            At::Time(_) => Some(built.model.t),
+            _ => None,
+        },
+        rotor: rotor_info,
+        spin,
+        problem: result.problem,
+        dofs: result.dofs,
+        constraint_rank: result.constraint_rank,
+        massless: result.massless,
+        frequencies_hz: result.modes.iter().map(|m| m.frequency_hz).collect(),
+        damping_ratios: result.modes.iter().map(|m| m.damping_ratio).collect(),
+        nodes: node_infos(scene, &built),
+        modes: result.modes,
+    };
+    let written = write(out, &file, req.sweep.as_ref().map(|_| campbell.as_slice()))?;
+    Ok(ModesSummary {
+        file,
+        campbell,
+        written,
+    })
+}
+
+/// The laws of [`SectionLaw::Exact`]: every mesh or `section_id` section of a body without stations
+/// takes the source's `exact` law (its mass the analysed one); the others keep those of
+/// [`modal_laws`]. Also returns the exact laws, whose failures `run_modes` reports.
+fn exact_body_laws(
+    scene: &ValidScene,
+    sections: &RunOptions,
+) -> Result<(Vec<BodyLaw>, Vec<Arc<ExactLaw>>), ModesError> {
+    let mut laws = modal_laws(scene, sections)?;
+    let source: Arc<dyn SectionSource> = Arc::from(open_source(sections)?);
+    let mut exact = Vec::new();
+    for (i, b) in scene.bodies.iter().enumerate() {
+        if b.station_list().is_some() {
+            continue;
+        }
+        let field = format!("bodies[{i}].section");
+        let section = match (b.section_mesh(), &b.section.section_id) {
+            (Some(mesh), _) => SectionRef::Mesh(mesh.map_err(|source| RunError::Mesh {
+                field: format!("{field}.mesh"),
+                source,
+            })?),
+            (None, Some(id)) => SectionRef::Id(id.clone()),
+            (None, None) => continue,
+        };
+        let r = source.resolve(&section).map_err(|source| RunError::Query {
+            what: field.clone(),
+            source,
+        })?;
+        let law = Arc::new(ExactLaw::new(source.clone(), r.section_id));
+        laws[i].law = law.clone();
+        exact.push(law);
+    }
+    Ok((laws, exact))
+}
+
+/// The modes of a state, its rotor or momentum frame, and (with a sweep) the Campbell rows.
+type StateModes = (Modes, Option<RotorInfo>, Option<SpinInfo>, Vec<CampbellRow>);
+
+/// The state of `req.at`, its modes, its rotor and (with a sweep) the Campbell rows.
+fn modes_at(
+    scene: &ValidScene,
+    req: &ModesRequest,
+    built: &mut Built,
+) -> Result<StateModes, ModesError> {
     let mut rot = Rotation::default();
     let mut rotor_info = None;
     let mut campbell = Vec::new();
@@ -401,8 +531,8 @@ pub fn run_modes(
         count: req.count,
         rotation,
     };
-    let result: Modes = match req.at {
-        At::Reference => modes(&built.model, &opts(rot))?,
+    let (result, spin): (Modes, Option<SpinInfo>) = match req.at {
+        At::Reference => (modes(&built.model, &opts(rot))?, None),
         At::Static => {
             let mut sopts = StaticOptions {
                 load_steps: scene.integrator.load_steps.unwrap_or(10),
@@ -412,16 +542,17 @@ pub fn run_modes(
                 sopts.newton_tol = nt;
             }
             solve_static(&mut built.model, &sopts)?;
-            modes(&built.model, &opts(rot))?
+            (modes(&built.model, &opts(rot))?, None)
         }
         At::Time(t) => {
-            run_to(scene, &mut built, t)?;
+            run_to(scene, built, t)?;
             // the turning frame of the rotor, when the scene has one, at its rate at T
             let has_rotor = scene.joints.iter().any(|j| {
                 j.kind == JointKind::DrivenRevolute && j.bodies.iter().any(|b| b == GROUND)
             });
+            let mut spin = None;
             if has_rotor {
-                let r = rotor(scene, &built, None, t)?;
+                let r = rotor(scene, built, None, t)?;
                 rot = Rotation {
                     omega: r.dir * r.scene_rate,
                     point: r.point,
@@ -432,14 +563,21 @@ pub fn run_modes(
                     axis: [r.dir.x, r.dir.y, r.dir.z],
                     point: [r.point.x, r.point.y, r.point.z],
                 });
+            } else if let Some(frame) = momentum_frame(&built.model) {
+                // no drive: the frame of the motion's own momentum (a free spin)
+                rot = frame;
+                spin = Some(SpinInfo {
+                    omega_rad_s: [frame.omega.x, frame.omega.y, frame.omega.z],
+                    point: [frame.point.x, frame.point.y, frame.point.z],
+                });
             }
-            modes(&built.model, &opts(rot))?
+            (modes_in_motion(&built.model, &opts(rot))?, spin)
         }
         At::Steady => {
             let t_end = scene.integrator.t_end.unwrap_or(0.0);
             let r = rotor(
                 scene,
-                &built,
+                built,
                 req.sweep.as_ref().map(|s| s.joint.as_str()),
                 t_end,
             )?;
@@ -496,32 +634,10 @@ pub fn run_modes(
                 axis: [r.dir.x, r.dir.y, r.dir.z],
                 point: [r.point.x, r.point.y, r.point.z],
             });
-            last.expect("at least one rate")
+            (last.expect("at least one rate"), None)
         }
     };
-    let file = ModesFile {
-        scene: scene.name.clone(),
-        at: req.at.name(),
-        time_s: match req.at {
-            At::Time(_) => Some(built.model.t),
-            _ => None,
-        },
-        rotor: rotor_info,
-        problem: result.problem,
-        dofs: result.dofs,
-        constraint_rank: result.constraint_rank,
-        massless: result.massless,
-        frequencies_hz: result.modes.iter().map(|m| m.frequency_hz).collect(),
-        damping_ratios: result.modes.iter().map(|m| m.damping_ratio).collect(),
-        nodes: node_infos(scene, &built),
-        modes: result.modes,
-    };
-    let written = write(out, &file, req.sweep.as_ref().map(|_| campbell.as_slice()))?;
-    Ok(ModesSummary {
-        file,
-        campbell,
-        written,
-    })
+    Ok((result, rotor_info, spin, campbell))
 }
 
 /// Runs the scene from its initial state to `t` (no outputs): the scene's scheme, step and step
