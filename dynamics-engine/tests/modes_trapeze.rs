@@ -218,3 +218,35 @@ fn the_exact_law_gives_the_trapeze_torsion_frequency_to_its_own_difference_from_
         "ΔK44 {dk1:e} at k1, {dk_half:e} at k1/2"
     );
 }
+
+/// The strip with its mesh section given as two stations (`stations`, docs/scene-format.md "Blade
+/// bodies"): `modes` resolves mesh stations like the runs do (each into its `K6` and mass, and in
+/// `inline` and `outer` its trapeze law blended per Gauss point), so two copies of the section are the
+/// section: the same torsion frequency to round-off in both modes, on the closed form `GJ + T·Ip/A` in
+/// `inline` and on the Saint-Venant shaft in `linear` (the single-section test above checks those).
+#[test]
+fn mesh_stations_give_the_torsion_frequency_of_their_section_with_the_trapeze_term() {
+    let tmp = temp_dir("modes-trapeze-stations");
+    let cache = tmp.path().join("cache");
+    let as_stations = |scene: &ValidScene| -> ValidScene {
+        let mut v = serde_json::to_value(scene.clone().into_scene()).unwrap();
+        let section = v["bodies"][0]["section"].take();
+        v["bodies"][0].as_object_mut().unwrap().remove("section");
+        v["bodies"][0]["stations"] = serde_json::json!([
+            { "eta": 0.0, "section": section },
+            { "eta": 1.0, "section": section },
+        ]);
+        ValidScene::from_json(&v.to_string()).unwrap()
+    };
+    for mode in ["inline", "linear"] {
+        let plain = strip(mode);
+        let f_plain = first_torsion(&plain, &cache, &tmp.path().join(format!("{mode}-plain")));
+        let two = as_stations(&plain);
+        let f_two = first_torsion(&two, &cache, &tmp.path().join(format!("{mode}-two")));
+        eprintln!("{mode}: one section {f_plain:.6} Hz, two identical stations {f_two:.6} Hz");
+        assert!(
+            (f_two / f_plain - 1.0).abs() < 1e-9,
+            "{mode}: stations {f_two} vs section {f_plain}"
+        );
+    }
+}

@@ -267,7 +267,8 @@ fn analyze_with(
                     // (where the iteration does not converge the analysis says so,
                     // `curved_warping_not_converged`, rather than serve straight shear rows under
                     // the name `exact`: docs §2.13)
-                    exact_compliance = Some(curved_giavotto(&model, &mats, &sp, &sys, k)?.compliance);
+                    exact_compliance =
+                        Some(curved_giavotto(&model, &mats, &sp, &sys, k)?.compliance);
                     a
                 }
                 CurvatureSolve::Expansion => {

@@ -20,7 +20,7 @@ use crate::integrators::{simulate, Integrator};
 use crate::integrators::{solve_static, solve_steady, StaticOptions, SteadyOptions};
 use crate::model::DynError;
 use crate::output::figures::{draw, Figure, Series};
-use crate::run::coupling::{modal_laws, open_source};
+use crate::run::coupling::{modal_laws, modal_stations, open_source};
 use crate::run::{needs_coupling, RunError, RunOptions};
 use crate::scene::{
     build, build_with, BodyLaw, Built, JointKind, Load, SceneError, ValidScene, GROUND,
@@ -432,6 +432,9 @@ pub fn run_modes(
     if req.sweep.is_some() && req.at != At::Steady {
         return Err(SceneError::new("--at", "a --sweep needs --at steady").into());
     }
+    // mesh and section_id stations: resolved into inline stations, their laws per Gauss point below
+    let (resolved, station_laws) = modal_stations(scene, &req.sections)?;
+    let scene = resolved.as_ref().unwrap_or(scene);
     let mut exact_laws = Vec::new();
     let mut built = if req.law == SectionLaw::Exact {
         let (laws, exact) = exact_body_laws(scene, &req.sections)?;
@@ -442,6 +445,18 @@ pub fn run_modes(
     } else {
         build(scene)?
     };
+    for (b, st) in station_laws.iter().enumerate() {
+        if let Some(st) = st {
+            let (id, len) = (built.beams[b].id, built.beams[b].length);
+            let laws = built
+                .model
+                .beam_sections(id)
+                .iter()
+                .map(|g| st.point_law_at(g.s / len))
+                .collect();
+            built.model.set_point_laws(id, Some(laws))?;
+        }
+    }
     // a failed exact query surfaces as NaN forces and a Newton failure: report the query instead
     let exact_failure = |e: ModesError| -> ModesError {
         match exact_laws.iter().find_map(|l| l.failure()) {

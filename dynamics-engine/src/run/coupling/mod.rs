@@ -43,6 +43,7 @@ pub use sources::open_source;
 
 use super::error::RunError;
 use super::{RunOptions, RunOutput};
+use crate::model::BeamStations;
 use crate::scene::{BodyLaw, CouplingMode, Scene, ValidScene};
 use passes::Coupled;
 use std::sync::Arc;
@@ -102,6 +103,25 @@ pub fn run_coupled_on(
     };
     run.recover(&mut out)?;
     run.finish(out, start)
+}
+
+/// The scene `dynamics-engine modes` linearizes and the laws of its stations (docs/cli.md, "modes"): every
+/// mesh or `section_id` station resolved through the section source into an inline station (its `K6` and
+/// mass; `None` when the scene has no such station), and per body (scene order) the stations' laws its
+/// Gauss points read in coupling modes `inline` and `outer` — the blend of the two neighbouring stations'
+/// closed-form trapeze laws, as in the `inline` pass, whose fixed point `outer` converges to — or `None`
+/// (mode `linear`: the stations' `K6` in the resolved scene; a body without resolved stations).
+pub fn modal_stations(
+    scene: &ValidScene,
+    opts: &RunOptions,
+) -> Result<(Option<ValidScene>, Vec<Option<BeamStations>>), RunError> {
+    let source = open_source(opts)?;
+    let (resolved, sets, _) = sources::resolve_stations(scene, source.as_ref())?;
+    let laws = match scene.coupling.mode {
+        CouplingMode::Linear => vec![None; sets.len()],
+        _ => sets.into_iter().map(|s| s.map(|s| s.laws)).collect(),
+    };
+    Ok((resolved, laws))
 }
 
 /// The per-body laws `dynamics-engine modes` linearizes with (docs/cli.md, "modes"), scene body order:
