@@ -59,6 +59,10 @@ pub struct MeshReport {
     pub columns: usize,
     /// Index into [`CLIP_RULES`] of the rule the mesh was made with.
     pub clip_rule: usize,
+    /// Whether the depth directions were spread over the tight turns of the trailing-edge zone
+    /// ([`Contour::relax_depth_dirs`](super::shape::Contour::relax_depth_dirs)): done only when
+    /// every clipping rule leaves an inverted element with the mitred directions.
+    pub relaxed_directions: bool,
 }
 
 /// The geometric rules for how deep the laminate may reach at a column, tried in turn:
@@ -139,13 +143,21 @@ impl Station<'_> {
     ///
     /// Where the laminate does not fit (a thin trailing edge), the skin is clipped (see
     /// [`CLIP_RULES`]); when the first rule still leaves inverted elements, the stricter ones are
-    /// tried in turn, and the report says which one was used.
+    /// tried in turn, then all of them again with the depth directions spread over tight turns, and
+    /// the report says which was used.
     pub fn mesh(&self) -> Result<(Mesh, MeshReport), BladeError> {
         let mut first_error = None;
-        for (k, &rule) in CLIP_RULES.iter().enumerate() {
-            match self.mesh_with(rule) {
+        let attempts = [false, true].into_iter().flat_map(|relax| {
+            CLIP_RULES
+                .iter()
+                .enumerate()
+                .map(move |(k, &r)| (relax, k, r))
+        });
+        for (relax, k, rule) in attempts {
+            match self.mesh_with(rule, relax) {
                 Ok((m, mut r)) => {
                     r.clip_rule = k;
+                    r.relaxed_directions = relax;
                     return Ok((m, r));
                 }
                 Err(e @ BladeError::Mesh { .. }) => {
@@ -160,13 +172,41 @@ impl Station<'_> {
     fn mesh_with(
         &self,
         (opposite_fraction, clearance_fraction, keep_clear_fraction): (f64, f64, f64),
+        relax: bool,
     ) -> Result<(Mesh, MeshReport), BladeError> {
-        let ct = self.contour;
-        let l = ct.length();
+        let l = self.contour.length();
         let h = self.h;
         // a fixed share of the contour (about 1 % of the chord), so that the geometry does not move
         // with the element size
         let taper = 0.005 * l;
+        // Depth directions that stay apart to the depth the laminate can reach (the unclipped stack,
+        // at most `opposite` of the way across), whatever the turns of the surface under it.
+        let mut relaxed = self.contour.clone();
+        if relax {
+            let ct0 = self.contour;
+            // only in the trailing-edge zone (10 % of the contour each way, the aft fifth of the chord):
+            // elsewhere the turns are wide, and the webs' feet stand on directions of their own
+            let te = |c: f64| {
+                let g = |a: f64| ((c - a + 0.5 * l).rem_euclid(l) - 0.5 * l).abs();
+                g(0.0).min(g(ct0.l_af)) < 0.1 * l
+            };
+            let reach = |c: f64| -> f64 {
+                if !te(c) {
+                    return 0.0;
+                }
+                let t: f64 = self
+                    .layers
+                    .iter()
+                    .map(|x| x.thickness * coverage(x, c, l, taper))
+                    .sum();
+                let (p, v) = (ct0.point(c), ct0.depth_dir(c));
+                let vn = (v[0] * v[0] + v[1] * v[1]).sqrt();
+                let opposite = ct0.ray(p, [v[0] / vn, v[1] / vn], 1e-9 * l) / vn;
+                t.min(opposite_fraction * opposite)
+            };
+            relaxed.relax_depth_dirs(&reach, &te);
+        }
+        let ct = &relaxed;
         let near = |a: f64, b: f64| ((a - b + 0.5 * l).rem_euclid(l) - 0.5 * l).abs() < 1e-9 * l;
 
         // Breakpoints: trailing-edge points and the leading edge (`corners`), layer ramps.
@@ -701,6 +741,31 @@ impl Station<'_> {
                 theta1_deg: theta1,
                 theta3_deg: theta3,
             });
+        }
+        // A node made for a corner of an element that collapsed to a line or a point (zero-thickness
+        // rows, a degenerate bond triangle) belongs to no element: drop it and renumber.
+        // (in their order, so that a mesh without such nodes keeps its numbering)
+        let mut referenced = vec![false; nodes.pos.len()];
+        for e in &out {
+            for &k in &e.nodes {
+                referenced[k] = true;
+            }
+        }
+        if referenced.iter().any(|&r| !r) {
+            let mut new_id = vec![0; nodes.pos.len()];
+            let mut kept = Vec::with_capacity(nodes.pos.len());
+            for (k, &r) in referenced.iter().enumerate() {
+                if r {
+                    new_id[k] = kept.len();
+                    kept.push(nodes.pos[k]);
+                }
+            }
+            for e in &mut out {
+                for k in &mut e.nodes {
+                    *k = new_id[*k];
+                }
+            }
+            nodes.pos = kept;
         }
         let used: std::collections::BTreeSet<&str> =
             out.iter().map(|e| e.material.as_str()).collect();

@@ -258,6 +258,98 @@ impl Contour {
         lerp(self.vn[k - 1], self.vn[k], t)
     }
 
+    /// Spread the turn of the depth directions where a tight turn of the outer surface (a radius
+    /// smaller than the laminate's depth, as at a rounded trailing edge) would make the depth lines
+    /// of one polygon segment's two ends cross inside the laminate.
+    ///
+    /// `depth(c)` is the deepest the laminate can reach at arc length `c`. A segment is sound when the
+    /// map from (position along it, depth) to the plane keeps at depth `depth` at least a quarter of
+    /// its Jacobian at the surface, at both ends; this depends on the polygon only, not on where the
+    /// columns fall, so every column spacing sees the same directions. Where a segment is not sound
+    /// its end directions are averaged with their neighbours (each keeping its component along its
+    /// own bisector, so the laminate keeps its thickness normal to the surface) until all are; the
+    /// two trailing-edge points and the vertices outside `zone(c)` keep their mitres (an interval
+    /// stops widening there).
+    pub fn relax_depth_dirs(&mut self, depth: &dyn Fn(f64) -> f64, zone: &dyn Fn(f64) -> bool) {
+        let m = self.pts.len();
+        let stop: Vec<bool> = (0..m)
+            .map(|k| k == 0 || k == m - 1 || !zone(self.cum[k]))
+            .collect();
+        let seg_depth: Vec<f64> = (0..m - 1)
+            .map(|k| depth(self.cum[k]).max(depth(self.cum[k + 1])))
+            .collect();
+        let orig = self.vn.clone();
+        // the Jacobian of p + d v along the segment, up to the segment's length, at direction v
+        let jac = |dp: [f64; 2], dv: [f64; 2], d: f64, v: [f64; 2]| {
+            let a = [dp[0] + d * dv[0], dp[1] + d * dv[1]];
+            -(a[0] * v[1] - a[1] * v[0])
+        };
+        let angle = |v: [f64; 2]| v[1].atan2(v[0]);
+        // Intervals of vertices [a, b] whose interior takes directions turning at a constant rate in
+        // arc length from a's to b's; an interval with an unsound segment widens by one vertex each
+        // side (not past a vertex that keeps its mitre) until it is sound.
+        let mut spans: Vec<(usize, usize)> = Vec::new();
+        for _ in 0..m {
+            let mut grew = false;
+            let mut new_spans: Vec<(usize, usize)> = Vec::new();
+            for (k, &d) in seg_depth.iter().enumerate() {
+                let (a, b) = (self.vn[k], self.vn[k + 1]);
+                let dp = [
+                    self.pts[k + 1][0] - self.pts[k][0],
+                    self.pts[k + 1][1] - self.pts[k][1],
+                ];
+                let dv = [b[0] - a[0], b[1] - a[1]];
+                let sound = |v: [f64; 2]| jac(dp, dv, d, v) >= 0.25 * jac(dp, dv, 0.0, v);
+                if !(sound(a) && sound(b)) {
+                    let inside = spans.iter().find(|s| s.0 <= k && k < s.1).copied();
+                    let (lo, hi) = inside.unwrap_or((k, k + 1));
+                    let lo = if stop[lo] { lo } else { lo - 1 };
+                    let hi = if stop[hi] { hi } else { hi + 1 };
+                    if inside != Some((lo, hi)) {
+                        grew = true;
+                    }
+                    new_spans.push((lo, hi));
+                }
+            }
+            if !grew {
+                break;
+            }
+            spans.extend(new_spans);
+            // merge overlapping intervals
+            spans.sort();
+            let mut merged: Vec<(usize, usize)> = Vec::new();
+            for s in spans {
+                match merged.last_mut() {
+                    Some(last) if s.0 <= last.1 => last.1 = last.1.max(s.1),
+                    _ => merged.push(s),
+                }
+            }
+            spans = merged;
+            self.vn.clone_from(&orig);
+            for &(a, b) in &spans {
+                // the turn summed over the interval's segments (it may pass half a turn round a
+                // leading edge)
+                let wrap = |x: f64| {
+                    let tau = 2.0 * std::f64::consts::PI;
+                    x - tau * (x / tau).round()
+                };
+                let ta = angle(orig[a]);
+                let turn: f64 = (a..b)
+                    .map(|k| wrap(angle(orig[k + 1]) - angle(orig[k])))
+                    .sum();
+                let (ca, cb) = (self.cum[a], self.cum[b]);
+                for (k, &o) in orig.iter().enumerate().take(b).skip(a + 1) {
+                    let th = ta + turn * (self.cum[k] - ca) / (cb - ca);
+                    let u = [th.cos(), th.sin()];
+                    let on = (o[0] * o[0] + o[1] * o[1]).sqrt();
+                    let along = (u[0] * o[0] + u[1] * o[1]) / on;
+                    let scale = on / along.max(0.3);
+                    self.vn[k] = [u[0] * scale, u[1] * scale];
+                }
+            }
+        }
+    }
+
     /// Whole length of the closed contour.
     pub fn length(&self) -> f64 {
         self.l_af + self.l_gap
