@@ -1,11 +1,13 @@
-//! Isoparametric cross-section elements: shape functions and Gauss rules for 3/6-node triangles and
-//! 4/8/9/16-node quadrilaterals (`docs/theory/section-analysis.md` §2.2).
+//! Isoparametric cross-section elements: shape functions and Gauss rules for 3/6/10-node triangles
+//! and 4/8/9/16-node quadrilaterals (`docs/theory/section-analysis.md` §2.2).
 //!
 //! Node order (docs/http-api.md, `shared::mesh`): corners counter-clockwise, then mid-side nodes
 //! (mid-side node `k` sits on the edge from corner `k` to corner `k+1`), then (Q9) the centre node.
 //! The bicubic Q16 follows Gmsh's 16-node quadrangle (element type 36): corners, then two nodes per
 //! edge (edge `k` from corner `k` to corner `k+1`, in that direction, at 1/3 and 2/3 of it), then the four
 //! interior nodes numbered like an embedded Q4 (counter-clockwise from the one nearest corner 0).
+//! The cubic Tri10 follows Gmsh's 10-node triangle (element type 21): corners, then two nodes per edge
+//! (edges 0-1, 1-2, 2-0, each at 1/3 and 2/3 of it in that direction), then the centroid.
 //! Reference domains: triangles use area coordinates on the unit right triangle (0,0), (1,0), (0,1);
 //! quadrilaterals use the square [-1, 1]².
 
@@ -25,6 +27,8 @@ pub enum ElementKind {
     Tri3,
     /// 6-node quadratic triangle.
     Tri6,
+    /// 10-node cubic Lagrange triangle (Gmsh type 21 node order).
+    Tri10,
     /// 4-node bilinear quadrilateral.
     Quad4,
     /// 8-node serendipity quadrilateral.
@@ -45,6 +49,8 @@ pub struct ShapeValues {
 }
 
 impl ElementKind {
+    /// The kinds the structured generators (`mesh_gen`) make; [`ElementKind::Tri10`] comes only from
+    /// meshes given node by node, Gmsh files and the blade mesher (`--kind quad16`).
     pub const ALL: [ElementKind; 6] = [
         ElementKind::Tri3,
         ElementKind::Tri6,
@@ -66,7 +72,7 @@ impl ElementKind {
     pub fn edge_order(self) -> usize {
         match self {
             ElementKind::Tri3 | ElementKind::Quad4 => 1,
-            ElementKind::Quad16 => 3,
+            ElementKind::Tri10 | ElementKind::Quad16 => 3,
             _ => 2,
         }
     }
@@ -80,6 +86,7 @@ impl ElementKind {
         match count {
             3 => Some(Self::Tri3),
             6 => Some(Self::Tri6),
+            10 => Some(Self::Tri10),
             4 => Some(Self::Quad4),
             8 => Some(Self::Quad8),
             9 => Some(Self::Quad9),
@@ -92,6 +99,7 @@ impl ElementKind {
         match self {
             Self::Tri3 => 3,
             Self::Tri6 => 6,
+            Self::Tri10 => 10,
             Self::Quad4 => 4,
             Self::Quad8 => 8,
             Self::Quad9 => 9,
@@ -102,7 +110,7 @@ impl ElementKind {
     /// Number of corner nodes (the geometric polygon).
     pub fn corners(self) -> usize {
         match self {
-            Self::Tri3 | Self::Tri6 => 3,
+            Self::Tri3 | Self::Tri6 | Self::Tri10 => 3,
             _ => 4,
         }
     }
@@ -112,6 +120,7 @@ impl ElementKind {
         match self {
             Self::Tri3 => "tri3",
             Self::Tri6 => "tri6",
+            Self::Tri10 => "tri10",
             Self::Quad4 => "quad4",
             Self::Quad8 => "quad8",
             Self::Quad9 => "quad9",
@@ -142,6 +151,18 @@ impl ElementKind {
             [0.0, 0.0],
         ];
         const T: f64 = 1.0 / 3.0;
+        const T10: [[f64; 2]; 10] = [
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [0.0, 1.0],
+            [T, 0.0],
+            [2.0 * T, 0.0],
+            [2.0 * T, T],
+            [T, 2.0 * T],
+            [0.0, 2.0 * T],
+            [0.0, T],
+            [T, T],
+        ];
         const Q16: [[f64; 2]; 16] = [
             [-1.0, -1.0],
             [1.0, -1.0],
@@ -163,6 +184,7 @@ impl ElementKind {
         match self {
             Self::Tri3 => &T3,
             Self::Tri6 => &T6,
+            Self::Tri10 => &T10,
             Self::Quad4 => &Q9[..4],
             Self::Quad8 => &Q9[..8],
             Self::Quad9 => &Q9,
@@ -174,13 +196,15 @@ impl ElementKind {
     ///
     /// Degrees are chosen so that, on affine (straight-sided parallelogram / triangle) elements, every
     /// integrand of §2.2 and of the mass matrix (§2.10) is integrated exactly: Tri3 3-point (degree 2),
-    /// Tri6 6-point Dunavant (degree 4, as FEniCS/ANBA4 would use for P2), Quad4 2x2 (as GXBeam/BECAS),
+    /// Tri6 6-point Dunavant (degree 4, as FEniCS/ANBA4 would use for P2), Tri10 12-point Dunavant
+    /// (degree 6: the cubic `N_a N_b` products of the mass matrix), Quad4 2x2 (as GXBeam/BECAS),
     /// Quad8 and Quad9 3x3, Quad16 4x4 (degree 7 per direction: the bicubic `N_a N_b` products of the
     /// mass matrix are degree 6 per direction).
     pub fn gauss_rule(self) -> &'static [[f64; 3]] {
         match self {
             Self::Tri3 => &TRI3_RULE,
             Self::Tri6 => &TRI6_RULE,
+            Self::Tri10 => &TRI10_RULE,
             Self::Quad4 => &QUAD_2X2,
             Self::Quad8 | Self::Quad9 => &QUAD_3X3,
             Self::Quad16 => &QUAD_4X4,
@@ -217,6 +241,39 @@ impl ElementKind {
                     for d in 0..2 {
                         s.dn[3 + k][d] = 4.0 * (dl[i][d] * l[j] + l[i] * dl[j][d]);
                     }
+                }
+            }
+            Self::Tri10 => {
+                // Area coordinates: corners ½ L_i (3L_i − 1)(3L_i − 2); on edge i→j the node nearer
+                // i is (9/2) L_i L_j (3L_i − 1), the one nearer j (9/2) L_i L_j (3L_j − 1); the
+                // centroid bubble 27 L_0 L_1 L_2.
+                let l = [1.0 - xi - eta, xi, eta];
+                let dl = [[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]];
+                for i in 0..3 {
+                    let li = l[i];
+                    s.n[i] = 0.5 * li * (3.0 * li - 1.0) * (3.0 * li - 2.0);
+                    let d = 0.5 * (27.0 * li * li - 18.0 * li + 2.0);
+                    for c in 0..2 {
+                        s.dn[i][c] = d * dl[i][c];
+                    }
+                }
+                for k in 0..3 {
+                    let (i, j) = (k, (k + 1) % 3);
+                    for (m, (p, q)) in [(i, j), (j, i)].into_iter().enumerate() {
+                        // 4.5 L_p L_q (3 L_p − 1), p the nearer corner
+                        let (lp, lq) = (l[p], l[q]);
+                        s.n[3 + 2 * k + m] = 4.5 * lp * lq * (3.0 * lp - 1.0);
+                        for c in 0..2 {
+                            s.dn[3 + 2 * k + m][c] = 4.5
+                                * ((6.0 * lp - 1.0) * lq * dl[p][c]
+                                    + lp * (3.0 * lp - 1.0) * dl[q][c]);
+                        }
+                    }
+                }
+                s.n[9] = 27.0 * l[0] * l[1] * l[2];
+                for c in 0..2 {
+                    s.dn[9][c] = 27.0
+                        * (dl[0][c] * l[1] * l[2] + l[0] * dl[1][c] * l[2] + l[0] * l[1] * dl[2][c]);
                 }
             }
             Self::Quad4 => {
@@ -286,17 +343,19 @@ impl std::fmt::Display for ElementKind {
 
 impl std::str::FromStr for ElementKind {
     type Err = String;
-    /// Accepts `tri3 tri6 quad4 quad8 quad9 quad16` and the short forms `t3 t6 q4 q8 q9 q16` (any case).
+    /// Accepts `tri3 tri6 tri10 quad4 quad8 quad9 quad16` and the short forms `t3 t6 t10 q4 q8 q9 q16`
+    /// (any case).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.to_ascii_lowercase().as_str() {
             "tri3" | "t3" => Ok(ElementKind::Tri3),
             "tri6" | "t6" => Ok(ElementKind::Tri6),
+            "tri10" | "t10" => Ok(ElementKind::Tri10),
             "quad4" | "q4" => Ok(ElementKind::Quad4),
             "quad8" | "q8" => Ok(ElementKind::Quad8),
             "quad9" | "q9" => Ok(ElementKind::Quad9),
             "quad16" | "q16" => Ok(ElementKind::Quad16),
             other => Err(format!(
-                "unknown element kind '{other}' (expected tri3, tri6, quad4, quad8, quad9 or quad16)"
+                "unknown element kind '{other}' (expected tri3, tri6, tri10, quad4, quad8, quad9 or quad16)"
             )),
         }
     }
@@ -399,6 +458,32 @@ const TRI6_RULE: [[f64; 3]; 6] = [
     [1.0 - 2.0 * TB, TB, TWB],
     [TB, 1.0 - 2.0 * TB, TWB],
 ];
+// Dunavant's degree-6 rule, 12 points (D. A. Dunavant, "High degree efficient symmetrical Gaussian
+// quadrature rules for the triangle", Int. J. Numer. Meth. Engng 21 (1985) 1129-1148): two orbits of
+// three points (a, a, 1 − 2a) and one of six (permutations of a, b, 1 − a − b); weights halved for the
+// reference triangle of area 1/2.
+const D6A: f64 = 0.249_286_745_170_910;
+const D6WA: f64 = 0.116_786_275_726_379 * 0.5;
+const D6B: f64 = 0.063_089_014_491_502;
+const D6WB: f64 = 0.050_844_906_370_207 * 0.5;
+const D6C1: f64 = 0.053_145_049_844_817;
+const D6C2: f64 = 0.310_352_451_033_784;
+const D6C3: f64 = 1.0 - D6C1 - D6C2;
+const D6WC: f64 = 0.082_851_075_618_374 * 0.5;
+const TRI10_RULE: [[f64; 3]; 12] = [
+    [D6A, D6A, D6WA],
+    [1.0 - 2.0 * D6A, D6A, D6WA],
+    [D6A, 1.0 - 2.0 * D6A, D6WA],
+    [D6B, D6B, D6WB],
+    [1.0 - 2.0 * D6B, D6B, D6WB],
+    [D6B, 1.0 - 2.0 * D6B, D6WB],
+    [D6C1, D6C2, D6WC],
+    [D6C2, D6C1, D6WC],
+    [D6C1, D6C3, D6WC],
+    [D6C3, D6C1, D6WC],
+    [D6C2, D6C3, D6WC],
+    [D6C3, D6C2, D6WC],
+];
 
 /// Physical quantities at one point of one element: position, Jacobian determinant and the shape
 /// functions' derivatives with respect to `(x2, x3)`.
@@ -474,7 +559,7 @@ mod tests {
     fn shape_functions_interpolate_nodes_and_reproduce_linear_fields() {
         // Kronecker property at the nodes, partition of unity and linear completeness: the defining
         // properties of isoparametric Lagrange/serendipity bases.
-        for kind in ElementKind::ALL {
+        for kind in ElementKind::ALL.into_iter().chain([ElementKind::Tri10]) {
             let nc = kind.node_coords();
             for (a, c) in nc.iter().enumerate() {
                 let s = kind.shape(c[0], c[1]);
@@ -563,8 +648,46 @@ mod tests {
     }
 
     #[test]
+    fn tri10_reproduces_every_cubic_monomial() {
+        // The Tri10 space is exactly span{ξ^i η^j : i + j ≤ 3}; the Gmsh type-21 layout puts edge k's
+        // two nodes at 1/3 and 2/3 from corner k to corner k+1 and the last node at the centroid.
+        let kind = ElementKind::Tri10;
+        let nc = kind.node_coords();
+        let t = 1.0 / 3.0;
+        for k in 0..3 {
+            let (a, b) = (nc[k], nc[(k + 1) % 3]);
+            for (i, f) in [(0, t), (1, 2.0 * t)] {
+                let p = nc[3 + 2 * k + i];
+                for c in 0..2 {
+                    assert!((p[c] - (a[c] + f * (b[c] - a[c]))).abs() < 1e-15, "edge {k}");
+                }
+            }
+        }
+        assert_eq!(nc[9], [t, t]);
+        for i in 0..=3 {
+            for j in 0..=(3 - i) {
+                let f = |x: f64, y: f64| x.powi(i) * y.powi(j);
+                let d = |p: i32, x: f64| if p == 0 { 0.0 } else { p as f64 * x.powi(p - 1) };
+                for &(xi, eta) in &[(0.1, 0.2), (0.61, 0.13), (0.05, 0.9)] {
+                    let s = kind.shape(xi, eta);
+                    let (mut v, mut dx, mut dy) = (0.0, 0.0, 0.0);
+                    for b in 0..10 {
+                        let fb = f(nc[b][0], nc[b][1]);
+                        v += s.n[b] * fb;
+                        dx += s.dn[b][0] * fb;
+                        dy += s.dn[b][1] * fb;
+                    }
+                    assert!((v - f(xi, eta)).abs() < 1e-13, "ξ^{i} η^{j}");
+                    assert!((dx - d(i, xi) * eta.powi(j)).abs() < 1e-12, "∂ξ ξ^{i} η^{j}");
+                    assert!((dy - xi.powi(i) * d(j, eta)).abs() < 1e-12, "∂η ξ^{i} η^{j}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn derivatives_match_finite_differences() {
-        for kind in ElementKind::ALL {
+        for kind in ElementKind::ALL.into_iter().chain([ElementKind::Tri10]) {
             let (xi, eta, h) = (0.21, 0.17, 1e-6);
             let s = kind.shape(xi, eta);
             let sx = (kind.shape(xi + h, eta), kind.shape(xi - h, eta));
@@ -586,6 +709,7 @@ mod tests {
         for (kind, deg) in [
             (ElementKind::Tri3, 2),
             (ElementKind::Tri6, 4),
+            (ElementKind::Tri10, 6),
             (ElementKind::Quad4, 3),
             (ElementKind::Quad8, 5),
             (ElementKind::Quad16, 7),

@@ -3,8 +3,9 @@
 //! What is read: `$MeshFormat`, `$PhysicalNames`, `$Entities` (the physical groups of each surface),
 //! `$Nodes` and `$Elements`; other sections are skipped. Gmsh x, y become x2, x3 (every node must have
 //! z = 0 up to round-off). Only 2-D elements become section elements, of Gmsh types 2 (tri3), 3 (quad4),
-//! 9 (tri6), 10 (quad9), 16 (quad8) and 36 (quad16, bicubic), whose local node orders (corners, then
-//! edge nodes with edge i joining corners i and i+1, then the Q9 centre or the Q16 interior nodes)
+//! 9 (tri6), 10 (quad9), 16 (quad8), 21 (tri10, cubic) and 36 (quad16, bicubic), whose local node
+//! orders (corners, then edge nodes with edge i joining corners i and i+1, then the Q9 centre, the
+//! Tri10 centroid or the Q16 interior nodes)
 //! already are the wire order of `docs/http-api.md` and of [`crate::element`];
 //! points and lines are ignored; volumes and other 2-D types are errors. Clockwise elements are reversed
 //! to counter-clockwise (by the sign of [`crate::mesh_gen::signed_area`]). Only nodes used by a section
@@ -559,6 +560,7 @@ fn read_elements(
             (2, 2) => Some(ElementKind::Tri3),
             (2, 3) => Some(ElementKind::Quad4),
             (2, 9) => Some(ElementKind::Tri6),
+            (2, 21) => Some(ElementKind::Tri10),
             (2, 10) => Some(ElementKind::Quad9),
             (2, 16) => Some(ElementKind::Quad8),
             (2, 36) => Some(ElementKind::Quad16),
@@ -567,7 +569,7 @@ fn read_elements(
                     bn,
                     format!(
                         "unsupported 2-D element type {t} (supported: 2 tri3, 3 quad4, 9 tri6, \
-                         10 quad9, 16 quad8, 36 quad16)"
+                         10 quad9, 16 quad8, 21 tri10, 36 quad16)"
                     ),
                 ))
             }

@@ -329,6 +329,22 @@ fn writer_refuses_what_vabs_cannot_hold() {
     .unwrap_err();
     assert_eq!(e.info().code, "unsupported_element");
     assert_eq!(e.info().field.as_deref(), Some("elements[0].nodes"));
+    // VABS has no 10-node triangle either: the cubic triangles are refused the same way.
+    let e = write_vabs(
+        &section_service::mesh::rectangle(
+            0.1,
+            0.1,
+            1,
+            1,
+            section_service::mesh::ElementKind::Tri10,
+            "m",
+            iso(1e9, 0.3, 1.0),
+        )
+        .unwrap(),
+    )
+    .unwrap_err();
+    assert_eq!(e.info().code, "unsupported_element");
+    assert!(e.info().message.contains("10-node triangle"), "{}", e.info().message);
     let m = mesh.materials.remove("s3").unwrap();
     mesh.materials.insert("s3\n".into(), m);
     for el in &mut mesh.elements {

@@ -721,6 +721,13 @@ pub fn write_vabs(mesh: &Mesh) -> Result<String, SectionError> {
                 "VABS has no 16-node element; write the mesh with quad8 or quad9 elements",
             ));
         }
+        if *kind == ElementKind::Tri10 {
+            return Err(SectionError::input(
+                "unsupported_element",
+                format!("elements[{e}].nodes"),
+                "VABS has no 10-node triangle; write the mesh with tri6, quad8 or quad9 elements",
+            ));
+        }
     }
     let mut mat_id = BTreeMap::new();
     for (i, name) in mesh.materials.keys().enumerate() {

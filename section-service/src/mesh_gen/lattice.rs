@@ -96,13 +96,37 @@ impl Lattice<'_> {
                         ]);
                         raw.push((pts, fill));
                     }
-                    ElementKind::Tri3 | ElementKind::Tri6 => {
+                    ElementKind::Tri3 | ElementKind::Tri6 | ElementKind::Tri10 => {
                         let (t1, t2) = match self.diagonal {
                             Diagonal::Right => ([c[0], c[1], c[2]], [c[0], c[2], c[3]]),
                             Diagonal::Left => ([c[0], c[1], c[3]], [c[1], c[2], c[3]]),
                         };
-                        raw.push((with_mids(&t1), fill.clone()));
-                        raw.push((with_mids(&t2), fill));
+                        // Tri10 (Gmsh type 21): edge nodes at 1/3 and 2/3 from corner k to k + 1,
+                        // then the centroid; on the cubic lattice they are all lattice points.
+                        let cubic = |t: [(usize, usize); 3]| {
+                            let mut pts = t.to_vec();
+                            for k in 0..3 {
+                                let (a, b) = (t[k], t[(k + 1) % 3]);
+                                for s in 1..3 {
+                                    let at = |x: usize, y: usize| (x * (3 - s) + y * s) / 3;
+                                    pts.push((at(a.0, b.0), at(a.1, b.1)));
+                                }
+                            }
+                            pts.push((
+                                (t[0].0 + t[1].0 + t[2].0) / 3,
+                                (t[0].1 + t[1].1 + t[2].1) / 3,
+                            ));
+                            pts
+                        };
+                        let make = |t: [(usize, usize); 3]| {
+                            if p == 3 {
+                                cubic(t)
+                            } else {
+                                with_mids(&t)
+                            }
+                        };
+                        raw.push((make(t1), fill.clone()));
+                        raw.push((make(t2), fill));
                     }
                 }
             }

@@ -150,7 +150,7 @@ mod tests {
     #[test]
     fn counts_area_orientation_and_conformity_for_every_kind() {
         let (w, h, nx, ny) = (0.3, 0.2, 5, 3);
-        for kind in ElementKind::ALL {
+        for kind in ElementKind::ALL.into_iter().chain([ElementKind::Tri10]) {
             for diagonal in [Diagonal::Right, Diagonal::Left] {
                 let m = rectangle_graded_with_diagonal(
                     w,
@@ -168,7 +168,7 @@ mod tests {
                     ElementKind::Tri3 | ElementKind::Quad4 => (nx + 1) * (ny + 1),
                     ElementKind::Tri6 | ElementKind::Quad9 => (2 * nx + 1) * (2 * ny + 1),
                     ElementKind::Quad8 => (2 * nx + 1) * (2 * ny + 1) - nx * ny,
-                    ElementKind::Quad16 => (3 * nx + 1) * (3 * ny + 1),
+                    ElementKind::Tri10 | ElementKind::Quad16 => (3 * nx + 1) * (3 * ny + 1),
                 };
                 assert_eq!(m.nodes.len(), expected_nodes, "{kind}");
                 let per_cell = if kind.is_triangle() { 2 } else { 1 };

@@ -182,7 +182,7 @@ mod tests {
                 ElementKind::Tri3 | ElementKind::Quad4 => n * radial,
                 ElementKind::Tri6 | ElementKind::Quad9 => 2 * n * (2 * radial - 1),
                 ElementKind::Quad8 => 2 * n * (2 * radial - 1) - n * (radial - 1),
-                ElementKind::Quad16 => 3 * n * (3 * radial - 2),
+                ElementKind::Tri10 | ElementKind::Quad16 => 3 * n * (3 * radial - 2),
             };
             assert_eq!(m.nodes.len(), expected_nodes, "{kind}");
             // θ1 makes y3 = (−sin θ1, cos θ1) point along the inward radius at the element centroid.
