@@ -49,6 +49,7 @@ fn options(max_element_size: Option<f64>, plies_per_element: Option<usize>) -> M
     MeshOptions {
         max_element_size,
         plies_per_element,
+        ..MeshOptions::default()
     }
 }
 

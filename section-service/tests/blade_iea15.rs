@@ -110,6 +110,7 @@ fn default_mesh_is_converged_to_half_a_percent_on_the_diagonal() {
                 &MeshOptions {
                     max_element_size: Some(coarse.chord / 160.0),
                     plies_per_element: None,
+                    ..MeshOptions::default()
                 },
             )
             .unwrap();

@@ -102,6 +102,7 @@ fn fine() -> MeshOptions {
     MeshOptions {
         max_element_size: Some(0.01),
         plies_per_element: None,
+        ..MeshOptions::default()
     }
 }
 
@@ -250,6 +251,7 @@ fn mh104_is_mesh_converged() {
     let ladder = [0.04, 0.02, 0.01, 0.008].map(|h| MeshOptions {
         max_element_size: Some(h),
         plies_per_element: None,
+        ..MeshOptions::default()
     });
     let runs: Vec<(Matrix6<f64>, f64, usize, f64)> = ladder
         .iter()
@@ -375,6 +377,7 @@ fn a_sharp_trailing_edge_is_bonded_into_a_closed_cell() {
             &MeshOptions {
                 max_element_size: Some(0.005),
                 plies_per_element: None,
+                ..MeshOptions::default()
             },
         )
         .unwrap();

@@ -133,6 +133,7 @@ async fn a_windio_station_is_the_mesh_the_blade_mesher_makes() {
     let options = MeshOptions {
         max_element_size: Some(0.1),
         plies_per_element: None,
+        ..MeshOptions::default()
     };
     let (mesh, _) = blade::parse(&yaml, "MH-104.yaml")
         .unwrap()

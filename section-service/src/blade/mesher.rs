@@ -8,8 +8,15 @@
 //! triangles and the layers inside it step outwards there. Nodes at equal depth of one column are one
 //! node, so the mesh is conforming. Webs are straight blocks between the innermost skin surfaces of
 //! the two sides, sharing the skin's inner nodes at their feet.
+//!
+//! The elements are straight-sided: quadratic (Q8, T6 where a row collapses) with the mid-side node
+//! at the middle of each edge, or cubic (Q16, T10) with the edge nodes at the thirds of each edge and
+//! the interior nodes where the bilinear map of the corners puts them (Q16: ξ, η = ±1/3; T10: the
+//! centroid), so that the cubic element's map is the straight-sided one. Edge nodes are keyed by the
+//! edge's two corner nodes, so neighbours share them and the mesh stays conforming.
 use super::shape::{dist, lerp, Contour};
 use super::BladeError;
+use crate::element::ElementKind;
 use crate::mesh_gen::signed_area;
 use shared::{Element, Material, Mesh};
 use std::collections::{BTreeMap, HashMap};
@@ -78,6 +85,9 @@ pub struct Station<'a> {
     pub materials: &'a BTreeMap<String, Material>,
     /// Target element length along the contour and the webs (m).
     pub h: f64,
+    /// [`ElementKind::Quad8`] (with Tri6 where a row collapses) or [`ElementKind::Quad16`] (with
+    /// Tri10); any other kind is refused by [`Station::mesh`].
+    pub kind: ElementKind,
 }
 
 #[derive(Hash, PartialEq, Eq, Clone, Copy)]
@@ -85,6 +95,10 @@ enum Key {
     Skin(usize, usize),
     Web(usize, usize, usize),
     Mid(usize, usize),
+    /// The edge node at `k + 1` thirds from the lower-numbered corner node to the higher one.
+    Third(usize, usize, u8),
+    /// Interior node `k` of element `e` (not shared).
+    Inner(usize, usize),
 }
 
 struct Nodes {
@@ -135,12 +149,22 @@ impl Station<'_> {
     }
 
     /// Mesh the station with quadratic elements (8-node quadrilaterals; 6-node triangles where a
-    /// layer tapers to nothing).
+    /// layer tapers to nothing) or, with `kind` [`ElementKind::Quad16`], cubic ones (16-node
+    /// quadrilaterals; 10-node triangles) on the same corners.
     ///
     /// Where the laminate does not fit (a thin trailing edge), the skin is clipped (see
     /// [`CLIP_RULES`]); when the first rule still leaves inverted elements, the stricter ones are
     /// tried in turn, and the report says which one was used.
     pub fn mesh(&self) -> Result<(Mesh, MeshReport), BladeError> {
+        if !matches!(self.kind, ElementKind::Quad8 | ElementKind::Quad16) {
+            return Err(BladeError::data(
+                "kind",
+                format!(
+                    "the blade mesher makes quad8 or quad16 elements, not {}",
+                    self.kind
+                ),
+            ));
+        }
         let mut first_error = None;
         for (k, &rule) in CLIP_RULES.iter().enumerate() {
             match self.mesh_with(rule) {
@@ -650,9 +674,10 @@ impl Station<'_> {
             }
         }
 
-        // Quality, then quadratic mid-side nodes.
+        // Quality, then the mid-side (quadratic) or third-point and interior (cubic) nodes.
+        let cubic = self.kind == ElementKind::Quad16;
         let mut out = Vec::with_capacity(elements.len());
-        for (corners, material, theta1, theta3, name) in elements {
+        for (e, (corners, material, theta1, theta3, name)) in elements.into_iter().enumerate() {
             let n = corners.len();
             let mut jmin = f64::INFINITY;
             let mut jmax: f64 = 0.0;
@@ -690,10 +715,53 @@ impl Station<'_> {
             }
             report.min_corner_ratio = report.min_corner_ratio.min(jmin / jmax);
             let mut all = corners.clone();
-            for k in 0..n {
-                let (a, b) = (corners[k], corners[(k + 1) % n]);
-                let (pa, pb) = (nodes.pos[a], nodes.pos[b]);
-                all.push(nodes.get(Key::Mid(a.min(b), a.max(b)), || lerp(pa, pb, 0.5)));
+            if cubic {
+                for k in 0..n {
+                    let (a, b) = (corners[k], corners[(k + 1) % n]);
+                    let (lo, hi) = (a.min(b), a.max(b));
+                    let (pl, ph) = (nodes.pos[lo], nodes.pos[hi]);
+                    let third = |nodes: &mut Nodes, m: u8| {
+                        nodes.get(Key::Third(lo, hi, m), || {
+                            lerp(pl, ph, f64::from(m + 1) / 3.0)
+                        })
+                    };
+                    // Gmsh order: from corner k towards corner k + 1
+                    let (first, second) = if a < b { (0, 1) } else { (1, 0) };
+                    let x = third(&mut nodes, first);
+                    all.push(x);
+                    let y = third(&mut nodes, second);
+                    all.push(y);
+                }
+                let p: Vec<[f64; 2]> = corners.iter().map(|&c| nodes.pos[c]).collect();
+                if n == 3 {
+                    let c = [
+                        (p[0][0] + p[1][0] + p[2][0]) / 3.0,
+                        (p[0][1] + p[1][1] + p[2][1]) / 3.0,
+                    ];
+                    all.push(nodes.get(Key::Inner(e, 0), || c));
+                } else {
+                    let t = 1.0 / 3.0;
+                    for (k, (xi, eta)) in [(-t, -t), (t, -t), (t, t), (-t, t)].into_iter().enumerate()
+                    {
+                        let w = [
+                            0.25 * (1.0 - xi) * (1.0 - eta),
+                            0.25 * (1.0 + xi) * (1.0 - eta),
+                            0.25 * (1.0 + xi) * (1.0 + eta),
+                            0.25 * (1.0 - xi) * (1.0 + eta),
+                        ];
+                        let q = [
+                            (0..4).map(|i| w[i] * p[i][0]).sum(),
+                            (0..4).map(|i| w[i] * p[i][1]).sum(),
+                        ];
+                        all.push(nodes.get(Key::Inner(e, k), || q));
+                    }
+                }
+            } else {
+                for k in 0..n {
+                    let (a, b) = (corners[k], corners[(k + 1) % n]);
+                    let (pa, pb) = (nodes.pos[a], nodes.pos[b]);
+                    all.push(nodes.get(Key::Mid(a.min(b), a.max(b)), || lerp(pa, pb, 0.5)));
+                }
             }
             out.push(Element {
                 nodes: all,

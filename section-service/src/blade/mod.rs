@@ -15,6 +15,7 @@ use rayon::prelude::*;
 use shape::{interp, interp_xy, resample, Contour, Resampled};
 use shared::{Material, Mesh, SectionProperties};
 use std::collections::BTreeMap;
+use crate::element::ElementKind;
 use windio::{Curve, Layer, Placement, WindIo};
 
 /// Everything that can go wrong between a windIO file and the blade's properties.
@@ -74,12 +75,34 @@ impl BladeError {
 }
 
 /// Mesh controls.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct MeshOptions {
     /// Largest element length along the contour and the webs (m); default chord / 80.
     pub max_element_size: Option<f64>,
     /// Element rows through a layer: one per this many plies (`n_plies`); default one row a layer.
     pub plies_per_element: Option<usize>,
+    /// [`ElementKind::Quad8`] (the default; Tri6 where a row collapses) or [`ElementKind::Quad16`]
+    /// (Tri10 there); see [`blade_kind`].
+    pub kind: ElementKind,
+}
+
+impl Default for MeshOptions {
+    fn default() -> Self {
+        MeshOptions {
+            max_element_size: None,
+            plies_per_element: None,
+            kind: ElementKind::Quad8,
+        }
+    }
+}
+
+/// The element kind of a blade mesh named `name` (`quad8`/`q8` or `quad16`/`q16`, any case), or
+/// `None` for any other name (the caller's error names its own field).
+pub fn blade_kind(name: &str) -> Option<ElementKind> {
+    match name.parse::<ElementKind>() {
+        Ok(k @ (ElementKind::Quad8 | ElementKind::Quad16)) => Some(k),
+        _ => None,
+    }
 }
 
 const STRUCT: &str = "components.blade.internal_structure_2d_fem";
@@ -640,6 +663,7 @@ impl Blade {
             webs,
             materials: &self.materials,
             h,
+            kind: options.kind,
         };
         // Where the columns chosen for `h` leave an inverted element at a thin trailing edge, a finer
         // and a coarser column spacing are tried before giving up (the first error is reported).

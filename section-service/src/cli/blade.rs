@@ -18,7 +18,8 @@ pub struct Args {
     /// Stations every STEP of the span from 0 to 1.
     #[arg(long, value_name = "STEP")]
     pub every: Option<f64>,
-    /// Element type: quad8 (6-node triangles where a layer tapers out).
+    /// Element type: quad8 (6-node triangles where a layer tapers out) or quad16 (bicubic; 10-node
+    /// triangles there).
     #[arg(long, default_value = "quad8")]
     pub kind: String,
     /// Element rows through a layer: one per N plies (layers with `n_plies`).
@@ -31,13 +32,13 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<(), CliError> {
     let start = std::time::Instant::now();
-    if a.kind != "quad8" {
+    let Some(kind) = blade::blade_kind(&a.kind) else {
         return Err(format!(
-            "--kind '{}': only quad8 is supported by the blade mesher (quad16 has no tapered-triangle counterpart yet)",
+            "--kind '{}': the blade mesher makes quad8 or quad16 elements",
             a.kind
         )
         .into());
-    }
+    };
     if let Some(m) = a.max_element_size {
         if !(m.is_finite() && m > 0.0) {
             return Err(format!("--max-element-size: must be a positive length, got {m}").into());
@@ -77,6 +78,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
     let options = MeshOptions {
         max_element_size: a.max_element_size,
         plies_per_element: a.plies_per_element,
+        kind,
     };
     let results = blade::analyse(&b, &stations, &options)?;
     let title = format!("{} — sections by vamflex", a.file.display());

@@ -200,6 +200,9 @@ struct WindioStation {
     max_element_size: Option<f64>,
     #[serde(default)]
     plies_per_element: Option<usize>,
+    /// `quad8` (default) or `quad16`, as `section-service blade --kind`.
+    #[serde(default)]
+    kind: Option<String>,
 }
 
 /// Mesh a windIO station; errors name `windio.yaml` (the file: 400 `malformed_windio` when the YAML or
@@ -232,6 +235,17 @@ fn windio_mesh(w: &WindioStation) -> Result<Mesh, ApiError> {
             ));
         }
     }
+    let kind = match &w.kind {
+        None => MeshOptions::default().kind,
+        Some(name) => blade::blade_kind(name).ok_or_else(|| {
+            ApiError::new(
+                StatusCode::BAD_REQUEST,
+                "invalid_request",
+                format!("unknown element kind '{name}': the blade mesher makes quad8 or quad16"),
+                Some("windio.kind"),
+            )
+        })?,
+    };
     let as_api = |e: BladeError| {
         let (status, code, field) = match &e {
             BladeError::Yaml { .. } => (StatusCode::BAD_REQUEST, "malformed_windio", "windio.yaml"),
@@ -253,6 +267,7 @@ fn windio_mesh(w: &WindioStation) -> Result<Mesh, ApiError> {
     let options = MeshOptions {
         max_element_size: w.max_element_size,
         plies_per_element: w.plies_per_element,
+        kind,
     };
     let (mesh, _) = b.mesh_station(w.station, &options).map_err(as_api)?;
     Ok(mesh)
