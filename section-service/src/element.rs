@@ -273,7 +273,9 @@ impl ElementKind {
                 s.n[9] = 27.0 * l[0] * l[1] * l[2];
                 for c in 0..2 {
                     s.dn[9][c] = 27.0
-                        * (dl[0][c] * l[1] * l[2] + l[0] * dl[1][c] * l[2] + l[0] * l[1] * dl[2][c]);
+                        * (dl[0][c] * l[1] * l[2]
+                            + l[0] * dl[1][c] * l[2]
+                            + l[0] * l[1] * dl[2][c]);
                 }
             }
             Self::Quad4 => {
@@ -659,7 +661,10 @@ mod tests {
             for (i, f) in [(0, t), (1, 2.0 * t)] {
                 let p = nc[3 + 2 * k + i];
                 for c in 0..2 {
-                    assert!((p[c] - (a[c] + f * (b[c] - a[c]))).abs() < 1e-15, "edge {k}");
+                    assert!(
+                        (p[c] - (a[c] + f * (b[c] - a[c]))).abs() < 1e-15,
+                        "edge {k}"
+                    );
                 }
             }
         }
@@ -667,7 +672,13 @@ mod tests {
         for i in 0..=3 {
             for j in 0..=(3 - i) {
                 let f = |x: f64, y: f64| x.powi(i) * y.powi(j);
-                let d = |p: i32, x: f64| if p == 0 { 0.0 } else { p as f64 * x.powi(p - 1) };
+                let d = |p: i32, x: f64| {
+                    if p == 0 {
+                        0.0
+                    } else {
+                        p as f64 * x.powi(p - 1)
+                    }
+                };
                 for &(xi, eta) in &[(0.1, 0.2), (0.61, 0.13), (0.05, 0.9)] {
                     let s = kind.shape(xi, eta);
                     let (mut v, mut dx, mut dy) = (0.0, 0.0, 0.0);
@@ -678,8 +689,14 @@ mod tests {
                         dy += s.dn[b][1] * fb;
                     }
                     assert!((v - f(xi, eta)).abs() < 1e-13, "ξ^{i} η^{j}");
-                    assert!((dx - d(i, xi) * eta.powi(j)).abs() < 1e-12, "∂ξ ξ^{i} η^{j}");
-                    assert!((dy - xi.powi(i) * d(j, eta)).abs() < 1e-12, "∂η ξ^{i} η^{j}");
+                    assert!(
+                        (dx - d(i, xi) * eta.powi(j)).abs() < 1e-12,
+                        "∂ξ ξ^{i} η^{j}"
+                    );
+                    assert!(
+                        (dy - xi.powi(i) * d(j, eta)).abs() < 1e-12,
+                        "∂η ξ^{i} η^{j}"
+                    );
                 }
             }
         }

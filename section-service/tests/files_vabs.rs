@@ -344,7 +344,11 @@ fn writer_refuses_what_vabs_cannot_hold() {
     )
     .unwrap_err();
     assert_eq!(e.info().code, "unsupported_element");
-    assert!(e.info().message.contains("10-node triangle"), "{}", e.info().message);
+    assert!(
+        e.info().message.contains("10-node triangle"),
+        "{}",
+        e.info().message
+    );
     let m = mesh.materials.remove("s3").unwrap();
     mesh.materials.insert("s3\n".into(), m);
     for el in &mut mesh.elements {

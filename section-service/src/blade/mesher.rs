@@ -741,7 +741,8 @@ impl Station<'_> {
                     all.push(nodes.get(Key::Inner(e, 0), || c));
                 } else {
                     let t = 1.0 / 3.0;
-                    for (k, (xi, eta)) in [(-t, -t), (t, -t), (t, t), (-t, t)].into_iter().enumerate()
+                    for (k, (xi, eta)) in
+                        [(-t, -t), (t, -t), (t, t), (-t, t)].into_iter().enumerate()
                     {
                         let w = [
                             0.25 * (1.0 - xi) * (1.0 - eta),

@@ -9,13 +9,13 @@ pub mod output;
 mod shape;
 pub mod windio;
 
+use crate::element::ElementKind;
 pub use mesher::{MeshReport, CLIP_RULES};
 use mesher::{SkinLayer, Station, WebDef, WebLayer};
 use rayon::prelude::*;
 use shape::{interp, interp_xy, resample, Contour, Resampled};
 use shared::{Material, Mesh, SectionProperties};
 use std::collections::BTreeMap;
-use crate::element::ElementKind;
 use windio::{Curve, Layer, Placement, WindIo};
 
 /// Everything that can go wrong between a windIO file and the blade's properties.
