@@ -511,3 +511,60 @@ fn spar_caps_placed_by_side_width_and_offset_meet_the_files_nd_arc() {
         }
     }
 }
+
+/// At mid-span, the cubic mesh (`kind` quad16: Q16, Tri10 where a row collapses) and the quadratic one
+/// agree on the 6x6 diagonal within 0.5 % at the fine spacing (chord / 160), every element of both
+/// has positive corner Jacobians, and the collapsed rows of the cubic mesh are Tri10. Measured
+/// Q16 / Q8 − 1: −0.0003, −0.106, −0.131, −0.148, −0.0003, −0.0005 % (K11 … K66: the warping
+/// energy is minimised over a larger space, so the shear entries come out lower).
+#[test]
+fn quad16_agrees_with_quad8_at_a_fine_spacing() {
+    use section_service::fe::{jacobian_det, ElementKind};
+    let b = blade::read(&iea15_path()).unwrap();
+    let chord = b
+        .analyse_station(0.5, &MeshOptions::default())
+        .unwrap()
+        .chord;
+    let run = |kind| {
+        b.analyse_station(
+            0.5,
+            &MeshOptions {
+                max_element_size: Some(chord / 160.0),
+                kind,
+                ..MeshOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    let (q8, q16) = (run(ElementKind::Quad8), run(ElementKind::Quad16));
+    for (r, kinds) in [(&q8, ["quad8", "tri6"]), (&q16, ["quad16", "tri10"])] {
+        let m = &r.mesh;
+        for (e, el) in m.elements.iter().enumerate() {
+            let kind = ElementKind::from_node_count(el.nodes.len()).unwrap();
+            assert!(kinds.contains(&kind.name()), "element {e} is {kind}");
+            let xy: Vec<[f64; 2]> = el.nodes.iter().map(|&n| m.nodes[n]).collect();
+            for c in &kind.node_coords()[..kind.corners()] {
+                let j = jacobian_det(kind, &xy, c[0], c[1]);
+                assert!(j > 0.0, "element {e} ({kind}) corner {c:?}: Jacobian {j}");
+            }
+        }
+    }
+    // same corners: one cubic element per quadratic one, triangles where the Q8 mesh has them
+    assert_eq!(q8.mesh.elements.len(), q16.mesh.elements.len());
+    let count = |r: &StationResult, n: usize| {
+        r.mesh
+            .elements
+            .iter()
+            .filter(|e| e.nodes.len() == n)
+            .count()
+    };
+    assert_eq!(count(&q8, 6), count(&q16, 10));
+    assert!(count(&q16, 10) > 0);
+    for i in 0..6 {
+        let (a, c) = (
+            q8.properties.timoshenko_stiffness[i][i],
+            q16.properties.timoshenko_stiffness[i][i],
+        );
+        assert!((c - a).abs() < 0.005 * a, "K{i}{i}: {c} vs {a}");
+    }
+}

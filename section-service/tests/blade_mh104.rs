@@ -475,3 +475,54 @@ fn mh104_webs_stand_on_their_lines() {
         assert!((hi - (x2 + half)).abs() < 1e-3, "web at x/c {xc}: {hi}");
     }
 }
+
+/// Every element of `r`'s mesh has a positive Jacobian at each of its corners, and the kinds are
+/// those of `kinds` only (cubic meshes: Q16 with Tri10 where a row collapses).
+fn assert_corners_positive(r: &StationResult, kinds: &[&str]) {
+    use section_service::fe::{jacobian_det, ElementKind};
+    let m = &r.mesh;
+    for (e, el) in m.elements.iter().enumerate() {
+        let kind = ElementKind::from_node_count(el.nodes.len()).unwrap();
+        assert!(kinds.contains(&kind.name()), "element {e} is {kind}");
+        let xy: Vec<[f64; 2]> = el.nodes.iter().map(|&n| m.nodes[n]).collect();
+        for c in &kind.node_coords()[..kind.corners()] {
+            let j = jacobian_det(kind, &xy, c[0], c[1]);
+            assert!(j > 0.0, "element {e} ({kind}) corner {c:?}: Jacobian {j}");
+        }
+    }
+}
+
+#[test]
+fn mh104_quad16_at_a_coarser_spacing_matches_the_converged_quad8() {
+    // The Q8 mesh at 0.8 % of the chord (the finest of `mh104_is_mesh_converged`, which moves by under
+    // 0.04 % on its last step) against Q16 at 2 % of the chord, on the diagonal of the 6x6 about the
+    // shear centre. Measured: Q8 3 020 elements (10 054 nodes), Q16 1 277 elements (11 893 nodes);
+    // Q16 / Q8 − 1 = −0.004, +0.022, −0.123, −0.095, −0.012, +0.073 % (K11 … K66). Asserted within
+    // 0.5 %, and the Q16 mesh has fewer than half the elements.
+    let q8 = analyse(&MeshOptions {
+        max_element_size: Some(0.008),
+        ..MeshOptions::default()
+    })
+    .0;
+    let q16 = analyse(&MeshOptions {
+        max_element_size: Some(0.02),
+        kind: section_service::mesh::ElementKind::Quad16,
+        ..MeshOptions::default()
+    })
+    .0;
+    assert_corners_positive(&q8, &["quad8", "tri6"]);
+    assert_corners_positive(&q16, &["quad16", "tri10"]);
+    let (k8, k16) = (k_published_frame(&q8), k_published_frame(&q16));
+    let d: Vec<f64> = (0..6).map(|i| k16[(i, i)] / k8[(i, i)] - 1.0).collect();
+    eprintln!(
+        "Q8 {} elements, {} nodes; Q16 {} elements, {} nodes; Q16/Q8 - 1 = {d:?}",
+        q8.mesh.elements.len(),
+        q8.mesh.nodes.len(),
+        q16.mesh.elements.len(),
+        q16.mesh.nodes.len()
+    );
+    for (i, x) in d.iter().enumerate() {
+        assert!(x.abs() < 0.005, "K{}{}: {:.3} %", i + 1, i + 1, 100.0 * x);
+    }
+    assert!(q16.mesh.elements.len() * 2 < q8.mesh.elements.len());
+}
