@@ -108,4 +108,49 @@ fn bad_input_exits_2_with_one_line() {
         "section-service: ",
     );
     assert!(line.contains("--stations[1]"), "{line}");
+    let line = one_line_failure(
+        &bin()
+            .arg("blade")
+            .arg(iea15())
+            .arg("--out")
+            .arg(dir.path())
+            .args(["--stations", "0.5", "--kind", "tri6"])
+            .output()
+            .unwrap(),
+        "section-service: ",
+    );
+    assert!(
+        line.contains("--kind 'tri6'") && line.contains("quad16"),
+        "{line}"
+    );
+}
+
+#[test]
+fn kind_quad16_writes_a_cubic_station_mesh() {
+    // The station mesh file holds 16-node quadrilaterals and, where a layer tapers out, 10-node
+    // triangles; nothing quadratic.
+    let dir = temp_dir("blade-cli-q16");
+    let out = bin()
+        .arg("blade")
+        .arg(iea15())
+        .arg("--out")
+        .arg(dir.path())
+        .args(["--stations", "0.5", "--kind", "quad16"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.path().join("stations/0.50000.json")).unwrap();
+    let mesh: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let sizes: Vec<usize> = mesh["elements"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["nodes"].as_array().unwrap().len())
+        .collect();
+    assert!(sizes.iter().all(|&n| n == 16 || n == 10), "{sizes:?}");
+    assert!(sizes.contains(&16) && sizes.contains(&10));
 }

@@ -146,6 +146,23 @@ async fn a_windio_station_is_the_mesh_the_blade_mesher_makes() {
     assert_eq!(first["section_id"], id.as_str());
     let (st, again) = s.post("/v1/sections", &json!({ "mesh": mesh })).await;
     assert_eq!((st, &again), (200, &first));
+    // `kind` quad16: the cubic mesh of the same station, a different section (its own id and entry)
+    let (cubic, _) = blade::parse(&yaml, "MH-104.yaml")
+        .unwrap()
+        .mesh_station(
+            0.3,
+            &MeshOptions {
+                kind: section_service::mesh::ElementKind::Quad16,
+                ..options.clone()
+            },
+        )
+        .unwrap();
+    let cubic_id = section_id(&cubic, &Default::default()).unwrap();
+    assert_ne!(cubic_id, id);
+    let body = json!({ "windio": { "yaml": yaml, "station": 0.3, "max_element_size": 0.1, "kind": "quad16" } });
+    let (st, q16) = s.post("/v1/sections", &body).await;
+    assert_eq!(st, 201, "{q16}");
+    assert_eq!(q16["section_id"], cubic_id.as_str());
 
     let cases = [
         (
@@ -183,6 +200,13 @@ async fn a_windio_station_is_the_mesh_the_blade_mesher_makes() {
             "invalid_request",
             "windio.station",
             "",
+        ),
+        (
+            json!({ "windio": { "yaml": yaml, "station": 0.3, "kind": "tri6" } }),
+            400,
+            "invalid_request",
+            "windio.kind",
+            "quad8 or quad16",
         ),
         (
             json!({ "windio": { "yaml": yaml, "station": 0.3, "max_element_size": -1.0 } }),
