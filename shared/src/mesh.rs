@@ -5,7 +5,8 @@
 //! 3-node and 6-node triangles, 4-, 8- and 9-node quadrilaterals, mixed meshes allowed. Extension of
 //! the §3 list: 16-node bicubic quadrilaterals in Gmsh's type-36 order (corners, two nodes per edge
 //! from corner i towards corner i+1, then the four interior nodes counter-clockwise from the one
-//! nearest corner 0).
+//! nearest corner 0), and 10-node cubic triangles in Gmsh's type-21 order (corners, two nodes per
+//! edge from corner i towards corner i+1, then the centroid).
 //! `theta1_deg` (layer-plane angle, right-hand rotation about x1 taking (x2, x3) to the ply's tangent and
 //! normal) and `theta3_deg` (ply angle, rotation about the ply normal taking x1 toward the ply tangent)
 //! follow VABS (`docs/theory/section-analysis.md` §2.8).

@@ -31,6 +31,6 @@ pub struct MeshStats {
     pub elements: usize,
     /// Warping unknowns (3 per node).
     pub dofs: usize,
-    /// Element counts by type name (`tri3`, `tri6`, `quad4`, `quad8`, `quad9`, `quad16`).
+    /// Element counts by type name (`tri3`, `tri6`, `tri10`, `quad4`, `quad8`, `quad9`, `quad16`).
     pub element_types: std::collections::BTreeMap<String, usize>,
 }

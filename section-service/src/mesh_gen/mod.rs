@@ -70,23 +70,25 @@ impl std::str::FromStr for Diagonal {
 ///
 /// Each edge is the straight segment (linear elements), the parabola through its two corners and its
 /// mid-side node (quadratic elements) or the cubic through its corners and its two edge nodes at 1/3 and
-/// 2/3 (Q16): `x2·dx3/ds` is then a cubic (quintic for Q16) in the edge parameter, which Simpson's rule
-/// (3-point Gauss–Legendre for Q16) integrates exactly, so the value is the exact area of the
+/// 2/3 (Q16, Tri10): `x2·dx3/ds` is then a cubic (quintic for the cubic kinds) in the edge parameter,
+/// which Simpson's rule (3-point Gauss–Legendre for the cubic kinds) integrates exactly, so the value
+/// is the exact area of the
 /// isoparametric element (interior nodes do not move the boundary). Positive means counter-clockwise.
 /// Node indices must be in range.
 pub fn signed_area(nodes: &[[f64; 2]], element: &[usize]) -> f64 {
     let corners = match element.len() {
-        3 | 6 => 3,
+        3 | 6 | 10 => 3,
         _ => 4,
     };
     let quadratic = element.len() > corners;
-    let cubic = element.len() == 16;
+    let cubic = element.len() == 16 || element.len() == 10;
     let mut area = 0.0;
     for i in 0..corners {
         let a = nodes[element[i]];
         let b = nodes[element[(i + 1) % corners]];
         if cubic {
-            let p = [a, nodes[element[4 + 2 * i]], nodes[element[5 + 2 * i]], b];
+            let e = corners + 2 * i;
+            let p = [a, nodes[element[e]], nodes[element[e + 1]], b];
             area += cubic_edge_x2_dx3(&p);
         } else if quadratic {
             let m = nodes[element[corners + i]];
@@ -133,14 +135,16 @@ fn cubic_edge_x2_dx3(p: &[[f64; 2]; 4]) -> f64 {
 /// corners `c0, c_{n-1}, ..., c1`; edge k of the result joins the old corners `-k` and `-k-1`, which is the
 /// old edge `n-1-k`, so the mid-side nodes are reversed likewise; the Q9 centre stays last. Q16: the
 /// old edge `3-k` becomes edge `k` traversed backwards (its two nodes swap), and the four interior nodes,
-/// an embedded Q4, are reversed like the corners.
+/// an embedded Q4, are reversed like the corners. Tri10: the edge nodes likewise, the centroid stays last.
 pub fn reverse_orientation(element: &mut [usize]) {
     let corners = match element.len() {
-        3 | 6 => 3,
+        3 | 6 | 10 => 3,
         _ => 4,
     };
     element[1..corners].reverse();
-    if element.len() == 16 {
+    if element.len() == 10 {
+        element[3..9].reverse();
+    } else if element.len() == 16 {
         // edge nodes 4..12 as a sequence (e0a e0b e1a e1b e2a e2b e3a e3b): reversing the whole
         // sequence both reverses the edge order and swaps each edge's pair
         element[4..12].reverse();
@@ -215,6 +219,7 @@ pub(crate) mod test_support {
         match el.len() {
             3 | 4 => Vec::new(),
             16 => vec![el[4 + 2 * k], el[5 + 2 * k]],
+            10 => vec![el[3 + 2 * k], el[4 + 2 * k]],
             n => vec![el[if n == 6 { 3 } else { 4 } + k]],
         }
     }
@@ -224,7 +229,7 @@ pub(crate) mod test_support {
     pub fn assert_midside_between(mesh: &Mesh, tol: f64) {
         for (e, el) in mesh.elements.iter().enumerate() {
             let n = el.nodes.len();
-            let c = if n == 3 || n == 6 { 3 } else { 4 };
+            let c = if n == 3 || n == 6 || n == 10 { 3 } else { 4 };
             for k in 0..c {
                 let a = mesh.nodes[el.nodes[k]];
                 let b = mesh.nodes[el.nodes[(k + 1) % c]];
@@ -252,7 +257,7 @@ pub(crate) mod test_support {
         let mut edges: HashMap<(usize, usize), Users> = HashMap::new();
         for (e, el) in mesh.elements.iter().enumerate() {
             let n = el.nodes.len();
-            let c = if n == 3 || n == 6 { 3 } else { 4 };
+            let c = if n == 3 || n == 6 || n == 10 { 3 } else { 4 };
             for k in 0..c {
                 let a = el.nodes[k];
                 let b = el.nodes[(k + 1) % c];
@@ -334,6 +339,45 @@ mod tests {
         bulged[5][1] = -d;
         let q16: Vec<usize> = (0..16).collect();
         assert!((signed_area(&bulged, &q16) - (1.0 + 0.75 * d)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn signed_area_and_reversal_of_a_cubic_triangle() {
+        // The unit right triangle as a Tri10 (Gmsh type-21 order): area 1/2 (closed form); reversed,
+        // −1/2 with edge k's nodes at 1/3 and 2/3 from corner k to corner k+1 and the centroid last.
+        // Both nodes of edge 0 moved to y = −d: the edge becomes y = −(9/2)d·x(1−x), adding 3d/4.
+        let t = 1.0 / 3.0;
+        let nodes = vec![
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [0.0, 1.0],
+            [t, 0.0],
+            [2.0 * t, 0.0],
+            [2.0 * t, t],
+            [t, 2.0 * t],
+            [0.0, 2.0 * t],
+            [0.0, t],
+            [t, t],
+        ];
+        let mut el: Vec<usize> = (0..10).collect();
+        assert!((signed_area(&nodes, &el) - 0.5).abs() < 1e-15);
+        reverse_orientation(&mut el);
+        assert!((signed_area(&nodes, &el) + 0.5).abs() < 1e-15);
+        for k in 0..3 {
+            let (a, b) = (nodes[el[k]], nodes[el[(k + 1) % 3]]);
+            for (i, tt) in [(0, t), (1, 2.0 * t)] {
+                let p = nodes[el[3 + 2 * k + i]];
+                let q = [(1.0 - tt) * a[0] + tt * b[0], (1.0 - tt) * a[1] + tt * b[1]];
+                assert!((p[0] - q[0]).abs() < 1e-15 && (p[1] - q[1]).abs() < 1e-15);
+            }
+        }
+        assert_eq!(el[9], 9);
+        let d = 0.1;
+        let mut bulged = nodes.clone();
+        bulged[3][1] = -d;
+        bulged[4][1] = -d;
+        let t10: Vec<usize> = (0..10).collect();
+        assert!((signed_area(&bulged, &t10) - (0.5 + 0.75 * d)).abs() < 1e-15);
     }
 
     #[test]
