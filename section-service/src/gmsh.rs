@@ -795,6 +795,52 @@ $EndElements
     }
 
     #[test]
+    fn cubic_triangles_type_21() {
+        // The square [0,3]² on the integer lattice (tag 1 + 4y + x) as two Gmsh 10-node triangles
+        // (type 21: corners, edge k's two nodes from corner k towards k+1, the centroid): element 1
+        // counter-clockwise (0,0) (3,0) (3,3); element 2 clockwise (0,0) (0,3) (3,3).
+        let mut text =
+            String::from("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 16 1 16\n2 1 0 16\n");
+        for tag in 1..=16 {
+            text += &format!("{tag}\n");
+        }
+        for y in 0..4 {
+            for x in 0..4 {
+                text += &format!("{x} {y} 0\n");
+            }
+        }
+        text += "$EndNodes\n$Elements\n1 2 1 2\n2 1 21 2\n\
+                 1 1 4 16 2 3 8 12 11 6 7\n\
+                 2 1 13 16 5 9 14 15 11 6 10\n$EndElements\n";
+        let m = parse_msh(&text, materials(&["steel"]), &BTreeMap::new()).unwrap();
+        assert_eq!(m.nodes.len(), 16);
+        let zero_based = |tags: &[usize]| tags.iter().map(|t| t - 1).collect::<Vec<_>>();
+        assert_eq!(
+            m.elements[0].nodes,
+            zero_based(&[1, 4, 16, 2, 3, 8, 12, 11, 6, 7])
+        );
+        // Element 2 turned counter-clockwise by hand: corners (0,0) (3,3) (0,3); edges (1,1) (2,2) |
+        // (2,3) (1,3) | (0,2) (0,1); centroid (1,2).
+        assert_eq!(
+            m.elements[1].nodes,
+            zero_based(&[1, 16, 13, 6, 11, 15, 14, 9, 5, 10])
+        );
+        // Closed forms of the 3 x 3 square about the origin: A = 9, EA, E∫x3² dA = E∫x2² dA = 27E,
+        // mass ρA; the cubic space holds the quadratic Poisson warping, so only round-off remains.
+        let p = crate::analyze(&m, &shared::api::SectionOptions::default())
+            .unwrap()
+            .properties;
+        let rel = |x: f64, y: f64| ((x - y) / y).abs();
+        let e = 1e9;
+        assert!(rel(p.area, 9.0) < 1e-12);
+        assert!(rel(p.timoshenko_stiffness[0][0], e * 9.0) < 1e-9);
+        assert!(rel(p.classical_stiffness[2][2], 27.0 * e) < 1e-9);
+        assert!(rel(p.classical_stiffness[3][3], 27.0 * e) < 1e-9);
+        assert!(rel(p.mass_per_length, 1000.0 * 9.0) < 1e-12);
+        assert_eq!(p.mesh_stats.element_types.get("tri10"), Some(&2));
+    }
+
+    #[test]
     fn malformed_files_name_the_line() {
         let mats = || materials(&["steel"]);
         let none = BTreeMap::new();
@@ -832,12 +878,12 @@ $EndElements
         ));
         assert_eq!(l, "line 17");
         assert!(msg.contains("node tag 7"), "{msg}");
-        // Unsupported 2-D type (21 = tri10) and 3-D elements.
+        // Unsupported 2-D type (20 = the 9-node incomplete cubic triangle) and 3-D elements.
         let (l, msg) = line_of(&format!(
-            "{head}{nodes}$Elements\n1 1 1 1\n2 1 21 1\n1 1 2 3 1 1 1 1 1 1 1\n$EndElements\n"
+            "{head}{nodes}$Elements\n1 1 1 1\n2 1 20 1\n1 1 2 3 1 1 1 1 1 1\n$EndElements\n"
         ));
         assert_eq!(l, "line 16");
-        assert!(msg.contains("type 21"), "{msg}");
+        assert!(msg.contains("type 20"), "{msg}");
         let (l, _) = line_of(&format!(
             "{head}{nodes}$Elements\n1 1 1 1\n3 1 4 1\n1 1 2 3 1\n$EndElements\n"
         ));
