@@ -153,7 +153,8 @@ pub fn document() -> Value {
               "windio": { "type": "object", "required": ["yaml", "station"], "additionalProperties": false,
                   "properties": { "yaml": { "type": "string" }, "station": { "type": "number", "minimum": 0, "maximum": 1 },
                       "max_element_size": { "type": "number", "exclusiveMinimum": 0 },
-                      "plies_per_element": { "type": "integer", "minimum": 1 } } },
+                      "plies_per_element": { "type": "integer", "minimum": 1 },
+                      "kind": { "type": "string", "description": "quad8 (default) or quad16 (also q8, q16; any case)" } } },
               "options": { "type": "object" } } },
           "SectionResponse": { "type": "object", "required": ["section_id", "properties"], "properties": {
               "section_id": { "type": "string" },
