@@ -15,6 +15,7 @@ fn at(h: f64) -> MeshOptions {
     MeshOptions {
         max_element_size: Some(h),
         plies_per_element: None,
+        ..MeshOptions::default()
     }
 }
 
