@@ -20,7 +20,7 @@ use crate::integrators::{simulate, Integrator};
 use crate::integrators::{solve_static, solve_steady, StaticOptions, SteadyOptions};
 use crate::model::DynError;
 use crate::output::figures::{draw, Figure, Series};
-use crate::run::coupling::{modal_laws, modal_stations, open_source};
+use crate::run::coupling::{modal_laws, modal_stations, open_source, set_station_point_laws};
 use crate::run::{needs_coupling, RunError, RunOptions};
 use crate::scene::{
     build, build_with, BodyLaw, Built, JointKind, Load, SceneError, ValidScene, GROUND,
@@ -447,14 +447,7 @@ pub fn run_modes(
     };
     for (b, st) in station_laws.iter().enumerate() {
         if let Some(st) = st {
-            let (id, len) = (built.beams[b].id, built.beams[b].length);
-            let laws = built
-                .model
-                .beam_sections(id)
-                .iter()
-                .map(|g| st.point_law_at(g.s / len))
-                .collect();
-            built.model.set_point_laws(id, Some(laws))?;
+            set_station_point_laws(&mut built, b, st)?;
         }
     }
     // a failed exact query surfaces as NaN forces and a Newton failure: report the query instead

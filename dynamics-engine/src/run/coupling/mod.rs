@@ -44,7 +44,7 @@ pub use sources::open_source;
 use super::error::RunError;
 use super::{RunOptions, RunOutput};
 use crate::model::BeamStations;
-use crate::scene::{BodyLaw, CouplingMode, Scene, ValidScene};
+use crate::scene::{BodyLaw, Built, CouplingMode, Scene, ValidScene};
 use passes::Coupled;
 use std::sync::Arc;
 use std::time::Instant;
@@ -103,6 +103,24 @@ pub fn run_coupled_on(
     };
     run.recover(&mut out)?;
     run.finish(out, start)
+}
+
+/// Give body `b`'s Gauss points its stations' laws, each point the blend of its two stations at its span
+/// fraction (docs/scene-format.md, "Blade bodies"): what the `inline` pass and `modes` do with a body's
+/// resolved stations.
+pub fn set_station_point_laws(
+    built: &mut Built,
+    b: usize,
+    st: &BeamStations,
+) -> Result<(), crate::model::DynError> {
+    let (id, len) = (built.beams[b].id, built.beams[b].length);
+    let laws = built
+        .model
+        .beam_sections(id)
+        .iter()
+        .map(|g| st.point_law_at(g.s / len))
+        .collect();
+    built.model.set_point_laws(id, Some(laws))
 }
 
 /// The scene `dynamics-engine modes` linearizes and the laws of its stations (docs/cli.md, "modes"): every

@@ -123,14 +123,7 @@ impl<'a> Coupled<'a> {
                         if pl.is_some() {
                             built.model.set_point_laws(id, pl)?;
                         } else if let Some(Some(st)) = stations.get(b) {
-                            let len = built.beams[b].length;
-                            let laws = built
-                                .model
-                                .beam_sections(id)
-                                .iter()
-                                .map(|g| st.point_law_at(g.s / len))
-                                .collect();
-                            built.model.set_point_laws(id, Some(laws))?;
+                            super::set_station_point_laws(built, b, st)?;
                         }
                     }
                     Ok(())
