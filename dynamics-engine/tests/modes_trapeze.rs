@@ -192,7 +192,7 @@ fn the_exact_law_gives_the_trapeze_torsion_frequency_to_its_own_difference_from_
         "exact {f_exact} vs shaft {shaft}"
     );
 
-    // twisted: the closed form's twist rate, M1 = GJ_eff k + c3 k³ (nonlinear-laws.md §3.4)
+    // twisted: the closed form's twist rate, M1 = GJ_eff k + c3 k³ (docs/theory/nonlinear-laws.md §3.4)
     let c3 = 2.0e11 * (B.powi(5) * T + B * T.powi(5)) / 360.0;
     let mut k1 = m1 / gj_eff;
     for _ in 0..50 {

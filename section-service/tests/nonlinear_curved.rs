@@ -2,7 +2,7 @@
 //! against references the code does not produce: the helical-fibre model of the pretwisted thin strip
 //! (every fibre a helix of the pretwist, stretched and twisted further; Rosen; Krenk 1983), exact in
 //! both the pretwist `k1` and the twist `κ1`; and the curved linear analysis solved exactly in `k`
-//! (`section-analysis.md` §2.13), which the exact law's small-strain stiffness must reproduce.
+//! (docs/theory/section-analysis.md §2.13), which the exact law's small-strain stiffness must reproduce.
 mod nonlinear_common;
 use nalgebra::Vector6;
 use nonlinear_common::*;

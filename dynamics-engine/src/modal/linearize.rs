@@ -26,8 +26,8 @@ pub(crate) struct Linearized {
 }
 
 /// Linearizes `model` at its current configuration and multipliers in the frame turning with `rot`:
-/// at rest in it, or (`moving`) about the model's velocities relative to it (docs/theory/
-/// linearization.md §3, `t=T`). Loads and gravity at their full value (load factor 1).
+/// at rest in it, or (`moving`) about the model's velocities relative to it
+/// (docs/theory/linearization.md §3, `t=T`). Loads and gravity at their full value (load factor 1).
 pub(crate) fn linearize(
     model: &Model,
     rot: &Rotation,
