@@ -618,34 +618,46 @@ mod tests {
         }
         for i in 0..=3 {
             for j in 0..=3 {
-                let f = |x: f64, y: f64| x.powi(i) * y.powi(j);
-                let d = |p: i32, x: f64| {
-                    if p == 0 {
-                        0.0
-                    } else {
-                        p as f64 * x.powi(p - 1)
-                    }
-                };
-                for &(xi, eta) in &[(0.1, 0.2), (-0.73, 0.41), (0.95, -0.6)] {
-                    let s = kind.shape(xi, eta);
-                    let (mut v, mut dx, mut dy) = (0.0, 0.0, 0.0);
-                    for b in 0..16 {
-                        let fb = f(nc[b][0], nc[b][1]);
-                        v += s.n[b] * fb;
-                        dx += s.dn[b][0] * fb;
-                        dy += s.dn[b][1] * fb;
-                    }
-                    assert!((v - f(xi, eta)).abs() < 1e-13, "ξ^{i} η^{j}");
-                    assert!(
-                        (dx - d(i, xi) * eta.powi(j)).abs() < 1e-12,
-                        "∂ξ ξ^{i} η^{j}"
-                    );
-                    assert!(
-                        (dy - xi.powi(i) * d(j, eta)).abs() < 1e-12,
-                        "∂η ξ^{i} η^{j}"
-                    );
-                }
+                assert_reproduces(kind, 16, (i, j), &[(0.1, 0.2), (-0.73, 0.41), (0.95, -0.6)]);
             }
+        }
+    }
+
+    /// The element's interpolation of `ξ^i η^j` from its nodal values, and of both derivatives, is the
+    /// monomial itself at each of `points` (the element's space contains it).
+    fn assert_reproduces(
+        kind: ElementKind,
+        nodes: usize,
+        (i, j): (i32, i32),
+        points: &[(f64, f64)],
+    ) {
+        let nc = kind.node_coords();
+        let f = |x: f64, y: f64| x.powi(i) * y.powi(j);
+        let d = |p: i32, x: f64| {
+            if p == 0 {
+                0.0
+            } else {
+                p as f64 * x.powi(p - 1)
+            }
+        };
+        for &(xi, eta) in points {
+            let s = kind.shape(xi, eta);
+            let (mut v, mut dx, mut dy) = (0.0, 0.0, 0.0);
+            for b in 0..nodes {
+                let fb = f(nc[b][0], nc[b][1]);
+                v += s.n[b] * fb;
+                dx += s.dn[b][0] * fb;
+                dy += s.dn[b][1] * fb;
+            }
+            assert!((v - f(xi, eta)).abs() < 1e-13, "ξ^{i} η^{j}");
+            assert!(
+                (dx - d(i, xi) * eta.powi(j)).abs() < 1e-12,
+                "∂ξ ξ^{i} η^{j}"
+            );
+            assert!(
+                (dy - xi.powi(i) * d(j, eta)).abs() < 1e-12,
+                "∂η ξ^{i} η^{j}"
+            );
         }
     }
 
@@ -671,33 +683,7 @@ mod tests {
         assert_eq!(nc[9], [t, t]);
         for i in 0..=3 {
             for j in 0..=(3 - i) {
-                let f = |x: f64, y: f64| x.powi(i) * y.powi(j);
-                let d = |p: i32, x: f64| {
-                    if p == 0 {
-                        0.0
-                    } else {
-                        p as f64 * x.powi(p - 1)
-                    }
-                };
-                for &(xi, eta) in &[(0.1, 0.2), (0.61, 0.13), (0.05, 0.9)] {
-                    let s = kind.shape(xi, eta);
-                    let (mut v, mut dx, mut dy) = (0.0, 0.0, 0.0);
-                    for b in 0..10 {
-                        let fb = f(nc[b][0], nc[b][1]);
-                        v += s.n[b] * fb;
-                        dx += s.dn[b][0] * fb;
-                        dy += s.dn[b][1] * fb;
-                    }
-                    assert!((v - f(xi, eta)).abs() < 1e-13, "ξ^{i} η^{j}");
-                    assert!(
-                        (dx - d(i, xi) * eta.powi(j)).abs() < 1e-12,
-                        "∂ξ ξ^{i} η^{j}"
-                    );
-                    assert!(
-                        (dy - xi.powi(i) * d(j, eta)).abs() < 1e-12,
-                        "∂η ξ^{i} η^{j}"
-                    );
-                }
+                assert_reproduces(kind, 10, (i, j), &[(0.1, 0.2), (0.61, 0.13), (0.05, 0.9)]);
             }
         }
     }
