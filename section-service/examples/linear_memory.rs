@@ -67,10 +67,7 @@ fn main() {
             "R, L, rigid modes, constraint columns (n x 6 each)",
             dense(&m.r) + dense(&m.l) + dense(&m.modes) + dense(&m.constraints),
         ),
-        (
-            "Cholesky factor values",
-            s.system.llt.symbolic().len_val() * f,
-        ),
+        ("Cholesky factor values", s.system.llt.len_val() * f),
         (
             "saddle system free-dof map (free_index; its n x 4 blocks are private)",
             s.system.free_index.len() * u,
@@ -92,7 +89,7 @@ fn main() {
         "{n} x {n} Q8: {} elements, {} dofs, {nnz} pattern entries, factor {} values",
         mesh.elements.len(),
         s.properties.mesh_stats.dofs,
-        s.system.llt.symbolic().len_val()
+        s.system.llt.len_val()
     );
     let mut total = 0;
     for (name, bytes) in rows {

@@ -219,33 +219,43 @@ pub fn ordering_cost(mesh: &Mesh, nested: bool) -> Result<OrderingCost, SectionE
     let t1 = cpu();
     let plan = plan_ordered(&model.nodes, &pattern, decoupled, order)?;
     let t2 = cpu();
-    let symbolic = plan.symbolic.clone();
+    let symbolics: Vec<_> = plan.symbolics().cloned().collect();
     let sys = SaddleSystem::factor_planned(&warping.view(), plan)?;
     let t3 = cpu();
     drop(sys);
-    let factor_flops = match symbolic.raw() {
-        SymbolicCholeskyRaw::Supernodal(s) => (0..s.n_supernodes())
-            .map(|k| {
-                let cols = (s.supernode_end()[k] - s.supernode_begin()[k]) as f64;
-                let below = (s.col_ptr_for_row_idx()[k + 1] - s.col_ptr_for_row_idx()[k]) as f64;
-                // column j of the supernode has (cols - j) + below entries
-                (0..cols as usize)
-                    .map(|j| (cols - j as f64 + below).powi(2))
-                    .sum::<f64>()
-            })
-            .sum(),
-        SymbolicCholeskyRaw::Simplicial(s) => {
-            let cp = s.col_ptr();
-            (0..cp.len() - 1)
-                .map(|j| ((cp[j + 1] - cp[j]) as f64).powi(2))
-                .sum()
-        }
-    };
+    let factor_flops = symbolics
+        .iter()
+        .map(|symbolic| match symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(s) => (0..s.n_supernodes())
+                .map(|k| {
+                    let cols = (s.supernode_end()[k] - s.supernode_begin()[k]) as f64;
+                    let below =
+                        (s.col_ptr_for_row_idx()[k + 1] - s.col_ptr_for_row_idx()[k]) as f64;
+                    // column j of the supernode has (cols - j) + below entries
+                    (0..cols as usize)
+                        .map(|j| (cols - j as f64 + below).powi(2))
+                        .sum::<f64>()
+                })
+                .sum::<f64>(),
+            SymbolicCholeskyRaw::Simplicial(s) => {
+                let cp = s.col_ptr();
+                (0..cp.len() - 1)
+                    .map(|j| ((cp[j + 1] - cp[j]) as f64).powi(2))
+                    .sum()
+            }
+        })
+        .sum();
     Ok(OrderingCost {
-        factor_values: symbolic.len_val(),
-        factor_scratch_bytes: symbolic
-            .factorize_numeric_llt_scratch::<f64>(faer::Par::Seq, Default::default())
-            .unaligned_bytes_required(),
+        factor_values: symbolics.iter().map(|s| s.len_val()).sum(),
+        // the blocks are factored one after the other: the largest workspace is the requirement
+        factor_scratch_bytes: symbolics
+            .iter()
+            .map(|s| {
+                s.factorize_numeric_llt_scratch::<f64>(faer::Par::Seq, Default::default())
+                    .unaligned_bytes_required()
+            })
+            .max()
+            .unwrap_or(0),
         factor_flops,
         order_cpu_s: t1 - t0,
         plan_cpu_s: t2 - t1,

@@ -10,8 +10,9 @@
 //! gives the same compliance. We choose the gauge that keeps the factorization sparse and SPD:
 //! - the 4 null modes of `E` are removed by pinning 4 dofs (w1, w2, w3 of one node and one in-plane
 //!   component of the node farthest from it), leaving `Ē` symmetric positive definite → sparse Cholesky
-//!   (`PinnedCholesky`: supernodal, AMD on the node graph, the zero `w1`–`(w2, w3)` blocks of isotropic
-//!   and orthotropic sections left out, `Ē` built directly in that order; everything but the numeric
+//!   (`BlockCholesky`: supernodal, AMD on the node graph, the zero `w1`–`(w2, w3)` blocks of isotropic
+//!   and orthotropic sections left out and the two diagonal blocks factored apart, `Ē` built directly
+//!   in that order; everything but the numeric
 //!   factorization is value-free, [`FactorPlan`]);
 //! - the 2 shear strains of ψ are set to zero (their effect lives in the out-of-plane rotation modes of u),
 //!   so only the 4 classical ψ remain, eliminated through their 4x4 Schur complement
@@ -24,7 +25,10 @@
 use crate::assembly::{PatternMatrix, SectionMatrices, WarpingView, NPSI};
 use crate::dense::{dot_cols, sub_comb4};
 use crate::error::SectionError;
-use crate::sparse::{is_decoupled, node_amd, node_graph, FactorPlan, PinnedCholesky};
+use crate::sparse::{
+    is_decoupled, node_amd, node_graph, BlockCholesky, CholeskyBlock, FactorPlan, PinnedCholesky,
+    PlanBlock,
+};
 use faer::sparse::SparseColMatRef;
 use faer::Mat;
 use nalgebra::{Matrix4, Matrix6};
@@ -40,8 +44,10 @@ pub struct SaddleSystem {
     /// Position of each dof among the free dofs in the factor's (fill-reducing) order (`usize::MAX` for
     /// pinned ones).
     pub free_index: Vec<usize>,
-    /// Sparse Cholesky of `Ē` (free dofs only).
-    pub llt: PinnedCholesky,
+    /// The dof at each free position (inverse of `free_index` on the free dofs).
+    dof_of: Vec<usize>,
+    /// Sparse Cholesky of `Ē` (free dofs only), one factor per diagonal block of `Ē`.
+    pub llt: BlockCholesky,
     /// `Ē⁻¹ R_cl` (n×4, zero at pinned dofs).
     pub(crate) zr: Mat<f64>,
     r_cl: Mat<f64>,
@@ -135,7 +141,7 @@ impl SaddleSystem {
     /// The first half of [`SaddleSystem::factor_planned_unchecked`] for an analysis that needs `E`
     /// for nothing else (`analysis::analyze_properties`): `Ē` is gathered from `e`, `e` (its values and
     /// its hold on the shared pattern) freed, and `Ē` factored from its lower triangle
-    /// (`PinnedCholesky::from_upper_owned`: no copy of it in faer's workspace), so that neither `E` nor
+    /// (`PinnedCholesky::lower_triangle`: no copy of it in faer's workspace), so that neither `E` nor
     /// `R` and the mode columns (which [`SaddleSystem::around_factor`] takes) sit beside the factor and
     /// its workspace. The plan's decoupling must come from the materials (as for `factor_planned_unchecked`).
     pub(crate) fn factor_alone(
@@ -147,14 +153,35 @@ impl SaddleSystem {
         let Gathered {
             pinned,
             free_index,
-            ebar,
-            symbolic,
+            dof_of,
+            blocks,
         } = plan;
-        let llt = PinnedCholesky::from_upper_owned(symbolic, ebar, val).map_err(not_definite)?;
+        // every block's lower triangle first, then `Ē`'s upper triangle freed, then the factors
+        let mut lowers = Vec::with_capacity(blocks.len());
+        let mut offset = 0;
+        for b in blocks {
+            let nnz = b.ebar.row_idx().len();
+            let lower = PinnedCholesky::lower_triangle(b.ebar.as_ref(), &val[offset..offset + nnz]);
+            offset += nnz;
+            lowers.push((b.start, b.symbolic, lower));
+        }
+        drop(val);
+        let llt = lowers
+            .into_iter()
+            .map(|(start, symbolic, (pattern, values))| {
+                let llt = PinnedCholesky::from_lower(
+                    symbolic,
+                    SparseColMatRef::new(pattern.as_ref(), &values),
+                )?;
+                Ok(CholeskyBlock { start, llt })
+            })
+            .collect::<Result<Vec<_>, String>>()
+            .map_err(not_definite)?;
         Ok(BareFactor {
             pinned,
             free_index,
-            llt,
+            dof_of,
+            llt: BlockCholesky::new(llt),
         })
     }
 
@@ -173,6 +200,7 @@ impl SaddleSystem {
             r.nrows(),
             f.pinned,
             f.free_index,
+            f.dof_of,
             f.llt,
             r,
             a,
@@ -194,19 +222,18 @@ impl SaddleSystem {
         let Gathered {
             pinned,
             free_index,
-            ebar,
-            symbolic,
+            dof_of,
+            blocks,
         } = plan;
         let n = r.nrows();
-        let llt =
-            PinnedCholesky::with_symbolic_ref(symbolic, SparseColMatRef::new(ebar.as_ref(), &val))
-                .map_err(not_definite)?;
-        drop((val, ebar));
+        let llt = factor_blocks(blocks, &val).map_err(not_definite)?;
+        drop(val);
         let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(modes, i, constraints, j));
         Self::complete(
             n,
             pinned,
             free_index,
+            dof_of,
             llt,
             r,
             a,
@@ -223,7 +250,8 @@ impl SaddleSystem {
         n: usize,
         pinned: [usize; 4],
         free_index: Vec<usize>,
-        llt: PinnedCholesky,
+        dof_of: Vec<usize>,
+        llt: BlockCholesky,
         r: &Mat<f64>,
         a: &Matrix6<f64>,
         rt_d4: Matrix4<f64>,
@@ -243,6 +271,7 @@ impl SaddleSystem {
             n,
             pinned,
             free_index,
+            dof_of,
             llt,
             zr: Mat::zeros(n, 4),
             r_cl,
@@ -286,39 +315,35 @@ impl SaddleSystem {
 
     /// `Ē⁻¹ f` in the pinned gauge: rows of `f` at pinned dofs are ignored, the result is zero there.
     ///
-    /// Columns of `f` that are exactly zero on the free dofs are not sent through the triangular solves:
-    /// their response is exactly zero (the second §2.5 solve has four such columns of six, `giavotto`).
+    /// Each diagonal block of `Ē` (`BlockCholesky`) is solved with the columns of `f` that are not
+    /// exactly zero on its dofs: the response of a block to a zero load is exactly zero (a split
+    /// section's `Ē⁻¹R_cl` has one column of four in the `w1` block, three in the `(w2, w3)` one; the
+    /// second §2.5 solve has four zero columns of six, `giavotto`).
     pub fn solve_pinned(&self, f: &Mat<f64>) -> Mat<f64> {
-        let nf = self.n - 4;
-        let loaded: Vec<usize> = (0..f.ncols())
-            .filter(|&k| {
-                self.free_index
-                    .iter()
-                    .zip(f.col_as_slice(k))
-                    .any(|(&fi, &v)| v != 0.0 && fi != usize::MAX)
-            })
-            .collect();
         let mut out = Mat::<f64>::zeros(self.n, f.ncols());
-        if loaded.is_empty() {
-            return out;
-        }
-        let mut rhs = Mat::<f64>::zeros(nf, loaded.len());
-        for (q, &k) in loaded.iter().enumerate() {
-            let src = f.col_as_slice(k);
-            let dst = rhs.col_as_slice_mut(q);
-            for (&fi, &v) in self.free_index.iter().zip(src) {
-                if fi != usize::MAX {
-                    dst[fi] = v;
+        for block in self.llt.blocks() {
+            let dofs = &self.dof_of[block.rows()];
+            let loaded: Vec<usize> = (0..f.ncols())
+                .filter(|&k| {
+                    let src = f.col_as_slice(k);
+                    dofs.iter().any(|&j| src[j] != 0.0)
+                })
+                .collect();
+            if loaded.is_empty() {
+                continue;
+            }
+            let mut rhs = Mat::<f64>::zeros(dofs.len(), loaded.len());
+            for (q, &k) in loaded.iter().enumerate() {
+                let src = f.col_as_slice(k);
+                for (d, &j) in rhs.col_as_slice_mut(q).iter_mut().zip(dofs) {
+                    *d = src[j];
                 }
             }
-        }
-        self.llt.solve_in_place(&mut rhs);
-        for (q, &k) in loaded.iter().enumerate() {
-            let src = rhs.col_as_slice(q);
-            let dst = out.col_as_slice_mut(k);
-            for (&fi, d) in self.free_index.iter().zip(dst.iter_mut()) {
-                if fi != usize::MAX {
-                    *d = src[fi];
+            block.llt.solve_in_place(&mut rhs);
+            for (q, &k) in loaded.iter().enumerate() {
+                let dst = out.col_as_slice_mut(k);
+                for (&v, &j) in rhs.col_as_slice(q).iter().zip(dofs) {
+                    dst[j] = v;
                 }
             }
         }
@@ -409,7 +434,31 @@ impl SaddleSystem {
 pub(crate) struct BareFactor {
     pinned: [usize; 4],
     free_index: Vec<usize>,
-    llt: PinnedCholesky,
+    dof_of: Vec<usize>,
+    llt: BlockCholesky,
+}
+
+/// The factor of each diagonal block of `Ē` (patterns `blocks`, values `val` block by block).
+fn factor_blocks(blocks: Vec<PlanBlock>, val: &[f64]) -> Result<BlockCholesky, String> {
+    let mut offset = 0;
+    let blocks = blocks
+        .into_iter()
+        .map(|b| {
+            let nnz = b.ebar.row_idx().len();
+            let values = &val[offset..offset + nnz];
+            offset += nnz;
+            let llt = PinnedCholesky::with_symbolic_ref(
+                b.symbolic,
+                SparseColMatRef::new(b.ebar.as_ref(), values),
+            )?;
+            Ok(CholeskyBlock {
+                start: b.start,
+                llt,
+            })
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    debug_assert_eq!(offset, val.len());
+    Ok(BlockCholesky::new(blocks))
 }
 
 /// The error of a factorization that met a non-positive pivot.
@@ -428,19 +477,19 @@ fn not_definite(e: String) -> SectionError {
 struct Gathered {
     pinned: [usize; 4],
     free_index: Vec<usize>,
-    ebar: faer::sparse::SymbolicSparseColMat<usize>,
-    symbolic: std::sync::Arc<faer::sparse::linalg::cholesky::SymbolicCholesky<usize>>,
+    dof_of: Vec<usize>,
+    blocks: Vec<PlanBlock>,
 }
 
 impl Gathered {
-    /// The plan and the values of `Ē` taken from `E`'s values `ev`.
+    /// The plan and the values of `Ē` (block by block) taken from `E`'s values `ev`.
     fn new(plan: FactorPlan, ev: &[f64]) -> (Self, Vec<f64>) {
         let FactorPlan {
             pinned,
             free_index,
-            ebar,
+            dof_of,
+            blocks,
             source,
-            symbolic,
             ..
         } = plan;
         let val: Vec<f64> = source.iter().map(|&i| ev[i]).collect();
@@ -449,10 +498,139 @@ impl Gathered {
             Gathered {
                 pinned,
                 free_index,
-                ebar,
-                symbolic,
+                dof_of,
+                blocks,
             },
             val,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::{assemble_warping, SharedPattern};
+    use crate::mesh_gen::{self, ElementKind};
+    use crate::model::SectionModel;
+    use faer::sparse::SymbolicSparseColMat;
+    use shared::Material;
+
+    /// `|a − b| / max|a|` over two n×k blocks.
+    fn rel_diff(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
+        let (mut d, mut s) = (0.0f64, 0.0f64);
+        for k in 0..a.ncols() {
+            for (x, y) in a.col_as_slice(k).iter().zip(b.col_as_slice(k)) {
+                d = d.max((x - y).abs());
+                s = s.max(x.abs());
+            }
+        }
+        d / s
+    }
+
+    /// A split (isotropic) section factored block by block and solved per block with the columns that
+    /// load each block, against the path this replaced: ONE factor of the whole block-diagonal `Ē`
+    /// (the same plan's blocks put back together, the same order), solved with every column at once;
+    /// and against the coupled plan (`factor_coupled`: another dof order, one factor), an independent
+    /// check that leaving out the coupling blocks is exact for this material.
+    #[test]
+    fn block_solves_agree_with_one_factor_of_the_whole_operator() {
+        let material = Material::Isotropic {
+            E: 70e9,
+            nu: 0.3,
+            rho: 2700.0,
+        };
+        let mesh = mesh_gen::rectangle(0.1, 0.05, 7, 4, ElementKind::Quad8, "m", material).unwrap();
+        let model = SectionModel::build(&mesh).unwrap();
+        let pattern = SharedPattern::new(&model);
+        let parts = assemble_warping(&model, &pattern);
+        let view = parts.view();
+        let new_plan = || {
+            FactorPlan::new(
+                pattern.symbolic().as_ref().as_ref(),
+                pattern.node_graph(),
+                &model.nodes,
+                node_amd(pattern.node_graph()),
+                true,
+            )
+            .unwrap()
+        };
+        let split = SaddleSystem::factor_planned(&view, new_plan()).unwrap();
+        assert_eq!(split.llt.blocks().len(), 2);
+        let n = split.n;
+        // loads: the four classical columns of R (one in w1, three in (w2, w3)) and six dense
+        // columns that load both blocks
+        let mut f = Mat::<f64>::zeros(n, 10);
+        for (q, &c) in CLASSICAL.iter().enumerate() {
+            f.col_as_slice_mut(q)
+                .copy_from_slice(view.r.col_as_slice(c));
+        }
+        for k in 4..10 {
+            for (i, v) in f.col_as_slice_mut(k).iter_mut().enumerate() {
+                *v = ((i * (k + 3)) as f64 * 0.37).sin();
+            }
+        }
+        let x = split.solve_pinned(&f);
+
+        // the old path: the whole block-diagonal upper triangle, one symbolic analysis, one factor
+        let plan = new_plan();
+        let nf = n - 4;
+        let (mut col_ptr, mut row_idx) = (vec![0usize], Vec::new());
+        for b in &plan.blocks {
+            let (cp, ri) = (b.ebar.col_ptr(), b.ebar.row_idx());
+            for j in 0..b.ebar.ncols() {
+                row_idx.extend(ri[cp[j]..cp[j + 1]].iter().map(|r| r + b.start));
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let whole = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
+        let val: Vec<f64> = plan.source.iter().map(|&i| view.e.val()[i]).collect();
+        let llt =
+            PinnedCholesky::factor(&faer::sparse::SparseColMat::new(whole, val), true).unwrap();
+        let mut rhs = Mat::<f64>::zeros(nf, f.ncols());
+        for k in 0..f.ncols() {
+            for (i, &fi) in plan.free_index.iter().enumerate() {
+                if fi != usize::MAX {
+                    rhs[(fi, k)] = f[(i, k)];
+                }
+            }
+        }
+        llt.solve_in_place(&mut rhs);
+        let mut x_old = Mat::<f64>::zeros(n, f.ncols());
+        for k in 0..f.ncols() {
+            for (i, &fi) in plan.free_index.iter().enumerate() {
+                if fi != usize::MAX {
+                    x_old[(i, k)] = rhs[(fi, k)];
+                }
+            }
+        }
+        // The same Cholesky of the same matrix in the same order: the blocks' factors are the whole
+        // factor's diagonal blocks computed by the same supernodal kernels, and a column's solve does
+        // not depend on the other columns, so the two agree to the bit except where faer's kernels
+        // group the columns differently; 1e-14 of the largest entry is a few ulps of it.
+        let d = rel_diff(&x_old, &x);
+        assert!(d <= 1e-14, "block solves against one factor: {d:e}");
+        // the torsion column does not load (w2, w3) and the other three do not load w1: exact zeros
+        for (i, _) in plan
+            .free_index
+            .iter()
+            .enumerate()
+            .filter(|(_, &fi)| fi != usize::MAX)
+        {
+            let w1 = i % 3 == 0;
+            for q in 0..4 {
+                let torsion = CLASSICAL[q] == 3;
+                if w1 != torsion {
+                    assert_eq!(x[(i, q)], 0.0, "dof {i}, column {q}");
+                }
+            }
+        }
+
+        // the coupled plan: another order of the same matrix (with the exact zero coupling blocks
+        // kept); backward-stable solves of one SPD system differ by about cond(Ē)·ε, and the
+        // operator of this 7x4 mesh is far better conditioned than 1e6
+        let coupled = SaddleSystem::factor_coupled(&view).unwrap();
+        assert_eq!(coupled.llt.blocks().len(), 1);
+        let d = rel_diff(&coupled.solve_pinned(&f), &x);
+        assert!(d <= 1e-10, "split against coupled: {d:e}");
     }
 }

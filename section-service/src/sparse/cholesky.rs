@@ -1,6 +1,6 @@
 //! The numeric sparse Cholesky factor `Ē = L Lᵀ` of an SPD matrix (faer's supernodal factorization) and its
-//! multi-column solve. The symbolic analysis is shared behind an `Arc`, so a matrix of the same pattern is
-//! refactored without redoing it.
+//! multi-column solve, and the factor of a block-diagonal `Ē` as one such factor per diagonal block
+//! ([`BlockCholesky`]).
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -8,14 +8,14 @@ use faer::sparse::linalg::cholesky::{
     SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::{
-    FaerError, SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef,
-};
+#[cfg(test)]
+use faer::sparse::SparseColMat;
+use faer::sparse::{FaerError, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, Mat, Par, Side};
 use std::sync::Arc;
 
-/// Sparse Cholesky `Ē = L Lᵀ` (AMD ordering) with its symbolic analysis shared behind an `Arc`, so that a
-/// matrix with the same pattern can be refactored without redoing it ([`PinnedCholesky::refactor`]).
+/// Sparse Cholesky `Ē = L Lᵀ` (in the plan's order) on faer's symbolic analysis, shared behind an `Arc`
+/// with the plan that made it.
 ///
 /// The supernodal variant (dense blocks, BLAS-3 updates and multi-column solves) is used at every size
 /// (see `supernodal_threshold`).
@@ -92,23 +92,16 @@ fn numeric_llt(
 }
 
 impl PinnedCholesky {
-    /// Symbolic analysis and numeric factorization of the UPPER triangle `a` (SPD): as given when
-    /// `prepermuted` (the caller ordered it for fill), else with faer's AMD ordering.
-    pub fn factor(a: &SparseColMat<usize, f64>, prepermuted: bool) -> Result<Self, String> {
+    /// Symbolic analysis and numeric factorization of the UPPER triangle `a` (SPD) as one factor, in
+    /// the given order: the old path against which the block solves are tested (`saddle`).
+    #[cfg(test)]
+    pub(crate) fn factor(a: &SparseColMat<usize, f64>, prepermuted: bool) -> Result<Self, String> {
         let symbolic =
             symbolic_cholesky(a.symbolic(), prepermuted).map_err(|e| format!("{e:?}"))?;
-        Self::with_symbolic(Arc::new(symbolic), a)
+        Self::with_symbolic_ref(Arc::new(symbolic), a.as_ref())
     }
 
-    /// Numeric factorization of `a` on an existing symbolic analysis of the same pattern.
-    pub fn with_symbolic(
-        symbolic: Arc<SymbolicCholesky<usize>>,
-        a: &SparseColMat<usize, f64>,
-    ) -> Result<Self, String> {
-        Self::with_symbolic_ref(symbolic, a.as_ref())
-    }
-
-    /// [`PinnedCholesky::with_symbolic`] of a borrowed matrix.
+    /// Numeric factorization of the UPPER triangle `a` on an existing symbolic analysis of its pattern.
     pub fn with_symbolic_ref(
         symbolic: Arc<SymbolicCholesky<usize>>,
         a: SparseColMatRef<'_, usize, f64>,
@@ -117,17 +110,16 @@ impl PinnedCholesky {
         Ok(Self { symbolic, values })
     }
 
-    /// [`PinnedCholesky::with_symbolic_ref`] of the matrix whose UPPER triangle is `upper` (pattern
-    /// and values, consumed): the lower triangle is formed and `upper` freed first, because faer factors
-    /// from the lower triangle and, handed the upper one, copies it into its workspace (at 10^5 Q8
-    /// elements 210 MB beside the factor; handed the lower one in the factor's order it reads it in
-    /// place and never touches that part of the workspace). The entries are only moved, so the factor
-    /// is the same bits.
-    pub(crate) fn from_upper_owned(
-        symbolic: Arc<SymbolicCholesky<usize>>,
-        upper: SymbolicSparseColMat<usize>,
-        values: Vec<f64>,
-    ) -> Result<Self, String> {
+    /// The lower triangle (pattern and values) of the matrix whose UPPER triangle is `upper` with
+    /// values `values`, for [`PinnedCholesky::from_lower`]: faer factors from the lower triangle and,
+    /// handed the upper one, copies it into its workspace (at 10^5 Q8 elements 210 MB beside the
+    /// factor; handed the lower one in the factor's order it reads it in place and never touches that
+    /// part of the workspace). The entries are only moved, so the factor is the same bits. Rows of each
+    /// column come out sorted (columns of `upper` are visited in increasing order).
+    pub(crate) fn lower_triangle(
+        upper: SymbolicSparseColMatRef<'_, usize>,
+        values: &[f64],
+    ) -> (SymbolicSparseColMat<usize>, Vec<f64>) {
         let n = upper.ncols();
         let (cp, ri) = (upper.col_ptr(), upper.row_idx());
         let mut col_ptr = vec![0usize; n + 1];
@@ -148,27 +140,18 @@ impl PinnedCholesky {
                 next[j] += 1;
             }
         }
-        drop((upper, values, next));
         let lower = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        let factor = numeric_llt(
-            &symbolic,
-            SparseColMatRef::new(lower.as_ref(), &val),
-            Side::Lower,
-        )?;
-        Ok(Self {
-            symbolic,
-            values: factor,
-        })
+        (lower, val)
     }
 
-    /// A new factorization of a matrix with the same pattern (symbolic analysis reused).
-    pub fn refactor(&self, a: &SparseColMat<usize, f64>) -> Result<Self, String> {
-        Self::with_symbolic(self.symbolic.clone(), a)
-    }
-
-    /// The shared symbolic analysis.
-    pub fn symbolic(&self) -> &Arc<SymbolicCholesky<usize>> {
-        &self.symbolic
+    /// Numeric factorization of the matrix whose LOWER triangle is `lower` (in the order of
+    /// `symbolic`, [`PinnedCholesky::lower_triangle`]).
+    pub(crate) fn from_lower(
+        symbolic: Arc<SymbolicCholesky<usize>>,
+        lower: SparseColMatRef<'_, usize, f64>,
+    ) -> Result<Self, String> {
+        let values = numeric_llt(&symbolic, lower, Side::Lower)?;
+        Ok(Self { symbolic, values })
     }
 
     /// `rhs ← Ē⁻¹ rhs`, all columns at once.
@@ -184,5 +167,46 @@ impl PinnedCholesky {
             par,
             MemStack::new(&mut mem),
         );
+    }
+}
+
+/// The factor of a block-diagonal `Ē` as one independent [`PinnedCholesky`] per diagonal block (the
+/// `w1` and `(w2, w3)` blocks of a decoupled section, `super::FactorPlan`; one block otherwise), so that
+/// each block is solved with the right-hand-side columns that load it (`saddle::SaddleSystem::solve_pinned`).
+#[derive(Debug, Clone)]
+pub struct BlockCholesky {
+    blocks: Vec<CholeskyBlock>,
+}
+
+/// One diagonal block of a [`BlockCholesky`]: rows and columns `start..start + llt.nrows()` of `Ē`.
+#[derive(Debug, Clone)]
+pub struct CholeskyBlock {
+    pub(crate) start: usize,
+    pub(crate) llt: PinnedCholesky,
+}
+
+impl CholeskyBlock {
+    /// The rows (and columns) of `Ē` that this block covers.
+    pub fn rows(&self) -> std::ops::Range<usize> {
+        self.start..self.start + self.llt.symbolic.nrows()
+    }
+}
+
+impl BlockCholesky {
+    /// The factor of blocks that tile `0..n` in order (checked in debug builds).
+    pub(crate) fn new(blocks: Vec<CholeskyBlock>) -> Self {
+        debug_assert!(blocks.windows(2).all(|w| w[0].rows().end == w[1].start));
+        debug_assert!(blocks.first().is_none_or(|b| b.start == 0));
+        Self { blocks }
+    }
+
+    /// The diagonal blocks, in row order.
+    pub fn blocks(&self) -> &[CholeskyBlock] {
+        &self.blocks
+    }
+
+    /// Stored values of the factor (all blocks).
+    pub fn len_val(&self) -> usize {
+        self.blocks.iter().map(|b| b.llt.symbolic.len_val()).sum()
     }
 }

@@ -55,18 +55,31 @@ pub(crate) fn is_decoupled(m: &WarpingView) -> bool {
 ///
 /// Order: nodes in the node-AMD order ([`super::node_amd`]), each node's free dofs together (every dof graph
 /// of the warping operator, coupled or split into w1 and (w2, w3), has the node graph's topology, so the
-/// node order is as good for it). For a decoupled operator the factor is two independent ones: all w1
-/// dofs first, then all (w2, w3), each in the node order, so that each keeps its supernodes
-/// (interleaving them would cut every supernode into 1- and 2-column pieces); the zero coupling blocks
-/// are left out of `Ē`. Without a node order (AMD failed) faer's own AMD on the dof graph is used.
+/// node order is as good for it). For a decoupled operator `Ē` is block diagonal: all w1 dofs first,
+/// then all (w2, w3), each in the node order, so that each keeps its supernodes (interleaving them
+/// would cut every supernode into 1- and 2-column pieces); the zero coupling blocks are left out and each
+/// diagonal block gets its own pattern and symbolic analysis ([`PlanBlock`]), so that each is factored
+/// and solved on its own. Without a node order (AMD failed) faer's own AMD on the dof graph is used
+/// (per block).
 pub struct FactorPlan {
     pub(crate) pinned: [usize; 4],
     /// Position of each dof among the free dofs in the factor's order (`usize::MAX` for pinned ones).
     pub(crate) free_index: Vec<usize>,
+    /// The dof at each free position (the inverse of `free_index` on the free dofs).
+    pub(crate) dof_of: Vec<usize>,
     decoupled: bool,
-    pub(crate) ebar: SymbolicSparseColMat<usize>,
-    /// Index into `E`'s values of each entry of `Ē`.
+    /// The diagonal blocks of `Ē` in free order: one, or two (`w1`, `(w2, w3)`) when decoupled.
+    pub(crate) blocks: Vec<PlanBlock>,
+    /// Index into `E`'s values of each entry of `Ē`: block by block, each block's entries in the
+    /// order of its pattern.
     pub(crate) source: Vec<usize>,
+}
+
+/// One diagonal block of `Ē`: free positions `start..start + ebar.ncols()`.
+pub struct PlanBlock {
+    pub(crate) start: usize,
+    /// The block's upper triangle, indices relative to `start`.
+    pub(crate) ebar: SymbolicSparseColMat<usize>,
     pub(crate) symbolic: Arc<SymbolicCholesky<usize>>,
 }
 
@@ -96,7 +109,10 @@ impl FactorPlan {
         };
         let mut free_index = vec![usize::MAX; n];
         let mut dof_of = Vec::with_capacity(nf);
+        // free position where each group (block) starts, and the end
+        let mut starts = Vec::with_capacity(groups.len() + 1);
         for comps in groups {
+            starts.push(dof_of.len());
             for &node in &perm {
                 for &c in comps.iter() {
                     let j = 3 * node + c;
@@ -107,6 +123,7 @@ impl FactorPlan {
                 }
             }
         }
+        starts.push(nf);
         // Each node's neighbours (their positions `k` in the pattern) sorted by their place in the node
         // order: walking a column's neighbours in that order, group by group, visits the rows of `Ē` in
         // increasing order, so `Ē` is built sorted without a per-column sort.
@@ -122,58 +139,76 @@ impl FactorPlan {
             sorted_k[first..].sort_unstable_by_key(|&k| node_pos[nb[k as usize]]);
         }
         let ecp = pattern.col_ptr();
-        let mut col_ptr = Vec::with_capacity(nf + 1);
+        // entries of the coupled upper triangle (a decoupled one has 5/9 of them)
         let cap = pattern.row_idx().len() / 2 + n;
-        let (mut row_idx, mut source) = (Vec::with_capacity(cap), Vec::with_capacity(cap));
-        col_ptr.push(0);
-        for (fj, &j) in dof_of.iter().enumerate() {
-            let b = j / 3;
-            let nb = &gri[gcp[b]..gcp[b + 1]];
-            let ks = &sorted_k[gcp[b]..gcp[b + 1]];
-            // a decoupled column only meets rows of its own group
-            let comps: &[usize] = match (decoupled, j % 3) {
-                (false, _) => &[0, 1, 2],
-                (true, 0) => &[0],
-                (true, _) => &[1, 2],
-            };
-            for &k in ks {
-                let a = nb[k as usize];
-                let mut past = false;
-                for &c in comps {
-                    let fi = free_index[3 * a + c];
-                    if fi == usize::MAX {
-                        continue;
+        let mut source = Vec::with_capacity(if decoupled { cap / 9 * 5 + n } else { cap });
+        let mut blocks = Vec::with_capacity(groups.len());
+        for w in starts.windows(2) {
+            let (start, end) = (w[0], w[1]);
+            let mut col_ptr = Vec::with_capacity(end - start + 1);
+            let mut row_idx = Vec::with_capacity(cap * (end - start) / nf.max(1));
+            col_ptr.push(0);
+            for (fj, &j) in dof_of.iter().enumerate().take(end).skip(start) {
+                let b = j / 3;
+                let nb = &gri[gcp[b]..gcp[b + 1]];
+                let ks = &sorted_k[gcp[b]..gcp[b + 1]];
+                // a decoupled column only meets rows of its own group, i.e. of its own block
+                let comps: &[usize] = match (decoupled, j % 3) {
+                    (false, _) => &[0, 1, 2],
+                    (true, 0) => &[0],
+                    (true, _) => &[1, 2],
+                };
+                for &k in ks {
+                    let a = nb[k as usize];
+                    let mut past = false;
+                    for &c in comps {
+                        let fi = free_index[3 * a + c];
+                        if fi == usize::MAX {
+                            continue;
+                        }
+                        if fi > fj {
+                            past = true;
+                            break;
+                        }
+                        debug_assert!(fi >= start);
+                        row_idx.push(fi - start);
+                        source.push(ecp[j] + 3 * k as usize + c);
                     }
-                    if fi > fj {
-                        past = true;
+                    if past {
+                        // the rows only grow from here on: the upper triangle of this column is done
                         break;
                     }
-                    row_idx.push(fi);
-                    source.push(ecp[j] + 3 * k as usize + c);
                 }
-                if past {
-                    // the rows only grow from here on: the upper triangle of this column is done
-                    break;
-                }
+                col_ptr.push(row_idx.len());
             }
-            col_ptr.push(row_idx.len());
+            let m = end - start;
+            let ebar = SymbolicSparseColMat::new_checked(m, m, col_ptr, None, row_idx);
+            let symbolic = symbolic_cholesky(ebar.as_ref(), prepermuted).map_err(|e| {
+                SectionError::input(
+                    "singular_system",
+                    "elements",
+                    format!("symbolic analysis: {e:?}"),
+                )
+            })?;
+            blocks.push(PlanBlock {
+                start,
+                ebar,
+                symbolic: Arc::new(symbolic),
+            });
         }
-        let ebar = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
-        let symbolic = symbolic_cholesky(ebar.as_ref(), prepermuted).map_err(|e| {
-            SectionError::input(
-                "singular_system",
-                "elements",
-                format!("symbolic analysis: {e:?}"),
-            )
-        })?;
         Ok(FactorPlan {
             pinned,
             free_index,
+            dof_of,
             decoupled,
-            ebar,
+            blocks,
             source,
-            symbolic: Arc::new(symbolic),
         })
+    }
+
+    /// faer's symbolic analyses of the diagonal blocks, in order.
+    pub fn symbolics(&self) -> impl Iterator<Item = &Arc<SymbolicCholesky<usize>>> {
+        self.blocks.iter().map(|b| &b.symbolic)
     }
 
     /// Whether the plan can factor `m`: a plan that splits the factor into `w1` and `(w2, w3)` parts
