@@ -255,7 +255,8 @@ impl Pattern {
                 col_ptr.push(row_idx.len());
             }
         }
-        SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx)
+        // each column lists the node triples of the sorted, duplicate-free neighbours of `b`
+        sorted_pattern(n, n, col_ptr, row_idx)
     }
 
     /// Value index of entry (row `3a + r`, column `3b + c`) is `base(a, b) + 3c·len(b) + r`.
@@ -492,6 +493,25 @@ fn d_gamma_eps(d: &Matrix6<f64>) -> [[[f64; 3]; 6]; 6] {
     t
 }
 
+/// A CSC pattern from `col_ptr` (`ncols + 1` nondecreasing offsets, the last one `row_idx.len()`) and
+/// `row_idx` whose every column the caller built with strictly increasing rows below `nrows`, as faer's
+/// invariants require. `new_checked` would verify that with a pass over every row index (2 % of a
+/// seed-mesh analysis, docs/notes/section-speed.md); the callers guarantee it by construction (each says
+/// why), and the library's unit tests, compiled with `cfg(test)`, still verify it at every call.
+pub(crate) fn sorted_pattern(
+    nrows: usize,
+    ncols: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+) -> SymbolicSparseColMat<usize> {
+    if cfg!(test) {
+        return SymbolicSparseColMat::new_checked(nrows, ncols, col_ptr, None, row_idx);
+    }
+    // SAFETY: the invariants of `SymbolicSparseColMat` are this function's contract (above); faer
+    // still checks the lengths of `col_ptr` and `row_idx`
+    unsafe { SymbolicSparseColMat::new_unchecked(nrows, ncols, col_ptr, None, row_idx) }
+}
+
 /// The node-adjacency pattern that `E`, `C` and `M` share, built once per section.
 pub struct SharedPattern {
     pat: Pattern,
@@ -510,8 +530,8 @@ impl SharedPattern {
     pub fn from_connectivity(nn: usize, elements: &[&[usize]]) -> Self {
         let pat = Pattern::new(nn, elements);
         let symbolic = Arc::new(pat.symbolic());
-        let node_graph =
-            SymbolicSparseColMat::new_checked(nn, nn, pat.off.clone(), None, pat.adj.clone());
+        // `Pattern::new` sorts each node's neighbours and keeps each once
+        let node_graph = sorted_pattern(nn, nn, pat.off.clone(), pat.adj.clone());
         SharedPattern {
             pat,
             symbolic,

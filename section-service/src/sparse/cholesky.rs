@@ -1,6 +1,7 @@
 //! The numeric sparse Cholesky factor `Ē = L Lᵀ` of an SPD matrix (faer's supernodal factorization) and its
 //! multi-column solve, and the factor of a block-diagonal `Ē` as one such factor per diagonal block
 //! ([`BlockCholesky`]).
+use crate::assembly::sorted_pattern;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -140,7 +141,8 @@ impl PinnedCholesky {
                 next[j] += 1;
             }
         }
-        let lower = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        // column `j` receives its rows `i` in the increasing order of the outer loop, each once
+        let lower = sorted_pattern(n, n, col_ptr, row_idx);
         (lower, val)
     }
 

@@ -2,7 +2,7 @@
 //! modes of `E`, the free-dof order, the pattern of `Ē` with the source of each entry in `E`, and faer's
 //! symbolic analysis. Value-free, so `analysis` builds it while `E` is being assembled.
 use super::cholesky::symbolic_cholesky;
-use crate::assembly::WarpingView;
+use crate::assembly::{sorted_pattern, WarpingView};
 use crate::error::SectionError;
 use faer::sparse::linalg::cholesky::SymbolicCholesky;
 use faer::sparse::{SymbolicSparseColMat, SymbolicSparseColMatRef};
@@ -182,7 +182,9 @@ impl FactorPlan {
                 col_ptr.push(row_idx.len());
             }
             let m = end - start;
-            let ebar = SymbolicSparseColMat::new_checked(m, m, col_ptr, None, row_idx);
+            // rows visited in increasing free position (the neighbours in node order, each node's
+            // components in order), each once, all in `start..=fj`
+            let ebar = sorted_pattern(m, m, col_ptr, row_idx);
             let symbolic = symbolic_cholesky(ebar.as_ref(), prepermuted).map_err(|e| {
                 SectionError::input(
                     "singular_system",
