@@ -289,7 +289,8 @@ enum Coupling {
 /// the integration points, so once the mesh is validated and this thread has built the node pattern
 /// (which the assembly needs too), a pool thread builds the plan while this thread builds the
 /// integration-point model; then `C`, `M`, `L` (needed only after the factorization) are assembled on a
-/// pool thread while this one assembles `E`, `R`, `A`; the factorization then runs alone. (With the
+/// pool thread while this one assembles `E`, `R`, `A`; then, for a split section, a pool thread
+/// factors the `w1` block of `Ē` while this one factors the `(w2, w3)` block (`saddle`). (With the
 /// pattern on the pool thread as well, this thread waited for it and then again for the plan: the plan
 /// is the longer branch, and the pattern is cheaper here than a hand-over and a wake-up.) Each result
 /// is computed by the same code in the same order on either thread, so the results are bit-identical to

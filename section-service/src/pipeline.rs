@@ -10,8 +10,8 @@
 //! - the result is the same bits either way (the task is the same code on the same data).
 //!
 //! The job must be `'static` (it may outlive a caller that ran it itself: the pool later finds it
-//! taken and does nothing), so it owns its inputs (copies or `Arc`s). In `analysis` the result is the
-//! factorization plan.
+//! taken and does nothing), so it owns its inputs (copies or `Arc`s). In `analysis` the results are
+//! the factorization plan and `C`, `M`, `L`; in `saddle`, the factor of a split section's `w1` block.
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 
 /// CPU time of all threads of this process in ns (sum of the first fields of

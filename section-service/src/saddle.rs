@@ -25,6 +25,7 @@
 use crate::assembly::{PatternMatrix, SectionMatrices, WarpingView, NPSI};
 use crate::dense::{dot_cols, sub_comb4};
 use crate::error::SectionError;
+use crate::pipeline::{self, Beside};
 use crate::sparse::{
     is_decoupled, node_amd, node_graph, BlockCholesky, CholeskyBlock, FactorPlan, PinnedCholesky,
     PlanBlock,
@@ -158,14 +159,11 @@ impl SaddleSystem {
         } = plan;
         // every block's lower triangle first, then `Ē`'s upper triangle freed, then the factors
         let mut lowers = Vec::with_capacity(blocks.len());
-        let mut offset = 0;
-        for b in blocks {
-            let nnz = b.ebar.row_idx().len();
-            let lower = PinnedCholesky::lower_triangle(b.ebar.as_ref(), &val[offset..offset + nnz]);
-            offset += nnz;
+        for (b, values) in blocks.into_iter().zip(val) {
+            let lower = PinnedCholesky::lower_triangle(b.ebar.as_ref(), &values);
+            drop(values);
             lowers.push((b.start, b.symbolic, lower));
         }
-        drop(val);
         let llt = lowers
             .into_iter()
             .map(|(start, symbolic, (pattern, values))| {
@@ -213,7 +211,7 @@ impl SaddleSystem {
     /// Factor the gathered `Ē` and form the classical Schur complement.
     fn factor_gathered(
         plan: Gathered,
-        val: Vec<f64>,
+        val: Vec<Vec<f64>>,
         r: &Mat<f64>,
         a: &Matrix6<f64>,
         modes: &Mat<f64>,
@@ -226,8 +224,8 @@ impl SaddleSystem {
             blocks,
         } = plan;
         let n = r.nrows();
-        let llt = factor_blocks(blocks, &val).map_err(not_definite)?;
-        drop(val);
+        let parallel = pipeline::worth_a_second_thread(n);
+        let llt = factor_blocks(blocks, val, parallel).map_err(not_definite)?;
         let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(modes, i, constraints, j));
         Self::complete(
             n,
@@ -438,27 +436,39 @@ pub(crate) struct BareFactor {
     llt: BlockCholesky,
 }
 
-/// The factor of each diagonal block of `Ē` (patterns `blocks`, values `val` block by block).
-fn factor_blocks(blocks: Vec<PlanBlock>, val: &[f64]) -> Result<BlockCholesky, String> {
-    let mut offset = 0;
-    let blocks = blocks
-        .into_iter()
-        .map(|b| {
-            let nnz = b.ebar.row_idx().len();
-            let values = &val[offset..offset + nnz];
-            offset += nnz;
-            let llt = PinnedCholesky::with_symbolic_ref(
-                b.symbolic,
-                SparseColMatRef::new(b.ebar.as_ref(), values),
-            )?;
-            Ok(CholeskyBlock {
-                start: b.start,
-                llt,
-            })
+/// The factor of each diagonal block of `Ē` (patterns `blocks`, values `val`, one array per block).
+/// With two blocks and `parallel`, the first (`w1`) is factored on a pool thread beside the second
+/// (`(w2, w3)`) on this one (`pipeline::Beside`: run here if no pool thread has taken it by then); each
+/// block is the same code on the same values either way, so the same bits.
+fn factor_blocks(
+    blocks: Vec<PlanBlock>,
+    val: Vec<Vec<f64>>,
+    parallel: bool,
+) -> Result<BlockCholesky, String> {
+    debug_assert_eq!(blocks.len(), val.len());
+    let factor = |b: PlanBlock, values: Vec<f64>| -> Result<CholeskyBlock, String> {
+        let llt = PinnedCholesky::with_symbolic_ref(
+            b.symbolic,
+            SparseColMatRef::new(b.ebar.as_ref(), &values),
+        )?;
+        Ok(CholeskyBlock {
+            start: b.start,
+            llt,
         })
-        .collect::<Result<Vec<_>, String>>()?;
-    debug_assert_eq!(offset, val.len());
-    Ok(BlockCholesky::new(blocks))
+    };
+    let mut pairs = blocks.into_iter().zip(val);
+    let first = pairs.next();
+    let beside = first.map(|(b, values)| {
+        // a single (coupled) block has nothing to run beside
+        Beside::start(parallel && pairs.len() > 0, move || factor(b, values))
+    });
+    let rest: Vec<Result<CholeskyBlock, String>> = pairs.map(|(b, v)| factor(b, v)).collect();
+    beside
+        .map(Beside::result)
+        .into_iter()
+        .chain(rest)
+        .collect::<Result<Vec<_>, String>>()
+        .map(BlockCholesky::new)
 }
 
 /// The error of a factorization that met a non-positive pivot.
@@ -482,8 +492,8 @@ struct Gathered {
 }
 
 impl Gathered {
-    /// The plan and the values of `Ē` (block by block) taken from `E`'s values `ev`.
-    fn new(plan: FactorPlan, ev: &[f64]) -> (Self, Vec<f64>) {
+    /// The plan and the values of `Ē`, one array per block, taken from `E`'s values `ev`.
+    fn new(plan: FactorPlan, ev: &[f64]) -> (Self, Vec<Vec<f64>>) {
         let FactorPlan {
             pinned,
             free_index,
@@ -492,7 +502,20 @@ impl Gathered {
             source,
             ..
         } = plan;
-        let val: Vec<f64> = source.iter().map(|&i| ev[i]).collect();
+        let mut offset = 0;
+        let val: Vec<Vec<f64>> = blocks
+            .iter()
+            .map(|b| {
+                let nnz = b.ebar.row_idx().len();
+                let v = source[offset..offset + nnz]
+                    .iter()
+                    .map(|&i| ev[i])
+                    .collect();
+                offset += nnz;
+                v
+            })
+            .collect();
+        debug_assert_eq!(offset, source.len());
         drop(source);
         (
             Gathered {
