@@ -53,15 +53,33 @@ pub(crate) struct ClassicalLoads {
 }
 
 /// `(A1, A2)` from the loads: the first-order warping correction `dV = −E⁻¹ b1` (`solve`, the
-/// constrained classical solve, called once with four right-hand sides) lowers the energy by
-/// `b1ᵀ E⁻¹ b1`, so `A2 = ∫ Γ1ᵀDΓ1 dA + b1ᵀ dV` (module doc).
+/// constrained classical solve, called once with the four right-hand sides [`warping_load`]) lowers
+/// the energy by `b1ᵀ E⁻¹ b1`, so `A2 = ∫ Γ1ᵀDΓ1 dA + b1ᵀ dV` (module doc).
 pub(crate) fn second_order(
     loads: &ClassicalLoads,
     solve: impl FnOnce(&Mat<f64>) -> Mat<f64>,
 ) -> (Matrix4<f64>, Matrix4<f64>) {
+    second_order_of(loads, &solve(&warping_load(loads)))
+}
+
+/// The right-hand sides `−b1` (n×4) of the warping correction's constrained solve.
+pub(crate) fn warping_load(loads: &ClassicalLoads) -> Mat<f64> {
     let b1 = &loads.b1;
-    let neg = Mat::<f64>::from_fn(b1.nrows(), 4, |i, q| -b1[(i, q)]);
-    let dv = solve(&neg);
+    let mut neg = Mat::<f64>::zeros(b1.nrows(), 4);
+    for q in 0..4 {
+        for (o, b) in neg.col_as_slice_mut(q).iter_mut().zip(b1.col_as_slice(q)) {
+            *o = -b;
+        }
+    }
+    neg
+}
+
+/// [`second_order`] from the warping correction `dv`, the constrained solve of [`warping_load`].
+pub(crate) fn second_order_of(
+    loads: &ClassicalLoads,
+    dv: &Mat<f64>,
+) -> (Matrix4<f64>, Matrix4<f64>) {
+    let b1 = &loads.b1;
     let a1 = loads.a1;
     let a2 = Matrix4::from_fn(|i, j| {
         loads.f2[(i, j)] + crate::dense::dot(b1.col_as_slice(i), dv.col_as_slice(j))

@@ -33,7 +33,7 @@
 // Index loops over small fixed arrays (strain rows, columns, components) read as the equations do.
 #![allow(clippy::needless_range_loop)]
 use crate::assembly::{spmm_add, PatternMatrix, SectionMatrices, NPSI};
-use crate::curvature::second_order;
+use crate::curvature::{second_order_of, warping_load};
 use crate::curved_shear::equilibrium;
 use crate::dense::dot_cols;
 use crate::element::MAX_NODES;
@@ -69,6 +69,7 @@ const NC: usize = NPSI + 4;
 type Block = [[f64; NC]; 6];
 
 /// `D m` for a 6x6 `D` and a 6-row block.
+#[inline(always)]
 fn times_d(d: &Matrix6<f64>, m: &Block) -> Block {
     let mut out = [[0.0; NC]; 6];
     for r in 0..6 {
@@ -101,6 +102,7 @@ fn nonzeros(t: &Matrix6<f64>) -> Vec<(usize, usize, f64)> {
 /// `m t` on the six Giavotto columns, `t` given by its [`nonzeros`] (the classical columns have no
 /// `T` terms and stay zero): for a block of strain rows (`R` = 6) or of warping components at a
 /// point (`R` = 3).
+#[inline(always)]
 fn mix<const R: usize>(m: &[[f64; NC]; R], t: &[(usize, usize, f64)]) -> [[f64; NC]; R] {
     let mut out = [[0.0; NC]; R];
     for &(i, j, c) in t {
@@ -124,6 +126,27 @@ struct Loads {
     classical: crate::curvature::ClassicalLoads,
 }
 
+/// Width of one node's block in the pass: its three warping components by the [`NC`] columns,
+/// `[component][column]` flattened.
+const W: usize = 3 * NC;
+
+/// What every Gauss point of the pass reads besides its element: `k`, the strains `Y` of the
+/// columns and the triad matrices' [`nonzeros`].
+struct PassData<'a> {
+    k: [f64; 3],
+    y0: [[f64; NC]; NPSI],
+    t0: &'a [(usize, usize, f64)],
+    t1: &'a [(usize, usize, f64)],
+}
+
+/// The pass's sums that are not warping loads: `r_g`, the fixed-field energies (the upper
+/// triangles of the Giavotto and the classical diagonal blocks of `fe` are read) and `∫ Γ1ᵀDΓ1`.
+struct PassSums {
+    rg: [[f64; NPSI]; NPSI],
+    fe: [[f64; NC]; NC],
+    f2: [[f64; 4]; 4],
+}
+
 /// The loads and fixed-field energies of the first order (module doc) and of the classical
 /// expansion (`curvature`), in one pass over the Gauss points, the ten columns of [`NC`] together;
 /// `v0` is the straight classical warping (n×4).
@@ -135,14 +158,8 @@ fn expansion_loads(
     t1: &Matrix6<f64>,
     k: &InitialCurvature,
 ) -> Loads {
-    let [k1, k2, k3] = k.as_array();
     let n = model.ndof;
-    let mut rw = Mat::<f64>::zeros(n, NPSI);
-    let mut b1 = Mat::<f64>::zeros(n, 4);
-    let mut rg = [[0.0; NPSI]; NPSI];
-    // the Giavotto block (upper triangle of columns 0..NPSI) and the classical one (NPSI..NC)
-    let mut fe = [[0.0; NC]; NC];
-    let mut f2 = [[0.0; 4]; 4];
+    let nodes = n / 3;
     // Y: the Giavotto strains, then the unit classical strains
     let mut y0 = [[0.0; NC]; NPSI];
     for i in 0..NPSI {
@@ -153,154 +170,61 @@ fn expansion_loads(
     for (q, &i) in CLASSICAL.iter().enumerate() {
         y0[i][NPSI + q] = 1.0;
     }
-    let mut xe = [[[0.0; NC]; 3]; MAX_NODES];
     let (t0, t1) = (&nonzeros(t0)[..], &nonzeros(t1)[..]);
-    for el in &model.elements {
-        let d = &el.d;
-        let nn = el.nodes.len();
-        for (a, &node) in el.nodes.iter().enumerate() {
-            for c in 0..3 {
-                let row = 3 * node + c;
-                for j in 0..NPSI {
-                    xe[a][c][j] = sol.x[(row, j)];
-                }
-                for q in 0..4 {
-                    xe[a][c][NPSI + q] = v0[(row, q)];
-                }
-            }
+    let data = PassData {
+        k: k.as_array(),
+        y0,
+        t0,
+        t1,
+    };
+    // the fields node by node (one transposition here; the element loop gathers a node's block as
+    // one copy), and the loads likewise
+    let column = |j: usize| {
+        if j < NPSI {
+            sol.x.col_as_slice(j)
+        } else {
+            v0.col_as_slice(j - NPSI)
         }
-        // the element's share of r_w and b1, [node][component][column]
-        let mut re = [[[0.0; NC]; 3]; MAX_NODES];
-        for p in &el.points {
-            let (x2, x3) = (p.x2, p.x3);
-            // the fields at the point and their in-plane derivatives, [component][column], summed over
-            // the three components' columns as one flat run (which the compiler vectorizes)
-            let (mut w, mut w2, mut w3) = ([[0.0; NC]; 3], [[0.0; NC]; 3], [[0.0; NC]; 3]);
-            for a in 0..nn {
-                let (na, [da2, da3]) = (p.n[a], p.dn[a]);
-                let x = xe[a].as_flattened();
-                let (f, f2, f3) = (
-                    w.as_flattened_mut(),
-                    w2.as_flattened_mut(),
-                    w3.as_flattened_mut(),
-                );
-                for t in 0..3 * NC {
-                    f[t] += na * x[t];
-                    f2[t] += da2 * x[t];
-                    f3[t] += da3 * x[t];
-                }
-            }
-            let (wt0, wt1) = (mix(&w, t0), mix(&w, t1));
-            // B X0 (Γ_h: w1 → 13, 12; w2 → 22, 23; w3 → 33, 23)
-            let mut bw = [[0.0; NC]; 6];
-            for j in 0..NC {
-                bw[1][j] = w2[1][j];
-                bw[2][j] = w3[2][j];
-                bw[3][j] = w3[1][j] + w2[2][j];
-                bw[4][j] = w3[0][j];
-                bw[5][j] = w2[0][j];
-            }
-            // P0 = B X0 + Γ_ε Y0 + Γ_l N X0 T0 (Γ_ε rows 11: [1, 0, 0, 0, x3, −x2], 13: [0, 0, 1, x2,
-            // 0, 0], 12: [0, 1, 0, −x3, 0, 0], `assembly::gamma_eps_rows`; Γ_l: w1' → 11, w2' → 12,
-            // w3' → 13)
-            let mut p0 = bw;
-            for j in 0..NC {
-                p0[0][j] += y0[0][j] + x3 * y0[4][j] - x2 * y0[5][j] + wt0[0][j];
-                p0[4][j] += y0[2][j] + x2 * y0[3][j] + wt0[2][j];
-                p0[5][j] += y0[1][j] - x3 * y0[3][j] + wt0[1][j];
-            }
-            // P1 = δ B X0 + Γ_R N X0 + Γ_l N X0 T1
-            let delta = x3 * k2 - x2 * k3;
-            let mut p1 = [[0.0; NC]; 6];
-            for j in 0..NC {
-                for r in 1..6 {
-                    p1[r][j] = delta * bw[r][j];
-                }
-                let rot = |c: usize| x3 * w2[c][j] - x2 * w3[c][j];
-                p1[0][j] += k1 * rot(0) - k3 * w[1][j] + k2 * w[2][j] + wt1[0][j];
-                p1[5][j] += k1 * rot(1) + k3 * w[0][j] - k1 * w[2][j] + wt1[1][j];
-                p1[4][j] += k1 * rot(2) - k2 * w[0][j] + k1 * w[1][j] + wt1[2][j];
-            }
-            let s0 = times_d(d, &p0);
-            let dp1 = times_d(d, &p1);
-            let mut s1 = dp1;
-            for r in 0..6 {
-                for j in 0..NC {
-                    s1[r][j] -= delta * s0[r][j];
-                }
-            }
-            let wt = p.weight;
-            // the two diagonal blocks: Giavotto columns with Giavotto columns, classical with classical
-            for i in 0..NC {
-                let end = if i < NPSI { NPSI } else { NC };
-                for j in i..end {
-                    let mut v = 0.0;
-                    for r in 0..6 {
-                        v += p0[r][i] * s1[r][j] + p1[r][i] * s0[r][j];
-                    }
-                    fe[i][j] += wt * v;
-                }
-            }
-            for i in 0..4 {
-                for j in i..4 {
-                    let (ci, cj) = (NPSI + i, NPSI + j);
-                    let mut v = 0.0;
-                    for r in 0..6 {
-                        v += (p1[r][ci] - delta * p0[r][ci]) * s1[r][cj];
-                    }
-                    f2[i][j] += wt * v;
-                }
-            }
-            // Γ_εᵀ Σ1, the transpose of the rows above
-            for j in 0..NPSI {
-                let (a0, a4, a5) = (wt * s1[0][j], wt * s1[4][j], wt * s1[5][j]);
-                rg[0][j] += a0;
-                rg[1][j] += a5;
-                rg[2][j] += a4;
-                rg[3][j] += x2 * a4 - x3 * a5;
-                rg[4][j] += x3 * a0;
-                rg[5][j] += -x2 * a0;
-            }
-            let (s1t0, s0t1) = (mix(&s1, t0), mix(&s0, t1));
-            // r_w = Bᵀ D P1 + Γ_Rᵀ Σ0 − Γ_lᵀ (Σ1 T0 + Σ0 T1) at this point, as the coefficients of
-            // ∂N/∂x2, ∂N/∂x3 and N per component and column (Γ_R's `x3 ∂2 − x2 ∂3` folded into the
-            // first two), so that each node costs three products
-            let (mut c2, mut c3, mut cn) = ([[0.0; NC]; 3], [[0.0; NC]; 3], [[0.0; NC]; 3]);
-            for j in 0..NC {
-                let q = |r: usize| s1t0[r][j] + s0t1[r][j];
-                let (g0, g4, g5) = (wt * s0[0][j], wt * s0[4][j], wt * s0[5][j]);
-                let dp = |r: usize| wt * dp1[r][j];
-                c2[0][j] = dp(5) + k1 * x3 * g0;
-                c3[0][j] = dp(4) - k1 * x2 * g0;
-                cn[0][j] = k3 * g5 - k2 * g4 - wt * q(0);
-                c2[1][j] = dp(1) + k1 * x3 * g5;
-                c3[1][j] = dp(3) - k1 * x2 * g5;
-                cn[1][j] = -k3 * g0 + k1 * g4 - wt * q(5);
-                c2[2][j] = dp(3) + k1 * x3 * g4;
-                c3[2][j] = dp(2) - k1 * x2 * g4;
-                cn[2][j] = k2 * g0 - k1 * g5 - wt * q(4);
-            }
-            let (c2, c3, cn) = (c2.as_flattened(), c3.as_flattened(), cn.as_flattened());
-            for a in 0..nn {
-                let (na, [da2, da3]) = (p.n[a], p.dn[a]);
-                let r = re[a].as_flattened_mut();
-                for t in 0..3 * NC {
-                    r[t] += da2 * c2[t] + da3 * c3[t] + na * cn[t];
-                }
-            }
-        }
-        for (a, &node) in el.nodes.iter().enumerate() {
+    };
+    let mut xn = vec![[0.0; W]; nodes];
+    for j in 0..NC {
+        for (x, v) in xn.iter_mut().zip(column(j).chunks_exact(3)) {
             for c in 0..3 {
-                let row = 3 * node + c;
-                for j in 0..NPSI {
-                    rw[(row, j)] += re[a][c][j];
-                }
-                for q in 0..4 {
-                    b1[(row, q)] += re[a][c][NPSI + q];
-                }
+                x[c * NC + j] = v[c];
             }
         }
     }
+    let mut rn = vec![[0.0; W]; nodes];
+    let mut sums = PassSums {
+        rg: [[0.0; NPSI]; NPSI],
+        fe: [[0.0; NC]; NC],
+        f2: [[0.0; 4]; 4],
+    };
+    for el in &model.elements {
+        // the Q8 element, the common one, with loops of constant length (the same sums in the same
+        // order)
+        let nn = el.nodes.len();
+        if nn == 8 {
+            add_element::<8>(el, 8, &xn, &mut rn, &data, &mut sums);
+        } else {
+            add_element::<MAX_NODES>(el, nn, &xn, &mut rn, &data, &mut sums);
+        }
+    }
+    let mut rw = Mat::<f64>::zeros(n, NPSI);
+    let mut b1 = Mat::<f64>::zeros(n, 4);
+    for j in 0..NC {
+        let col = if j < NPSI {
+            rw.col_as_slice_mut(j)
+        } else {
+            b1.col_as_slice_mut(j - NPSI)
+        };
+        for (r, v) in rn.iter().zip(col.chunks_exact_mut(3)) {
+            for c in 0..3 {
+                v[c] = r[c * NC + j];
+            }
+        }
+    }
+    let PassSums { rg, fe, f2 } = sums;
     let sym6 = Matrix6::from_fn(|i, j| fe[i.min(j)][i.max(j)]);
     let sym4 = |m: &dyn Fn(usize, usize) -> f64| Matrix4::from_fn(|i, j| m(i.min(j), i.max(j)));
     Loads {
@@ -312,6 +236,187 @@ fn expansion_loads(
             f2: sym4(&|i, j| f2[i][j]),
             b1,
         },
+    }
+}
+
+/// One element of [`expansion_loads`]: its `nn` (at most `N`) nodes' fields gathered from `xn`,
+/// its Gauss points' sums added to `sums` and its share of the loads to `rn`.
+#[inline(always)]
+fn add_element<const N: usize>(
+    el: &crate::model::ModelElement,
+    nn: usize,
+    xn: &[[f64; W]],
+    rn: &mut [[f64; W]],
+    data: &PassData,
+    sums: &mut PassSums,
+) {
+    let nodes = &el.nodes[..nn];
+    let mut xe = [[0.0; W]; N];
+    for (x, &node) in xe.iter_mut().zip(nodes) {
+        *x = xn[node];
+    }
+    // the element's share of r_w and b1, [node][component · column]
+    let mut re = [[0.0; W]; N];
+    for p in &el.points {
+        add_point::<N>(&el.d, p, nn, &xe, &mut re, data, sums);
+    }
+    for (r, &node) in re.iter().zip(nodes) {
+        let acc = &mut rn[node];
+        for t in 0..W {
+            acc[t] += r[t];
+        }
+    }
+}
+
+/// One Gauss point of [`expansion_loads`] (module doc, [`NC`]).
+#[inline(always)]
+fn add_point<const N: usize>(
+    d: &Matrix6<f64>,
+    p: &crate::model::QuadPoint,
+    nn: usize,
+    xe: &[[f64; W]; N],
+    re: &mut [[f64; W]; N],
+    data: &PassData,
+    sums: &mut PassSums,
+) {
+    let [k1, k2, k3] = data.k;
+    let (y0, t0, t1) = (&data.y0, data.t0, data.t1);
+    let (x2, x3) = (p.x2, p.x3);
+    // the fields at the point and their in-plane derivatives, [component][column], summed over the
+    // three components' columns as one flat run (which the compiler vectorizes)
+    let (mut w, mut w2, mut w3) = ([[0.0; NC]; 3], [[0.0; NC]; 3], [[0.0; NC]; 3]);
+    {
+        let (f, f2, f3) = (
+            w.as_flattened_mut(),
+            w2.as_flattened_mut(),
+            w3.as_flattened_mut(),
+        );
+        for a in 0..nn {
+            let (na, [da2, da3]) = (p.n[a], p.dn[a]);
+            let x = &xe[a];
+            for t in 0..W {
+                f[t] += na * x[t];
+                f2[t] += da2 * x[t];
+                f3[t] += da3 * x[t];
+            }
+        }
+    }
+    let (wt0, wt1) = (mix(&w, t0), mix(&w, t1));
+    // B X0 (Γ_h: w1 → 13, 12; w2 → 22, 23; w3 → 33, 23)
+    let mut bw = [[0.0; NC]; 6];
+    for j in 0..NC {
+        bw[1][j] = w2[1][j];
+        bw[2][j] = w3[2][j];
+        bw[3][j] = w3[1][j] + w2[2][j];
+        bw[4][j] = w3[0][j];
+        bw[5][j] = w2[0][j];
+    }
+    // P0 = B X0 + Γ_ε Y0 + Γ_l N X0 T0 (Γ_ε rows 11: [1, 0, 0, 0, x3, −x2], 13: [0, 0, 1, x2, 0, 0],
+    // 12: [0, 1, 0, −x3, 0, 0], `assembly::gamma_eps_rows`; Γ_l: w1' → 11, w2' → 12, w3' → 13)
+    let mut p0 = bw;
+    for j in 0..NC {
+        p0[0][j] += y0[0][j] + x3 * y0[4][j] - x2 * y0[5][j] + wt0[0][j];
+        p0[4][j] += y0[2][j] + x2 * y0[3][j] + wt0[2][j];
+        p0[5][j] += y0[1][j] - x3 * y0[3][j] + wt0[1][j];
+    }
+    // P1 = δ B X0 + Γ_R N X0 + Γ_l N X0 T1
+    let delta = x3 * k2 - x2 * k3;
+    let mut p1 = [[0.0; NC]; 6];
+    for j in 0..NC {
+        for r in 1..6 {
+            p1[r][j] = delta * bw[r][j];
+        }
+        let rot = |c: usize| x3 * w2[c][j] - x2 * w3[c][j];
+        p1[0][j] += k1 * rot(0) - k3 * w[1][j] + k2 * w[2][j] + wt1[0][j];
+        p1[5][j] += k1 * rot(1) + k3 * w[0][j] - k1 * w[2][j] + wt1[1][j];
+        p1[4][j] += k1 * rot(2) - k2 * w[0][j] + k1 * w[1][j] + wt1[2][j];
+    }
+    let s0 = times_d(d, &p0);
+    let dp1 = times_d(d, &p1);
+    let mut s1 = dp1;
+    for r in 0..6 {
+        for j in 0..NC {
+            s1[r][j] -= delta * s0[r][j];
+        }
+    }
+    let wt = p.weight;
+    // the two diagonal blocks, Giavotto columns with Giavotto columns and classical with classical,
+    // a row at a time (the entries below the diagonal are summed too and never read)
+    let fe = &mut sums.fe;
+    for i in 0..NPSI {
+        let mut v = [0.0; NPSI];
+        for r in 0..6 {
+            let (a, b) = (p0[r][i], p1[r][i]);
+            for j in 0..NPSI {
+                v[j] += a * s1[r][j] + b * s0[r][j];
+            }
+        }
+        for j in 0..NPSI {
+            fe[i][j] += wt * v[j];
+        }
+    }
+    for i in NPSI..NC {
+        let mut v = [0.0; 4];
+        for r in 0..6 {
+            let (a, b) = (p0[r][i], p1[r][i]);
+            for q in 0..4 {
+                v[q] += a * s1[r][NPSI + q] + b * s0[r][NPSI + q];
+            }
+        }
+        for q in 0..4 {
+            fe[i][NPSI + q] += wt * v[q];
+        }
+    }
+    for i in 0..4 {
+        let ci = NPSI + i;
+        let mut v = [0.0; 4];
+        for r in 0..6 {
+            let a = p1[r][ci] - delta * p0[r][ci];
+            for q in 0..4 {
+                v[q] += a * s1[r][NPSI + q];
+            }
+        }
+        for q in 0..4 {
+            sums.f2[i][q] += wt * v[q];
+        }
+    }
+    // Γ_εᵀ Σ1, the transpose of the rows above
+    let rg = &mut sums.rg;
+    for j in 0..NPSI {
+        let (a0, a4, a5) = (wt * s1[0][j], wt * s1[4][j], wt * s1[5][j]);
+        rg[0][j] += a0;
+        rg[1][j] += a5;
+        rg[2][j] += a4;
+        rg[3][j] += x2 * a4 - x3 * a5;
+        rg[4][j] += x3 * a0;
+        rg[5][j] += -x2 * a0;
+    }
+    let (s1t0, s0t1) = (mix(&s1, t0), mix(&s0, t1));
+    // r_w = Bᵀ D P1 + Γ_Rᵀ Σ0 − Γ_lᵀ (Σ1 T0 + Σ0 T1) at this point, as the coefficients of ∂N/∂x2,
+    // ∂N/∂x3 and N per component and column (Γ_R's `x3 ∂2 − x2 ∂3` folded into the first two), so
+    // that each node costs three products
+    let (mut c2, mut c3, mut cn) = ([[0.0; NC]; 3], [[0.0; NC]; 3], [[0.0; NC]; 3]);
+    for j in 0..NC {
+        let q = |r: usize| s1t0[r][j] + s0t1[r][j];
+        let (g0, g4, g5) = (wt * s0[0][j], wt * s0[4][j], wt * s0[5][j]);
+        let dp = |r: usize| wt * dp1[r][j];
+        c2[0][j] = dp(5) + k1 * x3 * g0;
+        c3[0][j] = dp(4) - k1 * x2 * g0;
+        cn[0][j] = k3 * g5 - k2 * g4 - wt * q(0);
+        c2[1][j] = dp(1) + k1 * x3 * g5;
+        c3[1][j] = dp(3) - k1 * x2 * g5;
+        cn[1][j] = -k3 * g0 + k1 * g4 - wt * q(5);
+        c2[2][j] = dp(3) + k1 * x3 * g4;
+        c3[2][j] = dp(2) - k1 * x2 * g4;
+        cn[2][j] = k2 * g0 - k1 * g5 - wt * q(4);
+    }
+    let (c2, c3, cn) = (c2.as_flattened(), c3.as_flattened(), cn.as_flattened());
+    for a in 0..nn {
+        let (na, [da2, da3]) = (p.n[a], p.dn[a]);
+        let r = &mut re[a];
+        for t in 0..W {
+            r[t] += da2 * c2[t] + da3 * c3[t] + na * cn[t];
+        }
     }
 }
 
@@ -328,7 +433,13 @@ fn pattern_products2(
     debug_assert_eq!(cp, m.symbolic().col_ptr());
     let (cv, mv) = (c.val(), m.val());
     let n = a.nrows();
-    let rows = |x: &Mat<f64>| -> Vec<[f64; 2]> { (0..n).map(|i| [x[(i, 0)], x[(i, 1)]]).collect() };
+    let rows = |x: &Mat<f64>| -> Vec<[f64; 2]> {
+        x.col_as_slice(0)
+            .iter()
+            .zip(x.col_as_slice(1))
+            .map(|(&u, &v)| [u, v])
+            .collect()
+    };
     let (ar, br) = (rows(a), rows(b));
     let mut cta = vec![[0.0; 2]; n];
     let mut skew = vec![[0.0; 2]; n];
@@ -419,8 +530,8 @@ pub struct Expansion {
 /// The expansion of the section with the straight matrices `m`, factorization `sys`, straight
 /// Giavotto solution `sol` and classical warping `v0` (n×4), for the initial curvature `k`: ONE pass
 /// over the Gauss points for the first-order 6x6 and the classical expansion together ([`NC`]), then
-/// the classical expansion's constrained solve (`curvature`) and the first order's (below), four
-/// right-hand sides each.
+/// ONE pass through the straight factor for the classical expansion's constrained solve
+/// (`curvature`, four right-hand sides) and the first order's (below, four).
 ///
 /// Errors: `singular_stiffness` when the straight slice's mode/constraint Gram matrix is singular
 /// (a degenerate mesh the straight analysis would already have refused).
@@ -435,14 +546,92 @@ pub fn expansion(
     let t0 = equilibrium(&zero());
     let t1 = equilibrium(k) - t0;
     let loads = expansion_loads(model, sol, v0, &t0, &t1, k);
-    let first = first_order_compliance(model, m, sys, sol, &loads, &t0)?;
-    let (a1, a2) = second_order(&loads.classical, |b| sys.solve_classical(b));
+    let proj = ModeProjection::new(m)?;
+    let rhs = first_order_loads(m, sol, &loads, &proj);
+    let (dv, (du, dpsi)) =
+        sys.solve_classical_and_giavotto(&warping_load(&loads.classical), &rhs.f4, &rhs.g4);
+    let first = first_order_compliance(m, sol, &loads, &t0, &proj, rhs, &du, &dpsi);
+    let (a1, a2) = second_order_of(&loads.classical, &dv);
     Ok(Expansion { first, a1, a2 })
 }
 
+/// The first order's loads before its solve (module doc, [`first_order_compliance`]).
+struct FirstOrderLoads {
+    /// The loads `b_j = (f_j, g_j)` of the straight operator for the fields of order 1, the
+    /// columns `F1`, `M1`, `M2`, `M3` projected (the force columns `F2`, `F3` are completed and
+    /// projected after the solve).
+    f: Mat<f64>,
+    g: Matrix6<f64>,
+    /// The largest removed component along the modes so far.
+    incompatibility: f64,
+    /// `X0` of the columns `M2`, `M3`.
+    x0m: Mat<f64>,
+    /// The four right-hand sides of the solve: the columns `M2`, `M3` of `(f, g)` (forward) and
+    /// `a_m = (C X0_m, Lᵀ X0_m)` (adjoint).
+    f4: Mat<f64>,
+    g4: Mat<f64>,
+}
+
+/// The first order's loads and the four right-hand sides of its solve ([`FirstOrderLoads`]).
+fn first_order_loads(
+    m: &SectionMatrices,
+    sol: &GiavottoSolution,
+    loads: &Loads,
+    proj: &ModeProjection,
+) -> FirstOrderLoads {
+    let x0 = &sol.x;
+    let n = x0.nrows();
+    let mut f = Mat::<f64>::zeros(n, NPSI);
+    for j in 0..NPSI {
+        for (o, r) in f
+            .col_as_slice_mut(j)
+            .iter_mut()
+            .zip(loads.rw.col_as_slice(j))
+        {
+            *o = -r;
+        }
+    }
+    let g = -loads.rg;
+    let mut incompatibility: f64 = 0.0;
+    for j in [0, 3, 4, 5] {
+        incompatibility = incompatibility.max(proj.project(&mut f, &g, j));
+    }
+    let mut x0m = Mat::<f64>::zeros(n, 2);
+    for q in 0..2 {
+        x0m.col_as_slice_mut(q)
+            .copy_from_slice(x0.col_as_slice(4 + q));
+    }
+    // the right-hand sides: X1, Y1 of the columns M2, M3 (forward) and K⁺ a_m for m = M2, M3
+    // (adjoint)
+    let mut f4 = Mat::<f64>::zeros(n, 4);
+    for q in 0..2 {
+        f4.col_as_slice_mut(q)
+            .copy_from_slice(f.col_as_slice(4 + q));
+    }
+    let mut cx0 = Mat::<f64>::zeros(n, 2);
+    spmm_add(&m.c, &x0m, &mut cx0);
+    for q in 0..2 {
+        f4.col_as_slice_mut(2 + q)
+            .copy_from_slice(cx0.col_as_slice(q));
+    }
+    let g4 = Mat::<f64>::from_fn(NPSI, 4, |i, q| match q {
+        0 | 1 => g[(i, 4 + q)],
+        _ => dot_cols(&m.l, i, &x0m, q - 2),
+    });
+    FirstOrderLoads {
+        f,
+        g,
+        incompatibility,
+        x0m,
+        f4,
+        g4,
+    }
+}
+
 /// The first-order change of the 6x6 compliance (module doc) of the section with the straight
-/// matrices `m`, factorization `sys` and straight Giavotto solution `sol`, from the loads of the
-/// pass over the Gauss points: ONE solve with the straight factorization, four right-hand sides.
+/// matrices `m` and straight Giavotto solution `sol`, from the loads of the pass over the Gauss
+/// points and the responses `(du, dpsi)` of the straight operator to the four right-hand sides of
+/// [`first_order_loads`].
 ///
 /// The fields' share `S = Z0ᵀ H Ẑ1` is evaluated without most of the fields (§2.13): with the
 /// first-order equations, `S = −X0ᵀ r_w − Y0ᵀ r_g + V T0 + T0ᵀ V`, `V = X0ᵀ (Cᵀ X1 + M X1 T0 + L Y1)`,
@@ -451,48 +640,41 @@ pub fn expansion(
 /// symmetry of the pinned-gauge inverse `K⁺`, `V[m, j] = (K⁺ a_m)ᵀ b_j` for the projected load `b_j`
 /// of column `j` and `a_m = (C X0_m, Lᵀ X0_m)`: two adjoint right-hand sides, plus the moment columns'
 /// `X1 T0` terms in the force columns).
-///
-/// Errors: `singular_stiffness` when the straight slice's mode/constraint Gram matrix is singular
-/// (a degenerate mesh the straight analysis would already have refused).
+#[allow(clippy::too_many_arguments)]
 fn first_order_compliance(
-    model: &SectionModel,
     m: &SectionMatrices,
-    sys: &SaddleSystem,
     sol: &GiavottoSolution,
     loads: &Loads,
     t0: &Matrix6<f64>,
-) -> Result<FirstOrder, SectionError> {
-    let n = model.ndof;
+    proj: &ModeProjection,
+    rhs: FirstOrderLoads,
+    du: &Mat<f64>,
+    dpsi: &Mat<f64>,
+) -> FirstOrder {
     let (rw, rg, fe, t0) = (&loads.rw, loads.rg, loads.fe, *t0);
-    let proj = ModeProjection::new(m)?;
     let x0 = &sol.x;
-    // the loads b_j = (f_j, g_j) of the straight operator for the fields of order 1, projected
-    let mut f = Mat::<f64>::from_fn(n, NPSI, |i, j| -rw[(i, j)]);
-    let mut g = -rg;
-    let mut incompatibility: f64 = 0.0;
-    for j in [0, 3, 4, 5] {
-        incompatibility = incompatibility.max(proj.project(&mut f, &g, j));
-    }
-    // one solve: X1, Y1 of the columns M2, M3 (forward) and K⁺ a_m for m = M2, M3 (adjoint)
-    let x0m = Mat::<f64>::from_fn(n, 2, |i, q| x0[(i, 4 + q)]);
-    let mut cx0 = Mat::<f64>::zeros(n, 2);
-    spmm_add(&m.c, &x0m, &mut cx0);
-    let rhs_f = Mat::<f64>::from_fn(n, 4, |i, q| match q {
-        0 | 1 => f[(i, 4 + q)],
-        _ => cx0[(i, q - 2)],
-    });
-    let rhs_g = Mat::<f64>::from_fn(NPSI, 4, |i, q| match q {
-        0 | 1 => g[(i, 4 + q)],
-        _ => dot_cols(&m.l, i, &x0m, q - 2),
-    });
-    let (du, dpsi) = sys.solve_giavotto(&rhs_f, &rhs_g);
+    let n = x0.nrows();
+    let FirstOrderLoads {
+        mut f,
+        mut g,
+        mut incompatibility,
+        x0m,
+        ..
+    } = rhs;
     // X1 T0 and Y1 T0: columns 1 (−M3) and 2 (M2) of the moment columns
-    let xt = Mat::<f64>::from_fn(n, 2, |i, q| if q == 0 { -du[(i, 1)] } else { du[(i, 0)] });
+    let mut xt = Mat::<f64>::zeros(n, 2);
+    let mut x1m = Mat::<f64>::zeros(n, 2);
+    for (o, d) in xt.col_as_slice_mut(0).iter_mut().zip(du.col_as_slice(1)) {
+        *o = -d;
+    }
+    xt.col_as_slice_mut(1).copy_from_slice(du.col_as_slice(0));
+    for q in 0..2 {
+        x1m.col_as_slice_mut(q).copy_from_slice(du.col_as_slice(q));
+    }
     let yt: [[f64; NPSI]; 2] = std::array::from_fn(|q| {
         std::array::from_fn(|i| if q == 0 { -dpsi[(i, 1)] } else { dpsi[(i, 0)] })
     });
     // the force columns' loads: their own plus the moment columns' T0 terms
-    let x1m = Mat::<f64>::from_fn(n, 2, |i, q| du[(i, q)]);
     let [ctx1, skew, mxt] = pattern_products2(&m.c, &m.m, &x1m, &xt);
     for (q, j) in [1usize, 2].into_iter().enumerate() {
         for i in 0..NPSI {
@@ -530,7 +712,7 @@ fn first_order_compliance(
     }
     for q in 0..2 {
         for j in 0..NPSI {
-            let mut val = dot_cols(&du, 2 + q, &f, j)
+            let mut val = dot_cols(du, 2 + q, &f, j)
                 + (0..NPSI).map(|i| dpsi[(i, 2 + q)] * g[(i, j)]).sum::<f64>();
             if j == 1 || j == 2 {
                 val += x0m
@@ -546,10 +728,10 @@ fn first_order_compliance(
     let xr = Matrix6::from_fn(|i, j| dot_cols(x0, i, rw, j));
     let s = -xr - sol.y.transpose() * rg + v * t0 + t0.transpose() * v;
     let f1 = fe + s + s.transpose();
-    Ok(FirstOrder {
+    FirstOrder {
         compliance: (f1 + f1.transpose()) * 0.5,
         incompatibility,
-    })
+    }
 }
 
 fn zero() -> InitialCurvature {

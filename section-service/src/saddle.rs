@@ -337,10 +337,18 @@ impl SaddleSystem {
         } else {
             self.solve_pinned(f)
         };
+        let psi = self.giavotto_strains(&mut u, g);
+        (u, psi)
+    }
+
+    /// The classical `ψ` of [`SaddleSystem::solve_giavotto`] from the pinned response `u = Ē⁻¹f` to
+    /// its warping load, and `u` corrected by them (`u −= Ē⁻¹R_cl ψ_cl`).
+    fn giavotto_strains(&self, u: &mut Mat<f64>, g: &Mat<f64>) -> Mat<f64> {
+        let k = u.ncols();
         let mut psi = Mat::<f64>::zeros(NPSI, k);
         for col in 0..k {
             let rhs = nalgebra::Vector4::from_fn(|i, _| {
-                g[(CLASSICAL[i], col)] - dot_cols(&self.r_cl, i, &u, col)
+                g[(CLASSICAL[i], col)] - dot_cols(&self.r_cl, i, u, col)
             });
             let pc = self.a_cl_inv * rhs;
             for i in 0..4 {
@@ -351,7 +359,7 @@ impl SaddleSystem {
                 *ur -= z[0][r] * pc[0] + z[1][r] * pc[1] + z[2][r] * pc[2] + z[3][r] * pc[3];
             }
         }
-        (u, psi)
+        psi
     }
 
     /// Classical warping: solve `E v + D4 μ = b` with `D4ᵀ v = 0` (the 4 area-weighted null-mode
@@ -362,20 +370,63 @@ impl SaddleSystem {
     /// first-order right-hand side is not): `μ = (rᵀD4)⁻¹ rᵀ b` absorbs its null-mode part, the rest is
     /// solved in the pinned gauge and the null-mode part of `v` is then fixed by `D4ᵀ v = 0`.
     pub fn solve_classical(&self, b: &Mat<f64>) -> Mat<f64> {
-        let k = b.ncols();
+        let mut v = self.solve_pinned(&self.classical_load(b));
+        self.classical_gauge(&mut v);
+        v
+    }
+
+    /// [`SaddleSystem::solve_classical`] of `b` and [`SaddleSystem::solve_giavotto`] of `(f, g)` with
+    /// one pass through the triangular solves for all their columns (the factor's traversal costs
+    /// about as much as two columns whatever their number); the same results, to round-off.
+    pub(crate) fn solve_classical_and_giavotto(
+        &self,
+        b: &Mat<f64>,
+        f: &Mat<f64>,
+        g: &Mat<f64>,
+    ) -> (Mat<f64>, (Mat<f64>, Mat<f64>)) {
+        let (kb, kf) = (b.ncols(), f.ncols());
+        let bb = self.classical_load(b);
+        let mut both = Mat::<f64>::zeros(self.n, kb + kf);
+        for q in 0..kb {
+            both.col_as_slice_mut(q).copy_from_slice(bb.col_as_slice(q));
+        }
+        for q in 0..kf {
+            both.col_as_slice_mut(kb + q)
+                .copy_from_slice(f.col_as_slice(q));
+        }
+        let x = self.solve_pinned(&both);
+        let mut v = Mat::<f64>::zeros(self.n, kb);
+        let mut u = Mat::<f64>::zeros(self.n, kf);
+        for q in 0..kb {
+            v.col_as_slice_mut(q).copy_from_slice(x.col_as_slice(q));
+        }
+        for q in 0..kf {
+            u.col_as_slice_mut(q)
+                .copy_from_slice(x.col_as_slice(kb + q));
+        }
+        self.classical_gauge(&mut v);
+        let psi = self.giavotto_strains(&mut u, g);
+        (v, (u, psi))
+    }
+
+    /// The load of [`SaddleSystem::solve_classical`]'s pinned solve: `b − D4 μ`, `μ = (rᵀD4)⁻¹ rᵀ b`.
+    fn classical_load(&self, b: &Mat<f64>) -> Mat<f64> {
         let mut bb = b.clone();
-        for col in 0..k {
+        for col in 0..b.ncols() {
             let rb = nalgebra::Vector4::from_fn(|q, _| dot_cols(&self.modes, q, b, col));
             let mu = self.rt_d4_inv * rb;
             sub_comb4(&mut bb, col, &self.constraints, &mu);
         }
-        let mut v = self.solve_pinned(&bb);
-        for col in 0..k {
-            let d4v = nalgebra::Vector4::from_fn(|q, _| dot_cols(&self.constraints, q, &v, col));
+        bb
+    }
+
+    /// The null-mode part of a pinned classical response fixed by `D4ᵀ v = 0`.
+    fn classical_gauge(&self, v: &mut Mat<f64>) {
+        for col in 0..v.ncols() {
+            let d4v = nalgebra::Vector4::from_fn(|q, _| dot_cols(&self.constraints, q, v, col));
             let alpha = self.d4t_r_inv * d4v;
-            sub_comb4(&mut v, col, &self.modes, &alpha);
+            sub_comb4(v, col, &self.modes, &alpha);
         }
-        v
     }
 }
 
