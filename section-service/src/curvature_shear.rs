@@ -32,7 +32,7 @@
 //! size is returned as a check.
 // Index loops over small fixed arrays (strain rows, columns, components) read as the equations do.
 #![allow(clippy::needless_range_loop)]
-use crate::assembly::{spmm_add, PatternMatrix, SectionMatrices, NPSI};
+use crate::assembly::{PatternMatrix, SectionMatrices, NPSI};
 use crate::curvature::{second_order_of, warping_load};
 use crate::curved_shear::equilibrium;
 use crate::dense::dot_cols;
@@ -68,19 +68,40 @@ const NC: usize = NPSI + 4;
 
 type Block = [[f64; NC]; 6];
 
-/// `D m` for a 6x6 `D` and a 6-row block.
+/// The nonzero entries `(r, s, d_rs)` of an element's 6x6 `D` in row-major order (an isotropic or
+/// orthotropic material has 12 of 36), found once per element rather than at every product.
+struct DNonzeros {
+    len: usize,
+    entries: [(usize, usize, f64); 36],
+}
+
+impl DNonzeros {
+    fn of(d: &Matrix6<f64>) -> Self {
+        let mut out = DNonzeros {
+            len: 0,
+            entries: [(0, 0, 0.0); 36],
+        };
+        for r in 0..6 {
+            for s in 0..6 {
+                let drs = d[(r, s)];
+                if drs != 0.0 {
+                    out.entries[out.len] = (r, s, drs);
+                    out.len += 1;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// `D m` for a 6x6 `D` given by its [`DNonzeros`] and a 6-row block (each entry summed over `s` in
+/// order, the zeros of `D` left out).
 #[inline(always)]
-fn times_d(d: &Matrix6<f64>, m: &Block) -> Block {
+fn times_d(d: &DNonzeros, m: &Block) -> Block {
     let mut out = [[0.0; NC]; 6];
-    for r in 0..6 {
-        for s in 0..6 {
-            let drs = d[(r, s)];
-            if drs == 0.0 {
-                continue;
-            }
-            for q in 0..NC {
-                out[r][q] += drs * m[s][q];
-            }
+    for &(r, s, drs) in &d.entries[..d.len] {
+        for q in 0..NC {
+            out[r][q] += drs * m[s][q];
         }
     }
     out
@@ -100,14 +121,26 @@ fn nonzeros(t: &Matrix6<f64>) -> Vec<(usize, usize, f64)> {
 }
 
 /// `m t` on the six Giavotto columns, `t` given by its [`nonzeros`] (the classical columns have no
-/// `T` terms and stay zero): for a block of strain rows (`R` = 6) or of warping components at a
-/// point (`R` = 3).
+/// `T` terms and stay zero), for the warping components at a point.
 #[inline(always)]
-fn mix<const R: usize>(m: &[[f64; NC]; R], t: &[(usize, usize, f64)]) -> [[f64; NC]; R] {
-    let mut out = [[0.0; NC]; R];
+fn mix(m: &[[f64; NC]; 3], t: &[(usize, usize, f64)]) -> [[f64; NC]; 3] {
+    let mut out = [[0.0; NC]; 3];
     for &(i, j, c) in t {
-        for r in 0..R {
+        for r in 0..3 {
             out[r][j] += m[r][i] * c;
+        }
+    }
+    out
+}
+
+/// The rows of `m t` that `Γ_l` reads (`11`, `12`, `13`: Voigt rows 0, 5, 4, in the order of the
+/// warping components `w1`, `w2`, `w3`), `t` given by its [`nonzeros`] on the Giavotto columns.
+#[inline(always)]
+fn mix_gamma_l(m: &Block, t: &[(usize, usize, f64)]) -> [[f64; NC]; 3] {
+    let mut out = [[0.0; NC]; 3];
+    for &(i, j, c) in t {
+        for (o, r) in out.iter_mut().zip([0, 5, 4]) {
+            o[j] += m[r][i] * c;
         }
     }
     out
@@ -118,6 +151,9 @@ fn mix<const R: usize>(m: &[[f64; NC]; R], t: &[(usize, usize, f64)]) -> [[f64; 
 struct Loads {
     /// `r_w`, n×6.
     rw: Mat<f64>,
+    /// `C X0_m` for the moment columns `m = M2, M3` (n×2, `k`-free), the warping part of the
+    /// adjoint right-hand sides ([`first_order_compliance`]), summed in the same pass.
+    cx0: Mat<f64>,
     /// `r_g`.
     rg: Matrix6<f64>,
     /// `∫ P0ᵀΣ1 + P1ᵀΣ0` of the Giavotto columns.
@@ -139,8 +175,9 @@ struct PassData<'a> {
     t1: &'a [(usize, usize, f64)],
 }
 
-/// The pass's sums that are not warping loads: `r_g`, the fixed-field energies (the upper
-/// triangles of the Giavotto and the classical diagonal blocks of `fe` are read) and `∫ Γ1ᵀDΓ1`.
+/// The pass's sums that are not warping loads: `r_g`, the fixed-field energies as
+/// `G = ∫ Σ0ᵀ (P1 − δ/2 P0)` (their Giavotto and classical diagonal blocks are `G + Gᵀ`, [`add_point`])
+/// and `∫ Γ1ᵀDΓ1`.
 struct PassSums {
     rg: [[f64; NPSI]; NPSI],
     fe: [[f64; NC]; NC],
@@ -195,21 +232,13 @@ fn expansion_loads(
         }
     }
     let mut rn = vec![[0.0; W]; nodes];
+    let mut cn = vec![[0.0; 6]; nodes];
     let mut sums = PassSums {
         rg: [[0.0; NPSI]; NPSI],
         fe: [[0.0; NC]; NC],
         f2: [[0.0; 4]; 4],
     };
-    for el in &model.elements {
-        // the Q8 element, the common one, with loops of constant length (the same sums in the same
-        // order)
-        let nn = el.nodes.len();
-        if nn == 8 {
-            add_element::<8>(el, 8, &xn, &mut rn, &data, &mut sums);
-        } else {
-            add_element::<MAX_NODES>(el, nn, &xn, &mut rn, &data, &mut sums);
-        }
-    }
+    add_elements(&model.elements, &xn, (&mut rn, &mut cn), &data, &mut sums);
     let mut rw = Mat::<f64>::zeros(n, NPSI);
     let mut b1 = Mat::<f64>::zeros(n, 4);
     for j in 0..NC {
@@ -224,18 +253,82 @@ fn expansion_loads(
             }
         }
     }
+    let mut cx0 = Mat::<f64>::zeros(n, 2);
+    for q in 0..2 {
+        for (c, v) in cn.iter().zip(cx0.col_as_slice_mut(q).chunks_exact_mut(3)) {
+            for k in 0..3 {
+                v[k] = c[2 * k + q];
+            }
+        }
+    }
     let PassSums { rg, fe, f2 } = sums;
-    let sym6 = Matrix6::from_fn(|i, j| fe[i.min(j)][i.max(j)]);
+    // fe holds G of add_point: the energies are G + Gᵀ
+    let sym6 = Matrix6::from_fn(|i, j| fe[i][j] + fe[j][i]);
     let sym4 = |m: &dyn Fn(usize, usize) -> f64| Matrix4::from_fn(|i, j| m(i.min(j), i.max(j)));
     Loads {
         rw,
+        cx0,
         rg: Matrix6::from_fn(|i, j| rg[i][j]),
         fe: sym6,
         classical: crate::curvature::ClassicalLoads {
-            a1: sym4(&|i, j| fe[NPSI + i][NPSI + j]),
+            a1: Matrix4::from_fn(|i, j| fe[NPSI + i][NPSI + j] + fe[NPSI + j][NPSI + i]),
             f2: sym4(&|i, j| f2[i][j]),
             b1,
         },
+    }
+}
+
+/// The element loop of [`expansion_loads`]. Its arithmetic is rows of ten columns (and runs of 30)
+/// of independent multiplies and adds: on a CPU with AVX it runs compiled for AVX, four lanes
+/// instead of two, with the same operations in the same order on each entry (no fused multiply-add,
+/// no reassociation), so both paths give the same bits.
+fn add_elements(
+    elements: &[crate::model::ModelElement],
+    xn: &[[f64; W]],
+    (rn, cn): (&mut [[f64; W]], &mut [[f64; 6]]),
+    data: &PassData,
+    sums: &mut PassSums,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: `add_elements_avx` needs AVX only, which the CPU has (checked just above).
+        unsafe { add_elements_avx(elements, xn, (rn, cn), data, sums) };
+        return;
+    }
+    add_elements_any(elements, xn, (rn, cn), data, sums);
+}
+
+/// [`add_elements_any`] compiled for AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn add_elements_avx(
+    elements: &[crate::model::ModelElement],
+    xn: &[[f64; W]],
+    (rn, cn): (&mut [[f64; W]], &mut [[f64; 6]]),
+    data: &PassData,
+    sums: &mut PassSums,
+) {
+    add_elements_any(elements, xn, (rn, cn), data, sums);
+}
+
+/// The element loop of [`expansion_loads`] for any CPU (inlined into [`add_elements_avx`]).
+#[inline(always)]
+fn add_elements_any(
+    elements: &[crate::model::ModelElement],
+    xn: &[[f64; W]],
+    (rn, cn): (&mut [[f64; W]], &mut [[f64; 6]]),
+    data: &PassData,
+    sums: &mut PassSums,
+) {
+    for el in elements {
+        // the Q8 element, the common one, with loops of constant length (the same sums in the same
+        // order)
+        let nn = el.nodes.len();
+        if nn == 8 {
+            add_element::<8>(el, 8, xn, (&mut *rn, &mut *cn), data, sums);
+        } else {
+            add_element::<MAX_NODES>(el, nn, xn, (&mut *rn, &mut *cn), data, sums);
+        }
     }
 }
 
@@ -246,7 +339,7 @@ fn add_element<const N: usize>(
     el: &crate::model::ModelElement,
     nn: usize,
     xn: &[[f64; W]],
-    rn: &mut [[f64; W]],
+    (rn, cn): (&mut [[f64; W]], &mut [[f64; 6]]),
     data: &PassData,
     sums: &mut PassSums,
 ) {
@@ -257,13 +350,19 @@ fn add_element<const N: usize>(
     }
     // the element's share of r_w and b1, [node][component · column]
     let mut re = [[0.0; W]; N];
+    let mut ce = [[0.0; 6]; N];
+    let d = DNonzeros::of(&el.d);
     for p in &el.points {
-        add_point::<N>(&el.d, p, nn, &xe, &mut re, data, sums);
+        add_point::<N>(&d, p, nn, &xe, (&mut re, &mut ce), data, sums);
     }
-    for (r, &node) in re.iter().zip(nodes) {
+    for ((r, c), &node) in re.iter().zip(&ce).zip(nodes) {
         let acc = &mut rn[node];
         for t in 0..W {
             acc[t] += r[t];
+        }
+        let acc = &mut cn[node];
+        for t in 0..6 {
+            acc[t] += c[t];
         }
     }
 }
@@ -271,11 +370,11 @@ fn add_element<const N: usize>(
 /// One Gauss point of [`expansion_loads`] (module doc, [`NC`]).
 #[inline(always)]
 fn add_point<const N: usize>(
-    d: &Matrix6<f64>,
+    d: &DNonzeros,
     p: &crate::model::QuadPoint,
     nn: usize,
     xe: &[[f64; W]; N],
-    re: &mut [[f64; W]; N],
+    (re, ce): (&mut [[f64; W]; N], &mut [[f64; 6]; N]),
     data: &PassData,
     sums: &mut PassSums,
 ) {
@@ -340,15 +439,23 @@ fn add_point<const N: usize>(
         }
     }
     let wt = p.weight;
-    // the two diagonal blocks, Giavotto columns with Giavotto columns and classical with classical,
-    // a row at a time (the entries below the diagonal are summed too and never read)
+    // the two diagonal blocks, Giavotto columns with Giavotto columns and classical with classical:
+    // with `D` symmetric `P0ᵀ D P1 = Σ0ᵀ P1`, so `P0ᵀΣ1 + P1ᵀΣ0 = G + Gᵀ` with
+    // `G = Σ0ᵀ (P1 − δ/2 P0)`, one product per entry instead of two; `G` summed a row at a time
+    let hd = 0.5 * delta;
+    let mut q = [[0.0; NC]; 6];
+    for r in 0..6 {
+        for j in 0..NC {
+            q[r][j] = p1[r][j] - hd * p0[r][j];
+        }
+    }
     let fe = &mut sums.fe;
     for i in 0..NPSI {
         let mut v = [0.0; NPSI];
         for r in 0..6 {
-            let (a, b) = (p0[r][i], p1[r][i]);
+            let a = s0[r][i];
             for j in 0..NPSI {
-                v[j] += a * s1[r][j] + b * s0[r][j];
+                v[j] += a * q[r][j];
             }
         }
         for j in 0..NPSI {
@@ -358,13 +465,13 @@ fn add_point<const N: usize>(
     for i in NPSI..NC {
         let mut v = [0.0; 4];
         for r in 0..6 {
-            let (a, b) = (p0[r][i], p1[r][i]);
-            for q in 0..4 {
-                v[q] += a * s1[r][NPSI + q] + b * s0[r][NPSI + q];
+            let a = s0[r][i];
+            for c in 0..4 {
+                v[c] += a * q[r][NPSI + c];
             }
         }
-        for q in 0..4 {
-            fe[i][NPSI + q] += wt * v[q];
+        for c in 0..4 {
+            fe[i][NPSI + c] += wt * v[c];
         }
     }
     for i in 0..4 {
@@ -391,13 +498,13 @@ fn add_point<const N: usize>(
         rg[4][j] += x3 * a0;
         rg[5][j] += -x2 * a0;
     }
-    let (s1t0, s0t1) = (mix(&s1, t0), mix(&s0, t1));
+    let (s1t0, s0t1) = (mix_gamma_l(&s1, t0), mix_gamma_l(&s0, t1));
     // r_w = Bᵀ D P1 + Γ_Rᵀ Σ0 − Γ_lᵀ (Σ1 T0 + Σ0 T1) at this point, as the coefficients of ∂N/∂x2,
     // ∂N/∂x3 and N per component and column (Γ_R's `x3 ∂2 − x2 ∂3` folded into the first two), so
     // that each node costs three products
     let (mut c2, mut c3, mut cn) = ([[0.0; NC]; 3], [[0.0; NC]; 3], [[0.0; NC]; 3]);
     for j in 0..NC {
-        let q = |r: usize| s1t0[r][j] + s0t1[r][j];
+        let q = |c: usize| s1t0[c][j] + s0t1[c][j];
         let (g0, g4, g5) = (wt * s0[0][j], wt * s0[4][j], wt * s0[5][j]);
         let dp = |r: usize| wt * dp1[r][j];
         c2[0][j] = dp(5) + k1 * x3 * g0;
@@ -405,12 +512,42 @@ fn add_point<const N: usize>(
         cn[0][j] = k3 * g5 - k2 * g4 - wt * q(0);
         c2[1][j] = dp(1) + k1 * x3 * g5;
         c3[1][j] = dp(3) - k1 * x2 * g5;
-        cn[1][j] = -k3 * g0 + k1 * g4 - wt * q(5);
+        cn[1][j] = -k3 * g0 + k1 * g4 - wt * q(1);
         c2[2][j] = dp(3) + k1 * x3 * g4;
         c3[2][j] = dp(2) - k1 * x2 * g4;
-        cn[2][j] = k2 * g0 - k1 * g5 - wt * q(4);
+        cn[2][j] = k2 * g0 - k1 * g5 - wt * q(2);
+    }
+    // C X0_m = ∫ (Γ_h N)ᵀ D Γ_l N X0_m for the moment columns M2, M3 (Γ_l: w1' → 11, w2' → 12,
+    // w3' → 13), as the coefficients of ∂N/∂x2 and ∂N/∂x3 per [component][column]
+    let mut lx = [[0.0; 2]; 6];
+    for m in 0..2 {
+        lx[0][m] = w[0][4 + m];
+        lx[5][m] = w[1][4 + m];
+        lx[4][m] = w[2][4 + m];
+    }
+    let mut sl = [[0.0; 2]; 6];
+    for &(r, s, drs) in &d.entries[..d.len] {
+        for m in 0..2 {
+            sl[r][m] += drs * lx[s][m];
+        }
+    }
+    let (mut e2, mut e3) = ([0.0; 6], [0.0; 6]);
+    for m in 0..2 {
+        e2[m] = wt * sl[5][m];
+        e3[m] = wt * sl[4][m];
+        e2[2 + m] = wt * sl[1][m];
+        e3[2 + m] = wt * sl[3][m];
+        e2[4 + m] = wt * sl[3][m];
+        e3[4 + m] = wt * sl[2][m];
     }
     let (c2, c3, cn) = (c2.as_flattened(), c3.as_flattened(), cn.as_flattened());
+    for a in 0..nn {
+        let [da2, da3] = p.dn[a];
+        let c = &mut ce[a];
+        for t in 0..6 {
+            c[t] += da2 * e2[t] + da3 * e3[t];
+        }
+    }
     for a in 0..nn {
         let (na, [da2, da3]) = (p.n[a], p.dn[a]);
         let r = &mut re[a];
@@ -608,11 +745,9 @@ fn first_order_loads(
         f4.col_as_slice_mut(q)
             .copy_from_slice(f.col_as_slice(4 + q));
     }
-    let mut cx0 = Mat::<f64>::zeros(n, 2);
-    spmm_add(&m.c, &x0m, &mut cx0);
     for q in 0..2 {
         f4.col_as_slice_mut(2 + q)
-            .copy_from_slice(cx0.col_as_slice(q));
+            .copy_from_slice(loads.cx0.col_as_slice(q));
     }
     let g4 = Mat::<f64>::from_fn(NPSI, 4, |i, q| match q {
         0 | 1 => g[(i, 4 + q)],
@@ -768,7 +903,7 @@ pub fn expansion_compliance(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::assembly::{assemble, spmm_t_add};
+    use crate::assembly::{assemble, spmm_add, spmm_t_add};
     use crate::giavotto::giavotto;
     use crate::mesh_gen::{self, ElementKind};
 
