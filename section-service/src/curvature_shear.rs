@@ -290,12 +290,30 @@ fn add_elements(
     sums: &mut PassSums,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
+    if std::arch::is_x86_feature_detected!("avx") && !portable_only() {
         // SAFETY: `add_elements_avx` needs AVX only, which the CPU has (checked just above).
         unsafe { add_elements_avx(elements, xn, (rn, cn), data, sums) };
         return;
     }
     add_elements_any(elements, xn, (rn, cn), data, sums);
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests only: this thread takes the portable element loop even on a CPU with AVX.
+    static PORTABLE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+#[cfg(test)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+fn portable_only() -> bool {
+    PORTABLE_ONLY.with(|c| c.get())
+}
+
+#[cfg(not(test))]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+fn portable_only() -> bool {
+    false
 }
 
 /// [`add_elements_any`] compiled for AVX.
@@ -1108,6 +1126,40 @@ mod tests {
         let sol = giavotto(&m, &sys);
         let v0 = sys.zeroth_order_warping();
         (model, m, sys, sol, v0)
+    }
+
+    /// The element loop compiled for AVX and the portable one give the same bits: every entry sees the
+    /// same operations in the same order (no fused multiply-add, no reassociation), on the coupled
+    /// section with all three components of `k`. (Without AVX both runs take the portable loop.)
+    #[test]
+    fn the_avx_and_the_portable_element_loops_agree_bit_for_bit() {
+        let (model, _, _, sol, v0) = coupled_section();
+        let k = InitialCurvature {
+            k1: 2.0,
+            k2: -1.5,
+            k3: 1.0,
+        };
+        let t0 = equilibrium(&zero());
+        let t1 = equilibrium(&k) - t0;
+        let fast = expansion_loads(&model, &sol, &v0, &t0, &t1, &k);
+        PORTABLE_ONLY.with(|c| c.set(true));
+        let portable = expansion_loads(&model, &sol, &v0, &t0, &t1, &k);
+        PORTABLE_ONLY.with(|c| c.set(false));
+        let bits = |m: &Mat<f64>| -> Vec<u64> {
+            (0..m.ncols())
+                .flat_map(|j| m.col_as_slice(j).iter().map(|v| v.to_bits()))
+                .collect()
+        };
+        let small = |m: &[f64]| -> Vec<u64> { m.iter().map(|v| v.to_bits()).collect() };
+        assert!(bits(&fast.rw).iter().any(|&b| b != 0));
+        assert_eq!(bits(&fast.rw), bits(&portable.rw));
+        assert_eq!(bits(&fast.cx0), bits(&portable.cx0));
+        let (fc, pc) = (&fast.classical, &portable.classical);
+        assert_eq!(bits(&fc.b1), bits(&pc.b1));
+        assert_eq!(small(fast.rg.as_slice()), small(portable.rg.as_slice()));
+        assert_eq!(small(fast.fe.as_slice()), small(portable.fe.as_slice()));
+        assert_eq!(small(fc.a1.as_slice()), small(pc.a1.as_slice()));
+        assert_eq!(small(fc.f2.as_slice()), small(pc.f2.as_slice()));
     }
 
     /// The classical columns of the one pass ([`NC`]) are the classical expansion: its loads `A1`,
