@@ -108,16 +108,18 @@ fn a_stiff_skin_on_a_soft_core_gets_an_exact_6x6_that_turns_with_the_section() {
     assert!(from_straight > 1e-2);
 }
 
-/// Contrast 1e4, `Σ|x k|` = 0.91 of the metric limit: the regime where GMRES restarted every 60
-/// vectors stalled (the unit tests of section-service/src/curved_shear.rs, on a finer mesh); with the
-/// growing restart the exact analysis answers, and its 6x6 turns with the section as at contrast 1e2
-/// (measured 5.9e-10).
+/// Contrast 1e4 to 1e6, `Σ|x k|` = 0.91 of the metric limit: the regime where the iterative solve of
+/// the shear rows stalled (1e4) or was refused for its reactions (1e5, 1e6; the unit tests of
+/// section-service/src/curved_shear.rs, on a finer mesh); the direct solve answers, and the 6x6 turns
+/// with the section as at contrast 1e2.
 #[test]
-fn a_core_1e4_softer_near_the_metric_limit_gets_an_exact_6x6_that_turns_with_the_section() {
-    let (d, from_straight) = rotation_defect(&skin_core(1e4), [2.24, 4.2, -7.0]);
-    eprintln!("rotation defect {d:e}, from straight {from_straight:e}");
-    assert!(d < 1e-8, "{d:e}");
-    assert!(from_straight > 1e-2);
+fn a_core_up_to_1e6_softer_near_the_metric_limit_gets_an_exact_6x6_that_turns_with_the_section() {
+    for contrast in [1e4, 1e5, 1e6] {
+        let (d, from_straight) = rotation_defect(&skin_core(contrast), [2.24, 4.2, -7.0]);
+        eprintln!("contrast {contrast:e}: rotation defect {d:e}, from straight {from_straight:e}");
+        assert!(d < 1e-8, "contrast {contrast:e}: {d:e}");
+        assert!(from_straight > 1e-2);
+    }
 }
 
 /// Contrast 1e4: the exact classical stiffness (the direct bordered solve on the curved

@@ -11,7 +11,8 @@ use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{
     FaerError, SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef,
 };
-use faer::{Conj, Mat, Par, Side};
+use faer::traits::ComplexField;
+use faer::{c64, Conj, Mat, Par, Side};
 use std::sync::Arc;
 
 /// Sparse Cholesky `Ē = L Lᵀ` (AMD ordering) with its symbolic analysis shared behind an `Arc`, so that a
@@ -66,16 +67,16 @@ fn parallelism(n: usize) -> Par {
     }
 }
 
-/// The numeric LLᵀ values of `a` (its `side` triangle given) on `symbolic`.
-fn numeric_llt(
+/// The numeric LLᴴ values of `a` (its `side` triangle given; real: LLᵀ) on `symbolic`.
+fn numeric_llt<T: ComplexField>(
     symbolic: &SymbolicCholesky<usize>,
-    a: SparseColMatRef<'_, usize, f64>,
+    a: SparseColMatRef<'_, usize, T>,
     side: Side,
-) -> Result<Vec<f64>, String> {
-    let mut values = vec![0.0; symbolic.len_val()];
+) -> Result<Vec<T>, String> {
+    let mut values = vec![T::zero_impl(); symbolic.len_val()];
     let par = parallelism(symbolic.nrows());
     let mut mem =
-        MemBuffer::try_new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()))
+        MemBuffer::try_new(symbolic.factorize_numeric_llt_scratch::<T>(par, Default::default()))
             .map_err(|e| format!("{e:?}"))?;
     symbolic
         .factorize_numeric_llt(
@@ -177,6 +178,41 @@ impl PinnedCholesky {
         let mut mem = MemBuffer::new(
             self.symbolic
                 .solve_in_place_scratch::<f64>(rhs.ncols(), par),
+        );
+        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+            Conj::No,
+            rhs.as_mut(),
+            par,
+            MemStack::new(&mut mem),
+        );
+    }
+}
+
+/// Sparse Cholesky `Ē = L Lᴴ` of a Hermitian positive definite matrix on the symbolic analysis of a
+/// real [`PinnedCholesky`] of the same pattern (the shifted curved slice of `curved_shear`: the real
+/// pinned curved operator's pattern, complex values).
+#[derive(Debug, Clone)]
+pub struct HermitianCholesky {
+    symbolic: Arc<SymbolicCholesky<usize>>,
+    values: Vec<c64>,
+}
+
+impl HermitianCholesky {
+    /// Numeric factorization of the matrix whose UPPER triangle is `a` (the lower one its conjugate).
+    pub fn with_symbolic_ref(
+        symbolic: Arc<SymbolicCholesky<usize>>,
+        a: SparseColMatRef<'_, usize, c64>,
+    ) -> Result<Self, String> {
+        let values = numeric_llt(&symbolic, a, Side::Upper)?;
+        Ok(Self { symbolic, values })
+    }
+
+    /// `rhs ← Ē⁻¹ rhs`, all columns at once.
+    pub fn solve_in_place(&self, rhs: &mut Mat<c64>) {
+        let par = parallelism(self.symbolic.nrows());
+        let mut mem = MemBuffer::new(
+            self.symbolic
+                .solve_in_place_scratch::<c64>(rhs.ncols(), par),
         );
         LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
             Conj::No,

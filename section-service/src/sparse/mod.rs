@@ -6,6 +6,6 @@ mod cholesky;
 mod ordering;
 mod plan;
 
-pub(crate) use cholesky::PinnedCholesky;
+pub(crate) use cholesky::{HermitianCholesky, PinnedCholesky};
 pub(crate) use ordering::{node_amd, node_graph, node_nested_dissection};
 pub(crate) use plan::{is_decoupled, FactorPlan};
