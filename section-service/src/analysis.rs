@@ -374,7 +374,7 @@ fn analyze_with(
                     let (cc, shear) = curved_exact(&model, &mats, &sp, k)?;
                     let a = cc.stiffness;
                     let _ = solved.set(Arc::new(cc));
-                    // (where the shear rows' iteration does not converge the analysis says so,
+                    // (where the shear rows' solution leaves its reactions the analysis says so,
                     // `curved_warping_not_converged`, rather than serve straight shear rows under
                     // the name `exact`: docs §2.13)
                     compliance = Some(shear.compliance);

@@ -522,7 +522,7 @@ impl EigenBasis {
 
 /// The pinned Hermitian operator `Ē(ω) = E_k − iω(C_kᵀ − C_k) + ω² M_k` of the slice at `λ = iω`
 /// factored (sparse `L Lᴴ` on the symbolic analysis of the real pinned curved factor `sys`, whose
-/// pattern it has): the energy of a warping `w e^{iωx1}`, positive definite once pinned.
+/// pattern it has, from its lower triangle): the energy of a warping `w e^{iωx1}`, positive definite once pinned.
 fn shifted_factor(
     op: &Operators,
     sys: &SaddleSystem,
@@ -533,46 +533,50 @@ fn shifted_factor(
     let (ev, mv, sv) = (op.e.val(), op.m.val(), op.skew.val());
     let fi = &sys.free_index;
     let nf = sys.n - 4;
-    // the upper triangle in the free order: column `fi[j]`, rows `fi[i] <= fi[j]`
-    let mut count = vec![0usize; nf + 1];
+    // the lower triangle in the free order, column `fi[j]` with the rows `fi[i] >= fi[j]`: the factor's
+    // own side, which faer reads in place (the upper one it would copy into its workspace)
+    let mut col_ptr = vec![0usize; nf + 1];
     for j in 0..sys.n {
         if fi[j] == usize::MAX {
             continue;
         }
-        count[fi[j] + 1] += ri[cp[j]..cp[j + 1]]
+        col_ptr[fi[j] + 1] += ri[cp[j]..cp[j + 1]]
             .iter()
-            .filter(|&&i| fi[i] != usize::MAX && fi[i] <= fi[j])
+            .filter(|&&i| fi[i] != usize::MAX && fi[i] >= fi[j])
             .count();
     }
     for c in 0..nf {
-        count[c + 1] += count[c];
+        col_ptr[c + 1] += col_ptr[c];
     }
-    let col_ptr = count;
-    let mut entries: Vec<(usize, c64)> = vec![(0, c64::new(0.0, 0.0)); col_ptr[nf]];
+    let mut row_idx = vec![0usize; col_ptr[nf]];
+    let mut val = vec![c64::new(0.0, 0.0); col_ptr[nf]];
+    let mut column: Vec<(usize, c64)> = Vec::new();
     for j in 0..sys.n {
         let fj = fi[j];
         if fj == usize::MAX {
             continue;
         }
-        let mut at = col_ptr[fj];
+        column.clear();
         for p in cp[j]..cp[j + 1] {
             let i = ri[p];
-            if fi[i] == usize::MAX || fi[i] > fj {
-                continue;
+            if fi[i] != usize::MAX && fi[i] >= fj {
+                // Ē(ω)_ij = E_ij + ω² M_ij − iω (C_kᵀ − C_k)_ij
+                column.push((
+                    fi[i],
+                    c64::new(ev[p] + omega * omega * mv[p], -omega * sv[p]),
+                ));
             }
-            entries[at] = (
-                fi[i],
-                c64::new(ev[p] + omega * omega * mv[p], -omega * sv[p]),
-            );
-            at += 1;
         }
-        entries[col_ptr[fj]..at].sort_unstable_by_key(|e| e.0);
+        column.sort_unstable_by_key(|e| e.0);
+        for (q, &(r, v)) in column.iter().enumerate() {
+            row_idx[col_ptr[fj] + q] = r;
+            val[col_ptr[fj] + q] = v;
+        }
     }
-    let (row_idx, val): (Vec<usize>, Vec<c64>) = entries.into_iter().unzip();
-    let upper = faer::sparse::SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
-    HermitianCholesky::with_symbolic_ref(
+    let lower = faer::sparse::SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
+    HermitianCholesky::from_lower(
         sys.llt.symbolic().clone(),
-        faer::sparse::SparseColMatRef::new(upper.as_ref(), &val),
+        faer::sparse::SparseColMatRef::new(lower.as_ref(), &val),
     )
     .map_err(|e| {
         SectionError::numerical(

@@ -198,12 +198,14 @@ pub struct HermitianCholesky {
 }
 
 impl HermitianCholesky {
-    /// Numeric factorization of the matrix whose UPPER triangle is `a` (the lower one its conjugate).
-    pub fn with_symbolic_ref(
+    /// Numeric factorization of the matrix whose LOWER triangle is `a` (the upper one its conjugate),
+    /// in the order of `symbolic`'s pattern (read in place when that order is the caller's, as for
+    /// [`PinnedCholesky::from_upper_owned`]).
+    pub fn from_lower(
         symbolic: Arc<SymbolicCholesky<usize>>,
         a: SparseColMatRef<'_, usize, c64>,
     ) -> Result<Self, String> {
-        let values = numeric_llt(&symbolic, a, Side::Upper)?;
+        let values = numeric_llt(&symbolic, a, Side::Lower)?;
         Ok(Self { symbolic, values })
     }
 
