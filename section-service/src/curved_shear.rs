@@ -404,8 +404,8 @@ fn solve_fields(
         };
         let (f0, g0) = load(basis.axis.map(c64::from));
         let (fp, gp) = load(std::array::from_fn(|q| c64::new(basis.a[q], basis.b[q])));
-        let (u0, p0) = at_zero.solve(&f0, &g0);
-        let (up, pp) = at_omega.solve(&fp, &gp);
+        let (u0, p0) = at_zero.solve(&f0, &g0)?;
+        let (up, pp) = at_omega.solve(&fp, &gp)?;
         // Z = z0 n̂ᵀ + Re(z+) aᵀ + Im(z+) bᵀ (z− = conj z+)
         for (q, &j) in cols.iter().enumerate() {
             let (cn, ca, cb) = (basis.axis[q], basis.a[q], basis.b[q]);
@@ -751,7 +751,7 @@ impl<'a> ShiftedSlice<'a> {
 
     /// `(u, ψ)` of the bordered slice for the load `(f, g_cl)` (one column; `ψ` in the six ψ rows,
     /// its shear rows zero).
-    fn solve(&self, f: &Mat<c64>, g: &[c64; 4]) -> (Mat<c64>, [c64; NPSI]) {
+    fn solve(&self, f: &Mat<c64>, g: &[c64; 4]) -> Result<(Mat<c64>, [c64; NPSI]), SectionError> {
         let mut u = self.factor.solve(f);
         let rhs = nalgebra::SVector::<c64, BORDER>::from_fn(|i, _| {
             let direct = match i {
@@ -772,7 +772,7 @@ impl<'a> ShiftedSlice<'a> {
             .lu
             .solve(&rhs)
             .map(|s| nalgebra::SVector::<c64, BORDER>::from_fn(|i, _| s[i] * self.scale[i]))
-            .unwrap_or_else(nalgebra::SVector::<c64, BORDER>::zeros);
+            .ok_or_else(singular_border)?;
         let col = u.col_as_slice_mut(0);
         for j in 0..BORDER {
             let c = s[j];
@@ -787,7 +787,7 @@ impl<'a> ShiftedSlice<'a> {
         for a in 0..4 {
             psi[CLASSICAL[a]] = s[4 + a];
         }
-        (u, psi)
+        Ok((u, psi))
     }
 }
 
