@@ -12,7 +12,8 @@ use faer::sparse::linalg::SupernodalThreshold;
 #[cfg(test)]
 use faer::sparse::SparseColMat;
 use faer::sparse::{FaerError, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
-use faer::{Conj, Mat, Par, Side};
+use faer::traits::ComplexField;
+use faer::{c64, Conj, Mat, Par, Side};
 use std::sync::Arc;
 
 /// Sparse Cholesky `Ē = L Lᵀ` (in the plan's order) on faer's symbolic analysis, shared behind an `Arc`
@@ -67,16 +68,16 @@ fn parallelism(n: usize) -> Par {
     }
 }
 
-/// The numeric LLᵀ values of `a` (its `side` triangle given) on `symbolic`.
-fn numeric_llt(
+/// The numeric LLᴴ values of `a` (its `side` triangle given; real: LLᵀ) on `symbolic`.
+fn numeric_llt<T: ComplexField>(
     symbolic: &SymbolicCholesky<usize>,
-    a: SparseColMatRef<'_, usize, f64>,
+    a: SparseColMatRef<'_, usize, T>,
     side: Side,
-) -> Result<Vec<f64>, String> {
-    let mut values = vec![0.0; symbolic.len_val()];
+) -> Result<Vec<T>, String> {
+    let mut values = vec![T::zero_impl(); symbolic.len_val()];
     let par = parallelism(symbolic.nrows());
     let mut mem =
-        MemBuffer::try_new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()))
+        MemBuffer::try_new(symbolic.factorize_numeric_llt_scratch::<T>(par, Default::default()))
             .map_err(|e| format!("{e:?}"))?;
     symbolic
         .factorize_numeric_llt(
@@ -156,6 +157,12 @@ impl PinnedCholesky {
         Ok(Self { symbolic, values })
     }
 
+    /// The symbolic analysis the factor was computed on (shared with [`HermitianCholesky`] factors of
+    /// the same pattern).
+    pub fn symbolic(&self) -> &Arc<SymbolicCholesky<usize>> {
+        &self.symbolic
+    }
+
     /// `rhs ← Ē⁻¹ rhs`, all columns at once.
     pub fn solve_in_place(&self, rhs: &mut Mat<f64>) {
         let par = parallelism(self.symbolic.nrows());
@@ -207,8 +214,53 @@ impl BlockCholesky {
         &self.blocks
     }
 
+    /// The factor of a coupled operator, which is one block (`None` for a split one).
+    pub fn single(&self) -> Option<&PinnedCholesky> {
+        match self.blocks.as_slice() {
+            [only] => Some(&only.llt),
+            _ => None,
+        }
+    }
+
     /// Stored values of the factor (all blocks).
     pub fn len_val(&self) -> usize {
         self.blocks.iter().map(|b| b.llt.symbolic.len_val()).sum()
+    }
+}
+
+/// Sparse Cholesky `Ē = L Lᴴ` of a Hermitian positive definite matrix on the symbolic analysis of a
+/// real [`PinnedCholesky`] of the same pattern (the shifted curved slice of `curved_shear`: the real
+/// pinned curved operator's pattern, complex values).
+#[derive(Debug, Clone)]
+pub struct HermitianCholesky {
+    symbolic: Arc<SymbolicCholesky<usize>>,
+    values: Vec<c64>,
+}
+
+impl HermitianCholesky {
+    /// Numeric factorization of the matrix whose LOWER triangle is `a` (the upper one its conjugate),
+    /// in the order of `symbolic`'s pattern (read in place when that order is the caller's, as for
+    /// [`PinnedCholesky::from_upper_owned`]).
+    pub fn from_lower(
+        symbolic: Arc<SymbolicCholesky<usize>>,
+        a: SparseColMatRef<'_, usize, c64>,
+    ) -> Result<Self, String> {
+        let values = numeric_llt(&symbolic, a, Side::Lower)?;
+        Ok(Self { symbolic, values })
+    }
+
+    /// `rhs ← Ē⁻¹ rhs`, all columns at once.
+    pub fn solve_in_place(&self, rhs: &mut Mat<c64>) {
+        let par = parallelism(self.symbolic.nrows());
+        let mut mem = MemBuffer::new(
+            self.symbolic
+                .solve_in_place_scratch::<c64>(rhs.ncols(), par),
+        );
+        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+            Conj::No,
+            rhs.as_mut(),
+            par,
+            MemStack::new(&mut mem),
+        );
     }
 }
