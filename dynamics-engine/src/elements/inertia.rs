@@ -96,6 +96,65 @@ fn add_external<T: Real>(
     *gr = *gr - arm.cross(&mg) - G3::from_f(&load.moment) - qp.mv(&G3::from_f(&load.follower));
 }
 
+/// The node rows' derivative with respect to the nodal force sum, `A_k = ∂R_k/∂G_k` (row-major
+/// `nd × nd`, rows and columns in the node's unknown order), written out from [`node_residual`]: the
+/// rows are linear in `G_k`, with coefficients that depend on the node's own unknowns only.
+///
+/// - Statics: `R = G + …`, so `A = I`.
+/// - EPS-S: `A = Δt I`; EPS-M: `A = Δt diag(Pᵀ, Pᵀ)`, `P = (Q_i + Q_f)/2`.
+/// - EDS: `A = [[0, Δt D_jf], [−Δt/3 D_ij, 4Δt/3 D_jf]]`, `D = diag(Pᵀ, Pᵀ)` with `P_ij = (Q_i + Q_j)/2`,
+///   `P_jf = (Q_j + Q_f)/2` (docs/theory/time-integration.md §6.2–6.3).
+///
+/// Each entry is formed with the operations, in the order, that the forward derivative of
+/// [`node_residual`] along `G_k` performs (`(4 p)(Δt/3)`, `(−p)(Δt/3)`, `p Δt`), so it is the same
+/// number, not merely equal to round-off (test `transfer_matrix_is_the_dual_derivative`); the entries
+/// that derivative gives as (signed) zeros are `+0` here.
+pub(crate) fn transfer_matrix(node: &Node, u: &[f64], mode: Scheme, dt: f64, a: &mut [f64]) {
+    let nd = mode.node_dofs();
+    let a = &mut a[..nd * nd];
+    a.fill(0.0);
+    let qi = G33::<f64>::from_f(&node.q);
+    let r = G3::from_slice(&u[3..6]);
+    let q1 = cay_g(&r).mm(&qi);
+    // `D = diag(Pᵀ, Pᵀ)` times `scale(p)` into rows `r0..r0+6`, columns `c0..c0+6`.
+    let mut put = |p: &G33<f64>, r0: usize, c0: usize, scale: &dyn Fn(f64) -> f64| {
+        for k in 0..3 {
+            for i in 0..3 {
+                let v = scale(p.0[i][k]);
+                a[(r0 + k) * nd + c0 + i] = v;
+                a[(r0 + 3 + k) * nd + c0 + 3 + i] = v;
+            }
+        }
+    };
+    match mode {
+        Scheme::Static => {
+            for k in 0..nd {
+                a[k * nd + k] = 1.0;
+            }
+        }
+        Scheme::Eps => {
+            if is_simple_mass(&node.mass) {
+                for k in 0..nd {
+                    a[k * nd + k] = dt;
+                }
+            } else {
+                let p = (qi + q1).scale(0.5);
+                put(&p, 0, 0, &|x| x * dt);
+            }
+        }
+        Scheme::Eds => {
+            let qj = q1;
+            let r2 = G3::from_slice(&u[9..12]);
+            let qf = cay_g(&r2).mm(&qj);
+            let pij = (qi + qj).scale(0.5);
+            let pjf = (qj + qf).scale(0.5);
+            put(&pjf, 0, 6, &|x| x * dt);
+            put(&pjf, 6, 6, &|x| (x * 4.0) * (dt / 3.0));
+            put(&pij, 6, 0, &|x| (-x) * (dt / 3.0));
+        }
+    }
+}
+
 /// Node residual rows. `u`, `g`, `out` have `mode.node_dofs()` entries. For the EDS, `load_ij` acts on
 /// the i→j increment (at t_i) and `load_jf` on j→f (at t_m); EPS/statics use `load_jf` only.
 #[allow(clippy::too_many_arguments)]
@@ -214,6 +273,130 @@ pub(crate) fn node_residual<T: Real>(
             for k in 0..6 {
                 out[k] = mb[k] - g1[k] * dt + fjf[k] * dt;
                 out[6 + k] = md[k] - gt[k] * (2.0 * dt) + (fjf[k] * 4.0 - fij[k]) * (dt / 3.0);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::autodiff::DualN;
+    use crate::math::rotation::cay;
+    use crate::math::{M3, V6};
+
+    /// A node off the identity, spinning, with a diagonal mass (`offset: false`) or one with a
+    /// mass-centre offset (non-zero `M_vw`, the EPS-M branch).
+    fn node(offset: bool) -> Node {
+        let mut mass = M6::zeros();
+        for k in 0..3 {
+            mass[(k, k)] = 2.5;
+        }
+        mass[(3, 3)] = 0.04;
+        mass[(4, 4)] = 0.03;
+        mass[(5, 5)] = 0.02;
+        if offset {
+            // M_vw = −m η~ for η = (0.01, −0.02, 0.005).
+            let eta = V3::new(0.01, -0.02, 0.005);
+            let s = crate::math::rotation::skew(&eta) * -2.5;
+            for r in 0..3 {
+                for c in 0..3 {
+                    mass[(r, 3 + c)] = s[(r, c)];
+                    mass[(3 + c, r)] = s[(r, c)];
+                }
+            }
+        }
+        Node {
+            name: "n".into(),
+            x: V3::new(0.1, 0.2, -0.05),
+            q: cay(&V3::new(0.3, -0.7, 0.4)) * cay(&V3::new(-0.1, 0.05, 0.9)),
+            nu: V6::new(0.3, -1.2, 0.4, 2.0, -0.5, 0.7),
+            acc: V6::zeros(),
+            mass,
+        }
+    }
+
+    /// The old code path of the node Jacobian: the forward derivative of `node_residual` along `G_k`,
+    /// LANES directions per pass (as the assembly seeded them).
+    fn dual_transfer(n: &Node, u: &[f64], g: &[f64], mode: Scheme, dt: f64) -> Vec<f64> {
+        type D = DualN<4>;
+        let nd = mode.node_dofs();
+        let grav = V3::new(0.0, -9.81, 0.3);
+        let load = NodeLoad {
+            force: V3::new(1.0, -2.0, 0.5),
+            moment: V3::new(0.1, 0.2, -0.3),
+            follower: V3::new(-0.4, 0.0, 0.25),
+            follower_force: V3::new(0.7, 0.3, -0.2),
+        };
+        let mut a = vec![0.0; nd * nd];
+        for c0 in (0..nd).step_by(4) {
+            let ud: Vec<D> = u.iter().map(|&v| D::c(v)).collect();
+            let mut gd: Vec<D> = g.iter().map(|&v| D::c(v)).collect();
+            let lanes = 4.min(nd - c0);
+            for l in 0..lanes {
+                gd[c0 + l].d[l] = 1.0;
+            }
+            let mut od = vec![D::c(0.0); nd];
+            node_residual(n, &ud, &gd, mode, dt, &grav, &load, &load, &mut od);
+            for l in 0..lanes {
+                for r in 0..nd {
+                    a[r * nd + c0 + l] = od[r].d[l];
+                }
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn transfer_matrix_is_the_dual_derivative() {
+        let dt = 3.7e-4;
+        for mode in [Scheme::Static, Scheme::Eps, Scheme::Eds] {
+            for offset in [false, true] {
+                let n = node(offset);
+                let nd = mode.node_dofs();
+                let u: Vec<f64> = (0..nd).map(|i| 0.013 * (i as f64 + 1.0).sin()).collect();
+                let g: Vec<f64> = (0..nd)
+                    .map(|i| 40.0 * (0.7 * i as f64).cos() - 3.0)
+                    .collect();
+                let want = dual_transfer(&n, &u, &g, mode, dt);
+                let mut got = vec![f64::NAN; nd * nd];
+                transfer_matrix(&n, &u, mode, dt, &mut got);
+                // `==`: the same number to the last bit (a signed zero of the derivative is +0 here).
+                for (i, (w, x)) in want.iter().zip(&got).enumerate() {
+                    assert!(
+                        w == x,
+                        "{mode:?} offset {offset}: entry ({}, {}) {x:e} against {w:e}",
+                        i / nd,
+                        i % nd
+                    );
+                }
+                // The block structure of docs/theory/time-integration.md §6.2–6.3 is not empty.
+                assert!(got.iter().filter(|x| **x != 0.0).count() >= nd);
+            }
+        }
+    }
+
+    #[test]
+    fn transfer_matrix_of_the_eds_is_the_block_formula() {
+        // Independent of the residual code: the EDS blocks from the triads (rotation identity
+        // Q_f = cay(r) Q_i), to round-off.
+        let n = node(false);
+        let dt = 2e-4;
+        let u: Vec<f64> = (0..12).map(|i| 0.02 * (i as f64 - 5.0)).collect();
+        let mut a = vec![0.0; 144];
+        transfer_matrix(&n, &u, Scheme::Eds, dt, &mut a);
+        let qj = cay(&V3::new(u[3], u[4], u[5])) * n.q;
+        let qf = cay(&V3::new(u[9], u[10], u[11])) * qj;
+        let pij: M3 = (n.q + qj) * 0.5;
+        let pjf: M3 = (qj + qf) * 0.5;
+        for k in 0..3 {
+            for i in 0..3 {
+                let close = |x: f64, y: f64| assert!((x - y).abs() <= 1e-15, "{x} {y}");
+                close(a[k * 12 + 6 + i], dt * pjf[(i, k)]);
+                close(a[(3 + k) * 12 + 9 + i], dt * pjf[(i, k)]);
+                close(a[(6 + k) * 12 + 6 + i], 4.0 * dt / 3.0 * pjf[(i, k)]);
+                close(a[(9 + k) * 12 + i + 3], -dt / 3.0 * pij[(i, k)]);
+                close(a[k * 12 + i], 0.0);
             }
         }
     }

@@ -5,14 +5,15 @@
 //! routine (elements/inertia.rs) turns the nodal sum into the node rows, `R_k = Inertia_k(u_k) + A_k(u_k)
 //! G_k`. The Jacobian is therefore `∂R_k/∂u_k` (node block, includes ∂A_k/∂u_k·G_k) plus `A_k · ∂G/∂u`
 //! for every element/joint block. Local derivatives come from forward-mode AD (math/autodiff.rs): over
-//! the whole local routine, LANES columns per pass, for nodes and joints; over the Gauss-point kernel
-//! only, with the shape-function chain rule written out, for beam elements (`Element::forces_jacobian`).
+//! the whole local routine, LANES columns per pass, for joints and for the nodes' `∂R_k/∂u_k` (A_k is
+//! written out, `inertia::transfer_matrix`); over the Gauss-point kernel only, with the shape-function
+//! chain rule written out, for beam elements (`Element::forces_jacobian`).
 //! The sparsity pattern is fixed per model and scheme: the triplet → CSC position map and the symbolic LU
 //! are computed once and reused for every Newton iteration and step. An evaluation allocates nothing: its
 //! buffers belong to the `System`.
 use super::factorization::Factorization;
 use super::pattern::Pattern;
-use crate::elements::inertia::{node_residual, NodeLoad};
+use crate::elements::inertia::{node_residual, transfer_matrix, NodeLoad};
 use crate::math::autodiff::{DualN, Real, LANES};
 use crate::math::V3;
 use crate::model::{DynError, Model};
@@ -369,8 +370,9 @@ impl System {
     }
 
     /// Node rows into `res`; with `jac`, the node blocks into the values and the transfer matrices
-    /// A_k. The node routine is differentiated along its 2·nd inputs (u_k, then G_k), LANES directions
-    /// per pass.
+    /// A_k. The node routine is differentiated along its nd inputs u_k, LANES directions per pass; it is
+    /// linear in G_k, and A_k = ∂R_k/∂G_k is written out (`inertia::transfer_matrix`, the same numbers
+    /// as the routine's derivative along G_k, which is what the passes took before).
     fn add_nodes(&mut self, model: &Model, ctx: &Ctx, u: &[f64], jac: bool, ext: &Externals) {
         let nd = self.scheme.node_dofs();
         let mut nu_d = [DN::default(); 12];
@@ -396,21 +398,18 @@ impl System {
             if !jac {
                 continue;
             }
+            transfer_matrix(node, uk, ctx.scheme, ctx.dt, &mut self.a_node[k]);
             let pos = &self.pattern.pos_node[k];
-            let ak = &mut self.a_node[k];
-            for c0 in (0..2 * nd).step_by(LANES) {
+            for i in 0..nd {
+                g_d[i] = DN::c(gk[i]);
+            }
+            for c0 in (0..nd).step_by(LANES) {
                 for i in 0..nd {
                     nu_d[i] = DN::c(uk[i]);
-                    g_d[i] = DN::c(gk[i]);
                 }
-                let lanes = LANES.min(2 * nd - c0);
+                let lanes = LANES.min(nd - c0);
                 for l in 0..lanes {
-                    let dir = c0 + l;
-                    if dir < nd {
-                        nu_d[dir].d[l] = 1.0;
-                    } else {
-                        g_d[dir - nd].d[l] = 1.0;
-                    }
+                    nu_d[c0 + l].d[l] = 1.0;
                 }
                 node_residual(
                     node,
@@ -424,13 +423,8 @@ impl System {
                     &mut o_d[..nd],
                 );
                 for l in 0..lanes {
-                    let dir = c0 + l;
                     for r in 0..nd {
-                        if dir < nd {
-                            self.vals[pos[r * nd + dir]] += o_d[r].d[l];
-                        } else {
-                            ak[r * nd + dir - nd] = o_d[r].d[l];
-                        }
+                        self.vals[pos[r * nd + c0 + l]] += o_d[r].d[l];
                     }
                 }
             }
