@@ -51,24 +51,67 @@ pub(crate) fn offset_of(m: &M6) -> (f64, V3) {
     (mt, crate::math::rotation::axial(&a.into_owned()))
 }
 
-#[inline]
-pub(crate) fn mass_mul<T: Real>(m: &M6, v: &[T; 6]) -> [T; 6] {
-    std::array::from_fn(|r| {
-        let mut s = T::c(0.0);
-        for (c, vc) in v.iter().enumerate() {
-            let mc = m[(r, c)];
-            if mc != 0.0 {
-                s += *vc * mc;
+/// The non-zero entries of a 6×6 mass matrix, row by row in column order. `M v` summed over them is
+/// the sum over all 36 entries with the products by a zero entry skipped, term for term in the same
+/// order; the pattern is found once per node evaluation instead of once per product (a node row uses
+/// up to four products, `node_residual`).
+#[derive(Clone, Copy)]
+pub(crate) struct MassRows {
+    len: [usize; 6],
+    col: [[usize; 6]; 6],
+    val: [[f64; 6]; 6],
+}
+
+impl MassRows {
+    pub(crate) fn new(m: &M6) -> Self {
+        let mut rows = MassRows {
+            len: [0; 6],
+            col: [[0; 6]; 6],
+            val: [[0.0; 6]; 6],
+        };
+        for r in 0..6 {
+            for c in 0..6 {
+                let mc = m[(r, c)];
+                if mc != 0.0 {
+                    let k = rows.len[r];
+                    rows.col[r][k] = c;
+                    rows.val[r][k] = mc;
+                    rows.len[r] = k + 1;
+                }
             }
         }
-        s
-    })
+        rows
+    }
+
+    /// `M v`.
+    #[inline]
+    pub(crate) fn mul<T: Real>(&self, v: &[T; 6]) -> [T; 6] {
+        std::array::from_fn(|r| {
+            let mut s = T::c(0.0);
+            for k in 0..self.len[r] {
+                s += v[self.col[r][k]] * self.val[r][k];
+            }
+            s
+        })
+    }
+}
+
+/// `M v` (see [`MassRows`]).
+#[inline]
+pub(crate) fn mass_mul<T: Real>(m: &M6, v: &[T; 6]) -> [T; 6] {
+    MassRows::new(m).mul(v)
 }
 
 /// Gyroscopic vector `g(nu) = −[w* × p; w* × h + v* × p]`, `[p; h] = M nu` (docs/theory/beams-and-joints.md §1).
 #[inline]
 pub(crate) fn gyro<T: Real>(m: &M6, nu: &[T; 6]) -> [T; 6] {
-    let ph = mass_mul(m, nu);
+    gyro_rows(&MassRows::new(m), nu)
+}
+
+/// [`gyro`] with the mass's pattern found.
+#[inline]
+fn gyro_rows<T: Real>(m: &MassRows, nu: &[T; 6]) -> [T; 6] {
+    let ph = m.mul(nu);
     let v = G3([nu[0], nu[1], nu[2]]);
     let w = G3([nu[3], nu[4], nu[5]]);
     let p = G3([ph[0], ph[1], ph[2]]);
@@ -214,8 +257,9 @@ pub(crate) fn node_residual<T: Real>(
                 });
                 let nu_m: [T; 6] = std::array::from_fn(|k| (nu_f[k] + nu_i[k]) * 0.5);
                 let dnu: [T; 6] = std::array::from_fn(|k| nu_f[k] - nu_i[k]);
-                let mi = mass_mul(&node.mass, &dnu);
-                let gy = gyro(&node.mass, &nu_m);
+                let mass = MassRows::new(&node.mass);
+                let mi = mass.mul(&dnu);
+                let gy = gyro_rows(&mass, &nu_m);
                 let fx = p.tmv(&gx);
                 let fr = p.tmv(&gr);
                 for k in 0..3 {
@@ -242,11 +286,12 @@ pub(crate) fn node_residual<T: Real>(
                 std::array::from_fn(|k| if k < 3 { cjf_x.0[k] } else { cjf_r.0[k - 3] });
             let nu_f: [T; 6] = std::array::from_fn(|k| (cjf[k] - cij[k] * 2.0) / dt);
             let nu_j: [T; 6] = std::array::from_fn(|k| (cjf[k] + cij[k] * 4.0) / dt);
+            let mass = MassRows::new(&node.mass);
             let mut g1 = [T::c(0.0); 6];
             let mut gt = [T::c(0.0); 6];
             for tau in [0.211_324_865_405_187_1, 0.788_675_134_594_812_9] {
                 let nh: [T; 6] = std::array::from_fn(|k| nu_j[k] * (1.0 - tau) + nu_f[k] * tau);
-                let gy = gyro(&node.mass, &nh);
+                let gy = gyro_rows(&mass, &nh);
                 for k in 0..6 {
                     g1[k] += gy[k] * 0.5;
                     gt[k] += gy[k] * (0.5 * tau);
@@ -268,8 +313,8 @@ pub(crate) fn node_residual<T: Real>(
                 std::array::from_fn(|k| if k < 3 { fjf_x.0[k] } else { fjf_r.0[k - 3] });
             let d_fi: [T; 6] = std::array::from_fn(|k| nu_f[k] - nu_i[k]);
             let d_fj: [T; 6] = std::array::from_fn(|k| nu_f[k] - nu_j[k]);
-            let mb = mass_mul(&node.mass, &d_fi);
-            let md = mass_mul(&node.mass, &d_fj);
+            let mb = mass.mul(&d_fi);
+            let md = mass.mul(&d_fj);
             for k in 0..6 {
                 out[k] = mb[k] - g1[k] * dt + fjf[k] * dt;
                 out[6 + k] = md[k] - gt[k] * (2.0 * dt) + (fjf[k] * 4.0 - fij[k]) * (dt / 3.0);
