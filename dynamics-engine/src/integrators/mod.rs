@@ -16,4 +16,7 @@ pub(crate) use increment::initial_guess;
 pub use replay::{NewtonStarts, Replay};
 pub use statics::{solve_static, StaticOptions, StaticReport};
 pub use steady::{solve_steady, SteadyOptions, SteadyReport};
-pub use step_control::{simulate, simulate_on, Integrator, NewtonFailure, SimStats, StepView};
+pub use step_control::{
+    newton_tol_for, simulate, simulate_on, Integrator, NewtonFailure, SimStats, StepView,
+    NEWTON_TOL_DEFAULT, NEWTON_TOL_STEP_FRACTION,
+};

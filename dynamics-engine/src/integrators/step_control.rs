@@ -38,9 +38,13 @@ pub struct Integrator {
     /// Step-control target; None = fixed steps of `dt0`.
     pub tolerance: Option<f64>,
     /// Newton tolerance on the estimated error of the iterate (translations relative to the model
-    /// size, rotations in rad). Too small a value (below round-off of the increments) makes Newton
-    /// fail; a failed step is retried at Δt/2 (fixed steps: as sub-steps that end on the same grid
-    /// point), counted in `SimStats::newton_failures` and listed in `SimStats::failures`.
+    /// size, rotations in rad). [`NEWTON_TOL_DEFAULT`] (1e-10) with fixed steps and with EPS;
+    /// [`Self::with_tolerance`] ties it to the step-control target for EDS ([`newton_tol_for`]: a
+    /// hundredth of it, not below 1e-10), so assign it after that call to override. The energy
+    /// statements of the schemes hold to this tolerance (`system::newton`): runs that check energy to
+    /// round-off set it. Too small a value (below round-off of the increments) makes Newton fail; a
+    /// failed step is retried at Δt/2 (fixed steps: as sub-steps that end on the same grid point),
+    /// counted in `SimStats::newton_failures` and listed in `SimStats::failures`.
     pub newton_tol: f64,
     pub max_newton: usize,
     /// Smallest step before the run stops with `StepCollapse`.
@@ -64,16 +68,23 @@ impl Integrator {
             t_end,
             dt0,
             tolerance: None,
-            newton_tol: 1e-10,
+            newton_tol: NEWTON_TOL_DEFAULT,
             // chord iterations are cheap next to a refresh (system/newton.rs), so allow slow contraction
             max_newton: 20,
             dt_min: 1e-12,
             dt_max: f64::INFINITY,
         }
     }
-    /// Enables step control with the given target.
+    /// Enables step control with the given target; for EDS it also sets `newton_tol` to
+    /// [`newton_tol_for`] it. EPS keeps [`NEWTON_TOL_DEFAULT`]: it has no numerical dissipation, and a
+    /// Newton error ε of the increments is a velocity error of about 2ε/Δt in the alternating (Nyquist)
+    /// mode, which EPS carries undamped from step to step and EDS removes (docs/theory/time-integration.md
+    /// §6; measured in docs/notes/engine-speed.md, "The Newton tolerance under step control").
     pub fn with_tolerance(mut self, tol: f64) -> Self {
         self.tolerance = Some(tol);
+        if self.scheme == Scheme::Eds {
+            self.newton_tol = newton_tol_for(tol);
+        }
         self
     }
     fn validate(&self, t0: f64) -> Result<(), DynError> {
@@ -628,6 +639,25 @@ fn correct_replayed_start(
     }
 }
 
+/// The Newton tolerance of EDS under step control, as a fraction of the step-control target: Newton
+/// stops when the estimated error of its iterate (the same measure as the local error, translations
+/// relative to the model length, rotations in rad) is `NEWTON_TOL_STEP_FRACTION · tolerance`, the κ·tol stopping
+/// criterion of simplified Newton in stiff ODE codes (Hairer & Wanner, Solving ODEs II, §IV.8, κ ~
+/// 1e-2 … 1e-1). With EDS the error estimate of a step built from iterates that far from the converged
+/// state moves by less than that fraction of the acceptance threshold. Chosen at matched error of the
+/// four-bar's peak over tolerance ladders, where that movement was measured too
+/// (docs/notes/engine-speed.md, "The Newton tolerance under step control").
+pub const NEWTON_TOL_STEP_FRACTION: f64 = 1e-2;
+/// The default Newton tolerance of fixed steps and the floor of the step-control rule: the rule never
+/// asks for a tighter tolerance than fixed steps use, only a looser one.
+pub const NEWTON_TOL_DEFAULT: f64 = 1e-10;
+
+/// The EDS Newton tolerance tied to a step-control target `tol`: `max(NEWTON_TOL_STEP_FRACTION · tol,
+/// NEWTON_TOL_DEFAULT)`.
+pub fn newton_tol_for(tol: f64) -> f64 {
+    (NEWTON_TOL_STEP_FRACTION * tol).max(NEWTON_TOL_DEFAULT)
+}
+
 /// Safety factor of the step-size update (docs/theory/step-control.md §8.2).
 const SAFETY: f64 = 0.9;
 /// Step-size growth limit per accepted step. Schemes §8.2 recommends 2; on beam models the estimate
@@ -994,8 +1024,57 @@ mod tests {
     }
 
     #[test]
+    fn newton_tolerance_tied_to_the_step_control_target_keeps_the_accuracy() {
+        // The pendulum under step control with the tied Newton tolerance (a hundredth of the target)
+        // against the same runs with the fixed-step default 1e-10, both measured against a fixed-step
+        // run at Δt = 1e-4 s, Newton 1e-12 (its error is far below the step-controlled ones). The
+        // looser Newton must not make a run less accurate beyond the scatter of the error at one
+        // tolerance: on the four-bar that error moves by up to 2.4x between targets 10 % apart
+        // (docs/notes/engine-speed.md, "The Newton tolerance under step control"), hence the factor 2.
+        let t_end = 0.3;
+        let tip_at_end = |integ: &Integrator| {
+            let (mut m, tip) = pendulum(1.0);
+            let st = simulate(&mut m, integ, &mut |_| Ok(())).unwrap();
+            assert_eq!(st.newton_failures, 0);
+            (m.position(tip), st)
+        };
+        let mut fine = Integrator::eds(t_end, 1e-4);
+        fine.newton_tol = 1e-12;
+        let (x_ref, _) = tip_at_end(&fine);
+        for tol in [1e-4, 1e-5, 1e-6] {
+            let tied = Integrator::eds(t_end, 1e-4).with_tolerance(tol);
+            assert_eq!(tied.newton_tol, (tol * 1e-2).max(1e-10));
+            // EPS keeps the fixed-step tolerance (see `with_tolerance`)
+            let eps = Integrator::eps(t_end, 1e-4).with_tolerance(tol);
+            assert_eq!(eps.newton_tol, NEWTON_TOL_DEFAULT);
+            let mut tight = tied;
+            tight.newton_tol = NEWTON_TOL_DEFAULT;
+            let (x_tied, st_tied) = tip_at_end(&tied);
+            let (x_tight, st_tight) = tip_at_end(&tight);
+            let (e_tied, e_tight) = ((x_tied - x_ref).norm(), (x_tight - x_ref).norm());
+            println!(
+                "tol {tol:e}: tip error {e_tied:.3e} m (Newton {:e}) vs {e_tight:.3e} m (1e-10); \
+                 iterations {} vs {}, steps {} vs {}",
+                tied.newton_tol,
+                st_tied.newton_iterations,
+                st_tight.newton_iterations,
+                st_tied.steps,
+                st_tight.steps
+            );
+            assert!(
+                e_tied <= 2.0 * e_tight,
+                "tol {tol:e}: {e_tied:e} vs {e_tight:e}"
+            );
+            assert!(st_tied.newton_iterations < st_tight.newton_iterations);
+        }
+    }
+
+    #[test]
     fn newton_starts_replay_a_grid_and_converge_to_the_same_steps() {
-        let integ = Integrator::eds(0.4, 1e-3).with_tolerance(1e-5);
+        // The Newton tolerance of the fixed-step default, not the one tied to the target: the
+        // assertions below are about convergence to that tolerance.
+        let mut integ = Integrator::eds(0.4, 1e-3).with_tolerance(1e-5);
+        integ.newton_tol = NEWTON_TOL_DEFAULT;
         let (mut m1, tip) = pendulum(1.0);
         let mut grid = Vec::new();
         let st1 = simulate_on(

@@ -27,7 +27,8 @@
 //!
 //! Solver settings that matter (`crate::integrators::Integrator`): `newton_tol` bounds the estimated error of the Newton
 //! iterate on the increments (translations relative to the model size, rotations in rad); energy and
-//! momentum statements hold to that level (velocity errors scale as 2·tol/Δt). The first step under
+//! momentum statements hold to that level (velocity errors scale as 2·tol/Δt). For EDS `with_tolerance` sets it
+//! to a hundredth of the step-control target (not below the fixed-step 1e-10); assign it afterwards to override. The first step under
 //! step control is accepted with `dt0` (no error history yet), so choose `dt0` small.
 //!
 //! Typical use:

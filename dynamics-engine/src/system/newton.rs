@@ -15,6 +15,7 @@
 //! correction (translations divided by the model length scale, Cayley increments as they are) and ρ
 //! the contraction ratio, falls below `tol`. The energy statements of the schemes depend only on the
 //! converged residual (docs/theory/time-integration.md §7), so they hold to this tolerance whatever matrix is used.
+//! EDS under step control ties `tol` to the step-control target (`integrators::newton_tol_for`).
 use super::assembly::System;
 use super::refreshes::Refresh;
 use crate::model::Model;
