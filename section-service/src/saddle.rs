@@ -352,14 +352,9 @@ impl SaddleSystem {
     /// to its six zero-energy modes (module doc), in the gauge `ψ_shear = 0`, pinned null modes.
     /// `f` is n×k, `g` 6×k (rows `[γ11, 2γ12, 2γ13, κ1, κ2, κ3]`); returns `(u, ψ)`.
     pub fn solve_giavotto(&self, f: &Mat<f64>, g: &Mat<f64>) -> (Mat<f64>, Mat<f64>) {
-        let k = f.ncols();
-        // a zero warping load (the first §2.5 solve, recovery's force-derivative solve) needs no
-        // triangular solve: its pinned-gauge response is exactly zero
-        let mut u = if (0..k).all(|c| f.col_as_slice(c).iter().all(|v| *v == 0.0)) {
-            Mat::<f64>::zeros(self.n, k)
-        } else {
-            self.solve_pinned(f)
-        };
+        // a zero warping load (the first §2.5 solve, recovery's force-derivative solve) loads no
+        // block, so `solve_pinned` makes no triangular solve for it
+        let mut u = self.solve_pinned(f);
         let psi = self.giavotto_strains(&mut u, g);
         (u, psi)
     }
