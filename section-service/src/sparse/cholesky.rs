@@ -93,6 +93,22 @@ fn numeric_llt<T: ComplexField>(
     Ok(values)
 }
 
+/// `rhs ← (L Lᴴ)⁻¹ rhs` with the factor values `values` of `symbolic`, all columns at once (real: `L Lᵀ`).
+fn solve_llt_in_place<T: ComplexField>(
+    symbolic: &SymbolicCholesky<usize>,
+    values: &[T],
+    rhs: &mut Mat<T>,
+) {
+    let par = parallelism(symbolic.nrows());
+    let mut mem = MemBuffer::new(symbolic.solve_in_place_scratch::<T>(rhs.ncols(), par));
+    LltRef::new(symbolic, values).solve_in_place_with_conj(
+        Conj::No,
+        rhs.as_mut(),
+        par,
+        MemStack::new(&mut mem),
+    );
+}
+
 impl PinnedCholesky {
     /// Symbolic analysis and numeric factorization of the UPPER triangle `a` (SPD) as one factor, in
     /// the given order: the old path against which the block solves are tested (`saddle`).
@@ -165,17 +181,7 @@ impl PinnedCholesky {
 
     /// `rhs ← Ē⁻¹ rhs`, all columns at once.
     pub fn solve_in_place(&self, rhs: &mut Mat<f64>) {
-        let par = parallelism(self.symbolic.nrows());
-        let mut mem = MemBuffer::new(
-            self.symbolic
-                .solve_in_place_scratch::<f64>(rhs.ncols(), par),
-        );
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
-            Conj::No,
-            rhs.as_mut(),
-            par,
-            MemStack::new(&mut mem),
-        );
+        solve_llt_in_place(&self.symbolic, &self.values, rhs);
     }
 }
 
@@ -251,16 +257,6 @@ impl HermitianCholesky {
 
     /// `rhs ← Ē⁻¹ rhs`, all columns at once.
     pub fn solve_in_place(&self, rhs: &mut Mat<c64>) {
-        let par = parallelism(self.symbolic.nrows());
-        let mut mem = MemBuffer::new(
-            self.symbolic
-                .solve_in_place_scratch::<c64>(rhs.ncols(), par),
-        );
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
-            Conj::No,
-            rhs.as_mut(),
-            par,
-            MemStack::new(&mut mem),
-        );
+        solve_llt_in_place(&self.symbolic, &self.values, rhs);
     }
 }
