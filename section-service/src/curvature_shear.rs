@@ -698,8 +698,7 @@ pub fn expansion(
     v0: &Mat<f64>,
     k: &InitialCurvature,
 ) -> Result<Expansion, SectionError> {
-    let t0 = equilibrium(&zero());
-    let t1 = equilibrium(k) - t0;
+    let (t0, t1) = equilibrium_parts(k);
     let loads = expansion_loads(model, sol, v0, &t0, &t1, k);
     let proj = ModeProjection::new(m)?;
     let rhs = first_order_loads(m, sol, &loads, &proj);
@@ -887,6 +886,13 @@ fn first_order_compliance(
     }
 }
 
+/// The equilibrium triad map of the straight beam, `T0 = T(0)`, and its first-order change,
+/// `T1 = T(k) − T0` (exactly linear in `k`), the two the expansion is built from.
+fn equilibrium_parts(k: &InitialCurvature) -> (Matrix6<f64>, Matrix6<f64>) {
+    let t0 = equilibrium(&zero());
+    (t0, equilibrium(k) - t0)
+}
+
 fn zero() -> InitialCurvature {
     InitialCurvature {
         k1: 0.0,
@@ -937,8 +943,7 @@ mod tests {
         k: &InitialCurvature,
     ) -> Result<FirstOrder, SectionError> {
         let n = model.ndof;
-        let t0 = equilibrium(&zero());
-        let t1 = equilibrium(k) - t0;
+        let (t0, t1) = equilibrium_parts(k);
         let Loads { rw, rg, fe, .. } = expansion_loads(model, sol, v0, &t0, &t1, k);
         // W0 = Cᵀ X0 + M X0 T0 + L Y0 from the assembled straight operators
         let mut w0 = Mat::<f64>::zeros(n, NPSI);
@@ -1139,8 +1144,7 @@ mod tests {
             k2: -1.5,
             k3: 1.0,
         };
-        let t0 = equilibrium(&zero());
-        let t1 = equilibrium(&k) - t0;
+        let (t0, t1) = equilibrium_parts(&k);
         let fast = expansion_loads(&model, &sol, &v0, &t0, &t1, &k);
         PORTABLE_ONLY.with(|c| c.set(true));
         let portable = expansion_loads(&model, &sol, &v0, &t0, &t1, &k);
@@ -1174,8 +1178,7 @@ mod tests {
             k2: -1.5,
             k3: 1.0,
         };
-        let t0 = equilibrium(&zero());
-        let t1 = equilibrium(&k) - t0;
+        let (t0, t1) = equilibrium_parts(&k);
         let fused = expansion_loads(&model, &sol, &v0, &t0, &t1, &k).classical;
         let own = crate::curvature::classical_loads(&model, &v0, &k);
         // relative to the straight classical stiffness's diagonal
