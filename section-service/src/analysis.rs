@@ -15,6 +15,7 @@ use crate::curved::{curved_classical, CurvedClassical};
 use crate::curved_shear::curved_exact;
 use crate::error::SectionError;
 use crate::giavotto::{giavotto, giavotto_and_czr, giavotto_with_products, warping_derivative};
+use crate::inplane_quadratic;
 use crate::law::SectionLaws;
 use crate::mass::{mass_matrix, mass_moments, mass_sums};
 use crate::model::{element_stiffness, model_element, SectionModel};
@@ -147,8 +148,16 @@ fn plan(
     nodes: &[[f64; 2]],
     pattern: &SharedPattern,
     decoupled: bool,
+    inplane_quadratic: bool,
 ) -> Result<FactorPlan, SectionError> {
-    plan_ordered(nodes, pattern, decoupled, node_amd(pattern.node_graph()))
+    FactorPlan::deferring_inplane(
+        pattern.symbolic().as_ref().as_ref(),
+        pattern.node_graph(),
+        nodes,
+        node_amd(pattern.node_graph()),
+        decoupled,
+        inplane_quadratic,
+    )
 }
 
 /// The node pattern of `mesh` (built on this thread: the assembly needs it too) and the factorization
@@ -156,6 +165,7 @@ fn plan(
 fn pattern_and_plan(
     mesh: &Mesh,
     decoupled: bool,
+    inplane_quadratic: bool,
 ) -> (Arc<SharedPattern>, Beside<Result<FactorPlan, SectionError>>) {
     let parallel = pipeline::worth_a_second_thread(3 * mesh.nodes.len());
     let pattern = {
@@ -169,7 +179,9 @@ fn pattern_and_plan(
         // the job may outlive this call (`pipeline`): it owns a copy of the coordinates
         let nodes = mesh.nodes.clone();
         let pattern = pattern.clone();
-        Beside::start(parallel, move || plan(&nodes, &pattern, decoupled))
+        Beside::start(parallel, move || {
+            plan(&nodes, &pattern, decoupled, inplane_quadratic)
+        })
     };
     (pattern, beside)
 }
@@ -329,7 +341,12 @@ fn analyze_with(
     let valid = validate(mesh)?;
     let d = element_stiffness(mesh, &valid);
     let decoupled = w1_decoupled_d(d.iter());
-    let (pattern, beside) = pattern_and_plan(mesh, decoupled);
+    // a straight split section whose in-plane classical response may be the quadratic field
+    // (`inplane_quadratic`: its `(w2, w3)` block is then factored only if a later solve needs it)
+    let quadratic = decoupled
+        && mesh.curvature().is_none()
+        && inplane_quadratic::may_hold(mesh, &valid.kinds, &d);
+    let (pattern, beside) = pattern_and_plan(mesh, decoupled, quadratic);
     let model = Arc::new(SectionModel::from_validated(mesh, valid, d));
     // a large section assembles C, M, L only once the factorization is done (their values would
     // otherwise sit beside the factor, `Ē` and faer's workspace at the peak of the run); a smaller
@@ -548,7 +565,7 @@ fn lean_analysis(
     let decoupled = w1_decoupled_d(d.iter());
     let ndof = 3 * mesh.nodes.len();
     let max_nodes = valid.kinds.iter().map(|k| k.nodes()).max().unwrap_or(0);
-    let (pattern, beside) = pattern_and_plan(mesh, decoupled);
+    let (pattern, beside) = pattern_and_plan(mesh, decoupled, false);
     // one pass over the elements: `E`, `A` and every sum of `analyze` that needs the integration
     // points alone (mass moments, area, weighted centroid), in the model's order
     let mut assembler = WarpingAssembler::new(Some(&pattern), ndof, max_nodes, WarpingParts::EAndA);
@@ -847,7 +864,11 @@ mod lean_tests {
                 el.theta3_deg = ply;
             }
             let opts = SectionOptions::default();
-            let full = analyze(&mesh, &opts).unwrap().properties;
+            let full = analyze(&mesh, &opts).unwrap();
+            // a one-material split section takes the quadratic in-plane fields on the stored path
+            // (`inplane_quadratic`) and factors that block on the lean one: round-off apart
+            let same_code = !quadratic_fields_taken(&full);
+            let full = full.properties;
             let lean = analyze_properties_with(&mesh, &opts, 0).unwrap();
             let close = |a: &[f64], b: &[f64], what: &str| {
                 let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -864,15 +885,31 @@ mod lean_tests {
                 &flat6(&lean.timoshenko_stiffness),
                 "K6",
             );
-            // the classical stiffness, mass and centres do not use C or M: the same bits
-            assert_eq!(
-                full.classical_stiffness, lean.classical_stiffness,
-                "case {i}"
-            );
+            // the classical stiffness, mass and centres do not use C or M: the same bits where the
+            // same code solved the classical problem
+            let flat4 = |m: &[[f64; 4]; 4]| m.iter().flatten().copied().collect::<Vec<_>>();
+            if same_code {
+                assert_eq!(
+                    full.classical_stiffness, lean.classical_stiffness,
+                    "case {i}"
+                );
+                assert_eq!(full.tension_center, lean.tension_center, "case {i}");
+            } else {
+                close(
+                    &flat4(&full.classical_stiffness),
+                    &flat4(&lean.classical_stiffness),
+                    "K4",
+                );
+                for (x, y) in full.tension_center.iter().zip(&lean.tension_center) {
+                    assert!(
+                        (x - y).abs() <= 1e-13,
+                        "case {i} tension centre: {x} vs {y}"
+                    );
+                }
+            }
             assert_eq!(full.mass_matrix, lean.mass_matrix, "case {i}");
             assert_eq!(full.area, lean.area, "case {i}");
             assert_eq!(full.mass_center, lean.mass_center, "case {i}");
-            assert_eq!(full.tension_center, lean.tension_center, "case {i}");
             // the shear centre against the section's size (it is near zero on these meshes)
             for (x, y) in full.shear_center.iter().zip(&lean.shear_center) {
                 assert!(
@@ -882,6 +919,16 @@ mod lean_tests {
             }
             assert_eq!(full.mesh_stats, lean.mesh_stats, "case {i}");
         }
+    }
+
+    /// Whether `s`'s analysis found its `(w2, w3)` block's classical response by the quadratic fields
+    /// (the block then stays unfactored until a later solve needs it).
+    fn quadratic_fields_taken(s: &Section) -> bool {
+        s.system
+            .llt
+            .blocks()
+            .get(1)
+            .is_some_and(|b| !b.is_factored())
     }
 
     /// The bits of a dense block, column by column.
@@ -979,6 +1026,9 @@ mod lean_tests {
             let opts = SectionOptions::default();
             let kept = analyze_with(&mesh, &opts, LATE_COUPLING_DOFS, usize::MAX).unwrap();
             let lean = analyze_with(&mesh, &opts, LATE_COUPLING_DOFS, 0).unwrap();
+            // the stored path may take the quadratic in-plane fields (`inplane_quadratic`), the lean
+            // one factors that block: where it did, the solutions agree to round-off, not to the bit
+            let same_code = !quadratic_fields_taken(&kept);
             assert!(kept.model.is_built() && kept.matrices.is_built());
             assert!(
                 !lean.model.is_built() && !lean.matrices.is_built(),
@@ -1047,14 +1097,22 @@ mod lean_tests {
             assert_eq!(a.a, b.a);
             assert_eq!(a.split, b.split);
             // the kept system and warping fields
-            assert_eq!(kept.system.a_cl, lean.system.a_cl, "case {i}");
-            assert_eq!(bits(&kept.warping.v0), bits(&lean.warping.v0), "case {i}");
-            assert_eq!(bits(&kept.warping.dx), bits(&lean.warping.dx), "case {i}");
+            if same_code {
+                assert_eq!(kept.system.a_cl, lean.system.a_cl, "case {i}");
+                assert_eq!(bits(&kept.warping.v0), bits(&lean.warping.v0), "case {i}");
+                assert_eq!(bits(&kept.warping.dx), bits(&lean.warping.dx), "case {i}");
+            } else {
+                let a = (kept.system.a_cl - lean.system.a_cl).amax() / kept.system.a_cl.amax();
+                assert!(a <= 1e-12, "case {i}: classical stiffness {a:e}");
+                close_mat(&kept.warping.v0, &lean.warping.v0, 1e-12, "v0");
+                close_mat(&kept.warping.dx, &lean.warping.dx, 1e-12, "dx");
+            }
             close_mat(&kept.warping.x, &lean.warping.x, 1e-12, "x");
             let y = |s: &Section| Mat::<f64>::from_fn(6, 6, |r, c| s.warping.y[(r, c)]);
             close_mat(&y(&kept), &y(&lean), 1e-12, "y");
             let axial = |x2: f64, x3: f64| [0.5 * (x2 * x2 + x3 * x3), 0., 0., 0., 0., 0.];
             let load = |s: &Section| s.solve_classical(&s.mode_load(&[&axial]));
+            // (a deferred block is factored by this solve from the same values: the same bits)
             assert_eq!(bits(&load(&kept)), bits(&load(&lean)), "case {i}");
         }
     }

@@ -30,7 +30,7 @@ use std::sync::Mutex;
 /// Version of the numerics behind every cached value. Part of every section id: bump it whenever a change of
 /// the solver can change any served number, and old entries become unreachable (and are never served).
 pub const SOLVER_VERSION: &str =
-    concat!("vamflex-section-", env!("CARGO_PKG_VERSION"), "+solver.14");
+    concat!("vamflex-section-", env!("CARGO_PKG_VERSION"), "+solver.15");
 
 const MAGIC: &[u8; 4] = b"VFC1";
 const HEADER: usize = 8;

@@ -34,6 +34,7 @@ mod gmsh;
 mod helical_strain;
 #[cfg(feature = "server")]
 pub mod http;
+mod inplane_quadratic;
 mod input;
 mod law;
 mod mass;

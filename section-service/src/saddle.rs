@@ -25,6 +25,7 @@
 use crate::assembly::{PatternMatrix, SectionMatrices, WarpingView, NPSI};
 use crate::dense::{dot_cols, sub_comb4};
 use crate::error::SectionError;
+use crate::inplane_quadratic::quadratic_response;
 use crate::pipeline::{self, Beside};
 use crate::sparse::{
     is_decoupled, node_amd, node_graph, BlockCholesky, CholeskyBlock, FactorPlan, PinnedCholesky,
@@ -156,13 +157,14 @@ impl SaddleSystem {
             free_index,
             dof_of,
             blocks,
+            ..
         } = plan;
         // every block's lower triangle first, then `Ē`'s upper triangle freed, then the factors
         let mut lowers = Vec::with_capacity(blocks.len());
         for (b, values) in blocks.into_iter().zip(val) {
             let lower = PinnedCholesky::lower_triangle(b.ebar.as_ref(), &values);
             drop(values);
-            lowers.push((b.start, b.symbolic, lower));
+            lowers.push((b.start, b.symbolic()?, lower));
         }
         let llt = lowers
             .into_iter()
@@ -171,7 +173,7 @@ impl SaddleSystem {
                     symbolic,
                     SparseColMatRef::new(pattern.as_ref(), &values),
                 )?;
-                Ok(CholeskyBlock { start, llt })
+                Ok(CholeskyBlock::factored(start, llt))
             })
             .collect::<Result<Vec<_>, String>>()
             .map_err(not_definite)?;
@@ -200,7 +202,7 @@ impl SaddleSystem {
             f.free_index,
             f.dof_of,
             f.llt,
-            (columns(r, &CLASSICAL), None),
+            (columns(r, &CLASSICAL), Vec::new()),
             a,
             rt_d4,
             first_columns(modes, 4),
@@ -222,6 +224,7 @@ impl SaddleSystem {
             free_index,
             dof_of,
             blocks,
+            inplane_quadratic,
         } = plan;
         let n = r.nrows();
         let parallel = pipeline::worth_a_second_thread(n);
@@ -235,8 +238,25 @@ impl SaddleSystem {
             }
             _ => None,
         };
-        let (llt, first) =
-            factor_blocks(blocks, val, first_load, parallel).map_err(not_definite)?;
+        // the `(w2, w3)` block's classical response without its factor, where the quadratic in-plane
+        // fields solve it (`inplane_quadratic`); its factorization is then deferred to a later solve
+        let nodes = if inplane_quadratic {
+            node_coordinates(modes)
+        } else {
+            Vec::new()
+        };
+        let known = inplane_quadratic.then_some(|b: &PlanBlock, values: &[f64]| {
+            let dofs = &dof_of[b.start..b.start + b.ebar.ncols()];
+            let load = BlockLoad::gather(&r_cl, dofs)?;
+            let rhs =
+                quadratic_response(b.ebar.as_ref(), values, dofs, &pinned, &nodes, &load.rhs)?;
+            Some(BlockLoad {
+                columns: load.columns,
+                rhs,
+            })
+        });
+        let (llt, solved) =
+            factor_blocks(blocks, val, first_load, parallel, known).map_err(not_definite)?;
         let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(modes, i, constraints, j));
         Self::complete(
             n,
@@ -244,7 +264,7 @@ impl SaddleSystem {
             free_index,
             dof_of,
             llt,
-            (r_cl, first),
+            (r_cl, solved),
             a,
             rt_d4,
             first_columns(modes, 4),
@@ -254,8 +274,8 @@ impl SaddleSystem {
 
     /// The system around the factor `llt`: `zr = Ē⁻¹R_cl` and the classical Schur complement;
     /// `rt_d4` is the 4x4 product of the four null modes `modes4` with their constraint columns.
-    /// `(r_cl, first)`: the four classical columns of `R` and, if already solved, the first block's
-    /// part of `zr` (its [`BlockLoad`] of `r_cl`, solved).
+    /// `(r_cl, solved)`: the four classical columns of `R` and, block by block, that block's part of
+    /// `zr` where it is already solved (its [`BlockLoad`] of `r_cl`, solved).
     #[allow(clippy::too_many_arguments)]
     fn complete(
         n: usize,
@@ -263,7 +283,7 @@ impl SaddleSystem {
         free_index: Vec<usize>,
         dof_of: Vec<usize>,
         llt: BlockCholesky,
-        (r_cl, first): (Mat<f64>, Option<BlockLoad>),
+        (r_cl, solved): (Mat<f64>, Vec<Option<BlockLoad>>),
         a: &Matrix6<f64>,
         rt_d4: Matrix4<f64>,
         modes4: Mat<f64>,
@@ -292,7 +312,7 @@ impl SaddleSystem {
             modes: modes4,
             constraints: constraints4,
         };
-        sys.zr = sys.solve_pinned_with(&sys.r_cl, first);
+        sys.zr = sys.solve_pinned_with(&sys.r_cl, solved);
         let a_cl = Matrix4::from_fn(|i, j| {
             a[(CLASSICAL[i], CLASSICAL[j])] - dot_cols(&sys.r_cl, i, &sys.zr, j)
         });
@@ -339,20 +359,20 @@ impl SaddleSystem {
     /// section's `Ē⁻¹R_cl` has one column of four in the `w1` block, three in the `(w2, w3)` one; the
     /// second §2.5 solve has four zero columns of six, `giavotto`).
     pub fn solve_pinned(&self, f: &Mat<f64>) -> Mat<f64> {
-        self.solve_pinned_with(f, None)
+        self.solve_pinned_with(f, Vec::new())
     }
 
-    /// [`SaddleSystem::solve_pinned`] with the first block's part possibly solved already
-    /// (`first`: [`BlockLoad::solve`] of that block's [`BlockLoad`] of `f`, by the same code).
-    fn solve_pinned_with(&self, f: &Mat<f64>, first: Option<BlockLoad>) -> Mat<f64> {
+    /// [`SaddleSystem::solve_pinned`] with some blocks' parts solved already (`solved[b]`: the
+    /// response of block `b` to its [`BlockLoad`] of `f`).
+    fn solve_pinned_with(&self, f: &Mat<f64>, solved: Vec<Option<BlockLoad>>) -> Mat<f64> {
         let mut out = Mat::<f64>::zeros(self.n, f.ncols());
-        let mut first = first;
-        for (b, block) in self.llt.blocks().iter().enumerate() {
+        let mut known = solved.into_iter();
+        for block in self.llt.blocks() {
             let dofs = &self.dof_of[block.rows()];
-            let solved = match first.take().filter(|_| b == 0) {
+            let solved = match known.next().flatten() {
                 Some(done) => done,
                 None => match BlockLoad::gather(f, dofs) {
-                    Some(load) => load.solve(&block.llt),
+                    Some(load) => load.solve(block.llt()),
                     None => continue,
                 },
             };
@@ -454,7 +474,7 @@ impl SaddleSystem {
                     *d = src[j];
                 }
             }
-            let gram = block.llt.solve_with_energies(&mut rhs, eb.len());
+            let gram = block.llt().solve_with_energies(&mut rhs, eb.len());
             for (p, &i) in eb.iter().enumerate() {
                 for (q, &j) in eb.iter().enumerate() {
                     energy[(i, j)] += gram[(p, q)];
@@ -565,27 +585,28 @@ impl BlockLoad {
 }
 
 /// The factor of each diagonal block of `Ē` (patterns `blocks`, values `val`, one array per block)
-/// and, with `first_load`, the first block's response to it (solved by the job that factors that
-/// block, right after it). With two blocks and `parallel`, the first (`w1`) is factored (and solved) on
-/// a pool thread beside the second (`(w2, w3)`) on this one (`pipeline::Beside`: run here if no pool
-/// thread has taken it by then); each block is the same code on the same values either way, so the
-/// same bits.
+/// and, block by block, the responses solved on the way: with `first_load`, the first block's response
+/// to it (solved by the job that factors that block, right after it); with `known`, the second block's
+/// response where `known` finds it without a factor (that block's factorization is then deferred,
+/// [`CholeskyBlock::deferred`]). With two blocks and `parallel`, the first (`w1`) is factored (and
+/// solved) on a pool thread beside the second (`(w2, w3)`) on this one (`pipeline::Beside`: run here if
+/// no pool thread has taken it by then); each block is the same code on the same values either way, so
+/// the same bits.
 fn factor_blocks(
     blocks: Vec<PlanBlock>,
     val: Vec<Vec<f64>>,
     first_load: Option<BlockLoad>,
     parallel: bool,
-) -> Result<(BlockCholesky, Option<BlockLoad>), String> {
+    known: Option<impl FnOnce(&PlanBlock, &[f64]) -> Option<BlockLoad>>,
+) -> Result<(BlockCholesky, Vec<Option<BlockLoad>>), String> {
     debug_assert_eq!(blocks.len(), val.len());
     let factor = |b: PlanBlock, values: Vec<f64>| -> Result<CholeskyBlock, String> {
+        let symbolic = b.symbolic().map_err(|e| e.to_string())?;
         let llt = PinnedCholesky::with_symbolic_ref(
-            b.symbolic,
+            symbolic,
             SparseColMatRef::new(b.ebar.as_ref(), &values),
         )?;
-        Ok(CholeskyBlock {
-            start: b.start,
-            llt,
-        })
+        Ok(CholeskyBlock::factored(b.start, llt))
     };
     let mut pairs = blocks.into_iter().zip(val);
     let first = pairs.next();
@@ -593,21 +614,33 @@ fn factor_blocks(
         // a single (coupled) block has nothing to run beside
         Beside::start(parallel && pairs.len() > 0, move || {
             let block = factor(b, values)?;
-            let solved = first_load.map(|load| load.solve(&block.llt));
+            let solved = first_load.map(|load| load.solve(block.llt()));
             Ok::<_, String>((block, solved))
         })
     });
-    let rest: Vec<Result<CholeskyBlock, String>> = pairs.map(|(b, v)| factor(b, v)).collect();
-    let (first, solved) = match beside.map(Beside::result).transpose()? {
-        Some((block, solved)) => (Some(block), solved),
-        None => (None, None),
-    };
-    let blocks = first
-        .into_iter()
-        .map(Ok)
-        .chain(rest)
-        .collect::<Result<Vec<_>, String>>()?;
-    Ok((BlockCholesky::new(blocks), solved))
+    let mut known = known;
+    let rest: Vec<Result<(CholeskyBlock, Option<BlockLoad>), String>> = pairs
+        .map(|(b, v)| match known.take().and_then(|k| k(&b, &v)) {
+            Some(load) => {
+                let prepermuted = b.prepermuted();
+                let block = CholeskyBlock::deferred(b.start, b.symbolic, b.ebar, v, prepermuted);
+                Ok((block, Some(load)))
+            }
+            None => factor(b, v).map(|block| (block, None)),
+        })
+        .collect();
+    let mut factors = Vec::with_capacity(rest.len() + 1);
+    let mut solved = Vec::with_capacity(rest.len() + 1);
+    if let Some((block, load)) = beside.map(Beside::result).transpose()? {
+        factors.push(block);
+        solved.push(load);
+    }
+    for r in rest {
+        let (block, load) = r?;
+        factors.push(block);
+        solved.push(load);
+    }
+    Ok((BlockCholesky::new(factors), solved))
 }
 
 /// The error of a factorization that met a non-positive pivot.
@@ -628,6 +661,8 @@ struct Gathered {
     free_index: Vec<usize>,
     dof_of: Vec<usize>,
     blocks: Vec<PlanBlock>,
+    /// [`FactorPlan::inplane_quadratic`].
+    inplane_quadratic: bool,
 }
 
 impl Gathered {
@@ -639,6 +674,7 @@ impl Gathered {
             dof_of,
             blocks,
             source,
+            inplane_quadratic,
             ..
         } = plan;
         let mut offset = 0;
@@ -662,6 +698,7 @@ impl Gathered {
                 free_index,
                 dof_of,
                 blocks,
+                inplane_quadratic,
             },
             val,
         )

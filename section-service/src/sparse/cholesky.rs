@@ -15,7 +15,7 @@ use faer::sparse::SparseColMat;
 use faer::sparse::{FaerError, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::traits::ComplexField;
 use faer::{c64, Conj, Mat, Par, Side};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// Sparse Cholesky `Ē = L Lᵀ` (in the plan's order) on faer's symbolic analysis, shared behind an `Arc`
 /// with the plan that made it.
@@ -234,17 +234,111 @@ pub struct BlockCholesky {
     blocks: Vec<CholeskyBlock>,
 }
 
-/// One diagonal block of a [`BlockCholesky`]: rows and columns `start..start + llt.nrows()` of `Ē`.
+/// One diagonal block of a [`BlockCholesky`]: rows and columns `start..start + n` of `Ē`, `n` the size of
+/// its symbolic analysis.
+///
+/// Its numeric factor is computed when the block is made, or, for a block whose response to the
+/// analysis' own loads was found without it (`inplane_quadratic`), deferred: the block keeps its pattern
+/// and values of `Ē` and is factored the first time a later solve loads it ([`CholeskyBlock::llt`]).
 #[derive(Debug, Clone)]
 pub struct CholeskyBlock {
     pub(crate) start: usize,
-    pub(crate) llt: PinnedCholesky,
+    rows: usize,
+    factor: OnceLock<PinnedCholesky>,
+    /// What a deferred factorization needs: the symbolic analysis if the plan made it, the block's
+    /// upper triangle of `Ē` (pattern, values), and whether that pattern is in the plan's own order.
+    deferred: Option<Deferred>,
+}
+
+#[derive(Debug, Clone)]
+struct Deferred {
+    symbolic: Option<Arc<SymbolicCholesky<usize>>>,
+    ebar: SymbolicSparseColMat<usize>,
+    values: Vec<f64>,
+    prepermuted: bool,
 }
 
 impl CholeskyBlock {
+    /// A block factored now.
+    pub(crate) fn factored(start: usize, llt: PinnedCholesky) -> Self {
+        Self {
+            start,
+            rows: llt.symbolic.nrows(),
+            factor: OnceLock::from(llt),
+            deferred: None,
+        }
+    }
+
+    /// A block factored on first use, from the UPPER triangle `ebar` with values `values` (on
+    /// `symbolic`, or on a symbolic analysis made then, in the given order when `prepermuted`). Only
+    /// for an operator known to be positive definite (the caller's duty: a failure of the deferred
+    /// factorization panics, as no later solve can report it).
+    pub(crate) fn deferred(
+        start: usize,
+        symbolic: Option<Arc<SymbolicCholesky<usize>>>,
+        ebar: SymbolicSparseColMat<usize>,
+        values: Vec<f64>,
+        prepermuted: bool,
+    ) -> Self {
+        Self {
+            start,
+            rows: ebar.ncols(),
+            factor: OnceLock::new(),
+            deferred: Some(Deferred {
+                symbolic,
+                ebar,
+                values,
+                prepermuted,
+            }),
+        }
+    }
+
     /// The rows (and columns) of `Ē` that this block covers.
     pub fn rows(&self) -> std::ops::Range<usize> {
-        self.start..self.start + self.llt.symbolic.nrows()
+        self.start..self.start + self.rows
+    }
+
+    /// The block's factor, computed now if it was deferred.
+    pub fn llt(&self) -> &PinnedCholesky {
+        self.factor.get_or_init(|| {
+            let d = self
+                .deferred
+                .as_ref()
+                .expect("a block without a factor keeps its values");
+            let symbolic = match &d.symbolic {
+                Some(s) => s.clone(),
+                None => Arc::new(
+                    symbolic_cholesky(d.ebar.as_ref(), d.prepermuted)
+                        .expect("the symbolic analysis of a block the plan built"),
+                ),
+            };
+            PinnedCholesky::with_symbolic_ref(
+                symbolic,
+                SparseColMatRef::new(d.ebar.as_ref(), &d.values),
+            )
+            .expect(
+                "a deferred block is positive definite (edge-connected mesh, definite materials)",
+            )
+        })
+    }
+
+    /// Whether the numeric factor exists (a deferred block not yet needed has none).
+    pub fn is_factored(&self) -> bool {
+        self.factor.get().is_some()
+    }
+
+    /// Values of the factor, where it is known (factored, or its symbolic analysis made).
+    fn len_val(&self) -> usize {
+        match (self.factor.get(), &self.deferred) {
+            (Some(f), _) => f.symbolic.len_val(),
+            (
+                None,
+                Some(Deferred {
+                    symbolic: Some(s), ..
+                }),
+            ) => s.len_val(),
+            _ => 0,
+        }
     }
 }
 
@@ -264,14 +358,14 @@ impl BlockCholesky {
     /// The factor of a coupled operator, which is one block (`None` for a split one).
     pub fn single(&self) -> Option<&PinnedCholesky> {
         match self.blocks.as_slice() {
-            [only] => Some(&only.llt),
+            [only] => Some(only.llt()),
             _ => None,
         }
     }
 
-    /// Stored values of the factor (all blocks).
+    /// Stored values of the factor (all blocks; a deferred block counts once factored).
     pub fn len_val(&self) -> usize {
-        self.blocks.iter().map(|b| b.llt.symbolic.len_val()).sum()
+        self.blocks.iter().map(CholeskyBlock::len_val).sum()
     }
 }
 

@@ -73,6 +73,9 @@ pub struct FactorPlan {
     /// Index into `E`'s values of each entry of `Ē`: block by block, each block's entries in the
     /// order of its pattern.
     pub(crate) source: Vec<usize>,
+    /// Try the quadratic in-plane fields for the `(w2, w3)` block's classical response before factoring
+    /// it (`inplane_quadratic`; [`FactorPlan::deferring_inplane`]).
+    pub(crate) inplane_quadratic: bool,
 }
 
 /// One diagonal block of `Ē`: free positions `start..start + ebar.ncols()`.
@@ -80,7 +83,42 @@ pub struct PlanBlock {
     pub(crate) start: usize,
     /// The block's upper triangle, indices relative to `start`.
     pub(crate) ebar: SymbolicSparseColMat<usize>,
-    pub(crate) symbolic: Arc<SymbolicCholesky<usize>>,
+    /// faer's symbolic analysis of `ebar`; `None` where the plan leaves it to the first factorization
+    /// of the block ([`FactorPlan::deferring_inplane`]).
+    pub(crate) symbolic: Option<Arc<SymbolicCholesky<usize>>>,
+    /// Whether `ebar` is in the plan's own (node) order, or left to faer's AMD.
+    prepermuted: bool,
+}
+
+impl PlanBlock {
+    /// Whether the block's pattern is in the plan's own order.
+    pub(crate) fn prepermuted(&self) -> bool {
+        self.prepermuted
+    }
+
+    /// The block's symbolic analysis, made now if the plan deferred it.
+    pub(crate) fn symbolic(&self) -> Result<Arc<SymbolicCholesky<usize>>, SectionError> {
+        match &self.symbolic {
+            Some(s) => Ok(s.clone()),
+            None => block_symbolic(&self.ebar, self.prepermuted),
+        }
+    }
+}
+
+/// faer's symbolic analysis of a block's upper triangle `ebar`.
+pub(crate) fn block_symbolic(
+    ebar: &SymbolicSparseColMat<usize>,
+    prepermuted: bool,
+) -> Result<Arc<SymbolicCholesky<usize>>, SectionError> {
+    symbolic_cholesky(ebar.as_ref(), prepermuted)
+        .map(Arc::new)
+        .map_err(|e| {
+            SectionError::input(
+                "singular_system",
+                "elements",
+                format!("symbolic analysis: {e:?}"),
+            )
+        })
 }
 
 impl FactorPlan {
@@ -94,6 +132,22 @@ impl FactorPlan {
         order: Option<Vec<usize>>,
         decoupled: bool,
     ) -> Result<Self, SectionError> {
+        Self::deferring_inplane(pattern, graph, nodes, order, decoupled, false)
+    }
+
+    /// [`FactorPlan::new`]; with `inplane_quadratic` (for a decoupled operator), the `(w2, w3)` block's
+    /// classical response is to be tried with the quadratic in-plane fields before that block is
+    /// factored (`inplane_quadratic`), and its symbolic analysis is left to its first factorization,
+    /// which that response may spare the analysis altogether.
+    pub fn deferring_inplane(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        graph: SymbolicSparseColMatRef<'_, usize>,
+        nodes: &[[f64; 2]],
+        order: Option<Vec<usize>>,
+        decoupled: bool,
+        inplane_quadratic: bool,
+    ) -> Result<Self, SectionError> {
+        let inplane_quadratic = inplane_quadratic && decoupled;
         let n = pattern.nrows();
         let nn = n / 3;
         let nf = n - 4;
@@ -185,17 +239,17 @@ impl FactorPlan {
             // rows visited in increasing free position (the neighbours in node order, each node's
             // components in order), each once, all in `start..=fj`
             let ebar = sorted_pattern(m, m, col_ptr, row_idx);
-            let symbolic = symbolic_cholesky(ebar.as_ref(), prepermuted).map_err(|e| {
-                SectionError::input(
-                    "singular_system",
-                    "elements",
-                    format!("symbolic analysis: {e:?}"),
-                )
-            })?;
+            // the `(w2, w3)` block (the second) of a plan that tries the quadratic fields
+            let symbolic = if inplane_quadratic && !blocks.is_empty() {
+                None
+            } else {
+                Some(block_symbolic(&ebar, prepermuted)?)
+            };
             blocks.push(PlanBlock {
                 start,
                 ebar,
-                symbolic: Arc::new(symbolic),
+                symbolic,
+                prepermuted,
             });
         }
         Ok(FactorPlan {
@@ -205,12 +259,13 @@ impl FactorPlan {
             decoupled,
             blocks,
             source,
+            inplane_quadratic,
         })
     }
 
-    /// faer's symbolic analyses of the diagonal blocks, in order.
+    /// faer's symbolic analyses of the diagonal blocks, in order (those the plan made).
     pub fn symbolics(&self) -> impl Iterator<Item = &Arc<SymbolicCholesky<usize>>> {
-        self.blocks.iter().map(|b| &b.symbolic)
+        self.blocks.iter().filter_map(|b| b.symbolic.as_ref())
     }
 
     /// Whether the plan can factor `m`: a plan that splits the factor into `w1` and `(w2, w3)` parts

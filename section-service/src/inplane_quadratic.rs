@@ -1,0 +1,476 @@
+//! The in-plane warping of the classical solve without factoring its block, where the exact field is a
+//! quadratic polynomial that the elements hold (`docs/theory/section-analysis.md` §2.5.1).
+//!
+//! On a split section (`w1` decoupled from `(w2, w3)`, `saddle`) the classical load `R_cl`'s extension and
+//! bending columns load the `(w2, w3)` block of `Ē` alone. When every element has the same elastic
+//! matrix up to a factor (one material, or isotropic materials of one Poisson's ratio, in any frame), the
+//! exact response to a 1-D strain `(γ11, κ2, κ3)` is the field that leaves the section free of in-plane
+//! stress: with `ε11 = γ11 + x3 κ2 − x2 κ3` and `D` split into in-plane (`p`: 22, 33, 23) and axial
+//! parts, `ε_p = −D_pp⁻¹ D_p1 ε11` is linear in `(x2, x3)`, so compatible, and its displacement is quadratic
+//! (isotropic: `u2 = −ν(γ11 x2 + κ2 x2 x3 − κ3 (x2² − x3²)/2)`, `u3 = −ν(γ11 x3 + κ2 (x3² − x2²)/2 − κ3 x2 x3)`,
+//! up to a rigid in-plane motion). Elements whose shape functions span the quadratics in `(x2, x3)` (the
+//! quadratic and cubic kinds on straight-sided, affinely mapped elements) hold that field exactly; in-plane
+//! stress is then zero at every integration point, so the field's nodal values solve the block's equations
+//! up to round-off.
+//!
+//! The response is found as the Galerkin solution in the nine quadratic fields that vanish at the pinned
+//! dofs (the gauge of `saddle`): `(Vᵀ Ē V) y = Vᵀ r`, `u = V y`. It is accepted only if its residual
+//! `Ē u − r` is at round-off of `|Ē| |u|` row by row ([`RESIDUAL_TOL`]); otherwise the caller factors the
+//! block as usual. Because the whole check is on the discrete equations, no assumption about materials,
+//! frames or element kinds can make it accept a wrong field: the gate in `analysis` only spares the
+//! check where it cannot succeed.
+use faer::sparse::SymbolicSparseColMatRef;
+use faer::Mat;
+use nalgebra::{Matrix3, SMatrix, Vector3};
+
+/// Quadratic fields of the Galerkin space: nine, after the three rigid in-plane motions.
+const NQ: usize = 9;
+
+/// Largest accepted residual, relative to the largest row bound `Σ_j |Ē_ij| · max |u| + |r_i|` of its
+/// column: the quadratic fields' residual on the meshes they solve is at 1e-16 of it (round-off), and
+/// where the fields are not in the elements' span (moved nodes) at 1e-6 (unit tests; docs §2.5.1).
+pub(crate) const RESIDUAL_TOL: f64 = 1e-11;
+
+/// The response `u` (block rows × columns of `load`) of the diagonal block of `Ē` whose UPPER triangle is
+/// `upper` with values `values`, if the quadratic fields solve it to round-off (module doc); `None`
+/// otherwise.
+///
+/// `dofs`: the warping dof (`3·node + c`, `c` 1 or 2) of each block row; `pinned`: the four pinned dofs
+/// (three of them in-plane); `nodes`: node coordinates `[x2, x3]`; `load`: the block's rows of the load.
+pub(crate) fn quadratic_response(
+    upper: SymbolicSparseColMatRef<'_, usize>,
+    values: &[f64],
+    dofs: &[usize],
+    pinned: &[usize; 4],
+    nodes: &[[f64; 2]],
+    load: &Mat<f64>,
+) -> Option<Mat<f64>> {
+    let m = dofs.len();
+    debug_assert_eq!(upper.ncols(), m);
+    debug_assert_eq!(load.nrows(), m);
+    if nodes.is_empty() || dofs.iter().any(|&j| j % 3 == 0) {
+        return None;
+    }
+    // monomials in centred, scaled coordinates keep the 9x9 Galerkin matrix well conditioned
+    let nn = nodes.len() as f64;
+    let (cx, cy) = nodes
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p[0] / nn, b + p[1] / nn));
+    let scale = nodes
+        .iter()
+        .map(|p| (p[0] - cx).abs().max((p[1] - cy).abs()))
+        .fold(0.0, f64::max);
+    if scale <= 0.0 || !scale.is_finite() {
+        return None;
+    }
+    let at = |dof: usize| {
+        let p = nodes[dof / 3];
+        ((p[0] - cx) / scale, (p[1] - cy) / scale, dof % 3)
+    };
+    // the rigid in-plane motions (translations along x2, x3; rotation (−x3, x2)) at a dof
+    let rigid = |dof: usize| -> [f64; 3] {
+        let (x, y, c) = at(dof);
+        if c == 1 {
+            [1.0, 0.0, -y]
+        } else {
+            [0.0, 1.0, x]
+        }
+    };
+    // the quadratic fields that are not rigid: (x, 0), (y, 0), (0, y), and every quadratic monomial
+    // in either component
+    let field = |dof: usize| -> [f64; NQ] {
+        let (x, y, c) = at(dof);
+        let q = [x * x, x * y, y * y];
+        if c == 1 {
+            [x, y, 0.0, q[0], q[1], q[2], 0.0, 0.0, 0.0]
+        } else {
+            [0.0, 0.0, y, 0.0, 0.0, 0.0, q[0], q[1], q[2]]
+        }
+    };
+    // each field less the rigid motion that matches it at the three pinned in-plane dofs
+    let pins: Vec<usize> = pinned.iter().copied().filter(|j| j % 3 != 0).collect();
+    if pins.len() != 3 {
+        return None;
+    }
+    let rm = Matrix3::from_fn(|i, l| rigid(pins[i])[l]);
+    let rm_inv = rm.try_inverse()?;
+    let at_pins = SMatrix::<f64, 3, NQ>::from_fn(|i, k| field(pins[i])[k]);
+    let alpha = rm_inv * at_pins; // 3 x NQ
+    let v: Vec<[f64; NQ]> = dofs
+        .iter()
+        .map(|&j| {
+            let (f, r) = (field(j), Vector3::from(rigid(j)));
+            std::array::from_fn(|k| f[k] - r.dot(&alpha.column(k)))
+        })
+        .collect();
+    // W = Ē V and the rows' absolute sums of Ē, from the upper triangle
+    let (cp, ri) = (upper.col_ptr(), upper.row_idx());
+    let mut w = vec![[0.0; NQ]; m];
+    let mut row_abs = vec![0.0; m];
+    for j in 0..m {
+        let vj = v[j];
+        for p in cp[j]..cp[j + 1] {
+            let (i, e) = (ri[p], values[p]);
+            let vi = v[i];
+            for k in 0..NQ {
+                w[i][k] += e * vj[k];
+            }
+            row_abs[i] += e.abs();
+            if i != j {
+                for k in 0..NQ {
+                    w[j][k] += e * vi[k];
+                }
+                row_abs[j] += e.abs();
+            }
+        }
+    }
+    let mut g = SMatrix::<f64, NQ, NQ>::zeros();
+    for (vi, wi) in v.iter().zip(&w) {
+        for k in 0..NQ {
+            for l in 0..NQ {
+                g[(k, l)] += vi[k] * wi[l];
+            }
+        }
+    }
+    let g = (g + g.transpose()) * 0.5;
+    let chol = g.cholesky()?;
+    let mut u = Mat::<f64>::zeros(m, load.ncols());
+    for col in 0..load.ncols() {
+        let r = load.col_as_slice(col);
+        let b =
+            SMatrix::<f64, NQ, 1>::from_fn(|k, _| v.iter().zip(r).map(|(vi, ri)| vi[k] * ri).sum());
+        let y = chol.solve(&b);
+        let dst = u.col_as_slice_mut(col);
+        for (d, vi) in dst.iter_mut().zip(&v) {
+            *d = (0..NQ).map(|k| vi[k] * y[k]).sum();
+        }
+        // residual row by row against the size of its terms, `(|Ē| |u|)_i ≤ Σ_j |Ē_ij| · max |u|`
+        let u_max = dst.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let (mut worst, mut bound) = (0.0f64, 0.0f64);
+        for i in 0..m {
+            let res = (0..NQ).map(|k| w[i][k] * y[k]).sum::<f64>() - r[i];
+            worst = worst.max(res.abs());
+            bound = bound.max(row_abs[i] * u_max + r[i].abs());
+        }
+        if worst.is_nan() || worst > RESIDUAL_TOL * bound {
+            return None;
+        }
+    }
+    Some(u)
+}
+
+/// Whether [`quadratic_response`] can succeed on `mesh` (element kinds `kinds`, elastic matrices `d` in the
+/// beam frame): every element of a kind that spans the quadratics, straight-sided and affinely mapped where
+/// that is cheap to see (six-node triangles, eight- and nine-node quadrilaterals), one elastic matrix up to
+/// a factor, and elements joined through shared edges (a mesh joined at single nodes is a mechanism in
+/// the plane, whose in-plane block a deferred factorization could not factor). A `false` spares the
+/// residual check; a `true` is no promise (the check decides).
+pub(crate) fn may_hold(
+    mesh: &shared::mesh::Mesh,
+    kinds: &[crate::element::ElementKind],
+    d: &[nalgebra::Matrix6<f64>],
+) -> bool {
+    use crate::element::ElementKind as K;
+    let Some(d0) = d.first() else {
+        return false;
+    };
+    let d0_max = d0.amax();
+    if d0_max <= 0.0 {
+        return false;
+    }
+    let proportional = d.iter().all(|de| {
+        let c = de[(0, 0)] / d0[(0, 0)];
+        (de - d0 * c).amax() <= 1e-12 * de.amax()
+    });
+    if !proportional {
+        return false;
+    }
+    let x = |a: usize| mesh.nodes[a];
+    let mid_ok = |a: usize, b: usize, m: usize, size: f64| {
+        let (pa, pb, pm) = (x(a), x(b), x(m));
+        (0..2).all(|c| (pm[c] - 0.5 * (pa[c] + pb[c])).abs() <= 1e-9 * size)
+    };
+    let affine = mesh.elements.iter().zip(kinds).all(|(el, kind)| {
+        let n = &el.nodes;
+        let size = {
+            let (p, q) = (x(n[0]), x(n[1]));
+            (p[0] - q[0]).abs() + (p[1] - q[1]).abs()
+        };
+        match kind {
+            K::Tri3 | K::Quad4 => false,
+            K::Tri6 => (0..3).all(|k| mid_ok(n[k], n[(k + 1) % 3], n[3 + k], size)),
+            K::Quad8 | K::Quad9 => {
+                let (c0, c1, c2, c3) = (x(n[0]), x(n[1]), x(n[2]), x(n[3]));
+                let parallelogram =
+                    (0..2).all(|c| (c0[c] + c2[c] - c1[c] - c3[c]).abs() <= 1e-9 * size);
+                let centre = *kind == K::Quad8
+                    || (0..2).all(|c| {
+                        (x(n[8])[c] - 0.25 * (c0[c] + c1[c] + c2[c] + c3[c])).abs() <= 1e-9 * size
+                    });
+                parallelogram
+                    && centre
+                    && (0..4).all(|k| mid_ok(n[k], n[(k + 1) % 4], n[4 + k], size))
+            }
+            K::Tri10 | K::Quad16 => true,
+        }
+    });
+    affine && edge_connected(mesh, kinds)
+}
+
+/// Whether every element is joined to every other through a chain of shared edges (corner pairs).
+fn edge_connected(mesh: &shared::mesh::Mesh, kinds: &[crate::element::ElementKind]) -> bool {
+    use crate::element::ElementKind as K;
+    let ne = mesh.elements.len();
+    let mut edges: Vec<((usize, usize), usize)> = Vec::with_capacity(4 * ne);
+    for (e, (el, kind)) in mesh.elements.iter().zip(kinds).enumerate() {
+        let corners = match kind {
+            K::Tri3 | K::Tri6 | K::Tri10 => 3,
+            _ => 4,
+        };
+        for k in 0..corners {
+            let (a, b) = (el.nodes[k], el.nodes[(k + 1) % corners]);
+            edges.push(((a.min(b), a.max(b)), e));
+        }
+    }
+    edges.sort_unstable();
+    let mut parent: Vec<usize> = (0..ne).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for w in edges.windows(2) {
+        if w[0].0 == w[1].0 {
+            let (ra, rb) = (root(&mut parent, w[0].1), root(&mut parent, w[1].1));
+            parent[ra] = rb;
+        }
+    }
+    let r0 = root(&mut parent, 0);
+    (1..ne).all(|e| root(&mut parent, e) == r0)
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::analysis::{analyze, Section};
+    use crate::element::ElementKind;
+    use crate::giavotto::giavotto;
+    use crate::mesh_gen::{rectangle, test_support::cfrp};
+    use crate::saddle::SaddleSystem;
+    use faer::Mat;
+    use shared::api::SectionOptions;
+    use shared::{Material, Mesh};
+
+    fn steel(nu: f64, e: f64) -> Material {
+        Material::Isotropic {
+            E: e,
+            nu,
+            rho: 7850.0,
+        }
+    }
+
+    /// `max |a − b| / max |b|`.
+    fn rel(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
+        let (mut d, mut s) = (0.0f64, 0.0f64);
+        for j in 0..b.ncols() {
+            for (x, y) in a.col_as_slice(j).iter().zip(b.col_as_slice(j)) {
+                d = d.max((x - y).abs());
+                s = s.max(y.abs());
+            }
+        }
+        d / s
+    }
+
+    fn inplane_factored(s: &Section) -> bool {
+        let blocks = s.system.llt.blocks();
+        assert_eq!(blocks.len(), 2, "a split section");
+        blocks[1].is_factored()
+    }
+
+    /// The analysis's system against the same operator factored whole (`SaddleSystem::factor`, which
+    /// never tries the quadratic fields): `Ē⁻¹R_cl`, the classical stiffness and the Giavotto
+    /// compliance. The tolerance is the factorization's own round-off on these small meshes (a
+    /// Cholesky solve and the quadratic fields agree to ~1e-15 of the largest entry).
+    fn assert_matches_factored(s: &Section, what: &str) {
+        let mats = s.matrices.arc().clone();
+        let reference = SaddleSystem::factor(&mats).unwrap();
+        assert!(rel(&s.system.zr, &reference.zr) < 1e-11, "{what}: zr");
+        let a = (s.system.a_cl - reference.a_cl).amax() / reference.a_cl.amax();
+        assert!(a < 1e-12, "{what}: classical stiffness {a:e}");
+        let (c, c_ref) = (giavotto(&mats, &s.system), giavotto(&mats, &reference));
+        let f = (c.compliance - c_ref.compliance).amax() / c_ref.compliance.amax();
+        assert!(f < 1e-12, "{what}: compliance {f:e}");
+    }
+
+    fn rect(kind: ElementKind, m: Material, nx: usize, ny: usize) -> Mesh {
+        rectangle(0.12, 0.05, nx, ny, kind, "m", m).unwrap()
+    }
+
+    /// Every element kind that spans the quadratics, on straight-sided rectangles of one isotropic
+    /// material: the `(w2, w3)` block is never factored by the analysis, and the result is the
+    /// factored one.
+    #[test]
+    fn the_quadratic_fields_are_the_factored_response() {
+        for kind in [
+            ElementKind::Tri6,
+            ElementKind::Tri10,
+            ElementKind::Quad8,
+            ElementKind::Quad9,
+            ElementKind::Quad16,
+        ] {
+            let s = analyze(
+                &rect(kind, steel(0.3, 2.1e11), 6, 3),
+                &SectionOptions::default(),
+            )
+            .unwrap();
+            assert!(
+                !inplane_factored(&s),
+                "{kind:?}: the quadratic fields were not used"
+            );
+            assert_matches_factored(&s, &format!("{kind:?}"));
+        }
+    }
+
+    /// The same on sections that are not one isotropic material: two isotropic materials of one
+    /// Poisson's ratio (the field does not depend on `E`), an orthotropic ply with its axes along the
+    /// beam and turned in the section plane (`theta1`: still split, and its in-plane field is still
+    /// quadratic, module doc), and the seed's negative Poisson's ratio.
+    #[test]
+    fn one_poisson_field_for_proportional_materials() {
+        let mut layered = rect(ElementKind::Quad8, steel(0.3, 2.1e11), 6, 4);
+        layered.materials.insert("soft".into(), steel(0.3, 7.0e10));
+        for (e, el) in layered.elements.iter_mut().enumerate() {
+            if e % 2 == 0 {
+                el.material = "soft".into();
+            }
+        }
+        let mut turned = rect(ElementKind::Quad8, cfrp(), 5, 3);
+        for el in &mut turned.elements {
+            el.theta1_deg = 35.0;
+        }
+        let seed = rect(ElementKind::Quad8, steel(-0.28, 5.5555556e8), 4, 4);
+        for (mesh, what) in [
+            (layered, "two E, one nu"),
+            (rect(ElementKind::Quad8, cfrp(), 5, 3), "orthotropic"),
+            (turned, "orthotropic, theta1 = 35"),
+            (seed, "nu = -0.28"),
+        ] {
+            let s = analyze(&mesh, &SectionOptions::default()).unwrap();
+            assert!(
+                !inplane_factored(&s),
+                "{what}: the quadratic fields were not used"
+            );
+            assert_matches_factored(&s, what);
+        }
+    }
+
+    /// Where the field is not the discrete answer, the block is factored and the analysis is the one
+    /// without this path, bit for bit: two Poisson's ratios (rejected before any check), and elements
+    /// whose shape no longer spans the quadratics — interior nodes moved, on Q8 (rejected by the
+    /// geometric gate) and on Q16 (which the gate lets through, so the residual check rejects it).
+    #[test]
+    fn elsewhere_the_block_is_factored() {
+        let mut two_nu = rect(ElementKind::Quad8, steel(0.3, 2.1e11), 6, 4);
+        two_nu.materials.insert("other".into(), steel(0.2, 2.1e11));
+        two_nu.elements[3].material = "other".into();
+        let moved = |kind| {
+            let mut m = rect(kind, steel(0.3, 2.1e11), 6, 3);
+            for p in &mut m.nodes {
+                let (x, y) = (p[0], p[1]);
+                // zero on the boundary, so the outline stays the rectangle
+                let bump = (x * std::f64::consts::PI / 0.12).sin()
+                    * (y * std::f64::consts::PI / 0.05).sin();
+                p[0] += 2e-3 * bump;
+                p[1] += 1e-3 * bump;
+            }
+            m
+        };
+        for (mesh, what) in [
+            (two_nu, "two nu"),
+            (moved(ElementKind::Quad8), "moved Q8"),
+            (moved(ElementKind::Quad16), "moved Q16"),
+        ] {
+            let s = analyze(&mesh, &SectionOptions::default()).unwrap();
+            assert!(
+                inplane_factored(&s),
+                "{what}: the quadratic fields were used"
+            );
+            let mats = s.matrices.arc().clone();
+            let reference = SaddleSystem::factor(&mats).unwrap();
+            assert_eq!(rel(&s.system.zr, &reference.zr), 0.0, "{what}");
+        }
+    }
+
+    /// A deferred block is factored by the first later solve that loads it, with the factored
+    /// system's answer (a classical solve for loads on every dof).
+    #[test]
+    fn a_later_solve_factors_the_deferred_block() {
+        let s = analyze(
+            &rect(ElementKind::Quad8, steel(0.3, 2.1e11), 6, 3),
+            &SectionOptions::default(),
+        )
+        .unwrap();
+        assert!(!inplane_factored(&s));
+        let n = s.system.n;
+        let load = Mat::<f64>::from_fn(n, 2, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+        let reference = SaddleSystem::factor(&s.matrices.arc().clone()).unwrap();
+        let (got, want) = (s.solve_classical(&load), reference.solve_classical(&load));
+        assert!(inplane_factored(&s));
+        assert!(rel(&got, &want) < 1e-12);
+    }
+
+    /// Elements joined at a single node are a mechanism in the plane: the gate leaves the block to the
+    /// factorization (whatever that makes of it, as before this path existed), so that no deferred
+    /// factorization can meet it later.
+    #[test]
+    fn a_hinge_is_left_to_the_factorization() {
+        // two unit Q8 squares, the second's first corner the first's third
+        let square = |x: f64, y: f64| {
+            [
+                [x, y],
+                [x + 1.0, y],
+                [x + 1.0, y + 1.0],
+                [x, y + 1.0],
+                [x + 0.5, y],
+                [x + 1.0, y + 0.5],
+                [x + 0.5, y + 1.0],
+                [x, y + 0.5],
+            ]
+        };
+        let mut nodes: Vec<[f64; 2]> = square(0.0, 0.0).to_vec();
+        nodes.extend_from_slice(&square(1.0, 1.0)[1..]);
+        let element = |nodes: Vec<usize>| shared::mesh::Element {
+            nodes,
+            material: "m".into(),
+            theta1_deg: 0.0,
+            theta3_deg: 0.0,
+        };
+        let mesh = Mesh {
+            nodes,
+            elements: vec![
+                element((0..8).collect()),
+                element(vec![2, 8, 9, 10, 11, 12, 13, 14]),
+            ],
+            materials: [("m".to_string(), steel(0.3, 2.1e11))].into(),
+            initial_curvature: None,
+        };
+        let valid = crate::validate::validate(&mesh).unwrap();
+        let d = crate::model::element_stiffness(&mesh, &valid);
+        assert!(!super::may_hold(&mesh, &valid.kinds, &d));
+        // the same squares side by side, sharing an edge, pass the gate
+        let mut side = square(0.0, 0.0).to_vec();
+        side.extend_from_slice(&[[2.0, 0.0], [2.0, 1.0], [1.5, 0.0], [2.0, 0.5], [1.5, 1.0]]);
+        let joined = Mesh {
+            nodes: side,
+            elements: vec![
+                element((0..8).collect()),
+                element(vec![1, 8, 9, 2, 10, 11, 12, 5]),
+            ],
+            ..mesh
+        };
+        let valid = crate::validate::validate(&joined).unwrap();
+        let d = crate::model::element_stiffness(&joined, &valid);
+        assert!(super::may_hold(&joined, &valid.kinds, &d));
+    }
+}
