@@ -318,6 +318,9 @@ const G_EPS: [[[f64; 3]; 6]; 6] = gamma_eps_linear();
 /// element): with `∂_k = ∂/∂x_k` (k = 2, 3 → 0, 1) and `φ = (1, x2, x3)`,
 /// `kk[2k+l][a][b] = Σ w ∂_kN_a ∂_lN_b`, `gk[k][a][b] = Σ w ∂_kN_a N_b`, `nab[a][b] = Σ w N_a N_b`,
 /// `q[k][a][m] = Σ w ∂_kN_a φ_m`, `pm[a][m] = Σ w N_a φ_m`, `phi[m][m'] = Σ w φ_m φ_m'`.
+/// Of the symmetric sums (`kk[0]`, `kk[3]`, `nab`) only the upper triangle `a ≤ b` is formed, and
+/// `kk[2] = kk[1]ᵀ` is not stored ([`EMoments::kk`]): the element loops visit each node pair once with
+/// `a ≤ b` and read the transposes they need.
 /// The same Gauss rule as a point-by-point assembly, reordered: about 4x fewer flops for Q8.
 /// Split in the sums `E`, `R`, `A` and the constraints need ([`EMoments`]) and those of `C`, `M`, `L`
 /// ([`CmMoments`]), so that the two groups can be assembled on two threads.
@@ -326,7 +329,11 @@ const G_EPS: [[[f64; 3]; 6]; 6] = gamma_eps_linear();
 /// elements up to Q8, [`SMALL_NODES`] up to Q9, [`MAX_NODES`] on meshes with Q16 elements, so that the
 /// common meshes do not zero and walk 16x16 arrays (the assembly functions dispatch once per mesh).
 struct EMoments<const N: usize> {
-    kk: [[[f64; N]; N]; 4],
+    /// `kk[0]`, `kk[1]`, `kk[3]` of the sums above (`kk[2][a][b] = kk[1][b][a]`); of `kk[0]` and
+    /// `kk[3]` only the upper triangle `a ≤ b` (the rest stays zero and is never read).
+    k22: [[f64; N]; N],
+    k23: [[f64; N]; N],
+    k33: [[f64; N]; N],
     q: [[[f64; 3]; N]; 2],
     pm: [[f64; 3]; N],
     phi: [[f64; 3]; 3],
@@ -334,6 +341,7 @@ struct EMoments<const N: usize> {
 
 struct CmMoments<const N: usize> {
     gk: [[[f64; N]; N]; 2],
+    /// Upper triangle `a ≤ b` only (the rest stays zero and is never read).
     nab: [[f64; N]; N],
     pm: [[f64; 3]; N],
 }
@@ -393,7 +401,9 @@ impl<const N: usize> EMoments<N> {
     fn accumulate(points: &[QuadPoint], nn: usize) -> Self {
         debug_assert!(nn <= N);
         let mut mo = EMoments {
-            kk: [[[0.0; N]; N]; 4],
+            k22: [[0.0; N]; N],
+            k23: [[0.0; N]; N],
+            k33: [[0.0; N]; N],
             q: [[[0.0; 3]; N]; 2],
             pm: [[0.0; 3]; N],
             phi: [[0.0; 3]; 3],
@@ -406,12 +416,12 @@ impl<const N: usize> EMoments<N> {
             for a in 0..nn {
                 let (wn, w2, w3) = (w * nv[a], w * d2v[a], w * d3v[a]);
                 for b in 0..nn {
-                    mo.kk[1][a][b] += w2 * d3v[b];
+                    mo.k23[a][b] += w2 * d3v[b];
                 }
-                // symmetric in (a, b): upper triangle only, mirrored below
+                // symmetric in (a, b): upper triangle only
                 for b in a..nn {
-                    mo.kk[0][a][b] += w2 * d2v[b];
-                    mo.kk[3][a][b] += w3 * d3v[b];
+                    mo.k22[a][b] += w2 * d2v[b];
+                    mo.k33[a][b] += w3 * d3v[b];
                 }
                 for m in 0..3 {
                     mo.q[0][a][m] += w2 * f[m];
@@ -423,15 +433,6 @@ impl<const N: usize> EMoments<N> {
                 for m2 in 0..3 {
                     mo.phi[m][m2] += w * f[m] * f[m2];
                 }
-            }
-        }
-        for a in 0..nn {
-            for b in 0..nn {
-                mo.kk[2][a][b] = mo.kk[1][b][a];
-            }
-            for b in 0..a {
-                mo.kk[0][a][b] = mo.kk[0][b][a];
-                mo.kk[3][a][b] = mo.kk[3][b][a];
             }
         }
         mo
@@ -473,11 +474,6 @@ impl<const N: usize> CmMoments<N> {
                 for m in 0..3 {
                     mo.pm[a][m] += wn * f[m];
                 }
-            }
-        }
-        for a in 0..nn {
-            for b in 0..a {
-                mo.nab[a][b] = mo.nab[b][a];
             }
         }
         mo
@@ -1077,8 +1073,9 @@ impl<'p, const N: usize> ElementBlocks<'p, N> {
 }
 
 /// The `E` blocks of element `ie` (nodes `nodes`, Gauss sums `mo`, `dh[c][k][d][l] = D[h(c,k), h(d,l)]`).
-/// `E` is symmetric (D is exactly symmetric and kk[0], kk[3] are mirrored, kk[2] = kk[1]ᵀ): each node
-/// pair's 3x3 block is computed once and written to (a, b) and, transposed, to (b, a).
+/// `E` is symmetric (D is exactly symmetric, `kk[0]` and `kk[3]` are symmetric, `kk[2] = kk[1]ᵀ`): each
+/// node pair's 3x3 block is computed once, for local nodes `in_ ≤ jn` (so from the upper triangles of
+/// [`EMoments`]), and written to (a, b) and, transposed, to (b, a).
 fn add_e_blocks<const SPLIT: bool, const N: usize>(
     ev: &mut [f64],
     pat: &Pattern,
@@ -1098,11 +1095,12 @@ fn add_e_blocks<const SPLIT: bool, const N: usize>(
                 // dev-profile builds that are measured (docs/notes/section-speed.md)
                 assert_eq!((b_ab, b_ba), (pat.base(ai, b), pat.base(b, ai)));
             }
+            // kk[0..4][in_][jn], `in_ ≤ jn`
             let kab = [
-                mo.kk[0][in_][jn],
-                mo.kk[1][in_][jn],
-                mo.kk[2][in_][jn],
-                mo.kk[3][in_][jn],
+                mo.k22[in_][jn],
+                mo.k23[in_][jn],
+                mo.k23[jn][in_],
+                mo.k33[in_][jn],
             ];
             for cj in 0..3 {
                 let off = b_ab + 3 * cj * lenb;

@@ -43,12 +43,11 @@ fn first_solve_strains(sys: &SaddleSystem) -> (nalgebra::SMatrix<f64, 4, 6>, Mat
 /// formed the rest without it.
 pub(crate) fn warping_derivative(sys: &SaddleSystem) -> Mat<f64> {
     let (p, _) = first_solve_strains(sys);
-    let mut dx = Mat::<f64>::zeros(sys.n, NPSI);
+    // `−Σ_i zr_i p_i,col` row by row, the four terms summed in the order of `Iterator::sum` (from
+    // −0.0, left to right): column by column over slices, the same sums
+    let mut dx = Mat::<f64>::from_fn(sys.n, NPSI, |_, _| -0.0);
     for col in 0..NPSI {
-        // `−Σ_i zr_i p_i,col` row by row, the four terms summed in the order of `Iterator::sum` (from
-        // −0.0, left to right): column by column over slices, the same sums
         let d = dx.col_as_slice_mut(col);
-        d.fill(-0.0);
         for i in 0..4 {
             let c = p[(i, col)];
             for (d, z) in d.iter_mut().zip(sys.zr.col_as_slice(i)) {
