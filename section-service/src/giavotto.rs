@@ -160,8 +160,10 @@ fn shared_pattern_products4_blocks(m: &SectionMatrices, z: &Mat<f64>) -> Option<
     let zo: Vec<[f64; 3]> = (0..n).map(|i| O.map(|q| zc[q][i])).collect();
     // torsion components live on (w2, w3) rows of `C z`, `Cᵀ z` and on w1 rows of `M z`; the other
     // three on w1 rows of `C z`, `Cᵀ z` and on (w2, w3) rows of `M z`
-    let (mut cz_t, mut ctz_t, mut mz_t) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let (mut cz_o, mut ctz_o, mut mz_o) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+    let (mut cz_t, mut mz_t) = (vec![0.0; n], vec![0.0; n]);
+    let (mut cz_o, mut mz_o) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+    // `Cᵀ z` row `j` is column `j`'s sum, formed whole in column order: pushed, not zeroed first
+    let (mut ctz_t, mut ctz_o) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for j in 0..n {
         let range = cp[j]..cp[j + 1];
         let triples = ri[range.clone()]
@@ -183,7 +185,8 @@ fn shared_pattern_products4_blocks(m: &SectionMatrices, z: &Mat<f64>) -> Option<
                     }
                 }
             }
-            ctz_o[j] = acc;
+            ctz_t.push(0.0);
+            ctz_o.push(acc);
         } else {
             // a (w2, w3) column: row t = 0 meets `C`, rows 1 and 2 meet `M`
             let zj = zo[j];
@@ -202,7 +205,8 @@ fn shared_pattern_products4_blocks(m: &SectionMatrices, z: &Mat<f64>) -> Option<
                     }
                 }
             }
-            ctz_t[j] = acc;
+            ctz_t.push(acc);
+            ctz_o.push([0.0; 3]);
         }
     }
     let to_mat = |t: &[f64], o: &[[f64; 3]]| {
