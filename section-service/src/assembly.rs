@@ -322,8 +322,8 @@ const G_EPS: [[[f64; 3]; 6]; 6] = gamma_eps_linear();
 /// `kk[2] = kk[1]ᵀ` is not stored ([`EMoments::kk`]): the element loops visit each node pair once with
 /// `a ≤ b` and read the transposes they need.
 /// The same Gauss rule as a point-by-point assembly, reordered: about 4x fewer flops for Q8.
-/// Split in the sums `E`, `R`, `A` and the constraints need ([`EMoments`]) and those of `C`, `M`, `L`
-/// ([`CmMoments`]), so that the two groups can be assembled on two threads.
+/// Split in the sums `E` and `A` need ([`EMoments`]), those of `R` and the constraints ([`RMoments`])
+/// and those of `C`, `M`, `L` ([`CmMoments`]), so that the groups can be assembled on two threads.
 ///
 /// `N` is the array size (at least the element's node count, [`Width`]): [`Q8_NODES`] on meshes of
 /// elements up to Q8, [`SMALL_NODES`] up to Q9, [`MAX_NODES`] on meshes with Q16 elements, so that the
@@ -334,9 +334,14 @@ struct EMoments<const N: usize> {
     k22: [[f64; N]; N],
     k23: [[f64; N]; N],
     k33: [[f64; N]; N],
+    phi: [[f64; 3]; 3],
+}
+
+/// The sums of [`EMoments`]'s list that `R` and the constraint columns need (`q`, `pm`), apart from
+/// those of `E` and `A`: a streamed assembly of one group does not form the other's.
+struct RMoments<const N: usize> {
     q: [[[f64; 3]; N]; 2],
     pm: [[f64; 3]; N],
-    phi: [[f64; 3]; 3],
 }
 
 struct CmMoments<const N: usize> {
@@ -404,17 +409,14 @@ impl<const N: usize> EMoments<N> {
             k22: [[0.0; N]; N],
             k23: [[0.0; N]; N],
             k33: [[0.0; N]; N],
-            q: [[[0.0; 3]; N]; 2],
-            pm: [[0.0; 3]; N],
             phi: [[0.0; 3]; 3],
         };
         for p in points {
             let w = p.weight;
             let f = [1.0, p.x2, p.x3];
-            let nv = &p.n;
             let (d2v, d3v) = split_dn::<N>(p);
             for a in 0..nn {
-                let (wn, w2, w3) = (w * nv[a], w * d2v[a], w * d3v[a]);
+                let (w2, w3) = (w * d2v[a], w * d3v[a]);
                 for b in 0..nn {
                     mo.k23[a][b] += w2 * d3v[b];
                 }
@@ -423,15 +425,43 @@ impl<const N: usize> EMoments<N> {
                     mo.k22[a][b] += w2 * d2v[b];
                     mo.k33[a][b] += w3 * d3v[b];
                 }
-                for m in 0..3 {
-                    mo.q[0][a][m] += w2 * f[m];
-                    mo.q[1][a][m] += w3 * f[m];
-                    mo.pm[a][m] += wn * f[m];
-                }
             }
             for m in 0..3 {
                 for m2 in 0..3 {
                     mo.phi[m][m2] += w * f[m] * f[m2];
+                }
+            }
+        }
+        mo
+    }
+}
+
+impl<const N: usize> RMoments<N> {
+    fn new(points: &[QuadPoint], nn: usize) -> Self {
+        // as `EMoments::new`
+        if nn == N {
+            Self::accumulate(points, N)
+        } else {
+            Self::accumulate(points, nn)
+        }
+    }
+
+    #[inline(always)]
+    fn accumulate(points: &[QuadPoint], nn: usize) -> Self {
+        debug_assert!(nn <= N);
+        let mut mo = RMoments {
+            q: [[[0.0; 3]; N]; 2],
+            pm: [[0.0; 3]; N],
+        };
+        for p in points {
+            let w = p.weight;
+            let f = [1.0, p.x2, p.x3];
+            for a in 0..nn {
+                let (wn, w2, w3) = (w * p.n[a], w * p.dn[a][0], w * p.dn[a][1]);
+                for m in 0..3 {
+                    mo.q[0][a][m] += w2 * f[m];
+                    mo.q[1][a][m] += w3 * f[m];
+                    mo.pm[a][m] += wn * f[m];
                 }
             }
         }
@@ -819,26 +849,35 @@ impl WarpingSums {
         let (with_e, with_r) = parts.flags();
         let nn = el.nodes.len();
         let d = &el.d;
-        let mo = EMoments::<N>::new(&el.points, nn);
-        let mut dh = [[[[0.0; 2]; 3]; 2]; 3]; // dh[c][k][d][l] = D[h(c,k), h(d,l)]
-        for c in 0..3 {
-            for k in 0..2 {
-                for dd in 0..3 {
-                    for ll in 0..2 {
-                        dh[c][k][dd][ll] = d[(H_ROW[c][k], H_ROW[dd][ll])];
+        let t = d_gamma_eps(d);
+        if with_e {
+            let mo = EMoments::<N>::new(&el.points, nn);
+            if let Some(pat) = pat {
+                let mut dh = [[[[0.0; 2]; 3]; 2]; 3]; // dh[c][k][d][l] = D[h(c,k), h(d,l)]
+                for c in 0..3 {
+                    for k in 0..2 {
+                        for dd in 0..3 {
+                            for ll in 0..2 {
+                                dh[c][k][dd][ll] = d[(H_ROW[c][k], H_ROW[dd][ll])];
+                            }
+                        }
                     }
+                }
+                if allow_split && split_element(d) {
+                    add_e_blocks::<true, N>(&mut self.ev, pat, ie, &el.nodes, &mo, &dh)
+                } else {
+                    add_e_blocks::<false, N>(&mut self.ev, pat, ie, &el.nodes, &mo, &dh)
+                }
+            }
+            let a = a_sums(&t, &mo.phi);
+            for qi in 0..6 {
+                for qj in 0..6 {
+                    self.a[(qi, qj)] += a[qi][qj];
                 }
             }
         }
-        let t = d_gamma_eps(d);
-        match pat.filter(|_| with_e) {
-            None => {} // R and the constraint columns only
-            Some(pat) if allow_split && split_element(d) => {
-                add_e_blocks::<true, N>(&mut self.ev, pat, ie, &el.nodes, &mo, &dh)
-            }
-            Some(pat) => add_e_blocks::<false, N>(&mut self.ev, pat, ie, &el.nodes, &mo, &dh),
-        }
         if with_r {
+            let mo = RMoments::<N>::new(&el.points, nn);
             // an element adds one term to each of its entries of `R` and of the constraint columns,
             // so the loops run column by column (on slices) with the same sums
             for qq in 0..NPSI {
@@ -875,15 +914,6 @@ impl WarpingSums {
                         col[3 * node + comp] += mo.pm[k][m];
                     }
                 }
-            }
-        }
-        if !with_e {
-            return;
-        }
-        let a = a_sums(&t, &mo.phi);
-        for qi in 0..6 {
-            for qj in 0..6 {
-                self.a[(qi, qj)] += a[qi][qj];
             }
         }
     }
