@@ -319,8 +319,8 @@ const G_EPS: [[[f64; 3]; 6]; 6] = gamma_eps_linear();
 /// `kk[2k+l][a][b] = Σ w ∂_kN_a ∂_lN_b`, `gk[k][a][b] = Σ w ∂_kN_a N_b`, `nab[a][b] = Σ w N_a N_b`,
 /// `q[k][a][m] = Σ w ∂_kN_a φ_m`, `pm[a][m] = Σ w N_a φ_m`, `phi[m][m'] = Σ w φ_m φ_m'`.
 /// Of the symmetric sums (`kk[0]`, `kk[3]`, `nab`) only the upper triangle `a ≤ b` is formed, and
-/// `kk[2] = kk[1]ᵀ` is not stored ([`EMoments::kk`]): the element loops visit each node pair once with
-/// `a ≤ b` and read the transposes they need.
+/// `kk[2] = kk[1]ᵀ` is not stored (`EMoments::k22`, `k23`, `k33`): the element loops visit each node
+/// pair once with `a ≤ b` and read the transposes they need.
 /// The same Gauss rule as a point-by-point assembly, reordered: about 4x fewer flops for Q8.
 /// Split in the sums `E` and `A` need ([`EMoments`]), those of `R` and the constraints ([`RMoments`])
 /// and those of `C`, `M`, `L` ([`CmMoments`]), so that the groups can be assembled on two threads.
