@@ -565,7 +565,8 @@ fn lean_analysis(
     let decoupled = w1_decoupled_d(d.iter());
     let ndof = 3 * mesh.nodes.len();
     let max_nodes = valid.kinds.iter().map(|k| k.nodes()).max().unwrap_or(0);
-    let (pattern, beside) = pattern_and_plan(mesh, decoupled, false);
+    let quadratic = decoupled && inplane_quadratic::may_hold(mesh, &valid.kinds, &d);
+    let (pattern, beside) = pattern_and_plan(mesh, decoupled, quadratic);
     // one pass over the elements: `E`, `A` and every sum of `analyze` that needs the integration
     // points alone (mass moments, area, weighted centroid), in the model's order
     let mut assembler = WarpingAssembler::new(Some(&pattern), ndof, max_nodes, WarpingParts::EAndA);
@@ -864,11 +865,7 @@ mod lean_tests {
                 el.theta3_deg = ply;
             }
             let opts = SectionOptions::default();
-            let full = analyze(&mesh, &opts).unwrap();
-            // a one-material split section takes the quadratic in-plane fields on the stored path
-            // (`inplane_quadratic`) and factors that block on the lean one: round-off apart
-            let same_code = !quadratic_fields_taken(&full);
-            let full = full.properties;
+            let full = analyze(&mesh, &opts).unwrap().properties;
             let lean = analyze_properties_with(&mesh, &opts, 0).unwrap();
             let close = |a: &[f64], b: &[f64], what: &str| {
                 let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -885,31 +882,15 @@ mod lean_tests {
                 &flat6(&lean.timoshenko_stiffness),
                 "K6",
             );
-            // the classical stiffness, mass and centres do not use C or M: the same bits where the
-            // same code solved the classical problem
-            let flat4 = |m: &[[f64; 4]; 4]| m.iter().flatten().copied().collect::<Vec<_>>();
-            if same_code {
-                assert_eq!(
-                    full.classical_stiffness, lean.classical_stiffness,
-                    "case {i}"
-                );
-                assert_eq!(full.tension_center, lean.tension_center, "case {i}");
-            } else {
-                close(
-                    &flat4(&full.classical_stiffness),
-                    &flat4(&lean.classical_stiffness),
-                    "K4",
-                );
-                for (x, y) in full.tension_center.iter().zip(&lean.tension_center) {
-                    assert!(
-                        (x - y).abs() <= 1e-13,
-                        "case {i} tension centre: {x} vs {y}"
-                    );
-                }
-            }
+            // the classical stiffness, mass and centres do not use C or M: the same bits
+            assert_eq!(
+                full.classical_stiffness, lean.classical_stiffness,
+                "case {i}"
+            );
             assert_eq!(full.mass_matrix, lean.mass_matrix, "case {i}");
             assert_eq!(full.area, lean.area, "case {i}");
             assert_eq!(full.mass_center, lean.mass_center, "case {i}");
+            assert_eq!(full.tension_center, lean.tension_center, "case {i}");
             // the shear centre against the section's size (it is near zero on these meshes)
             for (x, y) in full.shear_center.iter().zip(&lean.shear_center) {
                 assert!(
@@ -919,16 +900,6 @@ mod lean_tests {
             }
             assert_eq!(full.mesh_stats, lean.mesh_stats, "case {i}");
         }
-    }
-
-    /// Whether `s`'s analysis found its `(w2, w3)` block's classical response by the quadratic fields
-    /// (the block then stays unfactored until a later solve needs it).
-    fn quadratic_fields_taken(s: &Section) -> bool {
-        s.system
-            .llt
-            .blocks()
-            .get(1)
-            .is_some_and(|b| !b.is_factored())
     }
 
     /// The bits of a dense block, column by column.
@@ -1026,9 +997,6 @@ mod lean_tests {
             let opts = SectionOptions::default();
             let kept = analyze_with(&mesh, &opts, LATE_COUPLING_DOFS, usize::MAX).unwrap();
             let lean = analyze_with(&mesh, &opts, LATE_COUPLING_DOFS, 0).unwrap();
-            // the stored path may take the quadratic in-plane fields (`inplane_quadratic`), the lean
-            // one factors that block: where it did, the solutions agree to round-off, not to the bit
-            let same_code = !quadratic_fields_taken(&kept);
             assert!(kept.model.is_built() && kept.matrices.is_built());
             assert!(
                 !lean.model.is_built() && !lean.matrices.is_built(),
@@ -1097,22 +1065,14 @@ mod lean_tests {
             assert_eq!(a.a, b.a);
             assert_eq!(a.split, b.split);
             // the kept system and warping fields
-            if same_code {
-                assert_eq!(kept.system.a_cl, lean.system.a_cl, "case {i}");
-                assert_eq!(bits(&kept.warping.v0), bits(&lean.warping.v0), "case {i}");
-                assert_eq!(bits(&kept.warping.dx), bits(&lean.warping.dx), "case {i}");
-            } else {
-                let a = (kept.system.a_cl - lean.system.a_cl).amax() / kept.system.a_cl.amax();
-                assert!(a <= 1e-12, "case {i}: classical stiffness {a:e}");
-                close_mat(&kept.warping.v0, &lean.warping.v0, 1e-12, "v0");
-                close_mat(&kept.warping.dx, &lean.warping.dx, 1e-12, "dx");
-            }
+            assert_eq!(kept.system.a_cl, lean.system.a_cl, "case {i}");
+            assert_eq!(bits(&kept.warping.v0), bits(&lean.warping.v0), "case {i}");
+            assert_eq!(bits(&kept.warping.dx), bits(&lean.warping.dx), "case {i}");
             close_mat(&kept.warping.x, &lean.warping.x, 1e-12, "x");
             let y = |s: &Section| Mat::<f64>::from_fn(6, 6, |r, c| s.warping.y[(r, c)]);
             close_mat(&y(&kept), &y(&lean), 1e-12, "y");
             let axial = |x2: f64, x3: f64| [0.5 * (x2 * x2 + x3 * x3), 0., 0., 0., 0., 0.];
             let load = |s: &Section| s.solve_classical(&s.mode_load(&[&axial]));
-            // (a deferred block is factored by this solve from the same values: the same bits)
             assert_eq!(bits(&load(&kept)), bits(&load(&lean)), "case {i}");
         }
     }

@@ -217,22 +217,13 @@ pub(crate) fn may_hold(
     affine && edge_connected(mesh, kinds)
 }
 
-/// Whether every element is joined to every other through a chain of shared edges (corner pairs).
+/// Whether every element is joined to every other through a chain of shared edges. Every kind the gate
+/// admits has nodes inside its edges (one for the quadratic kinds, two for the cubic ones, listed after
+/// the corners, `element` module order), and two elements of a conforming mesh share an edge exactly
+/// when they share its inner nodes, so the edges are found through those nodes, without sorting.
 fn edge_connected(mesh: &shared::mesh::Mesh, kinds: &[crate::element::ElementKind]) -> bool {
     use crate::element::ElementKind as K;
     let ne = mesh.elements.len();
-    let mut edges: Vec<((usize, usize), usize)> = Vec::with_capacity(4 * ne);
-    for (e, (el, kind)) in mesh.elements.iter().zip(kinds).enumerate() {
-        let corners = match kind {
-            K::Tri3 | K::Tri6 | K::Tri10 => 3,
-            _ => 4,
-        };
-        for k in 0..corners {
-            let (a, b) = (el.nodes[k], el.nodes[(k + 1) % corners]);
-            edges.push(((a.min(b), a.max(b)), e));
-        }
-    }
-    edges.sort_unstable();
     let mut parent: Vec<usize> = (0..ne).collect();
     fn root(parent: &mut [usize], mut i: usize) -> usize {
         while parent[i] != i {
@@ -241,10 +232,23 @@ fn edge_connected(mesh: &shared::mesh::Mesh, kinds: &[crate::element::ElementKin
         }
         i
     }
-    for w in edges.windows(2) {
-        if w[0].0 == w[1].0 {
-            let (ra, rb) = (root(&mut parent, w[0].1), root(&mut parent, w[1].1));
-            parent[ra] = rb;
+    let mut owner = vec![usize::MAX; mesh.nodes.len()];
+    for (e, (el, kind)) in mesh.elements.iter().zip(kinds).enumerate() {
+        let (corners, per_edge) = match kind {
+            K::Tri6 => (3, 1),
+            K::Tri10 => (3, 2),
+            K::Quad8 | K::Quad9 => (4, 1),
+            K::Quad16 => (4, 2),
+            K::Tri3 | K::Quad4 => return false,
+        };
+        for &m in &el.nodes[corners..corners + per_edge * corners] {
+            match owner[m] {
+                usize::MAX => owner[m] = e,
+                other => {
+                    let (ra, rb) = (root(&mut parent, other), root(&mut parent, e));
+                    parent[ra] = rb;
+                }
+            }
         }
     }
     let r0 = root(&mut parent, 0);

@@ -157,37 +157,30 @@ impl SaddleSystem {
             free_index,
             dof_of,
             blocks,
-            ..
+            inplane_quadratic,
         } = plan;
-        // every block's lower triangle first, then `Ē`'s upper triangle freed, then the factors
-        let mut lowers = Vec::with_capacity(blocks.len());
-        for (b, values) in blocks.into_iter().zip(val) {
-            let lower = PinnedCholesky::lower_triangle(b.ebar.as_ref(), &values);
-            drop(values);
-            lowers.push((b.start, b.symbolic()?, lower));
-        }
-        let llt = lowers
-            .into_iter()
-            .map(|(start, symbolic, (pattern, values))| {
-                let llt = PinnedCholesky::from_lower(
-                    symbolic,
-                    SparseColMatRef::new(pattern.as_ref(), &values),
-                )?;
-                Ok(CholeskyBlock::factored(start, llt))
-            })
-            .collect::<Result<Vec<_>, String>>()
-            .map_err(not_definite)?;
+        let mut blocks: Vec<(PlanBlock, Vec<f64>)> = blocks.into_iter().zip(val).collect();
+        // the `(w2, w3)` block of a plan that tries the quadratic fields waits for `R_cl`
+        // (`around_factor`), unfactored
+        let pending = if inplane_quadratic && blocks.len() == 2 {
+            blocks.pop()
+        } else {
+            None
+        };
         Ok(BareFactor {
             pinned,
             free_index,
             dof_of,
-            llt: BlockCholesky::new(llt),
+            blocks: factor_from_lower(blocks)?,
+            pending,
         })
     }
 
     /// The second half: the system around the factor of [`SaddleSystem::factor_alone`], with `R`, `A`
     /// and the first four mode and constraint columns (at least four columns each). The same numbers
-    /// as [`SaddleSystem::factor_planned_unchecked`] on the same operator.
+    /// as [`SaddleSystem::factor_planned_unchecked`] on the same operator: a `(w2, w3)` block left
+    /// pending is tried with the quadratic fields on the same values, and factored here where they do
+    /// not solve it.
     pub(crate) fn around_factor(
         f: BareFactor,
         r: &Mat<f64>,
@@ -196,13 +189,39 @@ impl SaddleSystem {
         constraints: &Mat<f64>,
     ) -> Result<Self, SectionError> {
         let rt_d4 = Matrix4::from_fn(|i, j| dot_cols(modes, i, constraints, j));
+        let r_cl = columns(r, &CLASSICAL);
+        let BareFactor {
+            pinned,
+            free_index,
+            dof_of,
+            mut blocks,
+            pending,
+        } = f;
+        let mut solved = Vec::new();
+        if let Some((b, values)) = pending {
+            let nodes = node_coordinates(modes);
+            match quadratic_block_load(&b, &values, &dof_of, &pinned, &nodes, &r_cl) {
+                Some(load) => {
+                    let prepermuted = b.prepermuted();
+                    blocks.push(CholeskyBlock::deferred(
+                        b.start,
+                        b.symbolic,
+                        b.ebar,
+                        values,
+                        prepermuted,
+                    ));
+                    solved = vec![None, Some(load)];
+                }
+                None => blocks.extend(factor_from_lower(vec![(b, values)])?),
+            }
+        }
         Self::complete(
             r.nrows(),
-            f.pinned,
-            f.free_index,
-            f.dof_of,
-            f.llt,
-            (columns(r, &CLASSICAL), Vec::new()),
+            pinned,
+            free_index,
+            dof_of,
+            BlockCholesky::new(blocks),
+            (r_cl, solved),
             a,
             rt_d4,
             first_columns(modes, 4),
@@ -246,14 +265,7 @@ impl SaddleSystem {
             Vec::new()
         };
         let known = inplane_quadratic.then_some(|b: &PlanBlock, values: &[f64]| {
-            let dofs = &dof_of[b.start..b.start + b.ebar.ncols()];
-            let load = BlockLoad::gather(&r_cl, dofs)?;
-            let rhs =
-                quadratic_response(b.ebar.as_ref(), values, dofs, &pinned, &nodes, &load.rhs)?;
-            Some(BlockLoad {
-                columns: load.columns,
-                rhs,
-            })
+            quadratic_block_load(b, values, &dof_of, &pinned, &nodes, &r_cl)
         });
         let (llt, solved) =
             factor_blocks(blocks, val, first_load, parallel, known).map_err(not_definite)?;
@@ -543,7 +555,55 @@ pub(crate) struct BareFactor {
     pinned: [usize; 4],
     free_index: Vec<usize>,
     dof_of: Vec<usize>,
-    llt: BlockCholesky,
+    blocks: Vec<CholeskyBlock>,
+    /// The `(w2, w3)` block (pattern, values of its upper triangle) of a plan that tries the quadratic
+    /// fields, not yet factored.
+    pending: Option<(PlanBlock, Vec<f64>)>,
+}
+
+/// The factors of the blocks `blocks` (pattern, values of the upper triangle) from their lower
+/// triangles (`PinnedCholesky::lower_triangle`): every block's lower triangle first, each upper one
+/// freed as it is turned, then the factors.
+fn factor_from_lower(
+    blocks: Vec<(PlanBlock, Vec<f64>)>,
+) -> Result<Vec<CholeskyBlock>, SectionError> {
+    let mut lowers = Vec::with_capacity(blocks.len());
+    for (b, values) in blocks {
+        let lower = PinnedCholesky::lower_triangle(b.ebar.as_ref(), &values);
+        drop(values);
+        lowers.push((b.start, b.symbolic()?, lower));
+    }
+    lowers
+        .into_iter()
+        .map(|(start, symbolic, (pattern, values))| {
+            let llt = PinnedCholesky::from_lower(
+                symbolic,
+                SparseColMatRef::new(pattern.as_ref(), &values),
+            )?;
+            Ok(CholeskyBlock::factored(start, llt))
+        })
+        .collect::<Result<Vec<_>, String>>()
+        .map_err(not_definite)
+}
+
+/// The response of the block `b` (upper-triangle values `values`) to its columns of `r_cl` by the
+/// quadratic in-plane fields (`inplane_quadratic`), if they solve it; `None` otherwise (and for a
+/// block that no column of `r_cl` loads).
+fn quadratic_block_load(
+    b: &PlanBlock,
+    values: &[f64],
+    dof_of: &[usize],
+    pinned: &[usize; 4],
+    nodes: &[[f64; 2]],
+    r_cl: &Mat<f64>,
+) -> Option<BlockLoad> {
+    let dofs = &dof_of[b.start..b.start + b.ebar.ncols()];
+    let load = BlockLoad::gather(r_cl, dofs)?;
+    let rhs = quadratic_response(b.ebar.as_ref(), values, dofs, pinned, nodes, &load.rhs)?;
+    Some(BlockLoad {
+        columns: load.columns,
+        rhs,
+    })
 }
 
 /// The columns of a load `f` that are not exactly zero on one diagonal block of `Ē` (`columns`) and
