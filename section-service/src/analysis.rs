@@ -148,7 +148,7 @@ fn plan(
     nodes: &[[f64; 2]],
     pattern: &SharedPattern,
     decoupled: bool,
-    inplane_quadratic: bool,
+    inplane_quadratic: Option<[f64; 3]>,
 ) -> Result<FactorPlan, SectionError> {
     FactorPlan::deferring_inplane(
         pattern.symbolic().as_ref().as_ref(),
@@ -165,7 +165,7 @@ fn plan(
 fn pattern_and_plan(
     mesh: &Mesh,
     decoupled: bool,
-    inplane_quadratic: bool,
+    inplane_quadratic: Option<[f64; 3]>,
 ) -> (Arc<SharedPattern>, Beside<Result<FactorPlan, SectionError>>) {
     let parallel = pipeline::worth_a_second_thread(3 * mesh.nodes.len());
     let pattern = {
@@ -343,9 +343,11 @@ fn analyze_with(
     let decoupled = w1_decoupled_d(d.iter());
     // a straight split section whose in-plane classical response may be the quadratic field
     // (`inplane_quadratic`: its `(w2, w3)` block is then factored only if a later solve needs it)
-    let quadratic = decoupled
-        && mesh.curvature().is_none()
-        && inplane_quadratic::may_hold(mesh, &valid.kinds, &d);
+    let quadratic = if decoupled && mesh.curvature().is_none() {
+        inplane_quadratic::may_hold(mesh, &valid.kinds, &d)
+    } else {
+        None
+    };
     let (pattern, beside) = pattern_and_plan(mesh, decoupled, quadratic);
     let model = Arc::new(SectionModel::from_validated(mesh, valid, d));
     // a large section assembles C, M, L only once the factorization is done (their values would
@@ -565,7 +567,11 @@ fn lean_analysis(
     let decoupled = w1_decoupled_d(d.iter());
     let ndof = 3 * mesh.nodes.len();
     let max_nodes = valid.kinds.iter().map(|k| k.nodes()).max().unwrap_or(0);
-    let quadratic = decoupled && inplane_quadratic::may_hold(mesh, &valid.kinds, &d);
+    let quadratic = if decoupled {
+        inplane_quadratic::may_hold(mesh, &valid.kinds, &d)
+    } else {
+        None
+    };
     let (pattern, beside) = pattern_and_plan(mesh, decoupled, quadratic);
     // one pass over the elements: `E`, `A` and every sum of `analyze` that needs the integration
     // points alone (mass moments, area, weighted centroid), in the model's order

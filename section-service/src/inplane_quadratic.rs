@@ -13,147 +13,154 @@
 //! stress is then zero at every integration point, so the field's nodal values solve the block's equations
 //! up to round-off.
 //!
-//! The response is found as the Galerkin solution in the nine quadratic fields that vanish at the pinned
-//! dofs (the gauge of `saddle`): `(Vᵀ Ē V) y = Vᵀ r`, `u = V y`. It is accepted only if its residual
-//! `Ē u − r` is at round-off of `|Ē| |u|` row by row ([`RESIDUAL_TOL`]); otherwise the caller factors the
-//! block as usual. Because the whole check is on the discrete equations, no assumption about materials,
-//! frames or element kinds can make it accept a wrong field: the gate in `analysis` only spares the
-//! check where it cannot succeed.
+//! For each classical column that loads the block (extension `f = 1`, bending `f = x3`, `f = x2`, with
+//! `ε11 = f`), the field is built from `ε_p = c f` ([`stress_free_strain`]), moved by the rigid in-plane
+//! motion that brings it to zero at the pinned dofs (the gauge of `saddle`), and scaled by the one
+//! number that makes it the Galerkin solution on its own span, `s = uᵀ r / uᵀ Ē u` (which also fixes
+//! the sign convention of the load). It is accepted only if the residual `s Ē u − r` of every row is at
+//! round-off of the size of its terms ([`RESIDUAL_TOL`]); otherwise the caller factors the block as
+//! usual. Because the check is on the discrete equations, no assumption about materials, frames or
+//! element kinds can make it accept a wrong field: the gate ([`may_hold`]) only spares the check where
+//! it cannot succeed.
 use faer::sparse::SymbolicSparseColMatRef;
 use faer::Mat;
-use nalgebra::{Matrix3, SMatrix, Vector3};
-
-/// Quadratic fields of the Galerkin space: nine, after the three rigid in-plane motions.
-const NQ: usize = 9;
+use nalgebra::{Matrix3, Vector3};
 
 /// Largest accepted residual, relative to the largest row bound `Σ_j |Ē_ij| · max |u| + |r_i|` of its
-/// column: the quadratic fields' residual on the meshes they solve is at 1e-16 of it (round-off), and
-/// where the fields are not in the elements' span (moved nodes) at 1e-6 (unit tests; docs §2.5.1).
+/// column: the quadratic field's residual on the meshes it solves is at 1e-16 of it (round-off), and
+/// where the field is not in the elements' span (moved nodes) at 1e-6 (unit tests; docs §2.5.1).
 pub(crate) const RESIDUAL_TOL: f64 = 1e-11;
 
+/// The in-plane strains `c = [ε22, ε33, γ23]` per unit axial strain `ε11` that leave the in-plane stress
+/// of the elastic matrix `d` (beam frame, Voigt `[11, 22, 33, 23, 13, 12]`) zero: `c = −D_pp⁻¹ D_p1`
+/// with `p = (22, 33, 23)`. `None` if `D_pp` is singular.
+fn stress_free_strain(d: &nalgebra::Matrix6<f64>) -> Option<[f64; 3]> {
+    let dpp = Matrix3::from_fn(|i, j| d[(1 + i, 1 + j)]);
+    let dp1 = Vector3::from_fn(|i, _| d[(1 + i, 0)]);
+    let c = -(dpp.try_inverse()? * dp1);
+    c.iter().all(|v| v.is_finite()).then(|| [c[0], c[1], c[2]])
+}
+
+/// The in-plane displacement `(u2, u3)` at `(x2, x3)` whose strains are `ε_p = c f` with the axial
+/// strain `f = f0 + f2 x2 + f3 x3` (one rigid rotation chosen: the constant shear is split evenly):
+/// `u2 = c22 (f0 x2 + f2 x2²/2 + f3 x2 x3) + (c23 f3 − c33 f2) x3²/2 + c23 f0 x3 / 2`,
+/// `u3 = c33 (f0 x3 + f3 x3²/2 + f2 x2 x3) + (c23 f2 − c22 f3) x2²/2 + c23 f0 x2 / 2`.
+fn stress_free_field(c: [f64; 3], f: [f64; 3], x: f64, y: f64) -> [f64; 2] {
+    let [c22, c33, c23] = c;
+    let [f0, f2, f3] = f;
+    [
+        c22 * (f0 * x + 0.5 * f2 * x * x + f3 * x * y)
+            + 0.5 * (c23 * f3 - c33 * f2) * y * y
+            + 0.5 * c23 * f0 * y,
+        c33 * (f0 * y + 0.5 * f3 * y * y + f2 * x * y)
+            + 0.5 * (c23 * f2 - c22 * f3) * x * x
+            + 0.5 * c23 * f0 * x,
+    ]
+}
+
 /// The response `u` (block rows × columns of `load`) of the diagonal block of `Ē` whose UPPER triangle is
-/// `upper` with values `values`, if the quadratic fields solve it to round-off (module doc); `None`
-/// otherwise.
+/// `upper` with values `values` to `load`'s columns, by the stress-free field of in-plane strain `strain`
+/// per unit axial strain (module doc), if it solves them to round-off; `None` otherwise.
 ///
 /// `dofs`: the warping dof (`3·node + c`, `c` 1 or 2) of each block row; `pinned`: the four pinned dofs
-/// (three of them in-plane); `nodes`: node coordinates `[x2, x3]`; `load`: the block's rows of the load.
+/// (three of them in-plane); `nodes`: node coordinates `[x2, x3]`; `load`: the block's rows of the load
+/// and, for each of its columns, which classical column of `R_cl` (order `[γ11, κ1, κ2, κ3]`) it is.
 pub(crate) fn quadratic_response(
     upper: SymbolicSparseColMatRef<'_, usize>,
     values: &[f64],
     dofs: &[usize],
     pinned: &[usize; 4],
     nodes: &[[f64; 2]],
-    load: &Mat<f64>,
+    (load, columns): (&Mat<f64>, &[usize]),
+    strain: [f64; 3],
 ) -> Option<Mat<f64>> {
     let m = dofs.len();
+    let k = columns.len();
     debug_assert_eq!(upper.ncols(), m);
-    debug_assert_eq!(load.nrows(), m);
-    if nodes.is_empty() || dofs.iter().any(|&j| j % 3 == 0) {
+    debug_assert_eq!((load.nrows(), load.ncols()), (m, k));
+    if dofs.iter().any(|&j| j % 3 == 0) || k == 0 || k > 3 {
         return None;
     }
-    // monomials in centred, scaled coordinates keep the 9x9 Galerkin matrix well conditioned
-    let nn = nodes.len() as f64;
-    let (cx, cy) = nodes
-        .iter()
-        .fold((0.0, 0.0), |(a, b), p| (a + p[0] / nn, b + p[1] / nn));
-    let scale = nodes
-        .iter()
-        .map(|p| (p[0] - cx).abs().max((p[1] - cy).abs()))
-        .fold(0.0, f64::max);
-    if scale <= 0.0 || !scale.is_finite() {
-        return None;
+    // the axial strain of each column: γ11 → 1, κ2 → x3, κ3 → x2 (its sign is the scale's)
+    let mut shape = [[0.0; 3]; 3];
+    for (q, &col) in columns.iter().enumerate() {
+        shape[q] = match col {
+            0 => [1.0, 0.0, 0.0],
+            2 => [0.0, 0.0, 1.0],
+            3 => [0.0, 1.0, 0.0],
+            _ => return None,
+        };
     }
-    let at = |dof: usize| {
+    let value = |dof: usize, q: usize| {
         let p = nodes[dof / 3];
-        ((p[0] - cx) / scale, (p[1] - cy) / scale, dof % 3)
+        stress_free_field(strain, shape[q], p[0], p[1])[dof % 3 - 1]
     };
     // the rigid in-plane motions (translations along x2, x3; rotation (−x3, x2)) at a dof
-    let rigid = |dof: usize| -> [f64; 3] {
-        let (x, y, c) = at(dof);
-        if c == 1 {
-            [1.0, 0.0, -y]
+    let rigid = |dof: usize| -> Vector3<f64> {
+        let p = nodes[dof / 3];
+        if dof % 3 == 1 {
+            Vector3::new(1.0, 0.0, -p[1])
         } else {
-            [0.0, 1.0, x]
+            Vector3::new(0.0, 1.0, p[0])
         }
     };
-    // the quadratic fields that are not rigid: (x, 0), (y, 0), (0, y), and every quadratic monomial
-    // in either component
-    let field = |dof: usize| -> [f64; NQ] {
-        let (x, y, c) = at(dof);
-        let q = [x * x, x * y, y * y];
-        if c == 1 {
-            [x, y, 0.0, q[0], q[1], q[2], 0.0, 0.0, 0.0]
-        } else {
-            [0.0, 0.0, y, 0.0, 0.0, 0.0, q[0], q[1], q[2]]
-        }
-    };
-    // each field less the rigid motion that matches it at the three pinned in-plane dofs
     let pins: Vec<usize> = pinned.iter().copied().filter(|j| j % 3 != 0).collect();
     if pins.len() != 3 {
         return None;
     }
-    let rm = Matrix3::from_fn(|i, l| rigid(pins[i])[l]);
-    let rm_inv = rm.try_inverse()?;
-    let at_pins = SMatrix::<f64, 3, NQ>::from_fn(|i, k| field(pins[i])[k]);
-    let alpha = rm_inv * at_pins; // 3 x NQ
-    let v: Vec<[f64; NQ]> = dofs
-        .iter()
-        .map(|&j| {
-            let (f, r) = (field(j), Vector3::from(rigid(j)));
-            std::array::from_fn(|k| f[k] - r.dot(&alpha.column(k)))
-        })
+    let rm_inv = Matrix3::from_fn(|i, l| rigid(pins[i])[l]).try_inverse()?;
+    let alpha: Vec<Vector3<f64>> = (0..k)
+        .map(|q| rm_inv * Vector3::from_fn(|i, _| value(pins[i], q)))
         .collect();
-    // W = Ē V and the rows' absolute sums of Ē, from the upper triangle
+    let mut u = Mat::<f64>::from_fn(m, k, |i, q| {
+        value(dofs[i], q) - rigid(dofs[i]).dot(&alpha[q])
+    });
+    // W = Ē u and the rows' absolute sums of Ē, from the upper triangle
     let (cp, ri) = (upper.col_ptr(), upper.row_idx());
-    let mut w = vec![[0.0; NQ]; m];
+    let ucols: Vec<&[f64]> = (0..k).map(|q| u.col_as_slice(q)).collect();
+    let mut w = vec![[0.0f64; 3]; m];
     let mut row_abs = vec![0.0; m];
     for j in 0..m {
-        let vj = v[j];
+        let uj: [f64; 3] = std::array::from_fn(|q| if q < k { ucols[q][j] } else { 0.0 });
         for p in cp[j]..cp[j + 1] {
             let (i, e) = (ri[p], values[p]);
-            let vi = v[i];
-            for k in 0..NQ {
-                w[i][k] += e * vj[k];
+            for q in 0..3 {
+                w[i][q] += e * uj[q];
             }
             row_abs[i] += e.abs();
             if i != j {
-                for k in 0..NQ {
-                    w[j][k] += e * vi[k];
+                for q in 0..3 {
+                    w[j][q] += e * if q < k { ucols[q][i] } else { 0.0 };
                 }
                 row_abs[j] += e.abs();
             }
         }
     }
-    let mut g = SMatrix::<f64, NQ, NQ>::zeros();
-    for (vi, wi) in v.iter().zip(&w) {
-        for k in 0..NQ {
-            for l in 0..NQ {
-                g[(k, l)] += vi[k] * wi[l];
-            }
+    drop(ucols);
+    for q in 0..k {
+        let r = load.col_as_slice(q);
+        let uq = u.col_as_slice(q);
+        let (mut ur, mut ueu) = (0.0, 0.0);
+        for i in 0..m {
+            ur += uq[i] * r[i];
+            ueu += uq[i] * w[i][q];
         }
-    }
-    let g = (g + g.transpose()) * 0.5;
-    let chol = g.cholesky()?;
-    let mut u = Mat::<f64>::zeros(m, load.ncols());
-    for col in 0..load.ncols() {
-        let r = load.col_as_slice(col);
-        let b =
-            SMatrix::<f64, NQ, 1>::from_fn(|k, _| v.iter().zip(r).map(|(vi, ri)| vi[k] * ri).sum());
-        let y = chol.solve(&b);
-        let dst = u.col_as_slice_mut(col);
-        for (d, vi) in dst.iter_mut().zip(&v) {
-            *d = (0..NQ).map(|k| vi[k] * y[k]).sum();
+        if !(ueu > 0.0) {
+            return None;
         }
-        // residual row by row against the size of its terms, `(|Ē| |u|)_i ≤ Σ_j |Ē_ij| · max |u|`
-        let u_max = dst.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let scale = ur / ueu;
+        let u_max = uq.iter().fold(0.0f64, |a, x| a.max(x.abs())) * scale.abs();
         let (mut worst, mut bound) = (0.0f64, 0.0f64);
         for i in 0..m {
-            let res = (0..NQ).map(|k| w[i][k] * y[k]).sum::<f64>() - r[i];
+            let res = scale * w[i][q] - r[i];
             worst = worst.max(res.abs());
             bound = bound.max(row_abs[i] * u_max + r[i].abs());
         }
         if worst.is_nan() || worst > RESIDUAL_TOL * bound {
             return None;
+        }
+        for v in u.col_as_slice_mut(q) {
+            *v *= scale;
         }
     }
     Some(u)
@@ -163,27 +170,25 @@ pub(crate) fn quadratic_response(
 /// beam frame): every element of a kind that spans the quadratics, straight-sided and affinely mapped where
 /// that is cheap to see (six-node triangles, eight- and nine-node quadrilaterals), one elastic matrix up to
 /// a factor, and elements joined through shared edges (a mesh joined at single nodes is a mechanism in
-/// the plane, whose in-plane block a deferred factorization could not factor). A `false` spares the
-/// residual check; a `true` is no promise (the check decides).
+/// the plane, whose in-plane block a deferred factorization could not factor). Returns the in-plane
+/// strain per unit axial strain of that elastic matrix ([`stress_free_strain`]); a `None` spares the
+/// residual check, a `Some` is no promise (the check decides).
 pub(crate) fn may_hold(
     mesh: &shared::mesh::Mesh,
     kinds: &[crate::element::ElementKind],
     d: &[nalgebra::Matrix6<f64>],
-) -> bool {
+) -> Option<[f64; 3]> {
     use crate::element::ElementKind as K;
-    let Some(d0) = d.first() else {
-        return false;
-    };
-    let d0_max = d0.amax();
-    if d0_max <= 0.0 {
-        return false;
+    let d0 = d.first()?;
+    if d0[(0, 0)] <= 0.0 {
+        return None;
     }
     let proportional = d.iter().all(|de| {
         let c = de[(0, 0)] / d0[(0, 0)];
         (de - d0 * c).amax() <= 1e-12 * de.amax()
     });
     if !proportional {
-        return false;
+        return None;
     }
     let x = |a: usize| mesh.nodes[a];
     let mid_ok = |a: usize, b: usize, m: usize, size: f64| {
@@ -214,7 +219,11 @@ pub(crate) fn may_hold(
             K::Tri10 | K::Quad16 => true,
         }
     });
-    affine && edge_connected(mesh, kinds)
+    if affine && edge_connected(mesh, kinds) {
+        stress_free_strain(d0)
+    } else {
+        None
+    }
 }
 
 /// Whether every element is joined to every other through a chain of shared edges. Every kind the gate
@@ -461,7 +470,7 @@ mod tests {
         };
         let valid = crate::validate::validate(&mesh).unwrap();
         let d = crate::model::element_stiffness(&mesh, &valid);
-        assert!(!super::may_hold(&mesh, &valid.kinds, &d));
+        assert!(super::may_hold(&mesh, &valid.kinds, &d).is_none());
         // the same squares side by side, sharing an edge, pass the gate
         let mut side = square(0.0, 0.0).to_vec();
         side.extend_from_slice(&[[2.0, 0.0], [2.0, 1.0], [1.5, 0.0], [2.0, 0.5], [1.5, 1.0]]);
@@ -475,6 +484,6 @@ mod tests {
         };
         let valid = crate::validate::validate(&joined).unwrap();
         let d = crate::model::element_stiffness(&joined, &valid);
-        assert!(super::may_hold(&joined, &valid.kinds, &d));
+        assert!(super::may_hold(&joined, &valid.kinds, &d).is_some());
     }
 }

@@ -162,10 +162,9 @@ impl SaddleSystem {
         let mut blocks: Vec<(PlanBlock, Vec<f64>)> = blocks.into_iter().zip(val).collect();
         // the `(w2, w3)` block of a plan that tries the quadratic fields waits for `R_cl`
         // (`around_factor`), unfactored
-        let pending = if inplane_quadratic && blocks.len() == 2 {
-            blocks.pop()
-        } else {
-            None
+        let pending = match inplane_quadratic {
+            Some(strain) if blocks.len() == 2 => blocks.pop().map(|(b, v)| (b, v, strain)),
+            _ => None,
         };
         Ok(BareFactor {
             pinned,
@@ -198,9 +197,9 @@ impl SaddleSystem {
             pending,
         } = f;
         let mut solved = Vec::new();
-        if let Some((b, values)) = pending {
+        if let Some((b, values, strain)) = pending {
             let nodes = node_coordinates(modes);
-            match quadratic_block_load(&b, &values, &dof_of, &pinned, &nodes, &r_cl) {
+            match quadratic_block_load(&b, &values, &dof_of, &pinned, &nodes, &r_cl, strain) {
                 Some(load) => {
                     let prepermuted = b.prepermuted();
                     blocks.push(CholeskyBlock::deferred(
@@ -259,13 +258,16 @@ impl SaddleSystem {
         };
         // the `(w2, w3)` block's classical response without its factor, where the quadratic in-plane
         // fields solve it (`inplane_quadratic`); its factorization is then deferred to a later solve
-        let nodes = if inplane_quadratic {
+        let nodes = if inplane_quadratic.is_some() {
             node_coordinates(modes)
         } else {
             Vec::new()
         };
-        let known = inplane_quadratic.then_some(|b: &PlanBlock, values: &[f64]| {
-            quadratic_block_load(b, values, &dof_of, &pinned, &nodes, &r_cl)
+        let known = inplane_quadratic.map(|strain| {
+            let (dof_of, nodes, r_cl) = (&dof_of, &nodes, &r_cl);
+            move |b: &PlanBlock, values: &[f64]| {
+                quadratic_block_load(b, values, dof_of, &pinned, nodes, r_cl, strain)
+            }
         });
         let (llt, solved) =
             factor_blocks(blocks, val, first_load, parallel, known).map_err(not_definite)?;
@@ -557,8 +559,8 @@ pub(crate) struct BareFactor {
     dof_of: Vec<usize>,
     blocks: Vec<CholeskyBlock>,
     /// The `(w2, w3)` block (pattern, values of its upper triangle) of a plan that tries the quadratic
-    /// fields, not yet factored.
-    pending: Option<(PlanBlock, Vec<f64>)>,
+    /// field, not yet factored, and the plan's in-plane strain per unit axial strain.
+    pending: Option<(PlanBlock, Vec<f64>, [f64; 3])>,
 }
 
 /// The factors of the blocks `blocks` (pattern, values of the upper triangle) from their lower
@@ -587,8 +589,8 @@ fn factor_from_lower(
 }
 
 /// The response of the block `b` (upper-triangle values `values`) to its columns of `r_cl` by the
-/// quadratic in-plane fields (`inplane_quadratic`), if they solve it; `None` otherwise (and for a
-/// block that no column of `r_cl` loads).
+/// quadratic in-plane field of in-plane strain `strain` per unit axial strain (`inplane_quadratic`),
+/// if it solves them; `None` otherwise (and for a block that no column of `r_cl` loads).
 fn quadratic_block_load(
     b: &PlanBlock,
     values: &[f64],
@@ -596,10 +598,19 @@ fn quadratic_block_load(
     pinned: &[usize; 4],
     nodes: &[[f64; 2]],
     r_cl: &Mat<f64>,
+    strain: [f64; 3],
 ) -> Option<BlockLoad> {
     let dofs = &dof_of[b.start..b.start + b.ebar.ncols()];
     let load = BlockLoad::gather(r_cl, dofs)?;
-    let rhs = quadratic_response(b.ebar.as_ref(), values, dofs, pinned, nodes, &load.rhs)?;
+    let rhs = quadratic_response(
+        b.ebar.as_ref(),
+        values,
+        dofs,
+        pinned,
+        nodes,
+        (&load.rhs, &load.columns),
+        strain,
+    )?;
     Some(BlockLoad {
         columns: load.columns,
         rhs,
@@ -722,7 +733,7 @@ struct Gathered {
     dof_of: Vec<usize>,
     blocks: Vec<PlanBlock>,
     /// [`FactorPlan::inplane_quadratic`].
-    inplane_quadratic: bool,
+    inplane_quadratic: Option<[f64; 3]>,
 }
 
 impl Gathered {

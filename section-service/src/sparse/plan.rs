@@ -73,9 +73,10 @@ pub struct FactorPlan {
     /// Index into `E`'s values of each entry of `Ē`: block by block, each block's entries in the
     /// order of its pattern.
     pub(crate) source: Vec<usize>,
-    /// Try the quadratic in-plane fields for the `(w2, w3)` block's classical response before factoring
-    /// it (`inplane_quadratic`; [`FactorPlan::deferring_inplane`]).
-    pub(crate) inplane_quadratic: bool,
+    /// Try the quadratic in-plane field for the `(w2, w3)` block's classical response before factoring
+    /// it: the in-plane strains `[ε22, ε33, γ23]` per unit axial strain that leave the section free of
+    /// in-plane stress (`inplane_quadratic`; [`FactorPlan::deferring_inplane`]).
+    pub(crate) inplane_quadratic: Option<[f64; 3]>,
 }
 
 /// One diagonal block of `Ē`: free positions `start..start + ebar.ncols()`.
@@ -132,22 +133,23 @@ impl FactorPlan {
         order: Option<Vec<usize>>,
         decoupled: bool,
     ) -> Result<Self, SectionError> {
-        Self::deferring_inplane(pattern, graph, nodes, order, decoupled, false)
+        Self::deferring_inplane(pattern, graph, nodes, order, decoupled, None)
     }
 
-    /// [`FactorPlan::new`]; with `inplane_quadratic` (for a decoupled operator), the `(w2, w3)` block's
-    /// classical response is to be tried with the quadratic in-plane fields before that block is
-    /// factored (`inplane_quadratic`), and its symbolic analysis is left to its first factorization,
-    /// which that response may spare the analysis altogether.
+    /// [`FactorPlan::new`]; with `inplane_quadratic` (for a decoupled operator: the in-plane strains per
+    /// unit axial strain of a one-material section), the `(w2, w3)` block's classical response is to be
+    /// tried with the quadratic in-plane field before that block is factored (`inplane_quadratic`), and
+    /// its symbolic analysis is left to its first factorization, which that response may spare the
+    /// analysis altogether.
     pub fn deferring_inplane(
         pattern: SymbolicSparseColMatRef<'_, usize>,
         graph: SymbolicSparseColMatRef<'_, usize>,
         nodes: &[[f64; 2]],
         order: Option<Vec<usize>>,
         decoupled: bool,
-        inplane_quadratic: bool,
+        inplane_quadratic: Option<[f64; 3]>,
     ) -> Result<Self, SectionError> {
-        let inplane_quadratic = inplane_quadratic && decoupled;
+        let inplane_quadratic = inplane_quadratic.filter(|_| decoupled);
         let n = pattern.nrows();
         let nn = n / 3;
         let nf = n - 4;
@@ -240,7 +242,7 @@ impl FactorPlan {
             // components in order), each once, all in `start..=fj`
             let ebar = sorted_pattern(m, m, col_ptr, row_idx);
             // the `(w2, w3)` block (the second) of a plan that tries the quadratic fields
-            let symbolic = if inplane_quadratic && !blocks.is_empty() {
+            let symbolic = if inplane_quadratic.is_some() && !blocks.is_empty() {
                 None
             } else {
                 Some(block_symbolic(&ebar, prepermuted)?)
