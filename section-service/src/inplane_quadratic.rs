@@ -112,44 +112,59 @@ pub(crate) fn quadratic_response(
     let alpha: Vec<Vector3<f64>> = (0..k)
         .map(|q| rm_inv * Vector3::from_fn(|i, _| value(pins[i], q)))
         .collect();
-    let mut u = Mat::<f64>::from_fn(m, k, |i, q| {
-        value(dofs[i], q) - rigid(dofs[i]).dot(&alpha[q])
-    });
-    // W = Ē u and the rows' absolute sums of Ē, from the upper triangle
+    // the fields row by row (unused columns zero), then W = Ē u and the rows' absolute sums of Ē from
+    // the upper triangle
+    let mut u: Vec<[f64; 3]> = dofs
+        .iter()
+        .map(|&dof| {
+            let r = rigid(dof);
+            std::array::from_fn(|q| {
+                if q < k {
+                    value(dof, q) - r.dot(&alpha[q])
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect();
     let (cp, ri) = (upper.col_ptr(), upper.row_idx());
-    let ucols: Vec<&[f64]> = (0..k).map(|q| u.col_as_slice(q)).collect();
     let mut w = vec![[0.0f64; 3]; m];
     let mut row_abs = vec![0.0; m];
     for j in 0..m {
-        let uj: [f64; 3] = std::array::from_fn(|q| if q < k { ucols[q][j] } else { 0.0 });
+        let uj = u[j];
+        let (mut wj, mut aj) = ([0.0f64; 3], 0.0);
         for p in cp[j]..cp[j + 1] {
             let (i, e) = (ri[p], values[p]);
-            for q in 0..3 {
-                w[i][q] += e * uj[q];
-            }
+            let ui = u[i];
+            let wi = &mut w[i];
+            wi[0] += e * uj[0];
+            wi[1] += e * uj[1];
+            wi[2] += e * uj[2];
             row_abs[i] += e.abs();
             if i != j {
-                for q in 0..3 {
-                    w[j][q] += e * if q < k { ucols[q][i] } else { 0.0 };
-                }
-                row_abs[j] += e.abs();
+                wj[0] += e * ui[0];
+                wj[1] += e * ui[1];
+                wj[2] += e * ui[2];
+                aj += e.abs();
             }
         }
+        for q in 0..3 {
+            w[j][q] += wj[q];
+        }
+        row_abs[j] += aj;
     }
-    drop(ucols);
     for q in 0..k {
         let r = load.col_as_slice(q);
-        let uq = u.col_as_slice(q);
         let (mut ur, mut ueu) = (0.0, 0.0);
         for i in 0..m {
-            ur += uq[i] * r[i];
-            ueu += uq[i] * w[i][q];
+            ur += u[i][q] * r[i];
+            ueu += u[i][q] * w[i][q];
         }
         if !(ueu > 0.0) {
             return None;
         }
         let scale = ur / ueu;
-        let u_max = uq.iter().fold(0.0f64, |a, x| a.max(x.abs())) * scale.abs();
+        let u_max = u.iter().fold(0.0f64, |a, x| a.max(x[q].abs())) * scale.abs();
         let (mut worst, mut bound) = (0.0f64, 0.0f64);
         for i in 0..m {
             let res = scale * w[i][q] - r[i];
@@ -159,11 +174,17 @@ pub(crate) fn quadratic_response(
         if worst.is_nan() || worst > RESIDUAL_TOL * bound {
             return None;
         }
-        for v in u.col_as_slice_mut(q) {
-            *v *= scale;
+        for ui in &mut u {
+            ui[q] *= scale;
         }
     }
-    Some(u)
+    let mut out = Mat::<f64>::zeros(m, k);
+    for q in 0..k {
+        for (d, ui) in out.col_as_slice_mut(q).iter_mut().zip(&u) {
+            *d = ui[q];
+        }
+    }
+    Some(out)
 }
 
 /// Whether [`quadratic_response`] can succeed on `mesh` (element kinds `kinds`, elastic matrices `d` in the
