@@ -160,7 +160,7 @@ pub(crate) fn quadratic_response(
             ur += u[i][q] * r[i];
             ueu += u[i][q] * w[i][q];
         }
-        if !(ueu > 0.0) {
+        if ueu.is_nan() || ueu <= 0.0 {
             return None;
         }
         let scale = ur / ueu;
