@@ -201,14 +201,7 @@ impl SaddleSystem {
             let nodes = node_coordinates(modes);
             match quadratic_block_load(&b, &values, &dof_of, &pinned, &nodes, &r_cl, strain) {
                 Some(load) => {
-                    let prepermuted = b.prepermuted();
-                    blocks.push(CholeskyBlock::deferred(
-                        b.start,
-                        b.symbolic,
-                        b.ebar,
-                        values,
-                        prepermuted,
-                    ));
+                    blocks.push(b.into_deferred(values));
                     solved = vec![None, Some(load)];
                 }
                 None => blocks.extend(factor_from_lower(vec![(b, values)])?),
@@ -692,11 +685,7 @@ fn factor_blocks(
     let mut known = known;
     let rest: Vec<Result<(CholeskyBlock, Option<BlockLoad>), String>> = pairs
         .map(|(b, v)| match known.take().and_then(|k| k(&b, &v)) {
-            Some(load) => {
-                let prepermuted = b.prepermuted();
-                let block = CholeskyBlock::deferred(b.start, b.symbolic, b.ebar, v, prepermuted);
-                Ok((block, Some(load)))
-            }
+            Some(load) => Ok((b.into_deferred(v), Some(load))),
             None => factor(b, v).map(|block| (block, None)),
         })
         .collect();

@@ -1,7 +1,7 @@
 //! The symbolic plan of the factorization of the pinned warping operator `Ē`: the pins that remove the null
 //! modes of `E`, the free-dof order, the pattern of `Ē` with the source of each entry in `E`, and faer's
 //! symbolic analysis. Value-free, so `analysis` builds it while `E` is being assembled.
-use super::cholesky::symbolic_cholesky;
+use super::cholesky::{symbolic_cholesky, CholeskyBlock};
 use crate::assembly::{sorted_pattern, WarpingView};
 use crate::error::SectionError;
 use faer::sparse::linalg::cholesky::SymbolicCholesky;
@@ -92,9 +92,16 @@ pub struct PlanBlock {
 }
 
 impl PlanBlock {
-    /// Whether the block's pattern is in the plan's own order.
-    pub(crate) fn prepermuted(&self) -> bool {
-        self.prepermuted
+    /// The block as a [`CholeskyBlock`] whose factorization waits for its first use, with the values
+    /// `values` of its upper triangle.
+    pub(crate) fn into_deferred(self, values: Vec<f64>) -> CholeskyBlock {
+        CholeskyBlock::deferred(
+            self.start,
+            self.symbolic,
+            self.ebar,
+            values,
+            self.prepermuted,
+        )
     }
 
     /// The block's symbolic analysis, made now if the plan deferred it.
