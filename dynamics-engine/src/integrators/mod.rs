@@ -5,6 +5,7 @@
 //! scheme's predictor and moves the model to its end once Newton has converged.
 mod eds;
 mod eps;
+mod feed;
 mod increment;
 mod replay;
 mod statics;
@@ -12,11 +13,12 @@ mod steady;
 mod step_control;
 
 pub use crate::system::JacobianRefreshes;
+pub use feed::{FeedEnd, StepFeed, StrainRow};
 pub(crate) use increment::initial_guess;
-pub use replay::{NewtonStarts, Replay};
+pub use replay::NewtonStarts;
 pub use statics::{solve_static, StaticOptions, StaticReport};
 pub use steady::{solve_steady, SteadyOptions, SteadyReport};
 pub use step_control::{
-    newton_tol_for, simulate, simulate_on, Integrator, NewtonFailure, SimStats, StepView,
+    newton_tol_for, simulate, simulate_on, Integrator, NewtonFailure, Replay, SimStats, StepView,
     NEWTON_TOL_DEFAULT, NEWTON_TOL_STEP_FRACTION,
 };

@@ -1,23 +1,9 @@
-//! Replaying a run: a given time grid and Newton starts recorded on an earlier run over the same grid
-//! (coupling passes 2, 3, … replay pass 1's grid, `crate::coupling`).
-use std::borrow::Cow;
+//! Replaying a run: Newton starts and factorizations recorded on an earlier run over the same grid
+//! (coupling passes 2, 3, … replay pass 1's grid, `crate::coupling`; the grid and the choice of what to
+//! replay are `step_control::Replay`).
 
 use crate::state::Ctx;
 use crate::system::dt_distance;
-
-/// How [`simulate_on`](super::simulate_on) chooses its steps and Newton starts.
-#[derive(Debug, Clone, Default)]
-pub struct Replay<'a> {
-    /// Step end times to step to exactly (ascending), instead of the integrator's own step choice.
-    pub schedule: Option<&'a [f64]>,
-    /// Converged unknowns of an earlier run on the same grid, used as Newton starts where a step
-    /// matches one of them (same start time and Δt). Given owned, the run frees the recorded
-    /// factorizations it has passed (`NewtonStarts::release_passed`): the same steps, Newton starts
-    /// and carried factorizations as borrowed, in less memory.
-    pub starts: Option<Cow<'a, NewtonStarts>>,
-    /// Record this run's converged unknowns into [`SimStats::starts`](super::SimStats::starts).
-    pub record: bool,
-}
 
 /// Converged Newton unknowns of the accepted steps of one run, to start Newton from on a later run over
 /// the same time grid: coupling passes 2, 3, … (`crate::coupling`) differ from the previous pass only by
@@ -67,7 +53,7 @@ const CARRIED_BYTES: usize = 128 << 20;
 const LU_BYTES_PER_UNKNOWN: usize = 1_100;
 
 #[derive(Debug, Clone)]
-struct StartStep {
+pub(super) struct StartStep {
     t_i: f64,
     dt: f64,
     u: Vec<f64>,
@@ -80,6 +66,11 @@ impl NewtonStarts {
     }
     pub fn is_empty(&self) -> bool {
         self.steps.is_empty()
+    }
+    /// Whether the record stopped keeping factorizations at its memory bound ([`CARRIED_BYTES`]): a
+    /// run that follows it step by step could not tell where it stops (`Replay::follow`).
+    pub fn is_cut(&self) -> bool {
+        self.factors_cut
     }
     /// Records `f` unless the recorded factorizations would pass [`CARRIED_BYTES`]; once one is
     /// refused, no later one is recorded.
@@ -130,6 +121,35 @@ impl NewtonStarts {
             self.factors[self.released].lu = None;
             self.released += 1;
         }
+    }
+
+    /// Moves the steps and factorizations of `src` not yet taken (`taken`: steps, factorizations taken
+    /// before) to the end of this record, leaving empty ones in their place (so that `src` keeps its
+    /// length and its memory bound's count); returns whether `src` has stopped recording
+    /// factorizations.
+    pub(super) fn take_from(&mut self, src: &mut NewtonStarts, taken: &mut (usize, usize)) -> bool {
+        self.steps
+            .extend(src.steps[taken.0..].iter_mut().map(|s| StartStep {
+                u: std::mem::take(&mut s.u),
+                ..*s
+            }));
+        self.factors
+            .extend(src.factors[taken.1..].iter_mut().map(|f| CarriedFactor {
+                lu: f.lu.take(),
+                ..*f
+            }));
+        *taken = (src.steps.len(), src.factors.len());
+        src.factors_cut
+    }
+
+    /// The last step recorded.
+    pub(super) fn last_step(&self) -> Option<&StartStep> {
+        self.steps.last()
+    }
+
+    /// Records a step as recorded elsewhere.
+    pub(super) fn push_step(&mut self, s: StartStep) {
+        self.steps.push(s);
     }
 
     pub(super) fn push(&mut self, ctx: &Ctx, n_node: usize, u: &[f64]) {

@@ -20,8 +20,9 @@
 //! initial Δt (choose it small).
 use std::borrow::Cow;
 
+use super::feed::{FeedEnd, StepFeed};
 use super::increment::{commit, end_states, initial_guess};
-use super::replay::{CarriedFactor, NewtonStarts, Replay};
+use super::replay::{CarriedFactor, NewtonStarts};
 use crate::math::{M3, V3, V6};
 use crate::model::{DynError, Energies, Model};
 use crate::state::{Ctx, Scheme};
@@ -29,6 +30,27 @@ use crate::system::{
     length_scale, make_ctx, solve, JacobianRefreshes, NewtonOpts, System,
     REPLAY_KEPT_FACTORIZATIONS, REPLAY_STALE_DT, STALE_DT,
 };
+
+/// How [`simulate_on`] chooses its steps and Newton starts.
+#[derive(Debug, Clone, Default)]
+pub struct Replay<'a> {
+    /// Step end times to step to exactly (ascending), instead of the integrator's own step choice.
+    pub schedule: Option<&'a [f64]>,
+    /// Converged unknowns of an earlier run on the same grid, used as Newton starts where a step
+    /// matches one of them (same start time and Δt). Given owned, the run frees the recorded
+    /// factorizations it has passed (`NewtonStarts::release_passed`): the same steps, Newton starts
+    /// and carried factorizations as borrowed, in less memory.
+    pub starts: Option<Cow<'a, NewtonStarts>>,
+    /// Record this run's converged unknowns into [`SimStats::starts`](SimStats::starts).
+    pub record: bool,
+    /// Follow a recorded run while it is still running (coupling passes in a pipeline): its grid
+    /// (when `schedule` is `None`) and its Newton starts are read from this feed as it publishes them,
+    /// each step once the followed run has committed it. `starts` is then ignored.
+    pub follow: Option<&'a StepFeed>,
+    /// Publish this run's grid and Newton starts into this feed as it goes (with `record`), for a
+    /// run that follows it.
+    pub publish: Option<&'a StepFeed>,
+}
 
 /// Integrator settings.
 #[derive(Debug, Clone, Copy)]
@@ -54,6 +76,9 @@ pub struct Integrator {
     pub dt_min: f64,
     /// Largest step under step control.
     pub dt_max: f64,
+    /// Threads of the system's Jacobian evaluation (1 or 2; `None`: the process default,
+    /// `crate::set_evaluation_threads`). The results do not depend on it.
+    pub evaluation_threads: Option<usize>,
 }
 
 impl Integrator {
@@ -76,6 +101,7 @@ impl Integrator {
             max_newton: 20,
             dt_min: 1e-12,
             dt_max: f64::INFINITY,
+            evaluation_threads: None,
         }
     }
     /// Enables step control with the given target; for EDS it also sets `newton_tol` to
@@ -222,10 +248,12 @@ pub fn simulate_on(
     })
     .map_err(DynError::Observer)?;
     while model.t < integ.t_end - run.t_eps {
+        run.follow_grid(model)?;
         let h = run.step_size(model);
         if h < integ.dt_min {
             return Err(DynError::StepCollapse { t: model.t, dt: h });
         }
+        run.follow_through(model.t + h)?;
         let ctx = run.increment(model, h);
         model.clock_point_laws(ctx.law_times());
         let it = match run.solve(model, &ctx) {
@@ -267,6 +295,12 @@ struct Control {
 struct Stepper<'a> {
     integ: &'a Integrator,
     replay: Replay<'a>,
+    /// The step end times to step to: `replay.schedule`, or the followed run's accepted times as it
+    /// publishes them (`replay.follow` without a schedule); None under the integrator's own choice.
+    grid: Option<Cow<'a, [f64]>>,
+    /// What has been taken from `replay.follow`: recorded steps and factorizations, rows.
+    followed: (usize, usize),
+    followed_rows: usize,
     /// Step-control target (None with fixed steps or a replayed grid).
     tolerance: Option<f64>,
     scheme: Scheme,
@@ -319,6 +353,11 @@ impl<'a> Stepper<'a> {
     fn new(model: &Model, integ: &'a Integrator, replay: Replay<'a>) -> Result<Self, DynError> {
         integ.validate(model.t)?;
         let schedule = replay.schedule;
+        let grid = match (schedule, replay.follow) {
+            (Some(s), _) => Some(Cow::Borrowed(s)),
+            (None, Some(_)) => Some(Cow::Owned(Vec::new())),
+            (None, None) => None,
+        };
         if let Some(s) = schedule {
             if s.iter().any(|t| !t.is_finite()) || s.windows(2).any(|w| w[1] <= w[0]) {
                 return Err(DynError::input(
@@ -328,17 +367,24 @@ impl<'a> Stepper<'a> {
             }
         }
         // step control is replaced by the grid when one is given
-        let tolerance = if schedule.is_some() {
+        let tolerance = if grid.is_some() {
             None
         } else {
             integ.tolerance
         };
         let scheme = integ.scheme;
         let mut sys = System::new(model, scheme)?;
+        if let Some(n) = integ.evaluation_threads {
+            sys = sys.with_threads(n);
+        }
         // a replayed pass starts every step near its converged state: wider Δt bands and kept
         // factorizations (`system::REPLAY_STALE_DT`)
+        let mut replay = replay;
+        if replay.follow.is_some() {
+            replay.starts = Some(Cow::Owned(NewtonStarts::default()));
+        }
         let replaying = replay.starts.is_some();
-        let recorded = replay.record.then(NewtonStarts::default);
+        let recorded = (replay.record || replay.publish.is_some()).then(NewtonStarts::default);
         if replaying {
             sys.keep_factorizations(REPLAY_KEPT_FACTORIZATIONS);
         }
@@ -346,6 +392,9 @@ impl<'a> Stepper<'a> {
         Ok(Stepper {
             integ,
             replay,
+            grid,
+            followed: (0, 0),
+            followed_rows: 0,
             tolerance,
             scheme,
             sys,
@@ -394,7 +443,7 @@ impl<'a> Stepper<'a> {
         let integ = self.integ;
         let dt = self.dt;
         let mut h = dt.min(integ.dt_max);
-        if let Some(s) = self.replay.schedule {
+        if let Some(s) = self.grid.as_deref() {
             while self.next_k < s.len() && s[self.next_k] <= model.t + self.t_eps {
                 self.next_k += 1;
             }
@@ -487,15 +536,73 @@ impl<'a> Stepper<'a> {
             self.recorded.as_mut(),
         ) {
             self.carry_key = key;
-            rec.push_factor(CarriedFactor {
+            let f = CarriedFactor {
                 t_i: ctx.t_i,
                 dt: self.sys.factored_dt,
                 sigma: self.sys.factored_sigma,
                 n: self.sys.n,
                 lu: Some(self.sys.snapshot()),
-            });
+            };
+            if let Some(feed) = self.replay.publish {
+                feed.publish_factor(f.clone());
+            }
+            rec.push_factor(f);
         }
         r
+    }
+
+    /// Following a run without a schedule of its own: waits until the followed run has accepted a
+    /// step past the current time (or has ended) and takes its new step times as the grid.
+    fn follow_grid(&mut self, model: &Model) -> Result<(), DynError> {
+        if self.replay.follow.is_none() || self.replay.schedule.is_some() {
+            return Ok(());
+        }
+        let after = model.t + self.t_eps;
+        self.follow(|last| last > after)
+    }
+
+    /// Following a run: waits until it has published the state at `t_f` or later (or has ended), and
+    /// takes what it recorded so far, so that a step ending at `t_f` reads what the finished run would
+    /// give it (the feed's module docs).
+    fn follow_through(&mut self, t_f: f64) -> Result<(), DynError> {
+        if self.replay.follow.is_none() {
+            return Ok(());
+        }
+        let until = t_f - self.t_eps;
+        self.follow(|last| last >= until)
+    }
+
+    fn follow(&mut self, ready: impl Fn(f64) -> bool) -> Result<(), DynError> {
+        let Some(feed) = self.replay.follow else {
+            return Ok(());
+        };
+        let mut st = feed.wait(ready);
+        if st.end == FeedEnd::Abandoned {
+            return Err(DynError::FeedAbandoned("the followed run was abandoned"));
+        }
+        let starts = self
+            .replay
+            .starts
+            .get_or_insert_with(|| Cow::Owned(NewtonStarts::default()))
+            .to_mut();
+        if starts.take_from(&mut st.starts, &mut self.followed) {
+            feed.stop_following();
+            // a finished record that stopped keeping factorizations answers "none" past its last one,
+            // which a record still growing cannot tell yet: not followed (the caller runs it again
+            // on the finished record)
+            return Err(DynError::FeedAbandoned(
+                "the followed run stopped recording its factorizations",
+            ));
+        }
+        if let (Some(Cow::Owned(g)), None) = (&mut self.grid, self.replay.schedule) {
+            // the rows start with the initial state, which is not a step end
+            let from = self.followed_rows.max(1);
+            if let Some(rows) = st.rows.get(from..) {
+                g.extend(rows.iter().map(|r| r.t));
+            }
+        }
+        self.followed_rows = st.rows.len();
+        Ok(())
     }
 
     /// Logs a failed Newton solve of a step of size `h` and halves the step, or gives up below the
@@ -509,7 +616,7 @@ impl<'a> Stepper<'a> {
             dt: h,
             why: why.clone(),
         });
-        let floor = match (integ.tolerance, self.replay.schedule) {
+        let floor = match (integ.tolerance, &self.grid) {
             (None, None) => integ.dt_min.max(integ.dt0 / 1024.0),
             _ => integ.dt_min,
         };
@@ -574,6 +681,11 @@ impl<'a> Stepper<'a> {
         self.last_h = h;
         if let Some(r) = self.recorded.as_mut() {
             r.push(ctx, self.sys.n_node, &self.u);
+            // before the observer, which publishes the state's strains: a follower woken by them
+            // finds the step's start
+            if let (Some(feed), Some(s)) = (self.replay.publish, r.last_step()) {
+                feed.publish_step(s.clone());
+            }
         }
         let stats = &mut self.stats;
         stats.steps += 1;
@@ -603,7 +715,7 @@ impl<'a> Stepper<'a> {
                 factor = factor.min(1.0);
             }
             self.dt = h * factor;
-        } else if integ.tolerance.is_none() && self.replay.schedule.is_none() {
+        } else if integ.tolerance.is_none() && self.grid.is_none() {
             let t_next = self.t0 + self.k_grid as f64 * integ.dt0;
             if model.t >= t_next - self.grid_eps.max(self.t_eps) {
                 self.k_grid += 1;
@@ -1150,6 +1262,7 @@ mod tests {
                     schedule: Some(&grid),
                     starts: starts.map(Cow::Borrowed),
                     record: false,
+                    ..Default::default()
                 },
                 &mut |v| {
                     if v.step > 0 && v.step <= 20 {

@@ -10,6 +10,9 @@ pub enum DynError {
     StepCollapse { t: f64, dt: f64 },
     #[error("observer stopped the run: {0}")]
     Observer(String),
+    /// The run this one follows (`Replay::follow`) stopped, or this run is no longer wanted.
+    #[error("the followed run stopped: {0}")]
+    FeedAbandoned(&'static str),
 }
 
 impl DynError {

@@ -10,7 +10,8 @@ use super::recovery::RecoveryProbe;
 use super::sensors::{NodeStates, SensorSet};
 use super::{RunOptions, RunOutput};
 use crate::integrators::{
-    simulate_on, solve_static, Integrator, NewtonStarts, Replay, StaticOptions, StepView,
+    simulate_on, solve_static, Integrator, NewtonStarts, Replay, StaticOptions, StepFeed, StepView,
+    StrainRow,
 };
 use crate::model::BeamId;
 use crate::output::surfaces::{BodyStrains, StrainHistory};
@@ -25,7 +26,15 @@ use std::time::Instant;
 pub struct PassHooks<'a> {
     pub laws: Option<Vec<BodyLaw>>,
     pub configure: Option<Configure<'a>>,
+    /// With `replay.publish`, every accepted state's Gauss-point strains are published there too
+    /// (after the integrator has published the step), and the feed is finished or abandoned when the
+    /// integration ends.
     pub replay: Replay<'a>,
+    /// No progress display and no step callback: a pass running behind another one (the `outer`
+    /// pipeline), which reports them.
+    pub quiet: bool,
+    /// The Jacobian evaluation's threads (`Integrator::evaluation_threads`; `None`: the process default).
+    pub evaluation_threads: Option<usize>,
 }
 
 /// A last change to the built model before the pass runs.
@@ -48,6 +57,8 @@ pub fn run_scene_with(
         laws,
         configure,
         replay,
+        quiet,
+        evaluation_threads,
     } = hooks;
     let mut built: Built = match laws {
         Some(l) => build_with(scene, &l)?,
@@ -57,6 +68,7 @@ pub fn run_scene_with(
         c(&mut built)?;
     }
     let mut rec = Recorder::new(scene, &built)?;
+    rec.publish = replay.publish;
     let mut summary = Summary {
         scene: scene.name.clone(),
         scheme: scene.integrator.scheme.name().into(),
@@ -71,7 +83,7 @@ pub fn run_scene_with(
     } else {
         let (failure, starts) = run_dynamic(
             scene,
-            opts,
+            (opts, quiet, evaluation_threads),
             &mut built,
             replay,
             &mut rec,
@@ -152,7 +164,7 @@ fn run_static(
 /// Returns the failure of the integration, if any, and the recorded Newton starts.
 fn run_dynamic(
     scene: &ValidScene,
-    opts: &RunOptions,
+    (opts, quiet, threads): (&RunOptions, bool, Option<usize>),
     built: &mut Built,
     replay: Replay,
     rec: &mut Recorder,
@@ -169,7 +181,9 @@ fn run_dynamic(
     if let Some(nt) = spec.newton_tolerance {
         integ.newton_tol = nt;
     }
-    let progress = if opts.progress {
+    integ.evaluation_threads = threads;
+    let on_step = opts.on_step.as_ref().filter(|_| !quiet);
+    let progress = if opts.progress && !quiet {
         Progress::new(t_end, scene.name.as_deref().unwrap_or("run"))
     } else {
         Progress::hidden()
@@ -178,14 +192,22 @@ fn run_dynamic(
     let mut obs = |v: &StepView| -> Result<(), String> {
         rec.observe(v)?;
         progress.update(v.t, || format!("t = {:.4e} s, dt = {:.2e} s", v.t, v.dt));
-        if let Some(cb) = &opts.on_step {
+        if let Some(cb) = on_step {
             (cb.0)(v.t, t_end)?;
         }
         Ok(())
     };
     let mut failure = None;
     let mut newton_starts = None;
-    match simulate_on(&mut built.model, &integ, replay, &mut obs) {
+    let publish = replay.publish;
+    let result = simulate_on(&mut built.model, &integ, replay, &mut obs);
+    if let Some(feed) = publish {
+        match &result {
+            Ok(_) => feed.finish(),
+            Err(_) => feed.abandon(),
+        }
+    }
+    match result {
         Ok(st) => {
             newton_starts = st.starts;
             summary.steps = st.steps;
@@ -212,7 +234,9 @@ fn run_dynamic(
 
 /// What a pass records of every accepted state: sensor rows (all for the statistics, those at the output
 /// times for the series), the recovery states, the Gauss-point strains, the energies and the steps.
-struct Recorder {
+struct Recorder<'a> {
+    /// Where the strains of every accepted state are published too (`PassHooks::replay`).
+    publish: Option<&'a StepFeed>,
     sensors: SensorSet,
     probe: RecoveryProbe,
     beam_ids: Vec<BeamId>,
@@ -234,7 +258,7 @@ struct Recorder {
     between: Vec<f64>,
 }
 
-impl Recorder {
+impl<'a> Recorder<'a> {
     fn new(scene: &ValidScene, built: &Built) -> Result<Self, RunError> {
         let sensors = SensorSet::new(scene, built)?;
         let probe = RecoveryProbe::new(scene, built)?;
@@ -253,6 +277,7 @@ impl Recorder {
                 .collect(),
         };
         Ok(Recorder {
+            publish: None,
             series: TimeSeries::new(sensors.columns.clone()),
             stats: StatsAccumulator::new(sensors.columns.clone()),
             sensors,
@@ -311,6 +336,17 @@ impl Recorder {
                         .map(|s| std::array::from_fn(|c| s.strain[c]))
                         .collect(),
                 );
+            }
+            if let Some(feed) = self.publish {
+                feed.publish_row(StrainRow {
+                    t: v.t,
+                    strains: self
+                        .strains
+                        .bodies
+                        .iter()
+                        .map(|b| b.e.last().cloned().unwrap_or_default())
+                        .collect(),
+                });
             }
         }
     }

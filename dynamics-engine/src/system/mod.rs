@@ -23,4 +23,5 @@ pub(crate) type Lu = std::sync::Arc<faer::sparse::linalg::lu::NumericLu<usize, f
 pub(crate) use newton::{solve, NewtonOpts, REPLAY_KEPT_FACTORIZATIONS, REPLAY_STALE_DT, STALE_DT};
 pub use refreshes::JacobianRefreshes;
 pub(crate) use scaling::{length_scale, make_ctx};
+pub(crate) use second_core::evaluation_threads;
 pub use second_core::set_evaluation_threads;

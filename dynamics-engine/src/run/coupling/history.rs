@@ -53,11 +53,15 @@ impl History {
         if k >= ts.len() {
             return self.e[b][ts.len() - 1].clone();
         }
-        let (t0, t1) = (ts[k - 1], ts[k]);
+        Self::blend(&self.e[b][k - 1], &self.e[b][k], ts[k - 1], ts[k], t)
+    }
+
+    /// The strains at time `t` between the rows `a` at `t0` and `c` at `t1 ≥ t0` (the linear
+    /// interpolation of [`Self::at`]; `c` itself, bit for bit as `a · 0 + c · 1`, at `t = t1`).
+    pub fn blend(a: &[V6], c: &[V6], t0: f64, t1: f64, t: f64) -> Vec<V6> {
         let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
-        self.e[b][k - 1]
-            .iter()
-            .zip(&self.e[b][k])
+        a.iter()
+            .zip(c)
             .map(|(a, c)| a * (1.0 - w) + c * w)
             .collect()
     }

@@ -3,13 +3,16 @@
 //! secant of every Gauss point ([`frozen_laws`]: `f = S_NL(e_k(g, t)) · e`, `S_NL` queried in one batch per
 //! section at the previous pass's strains, interpolated linearly in time, read at the law clock's time).
 use super::super::error::RunError;
-use super::history::History;
+use super::history::{History, MAX_TIME_SAMPLES};
 use crate::elements::{SecantAt, TimedLaw};
+use crate::integrators::{FeedEnd, StepFeed, StrainRow};
 use crate::model::{M6, V6};
 use crate::section_source::SectionSource;
 use shared::matrix::{mat6_to_na, vec6_from_na};
 use shared::{LawModel, LawOutput};
-use std::sync::Arc;
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
 use vamflex_law::ConstitutiveLaw;
 
 /// Predicted relative nonlinear correction of one body over a history: per group `G` (force strains,
@@ -89,12 +92,57 @@ impl QueriedForces {
     }
 }
 
-/// The queried secants of one body's Gauss points at the sample times, `secants[k · points + p]` for
-/// time `k` and point `p`: a step reads every point at the same two samples, which lie together.
+/// One sample time of a body's queried secants: the time (s) and the secant of every Gauss point.
+struct Sample {
+    t: f64,
+    secants: Box<[M6]>,
+}
+
+/// The queried secants of one body's Gauss points at the sample times, in time order: a step reads every
+/// point at the same two samples, which lie together. Complete when frozen at a finished pass; filled
+/// sample by sample by a [`SecantStream`] when the pass it is frozen at still runs (the pipeline,
+/// docs/theory/coupling.md §3): `len` samples are published, and a read past the last one asks the
+/// stream for more.
 struct SecantTable {
-    times: Arc<Vec<f64>>,
-    points: usize,
-    secants: Vec<M6>,
+    samples: Box<[OnceLock<Sample>]>,
+    len: AtomicUsize,
+    complete: AtomicBool,
+}
+
+impl SecantTable {
+    fn complete(samples: Vec<Sample>) -> Self {
+        let n = samples.len();
+        SecantTable {
+            samples: samples.into_iter().map(OnceLock::from).collect(),
+            len: AtomicUsize::new(n),
+            complete: AtomicBool::new(true),
+        }
+    }
+
+    fn growing(capacity: usize) -> Self {
+        SecantTable {
+            samples: (0..capacity).map(|_| OnceLock::new()).collect(),
+            len: AtomicUsize::new(0),
+            complete: AtomicBool::new(false),
+        }
+    }
+
+    /// Publishes the next sample (only the stream's one filler calls it); false when full.
+    fn push(&self, s: Sample) -> bool {
+        let n = self.len.load(Ordering::Acquire);
+        match self.samples.get(n) {
+            Some(slot) if slot.set(s).is_ok() => {
+                self.len.store(n + 1, Ordering::Release);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Published sample `k` (`k < len`).
+    fn sample(&self, k: usize) -> &Sample {
+        self.samples[k].get().expect("published samples are set")
+    }
 }
 
 /// The `outer` law of Gauss point `point` of a [`SecantTable`]: `f = S(t) e`, `S` interpolated
@@ -102,21 +150,45 @@ struct SecantTable {
 struct FrozenSecant {
     table: Arc<SecantTable>,
     point: usize,
+    /// What fills the table while the previous pass runs (None: the table is complete).
+    stream: Option<Arc<SecantStream>>,
 }
 
 impl FrozenSecant {
     fn s(&self, t: f64) -> M6 {
         let tb = self.table.as_ref();
-        let ts = &tb.times;
-        let at = |k: usize| tb.secants[k * tb.points + self.point];
-        let k = ts.partition_point(|&x| x < t);
+        let mut n = tb.len.load(Ordering::Acquire);
+        let bracketed = |n: usize| n > 0 && tb.sample(n - 1).t >= t;
+        if !tb.complete.load(Ordering::Acquire) && !bracketed(n) {
+            if let Some(st) = &self.stream {
+                st.fill_through(t);
+            }
+            n = tb.len.load(Ordering::Acquire);
+        }
+        if n == 0 {
+            // only a stream that was abandoned before its first sample (its pass is discarded)
+            return M6::repeat(f64::NAN);
+        }
+        let at = |k: usize| tb.sample(k).secants[self.point];
+        let time = |k: usize| tb.sample(k).t;
+        // the first published sample at or after t (as `partition_point` over the times)
+        let (mut lo, mut hi) = (0, n);
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if time(mid) < t {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        let k = lo;
         if k == 0 {
             return at(0);
         }
-        if k >= ts.len() {
-            return at(ts.len() - 1);
+        if k >= n {
+            return at(n - 1);
         }
-        let (t0, t1) = (ts[k - 1], ts[k]);
+        let (t0, t1) = (time(k - 1), time(k));
         let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
         at(k - 1) * (1.0 - w) + at(k) * w
     }
@@ -137,6 +209,61 @@ impl TimedLaw for FrozenSecant {
     }
 }
 
+/// The per-point laws of one body, reading `table`.
+fn point_laws(
+    table: Arc<SecantTable>,
+    points: usize,
+    stream: Option<&Arc<SecantStream>>,
+) -> Vec<Arc<dyn TimedLaw>> {
+    (0..points)
+        .map(|point| {
+            Arc::new(FrozenSecant {
+                table: table.clone(),
+                point,
+                stream: stream.cloned(),
+            }) as Arc<dyn TimedLaw>
+        })
+        .collect()
+}
+
+/// The secants of one section's distinct states, queried once each (bit-identical states are sent
+/// once): `slot` of a state's bits is its index in `secants`.
+#[derive(Default)]
+struct Queried {
+    slot: HashMap<[u64; 6], usize>,
+    secants: Vec<M6>,
+}
+
+impl Queried {
+    /// The slots of `states`, querying the states not seen before in one batch (none if all were).
+    fn slots(
+        &mut self,
+        source: &dyn SectionSource,
+        id: &str,
+        states: impl Iterator<Item = V6>,
+    ) -> Result<Vec<usize>, RunError> {
+        let mut fresh: Vec<shared::Vec6> = Vec::new();
+        let first = self.secants.len();
+        let slots = states
+            .map(|e| {
+                let w = vec6_from_na(&e);
+                *self.slot.entry(w.map(f64::to_bits)).or_insert_with(|| {
+                    fresh.push(w);
+                    first + fresh.len() - 1
+                })
+            })
+            .collect();
+        if !fresh.is_empty() {
+            let res = trapeze_query(source, id, &fresh, LawOutput::Secant, "secant query")?;
+            for r in res {
+                let s = r.secant.as_ref().ok_or(RunError::MissingOutput("secant"))?;
+                self.secants.push(mat6_to_na(s));
+            }
+        }
+        Ok(slots)
+    }
+}
+
 /// The frozen point laws of the bodies `bodies` that share the section `id`, from one batched secant query
 /// at the sampled times of `hist` (bit-identical states are sent once). Returns the laws per body (in the
 /// order of `bodies`) and the number of states sent.
@@ -147,64 +274,206 @@ pub(super) fn frozen_laws(
     hist: &History,
     bodies: &[usize],
 ) -> Result<(Vec<Vec<Arc<dyn TimedLaw>>>, usize), RunError> {
-    let times = Arc::new(hist.sample_times());
-    let mut index: std::collections::HashMap<[u64; 6], usize> = std::collections::HashMap::new();
-    let mut states: Vec<shared::Vec6> = Vec::new();
-    // slot[body][time][point] -> index into `states`
-    let mut slots: Vec<Vec<Vec<usize>>> = Vec::with_capacity(bodies.len());
-    for &b in bodies {
-        let mut per_time = Vec::with_capacity(times.len());
-        for &t in times.iter() {
-            let row: Vec<usize> = hist
-                .at(b, t)
-                .iter()
-                .map(|e| {
-                    let w = vec6_from_na(e);
-                    *index.entry(w.map(f64::to_bits)).or_insert_with(|| {
-                        states.push(w);
-                        states.len() - 1
-                    })
-                })
-                .collect();
-            per_time.push(row);
-        }
-        slots.push(per_time);
-    }
-    let res = trapeze_query(source, id, &states, LawOutput::Secant, "secant query")?;
-    let secants: Vec<M6> = res
+    let times = hist.sample_times();
+    let mut queried = Queried::default();
+    let rows: Vec<Vec<Vec<V6>>> = bodies
         .iter()
-        .map(|r| {
-            r.secant
-                .as_ref()
-                .map(mat6_to_na)
-                .ok_or(RunError::MissingOutput("secant"))
-        })
-        .collect::<Result<_, _>>()?;
+        .map(|&b| times.iter().map(|&t| hist.at(b, t)).collect())
+        .collect();
+    let slots = queried.slots(source, id, rows.iter().flatten().flatten().copied())?;
+    let mut slots = slots.into_iter();
     let mut out = Vec::with_capacity(bodies.len());
-    for per_time in &slots {
+    for per_time in &rows {
         let np = per_time.first().map_or(0, |v| v.len());
-        let table = Arc::new(SecantTable {
-            times: times.clone(),
-            points: np,
-            secants: {
-                let mut flat = Vec::with_capacity(per_time.len() * np);
-                for row in per_time {
-                    flat.extend(row.iter().map(|&i| secants[i]));
-                }
-                flat
-            },
-        });
-        let laws: Vec<Arc<dyn TimedLaw>> = (0..np)
-            .map(|point| {
-                Arc::new(FrozenSecant {
-                    table: table.clone(),
-                    point,
-                }) as Arc<dyn TimedLaw>
+        let samples = times
+            .iter()
+            .zip(per_time)
+            .map(|(&t, row)| Sample {
+                t,
+                secants: row
+                    .iter()
+                    .map(|_| queried.secants[slots.next().expect("one slot per state")])
+                    .collect(),
             })
             .collect();
-        out.push(laws);
+        out.push(point_laws(
+            Arc::new(SecantTable::complete(samples)),
+            np,
+            None,
+        ));
     }
-    Ok((out, states.len()))
+    Ok((out, queried.secants.len()))
+}
+
+/// The frozen secants of the next pass filled while the pass they are frozen at still runs (the
+/// pipeline, docs/theory/coupling.md §3): each sample is that pass's published state, queried when a law
+/// first reads past the last sample so far. The samples, the states sent and the secants are those
+/// [`frozen_laws`] makes from the finished pass as long as it records at most [`MAX_TIME_SAMPLES`]
+/// times; past that (the finished pass would be thinned) or when the feed is abandoned, the stream is
+/// `starved` and the pass that read it must be run again on the finished pass.
+pub(super) struct SecantStream {
+    source: Arc<dyn SectionSource>,
+    feed: Arc<StepFeed>,
+    state: Mutex<StreamState>,
+}
+
+/// One section's part of a [`SecantStream`]: its id, its bodies (index, table) and the states queried
+/// so far.
+struct GroupFill {
+    id: String,
+    members: Vec<(usize, Arc<SecantTable>)>,
+    queried: Queried,
+}
+
+struct StreamState {
+    groups: Vec<GroupFill>,
+    /// Rows taken from the feed, and the last one (the blend's earlier end).
+    taken: usize,
+    last: Option<StrainRow>,
+    starved: bool,
+    error: Option<RunError>,
+}
+
+impl SecantStream {
+    /// A stream over `feed` for the groups `(section id, bodies)`; returns it and each group's laws per
+    /// body (as [`frozen_laws`]), with `points[b]` Gauss points for body `b`.
+    #[allow(clippy::type_complexity)]
+    pub fn new(
+        source: Arc<dyn SectionSource>,
+        feed: Arc<StepFeed>,
+        groups: &[(String, Vec<usize>)],
+        points: &[usize],
+    ) -> (Arc<Self>, Vec<Vec<Vec<Arc<dyn TimedLaw>>>>) {
+        let tables: Vec<Vec<(usize, Arc<SecantTable>)>> = groups
+            .iter()
+            .map(|(_, bodies)| {
+                bodies
+                    .iter()
+                    .map(|&b| (b, Arc::new(SecantTable::growing(MAX_TIME_SAMPLES))))
+                    .collect()
+            })
+            .collect();
+        let stream = Arc::new(SecantStream {
+            source,
+            feed,
+            state: Mutex::new(StreamState {
+                groups: groups
+                    .iter()
+                    .zip(&tables)
+                    .map(|((id, _), t)| GroupFill {
+                        id: id.clone(),
+                        members: t.clone(),
+                        queried: Queried::default(),
+                    })
+                    .collect(),
+                taken: 0,
+                last: None,
+                starved: false,
+                error: None,
+            }),
+        });
+        let laws = tables
+            .into_iter()
+            .map(|members| {
+                members
+                    .into_iter()
+                    .map(|(b, table)| point_laws(table, points[b], Some(&stream)))
+                    .collect()
+            })
+            .collect();
+        (stream, laws)
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, StreamState> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Publishes samples until one at or after `t` is published, the pass it follows has ended (then
+    /// every table is complete), or the stream is starved.
+    fn fill_through(&self, t: f64) {
+        let mut st = self.lock();
+        let st = &mut *st;
+        if st.starved || st.error.is_some() {
+            return;
+        }
+        let mut rows = Vec::new();
+        let end = self.feed.rows_through(t, st.taken, &mut rows);
+        for row in rows {
+            if st.taken == MAX_TIME_SAMPLES {
+                st.starved = true;
+                return;
+            }
+            if let Err(e) = self.push_row(st, &row) {
+                st.error = Some(e);
+                st.starved = true;
+                return;
+            }
+            st.taken += 1;
+            st.last = Some(row);
+        }
+        match end {
+            FeedEnd::Finished => {
+                for g in &st.groups {
+                    for (_, table) in &g.members {
+                        table.complete.store(true, Ordering::Release);
+                    }
+                }
+            }
+            FeedEnd::Abandoned => st.starved = true,
+            FeedEnd::Open => {}
+        }
+    }
+
+    /// The sample at `row`'s time: every body's state as [`History::at`] reads it at a recorded time,
+    /// its new states queried, its secants published.
+    fn push_row(&self, st: &mut StreamState, row: &StrainRow) -> Result<(), RunError> {
+        let to_v6 =
+            |r: &[[f64; 6]]| -> Vec<V6> { r.iter().map(|e| V6::from_column_slice(e)).collect() };
+        for GroupFill {
+            id,
+            members,
+            queried,
+        } in &mut st.groups
+        {
+            let states: Vec<Vec<V6>> = members
+                .iter()
+                .map(|&(b, _)| {
+                    let cur = to_v6(&row.strains[b]);
+                    match &st.last {
+                        None => cur,
+                        Some(prev) => {
+                            History::blend(&to_v6(&prev.strains[b]), &cur, prev.t, row.t, row.t)
+                        }
+                    }
+                })
+                .collect();
+            let slots =
+                queried.slots(self.source.as_ref(), id, states.iter().flatten().copied())?;
+            let mut slots = slots.into_iter();
+            for ((_, table), body) in members.iter().zip(&states) {
+                let secants = body
+                    .iter()
+                    .map(|_| queried.secants[slots.next().expect("one slot per state")])
+                    .collect();
+                if !table.push(Sample { t: row.t, secants }) {
+                    return Err(RunError::MissingOutput("secant sample"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// After the pass that read the stream: fills the rest (the pass it follows has finished), so that
+    /// the states sent are all of that pass's; returns them, or None when the stream starved (the pass
+    /// must be run again on the finished pass) and the query's error if one failed.
+    pub fn finish(&self) -> Result<Option<usize>, RunError> {
+        self.fill_through(f64::INFINITY);
+        let mut st = self.lock();
+        if let Some(e) = st.error.take() {
+            return Err(e);
+        }
+        Ok((!st.starved).then(|| st.groups.iter().map(|g| g.queried.secants.len()).sum()))
+    }
 }
 
 #[cfg(test)]
@@ -250,12 +519,23 @@ mod tests {
             times: times.clone(),
             secants: (0..4).map(|k| secants[k * 3 + 1]).collect(),
         };
-        let table = Arc::new(SecantTable {
-            times: Arc::new(times),
-            points: 3,
-            secants,
-        });
-        (FrozenSecant { table, point: 1 }, own)
+        let samples = times
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| Sample {
+                t,
+                secants: secants[k * 3..k * 3 + 3].into(),
+            })
+            .collect();
+        let table = Arc::new(SecantTable::complete(samples));
+        (
+            FrozenSecant {
+                table,
+                point: 1,
+                stream: None,
+            },
+            own,
+        )
     }
 
     /// A point of a body's secant table reads the bits of its own secants interpolated as before,

@@ -28,6 +28,8 @@ use vamflex_law::TrapezeLaw;
 /// Per-Gauss-point laws of each body (`None`: the body's own law everywhere).
 type PointLaws = Vec<Option<Vec<Arc<dyn TimedLaw>>>>;
 
+mod pipeline;
+
 /// A coupled run in progress: its sections and source, and what it has
 /// recorded so far (the report, the work skipped, the strain history of every pass).
 pub(super) struct Coupled<'a> {
@@ -112,28 +114,13 @@ impl<'a> Coupled<'a> {
         point_laws: PointLaws,
         replay: Replay,
     ) -> Result<(RunOutput, History), RunError> {
-        let stations = self.station_laws.clone();
-        let out = run_scene_with(
-            self.scene,
-            self.opts,
-            PassHooks {
-                laws: Some(laws),
-                configure: Some(Box::new(move |built| {
-                    for (b, pl) in point_laws.into_iter().enumerate() {
-                        let id = built.beams[b].id;
-                        if pl.is_some() {
-                            built.model.set_point_laws(id, pl)?;
-                        } else if let Some(Some(st)) = stations.get(b) {
-                            super::set_station_point_laws(built, b, st)?;
-                        }
-                    }
-                    Ok(())
-                })),
-                replay,
-            },
-        )?;
-        let hist = History::of(&out.strains);
-        Ok((out, hist))
+        run_pass(
+            (self.scene, self.opts),
+            self.station_laws.clone(),
+            (laws, point_laws),
+            replay,
+            (false, None),
+        )
     }
 
     /// Pass 1, the same in every mode but for its laws, on the `given` grid or under the scene's step
@@ -150,10 +137,16 @@ impl<'a> Coupled<'a> {
             vec![None; self.nb()],
             Replay {
                 schedule: given,
-                starts: None,
                 record,
+                ..Default::default()
             },
         )?;
+        self.record_first_pass(&out, t0, given);
+        Ok((out, hist))
+    }
+
+    /// Pass 1 in the report, begun at `t0` on the `given` grid or under step control.
+    fn record_first_pass(&mut self, out: &RunOutput, t0: Instant, given: Option<&[f64]>) {
         let grid = if given.is_some() {
             "given"
         } else {
@@ -161,8 +154,7 @@ impl<'a> Coupled<'a> {
         };
         self.report
             .passes
-            .push(pass_record(1, &out, t0, None, 0, grid));
-        Ok((out, hist))
+            .push(pass_record(1, out, t0, None, 0, grid));
     }
 
     /// `linear`: `S = K6`, one pass (exact).
@@ -197,24 +189,38 @@ impl<'a> Coupled<'a> {
 
     /// `outer`: pass 1 with `K6`, then passes with the secants frozen at the previous pass's strains, on
     /// pass 1's grid, until the strain change falls under the tolerance or `max_iterations` passes ran.
+    /// With a second core and the embedded source the passes run in a pipeline (`pipeline`), with the
+    /// same results.
     pub fn outer(&mut self, given: Option<&[f64]>) -> Result<RunOutput, RunError> {
-        let tol = self.scene.coupling.tolerance;
+        if self.pipelines(given) {
+            return self.outer_pipelined(given);
+        }
         // passes 2+ start Newton from the previous pass's solution
-        let (mut out1, hist1) = self.first_pass(self.linear_laws(), given, true)?;
+        let (out1, hist1) = self.first_pass(self.linear_laws(), given, true)?;
         let nonlinear = self.select_nonlinear(&hist1)?;
-        // passes 2, 3, ... replay pass 1's accepted grid
-        let replay = self.scene.integrator.tolerance.is_some() || given.is_some();
-        let grid = replay.then(|| hist1.t.iter().skip(1).copied().collect::<Vec<f64>>());
-        let grid_name = if replay { "replay" } else { "step_control" };
-        let mut k = 1;
         self.report.converged = !nonlinear.iter().any(|&x| x);
+        self.histories.push(hist1);
+        self.outer_from(out1, 1, None, &nonlinear, given)
+    }
+
+    /// The `outer` passes after pass `k`, whose output `out` (its Newton starts in it) and history (the
+    /// last of `self.histories`) are given, one after the other; `out1` is pass 1's unless `out` is it.
+    fn outer_from(
+        &mut self,
+        mut out: RunOutput,
+        mut k: usize,
+        out1: Option<RunOutput>,
+        nonlinear: &[bool],
+        given: Option<&[f64]>,
+    ) -> Result<RunOutput, RunError> {
+        let tol = self.scene.coupling.tolerance;
+        let (grid, grid_name) = self.replay_grid(given);
         // Newton starts of the next pass: the previous pass's converged steps (on a replayed grid the
         // steps coincide; under free step control they rarely do and the predictor is used instead).
         // Taken, not shared, and handed to the pass that replays it: that pass frees the record's
         // factorizations as it passes them, and the rest with itself (not kept by the outputs).
-        let mut starts = out1.newton_starts.take();
-        let mut out = out1.clone();
-        self.histories.push(hist1);
+        let mut starts = out.newton_starts.take();
+        let out1 = out1.unwrap_or_else(|| out.clone());
         while out.failure.is_none()
             && nonlinear.iter().any(|&x| x)
             && k < self.scene.coupling.max_iterations
@@ -222,7 +228,7 @@ impl<'a> Coupled<'a> {
             k += 1;
             let t0 = Instant::now();
             let prev = self.histories.last().expect("pass 1 is recorded");
-            let (point_laws, queried) = self.frozen_point_laws(&nonlinear, prev)?;
+            let (point_laws, queried) = self.frozen_point_laws(nonlinear, prev)?;
             let (mut o, h) = self.pass(
                 self.linear_laws(),
                 point_laws,
@@ -230,6 +236,7 @@ impl<'a> Coupled<'a> {
                     schedule: grid.as_deref(),
                     starts: starts.take().map(Cow::Owned),
                     record: true,
+                    ..Default::default()
                 },
             )?;
             starts = o.newton_starts.take();
@@ -250,6 +257,14 @@ impl<'a> Coupled<'a> {
         }
         self.compare_with_linear(&out1, &mut out);
         Ok(out)
+    }
+
+    /// The grid passes 2, 3, … step on (pass 1's accepted times, `None` when they choose their own
+    /// steps) and its name in the report.
+    fn replay_grid(&self, given: Option<&[f64]>) -> (Option<Vec<f64>>, &'static str) {
+        let replay = self.scene.integrator.tolerance.is_some() || given.is_some();
+        let grid = replay.then(|| self.histories[0].t.iter().skip(1).copied().collect());
+        (grid, if replay { "replay" } else { "step_control" })
     }
 
     /// After the `outer` passes: the linear pass against the final one, the time sampling of the secant
@@ -340,6 +355,24 @@ impl<'a> Coupled<'a> {
         })
     }
 
+    /// The `nonlinear` bodies of one resolved section each (no stations), grouped by section: bodies
+    /// with identical sections share their secant queries. Groups and bodies in body order.
+    fn section_groups(&self, nonlinear: &[bool]) -> Vec<(String, Vec<usize>)> {
+        let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
+        for b in (0..self.nb()).filter(|&b| nonlinear[b] && self.station_set(b).is_none()) {
+            let id = &self.sections[b]
+                .resolved
+                .as_ref()
+                .expect("nonlinear bodies are resolved")
+                .section_id;
+            match groups.iter_mut().find(|g| &g.0 == id) {
+                Some(g) => g.1.push(b),
+                None => groups.push((id.clone(), vec![b])),
+            }
+        }
+        groups
+    }
+
     /// The frozen point laws of the `nonlinear` bodies at the strains of `prev`, one batched query per
     /// section (bodies with identical sections share it); returns them and the number of states sent.
     fn frozen_point_laws(
@@ -349,26 +382,15 @@ impl<'a> Coupled<'a> {
     ) -> Result<(PointLaws, usize), RunError> {
         let mut point_laws: PointLaws = vec![None; self.nb()];
         let mut queried = 0;
-        let mut groups: Vec<(&str, Vec<usize>)> = Vec::new();
         for b in (0..self.nb()).filter(|&b| nonlinear[b]) {
             if let Some(set) = self.station_set(b) {
                 let length = self.scene.bodies[b].length();
                 let (laws, n) = station_outer::frozen(set, self.source.as_ref(), prev, b, length)?;
                 point_laws[b] = Some(laws);
                 queried += n;
-                continue;
-            }
-            let id = self.sections[b]
-                .resolved
-                .as_ref()
-                .expect("nonlinear bodies are resolved")
-                .section_id
-                .as_str();
-            match groups.iter_mut().find(|g| g.0 == id) {
-                Some(g) => g.1.push(b),
-                None => groups.push((id, vec![b])),
             }
         }
+        let groups = self.section_groups(nonlinear);
         for (id, members) in &groups {
             let (laws, n) = frozen_laws(self.source.as_ref(), id, prev, members)?;
             for (&b, l) in members.iter().zip(laws) {
@@ -451,6 +473,40 @@ impl<'a> Coupled<'a> {
 
 /// States sampled for the `inline` verification query, per bar.
 pub const VERIFY_SAMPLES: usize = 500;
+
+/// One pass of `scene` with the given body laws and point laws (`None`: the body's stations' laws if
+/// any, else its own); `quiet` and `evaluation_threads` as in [`PassHooks`].
+pub(super) fn run_pass(
+    (scene, opts): (&ValidScene, &RunOptions),
+    stations: Vec<Option<BeamStations>>,
+    (laws, point_laws): (Vec<BodyLaw>, PointLaws),
+    replay: Replay,
+    (quiet, evaluation_threads): (bool, Option<usize>),
+) -> Result<(RunOutput, History), RunError> {
+    let out = run_scene_with(
+        scene,
+        opts,
+        PassHooks {
+            laws: Some(laws),
+            configure: Some(Box::new(move |built| {
+                for (b, pl) in point_laws.into_iter().enumerate() {
+                    let id = built.beams[b].id;
+                    if pl.is_some() {
+                        built.model.set_point_laws(id, pl)?;
+                    } else if let Some(Some(st)) = stations.get(b) {
+                        super::set_station_point_laws(built, b, st)?;
+                    }
+                }
+                Ok(())
+            })),
+            replay,
+            quiet,
+            evaluation_threads,
+        },
+    )?;
+    let hist = History::of(&out.strains);
+    Ok((out, hist))
+}
 
 /// `inline` verification: the source's forces at sampled states of the run against the law the engine
 /// evaluated; returns the largest difference relative to the largest force component.
