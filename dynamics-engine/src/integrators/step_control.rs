@@ -1313,4 +1313,124 @@ mod tests {
         // refreshes without moving the steps beyond the tolerance above
         assert!(st_warm.jacobians < st_pred.jacobians);
     }
+
+    /// A run that follows a recorded run while it runs (`Replay::follow`, the `outer` pipeline) steps as
+    /// the replay of the finished record does: the same grid (taken from the feed), Newton starts and
+    /// carried factorizations, so the same iterations, Jacobians and final state to the bit. Oracle: the
+    /// serial replay, `schedule` and `starts` from the finished run. Then the same follower is stopped
+    /// by abandoning its feed.
+    #[test]
+    fn a_follower_steps_as_the_replay_of_the_finished_record() {
+        use super::super::feed::{StepFeed, StrainRow};
+        let integ = Integrator::eds(0.3, 1e-3).with_tolerance(1e-5);
+        let feed = StepFeed::new();
+        let publish_rows = |feed: &StepFeed, v: &StepView| {
+            feed.publish_row(StrainRow {
+                t: v.t,
+                strains: Vec::new(),
+            });
+        };
+        let (followed, (st_follow, x_follow)) = std::thread::scope(|sc| {
+            let recorder = sc.spawn(|| {
+                let (mut m, _) = pendulum(1.0);
+                let mut grid = Vec::new();
+                let st = simulate_on(
+                    &mut m,
+                    &integ,
+                    Replay {
+                        record: true,
+                        publish: Some(&feed),
+                        ..Default::default()
+                    },
+                    &mut |v| {
+                        if v.step > 0 {
+                            grid.push(v.t);
+                        }
+                        publish_rows(&feed, v);
+                        Ok(())
+                    },
+                )
+                .unwrap();
+                feed.finish();
+                (st, grid)
+            });
+            let (mut m, tip) = pendulum(1.001);
+            let st = simulate_on(
+                &mut m,
+                &integ,
+                Replay {
+                    follow: Some(&feed),
+                    ..Default::default()
+                },
+                &mut |_| Ok(()),
+            )
+            .unwrap();
+            (recorder.join().unwrap(), (st, m.position(tip)))
+        });
+        let (st1, grid) = followed;
+        let starts = st1.starts.expect("recorded");
+        let (mut m, tip) = pendulum(1.001);
+        let st_serial = simulate_on(
+            &mut m,
+            &integ,
+            Replay {
+                schedule: Some(&grid),
+                starts: Some(Cow::Owned(starts)),
+                ..Default::default()
+            },
+            &mut |_| Ok(()),
+        )
+        .unwrap();
+        assert_eq!(st_follow.steps, grid.len());
+        assert_eq!(st_follow.steps, st_serial.steps);
+        assert_eq!(st_follow.newton_iterations, st_serial.newton_iterations);
+        assert_eq!(st_follow.jacobians, st_serial.jacobians);
+        let x = m.position(tip);
+        assert!(
+            (0..3).all(|i| x_follow[i].to_bits() == x[i].to_bits()),
+            "{x_follow} vs {x}"
+        );
+        // the replay is not the predictor's run: the starts were used
+        let (mut m, _) = pendulum(1.001);
+        let st_plain = simulate_on(
+            &mut m,
+            &integ,
+            Replay {
+                schedule: Some(&grid),
+                ..Default::default()
+            },
+            &mut |_| Ok(()),
+        )
+        .unwrap();
+        assert!(st_follow.newton_iterations < st_plain.newton_iterations);
+
+        // a follower whose feed is abandoned after a few steps stops with `FeedAbandoned`
+        let feed = StepFeed::new();
+        let (mut m, _) = pendulum(1.0);
+        let err = std::thread::scope(|sc| {
+            sc.spawn(|| {
+                for k in 0..5 {
+                    feed.publish_row(StrainRow {
+                        t: k as f64 * 1e-3,
+                        strains: Vec::new(),
+                    });
+                }
+                feed.abandon();
+            });
+            simulate_on(
+                &mut m,
+                &integ,
+                Replay {
+                    follow: Some(&feed),
+                    ..Default::default()
+                },
+                &mut |_| Ok(()),
+            )
+        });
+        assert!(
+            matches!(err, Err(DynError::FeedAbandoned(_))),
+            "{:?}",
+            err.map(|s| s.steps)
+        );
+    }
 }
