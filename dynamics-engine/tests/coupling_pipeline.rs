@@ -11,14 +11,19 @@
 //! - tolerance 0.05: bar 1's predicted correction (0.029) stays under it, so pass 2's guess was wrong,
 //!   and pass 2 runs again in series.
 //!
-//! About 25 s in the test profile (six runs of the headline job, two of them with five passes).
+//! About 20 s in the test profile (six runs of the headline job, two of them with five passes, and two on a
+//! coarse given grid).
 mod common;
 use common::cached_options;
 use dynamics_engine::run::run_to_dir;
 use dynamics_engine::scene::ValidScene;
 use dynamics_engine::set_evaluation_threads;
 use std::path::Path;
+use std::sync::Mutex;
 use test_support::temp_dir;
+
+/// The evaluation threads are a process-wide setting: the tests of this file take turns.
+static THREADS: Mutex<()> = Mutex::new(());
 
 fn headline_with_tolerance(tol: f64) -> ValidScene {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/four-bar-comprehensive.json");
@@ -80,6 +85,7 @@ fn same_files(a: &Path, b: &Path, what: &str) {
 
 #[test]
 fn pipelined_passes_write_the_bytes_of_serial_ones() {
+    let _turn = THREADS.lock().unwrap_or_else(|p| p.into_inner());
     let tmp = temp_dir("pipeline");
     let opts = cached_options(&tmp.path().join("cache"));
     // (tolerance, passes expected, sections with secant queries)
@@ -106,3 +112,43 @@ fn pipelined_passes_write_the_bytes_of_serial_ones() {
         assert!(requests_two > samples, "{what}: {requests_two} requests");
     }
 }
+
+/// On a given grid (`run_coupled_on`) of 20 steps, coarse enough that Newton fails on some of them and pass 1
+/// refines the grid there (38 steps), so that pass 2 follows times that are not the given ones: the pipelined
+/// passes still give the serial ones' series and pass records.
+#[test]
+fn pipelined_passes_on_a_given_grid_equal_serial_ones() {
+    let _turn = THREADS.lock().unwrap_or_else(|p| p.into_inner());
+    use dynamics_engine::run::coupling::run_coupled_on;
+    let tmp = temp_dir("pipeline-grid");
+    let opts = cached_options(&tmp.path().join("cache"));
+    let scene = headline_with_tolerance(1e-4);
+    let grid: Vec<f64> = (1..=GRID_STEPS)
+        .map(|k| 0.5 * k as f64 / GRID_STEPS as f64)
+        .collect();
+    let run = |threads| {
+        set_evaluation_threads(threads);
+        run_coupled_on(&scene, &opts, Some(&grid)).unwrap()
+    };
+    let (two, one) = (run(2), run(1));
+    let passes = |o: &dynamics_engine::run::RunOutput| {
+        let mut v = o.summary.coupling.clone().unwrap()["passes"].clone();
+        for p in v.as_array_mut().unwrap() {
+            p.as_object_mut().unwrap().remove("wall_time_s");
+        }
+        v
+    };
+    let recorded = passes(&one);
+    eprintln!("given grid: {recorded}");
+    let steps = recorded[0]["steps"].as_u64().unwrap() as usize;
+    assert!(steps > GRID_STEPS, "pass 1 refined nothing: {steps} steps");
+    assert_eq!(passes(&two), recorded);
+    assert_eq!(two.failure, one.failure);
+    assert_eq!(two.series.t.len(), one.series.t.len());
+    for (a, b) in two.series.values.iter().zip(&one.series.values) {
+        assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+}
+
+/// Steps of the given grid of `pipelined_passes_on_a_given_grid_equal_serial_ones`.
+const GRID_STEPS: usize = 20;
