@@ -310,7 +310,8 @@ pub(super) fn frozen_laws(
 /// first reads past the last sample so far. The samples, the states sent and the secants are those
 /// [`frozen_laws`] makes from the finished pass as long as it records at most [`MAX_TIME_SAMPLES`]
 /// times; past that (the finished pass would be thinned) or when the feed is abandoned, the stream is
-/// `starved` and the pass that read it must be run again on the finished pass.
+/// `starved` and [`SecantStream::finish`] says so (the pipeline lets no pass follow a pass of more
+/// times, and discards a follower whose feed it abandons).
 pub(super) struct SecantStream {
     source: Arc<dyn SectionSource>,
     feed: Arc<StepFeed>,

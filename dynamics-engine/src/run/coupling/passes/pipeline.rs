@@ -109,12 +109,17 @@ impl<'a> Coupled<'a> {
                 .map(|b| built.model.beam_sections(b.id).len())
                 .collect()
         };
-        // feeds[k]: what pass k publishes
-        let feeds: Vec<Arc<StepFeed>> = (0..=max).map(|_| Arc::new(StepFeed::new())).collect();
+        // feeds[k]: what pass k publishes, made as the passes start (`max_iterations` is not bounded)
+        let mut feeds: Vec<Arc<StepFeed>> = vec![Arc::new(StepFeed::new())];
+        let feed = |feeds: &mut Vec<Arc<StepFeed>>, k: usize| {
+            while feeds.len() <= k {
+                feeds.push(Arc::new(StepFeed::new()));
+            }
+            feeds[k].clone()
+        };
         let (scene, opts, source) = (self.scene, self.opts, self.source.clone());
-        let streamed = |k: usize| -> (Arc<SecantStream>, PointLaws) {
-            let (stream, per_group) =
-                SecantStream::new(source.clone(), feeds[k].clone(), &groups, &points);
+        let streamed = |feed: Arc<StepFeed>| -> (Arc<SecantStream>, PointLaws) {
+            let (stream, per_group) = SecantStream::new(source.clone(), feed, &groups, &points);
             let mut point_laws: PointLaws = vec![None; nb];
             for ((_, bodies), body_laws) in groups.iter().zip(per_group) {
                 for (&b, l) in bodies.iter().zip(body_laws) {
@@ -124,18 +129,21 @@ impl<'a> Coupled<'a> {
             (stream, point_laws)
         };
         std::thread::scope(|sc| {
-            // pass k on a thread of its own, publishing feeds[k]; passes 2+ follow feeds[k − 1] (pass 2
-            // takes its grid from it, later passes are given pass 1's)
-            let spawn = |k: usize, point_laws: PointLaws, grid: Option<Vec<f64>>| {
-                let (laws, publish) = (laws.clone(), &*feeds[k]);
-                let follow = (k >= 2).then(|| &*feeds[k - 1]);
+            // pass k on a thread of its own, publishing into `publish`; passes 2+ follow the feed of
+            // pass k − 1 (pass 2 takes its grid from it, later passes are given pass 1's)
+            let spawn = |k: usize,
+                         point_laws: PointLaws,
+                         grid: Option<Vec<f64>>,
+                         follow: Option<Arc<StepFeed>>,
+                         publish: Arc<StepFeed>| {
+                let laws = laws.clone();
                 sc.spawn(move || {
-                    let _end = EndFeed(publish);
+                    let _end = EndFeed(&publish);
                     let replay = Replay {
                         schedule: if k == 1 { given } else { grid.as_deref() },
                         record: true,
-                        follow,
-                        publish: Some(publish),
+                        follow: follow.as_deref(),
+                        publish: Some(&publish),
                         ..Default::default()
                     };
                     run_pass(
@@ -147,18 +155,19 @@ impl<'a> Coupled<'a> {
                     )
                 })
             };
-            let follower = |k: usize, grid: Option<Vec<f64>>| {
-                let (stream, point_laws) = streamed(k - 1);
+            let follower = |k: usize, grid: Option<Vec<f64>>, feeds: &mut Vec<Arc<StepFeed>>| {
+                let (follow, publish) = (feed(feeds, k - 1), feed(feeds, k));
+                let (stream, point_laws) = streamed(follow.clone());
                 Running {
                     k,
                     t0: Instant::now(),
-                    thread: spawn(k, point_laws, grid),
+                    thread: spawn(k, point_laws, grid, Some(follow), publish),
                     stream,
                 }
             };
             let t0 = Instant::now();
-            let first = spawn(1, vec![None; nb], None);
-            let second = Some(follower(2, None));
+            let first = spawn(1, vec![None; nb], None, None, feed(&mut feeds, 1));
+            let second = Some(follower(2, None, &mut feeds));
             let (out1, hist1) = match joined(first, &feeds) {
                 Ok(v) => v,
                 Err(e) => {
@@ -191,7 +200,7 @@ impl<'a> Coupled<'a> {
             // pass 2 follows pass 1 to the end: its own copy of pass 1's record is the one it needs
             drop(out1);
             let mut running = second;
-            let mut next = (max >= 3).then(|| follower(3, grid.clone()));
+            let mut next = (max >= 3).then(|| follower(3, grid.clone(), &mut feeds));
             while let Some(pass) = running.take() {
                 let k = pass.k;
                 let result = joined(pass.thread, &feeds);
@@ -245,7 +254,7 @@ impl<'a> Coupled<'a> {
                 // a pass held back (below) starts now, behind a finished pass
                 running = next
                     .take()
-                    .or_else(|| (k < max).then(|| follower(k + 1, grid.clone())));
+                    .or_else(|| (k < max).then(|| follower(k + 1, grid.clone(), &mut feeds)));
                 // pass k + 2 would be discarded if pass k + 1 converges, which the changes so far
                 // predict when they contract to under the tolerance (`c_{k+1} ≈ c_k² / c_{k−1}`); it
                 // is then held back rather than run beside pass k + 1
@@ -254,7 +263,8 @@ impl<'a> Coupled<'a> {
                     (Some(c0), Some(c1)) if c0 > 0.0 => c1 * c1 / c0,
                     _ => f64::INFINITY,
                 };
-                next = (k + 2 <= max && predicted >= tol).then(|| follower(k + 2, grid.clone()));
+                next = (k + 2 <= max && predicted >= tol)
+                    .then(|| follower(k + 2, grid.clone(), &mut feeds));
             }
             unreachable!("the loop returns at pass max_iterations at the latest")
         })
