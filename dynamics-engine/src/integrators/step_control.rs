@@ -1330,6 +1330,12 @@ mod tests {
                 strains: Vec::new(),
             });
         };
+        // the pendulum with a 0.1 % stiffer law, run to the end under `replay`: its statistics and tip
+        let stiffer = |replay: Replay| {
+            let (mut m, tip) = pendulum(1.001);
+            let st = simulate_on(&mut m, &integ, replay, &mut |_| Ok(())).unwrap();
+            (st, m.position(tip))
+        };
         let (followed, (st_follow, x_follow)) = std::thread::scope(|sc| {
             let recorder = sc.spawn(|| {
                 let (mut m, _) = pendulum(1.0);
@@ -1354,54 +1360,32 @@ mod tests {
                 feed.finish();
                 (st, grid)
             });
-            let (mut m, tip) = pendulum(1.001);
-            let st = simulate_on(
-                &mut m,
-                &integ,
-                Replay {
-                    follow: Some(&feed),
-                    ..Default::default()
-                },
-                &mut |_| Ok(()),
-            )
-            .unwrap();
-            (recorder.join().unwrap(), (st, m.position(tip)))
+            let follower = stiffer(Replay {
+                follow: Some(&feed),
+                ..Default::default()
+            });
+            (recorder.join().unwrap(), follower)
         });
         let (st1, grid) = followed;
         let starts = st1.starts.expect("recorded");
-        let (mut m, tip) = pendulum(1.001);
-        let st_serial = simulate_on(
-            &mut m,
-            &integ,
-            Replay {
-                schedule: Some(&grid),
-                starts: Some(Cow::Owned(starts)),
-                ..Default::default()
-            },
-            &mut |_| Ok(()),
-        )
-        .unwrap();
+        let (st_serial, x) = stiffer(Replay {
+            schedule: Some(&grid),
+            starts: Some(Cow::Owned(starts)),
+            ..Default::default()
+        });
         assert_eq!(st_follow.steps, grid.len());
         assert_eq!(st_follow.steps, st_serial.steps);
         assert_eq!(st_follow.newton_iterations, st_serial.newton_iterations);
         assert_eq!(st_follow.jacobians, st_serial.jacobians);
-        let x = m.position(tip);
         assert!(
             (0..3).all(|i| x_follow[i].to_bits() == x[i].to_bits()),
             "{x_follow} vs {x}"
         );
         // the replay is not the predictor's run: the starts were used
-        let (mut m, _) = pendulum(1.001);
-        let st_plain = simulate_on(
-            &mut m,
-            &integ,
-            Replay {
-                schedule: Some(&grid),
-                ..Default::default()
-            },
-            &mut |_| Ok(()),
-        )
-        .unwrap();
+        let (st_plain, _) = stiffer(Replay {
+            schedule: Some(&grid),
+            ..Default::default()
+        });
         assert!(st_follow.newton_iterations < st_plain.newton_iterations);
 
         // a follower whose feed is abandoned after a few steps stops with `FeedAbandoned`
